@@ -1,0 +1,37 @@
+# AUV GSTA+TDE trajectory-tracking controller and its host plant simulator.
+# Layout: control/ (pure laws, Eigen only) <- hal/ (OS, CAN) <- firmware/, sim_host/ (applications).
+cmake_minimum_required(VERSION 3.25)
+project(auv_gsta_tde VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Host-only parts (simulator, plots, results) are off in cross builds by default; the control,
+# hal and firmware libraries and their unit tests build everywhere.
+if(CMAKE_CROSSCOMPILING)
+  set(_auv_host_default OFF)
+else()
+  set(_auv_host_default ON)
+endif()
+option(AUV_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(AUV_BUILD_SIM "Build the host plant simulator (sim_host/)" ${_auv_host_default})
+option(AUV_BUILD_BENCH "Build the Google Benchmark targets" ${_auv_host_default})
+option(AUV_VCAN_TESTS "Register the vcan test label (runs in a QEMU guest where the host has no CAN)" ${_auv_host_default})
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/toolchain/cmake)
+include(AuvCommon)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+add_subdirectory(control)
+add_subdirectory(hal)
+add_subdirectory(firmware)
+if(AUV_BUILD_SIM)
+  add_subdirectory(sim_host)
+endif()
+if(AUV_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,73 @@
+// The tracking controllers of the paper and the PID baseline, behind one allocation-free facade.
+//
+// Contract for every controller here:
+//   - constructed once at start-up from a ControllerConfig (which is validated: see validate());
+//   - update() is called exactly once per sampling period dt_s, with the reference and the state
+//     estimate for that instant; it performs no heap allocation, no I/O, never throws;
+//   - report_applied() may be called after update() with the force the actuators really produced
+//     (after allocation and saturation); anti-windup and the TDE history then use it. When it is
+//     not called, the controller's own (limited) output is taken as applied;
+//   - a non-finite input or output gives ControlOutput::valid == false and zero force, and leaves
+//     the integrator and history untouched.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+#include "auv/control/types.hpp"
+
+namespace auv::control {
+
+enum class ControllerKind : std::uint8_t {
+  kFullModelGsta = 0,  ///< eq 31: oracle, knows the true M and G(xi2)
+  kNominalGsta = 1,    ///< eq 35: no hydrodynamic model, mass estimate Mhat only
+  kGstaTde = 2,        ///< eq 46: GSTA + time-delay estimate of H
+  kPid = 3,            ///< baseline: per-axis PID on the inertial error, mapped to body forces
+};
+
+/// Stable lower-case names used in config files, CSV columns and CAN telemetry docs:
+/// "full_model", "nominal_gsta", "gsta_tde", "pid".
+std::string_view to_string(ControllerKind kind);
+bool parse_controller_kind(std::string_view name, ControllerKind& out);
+
+struct GstaGains {
+  Vec4 k1 = Vec4::Constant(3.0);   ///< Table 2
+  Vec4 k2 = Vec4::Constant(5.0);   ///< Table 2
+  Vec4 mu1 = Vec4::Constant(1.0);  ///< not in the paper: chosen and justified in docs/control.md
+  Vec4 mu2 = Vec4::Constant(1.0);  ///< not in the paper: chosen and justified in docs/control.md
+};
+
+struct PidGains {
+  Vec4 kp = Vec4::Zero();  ///< N/m (N m/rad for yaw), inertial error
+  Vec4 ki = Vec4::Zero();  ///< N/(m s)
+  Vec4 kd = Vec4::Zero();  ///< N/(m/s)
+  Vec4 integral_limit = Vec4::Constant(1e9);  ///< clamp of the integral state, m s (rad s)
+};
+
+struct ControllerConfig {
+  ControllerKind kind = ControllerKind::kGstaTde;
+  double dt_s = 0.05;                        ///< sampling period Ts
+  Vec4 gamma = Vec4::Ones();                 ///< Gamma of eq 29, 1/s
+  GstaGains gsta{};
+  Vec4 mbar = (Vec4() << 200.0, 200.0, 200.0, 50.0).finished();  ///< Mbar of eq 37, Table 2
+  Vec4 delta = (Vec4() << 0.2, 0.1, 0.1, 0.1).finished();        ///< Delta of eq 45, Table 2
+  double tde_delay_s = 0.2;                  ///< h: rounded to a whole number of periods
+  Vec4 mhat = Vec4::Zero();                  ///< nominal GSTA mass estimate; zero = use model M
+  VehicleParams model{};                     ///< true model, used by the full-model oracle only
+  PidGains pid{};
+  Vec4 force_limit = Vec4::Zero();           ///< |F_i| <= limit_i; zero or inf = no limit (paper)
+};
+
+/// Why a config was refused; kOk when it is usable. Checked before construction.
+enum class ConfigError : std::uint8_t {
+  kOk = 0,
+  kBadPeriod,        ///< dt_s not finite or <= 0
+  kBadDelay,         ///< h < dt_s, or h / dt_s above the TDE history capacity
+  kBadGain,          ///< a gain non-finite or negative (K1, K2, Gamma must be > 0)
+  kBadMass,          ///< a mass non-finite or <= 0
+  kBadLimit,         ///< a force limit negative or NaN
+};
+ConfigError validate(const ControllerConfig& cfg);
+std::string_view to_string(ConfigError err);
+
+}  // namespace auv::control

@@ -1,0 +1,1 @@
+# firmware/: the vehicle application (auv-fw).

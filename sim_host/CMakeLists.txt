@@ -1,0 +1,1 @@
+# sim_host/: the host plant simulator (auv-sim).

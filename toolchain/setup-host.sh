@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package the host build, the main job and the test suite need.
+# Idempotent; run as root (or through sudo). Options:
+#   --cross   also install the aarch64 and armhf cross compilers and qemu-user (issue: cross builds)
+set -euo pipefail
+
+want_cross=0
+for arg in "$@"; do
+  case "$arg" in
+    --cross) want_cross=1 ;;
+    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    *) echo "setup-host.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
+  esac
+done
+
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then exec sudo "$0" "$@"; fi
+  echo "setup-host.sh: must run as root (apt-get install)" >&2; exit 1
+fi
+
+packages=(
+  build-essential cmake g++ git pkg-config
+  libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libtomlplusplus-dev libcli11-dev
+  python3 python3-matplotlib python3-numpy python3-can python3-canmatrix
+  can-utils iproute2
+  qemu-system-x86 busybox-static cpio gzip
+  valgrind clang-format
+)
+if [ "$want_cross" -eq 1 ]; then
+  packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  echo "setup-host.sh: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "setup-host.sh: all ${#packages[@]} packages present"
+fi
