@@ -1,0 +1,10 @@
+# Google Benchmark targets, one subfolder per area. They print figures; they are not ctest tests.
+if(NOT AUV_BUILD_BENCH)
+  return()
+endif()
+find_package(benchmark REQUIRED)
+foreach(_area control sim hal firmware)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_area}/CMakeLists.txt)
+    add_subdirectory(${_area})
+  endif()
+endforeach()
