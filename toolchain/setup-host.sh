@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package the host build, the main job and the test suite need.
 # Idempotent; run as root (or through sudo). Options:
-#   --cross   also install the aarch64 and armhf cross compilers and qemu-user (issue: cross builds)
+#   --cross           also install the aarch64 and armhf cross compilers and qemu-user (cross builds,
+#                     toolchain/cross-check.sh)
+#   --no-vcan-kernel  skip fetching the vcan guest kernel (toolchain/fetch-vcan-kernel.sh, ~70 MB
+#                     download, 9 MB kept in /var/cache/auv-vcan-guest) that the vcan tests boot
 set -euo pipefail
 
 want_cross=0
+want_vcan_kernel=1
 for arg in "$@"; do
   case "$arg" in
     --cross) want_cross=1 ;;
-    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    --no-vcan-kernel) want_vcan_kernel=0 ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
     *) echo "setup-host.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -24,7 +29,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev
   python3 python3-matplotlib python3-numpy python3-can python3-canmatrix
   can-utils iproute2
-  qemu-system-x86 busybox-static cpio gzip
+  qemu-system-x86 busybox-static cpio gzip xz-utils
   valgrind clang-format
 )
 if [ "$want_cross" -eq 1 ]; then
@@ -42,4 +47,8 @@ if [ "${#missing[@]}" -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   echo "setup-host.sh: all ${#packages[@]} packages present"
+fi
+
+if [ "$want_vcan_kernel" -eq 1 ]; then
+  "$(dirname "$0")/fetch-vcan-kernel.sh"
 fi
