@@ -1,0 +1,22 @@
+// auv-sim: the host plant simulator's command line. Subcommands: run (see run_command.hpp).
+#include <CLI/CLI.hpp>
+
+#include "run_command.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"auv-sim: host plant simulator for the AUV GSTA+TDE controller"};
+  app.require_subcommand(1);
+  int exit_code = 0;
+  auv::sim::app::add_run_command(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  return exit_code;
+}

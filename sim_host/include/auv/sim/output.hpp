@@ -1,0 +1,27 @@
+// Writers of a results folder: timeseries.csv, metrics.json, metrics.md. Numbers are printed
+// with fixed printf formats in the C locale, so equal runs give byte-identical files.
+// Each writer returns an empty string on success or an error naming the file.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "auv/sim/runner.hpp"
+#include "auv/sim/scenario.hpp"
+
+namespace auv::sim {
+
+/// Columns: t_s, ref_{x,y,z,yaw}, then per controller <name>_{x,y,z,yaw,u,v,w,r},
+/// <name>_e_{x,y,z,yaw}, <name>_sigma_{x,y,z,yaw}, <name>_f_{u,v,w,r}. "%.9g"; NaN as "nan".
+std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
+                                 const ScenarioRun& run);
+std::string write_metrics_json(const std::string& path, const ScenarioConfig& scenario,
+                               const std::vector<ControllerMetrics>& metrics);
+std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
+                             const std::vector<ControllerMetrics>& metrics);
+
+/// Everything a results folder holds except plots. Creates `dir` (and parents).
+std::string write_results(const std::string& dir, const ScenarioConfig& scenario,
+                          const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics);
+
+}  // namespace auv::sim

@@ -1,0 +1,309 @@
+#include "auv/sim/output.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+
+namespace auv::sim {
+
+namespace {
+
+constexpr const char* kAxis[4] = {"x", "y", "z", "yaw"};
+constexpr const char* kBodyAxis[4] = {"u", "v", "w", "r"};
+constexpr const char* kErrUnit[4] = {"m", "m", "m", "rad"};
+constexpr const char* kForceUnit[4] = {"N", "N", "N", "N m"};
+
+struct FileCloser {
+  void operator()(std::FILE* f) const {
+    if (f != nullptr) {
+      std::fclose(f);
+    }
+  }
+};
+using File = std::unique_ptr<std::FILE, FileCloser>;
+
+std::string open_error(const std::string& path) {
+  return path + ": cannot open for writing: " + std::strerror(errno);
+}
+
+/// Flushes and closes, reporting write errors (disk full, ...).
+std::string finish(File& f, const std::string& path) {
+  const bool had_error = std::ferror(f.get()) != 0;
+  const int rc = std::fclose(f.release());
+  if (had_error || rc != 0) {
+    return path + ": write error";
+  }
+  return {};
+}
+
+/// "%.9g", with non-finite values as "nan" (CSV) so every platform prints the same bytes.
+void put_csv(std::FILE* f, const double v) {
+  if (std::isfinite(v)) {
+    std::fprintf(f, ",%.9g", v);
+  } else {
+    std::fputs(",nan", f);
+  }
+}
+
+/// JSON number or null for non-finite values.
+std::string json_num(const double v) {
+  if (!std::isfinite(v)) {
+    return "null";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string md_num(const double v) {
+  if (!std::isfinite(v)) {
+    return "n/a";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+std::string json_escape(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out;
+}
+
+std::string name_of(const control::ControllerKind k) {
+  return std::string(control::to_string(k));
+}
+
+}  // namespace
+
+std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
+                                 const ScenarioRun& run) {
+  (void)scenario;
+  File f(std::fopen(path.c_str(), "wb"));
+  if (!f) {
+    return open_error(path);
+  }
+  std::FILE* out = f.get();
+  std::fputs("t_s", out);
+  for (const char* a : kAxis) {
+    std::fprintf(out, ",ref_%s", a);
+  }
+  for (const ControllerRun& cr : run.runs) {
+    const std::string n = name_of(cr.kind);
+    for (const char* a : kAxis) {
+      std::fprintf(out, ",%s_%s", n.c_str(), a);
+    }
+    for (const char* a : kBodyAxis) {
+      std::fprintf(out, ",%s_%s", n.c_str(), a);
+    }
+    for (const char* a : kAxis) {
+      std::fprintf(out, ",%s_e_%s", n.c_str(), a);
+    }
+    for (const char* a : kAxis) {
+      std::fprintf(out, ",%s_sigma_%s", n.c_str(), a);
+    }
+    for (const char* a : kBodyAxis) {
+      std::fprintf(out, ",%s_f_%s", n.c_str(), a);
+    }
+  }
+  std::fputc('\n', out);
+  for (std::size_t k = 0; k < run.time_s.size(); ++k) {
+    std::fprintf(out, "%.9g", run.time_s[k]);
+    for (Eigen::Index i = 0; i < 4; ++i) {
+      put_csv(out, run.reference[k].pos[i]);
+    }
+    for (const ControllerRun& cr : run.runs) {
+      const StepRecord& r = cr.steps[k];
+      for (Eigen::Index i = 0; i < 4; ++i)
+        put_csv(out, r.truth.pose[i]);
+      for (Eigen::Index i = 0; i < 4; ++i)
+        put_csv(out, r.truth.body_vel[i]);
+      for (Eigen::Index i = 0; i < 4; ++i)
+        put_csv(out, r.error[i]);
+      for (Eigen::Index i = 0; i < 4; ++i)
+        put_csv(out, r.sigma[i]);
+      for (Eigen::Index i = 0; i < 4; ++i)
+        put_csv(out, r.force[i]);
+    }
+    std::fputc('\n', out);
+  }
+  return finish(f, path);
+}
+
+std::string write_metrics_json(const std::string& path, const ScenarioConfig& scenario,
+                               const std::vector<ControllerMetrics>& metrics) {
+  File f(std::fopen(path.c_str(), "wb"));
+  if (!f) {
+    return open_error(path);
+  }
+  std::FILE* out = f.get();
+  const ScenarioConfig& s = scenario;
+  std::fprintf(out, "{\n  \"scenario\": \"%s\",\n", json_escape(s.name).c_str());
+  std::fprintf(out, "  \"description\": \"%s\",\n", json_escape(s.description).c_str());
+  std::fprintf(out, "  \"duration_s\": %s,\n", json_num(s.sim.duration_s).c_str());
+  std::fprintf(out, "  \"sample_period_s\": %s,\n", json_num(s.sim.sample_period_s).c_str());
+  std::fprintf(out, "  \"inner_step_max_s\": %s,\n", json_num(s.sim.inner_step_max_s).c_str());
+  std::fprintf(out, "  \"tde_delay_s\": %s,\n", json_num(s.controller.tde_delay_s).c_str());
+  std::fprintf(out, "  \"transient_s\": %s,\n", json_num(s.sim.transient_s).c_str());
+  std::fprintf(out, "  \"disturbance_start_s\": %s,\n",
+               s.disturbance.enabled ? json_num(s.disturbance.start_s).c_str() : "null");
+  std::fputs("  \"controllers\": [\n", out);
+  for (std::size_t c = 0; c < metrics.size(); ++c) {
+    const ControllerMetrics& m = metrics[c];
+    std::fprintf(out, "    {\n      \"name\": \"%s\",\n", name_of(m.kind).c_str());
+    std::fprintf(out, "      \"diverged\": %s,\n", m.diverged ? "true" : "false");
+    std::fprintf(out, "      \"diverged_at_s\": %s,\n",
+                 m.diverged ? json_num(m.diverged_at_s).c_str() : "null");
+    std::fprintf(out, "      \"invalid_outputs\": %llu,\n",
+                 static_cast<unsigned long long>(m.invalid_outputs));
+    std::fprintf(out,
+                 "      \"position_error_m\": {\"rms_after_transient\": %s, "
+                 "\"max_after_transient\": %s, \"rms_after_disturbance\": %s, "
+                 "\"max_after_disturbance\": %s},\n",
+                 json_num(m.position_rms_after_transient_m).c_str(),
+                 json_num(m.position_max_after_transient_m).c_str(),
+                 json_num(m.position_rms_after_disturbance_m).c_str(),
+                 json_num(m.position_max_after_disturbance_m).c_str());
+    std::fputs("      \"axes\": {\n", out);
+    for (std::size_t i = 0; i < 4; ++i) {
+      const AxisMetrics& a = m.axes[i];
+      std::fprintf(out,
+                   "        \"%s\": {\"rms_error_after_transient\": %s, "
+                   "\"max_error_after_transient\": %s, \"rms_error_after_disturbance\": %s, "
+                   "\"max_error_after_disturbance\": %s, \"control_tv_per_s\": %s, "
+                   "\"control_rms\": %s}%s\n",
+                   kAxis[i], json_num(a.rms_error_after_transient).c_str(),
+                   json_num(a.max_error_after_transient).c_str(),
+                   json_num(a.rms_error_after_disturbance).c_str(),
+                   json_num(a.max_error_after_disturbance).c_str(),
+                   json_num(a.control_tv_per_s).c_str(), json_num(a.control_rms).c_str(),
+                   i + 1 < 4 ? "," : "");
+    }
+    std::fprintf(out, "      }\n    }%s\n", c + 1 < metrics.size() ? "," : "");
+  }
+  std::fputs("  ]\n}\n", out);
+  return finish(f, path);
+}
+
+std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
+                             const std::vector<ControllerMetrics>& metrics) {
+  File f(std::fopen(path.c_str(), "wb"));
+  if (!f) {
+    return open_error(path);
+  }
+  std::FILE* out = f.get();
+  const ScenarioConfig& s = scenario;
+  const bool disturbed = s.disturbance.enabled;
+  std::fprintf(out, "### %s\n\n", s.name.c_str());
+  if (!s.description.empty()) {
+    std::fprintf(out, "%s\n\n", s.description.c_str());
+  }
+  std::fprintf(out,
+               "Ts = %s s, TDE delay h = %s s, duration %s s, RK4 inner step <= %s s, "
+               "transient %s s, disturbance %s.\n\n",
+               md_num(s.sim.sample_period_s).c_str(), md_num(s.controller.tde_delay_s).c_str(),
+               md_num(s.sim.duration_s).c_str(), md_num(s.sim.inner_step_max_s).c_str(),
+               md_num(s.sim.transient_s).c_str(),
+               disturbed ? ("from t = " + md_num(s.disturbance.start_s) + " s").c_str() : "off");
+
+  std::fputs("Position error |e_xyz| (m):\n\n", out);
+  std::fputs("| controller | RMS after transient | max after transient |", out);
+  if (disturbed) {
+    std::fputs(" RMS after disturbance | max after disturbance |", out);
+  }
+  std::fputs(" status |\n|---|---|---|", out);
+  if (disturbed) {
+    std::fputs("---|---|", out);
+  }
+  std::fputs("---|\n", out);
+  for (const ControllerMetrics& m : metrics) {
+    std::fprintf(out, "| %s | %s | %s |", name_of(m.kind).c_str(),
+                 md_num(m.position_rms_after_transient_m).c_str(),
+                 md_num(m.position_max_after_transient_m).c_str());
+    if (disturbed) {
+      std::fprintf(out, " %s | %s |", md_num(m.position_rms_after_disturbance_m).c_str(),
+                   md_num(m.position_max_after_disturbance_m).c_str());
+    }
+    std::string status = "ok";
+    if (m.diverged) {
+      status = "diverged at t = " + md_num(m.diverged_at_s) + " s";
+    } else if (m.invalid_outputs > 0) {
+      status = std::to_string(m.invalid_outputs) + " invalid outputs";
+    }
+    std::fprintf(out, " %s |\n", status.c_str());
+  }
+
+  std::fputs(
+      "\nPer axis (error in m or rad; force in N or N m; TV = control total variation per "
+      "second):\n\n",
+      out);
+  std::fputs("| controller | axis | RMS e after transient | max e after transient |", out);
+  if (disturbed) {
+    std::fputs(" RMS e after disturbance | max e after disturbance |", out);
+  }
+  std::fputs(" TV of F per s | RMS F |\n|---|---|---|---|", out);
+  if (disturbed) {
+    std::fputs("---|---|", out);
+  }
+  std::fputs("---|---|\n", out);
+  for (const ControllerMetrics& m : metrics) {
+    for (std::size_t i = 0; i < 4; ++i) {
+      const AxisMetrics& a = m.axes[i];
+      std::fprintf(out, "| %s | %s (%s, %s) | %s | %s |", name_of(m.kind).c_str(), kAxis[i],
+                   kErrUnit[i], kForceUnit[i], md_num(a.rms_error_after_transient).c_str(),
+                   md_num(a.max_error_after_transient).c_str());
+      if (disturbed) {
+        std::fprintf(out, " %s | %s |", md_num(a.rms_error_after_disturbance).c_str(),
+                     md_num(a.max_error_after_disturbance).c_str());
+      }
+      std::fprintf(out, " %s | %s |\n", md_num(a.control_tv_per_s).c_str(),
+                   md_num(a.control_rms).c_str());
+    }
+  }
+  return finish(f, path);
+}
+
+std::string write_results(const std::string& dir, const ScenarioConfig& scenario,
+                          const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    return dir + ": cannot create directory: " + ec.message();
+  }
+  std::string err = write_timeseries_csv(dir + "/timeseries.csv", scenario, run);
+  if (err.empty()) {
+    err = write_metrics_json(dir + "/metrics.json", scenario, metrics);
+  }
+  if (err.empty()) {
+    err = write_metrics_md(dir + "/metrics.md", scenario, metrics);
+  }
+  return err;
+}
+
+}  // namespace auv::sim

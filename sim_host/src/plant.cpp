@@ -1,0 +1,73 @@
+#include "auv/sim/plant.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "auv/control/kinematics.hpp"
+#include "auv/control/model.hpp"
+
+namespace auv::sim {
+
+PlantDerivative plant_derivative(const control::VehicleParams& params,
+                                 const DisturbanceConfig& disturbance, const double t_s,
+                                 const PlantState& state, const Vec4& force) {
+  const Vec4 mass = control::mass_diagonal(params);
+  const Vec4 g = control::hydrodynamics_g(params, state.body_vel);
+  const Vec4 rho = disturbance_force(disturbance, t_s);
+  PlantDerivative d;
+  d.pose_rate = control::rotation_j(state.pose[control::kDofYaw]) * state.body_vel;
+  d.body_acc = (g + force + rho).cwiseQuotient(mass);
+  return d;
+}
+
+namespace {
+
+PlantState add_scaled(const PlantState& s, const PlantDerivative& d, const double scale) {
+  PlantState out;
+  out.pose = s.pose + scale * d.pose_rate;
+  out.body_vel = s.body_vel + scale * d.body_acc;
+  return out;
+}
+
+}  // namespace
+
+PlantState rk4_step(const control::VehicleParams& params, const DisturbanceConfig& disturbance,
+                    const double t_s, const PlantState& state, const Vec4& force,
+                    const double step_s) {
+  const double half = 0.5 * step_s;
+  const PlantDerivative k1 = plant_derivative(params, disturbance, t_s, state, force);
+  const PlantDerivative k2 =
+      plant_derivative(params, disturbance, t_s + half, add_scaled(state, k1, half), force);
+  const PlantDerivative k3 =
+      plant_derivative(params, disturbance, t_s + half, add_scaled(state, k2, half), force);
+  const PlantDerivative k4 =
+      plant_derivative(params, disturbance, t_s + step_s, add_scaled(state, k3, step_s), force);
+  const double w = step_s / 6.0;
+  PlantState out;
+  out.pose =
+      state.pose + w * (k1.pose_rate + 2.0 * k2.pose_rate + 2.0 * k3.pose_rate + k4.pose_rate);
+  out.body_vel =
+      state.body_vel + w * (k1.body_acc + 2.0 * k2.body_acc + 2.0 * k3.body_acc + k4.body_acc);
+  return out;
+}
+
+Plant::Plant(const control::VehicleParams& params, const DisturbanceConfig& disturbance,
+             const double inner_step_max_s, const PlantState& initial)
+    : params_(params),
+      disturbance_(disturbance),
+      inner_step_max_s_(inner_step_max_s),
+      state_(initial) {}
+
+void Plant::advance(const Vec4& force, const double t_start_s, const double period_s) {
+  // The small tolerance keeps e.g. 0.05 / 0.001 at 50 steps despite rounding.
+  const double ratio = period_s / inner_step_max_s_;
+  const auto steps = static_cast<std::uint64_t>(std::max(1.0, std::ceil(ratio - 1e-9)));
+  const double step_s = period_s / static_cast<double>(steps);
+  for (std::uint64_t i = 0; i < steps; ++i) {
+    const double t_s = t_start_s + static_cast<double>(i) * step_s;
+    state_ = rk4_step(params_, disturbance_, t_s, state_, force, step_s);
+  }
+  inner_steps_ += steps;
+}
+
+}  // namespace auv::sim

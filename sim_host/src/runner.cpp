@@ -1,0 +1,205 @@
+#include "auv/sim/runner.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "auv/control/kinematics.hpp"
+#include "auv/control/reference.hpp"
+#include "auv/control/tracking_controller.hpp"
+
+namespace auv::sim {
+
+namespace {
+
+using control::Vec4;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+bool state_ok(const PlantState& s) {
+  return s.pose.allFinite() && s.body_vel.allFinite() &&
+         s.pose.head<3>().norm() <= kDivergencePositionM;
+}
+
+StepRecord nan_record() {
+  StepRecord r;
+  r.truth.pose = Vec4::Constant(kNaN);
+  r.truth.body_vel = Vec4::Constant(kNaN);
+  r.error = Vec4::Constant(kNaN);
+  r.sigma = Vec4::Constant(kNaN);
+  r.force = Vec4::Constant(kNaN);
+  r.valid = false;
+  return r;
+}
+
+ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerKind kind,
+                      MeasurementModel& measurement, const ScenarioRun& shared) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  ControllerRun out;
+  out.kind = kind;
+  out.steps.reserve(shared.time_s.size());
+  measurement.reset();
+  // The controller holds its TDE history by value; keep it off the stack.
+  const auto controller =
+      std::make_unique<control::TrackingController>(controller_config(scenario, kind));
+  Plant plant(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s,
+              scenario.initial);
+  const double ts = scenario.sim.sample_period_s;
+  for (std::size_t k = 0; k < shared.time_s.size(); ++k) {
+    const double t_s = shared.time_s[k];
+    if (out.diverged) {
+      out.steps.push_back(nan_record());
+      continue;
+    }
+    const PlantState truth = plant.state();
+    if (!state_ok(truth)) {
+      out.diverged = true;
+      out.diverged_at_s = t_s;
+      out.steps.push_back(nan_record());
+      continue;
+    }
+    const control::ReferenceSample& ref = shared.reference[k];
+    const control::StateEstimate est = measurement.measure(t_s, truth);
+    const control::ControlOutput u = controller->update(ref, est);
+    if (!u.valid) {
+      ++out.invalid_outputs;
+    }
+    StepRecord rec;
+    rec.truth = truth;
+    rec.error = ref.pos - truth.pose;
+    rec.error[control::kDofYaw] = control::wrap_pi(rec.error[control::kDofYaw]);
+    rec.sigma = u.sigma;
+    rec.force = u.force;
+    rec.valid = u.valid;
+    out.steps.push_back(rec);
+    if (k + 1 < shared.time_s.size()) {
+      plant.advance(u.force, t_s, ts);
+    }
+  }
+  out.inner_steps = plant.inner_steps();
+  out.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return out;
+}
+
+double rms(const double sum_sq, const std::size_t n) {
+  return n == 0 ? kNaN : std::sqrt(sum_sq / static_cast<double>(n));
+}
+
+/// Accumulates error statistics over one time window.
+struct Window {
+  double start_s = 0.0;
+  std::size_t n = 0;
+  Vec4 sum_sq = Vec4::Zero();
+  Vec4 max_abs = Vec4::Zero();
+  double pos_sum_sq = 0.0;
+  double pos_max = 0.0;
+  bool nonfinite = false;
+
+  void add(const double t_s, const Vec4& e) {
+    if (t_s < start_s) {
+      return;
+    }
+    if (!e.allFinite()) {
+      nonfinite = true;
+      return;
+    }
+    ++n;
+    sum_sq += e.cwiseAbs2();
+    max_abs = max_abs.cwiseMax(e.cwiseAbs());
+    const double p2 = e.head<3>().squaredNorm();
+    pos_sum_sq += p2;
+    pos_max = std::max(pos_max, std::sqrt(p2));
+  }
+  double axis_rms(const Eigen::Index i) const { return nonfinite ? kNaN : rms(sum_sq[i], n); }
+  double axis_max(const Eigen::Index i) const { return nonfinite || n == 0 ? kNaN : max_abs[i]; }
+  double pos_rms() const { return nonfinite ? kNaN : rms(pos_sum_sq, n); }
+  double pos_maximum() const { return nonfinite || n == 0 ? kNaN : pos_max; }
+};
+
+}  // namespace
+
+std::size_t sample_count(const SimSettings& sim) {
+  return static_cast<std::size_t>(std::floor(sim.duration_s / sim.sample_period_s + 1e-9)) + 1;
+}
+
+ScenarioRun run_scenario(const ScenarioConfig& scenario, MeasurementModel& measurement) {
+  ScenarioRun run;
+  const std::size_t n = sample_count(scenario.sim);
+  run.time_s.reserve(n);
+  run.reference.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t_s = static_cast<double>(k) * scenario.sim.sample_period_s;
+    run.time_s.push_back(t_s);
+    run.reference.push_back(control::sample_trajectory(scenario.trajectory, t_s));
+  }
+  for (const control::ControllerKind kind : scenario.sim.controllers) {
+    run.runs.push_back(run_one(scenario, kind, measurement, run));
+  }
+  return run;
+}
+
+std::vector<ControllerMetrics> compute_metrics(const ScenarioConfig& scenario,
+                                               const ScenarioRun& run) {
+  std::vector<ControllerMetrics> all;
+  const bool disturbed = scenario.disturbance.enabled;
+  for (const ControllerRun& cr : run.runs) {
+    ControllerMetrics m;
+    m.kind = cr.kind;
+    m.diverged = cr.diverged;
+    m.diverged_at_s = cr.diverged_at_s;
+    m.invalid_outputs = cr.invalid_outputs;
+    Window after_transient;
+    after_transient.start_s = scenario.sim.transient_s;
+    Window after_disturbance;
+    after_disturbance.start_s = scenario.disturbance.start_s;
+    Vec4 tv = Vec4::Zero();
+    Vec4 f_sum_sq = Vec4::Zero();
+    std::size_t f_n = 0;
+    bool f_nonfinite = false;
+    double t_first = kNaN;
+    double t_last = kNaN;
+    for (std::size_t k = 0; k < run.time_s.size(); ++k) {
+      const double t_s = run.time_s[k];
+      const StepRecord& r = cr.steps[k];
+      after_transient.add(t_s, r.error);
+      if (disturbed) {
+        after_disturbance.add(t_s, r.error);
+      }
+      if (t_s < scenario.sim.transient_s) {
+        continue;
+      }
+      if (!r.force.allFinite()) {
+        f_nonfinite = true;
+        continue;
+      }
+      if (f_n > 0) {
+        tv += (r.force - cr.steps[k - 1].force).cwiseAbs();
+      } else {
+        t_first = t_s;
+      }
+      t_last = t_s;
+      f_sum_sq += r.force.cwiseAbs2();
+      ++f_n;
+    }
+    const double window_s = t_last - t_first;
+    m.position_rms_after_transient_m = after_transient.pos_rms();
+    m.position_max_after_transient_m = after_transient.pos_maximum();
+    m.position_rms_after_disturbance_m = disturbed ? after_disturbance.pos_rms() : kNaN;
+    m.position_max_after_disturbance_m = disturbed ? after_disturbance.pos_maximum() : kNaN;
+    for (Eigen::Index i = 0; i < 4; ++i) {
+      AxisMetrics& a = m.axes[static_cast<std::size_t>(i)];
+      a.rms_error_after_transient = after_transient.axis_rms(i);
+      a.max_error_after_transient = after_transient.axis_max(i);
+      a.rms_error_after_disturbance = disturbed ? after_disturbance.axis_rms(i) : kNaN;
+      a.max_error_after_disturbance = disturbed ? after_disturbance.axis_max(i) : kNaN;
+      a.control_tv_per_s = f_nonfinite || !(window_s > 0.0) ? kNaN : tv[i] / window_s;
+      a.control_rms = f_nonfinite ? kNaN : rms(f_sum_sq[i], f_n);
+    }
+    all.push_back(m);
+  }
+  return all;
+}
+
+}  // namespace auv::sim

@@ -1,0 +1,563 @@
+#include "auv/sim/scenario.hpp"
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace auv::sim {
+
+namespace {
+
+using control::ControllerKind;
+using control::Vec4;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// Allowed interval of a number; `allow_inf` admits +inf (used for "no limit" values).
+struct Range {
+  double min = -kInf;
+  double max = kInf;
+  bool min_exclusive = false;
+  bool allow_inf = false;
+};
+constexpr Range kAnyFinite{};
+constexpr Range kPositive{0.0, kInf, true, false};
+constexpr Range kNonNegative{0.0, kInf, false, false};
+constexpr Range kNonNegativeOrInf{0.0, kInf, false, true};
+constexpr Range kPositiveOrInf{0.0, kInf, true, true};
+
+std::string describe(const Range& r) {
+  std::ostringstream os;
+  if (r.min == -kInf && r.max == kInf) {
+    os << "a finite number";
+  } else if (r.max == kInf) {
+    os << (r.min_exclusive ? "> " : ">= ") << r.min;
+  } else {
+    os << "in " << (r.min_exclusive ? "(" : "[") << r.min << ", " << r.max << "]";
+  }
+  if (r.allow_inf) {
+    os << " or inf";
+  }
+  return os.str();
+}
+
+bool in_range(const double v, const Range& r) {
+  if (std::isnan(v)) {
+    return false;
+  }
+  if (std::isinf(v)) {
+    return r.allow_inf && v > 0.0;
+  }
+  if (r.min_exclusive ? !(v > r.min) : !(v >= r.min)) {
+    return false;
+  }
+  return v <= r.max;
+}
+
+/// Schema-driven reader over a parsed TOML table. Every key read is recorded; anything left in
+/// the table afterwards is an unknown key. The first error wins and names source and key.
+class Reader {
+ public:
+  Reader(const toml::table& root, std::string source, std::set<std::string> override_keys)
+      : root_(root), source_(std::move(source)), override_keys_(std::move(override_keys)) {}
+
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+
+  void fail(const std::string& key, const std::string& msg) {
+    if (error_.empty()) {
+      error_ = source_ + ": " + (key.empty() ? std::string() : "key '" + key + "'") +
+               (from_override(key) ? " (from --set)" : "") + ": " + msg;
+    }
+  }
+
+  void table(const std::string& path) { known_tables_.insert(path); }
+
+  bool from_override(const std::string& key) const {
+    for (const std::string& o : override_keys_) {
+      if (o == key || o.rfind(key + ".", 0) == 0) {
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void number(const std::string& key, double& out, const Range& range) {
+    const toml::node* n = lookup(key);
+    if (n == nullptr) {
+      return;
+    }
+    double v = 0.0;
+    if (!as_double(*n, v)) {
+      fail(key, std::string("expected a number, got ") + type_name(*n));
+      return;
+    }
+    if (!in_range(v, range)) {
+      fail(key, "value " + format(v) + " out of range: must be " + describe(range));
+      return;
+    }
+    out = v;
+  }
+
+  void vec4(const std::string& key, Vec4& out, const Range& range) {
+    const toml::node* n = lookup(key);
+    if (n == nullptr) {
+      return;
+    }
+    Vec4 v;
+    double scalar = 0.0;
+    if (as_double(*n, scalar)) {
+      v = Vec4::Constant(scalar);
+    } else if (const toml::array* a = n->as_array(); a != nullptr && a->size() == 4) {
+      for (std::size_t i = 0; i < 4; ++i) {
+        double c = 0.0;
+        if (!as_double((*a)[i], c)) {
+          fail(key,
+               "element " + std::to_string(i) + ": expected a number, got " + type_name((*a)[i]));
+          return;
+        }
+        v[static_cast<Eigen::Index>(i)] = c;
+      }
+    } else {
+      fail(key, std::string("expected an array of 4 numbers [x, y, z, yaw] or one number, got ") +
+                    (n->is_array() ? "an array of " + std::to_string(n->as_array()->size())
+                                   : std::string(type_name(*n))));
+      return;
+    }
+    for (Eigen::Index i = 0; i < 4; ++i) {
+      if (!in_range(v[i], range)) {
+        fail(key, "element " + std::to_string(i) + " = " + format(v[i]) +
+                      " out of range: must be " + describe(range));
+        return;
+      }
+    }
+    out = v;
+  }
+
+  void boolean(const std::string& key, bool& out) {
+    const toml::node* n = lookup(key);
+    if (n == nullptr) {
+      return;
+    }
+    if (!n->is_boolean()) {
+      fail(key, std::string("expected true or false, got ") + type_name(*n));
+      return;
+    }
+    out = n->as_boolean()->get();
+  }
+
+  void string(const std::string& key, std::string& out) {
+    const toml::node* n = lookup(key);
+    if (n == nullptr) {
+      return;
+    }
+    if (!n->is_string()) {
+      fail(key, std::string("expected a string, got ") + type_name(*n));
+      return;
+    }
+    out = n->as_string()->get();
+  }
+
+  /// Returns false when the key is absent (out untouched) or malformed (error set).
+  bool string_list(const std::string& key, std::vector<std::string>& out) {
+    const toml::node* n = lookup(key);
+    if (n == nullptr) {
+      return false;
+    }
+    const toml::array* a = n->as_array();
+    if (a == nullptr) {
+      fail(key, std::string("expected an array of strings, got ") + type_name(*n));
+      return false;
+    }
+    std::vector<std::string> v;
+    for (const toml::node& e : *a) {
+      if (!e.is_string()) {
+        fail(key, std::string("expected an array of strings, found ") + type_name(e));
+        return false;
+      }
+      v.push_back(e.as_string()->get());
+    }
+    out = std::move(v);
+    return true;
+  }
+
+  /// Reports the first key present in the file (or --set) that no reader asked for.
+  void check_unknown() { walk(root_, ""); }
+
+  static std::string format(const double v) {
+    std::ostringstream os;
+    os.precision(17);
+    os << v;
+    return os.str();
+  }
+
+ private:
+  const toml::node* lookup(const std::string& key) {
+    read_.insert(key);
+    const toml::node* n = root_.at_path(key).node();
+    return n;
+  }
+
+  static bool as_double(const toml::node& n, double& out) {
+    if (!n.is_floating_point() && !n.is_integer()) {
+      return false;
+    }
+    const std::optional<double> v = n.value<double>();
+    if (!v) {
+      return false;
+    }
+    out = *v;
+    return true;
+  }
+
+  static const char* type_name(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::table:
+        return "a table";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a float";
+      case toml::node_type::boolean:
+        return "a boolean";
+      case toml::node_type::date:
+        return "a date";
+      case toml::node_type::time:
+        return "a time";
+      case toml::node_type::date_time:
+        return "a date-time";
+      case toml::node_type::none:
+        return "nothing";
+    }
+    return "an unknown type";
+  }
+
+  void walk(const toml::table& t, const std::string& prefix) {
+    for (const auto& [k, v] : t) {
+      const std::string path =
+          prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+      const bool known_table = known_tables_.count(path) != 0;
+      if (const toml::table* sub = v.as_table(); sub != nullptr && known_table) {
+        walk(*sub, path);
+      } else if (known_table) {
+        fail(path, "expected a table [" + path + "], got a value");
+        return;
+      } else if (read_.count(path) == 0) {
+        fail(path, "unknown key (see docs/simulator.md for the scenario keys)");
+        return;
+      }
+    }
+  }
+
+  const toml::table& root_;
+  std::string source_;
+  std::set<std::string> override_keys_;
+  std::set<std::string> read_;
+  std::set<std::string> known_tables_;
+  std::string error_;
+};
+
+/// Applies one "--set key=value" to the table. Returns an empty string or the error.
+std::string apply_override(toml::table& root, const std::string& assignment, std::string& key_out) {
+  const std::size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    return "--set '" + assignment + "': expected key=value, e.g. gains.mu1=1.5";
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string value_text = assignment.substr(eq + 1);
+  key_out = key;
+
+  toml::table value_holder;
+  try {
+    value_holder = toml::parse("v = " + value_text);
+  } catch (const toml::parse_error&) {
+    // Not a TOML value: a bare word is a string (e.g. trajectory.kind=spiral).
+    value_holder = toml::table{};
+    value_holder.insert("v", value_text);
+  }
+  toml::node* value = value_holder.get("v");
+  if (value == nullptr || value_text.empty()) {
+    return "--set '" + assignment + "': empty value";
+  }
+
+  toml::table* t = &root;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part =
+        key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) {
+      return "--set '" + assignment + "': empty component in key '" + key + "'";
+    }
+    if (dot == std::string::npos) {
+      t->insert_or_assign(part, std::move(*value));
+      return {};
+    }
+    toml::node* next = t->get(part);
+    if (next == nullptr) {
+      t->insert(part, toml::table{});
+      next = t->get(part);
+    }
+    if (!next->is_table()) {
+      return "--set '" + assignment + "': '" + key.substr(0, dot) + "' is not a table";
+    }
+    t = next->as_table();
+    start = dot + 1;
+  }
+}
+
+bool parse_heading_mode(const std::string& s, control::HeadingMode& out) {
+  if (s == "constant") {
+    out = control::HeadingMode::kConstant;
+    return true;
+  }
+  if (s == "tangent") {
+    out = control::HeadingMode::kTangent;
+    return true;
+  }
+  return false;
+}
+
+std::string stem_of(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  const std::size_t dot = base.find_last_of('.');
+  if (dot != std::string::npos && dot != 0) {
+    base = base.substr(0, dot);
+  }
+  return base;
+}
+
+void read_all(Reader& r, ScenarioConfig& c) {
+  r.string("description", c.description);
+
+  r.table("sim");
+  r.number("sim.duration_s", c.sim.duration_s, kPositive);
+  r.number("sim.sample_period_s", c.sim.sample_period_s, kPositive);
+  r.number("sim.inner_step_max_s", c.sim.inner_step_max_s, Range{0.0, 1e-3, true, false});
+  r.number("sim.transient_s", c.sim.transient_s, kNonNegative);
+  std::vector<std::string> names;
+  if (r.string_list("sim.controllers", names)) {
+    std::string joined;
+    for (const std::string& n : names) {
+      joined += (joined.empty() ? "" : ",") + n;
+    }
+    std::string err;
+    if (names.empty()) {
+      r.fail("sim.controllers", "empty list: name at least one controller");
+    } else if (auto kinds = parse_controller_list(joined, err); kinds) {
+      c.sim.controllers = *kinds;
+    } else {
+      r.fail("sim.controllers", err);
+    }
+  }
+
+  r.table("plant");
+  control::VehicleParams& p = c.plant;
+  r.number("plant.m_u_kg", p.m_u_kg, kPositive);
+  r.number("plant.m_v_kg", p.m_v_kg, kPositive);
+  r.number("plant.m_w_kg", p.m_w_kg, kPositive);
+  r.number("plant.i_r_kgm2", p.i_r_kgm2, kPositive);
+  r.number("plant.k_u", p.k_u, kNonNegative);
+  r.number("plant.k_uu", p.k_uu, kNonNegative);
+  r.number("plant.k_v", p.k_v, kNonNegative);
+  r.number("plant.k_vv", p.k_vv, kNonNegative);
+  r.number("plant.k_w", p.k_w, kNonNegative);
+  r.number("plant.k_ww", p.k_ww, kNonNegative);
+  r.number("plant.k_r", p.k_r, kNonNegative);
+  r.number("plant.k_rr", p.k_rr, kNonNegative);
+  r.number("plant.buoyancy_w_n", p.buoyancy_w_n, kAnyFinite);
+  r.vec4("plant.initial_pose", c.initial.pose, kAnyFinite);
+  r.vec4("plant.initial_body_vel", c.initial.body_vel, kAnyFinite);
+
+  r.table("disturbance");
+  DisturbanceConfig& d = c.disturbance;
+  r.boolean("disturbance.enabled", d.enabled);
+  r.number("disturbance.start_s", d.start_s, kNonNegative);
+  r.number("disturbance.surge_n", d.surge_n, kAnyFinite);
+  r.number("disturbance.sway_amplitude_n", d.sway_amplitude_n, kAnyFinite);
+  r.number("disturbance.heave_n", d.heave_n, kAnyFinite);
+  r.number("disturbance.yaw_amplitude_nm", d.yaw_amplitude_nm, kAnyFinite);
+  r.number("disturbance.frequency_hz", d.frequency_hz, kNonNegative);
+
+  r.table("trajectory");
+  r.table("trajectory.spiral");
+  r.table("trajectory.depth_yaw");
+  std::string kind;
+  r.string("trajectory.kind", kind);
+  if (kind == "spiral") {
+    c.trajectory.kind = control::TrajectoryKind::kSpiral;
+  } else if (kind == "depth_yaw") {
+    c.trajectory.kind = control::TrajectoryKind::kDepthYaw;
+  } else if (!kind.empty()) {
+    r.fail("trajectory.kind", "'" + kind + "' is not one of: spiral, depth_yaw");
+  }
+  control::SpiralParams& s = c.trajectory.spiral;
+  r.number("trajectory.spiral.radius_m", s.radius_m, kNonNegative);
+  r.number("trajectory.spiral.omega_rad_s", s.omega_rad_s, kAnyFinite);
+  r.number("trajectory.spiral.descent_m_s", s.descent_m_s, kAnyFinite);
+  std::string heading;
+  r.string("trajectory.spiral.heading_mode", heading);
+  if (!heading.empty() && !parse_heading_mode(heading, s.heading_mode)) {
+    r.fail("trajectory.spiral.heading_mode", "'" + heading + "' is not one of: constant, tangent");
+  }
+  r.number("trajectory.spiral.heading_rad", s.heading_rad, kAnyFinite);
+  control::DepthYawParams& dy = c.trajectory.depth_yaw;
+  r.number("trajectory.depth_yaw.depth_start_m", dy.depth_start_m, kAnyFinite);
+  r.number("trajectory.depth_yaw.depth_end_m", dy.depth_end_m, kAnyFinite);
+  r.number("trajectory.depth_yaw.ramp_start_s", dy.ramp_start_s, kNonNegative);
+  r.number("trajectory.depth_yaw.ramp_end_s", dy.ramp_end_s, kNonNegative);
+  r.number("trajectory.depth_yaw.yaw_amplitude_rad", dy.yaw_amplitude_rad, kAnyFinite);
+  r.number("trajectory.depth_yaw.yaw_frequency_hz", dy.yaw_frequency_hz, kNonNegative);
+
+  r.table("gains");
+  r.table("gains.pid");
+  control::ControllerConfig& g = c.controller;
+  r.vec4("gains.gamma", g.gamma, kPositive);
+  r.vec4("gains.k1", g.gsta.k1, kPositive);
+  r.vec4("gains.k2", g.gsta.k2, kPositive);
+  r.vec4("gains.mu1", g.gsta.mu1, kNonNegative);
+  r.vec4("gains.mu2", g.gsta.mu2, kNonNegative);
+  r.vec4("gains.mbar", g.mbar, kPositive);
+  r.vec4("gains.delta", g.delta, kNonNegative);
+  r.number("gains.tde_delay_s", g.tde_delay_s, kPositive);
+  r.vec4("gains.mhat", g.mhat, kNonNegative);
+  r.vec4("gains.force_limit", g.force_limit, kNonNegativeOrInf);
+  r.vec4("gains.pid.kp", g.pid.kp, kNonNegative);
+  r.vec4("gains.pid.ki", g.pid.ki, kNonNegative);
+  r.vec4("gains.pid.kd", g.pid.kd, kNonNegative);
+  r.vec4("gains.pid.integral_limit", g.pid.integral_limit, kPositiveOrInf);
+}
+
+void check_consistency(Reader& r, const ScenarioConfig& c) {
+  if (!r.ok()) {
+    return;
+  }
+  if (c.sim.sample_period_s > c.sim.duration_s) {
+    r.fail("sim.sample_period_s", "longer than sim.duration_s");
+  } else if (c.sim.transient_s >= c.sim.duration_s) {
+    r.fail("sim.transient_s", "must be shorter than sim.duration_s");
+  } else if (c.trajectory.depth_yaw.ramp_end_s <= c.trajectory.depth_yaw.ramp_start_s) {
+    r.fail("trajectory.depth_yaw.ramp_end_s", "must be after trajectory.depth_yaw.ramp_start_s");
+  }
+  if (!r.ok()) {
+    return;
+  }
+  for (const ControllerKind kind : c.sim.controllers) {
+    const control::ConfigError err = control::validate(controller_config(c, kind));
+    if (err != control::ConfigError::kOk) {
+      r.fail("", "controller '" + std::string(control::to_string(kind)) +
+                     "': control::validate() refused the config: " +
+                     std::string(control::to_string(err)) +
+                     " (check [gains] and sim.sample_period_s)");
+      return;
+    }
+  }
+}
+
+}  // namespace
+
+std::optional<std::vector<ControllerKind>> parse_controller_list(const std::string_view list,
+                                                                 std::string& error) {
+  std::vector<ControllerKind> out;
+  std::size_t start = 0;
+  while (start <= list.size()) {
+    const std::size_t comma = list.find(',', start);
+    const std::string_view name = list.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    ControllerKind k{};
+    if (!control::parse_controller_kind(name, k)) {
+      error = "unknown controller '" + std::string(name) +
+              "' (known: full_model, nominal_gsta, gsta_tde, pid)";
+      return std::nullopt;
+    }
+    for (const ControllerKind seen : out) {
+      if (seen == k) {
+        error = "controller '" + std::string(name) + "' listed twice";
+        return std::nullopt;
+      }
+    }
+    out.push_back(k);
+    if (comma == std::string_view::npos) {
+      break;
+    }
+    start = comma + 1;
+  }
+  return out;
+}
+
+control::ControllerConfig controller_config(const ScenarioConfig& scenario,
+                                            const ControllerKind kind) {
+  control::ControllerConfig cfg = scenario.controller;
+  cfg.kind = kind;
+  cfg.dt_s = scenario.sim.sample_period_s;
+  cfg.model = scenario.plant;
+  return cfg;
+}
+
+ScenarioLoad load_scenario_text(const std::string_view text, const std::string& source_name,
+                                const std::vector<std::string>& overrides) {
+  ScenarioLoad result;
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source_name << ":" << e.source().begin.line << ":" << e.source().begin.column
+       << ": TOML syntax error: " << e.description();
+    result.error = os.str();
+    return result;
+  }
+  std::set<std::string> override_keys;
+  for (const std::string& o : overrides) {
+    std::string key;
+    std::string err = apply_override(root, o, key);
+    if (!err.empty()) {
+      result.error = source_name + ": " + err;
+      return result;
+    }
+    override_keys.insert(key);
+  }
+  ScenarioConfig cfg;
+  cfg.name = stem_of(source_name);
+  Reader r(root, source_name, override_keys);
+  read_all(r, cfg);
+  if (r.ok()) {
+    r.check_unknown();
+  }
+  check_consistency(r, cfg);
+  if (!r.ok()) {
+    result.error = r.error();
+    return result;
+  }
+  result.config = std::move(cfg);
+  return result;
+}
+
+ScenarioLoad load_scenario_file(const std::string& path,
+                                const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    ScenarioLoad result;
+    result.error = path + ": cannot open scenario file";
+    return result;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    ScenarioLoad result;
+    result.error = path + ": read error";
+    return result;
+  }
+  return load_scenario_text(text.str(), path, overrides);
+}
+
+}  // namespace auv::sim
