@@ -1,0 +1,111 @@
+// Vehicle modes and arming. Pure state machine: inputs are commands and the verdicts of the
+// step (sensor health, heartbeat ages, finiteness); the output is the mode for this step.
+//
+//   disarmed --arm (healthy, heartbeats alive)--> armed --disarm--> disarmed
+//   armed --any failsafe trigger--> failsafe --disarm--> disarmed
+//
+// Failsafe is latched: once entered it stays until a disarm command, even if the trigger clears,
+// so a flapping sensor cannot re-enable tracking by itself. Re-arming needs a fresh arm command.
+// Triggers (each counted and remembered in the latched cause mask):
+//   - a required heartbeat (topside, simulator) older than its timeout,
+//   - a required sensor stale, missing or invalid (SensorFrontEnd::health()),
+//   - a non-finite state estimate or controller / allocation output.
+// The failsafe action is configured (FailsafeAction) and carried out by the firmware loop.
+// Real-time safety: allocation-free, exception-free, O(1).
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+#include "auv/control/controller.hpp"
+
+namespace auv::firmware {
+
+enum class Mode : std::uint8_t { kDisarmed = 0, kArmed = 1, kFailsafe = 2 };
+std::string_view to_string(Mode mode);
+
+enum class FailsafeAction : std::uint8_t {
+  kZeroThrust = 0,  ///< every thruster at zero
+  kHoldDepth = 1,   ///< heave only: hold the depth measured at failsafe entry (needs depth)
+};
+std::string_view to_string(FailsafeAction action);
+bool parse_failsafe_action(std::string_view name, FailsafeAction& out);
+
+/// Causes, as bits of FailsafeCause masks.
+enum FailsafeCause : std::uint8_t {
+  kCauseTopsideHeartbeat = 1U << 0,
+  kCauseSimulatorHeartbeat = 1U << 1,
+  kCauseSensor = 1U << 2,
+  kCauseNonFinite = 1U << 3,
+};
+
+/// Commands as received over CAN (decoded by the firmware loop).
+enum class CommandKind : std::uint8_t {
+  kArm = 0,
+  kDisarm = 1,
+  kSelectController = 2,  ///< only accepted while disarmed
+  kStartTrajectory = 3,   ///< restarts the reference clock at the current step; armed only
+};
+
+struct Command {
+  CommandKind kind = CommandKind::kDisarm;
+  control::ControllerKind controller = control::ControllerKind::kGstaTde;  ///< kSelectController
+};
+
+/// Why a command was refused (counted by ModeManager).
+enum class CommandResult : std::uint8_t {
+  kAccepted = 0,
+  kRejectedUnhealthy,  ///< arm while a trigger is active
+  kRejectedWrongMode,  ///< e.g. select-controller while armed, start-trajectory while disarmed
+  kRejectedFailsafe,   ///< arm while failsafe is latched (disarm first)
+};
+
+/// The verdicts of one step, evaluated by the firmware loop.
+struct StepVerdict {
+  bool topside_heartbeat_ok = true;
+  bool simulator_heartbeat_ok = true;
+  bool sensors_ok = true;
+  bool finite_ok = true;
+};
+
+struct ModeCounters {
+  std::uint32_t failsafe_entries = 0;
+  std::uint32_t topside_heartbeat_losses = 0;
+  std::uint32_t simulator_heartbeat_losses = 0;
+  std::uint32_t sensor_failures = 0;
+  std::uint32_t non_finite = 0;
+  std::uint32_t commands_accepted = 0;
+  std::uint32_t commands_rejected = 0;
+};
+
+class ModeManager {
+ public:
+  /// Applies one command. Arming requires the last evaluated verdict to be clean.
+  CommandResult command(const Command& cmd);
+  /// Evaluates the triggers of this step; returns the resulting mode. Counts trigger events once
+  /// per entry into failsafe (per cause) while armed.
+  Mode update(const StepVerdict& verdict);
+
+  Mode mode() const { return mode_; }
+  /// Causes that latched the current failsafe (0 outside failsafe).
+  std::uint8_t failsafe_causes() const { return causes_; }
+  /// Causes active in the last update(), whatever the mode.
+  std::uint8_t active_causes() const { return active_; }
+  /// Set when a start-trajectory command was accepted; cleared by take_trajectory_start().
+  bool take_trajectory_start();
+  /// Set when a select-controller command was accepted; cleared by take_controller_select().
+  bool take_controller_select(control::ControllerKind& out);
+  const ModeCounters& counters() const { return counters_; }
+
+ private:
+  Mode mode_ = Mode::kDisarmed;
+  std::uint8_t causes_ = 0;
+  std::uint8_t active_ = 0;
+  bool verdict_seen_ = false;
+  bool trajectory_start_ = false;
+  bool controller_select_ = false;
+  control::ControllerKind selected_ = control::ControllerKind::kGstaTde;
+  ModeCounters counters_{};
+};
+
+}  // namespace auv::firmware

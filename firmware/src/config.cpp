@@ -1,0 +1,517 @@
+#include "auv/firmware/config.hpp"
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <optional>
+#include <sstream>
+
+namespace auv::firmware {
+namespace {
+
+std::string fmt_number(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+enum class Bound : std::uint8_t {
+  kAny,       ///< finite
+  kPositive,  ///< > 0
+  kNonNeg,    ///< >= 0
+};
+
+/// Reads fields from one table, naming each by its full dotted path in error messages. The first
+/// error wins; later calls are no-ops, so a parse function can read everything and check once.
+class Reader {
+ public:
+  Reader(const toml::table* table, std::string path, std::string& error)
+      : table_(table), path_(std::move(path)), error_(error) {}
+
+  bool ok() const { return error_.empty(); }
+  std::string field(std::string_view key) const {
+    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+  }
+  void fail(const std::string& field_name, const std::string& what) {
+    if (ok()) {
+      error_ = "config: " + field_name + " " + what;
+    }
+  }
+
+  /// Refuses any key not in `allowed`.
+  void only(std::initializer_list<std::string_view> allowed) {
+    if (!ok() || table_ == nullptr) {
+      return;
+    }
+    for (const auto& [key, node] : *table_) {
+      bool known = false;
+      for (const std::string_view a : allowed) {
+        known = known || key.str() == a;
+      }
+      if (!known) {
+        fail(field(key.str()), "is not a known field");
+        return;
+      }
+    }
+  }
+
+  const toml::node* node(std::string_view key) {
+    if (!ok()) {
+      return nullptr;
+    }
+    const toml::node* n = table_ == nullptr ? nullptr : table_->get(key);
+    if (n == nullptr) {
+      fail(field(key), "is missing");
+    }
+    return n;
+  }
+
+  Reader sub(std::string_view key) {
+    const toml::node* n = node(key);
+    const toml::table* t = n == nullptr ? nullptr : n->as_table();
+    if (n != nullptr && t == nullptr) {
+      fail(field(key), "must be a table");
+    }
+    return Reader(t, field(key), error_);
+  }
+
+  static bool check_bound(double v, Bound b) {
+    if (!std::isfinite(v))
+      return false;
+    switch (b) {
+      case Bound::kAny:
+        return true;
+      case Bound::kPositive:
+        return v > 0.0;
+      case Bound::kNonNeg:
+        return v >= 0.0;
+    }
+    return false;
+  }
+  static const char* bound_text(Bound b) {
+    switch (b) {
+      case Bound::kAny:
+        return "must be a finite number";
+      case Bound::kPositive:
+        return "must be > 0";
+      case Bound::kNonNeg:
+        return "must be >= 0";
+    }
+    return "";
+  }
+
+  static bool as_number(const toml::node& n, double& out) {
+    if (const std::optional<double> f = n.value_exact<double>()) {
+      out = *f;
+      return true;
+    }
+    if (const std::optional<std::int64_t> i = n.value_exact<std::int64_t>()) {
+      out = static_cast<double>(*i);
+      return true;
+    }
+    return false;
+  }
+
+  void number(std::string_view key, double& out, Bound b = Bound::kAny) {
+    const toml::node* n = node(key);
+    if (n == nullptr)
+      return;
+    double v = 0.0;
+    if (!as_number(*n, v)) {
+      fail(field(key), "must be a number");
+      return;
+    }
+    if (!check_bound(v, b)) {
+      fail(field(key), std::string(bound_text(b)) + ", got " + fmt_number(v));
+      return;
+    }
+    out = v;
+  }
+
+  void integer(std::string_view key, int& out, std::int64_t lo, std::int64_t hi) {
+    const toml::node* n = node(key);
+    if (n == nullptr)
+      return;
+    const auto* i = n->as_integer();
+    if (i == nullptr) {
+      fail(field(key), "must be an integer");
+      return;
+    }
+    const std::int64_t v = i->get();
+    if (v < lo || v > hi) {
+      fail(field(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                           std::to_string(v));
+      return;
+    }
+    out = static_cast<int>(v);
+  }
+
+  void boolean(std::string_view key, bool& out) {
+    const toml::node* n = node(key);
+    if (n == nullptr)
+      return;
+    const auto* b = n->as_boolean();
+    if (b == nullptr) {
+      fail(field(key), "must be true or false");
+      return;
+    }
+    out = b->get();
+  }
+
+  void string(std::string_view key, std::string& out) {
+    const toml::node* n = node(key);
+    if (n == nullptr)
+      return;
+    const auto* s = n->as_string();
+    if (s == nullptr) {
+      fail(field(key), "must be a string");
+      return;
+    }
+    out = s->get();
+  }
+
+  /// A fixed-length array of numbers, each checked against `b`.
+  template <std::size_t N>
+  void numbers(std::string_view key, std::array<double, N>& out, Bound b) {
+    const toml::node* n = node(key);
+    if (n == nullptr)
+      return;
+    const auto* arr = n->as_array();
+    if (arr == nullptr || arr->size() != N) {
+      fail(field(key), "must be an array of " + std::to_string(N) + " numbers");
+      return;
+    }
+    for (std::size_t i = 0; i < N; ++i) {
+      double v = 0.0;
+      const std::string item = field(key) + "[" + std::to_string(i) + "]";
+      if (!as_number((*arr)[i], v)) {
+        fail(item, "must be a number");
+        return;
+      }
+      if (!check_bound(v, b)) {
+        fail(item, std::string(bound_text(b)) + ", got " + fmt_number(v));
+        return;
+      }
+      out[i] = v;
+    }
+  }
+
+  void vec4(std::string_view key, control::Vec4& out, Bound b) {
+    std::array<double, 4> a{};
+    numbers(key, a, b);
+    if (ok()) {
+      out << a[0], a[1], a[2], a[3];
+    }
+  }
+
+  const toml::table* table() const { return table_; }
+  const std::string& path() const { return path_; }
+  std::string& error() { return error_; }
+
+ private:
+  const toml::table* table_;
+  std::string path_;
+  std::string& error_;
+};
+
+void read_loop(Reader r, LoopConfig& c) {
+  r.only({"period_ms"});
+  r.number("period_ms", c.period_ms, Bound::kPositive);
+}
+
+void read_can(Reader r, CanConfig& c) {
+  r.only({"interface"});
+  r.string("interface", c.interface);
+  if (r.ok() && (c.interface.empty() || c.interface.size() >= 16)) {
+    r.fail(
+        r.field("interface"),
+        "must be \"virtual\" or an interface name of 1-15 characters, got \"" + c.interface + "\"");
+  }
+}
+
+void read_realtime(Reader r, RealtimeConfig& c) {
+  r.only({"lock_memory", "sched_fifo_priority", "cpu"});
+  r.boolean("lock_memory", c.lock_memory);
+  r.integer("sched_fifo_priority", c.sched_fifo_priority, 0, 99);
+  r.integer("cpu", c.cpu, -1, 1023);
+}
+
+void read_heartbeat(Reader r, HeartbeatConfig& c) {
+  r.only({"period_ms", "topside_timeout_ms", "require_topside", "simulator_timeout_ms",
+          "require_simulator"});
+  r.number("period_ms", c.period_ms, Bound::kPositive);
+  r.number("topside_timeout_ms", c.topside_timeout_ms, Bound::kPositive);
+  r.boolean("require_topside", c.require_topside);
+  r.number("simulator_timeout_ms", c.simulator_timeout_ms, Bound::kPositive);
+  r.boolean("require_simulator", c.require_simulator);
+}
+
+void read_sensors(Reader r, FrontEndConfig& c) {
+  r.only(
+      {"dvl_timeout_ms", "position_timeout_ms", "depth_timeout_ms", "ahrs_timeout_ms", "required"});
+  r.number("dvl_timeout_ms", c.timeout_ms[0], Bound::kPositive);
+  r.number("position_timeout_ms", c.timeout_ms[1], Bound::kPositive);
+  r.number("depth_timeout_ms", c.timeout_ms[2], Bound::kPositive);
+  r.number("ahrs_timeout_ms", c.timeout_ms[3], Bound::kPositive);
+  const toml::node* n = r.node("required");
+  if (n == nullptr)
+    return;
+  const auto* arr = n->as_array();
+  if (arr == nullptr) {
+    r.fail(r.field("required"), "must be an array of sensor names");
+    return;
+  }
+  c.required.fill(false);
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const auto* s = (*arr)[i].as_string();
+    const std::string item = r.field("required") + "[" + std::to_string(i) + "]";
+    bool found = false;
+    for (std::size_t k = 0; k < kSensorCount && s != nullptr; ++k) {
+      if (s->get() == to_string(static_cast<SensorId>(k))) {
+        c.required[k] = true;
+        found = true;
+      }
+    }
+    if (!found) {
+      r.fail(item, "must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");
+      return;
+    }
+  }
+}
+
+void read_failsafe(Reader r, FailsafeConfig& c) {
+  r.only({"action", "hold_depth_kp_n_per_m", "hold_depth_kd_n_s_per_m", "hold_depth_max_force_n"});
+  std::string action;
+  r.string("action", action);
+  if (r.ok() && !parse_failsafe_action(action, c.action)) {
+    r.fail(r.field("action"), "must be \"zero_thrust\" or \"hold_depth\", got \"" + action + "\"");
+  }
+  r.number("hold_depth_kp_n_per_m", c.hold_depth_kp_n_per_m, Bound::kNonNeg);
+  r.number("hold_depth_kd_n_s_per_m", c.hold_depth_kd_n_s_per_m, Bound::kNonNeg);
+  r.number("hold_depth_max_force_n", c.hold_depth_max_force_n, Bound::kPositive);
+}
+
+void read_vehicle(Reader r, control::VehicleParams& p) {
+  r.only({"m_u_kg", "m_v_kg", "m_w_kg", "i_r_kgm2", "k_u", "k_uu", "k_v", "k_vv", "k_w", "k_ww",
+          "k_r", "k_rr", "buoyancy_w_n"});
+  r.number("m_u_kg", p.m_u_kg, Bound::kPositive);
+  r.number("m_v_kg", p.m_v_kg, Bound::kPositive);
+  r.number("m_w_kg", p.m_w_kg, Bound::kPositive);
+  r.number("i_r_kgm2", p.i_r_kgm2, Bound::kPositive);
+  r.number("k_u", p.k_u, Bound::kNonNeg);
+  r.number("k_uu", p.k_uu, Bound::kNonNeg);
+  r.number("k_v", p.k_v, Bound::kNonNeg);
+  r.number("k_vv", p.k_vv, Bound::kNonNeg);
+  r.number("k_w", p.k_w, Bound::kNonNeg);
+  r.number("k_ww", p.k_ww, Bound::kNonNeg);
+  r.number("k_r", p.k_r, Bound::kNonNeg);
+  r.number("k_rr", p.k_rr, Bound::kNonNeg);
+  r.number("buoyancy_w_n", p.buoyancy_w_n, Bound::kAny);
+}
+
+void read_controller(Reader r, control::ControllerConfig& c) {
+  r.only({"kind", "gamma", "k1", "k2", "mu1", "mu2", "mbar", "delta", "tde_delay_ms", "mhat",
+          "force_limit", "pid"});
+  std::string kind;
+  r.string("kind", kind);
+  if (r.ok() && !control::parse_controller_kind(kind, c.kind)) {
+    r.fail(
+        r.field("kind"),
+        "must be \"full_model\", \"nominal_gsta\", \"gsta_tde\" or \"pid\", got \"" + kind + "\"");
+  }
+  r.vec4("gamma", c.gamma, Bound::kPositive);
+  r.vec4("k1", c.gsta.k1, Bound::kPositive);
+  r.vec4("k2", c.gsta.k2, Bound::kPositive);
+  r.vec4("mu1", c.gsta.mu1, Bound::kNonNeg);
+  r.vec4("mu2", c.gsta.mu2, Bound::kNonNeg);
+  r.vec4("mbar", c.mbar, Bound::kPositive);
+  r.vec4("delta", c.delta, Bound::kNonNeg);
+  double delay_ms = 0.0;
+  r.number("tde_delay_ms", delay_ms, Bound::kPositive);
+  c.tde_delay_s = delay_ms * 1e-3;
+  r.vec4("mhat", c.mhat, Bound::kNonNeg);
+  r.vec4("force_limit", c.force_limit, Bound::kNonNeg);
+  Reader pid = r.sub("pid");
+  pid.only({"kp", "ki", "kd", "integral_limit"});
+  pid.vec4("kp", c.pid.kp, Bound::kNonNeg);
+  pid.vec4("ki", c.pid.ki, Bound::kNonNeg);
+  pid.vec4("kd", c.pid.kd, Bound::kNonNeg);
+  pid.vec4("integral_limit", c.pid.integral_limit, Bound::kPositive);
+}
+
+void read_heading_mode(Reader& r, control::HeadingMode& m) {
+  std::string s;
+  r.string("heading_mode", s);
+  if (!r.ok())
+    return;
+  if (s == "constant") {
+    m = control::HeadingMode::kConstant;
+  } else if (s == "tangent") {
+    m = control::HeadingMode::kTangent;
+  } else {
+    r.fail(r.field("heading_mode"), "must be \"constant\" or \"tangent\", got \"" + s + "\"");
+  }
+}
+
+void read_trajectory(Reader r, control::TrajectoryConfig& c) {
+  r.only({"kind", "spiral", "depth_yaw"});
+  std::string kind;
+  r.string("kind", kind);
+  if (r.ok()) {
+    if (kind == "spiral") {
+      c.kind = control::TrajectoryKind::kSpiral;
+    } else if (kind == "depth_yaw") {
+      c.kind = control::TrajectoryKind::kDepthYaw;
+    } else {
+      r.fail(r.field("kind"), "must be \"spiral\" or \"depth_yaw\", got \"" + kind + "\"");
+    }
+  }
+  Reader s = r.sub("spiral");
+  s.only({"radius_m", "omega_rad_s", "descent_m_s", "heading_mode", "heading_rad"});
+  s.number("radius_m", c.spiral.radius_m, Bound::kNonNeg);
+  s.number("omega_rad_s", c.spiral.omega_rad_s, Bound::kAny);
+  s.number("descent_m_s", c.spiral.descent_m_s, Bound::kAny);
+  read_heading_mode(s, c.spiral.heading_mode);
+  s.number("heading_rad", c.spiral.heading_rad, Bound::kAny);
+  Reader d = r.sub("depth_yaw");
+  d.only({"depth_start_m", "depth_end_m", "ramp_start_s", "ramp_end_s", "yaw_amplitude_rad",
+          "yaw_frequency_hz"});
+  d.number("depth_start_m", c.depth_yaw.depth_start_m, Bound::kAny);
+  d.number("depth_end_m", c.depth_yaw.depth_end_m, Bound::kAny);
+  d.number("ramp_start_s", c.depth_yaw.ramp_start_s, Bound::kNonNeg);
+  d.number("ramp_end_s", c.depth_yaw.ramp_end_s, Bound::kNonNeg);
+  d.number("yaw_amplitude_rad", c.depth_yaw.yaw_amplitude_rad, Bound::kAny);
+  d.number("yaw_frequency_hz", c.depth_yaw.yaw_frequency_hz, Bound::kNonNeg);
+  if (d.ok() && c.depth_yaw.ramp_end_s <= c.depth_yaw.ramp_start_s) {
+    d.fail(d.field("ramp_end_s"), "must be > ramp_start_s (" +
+                                      fmt_number(c.depth_yaw.ramp_start_s) + "), got " +
+                                      fmt_number(c.depth_yaw.ramp_end_s));
+  }
+}
+
+void read_allocation(Reader r, AllocationConfig& c) {
+  r.only({"saturation"});
+  std::string s;
+  r.string("saturation", s);
+  if (!r.ok())
+    return;
+  if (s == "scale") {
+    c.saturation = SaturationStrategy::kScale;
+  } else if (s == "clip") {
+    c.saturation = SaturationStrategy::kClip;
+  } else {
+    r.fail(r.field("saturation"), "must be \"scale\" or \"clip\", got \"" + s + "\"");
+  }
+}
+
+void read_thrusters(Reader& root, FirmwareConfig& cfg) {
+  const toml::node* n = root.node("thrusters");
+  if (n == nullptr)
+    return;
+  const auto* arr = n->as_array();
+  if (arr == nullptr || !arr->is_array_of_tables()) {
+    root.fail("thrusters", "must be an array of tables ([[thrusters]])");
+    return;
+  }
+  if (arr->empty() || arr->size() > kMaxThrusters) {
+    root.fail("thrusters", "must list 1 to " + std::to_string(kMaxThrusters) + " thrusters, got " +
+                               std::to_string(arr->size()));
+    return;
+  }
+  cfg.allocation.count = arr->size();
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    Reader t((*arr)[i].as_table(), "thrusters[" + std::to_string(i) + "]", root.error());
+    t.only({"name", "x_m", "y_m", "direction", "max_thrust_n"});
+    ThrusterSpec& spec = cfg.allocation.thrusters[i];
+    t.string("name", cfg.thruster_names[i]);
+    t.number("x_m", spec.x_m, Bound::kAny);
+    t.number("y_m", spec.y_m, Bound::kAny);
+    t.numbers("direction", spec.direction, Bound::kAny);
+    t.number("max_thrust_n", spec.max_thrust_n, Bound::kPositive);
+    if (!t.ok())
+      return;
+    const double norm =
+        std::sqrt(spec.direction[0] * spec.direction[0] + spec.direction[1] * spec.direction[1] +
+                  spec.direction[2] * spec.direction[2]);
+    if (std::abs(norm - 1.0) > 1e-6) {
+      t.fail(t.field("direction"), "must be a unit vector, got length " + fmt_number(norm));
+      return;
+    }
+  }
+  switch (validate(cfg.allocation)) {
+    case AllocationError::kOk:
+      break;
+    case AllocationError::kRankDeficient:
+      root.fail("thrusters",
+                "cannot produce every generalized force F_u, F_v, F_w, T_r (allocation matrix "
+                "has rank < 4)");
+      break;
+    case AllocationError::kBadCount:
+    case AllocationError::kBadThruster:
+      root.fail("thrusters", "geometry refused");
+      break;
+  }
+}
+
+}  // namespace
+
+bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& error) {
+  error.clear();
+  toml::table root;
+  try {
+    root = toml::parse(toml_text);
+  } catch (const toml::parse_error& e) {
+    const auto& where = e.source().begin;
+    error = "config: TOML syntax error at line " + std::to_string(where.line) + ", column " +
+            std::to_string(where.column) + ": " + std::string(e.description());
+    return false;
+  }
+  FirmwareConfig cfg;
+  Reader r(&root, "", error);
+  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "failsafe", "vehicle", "controller",
+          "trajectory", "allocation", "thrusters"});
+  read_loop(r.sub("loop"), cfg.loop);
+  read_can(r.sub("can"), cfg.can);
+  read_realtime(r.sub("realtime"), cfg.realtime);
+  read_heartbeat(r.sub("heartbeat"), cfg.heartbeat);
+  read_sensors(r.sub("sensors"), cfg.sensors);
+  read_failsafe(r.sub("failsafe"), cfg.failsafe);
+  read_vehicle(r.sub("vehicle"), cfg.controller.model);
+  read_controller(r.sub("controller"), cfg.controller);
+  read_trajectory(r.sub("trajectory"), cfg.trajectory);
+  read_allocation(r.sub("allocation"), cfg.allocation);
+  read_thrusters(r, cfg);
+  if (!r.ok()) {
+    return false;
+  }
+  cfg.controller.dt_s = cfg.loop.period_ms * 1e-3;
+  const control::ConfigError ce = control::validate(cfg.controller);
+  if (ce != control::ConfigError::kOk) {
+    error =
+        "config: controller refused by control::validate: " + std::string(control::to_string(ce)) +
+        " (loop.period_ms = " + fmt_number(cfg.loop.period_ms) +
+        ", controller.tde_delay_ms = " + fmt_number(cfg.controller.tde_delay_s * 1e3) + ")";
+    return false;
+  }
+  out = std::move(cfg);
+  return true;
+}
+
+bool load_config(const std::string& path, FirmwareConfig& out, std::string& error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    error = "config: cannot open file \"" + path + "\"";
+    return false;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    error = "config: cannot read file \"" + path + "\"";
+    return false;
+  }
+  return parse_config(text.str(), out, error);
+}
+
+}  // namespace auv::firmware

@@ -1,0 +1,125 @@
+#include "auv/firmware/mode_manager.hpp"
+
+namespace auv::firmware {
+
+std::string_view to_string(Mode mode) {
+  switch (mode) {
+    case Mode::kDisarmed:
+      return "disarmed";
+    case Mode::kArmed:
+      return "armed";
+    case Mode::kFailsafe:
+      return "failsafe";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(FailsafeAction action) {
+  switch (action) {
+    case FailsafeAction::kZeroThrust:
+      return "zero_thrust";
+    case FailsafeAction::kHoldDepth:
+      return "hold_depth";
+  }
+  return "unknown";
+}
+
+bool parse_failsafe_action(std::string_view name, FailsafeAction& out) {
+  if (name == "zero_thrust") {
+    out = FailsafeAction::kZeroThrust;
+    return true;
+  }
+  if (name == "hold_depth") {
+    out = FailsafeAction::kHoldDepth;
+    return true;
+  }
+  return false;
+}
+
+CommandResult ModeManager::command(const Command& cmd) {
+  CommandResult result = CommandResult::kAccepted;
+  switch (cmd.kind) {
+    case CommandKind::kArm:
+      if (mode_ == Mode::kFailsafe) {
+        result = CommandResult::kRejectedFailsafe;
+      } else if (!verdict_seen_ || active_ != 0) {
+        result = CommandResult::kRejectedUnhealthy;
+      } else {
+        mode_ = Mode::kArmed;
+      }
+      break;
+    case CommandKind::kDisarm:
+      mode_ = Mode::kDisarmed;
+      causes_ = 0;
+      trajectory_start_ = false;
+      break;
+    case CommandKind::kSelectController:
+      if (mode_ != Mode::kDisarmed) {
+        result = CommandResult::kRejectedWrongMode;
+      } else {
+        selected_ = cmd.controller;
+        controller_select_ = true;
+      }
+      break;
+    case CommandKind::kStartTrajectory:
+      if (mode_ != Mode::kArmed) {
+        result = CommandResult::kRejectedWrongMode;
+      } else {
+        trajectory_start_ = true;
+      }
+      break;
+  }
+  if (result == CommandResult::kAccepted) {
+    ++counters_.commands_accepted;
+  } else {
+    ++counters_.commands_rejected;
+  }
+  return result;
+}
+
+Mode ModeManager::update(const StepVerdict& verdict) {
+  verdict_seen_ = true;
+  std::uint8_t active = 0;
+  if (!verdict.topside_heartbeat_ok)
+    active |= kCauseTopsideHeartbeat;
+  if (!verdict.simulator_heartbeat_ok)
+    active |= kCauseSimulatorHeartbeat;
+  if (!verdict.sensors_ok)
+    active |= kCauseSensor;
+  if (!verdict.finite_ok)
+    active |= kCauseNonFinite;
+  active_ = active;
+  if (mode_ == Mode::kArmed && active != 0) {
+    mode_ = Mode::kFailsafe;
+    causes_ = active;
+    ++counters_.failsafe_entries;
+    if ((active & kCauseTopsideHeartbeat) != 0)
+      ++counters_.topside_heartbeat_losses;
+    if ((active & kCauseSimulatorHeartbeat) != 0)
+      ++counters_.simulator_heartbeat_losses;
+    if ((active & kCauseSensor) != 0)
+      ++counters_.sensor_failures;
+    if ((active & kCauseNonFinite) != 0)
+      ++counters_.non_finite;
+  } else if (mode_ == Mode::kFailsafe) {
+    causes_ = static_cast<std::uint8_t>(causes_ | active);
+  }
+  return mode_;
+}
+
+bool ModeManager::take_trajectory_start() {
+  const bool pending = trajectory_start_;
+  trajectory_start_ = false;
+  return pending;
+}
+
+bool ModeManager::take_controller_select(control::ControllerKind& out) {
+  if (!controller_select_) {
+    return false;
+  }
+  out = selected_;
+  controller_select_ = false;
+  return true;
+}
+
+}  // namespace auv::firmware

@@ -1,0 +1,181 @@
+#include "auv/firmware/sensor_frontend.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace auv::firmware {
+namespace {
+
+constexpr std::size_t idx(SensorId id) {
+  return static_cast<std::size_t>(id);
+}
+
+double ns_to_s(TimeNs ns) {
+  return static_cast<double>(ns) * 1e-9;
+}
+
+}  // namespace
+
+std::string_view to_string(SensorId id) {
+  switch (id) {
+    case SensorId::kDvl:
+      return "dvl";
+    case SensorId::kPosition:
+      return "position";
+    case SensorId::kDepth:
+      return "depth";
+    case SensorId::kAhrs:
+      return "ahrs";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(SensorStatus status) {
+  switch (status) {
+    case SensorStatus::kMissing:
+      return "missing";
+    case SensorStatus::kOk:
+      return "ok";
+    case SensorStatus::kDegraded:
+      return "degraded";
+    case SensorStatus::kStale:
+      return "stale";
+  }
+  return "unknown";
+}
+
+SensorFrontEnd::SensorFrontEnd(const FrontEndConfig& cfg) : cfg_(cfg) {}
+
+void SensorFrontEnd::reset() {
+  const FrontEndConfig cfg = cfg_;
+  *this = SensorFrontEnd(cfg);
+}
+
+bool SensorFrontEnd::accept_time(SensorId id, TimeNs t_ns, bool finite) {
+  SensorCounters& c = counters_[idx(id)];
+  if (!finite) {
+    ++c.rejected_non_finite;
+    return false;
+  }
+  if (have_seen_[idx(id)] && t_ns < last_seen_ns_[idx(id)]) {
+    ++c.rejected_out_of_order;
+    return false;
+  }
+  have_seen_[idx(id)] = true;
+  last_seen_ns_[idx(id)] = t_ns;
+  return true;
+}
+
+bool SensorFrontEnd::on_dvl(const DvlSample& s) {
+  const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
+  if (!accept_time(SensorId::kDvl, s.time_ns, finite)) {
+    return false;
+  }
+  if (!s.bottom_lock) {
+    ++counters_[idx(SensorId::kDvl)].invalid;
+    dvl_lock_lost_ = true;
+    return false;
+  }
+  // Integrate up to this sample with the old velocity before the new one takes over.
+  if (dr_started_ && s.time_ns > dr_time_ns_) {
+    advance_dead_reckoning(s.time_ns);
+  }
+  ++counters_[idx(SensorId::kDvl)].accepted;
+  dvl_ = s;
+  dvl_lock_lost_ = false;
+  have_valid_[idx(SensorId::kDvl)] = true;
+  last_valid_ns_[idx(SensorId::kDvl)] = s.time_ns;
+  return true;
+}
+
+bool SensorFrontEnd::on_position(const PositionFix& s) {
+  const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
+  if (!accept_time(SensorId::kPosition, s.time_ns, finite)) {
+    return false;
+  }
+  ++counters_[idx(SensorId::kPosition)].accepted;
+  x_m_ = s.x_m;
+  y_m_ = s.y_m;
+  dr_time_ns_ = s.time_ns;
+  dr_started_ = true;
+  have_valid_[idx(SensorId::kPosition)] = true;
+  last_valid_ns_[idx(SensorId::kPosition)] = s.time_ns;
+  return true;
+}
+
+bool SensorFrontEnd::on_depth(const DepthSample& s) {
+  if (!accept_time(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m))) {
+    return false;
+  }
+  constexpr std::size_t kId = idx(SensorId::kDepth);
+  if (have_valid_[kId] && s.time_ns > depth_.time_ns) {
+    depth_rate_m_s_ = (s.depth_m - depth_.depth_m) / ns_to_s(s.time_ns - depth_.time_ns);
+  }
+  ++counters_[kId].accepted;
+  depth_ = s;
+  have_valid_[kId] = true;
+  last_valid_ns_[kId] = s.time_ns;
+  return true;
+}
+
+bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
+  const bool finite = std::isfinite(s.heading_rad) && std::isfinite(s.yaw_rate_rad_s);
+  if (!accept_time(SensorId::kAhrs, s.time_ns, finite)) {
+    return false;
+  }
+  ++counters_[idx(SensorId::kAhrs)].accepted;
+  ahrs_ = s;
+  have_valid_[idx(SensorId::kAhrs)] = true;
+  last_valid_ns_[idx(SensorId::kAhrs)] = s.time_ns;
+  return true;
+}
+
+void SensorFrontEnd::advance_dead_reckoning(TimeNs now_ns) {
+  if (!dr_started_ || now_ns <= dr_time_ns_) {
+    return;
+  }
+  const TimeNs dvl_age_ns = now_ns - last_valid_ns_[idx(SensorId::kDvl)];
+  const bool dvl_fresh = have_valid_[idx(SensorId::kDvl)] &&
+                         ns_to_s(dvl_age_ns) <= cfg_.timeout_ms[idx(SensorId::kDvl)] * 1e-3;
+  if (dvl_fresh) {
+    const double dt_s = ns_to_s(now_ns - dr_time_ns_);
+    const double c = std::cos(ahrs_.heading_rad);
+    const double s = std::sin(ahrs_.heading_rad);
+    x_m_ += (c * dvl_.u_m_s - s * dvl_.v_m_s) * dt_s;
+    y_m_ += (s * dvl_.u_m_s + c * dvl_.v_m_s) * dt_s;
+  }
+  dr_time_ns_ = now_ns;
+}
+
+control::StateEstimate SensorFrontEnd::estimate(TimeNs now_ns) {
+  advance_dead_reckoning(now_ns);
+  control::StateEstimate x;
+  x.pose << x_m_, y_m_, depth_.depth_m, ahrs_.heading_rad;
+  x.body_vel << dvl_.u_m_s, dvl_.v_m_s, dvl_.w_m_s, ahrs_.yaw_rate_rad_s;
+  return x;
+}
+
+Health SensorFrontEnd::health(TimeNs now_ns) const {
+  Health h;
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    SensorStatus st = SensorStatus::kMissing;
+    h.age_s[i] = std::numeric_limits<double>::infinity();
+    if (have_valid_[i]) {
+      h.age_s[i] = ns_to_s(now_ns - last_valid_ns_[i]);
+      if (h.age_s[i] > cfg_.timeout_ms[i] * 1e-3) {
+        st = SensorStatus::kStale;
+      } else if (i == idx(SensorId::kDvl) && dvl_lock_lost_) {
+        st = SensorStatus::kDegraded;
+      } else {
+        st = SensorStatus::kOk;
+      }
+    }
+    h.status[i] = st;
+    if (cfg_.required[i] && !usable(st)) {
+      h.failed_required_mask = static_cast<std::uint8_t>(h.failed_required_mask | (1U << i));
+    }
+  }
+  return h;
+}
+
+}  // namespace auv::firmware

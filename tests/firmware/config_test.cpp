@@ -1,0 +1,165 @@
+#include "auv/firmware/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+using auv::firmware::FirmwareConfig;
+using auv::firmware::load_config;
+using auv::firmware::parse_config;
+
+std::string default_text() {
+  std::ifstream in(AUV_FW_DEFAULT_CONFIG);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+/// The default file with the first occurrence of `from` replaced by `to` (which must exist).
+std::string with(const std::string& from, const std::string& to) {
+  std::string text = default_text();
+  const auto pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << "test bug: '" << from << "' not in the default config";
+  if (pos != std::string::npos) {
+    text.replace(pos, from.size(), to);
+  }
+  return text;
+}
+
+/// The error message parse_config() gives for `text` (empty if it was accepted).
+std::string error_for(const std::string& text) {
+  FirmwareConfig cfg;
+  std::string err;
+  const bool ok = parse_config(text, cfg, err);
+  EXPECT_EQ(ok, err.empty());
+  return err;
+}
+
+// The shipped default config loads and carries the documented values.
+TEST(FirmwareConfig, DefaultFileLoads) {
+  FirmwareConfig cfg;
+  std::string err;
+  ASSERT_TRUE(load_config(AUV_FW_DEFAULT_CONFIG, cfg, err)) << err;
+  EXPECT_DOUBLE_EQ(cfg.loop.period_ms, 50.0);
+  EXPECT_DOUBLE_EQ(cfg.controller.dt_s, 0.05);
+  EXPECT_DOUBLE_EQ(cfg.controller.tde_delay_s, 0.2);
+  EXPECT_EQ(cfg.controller.kind, auv::control::ControllerKind::kGstaTde);
+  EXPECT_EQ(cfg.allocation.count, 8U);
+  EXPECT_EQ(cfg.thruster_names[7], "lateral_aft_starboard");
+  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[4].x_m, 0.53);
+  EXPECT_EQ(cfg.failsafe.action, auv::firmware::FailsafeAction::kHoldDepth);
+  EXPECT_EQ(cfg.can.interface, "virtual");
+  EXPECT_TRUE(cfg.sensors.required[0]);
+}
+
+// A bad thruster value is refused with the field's full path and the value.
+TEST(FirmwareConfig, NegativeMaxThrustNamesTheThruster) {
+  std::string text = default_text();
+  // Fourth [[thrusters]] entry is index 3.
+  std::size_t pos = 0;
+  for (int i = 0; i < 4; ++i) {
+    pos = text.find("max_thrust_n = ", pos + 1);
+  }
+  const auto eol = text.find('\n', pos);
+  text.replace(pos, eol - pos, "max_thrust_n = -5");
+  EXPECT_EQ(error_for(text), "config: thrusters[3].max_thrust_n must be > 0, got -5");
+}
+
+// A missing field is named.
+TEST(FirmwareConfig, MissingFieldIsNamed) {
+  EXPECT_EQ(error_for(with("depth_timeout_ms = 250.0", "")),
+            "config: sensors.depth_timeout_ms is missing");
+}
+
+// A misspelt field is refused rather than silently ignored.
+TEST(FirmwareConfig, UnknownFieldIsRefused) {
+  EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = 50.0\nperiod_s = 0.05")),
+            "config: loop.period_s is not a known field");
+}
+
+// Wrong types are refused.
+TEST(FirmwareConfig, WrongTypeIsRefused) {
+  EXPECT_EQ(error_for(with("lock_memory = true", "lock_memory = 1")),
+            "config: realtime.lock_memory must be true or false");
+  EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = \"50\"")),
+            "config: loop.period_ms must be a number");
+}
+
+// Out-of-range numbers, NaN and infinity are refused.
+TEST(FirmwareConfig, OutOfRangeAndNonFiniteNumbersAreRefused) {
+  EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = 0.0")),
+            "config: loop.period_ms must be > 0, got 0");
+  EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = nan")),
+            "config: loop.period_ms must be > 0, got nan");
+  EXPECT_EQ(error_for(with("hold_depth_kp_n_per_m = 200.0", "hold_depth_kp_n_per_m = -inf")),
+            "config: failsafe.hold_depth_kp_n_per_m must be >= 0, got -inf");
+  EXPECT_EQ(error_for(with("sched_fifo_priority = 80", "sched_fifo_priority = 100")),
+            "config: realtime.sched_fifo_priority must be in [0, 99], got 100");
+}
+
+// Vector gains need exactly four elements, each checked.
+TEST(FirmwareConfig, GainVectorsAreCheckedElementwise) {
+  EXPECT_EQ(error_for(with("k1 = [3.0, 3.0, 3.0, 3.0]", "k1 = [3.0, 3.0, 3.0]")),
+            "config: controller.k1 must be an array of 4 numbers");
+  EXPECT_EQ(error_for(with("k2 = [5.0, 5.0, 5.0, 5.0]", "k2 = [5.0, 5.0, -1.0, 5.0]")),
+            "config: controller.k2[2] must be > 0, got -1");
+}
+
+// Names that select behaviour must be one of the documented choices.
+TEST(FirmwareConfig, UnknownEnumNamesAreRefused) {
+  EXPECT_EQ(error_for(with("kind = \"gsta_tde\"", "kind = \"gsta-tde\"")),
+            "config: controller.kind must be \"full_model\", \"nominal_gsta\", \"gsta_tde\" or "
+            "\"pid\", got \"gsta-tde\"");
+  EXPECT_EQ(error_for(with("action = \"hold_depth\"", "action = \"surface\"")),
+            "config: failsafe.action must be \"zero_thrust\" or \"hold_depth\", got \"surface\"");
+  EXPECT_EQ(error_for(with("saturation = \"scale\"", "saturation = \"none\"")),
+            "config: allocation.saturation must be \"scale\" or \"clip\", got \"none\"");
+  EXPECT_EQ(
+      error_for(with("required = [\"dvl\",", "required = [\"gps\",")),
+      "config: sensors.required[0] must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");
+}
+
+// A thruster direction must be a unit vector.
+TEST(FirmwareConfig, NonUnitThrusterDirectionIsRefused) {
+  EXPECT_EQ(error_for(with("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 2.0]")),
+            "config: thrusters[0].direction must be a unit vector, got length 2");
+}
+
+// A geometry that cannot produce every generalized force is refused at start-up.
+TEST(FirmwareConfig, RankDeficientGeometryIsRefused) {
+  std::string text = default_text();
+  // Turn every lateral thruster into a surge thruster: no sway force is left.
+  std::size_t pos = 0;
+  while ((pos = text.find("direction = [0.0, 1.0, 0.0]", pos)) != std::string::npos) {
+    text.replace(pos, 27, "direction = [1.0, 0.0, 0.0]");
+  }
+  EXPECT_EQ(error_for(text),
+            "config: thrusters cannot produce every generalized force F_u, F_v, F_w, T_r "
+            "(allocation matrix has rank < 4)");
+}
+
+// A controller setting the control library refuses is reported too (h shorter than Ts).
+TEST(FirmwareConfig, ControllerRefusedByControlValidate) {
+  const std::string err = error_for(with("tde_delay_ms = 200.0", "tde_delay_ms = 10.0"));
+  EXPECT_EQ(err.rfind("config: controller refused by control::validate: ", 0), 0U) << err;
+}
+
+// TOML syntax errors give the line.
+TEST(FirmwareConfig, SyntaxErrorGivesLine) {
+  const std::string err = error_for("[loop]\nperiod_ms = = 3\n");
+  EXPECT_EQ(err.rfind("config: TOML syntax error at line 2", 0), 0U) << err;
+}
+
+// A missing file is an error naming the path.
+TEST(FirmwareConfig, MissingFileIsAnError) {
+  FirmwareConfig cfg;
+  std::string err;
+  EXPECT_FALSE(load_config("/nonexistent/auv-fw.toml", cfg, err));
+  EXPECT_EQ(err, "config: cannot open file \"/nonexistent/auv-fw.toml\"");
+}
+
+}  // namespace

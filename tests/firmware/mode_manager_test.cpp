@@ -1,0 +1,112 @@
+#include "auv/firmware/mode_manager.hpp"
+
+#include <gtest/gtest.h>
+
+namespace {
+
+using auv::control::ControllerKind;
+using auv::firmware::Command;
+using auv::firmware::CommandKind;
+using auv::firmware::CommandResult;
+using auv::firmware::Mode;
+using auv::firmware::ModeManager;
+using auv::firmware::StepVerdict;
+
+constexpr StepVerdict kClean{};
+
+ModeManager armed_manager() {
+  ModeManager m;
+  m.update(kClean);
+  EXPECT_EQ(m.command({CommandKind::kArm, {}}), CommandResult::kAccepted);
+  return m;
+}
+
+// Start-up state is disarmed; a healthy arm command arms.
+TEST(ModeManager, StartsDisarmedAndArmsWhenHealthy) {
+  ModeManager m;
+  EXPECT_EQ(m.mode(), Mode::kDisarmed);
+  m.update(kClean);
+  EXPECT_EQ(m.command({CommandKind::kArm, {}}), CommandResult::kAccepted);
+  EXPECT_EQ(m.update(kClean), Mode::kArmed);
+}
+
+// Arming is refused before any verdict and while any trigger is active.
+TEST(ModeManager, ArmRefusedWhileUnhealthy) {
+  ModeManager m;
+  EXPECT_EQ(m.command({CommandKind::kArm, {}}), CommandResult::kRejectedUnhealthy);
+  StepVerdict bad;
+  bad.sensors_ok = false;
+  m.update(bad);
+  EXPECT_EQ(m.command({CommandKind::kArm, {}}), CommandResult::kRejectedUnhealthy);
+  EXPECT_EQ(m.mode(), Mode::kDisarmed);
+  EXPECT_EQ(m.counters().commands_rejected, 2U);
+}
+
+// Each trigger takes an armed vehicle to failsafe and is counted under its own cause.
+TEST(ModeManager, EachTriggerEntersFailsafeAndIsCounted) {
+  const auto trigger = [](StepVerdict v, std::uint8_t cause) {
+    ModeManager m = armed_manager();
+    EXPECT_EQ(m.update(v), Mode::kFailsafe);
+    EXPECT_EQ(m.failsafe_causes(), cause);
+    EXPECT_EQ(m.counters().failsafe_entries, 1U);
+    return m.counters();
+  };
+  StepVerdict v;
+  v.topside_heartbeat_ok = false;
+  EXPECT_EQ(trigger(v, auv::firmware::kCauseTopsideHeartbeat).topside_heartbeat_losses, 1U);
+  v = {};
+  v.simulator_heartbeat_ok = false;
+  EXPECT_EQ(trigger(v, auv::firmware::kCauseSimulatorHeartbeat).simulator_heartbeat_losses, 1U);
+  v = {};
+  v.sensors_ok = false;
+  EXPECT_EQ(trigger(v, auv::firmware::kCauseSensor).sensor_failures, 1U);
+  v = {};
+  v.finite_ok = false;
+  EXPECT_EQ(trigger(v, auv::firmware::kCauseNonFinite).non_finite, 1U);
+}
+
+// Failsafe latches: a cleared trigger does not re-arm, arming is refused, disarm clears it.
+TEST(ModeManager, FailsafeLatchesUntilDisarm) {
+  ModeManager m = armed_manager();
+  StepVerdict bad;
+  bad.sensors_ok = false;
+  m.update(bad);
+  EXPECT_EQ(m.update(kClean), Mode::kFailsafe);
+  EXPECT_EQ(m.command({CommandKind::kArm, {}}), CommandResult::kRejectedFailsafe);
+  EXPECT_EQ(m.command({CommandKind::kDisarm, {}}), CommandResult::kAccepted);
+  EXPECT_EQ(m.mode(), Mode::kDisarmed);
+  EXPECT_EQ(m.failsafe_causes(), 0);
+  EXPECT_EQ(m.command({CommandKind::kArm, {}}), CommandResult::kAccepted);
+  EXPECT_EQ(m.update(kClean), Mode::kArmed);
+}
+
+// A trigger while disarmed does not enter failsafe (nothing to stop) but blocks arming.
+TEST(ModeManager, TriggerWhileDisarmedStaysDisarmed) {
+  ModeManager m;
+  StepVerdict bad;
+  bad.simulator_heartbeat_ok = false;
+  EXPECT_EQ(m.update(bad), Mode::kDisarmed);
+  EXPECT_EQ(m.counters().failsafe_entries, 0U);
+  EXPECT_EQ(m.active_causes(), auv::firmware::kCauseSimulatorHeartbeat);
+}
+
+// Controller selection only while disarmed; trajectory start only while armed.
+TEST(ModeManager, CommandsAreAcceptedOnlyInTheirModes) {
+  ModeManager m;
+  m.update(kClean);
+  EXPECT_EQ(m.command({CommandKind::kStartTrajectory, {}}), CommandResult::kRejectedWrongMode);
+  EXPECT_EQ(m.command({CommandKind::kSelectController, ControllerKind::kPid}),
+            CommandResult::kAccepted);
+  ControllerKind k = ControllerKind::kGstaTde;
+  EXPECT_TRUE(m.take_controller_select(k));
+  EXPECT_EQ(k, ControllerKind::kPid);
+  EXPECT_FALSE(m.take_controller_select(k));
+  m.command({CommandKind::kArm, {}});
+  EXPECT_EQ(m.command({CommandKind::kSelectController, ControllerKind::kNominalGsta}),
+            CommandResult::kRejectedWrongMode);
+  EXPECT_EQ(m.command({CommandKind::kStartTrajectory, {}}), CommandResult::kAccepted);
+  EXPECT_TRUE(m.take_trajectory_start());
+  EXPECT_FALSE(m.take_trajectory_start());
+}
+
+}  // namespace

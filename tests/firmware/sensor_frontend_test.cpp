@@ -1,0 +1,159 @@
+#include "auv/firmware/sensor_frontend.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace {
+
+using auv::firmware::AhrsSample;
+using auv::firmware::DepthSample;
+using auv::firmware::DvlSample;
+using auv::firmware::FrontEndConfig;
+using auv::firmware::kNsPerMs;
+using auv::firmware::PositionFix;
+using auv::firmware::SensorFrontEnd;
+using auv::firmware::SensorId;
+using auv::firmware::SensorStatus;
+using auv::firmware::TimeNs;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::size_t idx(SensorId id) {
+  return static_cast<std::size_t>(id);
+}
+
+/// A front-end fed with one valid sample of every sensor at t = 0.
+SensorFrontEnd fed_front_end(double heading_rad, double u, double v) {
+  SensorFrontEnd fe{FrontEndConfig{}};
+  fe.on_ahrs({0, heading_rad, 0.1});
+  fe.on_depth({0, 2.5});
+  fe.on_dvl({0, u, v, 0.2, true});
+  fe.on_position({0, 10.0, -4.0});
+  return fe;
+}
+
+// Every field of the estimate comes from the matching sensor sample.
+TEST(SensorFrontEnd, EstimateCarriesTheLatestSamples) {
+  SensorFrontEnd fe = fed_front_end(0.3, 0.5, -0.25);
+  const auto x = fe.estimate(0);
+  EXPECT_DOUBLE_EQ(x.pose(0), 10.0);
+  EXPECT_DOUBLE_EQ(x.pose(1), -4.0);
+  EXPECT_DOUBLE_EQ(x.pose(2), 2.5);
+  EXPECT_DOUBLE_EQ(x.pose(3), 0.3);
+  EXPECT_DOUBLE_EQ(x.body_vel(0), 0.5);
+  EXPECT_DOUBLE_EQ(x.body_vel(1), -0.25);
+  EXPECT_DOUBLE_EQ(x.body_vel(2), 0.2);
+  EXPECT_DOUBLE_EQ(x.body_vel(3), 0.1);
+}
+
+// Between fixes, x and y advance with the DVL velocity rotated by the AHRS heading.
+TEST(SensorFrontEnd, DeadReckonsPositionWithHeadingBetweenFixes) {
+  const double psi = std::numbers::pi / 2.0;  // facing east: surge moves +y
+  SensorFrontEnd fe = fed_front_end(psi, 1.0, 0.5);
+  const auto x = fe.estimate(400 * kNsPerMs);
+  // inertial velocity = J(psi) [u v] = [-v, u] = [-0.5, 1.0] m/s over 0.4 s
+  EXPECT_NEAR(x.pose(0), 10.0 - 0.2, 1e-12);
+  EXPECT_NEAR(x.pose(1), -4.0 + 0.4, 1e-12);
+}
+
+// Dead reckoning accumulates over steps and follows heading changes step by step.
+TEST(SensorFrontEnd, DeadReckoningUsesTheHeadingOfEachStep) {
+  SensorFrontEnd fe = fed_front_end(0.0, 1.0, 0.0);
+  fe.estimate(100 * kNsPerMs);  // +0.1 m north
+  fe.on_ahrs({100 * kNsPerMs, std::numbers::pi / 2.0, 0.0});
+  const auto x = fe.estimate(200 * kNsPerMs);  // then +0.1 m east
+  EXPECT_NEAR(x.pose(0), 10.1, 1e-12);
+  EXPECT_NEAR(x.pose(1), -3.9, 1e-12);
+}
+
+// A late-arriving fix resets the estimate to the fix advanced by its latency.
+TEST(SensorFrontEnd, LateFixIsAdvancedByItsLatency) {
+  SensorFrontEnd fe = fed_front_end(0.0, 1.0, 0.0);
+  fe.estimate(300 * kNsPerMs);
+  fe.on_position({200 * kNsPerMs, 20.0, 0.0});  // measured 100 ms ago
+  const auto x = fe.estimate(300 * kNsPerMs);
+  EXPECT_NEAR(x.pose(0), 20.1, 1e-12);
+  EXPECT_NEAR(x.pose(1), 0.0, 1e-12);
+}
+
+// Losing bottom lock keeps the last valid velocity, reports the DVL degraded, then stale.
+TEST(SensorFrontEnd, BottomLockLossHoldsVelocityThenGoesStale) {
+  SensorFrontEnd fe = fed_front_end(0.0, 0.7, 0.0);
+  EXPECT_FALSE(fe.on_dvl({200 * kNsPerMs, 9.0, 9.0, 9.0, false}));
+  EXPECT_EQ(fe.counters(SensorId::kDvl).invalid, 1U);
+  fe.on_ahrs({250 * kNsPerMs, 0.0, 0.0});
+  fe.on_depth({250 * kNsPerMs, 2.5});
+  const auto x = fe.estimate(250 * kNsPerMs);
+  EXPECT_DOUBLE_EQ(x.body_vel(0), 0.7);
+  const auto h1 = fe.health(250 * kNsPerMs);
+  EXPECT_EQ(h1.status[idx(SensorId::kDvl)], SensorStatus::kDegraded);
+  EXPECT_TRUE(h1.healthy());
+  const auto h2 = fe.health(1001 * kNsPerMs);  // dvl_timeout_ms = 1000 after the last valid one
+  EXPECT_EQ(h2.status[idx(SensorId::kDvl)], SensorStatus::kStale);
+  EXPECT_NE(h2.failed_required_mask & (1U << idx(SensorId::kDvl)), 0U);
+}
+
+// Without a fresh DVL velocity the position is held rather than extrapolated.
+TEST(SensorFrontEnd, StaleDvlFreezesDeadReckoning) {
+  SensorFrontEnd fe = fed_front_end(0.0, 1.0, 0.0);
+  const auto x = fe.estimate(3000 * kNsPerMs);
+  EXPECT_NEAR(x.pose(0), 10.0, 1e-12);
+}
+
+// Samples with a NaN or going back in time are rejected and counted; the old value stays.
+TEST(SensorFrontEnd, NonFiniteAndOutOfOrderSamplesAreRejected) {
+  SensorFrontEnd fe = fed_front_end(0.0, 0.0, 0.0);
+  EXPECT_FALSE(fe.on_depth({10 * kNsPerMs, kNaN}));
+  EXPECT_FALSE(fe.on_ahrs({10 * kNsPerMs, 0.0, std::numeric_limits<double>::infinity()}));
+  EXPECT_FALSE(fe.on_dvl({10 * kNsPerMs, kNaN, 0.0, 0.0, true}));
+  EXPECT_FALSE(fe.on_position({10 * kNsPerMs, 0.0, kNaN}));
+  EXPECT_TRUE(fe.on_depth({20 * kNsPerMs, 3.0}));
+  EXPECT_FALSE(fe.on_depth({15 * kNsPerMs, 4.0}));
+  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_non_finite, 1U);
+  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_out_of_order, 1U);
+  EXPECT_EQ(fe.counters(SensorId::kAhrs).rejected_non_finite, 1U);
+  EXPECT_EQ(fe.counters(SensorId::kDvl).rejected_non_finite, 1U);
+  EXPECT_EQ(fe.counters(SensorId::kPosition).rejected_non_finite, 1U);
+  const auto x = fe.estimate(20 * kNsPerMs);
+  EXPECT_TRUE(x.pose.allFinite());
+  EXPECT_TRUE(x.body_vel.allFinite());
+  EXPECT_DOUBLE_EQ(x.pose(2), 3.0);
+}
+
+// A sensor never heard from is missing; only required ones fail the verdict.
+TEST(SensorFrontEnd, MissingSensorFailsOnlyWhenRequired) {
+  FrontEndConfig cfg;
+  cfg.required = {true, false, true, true};
+  SensorFrontEnd fe{cfg};
+  fe.on_ahrs({0, 0.0, 0.0});
+  fe.on_depth({0, 1.0});
+  fe.on_dvl({0, 0.0, 0.0, 0.0, true});
+  const auto h = fe.health(0);
+  EXPECT_EQ(h.status[idx(SensorId::kPosition)], SensorStatus::kMissing);
+  EXPECT_TRUE(h.healthy());
+  SensorFrontEnd fe2{FrontEndConfig{}};
+  EXPECT_EQ(fe2.health(0).failed_required_mask, 0b1111);
+}
+
+// Each sensor goes stale after its own timeout, measured from its sample time.
+TEST(SensorFrontEnd, EachSensorHasItsOwnTimeout) {
+  SensorFrontEnd fe = fed_front_end(0.0, 0.0, 0.0);
+  const auto h = fe.health(150 * kNsPerMs);  // ahrs 100 ms, depth 250 ms
+  EXPECT_EQ(h.status[idx(SensorId::kAhrs)], SensorStatus::kStale);
+  EXPECT_EQ(h.status[idx(SensorId::kDepth)], SensorStatus::kOk);
+  EXPECT_EQ(h.failed_required_mask, 1U << idx(SensorId::kAhrs));
+  EXPECT_NEAR(h.age_s[idx(SensorId::kAhrs)], 0.15, 1e-12);
+}
+
+// Depth rate is the slope between the last two depth samples.
+TEST(SensorFrontEnd, DepthRateFromConsecutiveSamples) {
+  SensorFrontEnd fe{FrontEndConfig{}};
+  fe.on_depth({0, 1.0});
+  EXPECT_DOUBLE_EQ(fe.depth_rate_m_s(), 0.0);
+  fe.on_depth({50 * kNsPerMs, 1.1});
+  EXPECT_NEAR(fe.depth_rate_m_s(), 2.0, 1e-9);
+}
+
+}  // namespace
