@@ -17,7 +17,9 @@ endfunction()
 # CMAKE_CROSSCOMPILING_EMULATOR (qemu-user).
 function(auv_add_gtest)
   cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS;LABELS;ENV" ${ARGN})
-  find_package(GTest REQUIRED)
+  if(NOT TARGET GTest::gtest)
+    find_package(GTest REQUIRED)
+  endif()
   include(GoogleTest)
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   auv_warnings(${ARG_NAME})
@@ -31,3 +33,51 @@ function(auv_add_gtest)
     DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS "${_labels}" ENVIRONMENT "${ARG_ENV}")
 endfunction()
+
+# Cross builds: the host's libgtest is x86-64, so GoogleTest is compiled for the target from the
+# sources Debian's libgtest-dev ships, under the same target names FindGTest gives on the host
+# (GTest::gtest, GTest::gtest_main, GTest::gmock, GTest::gmock_main). SYSTEM keeps its headers out
+# of the project's warnings-as-errors; EXCLUDE_FROM_ALL builds only what a test links.
+if(CMAKE_CROSSCOMPILING AND AUV_BUILD_TESTS AND NOT TARGET GTest::gtest)
+  set(AUV_GTEST_SOURCE_DIR /usr/src/googletest CACHE PATH
+      "GoogleTest sources built for the target in cross builds (Debian: libgtest-dev)")
+  if(NOT EXISTS ${AUV_GTEST_SOURCE_DIR}/CMakeLists.txt)
+    message(FATAL_ERROR "No GoogleTest sources in ${AUV_GTEST_SOURCE_DIR}: install libgtest-dev "
+                        "(toolchain/setup-host.sh) or set AUV_GTEST_SOURCE_DIR")
+  endif()
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  set(BUILD_GMOCK ON CACHE BOOL "" FORCE)
+  add_subdirectory(${AUV_GTEST_SOURCE_DIR} ${CMAKE_BINARY_DIR}/_deps/googletest EXCLUDE_FROM_ALL SYSTEM)
+  foreach(_auv_gt gtest gtest_main gmock gmock_main)
+    if(NOT TARGET GTest::${_auv_gt})  # googletest >= 1.11 defines these aliases itself
+      add_library(GTest::${_auv_gt} ALIAS ${_auv_gt})
+    endif()
+  endforeach()
+endif()
+
+# AUV_STATIC_FIRMWARE: link the vehicle executables listed in AUV_STATIC_TARGETS (default auv-fw)
+# fully statically, so one file is all the vehicle computer needs, whatever its glibc. On by
+# default in cross builds. The link options are applied when the top-level directory is done,
+# so it works whichever CMakeLists.txt defines the target; a listed target that does not exist
+# is reported, not silently ignored.
+if(CMAKE_CROSSCOMPILING)
+  set(_auv_static_default ON)
+else()
+  set(_auv_static_default OFF)
+endif()
+option(AUV_STATIC_FIRMWARE "Link the vehicle executables (AUV_STATIC_TARGETS) with -static"
+       ${_auv_static_default})
+set(AUV_STATIC_TARGETS auv-fw CACHE STRING "Executables AUV_STATIC_FIRMWARE links statically")
+function(_auv_apply_static_firmware)
+  foreach(_tgt IN LISTS AUV_STATIC_TARGETS)
+    if(TARGET ${_tgt})
+      target_link_options(${_tgt} PRIVATE -static)
+      message(STATUS "AUV_STATIC_FIRMWARE: ${_tgt} is linked statically")
+    else()
+      message(STATUS "AUV_STATIC_FIRMWARE: no target ${_tgt} in this build (nothing to link statically)")
+    endif()
+  endforeach()
+endfunction()
+if(AUV_STATIC_FIRMWARE)
+  cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL _auv_apply_static_firmware)
+endif()

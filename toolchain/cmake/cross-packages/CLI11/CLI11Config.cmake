@@ -1,0 +1,16 @@
+# Cross-build shim for CLI11 (header-only): exposes only the host's /usr/include/CLI through a
+# staging directory holding one symlink, so the host's other headers never reach the cross compiler.
+if(NOT EXISTS /usr/include/CLI/CLI.hpp)
+  set(CLI11_FOUND FALSE)
+  set(CLI11_NOT_FOUND_MESSAGE "/usr/include/CLI/CLI.hpp missing: install libcli11-dev")
+  return()
+endif()
+if(NOT TARGET CLI11::CLI11)
+  set(_auv_stage ${CMAKE_BINARY_DIR}/_auv_cross_include/CLI11)
+  file(MAKE_DIRECTORY ${_auv_stage})
+  file(CREATE_LINK /usr/include/CLI ${_auv_stage}/CLI SYMBOLIC)
+  add_library(CLI11::CLI11 INTERFACE IMPORTED)
+  set_target_properties(CLI11::CLI11 PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${_auv_stage})
+  unset(_auv_stage)
+endif()
+set(CLI11_FOUND TRUE)

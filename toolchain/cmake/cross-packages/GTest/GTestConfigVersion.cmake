@@ -1,0 +1,7 @@
+# Version of the GoogleTest sources in /usr/src/googletest (Debian googletest 1.12).
+set(PACKAGE_VERSION 1.12.1)
+if(PACKAGE_FIND_VERSION AND PACKAGE_VERSION VERSION_LESS PACKAGE_FIND_VERSION)
+  set(PACKAGE_VERSION_COMPATIBLE FALSE)
+else()
+  set(PACKAGE_VERSION_COMPATIBLE TRUE)
+endif()

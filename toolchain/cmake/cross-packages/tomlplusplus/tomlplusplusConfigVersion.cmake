@@ -1,0 +1,16 @@
+# Version read from the host's toml++ headers (the shim in tomlplusplusConfig.cmake uses them).
+set(PACKAGE_VERSION 0)
+if(EXISTS /usr/include/toml++/impl/version.h)
+  file(STRINGS /usr/include/toml++/impl/version.h _auv_v REGEX "#define TOML_LIB_(MAJOR|MINOR|PATCH) ")
+  string(REGEX REPLACE ".*MAJOR ([0-9]+).*MINOR ([0-9]+).*PATCH ([0-9]+).*" "\\1.\\2.\\3"
+         PACKAGE_VERSION "${_auv_v}")
+  unset(_auv_v)
+endif()
+if(PACKAGE_FIND_VERSION AND PACKAGE_VERSION VERSION_LESS PACKAGE_FIND_VERSION)
+  set(PACKAGE_VERSION_COMPATIBLE FALSE)
+else()
+  set(PACKAGE_VERSION_COMPATIBLE TRUE)
+  if(PACKAGE_FIND_VERSION VERSION_EQUAL PACKAGE_VERSION)
+    set(PACKAGE_VERSION_EXACT TRUE)
+  endif()
+endif()

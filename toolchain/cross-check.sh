@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The CI cross-build check (issue 5). For each requested target:
+#   aarch64  configure + build everything (preset aarch64), run the whole ctest suite under
+#            qemu-aarch64, report executable sizes (auv-fw must stay under 4 MiB stripped)
+#   armhf    configure + build everything (preset armhf), run the control and codec tests under
+#            qemu-arm (AUV_ARMHF_TESTS, a ctest -R regex), report sizes
+# Usage: toolchain/cross-check.sh [aarch64] [armhf]      (no argument: both)
+# Needs: sudo toolchain/setup-host.sh --cross. Build trees: build/aarch64, build/armhf.
+set -euo pipefail
+
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$repo"
+targets=("$@")
+[ "${#targets[@]}" -gt 0 ] || targets=(aarch64 armhf)
+# ctest -R regex of the armhf subset: the control-law suites and the CAN wire codec suites.
+armhf_tests="${AUV_ARMHF_TESTS:-^(Kinematics|Reference|Gsta|Tde|Controllers?|TrackingController|Pid|Saturation|Sliding|Config|Model|Alloc|Crc8|Codec|Protocol|CanFrame|Wire)}"
+
+die() { echo "cross-check: $*" >&2; exit 1; }
+step() { echo; echo "=== cross-check: $* ($(date -u +%H:%M:%S) UTC)"; }
+
+for t in "${targets[@]}"; do
+  case "$t" in
+    aarch64) triple=aarch64-linux-gnu; qemu=qemu-aarch64 ;;
+    armhf) triple=arm-linux-gnueabihf; qemu=qemu-arm ;;
+    *) die "unknown target '$t' (aarch64 or armhf)" ;;
+  esac
+  command -v "$triple-g++" >/dev/null || die "$triple-g++ missing: run 'sudo toolchain/setup-host.sh --cross'"
+  command -v "$qemu" >/dev/null || die "$qemu missing: run 'sudo toolchain/setup-host.sh --cross'"
+done
+
+for t in "${targets[@]}"; do
+  case "$t" in
+    aarch64) triple=aarch64-linux-gnu; qemu=qemu-aarch64 ;;
+    armhf) triple=arm-linux-gnueabihf; qemu=qemu-arm ;;
+  esac
+  step "$t: toolchain"
+  "$triple-g++" --version | head -n 1
+  "$qemu" --version | head -n 1
+  step "$t: configure"
+  cmake --preset "$t"
+  step "$t: build"
+  start=$(date +%s)
+  cmake --build --preset "$t"
+  echo "cross-check: $t build took $(( $(date +%s) - start )) s"
+  step "$t: tests under $qemu"
+  start=$(date +%s)
+  if [ "$t" = aarch64 ]; then
+    ctest --preset "$t"
+  else
+    ctest --preset "$t" -R "$armhf_tests"
+  fi
+  echo "cross-check: $t tests took $(( $(date +%s) - start )) s"
+  step "$t: executable sizes"
+  "$repo/toolchain/size-report.sh" --limit-mb auv-fw=4 "build/$t"
+done
+step "all requested cross checks passed (${targets[*]})"
