@@ -8,7 +8,8 @@
 //     (after allocation and saturation); anti-windup and the TDE history then use it. When it is
 //     not called, the controller's own (limited) output is taken as applied;
 //   - a non-finite input or output gives ControlOutput::valid == false and zero force, and leaves
-//     the integrator and history untouched.
+//     the integrators (GSTA lambda, PID integral) untouched; the TDE history records the period as
+//     a gap (no velocity sample, zero force), so no non-finite value ever enters it.
 #pragma once
 
 #include <cstdint>
@@ -37,37 +38,59 @@ struct GstaGains {
   Vec4 mu2 = Vec4::Constant(1.0);  ///< not in the paper: chosen and justified in docs/control.md
 };
 
+/// PID baseline: F = J^-1 (kp e + ki int(e) + kd de), gains in force units (no mass estimate).
+/// Defaults: per-axis triple pole at 2 rad/s on m s^2 (kp = 3 m w^2, ki = m w^3, kd = 3 m w) with
+/// the Table 1 masses and I_r; see docs/control.md for the choice of w.
 struct PidGains {
-  Vec4 kp = Vec4::Zero();  ///< N/m (N m/rad for yaw), inertial error
-  Vec4 ki = Vec4::Zero();  ///< N/(m s)
-  Vec4 kd = Vec4::Zero();  ///< N/(m/s)
-  Vec4 integral_limit = Vec4::Constant(1e9);  ///< clamp of the integral state, m s (rad s)
+  Vec4 kp = (Vec4() << 4698.0, 8323.2, 7675.2, 1628.4).finished();  ///< N/m (N m/rad for yaw)
+  Vec4 ki = (Vec4() << 3132.0, 5548.8, 5116.8, 1085.6).finished();  ///< N/(m s) (N m/(rad s))
+  Vec4 kd = (Vec4() << 2349.0, 4161.6, 3837.6, 814.2).finished();   ///< N/(m/s) (N m/(rad/s))
+  Vec4 integral_limit = Vec4::Constant(2.0);                        ///< |int(e)| clamp, m s (rad s)
 };
 
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::kGstaTde;
-  double dt_s = 0.05;                        ///< sampling period Ts
-  Vec4 gamma = Vec4::Ones();                 ///< Gamma of eq 29, 1/s
+  double dt_s = 0.05;         ///< sampling period Ts
+  Vec4 gamma = Vec4::Ones();  ///< Gamma of eq 29, 1/s
   GstaGains gsta{};
   Vec4 mbar = (Vec4() << 200.0, 200.0, 200.0, 50.0).finished();  ///< Mbar of eq 37, Table 2
   Vec4 delta = (Vec4() << 0.2, 0.1, 0.1, 0.1).finished();        ///< Delta of eq 45, Table 2
-  double tde_delay_s = 0.2;                  ///< h: rounded to a whole number of periods
-  Vec4 mhat = Vec4::Zero();                  ///< nominal GSTA mass estimate; zero = use model M
-  VehicleParams model{};                     ///< true model, used by the full-model oracle only
+  double tde_delay_s = 0.2;  ///< h: rounded to a whole number of periods
+  Vec4 mhat = Vec4::Zero();  ///< nominal GSTA mass estimate; zero = use model M
+  VehicleParams model{};     ///< true model, used by the full-model oracle only
   PidGains pid{};
-  Vec4 force_limit = Vec4::Zero();           ///< |F_i| <= limit_i; zero or inf = no limit (paper)
+  Vec4 force_limit = Vec4::Zero();  ///< |F_i| <= limit_i; zero or inf = no limit (paper)
+  /// An axis counts as saturated for anti-windup when |requested - applied| exceeds this (N, N m):
+  /// covers force quantisation on the wire when the firmware reports the applied force.
+  double windup_tolerance_n = 0.1;
 };
 
 /// Why a config was refused; kOk when it is usable. Checked before construction.
 enum class ConfigError : std::uint8_t {
   kOk = 0,
-  kBadPeriod,        ///< dt_s not finite or <= 0
-  kBadDelay,         ///< h < dt_s, or h / dt_s above the TDE history capacity
-  kBadGain,          ///< a gain non-finite or negative (K1, K2, Gamma must be > 0)
-  kBadMass,          ///< a mass non-finite or <= 0
-  kBadLimit,         ///< a force limit negative or NaN
+  kBadPeriod,  ///< dt_s not finite or <= 0
+  kBadDelay,   ///< h < dt_s, or h / dt_s above the TDE history capacity
+  kBadGain,    ///< a gain non-finite or out of range: K1, K2, Gamma > 0; mu1, mu2 >= 0 with
+               ///< mu1 + mu2 > 0; 0 <= Delta <= 1; PID gains >= 0, integral limit > 0
+  kBadMass,    ///< a mass non-finite or <= 0 (mbar, model masses; mhat all zero or all > 0)
+  kBadLimit,   ///< a force limit negative or NaN
+  kBadKind,    ///< kind is not one of ControllerKind
+  kBadModel,   ///< a VehicleParams damping negative or a field non-finite
 };
+/// Checks every field of cfg, whatever the kind (so switching kind never reveals a bad field).
 ConfigError validate(const ControllerConfig& cfg);
 std::string_view to_string(ConfigError err);
+
+/// TDE delay in whole sampling periods: round(tde_delay_s / dt_s). Meaningful once validated.
+int tde_delay_periods(const ControllerConfig& cfg);
+
+/// Rejections counted by a controller (errors are counted, never thrown). Reach telemetry.
+struct ControllerStats {
+  std::uint32_t nonfinite_input = 0;       ///< update() calls refused for a non-finite input
+  std::uint32_t nonfinite_output = 0;      ///< update() calls whose law produced a non-finite force
+  std::uint32_t rejected_applied = 0;      ///< report_applied() calls refused (non-finite, no step)
+  std::uint32_t saturated_steps = 0;       ///< update() calls where any axis hit force_limit
+  std::uint32_t invalid_config_steps = 0;  ///< update() calls refused because validate() failed
+};
 
 }  // namespace auv::control

@@ -34,9 +34,9 @@ struct StateEstimate {
 /// What one controller step produces. `force` is what the controller asks for after its own
 /// optional limits; the rest is for telemetry and logs.
 struct ControlOutput {
-  Vec4 force = Vec4::Zero();  ///< generalized force [N, N, N, N m], body frame
-  Vec4 error = Vec4::Zero();  ///< e = zeta1_d - zeta1, yaw wrapped to (-pi, pi]
-  Vec4 sigma = Vec4::Zero();  ///< sliding variable sigma = de + Gamma e (zero for PID)
+  Vec4 force = Vec4::Zero();         ///< generalized force [N, N, N, N m], body frame
+  Vec4 error = Vec4::Zero();         ///< e = zeta1_d - zeta1, yaw wrapped to (-pi, pi]
+  Vec4 sigma = Vec4::Zero();         ///< sliding variable sigma = de + Gamma e (zero for PID)
   Vec4 tde_estimate = Vec4::Zero();  ///< Delta * Hhat added to F (zero where not used)
   std::uint8_t saturated_mask = 0;   ///< bit i set: axis i hit its force limit this step
   bool valid = true;  ///< false when an input or the output was non-finite; force is then zero
@@ -48,15 +48,20 @@ struct VehicleParams {
   double m_u_kg = 391.5;
   double m_v_kg = 693.6;
   double m_w_kg = 639.6;
-  double i_r_kgm2 = 0.0;    ///< not in the paper: the project's choice is documented in docs/
-  double k_u = 16.0;        ///< N/(m/s)
-  double k_uu = 229.4;      ///< N/(m/s)^2
+  /// Not in the paper. Rigid-body 81.55 kg m^2 (public Cyclops Gazebo model, 0.2 m (x^2 + y^2))
+  /// plus 54.2 kg m^2 added inertia from strip theory on the Table 1 added masses
+  /// (a_v L^2/12 + a_u B^2/12, L = 1.048 m, B = 0.87 m). See docs/control.md.
+  double i_r_kgm2 = 135.7;
+  double k_u = 16.0;    ///< N/(m/s)
+  double k_uu = 229.4;  ///< N/(m/s)^2
   double k_v = 131.8;
   double k_vv = 328.3;
   double k_w = 65.6;
   double k_ww = 296.8;
-  double k_r = 0.0;         ///< N m/(rad/s), not in the paper
-  double k_rr = 0.0;        ///< N m/(rad/s)^2, not in the paper
+  /// N m/(rad/s), not in the paper: strip theory on k_v, k_u (k_v L^2/12 + k_u B^2/12).
+  double k_r = 13.07;
+  /// N m/(rad/s)^2, not in the paper: strip theory on k_vv, k_uu (k_vv L^3/32 + k_uu B^3/32).
+  double k_rr = 16.53;
   double buoyancy_w_n = -5.0;  ///< W of eq 5, net buoyancy along body z (down positive)
 };
 
