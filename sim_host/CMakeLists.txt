@@ -58,11 +58,11 @@ add_custom_target(results
   COMMAND ${AUV_SIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plots/make_results.py
           --auv-sim $<TARGET_FILE:auv-sim>
           --work ${CMAKE_BINARY_DIR}/results
-          --doc ${PROJECT_SOURCE_DIR}/docs/results.md
-          --figures ${PROJECT_SOURCE_DIR}/docs/figures
+          --doc ${CMAKE_CURRENT_SOURCE_DIR}/../docs/results.md
+          --figures ${CMAKE_CURRENT_SOURCE_DIR}/../docs/figures
           ${_auv_scenarios}
   DEPENDS auv-sim
-  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/..
   COMMENT "Running every scenario and writing docs/results.md"
   VERBATIM)
 

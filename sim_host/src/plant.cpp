@@ -8,12 +8,10 @@
 
 namespace auv::sim {
 
-PlantDerivative plant_derivative(const control::VehicleParams& params,
-                                 const DisturbanceConfig& disturbance, const double t_s,
-                                 const PlantState& state, const Vec4& force) {
+PlantDerivative plant_derivative(const control::VehicleParams& params, const PlantState& state,
+                                 const Vec4& force, const Vec4& rho) {
   const Vec4 mass = control::mass_diagonal(params);
   const Vec4 g = control::hydrodynamics_g(params, state.body_vel);
-  const Vec4 rho = disturbance_force(disturbance, t_s);
   PlantDerivative d;
   d.pose_rate = control::rotation_j(state.pose[control::kDofYaw]) * state.body_vel;
   d.body_acc = (g + force + rho).cwiseQuotient(mass);
@@ -35,13 +33,16 @@ PlantState rk4_step(const control::VehicleParams& params, const DisturbanceConfi
                     const double t_s, const PlantState& state, const Vec4& force,
                     const double step_s) {
   const double half = 0.5 * step_s;
-  const PlantDerivative k1 = plant_derivative(params, disturbance, t_s, state, force);
-  const PlantDerivative k2 =
-      plant_derivative(params, disturbance, t_s + half, add_scaled(state, k1, half), force);
-  const PlantDerivative k3 =
-      plant_derivative(params, disturbance, t_s + half, add_scaled(state, k2, half), force);
+  const bool active = disturbance_active(disturbance, t_s);
+  const auto rho = [&](const double t) {
+    return active ? disturbance_profile(disturbance, t) : Vec4::Zero().eval();
+  };
+  const Vec4 rho_mid = rho(t_s + half);
+  const PlantDerivative k1 = plant_derivative(params, state, force, rho(t_s));
+  const PlantDerivative k2 = plant_derivative(params, add_scaled(state, k1, half), force, rho_mid);
+  const PlantDerivative k3 = plant_derivative(params, add_scaled(state, k2, half), force, rho_mid);
   const PlantDerivative k4 =
-      plant_derivative(params, disturbance, t_s + step_s, add_scaled(state, k3, step_s), force);
+      plant_derivative(params, add_scaled(state, k3, step_s), force, rho(t_s + step_s));
   const double w = step_s / 6.0;
   PlantState out;
   out.pose =

@@ -21,6 +21,10 @@ struct DisturbanceConfig {
 /// rho(t) in body frame [N, N, N, N m]; zero when disabled or before start_s. Pure.
 control::Vec4 disturbance_force(const DisturbanceConfig& cfg, double t_s);
 
+/// The profile of rho at t_s whatever start_s and enabled say (the plant decides activity once
+/// per inner step, see plant.hpp). Pure.
+control::Vec4 disturbance_profile(const DisturbanceConfig& cfg, double t_s);
+
 /// True when rho(t) is being applied at t_s.
 inline bool disturbance_active(const DisturbanceConfig& cfg, double t_s) {
   return cfg.enabled && t_s >= cfg.start_s;

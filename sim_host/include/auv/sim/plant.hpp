@@ -24,17 +24,19 @@ struct PlantState {
   Vec4 body_vel = Vec4::Zero();
 };
 
-/// Time derivative of the state at t_s for a given force and disturbance:
+/// Time derivative of the state at t_s for a given force and disturbance force rho:
 /// returns {d xi1/dt, d xi2/dt}. Pure.
 struct PlantDerivative {
   Vec4 pose_rate = Vec4::Zero();
   Vec4 body_acc = Vec4::Zero();
 };
-PlantDerivative plant_derivative(const control::VehicleParams& params,
-                                 const DisturbanceConfig& disturbance, double t_s,
-                                 const PlantState& state, const Vec4& force);
+PlantDerivative plant_derivative(const control::VehicleParams& params, const PlantState& state,
+                                 const Vec4& force, const Vec4& rho);
 
-/// One RK4 step of length step_s from t_s with the force held constant. Pure.
+/// One RK4 step of length step_s from t_s with the force held constant. Whether the disturbance
+/// acts is decided once per step, at its start t_s (so its onset snaps to the first inner step
+/// that starts at or after start_s, and no stage of an earlier step sees it); within an active
+/// step rho is evaluated at each stage time. Pure.
 PlantState rk4_step(const control::VehicleParams& params, const DisturbanceConfig& disturbance,
                     double t_s, const PlantState& state, const Vec4& force, double step_s);
 

@@ -1,0 +1,31 @@
+# tests/sim/: the host plant simulator: plant against closed forms, disturbances, scenario
+# parsing, the auv-sim CLI, determinism and closed-loop tracking bounds.
+if(NOT AUV_BUILD_SIM)
+  return()
+endif()
+
+auv_add_gtest(NAME test_sim_plant
+  SOURCES test_plant.cpp test_disturbance.cpp
+  LIBS auv_sim)
+
+auv_add_gtest(NAME test_sim_scenario
+  SOURCES test_scenario.cpp
+  LIBS auv_sim)
+target_compile_definitions(test_sim_scenario PRIVATE
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
+
+auv_add_gtest(NAME test_sim_closed_loop
+  SOURCES test_closed_loop.cpp
+  LIBS auv_sim
+  LABELS integration)
+target_compile_definitions(test_sim_closed_loop PRIVATE
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
+
+auv_add_gtest(NAME test_sim_cli
+  SOURCES test_cli.cpp
+  LIBS auv_sim
+  LABELS integration)
+add_dependencies(test_sim_cli auv-sim)
+target_compile_definitions(test_sim_cli PRIVATE
+  AUV_SIM_EXE="$<TARGET_FILE:auv-sim>"
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")

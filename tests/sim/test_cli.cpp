@@ -1,0 +1,125 @@
+// The auv-sim executable: exit codes and messages for bad input, a results folder for good
+// input, and byte-identical outputs (CSV, JSON, MD and PNG plots) for identical inputs.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kExe = AUV_SIM_EXE;
+const std::string kDir = AUV_SIM_SCENARIO_DIR;
+
+struct Result {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+fs::path fresh_dir(const std::string& tag) {
+  std::string templ = (fs::temp_directory_path() / ("auv_sim_cli_" + tag + "_XXXXXX")).string();
+  const char* made = ::mkdtemp(templ.data());
+  EXPECT_NE(made, nullptr);
+  return fs::path(templ);
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Result run(const std::string& args) {
+  const fs::path log = fresh_dir("log") / "out.txt";
+  const std::string cmd = "'" + kExe + "' " + args + " > '" + log.string() + "' 2>&1";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.output = slurp(log);
+  return r;
+}
+
+const std::string kScenario = kDir + "/spiral_disturbed_ts50.toml";
+
+// A missing scenario file exits with 2 and names the file.
+TEST(AuvSimCli, MissingFileExitsTwoNamingIt) {
+  const Result r = run("run /nonexistent/dir/nothing.toml --no-plots");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("/nonexistent/dir/nothing.toml"), std::string::npos) << r.output;
+}
+
+// An unknown --set key exits with 2 and names the key.
+TEST(AuvSimCli, UnknownSetKeyExitsTwoNamingIt) {
+  const fs::path out = fresh_dir("badset");
+  const Result r =
+      run("run '" + kScenario + "' --out '" + out.string() + "' --no-plots --set gains.mu9=1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("gains.mu9"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "metrics.json"));
+}
+
+// An unknown controller name or flag exits with 2; no subcommand is a usage error too.
+TEST(AuvSimCli, BadControllersAndFlagsExitTwo) {
+  EXPECT_EQ(run("run '" + kScenario + "' --no-plots --controllers pid,lqr").exit_code, 2);
+  EXPECT_EQ(run("run '" + kScenario + "' --no-plots --frobnicate").exit_code, 2);
+  EXPECT_EQ(run("").exit_code, 2);
+  EXPECT_EQ(run("run --help").exit_code, 0);
+}
+
+// A run writes the results folder with one column group per selected controller.
+TEST(AuvSimCli, RunWritesResultsFolderForSelectedControllers) {
+  const fs::path out = fresh_dir("run") / "nested" / "res";
+  const Result r = run("run '" + kScenario + "' --out '" + out.string() +
+                       "' --no-plots --controllers gsta_tde,pid --set sim.duration_s=20");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"timeseries.csv", "metrics.json", "metrics.md", "timing.json"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  EXPECT_FALSE(fs::exists(out / "errors.png"));
+  const std::string csv = slurp(out / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_NE(header.find("gsta_tde_e_x"), std::string::npos);
+  EXPECT_NE(header.find("pid_f_r"), std::string::npos);
+  EXPECT_EQ(header.find("nominal_gsta"), std::string::npos);
+  std::size_t lines = 0;
+  for (const char c : csv) {
+    lines += c == '\n' ? 1U : 0U;
+  }
+  EXPECT_EQ(lines, 1U + 401U);  // header + samples at 0, 0.05, ..., 20 s
+}
+
+// Two runs of the same inputs give byte-identical CSV, JSON, MD and PNG files.
+TEST(AuvSimCli, SameInputsGiveByteIdenticalOutputs) {
+  const fs::path a = fresh_dir("det_a");
+  const fs::path b = fresh_dir("det_b");
+  const std::string args = "run '" + kScenario + "' --set sim.duration_s=20 --out ";
+  const Result ra = run(args + "'" + a.string() + "'");
+  ASSERT_EQ(ra.exit_code, 0) << ra.output;
+  const Result rb = run(args + "'" + b.string() + "'");
+  ASSERT_EQ(rb.exit_code, 0) << rb.output;
+  for (const char* f : {"timeseries.csv", "metrics.json", "metrics.md", "path_3d.png", "errors.png",
+                        "controls.png"}) {
+    const std::string fa = slurp(a / f);
+    ASSERT_FALSE(fa.empty()) << f;
+    EXPECT_TRUE(fa == slurp(b / f)) << f << " differs between two identical runs";
+  }
+}
+
+// A python without matplotlib is reported clearly, with exit code 1 and the --no-plots hint.
+TEST(AuvSimCli, MissingPlotInterpreterIsAClearError) {
+  const fs::path out = fresh_dir("nopy");
+  const Result r =
+      run("run '" + kScenario + "' --set sim.duration_s=6 --python /nonexistent/python3 --out '" +
+          out.string() + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--no-plots"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(out / "metrics.json"));  // the numbers are written before plotting
+}
+
+}  // namespace
