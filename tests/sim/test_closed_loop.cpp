@@ -39,4 +39,86 @@ const ControllerMetrics& of(const std::vector<ControllerMetrics>& all, Controlle
   return all.front();
 }
 
+constexpr Eigen::Index kZ = auv::control::kDofZ;
+constexpr Eigen::Index kYaw = auv::control::kDofYaw;
+
+/// Every controller of a run stayed bounded and produced only valid outputs.
+void expect_all_bounded(const std::vector<ControllerMetrics>& all) {
+  for (const ControllerMetrics& m : all) {
+    EXPECT_FALSE(m.diverged) << auv::control::to_string(m.kind) << " diverged at "
+                             << m.diverged_at_s << " s";
+    EXPECT_EQ(m.invalid_outputs, 0U) << auv::control::to_string(m.kind);
+  }
+}
+
+// Undisturbed spiral at Ts = 50 ms: GSTA+TDE tracks within 5 cm RMS after 5 s (the issue's
+// acceptance bound, 5 % of the 1 m radius); the full-model oracle within 1 cm.
+TEST(ClosedLoop, UndisturbedSpiralTs50TracksWithinBounds) {
+  const auto all = run_metrics("spiral_undisturbed_ts50");
+  ASSERT_EQ(all.size(), 4U);
+  expect_all_bounded(all);
+  EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_transient_m, 0.05);
+  EXPECT_LT(of(all, ControllerKind::kNominalGsta).position_rms_after_transient_m, 0.05);
+  EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_transient_m, 0.01);
+}
+
+// Disturbed spiral at Ts = 50 ms: the section 5.1 disturbances do not break the 5 cm bound
+// after they start, for GSTA+TDE and nominal GSTA; the oracle stays within 1 cm.
+TEST(ClosedLoop, DisturbedSpiralTs50TracksWithinBoundsAfterDisturbance) {
+  const auto all = run_metrics("spiral_disturbed_ts50");
+  ASSERT_EQ(all.size(), 4U);
+  expect_all_bounded(all);
+  EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.05);
+  EXPECT_LT(of(all, ControllerKind::kNominalGsta).position_rms_after_disturbance_m, 0.05);
+  EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_disturbance_m, 0.01);
+}
+
+// Ts = 100 ms, h = 200/400/800 ms: no controller diverges; GSTA+TDE stays within 10 cm RMS
+// after the disturbance starts (twice the Ts = 50 ms bound: one period is 0.2 m of spiral
+// path at 2 m/s); the oracle within 2 cm.
+TEST(ClosedLoop, DisturbedSpiralTs100StaysWithinBoundsForEveryDelay) {
+  for (const char* name : {"spiral_disturbed_ts100_h200", "spiral_disturbed_ts100_h400",
+                           "spiral_disturbed_ts100_h800"}) {
+    SCOPED_TRACE(name);
+    const auto all = run_metrics(name);
+    ASSERT_EQ(all.size(), 4U);
+    expect_all_bounded(all);
+    EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.10);
+    EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_disturbance_m, 0.02);
+  }
+}
+
+// Section 5.3: a shorter TDE delay estimates H better, so h = 200 ms tracks no worse than
+// h = 800 ms.
+TEST(ClosedLoop, ShorterTdeDelayTracksNoWorse) {
+  const double h200 = of(run_metrics("spiral_disturbed_ts100_h200"), ControllerKind::kGstaTde)
+                          .position_rms_after_disturbance_m;
+  const double h800 = of(run_metrics("spiral_disturbed_ts100_h800"), ControllerKind::kGstaTde)
+                          .position_rms_after_disturbance_m;
+  EXPECT_LE(h200, h800);
+}
+
+// Depth profile with kinks plus sinusoidal yaw (section 5.4): GSTA+TDE holds depth within 2 cm
+// RMS and yaw within 0.02 rad RMS (about 1 degree) after the transient, disturbances included.
+TEST(ClosedLoop, DepthYawProfileTracksWithinBounds) {
+  const auto all = run_metrics("depth_yaw_ts100_h400");
+  ASSERT_EQ(all.size(), 4U);
+  expect_all_bounded(all);
+  const ControllerMetrics& tde = of(all, ControllerKind::kGstaTde);
+  EXPECT_LT(tde.axes[kZ].rms_error_after_transient, 0.02);
+  EXPECT_LT(tde.axes[kYaw].rms_error_after_transient, 0.02);
+  EXPECT_LT(tde.position_rms_after_transient_m, 0.02);
+}
+
+// A run is reproducible in-process: two runs give the same numbers bit for bit.
+TEST(ClosedLoop, RunsAreBitForBitRepeatable) {
+  const auto a = run_metrics("spiral_disturbed_ts100_h400");
+  const auto b = run_metrics("spiral_disturbed_ts100_h400");
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].position_rms_after_transient_m, b[i].position_rms_after_transient_m);
+    EXPECT_EQ(a[i].axes[0].control_tv_per_s, b[i].axes[0].control_tv_per_s);
+  }
+}
+
 }  // namespace
