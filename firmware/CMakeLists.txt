@@ -6,9 +6,20 @@ add_library(auv_firmware STATIC
   src/allocation.cpp
   src/sensor_frontend.cpp
   src/mode_manager.cpp
-  src/config.cpp)
+  src/config.cpp
+  src/firmware_loop.cpp
+  src/realtime.cpp
+  src/summary.cpp)
 target_include_directories(auv_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_firmware PUBLIC auv_control Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(auv_firmware PUBLIC auv_control auv_hal Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_firmware PUBLIC
   AUV_FW_DEFAULT_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/auv-fw.toml")
 auv_warnings(auv_firmware)
+
+find_package(CLI11 2 REQUIRED)
+add_executable(auv-fw app/main.cpp)
+target_link_libraries(auv-fw PRIVATE auv_firmware CLI11::CLI11)
+auv_warnings(auv-fw)
+# GCC 12 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
+# header-only parser (third-party false positive); only the CLI translation unit drops it.
+set_source_files_properties(app/main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)

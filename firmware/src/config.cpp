@@ -8,6 +8,8 @@
 #include <optional>
 #include <sstream>
 
+#include "auv/hal/protocol.hpp"
+
 namespace auv::firmware {
 namespace {
 
@@ -16,6 +18,9 @@ std::string fmt_number(double v) {
   os << v;
   return os.str();
 }
+
+/// Largest thrust a ThrusterSetpoints frame carries.
+constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
 
 enum class Bound : std::uint8_t {
   kAny,       ///< finite
@@ -313,7 +318,7 @@ void read_vehicle(Reader r, control::VehicleParams& p) {
 
 void read_controller(Reader r, control::ControllerConfig& c) {
   r.only({"kind", "gamma", "k1", "k2", "mu1", "mu2", "mbar", "delta", "tde_delay_ms", "mhat",
-          "force_limit", "pid"});
+          "force_limit", "windup_tolerance_n", "pid"});
   std::string kind;
   r.string("kind", kind);
   if (r.ok() && !control::parse_controller_kind(kind, c.kind)) {
@@ -333,6 +338,7 @@ void read_controller(Reader r, control::ControllerConfig& c) {
   c.tde_delay_s = delay_ms * 1e-3;
   r.vec4("mhat", c.mhat, Bound::kNonNeg);
   r.vec4("force_limit", c.force_limit, Bound::kNonNeg);
+  r.number("windup_tolerance_n", c.windup_tolerance_n, Bound::kNonNeg);
   Reader pid = r.sub("pid");
   pid.only({"kp", "ki", "kd", "integral_limit"});
   pid.vec4("kp", c.pid.kp, Bound::kNonNeg);

@@ -68,6 +68,11 @@ CommandResult ModeManager::command(const Command& cmd) {
         trajectory_start_ = true;
       }
       break;
+    case CommandKind::kHold:
+      if (mode_ != Mode::kArmed) {
+        result = CommandResult::kRejectedWrongMode;
+      }
+      break;
   }
   if (result == CommandResult::kAccepted) {
     ++counters_.commands_accepted;

@@ -66,67 +66,72 @@ bool SensorFrontEnd::accept_time(SensorId id, TimeNs t_ns, bool finite) {
   return true;
 }
 
+bool SensorFrontEnd::check_flag(SensorId id, bool valid) {
+  latest_invalid_[idx(id)] = !valid;
+  if (!valid) {
+    ++counters_[idx(id)].invalid;
+  }
+  return valid;
+}
+
+void SensorFrontEnd::mark_valid(SensorId id, TimeNs t_ns) {
+  ++counters_[idx(id)].accepted;
+  have_valid_[idx(id)] = true;
+  last_valid_ns_[idx(id)] = t_ns;
+}
+
 bool SensorFrontEnd::on_dvl(const DvlSample& s) {
   const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
   if (!accept_time(SensorId::kDvl, s.time_ns, finite)) {
     return false;
   }
-  if (!s.bottom_lock) {
-    ++counters_[idx(SensorId::kDvl)].invalid;
-    dvl_lock_lost_ = true;
+  if (!check_flag(SensorId::kDvl, s.bottom_lock)) {
     return false;
   }
   // Integrate up to this sample with the old velocity before the new one takes over.
   if (dr_started_ && s.time_ns > dr_time_ns_) {
     advance_dead_reckoning(s.time_ns);
   }
-  ++counters_[idx(SensorId::kDvl)].accepted;
   dvl_ = s;
-  dvl_lock_lost_ = false;
-  have_valid_[idx(SensorId::kDvl)] = true;
-  last_valid_ns_[idx(SensorId::kDvl)] = s.time_ns;
+  mark_valid(SensorId::kDvl, s.time_ns);
   return true;
 }
 
 bool SensorFrontEnd::on_position(const PositionFix& s) {
   const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
-  if (!accept_time(SensorId::kPosition, s.time_ns, finite)) {
+  if (!accept_time(SensorId::kPosition, s.time_ns, finite) ||
+      !check_flag(SensorId::kPosition, s.valid)) {
     return false;
   }
-  ++counters_[idx(SensorId::kPosition)].accepted;
   x_m_ = s.x_m;
   y_m_ = s.y_m;
   dr_time_ns_ = s.time_ns;
   dr_started_ = true;
-  have_valid_[idx(SensorId::kPosition)] = true;
-  last_valid_ns_[idx(SensorId::kPosition)] = s.time_ns;
+  mark_valid(SensorId::kPosition, s.time_ns);
   return true;
 }
 
 bool SensorFrontEnd::on_depth(const DepthSample& s) {
-  if (!accept_time(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m))) {
+  if (!accept_time(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m)) ||
+      !check_flag(SensorId::kDepth, s.valid)) {
     return false;
   }
   constexpr std::size_t kId = idx(SensorId::kDepth);
   if (have_valid_[kId] && s.time_ns > depth_.time_ns) {
     depth_rate_m_s_ = (s.depth_m - depth_.depth_m) / ns_to_s(s.time_ns - depth_.time_ns);
   }
-  ++counters_[kId].accepted;
   depth_ = s;
-  have_valid_[kId] = true;
-  last_valid_ns_[kId] = s.time_ns;
+  mark_valid(SensorId::kDepth, s.time_ns);
   return true;
 }
 
 bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
   const bool finite = std::isfinite(s.heading_rad) && std::isfinite(s.yaw_rate_rad_s);
-  if (!accept_time(SensorId::kAhrs, s.time_ns, finite)) {
+  if (!accept_time(SensorId::kAhrs, s.time_ns, finite) || !check_flag(SensorId::kAhrs, s.valid)) {
     return false;
   }
-  ++counters_[idx(SensorId::kAhrs)].accepted;
   ahrs_ = s;
-  have_valid_[idx(SensorId::kAhrs)] = true;
-  last_valid_ns_[idx(SensorId::kAhrs)] = s.time_ns;
+  mark_valid(SensorId::kAhrs, s.time_ns);
   return true;
 }
 
@@ -164,7 +169,7 @@ Health SensorFrontEnd::health(TimeNs now_ns) const {
       h.age_s[i] = ns_to_s(now_ns - last_valid_ns_[i]);
       if (h.age_s[i] > cfg_.timeout_ms[i] * 1e-3) {
         st = SensorStatus::kStale;
-      } else if (i == idx(SensorId::kDvl) && dvl_lock_lost_) {
+      } else if (latest_invalid_[i]) {
         st = SensorStatus::kDegraded;
       } else {
         st = SensorStatus::kOk;

@@ -45,6 +45,7 @@ enum class CommandKind : std::uint8_t {
   kDisarm = 1,
   kSelectController = 2,  ///< only accepted while disarmed
   kStartTrajectory = 3,   ///< restarts the reference clock at the current step; armed only
+  kHold = 4,              ///< stop following the trajectory, hold the current pose; armed only
 };
 
 struct Command {

@@ -16,9 +16,10 @@
 //   The estimate is built from measurements only: nothing here reads simulator truth.
 //
 // Validity and freshness: a sample with a non-finite field, or a sample time older than the
-// latest accepted one, is rejected and counted. A DVL sample without bottom lock is counted, marks
-// the DVL as having lost lock, and does not replace the held velocity. A sensor is usable while its
-// latest valid sample is at most its timeout old.
+// latest accepted one, is rejected and counted. A sample the sensor flags invalid (a DVL without
+// bottom lock, an AHRS or depth sensor reporting a fault) is counted, marks the sensor degraded,
+// and does not replace the held value. A sensor is usable while its latest valid sample is at most
+// its timeout old.
 //
 // Real-time safety: every member function is allocation-free, exception-free and O(1).
 #pragma once
@@ -65,17 +66,20 @@ struct PositionFix {
   TimeNs time_ns = 0;
   double x_m = 0.0;
   double y_m = 0.0;
+  bool valid = true;  ///< the source's own validity flag
 };
 
 struct DepthSample {
   TimeNs time_ns = 0;
   double depth_m = 0.0;
+  bool valid = true;
 };
 
 struct AhrsSample {
   TimeNs time_ns = 0;
   double heading_rad = 0.0;
   double yaw_rate_rad_s = 0.0;
+  bool valid = true;
 };
 
 struct FrontEndConfig {
@@ -89,7 +93,7 @@ struct SensorCounters {
   std::uint32_t accepted = 0;
   std::uint32_t rejected_non_finite = 0;
   std::uint32_t rejected_out_of_order = 0;
-  std::uint32_t invalid = 0;  ///< DVL samples without bottom lock
+  std::uint32_t invalid = 0;  ///< samples flagged invalid by the sensor (DVL: no bottom lock)
 };
 
 struct Health {
@@ -104,7 +108,7 @@ class SensorFrontEnd {
  public:
   explicit SensorFrontEnd(const FrontEndConfig& cfg);
 
-  /// Each returns true when the sample was accepted (bottom-lock loss: false, but counted).
+  /// Each returns true when the sample was accepted (flagged invalid: false, but counted).
   bool on_dvl(const DvlSample& s);
   bool on_position(const PositionFix& s);
   bool on_depth(const DepthSample& s);
@@ -126,6 +130,9 @@ class SensorFrontEnd {
 
  private:
   bool accept_time(SensorId id, TimeNs t_ns, bool finite);
+  /// Counts a sample flagged invalid; returns true when the sample is valid.
+  bool check_flag(SensorId id, bool valid);
+  void mark_valid(SensorId id, TimeNs t_ns);
   void advance_dead_reckoning(TimeNs now_ns);
 
   FrontEndConfig cfg_;
@@ -134,7 +141,7 @@ class SensorFrontEnd {
   std::array<TimeNs, kSensorCount> last_seen_ns_{};
   std::array<bool, kSensorCount> have_valid_{};
   std::array<bool, kSensorCount> have_seen_{};
-  bool dvl_lock_lost_ = false;
+  std::array<bool, kSensorCount> latest_invalid_{};
 
   DvlSample dvl_{};
   DepthSample depth_{};

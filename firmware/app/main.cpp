@@ -1,0 +1,133 @@
+// auv-fw: the vehicle firmware. Loads and checks the config, opens the CAN interface and runs
+// FirmwareLoop in real time (default) or lock-step (--lockstep: one step per Sync frame).
+// Exit codes: 0 normal stop (signal, --duration-s, lock-step idle), 1 run-time failure (CAN
+// interface, log file), 2 bad command line or config.
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "auv/firmware/config.hpp"
+#include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/realtime.hpp"
+#include "auv/firmware/summary.hpp"
+#include "auv/hal/candump_log.hpp"
+#include "auv/hal/clock.hpp"
+#include "auv/hal/socketcan_bus.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_signal(int) {
+  g_stop.store(true);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"auv-fw: GSTA+TDE trajectory-tracking firmware for a hovering AUV"};
+  std::string config_path = AUV_FW_DEFAULT_CONFIG;
+  std::string can_override;
+  std::string log_path;
+  bool lockstep = false;
+  double duration_s = 0.0;
+  double idle_timeout_s = 5.0;
+  app.add_option("--config", config_path, "configuration file (TOML)")->capture_default_str();
+  app.add_option("--can", can_override, "SocketCAN interface, overrides can.interface");
+  app.add_flag("--lockstep", lockstep, "run one step per Sync frame instead of real time");
+  app.add_option("--log", log_path, "write every frame sent and received to a candump log");
+  app.add_option("--duration-s", duration_s, "real time: stop after this many seconds (0 = run)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--idle-timeout-s", idle_timeout_s,
+                 "lock-step: stop when no Sync arrived for this long")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  auv::firmware::FirmwareConfig cfg;
+  std::string error;
+  if (!auv::firmware::load_config(config_path, cfg, error)) {
+    std::fprintf(stderr, "auv-fw: %s\n", error.c_str());
+    return 2;
+  }
+  const std::string iface = can_override.empty() ? cfg.can.interface : can_override;
+  if (iface == "virtual") {
+    std::fprintf(
+        stderr,
+        "auv-fw: can.interface \"virtual\" is the in-process bus: run the firmware and the "
+        "simulator in one process with `auv-sim can`, or give --can vcan0\n");
+    return 2;
+  }
+
+  auv::hal::SocketCanConfig can_cfg;
+  can_cfg.interface = iface;
+  can_cfg.accept_ids = auv::firmware::firmware_rx_ids();
+  auv::hal::SocketCanBus socket_bus;
+  if (!socket_bus.open(can_cfg, error)) {
+    std::fprintf(stderr, "auv-fw: CAN interface %s: %s\n", iface.c_str(), error.c_str());
+    return 1;
+  }
+  auv::hal::CandumpWriter log_writer;
+  std::unique_ptr<auv::hal::LoggingCanBus> logging_bus;
+  if (!log_path.empty()) {
+    if (!log_writer.open(log_path, error)) {
+      std::fprintf(stderr, "auv-fw: log %s: %s\n", log_path.c_str(), error.c_str());
+      return 1;
+    }
+    logging_bus = std::make_unique<auv::hal::LoggingCanBus>(
+        socket_bus, log_writer, iface, auv::hal::realtime_ns() - auv::hal::monotonic_ns());
+  }
+  auv::hal::CanBus& bus = logging_bus ? static_cast<auv::hal::CanBus&>(*logging_bus)
+                                      : static_cast<auv::hal::CanBus&>(socket_bus);
+
+  auv::firmware::FirmwareLoop loop(cfg, bus);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+
+  const auv::firmware::TimeNs period_ns =
+      static_cast<auv::firmware::TimeNs>(cfg.loop.period_ms * 1e6);
+  auv::firmware::TimingStats timing;
+  if (lockstep) {
+    std::printf("auv-fw: lock-step on %s, one step per Sync\n", iface.c_str());
+    std::fflush(stdout);
+    auv::firmware::TimingAccumulator acc;
+    auv::firmware::TimeNs last_sync = auv::hal::monotonic_ns();
+    while (!g_stop.load()) {
+      if (logging_bus) {
+        logging_bus->set_time_ns(auv::hal::monotonic_ns());
+      }
+      const auv::firmware::PollResult r = loop.poll(true);
+      if (r.sync) {
+        const auv::firmware::TimeNs t0 = auv::hal::monotonic_ns();
+        loop.step(r.sync_time_ns, r.sync_step_index);
+        const auv::firmware::TimeNs t1 = auv::hal::monotonic_ns();
+        acc.add_period(0, t1 - t0);
+        loop.set_timing(acc.stats());
+        last_sync = t1;
+        continue;
+      }
+      if (r.frames == 0) {
+        if (static_cast<double>(auv::hal::monotonic_ns() - last_sync) * 1e-9 > idle_timeout_s) {
+          break;
+        }
+        (void)socket_bus.wait_readable(100);
+      }
+    }
+    timing = acc.stats();
+  } else {
+    const auv::firmware::RealtimeSetup rt = auv::firmware::setup_realtime(cfg.realtime, stderr);
+    std::printf(
+        "auv-fw: real time on %s, period %.1f ms (mlockall %s, SCHED_FIFO %s, affinity %s)\n",
+        iface.c_str(), cfg.loop.period_ms, rt.memory_locked ? "on" : "off",
+        rt.sched_fifo ? "on" : "off", rt.affinity ? "on" : "off");
+    std::fflush(stdout);
+    const auto max_steps =
+        duration_s > 0.0 ? static_cast<std::uint64_t>(duration_s * 1e3 / cfg.loop.period_ms) : 0U;
+    timing = auv::firmware::run_realtime(loop, period_ns, g_stop, max_steps);
+  }
+  auv::firmware::print_summary(stdout, loop, timing);
+  log_writer.flush();
+  return 0;
+}

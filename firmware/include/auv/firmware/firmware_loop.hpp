@@ -1,0 +1,168 @@
+// FirmwareLoop: one control step of auv-fw, independent of how steps are scheduled.
+//
+//   poll()  drains the bus: every frame goes through the protocol codec (CRC, rolling counter,
+//           ranges; rejections counted by reason), decoded messages are queued for the next step.
+//           In lock-step use poll() stops right after a Sync frame and reports its bus time.
+//   step(now)  applies the queued messages (sensor samples to the front-end, heartbeats,
+//           commands), evaluates freshness and heartbeats, updates the mode, runs the controller
+//           and the thrust allocation, sends the thruster setpoints, then the telemetry.
+//
+// The two schedulers (lock-step: one step per Sync, at the Sync's bus time; real time: one step
+// per period at absolute deadlines) call exactly these two functions; see realtime.hpp.
+//
+// Time base: the step's `now` is bus time in ns (lock-step: the Sync's sim_time; real time:
+// CLOCK_MONOTONIC, which the simulator's real-time clock also uses on the same host). Sensor
+// sample times travel as the low 14 bits of bus time in ms and are unwrapped against `now`.
+//
+// Real-time safety: after construction poll() and step() do not allocate, throw, block or do I/O
+// other than the non-blocking CanBus calls. All capacities are fixed (kMaxQueuedMessages).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "auv/control/tracking_controller.hpp"
+#include "auv/firmware/allocation.hpp"
+#include "auv/firmware/config.hpp"
+#include "auv/firmware/mode_manager.hpp"
+#include "auv/firmware/sensor_frontend.hpp"
+#include "auv/hal/can_bus.hpp"
+#include "auv/hal/link_receiver.hpp"
+#include "auv/hal/protocol.hpp"
+
+namespace auv::firmware {
+
+/// Decoded messages held between poll() and step(); more in one period are dropped and counted.
+inline constexpr std::size_t kMaxQueuedMessages = 64;
+/// Frames read by one poll() at most, so a flood cannot starve the step (the rest stay queued
+/// in the bus and are read next period).
+inline constexpr std::size_t kMaxFramesPerPoll = 256;
+/// Largest rolling-counter step accepted on a link (gaps up to 7 lost frames are tolerated and
+/// counted; a larger jump refuses one frame and restarts the sequence).
+inline constexpr std::uint8_t kMaxCounterDelta = 8;
+
+struct PollResult {
+  bool sync = false;        ///< a Sync frame was read (lock-step): run step(sync_time_ns)
+  TimeNs sync_time_ns = 0;  ///< its bus time
+  std::uint32_t sync_step_index = 0;
+  std::size_t frames = 0;  ///< frames read by this call
+};
+
+/// Scheduling statistics, filled by the scheduler (real-time mode) and sent in telemetry.
+struct TimingStats {
+  std::uint64_t periods = 0;          ///< steps run
+  std::uint64_t overruns = 0;         ///< steps that ended after the next deadline
+  std::uint64_t skipped_periods = 0;  ///< deadlines dropped after overruns (never caught up)
+  std::int64_t jitter_max_ns = 0;     ///< max |wake-up time - deadline|
+  double jitter_mean_ns = 0.0;        ///< mean |wake-up time - deadline|
+  std::int64_t compute_max_ns = 0;    ///< max poll()+step() duration
+  double compute_mean_ns = 0.0;
+  std::int64_t last_compute_ns = 0;
+};
+
+struct LoopCounters {
+  std::uint64_t steps = 0;
+  std::uint64_t frames_read = 0;
+  std::uint64_t frames_ignored = 0;     ///< valid protocol frames not addressed to the firmware
+  std::uint64_t queue_overflows = 0;    ///< decoded messages dropped (kMaxQueuedMessages)
+  std::uint64_t tx_failures = 0;        ///< sends answered kNoSpace or kError
+  std::uint64_t encode_clamped = 0;     ///< telemetry values saturated into their signal range
+  std::uint64_t sensor_failures = 0;    ///< transitions of a required sensor to unusable
+  std::uint64_t non_finite = 0;         ///< steps with a non-finite estimate or output
+  std::uint64_t bad_trajectory_id = 0;  ///< start-trajectory for an id other than 0
+  std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
+  std::uint64_t failsafe_steps = 0;
+};
+
+/// What the loop did in its latest step (for tests, logs and the one-process runner).
+struct StepReport {
+  Mode mode = Mode::kDisarmed;
+  bool tracking = false;  ///< armed and following the trajectory (else holding a pose)
+  control::StateEstimate estimate{};
+  control::ReferenceSample reference{};
+  control::ControlOutput control{};
+  control::Vec4 requested = control::Vec4::Zero();  ///< force handed to the allocation
+  AllocationResult allocation{};
+  Health health{};
+  bool setpoints_armed = false;
+};
+
+class FirmwareLoop {
+ public:
+  /// Start-up: copies the configuration, builds the controller and the allocation (which
+  /// computes the pseudo-inverse). Precondition: `cfg` came from parse_config()/load_config().
+  /// `bus` must outlive the loop.
+  FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus);
+
+  /// Reads frames until the bus is empty, kMaxFramesPerPoll were read, or (stop_at_sync) a
+  /// Sync frame was read.
+  PollResult poll(bool stop_at_sync);
+  /// One control step at bus time now_ns (non-decreasing between calls). step_index is echoed
+  /// in ControllerStatus (lock-step: the Sync's index, so the simulator can match the answer).
+  void step(TimeNs now_ns, std::uint32_t step_index);
+
+  /// The scheduler's statistics, sent with the next telemetry.
+  void set_timing(const TimingStats& timing) { timing_ = timing; }
+
+  const StepReport& last() const { return last_; }
+  const LoopCounters& counters() const { return counters_; }
+  const TimingStats& timing() const { return timing_; }
+  const ModeManager& modes() const { return modes_; }
+  const SensorFrontEnd& front_end() const { return front_end_; }
+  const hal::proto::LinkReceiver& receiver() const { return receiver_; }
+  const ThrustAllocator& allocator() const { return allocator_; }
+  /// Frames rejected by the codec plus unknown or unsupported IDs.
+  std::uint64_t rx_rejected() const { return receiver_.rejected_total(); }
+
+ private:
+  void apply_message(const hal::proto::AnyMessage& msg, TimeNs now_ns);
+  void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
+  void send(const hal::proto::Encoded& e);
+  template <typename M>
+  void send_message(const M& msg);
+  void send_setpoints(const AllocationResult& alloc, bool armed);
+  void send_telemetry(TimeNs now_ns);
+  control::Vec4 hold_depth_force() const;
+
+  FirmwareConfig cfg_;
+  hal::CanBus& bus_;
+  hal::proto::LinkReceiver receiver_;
+  SensorFrontEnd front_end_;
+  ModeManager modes_;
+  control::TrackingController controller_;
+  ThrustAllocator allocator_;
+
+  std::array<hal::proto::AnyMessage, kMaxQueuedMessages> queue_{};
+  std::size_t queued_ = 0;
+  std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
+
+  TimeNs topside_heartbeat_ns_ = 0;
+  TimeNs simulator_heartbeat_ns_ = 0;
+  bool topside_seen_ = false;
+  bool simulator_seen_ = false;
+  TimeNs last_heartbeat_sent_ns_ = 0;
+  bool heartbeat_sent_ = false;
+  TimeNs start_ns_ = 0;
+  bool started_ = false;
+
+  bool tracking_ = false;
+  TimeNs trajectory_start_ns_ = 0;
+  control::Vec4 hold_pose_ = control::Vec4::Zero();
+  double failsafe_depth_m_ = 0.0;
+  Mode previous_mode_ = Mode::kDisarmed;
+  std::uint8_t previous_failed_mask_ = 0;
+  std::uint8_t axis_saturated_mask_ = 0;
+  control::ControllerKind pending_controller_ = control::ControllerKind::kGstaTde;
+  bool controller_change_ = false;
+  std::uint32_t step_index_ = 0;
+
+  StepReport last_{};
+  LoopCounters counters_{};
+  TimingStats timing_{};
+};
+
+/// Full sample time from its low 14 bits of bus time in ms: the latest instant <= now_ns whose
+/// ms count has those low bits. Pure.
+TimeNs unwrap_sample_time(std::uint16_t sample_time_ms, TimeNs now_ns);
+
+}  // namespace auv::firmware

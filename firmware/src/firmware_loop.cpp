@@ -1,0 +1,396 @@
+#include "auv/firmware/firmware_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+#include <variant>
+
+#include "auv/control/reference.hpp"
+
+namespace auv::firmware {
+namespace {
+
+namespace proto = hal::proto;
+
+constexpr TimeNs kWrapMs = proto::kSampleTimeModulo_ms;
+
+TimeNs ms_to_ns(double ms) {
+  return static_cast<TimeNs>(std::llround(ms * 1e6));
+}
+
+proto::VehicleMode wire_mode(Mode mode, bool tracking) {
+  switch (mode) {
+    case Mode::kDisarmed:
+      return proto::VehicleMode::kDisarmed;
+    case Mode::kArmed:
+      return tracking ? proto::VehicleMode::kTracking : proto::VehicleMode::kArmedHold;
+    case Mode::kFailsafe:
+      return proto::VehicleMode::kFailsafe;
+  }
+  return proto::VehicleMode::kInit;
+}
+
+std::uint16_t saturate_u16(std::uint64_t v) {
+  return static_cast<std::uint16_t>(std::min<std::uint64_t>(v, 0xFFFFU));
+}
+
+}  // namespace
+
+TimeNs unwrap_sample_time(std::uint16_t sample_time_ms, TimeNs now_ns) {
+  const TimeNs now_ms = now_ns / kNsPerMs;
+  const TimeNs low = static_cast<TimeNs>(sample_time_ms % kWrapMs);
+  TimeNs back_ms = (now_ms - low) % kWrapMs;
+  if (back_ms < 0) {
+    back_ms += kWrapMs;
+  }
+  return (now_ms - back_ms) * kNsPerMs;
+}
+
+FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
+    : cfg_(cfg),
+      bus_(bus),
+      receiver_(proto::LinkReceiverConfig{kMaxCounterDelta, true}),
+      front_end_(cfg.sensors),
+      controller_(cfg.controller),
+      allocator_(cfg.allocation),
+      pending_controller_(cfg.controller.kind) {}
+
+PollResult FirmwareLoop::poll(bool stop_at_sync) {
+  PollResult result;
+  hal::RxFrame rx;
+  while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
+    ++result.frames;
+    ++counters_.frames_read;
+    const proto::AnyDecoded d = receiver_.accept(rx.frame);
+    if (!d.ok()) {
+      continue;
+    }
+    if (const auto* sync = std::get_if<proto::Sync>(&d.msg)) {
+      result.sync = true;
+      result.sync_time_ns = static_cast<TimeNs>(sync->sim_time_ms) * kNsPerMs;
+      result.sync_step_index = sync->step_index;
+      if (stop_at_sync) {
+        break;
+      }
+      continue;
+    }
+    const bool wanted = std::holds_alternative<proto::Command>(d.msg) ||
+                        std::holds_alternative<proto::Ahrs>(d.msg) ||
+                        std::holds_alternative<proto::PressureDepth>(d.msg) ||
+                        std::holds_alternative<proto::DvlVelocity>(d.msg) ||
+                        std::holds_alternative<proto::PositionFix>(d.msg) ||
+                        std::holds_alternative<proto::Heartbeat>(d.msg);
+    if (!wanted) {
+      ++counters_.frames_ignored;
+      continue;
+    }
+    if (queued_ == queue_.size()) {
+      ++counters_.queue_overflows;
+      continue;
+    }
+    queue_[queued_++] = d.msg;
+  }
+  return result;
+}
+
+void FirmwareLoop::apply_message(const proto::AnyMessage& msg, TimeNs now_ns) {
+  if (const auto* m = std::get_if<proto::Ahrs>(&msg)) {
+    front_end_.on_ahrs({unwrap_sample_time(m->sample_time_ms, now_ns), m->heading_rad,
+                        m->yaw_rate_rad_s, m->valid});
+  } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
+    front_end_.on_depth({unwrap_sample_time(d->sample_time_ms, now_ns), d->depth_m, d->valid});
+  } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {
+    front_end_.on_dvl({unwrap_sample_time(v->sample_time_ms, now_ns), v->u_m_s, v->v_m_s, v->w_m_s,
+                       v->bottom_lock});
+  } else if (const auto* p = std::get_if<proto::PositionFix>(&msg)) {
+    front_end_.on_position(
+        {unwrap_sample_time(p->sample_time_ms, now_ns), p->x_m, p->y_m, p->valid});
+  } else if (const auto* h = std::get_if<proto::Heartbeat>(&msg)) {
+    if (h->node_id == static_cast<std::uint8_t>(proto::NodeId::kSimulator)) {
+      simulator_heartbeat_ns_ = now_ns;
+      simulator_seen_ = true;
+    } else if (h->node_id == static_cast<std::uint8_t>(proto::NodeId::kTopside)) {
+      topside_heartbeat_ns_ = now_ns;
+      topside_seen_ = true;
+    }
+  }
+}
+
+void FirmwareLoop::handle_command(const proto::Command& cmd, TimeNs now_ns) {
+  Command c;
+  switch (cmd.command) {
+    case proto::CommandCode::kArm:
+      c.kind = CommandKind::kArm;
+      break;
+    case proto::CommandCode::kDisarm:
+      c.kind = CommandKind::kDisarm;
+      break;
+    case proto::CommandCode::kSelectController:
+      c.kind = CommandKind::kSelectController;
+      if (cmd.controller > static_cast<std::uint8_t>(control::ControllerKind::kPid)) {
+        ++counters_.bad_controller_id;
+        return;
+      }
+      c.controller = static_cast<control::ControllerKind>(cmd.controller);
+      break;
+    case proto::CommandCode::kStartTrajectory:
+      if (cmd.trajectory_id != 0) {
+        ++counters_.bad_trajectory_id;
+        return;
+      }
+      c.kind = CommandKind::kStartTrajectory;
+      break;
+    case proto::CommandCode::kHold:
+      c.kind = CommandKind::kHold;
+      break;
+  }
+  const Mode before = modes_.mode();
+  if (modes_.command(c) != CommandResult::kAccepted) {
+    return;
+  }
+  switch (c.kind) {
+    case CommandKind::kArm:
+      if (before != Mode::kArmed) {
+        controller_.reset();
+        tracking_ = false;
+        hold_pose_ = last_.estimate.pose;
+      }
+      break;
+    case CommandKind::kDisarm:
+      tracking_ = false;
+      break;
+    case CommandKind::kSelectController:
+      (void)modes_.take_controller_select(pending_controller_);
+      controller_change_ = true;
+      break;
+    case CommandKind::kStartTrajectory:
+      (void)modes_.take_trajectory_start();
+      controller_.reset();
+      tracking_ = true;
+      trajectory_start_ns_ = now_ns;
+      break;
+    case CommandKind::kHold:
+      tracking_ = false;
+      hold_pose_ = last_.estimate.pose;
+      break;
+  }
+}
+
+control::Vec4 FirmwareLoop::hold_depth_force() const {
+  const FailsafeConfig& f = cfg_.failsafe;
+  const double error_m = failsafe_depth_m_ - last_.estimate.pose(control::kDofZ);
+  const double f_w =
+      f.hold_depth_kp_n_per_m * error_m - f.hold_depth_kd_n_s_per_m * front_end_.depth_rate_m_s();
+  return control::Vec4(0.0, 0.0,
+                       std::clamp(f_w, -f.hold_depth_max_force_n, f.hold_depth_max_force_n), 0.0);
+}
+
+void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
+  step_index_ = step_index;
+  if (!started_) {
+    started_ = true;
+    start_ns_ = now_ns;
+  }
+  ++counters_.steps;
+
+  // 1. Inputs: sensor samples and heartbeats first, so commands see this step's health.
+  for (std::size_t i = 0; i < queued_; ++i) {
+    if (!std::holds_alternative<proto::Command>(queue_[i])) {
+      apply_message(queue_[i], now_ns);
+    }
+  }
+  StepReport& r = last_;
+  r.estimate = front_end_.estimate(now_ns);
+  r.health = front_end_.health(now_ns);
+  const std::uint8_t newly_failed =
+      static_cast<std::uint8_t>(r.health.failed_required_mask & ~previous_failed_mask_);
+  for (std::uint8_t bits = newly_failed; bits != 0;
+       bits = static_cast<std::uint8_t>(bits & (bits - 1))) {
+    ++counters_.sensor_failures;
+  }
+  previous_failed_mask_ = r.health.failed_required_mask;
+
+  const HeartbeatConfig& hb = cfg_.heartbeat;
+  StepVerdict verdict;
+  verdict.sensors_ok = r.health.healthy();
+  verdict.finite_ok = r.estimate.pose.allFinite() && r.estimate.body_vel.allFinite();
+  if (!verdict.finite_ok) {
+    ++counters_.non_finite;
+  }
+  verdict.simulator_heartbeat_ok =
+      !hb.require_simulator ||
+      (simulator_seen_ && now_ns - simulator_heartbeat_ns_ <= ms_to_ns(hb.simulator_timeout_ms));
+  verdict.topside_heartbeat_ok =
+      !hb.require_topside ||
+      (topside_seen_ && now_ns - topside_heartbeat_ns_ <= ms_to_ns(hb.topside_timeout_ms));
+  modes_.update(verdict);
+
+  for (std::size_t i = 0; i < queued_; ++i) {
+    if (const auto* cmd = std::get_if<proto::Command>(&queue_[i])) {
+      handle_command(*cmd, now_ns);
+    }
+  }
+  queued_ = 0;
+  if (controller_change_ && modes_.mode() == Mode::kDisarmed) {
+    control::ControllerConfig c = cfg_.controller;
+    c.kind = pending_controller_;
+    controller_ = control::TrackingController(c);
+    controller_change_ = false;
+  }
+
+  // 2. Control: reference, controller, allocation.
+  if (modes_.mode() == Mode::kArmed) {
+    if (tracking_) {
+      const double t_s = static_cast<double>(now_ns - trajectory_start_ns_) * 1e-9;
+      r.reference = control::sample_trajectory(cfg_.trajectory, t_s);
+    } else {
+      r.reference = control::ReferenceSample{};
+      r.reference.pos = hold_pose_;
+    }
+    r.control = controller_.update(r.reference, r.estimate);
+    r.requested = r.control.force;
+    r.allocation = allocator_.allocate(r.requested);
+    if (!r.control.valid || !r.allocation.valid) {
+      ++counters_.non_finite;
+      StepVerdict bad = verdict;
+      bad.finite_ok = false;
+      modes_.update(bad);
+    } else {
+      controller_.report_applied(r.allocation.achieved);
+    }
+  }
+  const Mode mode = modes_.mode();
+  if (mode == Mode::kFailsafe && previous_mode_ != Mode::kFailsafe) {
+    failsafe_depth_m_ = r.estimate.pose(control::kDofZ);
+  }
+  bool armed_out = false;
+  if (mode == Mode::kArmed) {
+    armed_out = true;
+  } else if (mode == Mode::kFailsafe) {
+    ++counters_.failsafe_steps;
+    r.control = control::ControlOutput{};
+    const bool depth_usable = usable(r.health.status[static_cast<std::size_t>(SensorId::kDepth)]) &&
+                              (modes_.failsafe_causes() & kCauseNonFinite) == 0;
+    if (cfg_.failsafe.action == FailsafeAction::kHoldDepth && depth_usable) {
+      r.requested = hold_depth_force();
+      r.allocation = allocator_.allocate(r.requested);
+      armed_out = r.allocation.valid;
+    } else {
+      r.requested.setZero();
+      r.allocation = allocator_.allocate(r.requested);
+    }
+  } else {
+    r.control = control::ControlOutput{};
+    r.requested.setZero();
+    r.allocation = allocator_.allocate(r.requested);
+    tracking_ = false;
+  }
+  if (!armed_out) {
+    r.allocation.thrust_n.setZero();
+    r.allocation.achieved.setZero();
+  }
+  axis_saturated_mask_ = 0;
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    if (std::abs(r.allocation.achieved(i) - r.requested(i)) > cfg_.controller.windup_tolerance_n) {
+      axis_saturated_mask_ = static_cast<std::uint8_t>(axis_saturated_mask_ | (1U << i));
+    }
+  }
+  if (!armed_out) {
+    axis_saturated_mask_ = 0;
+  }
+  r.mode = mode;
+  r.tracking = mode == Mode::kArmed && tracking_;
+  r.setpoints_armed = armed_out;
+  previous_mode_ = mode;
+
+  // 3. Outputs: setpoints first (the latency-critical frames), then telemetry.
+  send_setpoints(r.allocation, armed_out);
+  send_telemetry(now_ns);
+}
+
+void FirmwareLoop::send(const proto::Encoded& e) {
+  if (e.status == proto::EncodeStatus::kNotFinite ||
+      e.status == proto::EncodeStatus::kBadInstance) {
+    ++counters_.tx_failures;
+    return;
+  }
+  if (e.status == proto::EncodeStatus::kClamped) {
+    ++counters_.encode_clamped;
+  }
+  if (bus_.send(e.frame) != hal::SendResult::kSent) {
+    ++counters_.tx_failures;
+  }
+}
+
+template <typename M>
+void FirmwareLoop::send_message(const M& msg) {
+  const proto::MessageSpec* spec =
+      proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
+  std::uint8_t& counter = tx_counter_[spec == nullptr ? 0 : spec->id];
+  send(proto::encode(msg, counter));
+  counter = static_cast<std::uint8_t>((counter + 1U) % proto::kCounterModulo);
+}
+
+void FirmwareLoop::send_setpoints(const AllocationResult& alloc, bool armed) {
+  for (std::uint8_t group = 0; group < 2; ++group) {
+    proto::ThrusterSetpoints sp;
+    sp.group = group;
+    sp.armed = armed;
+    for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
+      const auto t = static_cast<Eigen::Index>(group * proto::kThrustersPerSetpointFrame + i);
+      sp.thrust_n[i] = t < alloc.thrust_n.size() ? alloc.thrust_n(t) : 0.0;
+    }
+    send_message(sp);
+  }
+}
+
+void FirmwareLoop::send_telemetry(TimeNs now_ns) {
+  const StepReport& r = last_;
+  proto::ControllerSigma sigma;
+  proto::ControllerError error;
+  for (std::size_t i = 0; i < 4; ++i) {
+    sigma.sigma[i] = r.control.sigma(static_cast<Eigen::Index>(i));
+    error.error[i] = r.control.error(static_cast<Eigen::Index>(i));
+  }
+  send_message(sigma);
+  send_message(error);
+
+  proto::ControllerFaults faults;
+  faults.failsafe_reason = static_cast<std::uint8_t>(modes_.failsafe_causes() & 0x0FU);
+  faults.overrun_count = static_cast<std::uint16_t>(timing_.overruns & 0xFFFFU);
+  faults.rx_reject_count = static_cast<std::uint16_t>(receiver_.rejected_total() & 0xFFFFU);
+  faults.stale_sensor_count = static_cast<std::uint8_t>(counters_.sensor_failures & 0xFFU);
+  faults.nonfinite_count = static_cast<std::uint8_t>(counters_.non_finite & 0x0FU);
+  faults.saturated_mask = axis_saturated_mask_;
+  send_message(faults);
+
+  if (!heartbeat_sent_ || now_ns - last_heartbeat_sent_ns_ >= ms_to_ns(cfg_.heartbeat.period_ms)) {
+    heartbeat_sent_ = true;
+    last_heartbeat_sent_ns_ = now_ns;
+    proto::Heartbeat hb;
+    hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
+    hb.state =
+        r.mode == Mode::kFailsafe ? proto::NodeState::kDegraded : proto::NodeState::kOperational;
+    hb.uptime_s = static_cast<std::uint32_t>((now_ns - start_ns_) / kNsPerS);
+    hb.health = r.mode == Mode::kFailsafe ? proto::Health::kError
+                : r.health.healthy()      ? proto::Health::kOk
+                                          : proto::Health::kWarning;
+    const hal::BusStats bs = bus_.stats();
+    hb.rx_error_count = static_cast<std::uint8_t>(
+        std::min<std::uint64_t>(bs.rx_errors + bs.rx_drops + receiver_.rejected_total(), 255U));
+    hb.tx_error_count = static_cast<std::uint8_t>(
+        std::min<std::uint64_t>(bs.tx_errors + bs.tx_no_space + counters_.tx_failures, 255U));
+    send_message(hb);
+  }
+
+  // Last: the lock-step simulator takes ControllerStatus as "this step is complete".
+  proto::ControllerStatus status;
+  status.mode = wire_mode(r.mode, r.tracking);
+  status.controller = static_cast<std::uint8_t>(controller_.kind());
+  status.trajectory_id = 0;
+  status.step_index = step_index_ & 0xFFFFFU;
+  status.loop_time_us = saturate_u16(static_cast<std::uint64_t>(timing_.last_compute_ns / 1000));
+  send_message(status);
+}
+
+}  // namespace auv::firmware

@@ -1,0 +1,67 @@
+#include "auv/firmware/summary.hpp"
+
+#include <cinttypes>
+
+#include "auv/hal/protocol.hpp"
+
+namespace auv::firmware {
+
+std::vector<std::uint32_t> firmware_rx_ids() {
+  namespace proto = hal::proto;
+  std::vector<std::uint32_t> ids;
+  for (const proto::MessageSpec& m : proto::kMessages) {
+    const bool wanted =
+        m.kind == proto::MessageKind::kSync || m.kind == proto::MessageKind::kCommand ||
+        m.kind == proto::MessageKind::kAhrs || m.kind == proto::MessageKind::kPressureDepth ||
+        m.kind == proto::MessageKind::kDvlVelocity || m.kind == proto::MessageKind::kPositionFix ||
+        (m.kind == proto::MessageKind::kHeartbeat &&
+         (m.instance == static_cast<std::uint8_t>(proto::NodeId::kSimulator) ||
+          m.instance == static_cast<std::uint8_t>(proto::NodeId::kTopside)));
+    if (wanted) {
+      ids.push_back(m.id);
+    }
+  }
+  return ids;
+}
+
+void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing) {
+  namespace proto = hal::proto;
+  const LoopCounters& c = loop.counters();
+  const ModeCounters& m = loop.modes().counters();
+  std::fprintf(out, "steps: %" PRIu64 "\n", c.steps);
+  std::fprintf(out, "mode: %s\n", to_string(loop.last().mode).data());
+  std::fprintf(out, "failsafe_causes: 0x%x\n", loop.modes().failsafe_causes());
+  std::fprintf(out, "failsafe_entries: %u\n", m.failsafe_entries);
+  std::fprintf(out, "commands: accepted %u rejected %u\n", m.commands_accepted,
+               m.commands_rejected);
+  std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
+  std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
+  for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
+    const auto reason = static_cast<proto::RejectReason>(i);
+    std::fprintf(out, "rx_rejected_%s: %" PRIu64 "\n", proto::to_string(reason).data(),
+                 loop.receiver().rejected(reason));
+  }
+  std::fprintf(out, "rx_lost_frames: %" PRIu64 "\n", loop.receiver().lost_frames());
+  std::fprintf(out, "queue_overflows: %" PRIu64 "\n", c.queue_overflows);
+  std::fprintf(out, "tx_failures: %" PRIu64 "\n", c.tx_failures);
+  std::fprintf(out, "sensor_failures: %" PRIu64 "\n", c.sensor_failures);
+  std::fprintf(out, "non_finite: %" PRIu64 "\n", c.non_finite);
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    const auto id = static_cast<SensorId>(i);
+    const SensorCounters& s = loop.front_end().counters(id);
+    std::fprintf(out,
+                 "sensor_%s: accepted %u invalid %u rejected_non_finite %u rejected_out_of_order "
+                 "%u\n",
+                 to_string(id).data(), s.accepted, s.invalid, s.rejected_non_finite,
+                 s.rejected_out_of_order);
+  }
+  std::fprintf(out, "periods: %" PRIu64 "\n", timing.periods);
+  std::fprintf(out, "overruns: %" PRIu64 "\n", timing.overruns);
+  std::fprintf(out, "skipped_periods: %" PRIu64 "\n", timing.skipped_periods);
+  std::fprintf(out, "jitter_us: mean %.1f max %.1f\n", timing.jitter_mean_ns * 1e-3,
+               static_cast<double>(timing.jitter_max_ns) * 1e-3);
+  std::fprintf(out, "compute_us: mean %.1f max %.1f\n", timing.compute_mean_ns * 1e-3,
+               static_cast<double>(timing.compute_max_ns) * 1e-3);
+}
+
+}  // namespace auv::firmware
