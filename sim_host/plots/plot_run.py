@@ -21,7 +21,7 @@ except ImportError as exc:  # a clear message instead of a traceback
         "(apt-get install python3-matplotlib), or run auv-sim with --no-plots\n")
     sys.exit(3)
 
-DPI = 90
+DPI = 80
 COLORS = {"full_model": "tab:green", "nominal_gsta": "tab:blue", "gsta_tde": "tab:red",
           "pid": "tab:orange"}
 LABELS = {"full_model": "full model (oracle, eq 31)", "nominal_gsta": "nominal GSTA (eq 35)",

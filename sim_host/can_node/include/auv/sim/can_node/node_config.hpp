@@ -1,0 +1,55 @@
+// Configuration of the simulator's CAN node: sensor rates, latencies and noise, thruster and
+// ESC behaviour, heartbeats, the scripted topside commands and fault injection. One TOML file per
+// scenario (sim_host/can_node/config/*.toml); strict like every config of the project: every field
+// required, unknown fields refused, the first bad value stops start-up naming the field.
+// Host-only (allocates, parses text).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+namespace auv::sim::can_node {
+
+struct SensorTiming {
+  double rate_hz = 0.0;     ///< sampling rate; its period must be a whole number of ticks
+  double latency_ms = 0.0;  ///< sample instant -> frame on the bus (>= 0)
+};
+
+struct NodeConfig {
+  double tick_ms = 5.0;  ///< internal step of thrusters, plant and sensor sampling
+
+  SensorTiming dvl{4.0, 60.0};
+  double dvl_noise_m_s = 0.003;        ///< white noise std on u, v, w
+  double dvl_dropout_start_s = -1.0;   ///< bottom lock lost in [start, end); < 0 = never
+  double dvl_dropout_end_s = -1.0;
+
+  SensorTiming position{4.0, 60.0};    ///< position fix from the DVL's navigation
+  double position_noise_m = 0.02;
+
+  SensorTiming depth{20.0, 10.0};
+  double depth_noise_m = 0.005;
+
+  SensorTiming ahrs{50.0, 5.0};
+  double heading_noise_rad = 0.002;
+  double yaw_rate_noise_rad_s = 0.001;
+
+  double thruster_time_constant_s = 0.05;  ///< first-order lag of each thruster (> 0)
+  double esc_setpoint_timeout_ms = 200.0;  ///< older setpoints give zero thrust
+  double thruster_telemetry_period_ms = 100.0;
+
+  double heartbeat_period_ms = 1000.0;
+  double heartbeat_stop_s = -1.0;  ///< fault injection: no simulator heartbeat from then; < 0 never
+  bool topside_heartbeat = false;  ///< also send the topside's heartbeat (node 2)
+
+  double arm_at_s = 0.5;               ///< scripted topside: arm command; < 0 = never
+  double start_trajectory_at_s = 1.0;  ///< start-trajectory command (trajectory 0); < 0 = never
+
+  std::uint64_t noise_seed = 1;  ///< same seed, same noise: runs are reproducible
+};
+
+/// Parses TOML text; false with a one-line message naming the field on any problem.
+bool parse_node_config(std::string_view text, NodeConfig& out, std::string& error);
+bool load_node_config(const std::string& path, NodeConfig& out, std::string& error);
+
+}  // namespace auv::sim::can_node

@@ -1,0 +1,111 @@
+// The simulator's CAN node: the plant seen through the vehicle's bus. It plays the sensors (DVL,
+// position fix, pressure depth, AHRS, each at its own rate, latency and noise), the thruster ESCs
+// (first-order lag, saturation, zero output on stale setpoints or when disarmed, telemetry), the
+// simulator heartbeat, a scripted topside (arm, start trajectory) and, in lock-step, the Sync
+// master. Only frames cross between it and the firmware: the firmware never sees the truth.
+//
+// Time: sim time t starts at 0; bus time = t + bus_epoch_ns (lock-step: epoch 0, so bus time is
+// sim time; real time: the CLOCK_MONOTONIC instant of t = 0, shared with auv-fw on one host).
+// Everything advances in ticks of NodeConfig::tick_ms; a lock-step period is a whole number of
+// ticks. Host code; allocation happens in the constructor only.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <random>
+
+#include "auv/firmware/allocation.hpp"
+#include "auv/hal/can_bus.hpp"
+#include "auv/hal/link_receiver.hpp"
+#include "auv/hal/protocol.hpp"
+#include "auv/sim/can_node/node_config.hpp"
+#include "auv/sim/plant.hpp"
+#include "auv/sim/scenario.hpp"
+
+namespace auv::sim::can_node {
+
+using TimeNs = std::int64_t;
+
+struct NodeCounters {
+  std::uint64_t ticks = 0;
+  std::uint64_t frames_sent = 0;
+  std::uint64_t tx_failures = 0;
+  std::uint64_t setpoint_frames = 0;
+  std::uint64_t rx_rejected = 0;
+  std::uint64_t esc_timeouts = 0;     ///< ticks in which the ESCs zeroed stale setpoints
+  std::uint64_t delay_overflows = 0;  ///< sensor frames dropped: delay line full
+};
+
+class SimCanNode {
+ public:
+  /// `geometry` is the thruster layout the plant has (normally the firmware config's).
+  SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
+             const firmware::AllocationConfig& geometry, hal::CanBus& bus, TimeNs bus_epoch_ns);
+
+  /// Sends every frame due at or before sim time `t_ns`: released sensor frames, heartbeats,
+  /// thruster telemetry, scripted commands; then, when `sync` is set, Sync(step_index, t).
+  void emit(TimeNs t_ns, bool sync, std::uint32_t step_index);
+  /// Reads every waiting frame, stamping setpoints as received at sim time t_ns. Returns true
+  /// when a ControllerStatus with `expect_step` (modulo 2^20) was among them.
+  bool receive(TimeNs t_ns, std::uint32_t expect_step);
+  /// Advances thrusters, plant and sensor sampling by whole ticks up to sim time t_end_ns.
+  void advance_to(TimeNs t_end_ns);
+
+  TimeNs time_ns() const { return t_ns_; }
+  TimeNs tick_ns() const { return tick_ns_; }
+  const PlantState& truth() const { return plant_.state(); }
+  const firmware::ThrustVec& thrust_n() const { return thrust_n_; }
+  /// Setpoints as last received (before the ESC timeout), N.
+  const std::array<double, firmware::kMaxThrusters>& setpoints_n() const { return setpoint_n_; }
+  const NodeCounters& counters() const { return counters_; }
+  /// Last ControllerStatus seen (for logs): wire mode value.
+  std::uint8_t firmware_mode() const { return fw_mode_; }
+
+ private:
+  struct Pending {
+    TimeNs release_ns = 0;
+    hal::CanFrame frame{};
+  };
+  template <typename M>
+  void queue_sensor(const M& msg, TimeNs sample_ns, double latency_ms);
+  template <typename M>
+  void send_now(const M& msg);
+  void sample_sensors(TimeNs t_ns);
+  std::uint16_t sample_time_ms(TimeNs t_ns) const;
+  void send_frame(const hal::CanFrame& f);
+
+  ScenarioConfig scenario_;
+  NodeConfig cfg_;
+  firmware::ThrustAllocator geometry_;
+  hal::CanBus& bus_;
+  TimeNs bus_epoch_ns_;
+  TimeNs tick_ns_;
+  Plant plant_;
+  hal::proto::LinkReceiver receiver_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+
+  TimeNs t_ns_ = 0;
+  std::array<TimeNs, 4> next_sample_ns_{};  ///< dvl, position, depth, ahrs
+  std::array<TimeNs, 4> period_ns_{};
+  std::array<Pending, 128> pending_{};
+  std::size_t pending_count_ = 0;
+  std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
+
+  std::array<double, firmware::kMaxThrusters> setpoint_n_{};
+  std::array<bool, 2> group_armed_{};
+  std::array<TimeNs, 2> group_rx_ns_{};
+  std::array<bool, 2> group_seen_{};
+  firmware::ThrustVec thrust_n_;
+  double max_thrust_scale_ = 1.0;
+
+  TimeNs next_heartbeat_ns_ = 0;
+  TimeNs next_telemetry_ns_ = 0;
+  bool armed_sent_ = false;
+  bool start_sent_ = false;
+  std::uint8_t fw_mode_ = 0;
+  bool esc_timed_out_ = false;
+  NodeCounters counters_{};
+};
+
+}  // namespace auv::sim::can_node

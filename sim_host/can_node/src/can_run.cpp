@@ -1,0 +1,247 @@
+#include "auv/sim/can_node/can_run.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+
+#include "auv/control/kinematics.hpp"
+#include "auv/control/reference.hpp"
+#include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/candump_log.hpp"
+#include "auv/hal/clock.hpp"
+#include "auv/hal/socketcan_bus.hpp"
+#include "auv/hal/virtual_bus.hpp"
+#include "auv/sim/can_node/sim_can_node.hpp"
+
+namespace auv::sim::can_node {
+namespace {
+
+constexpr TimeNs kNsPerS = 1'000'000'000;
+
+TimeNs s_to_ns(double s) { return static_cast<TimeNs>(std::llround(s * 1e9)); }
+
+/// Reference the firmware follows, as the simulator knows it: the scenario trajectory started at
+/// the scripted start-trajectory instant (zero before).
+CanRunStep make_row(const ScenarioConfig& sc, const NodeConfig& node, const SimCanNode& sim,
+                    TimeNs t_ns) {
+  CanRunStep row;
+  row.t_s = static_cast<double>(t_ns) * 1e-9;
+  row.truth = sim.truth().pose;
+  row.tracking = node.start_trajectory_at_s >= 0.0 && row.t_s >= node.start_trajectory_at_s;
+  if (row.tracking) {
+    row.reference =
+        control::sample_trajectory(sc.trajectory, row.t_s - node.start_trajectory_at_s).pos;
+    row.error = row.reference - row.truth;
+    row.error(3) = control::wrap_pi(row.error(3));
+  }
+  for (std::size_t i = 0; i < 8; ++i) row.setpoints_n[i] = sim.setpoints_n()[i];
+  row.firmware_mode = sim.firmware_mode();
+  return row;
+}
+
+void compute_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
+  double sum = 0.0, sum_d = 0.0, sum_yaw = 0.0;
+  std::size_t n = 0, n_d = 0;
+  r.position_max_m = 0.0;
+  r.position_max_disturbed_m = 0.0;
+  for (const CanRunStep& s : r.steps) {
+    if (!s.tracking || s.t_s - node.start_trajectory_at_s < sc.sim.transient_s) continue;
+    const double e2 = s.error.head<3>().squaredNorm();
+    sum += e2;
+    sum_yaw += s.error(3) * s.error(3);
+    ++n;
+    r.position_max_m = std::max(r.position_max_m, std::sqrt(e2));
+    if (sc.disturbance.enabled && s.t_s >= sc.disturbance.start_s) {
+      sum_d += e2;
+      ++n_d;
+      r.position_max_disturbed_m = std::max(r.position_max_disturbed_m, std::sqrt(e2));
+    }
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r.position_rms_m = n > 0 ? std::sqrt(sum / static_cast<double>(n)) : nan;
+  r.yaw_rms_rad = n > 0 ? std::sqrt(sum_yaw / static_cast<double>(n)) : nan;
+  r.position_rms_disturbed_m = n_d > 0 ? std::sqrt(sum_d / static_cast<double>(n_d)) : nan;
+  if (n_d == 0) r.position_max_disturbed_m = nan;
+}
+
+struct LogSetup {
+  hal::CandumpWriter writer;
+  std::unique_ptr<hal::LoggingCanBus> bus;
+};
+
+bool open_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
+              TimeNs epoch_ns, LogSetup& log, std::string& error) {
+  if (path.empty()) return true;
+  if (!log.writer.open(path, error)) {
+    error = "log " + path + ": " + error;
+    return false;
+  }
+  log.bus = std::make_unique<hal::LoggingCanBus>(inner, log.writer, iface, epoch_ns);
+  return true;
+}
+
+}  // namespace
+
+CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
+                             firmware::FirmwareConfig fw, const CanRunOptions& options) {
+  CanRunResult result;
+  const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
+  if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
+    result.error = "firmware loop.period_ms (" + std::to_string(fw.loop.period_ms) +
+                   ") differs from the scenario's sample period (" +
+                   std::to_string(scenario.sim.sample_period_s * 1e3) + " ms)";
+    return result;
+  }
+  if (period_ns % s_to_ns(node.tick_ms * 1e-3) != 0) {
+    result.error = "the scenario's sample period is not a whole number of clock.tick_ms";
+    return result;
+  }
+  fw.trajectory = scenario.trajectory;
+
+  hal::VirtualBusConfig vcfg;
+  vcfg.max_nodes = 2;
+  hal::VirtualBus vbus(vcfg);
+  hal::VirtualBusNode* sim_port = vbus.attach();
+  hal::VirtualBusNode* fw_port = vbus.attach();
+  LogSetup log;
+  if (!open_log(options.log_path, *sim_port, "vcan0", 0, log, result.error)) return result;
+  hal::CanBus& sim_bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : *sim_port;
+
+  SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
+  firmware::FirmwareLoop loop(fw, *fw_port);
+
+  const std::size_t n = sample_count(scenario.sim);
+  result.steps.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const TimeNs t = static_cast<TimeNs>(k) * period_ns;
+    vbus.set_time_ns(t);
+    if (log.bus) log.bus->set_time_ns(t);
+    const auto idx = static_cast<std::uint32_t>(k);
+    sim.emit(t, true, idx);
+    const firmware::PollResult pr = loop.poll(true);
+    if (pr.sync) {
+      loop.step(pr.sync_time_ns, pr.sync_step_index);
+    } else {
+      ++result.missed_steps;
+    }
+    if (!sim.receive(t, idx)) ++result.missed_steps;
+    result.steps.push_back(make_row(scenario, node, sim, t));
+    if (!sim.truth().pose.allFinite()) break;
+    sim.advance_to(t + period_ns);
+  }
+  log.writer.flush();
+  result.frames_sent = sim.counters().frames_sent;
+  result.setpoint_frames = sim.counters().setpoint_frames;
+  compute_metrics(scenario, node, result);
+  result.ok = true;
+  return result;
+}
+
+CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& node,
+                           const firmware::AllocationConfig& geometry,
+                           const CanRunOptions& options) {
+  CanRunResult result;
+  hal::SocketCanBus sock;
+  hal::SocketCanConfig scfg;
+  scfg.interface = options.interface;
+  if (!sock.open(scfg, result.error)) {
+    result.error = "CAN interface " + options.interface + ": " + result.error;
+    return result;
+  }
+  const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
+  const TimeNs epoch = options.realtime ? hal::monotonic_ns() : 0;
+  LogSetup log;
+  if (!open_log(options.log_path, sock, options.interface,
+                hal::realtime_ns() - hal::monotonic_ns(), log, result.error)) {
+    return result;
+  }
+  hal::CanBus& bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : sock;
+  const auto stamp = [&]() {
+    if (log.bus) log.bus->set_time_ns(hal::monotonic_ns());
+  };
+  SimCanNode sim(scenario, node, geometry, bus, epoch);
+  const std::size_t n = sample_count(scenario.sim);
+  result.steps.reserve(n);
+
+  if (options.realtime) {
+    const TimeNs tick = sim.tick_ns();
+    const TimeNs end = static_cast<TimeNs>(n - 1) * period_ns;
+    TimeNs next_row = 0;
+    for (TimeNs t = 0; t <= end; t += tick) {
+      (void)hal::sleep_until_ns(epoch + t);
+      stamp();
+      sim.receive(t, 0xFFFFFFFFU);
+      sim.emit(t, false, 0);
+      if (t >= next_row) {
+        result.steps.push_back(make_row(scenario, node, sim, t));
+        next_row += period_ns;
+      }
+      sim.advance_to(t + tick);
+    }
+  } else {
+    // Wait for the firmware's boot heartbeat so the first Sync is not lost.
+    const TimeNs give_up = hal::monotonic_ns() + s_to_ns(options.wait_firmware_s);
+    bool firmware_up = false;
+    while (!firmware_up && hal::monotonic_ns() < give_up) {
+      hal::RxFrame rx;
+      while (bus.receive(rx)) {
+        firmware_up = firmware_up || rx.frame.id == 0x700U;
+      }
+      if (!firmware_up) (void)sock.wait_readable(100);
+    }
+    if (!firmware_up) {
+      result.error = "no heartbeat from auv-fw on " + options.interface + " within " +
+                     std::to_string(options.wait_firmware_s) + " s (start auv-fw --lockstep first)";
+      return result;
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      const TimeNs t = static_cast<TimeNs>(k) * period_ns;
+      const auto idx = static_cast<std::uint32_t>(k);
+      stamp();
+      sim.emit(t, true, idx);
+      const TimeNs deadline = hal::monotonic_ns() + s_to_ns(options.step_timeout_s);
+      bool answered = false;
+      while (!answered && hal::monotonic_ns() < deadline) {
+        stamp();
+        answered = sim.receive(t, idx);
+        if (!answered) (void)sock.wait_readable(20);
+      }
+      if (!answered) ++result.missed_steps;
+      result.steps.push_back(make_row(scenario, node, sim, t));
+      if (!sim.truth().pose.allFinite()) break;
+      sim.advance_to(t + period_ns);
+    }
+  }
+  log.writer.flush();
+  result.frames_sent = sim.counters().frames_sent;
+  result.setpoint_frames = sim.counters().setpoint_frames;
+  compute_metrics(scenario, node, result);
+  result.ok = true;
+  return result;
+}
+
+bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& steps,
+                     std::string& error) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) {
+    error = "cannot write " + path;
+    return false;
+  }
+  std::fprintf(f,
+               "t_s,x_m,y_m,z_m,psi_rad,xd_m,yd_m,zd_m,psid_rad,ex_m,ey_m,ez_m,epsi_rad,"
+               "sp0_n,sp1_n,sp2_n,sp3_n,sp4_n,sp5_n,sp6_n,sp7_n,fw_mode\n");
+  for (const CanRunStep& s : steps) {
+    std::fprintf(f, "%.3f", s.t_s);
+    for (int i = 0; i < 4; ++i) std::fprintf(f, ",%.6f", s.truth(i));
+    for (int i = 0; i < 4; ++i) std::fprintf(f, ",%.6f", s.reference(i));
+    for (int i = 0; i < 4; ++i) std::fprintf(f, ",%.6f", s.error(i));
+    for (double sp : s.setpoints_n) std::fprintf(f, ",%.1f", sp);
+    std::fprintf(f, ",%u\n", static_cast<unsigned>(s.firmware_mode));
+  }
+  const bool ok = std::fclose(f) == 0;
+  if (!ok) error = "write error on " + path;
+  return ok;
+}
+
+}  // namespace auv::sim::can_node

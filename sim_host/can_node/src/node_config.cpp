@@ -1,0 +1,200 @@
+#include "auv/sim/can_node/node_config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <optional>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace auv::sim::can_node {
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+class Section {
+ public:
+  Section(const toml::table& root, std::string_view name, std::string& error)
+      : name_(name), error_(error) {
+    if (!error_.empty()) return;
+    const toml::node* n = root.get(name);
+    table_ = n == nullptr ? nullptr : n->as_table();
+    if (table_ == nullptr) {
+      error_ = "node config: [" + std::string(name) + "] is missing or not a table";
+    }
+  }
+  void only(std::initializer_list<std::string_view> keys) {
+    if (!error_.empty() || table_ == nullptr) return;
+    for (const auto& [k, v] : *table_) {
+      bool known = false;
+      for (const auto key : keys) known = known || k.str() == key;
+      if (!known) {
+        fail(k.str(), "is not a known field");
+        return;
+      }
+    }
+  }
+  /// kind: 0 any finite, 1 > 0, 2 >= 0
+  void number(std::string_view key, double& out, int kind) {
+    if (!error_.empty() || table_ == nullptr) return;
+    const toml::node* n = table_->get(key);
+    if (n == nullptr) {
+      fail(key, "is missing");
+      return;
+    }
+    std::optional<double> v = n->value_exact<double>();
+    if (!v) {
+      if (const std::optional<std::int64_t> i = n->value_exact<std::int64_t>()) {
+        v = static_cast<double>(*i);
+      }
+    }
+    if (!v) {
+      fail(key, "must be a number");
+      return;
+    }
+    const bool ok = std::isfinite(*v) && (kind == 0 || (kind == 1 && *v > 0.0) ||
+                                          (kind == 2 && *v >= 0.0));
+    if (!ok) {
+      fail(key, std::string(kind == 1 ? "must be > 0" : kind == 2 ? "must be >= 0"
+                                                                  : "must be finite") +
+                    ", got " + fmt(*v));
+      return;
+    }
+    out = *v;
+  }
+  void boolean(std::string_view key, bool& out) {
+    if (!error_.empty() || table_ == nullptr) return;
+    const toml::node* n = table_->get(key);
+    const std::optional<bool> b = n == nullptr ? std::nullopt : n->value_exact<bool>();
+    if (!b) {
+      fail(key, n == nullptr ? "is missing" : "must be true or false");
+      return;
+    }
+    out = *b;
+  }
+  void integer(std::string_view key, std::uint64_t& out) {
+    if (!error_.empty() || table_ == nullptr) return;
+    const toml::node* n = table_->get(key);
+    const std::optional<std::int64_t> i =
+        n == nullptr ? std::nullopt : n->value_exact<std::int64_t>();
+    if (!i || *i < 0) {
+      fail(key, n == nullptr ? "is missing" : "must be an integer >= 0");
+      return;
+    }
+    out = static_cast<std::uint64_t>(*i);
+  }
+  void timing(SensorTiming& t) {
+    number("rate_hz", t.rate_hz, 1);
+    number("latency_ms", t.latency_ms, 2);
+  }
+  void fail(std::string_view key, const std::string& what) {
+    if (error_.empty()) {
+      error_ = "node config: " + name_ + "." + std::string(key) + " " + what;
+    }
+  }
+
+ private:
+  std::string name_;
+  std::string& error_;
+  const toml::table* table_ = nullptr;
+};
+
+/// Period of a rate in whole ticks, or an error.
+void check_period(const SensorTiming& t, double tick_ms, std::string_view name,
+                  std::string& error) {
+  if (!error.empty()) return;
+  const double ticks = 1000.0 / t.rate_hz / tick_ms;
+  if (std::abs(ticks - std::round(ticks)) > 1e-9 || ticks < 1.0) {
+    error = "node config: " + std::string(name) + ".rate_hz gives a period of " +
+            fmt(1000.0 / t.rate_hz) + " ms, not a whole number of clock.tick_ms (" +
+            fmt(tick_ms) + " ms)";
+  }
+}
+
+}  // namespace
+
+bool parse_node_config(std::string_view text, NodeConfig& out, std::string& error) {
+  error.clear();
+  toml::table root;
+  try {
+    root = toml::parse(text);
+  } catch (const toml::parse_error& e) {
+    error = "node config: TOML syntax error at line " + std::to_string(e.source().begin.line) +
+            ": " + std::string(e.description());
+    return false;
+  }
+  for (const auto& [k, v] : root) {
+    const std::string_view key = k.str();
+    if (key != "clock" && key != "dvl" && key != "position" && key != "depth" && key != "ahrs" &&
+        key != "thrusters" && key != "heartbeat" && key != "topside" && key != "noise") {
+      error = "node config: [" + std::string(key) + "] is not a known section";
+      return false;
+    }
+  }
+  NodeConfig c;
+  Section clock(root, "clock", error);
+  clock.only({"tick_ms"});
+  clock.number("tick_ms", c.tick_ms, 1);
+  Section dvl(root, "dvl", error);
+  dvl.only({"rate_hz", "latency_ms", "noise_m_s", "dropout_start_s", "dropout_end_s"});
+  dvl.timing(c.dvl);
+  dvl.number("noise_m_s", c.dvl_noise_m_s, 2);
+  dvl.number("dropout_start_s", c.dvl_dropout_start_s, 0);
+  dvl.number("dropout_end_s", c.dvl_dropout_end_s, 0);
+  Section pos(root, "position", error);
+  pos.only({"rate_hz", "latency_ms", "noise_m"});
+  pos.timing(c.position);
+  pos.number("noise_m", c.position_noise_m, 2);
+  Section depth(root, "depth", error);
+  depth.only({"rate_hz", "latency_ms", "noise_m"});
+  depth.timing(c.depth);
+  depth.number("noise_m", c.depth_noise_m, 2);
+  Section ahrs(root, "ahrs", error);
+  ahrs.only({"rate_hz", "latency_ms", "heading_noise_rad", "yaw_rate_noise_rad_s"});
+  ahrs.timing(c.ahrs);
+  ahrs.number("heading_noise_rad", c.heading_noise_rad, 2);
+  ahrs.number("yaw_rate_noise_rad_s", c.yaw_rate_noise_rad_s, 2);
+  Section thr(root, "thrusters", error);
+  thr.only({"time_constant_s", "esc_setpoint_timeout_ms", "telemetry_period_ms"});
+  thr.number("time_constant_s", c.thruster_time_constant_s, 1);
+  thr.number("esc_setpoint_timeout_ms", c.esc_setpoint_timeout_ms, 1);
+  thr.number("telemetry_period_ms", c.thruster_telemetry_period_ms, 1);
+  Section hb(root, "heartbeat", error);
+  hb.only({"period_ms", "stop_at_s", "topside"});
+  hb.number("period_ms", c.heartbeat_period_ms, 1);
+  hb.number("stop_at_s", c.heartbeat_stop_s, 0);
+  hb.boolean("topside", c.topside_heartbeat);
+  Section top(root, "topside", error);
+  top.only({"arm_at_s", "start_trajectory_at_s"});
+  top.number("arm_at_s", c.arm_at_s, 0);
+  top.number("start_trajectory_at_s", c.start_trajectory_at_s, 0);
+  Section noise(root, "noise", error);
+  noise.only({"seed"});
+  noise.integer("seed", c.noise_seed);
+  check_period(c.dvl, c.tick_ms, "dvl", error);
+  check_period(c.position, c.tick_ms, "position", error);
+  check_period(c.depth, c.tick_ms, "depth", error);
+  check_period(c.ahrs, c.tick_ms, "ahrs", error);
+  if (!error.empty()) {
+    return false;
+  }
+  out = c;
+  return true;
+}
+
+bool load_node_config(const std::string& path, NodeConfig& out, std::string& error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    error = "node config: cannot open file \"" + path + "\"";
+    return false;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_node_config(text.str(), out, error);
+}
+
+}  // namespace auv::sim::can_node

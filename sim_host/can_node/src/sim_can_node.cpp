@@ -1,0 +1,253 @@
+#include "auv/sim/can_node/sim_can_node.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <variant>
+
+namespace auv::sim::can_node {
+namespace {
+
+namespace proto = hal::proto;
+
+constexpr TimeNs kNsPerMs = 1'000'000;
+
+TimeNs ms_to_ns(double ms) { return static_cast<TimeNs>(std::llround(ms * 1e6)); }
+TimeNs s_to_ns(double s) { return static_cast<TimeNs>(std::llround(s * 1e9)); }
+double ns_to_s(TimeNs ns) { return static_cast<double>(ns) * 1e-9; }
+
+double wrap_two_pi(double a) {
+  const double two_pi = 2.0 * std::numbers::pi;
+  double w = std::fmod(a, two_pi);
+  if (w < 0.0) w += two_pi;
+  return w;
+}
+
+}  // namespace
+
+SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
+                       const firmware::AllocationConfig& geometry, hal::CanBus& bus,
+                       TimeNs bus_epoch_ns)
+    : scenario_(scenario),
+      cfg_(node),
+      geometry_(geometry),
+      bus_(bus),
+      bus_epoch_ns_(bus_epoch_ns),
+      tick_ns_(ms_to_ns(node.tick_ms)),
+      plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s,
+             scenario.initial),
+      receiver_(proto::LinkReceiverConfig{8, true}),
+      rng_(node.noise_seed) {
+  period_ns_ = {ms_to_ns(1000.0 / node.dvl.rate_hz), ms_to_ns(1000.0 / node.position.rate_hz),
+                ms_to_ns(1000.0 / node.depth.rate_hz), ms_to_ns(1000.0 / node.ahrs.rate_hz)};
+  thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
+  sample_sensors(0);
+}
+
+std::uint16_t SimCanNode::sample_time_ms(TimeNs t_ns) const {
+  return static_cast<std::uint16_t>(((t_ns + bus_epoch_ns_) / kNsPerMs) %
+                                    proto::kSampleTimeModulo_ms);
+}
+
+void SimCanNode::send_frame(const hal::CanFrame& f) {
+  if (bus_.send(f) == hal::SendResult::kSent) {
+    ++counters_.frames_sent;
+  } else {
+    ++counters_.tx_failures;
+  }
+}
+
+template <typename M>
+void SimCanNode::send_now(const M& msg) {
+  const proto::MessageSpec* spec =
+      proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
+  std::uint8_t& counter = tx_counter_[spec == nullptr ? 0 : spec->id];
+  const proto::Encoded e = proto::encode(msg, counter);
+  counter = static_cast<std::uint8_t>((counter + 1U) % proto::kCounterModulo);
+  if (e.frame.len == 0) {
+    ++counters_.tx_failures;
+    return;
+  }
+  send_frame(e.frame);
+}
+
+template <typename M>
+void SimCanNode::queue_sensor(const M& msg, TimeNs sample_ns, double latency_ms) {
+  const proto::MessageSpec* spec =
+      proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
+  std::uint8_t& counter = tx_counter_[spec == nullptr ? 0 : spec->id];
+  const proto::Encoded e = proto::encode(msg, counter);
+  counter = static_cast<std::uint8_t>((counter + 1U) % proto::kCounterModulo);
+  if (e.frame.len == 0) {
+    ++counters_.tx_failures;
+    return;
+  }
+  if (pending_count_ == pending_.size()) {
+    ++counters_.delay_overflows;
+    return;
+  }
+  // Keep the delay line sorted by release time, stable for equal times.
+  const TimeNs release = sample_ns + ms_to_ns(latency_ms);
+  std::size_t pos = pending_count_;
+  while (pos > 0 && pending_[pos - 1].release_ns > release) {
+    pending_[pos] = pending_[pos - 1];
+    --pos;
+  }
+  pending_[pos] = Pending{release, e.frame};
+  ++pending_count_;
+}
+
+void SimCanNode::sample_sensors(TimeNs t_ns) {
+  const PlantState& x = plant_.state();
+  const double t_s = ns_to_s(t_ns);
+  if (next_sample_ns_[0] <= t_ns) {
+    next_sample_ns_[0] += period_ns_[0];
+    proto::DvlVelocity m;
+    m.bottom_lock = !(cfg_.dvl_dropout_start_s >= 0.0 && t_s >= cfg_.dvl_dropout_start_s &&
+                      t_s < cfg_.dvl_dropout_end_s);
+    m.sample_time_ms = sample_time_ms(t_ns);
+    m.u_m_s = x.body_vel(0) + cfg_.dvl_noise_m_s * gauss_(rng_);
+    m.v_m_s = x.body_vel(1) + cfg_.dvl_noise_m_s * gauss_(rng_);
+    m.w_m_s = x.body_vel(2) + cfg_.dvl_noise_m_s * gauss_(rng_);
+    queue_sensor(m, t_ns, cfg_.dvl.latency_ms);
+  }
+  if (next_sample_ns_[1] <= t_ns) {
+    next_sample_ns_[1] += period_ns_[1];
+    proto::PositionFix m;
+    m.valid = true;
+    m.sample_time_ms = sample_time_ms(t_ns);
+    m.x_m = x.pose(0) + cfg_.position_noise_m * gauss_(rng_);
+    m.y_m = x.pose(1) + cfg_.position_noise_m * gauss_(rng_);
+    queue_sensor(m, t_ns, cfg_.position.latency_ms);
+  }
+  if (next_sample_ns_[2] <= t_ns) {
+    next_sample_ns_[2] += period_ns_[2];
+    proto::PressureDepth m;
+    m.valid = true;
+    m.sample_time_ms = sample_time_ms(t_ns);
+    m.depth_m = x.pose(2) + cfg_.depth_noise_m * gauss_(rng_);
+    queue_sensor(m, t_ns, cfg_.depth.latency_ms);
+  }
+  if (next_sample_ns_[3] <= t_ns) {
+    next_sample_ns_[3] += period_ns_[3];
+    proto::Ahrs m;
+    m.valid = true;
+    m.sample_time_ms = sample_time_ms(t_ns);
+    m.heading_rad = wrap_two_pi(x.pose(3) + cfg_.heading_noise_rad * gauss_(rng_));
+    m.yaw_rate_rad_s = x.body_vel(3) + cfg_.yaw_rate_noise_rad_s * gauss_(rng_);
+    queue_sensor(m, t_ns, cfg_.ahrs.latency_ms);
+  }
+}
+
+void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
+  std::size_t sent = 0;
+  while (sent < pending_count_ && pending_[sent].release_ns <= t_ns) {
+    send_frame(pending_[sent].frame);
+    ++sent;
+  }
+  if (sent > 0) {
+    std::copy(pending_.begin() + static_cast<std::ptrdiff_t>(sent),
+              pending_.begin() + static_cast<std::ptrdiff_t>(pending_count_), pending_.begin());
+    pending_count_ -= sent;
+  }
+  const double t_s = ns_to_s(t_ns);
+  while (next_heartbeat_ns_ <= t_ns) {
+    next_heartbeat_ns_ += ms_to_ns(cfg_.heartbeat_period_ms);
+    if (cfg_.heartbeat_stop_s < 0.0 || t_s < cfg_.heartbeat_stop_s) {
+      proto::Heartbeat hb;
+      hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kSimulator);
+      hb.state = proto::NodeState::kOperational;
+      hb.uptime_s = static_cast<std::uint32_t>(t_ns / 1'000'000'000);
+      send_now(hb);
+    }
+    if (cfg_.topside_heartbeat) {
+      proto::Heartbeat hb;
+      hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kTopside);
+      hb.state = proto::NodeState::kOperational;
+      hb.uptime_s = static_cast<std::uint32_t>(t_ns / 1'000'000'000);
+      send_now(hb);
+    }
+  }
+  while (next_telemetry_ns_ <= t_ns) {
+    next_telemetry_ns_ += ms_to_ns(cfg_.thruster_telemetry_period_ms);
+    for (std::size_t i = 0; i < geometry_.count(); ++i) {
+      proto::ThrusterTelemetry tm;
+      tm.thruster = static_cast<std::uint8_t>(i);
+      tm.armed = group_armed_[i / 4] && !esc_timed_out_;
+      tm.thrust_n = thrust_n_(static_cast<Eigen::Index>(i));
+      tm.current_a = std::min(40.95, 0.02 * std::abs(tm.thrust_n));
+      tm.fault_flags = esc_timed_out_ ? std::uint8_t{1U << 3U} : std::uint8_t{0};
+      send_now(tm);
+    }
+  }
+  if (!armed_sent_ && cfg_.arm_at_s >= 0.0 && t_s >= cfg_.arm_at_s) {
+    armed_sent_ = true;
+    send_now(proto::Command{proto::CommandCode::kArm, 0, 0});
+  }
+  if (!start_sent_ && cfg_.start_trajectory_at_s >= 0.0 && t_s >= cfg_.start_trajectory_at_s) {
+    start_sent_ = true;
+    send_now(proto::Command{proto::CommandCode::kStartTrajectory, 0, 0});
+  }
+  if (sync) {
+    proto::Sync s;
+    s.step_index = step_index & 0xFFFFFU;
+    s.sim_time_ms = static_cast<std::uint32_t>((t_ns + bus_epoch_ns_) / kNsPerMs);
+    send_now(s);
+  }
+}
+
+bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
+  bool done = false;
+  hal::RxFrame rx;
+  while (bus_.receive(rx)) {
+    const proto::AnyDecoded d = receiver_.accept(rx.frame);
+    if (!d.ok()) {
+      ++counters_.rx_rejected;
+      continue;
+    }
+    if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
+      if (sp->group < 2) {
+        ++counters_.setpoint_frames;
+        for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
+          setpoint_n_[sp->group * proto::kThrustersPerSetpointFrame + i] = sp->thrust_n[i];
+        }
+        group_armed_[sp->group] = sp->armed;
+        group_rx_ns_[sp->group] = t_ns;
+        group_seen_[sp->group] = true;
+      }
+    } else if (const auto* st = std::get_if<proto::ControllerStatus>(&d.msg)) {
+      fw_mode_ = static_cast<std::uint8_t>(st->mode);
+      if (st->step_index == (expect_step & 0xFFFFFU)) {
+        done = true;
+      }
+    }
+  }
+  return done;
+}
+
+void SimCanNode::advance_to(TimeNs t_end_ns) {
+  const double alpha = 1.0 - std::exp(-ns_to_s(tick_ns_) / cfg_.thruster_time_constant_s);
+  const TimeNs timeout_ns = ms_to_ns(cfg_.esc_setpoint_timeout_ms);
+  while (t_ns_ + tick_ns_ <= t_end_ns) {
+    bool timed_out = false;
+    for (Eigen::Index i = 0; i < thrust_n_.size(); ++i) {
+      const auto g = static_cast<std::size_t>(i) / 4;
+      const bool fresh = group_seen_[g] && t_ns_ - group_rx_ns_[g] <= timeout_ns;
+      timed_out = timed_out || (group_seen_[g] && !fresh);
+      const double max_n = geometry_.config().thrusters[static_cast<std::size_t>(i)].max_thrust_n;
+      const double cmd = fresh && group_armed_[g]
+                             ? std::clamp(setpoint_n_[static_cast<std::size_t>(i)], -max_n, max_n)
+                             : 0.0;
+      thrust_n_(i) += (cmd - thrust_n_(i)) * alpha;
+    }
+    esc_timed_out_ = timed_out;
+    if (timed_out) ++counters_.esc_timeouts;
+    const Vec4 force = geometry_.matrix() * thrust_n_;
+    plant_.advance(force, ns_to_s(t_ns_), ns_to_s(tick_ns_));
+    t_ns_ += tick_ns_;
+    ++counters_.ticks;
+    sample_sensors(t_ns_);
+  }
+}
+
+}  // namespace auv::sim::can_node
