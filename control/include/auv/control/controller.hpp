@@ -35,7 +35,7 @@ struct GstaGains {
   Vec4 k1 = Vec4::Constant(3.0);   ///< Table 2
   Vec4 k2 = Vec4::Constant(5.0);   ///< Table 2
   Vec4 mu1 = Vec4::Constant(1.0);  ///< not in the paper: chosen and justified in docs/control.md
-  Vec4 mu2 = Vec4::Constant(1.0);  ///< not in the paper: chosen and justified in docs/control.md
+  Vec4 mu2 = Vec4::Constant(2.0);  ///< not in the paper: chosen and justified in docs/control.md
 };
 
 /// PID baseline: F = J^-1 (kp e + ki int(e) + kd de), gains in force units (no mass estimate).

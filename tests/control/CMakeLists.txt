@@ -1,0 +1,28 @@
+# Unit tests of control/ (label unit). test_control: the laws, references, GSTA, TDE, config.
+# test_control_alloc: proves that every controller step is allocation-free; it compiles the
+# control sources itself with EIGEN_RUNTIME_NO_MALLOC and assertions on, so Eigen's own malloc
+# guard is live inside the library code, not only in the test file.
+if(NOT TARGET auv_test_support)
+  add_subdirectory(../support support)
+endif()
+
+auv_add_gtest(NAME test_control
+  SOURCES
+    test_kinematics.cpp
+    test_reference.cpp
+    test_gsta.cpp
+    test_tde.cpp
+    test_controllers.cpp
+    test_config.cpp
+  LIBS auv_control auv_test_support
+  LABELS unit)
+
+get_target_property(_auv_control_sources auv_control SOURCES)
+auv_add_gtest(NAME test_control_alloc
+  SOURCES test_alloc.cpp ${_auv_control_sources}
+  LIBS auv_test_support
+  LABELS unit)
+target_include_directories(test_control_alloc PRIVATE ${PROJECT_SOURCE_DIR}/control/include)
+target_compile_definitions(test_control_alloc PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+# eigen_assert must be live for set_is_malloc_allowed(false) to catch anything.
+target_compile_options(test_control_alloc PRIVATE -UNDEBUG)
