@@ -1,0 +1,56 @@
+// Per-link receiver: stateless decode plus the rolling-counter sequence check per CAN ID, with
+// every rejection counted by reason. One LinkReceiver per bus the application listens on.
+//
+// Counter policy (AUTOSAR E2E profile 1 style, 4-bit counter, modulo 16), per CAN ID:
+//   - the first valid frame on an ID is accepted and starts the sequence;
+//   - delta = (counter - previous) mod 16; delta 0 -> kRepeatedCounter (frame refused);
+//   - 1 <= delta <= max_counter_delta -> accepted; delta - 1 frames are counted as lost;
+//   - delta > max_counter_delta -> kSkippedCounter (frame refused) and the sequence restarts at
+//     this frame, so one jump costs one frame, not the link.
+// Real-time safety: accept() is allocation-free, O(signals + messages); no I/O.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "auv/hal/can_frame.hpp"
+#include "auv/hal/protocol.hpp"
+
+namespace auv::hal::proto {
+
+struct LinkReceiverConfig {
+  /// Largest accepted counter step: 1 refuses a frame after any loss; up to 15.
+  std::uint8_t max_counter_delta = 1;
+  /// Check counters at all (off for tools reading logs that interleave several runs).
+  bool check_counters = true;
+};
+
+class LinkReceiver {
+ public:
+  explicit LinkReceiver(LinkReceiverConfig config = {});
+
+  /// Decode one frame and account for it. The result's msg is set only when reason is kNone.
+  AnyDecoded accept(const CanFrame& frame);
+
+  std::uint64_t accepted() const { return accepted_; }
+  std::uint64_t rejected(RejectReason reason) const {
+    return rejected_[static_cast<std::size_t>(reason)];
+  }
+  std::uint64_t rejected_total() const;
+  /// Frames missing inside tolerated counter gaps (1 < delta <= max_counter_delta).
+  std::uint64_t lost_frames() const { return lost_frames_; }
+  const std::array<std::uint64_t, kRejectReasonCount>& reject_counters() const { return rejected_; }
+
+  /// Forget the sequence on every ID (e.g. after a sender restart); counters are kept.
+  void reset_sequences();
+
+ private:
+  static constexpr std::uint8_t kNoCounter = 0xFF;
+  LinkReceiverConfig config_;
+  std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};
+  std::array<std::uint64_t, kRejectReasonCount> rejected_{};
+  std::uint64_t accepted_ = 0;
+  std::uint64_t lost_frames_ = 0;
+};
+
+}  // namespace auv::hal::proto

@@ -1,0 +1,352 @@
+#include "auv/hal/candump_log.hpp"
+
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <utility>
+
+namespace auv::hal {
+
+namespace {
+constexpr std::uint32_t kCanErrFlag = 0x20000000U;
+constexpr char kHex[] = "0123456789ABCDEF";
+
+void put_hex(std::string& s, std::uint32_t value, int digits) {
+  for (int i = digits - 1; i >= 0; --i) {
+    s.push_back(kHex[(value >> (4 * i)) & 0xFU]);
+  }
+}
+
+int hex_value(char c) {
+  if (c >= '0' && c <= '9') {
+    return c - '0';
+  }
+  if (c >= 'a' && c <= 'f') {
+    return c - 'a' + 10;
+  }
+  if (c >= 'A' && c <= 'F') {
+    return c - 'A' + 10;
+  }
+  return -1;
+}
+
+bool parse_hex(std::string_view s, std::uint32_t& out) {
+  if (s.empty() || s.size() > 8) {
+    return false;
+  }
+  std::uint32_t v = 0;
+  for (const char c : s) {
+    const int h = hex_value(c);
+    if (h < 0) {
+      return false;
+    }
+    v = (v << 4U) | static_cast<std::uint32_t>(h);
+  }
+  out = v;
+  return true;
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) {
+    s.remove_prefix(1);
+  }
+  while (!s.empty() &&
+         (s.back() == ' ' || s.back() == '\t' || s.back() == '\r' || s.back() == '\n')) {
+    s.remove_suffix(1);
+  }
+  return s;
+}
+}  // namespace
+
+std::string format_candump_frame(const CanFrame& frame) {
+  std::string s;
+  s.reserve(32);
+  if (frame.error) {
+    put_hex(s, kCanErrFlag | (frame.id & kMaxExtendedId), 8);
+  } else if (frame.extended) {
+    put_hex(s, frame.id & kMaxExtendedId, 8);
+  } else {
+    put_hex(s, frame.id & kMaxStandardId, 3);
+  }
+  s.push_back('#');
+  if (frame.rtr && !frame.error) {
+    s.push_back('R');
+    // can-utils 2020.11 prints a non-zero RTR DLC as one hex digit after the R.
+    if (frame.len > 0 && frame.len <= kMaxDataLength) {
+      s.push_back(kHex[frame.len]);
+    }
+    return s;
+  }
+  const std::uint8_t len = frame.len <= kMaxDataLength ? frame.len : kMaxDataLength;
+  for (std::uint8_t i = 0; i < len; ++i) {
+    put_hex(s, frame.data[i], 2);
+  }
+  return s;
+}
+
+std::string format_candump_line(std::int64_t wall_time_ns, std::string_view interface,
+                                const CanFrame& frame) {
+  const std::int64_t sec = wall_time_ns / 1'000'000'000;
+  const std::int64_t usec = (wall_time_ns % 1'000'000'000) / 1000;
+  char stamp[40];
+  std::snprintf(stamp, sizeof(stamp), "(%010lld.%06lld) ", static_cast<long long>(sec),
+                static_cast<long long>(usec));
+  std::string s(stamp);
+  s.append(interface);
+  s.push_back(' ');
+  s += format_candump_frame(frame);
+  return s;
+}
+
+bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& error) {
+  line = trim(line);
+  if (line.size() < 3 || line.front() != '(') {
+    error = "expected '(' timestamp";
+    return false;
+  }
+  const std::size_t close = line.find(')');
+  if (close == std::string_view::npos) {
+    error = "unterminated timestamp";
+    return false;
+  }
+  const std::string_view stamp = line.substr(1, close - 1);
+  const std::size_t dot = stamp.find('.');
+  if (dot == std::string_view::npos || dot == 0 || dot + 1 >= stamp.size() ||
+      stamp.size() - dot - 1 > 9) {
+    error = "timestamp is not seconds.fraction";
+    return false;
+  }
+  std::int64_t sec = 0;
+  std::int64_t frac = 0;
+  const std::string_view sec_text = stamp.substr(0, dot);
+  const std::string_view frac_text = stamp.substr(dot + 1);
+  const auto r1 = std::from_chars(sec_text.data(), sec_text.data() + sec_text.size(), sec);
+  const auto r2 = std::from_chars(frac_text.data(), frac_text.data() + frac_text.size(), frac);
+  if (r1.ec != std::errc{} || r1.ptr != sec_text.data() + sec_text.size() || r2.ec != std::errc{} ||
+      r2.ptr != frac_text.data() + frac_text.size() || sec < 0) {
+    error = "timestamp is not seconds.fraction";
+    return false;
+  }
+  for (std::size_t i = frac_text.size(); i < 9; ++i) {
+    frac *= 10;
+  }
+  out.wall_time_ns = sec * 1'000'000'000 + frac;
+
+  std::string_view rest = trim(line.substr(close + 1));
+  const std::size_t space = rest.find_first_of(" \t");
+  if (space == std::string_view::npos) {
+    error = "expected interface and frame";
+    return false;
+  }
+  out.interface.assign(rest.substr(0, space));
+  const std::string_view frame_text = trim(rest.substr(space));
+  const std::size_t hash = frame_text.find('#');
+  if (hash == std::string_view::npos) {
+    error = "expected ID#DATA";
+    return false;
+  }
+  const std::string_view id_text = frame_text.substr(0, hash);
+  std::string_view data_text = frame_text.substr(hash + 1);
+  CanFrame f{};
+  std::uint32_t id = 0;
+  if (!parse_hex(id_text, id) || (id_text.size() != 3 && id_text.size() != 8)) {
+    error = "identifier must be 3 (standard) or 8 (extended) hex digits";
+    return false;
+  }
+  if (id_text.size() == 8) {
+    if ((id & kCanErrFlag) != 0) {
+      f.error = true;
+      f.id = id & kMaxExtendedId;
+    } else {
+      if (id > kMaxExtendedId) {
+        error = "extended identifier above 0x1FFFFFFF";
+        return false;
+      }
+      f.extended = true;
+      f.id = id;
+    }
+  } else {
+    if (id > kMaxStandardId) {
+      error = "standard identifier above 0x7FF";
+      return false;
+    }
+    f.id = id;
+  }
+  if (!data_text.empty() && data_text.front() == '#') {
+    error = "CAN FD frames (##) are not supported";
+    return false;
+  }
+  if (!data_text.empty() && (data_text.front() == 'R' || data_text.front() == 'r')) {
+    f.rtr = true;
+    data_text.remove_prefix(1);
+    if (!data_text.empty()) {
+      const int dlc = hex_value(data_text.front());
+      if (data_text.size() != 1 || dlc < 0 || dlc > kMaxDataLength) {
+        error = "bad remote frame length";
+        return false;
+      }
+      f.len = static_cast<std::uint8_t>(dlc);
+    }
+    out.frame = f;
+    return true;
+  }
+  std::uint8_t len = 0;
+  while (!data_text.empty()) {
+    if (data_text.front() == '.') {  // cansend-style separators
+      data_text.remove_prefix(1);
+      continue;
+    }
+    if (data_text.size() < 2 || len >= kMaxDataLength) {
+      error = len >= kMaxDataLength ? "more than 8 data bytes" : "odd number of hex digits";
+      return false;
+    }
+    const int hi = hex_value(data_text[0]);
+    const int lo = hex_value(data_text[1]);
+    if (hi < 0 || lo < 0) {
+      error = "data is not hex";
+      return false;
+    }
+    f.data[len++] = static_cast<std::uint8_t>((hi << 4) | lo);
+    data_text.remove_prefix(2);
+  }
+  f.len = len;
+  out.frame = f;
+  return true;
+}
+
+CandumpWriter::~CandumpWriter() {
+  close();
+}
+
+bool CandumpWriter::open(const std::string& path, std::string& error) {
+  close();
+  file_ = std::fopen(path.c_str(), "w");
+  if (file_ == nullptr) {
+    error = path + ": " + std::strerror(errno);
+    return false;
+  }
+  owned_ = true;
+  return true;
+}
+
+void CandumpWriter::attach(std::FILE* stream) {
+  close();
+  file_ = stream;
+  owned_ = false;
+}
+
+bool CandumpWriter::write(std::int64_t wall_time_ns, std::string_view interface,
+                          const CanFrame& frame) {
+  if (file_ == nullptr) {
+    ++write_errors_;
+    return false;
+  }
+  const std::string line = format_candump_line(wall_time_ns, interface, frame);
+  if (std::fprintf(file_, "%s\n", line.c_str()) < 0) {
+    ++write_errors_;
+    return false;
+  }
+  ++written_;
+  return true;
+}
+
+bool CandumpWriter::flush() {
+  return file_ != nullptr && std::fflush(file_) == 0;
+}
+
+void CandumpWriter::close() {
+  if (file_ != nullptr) {
+    if (owned_) {
+      if (std::fclose(file_) != 0) {
+        ++write_errors_;
+      }
+    } else {
+      std::fflush(file_);
+    }
+  }
+  file_ = nullptr;
+  owned_ = false;
+}
+
+CandumpReader::~CandumpReader() {
+  close();
+}
+
+bool CandumpReader::open(const std::string& path, std::string& error) {
+  close();
+  file_ = std::fopen(path.c_str(), "r");
+  if (file_ == nullptr) {
+    error = path + ": " + std::strerror(errno);
+    return false;
+  }
+  owned_ = true;
+  return true;
+}
+
+void CandumpReader::attach(std::FILE* stream) {
+  close();
+  file_ = stream;
+  owned_ = false;
+}
+
+void CandumpReader::close() {
+  if (file_ != nullptr && owned_) {
+    std::fclose(file_);
+  }
+  file_ = nullptr;
+  owned_ = false;
+}
+
+bool CandumpReader::next(CandumpRecord& out) {
+  if (file_ == nullptr) {
+    return false;
+  }
+  for (;;) {
+    line_.clear();
+    int c = 0;
+    bool any = false;
+    while ((c = std::fgetc(file_)) != EOF) {
+      any = true;
+      if (c == '\n') {
+        break;
+      }
+      line_.push_back(static_cast<char>(c));
+    }
+    if (!any) {
+      return false;
+    }
+    ++line_number_;
+    if (trim(line_).empty()) {
+      continue;
+    }
+    std::string error;
+    if (parse_candump_line(line_, out, error)) {
+      return true;
+    }
+    ++bad_lines_;
+    last_error_ = "line " + std::to_string(line_number_) + ": " + error;
+  }
+}
+
+LoggingCanBus::LoggingCanBus(CanBus& inner, CandumpWriter& writer, std::string interface,
+                             std::int64_t epoch_ns)
+    : inner_(inner), writer_(writer), interface_(std::move(interface)), epoch_ns_(epoch_ns) {}
+
+SendResult LoggingCanBus::send(const CanFrame& frame) {
+  const SendResult r = inner_.send(frame);
+  if (r == SendResult::kSent) {
+    writer_.write(epoch_ns_ + now_ns_, interface_, frame);
+  }
+  return r;
+}
+
+bool LoggingCanBus::receive(RxFrame& out) {
+  if (!inner_.receive(out)) {
+    return false;
+  }
+  const std::int64_t wall = out.wall_time_ns != 0 ? out.wall_time_ns : epoch_ns_ + out.timestamp_ns;
+  writer_.write(wall, interface_, out.frame);
+  return true;
+}
+
+}  // namespace auv::hal

@@ -1,0 +1,63 @@
+#include "auv/hal/protocol.hpp"
+
+namespace auv::hal::proto {
+
+std::string_view to_string(MessageKind kind) {
+  switch (kind) {
+    case MessageKind::kSync:
+      return "Sync";
+    case MessageKind::kCommand:
+      return "Command";
+    case MessageKind::kThrusterSetpoints:
+      return "ThrusterSetpoints";
+    case MessageKind::kAhrs:
+      return "Ahrs";
+    case MessageKind::kPressureDepth:
+      return "PressureDepth";
+    case MessageKind::kDvlVelocity:
+      return "DvlVelocity";
+    case MessageKind::kPositionFix:
+      return "PositionFix";
+    case MessageKind::kThrusterTelemetry:
+      return "ThrusterTelemetry";
+    case MessageKind::kControllerStatus:
+      return "ControllerStatus";
+    case MessageKind::kControllerSigma:
+      return "ControllerSigma";
+    case MessageKind::kControllerError:
+      return "ControllerError";
+    case MessageKind::kControllerFaults:
+      return "ControllerFaults";
+    case MessageKind::kHeartbeat:
+      return "Heartbeat";
+    case MessageKind::kCount:
+      break;
+  }
+  return "invalid";
+}
+
+std::string_view to_string(RejectReason reason) {
+  switch (reason) {
+    case RejectReason::kNone:
+      return "none";
+    case RejectReason::kUnsupportedFrame:
+      return "unsupported_frame";
+    case RejectReason::kUnknownId:
+      return "unknown_id";
+    case RejectReason::kWrongLength:
+      return "wrong_length";
+    case RejectReason::kBadCrc:
+      return "bad_crc";
+    case RejectReason::kRepeatedCounter:
+      return "repeated_counter";
+    case RejectReason::kSkippedCounter:
+      return "skipped_counter";
+    case RejectReason::kOutOfRange:
+      return "out_of_range";
+    case RejectReason::kCount:
+      break;
+  }
+  return "invalid";
+}
+
+}  // namespace auv::hal::proto

@@ -1,0 +1,17 @@
+# hal/ unit tests, the DBC agreement check and the decode-tool checks.
+auv_add_gtest(NAME test_hal
+  SOURCES test_protocol.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
+          test_clock.cpp test_socketcan_host.cpp
+  LIBS auv_hal)
+
+# Debian's python3 (with python3-canmatrix and python3-can), not a pyenv or venv shim.
+find_program(AUV_SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT AUV_SYSTEM_PYTHON3)
+  find_program(AUV_SYSTEM_PYTHON3 NAMES python3 REQUIRED)
+endif()
+
+# The DBC is the reference: message by message and signal by signal it must equal the codec.
+add_test(NAME hal_dbc_matches_codec
+  COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc.py
+          ${PROJECT_SOURCE_DIR}/docs/auv.dbc $<TARGET_FILE:auv-protocol-dump>)
+set_tests_properties(hal_dbc_matches_codec PROPERTIES LABELS "unit")

@@ -1,0 +1,130 @@
+// LinkReceiver: the counter sequence per ID, and rejection counting by reason.
+#include <gtest/gtest.h>
+
+#include "auv/hal/link_receiver.hpp"
+
+namespace {
+using namespace auv::hal;
+using namespace auv::hal::proto;
+
+CanFrame sync_frame(std::uint8_t counter) {
+  return encode(Sync{counter, 0}, counter).frame;
+}
+
+TEST(LinkReceiver, AcceptsIncrementingCountersAcrossWrapAround) {
+  // 40 frames with counters 0..15, 0..15, 0..7: the 15 -> 0 wrap is a step of one.
+  LinkReceiver rx;
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_TRUE(rx.accept(sync_frame(static_cast<std::uint8_t>(i % 16))).ok()) << i;
+  }
+  EXPECT_EQ(rx.accepted(), 40U);
+  EXPECT_EQ(rx.rejected_total(), 0U);
+}
+
+TEST(LinkReceiver, RejectsARepeatedCounter) {
+  // The same counter twice in a row is a repeated (stale or duplicated) frame.
+  LinkReceiver rx;
+  EXPECT_TRUE(rx.accept(sync_frame(15)).ok());
+  EXPECT_EQ(rx.accept(sync_frame(15)).reason, RejectReason::kRepeatedCounter);
+  EXPECT_TRUE(rx.accept(sync_frame(0)).ok());
+  EXPECT_EQ(rx.rejected(RejectReason::kRepeatedCounter), 1U);
+}
+
+TEST(LinkReceiver, RejectsASkippedCounterThenResynchronises) {
+  // A jump refuses that one frame; the next in sequence is accepted again.
+  LinkReceiver rx;
+  EXPECT_TRUE(rx.accept(sync_frame(14)).ok());
+  EXPECT_EQ(rx.accept(sync_frame(1)).reason, RejectReason::kSkippedCounter);  // 14 -> 1: delta 3
+  EXPECT_TRUE(rx.accept(sync_frame(2)).ok());
+  EXPECT_EQ(rx.rejected(RejectReason::kSkippedCounter), 1U);
+}
+
+TEST(LinkReceiver, ToleratesGapsUpToMaxDeltaAndCountsLostFrames) {
+  // With max delta 3, 15 -> 2 (delta 3, across the wrap) is accepted and two frames count as lost.
+  LinkReceiver rx(LinkReceiverConfig{3, true});
+  EXPECT_TRUE(rx.accept(sync_frame(15)).ok());
+  EXPECT_TRUE(rx.accept(sync_frame(2)).ok());
+  EXPECT_EQ(rx.lost_frames(), 2U);
+  EXPECT_EQ(rx.accept(sync_frame(6)).reason, RejectReason::kSkippedCounter);
+}
+
+TEST(LinkReceiver, TracksCountersPerId) {
+  // Interleaved IDs each keep their own sequence.
+  LinkReceiver rx;
+  for (std::uint8_t c = 0; c < 20; ++c) {
+    EXPECT_TRUE(rx.accept(encode(Sync{c, 0}, c).frame).ok());
+    EXPECT_TRUE(
+        rx.accept(encode(PressureDepth{true, 0, 1.0}, static_cast<std::uint8_t>(c + 7)).frame)
+            .ok());
+  }
+  EXPECT_EQ(rx.rejected_total(), 0U);
+}
+
+TEST(LinkReceiver, CountsEveryReasonSeparately) {
+  // One frame of each kind of fault lands in its own counter.
+  LinkReceiver rx;
+  EXPECT_TRUE(rx.accept(sync_frame(0)).ok());
+  CanFrame bad_len = sync_frame(1);
+  bad_len.len = 4;
+  CanFrame bad_crc = sync_frame(1);
+  bad_crc.data[0] ^= 0x01;
+  CanFrame unknown = sync_frame(1);
+  unknown.id = 0x7FF;
+  CanFrame ext = sync_frame(1);
+  ext.extended = true;
+  rx.accept(bad_len);
+  rx.accept(bad_crc);
+  rx.accept(unknown);
+  rx.accept(ext);
+  rx.accept(sync_frame(0));  // repeated
+  rx.accept(sync_frame(5));  // skipped
+  EXPECT_EQ(rx.rejected(RejectReason::kWrongLength), 1U);
+  EXPECT_EQ(rx.rejected(RejectReason::kBadCrc), 1U);
+  EXPECT_EQ(rx.rejected(RejectReason::kUnknownId), 1U);
+  EXPECT_EQ(rx.rejected(RejectReason::kUnsupportedFrame), 1U);
+  EXPECT_EQ(rx.rejected(RejectReason::kRepeatedCounter), 1U);
+  EXPECT_EQ(rx.rejected(RejectReason::kSkippedCounter), 1U);
+  EXPECT_EQ(rx.rejected_total(), 6U);
+  EXPECT_EQ(rx.accepted(), 1U);
+}
+
+TEST(LinkReceiver, OutOfRangeFrameStillAdvancesTheSequence) {
+  // An authentic frame with a bad value is refused but its counter is consumed.
+  LinkReceiver rx;
+  EXPECT_TRUE(rx.accept(encode(ControllerStatus{}, 0).frame).ok());
+  CanFrame f = encode(ControllerStatus{}, 1).frame;
+  f.data[1] = static_cast<std::uint8_t>(f.data[1] | 0xF0U);  // mode 15
+  const MessageSpec* spec = find_spec(f.id);
+  ASSERT_NE(spec, nullptr);
+  f.data[0] = compute_crc(*spec, f);
+  EXPECT_EQ(rx.accept(f).reason, RejectReason::kOutOfRange);
+  EXPECT_TRUE(rx.accept(encode(ControllerStatus{}, 2).frame).ok());
+  EXPECT_EQ(rx.rejected(RejectReason::kOutOfRange), 1U);
+}
+
+TEST(LinkReceiver, CorruptFramesDoNotDisturbTheSequence) {
+  // A frame with a bad CRC carries no trustworthy counter, so the sequence is unchanged.
+  LinkReceiver rx;
+  EXPECT_TRUE(rx.accept(sync_frame(3)).ok());
+  CanFrame bad = sync_frame(9);
+  bad.data[0] ^= 0xFF;
+  EXPECT_EQ(rx.accept(bad).reason, RejectReason::kBadCrc);
+  EXPECT_TRUE(rx.accept(sync_frame(4)).ok());
+}
+
+TEST(LinkReceiver, ResetSequencesAcceptsAnyNextCounter) {
+  // After a sender restart the application may forget the sequence.
+  LinkReceiver rx;
+  EXPECT_TRUE(rx.accept(sync_frame(3)).ok());
+  rx.reset_sequences();
+  EXPECT_TRUE(rx.accept(sync_frame(3)).ok());
+}
+
+TEST(LinkReceiver, CounterCheckCanBeDisabled) {
+  // For tools reading concatenated logs: repeated counters pass when checking is off.
+  LinkReceiver rx(LinkReceiverConfig{1, false});
+  EXPECT_TRUE(rx.accept(sync_frame(3)).ok());
+  EXPECT_TRUE(rx.accept(sync_frame(3)).ok());
+}
+
+}  // namespace
