@@ -49,6 +49,27 @@ BOUNDS = [
 ]
 
 
+# Extra runs (no plots) that isolate one factor each: (group, scenario, --set list, controllers).
+MBAR = "gains.mhat=[200.0, 200.0, 200.0, 50.0]"
+ABLATIONS = [
+    ("same mass knowledge", "spiral_undisturbed_ts50", [MBAR], "nominal_gsta,gsta_tde"),
+    ("same mass knowledge", "spiral_disturbed_ts100_h400", [MBAR], "nominal_gsta,gsta_tde"),
+    ("Delta sweep", "spiral_undisturbed_ts50", ["gains.delta=0"], "gsta_tde"),
+    ("Delta sweep", "spiral_undisturbed_ts50", ["gains.delta=0.5"], "gsta_tde"),
+    ("Delta sweep", "spiral_undisturbed_ts50", ["gains.delta=1"], "gsta_tde"),
+    ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=0"], "gsta_tde"),
+    ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=0.5"], "gsta_tde"),
+    ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=1"], "gsta_tde"),
+    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=1", "gains.mu2=1"], "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=2", "gains.mu2=2"], "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=3", "gains.mu2=3"], "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=1", "gains.mu2=1"],
+     "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=3", "gains.mu2=3"],
+     "nominal_gsta,gsta_tde"),
+]
+
+
 def fmt(v, digits=4):
     return "n/a" if v is None else f"{v:.{digits}g}"
 
@@ -94,6 +115,40 @@ def run_all(args):
                             os.path.join(args.figures, f"{name}_{fig}.png"))
         results[name] = (metrics, table)
     return results
+
+
+def run_ablations(args):
+    by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
+    rows = []
+    for i, (group, scen, sets, controllers) in enumerate(ABLATIONS):
+        if scen not in by_name:
+            continue
+        out = os.path.join(args.work, "ablations", f"{i:02d}_{scen}")
+        cmd = [args.auv_sim, "run", by_name[scen], "--out", out, "--no-plots",
+               "--controllers", controllers]
+        for kv in sets:
+            cmd += ["--set", kv]
+        rc = subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL).returncode
+        if rc != 0:
+            sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {rc}")
+        with open(os.path.join(out, "metrics.json"), encoding="utf-8") as f:
+            rows.append((group, scen, sets, json.load(f)))
+    return rows
+
+
+def ablation_table(rows):
+    lines = ["| factor | scenario | overrides (--set) | controller | pos RMS after transient (m) | "
+             "pos RMS after disturbance (m) | yaw RMS (rad) | TV of F_u+F_v+F_w (N/s) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for group, scen, sets, m in rows:
+        for c in m["controllers"]:
+            p = c["position_error_m"]
+            status = " (diverged)" if c["diverged"] else ""
+            lines.append(f"| {group} | {scen} | `{' '.join(sets)}` | {LABEL[c['name']]}{status} | "
+                         f"{fmt(p['rms_after_transient'])} | {fmt(p['rms_after_disturbance'])} | "
+                         f"{fmt(c['axes']['yaw']['rms_error_after_transient'])} | "
+                         f"{fmt(tv_sum(c))} |")
+    return "\n".join(lines)
 
 
 def summary_table(results):
@@ -173,7 +228,7 @@ def bounds_table(results):
     return "\n".join(lines)
 
 
-def write_doc(args, results):
+def write_doc(args, results, ablations):
     with open(os.path.join(HERE, "results_commentary.md"), encoding="utf-8") as f:
         commentary = f.read().strip()
     rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
@@ -203,6 +258,16 @@ def write_doc(args, results):
         "## TDE delay sweep, Ts = 100 ms, disturbed spiral [generated]",
         "",
         delay_sweep(results),
+        "",
+        "## One factor at a time [generated]",
+        "",
+        "Extra runs without plots, each changing only the listed keys of the shipped scenario "
+        "(reproduce one with `auv-sim run sim_host/scenarios/SCENARIO.toml --no-plots "
+        "--set KEY=VALUE`). \"same mass knowledge\" gives nominal GSTA the mass estimate "
+        "Mbar that GSTA+TDE uses, instead of the true M it uses by default (`gains.mhat` all "
+        "zero), so the only difference left is the TDE term.",
+        "",
+        ablation_table(ablations),
         "",
         "## Tracking bounds the tests enforce [generated status]",
         "",
@@ -238,7 +303,8 @@ def main():
     p.add_argument("scenarios", nargs="+")
     args = p.parse_args()
     results = run_all(args)
-    write_doc(args, results)
+    ablations = run_ablations(args)
+    write_doc(args, results, ablations)
     return 0
 
 

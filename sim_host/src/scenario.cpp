@@ -431,6 +431,7 @@ void read_all(Reader& r, ScenarioConfig& c) {
   r.number("gains.tde_delay_s", g.tde_delay_s, kPositive);
   r.vec4("gains.mhat", g.mhat, kNonNegative);
   r.vec4("gains.force_limit", g.force_limit, kNonNegativeOrInf);
+  r.number("gains.windup_tolerance_n", g.windup_tolerance_n, kNonNegative);
   r.vec4("gains.pid.kp", g.pid.kp, kNonNegative);
   r.vec4("gains.pid.ki", g.pid.ki, kNonNegative);
   r.vec4("gains.pid.kd", g.pid.kd, kNonNegative);

@@ -64,6 +64,52 @@ TEST(Scenario, ShippedScenariosLoadWithTheirPaperSettings) {
   }
 }
 
+// The shipped files carry control's default gains and vehicle parameters (only Ts, h, the
+// trajectory and the disturbance differ between runs), so a change of a default in control/
+// is noticed here instead of silently diverging from the scenarios.
+TEST(Scenario, ShippedScenariosUseControlDefaults) {
+  const auv::control::ControllerConfig d{};
+  const auv::control::VehicleParams p{};
+  for (const char* name :
+       {"spiral_undisturbed_ts50", "spiral_disturbed_ts50", "spiral_disturbed_ts100_h400",
+        "spiral_disturbed_ts100_h200", "spiral_disturbed_ts100_h800", "depth_yaw_ts100_h400"}) {
+    SCOPED_TRACE(name);
+    const ScenarioLoad r = load_scenario_file(scenario_path(name), {});
+    ASSERT_TRUE(r.config.has_value()) << r.error;
+    const auv::control::ControllerConfig& g = r.config->controller;
+    EXPECT_EQ(g.gamma, d.gamma);
+    EXPECT_EQ(g.gsta.k1, d.gsta.k1);
+    EXPECT_EQ(g.gsta.k2, d.gsta.k2);
+    EXPECT_EQ(g.gsta.mu1, d.gsta.mu1);
+    EXPECT_EQ(g.gsta.mu2, d.gsta.mu2);
+    EXPECT_EQ(g.mbar, d.mbar);
+    EXPECT_EQ(g.delta, d.delta);
+    EXPECT_EQ(g.mhat, d.mhat);
+    EXPECT_EQ(g.force_limit, d.force_limit);
+    EXPECT_EQ(g.windup_tolerance_n, d.windup_tolerance_n);
+    EXPECT_EQ(g.pid.kp, d.pid.kp);
+    EXPECT_EQ(g.pid.ki, d.pid.ki);
+    EXPECT_EQ(g.pid.kd, d.pid.kd);
+    EXPECT_EQ(g.pid.integral_limit, d.pid.integral_limit);
+    const auv::control::VehicleParams& v = r.config->plant;
+    for (const auto& [got, want] : {std::pair{v.m_u_kg, p.m_u_kg},
+                                    {v.m_v_kg, p.m_v_kg},
+                                    {v.m_w_kg, p.m_w_kg},
+                                    {v.i_r_kgm2, p.i_r_kgm2},
+                                    {v.k_u, p.k_u},
+                                    {v.k_uu, p.k_uu},
+                                    {v.k_v, p.k_v},
+                                    {v.k_vv, p.k_vv},
+                                    {v.k_w, p.k_w},
+                                    {v.k_ww, p.k_ww},
+                                    {v.k_r, p.k_r},
+                                    {v.k_rr, p.k_rr},
+                                    {v.buoyancy_w_n, p.buoyancy_w_n}}) {
+      EXPECT_EQ(got, want);
+    }
+  }
+}
+
 // An empty file gives the documented defaults (Table 1 plant, Table 2 gains, all controllers).
 TEST(Scenario, EmptyFileGivesDefaults) {
   const ScenarioLoad r = load_text("");

@@ -13,6 +13,7 @@
 #include "auv/hal/socketcan_bus.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
+#include "auv/sim/runner.hpp"
 
 namespace auv::sim::can_node {
 namespace {

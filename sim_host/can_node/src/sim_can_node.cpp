@@ -13,7 +13,6 @@ namespace proto = hal::proto;
 constexpr TimeNs kNsPerMs = 1'000'000;
 
 TimeNs ms_to_ns(double ms) { return static_cast<TimeNs>(std::llround(ms * 1e6)); }
-TimeNs s_to_ns(double s) { return static_cast<TimeNs>(std::llround(s * 1e9)); }
 double ns_to_s(TimeNs ns) { return static_cast<double>(ns) * 1e-9; }
 
 double wrap_two_pi(double a) {

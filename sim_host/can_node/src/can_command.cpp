@@ -1,0 +1,116 @@
+#include "auv/sim/can_node/can_command.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "auv/firmware/config.hpp"
+#include "auv/sim/can_node/can_run.hpp"
+#include "auv/sim/can_node/node_config.hpp"
+#include "auv/sim/scenario.hpp"
+
+namespace auv::sim::app {
+namespace {
+
+struct CanOptions {
+  std::string scenario;
+  std::vector<std::string> overrides;
+  std::string fw_config = AUV_FW_DEFAULT_CONFIG;
+  std::string node_config = AUV_SIM_CAN_DEFAULT_NODE_CONFIG;
+  std::string interface = "virtual";
+  bool realtime = false;
+  std::string out_dir = "can_run";
+  std::string log_path;
+};
+
+int run_can(const CanOptions& o) {
+  const ScenarioLoad sl = load_scenario_file(o.scenario, o.overrides);
+  if (!sl.config) {
+    std::fprintf(stderr, "auv-sim can: %s\n", sl.error.c_str());
+    return 2;
+  }
+  firmware::FirmwareConfig fw;
+  std::string error;
+  if (!firmware::load_config(o.fw_config, fw, error)) {
+    std::fprintf(stderr, "auv-sim can: %s: %s\n", o.fw_config.c_str(), error.c_str());
+    return 2;
+  }
+  can_node::NodeConfig node;
+  if (!can_node::load_node_config(o.node_config, node, error)) {
+    std::fprintf(stderr, "auv-sim can: %s: %s\n", o.node_config.c_str(), error.c_str());
+    return 2;
+  }
+  if (o.realtime && o.interface == "virtual") {
+    std::fprintf(stderr, "auv-sim can: --realtime needs a SocketCAN interface (--can vcan0)\n");
+    return 2;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "auv-sim can: cannot create %s: %s\n", o.out_dir.c_str(),
+                 ec.message().c_str());
+    return 1;
+  }
+  can_node::CanRunOptions ro;
+  ro.interface = o.interface;
+  ro.realtime = o.realtime;
+  ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
+  const can_node::CanRunResult r =
+      o.interface == "virtual" ? can_node::run_one_process(*sl.config, node, fw, ro)
+                               : can_node::run_socketcan(*sl.config, node, fw.allocation, ro);
+  if (!r.ok) {
+    std::fprintf(stderr, "auv-sim can: %s\n", r.error.c_str());
+    return 1;
+  }
+  const std::string csv = o.out_dir + "/can_steps.csv";
+  if (!can_node::write_steps_csv(csv, r.steps, error)) {
+    std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf("scenario: %s\n", sl.config->name.c_str());
+  std::printf("mode: %s, %s\n", o.interface == "virtual" ? "one process (virtual bus)" : o.interface.c_str(),
+              o.realtime ? "real time" : "lock-step");
+  std::printf("steps: %zu\n", r.steps.size());
+  std::printf("missed_steps: %llu\n", static_cast<unsigned long long>(r.missed_steps));
+  std::printf("frames_sent: %llu\n", static_cast<unsigned long long>(r.frames_sent));
+  std::printf("setpoint_frames: %llu\n", static_cast<unsigned long long>(r.setpoint_frames));
+  std::printf("position_rms_m: %.4f\n", r.position_rms_m);
+  std::printf("position_max_m: %.4f\n", r.position_max_m);
+  std::printf("position_rms_disturbed_m: %.4f\n", r.position_rms_disturbed_m);
+  std::printf("position_max_disturbed_m: %.4f\n", r.position_max_disturbed_m);
+  std::printf("yaw_rms_rad: %.4f\n", r.yaw_rms_rad);
+  std::printf("log: %s\n", ro.log_path.c_str());
+  std::printf("csv: %s\n", csv.c_str());
+  return r.missed_steps == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+void add_can_command(CLI::App& app, int* exit_code) {
+  auto opts = std::make_shared<CanOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "can", "run the plant as a CAN node: with auv-fw in this process over the virtual bus "
+             "(default), or against auv-fw on a SocketCAN interface");
+  cmd->add_option("scenario", opts->scenario, "scenario file (sim_host/scenarios/*.toml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--set", opts->overrides, "override a scenario key: dotted.key=value");
+  cmd->add_option("--fw-config", opts->fw_config,
+                  "auv-fw config: firmware (one process) and thruster geometry")
+      ->capture_default_str();
+  cmd->add_option("--node-config", opts->node_config, "sensor, thruster and topside model")
+      ->capture_default_str();
+  cmd->add_option("--can", opts->interface, "\"virtual\" (one process) or a SocketCAN interface")
+      ->capture_default_str();
+  cmd->add_flag("--realtime", opts->realtime,
+                "SocketCAN only: run on the simulator's own real-time clock (no Sync)");
+  cmd->add_option("--out", opts->out_dir, "output folder (traffic.log, can_steps.csv)")
+      ->capture_default_str();
+  cmd->add_option("--log", opts->log_path, "candump log path (default: OUT/traffic.log)");
+  cmd->callback([opts, exit_code]() { *exit_code = run_can(*opts); });
+}
+
+}  // namespace auv::sim::app
