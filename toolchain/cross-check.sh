@@ -2,8 +2,9 @@
 # The CI cross-build check (issue 5). For each requested target:
 #   aarch64  configure + build everything (preset aarch64), run the whole ctest suite under
 #            qemu-aarch64, report executable sizes (auv-fw must stay under 4 MiB stripped)
-#   armhf    configure + build everything (preset armhf), run the control and codec tests under
-#            qemu-arm (AUV_ARMHF_TESTS, a ctest -R regex), report sizes
+#   armhf    configure + build everything (preset armhf), run the unit tests under qemu-arm
+#            (all of them, which includes the control and codec tests the issue asks for at
+#            least; AUV_ARMHF_TESTS, a ctest -R regex, restricts them), report sizes
 # Usage: toolchain/cross-check.sh [aarch64] [armhf]      (no argument: both)
 # Needs: sudo toolchain/setup-host.sh --cross. Build trees: build/aarch64, build/armhf.
 set -euo pipefail
@@ -12,8 +13,7 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
 targets=("$@")
 [ "${#targets[@]}" -gt 0 ] || targets=(aarch64 armhf)
-# ctest -R regex of the armhf subset: the control-law suites and the CAN wire codec suites.
-armhf_tests="${AUV_ARMHF_TESTS:-^(Kinematics|Reference|Gsta|Tde|Controllers?|TrackingController|Pid|Saturation|Sliding|Config|Model|Alloc|Crc8|Codec|Protocol|CanFrame|Wire)}"
+armhf_tests="${AUV_ARMHF_TESTS:-}"
 
 die() { echo "cross-check: $*" >&2; exit 1; }
 step() { echo; echo "=== cross-check: $* ($(date -u +%H:%M:%S) UTC)"; }
@@ -44,10 +44,10 @@ for t in "${targets[@]}"; do
   echo "cross-check: $t build took $(( $(date +%s) - start )) s"
   step "$t: tests under $qemu"
   start=$(date +%s)
-  if [ "$t" = aarch64 ]; then
-    ctest --preset "$t"
-  else
+  if [ "$t" = armhf ] && [ -n "$armhf_tests" ]; then
     ctest --preset "$t" -R "$armhf_tests"
+  else
+    ctest --preset "$t"
   fi
   echo "cross-check: $t tests took $(( $(date +%s) - start )) s"
   step "$t: executable sizes"
