@@ -23,3 +23,5 @@ function(auv_hal_tool name)
 endfunction()
 
 auv_hal_tool(auv-protocol-dump tools/auv_protocol_dump.cpp)
+auv_hal_tool(auv-can-decode tools/auv_can_decode.cpp)
+auv_hal_tool(auv-can-traffic tools/auv_can_traffic.cpp)

@@ -20,7 +20,7 @@ void put_string(std::string_view s) {
   std::fputc('"', stdout);
 }
 
-void put_signal(const SignalSpec& s) {
+void put_signal(const SignalSpec& s, MessageKind kind) {
   std::fputs("{\"name\": ", stdout);
   put_string(s.name);
   std::printf(
@@ -32,7 +32,13 @@ void put_signal(const SignalSpec& s) {
   put_string(s.unit);
   std::fputs(", \"comment\": ", stdout);
   put_string(s.comment);
-  std::fputs("}", stdout);
+  std::fputs(", \"values\": {", stdout);
+  const auto names = value_names(kind, s.name);
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    std::printf("%s\"%lld\": ", i != 0 ? ", " : "", static_cast<long long>(names[i].raw));
+    put_string(names[i].name);
+  }
+  std::fputs("}}", stdout);
 }
 
 // Sample values across each signal's range: its minimum, its maximum, and an interior point.
@@ -72,7 +78,7 @@ int main(int argc, char** argv) {
               static_cast<unsigned>(kProtocolVersion));
   for (std::size_t i = 0; i < kHeaderSignals.size(); ++i) {
     std::fputs(i != 0 ? ", " : "", stdout);
-    put_signal(kHeaderSignals[i]);
+    put_signal(kHeaderSignals[i], MessageKind::kCount);
   }
   std::fputs("],\n  \"messages\": [\n", stdout);
   for (std::size_t m = 0; m < kMessages.size(); ++m) {
@@ -88,7 +94,7 @@ int main(int argc, char** argv) {
     std::fputs(", \"signals\": [\n", stdout);
     for (std::size_t i = 0; i < spec.signals.size(); ++i) {
       std::fputs("      ", stdout);
-      put_signal(spec.signals[i]);
+      put_signal(spec.signals[i], spec.kind);
       std::fputs(i + 1 < spec.signals.size() ? ",\n" : "\n", stdout);
     }
     std::fputs(m + 1 < kMessages.size() ? "    ]},\n" : "    ]}\n", stdout);

@@ -15,3 +15,17 @@ add_test(NAME hal_dbc_matches_codec
   COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc.py
           ${PROJECT_SOURCE_DIR}/docs/auv.dbc $<TARGET_FILE:auv-protocol-dump>)
 set_tests_properties(hal_dbc_matches_codec PROPERTIES LABELS "unit")
+
+# The decode tool flags exactly the faults the traffic generator injects, one per reason.
+add_test(NAME hal_decode_tool_flags_each_fault
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_decode_tool.sh $<TARGET_FILE:auv-can-traffic>
+          $<TARGET_FILE:auv-can-decode> ${CMAKE_CURRENT_BINARY_DIR}/decode_tool)
+set_tests_properties(hal_decode_tool_flags_each_fault PROPERTIES LABELS "unit")
+
+# python-can reads the recorded sample log, canmatrix decodes it with the DBC, and both agree
+# with auv-can-decode frame by frame.
+add_test(NAME hal_python_can_decodes_sample_log
+  COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/decode_with_python_can.py
+          ${PROJECT_SOURCE_DIR}/docs/logs/sample.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+          --check $<TARGET_FILE:auv-can-decode> --quiet)
+set_tests_properties(hal_python_can_decodes_sample_log PROPERTIES LABELS "unit")

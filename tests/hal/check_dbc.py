@@ -6,7 +6,8 @@ Usage: check_dbc.py DBC_FILE PROTOCOL_DUMP_EXECUTABLE
 The C++ side (auv-protocol-dump) prints its constexpr tables and sample frames encoded from typed
 messages. This script loads the DBC with canmatrix (python3-canmatrix) and checks:
   1. the same messages (name, ID, DLC, sender, cycle time, E2E data ID), protocol version;
-  2. the same signals in each (start bit, length, byte order, sign, factor, offset, min, max, unit);
+  2. the same signals in each (start bit, length, byte order, sign, factor, offset, min, max, unit,
+     value names);
   3. every sample frame decodes, through canmatrix, to the physical values the C++ codec decoded,
      the DBC's layout packs those values back to the same bytes, and byte 0 is the CRC-8 SAE J1850
      (computed here independently) over the DBC's DataId and bytes 1..7.
@@ -111,6 +112,9 @@ def main():
                 ("max", d.max, c["max"], True),
                 ("unit", d.unit or "", c["unit"], False),
             ]
+            dbc_values = {int(k): str(v) for k, v in (d.values or {}).items()}
+            cpp_values = {int(k): v for k, v in c.get("values", {}).items()}
+            pairs.append(("value names", dbc_values, cpp_values, False))
             for field, dbc_value, cpp_value, numeric in pairs:
                 same = close(dbc_value, cpp_value) if numeric else dbc_value == cpp_value
                 if not same:

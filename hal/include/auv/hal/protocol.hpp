@@ -266,6 +266,51 @@ inline constexpr std::array<MessageSpec, 27> kMessages{{
     {"HeartbeatEsc", MessageKind::kHeartbeat, 0x706, 6, 1000, "Esc", tables::kHeartbeat, "node 6"},
 }};
 
+/// A named raw value of an enumerated signal (DBC VAL_).
+struct ValueName {
+  std::int64_t raw;
+  std::string_view name;
+};
+
+/// Value names of one enumerated signal, for every message of `kind` that has it.
+struct ValueTable {
+  MessageKind kind;
+  std::string_view signal;
+  std::span<const ValueName> names;
+};
+
+namespace tables {
+inline constexpr std::array<ValueName, 5> kCommandNames{
+    {{1, "arm"}, {2, "disarm"}, {3, "select_controller"}, {4, "start_trajectory"}, {5, "hold"}}};
+inline constexpr std::array<ValueName, 4> kControllerNames{
+    {{0, "full_model"}, {1, "nominal_gsta"}, {2, "gsta_tde"}, {3, "pid"}}};
+inline constexpr std::array<ValueName, 5> kModeNames{
+    {{0, "init"}, {1, "disarmed"}, {2, "armed_hold"}, {3, "tracking"}, {4, "failsafe"}}};
+inline constexpr std::array<ValueName, 5> kStateNames{
+    {{0, "booting"}, {1, "operational"}, {2, "degraded"}, {3, "fault"}, {4, "stopping"}}};
+inline constexpr std::array<ValueName, 4> kHealthNames{
+    {{0, "ok"}, {1, "warning"}, {2, "error"}, {3, "critical"}}};
+}  // namespace tables
+
+inline constexpr std::array<ValueTable, 6> kValueTables{{
+    {MessageKind::kCommand, "command", tables::kCommandNames},
+    {MessageKind::kCommand, "controller", tables::kControllerNames},
+    {MessageKind::kControllerStatus, "mode", tables::kModeNames},
+    {MessageKind::kControllerStatus, "controller", tables::kControllerNames},
+    {MessageKind::kHeartbeat, "state", tables::kStateNames},
+    {MessageKind::kHeartbeat, "health", tables::kHealthNames},
+}};
+
+/// The value names of a signal, or an empty span.
+constexpr std::span<const ValueName> value_names(MessageKind kind, std::string_view signal) {
+  for (const ValueTable& t : kValueTables) {
+    if (t.kind == kind && t.signal == signal) {
+      return t.names;
+    }
+  }
+  return {};
+}
+
 /// E2E data ID of a message.
 constexpr std::uint16_t data_id(const MessageSpec& spec) {
   return static_cast<std::uint16_t>((static_cast<unsigned>(kProtocolVersion) << 11U) | spec.id);
