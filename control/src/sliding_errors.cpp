@@ -12,10 +12,10 @@ bool inputs_finite(const ReferenceSample& ref, const StateEstimate& x) {
 TrackingErrors tracking_errors(const ReferenceSample& ref, const StateEstimate& x,
                                const Vec4& gamma) {
   TrackingErrors te;
-  const double psi = x.pose(kDofYaw);
-  te.j = rotation_j(psi);
-  te.j_inv = rotation_j_inv(psi);
-  te.j_dot = rotation_j_dot(psi, x.body_vel(kDofYaw));
+  const RotationSet rot = rotation_set(x.pose(kDofYaw), x.body_vel(kDofYaw));
+  te.j = rot.j;
+  te.j_inv = rot.j_inv;
+  te.j_dot = rot.j_dot;
   te.e = ref.pos - x.pose;
   te.e(kDofYaw) = wrap_pi(te.e(kDofYaw));
   te.de = ref.vel - te.j * x.body_vel;

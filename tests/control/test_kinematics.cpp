@@ -104,3 +104,21 @@ TEST(Model, GAtRestIsBuoyancyAndDragOpposesMotion) {
 
 }  // namespace
 }  // namespace auv::control
+
+namespace auv::control {
+namespace {
+
+// The one-evaluation set equals the three separate functions.
+TEST(Kinematics, RotationSetMatchesTheSeparateFunctions) {
+  for (const double psi : {0.0, 1.1, -2.7, 40.0}) {
+    for (const double r : {0.0, -0.8, 2.2}) {
+      const RotationSet set = rotation_set(psi, r);
+      EXPECT_EQ(set.j, rotation_j(psi));
+      EXPECT_EQ(set.j_inv, rotation_j_inv(psi));
+      EXPECT_EQ(set.j_dot, rotation_j_dot(psi, r));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace auv::control
