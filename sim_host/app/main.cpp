@@ -1,13 +1,20 @@
-// auv-sim: the host plant simulator's command line. Subcommands: run (see run_command.hpp).
+// auv-sim: the host plant simulator's command line. Subcommands: run (run_command.hpp) and,
+// when sim_host/can_node/ is built, can (auv/sim/can_node/can_command.hpp).
 #include <CLI/CLI.hpp>
 
 #include "run_command.hpp"
+#ifdef AUV_SIM_HAVE_CAN_NODE
+#include "auv/sim/can_node/can_command.hpp"
+#endif
 
 int main(int argc, char** argv) {
   CLI::App app{"auv-sim: host plant simulator for the AUV GSTA+TDE controller"};
   app.require_subcommand(1);
   int exit_code = 0;
   auv::sim::app::add_run_command(app, &exit_code);
+#ifdef AUV_SIM_HAVE_CAN_NODE
+  auv::sim::app::add_can_command(app, &exit_code);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -62,10 +62,16 @@ ABLATIONS = [
     ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=1"], "gsta_tde"),
     ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=1", "gains.mu2=1"], "nominal_gsta,gsta_tde"),
     ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=2", "gains.mu2=2"], "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=2.5", "gains.mu2=2.5"],
+     "nominal_gsta,gsta_tde"),
     ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=3", "gains.mu2=3"], "nominal_gsta,gsta_tde"),
     ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=1", "gains.mu2=1"],
      "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=2.5", "gains.mu2=2.5"],
+     "nominal_gsta,gsta_tde"),
     ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=3", "gains.mu2=3"],
+     "nominal_gsta,gsta_tde"),
+    ("mu sweep", "spiral_disturbed_ts100_h800", ["gains.mu1=3", "gains.mu2=3"],
      "nominal_gsta,gsta_tde"),
 ]
 
@@ -175,8 +181,8 @@ def comparison_text(results):
     """Plain statements computed from the numbers (no judgement words beyond the comparison)."""
     out = []
     for name, (m, _) in results.items():
-        tde, nom, full, pid = (ctrl(m, n) for n in CONTROLLERS)
-        if None in (tde, nom, full, pid):
+        tde, nom = ctrl(m, "gsta_tde"), ctrl(m, "nominal_gsta")
+        if any(ctrl(m, n) is None for n in CONTROLLERS):
             continue
         key = ("position_rms_after_disturbance" if m["disturbance_start_s"] is not None
                else "position_rms_after_transient")
