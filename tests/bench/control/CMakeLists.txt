@@ -16,3 +16,8 @@ auv_warnings(bench_control)
 add_executable(control_step_driver control_step_driver.cpp)
 target_link_libraries(control_step_driver PRIVATE auv_bench_control_inputs)
 auv_warnings(control_step_driver)
+
+# control_tuning_sweep mu|pid|tde: the closed-loop sweeps behind the default gains.
+add_executable(control_tuning_sweep control_tuning_sweep.cpp)
+target_link_libraries(control_tuning_sweep PRIVATE auv_control auv_test_support)
+auv_warnings(control_tuning_sweep)
