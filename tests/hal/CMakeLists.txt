@@ -29,3 +29,11 @@ add_test(NAME hal_python_can_decodes_sample_log
           ${PROJECT_SOURCE_DIR}/docs/logs/sample.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
           --check $<TARGET_FILE:auv-can-decode> --quiet)
 set_tests_properties(hal_python_can_decodes_sample_log PROPERTIES LABELS "unit")
+
+# The same for the candump -L capture recorded on a real vcan0 in the QEMU guest
+# (tests/vcan/cases/record-capture.sh).
+add_test(NAME hal_python_can_decodes_vcan_capture
+  COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/decode_with_python_can.py
+          ${PROJECT_SOURCE_DIR}/docs/logs/vcan0-capture.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+          --check $<TARGET_FILE:auv-can-decode> --quiet)
+set_tests_properties(hal_python_can_decodes_vcan_capture PROPERTIES LABELS "unit")

@@ -251,4 +251,27 @@ TEST(Decode, AnyDecodeGivesTheTypedMessage) {
   EXPECT_EQ(d.spec->name, "HeartbeatSimulator");
 }
 
+TEST(Codec, SampleAgeIsBusTimeMinusSampleTimeAcrossTheWrap) {
+  // A sample taken at bus time 16380 ms, seen at 16390 ms (sent as sample time 16380), is 10 ms
+  // old.
+  EXPECT_EQ(sample_age_ms(16390, 16380), 10);
+  // Sampled at 16383 + 5 ms (sent as 4), seen at 16400 ms: 12 ms old although 4 < 16400 mod 16384.
+  EXPECT_EQ(sample_age_ms(16400, 4), 12);
+  EXPECT_EQ(sample_age_ms(100000, static_cast<std::uint16_t>(100000 % 16384)), 0);
+}
+
+TEST(TxCounters, AdvancePerIdOnlyForFramesThatCameOut) {
+  // Each ID counts on its own; a NaN message is refused and does not consume a counter.
+  TxCounters tx;
+  EXPECT_EQ(decode<Sync>(tx.encode(Sync{1, 0}).frame).counter, 0);
+  EXPECT_EQ(decode<Sync>(tx.encode(Sync{2, 0}).frame).counter, 1);
+  EXPECT_EQ(decode<PressureDepth>(tx.encode(PressureDepth{true, 0, 1.0}).frame).counter, 0);
+  EXPECT_EQ(tx.encode(PressureDepth{true, 0, std::nan("")}).status, EncodeStatus::kNotFinite);
+  EXPECT_EQ(decode<PressureDepth>(tx.encode(PressureDepth{true, 0, 2.0}).frame).counter, 1);
+  for (int i = 0; i < 14; ++i) {
+    tx.encode(Sync{0, 0});
+  }
+  EXPECT_EQ(tx.next(0x010), 0);  // 16 frames: wrapped
+}
+
 }  // namespace

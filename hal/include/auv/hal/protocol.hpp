@@ -396,6 +396,13 @@ constexpr bool tables_are_consistent() {
 }
 static_assert(tables_are_consistent(), "protocol tables overlap, overflow or are unsorted");
 
+/// Age of a measurement in ms, from the bus time now (ms) and the 14-bit sample time it carries.
+/// Exact for ages below 16.384 s; a receiver that also checks its own reception time can tell
+/// older frames apart.
+constexpr std::uint16_t sample_age_ms(std::uint32_t now_ms, std::uint16_t sample_time_ms) {
+  return static_cast<std::uint16_t>((now_ms - sample_time_ms) % kSampleTimeModulo_ms);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Typed messages. Field units are in the names; ranges are those of the tables above.
 // ---------------------------------------------------------------------------------------------
@@ -933,6 +940,31 @@ constexpr DecodeResult<M> decode(const CanFrame& frame) {
   }
   return out;
 }
+
+/// A sender's rolling counters, one per CAN ID: encode() uses the ID's next counter and advances
+/// it only when a frame came out, so a refused message leaves no gap. Allocation-free.
+class TxCounters {
+ public:
+  template <typename M>
+  constexpr Encoded encode(const M& msg) {
+    const MessageSpec* spec = find_spec(MessageTraits<M>::kKind, MessageTraits<M>::instance(msg));
+    if (spec == nullptr) {
+      return {CanFrame{}, EncodeStatus::kBadInstance};
+    }
+    std::uint8_t& counter = counters_[spec->id];
+    const Encoded e = proto::encode(msg, counter);
+    if (e.status == EncodeStatus::kOk || e.status == EncodeStatus::kClamped) {
+      counter = static_cast<std::uint8_t>((counter + 1U) % kCounterModulo);
+    }
+    return e;
+  }
+  constexpr std::uint8_t next(std::uint32_t id) const {
+    return id <= kMaxStandardId ? counters_[id] : 0;
+  }
+
+ private:
+  std::array<std::uint8_t, kMaxStandardId + 1> counters_{};
+};
 
 struct AnyDecoded {
   AnyMessage msg{};                   ///< std::monostate unless reason is kNone
