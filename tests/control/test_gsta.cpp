@@ -133,6 +133,42 @@ LyapunovCertificate find_certificate(double k1, double k2, double l) {
   return best;
 }
 
+/// Largest L (to 1 %) for which some P of the searched family certifies the LMI with alpha > 0.
+double max_certified_l(double k1, double k2) {
+  Eigen::Matrix2d a;
+  a << -k1, 1.0, -k2, 0.0;
+  const auto feasible = [&](double l) {
+    for (double q1 = 1e-3; q1 < 1e3; q1 *= 2.0) {
+      for (double q2 = 1e-3; q2 < 1e3; q2 *= 2.0) {
+        const Eigen::Matrix2d p = solve_lyapunov(a, Eigen::Vector2d(q1, q2).asDiagonal());
+        if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(p).eigenvalues().minCoeff() > 0.0 &&
+            lmi_holds(a, p, 1e-9, l)) {
+          return true;
+        }
+      }
+    }
+    return false;
+  };
+  double lo = 0.0;
+  double hi = 100.0;
+  while (hi - lo > 0.01 * hi) {
+    const double mid = 0.5 * (lo + hi);
+    (feasible(mid) ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+// With the Table 2 gains the LMI certifies a non-trivial perturbation class (L > 0), and
+// feasibility is monotone: a certified L implies every smaller one.
+TEST(Gsta, Table2GainsCertifyAPerturbationBound) {
+  const GstaGains gains;
+  const double l_max = max_certified_l(gains.k1(0), gains.k2(0));
+  RecordProperty("l_max", std::to_string(l_max));
+  EXPECT_GT(l_max, 0.5);
+  EXPECT_TRUE(find_certificate(gains.k1(0), gains.k2(0), 0.9 * l_max).feasible);
+  EXPECT_FALSE(find_certificate(gains.k1(0), gains.k2(0), 2.0 * l_max).feasible);
+}
+
 // The Lyapunov solver itself: A'P + PA = -Q for the Table 2 gains.
 TEST(Gsta, LyapunovSolverSatisfiesTheEquation) {
   Eigen::Matrix2d a;
