@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
                                       : static_cast<auv::hal::CanBus&>(socket_bus);
 
   auv::firmware::FirmwareLoop loop(cfg, bus);
+  loop.announce();
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 

@@ -254,8 +254,13 @@ void read_heartbeat(Reader r, HeartbeatConfig& c) {
 }
 
 void read_sensors(Reader r, FrontEndConfig& c) {
-  r.only(
-      {"dvl_timeout_ms", "position_timeout_ms", "depth_timeout_ms", "ahrs_timeout_ms", "required"});
+  r.only({"dvl_timeout_ms", "position_timeout_ms", "depth_timeout_ms", "ahrs_timeout_ms",
+          "required", "velocity_policy"});
+  std::string policy;
+  r.string("velocity_policy", policy);
+  if (r.ok() && !parse_velocity_policy(policy, c.velocity_policy)) {
+    r.fail(r.field("velocity_policy"), "must be \"hold\" or \"model\", got \"" + policy + "\"");
+  }
   r.number("dvl_timeout_ms", c.timeout_ms[0], Bound::kPositive);
   r.number("position_timeout_ms", c.timeout_ms[1], Bound::kPositive);
   r.number("depth_timeout_ms", c.timeout_ms[2], Bound::kPositive);
@@ -438,6 +443,12 @@ void read_thrusters(Reader& root, FirmwareConfig& cfg) {
     t.number("max_thrust_n", spec.max_thrust_n, Bound::kPositive);
     if (!t.ok())
       return;
+    if (spec.max_thrust_n > kSetpointRangeN) {
+      t.fail(t.field("max_thrust_n"), "must be <= " + fmt_number(kSetpointRangeN) +
+                                          " (the setpoint frame's range), got " +
+                                          fmt_number(spec.max_thrust_n));
+      return;
+    }
     const double norm =
         std::sqrt(spec.direction[0] * spec.direction[0] + spec.direction[1] * spec.direction[1] +
                   spec.direction[2] * spec.direction[2]);
@@ -493,6 +504,7 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
     return false;
   }
   cfg.controller.dt_s = cfg.loop.period_ms * 1e-3;
+  cfg.sensors.model = cfg.controller.model;
   const control::ConfigError ce = control::validate(cfg.controller);
   if (ce != control::ConfigError::kOk) {
     error =

@@ -298,6 +298,7 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   if (!armed_out) {
     axis_saturated_mask_ = 0;
   }
+  front_end_.record_applied_force(now_ns, r.allocation.achieved);
   r.mode = mode;
   r.tracking = mode == Mode::kArmed && tracking_;
   r.setpoints_armed = armed_out;
@@ -342,6 +343,13 @@ void FirmwareLoop::send_setpoints(const AllocationResult& alloc, bool armed) {
     }
     send_message(sp);
   }
+}
+
+void FirmwareLoop::announce() {
+  proto::Heartbeat hb;
+  hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
+  hb.state = proto::NodeState::kBooting;
+  send_message(hb);
 }
 
 void FirmwareLoop::send_telemetry(TimeNs now_ns) {

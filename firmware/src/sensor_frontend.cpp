@@ -1,7 +1,10 @@
 #include "auv/firmware/sensor_frontend.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+
+#include "auv/control/model.hpp"
 
 namespace auv::firmware {
 namespace {
@@ -42,6 +45,22 @@ std::string_view to_string(SensorStatus status) {
       return "stale";
   }
   return "unknown";
+}
+
+std::string_view to_string(VelocityPolicy policy) {
+  return policy == VelocityPolicy::kHold ? "hold" : "model";
+}
+
+bool parse_velocity_policy(std::string_view name, VelocityPolicy& out) {
+  if (name == "hold") {
+    out = VelocityPolicy::kHold;
+    return true;
+  }
+  if (name == "model") {
+    out = VelocityPolicy::kModel;
+    return true;
+  }
+  return false;
 }
 
 SensorFrontEnd::SensorFrontEnd(const FrontEndConfig& cfg) : cfg_(cfg) {}
@@ -90,7 +109,7 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
   }
   // Integrate up to this sample with the old velocity before the new one takes over.
   if (dr_started_ && s.time_ns > dr_time_ns_) {
-    advance_dead_reckoning(s.time_ns);
+    advance_dead_reckoning(s.time_ns, predicted_velocity(s.time_ns));
   }
   dvl_ = s;
   mark_valid(SensorId::kDvl, s.time_ns);
@@ -135,28 +154,69 @@ bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
   return true;
 }
 
-void SensorFrontEnd::advance_dead_reckoning(TimeNs now_ns) {
+bool SensorFrontEnd::dvl_fresh(TimeNs now_ns) const {
+  constexpr std::size_t kDvl = idx(SensorId::kDvl);
+  return have_valid_[kDvl] &&
+         ns_to_s(now_ns - last_valid_ns_[kDvl]) <= cfg_.timeout_ms[kDvl] * 1e-3;
+}
+
+void SensorFrontEnd::record_applied_force(TimeNs t_ns, const control::Vec4& force) {
+  if (!force.allFinite()) {
+    return;
+  }
+  force_head_ = force_count_ == 0 ? 0 : (force_head_ + 1) % kForceHistory;
+  forces_[force_head_] = AppliedForce{t_ns, force};
+  force_count_ = std::min(force_count_ + 1, kForceHistory);
+}
+
+control::Vec4 SensorFrontEnd::predicted_velocity(TimeNs now_ns) const {
+  control::Vec4 v(dvl_.u_m_s, dvl_.v_m_s, dvl_.w_m_s, ahrs_.yaw_rate_rad_s);
+  if (cfg_.velocity_policy != VelocityPolicy::kModel || !have_valid_[idx(SensorId::kDvl)] ||
+      now_ns <= dvl_.time_ns) {
+    return v;
+  }
+  // Euler steps of at most kStepNs from the DVL sample time to now; r is held from the AHRS.
+  constexpr TimeNs kStepNs = 5 * kNsPerMs;
+  const control::Vec4 m = control::mass_diagonal(cfg_.model);
+  TimeNs t = dvl_.time_ns;
+  while (t < now_ns) {
+    const TimeNs h = std::min(kStepNs, now_ns - t);
+    control::Vec4 f = control::Vec4::Zero();
+    for (std::size_t k = 0; k < force_count_; ++k) {
+      const AppliedForce& a = forces_[(force_head_ + kForceHistory - k) % kForceHistory];
+      if (a.time_ns <= t) {
+        f = a.force;
+        break;
+      }
+    }
+    const control::Vec4 acc = (control::hydrodynamics_g(cfg_.model, v) + f).cwiseQuotient(m);
+    v.head<3>() += acc.head<3>() * ns_to_s(h);
+    t += h;
+  }
+  return v;
+}
+
+void SensorFrontEnd::advance_dead_reckoning(TimeNs now_ns, const control::Vec4& body_vel) {
   if (!dr_started_ || now_ns <= dr_time_ns_) {
     return;
   }
-  const TimeNs dvl_age_ns = now_ns - last_valid_ns_[idx(SensorId::kDvl)];
-  const bool dvl_fresh = have_valid_[idx(SensorId::kDvl)] &&
-                         ns_to_s(dvl_age_ns) <= cfg_.timeout_ms[idx(SensorId::kDvl)] * 1e-3;
-  if (dvl_fresh) {
+  if (dvl_fresh(now_ns)) {
     const double dt_s = ns_to_s(now_ns - dr_time_ns_);
     const double c = std::cos(ahrs_.heading_rad);
     const double s = std::sin(ahrs_.heading_rad);
-    x_m_ += (c * dvl_.u_m_s - s * dvl_.v_m_s) * dt_s;
-    y_m_ += (s * dvl_.u_m_s + c * dvl_.v_m_s) * dt_s;
+    x_m_ += (c * body_vel(0) - s * body_vel(1)) * dt_s;
+    y_m_ += (s * body_vel(0) + c * body_vel(1)) * dt_s;
   }
   dr_time_ns_ = now_ns;
 }
 
 control::StateEstimate SensorFrontEnd::estimate(TimeNs now_ns) {
-  advance_dead_reckoning(now_ns);
   control::StateEstimate x;
+  x.body_vel = dvl_fresh(now_ns)
+                   ? predicted_velocity(now_ns)
+                   : control::Vec4(dvl_.u_m_s, dvl_.v_m_s, dvl_.w_m_s, ahrs_.yaw_rate_rad_s);
+  advance_dead_reckoning(now_ns, x.body_vel);
   x.pose << x_m_, y_m_, depth_.depth_m, ahrs_.heading_rad;
-  x.body_vel << dvl_.u_m_s, dvl_.v_m_s, dvl_.w_m_s, ahrs_.yaw_rate_rad_s;
   return x;
 }
 

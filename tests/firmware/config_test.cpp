@@ -123,6 +123,19 @@ TEST(FirmwareConfig, UnknownEnumNamesAreRefused) {
       "config: sensors.required[0] must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");
 }
 
+// The velocity policy must be one of the documented names.
+TEST(FirmwareConfig, UnknownVelocityPolicyIsRefused) {
+  EXPECT_EQ(error_for(with("velocity_policy = \"hold\"", "velocity_policy = \"kalman\"")),
+            "config: sensors.velocity_policy must be \"hold\" or \"model\", got \"kalman\"");
+}
+
+// A thruster stronger than the setpoint frame can carry is refused.
+TEST(FirmwareConfig, MaxThrustAboveWireRangeIsRefused) {
+  EXPECT_EQ(error_for(with("max_thrust_n = 400.0", "max_thrust_n = 1500.0")),
+            "config: thrusters[0].max_thrust_n must be <= 1000 (the setpoint frame's range), got "
+            "1500");
+}
+
 // A thruster direction must be a unit vector.
 TEST(FirmwareConfig, NonUnitThrusterDirectionIsRefused) {
   EXPECT_EQ(error_for(with("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 2.0]")),

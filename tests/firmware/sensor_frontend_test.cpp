@@ -157,3 +157,48 @@ TEST(SensorFrontEnd, DepthRateFromConsecutiveSamples) {
 }
 
 }  // namespace
+
+namespace {
+
+using auv::firmware::VelocityPolicy;
+
+// A sample the sensor flags invalid (AHRS fault) is counted, not used, and marks it degraded.
+TEST(SensorFrontEnd, InvalidFlaggedSampleIsCountedAndNotUsed) {
+  SensorFrontEnd fe = fed_front_end(0.3, 0.0, 0.0);
+  EXPECT_FALSE(fe.on_ahrs({10 * kNsPerMs, 2.0, 0.0, false}));
+  EXPECT_EQ(fe.counters(SensorId::kAhrs).invalid, 1U);
+  EXPECT_DOUBLE_EQ(fe.estimate(10 * kNsPerMs).pose(3), 0.3);
+  EXPECT_EQ(fe.health(10 * kNsPerMs).status[idx(SensorId::kAhrs)], SensorStatus::kDegraded);
+  EXPECT_TRUE(fe.on_ahrs({20 * kNsPerMs, 2.0, 0.0, true}));
+  EXPECT_EQ(fe.health(20 * kNsPerMs).status[idx(SensorId::kAhrs)], SensorStatus::kOk);
+}
+
+// Model policy: with a drag-free, force-free model the velocity stays; a constant applied force
+// accelerates it by F / m over the DVL sample's age.
+TEST(SensorFrontEnd, ModelPolicyPropagatesVelocityWithAppliedForce) {
+  FrontEndConfig cfg;
+  cfg.velocity_policy = VelocityPolicy::kModel;
+  cfg.model = auv::control::VehicleParams{};
+  cfg.model.k_u = cfg.model.k_uu = cfg.model.k_v = cfg.model.k_vv = 0.0;
+  cfg.model.k_w = cfg.model.k_ww = cfg.model.k_r = cfg.model.k_rr = 0.0;
+  cfg.model.buoyancy_w_n = 0.0;
+  SensorFrontEnd fe{cfg};
+  fe.on_ahrs({0, 0.0, 0.0});
+  fe.on_dvl({0, 0.5, 0.0, 0.0, true});
+  fe.record_applied_force(0, auv::control::Vec4(cfg.model.m_u_kg, 0.0, 0.0, 0.0));  // 1 m/s^2
+  const auto x = fe.estimate(200 * kNsPerMs);
+  EXPECT_NEAR(x.body_vel(0), 0.5 + 0.2, 1e-9);
+  EXPECT_NEAR(x.body_vel(1), 0.0, 1e-12);
+}
+
+// Hold policy ignores the applied force.
+TEST(SensorFrontEnd, HoldPolicyIgnoresAppliedForce) {
+  FrontEndConfig cfg;
+  cfg.velocity_policy = VelocityPolicy::kHold;
+  SensorFrontEnd fe{cfg};
+  fe.on_dvl({0, 0.5, 0.0, 0.0, true});
+  fe.record_applied_force(0, auv::control::Vec4(1000.0, 0.0, 0.0, 0.0));
+  EXPECT_DOUBLE_EQ(fe.estimate(200 * kNsPerMs).body_vel(0), 0.5);
+}
+
+}  // namespace

@@ -71,7 +71,8 @@ int run_can(const CanOptions& o) {
     return 1;
   }
   std::printf("scenario: %s\n", sl.config->name.c_str());
-  std::printf("mode: %s, %s\n", o.interface == "virtual" ? "one process (virtual bus)" : o.interface.c_str(),
+  std::printf("mode: %s, %s\n",
+              o.interface == "virtual" ? "one process (virtual bus)" : o.interface.c_str(),
               o.realtime ? "real time" : "lock-step");
   std::printf("steps: %zu\n", r.steps.size());
   std::printf("missed_steps: %llu\n", static_cast<unsigned long long>(r.missed_steps));
@@ -92,8 +93,9 @@ int run_can(const CanOptions& o) {
 void add_can_command(CLI::App& app, int* exit_code) {
   auto opts = std::make_shared<CanOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "can", "run the plant as a CAN node: with auv-fw in this process over the virtual bus "
-             "(default), or against auv-fw on a SocketCAN interface");
+      "can",
+      "run the plant as a CAN node: with auv-fw in this process over the virtual bus "
+      "(default), or against auv-fw on a SocketCAN interface");
   cmd->add_option("scenario", opts->scenario, "scenario file (sim_host/scenarios/*.toml)")
       ->required()
       ->check(CLI::ExistingFile);

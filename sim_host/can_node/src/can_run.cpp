@@ -20,7 +20,9 @@ namespace {
 
 constexpr TimeNs kNsPerS = 1'000'000'000;
 
-TimeNs s_to_ns(double s) { return static_cast<TimeNs>(std::llround(s * 1e9)); }
+TimeNs s_to_ns(double s) {
+  return static_cast<TimeNs>(std::llround(s * 1e9));
+}
 
 /// Reference the firmware follows, as the simulator knows it: the scenario trajectory started at
 /// the scripted start-trajectory instant (zero before).
@@ -36,7 +38,8 @@ CanRunStep make_row(const ScenarioConfig& sc, const NodeConfig& node, const SimC
     row.error = row.reference - row.truth;
     row.error(3) = control::wrap_pi(row.error(3));
   }
-  for (std::size_t i = 0; i < 8; ++i) row.setpoints_n[i] = sim.setpoints_n()[i];
+  for (std::size_t i = 0; i < 8; ++i)
+    row.setpoints_n[i] = sim.setpoints_n()[i];
   row.firmware_mode = sim.firmware_mode();
   return row;
 }
@@ -47,7 +50,8 @@ void compute_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunRes
   r.position_max_m = 0.0;
   r.position_max_disturbed_m = 0.0;
   for (const CanRunStep& s : r.steps) {
-    if (!s.tracking || s.t_s - node.start_trajectory_at_s < sc.sim.transient_s) continue;
+    if (!s.tracking || s.t_s - node.start_trajectory_at_s < sc.sim.transient_s)
+      continue;
     const double e2 = s.error.head<3>().squaredNorm();
     sum += e2;
     sum_yaw += s.error(3) * s.error(3);
@@ -63,7 +67,8 @@ void compute_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunRes
   r.position_rms_m = n > 0 ? std::sqrt(sum / static_cast<double>(n)) : nan;
   r.yaw_rms_rad = n > 0 ? std::sqrt(sum_yaw / static_cast<double>(n)) : nan;
   r.position_rms_disturbed_m = n_d > 0 ? std::sqrt(sum_d / static_cast<double>(n_d)) : nan;
-  if (n_d == 0) r.position_max_disturbed_m = nan;
+  if (n_d == 0)
+    r.position_max_disturbed_m = nan;
 }
 
 struct LogSetup {
@@ -73,7 +78,8 @@ struct LogSetup {
 
 bool open_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
               TimeNs epoch_ns, LogSetup& log, std::string& error) {
-  if (path.empty()) return true;
+  if (path.empty())
+    return true;
   if (!log.writer.open(path, error)) {
     error = "log " + path + ": " + error;
     return false;
@@ -106,7 +112,8 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   hal::VirtualBusNode* sim_port = vbus.attach();
   hal::VirtualBusNode* fw_port = vbus.attach();
   LogSetup log;
-  if (!open_log(options.log_path, *sim_port, "vcan0", 0, log, result.error)) return result;
+  if (!open_log(options.log_path, *sim_port, "vcan0", 0, log, result.error))
+    return result;
   hal::CanBus& sim_bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : *sim_port;
 
   SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
@@ -117,7 +124,8 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   for (std::size_t k = 0; k < n; ++k) {
     const TimeNs t = static_cast<TimeNs>(k) * period_ns;
     vbus.set_time_ns(t);
-    if (log.bus) log.bus->set_time_ns(t);
+    if (log.bus)
+      log.bus->set_time_ns(t);
     const auto idx = static_cast<std::uint32_t>(k);
     sim.emit(t, true, idx);
     const firmware::PollResult pr = loop.poll(true);
@@ -126,9 +134,11 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     } else {
       ++result.missed_steps;
     }
-    if (!sim.receive(t, idx)) ++result.missed_steps;
+    if (!sim.receive(t, idx))
+      ++result.missed_steps;
     result.steps.push_back(make_row(scenario, node, sim, t));
-    if (!sim.truth().pose.allFinite()) break;
+    if (!sim.truth().pose.allFinite())
+      break;
     sim.advance_to(t + period_ns);
   }
   log.writer.flush();
@@ -153,13 +163,14 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
   const TimeNs epoch = options.realtime ? hal::monotonic_ns() : 0;
   LogSetup log;
-  if (!open_log(options.log_path, sock, options.interface,
-                hal::realtime_ns() - hal::monotonic_ns(), log, result.error)) {
+  if (!open_log(options.log_path, sock, options.interface, hal::realtime_ns() - hal::monotonic_ns(),
+                log, result.error)) {
     return result;
   }
   hal::CanBus& bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : sock;
   const auto stamp = [&]() {
-    if (log.bus) log.bus->set_time_ns(hal::monotonic_ns());
+    if (log.bus)
+      log.bus->set_time_ns(hal::monotonic_ns());
   };
   SimCanNode sim(scenario, node, geometry, bus, epoch);
   const std::size_t n = sample_count(scenario.sim);
@@ -189,7 +200,8 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
       while (bus.receive(rx)) {
         firmware_up = firmware_up || rx.frame.id == 0x700U;
       }
-      if (!firmware_up) (void)sock.wait_readable(100);
+      if (!firmware_up)
+        (void)sock.wait_readable(100);
     }
     if (!firmware_up) {
       result.error = "no heartbeat from auv-fw on " + options.interface + " within " +
@@ -206,11 +218,14 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
       while (!answered && hal::monotonic_ns() < deadline) {
         stamp();
         answered = sim.receive(t, idx);
-        if (!answered) (void)sock.wait_readable(20);
+        if (!answered)
+          (void)sock.wait_readable(20);
       }
-      if (!answered) ++result.missed_steps;
+      if (!answered)
+        ++result.missed_steps;
       result.steps.push_back(make_row(scenario, node, sim, t));
-      if (!sim.truth().pose.allFinite()) break;
+      if (!sim.truth().pose.allFinite())
+        break;
       sim.advance_to(t + period_ns);
     }
   }
@@ -234,14 +249,19 @@ bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& ste
                "sp0_n,sp1_n,sp2_n,sp3_n,sp4_n,sp5_n,sp6_n,sp7_n,fw_mode\n");
   for (const CanRunStep& s : steps) {
     std::fprintf(f, "%.3f", s.t_s);
-    for (int i = 0; i < 4; ++i) std::fprintf(f, ",%.6f", s.truth(i));
-    for (int i = 0; i < 4; ++i) std::fprintf(f, ",%.6f", s.reference(i));
-    for (int i = 0; i < 4; ++i) std::fprintf(f, ",%.6f", s.error(i));
-    for (double sp : s.setpoints_n) std::fprintf(f, ",%.1f", sp);
+    for (int i = 0; i < 4; ++i)
+      std::fprintf(f, ",%.6f", s.truth(i));
+    for (int i = 0; i < 4; ++i)
+      std::fprintf(f, ",%.6f", s.reference(i));
+    for (int i = 0; i < 4; ++i)
+      std::fprintf(f, ",%.6f", s.error(i));
+    for (double sp : s.setpoints_n)
+      std::fprintf(f, ",%.1f", sp);
     std::fprintf(f, ",%u\n", static_cast<unsigned>(s.firmware_mode));
   }
   const bool ok = std::fclose(f) == 0;
-  if (!ok) error = "write error on " + path;
+  if (!ok)
+    error = "write error on " + path;
   return ok;
 }
 

@@ -1,11 +1,12 @@
 #include "auv/sim/can_node/node_config.hpp"
 
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
 #include <optional>
 #include <sstream>
-#include <toml++/toml.h>
 
 namespace auv::sim::can_node {
 namespace {
@@ -20,7 +21,8 @@ class Section {
  public:
   Section(const toml::table& root, std::string_view name, std::string& error)
       : name_(name), error_(error) {
-    if (!error_.empty()) return;
+    if (!error_.empty())
+      return;
     const toml::node* n = root.get(name);
     table_ = n == nullptr ? nullptr : n->as_table();
     if (table_ == nullptr) {
@@ -28,10 +30,12 @@ class Section {
     }
   }
   void only(std::initializer_list<std::string_view> keys) {
-    if (!error_.empty() || table_ == nullptr) return;
+    if (!error_.empty() || table_ == nullptr)
+      return;
     for (const auto& [k, v] : *table_) {
       bool known = false;
-      for (const auto key : keys) known = known || k.str() == key;
+      for (const auto key : keys)
+        known = known || k.str() == key;
       if (!known) {
         fail(k.str(), "is not a known field");
         return;
@@ -40,7 +44,8 @@ class Section {
   }
   /// kind: 0 any finite, 1 > 0, 2 >= 0
   void number(std::string_view key, double& out, int kind) {
-    if (!error_.empty() || table_ == nullptr) return;
+    if (!error_.empty() || table_ == nullptr)
+      return;
     const toml::node* n = table_->get(key);
     if (n == nullptr) {
       fail(key, "is missing");
@@ -56,18 +61,20 @@ class Section {
       fail(key, "must be a number");
       return;
     }
-    const bool ok = std::isfinite(*v) && (kind == 0 || (kind == 1 && *v > 0.0) ||
-                                          (kind == 2 && *v >= 0.0));
+    const bool ok =
+        std::isfinite(*v) && (kind == 0 || (kind == 1 && *v > 0.0) || (kind == 2 && *v >= 0.0));
     if (!ok) {
-      fail(key, std::string(kind == 1 ? "must be > 0" : kind == 2 ? "must be >= 0"
-                                                                  : "must be finite") +
+      fail(key, std::string(kind == 1   ? "must be > 0"
+                            : kind == 2 ? "must be >= 0"
+                                        : "must be finite") +
                     ", got " + fmt(*v));
       return;
     }
     out = *v;
   }
   void boolean(std::string_view key, bool& out) {
-    if (!error_.empty() || table_ == nullptr) return;
+    if (!error_.empty() || table_ == nullptr)
+      return;
     const toml::node* n = table_->get(key);
     const std::optional<bool> b = n == nullptr ? std::nullopt : n->value_exact<bool>();
     if (!b) {
@@ -77,7 +84,8 @@ class Section {
     out = *b;
   }
   void integer(std::string_view key, std::uint64_t& out) {
-    if (!error_.empty() || table_ == nullptr) return;
+    if (!error_.empty() || table_ == nullptr)
+      return;
     const toml::node* n = table_->get(key);
     const std::optional<std::int64_t> i =
         n == nullptr ? std::nullopt : n->value_exact<std::int64_t>();
@@ -106,12 +114,13 @@ class Section {
 /// Period of a rate in whole ticks, or an error.
 void check_period(const SensorTiming& t, double tick_ms, std::string_view name,
                   std::string& error) {
-  if (!error.empty()) return;
+  if (!error.empty())
+    return;
   const double ticks = 1000.0 / t.rate_hz / tick_ms;
   if (std::abs(ticks - std::round(ticks)) > 1e-9 || ticks < 1.0) {
     error = "node config: " + std::string(name) + ".rate_hz gives a period of " +
-            fmt(1000.0 / t.rate_hz) + " ms, not a whole number of clock.tick_ms (" +
-            fmt(tick_ms) + " ms)";
+            fmt(1000.0 / t.rate_hz) + " ms, not a whole number of clock.tick_ms (" + fmt(tick_ms) +
+            " ms)";
   }
 }
 

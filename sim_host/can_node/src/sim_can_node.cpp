@@ -12,13 +12,18 @@ namespace proto = hal::proto;
 
 constexpr TimeNs kNsPerMs = 1'000'000;
 
-TimeNs ms_to_ns(double ms) { return static_cast<TimeNs>(std::llround(ms * 1e6)); }
-double ns_to_s(TimeNs ns) { return static_cast<double>(ns) * 1e-9; }
+TimeNs ms_to_ns(double ms) {
+  return static_cast<TimeNs>(std::llround(ms * 1e6));
+}
+double ns_to_s(TimeNs ns) {
+  return static_cast<double>(ns) * 1e-9;
+}
 
 double wrap_two_pi(double a) {
   const double two_pi = 2.0 * std::numbers::pi;
   double w = std::fmod(a, two_pi);
-  if (w < 0.0) w += two_pi;
+  if (w < 0.0)
+    w += two_pi;
   return w;
 }
 
@@ -33,8 +38,7 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       bus_(bus),
       bus_epoch_ns_(bus_epoch_ns),
       tick_ns_(ms_to_ns(node.tick_ms)),
-      plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s,
-             scenario.initial),
+      plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s, scenario.initial),
       receiver_(proto::LinkReceiverConfig{8, true}),
       rng_(node.noise_seed) {
   period_ns_ = {ms_to_ns(1000.0 / node.dvl.rate_hz), ms_to_ns(1000.0 / node.position.rate_hz),
@@ -240,7 +244,8 @@ void SimCanNode::advance_to(TimeNs t_end_ns) {
       thrust_n_(i) += (cmd - thrust_n_(i)) * alpha;
     }
     esc_timed_out_ = timed_out;
-    if (timed_out) ++counters_.esc_timeouts;
+    if (timed_out)
+      ++counters_.esc_timeouts;
     const Vec4 force = geometry_.matrix() * thrust_n_;
     plant_.advance(force, ns_to_s(t_ns_), ns_to_s(tick_ns_));
     t_ns_ += tick_ns_;

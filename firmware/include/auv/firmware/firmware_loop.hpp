@@ -101,6 +101,10 @@ class FirmwareLoop {
   /// in ControllerStatus (lock-step: the Sync's index, so the simulator can match the answer).
   void step(TimeNs now_ns, std::uint32_t step_index);
 
+  /// Start-up: sends one heartbeat in state kBooting, so a lock-step simulator on another
+  /// process knows the firmware is listening before it sends the first Sync.
+  void announce();
+
   /// The scheduler's statistics, sent with the next telemetry.
   void set_timing(const TimingStats& timing) { timing_ = timing; }
 

@@ -8,7 +8,14 @@
 //   AHRS      heading psi and yaw rate r
 //
 // Policy between slow updates (docs/firmware.md, "Sensor front-end"):
-//   - psi, r, z, and the body velocity u, v, w: the latest valid sample is held.
+//   - psi, r, z: the latest valid sample is held (AHRS and depth are fast).
+//   - body velocity u, v, w (FrontEndConfig::velocity_policy):
+//       kHold:  the latest valid DVL sample is held;
+//       kModel: the latest valid DVL sample is propagated from its sample time to now through the
+//               firmware's nominal model M dxi2 = G(xi2) + F, with F the generalized force the
+//               thrusters were commanded to apply over that interval (record_applied_force) and r
+//               from the AHRS. This compensates the DVL's latency and its slow rate; the TDE still
+//               sees only these estimates, never simulator truth.
 //   - x, y: dead reckoning. A position fix resets the estimate to the fix, advanced from the fix's
 //     sample time to the current time with the held DVL velocity; every estimate() then integrates
 //     J(psi) [u v]^T over the time since the previous call, with the latest AHRS heading and the
@@ -82,7 +89,17 @@ struct AhrsSample {
   bool valid = true;
 };
 
+enum class VelocityPolicy : std::uint8_t { kHold = 0, kModel = 1 };
+std::string_view to_string(VelocityPolicy policy);
+bool parse_velocity_policy(std::string_view name, VelocityPolicy& out);
+
+/// Forces remembered for the kModel prediction (one per control step): covers DVL age up to
+/// kForceHistory control periods.
+inline constexpr std::size_t kForceHistory = 64;
+
 struct FrontEndConfig {
+  VelocityPolicy velocity_policy = VelocityPolicy::kHold;
+  control::VehicleParams model{};  ///< nominal model used by VelocityPolicy::kModel
   /// Maximum age of the latest valid sample, per SensorId, ms. All > 0.
   std::array<double, kSensorCount> timeout_ms{1000.0, 5000.0, 250.0, 100.0};
   /// Sensors whose loss must trigger the failsafe, per SensorId.
@@ -120,6 +137,10 @@ class SensorFrontEnd {
   /// Freshness and validity of every sensor at now_ns. Does not change the state.
   Health health(TimeNs now_ns) const;
 
+  /// The generalized force applied from t_ns until the next call (body frame). Call once per
+  /// control step, with non-decreasing times, after the allocation.
+  void record_applied_force(TimeNs t_ns, const control::Vec4& force);
+
   /// Rate of change of depth from the last two depth samples, m/s (0 until two exist).
   double depth_rate_m_s() const { return depth_rate_m_s_; }
   const SensorCounters& counters(SensorId id) const {
@@ -133,7 +154,9 @@ class SensorFrontEnd {
   /// Counts a sample flagged invalid; returns true when the sample is valid.
   bool check_flag(SensorId id, bool valid);
   void mark_valid(SensorId id, TimeNs t_ns);
-  void advance_dead_reckoning(TimeNs now_ns);
+  void advance_dead_reckoning(TimeNs now_ns, const control::Vec4& body_vel);
+  control::Vec4 predicted_velocity(TimeNs now_ns) const;
+  bool dvl_fresh(TimeNs now_ns) const;
 
   FrontEndConfig cfg_;
   std::array<SensorCounters, kSensorCount> counters_{};
@@ -147,6 +170,14 @@ class SensorFrontEnd {
   DepthSample depth_{};
   AhrsSample ahrs_{};
   double depth_rate_m_s_ = 0.0;
+
+  struct AppliedForce {
+    TimeNs time_ns = 0;
+    control::Vec4 force = control::Vec4::Zero();
+  };
+  std::array<AppliedForce, kForceHistory> forces_{};
+  std::size_t force_head_ = 0;  ///< index of the newest entry
+  std::size_t force_count_ = 0;
 
   double x_m_ = 0.0;
   double y_m_ = 0.0;

@@ -20,11 +20,11 @@ struct NodeConfig {
   double tick_ms = 5.0;  ///< internal step of thrusters, plant and sensor sampling
 
   SensorTiming dvl{4.0, 60.0};
-  double dvl_noise_m_s = 0.003;        ///< white noise std on u, v, w
-  double dvl_dropout_start_s = -1.0;   ///< bottom lock lost in [start, end); < 0 = never
+  double dvl_noise_m_s = 0.003;       ///< white noise std on u, v, w
+  double dvl_dropout_start_s = -1.0;  ///< bottom lock lost in [start, end); < 0 = never
   double dvl_dropout_end_s = -1.0;
 
-  SensorTiming position{4.0, 60.0};    ///< position fix from the DVL's navigation
+  SensorTiming position{4.0, 60.0};  ///< position fix from the DVL's navigation
   double position_noise_m = 0.02;
 
   SensorTiming depth{20.0, 10.0};
