@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -21,10 +22,28 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
+/// Removes every folder fresh_dir() made when the test binary ends.
+class TempDirs : public ::testing::Environment {
+ public:
+  static std::vector<fs::path>& made() {
+    static std::vector<fs::path> dirs;
+    return dirs;
+  }
+  void TearDown() override {
+    for (const fs::path& d : made()) {
+      std::error_code ec;
+      fs::remove_all(d, ec);
+    }
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kTempDirs =
+    ::testing::AddGlobalTestEnvironment(new TempDirs);
+
 fs::path fresh_dir(const std::string& tag) {
   std::string templ = (fs::temp_directory_path() / ("auv_sim_cli_" + tag + "_XXXXXX")).string();
   const char* made = ::mkdtemp(templ.data());
   EXPECT_NE(made, nullptr);
+  TempDirs::made().emplace_back(templ);
   return fs::path(templ);
 }
 
