@@ -11,6 +11,8 @@ namespace auv::sim {
 
 namespace {
 
+using control::Vec4;
+
 constexpr const char* kAxis[4] = {"x", "y", "z", "yaw"};
 constexpr const char* kBodyAxis[4] = {"u", "v", "w", "r"};
 constexpr const char* kErrUnit[4] = {"m", "m", "m", "rad"};
@@ -131,6 +133,9 @@ std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& 
     for (const char* a : kBodyAxis) {
       std::fprintf(out, ",%s_f_%s", n.c_str(), a);
     }
+    for (const char* a : kBodyAxis) {
+      std::fprintf(out, ",%s_tde_%s", n.c_str(), a);
+    }
   }
   std::fputc('\n', out);
   for (std::size_t k = 0; k < run.time_s.size(); ++k) {
@@ -140,16 +145,12 @@ std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& 
     }
     for (const ControllerRun& cr : run.runs) {
       const StepRecord& r = cr.steps[k];
-      for (Eigen::Index i = 0; i < 4; ++i)
-        put_csv(out, r.truth.pose[i]);
-      for (Eigen::Index i = 0; i < 4; ++i)
-        put_csv(out, r.truth.body_vel[i]);
-      for (Eigen::Index i = 0; i < 4; ++i)
-        put_csv(out, r.error[i]);
-      for (Eigen::Index i = 0; i < 4; ++i)
-        put_csv(out, r.sigma[i]);
-      for (Eigen::Index i = 0; i < 4; ++i)
-        put_csv(out, r.force[i]);
+      for (const Vec4* v :
+           {&r.truth.pose, &r.truth.body_vel, &r.error, &r.sigma, &r.force, &r.tde}) {
+        for (Eigen::Index i = 0; i < 4; ++i) {
+          put_csv(out, (*v)[i]);
+        }
+      }
     }
     std::fputc('\n', out);
   }

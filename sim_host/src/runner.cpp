@@ -29,6 +29,7 @@ StepRecord nan_record() {
   r.error = Vec4::Constant(kNaN);
   r.sigma = Vec4::Constant(kNaN);
   r.force = Vec4::Constant(kNaN);
+  r.tde = Vec4::Constant(kNaN);
   r.valid = false;
   return r;
 }
@@ -71,6 +72,7 @@ ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerK
     rec.error[control::kDofYaw] = control::wrap_pi(rec.error[control::kDofYaw]);
     rec.sigma = u.sigma;
     rec.force = u.force;
+    rec.tde = u.tde_estimate;
     rec.valid = u.valid;
     out.steps.push_back(rec);
     if (k + 1 < shared.time_s.size()) {

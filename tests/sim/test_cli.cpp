@@ -105,6 +105,7 @@ TEST(AuvSimCli, RunWritesResultsFolderForSelectedControllers) {
   const std::string header = csv.substr(0, csv.find('\n'));
   EXPECT_NE(header.find("gsta_tde_e_x"), std::string::npos);
   EXPECT_NE(header.find("pid_f_r"), std::string::npos);
+  EXPECT_NE(header.find("gsta_tde_tde_u"), std::string::npos);
   EXPECT_EQ(header.find("nominal_gsta"), std::string::npos);
   std::size_t lines = 0;
   for (const char c : csv) {

@@ -176,9 +176,9 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
     for (std::size_t i = 0; i < geometry_.count(); ++i) {
       proto::ThrusterTelemetry tm;
       tm.thruster = static_cast<std::uint8_t>(i);
-      tm.armed = group_armed_[i / 4] && !esc_timed_out_;
+      tm.armed = group_armed_[i / proto::kThrustersPerSetpointFrame] && !esc_timed_out_;
       tm.thrust_n = thrust_n_(static_cast<Eigen::Index>(i));
-      tm.current_a = std::min(40.95, 0.02 * std::abs(tm.thrust_n));
+      tm.current_a = std::min(40.95, 0.01 * std::abs(tm.thrust_n));
       tm.fault_flags = esc_timed_out_ ? std::uint8_t{1U << 3U} : std::uint8_t{0};
       send_now(tm);
     }
@@ -209,10 +209,13 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       continue;
     }
     if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
-      if (sp->group < 2) {
+      if (sp->group < firmware::kSetpointFrames) {
         ++counters_.setpoint_frames;
         for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
-          setpoint_n_[sp->group * proto::kThrustersPerSetpointFrame + i] = sp->thrust_n[i];
+          const std::size_t t = sp->group * proto::kThrustersPerSetpointFrame + i;
+          if (t < setpoint_n_.size()) {
+            setpoint_n_[t] = sp->thrust_n[i];
+          }
         }
         group_armed_[sp->group] = sp->armed;
         group_rx_ns_[sp->group] = t_ns;
@@ -234,7 +237,7 @@ void SimCanNode::advance_to(TimeNs t_end_ns) {
   while (t_ns_ + tick_ns_ <= t_end_ns) {
     bool timed_out = false;
     for (Eigen::Index i = 0; i < thrust_n_.size(); ++i) {
-      const auto g = static_cast<std::size_t>(i) / 4;
+      const auto g = static_cast<std::size_t>(i) / proto::kThrustersPerSetpointFrame;
       const bool fresh = group_seen_[g] && t_ns_ - group_rx_ns_[g] <= timeout_ns;
       timed_out = timed_out || (group_seen_[g] && !fresh);
       const double max_n = geometry_.config().thrusters[static_cast<std::size_t>(i)].max_thrust_n;

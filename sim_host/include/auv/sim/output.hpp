@@ -12,7 +12,8 @@
 namespace auv::sim {
 
 /// Columns: t_s, ref_{x,y,z,yaw}, then per controller <name>_{x,y,z,yaw,u,v,w,r},
-/// <name>_e_{x,y,z,yaw}, <name>_sigma_{x,y,z,yaw}, <name>_f_{u,v,w,r}. "%.9g"; NaN as "nan".
+/// <name>_e_{x,y,z,yaw}, <name>_sigma_{x,y,z,yaw}, <name>_f_{u,v,w,r}, <name>_tde_{u,v,w,r}.
+/// "%.9g"; NaN as "nan".
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run);
 std::string write_metrics_json(const std::string& path, const ScenarioConfig& scenario,

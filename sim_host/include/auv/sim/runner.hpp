@@ -23,6 +23,7 @@ struct StepRecord {
   control::Vec4 error = control::Vec4::Zero();  ///< zeta1_d - true pose, yaw wrapped
   control::Vec4 sigma = control::Vec4::Zero();  ///< controller's sliding variable
   control::Vec4 force = control::Vec4::Zero();  ///< force applied over [t_k, t_k + Ts]
+  control::Vec4 tde = control::Vec4::Zero();    ///< Delta * Hhat inside force (GSTA+TDE only)
   bool valid = true;                            ///< ControlOutput::valid
 };
 

@@ -15,6 +15,7 @@
 #include <random>
 
 #include "auv/firmware/allocation.hpp"
+#include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
@@ -93,9 +94,9 @@ class SimCanNode {
   std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
 
   std::array<double, firmware::kMaxThrusters> setpoint_n_{};
-  std::array<bool, 2> group_armed_{};
-  std::array<TimeNs, 2> group_rx_ns_{};
-  std::array<bool, 2> group_seen_{};
+  std::array<bool, firmware::kSetpointFrames> group_armed_{};
+  std::array<TimeNs, firmware::kSetpointFrames> group_rx_ns_{};
+  std::array<bool, firmware::kSetpointFrames> group_seen_{};
   firmware::ThrustVec thrust_n_;
   double max_thrust_scale_ = 1.0;
 
