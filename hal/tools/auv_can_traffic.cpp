@@ -56,8 +56,9 @@ class Generator {
       for (std::size_t i = 0; i < thrust.size(); ++i) {
         thrust[i] = armed ? 40.0 * std::sin(0.7 * t + static_cast<double>(i)) : 0.0;
       }
-      send(ThrusterSetpoints{0, armed, {thrust[0], thrust[1], thrust[2], thrust[3]}});
-      send(ThrusterSetpoints{1, armed, {thrust[4], thrust[5], thrust[6], thrust[7]}});
+      send(ThrusterSetpoints{0, armed, {thrust[0], thrust[1], thrust[2]}});
+      send(ThrusterSetpoints{1, armed, {thrust[3], thrust[4], thrust[5]}});
+      send(ThrusterSetpoints{2, armed, {thrust[6], thrust[7], 0.0}});
       const VehicleMode mode = !armed
                                    ? VehicleMode::kDisarmed
                                    : (t < 1.0 ? VehicleMode::kArmedHold : VehicleMode::kTracking);

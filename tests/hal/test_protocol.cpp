@@ -78,18 +78,27 @@ TEST(Codec, CommandRoundTrips) {
   EXPECT_EQ(round_trip(m), m);
 }
 
-TEST(Codec, ThrusterSetpointsRoundTripWithinHalfLsbForBothGroups) {
-  // Thrust is quantised to 0.5 N; the group picks ID 0x100 or 0x101.
-  for (std::uint8_t g = 0; g < 2; ++g) {
-    const ThrusterSetpoints m{g, true, {12.3, -999.9, 0.0, 450.26}};
+TEST(Codec, ThrusterSetpointsRoundTripWithinHalfLsbForAllGroups) {
+  // Thrust is quantised to 0.1 N; the group picks ID 0x100, 0x101 or 0x102.
+  for (std::uint8_t g = 0; g < kSetpointGroups; ++g) {
+    const ThrusterSetpoints m{g, true, {12.34, -2999.9, g == 2 ? 0.0 : 450.26}};
     const ThrusterSetpoints r = round_trip(m);
     EXPECT_EQ(encode(m, 0).frame.id, 0x100U + g);
     EXPECT_EQ(r.group, g);
     EXPECT_TRUE(r.armed);
-    for (std::size_t i = 0; i < 4; ++i) {
-      EXPECT_NEAR(r.thrust_n[i], m.thrust_n[i], 0.25) << i;
+    for (std::size_t i = 0; i < kThrustersPerSetpointFrame; ++i) {
+      EXPECT_NEAR(r.thrust_n[i], m.thrust_n[i], 0.05) << i;
     }
   }
+}
+
+TEST(Codec, LastSetpointGroupCarriesTwoThrusters) {
+  // Group 2 has thrusters 6 and 7 only: its third slot is not sent.
+  const auto r =
+      decode<ThrusterSetpoints>(encode(ThrusterSetpoints{2, true, {1.0, 2.0, 3.0}}, 0).frame);
+  ASSERT_TRUE(r.ok());
+  EXPECT_DOUBLE_EQ(r.msg.thrust_n[1], 2.0);
+  EXPECT_DOUBLE_EQ(r.msg.thrust_n[2], 0.0);
 }
 
 TEST(Codec, SensorMessagesRoundTripWithinHalfLsb) {
@@ -145,13 +154,13 @@ TEST(Codec, SampleTimeIsSentModulo16384) {
 }
 
 TEST(Codec, EncodeSaturatesOutOfRangeValuesAndSaysSo) {
-  // 1200 N is beyond the 1000 N range: sent as 1000 N and reported as clamped.
-  const Encoded e = encode(ThrusterSetpoints{0, true, {1200.0, -5000.0, 0.0, 0.0}}, 0);
+  // 3200 N is beyond the 3000 N range: sent as 3000 N and reported as clamped.
+  const Encoded e = encode(ThrusterSetpoints{0, true, {3200.0, -5000.0, 0.0}}, 0);
   EXPECT_EQ(e.status, EncodeStatus::kClamped);
   const auto d = decode<ThrusterSetpoints>(e.frame);
   ASSERT_TRUE(d.ok());
-  EXPECT_DOUBLE_EQ(d.msg.thrust_n[0], 1000.0);
-  EXPECT_DOUBLE_EQ(d.msg.thrust_n[1], -1000.0);
+  EXPECT_DOUBLE_EQ(d.msg.thrust_n[0], 3000.0);
+  EXPECT_DOUBLE_EQ(d.msg.thrust_n[1], -3000.0);
 }
 
 TEST(Codec, EncodeRefusesNonFiniteValues) {
@@ -163,8 +172,8 @@ TEST(Codec, EncodeRefusesNonFiniteValues) {
 }
 
 TEST(Codec, EncodeRefusesInstancesWithoutAnId) {
-  // Setpoint group 2, thruster 8 and node 9 do not exist.
-  EXPECT_EQ(encode(ThrusterSetpoints{2, false, {}}, 0).status, EncodeStatus::kBadInstance);
+  // Setpoint group 3, thruster 8 and node 9 do not exist.
+  EXPECT_EQ(encode(ThrusterSetpoints{3, false, {}}, 0).status, EncodeStatus::kBadInstance);
   EXPECT_EQ(encode(ThrusterTelemetry{8, false, 0, 0, 0}, 0).status, EncodeStatus::kBadInstance);
   EXPECT_EQ(encode(Heartbeat{9, NodeState::kBooting, 0, Health::kOk, 0, 0}, 0).status,
             EncodeStatus::kBadInstance);

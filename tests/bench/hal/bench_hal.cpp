@@ -23,7 +23,7 @@ Command sample() {
 }
 template <>
 ThrusterSetpoints sample() {
-  return {0, true, {12.5, -40.0, 300.0, -0.5}};
+  return {0, true, {12.5, -40.0, 300.0}};
 }
 template <>
 Ahrs sample() {

@@ -310,7 +310,7 @@ TEST_F(Vcan, RecordedCandumpLogReplayedWithCanplayerDecodesToTheSameMessages) {
   std::vector<CanFrame> sent;
   for (std::uint8_t k = 0; k < 40; ++k) {
     sent.push_back(encode(Sync{k, 50U * k}, k).frame);
-    sent.push_back(encode(ThrusterSetpoints{0, true, {1.0 * k, -2.0, 3.5, 0.0}}, k).frame);
+    sent.push_back(encode(ThrusterSetpoints{0, true, {1.0 * k, -2.0, 3.5}}, k).frame);
     sent.push_back(encode(Ahrs{true, static_cast<std::uint16_t>(50 * k), 0.01 * k, 0.5}, k).frame);
     sent.push_back(encode(ControllerStatus{VehicleMode::kTracking, 2, 1, k,
                                            static_cast<std::uint16_t>(200 + k)},

@@ -92,8 +92,8 @@ inline constexpr std::array<SignalSpec, 2> kHeaderSignals{{
 
 namespace tables {
 // Sensor messages share their first two payload signals.
-constexpr SignalSpec sensor_valid(std::string_view name) {
-  return {name, 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = measurement valid"};
+constexpr SignalSpec sensor_valid(std::string_view name, std::string_view comment) {
+  return {name, 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", comment};
 }
 inline constexpr SignalSpec kSampleTime{
     "sample_time", 13,  14,      false, 1.0,
@@ -110,49 +110,52 @@ inline constexpr std::array<SignalSpec, 3> kCommand{{
      "for select: 0 full_model, 1 nominal_gsta, 2 gsta_tde, 3 pid"},
     {"trajectory", 20, 8, false, 1.0, 0.0, 0.0, 255.0, "", "for start: trajectory id"},
 }};
-inline constexpr std::array<SignalSpec, 5> kSetpoints0{{
+inline constexpr std::array<SignalSpec, 4> kSetpoints0{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
-    {"thrust_0", 16, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 0 thrust setpoint"},
-    {"thrust_1", 28, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 1 thrust setpoint"},
-    {"thrust_2", 40, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 2 thrust setpoint"},
-    {"thrust_3", 52, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 3 thrust setpoint"},
+    {"thrust_0", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 0 thrust setpoint"},
+    {"thrust_1", 32, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 1 thrust setpoint"},
+    {"thrust_2", 48, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 2 thrust setpoint"},
 }};
-inline constexpr std::array<SignalSpec, 5> kSetpoints1{{
+inline constexpr std::array<SignalSpec, 4> kSetpoints1{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
-    {"thrust_4", 16, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 4 thrust setpoint"},
-    {"thrust_5", 28, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 5 thrust setpoint"},
-    {"thrust_6", 40, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 6 thrust setpoint"},
-    {"thrust_7", 52, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "thruster 7 thrust setpoint"},
+    {"thrust_3", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 3 thrust setpoint"},
+    {"thrust_4", 32, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 4 thrust setpoint"},
+    {"thrust_5", 48, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 5 thrust setpoint"},
+}};
+inline constexpr std::array<SignalSpec, 3> kSetpoints2{{
+    {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
+    {"thrust_6", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 6 thrust setpoint"},
+    {"thrust_7", 32, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 7 thrust setpoint"},
 }};
 inline constexpr std::array<SignalSpec, 4> kAhrs{{
-    sensor_valid("valid"),
+    sensor_valid("valid", "1 = measurement valid"),
     kSampleTime,
     {"heading", 27, 16, false, 0.0001, 0.0, 0.0, 6.2832, "rad", "yaw psi, NED, [0, 2 pi)"},
     {"yaw_rate", 43, 16, true, 0.0005, 0.0, -16.0, 16.0, "rad/s", "body yaw rate r"},
 }};
 inline constexpr std::array<SignalSpec, 3> kPressureDepth{{
-    sensor_valid("valid"),
+    sensor_valid("valid", "1 = measurement valid"),
     kSampleTime,
     {"depth", 27, 24, true, 0.001, 0.0, -10.0, 6000.0, "m", "depth z, positive down"},
 }};
 inline constexpr std::array<SignalSpec, 5> kDvlVelocity{{
-    sensor_valid("bottom_lock"),
+    sensor_valid("bottom_lock", "1 = bottom lock, velocity valid"),
     kSampleTime,
     {"u", 27, 12, true, 0.002, 0.0, -4.096, 4.094, "m/s", "body surge velocity"},
     {"v", 39, 12, true, 0.002, 0.0, -4.096, 4.094, "m/s", "body sway velocity"},
     {"w", 51, 12, true, 0.002, 0.0, -4.096, 4.094, "m/s", "body heave velocity, down positive"},
 }};
 inline constexpr std::array<SignalSpec, 4> kPositionFix{{
-    sensor_valid("valid"),
+    sensor_valid("valid", "1 = measurement valid"),
     kSampleTime,
     {"x", 27, 18, true, 0.01, 0.0, -1310.72, 1310.71, "m", "north of the mission origin"},
     {"y", 45, 18, true, 0.01, 0.0, -1310.72, 1310.71, "m", "east of the mission origin"},
 }};
 inline constexpr std::array<SignalSpec, 4> kThrusterTelemetry{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = the ESC is armed"},
-    {"thrust", 16, 12, true, 0.5, 0.0, -1000.0, 1000.0, "N", "estimated thrust"},
-    {"current", 28, 12, false, 0.01, 0.0, 0.0, 40.95, "A", "motor current"},
-    {"faults", 40, 8, false, 1.0, 0.0, 0.0, 255.0, "",
+    {"thrust", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "estimated thrust"},
+    {"current", 32, 12, false, 0.01, 0.0, 0.0, 40.95, "A", "motor current"},
+    {"faults", 44, 8, false, 1.0, 0.0, 0.0, 255.0, "",
      "bit 0 overcurrent, 1 overtemperature, 2 stall, 3 setpoint timeout"},
 }};
 inline constexpr std::array<SignalSpec, 5> kControllerStatus{{
@@ -209,18 +212,21 @@ enum class NodeId : std::uint8_t {
 };
 inline constexpr std::uint8_t kNodeCount = 7;
 inline constexpr std::uint8_t kThrusterCount = 8;
-inline constexpr std::uint8_t kThrustersPerSetpointFrame = 4;
+inline constexpr std::uint8_t kThrustersPerSetpointFrame = 3;
+inline constexpr std::uint8_t kSetpointGroups = 3;  ///< 3 + 3 + 2 thrusters
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 27> kMessages{{
+inline constexpr std::array<MessageSpec, 28> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
     {"Command", MessageKind::kCommand, 0x020, 0, 0, "Topside", tables::kCommand,
      "operator or mission computer command"},
     {"ThrusterSetpoints0", MessageKind::kThrusterSetpoints, 0x100, 0, 50, "Firmware",
-     tables::kSetpoints0, "thrusters 0..3"},
+     tables::kSetpoints0, "thrusters 0..2"},
     {"ThrusterSetpoints1", MessageKind::kThrusterSetpoints, 0x101, 1, 50, "Firmware",
-     tables::kSetpoints1, "thrusters 4..7"},
+     tables::kSetpoints1, "thrusters 3..5"},
+    {"ThrusterSetpoints2", MessageKind::kThrusterSetpoints, 0x102, 2, 50, "Firmware",
+     tables::kSetpoints2, "thrusters 6..7"},
     {"Ahrs", MessageKind::kAhrs, 0x200, 0, 10, "Ahrs", tables::kAhrs, "heading and yaw rate"},
     {"PressureDepth", MessageKind::kPressureDepth, 0x210, 0, 50, "Pressure", tables::kPressureDepth,
      "depth from the pressure sensor"},
@@ -446,9 +452,11 @@ struct Command {
   friend constexpr bool operator==(const Command&, const Command&) = default;
 };
 struct ThrusterSetpoints {
-  std::uint8_t group = 0;  ///< 0: thrusters 0..3 (ID 0x100), 1: thrusters 4..7 (ID 0x101)
+  /// 0: thrusters 0..2 (ID 0x100), 1: thrusters 3..5 (0x101), 2: thrusters 6..7 (0x102; the
+  /// third slot is not sent and decodes as 0)
+  std::uint8_t group = 0;
   bool armed = false;
-  std::array<double, kThrustersPerSetpointFrame> thrust_n{};  ///< thruster 4*group + i
+  std::array<double, kThrustersPerSetpointFrame> thrust_n{};  ///< thruster 3*group + i, N
   friend constexpr bool operator==(const ThrusterSetpoints&, const ThrusterSetpoints&) = default;
 };
 struct Ahrs {
