@@ -70,8 +70,9 @@ class Reader {
 
   void fail(const std::string& key, const std::string& msg) {
     if (error_.empty()) {
-      error_ = source_ + ": " + (key.empty() ? std::string() : "key '" + key + "'") +
-               (from_override(key) ? " (from --set)" : "") + ": " + msg;
+      error_ = key.empty() ? source_ + ": " + msg
+                           : source_ + ": key '" + key + "'" +
+                                 (from_override(key) ? " (from --set)" : "") + ": " + msg;
     }
   }
 
@@ -427,7 +428,7 @@ void read_all(Reader& r, ScenarioConfig& c) {
   r.vec4("gains.mu1", g.gsta.mu1, kNonNegative);
   r.vec4("gains.mu2", g.gsta.mu2, kNonNegative);
   r.vec4("gains.mbar", g.mbar, kPositive);
-  r.vec4("gains.delta", g.delta, kNonNegative);
+  r.vec4("gains.delta", g.delta, Range{0.0, 1.0, false, false});
   r.number("gains.tde_delay_s", g.tde_delay_s, kPositive);
   r.vec4("gains.mhat", g.mhat, kNonNegative);
   r.vec4("gains.force_limit", g.force_limit, kNonNegativeOrInf);
@@ -436,6 +437,26 @@ void read_all(Reader& r, ScenarioConfig& c) {
   r.vec4("gains.pid.ki", g.pid.ki, kNonNegative);
   r.vec4("gains.pid.kd", g.pid.kd, kNonNegative);
   r.vec4("gains.pid.integral_limit", g.pid.integral_limit, kPositiveOrInf);
+}
+
+/// The scenario keys that feed the fields a ConfigError is about.
+const char* keys_for(const control::ConfigError err) {
+  switch (err) {
+    case control::ConfigError::kBadPeriod:
+      return "sim.sample_period_s";
+    case control::ConfigError::kBadDelay:
+      return "gains.tde_delay_s against sim.sample_period_s";
+    case control::ConfigError::kBadGain:
+      return "gains.gamma, k1, k2, mu1, mu2, delta, windup_tolerance_n and gains.pid.*";
+    case control::ConfigError::kBadMass:
+      return "gains.mbar, gains.mhat and the plant masses";
+    case control::ConfigError::kBadLimit:
+      return "gains.force_limit";
+    case control::ConfigError::kBadModel:
+      return "[plant]";
+    default:
+      return "[gains] and [plant]";
+  }
 }
 
 void check_consistency(Reader& r, const ScenarioConfig& c) {
@@ -457,8 +478,7 @@ void check_consistency(Reader& r, const ScenarioConfig& c) {
     if (err != control::ConfigError::kOk) {
       r.fail("", "controller '" + std::string(control::to_string(kind)) +
                      "': control::validate() refused the config: " +
-                     std::string(control::to_string(err)) +
-                     " (check [gains] and sim.sample_period_s)");
+                     std::string(control::to_string(err)) + " (check " + keys_for(err) + ")");
       return;
     }
   }

@@ -148,6 +148,7 @@ TEST(Scenario, OutOfRangeValueIsAnError) {
   expect_error(load_text("[plant]\nk_uu = -1.0\n"), "plant.k_uu");
   expect_error(load_text("[plant]\nk_u = nan\n"), "plant.k_u");
   expect_error(load_text("[gains]\nk2 = [5.0, 5.0, 0.0, 5.0]\n"), "gains.k2");
+  expect_error(load_text("[gains]\ndelta = 1.5\n"), "gains.delta");
   expect_error(load_text("[sim]\nduration_s = 10.0\ntransient_s = 10.0\n"), "sim.transient_s");
   expect_error(load_text("[trajectory]\nkind = \"circle\"\n"), "trajectory.kind");
   expect_error(load_text("[trajectory.spiral]\nheading_mode = \"north\"\n"),
