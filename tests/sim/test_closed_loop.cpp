@@ -1,5 +1,6 @@
 // Closed loop: every shipped scenario, run in lock-step with the real controllers, meets the
-// tracking bounds justified in docs/results.md ("Tracking bounds the tests enforce").
+// tracking bounds justified in docs/results.md ("Tracking bounds the tests enforce"). The same
+// bounds are listed in sim_host/plots/make_results.py (BOUNDS) for that page: change both.
 #include <gtest/gtest.h>
 
 #include <string>
