@@ -62,7 +62,11 @@ run_all_here() {
 if [ "$mode" != guest ]; then
   problem="$(host_vcan_problem)"
   if [ -z "$problem" ]; then
-    echo "run-vcan-tests: using $ifname on this host ($(uname -r))"
+    if [ "${AUV_IN_VCAN_GUEST:-0}" = 1 ]; then
+      echo "run-vcan-tests: using $ifname in the QEMU guest (kernel $(uname -r))"
+    else
+      echo "run-vcan-tests: using $ifname on this host (kernel $(uname -r))"
+    fi
     run_all_here "$@"
     exit $?
   fi
