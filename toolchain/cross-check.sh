@@ -20,8 +20,8 @@ step() { echo; echo "=== cross-check: $* ($(date -u +%H:%M:%S) UTC)"; }
 
 for t in "${targets[@]}"; do
   case "$t" in
-    aarch64) triple=aarch64-linux-gnu; qemu=qemu-aarch64 ;;
-    armhf) triple=arm-linux-gnueabihf; qemu=qemu-arm ;;
+    aarch64) triple=aarch64-linux-gnu; qemu="qemu-aarch64" ;;
+    armhf) triple=arm-linux-gnueabihf; qemu="qemu-arm" ;;
     *) die "unknown target '$t' (aarch64 or armhf)" ;;
   esac
   command -v "$triple-g++" >/dev/null || die "$triple-g++ missing: run 'sudo toolchain/setup-host.sh --cross'"
@@ -30,8 +30,8 @@ done
 
 for t in "${targets[@]}"; do
   case "$t" in
-    aarch64) triple=aarch64-linux-gnu; qemu=qemu-aarch64 ;;
-    armhf) triple=arm-linux-gnueabihf; qemu=qemu-arm ;;
+    aarch64) triple=aarch64-linux-gnu; qemu="qemu-aarch64" ;;
+    armhf) triple=arm-linux-gnueabihf; qemu="qemu-arm" ;;
   esac
   step "$t: toolchain"
   "$triple-g++" --version | head -n 1
