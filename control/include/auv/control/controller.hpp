@@ -32,10 +32,13 @@ std::string_view to_string(ControllerKind kind);
 bool parse_controller_kind(std::string_view name, ControllerKind& out);
 
 struct GstaGains {
-  Vec4 k1 = Vec4::Constant(3.0);   ///< Table 2
-  Vec4 k2 = Vec4::Constant(5.0);   ///< Table 2
-  Vec4 mu1 = Vec4::Constant(1.0);  ///< not in the paper: chosen and justified in docs/control.md
-  Vec4 mu2 = Vec4::Constant(2.0);  ///< not in the paper: chosen and justified in docs/control.md
+  Vec4 k1 = Vec4::Constant(3.0);  ///< Table 2
+  Vec4 k2 = Vec4::Constant(5.0);  ///< Table 2
+  /// Not in the paper. mu1 = 1: smallest value whose LMI-certified perturbation class (Remark 8,
+  /// Table 2 k1, k2) covers the paper's 10 Hz disturbances; docs/control.md section 9.
+  Vec4 mu1 = Vec4::Constant(1.0);
+  /// Not in the paper. mu2 = 2: linear part with w_n = 4.5 rad/s, k1 mu2 Ts = 0.6 at 100 ms.
+  Vec4 mu2 = Vec4::Constant(2.0);
 };
 
 /// PID baseline: F = J^-1 (kp e + ki int(e) + kd de), gains in force units (no mass estimate).
@@ -54,10 +57,11 @@ struct ControllerConfig {
   Vec4 gamma = Vec4::Ones();  ///< Gamma of eq 29, 1/s
   GstaGains gsta{};
   Vec4 mbar = (Vec4() << 200.0, 200.0, 200.0, 50.0).finished();  ///< Mbar of eq 37, Table 2
-  Vec4 delta = (Vec4() << 0.2, 0.1, 0.1, 0.1).finished();        ///< Delta of eq 45, Table 2
+  Vec4 delta = (Vec4() << 0.2, 0.1, 0.1, 0.1).finished();        ///< Delta of eq 46, Table 2
   double tde_delay_s = 0.2;  ///< h: rounded to a whole number of periods
-  Vec4 mhat = Vec4::Zero();  ///< nominal GSTA mass estimate; zero = use model M
-  VehicleParams model{};     ///< true model, used by the full-model oracle only
+  Vec4 mhat = Vec4::Zero();  ///< nominal GSTA mass estimate; all zero = use the model's M
+  /// True model: G and M of the full-model oracle, and M of the nominal law when mhat is zero.
+  VehicleParams model{};
   PidGains pid{};
   Vec4 force_limit = Vec4::Zero();  ///< |F_i| <= limit_i; zero or inf = no limit (paper)
   /// An axis counts as saturated for anti-windup when |requested - applied| exceeds this (N, N m):
@@ -73,7 +77,7 @@ enum class ConfigError : std::uint8_t {
   kBadGain,    ///< a gain non-finite or out of range: K1, K2, Gamma > 0; mu1, mu2 >= 0 with
                ///< mu1 + mu2 > 0; 0 <= Delta <= 1; PID gains >= 0, integral limit > 0
   kBadMass,    ///< a mass non-finite or <= 0 (mbar, model masses; mhat all zero or all > 0)
-  kBadLimit,   ///< a force limit negative or NaN
+  kBadLimit,   ///< a force limit negative or NaN, or windup_tolerance_n negative or non-finite
   kBadKind,    ///< kind is not one of ControllerKind
   kBadModel,   ///< a VehicleParams damping negative or a field non-finite
 };
