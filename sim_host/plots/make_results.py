@@ -51,9 +51,14 @@ BOUNDS = [
 
 # Extra runs (no plots) that isolate one factor each: (group, scenario, --set list, controllers).
 MBAR = "gains.mhat=[200.0, 200.0, 200.0, 50.0]"
+MTRUE = "gains.mbar=[391.5, 693.6, 639.6, 135.7]"
 ABLATIONS = [
     ("same mass knowledge", "spiral_undisturbed_ts50", [MBAR], "nominal_gsta,gsta_tde"),
     ("same mass knowledge", "spiral_disturbed_ts100_h400", [MBAR], "nominal_gsta,gsta_tde"),
+    ("Mbar = M, Delta = 1", "spiral_undisturbed_ts50", [MTRUE, "gains.delta=1"], "gsta_tde"),
+    ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h200", [MTRUE, "gains.delta=1"], "gsta_tde"),
+    ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h400", [MTRUE, "gains.delta=1"], "gsta_tde"),
+    ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h800", [MTRUE, "gains.delta=1"], "gsta_tde"),
     ("Delta sweep", "spiral_undisturbed_ts50", ["gains.delta=0"], "gsta_tde"),
     ("Delta sweep", "spiral_undisturbed_ts50", ["gains.delta=0.5"], "gsta_tde"),
     ("Delta sweep", "spiral_undisturbed_ts50", ["gains.delta=1"], "gsta_tde"),
