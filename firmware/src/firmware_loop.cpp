@@ -333,7 +333,7 @@ void FirmwareLoop::send_message(const M& msg) {
 }
 
 void FirmwareLoop::send_setpoints(const AllocationResult& alloc, bool armed) {
-  for (std::uint8_t group = 0; group < 2; ++group) {
+  for (std::uint8_t group = 0; group < kSetpointFrames; ++group) {
     proto::ThrusterSetpoints sp;
     sp.group = group;
     sp.armed = armed;

@@ -6,6 +6,8 @@
 #include <sstream>
 #include <string>
 
+#include "auv/hal/protocol.hpp"
+
 namespace {
 
 using auv::firmware::FirmwareConfig;
@@ -131,9 +133,11 @@ TEST(FirmwareConfig, UnknownVelocityPolicyIsRefused) {
 
 // A thruster stronger than the setpoint frame can carry is refused.
 TEST(FirmwareConfig, MaxThrustAboveWireRangeIsRefused) {
-  EXPECT_EQ(error_for(with("max_thrust_n = 400.0", "max_thrust_n = 1500.0")),
-            "config: thrusters[0].max_thrust_n must be <= 1000 (the setpoint frame's range), got "
-            "1500");
+  const double range_n = auv::hal::proto::tables::kSetpoints0[1].max;
+  std::ostringstream expected;
+  expected << "config: thrusters[0].max_thrust_n must be <= " << range_n
+           << " (the setpoint frame's range), got 1e+06";
+  EXPECT_EQ(error_for(with("max_thrust_n = 400.0", "max_thrust_n = 1000000.0")), expected.str());
 }
 
 // A thruster direction must be a unit vector.

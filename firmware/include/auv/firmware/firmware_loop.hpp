@@ -41,6 +41,11 @@ inline constexpr std::size_t kMaxFramesPerPoll = 256;
 /// counted; a larger jump refuses one frame and restarts the sequence).
 inline constexpr std::uint8_t kMaxCounterDelta = 8;
 
+/// ThrusterSetpoints frames per step: enough groups for kMaxThrusters.
+inline constexpr std::uint8_t kSetpointFrames =
+    static_cast<std::uint8_t>((kMaxThrusters + hal::proto::kThrustersPerSetpointFrame - 1) /
+                              hal::proto::kThrustersPerSetpointFrame);
+
 struct PollResult {
   bool sync = false;        ///< a Sync frame was read (lock-step): run step(sync_time_ns)
   TimeNs sync_time_ns = 0;  ///< its bus time

@@ -1,0 +1,204 @@
+// FirmwareLoop end to end over the in-process virtual bus: frames in, setpoints and telemetry
+// out, modes and failsafes with their counters.
+#include "auv/firmware/firmware_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include "loop_harness.hpp"
+
+namespace {
+
+using auv::firmware::FailsafeAction;
+using auv::firmware::FirmwareConfig;
+using auv::firmware::Mode;
+using auv::firmware::SensorId;
+using auv::firmware::test::default_config;
+using auv::firmware::test::LoopBench;
+namespace proto = auv::hal::proto;
+
+/// Runs healthy periods, arms, starts the trajectory; the bench is then tracking.
+void arm_and_track(LoopBench& b) {
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(b.healthy_step());
+  b.send_command(proto::CommandCode::kArm);
+  ASSERT_TRUE(b.healthy_step());
+  ASSERT_EQ(b.loop().last().mode, Mode::kArmed);
+  b.send_command(proto::CommandCode::kStartTrajectory);
+  ASSERT_TRUE(b.healthy_step());
+  ASSERT_TRUE(b.loop().last().tracking);
+}
+
+// Disarmed at start-up: zero, disarmed setpoints every step; armed and tracking: thrust flows.
+TEST(FirmwareLoop, DisarmedSendsZeroThenTracksWhenArmed) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
+  EXPECT_FALSE(b.setpoints(0).armed);
+  EXPECT_FALSE(b.any_thrust());
+  arm_and_track(b);
+  for (int i = 0; i < 5; ++i)
+    ASSERT_TRUE(b.healthy_step());
+  EXPECT_TRUE(b.setpoints(0).armed);
+  EXPECT_TRUE(b.any_thrust());
+  EXPECT_EQ(b.setpoint_frames(), auv::firmware::kSetpointFrames * b.loop().counters().steps);
+}
+
+// Arming before any sensor arrived is refused and counted.
+TEST(FirmwareLoop, ArmWithoutSensorsIsRefused) {
+  LoopBench b(default_config());
+  b.send_heartbeat();
+  b.send_command(proto::CommandCode::kArm);
+  ASSERT_TRUE(b.step());
+  EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
+  EXPECT_EQ(b.loop().modes().counters().commands_rejected, 1U);
+}
+
+// Simulator heartbeat lost: failsafe with that cause; hold-depth action drives only the heave
+// thrusters (0 and 1) toward the depth latched at entry, setpoints stay armed.
+TEST(FirmwareLoop, HeartbeatLossEntersFailsafeAndHoldsDepth) {
+  LoopBench b(default_config());
+  arm_and_track(b);
+  // 2.5 s timeout at 50 ms periods: sensors keep coming, heartbeats stop.
+  for (int i = 0; i < 60; ++i) {
+    b.send_sensors(1.0);
+    ASSERT_TRUE(b.step());
+  }
+  EXPECT_EQ(b.loop().last().mode, Mode::kFailsafe);
+  EXPECT_EQ(b.loop().modes().failsafe_causes(), auv::firmware::kCauseSimulatorHeartbeat);
+  EXPECT_EQ(b.loop().modes().counters().simulator_heartbeat_losses, 1U);
+  for (int i = 0; i < 5; ++i) {
+    b.send_sensors(0.5);  // vehicle rose 0.5 m above the held depth: push down
+    ASSERT_TRUE(b.step());
+  }
+  EXPECT_TRUE(b.setpoints(0).armed);
+  EXPECT_GT(b.thrust(0), 0.0);
+  EXPECT_GT(b.thrust(1), 0.0);
+  for (std::size_t i = 2; i < auv::firmware::kMaxThrusters; ++i) {
+    EXPECT_EQ(b.thrust(i), 0.0) << "thruster " << i;
+  }
+  // A returning heartbeat does not re-arm: failsafe is latched until disarm.
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().last().mode, Mode::kFailsafe);
+  b.send_command(proto::CommandCode::kDisarm);
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
+}
+
+// With action zero_thrust, failsafe sends disarmed, all-zero setpoints.
+TEST(FirmwareLoop, ZeroThrustActionStopsEveryThruster) {
+  FirmwareConfig cfg = default_config();
+  cfg.failsafe.action = FailsafeAction::kZeroThrust;
+  LoopBench b(cfg);
+  arm_and_track(b);
+  for (int i = 0; i < 60; ++i) {
+    b.send_sensors(0.5);
+    ASSERT_TRUE(b.step());
+  }
+  EXPECT_EQ(b.loop().last().mode, Mode::kFailsafe);
+  EXPECT_FALSE(b.setpoints(0).armed);
+  EXPECT_FALSE(b.any_thrust());
+}
+
+// DVL loses bottom lock: degraded (velocity held) until dvl_timeout_ms, then failsafe with the
+// sensor cause; invalid samples and the failure are counted.
+TEST(FirmwareLoop, DvlDropoutEntersFailsafeAfterTimeout) {
+  LoopBench b(default_config());
+  arm_and_track(b);
+  int steps_until_failsafe = 0;
+  for (int i = 0; i < 40 && b.loop().last().mode == Mode::kArmed; ++i) {
+    b.send_sensors(1.0, /*dvl_lock=*/false);
+    b.send_heartbeat();
+    ASSERT_TRUE(b.step());
+    ++steps_until_failsafe;
+  }
+  EXPECT_EQ(b.loop().last().mode, Mode::kFailsafe);
+  EXPECT_EQ(b.loop().modes().failsafe_causes(), auv::firmware::kCauseSensor);
+  // dvl_timeout_ms = 1000 at 50 ms: the 21st step after the last valid sample.
+  EXPECT_EQ(steps_until_failsafe, 21);
+  EXPECT_EQ(b.loop().front_end().counters(SensorId::kDvl).invalid,
+            static_cast<std::uint32_t>(steps_until_failsafe));
+  EXPECT_EQ(b.loop().counters().sensor_failures, 1U);
+  EXPECT_TRUE(b.setpoints(0).armed);  // hold depth still possible: depth is fresh
+}
+
+// A frame with a corrupted CRC is refused, counted, and its value never reaches the estimate.
+TEST(FirmwareLoop, CorruptedCrcIsRejectedAndCounted) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step(1.0));
+  const auto st = static_cast<std::uint16_t>((b.now_ns() / 1'000'000) % 16384);
+  proto::Encoded e = proto::encode(proto::PressureDepth{true, st, 42.0}, 1);
+  e.frame.data[0] = static_cast<std::uint8_t>(e.frame.data[0] ^ 0x5AU);
+  b.send_raw(e.frame);
+  b.send_heartbeat();
+  ASSERT_TRUE(b.step());
+  EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kBadCrc), 1U);
+  EXPECT_DOUBLE_EQ(b.loop().last().estimate.pose(2), 1.0);
+}
+
+// The wire cannot carry a NaN (integer signals; the encoder refuses non-finite values), so the
+// nearest thing a sender can put in a frame is a raw value outside the signal's range: refused
+// with kOutOfRange, counted, not applied.
+TEST(FirmwareLoop, OutOfRangeSignalIsRejected) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step(1.0));
+  const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kPressureDepth, 0);
+  ASSERT_NE(spec, nullptr);
+  EXPECT_EQ(
+      proto::encode(proto::PressureDepth{true, 0, std::numeric_limits<double>::quiet_NaN()}, 0)
+          .status,
+      proto::EncodeStatus::kNotFinite);
+  proto::Encoded e = proto::encode(proto::PressureDepth{true, 0, 1.0}, 1);
+  // depth raw is 24 bits from bit 27: set it to the most negative raw value (-8388.608 m).
+  std::uint64_t bits = 0;
+  for (std::size_t i = 0; i < 8; ++i)
+    bits |= std::uint64_t{e.frame.data[i]} << (8U * i);
+  bits &= ~(((std::uint64_t{1} << 24) - 1U) << 27);
+  bits |= std::uint64_t{1} << (27 + 23);
+  for (std::size_t i = 0; i < 8; ++i)
+    e.frame.data[i] = static_cast<std::uint8_t>(bits >> (8U * i));
+  e.frame.data[0] = proto::detail::frame_crc(proto::data_id(*spec), e.frame);
+  b.send_raw(e.frame);
+  ASSERT_TRUE(b.step());
+  EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kOutOfRange), 1U);
+  EXPECT_DOUBLE_EQ(b.loop().last().estimate.pose(2), 1.0);
+}
+
+// A flood of unknown IDs is counted; the loop keeps its schedule and keeps tracking.
+TEST(FirmwareLoop, UnknownIdFloodIsCountedAndTrackingContinues) {
+  LoopBench b(default_config());
+  arm_and_track(b);
+  for (int step = 0; step < 5; ++step) {
+    for (int i = 0; i < 600; ++i) {
+      auv::hal::CanFrame junk;
+      junk.id = 0x555;
+      junk.len = 8;
+      b.send_raw(junk);
+    }
+    ASSERT_TRUE(b.healthy_step());
+  }
+  EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kUnknownId), 3000U);
+  EXPECT_EQ(b.loop().last().mode, Mode::kArmed);
+  EXPECT_TRUE(b.loop().last().tracking);
+}
+
+// A repeated rolling counter (a replayed or stuck frame) is refused.
+TEST(FirmwareLoop, RepeatedCounterIsRejected) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step());
+  const proto::Encoded e = proto::encode(proto::PressureDepth{true, 0, 3.0}, 7);
+  b.send_raw(e.frame);
+  b.send_raw(e.frame);
+  ASSERT_TRUE(b.step());
+  EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kRepeatedCounter), 1U);
+}
+
+// Sample times wrap every 16.384 s on the wire; unwrapping picks the latest instant <= now.
+TEST(FirmwareLoop, SampleTimesUnwrapAcrossTheWrap) {
+  using auv::firmware::unwrap_sample_time;
+  const auv::firmware::TimeNs now = 20'000 * 1'000'000LL;  // 20 s; low bits = 3616 ms
+  EXPECT_EQ(unwrap_sample_time(3600, now), 19'984 * 1'000'000LL);
+  EXPECT_EQ(unwrap_sample_time(16000, now), 16'000 * 1'000'000LL);
+  EXPECT_EQ(unwrap_sample_time(3616, now), now);
+}
+
+}  // namespace

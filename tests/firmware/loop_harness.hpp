@@ -1,0 +1,137 @@
+// Test bench for FirmwareLoop: an in-process virtual bus with the loop on one node and a scripted
+// "vehicle" on the other, which sends protocol frames exactly as the simulator would.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "auv/firmware/config.hpp"
+#include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/protocol.hpp"
+#include "auv/hal/virtual_bus.hpp"
+
+namespace auv::firmware::test {
+
+namespace proto = hal::proto;
+
+inline FirmwareConfig default_config() {
+  FirmwareConfig cfg;
+  std::string err;
+  if (!load_config(AUV_FW_DEFAULT_CONFIG, cfg, err)) {
+    std::abort();
+  }
+  return cfg;
+}
+
+class LoopBench {
+ public:
+  explicit LoopBench(const FirmwareConfig& cfg)
+      : bus_(make_bus_config()),
+        vehicle_(bus_.attach()),
+        fw_port_(bus_.attach()),
+        loop_(cfg, *fw_port_),
+        period_ns_(static_cast<TimeNs>(cfg.loop.period_ms * 1e6)) {}
+
+  /// Encodes and sends one message from the vehicle side with its own rolling counter.
+  template <typename M>
+  void send(const M& msg) {
+    const proto::MessageSpec* spec =
+        proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
+    std::uint8_t& c = counters_[spec == nullptr ? 0 : spec->id];
+    const proto::Encoded e = proto::encode(msg, c);
+    c = static_cast<std::uint8_t>((c + 1U) % proto::kCounterModulo);
+    vehicle_->send(e.frame);
+  }
+  void send_raw(const hal::CanFrame& f) { vehicle_->send(f); }
+
+  /// Fresh samples of every sensor at the current time (pose and velocity as given).
+  void send_sensors(double depth_m = 1.0, bool dvl_lock = true) {
+    const auto st = static_cast<std::uint16_t>((now_ns_ / 1'000'000) % proto::kSampleTimeModulo_ms);
+    send(proto::Ahrs{true, st, 0.1, 0.0});
+    send(proto::PressureDepth{true, st, depth_m});
+    send(proto::DvlVelocity{dvl_lock, st, 0.0, 0.0, 0.0});
+    send(proto::PositionFix{true, st, 0.0, 0.0});
+  }
+  void send_heartbeat() {
+    proto::Heartbeat hb;
+    hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kSimulator);
+    hb.state = proto::NodeState::kOperational;
+    send(hb);
+  }
+  void send_command(proto::CommandCode code) { send(proto::Command{code, 0, 0}); }
+
+  /// Sends Sync for the current time, lets the loop poll and step, then advances one period.
+  /// Returns false when the loop did not see the Sync.
+  bool step() {
+    bus_.set_time_ns(now_ns_);
+    send(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
+    PollResult r = loop_.poll(true);
+    // A flood ahead of the Sync takes several bounded polls, as in auv-fw's lock-step driver.
+    for (int i = 0; i < 1000 && !r.sync && r.frames > 0; ++i) {
+      r = loop_.poll(true);
+    }
+    if (r.sync) {
+      loop_.step(r.sync_time_ns, r.sync_step_index);
+    }
+    drain_vehicle();
+    ++index_;
+    now_ns_ += period_ns_;
+    return r.sync;
+  }
+  /// A healthy period: sensors, heartbeat, step.
+  bool healthy_step(double depth_m = 1.0) {
+    send_sensors(depth_m);
+    send_heartbeat();
+    return step();
+  }
+  /// Frames the firmware sent during the last step (setpoints last seen).
+  void drain_vehicle() {
+    hal::RxFrame rx;
+    while (vehicle_->receive(rx)) {
+      const proto::AnyDecoded d = proto::decode_any(rx.frame);
+      if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
+        setpoints_[sp->group] = *sp;
+        ++setpoint_frames_;
+      }
+    }
+  }
+
+  FirmwareLoop& loop() { return loop_; }
+  const proto::ThrusterSetpoints& setpoints(std::uint8_t group) const { return setpoints_[group]; }
+  /// Thrust of thruster i as last received on the wire, N.
+  double thrust(std::size_t i) const {
+    return setpoints_[i / proto::kThrustersPerSetpointFrame]
+        .thrust_n[i % proto::kThrustersPerSetpointFrame];
+  }
+  bool any_thrust() const {
+    for (std::size_t i = 0; i < kMaxThrusters; ++i) {
+      if (thrust(i) != 0.0)
+        return true;
+    }
+    return false;
+  }
+  std::uint64_t setpoint_frames() const { return setpoint_frames_; }
+  TimeNs now_ns() const { return now_ns_; }
+
+ private:
+  static hal::VirtualBusConfig make_bus_config() {
+    hal::VirtualBusConfig c;
+    c.max_nodes = 2;
+    c.rx_queue_capacity = 4096;
+    c.tx_queue_capacity = 64;
+    return c;
+  }
+  hal::VirtualBus bus_;
+  hal::VirtualBusNode* vehicle_;
+  hal::VirtualBusNode* fw_port_;
+  FirmwareLoop loop_;
+  TimeNs period_ns_;
+  TimeNs now_ns_ = 0;
+  std::uint32_t index_ = 0;
+  std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
+  std::array<proto::ThrusterSetpoints, kSetpointFrames> setpoints_{};
+  std::uint64_t setpoint_frames_ = 0;
+};
+
+}  // namespace auv::firmware::test
