@@ -52,7 +52,8 @@ bool gsta_gains_ok(const GstaGains& g) {
 
 bool pid_gains_ok(const PidGains& g) {
   return all_non_negative(g.kp) && all_non_negative(g.ki) && all_non_negative(g.kd) &&
-         non_negative_or_inf(g.integral_limit) && (g.integral_limit.array() > 0.0).all();
+         all_non_negative(g.feedforward_mass_kg) && non_negative_or_inf(g.integral_limit) &&
+         (g.integral_limit.array() > 0.0).all();
 }
 
 }  // namespace

@@ -45,7 +45,7 @@ ControlOutput PidController::update(const ReferenceSample& ref, const StateEstim
   has_step_ = true;
   const TrackingErrors te = tracking_errors(ref, x, Vec4::Zero());
   const Vec4 u = gains_.kp.cwiseProduct(te.e) + gains_.ki.cwiseProduct(integral_) +
-                 gains_.kd.cwiseProduct(te.de);
+                 gains_.kd.cwiseProduct(te.de) + gains_.feedforward_mass_kg.cwiseProduct(ref.acc);
   const Vec4 requested = te.j_inv * u;
   if (!requested.allFinite()) {
     ++stats_.nonfinite_output;

@@ -70,6 +70,8 @@ TEST(Config, EachBadFieldIsRefused) {
       {"pid kp negative", [](ControllerConfig& c) { c.pid.kp(0) = -1.0; }, ConfigError::kBadGain},
       {"pid ki nan", [](ControllerConfig& c) { c.pid.ki(1) = kNan; }, ConfigError::kBadGain},
       {"pid kd inf", [](ControllerConfig& c) { c.pid.kd(2) = kInf; }, ConfigError::kBadGain},
+      {"pid feedforward negative", [](ControllerConfig& c) { c.pid.feedforward_mass_kg(1) = -1.0; },
+       ConfigError::kBadGain},
       {"pid integral limit zero", [](ControllerConfig& c) { c.pid.integral_limit(3) = 0.0; },
        ConfigError::kBadGain},
       {"pid integral limit nan", [](ControllerConfig& c) { c.pid.integral_limit(0) = kNan; },

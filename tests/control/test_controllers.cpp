@@ -211,6 +211,19 @@ TEST(Controllers, EachKindConvergesOntoASurveySpeedSpiral) {
   }
 }
 
+// The optional acceleration feedforward (m_ff = M) makes the PID follow the paper's fast spiral
+// at least twice as closely as the pure PID (the rest is unmodelled drag).
+TEST(Pid, AccelerationFeedforwardImprovesFastTracking) {
+  const TrajectoryConfig traj;
+  const ControllerConfig pure = config_for(ControllerKind::kPid);
+  ControllerConfig ff = pure;
+  ff.pid.feedforward_mass_kg = mass_diagonal(ff.model);
+  const LoopStats s_pure = run_loop(pure, traj, 30.0, 10.0, Vec4::Zero(), no_disturbance);
+  const LoopStats s_ff = run_loop(ff, traj, 30.0, 10.0, Vec4::Zero(), no_disturbance);
+  EXPECT_TRUE(s_ff.all_valid);
+  EXPECT_LT(s_ff.rms_pos_error_m, 0.5 * s_pure.rms_pos_error_m);
+}
+
 // The oracle started on the reference stays on it: only the sampling (ZOH) error remains,
 // and it shrinks with the period.
 TEST(FullModel, UndisturbedErrorIsOnlyTheSamplingError) {

@@ -126,6 +126,11 @@ void sweep_pid() {
       std::snprintf(label, sizeof label, "pid Ts=%.2f triple pole %.1f rad/s", ts, w);
       print(label, run(cfg, traj));
     }
+    ControllerConfig ff = base(ControllerKind::kPid, ts);
+    ff.pid.feedforward_mass_kg = auv::control::mass_diagonal(ff.model);
+    char label[96];
+    std::snprintf(label, sizeof label, "pid Ts=%.2f defaults + feedforward m_ff = M", ts);
+    print(label, run(ff, traj));
   }
 }
 

@@ -41,7 +41,7 @@ struct GstaGains {
   Vec4 mu2 = Vec4::Constant(2.0);
 };
 
-/// PID baseline: F = J^-1 (kp e + ki int(e) + kd de), gains in force units (no mass estimate).
+/// PID baseline: F = J^-1 (kp e + ki int(e) + kd de [+ m_ff ddzeta1_d]), gains in force units.
 /// Defaults: per-axis triple pole at 2 rad/s on m s^2 (kp = 3 m w^2, ki = m w^3, kd = 3 m w) with
 /// the Table 1 masses and I_r; see docs/control.md for the choice of w.
 struct PidGains {
@@ -49,6 +49,9 @@ struct PidGains {
   Vec4 ki = (Vec4() << 3132.0, 5548.8, 5116.8, 1085.6).finished();  ///< N/(m s) (N m/(rad s))
   Vec4 kd = (Vec4() << 2349.0, 4161.6, 3837.6, 814.2).finished();   ///< N/(m/s) (N m/(rad/s))
   Vec4 integral_limit = Vec4::Constant(2.0);                        ///< |int(e)| clamp, m s (rad s)
+  /// Optional acceleration feedforward J^-1 (m_ff ddzeta1_d), kg (kg m^2); zero = pure PID (the
+  /// default baseline). Setting it to a mass estimate gives an ArduSub-like PID + feedforward.
+  Vec4 feedforward_mass_kg = Vec4::Zero();
 };
 
 struct ControllerConfig {

@@ -1,5 +1,6 @@
 // PID baseline (ArduSub-class position hold / tracking without a model):
-//   F = J(psi)^-1 (Kp e + Ki I + Kd de),   I_{k+1} = clamp(I_k + Ts e_k, +-integral_limit)
+//   F = J(psi)^-1 (Kp e + Ki I + Kd de + m_ff ddzeta1_d),
+//   I_{k+1} = clamp(I_k + Ts e_k, +-integral_limit)            (m_ff = 0 by default: pure PID)
 // on the inertial error e (yaw wrapped), derivative on the measured velocity error de (no
 // derivative kick from steps in e), gains in force units, integral frozen per body axis while
 // that axis is saturated in the direction the increment would push (conditional integration).
