@@ -16,6 +16,9 @@ using auv::control::ControllerKind;
 using auv::sim::ControllerMetrics;
 
 const std::string kDir = AUV_SIM_SCENARIO_DIR;
+constexpr const char* kTdeNote =
+    "GSTA+TDE above its bound: with Table 2's Mbar (0.29-0.51 of M) and Delta <= 0.2 most of H "
+    "is left to the GSTA; see docs/results.md, Commentary";
 
 std::vector<ControllerMetrics> run_metrics(const std::string& name,
                                            const std::vector<std::string>& sets = {}) {
@@ -58,7 +61,7 @@ TEST(ClosedLoop, UndisturbedSpiralTs50TracksWithinBounds) {
   const auto all = run_metrics("spiral_undisturbed_ts50");
   ASSERT_EQ(all.size(), 4U);
   expect_all_bounded(all);
-  EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_transient_m, 0.05);
+  EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_transient_m, 0.05) << kTdeNote;
   EXPECT_LT(of(all, ControllerKind::kNominalGsta).position_rms_after_transient_m, 0.05);
   EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_transient_m, 0.01);
 }
@@ -69,7 +72,7 @@ TEST(ClosedLoop, DisturbedSpiralTs50TracksWithinBoundsAfterDisturbance) {
   const auto all = run_metrics("spiral_disturbed_ts50");
   ASSERT_EQ(all.size(), 4U);
   expect_all_bounded(all);
-  EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.05);
+  EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.05) << kTdeNote;
   EXPECT_LT(of(all, ControllerKind::kNominalGsta).position_rms_after_disturbance_m, 0.05);
   EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_disturbance_m, 0.01);
 }
@@ -84,7 +87,7 @@ TEST(ClosedLoop, DisturbedSpiralTs100StaysWithinBoundsForEveryDelay) {
     const auto all = run_metrics(name);
     ASSERT_EQ(all.size(), 4U);
     expect_all_bounded(all);
-    EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.10);
+    EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.10) << kTdeNote;
     EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_disturbance_m, 0.02);
   }
 }
