@@ -37,7 +37,6 @@ class GstaCore {
 
   const Gsta& gsta() const { return gsta_; }
   const ControllerStats& stats() const { return stats_; }
-  ControllerStats& stats() { return stats_; }
 
  private:
   Vec4 gamma_ = Vec4::Ones();
@@ -64,7 +63,6 @@ class FullModelGstaController {
   void report_applied(const Vec4& applied_force) { core_.report_applied(applied_force); }
   void reset() { core_.reset(); }
   const GstaCore& core() const { return core_; }
-  GstaCore& core() { return core_; }
 
  private:
   VehicleParams model_{};
@@ -79,7 +77,6 @@ class NominalGstaController {
   void report_applied(const Vec4& applied_force) { core_.report_applied(applied_force); }
   void reset() { core_.reset(); }
   const GstaCore& core() const { return core_; }
-  GstaCore& core() { return core_; }
 
  private:
   GstaCore core_{};
@@ -93,7 +90,6 @@ class GstaTdeController {
   void report_applied(const Vec4& applied_force);
   void reset();
   const GstaCore& core() const { return core_; }
-  GstaCore& core() { return core_; }
   const TimeDelayEstimator& tde() const { return tde_; }
 
  private:

@@ -24,7 +24,6 @@ class PidController {
 
   const Vec4& integral() const { return integral_; }
   const ControllerStats& stats() const { return stats_; }
-  ControllerStats& stats() { return stats_; }
 
  private:
   void commit_pending();
