@@ -14,12 +14,11 @@ namespace detail {
 constexpr std::array<std::uint8_t, 256> make_crc8_j1850_table() {
   std::array<std::uint8_t, 256> table{};
   for (std::size_t i = 0; i < table.size(); ++i) {
-    auto crc = static_cast<std::uint8_t>(i);
+    auto crc = static_cast<unsigned>(i);
     for (int bit = 0; bit < 8; ++bit) {
-      crc = (crc & 0x80U) != 0 ? static_cast<std::uint8_t>((crc << 1U) ^ 0x1DU)
-                               : static_cast<std::uint8_t>(crc << 1U);
+      crc = (crc & 0x80U) != 0 ? ((crc << 1U) ^ 0x1DU) & 0xFFU : (crc << 1U) & 0xFFU;
     }
-    table[i] = crc;
+    table[i] = static_cast<std::uint8_t>(crc);
   }
   return table;
 }

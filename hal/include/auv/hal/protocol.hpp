@@ -322,24 +322,37 @@ constexpr std::uint16_t data_id(const MessageSpec& spec) {
   return static_cast<std::uint16_t>((static_cast<unsigned>(kProtocolVersion) << 11U) | spec.id);
 }
 
-/// The spec for a CAN ID, or nullptr.
-constexpr const MessageSpec* find_spec(std::uint32_t id) {
-  for (const MessageSpec& m : kMessages) {
-    if (m.id == id) {
-      return &m;
+/// Index into kMessages of a CAN ID, or kNoMessage. (The codec works with indices rather than
+/// comparing pointers, which GCC cannot evaluate at compile time under -fsanitize=undefined.)
+inline constexpr std::size_t kNoMessage = kMessages.size();
+constexpr std::size_t find_index(std::uint32_t id) {
+  for (std::size_t i = 0; i < kMessages.size(); ++i) {
+    if (kMessages[i].id == id) {
+      return i;
     }
   }
-  return nullptr;
+  return kNoMessage;
+}
+/// Index into kMessages of one instance of a kind, or kNoMessage.
+constexpr std::size_t find_index(MessageKind kind, std::uint8_t instance) {
+  for (std::size_t i = 0; i < kMessages.size(); ++i) {
+    if (kMessages[i].kind == kind && kMessages[i].instance == instance) {
+      return i;
+    }
+  }
+  return kNoMessage;
+}
+
+/// The spec for a CAN ID, or nullptr.
+constexpr const MessageSpec* find_spec(std::uint32_t id) {
+  const std::size_t i = find_index(id);
+  return i == kNoMessage ? nullptr : &kMessages[i];
 }
 
 /// The spec of one instance of a kind, or nullptr.
 constexpr const MessageSpec* find_spec(MessageKind kind, std::uint8_t instance) {
-  for (const MessageSpec& m : kMessages) {
-    if (m.kind == kind && m.instance == instance) {
-      return &m;
-    }
-  }
-  return nullptr;
+  const std::size_t i = find_index(kind, instance);
+  return i == kNoMessage ? nullptr : &kMessages[i];
 }
 
 std::string_view to_string(MessageKind kind);
@@ -871,13 +884,13 @@ constexpr Encoded encode_values(const MessageSpec& spec, const SignalValues& val
 /// increments it per frame sent; only its low 4 bits are used).
 template <typename M>
 constexpr Encoded encode(const M& msg, std::uint8_t counter) {
-  const MessageSpec* spec = find_spec(MessageTraits<M>::kKind, MessageTraits<M>::instance(msg));
-  if (spec == nullptr) {
+  const std::size_t index = find_index(MessageTraits<M>::kKind, MessageTraits<M>::instance(msg));
+  if (index == kNoMessage) {
     return {CanFrame{}, EncodeStatus::kBadInstance};
   }
   SignalValues values{};
   MessageTraits<M>::to_values(msg, values);
-  return encode_values(*spec, values, counter);
+  return encode_values(kMessages[index], values, counter);
 }
 
 /// Result of the stateless checks (everything except the counter sequence).
@@ -897,11 +910,12 @@ constexpr ValuesDecoded decode_values(const CanFrame& frame) {
     out.reason = RejectReason::kUnsupportedFrame;
     return out;
   }
-  out.spec = find_spec(frame.id);
-  if (out.spec == nullptr) {
+  const std::size_t index = find_index(frame.id);
+  if (index == kNoMessage) {
     out.reason = RejectReason::kUnknownId;
     return out;
   }
+  out.spec = &kMessages[index];
   if (frame.len != kFrameLength) {
     out.reason = RejectReason::kWrongLength;
     return out;
@@ -940,7 +954,9 @@ constexpr DecodeResult<M> decode(const CanFrame& frame) {
   const ValuesDecoded d = decode_values(frame);
   out.reason = d.reason;
   out.counter = d.counter;
-  if (d.spec != nullptr && d.spec->kind != MessageTraits<M>::kKind) {
+  const bool id_known =
+      d.reason != RejectReason::kUnsupportedFrame && d.reason != RejectReason::kUnknownId;
+  if (id_known && d.spec->kind != MessageTraits<M>::kKind) {
     out.reason = RejectReason::kUnknownId;
   }
   if (out.reason == RejectReason::kNone) {
@@ -955,11 +971,11 @@ class TxCounters {
  public:
   template <typename M>
   constexpr Encoded encode(const M& msg) {
-    const MessageSpec* spec = find_spec(MessageTraits<M>::kKind, MessageTraits<M>::instance(msg));
-    if (spec == nullptr) {
+    const std::size_t index = find_index(MessageTraits<M>::kKind, MessageTraits<M>::instance(msg));
+    if (index == kNoMessage) {
       return {CanFrame{}, EncodeStatus::kBadInstance};
     }
-    std::uint8_t& counter = counters_[spec->id];
+    std::uint8_t& counter = counters_[kMessages[index].id];
     const Encoded e = proto::encode(msg, counter);
     if (e.status == EncodeStatus::kOk || e.status == EncodeStatus::kClamped) {
       counter = static_cast<std::uint8_t>((counter + 1U) % kCounterModulo);
