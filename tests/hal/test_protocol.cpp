@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "auv/hal/crc8.hpp"
 #include "auv/hal/protocol.hpp"
@@ -281,6 +282,71 @@ TEST(TxCounters, AdvancePerIdOnlyForFramesThatCameOut) {
     tx.encode(Sync{0, 0});
   }
   EXPECT_EQ(tx.next(0x010), 0);  // 16 frames: wrapped
+}
+
+TEST(Codec, HeadingJustBelowTwoPiIsSentAsZero) {
+  // 2 pi - 1e-6 would round to raw 62832 (2 pi): it is the same direction as 0 and sent as 0.
+  const Ahrs a = round_trip(Ahrs{true, 0, 2.0 * std::numbers::pi - 1e-6, 0.0});
+  EXPECT_DOUBLE_EQ(a.heading_rad, 0.0);
+}
+
+// Bits of a message that carry the header or a signal (the rest is reserved).
+std::uint64_t used_bits(const MessageSpec& spec) {
+  std::uint64_t used = 0xFFFU;
+  for (const SignalSpec& s : spec.signals) {
+    used |= ((std::uint64_t{1} << s.length) - 1U) << s.start_bit;
+  }
+  return used;
+}
+
+TEST(Decode, RandomFramesAreRefusedOrDecodeToTheirCanonicalEncoding) {
+  // 200000 random frames on protocol IDs, half of them with a correct CRC: each one is either
+  // refused with a reason or decodes to a message whose encoding reproduces the frame's signal
+  // bits exactly (nothing is misread). Only out_of_range may refuse a correctly sealed frame.
+  std::mt19937_64 rng(20261212);
+  std::size_t accepted = 0;
+  for (int n = 0; n < 200000; ++n) {
+    const MessageSpec& spec = kMessages[rng() % kMessages.size()];
+    CanFrame f{};
+    f.id = spec.id;
+    f.len = 8;
+    const std::uint64_t bits = rng();
+    for (std::size_t i = 0; i < 8; ++i) {
+      f.data[i] = static_cast<std::uint8_t>(bits >> (8 * i));
+    }
+    const bool sealed = (n % 2) == 0;
+    if (sealed) {
+      f.data[0] = compute_crc(spec, f);
+    }
+    const AnyDecoded d = decode_any(f);
+    if (!d.ok()) {
+      // An unsealed frame fails its CRC, except for the 1 in 256 whose CRC matches by chance.
+      EXPECT_TRUE(d.reason == RejectReason::kOutOfRange ||
+                  (!sealed && d.reason == RejectReason::kBadCrc))
+          << spec.name << " " << to_string(d.reason);
+      continue;
+    }
+    ++accepted;
+    const Encoded again = std::visit(
+        [&](const auto& m) -> Encoded {
+          if constexpr (std::is_same_v<std::decay_t<decltype(m)>, std::monostate>) {
+            return {};
+          } else {
+            return encode(m, d.counter);
+          }
+        },
+        d.msg);
+    ASSERT_EQ(again.status, EncodeStatus::kOk) << spec.name;
+    std::uint64_t orig = 0;
+    std::uint64_t re = 0;
+    for (std::size_t i = 1; i < 8; ++i) {
+      orig |= static_cast<std::uint64_t>(f.data[i]) << (8 * i);
+      re |= static_cast<std::uint64_t>(again.frame.data[i]) << (8 * i);
+    }
+    ASSERT_EQ(orig & used_bits(spec), re) << spec.name;
+  }
+  // Accidental CRC matches on unsealed frames are 1 in 256; most sealed frames are in range.
+  EXPECT_GT(accepted, 10000U);
 }
 
 }  // namespace

@@ -130,7 +130,7 @@ inline constexpr std::array<SignalSpec, 3> kSetpoints2{{
 inline constexpr std::array<SignalSpec, 4> kAhrs{{
     sensor_valid("valid", "1 = measurement valid"),
     kSampleTime,
-    {"heading", 27, 16, false, 0.0001, 0.0, 0.0, 6.2832, "rad", "yaw psi, NED, [0, 2 pi)"},
+    {"heading", 27, 16, false, 0.0001, 0.0, 0.0, 6.2831, "rad", "yaw psi, NED, [0, 2 pi)"},
     {"yaw_rate", 43, 16, true, 0.0005, 0.0, -16.0, 16.0, "rad/s", "body yaw rate r"},
 }};
 inline constexpr std::array<SignalSpec, 3> kPressureDepth{{
@@ -630,7 +630,10 @@ struct MessageTraits<Ahrs> {
   static constexpr void to_values(const Ahrs& m, SignalValues& v) {
     v[0] = m.valid ? 1.0 : 0.0;
     v[1] = static_cast<double>(m.sample_time_ms % kSampleTimeModulo_ms);
-    v[2] = detail::wrap_0_2pi(m.heading_rad);
+    // Wrapped into [0, 2 pi); what would round up to 2 pi is sent as 0, the same direction, so
+    // every heading has one encoding.
+    const double heading = detail::wrap_0_2pi(m.heading_rad);
+    v[2] = heading >= 6.28315 ? 0.0 : heading;
     v[3] = m.yaw_rate_rad_s;
   }
   static constexpr Ahrs from_values(const SignalValues& v, std::uint8_t) {
