@@ -328,6 +328,66 @@ bool CandumpReader::next(CandumpRecord& out) {
   }
 }
 
+bool CandumpReplayBus::open(const std::string& path, std::string& error,
+                            const std::string& interface) {
+  frames_.clear();
+  next_ = 0;
+  stats_ = BusStats{};
+  CandumpReader reader;
+  if (!reader.open(path, error)) {
+    return false;
+  }
+  CandumpRecord rec;
+  std::int64_t first_ns = 0;
+  while (reader.next(rec)) {
+    if (!interface.empty() && rec.interface != interface) {
+      continue;
+    }
+    if (frames_.empty()) {
+      first_ns = rec.wall_time_ns;
+    }
+    RxFrame rx{};
+    rx.frame = rec.frame;
+    rx.wall_time_ns = rec.wall_time_ns;
+    rx.timestamp_ns = rec.wall_time_ns - first_ns;
+    frames_.push_back(rx);
+  }
+  if (reader.bad_lines() != 0) {
+    error = path + ": " + std::to_string(reader.bad_lines()) +
+            " malformed lines (last: " + reader.last_error() + ")";
+    frames_.clear();
+    return false;
+  }
+  return true;
+}
+
+SendResult CandumpReplayBus::send(const CanFrame& frame) {
+  if (frame.len > kMaxDataLength) {
+    ++stats_.tx_errors;
+    return SendResult::kError;
+  }
+  ++stats_.tx_frames;
+  return SendResult::kSent;
+}
+
+bool CandumpReplayBus::receive(RxFrame& out) {
+  while (next_ < frames_.size()) {
+    const RxFrame& f = frames_[next_];
+    if (paced_ && f.timestamp_ns > now_ns_) {
+      return false;
+    }
+    ++next_;
+    if (f.frame.error) {
+      ++stats_.error_frames;  // as SocketCanBus: consumed into stats, never returned
+      continue;
+    }
+    out = f;
+    ++stats_.rx_frames;
+    return true;
+  }
+  return false;
+}
+
 LoggingCanBus::LoggingCanBus(CanBus& inner, CandumpWriter& writer, std::string interface,
                              std::int64_t epoch_ns)
     : inner_(inner), writer_(writer), interface_(std::move(interface)), epoch_ns_(epoch_ns) {}

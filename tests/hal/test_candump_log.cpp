@@ -167,4 +167,64 @@ TEST(LoggingCanBus, RecordsSentAndReceivedFrames) {
   std::remove(path.c_str());
 }
 
+TEST(CandumpReplayBus, PlaysALogBackInOrderWithRelativeTimes) {
+  // Frames come back as logged, timed from the first frame; error frames only reach the stats.
+  const std::string path = ::testing::TempDir() + "replay.log";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(
+        "(100.000000) vcan0 010#01\n(100.050000) vcan1 011#02\n"
+        "(100.100000) vcan0 20000040#0000000000000000\n(100.150000) vcan0 012#03\n",
+        f);
+    std::fclose(f);
+  }
+  CandumpReplayBus bus;
+  std::string error;
+  ASSERT_TRUE(bus.open(path, error)) << error;
+  EXPECT_EQ(bus.size(), 4U);
+  RxFrame rx{};
+  ASSERT_TRUE(bus.receive(rx));
+  EXPECT_EQ(rx.frame, make(0x010, {1}));
+  EXPECT_EQ(rx.timestamp_ns, 0);
+  EXPECT_EQ(rx.wall_time_ns, 100'000'000'000);
+  ASSERT_TRUE(bus.receive(rx));
+  EXPECT_EQ(rx.timestamp_ns, 50'000'000);
+  ASSERT_TRUE(bus.receive(rx));
+  EXPECT_EQ(rx.frame, make(0x012, {3}));
+  EXPECT_FALSE(bus.receive(rx));
+  EXPECT_EQ(bus.stats().rx_frames, 3U);
+  EXPECT_EQ(bus.stats().error_frames, 1U);
+  EXPECT_EQ(bus.send(make(0x100, {})), SendResult::kSent);
+  EXPECT_EQ(bus.stats().tx_frames, 1U);
+
+  // Only one interface, paced by replay time.
+  ASSERT_TRUE(bus.open(path, error, "vcan0"));
+  bus.set_pacing(true);
+  bus.set_time_ns(0);
+  ASSERT_TRUE(bus.receive(rx));
+  EXPECT_EQ(rx.frame.id, 0x010U);
+  EXPECT_FALSE(bus.receive(rx));  // the error frame is logged at 100 ms
+  bus.set_time_ns(200'000'000);
+  ASSERT_TRUE(bus.receive(rx));
+  EXPECT_EQ(rx.frame.id, 0x012U);
+  std::remove(path.c_str());
+}
+
+TEST(CandumpReplayBus, RefusesLogsWithMalformedLines) {
+  // A damaged log is an error with the line, not a silently shorter replay.
+  const std::string path = ::testing::TempDir() + "replay_bad.log";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("(1.0) vcan0 010#01\n(1.1) vcan0 010#0\n", f);
+    std::fclose(f);
+  }
+  CandumpReplayBus bus;
+  std::string error;
+  EXPECT_FALSE(bus.open(path, error));
+  EXPECT_NE(error.find("line 2"), std::string::npos) << error;
+  std::remove(path.c_str());
+}
+
 }  // namespace

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/can_frame.hpp"
@@ -83,6 +84,36 @@ class CandumpReader {
   std::uint64_t bad_lines_ = 0;
   std::string last_error_;
   std::string line_;
+};
+
+/// A CanBus that plays back a candump log: receive() yields the logged frames in order, send()
+/// accepts and discards (counted in tx_frames). The log is read completely by open() (start-up);
+/// receive() and send() then never allocate. Time: RxFrame::timestamp_ns is the frame's log time
+/// minus the first frame's, wall_time_ns the log time itself. With pacing on, receive() holds
+/// back frames whose log time is later than the time given by set_time_ns(), so a lock-step
+/// simulation or firmware test consumes the log at its recorded rate.
+class CandumpReplayBus final : public CanBus {
+ public:
+  /// Load `path`; only frames logged on `interface` when it is not empty. false with the reason
+  /// (missing file, or the number of malformed lines and the last one's error).
+  bool open(const std::string& path, std::string& error, const std::string& interface = "");
+  SendResult send(const CanFrame& frame) override;
+  bool receive(RxFrame& out) override;
+  BusStats stats() const override { return stats_; }
+
+  void set_pacing(bool paced) { paced_ = paced; }
+  /// Replay time, ns since the first logged frame (used with pacing).
+  void set_time_ns(std::int64_t t_ns) { now_ns_ = t_ns; }
+  std::size_t size() const { return frames_.size(); }
+  std::size_t remaining() const { return frames_.size() - next_; }
+  void rewind() { next_ = 0; }
+
+ private:
+  std::vector<RxFrame> frames_;
+  std::size_t next_ = 0;
+  bool paced_ = false;
+  std::int64_t now_ns_ = 0;
+  BusStats stats_{};
 };
 
 /// CanBus decorator that records every frame sent and received through it to a candump log
