@@ -66,7 +66,9 @@ add_custom_target(results
   COMMENT "Running every scenario and writing docs/results.md"
   VERBATIM)
 
-# The CAN side of the simulator (a later part) plugs in here.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/can_node/CMakeLists.txt)
+# The CAN side of the simulator (sim_host/can_node/, needs hal/ and firmware/) plugs in here and
+# adds `auv-sim can`. AUV_SIM_CAN_NODE=OFF builds the lock-step simulator alone.
+option(AUV_SIM_CAN_NODE "Build sim_host/can_node (the auv-sim can subcommand)" ON)
+if(AUV_SIM_CAN_NODE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/can_node/CMakeLists.txt)
   add_subdirectory(can_node)
 endif()

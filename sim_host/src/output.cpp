@@ -304,6 +304,15 @@ std::string write_results(const std::string& dir, const ScenarioConfig& scenario
   if (err.empty()) {
     err = write_metrics_md(dir + "/metrics.md", scenario, metrics);
   }
+  if (err.empty()) {
+    const std::string path = dir + "/scenario.toml";
+    File f(std::fopen(path.c_str(), "wb"));
+    if (!f) {
+      return open_error(path);
+    }
+    std::fputs(to_toml(scenario).c_str(), f.get());
+    err = finish(f, path);
+  }
   return err;
 }
 

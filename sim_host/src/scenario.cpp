@@ -3,6 +3,8 @@
 #include <toml++/toml.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -484,7 +486,92 @@ void check_consistency(Reader& r, const ScenarioConfig& c) {
   }
 }
 
+std::string num(const double v) {
+  if (std::isinf(v)) {
+    return v > 0.0 ? "inf" : "-inf";
+  }
+  // Shortest of 15, 16, 17 significant digits that reads back as the same double.
+  char buf[40];
+  for (const int digits : {15, 16, 17}) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) {
+      break;
+    }
+  }
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) {
+    s += ".0";
+  }
+  return s;
+}
+
+std::string vec(const Vec4& v) {
+  return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + ", " + num(v[3]) + "]";
+}
+
+std::string quoted(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+    }
+    out += ch;
+  }
+  return out + "\"";
+}
+
 }  // namespace
+
+std::string to_toml(const ScenarioConfig& c) {
+  std::ostringstream o;
+  o << "# Resolved scenario '" << c.name << "' (file, --set overrides and defaults).\n";
+  o << "description = " << quoted(c.description) << "\n\n[sim]\n";
+  o << "duration_s = " << num(c.sim.duration_s) << "\n";
+  o << "sample_period_s = " << num(c.sim.sample_period_s) << "\n";
+  o << "inner_step_max_s = " << num(c.sim.inner_step_max_s) << "\n";
+  o << "transient_s = " << num(c.sim.transient_s) << "\n";
+  o << "controllers = [";
+  for (std::size_t i = 0; i < c.sim.controllers.size(); ++i) {
+    o << (i == 0 ? "" : ", ") << quoted(std::string(control::to_string(c.sim.controllers[i])));
+  }
+  const control::VehicleParams& p = c.plant;
+  o << "]\n\n[plant]\n";
+  o << "m_u_kg = " << num(p.m_u_kg) << "\nm_v_kg = " << num(p.m_v_kg)
+    << "\nm_w_kg = " << num(p.m_w_kg) << "\ni_r_kgm2 = " << num(p.i_r_kgm2) << "\n";
+  o << "k_u = " << num(p.k_u) << "\nk_uu = " << num(p.k_uu) << "\nk_v = " << num(p.k_v)
+    << "\nk_vv = " << num(p.k_vv) << "\nk_w = " << num(p.k_w) << "\nk_ww = " << num(p.k_ww)
+    << "\nk_r = " << num(p.k_r) << "\nk_rr = " << num(p.k_rr) << "\n";
+  o << "buoyancy_w_n = " << num(p.buoyancy_w_n) << "\n";
+  o << "initial_pose = " << vec(c.initial.pose) << "\n";
+  o << "initial_body_vel = " << vec(c.initial.body_vel) << "\n\n[disturbance]\n";
+  const DisturbanceConfig& d = c.disturbance;
+  o << "enabled = " << (d.enabled ? "true" : "false") << "\nstart_s = " << num(d.start_s)
+    << "\nsurge_n = " << num(d.surge_n) << "\nsway_amplitude_n = " << num(d.sway_amplitude_n)
+    << "\nheave_n = " << num(d.heave_n) << "\nyaw_amplitude_nm = " << num(d.yaw_amplitude_nm)
+    << "\nfrequency_hz = " << num(d.frequency_hz) << "\n\n[trajectory]\n";
+  o << "kind = "
+    << (c.trajectory.kind == control::TrajectoryKind::kDepthYaw ? "\"depth_yaw\"" : "\"spiral\"")
+    << "\n\n[trajectory.spiral]\n";
+  const control::SpiralParams& s = c.trajectory.spiral;
+  o << "radius_m = " << num(s.radius_m) << "\nomega_rad_s = " << num(s.omega_rad_s)
+    << "\ndescent_m_s = " << num(s.descent_m_s) << "\nheading_mode = "
+    << (s.heading_mode == control::HeadingMode::kTangent ? "\"tangent\"" : "\"constant\"")
+    << "\nheading_rad = " << num(s.heading_rad) << "\n\n[trajectory.depth_yaw]\n";
+  const control::DepthYawParams& y = c.trajectory.depth_yaw;
+  o << "depth_start_m = " << num(y.depth_start_m) << "\ndepth_end_m = " << num(y.depth_end_m)
+    << "\nramp_start_s = " << num(y.ramp_start_s) << "\nramp_end_s = " << num(y.ramp_end_s)
+    << "\nyaw_amplitude_rad = " << num(y.yaw_amplitude_rad)
+    << "\nyaw_frequency_hz = " << num(y.yaw_frequency_hz) << "\n\n[gains]\n";
+  const control::ControllerConfig& g = c.controller;
+  o << "gamma = " << vec(g.gamma) << "\nk1 = " << vec(g.gsta.k1) << "\nk2 = " << vec(g.gsta.k2)
+    << "\nmu1 = " << vec(g.gsta.mu1) << "\nmu2 = " << vec(g.gsta.mu2) << "\nmbar = " << vec(g.mbar)
+    << "\ndelta = " << vec(g.delta) << "\ntde_delay_s = " << num(g.tde_delay_s)
+    << "\nmhat = " << vec(g.mhat) << "\nforce_limit = " << vec(g.force_limit)
+    << "\nwindup_tolerance_n = " << num(g.windup_tolerance_n) << "\n\n[gains.pid]\n";
+  o << "kp = " << vec(g.pid.kp) << "\nki = " << vec(g.pid.ki) << "\nkd = " << vec(g.pid.kd)
+    << "\nintegral_limit = " << vec(g.pid.integral_limit) << "\n";
+  return o.str();
+}
 
 std::optional<std::vector<ControllerKind>> parse_controller_list(const std::string_view list,
                                                                  std::string& error) {

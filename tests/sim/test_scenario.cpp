@@ -207,6 +207,26 @@ TEST(Scenario, BadSetIsAnError) {
   expect_error(load_text("", {"sim.duration_s=long"}), "sim.duration_s");
 }
 
+// to_toml() writes every key: loading its output gives the same scenario back, overrides included.
+TEST(Scenario, ResolvedTomlRoundTripsExactly) {
+  const ScenarioLoad a = load_scenario_file(
+      scenario_path("depth_yaw_ts100_h400"),
+      {"gains.mu1=[0.3, 1.0000000000000002, 2.5, 1e-7]", "plant.i_r_kgm2=90.125",
+       "gains.force_limit=inf", "sim.controllers=[\"pid\", \"gsta_tde\"]",
+       "trajectory.spiral.heading_mode=tangent", "description=\"quote \\\" inside\""});
+  ASSERT_TRUE(a.config.has_value()) << a.error;
+  const std::string text = auv::sim::to_toml(*a.config);
+  const ScenarioLoad b = load_scenario_text(text, "depth_yaw_ts100_h400.toml", {});
+  ASSERT_TRUE(b.config.has_value()) << b.error << "\n" << text;
+  EXPECT_EQ(auv::sim::to_toml(*b.config), text);
+  EXPECT_EQ(b.config->controller.gsta.mu1, a.config->controller.gsta.mu1);
+  EXPECT_EQ(b.config->controller.force_limit, a.config->controller.force_limit);
+  EXPECT_EQ(b.config->sim.controllers, a.config->sim.controllers);
+  EXPECT_EQ(b.config->description, "quote \" inside");
+  EXPECT_EQ(b.config->trajectory.spiral.heading_mode, auv::control::HeadingMode::kTangent);
+  EXPECT_DOUBLE_EQ(b.config->plant.i_r_kgm2, 90.125);
+}
+
 // The controller list parser accepts known names in order and refuses others.
 TEST(Scenario, ControllerListParsing) {
   std::string err;

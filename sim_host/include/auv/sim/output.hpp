@@ -21,7 +21,8 @@ std::string write_metrics_json(const std::string& path, const ScenarioConfig& sc
 std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
                              const std::vector<ControllerMetrics>& metrics);
 
-/// Everything a results folder holds except plots. Creates `dir` (and parents).
+/// Everything a results folder holds except plots: the three files above and scenario.toml (the
+/// resolved scenario, see to_toml()). Creates `dir` (and parents).
 std::string write_results(const std::string& dir, const ScenarioConfig& scenario,
                           const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics);
 

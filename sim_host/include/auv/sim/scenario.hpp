@@ -59,6 +59,11 @@ ScenarioLoad load_scenario_text(std::string_view text, const std::string& source
 std::optional<std::vector<control::ControllerKind>> parse_controller_list(std::string_view list,
                                                                           std::string& error);
 
+/// The resolved scenario as TOML with every key (file values, --set overrides and defaults), in
+/// the file format: load_scenario_text(to_toml(c)) gives c back. Numbers are printed with the
+/// fewest significant digits (15-17) that read back exactly.
+std::string to_toml(const ScenarioConfig& c);
+
 /// The config one controller run uses: scenario gains, the given kind, dt_s = Ts and the true
 /// plant parameters as the oracle's model.
 control::ControllerConfig controller_config(const ScenarioConfig& scenario,
