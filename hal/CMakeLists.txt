@@ -6,7 +6,8 @@ add_library(auv_hal STATIC
   src/clock.cpp
   src/virtual_bus.cpp
   src/socketcan_bus.cpp
-  src/candump_log.cpp)
+  src/candump_log.cpp
+  src/realtime.cpp)
 target_include_directories(auv_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(auv_hal PRIVATE -fno-exceptions)
 auv_warnings(auv_hal)
