@@ -4,6 +4,7 @@
 #include <sys/mman.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 namespace auv::hal {
@@ -21,6 +22,22 @@ __attribute__((noinline)) void prefault(std::size_t bytes) {
   if (bytes > kChunk) {
     prefault(bytes - kChunk);
   }
+}
+// Locked memory of this process in KiB from /proc/self/status, or -1 if unknown.
+long locked_kib() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) {
+    return -1;
+  }
+  char line[256];
+  long kib = -1;
+  while (std::fgets(line, sizeof(line), f) != nullptr) {
+    if (std::sscanf(line, "VmLck: %ld kB", &kib) == 1) {
+      break;
+    }
+  }
+  std::fclose(f);
+  return kib;
 }
 }  // namespace
 
@@ -61,6 +78,12 @@ RealtimeReport apply_realtime(const RealtimeConfig& config) {
     lock.requested = true;
     lock.ok = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
     lock.error = lock.ok ? 0 : errno;
+    // Some environments accept the call and lock nothing (AddressSanitizer intercepts mlockall
+    // as a no-op): believe the kernel's count, not the return value.
+    if (lock.ok && locked_kib() == 0) {
+      lock.ok = false;
+      lock.error = ENOTSUP;
+    }
   }
   if (config.prefault_stack_bytes > 0) {
     stack.requested = true;

@@ -49,7 +49,8 @@ TEST(Realtime, OutOfRangeRequestsFailWithEinval) {
 }
 
 TEST(Realtime, MemoryLockEitherLocksOrSaysWhy) {
-  // Success shows in VmLck; failure (no CAP_IPC_LOCK, low RLIMIT_MEMLOCK) carries its errno.
+  // Success shows in VmLck; failure (no CAP_IPC_LOCK, low RLIMIT_MEMLOCK; ENOTSUP where the call
+  // is a no-op, as under AddressSanitizer) carries its errno.
   RealtimeConfig cfg;
   cfg.lock_memory = true;
   cfg.prefault_stack_bytes = 256 * 1024;
@@ -60,7 +61,7 @@ TEST(Realtime, MemoryLockEitherLocksOrSaysWhy) {
     munlockall();
   } else {
     EXPECT_TRUE(r.steps[0].error == EPERM || r.steps[0].error == ENOMEM ||
-                r.steps[0].error == EAGAIN)
+                r.steps[0].error == EAGAIN || r.steps[0].error == ENOTSUP)
         << r.describe();
   }
 }
