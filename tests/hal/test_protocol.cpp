@@ -306,7 +306,7 @@ TEST(Decode, RandomFramesAreRefusedOrDecodeToTheirCanonicalEncoding) {
   std::mt19937_64 rng(20261212);
   std::size_t accepted = 0;
   for (int n = 0; n < 200000; ++n) {
-    const MessageSpec& spec = kMessages[rng() % kMessages.size()];
+    const MessageSpec& spec = kMessages[static_cast<std::size_t>(rng() % kMessages.size())];
     CanFrame f{};
     f.id = spec.id;
     f.len = 8;
