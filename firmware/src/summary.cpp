@@ -1,5 +1,7 @@
 #include "auv/firmware/summary.hpp"
 
+#include <sys/resource.h>
+
 #include <cinttypes>
 
 #include "auv/hal/protocol.hpp"
@@ -62,6 +64,10 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                static_cast<double>(timing.jitter_max_ns) * 1e-3);
   std::fprintf(out, "compute_us: mean %.1f max %.1f\n", timing.compute_mean_ns * 1e-3,
                static_cast<double>(timing.compute_max_ns) * 1e-3);
+  rusage ru{};
+  if (getrusage(RUSAGE_SELF, &ru) == 0) {
+    std::fprintf(out, "max_rss_kib: %ld\n", ru.ru_maxrss);
+  }
 }
 
 }  // namespace auv::firmware

@@ -79,6 +79,29 @@ class LoopBench {
     now_ns_ += period_ns_;
     return r.sync;
   }
+  /// Sync, then only the firmware's poll() + step() (no draining, no time advance beyond the
+  /// period): the span the loop benchmark measures. Returns whether the Sync was seen.
+  bool step_firmware_only() {
+    bus_.set_time_ns(now_ns_);
+    send(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
+    const PollResult r = loop_.poll(true);
+    if (r.sync) {
+      loop_.step(r.sync_time_ns, r.sync_step_index);
+    }
+    ++index_;
+    now_ns_ += period_ns_;
+    return r.sync;
+  }
+  /// Reads vehicle-side frames until the first setpoint frame; false if none is waiting.
+  bool receive_first_setpoint() {
+    hal::RxFrame rx;
+    while (vehicle_->receive(rx)) {
+      if (rx.frame.id == 0x100U) {
+        return true;
+      }
+    }
+    return false;
+  }
   /// A healthy period: sensors, heartbeat, step.
   bool healthy_step(double depth_m = 1.0) {
     send_sensors(depth_m);

@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# End-to-end firmware tests on a real vcan0 (run by tests/vcan/run-vcan-tests.sh, inside the QEMU
+# guest where this host has no CAN). Each check prints "e2e: PASS/FAIL <what>"; exit 1 on any FAIL.
+#   1. two processes, lock-step, disturbed spiral: auv-fw --lockstep and auv-sim-can --can vcan0;
+#      no missed step, position RMS after the transient under E2E_RMS_BOUND_M.
+#   2. determinism: the one-process run (virtual bus) gives the same setpoint frames as (1).
+#   3. replay: canplayer replays the one-process log into a fresh auv-fw --lockstep, which sends
+#      the same setpoint frames again.
+#   4. real time: auv-fw and auv-sim-can --realtime for E2E_RT_DURATION_S simulated seconds;
+#      the firmware reports jitter statistics, no missed step logic applies, and the vehicle tracks.
+# Usage: vcan_e2e.sh AUV_FW AUV_SIM_CAN SCENARIO FW_CONFIG
+set -uo pipefail
+fw="$1"; simcan="$2"; scenario="$3"; fwcfg="$4"
+iface="${AUV_E2E_IFACE:-vcan0}"
+dur="${E2E_DURATION_S:-20}"
+rt_dur="${E2E_RT_DURATION_S:-22}"
+bound="${E2E_RMS_BOUND_M:-0.5}"
+work="$(mktemp -d /tmp/auv-fw-e2e.XXXXXX)"
+failures=0
+pass() { echo "e2e: PASS $*"; }
+fail() { echo "e2e: FAIL $*"; failures=$((failures + 1)); }
+value() { sed -n "s/^$1: //p" "$2" | head -n1; }
+setpoints() { grep -E ' 10[0-2]#' "$1" | awk '{print $3}'; }
+
+echo "e2e: work dir $work, interface $iface, ${dur} s lock-step, ${rt_dur} s real time"
+
+# 1. Two processes, lock-step.
+"$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 5 --log "$work/fw_lockstep.log" \
+  >"$work/fw_lockstep.out" 2>&1 &
+fw_pid=$!
+"$simcan" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --can "$iface" \
+  --out "$work/two" >"$work/sim_two.out" 2>&1
+sim_rc=$?
+wait "$fw_pid"; fw_rc=$?
+cat "$work/sim_two.out"
+if [ "$sim_rc" -eq 0 ] && [ "$fw_rc" -eq 0 ]; then pass "two-process lock-step run completed"; else
+  fail "two-process lock-step run (sim exit $sim_rc, fw exit $fw_rc)"; cat "$work/fw_lockstep.out"; fi
+rms="$(value position_rms_m "$work/sim_two.out")"
+if awk -v r="$rms" -v b="$bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0) }'; then
+  pass "tracking: position RMS $rms m < $bound m"; else fail "tracking: position RMS '$rms' m, bound $bound m"; fi
+
+# 2. One process, same scenario: the same setpoint frames, byte for byte.
+"$simcan" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --out "$work/one" \
+  >"$work/sim_one.out" 2>&1 || fail "one-process run exited $?"
+setpoints "$work/one/traffic.log" >"$work/sp_one.txt"
+setpoints "$work/two/traffic.log" >"$work/sp_two.txt"
+n_one=$(wc -l <"$work/sp_one.txt")
+if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_two.txt"; then
+  pass "determinism: one-process and two-process setpoints identical ($n_one frames)"; else
+  fail "determinism: setpoints differ ($n_one vs $(wc -l <"$work/sp_two.txt") frames)"
+  diff "$work/sp_one.txt" "$work/sp_two.txt" | head -5; fi
+
+# 3. Replay the one-process log with canplayer into a fresh firmware.
+"$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 3 --log "$work/fw_replay.log" \
+  >"$work/fw_replay.out" 2>&1 &
+fw_pid=$!
+sleep 1
+canplayer -I "$work/one/traffic.log" "$iface=vcan0" || fail "canplayer exited $?"
+wait "$fw_pid" || fail "replayed auv-fw exited $?"
+# The replayed firmware's own sends: setpoint frames in its log (its kernel filter drops the
+# recorded ones canplayer also puts on the bus).
+setpoints "$work/fw_replay.log" >"$work/sp_replay.txt"
+if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_replay.txt"; then
+  pass "replay: canplayer into auv-fw gives the same setpoints ($n_one frames)"; else
+  fail "replay: setpoints differ ($n_one vs $(wc -l <"$work/sp_replay.txt") frames)"
+  diff "$work/sp_one.txt" "$work/sp_replay.txt" | head -5; fi
+
+# 4. Real time, two processes, each on its own clock.
+"$fw" --config "$fwcfg" --can "$iface" --duration-s "$((rt_dur + 3))" >"$work/fw_rt.out" 2>&1 &
+fw_pid=$!
+"$simcan" can "$scenario" --set "sim.duration_s=$rt_dur" --fw-config "$fwcfg" --can "$iface" \
+  --realtime --out "$work/rt" >"$work/sim_rt.out" 2>&1
+sim_rc=$?
+wait "$fw_pid"; fw_rc=$?
+cat "$work/sim_rt.out" "$work/fw_rt.out"
+[ "$sim_rc" -eq 0 ] && [ "$fw_rc" -eq 0 ] && pass "real-time run completed" ||
+  fail "real-time run (sim exit $sim_rc, fw exit $fw_rc)"
+jitter="$(value jitter_us "$work/fw_rt.out")"
+periods="$(value periods "$work/fw_rt.out")"
+[ -n "$jitter" ] && [ "${periods:-0}" -gt 0 ] && pass "real time: jitter reported ($jitter) over $periods periods" ||
+  fail "real time: no jitter statistics"
+rt_rms="$(value position_rms_m "$work/sim_rt.out")"
+rt_bound="${E2E_RT_RMS_BOUND_M:-1.0}"
+if awk -v r="$rt_rms" -v b="$rt_bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0) }'; then
+  pass "real time tracking: position RMS $rt_rms m < $rt_bound m"; else
+  fail "real time tracking: position RMS '$rt_rms' m, bound $rt_bound m"; fi
+
+echo "e2e: $failures failure(s)"
+[ "$failures" -eq 0 ]
