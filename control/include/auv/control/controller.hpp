@@ -34,11 +34,14 @@ bool parse_controller_kind(std::string_view name, ControllerKind& out);
 struct GstaGains {
   Vec4 k1 = Vec4::Constant(3.0);  ///< Table 2
   Vec4 k2 = Vec4::Constant(5.0);  ///< Table 2
-  /// Not in the paper. mu1 = 1: smallest value whose LMI-certified perturbation class (Remark 8,
-  /// Table 2 k1, k2) covers the paper's 10 Hz disturbances; docs/control.md section 9.
-  Vec4 mu1 = Vec4::Constant(1.0);
-  /// Not in the paper. mu2 = 2: linear part with w_n = 4.5 rad/s, k1 mu2 Ts = 0.6 at 100 ms.
-  Vec4 mu2 = Vec4::Constant(2.0);
+  /// Not in the paper; [x, y, z, yaw]. mu1 = 2 (heave 1): with Table 2's Mbar (0.29-0.51 of M)
+  /// GSTA+TDE needs it to track the Ts = 50 ms spiral within 5 cm; certifies (Remark 8) a
+  /// perturbation derivative up to 5.7 (heave 1.4) m/s^3 or rad/s^3. docs/control.md section 9.
+  Vec4 mu1 = (Vec4() << 2.0, 2.0, 1.0, 2.0).finished();
+  /// Not in the paper; [x, y, z, yaw]. mu2 = 3 (heave 2): linear part w_n = 6.7 (4.5) rad/s,
+  /// k1 mu2 Ts = 0.9 (0.6) at Ts = 100 ms, below the Euler limit 1. Heave is decoupled and its H
+  /// is near constant on the paper's paths, so it keeps the lower gains (less chattering).
+  Vec4 mu2 = (Vec4() << 3.0, 3.0, 2.0, 3.0).finished();
 };
 
 /// PID baseline: F = J^-1 (kp e + ki int(e) + kd de [+ m_ff ddzeta1_d]), gains in force units.
