@@ -4,3 +4,8 @@ find_package(GTest REQUIRED)
 add_executable(auv_vcan_tests test_socketcan_vcan.cpp vcan_support.cpp)
 auv_warnings(auv_vcan_tests)
 target_link_libraries(auv_vcan_tests PRIVATE auv_hal GTest::gtest GTest::gtest_main)
+# The live modes of the tools are exercised against vcan0 too.
+target_compile_definitions(auv_vcan_tests PRIVATE
+  AUV_CAN_DECODE_EXE="$<TARGET_FILE:auv-can-decode>"
+  AUV_CAN_TRAFFIC_EXE="$<TARGET_FILE:auv-can-traffic>")
+add_dependencies(auv_vcan_tests auv-can-decode auv-can-traffic)

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <fstream>
+#include <sstream>
 
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/clock.hpp"
@@ -356,6 +358,32 @@ TEST_F(Vcan, RecordedCandumpLogReplayedWithCanplayerDecodesToTheSameMessages) {
   EXPECT_EQ(replayed.size(), expected.size());
   EXPECT_TRUE(replayed == expected);
   EXPECT_EQ(replay_link.rejected_total(), 0U);
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST_F(Vcan, LiveDecodeToolSeesEveryFrameOfTheLiveTrafficTool) {
+  // auv-can-decode --interface decodes everything auv-can-traffic --live sends, rejecting none.
+  const std::string cmd = std::string("sh -c '") + AUV_CAN_DECODE_EXE +
+                          " --interface vcan0 --duration-s 6 --summary-only > /tmp/live.txt & "
+                          "sleep 1; " +
+                          AUV_CAN_TRAFFIC_EXE +
+                          " --live vcan0 --duration-s 1 > /tmp/traffic.txt; wait'";
+  ASSERT_EQ(sh(cmd), 0);
+  const std::string traffic = slurp("/tmp/traffic.txt");
+  const std::string live = slurp("/tmp/live.txt");
+  unsigned long sent = 0;
+  ASSERT_EQ(std::sscanf(traffic.c_str(), "sent %lu frames", &sent), 1) << traffic;
+  EXPECT_GT(sent, 300UL);
+  const std::string expected =
+      "frames: " + std::to_string(sent) + "  accepted: " + std::to_string(sent) + "  rejected: 0";
+  EXPECT_NE(live.find(expected), std::string::npos) << live << "\nexpected: " << expected;
+  EXPECT_NE(live.find("rx_drops=0"), std::string::npos) << live;
 }
 
 }  // namespace
