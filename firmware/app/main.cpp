@@ -95,6 +95,7 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     auv::firmware::TimingAccumulator acc;
     auv::firmware::TimeNs last_sync = auv::hal::monotonic_ns();
+    auv::firmware::TimeNs last_announce = last_sync;
     while (!g_stop.load()) {
       if (logging_bus) {
         logging_bus->set_time_ns(auv::hal::monotonic_ns());
@@ -110,8 +111,14 @@ int main(int argc, char** argv) {
         continue;
       }
       if (r.frames == 0) {
-        if (static_cast<double>(auv::hal::monotonic_ns() - last_sync) * 1e-9 > idle_timeout_s) {
+        const auv::firmware::TimeNs now = auv::hal::monotonic_ns();
+        if (static_cast<double>(now - last_sync) * 1e-9 > idle_timeout_s) {
           break;
+        }
+        // Until the first Sync, repeat the boot heartbeat so a simulator started later sees it.
+        if (loop.counters().steps == 0 && now - last_announce > 200'000'000) {
+          loop.announce();
+          last_announce = now;
         }
         (void)socket_bus.wait_readable(100);
       }

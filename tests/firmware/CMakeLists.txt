@@ -27,3 +27,10 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim-can)
   set_tests_properties(vcan.firmware_e2e PROPERTIES
     LABELS vcan TIMEOUT 900 ENVIRONMENT "AUV_GUEST_TIMEOUT_S=870" RESOURCE_LOCK auv_vcan_guest)
 endif()
+
+# The simulator's CAN node (host only).
+if(TARGET auv_sim_can)
+  auv_add_gtest(NAME auv_sim_can_node_tests
+    SOURCES sim_can_node_test.cpp
+    LIBS auv_sim_can)
+endif()

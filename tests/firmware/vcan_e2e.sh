@@ -28,6 +28,7 @@ echo "e2e: work dir $work, interface $iface, ${dur} s lock-step, ${rt_dur} s rea
 "$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 5 --log "$work/fw_lockstep.log" \
   >"$work/fw_lockstep.out" 2>&1 &
 fw_pid=$!
+sleep 1
 "$simcan" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --can "$iface" \
   --out "$work/two" >"$work/sim_two.out" 2>&1
 sim_rc=$?
@@ -68,6 +69,7 @@ if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_replay.txt"; then
 # 4. Real time, two processes, each on its own clock.
 "$fw" --config "$fwcfg" --can "$iface" --duration-s "$((rt_dur + 3))" >"$work/fw_rt.out" 2>&1 &
 fw_pid=$!
+sleep 1
 "$simcan" can "$scenario" --set "sim.duration_s=$rt_dur" --fw-config "$fwcfg" --can "$iface" \
   --realtime --out "$work/rt" >"$work/sim_rt.out" 2>&1
 sim_rc=$?
