@@ -5,34 +5,11 @@ if(NOT AUV_VCAN_TESTS)
   return()
 endif()
 
-set(AUV_VCAN_RUNNER ${CMAKE_CURRENT_SOURCE_DIR}/run-vcan-tests.sh)
 set(AUV_VCAN_GUEST_DIR ${CMAKE_CURRENT_SOURCE_DIR}/guest)
 
-# auv_add_vcan_test(NAME name COMMAND cmd [args...] [::: cmd [args...]]... [TIMEOUT s])
-# One ctest test (label vcan) that runs the commands against vcan0 through run-vcan-tests.sh:
-# all commands of one test share one guest boot (about 8 s each boot); separate tests boot
-# separately. Generator expressions ($<TARGET_FILE:tgt>) are allowed in COMMAND.
-# Example for a later firmware end-to-end test in the same guest run:
-#   auv_add_vcan_test(NAME vcan.all COMMAND $<TARGET_FILE:auv_vcan_tests> ::: $<TARGET_FILE:auv_fw_e2e>)
-function(auv_add_vcan_test)
-  cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "COMMAND" ${ARGN})
-  if(NOT ARG_NAME OR NOT ARG_COMMAND)
-    message(FATAL_ERROR "auv_add_vcan_test: NAME and COMMAND are required")
-  endif()
-  if(NOT ARG_TIMEOUT)
-    set(ARG_TIMEOUT 900)
-  endif()
-  add_test(NAME ${ARG_NAME} COMMAND ${AUV_VCAN_RUNNER} ${ARG_COMMAND}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  # The guest's own limit stays under ctest's, so a hang is reported by run-in-guest, not killed.
-  math(EXPR _guest_timeout "${ARG_TIMEOUT} - 30")
-  set_tests_properties(${ARG_NAME} PROPERTIES
-    LABELS vcan
-    TIMEOUT ${ARG_TIMEOUT}
-    ENVIRONMENT "AUV_GUEST_TIMEOUT_S=${_guest_timeout}"
-    # Several guests at once would oversubscribe the 2-core build machines and slow each other.
-    RESOURCE_LOCK auv_vcan_guest)
-endfunction()
+# auv_add_vcan_test() (toolchain/cmake/AuvCommon.cmake) registers a vcan test from any directory:
+# its own guest boot, or several commands in one boot separated by ':::', e.g.
+#   auv_add_vcan_test(NAME vcan.all COMMAND $<TARGET_FILE:auv_vcan_tests> ::: $<TARGET_FILE:e2e>)
 
 # Harness self-test: can-utils only, always inside the guest; passes before any project test
 # binary exists.

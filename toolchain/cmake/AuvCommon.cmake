@@ -108,3 +108,40 @@ function(auv_host_runnable var target)
     set(${var} $<TARGET_FILE:${target}> PARENT_SCOPE)
   endif()
 endfunction()
+
+# auv_add_vcan_test(NAME name COMMAND cmd [args...] [::: cmd [args...]]... [TIMEOUT s])
+# One ctest test (label vcan) that runs the commands against a real vcan0 through
+# tests/vcan/run-vcan-tests.sh: on this host if its kernel has CAN, else in the QEMU guest
+# (docs/testing.md). All commands of one test share one guest boot (about 8 s per boot);
+# separate tests boot separately and never at once (RESOURCE_LOCK auv_vcan_guest). The guest's own
+# timeout is 30 s under the test's (default 900 s), so a hang is reported by the harness.
+# Generator expressions ($<TARGET_FILE:tgt>) are allowed in COMMAND. Does nothing when
+# AUV_VCAN_TESTS is OFF. Usable from any directory, e.g.
+#   auv_add_vcan_test(NAME vcan.firmware_e2e COMMAND e2e.sh $<TARGET_FILE:auv-fw>)
+#   auv_add_vcan_test(NAME vcan.all COMMAND $<TARGET_FILE:a> ::: $<TARGET_FILE:b>)
+set(AUV_VCAN_RUNNER ${CMAKE_CURRENT_LIST_DIR}/../../tests/vcan/run-vcan-tests.sh)
+cmake_path(NORMAL_PATH AUV_VCAN_RUNNER)
+function(auv_add_vcan_test)
+  if(NOT AUV_VCAN_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "COMMAND" ${ARGN})
+  if(NOT ARG_NAME OR NOT ARG_COMMAND)
+    message(FATAL_ERROR "auv_add_vcan_test: NAME and COMMAND are required")
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 900)
+  endif()
+  if(ARG_TIMEOUT LESS 60)
+    message(FATAL_ERROR "auv_add_vcan_test(${ARG_NAME}): TIMEOUT ${ARG_TIMEOUT} s is shorter than a guest boot needs (60 s minimum)")
+  endif()
+  add_test(NAME ${ARG_NAME} COMMAND ${AUV_VCAN_RUNNER} ${ARG_COMMAND}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  math(EXPR _guest_timeout "${ARG_TIMEOUT} - 30")
+  set_tests_properties(${ARG_NAME} PROPERTIES
+    LABELS vcan
+    TIMEOUT ${ARG_TIMEOUT}
+    ENVIRONMENT "AUV_GUEST_TIMEOUT_S=${_guest_timeout}"
+    # Two guests at once would oversubscribe the 2-core build machines and slow each other.
+    RESOURCE_LOCK auv_vcan_guest)
+endfunction()
