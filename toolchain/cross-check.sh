@@ -15,6 +15,7 @@ targets=("$@")
 [ "${#targets[@]}" -gt 0 ] || targets=(aarch64 armhf)
 armhf_tests="${AUV_ARMHF_TESTS:-}"
 
+failed=()
 die() { echo "cross-check: $*" >&2; exit 1; }
 step() { echo; echo "=== cross-check: $* ($(date -u +%H:%M:%S) UTC)"; }
 
@@ -44,13 +45,16 @@ for t in "${targets[@]}"; do
   echo "cross-check: $t build took $(( $(date +%s) - start )) s"
   step "$t: tests under $qemu"
   start=$(date +%s)
-  if [ "$t" = armhf ] && [ -n "$armhf_tests" ]; then
-    ctest --preset "$t" -R "$armhf_tests"
-  else
-    ctest --preset "$t"
-  fi
+  filter=()
+  if [ "$t" = armhf ] && [ -n "$armhf_tests" ]; then filter=(-R "$armhf_tests"); fi
+  # A test failure does not stop the other target's build and tests; it fails the run at the end.
+  ctest --preset "$t" "${filter[@]}" || failed+=("$t tests")
   echo "cross-check: $t tests took $(( $(date +%s) - start )) s"
   step "$t: executable sizes"
-  "$repo/toolchain/size-report.sh" --limit-mb auv-fw=4 "build/$t"
+  "$repo/toolchain/size-report.sh" --limit-mb auv-fw=4 "build/$t" || failed+=("$t auv-fw size")
 done
+if [ "${#failed[@]}" -gt 0 ]; then
+  step "FAILED: ${failed[*]}"
+  exit 1
+fi
 step "all requested cross checks passed (${targets[*]})"
