@@ -281,6 +281,23 @@ TEST(GstaTde, TableTwoGainsStayBoundedOnThePaperSpiral) {
   }
 }
 
+// The requirement on the shipped defaults (Table 2 gains, chosen mu1, mu2): GSTA+TDE
+// tracks the undisturbed paper spiral at Ts = 50 ms (h = 200 ms) within 5 cm RMS after 5 s, and
+// the disturbed one at Ts = 100 ms (h = 400 ms) within 10 cm RMS after the onset at 15 s.
+TEST(GstaTde, DefaultGainsMeetThePaperSpiralRequirement) {
+  const TrajectoryConfig traj;
+  ControllerConfig fast = config_for(ControllerKind::kGstaTde, 0.05);
+  fast.tde_delay_s = 0.2;
+  const LoopStats s_fast = run_loop(fast, traj, 40.0, 35.0, Vec4::Zero(), no_disturbance);
+  EXPECT_TRUE(s_fast.all_valid);
+  EXPECT_LT(s_fast.rms_pos_error_m, 0.05);
+  ControllerConfig slow = config_for(ControllerKind::kGstaTde, 0.1);
+  slow.tde_delay_s = 0.4;
+  const LoopStats s_slow = run_loop(slow, traj, 40.0, 25.0, Vec4::Zero(), paper_disturbance);
+  EXPECT_TRUE(s_slow.all_valid);
+  EXPECT_LT(s_slow.rms_pos_error_m, 0.10);
+}
+
 // The depth profile with a kink and the sinusoidal yaw of section 5.4 (Ts = 100 ms, h = 400 ms).
 TEST(Controllers, GstaTdeTracksTheDepthYawProfile) {
   TrajectoryConfig traj;

@@ -182,15 +182,12 @@ TEST(Gsta, LyapunovSolverSatisfiesTheEquation) {
 // double integrator dx = v, dv = u + delta with u = -gamma v + theta and sigma = v + gamma x;
 // delta(t) = 0.3 + 0.5 sin(2t) is Lipschitz, |d delta/dt| <= 1, which meets Remark 6's sector
 // condition |beta| <= L |phi2| with L = 2/mu1^2 (|phi2| >= mu1^2/2 off s = 0); the Table 2 gains
-// with the shipped mu1, mu2; GSTA sampled at 0.1 ms (near the continuous law). The LMI of
-// Remark 8 is solved here for P and alpha; the reaching time must be below the eq 70 bound,
-// with mu1^2 where the paper prints mu1 (see docs/control.md), and sigma must stay at zero.
-TEST(Gsta, DrivesPerturbedDoubleIntegratorToZeroWithinEq70Bound) {
-  const GstaGains gains;  // shipped defaults
-  const double k1 = gains.k1(0);
-  const double k2 = gains.k2(0);
-  const double mu1 = gains.mu1(0);
-  const double mu2 = gains.mu2(0);
+// with the shipped mu1, mu2 of each axis; GSTA sampled at 0.1 ms (near the continuous law). The LMI
+// of Remark 8 is solved here for P and alpha; the reaching time must be below the eq 70 bound, with
+// mu1^2 where the paper prints mu1 (see docs/control.md), and sigma must stay at zero.
+void expect_reaches_zero_within_eq70_bound(double k1, double k2, double mu1, double mu2,
+                                           const char* axis_name) {
+  SCOPED_TRACE(std::string("axis ") + axis_name);
   ASSERT_GT(mu1, 0.0);
   ASSERT_GT(mu2, 0.0);
   const double d_delta_max = 1.0;
@@ -251,14 +248,24 @@ TEST(Gsta, DrivesPerturbedDoubleIntegratorToZeroWithinEq70Bound) {
     x += v * dt + 0.5 * u * dt * dt + int2_delta;
     v += u * dt + int_delta;
   }
-  RecordProperty("alpha", std::to_string(cert.alpha));
-  RecordProperty("t_bound_s", std::to_string(t_bound));
-  RecordProperty("t_reach_s", std::to_string(t_reach));
+  ::testing::Test::RecordProperty(std::string("alpha_") + axis_name, std::to_string(cert.alpha));
+  ::testing::Test::RecordProperty(std::string("t_bound_s_") + axis_name, std::to_string(t_bound));
+  ::testing::Test::RecordProperty(std::string("t_reach_s_") + axis_name, std::to_string(t_reach));
   ASSERT_GE(t_reach, 0.0) << "sigma never reached " << tol;
   EXPECT_LE(t_reach, t_bound) << "alpha=" << cert.alpha << " lambda_min(P)=" << lambda_min;
   EXPECT_LE(max_after_bound, tol);
   // On |sigma| <= tol, dx/dt = -gamma x + sigma: x decays to within tol/gamma of the origin.
   EXPECT_LE(std::abs(x), std::abs(x_at_bound) * std::exp(-gamma * (t_end - t_bound)) + tol / gamma);
+}
+
+// Every axis's shipped (mu1, mu2) reaches sigma = 0 within its eq 70 bound (helper above).
+TEST(Gsta, DrivesPerturbedDoubleIntegratorToZeroWithinEq70Bound) {
+  const GstaGains gains;  // shipped defaults
+  constexpr const char* kAxis[] = {"x", "y", "z", "yaw"};
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    expect_reaches_zero_within_eq70_bound(gains.k1(i), gains.k2(i), gains.mu1(i), gains.mu2(i),
+                                          kAxis[i]);
+  }
 }
 
 }  // namespace

@@ -1,8 +1,15 @@
-// control_tuning_sweep mu|pid|tde: the closed-loop sweeps behind the default gains chosen in
-// docs/control.md. Each run: the paper's spiral (eq 74) with its disturbances from 15 s
-// (section 5), 40 s, vehicle starting at rest at the origin, RK4 plant (tests/support) with the
-// disturbance integrated at Ts/10. Printed per run: RMS position error (x, y, z) and RMS yaw
+// control_tuning_sweep mu|pid|tde|mu_tde|mu_axis: the closed-loop sweeps behind the default gains
+// chosen in docs/control.md. mu, pid, tde: the paper's spiral (eq 74) with its disturbances from
+// 15 s (section 5), 40 s, vehicle starting at rest at the origin, RK4 plant (tests/support) with
+// the disturbance integrated at Ts/10; printed per run: RMS position error (x, y, z) and RMS yaw
 // error over the last 20 s, RMS step-to-step force change (chattering) and max |F|.
+// mu_tde, mu_axis: the three GSTA laws on the sim_host scenarios' set-ups (undisturbed spiral at
+// Ts 50 ms / h 200 ms, RMS from 5 s; disturbed spiral at Ts 100 ms / h 400 ms, RMS from the
+// disturbance onset at 15 s; depth/yaw profile at Ts 100 ms / h 400 ms, disturbed, 60 s, RMS
+// from 5 s),
+// with the force total variation per second summed over x, y, z (the chattering figure the
+// simulator reports). mu_tde sweeps (mu1, mu2) on all axes; mu_axis varies one axis around the
+// defaults.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,7 +32,15 @@ struct RunMetrics {
   double rms_yaw_rad = 0.0;
   double rms_force_step_n = 0.0;
   double max_force_n = 0.0;
+  double force_tv_n_s = 0.0;  ///< sum over x, y, z of |F(k) - F(k-1)|, per second of window
   bool valid = true;
+};
+
+/// Run length, metric window and disturbance of one closed-loop run.
+struct RunSpec {
+  double duration_s = 40.0;
+  double window_start_s = 20.0;
+  bool disturbed = true;
 };
 
 Vec4 paper_disturbance(double t_s) {
@@ -36,7 +51,8 @@ Vec4 paper_disturbance(double t_s) {
   return (Vec4() << -3.0, 2.0 * std::cos(w * t_s), -5.0, 3.0 * std::sin(w * t_s)).finished();
 }
 
-RunMetrics run(const ControllerConfig& cfg, const auv::control::TrajectoryConfig& traj) {
+RunMetrics run(const ControllerConfig& cfg, const auv::control::TrajectoryConfig& traj,
+               const RunSpec& spec = {}) {
   RunMetrics m;
   auv::control::TrackingController c(cfg);
   if (c.config_error() != auv::control::ConfigError::kOk) {
@@ -44,13 +60,12 @@ RunMetrics run(const ControllerConfig& cfg, const auv::control::TrajectoryConfig
     return m;
   }
   auv::test::Plant4Dof plant(cfg.model);
-  constexpr double kDuration_s = 40.0;
-  constexpr double kTail_s = 20.0;
   constexpr int kSub = 10;
-  const int steps = static_cast<int>(std::lround(kDuration_s / cfg.dt_s));
+  const int steps = static_cast<int>(std::lround(spec.duration_s / cfg.dt_s));
   double sum_pos = 0.0;
   double sum_yaw = 0.0;
   double sum_df = 0.0;
+  double sum_tv = 0.0;
   int n = 0;
   Vec4 previous = Vec4::Zero();
   for (int k = 0; k < steps; ++k) {
@@ -58,16 +73,18 @@ RunMetrics run(const ControllerConfig& cfg, const auv::control::TrajectoryConfig
     const auv::control::ControlOutput out =
         c.update(auv::control::sample_trajectory(traj, t), plant.state());
     m.valid = m.valid && out.valid;
-    if (t >= kDuration_s - kTail_s) {
+    if (t >= spec.window_start_s - 1e-9) {
       sum_pos += out.error.head<3>().squaredNorm();
       sum_yaw += out.error(auv::control::kDofYaw) * out.error(auv::control::kDofYaw);
       sum_df += (out.force - previous).squaredNorm();
+      sum_tv += (out.force - previous).head<3>().cwiseAbs().sum();
       m.max_force_n = std::max(m.max_force_n, out.force.cwiseAbs().maxCoeff());
       ++n;
     }
     previous = out.force;
     for (int j = 0; j < kSub; ++j) {
-      plant.step(out.force, paper_disturbance(t + j * cfg.dt_s / kSub), cfg.dt_s / kSub, 1);
+      const Vec4 rho = spec.disturbed ? paper_disturbance(t + j * cfg.dt_s / kSub) : Vec4::Zero();
+      plant.step(out.force, rho, cfg.dt_s / kSub, 1);
     }
     if (!plant.state().pose.allFinite()) {
       m.valid = false;
@@ -77,6 +94,7 @@ RunMetrics run(const ControllerConfig& cfg, const auv::control::TrajectoryConfig
   m.rms_pos_m = std::sqrt(sum_pos / n);
   m.rms_yaw_rad = std::sqrt(sum_yaw / n);
   m.rms_force_step_n = std::sqrt(sum_df / n);
+  m.force_tv_n_s = sum_tv / (spec.duration_s - spec.window_start_s);
   return m;
 }
 
@@ -156,10 +174,84 @@ void sweep_tde() {
   }
   for (const double ts : {0.05, 0.1}) {
     ControllerConfig cfg = base(ControllerKind::kNominalGsta, ts);
-    cfg.mhat = cfg.mbar;
     char label[96];
+    std::snprintf(label, sizeof label, "nominal_gsta Ts=%.2f mhat=M", ts);
+    print(label, run(cfg, traj));
+    cfg.mhat = cfg.mbar;
     std::snprintf(label, sizeof label, "nominal_gsta Ts=%.2f mhat=table2 mbar", ts);
     print(label, run(cfg, traj));
+  }
+}
+
+/// One sim_host scenario set-up (sim_host/scenarios/*.toml): period, TDE delay, trajectory.
+struct ScenarioSpec {
+  const char* name;
+  double ts_s;
+  double h_s;
+  auv::control::TrajectoryKind trajectory;
+  RunSpec run;
+};
+
+constexpr ScenarioSpec kScenarios[] = {
+    {"spiral_undisturbed_ts50",
+     0.05,
+     0.2,
+     auv::control::TrajectoryKind::kSpiral,
+     {40.0, 5.0, false}},
+    {"spiral_disturbed_ts100_h400",
+     0.1,
+     0.4,
+     auv::control::TrajectoryKind::kSpiral,
+     {40.0, 15.0, true}},
+    {"depth_yaw_ts100_h400", 0.1, 0.4, auv::control::TrajectoryKind::kDepthYaw, {40.0, 5.0, true}},
+};
+
+/// Prints one line per scenario: the three GSTA laws with the given per-axis mu1, mu2.
+void print_gsta_laws(const char* tag, const Vec4& mu1, const Vec4& mu2) {
+  for (const ScenarioSpec& sc : kScenarios) {
+    auv::control::TrajectoryConfig traj;
+    traj.kind = sc.trajectory;
+    std::printf("%-28s %-27s %s", tag, sc.name, "");
+    for (const ControllerKind kind :
+         {ControllerKind::kFullModelGsta, ControllerKind::kNominalGsta, ControllerKind::kGstaTde}) {
+      ControllerConfig cfg = base(kind, sc.ts_s);
+      cfg.tde_delay_s = sc.h_s;
+      cfg.gsta.mu1 = mu1;
+      cfg.gsta.mu2 = mu2;
+      const RunMetrics m = run(cfg, traj, sc.run);
+      std::printf(" | %s pos=%.4f yaw=%.4f tv=%6.0f%s", auv::control::to_string(kind).data(),
+                  m.rms_pos_m, m.rms_yaw_rad, m.force_tv_n_s, m.valid ? "" : " INVALID");
+    }
+    std::printf("\n");
+  }
+}
+
+void sweep_mu_tde() {
+  for (const double mu1 : {1.0, 1.5, 2.0, 2.5, 3.0}) {
+    for (const double mu2 : {2.0, 2.5, 3.0, 3.5}) {
+      char tag[48];
+      std::snprintf(tag, sizeof tag, "mu1=%.1f mu2=%.1f", mu1, mu2);
+      print_gsta_laws(tag, Vec4::Constant(mu1), Vec4::Constant(mu2));
+    }
+  }
+}
+
+void sweep_mu_axis() {
+  const auv::control::GstaGains defaults;
+  constexpr const char* kAxis[] = {"x", "y", "z", "yaw"};
+  print_gsta_laws("defaults", defaults.mu1, defaults.mu2);
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    for (const double mu1 : {0.5, 1.0, 1.5, 2.0, 3.0}) {
+      for (const double mu2 : {1.0, 1.5, 2.0, 2.5, 3.0, 3.5}) {
+        Vec4 mu1_v = defaults.mu1;
+        Vec4 mu2_v = defaults.mu2;
+        mu1_v(i) = mu1;
+        mu2_v(i) = mu2;
+        char tag[48];
+        std::snprintf(tag, sizeof tag, "%s: mu1=%.1f mu2=%.1f", kAxis[i], mu1, mu2);
+        print_gsta_laws(tag, mu1_v, mu2_v);
+      }
+    }
   }
 }
 
@@ -173,8 +265,12 @@ int main(int argc, char** argv) {
     sweep_pid();
   } else if (what == "tde") {
     sweep_tde();
+  } else if (what == "mu_tde") {
+    sweep_mu_tde();
+  } else if (what == "mu_axis") {
+    sweep_mu_axis();
   } else {
-    std::fprintf(stderr, "usage: %s mu|pid|tde\n", argv[0]);
+    std::fprintf(stderr, "usage: %s mu|pid|tde|mu_tde|mu_axis\n", argv[0]);
     return 2;
   }
   return 0;
