@@ -203,7 +203,7 @@ constexpr ScenarioSpec kScenarios[] = {
      0.4,
      auv::control::TrajectoryKind::kSpiral,
      {40.0, 15.0, true}},
-    {"depth_yaw_ts100_h400", 0.1, 0.4, auv::control::TrajectoryKind::kDepthYaw, {40.0, 5.0, true}},
+    {"depth_yaw_ts100_h400", 0.1, 0.4, auv::control::TrajectoryKind::kDepthYaw, {60.0, 5.0, true}},
 };
 
 /// Prints one line per scenario: the three GSTA laws with the given per-axis mu1, mu2.
