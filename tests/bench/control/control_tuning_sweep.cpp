@@ -5,11 +5,10 @@
 // error over the last 20 s, RMS step-to-step force change (chattering) and max |F|.
 // mu_tde, mu_axis: the three GSTA laws on the sim_host scenarios' set-ups (undisturbed spiral at
 // Ts 50 ms / h 200 ms, RMS from 5 s; disturbed spiral at Ts 100 ms / h 400 ms, RMS from the
-// disturbance onset at 15 s; depth/yaw profile at Ts 100 ms / h 400 ms, disturbed, 60 s, RMS
-// from 5 s),
-// with the force total variation per second summed over x, y, z (the chattering figure the
-// simulator reports). mu_tde sweeps (mu1, mu2) on all axes; mu_axis varies one axis around the
-// defaults.
+// disturbance onset at 15 s; depth/yaw profile at Ts 100 ms / h 400 ms, disturbed, 60 s, RMS from
+// 5 s), printing also the force total variation per second summed over x, y, z (the chattering
+// figure the simulator reports). mu_tde sweeps (mu1, mu2) on all axes at once; mu_axis varies one
+// axis around the shipped defaults.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
