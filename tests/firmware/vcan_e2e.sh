@@ -66,8 +66,13 @@ if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_replay.txt"; then
   fail "replay: setpoints differ ($n_one vs $(wc -l <"$work/sp_replay.txt") frames)"
   diff "$work/sp_one.txt" "$work/sp_replay.txt" | head -5; fi
 
-# 4. Real time, two processes, each on its own clock.
-"$fw" --config "$fwcfg" --can "$iface" --duration-s "$((rt_dur + 3))" >"$work/fw_rt.out" 2>&1 &
+# 4. Real time, two processes, each on its own clock. The guest's emulated (TCG) timing stalls
+# for up to ~0.2 s when the host is busy, longer than the 100 ms AHRS timeout, so this run relaxes
+# the fast sensors' and the heartbeat timeouts; everything else is the default config.
+sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
+    -e 's/^ahrs_timeout_ms = .*/ahrs_timeout_ms = 1000.0/' \
+    -e 's/^simulator_timeout_ms = .*/simulator_timeout_ms = 5000.0/' "$fwcfg" >"$work/fw_rt.toml"
+"$fw" --config "$work/fw_rt.toml" --can "$iface" --duration-s "$((rt_dur + 3))" >"$work/fw_rt.out" 2>&1 &
 fw_pid=$!
 sleep 1
 "$simcan" can "$scenario" --set "sim.duration_s=$rt_dur" --fw-config "$fwcfg" --can "$iface" \
