@@ -9,7 +9,8 @@
 # Options:
 #   --timeout S      kill the guest after S seconds (default $AUV_GUEST_TIMEOUT_S or 900)
 #   --vcan "A B"     vcan interfaces to create and raise (default "vcan0")
-#   --rw DIR         share host directory DIR read-write at the same path (repeatable)
+#   --rw DIR         share host directory DIR read-write at the same path (repeatable); a
+#                    working directory or path argument below /tmp is shared this way by itself
 #   --env NAME=VAL   set NAME in the command's environment (repeatable); GTEST_* and AUV_*
 #                    variables of the caller are passed through as well
 #   --verbose        also stream the boot log (BIOS, kernel, init) instead of only the command's
@@ -44,7 +45,7 @@ while [ $# -gt 0 ]; do
     --verbose) verbose=1; shift ;;
     --smp) smp="${2:?--smp needs a CPU count}"; shift 2 ;;
     --shell) mode=shell; shift ;;
-    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     --) shift; break ;;
     -*) die "unknown option '$1' (try --help)" ;;
     *) break ;;
@@ -69,11 +70,28 @@ busybox="$(command -v busybox)" || die "busybox not found; $setup_hint"
 ! ldd "$busybox" >/dev/null 2>&1 ||
   die "$busybox is not statically linked (install busybox-static); $setup_hint"
 
-# Host paths the guest shadows with fresh file systems; a working directory there would not exist.
+# The guest gives /tmp a fresh tmpfs, so a checkout or build below the host's /tmp (CI may clone
+# there) would vanish: share the top-level folder below /tmp that holds the working directory or
+# any path argument read-write at the same path. /run, /dev, /proc and /sys stay the guest's own.
+share_tmp_path() {
+  local top
+  case "$1" in
+    /tmp/?*) local rest="${1#/tmp/}"; top="/tmp/${rest%%/*}" ;;
+    *) return 0 ;;
+  esac
+  [ -d "$top" ] || return 0
+  local d
+  for d in "${rw_dirs[@]}"; do [ "$d" = "$top" ] && return 0; done
+  rw_dirs+=("$top")
+}
 case "$PWD/" in
-  /tmp/*|/run/*|/dev/shm/*|/proc/*|/sys/*|/dev/*)
-    die "working directory $PWD is not visible in the guest (its /tmp, /run, /dev, /proc, /sys are its own); run from a directory elsewhere" ;;
+  /run/*|/dev/shm/*|/proc/*|/sys/*|/dev/*)
+    die "working directory $PWD is not visible in the guest (its /run, /dev, /proc, /sys are its own); run from a directory elsewhere" ;;
 esac
+share_tmp_path "$PWD"
+for arg in "$@"; do
+  case "$arg" in /tmp/?*) share_tmp_path "$arg" ;; esac
+done
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/auv-guest.XXXXXX")"
 qemu_pid=""
