@@ -67,6 +67,18 @@ void TimingAccumulator::add_overrun(std::uint64_t skipped_periods) {
   stats_.skipped_periods += skipped_periods;
 }
 
+NextDeadline next_deadline(TimeNs deadline_ns, TimeNs done_ns, TimeNs period_ns) {
+  NextDeadline out;
+  out.deadline_ns = deadline_ns + period_ns;
+  if (done_ns >= out.deadline_ns) {
+    // Every grid point that passed during the step is skipped: the loop re-aligns to the first
+    // future point instead of bursting through the missed ones.
+    out.missed = static_cast<std::uint64_t>((done_ns - out.deadline_ns) / period_ns) + 1U;
+    out.deadline_ns += static_cast<TimeNs>(out.missed) * period_ns;
+  }
+  return out;
+}
+
 TimingStats run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic<bool>& stop,
                          std::uint64_t max_steps) {
   TimingAccumulator acc;
@@ -81,14 +93,11 @@ TimingStats run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic
     const TimeNs done = hal::monotonic_ns();
     acc.add_period(wake - deadline, done - wake);
     loop.set_timing(acc.stats());
-    deadline += period_ns;
-    if (done >= deadline) {
-      const std::uint64_t missed = static_cast<std::uint64_t>((done - deadline) / period_ns) + 1U;
-      // Every deadline that passed during this step is skipped: the loop re-aligns to the
-      // first future point of its grid instead of bursting through the missed ones.
-      acc.add_overrun(missed);
-      deadline += static_cast<TimeNs>(missed) * period_ns;
+    const NextDeadline next = next_deadline(deadline, done, period_ns);
+    if (next.missed > 0) {
+      acc.add_overrun(next.missed);
     }
+    deadline = next.deadline_ns;
   }
   return acc.stats();
 }

@@ -6,6 +6,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     mode_manager_test.cpp
     config_test.cpp
     firmware_loop_test.cpp
+    realtime_test.cpp
   LIBS auv_firmware)
 
 # Separate executable: auv_test_support replaces the global allocation functions.

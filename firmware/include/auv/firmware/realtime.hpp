@@ -43,6 +43,15 @@ class TimingAccumulator {
   double compute_sum_ns_ = 0.0;
 };
 
+/// The deadline after a step that started at `deadline_ns` and ended at `done_ns`: the next point
+/// of the grid after `done_ns`, never one already passed. `missed` counts the grid points that
+/// passed during the step (0 = on time; > 0 = an overrun whose `missed` periods are skipped).
+struct NextDeadline {
+  TimeNs deadline_ns = 0;
+  std::uint64_t missed = 0;
+};
+NextDeadline next_deadline(TimeNs deadline_ns, TimeNs done_ns, TimeNs period_ns);
+
 /// Runs `loop` in real time until `stop` is set or `max_steps` steps ran (0 = unlimited).
 /// Returns the final statistics.
 TimingStats run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic<bool>& stop,
