@@ -192,6 +192,29 @@ TEST(FirmwareLoop, RepeatedCounterIsRejected) {
   EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kRepeatedCounter), 1U);
 }
 
+// Select-controller switches the law while disarmed and is refused while armed; hold stops the
+// trajectory and keeps the vehicle armed.
+TEST(FirmwareLoop, SelectControllerAndHoldCommands) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step());
+  b.send(proto::Command{proto::CommandCode::kSelectController, 3, 0});  // pid
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().controller_kind(), auv::control::ControllerKind::kPid);
+  arm_and_track(b);
+  b.send(proto::Command{proto::CommandCode::kSelectController, 2, 0});
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().controller_kind(), auv::control::ControllerKind::kPid);
+  b.send_command(proto::CommandCode::kHold);
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().last().mode, Mode::kArmed);
+  EXPECT_FALSE(b.loop().last().tracking);
+  // A start for an unknown trajectory id is refused and counted.
+  b.send(proto::Command{proto::CommandCode::kStartTrajectory, 0, 7});
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_FALSE(b.loop().last().tracking);
+  EXPECT_EQ(b.loop().counters().bad_trajectory_id, 1U);
+}
+
 // Sample times wrap every 16.384 s on the wire; unwrapping picks the latest instant <= now.
 TEST(FirmwareLoop, SampleTimesUnwrapAcrossTheWrap) {
   using auv::firmware::unwrap_sample_time;

@@ -120,6 +120,8 @@ class FirmwareLoop {
   const SensorFrontEnd& front_end() const { return front_end_; }
   const hal::proto::LinkReceiver& receiver() const { return receiver_; }
   const ThrustAllocator& allocator() const { return allocator_; }
+  /// The controller law in use (changed by select-controller while disarmed).
+  control::ControllerKind controller_kind() const { return controller_.kind(); }
   /// Frames rejected by the codec plus unknown or unsupported IDs.
   std::uint64_t rx_rejected() const { return receiver_.rejected_total(); }
 
