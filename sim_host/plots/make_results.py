@@ -54,7 +54,9 @@ MBAR = "gains.mhat=[200.0, 200.0, 200.0, 50.0]"
 MTRUE = "gains.mbar=[391.5, 693.6, 639.6, 135.7]"
 ABLATIONS = [
     ("same mass knowledge", "spiral_undisturbed_ts50", [MBAR], "nominal_gsta,gsta_tde"),
+    ("same mass knowledge", "spiral_disturbed_ts100_h200", [MBAR], "nominal_gsta,gsta_tde"),
     ("same mass knowledge", "spiral_disturbed_ts100_h400", [MBAR], "nominal_gsta,gsta_tde"),
+    ("same mass knowledge", "spiral_disturbed_ts100_h800", [MBAR], "nominal_gsta,gsta_tde"),
     ("Mbar = M, Delta = 1", "spiral_undisturbed_ts50", [MTRUE, "gains.delta=1"], "gsta_tde"),
     ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h200", [MTRUE, "gains.delta=1"], "gsta_tde"),
     ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h400", [MTRUE, "gains.delta=1"], "gsta_tde"),
@@ -65,19 +67,14 @@ ABLATIONS = [
     ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=0"], "gsta_tde"),
     ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=0.5"], "gsta_tde"),
     ("Delta sweep", "spiral_disturbed_ts100_h400", ["gains.delta=1"], "gsta_tde"),
-    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=1", "gains.mu2=1"], "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=2", "gains.mu2=2"], "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=2.5", "gains.mu2=2.5"],
-     "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_undisturbed_ts50", ["gains.mu1=3", "gains.mu2=3"], "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=1", "gains.mu2=1"],
-     "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=2.5", "gains.mu2=2.5"],
-     "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_disturbed_ts100_h400", ["gains.mu1=3", "gains.mu2=3"],
-     "nominal_gsta,gsta_tde"),
-    ("mu sweep", "spiral_disturbed_ts100_h800", ["gains.mu1=3", "gains.mu2=3"],
-     "nominal_gsta,gsta_tde"),
+] + [
+    # mu1, mu2 of x, y and yaw varied around the shipped (2, 3); heave stays at its shipped
+    # (1, 2), as control chose it (docs/control.md, "mu1, mu2 of the GSTA"). (1, 2) is the
+    # earlier default.
+    ("mu sweep", scen, [f"gains.mu1=[{m1}, {m1}, 1.0, {m1}]", f"gains.mu2=[{m2}, {m2}, 2.0, {m2}]"],
+     "full_model,nominal_gsta,gsta_tde")
+    for scen in ("spiral_undisturbed_ts50", "spiral_disturbed_ts100_h400", "depth_yaw_ts100_h400")
+    for m1, m2 in ((1.0, 2.0), (1.5, 3.0), (2.0, 2.5), (2.0, 3.0), (2.0, 3.5), (2.5, 3.0))
 ]
 
 
