@@ -10,16 +10,21 @@ if(NOT AUV_SYSTEM_PYTHON3)
   find_program(AUV_SYSTEM_PYTHON3 NAMES python3 REQUIRED)
 endif()
 
+# The scripts below exec these tools themselves: in cross builds through qemu-user wrappers.
+auv_host_runnable(_auv_protocol_dump auv-protocol-dump)
+auv_host_runnable(_auv_can_traffic auv-can-traffic)
+auv_host_runnable(_auv_can_decode auv-can-decode)
+
 # The DBC is the reference: message by message and signal by signal it must equal the codec.
 add_test(NAME hal_dbc_matches_codec
   COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc.py
-          ${PROJECT_SOURCE_DIR}/docs/auv.dbc $<TARGET_FILE:auv-protocol-dump>)
+          ${PROJECT_SOURCE_DIR}/docs/auv.dbc ${_auv_protocol_dump})
 set_tests_properties(hal_dbc_matches_codec PROPERTIES LABELS "unit")
 
 # The decode tool flags exactly the faults the traffic generator injects, one per reason.
 add_test(NAME hal_decode_tool_flags_each_fault
-  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_decode_tool.sh $<TARGET_FILE:auv-can-traffic>
-          $<TARGET_FILE:auv-can-decode> ${CMAKE_CURRENT_BINARY_DIR}/decode_tool)
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_decode_tool.sh ${_auv_can_traffic}
+          ${_auv_can_decode} ${CMAKE_CURRENT_BINARY_DIR}/decode_tool)
 set_tests_properties(hal_decode_tool_flags_each_fault PROPERTIES LABELS "unit")
 
 # python-can reads the recorded sample log, canmatrix decodes it with the DBC, and both agree
@@ -27,7 +32,7 @@ set_tests_properties(hal_decode_tool_flags_each_fault PROPERTIES LABELS "unit")
 add_test(NAME hal_python_can_decodes_sample_log
   COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/decode_with_python_can.py
           ${PROJECT_SOURCE_DIR}/docs/logs/sample.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
-          --check $<TARGET_FILE:auv-can-decode> --quiet)
+          --check ${_auv_can_decode} --quiet)
 set_tests_properties(hal_python_can_decodes_sample_log PROPERTIES LABELS "unit")
 
 # The same for the candump -L capture recorded on a real vcan0 in the QEMU guest
@@ -35,5 +40,5 @@ set_tests_properties(hal_python_can_decodes_sample_log PROPERTIES LABELS "unit")
 add_test(NAME hal_python_can_decodes_vcan_capture
   COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/decode_with_python_can.py
           ${PROJECT_SOURCE_DIR}/docs/logs/vcan0-capture.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
-          --check $<TARGET_FILE:auv-can-decode> --quiet)
+          --check ${_auv_can_decode} --quiet)
 set_tests_properties(hal_python_can_decodes_vcan_capture PROPERTIES LABELS "unit")
