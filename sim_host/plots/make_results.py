@@ -4,15 +4,21 @@
 Called by the CMake target `results` (cmake --build build/default --target results):
   make_results.py --auv-sim BIN --work DIR --doc docs/results.md --figures docs/figures S.toml...
 Runs every scenario (with plots) into WORK/<name>/, copies the PNGs to FIGURES/<name>_*.png and
-writes DOC. Every number in DOC comes from the runs' metrics.json; the hand-written commentary
-is read from results_commentary.md beside this script and marked as such in DOC.
+writes DOC. Every scenario then also runs through the firmware over CAN (`auv-sim can`, the
+firmware loop and the simulator CAN node in one process) with generated firmware and node configs
+in WORK/can/configs/. Every number in DOC comes from the runs' metrics.json or the `auv-sim can`
+summary; the hand-written commentary is read from results_commentary.md beside this script and
+marked as such in DOC.
 """
 import argparse
 import json
+import math
 import os
+import re
 import shutil
 import subprocess
 import sys
+import tomllib
 
 CONTROLLERS = ["full_model", "nominal_gsta", "gsta_tde", "pid"]
 LABEL = {"full_model": "full model (oracle)", "nominal_gsta": "nominal GSTA",
@@ -20,6 +26,20 @@ LABEL = {"full_model": "full model (oracle)", "nominal_gsta": "nominal GSTA",
 AXES = ["x", "y", "z", "yaw"]
 FIGURES = ["path_3d", "errors", "controls"]
 HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
+FW_CONFIG = os.path.join(REPO, "firmware", "config", "auv-fw.toml")
+NODE_DEFAULT = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_default.toml")
+NODE_IDEAL = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_ideal.toml")
+# Firmware-in-the-loop runs: controllers, the realistic DVL sample period of the main table, and
+# the DVL-rate sweep (periods in ms x DVL latency in ms; None = the node config's own latency).
+# The CAN node samples on its clock.tick_ms grid (5 ms, integer ns), which cannot make 333.3 ms:
+# "3 Hz" is run as 335 ms (2.985 Hz), the nearest slower period on the grid.
+CAN_CONTROLLERS = ["gsta_tde", "nominal_gsta"]
+CAN_DVL_PERIOD_MS = 335.0
+SWEEP_SCENARIO = "spiral_disturbed_ts50"
+SWEEP_PERIODS_MS = [335.0, 250.0, 200.0, 100.0]
+SWEEP_LATENCIES_MS = [None, 0.0]
+FW_MODE = {0: "init", 1: "disarmed", 2: "armed hold", 3: "tracking", 4: "failsafe"}
 # Paper order (sections 5.1-5.4); scenarios not listed follow alphabetically.
 ORDER = ["spiral_undisturbed_ts50", "spiral_disturbed_ts50", "spiral_disturbed_ts100_h400",
          "spiral_disturbed_ts100_h200", "spiral_disturbed_ts100_h800", "depth_yaw_ts100_h400"]
@@ -144,6 +164,255 @@ def run_ablations(args):
     return rows
 
 
+def set_toml_key(text, section, key, value, origin):
+    """Returns TOML text with `key = ...` of [section] set to the literal `value`.
+
+    Line-based on purpose: the shipped files keep one key per line, and their comments stay. Exits
+    with a message naming the file when the key is not there (the shipped file changed shape).
+    """
+    lines = text.split("\n")
+    current = None
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        header = re.match(r"^\[+([^\]]+)\]+", stripped)
+        if header:
+            current = header.group(1).strip()
+            continue
+        m = re.match(rf"^{re.escape(key)}\s*=\s*[^#]*?(\s*#.*)?$", stripped)
+        if current == section and m:
+            lines[i] = f"{key} = {value}{m.group(1) or ''}"
+            return "\n".join(lines)
+    sys.exit(f"make_results: {origin}: no key {key} in [{section}]")
+
+
+def write_config(path, text):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+    return path
+
+
+def fw_config(args, period_s, tde_delay_s, kind):
+    """Firmware config: the shipped auv-fw.toml with loop period, TDE delay and controller kind
+    taken from the scenario (auv-sim can refuses a loop period different from the scenario's)."""
+    with open(FW_CONFIG, encoding="utf-8") as f:
+        text = f.read()
+    text = set_toml_key(text, "loop", "period_ms", f"{period_s * 1e3:.1f}", FW_CONFIG)
+    text = set_toml_key(text, "controller", "tde_delay_ms", f"{tde_delay_s * 1e3:.1f}", FW_CONFIG)
+    text = set_toml_key(text, "controller", "kind", f'"{kind}"', FW_CONFIG)
+    name = f"fw_{kind}_ts{period_s * 1e3:g}_h{tde_delay_s * 1e3:g}.toml"
+    return write_config(os.path.join(args.work, "can", "configs", name), text)
+
+
+def node_config(args, dvl_period_ms, dvl_latency_ms):
+    """Node config: sensors_default.toml with the DVL (velocity and its navigation fix, one
+    instrument) sampled every dvl_period_ms and, unless None, the DVL latency dvl_latency_ms."""
+    dvl_hz = 1000.0 / dvl_period_ms
+    with open(NODE_DEFAULT, encoding="utf-8") as f:
+        text = f.read()
+    for section in ("dvl", "position"):
+        text = set_toml_key(text, section, "rate_hz", repr(dvl_hz), NODE_DEFAULT)
+        if dvl_latency_ms is not None:
+            text = set_toml_key(text, section, "latency_ms", f"{dvl_latency_ms:.1f}", NODE_DEFAULT)
+    lat = "" if dvl_latency_ms is None else f"_lat{dvl_latency_ms:g}"
+    name = f"sensors_dvl{dvl_period_ms:g}ms{lat}.toml"
+    return write_config(os.path.join(args.work, "can", "configs", name), text)
+
+
+def run_can(args, scenario, fw, node, out):
+    """One `auv-sim can` run; returns its key: value summary plus the firmware's final mode."""
+    cmd = [args.auv_sim, "can", scenario, "--fw-config", fw, "--node-config", node, "--out", out]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {proc.returncode}:\n"
+                 f"{proc.stdout}{proc.stderr}")
+    summary = {}
+    for line in proc.stdout.splitlines():
+        key, sep, value = line.partition(": ")
+        if sep:
+            summary[key.strip()] = value.strip()
+    for key in ("position_rms_m", "position_rms_disturbed_m", "yaw_rms_rad", "steps"):
+        if key not in summary:
+            sys.exit(f"make_results: {' '.join(cmd)} printed no {key}")
+    with open(fw, "rb") as f:
+        max_n = [t["max_thrust_n"] for t in tomllib.load(f)["thrusters"]]
+    with open(os.path.join(out, "can_steps.csv"), encoding="utf-8") as f:
+        rows = [r.split(",") for r in f.read().strip().split("\n")]
+    head = rows[0]
+    sp = [head.index(f"sp{i}_n") for i in range(len(max_n))]
+    mode = head.index("fw_mode")
+    tracking = [r for r in rows[1:] if int(r[mode]) == 3]
+    # The CSV keeps 0.1 N: a setpoint within 0.5 N of its limit counts as at the limit.
+    at_limit = sum(1 for r in tracking
+                   if any(abs(float(r[c])) >= m - 0.5 for c, m in zip(sp, max_n)))
+    summary["saturated_pct"] = 100.0 * at_limit / len(tracking) if tracking else None
+    summary["final_mode"] = FW_MODE.get(int(rows[-1][mode]), "unknown")
+    return summary
+
+
+def num(summary, key):
+    v = float(summary[key])
+    return None if math.isnan(v) else v
+
+
+def can_available(args):
+    proc = subprocess.run([args.auv_sim, "can", "--help"], check=False, capture_output=True)
+    return proc.returncode == 0
+
+
+def run_can_all(args, results):
+    """The paper's scenarios through the firmware: ideal-sensor and realistic (DVL 3 Hz) nodes,
+    and the DVL-rate sweep. Returns (table rows, sweep rows) or None without `auv-sim can`."""
+    if not can_available(args):
+        print("make_results: auv-sim has no can subcommand (AUV_SIM_CAN_NODE=OFF?): "
+              "the firmware section is left out", flush=True)
+        return None
+    by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
+    node_real = node_config(args, CAN_DVL_PERIOD_MS, None)
+    table = []
+    for name, (m, _) in results.items():
+        print(f"make_results: {name} through the firmware over CAN", flush=True)
+        for kind in CAN_CONTROLLERS:
+            fw = fw_config(args, m["sample_period_s"], m["tde_delay_s"], kind)
+            base = os.path.join(args.work, "can", name, kind)
+            ideal = run_can(args, by_name[name], fw, NODE_IDEAL, os.path.join(base, "ideal"))
+            real = run_can(args, by_name[name], fw, node_real,
+                           os.path.join(base, f"dvl{CAN_DVL_PERIOD_MS:g}ms"))
+            table.append((name, m, kind, ideal, real))
+    sweep = []
+    if SWEEP_SCENARIO in results:
+        m = results[SWEEP_SCENARIO][0]
+        print(f"make_results: DVL rate sweep on {SWEEP_SCENARIO}", flush=True)
+        for kind in CAN_CONTROLLERS:
+            fw = fw_config(args, m["sample_period_s"], m["tde_delay_s"], kind)
+            for lat in SWEEP_LATENCIES_MS:
+                for period_ms in SWEEP_PERIODS_MS:
+                    node = node_config(args, period_ms, lat)
+                    out = os.path.join(args.work, "can", "dvl_sweep",
+                                       f"{kind}_{os.path.splitext(os.path.basename(node))[0]}")
+                    sweep.append((kind, period_ms, lat, run_can(args, by_name[SWEEP_SCENARIO], fw,
+                                                         node, out)))
+    return table, sweep
+
+
+def hz_label(period_ms):
+    return f"{1000.0 / period_ms:.4g} Hz"
+
+
+def can_window(m):
+    return "disturbed" if m["disturbance_start_s"] is not None else "transient"
+
+
+def mode_note(s):
+    return "" if s["final_mode"] == "tracking" else f" (ended in {s['final_mode']})"
+
+
+def can_table(rows):
+    lines = ["| scenario | Ts (s) | h (s) | controller | window | pos RMS, ideal sampling (m) | "
+             "pos RMS, CAN + ideal sensors (m) | pos RMS, CAN + realistic sensors, DVL "
+             f"{hz_label(CAN_DVL_PERIOD_MS)} (m) | yaw RMS, ideal sampling (rad) | yaw RMS, CAN + "
+             f"ideal sensors (rad) | yaw RMS, CAN + DVL {hz_label(CAN_DVL_PERIOD_MS)} (rad) | "
+             "thruster at limit, CAN + ideal sensors (% of steps) | thruster at limit, CAN + "
+             f"DVL {hz_label(CAN_DVL_PERIOD_MS)} (% of steps) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, m, kind, ideal, real in rows:
+        c = ctrl(m, kind)
+        if can_window(m) == "disturbed":
+            window, sim_key, can_key = "after disturbance", "rms_after_disturbance", \
+                "position_rms_disturbed_m"
+        else:
+            window, sim_key, can_key = "after transient", "rms_after_transient", "position_rms_m"
+        sim_pos = None if c is None else c["position_error_m"][sim_key]
+        sim_yaw = None if c is None else c["axes"]["yaw"]["rms_error_after_transient"]
+        lines.append(
+            f"| {name} | {m['sample_period_s']:g} | {m['tde_delay_s']:g} | {LABEL[kind]} | "
+            f"{window} | {fmt(sim_pos)} | {fmt(num(ideal, can_key))}{mode_note(ideal)} | "
+            f"{fmt(num(real, can_key))}{mode_note(real)} | {fmt(sim_yaw)} | "
+            f"{fmt(num(ideal, 'yaw_rms_rad'))} | {fmt(num(real, 'yaw_rms_rad'))} | "
+            f"{fmt(ideal['saturated_pct'], 3)} | {fmt(real['saturated_pct'], 3)} |")
+    return "\n".join(lines)
+
+
+def sweep_table(rows):
+    lines = ["| controller | DVL period (ms) | DVL rate (Hz) | DVL latency (ms) | "
+             "pos RMS after transient (m) | "
+             "pos max after transient (m) | pos RMS after disturbance (m) | yaw RMS (rad) | "
+             "thruster at limit (% of steps) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    with open(NODE_DEFAULT, "rb") as f:
+        default_lat = tomllib.load(f)["dvl"]["latency_ms"]
+    for kind, period_ms, lat, s in rows:
+        lat_txt = f"{float(default_lat):g} (default)" if lat is None else f"{lat:g}"
+        lines.append(f"| {LABEL[kind]} | {period_ms:g} | {1000.0 / period_ms:.4g} | {lat_txt} | "
+                     f"{fmt(num(s, 'position_rms_m'))}{mode_note(s)} | "
+                     f"{fmt(num(s, 'position_max_m'))} | "
+                     f"{fmt(num(s, 'position_rms_disturbed_m'))} | {fmt(num(s, 'yaw_rms_rad'))} | "
+                     f"{fmt(s['saturated_pct'], 3)} |")
+    return "\n".join(lines)
+
+
+def can_section(can):
+    if can is None:
+        return ["This auv-sim was built without the CAN node (`AUV_SIM_CAN_NODE=OFF`), so the "
+                "firmware runs were not made; rebuild with it to regenerate this section.", ""]
+    table, sweep = can
+    with open(NODE_DEFAULT, "rb") as f:
+        d = tomllib.load(f)
+    return [
+        "Every scenario again, now through the firmware: `auv-sim can` runs auv-fw's loop "
+        "(`FirmwareLoop`: CAN codec, sensor front-end, mode manager, controller, thrust "
+        "allocation) and the simulator CAN node in one process over the virtual bus, lock-step "
+        "(docs/firmware.md). The firmware only sees sensor frames and commands thrusters "
+        "through the 8-thruster allocation (1000 N surge and lateral, 400 N heave, `scale` "
+        "saturation); the plant integrates the thrust the thrusters deliver.",
+        "",
+        "How scenario and firmware config combine: the plant, the disturbance, the duration, "
+        "the transient and the trajectory come from the scenario (`auv-sim can` overwrites the "
+        "firmware's `[trajectory]` with the scenario's); controller kind, gains and `tde_delay_ms` "
+        "come from the firmware config, and `loop.period_ms` must equal the scenario's Ts "
+        "(auv-sim can refuses a mismatch). The scenario's `[gains]` are not read over CAN. So "
+        "this page generates one firmware config per (controller, Ts, h) from "
+        "`firmware/config/auv-fw.toml`, changing only `[loop] period_ms`, `[controller] "
+        "tde_delay_ms` and `[controller] kind` (its gains equal the scenarios' `[gains]`). "
+        "The topside script arms at 0.5 s and starts the trajectory at 1 s, so over CAN the "
+        "trajectory runs 1 s shorter and its time is bus time minus 1 s; \"after transient\" "
+        "is trajectory time >= the scenario's transient_s, \"after disturbance\" is bus time >= "
+        "the disturbance start (trajectory time 14 s instead of 15 s in the ideal-sampling run).",
+        "",
+        "Columns: *ideal sampling* is the `auv-sim run` result above (true state every period, "
+        "force applied exactly); *CAN + ideal sensors* uses "
+        "`sim_host/can_node/config/sensors_ideal.toml` (every sensor at 20 Hz, no latency, no "
+        "noise, 1 ms thruster lag), which isolates the allocation and saturation; *CAN + "
+        f"realistic sensors* uses `sim_host/can_node/config/sensors_default.toml` with the DVL "
+        f"velocity and its navigation position fix both sampled every {CAN_DVL_PERIOD_MS:g} ms "
+        f"({hz_label(CAN_DVL_PERIOD_MS)}: the node samples on its {d['clock']['tick_ms']:g} ms "
+        "tick grid, which has no 333.3 ms period, so \"3 Hz\" is the nearest slower period on "
+        f"it) instead of its {d['dvl']['rate_hz']:g} Hz; the rest as shipped: DVL latency "
+        f"{d['dvl']['latency_ms']:g} ms and noise {d['dvl']['noise_m_s']:g} m/s, position fix "
+        f"noise {d['position']['noise_m']:g} m, depth {d['depth']['rate_hz']:g} Hz, AHRS "
+        f"{d['ahrs']['rate_hz']:g} Hz, thruster time constant "
+        f"{d['thrusters']['time_constant_s'] * 1e3:g} ms. "
+        "Each run's configs are in `build/<dir>/results/can/configs/`; reproduce one with "
+        "`auv-sim can sim_host/scenarios/SCENARIO.toml --fw-config FW.toml --node-config "
+        "NODE.toml --out DIR` and read `position_rms_disturbed_m` / `position_rms_m` and "
+        "`yaw_rms_rad`. *thruster at limit* is the share of tracking steps (firmware mode "
+        "`tracking` in `OUT/can_steps.csv`) in which at least one thruster setpoint is within "
+        "0.5 N of its `max_thrust_n`. Every run below ended with the firmware tracking unless "
+        "marked.",
+        "",
+        can_table(table),
+        "",
+        f"### What the slow DVL costs: DVL-rate sweep, {SWEEP_SCENARIO} [generated]",
+        "",
+        "`sensors_default.toml` with only the DVL rate (velocity and position fix) changed and, "
+        "in the second half, the DVL latency set to 0; every other sensor, the thrusters and "
+        "the firmware config as in the table above (Ts = 50 ms, h = 200 ms).",
+        "",
+        sweep_table(sweep),
+        "",
+    ]
+
+
 def ablation_table(rows):
     lines = ["| factor | scenario | overrides (--set) | controller | pos RMS after transient (m) | "
              "pos RMS after disturbance (m) | yaw RMS (rad) | TV of F_u+F_v+F_w (N/s) |",
@@ -236,7 +505,7 @@ def bounds_table(results):
     return "\n".join(lines)
 
 
-def write_doc(args, results, ablations):
+def write_doc(args, results, ablations, can):
     with open(os.path.join(HERE, "results_commentary.md"), encoding="utf-8") as f:
         commentary = f.read().strip()
     rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
@@ -277,6 +546,9 @@ def write_doc(args, results, ablations):
         "",
         ablation_table(ablations),
         "",
+        "## Through the firmware over CAN [generated]",
+        "",
+        *can_section(can),
         "## Tracking bounds the tests enforce [generated status]",
         "",
         "tests/sim/test_closed_loop.cpp checks these bounds (reasons in the commentary). "
@@ -312,7 +584,8 @@ def main():
     args = p.parse_args()
     results = run_all(args)
     ablations = run_ablations(args)
-    write_doc(args, results, ablations)
+    can = run_can_all(args, results)
+    write_doc(args, results, ablations, can)
     return 0
 
 
