@@ -34,6 +34,16 @@ std::uint16_t saturate_u16(std::uint64_t v) {
   return static_cast<std::uint16_t>(std::min<std::uint64_t>(v, 0xFFFFU));
 }
 
+// ns to whole us, rounded, saturated to 0..65535 (the encoder then saturates to the signal's
+// range and counts it in encode_clamped).
+std::uint16_t ns_to_us_saturated(double ns) {
+  if (!(ns > 0.0)) {
+    return 0;
+  }
+  const double us = ns / 1000.0 + 0.5;
+  return us >= 65535.0 ? std::uint16_t{0xFFFF} : static_cast<std::uint16_t>(us);
+}
+
 }  // namespace
 
 TimeNs unwrap_sample_time(std::uint16_t sample_time_ms, TimeNs now_ns) {
@@ -389,6 +399,15 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns) {
     hb.tx_error_count = static_cast<std::uint8_t>(
         std::min<std::uint64_t>(bs.tx_errors + bs.tx_no_space + counters_.tx_failures, 255U));
     send_message(hb);
+
+    // The scheduler's statistics as last handed over by set_timing() (jitter is 0 in
+    // lock-step, which has no deadlines).
+    proto::LoopTiming timing;
+    timing.jitter_mean_us = ns_to_us_saturated(timing_.jitter_mean_ns);
+    timing.compute_mean_us = ns_to_us_saturated(timing_.compute_mean_ns);
+    timing.jitter_max_us = ns_to_us_saturated(static_cast<double>(timing_.jitter_max_ns));
+    timing.compute_max_us = ns_to_us_saturated(static_cast<double>(timing_.compute_max_ns));
+    send_message(timing);
   }
 
   // Last: the lock-step simulator takes ControllerStatus as "this step is complete".

@@ -28,6 +28,8 @@ std::string_view to_string(MessageKind kind) {
       return "ControllerError";
     case MessageKind::kControllerFaults:
       return "ControllerFaults";
+    case MessageKind::kLoopTiming:
+      return "LoopTiming";
     case MessageKind::kHeartbeat:
       return "Heartbeat";
     case MessageKind::kCount:

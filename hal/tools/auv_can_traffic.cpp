@@ -98,6 +98,7 @@ class Generator {
       send(Heartbeat{static_cast<std::uint8_t>(NodeId::kFirmware),
                      armed ? NodeState::kOperational : NodeState::kBooting,
                      static_cast<std::uint32_t>(t), Health::kOk, 0, 0});
+      send(LoopTiming{42, 2, static_cast<std::uint16_t>(180 + k % 97), 240});
       send(Heartbeat{static_cast<std::uint8_t>(NodeId::kTopside), NodeState::kOperational,
                      up + 3000, Health::kOk, 0, 0});
     }

@@ -224,4 +224,44 @@ TEST(FirmwareLoop, SampleTimesUnwrapAcrossTheWrap) {
   EXPECT_EQ(unwrap_sample_time(3616, now), now);
 }
 
+// The scheduler's statistics reach the wire: one LoopTiming frame with each heartbeat (1 Hz),
+// carrying the statistics the loop holds, rounded to us.
+TEST(FirmwareLoop, LoopTimingCarriesTheHeldStatisticsOncePerHeartbeat) {
+  FirmwareConfig cfg = default_config();
+  LoopBench b(cfg);
+  auv::firmware::TimingStats t;
+  t.periods = 10;
+  t.jitter_mean_ns = 12'400.0;
+  t.compute_mean_ns = 1'500.0;
+  t.jitter_max_ns = 61'234'567;
+  t.compute_max_ns = 4'800'300;
+  b.loop().set_timing(t);
+  const auto steps_per_heartbeat =
+      static_cast<int>(cfg.heartbeat.period_ms / cfg.loop.period_ms + 0.5);
+  ASSERT_GT(steps_per_heartbeat, 1);
+  for (int i = 0; i < 2 * steps_per_heartbeat; ++i)
+    ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop_timing_frames(), 2U);
+  EXPECT_EQ(b.loop_timing().jitter_mean_us, 12U);
+  EXPECT_EQ(b.loop_timing().compute_mean_us, 2U);
+  EXPECT_EQ(b.loop_timing().jitter_max_us, 61235U);
+  EXPECT_EQ(b.loop_timing().compute_max_us, 4800U);
+  EXPECT_EQ(b.loop().counters().encode_clamped, 0U);
+}
+
+// Statistics beyond a signal's range go out saturated, and the saturation is counted.
+TEST(FirmwareLoop, LoopTimingSaturatesAndCountsOversizedStatistics) {
+  LoopBench b(default_config());
+  auv::firmware::TimingStats t;
+  t.periods = 10;
+  t.jitter_mean_ns = 2'500'000.0;  // 2500 us > 1023 us
+  t.jitter_max_ns = 90'000'000;    // 90 ms > 65535 us
+  b.loop().set_timing(t);
+  ASSERT_TRUE(b.healthy_step());
+  ASSERT_EQ(b.loop_timing_frames(), 1U);
+  EXPECT_EQ(b.loop_timing().jitter_mean_us, 1023U);
+  EXPECT_EQ(b.loop_timing().jitter_max_us, 65535U);
+  EXPECT_EQ(b.loop().counters().encode_clamped, 1U);
+}
+
 }  // namespace

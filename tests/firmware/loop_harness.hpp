@@ -116,6 +116,9 @@ class LoopBench {
       if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
         setpoints_[sp->group] = *sp;
         ++setpoint_frames_;
+      } else if (const auto* lt = std::get_if<proto::LoopTiming>(&d.msg)) {
+        loop_timing_ = *lt;
+        ++loop_timing_frames_;
       }
     }
   }
@@ -135,6 +138,9 @@ class LoopBench {
     return false;
   }
   std::uint64_t setpoint_frames() const { return setpoint_frames_; }
+  /// The latest LoopTiming frame received and how many arrived.
+  const proto::LoopTiming& loop_timing() const { return loop_timing_; }
+  std::uint64_t loop_timing_frames() const { return loop_timing_frames_; }
   TimeNs now_ns() const { return now_ns_; }
 
  private:
@@ -155,6 +161,8 @@ class LoopBench {
   std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
   std::array<proto::ThrusterSetpoints, kSetpointFrames> setpoints_{};
   std::uint64_t setpoint_frames_ = 0;
+  proto::LoopTiming loop_timing_{};
+  std::uint64_t loop_timing_frames_ = 0;
 };
 
 }  // namespace auv::firmware::test

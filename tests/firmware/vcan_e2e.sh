@@ -86,6 +86,17 @@ jitter="$(value jitter_us "$work/fw_rt.out")"
 periods="$(value periods "$work/fw_rt.out")"
 [ -n "$jitter" ] && [ "${periods:-0}" -gt 0 ] && pass "real time: jitter reported ($jitter) over $periods periods" ||
   fail "real time: no jitter statistics"
+# The statistics reach the wire: LoopTiming (ID 0x404, 1 Hz) frames in the simulator's log, the
+# last one's jitter_max (bytes 4..5, little-endian, us) non-zero and at most the final summary's.
+n_timing=$(grep -c ' 404#' "$work/rt/traffic.log" || true)
+last_timing=$(grep ' 404#' "$work/rt/traffic.log" | tail -n1 | sed 's/.*404#//')
+wire_max_us=0
+[ -n "$last_timing" ] && wire_max_us=$(printf '%d' "0x$(echo "$last_timing" | cut -c11-12)$(echo "$last_timing" | cut -c9-10)")
+summary_max_us=$(echo "$jitter" | sed -n 's/.*max \([0-9.]*\).*/\1/p')
+if [ "$n_timing" -ge "$((rt_dur / 2))" ] &&
+   awk -v w="$wire_max_us" -v s="$summary_max_us" 'BEGIN { exit !(w > 0 && w <= s + 1) }'; then
+  pass "real time: $n_timing LoopTiming frames, jitter max on the wire $wire_max_us us (summary $summary_max_us us)"; else
+  fail "real time: LoopTiming frames $n_timing, wire jitter max '$wire_max_us' us, summary '$summary_max_us' us"; fi
 rt_rms="$(value position_rms_m "$work/sim_rt.out")"
 rt_bound="${E2E_RT_RMS_BOUND_M:-1.0}"
 if awk -v r="$rt_rms" -v b="$rt_bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0) }'; then

@@ -50,6 +50,7 @@ enum class MessageKind : std::uint8_t {
   kControllerSigma,
   kControllerError,
   kControllerFaults,
+  kLoopTiming,
   kHeartbeat,
   kCount,
 };
@@ -190,6 +191,18 @@ inline constexpr std::array<SignalSpec, 6> kControllerFaults{{
      "non-finite controller outputs, modulo 2^4"},
     {"saturated_mask", 60, 4, false, 1.0, 0.0, 0.0, 15.0, "", "bit i: axis i force saturated"},
 }};
+// Cumulative since the real-time loop started; saturated at the top of the range. Overruns are
+// in ControllerFaults.overrun_count.
+inline constexpr std::array<SignalSpec, 4> kLoopTiming{{
+    {"jitter_mean", 12, 10, false, 1.0, 0.0, 0.0, 1023.0, "us",
+     "mean |wake-up - deadline| since start, saturated"},
+    {"compute_mean", 22, 10, false, 1.0, 0.0, 0.0, 1023.0, "us",
+     "mean step compute time since start, saturated"},
+    {"jitter_max", 32, 16, false, 1.0, 0.0, 0.0, 65535.0, "us",
+     "max |wake-up - deadline| since start, saturated"},
+    {"compute_max", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "us",
+     "max step compute time since start, saturated"},
+}};
 inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
     {"state", 12, 4, false, 1.0, 0.0, 0.0, 4.0, "",
      "0 booting, 1 operational, 2 degraded, 3 fault, 4 stopping"},
@@ -216,7 +229,7 @@ inline constexpr std::uint8_t kThrustersPerSetpointFrame = 3;
 inline constexpr std::uint8_t kSetpointGroups = 3;  ///< 3 + 3 + 2 thrusters
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 28> kMessages{{
+inline constexpr std::array<MessageSpec, 29> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
     {"Command", MessageKind::kCommand, 0x020, 0, 0, "Topside", tables::kCommand,
@@ -258,6 +271,8 @@ inline constexpr std::array<MessageSpec, 28> kMessages{{
      tables::kControllerError, "tracking error e = zeta1_d - zeta1"},
     {"ControllerFaults", MessageKind::kControllerFaults, 0x403, 0, 50, "Firmware",
      tables::kControllerFaults, "fault counters"},
+    {"LoopTiming", MessageKind::kLoopTiming, 0x404, 0, 1000, "Firmware", tables::kLoopTiming,
+     "real-time loop wake-up jitter and compute time"},
     {"HeartbeatFirmware", MessageKind::kHeartbeat, 0x700, 0, 1000, "Firmware", tables::kHeartbeat,
      "node 0"},
     {"HeartbeatSimulator", MessageKind::kHeartbeat, 0x701, 1, 1000, "Simulator", tables::kHeartbeat,
@@ -533,6 +548,15 @@ struct ControllerFaults {
   std::uint8_t saturated_mask = 0;   ///< 4 bits
   friend constexpr bool operator==(const ControllerFaults&, const ControllerFaults&) = default;
 };
+/// Scheduler statistics since the loop started, in us (1 us resolution; the means saturate at
+/// 1023 us, the maxima at 65535 us).
+struct LoopTiming {
+  std::uint16_t jitter_mean_us = 0;
+  std::uint16_t compute_mean_us = 0;
+  std::uint16_t jitter_max_us = 0;
+  std::uint16_t compute_max_us = 0;
+  friend constexpr bool operator==(const LoopTiming&, const LoopTiming&) = default;
+};
 struct Heartbeat {
   std::uint8_t node_id = 0;  ///< selects ID 0x700 + node_id
   NodeState state = NodeState::kBooting;
@@ -546,7 +570,7 @@ struct Heartbeat {
 using AnyMessage =
     std::variant<std::monostate, Sync, Command, ThrusterSetpoints, Ahrs, PressureDepth, DvlVelocity,
                  PositionFix, ThrusterTelemetry, ControllerStatus, ControllerSigma, ControllerError,
-                 ControllerFaults, Heartbeat>;
+                 ControllerFaults, LoopTiming, Heartbeat>;
 
 /// Physical signal values of one message, in table order.
 using SignalValues = std::array<double, kMaxSignals>;
@@ -755,6 +779,21 @@ struct MessageTraits<ControllerFaults> {
     return {detail::to_uint<std::uint8_t>(v[0]),  detail::to_uint<std::uint16_t>(v[1]),
             detail::to_uint<std::uint16_t>(v[2]), detail::to_uint<std::uint8_t>(v[3]),
             detail::to_uint<std::uint8_t>(v[4]),  detail::to_uint<std::uint8_t>(v[5])};
+  }
+};
+template <>
+struct MessageTraits<LoopTiming> {
+  static constexpr MessageKind kKind = MessageKind::kLoopTiming;
+  static constexpr std::uint8_t instance(const LoopTiming&) { return 0; }
+  static constexpr void to_values(const LoopTiming& m, SignalValues& v) {
+    v[0] = m.jitter_mean_us;
+    v[1] = m.compute_mean_us;
+    v[2] = m.jitter_max_us;
+    v[3] = m.compute_max_us;
+  }
+  static constexpr LoopTiming from_values(const SignalValues& v, std::uint8_t) {
+    return {detail::to_uint<std::uint16_t>(v[0]), detail::to_uint<std::uint16_t>(v[1]),
+            detail::to_uint<std::uint16_t>(v[2]), detail::to_uint<std::uint16_t>(v[3])};
   }
 };
 template <>
@@ -1028,6 +1067,8 @@ constexpr AnyMessage make_message(const MessageSpec& spec, const SignalValues& v
       return MessageTraits<ControllerError>::from_values(v, spec.instance);
     case MessageKind::kControllerFaults:
       return MessageTraits<ControllerFaults>::from_values(v, spec.instance);
+    case MessageKind::kLoopTiming:
+      return MessageTraits<LoopTiming>::from_values(v, spec.instance);
     case MessageKind::kHeartbeat:
       return MessageTraits<Heartbeat>::from_values(v, spec.instance);
     case MessageKind::kCount:
