@@ -1,51 +1,39 @@
 #include "auv/firmware/realtime.hpp"
 
-#include <pthread.h>
-#include <sched.h>
-#include <sys/mman.h>
-
 #include <algorithm>
-#include <cerrno>
-#include <cstdlib>
 #include <cstring>
 
 #include "auv/hal/clock.hpp"
+#include "auv/hal/realtime.hpp"
 
 namespace auv::firmware {
 
 RealtimeSetup setup_realtime(const RealtimeConfig& cfg, std::FILE* warn) {
+  hal::RealtimeConfig request;
+  request.lock_memory = cfg.lock_memory;
+  request.fifo_priority = cfg.sched_fifo_priority;
+  request.cpu = cfg.cpu;
+  const hal::RealtimeReport report = hal::apply_realtime(request);
+  const hal::RealtimeStep& lock = report.steps[hal::kStepMemoryLock];
+  const hal::RealtimeStep& sched = report.steps[hal::kStepScheduler];
+  const hal::RealtimeStep& affinity = report.steps[hal::kStepAffinity];
+
   RealtimeSetup out;
-  if (cfg.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-      out.memory_locked = true;
-    } else {
-      std::fprintf(warn, "auv-fw: warning: mlockall refused (%s); pages may be swapped out\n",
-                   std::strerror(errno));
-    }
+  out.memory_locked = lock.requested && lock.ok;
+  out.sched_fifo = sched.requested && sched.ok;
+  out.affinity = affinity.requested && affinity.ok;
+  if (lock.requested && !lock.ok) {
+    std::fprintf(warn, "auv-fw: warning: mlockall refused (%s); pages may be swapped out\n",
+                 std::strerror(lock.error));
   }
-  if (cfg.sched_fifo_priority > 0) {
-    sched_param sp{};
-    sp.sched_priority = cfg.sched_fifo_priority;
-    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-    if (rc == 0) {
-      out.sched_fifo = true;
-    } else {
-      std::fprintf(warn,
-                   "auv-fw: warning: SCHED_FIFO priority %d refused (%s); running SCHED_OTHER\n",
-                   cfg.sched_fifo_priority, std::strerror(rc));
-    }
+  if (sched.requested && !sched.ok) {
+    std::fprintf(warn,
+                 "auv-fw: warning: SCHED_FIFO priority %d refused (%s); running SCHED_OTHER\n",
+                 cfg.sched_fifo_priority, std::strerror(sched.error));
   }
-  if (cfg.cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(static_cast<std::size_t>(cfg.cpu), &set);
-    const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
-    if (rc == 0) {
-      out.affinity = true;
-    } else {
-      std::fprintf(warn, "auv-fw: warning: affinity to CPU %d refused (%s); not pinned\n", cfg.cpu,
-                   std::strerror(rc));
-    }
+  if (affinity.requested && !affinity.ok) {
+    std::fprintf(warn, "auv-fw: warning: affinity to CPU %d refused (%s); not pinned\n", cfg.cpu,
+                 std::strerror(affinity.error));
   }
   return out;
 }

@@ -1,10 +1,9 @@
 #include "auv/firmware/summary.hpp"
 
-#include <sys/resource.h>
-
 #include <cinttypes>
 
 #include "auv/hal/protocol.hpp"
+#include "auv/hal/realtime.hpp"
 
 namespace auv::firmware {
 
@@ -64,9 +63,9 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                static_cast<double>(timing.jitter_max_ns) * 1e-3);
   std::fprintf(out, "compute_us: mean %.1f max %.1f\n", timing.compute_mean_ns * 1e-3,
                static_cast<double>(timing.compute_max_ns) * 1e-3);
-  rusage ru{};
-  if (getrusage(RUSAGE_SELF, &ru) == 0) {
-    std::fprintf(out, "max_rss_kib: %ld\n", ru.ru_maxrss);
+  const long rss_kib = hal::peak_rss_kib();
+  if (rss_kib >= 0) {
+    std::fprintf(out, "max_rss_kib: %ld\n", rss_kib);
   }
 }
 

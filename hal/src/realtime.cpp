@@ -2,6 +2,7 @@
 
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 
 #include <cerrno>
 #include <cstdio>
@@ -65,10 +66,10 @@ std::string RealtimeReport::describe() const {
 
 RealtimeReport apply_realtime(const RealtimeConfig& config) {
   RealtimeReport r;
-  RealtimeStep& lock = r.steps[0];
-  RealtimeStep& stack = r.steps[1];
-  RealtimeStep& sched = r.steps[2];
-  RealtimeStep& affinity = r.steps[3];
+  RealtimeStep& lock = r.steps[kStepMemoryLock];
+  RealtimeStep& stack = r.steps[kStepPrefaultStack];
+  RealtimeStep& sched = r.steps[kStepScheduler];
+  RealtimeStep& affinity = r.steps[kStepAffinity];
   lock.what = "mlockall(MCL_CURRENT | MCL_FUTURE)";
   stack.what = "prefault_stack";
   sched.what = "sched_setscheduler(SCHED_FIFO)";
@@ -119,6 +120,11 @@ RealtimeReport apply_realtime(const RealtimeConfig& config) {
     }
   }
   return r;
+}
+
+long peak_rss_kib() {
+  rusage ru{};
+  return getrusage(RUSAGE_SELF, &ru) == 0 ? ru.ru_maxrss : -1;
 }
 
 }  // namespace auv::hal

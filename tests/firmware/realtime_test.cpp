@@ -66,4 +66,24 @@ TEST(RealtimeSchedule, SetupWithNothingRequestedIsSilent) {
   std::fclose(warn);
 }
 
+// A refused request (a CPU beyond any cpu set) prints exactly its one documented warning line and
+// the set-up reports it off.
+TEST(RealtimeSchedule, RefusedAffinityPrintsOneWarningLine) {
+  auv::firmware::RealtimeConfig cfg;
+  cfg.lock_memory = false;
+  cfg.sched_fifo_priority = 0;
+  cfg.cpu = 100000;
+  std::FILE* warn = std::tmpfile();
+  ASSERT_NE(warn, nullptr);
+  const auto r = auv::firmware::setup_realtime(cfg, warn);
+  EXPECT_FALSE(r.affinity);
+  std::rewind(warn);
+  char line[256] = {};
+  ASSERT_NE(std::fgets(line, sizeof(line), warn), nullptr);
+  EXPECT_STREQ(line,
+               "auv-fw: warning: affinity to CPU 100000 refused (Invalid argument); not pinned\n");
+  EXPECT_EQ(std::fgets(line, sizeof(line), warn), nullptr);
+  std::fclose(warn);
+}
+
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "auv/hal/realtime.hpp"
 
@@ -90,6 +91,16 @@ TEST(Realtime, FifoAndAffinityEitherApplyOrSayWhy) {
     EXPECT_TRUE(r.steps[3].error == EPERM || r.steps[3].error == EINVAL) << r.describe();
   }
   sched_setaffinity(0, sizeof(original), &original);
+}
+
+// The peak resident size grows when the process touches more memory, and is never unknown on
+// Linux.
+TEST(Realtime, PeakRssFollowsTouchedMemory) {
+  const long before_kib = peak_rss_kib();
+  ASSERT_GT(before_kib, 0);
+  constexpr std::size_t kBytes = 32U << 20U;
+  std::vector<unsigned char> block(kBytes, 1);  // value-initialised: every page written
+  EXPECT_GE(peak_rss_kib(), static_cast<long>(kBytes / 1024U) * 9 / 10) << block[kBytes / 2];
 }
 
 }  // namespace

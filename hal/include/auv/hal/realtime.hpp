@@ -1,7 +1,8 @@
 // Real-time process set-up for the control loop: lock memory, SCHED_FIFO, CPU affinity, stack
-// prefault. Start-up only (system calls, may fail for lack of privilege). Every requested step is
-// attempted and reported with its errno; the caller decides whether a failure is fatal (on the
-// vehicle it should be; on a developer machine a warning may do).
+// prefault; and the process's peak memory for reports. Start-up only (system calls, may fail for
+// lack of privilege). Every requested step is attempted and reported with its errno; the caller
+// decides whether a failure is fatal (on the vehicle it should be; on a developer machine a warning
+// may do).
 #pragma once
 
 #include <array>
@@ -24,8 +25,14 @@ struct RealtimeStep {
   int error = 0;    ///< errno when it failed
 };
 
+/// Index of each step in RealtimeReport::steps.
+inline constexpr std::size_t kStepMemoryLock = 0;
+inline constexpr std::size_t kStepPrefaultStack = 1;
+inline constexpr std::size_t kStepScheduler = 2;
+inline constexpr std::size_t kStepAffinity = 3;
+
 struct RealtimeReport {
-  std::array<RealtimeStep, 4> steps{};
+  std::array<RealtimeStep, 4> steps{};  ///< indexed by kStep*
   /// True when every requested step succeeded.
   bool all_ok() const;
   /// One line per requested step, e.g. "sched_setscheduler(SCHED_FIFO, 80): Operation not
@@ -36,5 +43,9 @@ struct RealtimeReport {
 /// Apply `config` to the calling thread / process, in the order memory lock, stack prefault,
 /// scheduler, affinity.
 RealtimeReport apply_realtime(const RealtimeConfig& config);
+
+/// Peak resident set size of this process in KiB (getrusage ru_maxrss), or -1 if unavailable.
+/// Not for the loop path (a system call); for end-of-run reports.
+long peak_rss_kib();
 
 }  // namespace auv::hal
