@@ -36,7 +36,7 @@ NODE_IDEAL = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_ideal
 # "3 Hz" is run as 335 ms (2.985 Hz), the nearest slower period on the grid.
 CAN_CONTROLLERS = ["gsta_tde", "nominal_gsta"]
 CAN_DVL_PERIOD_MS = 335.0
-SWEEP_SCENARIO = "spiral_disturbed_ts50"
+SWEEP_SCENARIOS = ["spiral_disturbed_ts50", "depth_yaw_ts100_h400"]
 SWEEP_PERIODS_MS = [335.0, 250.0, 200.0, 100.0]
 SWEEP_LATENCIES_MS = [None, 0.0]
 FW_MODE = {0: "init", 1: "disarmed", 2: "armed hold", 3: "tracking", 4: "failsafe"}
@@ -279,19 +279,22 @@ def run_can_all(args, results):
             real = run_can(args, by_name[name], fw, node_real,
                            os.path.join(base, f"dvl{CAN_DVL_PERIOD_MS:g}ms"))
             table.append((name, m, kind, ideal, real))
-    sweep = []
-    if SWEEP_SCENARIO in results:
-        m = results[SWEEP_SCENARIO][0]
-        print(f"make_results: DVL rate sweep on {SWEEP_SCENARIO}", flush=True)
+    sweep = {}
+    for scen in SWEEP_SCENARIOS:
+        if scen not in results:
+            continue
+        m = results[scen][0]
+        sweep[scen] = (m, [])
+        print(f"make_results: DVL rate sweep on {scen}", flush=True)
         for kind in CAN_CONTROLLERS:
             fw = fw_config(args, m["sample_period_s"], m["tde_delay_s"], kind)
             for lat in SWEEP_LATENCIES_MS:
                 for period_ms in SWEEP_PERIODS_MS:
                     node = node_config(args, period_ms, lat)
-                    out = os.path.join(args.work, "can", "dvl_sweep",
+                    out = os.path.join(args.work, "can", "dvl_sweep", scen,
                                        f"{kind}_{os.path.splitext(os.path.basename(node))[0]}")
-                    sweep.append((kind, period_ms, lat, run_can(args, by_name[SWEEP_SCENARIO], fw,
-                                                         node, out)))
+                    sweep[scen][1].append((kind, period_ms, lat,
+                                           run_can(args, by_name[scen], fw, node, out)))
     return table, sweep
 
 
@@ -402,15 +405,18 @@ def can_section(can):
         "",
         can_table(table),
         "",
-        f"### What the slow DVL costs: DVL-rate sweep, {SWEEP_SCENARIO} [generated]",
+        "### What the slow DVL costs: DVL-rate sweep [generated]",
         "",
-        "`sensors_default.toml` with only the DVL rate (velocity and position fix) changed and, "
-        "in the second half, the DVL latency set to 0; every other sensor, the thrusters and "
-        "the firmware config as in the table above (Ts = 50 ms, h = 200 ms).",
+        "`sensors_default.toml` with only the DVL sample period (velocity and position fix) "
+        "changed and, in the second half of each controller's rows, the DVL latency set to 0; "
+        "every other sensor, the thrusters and the firmware config as in the table above.",
         "",
-        sweep_table(sweep),
+    ] + [line for scen, (m, rows) in sweep.items() for line in (
+        f"{scen} (Ts = {m['sample_period_s'] * 1e3:g} ms, h = {m['tde_delay_s'] * 1e3:g} ms):",
         "",
-    ]
+        sweep_table(rows),
+        "",
+    )]
 
 
 def ablation_table(rows):
