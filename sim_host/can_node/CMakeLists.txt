@@ -14,12 +14,7 @@ target_compile_definitions(auv_sim_can PUBLIC
 auv_warnings(auv_sim_can)
 set_source_files_properties(src/can_command.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 
-add_executable(auv-sim-can app/main.cpp)
-target_link_libraries(auv-sim-can PRIVATE auv_sim_can)
-auv_warnings(auv-sim-can)
-set_source_files_properties(app/main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
-
-# auv-sim gets the `can` subcommand when its main() calls add_can_command() under this define.
+# auv-sim gets the `can` subcommand: its main() calls add_can_command() under this define.
 if(TARGET auv-sim)
   target_link_libraries(auv-sim PRIVATE auv_sim_can)
   target_compile_definitions(auv-sim PRIVATE AUV_SIM_HAVE_CAN_NODE=1)

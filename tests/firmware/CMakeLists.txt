@@ -17,11 +17,11 @@ auv_add_gtest(NAME auv_firmware_alloc_tests
 # End to end on a real vcan0 (label vcan): two processes in lock-step, one-process/two-process
 # determinism, canplayer replay, a real-time run. Runs through tests/vcan/run-vcan-tests.sh (in
 # the QEMU guest where this host has no CAN), with the same properties as auv_add_vcan_test.
-if(AUV_VCAN_TESTS AND TARGET auv-sim-can)
+if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can)
   add_test(NAME vcan.firmware_e2e
     COMMAND ${PROJECT_SOURCE_DIR}/tests/vcan/run-vcan-tests.sh
             ${CMAKE_CURRENT_SOURCE_DIR}/vcan_e2e.sh $<TARGET_FILE:auv-fw>
-            $<TARGET_FILE:auv-sim-can>
+            $<TARGET_FILE:auv-sim>
             ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

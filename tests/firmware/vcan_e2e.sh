@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # End-to-end firmware tests on a real vcan0 (run by tests/vcan/run-vcan-tests.sh, inside the QEMU
 # guest where this host has no CAN). Each check prints "e2e: PASS/FAIL <what>"; exit 1 on any FAIL.
-#   1. two processes, lock-step, disturbed spiral: auv-fw --lockstep and auv-sim-can --can vcan0;
+#   1. two processes, lock-step, disturbed spiral: auv-fw --lockstep and auv-sim can --can vcan0;
 #      no missed step, position RMS after the transient under E2E_RMS_BOUND_M.
 #   2. determinism: the one-process run (virtual bus) gives the same setpoint frames as (1).
 #   3. replay: canplayer replays the one-process log into a fresh auv-fw --lockstep, which sends
 #      the same setpoint frames again.
-#   4. real time: auv-fw and auv-sim-can --realtime for E2E_RT_DURATION_S simulated seconds;
-#      the firmware reports jitter statistics, no missed step logic applies, and the vehicle tracks.
-# Usage: vcan_e2e.sh AUV_FW AUV_SIM_CAN SCENARIO FW_CONFIG
+#   4. real time: auv-fw and auv-sim can --realtime for E2E_RT_DURATION_S simulated seconds;
+#      the firmware reports jitter statistics, its LoopTiming frames reach the bus, and the
+#      vehicle tracks.
+# Usage: vcan_e2e.sh AUV_FW AUV_SIM SCENARIO FW_CONFIG
 set -uo pipefail
-fw="$1"; simcan="$2"; scenario="$3"; fwcfg="$4"
+fw="$1"; sim="$2"; scenario="$3"; fwcfg="$4"
 iface="${AUV_E2E_IFACE:-vcan0}"
 dur="${E2E_DURATION_S:-20}"
 rt_dur="${E2E_RT_DURATION_S:-22}"
@@ -29,7 +30,7 @@ echo "e2e: work dir $work, interface $iface, ${dur} s lock-step, ${rt_dur} s rea
   >"$work/fw_lockstep.out" 2>&1 &
 fw_pid=$!
 sleep 1
-"$simcan" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --can "$iface" \
+"$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --can "$iface" \
   --out "$work/two" >"$work/sim_two.out" 2>&1
 sim_rc=$?
 wait "$fw_pid"; fw_rc=$?
@@ -41,7 +42,7 @@ if awk -v r="$rms" -v b="$bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0) }'; t
   pass "tracking: position RMS $rms m < $bound m"; else fail "tracking: position RMS '$rms' m, bound $bound m"; fi
 
 # 2. One process, same scenario: the same setpoint frames, byte for byte.
-"$simcan" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --out "$work/one" \
+"$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --out "$work/one" \
   >"$work/sim_one.out" 2>&1 || fail "one-process run exited $?"
 setpoints "$work/one/traffic.log" >"$work/sp_one.txt"
 setpoints "$work/two/traffic.log" >"$work/sp_two.txt"
@@ -75,7 +76,7 @@ sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
 "$fw" --config "$work/fw_rt.toml" --can "$iface" --duration-s "$((rt_dur + 3))" >"$work/fw_rt.out" 2>&1 &
 fw_pid=$!
 sleep 1
-"$simcan" can "$scenario" --set "sim.duration_s=$rt_dur" --fw-config "$fwcfg" --can "$iface" \
+"$sim" can "$scenario" --set "sim.duration_s=$rt_dur" --fw-config "$fwcfg" --can "$iface" \
   --realtime --out "$work/rt" >"$work/sim_rt.out" 2>&1
 sim_rc=$?
 wait "$fw_pid"; fw_rc=$?
