@@ -524,8 +524,9 @@ def write_doc(args, results, ablations, can):
         "    cmake --build build/default --target results",
         "",
         "which runs every scenario of `sim_host/scenarios/` with `auv-sim run` (lock-step, ideal "
-        "sampled full-state measurement), copies the plots to `docs/figures/` and writes this "
-        "file. Sections marked **[generated]** are produced from the runs' `metrics.json` only; "
+        "sampled full-state measurement), then runs each of them again through the firmware over "
+        "CAN with `auv-sim can` (section \"Through the firmware over CAN\"), copies the plots "
+        "to `docs/figures/` and writes this file. Sections marked **[generated]** are produced from the runs' `metrics.json` only; "
         "the section marked **[commentary]** was written by hand after reading these numbers "
         "(source: `sim_host/plots/results_commentary.md`) and must be re-read when gains or "
         "the model change. Metric definitions: docs/simulator.md, \"Metrics\".",
