@@ -526,7 +526,8 @@ def write_doc(args, results, ablations, can):
         "which runs every scenario of `sim_host/scenarios/` with `auv-sim run` (lock-step, ideal "
         "sampled full-state measurement), then runs each of them again through the firmware over "
         "CAN with `auv-sim can` (section \"Through the firmware over CAN\"), copies the plots "
-        "to `docs/figures/` and writes this file. Sections marked **[generated]** are produced from the runs' `metrics.json` only; "
+        "to `docs/figures/` and writes this file. Sections marked **[generated]** are produced "
+        "from the runs' `metrics.json` and `auv-sim can` summaries only; "
         "the section marked **[commentary]** was written by hand after reading these numbers "
         "(source: `sim_host/plots/results_commentary.md`) and must be re-read when gains or "
         "the model change. Metric definitions: docs/simulator.md, \"Metrics\".",
