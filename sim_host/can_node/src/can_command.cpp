@@ -22,15 +22,18 @@ struct CanOptions {
   std::string node_config = AUV_SIM_CAN_DEFAULT_NODE_CONFIG;
   std::string interface = "virtual";
   bool realtime = false;
-  std::string out_dir = "can_run";
+  std::string out_dir;  ///< empty: results/<scenario-name>_can
   std::string log_path;
 };
 
-int run_can(const CanOptions& o) {
+int run_can(CanOptions o) {
   const ScenarioLoad sl = load_scenario_file(o.scenario, o.overrides);
   if (!sl.config) {
     std::fprintf(stderr, "auv-sim can: %s\n", sl.error.c_str());
     return 2;
+  }
+  if (o.out_dir.empty()) {
+    o.out_dir = "results/" + std::filesystem::path(o.scenario).stem().string() + "_can";
   }
   firmware::FirmwareConfig fw;
   std::string error;
@@ -109,8 +112,8 @@ void add_can_command(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_flag("--realtime", opts->realtime,
                 "SocketCAN only: run on the simulator's own real-time clock (no Sync)");
-  cmd->add_option("--out", opts->out_dir, "output folder (traffic.log, can_steps.csv)")
-      ->capture_default_str();
+  cmd->add_option("--out", opts->out_dir,
+                  "output folder (traffic.log, can_steps.csv); default results/<scenario>_can");
   cmd->add_option("--log", opts->log_path, "candump log path (default: OUT/traffic.log)");
   cmd->callback([opts, exit_code]() { *exit_code = run_can(*opts); });
 }
