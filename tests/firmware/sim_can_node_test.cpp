@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "auv/hal/virtual_bus.hpp"
 
@@ -24,8 +27,10 @@ struct NodeBench {
   NodeConfig node{};
   std::uint8_t counter = 0;
   std::unique_ptr<SimCanNode> sim;
+  std::vector<std::uint16_t> dvl_sample_ms;
 
-  NodeBench() {
+  NodeBench() : NodeBench(NodeConfig{}) {}
+  explicit NodeBench(const NodeConfig& cfg) : node(cfg) {
     node.arm_at_s = -1.0;
     node.start_trajectory_at_s = -1.0;
     sim = std::make_unique<SimCanNode>(
@@ -41,15 +46,20 @@ struct NodeBench {
     }
     counter = static_cast<std::uint8_t>((counter + 1U) % 16U);
   }
-  /// Runs the node for `ms` milliseconds in 5 ms periods; counts frames by ID on the fw side.
+  /// Runs the node for `ms` milliseconds in 5 ms periods; counts frames by ID on the fw side and
+  /// keeps the sample_time_ms of every DVL frame in arrival order.
   std::map<std::uint32_t, int> run(TimeNs from_ms, TimeNs ms) {
     std::map<std::uint32_t, int> seen;
     for (TimeNs t = from_ms * kMs; t < (from_ms + ms) * kMs; t += 5 * kMs) {
       sim->receive(t, 0);
       sim->emit(t, false, 0);
       auv::hal::RxFrame rx;
-      while (fw_port->receive(rx))
+      while (fw_port->receive(rx)) {
         ++seen[rx.frame.id];
+        const auto dvl = proto::decode<proto::DvlVelocity>(rx.frame);
+        if (dvl.ok())
+          dvl_sample_ms.push_back(dvl.msg.sample_time_ms);
+      }
       sim->advance_to(t + 5 * kMs);
     }
     return seen;
@@ -104,6 +114,66 @@ TEST(SimCanNode, ThrustIsSaturatedAtTheThrusterLimit) {
   }
   EXPECT_LE(b.sim->thrust_n()(0), 300.0 + 1e-9);
   EXPECT_GT(b.sim->thrust_n()(0), 290.0);
+}
+
+// A 3 Hz DVL (333.33 ms, not a whole number of 5 ms ticks) gives exactly 3 samples in every
+// simulated second over 10 s, sample k on the first tick at or after k * 1000 / 3 ms.
+TEST(SimCanNode, ThreeHzDvlSamplesThreeTimesEverySecond) {
+  NodeConfig cfg;
+  cfg.dvl.rate_hz = 3.0;
+  cfg.dvl.latency_ms = 0.0;
+  NodeBench b(cfg);
+  b.run(0, 10'000);
+  ASSERT_EQ(b.dvl_sample_ms.size(), 30U);
+  std::array<int, 10> per_second{};
+  for (std::size_t k = 0; k < b.dvl_sample_ms.size(); ++k) {
+    const auto ticks = static_cast<std::uint16_t>((k * 200U + 2U) / 3U);  // ceil(k * 200 / 3)
+    EXPECT_EQ(b.dvl_sample_ms[k], ticks * 5U) << "sample " << k;
+    ++per_second.at(b.dvl_sample_ms[k] / 1000U);
+  }
+  for (std::size_t s = 0; s < per_second.size(); ++s)
+    EXPECT_EQ(per_second[s], 3) << "second " << s;
+  EXPECT_EQ(b.dvl_sample_ms[1], 335U);
+  EXPECT_EQ(b.dvl_sample_ms[2], 670U);
+  EXPECT_EQ(b.dvl_sample_ms[3], 1000U);
+}
+
+std::string node_toml(const std::string& dvl_rate) {
+  return "[clock]\ntick_ms = 5.0\n"
+         "[dvl]\nrate_hz = " +
+         dvl_rate +
+         "\nlatency_ms = 60.0\nnoise_m_s = 0.0\ndropout_start_s = -1.0\n"
+         "dropout_end_s = -1.0\n"
+         "[position]\nrate_hz = 4.0\nlatency_ms = 60.0\nnoise_m = 0.0\n"
+         "[depth]\nrate_hz = 20.0\nlatency_ms = 10.0\nnoise_m = 0.0\n"
+         "[ahrs]\nrate_hz = 50.0\nlatency_ms = 5.0\nheading_noise_rad = 0.0\n"
+         "yaw_rate_noise_rad_s = 0.0\n"
+         "[thrusters]\ntime_constant_s = 0.05\nesc_setpoint_timeout_ms = 200.0\n"
+         "telemetry_period_ms = 100.0\n"
+         "[heartbeat]\nperiod_ms = 1000.0\nstop_at_s = -1.0\ntopside = false\n"
+         "[topside]\narm_at_s = 0.5\nstart_trajectory_at_s = 1.0\n"
+         "[noise]\nseed = 1\n";
+}
+
+// A rate whose period is not a whole number of ticks is accepted; the tick rate itself too.
+TEST(SimCanNodeConfig, AcceptsRatesUpToTheTickRate) {
+  for (const char* rate : {"3.0", "7.3", "200.0"}) {
+    NodeConfig c;
+    std::string error;
+    EXPECT_TRUE(auv::sim::can_node::parse_node_config(node_toml(rate), c, error))
+        << rate << ": " << error;
+    EXPECT_DOUBLE_EQ(c.dvl.rate_hz, std::stod(rate));
+  }
+}
+
+// Non-positive, non-finite and above-tick-rate rates are refused with the field named.
+TEST(SimCanNodeConfig, RejectsBadRates) {
+  for (const char* rate : {"0.0", "-3.0", "nan", "inf", "201.0"}) {
+    NodeConfig c;
+    std::string error;
+    EXPECT_FALSE(auv::sim::can_node::parse_node_config(node_toml(rate), c, error)) << rate;
+    EXPECT_NE(error.find("dvl.rate_hz"), std::string::npos) << rate << ": " << error;
+  }
 }
 
 }  // namespace

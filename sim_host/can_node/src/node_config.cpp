@@ -111,16 +111,17 @@ class Section {
   const toml::table* table_ = nullptr;
 };
 
-/// Period of a rate in whole ticks, or an error.
+/// A sensor samples at most once per tick: its period must be at least clock.tick_ms. Periods need
+/// not be whole ticks (samples snap to the tick at or after their ideal instant).
 void check_period(const SensorTiming& t, double tick_ms, std::string_view name,
                   std::string& error) {
   if (!error.empty())
     return;
-  const double ticks = 1000.0 / t.rate_hz / tick_ms;
-  if (std::abs(ticks - std::round(ticks)) > 1e-9 || ticks < 1.0) {
-    error = "node config: " + std::string(name) + ".rate_hz gives a period of " +
-            fmt(1000.0 / t.rate_hz) + " ms, not a whole number of clock.tick_ms (" + fmt(tick_ms) +
-            " ms)";
+  const double period_ms = 1000.0 / t.rate_hz;
+  if (!(period_ms >= tick_ms * (1.0 - 1e-12))) {
+    error = "node config: " + std::string(name) + ".rate_hz = " + fmt(t.rate_hz) +
+            " Hz gives a period of " + fmt(period_ms) + " ms, shorter than clock.tick_ms (" +
+            fmt(tick_ms) + " ms): at most " + fmt(1000.0 / tick_ms) + " Hz";
   }
 }
 

@@ -19,6 +19,12 @@ double ns_to_s(TimeNs ns) {
   return static_cast<double>(ns) * 1e-9;
 }
 
+/// Ideal instant of sample k of a sensor at rate_hz: round(k * 1e9 / rate_hz) ns. Computed from k,
+/// not accumulated, so a period that is not a whole number of ns or ticks never drifts.
+TimeNs sample_instant_ns(std::uint64_t k, double rate_hz) {
+  return static_cast<TimeNs>(std::llround(static_cast<double>(k) * 1e9 / rate_hz));
+}
+
 double wrap_two_pi(double a) {
   const double two_pi = 2.0 * std::numbers::pi;
   double w = std::fmod(a, two_pi);
@@ -41,8 +47,7 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s, scenario.initial),
       receiver_(proto::LinkReceiverConfig{8, true}),
       rng_(node.noise_seed) {
-  period_ns_ = {ms_to_ns(1000.0 / node.dvl.rate_hz), ms_to_ns(1000.0 / node.position.rate_hz),
-                ms_to_ns(1000.0 / node.depth.rate_hz), ms_to_ns(1000.0 / node.ahrs.rate_hz)};
+  rate_hz_ = {node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz};
   thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
   sample_sensors(0);
 }
@@ -100,11 +105,18 @@ void SimCanNode::queue_sensor(const M& msg, TimeNs sample_ns, double latency_ms)
   ++pending_count_;
 }
 
+bool SimCanNode::sample_due(std::size_t sensor, TimeNs t_ns) {
+  if (sample_instant_ns(sample_index_[sensor], rate_hz_[sensor]) > t_ns) {
+    return false;
+  }
+  ++sample_index_[sensor];
+  return true;
+}
+
 void SimCanNode::sample_sensors(TimeNs t_ns) {
   const PlantState& x = plant_.state();
   const double t_s = ns_to_s(t_ns);
-  if (next_sample_ns_[0] <= t_ns) {
-    next_sample_ns_[0] += period_ns_[0];
+  if (sample_due(0, t_ns)) {
     proto::DvlVelocity m;
     m.bottom_lock = !(cfg_.dvl_dropout_start_s >= 0.0 && t_s >= cfg_.dvl_dropout_start_s &&
                       t_s < cfg_.dvl_dropout_end_s);
@@ -114,8 +126,7 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.w_m_s = x.body_vel(2) + cfg_.dvl_noise_m_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.dvl.latency_ms);
   }
-  if (next_sample_ns_[1] <= t_ns) {
-    next_sample_ns_[1] += period_ns_[1];
+  if (sample_due(1, t_ns)) {
     proto::PositionFix m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
@@ -123,16 +134,14 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.y_m = x.pose(1) + cfg_.position_noise_m * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.position.latency_ms);
   }
-  if (next_sample_ns_[2] <= t_ns) {
-    next_sample_ns_[2] += period_ns_[2];
+  if (sample_due(2, t_ns)) {
     proto::PressureDepth m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
     m.depth_m = x.pose(2) + cfg_.depth_noise_m * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.depth.latency_ms);
   }
-  if (next_sample_ns_[3] <= t_ns) {
-    next_sample_ns_[3] += period_ns_[3];
+  if (sample_due(3, t_ns)) {
     proto::Ahrs m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);

@@ -12,7 +12,7 @@
 namespace auv::sim::can_node {
 
 struct SensorTiming {
-  double rate_hz = 0.0;     ///< sampling rate; its period must be a whole number of ticks
+  double rate_hz = 0.0;     ///< sampling rate, finite, > 0 and at most the tick rate
   double latency_ms = 0.0;  ///< sample instant -> frame on the bus (>= 0)
 };
 

@@ -7,7 +7,10 @@
 // Time: sim time t starts at 0; bus time = t + bus_epoch_ns (lock-step: epoch 0, so bus time is
 // sim time; real time: the CLOCK_MONOTONIC instant of t = 0, shared with auv-fw on one host).
 // Everything advances in ticks of NodeConfig::tick_ms; a lock-step period is a whole number of
-// ticks. Host code; allocation happens in the constructor only.
+// ticks. Sample k of a sensor at rate_hz is taken on the first tick at or after its ideal instant
+// round(k * 1e9 / rate_hz) ns, so any rate up to the tick rate is exact on average (3 Hz gives 3
+// samples in every simulated second) and runs stay deterministic. Host code; allocation happens
+// in the constructor only.
 #pragma once
 
 #include <array>
@@ -72,6 +75,8 @@ class SimCanNode {
   template <typename M>
   void send_now(const M& msg);
   void sample_sensors(TimeNs t_ns);
+  /// True (and counts the sample) when the sensor's next ideal instant is at or before t_ns.
+  bool sample_due(std::size_t sensor, TimeNs t_ns);
   std::uint16_t sample_time_ms(TimeNs t_ns) const;
   void send_frame(const hal::CanFrame& f);
 
@@ -87,8 +92,8 @@ class SimCanNode {
   std::normal_distribution<double> gauss_{0.0, 1.0};
 
   TimeNs t_ns_ = 0;
-  std::array<TimeNs, 4> next_sample_ns_{};  ///< dvl, position, depth, ahrs
-  std::array<TimeNs, 4> period_ns_{};
+  std::array<std::uint64_t, 4> sample_index_{};  ///< next sample k: dvl, position, depth, ahrs
+  std::array<double, 4> rate_hz_{};
   std::array<Pending, 128> pending_{};
   std::size_t pending_count_ = 0;
   std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
