@@ -30,14 +30,14 @@ REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 FW_CONFIG = os.path.join(REPO, "firmware", "config", "auv-fw.toml")
 NODE_DEFAULT = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_default.toml")
 NODE_IDEAL = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_ideal.toml")
-# Firmware-in-the-loop runs: controllers, the realistic DVL sample period of the main table, and
-# the DVL-rate sweep (periods in ms x DVL latency in ms; None = the node config's own latency).
-# The CAN node samples on its clock.tick_ms grid (5 ms, integer ns), which cannot make 333.3 ms:
-# "3 Hz" is run as 335 ms (2.985 Hz), the nearest slower period on the grid.
+# Firmware-in-the-loop runs: controllers, the realistic DVL rate of the main table, and the
+# DVL-rate sweep (rates in Hz x DVL latency in ms; None = the node config's own latency). The CAN
+# node takes sample k on the first clock.tick_ms tick at or after k / rate_hz, so 3 Hz is exactly
+# 3 samples per second (335, 670, 1000 ms, ...).
 CAN_CONTROLLERS = ["gsta_tde", "nominal_gsta"]
-CAN_DVL_PERIOD_MS = 335.0
+CAN_DVL_RATE_HZ = 3.0
 SWEEP_SCENARIOS = ["spiral_disturbed_ts50", "depth_yaw_ts100_h400"]
-SWEEP_PERIODS_MS = [335.0, 250.0, 200.0, 100.0]
+SWEEP_RATES_HZ = [3.0, 4.0, 5.0, 10.0]
 SWEEP_LATENCIES_MS = [None, 0.0]
 FW_MODE = {0: "init", 1: "disarmed", 2: "armed hold", 3: "tracking", 4: "failsafe"}
 # Paper order (sections 5.1-5.4); scenarios not listed follow alphabetically.
@@ -204,10 +204,9 @@ def fw_config(args, period_s, tde_delay_s, kind):
     return write_config(os.path.join(args.work, "can", "configs", name), text)
 
 
-def node_config(args, dvl_period_ms, dvl_latency_ms):
+def node_config(args, dvl_hz, dvl_latency_ms):
     """Node config: sensors_default.toml with the DVL (velocity and its navigation fix, one
-    instrument) sampled every dvl_period_ms and, unless None, the DVL latency dvl_latency_ms."""
-    dvl_hz = 1000.0 / dvl_period_ms
+    instrument) sampled at dvl_hz and, unless None, the DVL latency dvl_latency_ms."""
     with open(NODE_DEFAULT, encoding="utf-8") as f:
         text = f.read()
     for section in ("dvl", "position"):
@@ -215,7 +214,7 @@ def node_config(args, dvl_period_ms, dvl_latency_ms):
         if dvl_latency_ms is not None:
             text = set_toml_key(text, section, "latency_ms", f"{dvl_latency_ms:.1f}", NODE_DEFAULT)
     lat = "" if dvl_latency_ms is None else f"_lat{dvl_latency_ms:g}"
-    name = f"sensors_dvl{dvl_period_ms:g}ms{lat}.toml"
+    name = f"sensors_dvl{dvl_hz:g}hz{lat}.toml"
     return write_config(os.path.join(args.work, "can", "configs", name), text)
 
 
@@ -268,7 +267,7 @@ def run_can_all(args, results):
               "the firmware section is left out", flush=True)
         return None
     by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
-    node_real = node_config(args, CAN_DVL_PERIOD_MS, None)
+    node_real = node_config(args, CAN_DVL_RATE_HZ, None)
     table = []
     for name, (m, _) in results.items():
         print(f"make_results: {name} through the firmware over CAN", flush=True)
@@ -277,7 +276,7 @@ def run_can_all(args, results):
             base = os.path.join(args.work, "can", name, kind)
             ideal = run_can(args, by_name[name], fw, NODE_IDEAL, os.path.join(base, "ideal"))
             real = run_can(args, by_name[name], fw, node_real,
-                           os.path.join(base, f"dvl{CAN_DVL_PERIOD_MS:g}ms"))
+                           os.path.join(base, f"dvl{CAN_DVL_RATE_HZ:g}hz"))
             table.append((name, m, kind, ideal, real))
     sweep = {}
     for scen in SWEEP_SCENARIOS:
@@ -289,17 +288,17 @@ def run_can_all(args, results):
         for kind in CAN_CONTROLLERS:
             fw = fw_config(args, m["sample_period_s"], m["tde_delay_s"], kind)
             for lat in SWEEP_LATENCIES_MS:
-                for period_ms in SWEEP_PERIODS_MS:
-                    node = node_config(args, period_ms, lat)
+                for rate_hz in SWEEP_RATES_HZ:
+                    node = node_config(args, rate_hz, lat)
                     out = os.path.join(args.work, "can", "dvl_sweep", scen,
                                        f"{kind}_{os.path.splitext(os.path.basename(node))[0]}")
-                    sweep[scen][1].append((kind, period_ms, lat,
+                    sweep[scen][1].append((kind, rate_hz, lat,
                                            run_can(args, by_name[scen], fw, node, out)))
     return table, sweep
 
 
-def hz_label(period_ms):
-    return f"{1000.0 / period_ms:.4g} Hz"
+def hz_label(rate_hz):
+    return f"{rate_hz:g} Hz"
 
 
 def can_window(m):
@@ -313,10 +312,10 @@ def mode_note(s):
 def can_table(rows):
     lines = ["| scenario | Ts (s) | h (s) | controller | window | pos RMS, ideal sampling (m) | "
              "pos RMS, CAN + ideal sensors (m) | pos RMS, CAN + realistic sensors, DVL "
-             f"{hz_label(CAN_DVL_PERIOD_MS)} (m) | yaw RMS, ideal sampling (rad) | yaw RMS, CAN + "
-             f"ideal sensors (rad) | yaw RMS, CAN + DVL {hz_label(CAN_DVL_PERIOD_MS)} (rad) | "
+             f"{hz_label(CAN_DVL_RATE_HZ)} (m) | yaw RMS, ideal sampling (rad) | yaw RMS, CAN + "
+             f"ideal sensors (rad) | yaw RMS, CAN + DVL {hz_label(CAN_DVL_RATE_HZ)} (rad) | "
              "thruster at limit, CAN + ideal sensors (% of steps) | thruster at limit, CAN + "
-             f"DVL {hz_label(CAN_DVL_PERIOD_MS)} (% of steps) |",
+             f"DVL {hz_label(CAN_DVL_RATE_HZ)} (% of steps) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, m, kind, ideal, real in rows:
         c = ctrl(m, kind)
@@ -344,9 +343,9 @@ def sweep_table(rows):
              "|---|---|---|---|---|---|---|---|---|"]
     with open(NODE_DEFAULT, "rb") as f:
         default_lat = tomllib.load(f)["dvl"]["latency_ms"]
-    for kind, period_ms, lat, s in rows:
+    for kind, rate_hz, lat, s in rows:
         lat_txt = f"{float(default_lat):g} (default)" if lat is None else f"{lat:g}"
-        lines.append(f"| {LABEL[kind]} | {period_ms:g} | {1000.0 / period_ms:.4g} | {lat_txt} | "
+        lines.append(f"| {LABEL[kind]} | {1000.0 / rate_hz:.4g} | {rate_hz:g} | {lat_txt} | "
                      f"{fmt(num(s, 'position_rms_m'))}{mode_note(s)} | "
                      f"{fmt(num(s, 'position_max_m'))} | "
                      f"{fmt(num(s, 'position_rms_disturbed_m'))} | {fmt(num(s, 'yaw_rms_rad'))} | "
@@ -387,10 +386,10 @@ def can_section(can):
         "`sim_host/can_node/config/sensors_ideal.toml` (every sensor at 20 Hz, no latency, no "
         "noise, 1 ms thruster lag), which isolates the allocation and saturation; *CAN + "
         f"realistic sensors* uses `sim_host/can_node/config/sensors_default.toml` with the DVL "
-        f"velocity and its navigation position fix both sampled every {CAN_DVL_PERIOD_MS:g} ms "
-        f"({hz_label(CAN_DVL_PERIOD_MS)}: the node samples on its {d['clock']['tick_ms']:g} ms "
-        "tick grid, which has no 333.3 ms period, so \"3 Hz\" is the nearest slower period on "
-        f"it) instead of its {d['dvl']['rate_hz']:g} Hz; the rest as shipped: DVL latency "
+        f"velocity and its navigation position fix both sampled at {hz_label(CAN_DVL_RATE_HZ)} "
+        f"(sample k on the first {d['clock']['tick_ms']:g} ms tick at or after k / rate, so "
+        f"exactly {CAN_DVL_RATE_HZ:g} samples per second) instead of its "
+        f"{d['dvl']['rate_hz']:g} Hz; the rest as shipped: DVL latency "
         f"{d['dvl']['latency_ms']:g} ms and noise {d['dvl']['noise_m_s']:g} m/s, position fix "
         f"noise {d['position']['noise_m']:g} m, depth {d['depth']['rate_hz']:g} Hz, AHRS "
         f"{d['ahrs']['rate_hz']:g} Hz, thruster time constant "
@@ -407,7 +406,7 @@ def can_section(can):
         "",
         "### What the slow DVL costs: DVL-rate sweep [generated]",
         "",
-        "`sensors_default.toml` with only the DVL sample period (velocity and position fix) "
+        "`sensors_default.toml` with only the DVL sample rate (velocity and position fix) "
         "changed and, in the second half of each controller's rows, the DVL latency set to 0; "
         "every other sensor, the thrusters and the firmware config as in the table above.",
         "",
