@@ -86,6 +86,8 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
     }
     const bool wanted = std::holds_alternative<proto::Command>(d.msg) ||
                         std::holds_alternative<proto::Ahrs>(d.msg) ||
+                        std::holds_alternative<proto::AhrsMotion>(d.msg) ||
+                        std::holds_alternative<proto::ThrusterTelemetry>(d.msg) ||
                         std::holds_alternative<proto::PressureDepth>(d.msg) ||
                         std::holds_alternative<proto::DvlVelocity>(d.msg) ||
                         std::holds_alternative<proto::PositionFix>(d.msg) ||
@@ -98,12 +100,13 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       ++counters_.queue_overflows;
       continue;
     }
-    queue_[queued_++] = d.msg;
+    queue_[queued_++] = Queued{d.msg, rx.timestamp_ns};
   }
   return result;
 }
 
-void FirmwareLoop::apply_message(const proto::AnyMessage& msg, TimeNs now_ns) {
+void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
+  const proto::AnyMessage& msg = q.msg;
   if (const auto* m = std::get_if<proto::Ahrs>(&msg)) {
     front_end_.on_ahrs({unwrap_sample_time(m->sample_time_ms, now_ns), m->heading_rad,
                         m->yaw_rate_rad_s, m->valid});
@@ -205,7 +208,7 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
 
   // 1. Inputs: sensor samples and heartbeats first, so commands see this step's health.
   for (std::size_t i = 0; i < queued_; ++i) {
-    if (!std::holds_alternative<proto::Command>(queue_[i])) {
+    if (!std::holds_alternative<proto::Command>(queue_[i].msg)) {
       apply_message(queue_[i], now_ns);
     }
   }
@@ -236,7 +239,7 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   modes_.update(verdict);
 
   for (std::size_t i = 0; i < queued_; ++i) {
-    if (const auto* cmd = std::get_if<proto::Command>(&queue_[i])) {
+    if (const auto* cmd = std::get_if<proto::Command>(&queue_[i].msg)) {
       handle_command(*cmd, now_ns);
     }
   }

@@ -12,6 +12,8 @@ std::string_view to_string(MessageKind kind) {
       return "ThrusterSetpoints";
     case MessageKind::kAhrs:
       return "Ahrs";
+    case MessageKind::kAhrsMotion:
+      return "AhrsMotion";
     case MessageKind::kPressureDepth:
       return "PressureDepth";
     case MessageKind::kDvlVelocity:

@@ -80,10 +80,18 @@ struct LoopCounters {
 };
 
 /// What the loop did in its latest step (for tests, logs and the one-process runner).
+/// Estimated state in the order [x, y, z, psi, u, v, w, r] (units of control::StateEstimate).
+using NavVector = Eigen::Matrix<double, 8, 1>;
+using NavCovariance = Eigen::Matrix<double, 8, 8>;
+
 struct StepReport {
   Mode mode = Mode::kDisarmed;
   bool tracking = false;  ///< armed and following the trajectory (else holding a pose)
   control::StateEstimate estimate{};
+  /// Covariance of `estimate` at now, in NavVector order; meaningful only when
+  /// estimate_has_covariance (the navigation filter; the hold and model policies have none).
+  NavCovariance estimate_covariance = NavCovariance::Zero();
+  bool estimate_has_covariance = false;
   control::ReferenceSample reference{};
   control::ControlOutput control{};
   control::Vec4 requested = control::Vec4::Zero();  ///< force handed to the allocation
@@ -126,7 +134,13 @@ class FirmwareLoop {
   std::uint64_t rx_rejected() const { return receiver_.rejected_total(); }
 
  private:
-  void apply_message(const hal::proto::AnyMessage& msg, TimeNs now_ns);
+  /// A decoded message and the bus's reception time of its frame (RxFrame::timestamp_ns).
+  struct Queued {
+    hal::proto::AnyMessage msg{};
+    TimeNs rx_time_ns = 0;
+  };
+
+  void apply_message(const Queued& q, TimeNs now_ns);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
   void send(const hal::proto::Encoded& e);
   template <typename M>
@@ -143,7 +157,7 @@ class FirmwareLoop {
   control::TrackingController controller_;
   ThrustAllocator allocator_;
 
-  std::array<hal::proto::AnyMessage, kMaxQueuedMessages> queue_{};
+  std::array<Queued, kMaxQueuedMessages> queue_{};
   std::size_t queued_ = 0;
   std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
 

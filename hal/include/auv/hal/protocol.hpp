@@ -42,6 +42,7 @@ enum class MessageKind : std::uint8_t {
   kCommand,
   kThrusterSetpoints,
   kAhrs,
+  kAhrsMotion,
   kPressureDepth,
   kDvlVelocity,
   kPositionFix,
@@ -133,6 +134,18 @@ inline constexpr std::array<SignalSpec, 4> kAhrs{{
     kSampleTime,
     {"heading", 27, 16, false, 0.0001, 0.0, 0.0, 6.2831, "rad", "yaw psi, NED, [0, 2 pi)"},
     {"yaw_rate", 43, 16, true, 0.0005, 0.0, -16.0, 16.0, "rad/s", "body yaw rate r"},
+}};
+// Body-frame linear acceleration with gravity removed (an AHRS's "free acceleration", rotated into
+// the body frame): a = R^T d2p/dt2, so du/dt = a_x + r v, dv/dt = a_y - r u, dw/dt = a_z.
+inline constexpr std::array<SignalSpec, 5> kAhrsMotion{{
+    sensor_valid("valid", "1 = measurement valid"),
+    kSampleTime,
+    {"accel_x", 27, 12, true, 0.005, 0.0, -10.24, 10.235, "m/s^2",
+     "body x acceleration, gravity removed"},
+    {"accel_y", 39, 12, true, 0.005, 0.0, -10.24, 10.235, "m/s^2",
+     "body y acceleration, gravity removed"},
+    {"accel_z", 51, 12, true, 0.005, 0.0, -10.24, 10.235, "m/s^2",
+     "body z acceleration (down), gravity removed"},
 }};
 inline constexpr std::array<SignalSpec, 3> kPressureDepth{{
     sensor_valid("valid", "1 = measurement valid"),
@@ -229,7 +242,7 @@ inline constexpr std::uint8_t kThrustersPerSetpointFrame = 3;
 inline constexpr std::uint8_t kSetpointGroups = 3;  ///< 3 + 3 + 2 thrusters
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 29> kMessages{{
+inline constexpr std::array<MessageSpec, 30> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
     {"Command", MessageKind::kCommand, 0x020, 0, 0, "Topside", tables::kCommand,
@@ -241,6 +254,8 @@ inline constexpr std::array<MessageSpec, 29> kMessages{{
     {"ThrusterSetpoints2", MessageKind::kThrusterSetpoints, 0x102, 2, 50, "Firmware",
      tables::kSetpoints2, "thrusters 6..7"},
     {"Ahrs", MessageKind::kAhrs, 0x200, 0, 10, "Ahrs", tables::kAhrs, "heading and yaw rate"},
+    {"AhrsMotion", MessageKind::kAhrsMotion, 0x201, 0, 10, "Ahrs", tables::kAhrsMotion,
+     "body-frame linear acceleration, gravity removed, sampled with Ahrs"},
     {"PressureDepth", MessageKind::kPressureDepth, 0x210, 0, 50, "Pressure", tables::kPressureDepth,
      "depth from the pressure sensor"},
     {"DvlVelocity", MessageKind::kDvlVelocity, 0x220, 0, 250, "Dvl", tables::kDvlVelocity,
@@ -494,6 +509,13 @@ struct Ahrs {
   double yaw_rate_rad_s = 0.0;
   friend constexpr bool operator==(const Ahrs&, const Ahrs&) = default;
 };
+/// Sent right after the Ahrs frame of the same sample instant (same sample_time).
+struct AhrsMotion {
+  bool valid = false;
+  std::uint16_t sample_time_ms = 0;    ///< low 14 bits of bus time
+  std::array<double, 3> accel_m_s2{};  ///< body x, y, z (down), gravity removed
+  friend constexpr bool operator==(const AhrsMotion&, const AhrsMotion&) = default;
+};
 struct PressureDepth {
   bool valid = false;
   std::uint16_t sample_time_ms = 0;
@@ -568,9 +590,9 @@ struct Heartbeat {
 };
 
 using AnyMessage =
-    std::variant<std::monostate, Sync, Command, ThrusterSetpoints, Ahrs, PressureDepth, DvlVelocity,
-                 PositionFix, ThrusterTelemetry, ControllerStatus, ControllerSigma, ControllerError,
-                 ControllerFaults, LoopTiming, Heartbeat>;
+    std::variant<std::monostate, Sync, Command, ThrusterSetpoints, Ahrs, AhrsMotion, PressureDepth,
+                 DvlVelocity, PositionFix, ThrusterTelemetry, ControllerStatus, ControllerSigma,
+                 ControllerError, ControllerFaults, LoopTiming, Heartbeat>;
 
 /// Physical signal values of one message, in table order.
 using SignalValues = std::array<double, kMaxSignals>;
@@ -662,6 +684,21 @@ struct MessageTraits<Ahrs> {
   }
   static constexpr Ahrs from_values(const SignalValues& v, std::uint8_t) {
     return {v[0] != 0.0, detail::to_uint<std::uint16_t>(v[1]), v[2], v[3]};
+  }
+};
+template <>
+struct MessageTraits<AhrsMotion> {
+  static constexpr MessageKind kKind = MessageKind::kAhrsMotion;
+  static constexpr std::uint8_t instance(const AhrsMotion&) { return 0; }
+  static constexpr void to_values(const AhrsMotion& m, SignalValues& v) {
+    v[0] = m.valid ? 1.0 : 0.0;
+    v[1] = static_cast<double>(m.sample_time_ms % kSampleTimeModulo_ms);
+    v[2] = m.accel_m_s2[0];
+    v[3] = m.accel_m_s2[1];
+    v[4] = m.accel_m_s2[2];
+  }
+  static constexpr AhrsMotion from_values(const SignalValues& v, std::uint8_t) {
+    return {v[0] != 0.0, detail::to_uint<std::uint16_t>(v[1]), {v[2], v[3], v[4]}};
   }
 };
 template <>
@@ -1051,6 +1088,8 @@ constexpr AnyMessage make_message(const MessageSpec& spec, const SignalValues& v
       return MessageTraits<ThrusterSetpoints>::from_values(v, spec.instance);
     case MessageKind::kAhrs:
       return MessageTraits<Ahrs>::from_values(v, spec.instance);
+    case MessageKind::kAhrsMotion:
+      return MessageTraits<AhrsMotion>::from_values(v, spec.instance);
     case MessageKind::kPressureDepth:
       return MessageTraits<PressureDepth>::from_values(v, spec.instance);
     case MessageKind::kDvlVelocity:
