@@ -4,6 +4,8 @@ find_package(tomlplusplus 3 REQUIRED)
 
 add_library(auv_firmware STATIC
   src/allocation.cpp
+  src/nav_filter.cpp
+  src/thruster_model.cpp
   src/sensor_frontend.cpp
   src/mode_manager.cpp
   src/config.cpp

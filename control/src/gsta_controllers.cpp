@@ -121,7 +121,11 @@ ControlOutput GstaTdeController::update(const ReferenceSample& ref, const StateE
     tde_.push_gap();
     return core_.reject_input();
   }
-  tde_.push(x.body_vel);
+  if (x.has_body_acc && x.body_acc.allFinite()) {
+    tde_.push(x.body_vel, x.body_acc);
+  } else {
+    tde_.push(x.body_vel);
+  }
   const Vec4 term = delta_.cwiseProduct(tde_.estimate());
   ControlOutput out = core_.run(ref, x, term);
   tde_.set_last_force(out.force);

@@ -40,6 +40,12 @@ ControlOutput TrackingController::update(const ReferenceSample& ref, const State
       law_);
 }
 
+void TrackingController::report_delivered(const Vec4& delivered_force) {
+  if (auto* tde = std::get_if<GstaTdeController>(&law_)) {
+    tde->report_delivered(delivered_force);
+  }
+}
+
 void TrackingController::report_applied(const Vec4& applied_force) {
   std::visit(
       [&](auto& law) {

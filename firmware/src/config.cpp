@@ -259,7 +259,8 @@ void read_sensors(Reader r, FrontEndConfig& c) {
   std::string policy;
   r.string("velocity_policy", policy);
   if (r.ok() && !parse_velocity_policy(policy, c.velocity_policy)) {
-    r.fail(r.field("velocity_policy"), "must be \"hold\" or \"model\", got \"" + policy + "\"");
+    r.fail(r.field("velocity_policy"),
+           "must be \"filter\", \"hold\" or \"model\", got \"" + policy + "\"");
   }
   r.number("dvl_timeout_ms", c.timeout_ms[0], Bound::kPositive);
   r.number("position_timeout_ms", c.timeout_ms[1], Bound::kPositive);
@@ -402,8 +403,68 @@ void read_trajectory(Reader r, control::TrajectoryConfig& c) {
   }
 }
 
-void read_allocation(Reader r, AllocationConfig& c) {
-  r.only({"saturation"});
+void read_navigation(Reader r, NavFilterConfig& c) {
+  r.only({"fusion_delay_ms",
+          "imu_max_rate_hz",
+          "imu_timeout_ms",
+          "heading_fusion_period_ms",
+          "accel_noise_m_s2_rt_hz",
+          "accel_missing_noise_m_s2_rt_hz",
+          "accel_bias_noise_m_s3_rt_hz",
+          "gyro_noise_rad_s_rt_hz",
+          "gyro_bias_noise_rad_s2_rt_hz",
+          "position_noise_m_rt_s",
+          "dvl_noise_m_s",
+          "position_noise_m",
+          "depth_noise_m",
+          "heading_noise_rad",
+          "gate_nis",
+          "gate_reset_ms",
+          "init_velocity_m_s",
+          "init_accel_bias_m_s2",
+          "init_gyro_bias_rad_s",
+          "position_degraded_m",
+          "position_stale_m",
+          "velocity_degraded_m_s",
+          "velocity_stale_m_s",
+          "dvl_aid_timeout_ms"});
+  r.number("fusion_delay_ms", c.fusion_delay_ms, Bound::kPositive);
+  r.number("imu_max_rate_hz", c.imu_max_rate_hz, Bound::kPositive);
+  r.number("imu_timeout_ms", c.imu_timeout_ms, Bound::kPositive);
+  r.number("heading_fusion_period_ms", c.heading_fusion_period_ms, Bound::kNonNeg);
+  r.number("accel_noise_m_s2_rt_hz", c.accel_noise_m_s2_rt_hz, Bound::kNonNeg);
+  r.number("accel_missing_noise_m_s2_rt_hz", c.accel_missing_noise_m_s2_rt_hz, Bound::kNonNeg);
+  r.number("accel_bias_noise_m_s3_rt_hz", c.accel_bias_noise_m_s3_rt_hz, Bound::kNonNeg);
+  r.number("gyro_noise_rad_s_rt_hz", c.gyro_noise_rad_s_rt_hz, Bound::kNonNeg);
+  r.number("gyro_bias_noise_rad_s2_rt_hz", c.gyro_bias_noise_rad_s2_rt_hz, Bound::kNonNeg);
+  r.number("position_noise_m_rt_s", c.position_noise_m_rt_s, Bound::kNonNeg);
+  r.number("dvl_noise_m_s", c.dvl_noise_m_s, Bound::kPositive);
+  r.number("position_noise_m", c.position_noise_m, Bound::kPositive);
+  r.number("depth_noise_m", c.depth_noise_m, Bound::kPositive);
+  r.number("heading_noise_rad", c.heading_noise_rad, Bound::kPositive);
+  r.numbers("gate_nis", c.gate_nis, Bound::kPositive);
+  r.number("gate_reset_ms", c.gate_reset_ms, Bound::kPositive);
+  r.number("init_velocity_m_s", c.init_velocity_m_s, Bound::kPositive);
+  r.number("init_accel_bias_m_s2", c.init_accel_bias_m_s2, Bound::kPositive);
+  r.number("init_gyro_bias_rad_s", c.init_gyro_bias_rad_s, Bound::kPositive);
+  r.number("position_degraded_m", c.position_degraded_m, Bound::kPositive);
+  r.number("position_stale_m", c.position_stale_m, Bound::kPositive);
+  r.number("velocity_degraded_m_s", c.velocity_degraded_m_s, Bound::kPositive);
+  r.number("velocity_stale_m_s", c.velocity_stale_m_s, Bound::kPositive);
+  r.number("dvl_aid_timeout_ms", c.dvl_aid_timeout_ms, Bound::kPositive);
+}
+
+void read_allocation(Reader r, AllocationConfig& c, ThrusterModelConfig& m) {
+  r.only({"saturation", "thruster_time_constant_s", "telemetry_timeout_ms", "use_telemetry",
+          "lag_compensation"});
+  r.boolean("lag_compensation", m.lag_compensation);
+  r.number("thruster_time_constant_s", m.time_constant_s, Bound::kNonNeg);
+  r.number("telemetry_timeout_ms", m.telemetry_timeout_ms, Bound::kPositive);
+  r.boolean("use_telemetry", m.use_telemetry);
+  if (r.ok() && m.time_constant_s > 10.0) {
+    r.fail(r.field("thruster_time_constant_s"),
+           "must be <= 10 s, got " + fmt_number(m.time_constant_s));
+  }
   std::string s;
   r.string("saturation", s);
   if (!r.ok())
@@ -487,24 +548,34 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   }
   FirmwareConfig cfg;
   Reader r(&root, "", error);
-  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "failsafe", "vehicle", "controller",
-          "trajectory", "allocation", "thrusters"});
+  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "navigation", "failsafe", "vehicle",
+          "controller", "trajectory", "allocation", "thrusters"});
   read_loop(r.sub("loop"), cfg.loop);
   read_can(r.sub("can"), cfg.can);
   read_realtime(r.sub("realtime"), cfg.realtime);
   read_heartbeat(r.sub("heartbeat"), cfg.heartbeat);
   read_sensors(r.sub("sensors"), cfg.sensors);
+  read_navigation(r.sub("navigation"), cfg.sensors.nav);
   read_failsafe(r.sub("failsafe"), cfg.failsafe);
   read_vehicle(r.sub("vehicle"), cfg.controller.model);
   read_controller(r.sub("controller"), cfg.controller);
   read_trajectory(r.sub("trajectory"), cfg.trajectory);
-  read_allocation(r.sub("allocation"), cfg.allocation);
+  read_allocation(r.sub("allocation"), cfg.allocation, cfg.thruster_model);
   read_thrusters(r, cfg);
   if (!r.ok()) {
     return false;
   }
   cfg.controller.dt_s = cfg.loop.period_ms * 1e-3;
   cfg.sensors.model = cfg.controller.model;
+  cfg.sensors.period_s = cfg.loop.period_ms * 1e-3;
+  if (const std::string_view bad = nav_config_error(cfg.sensors.nav, cfg.sensors.period_s);
+      !bad.empty()) {
+    error = "config: navigation." + std::string(bad) +
+            " refused (out of range, or fusion_delay_ms and imu_max_rate_hz need more than the "
+            "filter's fixed " +
+            std::to_string(kNavMeasCapacity) + "-sample buffers)";
+    return false;
+  }
   const control::ConfigError ce = control::validate(cfg.controller);
   if (ce != control::ConfigError::kOk) {
     error =

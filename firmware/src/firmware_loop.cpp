@@ -63,6 +63,7 @@ FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
       front_end_(cfg.sensors),
       controller_(cfg.controller),
       allocator_(cfg.allocation),
+      thruster_model_(cfg.thruster_model, allocator_, cfg.loop.period_ms * 1e-3),
       pending_controller_(cfg.controller.kind) {}
 
 PollResult FirmwareLoop::poll(bool stop_at_sync) {
@@ -110,6 +111,14 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
   if (const auto* m = std::get_if<proto::Ahrs>(&msg)) {
     front_end_.on_ahrs({unwrap_sample_time(m->sample_time_ms, now_ns), m->heading_rad,
                         m->yaw_rate_rad_s, m->valid});
+  } else if (const auto* am = std::get_if<proto::AhrsMotion>(&msg)) {
+    front_end_.on_ahrs_motion({unwrap_sample_time(am->sample_time_ms, now_ns), am->accel_m_s2[0],
+                               am->accel_m_s2[1], am->accel_m_s2[2], am->valid});
+  } else if (const auto* tt = std::get_if<proto::ThrusterTelemetry>(&msg)) {
+    // Reception time on the step's clock: in lock-step the virtual bus's time is bus time; in
+    // real time both are CLOCK_MONOTONIC.
+    thruster_model_.on_telemetry(tt->thruster, tt->thrust_n, tt->armed,
+                                 std::min(q.rx_time_ns, now_ns));
   } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
     front_end_.on_depth({unwrap_sample_time(d->sample_time_ms, now_ns), d->depth_m, d->valid});
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {
@@ -207,6 +216,7 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   ++counters_.steps;
 
   // 1. Inputs: sensor samples and heartbeats first, so commands see this step's health.
+  front_end_.begin_step(now_ns);
   for (std::size_t i = 0; i < queued_; ++i) {
     if (!std::holds_alternative<proto::Command>(queue_[i].msg)) {
       apply_message(queue_[i], now_ns);
@@ -215,6 +225,11 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   StepReport& r = last_;
   r.estimate = front_end_.estimate(now_ns);
   r.health = front_end_.health(now_ns);
+  r.estimate_has_covariance = cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
+                              front_end_.nav_filter().initialised();
+  if (r.estimate_has_covariance) {
+    r.estimate_covariance = front_end_.nav_output().covariance;
+  }
   const std::uint8_t newly_failed =
       static_cast<std::uint8_t>(r.health.failed_required_mask & ~previous_failed_mask_);
   for (std::uint8_t bits = newly_failed; bits != 0;
@@ -311,7 +326,16 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   if (!armed_out) {
     axis_saturated_mask_ = 0;
   }
-  front_end_.record_applied_force(now_ns, r.allocation.achieved);
+  // What the thrusters will deliver over the coming period (lag model, ESC telemetry): the force
+  // the controller's TDE learns from and the model policy integrates.
+  if (mode == Mode::kArmed) {  // the failsafe action's plain setpoints are not led
+    r.allocation.thrust_n = thruster_model_.compensate(r.allocation.thrust_n, now_ns);
+  }
+  r.delivered = thruster_model_.apply(r.allocation.thrust_n, now_ns);
+  if (mode == Mode::kArmed && r.control.valid && r.allocation.valid) {
+    controller_.report_delivered(r.delivered);
+  }
+  front_end_.record_applied_force(now_ns, r.delivered);
   r.mode = mode;
   r.tracking = mode == Mode::kArmed && tracking_;
   r.setpoints_armed = armed_out;

@@ -48,7 +48,15 @@ std::string_view to_string(SensorStatus status) {
 }
 
 std::string_view to_string(VelocityPolicy policy) {
-  return policy == VelocityPolicy::kHold ? "hold" : "model";
+  switch (policy) {
+    case VelocityPolicy::kHold:
+      return "hold";
+    case VelocityPolicy::kModel:
+      return "model";
+    case VelocityPolicy::kFilter:
+      return "filter";
+  }
+  return "unknown";
 }
 
 bool parse_velocity_policy(std::string_view name, VelocityPolicy& out) {
@@ -60,10 +68,15 @@ bool parse_velocity_policy(std::string_view name, VelocityPolicy& out) {
     out = VelocityPolicy::kModel;
     return true;
   }
+  if (name == "filter") {
+    out = VelocityPolicy::kFilter;
+    return true;
+  }
   return false;
 }
 
-SensorFrontEnd::SensorFrontEnd(const FrontEndConfig& cfg) : cfg_(cfg) {}
+SensorFrontEnd::SensorFrontEnd(const FrontEndConfig& cfg)
+    : cfg_(cfg), filter_(cfg.nav, cfg.period_s) {}
 
 void SensorFrontEnd::reset() {
   const FrontEndConfig cfg = cfg_;
@@ -113,6 +126,9 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
   }
   dvl_ = s;
   mark_valid(SensorId::kDvl, s.time_ns);
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_dvl(s.time_ns, Eigen::Vector3d(s.u_m_s, s.v_m_s, s.w_m_s), now_ns_);
+  }
   return true;
 }
 
@@ -127,6 +143,9 @@ bool SensorFrontEnd::on_position(const PositionFix& s) {
   dr_time_ns_ = s.time_ns;
   dr_started_ = true;
   mark_valid(SensorId::kPosition, s.time_ns);
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_position(s.time_ns, s.x_m, s.y_m, now_ns_);
+  }
   return true;
 }
 
@@ -141,6 +160,9 @@ bool SensorFrontEnd::on_depth(const DepthSample& s) {
   }
   depth_ = s;
   mark_valid(SensorId::kDepth, s.time_ns);
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_depth(s.time_ns, s.depth_m, now_ns_);
+  }
   return true;
 }
 
@@ -151,6 +173,35 @@ bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
   }
   ahrs_ = s;
   mark_valid(SensorId::kAhrs, s.time_ns);
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_gyro(s.time_ns, s.yaw_rate_rad_s, now_ns_);
+    (void)filter_.on_heading(s.time_ns, s.heading_rad, now_ns_);
+  }
+  return true;
+}
+
+bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
+  const bool finite = std::isfinite(s.accel_x_m_s2) && std::isfinite(s.accel_y_m_s2) &&
+                      std::isfinite(s.accel_z_m_s2);
+  if (!finite) {
+    ++motion_counters_.rejected_non_finite;
+    return false;
+  }
+  if (have_motion_ && s.time_ns <= last_motion_ns_) {
+    ++motion_counters_.rejected_out_of_order;
+    return false;
+  }
+  have_motion_ = true;
+  last_motion_ns_ = s.time_ns;
+  if (!s.valid) {
+    ++motion_counters_.invalid;
+    return false;
+  }
+  ++motion_counters_.accepted;
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_accel(
+        s.time_ns, Eigen::Vector3d(s.accel_x_m_s2, s.accel_y_m_s2, s.accel_z_m_s2), now_ns_);
+  }
   return true;
 }
 
@@ -211,6 +262,10 @@ void SensorFrontEnd::advance_dead_reckoning(TimeNs now_ns, const control::Vec4& 
 }
 
 control::StateEstimate SensorFrontEnd::estimate(TimeNs now_ns) {
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    nav_ = filter_.step(now_ns);
+    return nav_.estimate;
+  }
   control::StateEstimate x;
   x.body_vel = dvl_fresh(now_ns)
                    ? predicted_velocity(now_ns)
@@ -238,6 +293,12 @@ Health SensorFrontEnd::health(TimeNs now_ns) const {
     h.status[i] = st;
     if (cfg_.required[i] && !usable(st)) {
       h.failed_required_mask = static_cast<std::uint8_t>(h.failed_required_mask | (1U << i));
+    }
+  }
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    h.nav = nav_.health;
+    if (h.nav == NavHealth::kMissing || h.nav == NavHealth::kStale) {
+      h.failed_required_mask = static_cast<std::uint8_t>(h.failed_required_mask | kNavFailedBit);
     }
   }
   return h;

@@ -55,7 +55,26 @@ TEST(FirmwareConfig, DefaultFileLoads) {
   EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[4].x_m, 0.53);
   EXPECT_EQ(cfg.failsafe.action, auv::firmware::FailsafeAction::kHoldDepth);
   EXPECT_EQ(cfg.can.interface, "virtual");
-  EXPECT_TRUE(cfg.sensors.required[0]);
+  EXPECT_EQ(cfg.sensors.velocity_policy, auv::firmware::VelocityPolicy::kFilter);
+  // With the filter the DVL and the position fix are judged by the filter's health.
+  EXPECT_FALSE(cfg.sensors.required[0]);
+  EXPECT_TRUE(cfg.sensors.required[2]);
+  EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 150.0);
+  EXPECT_DOUBLE_EQ(cfg.sensors.period_s, 0.05);
+  EXPECT_DOUBLE_EQ(cfg.thruster_model.time_constant_s, 0.05);
+  EXPECT_TRUE(cfg.thruster_model.lag_compensation);
+}
+
+// Navigation keys are checked like every other, and the buffer bound names its key.
+TEST(FirmwareConfig, NavigationValuesAreChecked) {
+  EXPECT_EQ(error_for(with("fusion_delay_ms = 150.0", "fusion_delay_ms = -1.0")),
+            "config: navigation.fusion_delay_ms must be > 0, got -1");
+  const std::string big = error_for(with("imu_max_rate_hz = 200.0", "imu_max_rate_hz = 2000.0"));
+  EXPECT_NE(big.find("navigation.imu_max_rate_hz"), std::string::npos) << big;
+  EXPECT_EQ(error_for(with("dvl_noise_m_s = 0.004", "dvl_noise = 0.004")),
+            "config: navigation.dvl_noise is not a known field");
+  EXPECT_EQ(error_for(with("thruster_time_constant_s = 0.05", "thruster_time_constant_s = 11.0")),
+            "config: allocation.thruster_time_constant_s must be <= 10 s, got 11");
 }
 
 // A bad thruster value is refused with the field's full path and the value.
@@ -121,14 +140,15 @@ TEST(FirmwareConfig, UnknownEnumNamesAreRefused) {
   EXPECT_EQ(error_for(with("saturation = \"scale\"", "saturation = \"none\"")),
             "config: allocation.saturation must be \"scale\" or \"clip\", got \"none\"");
   EXPECT_EQ(
-      error_for(with("required = [\"dvl\",", "required = [\"gps\",")),
+      error_for(with("required = [\"depth\",", "required = [\"gps\",")),
       "config: sensors.required[0] must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");
 }
 
 // The velocity policy must be one of the documented names.
 TEST(FirmwareConfig, UnknownVelocityPolicyIsRefused) {
-  EXPECT_EQ(error_for(with("velocity_policy = \"hold\"", "velocity_policy = \"kalman\"")),
-            "config: sensors.velocity_policy must be \"hold\" or \"model\", got \"kalman\"");
+  EXPECT_EQ(
+      error_for(with("velocity_policy = \"filter\"", "velocity_policy = \"kalman\"")),
+      "config: sensors.velocity_policy must be \"filter\", \"hold\" or \"model\", got \"kalman\"");
 }
 
 // A thruster stronger than the setpoint frame can carry is refused.

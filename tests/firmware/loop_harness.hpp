@@ -15,12 +15,23 @@ namespace auv::firmware::test {
 
 namespace proto = hal::proto;
 
-inline FirmwareConfig default_config() {
+/// The shipped config (navigation filter).
+inline FirmwareConfig shipped_config() {
   FirmwareConfig cfg;
   std::string err;
   if (!load_config(AUV_FW_DEFAULT_CONFIG, cfg, err)) {
     std::abort();
   }
+  return cfg;
+}
+
+/// The shipped config with the earlier estimator (hold the latest samples) and every sensor
+/// required: the mode, command and frame-handling tests are about the loop, not the estimator,
+/// and use samples that are not a consistent motion.
+inline FirmwareConfig default_config() {
+  FirmwareConfig cfg = shipped_config();
+  cfg.sensors.velocity_policy = auv::firmware::VelocityPolicy::kHold;
+  cfg.sensors.required.fill(true);
   return cfg;
 }
 
@@ -49,6 +60,7 @@ class LoopBench {
   void send_sensors(double depth_m = 1.0, bool dvl_lock = true) {
     const auto st = static_cast<std::uint16_t>((now_ns_ / 1'000'000) % proto::kSampleTimeModulo_ms);
     send(proto::Ahrs{true, st, 0.1, 0.0});
+    send(proto::AhrsMotion{true, st, {0.0, 0.0, 0.0}});
     send(proto::PressureDepth{true, st, depth_m});
     send(proto::DvlVelocity{dvl_lock, st, 0.0, 0.0, 0.0});
     send(proto::PositionFix{true, st, 0.0, 0.0});

@@ -24,9 +24,17 @@ constexpr std::size_t idx(SensorId id) {
   return static_cast<std::size_t>(id);
 }
 
+/// These tests cover the earlier estimators (hold and model) and the freshness rules; the
+/// navigation filter has its own tests (nav_filter_test.cpp).
+FrontEndConfig hold_config() {
+  FrontEndConfig cfg;
+  cfg.velocity_policy = auv::firmware::VelocityPolicy::kHold;
+  return cfg;
+}
+
 /// A front-end fed with one valid sample of every sensor at t = 0.
 SensorFrontEnd fed_front_end(double heading_rad, double u, double v) {
-  SensorFrontEnd fe{FrontEndConfig{}};
+  SensorFrontEnd fe{hold_config()};
   fe.on_ahrs({0, heading_rad, 0.1});
   fe.on_depth({0, 2.5});
   fe.on_dvl({0, u, v, 0.2, true});
@@ -124,7 +132,7 @@ TEST(SensorFrontEnd, NonFiniteAndOutOfOrderSamplesAreRejected) {
 
 // A sensor never heard from is missing; only required ones fail the verdict.
 TEST(SensorFrontEnd, MissingSensorFailsOnlyWhenRequired) {
-  FrontEndConfig cfg;
+  FrontEndConfig cfg = hold_config();
   cfg.required = {true, false, true, true};
   SensorFrontEnd fe{cfg};
   fe.on_ahrs({0, 0.0, 0.0});
@@ -133,7 +141,7 @@ TEST(SensorFrontEnd, MissingSensorFailsOnlyWhenRequired) {
   const auto h = fe.health(0);
   EXPECT_EQ(h.status[idx(SensorId::kPosition)], SensorStatus::kMissing);
   EXPECT_TRUE(h.healthy());
-  SensorFrontEnd fe2{FrontEndConfig{}};
+  SensorFrontEnd fe2{hold_config()};
   EXPECT_EQ(fe2.health(0).failed_required_mask, 0b1111);
 }
 
@@ -149,7 +157,7 @@ TEST(SensorFrontEnd, EachSensorHasItsOwnTimeout) {
 
 // Depth rate is the slope between the last two depth samples.
 TEST(SensorFrontEnd, DepthRateFromConsecutiveSamples) {
-  SensorFrontEnd fe{FrontEndConfig{}};
+  SensorFrontEnd fe{hold_config()};
   fe.on_depth({0, 1.0});
   EXPECT_DOUBLE_EQ(fe.depth_rate_m_s(), 0.0);
   fe.on_depth({50 * kNsPerMs, 1.1});
@@ -176,7 +184,7 @@ TEST(SensorFrontEnd, InvalidFlaggedSampleIsCountedAndNotUsed) {
 // Model policy: with a drag-free, force-free model the velocity stays; a constant applied force
 // accelerates it by F / m over the DVL sample's age.
 TEST(SensorFrontEnd, ModelPolicyPropagatesVelocityWithAppliedForce) {
-  FrontEndConfig cfg;
+  FrontEndConfig cfg = hold_config();
   cfg.velocity_policy = VelocityPolicy::kModel;
   cfg.model = auv::control::VehicleParams{};
   cfg.model.k_u = cfg.model.k_uu = cfg.model.k_v = cfg.model.k_vv = 0.0;
@@ -193,7 +201,7 @@ TEST(SensorFrontEnd, ModelPolicyPropagatesVelocityWithAppliedForce) {
 
 // Hold policy ignores the applied force.
 TEST(SensorFrontEnd, HoldPolicyIgnoresAppliedForce) {
-  FrontEndConfig cfg;
+  FrontEndConfig cfg = hold_config();
   cfg.velocity_policy = VelocityPolicy::kHold;
   SensorFrontEnd fe{cfg};
   fe.on_dvl({0, 0.5, 0.0, 0.0, true});

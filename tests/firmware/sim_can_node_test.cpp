@@ -142,12 +142,14 @@ std::string node_toml(const std::string& dvl_rate) {
   return "[clock]\ntick_ms = 5.0\n"
          "[dvl]\nrate_hz = " +
          dvl_rate +
-         "\nlatency_ms = 60.0\nnoise_m_s = 0.0\ndropout_start_s = -1.0\n"
+         "\nlatency_ms = 60.0\nnoise_m_s = 0.0\nping_ms = 100.0\ndropout_start_s = -1.0\n"
          "dropout_end_s = -1.0\n"
          "[position]\nrate_hz = 4.0\nlatency_ms = 60.0\nnoise_m = 0.0\n"
          "[depth]\nrate_hz = 20.0\nlatency_ms = 10.0\nnoise_m = 0.0\n"
          "[ahrs]\nrate_hz = 50.0\nlatency_ms = 5.0\nheading_noise_rad = 0.0\n"
-         "yaw_rate_noise_rad_s = 0.0\n"
+         "yaw_rate_noise_rad_s = 0.0\nyaw_rate_bias_rad_s = 0.0\n"
+         "yaw_rate_bias_walk_rad_s_rt_s = 0.0\naccel = true\naccel_noise_m_s2 = 0.0\n"
+         "accel_bias_m_s2 = 0.0\naccel_bias_walk_m_s2_rt_s = 0.0\n"
          "[thrusters]\ntime_constant_s = 0.05\nesc_setpoint_timeout_ms = 200.0\n"
          "telemetry_period_ms = 100.0\n"
          "[heartbeat]\nperiod_ms = 1000.0\nstop_at_s = -1.0\ntopside = false\n"

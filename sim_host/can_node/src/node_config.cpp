@@ -150,9 +150,10 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   clock.only({"tick_ms"});
   clock.number("tick_ms", c.tick_ms, 1);
   Section dvl(root, "dvl", error);
-  dvl.only({"rate_hz", "latency_ms", "noise_m_s", "dropout_start_s", "dropout_end_s"});
+  dvl.only({"rate_hz", "latency_ms", "noise_m_s", "ping_ms", "dropout_start_s", "dropout_end_s"});
   dvl.timing(c.dvl);
   dvl.number("noise_m_s", c.dvl_noise_m_s, 2);
+  dvl.number("ping_ms", c.dvl_ping_ms, 2);
   dvl.number("dropout_start_s", c.dvl_dropout_start_s, 0);
   dvl.number("dropout_end_s", c.dvl_dropout_end_s, 0);
   Section pos(root, "position", error);
@@ -164,10 +165,18 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   depth.timing(c.depth);
   depth.number("noise_m", c.depth_noise_m, 2);
   Section ahrs(root, "ahrs", error);
-  ahrs.only({"rate_hz", "latency_ms", "heading_noise_rad", "yaw_rate_noise_rad_s"});
+  ahrs.only({"rate_hz", "latency_ms", "heading_noise_rad", "yaw_rate_noise_rad_s",
+             "yaw_rate_bias_rad_s", "yaw_rate_bias_walk_rad_s_rt_s", "accel", "accel_noise_m_s2",
+             "accel_bias_m_s2", "accel_bias_walk_m_s2_rt_s"});
   ahrs.timing(c.ahrs);
   ahrs.number("heading_noise_rad", c.heading_noise_rad, 2);
   ahrs.number("yaw_rate_noise_rad_s", c.yaw_rate_noise_rad_s, 2);
+  ahrs.number("yaw_rate_bias_rad_s", c.yaw_rate_bias_rad_s, 2);
+  ahrs.number("yaw_rate_bias_walk_rad_s_rt_s", c.yaw_rate_bias_walk_rad_s_rt_s, 2);
+  ahrs.boolean("accel", c.accel_enabled);
+  ahrs.number("accel_noise_m_s2", c.accel_noise_m_s2, 2);
+  ahrs.number("accel_bias_m_s2", c.accel_bias_m_s2, 2);
+  ahrs.number("accel_bias_walk_m_s2_rt_s", c.accel_bias_walk_m_s2_rt_s, 2);
   Section thr(root, "thrusters", error);
   thr.only({"time_constant_s", "esc_setpoint_timeout_ms", "telemetry_period_ms"});
   thr.number("time_constant_s", c.thruster_time_constant_s, 1);
@@ -189,6 +198,10 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   check_period(c.position, c.tick_ms, "position", error);
   check_period(c.depth, c.tick_ms, "depth", error);
   check_period(c.ahrs, c.tick_ms, "ahrs", error);
+  if (error.empty() && c.dvl_ping_ms > 64.0 * c.tick_ms) {
+    error = "node config: dvl.ping_ms = " + fmt(c.dvl_ping_ms) + " is longer than 64 ticks (" +
+            fmt(64.0 * c.tick_ms) + " ms)";
+  }
   if (!error.empty()) {
     return false;
   }

@@ -49,6 +49,12 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       rng_(node.noise_seed) {
   rate_hz_ = {node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz};
   thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
+  // Turn-on biases: drawn once per run, from the same seeded generator as the noise.
+  for (Eigen::Index i = 0; i < 3; ++i) {
+    accel_bias_m_s2_(i) = cfg_.accel_bias_m_s2 * gauss_(rng_);
+  }
+  yaw_rate_bias_rad_s_ = cfg_.yaw_rate_bias_rad_s * gauss_(rng_);
+  record_velocity();
   sample_sensors(0);
 }
 
@@ -113,17 +119,42 @@ bool SimCanNode::sample_due(std::size_t sensor, TimeNs t_ns) {
   return true;
 }
 
+Eigen::Vector3d SimCanNode::free_acceleration() const {
+  // R^T d2p/dt2 = (du - r v, dv + r u, dw), from the plant's dynamics at the current state with
+  // the force of the latest tick.
+  const PlantState& x = plant_.state();
+  const Vec4 rho = disturbance_force(scenario_.disturbance, ns_to_s(t_ns_));
+  const PlantDerivative d = plant_derivative(scenario_.plant, x, last_force_, rho);
+  const double r = x.body_vel(3);
+  return {d.body_acc(0) - r * x.body_vel(1), d.body_acc(1) + r * x.body_vel(0), d.body_acc(2)};
+}
+
+void SimCanNode::record_velocity() {
+  vel_head_ = (vel_head_ + 1) % vel_history_.size();
+  vel_history_[vel_head_] = plant_.state().body_vel.head<3>();
+  vel_count_ = std::min(vel_count_ + 1, vel_history_.size());
+}
+
 void SimCanNode::sample_sensors(TimeNs t_ns) {
   const PlantState& x = plant_.state();
   const double t_s = ns_to_s(t_ns);
   if (sample_due(0, t_ns)) {
+    // Mean over the ping's ticks (the velocity at the end of each), stamped at its middle.
+    const auto ticks = static_cast<std::size_t>(std::llround(cfg_.dvl_ping_ms / cfg_.tick_ms));
+    const std::size_t n = std::clamp<std::size_t>(ticks, 1, vel_count_);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < n; ++k) {
+      mean += vel_history_[(vel_head_ + vel_history_.size() - k) % vel_history_.size()];
+    }
+    mean /= static_cast<double>(n);
+    const TimeNs valid_ns = t_ns - static_cast<TimeNs>(n - 1) * tick_ns_ / 2;
     proto::DvlVelocity m;
     m.bottom_lock = !(cfg_.dvl_dropout_start_s >= 0.0 && t_s >= cfg_.dvl_dropout_start_s &&
                       t_s < cfg_.dvl_dropout_end_s);
-    m.sample_time_ms = sample_time_ms(t_ns);
-    m.u_m_s = x.body_vel(0) + cfg_.dvl_noise_m_s * gauss_(rng_);
-    m.v_m_s = x.body_vel(1) + cfg_.dvl_noise_m_s * gauss_(rng_);
-    m.w_m_s = x.body_vel(2) + cfg_.dvl_noise_m_s * gauss_(rng_);
+    m.sample_time_ms = sample_time_ms(valid_ns);
+    m.u_m_s = mean(0) + cfg_.dvl_noise_m_s * gauss_(rng_);
+    m.v_m_s = mean(1) + cfg_.dvl_noise_m_s * gauss_(rng_);
+    m.w_m_s = mean(2) + cfg_.dvl_noise_m_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.dvl.latency_ms);
   }
   if (sample_due(1, t_ns)) {
@@ -146,8 +177,26 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
     m.heading_rad = wrap_two_pi(x.pose(3) + cfg_.heading_noise_rad * gauss_(rng_));
-    m.yaw_rate_rad_s = x.body_vel(3) + cfg_.yaw_rate_noise_rad_s * gauss_(rng_);
+    m.yaw_rate_rad_s =
+        x.body_vel(3) + yaw_rate_bias_rad_s_ + cfg_.yaw_rate_noise_rad_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.ahrs.latency_ms);
+    if (cfg_.accel_enabled) {
+      // Mean free acceleration since the previous sample (an IMU's delta velocity over its
+      // output period), from the per-tick accelerations accumulated in advance_to().
+      const Eigen::Vector3d mean =
+          accel_ticks_ > 0 ? Eigen::Vector3d(accel_sum_ / static_cast<double>(accel_ticks_))
+                           : free_acceleration();
+      accel_sum_.setZero();
+      accel_ticks_ = 0;
+      proto::AhrsMotion a;
+      a.valid = true;
+      a.sample_time_ms = m.sample_time_ms;
+      for (std::size_t i = 0; i < 3; ++i) {
+        const auto k = static_cast<Eigen::Index>(i);
+        a.accel_m_s2[i] = mean(k) + accel_bias_m_s2_(k) + cfg_.accel_noise_m_s2 * gauss_(rng_);
+      }
+      queue_sensor(a, t_ns, cfg_.ahrs.latency_ms);
+    }
   }
 }
 
@@ -259,9 +308,22 @@ void SimCanNode::advance_to(TimeNs t_end_ns) {
     if (timed_out)
       ++counters_.esc_timeouts;
     const Vec4 force = geometry_.matrix() * thrust_n_;
+    last_force_ = force;
+    const Eigen::Vector3d a_start = free_acceleration();
     plant_.advance(force, ns_to_s(t_ns_), ns_to_s(tick_ns_));
     t_ns_ += tick_ns_;
     ++counters_.ticks;
+    // Bias drift: a random walk per tick.
+    const double sqrt_tick = std::sqrt(ns_to_s(tick_ns_));
+    for (Eigen::Index i = 0; i < 3; ++i) {
+      accel_bias_m_s2_(i) += cfg_.accel_bias_walk_m_s2_rt_s * sqrt_tick * gauss_(rng_);
+    }
+    yaw_rate_bias_rad_s_ += cfg_.yaw_rate_bias_walk_rad_s_rt_s * sqrt_tick * gauss_(rng_);
+    record_velocity();
+    // The tick's mean free acceleration: the mean of its start and end values under its force.
+    const Eigen::Vector3d a_end = free_acceleration();
+    accel_sum_ += 0.5 * (a_start + a_end);
+    ++accel_ticks_;
     sample_sensors(t_ns_);
   }
 }

@@ -88,6 +88,12 @@ class GstaTdeController {
   explicit GstaTdeController(const ControllerConfig& cfg);
   ControlOutput update(const ReferenceSample& ref, const StateEstimate& x);
   void report_applied(const Vec4& applied_force);
+  /// Replaces the force the TDE history holds for the latest period (finite forces only).
+  void report_delivered(const Vec4& delivered_force) {
+    if (delivered_force.allFinite()) {
+      tde_.set_last_force(delivered_force);
+    }
+  }
   void reset();
   const GstaCore& core() const { return core_; }
   const TimeDelayEstimator& tde() const { return tde_; }

@@ -3,6 +3,9 @@
 //
 // With Mbar dxi2 + H = F (eq 37) and a zero-order-held force F_k over [t_k, t_k+1):
 //   Hhat_k = F_{k-d-1} - Mbar (xi2_{k-d} - xi2_{k-d-1}) / Ts,    d = round(h / Ts)
+// or, when the estimator measured the mean acceleration a_{k-d} over [t_{k-d-1}, t_{k-d}]
+// (push(body_vel, body_acc)), Hhat_k = F_{k-d-1} - Mbar a_{k-d}: the same quantity without the
+// difference of two velocity samples (which a 3 Hz DVL held between samples turns into spikes).
 // i.e. H over the sampling interval that ends at t - h, using the force that was held over that
 // same interval (see docs/control.md for why the force index is k-d-1).
 #pragma once
@@ -33,9 +36,15 @@ class TimeDelayEstimator {
 
   /// Appends this period's measured body velocity (must be finite) with a zero force; the force
   /// is filled by set_last_force() once known.
-  void push(const Vec4& body_vel) { push_slot(body_vel, true); }
+  void push(const Vec4& body_vel) { push_slot(body_vel, true, Vec4::Zero(), false); }
+  /// Appends this period's body velocity with the measured mean of d xi2/dt over the period
+  /// that ends now (both finite). Hhat then uses that acceleration for this period instead of
+  /// the difference of this and the previous velocity.
+  void push(const Vec4& body_vel, const Vec4& body_acc) {
+    push_slot(body_vel, true, body_acc, true);
+  }
   /// Appends a period with no usable velocity sample (invalid input): a gap.
-  void push_gap() { push_slot(Vec4::Zero(), false); }
+  void push_gap() { push_slot(Vec4::Zero(), false, Vec4::Zero(), false); }
   /// Sets the force held over the newest period (the applied force). Ignored when empty.
   void set_last_force(const Vec4& force) {
     if (count_ > 0) {
@@ -53,8 +62,9 @@ class TimeDelayEstimator {
     const std::size_t lag = static_cast<std::size_t>(delay_periods_);
     const Slot& newer = slots_[index_of(lag)];
     const Slot& older = slots_[index_of(lag + 1U)];
-    if (newer.vel_valid && older.vel_valid) {
-      const Vec4 dxi2 = (newer.body_vel - older.body_vel) * inv_dt_;
+    if (newer.vel_valid && (older.vel_valid || newer.acc_valid)) {
+      const Vec4 dxi2 =
+          newer.acc_valid ? newer.body_acc : Vec4((newer.body_vel - older.body_vel) * inv_dt_);
       const Vec4 h = older.force - mbar_.cwiseProduct(dxi2);
       if (h.allFinite()) {
         last_estimate_ = h;
@@ -76,15 +86,19 @@ class TimeDelayEstimator {
   struct Slot {
     Vec4 force = Vec4::Zero();
     Vec4 body_vel = Vec4::Zero();
+    Vec4 body_acc = Vec4::Zero();  ///< mean d xi2/dt over the period ending at this slot
     bool vel_valid = false;
+    bool acc_valid = false;
   };
 
-  void push_slot(const Vec4& body_vel, bool valid) {
+  void push_slot(const Vec4& body_vel, bool valid, const Vec4& body_acc, bool acc_valid) {
     head_ = (head_ + 1U) & (kTdeHistoryCapacity - 1U);
     Slot& s = slots_[head_];
     s.force.setZero();
     s.body_vel = body_vel;
     s.vel_valid = valid;
+    s.body_acc = body_acc;
+    s.acc_valid = acc_valid;
     if (count_ < kTdeHistoryCapacity) {
       ++count_;
     }

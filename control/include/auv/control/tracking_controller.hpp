@@ -22,6 +22,11 @@ class TrackingController {
   /// The force the actuators produced for the last update() (after saturation). A non-finite
   /// force, or a call before any update(), is refused and counted (stats().rejected_applied).
   void report_applied(const Vec4& applied_force);
+  /// The mean force the actuators deliver over the period that started at the last update()
+  /// (e.g. after the thrusters' lag), when the caller models it. Only the TDE uses it, as the
+  /// force its history pairs with that period's acceleration; anti-windup keeps the force of
+  /// report_applied(). Call after report_applied(). A non-finite force is ignored.
+  void report_delivered(const Vec4& delivered_force);
   /// Clears integrators and history (e.g. on arming). Counters are kept.
   void reset();
   ControllerKind kind() const;

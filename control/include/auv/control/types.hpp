@@ -29,6 +29,12 @@ struct ReferenceSample {
 struct StateEstimate {
   Vec4 pose = Vec4::Zero();      ///< xi1 [x_m, y_m, z_m, psi_rad], inertial
   Vec4 body_vel = Vec4::Zero();  ///< xi2 [u_m_s, v_m_s, w_m_s, r_rad_s], body
+  /// Mean of d xi2/dt over the sampling period that ends now [m/s^2, m/s^2, m/s^2, rad/s^2],
+  /// when the estimator measures it (the firmware's navigation filter, from the AHRS). The TDE
+  /// then uses it instead of differencing consecutive body_vel samples. Ignored when
+  /// has_body_acc is false (the paper's direct loop).
+  Vec4 body_acc = Vec4::Zero();
+  bool has_body_acc = false;
 };
 
 /// What one controller step produces. `force` is what the controller asks for after its own

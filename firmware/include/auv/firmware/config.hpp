@@ -17,6 +17,7 @@
 #include "auv/firmware/allocation.hpp"
 #include "auv/firmware/mode_manager.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
+#include "auv/firmware/thruster_model.hpp"
 
 namespace auv::firmware {
 
@@ -59,6 +60,7 @@ struct FirmwareConfig {
   control::ControllerConfig controller{};  ///< dt_s is set from loop.period_ms
   control::TrajectoryConfig trajectory{};
   AllocationConfig allocation{};
+  ThrusterModelConfig thruster_model{};  ///< [allocation] thruster_time_constant_s, telemetry
   std::array<std::string, kMaxThrusters> thruster_names{};
 };
 

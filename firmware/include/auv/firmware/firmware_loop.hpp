@@ -26,6 +26,7 @@
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/mode_manager.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
+#include "auv/firmware/thruster_model.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
@@ -96,6 +97,9 @@ struct StepReport {
   control::ControlOutput control{};
   control::Vec4 requested = control::Vec4::Zero();  ///< force handed to the allocation
   AllocationResult allocation{};
+  /// Mean generalized force the thrusters deliver over the coming period (ThrusterModel): what
+  /// the controller is told was applied.
+  control::Vec4 delivered = control::Vec4::Zero();
   Health health{};
   bool setpoints_armed = false;
 };
@@ -128,6 +132,7 @@ class FirmwareLoop {
   const SensorFrontEnd& front_end() const { return front_end_; }
   const hal::proto::LinkReceiver& receiver() const { return receiver_; }
   const ThrustAllocator& allocator() const { return allocator_; }
+  const ThrusterModel& thruster_model() const { return thruster_model_; }
   /// The controller law in use (changed by select-controller while disarmed).
   control::ControllerKind controller_kind() const { return controller_.kind(); }
   /// Frames rejected by the codec plus unknown or unsupported IDs.
@@ -156,6 +161,7 @@ class FirmwareLoop {
   ModeManager modes_;
   control::TrackingController controller_;
   ThrustAllocator allocator_;
+  ThrusterModel thruster_model_;
 
   std::array<Queued, kMaxQueuedMessages> queue_{};
   std::size_t queued_ = 0;

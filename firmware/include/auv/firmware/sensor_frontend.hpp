@@ -36,12 +36,11 @@
 #include <string_view>
 
 #include "auv/control/types.hpp"
+#include "auv/firmware/nav_filter.hpp"
 
 namespace auv::firmware {
 
 /// Monotonic time in nanoseconds (the firmware's one time base; zero is arbitrary).
-using TimeNs = std::int64_t;
-
 inline constexpr TimeNs kNsPerMs = 1'000'000;
 inline constexpr TimeNs kNsPerS = 1'000'000'000;
 
@@ -89,7 +88,18 @@ struct AhrsSample {
   bool valid = true;
 };
 
-enum class VelocityPolicy : std::uint8_t { kHold = 0, kModel = 1 };
+/// AhrsMotion: body-frame free acceleration from the AHRS, same sample instant as its Ahrs.
+struct AhrsMotionSample {
+  TimeNs time_ns = 0;
+  double accel_x_m_s2 = 0.0;
+  double accel_y_m_s2 = 0.0;
+  double accel_z_m_s2 = 0.0;
+  bool valid = true;
+};
+
+/// kFilter: the navigation filter (nav_filter.hpp) gives pose, velocity and acceleration;
+/// kHold and kModel are the earlier estimators, kept for comparison.
+enum class VelocityPolicy : std::uint8_t { kHold = 0, kModel = 1, kFilter = 2 };
 std::string_view to_string(VelocityPolicy policy);
 bool parse_velocity_policy(std::string_view name, VelocityPolicy& out);
 
@@ -98,7 +108,9 @@ bool parse_velocity_policy(std::string_view name, VelocityPolicy& out);
 inline constexpr std::size_t kForceHistory = 64;
 
 struct FrontEndConfig {
-  VelocityPolicy velocity_policy = VelocityPolicy::kHold;
+  VelocityPolicy velocity_policy = VelocityPolicy::kFilter;
+  NavFilterConfig nav{};   ///< used by VelocityPolicy::kFilter
+  double period_s = 0.05;  ///< control period (the filter's acceleration output averages over it)
   control::VehicleParams model{};  ///< nominal model used by VelocityPolicy::kModel
   /// Maximum age of the latest valid sample, per SensorId, ms. All > 0.
   std::array<double, kSensorCount> timeout_ms{1000.0, 5000.0, 250.0, 100.0};
@@ -113,10 +125,16 @@ struct SensorCounters {
   std::uint32_t invalid = 0;  ///< samples flagged invalid by the sensor (DVL: no bottom lock)
 };
 
+/// Bit of Health::failed_required_mask for the navigation filter (kFilter: health stale or
+/// missing).
+inline constexpr std::uint8_t kNavFailedBit = 1U << kSensorCount;
+
 struct Health {
   std::array<SensorStatus, kSensorCount> status{};
   std::array<double, kSensorCount> age_s{};  ///< age of the latest valid sample (inf if none)
-  /// Bit i (SensorId) set: required sensor i is not usable. Zero = healthy.
+  NavHealth nav = NavHealth::kMissing;       ///< the filter's verdict (kFilter only)
+  /// Bit i (SensorId) set: required sensor i is not usable; kNavFailedBit: the navigation
+  /// filter is not usable (kFilter). Zero = healthy.
   std::uint8_t failed_required_mask = 0;
   bool healthy() const { return failed_required_mask == 0; }
 };
@@ -130,6 +148,11 @@ class SensorFrontEnd {
   bool on_position(const PositionFix& s);
   bool on_depth(const DepthSample& s);
   bool on_ahrs(const AhrsSample& s);
+  /// Counted with the AHRS (SensorId::kAhrs counters are for Ahrs frames; these have their own).
+  bool on_ahrs_motion(const AhrsMotionSample& s);
+  /// The step time samples are handed over in (the filter rejects samples stamped after it).
+  /// Call before the step's on_*() calls.
+  void begin_step(TimeNs now_ns) { now_ns_ = now_ns; }
 
   /// Advances the dead reckoning to now_ns and returns the estimate. Call once per control step
   /// with non-decreasing times. Fields of sensors never received are zero.
@@ -141,6 +164,10 @@ class SensorFrontEnd {
   /// control step, with non-decreasing times, after the allocation.
   void record_applied_force(TimeNs t_ns, const control::Vec4& force);
 
+  /// The navigation filter's latest output (kFilter; estimate() computes it).
+  const NavOutput& nav_output() const { return nav_; }
+  const NavFilter& nav_filter() const { return filter_; }
+  const SensorCounters& motion_counters() const { return motion_counters_; }
   /// Rate of change of depth from the last two depth samples, m/s (0 until two exist).
   double depth_rate_m_s() const { return depth_rate_m_s_; }
   const SensorCounters& counters(SensorId id) const {
@@ -159,6 +186,12 @@ class SensorFrontEnd {
   bool dvl_fresh(TimeNs now_ns) const;
 
   FrontEndConfig cfg_;
+  NavFilter filter_;
+  NavOutput nav_{};
+  TimeNs now_ns_ = 0;
+  SensorCounters motion_counters_{};
+  TimeNs last_motion_ns_ = 0;
+  bool have_motion_ = false;
   std::array<SensorCounters, kSensorCount> counters_{};
   std::array<TimeNs, kSensorCount> last_valid_ns_{};
   std::array<TimeNs, kSensorCount> last_seen_ns_{};

@@ -20,7 +20,10 @@ struct NodeConfig {
   double tick_ms = 5.0;  ///< internal step of thrusters, plant and sensor sampling
 
   SensorTiming dvl{4.0, 60.0};
-  double dvl_noise_m_s = 0.003;       ///< white noise std on u, v, w
+  double dvl_noise_m_s = 0.003;  ///< white noise std on u, v, w
+  /// The DVL reports the mean velocity over this window before its sample instant, stamped at
+  /// the window's middle (its time of validity); 0 = instantaneous. At most 64 ticks.
+  double dvl_ping_ms = 0.0;
   double dvl_dropout_start_s = -1.0;  ///< bottom lock lost in [start, end); < 0 = never
   double dvl_dropout_end_s = -1.0;
 
@@ -33,6 +36,13 @@ struct NodeConfig {
   SensorTiming ahrs{50.0, 5.0};
   double heading_noise_rad = 0.002;
   double yaw_rate_noise_rad_s = 0.001;
+  double yaw_rate_bias_rad_s = 0.0;            ///< turn-on bias: std of the value drawn per run
+  double yaw_rate_bias_walk_rad_s_rt_s = 0.0;  ///< in-run bias random walk
+  /// AhrsMotion: body-frame free acceleration, white noise std per sample and axis.
+  double accel_noise_m_s2 = 0.0;
+  double accel_bias_m_s2 = 0.0;            ///< turn-on bias: std of the value drawn per axis
+  double accel_bias_walk_m_s2_rt_s = 0.0;  ///< in-run bias random walk
+  bool accel_enabled = true;               ///< false: an AHRS without AhrsMotion frames
 
   double thruster_time_constant_s = 0.05;  ///< first-order lag of each thruster (> 0)
   double esc_setpoint_timeout_ms = 200.0;  ///< older setpoints give zero thrust

@@ -75,6 +75,8 @@ class SimCanNode {
   template <typename M>
   void send_now(const M& msg);
   void sample_sensors(TimeNs t_ns);
+  void record_velocity();
+  Eigen::Vector3d free_acceleration() const;
   /// True (and counts the sample) when the sensor's next ideal instant is at or before t_ns.
   bool sample_due(std::size_t sensor, TimeNs t_ns);
   std::uint16_t sample_time_ms(TimeNs t_ns) const;
@@ -92,6 +94,15 @@ class SimCanNode {
   std::normal_distribution<double> gauss_{0.0, 1.0};
 
   TimeNs t_ns_ = 0;
+  control::Vec4 last_force_ = control::Vec4::Zero();  ///< generalized force of the latest tick
+  Eigen::Vector3d accel_bias_m_s2_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d accel_sum_ = Eigen::Vector3d::Zero();  ///< tick means since the last AHRS sample
+  std::size_t accel_ticks_ = 0;
+  double yaw_rate_bias_rad_s_ = 0.0;
+  /// Body velocity of the latest 64 ticks (DVL ping averaging), newest at vel_head_.
+  std::array<Eigen::Vector3d, 64> vel_history_{};
+  std::size_t vel_head_ = 0;
+  std::size_t vel_count_ = 0;
   std::array<std::uint64_t, 4> sample_index_{};  ///< next sample k: dvl, position, depth, ahrs
   std::array<double, 4> rate_hz_{};
   std::array<Pending, 128> pending_{};

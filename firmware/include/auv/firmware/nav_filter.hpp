@@ -1,0 +1,270 @@
+// NavFilter: the vehicle's navigation filter. An extended Kalman filter over
+//
+//   s = [x, y, z, psi, u, v, w, b_ax, b_ay, b_az, b_r]      (NavIndex)
+//
+// (inertial NED pose, body velocity, accelerometer biases, gyro bias), predicted from the AHRS's
+// body-frame free acceleration a and yaw rate r_m at their own rate (AhrsMotion, Ahrs). An
+// AhrsMotion sample is the mean acceleration over the interval since the previous one (an IMU's
+// delta velocity over its output period), so it is integrated as constant over that interval;
+// the yaw rate is an instantaneous sample, interpolated linearly:
+//
+//   d[x y]/dt = R(psi) [u v],  dz/dt = w,  dpsi/dt = r,       r = r_m - b_r
+//   du/dt = a_x - b_ax + r v,  dv/dt = a_y - b_ay - r u,  dw/dt = a_z - b_az,  d b/dt = noise
+//
+// and corrected by the DVL velocity [u v w], the position fix [x y], pressure depth z and AHRS
+// heading psi, each fused at the instant it was valid (its sample time), not when it arrived.
+//
+// Delayed fusion (the design of PX4's EKF2, written for this state): the filter's own state runs
+// on a fusion horizon `fusion_delay_ms` behind the step time, where every measurement of a
+// sensor whose latency is below that delay has already arrived. Inputs and measurements wait in
+// fixed rings; each step(now) moves the horizon to now - delay through the buffered inputs,
+// fusing each measurement on the way at its own time, then an output predictor carries a copy of
+// the horizon state to `now` through the newer inputs (mean and covariance), which is what the
+// controller gets. A measurement older than the horizon when it arrives is rejected and counted
+// (its latency exceeds the configured delay); one stamped after `now` is rejected and counted.
+//
+// Robustness: every fusion is gated on the chi-square value of its normalized innovation (NIS)
+// with per-dimension thresholds; a sensor rejected continuously for gate_reset_ms is reset to its
+// measurement (counted). Without a measurement the covariance grows with the process noise; the
+// health verdict (ok, degraded, stale) follows the position and velocity standard deviations and
+// the age of the inputs, and feeds the firmware's failsafe through SensorFrontEnd::health().
+// Without AhrsMotion frames the prediction falls back to zero acceleration with
+// accel_missing_noise (a constant-velocity model), and health is at best degraded.
+//
+// Real-time safety: allocation-free, exception-free; every member is O(buffer capacity) at worst,
+// with fixed capacities (kNavImuCapacity, kNavMeasCapacity). Pure: time comes in as arguments.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "auv/control/types.hpp"
+
+namespace auv::firmware {
+
+using TimeNs = std::int64_t;
+
+inline constexpr Eigen::Index kNavStates = 11;
+using NavStateVec = Eigen::Matrix<double, kNavStates, 1>;
+using NavStateMat = Eigen::Matrix<double, kNavStates, kNavStates>;
+
+enum NavIndex : Eigen::Index {
+  kNavX = 0,
+  kNavY,
+  kNavZ,
+  kNavPsi,
+  kNavU,
+  kNavV,
+  kNavW,
+  kNavBax,
+  kNavBay,
+  kNavBaz,
+  kNavBr,
+};
+
+/// IMU samples (Ahrs + AhrsMotion) the filter can hold: covers fusion_delay_ms + one period at
+/// imu_max_rate_hz (checked by nav_config_error()).
+inline constexpr std::size_t kNavImuCapacity = 256;
+/// Pending measurements per aiding sensor (DVL, position, depth, heading).
+inline constexpr std::size_t kNavMeasCapacity = 64;
+
+enum class NavAid : std::uint8_t { kDvl = 0, kPosition = 1, kDepth = 2, kHeading = 3 };
+inline constexpr std::size_t kNavAidCount = 4;
+std::string_view to_string(NavAid aid);
+
+enum class NavHealth : std::uint8_t {
+  kMissing = 0,   ///< not initialised (waiting for heading, depth and a position fix)
+  kOk = 1,        ///< uncertainties below the degraded limits, inputs and velocity aiding fresh
+  kDegraded = 2,  ///< usable: an aid is missing or uncertainty above the degraded limit
+  kStale = 3,     ///< not usable: uncertainty above the stale limit or no IMU input
+};
+std::string_view to_string(NavHealth h);
+
+struct NavFilterConfig {
+  /// Fusion horizon behind the step time: at least the largest sensor latency (DVL: ping to
+  /// frame, plus half its averaging window). Also the oldest sample accepted.
+  double fusion_delay_ms = 150.0;
+  /// Highest AHRS rate expected; sizes the check against kNavImuCapacity.
+  double imu_max_rate_hz = 200.0;
+  /// Acceleration input older than this (no AhrsMotion): predict with zero acceleration.
+  double imu_timeout_ms = 50.0;
+  /// Heading samples closer than this to the previously fused one are skipped (not an error).
+  double heading_fusion_period_ms = 50.0;
+
+  // Process noise (continuous white noise densities).
+  double accel_noise_m_s2_rt_hz = 1.0e-3;
+  double accel_missing_noise_m_s2_rt_hz = 0.5;  ///< constant-velocity fallback
+  double accel_bias_noise_m_s3_rt_hz = 1.0e-4;
+  double gyro_noise_rad_s_rt_hz = 5.0e-4;
+  double gyro_bias_noise_rad_s2_rt_hz = 1.0e-5;
+  /// Unmodelled kinematics (roll, pitch, lever arms): position random walk.
+  double position_noise_m_rt_s = 2.0e-3;
+
+  // Measurement noise, 1 sigma (include the wire's quantisation).
+  double dvl_noise_m_s = 0.004;
+  double position_noise_m = 0.021;
+  double depth_noise_m = 0.005;
+  double heading_noise_rad = 0.003;
+
+  /// NIS gates for 1, 2 and 3 dimensional innovations (chi-square quantiles; the defaults are
+  /// p = 0.9999: a healthy sensor is rejected once in 10^4 samples).
+  std::array<double, 3> gate_nis{15.13, 18.42, 21.11};
+  /// A sensor rejected for this long without one accepted sample is reset to its measurement.
+  double gate_reset_ms = 2000.0;
+
+  // Initial standard deviations (the state starts at the first measurements).
+  double init_velocity_m_s = 0.3;
+  double init_accel_bias_m_s2 = 0.05;
+  double init_gyro_bias_rad_s = 0.005;
+
+  // Health limits on the 1-sigma horizontal position and speed uncertainty.
+  double position_degraded_m = 0.05;
+  double position_stale_m = 0.5;
+  double velocity_degraded_m_s = 0.03;
+  double velocity_stale_m_s = 0.25;
+  /// Velocity aiding (DVL) older than this makes the health degraded.
+  double dvl_aid_timeout_ms = 1000.0;
+};
+
+/// Empty when the config is usable with the control period `period_s`; else the offending key.
+std::string_view nav_config_error(const NavFilterConfig& cfg, double period_s);
+
+struct NavCounters {
+  std::array<std::uint32_t, kNavAidCount> fused{};
+  std::array<std::uint32_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
+  std::array<std::uint32_t, kNavAidCount> rejected_late{};  ///< older than the horizon
+  std::array<std::uint32_t, kNavAidCount> rejected_future{};
+  std::array<std::uint32_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
+  std::array<std::uint32_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
+  std::array<std::uint32_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
+  std::array<std::uint32_t, kNavAidCount> resets{};            ///< gate_reset_ms reached
+  std::uint32_t heading_skipped = 0;                           ///< heading_fusion_period_ms
+  std::uint32_t imu_samples = 0;
+  std::uint32_t imu_rejected = 0;  ///< late, future, out of order or non-finite
+  std::uint32_t imu_overflow = 0;
+};
+
+/// The filter's answer at the step time.
+struct NavOutput {
+  control::StateEstimate estimate{};  ///< pose, body velocity and (when has_body_acc) d xi2/dt
+  /// Covariance of [x, y, z, psi, u, v, w, r] at now (r's variance from the gyro bias and noise).
+  Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
+  NavHealth health = NavHealth::kMissing;
+  double position_sigma_m = 0.0;    ///< sqrt(var x + var y)
+  double velocity_sigma_m_s = 0.0;  ///< sqrt(var u + var v + var w)
+};
+
+class NavFilter {
+ public:
+  /// Precondition: nav_config_error(cfg, period_s).empty().
+  NavFilter(const NavFilterConfig& cfg, double period_s);
+  NavFilter() : NavFilter(NavFilterConfig{}, 0.05) {}
+
+  /// Each returns false when the sample was rejected (and counted). `now_ns` is the step time
+  /// the sample is handed over in; sample times must be <= now_ns. Samples of one sensor must
+  /// come in increasing time order.
+  bool on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns);
+  /// Body free acceleration at t_ns; pairs with the gyro sample of the same time when it exists.
+  bool on_accel(TimeNs t_ns, const Eigen::Vector3d& accel_m_s2, TimeNs now_ns);
+  bool on_dvl(TimeNs t_ns, const Eigen::Vector3d& body_vel_m_s, TimeNs now_ns);
+  bool on_position(TimeNs t_ns, double x_m, double y_m, TimeNs now_ns);
+  bool on_depth(TimeNs t_ns, double depth_m, TimeNs now_ns);
+  bool on_heading(TimeNs t_ns, double heading_rad, TimeNs now_ns);
+
+  /// Moves the horizon to now_ns - fusion_delay, fusing what is due, and returns the output at
+  /// now_ns. Call once per control step with non-decreasing times.
+  NavOutput step(TimeNs now_ns);
+
+  bool initialised() const { return initialised_; }
+  const NavCounters& counters() const { return counters_; }
+  /// The horizon state and covariance (tests, logs).
+  const NavStateVec& horizon_state() const { return s_; }
+  const NavStateMat& horizon_covariance() const { return p_; }
+  TimeNs horizon_time_ns() const { return t_h_ns_; }
+  void reset();
+
+ private:
+  /// One AHRS instant. A field the sample did not bring holds the previous sample's value.
+  struct ImuSample {
+    TimeNs t_ns = 0;
+    double r_rad_s = 0.0;
+    Eigen::Vector3d accel = Eigen::Vector3d::Zero();
+    TimeNs accel_t_ns = 0;   ///< when `accel` was measured
+    bool has_gyro = false;   ///< r_rad_s measured at t_ns
+    bool has_accel = false;  ///< accel measured at t_ns
+    bool any_accel = false;  ///< accel holds a measurement (this or an earlier sample's)
+  };
+  struct Meas {
+    TimeNs t_ns = 0;
+    Eigen::Vector3d z = Eigen::Vector3d::Zero();
+  };
+  struct MeasRing {
+    std::array<Meas, kNavMeasCapacity> items{};
+    std::size_t head = 0;  ///< oldest
+    std::size_t count = 0;
+    TimeNs last_t_ns = 0;
+    bool any = false;
+  };
+  /// Interpolated inputs at one instant.
+  struct Input {
+    double r_rad_s = 0.0;
+    Eigen::Vector3d accel = Eigen::Vector3d::Zero();
+    bool accel_fresh = false;
+  };
+
+  bool admit(NavAid aid, TimeNs t_ns, TimeNs now_ns, bool finite);
+  bool push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, TimeNs now_ns, bool finite);
+  bool admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite);
+  Input input_of(const ImuSample& s, TimeNs t_ns) const;
+  Input interpolate(const ImuSample* a, const ImuSample* b, TimeNs t_ns) const;
+  Input input_at(TimeNs t_ns) const;
+  /// One segment: yaw rate linear from r0 to r1, acceleration constant (the covering sample's).
+  void mean_step(NavStateVec& s, double r0_rad_s, double r1_rad_s, const Eigen::Vector3d& accel,
+                 bool accel_fresh, double dt_s) const;
+  /// Mean propagation of state s from t0 to t1 through the buffered inputs (piecewise linear).
+  void propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const;
+  /// Covariance propagation over dt with the Jacobian at s and input u (sparse, exact product).
+  void propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u, double dt_s) const;
+  void predict_horizon_to(TimeNs t_ns);
+  void fuse(NavAid aid, const Meas& m);
+  template <int N>
+  bool update(const Eigen::Matrix<double, N, 1>& innovation,
+              const Eigen::Matrix<double, N, kNavStates>& h, const Eigen::Matrix<double, N, N>& r,
+              NavAid aid);
+  void reset_to(NavAid aid, const Meas& m);
+  bool try_initialise(TimeNs target_ns);
+  void drop_older_than(TimeNs t_ns);
+  void trim_imu(TimeNs keep_from_ns);
+  NavHealth health(TimeNs now_ns, const NavOutput& out) const;
+
+  NavFilterConfig cfg_;
+  double period_s_ = 0.05;
+  TimeNs delay_ns_ = 0;
+  TimeNs imu_timeout_ns_ = 0;
+
+  std::array<ImuSample, kNavImuCapacity> imu_{};
+  std::size_t imu_head_ = 0;  ///< oldest
+  std::size_t imu_count_ = 0;
+  TimeNs last_accel_ns_ = 0;
+  bool any_accel_ = false;
+
+  std::array<MeasRing, kNavAidCount> meas_{};
+  std::array<TimeNs, kNavAidCount> last_accept_ns_{};
+  std::array<TimeNs, kNavAidCount> first_reject_ns_{};
+  std::array<bool, kNavAidCount> rejecting_{};
+  TimeNs last_heading_fused_ns_ = 0;
+  bool heading_fused_ = false;
+  TimeNs last_dvl_fused_ns_ = 0;
+  bool dvl_fused_ = false;
+
+  bool initialised_ = false;
+  TimeNs t_h_ns_ = 0;
+  NavStateVec s_ = NavStateVec::Zero();
+  NavStateMat p_ = NavStateMat::Zero();
+  NavCounters counters_{};
+};
+
+}  // namespace auv::firmware

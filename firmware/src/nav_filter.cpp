@@ -1,0 +1,771 @@
+#include "auv/firmware/nav_filter.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace auv::firmware {
+namespace {
+
+constexpr double kNsToS = 1e-9;
+
+double to_s(TimeNs ns) {
+  return static_cast<double>(ns) * kNsToS;
+}
+
+TimeNs ms_to_ns(double ms) {
+  return static_cast<TimeNs>(std::llround(ms * 1e6));
+}
+
+double wrap_pi(double a) {
+  constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  if (!std::isfinite(a)) {
+    return a;
+  }
+  a = std::fmod(a + std::numbers::pi, kTwoPi);
+  if (a < 0.0) {
+    a += kTwoPi;
+  }
+  return a - std::numbers::pi;
+}
+
+constexpr std::size_t idx(NavAid a) {
+  return static_cast<std::size_t>(a);
+}
+
+/// The few non-zero entries of the state Jacobian A = df/ds (at most 16).
+struct SparseJacobian {
+  struct Entry {
+    Eigen::Index row;
+    Eigen::Index col;
+    double value;
+  };
+  std::array<Entry, 16> e{};
+  std::size_t n = 0;
+  void add(Eigen::Index r, Eigen::Index c, double v) { e[n++] = Entry{r, c, v}; }
+  /// A * X.
+  NavStateMat times(const NavStateMat& x) const {
+    NavStateMat y = NavStateMat::Zero();
+    for (std::size_t k = 0; k < n; ++k) {
+      y.row(e[k].row) += e[k].value * x.row(e[k].col);
+    }
+    return y;
+  }
+};
+
+}  // namespace
+
+std::string_view to_string(NavAid aid) {
+  switch (aid) {
+    case NavAid::kDvl:
+      return "dvl";
+    case NavAid::kPosition:
+      return "position";
+    case NavAid::kDepth:
+      return "depth";
+    case NavAid::kHeading:
+      return "heading";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(NavHealth h) {
+  switch (h) {
+    case NavHealth::kMissing:
+      return "missing";
+    case NavHealth::kOk:
+      return "ok";
+    case NavHealth::kDegraded:
+      return "degraded";
+    case NavHealth::kStale:
+      return "stale";
+  }
+  return "unknown";
+}
+
+std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
+  const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  const auto non_negative = [](double v) { return std::isfinite(v) && v >= 0.0; };
+  if (!positive(period_s)) {
+    return "loop.period_ms";
+  }
+  if (!positive(c.fusion_delay_ms) || c.fusion_delay_ms > 2000.0) {
+    return "fusion_delay_ms";  // (0, 2000]
+  }
+  if (!positive(c.imu_max_rate_hz) || c.imu_max_rate_hz > 2000.0) {
+    return "imu_max_rate_hz";
+  }
+  // The IMU ring must hold the fusion window plus one period at the highest rate, with a margin
+  // of four samples; the same bound covers the heading ring (heading comes with every sample).
+  const double window_samples = (c.fusion_delay_ms * 1e-3 + period_s) * c.imu_max_rate_hz + 4.0;
+  if (window_samples > static_cast<double>(kNavMeasCapacity)) {
+    return "imu_max_rate_hz";  // with fusion_delay_ms: too many samples for the fixed buffers
+  }
+  if (!positive(c.imu_timeout_ms) || !non_negative(c.heading_fusion_period_ms)) {
+    return !positive(c.imu_timeout_ms) ? "imu_timeout_ms" : "heading_fusion_period_ms";
+  }
+  const double noises[] = {c.accel_noise_m_s2_rt_hz,       c.accel_missing_noise_m_s2_rt_hz,
+                           c.accel_bias_noise_m_s3_rt_hz,  c.gyro_noise_rad_s_rt_hz,
+                           c.gyro_bias_noise_rad_s2_rt_hz, c.position_noise_m_rt_s};
+  for (const double v : noises) {
+    if (!non_negative(v)) {
+      return "process noise";
+    }
+  }
+  if (!positive(c.dvl_noise_m_s) || !positive(c.position_noise_m) || !positive(c.depth_noise_m) ||
+      !positive(c.heading_noise_rad)) {
+    return "measurement noise";
+  }
+  for (const double g : c.gate_nis) {
+    if (!positive(g)) {
+      return "gate_nis";
+    }
+  }
+  if (!positive(c.gate_reset_ms)) {
+    return "gate_reset_ms";
+  }
+  if (!positive(c.init_velocity_m_s) || !positive(c.init_accel_bias_m_s2) ||
+      !positive(c.init_gyro_bias_rad_s)) {
+    return "initial sigma";
+  }
+  if (!positive(c.position_degraded_m) || !(c.position_stale_m > c.position_degraded_m) ||
+      !std::isfinite(c.position_stale_m)) {
+    return "position_stale_m";
+  }
+  if (!positive(c.velocity_degraded_m_s) || !(c.velocity_stale_m_s > c.velocity_degraded_m_s) ||
+      !std::isfinite(c.velocity_stale_m_s)) {
+    return "velocity_stale_m_s";
+  }
+  if (!positive(c.dvl_aid_timeout_ms)) {
+    return "dvl_aid_timeout_ms";
+  }
+  return {};
+}
+
+NavFilter::NavFilter(const NavFilterConfig& cfg, double period_s)
+    : cfg_(cfg),
+      period_s_(period_s),
+      delay_ns_(ms_to_ns(cfg.fusion_delay_ms)),
+      imu_timeout_ns_(ms_to_ns(cfg.imu_timeout_ms)) {}
+
+void NavFilter::reset() {
+  *this = NavFilter(cfg_, period_s_);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Admission
+// ---------------------------------------------------------------------------------------------
+
+bool NavFilter::admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite) {
+  if (!finite || t_ns > now_ns || (initialised_ && t_ns < t_h_ns_)) {
+    ++counters_.imu_rejected;
+    return false;
+  }
+  return true;
+}
+
+bool NavFilter::on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns) {
+  if (!admit_imu(t_ns, now_ns, std::isfinite(yaw_rate_rad_s))) {
+    return false;
+  }
+  if (imu_count_ > 0) {
+    ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
+    if (t_ns == newest.t_ns && newest.has_accel && !newest.has_gyro) {
+      newest.r_rad_s = yaw_rate_rad_s;
+      newest.has_gyro = true;
+      ++counters_.imu_samples;
+      return true;
+    }
+    if (t_ns <= newest.t_ns) {
+      ++counters_.imu_rejected;
+      return false;
+    }
+  }
+  if (imu_count_ == kNavImuCapacity) {
+    ++counters_.imu_overflow;
+    return false;
+  }
+  ImuSample s;
+  if (imu_count_ > 0) {
+    s = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];  // holds the accel
+  }
+  s.t_ns = t_ns;
+  s.r_rad_s = yaw_rate_rad_s;
+  s.has_gyro = true;
+  s.has_accel = false;
+  imu_[(imu_head_ + imu_count_) % kNavImuCapacity] = s;
+  ++imu_count_;
+  ++counters_.imu_samples;
+  return true;
+}
+
+bool NavFilter::on_accel(TimeNs t_ns, const Eigen::Vector3d& accel_m_s2, TimeNs now_ns) {
+  if (!admit_imu(t_ns, now_ns, accel_m_s2.allFinite())) {
+    return false;
+  }
+  if (imu_count_ > 0) {
+    ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
+    if (t_ns == newest.t_ns && !newest.has_accel) {
+      newest.accel = accel_m_s2;
+      newest.accel_t_ns = t_ns;
+      newest.has_accel = true;
+      newest.any_accel = true;
+      last_accel_ns_ = t_ns;
+      any_accel_ = true;
+      return true;
+    }
+    if (t_ns <= newest.t_ns) {
+      ++counters_.imu_rejected;
+      return false;
+    }
+  }
+  if (imu_count_ == kNavImuCapacity) {
+    ++counters_.imu_overflow;
+    return false;
+  }
+  ImuSample s;
+  if (imu_count_ > 0) {
+    s = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];  // holds the gyro
+  }
+  s.t_ns = t_ns;
+  s.accel = accel_m_s2;
+  s.accel_t_ns = t_ns;
+  s.has_accel = true;
+  s.has_gyro = false;
+  s.any_accel = true;
+  imu_[(imu_head_ + imu_count_) % kNavImuCapacity] = s;
+  ++imu_count_;
+  last_accel_ns_ = t_ns;
+  any_accel_ = true;
+  return true;
+}
+
+bool NavFilter::push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, TimeNs now_ns,
+                          bool finite) {
+  const std::size_t a = idx(aid);
+  MeasRing& ring = meas_[a];
+  if (!finite) {
+    ++counters_.rejected_invalid[a];
+    return false;
+  }
+  if (t_ns > now_ns) {
+    ++counters_.rejected_future[a];
+    return false;
+  }
+  if (initialised_ && t_ns < t_h_ns_) {
+    ++counters_.rejected_late[a];
+    return false;
+  }
+  if (ring.any && t_ns <= ring.last_t_ns) {
+    ++counters_.rejected_order[a];
+    return false;
+  }
+  if (ring.count == kNavMeasCapacity) {
+    ++counters_.overflow[a];
+    return false;
+  }
+  ring.items[(ring.head + ring.count) % kNavMeasCapacity] = Meas{t_ns, z};
+  ++ring.count;
+  ring.any = true;
+  ring.last_t_ns = t_ns;
+  return true;
+}
+
+bool NavFilter::on_dvl(TimeNs t_ns, const Eigen::Vector3d& v, TimeNs now_ns) {
+  return push_meas(NavAid::kDvl, t_ns, v, now_ns, v.allFinite() && v.norm() < 1e3);
+}
+
+bool NavFilter::on_position(TimeNs t_ns, double x_m, double y_m, TimeNs now_ns) {
+  const Eigen::Vector3d z(x_m, y_m, 0.0);
+  return push_meas(NavAid::kPosition, t_ns, z, now_ns, z.allFinite() && z.norm() < 1e7);
+}
+
+bool NavFilter::on_depth(TimeNs t_ns, double depth_m, TimeNs now_ns) {
+  return push_meas(NavAid::kDepth, t_ns, Eigen::Vector3d(depth_m, 0.0, 0.0), now_ns,
+                   std::isfinite(depth_m) && std::abs(depth_m) < 1e5);
+}
+
+bool NavFilter::on_heading(TimeNs t_ns, double heading_rad, TimeNs now_ns) {
+  return push_meas(NavAid::kHeading, t_ns, Eigen::Vector3d(heading_rad, 0.0, 0.0), now_ns,
+                   std::isfinite(heading_rad) && std::abs(heading_rad) < 1e3);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Prediction
+// ---------------------------------------------------------------------------------------------
+
+NavFilter::Input NavFilter::input_of(const ImuSample& s, TimeNs t_ns) const {
+  Input u;
+  u.r_rad_s = s.r_rad_s;
+  u.accel = s.accel;
+  u.accel_fresh = s.any_accel && t_ns - s.accel_t_ns <= imu_timeout_ns_;
+  return u;
+}
+
+NavFilter::Input NavFilter::interpolate(const ImuSample* a, const ImuSample* b, TimeNs t_ns) const {
+  if (a == nullptr && b == nullptr) {
+    return Input{};
+  }
+  if (a == nullptr) {
+    return input_of(*b, b->t_ns);
+  }
+  if (b == nullptr || b->t_ns <= a->t_ns) {
+    return input_of(*a, t_ns);
+  }
+  const double w = std::clamp(to_s(t_ns - a->t_ns) / to_s(b->t_ns - a->t_ns), 0.0, 1.0);
+  Input u = input_of(*b, b->t_ns);  // b's acceleration covers (a, b]
+  u.r_rad_s = a->r_rad_s + w * (b->r_rad_s - a->r_rad_s);
+  return u;
+}
+
+NavFilter::Input NavFilter::input_at(TimeNs t_ns) const {
+  const ImuSample* prev = nullptr;
+  const ImuSample* next = nullptr;
+  for (std::size_t k = 0; k < imu_count_; ++k) {
+    const ImuSample& s = imu_[(imu_head_ + k) % kNavImuCapacity];
+    if (s.t_ns <= t_ns) {
+      prev = &s;
+    } else {
+      next = &s;
+      break;
+    }
+  }
+  return interpolate(prev, next, t_ns);
+}
+
+void NavFilter::mean_step(NavStateVec& s, double r0_rad_s, double r1_rad_s,
+                          const Eigen::Vector3d& accel, bool accel_fresh, double dt) const {
+  const double r = 0.5 * (r0_rad_s + r1_rad_s) - s(kNavBr);
+  const Eigen::Vector3d acc =
+      accel_fresh ? Eigen::Vector3d(accel - s.segment<3>(kNavBax)) : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d v0 = s.segment<3>(kNavU);
+  const auto vdot = [&](const Eigen::Vector3d& v) {
+    return Eigen::Vector3d(acc.x() + r * v.y(), acc.y() - r * v.x(), acc.z());
+  };
+  const Eigen::Vector3d vmid = v0 + 0.5 * dt * vdot(v0);
+  const Eigen::Vector3d v1 = v0 + dt * vdot(vmid);
+  const double psi_mid = s(kNavPsi) + 0.5 * r * dt;
+  const double c = std::cos(psi_mid);
+  const double sn = std::sin(psi_mid);
+  s(kNavX) += dt * (c * vmid.x() - sn * vmid.y());
+  s(kNavY) += dt * (sn * vmid.x() + c * vmid.y());
+  s(kNavZ) += dt * vmid.z();
+  s(kNavPsi) += r * dt;
+  s.segment<3>(kNavU) = v1;
+}
+
+void NavFilter::propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const {
+  if (t1_ns <= t0_ns) {
+    return;
+  }
+  std::size_t j = 0;
+  while (j < imu_count_ && imu_[(imu_head_ + j) % kNavImuCapacity].t_ns <= t0_ns) {
+    ++j;
+  }
+  const ImuSample* prev = j > 0 ? &imu_[(imu_head_ + j - 1) % kNavImuCapacity] : nullptr;
+  const ImuSample* next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
+  TimeNs ta = t0_ns;
+  double ra = interpolate(prev, next, t0_ns).r_rad_s;
+  while (ta < t1_ns) {
+    // The acceleration of a sample is its mean over the interval that ends at its time: the
+    // segment [ta, tb] takes the first sample at or after tb (the newest one beyond the buffer).
+    const ImuSample* cover = next != nullptr ? next : prev;
+    const bool fresh =
+        cover != nullptr && cover->any_accel &&
+        (next != nullptr ? next->t_ns : t1_ns) - cover->accel_t_ns <= imu_timeout_ns_;
+    const Eigen::Vector3d accel = cover != nullptr ? cover->accel : Eigen::Vector3d::Zero();
+    TimeNs tb = t1_ns;
+    double rb = 0.0;
+    if (next != nullptr && next->t_ns < t1_ns) {
+      tb = next->t_ns;
+      rb = next->r_rad_s;
+      prev = next;
+      ++j;
+      next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
+    } else {
+      rb = interpolate(prev, next, t1_ns).r_rad_s;
+    }
+    mean_step(s, ra, rb, accel, fresh, to_s(tb - ta));
+    ta = tb;
+    ra = rb;
+  }
+}
+
+void NavFilter::propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u,
+                              double dt_s) const {
+  if (!(dt_s > 0.0)) {
+    return;
+  }
+  const double c = std::cos(s(kNavPsi));
+  const double sn = std::sin(s(kNavPsi));
+  const double uu = s(kNavU);
+  const double vv = s(kNavV);
+  const double r = u.r_rad_s - s(kNavBr);
+  SparseJacobian a;
+  a.add(kNavX, kNavPsi, -sn * uu - c * vv);
+  a.add(kNavX, kNavU, c);
+  a.add(kNavX, kNavV, -sn);
+  a.add(kNavY, kNavPsi, c * uu - sn * vv);
+  a.add(kNavY, kNavU, sn);
+  a.add(kNavY, kNavV, c);
+  a.add(kNavZ, kNavW, 1.0);
+  a.add(kNavPsi, kNavBr, -1.0);
+  a.add(kNavU, kNavV, r);
+  a.add(kNavU, kNavBr, -vv);
+  a.add(kNavV, kNavU, -r);
+  a.add(kNavV, kNavBr, uu);
+  if (u.accel_fresh) {
+    a.add(kNavU, kNavBax, -1.0);
+    a.add(kNavV, kNavBay, -1.0);
+    a.add(kNavW, kNavBaz, -1.0);
+  }
+  // P+ = F P F' + Q dt with F = I + A dt, exactly: P + dt (AP + PA') + dt^2 A P A'.
+  const NavStateMat ap = a.times(p);
+  const NavStateMat apa = a.times(ap.transpose());
+  p += dt_s * (ap + ap.transpose()) + (dt_s * dt_s) * apa;
+  const double qa = u.accel_fresh
+                        ? cfg_.accel_noise_m_s2_rt_hz * cfg_.accel_noise_m_s2_rt_hz
+                        : cfg_.accel_missing_noise_m_s2_rt_hz * cfg_.accel_missing_noise_m_s2_rt_hz;
+  const double qp = cfg_.position_noise_m_rt_s * cfg_.position_noise_m_rt_s;
+  const double qg = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz;
+  const double qba = cfg_.accel_bias_noise_m_s3_rt_hz * cfg_.accel_bias_noise_m_s3_rt_hz;
+  const double qbr = cfg_.gyro_bias_noise_rad_s2_rt_hz * cfg_.gyro_bias_noise_rad_s2_rt_hz;
+  p(kNavX, kNavX) += qp * dt_s;
+  p(kNavY, kNavY) += qp * dt_s;
+  p(kNavZ, kNavZ) += qp * dt_s;
+  p(kNavPsi, kNavPsi) += qg * dt_s;
+  p(kNavU, kNavU) += (qa + qg * vv * vv) * dt_s;
+  p(kNavV, kNavV) += (qa + qg * uu * uu) * dt_s;
+  p(kNavW, kNavW) += qa * dt_s;
+  for (Eigen::Index i = kNavBax; i <= kNavBaz; ++i) {
+    p(i, i) += qba * dt_s;
+  }
+  p(kNavBr, kNavBr) += qbr * dt_s;
+  p = 0.5 * (p + p.transpose()).eval();
+}
+
+void NavFilter::predict_horizon_to(TimeNs t_ns) {
+  if (t_ns <= t_h_ns_) {
+    return;
+  }
+  const NavStateVec before = s_;
+  const Input u = input_at(t_h_ns_);
+  propagate_mean(s_, t_h_ns_, t_ns);
+  propagate_cov(p_, before, u, to_s(t_ns - t_h_ns_));
+  s_(kNavPsi) = wrap_pi(s_(kNavPsi));
+  t_h_ns_ = t_ns;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fusion
+// ---------------------------------------------------------------------------------------------
+
+template <int N>
+bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
+                       const Eigen::Matrix<double, N, kNavStates>& h,
+                       const Eigen::Matrix<double, N, N>& r, NavAid aid) {
+  const Eigen::Matrix<double, kNavStates, N> pht = p_ * h.transpose();
+  const Eigen::Matrix<double, N, N> s = h * pht + r;
+  const Eigen::Matrix<double, N, N> s_inv = s.inverse();
+  const double nis = y.dot(s_inv * y);
+  if (!std::isfinite(nis) || nis > cfg_.gate_nis[N - 1]) {
+    ++counters_.rejected_gate[idx(aid)];
+    return false;
+  }
+  const Eigen::Matrix<double, kNavStates, N> k = pht * s_inv;
+  s_ += k * y;
+  p_ -= k * s * k.transpose();
+  p_ = 0.5 * (p_ + p_.transpose()).eval();
+  for (Eigen::Index i = 0; i < kNavStates; ++i) {
+    p_(i, i) = std::max(p_(i, i), 1e-12);
+  }
+  s_(kNavPsi) = wrap_pi(s_(kNavPsi));
+  ++counters_.fused[idx(aid)];
+  return true;
+}
+
+void NavFilter::reset_to(NavAid aid, const Meas& m) {
+  const auto set = [&](Eigen::Index i, double value, double sigma) {
+    s_(i) = value;
+    p_.row(i).setZero();
+    p_.col(i).setZero();
+    p_(i, i) = sigma * sigma;
+  };
+  switch (aid) {
+    case NavAid::kDvl:
+      set(kNavU, m.z.x(), cfg_.dvl_noise_m_s);
+      set(kNavV, m.z.y(), cfg_.dvl_noise_m_s);
+      set(kNavW, m.z.z(), cfg_.dvl_noise_m_s);
+      break;
+    case NavAid::kPosition:
+      set(kNavX, m.z.x(), cfg_.position_noise_m);
+      set(kNavY, m.z.y(), cfg_.position_noise_m);
+      break;
+    case NavAid::kDepth:
+      set(kNavZ, m.z.x(), cfg_.depth_noise_m);
+      break;
+    case NavAid::kHeading:
+      set(kNavPsi, wrap_pi(m.z.x()), cfg_.heading_noise_rad);
+      break;
+  }
+  ++counters_.resets[idx(aid)];
+}
+
+void NavFilter::fuse(NavAid aid, const Meas& m) {
+  const std::size_t a = idx(aid);
+  bool accepted = false;
+  switch (aid) {
+    case NavAid::kDvl: {
+      Eigen::Matrix<double, 3, kNavStates> h = Eigen::Matrix<double, 3, kNavStates>::Zero();
+      h(0, kNavU) = h(1, kNavV) = h(2, kNavW) = 1.0;
+      const Eigen::Vector3d y = m.z - s_.segment<3>(kNavU);
+      const double var = cfg_.dvl_noise_m_s * cfg_.dvl_noise_m_s;
+      accepted = update<3>(y, h, Eigen::Matrix3d::Identity() * var, aid);
+      if (accepted) {
+        last_dvl_fused_ns_ = m.t_ns;
+        dvl_fused_ = true;
+      }
+      break;
+    }
+    case NavAid::kPosition: {
+      Eigen::Matrix<double, 2, kNavStates> h = Eigen::Matrix<double, 2, kNavStates>::Zero();
+      h(0, kNavX) = h(1, kNavY) = 1.0;
+      const Eigen::Vector2d y(m.z.x() - s_(kNavX), m.z.y() - s_(kNavY));
+      const double var = cfg_.position_noise_m * cfg_.position_noise_m;
+      accepted = update<2>(y, h, Eigen::Matrix2d::Identity() * var, aid);
+      break;
+    }
+    case NavAid::kDepth: {
+      Eigen::Matrix<double, 1, kNavStates> h = Eigen::Matrix<double, 1, kNavStates>::Zero();
+      h(0, kNavZ) = 1.0;
+      const Eigen::Matrix<double, 1, 1> y(m.z.x() - s_(kNavZ));
+      const Eigen::Matrix<double, 1, 1> r(cfg_.depth_noise_m * cfg_.depth_noise_m);
+      accepted = update<1>(y, h, r, aid);
+      break;
+    }
+    case NavAid::kHeading: {
+      if (heading_fused_ &&
+          m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
+        ++counters_.heading_skipped;
+        return;
+      }
+      Eigen::Matrix<double, 1, kNavStates> h = Eigen::Matrix<double, 1, kNavStates>::Zero();
+      h(0, kNavPsi) = 1.0;
+      const Eigen::Matrix<double, 1, 1> y(wrap_pi(m.z.x() - s_(kNavPsi)));
+      const Eigen::Matrix<double, 1, 1> r(cfg_.heading_noise_rad * cfg_.heading_noise_rad);
+      accepted = update<1>(y, h, r, aid);
+      if (accepted) {
+        last_heading_fused_ns_ = m.t_ns;
+        heading_fused_ = true;
+      }
+      break;
+    }
+  }
+  if (accepted) {
+    rejecting_[a] = false;
+    last_accept_ns_[a] = m.t_ns;
+    return;
+  }
+  if (!rejecting_[a]) {
+    rejecting_[a] = true;
+    first_reject_ns_[a] = m.t_ns;
+  } else if (m.t_ns - first_reject_ns_[a] >= ms_to_ns(cfg_.gate_reset_ms)) {
+    reset_to(aid, m);
+    rejecting_[a] = false;
+    last_accept_ns_[a] = m.t_ns;
+    if (aid == NavAid::kDvl) {
+      last_dvl_fused_ns_ = m.t_ns;
+      dvl_fused_ = true;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Step
+// ---------------------------------------------------------------------------------------------
+
+void NavFilter::trim_imu(TimeNs keep_from_ns) {
+  // Keep the newest sample at or before keep_from_ns: the input there is interpolated from it.
+  while (imu_count_ >= 2 && imu_[(imu_head_ + 1) % kNavImuCapacity].t_ns <= keep_from_ns) {
+    imu_head_ = (imu_head_ + 1) % kNavImuCapacity;
+    --imu_count_;
+  }
+}
+
+void NavFilter::drop_older_than(TimeNs t_ns) {
+  for (MeasRing& ring : meas_) {
+    while (ring.count > 0 && ring.items[ring.head].t_ns < t_ns) {
+      ring.head = (ring.head + 1) % kNavMeasCapacity;
+      --ring.count;
+    }
+  }
+}
+
+bool NavFilter::try_initialise(TimeNs target_ns) {
+  // The latest sample at or before the target of each aid.
+  std::array<const Meas*, kNavAidCount> latest{};
+  for (std::size_t a = 0; a < kNavAidCount; ++a) {
+    const MeasRing& ring = meas_[a];
+    for (std::size_t k = 0; k < ring.count; ++k) {
+      const Meas& m = ring.items[(ring.head + k) % kNavMeasCapacity];
+      if (m.t_ns <= target_ns) {
+        latest[a] = &m;
+      }
+    }
+  }
+  const Meas* pos = latest[idx(NavAid::kPosition)];
+  const Meas* depth = latest[idx(NavAid::kDepth)];
+  const Meas* heading = latest[idx(NavAid::kHeading)];
+  const Meas* dvl = latest[idx(NavAid::kDvl)];
+  if (pos == nullptr || depth == nullptr || heading == nullptr || imu_count_ == 0) {
+    // Keep only the newest sample at or before the target of each aid, and the IMU window.
+    for (std::size_t a = 0; a < kNavAidCount; ++a) {
+      if (latest[a] != nullptr) {
+        const TimeNs keep = latest[a]->t_ns;
+        MeasRing& ring = meas_[a];
+        while (ring.count > 0 && ring.items[ring.head].t_ns < keep) {
+          ring.head = (ring.head + 1) % kNavMeasCapacity;
+          --ring.count;
+        }
+      }
+    }
+    trim_imu(target_ns);
+    return false;
+  }
+  s_.setZero();
+  p_.setZero();
+  const double age_pos = to_s(target_ns - pos->t_ns);
+  s_(kNavX) = pos->z.x();
+  s_(kNavY) = pos->z.y();
+  const double sp = std::hypot(cfg_.position_noise_m, cfg_.init_velocity_m_s * age_pos);
+  p_(kNavX, kNavX) = p_(kNavY, kNavY) = sp * sp;
+  s_(kNavZ) = depth->z.x();
+  const double sz =
+      std::hypot(cfg_.depth_noise_m, cfg_.init_velocity_m_s * to_s(target_ns - depth->t_ns));
+  p_(kNavZ, kNavZ) = sz * sz;
+  s_(kNavPsi) = wrap_pi(heading->z.x());
+  p_(kNavPsi, kNavPsi) = cfg_.heading_noise_rad * cfg_.heading_noise_rad + 1e-4;
+  const double sv = dvl != nullptr
+                        ? std::hypot(cfg_.dvl_noise_m_s, 0.5 * to_s(target_ns - dvl->t_ns))
+                        : cfg_.init_velocity_m_s;
+  if (dvl != nullptr) {
+    s_.segment<3>(kNavU) = dvl->z;
+  }
+  for (Eigen::Index i = kNavU; i <= kNavW; ++i) {
+    p_(i, i) = sv * sv;
+  }
+  for (Eigen::Index i = kNavBax; i <= kNavBaz; ++i) {
+    p_(i, i) = cfg_.init_accel_bias_m_s2 * cfg_.init_accel_bias_m_s2;
+  }
+  p_(kNavBr, kNavBr) = cfg_.init_gyro_bias_rad_s * cfg_.init_gyro_bias_rad_s;
+  t_h_ns_ = target_ns;
+  initialised_ = true;
+  drop_older_than(target_ns + 1);
+  last_accept_ns_.fill(target_ns);
+  if (dvl != nullptr) {
+    last_dvl_fused_ns_ = dvl->t_ns;
+    dvl_fused_ = true;
+  }
+  trim_imu(target_ns);
+  return true;
+}
+
+NavHealth NavFilter::health(TimeNs now_ns, const NavOutput& out) const {
+  if (!initialised_) {
+    return NavHealth::kMissing;
+  }
+  const bool imu_alive =
+      imu_count_ > 0 && now_ns - imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns <=
+                            delay_ns_ + imu_timeout_ns_;
+  if (!imu_alive || !out.estimate.pose.allFinite() || !out.estimate.body_vel.allFinite() ||
+      out.position_sigma_m > cfg_.position_stale_m ||
+      out.velocity_sigma_m_s > cfg_.velocity_stale_m_s) {
+    return NavHealth::kStale;
+  }
+  const bool accel_fresh = any_accel_ && now_ns - last_accel_ns_ <= delay_ns_ + imu_timeout_ns_;
+  const bool dvl_fresh =
+      dvl_fused_ && now_ns - last_dvl_fused_ns_ <= ms_to_ns(cfg_.dvl_aid_timeout_ms) + delay_ns_;
+  if (!accel_fresh || !dvl_fresh || out.position_sigma_m > cfg_.position_degraded_m ||
+      out.velocity_sigma_m_s > cfg_.velocity_degraded_m_s) {
+    return NavHealth::kDegraded;
+  }
+  return NavHealth::kOk;
+}
+
+NavOutput NavFilter::step(TimeNs now_ns) {
+  NavOutput out;
+  const TimeNs target = now_ns - delay_ns_;
+  if (!initialised_ && !try_initialise(target)) {
+    out.health = NavHealth::kMissing;
+    return out;
+  }
+  if (target > t_h_ns_) {
+    for (;;) {
+      std::size_t best = kNavAidCount;
+      TimeNs best_t = target;
+      for (std::size_t a = 0; a < kNavAidCount; ++a) {
+        const MeasRing& ring = meas_[a];
+        if (ring.count > 0 && ring.items[ring.head].t_ns <= best_t) {
+          best = a;
+          best_t = ring.items[ring.head].t_ns;
+        }
+      }
+      if (best == kNavAidCount) {
+        break;
+      }
+      MeasRing& ring = meas_[best];
+      const Meas m = ring.items[ring.head];
+      ring.head = (ring.head + 1) % kNavMeasCapacity;
+      --ring.count;
+      predict_horizon_to(m.t_ns);
+      fuse(static_cast<NavAid>(best), m);
+    }
+    predict_horizon_to(target);
+  }
+  trim_imu(t_h_ns_);
+
+  // Output predictor: the horizon state carried to now through the newer inputs.
+  NavStateVec s_now = s_;
+  propagate_mean(s_now, t_h_ns_, now_ns);
+  NavStateMat p_now = p_;
+  propagate_cov(p_now, s_, input_at(t_h_ns_), to_s(now_ns - t_h_ns_));
+
+  const Input u_now = input_at(now_ns);
+  control::StateEstimate& e = out.estimate;
+  e.pose << s_now(kNavX), s_now(kNavY), s_now(kNavZ), wrap_pi(s_now(kNavPsi));
+  e.body_vel << s_now(kNavU), s_now(kNavV), s_now(kNavW), u_now.r_rad_s - s_now(kNavBr);
+
+  // Mean d xi2/dt over the period ending now, from the inputs only (no fusion jump inside it).
+  const TimeNs t_prev =
+      std::max(now_ns - static_cast<TimeNs>(std::llround(period_s_ * 1e9)), t_h_ns_);
+  if (now_ns > t_prev) {
+    NavStateVec s_prev = s_;
+    propagate_mean(s_prev, t_h_ns_, t_prev);
+    const double span_s = to_s(now_ns - t_prev);
+    const Input u_prev = input_at(t_prev);
+    e.body_acc.head<3>() = (s_now.segment<3>(kNavU) - s_prev.segment<3>(kNavU)) / span_s;
+    e.body_acc(3) = (u_now.r_rad_s - u_prev.r_rad_s) / span_s;
+    e.has_body_acc = e.body_acc.allFinite();
+  }
+
+  // Covariance of [x y z psi u v w r], with r = r_m - b_r.
+  out.covariance.topLeftCorner<7, 7>() = p_now.topLeftCorner<7, 7>();
+  out.covariance.block<7, 1>(0, 7) = -p_now.block<7, 1>(0, kNavBr);
+  out.covariance.block<1, 7>(7, 0) = -p_now.block<1, 7>(kNavBr, 0);
+  double gyro_var = 0.0;
+  if (imu_count_ >= 2) {
+    const TimeNs span =
+        imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns - imu_[imu_head_].t_ns;
+    const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(to_s(span), 1e-6);
+    gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
+  }
+  out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var;
+  out.position_sigma_m = std::sqrt(p_now(kNavX, kNavX) + p_now(kNavY, kNavY));
+  out.velocity_sigma_m_s =
+      std::sqrt(p_now(kNavU, kNavU) + p_now(kNavV, kNavV) + p_now(kNavW, kNavW));
+  out.health = health(now_ns, out);
+  return out;
+}
+
+}  // namespace auv::firmware
