@@ -6,6 +6,7 @@ find_package(CLI11 2 REQUIRED)
 
 add_library(auv_sim STATIC
   src/disturbance.cpp
+  src/feasibility.cpp
   src/measurement.cpp
   src/output.cpp
   src/plant.cpp
@@ -39,8 +40,15 @@ if(NOT AUV_SIM_PYTHON)
 endif()
 set(AUV_SIM_PLOT_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/plots/plot_run.py)
 
+# The bridge to the firmware's allocation and controller config (firmware_thrusters.hpp): the
+# reference feasibility through firmware::ThrustAllocator and the direct loop with an auv-fw
+# config's controller. Kept apart so auv_sim itself never depends on firmware/.
+add_library(auv_sim_firmware STATIC src/firmware_thrusters.cpp)
+target_link_libraries(auv_sim_firmware PUBLIC auv_sim auv_firmware)
+auv_warnings(auv_sim_firmware)
+
 add_executable(auv-sim app/main.cpp app/run_command.cpp)
-target_link_libraries(auv-sim PRIVATE auv_sim CLI11::CLI11)
+target_link_libraries(auv-sim PRIVATE auv_sim auv_sim_firmware CLI11::CLI11)
 target_compile_definitions(auv-sim PRIVATE
   AUV_SIM_PYTHON="${AUV_SIM_PYTHON}"
   AUV_SIM_PLOT_SCRIPT="${AUV_SIM_PLOT_SCRIPT}")

@@ -11,6 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "auv/firmware/config.hpp"
+#include "auv/sim/feasibility.hpp"
+#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/measurement.hpp"
 #include "auv/sim/output.hpp"
 #include "auv/sim/runner.hpp"
@@ -27,6 +30,7 @@ struct RunOptions {
   std::string out_dir;
   std::vector<std::string> sets;
   std::string controllers;
+  std::string fw_config = AUV_FW_DEFAULT_CONFIG;
   bool no_plots = false;
   std::string python;
 };
@@ -90,11 +94,23 @@ int run(const RunOptions& opt) {
   }
   const ScenarioConfig& cfg = *load.config;
   const std::string dir = opt.out_dir.empty() ? "results/" + cfg.name : opt.out_dir;
+  firmware::FirmwareConfig fw;
+  std::string fw_error;
+  if (!firmware::load_config(opt.fw_config, fw, fw_error)) {
+    std::fprintf(stderr, "auv-sim run: --fw-config %s: %s\n", opt.fw_config.c_str(),
+                 fw_error.c_str());
+    return 2;
+  }
+  // The direct loop has no thrusters; the feasibility says what tracking this reference exactly
+  // would ask of the vehicle's (the firmware config's) thrusters.
+  const FeasibilityReport feasibility =
+      analyse_feasibility(cfg, thruster_set(fw, opt.fw_config), 0.0);
 
   IdealMeasurement measurement;
   const ScenarioRun result = run_scenario(cfg, measurement);
   const std::vector<ControllerMetrics> metrics = compute_metrics(cfg, result);
-  if (const std::string err = write_results(dir, cfg, result, metrics); !err.empty()) {
+  if (const std::string err = write_results(dir, cfg, result, metrics, &feasibility);
+      !err.empty()) {
     std::fprintf(stderr, "auv-sim run: %s\n", err.c_str());
     return 1;
   }
@@ -112,6 +128,10 @@ int run(const RunOptions& opt) {
       tf);
   std::printf("%s: %zu samples, Ts = %g s, %g s simulated\n", cfg.name.c_str(),
               result.time_s.size(), cfg.sim.sample_period_s, cfg.sim.duration_s);
+  std::printf("  %s\n", feasibility_human_line(feasibility).c_str());
+  if (const std::string w = feasibility_warning(feasibility); !w.empty()) {
+    std::printf("%s\n", w.c_str());
+  }
   for (std::size_t i = 0; i < result.runs.size(); ++i) {
     const ControllerRun& r = result.runs[i];
     const ControllerMetrics& m = metrics[i];
@@ -160,6 +180,10 @@ void add_run_command(CLI::App& app, int* exit_code) {
       ->allow_extra_args(false);
   cmd->add_option("--controllers", opt->controllers,
                   "Comma-separated subset of full_model,nominal_gsta,gsta_tde,pid");
+  cmd->add_option("--fw-config", opt->fw_config,
+                  "auv-fw config whose [allocation] and [[thrusters]] the reference feasibility "
+                  "uses (the direct loop itself has no thrusters)")
+      ->capture_default_str();
   cmd->add_flag("--no-plots", opt->no_plots, "Skip the PNG plots (no python3 needed)");
   cmd->add_option("--python", opt->python,
                   "Python interpreter with matplotlib for the plots (env AUV_SIM_PYTHON)");

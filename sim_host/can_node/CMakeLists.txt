@@ -7,7 +7,7 @@ add_library(auv_sim_can STATIC
   src/can_command.cpp)
 target_include_directories(auv_sim_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(auv_sim_can
-  PUBLIC auv_sim auv_firmware auv_hal CLI11::CLI11
+  PUBLIC auv_sim auv_sim_firmware auv_firmware auv_hal CLI11::CLI11
   PRIVATE tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_sim_can PUBLIC
   AUV_SIM_CAN_DEFAULT_NODE_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/sensors_default.toml")

@@ -158,7 +158,8 @@ std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& 
 }
 
 std::string write_metrics_json(const std::string& path, const ScenarioConfig& scenario,
-                               const std::vector<ControllerMetrics>& metrics) {
+                               const std::vector<ControllerMetrics>& metrics,
+                               const FeasibilityReport* feasibility) {
   File f(std::fopen(path.c_str(), "wb"));
   if (!f) {
     return open_error(path);
@@ -174,6 +175,9 @@ std::string write_metrics_json(const std::string& path, const ScenarioConfig& sc
   std::fprintf(out, "  \"transient_s\": %s,\n", json_num(s.sim.transient_s).c_str());
   std::fprintf(out, "  \"disturbance_start_s\": %s,\n",
                s.disturbance.enabled ? json_num(s.disturbance.start_s).c_str() : "null");
+  if (feasibility != nullptr) {
+    std::fprintf(out, "  \"feasibility\": %s,\n", feasibility_json(*feasibility, 2).c_str());
+  }
   std::fputs("  \"controllers\": [\n", out);
   for (std::size_t c = 0; c < metrics.size(); ++c) {
     const ControllerMetrics& m = metrics[c];
@@ -213,7 +217,8 @@ std::string write_metrics_json(const std::string& path, const ScenarioConfig& sc
 }
 
 std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
-                             const std::vector<ControllerMetrics>& metrics) {
+                             const std::vector<ControllerMetrics>& metrics,
+                             const FeasibilityReport* feasibility) {
   File f(std::fopen(path.c_str(), "wb"));
   if (!f) {
     return open_error(path);
@@ -287,11 +292,29 @@ std::string write_metrics_md(const std::string& path, const ScenarioConfig& scen
                    md_num(a.control_rms).c_str());
     }
   }
+  if (feasibility != nullptr && feasibility->valid) {
+    const FeasibilityReport& fr = *feasibility;
+    std::fprintf(out,
+                 "\nReference feasibility: thrust share |t_i| / max_i that exact tracking needs "
+                 "(unconstrained allocation of %s%s):\n\n",
+                 fr.source.c_str(), fr.disturbance_included ? ", disturbance included" : "");
+    std::fputs("| thruster | max (N) | peak share | at t (s) | RMS share |\n|---|---|---|---|---|\n",
+               out);
+    for (const ThrusterShare& t : fr.thrusters) {
+      std::fprintf(out, "| %s | %s | %s | %s | %s |\n", t.name.c_str(),
+                   md_num(t.max_thrust_n).c_str(), md_num(t.peak_share).c_str(),
+                   md_num(t.peak_time_s).c_str(), md_num(t.rms_share).c_str());
+    }
+    if (const std::string w = feasibility_warning(fr); !w.empty()) {
+      std::fprintf(out, "\n**%s**\n", w.c_str());
+    }
+  }
   return finish(f, path);
 }
 
 std::string write_results(const std::string& dir, const ScenarioConfig& scenario,
-                          const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics) {
+                          const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics,
+                          const FeasibilityReport* feasibility) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) {
@@ -299,10 +322,10 @@ std::string write_results(const std::string& dir, const ScenarioConfig& scenario
   }
   std::string err = write_timeseries_csv(dir + "/timeseries.csv", scenario, run);
   if (err.empty()) {
-    err = write_metrics_json(dir + "/metrics.json", scenario, metrics);
+    err = write_metrics_json(dir + "/metrics.json", scenario, metrics, feasibility);
   }
   if (err.empty()) {
-    err = write_metrics_md(dir + "/metrics.md", scenario, metrics);
+    err = write_metrics_md(dir + "/metrics.md", scenario, metrics, feasibility);
   }
   if (err.empty()) {
     const std::string path = dir + "/scenario.toml";

@@ -34,16 +34,15 @@ StepRecord nan_record() {
   return r;
 }
 
-ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerKind kind,
+ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerConfig& config,
                       MeasurementModel& measurement, const ScenarioRun& shared) {
   const auto wall_start = std::chrono::steady_clock::now();
   ControllerRun out;
-  out.kind = kind;
+  out.kind = config.kind;
   out.steps.reserve(shared.time_s.size());
   measurement.reset();
   // The controller holds its TDE history by value; keep it off the stack.
-  const auto controller =
-      std::make_unique<control::TrackingController>(controller_config(scenario, kind));
+  const auto controller = std::make_unique<control::TrackingController>(config);
   Plant plant(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s,
               scenario.initial);
   const double ts = scenario.sim.sample_period_s;
@@ -127,6 +126,16 @@ std::size_t sample_count(const SimSettings& sim) {
 }
 
 ScenarioRun run_scenario(const ScenarioConfig& scenario, MeasurementModel& measurement) {
+  std::vector<control::ControllerConfig> configs;
+  for (const control::ControllerKind kind : scenario.sim.controllers) {
+    configs.push_back(controller_config(scenario, kind));
+  }
+  return run_scenario_with(scenario, configs, measurement);
+}
+
+ScenarioRun run_scenario_with(const ScenarioConfig& scenario,
+                              const std::vector<control::ControllerConfig>& controllers,
+                              MeasurementModel& measurement) {
   ScenarioRun run;
   const std::size_t n = sample_count(scenario.sim);
   run.time_s.reserve(n);
@@ -136,8 +145,8 @@ ScenarioRun run_scenario(const ScenarioConfig& scenario, MeasurementModel& measu
     run.time_s.push_back(t_s);
     run.reference.push_back(control::sample_trajectory(scenario.trajectory, t_s));
   }
-  for (const control::ControllerKind kind : scenario.sim.controllers) {
-    run.runs.push_back(run_one(scenario, kind, measurement, run));
+  for (const control::ControllerConfig& config : controllers) {
+    run.runs.push_back(run_one(scenario, config, measurement, run));
   }
   return run;
 }

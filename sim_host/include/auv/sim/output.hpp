@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "auv/sim/feasibility.hpp"
 #include "auv/sim/runner.hpp"
 #include "auv/sim/scenario.hpp"
 
@@ -16,14 +17,19 @@ namespace auv::sim {
 /// "%.9g"; NaN as "nan".
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run);
+/// `feasibility` (may be null): the reference's thrust shares, written as the "feasibility"
+/// object (JSON) and a table (Markdown).
 std::string write_metrics_json(const std::string& path, const ScenarioConfig& scenario,
-                               const std::vector<ControllerMetrics>& metrics);
+                               const std::vector<ControllerMetrics>& metrics,
+                               const FeasibilityReport* feasibility = nullptr);
 std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
-                             const std::vector<ControllerMetrics>& metrics);
+                             const std::vector<ControllerMetrics>& metrics,
+                             const FeasibilityReport* feasibility = nullptr);
 
 /// Everything a results folder holds except plots: the three files above and scenario.toml (the
 /// resolved scenario, see to_toml()). Creates `dir` (and parents).
 std::string write_results(const std::string& dir, const ScenarioConfig& scenario,
-                          const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics);
+                          const ScenarioRun& run, const std::vector<ControllerMetrics>& metrics,
+                          const FeasibilityReport* feasibility = nullptr);
 
 }  // namespace auv::sim

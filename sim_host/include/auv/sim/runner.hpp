@@ -51,6 +51,12 @@ std::size_t sample_count(const SimSettings& sim);
 
 /// Runs every controller of scenario.sim.controllers. `measurement` is reset before each run.
 ScenarioRun run_scenario(const ScenarioConfig& scenario, MeasurementModel& measurement);
+/// The same with explicit controller configs (one run each, in this order) instead of
+/// controller_config(scenario, kind) for each of sim.controllers; scenario.sim.controllers is not
+/// used. Precondition: every config passes control::validate().
+ScenarioRun run_scenario_with(const ScenarioConfig& scenario,
+                              const std::vector<control::ControllerConfig>& controllers,
+                              MeasurementModel& measurement);
 
 /// Metrics of one axis over the windows of docs/simulator.md ("Metrics").
 struct AxisMetrics {

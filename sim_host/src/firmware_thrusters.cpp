@@ -1,0 +1,44 @@
+#include "auv/sim/firmware_thrusters.hpp"
+
+#include <vector>
+
+#include "auv/firmware/allocation.hpp"
+#include "auv/sim/measurement.hpp"
+
+namespace auv::sim {
+
+ThrusterSet thruster_set(const firmware::FirmwareConfig& fw, const std::string& source) {
+  const firmware::ThrustAllocator allocator(fw.allocation);
+  ThrusterSet set;
+  set.source = source;
+  const auto n = static_cast<Eigen::Index>(allocator.count());
+  set.pseudo_inverse = allocator.pseudo_inverse();
+  set.max_thrust_n.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    set.max_thrust_n(i) = fw.allocation.thrusters[u].max_thrust_n;
+    set.names.push_back(fw.thruster_names[u].empty() ? "thruster" + std::to_string(u)
+                                                     : fw.thruster_names[u]);
+  }
+  return set;
+}
+
+DirectLoopResult run_direct_loop(const ScenarioConfig& scenario,
+                                 const firmware::FirmwareConfig& fw) {
+  DirectLoopResult out;
+  control::ControllerConfig cfg = fw.controller;
+  cfg.dt_s = scenario.sim.sample_period_s;
+  const control::ConfigError err = control::validate(cfg);
+  if (err != control::ConfigError::kOk) {
+    out.error = "the firmware's controller at the scenario's Ts is refused by control::validate: " +
+                std::string(control::to_string(err));
+    return out;
+  }
+  IdealMeasurement measurement;
+  const ScenarioRun run = run_scenario_with(scenario, {cfg}, measurement);
+  out.metrics = compute_metrics(scenario, run).front();
+  out.ok = true;
+  return out;
+}
+
+}  // namespace auv::sim
