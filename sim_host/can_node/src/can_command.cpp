@@ -10,6 +10,8 @@
 #include "auv/firmware/config.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
+#include "auv/sim/feasibility.hpp"
+#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/scenario.hpp"
 
 namespace auv::sim::app {
@@ -25,6 +27,37 @@ struct CanOptions {
   std::string out_dir;  ///< empty: results/<scenario-name>_can
   std::string log_path;
 };
+
+/// "%.4f", or "nan".
+std::string f4(double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.4f", v);
+  return buf;
+}
+
+void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
+  static constexpr const char* kNames[8] = {"x_m",   "y_m",   "z_m",   "psi_rad",
+                                            "u_m_s", "v_m_s", "w_m_s", "r_rad_s"};
+  if (!one_process) {
+    std::printf(
+        "estimate: not on the wire in a two-process run (can_steps.csv has the truth only)\n");
+  }
+  std::printf("estimate_samples: %zu\n", m.samples);
+  for (std::size_t i = 0; i < 8; ++i)
+    std::printf("estimate_rms_%s: %s\n", kNames[i], f4(m.rms[i]).c_str());
+  std::printf("estimate_position_rms_m: %s\n", f4(m.position_rms_m).c_str());
+  std::printf("estimate_velocity_rms_m_s: %s\n", f4(m.velocity_rms_m_s).c_str());
+  std::printf("estimate_covariance: %s\n",
+              m.nees_samples > 0 ? "yes"
+              : one_process      ? "no (this estimator gives none: no NEES)"
+                                 : "n/a");
+  std::printf("estimate_nees_mean: %s\n", f4(m.nees_mean).c_str());
+  std::printf("estimate_nees_in_95_share: %s\n", f4(m.nees_in_bounds_share).c_str());
+  std::printf("estimate_position_nees_in_95_share: %s\n",
+              f4(m.position_nees_in_bounds_share).c_str());
+  std::printf("estimate_velocity_nees_in_95_share: %s\n",
+              f4(m.velocity_nees_in_bounds_share).c_str());
+}
 
 int run_can(CanOptions o) {
   const ScenarioLoad sl = load_scenario_file(o.scenario, o.overrides);
@@ -86,8 +119,39 @@ int run_can(CanOptions o) {
   std::printf("position_rms_disturbed_m: %.4f\n", r.position_rms_disturbed_m);
   std::printf("position_max_disturbed_m: %.4f\n", r.position_max_disturbed_m);
   std::printf("yaw_rms_rad: %.4f\n", r.yaw_rms_rad);
+
+  // What the sensors and the CAN path cost: the same scenario and the firmware's controller
+  // (kind, gains, Ts, h, Delta, model) in the direct lock-step loop, full true state every period.
+  const DirectLoopResult direct = run_direct_loop(*sl.config, fw);
+  const std::string law(control::to_string(fw.controller.kind));
+  if (direct.ok) {
+    const double d = direct.metrics.position_rms_after_transient_m;
+    const double ratio = r.position_rms_m / d;
+    std::printf("direct_loop_controller: %s\n", law.c_str());
+    std::printf("direct_loop_position_rms_m: %s\n", f4(d).c_str());
+    std::printf("direct_loop_position_rms_disturbed_m: %s\n",
+                f4(direct.metrics.position_rms_after_disturbance_m).c_str());
+    std::printf("can_over_direct_ratio: %.2f\n", ratio);
+    std::printf(
+        "Through the firmware over CAN %s tracks to %.4f m RMS, %.1f times the %.4f m of the "
+        "direct loop (same scenario and controller settings, true state every period): the "
+        "difference is what the sensors, the CAN path and the thrusters cost.\n",
+        law.c_str(), r.position_rms_m, ratio, d);
+  } else {
+    std::printf("direct_loop_position_rms_m: nan\n");
+    std::printf("can_over_direct_ratio: nan\n");
+    std::printf("direct loop not run: %s\n", direct.error.c_str());
+  }
+
+  print_estimation(r.estimation, o.interface == "virtual");
+
+  const FeasibilityReport feasibility =
+      analyse_feasibility(*sl.config, thruster_set(fw, o.fw_config), node.start_trajectory_at_s);
+  std::printf("%s", feasibility_summary_lines(feasibility).c_str());
   std::printf("log: %s\n", ro.log_path.c_str());
   std::printf("csv: %s\n", csv.c_str());
+  if (const std::string w = feasibility_warning(feasibility); !w.empty())
+    std::printf("%s\n", w.c_str());
   return r.missed_steps == 0 ? 0 : 1;
 }
 

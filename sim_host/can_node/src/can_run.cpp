@@ -1,5 +1,7 @@
 #include "auv/sim/can_node/can_run.hpp"
 
+#include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -31,6 +33,7 @@ CanRunStep make_row(const ScenarioConfig& sc, const NodeConfig& node, const SimC
   CanRunStep row;
   row.t_s = static_cast<double>(t_ns) * 1e-9;
   row.truth = sim.truth().pose;
+  row.truth_body_vel = sim.truth().body_vel;
   row.tracking = node.start_trajectory_at_s >= 0.0 && row.t_s >= node.start_trajectory_at_s;
   if (row.tracking) {
     row.reference =
@@ -69,6 +72,25 @@ void compute_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunRes
   r.position_rms_disturbed_m = n_d > 0 ? std::sqrt(sum_d / static_cast<double>(n_d)) : nan;
   if (n_d == 0)
     r.position_max_disturbed_m = nan;
+  r.estimation = compute_estimation_metrics(sc, node, r.steps);
+}
+
+/// e' P^-1 e for a symmetric positive definite P; +inf when P is not (never inside a bound).
+template <int N>
+double nees(const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, N>& p) {
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(p);
+  if (llt.info() != Eigen::Success || !p.allFinite())
+    return std::numeric_limits<double>::infinity();
+  return e.dot(llt.solve(e));
+}
+
+/// The firmware's estimate of one step, recorded beside the truth.
+void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
+  row.has_estimate = true;
+  row.estimate << report.estimate.pose, report.estimate.body_vel;
+  row.has_covariance = report.estimate_has_covariance;
+  if (row.has_covariance)
+    row.covariance = report.estimate_covariance;
 }
 
 struct LogSetup {
@@ -89,6 +111,50 @@ bool open_log(const std::string& path, hal::CanBus& inner, const std::string& if
 }
 
 }  // namespace
+
+EstimationMetrics compute_estimation_metrics(const ScenarioConfig& scenario, const NodeConfig& node,
+                                             const std::vector<CanRunStep>& steps) {
+  EstimationMetrics m;
+  firmware::NavVector sum_sq = firmware::NavVector::Zero();
+  double nees_sum = 0.0;
+  std::size_t in_full = 0, in_pos = 0, in_vel = 0;
+  for (const CanRunStep& s : steps) {
+    if (!s.tracking || !s.has_estimate ||
+        s.t_s - node.start_trajectory_at_s < scenario.sim.transient_s)
+      continue;
+    firmware::NavVector truth;
+    truth << s.truth, s.truth_body_vel;
+    firmware::NavVector e = s.estimate - truth;
+    e(3) = control::wrap_pi(e(3));
+    sum_sq += e.cwiseAbs2();
+    ++m.samples;
+    if (!s.has_covariance)
+      continue;
+    ++m.nees_samples;
+    const double full = nees<8>(e, s.covariance);
+    nees_sum += full;
+    in_full += full >= kChi2Dof8Lower95 && full <= kChi2Dof8Upper95 ? 1U : 0U;
+    const Eigen::Vector3d ep = e.head<3>();
+    const Eigen::Vector3d ev = e.segment<3>(4);
+    const double pos = nees<3>(ep, s.covariance.topLeftCorner<3, 3>().eval());
+    const double vel = nees<3>(ev, s.covariance.block<3, 3>(4, 4).eval());
+    in_pos += pos >= kChi2Dof3Lower95 && pos <= kChi2Dof3Upper95 ? 1U : 0U;
+    in_vel += vel >= kChi2Dof3Lower95 && vel <= kChi2Dof3Upper95 ? 1U : 0U;
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto n = static_cast<double>(m.samples);
+  for (std::size_t i = 0; i < 8; ++i)
+    m.rms[i] = m.samples > 0 ? std::sqrt(sum_sq(static_cast<Eigen::Index>(i)) / n) : nan;
+  m.position_rms_m = m.samples > 0 ? std::sqrt(sum_sq.head<3>().sum() / n) : nan;
+  m.velocity_rms_m_s = m.samples > 0 ? std::sqrt(sum_sq.segment<3>(4).sum() / n) : nan;
+  const auto nc = static_cast<double>(m.nees_samples);
+  const bool cov = m.nees_samples > 0;
+  m.nees_mean = cov ? nees_sum / nc : nan;
+  m.nees_in_bounds_share = cov ? static_cast<double>(in_full) / nc : nan;
+  m.position_nees_in_bounds_share = cov ? static_cast<double>(in_pos) / nc : nan;
+  m.velocity_nees_in_bounds_share = cov ? static_cast<double>(in_vel) / nc : nan;
+  return m;
+}
 
 CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
                              firmware::FirmwareConfig fw, const CanRunOptions& options) {
@@ -137,6 +203,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     if (!sim.receive(t, idx))
       ++result.missed_steps;
     result.steps.push_back(make_row(scenario, node, sim, t));
+    add_estimate(loop.last(), result.steps.back());
     if (!sim.truth().pose.allFinite())
       break;
     sim.advance_to(t + period_ns);
@@ -246,7 +313,10 @@ bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& ste
   }
   std::fprintf(f,
                "t_s,x_m,y_m,z_m,psi_rad,xd_m,yd_m,zd_m,psid_rad,ex_m,ey_m,ez_m,epsi_rad,"
-               "sp0_n,sp1_n,sp2_n,sp3_n,sp4_n,sp5_n,sp6_n,sp7_n,fw_mode\n");
+               "sp0_n,sp1_n,sp2_n,sp3_n,sp4_n,sp5_n,sp6_n,sp7_n,fw_mode,"
+               "u_m_s,v_m_s,w_m_s,r_rad_s,"
+               "est_x_m,est_y_m,est_z_m,est_psi_rad,est_u_m_s,est_v_m_s,est_w_m_s,est_r_rad_s,"
+               "std_x_m,std_y_m,std_z_m,std_psi_rad,std_u_m_s,std_v_m_s,std_w_m_s,std_r_rad_s\n");
   for (const CanRunStep& s : steps) {
     std::fprintf(f, "%.3f", s.t_s);
     for (int i = 0; i < 4; ++i)
@@ -257,7 +327,22 @@ bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& ste
       std::fprintf(f, ",%.6f", s.error(i));
     for (double sp : s.setpoints_n)
       std::fprintf(f, ",%.1f", sp);
-    std::fprintf(f, ",%u\n", static_cast<unsigned>(s.firmware_mode));
+    std::fprintf(f, ",%u", static_cast<unsigned>(s.firmware_mode));
+    for (int i = 0; i < 4; ++i)
+      std::fprintf(f, ",%.9g", s.truth_body_vel(i));
+    for (int i = 0; i < 8; ++i) {
+      if (s.has_estimate)
+        std::fprintf(f, ",%.9g", s.estimate(i));
+      else
+        std::fputc(',', f);
+    }
+    for (int i = 0; i < 8; ++i) {
+      if (s.has_covariance)
+        std::fprintf(f, ",%.9g", std::sqrt(std::max(0.0, s.covariance(i, i))));
+      else
+        std::fputc(',', f);
+    }
+    std::fputc('\n', f);
   }
   const bool ok = std::fclose(f) == 0;
   if (!ok)
