@@ -35,3 +35,17 @@ if(TARGET auv_sim_can)
     SOURCES sim_can_node_test.cpp
     LIBS auv_sim_can)
 endif()
+
+# The one-process `auv-sim can` run: truth and estimate in can_steps.csv, estimation and NEES
+# metrics, the direct-loop comparison and the feasibility in the summary (runs auv-sim too).
+if(TARGET auv_sim_can AND TARGET auv-sim)
+  auv_add_gtest(NAME auv_sim_can_run_tests
+    SOURCES can_run_test.cpp
+    LIBS auv_sim_can
+    LABELS integration)
+  add_dependencies(auv_sim_can_run_tests auv-sim)
+  target_compile_definitions(auv_sim_can_run_tests PRIVATE
+    AUV_SIM_EXE="$<TARGET_FILE:auv-sim>"
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios"
+    AUV_FW_CONFIG_DIR="${PROJECT_SOURCE_DIR}/firmware/config")
+endif()

@@ -53,9 +53,46 @@ TEST(FirmwareConfig, DefaultFileLoads) {
   EXPECT_EQ(cfg.allocation.count, 8U);
   EXPECT_EQ(cfg.thruster_names[7], "lateral_aft_starboard");
   EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[4].x_m, 0.53);
+  // Sized for the paper's spiral with margin (docs/simulator.md, "Feasibility").
+  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[0].max_thrust_n, 400.0);
+  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[2].max_thrust_n, 1500.0);
+  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[7].max_thrust_n, 1500.0);
   EXPECT_EQ(cfg.failsafe.action, auv::firmware::FailsafeAction::kHoldDepth);
   EXPECT_EQ(cfg.can.interface, "virtual");
   EXPECT_TRUE(cfg.sensors.required[0]);
+}
+
+/// The TOML text without comments, blank lines and max_thrust_n lines, one line per key.
+std::string keys_without_max_thrust(const std::string& path) {
+  std::ifstream in(path);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    line = line.substr(0, line.find('#'));
+    while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) {
+      line.pop_back();
+    }
+    if (line.empty() || line.rfind("max_thrust_n", 0) == 0) {
+      continue;
+    }
+    out += line + "\n";
+  }
+  return out;
+}
+
+// The realistic-thruster config loads, has 100 N thrusters, and is the default config in every
+// other key (the two files are kept in step; a section added to one must go into the other).
+TEST(FirmwareConfig, RealisticConfigDiffersOnlyInMaxThrust) {
+  std::string path = AUV_FW_DEFAULT_CONFIG;
+  path.replace(path.rfind("auv-fw.toml"), std::string("auv-fw.toml").size(),
+               "auv-fw-realistic.toml");
+  FirmwareConfig cfg;
+  std::string err;
+  ASSERT_TRUE(load_config(path, cfg, err)) << err;
+  ASSERT_EQ(cfg.allocation.count, 8U);
+  for (std::size_t i = 0; i < cfg.allocation.count; ++i) {
+    EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[i].max_thrust_n, 100.0) << i;
+  }
+  EXPECT_EQ(keys_without_max_thrust(path), keys_without_max_thrust(AUV_FW_DEFAULT_CONFIG));
 }
 
 // A bad thruster value is refused with the field's full path and the value.

@@ -28,4 +28,13 @@ auv_add_gtest(NAME test_sim_cli
 add_dependencies(test_sim_cli auv-sim)
 target_compile_definitions(test_sim_cli PRIVATE
   AUV_SIM_EXE="$<TARGET_FILE:auv-sim>"
-  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
+  AUV_FW_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config")
+
+# Reference feasibility through the firmware's allocation (auv_sim_firmware).
+auv_add_gtest(NAME test_sim_feasibility
+  SOURCES test_feasibility.cpp
+  LIBS auv_sim_firmware)
+target_compile_definitions(test_sim_feasibility PRIVATE
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
+  AUV_FW_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config")

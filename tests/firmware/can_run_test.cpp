@@ -1,0 +1,311 @@
+// The one-process `auv-sim can` run as a user sees it: the truth beside the firmware's estimate in
+// can_steps.csv, the estimation metrics (recomputed here from the CSV), the NEES consistency
+// figure, the direct-loop comparison and the reference feasibility in the summary.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "auv/control/kinematics.hpp"
+#include "auv/firmware/config.hpp"
+#include "auv/sim/can_node/can_run.hpp"
+#include "auv/sim/can_node/node_config.hpp"
+#include "auv/sim/firmware_thrusters.hpp"
+#include "auv/sim/measurement.hpp"
+#include "auv/sim/runner.hpp"
+#include "auv/sim/scenario.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using auv::sim::can_node::CanRunResult;
+using auv::sim::can_node::CanRunStep;
+using auv::sim::can_node::EstimationMetrics;
+using auv::sim::can_node::NodeConfig;
+
+const std::string kScenarios = AUV_SIM_SCENARIO_DIR;
+
+struct RunSetup {
+  auv::sim::ScenarioConfig scenario;
+  NodeConfig node;
+  auv::firmware::FirmwareConfig fw;
+};
+
+RunSetup make_setup(double duration_s) {
+  RunSetup s;
+  const auv::sim::ScenarioLoad l =
+      auv::sim::load_scenario_file(kScenarios + "/spiral_disturbed_ts50.toml",
+                                   {"sim.duration_s=" + std::to_string(duration_s)});
+  EXPECT_TRUE(l.config.has_value()) << l.error;
+  s.scenario = *l.config;
+  std::string err;
+  EXPECT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, s.node, err))
+      << err;
+  EXPECT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, s.fw, err)) << err;
+  return s;
+}
+
+fs::path temp_dir(const std::string& tag) {
+  std::string templ = (fs::temp_directory_path() / ("auv_can_run_" + tag + "_XXXXXX")).string();
+  EXPECT_NE(::mkdtemp(templ.data()), nullptr);
+  return fs::path(templ);
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) {
+    out.push_back(cell);
+  }
+  if (!line.empty() && line.back() == ',') {
+    out.emplace_back();
+  }
+  return out;
+}
+
+// The CSV has the truth (pose and body velocity) and the firmware's estimate on every row, the
+// standard deviations exactly where the estimator gave a covariance, and the estimation RMS of
+// the summary is what the CSV's columns give (same window: trajectory time >= transient).
+TEST(CanRun, StepsCsvHasTruthAndEstimateAndTheMetricsFollowFromIt) {
+  const RunSetup s = make_setup(9.0);
+  auv::sim::can_node::CanRunOptions opt;
+  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, opt);
+  ASSERT_TRUE(r.ok) << r.error;
+  const fs::path dir = temp_dir("csv");
+  const std::string csv = (dir / "can_steps.csv").string();
+  std::string err;
+  ASSERT_TRUE(auv::sim::can_node::write_steps_csv(csv, r.steps, err)) << err;
+
+  std::ifstream in(csv);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  const std::vector<std::string> head = split(line);
+  std::map<std::string, std::size_t> col;
+  for (std::size_t i = 0; i < head.size(); ++i) {
+    col[head[i]] = i;
+  }
+  const std::vector<std::string> truth = {"x_m",   "y_m",   "z_m",   "psi_rad",
+                                          "u_m_s", "v_m_s", "w_m_s", "r_rad_s"};
+  for (const std::string& c : truth) {
+    ASSERT_TRUE(col.count(c)) << c;
+    ASSERT_TRUE(col.count("est_" + c)) << c;
+    ASSERT_TRUE(col.count("std_" + c)) << c;
+  }
+  ASSERT_EQ(head.size(), 42U);  // 22 columns before, then 4 truth velocities, 8 + 8
+
+  std::array<double, 8> sum_sq{};
+  std::size_t n = 0, rows = 0;
+  const double window_start_s = s.node.start_trajectory_at_s + s.scenario.sim.transient_s;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> f = split(line);
+    ASSERT_EQ(f.size(), head.size()) << line;
+    const CanRunStep& step = r.steps[rows];
+    ++rows;
+    for (std::size_t i = 0; i < 8; ++i) {
+      EXPECT_FALSE(f[col["est_" + truth[i]]].empty()) << line;
+      EXPECT_EQ(f[col["std_" + truth[i]]].empty(), !step.has_covariance) << line;
+    }
+    const double t = std::stod(f[col["t_s"]]);
+    if (t < window_start_s - 1e-9) {
+      continue;
+    }
+    for (std::size_t i = 0; i < 8; ++i) {
+      double e = std::stod(f[col["est_" + truth[i]]]) - std::stod(f[col[truth[i]]]);
+      if (i == 3) {
+        e = auv::control::wrap_pi(e);
+      }
+      sum_sq[i] += e * e;
+    }
+    ++n;
+  }
+  ASSERT_EQ(rows, r.steps.size());
+  const EstimationMetrics& m = r.estimation;
+  ASSERT_EQ(m.samples, n);
+  ASSERT_GT(n, 50U);
+  for (std::size_t i = 0; i < 8; ++i) {
+    const double from_csv = std::sqrt(sum_sq[i] / static_cast<double>(n));
+    ASSERT_TRUE(std::isfinite(m.rms[i])) << truth[i];
+    // The CSV keeps the truth pose at 1e-6; the rest at 9 significant digits.
+    EXPECT_NEAR(m.rms[i], from_csv, 2e-6) << truth[i];
+  }
+  EXPECT_NEAR(m.position_rms_m * m.position_rms_m, m.rms[0] * m.rms[0] + m.rms[1] * m.rms[1] +
+                                                       m.rms[2] * m.rms[2],
+              1e-12);
+  EXPECT_NEAR(m.velocity_rms_m_s * m.velocity_rms_m_s,
+              m.rms[4] * m.rms[4] + m.rms[5] * m.rms[5] + m.rms[6] * m.rms[6], 1e-12);
+  bool any_cov = false;
+  for (const CanRunStep& st : r.steps) {
+    any_cov = any_cov || st.has_covariance;
+  }
+  // NEES only where the estimator reports a covariance.
+  EXPECT_EQ(std::isfinite(m.nees_in_bounds_share), any_cov);
+  fs::remove_all(dir);
+}
+
+/// One step in the window with the given estimate error (in sigmas) and covariance diag(sigma^2).
+CanRunStep step_with_error(double t_s, double sigmas, bool covariance) {
+  CanRunStep s;
+  s.t_s = t_s;
+  s.tracking = true;
+  s.truth << 1.0, 2.0, 3.0, 3.1;
+  s.truth_body_vel << 0.5, -0.2, 0.1, 0.05;
+  auv::firmware::NavVector sigma;
+  sigma << 0.02, 0.02, 0.01, 0.01, 0.01, 0.01, 0.005, 0.002;
+  s.has_estimate = true;
+  s.estimate << s.truth, s.truth_body_vel;
+  s.estimate += sigmas * sigma;
+  // Heading estimate on the other side of +-pi: the error is the wrapped one.
+  s.estimate(3) -= 2.0 * std::numbers::pi;
+  s.has_covariance = covariance;
+  s.covariance = sigma.cwiseAbs2().asDiagonal();
+  return s;
+}
+
+// NEES: e = 1 sigma on every state gives 8 (inside [2.18, 17.53]) and 3 on each 3-dof block
+// (inside [0.216, 9.35]); 0.1 sigma is below the lower bound, 3 sigma above the upper one; a
+// covariance that is not positive definite never counts as inside; no covariance, no figure.
+TEST(CanRun, NeesShareCountsStepsInsideTheTwoSidedBounds) {
+  RunSetup s = make_setup(40.0);
+  std::vector<CanRunStep> steps;
+  const double t0 = s.node.start_trajectory_at_s + s.scenario.sim.transient_s;
+  steps.push_back(step_with_error(t0, 1.0, true));
+  steps.push_back(step_with_error(t0 + 0.05, 0.1, true));
+  steps.push_back(step_with_error(t0 + 0.10, 3.0, true));
+  CanRunStep bad = step_with_error(t0 + 0.15, 1.0, true);
+  bad.covariance(0, 0) = -1.0;
+  steps.push_back(bad);
+  steps.push_back(step_with_error(t0 - 0.05, 1.0, true));  // before the window: not counted
+  const EstimationMetrics m = auv::sim::can_node::compute_estimation_metrics(s.scenario, s.node,
+                                                                             steps);
+  EXPECT_EQ(m.samples, 4U);
+  EXPECT_EQ(m.nees_samples, 4U);
+  EXPECT_DOUBLE_EQ(m.nees_in_bounds_share, 0.25);
+  EXPECT_DOUBLE_EQ(m.position_nees_in_bounds_share, 0.25);
+  // The broken variance is x's: the velocity block of that step is fine and inside.
+  EXPECT_DOUBLE_EQ(m.velocity_nees_in_bounds_share, 0.5);
+  EXPECT_TRUE(std::isinf(m.nees_mean));
+  // Yaw error wrapped: sigma_psi = 0.01 rad times (1, 0.1, 3, 1).
+  EXPECT_NEAR(m.rms[3], 0.01 * std::sqrt((1.0 + 0.01 + 9.0 + 1.0) / 4.0), 1e-12);
+
+  steps.pop_back();
+  steps.pop_back();
+  const EstimationMetrics m3 =
+      auv::sim::can_node::compute_estimation_metrics(s.scenario, s.node, steps);
+  EXPECT_NEAR(m3.nees_mean, (8.0 + 0.08 + 72.0) / 3.0, 1e-9);
+
+  for (CanRunStep& st : steps) {
+    st.has_covariance = false;
+  }
+  const EstimationMetrics none =
+      auv::sim::can_node::compute_estimation_metrics(s.scenario, s.node, steps);
+  EXPECT_EQ(none.samples, 3U);
+  EXPECT_EQ(none.nees_samples, 0U);
+  EXPECT_TRUE(std::isnan(none.nees_in_bounds_share));
+  EXPECT_TRUE(std::isnan(none.nees_mean));
+  EXPECT_TRUE(std::isfinite(none.position_rms_m));
+}
+
+// The direct loop beside the CAN run uses the firmware config's controller: with the shipped
+// files (gains equal to the scenario's) it is exactly `auv-sim run --controllers <kind>`, and a
+// different kind in the firmware config changes it accordingly.
+TEST(CanRun, DirectLoopUsesTheFirmwareControllerSettings) {
+  RunSetup s = make_setup(20.0);
+  for (const auv::control::ControllerKind kind :
+       {auv::control::ControllerKind::kGstaTde, auv::control::ControllerKind::kPid}) {
+    s.fw.controller.kind = kind;
+    const auv::sim::DirectLoopResult d = auv::sim::run_direct_loop(s.scenario, s.fw);
+    ASSERT_TRUE(d.ok) << d.error;
+    auv::sim::ScenarioConfig sc = s.scenario;
+    sc.sim.controllers = {kind};
+    auv::sim::IdealMeasurement ideal;
+    const auv::sim::ScenarioRun run = auv::sim::run_scenario(sc, ideal);
+    EXPECT_EQ(d.metrics.position_rms_after_transient_m,
+              auv::sim::compute_metrics(sc, run).front().position_rms_after_transient_m);
+    EXPECT_EQ(d.metrics.kind, kind);
+  }
+  s.fw.controller.kind = auv::control::ControllerKind::kGstaTde;
+  const double base =
+      auv::sim::run_direct_loop(s.scenario, s.fw).metrics.position_rms_after_transient_m;
+  s.fw.controller.delta.setZero();  // the firmware's Delta, not the scenario's, is used
+  EXPECT_NE(auv::sim::run_direct_loop(s.scenario, s.fw).metrics.position_rms_after_transient_m,
+            base);
+}
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out;
+};
+
+CliResult run_cli(const std::string& args) {
+  const fs::path dir = temp_dir("cli");
+  const std::string log = (dir / "out.txt").string();
+  const std::string cmd = std::string("'") + AUV_SIM_EXE + "' " + args + " > '" + log + "' 2>&1";
+  const int status = std::system(cmd.c_str());
+  CliResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  std::ostringstream s;
+  s << in.rdbuf();
+  r.out = s.str();
+  fs::remove_all(dir);
+  return r;
+}
+
+std::string value_of(const std::string& out, const std::string& key) {
+  const std::string k = "\n" + key + ": ";
+  const std::size_t p = out.find(k);
+  if (p == std::string::npos) {
+    return {};
+  }
+  const std::size_t b = p + k.size();
+  return out.substr(b, out.find('\n', b) - b);
+}
+
+// `auv-sim can` prints its own RMS, the direct loop's and their ratio with one sentence, the
+// estimation figures and the reference feasibility; thrusters too small for the reference give a
+// WARNING line.
+TEST(CanRun, SummaryShowsDirectLoopEstimateAndFeasibility) {
+  const fs::path out = temp_dir("summary");
+  const std::string scen = kScenarios + "/spiral_disturbed_ts50.toml";
+  const CliResult r =
+      run_cli("can '" + scen + "' --set sim.duration_s=12 --out '" + out.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const double can_rms = std::stod(value_of(r.out, "position_rms_m"));
+  const double direct = std::stod(value_of(r.out, "direct_loop_position_rms_m"));
+  const double ratio = std::stod(value_of(r.out, "can_over_direct_ratio"));
+  EXPECT_GT(direct, 0.0);
+  EXPECT_NEAR(ratio, can_rms / direct, 0.01 * ratio + 0.01);
+  EXPECT_EQ(value_of(r.out, "direct_loop_controller"), "gsta_tde");
+  EXPECT_NE(r.out.find("\nThrough the firmware over CAN gsta_tde tracks to "), std::string::npos)
+      << r.out;
+  EXPECT_TRUE(std::isfinite(std::stod(value_of(r.out, "estimate_position_rms_m")))) << r.out;
+  EXPECT_FALSE(value_of(r.out, "estimate_nees_in_95_share").empty());
+  EXPECT_EQ(value_of(r.out, "reference_feasible"), "yes") << r.out;
+  EXPECT_EQ(r.out.find("WARNING"), std::string::npos) << r.out;
+  const std::string head = [&] {
+    std::ifstream in(out / "can_steps.csv");
+    std::string l;
+    std::getline(in, l);
+    return l;
+  }();
+  EXPECT_NE(head.find(",est_x_m,"), std::string::npos) << head;
+
+  const CliResult small = run_cli("can '" + scen + "' --set sim.duration_s=7 --fw-config '" +
+                                  AUV_FW_CONFIG_DIR + "/auv-fw-realistic.toml' --out '" +
+                                  out.string() + "'");
+  EXPECT_EQ(value_of(small.out, "reference_feasible"), "no") << small.out;
+  EXPECT_NE(small.out.find("\nWARNING: exact tracking of this reference needs "), std::string::npos)
+      << small.out;
+  fs::remove_all(out);
+}
+
+}  // namespace
