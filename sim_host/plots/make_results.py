@@ -360,12 +360,15 @@ def can_section(can):
     table, sweep = can
     with open(NODE_DEFAULT, "rb") as f:
         d = tomllib.load(f)
+    with open(FW_CONFIG, "rb") as f:
+        thr = {t["name"]: t["max_thrust_n"] for t in tomllib.load(f)["thrusters"]}
     return [
         "Every scenario again, now through the firmware: `auv-sim can` runs auv-fw's loop "
         "(`FirmwareLoop`: CAN codec, sensor front-end, mode manager, controller, thrust "
         "allocation) and the simulator CAN node in one process over the virtual bus, lock-step "
         "(docs/firmware.md). The firmware only sees sensor frames and commands thrusters "
-        "through the 8-thruster allocation (1000 N surge and lateral, 400 N heave, `scale` "
+        f"through the 8-thruster allocation ({thr['surge_port']:g} N surge and "
+        f"{thr['lateral_fore_port']:g} N lateral, {thr['heave_port']:g} N heave, `scale` "
         "saturation); the plant integrates the thrust the thrusters deliver.",
         "",
         "How scenario and firmware config combine: the plant, the disturbance, the duration, "
