@@ -38,7 +38,8 @@ std::string json_str(const std::string& s) {
       out += c;
     } else if (static_cast<unsigned char>(c) < 0x20) {
       char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+      std::snprintf(buf, sizeof buf, "\\u%04x",
+                    static_cast<unsigned>(static_cast<unsigned char>(c)));
       out += buf;
     } else {
       out += c;
@@ -63,7 +64,8 @@ ExactTracking exact_tracking(const ScenarioConfig& scenario, const double tau_s,
   // J^-1 = J^T, so d/dt J^-1 = (dJ/dt)^T.
   out.body_acc = rot.j_dot.transpose() * ref.vel + rot.j_inv * ref.acc;
   const Vec4 m = control::mass_diagonal(scenario.plant);
-  out.force = m.cwiseProduct(out.body_acc) - control::hydrodynamics_g(scenario.plant, out.body_vel) -
+  out.force = m.cwiseProduct(out.body_acc) -
+              control::hydrodynamics_g(scenario.plant, out.body_vel) -
               disturbance_force(scenario.disturbance, t_s);
   return out;
 }
@@ -161,8 +163,8 @@ std::string feasibility_human_line(const FeasibilityReport& r) {
   }
   return "reference feasibility (exact tracking through the allocation of " + r.source +
          "): peak " + pct(r.peak_share) + " of " + r.thrusters[r.peak_thruster].name +
-         "'s capacity at t = " + fixed(r.peak_time_s, 3) + " s, RMS up to " +
-         pct(r.rms_share_max) + " (" + r.thrusters[r.rms_thruster].name + ")" +
+         "'s capacity at t = " + fixed(r.peak_time_s, 3) + " s, RMS up to " + pct(r.rms_share_max) +
+         " (" + r.thrusters[r.rms_thruster].name + ")" +
          (r.disturbance_included ? ", disturbance included" : "") +
          (r.exceeds_capacity() ? ": NOT feasible" : ": feasible");
 }
@@ -173,8 +175,8 @@ std::string feasibility_warning(const FeasibilityReport& r) {
   }
   return "WARNING: exact tracking of this reference needs " + pct(r.peak_share) + " of " +
          r.thrusters[r.peak_thruster].name + "'s capacity (" +
-         fixed(r.thrusters[r.peak_thruster].max_thrust_n, 0) + " N) at t = " +
-         fixed(r.peak_time_s, 3) + " s and more than 100 % on " +
+         fixed(r.thrusters[r.peak_thruster].max_thrust_n, 0) +
+         " N) at t = " + fixed(r.peak_time_s, 3) + " s and more than 100 % on " +
          fixed(100.0 * r.over_capacity_fraction, 1) +
          " % of the run: with these thrusters the allocation saturates and no controller can "
          "track it (docs/simulator.md, \"Feasibility\")";
@@ -196,8 +198,8 @@ std::string feasibility_json(const FeasibilityReport& r, const int indent) {
        (v ? json_str(r.thrusters[r.peak_thruster].name) : std::string("null")) + ",\n";
   s += pad + "  \"peak_time_s\": " + json_num(v ? r.peak_time_s : nan) + ",\n";
   s += pad + "  \"rms_share_max\": " + json_num(v ? r.rms_share_max : nan) + ",\n";
-  s += pad + "  \"over_capacity_fraction\": " + json_num(v ? r.over_capacity_fraction : nan) +
-       ",\n";
+  s +=
+      pad + "  \"over_capacity_fraction\": " + json_num(v ? r.over_capacity_fraction : nan) + ",\n";
   s += pad + "  \"exceeds_capacity\": " + (r.exceeds_capacity() ? "true" : "false") + ",\n";
   s += pad + "  \"peak_force_abs\": [";
   for (Eigen::Index i = 0; i < 4; ++i) {
@@ -206,8 +208,9 @@ std::string feasibility_json(const FeasibilityReport& r, const int indent) {
   s += "],\n" + pad + "  \"thrusters\": [\n";
   for (std::size_t i = 0; i < r.thrusters.size(); ++i) {
     const ThrusterShare& t = r.thrusters[i];
-    s += pad + "    {\"name\": " + json_str(t.name) + ", \"max_thrust_n\": " +
-         json_num(t.max_thrust_n) + ", \"peak_share\": " + json_num(v ? t.peak_share : nan) +
+    s += pad + "    {\"name\": " + json_str(t.name) +
+         ", \"max_thrust_n\": " + json_num(t.max_thrust_n) +
+         ", \"peak_share\": " + json_num(v ? t.peak_share : nan) +
          ", \"peak_time_s\": " + json_num(v ? t.peak_time_s : nan) +
          ", \"rms_share\": " + json_num(v ? t.rms_share : nan) + "}" +
          (i + 1 < r.thrusters.size() ? "," : "") + "\n";

@@ -298,8 +298,8 @@ std::string write_metrics_md(const std::string& path, const ScenarioConfig& scen
                  "\nReference feasibility: thrust share |t_i| / max_i that exact tracking needs "
                  "(unconstrained allocation of %s%s):\n\n",
                  fr.source.c_str(), fr.disturbance_included ? ", disturbance included" : "");
-    std::fputs("| thruster | max (N) | peak share | at t (s) | RMS share |\n|---|---|---|---|---|\n",
-               out);
+    std::fputs(
+        "| thruster | max (N) | peak share | at t (s) | RMS share |\n|---|---|---|---|---|\n", out);
     for (const ThrusterShare& t : fr.thrusters) {
       std::fprintf(out, "| %s | %s | %s | %s | %s |\n", t.name.c_str(),
                    md_num(t.max_thrust_n).c_str(), md_num(t.peak_share).c_str(),

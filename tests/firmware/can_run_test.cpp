@@ -1,6 +1,8 @@
 // The one-process `auv-sim can` run as a user sees it: the truth beside the firmware's estimate in
 // can_steps.csv, the estimation metrics (recomputed here from the CSV), the NEES consistency
 // figure, the direct-loop comparison and the reference feasibility in the summary.
+#include "auv/sim/can_node/can_run.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,7 +18,6 @@
 
 #include "auv/control/kinematics.hpp"
 #include "auv/firmware/config.hpp"
-#include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/measurement.hpp"
@@ -41,9 +42,8 @@ struct RunSetup {
 
 RunSetup make_setup(double duration_s) {
   RunSetup s;
-  const auv::sim::ScenarioLoad l =
-      auv::sim::load_scenario_file(kScenarios + "/spiral_disturbed_ts50.toml",
-                                   {"sim.duration_s=" + std::to_string(duration_s)});
+  const auv::sim::ScenarioLoad l = auv::sim::load_scenario_file(
+      kScenarios + "/spiral_disturbed_ts50.toml", {"sim.duration_s=" + std::to_string(duration_s)});
   EXPECT_TRUE(l.config.has_value()) << l.error;
   s.scenario = *l.config;
   std::string err;
@@ -137,9 +137,8 @@ TEST(CanRun, StepsCsvHasTruthAndEstimateAndTheMetricsFollowFromIt) {
     // The CSV keeps the truth pose at 1e-6; the rest at 9 significant digits.
     EXPECT_NEAR(m.rms[i], from_csv, 2e-6) << truth[i];
   }
-  EXPECT_NEAR(m.position_rms_m * m.position_rms_m, m.rms[0] * m.rms[0] + m.rms[1] * m.rms[1] +
-                                                       m.rms[2] * m.rms[2],
-              1e-12);
+  EXPECT_NEAR(m.position_rms_m * m.position_rms_m,
+              m.rms[0] * m.rms[0] + m.rms[1] * m.rms[1] + m.rms[2] * m.rms[2], 1e-12);
   EXPECT_NEAR(m.velocity_rms_m_s * m.velocity_rms_m_s,
               m.rms[4] * m.rms[4] + m.rms[5] * m.rms[5] + m.rms[6] * m.rms[6], 1e-12);
   bool any_cov = false;
@@ -184,8 +183,8 @@ TEST(CanRun, NeesShareCountsStepsInsideTheTwoSidedBounds) {
   bad.covariance(0, 0) = -1.0;
   steps.push_back(bad);
   steps.push_back(step_with_error(t0 - 0.05, 1.0, true));  // before the window: not counted
-  const EstimationMetrics m = auv::sim::can_node::compute_estimation_metrics(s.scenario, s.node,
-                                                                             steps);
+  const EstimationMetrics m =
+      auv::sim::can_node::compute_estimation_metrics(s.scenario, s.node, steps);
   EXPECT_EQ(m.samples, 4U);
   EXPECT_EQ(m.nees_samples, 4U);
   EXPECT_DOUBLE_EQ(m.nees_in_bounds_share, 0.25);
@@ -299,9 +298,9 @@ TEST(CanRun, SummaryShowsDirectLoopEstimateAndFeasibility) {
   }();
   EXPECT_NE(head.find(",est_x_m,"), std::string::npos) << head;
 
-  const CliResult small = run_cli("can '" + scen + "' --set sim.duration_s=7 --fw-config '" +
-                                  AUV_FW_CONFIG_DIR + "/auv-fw-realistic.toml' --out '" +
-                                  out.string() + "'");
+  const CliResult small =
+      run_cli("can '" + scen + "' --set sim.duration_s=7 --fw-config '" + AUV_FW_CONFIG_DIR +
+              "/auv-fw-realistic.toml' --out '" + out.string() + "'");
   EXPECT_EQ(value_of(small.out, "reference_feasible"), "no") << small.out;
   EXPECT_NE(small.out.find("\nWARNING: exact tracking of this reference needs "), std::string::npos)
       << small.out;

@@ -146,8 +146,10 @@ TEST(AuvSimCli, MissingPlotInterpreterIsAClearError) {
 // and in metrics.json; thrusters too small for the reference give a WARNING line.
 TEST(AuvSimCli, RunReportsReferenceFeasibility) {
   const fs::path ok = fresh_dir("feas_ok");
-  const Result r = run("run '" + kScenario + "' --no-plots --controllers pid --set sim.duration_s=10 "
-                       "--out '" + ok.string() + "'");
+  const Result r = run("run '" + kScenario +
+                       "' --no-plots --controllers pid --set sim.duration_s=10 "
+                       "--out '" +
+                       ok.string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("reference feasibility (exact tracking through the allocation of "),
             std::string::npos)
@@ -156,12 +158,12 @@ TEST(AuvSimCli, RunReportsReferenceFeasibility) {
   const std::string json = slurp(ok / "metrics.json");
   EXPECT_NE(json.find("\"feasibility\": {"), std::string::npos);
   EXPECT_NE(json.find("\"exceeds_capacity\": false"), std::string::npos);
-  EXPECT_NE(json.find("\"name\": \"lateral_aft_port\", \"max_thrust_n\": 1500"),
-            std::string::npos);
+  EXPECT_NE(json.find("\"name\": \"lateral_aft_port\", \"max_thrust_n\": 1500"), std::string::npos);
   EXPECT_NE(slurp(ok / "metrics.md").find("Reference feasibility"), std::string::npos);
 
   const fs::path small = fresh_dir("feas_small");
-  const Result w = run("run '" + kScenario + "' --no-plots --controllers pid --set sim.duration_s=10 "
+  const Result w = run("run '" + kScenario +
+                       "' --no-plots --controllers pid --set sim.duration_s=10 "
                        "--fw-config '" AUV_FW_CONFIG_DIR "/auv-fw-realistic.toml' --out '" +
                        small.string() + "'");
   ASSERT_EQ(w.exit_code, 0) << w.output;

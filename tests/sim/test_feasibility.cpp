@@ -73,8 +73,7 @@ TEST(Feasibility, ExactTrackingForceDrivesThePlantAlongTheReference) {
     const auto k4 = derivative(add(s, k3, dt), t + dt);
     s.pose += dt / 6.0 * (k1.pose_rate + 2.0 * k2.pose_rate + 2.0 * k3.pose_rate + k4.pose_rate);
     s.body_vel += dt / 6.0 * (k1.body_acc + 2.0 * k2.body_acc + 2.0 * k3.body_acc + k4.body_acc);
-    const auv::control::ReferenceSample r =
-        auv::control::sample_trajectory(sc.trajectory, t + dt);
+    const auv::control::ReferenceSample r = auv::control::sample_trajectory(sc.trajectory, t + dt);
     Vec4 e = r.pos - s.pose;
     e(3) = auv::control::wrap_pi(e(3));
     max_err = std::max(max_err, e.cwiseAbs().maxCoeff());
@@ -88,8 +87,8 @@ TEST(Feasibility, ExactTrackingForceDrivesThePlantAlongTheReference) {
 // heave thrusters; nothing on the others; peak = RMS = the constant share.
 TEST(Feasibility, PureDescentLoadsTheHeaveThrustersEqually) {
   const ScenarioConfig sc =
-      scenario("spiral_undisturbed_ts50", {"trajectory.spiral.radius_m=0.0",
-                                           "trajectory.spiral.descent_m_s=0.5"});
+      scenario("spiral_undisturbed_ts50",
+               {"trajectory.spiral.radius_m=0.0", "trajectory.spiral.descent_m_s=0.5"});
   const auv::firmware::FirmwareConfig fw = fw_config("auv-fw.toml");
   const FeasibilityReport r = analyse_feasibility(sc, auv::sim::thruster_set(fw, "fw"), 0.0);
   ASSERT_TRUE(r.valid);

@@ -28,11 +28,17 @@ struct CanOptions {
   std::string log_path;
 };
 
-/// "%.4f", or "nan".
-std::string f4(double v) {
+/// v with `digits` decimals; "nan" for any NaN (printf may print "-nan").
+std::string fixed(double v, int digits) {
+  if (std::isnan(v))
+    return "nan";
   char buf[48];
-  std::snprintf(buf, sizeof buf, "%.4f", v);
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
+}
+
+std::string f4(double v) {
+  return fixed(v, 4);
 }
 
 void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
@@ -47,10 +53,12 @@ void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
     std::printf("estimate_rms_%s: %s\n", kNames[i], f4(m.rms[i]).c_str());
   std::printf("estimate_position_rms_m: %s\n", f4(m.position_rms_m).c_str());
   std::printf("estimate_velocity_rms_m_s: %s\n", f4(m.velocity_rms_m_s).c_str());
-  std::printf("estimate_covariance: %s\n",
-              m.nees_samples > 0 ? "yes"
-              : one_process      ? "no (this estimator gives none: no NEES)"
-                                 : "n/a");
+  const char* covariance = "n/a";
+  if (m.nees_samples > 0)
+    covariance = "yes";
+  else if (one_process)
+    covariance = "no (this estimator gives none: no NEES)";
+  std::printf("estimate_covariance: %s\n", covariance);
   std::printf("estimate_nees_mean: %s\n", f4(m.nees_mean).c_str());
   std::printf("estimate_nees_in_95_share: %s\n", f4(m.nees_in_bounds_share).c_str());
   std::printf("estimate_position_nees_in_95_share: %s\n",
@@ -131,7 +139,7 @@ int run_can(CanOptions o) {
     std::printf("direct_loop_position_rms_m: %s\n", f4(d).c_str());
     std::printf("direct_loop_position_rms_disturbed_m: %s\n",
                 f4(direct.metrics.position_rms_after_disturbance_m).c_str());
-    std::printf("can_over_direct_ratio: %.2f\n", ratio);
+    std::printf("can_over_direct_ratio: %s\n", fixed(ratio, 2).c_str());
     std::printf(
         "Through the firmware over CAN %s tracks to %.4f m RMS, %.1f times the %.4f m of the "
         "direct loop (same scenario and controller settings, true state every period): the "

@@ -62,8 +62,8 @@ struct FeasibilityReport {
   double end_s = 0.0;
   double step_s = 0.0;  ///< grid step (the scenario's inner RK4 step)
   std::size_t samples = 0;
-  bool disturbance_included = false;      ///< the scenario's disturbance acts inside the window
-  std::vector<ThrusterShare> thrusters;   ///< in the allocation's order
+  bool disturbance_included = false;     ///< the scenario's disturbance acts inside the window
+  std::vector<ThrusterShare> thrusters;  ///< in the allocation's order
   control::Vec4 peak_force_abs = control::Vec4::Zero();  ///< max |F_i| per axis
   std::size_t peak_thruster = 0;                         ///< index of the largest peak share
   double peak_share = 0.0;                               ///< its value

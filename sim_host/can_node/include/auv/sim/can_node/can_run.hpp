@@ -29,8 +29,8 @@ struct CanRunStep {
   double t_s = 0.0;
   control::Vec4 truth = control::Vec4::Zero();           ///< plant pose xi1 (psi unwrapped)
   control::Vec4 truth_body_vel = control::Vec4::Zero();  ///< plant body velocity xi2
-  control::Vec4 reference = control::Vec4::Zero();  ///< zeta1_d (zero before trajectory start)
-  control::Vec4 error = control::Vec4::Zero();      ///< reference - truth, yaw wrapped
+  control::Vec4 reference = control::Vec4::Zero();       ///< zeta1_d (zero before trajectory start)
+  control::Vec4 error = control::Vec4::Zero();           ///< reference - truth, yaw wrapped
   std::array<double, 8> setpoints_n{};
   std::uint8_t firmware_mode = 0;  ///< ControllerStatus mode on the wire
   bool tracking = false;           ///< trajectory running (t >= start)
@@ -55,8 +55,8 @@ inline constexpr double kChi2Dof3Upper95 = 9.348404;
 /// velocity (u v w) blocks of P (3 dof each); a step counts as inside when its NEES lies within
 /// the two-sided 95 % chi-square bounds. NaN where there is nothing to measure.
 struct EstimationMetrics {
-  std::size_t samples = 0;  ///< window steps with an estimate
-  std::array<double, 8> rms{};  ///< per state, units of [x y z psi u v w r]
+  std::size_t samples = 0;        ///< window steps with an estimate
+  std::array<double, 8> rms{};    ///< per state, units of [x y z psi u v w r]
   double position_rms_m = 0.0;    ///< sqrt(mean(ex^2 + ey^2 + ez^2))
   double velocity_rms_m_s = 0.0;  ///< sqrt(mean(eu^2 + ev^2 + ew^2))
   std::size_t nees_samples = 0;   ///< window steps with a covariance
