@@ -239,6 +239,29 @@ TEST(CanRun, DirectLoopUsesTheFirmwareControllerSettings) {
             base);
 }
 
+// The realistic mission flies over CAN with realistic thrusters: the survey spiral with the
+// 100 N config and the default (4 Hz DVL) sensors tracks within 15 cm RMS (measured 5.5 cm with
+// the hold estimator) and exact tracking of it needs less than half of any thruster.
+TEST(CanRun, SurveyMissionFliesWithRealisticThrusters) {
+  RunSetup s = make_setup(60.0);
+  const auv::sim::ScenarioLoad l =
+      auv::sim::load_scenario_file(kScenarios + "/survey_spiral_realistic_ts50.toml", {});
+  ASSERT_TRUE(l.config.has_value()) << l.error;
+  std::string err;
+  ASSERT_TRUE(auv::firmware::load_config(std::string(AUV_FW_CONFIG_DIR) + "/auv-fw-realistic.toml",
+                                         s.fw, err))
+      << err;
+  const CanRunResult r = auv::sim::can_node::run_one_process(*l.config, s.node, s.fw, {});
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.missed_steps, 0U);
+  EXPECT_LT(r.position_rms_m, 0.15);
+  EXPECT_EQ(r.steps.back().firmware_mode, 3U);  // still tracking at the end
+  const auv::sim::FeasibilityReport f = auv::sim::analyse_feasibility(
+      *l.config, auv::sim::thruster_set(s.fw, "realistic"), s.node.start_trajectory_at_s);
+  ASSERT_TRUE(f.valid);
+  EXPECT_LT(f.peak_share, 0.5);
+}
+
 struct CliResult {
   int exit_code = -1;
   std::string out;

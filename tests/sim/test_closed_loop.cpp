@@ -114,6 +114,20 @@ TEST(ClosedLoop, DepthYawProfileTracksWithinBounds) {
   EXPECT_LT(tde.position_rms_after_transient_m, 0.02);
 }
 
+// The survey spiral for realistic thrusters (0.4 m/s, not in the paper): with ideal sampling
+// every GSTA law tracks within 5 mm RMS after the transient (measured 0.55-0.67 mm), the PID
+// baseline within 2 cm (measured 3.7 mm), disturbances included.
+TEST(ClosedLoop, SurveySpiralTracksWithinBounds) {
+  const auto all = run_metrics("survey_spiral_realistic_ts50");
+  ASSERT_EQ(all.size(), 4U);
+  expect_all_bounded(all);
+  for (const ControllerKind k :
+       {ControllerKind::kGstaTde, ControllerKind::kNominalGsta, ControllerKind::kFullModelGsta}) {
+    EXPECT_LT(of(all, k).position_rms_after_transient_m, 0.005) << auv::control::to_string(k);
+  }
+  EXPECT_LT(of(all, ControllerKind::kPid).position_rms_after_transient_m, 0.02);
+}
+
 // A run is reproducible in-process: two runs give the same numbers bit for bit.
 TEST(ClosedLoop, RunsAreBitForBitRepeatable) {
   const auto a = run_metrics("spiral_disturbed_ts100_h400");
