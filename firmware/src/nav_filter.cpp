@@ -748,6 +748,16 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     e.body_acc(3) = (u_now.r_rad_s - u_prev.r_rad_s) / span_s;
     e.has_body_acc = e.body_acc.allFinite();
   }
+  // The newest yaw-rate sample is up to one AHRS period plus its latency old: carry it to now
+  // with the period's mean yaw acceleration, and count a third of that step as uncertainty.
+  double r_extrapolation_var = 0.0;
+  if (imu_count_ > 0 && e.has_body_acc) {
+    const TimeNs newest_ns = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns;
+    const double age_s = std::clamp(to_s(now_ns - newest_ns), 0.0, to_s(imu_timeout_ns_));
+    const double step = e.body_acc(3) * age_s;
+    e.body_vel(3) += step;
+    r_extrapolation_var = 0.1 * step * step;
+  }
 
   // Covariance of [x y z psi u v w r], with r = r_m - b_r.
   out.covariance.topLeftCorner<7, 7>() = p_now.topLeftCorner<7, 7>();
@@ -760,7 +770,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(to_s(span), 1e-6);
     gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
   }
-  out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var;
+  out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;
   out.position_sigma_m = std::sqrt(p_now(kNavX, kNavX) + p_now(kNavY, kNavY));
   out.velocity_sigma_m_s =
       std::sqrt(p_now(kNavU, kNavU) + p_now(kNavV, kNavV) + p_now(kNavW, kNavW));

@@ -95,16 +95,16 @@ struct NavFilterConfig {
   double heading_fusion_period_ms = 50.0;
 
   // Process noise (continuous white noise densities).
-  double accel_noise_m_s2_rt_hz = 1.0e-3;
+  double accel_noise_m_s2_rt_hz = 6.5e-4;
   double accel_missing_noise_m_s2_rt_hz = 0.5;  ///< constant-velocity fallback
   double accel_bias_noise_m_s3_rt_hz = 1.0e-4;
-  double gyro_noise_rad_s_rt_hz = 5.0e-4;
+  double gyro_noise_rad_s_rt_hz = 2.5e-4;
   double gyro_bias_noise_rad_s2_rt_hz = 1.0e-5;
   /// Unmodelled kinematics (roll, pitch, lever arms): position random walk.
-  double position_noise_m_rt_s = 2.0e-3;
+  double position_noise_m_rt_s = 5.0e-4;
 
   // Measurement noise, 1 sigma (include the wire's quantisation).
-  double dvl_noise_m_s = 0.004;
+  double dvl_noise_m_s = 0.0032;
   double position_noise_m = 0.021;
   double depth_noise_m = 0.005;
   double heading_noise_rad = 0.003;
