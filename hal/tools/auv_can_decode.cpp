@@ -5,6 +5,18 @@
 //   auv-can-decode docs/logs/sample.log
 //   candump -L vcan0 | auv-can-decode -
 //   auv-can-decode --interface vcan0 --count 100
+//   auv-can-decode --csv run1/traffic.log > frames.csv        (one row per frame)
+//   auv-can-decode --signals run1/traffic.log > signals.csv   (time-aligned, one row per period)
+//
+// Table output (docs/hal.md, "Log export"): the columns are every signal of every message of the
+// codec's table (proto::kMessages, which tests/hal/check_dbc.py keeps equal to docs/auv.dbc), named
+// Message.signal, values in physical units printed with the decimals of the signal's factor;
+// time_s is the log's (wall) time in seconds with 6 decimals. --csv: columns time_s, interface,
+// id, message, counter, verdict ("ok" or the rejection reason), then the signals; a row fills only
+// its own message's cells (and none for frames refused before their CRC checked out). --signals:
+// one row every --period-s from the first frame, each cell the latest accepted value at or before
+// the row's time (zero-order hold; empty until the message was first seen). The counters go to
+// stderr in both modes.
 //
 // Exit status: 0 done, 1 rejected frames seen with --fail-on-reject, 2 usage or I/O error.
 #include <CLI/CLI.hpp>
@@ -12,7 +24,9 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/clock.hpp"
@@ -147,6 +161,152 @@ class Decoder {
   std::map<std::string, std::uint64_t> per_message_;
   std::uint64_t frames_ = 0;
 };
+
+/// Every signal column of the protocol, in table order.
+struct Column {
+  std::size_t message;  ///< index into kMessages
+  std::size_t signal;   ///< index into its signals
+};
+std::vector<Column> all_columns() {
+  std::vector<Column> cols;
+  for (std::size_t m = 0; m < kMessages.size(); ++m) {
+    for (std::size_t i = 0; i < kMessages[m].signals.size(); ++i) {
+      cols.push_back({m, i});
+    }
+  }
+  return cols;
+}
+std::string column_header(const std::vector<Column>& cols) {
+  std::string h;
+  for (const Column& c : cols) {
+    h += ",";
+    h += kMessages[c.message].name;
+    h += ".";
+    h += kMessages[c.message].signals[c.signal].name;
+  }
+  return h;
+}
+std::string format_value(const SignalSpec& s, double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), "%.*f", decimals_for(s.factor), v);
+  return buf;
+}
+std::string format_time(std::int64_t wall_time_ns) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%lld.%06lld",
+                static_cast<long long>(wall_time_ns / 1'000'000'000),
+                static_cast<long long>((wall_time_ns % 1'000'000'000) / 1000));
+  return buf;
+}
+
+/// --csv: one row per frame.
+class FrameCsv {
+ public:
+  explicit FrameCsv(LinkReceiverConfig cfg) : cfg_(cfg), cols_(all_columns()) {
+    std::printf("time_s,interface,id,message,counter,verdict%s\n", column_header(cols_).c_str());
+  }
+  void frame(std::int64_t wall_time_ns, const std::string& interface, const CanFrame& f) {
+    LinkReceiver& rx = receivers_.try_emplace(interface, cfg_).first->second;
+    const AnyDecoded d = rx.accept(f);
+    const ValuesDecoded v = decode_values(f);
+    char id[16];
+    std::snprintf(id, sizeof(id), "%03X", static_cast<unsigned>(f.id));
+    const bool values_known = d.ok() || d.reason == RejectReason::kRepeatedCounter ||
+                              d.reason == RejectReason::kSkippedCounter ||
+                              d.reason == RejectReason::kOutOfRange;
+    std::string row = format_time(wall_time_ns) + "," + interface + "," + id + "," +
+                      (d.spec != nullptr ? std::string(d.spec->name) : std::string()) + "," +
+                      (values_known ? std::to_string(v.counter) : std::string()) + "," +
+                      (d.ok() ? std::string("ok") : std::string(to_string(d.reason)));
+    for (const Column& c : cols_) {
+      row += ",";
+      if (values_known && d.spec == &kMessages[c.message]) {
+        row += format_value(d.spec->signals[c.signal], v.values[c.signal]);
+      }
+    }
+    std::puts(row.c_str());
+    ++rows_;
+    if (!d.ok()) {
+      ++rejected_;
+    }
+  }
+  std::uint64_t rows() const { return rows_; }
+  std::uint64_t rejected() const { return rejected_; }
+
+ private:
+  LinkReceiverConfig cfg_;
+  std::vector<Column> cols_;
+  std::map<std::string, LinkReceiver> receivers_;
+  std::uint64_t rows_ = 0;
+  std::uint64_t rejected_ = 0;
+};
+
+/// --signals: time-aligned rows every period, latest accepted value held.
+class SignalTable {
+ public:
+  SignalTable(LinkReceiverConfig cfg, std::int64_t period_ns)
+      : cfg_(cfg),
+        period_ns_(period_ns),
+        cols_(all_columns()),
+        latest_(cols_.size()),
+        first_col_(kMessages.size(), 0) {
+    for (std::size_t k = cols_.size(); k-- > 0;) {
+      first_col_[cols_[k].message] = k;
+    }
+    std::printf("time_s%s\n", column_header(cols_).c_str());
+  }
+  void frame(std::int64_t wall_time_ns, const std::string& interface, const CanFrame& f) {
+    if (!started_) {
+      started_ = true;
+      next_row_ns_ = wall_time_ns;
+    }
+    // Rows strictly before this frame's time hold the values seen so far.
+    while (next_row_ns_ < wall_time_ns) {
+      emit();
+    }
+    LinkReceiver& rx = receivers_.try_emplace(interface, cfg_).first->second;
+    const AnyDecoded d = rx.accept(f);
+    if (!d.ok()) {
+      ++rejected_;
+      return;
+    }
+    const ValuesDecoded v = decode_values(f);
+    const auto m = static_cast<std::size_t>(d.spec - kMessages.data());
+    for (std::size_t i = 0; i < d.spec->signals.size(); ++i) {
+      latest_[first_col_[m] + i] = format_value(d.spec->signals[i], v.values[i]);
+    }
+  }
+  /// The row at the last frame's time (so the table ends with every value seen).
+  void finish() {
+    if (started_) {
+      emit();
+    }
+  }
+  std::uint64_t rows() const { return rows_; }
+  std::uint64_t rejected() const { return rejected_; }
+
+ private:
+  void emit() {
+    std::string row = format_time(next_row_ns_);
+    for (const std::string& cell : latest_) {
+      row += ",";
+      row += cell;
+    }
+    std::puts(row.c_str());
+    ++rows_;
+    next_row_ns_ += period_ns_;
+  }
+  LinkReceiverConfig cfg_;
+  std::int64_t period_ns_;
+  std::vector<Column> cols_;
+  std::vector<std::string> latest_;
+  std::vector<std::size_t> first_col_;
+  std::map<std::string, LinkReceiver> receivers_;
+  bool started_ = false;
+  std::int64_t next_row_ns_ = 0;
+  std::uint64_t rows_ = 0;
+  std::uint64_t rejected_ = 0;
+};
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -169,13 +329,48 @@ int main(int argc, char** argv) {
   app.add_flag("-s,--summary-only", opt.summary_only, "print only the counters at the end");
   app.add_flag("--raw", opt.show_raw, "also print raw signal values");
   app.add_flag("--fail-on-reject", opt.fail_on_reject, "exit 1 if any frame was rejected");
-  CLI11_PARSE(app, argc, argv);
+  bool csv = false;
+  bool signals = false;
+  double period_s = 0.05;
+  CLI::Option* csv_opt = app.add_flag(
+      "--csv", csv, "CSV, one row per frame: time, message, counter, verdict, every signal");
+  app.add_flag("--signals", signals,
+               "CSV, time-aligned: one row every --period-s, latest value of every signal")
+      ->excludes(csv_opt);
+  app.add_option("--period-s", period_s, "--signals: row period")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    (void)app.exit(e);
+    return 2;
+  }
   if (log_path.empty() == interface.empty()) {
     std::fputs("auv-can-decode: give either a log file or --interface (see --help)\n", stderr);
     return 2;
   }
 
-  Decoder decoder(opt, LinkReceiverConfig{static_cast<std::uint8_t>(max_delta), !no_counter_check});
+  const LinkReceiverConfig rx_cfg{static_cast<std::uint8_t>(max_delta), !no_counter_check};
+  Decoder decoder(
+      opt.summary_only || csv || signals ? Options{true, false, opt.fail_on_reject} : opt, rx_cfg);
+  std::optional<FrameCsv> frame_csv;
+  std::optional<SignalTable> signal_table;
+  if (csv) {
+    frame_csv.emplace(rx_cfg);
+  } else if (signals) {
+    signal_table.emplace(rx_cfg, static_cast<std::int64_t>(period_s * 1e9));
+  }
+  const auto sink = [&](std::int64_t wall_time_ns, const std::string& iface, const CanFrame& f) {
+    decoder.frame(wall_time_ns, iface, f);
+    if (frame_csv) {
+      frame_csv->frame(wall_time_ns, iface, f);
+    } else if (signal_table) {
+      signal_table->frame(wall_time_ns, iface, f);
+    }
+  };
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::uint64_t n = 0;
@@ -190,7 +385,7 @@ int main(int argc, char** argv) {
     }
     CandumpRecord rec;
     while (g_stop == 0 && (max_frames == 0 || n < max_frames) && reader.next(rec)) {
-      decoder.frame(rec.wall_time_ns, rec.interface, rec.frame);
+      sink(rec.wall_time_ns, rec.interface, rec.frame);
       ++n;
     }
     if (reader.bad_lines() != 0) {
@@ -216,11 +411,11 @@ int main(int argc, char** argv) {
         bus.wait_readable(100);
         continue;
       }
-      decoder.frame(rx.wall_time_ns, interface, rx.frame);
+      sink(rx.wall_time_ns, interface, rx.frame);
       ++n;
     }
     const BusStats st = bus.stats();
-    std::fprintf(stdout,
+    std::fprintf(csv || signals ? stderr : stdout,
                  "bus %s: rx_frames=%llu rx_drops=%llu rx_errors=%llu error_frames=%llu "
                  "bus_off_events=%llu\n",
                  interface.c_str(), static_cast<unsigned long long>(st.rx_frames),
@@ -229,7 +424,10 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(st.error_frames),
                  static_cast<unsigned long long>(st.bus_off_events));
   }
+  if (signal_table) {
+    signal_table->finish();
+  }
   std::fflush(stdout);
-  decoder.summary(stdout);
+  decoder.summary(csv || signals ? stderr : stdout);
   return opt.fail_on_reject && decoder.total_rejected() != 0 ? 1 : 0;
 }

@@ -35,3 +35,16 @@ if(TARGET auv_sim_can)
     SOURCES sim_can_node_test.cpp
     LIBS auv_sim_can)
 endif()
+
+# The operator console on a real vcan0 (label vcan): auv-fw and auv-sim in real time, the
+# simulator's scripted topside off; auv-topside alone arms, starts, holds and disarms, and its
+# refusals exit 1 with a message (docs/hal.md, "auv-topside").
+if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topside)
+  auv_add_vcan_test(NAME vcan.topside_bench
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_topside.sh $<TARGET_FILE:auv-fw>
+            $<TARGET_FILE:auv-sim> $<TARGET_FILE:auv-topside> $<TARGET_FILE:auv-can-decode>
+            ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
+            ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+            ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
+    TIMEOUT 600)
+endif()

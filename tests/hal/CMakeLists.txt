@@ -42,3 +42,22 @@ add_test(NAME hal_python_can_decodes_vcan_capture
           ${PROJECT_SOURCE_DIR}/docs/logs/vcan0-capture.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
           --check ${_auv_can_decode} --quiet)
 set_tests_properties(hal_python_can_decodes_vcan_capture PROPERTIES LABELS "unit")
+
+# Log export and plots: auv-can-decode --csv / --signals round-trip with its text decode, and
+# auv-plot --png draws exactly the accepted frames' values (tests/hal/check_plot_and_csv.py).
+foreach(_log sample vcan0-capture)
+  add_test(NAME hal_plot_and_csv_${_log}
+    COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_plot_and_csv.py
+            ${PROJECT_SOURCE_DIR}/docs/logs/${_log}.log ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+            ${_auv_can_decode} ${PROJECT_SOURCE_DIR}/hal/tools/auv_plot.py
+            ${CMAKE_CURRENT_BINARY_DIR}/plot_and_csv_${_log})
+  set_tests_properties(hal_plot_and_csv_${_log} PROPERTIES LABELS "unit" ENVIRONMENT "MPLBACKEND=Agg")
+endforeach()
+
+# auv-topside's usage errors exit 2 and an interface that cannot be opened exits 1 with a
+# message (on this host without CAN too); its bus behaviour is tested in the vcan guest
+# (vcan.topside_bench, tests/firmware/vcan_topside.sh).
+auv_host_runnable(_auv_topside auv-topside)
+add_test(NAME hal_topside_exit_codes
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_topside_cli.sh ${_auv_topside})
+set_tests_properties(hal_topside_exit_codes PROPERTIES LABELS "unit")

@@ -1,0 +1,366 @@
+#!/usr/bin/python3
+"""auv-plot: plot AUV CAN signals by their DBC names, from a candump log or a live interface.
+
+    auv-plot docs/logs/sample.log 'ControllerError.*' 'ThrusterSetpoints0.thrust_*' --png out.png
+    auv-plot --interface vcan0 'ControllerError.*' 'ThrusterSetpoints0.*' --window-s 20
+    auv-plot --list docs/logs/sample.log           (the signals the DBC knows)
+
+Everything comes from the DBC (docs/auv.dbc by default): message and signal names, scaling,
+units, value names, and the E2E data ID (the DataId attribute) the CRC is computed over. No
+message is known to this script by name, so a message added to the DBC is plotted like any
+other. A frame is plotted only when auv-can-decode would accept it: a known ID, DLC 8, the CRC-8
+SAE J1850 over (data ID, bytes 1..7) in byte 0, the rolling counter advancing by 1..N per ID per
+interface (N = --max-counter-delta, default 1, as auv-can-decode), and every raw value inside
+the signal's [min, max]; the refused frames are counted on stderr.
+
+Patterns are Message.signal with shell wildcards (fnmatch); the header signals crc and counter
+match only when named explicitly. One subplot per message, its signals share the axis (units in
+the label, value names on the ticks of enumerated signals). Live, the figure keeps the last
+--window-s seconds and redraws every --refresh-s; with --png it records for --duration-s and
+writes the picture instead (no display needed). A log is drawn whole, or written with --png
+(matplotlib's Agg backend: no display).
+
+Exit status: 0 done, 1 bus error or nothing to plot, 2 bad usage or input.
+Dependencies (Debian 12): python3-can, python3-canmatrix, python3-matplotlib.
+"""
+import argparse
+import fnmatch
+import logging
+import os
+import sys
+import time
+
+DEFAULT_DBC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs",
+                           "auv.dbc")
+HEADER_SIGNALS = ("crc", "counter")
+
+
+class UsageError(Exception):
+    """Bad input: exit status 2."""
+
+
+def crc8_j1850(data):
+    crc = 0xFF
+    for byte in data:
+        crc ^= byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def load_dbc(path):
+    """{CAN ID: canmatrix Frame} of a DBC file."""
+    logging.getLogger("canmatrix").setLevel(logging.ERROR)
+    import canmatrix.formats  # noqa: E402 (after the logger is quietened)
+    if not os.path.isfile(path):
+        raise UsageError(f"no DBC file {path}")
+    try:
+        db = canmatrix.formats.loadp_flat(path)
+    except Exception as e:  # canmatrix raises a variety of parser errors
+        raise UsageError(f"cannot read DBC {path}: {e}") from e
+    return {f.arbitration_id.id: f for f in db.frames}
+
+
+def all_signals(frames):
+    """Every 'Message.signal' of the DBC, in ID order."""
+    return [f"{f.name}.{s.name}" for _, f in sorted(frames.items()) for s in f.signals]
+
+
+def select_signals(frames, patterns):
+    """The signals the patterns name, in DBC order; UsageError for a pattern matching nothing."""
+    names = all_signals(frames)
+    chosen = []
+    for pattern in patterns:
+        hits = [n for n in names
+                if fnmatch.fnmatchcase(n, pattern)
+                and (n.split(".", 1)[1] not in HEADER_SIGNALS or n == pattern)]
+        if not hits:
+            raise UsageError(f"no DBC signal matches '{pattern}' (auv-plot --list shows them)")
+        chosen.extend(h for h in hits if h not in chosen)
+    return [n for n in names if n in chosen]
+
+
+def raw_limits(sig):
+    lo = round((float(sig.min) - float(sig.offset)) / float(sig.factor))
+    hi = round((float(sig.max) - float(sig.offset)) / float(sig.factor))
+    return lo, hi
+
+
+class FrameDecoder:
+    """The checks of hal's LinkReceiver (docs/protocol.md) over DBC-decoded values."""
+
+    def __init__(self, frames, max_counter_delta=1, check_counters=True):
+        self.frames = frames
+        self.max_delta = max_counter_delta
+        self.check_counters = check_counters
+        self.last_counter = {}
+        self.rejected = {}
+        self.accepted = 0
+
+    def _reject(self, reason):
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        return None
+
+    def decode(self, msg):
+        """(frame name, {signal: physical value}) of an accepted python-can message, else None."""
+        if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
+            return self._reject("unsupported_frame")
+        frame = self.frames.get(msg.arbitration_id)
+        if frame is None:
+            return self._reject("unknown_id")
+        if msg.dlc != frame.size:
+            return self._reject("wrong_length")
+        data = bytes(msg.data)
+        data_id = frame.attributes.get("DataId")
+        if data_id is not None:
+            data_id = int(data_id)
+            if crc8_j1850(bytes([data_id & 0xFF, data_id >> 8]) + data[1:]) != data[0]:
+                return self._reject("bad_crc")
+        decoded = frame.decode(data)
+        values = {name: float(s.phys_value) for name, s in decoded.items()}
+        reason = None
+        if self.check_counters and "counter" in decoded:
+            key = (msg.channel, msg.arbitration_id)
+            counter = int(decoded["counter"].raw_value)
+            last = self.last_counter.get(key)
+            self.last_counter[key] = counter
+            if last is not None:
+                delta = (counter - last) % 16
+                if delta == 0:
+                    reason = "repeated_counter"
+                elif delta > self.max_delta:
+                    reason = "skipped_counter"
+        if reason is None:
+            for name, s in decoded.items():
+                lo, hi = raw_limits(s.signal)
+                if not lo <= int(s.raw_value) <= hi:
+                    reason = "out_of_range"
+                    break
+        if reason is not None:
+            return self._reject(reason)
+        self.accepted += 1
+        return frame.name, values
+
+
+class Series:
+    """Time series of the chosen signals: {Message.signal: ([t_s], [value])}."""
+
+    def __init__(self, names):
+        self.names = names
+        self.by_message = {}
+        for n in names:
+            m, s = n.split(".", 1)
+            self.by_message.setdefault(m, []).append(s)
+        self.data = {n: ([], []) for n in names}
+        self.t0 = None
+
+    def add(self, timestamp, decoded):
+        """One frame (decoded None when refused); times count from the first frame of all."""
+        if self.t0 is None:
+            self.t0 = timestamp
+        if decoded is None:
+            return
+        name, values = decoded
+        for s in self.by_message.get(name, ()):
+            t, v = self.data[f"{name}.{s}"]
+            t.append(timestamp - self.t0)
+            v.append(values[s])
+
+    def trim(self, window_s):
+        for t, v in self.data.values():
+            if t:
+                cut = t[-1] - window_s
+                i = 0
+                while i < len(t) and t[i] < cut:
+                    i += 1
+                del t[:i]
+                del v[:i]
+
+
+def read_log(path, decoder, series):
+    import can
+    if path != "-" and not os.path.isfile(path):
+        raise UsageError(f"no log file {path}")
+    try:
+        for msg in can.CanutilsLogReader(sys.stdin if path == "-" else path):
+            series.add(msg.timestamp, decoder.decode(msg))
+    except (ValueError, IndexError) as e:
+        raise UsageError(f"{path}: not a candump log ({e})") from e
+
+
+def figure_size(series):
+    return (10, max(2.2 * len(series.by_message), 3.0))
+
+
+def build_figure(frames, series, title, fig=None):
+    """One subplot per message, drawn on `fig` (default: a new Figure without a display).
+    Returns (figure, {Message.signal: Line2D})."""
+    if fig is None:
+        from matplotlib.figure import Figure
+        fig = Figure(figsize=figure_size(series), dpi=100)
+    messages = list(series.by_message)
+    axes = fig.subplots(len(messages), 1, sharex=True, squeeze=False)[:, 0]
+    lines = {}
+    by_name = {f.name: f for f in frames.values()}
+    for ax, m in zip(axes, messages):
+        frame = by_name[m]
+        units = []
+        value_ticks = {}
+        for s in series.by_message[m]:
+            sig = frame.signal_by_name(s)
+            t, v = series.data[f"{m}.{s}"]
+            (lines[f"{m}.{s}"],) = ax.plot(t, v, label=s, linewidth=1.0,
+                                           drawstyle="steps-post" if sig.values else "default")
+            if sig.unit and sig.unit not in units:
+                units.append(sig.unit)
+            for raw, text in (sig.values or {}).items():
+                value_ticks[float(raw) * float(sig.factor) + float(sig.offset)] = str(text)
+        if value_ticks:
+            ax.set_yticks(sorted(value_ticks))
+            ax.set_yticklabels([value_ticks[k] for k in sorted(value_ticks)], fontsize=7)
+        ax.set_ylabel(m + (f" [{', '.join(units)}]" if units else ""), fontsize=8)
+        ax.grid(True, linewidth=0.3)
+        ax.legend(loc="upper right", fontsize=7, ncol=min(4, len(series.by_message[m])))
+    axes[-1].set_xlabel("time since the first frame [s]")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig, lines
+
+
+def save_png(fig, path):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    FigureCanvasAgg(fig)
+    fig.savefig(path)
+
+
+def report(decoder, series, out=sys.stderr):
+    points = sum(len(t) for t, _ in series.data.values())
+    rej = " ".join(f"{k}={v}" for k, v in sorted(decoder.rejected.items())) or "none"
+    print(f"auv-plot: {decoder.accepted} frames accepted, rejected: {rej}; "
+          f"{len(series.names)} signals, {points} points", file=out)
+    return points
+
+
+def live(args, frames, decoder, series):
+    import can
+    try:
+        bus = can.interface.Bus(channel=args.interface, interface="socketcan")
+    except (OSError, can.CanError) as e:
+        print(f"auv-plot: CAN interface {args.interface}: {e}", file=sys.stderr)
+        return 1
+    try:
+        if args.png:
+            end = time.monotonic() + args.duration_s
+            while time.monotonic() < end:
+                msg = bus.recv(timeout=0.1)
+                if msg is not None:
+                    series.add(msg.timestamp, decoder.decode(msg))
+            series.trim(args.window_s)
+            if report(decoder, series) == 0:
+                print(f"auv-plot: nothing to plot from {args.interface}", file=sys.stderr)
+                return 1
+            save_png(build_figure(frames, series,
+                                  f"{args.interface} (last {args.window_s:g} s)")[0], args.png)
+            return 0
+        import matplotlib.pyplot as plt
+        from matplotlib.animation import FuncAnimation
+        if plt.get_backend().lower() == "agg":
+            print("auv-plot: no display (matplotlib backend Agg): use --png FILE", file=sys.stderr)
+            return 2
+        fig, lines = build_figure(frames, series,
+                                  f"{args.interface} (last {args.window_s:g} s)",
+                                  plt.figure(figsize=figure_size(series)))
+
+        def update(_frame):
+            while True:
+                msg = bus.recv(timeout=0.0)
+                if msg is None:
+                    break
+                series.add(msg.timestamp, decoder.decode(msg))
+            series.trim(args.window_s)
+            for name, line in lines.items():
+                line.set_data(*series.data[name])
+            for ax in fig.axes:
+                ax.relim()
+                ax.autoscale_view()
+            return list(lines.values())
+
+        anim = FuncAnimation(fig, update, interval=int(args.refresh_s * 1000),
+                             cache_frame_data=False)
+        plt.show()
+        del anim
+        return 0
+    finally:
+        bus.shutdown()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(
+        prog="auv-plot", description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("source", nargs="?", help="candump log (candump -l / -L format)")
+    ap.add_argument("signals", nargs="*", help="Message.signal patterns, e.g. 'ControllerError.*'")
+    ap.add_argument("-i", "--interface", help="plot live from this SocketCAN interface")
+    ap.add_argument("--dbc", default=DEFAULT_DBC, help="DBC file (default: docs/auv.dbc)")
+    ap.add_argument("--png", help="write the figure to this PNG file (no display needed)")
+    ap.add_argument("--window-s", type=float, default=30.0, help="live: rolling window")
+    ap.add_argument("--refresh-s", type=float, default=0.2, help="live: redraw period")
+    ap.add_argument("--duration-s", type=float, default=10.0,
+                    help="live with --png: record this long, then write the picture")
+    ap.add_argument("--max-counter-delta", type=int, default=1,
+                    help="largest accepted rolling-counter step (1..15), as auv-can-decode")
+    ap.add_argument("--no-counter-check", action="store_true", help="do not check counters")
+    ap.add_argument("--list", action="store_true", help="list the DBC's signals and exit")
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as e:  # argparse exits 2 on bad usage, 0 on --help
+        return e.code if isinstance(e.code, int) else 2
+    # Live, every positional is a pattern.
+    patterns = list(args.signals)
+    if args.interface and args.source:
+        patterns.insert(0, args.source)
+        args.source = None
+    try:
+        if not 1 <= args.max_counter_delta <= 15:
+            raise UsageError("--max-counter-delta must be 1..15")
+        for opt in ("window_s", "refresh_s", "duration_s"):
+            if not getattr(args, opt) > 0:
+                raise UsageError(f"--{opt.replace('_', '-')} must be positive")
+        frames = load_dbc(args.dbc)
+        if args.list:
+            for frame_id, f in sorted(frames.items()):
+                for s in f.signals:
+                    unit = f" [{s.unit}]" if s.unit else ""
+                    print(f"{f.name}.{s.name}{unit}  (0x{frame_id:03X})")
+            return 0
+        if bool(args.source) == bool(args.interface):
+            raise UsageError("give either a candump log or --interface")
+        if not patterns:
+            raise UsageError("name at least one signal, e.g. 'ControllerError.*'")
+        series = Series(select_signals(frames, patterns))
+        decoder = FrameDecoder(frames, args.max_counter_delta, not args.no_counter_check)
+        if args.interface:
+            return live(args, frames, decoder, series)
+        read_log(args.source, decoder, series)
+    except UsageError as e:
+        print(f"auv-plot: {e}", file=sys.stderr)
+        return 2
+    if report(decoder, series) == 0:
+        print(f"auv-plot: none of the chosen signals in {args.source}", file=sys.stderr)
+        return 1
+    if args.png:
+        save_png(build_figure(frames, series, os.path.basename(args.source))[0], args.png)
+        print(f"auv-plot: wrote {args.png}", file=sys.stderr)
+        return 0
+    import matplotlib.pyplot as plt
+    if plt.get_backend().lower() == "agg":
+        print("auv-plot: no display (matplotlib backend Agg): use --png FILE", file=sys.stderr)
+        return 2
+    build_figure(frames, series, os.path.basename(args.source),
+                 plt.figure(figsize=figure_size(series)))
+    plt.show()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
