@@ -58,8 +58,8 @@ watch_pid=$!
 pids+=("$watch_pid")
 sleep 2
 
-# expect NAME RC OUT_PATTERN: run auv-topside --json with the remaining args after --.
-run() { # run NAME EXPECTED_RC ARGS...
+# run NAME EXPECTED_RC ARGS...: auv-topside --json ARGS, its exit status checked.
+run() {
   local name="$1" want="$2"; shift 2
   "${T[@]}" --json "$@" >"$work/$name.json" 2>"$work/$name.err"
   local rc=$?
@@ -95,8 +95,10 @@ if run watch_once 0 watch --count 3 --period-s 0.3 && [ "$(wc -l <"$work/watch_o
   pass "watch --count 3: tracking, nominal_gsta, armed"
 else fail "watch --count 3"; cat "$work/watch_once.json"; fi
 # Text screen, non-interactive.
-"${T[@]}" watch --once >"$work/screen.txt" 2>&1 && grep -q '^mode        tracking' "$work/screen.txt" &&
-  pass "watch --once text screen" || { fail "watch --once text screen"; cat "$work/screen.txt"; }
+if "${T[@]}" watch --once >"$work/screen.txt" 2>&1 && grep -q '^mode        tracking' "$work/screen.txt" &&
+   ! grep -q $'\x1b' "$work/screen.txt"; then
+  pass "watch --once text screen (no ANSI without a terminal):"; sed 's/^/    /' "$work/screen.txt"
+else fail "watch --once text screen"; cat "$work/screen.txt"; fi
 # 7. Hold, 8. disarm.
 run hold 0 hold && grep -q '"mode":"armed_hold"' "$work/hold.json" &&
   pass "hold: $(cat "$work/hold.json")" || fail "hold"
