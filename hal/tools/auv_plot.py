@@ -11,7 +11,8 @@ message is known to this script by name, so a message added to the DBC is plotte
 other. A frame is plotted only when auv-can-decode would accept it: a known ID, DLC 8, the CRC-8
 SAE J1850 over (data ID, bytes 1..7) in byte 0, the rolling counter advancing by 1..N per ID per
 interface (N = --max-counter-delta, default 1, as auv-can-decode), and every raw value inside
-the signal's [min, max]; the refused frames are counted on stderr.
+the signal's [min, max]; the refused frames are counted on stderr. Live, only the chosen
+messages are decoded (the others are counted as skipped), so a slow machine keeps up.
 
 Patterns are Message.signal with shell wildcards (fnmatch); the header signals crc and counter
 match only when named explicitly. One subplot per message, its signals share the axis (units in
@@ -89,8 +90,13 @@ def raw_limits(sig):
 class FrameDecoder:
     """The checks of hal's LinkReceiver (docs/protocol.md) over DBC-decoded values."""
 
-    def __init__(self, frames, max_counter_delta=1, check_counters=True):
+    def __init__(self, frames, max_counter_delta=1, check_counters=True, only=None):
+        """only: message names to decode (live: the others are skipped unread, so a slow machine
+        keeps up with the bus); None decodes every frame."""
         self.frames = frames
+        self.only_ids = None if only is None else {
+            i for i, f in frames.items() if f.name in only}
+        self.skipped = 0
         self.max_delta = max_counter_delta
         self.check_counters = check_counters
         self.last_counter = {}
@@ -103,6 +109,9 @@ class FrameDecoder:
 
     def decode(self, msg):
         """(frame name, {signal: physical value}) of an accepted python-can message, else None."""
+        if self.only_ids is not None and msg.arbitration_id not in self.only_ids:
+            self.skipped += 1
+            return None
         if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
             return self._reject("unsupported_frame")
         frame = self.frames.get(msg.arbitration_id)
@@ -236,7 +245,8 @@ def save_png(fig, path):
 def report(decoder, series, out=sys.stderr):
     points = sum(len(t) for t, _ in series.data.values())
     rej = " ".join(f"{k}={v}" for k, v in sorted(decoder.rejected.items())) or "none"
-    print(f"auv-plot: {decoder.accepted} frames accepted, rejected: {rej}; "
+    skipped = f", {decoder.skipped} of other messages skipped" if decoder.skipped else ""
+    print(f"auv-plot: {decoder.accepted} frames accepted, rejected: {rej}{skipped}; "
           f"{len(series.names)} signals, {points} points", file=out)
     return points
 
@@ -338,7 +348,8 @@ def main(argv=None):
         if not patterns:
             raise UsageError("name at least one signal, e.g. 'ControllerError.*'")
         series = Series(select_signals(frames, patterns))
-        decoder = FrameDecoder(frames, args.max_counter_delta, not args.no_counter_check)
+        decoder = FrameDecoder(frames, args.max_counter_delta, not args.no_counter_check,
+                               set(series.by_message) if args.interface else None)
         if args.interface:
             return live(args, frames, decoder, series)
         read_log(args.source, decoder, series)

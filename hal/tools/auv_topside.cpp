@@ -734,6 +734,9 @@ int report_command(const Options& opt, const Console& c, const CommandRun& run, 
   if (!run.outcome.ok) {
     if (!run.outcome.error.empty()) {
       message = run.name + ": " + run.outcome.error;
+    } else if (g_stop != 0) {
+      message =
+          run.name + ": interrupted before the acknowledgement; ControllerStatus shows " + seen;
     } else {
       message = run.name + " refused or not acknowledged within " + json_number(opt.timeout_s) +
                 " s: ControllerStatus shows " + seen + ", expected " + run.expected;

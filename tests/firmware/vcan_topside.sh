@@ -5,9 +5,12 @@
 # heartbeat.require_topside = true, so only auv-topside's heartbeat lets it arm. A background
 # `auv-topside watch --json` keeps the topside heartbeat alive and records what it sees.
 # Each check prints "topside: PASS/FAIL <what>"; exit 1 on any FAIL.
-# Usage: vcan_topside.sh AUV_FW AUV_SIM AUV_TOPSIDE AUV_CAN_DECODE SCENARIO FW_CONFIG NODE_CONFIG
+# While tracking, the live modes of the other bench tools run too: auv-can-decode --interface
+# --csv and auv-plot --interface --png.
+# Usage: vcan_topside.sh AUV_FW AUV_SIM AUV_TOPSIDE AUV_CAN_DECODE AUV_PLOT_PY DBC SCENARIO
+#                        FW_CONFIG NODE_CONFIG
 set -uo pipefail
-fw="$1"; sim="$2"; top="$3"; decode="$4"; scenario="$5"; fwcfg="$6"; nodecfg="$7"
+fw="$1"; sim="$2"; top="$3"; decode="$4"; plot="$5"; dbc="$6"; scenario="$7"; fwcfg="$8"; nodecfg="$9"
 iface="${AUV_TOPSIDE_IFACE:-vcan0}"
 work="$(mktemp -d /tmp/auv-topside.XXXXXX)"
 failures=0
@@ -33,10 +36,12 @@ sed -e 's/^arm_at_s = .*/arm_at_s = -1.0/' \
 grep -q '^require_topside = true' "$work/fw.toml" && grep -q '^arm_at_s = -1.0' "$work/node.toml" ||
   fail "could not edit the configs"
 
-"$fw" --config "$work/fw.toml" --can "$iface" --duration-s 120 --log "$work/fw.log" \
+# Both run far longer than the checks take (about 100 s in the guest, more on a loaded host); the
+# exit trap stops them.
+"$fw" --config "$work/fw.toml" --can "$iface" --duration-s 400 --log "$work/fw.log" \
   >"$work/fw.out" 2>&1 &
 pids+=($!)
-"$sim" can "$scenario" --set sim.duration_s=110 --fw-config "$work/fw.toml" \
+"$sim" can "$scenario" --set sim.duration_s=390 --fw-config "$work/fw.toml" \
   --node-config "$work/node.toml" --can "$iface" --realtime --out "$work/sim" >"$work/sim.out" 2>&1 &
 pids+=($!)
 
@@ -99,6 +104,19 @@ if "${T[@]}" watch --once >"$work/screen.txt" 2>&1 && grep -q '^mode        trac
    ! grep -q $'\x1b' "$work/screen.txt"; then
   pass "watch --once text screen (no ANSI without a terminal):"; sed 's/^/    /' "$work/screen.txt"
 else fail "watch --once text screen"; cat "$work/screen.txt"; fi
+# Live export and plot while tracking.
+"$decode" --interface "$iface" --csv --count 400 >"$work/live.csv" 2>"$work/live_csv.err"
+n_rows=$(grep -c ',ok,' "$work/live.csv" || true)
+n_track=$(grep -c ',ControllerStatus,[0-9]*,ok,' "$work/live.csv" || true)
+if [ "$(wc -l <"$work/live.csv")" -eq 401 ] && [ "$n_rows" -ge 390 ] && [ "$n_track" -gt 0 ]; then
+  pass "auv-can-decode --interface --csv: 400 rows, $n_rows ok, $n_track ControllerStatus"
+else fail "auv-can-decode --interface --csv: $n_rows ok rows"; head -n 3 "$work/live.csv"; cat "$work/live_csv.err"; fi
+/usr/bin/python3 "$plot" --dbc "$dbc" --interface "$iface" 'ControllerError.*' ControllerStatus.mode \
+  --png "$work/live.png" --duration-s 3 >"$work/plot.out" 2>&1; rc=$?
+if [ "$rc" -eq 0 ] && [ "$(stat -c %s "$work/live.png" 2>/dev/null || echo 0)" -gt 10000 ] &&
+   grep -q 'frames accepted' "$work/plot.out"; then
+  pass "auv-plot --interface --png: $(stat -c %s "$work/live.png") bytes; $(cat "$work/plot.out")"
+else fail "auv-plot --interface --png (exit $rc)"; cat "$work/plot.out"; fi
 # 7. Hold, 8. disarm.
 run hold 0 hold && grep -q '"mode":"armed_hold"' "$work/hold.json" &&
   pass "hold: $(cat "$work/hold.json")" || fail "hold"
