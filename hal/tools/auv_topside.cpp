@@ -63,6 +63,8 @@ constexpr std::int64_t kForeignHeartbeatHold_ns = 1500 * kNsPerMs;
 /// firmware applies a command at the start of the step after it arrived and reports at that
 /// step's end, so two statuses suffice on a healthy loop; four leave margin for a slow host.
 constexpr int kResendAfterStatusFrames = 4;
+/// watch: the first snapshot comes after at least this long, so the 1 Hz messages are in it.
+constexpr double kFirstSnapshot_s = 1.1;
 
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) {
@@ -871,7 +873,9 @@ int main(int argc, char** argv) {
       return static_cast<int>(Exit::kFailed);
     }
     std::uint64_t shown = 0;
-    std::int64_t next_ns = monotonic_ns() + static_cast<std::int64_t>(period_s * 1e9);
+    // The first snapshot waits for the 1 Hz messages (heartbeats, LoopTiming) too.
+    std::int64_t next_ns =
+        monotonic_ns() + static_cast<std::int64_t>(std::max(period_s, kFirstSnapshot_s) * 1e9);
     if (ansi) {
       std::fputs("\x1b[2J", stdout);
     }

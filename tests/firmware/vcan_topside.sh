@@ -22,6 +22,7 @@ pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done; wait 2>/dev/null; }
 trap cleanup EXIT
 echo "topside: work dir $work, interface $iface"
+export MPLCONFIGDIR="$work/matplotlib"  # the guest's root (and so ~/.config) is read-only
 
 # Relaxed fast-sensor and heartbeat timeouts for the emulated guest (as in vcan_e2e.sh);
 # the topside heartbeat is required.
