@@ -11,19 +11,22 @@
 //   - Every frame goes through hal's codec (proto::TxCounters), so CRC and rolling counters are
 //     those of the protocol. While it runs, the tool is the topside node: it sends
 //     HeartbeatTopside (node 2, 0x702) every second (the first one twice, see maybe_heartbeat),
-//     unless another topside heartbeat is on the
-//     bus (a second console, e.g. a `watch` kept open): then it stays silent, so two consoles
-//     never interleave two counter sequences on 0x702.
+//     and stays silent while another topside heartbeat is on the bus (a second console, e.g. a
+//     `watch` kept open) until none has been heard for 1.5 s, so two consoles do not interleave
+//     two counter sequences on 0x702.
 //   - Acknowledgement: a command succeeds when a ControllerStatus received after it was sent shows
 //     the state it asks for (arm: mode armed_hold or tracking; disarm: disarmed; select C:
-//     disarmed with controller C; start: tracking; hold: armed_hold). Each process is a new
-//     sender on 0x020, so the firmware's LinkReceiver may refuse its first Command frame for its
-//     counter (and restart the sequence there): when the firmware's
+//     disarmed with controller C; start: tracking; hold: armed_hold). Arming goes through
+//     arm_sequence(), the one place a handshake is added.
+//   - Each process is a new sender on 0x020, so the firmware's LinkReceiver may refuse its first
+//     Command frame for its counter (and restart the sequence on it). When the firmware's
 //     ControllerFaults.rx_reject_count rises after the send without the acknowledgement, or
 //     kResendAfterStatusFrames statuses pass without it, the command is sent once more with the
-//     next counter, which the receiver then accepts. A command the firmware refuses for its mode is
-//     therefore sent twice and refused twice; an accepted one is never resent, as its
-//     acknowledgement comes in the same step.
+//     next counter, which the receiver then accepts. A command the firmware refuses for its mode
+//     is therefore sent, and refused, twice. An accepted command is acknowledged by the status of
+//     the step that applied it (ControllerFaults of that step comes just before), so it is resent
+//     only if a rejection of another frame is reported in an earlier step after the send; the
+//     resend then lands in the same or the next step, which is harmless for every command.
 //   - Exit status: 0 acknowledged / done; 1 refused or not acknowledged within --timeout-s, no
 //     ControllerStatus, or a bus error; 2 bad usage or input (including every CLI parse error).
 #include <unistd.h>
@@ -154,7 +157,6 @@ struct Telemetry {
   Latest<PressureDepth> depth;
   Latest<DvlVelocity> dvl;
   Latest<PositionFix> position;
-  Latest<Command> command;  ///< another topside's commands
 };
 
 struct Options {
@@ -283,10 +285,8 @@ class Console {
   const BusStats stats() const { return bus_.stats(); }
   bool sending_heartbeat() const { return !foreign_topside(monotonic_ns()); }
   std::uint64_t heartbeats_sent() const { return heartbeats_sent_; }
-  std::uint64_t commands_sent() const { return commands_sent_; }
   const std::string& interface() const { return opt_.interface; }
   std::int64_t start_ns() const { return start_ns_; }
-  bool send_failed() const { return send_failed_; }
   const std::string& send_error() const { return send_error_; }
 
   /// Send one Command frame through the codec; false with a message on a bus error.
@@ -397,8 +397,6 @@ class Console {
       tel_.dvl.set(*v, now);
     } else if (const auto* pf = std::get_if<PositionFix>(&m)) {
       tel_.position.set(*pf, now);
-    } else if (const auto* c = std::get_if<Command>(&m)) {
-      tel_.command.set(*c, now);
     }
   }
 
@@ -520,6 +518,19 @@ std::string status_json(const Console& c) {
   j += ",\"sigma\":" + (t.sigma.msg ? json_array(t.sigma.msg->sigma) : std::string("null"));
   j += ",\"error\":" + (t.error.msg ? json_array(t.error.msg->error) : std::string("null"));
   j += ",\"thrust_n\":" + json_array(thrusts(t));
+  std::vector<double> esc_thrust(kThrusterCount, std::nan(""));
+  std::vector<double> esc_current(kThrusterCount, std::nan(""));
+  std::vector<double> esc_faults(kThrusterCount, std::nan(""));
+  for (std::size_t i = 0; i < t.thrusters.size(); ++i) {
+    if (t.thrusters[i].msg) {
+      esc_thrust[i] = t.thrusters[i].msg->thrust_n;
+      esc_current[i] = t.thrusters[i].msg->current_a;
+      esc_faults[i] = t.thrusters[i].msg->fault_flags;
+    }
+  }
+  j += ",\"esc_thrust_n\":" + json_array(esc_thrust) +
+       ",\"esc_current_a\":" + json_array(esc_current) +
+       ",\"esc_faults\":" + json_array(esc_faults);
   j += ",\"armed\":" + std::string(!t.setpoints[0].msg         ? "null"
                                    : t.setpoints[0].msg->armed ? "true"
                                                                : "false");
@@ -657,6 +668,21 @@ std::vector<std::string> status_screen(const Console& c) {
     thr += std::isfinite(v) ? fmt(" %7.1f", v) : std::string("       -");
   }
   l.push_back(thr);
+  std::string esc = "esc thrust N     ";
+  std::string cur = "esc current A    ";
+  std::uint8_t esc_faults = 0;
+  for (const auto& th_latest : t.thrusters) {
+    if (th_latest.msg) {
+      esc += fmt(" %7.1f", th_latest.msg->thrust_n);
+      cur += fmt(" %7.2f", th_latest.msg->current_a);
+      esc_faults = static_cast<std::uint8_t>(esc_faults | th_latest.msg->fault_flags);
+    } else {
+      esc += "       -";
+      cur += "       -";
+    }
+  }
+  l.push_back(esc);
+  l.push_back(cur + fmt("   faults 0x%02X", static_cast<unsigned>(esc_faults)));
   if (t.timing.msg) {
     const LoopTiming& lt = *t.timing.msg;
     l.push_back(
