@@ -6,8 +6,19 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     mode_manager_test.cpp
     config_test.cpp
     firmware_loop_test.cpp
+    nav_filter_test.cpp
     realtime_test.cpp
   LIBS auv_firmware)
+
+# The navigation filter's acceptance bounds through the firmware and the simulator's CAN node.
+if(TARGET auv_sim_can)
+  auv_add_gtest(NAME auv_nav_closed_loop_tests
+    SOURCES nav_closed_loop_test.cpp
+    LIBS auv_sim_can
+    LABELS integration)
+  target_compile_definitions(auv_nav_closed_loop_tests PRIVATE
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
+endif()
 
 # Separate executable: auv_test_support replaces the global allocation functions.
 auv_add_gtest(NAME auv_firmware_alloc_tests

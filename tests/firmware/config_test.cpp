@@ -55,8 +55,8 @@ TEST(FirmwareConfig, DefaultFileLoads) {
   EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[4].x_m, 0.53);
   // Sized for the paper's spiral with margin (docs/simulator.md, "Feasibility").
   EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[0].max_thrust_n, 400.0);
-  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[2].max_thrust_n, 1500.0);
-  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[7].max_thrust_n, 1500.0);
+  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[2].max_thrust_n, 3000.0);
+  EXPECT_DOUBLE_EQ(cfg.allocation.thrusters[7].max_thrust_n, 3000.0);
   EXPECT_EQ(cfg.failsafe.action, auv::firmware::FailsafeAction::kHoldDepth);
   EXPECT_EQ(cfg.can.interface, "virtual");
   EXPECT_EQ(cfg.sensors.velocity_policy, auv::firmware::VelocityPolicy::kFilter);
@@ -75,7 +75,7 @@ TEST(FirmwareConfig, NavigationValuesAreChecked) {
             "config: navigation.fusion_delay_ms must be > 0, got -1");
   const std::string big = error_for(with("imu_max_rate_hz = 200.0", "imu_max_rate_hz = 2000.0"));
   EXPECT_NE(big.find("navigation.imu_max_rate_hz"), std::string::npos) << big;
-  EXPECT_EQ(error_for(with("dvl_noise_m_s = 0.004", "dvl_noise = 0.004")),
+  EXPECT_EQ(error_for(with("dvl_noise_m_s = 0.0032", "dvl_noise = 0.0032")),
             "config: navigation.dvl_noise is not a known field");
   EXPECT_EQ(error_for(with("thruster_time_constant_s = 0.05", "thruster_time_constant_s = 11.0")),
             "config: allocation.thruster_time_constant_s must be <= 10 s, got 11");

@@ -158,7 +158,7 @@ TEST(AuvSimCli, RunReportsReferenceFeasibility) {
   const std::string json = slurp(ok / "metrics.json");
   EXPECT_NE(json.find("\"feasibility\": {"), std::string::npos);
   EXPECT_NE(json.find("\"exceeds_capacity\": false"), std::string::npos);
-  EXPECT_NE(json.find("\"name\": \"lateral_aft_port\", \"max_thrust_n\": 1500"), std::string::npos);
+  EXPECT_NE(json.find("\"name\": \"lateral_aft_port\", \"max_thrust_n\": 3000"), std::string::npos);
   EXPECT_NE(slurp(ok / "metrics.md").find("Reference feasibility"), std::string::npos);
 
   const fs::path small = fresh_dir("feas_small");

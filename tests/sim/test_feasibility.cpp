@@ -124,7 +124,7 @@ TEST(Feasibility, ThrusterSetIsTheFirmwareAllocation) {
   }
   EXPECT_EQ(set.names[7], "lateral_aft_starboard");
   EXPECT_DOUBLE_EQ(set.max_thrust_n(0), 400.0);
-  EXPECT_DOUBLE_EQ(set.max_thrust_n(2), 1500.0);
+  EXPECT_DOUBLE_EQ(set.max_thrust_n(2), 3000.0);
 }
 
 // The shipped sizings (docs/simulator.md, "Feasibility"): the paper's spiral is feasible with a
@@ -137,8 +137,9 @@ TEST(Feasibility, ShippedThrusterSizings) {
   const ScenarioConfig spiral = scenario("spiral_disturbed_ts50");
   const FeasibilityReport a = analyse_feasibility(spiral, paper, 0.0);
   ASSERT_TRUE(a.valid);
-  EXPECT_GT(a.peak_share, 0.60);
-  EXPECT_LT(a.peak_share, 2.0 / 3.0);
+  // 3000 N surge/lateral: the 400 N heave thrusters are the busiest (46.5 %).
+  EXPECT_GT(a.peak_share, 0.40);
+  EXPECT_LT(a.peak_share, 0.50);
   EXPECT_TRUE(a.disturbance_included);
   EXPECT_DOUBLE_EQ(a.over_capacity_fraction, 0.0);
   EXPECT_TRUE(auv::sim::feasibility_warning(a).empty());
@@ -163,7 +164,9 @@ TEST(Feasibility, ShippedThrusterSizings) {
 // trajectory time 0 at t = start, the disturbance on its own clock; no start, no report.
 TEST(Feasibility, WindowStartsWithTheTrajectory) {
   const ScenarioConfig sc = scenario("spiral_disturbed_ts50");
-  const auv::sim::ThrusterSet set = auv::sim::thruster_set(fw_config("auv-fw.toml"), "fw");
+  // The realistic sizing: its peak is a lateral thruster's, which comes back every lap.
+  const auv::sim::ThrusterSet set =
+      auv::sim::thruster_set(fw_config("auv-fw-realistic.toml"), "fw-realistic");
   const FeasibilityReport r0 = analyse_feasibility(sc, set, 0.0);
   const FeasibilityReport r1 = analyse_feasibility(sc, set, 1.0);
   ASSERT_TRUE(r1.valid);

@@ -1,0 +1,93 @@
+// The acceptance bounds, through the whole firmware over the virtual bus with the
+// default realistic sensor set (DVL 3 Hz, 60 ms latency, ping averaging, noise; AHRS 100 Hz with
+// accelerations, biases and drift; depth 20 Hz; thruster lag 50 ms) and the shipped firmware
+// config (navigation filter, lag model): tracking against the direct loop of the same controller,
+// estimation error and consistency, and a 10 s DVL dropout. Bounds are pinned with margin over
+// the figures docs/firmware.md reports.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "auv/firmware/config.hpp"
+#include "auv/sim/can_node/can_run.hpp"
+#include "auv/sim/can_node/node_config.hpp"
+#include "auv/sim/firmware_thrusters.hpp"
+#include "auv/sim/scenario.hpp"
+
+namespace {
+
+using auv::sim::can_node::CanRunResult;
+
+struct RunSetup {
+  auv::sim::ScenarioConfig scenario;
+  auv::sim::can_node::NodeConfig node;
+  auv::firmware::FirmwareConfig fw;
+};
+
+RunSetup load(const std::string& scenario, const std::vector<std::string>& overrides = {}) {
+  RunSetup s;
+  const auv::sim::ScenarioLoad l =
+      auv::sim::load_scenario_file(std::string(AUV_SIM_SCENARIO_DIR) + "/" + scenario, overrides);
+  EXPECT_TRUE(l.config.has_value()) << l.error;
+  s.scenario = *l.config;
+  std::string err;
+  EXPECT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, s.node, err))
+      << err;
+  EXPECT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, s.fw, err)) << err;
+  s.fw.loop.period_ms = s.scenario.sim.sample_period_s * 1e3;
+  s.fw.controller.dt_s = s.scenario.sim.sample_period_s;
+  s.fw.sensors.period_s = s.scenario.sim.sample_period_s;
+  return s;
+}
+
+double direct_rms(const RunSetup& s) {
+  const auv::sim::DirectLoopResult d = auv::sim::run_direct_loop(s.scenario, s.fw);
+  EXPECT_TRUE(d.ok) << d.error;
+  return d.metrics.position_rms_after_transient_m;
+}
+
+// GSTA+TDE on the paper's disturbed spiral at Ts = 50 ms: within 5 cm and within 2x the direct
+// loop; the filter's errors within 2 cm and 2 cm/s; NEES inside its 95 % bounds on >= 90 % of
+// the steps.
+TEST(NavClosedLoop, SpiralTs50WithThreeHertzDvl) {
+  const RunSetup s = load("spiral_disturbed_ts50.toml");
+  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.missed_steps, 0U);
+  const double ideal = direct_rms(s);
+  EXPECT_LT(r.position_rms_m, 0.05);
+  EXPECT_LT(r.position_rms_m, 2.0 * ideal) << "ideal " << ideal;
+  EXPECT_LT(r.estimation.position_rms_m, 0.02);
+  EXPECT_LT(r.estimation.velocity_rms_m_s, 0.02);
+  EXPECT_GE(r.estimation.nees_in_bounds_share, 0.90);
+}
+
+// Every other GSTA law within 5 cm at Ts = 50 ms (a law cannot beat the estimate it is given).
+TEST(NavClosedLoop, OtherGstaLawsWithinFiveCentimetres) {
+  for (const auto kind :
+       {auv::control::ControllerKind::kNominalGsta, auv::control::ControllerKind::kFullModelGsta}) {
+    RunSetup s = load("spiral_disturbed_ts50.toml");
+    s.fw.controller.kind = kind;
+    const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_LT(r.position_rms_m, 0.05) << static_cast<int>(kind);
+  }
+}
+
+// Bottom lock lost for 10 s in the middle of the spiral: the vehicle keeps tracking (no
+// failsafe) on the accelerometer and the position fix, with a bounded cost.
+TEST(NavClosedLoop, TenSecondDvlDropoutKeepsTracking) {
+  RunSetup s = load("spiral_disturbed_ts50.toml");
+  s.node.dvl_dropout_start_s = 15.0;
+  s.node.dvl_dropout_end_s = 25.0;
+  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+  ASSERT_TRUE(r.ok) << r.error;
+  for (const auto& step : r.steps) {
+    EXPECT_NE(step.firmware_mode, 4U) << "failsafe at t = " << step.t_s;
+  }
+  EXPECT_LT(r.position_rms_m, 0.10);
+}
+
+}  // namespace
