@@ -101,7 +101,9 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       ++counters_.queue_overflows;
       continue;
     }
-    queue_[queued_++] = Queued{d.msg, rx.timestamp_ns};
+    // Lock-step: frames belong to the step of the Sync that closes the batch, whatever clock the
+    // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's).
+    queue_[queued_++] = Queued{d.msg, stop_at_sync ? kStepTimeNs : rx.timestamp_ns};
   }
   return result;
 }
@@ -117,8 +119,8 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
   } else if (const auto* tt = std::get_if<proto::ThrusterTelemetry>(&msg)) {
     // Reception time on the step's clock: in lock-step the virtual bus's time is bus time; in
     // real time both are CLOCK_MONOTONIC.
-    thruster_model_.on_telemetry(tt->thruster, tt->thrust_n, tt->armed,
-                                 std::min(q.rx_time_ns, now_ns));
+    const TimeNs rx_ns = q.rx_time_ns == kStepTimeNs ? now_ns : std::min(q.rx_time_ns, now_ns);
+    thruster_model_.on_telemetry(tt->thruster, tt->thrust_n, tt->armed, rx_ns);
   } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
     front_end_.on_depth({unwrap_sample_time(d->sample_time_ms, now_ns), d->depth_m, d->valid});
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {

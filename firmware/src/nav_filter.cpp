@@ -718,6 +718,11 @@ NavOutput NavFilter::step(TimeNs now_ns) {
       const Meas m = ring.items[ring.head];
       ring.head = (ring.head + 1) % kNavMeasCapacity;
       --ring.count;
+      if (best == idx(NavAid::kHeading) && heading_fused_ &&
+          m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
+        ++counters_.heading_skipped;  // decimated before any prediction work
+        continue;
+      }
       predict_horizon_to(m.t_ns);
       fuse(static_cast<NavAid>(best), m);
     }
@@ -726,8 +731,14 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   trim_imu(t_h_ns_);
 
   // Output predictor: the horizon state carried to now through the newer inputs.
-  NavStateVec s_now = s_;
-  propagate_mean(s_now, t_h_ns_, now_ns);
+  // The mean d xi2/dt over the period ending now comes from the same propagation (no fusion
+  // jump inside it): the state at the period's start, then on to now.
+  const TimeNs t_prev =
+      std::max(now_ns - static_cast<TimeNs>(std::llround(period_s_ * 1e9)), t_h_ns_);
+  NavStateVec s_prev = s_;
+  propagate_mean(s_prev, t_h_ns_, t_prev);
+  NavStateVec s_now = s_prev;
+  propagate_mean(s_now, t_prev, now_ns);
   NavStateMat p_now = p_;
   propagate_cov(p_now, s_, input_at(t_h_ns_), to_s(now_ns - t_h_ns_));
 
@@ -736,12 +747,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   e.pose << s_now(kNavX), s_now(kNavY), s_now(kNavZ), wrap_pi(s_now(kNavPsi));
   e.body_vel << s_now(kNavU), s_now(kNavV), s_now(kNavW), u_now.r_rad_s - s_now(kNavBr);
 
-  // Mean d xi2/dt over the period ending now, from the inputs only (no fusion jump inside it).
-  const TimeNs t_prev =
-      std::max(now_ns - static_cast<TimeNs>(std::llround(period_s_ * 1e9)), t_h_ns_);
   if (now_ns > t_prev) {
-    NavStateVec s_prev = s_;
-    propagate_mean(s_prev, t_h_ns_, t_prev);
     const double span_s = to_s(now_ns - t_prev);
     const Input u_prev = input_at(t_prev);
     e.body_acc.head<3>() = (s_now.segment<3>(kNavU) - s_prev.segment<3>(kNavU)) / span_s;

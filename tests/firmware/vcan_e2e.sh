@@ -15,7 +15,7 @@ fw="$1"; sim="$2"; scenario="$3"; fwcfg="$4"
 iface="${AUV_E2E_IFACE:-vcan0}"
 dur="${E2E_DURATION_S:-20}"
 rt_dur="${E2E_RT_DURATION_S:-22}"
-bound="${E2E_RMS_BOUND_M:-0.5}"
+bound="${E2E_RMS_BOUND_M:-0.05}"
 work="$(mktemp -d /tmp/auv-fw-e2e.XXXXXX)"
 failures=0
 pass() { echo "e2e: PASS $*"; }
@@ -99,7 +99,7 @@ if [ "$n_timing" -ge "$((rt_dur / 2))" ] &&
   pass "real time: $n_timing LoopTiming frames, jitter max on the wire $wire_max_us us (summary $summary_max_us us)"; else
   fail "real time: LoopTiming frames $n_timing, wire jitter max '$wire_max_us' us, summary '$summary_max_us' us"; fi
 rt_rms="$(value position_rms_m "$work/sim_rt.out")"
-rt_bound="${E2E_RT_RMS_BOUND_M:-1.0}"
+rt_bound="${E2E_RT_RMS_BOUND_M:-0.5}"
 if awk -v r="$rt_rms" -v b="$rt_bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0) }'; then
   pass "real time tracking: position RMS $rt_rms m < $rt_bound m"; else
   fail "real time tracking: position RMS '$rt_rms' m, bound $rt_bound m"; fi

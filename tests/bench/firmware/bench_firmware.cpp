@@ -3,19 +3,28 @@
 //                           sensor, heartbeat and Sync frames waiting (target < 10 us);
 //   BM_SensorToSetpoint     a sensor frame sent on the virtual bus -> the first setpoint frame of
 //                           the resulting step received on the other node (target < 50 us);
-//   BM_AllocationOnly       the thrust allocation alone (pseudo-inverse product + saturation).
+//   BM_AllocationOnly       the thrust allocation alone (pseudo-inverse product + saturation);
+//   BM_LoopTickComputeNavFilter  BM_LoopTickCompute with the shipped config (navigation filter,
+//                           thruster lag model);
+//   BM_NavFilterPeriod      the navigation filter's work in one 50 ms period of the default
+//                           sensor set: 5 AHRS samples (yaw rate, acceleration, heading), one
+//                           depth sample, a DVL velocity and a position fix every 6.67 periods
+//                           (3 Hz), then step() (target <= 5 us).
 // Manual timing around exactly the measured span; frame generation outside it.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cmath>
 
 #include "auv/firmware/allocation.hpp"
+#include "auv/firmware/nav_filter.hpp"
 #include "loop_harness.hpp"
 
 namespace {
 
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
+using auv::firmware::test::shipped_config;
 namespace proto = auv::hal::proto;
 using Clock = std::chrono::steady_clock;
 
@@ -73,6 +82,70 @@ void BM_AllocationOnly(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_AllocationOnly);
+
+void BM_LoopTickComputeNavFilter(benchmark::State& state) {
+  LoopBench b(shipped_config());
+  arm(b);
+  for (auto _ : state) {
+    b.send_sensors();
+    b.send_heartbeat();
+    const auto t0 = Clock::now();
+    const bool synced = b.step_firmware_only();
+    const auto t1 = Clock::now();
+    benchmark::DoNotOptimize(synced);
+    b.drain_vehicle();
+    state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+  }
+  state.counters["mode_armed"] = b.loop().last().mode == auv::firmware::Mode::kArmed ? 1 : 0;
+  state.counters["nav_initialised"] = b.loop().front_end().nav_filter().initialised() ? 1 : 0;
+}
+BENCHMARK(BM_LoopTickComputeNavFilter)->UseManualTime()->Unit(benchmark::kMicrosecond);
+
+void BM_NavFilterPeriod(benchmark::State& state) {
+  using auv::firmware::TimeNs;
+  auv::firmware::NavFilter f(auv::firmware::NavFilterConfig{}, 0.05);
+  constexpr TimeNs kMs = 1'000'000;
+  TimeNs now = 0;
+  std::int64_t period = 0;
+  // A 2 m/s circle (omega 2 rad/s, heading 0), as in the paper's spiral.
+  const auto feed = [&](TimeNs t_now) {
+    for (int i = 0; i < 5; ++i) {
+      const TimeNs t = t_now - 5 * kMs - (4 - i) * 10 * kMs;
+      const double ts = static_cast<double>(t) * 1e-9;
+      f.on_gyro(t, 0.0, t_now);
+      f.on_accel(t, Eigen::Vector3d(-4.0 * std::sin(2.0 * ts), -4.0 * std::cos(2.0 * ts), 0.0),
+                 t_now);
+      f.on_heading(t, 0.0, t_now);
+    }
+    const double td = static_cast<double>(t_now - 10 * kMs) * 1e-9;
+    f.on_depth(t_now - 10 * kMs, 0.5 * td, t_now);
+    if (period % 20 == 0 || period % 20 == 7 || period % 20 == 13) {
+      const TimeNs t = t_now - 60 * kMs;
+      const double tv = static_cast<double>(t) * 1e-9;
+      f.on_dvl(t, Eigen::Vector3d(2.0 * std::cos(2.0 * tv), -2.0 * std::sin(2.0 * tv), 0.5), t_now);
+      f.on_position(t, std::sin(2.0 * tv), std::cos(2.0 * tv) - 1.0, t_now);
+    }
+  };
+  for (int k = 0; k < 40; ++k) {  // initialise and settle outside the measurement
+    now += 50 * kMs;
+    ++period;
+    feed(now);
+    benchmark::DoNotOptimize(f.step(now));
+  }
+  for (auto _ : state) {
+    now += 50 * kMs;
+    ++period;
+    const auto t0 = Clock::now();
+    feed(now);
+    const auv::firmware::NavOutput out = f.step(now);
+    const auto t1 = Clock::now();
+    benchmark::DoNotOptimize(out);
+    state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+  }
+  state.counters["nav_ok"] = f.initialised() ? 1 : 0;
+  state.counters["dvl_fused"] = f.counters().fused[0];
+}
+BENCHMARK(BM_NavFilterPeriod)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

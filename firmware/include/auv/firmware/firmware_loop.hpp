@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include "auv/control/tracking_controller.hpp"
 #include "auv/firmware/allocation.hpp"
@@ -142,8 +143,9 @@ class FirmwareLoop {
   /// A decoded message and the bus's reception time of its frame (RxFrame::timestamp_ns).
   struct Queued {
     hal::proto::AnyMessage msg{};
-    TimeNs rx_time_ns = 0;
+    TimeNs rx_time_ns = 0;  ///< kStepTimeNs: received in lock-step, stamped with the step's time
   };
+  static constexpr TimeNs kStepTimeNs = std::numeric_limits<TimeNs>::min();
 
   void apply_message(const Queued& q, TimeNs now_ns);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
