@@ -144,7 +144,7 @@ std::string node_toml(const std::string& dvl_rate) {
          dvl_rate +
          "\nlatency_ms = 60.0\nnoise_m_s = 0.0\nping_ms = 100.0\ndropout_start_s = -1.0\n"
          "dropout_end_s = -1.0\n"
-         "[position]\nrate_hz = 4.0\nlatency_ms = 60.0\nnoise_m = 0.0\n"
+         "[position]\nrate_hz = 4.0\nlatency_ms = 60.0\nnoise_m = 0.0\ndrops_with_dvl = true\n"
          "[depth]\nrate_hz = 20.0\nlatency_ms = 10.0\nnoise_m = 0.0\n"
          "[ahrs]\nrate_hz = 50.0\nlatency_ms = 5.0\nheading_noise_rad = 0.0\n"
          "yaw_rate_noise_rad_s = 0.0\nyaw_rate_bias_rad_s = 0.0\n"

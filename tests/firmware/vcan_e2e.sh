@@ -69,9 +69,13 @@ if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_replay.txt"; then
 
 # 4. Real time, two processes, each on its own clock. The guest's emulated (TCG) timing stalls
 # for up to ~0.2 s when the host is busy, longer than the 100 ms AHRS timeout, so this run relaxes
-# the fast sensors' and the heartbeat timeouts; everything else is the default config.
+# the fast sensors' and the heartbeat timeouts, and gives the navigation filter a 500 ms fusion
+# horizon and IMU timeout (a stall beyond 200 ms makes it stale); everything else is the default.
 sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
     -e 's/^ahrs_timeout_ms = .*/ahrs_timeout_ms = 1000.0/' \
+    -e 's/^fusion_delay_ms = .*/fusion_delay_ms = 500.0/' \
+    -e 's/^imu_max_rate_hz = .*/imu_max_rate_hz = 100.0/' \
+    -e 's/^imu_timeout_ms = .*/imu_timeout_ms = 500.0/' \
     -e 's/^simulator_timeout_ms = .*/simulator_timeout_ms = 5000.0/' "$fwcfg" >"$work/fw_rt.toml"
 "$fw" --config "$work/fw_rt.toml" --can "$iface" --duration-s "$((rt_dur + 3))" >"$work/fw_rt.out" 2>&1 &
 fw_pid=$!

@@ -24,10 +24,14 @@ trap cleanup EXIT
 echo "topside: work dir $work, interface $iface"
 export MPLCONFIGDIR="$work/matplotlib"  # the guest's root (and so ~/.config) is read-only
 
-# Relaxed fast-sensor and heartbeat timeouts for the emulated guest (as in vcan_e2e.sh);
+# Relaxed fast-sensor, navigation-filter and heartbeat timeouts for the emulated guest (as in
+# vcan_e2e.sh);
 # the topside heartbeat is required.
 sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
     -e 's/^ahrs_timeout_ms = .*/ahrs_timeout_ms = 1000.0/' \
+    -e 's/^fusion_delay_ms = .*/fusion_delay_ms = 500.0/' \
+    -e 's/^imu_max_rate_hz = .*/imu_max_rate_hz = 100.0/' \
+    -e 's/^imu_timeout_ms = .*/imu_timeout_ms = 500.0/' \
     -e 's/^simulator_timeout_ms = .*/simulator_timeout_ms = 5000.0/' \
     -e 's/^topside_timeout_ms = .*/topside_timeout_ms = 5000.0/' \
     -e 's/^require_topside = .*/require_topside = true/' "$fwcfg" >"$work/fw.toml"

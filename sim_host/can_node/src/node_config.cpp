@@ -157,9 +157,10 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   dvl.number("dropout_start_s", c.dvl_dropout_start_s, 0);
   dvl.number("dropout_end_s", c.dvl_dropout_end_s, 0);
   Section pos(root, "position", error);
-  pos.only({"rate_hz", "latency_ms", "noise_m"});
+  pos.only({"rate_hz", "latency_ms", "noise_m", "drops_with_dvl"});
   pos.timing(c.position);
   pos.number("noise_m", c.position_noise_m, 2);
+  pos.boolean("drops_with_dvl", c.position_drops_with_dvl);
   Section depth(root, "depth", error);
   depth.only({"rate_hz", "latency_ms", "noise_m"});
   depth.timing(c.depth);

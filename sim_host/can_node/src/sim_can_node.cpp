@@ -159,7 +159,9 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
   }
   if (sample_due(1, t_ns)) {
     proto::PositionFix m;
-    m.valid = true;
+    const bool dvl_lost = cfg_.dvl_dropout_start_s >= 0.0 && t_s >= cfg_.dvl_dropout_start_s &&
+                          t_s < cfg_.dvl_dropout_end_s;
+    m.valid = !(cfg_.position_drops_with_dvl && dvl_lost);
     m.sample_time_ms = sample_time_ms(t_ns);
     m.x_m = x.pose(0) + cfg_.position_noise_m * gauss_(rng_);
     m.y_m = x.pose(1) + cfg_.position_noise_m * gauss_(rng_);

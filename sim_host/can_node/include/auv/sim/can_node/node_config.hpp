@@ -29,6 +29,8 @@ struct NodeConfig {
 
   SensorTiming position{4.0, 60.0};  ///< position fix from the DVL's navigation
   double position_noise_m = 0.02;
+  /// The fix comes from the DVL's own navigation: invalid (valid = 0) during the DVL dropout.
+  bool position_drops_with_dvl = true;
 
   SensorTiming depth{20.0, 10.0};
   double depth_noise_m = 0.005;
