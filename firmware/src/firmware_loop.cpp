@@ -114,8 +114,15 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
     front_end_.on_ahrs({unwrap_sample_time(m->sample_time_ms, now_ns), m->heading_rad,
                         m->yaw_rate_rad_s, m->valid});
   } else if (const auto* am = std::get_if<proto::AhrsMotion>(&msg)) {
+    // A value at the signal's range limit was clipped by its sender: not a measurement.
+    constexpr double kClipM_s2 =
+        proto::tables::kAhrsMotion[2].max - 0.5 * proto::tables::kAhrsMotion[2].factor;
+    bool clipped = false;
+    for (const double a : am->accel_m_s2) {
+      clipped = clipped || std::abs(a) >= kClipM_s2;
+    }
     front_end_.on_ahrs_motion({unwrap_sample_time(am->sample_time_ms, now_ns), am->accel_m_s2[0],
-                               am->accel_m_s2[1], am->accel_m_s2[2], am->valid});
+                               am->accel_m_s2[1], am->accel_m_s2[2], am->valid && !clipped});
   } else if (const auto* tt = std::get_if<proto::ThrusterTelemetry>(&msg)) {
     // Reception time on the step's clock: in lock-step the virtual bus's time is bus time; in
     // real time both are CLOCK_MONOTONIC.

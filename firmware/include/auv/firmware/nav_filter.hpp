@@ -95,7 +95,7 @@ struct NavFilterConfig {
   double heading_fusion_period_ms = 50.0;
 
   // Process noise (continuous white noise densities).
-  double accel_noise_m_s2_rt_hz = 6.5e-4;
+  double accel_noise_m_s2_rt_hz = 1.0e-3;
   double accel_missing_noise_m_s2_rt_hz = 0.5;  ///< constant-velocity fallback
   double accel_bias_noise_m_s3_rt_hz = 1.0e-4;
   double gyro_noise_rad_s_rt_hz = 2.5e-4;

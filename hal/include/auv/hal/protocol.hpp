@@ -140,11 +140,11 @@ inline constexpr std::array<SignalSpec, 4> kAhrs{{
 inline constexpr std::array<SignalSpec, 5> kAhrsMotion{{
     sensor_valid("valid", "1 = measurement valid"),
     kSampleTime,
-    {"accel_x", 27, 12, true, 0.005, 0.0, -10.24, 10.235, "m/s^2",
+    {"accel_x", 27, 12, true, 0.01, 0.0, -20.48, 20.47, "m/s^2",
      "body x acceleration, gravity removed"},
-    {"accel_y", 39, 12, true, 0.005, 0.0, -10.24, 10.235, "m/s^2",
+    {"accel_y", 39, 12, true, 0.01, 0.0, -20.48, 20.47, "m/s^2",
      "body y acceleration, gravity removed"},
-    {"accel_z", 51, 12, true, 0.005, 0.0, -10.24, 10.235, "m/s^2",
+    {"accel_z", 51, 12, true, 0.01, 0.0, -20.48, 20.47, "m/s^2",
      "body z acceleration (down), gravity removed"},
 }};
 inline constexpr std::array<SignalSpec, 3> kPressureDepth{{
