@@ -7,7 +7,8 @@ add_library(auv_hal STATIC
   src/virtual_bus.cpp
   src/socketcan_bus.cpp
   src/candump_log.cpp
-  src/realtime.cpp)
+  src/realtime.cpp
+  src/time_sync.cpp)
 target_include_directories(auv_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(auv_hal PRIVATE -fno-exceptions)
 auv_warnings(auv_hal)

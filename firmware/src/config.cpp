@@ -304,6 +304,29 @@ void read_failsafe(Reader r, FailsafeConfig& c) {
   r.number("hold_depth_max_force_n", c.hold_depth_max_force_n, Bound::kPositive);
 }
 
+void read_time(Reader r, TimeConfig& c) {
+  std::initializer_list<std::string_view> keys = {"sync_period_ms", "dvl", "position", "depth",
+                                                  "ahrs"};
+  r.only(keys);
+  r.number("sync_period_ms", c.sync_period_ms, Bound::kPositive);
+  if (r.ok() && c.sync_period_ms > kMaxSyncPeriodMs) {
+    r.fail(r.field("sync_period_ms"), "must be <= " + fmt_number(kMaxSyncPeriodMs) +
+                                          " (followers pair TimeSyncs at most 1.5 s apart), got " +
+                                          fmt_number(c.sync_period_ms));
+  }
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    Reader s = r.sub(to_string(static_cast<SensorId>(i)));
+    s.only({"stamp", "receive_latency_ms"});
+    SensorStampConfig& st = c.stamp[i];
+    std::string source;
+    s.string("stamp", source);
+    if (s.ok() && !parse_stamp_source(source, st.source)) {
+      s.fail(s.field("stamp"), "must be \"sensor\" or \"receive\", got \"" + source + "\"");
+    }
+    s.number("receive_latency_ms", st.receive_latency_ms, Bound::kNonNeg);
+  }
+}
+
 void read_vehicle(Reader r, control::VehicleParams& p) {
   r.only({"m_u_kg", "m_v_kg", "m_w_kg", "i_r_kgm2", "k_u", "k_uu", "k_v", "k_vv", "k_w", "k_ww",
           "k_r", "k_rr", "buoyancy_w_n"});
@@ -548,8 +571,8 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   }
   FirmwareConfig cfg;
   Reader r(&root, "", error);
-  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "navigation", "failsafe", "vehicle",
-          "controller", "trajectory", "allocation", "thrusters"});
+  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "navigation", "failsafe", "time",
+          "vehicle", "controller", "trajectory", "allocation", "thrusters"});
   read_loop(r.sub("loop"), cfg.loop);
   read_can(r.sub("can"), cfg.can);
   read_realtime(r.sub("realtime"), cfg.realtime);
@@ -557,6 +580,7 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   read_sensors(r.sub("sensors"), cfg.sensors);
   read_navigation(r.sub("navigation"), cfg.sensors.nav);
   read_failsafe(r.sub("failsafe"), cfg.failsafe);
+  read_time(r.sub("time"), cfg.time);
   read_vehicle(r.sub("vehicle"), cfg.controller.model);
   read_controller(r.sub("controller"), cfg.controller);
   read_trajectory(r.sub("trajectory"), cfg.trajectory);

@@ -61,6 +61,7 @@ FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
       bus_(bus),
       receiver_(proto::LinkReceiverConfig{kMaxCounterDelta, true}),
       front_end_(cfg.sensors),
+      time_base_(cfg.time, cfg.sensors.timeout_ms),
       controller_(cfg.controller),
       allocator_(cfg.allocation),
       thruster_model_(cfg.thruster_model, allocator_, cfg.loop.period_ms * 1e-3),
@@ -68,6 +69,7 @@ FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
 
 PollResult FirmwareLoop::poll(bool stop_at_sync) {
   PollResult result;
+  rx_at_step_time_ = stop_at_sync;
   hal::RxFrame rx;
   while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
     ++result.frames;
@@ -110,11 +112,16 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
 
 void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
   const proto::AnyMessage& msg = q.msg;
+  // Sample time on the firmware's clock, per the sensor's [time] stamp source (time_base.hpp).
+  const TimeNs rx_ns = rx_at_step_time_ ? now_ns : q.rx_time_ns;
+  const auto stamp = [&](SensorId sensor, std::uint16_t sample_time_ms) {
+    return time_base_.sample_time(sensor, sample_time_ms, rx_ns, now_ns);
+  };
   if (const auto* m = std::get_if<proto::Ahrs>(&msg)) {
-    front_end_.on_ahrs({unwrap_sample_time(m->sample_time_ms, now_ns), m->heading_rad,
-                        m->yaw_rate_rad_s, m->valid});
+    front_end_.on_ahrs(
+        {stamp(SensorId::kAhrs, m->sample_time_ms), m->heading_rad, m->yaw_rate_rad_s, m->valid});
   } else if (const auto* am = std::get_if<proto::AhrsMotion>(&msg)) {
-    front_end_.on_ahrs_motion({unwrap_sample_time(am->sample_time_ms, now_ns), am->accel_m_s2[0],
+    front_end_.on_ahrs_motion({stamp(SensorId::kAhrs, am->sample_time_ms), am->accel_m_s2[0],
                                am->accel_m_s2[1], am->accel_m_s2[2], am->valid});
   } else if (const auto* tt = std::get_if<proto::ThrusterTelemetry>(&msg)) {
     // Reception time on the step's clock: in lock-step the virtual bus's time is bus time; in
@@ -122,13 +129,13 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
     const TimeNs rx_ns = q.rx_time_ns == kStepTimeNs ? now_ns : std::min(q.rx_time_ns, now_ns);
     thruster_model_.on_telemetry(tt->thruster, tt->thrust_n, tt->armed, rx_ns);
   } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
-    front_end_.on_depth({unwrap_sample_time(d->sample_time_ms, now_ns), d->depth_m, d->valid});
+    front_end_.on_depth({stamp(SensorId::kDepth, d->sample_time_ms), d->depth_m, d->valid});
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {
-    front_end_.on_dvl({unwrap_sample_time(v->sample_time_ms, now_ns), v->u_m_s, v->v_m_s, v->w_m_s,
-                       v->bottom_lock});
+    front_end_.on_dvl(
+        {stamp(SensorId::kDvl, v->sample_time_ms), v->u_m_s, v->v_m_s, v->w_m_s, v->bottom_lock});
   } else if (const auto* p = std::get_if<proto::PositionFix>(&msg)) {
     front_end_.on_position(
-        {unwrap_sample_time(p->sample_time_ms, now_ns), p->x_m, p->y_m, p->valid});
+        {stamp(SensorId::kPosition, p->sample_time_ms), p->x_m, p->y_m, p->valid});
   } else if (const auto* h = std::get_if<proto::Heartbeat>(&msg)) {
     if (h->node_id == static_cast<std::uint8_t>(proto::NodeId::kSimulator)) {
       simulator_heartbeat_ns_ = now_ns;
@@ -392,6 +399,14 @@ void FirmwareLoop::announce() {
 }
 
 void FirmwareLoop::send_telemetry(TimeNs now_ns) {
+  // First after the setpoints: the TimeSync's time is now_ns, so send it as close to it as we can.
+  proto::TimeSync time_sync;
+  if (time_base_.time_sync_due(now_ns, time_sync)) {
+    const std::uint64_t failures_before = counters_.tx_failures;
+    send_message(time_sync);
+    time_base_.time_sync_sent(counters_.tx_failures == failures_before);
+  }
+
   const StepReport& r = last_;
   proto::ControllerSigma sigma;
   proto::ControllerError error;

@@ -58,6 +58,20 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                  to_string(id).data(), s.accepted, s.invalid, s.rejected_non_finite,
                  s.rejected_out_of_order);
   }
+  // The time base: TimeSyncs sent as master, and each sensor's sample age when applied (now -
+  // sample time on the firmware's clock): a sensor stamped in another clock shows here.
+  const TimeBase& tb = loop.time_base();
+  std::fprintf(out, "time_syncs_sent: %" PRIu64 "\n", tb.time_syncs_sent());
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    const auto id = static_cast<SensorId>(i);
+    const SampleAgeStats& a = tb.ages(id);
+    std::fprintf(out,
+                 "time_%s: stamp %s samples %" PRIu64 " stale_on_arrival %" PRIu64
+                 " age_ms last %.1f mean %.1f max %.1f\n",
+                 to_string(id).data(), to_string(tb.stamp(id).source).data(), a.samples,
+                 a.stale_on_arrival, static_cast<double>(a.last_age_ns) * 1e-6,
+                 a.mean_age_ns * 1e-6, static_cast<double>(a.max_age_ns) * 1e-6);
+  }
   std::fprintf(out, "periods: %" PRIu64 "\n", timing.periods);
   std::fprintf(out, "overruns: %" PRIu64 "\n", timing.overruns);
   std::fprintf(out, "skipped_periods: %" PRIu64 "\n", timing.skipped_periods);

@@ -6,6 +6,8 @@ std::string_view to_string(MessageKind kind) {
   switch (kind) {
     case MessageKind::kSync:
       return "Sync";
+    case MessageKind::kTimeSync:
+      return "TimeSync";
     case MessageKind::kCommand:
       return "Command";
     case MessageKind::kThrusterSetpoints:

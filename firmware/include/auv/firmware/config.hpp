@@ -18,6 +18,7 @@
 #include "auv/firmware/mode_manager.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
 #include "auv/firmware/thruster_model.hpp"
+#include "auv/firmware/time_base.hpp"
 
 namespace auv::firmware {
 
@@ -57,6 +58,7 @@ struct FirmwareConfig {
   HeartbeatConfig heartbeat{};
   FrontEndConfig sensors{};
   FailsafeConfig failsafe{};
+  TimeConfig time{};  ///< TimeSync master and per-sensor time stamping ([time])
   control::ControllerConfig controller{};  ///< dt_s is set from loop.period_ms
   control::TrajectoryConfig trajectory{};
   AllocationConfig allocation{};

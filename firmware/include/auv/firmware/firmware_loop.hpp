@@ -10,9 +10,11 @@
 // The two schedulers (lock-step: one step per Sync, at the Sync's bus time; real time: one step
 // per period at absolute deadlines) call exactly these two functions; see realtime.hpp.
 //
-// Time base: the step's `now` is bus time in ns (lock-step: the Sync's sim_time; real time:
-// CLOCK_MONOTONIC, which the simulator's real-time clock also uses on the same host). Sensor
-// sample times travel as the low 14 bits of bus time in ms and are unwrapped against `now`.
+// Time base (time_base.hpp): the step's `now` is the firmware's time, the bus's time (lock-step:
+// the Sync's sim_time; real time: CLOCK_MONOTONIC). The firmware is the bus's time master and
+// sends TimeSync every time.sync_period_ms. A sensor's sample time is its frame's sample_time
+// (low 14 bits of firmware time in ms, unwrapped against `now`) or, for a sensor configured
+// stamp = "receive", the frame's reception time minus its latency (lock-step: the step's time).
 //
 // Real-time safety: after construction poll() and step() do not allocate, throw, block or do I/O
 // other than the non-blocking CanBus calls. All capacities are fixed (kMaxQueuedMessages).
@@ -28,6 +30,7 @@
 #include "auv/firmware/mode_manager.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
 #include "auv/firmware/thruster_model.hpp"
+#include "auv/firmware/time_base.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
@@ -131,6 +134,7 @@ class FirmwareLoop {
   const TimingStats& timing() const { return timing_; }
   const ModeManager& modes() const { return modes_; }
   const SensorFrontEnd& front_end() const { return front_end_; }
+  const TimeBase& time_base() const { return time_base_; }
   const hal::proto::LinkReceiver& receiver() const { return receiver_; }
   const ThrustAllocator& allocator() const { return allocator_; }
   const ThrusterModel& thruster_model() const { return thruster_model_; }
@@ -160,6 +164,10 @@ class FirmwareLoop {
   hal::CanBus& bus_;
   hal::proto::LinkReceiver receiver_;
   SensorFrontEnd front_end_;
+  TimeBase time_base_;
+  /// The latest poll() was a lock-step one (stop_at_sync): queued frames count as received at
+  /// the step's time, since the bus has no time between Syncs.
+  bool rx_at_step_time_ = false;
   ModeManager modes_;
   control::TrackingController controller_;
   ThrustAllocator allocator_;

@@ -39,6 +39,7 @@ inline constexpr std::uint16_t kSampleTimeModulo_ms = 1U << 14U;
 
 enum class MessageKind : std::uint8_t {
   kSync = 0,
+  kTimeSync,
   kCommand,
   kThrusterSetpoints,
   kAhrs,
@@ -104,6 +105,19 @@ inline constexpr SignalSpec kSampleTime{
 inline constexpr std::array<SignalSpec, 2> kSync{{
     {"step_index", 12, 20, false, 1.0, 0.0, 0.0, 1048575.0, "", "lock-step index, modulo 2^20"},
     {"sim_time", 32, 32, false, 1.0, 0.0, 0.0, 4294967295.0, "ms", "bus time of this step"},
+}};
+// The firmware is the bus's time master (DroneCAN GlobalTimeSync style, two-step): each TimeSync
+// carries the firmware's time of the *previous* TimeSync's transmission, so a follower pairs it
+// with its own reception stamp of that previous frame. 44-bit us time split in two signals (a
+// signal is at most 32 bits); previous_time = previous_time_low + previous_time_high, both in us.
+inline constexpr std::array<SignalSpec, 4> kTimeSync{{
+    {"previous_valid", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "",
+     "1 = previous_time is the firmware time of the previous TimeSync (sequence - 1)"},
+    {"sequence", 13, 7, false, 1.0, 0.0, 0.0, 127.0, "", "+1 per TimeSync, modulo 2^7"},
+    {"previous_time_low", 20, 32, false, 1.0, 0.0, 0.0, 4294967295.0, "us",
+     "firmware time of the previous TimeSync, modulo 2^32 us"},
+    {"previous_time_high", 52, 12, false, 4294967296.0, 0.0, 0.0, 17587891077120.0, "us",
+     "firmware time of the previous TimeSync, multiples of 2^32 us"},
 }};
 inline constexpr std::array<SignalSpec, 3> kCommand{{
     {"command", 12, 4, false, 1.0, 0.0, 1.0, 5.0, "",
@@ -242,9 +256,11 @@ inline constexpr std::uint8_t kThrustersPerSetpointFrame = 3;
 inline constexpr std::uint8_t kSetpointGroups = 3;  ///< 3 + 3 + 2 thrusters
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 30> kMessages{{
+inline constexpr std::array<MessageSpec, 31> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
+    {"TimeSync", MessageKind::kTimeSync, 0x011, 0, 500, "Firmware", tables::kTimeSync,
+     "bus time master: firmware time of the previous TimeSync's transmission"},
     {"Command", MessageKind::kCommand, 0x020, 0, 0, "Topside", tables::kCommand,
      "operator or mission computer command"},
     {"ThrusterSetpoints0", MessageKind::kThrusterSetpoints, 0x100, 0, 50, "Firmware",
@@ -488,6 +504,15 @@ struct Sync {
   std::uint32_t sim_time_ms = 0;  ///< bus time of this step
   friend constexpr bool operator==(const Sync&, const Sync&) = default;
 };
+/// Firmware time carried by TimeSync: 44 bits of us (wraps after 203 days).
+inline constexpr std::uint64_t kTimeSyncTimeModulo_us = std::uint64_t{1} << 44U;
+inline constexpr std::uint8_t kTimeSyncSequenceModulo = 128;
+struct TimeSync {
+  bool previous_valid = false;  ///< false on the first TimeSync and after a failed transmission
+  std::uint8_t sequence = 0;    ///< modulo 2^7
+  std::uint64_t previous_time_us = 0;  ///< firmware time of TimeSync sequence - 1, modulo 2^44
+  friend constexpr bool operator==(const TimeSync&, const TimeSync&) = default;
+};
 struct Command {
   CommandCode command = CommandCode::kHold;
   ControllerId controller = 0;     ///< used by kSelectController
@@ -590,7 +615,7 @@ struct Heartbeat {
 };
 
 using AnyMessage =
-    std::variant<std::monostate, Sync, Command, ThrusterSetpoints, Ahrs, AhrsMotion, PressureDepth,
+    std::variant<std::monostate, Sync, TimeSync, Command, ThrusterSetpoints, Ahrs, AhrsMotion, PressureDepth,
                  DvlVelocity, PositionFix, ThrusterTelemetry, ControllerStatus, ControllerSigma,
                  ControllerError, ControllerFaults, LoopTiming, Heartbeat>;
 
@@ -633,6 +658,22 @@ struct MessageTraits<Sync> {
   }
   static constexpr Sync from_values(const SignalValues& v, std::uint8_t) {
     return {detail::to_uint<std::uint32_t>(v[0]), detail::to_uint<std::uint32_t>(v[1])};
+  }
+};
+template <>
+struct MessageTraits<TimeSync> {
+  static constexpr MessageKind kKind = MessageKind::kTimeSync;
+  static constexpr std::uint8_t instance(const TimeSync&) { return 0; }
+  static constexpr void to_values(const TimeSync& m, SignalValues& v) {
+    const std::uint64_t t = m.previous_time_us % kTimeSyncTimeModulo_us;
+    v[0] = m.previous_valid ? 1.0 : 0.0;
+    v[1] = static_cast<double>(m.sequence % kTimeSyncSequenceModulo);
+    v[2] = static_cast<double>(t & 0xFFFFFFFFULL);
+    v[3] = static_cast<double>(t - (t & 0xFFFFFFFFULL));
+  }
+  static constexpr TimeSync from_values(const SignalValues& v, std::uint8_t) {
+    return {v[0] != 0.0, detail::to_uint<std::uint8_t>(v[1]),
+            detail::to_uint<std::uint64_t>(v[2]) + detail::to_uint<std::uint64_t>(v[3])};
   }
 };
 template <>
@@ -1082,6 +1123,8 @@ constexpr AnyMessage make_message(const MessageSpec& spec, const SignalValues& v
   switch (spec.kind) {
     case MessageKind::kSync:
       return MessageTraits<Sync>::from_values(v, spec.instance);
+    case MessageKind::kTimeSync:
+      return MessageTraits<TimeSync>::from_values(v, spec.instance);
     case MessageKind::kCommand:
       return MessageTraits<Command>::from_values(v, spec.instance);
     case MessageKind::kThrusterSetpoints:
