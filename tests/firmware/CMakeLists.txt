@@ -8,6 +8,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     firmware_loop_test.cpp
     nav_filter_test.cpp
     realtime_test.cpp
+    time_base_test.cpp
   LIBS auv_firmware)
 
 # The navigation filter's acceptance bounds through the firmware and the simulator's CAN node.

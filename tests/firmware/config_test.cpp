@@ -236,4 +236,33 @@ TEST(FirmwareConfig, MissingFileIsAnError) {
   EXPECT_EQ(err, "config: cannot open file \"/nonexistent/auv-fw.toml\"");
 }
 
+// [time]: the TimeSync period and each sensor's stamp source, strict like every section.
+TEST(FirmwareConfig, TimeSectionIsReadAndChecked) {
+  FirmwareConfig cfg;
+  std::string err;
+  ASSERT_TRUE(parse_config(with("[time.dvl]\nstamp = \"sensor\"\nreceive_latency_ms = 0.0",
+                                "[time.dvl]\nstamp = \"receive\"\nreceive_latency_ms = 60.0"),
+                           cfg, err))
+      << err;
+  EXPECT_DOUBLE_EQ(cfg.time.sync_period_ms, 500.0);
+  EXPECT_EQ(cfg.time.stamp[0].source, auv::firmware::StampSource::kReceive);
+  EXPECT_DOUBLE_EQ(cfg.time.stamp[0].receive_latency_ms, 60.0);
+  EXPECT_EQ(cfg.time.stamp[3].source, auv::firmware::StampSource::kSensor);
+
+  EXPECT_EQ(error_for(with("[time.dvl]\nstamp = \"sensor\"", "[time.dvl]\nstamp = \"kernel\"")),
+            "config: time.dvl.stamp must be \"sensor\" or \"receive\", got \"kernel\"");
+  EXPECT_EQ(error_for(with("[time.depth]\nstamp = \"sensor\"\nreceive_latency_ms = 0.0",
+                           "[time.depth]\nstamp = \"sensor\"\nreceive_latency_ms = -1.0")),
+            "config: time.depth.receive_latency_ms must be >= 0, got -1");
+  EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_ms = 1500.0")),
+            "config: time.sync_period_ms must be <= 1000 (followers pair TimeSyncs at most 1.5 s "
+            "apart), got 1500");
+  EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_ms = 0.0")),
+            "config: time.sync_period_ms must be > 0, got 0");
+  EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_s = 0.5")),
+            "config: time.sync_period_s is not a known field");
+  EXPECT_EQ(error_for(with("[time.position]\nstamp = \"sensor\"\nreceive_latency_ms = 0.0\n", "")),
+            "config: time.position is missing");
+}
+
 }  // namespace

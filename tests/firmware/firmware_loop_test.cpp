@@ -264,4 +264,92 @@ TEST(FirmwareLoop, LoopTimingSaturatesAndCountsOversizedStatistics) {
   EXPECT_EQ(b.loop().counters().encode_clamped, 1U);
 }
 
+// --- Time base ---------------------------------------------------------------------------------
+
+constexpr auv::firmware::TimeNs kMs = 1'000'000;
+
+FirmwareConfig dvl_stamped_on_receive(double latency_ms) {
+  FirmwareConfig cfg = default_config();
+  cfg.time.stamp[static_cast<std::size_t>(SensorId::kDvl)] = {
+      auv::firmware::StampSource::kReceive, latency_ms};
+  return cfg;
+}
+
+/// Every sensor fresh at the bench's time, except the DVL, whose sample_time is a free-running
+/// clock 7 s ahead of the firmware's (a sensor that cannot follow TimeSync).
+void send_sensors_with_free_running_dvl(LoopBench& b) {
+  const auto st = static_cast<std::uint16_t>((b.now_ns() / kMs) % proto::kSampleTimeModulo_ms);
+  const auto dvl_st = static_cast<std::uint16_t>((st + 7000U) % proto::kSampleTimeModulo_ms);
+  b.send(proto::Ahrs{true, st, 0.1, 0.0});
+  b.send(proto::PressureDepth{true, st, 1.0});
+  b.send(proto::PositionFix{true, st, 0.0, 0.0});
+  b.send(proto::DvlVelocity{true, dvl_st, 0.1, 0.0, 0.0});
+  b.send_heartbeat();
+}
+
+// Lock-step: a DVL stamped on reception gets the step's time minus its latency whatever its
+// frame's sample_time says, and stays usable. Stamped "sensor", the same frames are 9.384 s old
+// (16.384 s wrap - 7 s) and the DVL is never usable.
+TEST(FirmwareLoop, ReceiveStampedSensorGetsStepTimeMinusLatencyInLockStep) {
+  LoopBench b(dvl_stamped_on_receive(60.0));
+  for (int i = 0; i < 5; ++i) {
+    send_sensors_with_free_running_dvl(b);
+    ASSERT_TRUE(b.step());
+  }
+  const auto& ages = b.loop().time_base().ages(SensorId::kDvl);
+  EXPECT_EQ(ages.samples, 5U);
+  EXPECT_EQ(ages.last_age_ns, 60 * kMs);
+  EXPECT_EQ(ages.max_age_ns, 60 * kMs);
+  EXPECT_EQ(ages.stale_on_arrival, 0U);
+  EXPECT_EQ(b.loop().last().health.status[0], auv::firmware::SensorStatus::kOk);
+  EXPECT_TRUE(b.loop().last().health.healthy());
+
+  LoopBench s(default_config());
+  for (int i = 0; i < 5; ++i) {
+    send_sensors_with_free_running_dvl(s);
+    ASSERT_TRUE(s.step());
+  }
+  EXPECT_EQ(s.loop().time_base().ages(SensorId::kDvl).last_age_ns, 9'384 * kMs);
+  EXPECT_EQ(s.loop().time_base().ages(SensorId::kDvl).stale_on_arrival, 5U);
+  EXPECT_NE(s.loop().last().health.status[0], auv::firmware::SensorStatus::kOk);
+  EXPECT_FALSE(s.loop().last().health.healthy());
+}
+
+// Real time (poll without stop_at_sync): the reception time is the bus's stamp of the frame
+// (SocketCAN: the kernel's), not the step's time. A DVL frame received at 10 s, applied by the
+// step at 10.030 s, with a 60 ms latency: sampled at 9.940 s, 90 ms old.
+TEST(FirmwareLoop, ReceiveStampUsesTheFramesReceptionTimeInRealTime) {
+  auv::hal::VirtualBus bus;
+  auv::hal::VirtualBusNode* vehicle = bus.attach();
+  auv::hal::VirtualBusNode* fw_port = bus.attach();
+  auv::firmware::FirmwareLoop loop(dvl_stamped_on_receive(60.0), *fw_port);
+  const auv::firmware::TimeNs rx = 10'000 * kMs;
+  bus.set_time_ns(rx);
+  ASSERT_EQ(vehicle->send(proto::encode(proto::DvlVelocity{true, 1, 0.2, 0.0, 0.0}, 0).frame),
+            auv::hal::SendResult::kSent);
+  loop.poll(false);
+  loop.step(rx + 30 * kMs, 0);
+  EXPECT_EQ(loop.time_base().ages(SensorId::kDvl).last_age_ns, 90 * kMs);
+  EXPECT_EQ(loop.front_end().counters(SensorId::kDvl).accepted, 1U);
+  EXPECT_EQ(loop.last().health.status[0], auv::firmware::SensorStatus::kOk);
+}
+
+// The firmware is the time master: TimeSync on the first step, then every sync_period_ms
+// (500 ms = 10 steps), each carrying the previous one's step time in us.
+TEST(FirmwareLoop, SendsTimeSyncWithThePreviousTransmissionTime) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.time_sync_frames(), 1U);
+  EXPECT_FALSE(b.time_sync().previous_valid);
+  for (int i = 0; i < 20; ++i)
+    ASSERT_TRUE(b.healthy_step());  // steps at 50 ms .. 1000 ms
+  EXPECT_EQ(b.time_sync_frames(), 3U);
+  EXPECT_EQ(b.time_sync_step(), 21U);  // the third was sent by the step at 1000 ms
+  EXPECT_TRUE(b.time_sync().previous_valid);
+  EXPECT_EQ(b.time_sync().sequence, 2U);
+  EXPECT_EQ(b.time_sync().previous_time_us, 500'000U);
+  EXPECT_EQ(b.loop().time_base().time_syncs_sent(), 3U);
+  EXPECT_EQ(b.loop().counters().tx_failures, 0U);
+}
+
 }  // namespace

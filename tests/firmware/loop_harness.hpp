@@ -131,6 +131,10 @@ class LoopBench {
       } else if (const auto* lt = std::get_if<proto::LoopTiming>(&d.msg)) {
         loop_timing_ = *lt;
         ++loop_timing_frames_;
+      } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
+        time_sync_ = *ts;
+        time_sync_step_ = loop_.counters().steps;
+        ++time_sync_frames_;
       }
     }
   }
@@ -153,6 +157,10 @@ class LoopBench {
   /// The latest LoopTiming frame received and how many arrived.
   const proto::LoopTiming& loop_timing() const { return loop_timing_; }
   std::uint64_t loop_timing_frames() const { return loop_timing_frames_; }
+  /// The latest TimeSync received, the loop's step count when it was, and how many arrived.
+  const proto::TimeSync& time_sync() const { return time_sync_; }
+  std::uint64_t time_sync_step() const { return time_sync_step_; }
+  std::uint64_t time_sync_frames() const { return time_sync_frames_; }
   TimeNs now_ns() const { return now_ns_; }
 
  private:
@@ -175,6 +183,9 @@ class LoopBench {
   std::uint64_t setpoint_frames_ = 0;
   proto::LoopTiming loop_timing_{};
   std::uint64_t loop_timing_frames_ = 0;
+  proto::TimeSync time_sync_{};
+  std::uint64_t time_sync_step_ = 0;
+  std::uint64_t time_sync_frames_ = 0;
 };
 
 }  // namespace auv::firmware::test

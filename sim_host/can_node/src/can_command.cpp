@@ -24,6 +24,7 @@ struct CanOptions {
   std::string node_config = AUV_SIM_CAN_DEFAULT_NODE_CONFIG;
   std::string interface = "virtual";
   bool realtime = false;
+  double clock_offset_s = 0.0;
   std::string out_dir;  ///< empty: results/<scenario-name>_can
   std::string log_path;
 };
@@ -91,6 +92,12 @@ int run_can(CanOptions o) {
     std::fprintf(stderr, "auv-sim can: --realtime needs a SocketCAN interface (--can vcan0)\n");
     return 2;
   }
+  if (o.clock_offset_s != 0.0 && !o.realtime) {
+    std::fprintf(stderr,
+                 "auv-sim can: --clock-offset-s needs --realtime (in lock-step the simulator "
+                 "owns time)\n");
+    return 2;
+  }
   std::error_code ec;
   std::filesystem::create_directories(o.out_dir, ec);
   if (ec) {
@@ -101,6 +108,7 @@ int run_can(CanOptions o) {
   can_node::CanRunOptions ro;
   ro.interface = o.interface;
   ro.realtime = o.realtime;
+  ro.clock_offset_s = o.clock_offset_s;
   ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
   const can_node::CanRunResult r =
       o.interface == "virtual" ? can_node::run_one_process(*sl.config, node, fw, ro)
@@ -156,6 +164,32 @@ int run_can(CanOptions o) {
   const FeasibilityReport feasibility =
       analyse_feasibility(*sl.config, thruster_set(fw, o.fw_config), node.start_trajectory_at_s);
   std::printf("%s", feasibility_summary_lines(feasibility).c_str());
+
+  const can_node::TimeSyncReport& ts = r.time_sync;
+  if (ts.following) {
+    const hal::TimeSyncFollowerCounters& c = r.time_sync_counters;
+    std::printf(
+        "time_sync: received %llu measurements %llu accepted %llu outliers %llu relocks %llu\n",
+        static_cast<unsigned long long>(c.received),
+        static_cast<unsigned long long>(c.measurements),
+        static_cast<unsigned long long>(c.accepted), static_cast<unsigned long long>(c.outliers),
+        static_cast<unsigned long long>(c.relocks));
+    std::printf("time_sync_synchronized: %s\n", ts.synchronized ? "yes" : "no");
+    std::printf("time_sync_offset_ms: %.3f (true %.3f)\n", static_cast<double>(ts.offset_ns) * 1e-6,
+                static_cast<double>(ts.true_offset_ns) * 1e-6);
+    std::printf("time_sync_error_us: last %.1f max %.1f over %llu locked TimeSyncs\n",
+                static_cast<double>(ts.offset_ns - ts.true_offset_ns) * 1e-3,
+                static_cast<double>(ts.max_abs_error_ns) * 1e-3,
+                static_cast<unsigned long long>(ts.locked_time_syncs));
+    std::printf("unsynchronized_samples: %llu\n",
+                static_cast<unsigned long long>(r.unsynchronized_samples));
+  } else {
+    std::printf("time_sync: not followed (%s)\n", o.realtime
+                                                      ? "node config time.follow_time_sync = false"
+                                                      : "lock-step: Sync is the time reference");
+  }
+  std::printf("free_running_samples: %llu\n",
+              static_cast<unsigned long long>(r.free_running_samples));
   std::printf("log: %s\n", ro.log_path.c_str());
   std::printf("csv: %s\n", csv.c_str());
   if (const std::string w = feasibility_warning(feasibility); !w.empty())
@@ -184,6 +218,9 @@ void add_can_command(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_flag("--realtime", opts->realtime,
                 "SocketCAN only: run on the simulator's own real-time clock (no Sync)");
+  cmd->add_option("--clock-offset-s", opts->clock_offset_s,
+                  "with --realtime: offset the simulator's own clock from CLOCK_MONOTONIC by this "
+                  "many seconds (a clock error that TimeSync following must absorb)");
   cmd->add_option("--out", opts->out_dir,
                   "output folder (traffic.log, can_steps.csv); default results/<scenario>_can");
   cmd->add_option("--log", opts->log_path, "candump log path (default: OUT/traffic.log)");

@@ -211,6 +211,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   log.writer.flush();
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
+  result.free_running_samples = sim.counters().free_running_samples;
   compute_metrics(scenario, node, result);
   result.ok = true;
   return result;
@@ -244,6 +245,7 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   result.steps.reserve(n);
 
   if (options.realtime) {
+    sim.use_own_clock(s_to_ns(options.clock_offset_s));
     const TimeNs tick = sim.tick_ns();
     const TimeNs end = static_cast<TimeNs>(n - 1) * period_ns;
     TimeNs next_row = 0;
@@ -299,6 +301,10 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   log.writer.flush();
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
+  result.time_sync = sim.time_sync_report();
+  result.time_sync_counters = sim.time_sync().counters();
+  result.unsynchronized_samples = sim.counters().unsynchronized_samples;
+  result.free_running_samples = sim.counters().free_running_samples;
   compute_metrics(scenario, node, result);
   result.ok = true;
   return result;

@@ -95,6 +95,34 @@ class Section {
     }
     out = static_cast<std::uint64_t>(*i);
   }
+  /// An array of sensor names ("dvl", "position", "depth", "ahrs"), as flags in that order.
+  void sensors(std::string_view key, std::array<bool, 4>& out) {
+    if (!error_.empty() || table_ == nullptr)
+      return;
+    const toml::node* n = table_->get(key);
+    const toml::array* arr = n == nullptr ? nullptr : n->as_array();
+    if (arr == nullptr) {
+      fail(key, n == nullptr ? "is missing" : "must be an array of sensor names");
+      return;
+    }
+    constexpr std::array<std::string_view, 4> kNames{"dvl", "position", "depth", "ahrs"};
+    out.fill(false);
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const std::optional<std::string_view> s = (*arr)[i].value<std::string_view>();
+      bool found = false;
+      for (std::size_t k = 0; k < kNames.size() && s; ++k) {
+        if (*s == kNames[k]) {
+          out[k] = true;
+          found = true;
+        }
+      }
+      if (!found) {
+        fail(std::string(key) + "[" + std::to_string(i) + "]",
+             "must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");
+        return;
+      }
+    }
+  }
   void timing(SensorTiming& t) {
     number("rate_hz", t.rate_hz, 1);
     number("latency_ms", t.latency_ms, 2);
@@ -140,7 +168,8 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   for (const auto& [k, v] : root) {
     const std::string_view key = k.str();
     if (key != "clock" && key != "dvl" && key != "position" && key != "depth" && key != "ahrs" &&
-        key != "thrusters" && key != "heartbeat" && key != "topside" && key != "noise") {
+        key != "thrusters" && key != "heartbeat" && key != "topside" && key != "noise" &&
+        key != "time") {
       error = "node config: [" + std::string(key) + "] is not a known section";
       return false;
     }
@@ -195,6 +224,11 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   Section noise(root, "noise", error);
   noise.only({"seed"});
   noise.integer("seed", c.noise_seed);
+  Section time(root, "time", error);
+  time.only({"follow_time_sync", "free_running", "free_running_offset_ms"});
+  time.boolean("follow_time_sync", c.follow_time_sync);
+  time.sensors("free_running", c.free_running);
+  time.number("free_running_offset_ms", c.free_running_offset_ms, 0);
   check_period(c.dvl, c.tick_ms, "dvl", error);
   check_period(c.position, c.tick_ms, "position", error);
   check_period(c.depth, c.tick_ms, "depth", error);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <type_traits>
 #include <variant>
 
 namespace auv::sim::can_node {
@@ -58,9 +59,49 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
   sample_sensors(0);
 }
 
+namespace {
+/// Low 14 bits of a time in ms (floor, also for negative times).
+std::uint16_t low_ms(TimeNs t_ns) {
+  TimeNs ms = t_ns / kNsPerMs;
+  if (t_ns < 0 && ms * kNsPerMs != t_ns)
+    --ms;
+  TimeNs low = ms % proto::kSampleTimeModulo_ms;
+  if (low < 0)
+    low += proto::kSampleTimeModulo_ms;
+  return static_cast<std::uint16_t>(low);
+}
+}  // namespace
+
 std::uint16_t SimCanNode::sample_time_ms(TimeNs t_ns) const {
-  return static_cast<std::uint16_t>(((t_ns + bus_epoch_ns_) / kNsPerMs) %
-                                    proto::kSampleTimeModulo_ms);
+  const TimeNs own = own_clock_ns(t_ns);
+  return low_ms(time_synchronized(t_ns) ? follower_.to_master_ns(own) : own);
+}
+
+void SimCanNode::use_own_clock(TimeNs own_clock_offset_ns) {
+  own_clock_offset_ns_ = own_clock_offset_ns;
+  following_ = cfg_.follow_time_sync;
+}
+
+void SimCanNode::on_time_sync(const proto::TimeSync& m, TimeNs rx_ns) {
+  if (!following_)
+    return;
+  (void)follower_.on_time_sync(m, rx_ns + own_clock_offset_ns_);
+  if (follower_.locked()) {
+    ++locked_time_syncs_;
+    const std::int64_t error = follower_.offset_ns() + own_clock_offset_ns_;
+    max_abs_sync_error_ns_ = std::max(max_abs_sync_error_ns_, error < 0 ? -error : error);
+  }
+}
+
+TimeSyncReport SimCanNode::time_sync_report() const {
+  TimeSyncReport r;
+  r.following = following_;
+  r.synchronized = time_synchronized(t_ns_);
+  r.offset_ns = follower_.offset_ns();
+  r.true_offset_ns = -own_clock_offset_ns_;
+  r.max_abs_error_ns = max_abs_sync_error_ns_;
+  r.locked_time_syncs = locked_time_syncs_;
+  return r;
 }
 
 void SimCanNode::send_frame(const hal::CanFrame& f) {
@@ -85,8 +126,34 @@ void SimCanNode::send_now(const M& msg) {
   send_frame(e.frame);
 }
 
+namespace {
+/// Index of a sensor message's sensor in NodeConfig::free_running (dvl, position, depth, ahrs).
 template <typename M>
-void SimCanNode::queue_sensor(const M& msg, TimeNs sample_ns, double latency_ms) {
+constexpr std::size_t sensor_index() {
+  if constexpr (std::is_same_v<M, proto::DvlVelocity>) {
+    return 0;
+  } else if constexpr (std::is_same_v<M, proto::PositionFix>) {
+    return 1;
+  } else if constexpr (std::is_same_v<M, proto::PressureDepth>) {
+    return 2;
+  } else {
+    static_assert(std::is_same_v<M, proto::Ahrs> || std::is_same_v<M, proto::AhrsMotion>,
+                  "a sensor message without a NodeConfig::free_running entry");
+    return 3;
+  }
+}
+}  // namespace
+
+template <typename M>
+void SimCanNode::queue_sensor(const M& sampled, TimeNs sample_ns, double latency_ms) {
+  // The sensor's clock: a free-running sensor stamps its own, the others the node's.
+  M msg = sampled;
+  if (cfg_.free_running[sensor_index<M>()]) {
+    msg.sample_time_ms = low_ms(own_clock_ns(sample_ns) + ms_to_ns(cfg_.free_running_offset_ms));
+    ++counters_.free_running_samples;
+  } else if (following_ && !time_synchronized(sample_ns)) {
+    ++counters_.unsynchronized_samples;
+  }
   const proto::MessageSpec* spec =
       proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
   std::uint8_t& counter = tx_counter_[spec == nullptr ? 0 : spec->id];
@@ -281,6 +348,8 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
         group_rx_ns_[sp->group] = t_ns;
         group_seen_[sp->group] = true;
       }
+    } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
+      on_time_sync(*ts, rx.timestamp_ns);
     } else if (const auto* st = std::get_if<proto::ControllerStatus>(&d.msg)) {
       fw_mode_ = static_cast<std::uint8_t>(st->mode);
       if (st->step_index == (expect_step & 0xFFFFFU)) {

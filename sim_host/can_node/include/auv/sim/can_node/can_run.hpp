@@ -11,6 +11,7 @@
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/sim/can_node/node_config.hpp"
+#include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/scenario.hpp"
 
 namespace auv::sim::can_node {
@@ -22,6 +23,9 @@ struct CanRunOptions {
   std::string csv_path;               ///< per-step truth, reference, error, setpoints ("" = none)
   double wait_firmware_s = 10.0;      ///< two-process lock-step: wait for auv-fw's heartbeat
   double step_timeout_s = 2.0;        ///< two-process lock-step: wait for each step's answer
+  /// Real time only: the simulator's own clock is CLOCK_MONOTONIC + this (a clock error between
+  /// the two computers, simulated on one host); TimeSync following has to absorb it.
+  double clock_offset_s = 0.0;
 };
 
 /// One row per control period.
@@ -83,6 +87,10 @@ struct CanRunResult {
   EstimationMetrics estimation{};  ///< one-process run; NaN (samples = 0) over SocketCAN
   std::uint64_t frames_sent = 0;
   std::uint64_t setpoint_frames = 0;
+  TimeSyncReport time_sync{};  ///< real time: how the node followed auv-fw's TimeSync
+  hal::TimeSyncFollowerCounters time_sync_counters{};
+  std::uint64_t unsynchronized_samples = 0;
+  std::uint64_t free_running_samples = 0;
 };
 
 /// The firmware runs inside this process on the virtual bus, in lock-step. The firmware's

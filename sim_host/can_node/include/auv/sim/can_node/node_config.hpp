@@ -5,6 +5,7 @@
 // Host-only (allocates, parses text).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -58,6 +59,15 @@ struct NodeConfig {
   double start_trajectory_at_s = 1.0;  ///< start-trajectory command (trajectory 0); < 0 = never
 
   std::uint64_t noise_seed = 1;  ///< same seed, same noise: runs are reproducible
+
+  /// Real time on SocketCAN: follow auv-fw's TimeSync and stamp sample_time in firmware time once
+  /// synchronized (before: the node's own clock, counted). Lock-step: unused (Sync is the time).
+  bool follow_time_sync = true;
+  /// Sensors that cannot follow TimeSync, in the order dvl, position, depth, ahrs: their
+  /// sample_time is a free-running clock (the node's own clock + free_running_offset_ms), in
+  /// lock-step too, so the firmware must stamp them on reception (auv-fw [time] stamp = "receive").
+  std::array<bool, 4> free_running{};
+  double free_running_offset_ms = 0.0;
 };
 
 /// Parses TOML text; false with a one-line message naming the field on any problem.

@@ -11,6 +11,14 @@
 // round(k * 1e9 / rate_hz) ns, so any rate up to the tick rate is exact on average (3 Hz gives 3
 // samples in every simulated second) and runs stay deterministic. Host code; allocation happens
 // in the constructor only.
+//
+// Sample times (docs/firmware.md, "Time base"): lock-step, sample_time is bus time (the node owns
+// time; Sync is the reference, TimeSync is ignored). Real time on SocketCAN (use_own_clock), the
+// node has its own clock, CLOCK_MONOTONIC + a configurable offset, and follows auv-fw's TimeSync
+// (hal::TimeSyncFollower): once synchronized it stamps sample_time in firmware time, before that
+// in its own time (counted in NodeCounters::unsynchronized_samples). A sensor listed in
+// NodeConfig::free_running cannot follow: its sample_time is the node's own clock plus
+// free_running_offset_ms, in both modes, and auv-fw has to stamp it on reception.
 #pragma once
 
 #include <array>
@@ -22,6 +30,7 @@
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
+#include "auv/hal/time_sync.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/plant.hpp"
 #include "auv/sim/scenario.hpp"
@@ -38,6 +47,18 @@ struct NodeCounters {
   std::uint64_t rx_rejected = 0;
   std::uint64_t esc_timeouts = 0;     ///< ticks in which the ESCs zeroed stale setpoints
   std::uint64_t delay_overflows = 0;  ///< sensor frames dropped: delay line full
+  std::uint64_t unsynchronized_samples = 0;  ///< following, but stamped in own time (not yet synced)
+  std::uint64_t free_running_samples = 0;    ///< samples of NodeConfig::free_running sensors
+};
+
+/// How well the node followed auv-fw's time (real time on SocketCAN).
+struct TimeSyncReport {
+  bool following = false;
+  bool synchronized = false;      ///< at the last sample
+  std::int64_t offset_ns = 0;     ///< estimate: firmware time = own time + offset
+  std::int64_t true_offset_ns = 0;  ///< -own clock offset (both clocks are CLOCK_MONOTONIC)
+  std::int64_t max_abs_error_ns = 0;  ///< |estimate - true| at each TimeSync once locked, max
+  std::uint64_t locked_time_syncs = 0;  ///< TimeSyncs received while locked
 };
 
 class SimCanNode {
@@ -54,6 +75,14 @@ class SimCanNode {
   bool receive(TimeNs t_ns, std::uint32_t expect_step);
   /// Advances thrusters, plant and sensor sampling by whole ticks up to sim time t_end_ns.
   void advance_to(TimeNs t_end_ns);
+  /// Real time over SocketCAN: the node's own clock reads bus_epoch + t + own_clock_offset_ns (a
+  /// simulated clock error between the two computers, on one host) and, with
+  /// NodeConfig::follow_time_sync, follows TimeSync (reception stamps on the own clock:
+  /// RxFrame::timestamp_ns + own_clock_offset_ns). Without this call (lock-step) the node's clock
+  /// is bus time and TimeSync is ignored.
+  void use_own_clock(TimeNs own_clock_offset_ns);
+  const hal::TimeSyncFollower& time_sync() const { return follower_; }
+  TimeSyncReport time_sync_report() const;
 
   TimeNs time_ns() const { return t_ns_; }
   TimeNs tick_ns() const { return tick_ns_; }
@@ -79,7 +108,14 @@ class SimCanNode {
   Eigen::Vector3d free_acceleration() const;
   /// True (and counts the sample) when the sensor's next ideal instant is at or before t_ns.
   bool sample_due(std::size_t sensor, TimeNs t_ns);
+  /// Low 14 bits of the node's idea of bus time at sim time t_ns, ms: firmware time once
+  /// synchronized, else the node's own clock.
   std::uint16_t sample_time_ms(TimeNs t_ns) const;
+  TimeNs own_clock_ns(TimeNs t_ns) const { return t_ns + bus_epoch_ns_ + own_clock_offset_ns_; }
+  bool time_synchronized(TimeNs t_ns) const {
+    return following_ && follower_.synchronized(own_clock_ns(t_ns));
+  }
+  void on_time_sync(const hal::proto::TimeSync& m, TimeNs rx_ns);
   void send_frame(const hal::CanFrame& f);
 
   ScenarioConfig scenario_;
@@ -122,6 +158,11 @@ class SimCanNode {
   bool start_sent_ = false;
   std::uint8_t fw_mode_ = 0;
   bool esc_timed_out_ = false;
+  TimeNs own_clock_offset_ns_ = 0;
+  bool following_ = false;
+  hal::TimeSyncFollower follower_{};
+  std::int64_t max_abs_sync_error_ns_ = 0;
+  std::uint64_t locked_time_syncs_ = 0;
   NodeCounters counters_{};
 };
 
