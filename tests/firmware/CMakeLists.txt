@@ -46,6 +46,8 @@ if(TARGET auv_sim_can)
   auv_add_gtest(NAME auv_sim_can_node_tests
     SOURCES sim_can_node_test.cpp
     LIBS auv_sim_can)
+  target_compile_definitions(auv_sim_can_node_tests PRIVATE
+    AUV_TEST_SCENARIO="${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml")
 endif()
 
 # The one-process `auv-sim can` run: truth and estimate in can_steps.csv, estimation and NEES

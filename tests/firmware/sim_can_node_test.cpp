@@ -8,7 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "auv/firmware/config.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/sim/can_node/can_run.hpp"
+#include "auv/sim/scenario.hpp"
 
 namespace {
 
@@ -177,6 +180,178 @@ TEST(SimCanNodeConfig, RejectsBadRates) {
     EXPECT_FALSE(auv::sim::can_node::parse_node_config(node_toml(rate), c, error)) << rate;
     EXPECT_NE(error.find("dvl.rate_hz"), std::string::npos) << rate << ": " << error;
   }
+}
+
+// --- Time base: the node as a TimeSync follower ------------------------------------------------
+
+/// The node on the virtual bus (bus time = the firmware's clock), with auv-fw's TimeSync every
+/// 500 ms from the firmware side. Records every DVL and AHRS frame's sample_time with the bus
+/// time it arrived at (latency 0: arrival = sample instant).
+struct FollowBench {
+  NodeBench b;
+  std::vector<std::pair<TimeNs, std::uint16_t>> dvl;   ///< (arrival ms, sample_time)
+  std::vector<std::pair<TimeNs, std::uint16_t>> ahrs;  ///< (arrival ms, sample_time)
+  std::uint8_t seq = 0;
+  std::uint8_t ts_counter = 0;
+
+  static NodeConfig zero_latency(NodeConfig c) {
+    c.dvl.latency_ms = 0.0;
+    c.ahrs.latency_ms = 0.0;
+    return c;
+  }
+  /// own: the node's clock is its own, `offset_ms` from the bus's (real time); else bus time.
+  FollowBench(const NodeConfig& cfg, bool own, TimeNs offset_ms) : b(zero_latency(cfg)) {
+    b.sim = std::make_unique<SimCanNode>(b.scenario, b.node,
+                                         auv::firmware::cyclops_default_allocation(300.0),
+                                         *b.sim_port, 0,
+                                         auv::sim::can_node::NodeClock{own, offset_ms * kMs});
+  }
+
+  void run(TimeNs ms) {
+    for (TimeNs t = 0; t < ms * kMs; t += 5 * kMs) {
+      b.bus.set_time_ns(t);
+      if (t % (500 * kMs) == 0) {
+        const proto::TimeSync m{t > 0, seq, static_cast<std::uint64_t>((t - 500 * kMs) / 1000)};
+        b.fw_port->send(proto::encode(m, ts_counter).frame);
+        seq = static_cast<std::uint8_t>((seq + 1U) % 128U);
+        ts_counter = static_cast<std::uint8_t>((ts_counter + 1U) % 16U);
+      }
+      b.sim->receive(t, 0);
+      b.sim->emit(t, false, 0);
+      auv::hal::RxFrame rx;
+      while (b.fw_port->receive(rx)) {
+        if (const auto d = proto::decode<proto::DvlVelocity>(rx.frame); d.ok())
+          dvl.emplace_back(t / kMs, d.msg.sample_time_ms);
+        if (const auto a = proto::decode<proto::Ahrs>(rx.frame); a.ok())
+          ahrs.emplace_back(t / kMs, a.msg.sample_time_ms);
+      }
+      b.sim->advance_to(t + 5 * kMs);
+    }
+  }
+};
+
+std::uint16_t low14(TimeNs ms) {
+  return static_cast<std::uint16_t>(((ms % 16384) + 16384) % 16384);
+}
+
+// Own clock 7.3 s ahead: until the follower locks (the third TimeSync, at 1 s) samples carry the
+// node's own time and are counted; from then on the firmware's time, to the ms.
+TEST(SimCanNodeTimeSync, FollowsTimeSyncAndStampsInFirmwareTime) {
+  FollowBench f{NodeConfig{}, true, 7'300};
+  f.run(3'000);
+  ASSERT_EQ(f.dvl.size(), 12U);
+  for (const auto& [arrival_ms, st] : f.dvl) {
+    if (arrival_ms <= 1'000) {  // the 1 s sample was taken before that TimeSync arrived
+      EXPECT_EQ(st, low14(arrival_ms + 7'300)) << arrival_ms;
+    } else {
+      EXPECT_EQ(st, low14(arrival_ms)) << arrival_ms;
+    }
+  }
+  const auto report = f.b.sim->time_sync_report();
+  EXPECT_TRUE(report.following);
+  EXPECT_TRUE(report.synchronized);
+  EXPECT_EQ(report.offset_ns, -7'300 * kMs);
+  EXPECT_EQ(report.true_offset_ns, -7'300 * kMs);
+  EXPECT_EQ(report.max_abs_error_ns, 0);
+  EXPECT_EQ(f.b.sim->time_sync().counters().received, 6U);
+  // Samples at 0 .. 1 s: DVL at 0, 250, .., 1000 ms; AHRS (50 Hz) 51; depth 21; position 5.
+  EXPECT_EQ(f.b.sim->counters().unsynchronized_samples, 5U + 51U + 21U + 5U);
+}
+
+// A free-running sensor keeps its own clock (+ free_running_offset_ms) whether the node follows
+// or not, in lock-step too; the other sensors are unaffected.
+TEST(SimCanNodeTimeSync, FreeRunningSensorIgnoresTimeSync) {
+  NodeConfig cfg;
+  cfg.free_running[0] = true;  // the DVL
+  cfg.free_running_offset_ms = 5'000.0;
+  FollowBench rt{cfg, true, 7'300};
+  rt.run(2'000);
+  for (const auto& [arrival_ms, st] : rt.dvl)
+    EXPECT_EQ(st, low14(arrival_ms + 12'300)) << arrival_ms;
+  ASSERT_FALSE(rt.ahrs.empty());
+  EXPECT_EQ(rt.ahrs.back().second, low14(rt.ahrs.back().first));  // followed
+  // (the sample at 2 s is taken but not yet sent when the run ends)
+  EXPECT_EQ(rt.b.sim->counters().free_running_samples, rt.dvl.size() + 1U);
+
+  FollowBench lockstep{cfg, false, 0};  // lock-step: the node's clock is bus time
+  lockstep.run(1'000);
+  for (const auto& [arrival_ms, st] : lockstep.dvl)
+    EXPECT_EQ(st, low14(arrival_ms + 5'000)) << arrival_ms;
+  for (const auto& [arrival_ms, st] : lockstep.ahrs)
+    EXPECT_EQ(st, low14(arrival_ms)) << arrival_ms;
+  EXPECT_FALSE(lockstep.b.sim->time_sync_report().following);
+  EXPECT_EQ(lockstep.b.sim->time_sync().counters().received, 0U);
+}
+
+// follow_time_sync = false: the node keeps stamping its own clock.
+TEST(SimCanNodeTimeSync, NotFollowingKeepsTheOwnClock) {
+  NodeConfig cfg;
+  cfg.follow_time_sync = false;
+  FollowBench f{cfg, true, 7'300};
+  f.run(2'000);
+  for (const auto& [arrival_ms, st] : f.dvl)
+    EXPECT_EQ(st, low14(arrival_ms + 7'300)) << arrival_ms;
+  EXPECT_EQ(f.b.sim->counters().unsynchronized_samples, 0U);
+}
+
+// The node config's [time] section: strict, sensor names checked.
+TEST(SimCanNodeConfig, TimeSectionIsChecked) {
+  std::string base = node_toml("4.0");
+  NodeConfig c;
+  std::string error;
+  ASSERT_TRUE(auv::sim::can_node::parse_node_config(base, c, error)) << error;
+  EXPECT_TRUE(c.follow_time_sync);
+  EXPECT_FALSE(c.free_running[0]);
+  const auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = base;
+    t.replace(t.find(from), from.size(), to);
+    return t;
+  };
+  ASSERT_TRUE(auv::sim::can_node::parse_node_config(
+      replaced("free_running = []", "free_running = [\"dvl\", \"ahrs\"]"), c, error))
+      << error;
+  EXPECT_TRUE(c.free_running[0]);
+  EXPECT_FALSE(c.free_running[1]);
+  EXPECT_TRUE(c.free_running[3]);
+  EXPECT_FALSE(auv::sim::can_node::parse_node_config(
+      replaced("free_running = []", "free_running = [\"gps\"]"), c, error));
+  EXPECT_EQ(error, "node config: time.free_running[0] must be one of \"dvl\", \"position\", "
+                   "\"depth\", \"ahrs\"");
+  EXPECT_FALSE(auv::sim::can_node::parse_node_config(
+      replaced("follow_time_sync = true", "follow_time_sync = 1"), c, error));
+  EXPECT_EQ(error, "node config: time.follow_time_sync must be true or false");
+}
+
+// End to end in one process (lock-step): a DVL that cannot follow (free-running clock 5 s off)
+// is useless to a firmware that trusts its sample_time (stale: never armed), and as good as the
+// default run's to one that stamps it on reception ([time.dvl] stamp = "receive").
+TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
+  const auv::sim::ScenarioLoad sl = auv::sim::load_scenario_file(AUV_TEST_SCENARIO, {});
+  ASSERT_TRUE(sl.config) << sl.error;
+  auv::firmware::FirmwareConfig fw;
+  std::string error;
+  ASSERT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, fw, error)) << error;
+  NodeConfig node;
+  ASSERT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, node, error))
+      << error;
+  const auv::sim::can_node::CanRunOptions options;
+  const auto reference = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  ASSERT_TRUE(reference.ok) << reference.error;
+
+  node.free_running[0] = true;
+  node.free_running_offset_ms = 5'000.0;
+  const auto trusting = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  ASSERT_TRUE(trusting.ok) << trusting.error;
+  for (const auto& s : trusting.steps)
+    ASSERT_NE(s.firmware_mode, 3U) << "tracked at t = " << s.t_s;  // 3 = tracking
+
+  fw.time.stamp[0] = {auv::firmware::StampSource::kReceive, node.dvl.latency_ms};
+  const auto stamped = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  ASSERT_TRUE(stamped.ok) << stamped.error;
+  EXPECT_GT(stamped.free_running_samples, 0U);
+  EXPECT_EQ(stamped.steps.back().firmware_mode, 3U);
+  EXPECT_LT(stamped.position_rms_m, 1.5 * reference.position_rms_m);
+  EXPECT_EQ(stamped.missed_steps, 0U);
 }
 
 }  // namespace

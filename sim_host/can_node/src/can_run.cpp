@@ -240,12 +240,14 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
     if (log.bus)
       log.bus->set_time_ns(hal::monotonic_ns());
   };
-  SimCanNode sim(scenario, node, geometry, bus, epoch);
+  NodeClock clock;
+  clock.own = options.realtime;
+  clock.offset_ns = options.realtime ? s_to_ns(options.clock_offset_s) : 0;
+  SimCanNode sim(scenario, node, geometry, bus, epoch, clock);
   const std::size_t n = sample_count(scenario.sim);
   result.steps.reserve(n);
 
   if (options.realtime) {
-    sim.use_own_clock(s_to_ns(options.clock_offset_s));
     const TimeNs tick = sim.tick_ns();
     const TimeNs end = static_cast<TimeNs>(n - 1) * period_ns;
     TimeNs next_row = 0;

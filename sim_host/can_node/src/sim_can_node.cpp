@@ -38,7 +38,7 @@ double wrap_two_pi(double a) {
 
 SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
                        const firmware::AllocationConfig& geometry, hal::CanBus& bus,
-                       TimeNs bus_epoch_ns)
+                       TimeNs bus_epoch_ns, const NodeClock& clock)
     : scenario_(scenario),
       cfg_(node),
       geometry_(geometry),
@@ -47,7 +47,9 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       tick_ns_(ms_to_ns(node.tick_ms)),
       plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s, scenario.initial),
       receiver_(proto::LinkReceiverConfig{8, true}),
-      rng_(node.noise_seed) {
+      rng_(node.noise_seed),
+      own_clock_offset_ns_(clock.own ? clock.offset_ns : 0),
+      following_(clock.own && node.follow_time_sync) {
   rate_hz_ = {node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz};
   thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
   // Turn-on biases: drawn once per run, from the same seeded generator as the noise.
@@ -75,11 +77,6 @@ std::uint16_t low_ms(TimeNs t_ns) {
 std::uint16_t SimCanNode::sample_time_ms(TimeNs t_ns) const {
   const TimeNs own = own_clock_ns(t_ns);
   return low_ms(time_synchronized(t_ns) ? follower_.to_master_ns(own) : own);
-}
-
-void SimCanNode::use_own_clock(TimeNs own_clock_offset_ns) {
-  own_clock_offset_ns_ = own_clock_offset_ns;
-  following_ = cfg_.follow_time_sync;
 }
 
 void SimCanNode::on_time_sync(const proto::TimeSync& m, TimeNs rx_ns) {

@@ -13,7 +13,7 @@
 // in the constructor only.
 //
 // Sample times (docs/firmware.md, "Time base"): lock-step, sample_time is bus time (the node owns
-// time; Sync is the reference, TimeSync is ignored). Real time on SocketCAN (use_own_clock), the
+// time; Sync is the reference, TimeSync is ignored). Real time on SocketCAN (NodeClock), the
 // node has its own clock, CLOCK_MONOTONIC + a configurable offset, and follows auv-fw's TimeSync
 // (hal::TimeSyncFollower): once synchronized it stamps sample_time in firmware time, before that
 // in its own time (counted in NodeCounters::unsynchronized_samples). A sensor listed in
@@ -61,11 +61,21 @@ struct TimeSyncReport {
   std::uint64_t locked_time_syncs = 0;  ///< TimeSyncs received while locked
 };
 
+/// The node's clock. Lock-step (default): bus time, TimeSync ignored. Real time over SocketCAN
+/// (own = true): the node's own clock reads bus_epoch + t + offset_ns (a simulated clock error
+/// between the two computers, on one host) and, with NodeConfig::follow_time_sync, follows
+/// TimeSync (reception stamps on the own clock: RxFrame::timestamp_ns + offset_ns).
+struct NodeClock {
+  bool own = false;
+  TimeNs offset_ns = 0;
+};
+
 class SimCanNode {
  public:
   /// `geometry` is the thruster layout the plant has (normally the firmware config's).
   SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
-             const firmware::AllocationConfig& geometry, hal::CanBus& bus, TimeNs bus_epoch_ns);
+             const firmware::AllocationConfig& geometry, hal::CanBus& bus, TimeNs bus_epoch_ns,
+             const NodeClock& clock = {});
 
   /// Sends every frame due at or before sim time `t_ns`: released sensor frames, heartbeats,
   /// thruster telemetry, scripted commands; then, when `sync` is set, Sync(step_index, t).
@@ -75,12 +85,6 @@ class SimCanNode {
   bool receive(TimeNs t_ns, std::uint32_t expect_step);
   /// Advances thrusters, plant and sensor sampling by whole ticks up to sim time t_end_ns.
   void advance_to(TimeNs t_end_ns);
-  /// Real time over SocketCAN: the node's own clock reads bus_epoch + t + own_clock_offset_ns (a
-  /// simulated clock error between the two computers, on one host) and, with
-  /// NodeConfig::follow_time_sync, follows TimeSync (reception stamps on the own clock:
-  /// RxFrame::timestamp_ns + own_clock_offset_ns). Without this call (lock-step) the node's clock
-  /// is bus time and TimeSync is ignored.
-  void use_own_clock(TimeNs own_clock_offset_ns);
   const hal::TimeSyncFollower& time_sync() const { return follower_; }
   TimeSyncReport time_sync_report() const;
 
