@@ -41,6 +41,18 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can)
     LABELS vcan TIMEOUT 900 ENVIRONMENT "AUV_GUEST_TIMEOUT_S=870" RESOURCE_LOCK auv_vcan_guest)
 endif()
 
+# The time base on a real vcan0: auv-fw in real time as the TimeSync master, auv-sim following
+# it with its clock 7.3 s off and a DVL that cannot follow (stamped on reception by auv-fw).
+if(TARGET auv-sim AND TARGET auv_sim_can)
+  auv_add_vcan_test(NAME vcan.timesync
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_timesync.sh $<TARGET_FILE:auv-fw>
+            $<TARGET_FILE:auv-sim>
+            ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
+            ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+            ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
+    TIMEOUT 300)
+endif()
+
 # The simulator's CAN node (host only).
 if(TARGET auv_sim_can)
   auv_add_gtest(NAME auv_sim_can_node_tests
