@@ -47,7 +47,8 @@ TimeSyncVerdict TimeSyncFollower::on_time_sync(const proto::TimeSync& msg,
   }
   const std::int64_t residual = measurement - offset_ns_;
   if (magnitude(residual) <= cfg_.outlier_ns) {
-    offset_ns_ += static_cast<std::int64_t>(std::llround(cfg_.gain * static_cast<double>(residual)));
+    offset_ns_ +=
+        static_cast<std::int64_t>(std::llround(cfg_.gain * static_cast<double>(residual)));
     last_update_ns_ = local_rx_ns;
     consecutive_outliers_ = 0;
     ++counters_.accepted;

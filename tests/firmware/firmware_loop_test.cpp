@@ -270,8 +270,8 @@ constexpr auv::firmware::TimeNs kMs = 1'000'000;
 
 FirmwareConfig dvl_stamped_on_receive(double latency_ms) {
   FirmwareConfig cfg = default_config();
-  cfg.time.stamp[static_cast<std::size_t>(SensorId::kDvl)] = {
-      auv::firmware::StampSource::kReceive, latency_ms};
+  cfg.time.stamp[static_cast<std::size_t>(SensorId::kDvl)] = {auv::firmware::StampSource::kReceive,
+                                                              latency_ms};
   return cfg;
 }
 

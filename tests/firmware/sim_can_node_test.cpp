@@ -201,10 +201,9 @@ struct FollowBench {
   }
   /// own: the node's clock is its own, `offset_ms` from the bus's (real time); else bus time.
   FollowBench(const NodeConfig& cfg, bool own, TimeNs offset_ms) : b(zero_latency(cfg)) {
-    b.sim = std::make_unique<SimCanNode>(b.scenario, b.node,
-                                         auv::firmware::cyclops_default_allocation(300.0),
-                                         *b.sim_port, 0,
-                                         auv::sim::can_node::NodeClock{own, offset_ms * kMs});
+    b.sim = std::make_unique<SimCanNode>(
+        b.scenario, b.node, auv::firmware::cyclops_default_allocation(300.0), *b.sim_port, 0,
+        auv::sim::can_node::NodeClock{own, offset_ms * kMs});
   }
 
   void run(TimeNs ms) {
@@ -315,8 +314,9 @@ TEST(SimCanNodeConfig, TimeSectionIsChecked) {
   EXPECT_TRUE(c.free_running[3]);
   EXPECT_FALSE(auv::sim::can_node::parse_node_config(
       replaced("free_running = []", "free_running = [\"gps\"]"), c, error));
-  EXPECT_EQ(error, "node config: time.free_running[0] must be one of \"dvl\", \"position\", "
-                   "\"depth\", \"ahrs\"");
+  EXPECT_EQ(error,
+            "node config: time.free_running[0] must be one of \"dvl\", \"position\", "
+            "\"depth\", \"ahrs\"");
   EXPECT_FALSE(auv::sim::can_node::parse_node_config(
       replaced("follow_time_sync = true", "follow_time_sync = 1"), c, error));
   EXPECT_EQ(error, "node config: time.follow_time_sync must be true or false");

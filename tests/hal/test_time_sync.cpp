@@ -1,13 +1,12 @@
 // TimeSync: the codec round trip of the 44-bit time, and the follower's offset estimation with
 // jitter, an outlier, sequence gaps and a master restart.
-#include "auv/hal/time_sync.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <random>
 
 #include "auv/hal/protocol.hpp"
+#include "auv/hal/time_sync.hpp"
 
 namespace {
 
@@ -20,10 +19,9 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kUs = 1'000;
 
 TEST(TimeSyncCodec, RoundTripsTheFullTimeRange) {
-  for (const std::uint64_t t_us :
-       {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{0xFFFFFFFFULL},
-        std::uint64_t{0x100000000ULL}, std::uint64_t{123'456'789'012ULL},
-        auv::hal::proto::kTimeSyncTimeModulo_us - 1U}) {
+  for (const std::uint64_t t_us : {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{0xFFFFFFFFULL},
+                                   std::uint64_t{0x100000000ULL}, std::uint64_t{123'456'789'012ULL},
+                                   auv::hal::proto::kTimeSyncTimeModulo_us - 1U}) {
     const TimeSync m{true, 77, t_us};
     const auto e = auv::hal::proto::encode(m, 3);
     ASSERT_EQ(e.status, auv::hal::proto::EncodeStatus::kOk) << t_us;
@@ -53,8 +51,7 @@ struct Master {
 
   /// The next TimeSync; `rx_delay_ns` is added to its local reception time (latency, jitter).
   TimeSyncVerdict send(TimeSyncFollower& f, std::int64_t rx_delay_ns) {
-    const TimeSync m{have_previous, sequence,
-                     static_cast<std::uint64_t>(previous_master_ns / kUs)};
+    const TimeSync m{have_previous, sequence, static_cast<std::uint64_t>(previous_master_ns / kUs)};
     const TimeSyncVerdict v = f.on_time_sync(m, local_ns + rx_delay_ns);
     previous_master_ns = local_ns + offset_ns;
     have_previous = true;

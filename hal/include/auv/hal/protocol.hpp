@@ -615,9 +615,9 @@ struct Heartbeat {
 };
 
 using AnyMessage =
-    std::variant<std::monostate, Sync, TimeSync, Command, ThrusterSetpoints, Ahrs, AhrsMotion, PressureDepth,
-                 DvlVelocity, PositionFix, ThrusterTelemetry, ControllerStatus, ControllerSigma,
-                 ControllerError, ControllerFaults, LoopTiming, Heartbeat>;
+    std::variant<std::monostate, Sync, TimeSync, Command, ThrusterSetpoints, Ahrs, AhrsMotion,
+                 PressureDepth, DvlVelocity, PositionFix, ThrusterTelemetry, ControllerStatus,
+                 ControllerSigma, ControllerError, ControllerFaults, LoopTiming, Heartbeat>;
 
 /// Physical signal values of one message, in table order.
 using SignalValues = std::array<double, kMaxSignals>;

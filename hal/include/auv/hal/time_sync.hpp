@@ -37,12 +37,12 @@ struct TimeSyncFollowerConfig {
 
 /// What one TimeSync did to the follower.
 enum class TimeSyncVerdict : std::uint8_t {
-  kNoPair = 0,   ///< nothing to pair it with (first frame, gap, sequence jump, previous invalid)
-  kCandidate,    ///< unlocked: kept as the candidate the next measurement must agree with
-  kLocked,       ///< unlocked -> locked by two agreeing measurements
-  kAccepted,     ///< locked: the estimate moved towards the measurement
-  kOutlier,      ///< locked: rejected
-  kUnlocked,     ///< locked: rejected, and the reset_after_outliers-th in a row: unlocked
+  kNoPair = 0,  ///< nothing to pair it with (first frame, gap, sequence jump, previous invalid)
+  kCandidate,   ///< unlocked: kept as the candidate the next measurement must agree with
+  kLocked,      ///< unlocked -> locked by two agreeing measurements
+  kAccepted,    ///< locked: the estimate moved towards the measurement
+  kOutlier,     ///< locked: rejected
+  kUnlocked,    ///< locked: rejected, and the reset_after_outliers-th in a row: unlocked
 };
 
 struct TimeSyncFollowerCounters {

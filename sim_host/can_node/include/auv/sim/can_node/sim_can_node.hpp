@@ -47,17 +47,18 @@ struct NodeCounters {
   std::uint64_t rx_rejected = 0;
   std::uint64_t esc_timeouts = 0;     ///< ticks in which the ESCs zeroed stale setpoints
   std::uint64_t delay_overflows = 0;  ///< sensor frames dropped: delay line full
-  std::uint64_t unsynchronized_samples = 0;  ///< following, but stamped in own time (not yet synced)
-  std::uint64_t free_running_samples = 0;    ///< samples of NodeConfig::free_running sensors
+  std::uint64_t unsynchronized_samples =
+      0;                                   ///< following, but stamped in own time (not yet synced)
+  std::uint64_t free_running_samples = 0;  ///< samples of NodeConfig::free_running sensors
 };
 
 /// How well the node followed auv-fw's time (real time on SocketCAN).
 struct TimeSyncReport {
   bool following = false;
-  bool synchronized = false;      ///< at the last sample
-  std::int64_t offset_ns = 0;     ///< estimate: firmware time = own time + offset
-  std::int64_t true_offset_ns = 0;  ///< -own clock offset (both clocks are CLOCK_MONOTONIC)
-  std::int64_t max_abs_error_ns = 0;  ///< |estimate - true| at each TimeSync once locked, max
+  bool synchronized = false;            ///< at the last sample
+  std::int64_t offset_ns = 0;           ///< estimate: firmware time = own time + offset
+  std::int64_t true_offset_ns = 0;      ///< -own clock offset (both clocks are CLOCK_MONOTONIC)
+  std::int64_t max_abs_error_ns = 0;    ///< |estimate - true| at each TimeSync once locked, max
   std::uint64_t locked_time_syncs = 0;  ///< TimeSyncs received while locked
 };
 
