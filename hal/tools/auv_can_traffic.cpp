@@ -68,6 +68,10 @@ class Generator {
       send(ControllerError{{e, -0.5 * e, 0.2 * e, 0.01 * std::sin(t)}});
       send(ControllerFaults{0, 0, static_cast<std::uint16_t>(inject_ && t > 1.0 ? 1 : 0), 0, 0, 0});
     }
+    if (k % 50 == 0) {  // TimeSync at 2 Hz: the firmware's time of the previous one, in us
+      send(TimeSync{k > 0, static_cast<std::uint8_t>((k / 50) % kTimeSyncSequenceModulo),
+                    k > 0 ? static_cast<std::uint64_t>((k - 50) * 10'000) : std::uint64_t{0}});
+    }
     if (k == 20) {
       send(Command{CommandCode::kSelectController, 2, 0});
     }
