@@ -69,7 +69,7 @@ FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
 
 PollResult FirmwareLoop::poll(bool stop_at_sync) {
   PollResult result;
-  rx_at_step_time_ = stop_at_sync;
+  rx_at_step_time_ = stop_at_sync && !lockstep_bus_stamps_;
   hal::RxFrame rx;
   while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
     ++result.frames;

@@ -253,8 +253,9 @@ TEST(SimCanNodeTimeSync, FollowsTimeSyncAndStampsInFirmwareTime) {
   EXPECT_EQ(report.true_offset_ns, -7'300 * kMs);
   EXPECT_EQ(report.max_abs_error_ns, 0);
   EXPECT_EQ(f.b.sim->time_sync().counters().received, 6U);
-  // Samples at 0 .. 1 s: DVL at 0, 250, .., 1000 ms; AHRS (50 Hz) 51; depth 21; position 5.
-  EXPECT_EQ(f.b.sim->counters().unsynchronized_samples, 5U + 51U + 21U + 5U);
+  // Samples at 0 .. 1 s: DVL at 0, 250, .., 1000 ms; AHRS and AhrsMotion (50 Hz) 51 each;
+  // depth 21; position 5.
+  EXPECT_EQ(f.b.sim->counters().unsynchronized_samples, 5U + 51U + 51U + 21U + 5U);
 }
 
 // A free-running sensor keeps its own clock (+ free_running_offset_ms) whether the node follows
@@ -322,9 +323,12 @@ TEST(SimCanNodeConfig, TimeSectionIsChecked) {
   EXPECT_EQ(error, "node config: time.follow_time_sync must be true or false");
 }
 
-// End to end in one process (lock-step): a DVL that cannot follow (free-running clock 5 s off)
-// is useless to a firmware that trusts its sample_time (stale: never armed), and as good as the
-// default run's to one that stamps it on reception ([time.dvl] stamp = "receive").
+// End to end in one process (lock-step): a DVL that cannot follow (free-running clock 5 s off),
+// stamped on reception by auv-fw with its validity-to-frame latency (the simulated DVL stamps
+// the middle of its 100 ms ping and sends 60 ms after its end: 47.5 + 60 ms), is estimated and
+// tracked as well as the default run's DVL; the in-process bus stamps each frame at its release
+// time, as a real bus would. With the latency wrong by the 47.5 ms (60 ms configured) the
+// velocity estimate is an order of magnitude worse: the time base matters.
 TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
   const auv::sim::ScenarioLoad sl = auv::sim::load_scenario_file(AUV_TEST_SCENARIO, {});
   ASSERT_TRUE(sl.config) << sl.error;
@@ -340,18 +344,20 @@ TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
 
   node.free_running[0] = true;
   node.free_running_offset_ms = 5'000.0;
-  const auto trusting = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
-  ASSERT_TRUE(trusting.ok) << trusting.error;
-  for (const auto& s : trusting.steps)
-    ASSERT_NE(s.firmware_mode, 3U) << "tracked at t = " << s.t_s;  // 3 = tracking
-
-  fw.time.stamp[0] = {auv::firmware::StampSource::kReceive, node.dvl.latency_ms};
+  const double validity_to_frame_ms = (node.dvl_ping_ms - node.tick_ms) / 2.0 + node.dvl.latency_ms;
+  fw.time.stamp[0] = {auv::firmware::StampSource::kReceive, validity_to_frame_ms};
   const auto stamped = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(stamped.ok) << stamped.error;
   EXPECT_GT(stamped.free_running_samples, 0U);
-  EXPECT_EQ(stamped.steps.back().firmware_mode, 3U);
-  EXPECT_LT(stamped.position_rms_m, 1.5 * reference.position_rms_m);
+  EXPECT_EQ(stamped.steps.back().firmware_mode, 3U);  // tracking
   EXPECT_EQ(stamped.missed_steps, 0U);
+  EXPECT_LT(stamped.position_rms_m, 1.2 * reference.position_rms_m);
+  EXPECT_LT(stamped.estimation.velocity_rms_m_s, 1.5 * reference.estimation.velocity_rms_m_s);
+
+  fw.time.stamp[0].receive_latency_ms = node.dvl.latency_ms;
+  const auto late = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  ASSERT_TRUE(late.ok) << late.error;
+  EXPECT_GT(late.estimation.velocity_rms_m_s, 10.0 * reference.estimation.velocity_rms_m_s);
 }
 
 }  // namespace

@@ -4,7 +4,7 @@
 # (TimeSync every 500 ms); auv-sim can --realtime runs with its own clock 7.3 s off
 # (--clock-offset-s) and follows TimeSync; its DVL cannot follow (node config time.free_running,
 # its sample_time 3 s off again) and auv-fw stamps it on reception ([time.dvl] stamp = "receive",
-# 60 ms latency). Checks (each prints "timesync: PASS/FAIL <what>"; exit 1 on any FAIL):
+# 107.5 ms latency). Checks (each prints "timesync: PASS/FAIL <what>"; exit 1 on any FAIL):
 #   1. both processes complete; the simulator synchronized, its offset estimate within 5 ms of
 #      the true -7.3 s (in the emulated guest it is about 1 ms short: auv-fw's step compute time
 #      there, between its `now` and the send), and it stamped samples in its own clock before;
@@ -32,11 +32,12 @@ ok() { awk -v a="$2" -v b="${3:-0}" "BEGIN { exit !($1) }"; }
 echo "timesync: work dir $work, interface $iface, ${dur} s real time, simulator clock ${offset_s} s off"
 
 # Real-time timeouts relaxed as in vcan_e2e.sh (the guest's emulated timing stalls for up to
-# ~0.2 s); the DVL stamped on reception with the simulator's 60 ms DVL latency.
+# ~0.2 s); the DVL stamped on reception with the simulated DVL's validity-to-frame latency
+# (middle of its 100 ms ping to the frame: 47.5 + 60 ms).
 sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
     -e 's/^ahrs_timeout_ms = .*/ahrs_timeout_ms = 1000.0/' \
     -e 's/^simulator_timeout_ms = .*/simulator_timeout_ms = 5000.0/' \
-    -e '/^\[time.dvl\]/,/^receive_latency_ms/{s/^stamp = .*/stamp = "receive"/;s/^receive_latency_ms = .*/receive_latency_ms = 60.0/}' \
+    -e '/^\[time.dvl\]/,/^receive_latency_ms/{s/^stamp = .*/stamp = "receive"/;s/^receive_latency_ms = .*/receive_latency_ms = 107.5/}' \
     "$fwcfg" >"$work/fw.toml"
 grep -A1 '^\[time.dvl\]' "$work/fw.toml" | grep -q 'stamp = "receive"' || fail "fw config: time.dvl not set"
 # Arm and start once the simulator has locked (third TimeSync, ~1.5 s): before, its samples are
@@ -84,7 +85,7 @@ for s in ahrs depth position; do
 done
 line="$(value time_dvl "$work/fw.out")"
 if [ "$(echo "$line" | awk '{print $2}')" = "receive" ] &&
-   ok "a == 0 && b >= 60 && b < 500" "$(echo "$line" | awk '{print $6}')" "$(echo "$line" | awk '{print $13}')"; then
+   ok "a == 0 && b >= 107 && b < 600" "$(echo "$line" | awk '{print $6}')" "$(echo "$line" | awk '{print $13}')"; then
   pass "dvl stamped on reception, never stale: '$line'"; else fail "dvl: '$line'"; fi
 n_sent="$(value time_syncs_sent "$work/fw.out")"
 ok "a >= b" "${n_sent:-0}" "$n_ts" && pass "auv-fw sent $n_sent TimeSync frames" ||

@@ -184,6 +184,14 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
 
   SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
   firmware::FirmwareLoop loop(fw, *fw_port);
+  // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
+  // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
+  sim.set_release_clock([&vbus, &log](TimeNs release_ns) {
+    vbus.set_time_ns(release_ns);
+    if (log.bus)
+      log.bus->set_time_ns(release_ns);
+  });
+  loop.set_lockstep_bus_stamps(true);
 
   const std::size_t n = sample_count(scenario.sim);
   result.steps.reserve(n);

@@ -269,9 +269,13 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
 void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
   std::size_t sent = 0;
   while (sent < pending_count_ && pending_[sent].release_ns <= t_ns) {
+    if (release_clock_)
+      release_clock_(pending_[sent].release_ns);
     send_frame(pending_[sent].frame);
     ++sent;
   }
+  if (release_clock_ && sent > 0)
+    release_clock_(t_ns);
   if (sent > 0) {
     std::copy(pending_.begin() + static_cast<std::ptrdiff_t>(sent),
               pending_.begin() + static_cast<std::ptrdiff_t>(pending_count_), pending_.begin());

@@ -126,6 +126,11 @@ class FirmwareLoop {
   /// process knows the firmware is listening before it sends the first Sync.
   void announce();
 
+  /// Lock-step over a bus that stamps frames in simulated bus time (the one-process run's
+  /// in-process virtual bus, where the simulator sets the bus time to each frame's release):
+  /// a receive-stamped sensor then uses the frame's stamp instead of the step's time.
+  void set_lockstep_bus_stamps(bool on) { lockstep_bus_stamps_ = on; }
+
   /// The scheduler's statistics, sent with the next telemetry.
   void set_timing(const TimingStats& timing) { timing_ = timing; }
 
@@ -168,6 +173,7 @@ class FirmwareLoop {
   /// The latest poll() was a lock-step one (stop_at_sync): queued frames count as received at
   /// the step's time, since the bus has no time between Syncs.
   bool rx_at_step_time_ = false;
+  bool lockstep_bus_stamps_ = false;
   ModeManager modes_;
   control::TrackingController controller_;
   ThrustAllocator allocator_;

@@ -23,6 +23,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <random>
 
 #include "auv/firmware/allocation.hpp"
@@ -81,6 +82,10 @@ class SimCanNode {
   /// Sends every frame due at or before sim time `t_ns`: released sensor frames, heartbeats,
   /// thruster telemetry, scripted commands; then, when `sync` is set, Sync(step_index, t).
   void emit(TimeNs t_ns, bool sync, std::uint32_t step_index);
+  /// One-process lock-step: called with each delayed sensor frame's release time (sim time)
+  /// just before emit() sends it, and with emit()'s t_ns after them, so the in-process bus stamps
+  /// every frame with the instant it would have reached a real bus. Start-up only.
+  void set_release_clock(std::function<void(TimeNs)> clock) { release_clock_ = std::move(clock); }
   /// Reads every waiting frame, stamping setpoints as received at sim time t_ns. Returns true
   /// when a ControllerStatus with `expect_step` (modulo 2^20) was among them.
   bool receive(TimeNs t_ns, std::uint32_t expect_step);
@@ -166,6 +171,7 @@ class SimCanNode {
   TimeNs own_clock_offset_ns_ = 0;
   bool following_ = false;
   hal::TimeSyncFollower follower_{};
+  std::function<void(TimeNs)> release_clock_;
   std::int64_t max_abs_sync_error_ns_ = 0;
   std::uint64_t locked_time_syncs_ = 0;
   NodeCounters counters_{};
