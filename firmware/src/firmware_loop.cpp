@@ -69,7 +69,6 @@ FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
 
 PollResult FirmwareLoop::poll(bool stop_at_sync) {
   PollResult result;
-  rx_at_step_time_ = stop_at_sync && !lockstep_bus_stamps_;
   hal::RxFrame rx;
   while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
     ++result.frames;
@@ -104,8 +103,10 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       continue;
     }
     // Lock-step: frames belong to the step of the Sync that closes the batch, whatever clock the
-    // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's).
-    queue_[queued_++] = Queued{d.msg, stop_at_sync ? kStepTimeNs : rx.timestamp_ns};
+    // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's), unless the
+    // bus stamps simulated time (the one-process run's in-process bus: set_lockstep_bus_stamps).
+    queue_[queued_++] =
+        Queued{d.msg, stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns};
   }
   return result;
 }
@@ -113,7 +114,7 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
 void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
   const proto::AnyMessage& msg = q.msg;
   // Sample time on the firmware's clock, per the sensor's [time] stamp source (time_base.hpp).
-  const TimeNs rx_ns = rx_at_step_time_ ? now_ns : q.rx_time_ns;
+  const TimeNs rx_ns = q.rx_time_ns == kStepTimeNs ? now_ns : q.rx_time_ns;
   const auto stamp = [&](SensorId sensor, std::uint16_t sample_time_ms) {
     return time_base_.sample_time(sensor, sample_time_ms, rx_ns, now_ns);
   };
@@ -124,10 +125,9 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
     front_end_.on_ahrs_motion({stamp(SensorId::kAhrs, am->sample_time_ms), am->accel_m_s2[0],
                                am->accel_m_s2[1], am->accel_m_s2[2], am->valid});
   } else if (const auto* tt = std::get_if<proto::ThrusterTelemetry>(&msg)) {
-    // Reception time on the step's clock: in lock-step the virtual bus's time is bus time; in
-    // real time both are CLOCK_MONOTONIC.
-    const TimeNs rx_ns = q.rx_time_ns == kStepTimeNs ? now_ns : std::min(q.rx_time_ns, now_ns);
-    thruster_model_.on_telemetry(tt->thruster, tt->thrust_n, tt->armed, rx_ns);
+    // Reception time on the step's clock (rx_ns above: lock-step over SocketCAN the step's time;
+    // the one-process bus's stamps are bus time; real time both are CLOCK_MONOTONIC).
+    thruster_model_.on_telemetry(tt->thruster, tt->thrust_n, tt->armed, std::min(rx_ns, now_ns));
   } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
     front_end_.on_depth({stamp(SensorId::kDepth, d->sample_time_ms), d->depth_m, d->valid});
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {

@@ -170,9 +170,7 @@ class FirmwareLoop {
   hal::proto::LinkReceiver receiver_;
   SensorFrontEnd front_end_;
   TimeBase time_base_;
-  /// The latest poll() was a lock-step one (stop_at_sync): queued frames count as received at
-  /// the step's time, since the bus has no time between Syncs.
-  bool rx_at_step_time_ = false;
+  /// Lock-step frames keep the bus's stamps instead of kStepTimeNs (set_lockstep_bus_stamps).
   bool lockstep_bus_stamps_ = false;
   ModeManager modes_;
   control::TrackingController controller_;
