@@ -184,6 +184,14 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
 
   SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
   firmware::FirmwareLoop loop(fw, *fw_port);
+  // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
+  // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
+  sim.set_release_clock([&vbus, &log](TimeNs release_ns) {
+    vbus.set_time_ns(release_ns);
+    if (log.bus)
+      log.bus->set_time_ns(release_ns);
+  });
+  loop.set_lockstep_bus_stamps(true);
 
   const std::size_t n = sample_count(scenario.sim);
   result.steps.reserve(n);
@@ -211,6 +219,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   log.writer.flush();
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
+  result.free_running_samples = sim.counters().free_running_samples;
   compute_metrics(scenario, node, result);
   result.ok = true;
   return result;
@@ -239,7 +248,10 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
     if (log.bus)
       log.bus->set_time_ns(hal::monotonic_ns());
   };
-  SimCanNode sim(scenario, node, geometry, bus, epoch);
+  NodeClock clock;
+  clock.own = options.realtime;
+  clock.offset_ns = options.realtime ? s_to_ns(options.clock_offset_s) : 0;
+  SimCanNode sim(scenario, node, geometry, bus, epoch, clock);
   const std::size_t n = sample_count(scenario.sim);
   result.steps.reserve(n);
 
@@ -299,6 +311,10 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   log.writer.flush();
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
+  result.time_sync = sim.time_sync_report();
+  result.time_sync_counters = sim.time_sync().counters();
+  result.unsynchronized_samples = sim.counters().unsynchronized_samples;
+  result.free_running_samples = sim.counters().free_running_samples;
   compute_metrics(scenario, node, result);
   result.ok = true;
   return result;
