@@ -6,11 +6,14 @@ Called by the CMake target `results` (cmake --build build/default --target resul
 Runs every scenario (with plots) into WORK/<name>/, copies the PNGs to FIGURES/<name>_*.png and
 writes DOC. Every scenario then also runs through the firmware over CAN (`auv-sim can`, the
 firmware loop and the simulator CAN node in one process) with generated firmware and node configs
-in WORK/can/configs/. Every number in DOC comes from the runs' metrics.json or the `auv-sim can`
-summary; the hand-written commentary is read from results_commentary.md beside this script and
-marked as such in DOC.
+in WORK/can/configs/: with ideal sensors, and with the default sensor set for each estimator
+(hold, model, filter) over DVL rates and latencies (run --jobs at a time), and draws the
+estimate-vs-truth figures of one filter run with plot_estimate.py. Every number in DOC comes from
+the runs' metrics.json or the `auv-sim can` summary; the hand-written commentary is read from
+results_commentary.md beside this script and marked as such in DOC.
 """
 import argparse
+import concurrent.futures
 import json
 import math
 import os
@@ -30,15 +33,22 @@ REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 FW_CONFIG = os.path.join(REPO, "firmware", "config", "auv-fw.toml")
 NODE_DEFAULT = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_default.toml")
 NODE_IDEAL = os.path.join(REPO, "sim_host", "can_node", "config", "sensors_ideal.toml")
-# Firmware-in-the-loop runs: controllers, the realistic DVL rate of the main table, and the
-# DVL-rate sweep (rates in Hz x DVL latency in ms; None = the node config's own latency). The CAN
-# node takes sample k on the first clock.tick_ms tick at or after k / rate_hz, so 3 Hz is exactly
-# 3 samples per second (335, 670, 1000 ms, ...).
+FW_REALISTIC = os.path.join(REPO, "firmware", "config", "auv-fw-realistic.toml")
+# Scenarios that fly with other thrusters than auv-fw.toml's (their scenario file says which);
+# the direct loop uses the file only for the reference feasibility it reports.
+FW_CONFIG_FOR = {"survey_spiral_realistic_ts50": FW_REALISTIC}
+# Firmware-in-the-loop runs: controllers, estimators ([sensors] velocity_policy) and the DVL grid
+# (rates in Hz x DVL latency in ms; None = the node config's own latency). The CAN node takes
+# sample k on the first clock.tick_ms tick at or after k / rate_hz, so 3 Hz is exactly 3 samples
+# per second (335, 670, 1000 ms, ...). 2 x (1 + 3 x 4 x 2) = 50 runs per scenario.
 CAN_CONTROLLERS = ["gsta_tde", "nominal_gsta"]
-CAN_DVL_RATE_HZ = 3.0
-SWEEP_SCENARIOS = ["spiral_disturbed_ts50", "depth_yaw_ts100_h400"]
-SWEEP_RATES_HZ = [3.0, 4.0, 5.0, 10.0]
-SWEEP_LATENCIES_MS = [None, 0.0]
+ESTIMATORS = ["hold", "model", "filter"]
+DVL_RATES_HZ = [3.0, 4.0, 5.0, 10.0]
+DVL_LATENCIES_MS = [None, 0.0]
+# The run the estimate-vs-truth figures are drawn from (shipped sensors_default.toml, filter).
+ESTIMATE_PLOT = ("spiral_disturbed_ts50", "gsta_tde")
+# Issue 8's absolute tracking bounds over CAN by Ts (s): 5 cm at 50 ms, 10 cm at 100 ms.
+ISSUE_BOUND_M = {0.05: 0.05, 0.1: 0.10}
 FW_MODE = {0: "init", 1: "disarmed", 2: "armed hold", 3: "tracking", 4: "failsafe"}
 # Paper order (sections 5.1-5.4); scenarios not listed follow alphabetically.
 ORDER = ["spiral_undisturbed_ts50", "spiral_disturbed_ts50", "spiral_disturbed_ts100_h400",
@@ -130,7 +140,11 @@ def run_all(args):
         name = os.path.splitext(os.path.basename(scenario))[0]
         out = os.path.join(args.work, name)
         print(f"make_results: {name}", flush=True)
-        rc = subprocess.run([args.auv_sim, "run", scenario, "--out", out], check=False).returncode
+        # The feasibility table names the thruster file: relative to the repository, so the page
+        # does not carry the build machine's paths.
+        fw = os.path.relpath(FW_CONFIG_FOR.get(name, FW_CONFIG), REPO)
+        rc = subprocess.run([args.auv_sim, "run", scenario, "--out", out, "--fw-config", fw],
+                            check=False, cwd=REPO).returncode
         if rc != 0:
             sys.exit(f"make_results: auv-sim run {scenario} failed with exit code {rc}")
         with open(os.path.join(out, "metrics.json"), encoding="utf-8") as f:
@@ -192,15 +206,24 @@ def write_config(path, text):
     return path
 
 
-def fw_config(args, period_s, tde_delay_s, kind):
-    """Firmware config: the shipped auv-fw.toml with loop period, TDE delay and controller kind
-    taken from the scenario (auv-sim can refuses a loop period different from the scenario's)."""
-    with open(FW_CONFIG, encoding="utf-8") as f:
+def fw_config(args, base, period_s, tde_delay_s, kind, policy, thruster_tc_s=None):
+    """Firmware config: the shipped `base` (auv-fw.toml or auv-fw-realistic.toml) with loop
+    period and TDE delay taken from the scenario (auv-sim can refuses a loop period different
+    from the scenario's), the controller kind, the estimator `sensors.velocity_policy` and, unless
+    None, the modelled thruster time constant `allocation.thruster_time_constant_s`."""
+    with open(base, encoding="utf-8") as f:
         text = f.read()
-    text = set_toml_key(text, "loop", "period_ms", f"{period_s * 1e3:.1f}", FW_CONFIG)
-    text = set_toml_key(text, "controller", "tde_delay_ms", f"{tde_delay_s * 1e3:.1f}", FW_CONFIG)
-    text = set_toml_key(text, "controller", "kind", f'"{kind}"', FW_CONFIG)
-    name = f"fw_{kind}_ts{period_s * 1e3:g}_h{tde_delay_s * 1e3:g}.toml"
+    text = set_toml_key(text, "loop", "period_ms", f"{period_s * 1e3:.1f}", base)
+    text = set_toml_key(text, "controller", "tde_delay_ms", f"{tde_delay_s * 1e3:.1f}", base)
+    text = set_toml_key(text, "controller", "kind", f'"{kind}"', base)
+    text = set_toml_key(text, "sensors", "velocity_policy", f'"{policy}"', base)
+    lag = ""
+    if thruster_tc_s is not None:
+        text = set_toml_key(text, "allocation", "thruster_time_constant_s", repr(thruster_tc_s),
+                            base)
+        lag = f"_lag{thruster_tc_s * 1e3:g}ms"
+    stem = os.path.splitext(os.path.basename(base))[0]
+    name = f"{stem}_{kind}_{policy}_ts{period_s * 1e3:g}_h{tde_delay_s * 1e3:g}{lag}.toml"
     return write_config(os.path.join(args.work, "can", "configs", name), text)
 
 
@@ -218,24 +241,28 @@ def node_config(args, dvl_hz, dvl_latency_ms):
     return write_config(os.path.join(args.work, "can", "configs", name), text)
 
 
-def run_can(args, scenario, fw, node, out):
-    """One `auv-sim can` run; returns its key: value summary plus the firmware's final mode."""
-    cmd = [args.auv_sim, "can", scenario, "--fw-config", fw, "--node-config", node, "--out", out]
-    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
-    if proc.returncode != 0:
-        sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {proc.returncode}:\n"
-                 f"{proc.stdout}{proc.stderr}")
+# Keys every `auv-sim can` summary must print (the section reads them).
+CAN_KEYS = ("position_rms_m", "position_max_m", "position_rms_disturbed_m", "yaw_rms_rad",
+            "steps", "can_over_direct_ratio", "estimate_position_rms_m",
+            "estimate_velocity_rms_m_s", "estimate_nees_mean", "estimate_nees_in_95_share")
+
+
+def parse_summary(text):
+    """`key: value` lines of an `auv-sim can` summary as a dict (first colon-space splits)."""
     summary = {}
-    for line in proc.stdout.splitlines():
+    for line in text.splitlines():
         key, sep, value = line.partition(": ")
-        if sep:
+        if sep and " " not in key.strip():
             summary[key.strip()] = value.strip()
-    for key in ("position_rms_m", "position_rms_disturbed_m", "yaw_rms_rad", "steps"):
-        if key not in summary:
-            sys.exit(f"make_results: {' '.join(cmd)} printed no {key}")
+    return summary
+
+
+def saturation_and_mode(fw, csv_path):
+    """(share of tracking steps with a thruster setpoint at its limit in %, final firmware mode)
+    from a run's can_steps.csv and the firmware config's max_thrust_n."""
     with open(fw, "rb") as f:
         max_n = [t["max_thrust_n"] for t in tomllib.load(f)["thrusters"]]
-    with open(os.path.join(out, "can_steps.csv"), encoding="utf-8") as f:
+    with open(csv_path, encoding="utf-8") as f:
         rows = [r.split(",") for r in f.read().strip().split("\n")]
     head = rows[0]
     sp = [head.index(f"sp{i}_n") for i in range(len(max_n))]
@@ -244,8 +271,28 @@ def run_can(args, scenario, fw, node, out):
     # The CSV keeps 0.1 N: a setpoint within 0.5 N of its limit counts as at the limit.
     at_limit = sum(1 for r in tracking
                    if any(abs(float(r[c])) >= m - 0.5 for c, m in zip(sp, max_n)))
-    summary["saturated_pct"] = 100.0 * at_limit / len(tracking) if tracking else None
-    summary["final_mode"] = FW_MODE.get(int(rows[-1][mode]), "unknown")
+    pct = 100.0 * at_limit / len(tracking) if tracking else None
+    return pct, FW_MODE.get(int(rows[-1][mode]), "unknown")
+
+
+def run_can(args, scenario, fw, node, out):
+    """One `auv-sim can` run; returns its key: value summary plus the firmware's final mode."""
+    cmd = [args.auv_sim, "can", scenario, "--fw-config", fw, "--node-config", node, "--out", out]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {proc.returncode}:\n"
+                 f"{proc.stdout}{proc.stderr}")
+    with open(os.path.join(out, "summary.txt"), "w", encoding="utf-8") as f:
+        f.write(proc.stdout)
+    summary = parse_summary(proc.stdout)
+    for key in CAN_KEYS:
+        if key not in summary:
+            sys.exit(f"make_results: {' '.join(cmd)} printed no {key}")
+    summary["saturated_pct"], summary["final_mode"] = saturation_and_mode(
+        fw, os.path.join(out, "can_steps.csv"))
+    summary["out"] = out
+    summary["fw"] = fw
+    summary["node"] = node
     return summary
 
 
@@ -259,166 +306,429 @@ def can_available(args):
     return proc.returncode == 0
 
 
+def read_toml(path):
+    with open(path, "rb") as f:
+        return tomllib.load(f)
+
+
+def default_dvl():
+    """(rate_hz, latency_ms) of the shipped sensors_default.toml's DVL."""
+    d = read_toml(NODE_DEFAULT)["dvl"]
+    return float(d["rate_hz"]), float(d["latency_ms"])
+
+
 def run_can_all(args, results):
-    """The paper's scenarios through the firmware: ideal-sensor and realistic (DVL 3 Hz) nodes,
-    and the DVL-rate sweep. Returns (table rows, sweep rows) or None without `auv-sim can`."""
+    """Every scenario through the firmware, for each law of CAN_CONTROLLERS: the ideal-sensor
+    node, and the realistic node with each estimator over DVL_RATES_HZ x DVL_LATENCIES_MS; plus
+    the run the estimate plot is drawn from. Returns a dict or None without `auv-sim can`."""
     if not can_available(args):
         print("make_results: auv-sim has no can subcommand (AUV_SIM_CAN_NODE=OFF?): "
               "the firmware section is left out", flush=True)
         return None
+    rate0, _ = default_dvl()
+    if rate0 not in DVL_RATES_HZ:
+        sys.exit(f"make_results: {NODE_DEFAULT}: DVL rate {rate0:g} Hz is not in DVL_RATES_HZ "
+                 f"{DVL_RATES_HZ}; add it (the overview table reads the default sensor set)")
     by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
-    node_real = node_config(args, CAN_DVL_RATE_HZ, None)
-    table = []
+    ideal_tc_s = float(read_toml(NODE_IDEAL)["thrusters"]["time_constant_s"])
+    jobs = []  # (key, scenario file, fw config, node config, out dir)
     for name, (m, _) in results.items():
-        print(f"make_results: {name} through the firmware over CAN", flush=True)
+        base = FW_CONFIG_FOR.get(name, FW_CONFIG)
+        ts, h = m["sample_period_s"], m["tde_delay_s"]
+        root = os.path.join(args.work, "can", name)
         for kind in CAN_CONTROLLERS:
-            fw = fw_config(args, m["sample_period_s"], m["tde_delay_s"], kind)
-            base = os.path.join(args.work, "can", name, kind)
-            ideal = run_can(args, by_name[name], fw, NODE_IDEAL, os.path.join(base, "ideal"))
-            real = run_can(args, by_name[name], fw, node_real,
-                           os.path.join(base, f"dvl{CAN_DVL_RATE_HZ:g}hz"))
-            table.append((name, m, kind, ideal, real))
-    sweep = {}
-    for scen in SWEEP_SCENARIOS:
-        if scen not in results:
-            continue
-        m = results[scen][0]
-        sweep[scen] = (m, [])
-        print(f"make_results: DVL rate sweep on {scen}", flush=True)
-        for kind in CAN_CONTROLLERS:
-            fw = fw_config(args, m["sample_period_s"], m["tde_delay_s"], kind)
-            for lat in SWEEP_LATENCIES_MS:
-                for rate_hz in SWEEP_RATES_HZ:
-                    node = node_config(args, rate_hz, lat)
-                    out = os.path.join(args.work, "can", "dvl_sweep", scen,
-                                       f"{kind}_{os.path.splitext(os.path.basename(node))[0]}")
-                    sweep[scen][1].append((kind, rate_hz, lat,
-                                           run_can(args, by_name[scen], fw, node, out)))
-    return table, sweep
+            fw = fw_config(args, base, ts, h, kind, "filter", ideal_tc_s)
+            jobs.append(((name, kind, "ideal"), by_name[name], fw, NODE_IDEAL,
+                         os.path.join(root, kind, "ideal")))
+            for est in ESTIMATORS:
+                fw = fw_config(args, base, ts, h, kind, est)
+                for lat in DVL_LATENCIES_MS:
+                    for rate_hz in DVL_RATES_HZ:
+                        node = node_config(args, rate_hz, lat)
+                        tag = os.path.splitext(os.path.basename(node))[0]
+                        jobs.append(((name, kind, est, rate_hz, lat), by_name[name], fw, node,
+                                     os.path.join(root, kind, f"{est}_{tag}")))
+    plot_scen, plot_kind = ESTIMATE_PLOT
+    if plot_scen in results:
+        m = results[plot_scen][0]
+        fw = fw_config(args, FW_CONFIG_FOR.get(plot_scen, FW_CONFIG), m["sample_period_s"],
+                       m["tde_delay_s"], plot_kind, "filter")
+        jobs.append((("plot",), by_name[plot_scen], fw, NODE_DEFAULT,
+                     os.path.join(args.work, "can", "estimate_plot")))
+    print(f"make_results: {len(jobs)} runs through the firmware over CAN ({args.jobs} at a time)",
+          flush=True)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futures = [(key, pool.submit(run_can, args, scen, fw, node, out))
+                   for key, scen, fw, node, out in jobs]
+        runs = {key: fut.result() for key, fut in futures}
+    plot = None
+    if ("plot",) in runs:
+        plot = make_estimate_plot(args, runs[("plot",)], plot_scen, plot_kind)
+    return {"runs": runs, "plot": plot}
+
+
+def make_estimate_plot(args, run, scen, kind):
+    """Draws the estimate-vs-truth figures with plot_estimate.py; returns their names and the
+    shares inside 2 sigma it printed."""
+    prefix = f"{scen}_can_{kind}"
+    rate, lat = default_dvl()
+    title = f"{scen}, {LABEL[kind]}, filter, DVL {rate:g} Hz / {lat:g} ms"
+    cmd = [sys.executable, os.path.join(HERE, "plot_estimate.py"),
+           os.path.join(run["out"], "can_steps.csv"), os.path.join(args.figures, prefix),
+           "--title", title]
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {proc.returncode}:\n"
+                 f"{proc.stdout}{proc.stderr}")
+    share = {k[len("inside_2sigma_"):]: float(v) for k, v in parse_summary(proc.stdout).items()
+             if k.startswith("inside_2sigma_")}
+    return {"scenario": scen, "kind": kind, "run": run, "share": share,
+            "files": [f"{prefix}_estimate_vs_truth.png", f"{prefix}_estimate_error.png"]}
 
 
 def hz_label(rate_hz):
     return f"{rate_hz:g} Hz"
 
 
-def can_window(m):
-    return "disturbed" if m["disturbance_start_s"] is not None else "transient"
-
-
 def mode_note(s):
     return "" if s["final_mode"] == "tracking" else f" (ended in {s['final_mode']})"
 
 
-def can_table(rows):
-    lines = ["| scenario | Ts (s) | h (s) | controller | window | pos RMS, ideal sampling (m) | "
-             "pos RMS, CAN + ideal sensors (m) | pos RMS, CAN + realistic sensors, DVL "
-             f"{hz_label(CAN_DVL_RATE_HZ)} (m) | yaw RMS, ideal sampling (rad) | yaw RMS, CAN + "
-             f"ideal sensors (rad) | yaw RMS, CAN + DVL {hz_label(CAN_DVL_RATE_HZ)} (rad) | "
-             "thruster at limit, CAN + ideal sensors (% of steps) | thruster at limit, CAN + "
-             f"DVL {hz_label(CAN_DVL_RATE_HZ)} (% of steps) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for name, m, kind, ideal, real in rows:
-        c = ctrl(m, kind)
-        if can_window(m) == "disturbed":
-            window, sim_key, can_key = "after disturbance", "rms_after_disturbance", \
-                "position_rms_disturbed_m"
-        else:
-            window, sim_key, can_key = "after transient", "rms_after_transient", "position_rms_m"
-        sim_pos = None if c is None else c["position_error_m"][sim_key]
-        sim_yaw = None if c is None else c["axes"]["yaw"]["rms_error_after_transient"]
-        lines.append(
-            f"| {name} | {m['sample_period_s']:g} | {m['tde_delay_s']:g} | {LABEL[kind]} | "
-            f"{window} | {fmt(sim_pos)} | {fmt(num(ideal, can_key))}{mode_note(ideal)} | "
-            f"{fmt(num(real, can_key))}{mode_note(real)} | {fmt(sim_yaw)} | "
-            f"{fmt(num(ideal, 'yaw_rms_rad'))} | {fmt(num(real, 'yaw_rms_rad'))} | "
-            f"{fmt(ideal['saturated_pct'], 3)} | {fmt(real['saturated_pct'], 3)} |")
+def lat_label(lat):
+    if lat is None:
+        return f"{default_dvl()[1]:g} (default)"
+    return f"{lat:g}"
+
+
+def pct(v):
+    return "n/a" if v is None else f"{100.0 * v:.3g}"
+
+
+def ratio_txt(s):
+    r = num(s, "can_over_direct_ratio")
+    return "n/a" if r is None else f"{r:.3g}x"
+
+
+def ideal_rms(m, kind):
+    c = ctrl(m, kind)
+    return None if c is None else c["position_error_m"]["rms_after_transient"]
+
+
+def ideal_yaw(m, kind):
+    c = ctrl(m, kind)
+    return None if c is None else c["axes"]["yaw"]["rms_error_after_transient"]
+
+
+def rms_cell(s):
+    return f"{fmt(num(s, 'position_rms_m'))} ({ratio_txt(s)}){mode_note(s)}"
+
+
+def issue_bound(m, kind):
+    """(text, absolute bound in m, needs 2x) of issue 8's acceptance for this law and Ts."""
+    absolute = ISSUE_BOUND_M.get(round(m["sample_period_s"], 3))
+    if absolute is None:
+        return None
+    two = kind == "gsta_tde"
+    text = (f"< 2x ideal, < {absolute * 100:g} cm" if two else f"< {absolute * 100:g} cm")
+    return text, absolute, two
+
+
+def overview_table(results, runs):
+    rate0, _ = default_dvl()
+    lines = ["| scenario | Ts (s) | h (s) | controller | ideal sampling (m) | CAN + ideal sensors "
+             "(m) | hold (m) | model (m) | filter (m) | filter / ideal sampling | filter estimate "
+             "error: position (m) / velocity (m/s) | NEES in 95 % bounds (% of steps) | issue 8 "
+             "bound | met |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, (m, _) in results.items():
+        for kind in CAN_CONTROLLERS:
+            ideal = runs[(name, kind, "ideal")]
+            est = {e: runs[(name, kind, e, rate0, None)] for e in ESTIMATORS}
+            f = est["filter"]
+            b = issue_bound(m, kind)
+            if b is None:
+                bound_txt, met = "none", "n/a"
+            else:
+                rms, ratio = num(f, "position_rms_m"), num(f, "can_over_direct_ratio")
+                est_pos, ideal_m = num(f, "estimate_position_rms_m"), ideal_rms(m, kind)
+                ok_abs = rms is not None and rms < b[1]
+                # Issue 8: where the ideal RMS is below the estimate's own error, only the
+                # absolute bound counts (a law cannot track better than its estimate).
+                two_applies = b[2] and not (est_pos is not None and ideal_m is not None
+                                            and ideal_m < est_pos)
+                ok_two = (not two_applies) or (ratio is not None and ratio < 2.0)
+                bound_txt = b[0]
+                if b[2] and not two_applies:
+                    bound_txt += " (2x not applied: ideal RMS below the estimate error)"
+                met = "yes" if ok_abs and ok_two else \
+                    "**NO**" + ("" if ok_two else " (2x)") + ("" if ok_abs else " (absolute)")
+            lines.append(
+                f"| {name} | {m['sample_period_s']:g} | {m['tde_delay_s']:g} | {LABEL[kind]} | "
+                f"{fmt(ideal_rms(m, kind))} | {fmt(num(ideal, 'position_rms_m'))}"
+                f"{mode_note(ideal)} | "
+                + " | ".join(f"{fmt(num(est[e], 'position_rms_m'))}{mode_note(est[e])}"
+                             for e in ESTIMATORS)
+                + f" | {ratio_txt(f)} | {fmt(num(f, 'estimate_position_rms_m'))} / "
+                f"{fmt(num(f, 'estimate_velocity_rms_m_s'))} | "
+                f"{pct(num(f, 'estimate_nees_in_95_share'))} | {bound_txt} | {met} |")
     return "\n".join(lines)
 
 
-def sweep_table(rows):
-    lines = ["| controller | DVL period (ms) | DVL rate (Hz) | DVL latency (ms) | "
-             "pos RMS after transient (m) | "
-             "pos max after transient (m) | pos RMS after disturbance (m) | yaw RMS (rad) | "
-             "thruster at limit (% of steps) |",
+def baseline_table(name, m, runs):
+    lines = ["| controller | ideal sampling: pos RMS (m) | ideal sampling: yaw RMS (rad) | "
+             "CAN + ideal sensors: pos RMS (m) | / ideal sampling | yaw RMS (rad) | thruster at "
+             "limit (% of steps) | estimate error: position (m) | velocity (m/s) |",
              "|---|---|---|---|---|---|---|---|---|"]
-    with open(NODE_DEFAULT, "rb") as f:
-        default_lat = tomllib.load(f)["dvl"]["latency_ms"]
-    for kind, rate_hz, lat, s in rows:
-        lat_txt = f"{float(default_lat):g} (default)" if lat is None else f"{lat:g}"
-        lines.append(f"| {LABEL[kind]} | {1000.0 / rate_hz:.4g} | {rate_hz:g} | {lat_txt} | "
-                     f"{fmt(num(s, 'position_rms_m'))}{mode_note(s)} | "
-                     f"{fmt(num(s, 'position_max_m'))} | "
-                     f"{fmt(num(s, 'position_rms_disturbed_m'))} | {fmt(num(s, 'yaw_rms_rad'))} | "
-                     f"{fmt(s['saturated_pct'], 3)} |")
+    for kind in CAN_CONTROLLERS:
+        s = runs[(name, kind, "ideal")]
+        lines.append(
+            f"| {LABEL[kind]} | {fmt(ideal_rms(m, kind))} | {fmt(ideal_yaw(m, kind))} | "
+            f"{fmt(num(s, 'position_rms_m'))}{mode_note(s)} | {ratio_txt(s)} | "
+            f"{fmt(num(s, 'yaw_rms_rad'))} | {fmt(s['saturated_pct'], 3)} | "
+            f"{fmt(num(s, 'estimate_position_rms_m'))} | "
+            f"{fmt(num(s, 'estimate_velocity_rms_m_s'))} |")
     return "\n".join(lines)
 
 
-def can_section(can):
+def matrix_table(name, runs, cell):
+    head = " | ".join(f"DVL {hz_label(r)}" for r in DVL_RATES_HZ)
+    lines = [f"| controller | estimator | DVL latency (ms) | {head} |",
+             "|---|---|---|" + "---|" * len(DVL_RATES_HZ)]
+    for kind in CAN_CONTROLLERS:
+        for est in ESTIMATORS:
+            for lat in DVL_LATENCIES_MS:
+                cells = " | ".join(cell(runs[(name, kind, est, r, lat)]) for r in DVL_RATES_HZ)
+                lines.append(f"| {LABEL[kind]} | {est} | {lat_label(lat)} | {cells} |")
+    return "\n".join(lines)
+
+
+def estimate_cell(s):
+    return (f"{fmt(num(s, 'estimate_position_rms_m'))} / "
+            f"{fmt(num(s, 'estimate_velocity_rms_m_s'))}")
+
+
+def filter_table(name, runs):
+    lines = ["| controller | DVL rate (Hz) | DVL latency (ms) | pos RMS (m) | / ideal sampling | "
+             "pos max (m) | yaw RMS (rad) | estimate error: position (m) | velocity (m/s) | "
+             "NEES mean (8 dof) | NEES in 95 % bounds (% of steps) | thruster at limit "
+             "(% of steps) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for kind in CAN_CONTROLLERS:
+        for lat in DVL_LATENCIES_MS:
+            for r in DVL_RATES_HZ:
+                s = runs[(name, kind, "filter", r, lat)]
+                lines.append(
+                    f"| {LABEL[kind]} | {r:g} | {lat_label(lat)} | "
+                    f"{fmt(num(s, 'position_rms_m'))}{mode_note(s)} | {ratio_txt(s)} | "
+                    f"{fmt(num(s, 'position_max_m'))} | {fmt(num(s, 'yaw_rms_rad'))} | "
+                    f"{fmt(num(s, 'estimate_position_rms_m'))} | "
+                    f"{fmt(num(s, 'estimate_velocity_rms_m_s'))} | "
+                    f"{fmt(num(s, 'estimate_nees_mean'))} | "
+                    f"{pct(num(s, 'estimate_nees_in_95_share'))} | "
+                    f"{fmt(s['saturated_pct'], 3)} |")
+    return "\n".join(lines)
+
+
+def spread(values):
+    vals = [v for v in values if v is not None]
+    return (min(vals), max(vals)) if vals else (None, None)
+
+
+def same_steps(a, b):
+    """True when two runs wrote byte-identical can_steps.csv files."""
+    with open(os.path.join(a["out"], "can_steps.csv"), "rb") as fa, \
+            open(os.path.join(b["out"], "can_steps.csv"), "rb") as fb:
+        return fa.read() == fb.read()
+
+
+def can_comparison_text(results, runs):
+    """Plain statements computed from the runs: per scenario and law, each estimator at the
+    default sensor set, its range over the DVL grid, and what removing the latency changes."""
+    rate0, lat0 = default_dvl()
+    out = []
+    for name, (m, _) in results.items():
+        for kind in CAN_CONTROLLERS:
+            rms = {e: {(r, lat): num(runs[(name, kind, e, r, lat)], "position_rms_m")
+                       for r in DVL_RATES_HZ for lat in DVL_LATENCIES_MS} for e in ESTIMATORS}
+            at0 = {e: rms[e][(rate0, None)] for e in ESTIMATORS}
+            ideal = ideal_rms(m, kind)
+            can_ideal = num(runs[(name, kind, "ideal")], "position_rms_m")
+            parts = [f"{e} {fmt(at0[e])} m ({ratio_txt(runs[(name, kind, e, rate0, None)])})"
+                     for e in ESTIMATORS]
+            ranges = []
+            for e in ESTIMATORS:
+                lo, hi = spread(rms[e].values())
+                ranges.append(f"{e} {fmt(lo)}-{fmt(hi)} m")
+            lat_eff = []
+            for e in ESTIMATORS:
+                d = [abs(rms[e][(r, None)] - rms[e][(r, 0.0)]) for r in DVL_RATES_HZ
+                     if rms[e][(r, None)] is not None and rms[e][(r, 0.0)] is not None]
+                same = sum(1 for r in DVL_RATES_HZ
+                           if same_steps(runs[(name, kind, e, r, None)],
+                                         runs[(name, kind, e, r, 0.0)]))
+                note = f" (can_steps.csv byte-identical at {same} of {len(DVL_RATES_HZ)} rates)" \
+                    if same else ""
+                lat_eff.append(f"{e} {fmt(max(d)) if d else 'n/a'} m{note}")
+            out.append(
+                f"- **{name}, {LABEL[kind]}**: ideal sampling {fmt(ideal)} m, CAN + ideal "
+                f"sensors {fmt(can_ideal)} m; default sensors (DVL {rate0:g} Hz, {lat0:g} ms): "
+                + ", ".join(parts) + ". Over DVL " + "/".join(f"{r:g}" for r in DVL_RATES_HZ)
+                + " Hz with and without latency: " + ", ".join(ranges)
+                + f". Largest change from removing the {lat0:g} ms latency at one rate: "
+                + ", ".join(lat_eff) + ".")
+    return "\n".join(out)
+
+
+def can_section(can, results, rel_fig):
     if can is None:
         return ["This auv-sim was built without the CAN node (`AUV_SIM_CAN_NODE=OFF`), so the "
                 "firmware runs were not made; rebuild with it to regenerate this section.", ""]
-    table, sweep = can
-    with open(NODE_DEFAULT, "rb") as f:
-        d = tomllib.load(f)
-    with open(FW_CONFIG, "rb") as f:
-        thr = {t["name"]: t["max_thrust_n"] for t in tomllib.load(f)["thrusters"]}
-    return [
+    runs = can["runs"]
+    d = read_toml(NODE_DEFAULT)
+    ideal_tc_s = float(read_toml(NODE_IDEAL)["thrusters"]["time_constant_s"])
+    fw_tc_s = float(read_toml(FW_CONFIG)["allocation"]["thruster_time_constant_s"])
+    nav = read_toml(FW_CONFIG)["navigation"]
+    rate0, lat0 = default_dvl()
+
+    def thr_text(path):
+        thr = {t["name"]: t["max_thrust_n"] for t in read_toml(path)["thrusters"]}
+        return (f"{thr['surge_port']:g} N surge, {thr['lateral_fore_port']:g} N lateral, "
+                f"{thr['heave_port']:g} N heave")
+
+    special = "; ".join(f"{n} with `{os.path.relpath(p, REPO)}` ({thr_text(p)})"
+                        for n, p in FW_CONFIG_FOR.items() if n in results)
+    n_runs = len([k for k in runs if k != ("plot",)])
+    lines = [
         "Every scenario again, now through the firmware: `auv-sim can` runs auv-fw's loop "
-        "(`FirmwareLoop`: CAN codec, sensor front-end, mode manager, controller, thrust "
-        "allocation) and the simulator CAN node in one process over the virtual bus, lock-step "
-        "(docs/firmware.md). The firmware only sees sensor frames and commands thrusters "
-        f"through the 8-thruster allocation ({thr['surge_port']:g} N surge and "
-        f"{thr['lateral_fore_port']:g} N lateral, {thr['heave_port']:g} N heave, `scale` "
-        "saturation); the plant integrates the thrust the thrusters deliver.",
+        "(`FirmwareLoop`: CAN codec, sensor front-end and navigation filter, mode manager, "
+        "controller, thruster lag model, thrust allocation) and the simulator CAN node in one "
+        "process over the virtual bus, lock-step (docs/firmware.md). The firmware only sees "
+        "sensor frames and commands thrusters through the 8-thruster allocation "
+        f"(`firmware/config/auv-fw.toml`: {thr_text(FW_CONFIG)}, `scale` saturation"
+        + (f"; {special}" if special else "") + "); the plant integrates the thrust the "
+        "thrusters deliver.",
         "",
         "How scenario and firmware config combine: the plant, the disturbance, the duration, "
         "the transient and the trajectory come from the scenario (`auv-sim can` overwrites the "
         "firmware's `[trajectory]` with the scenario's); controller kind, gains and `tde_delay_ms` "
         "come from the firmware config, and `loop.period_ms` must equal the scenario's Ts "
         "(auv-sim can refuses a mismatch). The scenario's `[gains]` are not read over CAN. So "
-        "this page generates one firmware config per (controller, Ts, h) from "
-        "`firmware/config/auv-fw.toml`, changing only `[loop] period_ms`, `[controller] "
-        "tde_delay_ms` and `[controller] kind` (its gains equal the scenarios' `[gains]`). "
+        "this page generates one firmware config per (controller, estimator, Ts, h) from the "
+        "shipped file, changing only `[loop] period_ms`, `[controller] tde_delay_ms`, "
+        "`[controller] kind`, `[sensors] velocity_policy` and, for the ideal-sensor runs, "
+        "`[allocation] thruster_time_constant_s` (its gains equal the scenarios' `[gains]`). "
         "The topside script arms at 0.5 s and starts the trajectory at 1 s, so over CAN the "
-        "trajectory runs 1 s shorter and its time is bus time minus 1 s; \"after transient\" "
-        "is trajectory time >= the scenario's transient_s, \"after disturbance\" is bus time >= "
-        "the disturbance start (trajectory time 14 s instead of 15 s in the ideal-sampling run).",
+        "trajectory runs 1 s shorter and its time is bus time minus 1 s.",
         "",
-        "Columns: *ideal sampling* is the `auv-sim run` result above (true state every period, "
-        "force applied exactly); *CAN + ideal sensors* uses "
-        "`sim_host/can_node/config/sensors_ideal.toml` (every sensor at 20 Hz, no latency, no "
-        "noise, 1 ms thruster lag), which isolates the allocation and saturation; *CAN + "
-        f"realistic sensors* uses `sim_host/can_node/config/sensors_default.toml` with the DVL "
-        f"velocity and its navigation position fix both sampled at {hz_label(CAN_DVL_RATE_HZ)} "
-        f"(sample k on the first {d['clock']['tick_ms']:g} ms tick at or after k / rate, so "
-        f"exactly {CAN_DVL_RATE_HZ:g} samples per second) instead of its "
-        f"{d['dvl']['rate_hz']:g} Hz; the rest as shipped: DVL latency "
-        f"{d['dvl']['latency_ms']:g} ms and noise {d['dvl']['noise_m_s']:g} m/s, position fix "
-        f"noise {d['position']['noise_m']:g} m, depth {d['depth']['rate_hz']:g} Hz, AHRS "
-        f"{d['ahrs']['rate_hz']:g} Hz, thruster time constant "
-        f"{d['thrusters']['time_constant_s'] * 1e3:g} ms. "
-        "Each run's configs are in `build/<dir>/results/can/configs/`; reproduce one with "
-        "`auv-sim can sim_host/scenarios/SCENARIO.toml --fw-config FW.toml --node-config "
-        "NODE.toml --out DIR` and read `position_rms_disturbed_m` / `position_rms_m` and "
-        "`yaw_rms_rad`. *thruster at limit* is the share of tracking steps (firmware mode "
-        "`tracking` in `OUT/can_steps.csv`) in which at least one thruster setpoint is within "
-        "0.5 N of its `max_thrust_n`. Every run below ended with the firmware tracking unless "
-        "marked.",
+        "What is compared, per scenario and law:",
         "",
-        can_table(table),
+        "- *ideal sampling*: the `auv-sim run` result above (the direct loop: true state every "
+        "period, force applied exactly, no thrusters).",
+        "- *CAN + ideal sensors*: `sim_host/can_node/config/sensors_ideal.toml` (every sensor "
+        "at 20 Hz and the AHRS at 200 Hz, no latency, no noise, "
+        f"{ideal_tc_s * 1e3:g} ms thruster lag) with the navigation filter, and the firmware's "
+        f"modelled thruster time constant set to the same {ideal_tc_s * 1e3:g} ms (the shipped "
+        f"{fw_tc_s * 1e3:g} ms would over-compensate a {ideal_tc_s * 1e3:g} ms plant, "
+        "docs/firmware.md \"Thruster lag model\"); it isolates the CAN path, the allocation and "
+        "saturation.",
+        "- *CAN + realistic sensors*: `sim_host/can_node/config/sensors_default.toml` with the "
+        "DVL velocity and its navigation position fix both sampled at "
+        + ", ".join(hz_label(r) for r in DVL_RATES_HZ)
+        + f" (sample k on the first {d['clock']['tick_ms']:g} ms tick at or after k / rate), "
+        f"each with the shipped DVL latency of {lat0:g} ms and with latency 0; the rest as "
+        f"shipped: DVL noise {d['dvl']['noise_m_s']:g} m/s averaged over a "
+        f"{d['dvl']['ping_ms']:g} ms ping stamped at its middle, position fix noise "
+        f"{d['position']['noise_m']:g} m, depth {d['depth']['rate_hz']:g} Hz, AHRS "
+        f"{d['ahrs']['rate_hz']:g} Hz with body accelerations, thruster time constant "
+        f"{d['thrusters']['time_constant_s'] * 1e3:g} ms (firmware model {fw_tc_s * 1e3:g} ms). "
+        "Each with the three estimators of `[sensors] velocity_policy`: `hold` (hold the "
+        "latest DVL velocity, dead-reckon x, y), `model` (propagate it with the nominal model "
+        "and the applied force) and `filter` (the navigation filter, the default; fusion "
+        f"horizon {nav['fusion_delay_ms']:g} ms).",
         "",
-        "### What the slow DVL costs: DVL-rate sweep [generated]",
+        "Every position figure over CAN is `position_rms_m`, the RMS of |e_xyz| after the "
+        "scenario's transient in trajectory time, and \"/ ideal sampling\" (or the x-factor in "
+        "parentheses) is `can_over_direct_ratio`: that RMS over the direct loop's with the same "
+        "firmware controller, which `auv-sim can` runs itself and which equals the ideal-sampling "
+        "column. The estimate errors are `estimate_position_rms_m` (3-D) and "
+        "`estimate_velocity_rms_m_s` (u, v, w) against the plant's truth over the same window; "
+        "the NEES figures (`estimate_nees_mean`, `estimate_nees_in_95_share`: share of steps "
+        "whose 8-dof NEES lies inside the two-sided 95 % chi-square bounds) exist only for the "
+        "filter, the one estimator with a covariance. *thruster at limit* is the share of "
+        "tracking steps (firmware mode `tracking` in `OUT/can_steps.csv`) in which at least one "
+        "thruster setpoint is within 0.5 N of its `max_thrust_n`. Every run ended with the "
+        "firmware tracking unless marked. Each run's configs are in "
+        "`build/<dir>/results/can/configs/` and its output in "
+        "`build/<dir>/results/can/SCENARIO/CONTROLLER/` (its printed summary in `summary.txt`); "
+        "reproduce one with `auv-sim can sim_host/scenarios/SCENARIO.toml --fw-config FW.toml "
+        "--node-config NODE.toml --out DIR`. "
+        f"{n_runs} runs.",
         "",
-        "`sensors_default.toml` with only the DVL sample rate (velocity and position fix) "
-        "changed and, in the second half of each controller's rows, the DVL latency set to 0; "
-        "every other sensor, the thrusters and the firmware config as in the table above.",
+        f"### Overview: the default sensor set (DVL {rate0:g} Hz, {lat0:g} ms) [generated]",
         "",
-    ] + [line for scen, (m, rows) in sweep.items() for line in (
-        f"{scen} (Ts = {m['sample_period_s'] * 1e3:g} ms, h = {m['tde_delay_s'] * 1e3:g} ms):",
+        "Position RMS after the transient through the firmware with each estimator. The issue 8 "
+        "bound column is the acceptance of issue 8 (\"Done when\"): GSTA+TDE within 2x its "
+        "ideal-sampling RMS and within 5 cm at Ts = 50 ms (10 cm at Ts = 100 ms), every other GSTA "
+        "law within 5 cm at Ts = 50 ms and 10 cm at Ts = 100 ms; the issue adds that where the "
+        "ideal RMS is far below the estimation error the absolute bound is the one that counts, "
+        "so the 2x bound is not applied where the ideal-sampling RMS is below the filter's "
+        "position error. \"met\" is computed from the filter column.",
         "",
-        sweep_table(rows),
+        overview_table(results, runs),
         "",
-    )]
+        "### Statements computed from the runs [generated]",
+        "",
+        can_comparison_text(results, runs),
+        "",
+    ]
+    for name, (m, _) in results.items():
+        base = os.path.relpath(FW_CONFIG_FOR.get(name, FW_CONFIG), REPO)
+        lines += [
+            f"### {name} through the firmware [generated]",
+            "",
+            f"Ts = {m['sample_period_s'] * 1e3:g} ms, h = {m['tde_delay_s'] * 1e3:g} ms, "
+            f"firmware config from `{base}`.",
+            "",
+            "Ideal sampling and CAN + ideal sensors:",
+            "",
+            baseline_table(name, m, runs),
+            "",
+            "CAN + realistic sensors, position RMS after the transient in m (and / ideal "
+            "sampling):",
+            "",
+            matrix_table(name, runs, rms_cell),
+            "",
+            "CAN + realistic sensors, estimate error RMS against the truth, position (m) / "
+            "velocity (m/s):",
+            "",
+            matrix_table(name, runs, estimate_cell),
+            "",
+            "The navigation filter in detail:",
+            "",
+            filter_table(name, runs),
+            "",
+        ]
+    plot = can["plot"]
+    if plot is not None:
+        s = plot["run"]
+        share = ", ".join(f"{k} {100.0 * v:.0f} %" for k, v in plot["share"].items())
+        lines += [
+            "### Estimate against truth [generated]",
+            "",
+            f"{plot['scenario']} with {LABEL[plot['kind']]} through the firmware, the navigation "
+            "filter and the shipped `sensors_default.toml` (DVL "
+            f"{rate0:g} Hz, {lat0:g} ms): the firmware's estimate (`est_*` columns of "
+            "`can_steps.csv`) against the plant's truth, and the estimate error with the "
+            "+-2 sigma band from the filter's covariance (`std_*` columns), drawn by "
+            "`sim_host/plots/plot_estimate.py OUT/can_steps.csv PREFIX`. This run: position RMS "
+            f"{fmt(num(s, 'position_rms_m'))} m ({ratio_txt(s)} ideal sampling), estimate error "
+            f"{fmt(num(s, 'estimate_position_rms_m'))} m / "
+            f"{fmt(num(s, 'estimate_velocity_rms_m_s'))} m/s, NEES in 95 % bounds on "
+            f"{pct(num(s, 'estimate_nees_in_95_share'))} % of steps. Share of steps with an "
+            f"estimate whose error lies inside +-2 sigma (from t = 0, start-up included): {share}.",
+            "",
+        ] + [f"![{plot['scenario']} {f}]({rel_fig}/{f})" for f in plot["files"]] + [""]
+    return lines
 
 
 def ablation_table(rows):
@@ -527,8 +837,10 @@ def write_doc(args, results, ablations, can):
         "",
         "which runs every scenario of `sim_host/scenarios/` with `auv-sim run` (lock-step, ideal "
         "sampled full-state measurement), then runs each of them again through the firmware over "
-        "CAN with `auv-sim can` (section \"Through the firmware over CAN\"), copies the plots "
-        "to `docs/figures/` and writes this file. Sections marked **[generated]** are produced "
+        "CAN with `auv-sim can`, with ideal sensors and with realistic sensors for each "
+        "estimator over DVL rates and latencies (section \"Through the firmware over CAN\"), "
+        "copies the plots and the estimate-vs-truth figures of one firmware run to "
+        "`docs/figures/` and writes this file. Sections marked **[generated]** are produced "
         "from the runs' `metrics.json` and `auv-sim can` summaries only; "
         "the section marked **[commentary]** was written by hand after reading these numbers "
         "(source: `sim_host/plots/results_commentary.md`) and must be re-read when gains or "
@@ -558,7 +870,7 @@ def write_doc(args, results, ablations, can):
         "",
         "## Through the firmware over CAN [generated]",
         "",
-        *can_section(can),
+        *can_section(can, results, rel_fig),
         "## Tracking bounds the tests enforce [generated status]",
         "",
         "tests/sim/test_closed_loop.cpp checks these bounds (reasons in the commentary). "
@@ -590,8 +902,17 @@ def main():
     p.add_argument("--work", required=True)
     p.add_argument("--doc", required=True)
     p.add_argument("--figures", required=True)
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="auv-sim can runs at a time (default: 2, or 1 on one CPU)")
     p.add_argument("scenarios", nargs="+")
     args = p.parse_args()
+    if args.jobs < 1:
+        p.error("--jobs must be at least 1")
+    # auv-sim run is started in the repository (relative --fw-config): every path made absolute.
+    args.auv_sim = os.path.abspath(args.auv_sim)
+    args.work, args.doc, args.figures = (os.path.abspath(x)
+                                         for x in (args.work, args.doc, args.figures))
+    args.scenarios = [os.path.abspath(x) for x in args.scenarios]
     results = run_all(args)
     ablations = run_ablations(args)
     can = run_can_all(args, results)

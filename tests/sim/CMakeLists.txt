@@ -38,3 +38,11 @@ auv_add_gtest(NAME test_sim_feasibility
 target_compile_definitions(test_sim_feasibility PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
   AUV_FW_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config")
+
+# The docs/results.md generator's pieces (summary parser, generated configs, the issue 8 marks)
+# and the estimate-vs-truth plotter, on fixtures: no auv-sim run (tests/sim/check_make_results.py).
+add_test(NAME sim_make_results_pieces
+  COMMAND ${AUV_SIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_make_results.py
+          ${CMAKE_CURRENT_BINARY_DIR}/make_results_check)
+set_tests_properties(sim_make_results_pieces PROPERTIES LABELS "unit"
+  ENVIRONMENT "MPLBACKEND=Agg;MPLCONFIGDIR=${CMAKE_CURRENT_BINARY_DIR}/make_results_check/mpl")
