@@ -165,77 +165,56 @@ bool NavFilter::admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite) {
   return true;
 }
 
-bool NavFilter::on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns) {
-  if (!admit_imu(t_ns, now_ns, std::isfinite(yaw_rate_rad_s))) {
-    return false;
+NavFilter::ImuSample* NavFilter::imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro) {
+  if (!admit_imu(t_ns, now_ns, finite)) {
+    return nullptr;
   }
   if (imu_count_ > 0) {
     ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
-    if (t_ns == newest.t_ns && newest.has_accel && !newest.has_gyro) {
-      newest.r_rad_s = yaw_rate_rad_s;
-      newest.has_gyro = true;
-      ++counters_.imu_samples;
-      return true;
+    const bool missing_half = gyro ? !newest.has_gyro : !newest.has_accel;
+    if (t_ns == newest.t_ns && missing_half) {
+      return &newest;  // the other half of the same AHRS instant
     }
     if (t_ns <= newest.t_ns) {
       ++counters_.imu_rejected;
-      return false;
+      return nullptr;
     }
   }
   if (imu_count_ == kNavImuCapacity) {
     ++counters_.imu_overflow;
-    return false;
+    return nullptr;
   }
-  ImuSample s;
+  ImuSample& s = imu_[(imu_head_ + imu_count_) % kNavImuCapacity];
   if (imu_count_ > 0) {
-    s = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];  // holds the accel
+    s = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];  // holds the other half
   }
   s.t_ns = t_ns;
-  s.r_rad_s = yaw_rate_rad_s;
-  s.has_gyro = true;
+  s.has_gyro = false;
   s.has_accel = false;
-  imu_[(imu_head_ + imu_count_) % kNavImuCapacity] = s;
   ++imu_count_;
+  return &s;
+}
+
+bool NavFilter::on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns) {
+  ImuSample* s = imu_slot(t_ns, now_ns, std::isfinite(yaw_rate_rad_s), true);
+  if (s == nullptr) {
+    return false;
+  }
+  s->r_rad_s = yaw_rate_rad_s;
+  s->has_gyro = true;
   ++counters_.imu_samples;
   return true;
 }
 
 bool NavFilter::on_accel(TimeNs t_ns, const Eigen::Vector3d& accel_m_s2, TimeNs now_ns) {
-  if (!admit_imu(t_ns, now_ns, accel_m_s2.allFinite())) {
+  ImuSample* s = imu_slot(t_ns, now_ns, accel_m_s2.allFinite(), false);
+  if (s == nullptr) {
     return false;
   }
-  if (imu_count_ > 0) {
-    ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
-    if (t_ns == newest.t_ns && !newest.has_accel) {
-      newest.accel = accel_m_s2;
-      newest.accel_t_ns = t_ns;
-      newest.has_accel = true;
-      newest.any_accel = true;
-      last_accel_ns_ = t_ns;
-      any_accel_ = true;
-      return true;
-    }
-    if (t_ns <= newest.t_ns) {
-      ++counters_.imu_rejected;
-      return false;
-    }
-  }
-  if (imu_count_ == kNavImuCapacity) {
-    ++counters_.imu_overflow;
-    return false;
-  }
-  ImuSample s;
-  if (imu_count_ > 0) {
-    s = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];  // holds the gyro
-  }
-  s.t_ns = t_ns;
-  s.accel = accel_m_s2;
-  s.accel_t_ns = t_ns;
-  s.has_accel = true;
-  s.has_gyro = false;
-  s.any_accel = true;
-  imu_[(imu_head_ + imu_count_) % kNavImuCapacity] = s;
-  ++imu_count_;
+  s->accel = accel_m_s2;
+  s->accel_t_ns = t_ns;
+  s->has_accel = true;
+  s->any_accel = true;
   last_accel_ns_ = t_ns;
   any_accel_ = true;
   return true;

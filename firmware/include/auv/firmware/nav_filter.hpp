@@ -218,6 +218,10 @@ class NavFilter {
   bool admit(NavAid aid, TimeNs t_ns, TimeNs now_ns, bool finite);
   bool push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, TimeNs now_ns, bool finite);
   bool admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite);
+  /// The slot a gyro (gyro = true) or acceleration sample at t_ns goes into: the newest one when
+  /// it is the same instant and lacks that half, else a new one holding the newest's values;
+  /// nullptr (counted) when refused.
+  ImuSample* imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro);
   Input input_of(const ImuSample& s, TimeNs t_ns) const;
   Input interpolate(const ImuSample* a, const ImuSample* b, TimeNs t_ns) const;
   Input input_at(TimeNs t_ns) const;
