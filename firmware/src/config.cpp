@@ -135,6 +135,21 @@ class Reader {
     out = v;
   }
 
+  /// A number in [lo, hi]: what the code can represent and the vehicle can do.
+  void number_in(std::string_view key, double& out, double lo, double hi) {
+    double v = out;
+    number(key, v, Bound::kAny);
+    if (!ok()) {
+      return;
+    }
+    if (v < lo || v > hi) {
+      fail(field(key),
+           "must be in [" + fmt_number(lo) + ", " + fmt_number(hi) + "], got " + fmt_number(v));
+      return;
+    }
+    out = v;
+  }
+
   void integer(std::string_view key, int& out, std::int64_t lo, std::int64_t hi) {
     const toml::node* n = node(key);
     if (n == nullptr)
@@ -223,7 +238,7 @@ class Reader {
 
 void read_loop(Reader r, LoopConfig& c) {
   r.only({"period_ms"});
-  r.number("period_ms", c.period_ms, Bound::kPositive);
+  r.number_in("period_ms", c.period_ms, 1.0, 1000.0);
 }
 
 void read_can(Reader r, CanConfig& c) {
@@ -246,10 +261,10 @@ void read_realtime(Reader r, RealtimeConfig& c) {
 void read_heartbeat(Reader r, HeartbeatConfig& c) {
   r.only({"period_ms", "topside_timeout_ms", "require_topside", "simulator_timeout_ms",
           "require_simulator"});
-  r.number("period_ms", c.period_ms, Bound::kPositive);
-  r.number("topside_timeout_ms", c.topside_timeout_ms, Bound::kPositive);
+  r.number_in("period_ms", c.period_ms, 10.0, 60000.0);
+  r.number_in("topside_timeout_ms", c.topside_timeout_ms, 1.0, 600000.0);
   r.boolean("require_topside", c.require_topside);
-  r.number("simulator_timeout_ms", c.simulator_timeout_ms, Bound::kPositive);
+  r.number_in("simulator_timeout_ms", c.simulator_timeout_ms, 1.0, 600000.0);
   r.boolean("require_simulator", c.require_simulator);
 }
 
@@ -262,10 +277,10 @@ void read_sensors(Reader r, FrontEndConfig& c) {
     r.fail(r.field("velocity_policy"),
            "must be \"filter\", \"hold\" or \"model\", got \"" + policy + "\"");
   }
-  r.number("dvl_timeout_ms", c.timeout_ms[0], Bound::kPositive);
-  r.number("position_timeout_ms", c.timeout_ms[1], Bound::kPositive);
-  r.number("depth_timeout_ms", c.timeout_ms[2], Bound::kPositive);
-  r.number("ahrs_timeout_ms", c.timeout_ms[3], Bound::kPositive);
+  r.number_in("dvl_timeout_ms", c.timeout_ms[0], 1.0, 600000.0);
+  r.number_in("position_timeout_ms", c.timeout_ms[1], 1.0, 600000.0);
+  r.number_in("depth_timeout_ms", c.timeout_ms[2], 1.0, 600000.0);
+  r.number_in("ahrs_timeout_ms", c.timeout_ms[3], 1.0, 600000.0);
   const toml::node* n = r.node("required");
   if (n == nullptr)
     return;
@@ -482,7 +497,7 @@ void read_allocation(Reader r, AllocationConfig& c, ThrusterModelConfig& m) {
           "lag_compensation"});
   r.boolean("lag_compensation", m.lag_compensation);
   r.number("thruster_time_constant_s", m.time_constant_s, Bound::kNonNeg);
-  r.number("telemetry_timeout_ms", m.telemetry_timeout_ms, Bound::kPositive);
+  r.number_in("telemetry_timeout_ms", m.telemetry_timeout_ms, 1.0, 60000.0);
   r.boolean("use_telemetry", m.use_telemetry);
   if (r.ok() && m.time_constant_s > 10.0) {
     r.fail(r.field("thruster_time_constant_s"),

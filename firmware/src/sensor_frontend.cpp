@@ -227,9 +227,13 @@ control::Vec4 SensorFrontEnd::predicted_velocity(TimeNs now_ns) const {
     return v;
   }
   // Euler steps of at most kStepNs from the DVL sample time to now; r is held from the AHRS.
+  // At most kMaxModelSteps steps (the last 320 ms): an older sample is held until then, so the
+  // cost is bounded whatever the sample's age (a bottom lock regained after an hour, a Sync far
+  // ahead).
   constexpr TimeNs kStepNs = 5 * kNsPerMs;
+  constexpr TimeNs kMaxModelSteps = 64;
   const control::Vec4 m = control::mass_diagonal(cfg_.model);
-  TimeNs t = dvl_.time_ns;
+  TimeNs t = std::max(dvl_.time_ns, now_ns - kMaxModelSteps * kStepNs);
   while (t < now_ns) {
     const TimeNs h = std::min(kStepNs, now_ns - t);
     control::Vec4 f = control::Vec4::Zero();

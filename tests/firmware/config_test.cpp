@@ -69,6 +69,22 @@ TEST(FirmwareConfig, DefaultFileLoads) {
   EXPECT_TRUE(cfg.thruster_model.lag_compensation);
 }
 
+// Periods and timeouts are bounded by what the code can represent and the vehicle can do:
+// a period that rounds to 0 ns (SIGFPE in the scheduler), one that overflows a cast, and a
+// timeout that overflows llround (the firmware would never arm) are refused with the key.
+TEST(FirmwareConfig, PeriodsAndTimeoutsAreBounded) {
+  EXPECT_EQ(error_for(with("period_ms = 50.0 ", "period_ms = 1e-300 ")),
+            "config: loop.period_ms must be in [1, 1000], got 1e-300");
+  EXPECT_EQ(error_for(with("period_ms = 50.0 ", "period_ms = 1e300 ")),
+            "config: loop.period_ms must be in [1, 1000], got 1e+300");
+  EXPECT_EQ(error_for(with("simulator_timeout_ms = 2500.0", "simulator_timeout_ms = 1e300")),
+            "config: heartbeat.simulator_timeout_ms must be in [1, 600000], got 1e+300");
+  EXPECT_EQ(error_for(with("dvl_timeout_ms = 1000.0", "dvl_timeout_ms = 0.0")),
+            "config: sensors.dvl_timeout_ms must be in [1, 600000], got 0");
+  EXPECT_EQ(error_for(with("telemetry_timeout_ms = 300.0", "telemetry_timeout_ms = inf")),
+            "config: allocation.telemetry_timeout_ms must be a finite number, got inf");
+}
+
 // Navigation keys are checked like every other, and the buffer bound names its key.
 TEST(FirmwareConfig, NavigationValuesAreChecked) {
   EXPECT_EQ(error_for(with("fusion_delay_ms = 150.0", "fusion_delay_ms = -1.0")),
@@ -150,9 +166,9 @@ TEST(FirmwareConfig, WrongTypeIsRefused) {
 // Out-of-range numbers, NaN and infinity are refused.
 TEST(FirmwareConfig, OutOfRangeAndNonFiniteNumbersAreRefused) {
   EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = 0.0")),
-            "config: loop.period_ms must be > 0, got 0");
+            "config: loop.period_ms must be in [1, 1000], got 0");
   EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = nan")),
-            "config: loop.period_ms must be > 0, got nan");
+            "config: loop.period_ms must be a finite number, got nan");
   EXPECT_EQ(error_for(with("hold_depth_kp_n_per_m = 200.0", "hold_depth_kp_n_per_m = -inf")),
             "config: failsafe.hold_depth_kp_n_per_m must be >= 0, got -inf");
   EXPECT_EQ(error_for(with("sched_fifo_priority = 80", "sched_fifo_priority = 100")),

@@ -15,7 +15,8 @@
 //               firmware's nominal model M dxi2 = G(xi2) + F, with F the generalized force the
 //               thrusters were commanded to apply over that interval (record_applied_force) and r
 //               from the AHRS. This compensates the DVL's latency and its slow rate; the TDE still
-//               sees only these estimates, never simulator truth.
+//               sees only these estimates, never simulator truth. The propagation covers at most
+//               the last 320 ms (64 steps of 5 ms): bounded cost whatever the sample's age.
 //   - x, y: dead reckoning. A position fix resets the estimate to the fix, advanced from the fix's
 //     sample time to the current time with the held DVL velocity; every estimate() then integrates
 //     J(psi) [u v]^T over the time since the previous call, with the latest AHRS heading and the
