@@ -78,8 +78,12 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       continue;
     }
     if (const auto* sync = std::get_if<proto::Sync>(&d.msg)) {
+      const TimeNs t_ns = static_cast<TimeNs>(sync->sim_time_ms) * kNsPerMs;
+      if (!accept_sync(t_ns)) {
+        continue;  // counted; a stray or replayed Sync never starts a step
+      }
       result.sync = true;
-      result.sync_time_ns = static_cast<TimeNs>(sync->sim_time_ms) * kNsPerMs;
+      result.sync_time_ns = t_ns;
       result.sync_step_index = sync->step_index;
       if (stop_at_sync) {
         break;
@@ -109,6 +113,38 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
         Queued{d.msg, stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns};
   }
   return result;
+}
+
+bool FirmwareLoop::accept_sync(TimeNs t_ns) {
+  const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
+  // The advance from the previous accepted (or candidate) Sync that counts as "one step later":
+  // at least half a period, at most kMaxSyncGapPeriods periods (a few lost Sync frames).
+  const auto plausible_after = [&](TimeNs from_ns) {
+    const TimeNs d = t_ns - from_ns;
+    return d >= period_ns / 2 && d <= kMaxSyncGapPeriods * period_ns + period_ns / 2;
+  };
+  if (!sync_seen_ || plausible_after(last_sync_ns_)) {
+    sync_seen_ = true;
+    last_sync_ns_ = t_ns;
+    sync_candidates_ = 0;
+    return true;
+  }
+  // A new time base (a restarted simulator) is taken after kSyncReanchorCount consecutive
+  // rejected Syncs that advance from one another by a step each; one stray frame never is.
+  if (sync_candidates_ > 0 && plausible_after(sync_candidate_ns_)) {
+    ++sync_candidates_;
+  } else {
+    sync_candidates_ = 1;
+  }
+  sync_candidate_ns_ = t_ns;
+  if (sync_candidates_ >= kSyncReanchorCount) {
+    ++counters_.sync_reanchors;
+    last_sync_ns_ = t_ns;
+    sync_candidates_ = 0;
+    return true;
+  }
+  ++counters_.sync_rejected;
+  return false;
 }
 
 void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {

@@ -38,6 +38,8 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   std::fprintf(out, "commands: accepted %u rejected %u\n", m.commands_accepted,
                m.commands_rejected);
   std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
+  std::fprintf(out, "sync_rejected: %" PRIu64 "\n", c.sync_rejected);
+  std::fprintf(out, "sync_reanchors: %" PRIu64 "\n", c.sync_reanchors);
   std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
   for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
     const auto reason = static_cast<proto::RejectReason>(i);

@@ -352,4 +352,45 @@ TEST(FirmwareLoop, SendsTimeSyncWithThePreviousTransmissionTime) {
   EXPECT_EQ(b.loop().counters().tx_failures, 0U);
 }
 
+// Lock-step time you can trust: one Sync 100 s ahead, or one from the past, starts no step and
+// changes nothing but the counter; the run goes on at the next regular Sync.
+TEST(FirmwareLoop, StraySyncStartsNoStep) {
+  LoopBench b(default_config());
+  arm_and_track(b);
+  const auto steps = b.loop().counters().steps;
+  const auto now_ms = static_cast<std::uint32_t>(b.now_ns() / 1'000'000);
+  for (const std::uint32_t t_ms : {now_ms + 100'000U, now_ms - 2'000U}) {
+    b.send(proto::Sync{999, t_ms});
+    const auto r = b.loop().poll(true);
+    EXPECT_FALSE(r.sync) << t_ms;
+  }
+  EXPECT_EQ(b.loop().counters().steps, steps);
+  EXPECT_EQ(b.loop().counters().sync_rejected, 2U);
+  EXPECT_EQ(b.loop().counters().sync_reanchors, 0U);
+  ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.loop().counters().steps, steps + 1);
+  EXPECT_EQ(b.loop().last().mode, Mode::kArmed);
+  EXPECT_TRUE(b.loop().last().tracking);
+}
+
+// A few lost Sync frames (here 3 periods) are accepted; a jump beyond kMaxSyncGapPeriods is not,
+// until kSyncReanchorCount Syncs a step apart establish the new time base.
+TEST(FirmwareLoop, LostSyncsAreToleratedAndANewTimeBaseNeedsThreeSyncs) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step());
+  const auto t0_ms = static_cast<std::uint32_t>(b.now_ns() / 1'000'000);
+  b.send(proto::Sync{1, t0_ms + 150U});
+  EXPECT_TRUE(b.loop().poll(true).sync);
+  const std::uint32_t base = t0_ms + 60'000U;
+  for (std::uint32_t k = 0; k < auv::firmware::kSyncReanchorCount; ++k) {
+    b.send(proto::Sync{2 + k, base + 50U * k});
+    const auto r = b.loop().poll(true);
+    EXPECT_EQ(r.sync, k + 1 == auv::firmware::kSyncReanchorCount) << k;
+  }
+  EXPECT_EQ(b.loop().counters().sync_rejected, 2U);  // the third re-anchors instead
+  EXPECT_EQ(b.loop().counters().sync_reanchors, 1U);
+  b.send(proto::Sync{9, base + 150U});
+  EXPECT_TRUE(b.loop().poll(true).sync);
+}
+
 }  // namespace

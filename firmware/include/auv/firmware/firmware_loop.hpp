@@ -46,6 +46,13 @@ inline constexpr std::size_t kMaxFramesPerPoll = 256;
 /// counted; a larger jump refuses one frame and restarts the sequence).
 inline constexpr std::uint8_t kMaxCounterDelta = 8;
 
+/// Sync time rules (docs/firmware.md, "Lock-step time"): a Sync is accepted when its time is
+/// between half a period and kMaxSyncGapPeriods periods after the previous accepted one;
+/// kSyncReanchorCount consecutive rejected Syncs that advance by a step each start a new time
+/// base (a restarted simulator).
+inline constexpr TimeNs kMaxSyncGapPeriods = 10;
+inline constexpr std::uint32_t kSyncReanchorCount = 3;
+
 /// ThrusterSetpoints frames per step: enough groups for kMaxThrusters.
 inline constexpr std::uint8_t kSetpointFrames =
     static_cast<std::uint8_t>((kMaxThrusters + hal::proto::kThrustersPerSetpointFrame - 1) /
@@ -82,6 +89,8 @@ struct LoopCounters {
   std::uint64_t bad_trajectory_id = 0;  ///< start-trajectory for an id other than 0
   std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
   std::uint64_t failsafe_steps = 0;
+  std::uint64_t sync_rejected = 0;   ///< Syncs refused: time not one step after the previous
+  std::uint64_t sync_reanchors = 0;  ///< new time bases taken (kSyncReanchorCount rule)
 };
 
 /// What the loop did in its latest step (for tests, logs and the one-process runner).
@@ -157,6 +166,8 @@ class FirmwareLoop {
   static constexpr TimeNs kStepTimeNs = std::numeric_limits<TimeNs>::min();
 
   void apply_message(const Queued& q, TimeNs now_ns);
+  /// The Sync time rules; counts what it refuses.
+  bool accept_sync(TimeNs t_ns);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
   void send(const hal::proto::Encoded& e);
   template <typename M>
@@ -200,6 +211,10 @@ class FirmwareLoop {
   control::ControllerKind pending_controller_ = control::ControllerKind::kGstaTde;
   bool controller_change_ = false;
   std::uint32_t step_index_ = 0;
+  TimeNs last_sync_ns_ = 0;
+  bool sync_seen_ = false;
+  TimeNs sync_candidate_ns_ = 0;
+  std::uint32_t sync_candidates_ = 0;
 
   StepReport last_{};
   LoopCounters counters_{};
