@@ -38,8 +38,9 @@ void arm(LoopBench& b) {
   b.healthy_step();
 }
 
-void BM_LoopTickCompute(benchmark::State& state) {
-  LoopBench b(default_config());
+/// poll() + step() of armed, tracking periods of a bench built with `cfg`, timed.
+void run_loop_ticks(benchmark::State& state, const auv::firmware::FirmwareConfig& cfg) {
+  LoopBench b(cfg);
   arm(b);
   for (auto _ : state) {
     b.send_sensors();
@@ -52,6 +53,11 @@ void BM_LoopTickCompute(benchmark::State& state) {
     state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
   }
   state.counters["mode_armed"] = b.loop().last().mode == auv::firmware::Mode::kArmed ? 1 : 0;
+  state.counters["nav_initialised"] = b.loop().front_end().nav_filter().initialised() ? 1 : 0;
+}
+
+void BM_LoopTickCompute(benchmark::State& state) {
+  run_loop_ticks(state, default_config());
 }
 BENCHMARK(BM_LoopTickCompute)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
@@ -84,20 +90,7 @@ void BM_AllocationOnly(benchmark::State& state) {
 BENCHMARK(BM_AllocationOnly);
 
 void BM_LoopTickComputeNavFilter(benchmark::State& state) {
-  LoopBench b(shipped_config());
-  arm(b);
-  for (auto _ : state) {
-    b.send_sensors();
-    b.send_heartbeat();
-    const auto t0 = Clock::now();
-    const bool synced = b.step_firmware_only();
-    const auto t1 = Clock::now();
-    benchmark::DoNotOptimize(synced);
-    b.drain_vehicle();
-    state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
-  }
-  state.counters["mode_armed"] = b.loop().last().mode == auv::firmware::Mode::kArmed ? 1 : 0;
-  state.counters["nav_initialised"] = b.loop().front_end().nav_filter().initialised() ? 1 : 0;
+  run_loop_ticks(state, shipped_config());
 }
 BENCHMARK(BM_LoopTickComputeNavFilter)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
