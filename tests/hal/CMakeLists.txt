@@ -1,7 +1,7 @@
 # hal/ unit tests, the DBC agreement check and the decode-tool checks.
 auv_add_gtest(NAME test_hal
   SOURCES test_protocol.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
-          test_clock.cpp test_socketcan_host.cpp test_realtime.cpp test_time_sync.cpp
+          test_clock.cpp test_socketcan_host.cpp test_realtime.cpp test_time_sync.cpp test_spsc_ring.cpp
   LIBS auv_hal)
 
 # Debian's python3 (with python3-canmatrix and python3-can), not a pyenv or venv shim.
