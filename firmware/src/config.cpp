@@ -268,6 +268,29 @@ void read_heartbeat(Reader r, HeartbeatConfig& c) {
   r.boolean("require_simulator", c.require_simulator);
 }
 
+void read_plausibility(Reader r, PlausibilityConfig& c) {
+  r.only({"depth_min_m", "depth_max_m", "depth_rate_max_m_s", "depth_margin_m", "speed_max_m_s",
+          "accel_max_m_s2", "velocity_margin_m_s", "yaw_rate_max_rad_s", "heading_margin_rad",
+          "position_max_m", "position_margin_m", "confirm_samples"});
+  r.number_in("depth_min_m", c.depth_min_m, -100.0, 100.0);
+  r.number_in("depth_max_m", c.depth_max_m, 0.0, 11000.0);
+  r.number_in("depth_rate_max_m_s", c.depth_rate_max_m_s, 1e-3, 100.0);
+  r.number_in("depth_margin_m", c.depth_margin_m, 0.0, 100.0);
+  r.number_in("speed_max_m_s", c.speed_max_m_s, 1e-3, 50.0);
+  r.number_in("accel_max_m_s2", c.accel_max_m_s2, 1e-3, 200.0);
+  r.number_in("velocity_margin_m_s", c.velocity_margin_m_s, 0.0, 50.0);
+  r.number_in("yaw_rate_max_rad_s", c.yaw_rate_max_rad_s, 1e-3, 20.0);
+  r.number_in("heading_margin_rad", c.heading_margin_rad, 0.0, 7.0);
+  r.number_in("position_max_m", c.position_max_m, 1.0, 1e7);
+  r.number_in("position_margin_m", c.position_margin_m, 0.0, 1e4);
+  int confirm = static_cast<int>(c.confirm_samples);
+  r.integer("confirm_samples", confirm, 1, 10);
+  c.confirm_samples = static_cast<std::uint32_t>(confirm);
+  if (r.ok() && !(c.depth_max_m > c.depth_min_m)) {
+    r.fail(r.field("depth_max_m"), "must be > depth_min_m");
+  }
+}
+
 void read_sensors(Reader r, FrontEndConfig& c) {
   r.only({"dvl_timeout_ms", "position_timeout_ms", "depth_timeout_ms", "ahrs_timeout_ms",
           "required", "velocity_policy"});
@@ -586,13 +609,14 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   }
   FirmwareConfig cfg;
   Reader r(&root, "", error);
-  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "navigation", "failsafe", "time",
-          "vehicle", "controller", "trajectory", "allocation", "thrusters"});
+  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "plausibility", "navigation",
+          "failsafe", "time", "vehicle", "controller", "trajectory", "allocation", "thrusters"});
   read_loop(r.sub("loop"), cfg.loop);
   read_can(r.sub("can"), cfg.can);
   read_realtime(r.sub("realtime"), cfg.realtime);
   read_heartbeat(r.sub("heartbeat"), cfg.heartbeat);
   read_sensors(r.sub("sensors"), cfg.sensors);
+  read_plausibility(r.sub("plausibility"), cfg.sensors.plausibility);
   read_navigation(r.sub("navigation"), cfg.sensors.nav);
   read_failsafe(r.sub("failsafe"), cfg.failsafe);
   read_time(r.sub("time"), cfg.time);

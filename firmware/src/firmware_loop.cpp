@@ -141,6 +141,7 @@ bool FirmwareLoop::accept_sync(TimeNs t_ns) {
     ++counters_.sync_reanchors;
     last_sync_ns_ = t_ns;
     sync_candidates_ = 0;
+    time_base_restart_ = true;  // the next step forgets everything stamped in the old time base
     return true;
   }
   ++counters_.sync_rejected;
@@ -259,11 +260,31 @@ control::Vec4 FirmwareLoop::hold_depth_force() const {
                        std::clamp(f_w, -f.hold_depth_max_force_n, f.hold_depth_max_force_n), 0.0);
 }
 
+void FirmwareLoop::restart_time_base(TimeNs now_ns) {
+  // Every time this loop remembers belongs to the old time base: samples (their ages would be
+  // negative or huge), heartbeats, telemetry, the TimeSync schedule. The sensors are missing
+  // again, so an armed vehicle enters the failsafe this step and cannot be re-armed until fresh
+  // samples of the new time base are trusted.
+  front_end_.reset();
+  thruster_model_.reset();
+  time_base_ = TimeBase(cfg_.time, cfg_.sensors.timeout_ms);
+  topside_seen_ = false;
+  simulator_seen_ = false;
+  heartbeat_sent_ = false;
+  start_ns_ = now_ns;
+  tracking_ = false;
+  previous_failed_mask_ = 0;
+}
+
 void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   step_index_ = step_index;
   if (!started_) {
     started_ = true;
     start_ns_ = now_ns;
+  }
+  if (time_base_restart_) {
+    time_base_restart_ = false;
+    restart_time_base(now_ns);
   }
   ++counters_.steps;
 
@@ -469,14 +490,16 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns) {
   faults.saturated_mask = axis_saturated_mask_;
   send_message(faults);
 
-  if (!heartbeat_sent_ || now_ns - last_heartbeat_sent_ns_ >= ms_to_ns(cfg_.heartbeat.period_ms)) {
+  // Due after a period, and also when time ran backwards: the heartbeat never stops.
+  if (!heartbeat_sent_ || now_ns < last_heartbeat_sent_ns_ ||
+      now_ns - last_heartbeat_sent_ns_ >= ms_to_ns(cfg_.heartbeat.period_ms)) {
     heartbeat_sent_ = true;
     last_heartbeat_sent_ns_ = now_ns;
     proto::Heartbeat hb;
     hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
     hb.state =
         r.mode == Mode::kFailsafe ? proto::NodeState::kDegraded : proto::NodeState::kOperational;
-    hb.uptime_s = static_cast<std::uint32_t>((now_ns - start_ns_) / kNsPerS);
+    hb.uptime_s = static_cast<std::uint32_t>(std::max<TimeNs>(now_ns - start_ns_, 0) / kNsPerS);
     hb.health = r.mode == Mode::kFailsafe ? proto::Health::kError
                 : r.health.healthy()      ? proto::Health::kOk
                                           : proto::Health::kWarning;

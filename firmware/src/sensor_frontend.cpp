@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "auv/control/model.hpp"
 
@@ -83,27 +84,99 @@ void SensorFrontEnd::reset() {
   *this = SensorFrontEnd(cfg);
 }
 
-bool SensorFrontEnd::accept_time(SensorId id, TimeNs t_ns, bool finite) {
-  SensorCounters& c = counters_[idx(id)];
+bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_valid, bool in_envelope,
+                           const Values& values) {
+  const std::size_t i = idx(id);
+  SensorCounters& c = counters_[i];
   if (!finite) {
     ++c.rejected_non_finite;
     return false;
   }
-  if (have_seen_[idx(id)] && t_ns < last_seen_ns_[idx(id)]) {
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[i] * 1e6);
+  if (clock_set_ && t_ns > now_ns_) {
+    ++c.rejected_future;
+    return false;
+  }
+  if (clock_set_ && t_ns < now_ns_ - timeout_ns) {
+    ++c.rejected_too_old;
+    return false;
+  }
+  if (have_seen_[i] && t_ns < last_seen_ns_[i]) {
     ++c.rejected_out_of_order;
     return false;
   }
-  have_seen_[idx(id)] = true;
-  last_seen_ns_[idx(id)] = t_ns;
+  if (!flag_valid) {
+    have_seen_[i] = true;
+    last_seen_ns_[i] = t_ns;
+    latest_invalid_[i] = true;
+    ++c.invalid;
+    return false;
+  }
+  if (!in_envelope) {
+    latest_invalid_[i] = true;
+    ++c.rejected_implausible;
+    return false;
+  }
+  const bool trusted = have_valid_[i] && t_ns - last_valid_ns_[i] <= timeout_ns;
+  if (trusted) {
+    if (!consistent(id, valid_values_[i], last_valid_ns_[i], values, t_ns)) {
+      latest_invalid_[i] = true;
+      ++c.rejected_implausible;
+      return false;
+    }
+  } else {
+    // Untrusted (start-up or stale): confirm_samples mutually consistent samples in a row.
+    if (candidate_count_[i] > 0 && consistent(id, candidate_[i], candidate_ns_[i], values, t_ns)) {
+      ++candidate_count_[i];
+    } else {
+      if (candidate_count_[i] > 0) {
+        ++c.unconfirmed;
+      }
+      candidate_count_[i] = 1;
+    }
+    candidate_[i] = values;
+    candidate_ns_[i] = t_ns;
+    have_seen_[i] = true;
+    last_seen_ns_[i] = t_ns;
+    if (candidate_count_[i] < cfg_.plausibility.confirm_samples) {
+      return false;
+    }
+  }
+  candidate_count_[i] = 0;
+  have_seen_[i] = true;
+  last_seen_ns_[i] = t_ns;
+  latest_invalid_[i] = false;
+  valid_values_[i] = values;
+  mark_valid(id, t_ns);
   return true;
 }
 
-bool SensorFrontEnd::check_flag(SensorId id, bool valid) {
-  latest_invalid_[idx(id)] = !valid;
-  if (!valid) {
-    ++counters_[idx(id)].invalid;
+bool SensorFrontEnd::consistent(SensorId id, const Values& a, TimeNs a_ns, const Values& b,
+                                TimeNs b_ns) const {
+  const PlausibilityConfig& p = cfg_.plausibility;
+  const double dt_s = ns_to_s(std::max<TimeNs>(b_ns - a_ns, 0));
+  double limit = 0.0;
+  switch (id) {
+    case SensorId::kDvl:
+      limit = p.accel_max_m_s2 * dt_s + p.velocity_margin_m_s;
+      break;
+    case SensorId::kPosition:
+      limit = p.speed_max_m_s * dt_s + p.position_margin_m;
+      break;
+    case SensorId::kDepth:
+      limit = p.depth_rate_max_m_s * dt_s + p.depth_margin_m;
+      break;
+    case SensorId::kAhrs:
+      // The heading wraps: compare the shortest way round.
+      return std::abs(std::remainder(b.v[0] - a.v[0], 2.0 * std::numbers::pi)) <=
+             p.yaw_rate_max_rad_s * dt_s + p.heading_margin_rad;
   }
-  return valid;
+  for (std::size_t k = 0; k < a.n; ++k) {
+    if (!(std::abs(b.v[k] - a.v[k]) <= limit)) {
+      return false;
+    }
+  }
+  return true;
 }
 
 void SensorFrontEnd::mark_valid(SensorId id, TimeNs t_ns) {
@@ -113,11 +186,13 @@ void SensorFrontEnd::mark_valid(SensorId id, TimeNs t_ns) {
 }
 
 bool SensorFrontEnd::on_dvl(const DvlSample& s) {
+  const PlausibilityConfig& p = cfg_.plausibility;
   const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
-  if (!accept_time(SensorId::kDvl, s.time_ns, finite)) {
-    return false;
-  }
-  if (!check_flag(SensorId::kDvl, s.bottom_lock)) {
+  const bool in_envelope = std::abs(s.u_m_s) <= p.speed_max_m_s &&
+                           std::abs(s.v_m_s) <= p.speed_max_m_s &&
+                           std::abs(s.w_m_s) <= p.speed_max_m_s;
+  if (!admit(SensorId::kDvl, s.time_ns, finite, s.bottom_lock, in_envelope,
+             Values{{s.u_m_s, s.v_m_s, s.w_m_s}, 3})) {
     return false;
   }
   // Integrate up to this sample with the old velocity before the new one takes over.
@@ -125,7 +200,6 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
     advance_dead_reckoning(s.time_ns, predicted_velocity(s.time_ns));
   }
   dvl_ = s;
-  mark_valid(SensorId::kDvl, s.time_ns);
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
     (void)filter_.on_dvl(s.time_ns, Eigen::Vector3d(s.u_m_s, s.v_m_s, s.w_m_s), now_ns_);
   }
@@ -133,16 +207,17 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
 }
 
 bool SensorFrontEnd::on_position(const PositionFix& s) {
+  const double limit = cfg_.plausibility.position_max_m;
   const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
-  if (!accept_time(SensorId::kPosition, s.time_ns, finite) ||
-      !check_flag(SensorId::kPosition, s.valid)) {
+  const bool in_envelope = std::abs(s.x_m) <= limit && std::abs(s.y_m) <= limit;
+  if (!admit(SensorId::kPosition, s.time_ns, finite, s.valid, in_envelope,
+             Values{{s.x_m, s.y_m, 0.0}, 2})) {
     return false;
   }
   x_m_ = s.x_m;
   y_m_ = s.y_m;
   dr_time_ns_ = s.time_ns;
   dr_started_ = true;
-  mark_valid(SensorId::kPosition, s.time_ns);
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
     (void)filter_.on_position(s.time_ns, s.x_m, s.y_m, now_ns_);
   }
@@ -150,16 +225,19 @@ bool SensorFrontEnd::on_position(const PositionFix& s) {
 }
 
 bool SensorFrontEnd::on_depth(const DepthSample& s) {
-  if (!accept_time(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m)) ||
-      !check_flag(SensorId::kDepth, s.valid)) {
+  const PlausibilityConfig& p = cfg_.plausibility;
+  constexpr std::size_t kId = idx(SensorId::kDepth);
+  const bool had_valid = have_valid_[kId];
+  const DepthSample previous = depth_;
+  const bool in_envelope = s.depth_m >= p.depth_min_m && s.depth_m <= p.depth_max_m;
+  if (!admit(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m), s.valid, in_envelope,
+             Values{{s.depth_m, 0.0, 0.0}, 1})) {
     return false;
   }
-  constexpr std::size_t kId = idx(SensorId::kDepth);
-  if (have_valid_[kId] && s.time_ns > depth_.time_ns) {
-    depth_rate_m_s_ = (s.depth_m - depth_.depth_m) / ns_to_s(s.time_ns - depth_.time_ns);
+  if (had_valid && s.time_ns > previous.time_ns) {
+    depth_rate_m_s_ = (s.depth_m - previous.depth_m) / ns_to_s(s.time_ns - previous.time_ns);
   }
   depth_ = s;
-  mark_valid(SensorId::kDepth, s.time_ns);
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
     (void)filter_.on_depth(s.time_ns, s.depth_m, now_ns_);
   }
@@ -167,12 +245,15 @@ bool SensorFrontEnd::on_depth(const DepthSample& s) {
 }
 
 bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
+  const PlausibilityConfig& p = cfg_.plausibility;
   const bool finite = std::isfinite(s.heading_rad) && std::isfinite(s.yaw_rate_rad_s);
-  if (!accept_time(SensorId::kAhrs, s.time_ns, finite) || !check_flag(SensorId::kAhrs, s.valid)) {
+  const bool in_envelope = std::abs(s.heading_rad) <= 2.0 * std::numbers::pi &&
+                           std::abs(s.yaw_rate_rad_s) <= p.yaw_rate_max_rad_s;
+  if (!admit(SensorId::kAhrs, s.time_ns, finite, s.valid, in_envelope,
+             Values{{s.heading_rad, 0.0, 0.0}, 1})) {
     return false;
   }
   ahrs_ = s;
-  mark_valid(SensorId::kAhrs, s.time_ns);
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
     (void)filter_.on_gyro(s.time_ns, s.yaw_rate_rad_s, now_ns_);
     (void)filter_.on_heading(s.time_ns, s.heading_rad, now_ns_);
@@ -187,8 +268,23 @@ bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
     ++motion_counters_.rejected_non_finite;
     return false;
   }
+  if (clock_set_ && s.time_ns > now_ns_) {
+    ++motion_counters_.rejected_future;
+    return false;
+  }
+  if (clock_set_ &&
+      s.time_ns < now_ns_ - static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6)) {
+    ++motion_counters_.rejected_too_old;
+    return false;
+  }
   if (have_motion_ && s.time_ns <= last_motion_ns_) {
     ++motion_counters_.rejected_out_of_order;
+    return false;
+  }
+  if (s.valid && (std::abs(s.accel_x_m_s2) > cfg_.plausibility.accel_max_m_s2 ||
+                  std::abs(s.accel_y_m_s2) > cfg_.plausibility.accel_max_m_s2 ||
+                  std::abs(s.accel_z_m_s2) > cfg_.plausibility.accel_max_m_s2)) {
+    ++motion_counters_.rejected_implausible;
     return false;
   }
   have_motion_ = true;
@@ -207,7 +303,7 @@ bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
 
 bool SensorFrontEnd::dvl_fresh(TimeNs now_ns) const {
   constexpr std::size_t kDvl = idx(SensorId::kDvl);
-  return have_valid_[kDvl] &&
+  return have_valid_[kDvl] && now_ns >= last_valid_ns_[kDvl] &&
          ns_to_s(now_ns - last_valid_ns_[kDvl]) <= cfg_.timeout_ms[kDvl] * 1e-3;
 }
 
@@ -286,7 +382,9 @@ Health SensorFrontEnd::health(TimeNs now_ns) const {
     h.age_s[i] = std::numeric_limits<double>::infinity();
     if (have_valid_[i]) {
       h.age_s[i] = ns_to_s(now_ns - last_valid_ns_[i]);
-      if (h.age_s[i] > cfg_.timeout_ms[i] * 1e-3) {
+      // A sample time after now cannot be fresh (the time rules refuse one; this is the guard
+      // should the clock ever run backwards without a reset).
+      if (h.age_s[i] < 0.0 || h.age_s[i] > cfg_.timeout_ms[i] * 1e-3) {
         st = SensorStatus::kStale;
       } else if (latest_invalid_[i]) {
         st = SensorStatus::kDegraded;

@@ -27,11 +27,13 @@ inline FirmwareConfig shipped_config() {
 
 /// The shipped config with the earlier estimator (hold the latest samples) and every sensor
 /// required: the mode, command and frame-handling tests are about the loop, not the estimator,
-/// and use samples that are not a consistent motion.
+/// and use samples that are not a consistent motion. One sample trusts a sensor (the trust rule
+/// is tested in sensor_frontend_test.cpp and fault_matrix_test.cpp, with the shipped rule).
 inline FirmwareConfig default_config() {
   FirmwareConfig cfg = shipped_config();
   cfg.sensors.velocity_policy = auv::firmware::VelocityPolicy::kHold;
   cfg.sensors.required.fill(true);
+  cfg.sensors.plausibility.confirm_samples = 1;
   return cfg;
 }
 

@@ -25,10 +25,17 @@ constexpr std::size_t idx(SensorId id) {
 }
 
 /// These tests cover the earlier estimators (hold and model) and the freshness rules; the
-/// navigation filter has its own tests (nav_filter_test.cpp).
+/// navigation filter has its own tests (nav_filter_test.cpp). One sample trusts a sensor here
+/// (the trust rule has its own tests below).
 FrontEndConfig hold_config() {
   FrontEndConfig cfg;
   cfg.velocity_policy = auv::firmware::VelocityPolicy::kHold;
+  cfg.plausibility.confirm_samples = 1;
+  // The estimator tests jump between poses no vehicle could: rate limits wide open.
+  cfg.plausibility.heading_margin_rad = 7.0;
+  cfg.plausibility.position_margin_m = 1e4;
+  cfg.plausibility.depth_margin_m = 100.0;
+  cfg.plausibility.velocity_margin_m_s = 50.0;
   return cfg;
 }
 
@@ -207,6 +214,109 @@ TEST(SensorFrontEnd, HoldPolicyIgnoresAppliedForce) {
   fe.on_dvl({0, 0.5, 0.0, 0.0, true});
   fe.record_applied_force(0, auv::control::Vec4(1000.0, 0.0, 0.0, 0.0));
   EXPECT_DOUBLE_EQ(fe.estimate(200 * kNsPerMs).body_vel(0), 0.5);
+}
+
+// ---- Sample admission (time, plausibility, trust) with the shipped rules ----------------------
+
+/// Hold policy with the default PlausibilityConfig (confirm_samples = 2) and its clock at now.
+FrontEndConfig admission_config() {
+  FrontEndConfig cfg;
+  cfg.velocity_policy = VelocityPolicy::kHold;
+  return cfg;
+}
+
+// A sample stamped after the step time is refused and counted; it does not move the sensor's
+// clock, so the real stream (stamped in the past) goes on being accepted.
+TEST(SensorAdmission, FutureSampleOnlyCounts) {
+  SensorFrontEnd fe{admission_config()};
+  fe.begin_step(1000 * kNsPerMs);
+  EXPECT_FALSE(fe.on_depth({990 * kNsPerMs, 2.0}));  // candidate
+  EXPECT_TRUE(fe.on_depth({995 * kNsPerMs, 2.0}));   // confirmed
+  EXPECT_FALSE(fe.on_depth({100'000 * kNsPerMs, 2.0}));
+  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_future, 1U);
+  EXPECT_TRUE(fe.on_depth({1000 * kNsPerMs, 2.1}));
+  EXPECT_EQ(fe.health(1000 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kOk);
+}
+
+// A sample older than its sensor's timeout on arrival can never be fresh: refused, counted.
+TEST(SensorAdmission, SampleOlderThanTimeoutIsRefused) {
+  SensorFrontEnd fe{admission_config()};
+  fe.begin_step(10'000 * kNsPerMs);
+  EXPECT_FALSE(fe.on_depth({10'000 * kNsPerMs - 251 * kNsPerMs, 2.0}));  // depth timeout 250 ms
+  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_too_old, 1U);
+  EXPECT_FALSE(fe.on_ahrs({0, 0.0, 0.0}));
+  EXPECT_EQ(fe.counters(SensorId::kAhrs).rejected_too_old, 1U);
+}
+
+// One stray sample never makes a missing sensor usable; two consistent ones do, two
+// inconsistent ones do not (the first is replaced, counted).
+TEST(SensorAdmission, MissingSensorNeedsTwoConsistentSamples) {
+  SensorFrontEnd fe{admission_config()};
+  fe.begin_step(1000 * kNsPerMs);
+  EXPECT_FALSE(fe.on_depth({900 * kNsPerMs, 250.0}));
+  EXPECT_EQ(fe.health(1000 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kMissing);
+  EXPECT_FALSE(fe.on_depth({950 * kNsPerMs, 3.0}));  // 247 m in 50 ms: not the same vehicle
+  EXPECT_EQ(fe.counters(SensorId::kDepth).unconfirmed, 1U);
+  EXPECT_EQ(fe.health(1000 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kMissing);
+  EXPECT_TRUE(fe.on_depth({1000 * kNsPerMs, 3.05}));
+  EXPECT_EQ(fe.health(1000 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kOk);
+  EXPECT_DOUBLE_EQ(fe.estimate(1000 * kNsPerMs).pose(2), 3.05);
+}
+
+// Values outside the physical envelope (issue 12: a depth of 5999 m, a DVL u of -4.096 m/s, a
+// huge finite velocity) are refused, counted, mark the sensor degraded, and never reach the
+// estimate; the next valid sample clears the degradation.
+TEST(SensorAdmission, ImplausibleValuesAreRefusedAndDegrade) {
+  FrontEndConfig cfg = admission_config();
+  cfg.velocity_policy = VelocityPolicy::kFilter;
+  SensorFrontEnd fe{cfg};
+  fe.begin_step(1000 * kNsPerMs);
+  fe.on_depth({950 * kNsPerMs, 2.0});
+  ASSERT_TRUE(fe.on_depth({1000 * kNsPerMs, 2.0}));
+  fe.on_dvl({700 * kNsPerMs, 0.2, 0.0, 0.0, true});
+  ASSERT_TRUE(fe.on_dvl({1000 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+  fe.begin_step(1050 * kNsPerMs);
+  EXPECT_FALSE(fe.on_depth({1050 * kNsPerMs, 5999.0}));
+  EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, -4.096, 0.0, 0.0, true}));
+  EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, 1e300, 0.0, 0.0, true}));
+  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_implausible, 1U);
+  EXPECT_EQ(fe.counters(SensorId::kDvl).rejected_implausible, 2U);
+  const auto h = fe.health(1050 * kNsPerMs);
+  EXPECT_EQ(h.status[idx(SensorId::kDepth)], SensorStatus::kDegraded);
+  EXPECT_EQ(h.status[idx(SensorId::kDvl)], SensorStatus::kDegraded);
+  const auto x = fe.estimate(1050 * kNsPerMs);
+  EXPECT_TRUE(x.pose.allFinite());
+  EXPECT_TRUE(x.body_vel.allFinite());
+  fe.begin_step(1060 * kNsPerMs);
+  EXPECT_TRUE(fe.on_depth({1060 * kNsPerMs, 2.01}));
+  EXPECT_EQ(fe.health(1060 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kOk);
+}
+
+// Rate limits: a trusted depth cannot jump 10 m in 50 ms; a heading may wrap through +-pi.
+TEST(SensorAdmission, RateLimitsRefuseJumpsButNotWraps) {
+  SensorFrontEnd fe{admission_config()};
+  fe.begin_step(1000 * kNsPerMs);
+  fe.on_depth({950 * kNsPerMs, 2.0});
+  ASSERT_TRUE(fe.on_depth({1000 * kNsPerMs, 2.0}));
+  fe.begin_step(1050 * kNsPerMs);
+  EXPECT_FALSE(fe.on_depth({1050 * kNsPerMs, 12.0}));
+  EXPECT_TRUE(fe.on_depth({1050 * kNsPerMs, 2.1}));
+  fe.on_ahrs({1040 * kNsPerMs, 3.1, 0.0});
+  ASSERT_TRUE(fe.on_ahrs({1045 * kNsPerMs, 3.12, 0.0}));
+  EXPECT_TRUE(fe.on_ahrs({1050 * kNsPerMs, -3.13, 0.0}));  // 0.03 rad across the wrap
+  EXPECT_FALSE(fe.on_ahrs({1050 * kNsPerMs, 0.0, 0.0}));   // pi rad in no time
+}
+
+// After the clock runs backwards (without the loop's reset), an old sample's age would be
+// negative: the sensor is stale, never fresh.
+TEST(SensorAdmission, NegativeAgeIsStaleNotFresh) {
+  SensorFrontEnd fe{admission_config()};
+  fe.begin_step(100'000 * kNsPerMs);
+  fe.on_depth({99'990 * kNsPerMs, 2.0});
+  ASSERT_TRUE(fe.on_depth({100'000 * kNsPerMs, 2.0}));
+  const auto h = fe.health(1000 * kNsPerMs);
+  EXPECT_EQ(h.status[idx(SensorId::kDepth)], SensorStatus::kStale);
+  EXPECT_FALSE(h.healthy());
 }
 
 }  // namespace

@@ -168,6 +168,8 @@ class FirmwareLoop {
   void apply_message(const Queued& q, TimeNs now_ns);
   /// The Sync time rules; counts what it refuses.
   bool accept_sync(TimeNs t_ns);
+  /// A new time base was taken (accept_sync's re-anchor): forget what was stamped in the old.
+  void restart_time_base(TimeNs now_ns);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
   void send(const hal::proto::Encoded& e);
   template <typename M>
@@ -215,6 +217,7 @@ class FirmwareLoop {
   bool sync_seen_ = false;
   TimeNs sync_candidate_ns_ = 0;
   std::uint32_t sync_candidates_ = 0;
+  bool time_base_restart_ = false;
 
   StepReport last_{};
   LoopCounters counters_{};

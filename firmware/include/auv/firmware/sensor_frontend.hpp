@@ -23,11 +23,25 @@
 //     held DVL velocity. Without a valid DVL velocity the position is held.
 //   The estimate is built from measurements only: nothing here reads simulator truth.
 //
-// Validity and freshness: a sample with a non-finite field, or a sample time older than the
-// latest accepted one, is rejected and counted. A sample the sensor flags invalid (a DVL without
-// bottom lock, an AHRS or depth sensor reporting a fault) is counted, marks the sensor degraded,
-// and does not replace the held value. A sensor is usable while its latest valid sample is at most
-// its timeout old.
+// Validity, time and plausibility (docs/firmware.md, "Sample admission"), in this order:
+//   1. a sample with a non-finite field is rejected (rejected_non_finite);
+//   2. time: once begin_step() gave the front-end its clock, a sample stamped after the step time
+//      is rejected (rejected_future), one older than its sensor's timeout is rejected
+//      (rejected_too_old: it could never be fresh), one older than the latest admitted sample of
+//      its sensor is rejected (rejected_out_of_order). Time rejections only count: they never
+//      move the sensor's clock, so one hostile stamp cannot lock the real stream out;
+//   3. a sample the sensor flags invalid (a DVL without bottom lock, an AHRS or depth fault) is
+//      counted (invalid), marks the sensor degraded and does not replace the held value;
+//   4. plausibility (PlausibilityConfig): a value outside its physical envelope, or changing from
+//      the latest valid sample faster than the vehicle can (rate limit with a noise margin that
+//      grows with the time between them), is rejected (rejected_implausible) and marks the sensor
+//      degraded until the next valid sample;
+//   5. trust: a sensor without a fresh valid sample (at start-up, or stale) is trusted again only
+//      after confirm_samples consecutive samples consistent with one another (rate limits); until
+//      then each sample is a candidate (counted in unconfirmed when an inconsistent one replaces
+//      it). A single stray frame therefore never makes a missing or stale sensor look fresh.
+// A sensor is usable while its latest valid sample is at most its timeout old; its age is never
+// negative (a sample time after now is stale, not fresh).
 //
 // Real-time safety: every member function is allocation-free, exception-free and O(1).
 #pragma once
@@ -108,6 +122,24 @@ bool parse_velocity_policy(std::string_view name, VelocityPolicy& out);
 /// kForceHistory control periods.
 inline constexpr std::size_t kForceHistory = 64;
 
+/// Physical envelopes and rate limits of the vehicle's sensors (config [plausibility]). Every
+/// limit > 0 except depth_min_m (may be negative: above the surface). A rate limit allows
+/// max_rate * dt + margin between two samples dt apart.
+struct PlausibilityConfig {
+  double depth_min_m = -2.0;          ///< shallowest believable depth (waves, sensor offset)
+  double depth_max_m = 300.0;         ///< deepest believable depth (the hull's rating)
+  double depth_rate_max_m_s = 2.0;    ///< fastest believable vertical speed
+  double depth_margin_m = 0.5;        ///< noise allowance of the depth rate limit
+  double speed_max_m_s = 3.0;         ///< largest believable |u|, |v|, |w| and horizontal speed
+  double accel_max_m_s2 = 15.0;       ///< largest believable |acceleration| per axis
+  double velocity_margin_m_s = 0.3;   ///< noise allowance of the DVL's acceleration limit
+  double yaw_rate_max_rad_s = 2.0;    ///< largest believable |r|
+  double heading_margin_rad = 0.3;    ///< noise allowance of the heading's rate limit
+  double position_max_m = 20000.0;    ///< largest believable |x|, |y| from the origin
+  double position_margin_m = 5.0;     ///< noise allowance of the position's speed limit
+  std::uint32_t confirm_samples = 2;  ///< consistent samples that make a sensor trusted (>= 1)
+};
+
 struct FrontEndConfig {
   VelocityPolicy velocity_policy = VelocityPolicy::kFilter;
   NavFilterConfig nav{};   ///< used by VelocityPolicy::kFilter
@@ -117,6 +149,7 @@ struct FrontEndConfig {
   std::array<double, kSensorCount> timeout_ms{1000.0, 5000.0, 250.0, 100.0};
   /// Sensors whose loss must trigger the failsafe, per SensorId.
   std::array<bool, kSensorCount> required{true, true, true, true};
+  PlausibilityConfig plausibility{};
 };
 
 struct SensorCounters {
@@ -124,6 +157,10 @@ struct SensorCounters {
   std::uint32_t rejected_non_finite = 0;
   std::uint32_t rejected_out_of_order = 0;
   std::uint32_t invalid = 0;  ///< samples flagged invalid by the sensor (DVL: no bottom lock)
+  std::uint32_t rejected_future = 0;       ///< stamped after the step time
+  std::uint32_t rejected_too_old = 0;      ///< older than the sensor's timeout on arrival
+  std::uint32_t rejected_implausible = 0;  ///< outside the envelope or over a rate limit
+  std::uint32_t unconfirmed = 0;           ///< candidates replaced before the sensor was trusted
 };
 
 /// Bit of Health::failed_required_mask for the navigation filter (kFilter: health stale or
@@ -151,9 +188,13 @@ class SensorFrontEnd {
   bool on_ahrs(const AhrsSample& s);
   /// Counted with the AHRS (SensorId::kAhrs counters are for Ahrs frames; these have their own).
   bool on_ahrs_motion(const AhrsMotionSample& s);
-  /// The step time samples are handed over in (the filter rejects samples stamped after it).
-  /// Call before the step's on_*() calls.
-  void begin_step(TimeNs now_ns) { now_ns_ = now_ns; }
+  /// The step time samples are handed over in: the clock of the time rules above (and of the
+  /// filter's). Call before the step's on_*() calls; before the first call there is no clock and
+  /// only the order rule applies (unit tests of the estimators).
+  void begin_step(TimeNs now_ns) {
+    now_ns_ = now_ns;
+    clock_set_ = true;
+  }
 
   /// Advances the dead reckoning to now_ns and returns the estimate. Call once per control step
   /// with non-decreasing times. Fields of sensors never received are zero.
@@ -178,9 +219,17 @@ class SensorFrontEnd {
   void reset();
 
  private:
-  bool accept_time(SensorId id, TimeNs t_ns, bool finite);
-  /// Counts a sample flagged invalid; returns true when the sample is valid.
-  bool check_flag(SensorId id, bool valid);
+  /// Up to three values of one sample, in the sensor's order (DVL u v w; position x y; depth;
+  /// AHRS heading).
+  struct Values {
+    std::array<double, 3> v{};
+    std::size_t n = 0;
+  };
+  /// Rules 1-5 above for one sample; true when it is admitted as the sensor's new valid value.
+  bool admit(SensorId id, TimeNs t_ns, bool finite, bool flag_valid, bool in_envelope,
+             const Values& values);
+  /// The rate limits: can the vehicle go from `a` (at a_ns) to `b` (at b_ns)?
+  bool consistent(SensorId id, const Values& a, TimeNs a_ns, const Values& b, TimeNs b_ns) const;
   void mark_valid(SensorId id, TimeNs t_ns);
   void advance_dead_reckoning(TimeNs now_ns, const control::Vec4& body_vel);
   control::Vec4 predicted_velocity(TimeNs now_ns) const;
@@ -190,6 +239,7 @@ class SensorFrontEnd {
   NavFilter filter_;
   NavOutput nav_{};
   TimeNs now_ns_ = 0;
+  bool clock_set_ = false;
   SensorCounters motion_counters_{};
   TimeNs last_motion_ns_ = 0;
   bool have_motion_ = false;
@@ -199,6 +249,10 @@ class SensorFrontEnd {
   std::array<bool, kSensorCount> have_valid_{};
   std::array<bool, kSensorCount> have_seen_{};
   std::array<bool, kSensorCount> latest_invalid_{};
+  std::array<Values, kSensorCount> valid_values_{};  ///< the latest valid sample's values
+  std::array<Values, kSensorCount> candidate_{};     ///< untrusted sensor: the latest candidate
+  std::array<TimeNs, kSensorCount> candidate_ns_{};
+  std::array<std::uint32_t, kSensorCount> candidate_count_{};  ///< consistent candidates in a row
 
   DvlSample dvl_{};
   DepthSample depth_{};
