@@ -12,7 +12,8 @@ add_library(auv_firmware STATIC
   src/firmware_loop.cpp
   src/realtime.cpp
   src/summary.cpp
-  src/time_base.cpp)
+  src/time_base.cpp
+  src/loop_events.cpp)
 target_include_directories(auv_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(auv_firmware PUBLIC auv_control auv_hal Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_firmware PUBLIC

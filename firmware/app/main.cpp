@@ -3,10 +3,12 @@
 // Exit codes: 0 normal stop (signal, --duration-s, lock-step idle), 1 run-time failure (CAN
 // interface, log file), 2 bad command line or config.
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
@@ -83,6 +85,16 @@ int main(int argc, char** argv) {
                                       : static_cast<auv::hal::CanBus&>(socket_bus);
 
   auv::firmware::FirmwareLoop loop(cfg, bus);
+  // Mode changes, failsafe causes and refused-input summaries, written by this thread (the loop
+  // only queues them; loop_events.hpp).
+  std::atomic<bool> events_done{false};
+  std::thread event_logger([&loop, &events_done] {
+    while (!events_done.load()) {
+      (void)auv::firmware::drain_events(loop.events(), stderr);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    (void)auv::firmware::drain_events(loop.events(), stderr);
+  });
   loop.announce();
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -90,6 +102,7 @@ int main(int argc, char** argv) {
   const auv::firmware::TimeNs period_ns =
       static_cast<auv::firmware::TimeNs>(cfg.loop.period_ms * 1e6);
   auv::firmware::TimingStats timing;
+  auv::firmware::StopReason stop_reason = auv::firmware::StopReason::kSignal;
   if (lockstep) {
     std::printf("auv-fw: lock-step on %s, one step per Sync\n", iface.c_str());
     std::fflush(stdout);
@@ -113,6 +126,7 @@ int main(int argc, char** argv) {
       if (r.frames == 0) {
         const auv::firmware::TimeNs now = auv::hal::monotonic_ns();
         if (static_cast<double>(now - last_sync) * 1e-9 > idle_timeout_s) {
+          stop_reason = auv::firmware::StopReason::kIdle;
           break;
         }
         // Until the first Sync, repeat the boot heartbeat so a simulator started later sees it.
@@ -134,7 +148,14 @@ int main(int argc, char** argv) {
     const auto max_steps =
         duration_s > 0.0 ? static_cast<std::uint64_t>(duration_s * 1e3 / cfg.loop.period_ms) : 0U;
     timing = auv::firmware::run_realtime(loop, period_ns, g_stop, max_steps);
+    if (!g_stop.load()) {
+      stop_reason = auv::firmware::StopReason::kDuration;
+    }
   }
+  // Thrusters off now, not after the ESCs' timeout: disarmed zero setpoints on every way out.
+  loop.shutdown(stop_reason);
+  events_done.store(true);
+  event_logger.join();
   auv::firmware::print_summary(stdout, loop, timing);
   log_writer.flush();
   return 0;

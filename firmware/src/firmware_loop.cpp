@@ -285,8 +285,13 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   if (time_base_restart_) {
     time_base_restart_ = false;
     restart_time_base(now_ns);
+    LoopEvent e;
+    e.kind = LoopEventKind::kTimeBaseRestart;
+    e.time_ns = 0;
+    push_event(e);
   }
   ++counters_.steps;
+  last_step_ns_ = now_ns;
 
   // 1. Inputs: sensor samples and heartbeats first, so commands see this step's health.
   front_end_.begin_step(now_ns);
@@ -412,11 +417,92 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   r.mode = mode;
   r.tracking = mode == Mode::kArmed && tracking_;
   r.setpoints_armed = armed_out;
+  report_events(now_ns, mode);
   previous_mode_ = mode;
 
   // 3. Outputs: setpoints first (the latency-critical frames), then telemetry.
   send_setpoints(r.allocation, armed_out);
   send_telemetry(now_ns);
+}
+
+std::array<std::uint64_t, kRejectCountKinds> FirmwareLoop::reject_totals() const {
+  std::array<std::uint64_t, kRejectCountKinds> t{};
+  for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
+    t[i - 1] = receiver_.rejected(static_cast<proto::RejectReason>(i));
+  }
+  const auto at = [&](RejectCount c) -> std::uint64_t& { return t[static_cast<std::size_t>(c)]; };
+  at(RejectCount::kSync) = counters_.sync_rejected;
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    const SensorCounters& c = front_end_.counters(static_cast<SensorId>(i));
+    at(RejectCount::kSampleFuture) += c.rejected_future;
+    at(RejectCount::kSampleTooOld) += c.rejected_too_old;
+    at(RejectCount::kSampleOutOfOrder) += c.rejected_out_of_order;
+    at(RejectCount::kSampleImplausible) += c.rejected_implausible;
+  }
+  const SensorCounters& m = front_end_.motion_counters();
+  at(RejectCount::kSampleFuture) += m.rejected_future;
+  at(RejectCount::kSampleTooOld) += m.rejected_too_old;
+  at(RejectCount::kSampleOutOfOrder) += m.rejected_out_of_order;
+  at(RejectCount::kSampleImplausible) += m.rejected_implausible;
+  at(RejectCount::kQueueOverflow) = counters_.queue_overflows;
+  at(RejectCount::kCommand) = modes_.counters().commands_rejected + counters_.bad_trajectory_id +
+                              counters_.bad_controller_id;
+  return t;
+}
+
+void FirmwareLoop::report_events(TimeNs now_ns, Mode mode) {
+  const TimeNs t_ns = now_ns - start_ns_;
+  if (mode != previous_mode_) {
+    LoopEvent e;
+    e.kind = LoopEventKind::kModeChange;
+    e.time_ns = t_ns;
+    e.from = previous_mode_;
+    e.to = mode;
+    e.causes = modes_.failsafe_causes();
+    e.failed_sensors = last_.health.failed_required_mask;
+    push_event(e);
+  }
+  // Refused input: at most one summary per kRejectSummaryPeriodNs, only when something new.
+  if (reject_reported_ && now_ns >= last_reject_report_ns_ &&
+      now_ns - last_reject_report_ns_ < kRejectSummaryPeriodNs) {
+    return;
+  }
+  const std::array<std::uint64_t, kRejectCountKinds> totals = reject_totals();
+  LoopEvent e;
+  e.kind = LoopEventKind::kRejectSummary;
+  e.time_ns = t_ns;
+  bool any = false;
+  for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
+    const std::uint64_t d = totals[i] - reported_rejects_[i];
+    e.counts[i] = static_cast<std::uint32_t>(std::min<std::uint64_t>(d, 0xFFFFFFFFU));
+    any = any || d != 0;
+  }
+  if (!any) {
+    return;
+  }
+  reported_rejects_ = totals;
+  reject_reported_ = true;
+  last_reject_report_ns_ = now_ns;
+  push_event(e);
+}
+
+void FirmwareLoop::shutdown(StopReason reason) {
+  modes_.command(Command{CommandKind::kDisarm});
+  tracking_ = false;
+  AllocationResult zero = allocator_.allocate(control::Vec4::Zero());
+  zero.thrust_n.setZero();
+  send_setpoints(zero, false);
+  proto::Heartbeat hb;
+  hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
+  hb.state = proto::NodeState::kStopping;
+  hb.uptime_s =
+      static_cast<std::uint32_t>(std::max<TimeNs>(last_step_ns_ - start_ns_, 0) / kNsPerS);
+  send_message(hb);
+  LoopEvent e;
+  e.kind = LoopEventKind::kStop;
+  e.time_ns = last_step_ns_ - start_ns_;
+  e.stop = reason;
+  push_event(e);
 }
 
 void FirmwareLoop::send(const proto::Encoded& e) {

@@ -5,6 +5,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     sensor_frontend_test.cpp
     mode_manager_test.cpp
     config_test.cpp
+    fault_matrix_test.cpp
     firmware_loop_test.cpp
     nav_filter_test.cpp
     realtime_test.cpp

@@ -37,14 +37,64 @@ inline FirmwareConfig default_config() {
   return cfg;
 }
 
+/// The firmware's side of the bus with injectable faults: a full transmit queue (ENOBUFS: sends
+/// answer kNoSpace) or a dead interface (bus-off / link down: sends answer kError, nothing is
+/// received). Pass-through by default.
+class FaultBus final : public hal::CanBus {
+ public:
+  explicit FaultBus(hal::CanBus& inner) : inner_(inner) {}
+  hal::SendResult send(const hal::CanFrame& frame) override {
+    if (down) {
+      ++refused;
+      return hal::SendResult::kError;
+    }
+    if (no_space) {
+      ++refused;
+      return hal::SendResult::kNoSpace;
+    }
+    return inner_.send(frame);
+  }
+  bool receive(hal::RxFrame& out) override {
+    if (down) {
+      // Frames sent while the interface is down never reach this node.
+      while (inner_.receive(out)) {
+      }
+      return false;
+    }
+    return inner_.receive(out);
+  }
+  hal::BusStats stats() const override { return inner_.stats(); }
+  bool no_space = false;
+  bool down = false;
+  std::uint64_t refused = 0;
+
+ private:
+  hal::CanBus& inner_;
+};
+
 class LoopBench {
  public:
   explicit LoopBench(const FirmwareConfig& cfg)
       : bus_(make_bus_config()),
         vehicle_(bus_.attach()),
         fw_port_(bus_.attach()),
-        loop_(cfg, *fw_port_),
+        fault_bus_(*fw_port_),
+        loop_(cfg, fault_bus_),
         period_ns_(static_cast<TimeNs>(cfg.loop.period_ms * 1e6)) {}
+
+  /// Arms the vehicle the way the topside does (Command arm).
+  void arm() { send_command(proto::CommandCode::kArm); }
+  /// Real-time scheduling instead of lock-step: poll everything waiting, step at the bench's
+  /// clock, drain, advance one period (no Sync frame).
+  void rt_step() {
+    bus_.set_time_ns(now_ns_);
+    for (int i = 0; i < 1000 && loop_.poll(false).frames > 0; ++i) {
+    }
+    loop_.step(now_ns_, index_++);
+    drain_vehicle();
+    now_ns_ += period_ns_;
+  }
+  FaultBus& faults() { return fault_bus_; }
 
   /// Encodes and sends one message from the vehicle side with its own rolling counter.
   template <typename M>
@@ -133,6 +183,11 @@ class LoopBench {
       } else if (const auto* lt = std::get_if<proto::LoopTiming>(&d.msg)) {
         loop_timing_ = *lt;
         ++loop_timing_frames_;
+      } else if (const auto* hb = std::get_if<proto::Heartbeat>(&d.msg)) {
+        if (hb->node_id == static_cast<std::uint8_t>(proto::NodeId::kFirmware)) {
+          firmware_heartbeat_ = *hb;
+          ++firmware_heartbeats_;
+        }
       } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
         time_sync_ = *ts;
         time_sync_step_ = loop_.counters().steps;
@@ -164,6 +219,11 @@ class LoopBench {
   std::uint64_t time_sync_step() const { return time_sync_step_; }
   std::uint64_t time_sync_frames() const { return time_sync_frames_; }
   TimeNs now_ns() const { return now_ns_; }
+  /// Moves the bench's clock (the next Sync or rt_step runs at this time).
+  void set_now_ns(TimeNs t_ns) { now_ns_ = t_ns; }
+  /// The firmware's latest heartbeat as received, and how many arrived.
+  const proto::Heartbeat& firmware_heartbeat() const { return firmware_heartbeat_; }
+  std::uint64_t firmware_heartbeats() const { return firmware_heartbeats_; }
 
  private:
   static hal::VirtualBusConfig make_bus_config() {
@@ -176,6 +236,7 @@ class LoopBench {
   hal::VirtualBus bus_;
   hal::VirtualBusNode* vehicle_;
   hal::VirtualBusNode* fw_port_;
+  FaultBus fault_bus_;
   FirmwareLoop loop_;
   TimeNs period_ns_;
   TimeNs now_ns_ = 0;
@@ -186,6 +247,8 @@ class LoopBench {
   proto::LoopTiming loop_timing_{};
   std::uint64_t loop_timing_frames_ = 0;
   proto::TimeSync time_sync_{};
+  proto::Heartbeat firmware_heartbeat_{};
+  std::uint64_t firmware_heartbeats_ = 0;
   std::uint64_t time_sync_step_ = 0;
   std::uint64_t time_sync_frames_ = 0;
 };

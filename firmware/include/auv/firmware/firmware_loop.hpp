@@ -27,6 +27,7 @@
 #include "auv/control/tracking_controller.hpp"
 #include "auv/firmware/allocation.hpp"
 #include "auv/firmware/config.hpp"
+#include "auv/firmware/loop_events.hpp"
 #include "auv/firmware/mode_manager.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
 #include "auv/firmware/thruster_model.hpp"
@@ -131,6 +132,14 @@ class FirmwareLoop {
   /// in ControllerStatus (lock-step: the Sync's index, so the simulator can match the answer).
   void step(TimeNs now_ns, std::uint32_t step_index);
 
+  /// The last act before the program exits (signal, duration, idle timeout, fatal error): sends
+  /// disarmed, zero-thrust setpoints and a heartbeat in state kStopping, so the thrusters stop
+  /// now rather than after the ESCs' own timeout, and queues a kStop event. Disarms the loop.
+  void shutdown(StopReason reason);
+
+  /// Events for the logger thread (the consumer side of the ring; loop_events.hpp).
+  LoopEventRing& events() { return events_; }
+
   /// Start-up: sends one heartbeat in state kBooting, so a lock-step simulator on another
   /// process knows the firmware is listening before it sends the first Sync.
   void announce();
@@ -176,6 +185,10 @@ class FirmwareLoop {
   void send_message(const M& msg);
   void send_setpoints(const AllocationResult& alloc, bool armed);
   void send_telemetry(TimeNs now_ns);
+  /// Mode-change and rate-limited reject-summary events of this step.
+  void report_events(TimeNs now_ns, Mode mode);
+  std::array<std::uint64_t, kRejectCountKinds> reject_totals() const;
+  void push_event(const LoopEvent& e) { (void)events_.try_push(e); }
   control::Vec4 hold_depth_force() const;
 
   FirmwareConfig cfg_;
@@ -218,6 +231,12 @@ class FirmwareLoop {
   TimeNs sync_candidate_ns_ = 0;
   std::uint32_t sync_candidates_ = 0;
   bool time_base_restart_ = false;
+
+  LoopEventRing events_{};
+  std::array<std::uint64_t, kRejectCountKinds> reported_rejects_{};
+  TimeNs last_reject_report_ns_ = 0;
+  bool reject_reported_ = false;
+  TimeNs last_step_ns_ = 0;
 
   StepReport last_{};
   LoopCounters counters_{};

@@ -1,0 +1,75 @@
+// Loop events: what an operator must see in auv-fw's log (mode changes with their failsafe
+// causes, rate-limited summaries of refused input by reason, a new time base, the stop), handed
+// from the loop to a logger thread through hal::SpscRing so the loop never formats, allocates or
+// writes. The logger formats each event with format_event() (one line, no trailing newline).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <string_view>
+
+#include "auv/firmware/mode_manager.hpp"
+#include "auv/firmware/time_base.hpp"
+#include "auv/hal/spsc_ring.hpp"
+
+namespace auv::firmware {
+
+enum class LoopEventKind : std::uint8_t {
+  kModeChange = 0,       ///< from -> to; causes and failed_sensors when `to` is the failsafe
+  kRejectSummary = 1,    ///< refused input since the previous summary, by RejectCount
+  kTimeBaseRestart = 2,  ///< a new time base (kSyncReanchorCount consistent Syncs)
+  kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
+};
+
+/// Why the loop stopped (kStop).
+enum class StopReason : std::uint8_t { kSignal = 0, kDuration = 1, kIdle = 2, kFatal = 3 };
+
+/// Indices of LoopEvent::counts for kRejectSummary.
+enum class RejectCount : std::uint8_t {
+  kUnsupportedFrame = 0,
+  kUnknownId,
+  kWrongLength,
+  kBadCrc,
+  kRepeatedCounter,
+  kSkippedCounter,
+  kOutOfRange,
+  kSync,               ///< Syncs refused by the time rules
+  kSampleFuture,       ///< sensor samples stamped after now
+  kSampleTooOld,       ///< older than their sensor's timeout on arrival
+  kSampleOutOfOrder,   ///< older than the latest admitted one
+  kSampleImplausible,  ///< outside the envelope or over a rate limit
+  kQueueOverflow,      ///< decoded messages dropped (kMaxQueuedMessages)
+  kCommand,            ///< commands refused (mode rules, bad trajectory or controller id)
+  kCount,
+};
+inline constexpr std::size_t kRejectCountKinds = static_cast<std::size_t>(RejectCount::kCount);
+std::string_view to_string(RejectCount c);
+
+/// Minimum time between two kRejectSummary events.
+inline constexpr TimeNs kRejectSummaryPeriodNs = 1'000'000'000;
+
+struct LoopEvent {
+  LoopEventKind kind = LoopEventKind::kModeChange;
+  TimeNs time_ns = 0;  ///< step time, relative to the loop's first step
+  Mode from = Mode::kDisarmed;
+  Mode to = Mode::kDisarmed;
+  std::uint8_t causes = 0;          ///< failsafe causes (kCause* bits)
+  std::uint8_t failed_sensors = 0;  ///< Health::failed_required_mask
+  StopReason stop = StopReason::kSignal;
+  std::array<std::uint32_t, kRejectCountKinds> counts{};  ///< kRejectSummary deltas
+};
+
+/// Events waiting for the logger; a full ring drops the newest (counted by the ring).
+using LoopEventRing = hal::SpscRing<LoopEvent, 64>;
+
+/// One line for `e` in `buf` (always NUL-terminated, truncated to `size`); returns its length.
+/// Allocation-free, but meant for the logger thread, not the loop.
+std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size);
+
+/// Consumer side: pops every waiting event and writes one line each to `out`; returns how many.
+/// Call from the logger thread only (one consumer).
+std::size_t drain_events(LoopEventRing& ring, std::FILE* out);
+
+}  // namespace auv::firmware

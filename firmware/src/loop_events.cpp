@@ -1,0 +1,154 @@
+#include "auv/firmware/loop_events.hpp"
+
+#include <algorithm>
+#include <cinttypes>
+#include <cstdarg>
+#include <cstdio>
+#include <utility>
+
+#include "auv/firmware/sensor_frontend.hpp"
+
+namespace auv::firmware {
+
+std::string_view to_string(RejectCount c) {
+  switch (c) {
+    case RejectCount::kUnsupportedFrame:
+      return "unsupported_frame";
+    case RejectCount::kUnknownId:
+      return "unknown_id";
+    case RejectCount::kWrongLength:
+      return "wrong_length";
+    case RejectCount::kBadCrc:
+      return "bad_crc";
+    case RejectCount::kRepeatedCounter:
+      return "repeated_counter";
+    case RejectCount::kSkippedCounter:
+      return "skipped_counter";
+    case RejectCount::kOutOfRange:
+      return "out_of_range";
+    case RejectCount::kSync:
+      return "sync_time";
+    case RejectCount::kSampleFuture:
+      return "sample_future";
+    case RejectCount::kSampleTooOld:
+      return "sample_too_old";
+    case RejectCount::kSampleOutOfOrder:
+      return "sample_out_of_order";
+    case RejectCount::kSampleImplausible:
+      return "sample_implausible";
+    case RejectCount::kQueueOverflow:
+      return "queue_overflow";
+    case RejectCount::kCommand:
+      return "command";
+    case RejectCount::kCount:
+      break;
+  }
+  return "unknown";
+}
+
+namespace {
+
+std::string_view stop_text(StopReason r) {
+  switch (r) {
+    case StopReason::kSignal:
+      return "signal";
+    case StopReason::kDuration:
+      return "duration reached";
+    case StopReason::kIdle:
+      return "no Sync within the idle timeout";
+    case StopReason::kFatal:
+      return "fatal error";
+  }
+  return "unknown";
+}
+
+/// Appends to buf at len (snprintf semantics, never past size).
+__attribute__((format(printf, 4, 5))) void append(char* buf, std::size_t size, std::size_t& len,
+                                                  const char* fmt, ...) {
+  if (len + 1 >= size) {
+    return;
+  }
+  std::va_list args;
+  va_start(args, fmt);
+  const int n = std::vsnprintf(buf + len, size - len, fmt, args);
+  va_end(args);
+  if (n > 0) {
+    len = std::min(size - 1, len + static_cast<std::size_t>(n));
+  }
+}
+
+}  // namespace
+
+std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
+  if (size == 0) {
+    return 0;
+  }
+  buf[0] = '\0';
+  std::size_t len = 0;
+  append(buf, size, len, "auv-fw: t=%.3f s ", static_cast<double>(e.time_ns) * 1e-9);
+  switch (e.kind) {
+    case LoopEventKind::kModeChange:
+      append(buf, size, len, "mode %s -> %s", to_string(e.from).data(), to_string(e.to).data());
+      if (e.to == Mode::kFailsafe) {
+        append(buf, size, len, " (causes:");
+        constexpr std::array<std::pair<std::uint8_t, const char*>, 4> kCauses{{
+            {kCauseTopsideHeartbeat, " topside_heartbeat"},
+            {kCauseSimulatorHeartbeat, " simulator_heartbeat"},
+            {kCauseSensor, " sensor"},
+            {kCauseNonFinite, " non_finite"},
+        }};
+        for (const auto& [bit, name] : kCauses) {
+          if ((e.causes & bit) != 0) {
+            append(buf, size, len, "%s", name);
+          }
+        }
+        for (std::size_t i = 0; i < kSensorCount; ++i) {
+          if ((e.failed_sensors & (1U << i)) != 0) {
+            append(buf, size, len, " %s", to_string(static_cast<SensorId>(i)).data());
+          }
+        }
+        if ((e.failed_sensors & kNavFailedBit) != 0) {
+          append(buf, size, len, " navigation");
+        }
+        append(buf, size, len, ")");
+      }
+      break;
+    case LoopEventKind::kRejectSummary: {
+      append(buf, size, len, "refused since the last report:");
+      for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
+        if (e.counts[i] != 0) {
+          append(buf, size, len, " %s %" PRIu32, to_string(static_cast<RejectCount>(i)).data(),
+                 e.counts[i]);
+        }
+      }
+      break;
+    }
+    case LoopEventKind::kTimeBaseRestart:
+      append(buf, size, len,
+             "new time base (consistent Syncs from another clock): samples, heartbeats and "
+             "telemetry of the old one forgotten");
+      break;
+    case LoopEventKind::kStop:
+      append(buf, size, len, "stop (%s): disarmed zero-thrust setpoints sent",
+             stop_text(e.stop).data());
+      break;
+  }
+  return len;
+}
+
+std::size_t drain_events(LoopEventRing& ring, std::FILE* out) {
+  std::size_t n = 0;
+  LoopEvent e;
+  std::array<char, 512> line{};
+  while (ring.try_pop(e)) {
+    format_event(e, line.data(), line.size());
+    std::fprintf(out, "%s\n", line.data());
+    ++n;
+  }
+  if (n > 0) {
+    std::fflush(out);
+  }
+  return n;
+}
+
+}  // namespace auv::firmware
