@@ -56,10 +56,23 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
     const SensorCounters& s = loop.front_end().counters(id);
     std::fprintf(out,
                  "sensor_%s: accepted %u invalid %u rejected_non_finite %u rejected_out_of_order "
+                 "%u rejected_future %u rejected_too_old %u rejected_implausible %u unconfirmed "
                  "%u\n",
                  to_string(id).data(), s.accepted, s.invalid, s.rejected_non_finite,
-                 s.rejected_out_of_order);
+                 s.rejected_out_of_order, s.rejected_future, s.rejected_too_old,
+                 s.rejected_implausible, s.unconfirmed);
   }
+  const SensorCounters& motion = loop.front_end().motion_counters();
+  std::fprintf(out,
+               "sensor_ahrs_motion: accepted %u invalid %u rejected_non_finite %u "
+               "rejected_out_of_order %u rejected_future %u rejected_too_old %u "
+               "rejected_implausible %u\n",
+               motion.accepted, motion.invalid, motion.rejected_non_finite,
+               motion.rejected_out_of_order, motion.rejected_future, motion.rejected_too_old,
+               motion.rejected_implausible);
+  std::fprintf(out, "bad_trajectory_id: %" PRIu64 "\n", c.bad_trajectory_id);
+  std::fprintf(out, "bad_controller_id: %" PRIu64 "\n", c.bad_controller_id);
+  std::fprintf(out, "events_dropped: %" PRIu64 "\n", loop.events_dropped());
   // The time base: TimeSyncs sent as master, and each sensor's sample age when applied (now -
   // sample time on the firmware's clock): a sensor stamped in another clock shows here.
   const TimeBase& tb = loop.time_base();

@@ -54,6 +54,17 @@ if(TARGET auv-sim AND TARGET auv_sim_can)
     TIMEOUT 300)
 endif()
 
+# The fault matrix's bus subset on a real vcan0 (label vcan): a cangen flood, bad-CRC and replayed
+# frames with cansend, a valid stray Sync, and the clean stop (docs/firmware.md, "Fault matrix").
+if(TARGET auv-sim AND TARGET auv_sim_can)
+  auv_add_vcan_test(NAME vcan.faults
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_faults.sh $<TARGET_FILE:auv-fw>
+            $<TARGET_FILE:auv-sim>
+            ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
+            ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+    TIMEOUT 400)
+endif()
+
 # The simulator's CAN node (host only).
 if(TARGET auv_sim_can)
   auv_add_gtest(NAME auv_sim_can_node_tests

@@ -60,12 +60,22 @@ sleep 1
 canplayer -I "$work/one/traffic.log" "$iface=vcan0" || fail "canplayer exited $?"
 wait "$fw_pid" || fail "replayed auv-fw exited $?"
 # The replayed firmware's own sends: setpoint frames in its log (its kernel filter drops the
-# recorded ones canplayer also puts on the bus).
-setpoints "$work/fw_replay.log" >"$work/sp_replay.txt"
+# recorded ones canplayer also puts on the bus), then its clean stop's three disarmed, zero
+# frames (ThrusterSetpoints0..2: byte 1's armed bit clear, thrust bytes zero).
+setpoints "$work/fw_replay.log" >"$work/sp_replay_all.txt"
+head -n -3 "$work/sp_replay_all.txt" >"$work/sp_replay.txt"
 if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_replay.txt"; then
   pass "replay: canplayer into auv-fw gives the same setpoints ($n_one frames)"; else
   fail "replay: setpoints differ ($n_one vs $(wc -l <"$work/sp_replay.txt") frames)"
   diff "$work/sp_one.txt" "$work/sp_replay.txt" | head -5; fi
+stop_frames=0
+while read -r f; do
+  d="${f#*#}"
+  if [ $(( 0x${d:2:2} & 0x10 )) -eq 0 ] && [ -z "$(echo "${d:4}" | tr -d 0)" ]; then
+    stop_frames=$((stop_frames + 1)); fi
+done < <(tail -n 3 "$work/sp_replay_all.txt")
+if [ "$stop_frames" -eq 3 ]; then pass "stop: auv-fw's last setpoint frames are disarmed and zero"; else
+  fail "stop: $stop_frames of the last 3 setpoint frames disarmed and zero"; tail -n 3 "$work/sp_replay_all.txt"; fi
 
 # 4. Real time, two processes, each on its own clock. The guest's emulated (TCG) timing stalls
 # for up to ~0.2 s when the host is busy, longer than the 100 ms AHRS timeout, so this run relaxes

@@ -139,6 +139,8 @@ class FirmwareLoop {
 
   /// Events for the logger thread (the consumer side of the ring; loop_events.hpp).
   LoopEventRing& events() { return events_; }
+  /// Events lost to a full ring (the logger fell behind).
+  std::uint64_t events_dropped() const { return events_.dropped(); }
 
   /// Start-up: sends one heartbeat in state kBooting, so a lock-step simulator on another
   /// process knows the firmware is listening before it sends the first Sync.
