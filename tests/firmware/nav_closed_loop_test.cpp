@@ -48,20 +48,27 @@ double direct_rms(const RunSetup& s) {
   return d.metrics.position_rms_after_transient_m;
 }
 
-// GSTA+TDE on the paper's disturbed spiral at Ts = 50 ms: within 5 cm and within 2x the direct
-// loop; the filter's errors within 2 cm and 2 cm/s; NEES inside its 95 % bounds on >= 90 % of
-// the steps.
+// GSTA+TDE on the paper's disturbed spiral at Ts = 50 ms, over four sensor-noise seeds: each
+// within 5 cm and within 2x the direct loop, the filter's errors within 2 cm and 2 cm/s; NEES
+// inside its 95 % bounds on >= 90 % of the steps on average (one 40 s run's share moves by a few
+// per cent from seed to seed: 0.88-0.96 measured for seeds 1-4).
 TEST(NavClosedLoop, SpiralTs50WithThreeHertzDvl) {
-  const RunSetup s = load("spiral_disturbed_ts50.toml");
-  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
-  ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.missed_steps, 0U);
-  const double ideal = direct_rms(s);
-  EXPECT_LT(r.position_rms_m, 0.05);
-  EXPECT_LT(r.position_rms_m, 2.0 * ideal) << "ideal " << ideal;
-  EXPECT_LT(r.estimation.position_rms_m, 0.02);
-  EXPECT_LT(r.estimation.velocity_rms_m_s, 0.02);
-  EXPECT_GE(r.estimation.nees_in_bounds_share, 0.90);
+  double nees_share_sum = 0.0;
+  constexpr int kSeeds = 4;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    RunSetup s = load("spiral_disturbed_ts50.toml");
+    s.node.noise_seed = static_cast<std::uint64_t>(seed);
+    const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_EQ(r.missed_steps, 0U);
+    const double ideal = direct_rms(s);
+    EXPECT_LT(r.position_rms_m, 0.05) << "seed " << seed;
+    EXPECT_LT(r.position_rms_m, 2.0 * ideal) << "seed " << seed << ", ideal " << ideal;
+    EXPECT_LT(r.estimation.position_rms_m, 0.02) << "seed " << seed;
+    EXPECT_LT(r.estimation.velocity_rms_m_s, 0.02) << "seed " << seed;
+    nees_share_sum += r.estimation.nees_in_bounds_share;
+  }
+  EXPECT_GE(nees_share_sum / kSeeds, 0.90);
 }
 
 // Every other GSTA law within 5 cm at Ts = 50 ms (a law cannot beat the estimate it is given).
