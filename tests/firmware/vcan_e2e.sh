@@ -17,10 +17,8 @@ dur="${E2E_DURATION_S:-20}"
 rt_dur="${E2E_RT_DURATION_S:-22}"
 bound="${E2E_RMS_BOUND_M:-0.05}"
 work="$(mktemp -d /tmp/auv-fw-e2e.XXXXXX)"
-failures=0
-pass() { echo "e2e: PASS $*"; }
-fail() { echo "e2e: FAIL $*"; failures=$((failures + 1)); }
-value() { sed -n "s/^$1: //p" "$2" | head -n1; }
+CHECK_TAG=e2e
+. "$(dirname "$0")/vcan_checks.sh"  # pass, fail, value, field, ok, finish
 setpoints() { grep -E ' 10[0-2]#' "$1" | awk '{print $3}'; }
 
 echo "e2e: work dir $work, interface $iface, ${dur} s lock-step, ${rt_dur} s real time"
@@ -118,5 +116,4 @@ if awk -v r="$rt_rms" -v b="$rt_bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0)
   pass "real time tracking: position RMS $rt_rms m < $rt_bound m"; else
   fail "real time tracking: position RMS '$rt_rms' m, bound $rt_bound m"; fi
 
-echo "e2e: $failures failure(s)"
-[ "$failures" -eq 0 ]
+finish

@@ -15,11 +15,8 @@ iface="${AUV_E2E_IFACE:-vcan0}"
 dur="${FAULTS_DURATION_S:-10}"
 bound="${FAULTS_RMS_BOUND_M:-0.1}"
 work="$(mktemp -d /tmp/auv-faults.XXXXXX)"
-failures=0
-pass() { echo "faults: PASS $*"; }
-fail() { echo "faults: FAIL $*"; failures=$((failures + 1)); }
-value() { sed -n "s/^$1: //p" "$2" | head -n1; }
-ok() { awk -v a="$2" -v b="${3:-0}" "BEGIN { exit !($1) }"; }
+CHECK_TAG=faults
+. "$(dirname "$0")/vcan_checks.sh"  # pass, fail, value, field, ok, finish
 
 # CRC-8 SAE J1850 over (data ID low, data ID high, bytes 1..7), data ID = 1 << 11 | CAN ID
 # (docs/protocol.md): prints the frame ID#DATA with byte 0 set.
@@ -105,5 +102,4 @@ if [ -n "$last_sp" ] && [ "$(( 0x${last_sp:2:2} & 0x10 ))" -eq 0 ] && [ "${last_
   fail "last setpoints on the bus: '$last_sp'"; fi
 
 rm -rf "$work"
-[ "$failures" -eq 0 ] && echo "faults: all checks passed" || echo "faults: $failures check(s) failed"
-[ "$failures" -eq 0 ]
+finish

@@ -20,14 +20,8 @@ dur="${TIMESYNC_DURATION_S:-12}"
 offset_s="${TIMESYNC_CLOCK_OFFSET_S:-7.3}"
 bound="${TIMESYNC_RMS_BOUND_M:-1.0}"
 work="$(mktemp -d /tmp/auv-timesync.XXXXXX)"
-failures=0
-pass() { echo "timesync: PASS $*"; }
-fail() { echo "timesync: FAIL $*"; failures=$((failures + 1)); }
-value() { sed -n "s/^$1: //p" "$2" | head -n1; }
-# Field N (1-based, space separated) of a summary line "KEY: ...".
-field() { value "$1" "$3" | awk -v n="$2" '{print $n}'; }
-# awk comparison: ok "EXPR" (variables a, b)
-ok() { awk -v a="$2" -v b="${3:-0}" "BEGIN { exit !($1) }"; }
+CHECK_TAG=timesync
+. "$(dirname "$0")/vcan_checks.sh"  # pass, fail, value, field, ok, finish
 
 echo "timesync: work dir $work, interface $iface, ${dur} s real time, simulator clock ${offset_s} s off"
 
@@ -98,5 +92,4 @@ if ok "a >= 2" "${accepted:-0}" && ok "a != \"\" && a + 0 < b + 0" "$rms" "$boun
   pass "armed and tracked: $accepted commands accepted, position RMS $rms m < $bound m"; else
   fail "commands accepted '$accepted', position RMS '$rms' m (bound $bound m)"; fi
 
-echo "timesync: $failures failure(s)"
-[ "$failures" -eq 0 ]
+finish

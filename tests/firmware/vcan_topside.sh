@@ -13,9 +13,8 @@ set -uo pipefail
 fw="$1"; sim="$2"; top="$3"; decode="$4"; plot="$5"; dbc="$6"; scenario="$7"; fwcfg="$8"; nodecfg="$9"
 iface="${AUV_TOPSIDE_IFACE:-vcan0}"
 work="$(mktemp -d /tmp/auv-topside.XXXXXX)"
-failures=0
-pass() { echo "topside: PASS $*"; }
-fail() { echo "topside: FAIL $*"; failures=$((failures + 1)); }
+CHECK_TAG=topside
+. "$(dirname "$0")/vcan_checks.sh"  # pass, fail, value, field, ok, finish
 # The guest is emulated (TCG) and stalls under host load: generous acknowledgement timeout.
 T=("$top" --interface "$iface" --timeout-s 10)
 pids=()
@@ -150,5 +149,4 @@ if [ "$n_watch" -gt 10 ] && grep -q '"mode":"tracking"' "$work/watch.jsonl" &&
   pass "background watch: $n_watch snapshots, tracking seen, no failsafe"
 else fail "background watch: $n_watch snapshots"; tail -n 3 "$work/watch.jsonl"; cat "$work/watch.err"; fi
 
-echo "topside: $failures failure(s)"
-[ "$failures" -eq 0 ]
+finish
