@@ -7,6 +7,7 @@ add_library(auv_hal STATIC
   src/virtual_bus.cpp
   src/socketcan_bus.cpp
   src/candump_log.cpp
+  src/text_file.cpp
   src/realtime.cpp
   src/time_sync.cpp)
 target_include_directories(auv_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

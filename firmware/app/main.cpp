@@ -15,6 +15,7 @@
 #include "auv/firmware/realtime.hpp"
 #include "auv/firmware/summary.hpp"
 #include "auv/hal/candump_log.hpp"
+#include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 
@@ -46,7 +47,9 @@ int main(int argc, char** argv) {
                  "lock-step: stop when no Sync arrived for this long")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
+    return rc;
+  }
 
   auv::firmware::FirmwareConfig cfg;
   std::string error;

@@ -3,12 +3,12 @@
 #include <toml++/toml.h>
 
 #include <cmath>
-#include <fstream>
 #include <initializer_list>
 #include <optional>
 #include <sstream>
 
 #include "auv/hal/protocol.hpp"
+#include "auv/hal/text_file.hpp"
 
 namespace auv::firmware {
 namespace {
@@ -22,11 +22,29 @@ std::string fmt_number(double v) {
 /// Largest thrust a ThrusterSetpoints frame carries.
 constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
 
+// Bounds of the keys (docs/firmware.md, "Configuration bounds"): what the code can represent
+// (every ms -> ns conversion stays far inside int64, every square of a sigma stays finite) and
+// what a hovering AUV can do, with a wide margin.
+constexpr double kMaxTimeoutMs = 600000.0;  ///< 10 min, as [sensors] and [heartbeat]
+constexpr double kMaxMassKg = 1.0e6;        ///< masses, added masses, inertia (kg, kg m^2)
+constexpr double kMaxDamping = 1.0e6;       ///< linear and quadratic damping coefficients
+constexpr double kMaxForceN = 1.0e5;        ///< forces: limits, buoyancy, windup tolerance
+constexpr double kMaxGain = 1.0e6;          ///< GSTA gains, failsafe PD gains
+constexpr double kMaxPidGain = 1.0e7;       ///< PID gains (defaults are up to 8.3e3)
+constexpr double kMaxNoise = 1.0e3;         ///< filter sigmas and thresholds (SI units)
+constexpr double kMaxDepthM = 11000.0;      ///< deepest ocean
+constexpr double kMaxMissionS = 86400.0;    ///< reference times: one day
+constexpr double kMaxLeverArmM = 100.0;     ///< thruster position from the CG
+constexpr double kTwoPi = 6.283185307179586;
+
 enum class Bound : std::uint8_t {
   kAny,       ///< finite
   kPositive,  ///< > 0
   kNonNeg,    ///< >= 0
 };
+
+/// Whether the lower end of a number_in() interval is included.
+enum class Lower : std::uint8_t { kClosed, kOpen };
 
 /// Reads fields from one table, naming each by its full dotted path in error messages. The first
 /// error wins; later calls are no-ops, so a parse function can read everything and check once.
@@ -135,19 +153,55 @@ class Reader {
     out = v;
   }
 
-  /// A number in [lo, hi]: what the code can represent and the vehicle can do.
-  void number_in(std::string_view key, double& out, double lo, double hi) {
+  /// A number in [lo, hi] (in (lo, hi] with Lower::kOpen): what the code can represent and the
+  /// vehicle can do. Every bound is documented next to its key in docs/firmware.md.
+  void number_in(std::string_view key, double& out, double lo, double hi,
+                 Lower lower = Lower::kClosed) {
     double v = out;
     number(key, v, Bound::kAny);
     if (!ok()) {
       return;
     }
-    if (v < lo || v > hi) {
-      fail(field(key),
-           "must be in [" + fmt_number(lo) + ", " + fmt_number(hi) + "], got " + fmt_number(v));
+    if (!in_bounds(v, lo, hi, lower)) {
+      fail(field(key), "must be in " + interval_text(lo, hi, lower) + ", got " + fmt_number(v));
       return;
     }
     out = v;
+  }
+
+  static bool in_bounds(double v, double lo, double hi, Lower lower) {
+    return (lower == Lower::kOpen ? v > lo : v >= lo) && v <= hi;
+  }
+  static std::string interval_text(double lo, double hi, Lower lower) {
+    return (lower == Lower::kOpen ? "(" : "[") + fmt_number(lo) + ", " + fmt_number(hi) + "]";
+  }
+
+  /// A fixed-length array of numbers, each in [lo, hi] (or (lo, hi]).
+  template <std::size_t N>
+  void numbers_in(std::string_view key, std::array<double, N>& out, double lo, double hi,
+                  Lower lower = Lower::kClosed) {
+    std::array<double, N> a{};
+    numbers(key, a, Bound::kAny);
+    if (!ok()) {
+      return;
+    }
+    for (std::size_t i = 0; i < N; ++i) {
+      if (!in_bounds(a[i], lo, hi, lower)) {
+        fail(field(key) + "[" + std::to_string(i) + "]",
+             "must be in " + interval_text(lo, hi, lower) + ", got " + fmt_number(a[i]));
+        return;
+      }
+    }
+    out = a;
+  }
+
+  void vec4_in(std::string_view key, control::Vec4& out, double lo, double hi,
+               Lower lower = Lower::kClosed) {
+    std::array<double, 4> a{};
+    numbers_in(key, a, lo, hi, lower);
+    if (ok()) {
+      out << a[0], a[1], a[2], a[3];
+    }
   }
 
   void integer(std::string_view key, int& out, std::int64_t lo, std::int64_t hi) {
@@ -337,21 +391,17 @@ void read_failsafe(Reader r, FailsafeConfig& c) {
   if (r.ok() && !parse_failsafe_action(action, c.action)) {
     r.fail(r.field("action"), "must be \"zero_thrust\" or \"hold_depth\", got \"" + action + "\"");
   }
-  r.number("hold_depth_kp_n_per_m", c.hold_depth_kp_n_per_m, Bound::kNonNeg);
-  r.number("hold_depth_kd_n_s_per_m", c.hold_depth_kd_n_s_per_m, Bound::kNonNeg);
-  r.number("hold_depth_max_force_n", c.hold_depth_max_force_n, Bound::kPositive);
+  r.number_in("hold_depth_kp_n_per_m", c.hold_depth_kp_n_per_m, 0.0, kMaxGain);
+  r.number_in("hold_depth_kd_n_s_per_m", c.hold_depth_kd_n_s_per_m, 0.0, kMaxGain);
+  r.number_in("hold_depth_max_force_n", c.hold_depth_max_force_n, 0.0, kMaxForceN, Lower::kOpen);
 }
 
 void read_time(Reader r, TimeConfig& c) {
   std::initializer_list<std::string_view> keys = {"sync_period_ms", "dvl", "position", "depth",
                                                   "ahrs"};
   r.only(keys);
-  r.number("sync_period_ms", c.sync_period_ms, Bound::kPositive);
-  if (r.ok() && c.sync_period_ms > kMaxSyncPeriodMs) {
-    r.fail(r.field("sync_period_ms"), "must be <= " + fmt_number(kMaxSyncPeriodMs) +
-                                          " (followers pair TimeSyncs at most 1.5 s apart), got " +
-                                          fmt_number(c.sync_period_ms));
-  }
+  // At most 100 TimeSyncs per second; followers pair TimeSyncs at most 1.5 s apart.
+  r.number_in("sync_period_ms", c.sync_period_ms, 10.0, kMaxSyncPeriodMs);
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     Reader s = r.sub(to_string(static_cast<SensorId>(i)));
     s.only({"stamp", "receive_latency_ms"});
@@ -361,26 +411,26 @@ void read_time(Reader r, TimeConfig& c) {
     if (s.ok() && !parse_stamp_source(source, st.source)) {
       s.fail(s.field("stamp"), "must be \"sensor\" or \"receive\", got \"" + source + "\"");
     }
-    s.number("receive_latency_ms", st.receive_latency_ms, Bound::kNonNeg);
+    s.number_in("receive_latency_ms", st.receive_latency_ms, 0.0, 10000.0);
   }
 }
 
 void read_vehicle(Reader r, control::VehicleParams& p) {
   r.only({"m_u_kg", "m_v_kg", "m_w_kg", "i_r_kgm2", "k_u", "k_uu", "k_v", "k_vv", "k_w", "k_ww",
           "k_r", "k_rr", "buoyancy_w_n"});
-  r.number("m_u_kg", p.m_u_kg, Bound::kPositive);
-  r.number("m_v_kg", p.m_v_kg, Bound::kPositive);
-  r.number("m_w_kg", p.m_w_kg, Bound::kPositive);
-  r.number("i_r_kgm2", p.i_r_kgm2, Bound::kPositive);
-  r.number("k_u", p.k_u, Bound::kNonNeg);
-  r.number("k_uu", p.k_uu, Bound::kNonNeg);
-  r.number("k_v", p.k_v, Bound::kNonNeg);
-  r.number("k_vv", p.k_vv, Bound::kNonNeg);
-  r.number("k_w", p.k_w, Bound::kNonNeg);
-  r.number("k_ww", p.k_ww, Bound::kNonNeg);
-  r.number("k_r", p.k_r, Bound::kNonNeg);
-  r.number("k_rr", p.k_rr, Bound::kNonNeg);
-  r.number("buoyancy_w_n", p.buoyancy_w_n, Bound::kAny);
+  r.number_in("m_u_kg", p.m_u_kg, 0.0, kMaxMassKg, Lower::kOpen);
+  r.number_in("m_v_kg", p.m_v_kg, 0.0, kMaxMassKg, Lower::kOpen);
+  r.number_in("m_w_kg", p.m_w_kg, 0.0, kMaxMassKg, Lower::kOpen);
+  r.number_in("i_r_kgm2", p.i_r_kgm2, 0.0, kMaxMassKg, Lower::kOpen);
+  r.number_in("k_u", p.k_u, 0.0, kMaxDamping);
+  r.number_in("k_uu", p.k_uu, 0.0, kMaxDamping);
+  r.number_in("k_v", p.k_v, 0.0, kMaxDamping);
+  r.number_in("k_vv", p.k_vv, 0.0, kMaxDamping);
+  r.number_in("k_w", p.k_w, 0.0, kMaxDamping);
+  r.number_in("k_ww", p.k_ww, 0.0, kMaxDamping);
+  r.number_in("k_r", p.k_r, 0.0, kMaxDamping);
+  r.number_in("k_rr", p.k_rr, 0.0, kMaxDamping);
+  r.number_in("buoyancy_w_n", p.buoyancy_w_n, -kMaxForceN, kMaxForceN);
 }
 
 void read_controller(Reader r, control::ControllerConfig& c) {
@@ -393,25 +443,25 @@ void read_controller(Reader r, control::ControllerConfig& c) {
         r.field("kind"),
         "must be \"full_model\", \"nominal_gsta\", \"gsta_tde\" or \"pid\", got \"" + kind + "\"");
   }
-  r.vec4("gamma", c.gamma, Bound::kPositive);
-  r.vec4("k1", c.gsta.k1, Bound::kPositive);
-  r.vec4("k2", c.gsta.k2, Bound::kPositive);
-  r.vec4("mu1", c.gsta.mu1, Bound::kNonNeg);
-  r.vec4("mu2", c.gsta.mu2, Bound::kNonNeg);
-  r.vec4("mbar", c.mbar, Bound::kPositive);
-  r.vec4("delta", c.delta, Bound::kNonNeg);
+  r.vec4_in("gamma", c.gamma, 0.0, kMaxGain, Lower::kOpen);
+  r.vec4_in("k1", c.gsta.k1, 0.0, kMaxGain, Lower::kOpen);
+  r.vec4_in("k2", c.gsta.k2, 0.0, kMaxGain, Lower::kOpen);
+  r.vec4_in("mu1", c.gsta.mu1, 0.0, kMaxGain);
+  r.vec4_in("mu2", c.gsta.mu2, 0.0, kMaxGain);
+  r.vec4_in("mbar", c.mbar, 0.0, kMaxMassKg, Lower::kOpen);
+  r.vec4_in("delta", c.delta, 0.0, 1.0);
   double delay_ms = 0.0;
-  r.number("tde_delay_ms", delay_ms, Bound::kPositive);
+  r.number_in("tde_delay_ms", delay_ms, 0.0, 10000.0, Lower::kOpen);
   c.tde_delay_s = delay_ms * 1e-3;
-  r.vec4("mhat", c.mhat, Bound::kNonNeg);
-  r.vec4("force_limit", c.force_limit, Bound::kNonNeg);
-  r.number("windup_tolerance_n", c.windup_tolerance_n, Bound::kNonNeg);
+  r.vec4_in("mhat", c.mhat, 0.0, kMaxMassKg);
+  r.vec4_in("force_limit", c.force_limit, 0.0, kMaxForceN);
+  r.number_in("windup_tolerance_n", c.windup_tolerance_n, 0.0, kMaxForceN);
   Reader pid = r.sub("pid");
   pid.only({"kp", "ki", "kd", "integral_limit"});
-  pid.vec4("kp", c.pid.kp, Bound::kNonNeg);
-  pid.vec4("ki", c.pid.ki, Bound::kNonNeg);
-  pid.vec4("kd", c.pid.kd, Bound::kNonNeg);
-  pid.vec4("integral_limit", c.pid.integral_limit, Bound::kPositive);
+  pid.vec4_in("kp", c.pid.kp, 0.0, kMaxPidGain);
+  pid.vec4_in("ki", c.pid.ki, 0.0, kMaxPidGain);
+  pid.vec4_in("kd", c.pid.kd, 0.0, kMaxPidGain);
+  pid.vec4_in("integral_limit", c.pid.integral_limit, 0.0, 1e6, Lower::kOpen);
 }
 
 void read_heading_mode(Reader& r, control::HeadingMode& m) {
@@ -443,20 +493,20 @@ void read_trajectory(Reader r, control::TrajectoryConfig& c) {
   }
   Reader s = r.sub("spiral");
   s.only({"radius_m", "omega_rad_s", "descent_m_s", "heading_mode", "heading_rad"});
-  s.number("radius_m", c.spiral.radius_m, Bound::kNonNeg);
-  s.number("omega_rad_s", c.spiral.omega_rad_s, Bound::kAny);
-  s.number("descent_m_s", c.spiral.descent_m_s, Bound::kAny);
+  s.number_in("radius_m", c.spiral.radius_m, 0.0, 1000.0);
+  s.number_in("omega_rad_s", c.spiral.omega_rad_s, -10.0, 10.0);
+  s.number_in("descent_m_s", c.spiral.descent_m_s, -10.0, 10.0);
   read_heading_mode(s, c.spiral.heading_mode);
-  s.number("heading_rad", c.spiral.heading_rad, Bound::kAny);
+  s.number_in("heading_rad", c.spiral.heading_rad, -kTwoPi, kTwoPi);
   Reader d = r.sub("depth_yaw");
   d.only({"depth_start_m", "depth_end_m", "ramp_start_s", "ramp_end_s", "yaw_amplitude_rad",
           "yaw_frequency_hz"});
-  d.number("depth_start_m", c.depth_yaw.depth_start_m, Bound::kAny);
-  d.number("depth_end_m", c.depth_yaw.depth_end_m, Bound::kAny);
-  d.number("ramp_start_s", c.depth_yaw.ramp_start_s, Bound::kNonNeg);
-  d.number("ramp_end_s", c.depth_yaw.ramp_end_s, Bound::kNonNeg);
-  d.number("yaw_amplitude_rad", c.depth_yaw.yaw_amplitude_rad, Bound::kAny);
-  d.number("yaw_frequency_hz", c.depth_yaw.yaw_frequency_hz, Bound::kNonNeg);
+  d.number_in("depth_start_m", c.depth_yaw.depth_start_m, -kMaxDepthM, kMaxDepthM);
+  d.number_in("depth_end_m", c.depth_yaw.depth_end_m, -kMaxDepthM, kMaxDepthM);
+  d.number_in("ramp_start_s", c.depth_yaw.ramp_start_s, 0.0, kMaxMissionS);
+  d.number_in("ramp_end_s", c.depth_yaw.ramp_end_s, 0.0, kMaxMissionS);
+  d.number_in("yaw_amplitude_rad", c.depth_yaw.yaw_amplitude_rad, -kTwoPi, kTwoPi);
+  d.number_in("yaw_frequency_hz", c.depth_yaw.yaw_frequency_hz, 0.0, 10.0);
   if (d.ok() && c.depth_yaw.ramp_end_s <= c.depth_yaw.ramp_start_s) {
     d.fail(d.field("ramp_end_s"), "must be > ramp_start_s (" +
                                       fmt_number(c.depth_yaw.ramp_start_s) + "), got " +
@@ -489,43 +539,39 @@ void read_navigation(Reader r, NavFilterConfig& c) {
           "velocity_degraded_m_s",
           "velocity_stale_m_s",
           "dvl_aid_timeout_ms"});
-  r.number("fusion_delay_ms", c.fusion_delay_ms, Bound::kPositive);
-  r.number("imu_max_rate_hz", c.imu_max_rate_hz, Bound::kPositive);
-  r.number("imu_timeout_ms", c.imu_timeout_ms, Bound::kPositive);
-  r.number("heading_fusion_period_ms", c.heading_fusion_period_ms, Bound::kNonNeg);
-  r.number("accel_noise_m_s2_rt_hz", c.accel_noise_m_s2_rt_hz, Bound::kNonNeg);
-  r.number("accel_missing_noise_m_s2_rt_hz", c.accel_missing_noise_m_s2_rt_hz, Bound::kNonNeg);
-  r.number("accel_bias_noise_m_s3_rt_hz", c.accel_bias_noise_m_s3_rt_hz, Bound::kNonNeg);
-  r.number("gyro_noise_rad_s_rt_hz", c.gyro_noise_rad_s_rt_hz, Bound::kNonNeg);
-  r.number("gyro_bias_noise_rad_s2_rt_hz", c.gyro_bias_noise_rad_s2_rt_hz, Bound::kNonNeg);
-  r.number("position_noise_m_rt_s", c.position_noise_m_rt_s, Bound::kNonNeg);
-  r.number("dvl_noise_m_s", c.dvl_noise_m_s, Bound::kPositive);
-  r.number("position_noise_m", c.position_noise_m, Bound::kPositive);
-  r.number("depth_noise_m", c.depth_noise_m, Bound::kPositive);
-  r.number("heading_noise_rad", c.heading_noise_rad, Bound::kPositive);
-  r.numbers("gate_nis", c.gate_nis, Bound::kPositive);
-  r.number("gate_reset_ms", c.gate_reset_ms, Bound::kPositive);
-  r.number("init_velocity_m_s", c.init_velocity_m_s, Bound::kPositive);
-  r.number("init_accel_bias_m_s2", c.init_accel_bias_m_s2, Bound::kPositive);
-  r.number("init_gyro_bias_rad_s", c.init_gyro_bias_rad_s, Bound::kPositive);
-  r.number("position_degraded_m", c.position_degraded_m, Bound::kPositive);
-  r.number("position_stale_m", c.position_stale_m, Bound::kPositive);
-  r.number("velocity_degraded_m_s", c.velocity_degraded_m_s, Bound::kPositive);
-  r.number("velocity_stale_m_s", c.velocity_stale_m_s, Bound::kPositive);
-  r.number("dvl_aid_timeout_ms", c.dvl_aid_timeout_ms, Bound::kPositive);
+  r.number_in("fusion_delay_ms", c.fusion_delay_ms, 1.0, 2000.0);
+  r.number_in("imu_max_rate_hz", c.imu_max_rate_hz, 1.0, 2000.0);
+  r.number_in("imu_timeout_ms", c.imu_timeout_ms, 1.0, kMaxTimeoutMs);
+  r.number_in("heading_fusion_period_ms", c.heading_fusion_period_ms, 0.0, kMaxTimeoutMs);
+  r.number_in("accel_noise_m_s2_rt_hz", c.accel_noise_m_s2_rt_hz, 0.0, kMaxNoise);
+  r.number_in("accel_missing_noise_m_s2_rt_hz", c.accel_missing_noise_m_s2_rt_hz, 0.0, kMaxNoise);
+  r.number_in("accel_bias_noise_m_s3_rt_hz", c.accel_bias_noise_m_s3_rt_hz, 0.0, kMaxNoise);
+  r.number_in("gyro_noise_rad_s_rt_hz", c.gyro_noise_rad_s_rt_hz, 0.0, kMaxNoise);
+  r.number_in("gyro_bias_noise_rad_s2_rt_hz", c.gyro_bias_noise_rad_s2_rt_hz, 0.0, kMaxNoise);
+  r.number_in("position_noise_m_rt_s", c.position_noise_m_rt_s, 0.0, kMaxNoise);
+  r.number_in("dvl_noise_m_s", c.dvl_noise_m_s, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("position_noise_m", c.position_noise_m, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("depth_noise_m", c.depth_noise_m, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("heading_noise_rad", c.heading_noise_rad, 0.0, kMaxNoise, Lower::kOpen);
+  r.numbers_in("gate_nis", c.gate_nis, 0.0, 1e6, Lower::kOpen);
+  r.number_in("gate_reset_ms", c.gate_reset_ms, 1.0, kMaxTimeoutMs);
+  r.number_in("init_velocity_m_s", c.init_velocity_m_s, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("init_accel_bias_m_s2", c.init_accel_bias_m_s2, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("init_gyro_bias_rad_s", c.init_gyro_bias_rad_s, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("position_degraded_m", c.position_degraded_m, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("position_stale_m", c.position_stale_m, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("velocity_degraded_m_s", c.velocity_degraded_m_s, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("velocity_stale_m_s", c.velocity_stale_m_s, 0.0, kMaxNoise, Lower::kOpen);
+  r.number_in("dvl_aid_timeout_ms", c.dvl_aid_timeout_ms, 1.0, kMaxTimeoutMs);
 }
 
 void read_allocation(Reader r, AllocationConfig& c, ThrusterModelConfig& m) {
   r.only({"saturation", "thruster_time_constant_s", "telemetry_timeout_ms", "use_telemetry",
           "lag_compensation"});
   r.boolean("lag_compensation", m.lag_compensation);
-  r.number("thruster_time_constant_s", m.time_constant_s, Bound::kNonNeg);
+  r.number_in("thruster_time_constant_s", m.time_constant_s, 0.0, 10.0);
   r.number_in("telemetry_timeout_ms", m.telemetry_timeout_ms, 1.0, 60000.0);
   r.boolean("use_telemetry", m.use_telemetry);
-  if (r.ok() && m.time_constant_s > 10.0) {
-    r.fail(r.field("thruster_time_constant_s"),
-           "must be <= 10 s, got " + fmt_number(m.time_constant_s));
-  }
   std::string s;
   r.string("saturation", s);
   if (!r.ok())
@@ -559,9 +605,9 @@ void read_thrusters(Reader& root, FirmwareConfig& cfg) {
     t.only({"name", "x_m", "y_m", "direction", "max_thrust_n"});
     ThrusterSpec& spec = cfg.allocation.thrusters[i];
     t.string("name", cfg.thruster_names[i]);
-    t.number("x_m", spec.x_m, Bound::kAny);
-    t.number("y_m", spec.y_m, Bound::kAny);
-    t.numbers("direction", spec.direction, Bound::kAny);
+    t.number_in("x_m", spec.x_m, -kMaxLeverArmM, kMaxLeverArmM);
+    t.number_in("y_m", spec.y_m, -kMaxLeverArmM, kMaxLeverArmM);
+    t.numbers_in("direction", spec.direction, -1.0, 1.0);
     t.number("max_thrust_n", spec.max_thrust_n, Bound::kPositive);
     if (!t.ok())
       return;
@@ -598,6 +644,11 @@ void read_thrusters(Reader& root, FirmwareConfig& cfg) {
 
 bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& error) {
   error.clear();
+  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp).
+  if (const std::string bad = hal::utf8_error(toml_text); !bad.empty()) {
+    error = "config: " + bad;
+    return false;
+  }
   toml::table root;
   try {
     root = toml::parse(toml_text);
@@ -652,18 +703,12 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
 }
 
 bool load_config(const std::string& path, FirmwareConfig& out, std::string& error) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    error = "config: cannot open file \"" + path + "\"";
+  std::string text;
+  if (!hal::read_text_file(path, text, error)) {
+    error = "config: " + error;
     return false;
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) {
-    error = "config: cannot read file \"" + path + "\"";
-    return false;
-  }
-  return parse_config(text.str(), out, error);
+  return parse_config(text, out, error);
 }
 
 }  // namespace auv::firmware

@@ -1,5 +1,7 @@
 #include "auv/hal/candump_log.hpp"
 
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -44,6 +46,15 @@ bool parse_hex(std::string_view s, std::uint32_t& out) {
   }
   out = v;
   return true;
+}
+
+bool all_digits(std::string_view s) {
+  for (const char c : s) {
+    if (c < '0' || c > '9') {
+      return false;
+    }
+  }
+  return !s.empty();
 }
 
 std::string_view trim(std::string_view s) {
@@ -116,16 +127,28 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
     error = "timestamp is not seconds.fraction";
     return false;
   }
-  std::int64_t sec = 0;
-  std::int64_t frac = 0;
+  // Digits only on both sides: no sign (a negative time is not a wall time), no '+', no space.
   const std::string_view sec_text = stamp.substr(0, dot);
   const std::string_view frac_text = stamp.substr(dot + 1);
-  const auto r1 = std::from_chars(sec_text.data(), sec_text.data() + sec_text.size(), sec);
-  const auto r2 = std::from_chars(frac_text.data(), frac_text.data() + frac_text.size(), frac);
-  if (r1.ec != std::errc{} || r1.ptr != sec_text.data() + sec_text.size() || r2.ec != std::errc{} ||
-      r2.ptr != frac_text.data() + frac_text.size() || sec < 0) {
-    error = "timestamp is not seconds.fraction";
+  if (!all_digits(sec_text) || !all_digits(frac_text)) {
+    error = "timestamp is not seconds.fraction (digits only, not negative)";
     return false;
+  }
+  // Leading zeros are allowed (candump pads to 10 digits); the value must fit int64 ns.
+  std::string_view sec_digits = sec_text;
+  while (sec_digits.size() > 1 && sec_digits.front() == '0') {
+    sec_digits.remove_prefix(1);
+  }
+  std::int64_t sec = 0;
+  const auto r1 = std::from_chars(sec_digits.data(), sec_digits.data() + sec_digits.size(), sec);
+  if (r1.ec != std::errc{} || r1.ptr != sec_digits.data() + sec_digits.size() ||
+      sec > kMaxCandumpSeconds) {
+    error = "timestamp above " + std::to_string(kMaxCandumpSeconds) + " s";
+    return false;
+  }
+  std::int64_t frac = 0;
+  for (const char c : frac_text) {
+    frac = frac * 10 + (c - '0');
   }
   for (std::size_t i = frac_text.size(); i < 9; ++i) {
     frac *= 10;
@@ -177,6 +200,11 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
     return false;
   }
   if (!data_text.empty() && (data_text.front() == 'R' || data_text.front() == 'r')) {
+    if (f.error) {
+      // candump prints an error frame's data, never R: such a line would not come back the same.
+      error = "an error frame cannot be a remote frame";
+      return false;
+    }
     f.rtr = true;
     data_text.remove_prefix(1);
     if (!data_text.empty()) {
@@ -280,6 +308,12 @@ bool CandumpReader::open(const std::string& path, std::string& error) {
     return false;
   }
   owned_ = true;
+  struct stat st {};
+  if (::fstat(::fileno(file_), &st) == 0 && S_ISDIR(st.st_mode)) {
+    close();
+    error = path + ": is a directory, not a candump log";
+    return false;
+  }
   return true;
 }
 
@@ -305,17 +339,32 @@ bool CandumpReader::next(CandumpRecord& out) {
     line_.clear();
     int c = 0;
     bool any = false;
+    bool too_long = false;
     while ((c = std::fgetc(file_)) != EOF) {
       any = true;
       if (c == '\n') {
         break;
       }
-      line_.push_back(static_cast<char>(c));
+      if (line_.size() < kMaxCandumpLineLength) {
+        line_.push_back(static_cast<char>(c));
+      } else {
+        too_long = true;  // read on to the newline, keep nothing more
+      }
+    }
+    if (c == EOF && std::ferror(file_) != 0) {
+      read_error_ = std::strerror(errno);
+      return false;
     }
     if (!any) {
       return false;
     }
     ++line_number_;
+    if (too_long) {
+      ++bad_lines_;
+      last_error_ = "line " + std::to_string(line_number_) + ": longer than " +
+                    std::to_string(kMaxCandumpLineLength) + " characters";
+      continue;
+    }
     if (trim(line_).empty()) {
       continue;
     }
@@ -351,6 +400,11 @@ bool CandumpReplayBus::open(const std::string& path, std::string& error,
     rx.wall_time_ns = rec.wall_time_ns;
     rx.timestamp_ns = rec.wall_time_ns - first_ns;
     frames_.push_back(rx);
+  }
+  if (!reader.read_error().empty()) {
+    error = path + ": " + reader.read_error();
+    frames_.clear();
+    return false;
   }
   if (reader.bad_lines() != 0) {
     error = path + ": " + std::to_string(reader.bad_lines()) +

@@ -18,7 +18,14 @@
 // the row's time (zero-order hold; empty until the message was first seen). The counters go to
 // stderr in both modes.
 //
-// Exit status: 0 done, 1 rejected frames seen with --fail-on-reject, 2 usage or I/O error.
+// Exit status (docs/hal.md, "Exit codes"), the first that applies:
+//   2  bad input: a command-line error; a log that is missing, unreadable or a directory; a log
+//      with any malformed line (garbage, a binary file, a truncated line), with or without
+//      --fail-on-reject. Every well-formed line is still decoded and the counters printed, but a
+//      log that is not entirely candump text is not a faithful record of the bus.
+//   1  run-time failure: a live interface that cannot be opened, a read error part-way; or, with
+//      --fail-on-reject, a frame the codec rejected (CRC, counter, ID, length, range).
+//   0  the whole log (or the live capture) was read and, with --fail-on-reject, nothing rejected.
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <csignal>
@@ -29,6 +36,7 @@
 #include <vector>
 
 #include "auv/hal/candump_log.hpp"
+#include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
@@ -322,7 +330,7 @@ int main(int argc, char** argv) {
   app.add_option("-i,--interface", interface, "decode live from this SocketCAN interface");
   app.add_option("-n,--count", max_frames, "stop after this many frames (0 = no limit)");
   app.add_option("-t,--duration-s", duration_s, "live: stop after this many seconds (0 = until ^C)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e7));
   app.add_option("--max-counter-delta", max_delta, "largest accepted counter step (1..15)")
       ->check(CLI::Range(1, 15));
   app.add_flag("--no-counter-check", no_counter_check, "do not check rolling counters");
@@ -337,20 +345,15 @@ int main(int argc, char** argv) {
   app.add_flag("--signals", signals,
                "CSV, time-aligned: one row every --period-s, latest value of every signal")
       ->excludes(csv_opt);
-  app.add_option("--period-s", period_s, "--signals: row period")
-      ->check(CLI::PositiveNumber)
+  app.add_option("--period-s", period_s, "--signals: row period, 0.001 to 3600 s")
+      ->check(CLI::Range(1e-3, 3600.0))
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    (void)app.exit(e);
-    return 2;
+  if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
+    return rc;
   }
   if (log_path.empty() == interface.empty()) {
     std::fputs("auv-can-decode: give either a log file or --interface (see --help)\n", stderr);
-    return 2;
+    return kExitBadInput;
   }
 
   const LinkReceiverConfig rx_cfg{static_cast<std::uint8_t>(max_delta), !no_counter_check};
@@ -374,6 +377,7 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::uint64_t n = 0;
+  int input_status = kExitOk;  // kExitBadInput for a malformed log, kExitFailure for a read error
   if (!log_path.empty()) {
     CandumpReader reader;
     std::string error;
@@ -381,17 +385,28 @@ int main(int argc, char** argv) {
       reader.attach(stdin);
     } else if (!reader.open(log_path, error)) {
       std::fprintf(stderr, "auv-can-decode: %s\n", error.c_str());
-      return 2;
+      return kExitBadInput;
     }
     CandumpRecord rec;
     while (g_stop == 0 && (max_frames == 0 || n < max_frames) && reader.next(rec)) {
       sink(rec.wall_time_ns, rec.interface, rec.frame);
       ++n;
     }
+    const char* name = log_path == "-" ? "stdin" : log_path.c_str();
+    if (!reader.read_error().empty()) {
+      std::fprintf(stderr, "auv-can-decode: %s: read error after line %llu: %s\n", name,
+                   static_cast<unsigned long long>(reader.line_number()),
+                   reader.read_error().c_str());
+      input_status = reader.line_number() == 0 ? kExitBadInput : kExitFailure;
+    }
     if (reader.bad_lines() != 0) {
-      std::fprintf(stderr, "auv-can-decode: %llu malformed log lines skipped (last: %s)\n",
-                   static_cast<unsigned long long>(reader.bad_lines()),
+      std::fprintf(stderr,
+                   "auv-can-decode: %s: %llu of %llu lines are not candump log lines, skipped "
+                   "(last: %s): exit 2\n",
+                   name, static_cast<unsigned long long>(reader.bad_lines()),
+                   static_cast<unsigned long long>(reader.line_number()),
                    reader.last_error().c_str());
+      input_status = kExitBadInput;
     }
   } else {
     SocketCanBus bus;
@@ -400,7 +415,7 @@ int main(int argc, char** argv) {
     std::string error;
     if (!bus.open(cfg, error)) {
       std::fprintf(stderr, "auv-can-decode: %s\n", error.c_str());
-      return 2;
+      return kExitFailure;
     }
     const std::int64_t end_ns =
         duration_s > 0.0 ? monotonic_ns() + static_cast<std::int64_t>(duration_s * 1e9) : 0;
@@ -429,5 +444,8 @@ int main(int argc, char** argv) {
   }
   std::fflush(stdout);
   decoder.summary(csv || signals ? stderr : stdout);
-  return opt.fail_on_reject && decoder.total_rejected() != 0 ? 1 : 0;
+  if (input_status != kExitOk) {
+    return input_status;
+  }
+  return opt.fail_on_reject && decoder.total_rejected() != 0 ? kExitFailure : kExitOk;
 }

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "auv/hal/candump_log.hpp"
+#include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/socketcan_bus.hpp"
@@ -189,9 +190,12 @@ int main(int argc, char** argv) {
   app.add_option("--log-interface", log_interface, "interface name written into the log");
   app.add_option("-d,--duration-s", duration_s, "seconds of traffic")
       ->check(CLI::Range(0.01, 3600.0));
-  app.add_option("--epoch-s", epoch_s, "wall time of the first frame in the log, s");
+  app.add_option("--epoch-s", epoch_s, "wall time of the first frame in the log, s")
+      ->check(CLI::Range(0.0, 9.0e9));
   app.add_flag("--inject-faults", inject_faults, "add one frame of each rejection reason");
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
+    return rc;
+  }
   if (output.empty() == live.empty()) {
     std::fputs("auv-can-traffic: give exactly one of --output or --live\n", stderr);
     return 2;
@@ -205,7 +209,7 @@ int main(int argc, char** argv) {
     std::string error;
     if (!bus.open(cfg, error)) {
       std::fprintf(stderr, "auv-can-traffic: %s\n", error.c_str());
-      return 2;
+      return kExitFailure;
     }
     Generator gen(bus, inject_faults);
     const std::int64_t start = monotonic_ns();
@@ -229,7 +233,7 @@ int main(int argc, char** argv) {
   std::string error;
   if (!writer.open(output, error)) {
     std::fprintf(stderr, "auv-can-traffic: %s\n", error.c_str());
-    return 2;
+    return kExitFailure;
   }
   const auto epoch_ns = static_cast<std::int64_t>(std::llround(epoch_s * 1e6)) * 1000;
   Generator gen(*tx, inject_faults);
@@ -248,7 +252,7 @@ int main(int argc, char** argv) {
   writer.close();
   if (writer.write_errors() != 0) {
     std::fprintf(stderr, "auv-can-traffic: write errors on %s\n", output.c_str());
-    return 2;
+    return kExitFailure;
   }
   std::printf("wrote %llu frames (%.2f s) to %s\n",
               static_cast<unsigned long long>(writer.written()), duration_s, output.c_str());

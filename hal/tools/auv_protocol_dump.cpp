@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
+#include "auv/hal/cli.hpp"
 #include "auv/hal/protocol.hpp"
 
 namespace {
@@ -72,7 +73,9 @@ int main(int argc, char** argv) {
   CLI::App app{"Print the AUV CAN protocol tables and sample frames as JSON"};
   bool no_samples = false;
   app.add_flag("--no-samples", no_samples, "tables only");
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
+    return rc;
+  }
 
   std::printf("{\n  \"protocol_version\": %u,\n  \"header_signals\": [",
               static_cast<unsigned>(kProtocolVersion));

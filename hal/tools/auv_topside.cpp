@@ -47,6 +47,7 @@
 #include <string_view>
 #include <vector>
 
+#include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
@@ -856,15 +857,8 @@ int main(int argc, char** argv) {
   for (CLI::App* sub : {arm, disarm, select, start, hold, status, watch}) {
     sub->fallthrough();
   }
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    (void)app.exit(e);
-    return static_cast<int>(Exit::kUsage);
+  if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
+    return rc;
   }
   ControllerId controller = 0;
   if (select->parsed() && parse_controller(controller_text, controller) != 0) {

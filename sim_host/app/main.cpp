@@ -2,6 +2,8 @@
 // when sim_host/can_node/ is built, can (auv/sim/can_node/can_command.hpp).
 #include <CLI/CLI.hpp>
 
+#include "auv/hal/cli.hpp"
+
 #include "run_command.hpp"
 #ifdef AUV_SIM_HAVE_CAN_NODE
 #include "auv/sim/can_node/can_command.hpp"
@@ -15,15 +17,9 @@ int main(int argc, char** argv) {
 #ifdef AUV_SIM_HAVE_CAN_NODE
   auv::sim::app::add_can_command(app, &exit_code);
 #endif
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
+  // The subcommand runs inside parse (its callback); an exception escaping it exits 1.
+  if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
+    return rc;
   }
   return exit_code;
 }

@@ -31,7 +31,18 @@ struct CandumpRecord {
   CanFrame frame{};
 };
 
-/// Parse one log line. false (and a reason in `error`) for anything candump would not write.
+/// Latest timestamp a log line may carry, s: the largest whole second whose every ns still fits
+/// CandumpRecord::wall_time_ns (int64).
+inline constexpr std::int64_t kMaxCandumpSeconds = 9'223'372'035;
+/// Longest line CandumpReader reads (a candump line is under 100 characters); longer ones are
+/// malformed.
+inline constexpr std::size_t kMaxCandumpLineLength = 512;
+
+/// Parse one log line. false (and a reason in `error`) for anything candump would not write:
+/// the timestamp is "(SECONDS.FRACTION)" with digits only (never negative), 1 to 9 fraction
+/// digits and SECONDS <= kMaxCandumpSeconds. Round trip: for every accepted line L,
+/// format_candump_line() of the record is a line this function accepts, giving the same record
+/// with the time truncated to whole microseconds (candump's 6 decimals).
 bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& error);
 
 class CandumpWriter {
@@ -66,15 +77,21 @@ class CandumpReader {
   CandumpReader(const CandumpReader&) = delete;
   CandumpReader& operator=(const CandumpReader&) = delete;
 
+  /// Open `path` for reading. false with `error` ("PATH: " and the errno text, or "PATH: is a
+  /// directory, not a candump log") when it cannot be read.
   bool open(const std::string& path, std::string& error);
   /// Read from an already open stream (e.g. stdin); not owned.
   void attach(std::FILE* stream);
-  /// Next record. Returns false at end of file. Malformed lines are skipped and counted; the last
+  /// Next record. Returns false at end of file or on a read error (read_error()). Malformed
+  /// lines (including lines longer than kMaxCandumpLineLength) are skipped and counted; the last
   /// one's number and reason are kept (bad_lines(), last_error()). Empty lines are ignored.
   bool next(CandumpRecord& out);
   std::uint64_t line_number() const { return line_number_; }
   std::uint64_t bad_lines() const { return bad_lines_; }
   const std::string& last_error() const { return last_error_; }
+  /// Why reading stopped early (errno text, e.g. "Is a directory" for a directory given as a
+  /// stream); empty when next() returned false at the end of the input.
+  const std::string& read_error() const { return read_error_; }
   void close();
 
  private:
@@ -83,6 +100,7 @@ class CandumpReader {
   std::uint64_t line_number_ = 0;
   std::uint64_t bad_lines_ = 0;
   std::string last_error_;
+  std::string read_error_;
   std::string line_;
 };
 
