@@ -13,7 +13,7 @@ add_library(auv_sim STATIC
   src/runner.cpp
   src/scenario.cpp)
 target_include_directories(auv_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE auv_hal tomlplusplus::tomlplusplus)
 auv_warnings(auv_sim)
 
 # The plots need a python3 that can import matplotlib. A pyenv or venv python3 first on PATH may

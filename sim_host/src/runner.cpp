@@ -122,7 +122,16 @@ struct Window {
 }  // namespace
 
 std::size_t sample_count(const SimSettings& sim) {
-  return static_cast<std::size_t>(std::floor(sim.duration_s / sim.sample_period_s + 1e-9)) + 1;
+  // The scenario loader keeps the count <= kMaxSamples; settings built in code that do not (a
+  // NaN, a huge or negative ratio) get at most kMaxSamples too, never an out-of-range cast.
+  const double ratio = std::floor(sim.duration_s / sim.sample_period_s + 1e-9);
+  if (!(ratio >= 0.0)) {
+    return 1;
+  }
+  if (ratio >= static_cast<double>(kMaxSamples - 1)) {
+    return kMaxSamples;
+  }
+  return static_cast<std::size_t>(ratio) + 1;
 }
 
 ScenarioRun run_scenario(const ScenarioConfig& scenario, MeasurementModel& measurement) {

@@ -5,10 +5,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <limits>
 #include <set>
 #include <sstream>
+
+#include "auv/hal/text_file.hpp"
 
 namespace auv::sim {
 
@@ -26,11 +27,25 @@ struct Range {
   bool min_exclusive = false;
   bool allow_inf = false;
 };
-constexpr Range kAnyFinite{};
-constexpr Range kPositive{0.0, kInf, true, false};
-constexpr Range kNonNegative{0.0, kInf, false, false};
-constexpr Range kNonNegativeOrInf{0.0, kInf, false, true};
-constexpr Range kPositiveOrInf{0.0, kInf, true, true};
+
+// Bounds of the keys (docs/simulator.md, next to each key): what the code can represent and a
+// hovering AUV can do, with a wide margin; the same as auv-fw's for the keys both files have.
+constexpr double kMaxMassKg = 1.0e6;
+constexpr double kMaxDamping = 1.0e6;
+constexpr double kMaxForceN = 1.0e5;
+constexpr double kMaxGain = 1.0e6;
+constexpr double kMaxPidGain = 1.0e7;
+constexpr double kMaxDepthM = 11000.0;
+constexpr double kMaxMissionS = 86400.0;
+constexpr double kTwoPi = 6.283185307179586;
+constexpr Range kMass{0.0, kMaxMassKg, true, false};
+constexpr Range kDamping{0.0, kMaxDamping, false, false};
+constexpr Range kForce{-kMaxForceN, kMaxForceN, false, false};
+constexpr Range kGain{0.0, kMaxGain, true, false};
+constexpr Range kGainOrZero{0.0, kMaxGain, false, false};
+constexpr Range kPidGain{0.0, kMaxPidGain, false, false};
+constexpr Range kAngle{-kTwoPi, kTwoPi, false, false};
+constexpr Range kMissionTime{0.0, kMaxMissionS, false, false};
 
 std::string describe(const Range& r) {
   std::ostringstream os;
@@ -41,6 +56,7 @@ std::string describe(const Range& r) {
   } else {
     os << "in " << (r.min_exclusive ? "(" : "[") << r.min << ", " << r.max << "]";
   }
+  // (a finite upper bound with inf allowed reads "in [0, 1e+05] or inf")
   if (r.allow_inf) {
     os << " or inf";
   }
@@ -79,6 +95,9 @@ class Reader {
   }
 
   void table(const std::string& path) { known_tables_.insert(path); }
+
+  /// Whether the file or a --set gave `key`.
+  bool has(const std::string& key) const { return root_.at_path(key).node() != nullptr; }
 
   bool from_override(const std::string& key) const {
     for (const std::string& o : override_keys_) {
@@ -343,10 +362,11 @@ void read_all(Reader& r, ScenarioConfig& c) {
   r.string("description", c.description);
 
   r.table("sim");
-  r.number("sim.duration_s", c.sim.duration_s, kPositive);
-  r.number("sim.sample_period_s", c.sim.sample_period_s, kPositive);
+  r.number("sim.duration_s", c.sim.duration_s, Range{0.0, kMaxDurationS, true, false});
+  r.number("sim.sample_period_s", c.sim.sample_period_s,
+           Range{kMinSamplePeriodS, kMaxSamplePeriodS, false, false});
   r.number("sim.inner_step_max_s", c.sim.inner_step_max_s, Range{0.0, 1e-3, true, false});
-  r.number("sim.transient_s", c.sim.transient_s, kNonNegative);
+  r.number("sim.transient_s", c.sim.transient_s, Range{0.0, kMaxDurationS, false, false});
   std::vector<std::string> names;
   if (r.string_list("sim.controllers", names)) {
     std::string joined;
@@ -365,31 +385,31 @@ void read_all(Reader& r, ScenarioConfig& c) {
 
   r.table("plant");
   control::VehicleParams& p = c.plant;
-  r.number("plant.m_u_kg", p.m_u_kg, kPositive);
-  r.number("plant.m_v_kg", p.m_v_kg, kPositive);
-  r.number("plant.m_w_kg", p.m_w_kg, kPositive);
-  r.number("plant.i_r_kgm2", p.i_r_kgm2, kPositive);
-  r.number("plant.k_u", p.k_u, kNonNegative);
-  r.number("plant.k_uu", p.k_uu, kNonNegative);
-  r.number("plant.k_v", p.k_v, kNonNegative);
-  r.number("plant.k_vv", p.k_vv, kNonNegative);
-  r.number("plant.k_w", p.k_w, kNonNegative);
-  r.number("plant.k_ww", p.k_ww, kNonNegative);
-  r.number("plant.k_r", p.k_r, kNonNegative);
-  r.number("plant.k_rr", p.k_rr, kNonNegative);
-  r.number("plant.buoyancy_w_n", p.buoyancy_w_n, kAnyFinite);
-  r.vec4("plant.initial_pose", c.initial.pose, kAnyFinite);
-  r.vec4("plant.initial_body_vel", c.initial.body_vel, kAnyFinite);
+  r.number("plant.m_u_kg", p.m_u_kg, kMass);
+  r.number("plant.m_v_kg", p.m_v_kg, kMass);
+  r.number("plant.m_w_kg", p.m_w_kg, kMass);
+  r.number("plant.i_r_kgm2", p.i_r_kgm2, kMass);
+  r.number("plant.k_u", p.k_u, kDamping);
+  r.number("plant.k_uu", p.k_uu, kDamping);
+  r.number("plant.k_v", p.k_v, kDamping);
+  r.number("plant.k_vv", p.k_vv, kDamping);
+  r.number("plant.k_w", p.k_w, kDamping);
+  r.number("plant.k_ww", p.k_ww, kDamping);
+  r.number("plant.k_r", p.k_r, kDamping);
+  r.number("plant.k_rr", p.k_rr, kDamping);
+  r.number("plant.buoyancy_w_n", p.buoyancy_w_n, kForce);
+  r.vec4("plant.initial_pose", c.initial.pose, Range{-kMaxDepthM, kMaxDepthM, false, false});
+  r.vec4("plant.initial_body_vel", c.initial.body_vel, Range{-10.0, 10.0, false, false});
 
   r.table("disturbance");
   DisturbanceConfig& d = c.disturbance;
   r.boolean("disturbance.enabled", d.enabled);
-  r.number("disturbance.start_s", d.start_s, kNonNegative);
-  r.number("disturbance.surge_n", d.surge_n, kAnyFinite);
-  r.number("disturbance.sway_amplitude_n", d.sway_amplitude_n, kAnyFinite);
-  r.number("disturbance.heave_n", d.heave_n, kAnyFinite);
-  r.number("disturbance.yaw_amplitude_nm", d.yaw_amplitude_nm, kAnyFinite);
-  r.number("disturbance.frequency_hz", d.frequency_hz, kNonNegative);
+  r.number("disturbance.start_s", d.start_s, kMissionTime);
+  r.number("disturbance.surge_n", d.surge_n, kForce);
+  r.number("disturbance.sway_amplitude_n", d.sway_amplitude_n, kForce);
+  r.number("disturbance.heave_n", d.heave_n, kForce);
+  r.number("disturbance.yaw_amplitude_nm", d.yaw_amplitude_nm, kForce);
+  r.number("disturbance.frequency_hz", d.frequency_hz, Range{0.0, 10.0, false, false});
 
   r.table("trajectory");
   r.table("trajectory.spiral");
@@ -404,41 +424,53 @@ void read_all(Reader& r, ScenarioConfig& c) {
     r.fail("trajectory.kind", "'" + kind + "' is not one of: spiral, depth_yaw");
   }
   control::SpiralParams& s = c.trajectory.spiral;
-  r.number("trajectory.spiral.radius_m", s.radius_m, kNonNegative);
-  r.number("trajectory.spiral.omega_rad_s", s.omega_rad_s, kAnyFinite);
-  r.number("trajectory.spiral.descent_m_s", s.descent_m_s, kAnyFinite);
+  r.number("trajectory.spiral.radius_m", s.radius_m, Range{0.0, 1000.0, false, false});
+  r.number("trajectory.spiral.omega_rad_s", s.omega_rad_s, Range{-10.0, 10.0, false, false});
+  r.number("trajectory.spiral.descent_m_s", s.descent_m_s, Range{-10.0, 10.0, false, false});
   std::string heading;
   r.string("trajectory.spiral.heading_mode", heading);
   if (!heading.empty() && !parse_heading_mode(heading, s.heading_mode)) {
     r.fail("trajectory.spiral.heading_mode", "'" + heading + "' is not one of: constant, tangent");
   }
-  r.number("trajectory.spiral.heading_rad", s.heading_rad, kAnyFinite);
+  r.number("trajectory.spiral.heading_rad", s.heading_rad, kAngle);
   control::DepthYawParams& dy = c.trajectory.depth_yaw;
-  r.number("trajectory.depth_yaw.depth_start_m", dy.depth_start_m, kAnyFinite);
-  r.number("trajectory.depth_yaw.depth_end_m", dy.depth_end_m, kAnyFinite);
-  r.number("trajectory.depth_yaw.ramp_start_s", dy.ramp_start_s, kNonNegative);
-  r.number("trajectory.depth_yaw.ramp_end_s", dy.ramp_end_s, kNonNegative);
-  r.number("trajectory.depth_yaw.yaw_amplitude_rad", dy.yaw_amplitude_rad, kAnyFinite);
-  r.number("trajectory.depth_yaw.yaw_frequency_hz", dy.yaw_frequency_hz, kNonNegative);
+  constexpr Range kDepth{-kMaxDepthM, kMaxDepthM, false, false};
+  r.number("trajectory.depth_yaw.depth_start_m", dy.depth_start_m, kDepth);
+  r.number("trajectory.depth_yaw.depth_end_m", dy.depth_end_m, kDepth);
+  r.number("trajectory.depth_yaw.ramp_start_s", dy.ramp_start_s, kMissionTime);
+  r.number("trajectory.depth_yaw.ramp_end_s", dy.ramp_end_s, kMissionTime);
+  r.number("trajectory.depth_yaw.yaw_amplitude_rad", dy.yaw_amplitude_rad, kAngle);
+  r.number("trajectory.depth_yaw.yaw_frequency_hz", dy.yaw_frequency_hz,
+           Range{0.0, 10.0, false, false});
 
   r.table("gains");
   r.table("gains.pid");
   control::ControllerConfig& g = c.controller;
-  r.vec4("gains.gamma", g.gamma, kPositive);
-  r.vec4("gains.k1", g.gsta.k1, kPositive);
-  r.vec4("gains.k2", g.gsta.k2, kPositive);
-  r.vec4("gains.mu1", g.gsta.mu1, kNonNegative);
-  r.vec4("gains.mu2", g.gsta.mu2, kNonNegative);
-  r.vec4("gains.mbar", g.mbar, kPositive);
+  r.vec4("gains.gamma", g.gamma, kGain);
+  r.vec4("gains.k1", g.gsta.k1, kGain);
+  r.vec4("gains.k2", g.gsta.k2, kGain);
+  r.vec4("gains.mu1", g.gsta.mu1, kGainOrZero);
+  r.vec4("gains.mu2", g.gsta.mu2, kGainOrZero);
+  r.vec4("gains.mbar", g.mbar, kMass);
   r.vec4("gains.delta", g.delta, Range{0.0, 1.0, false, false});
-  r.number("gains.tde_delay_s", g.tde_delay_s, kPositive);
-  r.vec4("gains.mhat", g.mhat, kNonNegative);
-  r.vec4("gains.force_limit", g.force_limit, kNonNegativeOrInf);
-  r.number("gains.windup_tolerance_n", g.windup_tolerance_n, kNonNegative);
-  r.vec4("gains.pid.kp", g.pid.kp, kNonNegative);
-  r.vec4("gains.pid.ki", g.pid.ki, kNonNegative);
-  r.vec4("gains.pid.kd", g.pid.kd, kNonNegative);
-  r.vec4("gains.pid.integral_limit", g.pid.integral_limit, kPositiveOrInf);
+  r.number("gains.tde_delay_s", g.tde_delay_s, Range{0.0, 10.0, true, false});
+  r.vec4("gains.mhat", g.mhat, Range{0.0, kMaxMassKg, false, false});
+  r.vec4("gains.force_limit", g.force_limit, Range{0.0, kMaxForceN, false, true});
+  r.number("gains.windup_tolerance_n", g.windup_tolerance_n, Range{0.0, kMaxForceN, false, false});
+  r.vec4("gains.pid.kp", g.pid.kp, kPidGain);
+  r.vec4("gains.pid.ki", g.pid.ki, kPidGain);
+  r.vec4("gains.pid.kd", g.pid.kd, kPidGain);
+  r.vec4("gains.pid.integral_limit", g.pid.integral_limit, Range{0.0, 1.0e6, true, true});
+}
+
+constexpr const char* kRequiredKeys[] = {"sim.duration_s", "sim.sample_period_s",
+                                         "trajectory.kind"};
+
+std::string format_samples(double n) {
+  std::ostringstream os;
+  os.precision(6);
+  os << n;
+  return os.str();
 }
 
 /// The scenario keys that feed the fields a ConfigError is about.
@@ -463,6 +495,21 @@ const char* keys_for(const control::ConfigError err) {
 
 void check_consistency(Reader& r, const ScenarioConfig& c) {
   if (!r.ok()) {
+    return;
+  }
+  // What defines the experiment has no default: an empty or truncated file is refused.
+  for (const char* key : kRequiredKeys) {
+    if (!r.has(key)) {
+      r.fail(key, "missing: a scenario must set sim.duration_s, sim.sample_period_s and "
+                  "trajectory.kind (docs/simulator.md)");
+      return;
+    }
+  }
+  const double samples = std::floor(c.sim.duration_s / c.sim.sample_period_s + 1e-9) + 1.0;
+  if (samples > static_cast<double>(kMaxSamples)) {
+    r.fail("sim.duration_s", format_samples(samples) + " samples of sim.sample_period_s (" +
+                                 Reader::format(c.sim.sample_period_s) + " s): at most " +
+                                 std::to_string(kMaxSamples) + " per run");
     return;
   }
   if (c.sim.sample_period_s > c.sim.duration_s) {
@@ -509,15 +556,51 @@ std::string vec(const Vec4& v) {
   return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + ", " + num(v[3]) + "]";
 }
 
+/// A TOML basic string that reads back as `s`: quote and backslash escaped, control characters
+/// (U+0000..001F, U+007F) as \uXXXX, and every byte that is not part of valid UTF-8 replaced by
+/// U+FFFD (so a string built in code, not read from a file, still gives a loadable file).
 std::string quoted(const std::string& s) {
   std::string out = "\"";
-  for (const char ch : s) {
-    if (ch == '"' || ch == '\\') {
-      out += '\\';
+  std::string_view rest = s;
+  while (!rest.empty()) {
+    const std::size_t bad = hal::first_invalid_utf8(rest);
+    const std::string_view good = rest.substr(0, bad);
+    for (const char ch : good) {
+      const auto u = static_cast<unsigned char>(ch);
+      if (ch == '"' || ch == '\\') {
+        out += '\\';
+        out += ch;
+      } else if (u < 0x20U || u == 0x7FU) {
+        char buf[8];
+        std::snprintf(buf, sizeof buf, "\\u%04X", u);
+        out += buf;
+      } else {
+        out += ch;
+      }
     }
-    out += ch;
+    if (bad == std::string_view::npos) {
+      break;
+    }
+    out += "\\uFFFD";
+    rest.remove_prefix(bad + 1);
   }
   return out + "\"";
+}
+
+/// `s` for an error message: bytes outside printable ASCII as \xHH.
+std::string printable(const std::string& s) {
+  std::string out;
+  for (const char ch : s) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u >= 0x20U && u < 0x7FU) {
+      out += ch;
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", u);
+      out += buf;
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -614,6 +697,17 @@ control::ControllerConfig controller_config(const ScenarioConfig& scenario,
 ScenarioLoad load_scenario_text(const std::string_view text, const std::string& source_name,
                                 const std::vector<std::string>& overrides) {
   ScenarioLoad result;
+  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp): the file, and each --set.
+  if (const std::string bad = hal::utf8_error(text); !bad.empty()) {
+    result.error = source_name + ": " + bad;
+    return result;
+  }
+  for (const std::string& o : overrides) {
+    if (const std::string bad = hal::utf8_error(o); !bad.empty()) {
+      result.error = source_name + ": --set: " + bad + " of '" + printable(o) + "'";
+      return result;
+    }
+  }
   toml::table root;
   try {
     root = toml::parse(text, source_name);
@@ -652,20 +746,14 @@ ScenarioLoad load_scenario_text(const std::string_view text, const std::string& 
 
 ScenarioLoad load_scenario_file(const std::string& path,
                                 const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  std::string text;
+  std::string error;
+  if (!hal::read_text_file(path, text, error)) {
     ScenarioLoad result;
-    result.error = path + ": cannot open scenario file";
+    result.error = error + " (scenario file)";
     return result;
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) {
-    ScenarioLoad result;
-    result.error = path + ": read error";
-    return result;
-  }
-  return load_scenario_text(text.str(), path, overrides);
+  return load_scenario_text(text, path, overrides);
 }
 
 }  // namespace auv::sim

@@ -220,7 +220,9 @@ void add_can_command(CLI::App& app, int* exit_code) {
                 "SocketCAN only: run on the simulator's own real-time clock (no Sync)");
   cmd->add_option("--clock-offset-s", opts->clock_offset_s,
                   "with --realtime: offset the simulator's own clock from CLOCK_MONOTONIC by this "
-                  "many seconds (a clock error that TimeSync following must absorb)");
+                  "many seconds (a clock error that TimeSync following must absorb), at most "
+                  "one day either way")
+      ->check(CLI::Range(-86400.0, 86400.0));
   cmd->add_option("--out", opts->out_dir,
                   "output folder (traffic.log, can_steps.csv); default results/<scenario>_can");
   cmd->add_option("--log", opts->log_path, "candump log path (default: OUT/traffic.log)");

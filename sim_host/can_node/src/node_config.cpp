@@ -3,10 +3,11 @@
 #include <toml++/toml.h>
 
 #include <cmath>
-#include <fstream>
 #include <initializer_list>
 #include <optional>
 #include <sstream>
+
+#include "auv/hal/text_file.hpp"
 
 namespace auv::sim::can_node {
 namespace {
@@ -16,6 +17,18 @@ std::string fmt(double v) {
   os << v;
   return os.str();
 }
+
+// Bounds (docs/simulator.md, "Node config bounds"). Every ms or s value becomes int64 ns in
+// sim_can_node.cpp; these keep each conversion, and each sum of them, far inside int64.
+constexpr double kMinTickMs = 0.1;
+constexpr double kMaxTickMs = 1000.0;
+constexpr double kMinRateHz = 0.01;      ///< one sample per 100 s
+constexpr double kMaxRateHz = 10000.0;   ///< and at most one per tick (check_period)
+constexpr double kMaxLatencyMs = 10000.0;
+constexpr double kMaxNoise = 1.0e3;      ///< sigmas, SI units
+constexpr double kMaxTimeoutMs = 600000.0;
+constexpr double kMaxScriptS = 86400.0;  ///< scripted times; negative = never
+constexpr double kMaxOffsetMs = 86400000.0;
 
 class Section {
  public:
@@ -72,6 +85,20 @@ class Section {
     }
     out = *v;
   }
+  /// A number in [lo, hi] ((lo, hi] with open_lo): what the code can represent and the simulated
+  /// vehicle can do (docs/simulator.md, "Node config bounds").
+  void number_in(std::string_view key, double& out, double lo, double hi, bool open_lo = false) {
+    double v = out;
+    number(key, v, 0);
+    if (!error_.empty() || table_ == nullptr)
+      return;
+    if (!((open_lo ? v > lo : v >= lo) && v <= hi)) {
+      fail(key, "must be in " + std::string(open_lo ? "(" : "[") + fmt(lo) + ", " + fmt(hi) +
+                    "], got " + fmt(v));
+      return;
+    }
+    out = v;
+  }
   void boolean(std::string_view key, bool& out) {
     if (!error_.empty() || table_ == nullptr)
       return;
@@ -124,8 +151,8 @@ class Section {
     }
   }
   void timing(SensorTiming& t) {
-    number("rate_hz", t.rate_hz, 1);
-    number("latency_ms", t.latency_ms, 2);
+    number_in("rate_hz", t.rate_hz, kMinRateHz, kMaxRateHz);
+    number_in("latency_ms", t.latency_ms, 0.0, kMaxLatencyMs);
   }
   void fail(std::string_view key, const std::string& what) {
     if (error_.empty()) {
@@ -157,6 +184,11 @@ void check_period(const SensorTiming& t, double tick_ms, std::string_view name,
 
 bool parse_node_config(std::string_view text, NodeConfig& out, std::string& error) {
   error.clear();
+  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp).
+  if (const std::string bad = hal::utf8_error(text); !bad.empty()) {
+    error = "node config: " + bad;
+    return false;
+  }
   toml::table root;
   try {
     root = toml::parse(text);
@@ -177,50 +209,50 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   NodeConfig c;
   Section clock(root, "clock", error);
   clock.only({"tick_ms"});
-  clock.number("tick_ms", c.tick_ms, 1);
+  clock.number_in("tick_ms", c.tick_ms, kMinTickMs, kMaxTickMs);
   Section dvl(root, "dvl", error);
   dvl.only({"rate_hz", "latency_ms", "noise_m_s", "ping_ms", "dropout_start_s", "dropout_end_s"});
   dvl.timing(c.dvl);
-  dvl.number("noise_m_s", c.dvl_noise_m_s, 2);
-  dvl.number("ping_ms", c.dvl_ping_ms, 2);
-  dvl.number("dropout_start_s", c.dvl_dropout_start_s, 0);
-  dvl.number("dropout_end_s", c.dvl_dropout_end_s, 0);
+  dvl.number_in("noise_m_s", c.dvl_noise_m_s, 0.0, kMaxNoise);
+  dvl.number_in("ping_ms", c.dvl_ping_ms, 0.0, kMaxLatencyMs);
+  dvl.number_in("dropout_start_s", c.dvl_dropout_start_s, -kMaxScriptS, kMaxScriptS);
+  dvl.number_in("dropout_end_s", c.dvl_dropout_end_s, -kMaxScriptS, kMaxScriptS);
   Section pos(root, "position", error);
   pos.only({"rate_hz", "latency_ms", "noise_m", "drops_with_dvl"});
   pos.timing(c.position);
-  pos.number("noise_m", c.position_noise_m, 2);
+  pos.number_in("noise_m", c.position_noise_m, 0.0, kMaxNoise);
   pos.boolean("drops_with_dvl", c.position_drops_with_dvl);
   Section depth(root, "depth", error);
   depth.only({"rate_hz", "latency_ms", "noise_m"});
   depth.timing(c.depth);
-  depth.number("noise_m", c.depth_noise_m, 2);
+  depth.number_in("noise_m", c.depth_noise_m, 0.0, kMaxNoise);
   Section ahrs(root, "ahrs", error);
   ahrs.only({"rate_hz", "latency_ms", "heading_noise_rad", "yaw_rate_noise_rad_s",
              "yaw_rate_bias_rad_s", "yaw_rate_bias_walk_rad_s_rt_s", "accel", "accel_noise_m_s2",
              "accel_bias_m_s2", "accel_bias_walk_m_s2_rt_s"});
   ahrs.timing(c.ahrs);
-  ahrs.number("heading_noise_rad", c.heading_noise_rad, 2);
-  ahrs.number("yaw_rate_noise_rad_s", c.yaw_rate_noise_rad_s, 2);
-  ahrs.number("yaw_rate_bias_rad_s", c.yaw_rate_bias_rad_s, 2);
-  ahrs.number("yaw_rate_bias_walk_rad_s_rt_s", c.yaw_rate_bias_walk_rad_s_rt_s, 2);
+  ahrs.number_in("heading_noise_rad", c.heading_noise_rad, 0.0, kMaxNoise);
+  ahrs.number_in("yaw_rate_noise_rad_s", c.yaw_rate_noise_rad_s, 0.0, kMaxNoise);
+  ahrs.number_in("yaw_rate_bias_rad_s", c.yaw_rate_bias_rad_s, 0.0, kMaxNoise);
+  ahrs.number_in("yaw_rate_bias_walk_rad_s_rt_s", c.yaw_rate_bias_walk_rad_s_rt_s, 0.0, kMaxNoise);
   ahrs.boolean("accel", c.accel_enabled);
-  ahrs.number("accel_noise_m_s2", c.accel_noise_m_s2, 2);
-  ahrs.number("accel_bias_m_s2", c.accel_bias_m_s2, 2);
-  ahrs.number("accel_bias_walk_m_s2_rt_s", c.accel_bias_walk_m_s2_rt_s, 2);
+  ahrs.number_in("accel_noise_m_s2", c.accel_noise_m_s2, 0.0, kMaxNoise);
+  ahrs.number_in("accel_bias_m_s2", c.accel_bias_m_s2, 0.0, kMaxNoise);
+  ahrs.number_in("accel_bias_walk_m_s2_rt_s", c.accel_bias_walk_m_s2_rt_s, 0.0, kMaxNoise);
   Section thr(root, "thrusters", error);
   thr.only({"time_constant_s", "esc_setpoint_timeout_ms", "telemetry_period_ms"});
-  thr.number("time_constant_s", c.thruster_time_constant_s, 1);
-  thr.number("esc_setpoint_timeout_ms", c.esc_setpoint_timeout_ms, 1);
-  thr.number("telemetry_period_ms", c.thruster_telemetry_period_ms, 1);
+  thr.number_in("time_constant_s", c.thruster_time_constant_s, 0.0, 10.0, true);
+  thr.number_in("esc_setpoint_timeout_ms", c.esc_setpoint_timeout_ms, 1.0, kMaxTimeoutMs);
+  thr.number_in("telemetry_period_ms", c.thruster_telemetry_period_ms, 1.0, kMaxTimeoutMs);
   Section hb(root, "heartbeat", error);
   hb.only({"period_ms", "stop_at_s", "topside"});
-  hb.number("period_ms", c.heartbeat_period_ms, 1);
-  hb.number("stop_at_s", c.heartbeat_stop_s, 0);
+  hb.number_in("period_ms", c.heartbeat_period_ms, 10.0, 60000.0);
+  hb.number_in("stop_at_s", c.heartbeat_stop_s, -kMaxScriptS, kMaxScriptS);
   hb.boolean("topside", c.topside_heartbeat);
   Section top(root, "topside", error);
   top.only({"arm_at_s", "start_trajectory_at_s"});
-  top.number("arm_at_s", c.arm_at_s, 0);
-  top.number("start_trajectory_at_s", c.start_trajectory_at_s, 0);
+  top.number_in("arm_at_s", c.arm_at_s, -kMaxScriptS, kMaxScriptS);
+  top.number_in("start_trajectory_at_s", c.start_trajectory_at_s, -kMaxScriptS, kMaxScriptS);
   Section noise(root, "noise", error);
   noise.only({"seed"});
   noise.integer("seed", c.noise_seed);
@@ -228,7 +260,7 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   time.only({"follow_time_sync", "free_running", "free_running_offset_ms"});
   time.boolean("follow_time_sync", c.follow_time_sync);
   time.sensors("free_running", c.free_running);
-  time.number("free_running_offset_ms", c.free_running_offset_ms, 0);
+  time.number_in("free_running_offset_ms", c.free_running_offset_ms, -kMaxOffsetMs, kMaxOffsetMs);
   check_period(c.dvl, c.tick_ms, "dvl", error);
   check_period(c.position, c.tick_ms, "position", error);
   check_period(c.depth, c.tick_ms, "depth", error);
@@ -245,14 +277,12 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
 }
 
 bool load_node_config(const std::string& path, NodeConfig& out, std::string& error) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    error = "node config: cannot open file \"" + path + "\"";
+  std::string text;
+  if (!hal::read_text_file(path, text, error)) {
+    error = "node config: " + error;
     return false;
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_node_config(text.str(), out, error);
+  return parse_node_config(text, out, error);
 }
 
 }  // namespace auv::sim::can_node

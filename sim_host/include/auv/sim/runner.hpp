@@ -46,7 +46,8 @@ struct ScenarioRun {
 /// |position| above this (m) counts as divergence and stops that controller's run.
 inline constexpr double kDivergencePositionM = 1.0e4;
 
-/// Number of samples: floor(duration / Ts + 1e-9) + 1.
+/// Number of samples: floor(duration / Ts + 1e-9) + 1, at most kMaxSamples (1 for a NaN or
+/// negative ratio).
 std::size_t sample_count(const SimSettings& sim);
 
 /// Runs every controller of scenario.sim.controllers. `measurement` is reset before each run.

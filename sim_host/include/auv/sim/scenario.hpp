@@ -5,6 +5,7 @@
 // Host-only code (allocates, parses text); never called on a real-time path.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -17,6 +18,14 @@
 #include "auv/sim/plant.hpp"
 
 namespace auv::sim {
+
+/// Bounds of [sim] (docs/simulator.md): one hour simulated, Ts from 1 ms (the firmware loop's
+/// shortest period) to 1 s, and at most kMaxSamples samples (about 310 bytes per sample and
+/// controller in memory, plus the CSV).
+inline constexpr double kMaxDurationS = 3600.0;
+inline constexpr double kMinSamplePeriodS = 1.0e-3;
+inline constexpr double kMaxSamplePeriodS = 1.0;
+inline constexpr std::size_t kMaxSamples = 200'000;
 
 struct SimSettings {
   double duration_s = 40.0;         ///< simulated time; samples at k * sample_period_s, k = 0..N
