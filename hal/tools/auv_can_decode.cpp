@@ -414,7 +414,7 @@ int main(int argc, char** argv) {
     cfg.interface = interface;
     std::string error;
     if (!bus.open(cfg, error)) {
-      std::fprintf(stderr, "auv-can-decode: %s\n", error.c_str());
+      std::fprintf(stderr, "auv-can-decode: interface %s: %s\n", interface.c_str(), error.c_str());
       return kExitFailure;
     }
     const std::int64_t end_ns =

@@ -208,7 +208,7 @@ int main(int argc, char** argv) {
     cfg.interface = live;
     std::string error;
     if (!bus.open(cfg, error)) {
-      std::fprintf(stderr, "auv-can-traffic: %s\n", error.c_str());
+      std::fprintf(stderr, "auv-can-traffic: interface %s: %s\n", live.c_str(), error.c_str());
       return kExitFailure;
     }
     Generator gen(bus, inject_faults);

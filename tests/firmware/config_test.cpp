@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -85,16 +86,93 @@ TEST(FirmwareConfig, PeriodsAndTimeoutsAreBounded) {
             "config: allocation.telemetry_timeout_ms must be a finite number, got inf");
 }
 
+// Every other key is bounded too, where it is parsed and with the key in the message: each ms
+// or s value that becomes int64 ns (a tiny value rounding to 0 ns, a huge one overflowing
+// llround), and every physical quantity (masses, forces, gains, sigmas, lengths, angles), so no
+// finite but absurd number reaches the loop.
+TEST(FirmwareConfig, EveryKeyIsBounded) {
+  EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_ms = 1e-300")),
+            "config: time.sync_period_ms must be in [10, 1000], got 1e-300");
+  EXPECT_EQ(error_for(with("receive_latency_ms = 0.0", "receive_latency_ms = 1e300")),
+            "config: time.dvl.receive_latency_ms must be in [0, 10000], got 1e+300");
+  EXPECT_EQ(error_for(with("fusion_delay_ms = 150.0", "fusion_delay_ms = 1e-300")),
+            "config: navigation.fusion_delay_ms must be in [1, 2000], got 1e-300");
+  EXPECT_EQ(error_for(with("imu_timeout_ms = 50.0", "imu_timeout_ms = 1e300")),
+            "config: navigation.imu_timeout_ms must be in [1, 600000], got 1e+300");
+  EXPECT_EQ(error_for(with("heading_fusion_period_ms = 50.0", "heading_fusion_period_ms = 1e300")),
+            "config: navigation.heading_fusion_period_ms must be in [0, 600000], got 1e+300");
+  EXPECT_EQ(error_for(with("gate_reset_ms = 2000.0", "gate_reset_ms = 1e-300")),
+            "config: navigation.gate_reset_ms must be in [1, 600000], got 1e-300");
+  EXPECT_EQ(error_for(with("dvl_aid_timeout_ms = 1000.0", "dvl_aid_timeout_ms = 1e300")),
+            "config: navigation.dvl_aid_timeout_ms must be in [1, 600000], got 1e+300");
+  EXPECT_EQ(error_for(with("dvl_noise_m_s = 0.0032", "dvl_noise_m_s = 1e300")),
+            "config: navigation.dvl_noise_m_s must be in (0, 1000], got 1e+300");
+  EXPECT_EQ(error_for(with("gate_nis = [15.13, 18.42, 21.11]", "gate_nis = [15.13, 1e300, 21.11]")),
+            "config: navigation.gate_nis[1] must be in (0, 1e+06], got 1e+300");
+  EXPECT_EQ(error_for(with("tde_delay_ms = 200.0", "tde_delay_ms = 1e300")),
+            "config: controller.tde_delay_ms must be in (0, 10000], got 1e+300");
+  EXPECT_EQ(error_for(with("m_u_kg = 391.5", "m_u_kg = 1e300")),
+            "config: vehicle.m_u_kg must be in (0, 1e+06], got 1e+300");
+  EXPECT_EQ(error_for(with("buoyancy_w_n = -5.0", "buoyancy_w_n = -1e300")),
+            "config: vehicle.buoyancy_w_n must be in [-100000, 100000], got -1e+300");
+  EXPECT_EQ(error_for(with("k1 = [3.0, 3.0, 3.0, 3.0]", "k1 = [3.0, 3.0, 3.0, 1e300]")),
+            "config: controller.k1[3] must be in (0, 1e+06], got 1e+300");
+  EXPECT_EQ(error_for(with("delta = [0.2, 0.1, 0.1, 0.1]", "delta = [0.2, 0.1, 1.5, 0.1]")),
+            "config: controller.delta[2] must be in [0, 1], got 1.5");
+  EXPECT_EQ(error_for(with("kp = [4698.0,", "kp = [1e300,")),
+            "config: controller.pid.kp[0] must be in [0, 1e+07], got 1e+300");
+  EXPECT_EQ(error_for(with("hold_depth_max_force_n = 200.0", "hold_depth_max_force_n = 1e300")),
+            "config: failsafe.hold_depth_max_force_n must be in (0, 100000], got 1e+300");
+  EXPECT_EQ(error_for(with("radius_m = 1.0", "radius_m = 1e300")),
+            "config: trajectory.spiral.radius_m must be in [0, 1000], got 1e+300");
+  EXPECT_EQ(error_for(with("omega_rad_s = 2.0", "omega_rad_s = -1e300")),
+            "config: trajectory.spiral.omega_rad_s must be in [-10, 10], got -1e+300");
+  EXPECT_EQ(error_for(with("ramp_end_s = 30.0", "ramp_end_s = 1e300")),
+            "config: trajectory.depth_yaw.ramp_end_s must be in [0, 86400], got 1e+300");
+  EXPECT_EQ(error_for(with("depth_end_m = 2.0", "depth_end_m = 1e300")),
+            "config: trajectory.depth_yaw.depth_end_m must be in [-11000, 11000], got 1e+300");
+  EXPECT_EQ(error_for(with("x_m = 0.0", "x_m = 1e300")),
+            "config: thrusters[0].x_m must be in [-100, 100], got 1e+300");
+}
+
+// The text is checked for UTF-8 before toml++ sees it (toml++ 3.3.0 reaches
+// __builtin_unreachable on some invalid UTF-8); the offset of the first bad byte is given.
+TEST(FirmwareConfig, InvalidUtf8IsRefusedBeforeParsing) {
+  EXPECT_EQ(error_for("[loop]\nperiod_ms = 50.0 # \xC3\x28\n"),
+            "config: invalid UTF-8 at byte offset 26");
+  EXPECT_EQ(error_for("a = \"\xED\xA0\x80\"\n"), "config: invalid UTF-8 at byte offset 5");
+  // Valid multi-byte UTF-8 in a comment is fine (and the file still loads).
+  EXPECT_EQ(error_for(with("# auv-fw configuration.", "# auv-fw configuration \xC2\xB5s \xE2\x9C\x93.")),
+            "");
+}
+
+// A config path that is a directory says so (it used to read as an empty file: "loop is
+// missing"); a file with invalid UTF-8 names the path and the offset.
+TEST(FirmwareConfig, DirectoryAndBinaryFilesAreRefusedWithTheReason) {
+  FirmwareConfig cfg;
+  std::string err;
+  EXPECT_FALSE(load_config("/", cfg, err));
+  EXPECT_EQ(err, "config: /: is a directory, not a file");
+  const std::string path = ::testing::TempDir() + "/auv_fw_binary_config.toml";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "[loop]\n\xFF\xFE";
+  }
+  EXPECT_FALSE(load_config(path, cfg, err));
+  EXPECT_EQ(err, "config: " + path + ": invalid UTF-8 at byte offset 7");
+  std::remove(path.c_str());
+}
+
 // Navigation keys are checked like every other, and the buffer bound names its key.
 TEST(FirmwareConfig, NavigationValuesAreChecked) {
   EXPECT_EQ(error_for(with("fusion_delay_ms = 150.0", "fusion_delay_ms = -1.0")),
-            "config: navigation.fusion_delay_ms must be > 0, got -1");
+            "config: navigation.fusion_delay_ms must be in [1, 2000], got -1");
   const std::string big = error_for(with("imu_max_rate_hz = 200.0", "imu_max_rate_hz = 2000.0"));
   EXPECT_NE(big.find("navigation.imu_max_rate_hz"), std::string::npos) << big;
   EXPECT_EQ(error_for(with("dvl_noise_m_s = 0.0032", "dvl_noise = 0.0032")),
             "config: navigation.dvl_noise is not a known field");
   EXPECT_EQ(error_for(with("thruster_time_constant_s = 0.05", "thruster_time_constant_s = 11.0")),
-            "config: allocation.thruster_time_constant_s must be <= 10 s, got 11");
+            "config: allocation.thruster_time_constant_s must be in [0, 10], got 11");
 }
 
 /// The TOML text without comments, blank lines and max_thrust_n lines, one line per key.
@@ -170,7 +248,7 @@ TEST(FirmwareConfig, OutOfRangeAndNonFiniteNumbersAreRefused) {
   EXPECT_EQ(error_for(with("period_ms = 50.0", "period_ms = nan")),
             "config: loop.period_ms must be a finite number, got nan");
   EXPECT_EQ(error_for(with("hold_depth_kp_n_per_m = 200.0", "hold_depth_kp_n_per_m = -inf")),
-            "config: failsafe.hold_depth_kp_n_per_m must be >= 0, got -inf");
+            "config: failsafe.hold_depth_kp_n_per_m must be a finite number, got -inf");
   EXPECT_EQ(error_for(with("sched_fifo_priority = 80", "sched_fifo_priority = 100")),
             "config: realtime.sched_fifo_priority must be in [0, 99], got 100");
 }
@@ -180,7 +258,7 @@ TEST(FirmwareConfig, GainVectorsAreCheckedElementwise) {
   EXPECT_EQ(error_for(with("k1 = [3.0, 3.0, 3.0, 3.0]", "k1 = [3.0, 3.0, 3.0]")),
             "config: controller.k1 must be an array of 4 numbers");
   EXPECT_EQ(error_for(with("k2 = [5.0, 5.0, 5.0, 5.0]", "k2 = [5.0, 5.0, -1.0, 5.0]")),
-            "config: controller.k2[2] must be > 0, got -1");
+            "config: controller.k2[2] must be in (0, 1e+06], got -1");
 }
 
 // Names that select behaviour must be one of the documented choices.
@@ -215,8 +293,11 @@ TEST(FirmwareConfig, MaxThrustAboveWireRangeIsRefused) {
 
 // A thruster direction must be a unit vector.
 TEST(FirmwareConfig, NonUnitThrusterDirectionIsRefused) {
+  EXPECT_EQ(error_for(with("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.6, 1.0]")),
+            "config: thrusters[0].direction must be a unit vector, got length 1.16619");
+  // Each component is in [-1, 1] before the length is looked at.
   EXPECT_EQ(error_for(with("direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.0, 2.0]")),
-            "config: thrusters[0].direction must be a unit vector, got length 2");
+            "config: thrusters[0].direction[2] must be in [-1, 1], got 2");
 }
 
 // A geometry that cannot produce every generalized force is refused at start-up.
@@ -249,7 +330,7 @@ TEST(FirmwareConfig, MissingFileIsAnError) {
   FirmwareConfig cfg;
   std::string err;
   EXPECT_FALSE(load_config("/nonexistent/auv-fw.toml", cfg, err));
-  EXPECT_EQ(err, "config: cannot open file \"/nonexistent/auv-fw.toml\"");
+  EXPECT_EQ(err, "config: /nonexistent/auv-fw.toml: no such file");
 }
 
 // [time]: the TimeSync period and each sensor's stamp source, strict like every section.
@@ -269,12 +350,11 @@ TEST(FirmwareConfig, TimeSectionIsReadAndChecked) {
             "config: time.dvl.stamp must be \"sensor\" or \"receive\", got \"kernel\"");
   EXPECT_EQ(error_for(with("[time.depth]\nstamp = \"sensor\"\nreceive_latency_ms = 0.0",
                            "[time.depth]\nstamp = \"sensor\"\nreceive_latency_ms = -1.0")),
-            "config: time.depth.receive_latency_ms must be >= 0, got -1");
+            "config: time.depth.receive_latency_ms must be in [0, 10000], got -1");
   EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_ms = 1500.0")),
-            "config: time.sync_period_ms must be <= 1000 (followers pair TimeSyncs at most 1.5 s "
-            "apart), got 1500");
+            "config: time.sync_period_ms must be in [10, 1000], got 1500");
   EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_ms = 0.0")),
-            "config: time.sync_period_ms must be > 0, got 0");
+            "config: time.sync_period_ms must be in [10, 1000], got 0");
   EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_s = 0.5")),
             "config: time.sync_period_s is not a known field");
   EXPECT_EQ(error_for(with("[time.position]\nstamp = \"sensor\"\nreceive_latency_ms = 0.0\n", "")),

@@ -182,6 +182,57 @@ TEST(SimCanNodeConfig, RejectsBadRates) {
   }
 }
 
+// Every time and physical value is bounded where it is parsed, with the key named: a tick
+// rounding to 0 ns (a division by zero in the one-process run), a rate whose period overflows
+// llround, offsets and scripted times that overflow the ns conversion, absurd sigmas.
+TEST(SimCanNodeConfig, EveryValueIsBounded) {
+  const std::string base = node_toml("4.0");
+  const auto error_for = [&](const std::string& from, const std::string& to) {
+    std::string t = base;
+    const std::size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << "test bug: " << from;
+    t.replace(at, from.size(), to);
+    NodeConfig c;
+    std::string error;
+    EXPECT_FALSE(auv::sim::can_node::parse_node_config(t, c, error)) << to;
+    return error;
+  };
+  EXPECT_EQ(error_for("tick_ms = 5.0", "tick_ms = 1e-300"),
+            "node config: clock.tick_ms must be in [0.1, 1000], got 1e-300");
+  EXPECT_EQ(error_for("rate_hz = 4.0\nlatency_ms = 60.0\nnoise_m_s",
+                      "rate_hz = 1e-300\nlatency_ms = 60.0\nnoise_m_s"),
+            "node config: dvl.rate_hz must be in [0.01, 10000], got 1e-300");
+  EXPECT_EQ(error_for("latency_ms = 10.0", "latency_ms = 1e300"),
+            "node config: depth.latency_ms must be in [0, 10000], got 1e+300");
+  EXPECT_EQ(error_for("free_running_offset_ms = 0.0", "free_running_offset_ms = 1e300"),
+            "node config: time.free_running_offset_ms must be in [-8.64e+07, 8.64e+07], got "
+            "1e+300");
+  EXPECT_EQ(error_for("arm_at_s = 0.5", "arm_at_s = 1e300"),
+            "node config: topside.arm_at_s must be in [-86400, 86400], got 1e+300");
+  EXPECT_EQ(error_for("period_ms = 1000.0", "period_ms = 1e-300"),
+            "node config: heartbeat.period_ms must be in [10, 60000], got 1e-300");
+  EXPECT_EQ(error_for("esc_setpoint_timeout_ms = 200.0", "esc_setpoint_timeout_ms = 1e300"),
+            "node config: thrusters.esc_setpoint_timeout_ms must be in [1, 600000], got 1e+300");
+  EXPECT_EQ(error_for("time_constant_s = 0.05", "time_constant_s = 1e300"),
+            "node config: thrusters.time_constant_s must be in (0, 10], got 1e+300");
+  EXPECT_EQ(error_for("heading_noise_rad = 0.0", "heading_noise_rad = 1e300"),
+            "node config: ahrs.heading_noise_rad must be in [0, 1000], got 1e+300");
+}
+
+// The text is UTF-8-checked before toml++ sees it; a directory or missing path says so.
+TEST(SimCanNodeConfig, InvalidUtf8AndDirectoriesAreRefused) {
+  NodeConfig c;
+  std::string error;
+  EXPECT_FALSE(
+      auv::sim::can_node::parse_node_config(node_toml("4.0") + "# \xE0\x80\x80\n", c, error));
+  EXPECT_EQ(error, "node config: invalid UTF-8 at byte offset " +
+                       std::to_string(node_toml("4.0").size() + 2));
+  EXPECT_FALSE(auv::sim::can_node::load_node_config("/", c, error));
+  EXPECT_EQ(error, "node config: /: is a directory, not a file");
+  EXPECT_FALSE(auv::sim::can_node::load_node_config("/nonexistent/node.toml", c, error));
+  EXPECT_EQ(error, "node config: /nonexistent/node.toml: no such file");
+}
+
 // --- Time base: the node as a TimeSync follower ------------------------------------------------
 
 /// The node on the virtual bus (bus time = the firmware's clock), with auv-fw's TimeSync every

@@ -2,7 +2,9 @@
 auv_add_gtest(NAME test_hal
   SOURCES test_protocol.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
           test_clock.cpp test_socketcan_host.cpp test_realtime.cpp test_time_sync.cpp test_spsc_ring.cpp
+          test_candump_parse.cpp test_text_file.cpp
   LIBS auv_hal)
+target_compile_definitions(test_hal PRIVATE AUV_DOCS_LOGS_DIR="${PROJECT_SOURCE_DIR}/docs/logs")
 
 # Debian's python3 (with python3-canmatrix and python3-can), not a pyenv or venv shim.
 find_program(AUV_SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -61,3 +63,10 @@ auv_host_runnable(_auv_topside auv-topside)
 add_test(NAME hal_topside_exit_codes
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_topside_cli.sh ${_auv_topside})
 set_tests_properties(hal_topside_exit_codes PROPERTIES LABELS "unit")
+
+# Exit codes of the log tools: 0 ok, 1 run-time failure, 2 bad input (CLI parse errors, garbage,
+# binary, truncated or unreadable logs, directories), with and without --fail-on-reject.
+add_test(NAME hal_tool_exit_codes
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_exit_codes.sh ${_auv_can_decode} ${_auv_can_traffic}
+          ${_auv_protocol_dump} ${CMAKE_CURRENT_BINARY_DIR}/exit_codes)
+set_tests_properties(hal_tool_exit_codes PROPERTIES LABELS "unit")

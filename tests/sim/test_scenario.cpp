@@ -1,9 +1,11 @@
 // Scenario files: the shipped ones load, every error names its file and key, --set overrides.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
+#include "auv/sim/runner.hpp"
 #include "auv/sim/scenario.hpp"
 
 namespace {
@@ -110,9 +112,30 @@ TEST(Scenario, ShippedScenariosUseControlDefaults) {
   }
 }
 
-// An empty file gives the documented defaults (Table 1 plant, Table 2 gains, all controllers).
-TEST(Scenario, EmptyFileGivesDefaults) {
-  const ScenarioLoad r = load_text("");
+// The keys that define the experiment.
+const std::string kMinimal =
+    "[sim]\nduration_s = 40.0\nsample_period_s = 0.05\n[trajectory]\nkind = \"spiral\"\n";
+
+// An empty file is refused (it used to run the defaults and exit 0), and so is one without
+// the keys that define the experiment, from the file or a --set.
+TEST(Scenario, EmptyOrIncompleteFileIsRefused) {
+  const ScenarioLoad empty = load_text("");
+  expect_error(empty, "sim.duration_s");
+  EXPECT_NE(empty.error.find("missing"), std::string::npos) << empty.error;
+  expect_error(load_text("description = \"only words\"\n"), "sim.duration_s");
+  expect_error(load_text("[sim]\nduration_s = 10.0\n[trajectory]\nkind = \"spiral\"\n"),
+               "sim.sample_period_s");
+  expect_error(load_text("[sim]\nduration_s = 10.0\nsample_period_s = 0.05\n"),
+               "trajectory.kind");
+  EXPECT_TRUE(load_text("", {"sim.duration_s=10", "sim.sample_period_s=0.05",
+                             "trajectory.kind=spiral"})
+                  .config.has_value());
+}
+
+// A file with only the required keys gives the documented defaults (Table 1 plant, Table 2
+// gains, all controllers).
+TEST(Scenario, MinimalFileGivesDefaults) {
+  const ScenarioLoad r = load_text(kMinimal);
   ASSERT_TRUE(r.config.has_value()) << r.error;
   EXPECT_DOUBLE_EQ(r.config->plant.m_u_kg, 391.5);
   EXPECT_DOUBLE_EQ(r.config->sim.sample_period_s, 0.05);
@@ -149,7 +172,9 @@ TEST(Scenario, OutOfRangeValueIsAnError) {
   expect_error(load_text("[plant]\nk_u = nan\n"), "plant.k_u");
   expect_error(load_text("[gains]\nk2 = [5.0, 5.0, 0.0, 5.0]\n"), "gains.k2");
   expect_error(load_text("[gains]\ndelta = 1.5\n"), "gains.delta");
-  expect_error(load_text("[sim]\nduration_s = 10.0\ntransient_s = 10.0\n"), "sim.transient_s");
+  expect_error(load_text("[sim]\nduration_s = 10.0\nsample_period_s = 0.05\ntransient_s = 10.0\n"
+                         "[trajectory]\nkind = \"spiral\"\n"),
+               "sim.transient_s");
   expect_error(load_text("[trajectory]\nkind = \"circle\"\n"), "trajectory.kind");
   expect_error(load_text("[trajectory.spiral]\nheading_mode = \"north\"\n"),
                "trajectory.spiral.heading_mode");
@@ -159,7 +184,9 @@ TEST(Scenario, OutOfRangeValueIsAnError) {
 
 // A controller config that control::validate() refuses is an error (e.g. h shorter than Ts).
 TEST(Scenario, ControllerConfigIsValidatedByControl) {
-  const ScenarioLoad r = load_text("[sim]\nsample_period_s = 0.1\n[gains]\ntde_delay_s = 0.05\n");
+  const ScenarioLoad r = load_text(
+      "[sim]\nduration_s = 40.0\nsample_period_s = 0.1\n[trajectory]\nkind = \"spiral\"\n"
+      "[gains]\ntde_delay_s = 0.05\n");
   ASSERT_FALSE(r.config.has_value());
   EXPECT_NE(r.error.find("validate"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("inline.toml"), std::string::npos) << r.error;
@@ -225,6 +252,87 @@ TEST(Scenario, ResolvedTomlRoundTripsExactly) {
   EXPECT_EQ(b.config->description, "quote \" inside");
   EXPECT_EQ(b.config->trajectory.spiral.heading_mode, auv::control::HeadingMode::kTangent);
   EXPECT_DOUBLE_EQ(b.config->plant.i_r_kgm2, 90.125);
+}
+
+// The issue 12 durations: 4.4e53 s (an out-of-range size_t conversion, then a reserve of 4.4e54
+// samples), 1e300 s (NaN RMS, exit 0) and 1e7 s (std::bad_alloc) are refused where they are
+// parsed, and so is any duration / Ts above kMaxSamples samples.
+TEST(Scenario, DurationAndSampleCountAreBounded) {
+  for (const char* d : {"4.4e53", "1e300", "1e7", "3600.5"}) {
+    const ScenarioLoad r = load_text(kMinimal, {std::string("sim.duration_s=") + d});
+    expect_error(r, "sim.duration_s");
+    EXPECT_NE(r.error.find("must be in (0, 3600]"), std::string::npos) << r.error;
+  }
+  expect_error(load_text(kMinimal, {"sim.sample_period_s=1e-300"}), "sim.sample_period_s");
+  expect_error(load_text(kMinimal, {"sim.sample_period_s=2.0"}), "sim.sample_period_s");
+  // 3600 s at 1 ms would be 3.6e6 samples.
+  const ScenarioLoad many = load_text(
+      kMinimal, {"sim.duration_s=3600", "sim.sample_period_s=0.001", "gains.tde_delay_s=0.002"});
+  expect_error(many, "sim.duration_s");
+  EXPECT_NE(many.error.find("at most 200000"), std::string::npos) << many.error;
+  EXPECT_TRUE(load_text(kMinimal, {"sim.duration_s=3600"}).config.has_value());
+  // Behind the loader, sample_count() never converts an out-of-range ratio.
+  auv::sim::SimSettings sim;
+  sim.duration_s = 4.4e53;
+  EXPECT_EQ(auv::sim::sample_count(sim), auv::sim::kMaxSamples);
+  sim.duration_s = std::nan("");
+  EXPECT_EQ(auv::sim::sample_count(sim), 1U);
+  sim.duration_s = 40.0;
+  EXPECT_EQ(auv::sim::sample_count(sim), 801U);
+}
+
+// Every other number has physical bounds too, with the key in the message.
+TEST(Scenario, PhysicalValuesAreBounded) {
+  expect_error(load_text(kMinimal, {"plant.m_u_kg=1e300"}), "plant.m_u_kg");
+  expect_error(load_text(kMinimal, {"plant.buoyancy_w_n=-1e300"}), "plant.buoyancy_w_n");
+  expect_error(load_text(kMinimal, {"plant.initial_pose=[0.0, 0.0, 1e300, 0.0]"}),
+               "plant.initial_pose");
+  expect_error(load_text(kMinimal, {"disturbance.surge_n=1e300"}), "disturbance.surge_n");
+  expect_error(load_text(kMinimal, {"disturbance.frequency_hz=1e300"}),
+               "disturbance.frequency_hz");
+  expect_error(load_text(kMinimal, {"trajectory.spiral.omega_rad_s=1e300"}),
+               "trajectory.spiral.omega_rad_s");
+  expect_error(load_text(kMinimal, {"trajectory.depth_yaw.ramp_end_s=1e300"}),
+               "trajectory.depth_yaw.ramp_end_s");
+  expect_error(load_text(kMinimal, {"gains.k1=1e300"}), "gains.k1");
+  expect_error(load_text(kMinimal, {"gains.tde_delay_s=1e300"}), "gains.tde_delay_s");
+  expect_error(load_text(kMinimal, {"gains.pid.kp=1e300"}), "gains.pid.kp");
+  // inf stays the documented "no limit" where it was one.
+  EXPECT_TRUE(load_text(kMinimal, {"gains.force_limit=inf"}).config.has_value());
+}
+
+// toml++ never sees invalid UTF-8: in the text or in a --set value; the message gives the
+// offset. A directory or a binary file given as a scenario says what it is.
+TEST(Scenario, InvalidUtf8DirectoryAndBinaryAreRefused) {
+  const ScenarioLoad text = load_text(kMinimal + "description = \"\xC0\xAF\"\n");
+  ASSERT_FALSE(text.config.has_value());
+  EXPECT_NE(text.error.find("invalid UTF-8 at byte offset"), std::string::npos) << text.error;
+  const ScenarioLoad set = load_text(kMinimal, {"description=\xF5\x80\x80\x80"});
+  ASSERT_FALSE(set.config.has_value());
+  EXPECT_NE(set.error.find("--set: invalid UTF-8 at byte offset 12"), std::string::npos)
+      << set.error;
+  const ScenarioLoad dir = load_scenario_file(kDir, {});
+  ASSERT_FALSE(dir.config.has_value());
+  EXPECT_NE(dir.error.find("is a directory"), std::string::npos) << dir.error;
+}
+
+// to_toml() of a config whose string holds invalid UTF-8 or control characters (built in code:
+// files and --set are checked) writes a file the loader accepts: control characters escaped
+// exactly, each invalid byte as U+FFFD.
+TEST(Scenario, ResolvedTomlWithOddStringsLoadsBack) {
+  ScenarioLoad a = load_text(kMinimal);
+  ASSERT_TRUE(a.config.has_value()) << a.error;
+  a.config->description = std::string("bad \xFF\xC3 ctl \x01\x1F\x7F tab\t nl\n ok \xC3\xA9", 29);
+  const std::string text = auv::sim::to_toml(*a.config);
+  const ScenarioLoad b = load_scenario_text(text, "inline.toml", {});
+  ASSERT_TRUE(b.config.has_value()) << b.error << "\n" << text;
+  EXPECT_EQ(b.config->description,
+            "bad \xEF\xBF\xBD\xEF\xBF\xBD ctl \x01\x1F\x7F tab\t nl\n ok \xC3\xA9");
+  // From then on the text is a fixed point (U+FFFD is now real UTF-8, written as such).
+  const std::string text_b = auv::sim::to_toml(*b.config);
+  const ScenarioLoad c = load_scenario_text(text_b, "inline.toml", {});
+  ASSERT_TRUE(c.config.has_value()) << c.error;
+  EXPECT_EQ(auv::sim::to_toml(*c.config), text_b);
 }
 
 // The controller list parser accepts known names in order and refuses others.
