@@ -42,10 +42,10 @@ int main(int argc, char** argv) {
   app.add_flag("--lockstep", lockstep, "run one step per Sync frame instead of real time");
   app.add_option("--log", log_path, "write every frame sent and received to a candump log");
   app.add_option("--duration-s", duration_s, "real time: stop after this many seconds (0 = run)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1.0e7));
   app.add_option("--idle-timeout-s", idle_timeout_s,
                  "lock-step: stop when no Sync arrived for this long")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(0.001, 1.0e7))
       ->capture_default_str();
   if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
     return rc;

@@ -27,6 +27,14 @@ auv_add_gtest(NAME auv_firmware_alloc_tests
   SOURCES alloc_free_test.cpp
   LIBS auv_firmware auv_test_support)
 
+# auv-fw's exit codes before it opens a bus: --help 0, bad command lines and configs 2 (with the
+# reason), an interface that cannot be opened 1 (tests/firmware/check_fw_exit_codes.sh).
+auv_host_runnable(_auv_fw auv-fw)
+add_test(NAME firmware_exit_codes
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_exit_codes.sh ${_auv_fw}
+          ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml ${CMAKE_CURRENT_BINARY_DIR}/fw_exit_codes)
+set_tests_properties(firmware_exit_codes PROPERTIES LABELS "unit")
+
 # End to end on a real vcan0 (label vcan): two processes in lock-step, one-process/two-process
 # determinism, canplayer replay, a real-time run. Runs through tests/vcan/run-vcan-tests.sh (in
 # the QEMU guest where this host has no CAN), with the same properties as auv_add_vcan_test.

@@ -91,6 +91,45 @@ TEST(AuvSimCli, BadControllersAndFlagsExitTwo) {
   EXPECT_EQ(run("run --help").exit_code, 0);
 }
 
+// Bad input from issue 12, each exit 2 with a message naming the problem, nothing run: an empty
+// scenario (it used to run the defaults and exit 0), durations of 4.4e53 s (undefined size_t
+// conversion), 1e300 s (exit 0 with a NaN RMS) and 1e7 s (std::bad_alloc, exit 134), a
+// directory, a binary file, invalid UTF-8 in a --set, and a firmware or node config that is a
+// directory; --help is 0.
+TEST(AuvSimCli, BadInputExitsTwoWithTheReason) {
+  const fs::path dir = fresh_dir("badinput");
+  const fs::path empty = dir / "empty.toml";
+  { std::ofstream(empty.string()) << ""; }
+  const fs::path binary = dir / "binary.toml";
+  { std::ofstream(binary.string(), std::ios::binary) << "[sim]\n\xFF\xFE\x00\x01"; }
+  const std::string out_dir = " --out '" + (dir / "out").string() + "'";
+  const std::string out = " --no-plots" + out_dir;
+  const struct {
+    std::string args;
+    std::string message;
+  } cases[] = {
+      {"run '" + empty.string() + "'" + out, "key 'sim.duration_s': missing"},
+      {"run '" + kScenario + "' --set sim.duration_s=4.4e53" + out, "must be in (0, 3600]"},
+      {"run '" + kScenario + "' --set sim.duration_s=1e300" + out, "must be in (0, 3600]"},
+      {"run '" + kScenario + "' --set sim.duration_s=1e7" + out, "must be in (0, 3600]"},
+      {"run '" + dir.string() + "'" + out, "is a directory"},
+      {"run '" + binary.string() + "'" + out, "invalid UTF-8 at byte offset 6"},
+      {"run '" + kScenario + "' --set \"$(printf 'description=\\377')\"" + out, "--set: invalid UTF-8"},
+      {"run '" + kScenario + "' --fw-config '" + dir.string() + "'" + out, "is a directory"},
+      {"can '" + kScenario + "' --node-config '" + dir.string() + "'" + out_dir, "is a directory"},
+      {"can '" + kScenario + "' --set sim.duration_s=1e7" + out_dir, "must be in (0, 3600]"},
+      {"can '" + kScenario + "' --clock-offset-s 1e300" + out_dir, "clock-offset-s"},
+  };
+  for (const auto& c : cases) {
+    const Result r = run(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << "\n" << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "out" / "metrics.json"));
+  EXPECT_EQ(run("--help").exit_code, 0);
+  EXPECT_EQ(run("can --help").exit_code, 0);
+}
+
 // A run writes the results folder with one column group per selected controller.
 TEST(AuvSimCli, RunWritesResultsFolderForSelectedControllers) {
   const fs::path out = fresh_dir("run") / "nested" / "res";
