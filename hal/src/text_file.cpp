@@ -67,7 +67,8 @@ bool read_text_file(const std::string& path, std::string& out, std::string& erro
   if (fd < 0) {
     const int e = errno;
     error = path + ": " +
-            (e == ENOENT ? std::string("no such file") : "cannot open: " + std::string(std::strerror(e)));
+            (e == ENOENT ? std::string("no such file")
+                         : "cannot open: " + std::string(std::strerror(e)));
     return false;
   }
   struct stat st {};

@@ -3,7 +3,6 @@
 #include <CLI/CLI.hpp>
 
 #include "auv/hal/cli.hpp"
-
 #include "run_command.hpp"
 #ifdef AUV_SIM_HAVE_CAN_NODE
 #include "auv/sim/can_node/can_command.hpp"

@@ -500,8 +500,9 @@ void check_consistency(Reader& r, const ScenarioConfig& c) {
   // What defines the experiment has no default: an empty or truncated file is refused.
   for (const char* key : kRequiredKeys) {
     if (!r.has(key)) {
-      r.fail(key, "missing: a scenario must set sim.duration_s, sim.sample_period_s and "
-                  "trajectory.kind (docs/simulator.md)");
+      r.fail(key,
+             "missing: a scenario must set sim.duration_s, sim.sample_period_s and "
+             "trajectory.kind (docs/simulator.md)");
       return;
     }
   }

@@ -142,8 +142,9 @@ TEST(FirmwareConfig, InvalidUtf8IsRefusedBeforeParsing) {
             "config: invalid UTF-8 at byte offset 26");
   EXPECT_EQ(error_for("a = \"\xED\xA0\x80\"\n"), "config: invalid UTF-8 at byte offset 5");
   // Valid multi-byte UTF-8 in a comment is fine (and the file still loads).
-  EXPECT_EQ(error_for(with("# auv-fw configuration.", "# auv-fw configuration \xC2\xB5s \xE2\x9C\x93.")),
-            "");
+  EXPECT_EQ(
+      error_for(with("# auv-fw configuration.", "# auv-fw configuration \xC2\xB5s \xE2\x9C\x93.")),
+      "");
 }
 
 // A config path that is a directory says so (it used to read as an empty file: "loop is

@@ -56,10 +56,10 @@ TEST(CandumpParseHostile, LargeTimestampsAreRefusedNotOverflowed) {
 // A wall time is never negative and the timestamp is digits only: "-0.5" (from_chars read -0)
 // and "1.-5" (a negative fraction) used to be accepted.
 TEST(CandumpParseHostile, NegativeAndSignedTimestampsAreRefused) {
-  for (const char* line : {"(-1.000000) vcan0 123#00", "(-0.500000) vcan0 123#00",
-                           "(1.-5) vcan0 123#00", "(+1.000000) vcan0 123#00",
-                           "(1.+5) vcan0 123#00", "( 1.000000) vcan0 123#00",
-                           "(1. 5) vcan0 123#00", "(1.0000000000) vcan0 123#00"}) {
+  for (const char* line :
+       {"(-1.000000) vcan0 123#00", "(-0.500000) vcan0 123#00", "(1.-5) vcan0 123#00",
+        "(+1.000000) vcan0 123#00", "(1.+5) vcan0 123#00", "( 1.000000) vcan0 123#00",
+        "(1. 5) vcan0 123#00", "(1.0000000000) vcan0 123#00"}) {
     CandumpRecord r{};
     std::string error;
     EXPECT_FALSE(parse(line, r, error)) << line;

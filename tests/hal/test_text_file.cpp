@@ -1,12 +1,12 @@
 // hal/text_file: the UTF-8 check every TOML reader runs before toml++ (toml++ 3.3.0 reaches
 // __builtin_unreachable on some invalid UTF-8), and the whole-file read with clear errors.
-#include "auv/hal/text_file.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <fstream>
 #include <string>
+
+#include "auv/hal/text_file.hpp"
 
 namespace {
 using auv::hal::first_invalid_utf8;
@@ -26,18 +26,18 @@ TEST(Utf8, AcceptsWellFormedText) {
 
 // Every kind of malformed sequence, at its offset.
 TEST(Utf8, RefusesEachMalformedSequenceAtItsOffset) {
-  EXPECT_EQ(first_invalid_utf8("ab\x80"), 2U);              // lone continuation byte
-  EXPECT_EQ(first_invalid_utf8("a\xC0\xAF"), 1U);           // overlong '/'
-  EXPECT_EQ(first_invalid_utf8("\xC1\xBF"), 0U);            // overlong
-  EXPECT_EQ(first_invalid_utf8("\xE0\x80\xAF"), 0U);        // overlong 3-byte
-  EXPECT_EQ(first_invalid_utf8("\xF0\x80\x80\xAF"), 0U);    // overlong 4-byte
-  EXPECT_EQ(first_invalid_utf8("xy\xED\xA0\x80"), 2U);      // surrogate U+D800
-  EXPECT_EQ(first_invalid_utf8("\xF4\x90\x80\x80"), 0U);    // above U+10FFFF
-  EXPECT_EQ(first_invalid_utf8("\xF5\x80\x80\x80"), 0U);    // F5..FF never appear
+  EXPECT_EQ(first_invalid_utf8("ab\x80"), 2U);            // lone continuation byte
+  EXPECT_EQ(first_invalid_utf8("a\xC0\xAF"), 1U);         // overlong '/'
+  EXPECT_EQ(first_invalid_utf8("\xC1\xBF"), 0U);          // overlong
+  EXPECT_EQ(first_invalid_utf8("\xE0\x80\xAF"), 0U);      // overlong 3-byte
+  EXPECT_EQ(first_invalid_utf8("\xF0\x80\x80\xAF"), 0U);  // overlong 4-byte
+  EXPECT_EQ(first_invalid_utf8("xy\xED\xA0\x80"), 2U);    // surrogate U+D800
+  EXPECT_EQ(first_invalid_utf8("\xF4\x90\x80\x80"), 0U);  // above U+10FFFF
+  EXPECT_EQ(first_invalid_utf8("\xF5\x80\x80\x80"), 0U);  // F5..FF never appear
   EXPECT_EQ(first_invalid_utf8("\xFF"), 0U);
-  EXPECT_EQ(first_invalid_utf8("ok\xE2\x9C"), 2U);          // truncated at the end
-  EXPECT_EQ(first_invalid_utf8("\xE2\x28\xA1"), 0U);        // bad continuation
-  EXPECT_EQ(first_invalid_utf8("\xF0\x9F\x9A\x28"), 0U);    // bad last continuation
+  EXPECT_EQ(first_invalid_utf8("ok\xE2\x9C"), 2U);        // truncated at the end
+  EXPECT_EQ(first_invalid_utf8("\xE2\x28\xA1"), 0U);      // bad continuation
+  EXPECT_EQ(first_invalid_utf8("\xF0\x9F\x9A\x28"), 0U);  // bad last continuation
   EXPECT_EQ(utf8_error("key = \"\xC3\x28\""), "invalid UTF-8 at byte offset 7");
   EXPECT_EQ(utf8_error("fine"), "");
 }

@@ -125,11 +125,10 @@ TEST(Scenario, EmptyOrIncompleteFileIsRefused) {
   expect_error(load_text("description = \"only words\"\n"), "sim.duration_s");
   expect_error(load_text("[sim]\nduration_s = 10.0\n[trajectory]\nkind = \"spiral\"\n"),
                "sim.sample_period_s");
-  expect_error(load_text("[sim]\nduration_s = 10.0\nsample_period_s = 0.05\n"),
-               "trajectory.kind");
-  EXPECT_TRUE(load_text("", {"sim.duration_s=10", "sim.sample_period_s=0.05",
-                             "trajectory.kind=spiral"})
-                  .config.has_value());
+  expect_error(load_text("[sim]\nduration_s = 10.0\nsample_period_s = 0.05\n"), "trajectory.kind");
+  EXPECT_TRUE(
+      load_text("", {"sim.duration_s=10", "sim.sample_period_s=0.05", "trajectory.kind=spiral"})
+          .config.has_value());
 }
 
 // A file with only the required keys gives the documented defaults (Table 1 plant, Table 2
@@ -288,8 +287,7 @@ TEST(Scenario, PhysicalValuesAreBounded) {
   expect_error(load_text(kMinimal, {"plant.initial_pose=[0.0, 0.0, 1e300, 0.0]"}),
                "plant.initial_pose");
   expect_error(load_text(kMinimal, {"disturbance.surge_n=1e300"}), "disturbance.surge_n");
-  expect_error(load_text(kMinimal, {"disturbance.frequency_hz=1e300"}),
-               "disturbance.frequency_hz");
+  expect_error(load_text(kMinimal, {"disturbance.frequency_hz=1e300"}), "disturbance.frequency_hz");
   expect_error(load_text(kMinimal, {"trajectory.spiral.omega_rad_s=1e300"}),
                "trajectory.spiral.omega_rad_s");
   expect_error(load_text(kMinimal, {"trajectory.depth_yaw.ramp_end_s=1e300"}),

@@ -22,10 +22,10 @@ std::string fmt(double v) {
 // sim_can_node.cpp; these keep each conversion, and each sum of them, far inside int64.
 constexpr double kMinTickMs = 0.1;
 constexpr double kMaxTickMs = 1000.0;
-constexpr double kMinRateHz = 0.01;      ///< one sample per 100 s
-constexpr double kMaxRateHz = 10000.0;   ///< and at most one per tick (check_period)
+constexpr double kMinRateHz = 0.01;     ///< one sample per 100 s
+constexpr double kMaxRateHz = 10000.0;  ///< and at most one per tick (check_period)
 constexpr double kMaxLatencyMs = 10000.0;
-constexpr double kMaxNoise = 1.0e3;      ///< sigmas, SI units
+constexpr double kMaxNoise = 1.0e3;  ///< sigmas, SI units
 constexpr double kMaxTimeoutMs = 600000.0;
 constexpr double kMaxScriptS = 86400.0;  ///< scripted times; negative = never
 constexpr double kMaxOffsetMs = 86400000.0;
