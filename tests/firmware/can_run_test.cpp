@@ -330,4 +330,25 @@ TEST(CanRun, SummaryShowsDirectLoopEstimateAndFeasibility) {
   fs::remove_all(out);
 }
 
+// A run in which the firmware never tracks (here it requires a topside heartbeat the simulator
+// does not send, so every arm is refused) measured nothing: exit 1 with the reason, not 0.
+TEST(CanRun, NeverTrackingRunIsAFailure) {
+  const fs::path out = temp_dir("never_tracked");
+  std::ifstream in(std::string(AUV_FW_CONFIG_DIR) + "/auv-fw.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string cfg = text.str();
+  const std::string key = "require_topside = false";
+  ASSERT_NE(cfg.find(key), std::string::npos);
+  cfg.replace(cfg.find(key), key.size(), "require_topside = true");
+  const fs::path fw = out / "fw.toml";
+  std::ofstream(fw) << cfg;
+  const std::string scen = kScenarios + "/spiral_disturbed_ts50.toml";
+  const CliResult r = run_cli("can '" + scen + "' --set sim.duration_s=8 --fw-config '" +
+                              fw.string() + "' --out '" + out.string() + "'");
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_EQ(value_of(r.out, "tracking_steps"), "0") << r.out;
+  EXPECT_NE(r.out.find("the firmware never tracked the trajectory"), std::string::npos) << r.out;
+}
+
 }  // namespace

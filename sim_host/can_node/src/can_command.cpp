@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "auv/firmware/config.hpp"
+#include "auv/hal/protocol.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/feasibility.hpp"
@@ -194,6 +195,24 @@ int run_can(CanOptions o) {
   std::printf("csv: %s\n", csv.c_str());
   if (const std::string w = feasibility_warning(feasibility); !w.empty())
     std::printf("%s\n", w.c_str());
+  // A run whose scripted topside started the trajectory but whose firmware never tracked it
+  // measured nothing: a failure, not a result (auv-fw's refusals say why).
+  std::size_t tracking_steps = 0;
+  for (const can_node::CanRunStep& st : r.steps) {
+    tracking_steps +=
+        st.firmware_mode == static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking) ? 1 : 0;
+  }
+  std::printf("tracking_steps: %zu\n", tracking_steps);
+  const bool start_commanded = node.arm_at_s >= 0.0 && node.start_trajectory_at_s >= 0.0 &&
+                               node.start_trajectory_at_s < sl.config->sim.duration_s;
+  if (start_commanded && tracking_steps == 0) {
+    std::fprintf(stderr,
+                 "auv-sim can: the firmware never tracked the trajectory (armed at %.2f s and "
+                 "started at %.2f s by the scripted topside): its RMS measures nothing; see "
+                 "auv-fw's refusals and failsafe causes\n",
+                 node.arm_at_s, node.start_trajectory_at_s);
+    return 1;
+  }
   return r.missed_steps == 0 ? 0 : 1;
 }
 
