@@ -27,7 +27,7 @@ packages=(
   build-essential cmake g++ git pkg-config
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libtomlplusplus-dev libcli11-dev
-  python3 python3-matplotlib python3-numpy python3-can python3-canmatrix
+  python3 python3-matplotlib python3-numpy python3-can python3-canmatrix python3-cvxopt
   can-utils iproute2
   qemu-system-x86 busybox-static cpio gzip xz-utils
   valgrind clang-format

@@ -68,13 +68,16 @@ std::string_view to_string(ControllerKind kind) {
       return "gsta_tde";
     case ControllerKind::kPid:
       return "pid";
+    case ControllerKind::kGstaKnownInertia:
+      return "gsta_known_inertia";
+    case ControllerKind::kTdc:
+      return "tdc";
   }
   return "unknown";
 }
 
 bool parse_controller_kind(std::string_view name, ControllerKind& out) {
-  for (const ControllerKind k : {ControllerKind::kFullModelGsta, ControllerKind::kNominalGsta,
-                                 ControllerKind::kGstaTde, ControllerKind::kPid}) {
+  for (const ControllerKind k : kAllControllerKinds) {
     if (name == to_string(k)) {
       out = k;
       return true;
@@ -115,6 +118,8 @@ ConfigError validate(const ControllerConfig& cfg) {
     case ControllerKind::kNominalGsta:
     case ControllerKind::kGstaTde:
     case ControllerKind::kPid:
+    case ControllerKind::kGstaKnownInertia:
+    case ControllerKind::kTdc:
       break;
     default:
       return ConfigError::kBadKind;
@@ -129,7 +134,8 @@ ConfigError validate(const ControllerConfig& cfg) {
       tde_delay_periods(cfg) > kTdeMaxDelayPeriods) {
     return ConfigError::kBadDelay;
   }
-  if (!all_positive(cfg.gamma) || !gsta_gains_ok(cfg.gsta) || !pid_gains_ok(cfg.pid)) {
+  if (!all_positive(cfg.gamma) || !gsta_gains_ok(cfg.gsta) || !pid_gains_ok(cfg.pid) ||
+      !all_positive(cfg.tdc.kp) || !all_positive(cfg.tdc.kd)) {
     return ConfigError::kBadGain;
   }
   if (!all_non_negative(cfg.delta) || (cfg.delta.array() > 1.0).any()) {

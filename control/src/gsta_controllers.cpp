@@ -88,7 +88,7 @@ void GstaCore::reset() {
 
 Vec4 nominal_mass(const ControllerConfig& cfg) {
   if ((cfg.mhat.array() == 0.0).all()) {
-    return mass_diagonal(cfg.model);
+    return cfg.mbar;
   }
   return cfg.mhat;
 }
@@ -105,6 +105,9 @@ ControlOutput FullModelGstaController::update(const ReferenceSample& ref, const 
 
 NominalGstaController::NominalGstaController(const ControllerConfig& cfg)
     : core_(cfg, nominal_mass(cfg)) {}
+
+NominalGstaController::NominalGstaController(const ControllerConfig& cfg, const Vec4& mass)
+    : core_(cfg, mass) {}
 
 ControlOutput NominalGstaController::update(const ReferenceSample& ref, const StateEstimate& x) {
   if (!inputs_finite(ref, x)) {

@@ -2,6 +2,8 @@
 
 #include <type_traits>
 
+#include "auv/control/model.hpp"
+
 namespace auv::control {
 
 TrackingController::TrackingController(const ControllerConfig& cfg)
@@ -21,6 +23,12 @@ TrackingController::TrackingController(const ControllerConfig& cfg)
       break;
     case ControllerKind::kPid:
       law_.emplace<PidController>(cfg);
+      break;
+    case ControllerKind::kGstaKnownInertia:
+      law_.emplace<NominalGstaController>(cfg, mass_diagonal(cfg.model));
+      break;
+    case ControllerKind::kTdc:
+      law_.emplace<TdcController>(cfg);
       break;
   }
 }
@@ -43,6 +51,8 @@ ControlOutput TrackingController::update(const ReferenceSample& ref, const State
 void TrackingController::report_delivered(const Vec4& delivered_force) {
   if (auto* tde = std::get_if<GstaTdeController>(&law_)) {
     tde->report_delivered(delivered_force);
+  } else if (auto* tdc = std::get_if<TdcController>(&law_)) {
+    tdc->report_delivered(delivered_force);
   }
 }
 
@@ -80,7 +90,7 @@ ControllerStats TrackingController::stats() const {
         using T = std::decay_t<decltype(law)>;
         if constexpr (std::is_same_v<T, std::monostate>) {
           return ControllerStats{};
-        } else if constexpr (std::is_same_v<T, PidController>) {
+        } else if constexpr (std::is_same_v<T, PidController> || std::is_same_v<T, TdcController>) {
           return law.stats();
         } else {
           return law.core().stats();
@@ -95,7 +105,8 @@ Vec4 TrackingController::gsta_lambda() const {
   return std::visit(
       [](const auto& law) -> Vec4 {
         using T = std::decay_t<decltype(law)>;
-        if constexpr (std::is_same_v<T, std::monostate> || std::is_same_v<T, PidController>) {
+        if constexpr (std::is_same_v<T, std::monostate> || std::is_same_v<T, PidController> ||
+                      std::is_same_v<T, TdcController>) {
           return Vec4::Zero();
         } else {
           return law.core().gsta().lambda();

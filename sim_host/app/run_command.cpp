@@ -28,6 +28,7 @@ namespace {
 struct RunOptions {
   std::string scenario;
   std::string out_dir;
+  std::vector<std::string> set_files;
   std::vector<std::string> sets;
   std::string controllers;
   std::string fw_config = AUV_FW_DEFAULT_CONFIG;
@@ -73,7 +74,15 @@ std::string run_plots(const std::string& python, const std::string& dir) {
 }
 
 int run(const RunOptions& opt) {
-  std::vector<std::string> overrides = opt.sets;
+  std::vector<std::string> overrides;
+  for (const std::string& file : opt.set_files) {
+    std::string err;
+    if (!overrides_from_file(file, overrides, err)) {
+      std::fprintf(stderr, "auv-sim run: --set-file %s\n", err.c_str());
+      return 2;
+    }
+  }
+  overrides.insert(overrides.end(), opt.sets.begin(), opt.sets.end());
   if (!opt.controllers.empty()) {
     std::string err;
     const auto kinds = parse_controller_list(opt.controllers, err);
@@ -178,8 +187,13 @@ void add_run_command(CLI::App& app, int* exit_code) {
                   "Override a scenario key, e.g. --set gains.mu1=1.5 --set plant.i_r_kgm2=90 "
                   "(repeatable; value in TOML syntax)")
       ->allow_extra_args(false);
-  cmd->add_option("--controllers", opt->controllers,
-                  "Comma-separated subset of full_model,nominal_gsta,gsta_tde,pid");
+  cmd->add_option("--set-file", opt->set_files,
+                  "Override scenario keys from a TOML fragment, e.g. the [gains] table that "
+                  "`auv-gains design` writes (repeatable; applied before --set)");
+  cmd->add_option(
+      "--controllers", opt->controllers,
+      "Comma-separated controllers: full_model, nominal_gsta (eq 35 with Mbar, the paper's), "
+      "gsta_tde, pid, gsta_known_inertia (eq 35 with the model's M)");
   cmd->add_option("--fw-config", opt->fw_config,
                   "auv-fw config whose [allocation] and [[thrusters]] the reference feasibility "
                   "uses (the direct loop itself has no thrusters)")

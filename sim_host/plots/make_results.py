@@ -23,9 +23,16 @@ import subprocess
 import sys
 import tomllib
 
-CONTROLLERS = ["full_model", "nominal_gsta", "gsta_tde", "pid"]
+CONTROLLERS = ["full_model", "gsta_known_inertia", "nominal_gsta", "gsta_tde", "tdc", "pid"]
+# "nominal GSTA" is the paper's (no hydrodynamic knowledge: Mhat = Mbar); the law given the
+# model's M is named for what it knows (issue 10).
 LABEL = {"full_model": "full model (oracle)", "nominal_gsta": "nominal GSTA",
-         "gsta_tde": "GSTA+TDE", "pid": "PID"}
+         "gsta_known_inertia": "GSTA, known inertia", "gsta_tde": "GSTA+TDE",
+         "tdc": "TDC (Kim et al. 2016)", "pid": "PID"}
+# Gains designed by tools/auv-gains (Remark 8's LMI, docs/control.md) per sampling period,
+# run on every spiral scenario as a results row (the closed loop stays stable).
+AUV_GAINS = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__)))), "tools", "auv-gains")
 AXES = ["x", "y", "z", "yaw"]
 FIGURES = ["path_3d", "errors", "controls"]
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -80,13 +87,20 @@ BOUNDS = [
 
 
 # Extra runs (no plots) that isolate one factor each: (group, scenario, --set list, controllers).
-MBAR = "gains.mhat=[200.0, 200.0, 200.0, 50.0]"
 MTRUE = "gains.mbar=[391.5, 693.6, 639.6, 135.7]"
 ABLATIONS = [
-    ("same mass knowledge", "spiral_undisturbed_ts50", [MBAR], "nominal_gsta,gsta_tde"),
-    ("same mass knowledge", "spiral_disturbed_ts100_h200", [MBAR], "nominal_gsta,gsta_tde"),
-    ("same mass knowledge", "spiral_disturbed_ts100_h400", [MBAR], "nominal_gsta,gsta_tde"),
-    ("same mass knowledge", "spiral_disturbed_ts100_h800", [MBAR], "nominal_gsta,gsta_tde"),
+    # TDE at its best on this plant: h = Ts, Delta 0.3-0.5, the Table 2 Mbar (issue 10's finding).
+    ("h = Ts, Delta 0.3", "spiral_disturbed_ts50", ["gains.tde_delay_s=0.05", "gains.delta=0.3"],
+     "nominal_gsta,gsta_tde,tdc"),
+    ("h = Ts, Delta 0.5", "spiral_disturbed_ts50", ["gains.tde_delay_s=0.05", "gains.delta=0.5"],
+     "nominal_gsta,gsta_tde,tdc"),
+    ("h = Ts, Delta 0.3", "spiral_disturbed_ts100_h400",
+     ["gains.tde_delay_s=0.1", "gains.delta=0.3"], "nominal_gsta,gsta_tde,tdc"),
+    # +30 % vehicle, TDE with Mbar = the model's M, h = Ts, Delta 0.8.
+    ("+30 %, Mbar = M, h = Ts, Delta 0.8", "spiral_disturbed_ts50_mass130",
+     [MTRUE, "gains.tde_delay_s=0.05", "gains.delta=0.8"], "nominal_gsta,gsta_tde,tdc"),
+    ("+30 %, Mbar = M, h = Ts, Delta 0.8", "spiral_disturbed_ts100_h400_mass130",
+     [MTRUE, "gains.tde_delay_s=0.1", "gains.delta=0.8"], "nominal_gsta,gsta_tde,tdc"),
     ("Mbar = M, Delta = 1", "spiral_undisturbed_ts50", [MTRUE, "gains.delta=1"], "gsta_tde"),
     ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h200", [MTRUE, "gains.delta=1"], "gsta_tde"),
     ("Mbar = M, Delta = 1", "spiral_disturbed_ts100_h400", [MTRUE, "gains.delta=1"], "gsta_tde"),
@@ -159,10 +173,43 @@ def run_all(args):
     return results
 
 
+def designed_gain_sets(args):
+    """`auv-gains design --ts TS` for 50 and 100 ms: {ts: [--set k1=..., k2=..., ...]}."""
+    sets = {}
+    for ts in (0.05, 0.1):
+        out = os.path.join(args.work, "designed_gains", f"gains_ts{ts:g}.toml")
+        os.makedirs(os.path.dirname(out), exist_ok=True)
+        rc = subprocess.run(["/usr/bin/python3", AUV_GAINS, "design", "--ts", str(ts), "--out", out,
+                             "--certificate", out.replace(".toml", "_certificate.json")],
+                            check=False, stderr=subprocess.DEVNULL).returncode
+        if rc != 0:
+            sys.exit(f"make_results: auv-gains design --ts {ts} failed with exit code {rc}")
+        with open(out, "rb") as f:
+            g = tomllib.load(f)["gains"]
+        sets[ts] = [f"gains.{k}=[{', '.join(f'{v:.6g}' for v in g[k])}]"
+                    for k in ("k1", "k2", "mu1", "mu2")]
+    return sets
+
+
+def designed_ablations(args):
+    """Every spiral scenario with the gains auv-gains designs for its Ts (stability row)."""
+    sets = designed_gain_sets(args)
+    rows = []
+    for path in sorted(args.scenarios, key=order_key):
+        name = os.path.splitext(os.path.basename(path))[0]
+        if "spiral" not in name:
+            continue
+        with open(path, "rb") as f:
+            ts = tomllib.load(f)["sim"]["sample_period_s"]
+        rows.append(("auv-gains design", name, sets[ts],
+                     "full_model,gsta_known_inertia,nominal_gsta,gsta_tde"))
+    return rows
+
+
 def run_ablations(args):
     by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
     rows = []
-    for i, (group, scen, sets, controllers) in enumerate(ABLATIONS):
+    for i, (group, scen, sets, controllers) in enumerate(ABLATIONS + designed_ablations(args)):
         if scen not in by_name:
             continue
         out = os.path.join(args.work, "ablations", f"{i:02d}_{scen}")
@@ -778,17 +825,50 @@ def comparison_text(results):
         window = "after the disturbance starts" if "disturbance" in key else "after the transient"
         e = {n: metric(ctrl(m, n), key) for n in CONTROLLERS}
         if None in e.values():
-            out.append(f"- **{name}**: a controller has no finite metric (diverged).")
+            bad = ", ".join(LABEL[n] for n, v in e.items() if v is None)
+            out.append(f"- **{name}**: no finite metric for {bad} (diverged).")
             continue
         ratio_nom = e["gsta_tde"] / e["nominal_gsta"] if e["nominal_gsta"] > 0 else float("inf")
+        ratio_tdc = e["gsta_tde"] / e["tdc"] if e["tdc"] > 0 else float("inf")
         tv_ratio = (tv_sum(tde) / tv_sum(nom)) if tv_sum(nom) else float("nan")
         verdict = "lower" if ratio_nom < 1.0 else "higher"
         out.append(
             f"- **{name}** (RMS position error {window}): GSTA+TDE {fmt(e['gsta_tde'])} m, "
             f"nominal GSTA {fmt(e['nominal_gsta'])} m (GSTA+TDE is {fmt(ratio_nom, 3)}x, "
-            f"{verdict}), oracle {fmt(e['full_model'])} m, PID {fmt(e['pid'])} m. "
+            f"{verdict}), TDC {fmt(e['tdc'])} m (GSTA+TDE is {fmt(ratio_tdc, 3)}x), "
+            f"GSTA with known inertia {fmt(e['gsta_known_inertia'])} m, oracle "
+            f"{fmt(e['full_model'])} m, PID {fmt(e['pid'])} m. "
             f"Force total variation GSTA+TDE / nominal GSTA = {fmt(tv_ratio, 3)}.")
     return "\n".join(out)
+
+
+def where_tde_helps(results, ablations):
+    """Every run (shipped scenario or one-factor row) that has both GSTA+TDE and nominal GSTA:
+    the gain of GSTA+TDE over the same-knowledge nominal law, >= 30 % marked."""
+    lines = ["| run | overrides (--set) | GSTA+TDE pos RMS (m) | nominal GSTA pos RMS (m) | "
+             "TDC pos RMS (m) | GSTA+TDE better by | TV GSTA+TDE / nominal |",
+             "|---|---|---|---|---|---|---|"]
+    rows = [(name, [], m) for name, (m, _) in results.items()]
+    rows += [(scen, sets, m) for group, scen, sets, m in ablations
+             if group != "auv-gains design" and not group.startswith("mu sweep")]
+    for name, sets, m in rows:
+        tde, nom, tdc = ctrl(m, "gsta_tde"), ctrl(m, "nominal_gsta"), ctrl(m, "tdc")
+        if tde is None or nom is None:
+            continue
+        key = ("position_rms_after_disturbance" if m["disturbance_start_s"] is not None
+               else "position_rms_after_transient")
+        a, b = metric(tde, key), metric(nom, key)
+        c = metric(tdc, key) if tdc is not None else None
+        if a is None or b is None or b <= 0:
+            gain = "n/a (diverged)"
+        else:
+            g = 1.0 - a / b
+            gain = f"**{g * 100:.0f} %**" if g >= 0.30 else f"{g * 100:.0f} %"
+        tv = (f"{tv_sum(tde) / tv_sum(nom):.3g}" if tv_sum(tde) is not None and tv_sum(nom)
+              else "n/a")
+        lines.append(f"| {name} | `{' '.join(sets)}` | {fmt(a)} | {fmt(b)} | {fmt(c)} | {gain} | "
+                     f"{tv} |")
+    return "\n".join(lines)
 
 
 def delay_sweep(results):
@@ -823,12 +903,12 @@ def bounds_table(results):
     return "\n".join(lines)
 
 
-def write_doc(args, results, ablations, can):
+def write_doc(args, results, ablations, can, can_results):
     with open(os.path.join(HERE, "results_commentary.md"), encoding="utf-8") as f:
         commentary = f.read().strip()
     rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
     parts = [
-        "# Results: GSTA+TDE against nominal GSTA, the full-model oracle and PID",
+        "# Results: GSTA+TDE against nominal GSTA, TDC, the known-inertia GSTA, the oracle and PID",
         "",
         "<!-- GENERATED by sim_host/plots/make_results.py: do not edit by hand. -->",
         "This page is regenerated by one command from a fresh build:",
@@ -854,6 +934,17 @@ def write_doc(args, results, ablations, can):
         "",
         comparison_text(results),
         "",
+        "## Where TDE helps [generated]",
+        "",
+        "GSTA+TDE against the paper's nominal GSTA (the same mass knowledge, Mbar) in every run "
+        "that has both: the shipped scenarios (Table 2 gains, the paper's configuration, and "
+        "the +-30 % model-error cases `*_mass130` / `*_mass070`: the vehicle's masses and drag "
+        "1.3 / 0.7 times what the controllers are given) and the one-factor rows below. Gains "
+        "of 30 % or more are in bold. RMS after the disturbance starts (after the transient "
+        "where there is none).",
+        "",
+        where_tde_helps(results, ablations),
+        "",
         "## TDE delay sweep, Ts = 100 ms, disturbed spiral [generated]",
         "",
         delay_sweep(results),
@@ -862,15 +953,17 @@ def write_doc(args, results, ablations, can):
         "",
         "Extra runs without plots, each changing only the listed keys of the shipped scenario "
         "(reproduce one with `auv-sim run sim_host/scenarios/SCENARIO.toml --no-plots "
-        "--set KEY=VALUE`). \"same mass knowledge\" gives nominal GSTA the mass estimate "
-        "Mbar that GSTA+TDE uses, instead of the true M it uses by default (`gains.mhat` all "
-        "zero), so the only difference left is the TDE term.",
+        "--set KEY=VALUE`). Nominal GSTA is the paper's (Mhat = Mbar, the mass knowledge "
+        "GSTA+TDE has), so against it the only difference is the TDE term. The "
+        "\"auv-gains design\" rows run every spiral scenario with the gains that "
+        "`tools/auv-gains design --ts TS` designs for its Ts (Remark 8's LMI with the sampled-loop "
+        "contraction, docs/control.md): the closed loop stays stable with them.",
         "",
         ablation_table(ablations),
         "",
         "## Through the firmware over CAN [generated]",
         "",
-        *can_section(can, results, rel_fig),
+        *can_section(can, can_results, rel_fig),
         "## Tracking bounds the tests enforce [generated status]",
         "",
         "tests/sim/test_closed_loop.cpp checks these bounds (reasons in the commentary). "
@@ -915,8 +1008,11 @@ def main():
     args.scenarios = [os.path.abspath(x) for x in args.scenarios]
     results = run_all(args)
     ablations = run_ablations(args)
-    can = run_can_all(args, results)
-    write_doc(args, results, ablations, can)
+    # The firmware runs cover the paper's scenarios; the model-error cases (*_mass*) are
+    # direct-loop only (the firmware's own model is its config's, not the scenario's [plant]).
+    can_results = {k: v for k, v in results.items() if "_mass" not in k}
+    can = run_can_all(args, can_results)
+    write_doc(args, results, ablations, can, can_results)
     return 0
 
 

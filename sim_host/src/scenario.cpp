@@ -2,6 +2,7 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -358,6 +359,38 @@ std::string stem_of(const std::string& path) {
   return base;
 }
 
+// [model_error] (issue 10): the simulated vehicle against the controllers' model. Kept in its own
+// block: the factors are read here and applied once in read_all().
+constexpr Range kMassFactor{0.0, 10.0, true, false};
+constexpr Range kDampingFactor{0.0, 10.0, false, false};
+constexpr Range kBuoyancyFactor{-10.0, 10.0, false, false};
+
+void read_model_error(Reader& r, ModelError& e) {
+  r.table("model_error");
+  r.number("model_error.mass", e.mass, kMassFactor);
+  r.number("model_error.damping", e.damping, kDampingFactor);
+  r.number("model_error.m_u", e.m_u, kMassFactor);
+  r.number("model_error.m_v", e.m_v, kMassFactor);
+  r.number("model_error.m_w", e.m_w, kMassFactor);
+  r.number("model_error.i_r", e.i_r, kMassFactor);
+  r.number("model_error.k_u", e.k_u, kDampingFactor);
+  r.number("model_error.k_uu", e.k_uu, kDampingFactor);
+  r.number("model_error.k_v", e.k_v, kDampingFactor);
+  r.number("model_error.k_vv", e.k_vv, kDampingFactor);
+  r.number("model_error.k_w", e.k_w, kDampingFactor);
+  r.number("model_error.k_ww", e.k_ww, kDampingFactor);
+  r.number("model_error.k_r", e.k_r, kDampingFactor);
+  r.number("model_error.k_rr", e.k_rr, kDampingFactor);
+  r.number("model_error.buoyancy_w", e.buoyancy_w, kBuoyancyFactor);
+  if (r.ok() && e.mass * std::max({e.m_u, e.m_v, e.m_w, e.i_r}) > 10.0) {
+    r.fail("model_error.mass", "mass times a per-mass factor exceeds 10");
+  } else if (r.ok() &&
+             e.damping * std::max({e.k_u, e.k_uu, e.k_v, e.k_vv, e.k_w, e.k_ww, e.k_r, e.k_rr}) >
+                 10.0) {
+    r.fail("model_error.damping", "damping times a per-coefficient factor exceeds 10");
+  }
+}
+
 void read_all(Reader& r, ScenarioConfig& c) {
   r.string("description", c.description);
 
@@ -384,7 +417,7 @@ void read_all(Reader& r, ScenarioConfig& c) {
   }
 
   r.table("plant");
-  control::VehicleParams& p = c.plant;
+  control::VehicleParams& p = c.model;
   r.number("plant.m_u_kg", p.m_u_kg, kMass);
   r.number("plant.m_v_kg", p.m_v_kg, kMass);
   r.number("plant.m_w_kg", p.m_w_kg, kMass);
@@ -400,6 +433,9 @@ void read_all(Reader& r, ScenarioConfig& c) {
   r.number("plant.buoyancy_w_n", p.buoyancy_w_n, kForce);
   r.vec4("plant.initial_pose", c.initial.pose, Range{-kMaxDepthM, kMaxDepthM, false, false});
   r.vec4("plant.initial_body_vel", c.initial.body_vel, Range{-10.0, 10.0, false, false});
+
+  read_model_error(r, c.model_error);
+  c.plant = apply_model_error(c.model, c.model_error);
 
   r.table("disturbance");
   DisturbanceConfig& d = c.disturbance;
@@ -461,6 +497,9 @@ void read_all(Reader& r, ScenarioConfig& c) {
   r.vec4("gains.pid.ki", g.pid.ki, kPidGain);
   r.vec4("gains.pid.kd", g.pid.kd, kPidGain);
   r.vec4("gains.pid.integral_limit", g.pid.integral_limit, Range{0.0, 1.0e6, true, true});
+  r.table("gains.tdc");
+  r.vec4("gains.tdc.kp", g.tdc.kp, kGain);
+  r.vec4("gains.tdc.kd", g.tdc.kd, kGain);
 }
 
 constexpr const char* kRequiredKeys[] = {"sim.duration_s", "sim.sample_period_s",
@@ -481,7 +520,8 @@ const char* keys_for(const control::ConfigError err) {
     case control::ConfigError::kBadDelay:
       return "gains.tde_delay_s against sim.sample_period_s";
     case control::ConfigError::kBadGain:
-      return "gains.gamma, k1, k2, mu1, mu2, delta, windup_tolerance_n and gains.pid.*";
+      return "gains.gamma, k1, k2, mu1, mu2, delta, windup_tolerance_n, gains.pid.* and "
+             "gains.tdc.*";
     case control::ConfigError::kBadMass:
       return "gains.mbar, gains.mhat and the plant masses";
     case control::ConfigError::kBadLimit:
@@ -618,7 +658,7 @@ std::string to_toml(const ScenarioConfig& c) {
   for (std::size_t i = 0; i < c.sim.controllers.size(); ++i) {
     o << (i == 0 ? "" : ", ") << quoted(std::string(control::to_string(c.sim.controllers[i])));
   }
-  const control::VehicleParams& p = c.plant;
+  const control::VehicleParams& p = c.model;
   o << "]\n\n[plant]\n";
   o << "m_u_kg = " << num(p.m_u_kg) << "\nm_v_kg = " << num(p.m_v_kg)
     << "\nm_w_kg = " << num(p.m_w_kg) << "\ni_r_kgm2 = " << num(p.i_r_kgm2) << "\n";
@@ -627,7 +667,14 @@ std::string to_toml(const ScenarioConfig& c) {
     << "\nk_r = " << num(p.k_r) << "\nk_rr = " << num(p.k_rr) << "\n";
   o << "buoyancy_w_n = " << num(p.buoyancy_w_n) << "\n";
   o << "initial_pose = " << vec(c.initial.pose) << "\n";
-  o << "initial_body_vel = " << vec(c.initial.body_vel) << "\n\n[disturbance]\n";
+  o << "initial_body_vel = " << vec(c.initial.body_vel) << "\n\n[model_error]\n";
+  const ModelError& me = c.model_error;
+  o << "mass = " << num(me.mass) << "\ndamping = " << num(me.damping) << "\nm_u = " << num(me.m_u)
+    << "\nm_v = " << num(me.m_v) << "\nm_w = " << num(me.m_w) << "\ni_r = " << num(me.i_r)
+    << "\nk_u = " << num(me.k_u) << "\nk_uu = " << num(me.k_uu) << "\nk_v = " << num(me.k_v)
+    << "\nk_vv = " << num(me.k_vv) << "\nk_w = " << num(me.k_w) << "\nk_ww = " << num(me.k_ww)
+    << "\nk_r = " << num(me.k_r) << "\nk_rr = " << num(me.k_rr)
+    << "\nbuoyancy_w = " << num(me.buoyancy_w) << "\n\n[disturbance]\n";
   const DisturbanceConfig& d = c.disturbance;
   o << "enabled = " << (d.enabled ? "true" : "false") << "\nstart_s = " << num(d.start_s)
     << "\nsurge_n = " << num(d.surge_n) << "\nsway_amplitude_n = " << num(d.sway_amplitude_n)
@@ -653,8 +700,43 @@ std::string to_toml(const ScenarioConfig& c) {
     << "\nmhat = " << vec(g.mhat) << "\nforce_limit = " << vec(g.force_limit)
     << "\nwindup_tolerance_n = " << num(g.windup_tolerance_n) << "\n\n[gains.pid]\n";
   o << "kp = " << vec(g.pid.kp) << "\nki = " << vec(g.pid.ki) << "\nkd = " << vec(g.pid.kd)
-    << "\nintegral_limit = " << vec(g.pid.integral_limit) << "\n";
+    << "\nintegral_limit = " << vec(g.pid.integral_limit) << "\n\n[gains.tdc]\n";
+  o << "kp = " << vec(g.tdc.kp) << "\nkd = " << vec(g.tdc.kd) << "\n";
   return o.str();
+}
+
+namespace {
+void flatten(const toml::table& t, const std::string& prefix, std::vector<std::string>& out) {
+  for (const auto& [k, v] : t) {
+    const std::string key =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (const toml::table* sub = v.as_table(); sub != nullptr) {
+      flatten(*sub, key, out);
+    } else {
+      std::ostringstream value;
+      if (const toml::array* a = v.as_array(); a != nullptr) {
+        value << *a;
+      } else {
+        v.visit([&value](const auto& leaf) { value << leaf; });
+      }
+      out.push_back(key + "=" + value.str());
+    }
+  }
+}
+}  // namespace
+
+bool overrides_from_file(const std::string& path, std::vector<std::string>& out,
+                         std::string& error) {
+  try {
+    const toml::table root = toml::parse_file(path);
+    flatten(root, "", out);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << path << ":" << e.source().begin.line << ": " << e.description();
+    error = os.str();
+    return false;
+  }
+  return true;
 }
 
 std::optional<std::vector<ControllerKind>> parse_controller_list(const std::string_view list,
@@ -667,8 +749,11 @@ std::optional<std::vector<ControllerKind>> parse_controller_list(const std::stri
         start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
     ControllerKind k{};
     if (!control::parse_controller_kind(name, k)) {
-      error = "unknown controller '" + std::string(name) +
-              "' (known: full_model, nominal_gsta, gsta_tde, pid)";
+      std::string known;
+      for (const ControllerKind each : control::kAllControllerKinds) {
+        known += (known.empty() ? "" : ", ") + std::string(control::to_string(each));
+      }
+      error = "unknown controller '" + std::string(name) + "' (known: " + known + ")";
       return std::nullopt;
     }
     for (const ControllerKind seen : out) {
@@ -691,8 +776,26 @@ control::ControllerConfig controller_config(const ScenarioConfig& scenario,
   control::ControllerConfig cfg = scenario.controller;
   cfg.kind = kind;
   cfg.dt_s = scenario.sim.sample_period_s;
-  cfg.model = scenario.plant;
+  cfg.model = scenario.model;
   return cfg;
+}
+
+control::VehicleParams apply_model_error(const control::VehicleParams& model, const ModelError& e) {
+  control::VehicleParams p = model;
+  p.m_u_kg *= e.mass * e.m_u;
+  p.m_v_kg *= e.mass * e.m_v;
+  p.m_w_kg *= e.mass * e.m_w;
+  p.i_r_kgm2 *= e.mass * e.i_r;
+  p.k_u *= e.damping * e.k_u;
+  p.k_uu *= e.damping * e.k_uu;
+  p.k_v *= e.damping * e.k_v;
+  p.k_vv *= e.damping * e.k_vv;
+  p.k_w *= e.damping * e.k_w;
+  p.k_ww *= e.damping * e.k_ww;
+  p.k_r *= e.damping * e.k_r;
+  p.k_rr *= e.damping * e.k_rr;
+  p.buoyancy_w_n *= e.buoyancy_w;
+  return p;
 }
 
 ScenarioLoad load_scenario_text(const std::string_view text, const std::string& source_name,

@@ -26,3 +26,15 @@ target_include_directories(test_control_alloc PRIVATE ${PROJECT_SOURCE_DIR}/cont
 target_compile_definitions(test_control_alloc PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 # eigen_assert must be live for set_is_malloc_allowed(false) to catch anything.
 target_compile_options(test_control_alloc PRIVATE -UNDEBUG)
+
+# tools/auv-gains (issue 10): the LMI design's certificate re-checked independently with numpy,
+# infeasible and bad requests refused (exit 2), and the designed gains stable in every shipped
+# spiral scenario through auv-sim (needs python3-numpy and python3-cvxopt: toolchain/setup-host.sh).
+if(TARGET auv-sim)
+  add_test(NAME gains_design_certificate
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_gains_certificate.py
+            ${PROJECT_SOURCE_DIR}/tools/auv-gains $<TARGET_FILE:auv-sim>
+            ${PROJECT_SOURCE_DIR}/sim_host/scenarios ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+            ${CMAKE_CURRENT_BINARY_DIR}/gains_check)
+  set_tests_properties(gains_design_certificate PROPERTIES LABELS "integration")
+endif()

@@ -99,6 +99,12 @@ TEST(AllocationFree, GstaTdeStepsAllocateNothing) {
 TEST(AllocationFree, PidStepsAllocateNothing) {
   EXPECT_EQ(allocations_for(ControllerKind::kPid), 0U);
 }
+TEST(AllocationFree, KnownInertiaGstaStepsAllocateNothing) {
+  EXPECT_EQ(allocations_for(ControllerKind::kGstaKnownInertia), 0U);
+}
+TEST(AllocationFree, TdcStepsAllocateNothing) {
+  EXPECT_EQ(allocations_for(ControllerKind::kTdc), 0U);
+}
 
 }  // namespace
 }  // namespace auv::control

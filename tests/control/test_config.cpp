@@ -18,8 +18,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // The shipped defaults (paper Table 2, chosen mu, Table 1 model) are a usable config, for each
 // kind and both sampling periods of the paper.
 TEST(Config, DefaultsAreValid) {
-  for (const ControllerKind kind : {ControllerKind::kFullModelGsta, ControllerKind::kNominalGsta,
-                                    ControllerKind::kGstaTde, ControllerKind::kPid}) {
+  for (const ControllerKind kind : kAllControllerKinds) {
     for (const double ts : {0.05, 0.1}) {
       ControllerConfig cfg;
       cfg.kind = kind;
@@ -68,6 +67,8 @@ TEST(Config, EachBadFieldIsRefused) {
       {"delta negative", [](ControllerConfig& c) { c.delta(0) = -0.1; }, ConfigError::kBadGain},
       {"delta above one", [](ControllerConfig& c) { c.delta(2) = 1.5; }, ConfigError::kBadGain},
       {"pid kp negative", [](ControllerConfig& c) { c.pid.kp(0) = -1.0; }, ConfigError::kBadGain},
+      {"tdc kp zero", [](ControllerConfig& c) { c.tdc.kp(1) = 0.0; }, ConfigError::kBadGain},
+      {"tdc kd nan", [](ControllerConfig& c) { c.tdc.kd(3) = kNan; }, ConfigError::kBadGain},
       {"pid ki nan", [](ControllerConfig& c) { c.pid.ki(1) = kNan; }, ConfigError::kBadGain},
       {"pid kd inf", [](ControllerConfig& c) { c.pid.kd(2) = kInf; }, ConfigError::kBadGain},
       {"pid feedforward negative", [](ControllerConfig& c) { c.pid.feedforward_mass_kg(1) = -1.0; },

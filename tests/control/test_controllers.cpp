@@ -21,7 +21,7 @@ using test::Plant4Dof;
 
 constexpr ControllerKind kAllKinds[] = {ControllerKind::kFullModelGsta,
                                         ControllerKind::kNominalGsta, ControllerKind::kGstaTde,
-                                        ControllerKind::kPid};
+                                        ControllerKind::kPid, ControllerKind::kGstaKnownInertia};
 
 ControllerConfig config_for(ControllerKind kind, double dt_s = 0.05) {
   ControllerConfig cfg;
@@ -89,9 +89,10 @@ TEST(FullModel, ClosedLoopSigmaDotEqualsTheta) {
   EXPECT_NE(c.gsta_lambda(), Vec4::Zero());
 }
 
-// Eq 35 with Mhat = M leaves exactly the unmodelled G: d sigma/dt = theta - J M^-1 G(xi2).
-TEST(NominalGsta, ClosedLoopLeavesOnlyTheUnmodelledG) {
-  const ControllerConfig cfg = config_for(ControllerKind::kNominalGsta);
+// Eq 35 with Mhat = M ("GSTA, known inertia") leaves exactly the unmodelled G:
+// d sigma/dt = theta - J M^-1 G(xi2).
+TEST(NominalGsta, KnownInertiaClosedLoopLeavesOnlyTheUnmodelledG) {
+  const ControllerConfig cfg = config_for(ControllerKind::kGstaKnownInertia);
   TrackingController c(cfg);
   const Plant4Dof plant(cfg.model);
   std::mt19937 rng(11);
@@ -106,6 +107,43 @@ TEST(NominalGsta, ClosedLoopLeavesOnlyTheUnmodelledG) {
     const Vec4 actual = sigma_dot(plant, rc.ref, rc.x, cfg.gamma, out.force);
     EXPECT_LT((actual - expected).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + expected.norm())) << k;
   }
+}
+
+// The paper's nominal law knows no hydrodynamics: with mhat all zero it maps the acceleration
+// through Mbar (Table 2), not through the model's M, and gives exactly the force of mhat = Mbar.
+// "GSTA, known inertia" gives exactly the force of mhat = M. Both keep the eq 35 closed loop
+// d sigma/dt = theta + J (Mhat^-1 (F) - M^-1 (F + G)) with their own Mhat.
+TEST(NominalGsta, DefaultMassIsMbarAndKnownInertiaIsTheModelM) {
+  const TrajectoryConfig traj;
+  ControllerConfig fair = config_for(ControllerKind::kNominalGsta);
+  ControllerConfig explicit_mbar = fair;
+  explicit_mbar.mhat = fair.mbar;
+  ControllerConfig known = config_for(ControllerKind::kGstaKnownInertia);
+  ControllerConfig explicit_m = config_for(ControllerKind::kNominalGsta);
+  explicit_m.mhat = mass_diagonal(explicit_m.model);
+  EXPECT_EQ(nominal_mass(fair), fair.mbar);
+  TrackingController a(fair);
+  TrackingController b(explicit_mbar);
+  TrackingController c(known);
+  TrackingController d(explicit_m);
+  Plant4Dof plant(fair.model);
+  for (int k = 0; k < 100; ++k) {
+    const ReferenceSample ref = sample_trajectory(traj, k * fair.dt_s);
+    const StateEstimate x = plant.state();
+    const ControlOutput oa = a.update(ref, x);
+    const ControlOutput ob = b.update(ref, x);
+    const ControlOutput oc = c.update(ref, x);
+    const ControlOutput od = d.update(ref, x);
+    ASSERT_TRUE(oa.valid && oc.valid);
+    EXPECT_EQ(oa.force, ob.force) << k;
+    EXPECT_EQ(oc.force, od.force) << k;
+    if (k > 0) {
+      EXPECT_GT((oa.force - oc.force).norm(), 1.0) << "the two variants must differ, k = " << k;
+    }
+    plant.step(oa.force, Vec4::Zero(), fair.dt_s);
+  }
+  EXPECT_EQ(c.kind(), ControllerKind::kGstaKnownInertia);
+  EXPECT_EQ(to_string(ControllerKind::kGstaKnownInertia), "gsta_known_inertia");
 }
 
 // Eq 46 with +Delta Hhat gives eq 47: d sigma/dt = theta + J Mbar^-1 (H - Delta Hhat), with
@@ -241,7 +279,8 @@ TEST(FullModel, UndisturbedErrorIsOnlyTheSamplingError) {
 // The laws that know M track the paper's spiral with its disturbances at 50 and 100 ms.
 TEST(Controllers, LawsWithTheTrueMassRejectThePaperDisturbances) {
   const TrajectoryConfig traj;
-  for (const ControllerKind kind : {ControllerKind::kFullModelGsta, ControllerKind::kNominalGsta}) {
+  for (const ControllerKind kind :
+       {ControllerKind::kFullModelGsta, ControllerKind::kGstaKnownInertia}) {
     for (const double ts : {0.05, 0.1}) {
       const LoopStats s =
           run_loop(config_for(kind, ts), traj, 40.0, 20.0, Vec4::Zero(), paper_disturbance);
@@ -557,6 +596,8 @@ TEST(Controllers, KindAndNamesRoundTrip) {
   EXPECT_EQ(to_string(ControllerKind::kNominalGsta), "nominal_gsta");
   EXPECT_EQ(to_string(ControllerKind::kGstaTde), "gsta_tde");
   EXPECT_EQ(to_string(ControllerKind::kPid), "pid");
+  EXPECT_EQ(to_string(ControllerKind::kGstaKnownInertia), "gsta_known_inertia");
+  EXPECT_EQ(to_string(ControllerKind::kTdc), "tdc");
 }
 
 // The TDE history takes the reported applied force: reporting the own output changes nothing,
@@ -583,6 +624,103 @@ TEST(GstaTde, HistoryUsesTheReportedAppliedForce) {
     echo.report_applied(b.force);
     other.report_applied(k == 0 ? Vec4(c.force * 0.5) : c.force);
   }
+}
+
+}  // namespace
+}  // namespace auv::control
+
+namespace auv::control {
+namespace {
+
+// TDC (Kim et al. 2016): with F = Mbar J^-1 (acc + Kd de + Kp e - dJ xi2) + Hhat and H = F - Mbar
+// dxi2 (eq 37), the error obeys d(de)/dt = -Kd de - Kp e + J Mbar^-1 (H - Hhat) exactly. A sign
+// or frame error in the law (e.g. Hhat subtracted, or J instead of J^-1) breaks this identity.
+TEST(Tdc, ClosedLoopIsThePdErrorLawPlusTheEstimationError) {
+  const ControllerConfig cfg = config_for(ControllerKind::kTdc);
+  TrackingController c(cfg);
+  Plant4Dof plant(cfg.model);
+  const TrajectoryConfig traj;
+  int checked = 0;
+  for (int k = 0; k < 200; ++k) {
+    const ReferenceSample ref = sample_trajectory(traj, k * cfg.dt_s);
+    const StateEstimate x = plant.state();
+    const ControlOutput out = c.update(ref, x);
+    ASSERT_TRUE(out.valid);
+    Vec4 dxi2;
+    const Vec4 actual = sigma_dot(plant, ref, x, Vec4::Zero(), out.force, &dxi2);  // d(de)/dt
+    const Vec4 h = out.force - cfg.mbar.cwiseProduct(dxi2);
+    const Vec4 de = ref.vel - rotation_j(x.pose(kDofYaw)) * x.body_vel;
+    Vec4 e = ref.pos - x.pose;
+    e(kDofYaw) = wrap_pi(e(kDofYaw));
+    const Vec4 expected =
+        -cfg.tdc.kd.cwiseProduct(de) - cfg.tdc.kp.cwiseProduct(e) +
+        rotation_j(x.pose(kDofYaw)) * (h - out.tde_estimate).cwiseQuotient(cfg.mbar);
+    EXPECT_LT((actual - expected).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + expected.norm())) << k;
+    if (out.tde_estimate.norm() > 1.0) {
+      ++checked;
+    }
+    plant.step(out.force, Vec4::Zero(), cfg.dt_s);
+  }
+  EXPECT_GT(checked, 100);  // the estimate was really in play
+  EXPECT_EQ(c.gsta_lambda(), Vec4::Zero());
+}
+
+// With Mbar = M and h = Ts the estimate lags H by one period: TDC tracks the paper's spiral with
+// its disturbances within 1 cm at Ts = 50 ms (default gains, w = 15 rad/s).
+TEST(Tdc, NearExactEstimateTracksThePaperSpiral) {
+  ControllerConfig cfg = config_for(ControllerKind::kTdc, 0.05);
+  cfg.mbar = mass_diagonal(cfg.model);
+  cfg.tde_delay_s = cfg.dt_s;
+  const LoopStats s =
+      run_loop(cfg, TrajectoryConfig{}, 40.0, 20.0, Vec4::Zero(), paper_disturbance);
+  EXPECT_TRUE(s.all_valid);
+  EXPECT_LT(s.rms_pos_error_m, 0.01);
+  EXPECT_LT(s.rms_yaw_error_rad, 0.05);
+}
+
+// With the Table 2 Mbar (0.29-0.51 of M; TDC's stability condition 0 < Mbar < 2 M holds) and the
+// paper's delays the loop stays bounded on the paper's spiral at 50 and 100 ms, with the pole
+// rule w = 0.75 / Ts of the shipped scenarios.
+TEST(Tdc, TableTwoMbarStaysBoundedOnThePaperSpiral) {
+  for (const double ts : {0.05, 0.1}) {
+    for (const double h : {0.2, 0.4}) {
+      ControllerConfig cfg = config_for(ControllerKind::kTdc, ts);
+      cfg.tde_delay_s = h;
+      const double w = 0.75 / ts;
+      cfg.tdc.kp = Vec4::Constant(w * w);
+      cfg.tdc.kd = Vec4::Constant(2.0 * w);
+      const LoopStats s =
+          run_loop(cfg, TrajectoryConfig{}, 40.0, 20.0, Vec4::Zero(), paper_disturbance);
+      EXPECT_TRUE(s.all_valid) << ts << " " << h;
+      EXPECT_LT(s.rms_pos_error_m, 0.3) << ts << " " << h;
+    }
+  }
+}
+
+// The applied force reported after saturation is the force the TDC history pairs with that
+// period: a limit changes the later estimates, reporting the own output changes nothing.
+TEST(Tdc, HistoryUsesTheReportedAppliedForce) {
+  ControllerConfig cfg = config_for(ControllerKind::kTdc);
+  TrackingController own(cfg);
+  TrackingController plain(cfg);
+  TrackingController halved(cfg);
+  Plant4Dof plant(cfg.model);
+  const TrajectoryConfig traj;
+  bool differed = false;
+  for (int k = 0; k < 40; ++k) {
+    const ReferenceSample ref = sample_trajectory(traj, k * cfg.dt_s);
+    const StateEstimate x = plant.state();
+    const ControlOutput a = own.update(ref, x);
+    const ControlOutput b = plain.update(ref, x);
+    const ControlOutput h = halved.update(ref, x);
+    own.report_applied(a.force);
+    halved.report_applied(0.5 * h.force);
+    EXPECT_EQ(a.force, b.force) << k;
+    differed = differed || (h.force - b.force).norm() > 1e-6;
+    plant.step(b.force, Vec4::Zero(), cfg.dt_s);
+  }
+  EXPECT_TRUE(differed);
+  EXPECT_EQ(own.stats().rejected_applied, 0U);
 }
 
 }  // namespace

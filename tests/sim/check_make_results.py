@@ -196,6 +196,41 @@ def test_plot_estimate(work):
     check("plot.byte_identical", outs[0] == outs[1])
 
 
+def fake_metrics(values, disturbed=True):
+    """A metrics.json shape with one position RMS per controller and constant TV."""
+    ctrls = []
+    for name, rms in values.items():
+        ctrls.append({"name": name, "diverged": rms is None, "diverged_at_s": None,
+                      "invalid_outputs": 0,
+                      "position_error_m": {"rms_after_transient": rms, "rms_after_disturbance": rms,
+                                           "max_after_transient": rms,
+                                           "max_after_disturbance": rms},
+                      "axes": {a: {"control_tv_per_s": 100.0, "rms_error_after_transient": 0.01}
+                               for a in ("x", "y", "z", "yaw")}})
+    return {"disturbance_start_s": 15.0 if disturbed else None, "sample_period_s": 0.05,
+            "tde_delay_s": 0.2, "controllers": ctrls}
+
+
+def test_where_tde_helps():
+    """Issue 10: the 'Where TDE helps' table marks a >= 30 % gain over the same-knowledge nominal
+    law in bold, reports smaller gains and losses plainly, and says when a law diverged."""
+    results = {"a": (fake_metrics({"gsta_tde": 0.01, "nominal_gsta": 0.02, "tdc": 0.03}), ""),
+               "b": (fake_metrics({"gsta_tde": 0.019, "nominal_gsta": 0.02}), ""),
+               "c": (fake_metrics({"gsta_tde": None, "nominal_gsta": 0.02}), "")}
+    abl = [("h = Ts", "a", ["gains.delta=0.5"], fake_metrics({"gsta_tde": 0.03,
+                                                               "nominal_gsta": 0.02})),
+           ("auv-gains design", "a", [], fake_metrics({"gsta_tde": 0.001, "nominal_gsta": 0.02}))]
+    text = mr.where_tde_helps(results, abl)
+    rows = text.splitlines()[2:]
+    check("helps.rows", len(rows) == 4, text)
+    check("helps.bold", "| **50 %** |" in rows[0], rows[0])
+    check("helps.small", "| 5 % |" in rows[1], rows[1])
+    check("helps.diverged", "n/a (diverged)" in rows[2], rows[2])
+    check("helps.loss", "| -50 % |" in rows[3] and "gains.delta=0.5" in rows[3], rows[3])
+    check("helps.labels", mr.LABEL["nominal_gsta"] == "nominal GSTA"
+          and "known inertia" in mr.LABEL["gsta_known_inertia"] and "tdc" in mr.CONTROLLERS)
+
+
 def main(argv):
     if len(argv) != 2:
         sys.stderr.write("usage: check_make_results.py WORK_DIR\n")
@@ -207,6 +242,7 @@ def main(argv):
     test_overview_marks()
     test_same_steps(work)
     test_plot_estimate(work)
+    test_where_tde_helps()
     print(f"{len(PASSED)} passed, {len(FAILED)} failed")
     return 0 if not FAILED else 1
 

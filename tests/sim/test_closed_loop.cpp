@@ -3,6 +3,8 @@
 // bounds are listed in sim_host/plots/make_results.py (BOUNDS) for that page: change both.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <iterator>
 #include <string>
 
 #include "auv/sim/measurement.hpp"
@@ -59,7 +61,7 @@ void expect_all_bounded(const std::vector<ControllerMetrics>& all) {
 // acceptance bound, 5 % of the 1 m radius); the full-model oracle within 1 cm.
 TEST(ClosedLoop, UndisturbedSpiralTs50TracksWithinBounds) {
   const auto all = run_metrics("spiral_undisturbed_ts50");
-  ASSERT_EQ(all.size(), 4U);
+  ASSERT_EQ(all.size(), std::size(auv::control::kAllControllerKinds));
   expect_all_bounded(all);
   EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_transient_m, 0.05) << kTdeNote;
   EXPECT_LT(of(all, ControllerKind::kNominalGsta).position_rms_after_transient_m, 0.05);
@@ -70,7 +72,7 @@ TEST(ClosedLoop, UndisturbedSpiralTs50TracksWithinBounds) {
 // after they start, for GSTA+TDE and nominal GSTA; the oracle stays within 1 cm.
 TEST(ClosedLoop, DisturbedSpiralTs50TracksWithinBoundsAfterDisturbance) {
   const auto all = run_metrics("spiral_disturbed_ts50");
-  ASSERT_EQ(all.size(), 4U);
+  ASSERT_EQ(all.size(), std::size(auv::control::kAllControllerKinds));
   expect_all_bounded(all);
   EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.05) << kTdeNote;
   EXPECT_LT(of(all, ControllerKind::kNominalGsta).position_rms_after_disturbance_m, 0.05);
@@ -85,7 +87,7 @@ TEST(ClosedLoop, DisturbedSpiralTs100StaysWithinBoundsForEveryDelay) {
                            "spiral_disturbed_ts100_h800"}) {
     SCOPED_TRACE(name);
     const auto all = run_metrics(name);
-    ASSERT_EQ(all.size(), 4U);
+    ASSERT_EQ(all.size(), std::size(auv::control::kAllControllerKinds));
     expect_all_bounded(all);
     EXPECT_LT(of(all, ControllerKind::kGstaTde).position_rms_after_disturbance_m, 0.10) << kTdeNote;
     EXPECT_LT(of(all, ControllerKind::kFullModelGsta).position_rms_after_disturbance_m, 0.02);
@@ -106,7 +108,7 @@ TEST(ClosedLoop, ShorterTdeDelayTracksNoWorse) {
 // RMS and yaw within 0.02 rad RMS (about 1 degree) after the transient, disturbances included.
 TEST(ClosedLoop, DepthYawProfileTracksWithinBounds) {
   const auto all = run_metrics("depth_yaw_ts100_h400");
-  ASSERT_EQ(all.size(), 4U);
+  ASSERT_EQ(all.size(), std::size(auv::control::kAllControllerKinds));
   expect_all_bounded(all);
   const ControllerMetrics& tde = of(all, ControllerKind::kGstaTde);
   EXPECT_LT(tde.axes[kZ].rms_error_after_transient, 0.02);
@@ -119,10 +121,11 @@ TEST(ClosedLoop, DepthYawProfileTracksWithinBounds) {
 // baseline within 2 cm (measured 3.7 mm), disturbances included.
 TEST(ClosedLoop, SurveySpiralTracksWithinBounds) {
   const auto all = run_metrics("survey_spiral_realistic_ts50");
-  ASSERT_EQ(all.size(), 4U);
+  ASSERT_EQ(all.size(), std::size(auv::control::kAllControllerKinds));
   expect_all_bounded(all);
   for (const ControllerKind k :
-       {ControllerKind::kGstaTde, ControllerKind::kNominalGsta, ControllerKind::kFullModelGsta}) {
+       {ControllerKind::kGstaTde, ControllerKind::kNominalGsta, ControllerKind::kFullModelGsta,
+        ControllerKind::kGstaKnownInertia}) {
     EXPECT_LT(of(all, k).position_rms_after_transient_m, 0.005) << auv::control::to_string(k);
   }
   EXPECT_LT(of(all, ControllerKind::kPid).position_rms_after_transient_m, 0.02);
@@ -137,6 +140,43 @@ TEST(ClosedLoop, RunsAreBitForBitRepeatable) {
     EXPECT_EQ(a[i].position_rms_after_transient_m, b[i].position_rms_after_transient_m);
     EXPECT_EQ(a[i].axes[0].control_tv_per_s, b[i].axes[0].control_tv_per_s);
   }
+}
+
+}  // namespace
+
+namespace {
+
+// +-30 % model error (every mass and drag coefficient of the vehicle 1.3 or 0.7 times the
+// controllers' model): no law diverges, and the laws that estimate or ignore the hydrodynamics
+// (GSTA+TDE, nominal GSTA, TDC) stay within 10 cm at Ts = 50 ms and 40 cm at 100 ms (measured
+// worst: 0.067 m nominal at 50 ms, 0.28 m TDC at 100 ms, both on the heavier vehicle; the 5 / 10 cm
+// bounds of the exact model do not hold under +30 %: docs/results.md).
+TEST(ClosedLoop, ModelErrorCasesStayWithinBounds) {
+  for (const auto& [name, bound] : {std::pair{"spiral_disturbed_ts50_mass130", 0.10},
+                                    {"spiral_disturbed_ts50_mass070", 0.10},
+                                    {"spiral_disturbed_ts100_h400_mass130", 0.40},
+                                    {"spiral_disturbed_ts100_h400_mass070", 0.40}}) {
+    SCOPED_TRACE(name);
+    const auto all = run_metrics(name);
+    ASSERT_EQ(all.size(), std::size(auv::control::kAllControllerKinds));
+    expect_all_bounded(all);
+    for (const ControllerKind k :
+         {ControllerKind::kGstaTde, ControllerKind::kNominalGsta, ControllerKind::kTdc}) {
+      EXPECT_LT(of(all, k).position_rms_after_disturbance_m, bound) << auv::control::to_string(k);
+    }
+  }
+}
+
+// Model error changes the plant only: the +30 % vehicle moves differently under the same law, so
+// the law that knows no hydrodynamics (nominal GSTA) gets different numbers than on the exact
+// plant, while it is configured identically.
+TEST(ClosedLoop, ModelErrorChangesThePlant) {
+  const double exact = of(run_metrics("spiral_disturbed_ts50"), ControllerKind::kNominalGsta)
+                           .position_rms_after_disturbance_m;
+  const double heavy =
+      of(run_metrics("spiral_disturbed_ts50_mass130"), ControllerKind::kNominalGsta)
+          .position_rms_after_disturbance_m;
+  EXPECT_GT(std::abs(heavy - exact), 1e-4) << exact << " " << heavy;
 }
 
 }  // namespace

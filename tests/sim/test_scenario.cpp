@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iterator>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "auv/sim/runner.hpp"
@@ -57,7 +59,7 @@ TEST(Scenario, ShippedScenariosLoadWithTheirPaperSettings) {
     EXPECT_EQ(c.disturbance.enabled, e.disturbed) << e.name;
     EXPECT_EQ(c.trajectory.kind, e.kind) << e.name;
     EXPECT_LE(c.sim.inner_step_max_s, 1e-3);
-    EXPECT_EQ(c.sim.controllers.size(), 4U);
+    EXPECT_EQ(c.sim.controllers.size(), std::size(auv::control::kAllControllerKinds));
     EXPECT_DOUBLE_EQ(c.disturbance.start_s, 15.0);
     EXPECT_DOUBLE_EQ(c.disturbance.frequency_hz, 10.0);
     EXPECT_DOUBLE_EQ(c.plant.m_v_kg, 693.6);
@@ -93,6 +95,14 @@ TEST(Scenario, ShippedScenariosUseControlDefaults) {
     EXPECT_EQ(g.pid.ki, d.pid.ki);
     EXPECT_EQ(g.pid.kd, d.pid.kd);
     EXPECT_EQ(g.pid.integral_limit, d.pid.integral_limit);
+    // TDC's pole follows the sampling period (w = 0.75 / Ts); the default is for Ts = 50 ms.
+    const double w = 0.75 / r.config->sim.sample_period_s;
+    EXPECT_DOUBLE_EQ(g.tdc.kp(0), w * w);
+    EXPECT_DOUBLE_EQ(g.tdc.kd(0), 2.0 * w);
+    if (r.config->sim.sample_period_s == 0.05) {
+      EXPECT_EQ(g.tdc.kp, d.tdc.kp);
+      EXPECT_EQ(g.tdc.kd, d.tdc.kd);
+    }
     const auv::control::VehicleParams& v = r.config->plant;
     for (const auto& [got, want] : {std::pair{v.m_u_kg, p.m_u_kg},
                                     {v.m_v_kg, p.m_v_kg},
@@ -342,6 +352,64 @@ TEST(Scenario, ControllerListParsing) {
   EXPECT_FALSE(auv::sim::parse_controller_list("gsta_tde,", err).has_value());
   EXPECT_FALSE(auv::sim::parse_controller_list("smc", err).has_value());
   EXPECT_NE(err.find("smc"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+// [model_error]: the simulated vehicle is [plant] times the factors; the controllers' model
+// (controller_config().model) keeps the [plant] values. mass / damping multiply the
+// per-parameter factors.
+TEST(Scenario, ModelErrorScalesThePlantNotTheControllersModel) {
+  const ScenarioLoad r =
+      load_scenario_file(scenario_path("spiral_disturbed_ts50"),
+                         {"model_error.mass=1.3", "model_error.m_v=0.5", "model_error.damping=0.7",
+                          "model_error.k_rr=2", "model_error.buoyancy_w=-1"});
+  ASSERT_TRUE(r.config.has_value()) << r.error;
+  const auv::sim::ScenarioConfig& c = *r.config;
+  EXPECT_DOUBLE_EQ(c.plant.m_u_kg, 391.5 * 1.3);
+  EXPECT_DOUBLE_EQ(c.plant.m_v_kg, 693.6 * 1.3 * 0.5);
+  EXPECT_DOUBLE_EQ(c.plant.k_uu, 229.4 * 0.7);
+  EXPECT_DOUBLE_EQ(c.plant.k_rr, 16.53 * 0.7 * 2.0);
+  EXPECT_DOUBLE_EQ(c.plant.buoyancy_w_n, 5.0);
+  EXPECT_DOUBLE_EQ(c.model.m_u_kg, 391.5);
+  for (const ControllerKind k : auv::control::kAllControllerKinds) {
+    EXPECT_DOUBLE_EQ(auv::sim::controller_config(c, k).model.m_v_kg, 693.6);
+  }
+  // The resolved file keeps [plant] and the factors apart and reads back to the same plant.
+  const ScenarioLoad back = load_text(auv::sim::to_toml(c));
+  ASSERT_TRUE(back.config.has_value()) << back.error;
+  EXPECT_EQ(back.config->plant.m_v_kg, c.plant.m_v_kg);
+  EXPECT_EQ(back.config->model.m_v_kg, c.model.m_v_kg);
+  EXPECT_EQ(back.config->model_error.mass, 1.3);
+}
+
+// Bad factors are refused with the key in the message (exit code 2 at the command line).
+TEST(Scenario, ModelErrorOutOfRangeNamesTheKey) {
+  expect_error(load_text(kMinimal + "[model_error]\nm_v = 0.0\n"), "model_error.m_v");
+  expect_error(load_text(kMinimal + "[model_error]\ndamping = -0.1\n"), "model_error.damping");
+  expect_error(load_text(kMinimal + "[model_error]\nk_u = \"x\"\n"), "model_error.k_u");
+  expect_error(load_text(kMinimal + "[model_error]\nmass = 11.0\n"), "model_error.mass");
+  expect_error(load_text(kMinimal + "[model_error]\nmass = 5.0\nm_u = 3.0\n"), "model_error.mass");
+  expect_error(load_text(kMinimal + "[model_error]\nfoo = 1.0\n"), "model_error.foo");
+  expect_error(load_text(kMinimal, {"model_error.i_r=nan"}), "model_error.i_r");
+  expect_error(load_text(kMinimal + "[gains.tdc]\nkp = 0.0\n"), "gains.tdc.kp");
+}
+
+// The shipped +-30 % model-error cases: every mass and drag coefficient of the vehicle 1.3 or
+// 0.7 times what the controllers are given, at Ts = 50 and 100 ms.
+TEST(Scenario, ShippedModelErrorCases) {
+  for (const auto& [name, factor] : {std::pair{"spiral_disturbed_ts50_mass130", 1.3},
+                                     {"spiral_disturbed_ts50_mass070", 0.7},
+                                     {"spiral_disturbed_ts100_h400_mass130", 1.3},
+                                     {"spiral_disturbed_ts100_h400_mass070", 0.7}}) {
+    const ScenarioLoad r = load_scenario_file(scenario_path(name), {});
+    ASSERT_TRUE(r.config.has_value()) << r.error;
+    EXPECT_DOUBLE_EQ(r.config->plant.m_w_kg, 639.6 * factor) << name;
+    EXPECT_DOUBLE_EQ(r.config->plant.k_vv, 328.3 * factor) << name;
+    EXPECT_DOUBLE_EQ(r.config->model.m_w_kg, 639.6) << name;
+  }
 }
 
 }  // namespace

@@ -20,15 +20,22 @@
 namespace auv::control {
 
 enum class ControllerKind : std::uint8_t {
-  kFullModelGsta = 0,  ///< eq 31: oracle, knows the true M and G(xi2)
-  kNominalGsta = 1,    ///< eq 35: no hydrodynamic model, mass estimate Mhat only
-  kGstaTde = 2,        ///< eq 46: GSTA + time-delay estimate of H
-  kPid = 3,            ///< baseline: per-axis PID on the inertial error, mapped to body forces
+  kFullModelGsta = 0,     ///< eq 31: oracle, knows the true M and G(xi2)
+  kNominalGsta = 1,       ///< eq 35, the paper's nominal law: no hydrodynamic model, Mhat = Mbar
+  kGstaTde = 2,           ///< eq 46: GSTA + time-delay estimate of H
+  kPid = 3,               ///< baseline: per-axis PID on the inertial error, mapped to body forces
+  kGstaKnownInertia = 4,  ///< eq 35 given the model's M (added mass included): not the paper's
+  kTdc = 5,               ///< peer baseline: time-delay control of Kim et al. 2016 (tdc.hpp)
 };
 
 /// Stable lower-case names used in config files, CSV columns and CAN telemetry docs:
-/// "full_model", "nominal_gsta", "gsta_tde", "pid".
+/// "full_model", "nominal_gsta", "gsta_tde", "pid", "gsta_known_inertia", "tdc". Ids above kPid are
+/// host and config only: the CAN select command carries 0-3 (hal/protocol.hpp).
 std::string_view to_string(ControllerKind kind);
+/// Every kind, in id order.
+inline constexpr ControllerKind kAllControllerKinds[] = {
+    ControllerKind::kFullModelGsta, ControllerKind::kNominalGsta,      ControllerKind::kGstaTde,
+    ControllerKind::kPid,           ControllerKind::kGstaKnownInertia, ControllerKind::kTdc};
 bool parse_controller_kind(std::string_view name, ControllerKind& out);
 
 struct GstaGains {
@@ -57,6 +64,15 @@ struct PidGains {
   Vec4 feedforward_mass_kg = Vec4::Zero();
 };
 
+/// TDC baseline (Kim et al. 2016): e'' + kd e' + kp e = 0 per axis under an exact estimate.
+/// Defaults: a critically damped double pole at w = 0.75 / Ts for the default Ts = 50 ms, i.e.
+/// w = 15 rad/s (kp = w^2, kd = 2 w); the Ts = 100 ms scenarios use w = 7.5. Measured best of a
+/// w sweep on the paper's spiral; docs/control.md, "TDC baseline".
+struct TdcGains {
+  Vec4 kp = Vec4::Constant(225.0);  ///< 1/s^2
+  Vec4 kd = Vec4::Constant(30.0);   ///< 1/s
+};
+
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::kGstaTde;
   double dt_s = 0.05;         ///< sampling period Ts
@@ -65,10 +81,14 @@ struct ControllerConfig {
   Vec4 mbar = (Vec4() << 200.0, 200.0, 200.0, 50.0).finished();  ///< Mbar of eq 37, Table 2
   Vec4 delta = (Vec4() << 0.2, 0.1, 0.1, 0.1).finished();        ///< Delta of eq 46, Table 2
   double tde_delay_s = 0.2;  ///< h: rounded to a whole number of periods
-  Vec4 mhat = Vec4::Zero();  ///< nominal GSTA mass estimate; all zero = use the model's M
-  /// True model: G and M of the full-model oracle, and M of the nominal law when mhat is zero.
+  /// Nominal GSTA mass estimate; all zero = Mbar (the paper's nominal law knows no more than
+  /// GSTA+TDE does). kGstaKnownInertia ignores it and uses the model's M.
+  Vec4 mhat = Vec4::Zero();
+  /// The controller's vehicle model: G and M of the full-model law, M of kGstaKnownInertia.
+  /// The simulator may run a plant that differs from it (scenario [model_error]).
   VehicleParams model{};
   PidGains pid{};
+  TdcGains tdc{};                   ///< kTdc only; it shares mbar and tde_delay_s with kGstaTde
   Vec4 force_limit = Vec4::Zero();  ///< |F_i| <= limit_i; zero or inf = no limit (paper)
   /// An axis counts as saturated for anti-windup when |requested - applied| exceeds this (N, N m):
   /// covers force quantisation on the wire when the firmware reports the applied force.
@@ -81,7 +101,8 @@ enum class ConfigError : std::uint8_t {
   kBadPeriod,  ///< dt_s not finite or <= 0
   kBadDelay,   ///< h < dt_s, or h / dt_s above the TDE history capacity
   kBadGain,    ///< a gain non-finite or out of range: K1, K2, Gamma > 0; mu1, mu2 >= 0 with
-               ///< mu1 + mu2 > 0; 0 <= Delta <= 1; PID gains >= 0, integral limit > 0
+               ///< mu1 + mu2 > 0; 0 <= Delta <= 1; PID gains >= 0, integral limit > 0;
+               ///< TDC kp, kd > 0
   kBadMass,    ///< a mass non-finite or <= 0 (mbar, model masses; mhat all zero or all > 0)
   kBadLimit,   ///< a force limit negative or NaN, or windup_tolerance_n negative or non-finite
   kBadKind,    ///< kind is not one of ControllerKind

@@ -2,7 +2,8 @@
 // All share GstaCore: tracking errors, GSTA, limits and anti-windup. They differ in the mass
 // used to map the desired inertial acceleration to body force and in one additive body force:
 //   full model (eq 31):  F = M    J^-1 a - G(xi2)       (oracle: true M and G incl. W)
-//   nominal    (eq 35):  F = Mhat J^-1 a
+//   nominal    (eq 35):  F = Mhat J^-1 a                (Mhat = Mbar: the paper's nominal law;
+//                                                      Mhat = M: "GSTA, known inertia")
 //   GSTA + TDE (eq 46):  F = Mbar J^-1 a + Delta Hhat   (sign: see docs/control.md)
 // with a = ddzeta1_d + Gamma de - dJ xi2 - theta. Contract of update(): see controller.hpp.
 #pragma once
@@ -69,10 +70,14 @@ class FullModelGstaController {
   GstaCore core_{};
 };
 
-/// eq 35: no hydrodynamic model; Mhat = cfg.mhat, or the model's M when cfg.mhat is all zero.
+/// eq 35: no hydrodynamic model, F = Mhat J^-1 a. The paper's nominal law has Mhat =
+/// nominal_mass(cfg) (cfg.mhat, or Mbar); "GSTA, known inertia" is the same law given the model's
+/// M (mass_diagonal(cfg.model)).
 class NominalGstaController {
  public:
   explicit NominalGstaController(const ControllerConfig& cfg);
+  /// The same law with an explicit mass diagonal (precondition: all > 0).
+  NominalGstaController(const ControllerConfig& cfg, const Vec4& mass);
   ControlOutput update(const ReferenceSample& ref, const StateEstimate& x);
   void report_applied(const Vec4& applied_force) { core_.report_applied(applied_force); }
   void reset() { core_.reset(); }
@@ -104,7 +109,7 @@ class GstaTdeController {
   TimeDelayEstimator tde_{};
 };
 
-/// The mass diagonal the nominal law uses: cfg.mhat, or the model's M when mhat is all zero.
+/// The mass diagonal the nominal law uses: cfg.mhat, or cfg.mbar when mhat is all zero.
 Vec4 nominal_mass(const ControllerConfig& cfg);
 
 }  // namespace auv::control

@@ -8,6 +8,7 @@
 #include "auv/control/controller.hpp"
 #include "auv/control/gsta_controllers.hpp"
 #include "auv/control/pid.hpp"
+#include "auv/control/tdc.hpp"
 
 namespace auv::control {
 
@@ -35,14 +36,14 @@ class TrackingController {
   ConfigError config_error() const { return config_error_; }
   /// Rejection counters since construction.
   ControllerStats stats() const;
-  /// GSTA integral state lambda (zero for PID), inertial frame, for telemetry and tests.
+  /// GSTA integral state lambda (zero for PID and TDC), inertial frame, for telemetry and tests.
   Vec4 gsta_lambda() const;
   /// PID integral state (zero for the GSTA laws), m s (rad s), for telemetry and tests.
   Vec4 pid_integral() const;
 
  private:
   using Law = std::variant<std::monostate, FullModelGstaController, NominalGstaController,
-                           GstaTdeController, PidController>;
+                           GstaTdeController, PidController, TdcController>;
 
   ControllerConfig config_;
   ConfigError config_error_ = ConfigError::kOk;

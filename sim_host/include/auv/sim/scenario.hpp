@@ -37,11 +37,43 @@ struct SimSettings {
       control::ControllerKind::kGstaTde, control::ControllerKind::kPid};
 };
 
+/// [model_error]: how the simulated vehicle differs from the model the controllers are given.
+/// Every simulated parameter is the [plant] value times its factor; `mass` and `damping`
+/// multiply all four masses / all eight damping coefficients on top of the per-parameter
+/// factors. All 1 = the controllers' model is exact (the paper's set-up). E.g. mass = 1.3: the
+/// vehicle is 30 % heavier (added mass included) than every law that uses a model believes.
+struct ModelError {
+  double mass = 1.0;
+  double damping = 1.0;
+  double m_u = 1.0;
+  double m_v = 1.0;
+  double m_w = 1.0;
+  double i_r = 1.0;
+  double k_u = 1.0;
+  double k_uu = 1.0;
+  double k_v = 1.0;
+  double k_vv = 1.0;
+  double k_w = 1.0;
+  double k_ww = 1.0;
+  double k_r = 1.0;
+  double k_rr = 1.0;
+  double buoyancy_w = 1.0;
+};
+
+/// The simulated vehicle: `model` with every parameter scaled by its [model_error] factor.
+control::VehicleParams apply_model_error(const control::VehicleParams& model, const ModelError& e);
+
 struct ScenarioConfig {
   std::string name;         ///< file stem, e.g. "spiral_disturbed_ts50"
   std::string description;  ///< free text from the file
   SimSettings sim;
-  control::VehicleParams plant{};  ///< the true vehicle (also the oracle's model)
+  /// The vehicle as the controllers model it: the [plant] keys (full_model's M and G,
+  /// gsta_known_inertia's M).
+  control::VehicleParams model{};
+  ModelError model_error{};
+  /// The simulated (true) vehicle: apply_model_error(model, model_error), set by the loader.
+  /// Equal to `model` when every factor is 1.
+  control::VehicleParams plant{};
   PlantState initial{};
   DisturbanceConfig disturbance{};
   control::TrajectoryConfig trajectory{};
@@ -63,6 +95,12 @@ ScenarioLoad load_scenario_file(const std::string& path, const std::vector<std::
 ScenarioLoad load_scenario_text(std::string_view text, const std::string& source_name,
                                 const std::vector<std::string>& overrides);
 
+/// Appends one "dotted.key=value" override per value in the TOML file `path` (tables flattened,
+/// e.g. [gains] k1 = [...] gives "gains.k1=[...]"), for --set-file. False with `error` naming
+/// the file on a missing or unparsable file; the keys themselves are checked by the loader.
+bool overrides_from_file(const std::string& path, std::vector<std::string>& out,
+                         std::string& error);
+
 /// Parses "a,b,c" of controller names (see control::to_string(ControllerKind)); empty optional
 /// plus `error` set on an unknown or duplicated name.
 std::optional<std::vector<control::ControllerKind>> parse_controller_list(std::string_view list,
@@ -73,8 +111,8 @@ std::optional<std::vector<control::ControllerKind>> parse_controller_list(std::s
 /// fewest significant digits (15-17) that read back exactly.
 std::string to_toml(const ScenarioConfig& c);
 
-/// The config one controller run uses: scenario gains, the given kind, dt_s = Ts and the true
-/// plant parameters as the oracle's model.
+/// The config one controller run uses: scenario gains, the given kind, dt_s = Ts and the
+/// scenario's `model` (the [plant] keys, before [model_error]) as the controller's model.
 control::ControllerConfig controller_config(const ScenarioConfig& scenario,
                                             control::ControllerKind kind);
 
