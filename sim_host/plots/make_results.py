@@ -83,6 +83,11 @@ BOUNDS = [
     ("depth_yaw_ts100_h400", "gsta_tde", "z.rms_error_after_transient", 0.02, "m"),
     ("depth_yaw_ts100_h400", "gsta_tde", "yaw.rms_error_after_transient", 0.02, "rad"),
     ("depth_yaw_ts100_h400", "gsta_tde", "position_rms_after_transient", 0.02, "m"),
+] + [
+    # +-30 % model error (ClosedLoop.ModelErrorCasesStayWithinBounds): 10 cm at 50 ms, 40 cm at 100.
+    (f"spiral_disturbed_{ts}_mass{f}", law, "position_rms_after_disturbance", bound, "m")
+    for ts, bound in (("ts50", 0.10), ("ts100_h400", 0.40)) for f in ("130", "070")
+    for law in ("gsta_tde", "nominal_gsta", "tdc")
 ]
 
 

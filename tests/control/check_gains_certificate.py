@@ -113,6 +113,21 @@ def main():
                        capture_output=True, text=True)
     expect(r.returncode == 2 and "--mu1" in r.stderr, f"bad --mu1: {r.returncode} {r.stderr}")
 
+    # --set-file refusals: a missing file, and a key the scenario does not know (exit 2, named).
+    scen0 = os.path.join(scen_dir, "spiral_undisturbed_ts50.toml")
+    missing = os.path.join(work, "no_such_gains.toml")
+    r = subprocess.run([sim, "run", scen0, "--no-plots", "--set-file", missing,
+                        "--out", os.path.join(work, "bad")], capture_output=True, text=True)
+    expect(r.returncode == 2 and "no_such_gains.toml" in r.stderr,
+           f"--set-file missing: exit {r.returncode} {r.stderr}")
+    bad = os.path.join(work, "bad_gains.toml")
+    with open(bad, "w", encoding="utf-8") as f:
+        f.write("[gains]\nk3 = [1.0, 1.0, 1.0, 1.0]\n")
+    r = subprocess.run([sim, "run", scen0, "--no-plots", "--set-file", bad,
+                        "--out", os.path.join(work, "bad")], capture_output=True, text=True)
+    expect(r.returncode == 2 and "gains.k3" in r.stderr,
+           f"--set-file unknown key: exit {r.returncode} {r.stderr}")
+
     spirals = sorted(f for f in os.listdir(scen_dir) if f.startswith(("spiral", "survey_spiral")))
     expect(len(spirals) >= 10, f"spiral scenarios found: {spirals}")
     for name in spirals:
