@@ -113,7 +113,9 @@ ControllerConfig base(ControllerKind kind, double ts) {
 
 void sweep_mu() {
   const auv::control::TrajectoryConfig traj;
-  for (const ControllerKind kind : {ControllerKind::kNominalGsta, ControllerKind::kGstaTde}) {
+  // "nominal" in docs/control.md section 9 is the law given the model's M (issue 10's
+  // "GSTA, known inertia").
+  for (const ControllerKind kind : {ControllerKind::kGstaKnownInertia, ControllerKind::kGstaTde}) {
     for (const double ts : {0.05, 0.1}) {
       for (const double mu1 : {0.5, 1.0, 1.5, 2.0}) {
         for (const double mu2 : {0.5, 1.0, 2.0, 3.0}) {
@@ -173,6 +175,7 @@ void sweep_tde() {
   }
   for (const double ts : {0.05, 0.1}) {
     ControllerConfig cfg = base(ControllerKind::kNominalGsta, ts);
+    cfg.mhat = auv::control::mass_diagonal(cfg.model);  // the default is Mbar since issue 10
     char label[96];
     std::snprintf(label, sizeof label, "nominal_gsta Ts=%.2f mhat=M", ts);
     print(label, run(cfg, traj));
@@ -212,7 +215,8 @@ void print_gsta_laws(const char* tag, const Vec4& mu1, const Vec4& mu2) {
     traj.kind = sc.trajectory;
     std::printf("%-28s %-27s %s", tag, sc.name, "");
     for (const ControllerKind kind :
-         {ControllerKind::kFullModelGsta, ControllerKind::kNominalGsta, ControllerKind::kGstaTde}) {
+         {ControllerKind::kFullModelGsta, ControllerKind::kGstaKnownInertia,
+          ControllerKind::kGstaTde}) {
       ControllerConfig cfg = base(kind, sc.ts_s);
       cfg.tde_delay_s = sc.h_s;
       cfg.gsta.mu1 = mu1;
