@@ -439,9 +439,10 @@ void read_controller(Reader r, control::ControllerConfig& c) {
   std::string kind;
   r.string("kind", kind);
   if (r.ok() && !control::parse_controller_kind(kind, c.kind)) {
-    r.fail(
-        r.field("kind"),
-        "must be \"full_model\", \"nominal_gsta\", \"gsta_tde\" or \"pid\", got \"" + kind + "\"");
+    r.fail(r.field("kind"),
+           "must be \"full_model\", \"nominal_gsta\", \"gsta_tde\", \"pid\", "
+           "\"gsta_known_inertia\" or \"tdc\", got \"" +
+               kind + "\"");
   }
   r.vec4_in("gamma", c.gamma, 0.0, kMaxGain, Lower::kOpen);
   r.vec4_in("k1", c.gsta.k1, 0.0, kMaxGain, Lower::kOpen);
