@@ -8,9 +8,12 @@ add_library(auv_hal STATIC
   src/socketcan_bus.cpp
   src/candump_log.cpp
   src/text_file.cpp
+  src/log_thread.cpp
   src/realtime.cpp
   src/time_sync.cpp)
 target_include_directories(auv_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+find_package(Threads REQUIRED)
+target_link_libraries(auv_hal PUBLIC Threads::Threads)
 target_compile_options(auv_hal PRIVATE -fno-exceptions)
 auv_warnings(auv_hal)
 

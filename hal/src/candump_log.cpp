@@ -7,17 +7,13 @@
 #include <cstring>
 #include <utility>
 
+#include "auv/hal/clock.hpp"
+
 namespace auv::hal {
 
 namespace {
 constexpr std::uint32_t kCanErrFlag = 0x20000000U;
 constexpr char kHex[] = "0123456789ABCDEF";
-
-void put_hex(std::string& s, std::uint32_t value, int digits) {
-  for (int i = digits - 1; i >= 0; --i) {
-    s.push_back(kHex[(value >> (4 * i)) & 0xFU]);
-  }
-}
 
 int hex_value(char c) {
   if (c >= '0' && c <= '9') {
@@ -69,43 +65,71 @@ std::string_view trim(std::string_view s) {
 }
 }  // namespace
 
-std::string format_candump_frame(const CanFrame& frame) {
-  std::string s;
-  s.reserve(32);
+namespace {
+// "ID#DATA" into buf (capacity >= 8 + 1 + 16 + 1); returns the length, NUL-terminated.
+std::size_t put_candump_frame(char* buf, const CanFrame& frame) {
+  std::size_t n = 0;
+  const auto hex = [&](std::uint32_t value, int digits) {
+    for (int i = digits - 1; i >= 0; --i) {
+      buf[n++] = kHex[(value >> (4 * i)) & 0xFU];
+    }
+  };
   if (frame.error) {
-    put_hex(s, kCanErrFlag | (frame.id & kMaxExtendedId), 8);
+    hex(kCanErrFlag | (frame.id & kMaxExtendedId), 8);
   } else if (frame.extended) {
-    put_hex(s, frame.id & kMaxExtendedId, 8);
+    hex(frame.id & kMaxExtendedId, 8);
   } else {
-    put_hex(s, frame.id & kMaxStandardId, 3);
+    hex(frame.id & kMaxStandardId, 3);
   }
-  s.push_back('#');
+  buf[n++] = '#';
   if (frame.rtr && !frame.error) {
-    s.push_back('R');
+    buf[n++] = 'R';
     // can-utils 2020.11 prints a non-zero RTR DLC as one hex digit after the R.
     if (frame.len > 0 && frame.len <= kMaxDataLength) {
-      s.push_back(kHex[frame.len]);
+      buf[n++] = kHex[frame.len];
     }
-    return s;
+    buf[n] = '\0';
+    return n;
   }
   const std::uint8_t len = frame.len <= kMaxDataLength ? frame.len : kMaxDataLength;
   for (std::uint8_t i = 0; i < len; ++i) {
-    put_hex(s, frame.data[i], 2);
+    hex(frame.data[i], 2);
   }
-  return s;
+  buf[n] = '\0';
+  return n;
+}
+}  // namespace
+
+std::string format_candump_frame(const CanFrame& frame) {
+  char buf[32];
+  return std::string(buf, put_candump_frame(buf, frame));
+}
+
+std::size_t format_candump_line_to(char* buf, std::size_t capacity, std::int64_t wall_time_ns,
+                                   std::string_view interface, const CanFrame& frame) {
+  if (capacity < candump_line_capacity(interface.size())) {
+    return 0;
+  }
+  const std::int64_t sec = wall_time_ns / 1'000'000'000;
+  const std::int64_t usec = (wall_time_ns % 1'000'000'000) / 1000;
+  // snprintf of integers into a caller's buffer does not allocate (glibc).
+  const int stamp = std::snprintf(buf, 48, "(%010lld.%06lld) ", static_cast<long long>(sec),
+                                  static_cast<long long>(usec));
+  if (stamp <= 0 || stamp >= 48) {
+    return 0;
+  }
+  std::size_t n = static_cast<std::size_t>(stamp);
+  std::memcpy(buf + n, interface.data(), interface.size());
+  n += interface.size();
+  buf[n++] = ' ';
+  n += put_candump_frame(buf + n, frame);
+  return n;
 }
 
 std::string format_candump_line(std::int64_t wall_time_ns, std::string_view interface,
                                 const CanFrame& frame) {
-  const std::int64_t sec = wall_time_ns / 1'000'000'000;
-  const std::int64_t usec = (wall_time_ns % 1'000'000'000) / 1000;
-  char stamp[40];
-  std::snprintf(stamp, sizeof(stamp), "(%010lld.%06lld) ", static_cast<long long>(sec),
-                static_cast<long long>(usec));
-  std::string s(stamp);
-  s.append(interface);
-  s.push_back(' ');
-  s += format_candump_frame(frame);
+  std::string s(candump_line_capacity(interface.size()), '\0');
+  s.resize(format_candump_line_to(s.data(), s.size(), wall_time_ns, interface, frame));
   return s;
 }
 
@@ -253,6 +277,10 @@ bool CandumpWriter::open(const std::string& path, std::string& error) {
     error = path + ": " + std::strerror(errno);
     return false;
   }
+  // Our own buffer, so that no write allocates one (glibc mallocs the stdio buffer lazily).
+  constexpr std::size_t kBufferBytes = 64U * 1024U;
+  buffer_ = std::make_unique<char[]>(kBufferBytes);
+  std::setvbuf(file_, buffer_.get(), _IOFBF, kBufferBytes);
   owned_ = true;
   return true;
 }
@@ -269,8 +297,18 @@ bool CandumpWriter::write(std::int64_t wall_time_ns, std::string_view interface,
     ++write_errors_;
     return false;
   }
-  const std::string line = format_candump_line(wall_time_ns, interface, frame);
-  if (std::fprintf(file_, "%s\n", line.c_str()) < 0) {
+  char line[candump_line_capacity(16) + 1];
+  char* buf = line;
+  std::unique_ptr<char[]> long_name;  // interface names longer than IFNAMSIZ: not on the loop
+  if (interface.size() > 16) {
+    long_name = std::make_unique<char[]>(candump_line_capacity(interface.size()) + 1);
+    buf = long_name.get();
+  }
+  std::size_t n =
+      format_candump_line_to(buf, candump_line_capacity(interface.size()), wall_time_ns, interface,
+                             frame);
+  buf[n++] = '\n';
+  if (std::fwrite(buf, 1, n, file_) != n) {
     ++write_errors_;
     return false;
   }
@@ -294,6 +332,7 @@ void CandumpWriter::close() {
   }
   file_ = nullptr;
   owned_ = false;
+  buffer_.reset();
 }
 
 CandumpReader::~CandumpReader() {
@@ -442,14 +481,55 @@ bool CandumpReplayBus::receive(RxFrame& out) {
   return false;
 }
 
+FrameLog::FrameLog(CandumpWriter& writer, std::string interface)
+    : writer_(writer), interface_(std::move(interface)) {}
+
+std::size_t FrameLog::drain(bool flush) {
+  std::size_t n = 0;
+  FrameLogRecord r;
+  while (ring_.try_pop(r)) {
+    (void)writer_.write(r.wall_time_ns, interface_, r.frame);  // failures: writer.write_errors()
+    ++n;
+  }
+  if (n > 0) {
+    if (flush) {
+      (void)writer_.flush();
+    }
+    drained_.fetch_add(n, std::memory_order_relaxed);
+  }
+  return n;
+}
+
+LoggingCanBus::LoggingCanBus(CanBus& inner, FrameLog& log, std::int64_t epoch_ns,
+                             TxStamp tx_stamp)
+    : inner_(inner), log_(&log), epoch_ns_(epoch_ns), tx_stamp_(tx_stamp), synchronous_(false) {}
+
 LoggingCanBus::LoggingCanBus(CanBus& inner, CandumpWriter& writer, std::string interface,
                              std::int64_t epoch_ns)
-    : inner_(inner), writer_(writer), interface_(std::move(interface)), epoch_ns_(epoch_ns) {}
+    : inner_(inner),
+      own_log_(std::make_unique<FrameLog>(writer, std::move(interface))),
+      log_(own_log_.get()),
+      epoch_ns_(epoch_ns),
+      tx_stamp_(TxStamp::kBusTime),
+      synchronous_(true) {}
+
+void LoggingCanBus::record(const CanFrame& frame, std::int64_t wall_time_ns,
+                           FrameDirection direction) {
+  FrameLogRecord r;
+  r.wall_time_ns = wall_time_ns;
+  r.frame = frame;
+  r.direction = direction;
+  (void)log_->push(r);  // a full ring counts the drop; the frame itself is not held back
+  if (synchronous_) {
+    (void)log_->drain(false);  // the caller flushes the writer (at the end of a run)
+  }
+}
 
 SendResult LoggingCanBus::send(const CanFrame& frame) {
   const SendResult r = inner_.send(frame);
   if (r == SendResult::kSent) {
-    writer_.write(epoch_ns_ + now_ns_, interface_, frame);
+    const std::int64_t t = tx_stamp_ == TxStamp::kClock ? monotonic_ns() : now_ns_;
+    record(frame, epoch_ns_ + t, FrameDirection::kSent);
   }
   return r;
 }
@@ -459,7 +539,7 @@ bool LoggingCanBus::receive(RxFrame& out) {
     return false;
   }
   const std::int64_t wall = out.wall_time_ns != 0 ? out.wall_time_ns : epoch_ns_ + out.timestamp_ns;
-  writer_.write(wall, interface_, out.frame);
+  record(out.frame, wall, FrameDirection::kReceived);
   return true;
 }
 

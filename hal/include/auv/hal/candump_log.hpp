@@ -5,17 +5,23 @@
 //     (1436509052.249900) vcan0 123#R              (remote frame)
 //     (1436509052.250000) vcan0 20000004#0004000000000000   (error frame: CAN_ERR_FLAG in id)
 // Timestamps are wall time, seconds with 6 decimals. Hex is upper case on output, either case on
-// input. Not real-time safe (stdio): use it from a logger or tool, not from the control loop.
+// input. The reader and writer use stdio: use them from a logger thread or tool, never from the
+// control loop. The loop side is LoggingCanBus over a FrameLog (a fixed ring, no stdio, no
+// allocation); a logger thread (hal::LogThread) drains the FrameLog into a CandumpWriter.
 #pragma once
 
+#include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/can_frame.hpp"
+#include "auv/hal/spsc_ring.hpp"
 
 namespace auv::hal {
 
@@ -24,6 +30,16 @@ std::string format_candump_frame(const CanFrame& frame);
 /// One full log line without the trailing newline.
 std::string format_candump_line(std::int64_t wall_time_ns, std::string_view interface,
                                 const CanFrame& frame);
+/// Longest line format_candump_line_to() writes for an interface name of `interface_size` bytes
+/// (timestamp, separators, 8-digit id, 16 data digits, terminating NUL).
+constexpr std::size_t candump_line_capacity(std::size_t interface_size) {
+  return 48U + interface_size + 8U + 1U + 16U + 1U;
+}
+/// The same bytes as format_candump_line() written into `buf` (NUL-terminated, no newline),
+/// without allocating. Returns the line's length, or 0 if `capacity` is too small (see
+/// candump_line_capacity()).
+std::size_t format_candump_line_to(char* buf, std::size_t capacity, std::int64_t wall_time_ns,
+                                   std::string_view interface, const CanFrame& frame);
 
 struct CandumpRecord {
   std::int64_t wall_time_ns = 0;
@@ -52,11 +68,13 @@ class CandumpWriter {
   CandumpWriter(const CandumpWriter&) = delete;
   CandumpWriter& operator=(const CandumpWriter&) = delete;
 
-  /// Create/truncate `path`. false with errno text in `error` on failure.
+  /// Create/truncate `path`. false with errno text in `error` on failure. The file gets a 64 KiB
+  /// stdio buffer allocated here, so write() never allocates (stdio would on the first write).
   bool open(const std::string& path, std::string& error);
   /// Write to an already open stream (e.g. stdout); not owned.
   void attach(std::FILE* stream);
-  /// Append one record; false on a write error (counted in write_errors()).
+  /// Append one record; false on a write error (counted in write_errors()). Never allocates
+  /// after open() (attach(): after the stream's own first write).
   bool write(std::int64_t wall_time_ns, std::string_view interface, const CanFrame& frame);
   bool flush();
   void close();
@@ -66,6 +84,7 @@ class CandumpWriter {
  private:
   std::FILE* file_ = nullptr;
   bool owned_ = false;
+  std::unique_ptr<char[]> buffer_;  ///< stdio buffer of an owned file (outlives fclose)
   std::uint64_t written_ = 0;
   std::uint64_t write_errors_ = 0;
 };
@@ -134,24 +153,97 @@ class CandumpReplayBus final : public CanBus {
   BusStats stats_{};
 };
 
+/// Which way a logged frame crossed the bus.
+enum class FrameDirection : std::uint8_t { kReceived = 0, kSent = 1 };
+
+/// One logged frame as the loop hands it over: fixed size, trivially copyable.
+struct FrameLogRecord {
+  std::int64_t wall_time_ns = 0;  ///< the frame's own time, wall clock (CLOCK_REALTIME) ns
+  CanFrame frame{};
+  FrameDirection direction = FrameDirection::kReceived;
+};
+
+/// Records a FrameLog holds before a push is refused: 4096 * 32 B = 128 KiB, about 4 s of
+/// auv-fw's traffic (about 1000 frames/s at the shipped 50 ms period) if the writer stalls.
+inline constexpr std::size_t kFrameLogCapacity = 4096;
+
+/// The hand-over between the loop (producer: push(), through LoggingCanBus) and the logger
+/// (consumer: drain(), on one other thread, or on the same thread when nothing runs one).
+/// push() never blocks, allocates or calls the OS; a push into a full ring is refused and counted
+/// (dropped()). drain() formats and writes every waiting record in push order through the
+/// CandumpWriter, which must be used by the consumer only.
+class FrameLog {
+ public:
+  /// `writer` must outlive the FrameLog; `interface` is the name written on every line.
+  FrameLog(CandumpWriter& writer, std::string interface);
+  FrameLog(const FrameLog&) = delete;
+  FrameLog& operator=(const FrameLog&) = delete;
+
+  /// Producer side. False (and counted in dropped()) when the ring is full.
+  bool push(const FrameLogRecord& record) noexcept { return ring_.try_push(record); }
+  /// Consumer side: writes every waiting record, then (with `flush`) flushes the writer if any
+  /// was written. Returns the records taken from the ring. Allocation-free once the writer's
+  /// buffer exists.
+  std::size_t drain(bool flush = true);
+
+  /// Pushes refused because the ring was full (frames missing from the log).
+  std::uint64_t dropped() const noexcept { return ring_.dropped(); }
+  /// Records taken from the ring by drain() (written or counted as write errors).
+  std::uint64_t drained() const noexcept { return drained_.load(std::memory_order_relaxed); }
+  /// Records waiting (a snapshot).
+  std::size_t pending() const noexcept { return ring_.size(); }
+  const std::string& interface() const { return interface_; }
+
+ private:
+  SpscRing<FrameLogRecord, kFrameLogCapacity> ring_;
+  CandumpWriter& writer_;
+  std::string interface_;
+  std::atomic<std::uint64_t> drained_{0};
+};
+
+/// How LoggingCanBus stamps the frames it sends.
+enum class TxStamp : std::uint8_t {
+  kClock,    ///< epoch_ns + hal::monotonic_ns() read at each send (real time, auv-fw)
+  kBusTime,  ///< epoch_ns + the time given by set_time_ns() (lock-step simulations, tests)
+};
+
 /// CanBus decorator that records every frame sent and received through it to a candump log
-/// (sent frames are logged as candump would see them on the wire). For tools and simulations;
-/// the stdio write makes it not real-time safe. Wall time is taken from `wall_time_ns` when the
-/// inner bus gives none (virtual bus): wall = epoch_ns + RxFrame::timestamp_ns.
+/// (sent frames are logged as candump would see them on the wire), each with its own time:
+///   received: RxFrame::wall_time_ns when the inner bus gives one (SocketCAN's kernel receive
+///             time), else epoch_ns + RxFrame::timestamp_ns (virtual bus: the bus time);
+///   sent:     per TxStamp (a clock read at the send, or the bus time).
+/// Only frames the inner bus accepted (kSent) or returned are logged.
+///
+/// With a FrameLog (the real-time form): send() and receive() push one FrameLogRecord into the
+/// FrameLog's ring and nothing else: no allocation, no stdio, no lock; a full ring drops the
+/// record and counts it (FrameLog::dropped()), the frame itself still goes through. A logger
+/// thread drains the FrameLog (hal::LogThread).
+/// With a CandumpWriter (the synchronous form, for tools and lock-step simulations with no
+/// logger thread): the same records go through an internal FrameLog that is drained inside each
+/// send()/receive() on the calling thread, so the log is complete when the call returns.
 class LoggingCanBus final : public CanBus {
  public:
+  LoggingCanBus(CanBus& inner, FrameLog& log, std::int64_t epoch_ns, TxStamp tx_stamp);
+  /// Synchronous form; sends stamped with the bus time (TxStamp::kBusTime).
   LoggingCanBus(CanBus& inner, CandumpWriter& writer, std::string interface, std::int64_t epoch_ns);
   SendResult send(const CanFrame& frame) override;
   bool receive(RxFrame& out) override;
   BusStats stats() const override { return inner_.stats(); }
-  /// Time used for sent frames, ns on the same clock as RxFrame::timestamp_ns.
+  /// Bus time used for sent frames with TxStamp::kBusTime, ns on the same clock as
+  /// RxFrame::timestamp_ns. Ignored with TxStamp::kClock.
   void set_time_ns(std::int64_t t_ns) { now_ns_ = t_ns; }
+  /// Records refused by a full ring (synchronous form: always 0).
+  std::uint64_t dropped() const { return log_->dropped(); }
 
  private:
+  void record(const CanFrame& frame, std::int64_t wall_time_ns, FrameDirection direction);
+
   CanBus& inner_;
-  CandumpWriter& writer_;
-  std::string interface_;
+  std::unique_ptr<FrameLog> own_log_;  ///< synchronous form only
+  FrameLog* log_;
   std::int64_t epoch_ns_;
+  TxStamp tx_stamp_;
+  bool synchronous_;
   std::int64_t now_ns_ = 0;
 };
 
