@@ -3,12 +3,10 @@
 // Exit codes: 0 normal stop (signal, --duration-s, lock-step idle), 1 run-time failure (CAN
 // interface, log file), 2 bad command line or config.
 #include <CLI/CLI.hpp>
-#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
@@ -17,6 +15,7 @@
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
+#include "auv/hal/log_thread.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 
 namespace {
@@ -74,48 +73,51 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "auv-fw: CAN interface %s: %s\n", iface.c_str(), error.c_str());
     return 1;
   }
+  // --log: the loop's LoggingCanBus only pushes records into the FrameLog's ring (each frame
+  // stamped with its own time); the log thread writes them.
   auv::hal::CandumpWriter log_writer;
+  std::unique_ptr<auv::hal::FrameLog> frame_log;
   std::unique_ptr<auv::hal::LoggingCanBus> logging_bus;
   if (!log_path.empty()) {
     if (!log_writer.open(log_path, error)) {
       std::fprintf(stderr, "auv-fw: log %s: %s\n", log_path.c_str(), error.c_str());
       return 1;
     }
+    frame_log = std::make_unique<auv::hal::FrameLog>(log_writer, iface);
     logging_bus = std::make_unique<auv::hal::LoggingCanBus>(
-        socket_bus, log_writer, iface, auv::hal::realtime_ns() - auv::hal::monotonic_ns());
+        socket_bus, *frame_log, auv::hal::realtime_ns() - auv::hal::monotonic_ns(),
+        auv::hal::TxStamp::kClock);
   }
   auv::hal::CanBus& bus = logging_bus ? static_cast<auv::hal::CanBus&>(*logging_bus)
                                       : static_cast<auv::hal::CanBus&>(socket_bus);
 
   auv::firmware::FirmwareLoop loop(cfg, bus);
-  // Mode changes, failsafe causes and refused-input summaries, written by this thread (the loop
-  // only queues them; loop_events.hpp).
-  std::atomic<bool> events_done{false};
-  std::thread event_logger([&loop, &events_done] {
-    while (!events_done.load()) {
-      (void)auv::firmware::drain_events(loop.events(), stderr);
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    (void)auv::firmware::drain_events(loop.events(), stderr);
-  });
+  // One log thread (hal/log_thread.hpp) drains every ring the loop fills: mode changes, failsafe
+  // causes and refused-input summaries to stderr (loop_events.hpp), and with --log the frame log.
+  // Started before the real-time set-up, so it stays SCHED_OTHER on any CPU.
+  auv::hal::LogThread log_thread;
+  log_thread.add_drain([&loop] { (void)auv::firmware::drain_events(loop.events(), stderr); });
+  if (frame_log) {
+    log_thread.add_drain([&frame_log] { (void)frame_log->drain(); });
+  }
+  if (!log_thread.start(error)) {
+    std::fprintf(stderr, "auv-fw: %s\n", error.c_str());
+    return 1;
+  }
   loop.announce();
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
   const auv::firmware::TimeNs period_ns =
       static_cast<auv::firmware::TimeNs>(cfg.loop.period_ms * 1e6);
-  auv::firmware::TimingStats timing;
+  auv::firmware::TimingAccumulator acc;
   auv::firmware::StopReason stop_reason = auv::firmware::StopReason::kSignal;
   if (lockstep) {
     std::printf("auv-fw: lock-step on %s, one step per Sync\n", iface.c_str());
     std::fflush(stdout);
-    auv::firmware::TimingAccumulator acc;
     auv::firmware::TimeNs last_sync = auv::hal::monotonic_ns();
     auv::firmware::TimeNs last_announce = last_sync;
     while (!g_stop.load()) {
-      if (logging_bus) {
-        logging_bus->set_time_ns(auv::hal::monotonic_ns());
-      }
       const auv::firmware::PollResult r = loop.poll(true);
       if (r.sync) {
         const auv::firmware::TimeNs t0 = auv::hal::monotonic_ns();
@@ -140,7 +142,6 @@ int main(int argc, char** argv) {
         (void)socket_bus.wait_readable(100);
       }
     }
-    timing = acc.stats();
   } else {
     const auv::firmware::RealtimeSetup rt = auv::firmware::setup_realtime(cfg.realtime, stderr);
     std::printf(
@@ -150,16 +151,24 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     const auto max_steps =
         duration_s > 0.0 ? static_cast<std::uint64_t>(duration_s * 1e3 / cfg.loop.period_ms) : 0U;
-    timing = auv::firmware::run_realtime(loop, period_ns, g_stop, max_steps);
+    auv::firmware::run_realtime(loop, period_ns, g_stop, max_steps, acc);
     if (!g_stop.load()) {
       stop_reason = auv::firmware::StopReason::kDuration;
     }
   }
   // Thrusters off now, not after the ESCs' timeout: disarmed zero setpoints on every way out.
   loop.shutdown(stop_reason);
-  events_done.store(true);
-  event_logger.join();
-  auv::firmware::print_summary(stdout, loop, timing);
-  log_writer.flush();
+  // After the last frame and event: the log thread's final pass writes everything, then it exits.
+  log_thread.stop();
+  auv::firmware::print_summary(stdout, loop, acc.stats(), &acc.compute_histogram());
+  if (frame_log) {
+    auv::firmware::print_log_summary(stdout, *frame_log, log_writer);
+    log_writer.close();
+    if (log_writer.write_errors() > 0) {
+      std::fprintf(stderr, "auv-fw: log %s: %llu write errors\n", log_path.c_str(),
+                   static_cast<unsigned long long>(log_writer.write_errors()));
+      return 1;
+    }
+  }
   return 0;
 }

@@ -1,6 +1,7 @@
 #include "auv/firmware/realtime.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "auv/hal/clock.hpp"
@@ -13,6 +14,7 @@ RealtimeSetup setup_realtime(const RealtimeConfig& cfg, std::FILE* warn) {
   request.lock_memory = cfg.lock_memory;
   request.fifo_priority = cfg.sched_fifo_priority;
   request.cpu = cfg.cpu;
+  request.prefault_stack_bytes = kPrefaultStackBytes;
   const hal::RealtimeReport report = hal::apply_realtime(request);
   const hal::RealtimeStep& lock = report.steps[hal::kStepMemoryLock];
   const hal::RealtimeStep& sched = report.steps[hal::kStepScheduler];
@@ -38,6 +40,32 @@ RealtimeSetup setup_realtime(const RealtimeConfig& cfg, std::FILE* warn) {
   return out;
 }
 
+void DurationHistogram::add(std::int64_t ns) noexcept {
+  const std::int64_t v = ns < 0 ? 0 : ns;
+  const auto i = static_cast<std::size_t>(std::min<std::int64_t>(v / kBinNs, kBins));
+  ++bins_[i];
+  ++count_;
+  max_ns_ = std::max(max_ns_, v);
+}
+
+std::int64_t DurationHistogram::quantile_ns(double q) const {
+  if (count_ == 0) {
+    return 0;
+  }
+  const double clamped = std::clamp(q, 0.0, 1.0);
+  // The smallest rank r (1-based) with r >= q * count: the q-quantile's sample.
+  auto rank = static_cast<std::uint64_t>(std::ceil(clamped * static_cast<double>(count_)));
+  rank = std::clamp<std::uint64_t>(rank, 1U, count_);
+  std::uint64_t seen = 0;
+  for (std::size_t i = 0; i < kBins; ++i) {
+    seen += bins_[i];
+    if (seen >= rank) {
+      return std::min(static_cast<std::int64_t>(i + 1) * kBinNs, max_ns_);
+    }
+  }
+  return max_ns_;
+}
+
 void TimingAccumulator::add_period(std::int64_t jitter_ns, std::int64_t compute_ns) {
   const std::int64_t j = jitter_ns < 0 ? -jitter_ns : jitter_ns;
   ++stats_.periods;
@@ -48,6 +76,7 @@ void TimingAccumulator::add_period(std::int64_t jitter_ns, std::int64_t compute_
   stats_.jitter_mean_ns = jitter_sum_ns_ / static_cast<double>(stats_.periods);
   stats_.compute_mean_ns = compute_sum_ns_ / static_cast<double>(stats_.periods);
   stats_.last_compute_ns = compute_ns;
+  compute_hist_.add(compute_ns);
 }
 
 void TimingAccumulator::add_overrun(std::uint64_t skipped_periods) {
@@ -67,18 +96,18 @@ NextDeadline next_deadline(TimeNs deadline_ns, TimeNs done_ns, TimeNs period_ns)
   return out;
 }
 
-TimingStats run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic<bool>& stop,
-                         std::uint64_t max_steps) {
-  TimingAccumulator acc;
+void run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic<bool>& stop,
+                  std::uint64_t max_steps, TimingAccumulator& acc) {
   TimeNs deadline = hal::monotonic_ns() + period_ns;
   std::uint32_t index = 0;
-  while (!stop.load(std::memory_order_relaxed) &&
-         (max_steps == 0 || acc.stats().periods < max_steps)) {
+  std::uint64_t steps = 0;
+  while (!stop.load(std::memory_order_relaxed) && (max_steps == 0 || steps < max_steps)) {
     (void)hal::sleep_until_ns(deadline);
     const TimeNs wake = hal::monotonic_ns();
     loop.poll(false);
     loop.step(wake, index++);
     const TimeNs done = hal::monotonic_ns();
+    ++steps;
     acc.add_period(wake - deadline, done - wake);
     loop.set_timing(acc.stats());
     const NextDeadline next = next_deadline(deadline, done, period_ns);
@@ -87,6 +116,12 @@ TimingStats run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic
     }
     deadline = next.deadline_ns;
   }
+}
+
+TimingStats run_realtime(FirmwareLoop& loop, TimeNs period_ns, const std::atomic<bool>& stop,
+                         std::uint64_t max_steps) {
+  TimingAccumulator acc;
+  run_realtime(loop, period_ns, stop, max_steps, acc);
   return acc.stats();
 }
 

@@ -27,7 +27,8 @@ std::vector<std::uint32_t> firmware_rx_ids() {
   return ids;
 }
 
-void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing) {
+void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
+                   const DurationHistogram* compute) {
   namespace proto = hal::proto;
   const LoopCounters& c = loop.counters();
   const ModeCounters& m = loop.modes().counters();
@@ -94,10 +95,21 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                static_cast<double>(timing.jitter_max_ns) * 1e-3);
   std::fprintf(out, "compute_us: mean %.1f max %.1f\n", timing.compute_mean_ns * 1e-3,
                static_cast<double>(timing.compute_max_ns) * 1e-3);
+  if (compute != nullptr) {
+    std::fprintf(out, "compute_percentiles_us: p50 %.1f p99 %.1f max %.1f over_1ms %" PRIu64 "\n",
+                 static_cast<double>(compute->quantile_ns(0.50)) * 1e-3,
+                 static_cast<double>(compute->quantile_ns(0.99)) * 1e-3,
+                 static_cast<double>(compute->max_ns()) * 1e-3, compute->overflow());
+  }
   const long rss_kib = hal::peak_rss_kib();
   if (rss_kib >= 0) {
     std::fprintf(out, "max_rss_kib: %ld\n", rss_kib);
   }
+}
+
+void print_log_summary(std::FILE* out, const hal::FrameLog& log, const hal::CandumpWriter& writer) {
+  std::fprintf(out, "log_frames: written %" PRIu64 " dropped %" PRIu64 " write_errors %" PRIu64 "\n",
+               writer.written(), log.dropped(), writer.write_errors());
 }
 
 }  // namespace auv::firmware

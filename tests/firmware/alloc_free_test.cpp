@@ -1,13 +1,22 @@
 // The whole firmware loop (frames decoded in, controller, allocation, setpoints and telemetry
-// encoded out) allocates nothing after start-up.
+// encoded out) allocates nothing after start-up: in the lock-step harness, through
+// LoggingCanBus with the frame log's ring and its writer, and in real time through
+// run_realtime itself with --log's logger thread running.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "auv/firmware/realtime.hpp"
+#include "auv/hal/candump_log.hpp"
+#include "auv/hal/log_thread.hpp"
 #include "loop_harness.hpp"
+#include "realtime_feed.hpp"
 
 namespace {
 
@@ -75,6 +84,121 @@ TEST(FirmwareAllocFree, NavigationFilterTicksAllocateNothing) {
   EXPECT_EQ(r.synced, 10'000);
   EXPECT_EQ(b.loop().last().mode, auv::firmware::Mode::kArmed);
   EXPECT_GE(b.loop().front_end().nav_filter().counters().fused[0], fused_before + 9'000U);
+}
+
+std::size_t count_lines(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  if (f == nullptr) {
+    return 0;
+  }
+  std::size_t n = 0;
+  for (int c = 0; (c = std::fgetc(f)) != EOF;) {
+    n += c == '\n' ? 1U : 0U;
+  }
+  std::fclose(f);
+  return n;
+}
+
+// LoggingCanBus in its real-time form: 10,000 sends and receives through the FrameLog ring, and
+// the consumer's drains (formatting and writing candump lines): zero allocations on both sides.
+TEST(FirmwareAllocFree, LoggingBusAndFrameLogDrainAllocateNothing) {
+  const std::string path = ::testing::TempDir() + "alloc_logging_bus.log";
+  auv::hal::VirtualBusConfig vcfg;
+  vcfg.max_nodes = 2;
+  auv::hal::VirtualBus bus(vcfg);
+  auv::hal::VirtualBusNode* a = bus.attach();
+  auv::hal::VirtualBusNode* b = bus.attach();
+  auv::hal::CandumpWriter writer;
+  std::string error;
+  ASSERT_TRUE(writer.open(path, error)) << error;
+  auto log = std::make_unique<auv::hal::FrameLog>(writer, "vcan0");
+  auv::hal::LoggingCanBus logged(*a, *log, 1'700'000'000'000'000'000LL,
+                                 auv::hal::TxStamp::kClock);
+  auv::hal::CanFrame f{};
+  f.id = 0x123;
+  f.len = 8;
+  auv::hal::RxFrame rx{};
+  std::uint64_t allocations = 0;
+  {
+    auv::test::AllocationScope scope;
+    for (int i = 0; i < 10'000; ++i) {
+      f.data[0] = static_cast<std::uint8_t>(i);
+      bus.set_time_ns(i * 1000);
+      (void)logged.send(f);  // logged: sent
+      (void)b->send(f);
+      (void)logged.receive(rx);  // logged: received
+      (void)b->receive(rx);
+      if (i % 100 == 99) {
+        (void)log->drain();
+      }
+    }
+    allocations = scope.allocations();
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(log->dropped(), 0U);
+  EXPECT_EQ(log->drained(), 20'000U);
+  writer.close();
+  EXPECT_EQ(count_lines(path), 20'000U);
+  EXPECT_EQ(writer.write_errors(), 0U);
+  std::remove(path.c_str());
+}
+
+// run_realtime itself, with --log on: the loop on the real clock over an in-process link, fed by
+// a sensor thread, through LoggingCanBus into the frame log ring, drained to a file by a running
+// LogThread. Armed and tracking with the navigation filter for 150 periods of 20 ms: zero
+// allocations in the whole process (loop, feeder and logger threads), no frame dropped, every
+// frame on disk.
+TEST(FirmwareAllocFree, RealtimeLoopWithFrameLogAllocatesNothing) {
+  const std::string path = ::testing::TempDir() + "alloc_realtime.log";
+  auv::firmware::FirmwareConfig cfg = shipped_config();
+  cfg.loop.period_ms = 20.0;
+  const auv::firmware::TimeNs period_ns = 20'000'000;
+  auto link = std::make_unique<auv::firmware::test::RingLink>();
+  auv::hal::CandumpWriter writer;
+  std::string error;
+  ASSERT_TRUE(writer.open(path, error)) << error;
+  auto log = std::make_unique<auv::hal::FrameLog>(writer, "vcan0");
+  auv::hal::LoggingCanBus logged(link->firmware, *log,
+                                 auv::hal::realtime_ns() - auv::hal::monotonic_ns(),
+                                 auv::hal::TxStamp::kClock);
+  auv::hal::LogThread log_thread;
+  ASSERT_TRUE(log_thread.add_drain([&log] { (void)log->drain(); }));
+  ASSERT_TRUE(log_thread.start(error)) << error;
+  auto loop = std::make_unique<auv::firmware::FirmwareLoop>(cfg, logged);
+  auv::firmware::test::SensorFeeder feeder(link->vehicle, period_ns, 8);
+  feeder.start();
+  std::atomic<bool> stop{false};
+  auto acc = std::make_unique<auv::firmware::TimingAccumulator>();
+
+  // Start-up (outside the count): arm, start, the filter initialised.
+  auv::firmware::run_realtime(*loop, period_ns, stop, 20, *acc);
+  ASSERT_EQ(loop->last().mode, auv::firmware::Mode::kArmed);
+  ASSERT_TRUE(loop->front_end().nav_filter().initialised());
+  const auto fused_before = loop->front_end().nav_filter().counters().fused[0];
+  const auto steps_before = loop->counters().steps;
+
+  std::uint64_t allocations = 0;
+  {
+    auv::test::AllocationScope scope;
+    auv::firmware::run_realtime(*loop, period_ns, stop, 150, *acc);
+    allocations = scope.allocations();
+  }
+  feeder.stop();
+  log_thread.stop();
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(loop->last().mode, auv::firmware::Mode::kArmed);
+  EXPECT_EQ(loop->counters().steps, steps_before + 150U);
+  EXPECT_EQ(acc->stats().periods, 170U);
+  EXPECT_EQ(acc->compute_histogram().count(), 170U);
+  EXPECT_GE(loop->front_end().nav_filter().counters().fused[0], fused_before + 100U);
+  EXPECT_GT(feeder.setpoint_frames(), 100U);
+  EXPECT_EQ(feeder.send_failures(), 0U);
+  EXPECT_EQ(log->dropped(), 0U);
+  EXPECT_GT(log->drained(), 150U * 7U);  // every period: >= 6 frames in, setpoints out
+  writer.close();
+  EXPECT_EQ(writer.write_errors(), 0U);
+  EXPECT_EQ(count_lines(path), log->drained());
+  std::remove(path.c_str());
 }
 
 }  // namespace

@@ -52,6 +52,47 @@ TEST(RealtimeSchedule, TimingAccumulatorKeepsMeanMaxAndOverruns) {
   EXPECT_EQ(s.skipped_periods, 2U);
 }
 
+// The compute histogram: 0.5 us bins to 1 ms, quantiles at their bin's upper edge (capped by the
+// largest value), everything from 1 ms on in the overflow bin, which reports the maximum.
+TEST(RealtimeSchedule, DurationHistogramQuantiles) {
+  auv::firmware::DurationHistogram h;
+  EXPECT_EQ(h.quantile_ns(0.99), 0);
+  for (int i = 0; i < 97; ++i) {
+    h.add(1'200);  // bin [1.0, 1.5) us
+  }
+  h.add(7'700);       // bin [7.5, 8.0) us
+  h.add(7'900);       // same bin
+  h.add(2'000'000);   // overflow
+  EXPECT_EQ(h.count(), 100U);
+  EXPECT_EQ(h.bin(2), 97U);
+  EXPECT_EQ(h.bin(15), 2U);
+  EXPECT_EQ(h.overflow(), 1U);
+  EXPECT_EQ(h.quantile_ns(0.50), 1'500);
+  EXPECT_EQ(h.quantile_ns(0.97), 1'500);
+  EXPECT_EQ(h.quantile_ns(0.98), 8'000);
+  EXPECT_EQ(h.quantile_ns(0.99), 8'000);
+  EXPECT_EQ(h.quantile_ns(1.0), 2'000'000);
+  EXPECT_EQ(h.max_ns(), 2'000'000);
+  h.add(-5);  // a clock step backwards counts as 0, never out of range
+  EXPECT_EQ(h.bin(0), 1U);
+  // A single value: every quantile is that value (capped at the maximum, not the bin edge).
+  auv::firmware::DurationHistogram one;
+  one.add(1'234);
+  EXPECT_EQ(one.quantile_ns(0.5), 1'234);
+  EXPECT_EQ(one.quantile_ns(0.99), 1'234);
+}
+
+// The accumulator puts every period's compute time into its histogram.
+TEST(RealtimeSchedule, TimingAccumulatorFillsTheComputeHistogram) {
+  TimingAccumulator acc;
+  for (int i = 0; i < 10; ++i) {
+    acc.add_period(0, 2'100 + i);
+  }
+  EXPECT_EQ(acc.compute_histogram().count(), 10U);
+  EXPECT_EQ(acc.compute_histogram().bin(4), 10U);
+  EXPECT_EQ(acc.compute_histogram().quantile_ns(0.99), 2'109);
+}
+
 // Nothing requested, nothing done and nothing printed.
 TEST(RealtimeSchedule, SetupWithNothingRequestedIsSilent) {
   auv::firmware::RealtimeConfig cfg;

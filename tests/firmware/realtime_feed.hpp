@@ -1,0 +1,154 @@
+// Running FirmwareLoop in real time (run_realtime) on a host without CAN: a two-node in-process
+// link made of two hal::SpscRing (one per direction), and a sensor feeder thread on the other
+// node that sends, once per period and on the real clock, the frames LoopBench sends in
+// lock-step (AHRS, AHRS motion, depth, DVL, position fix, simulator heartbeat; a vehicle at rest
+// at 1 m depth), stamped with the firmware's clock (CLOCK_MONOTONIC ms, as a node following
+// auv-fw's TimeSync would), then arms and starts the trajectory. Used by the allocation test of
+// run_realtime and by bench_realtime (tests/bench/firmware). Neither side allocates after
+// start-up: the link is two fixed rings, the feeder encodes into stack frames.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <thread>
+
+#include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/can_bus.hpp"
+#include "auv/hal/clock.hpp"
+#include "auv/hal/protocol.hpp"
+#include "auv/hal/spsc_ring.hpp"
+
+namespace auv::firmware::test {
+
+namespace proto = hal::proto;
+
+/// One direction of the link: 1024 frames (about 20 periods of the feeder's traffic).
+using FrameRing = hal::SpscRing<hal::RxFrame, 1024>;
+
+/// One end of the link; each end is used by exactly one thread. A sent frame is stamped with the
+/// sender's CLOCK_MONOTONIC (RxFrame::timestamp_ns, as SocketCAN's receive time; no wall time).
+class RingBusPort final : public hal::CanBus {
+ public:
+  RingBusPort(FrameRing& tx, FrameRing& rx) : tx_(tx), rx_(rx) {}
+  hal::SendResult send(const hal::CanFrame& frame) override {
+    hal::RxFrame r{};
+    r.frame = frame;
+    r.timestamp_ns = hal::monotonic_ns();
+    if (!tx_.try_push(r)) {
+      ++stats_.tx_no_space;
+      return hal::SendResult::kNoSpace;
+    }
+    ++stats_.tx_frames;
+    return hal::SendResult::kSent;
+  }
+  bool receive(hal::RxFrame& out) override {
+    if (!rx_.try_pop(out)) {
+      return false;
+    }
+    ++stats_.rx_frames;
+    return true;
+  }
+  hal::BusStats stats() const override { return stats_; }
+
+ private:
+  FrameRing& tx_;
+  FrameRing& rx_;
+  hal::BusStats stats_{};
+};
+
+/// Both rings and both ends.
+struct RingLink {
+  FrameRing to_firmware;
+  FrameRing to_vehicle;
+  RingBusPort firmware{to_vehicle, to_firmware};
+  RingBusPort vehicle{to_firmware, to_vehicle};
+};
+
+/// The vehicle side on its own thread: each period (offset by half a period from its start)
+/// it reads what the firmware sent (counting setpoint frames), then sends every sensor and the
+/// simulator heartbeat; after `arm_after` periods an Arm command, one period later a
+/// StartTrajectory.
+class SensorFeeder {
+ public:
+  SensorFeeder(hal::CanBus& port, TimeNs period_ns, int arm_after = 3)
+      : port_(port), period_ns_(period_ns), arm_after_(arm_after) {}
+  ~SensorFeeder() { stop(); }
+  SensorFeeder(const SensorFeeder&) = delete;
+  SensorFeeder& operator=(const SensorFeeder&) = delete;
+
+  void start() {
+    stop_.store(false);
+    thread_ = std::thread([this] { run(); });
+  }
+  void stop() {
+    stop_.store(true);
+    if (thread_.joinable()) {
+      thread_.join();
+    }
+  }
+  std::uint64_t periods() const { return periods_.load(); }
+  std::uint64_t setpoint_frames() const { return setpoint_frames_.load(); }
+  std::uint64_t frames_received() const { return frames_received_.load(); }
+  std::uint64_t send_failures() const { return send_failures_.load(); }
+
+ private:
+  template <typename M>
+  void send(const M& msg) {
+    const proto::MessageSpec* spec =
+        proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
+    std::uint8_t& c = counters_[spec == nullptr ? 0 : spec->id];
+    const proto::Encoded e = proto::encode(msg, c);
+    c = static_cast<std::uint8_t>((c + 1U) % proto::kCounterModulo);
+    if (port_.send(e.frame) != hal::SendResult::kSent) {
+      send_failures_.fetch_add(1);
+    }
+  }
+
+  void run() {
+    TimeNs next = hal::monotonic_ns() + period_ns_ / 2;
+    std::int64_t k = 0;
+    while (!stop_.load(std::memory_order_relaxed)) {
+      (void)hal::sleep_until_ns(next);
+      hal::RxFrame rx{};
+      while (port_.receive(rx)) {
+        frames_received_.fetch_add(1, std::memory_order_relaxed);
+        if (rx.frame.id >= 0x100U && rx.frame.id <= 0x102U) {
+          setpoint_frames_.fetch_add(1, std::memory_order_relaxed);
+        }
+      }
+      const TimeNs now = hal::monotonic_ns();
+      const auto st = static_cast<std::uint16_t>((now / 1'000'000) % proto::kSampleTimeModulo_ms);
+      send(proto::Ahrs{true, st, 0.1, 0.0});
+      send(proto::AhrsMotion{true, st, {0.0, 0.0, 0.0}});
+      send(proto::PressureDepth{true, st, 1.0});
+      send(proto::DvlVelocity{true, st, 0.0, 0.0, 0.0});
+      send(proto::PositionFix{true, st, 0.0, 0.0});
+      proto::Heartbeat hb;
+      hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kSimulator);
+      hb.state = proto::NodeState::kOperational;
+      send(hb);
+      if (k == arm_after_) {
+        send(proto::Command{proto::CommandCode::kArm, 0, 0});
+      } else if (k == arm_after_ + 1) {
+        send(proto::Command{proto::CommandCode::kStartTrajectory, 0, 0});
+      }
+      ++k;
+      periods_.fetch_add(1, std::memory_order_relaxed);
+      next += period_ns_;
+    }
+  }
+
+  hal::CanBus& port_;
+  TimeNs period_ns_;
+  int arm_after_;
+  std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> periods_{0};
+  std::atomic<std::uint64_t> setpoint_frames_{0};
+  std::atomic<std::uint64_t> frames_received_{0};
+  std::atomic<std::uint64_t> send_failures_{0};
+};
+
+}  // namespace auv::firmware::test
