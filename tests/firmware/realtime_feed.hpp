@@ -65,14 +65,17 @@ struct RingLink {
   RingBusPort vehicle{to_firmware, to_vehicle};
 };
 
-/// The vehicle side on its own thread: each period (offset by half a period from its start)
-/// it reads what the firmware sent (counting setpoint frames), then sends every sensor and the
+/// The vehicle side on its own thread: each period (the first `phase_ns` after start(); default
+/// half a period, so frames arrive between the loop's deadlines) it reads what the firmware sent (counting setpoint frames), then sends every sensor and the
 /// simulator heartbeat; after `arm_after` periods an Arm command, one period later a
 /// StartTrajectory.
 class SensorFeeder {
  public:
-  SensorFeeder(hal::CanBus& port, TimeNs period_ns, int arm_after = 3)
-      : port_(port), period_ns_(period_ns), arm_after_(arm_after) {}
+  SensorFeeder(hal::CanBus& port, TimeNs period_ns, int arm_after = 3, TimeNs phase_ns = -1)
+      : port_(port),
+        period_ns_(period_ns),
+        phase_ns_(phase_ns >= 0 ? phase_ns : period_ns / 2),
+        arm_after_(arm_after) {}
   ~SensorFeeder() { stop(); }
   SensorFeeder(const SensorFeeder&) = delete;
   SensorFeeder& operator=(const SensorFeeder&) = delete;
@@ -106,7 +109,7 @@ class SensorFeeder {
   }
 
   void run() {
-    TimeNs next = hal::monotonic_ns() + period_ns_ / 2;
+    TimeNs next = hal::monotonic_ns() + phase_ns_;
     std::int64_t k = 0;
     while (!stop_.load(std::memory_order_relaxed)) {
       (void)hal::sleep_until_ns(next);
@@ -141,6 +144,7 @@ class SensorFeeder {
 
   hal::CanBus& port_;
   TimeNs period_ns_;
+  TimeNs phase_ns_;
   int arm_after_;
   std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
   std::thread thread_;
