@@ -108,7 +108,8 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
 }
 
 void print_log_summary(std::FILE* out, const hal::FrameLog& log, const hal::CandumpWriter& writer) {
-  std::fprintf(out, "log_frames: written %" PRIu64 " dropped %" PRIu64 " write_errors %" PRIu64 "\n",
+  std::fprintf(out,
+               "log_frames: written %" PRIu64 " dropped %" PRIu64 " write_errors %" PRIu64 "\n",
                writer.written(), log.dropped(), writer.write_errors());
 }
 

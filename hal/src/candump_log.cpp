@@ -304,9 +304,8 @@ bool CandumpWriter::write(std::int64_t wall_time_ns, std::string_view interface,
     long_name = std::make_unique<char[]>(candump_line_capacity(interface.size()) + 1);
     buf = long_name.get();
   }
-  std::size_t n =
-      format_candump_line_to(buf, candump_line_capacity(interface.size()), wall_time_ns, interface,
-                             frame);
+  std::size_t n = format_candump_line_to(buf, candump_line_capacity(interface.size()), wall_time_ns,
+                                         interface, frame);
   buf[n++] = '\n';
   if (std::fwrite(buf, 1, n, file_) != n) {
     ++write_errors_;
@@ -500,8 +499,7 @@ std::size_t FrameLog::drain(bool flush) {
   return n;
 }
 
-LoggingCanBus::LoggingCanBus(CanBus& inner, FrameLog& log, std::int64_t epoch_ns,
-                             TxStamp tx_stamp)
+LoggingCanBus::LoggingCanBus(CanBus& inner, FrameLog& log, std::int64_t epoch_ns, TxStamp tx_stamp)
     : inner_(inner), log_(&log), epoch_ns_(epoch_ns), tx_stamp_(tx_stamp), synchronous_(false) {}
 
 LoggingCanBus::LoggingCanBus(CanBus& inner, CandumpWriter& writer, std::string interface,

@@ -112,8 +112,7 @@ TEST(FirmwareAllocFree, LoggingBusAndFrameLogDrainAllocateNothing) {
   std::string error;
   ASSERT_TRUE(writer.open(path, error)) << error;
   auto log = std::make_unique<auv::hal::FrameLog>(writer, "vcan0");
-  auv::hal::LoggingCanBus logged(*a, *log, 1'700'000'000'000'000'000LL,
-                                 auv::hal::TxStamp::kClock);
+  auv::hal::LoggingCanBus logged(*a, *log, 1'700'000'000'000'000'000LL, auv::hal::TxStamp::kClock);
   auv::hal::CanFrame f{};
   f.id = 0x123;
   f.len = 8;

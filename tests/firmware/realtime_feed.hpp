@@ -66,9 +66,9 @@ struct RingLink {
 };
 
 /// The vehicle side on its own thread: each period (the first `phase_ns` after start(); default
-/// half a period, so frames arrive between the loop's deadlines) it reads what the firmware sent (counting setpoint frames), then sends every sensor and the
-/// simulator heartbeat; after `arm_after` periods an Arm command, one period later a
-/// StartTrajectory.
+/// half a period, so frames arrive between the loop's deadlines) it reads what the firmware sent
+/// (counting setpoint frames), then sends every sensor and the simulator heartbeat; after
+/// `arm_after` periods an Arm command, one period later a StartTrajectory.
 class SensorFeeder {
  public:
   SensorFeeder(hal::CanBus& port, TimeNs period_ns, int arm_after = 3, TimeNs phase_ns = -1)

@@ -60,9 +60,9 @@ TEST(RealtimeSchedule, DurationHistogramQuantiles) {
   for (int i = 0; i < 97; ++i) {
     h.add(1'200);  // bin [1.0, 1.5) us
   }
-  h.add(7'700);       // bin [7.5, 8.0) us
-  h.add(7'900);       // same bin
-  h.add(2'000'000);   // overflow
+  h.add(7'700);      // bin [7.5, 8.0) us
+  h.add(7'900);      // same bin
+  h.add(2'000'000);  // overflow
   EXPECT_EQ(h.count(), 100U);
   EXPECT_EQ(h.bin(2), 97U);
   EXPECT_EQ(h.bin(15), 2U);

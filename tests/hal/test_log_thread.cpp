@@ -151,9 +151,10 @@ TEST(FrameLog, FullRingDropsAndCountsWithoutHoldingFramesBack) {
   const std::vector<std::string> lines = read_lines(path);
   ASSERT_EQ(lines.size(), kFrameLogCapacity);
   EXPECT_EQ(lines.front(), "(0000000000.000000) vcan0 000#");
-  EXPECT_EQ(lines.back(), format_candump_line(
-                              static_cast<std::int64_t>(kFrameLogCapacity - 1) * 1000, "vcan0",
-                              make(static_cast<std::uint32_t>((kFrameLogCapacity - 1) & 0x7FF), {})));
+  EXPECT_EQ(
+      lines.back(),
+      format_candump_line(static_cast<std::int64_t>(kFrameLogCapacity - 1) * 1000, "vcan0",
+                          make(static_cast<std::uint32_t>((kFrameLogCapacity - 1) & 0x7FF), {})));
   std::remove(path.c_str());
 }
 

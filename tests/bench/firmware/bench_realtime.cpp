@@ -56,11 +56,12 @@ ThreadCounts thread_counts() {
 }
 /// What happened on the loop thread between `a` and `b`, one summary line.
 void print_thread_counts(const ThreadCounts& a, const ThreadCounts& b, std::uint64_t periods) {
-  std::printf("loop_thread: periods %llu minor_faults %ld major_faults %ld voluntary_switches %ld "
-              "involuntary_switches %ld\n",
-              static_cast<unsigned long long>(periods), b.minor_faults - a.minor_faults,
-              b.major_faults - a.major_faults, b.voluntary_switches - a.voluntary_switches,
-              b.involuntary_switches - a.involuntary_switches);
+  std::printf(
+      "loop_thread: periods %llu minor_faults %ld major_faults %ld voluntary_switches %ld "
+      "involuntary_switches %ld\n",
+      static_cast<unsigned long long>(periods), b.minor_faults - a.minor_faults,
+      b.major_faults - a.major_faults, b.voluntary_switches - a.voluntary_switches,
+      b.involuntary_switches - a.involuntary_switches);
 }
 
 bool parse_positive(const char* text, double& out) {
@@ -97,10 +98,11 @@ int run_sleeping_harness(const auv::firmware::FirmwareConfig& cfg, double second
   b->healthy_step();
   const auto period_ns = static_cast<auv::firmware::TimeNs>(cfg.loop.period_ms * 1e6);
   const auto ticks = static_cast<std::uint64_t>(seconds * 1e3 / cfg.loop.period_ms);
-  std::printf("bench_realtime: sleeping harness, %llu ticks %.1f ms apart (mlockall %s, "
-              "SCHED_FIFO %s)\n",
-              static_cast<unsigned long long>(ticks), cfg.loop.period_ms,
-              rt.memory_locked ? "on" : "off", rt.sched_fifo ? "on" : "off");
+  std::printf(
+      "bench_realtime: sleeping harness, %llu ticks %.1f ms apart (mlockall %s, "
+      "SCHED_FIFO %s)\n",
+      static_cast<unsigned long long>(ticks), cfg.loop.period_ms, rt.memory_locked ? "on" : "off",
+      rt.sched_fifo ? "on" : "off");
   auto acc = std::make_unique<auv::firmware::TimingAccumulator>();
   const ThreadCounts before = thread_counts();
   auv::firmware::TimeNs deadline = auv::hal::monotonic_ns() + period_ns;

@@ -41,7 +41,8 @@ inline constexpr std::size_t kPrefaultStackBytes = 512U * 1024U;
 /// Fixed-bin histogram of durations: kBins bins of kBinNs (0.5 us) from 0 to 1 ms, and one
 /// overflow bin for everything longer. add() is O(1) and allocation-free (16 KiB, inline).
 /// Quantiles are the upper edge of the bin that holds them (so p99 <= quantile_ns(0.99) exactly,
-/// within 0.5 us), capped by the largest value seen; in the overflow bin they are the largest value.
+/// within 0.5 us), capped by the largest value seen; in the overflow bin they are the largest
+/// value.
 class DurationHistogram {
  public:
   static constexpr std::int64_t kBinNs = 500;
