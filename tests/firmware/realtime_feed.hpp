@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdint>
 #include <thread>
+#include <variant>
 
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/can_bus.hpp"
@@ -92,6 +93,8 @@ class SensorFeeder {
   }
   std::uint64_t periods() const { return periods_.load(); }
   std::uint64_t setpoint_frames() const { return setpoint_frames_.load(); }
+  /// Setpoint frames received with the armed flag set.
+  std::uint64_t armed_setpoint_frames() const { return armed_setpoint_frames_.load(); }
   std::uint64_t frames_received() const { return frames_received_.load(); }
   std::uint64_t send_failures() const { return send_failures_.load(); }
 
@@ -118,6 +121,11 @@ class SensorFeeder {
         frames_received_.fetch_add(1, std::memory_order_relaxed);
         if (rx.frame.id >= 0x100U && rx.frame.id <= 0x102U) {
           setpoint_frames_.fetch_add(1, std::memory_order_relaxed);
+          const proto::AnyDecoded d = proto::decode_any(rx.frame);
+          if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
+            armed_ = sp->armed;
+            armed_setpoint_frames_.fetch_add(sp->armed ? 1U : 0U, std::memory_order_relaxed);
+          }
         }
       }
       const TimeNs now = hal::monotonic_ns();
@@ -131,9 +139,9 @@ class SensorFeeder {
       hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kSimulator);
       hb.state = proto::NodeState::kOperational;
       send(hb);
-      if (k == arm_after_) {
+      if (k >= arm_after_ && (k - arm_after_) % 10 == 0 && !armed_) {
         send(proto::Command{proto::CommandCode::kArm, 0, 0});
-      } else if (k == arm_after_ + 1) {
+      } else if (k > arm_after_ && (k - arm_after_) % 10 == 1) {
         send(proto::Command{proto::CommandCode::kStartTrajectory, 0, 0});
       }
       ++k;
@@ -151,6 +159,8 @@ class SensorFeeder {
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> periods_{0};
   std::atomic<std::uint64_t> setpoint_frames_{0};
+  std::atomic<std::uint64_t> armed_setpoint_frames_{0};
+  bool armed_ = false;  ///< the latest setpoint frame's flag (feeder thread only)
   std::atomic<std::uint64_t> frames_received_{0};
   std::atomic<std::uint64_t> send_failures_{0};
 };

@@ -67,11 +67,13 @@ if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_replay.txt"; then
   fail "replay: setpoints differ ($n_one vs $(wc -l <"$work/sp_replay.txt") frames)"
   diff "$work/sp_one.txt" "$work/sp_replay.txt" | head -5; fi
 stop_frames=0
+# A file, not process substitution: the vcan guest has no /dev/fd.
+tail -n 3 "$work/sp_replay_all.txt" >"$work/sp_stop.txt"
 while read -r f; do
   d="${f#*#}"
   if [ $(( 0x${d:2:2} & 0x10 )) -eq 0 ] && [ -z "$(echo "${d:4}" | tr -d 0)" ]; then
     stop_frames=$((stop_frames + 1)); fi
-done < <(tail -n 3 "$work/sp_replay_all.txt")
+done <"$work/sp_stop.txt"
 if [ "$stop_frames" -eq 3 ]; then pass "stop: auv-fw's last setpoint frames are disarmed and zero"; else
   fail "stop: $stop_frames of the last 3 setpoint frames disarmed and zero"; tail -n 3 "$work/sp_replay_all.txt"; fi
 
