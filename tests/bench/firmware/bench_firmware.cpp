@@ -28,11 +28,12 @@ using auv::firmware::test::shipped_config;
 namespace proto = auv::hal::proto;
 using Clock = std::chrono::steady_clock;
 
-/// A bench armed and tracking the default spiral.
+/// A bench armed and tracking the default spiral (ten healthy periods first: the shipped trust
+/// rule and the navigation filter need a few samples before arming is accepted).
 void arm(LoopBench& b) {
-  for (int i = 0; i < 3; ++i)
+  for (int i = 0; i < 10; ++i)
     b.healthy_step();
-  b.send_command(proto::CommandCode::kArm);
+  b.arm();
   b.healthy_step();
   b.send_command(proto::CommandCode::kStartTrajectory);
   b.healthy_step();
@@ -42,6 +43,10 @@ void arm(LoopBench& b) {
 void run_loop_ticks(benchmark::State& state, const auv::firmware::FirmwareConfig& cfg) {
   LoopBench b(cfg);
   arm(b);
+  if (b.loop().last().mode != auv::firmware::Mode::kArmed) {
+    state.SkipWithError("the bench did not arm: the figure would be a disarmed loop's");
+    return;
+  }
   for (auto _ : state) {
     b.send_sensors();
     b.send_heartbeat();
