@@ -8,6 +8,7 @@ add_library(auv_firmware STATIC
   src/thruster_model.cpp
   src/sensor_frontend.cpp
   src/mode_manager.cpp
+  src/command_authority.cpp
   src/config.cpp
   src/firmware_loop.cpp
   src/realtime.cpp

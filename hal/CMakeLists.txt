@@ -9,7 +9,8 @@ add_library(auv_hal STATIC
   src/candump_log.cpp
   src/text_file.cpp
   src/realtime.cpp
-  src/time_sync.cpp)
+  src/time_sync.cpp
+  src/authority.cpp)
 target_include_directories(auv_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(auv_hal PRIVATE -fno-exceptions)
 auv_warnings(auv_hal)

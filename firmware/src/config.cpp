@@ -586,6 +586,42 @@ void read_allocation(Reader r, AllocationConfig& c, ThrusterModelConfig& m) {
   }
 }
 
+// [authority] (command_authority.hpp; docs/protocol.md, "Command authority").
+void read_authority(Reader r, AuthorityConfig& c) {
+  r.only({"nonce_seed", "challenge_validity_ms", "mac_key", "freshness_window_ms"});
+  const toml::node* n = r.node("nonce_seed");
+  if (n != nullptr) {
+    const auto* i = n->as_integer();
+    if (i == nullptr || i->get() < 0) {
+      r.fail(r.field("nonce_seed"),
+             "must be an integer >= 0 (0 = seed from the OS), got " +
+                 (i == nullptr ? std::string("a non-integer") : std::to_string(i->get())));
+    } else {
+      c.nonce_seed = static_cast<std::uint64_t>(i->get());
+    }
+  }
+  // The confirm's deadline travels in CommandReply.validity (16 bits of ms).
+  r.number_in("challenge_validity_ms", c.challenge_validity_ms, 50.0, 60000.0);
+  // The freshness signal carries 12 bits of ms: the receiver rebuilds it within +-2048 ms.
+  r.number_in("freshness_window_ms", c.freshness_window_ms, 1.0, 2000.0);
+  std::string key;
+  r.string("mac_key", key);
+  if (!r.ok()) {
+    return;
+  }
+  c.authenticated = !key.empty();
+  if (c.authenticated) {
+    const std::optional<hal::auth::Key> k = hal::auth::parse_key_hex(key);
+    if (!k) {
+      r.fail(r.field("mac_key"),
+             "must be \"\" (plain mode) or 32 hex digits (a 128-bit key), got " +
+                 std::to_string(key.size()) + " characters");
+      return;
+    }
+    c.key = *k;
+  }
+}
+
 void read_thrusters(Reader& root, FirmwareConfig& cfg) {
   const toml::node* n = root.node("thrusters");
   if (n == nullptr)
@@ -662,7 +698,8 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   FirmwareConfig cfg;
   Reader r(&root, "", error);
   r.only({"loop", "can", "realtime", "heartbeat", "sensors", "plausibility", "navigation",
-          "failsafe", "time", "vehicle", "controller", "trajectory", "allocation", "thrusters"});
+          "failsafe", "time", "vehicle", "controller", "trajectory", "allocation", "thrusters",
+          "authority"});
   read_loop(r.sub("loop"), cfg.loop);
   read_can(r.sub("can"), cfg.can);
   read_realtime(r.sub("realtime"), cfg.realtime);
@@ -677,6 +714,7 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   read_trajectory(r.sub("trajectory"), cfg.trajectory);
   read_allocation(r.sub("allocation"), cfg.allocation, cfg.thruster_model);
   read_thrusters(r, cfg);
+  read_authority(r.sub("authority"), cfg.authority);
   if (!r.ok()) {
     return false;
   }

@@ -62,6 +62,7 @@ FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
       receiver_(proto::LinkReceiverConfig{kMaxCounterDelta, true}),
       front_end_(cfg.sensors),
       time_base_(cfg.time, cfg.sensors.timeout_ms),
+      authority_(cfg.authority),
       controller_(cfg.controller),
       allocator_(cfg.allocation),
       thruster_model_(cfg.thruster_model, allocator_, cfg.loop.period_ms * 1e-3),
@@ -75,9 +76,26 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
     ++counters_.frames_read;
     const proto::AnyDecoded d = receiver_.accept(rx.frame);
     if (!d.ok()) {
+      if (d.reason == proto::RejectReason::kRepeatedCounter &&
+          d.spec->kind == proto::MessageKind::kCommand) {
+        authority_.count_duplicate();
+      }
       continue;
     }
-    if (const auto* sync = std::get_if<proto::Sync>(&d.msg)) {
+    // Authenticated mode: a Sync counts only once the SyncAuth after it verified it.
+    const proto::Sync* sync = std::get_if<proto::Sync>(&d.msg);
+    proto::Sync verified_sync;
+    if (authority_.authenticated() && sync != nullptr) {
+      authority_.hold_sync(*sync);
+      continue;
+    }
+    if (const auto* sa = std::get_if<proto::SyncAuth>(&d.msg); sa && authority_.authenticated()) {
+      if (!authority_.release_sync(*sa, verified_sync)) {
+        continue;  // counted
+      }
+      sync = &verified_sync;
+    }
+    if (sync != nullptr) {
       const TimeNs t_ns = static_cast<TimeNs>(sync->sim_time_ms) * kNsPerMs;
       if (!accept_sync(t_ns)) {
         continue;  // counted; a stray or replayed Sync never starts a step
@@ -192,18 +210,61 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
 }
 
 void FirmwareLoop::handle_command(const proto::Command& cmd, TimeNs now_ns) {
+  // Authority first (MAC, freshness, the arm handshake), then the mode manager; every Command
+  // gets a CommandReply with its outcome (at most CommandAuthority::kMaxRepliesPerStep a step).
+  proto::CommandReply reply;
+  reply.command = cmd.command;
+  reply.causes = static_cast<std::uint8_t>(modes_.active_causes() & 0x0FU);
+  const auto finish = [&](proto::CommandOutcome outcome) {
+    reply.outcome = outcome;
+    authority_.record(outcome);
+    if (authority_.reply_allowed(now_ns)) {
+      send_message(reply);
+    }
+  };
+  const auto refused = [](CommandResult r) {
+    switch (r) {
+      case CommandResult::kRejectedUnhealthy:
+        return proto::CommandOutcome::kRefusedUnhealthy;
+      case CommandResult::kRejectedFailsafe:
+        return proto::CommandOutcome::kRefusedFailsafe;
+      case CommandResult::kRejectedWrongMode:
+      case CommandResult::kAccepted:
+        break;
+    }
+    return proto::CommandOutcome::kRefusedWrongMode;
+  };
+  const AdmitResult admitted = authority_.admit(cmd, now_ns);
+  if (admitted.action == Admission::kRefuse) {
+    finish(admitted.outcome);
+    return;
+  }
+  if (admitted.action == Admission::kArmRequest) {
+    const CommandResult r = modes_.request_arm();
+    if (r != CommandResult::kAccepted) {
+      finish(refused(r));
+      return;
+    }
+    reply.nonce = authority_.open_challenge(now_ns);
+    reply.validity_ms = authority_.validity_ms();
+    finish(proto::CommandOutcome::kChallenge);
+    return;
+  }
   Command c;
   switch (cmd.command) {
-    case proto::CommandCode::kArm:
+    case proto::CommandCode::kArm:  // a request: handled above
+    case proto::CommandCode::kArmConfirm:
       c.kind = CommandKind::kArm;
       break;
     case proto::CommandCode::kDisarm:
       c.kind = CommandKind::kDisarm;
+      authority_.count_disarm();
       break;
     case proto::CommandCode::kSelectController:
       c.kind = CommandKind::kSelectController;
       if (cmd.controller > static_cast<std::uint8_t>(control::ControllerKind::kPid)) {
         ++counters_.bad_controller_id;
+        finish(proto::CommandOutcome::kBadArgument);
         return;
       }
       c.controller = static_cast<control::ControllerKind>(cmd.controller);
@@ -211,18 +272,23 @@ void FirmwareLoop::handle_command(const proto::Command& cmd, TimeNs now_ns) {
     case proto::CommandCode::kStartTrajectory:
       if (cmd.trajectory_id != 0) {
         ++counters_.bad_trajectory_id;
+        finish(proto::CommandOutcome::kBadArgument);
         return;
       }
       c.kind = CommandKind::kStartTrajectory;
       break;
     case proto::CommandCode::kHold:
       c.kind = CommandKind::kHold;
+      authority_.count_hold();
       break;
   }
   const Mode before = modes_.mode();
-  if (modes_.command(c) != CommandResult::kAccepted) {
+  const CommandResult result = modes_.command(c);
+  if (result != CommandResult::kAccepted) {
+    finish(refused(result));
     return;
   }
+  finish(proto::CommandOutcome::kAccepted);
   switch (c.kind) {
     case CommandKind::kArm:
       if (before != Mode::kArmed) {

@@ -82,6 +82,19 @@ CommandResult ModeManager::command(const Command& cmd) {
   return result;
 }
 
+CommandResult ModeManager::request_arm() {
+  CommandResult result = CommandResult::kAccepted;
+  if (mode_ == Mode::kFailsafe) {
+    result = CommandResult::kRejectedFailsafe;
+  } else if (!verdict_seen_ || active_ != 0) {
+    result = CommandResult::kRejectedUnhealthy;
+  }
+  if (result != CommandResult::kAccepted) {
+    ++counters_.commands_rejected;
+  }
+  return result;
+}
+
 Mode ModeManager::update(const StepVerdict& verdict) {
   verdict_seen_ = true;
   std::uint8_t active = 0;

@@ -13,6 +13,7 @@ std::vector<std::uint32_t> firmware_rx_ids() {
   for (const proto::MessageSpec& m : proto::kMessages) {
     const bool wanted =
         m.kind == proto::MessageKind::kSync || m.kind == proto::MessageKind::kCommand ||
+        m.kind == proto::MessageKind::kSyncAuth ||
         m.kind == proto::MessageKind::kAhrs || m.kind == proto::MessageKind::kAhrsMotion ||
         m.kind == proto::MessageKind::kThrusterTelemetry ||
         m.kind == proto::MessageKind::kPressureDepth ||
@@ -37,6 +38,28 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   std::fprintf(out, "failsafe_entries: %u\n", m.failsafe_entries);
   std::fprintf(out, "commands: accepted %u rejected %u\n", m.commands_accepted,
                m.commands_rejected);
+  // Command authority (command_authority.hpp): every Command by outcome, then the handshake's
+  // and the MACs' own counters.
+  const CommandAuthority& au = loop.authority();
+  const AuthorityCounters& ac = au.counters();
+  std::fprintf(out, "command_authority: %s nonce_seed %s\n",
+               au.authenticated() ? "authenticated" : "plain", to_string(au.seed_source()).data());
+  std::fprintf(out, "command_outcomes:");
+  for (std::size_t i = 0; i < proto::kCommandOutcomeCount; ++i) {
+    std::fprintf(out, " %s %" PRIu64,
+                 proto::to_string(static_cast<proto::CommandOutcome>(i)).data(), ac.outcomes[i]);
+  }
+  std::fprintf(out, "\n");
+  std::fprintf(out,
+               "command_handshake: challenges %" PRIu64 " superseded %" PRIu64
+               " duplicates %" PRIu64 " disarms %" PRIu64 " holds %" PRIu64
+               " safe_unauthenticated %" PRIu64 " replies_suppressed %" PRIu64 "\n",
+               ac.challenges_issued, ac.challenges_superseded, ac.duplicates, ac.disarms_honoured,
+               ac.holds_honoured, ac.safe_unauthenticated, ac.replies_suppressed);
+  std::fprintf(out,
+               "sync_auth: authenticated %" PRIu64 " bad_mac %" PRIu64 " stale %" PRIu64
+               " unauthenticated %" PRIu64 "\n",
+               ac.sync_authenticated, ac.sync_bad_mac, ac.sync_stale, ac.sync_unauthenticated);
   std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
   std::fprintf(out, "sync_rejected: %" PRIu64 "\n", c.sync_rejected);
   std::fprintf(out, "sync_reanchors: %" PRIu64 "\n", c.sync_reanchors);

@@ -36,6 +36,8 @@ AnyDecoded LinkReceiver::accept(const CanFrame& frame) {
           static_cast<std::uint8_t>((d.counter + kCounterModulo - last) % kCounterModulo);
       if (delta == 0) {
         out.reason = RejectReason::kRepeatedCounter;
+      } else if (counter_rule(*d.spec) == CounterRule::kDuplicateOnly) {
+        // any other counter is accepted; nothing is known about frames in between
       } else if (delta > config_.max_counter_delta) {
         out.reason = RejectReason::kSkippedCounter;
       } else if (out.reason == RejectReason::kNone) {

@@ -36,6 +36,10 @@ std::string_view to_string(MessageKind kind) {
       return "LoopTiming";
     case MessageKind::kHeartbeat:
       return "Heartbeat";
+    case MessageKind::kSyncAuth:
+      return "SyncAuth";
+    case MessageKind::kCommandReply:
+      return "CommandReply";
     case MessageKind::kCount:
       break;
   }
@@ -62,6 +66,16 @@ std::string_view to_string(RejectReason reason) {
       return "out_of_range";
     case RejectReason::kCount:
       break;
+  }
+  return "invalid";
+}
+
+std::string_view to_string(CommandOutcome outcome) {
+  const auto raw = static_cast<std::int64_t>(outcome);
+  for (const ValueName& n : tables::kOutcomeNames) {
+    if (n.raw == raw) {
+      return n.name;
+    }
   }
   return "invalid";
 }

@@ -7,6 +7,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     config_test.cpp
     fault_matrix_test.cpp
     firmware_loop_test.cpp
+    command_authority_test.cpp
     nav_filter_test.cpp
     realtime_test.cpp
     time_base_test.cpp

@@ -29,8 +29,7 @@ bool arm_and_start(LoopBench& b, int warmup_steps) {
   bool ok = true;
   for (int i = 0; i < warmup_steps; ++i)
     ok = b.healthy_step() && ok;
-  b.send_command(proto::CommandCode::kArm);
-  ok = b.healthy_step() && ok;
+  ok = b.arm() && ok;
   b.send_command(proto::CommandCode::kStartTrajectory);
   return b.healthy_step() && ok;
 }

@@ -20,8 +20,7 @@ namespace proto = auv::hal::proto;
 void arm_and_track(LoopBench& b) {
   for (int i = 0; i < 3; ++i)
     ASSERT_TRUE(b.healthy_step());
-  b.send_command(proto::CommandCode::kArm);
-  ASSERT_TRUE(b.healthy_step());
+  ASSERT_TRUE(b.arm());
   ASSERT_EQ(b.loop().last().mode, Mode::kArmed);
   b.send_command(proto::CommandCode::kStartTrajectory);
   ASSERT_TRUE(b.healthy_step());

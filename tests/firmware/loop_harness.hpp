@@ -8,6 +8,7 @@
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/authority.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/virtual_bus.hpp"
 
@@ -107,6 +108,19 @@ class LoopBench {
     vehicle_->send(e.frame);
   }
   void send_raw(const hal::CanFrame& f) { vehicle_->send(f); }
+  /// Authenticated mode: every Sync the bench sends is followed by its SyncAuth under `key`.
+  void set_sync_key(const hal::auth::Key& key) {
+    sync_key_ = key;
+    sync_keyed_ = true;
+  }
+  void send_sync(const proto::Sync& s) {
+    send(s);
+    if (sync_keyed_) {
+      const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
+      send(proto::SyncAuth{hal::auth::sync_mac(sync_key_, id, s.step_index, s.sim_time_ms),
+                           static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU)});
+    }
+  }
 
   /// Fresh samples of every sensor at the current time (pose and velocity as given).
   void send_sensors(double depth_m = 1.0, bool dvl_lock = true) {
@@ -123,13 +137,25 @@ class LoopBench {
     hb.state = proto::NodeState::kOperational;
     send(hb);
   }
-  void send_command(proto::CommandCode code) { send(proto::Command{code, 0, 0}); }
+  void send_command(proto::CommandCode code) { send(proto::Command{code, 0, 0, 0, 0}); }
+  /// The arm handshake as the topside does it: arm request, a healthy step (the firmware answers
+  /// with a challenge), arm confirm with its nonce, a healthy step. True when a challenge came.
+  bool arm() {
+    send_command(proto::CommandCode::kArm);
+    last_reply_seen_ = false;
+    if (!healthy_step() || !last_reply_seen_ ||
+        last_reply_.outcome != proto::CommandOutcome::kChallenge) {
+      return false;
+    }
+    send(proto::Command{proto::CommandCode::kArmConfirm, 0, 0, last_reply_.nonce, 0});
+    return healthy_step();
+  }
 
   /// Sends Sync for the current time, lets the loop poll and step, then advances one period.
   /// Returns false when the loop did not see the Sync.
   bool step() {
     bus_.set_time_ns(now_ns_);
-    send(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
+    send_sync(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
     PollResult r = loop_.poll(true);
     // A flood ahead of the Sync takes several bounded polls, as in auv-fw's lock-step driver.
     for (int i = 0; i < 1000 && !r.sync && r.frames > 0; ++i) {
@@ -147,7 +173,7 @@ class LoopBench {
   /// period): the span the loop benchmark measures. Returns whether the Sync was seen.
   bool step_firmware_only() {
     bus_.set_time_ns(now_ns_);
-    send(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
+    send_sync(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
     const PollResult r = loop_.poll(true);
     if (r.sync) {
       loop_.step(r.sync_time_ns, r.sync_step_index);
@@ -188,6 +214,10 @@ class LoopBench {
           firmware_heartbeat_ = *hb;
           ++firmware_heartbeats_;
         }
+      } else if (const auto* cr = std::get_if<proto::CommandReply>(&d.msg)) {
+        last_reply_ = *cr;
+        last_reply_seen_ = true;
+        ++reply_frames_;
       } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
         time_sync_ = *ts;
         time_sync_step_ = loop_.counters().steps;
@@ -224,6 +254,12 @@ class LoopBench {
   /// The firmware's latest heartbeat as received, and how many arrived.
   const proto::Heartbeat& firmware_heartbeat() const { return firmware_heartbeat_; }
   std::uint64_t firmware_heartbeats() const { return firmware_heartbeats_; }
+  /// The latest CommandReply the firmware sent, whether one came since arm() or
+  /// clear_reply(), and how many arrived.
+  const proto::CommandReply& last_reply() const { return last_reply_; }
+  bool reply_seen() const { return last_reply_seen_; }
+  void clear_reply() { last_reply_seen_ = false; }
+  std::uint64_t reply_frames() const { return reply_frames_; }
 
  private:
   static hal::VirtualBusConfig make_bus_config() {
@@ -251,6 +287,11 @@ class LoopBench {
   std::uint64_t firmware_heartbeats_ = 0;
   std::uint64_t time_sync_step_ = 0;
   std::uint64_t time_sync_frames_ = 0;
+  hal::auth::Key sync_key_{};
+  bool sync_keyed_ = false;
+  proto::CommandReply last_reply_{};
+  bool last_reply_seen_ = false;
+  std::uint64_t reply_frames_ = 0;
 };
 
 }  // namespace auv::firmware::test

@@ -156,7 +156,7 @@ std::string node_toml(const std::string& dvl_rate) {
          "[thrusters]\ntime_constant_s = 0.05\nesc_setpoint_timeout_ms = 200.0\n"
          "telemetry_period_ms = 100.0\n"
          "[heartbeat]\nperiod_ms = 1000.0\nstop_at_s = -1.0\ntopside = false\n"
-         "[topside]\narm_at_s = 0.5\nstart_trajectory_at_s = 1.0\n"
+         "[topside]\narm_at_s = 0.5\nstart_trajectory_at_s = 1.0\nmac_key = \"\"\n"
          "[noise]\nseed = 1\n"
          "[time]\nfollow_time_sync = true\nfree_running = []\nfree_running_offset_ms = 0.0\n";
 }

@@ -1,6 +1,6 @@
 # hal/ unit tests, the DBC agreement check and the decode-tool checks.
 auv_add_gtest(NAME test_hal
-  SOURCES test_protocol.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
+  SOURCES test_protocol.cpp test_authority.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
           test_clock.cpp test_socketcan_host.cpp test_realtime.cpp test_time_sync.cpp test_spsc_ring.cpp
           test_candump_parse.cpp test_text_file.cpp
   LIBS auv_hal)

@@ -150,6 +150,28 @@ class Section {
       }
     }
   }
+  /// A 128-bit key as 32 hex digits, or "" (none).
+  void key(std::string_view name, bool& present, hal::auth::Key& out) {
+    if (!error_.empty() || table_ == nullptr)
+      return;
+    const toml::node* n = table_->get(name);
+    const std::optional<std::string_view> s =
+        n == nullptr ? std::nullopt : n->value<std::string_view>();
+    if (!s) {
+      fail(name, n == nullptr ? "is missing" : "must be a string");
+      return;
+    }
+    present = !s->empty();
+    if (!present)
+      return;
+    const std::optional<hal::auth::Key> k = hal::auth::parse_key_hex(*s);
+    if (!k) {
+      fail(name, "must be \"\" or 32 hex digits (a 128-bit key), got " +
+                     std::to_string(s->size()) + " characters");
+      return;
+    }
+    out = *k;
+  }
   void timing(SensorTiming& t) {
     number_in("rate_hz", t.rate_hz, kMinRateHz, kMaxRateHz);
     number_in("latency_ms", t.latency_ms, 0.0, kMaxLatencyMs);
@@ -250,9 +272,10 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   hb.number_in("stop_at_s", c.heartbeat_stop_s, -kMaxScriptS, kMaxScriptS);
   hb.boolean("topside", c.topside_heartbeat);
   Section top(root, "topside", error);
-  top.only({"arm_at_s", "start_trajectory_at_s"});
+  top.only({"arm_at_s", "start_trajectory_at_s", "mac_key"});
   top.number_in("arm_at_s", c.arm_at_s, -kMaxScriptS, kMaxScriptS);
   top.number_in("start_trajectory_at_s", c.start_trajectory_at_s, -kMaxScriptS, kMaxScriptS);
+  top.key("mac_key", c.authenticated, c.mac_key);
   Section noise(root, "noise", error);
   noise.only({"seed"});
   noise.integer("seed", c.noise_seed);

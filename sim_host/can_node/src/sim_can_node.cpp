@@ -311,20 +311,66 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
       send_now(tm);
     }
   }
-  if (!armed_sent_ && cfg_.arm_at_s >= 0.0 && t_s >= cfg_.arm_at_s) {
-    armed_sent_ = true;
-    send_now(proto::Command{proto::CommandCode::kArm, 0, 0});
+  // The scripted topside: arm (a request; the firmware's challenge is confirmed at the next
+  // emit), then start. Authenticated and following TimeSync: only once synchronized, so the
+  // freshness is firmware time.
+  const bool can_command = !cfg_.authenticated || !following_ || time_synchronized(t_ns);
+  if (confirm_due_ && can_command) {
+    confirm_due_ = false;
+    ++counters_.arm_confirms_sent;
+    send_command(t_ns, proto::CommandCode::kArmConfirm, challenge_nonce_);
   }
-  if (!start_sent_ && cfg_.start_trajectory_at_s >= 0.0 && t_s >= cfg_.start_trajectory_at_s) {
+  if (!armed_sent_ && cfg_.arm_at_s >= 0.0 && t_s >= cfg_.arm_at_s && can_command) {
+    armed_sent_ = true;
+    send_command(t_ns, proto::CommandCode::kArm);
+  }
+  if (!start_sent_ && cfg_.start_trajectory_at_s >= 0.0 && t_s >= cfg_.start_trajectory_at_s &&
+      can_command) {
     start_sent_ = true;
-    send_now(proto::Command{proto::CommandCode::kStartTrajectory, 0, 0});
+    send_command(t_ns, proto::CommandCode::kStartTrajectory);
   }
   if (sync) {
     proto::Sync s;
     s.step_index = step_index & 0xFFFFFU;
     s.sim_time_ms = static_cast<std::uint32_t>((t_ns + bus_epoch_ns_) / kNsPerMs);
     send_now(s);
+    if (cfg_.authenticated) {  // its MAC right behind it (docs/protocol.md, "SyncAuth")
+      const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
+      proto::SyncAuth a;
+      a.mac = hal::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
+      a.sim_time_low_ms = static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU);
+      send_now(a);
+    }
   }
+}
+
+std::uint32_t SimCanNode::firmware_time_ms(TimeNs t_ns) const {
+  // Lock-step: the firmware's time is the Sync's (bus time); real time: TimeSync's estimate.
+  const TimeNs own = own_clock_ns(t_ns);
+  const TimeNs fw = time_synchronized(t_ns) ? follower_.to_master_ns(own) : t_ns + bus_epoch_ns_;
+  return static_cast<std::uint32_t>(fw / kNsPerMs);
+}
+
+void SimCanNode::send_command(TimeNs t_ns, proto::CommandCode code, std::uint32_t nonce) {
+  proto::Command c{code, 0, 0, 0, 0};
+  if (!cfg_.authenticated) {
+    c.auth = code == proto::CommandCode::kArmConfirm ? nonce : 0U;
+    send_now(c);
+    return;
+  }
+  // Freshness: firmware time in ms, strictly increasing per command.
+  std::uint32_t fv = firmware_time_ms(t_ns);
+  if (freshness_used_ && static_cast<std::int32_t>(fv - last_freshness_ms_) <= 0) {
+    fv = last_freshness_ms_ + 1U;
+  }
+  freshness_used_ = true;
+  last_freshness_ms_ = fv;
+  const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kCommand, 0));
+  c.freshness = static_cast<std::uint16_t>(fv % hal::auth::kFreshnessModulo);
+  c.auth = hal::auth::command_mac(cfg_.mac_key, id, static_cast<std::uint8_t>(code), c.controller,
+                                  c.trajectory_id, fv,
+                                  code == proto::CommandCode::kArmConfirm ? nonce : 0U);
+  send_now(c);
 }
 
 bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
@@ -351,6 +397,14 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       }
     } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
       on_time_sync(*ts, rx.timestamp_ns);
+    } else if (const auto* cr = std::get_if<proto::CommandReply>(&d.msg)) {
+      if (cr->command == proto::CommandCode::kArm &&
+          cr->outcome == proto::CommandOutcome::kChallenge) {
+        confirm_due_ = true;
+        challenge_nonce_ = cr->nonce;
+      } else if (cr->outcome != proto::CommandOutcome::kAccepted) {
+        ++counters_.commands_refused;
+      }
     } else if (const auto* st = std::get_if<proto::ControllerStatus>(&d.msg)) {
       fw_mode_ = static_cast<std::uint8_t>(st->mode);
       if (st->step_index == (expect_step & 0xFFFFFU)) {

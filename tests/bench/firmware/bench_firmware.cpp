@@ -32,8 +32,7 @@ using Clock = std::chrono::steady_clock;
 void arm(LoopBench& b) {
   for (int i = 0; i < 3; ++i)
     b.healthy_step();
-  b.send_command(proto::CommandCode::kArm);
-  b.healthy_step();
+  b.arm();
   b.send_command(proto::CommandCode::kStartTrajectory);
   b.healthy_step();
 }

@@ -15,6 +15,7 @@
 #include "auv/control/controller.hpp"
 #include "auv/control/reference.hpp"
 #include "auv/firmware/allocation.hpp"
+#include "auv/firmware/command_authority.hpp"
 #include "auv/firmware/mode_manager.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
 #include "auv/firmware/thruster_model.hpp"
@@ -64,6 +65,7 @@ struct FirmwareConfig {
   AllocationConfig allocation{};
   ThrusterModelConfig thruster_model{};  ///< [allocation] thruster_time_constant_s, telemetry
   std::array<std::string, kMaxThrusters> thruster_names{};
+  AuthorityConfig authority{};  ///< [authority]: arm handshake, optional MACs (command_authority.hpp)
 };
 
 /// Parses and checks TOML text. On failure returns false and sets `error` to one line naming

@@ -26,6 +26,7 @@
 
 #include "auv/control/tracking_controller.hpp"
 #include "auv/firmware/allocation.hpp"
+#include "auv/firmware/command_authority.hpp"
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/loop_events.hpp"
 #include "auv/firmware/mode_manager.hpp"
@@ -158,6 +159,8 @@ class FirmwareLoop {
   const LoopCounters& counters() const { return counters_; }
   const TimingStats& timing() const { return timing_; }
   const ModeManager& modes() const { return modes_; }
+  /// The arm handshake and the optional MACs (command_authority.hpp).
+  const CommandAuthority& authority() const { return authority_; }
   const SensorFrontEnd& front_end() const { return front_end_; }
   const TimeBase& time_base() const { return time_base_; }
   const hal::proto::LinkReceiver& receiver() const { return receiver_; }
@@ -201,6 +204,7 @@ class FirmwareLoop {
   /// Lock-step frames keep the bus's stamps instead of kStepTimeNs (set_lockstep_bus_stamps).
   bool lockstep_bus_stamps_ = false;
   ModeManager modes_;
+  CommandAuthority authority_;
   control::TrackingController controller_;
   ThrustAllocator allocator_;
   ThrusterModel thruster_model_;

@@ -83,6 +83,10 @@ class ModeManager {
  public:
   /// Applies one command. Arming requires the last evaluated verdict to be clean.
   CommandResult command(const Command& cmd);
+  /// The arm preconditions without arming (an arm request, answered by a challenge when
+  /// accepted); a refusal is counted like a refused command, an acceptance is not (the confirm
+  /// that arms is).
+  CommandResult request_arm();
   /// Evaluates the triggers of this step; returns the resulting mode. Counts trigger events once
   /// per entry into failsafe (per cause) while armed.
   Mode update(const StepVerdict& verdict);

@@ -7,6 +7,11 @@
 //   - 1 <= delta <= max_counter_delta -> accepted; delta - 1 frames are counted as lost;
 //   - delta > max_counter_delta -> kSkippedCounter (frame refused) and the sequence restarts at
 //     this frame, so one jump costs one frame, not the link.
+// The event-driven Command link (kDuplicateOnly, counter_rule()) differs: a repeat of the last
+// counter is a duplicate (kRepeatedCounter, refused), any other value is accepted and nothing is
+// counted as lost. A stray frame on 0x020 then never makes the legitimate topside's next command
+// look like a jump, and a restarted topside's first command is accepted unless it repeats the last
+// counter. Replay protection there comes from the arm nonce and the optional MAC, not the counter.
 // Real-time safety: accept() is allocation-free, O(signals + messages); no I/O.
 #pragma once
 
@@ -17,6 +22,16 @@
 #include "auv/hal/protocol.hpp"
 
 namespace auv::hal::proto {
+
+/// How a link's rolling counter is judged.
+enum class CounterRule : std::uint8_t {
+  kWindow,         ///< 1..max_counter_delta accepted, repeat and larger jumps refused
+  kDuplicateOnly,  ///< only a repeat of the last counter is refused (event-driven Command)
+};
+/// The rule of a message: kDuplicateOnly for Command, kWindow for every other message.
+constexpr CounterRule counter_rule(const MessageSpec& spec) {
+  return spec.kind == MessageKind::kCommand ? CounterRule::kDuplicateOnly : CounterRule::kWindow;
+}
 
 struct LinkReceiverConfig {
   /// Largest accepted counter step: 1 refuses a frame after any loss; up to 15.

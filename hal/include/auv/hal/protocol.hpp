@@ -54,6 +54,8 @@ enum class MessageKind : std::uint8_t {
   kControllerFaults,
   kLoopTiming,
   kHeartbeat,
+  kSyncAuth,
+  kCommandReply,
   kCount,
 };
 
@@ -119,12 +121,21 @@ inline constexpr std::array<SignalSpec, 4> kTimeSync{{
     {"previous_time_high", 52, 12, false, 4294967296.0, 0.0, 0.0, 17587891077120.0, "us",
      "firmware time of the previous TimeSync, multiples of 2^32 us"},
 }};
-inline constexpr std::array<SignalSpec, 3> kCommand{{
-    {"command", 12, 4, false, 1.0, 0.0, 1.0, 5.0, "",
-     "1 arm, 2 disarm, 3 select controller, 4 start trajectory, 5 hold"},
+// Command authority (docs/protocol.md, "Command authority"): arm is a request the firmware answers
+// with a CommandReply carrying a nonce; arm_confirm completes it. `auth` is, in plain mode, the
+// nonce an arm_confirm echoes (0 otherwise); in authenticated mode, the 24-bit MAC of every
+// command (hal/authority.hpp command_mac), with the low 12 bits of the freshness value in
+// `freshness` (0 in plain mode).
+inline constexpr std::array<SignalSpec, 5> kCommand{{
+    {"command", 12, 4, false, 1.0, 0.0, 1.0, 6.0, "",
+     "1 arm (request), 2 disarm, 3 select controller, 4 start trajectory, 5 hold, 6 arm confirm"},
     {"controller", 16, 4, false, 1.0, 0.0, 0.0, 3.0, "",
      "for select: 0 full_model, 1 nominal_gsta, 2 gsta_tde, 3 pid"},
     {"trajectory", 20, 8, false, 1.0, 0.0, 0.0, 255.0, "", "for start: trajectory id"},
+    {"auth", 28, 24, false, 1.0, 0.0, 0.0, 16777215.0, "",
+     "plain mode: arm confirm's nonce, else 0; authenticated mode: 24-bit MAC"},
+    {"freshness", 52, 12, false, 1.0, 0.0, 0.0, 4095.0, "ms",
+     "authenticated mode: low 12 bits of the freshness value (firmware time, ms); plain: 0"},
 }};
 inline constexpr std::array<SignalSpec, 4> kSetpoints0{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
@@ -238,6 +249,27 @@ inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
     {"rx_error_count", 48, 8, false, 1.0, 0.0, 0.0, 255.0, "", "receive errors, saturating"},
     {"tx_error_count", 56, 8, false, 1.0, 0.0, 0.0, 255.0, "", "transmit errors, saturating"},
 }};
+// Authenticated mode only: follows each Sync, carrying its MAC (a Sync has no room for one).
+inline constexpr std::array<SignalSpec, 2> kSyncAuth{{
+    {"mac", 12, 24, false, 1.0, 0.0, 0.0, 16777215.0, "",
+     "24-bit MAC over the preceding Sync (hal/authority.hpp sync_mac)"},
+    {"sim_time_low", 36, 16, false, 1.0, 0.0, 0.0, 65535.0, "ms",
+     "low 16 bits of that Sync's sim_time"},
+}};
+// The firmware's answer to each Command it processed: the outcome and, for an accepted arm
+// request, the challenge (nonce, validity) the arm confirm must answer.
+inline constexpr std::array<SignalSpec, 5> kCommandReply{{
+    {"command", 12, 4, false, 1.0, 0.0, 1.0, 6.0, "", "the command answered (Command.command)"},
+    {"outcome", 16, 4, false, 1.0, 0.0, 0.0, 10.0, "",
+     "0 accepted, 1 challenge, 2 refused unhealthy, 3 wrong mode, 4 failsafe latched, "
+     "5 no challenge, 6 wrong nonce, 7 expired, 8 bad MAC, 9 stale freshness, 10 bad argument"},
+    {"causes", 20, 4, false, 1.0, 0.0, 0.0, 15.0, "",
+     "active failsafe trigger causes (ControllerFaults.failsafe_reason bits)"},
+    {"nonce", 24, 24, false, 1.0, 0.0, 0.0, 16777215.0, "",
+     "outcome challenge: the nonce the arm confirm must carry; else 0"},
+    {"validity", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "ms",
+     "outcome challenge: the confirm must arrive within this long; else 0"},
+}};
 }  // namespace tables
 
 /// Node names and ids (heartbeat ID = 0x700 + node id).
@@ -256,13 +288,17 @@ inline constexpr std::uint8_t kThrustersPerSetpointFrame = 3;
 inline constexpr std::uint8_t kSetpointGroups = 3;  ///< 3 + 3 + 2 thrusters
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 31> kMessages{{
+inline constexpr std::array<MessageSpec, 33> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
     {"TimeSync", MessageKind::kTimeSync, 0x011, 0, 500, "Firmware", tables::kTimeSync,
      "bus time master: firmware time of the previous TimeSync's transmission"},
+    {"SyncAuth", MessageKind::kSyncAuth, 0x012, 0, 0, "Simulator", tables::kSyncAuth,
+     "authenticated mode: the MAC of the Sync just before"},
     {"Command", MessageKind::kCommand, 0x020, 0, 0, "Topside", tables::kCommand,
      "operator or mission computer command"},
+    {"CommandReply", MessageKind::kCommandReply, 0x021, 0, 0, "Firmware", tables::kCommandReply,
+     "outcome of a Command; an arm request's challenge"},
     {"ThrusterSetpoints0", MessageKind::kThrusterSetpoints, 0x100, 0, 50, "Firmware",
      tables::kSetpoints0, "thrusters 0..2"},
     {"ThrusterSetpoints1", MessageKind::kThrusterSetpoints, 0x101, 1, 50, "Firmware",
@@ -332,8 +368,23 @@ struct ValueTable {
 };
 
 namespace tables {
-inline constexpr std::array<ValueName, 5> kCommandNames{
-    {{1, "arm"}, {2, "disarm"}, {3, "select_controller"}, {4, "start_trajectory"}, {5, "hold"}}};
+inline constexpr std::array<ValueName, 6> kCommandNames{{{1, "arm"},
+                                                         {2, "disarm"},
+                                                         {3, "select_controller"},
+                                                         {4, "start_trajectory"},
+                                                         {5, "hold"},
+                                                         {6, "arm_confirm"}}};
+inline constexpr std::array<ValueName, 11> kOutcomeNames{{{0, "accepted"},
+                                                          {1, "challenge"},
+                                                          {2, "refused_unhealthy"},
+                                                          {3, "refused_wrong_mode"},
+                                                          {4, "refused_failsafe"},
+                                                          {5, "no_challenge"},
+                                                          {6, "wrong_nonce"},
+                                                          {7, "expired"},
+                                                          {8, "bad_mac"},
+                                                          {9, "stale_freshness"},
+                                                          {10, "bad_argument"}}};
 inline constexpr std::array<ValueName, 4> kControllerNames{
     {{0, "full_model"}, {1, "nominal_gsta"}, {2, "gsta_tde"}, {3, "pid"}}};
 inline constexpr std::array<ValueName, 5> kModeNames{
@@ -344,8 +395,10 @@ inline constexpr std::array<ValueName, 4> kHealthNames{
     {{0, "ok"}, {1, "warning"}, {2, "error"}, {3, "critical"}}};
 }  // namespace tables
 
-inline constexpr std::array<ValueTable, 6> kValueTables{{
+inline constexpr std::array<ValueTable, 8> kValueTables{{
     {MessageKind::kCommand, "command", tables::kCommandNames},
+    {MessageKind::kCommandReply, "command", tables::kCommandNames},
+    {MessageKind::kCommandReply, "outcome", tables::kOutcomeNames},
     {MessageKind::kCommand, "controller", tables::kControllerNames},
     {MessageKind::kControllerStatus, "mode", tables::kModeNames},
     {MessageKind::kControllerStatus, "controller", tables::kControllerNames},
@@ -478,7 +531,24 @@ enum class CommandCode : std::uint8_t {
   kSelectController = 3,
   kStartTrajectory = 4,
   kHold = 5,
+  kArmConfirm = 6,  ///< completes an arm request: carries the challenge's nonce (or its MAC)
 };
+/// CommandReply.outcome.
+enum class CommandOutcome : std::uint8_t {
+  kAccepted = 0,
+  kChallenge = 1,  ///< arm request accepted: confirm with the nonce within the validity
+  kRefusedUnhealthy = 2,
+  kRefusedWrongMode = 3,
+  kRefusedFailsafe = 4,
+  kNoChallenge = 5,  ///< arm confirm without an open challenge
+  kWrongNonce = 6,   ///< arm confirm with another nonce: the challenge is cancelled
+  kExpired = 7,      ///< arm confirm after the challenge's validity
+  kBadMac = 8,
+  kStaleFreshness = 9,
+  kBadArgument = 10,  ///< unknown controller or trajectory id
+};
+inline constexpr std::size_t kCommandOutcomeCount = 11;
+std::string_view to_string(CommandOutcome outcome);
 enum class VehicleMode : std::uint8_t {
   kInit = 0,
   kDisarmed = 1,
@@ -517,7 +587,23 @@ struct Command {
   CommandCode command = CommandCode::kHold;
   ControllerId controller = 0;     ///< used by kSelectController
   std::uint8_t trajectory_id = 0;  ///< used by kStartTrajectory
+  std::uint32_t auth = 0;          ///< 24 bits: plain arm confirm's nonce, or the MAC
+  std::uint16_t freshness = 0;     ///< 12 bits: authenticated mode's freshness, low bits
   friend constexpr bool operator==(const Command&, const Command&) = default;
+};
+/// Follows a Sync in authenticated mode (hal/authority.hpp sync_mac).
+struct SyncAuth {
+  std::uint32_t mac = 0;              ///< 24 bits
+  std::uint16_t sim_time_low_ms = 0;  ///< low 16 bits of the Sync's sim_time
+  friend constexpr bool operator==(const SyncAuth&, const SyncAuth&) = default;
+};
+struct CommandReply {
+  CommandCode command = CommandCode::kHold;
+  CommandOutcome outcome = CommandOutcome::kAccepted;
+  std::uint8_t causes = 0;     ///< 4 bits: active failsafe trigger causes
+  std::uint32_t nonce = 0;     ///< 24 bits; kChallenge only
+  std::uint16_t validity_ms = 0;  ///< kChallenge only
+  friend constexpr bool operator==(const CommandReply&, const CommandReply&) = default;
 };
 struct ThrusterSetpoints {
   /// 0: thrusters 0..2 (ID 0x100), 1: thrusters 3..5 (0x101), 2: thrusters 6..7 (0x102; the
@@ -617,7 +703,8 @@ struct Heartbeat {
 using AnyMessage =
     std::variant<std::monostate, Sync, TimeSync, Command, ThrusterSetpoints, Ahrs, AhrsMotion,
                  PressureDepth, DvlVelocity, PositionFix, ThrusterTelemetry, ControllerStatus,
-                 ControllerSigma, ControllerError, ControllerFaults, LoopTiming, Heartbeat>;
+                 ControllerSigma, ControllerError, ControllerFaults, LoopTiming, Heartbeat,
+                 SyncAuth, CommandReply>;
 
 /// Physical signal values of one message, in table order.
 using SignalValues = std::array<double, kMaxSignals>;
@@ -684,10 +771,43 @@ struct MessageTraits<Command> {
     v[0] = static_cast<double>(m.command);
     v[1] = m.controller;
     v[2] = m.trajectory_id;
+    v[3] = static_cast<double>(m.auth & 0xFFFFFFU);
+    v[4] = static_cast<double>(m.freshness & 0xFFFU);
   }
   static constexpr Command from_values(const SignalValues& v, std::uint8_t) {
     return {static_cast<CommandCode>(detail::to_uint<std::uint8_t>(v[0])),
-            detail::to_uint<std::uint8_t>(v[1]), detail::to_uint<std::uint8_t>(v[2])};
+            detail::to_uint<std::uint8_t>(v[1]), detail::to_uint<std::uint8_t>(v[2]),
+            detail::to_uint<std::uint32_t>(v[3]), detail::to_uint<std::uint16_t>(v[4])};
+  }
+};
+template <>
+struct MessageTraits<SyncAuth> {
+  static constexpr MessageKind kKind = MessageKind::kSyncAuth;
+  static constexpr std::uint8_t instance(const SyncAuth&) { return 0; }
+  static constexpr void to_values(const SyncAuth& m, SignalValues& v) {
+    v[0] = static_cast<double>(m.mac & 0xFFFFFFU);
+    v[1] = m.sim_time_low_ms;
+  }
+  static constexpr SyncAuth from_values(const SignalValues& v, std::uint8_t) {
+    return {detail::to_uint<std::uint32_t>(v[0]), detail::to_uint<std::uint16_t>(v[1])};
+  }
+};
+template <>
+struct MessageTraits<CommandReply> {
+  static constexpr MessageKind kKind = MessageKind::kCommandReply;
+  static constexpr std::uint8_t instance(const CommandReply&) { return 0; }
+  static constexpr void to_values(const CommandReply& m, SignalValues& v) {
+    v[0] = static_cast<double>(m.command);
+    v[1] = static_cast<double>(m.outcome);
+    v[2] = m.causes & 0x0FU;
+    v[3] = static_cast<double>(m.nonce & 0xFFFFFFU);
+    v[4] = m.validity_ms;
+  }
+  static constexpr CommandReply from_values(const SignalValues& v, std::uint8_t) {
+    return {static_cast<CommandCode>(detail::to_uint<std::uint8_t>(v[0])),
+            static_cast<CommandOutcome>(detail::to_uint<std::uint8_t>(v[1])),
+            detail::to_uint<std::uint8_t>(v[2]), detail::to_uint<std::uint32_t>(v[3]),
+            detail::to_uint<std::uint16_t>(v[4])};
   }
 };
 template <>
@@ -1153,6 +1273,10 @@ constexpr AnyMessage make_message(const MessageSpec& spec, const SignalValues& v
       return MessageTraits<LoopTiming>::from_values(v, spec.instance);
     case MessageKind::kHeartbeat:
       return MessageTraits<Heartbeat>::from_values(v, spec.instance);
+    case MessageKind::kSyncAuth:
+      return MessageTraits<SyncAuth>::from_values(v, spec.instance);
+    case MessageKind::kCommandReply:
+      return MessageTraits<CommandReply>::from_values(v, spec.instance);
     case MessageKind::kCount:
       break;
   }

@@ -10,6 +10,8 @@
 #include <string>
 #include <string_view>
 
+#include "auv/hal/authority.hpp"
+
 namespace auv::sim::can_node {
 
 struct SensorTiming {
@@ -57,6 +59,10 @@ struct NodeConfig {
 
   double arm_at_s = 0.5;               ///< scripted topside: arm command; < 0 = never
   double start_trajectory_at_s = 1.0;  ///< start-trajectory command (trajectory 0); < 0 = never
+  /// Authenticated mode ([topside] mac_key, the key of auv-fw's [authority] mac_key): Commands
+  /// carry a MAC and a freshness value, every Sync is followed by its SyncAuth. Off by default.
+  bool authenticated = false;
+  hal::auth::Key mac_key{};
 
   std::uint64_t noise_seed = 1;  ///< same seed, same noise: runs are reproducible
 

@@ -51,6 +51,8 @@ struct NodeCounters {
   std::uint64_t unsynchronized_samples =
       0;                                   ///< following, but stamped in own time (not yet synced)
   std::uint64_t free_running_samples = 0;  ///< samples of NodeConfig::free_running sensors
+  std::uint64_t arm_confirms_sent = 0;     ///< scripted topside: answers to an arm challenge
+  std::uint64_t commands_refused = 0;      ///< CommandReply outcomes other than accepted/challenge
 };
 
 /// How well the node followed auv-fw's time (real time on SocketCAN).
@@ -126,6 +128,10 @@ class SimCanNode {
     return following_ && follower_.synchronized(own_clock_ns(t_ns));
   }
   void on_time_sync(const hal::proto::TimeSync& m, TimeNs rx_ns);
+  /// The scripted topside's Command: MAC and freshness in authenticated mode, a confirm's nonce.
+  void send_command(TimeNs t_ns, hal::proto::CommandCode code, std::uint32_t nonce = 0);
+  /// Firmware time in ms at sim time t_ns, as the node knows it (authenticated freshness).
+  std::uint32_t firmware_time_ms(TimeNs t_ns) const;
   void send_frame(const hal::CanFrame& f);
 
   ScenarioConfig scenario_;
@@ -166,6 +172,10 @@ class SimCanNode {
   TimeNs next_telemetry_ns_ = 0;
   bool armed_sent_ = false;
   bool start_sent_ = false;
+  bool confirm_due_ = false;  ///< an arm challenge arrived: confirm it at the next emit()
+  std::uint32_t challenge_nonce_ = 0;
+  bool freshness_used_ = false;
+  std::uint32_t last_freshness_ms_ = 0;
   std::uint8_t fw_mode_ = 0;
   bool esc_timed_out_ = false;
   TimeNs own_clock_offset_ns_ = 0;

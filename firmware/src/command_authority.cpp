@@ -1,0 +1,198 @@
+#include "auv/firmware/command_authority.hpp"
+
+#include <cmath>
+
+#include "auv/hal/clock.hpp"
+
+namespace auv::firmware {
+namespace {
+
+namespace proto = hal::proto;
+using proto::CommandCode;
+using proto::CommandOutcome;
+
+constexpr TimeNs kNsPerMs = 1'000'000;
+
+std::uint64_t initial_seed(const AuthorityConfig& cfg, SeedSource& source) {
+  if (cfg.nonce_seed != 0) {
+    source = SeedSource::kFixed;
+    return cfg.nonce_seed;
+  }
+  if (const auto r = hal::auth::random_u64()) {
+    source = SeedSource::kOs;
+    return *r;
+  }
+  // getrandom(2) failed (a kernel without it): the clocks are a weak but non-constant seed, and
+  // the summary says so.
+  source = SeedSource::kClockFallback;
+  return static_cast<std::uint64_t>(hal::monotonic_ns()) ^
+         (static_cast<std::uint64_t>(hal::realtime_ns()) << 17U);
+}
+
+bool safe_command(CommandCode c) {
+  return c == CommandCode::kDisarm || c == CommandCode::kHold;
+}
+
+}  // namespace
+
+std::string_view to_string(SeedSource s) {
+  switch (s) {
+    case SeedSource::kFixed:
+      return "fixed";
+    case SeedSource::kOs:
+      return "os";
+    case SeedSource::kClockFallback:
+      return "clock_fallback";
+  }
+  return "unknown";
+}
+
+CommandAuthority::CommandAuthority(const AuthorityConfig& cfg)
+    : cfg_(cfg),
+      seed_source_(SeedSource::kFixed),
+      rng_(initial_seed(cfg, seed_source_)),
+      validity_ns_(static_cast<TimeNs>(std::llround(cfg.challenge_validity_ms * 1e6))),
+      window_ms_(static_cast<std::uint32_t>(std::llround(cfg.freshness_window_ms))) {}
+
+std::uint16_t CommandAuthority::validity_ms() const {
+  const TimeNs ms = validity_ns_ / kNsPerMs;
+  return static_cast<std::uint16_t>(ms > 0xFFFF ? 0xFFFF : ms);
+}
+
+bool CommandAuthority::mac_ok(const proto::Command& cmd, std::uint32_t freshness,
+                              std::uint32_t nonce) const {
+  const std::uint16_t data_id = proto::data_id(*proto::find_spec(proto::MessageKind::kCommand, 0));
+  const std::uint32_t mac =
+      hal::auth::command_mac(cfg_.key, data_id, static_cast<std::uint8_t>(cmd.command),
+                             cmd.controller, cmd.trajectory_id, freshness, nonce);
+  return mac == (cmd.auth & hal::auth::kMacMask);
+}
+
+bool CommandAuthority::fresh(std::uint32_t freshness, std::uint32_t now_ms) const {
+  const auto ahead = static_cast<std::int32_t>(freshness - now_ms);
+  const bool in_window = (ahead < 0 ? -static_cast<std::int64_t>(ahead) : ahead) <= window_ms_;
+  const bool newer = !freshness_seen_ || static_cast<std::int32_t>(freshness - last_freshness_) > 0;
+  return in_window && newer;
+}
+
+AdmitResult CommandAuthority::admit(const proto::Command& cmd, TimeNs now_ns) {
+  AdmitResult r;
+  const bool confirm = cmd.command == CommandCode::kArmConfirm;
+  if (confirm && !challenge_open_) {
+    r.outcome = CommandOutcome::kNoChallenge;  // nothing to confirm (nor a nonce to check a MAC)
+    return r;
+  }
+  if (cfg_.authenticated) {
+    const auto now_ms = static_cast<std::uint32_t>(now_ns / kNsPerMs);
+    const std::uint32_t freshness = hal::auth::nearest_freshness(now_ms, cmd.freshness);
+    const bool mac = mac_ok(cmd, freshness, confirm ? nonce_ : 0U);
+    const bool is_fresh = mac && fresh(freshness, now_ms);
+    if (mac && is_fresh) {
+      freshness_seen_ = true;
+      last_freshness_ = freshness;
+    } else if (safe_command(cmd.command)) {
+      ++counters_.safe_unauthenticated;  // the safe direction is honoured regardless
+    } else if (!mac && confirm) {
+      challenge_open_ = false;  // a wrong confirm (wrong nonce or key) cancels the challenge
+      r.outcome = CommandOutcome::kWrongNonce;
+      return r;
+    } else {
+      r.outcome = mac ? CommandOutcome::kStaleFreshness : CommandOutcome::kBadMac;
+      return r;
+    }
+  }
+  switch (cmd.command) {
+    case CommandCode::kArm:
+      r.action = Admission::kArmRequest;
+      return r;
+    case CommandCode::kArmConfirm:
+      challenge_open_ = false;  // single use, whatever the outcome
+      if (now_ns > expires_ns_) {
+        r.outcome = CommandOutcome::kExpired;
+        return r;
+      }
+      if (!cfg_.authenticated && (cmd.auth & hal::auth::kNonceMask) != nonce_) {
+        r.outcome = CommandOutcome::kWrongNonce;
+        return r;
+      }
+      r.action = Admission::kApply;
+      return r;
+    case CommandCode::kDisarm:
+      challenge_open_ = false;
+      r.action = Admission::kApply;
+      return r;
+    case CommandCode::kSelectController:
+    case CommandCode::kStartTrajectory:
+    case CommandCode::kHold:
+      r.action = Admission::kApply;
+      return r;
+  }
+  r.outcome = CommandOutcome::kBadArgument;
+  return r;
+}
+
+std::uint32_t CommandAuthority::open_challenge(TimeNs now_ns) {
+  if (challenge_open_) {
+    ++counters_.challenges_superseded;
+  }
+  challenge_open_ = true;
+  nonce_ = rng_.next_nonce();
+  expires_ns_ = now_ns + validity_ns_;
+  ++counters_.challenges_issued;
+  return nonce_;
+}
+
+void CommandAuthority::record(proto::CommandOutcome outcome) {
+  const auto i = static_cast<std::size_t>(outcome);
+  if (i < counters_.outcomes.size()) {
+    ++counters_.outcomes[i];
+  }
+}
+
+bool CommandAuthority::reply_allowed(TimeNs now_ns) {
+  if (now_ns != reply_step_ns_) {
+    reply_step_ns_ = now_ns;
+    replies_this_step_ = 0;
+  }
+  if (replies_this_step_ >= kMaxRepliesPerStep) {
+    ++counters_.replies_suppressed;
+    return false;
+  }
+  ++replies_this_step_;
+  return true;
+}
+
+void CommandAuthority::hold_sync(const proto::Sync& sync) {
+  if (sync_pending_) {
+    ++counters_.sync_unauthenticated;  // the previous one never got its SyncAuth
+  }
+  sync_pending_ = true;
+  pending_sync_ = sync;
+}
+
+bool CommandAuthority::release_sync(const proto::SyncAuth& sa, proto::Sync& out) {
+  if (!sync_pending_) {
+    ++counters_.sync_unauthenticated;
+    return false;
+  }
+  sync_pending_ = false;
+  const std::uint16_t data_id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
+  const std::uint32_t mac = hal::auth::sync_mac(cfg_.key, data_id, pending_sync_.step_index,
+                                                pending_sync_.sim_time_ms);
+  if (mac != (sa.mac & hal::auth::kMacMask) ||
+      sa.sim_time_low_ms != (pending_sync_.sim_time_ms & 0xFFFFU)) {
+    ++counters_.sync_bad_mac;
+    return false;
+  }
+  if (sync_seen_ && pending_sync_.sim_time_ms <= last_sync_ms_) {
+    ++counters_.sync_stale;
+    return false;
+  }
+  sync_seen_ = true;
+  last_sync_ms_ = pending_sync_.sim_time_ms;
+  ++counters_.sync_authenticated;
+  out = pending_sync_;
+  return true;
+}
+
+}  // namespace auv::firmware
