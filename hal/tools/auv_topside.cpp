@@ -16,10 +16,12 @@
 //     two counter sequences on 0x702.
 //   - Acknowledgement: a command succeeds when a ControllerStatus received after it was sent shows
 //     the state it asks for (arm: mode armed_hold or tracking; disarm: disarmed; select C:
-//     disarmed with controller C; start: tracking; hold: armed_hold). Arming goes through
-//     arm_sequence(), the one place a handshake is added.
-//   - Each process is a new sender on 0x020, so the firmware's LinkReceiver may refuse its first
-//     Command frame for its counter (and restart the sequence on it). When the firmware's
+//     disarmed with controller C; start: tracking; hold: armed_hold). Arming is the firmware's
+//     handshake (arm_sequence(); docs/protocol.md, "Command authority"): arm request, the
+//     firmware's CommandReply challenge, arm confirm with its nonce. A CommandReply refusing the
+//     command ends the wait at once and its reason is printed.
+//   - Each process is a new sender on 0x020; the Command link refuses only a repeat of the last
+//     counter (a 1 in 16 chance for a new process's first frame). When the firmware's
 //     ControllerFaults.rx_reject_count rises after the send without the acknowledgement, or
 //     kResendAfterStatusFrames statuses pass without it, the command is sent once more with the
 //     next counter, which the receiver then accepts. A command the firmware refuses for its mode
@@ -158,6 +160,7 @@ struct Telemetry {
   Latest<PressureDepth> depth;
   Latest<DvlVelocity> dvl;
   Latest<PositionFix> position;
+  Latest<CommandReply> reply;  ///< the firmware's answer to the latest Command it processed
 };
 
 struct Options {
@@ -233,6 +236,9 @@ class Console {
     bool ok = false;
     bool resent = false;
     std::string error;  ///< bus error; empty when the acknowledgement just did not come
+    /// The firmware's CommandReply to this command, when one came after it was sent: a
+    /// challenge (an arm request's acknowledgement) or the reason it was refused.
+    std::optional<CommandReply> reply;
   };
 
   /// Send one command and wait for the state it asks for, resending once with the next counter
@@ -264,6 +270,19 @@ class Console {
       if (acknowledged(tel_)) {
         out.ok = true;
         return out;
+      }
+      // The firmware's CommandReply (sent in the step that processed the command, before its
+      // ControllerStatus): a challenge acknowledges an arm request; a refusal ends the wait.
+      if (tel_.reply.msg && tel_.reply.time_ns > sent_ns && tel_.reply.msg->command == cmd.command) {
+        out.reply = tel_.reply.msg;
+        const CommandOutcome o = tel_.reply.msg->outcome;
+        if (o == CommandOutcome::kChallenge) {
+          out.ok = true;
+          return out;
+        }
+        if (o != CommandOutcome::kAccepted) {
+          return out;
+        }
       }
       // The firmware sends ControllerFaults just before ControllerStatus: a rise in its
       // rx_reject_count in this step, without the acknowledgement, is the link check refusing
@@ -398,6 +417,8 @@ class Console {
       tel_.dvl.set(*v, now);
     } else if (const auto* pf = std::get_if<PositionFix>(&m)) {
       tel_.position.set(*pf, now);
+    } else if (const auto* cr = std::get_if<CommandReply>(&m)) {
+      tel_.reply.set(*cr, now);
     }
   }
 
@@ -710,23 +731,65 @@ bool in_mode(const Telemetry& t, std::initializer_list<VehicleMode> modes) {
   return t.status.msg && std::find(modes.begin(), modes.end(), t.status.msg->mode) != modes.end();
 }
 
-/// The arming sequence, the one place a handshake is added (the later safety issue's nonce goes
-/// here: request, wait for the firmware's challenge, answer). Today the firmware arms on a single
-/// Command frame (firmware/src/mode_manager.cpp, firmware_loop.cpp handle_command) when its last
-/// verdict was clean, which with heartbeat.require_topside includes a live topside heartbeat: so
-/// first let the firmware run two steps after this console's heartbeat (or another topside's)
-/// reached it, then send Arm and wait for mode armed_hold (tracking if it was already tracking).
+/// The arming sequence (docs/protocol.md, "Command authority"): first let the firmware run two
+/// steps after this console's heartbeat (or another topside's) reached it (with
+/// heartbeat.require_topside the arm preconditions include it); then send the arm request, wait
+/// for the firmware's CommandReply challenge, and answer it with an arm confirm carrying the
+/// challenge's nonce; done when ControllerStatus shows armed_hold (tracking if it already was).
 Console::Outcome arm_sequence(Console& c, std::int64_t deadline_ns) {
   int steps = 0;
   (void)c.wait_for(deadline_ns, monotonic_ns(), [&](const Telemetry&) { return ++steps >= 2; });
-  Command cmd;
-  cmd.command = CommandCode::kArm;
-  return c.command(
-      cmd,
+  Command request;
+  request.command = CommandCode::kArm;
+  Console::Outcome challenge =
+      c.command(request, [](const Telemetry&) { return false; }, deadline_ns);
+  if (!challenge.ok || !challenge.reply) {
+    return challenge;
+  }
+  Command confirm;
+  confirm.command = CommandCode::kArmConfirm;
+  confirm.auth = challenge.reply->nonce;
+  Console::Outcome armed = c.command(
+      confirm,
       [](const Telemetry& t) {
         return in_mode(t, {VehicleMode::kArmedHold, VehicleMode::kTracking});
       },
       deadline_ns);
+  armed.resent = armed.resent || challenge.resent;
+  return armed;
+}
+
+/// Why the firmware refused a command, from its CommandReply (docs/protocol.md).
+std::string reply_reason(const CommandReply& r) {
+  switch (r.outcome) {
+    case CommandOutcome::kRefusedUnhealthy:
+      return "a failsafe trigger is active (causes: " + causes_text(r.causes) +
+             "): arming needs fresh sensors, a live simulator heartbeat and, with "
+             "heartbeat.require_topside, the topside heartbeat";
+    case CommandOutcome::kRefusedFailsafe:
+      return "failsafe is latched (causes: " + causes_text(r.causes) + "); disarm first";
+    case CommandOutcome::kRefusedWrongMode:
+      return "not in this mode";
+    case CommandOutcome::kNoChallenge:
+      return "the arm confirm found no open challenge (another confirm or a disarm used or "
+             "cancelled it)";
+    case CommandOutcome::kWrongNonce:
+      return "the arm confirm carried another nonce (or MAC) than the challenge; the challenge "
+             "is cancelled";
+    case CommandOutcome::kExpired:
+      return "the arm confirm came after the challenge's validity";
+    case CommandOutcome::kBadMac:
+      return "the MAC did not verify: auv-fw runs in authenticated mode ([authority] mac_key) "
+             "and this console has no key or another one (--key-file)";
+    case CommandOutcome::kStaleFreshness:
+      return "the freshness value was too old or not newer than the last accepted command";
+    case CommandOutcome::kBadArgument:
+      return "unknown controller or trajectory id";
+    case CommandOutcome::kAccepted:
+    case CommandOutcome::kChallenge:
+      break;
+  }
+  return "";
 }
 
 std::string refusal_hint(const std::string& name, const Telemetry& t) {
@@ -769,8 +832,12 @@ int report_command(const Options& opt, const Console& c, const CommandRun& run, 
     } else {
       message = run.name + " refused or not acknowledged within " + json_number(opt.timeout_s) +
                 " s: ControllerStatus shows " + seen + ", expected " + run.expected;
-      const std::string hint = refusal_hint(run.name, t);
-      if (!hint.empty()) {
+      const std::string reason = run.outcome.reply ? reply_reason(*run.outcome.reply) : "";
+      const std::string hint = reason.empty() ? refusal_hint(run.name, t) : "";
+      if (!reason.empty()) {
+        message += "; auv-fw refused it: " +
+                   std::string(to_string(run.outcome.reply->outcome)) + ", " + reason;
+      } else if (!hint.empty()) {
         message += " (" + hint + ")";
       }
     }

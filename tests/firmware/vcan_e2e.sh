@@ -5,7 +5,8 @@
 #      no missed step, position RMS after the transient under E2E_RMS_BOUND_M.
 #   2. determinism: the one-process run (virtual bus) gives the same setpoint frames as (1).
 #   3. replay: canplayer replays the one-process log into a fresh auv-fw --lockstep, which sends
-#      the same setpoint frames again.
+#      the same setpoint frames again (its config has a fixed nonce seed, so the recorded arm
+#      handshake completes again).
 #   4. real time: auv-fw and auv-sim can --realtime for E2E_RT_DURATION_S simulated seconds;
 #      the firmware reports jitter statistics, its LoopTiming frames reach the bus, and the
 #      vehicle tracks.
@@ -22,6 +23,11 @@ CHECK_TAG=e2e
 setpoints() { grep -E ' 10[0-2]#' "$1" | awk '{print $3}'; }
 
 echo "e2e: work dir $work, interface $iface, ${dur} s lock-step, ${rt_dur} s real time"
+# A fixed nonce seed ([authority] nonce_seed): the replay in (3) re-runs the recorded arm handshake
+# against a fresh auv-fw, which must draw the same challenge (bench replay only; docs/protocol.md).
+sed -e 's/^nonce_seed = .*/nonce_seed = 20261215/' "$fwcfg" >"$work/fw_fixed_seed.toml"
+grep -q '^nonce_seed = 20261215' "$work/fw_fixed_seed.toml" || fail "could not fix the nonce seed"
+fwcfg="$work/fw_fixed_seed.toml"
 
 # 1. Two processes, lock-step.
 "$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 5 --log "$work/fw_lockstep.log" \
