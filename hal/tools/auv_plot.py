@@ -87,6 +87,11 @@ def raw_limits(sig):
     return lo, hi
 
 
+# The event-driven Command link refuses only a repeated counter (hal/link_receiver.hpp,
+# counter_rule; docs/protocol.md, "End-to-end protection").
+DUPLICATE_ONLY = {"Command"}
+
+
 class FrameDecoder:
     """The checks of hal's LinkReceiver (docs/protocol.md) over DBC-decoded values."""
 
@@ -137,7 +142,7 @@ class FrameDecoder:
                 delta = (counter - last) % 16
                 if delta == 0:
                     reason = "repeated_counter"
-                elif delta > self.max_delta:
+                elif delta > self.max_delta and frame.name not in DUPLICATE_ONLY:
                     reason = "skipped_counter"
         if reason is None:
             for name, s in decoded.items():

@@ -37,6 +37,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdarg>
@@ -49,6 +50,7 @@
 #include <string_view>
 #include <vector>
 
+#include "auv/hal/authority.hpp"
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/link_receiver.hpp"
@@ -167,6 +169,8 @@ struct Options {
   std::string interface = "can0";
   double timeout_s = 2.0;
   bool json = false;
+  /// Authenticated mode (--key-file): every Command is sealed with a MAC and a freshness value.
+  std::optional<auth::Key> key;
 };
 
 enum class Exit : int { kOk = 0, kFailed = 1, kUsage = 2 };
@@ -309,8 +313,36 @@ class Console {
   std::int64_t start_ns() const { return start_ns_; }
   const std::string& send_error() const { return send_error_; }
 
-  /// Send one Command frame through the codec; false with a message on a bus error.
-  bool send(const Command& cmd, std::string& error) {
+  /// Authenticated mode: pump until two consecutive TimeSyncs gave the firmware's time (the
+  /// freshness of a sealed Command). false when none came before the deadline.
+  bool wait_firmware_time(std::int64_t deadline_ns) {
+    while (!fw_offset_known_ && g_stop == 0 && monotonic_ns() < deadline_ns) {
+      if (!pump(50)) {
+        return false;
+      }
+    }
+    return fw_offset_known_;
+  }
+
+  /// Send one Command frame through the codec; false with a message on a bus error. With a key,
+  /// the frame is sealed (docs/protocol.md, "Authenticated mode"): freshness = the firmware's
+  /// time in ms (from TimeSync), strictly increasing; an arm confirm's `auth` holds the nonce on
+  /// entry, and the MAC covers it.
+  bool send(const Command& plain, std::string& error) {
+    Command cmd = plain;
+    if (opt_.key) {
+      auto fv = static_cast<std::uint32_t>((monotonic_ns() + fw_offset_ns_) / kNsPerMs);
+      if (freshness_used_ && static_cast<std::int32_t>(fv - last_freshness_) <= 0) {
+        fv = last_freshness_ + 1U;
+      }
+      freshness_used_ = true;
+      last_freshness_ = fv;
+      const std::uint32_t nonce = cmd.command == CommandCode::kArmConfirm ? cmd.auth : 0U;
+      cmd.freshness = static_cast<std::uint16_t>(fv % auth::kFreshnessModulo);
+      cmd.auth = auth::command_mac(*opt_.key, data_id(*find_spec(MessageKind::kCommand, 0)),
+                                   static_cast<std::uint8_t>(cmd.command), cmd.controller,
+                                   cmd.trajectory_id, fv, nonce);
+    }
     const Encoded e = tx_.encode(cmd);
     if (e.status != EncodeStatus::kOk) {
       error = "the codec refused the command (encode status " +
@@ -419,6 +451,17 @@ class Console {
       tel_.position.set(*pf, now);
     } else if (const auto* cr = std::get_if<CommandReply>(&m)) {
       tel_.reply.set(*cr, now);
+    } else if (const auto* ts = std::get_if<TimeSync>(&m)) {
+      // Two-step: this frame carries the firmware time of the previous one, received at
+      // ts_rx_ns_ on this console's clock.
+      if (ts->previous_valid && ts_seen_ &&
+          ts->sequence == (ts_sequence_ + 1U) % kTimeSyncSequenceModulo) {
+        fw_offset_ns_ = static_cast<std::int64_t>(ts->previous_time_us) * 1000 - ts_rx_ns_;
+        fw_offset_known_ = true;
+      }
+      ts_seen_ = true;
+      ts_sequence_ = ts->sequence;
+      ts_rx_ns_ = now;
     }
   }
 
@@ -433,6 +476,13 @@ class Console {
   std::uint64_t commands_sent_ = 0;
   bool send_failed_ = false;
   std::string send_error_;
+  bool ts_seen_ = false;
+  std::uint8_t ts_sequence_ = 0;
+  std::int64_t ts_rx_ns_ = 0;
+  bool fw_offset_known_ = false;
+  std::int64_t fw_offset_ns_ = 0;  ///< firmware time = this console's monotonic time + offset
+  bool freshness_used_ = false;
+  std::uint32_t last_freshness_ = 0;
 };
 
 }  // namespace
@@ -894,6 +944,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.01, 3600.0))
       ->capture_default_str();
   app.add_flag("--json", opt.json, "machine-readable output: one JSON object per line");
+  std::string key_file;
+  app.add_option("--key-file", key_file,
+                 "authenticated mode: file holding auv-fw's [authority] mac_key (32 hex digits)");
   app.fallthrough();
   CLI::App* arm = app.add_subcommand("arm", "arm: wait for mode armed_hold");
   CLI::App* disarm = app.add_subcommand("disarm", "disarm: wait for mode disarmed");
@@ -926,6 +979,26 @@ int main(int argc, char** argv) {
   }
   if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
     return rc;
+  }
+  if (!key_file.empty()) {
+    std::FILE* f = std::fopen(key_file.c_str(), "r");
+    std::string text;
+    if (f != nullptr) {
+      char buf[128];
+      const std::size_t n = std::fread(buf, 1, sizeof(buf), f);
+      std::fclose(f);
+      text.assign(buf, n);
+    }
+    while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())) != 0) {
+      text.pop_back();
+    }
+    opt.key = auth::parse_key_hex(text);
+    if (f == nullptr || !opt.key) {
+      std::fprintf(stderr, "auv-topside: --key-file %s: %s\n", key_file.c_str(),
+                   f == nullptr ? std::strerror(errno)
+                                : "must hold 32 hex digits (a 128-bit key) and nothing else");
+      return static_cast<int>(Exit::kUsage);
+    }
   }
   ControllerId controller = 0;
   if (select->parsed() && parse_controller(controller_text, controller) != 0) {
@@ -1003,6 +1076,13 @@ int main(int argc, char** argv) {
 
   if (!console.wait_first_status(deadline, error)) {
     std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
+    return static_cast<int>(Exit::kFailed);
+  }
+  if (opt.key && !console.wait_firmware_time(deadline)) {
+    std::fprintf(stderr,
+                 "auv-topside: no two consecutive TimeSync frames (0x011) from auv-fw on %s within "
+                 "%s s: an authenticated command needs the firmware's time for its freshness\n",
+                 opt.interface.c_str(), json_number(opt.timeout_s).c_str());
     return static_cast<int>(Exit::kFailed);
   }
   CommandRun run;

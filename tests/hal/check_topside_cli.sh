@@ -25,6 +25,12 @@ expect 2 --timeout-s abc arm
 expect 2 start --trajectory 300
 expect 2 watch --period-s 0
 expect 2 watch --count -1
+expect 2 --key-file /nonexistent/auv.key arm
+printf 'not-a-key\n' >/tmp/auv-topside-key.$$
+expect 2 --key-file /tmp/auv-topside-key.$$ arm
+printf '00112233445566778899aabbccddeeff\n' >/tmp/auv-topside-key.$$
+expect 1 --key-file /tmp/auv-topside-key.$$ --interface auvnosuch0 arm
+rm -f /tmp/auv-topside-key.$$
 expect 1 --interface auvnosuch0 status
 expect 1 --interface auvnosuch0 arm
 grep -q auvnosuch0 /tmp/auv-topside-cli.$$ || { echo "FAIL: no interface in the message"; fails=$((fails + 1)); }
