@@ -363,3 +363,32 @@ TEST(FirmwareConfig, TimeSectionIsReadAndChecked) {
 }
 
 }  // namespace
+
+namespace {
+// [authority]: the key is 32 hex digits or empty (never echoed), the seed an integer >= 0, the
+// validity and the freshness window bounded.
+TEST(FirmwareConfig, AuthoritySectionIsChecked) {
+  FirmwareConfig cfg;
+  std::string err;
+  ASSERT_TRUE(parse_config(default_text(), cfg, err)) << err;
+  EXPECT_FALSE(cfg.authority.authenticated);
+  EXPECT_EQ(cfg.authority.nonce_seed, 0U);
+  ASSERT_TRUE(parse_config(with("mac_key = \"\"", "mac_key = \"000102030405060708090a0b0c0d0e0f\""),
+                           cfg, err))
+      << err;
+  EXPECT_TRUE(cfg.authority.authenticated);
+  EXPECT_EQ(cfg.authority.key[15], 0x0F);
+  const std::string bad_key = error_for(with("mac_key = \"\"", "mac_key = \"secret-password\""));
+  EXPECT_NE(bad_key.find("authority.mac_key"), std::string::npos) << bad_key;
+  EXPECT_NE(bad_key.find("15 characters"), std::string::npos) << bad_key;
+  EXPECT_EQ(bad_key.find("secret-password"), std::string::npos) << bad_key;
+  EXPECT_NE(error_for(with("nonce_seed = 0", "nonce_seed = -3")).find("authority.nonce_seed"),
+            std::string::npos);
+  EXPECT_NE(error_for(with("challenge_validity_ms = 1000.0", "challenge_validity_ms = 1e300"))
+                .find("authority.challenge_validity_ms must be in [50, 60000]"),
+            std::string::npos);
+  EXPECT_NE(error_for(with("freshness_window_ms = 1000.0", "freshness_window_ms = 5000.0"))
+                .find("authority.freshness_window_ms must be in [1, 2000]"),
+            std::string::npos);
+}
+}  // namespace

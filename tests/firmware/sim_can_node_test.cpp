@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "auv/firmware/config.hpp"
+#include "auv/hal/authority.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/scenario.hpp"
@@ -409,6 +410,46 @@ TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
   const auto late = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(late.ok) << late.error;
   EXPECT_GT(late.estimation.velocity_rms_m_s, 10.0 * reference.estimation.velocity_rms_m_s);
+}
+
+// Command authority end to end (one process, lock-step): the simulator's scripted topside
+// completes the arm handshake in plain mode; with the same key on both sides (authenticated
+// mode: sealed Commands, SyncAuth after every Sync) the run tracks exactly as in plain mode; with
+// different keys no Sync verifies, so no firmware step runs and the vehicle never arms.
+TEST(SimCanNodeAuthority, HandshakeAndMacsEndToEnd) {
+  const auv::sim::ScenarioLoad sl =
+      auv::sim::load_scenario_file(AUV_TEST_SCENARIO, {"sim.duration_s=12"});
+  ASSERT_TRUE(sl.config) << sl.error;
+  auv::firmware::FirmwareConfig fw;
+  std::string error;
+  ASSERT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, fw, error)) << error;
+  NodeConfig node;
+  ASSERT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, node, error))
+      << error;
+  const auv::sim::can_node::CanRunOptions options;
+  const auto plain = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  ASSERT_TRUE(plain.ok) << plain.error;
+  EXPECT_EQ(plain.steps.back().firmware_mode, 3U);  // tracking
+
+  const auto key = *auv::hal::auth::parse_key_hex("0f0e0d0c0b0a09080706050403020100");
+  fw.authority.authenticated = true;
+  fw.authority.key = key;
+  node.authenticated = true;
+  node.mac_key = key;
+  const auto sealed = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  ASSERT_TRUE(sealed.ok) << sealed.error;
+  EXPECT_EQ(sealed.steps.back().firmware_mode, 3U);
+  EXPECT_EQ(sealed.missed_steps, 0U);
+  EXPECT_DOUBLE_EQ(sealed.position_rms_m, plain.position_rms_m);
+
+  NodeConfig wrong = node;
+  wrong.mac_key[3] ^= 0x10U;
+  const auto refused = auv::sim::can_node::run_one_process(*sl.config, wrong, fw, options);
+  EXPECT_GT(refused.steps.size(), 100U);
+  for (const auto& st : refused.steps) {
+    EXPECT_NE(st.firmware_mode, 2U);
+    EXPECT_NE(st.firmware_mode, 3U);
+  }
 }
 
 }  // namespace

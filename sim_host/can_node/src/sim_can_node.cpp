@@ -12,6 +12,10 @@ namespace {
 namespace proto = hal::proto;
 
 constexpr TimeNs kNsPerMs = 1'000'000;
+/// Scripted topside: a command without a CommandReply after this long is sent again, at most
+/// kCommandSends times in all.
+constexpr TimeNs kCommandRetryNs = 300 * kNsPerMs;
+constexpr int kCommandSends = 4;
 
 TimeNs ms_to_ns(double ms) {
   return static_cast<TimeNs>(std::llround(ms * 1e6));
@@ -314,20 +318,36 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
   // The scripted topside: arm (a request; the firmware's challenge is confirmed at the next
   // emit), then start. Authenticated and following TimeSync: only once synchronized, so the
   // freshness is firmware time.
+  // A command without a reply is resent (lock-step never: the reply comes in the same step);
+  // start waits for the arm sequence's replies.
   const bool can_command = !cfg_.authenticated || !following_ || time_synchronized(t_ns);
+  const auto launch = [&](proto::CommandCode code, std::uint32_t nonce) {
+    in_flight_ = InFlight{true, code, nonce, t_ns, 1};
+    send_command(t_ns, code, nonce);
+  };
+  if (in_flight_.active && can_command && t_ns - in_flight_.sent_ns >= kCommandRetryNs) {
+    if (in_flight_.sends >= kCommandSends) {
+      in_flight_.active = false;
+    } else {
+      ++in_flight_.sends;
+      in_flight_.sent_ns = t_ns;
+      ++counters_.commands_resent;
+      send_command(t_ns, in_flight_.code, in_flight_.nonce);
+    }
+  }
   if (confirm_due_ && can_command) {
     confirm_due_ = false;
     ++counters_.arm_confirms_sent;
-    send_command(t_ns, proto::CommandCode::kArmConfirm, challenge_nonce_);
+    launch(proto::CommandCode::kArmConfirm, challenge_nonce_);
   }
   if (!armed_sent_ && cfg_.arm_at_s >= 0.0 && t_s >= cfg_.arm_at_s && can_command) {
     armed_sent_ = true;
-    send_command(t_ns, proto::CommandCode::kArm);
+    launch(proto::CommandCode::kArm, 0);
   }
   if (!start_sent_ && cfg_.start_trajectory_at_s >= 0.0 && t_s >= cfg_.start_trajectory_at_s &&
-      can_command) {
+      can_command && !in_flight_.active && !confirm_due_) {
     start_sent_ = true;
-    send_command(t_ns, proto::CommandCode::kStartTrajectory);
+    launch(proto::CommandCode::kStartTrajectory, 0);
   }
   if (sync) {
     proto::Sync s;
@@ -398,6 +418,9 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
     } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
       on_time_sync(*ts, rx.timestamp_ns);
     } else if (const auto* cr = std::get_if<proto::CommandReply>(&d.msg)) {
+      if (in_flight_.active && cr->command == in_flight_.code) {
+        in_flight_.active = false;
+      }
       if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {
         confirm_due_ = true;

@@ -53,6 +53,7 @@ struct NodeCounters {
   std::uint64_t free_running_samples = 0;  ///< samples of NodeConfig::free_running sensors
   std::uint64_t arm_confirms_sent = 0;     ///< scripted topside: answers to an arm challenge
   std::uint64_t commands_refused = 0;      ///< CommandReply outcomes other than accepted/challenge
+  std::uint64_t commands_resent = 0;       ///< scripted commands sent again for want of a reply
 };
 
 /// How well the node followed auv-fw's time (real time on SocketCAN).
@@ -173,6 +174,16 @@ class SimCanNode {
   bool armed_sent_ = false;
   bool start_sent_ = false;
   bool confirm_due_ = false;  ///< an arm challenge arrived: confirm it at the next emit()
+  /// The scripted topside's command awaiting its CommandReply: resent every kCommandRetryNs up
+  /// to kCommandSends times (a frame lost on the way, e.g. a real-time firmware's full queue).
+  struct InFlight {
+    bool active = false;
+    hal::proto::CommandCode code = hal::proto::CommandCode::kHold;
+    std::uint32_t nonce = 0;
+    TimeNs sent_ns = 0;
+    int sends = 0;
+  };
+  InFlight in_flight_{};
   std::uint32_t challenge_nonce_ = 0;
   bool freshness_used_ = false;
   std::uint32_t last_freshness_ms_ = 0;
