@@ -883,10 +883,13 @@ int report_command(const Options& opt, const Console& c, const CommandRun& run, 
       message = run.name + " refused or not acknowledged within " + json_number(opt.timeout_s) +
                 " s: ControllerStatus shows " + seen + ", expected " + run.expected;
       const std::string reason = run.outcome.reply ? reply_reason(*run.outcome.reply) : "";
-      const std::string hint = reason.empty() ? refusal_hint(run.name, t) : "";
+      const std::string hint = refusal_hint(run.name, t);
       if (!reason.empty()) {
         message += "; auv-fw refused it: " +
                    std::string(to_string(run.outcome.reply->outcome)) + ", " + reason;
+        if (run.outcome.reply->outcome == CommandOutcome::kRefusedWrongMode && !hint.empty()) {
+          message += " (" + hint + ")";
+        }
       } else if (!hint.empty()) {
         message += " (" + hint + ")";
       }

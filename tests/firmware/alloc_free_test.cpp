@@ -30,6 +30,7 @@ bool arm_and_start(LoopBench& b, int warmup_steps) {
   for (int i = 0; i < warmup_steps; ++i)
     ok = b.healthy_step() && ok;
   ok = b.arm() && ok;
+  ok = b.healthy_step() && ok;
   b.send_command(proto::CommandCode::kStartTrajectory);
   return b.healthy_step() && ok;
 }

@@ -154,6 +154,7 @@ TEST(CommandAuthority, DisarmIsAlwaysHonouredAndCancelsTheChallenge) {
   LoopBench b(default_config());
   warm_up(b);
   ASSERT_TRUE(b.arm());
+  ASSERT_TRUE(b.healthy_step());
   ASSERT_EQ(b.loop().last().mode, Mode::kArmed);
   // A stray disarm with counter +6 on the Command link.
   b.send_raw(proto::encode(proto::Command{CommandCode::kDisarm, 0, 0, 0, 0}, 8).frame);
@@ -195,6 +196,7 @@ TEST(CommandAuthority, DuplicateCounterIsRefused) {
   LoopBench b(default_config());
   warm_up(b);
   ASSERT_TRUE(b.arm());
+  ASSERT_TRUE(b.healthy_step());
   const auv::hal::CanFrame disarm =
       proto::encode(proto::Command{CommandCode::kDisarm, 0, 0, 0, 0}, 9).frame;
   b.send_raw(disarm);

@@ -21,6 +21,7 @@ void arm_and_track(LoopBench& b) {
   for (int i = 0; i < 3; ++i)
     ASSERT_TRUE(b.healthy_step());
   ASSERT_TRUE(b.arm());
+  ASSERT_TRUE(b.healthy_step());
   ASSERT_EQ(b.loop().last().mode, Mode::kArmed);
   b.send_command(proto::CommandCode::kStartTrajectory);
   ASSERT_TRUE(b.healthy_step());

@@ -83,11 +83,10 @@ class LoopBench {
         loop_(cfg, fault_bus_),
         period_ns_(static_cast<TimeNs>(cfg.loop.period_ms * 1e6)) {}
 
-  /// Arms the vehicle the way the topside does (Command arm).
-  void arm() { send_command(proto::CommandCode::kArm); }
   /// Real-time scheduling instead of lock-step: poll everything waiting, step at the bench's
   /// clock, drain, advance one period (no Sync frame).
   void rt_step() {
+    realtime_ = true;
     bus_.set_time_ns(now_ns_);
     for (int i = 0; i < 1000 && loop_.poll(false).frames > 0; ++i) {
     }
@@ -138,22 +137,30 @@ class LoopBench {
     send(hb);
   }
   void send_command(proto::CommandCode code) { send(proto::Command{code, 0, 0, 0, 0}); }
-  /// The arm handshake as the topside does it: arm request, a healthy step (the firmware answers
-  /// with a challenge), arm confirm with its nonce, a healthy step. True when a challenge came.
+  /// Arms the vehicle the way the topside does (docs/protocol.md, "Command authority"): the arm
+  /// request, one step of the kind last run (lock-step step() or rt_step(), sending nothing else,
+  /// so the caller's queued frames go with the request) in which the firmware answers with its
+  /// challenge, then the arm confirm with that nonce, which the caller's next step applies.
+  /// True when a challenge came (false: the request was refused, nothing is confirmed).
   bool arm() {
     send_command(proto::CommandCode::kArm);
     last_reply_seen_ = false;
-    if (!healthy_step() || !last_reply_seen_ ||
-        last_reply_.outcome != proto::CommandOutcome::kChallenge) {
+    if (realtime_) {
+      rt_step();
+    } else {
+      (void)step();
+    }
+    if (!last_reply_seen_ || last_reply_.outcome != proto::CommandOutcome::kChallenge) {
       return false;
     }
     send(proto::Command{proto::CommandCode::kArmConfirm, 0, 0, last_reply_.nonce, 0});
-    return healthy_step();
+    return true;
   }
 
   /// Sends Sync for the current time, lets the loop poll and step, then advances one period.
   /// Returns false when the loop did not see the Sync.
   bool step() {
+    realtime_ = false;
     bus_.set_time_ns(now_ns_);
     send_sync(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
     PollResult r = loop_.poll(true);
@@ -289,6 +296,7 @@ class LoopBench {
   std::uint64_t time_sync_frames_ = 0;
   hal::auth::Key sync_key_{};
   bool sync_keyed_ = false;
+  bool realtime_ = false;  ///< the last step was rt_step() (arm() steps the same way)
   proto::CommandReply last_reply_{};
   bool last_reply_seen_ = false;
   std::uint64_t reply_frames_ = 0;

@@ -33,6 +33,7 @@ void arm(LoopBench& b) {
   for (int i = 0; i < 3; ++i)
     b.healthy_step();
   b.arm();
+  b.healthy_step();
   b.send_command(proto::CommandCode::kStartTrajectory);
   b.healthy_step();
 }
