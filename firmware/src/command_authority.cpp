@@ -177,8 +177,8 @@ bool CommandAuthority::release_sync(const proto::SyncAuth& sa, proto::Sync& out)
   }
   sync_pending_ = false;
   const std::uint16_t data_id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
-  const std::uint32_t mac = hal::auth::sync_mac(cfg_.key, data_id, pending_sync_.step_index,
-                                                pending_sync_.sim_time_ms);
+  const std::uint32_t mac =
+      hal::auth::sync_mac(cfg_.key, data_id, pending_sync_.step_index, pending_sync_.sim_time_ms);
   if (mac != (sa.mac & hal::auth::kMacMask) ||
       sa.sim_time_low_ms != (pending_sync_.sim_time_ms & 0xFFFFU)) {
     ++counters_.sync_bad_mac;

@@ -13,8 +13,8 @@ std::vector<std::uint32_t> firmware_rx_ids() {
   for (const proto::MessageSpec& m : proto::kMessages) {
     const bool wanted =
         m.kind == proto::MessageKind::kSync || m.kind == proto::MessageKind::kCommand ||
-        m.kind == proto::MessageKind::kSyncAuth ||
-        m.kind == proto::MessageKind::kAhrs || m.kind == proto::MessageKind::kAhrsMotion ||
+        m.kind == proto::MessageKind::kSyncAuth || m.kind == proto::MessageKind::kAhrs ||
+        m.kind == proto::MessageKind::kAhrsMotion ||
         m.kind == proto::MessageKind::kThrusterTelemetry ||
         m.kind == proto::MessageKind::kPressureDepth ||
         m.kind == proto::MessageKind::kDvlVelocity || m.kind == proto::MessageKind::kPositionFix ||

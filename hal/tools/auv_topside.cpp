@@ -277,7 +277,8 @@ class Console {
       }
       // The firmware's CommandReply (sent in the step that processed the command, before its
       // ControllerStatus): a challenge acknowledges an arm request; a refusal ends the wait.
-      if (tel_.reply.msg && tel_.reply.time_ns > sent_ns && tel_.reply.msg->command == cmd.command) {
+      if (tel_.reply.msg && tel_.reply.time_ns > sent_ns &&
+          tel_.reply.msg->command == cmd.command) {
         out.reply = tel_.reply.msg;
         const CommandOutcome o = tel_.reply.msg->outcome;
         if (o == CommandOutcome::kChallenge) {
@@ -791,8 +792,8 @@ Console::Outcome arm_sequence(Console& c, std::int64_t deadline_ns) {
   (void)c.wait_for(deadline_ns, monotonic_ns(), [&](const Telemetry&) { return ++steps >= 2; });
   Command request;
   request.command = CommandCode::kArm;
-  Console::Outcome challenge =
-      c.command(request, [](const Telemetry&) { return false; }, deadline_ns);
+  Console::Outcome challenge = c.command(
+      request, [](const Telemetry&) { return false; }, deadline_ns);
   if (!challenge.ok || !challenge.reply) {
     return challenge;
   }
@@ -885,8 +886,8 @@ int report_command(const Options& opt, const Console& c, const CommandRun& run, 
       const std::string reason = run.outcome.reply ? reply_reason(*run.outcome.reply) : "";
       const std::string hint = refusal_hint(run.name, t);
       if (!reason.empty()) {
-        message += "; auv-fw refused it: " +
-                   std::string(to_string(run.outcome.reply->outcome)) + ", " + reason;
+        message += "; auv-fw refused it: " + std::string(to_string(run.outcome.reply->outcome)) +
+                   ", " + reason;
         if (run.outcome.reply->outcome == CommandOutcome::kRefusedWrongMode && !hint.empty()) {
           message += " (" + hint + ")";
         }

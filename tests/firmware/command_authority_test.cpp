@@ -283,9 +283,9 @@ TEST(CommandAuthorityMac, SealedHandshakeArmsAndPlainFramesAreRefused) {
   ASSERT_TRUE(b.healthy_step());
   EXPECT_EQ(b.last_reply().outcome, CommandOutcome::kAccepted);
   EXPECT_EQ(b.loop().last().mode, Mode::kArmed);
-  EXPECT_EQ(b.loop().authority().counters().outcomes[static_cast<std::size_t>(
-                CommandOutcome::kBadMac)],
-            1U);
+  EXPECT_EQ(
+      b.loop().authority().counters().outcomes[static_cast<std::size_t>(CommandOutcome::kBadMac)],
+      1U);
 }
 
 TEST(CommandAuthorityMac, FlippedBitOldFreshnessAndWrongKeyAreRefused) {

@@ -1,11 +1,10 @@
 // hal/authority.hpp: SipHash-2-4 against the reference vectors, the truncated MACs, the freshness
 // reconstruction, the nonce generator, the key parser and the Command link's counter rule.
-#include "auv/hal/authority.hpp"
-
 #include <gtest/gtest.h>
 
 #include <set>
 
+#include "auv/hal/authority.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
 
@@ -57,11 +56,13 @@ TEST(SipHash24, MatchesTheReferenceVectors) {
 TEST(Mac, CommandMacIsTheTruncatedSipHashOfItsLayout) {
   const Key key = reference_key();
   // data_id 0x0820 | command 6 | controller 0 | trajectory 0 | freshness 0x12345678 | nonce
-  const std::array<std::uint8_t, 12> m{0x20, 0x08, 6, 0, 0, 0x78, 0x56, 0x34, 0x12, 0xCC, 0xBB, 0xAA};
+  const std::array<std::uint8_t, 12> m{0x20, 0x08, 6,    0,    0,    0x78,
+                                       0x56, 0x34, 0x12, 0xCC, 0xBB, 0xAA};
   EXPECT_EQ(command_mac(key, 0x0820, 6, 0, 0, 0x12345678U, 0xAABBCCU),
             static_cast<std::uint32_t>(siphash24(key, m) & kMacMask));
   const std::array<std::uint8_t, 10> s{0x10, 0x08, 5, 0, 0, 0, 0xE8, 0x03, 0, 0};
-  EXPECT_EQ(sync_mac(key, 0x0810, 5, 1000), static_cast<std::uint32_t>(siphash24(key, s) & kMacMask));
+  EXPECT_EQ(sync_mac(key, 0x0810, 5, 1000),
+            static_cast<std::uint32_t>(siphash24(key, s) & kMacMask));
 }
 
 TEST(Mac, EveryFlippedInputBitChangesTheMac) {
@@ -77,8 +78,10 @@ TEST(Mac, EveryFlippedInputBitChangesTheMac) {
   }
   for (unsigned b = 0; b < 8; ++b) {
     const auto f = static_cast<std::uint8_t>(1U << b);
-    EXPECT_NE(command_mac(key, 0x0820, static_cast<std::uint8_t>(1 ^ f), 2, 3, 0x00ABCDEFU, 0), base);
-    EXPECT_NE(command_mac(key, 0x0820, 1, static_cast<std::uint8_t>(2 ^ f), 3, 0x00ABCDEFU, 0), base);
+    EXPECT_NE(command_mac(key, 0x0820, static_cast<std::uint8_t>(1 ^ f), 2, 3, 0x00ABCDEFU, 0),
+              base);
+    EXPECT_NE(command_mac(key, 0x0820, 1, static_cast<std::uint8_t>(2 ^ f), 3, 0x00ABCDEFU, 0),
+              base);
   }
   Key other = key;
   other[15] ^= 1U;
@@ -139,10 +142,10 @@ TEST(CommandLink, OnlyARepeatedCounterIsRefused) {
     return proto::encode(proto::Command{proto::CommandCode::kHold, 0, 0, 0, 0}, counter).frame;
   };
   EXPECT_TRUE(rx.accept(cmd(3)).ok());
-  EXPECT_TRUE(rx.accept(cmd(9)).ok());   // stray, +6
-  EXPECT_TRUE(rx.accept(cmd(4)).ok());   // legitimate, +1 on its own sequence
+  EXPECT_TRUE(rx.accept(cmd(9)).ok());  // stray, +6
+  EXPECT_TRUE(rx.accept(cmd(4)).ok());  // legitimate, +1 on its own sequence
   EXPECT_EQ(rx.accept(cmd(4)).reason, proto::RejectReason::kRepeatedCounter);
-  EXPECT_TRUE(rx.accept(cmd(0)).ok());   // a restarted sender
+  EXPECT_TRUE(rx.accept(cmd(0)).ok());  // a restarted sender
   EXPECT_EQ(rx.lost_frames(), 0U);
   EXPECT_EQ(rx.rejected(proto::RejectReason::kRepeatedCounter), 1U);
   EXPECT_EQ(rx.rejected(proto::RejectReason::kSkippedCounter), 0U);

@@ -166,8 +166,8 @@ class Section {
       return;
     const std::optional<hal::auth::Key> k = hal::auth::parse_key_hex(*s);
     if (!k) {
-      fail(name, "must be \"\" or 32 hex digits (a 128-bit key), got " +
-                     std::to_string(s->size()) + " characters");
+      fail(name, "must be \"\" or 32 hex digits (a 128-bit key), got " + std::to_string(s->size()) +
+                     " characters");
       return;
     }
     out = *k;

@@ -62,14 +62,15 @@ struct AuthorityCounters {
   std::uint64_t sync_authenticated = 0;     ///< Syncs released by a valid SyncAuth
   std::uint64_t sync_bad_mac = 0;           ///< SyncAuth not matching the Sync before it
   std::uint64_t sync_stale = 0;             ///< authenticated Sync whose sim_time did not increase
-  std::uint64_t sync_unauthenticated = 0;   ///< Sync not followed by its SyncAuth (or SyncAuth alone)
+  std::uint64_t sync_unauthenticated =
+      0;  ///< Sync not followed by its SyncAuth (or SyncAuth alone)
 };
 
 /// What the loop does with one Command after the authority's checks.
 enum class Admission : std::uint8_t {
-  kRefuse,        ///< reply with the outcome, change nothing
-  kArmRequest,    ///< check the arm preconditions, then open_challenge()
-  kApply,         ///< apply the command (an admitted arm_confirm applies as arm)
+  kRefuse,      ///< reply with the outcome, change nothing
+  kArmRequest,  ///< check the arm preconditions, then open_challenge()
+  kApply,       ///< apply the command (an admitted arm_confirm applies as arm)
 };
 
 struct AdmitResult {

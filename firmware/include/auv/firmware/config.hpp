@@ -65,7 +65,8 @@ struct FirmwareConfig {
   AllocationConfig allocation{};
   ThrusterModelConfig thruster_model{};  ///< [allocation] thruster_time_constant_s, telemetry
   std::array<std::string, kMaxThrusters> thruster_names{};
-  AuthorityConfig authority{};  ///< [authority]: arm handshake, optional MACs (command_authority.hpp)
+  AuthorityConfig
+      authority{};  ///< [authority]: arm handshake, optional MACs (command_authority.hpp)
 };
 
 /// Parses and checks TOML text. On failure returns false and sets `error` to one line naming

@@ -600,8 +600,8 @@ struct SyncAuth {
 struct CommandReply {
   CommandCode command = CommandCode::kHold;
   CommandOutcome outcome = CommandOutcome::kAccepted;
-  std::uint8_t causes = 0;     ///< 4 bits: active failsafe trigger causes
-  std::uint32_t nonce = 0;     ///< 24 bits; kChallenge only
+  std::uint8_t causes = 0;        ///< 4 bits: active failsafe trigger causes
+  std::uint32_t nonce = 0;        ///< 24 bits; kChallenge only
   std::uint16_t validity_ms = 0;  ///< kChallenge only
   friend constexpr bool operator==(const CommandReply&, const CommandReply&) = default;
 };
