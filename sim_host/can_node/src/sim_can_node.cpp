@@ -16,6 +16,9 @@ constexpr TimeNs kNsPerMs = 1'000'000;
 /// kCommandSends times in all.
 constexpr TimeNs kCommandRetryNs = 300 * kNsPerMs;
 constexpr int kCommandSends = 4;
+/// Arm requests refused as unhealthy are repeated (each after kCommandRetryNs) up to this many
+/// requests in all: 5 s of retries.
+constexpr int kArmAttempts = 17;
 
 TimeNs ms_to_ns(double ms) {
   return static_cast<TimeNs>(std::llround(ms * 1e6));
@@ -420,6 +423,13 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
     } else if (const auto* cr = std::get_if<proto::CommandReply>(&d.msg)) {
       if (in_flight_.active && cr->command == in_flight_.code) {
         in_flight_.active = false;
+      }
+      // An arm request refused while a trigger is active (real time: the sensors not yet
+      // trusted) is asked again, as an operator would, kArmAttempts times at most.
+      if (cr->command == proto::CommandCode::kArm &&
+          cr->outcome == proto::CommandOutcome::kRefusedUnhealthy &&
+          ++arm_refusals_ < kArmAttempts) {
+        in_flight_ = InFlight{true, proto::CommandCode::kArm, 0, t_ns, 1};
       }
       if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {

@@ -184,6 +184,7 @@ class SimCanNode {
     int sends = 0;
   };
   InFlight in_flight_{};
+  int arm_refusals_ = 0;
   std::uint32_t challenge_nonce_ = 0;
   bool freshness_used_ = false;
   std::uint32_t last_freshness_ms_ = 0;
