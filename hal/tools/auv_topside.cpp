@@ -16,10 +16,12 @@
 //     two counter sequences on 0x702.
 //   - Acknowledgement: a command succeeds when a ControllerStatus received after it was sent shows
 //     the state it asks for (arm: mode armed_hold or tracking; disarm: disarmed; select C:
-//     disarmed with controller C; start: tracking; hold: armed_hold). Arming goes through
-//     arm_sequence(), the one place a handshake is added.
-//   - Each process is a new sender on 0x020, so the firmware's LinkReceiver may refuse its first
-//     Command frame for its counter (and restart the sequence on it). When the firmware's
+//     disarmed with controller C; start: tracking; hold: armed_hold). Arming is the firmware's
+//     handshake (arm_sequence(); docs/protocol.md, "Command authority"): arm request, the
+//     firmware's CommandReply challenge, arm confirm with its nonce. A CommandReply refusing the
+//     command ends the wait at once and its reason is printed.
+//   - Each process is a new sender on 0x020; the Command link refuses only a repeat of the last
+//     counter (a 1 in 16 chance for a new process's first frame). When the firmware's
 //     ControllerFaults.rx_reject_count rises after the send without the acknowledgement, or
 //     kResendAfterStatusFrames statuses pass without it, the command is sent once more with the
 //     next counter, which the receiver then accepts. A command the firmware refuses for its mode
@@ -35,6 +37,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdarg>
@@ -47,6 +50,7 @@
 #include <string_view>
 #include <vector>
 
+#include "auv/hal/authority.hpp"
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/link_receiver.hpp"
@@ -158,12 +162,15 @@ struct Telemetry {
   Latest<PressureDepth> depth;
   Latest<DvlVelocity> dvl;
   Latest<PositionFix> position;
+  Latest<CommandReply> reply;  ///< the firmware's answer to the latest Command it processed
 };
 
 struct Options {
   std::string interface = "can0";
   double timeout_s = 2.0;
   bool json = false;
+  /// Authenticated mode (--key-file): every Command is sealed with a MAC and a freshness value.
+  std::optional<auth::Key> key;
 };
 
 enum class Exit : int { kOk = 0, kFailed = 1, kUsage = 2 };
@@ -233,6 +240,9 @@ class Console {
     bool ok = false;
     bool resent = false;
     std::string error;  ///< bus error; empty when the acknowledgement just did not come
+    /// The firmware's CommandReply to this command, when one came after it was sent: a
+    /// challenge (an arm request's acknowledgement) or the reason it was refused.
+    std::optional<CommandReply> reply;
   };
 
   /// Send one command and wait for the state it asks for, resending once with the next counter
@@ -265,6 +275,20 @@ class Console {
         out.ok = true;
         return out;
       }
+      // The firmware's CommandReply (sent in the step that processed the command, before its
+      // ControllerStatus): a challenge acknowledges an arm request; a refusal ends the wait.
+      if (tel_.reply.msg && tel_.reply.time_ns > sent_ns &&
+          tel_.reply.msg->command == cmd.command) {
+        out.reply = tel_.reply.msg;
+        const CommandOutcome o = tel_.reply.msg->outcome;
+        if (o == CommandOutcome::kChallenge) {
+          out.ok = true;
+          return out;
+        }
+        if (o != CommandOutcome::kAccepted) {
+          return out;
+        }
+      }
       // The firmware sends ControllerFaults just before ControllerStatus: a rise in its
       // rx_reject_count in this step, without the acknowledgement, is the link check refusing
       // the frame, so the resend need not wait.
@@ -290,8 +314,36 @@ class Console {
   std::int64_t start_ns() const { return start_ns_; }
   const std::string& send_error() const { return send_error_; }
 
-  /// Send one Command frame through the codec; false with a message on a bus error.
-  bool send(const Command& cmd, std::string& error) {
+  /// Authenticated mode: pump until two consecutive TimeSyncs gave the firmware's time (the
+  /// freshness of a sealed Command). false when none came before the deadline.
+  bool wait_firmware_time(std::int64_t deadline_ns) {
+    while (!fw_offset_known_ && g_stop == 0 && monotonic_ns() < deadline_ns) {
+      if (!pump(50)) {
+        return false;
+      }
+    }
+    return fw_offset_known_;
+  }
+
+  /// Send one Command frame through the codec; false with a message on a bus error. With a key,
+  /// the frame is sealed (docs/protocol.md, "Authenticated mode"): freshness = the firmware's
+  /// time in ms (from TimeSync), strictly increasing; an arm confirm's `auth` holds the nonce on
+  /// entry, and the MAC covers it.
+  bool send(const Command& plain, std::string& error) {
+    Command cmd = plain;
+    if (opt_.key) {
+      auto fv = static_cast<std::uint32_t>((monotonic_ns() + fw_offset_ns_) / kNsPerMs);
+      if (freshness_used_ && static_cast<std::int32_t>(fv - last_freshness_) <= 0) {
+        fv = last_freshness_ + 1U;
+      }
+      freshness_used_ = true;
+      last_freshness_ = fv;
+      const std::uint32_t nonce = cmd.command == CommandCode::kArmConfirm ? cmd.auth : 0U;
+      cmd.freshness = static_cast<std::uint16_t>(fv % auth::kFreshnessModulo);
+      cmd.auth = auth::command_mac(*opt_.key, data_id(*find_spec(MessageKind::kCommand, 0)),
+                                   static_cast<std::uint8_t>(cmd.command), cmd.controller,
+                                   cmd.trajectory_id, fv, nonce);
+    }
     const Encoded e = tx_.encode(cmd);
     if (e.status != EncodeStatus::kOk) {
       error = "the codec refused the command (encode status " +
@@ -398,6 +450,19 @@ class Console {
       tel_.dvl.set(*v, now);
     } else if (const auto* pf = std::get_if<PositionFix>(&m)) {
       tel_.position.set(*pf, now);
+    } else if (const auto* cr = std::get_if<CommandReply>(&m)) {
+      tel_.reply.set(*cr, now);
+    } else if (const auto* ts = std::get_if<TimeSync>(&m)) {
+      // Two-step: this frame carries the firmware time of the previous one, received at
+      // ts_rx_ns_ on this console's clock.
+      if (ts->previous_valid && ts_seen_ &&
+          ts->sequence == (ts_sequence_ + 1U) % kTimeSyncSequenceModulo) {
+        fw_offset_ns_ = static_cast<std::int64_t>(ts->previous_time_us) * 1000 - ts_rx_ns_;
+        fw_offset_known_ = true;
+      }
+      ts_seen_ = true;
+      ts_sequence_ = ts->sequence;
+      ts_rx_ns_ = now;
     }
   }
 
@@ -412,6 +477,13 @@ class Console {
   std::uint64_t commands_sent_ = 0;
   bool send_failed_ = false;
   std::string send_error_;
+  bool ts_seen_ = false;
+  std::uint8_t ts_sequence_ = 0;
+  std::int64_t ts_rx_ns_ = 0;
+  bool fw_offset_known_ = false;
+  std::int64_t fw_offset_ns_ = 0;  ///< firmware time = this console's monotonic time + offset
+  bool freshness_used_ = false;
+  std::uint32_t last_freshness_ = 0;
 };
 
 }  // namespace
@@ -710,23 +782,65 @@ bool in_mode(const Telemetry& t, std::initializer_list<VehicleMode> modes) {
   return t.status.msg && std::find(modes.begin(), modes.end(), t.status.msg->mode) != modes.end();
 }
 
-/// The arming sequence, the one place a handshake is added (the later safety issue's nonce goes
-/// here: request, wait for the firmware's challenge, answer). Today the firmware arms on a single
-/// Command frame (firmware/src/mode_manager.cpp, firmware_loop.cpp handle_command) when its last
-/// verdict was clean, which with heartbeat.require_topside includes a live topside heartbeat: so
-/// first let the firmware run two steps after this console's heartbeat (or another topside's)
-/// reached it, then send Arm and wait for mode armed_hold (tracking if it was already tracking).
+/// The arming sequence (docs/protocol.md, "Command authority"): first let the firmware run two
+/// steps after this console's heartbeat (or another topside's) reached it (with
+/// heartbeat.require_topside the arm preconditions include it); then send the arm request, wait
+/// for the firmware's CommandReply challenge, and answer it with an arm confirm carrying the
+/// challenge's nonce; done when ControllerStatus shows armed_hold (tracking if it already was).
 Console::Outcome arm_sequence(Console& c, std::int64_t deadline_ns) {
   int steps = 0;
   (void)c.wait_for(deadline_ns, monotonic_ns(), [&](const Telemetry&) { return ++steps >= 2; });
-  Command cmd;
-  cmd.command = CommandCode::kArm;
-  return c.command(
-      cmd,
+  Command request;
+  request.command = CommandCode::kArm;
+  Console::Outcome challenge = c.command(
+      request, [](const Telemetry&) { return false; }, deadline_ns);
+  if (!challenge.ok || !challenge.reply) {
+    return challenge;
+  }
+  Command confirm;
+  confirm.command = CommandCode::kArmConfirm;
+  confirm.auth = challenge.reply->nonce;
+  Console::Outcome armed = c.command(
+      confirm,
       [](const Telemetry& t) {
         return in_mode(t, {VehicleMode::kArmedHold, VehicleMode::kTracking});
       },
       deadline_ns);
+  armed.resent = armed.resent || challenge.resent;
+  return armed;
+}
+
+/// Why the firmware refused a command, from its CommandReply (docs/protocol.md).
+std::string reply_reason(const CommandReply& r) {
+  switch (r.outcome) {
+    case CommandOutcome::kRefusedUnhealthy:
+      return "a failsafe trigger is active (causes: " + causes_text(r.causes) +
+             "): arming needs fresh sensors, a live simulator heartbeat and, with "
+             "heartbeat.require_topside, the topside heartbeat";
+    case CommandOutcome::kRefusedFailsafe:
+      return "failsafe is latched (causes: " + causes_text(r.causes) + "); disarm first";
+    case CommandOutcome::kRefusedWrongMode:
+      return "not in this mode";
+    case CommandOutcome::kNoChallenge:
+      return "the arm confirm found no open challenge (another confirm or a disarm used or "
+             "cancelled it)";
+    case CommandOutcome::kWrongNonce:
+      return "the arm confirm carried another nonce (or MAC) than the challenge; the challenge "
+             "is cancelled";
+    case CommandOutcome::kExpired:
+      return "the arm confirm came after the challenge's validity";
+    case CommandOutcome::kBadMac:
+      return "the MAC did not verify: auv-fw runs in authenticated mode ([authority] mac_key) "
+             "and this console has no key or another one (--key-file)";
+    case CommandOutcome::kStaleFreshness:
+      return "the freshness value was too old or not newer than the last accepted command";
+    case CommandOutcome::kBadArgument:
+      return "unknown controller or trajectory id";
+    case CommandOutcome::kAccepted:
+    case CommandOutcome::kChallenge:
+      break;
+  }
+  return "";
 }
 
 std::string refusal_hint(const std::string& name, const Telemetry& t) {
@@ -769,8 +883,15 @@ int report_command(const Options& opt, const Console& c, const CommandRun& run, 
     } else {
       message = run.name + " refused or not acknowledged within " + json_number(opt.timeout_s) +
                 " s: ControllerStatus shows " + seen + ", expected " + run.expected;
+      const std::string reason = run.outcome.reply ? reply_reason(*run.outcome.reply) : "";
       const std::string hint = refusal_hint(run.name, t);
-      if (!hint.empty()) {
+      if (!reason.empty()) {
+        message += "; auv-fw refused it: " + std::string(to_string(run.outcome.reply->outcome)) +
+                   ", " + reason;
+        if (run.outcome.reply->outcome == CommandOutcome::kRefusedWrongMode && !hint.empty()) {
+          message += " (" + hint + ")";
+        }
+      } else if (!hint.empty()) {
         message += " (" + hint + ")";
       }
     }
@@ -827,6 +948,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.01, 3600.0))
       ->capture_default_str();
   app.add_flag("--json", opt.json, "machine-readable output: one JSON object per line");
+  std::string key_file;
+  app.add_option("--key-file", key_file,
+                 "authenticated mode: file holding auv-fw's [authority] mac_key (32 hex digits)");
   app.fallthrough();
   CLI::App* arm = app.add_subcommand("arm", "arm: wait for mode armed_hold");
   CLI::App* disarm = app.add_subcommand("disarm", "disarm: wait for mode disarmed");
@@ -859,6 +983,26 @@ int main(int argc, char** argv) {
   }
   if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
     return rc;
+  }
+  if (!key_file.empty()) {
+    std::FILE* f = std::fopen(key_file.c_str(), "r");
+    std::string text;
+    if (f != nullptr) {
+      char buf[128];
+      const std::size_t n = std::fread(buf, 1, sizeof(buf), f);
+      std::fclose(f);
+      text.assign(buf, n);
+    }
+    while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())) != 0) {
+      text.pop_back();
+    }
+    opt.key = auth::parse_key_hex(text);
+    if (f == nullptr || !opt.key) {
+      std::fprintf(stderr, "auv-topside: --key-file %s: %s\n", key_file.c_str(),
+                   f == nullptr ? std::strerror(errno)
+                                : "must hold 32 hex digits (a 128-bit key) and nothing else");
+      return static_cast<int>(Exit::kUsage);
+    }
   }
   ControllerId controller = 0;
   if (select->parsed() && parse_controller(controller_text, controller) != 0) {
@@ -936,6 +1080,13 @@ int main(int argc, char** argv) {
 
   if (!console.wait_first_status(deadline, error)) {
     std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
+    return static_cast<int>(Exit::kFailed);
+  }
+  if (opt.key && !console.wait_firmware_time(deadline)) {
+    std::fprintf(stderr,
+                 "auv-topside: no two consecutive TimeSync frames (0x011) from auv-fw on %s within "
+                 "%s s: an authenticated command needs the firmware's time for its freshness\n",
+                 opt.interface.c_str(), json_number(opt.timeout_s).c_str());
     return static_cast<int>(Exit::kFailed);
   }
   CommandRun run;
