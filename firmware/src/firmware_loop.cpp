@@ -120,6 +120,15 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       ++counters_.frames_ignored;
       continue;
     }
+    if (const auto* cmd = std::get_if<proto::Command>(&d.msg)) {
+      // Commands have their own slots: a burst of sensor frames never drops an arm or a disarm.
+      if (commands_queued_ == commands_.size()) {
+        ++counters_.queue_overflows;
+      } else {
+        commands_[commands_queued_++] = *cmd;
+      }
+      continue;
+    }
     if (queued_ == queue_.size()) {
       ++counters_.queue_overflows;
       continue;
@@ -362,9 +371,7 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   // 1. Inputs: sensor samples and heartbeats first, so commands see this step's health.
   front_end_.begin_step(now_ns);
   for (std::size_t i = 0; i < queued_; ++i) {
-    if (!std::holds_alternative<proto::Command>(queue_[i].msg)) {
-      apply_message(queue_[i], now_ns);
-    }
+    apply_message(queue_[i], now_ns);
   }
   StepReport& r = last_;
   r.estimate = front_end_.estimate(now_ns);
@@ -397,11 +404,10 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
       (topside_seen_ && now_ns - topside_heartbeat_ns_ <= ms_to_ns(hb.topside_timeout_ms));
   modes_.update(verdict);
 
-  for (std::size_t i = 0; i < queued_; ++i) {
-    if (const auto* cmd = std::get_if<proto::Command>(&queue_[i].msg)) {
-      handle_command(*cmd, now_ns);
-    }
+  for (std::size_t i = 0; i < commands_queued_; ++i) {
+    handle_command(commands_[i], now_ns);
   }
+  commands_queued_ = 0;
   queued_ = 0;
   if (controller_change_ && modes_.mode() == Mode::kDisarmed) {
     control::ControllerConfig c = cfg_.controller;

@@ -18,6 +18,8 @@
 
 #include "auv/control/kinematics.hpp"
 #include "auv/firmware/config.hpp"
+#include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/candump_log.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/measurement.hpp"
@@ -349,6 +351,88 @@ TEST(CanRun, NeverTrackingRunIsAFailure) {
   EXPECT_EQ(r.exit_code, 1) << r.out;
   EXPECT_EQ(value_of(r.out, "tracking_steps"), "0") << r.out;
   EXPECT_NE(r.out.find("the firmware never tracked the trajectory"), std::string::npos) << r.out;
+}
+
+/// Records every frame the firmware sends, then passes it on.
+class SendRecorder final : public auv::hal::CanBus {
+ public:
+  explicit SendRecorder(auv::hal::CanBus& inner) : inner_(inner) {}
+  auv::hal::SendResult send(const auv::hal::CanFrame& f) override {
+    sent.push_back(f);
+    return inner_.send(f);
+  }
+  bool receive(auv::hal::RxFrame& out) override { return inner_.receive(out); }
+  auv::hal::BusStats stats() const override { return inner_.stats(); }
+  std::vector<auv::hal::CanFrame> sent;
+
+ private:
+  auv::hal::CanBus& inner_;
+};
+
+std::string setpoint_text(const auv::hal::CanFrame& f) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%03X#", static_cast<unsigned>(f.id));
+  std::string out = buf;
+  for (std::size_t i = 0; i < f.len; ++i) {
+    std::snprintf(buf, sizeof buf, "%02X", f.data[i]);
+    out += buf;
+  }
+  return out;
+}
+
+// Replaying a run's candump log into a fresh firmware (as `canplayer` does into auv-fw
+// --lockstep, here on the host without CAN) gives the recorded setpoint frames byte for byte,
+// arm handshake included (a fixed nonce seed, as bench replay needs), then the stop's three
+// disarmed zero frames.
+TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
+  RunSetup s = make_setup(10.0);
+  s.fw.authority.nonce_seed = 20261215;
+  const fs::path dir = temp_dir("replay");
+  auv::sim::can_node::CanRunOptions opt;
+  opt.log_path = (dir / "traffic.log").string();
+  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, opt);
+  ASSERT_TRUE(r.ok) << r.error;
+
+  auv::hal::CandumpReplayBus replay;
+  std::string err;
+  ASSERT_TRUE(replay.open(opt.log_path, err)) << err;
+  std::vector<std::string> recorded;
+  {
+    auv::hal::CandumpReplayBus scan;
+    ASSERT_TRUE(scan.open(opt.log_path, err)) << err;
+    auv::hal::RxFrame rx;
+    while (scan.receive(rx)) {
+      if (rx.frame.id >= 0x100 && rx.frame.id <= 0x102) recorded.push_back(setpoint_text(rx.frame));
+    }
+  }
+  SendRecorder bus(replay);
+  auv::firmware::FirmwareLoop loop(s.fw, bus);
+  for (;;) {
+    const auv::firmware::PollResult p = loop.poll(true);
+    if (p.sync) {
+      loop.step(p.sync_time_ns, p.sync_step_index);
+    } else if (p.frames == 0) {
+      break;
+    }
+  }
+  loop.shutdown(auv::firmware::StopReason::kIdle);
+  std::vector<std::string> replayed;
+  for (const auv::hal::CanFrame& f : bus.sent) {
+    if (f.id >= 0x100 && f.id <= 0x102) replayed.push_back(setpoint_text(f));
+  }
+  ASSERT_EQ(replayed.size(), recorded.size() + 3);
+  std::size_t first_diff = recorded.size();
+  for (std::size_t i = 0; i < recorded.size(); ++i) {
+    if (recorded[i] != replayed[i]) {
+      first_diff = i;
+      break;
+    }
+  }
+  EXPECT_EQ(first_diff, recorded.size())
+      << "first differing setpoint frame " << first_diff << ": recorded "
+      << (first_diff < recorded.size() ? recorded[first_diff] : "") << " replayed "
+      << (first_diff < recorded.size() ? replayed[first_diff] : "");
+  EXPECT_EQ(loop.modes().counters().failsafe_entries, 0U);
 }
 
 }  // namespace

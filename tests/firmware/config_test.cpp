@@ -265,8 +265,8 @@ TEST(FirmwareConfig, GainVectorsAreCheckedElementwise) {
 // Names that select behaviour must be one of the documented choices.
 TEST(FirmwareConfig, UnknownEnumNamesAreRefused) {
   EXPECT_EQ(error_for(with("kind = \"gsta_tde\"", "kind = \"gsta-tde\"")),
-            "config: controller.kind must be \"full_model\", \"nominal_gsta\", \"gsta_tde\" or "
-            "\"pid\", got \"gsta-tde\"");
+            "config: controller.kind must be \"full_model\", \"nominal_gsta\", \"gsta_tde\", "
+            "\"pid\", \"gsta_known_inertia\" or \"tdc\", got \"gsta-tde\"");
   EXPECT_EQ(error_for(with("action = \"hold_depth\"", "action = \"surface\"")),
             "config: failsafe.action must be \"zero_thrust\" or \"hold_depth\", got \"surface\"");
   EXPECT_EQ(error_for(with("saturation = \"scale\"", "saturation = \"none\"")),

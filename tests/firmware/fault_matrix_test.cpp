@@ -581,4 +581,20 @@ TEST(FaultMatrix, EventLinesNameModesCausesAndReasons) {
   EXPECT_LT(auv::firmware::format_event(r, tiny.data(), tiny.size()), tiny.size());
 }
 
+// A burst of sensor frames larger than the period's queue (a stalled reader catching up) drops
+// sensor messages, counted, never a command: the disarm that follows the burst is honoured.
+TEST(FaultMatrix, SensorBurstNeverDropsACommand) {
+  LoopBench b(default_config());
+  arm_and_track(b);
+  const auto st = static_cast<std::uint16_t>((b.now_ns() / 1'000'000) % 16384);
+  for (std::size_t i = 0; i < auv::firmware::kMaxQueuedMessages + 50; ++i) {
+    b.send(proto::Ahrs{true, st, 0.1, 0.0});
+  }
+  b.send_command(proto::CommandCode::kDisarm);
+  ASSERT_TRUE(b.step());
+  EXPECT_EQ(b.loop().counters().queue_overflows, 50U);
+  EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
+  EXPECT_FALSE(b.any_thrust());
+}
+
 }  // namespace

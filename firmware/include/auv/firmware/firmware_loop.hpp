@@ -39,8 +39,11 @@
 
 namespace auv::firmware {
 
-/// Decoded messages held between poll() and step(); more in one period are dropped and counted.
-inline constexpr std::size_t kMaxQueuedMessages = 64;
+/// Decoded sensor and heartbeat messages held between poll() and step(); more in one period are
+/// dropped and counted (a 50 ms period carries about 16; 128 covers a 0.4 s stall).
+inline constexpr std::size_t kMaxQueuedMessages = 128;
+/// Commands held between poll() and step(), in slots of their own.
+inline constexpr std::size_t kMaxQueuedCommands = 8;
 /// Frames read by one poll() at most, so a flood cannot starve the step (the rest stay queued
 /// in the bus and are read next period).
 inline constexpr std::size_t kMaxFramesPerPoll = 256;
@@ -211,6 +214,8 @@ class FirmwareLoop {
 
   std::array<Queued, kMaxQueuedMessages> queue_{};
   std::size_t queued_ = 0;
+  std::array<hal::proto::Command, kMaxQueuedCommands> commands_{};
+  std::size_t commands_queued_ = 0;
   std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
 
   TimeNs topside_heartbeat_ns_ = 0;
