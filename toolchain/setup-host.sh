@@ -31,6 +31,10 @@ packages=(
   can-utils iproute2
   qemu-system-x86 busybox-static cpio gzip xz-utils
   valgrind clang-format
+  # clang 22 (Debian 12 ships it in bookworm-security, part of a default install's sources):
+  # libFuzzer, ASan/UBSan and RealtimeSanitizer runtimes for the fuzz and rtsan presets;
+  # llvm-22 for llvm-symbolizer (sanitizer reports with file:line)
+  clang-22 libclang-rt-22-dev llvm-22
 )
 if [ "$want_cross" -eq 1 ]; then
   packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user)

@@ -34,6 +34,7 @@
 #include "auv/firmware/time_base.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
+#include "auv/hal/nonblocking.hpp"
 #include "auv/hal/protocol.hpp"
 
 namespace auv::firmware {
@@ -127,10 +128,10 @@ class FirmwareLoop {
 
   /// Reads frames until the bus is empty, kMaxFramesPerPoll were read, or (stop_at_sync) a
   /// Sync frame was read.
-  PollResult poll(bool stop_at_sync);
+  PollResult poll(bool stop_at_sync) AUV_NONBLOCKING;
   /// One control step at bus time now_ns (non-decreasing between calls). step_index is echoed
   /// in ControllerStatus (lock-step: the Sync's index, so the simulator can match the answer).
-  void step(TimeNs now_ns, std::uint32_t step_index);
+  void step(TimeNs now_ns, std::uint32_t step_index) AUV_NONBLOCKING;
 
   /// The last act before the program exits (signal, duration, idle timeout, fatal error): sends
   /// disarmed, zero-thrust setpoints and a heartbeat in state kStopping, so the thrusters stop

@@ -1,0 +1,33 @@
+# tests/fuzz/: libFuzzer harnesses (AUV_FUZZ=ON, clang only; preset `fuzz`; docs/testing.md,
+# "Fuzzing"). The preset instruments the whole build with -fsanitize=fuzzer-no-link plus ASan and
+# UBSan; each harness links libFuzzer's main (-fsanitize=fuzzer). Every harness also gets a ctest
+# test (label fuzz) that runs it once over its seed corpus and its regressions, so a fixed finding
+# stays fixed: ctest --preset fuzz.
+set(AUV_FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+function(auv_add_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_include_directories(${name} PRIVATE ${AUV_FUZZ_DIR})
+  auv_warnings(${name})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  set(_dirs ${AUV_FUZZ_DIR}/corpus/${name})
+  if(EXISTS ${AUV_FUZZ_DIR}/regressions/${name})
+    list(APPEND _dirs ${AUV_FUZZ_DIR}/regressions/${name})
+  endif()
+  # -runs=0 with corpus directories: run every file once, no mutation.
+  add_test(NAME fuzz.${name}.corpus COMMAND ${name} -runs=0 ${_dirs})
+  set_tests_properties(fuzz.${name}.corpus PROPERTIES LABELS fuzz TIMEOUT 300)
+endfunction()
+
+auv_add_fuzzer(fuzz_firmware_rx SOURCES fuzz_firmware_rx.cpp LIBS auv_firmware)
+auv_add_fuzzer(fuzz_codec SOURCES fuzz_codec.cpp LIBS auv_hal)
+auv_add_fuzzer(fuzz_candump SOURCES fuzz_candump.cpp LIBS auv_hal)
+auv_add_fuzzer(fuzz_fw_config SOURCES fuzz_fw_config.cpp LIBS auv_firmware)
+if(TARGET auv_sim)
+  auv_add_fuzzer(fuzz_scenario SOURCES fuzz_scenario.cpp LIBS auv_sim)
+endif()
+add_custom_target(fuzzers DEPENDS fuzz_firmware_rx fuzz_codec fuzz_candump fuzz_fw_config
+                  $<$<TARGET_EXISTS:auv_sim>:fuzz_scenario>)
