@@ -87,6 +87,7 @@ TEST(CandumpParse, RejectsMalformedLinesWithAReason) {
       "(1.0) vcan0 123#000102030405060708",  // 9 bytes
       "(1.0) vcan0 123#zz",                  // not hex
       "(1.0) vcan0 123##100",                // CAN FD
+      "(171797062914.434710) vcan0 010#00",  // ns overflow int64 (fuzz finding: signed overflow)
   };
   for (const char* line : bad) {
     CandumpRecord r{};
