@@ -88,6 +88,8 @@ TEST(CandumpParse, RejectsMalformedLinesWithAReason) {
       "(1.0) vcan0 123#zz",                  // not hex
       "(1.0) vcan0 123##100",                // CAN FD
       "(171797062914.434710) vcan0 010#00",  // ns overflow int64 (fuzz finding: signed overflow)
+      "(0.-250100) vcan0 010#00",            // negative fraction (fuzz finding: time < 0)
+      "(-0.250100) vcan0 010#00",            // "-0" seconds
   };
   for (const char* line : bad) {
     CandumpRecord r{};
