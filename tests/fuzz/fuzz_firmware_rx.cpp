@@ -30,12 +30,11 @@ namespace hal = auv::hal;
 namespace proto = auv::hal::proto;
 using auv::fuzz::Reader;
 
-/// The configurations byte 0 selects from: the shipped config (navigation filter), the hold
-/// estimator with every sensor required, and the hold estimator with the failsafe at zero thrust.
-/// (velocity_policy = "model" is left out while issue 12's unbounded predicted_velocity loop is
-/// open: tests/fuzz/regressions/firmware_rx/README.md.)
-const std::array<fw::FirmwareConfig, 3>& configs() {
-  static const std::array<fw::FirmwareConfig, 3> all = [] {
+/// The configurations byte 0 selects from: 0 the shipped config (navigation filter), 1 the hold
+/// estimator with every sensor required, 2 the same with the failsafe at zero thrust, 3 the model
+/// estimator (velocity_policy = "model", bounded propagation) with every sensor required.
+const std::array<fw::FirmwareConfig, 4>& configs() {
+  static const std::array<fw::FirmwareConfig, 4> all = [] {
     fw::FirmwareConfig shipped;
     std::string err;
     if (!fw::load_config(AUV_FW_DEFAULT_CONFIG, shipped, err)) {
@@ -47,7 +46,9 @@ const std::array<fw::FirmwareConfig, 3>& configs() {
     hold.sensors.required.fill(true);
     fw::FirmwareConfig zero = hold;
     zero.failsafe.action = fw::FailsafeAction::kZeroThrust;
-    return std::array<fw::FirmwareConfig, 3>{shipped, hold, zero};
+    fw::FirmwareConfig model = hold;
+    model.sensors.velocity_policy = fw::VelocityPolicy::kModel;
+    return std::array<fw::FirmwareConfig, 4>{shipped, hold, zero, model};
   }();
   return all;
 }
@@ -116,6 +117,11 @@ class Session {
           break;
       }
     }
+    // The clean stop: disarmed, zero-thrust setpoints whatever state the input left.
+    loop_.shutdown(fw::StopReason::kSignal);
+    AUV_FUZZ_CHECK(loop_.modes().mode() == fw::Mode::kDisarmed);
+    drain();
+    drain_events();
   }
 
  private:
@@ -259,6 +265,20 @@ class Session {
       }
     }
     drain();
+    drain_events();
+  }
+
+  /// The logger thread's side: every event the loop queued formats into a bounded line.
+  void drain_events() {
+    fw::LoopEvent e;
+    std::array<char, 512> line{};
+    while (loop_.events().try_pop(e)) {
+      const std::size_t n = fw::format_event(e, line.data(), line.size());
+      AUV_FUZZ_CHECK(n < line.size());
+      AUV_FUZZ_CHECK(line[n] == '\0');
+      std::array<char, 24> short_line{};  // truncation stays inside the buffer
+      AUV_FUZZ_CHECK(fw::format_event(e, short_line.data(), short_line.size()) < short_line.size());
+    }
   }
 
   /// Frames the firmware sent: every setpoint frame decodes, and one without the armed flag (or

@@ -37,7 +37,7 @@ def repeat(n):
 
 def firmware_rx_seeds():
     seeds = {}
-    for cfg in range(3):
+    for cfg in range(4):
         seeds[f"healthy_cfg{cfg}"] = bytes([cfg]) + repeat(40)
         seeds[f"mission_cfg{cfg}"] = (bytes([cfg]) + repeat(10) + command(ARM) + repeat(5) +
                                       command(START) + repeat(60) + command(HOLD) + repeat(10) +
@@ -52,6 +52,10 @@ def firmware_rx_seeds():
                            bytes([STEP_ABS]) + u32(0xFFFFFFFF) + repeat(5) +
                            bytes([STEP_DELTA]) + u16(-30000) + repeat(5) +
                            bytes([STEP_ABS]) + u32(1000) + repeat(5))
+    # a new time base far ahead (three Syncs one period apart) with the model estimator
+    seeds["reanchor_far_model"] = (bytes([3]) + repeat(10) + command(ARM) + repeat(3) + b"".join(
+        bytes([STEP_ABS]) + u32(0xF0000000 + 50 * k) + bytes([HEALTHY]) for k in range(6)) +
+                                   repeat(5))
     # every message once, in range, fresh sample time, between healthy steps
     typed = b"".join(bytes([TYPED, i, 1]) + u32(0x9E3779B9 * (i + 1)) * 8 + repeat(1)
                      for i in range(31))
