@@ -90,6 +90,7 @@ TEST(CandumpParse, RejectsMalformedLinesWithAReason) {
       "(171797062914.434710) vcan0 010#00",  // ns overflow int64 (fuzz finding: signed overflow)
       "(0.-250100) vcan0 010#00",            // negative fraction (fuzz finding: time < 0)
       "(-0.250100) vcan0 010#00",            // "-0" seconds
+      "(1.0) vcan0 20000004#R",              // error frame marked remote (fuzz: no round trip)
   };
   for (const char* line : bad) {
     CandumpRecord r{};
