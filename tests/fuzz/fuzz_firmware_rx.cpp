@@ -7,9 +7,10 @@
 //   - only Sync frames advance the step count: poll() reports no more Syncs than Sync-ID frames
 //     were sent, and the loop's step counter equals the step() calls made.
 //
-// Input format (tests/fuzz/README.md has the byte-level table; tests/fuzz/make_seeds.py writes
-// the seeds): byte 0 picks the configuration, then a list of operations, each an opcode byte
-// followed by its operands (little-endian; reads past the end are 0).
+// Input format (enum Op below; tests/fuzz/make_seeds.py writes seeds in it): byte 0 picks the
+// configuration (configs()), then a list of operations, each an opcode byte (mod 8) followed by
+// its operands (little-endian; reads past the end are 0), at most kMaxStepsPerInput steps. At
+// the end the loop is shut down (the clean stop) and must be disarmed with zero setpoints.
 #include <array>
 #include <cmath>
 #include <cstdint>
