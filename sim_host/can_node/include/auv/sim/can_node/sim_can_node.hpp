@@ -160,7 +160,6 @@ class SimCanNode {
   std::array<TimeNs, firmware::kSetpointFrames> group_rx_ns_{};
   std::array<bool, firmware::kSetpointFrames> group_seen_{};
   firmware::ThrustVec thrust_n_;
-  double max_thrust_scale_ = 1.0;
 
   TimeNs next_heartbeat_ns_ = 0;
   TimeNs next_telemetry_ns_ = 0;
