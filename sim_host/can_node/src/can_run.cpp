@@ -20,7 +20,6 @@
 namespace auv::sim::can_node {
 namespace {
 
-constexpr TimeNs kNsPerS = 1'000'000'000;
 
 TimeNs s_to_ns(double s) {
   return static_cast<TimeNs>(std::llround(s * 1e9));
