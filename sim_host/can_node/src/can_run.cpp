@@ -20,7 +20,6 @@
 namespace auv::sim::can_node {
 namespace {
 
-
 TimeNs s_to_ns(double s) {
   return static_cast<TimeNs>(std::llround(s * 1e9));
 }
