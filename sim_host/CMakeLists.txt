@@ -11,9 +11,12 @@ add_library(auv_sim STATIC
   src/output.cpp
   src/plant.cpp
   src/runner.cpp
-  src/scenario.cpp)
+  src/scenario.cpp
+  src/sweep.cpp)
 target_include_directories(auv_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE auv_hal tomlplusplus::tomlplusplus)
+find_package(Threads REQUIRED)
+target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE auv_hal tomlplusplus::tomlplusplus
+                      Threads::Threads)
 auv_warnings(auv_sim)
 
 # The plots need a python3 that can import matplotlib. A pyenv or venv python3 first on PATH may
@@ -47,7 +50,7 @@ add_library(auv_sim_firmware STATIC src/firmware_thrusters.cpp)
 target_link_libraries(auv_sim_firmware PUBLIC auv_sim auv_firmware)
 auv_warnings(auv_sim_firmware)
 
-add_executable(auv-sim app/main.cpp app/run_command.cpp)
+add_executable(auv-sim app/main.cpp app/run_command.cpp app/sweep_command.cpp)
 target_link_libraries(auv-sim PRIVATE auv_sim auv_sim_firmware CLI11::CLI11)
 target_compile_definitions(auv-sim PRIVATE
   AUV_SIM_PYTHON="${AUV_SIM_PYTHON}"
@@ -56,7 +59,7 @@ auv_warnings(auv-sim)
 # GCC 12 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
 # header-only parser (a false positive in third-party code); only the CLI translation units
 # that include CLI11 drop that one warning.
-set_source_files_properties(app/main.cpp app/run_command.cpp PROPERTIES
+set_source_files_properties(app/main.cpp app/run_command.cpp app/sweep_command.cpp PROPERTIES
   COMPILE_OPTIONS -Wno-null-dereference)
 
 # `cmake --build <dir> --target results`: runs every scenario and regenerates docs/results.md

@@ -1,9 +1,10 @@
-// auv-sim: the host plant simulator's command line. Subcommands: run (run_command.hpp) and,
+// auv-sim: the host plant simulator's command line. Subcommands: run (run_command.hpp), sweep (sweep_command.hpp) and,
 // when sim_host/can_node/ is built, can (auv/sim/can_node/can_command.hpp).
 #include <CLI/CLI.hpp>
 
 #include "auv/hal/cli.hpp"
 #include "run_command.hpp"
+#include "sweep_command.hpp"
 #ifdef AUV_SIM_HAVE_CAN_NODE
 #include "auv/sim/can_node/can_command.hpp"
 #endif
@@ -13,6 +14,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = 0;
   auv::sim::app::add_run_command(app, &exit_code);
+  auv::sim::app::add_sweep_command(app, &exit_code);
 #ifdef AUV_SIM_HAVE_CAN_NODE
   auv::sim::app::add_can_command(app, &exit_code);
 #endif

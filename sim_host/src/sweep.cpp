@@ -1,0 +1,812 @@
+#include "auv/sim/sweep.hpp"
+
+#include <toml++/toml.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <random>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "auv/hal/text_file.hpp"
+#include "auv/sim/measurement.hpp"
+#include "auv/sim/runner.hpp"
+#include "auv/sim/scenario.hpp"
+
+namespace auv::sim {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Shortest of 15, 16, 17 significant digits that reads back as the same double (TOML float).
+std::string toml_float(const double v) {
+  if (std::isinf(v)) {
+    return v > 0.0 ? "inf" : "-inf";
+  }
+  if (std::isnan(v)) {
+    return "nan";
+  }
+  char buf[40];
+  for (const int digits : {15, 16, 17}) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) {
+      break;
+    }
+  }
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) {
+    s += ".0";
+  }
+  return s;
+}
+
+/// A TOML value as the text a --set takes.
+std::string value_text(const toml::node& n) {
+  if (const auto* f = n.as_floating_point(); f != nullptr) {
+    return toml_float(f->get());
+  }
+  if (const auto* i = n.as_integer(); i != nullptr) {
+    return std::to_string(i->get());
+  }
+  if (const auto* b = n.as_boolean(); b != nullptr) {
+    return b->get() ? "true" : "false";
+  }
+  std::ostringstream os;
+  if (const toml::array* a = n.as_array(); a != nullptr) {
+    os << toml::toml_formatter(*a, toml::format_flags::none);
+  } else if (const auto* s = n.as_string(); s != nullptr) {
+    os << toml::toml_formatter(*s, toml::format_flags::none);
+  } else {
+    os << "?";
+  }
+  return os.str();
+}
+
+std::string stem_of(const std::string& path) {
+  std::string base = fs::path(path).filename().string();
+  const std::size_t dot = base.find_last_of('.');
+  if (dot != std::string::npos && dot != 0) {
+    base = base.substr(0, dot);
+  }
+  return base;
+}
+
+/// Reads the leaves of `t` (a [grid] or [random.keys] table) into axes; nested tables give
+/// dotted keys ([grid.gains] delta = [...] is "gains.delta").
+bool read_axes(const toml::table& t, const std::string& prefix, const bool random,
+               const std::string& where, std::vector<SweepAxis>& out, std::string& err) {
+  for (const auto& [k, v] : t) {
+    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (const toml::table* sub = v.as_table(); sub != nullptr) {
+      const bool is_range = sub->size() == 2 && sub->contains("min") && sub->contains("max");
+      if (!(random && is_range)) {
+        if (!read_axes(*sub, key, random, where, out, err)) {
+          return false;
+        }
+        continue;
+      }
+      const auto lo = (*sub)["min"].value<double>();
+      const auto hi = (*sub)["max"].value<double>();
+      if (!lo || !hi || !std::isfinite(*lo) || !std::isfinite(*hi) || *lo > *hi) {
+        err = where + " key '" + key + "': a range needs finite numbers min <= max";
+        return false;
+      }
+      SweepAxis a;
+      a.key = key;
+      a.is_range = true;
+      a.min = *lo;
+      a.max = *hi;
+      out.push_back(a);
+      continue;
+    }
+    const toml::array* arr = v.as_array();
+    if (arr == nullptr || arr->empty()) {
+      err = where + " key '" + key + "': expected a non-empty list of values" +
+            (random ? " or a range {min = ..., max = ...}" : "");
+      return false;
+    }
+    if (key == "sim.controllers") {
+      err = where + " key 'sim.controllers': name the controllers with the top-level 'controllers'";
+      return false;
+    }
+    SweepAxis a;
+    a.key = key;
+    for (const toml::node& e : *arr) {
+      if (e.is_table()) {
+        err = where + " key '" + key + "': a value may not be a table";
+        return false;
+      }
+      a.values.push_back(value_text(e));
+    }
+    out.push_back(a);
+  }
+  return true;
+}
+
+std::string json_escape(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string json_num(const double v) {
+  if (!std::isfinite(v)) {
+    return "null";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string csv_num(const double v) {
+  if (!std::isfinite(v)) {
+    return "nan";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+/// RFC 4180 field: quoted when it holds a comma, a quote or a newline.
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) {
+    return s;
+  }
+  std::string out = "\"";
+  for (const char c : s) {
+    out += c;
+    if (c == '"') {
+      out += '"';
+    }
+  }
+  return out + "\"";
+}
+
+/// Reads the JSON string starting at text[pos] == '"'; advances pos past it.
+bool read_json_string(const std::string& text, std::size_t& pos, std::string& out) {
+  if (pos >= text.size() || text[pos] != '"') {
+    return false;
+  }
+  out.clear();
+  for (++pos; pos < text.size(); ++pos) {
+    const char c = text[pos];
+    if (c == '"') {
+      ++pos;
+      return true;
+    }
+    if (c != '\\') {
+      out += c;
+      continue;
+    }
+    if (++pos >= text.size()) {
+      return false;
+    }
+    const char e = text[pos];
+    if (e == 'n') {
+      out += '\n';
+    } else if (e == 'u' && pos + 4 < text.size()) {
+      out += static_cast<char>(std::strtol(text.substr(pos + 1, 4).c_str(), nullptr, 16));
+      pos += 4;
+    } else {
+      out += e;
+    }
+  }
+  return false;
+}
+
+/// The array of strings under "name" in a case JSON (the format case_json() writes).
+bool json_string_array(const std::string& text, const std::string& name,
+                       std::vector<std::string>& out) {
+  const std::string tag = "\"" + name + "\": [";
+  std::size_t pos = text.find(tag);
+  if (pos == std::string::npos) {
+    return false;
+  }
+  pos += tag.size();
+  out.clear();
+  for (;;) {
+    while (pos < text.size() && std::isspace(static_cast<unsigned char>(text[pos])) != 0) {
+      ++pos;
+    }
+    if (pos >= text.size()) {
+      return false;
+    }
+    if (text[pos] == ']') {
+      return true;
+    }
+    if (text[pos] == ',') {
+      ++pos;
+      continue;
+    }
+    std::string s;
+    if (!read_json_string(text, pos, s)) {
+      return false;
+    }
+    out.push_back(std::move(s));
+  }
+}
+
+std::vector<std::string> axis_assignments(const SweepSpec& spec, const SweepCase& c) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < spec.axes.size(); ++i) {
+    out.push_back(spec.axes[i].key + "=" + c.values[i]);
+  }
+  return out;
+}
+
+/// One row per controller for results.csv.
+std::vector<std::string> csv_rows(const SweepCase& c, const std::vector<ControllerMetrics>& ms) {
+  std::vector<std::string> rows;
+  for (const ControllerMetrics& m : ms) {
+    std::string row = std::to_string(c.index);
+    for (const std::string& v : c.values) {
+      row += "," + csv_field(v);
+    }
+    const double tv = m.axes[0].control_tv_per_s + m.axes[1].control_tv_per_s +
+                      m.axes[2].control_tv_per_s;
+    row += "," + std::string(control::to_string(m.kind)) + "," + (m.diverged ? "1" : "0") + "," +
+           csv_num(m.position_rms_after_transient_m) + "," +
+           csv_num(m.position_rms_after_disturbance_m) + "," +
+           csv_num(m.position_max_after_transient_m) + "," + csv_num(tv);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+std::string case_json(const SweepSpec& spec, const SweepCase& c,
+                      const std::vector<ControllerMetrics>& ms, const double wall_s) {
+  std::ostringstream o;
+  o << "{\n  \"sweep\": \"" << json_escape(spec.name) << "\",\n  \"case\": " << c.index
+    << ",\n  \"scenario\": \"" << json_escape(spec.scenario_path) << "\",\n  \"overrides\": [";
+  const std::vector<std::string> a = axis_assignments(spec, c);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    o << (i == 0 ? "\"" : ", \"") << json_escape(a[i]) << "\"";
+  }
+  o << "],\n  \"controllers\": [\n";
+  for (std::size_t i = 0; i < ms.size(); ++i) {
+    const ControllerMetrics& m = ms[i];
+    o << "    {\"name\": \"" << control::to_string(m.kind)
+      << "\", \"diverged\": " << (m.diverged ? "true" : "false")
+      << ", \"position_rms_after_transient_m\": " << json_num(m.position_rms_after_transient_m)
+      << ", \"position_rms_after_disturbance_m\": "
+      << json_num(m.position_rms_after_disturbance_m)
+      << ", \"position_max_after_transient_m\": " << json_num(m.position_max_after_transient_m)
+      << ", \"position_max_after_disturbance_m\": "
+      << json_num(m.position_max_after_disturbance_m) << ", \"control_tv_per_s\": ["
+      << json_num(m.axes[0].control_tv_per_s) << ", " << json_num(m.axes[1].control_tv_per_s)
+      << ", " << json_num(m.axes[2].control_tv_per_s) << ", "
+      << json_num(m.axes[3].control_tv_per_s) << "]}" << (i + 1 < ms.size() ? "," : "") << "\n";
+  }
+  o << "  ],\n  \"wall_time_s\": " << json_num(wall_s) << ",\n  \"csv_rows\": [\n";
+  const std::vector<std::string> rows = csv_rows(c, ms);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    o << "    \"" << json_escape(rows[i]) << "\"" << (i + 1 < rows.size() ? "," : "") << "\n";
+  }
+  o << "  ]\n}\n";
+  return o.str();
+}
+
+std::string case_path(const std::string& dir, const std::size_t index) {
+  return dir + "/cases/" + std::to_string(index) + ".json";
+}
+
+/// Writes `text` to `path` through a temp file in the same folder and a rename.
+std::string write_atomically(const std::string& path, const std::string& text, unsigned worker) {
+  const std::string tmp =
+      path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(worker);
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    return tmp + ": cannot open for writing: " + std::strerror(errno);
+  }
+  const bool wrote = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (std::fclose(f) != 0 || !wrote) {
+    std::remove(tmp.c_str());
+    return tmp + ": write error";
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    return path + ": rename failed: " + ec.message();
+  }
+  return {};
+}
+
+/// Reads the complete case JSONs of DIR/cases. `rows[index]` = its CSV rows. Error when a file
+/// does not match this spec (other overrides or controllers).
+std::string read_done(const SweepSpec& spec, const std::string& dir,
+                      std::map<std::size_t, std::vector<std::string>>& rows) {
+  const std::size_t n = sweep_case_count(spec);
+  std::error_code ec;
+  fs::directory_iterator it(dir + "/cases", ec);
+  if (ec) {
+    return {};  // no folder yet: nothing done
+  }
+  for (const fs::directory_entry& e : it) {
+    const std::string fname = e.path().filename().string();
+    if (fname.size() < 6 || fname.substr(fname.size() - 5) != ".json" ||
+        fname.find_first_not_of("0123456789") != fname.size() - 5) {
+      continue;  // temp files of a killed run, anything else
+    }
+    const std::size_t index = std::stoull(fname.substr(0, fname.size() - 5));
+    std::string text;
+    std::string err;
+    if (!hal::read_text_file(e.path().string(), text, err)) {
+      return err;
+    }
+    std::vector<std::string> overrides;
+    std::vector<std::string> case_rows;
+    if (!json_string_array(text, "overrides", overrides) ||
+        !json_string_array(text, "csv_rows", case_rows)) {
+      return e.path().string() + ": not a case file of auv-sim sweep";
+    }
+    if (index >= n || overrides != axis_assignments(spec, sweep_case(spec, index)) ||
+        case_rows.size() != spec.controllers.size()) {
+      return e.path().string() +
+             ": written by another sweep spec (its case, overrides or controllers differ from " +
+             spec.path + "); use another --out or remove " + dir;
+    }
+    rows[index] = std::move(case_rows);
+  }
+  return {};
+}
+
+std::string write_csv(const SweepSpec& spec, const std::string& dir,
+                      const std::map<std::size_t, std::vector<std::string>>& rows) {
+  std::string text = sweep_csv_header(spec) + "\n";
+  for (const auto& [index, case_rows] : rows) {
+    for (const std::string& r : case_rows) {
+      text += r + "\n";
+    }
+  }
+  return write_atomically(dir + "/results.csv", text, 9999);
+}
+
+std::string format_duration(const double s) {
+  char buf[32];
+  if (!std::isfinite(s)) {
+    return "?";
+  }
+  if (s < 120.0) {
+    std::snprintf(buf, sizeof buf, "%.0f s", s);
+  } else {
+    std::snprintf(buf, sizeof buf, "%.1f min", s / 60.0);
+  }
+  return buf;
+}
+
+}  // namespace
+
+bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& error) {
+  spec = SweepSpec{};
+  spec.path = path;
+  spec.name = stem_of(path);
+  std::string text;
+  if (!hal::read_text_file(path, text, error)) {
+    error += " (sweep spec)";
+    return false;
+  }
+  if (const std::string bad = hal::utf8_error(text); !bad.empty()) {
+    error = path + ": " + bad;
+    return false;
+  }
+  toml::table root;
+  try {
+    root = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << path << ":" << e.source().begin.line << ":" << e.source().begin.column
+       << ": TOML syntax error: " << e.description();
+    error = os.str();
+    return false;
+  }
+  const std::string where = path + ":";
+  for (const auto& [k, v] : root) {
+    static const std::set<std::string> kKnown = {"description", "scenario", "controllers",
+                                                 "set",         "grid",     "random"};
+    if (kKnown.count(std::string(k.str())) == 0) {
+      error = where + " unknown key '" + std::string(k.str()) +
+              "' (known: description, scenario, controllers, [set], [grid], [random])";
+      return false;
+    }
+  }
+  const auto scenario = root["scenario"].value<std::string>();
+  if (!scenario) {
+    error = where + " key 'scenario': missing or not a string (the base scenario file, relative "
+                    "to the spec's folder)";
+    return false;
+  }
+  const fs::path base = fs::path(*scenario).is_absolute()
+                            ? fs::path(*scenario)
+                            : fs::path(path).parent_path() / *scenario;
+  spec.scenario_path = base.lexically_normal().string();
+
+  const toml::array* ctl = root["controllers"].as_array();
+  if (ctl == nullptr || ctl->empty()) {
+    error = where + " key 'controllers': missing or empty (a list, e.g. [\"gsta_tde\", \"tdc\"])";
+    return false;
+  }
+  std::string joined;
+  for (const toml::node& n : *ctl) {
+    if (!n.is_string()) {
+      error = where + " key 'controllers': expected a list of strings";
+      return false;
+    }
+    joined += (joined.empty() ? "" : ",") + n.as_string()->get();
+  }
+  std::string err;
+  const auto kinds = parse_controller_list(joined, err);
+  if (!kinds) {
+    error = where + " key 'controllers': " + err;
+    return false;
+  }
+  spec.controllers = *kinds;
+
+  if (const toml::node* set = root.get("set"); set != nullptr) {
+    if (!set->is_table()) {
+      error = where + " key 'set': expected a table of scenario keys";
+      return false;
+    }
+    // [set] leaves are single values applied to every case.
+    const std::function<bool(const toml::table&, const std::string&)> walk =
+        [&](const toml::table& t, const std::string& prefix) {
+          for (const auto& [k, v] : t) {
+            const std::string key =
+                prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+            if (const toml::table* sub = v.as_table(); sub != nullptr) {
+              if (!walk(*sub, key)) {
+                return false;
+              }
+            } else {
+              if (key == "sim.controllers") {
+                error = where + " [set] key 'sim.controllers': use the top-level 'controllers'";
+                return false;
+              }
+              spec.fixed_overrides.push_back(key + "=" + value_text(v));
+            }
+          }
+          return true;
+        };
+    if (!walk(*set->as_table(), "")) {
+      return false;
+    }
+  }
+
+  const toml::node* grid = root.get("grid");
+  const toml::node* random = root.get("random");
+  if ((grid == nullptr) == (random == nullptr)) {
+    error = where + " needs exactly one of [grid] (per key a list of values) and [random] "
+                    "(cases, seed, [random.keys])";
+    return false;
+  }
+  if (grid != nullptr) {
+    spec.mode = SweepMode::kGrid;
+    if (!grid->is_table() || !read_axes(*grid->as_table(), "", false, where + " [grid]",
+                                        spec.axes, error)) {
+      if (error.empty()) {
+        error = where + " key 'grid': expected a table";
+      }
+      return false;
+    }
+  } else {
+    spec.mode = SweepMode::kRandom;
+    const toml::table* r = random->as_table();
+    if (r == nullptr) {
+      error = where + " key 'random': expected a table";
+      return false;
+    }
+    for (const auto& [k, v] : *r) {
+      const std::string key(k.str());
+      if (key != "cases" && key != "seed" && key != "keys") {
+        error = where + " [random] unknown key '" + key + "' (known: cases, seed, keys)";
+        return false;
+      }
+    }
+    const auto cases = (*r)["cases"].value<std::int64_t>();
+    if (!(*r)["cases"].is_integer() || !cases || *cases < 1 ||
+        static_cast<std::uint64_t>(*cases) > kMaxSweepCases) {
+      error = where + " [random] key 'cases': expected an integer in [1, " +
+              std::to_string(kMaxSweepCases) + "]";
+      return false;
+    }
+    spec.random_cases = static_cast<std::size_t>(*cases);
+    const auto seed = (*r)["seed"].value<std::int64_t>();
+    if (!(*r)["seed"].is_integer() || !seed || *seed < 0) {
+      error = where + " [random] key 'seed': expected an integer >= 0";
+      return false;
+    }
+    spec.seed = static_cast<std::uint64_t>(*seed);
+    const toml::table* keys = (*r)["keys"].as_table();
+    if (keys == nullptr ||
+        !read_axes(*keys, "", true, where + " [random.keys]", spec.axes, error)) {
+      if (error.empty()) {
+        error = where + " [random] needs a table [random.keys] of swept keys";
+      }
+      return false;
+    }
+  }
+  if (spec.axes.empty()) {
+    error = where + " no swept key: give at least one key in [grid] or [random.keys]";
+    return false;
+  }
+  if (spec.mode == SweepMode::kGrid) {
+    double product = 1.0;
+    for (const SweepAxis& a : spec.axes) {
+      product *= static_cast<double>(a.values.size());
+    }
+    if (product > static_cast<double>(kMaxSweepCases)) {
+      error = where + " [grid] expands to " + toml_float(product) + " cases: at most " +
+              std::to_string(kMaxSweepCases);
+      return false;
+    }
+  }
+  return true;
+}
+
+std::size_t sweep_case_count(const SweepSpec& spec) {
+  if (spec.mode == SweepMode::kRandom) {
+    return spec.random_cases;
+  }
+  std::size_t n = 1;
+  for (const SweepAxis& a : spec.axes) {
+    n *= a.values.size();
+  }
+  return n;
+}
+
+SweepCase sweep_case(const SweepSpec& spec, const std::size_t index) {
+  SweepCase c;
+  c.index = index;
+  c.values.resize(spec.axes.size());
+  if (spec.mode == SweepMode::kGrid) {
+    std::size_t rest = index;
+    for (std::size_t i = spec.axes.size(); i-- > 0;) {
+      const std::size_t n = spec.axes[i].values.size();
+      c.values[i] = spec.axes[i].values[rest % n];
+      rest /= n;
+    }
+    return c;
+  }
+  std::seed_seq seq{static_cast<std::uint32_t>(spec.seed & 0xFFFFFFFFU),
+                    static_cast<std::uint32_t>(spec.seed >> 32U),
+                    static_cast<std::uint32_t>(index & 0xFFFFFFFFU),
+                    static_cast<std::uint32_t>(static_cast<std::uint64_t>(index) >> 32U)};
+  std::mt19937_64 rng(seq);
+  for (std::size_t i = 0; i < spec.axes.size(); ++i) {
+    const SweepAxis& a = spec.axes[i];
+    const std::uint64_t draw = rng();
+    if (a.is_range) {
+      const double u = static_cast<double>(draw >> 11U) * 0x1.0p-53;
+      c.values[i] = toml_float(a.min + (a.max - a.min) * u);
+    } else {
+      c.values[i] = a.values[static_cast<std::size_t>(draw % a.values.size())];
+    }
+  }
+  return c;
+}
+
+std::vector<std::string> sweep_case_overrides(const SweepSpec& spec, const SweepCase& c) {
+  std::vector<std::string> out = spec.fixed_overrides;
+  const std::vector<std::string> a = axis_assignments(spec, c);
+  out.insert(out.end(), a.begin(), a.end());
+  std::string list = "[";
+  for (std::size_t i = 0; i < spec.controllers.size(); ++i) {
+    list += (i == 0 ? "\"" : ", \"") + std::string(control::to_string(spec.controllers[i])) + "\"";
+  }
+  out.push_back("sim.controllers=" + list + "]");
+  return out;
+}
+
+std::string validate_sweep_cases(const SweepSpec& spec, const std::optional<std::size_t> only) {
+  std::string text;
+  std::string err;
+  if (!hal::read_text_file(spec.scenario_path, text, err)) {
+    return spec.path + ": key 'scenario': " + err + " (scenario file)";
+  }
+  const std::size_t n = sweep_case_count(spec);
+  const std::size_t first = only ? *only : 0;
+  const std::size_t last = only ? *only + 1 : n;
+  for (std::size_t k = first; k < last; ++k) {
+    const SweepCase c = sweep_case(spec, k);
+    const ScenarioLoad load =
+        load_scenario_text(text, spec.scenario_path, sweep_case_overrides(spec, c));
+    if (!load.config) {
+      std::string a;
+      for (const std::string& s : axis_assignments(spec, c)) {
+        a += (a.empty() ? "" : ", ") + s;
+      }
+      return "case " + std::to_string(k) + " (" + a + "): " + load.error;
+    }
+  }
+  return {};
+}
+
+std::string sweep_csv_header(const SweepSpec& spec) {
+  std::string h = "case";
+  for (const SweepAxis& a : spec.axes) {
+    h += "," + csv_field(a.key);
+  }
+  return h +
+         ",controller,diverged,position_rms_after_transient_m,position_rms_after_disturbance_m,"
+         "position_max_after_transient_m,force_tv_xyz_n_per_s";
+}
+
+std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSummary& summary) {
+  const auto t0 = std::chrono::steady_clock::now();
+  summary = SweepSummary{};
+  const std::size_t n = sweep_case_count(spec);
+  summary.total = n;
+  std::error_code ec;
+  fs::create_directories(opt.out_dir + "/cases", ec);
+  if (ec) {
+    return opt.out_dir + "/cases: cannot create directory: " + ec.message();
+  }
+  std::string base_text;
+  std::string err;
+  if (!hal::read_text_file(spec.scenario_path, base_text, err)) {
+    return err;
+  }
+  std::map<std::size_t, std::vector<std::string>> done;
+  if (std::string e = read_done(spec, opt.out_dir, done); !e.empty()) {
+    return e;
+  }
+  std::vector<std::size_t> pending;
+  if (opt.only_case) {
+    if (done.count(*opt.only_case) == 0) {
+      pending.push_back(*opt.only_case);
+    }
+    summary.skipped = pending.empty() ? 1 : 0;
+  } else {
+    for (std::size_t k = 0; k < n; ++k) {
+      if (done.count(k) == 0) {
+        pending.push_back(k);
+      }
+    }
+    summary.skipped = done.size();
+  }
+
+  // results.csv: rebuilt from the complete case files (no duplicate, no lost row), then rows are
+  // appended as cases finish. A case's JSON is renamed into place before its rows are appended,
+  // so a kill in between loses nothing: the next start rebuilds from the JSON.
+  std::FILE* csv = nullptr;
+  const std::string csv_path = opt.out_dir + "/results.csv";
+  if (!opt.only_case) {
+    if (std::string e = write_csv(spec, opt.out_dir, done); !e.empty()) {
+      return e;
+    }
+    csv = std::fopen(csv_path.c_str(), "ab");
+    if (csv == nullptr) {
+      return csv_path + ": cannot open for appending: " + std::strerror(errno);
+    }
+  }
+
+  std::mutex mu;
+  std::condition_variable cv;
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> stop{false};
+  std::size_t finished = 0;
+  std::string first_error;
+  const unsigned jobs =
+      std::max(1U, std::min<unsigned>(opt.jobs, static_cast<unsigned>(pending.size())));
+
+  const auto worker = [&](const unsigned id) {
+    IdealMeasurement measurement;
+    for (;;) {
+      const std::size_t slot = next.fetch_add(1);
+      if (slot >= pending.size() || stop.load()) {
+        return;
+      }
+      const SweepCase c = sweep_case(spec, pending[slot]);
+      std::string e;
+      std::string json;
+      std::vector<ControllerMetrics> metrics;
+      try {
+        const auto c0 = std::chrono::steady_clock::now();
+        const ScenarioLoad load =
+            load_scenario_text(base_text, spec.scenario_path, sweep_case_overrides(spec, c));
+        if (!load.config) {
+          e = "case " + std::to_string(c.index) + ": " + load.error;
+        } else {
+          const ScenarioRun run = run_scenario(*load.config, measurement);
+          metrics = compute_metrics(*load.config, run);
+          const double wall =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+          json = case_json(spec, c, metrics, wall);
+          e = write_atomically(case_path(opt.out_dir, c.index), json, id);
+        }
+      } catch (const std::exception& ex) {
+        e = "case " + std::to_string(c.index) + ": " + ex.what();
+      }
+      const std::lock_guard<std::mutex> lock(mu);
+      if (!e.empty()) {
+        if (first_error.empty()) {
+          first_error = e;
+        }
+        stop.store(true);
+      } else {
+        if (csv != nullptr) {
+          for (const std::string& r : csv_rows(c, metrics)) {
+            std::fputs(r.c_str(), csv);
+            std::fputc('\n', csv);
+          }
+          std::fflush(csv);
+        }
+        done[c.index] = csv_rows(c, metrics);
+        ++finished;
+      }
+      cv.notify_one();
+    }
+  };
+
+  std::vector<std::thread> threads;
+  for (unsigned i = 0; i < jobs && !pending.empty(); ++i) {
+    threads.emplace_back(worker, i);
+  }
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    auto last_print = std::chrono::steady_clock::now();
+    const auto print = [&]() {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double rate = el > 0.0 ? static_cast<double>(finished) / el : 0.0;
+      const double eta =
+          rate > 0.0 ? static_cast<double>(pending.size() - finished) / rate : std::numeric_limits<double>::infinity();
+      std::fprintf(stderr,
+                   "auv-sim sweep: %zu/%zu cases done (%zu resumed), %.1f cases/s, ETA %s\n",
+                   summary.skipped + finished, opt.only_case ? std::size_t{1} : n,
+                   summary.skipped, rate, format_duration(eta).c_str());
+    };
+    while (finished < pending.size() && !stop.load()) {
+      cv.wait_for(lock, std::chrono::milliseconds(500));
+      const auto now = std::chrono::steady_clock::now();
+      if (opt.progress && now - last_print >= std::chrono::seconds(1)) {
+        print();
+        last_print = now;
+      }
+    }
+    if (opt.progress && !pending.empty() && !opt.only_case) {
+      print();
+    }
+  }
+  for (std::thread& t : threads) {
+    t.join();
+  }
+  summary.ran = finished;
+  if (csv != nullptr && std::fclose(csv) != 0 && first_error.empty()) {
+    first_error = csv_path + ": write error";
+  }
+  // Every case complete: rewrite the table in case order, so it is the same bytes however the
+  // cases were run (threads, --case jobs on many machines, resumed).
+  if (first_error.empty() && !opt.only_case) {
+    first_error = write_csv(spec, opt.out_dir, done);
+  }
+  summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return first_error;
+}
+
+}  // namespace auv::sim
