@@ -67,7 +67,11 @@ std::string value_text(const toml::node& n) {
   }
   std::ostringstream os;
   if (const toml::array* a = n.as_array(); a != nullptr) {
-    os << toml::toml_formatter(*a, toml::format_flags::none);
+    os << "[";
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      os << (i == 0 ? "" : ", ") << value_text((*a)[i]);
+    }
+    os << "]";
   } else if (const auto* s = n.as_string(); s != nullptr) {
     os << toml::toml_formatter(*s, toml::format_flags::none);
   } else {
@@ -561,7 +565,9 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
       product *= static_cast<double>(a.values.size());
     }
     if (product > static_cast<double>(kMaxSweepCases)) {
-      error = where + " [grid] expands to " + toml_float(product) + " cases: at most " +
+      char buf[48];
+      std::snprintf(buf, sizeof buf, "%.0f", product);
+      error = where + " [grid] expands to " + buf + " cases: at most " +
               std::to_string(kMaxSweepCases);
       return false;
     }

@@ -46,3 +46,20 @@ add_test(NAME sim_make_results_pieces
           ${CMAKE_CURRENT_BINARY_DIR}/make_results_check)
 set_tests_properties(sim_make_results_pieces PROPERTIES LABELS "unit"
   ENVIRONMENT "MPLBACKEND=Agg;MPLCONFIGDIR=${CMAKE_CURRENT_BINARY_DIR}/make_results_check/mpl")
+
+# auv-sim sweep (issue 10 item 3): spec parsing and expansion (unit), and the command itself:
+# results equal to `auv-sim run`, resume after SIGKILL, the job list under GNU parallel.
+auv_add_gtest(NAME test_sim_sweep_spec
+  SOURCES test_sweep_spec.cpp
+  LIBS auv_sim)
+target_compile_definitions(test_sim_sweep_spec PRIVATE
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
+
+auv_add_gtest(NAME test_sim_sweep_cli
+  SOURCES test_sweep_cli.cpp
+  LABELS integration)
+add_dependencies(test_sim_sweep_cli auv-sim)
+target_compile_definitions(test_sim_sweep_cli PRIVATE
+  AUV_SIM_EXE="$<TARGET_FILE:auv-sim>"
+  AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
+  AUV_SIM_SWEEP_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/sweeps")

@@ -1,0 +1,181 @@
+// Sweep specs (auv/sim/sweep.hpp): parsing and its errors, grid and random expansion (the same
+// cases for the same seed, whatever N), and the swept keys checked by the scenario loader.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+
+#include "auv/sim/sweep.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using auv::sim::SweepCase;
+using auv::sim::SweepMode;
+using auv::sim::SweepSpec;
+
+const std::string kBase = std::string(AUV_SIM_SCENARIO_DIR) + "/spiral_disturbed_ts50.toml";
+
+/// Writes `body` (after a scenario line naming the base scenario) to a fresh spec file.
+std::string spec_file(const std::string& body, const bool with_scenario = true) {
+  static int n = 0;
+  const fs::path dir = fs::temp_directory_path() /
+                       ("auv_sweep_spec_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
+  fs::create_directories(dir);
+  const fs::path p = dir / "spec.toml";
+  std::ofstream out(p);
+  if (with_scenario) {
+    out << "scenario = \"" << kBase << "\"\n";
+  }
+  out << body;
+  return p.string();
+}
+
+std::string load_error(const std::string& body, const bool with_scenario = true) {
+  SweepSpec spec;
+  std::string err;
+  EXPECT_FALSE(auv::sim::load_sweep_spec(spec_file(body, with_scenario), spec, err)) << body;
+  return err;
+}
+
+TEST(SweepSpec, GridExpandsToTheCrossProductLastKeyFastest) {
+  SweepSpec spec;
+  std::string err;
+  ASSERT_TRUE(auv::sim::load_sweep_spec(
+      spec_file("controllers = [\"gsta_tde\", \"tdc\"]\n[set]\n\"sim.duration_s\" = 10.0\n"
+                "[grid]\n\"gains.tde_delay_s\" = [0.05, 0.1, 0.2]\n"
+                "[grid.gains]\ndelta = [0.1, [0.2, 0.2, 0.1, 0.1]]\n"),
+      spec, err))
+      << err;
+  EXPECT_EQ(spec.mode, SweepMode::kGrid);
+  ASSERT_EQ(spec.axes.size(), 2U);
+  EXPECT_EQ(spec.axes[0].key, "gains.delta");  // keys in sorted order
+  EXPECT_EQ(spec.axes[1].key, "gains.tde_delay_s");
+  EXPECT_EQ(auv::sim::sweep_case_count(spec), 6U);
+  EXPECT_EQ(spec.fixed_overrides, std::vector<std::string>{"sim.duration_s=10.0"});
+  const SweepCase c0 = auv::sim::sweep_case(spec, 0);
+  const SweepCase c4 = auv::sim::sweep_case(spec, 4);
+  EXPECT_EQ(c0.values, (std::vector<std::string>{"0.1", "0.05"}));
+  EXPECT_EQ(c4.values, (std::vector<std::string>{"[0.2, 0.2, 0.1, 0.1]", "0.1"}));
+  const std::vector<std::string> o = auv::sim::sweep_case_overrides(spec, c4);
+  EXPECT_EQ(o, (std::vector<std::string>{"sim.duration_s=10.0", "gains.delta=[0.2, 0.2, 0.1, 0.1]",
+                                         "gains.tde_delay_s=0.1",
+                                         "sim.controllers=[\"gsta_tde\", \"tdc\"]"}));
+  EXPECT_EQ(auv::sim::validate_sweep_cases(spec, std::nullopt), "");
+  EXPECT_EQ(auv::sim::sweep_csv_header(spec),
+            "case,gains.delta,gains.tde_delay_s,controller,diverged,"
+            "position_rms_after_transient_m,position_rms_after_disturbance_m,"
+            "position_max_after_transient_m,force_tv_xyz_n_per_s");
+}
+
+TEST(SweepSpec, RandomSampleIsDeterministicInRangeAndIndependentOfN) {
+  const std::string body =
+      "controllers = [\"gsta_tde\"]\n[random]\nseed = 7\ncases = %N%\n[random.keys]\n"
+      "\"model_error.mass\" = {min = 0.7, max = 1.3}\n\"gains.delta\" = [0.2, 0.4, 0.6]\n";
+  const auto load = [&](const std::string& n, const std::string& seed) {
+    std::string b = body;
+    b.replace(b.find("%N%"), 3, n);
+    b.replace(b.find("seed = 7"), 8, "seed = " + seed);
+    SweepSpec spec;
+    std::string err;
+    EXPECT_TRUE(auv::sim::load_sweep_spec(spec_file(b), spec, err)) << err;
+    return spec;
+  };
+  const SweepSpec a = load("200", "7");
+  const SweepSpec b = load("50", "7");
+  const SweepSpec other = load("200", "8");
+  EXPECT_EQ(a.mode, SweepMode::kRandom);
+  EXPECT_EQ(auv::sim::sweep_case_count(a), 200U);
+  std::set<std::string> deltas;
+  double lo = 10.0;
+  double hi = 0.0;
+  int differ = 0;
+  for (std::size_t k = 0; k < 200; ++k) {
+    const SweepCase ca = auv::sim::sweep_case(a, k);
+    EXPECT_EQ(ca.values, auv::sim::sweep_case(a, k).values);  // same seed, same case
+    if (k < 50) {
+      EXPECT_EQ(ca.values, auv::sim::sweep_case(b, k).values) << k;  // N does not matter
+    }
+    differ += ca.values != auv::sim::sweep_case(other, k).values ? 1 : 0;
+    deltas.insert(ca.values[0]);
+    const double m = std::stod(ca.values[1]);
+    lo = std::min(lo, m);
+    hi = std::max(hi, m);
+  }
+  EXPECT_EQ(deltas, (std::set<std::string>{"0.2", "0.4", "0.6"}));
+  EXPECT_GE(lo, 0.7);
+  EXPECT_LE(hi, 1.3);
+  EXPECT_LT(lo, 0.75);  // 200 uniform draws cover the range
+  EXPECT_GT(hi, 1.25);
+  EXPECT_GE(differ, 195);  // another seed, other cases
+  EXPECT_EQ(auv::sim::validate_sweep_cases(a, std::nullopt), "");
+}
+
+TEST(SweepSpec, BadSpecsAreRefusedNamingTheProblem) {
+  const struct {
+    std::string body;
+    std::string message;
+  } cases[] = {
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = [0.1]\n[random]\ncases = 2\n",
+       "exactly one of [grid]"},
+      {"controllers = [\"gsta_tde\"]\n", "exactly one of [grid]"},
+      {"controllers = [\"gsta_tde\"]\nfrobnicate = 1\n[grid]\nx = [1]\n", "unknown key 'frobnicate'"},
+      {"controllers = [\"lqr\"]\n[grid]\n\"gains.delta\" = [0.1]\n", "unknown controller 'lqr'"},
+      {"controllers = []\n[grid]\n\"gains.delta\" = [0.1]\n", "key 'controllers'"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = []\n", "'gains.delta': expected a non-empty list"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = 0.1\n", "'gains.delta': expected a non-empty list"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"sim.controllers\" = [[\"pid\"]]\n", "top-level 'controllers'"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n", "no swept key"},
+      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 0\nseed = 1\n[random.keys]\na = [1]\n", "'cases'"},
+      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\n[random.keys]\na = [1]\n", "'seed'"},
+      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\nseed = 1\ncount = 2\n[random.keys]\na = [1]\n",
+       "unknown key 'count'"},
+      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\nseed = 1\n[random.keys]\n"
+       "\"gains.delta\" = {min = 0.5, max = 0.1}\n",
+       "min <= max"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\na = [1,2,3,4,5,6,7,8,9,10]\nb = [1,2,3,4,5,6,7,8,9,10]\n"
+       "c = [1,2,3,4,5,6,7,8,9,10]\nd = [1,2,3,4,5,6,7,8,9,10]\ne = [1,2,3,4,5,6,7,8,9,10]\n"
+       "f = [1,2,3,4,5,6,7,8,9,10]\ng = [1,2,3,4,5,6,7,8,9,10]\n",
+       "expands to 10000000 cases"},
+      {"controllers = [\"gsta_tde\"\n", "TOML syntax error"},
+  };
+  for (const auto& c : cases) {
+    const std::string err = load_error(c.body);
+    EXPECT_NE(err.find(c.message), std::string::npos) << c.body << "\n-> " << err;
+    EXPECT_NE(err.find("spec.toml"), std::string::npos) << err;
+  }
+  EXPECT_NE(load_error("controllers = [\"gsta_tde\"]\n[grid]\na = [1]\n", false).find("'scenario'"),
+            std::string::npos);
+  SweepSpec spec;
+  std::string err;
+  EXPECT_FALSE(auv::sim::load_sweep_spec("/nonexistent/spec.toml", spec, err));
+  EXPECT_NE(err.find("/nonexistent/spec.toml"), std::string::npos) << err;
+}
+
+// The swept keys and values go through the scenario loader: its messages name the key.
+TEST(SweepSpec, CasesTheScenarioLoaderRefusesNameTheCaseAndKey) {
+  const auto check = [](const std::string& body, const std::string& message) {
+    SweepSpec spec;
+    std::string err;
+    ASSERT_TRUE(auv::sim::load_sweep_spec(spec_file(body), spec, err)) << err;
+    err = auv::sim::validate_sweep_cases(spec, std::nullopt);
+    EXPECT_NE(err.find(message), std::string::npos) << err;
+  };
+  check("controllers = [\"gsta_tde\"]\n[grid]\n\"gains.mu9\" = [1.0]\n",
+        "case 0 (gains.mu9=1.0): ");
+  check("controllers = [\"gsta_tde\"]\n[grid]\n\"gains.mu9\" = [1.0]\n",
+        "key 'gains.mu9' (from --set): unknown key");
+  check("controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = [0.5, 1.5]\n",
+        "case 1 (gains.delta=1.5)");
+  // h shorter than Ts: control::validate() refuses it, the message names the keys.
+  check("controllers = [\"gsta_tde\"]\n[grid]\n\"gains.tde_delay_s\" = [0.1, 0.01]\n",
+        "gains.tde_delay_s against sim.sample_period_s");
+  check("controllers = [\"gsta_tde\"]\n[set]\n\"plant.nope\" = 1\n[grid]\n\"gains.delta\" = [0.1]\n",
+        "key 'plant.nope' (from --set)");
+}
+
+}  // namespace
