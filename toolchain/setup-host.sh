@@ -30,7 +30,7 @@ packages=(
   python3 python3-matplotlib python3-numpy python3-can python3-canmatrix python3-cvxopt
   can-utils iproute2
   qemu-system-x86 busybox-static cpio gzip xz-utils
-  valgrind clang-format
+  valgrind clang-format parallel
 )
 if [ "$want_cross" -eq 1 ]; then
   packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user)
