@@ -1,5 +1,6 @@
-// auv-sim: the host plant simulator's command line. Subcommands: run (run_command.hpp), sweep (sweep_command.hpp) and,
-// when sim_host/can_node/ is built, can (auv/sim/can_node/can_command.hpp).
+// auv-sim: the host plant simulator's command line. Subcommands: run (run_command.hpp), sweep
+// (sweep_command.hpp) and, when sim_host/can_node/ is built, can
+// (auv/sim/can_node/can_command.hpp).
 #include <CLI/CLI.hpp>
 
 #include "auv/hal/cli.hpp"

@@ -86,8 +86,8 @@ int run(const SweepCliOptions& opt) {
   std::optional<std::size_t> only;
   if (opt.only_case >= 0) {
     if (static_cast<unsigned long long>(opt.only_case) >= n) {
-      std::fprintf(stderr, "auv-sim sweep: --case %lld: the spec has cases 0..%zu\n",
-                   opt.only_case, n - 1);
+      std::fprintf(stderr, "auv-sim sweep: --case %lld: the spec has cases 0..%zu\n", opt.only_case,
+                   n - 1);
       return 2;
     }
     only = static_cast<std::size_t>(opt.only_case);
@@ -125,8 +125,9 @@ int run(const SweepCliOptions& opt) {
     }
     return 0;
   }
-  const double per_case =
-      summary.ran > 0 ? summary.wall_s * static_cast<double>(so.jobs) / static_cast<double>(summary.ran) : 0.0;
+  const double per_case = summary.ran > 0 ? summary.wall_s * static_cast<double>(so.jobs) /
+                                                static_cast<double>(summary.ran)
+                                          : 0.0;
   std::printf(
       "%s: %zu cases (%zu run now, %zu already complete) in %.2f s wall, %.1f ms per case per "
       "thread; wrote %s/results.csv\n",

@@ -94,7 +94,8 @@ std::string stem_of(const std::string& path) {
 bool read_axes(const toml::table& t, const std::string& prefix, const bool random,
                const std::string& where, std::vector<SweepAxis>& out, std::string& err) {
   for (const auto& [k, v] : t) {
-    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    const std::string key =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
     if (const toml::table* sub = v.as_table(); sub != nullptr) {
       const bool is_range = sub->size() == 2 && sub->contains("min") && sub->contains("max");
       if (!(random && is_range)) {
@@ -273,8 +274,8 @@ std::vector<std::string> csv_rows(const SweepCase& c, const std::vector<Controll
     for (const std::string& v : c.values) {
       row += "," + csv_field(v);
     }
-    const double tv = m.axes[0].control_tv_per_s + m.axes[1].control_tv_per_s +
-                      m.axes[2].control_tv_per_s;
+    const double tv =
+        m.axes[0].control_tv_per_s + m.axes[1].control_tv_per_s + m.axes[2].control_tv_per_s;
     row += "," + std::string(control::to_string(m.kind)) + "," + (m.diverged ? "1" : "0") + "," +
            csv_num(m.position_rms_after_transient_m) + "," +
            csv_num(m.position_rms_after_disturbance_m) + "," +
@@ -299,14 +300,13 @@ std::string case_json(const SweepSpec& spec, const SweepCase& c,
     o << "    {\"name\": \"" << control::to_string(m.kind)
       << "\", \"diverged\": " << (m.diverged ? "true" : "false")
       << ", \"position_rms_after_transient_m\": " << json_num(m.position_rms_after_transient_m)
-      << ", \"position_rms_after_disturbance_m\": "
-      << json_num(m.position_rms_after_disturbance_m)
+      << ", \"position_rms_after_disturbance_m\": " << json_num(m.position_rms_after_disturbance_m)
       << ", \"position_max_after_transient_m\": " << json_num(m.position_max_after_transient_m)
-      << ", \"position_max_after_disturbance_m\": "
-      << json_num(m.position_max_after_disturbance_m) << ", \"control_tv_per_s\": ["
-      << json_num(m.axes[0].control_tv_per_s) << ", " << json_num(m.axes[1].control_tv_per_s)
-      << ", " << json_num(m.axes[2].control_tv_per_s) << ", "
-      << json_num(m.axes[3].control_tv_per_s) << "]}" << (i + 1 < ms.size() ? "," : "") << "\n";
+      << ", \"position_max_after_disturbance_m\": " << json_num(m.position_max_after_disturbance_m)
+      << ", \"control_tv_per_s\": [" << json_num(m.axes[0].control_tv_per_s) << ", "
+      << json_num(m.axes[1].control_tv_per_s) << ", " << json_num(m.axes[2].control_tv_per_s)
+      << ", " << json_num(m.axes[3].control_tv_per_s) << "]}" << (i + 1 < ms.size() ? "," : "")
+      << "\n";
   }
   o << "  ],\n  \"wall_time_s\": " << json_num(wall_s) << ",\n  \"csv_rows\": [\n";
   const std::vector<std::string> rows = csv_rows(c, ms);
@@ -442,8 +442,9 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
   }
   const auto scenario = root["scenario"].value<std::string>();
   if (!scenario) {
-    error = where + " key 'scenario': missing or not a string (the base scenario file, relative "
-                    "to the spec's folder)";
+    error = where +
+            " key 'scenario': missing or not a string (the base scenario file, relative "
+            "to the spec's folder)";
     return false;
   }
   const fs::path base = fs::path(*scenario).is_absolute()
@@ -505,14 +506,15 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
   const toml::node* grid = root.get("grid");
   const toml::node* random = root.get("random");
   if ((grid == nullptr) == (random == nullptr)) {
-    error = where + " needs exactly one of [grid] (per key a list of values) and [random] "
-                    "(cases, seed, [random.keys])";
+    error = where +
+            " needs exactly one of [grid] (per key a list of values) and [random] "
+            "(cases, seed, [random.keys])";
     return false;
   }
   if (grid != nullptr) {
     spec.mode = SweepMode::kGrid;
-    if (!grid->is_table() || !read_axes(*grid->as_table(), "", false, where + " [grid]",
-                                        spec.axes, error)) {
+    if (!grid->is_table() ||
+        !read_axes(*grid->as_table(), "", false, where + " [grid]", spec.axes, error)) {
       if (error.empty()) {
         error = where + " key 'grid': expected a table";
       }
@@ -567,8 +569,8 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     if (product > static_cast<double>(kMaxSweepCases)) {
       char buf[48];
       std::snprintf(buf, sizeof buf, "%.0f", product);
-      error = where + " [grid] expands to " + buf + " cases: at most " +
-              std::to_string(kMaxSweepCases);
+      error =
+          where + " [grid] expands to " + buf + " cases: at most " + std::to_string(kMaxSweepCases);
       return false;
     }
   }
@@ -778,14 +780,15 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
     std::unique_lock<std::mutex> lock(mu);
     auto last_print = std::chrono::steady_clock::now();
     const auto print = [&]() {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double rate = el > 0.0 ? static_cast<double>(finished) / el : 0.0;
-      const double eta =
-          rate > 0.0 ? static_cast<double>(pending.size() - finished) / rate : std::numeric_limits<double>::infinity();
+      const double eta = rate > 0.0 ? static_cast<double>(pending.size() - finished) / rate
+                                    : std::numeric_limits<double>::infinity();
       std::fprintf(stderr,
                    "auv-sim sweep: %zu/%zu cases done (%zu resumed), %.1f cases/s, ETA %s\n",
-                   summary.skipped + finished, opt.only_case ? std::size_t{1} : n,
-                   summary.skipped, rate, format_duration(eta).c_str());
+                   summary.skipped + finished, opt.only_case ? std::size_t{1} : n, summary.skipped,
+                   rate, format_duration(eta).c_str());
     };
     while (finished < pending.size() && !stop.load()) {
       cv.wait_for(lock, std::chrono::milliseconds(500));

@@ -1,8 +1,8 @@
 // `auv-sim sweep`: a case's numbers equal `auv-sim run` with the same --set, a SIGKILLed sweep
 // resumes without rerunning a finished case and ends with one row per case and controller, and
 // the --emit-jobs list run by GNU parallel gives the same results.csv as the in-process run.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
@@ -58,7 +58,9 @@ Result sh(const std::string& cmd) {
   return r;
 }
 
-Result sweep(const std::string& args) { return sh("'" + kExe + "' sweep " + args); }
+Result sweep(const std::string& args) {
+  return sh("'" + kExe + "' sweep " + args);
+}
 
 std::string write_spec(const fs::path& dir, const std::string& body) {
   const fs::path p = dir / "spec.toml";
@@ -136,9 +138,9 @@ TEST(AuvSimSweep, CaseRowsEqualAuvSimRunWithTheSameSet) {
     const std::string json = slurp(dir / ("out/cases/" + std::to_string(k) + ".json"));
     const std::vector<std::string> f = split(rows[1 + 3 * k]);
     ASSERT_EQ(f[0], std::to_string(k));
-    const std::string sets = " --set sim.duration_s=8.0 --set disturbance.start_s=4.0 --set gains.delta=" +
-                             f[1] + " --set gains.tde_delay_s=" + f[2] +
-                             " --set model_error.mass=" + f[3];
+    const std::string sets =
+        " --set sim.duration_s=8.0 --set disturbance.start_s=4.0 --set gains.delta=" + f[1] +
+        " --set gains.tde_delay_s=" + f[2] + " --set model_error.mass=" + f[3];
     EXPECT_NE(json.find("\"overrides\": [\"gains.delta=" + f[1] + "\", \"gains.tde_delay_s=" +
                         f[2] + "\", \"model_error.mass=" + f[3] + "\"]"),
               std::string::npos)
@@ -205,8 +207,8 @@ std::map<std::string, FileId> case_files(const fs::path& dir) {
     if (name.size() > 5 && name.substr(name.size() - 5) == ".json") {
       struct stat st {};
       ::stat(e.path().c_str(), &st);
-      out[name] = {st.st_ino, static_cast<long long>(st.st_mtim.tv_sec) * 1000000000LL +
-                                  st.st_mtim.tv_nsec};
+      out[name] = {st.st_ino,
+                   static_cast<long long>(st.st_mtim.tv_sec) * 1000000000LL + st.st_mtim.tv_nsec};
     }
   }
   return out;
@@ -223,8 +225,8 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
       "[random]\ncases = 300\nseed = 3\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
       "\"model_error.mass\" = {min = 0.7, max = 1.3}\n");
   const fs::path out = dir / "out";
-  std::vector<std::string> args = {kExe, "sweep", spec, "--out", out.string(), "--jobs", "1",
-                                   "--quiet"};
+  std::vector<std::string> args = {kExe,         "sweep",  spec, "--out",
+                                   out.string(), "--jobs", "1",  "--quiet"};
   std::vector<char*> argv;
   for (std::string& a : args) {
     argv.push_back(a.data());
@@ -287,9 +289,10 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   EXPECT_EQ(slurp(out / "results.csv"), slurp(dir / "clean/results.csv"));
   // A spec that no longer matches the folder is refused, not mixed in.
   const std::string other = write_spec(
-      dir, "controllers = [\"gsta_tde\", \"nominal_gsta\"]\n[set]\n\"sim.duration_s\" = 10.0\n"
-           "[random]\ncases = 300\nseed = 4\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
-           "\"model_error.mass\" = {min = 0.7, max = 1.3}\n");
+      dir,
+      "controllers = [\"gsta_tde\", \"nominal_gsta\"]\n[set]\n\"sim.duration_s\" = 10.0\n"
+      "[random]\ncases = 300\nseed = 4\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
+      "\"model_error.mass\" = {min = 0.7, max = 1.3}\n");
   const Result mixed = sweep("'" + other + "' --out '" + out.string() + "' --quiet");
   EXPECT_EQ(mixed.exit_code, 1);
   EXPECT_NE(mixed.output.find("written by another sweep spec"), std::string::npos) << mixed.output;
@@ -306,13 +309,14 @@ TEST(AuvSimSweep, JobListRunsUnderGnuParallelWithTheSameResults) {
   const std::string spec = write_spec(dir, kSmallGrid);
   const fs::path jobs = dir / "jobs.txt";
   const fs::path out = dir / "out";
-  Result r = sweep("'" + spec + "' --out '" + out.string() + "' --emit-jobs '" + jobs.string() + "'");
+  Result r =
+      sweep("'" + spec + "' --out '" + out.string() + "' --emit-jobs '" + jobs.string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_FALSE(fs::exists(out / "cases"));  // emitting runs nothing
   const std::vector<std::string> job_lines = lines(slurp(jobs));
   ASSERT_EQ(job_lines.size(), 8U);
-  EXPECT_EQ(job_lines[3], "'" + kExe + "' sweep '" + spec + "' --out '" + out.string() +
-                              "' --quiet --case 3");
+  EXPECT_EQ(job_lines[3],
+            "'" + kExe + "' sweep '" + spec + "' --out '" + out.string() + "' --quiet --case 3");
   r = sh("cd / && parallel --will-cite -j2 < '" + jobs.string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(case_files(out / "cases").size(), 8U);

@@ -123,21 +123,28 @@ TEST(SweepSpec, BadSpecsAreRefusedNamingTheProblem) {
       {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = [0.1]\n[random]\ncases = 2\n",
        "exactly one of [grid]"},
       {"controllers = [\"gsta_tde\"]\n", "exactly one of [grid]"},
-      {"controllers = [\"gsta_tde\"]\nfrobnicate = 1\n[grid]\nx = [1]\n", "unknown key 'frobnicate'"},
+      {"controllers = [\"gsta_tde\"]\nfrobnicate = 1\n[grid]\nx = [1]\n",
+       "unknown key 'frobnicate'"},
       {"controllers = [\"lqr\"]\n[grid]\n\"gains.delta\" = [0.1]\n", "unknown controller 'lqr'"},
       {"controllers = []\n[grid]\n\"gains.delta\" = [0.1]\n", "key 'controllers'"},
-      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = []\n", "'gains.delta': expected a non-empty list"},
-      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = 0.1\n", "'gains.delta': expected a non-empty list"},
-      {"controllers = [\"gsta_tde\"]\n[grid]\n\"sim.controllers\" = [[\"pid\"]]\n", "top-level 'controllers'"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = []\n",
+       "'gains.delta': expected a non-empty list"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"gains.delta\" = 0.1\n",
+       "'gains.delta': expected a non-empty list"},
+      {"controllers = [\"gsta_tde\"]\n[grid]\n\"sim.controllers\" = [[\"pid\"]]\n",
+       "top-level 'controllers'"},
       {"controllers = [\"gsta_tde\"]\n[grid]\n", "no swept key"},
-      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 0\nseed = 1\n[random.keys]\na = [1]\n", "'cases'"},
+      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 0\nseed = 1\n[random.keys]\na = [1]\n",
+       "'cases'"},
       {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\n[random.keys]\na = [1]\n", "'seed'"},
-      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\nseed = 1\ncount = 2\n[random.keys]\na = [1]\n",
+      {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\nseed = 1\ncount = 2\n[random.keys]\na = "
+       "[1]\n",
        "unknown key 'count'"},
       {"controllers = [\"gsta_tde\"]\n[random]\ncases = 3\nseed = 1\n[random.keys]\n"
        "\"gains.delta\" = {min = 0.5, max = 0.1}\n",
        "min <= max"},
-      {"controllers = [\"gsta_tde\"]\n[grid]\na = [1,2,3,4,5,6,7,8,9,10]\nb = [1,2,3,4,5,6,7,8,9,10]\n"
+      {"controllers = [\"gsta_tde\"]\n[grid]\na = [1,2,3,4,5,6,7,8,9,10]\nb = "
+       "[1,2,3,4,5,6,7,8,9,10]\n"
        "c = [1,2,3,4,5,6,7,8,9,10]\nd = [1,2,3,4,5,6,7,8,9,10]\ne = [1,2,3,4,5,6,7,8,9,10]\n"
        "f = [1,2,3,4,5,6,7,8,9,10]\ng = [1,2,3,4,5,6,7,8,9,10]\n",
        "expands to 10000000 cases"},
@@ -174,8 +181,9 @@ TEST(SweepSpec, CasesTheScenarioLoaderRefusesNameTheCaseAndKey) {
   // h shorter than Ts: control::validate() refuses it, the message names the keys.
   check("controllers = [\"gsta_tde\"]\n[grid]\n\"gains.tde_delay_s\" = [0.1, 0.01]\n",
         "gains.tde_delay_s against sim.sample_period_s");
-  check("controllers = [\"gsta_tde\"]\n[set]\n\"plant.nope\" = 1\n[grid]\n\"gains.delta\" = [0.1]\n",
-        "key 'plant.nope' (from --set)");
+  check(
+      "controllers = [\"gsta_tde\"]\n[set]\n\"plant.nope\" = 1\n[grid]\n\"gains.delta\" = [0.1]\n",
+      "key 'plant.nope' (from --set)");
 }
 
 }  // namespace

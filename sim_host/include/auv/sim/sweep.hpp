@@ -33,15 +33,15 @@ struct SweepAxis {
 enum class SweepMode { kGrid, kRandom };
 
 struct SweepSpec {
-  std::string path;                            ///< the spec file
-  std::string name;                            ///< its stem
-  std::string scenario_path;                   ///< base scenario, resolved against the spec's folder
+  std::string path;           ///< the spec file
+  std::string name;           ///< its stem
+  std::string scenario_path;  ///< base scenario, resolved against the spec's folder
   std::vector<control::ControllerKind> controllers;
-  std::vector<std::string> fixed_overrides;    ///< [set]: "key=value" applied to every case first
+  std::vector<std::string> fixed_overrides;  ///< [set]: "key=value" applied to every case first
   SweepMode mode = SweepMode::kGrid;
-  std::vector<SweepAxis> axes;                 ///< in the spec's (sorted) key order
-  std::size_t random_cases = 0;                ///< random: N
-  std::uint64_t seed = 0;                      ///< random: the seed
+  std::vector<SweepAxis> axes;   ///< in the spec's (sorted) key order
+  std::size_t random_cases = 0;  ///< random: N
+  std::uint64_t seed = 0;        ///< random: the seed
 };
 
 /// One case: its index (0..N-1) and one TOML value text per axis, in axis order.
