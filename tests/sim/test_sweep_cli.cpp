@@ -222,7 +222,7 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   const std::string spec = write_spec(
       dir,
       "controllers = [\"gsta_tde\", \"nominal_gsta\"]\n[set]\n\"sim.duration_s\" = 10.0\n"
-      "[random]\ncases = 300\nseed = 3\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
+      "[random]\ncases = 1000\nseed = 3\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
       "\"model_error.mass\" = {min = 0.7, max = 1.3}\n");
   const fs::path out = dir / "out";
   std::vector<std::string> args = {kExe,         "sweep",  spec, "--out",
@@ -258,28 +258,28 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   ASSERT_TRUE(WIFSIGNALED(status)) << "the sweep ended before the kill (" << seen << " cases)";
   const std::map<std::string, FileId> before = case_files(out / "cases");
   ASSERT_GE(before.size(), 20U);
-  ASSERT_LT(before.size(), 300U);
+  ASSERT_LT(before.size(), 1000U);
   // What a kill in the middle of a write leaves: a temp file and a torn row.
-  std::ofstream(out / "cases/299.json.tmp-1-0") << "{\n  \"sweep\": \"spec\",\n  \"case\": 29";
-  std::ofstream(out / "results.csv", std::ios::app) << "299,0.3";
+  std::ofstream(out / "cases/999.json.tmp-1-0") << "{\n  \"sweep\": \"spec\",\n  \"case\": 99";
+  std::ofstream(out / "results.csv", std::ios::app) << "999,0.3";
   const std::vector<std::string> killed_rows = lines(slurp(out / "results.csv"));
   EXPECT_LE(killed_rows.size(), 2U + 2U * before.size());
 
   const Result r = sweep("'" + spec + "' --out '" + out.string() + "' --jobs 2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const std::string expect = "300 cases (" + std::to_string(300 - before.size()) + " run now, " +
+  const std::string expect = "1000 cases (" + std::to_string(1000 - before.size()) + " run now, " +
                              std::to_string(before.size()) + " already complete)";
   EXPECT_NE(r.output.find(expect), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("(" + std::to_string(before.size()) + " resumed)"), std::string::npos);
   const std::map<std::string, FileId> after = case_files(out / "cases");
-  EXPECT_EQ(after.size(), 300U);
+  EXPECT_EQ(after.size(), 1000U);
   for (const auto& [name, id] : before) {
     EXPECT_TRUE(after.at(name) == id) << name << " was rewritten";
   }
   const std::vector<std::string> rows = lines(slurp(out / "results.csv"));
-  ASSERT_EQ(rows.size(), 1U + 600U);
+  ASSERT_EQ(rows.size(), 1U + 2000U);
   const auto counts = row_counts(rows, 3);  // case, delta, mass, controller
-  EXPECT_EQ(counts.size(), 600U);
+  EXPECT_EQ(counts.size(), 2000U);
   for (const auto& [key, n] : counts) {
     EXPECT_EQ(n, 1) << key.first << " " << key.second;
   }
@@ -291,7 +291,7 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   const std::string other = write_spec(
       dir,
       "controllers = [\"gsta_tde\", \"nominal_gsta\"]\n[set]\n\"sim.duration_s\" = 10.0\n"
-      "[random]\ncases = 300\nseed = 4\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
+      "[random]\ncases = 1000\nseed = 4\n[random.keys]\n\"gains.delta\" = {min = 0.1, max = 0.6}\n"
       "\"model_error.mass\" = {min = 0.7, max = 1.3}\n");
   const Result mixed = sweep("'" + other + "' --out '" + out.string() + "' --quiet");
   EXPECT_EQ(mixed.exit_code, 1);
