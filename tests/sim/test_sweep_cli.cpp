@@ -264,6 +264,8 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   std::ofstream(out / "results.csv", std::ios::app) << "999,0.3";
   const std::vector<std::string> killed_rows = lines(slurp(out / "results.csv"));
   EXPECT_LE(killed_rows.size(), 2U + 2U * before.size());
+  // Rows were streamed and flushed as cases finished (at most the last case's are missing).
+  EXPECT_GE(killed_rows.size(), 1U + 2U * (before.size() - 1U));
 
   const Result r = sweep("'" + spec + "' --out '" + out.string() + "' --jobs 2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
