@@ -30,7 +30,7 @@ packages=(
   python3 python3-matplotlib python3-numpy python3-can python3-canmatrix python3-cvxopt
   can-utils iproute2
   qemu-system-x86 busybox-static cpio gzip xz-utils
-  valgrind clang-format
+  valgrind clang-format parallel
   # clang 22 (Debian 12 ships it in bookworm-security, part of a default install's sources):
   # libFuzzer, ASan/UBSan and RealtimeSanitizer runtimes for the fuzz and rtsan presets;
   # llvm-22 for llvm-symbolizer (sanitizer reports with file:line)
