@@ -402,7 +402,8 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
     ASSERT_TRUE(scan.open(opt.log_path, err)) << err;
     auv::hal::RxFrame rx;
     while (scan.receive(rx)) {
-      if (rx.frame.id >= 0x100 && rx.frame.id <= 0x102) recorded.push_back(setpoint_text(rx.frame));
+      if (rx.frame.id >= 0x100 && rx.frame.id <= 0x102)
+        recorded.push_back(setpoint_text(rx.frame));
     }
   }
   SendRecorder bus(replay);
@@ -418,8 +419,10 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
   loop.shutdown(auv::firmware::StopReason::kIdle);
   std::vector<std::string> replayed;
   for (const auv::hal::CanFrame& f : bus.sent) {
-    if (f.id >= 0x100 && f.id <= 0x102) replayed.push_back(setpoint_text(f));
+    if (f.id >= 0x100 && f.id <= 0x102)
+      replayed.push_back(setpoint_text(f));
   }
+  ASSERT_GT(recorded.size(), 3U * 150U);  // 10 s at 50 ms: three frames a step
   ASSERT_EQ(replayed.size(), recorded.size() + 3);
   std::size_t first_diff = recorded.size();
   for (std::size_t i = 0; i < recorded.size(); ++i) {

@@ -44,7 +44,7 @@ namespace auv::firmware {
 /// dropped and counted (a 50 ms period carries about 16; 128 covers a 0.4 s stall).
 inline constexpr std::size_t kMaxQueuedMessages = 128;
 /// Commands held between poll() and step(), in slots of their own.
-inline constexpr std::size_t kMaxQueuedCommands = 8;
+inline constexpr std::size_t kMaxQueuedCommands = 16;
 /// Frames read by one poll() at most, so a flood cannot starve the step (the rest stay queued
 /// in the bus and are read next period).
 inline constexpr std::size_t kMaxFramesPerPoll = 256;
