@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <initializer_list>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -677,6 +678,69 @@ void read_thrusters(Reader& root, FirmwareConfig& cfg) {
   }
 }
 
+/// What the vehicle can physically do with its thrusters, per axis u, v, w, r: the largest
+/// generalized force (every thruster at its limit, signed to help), the terminal speed where the
+/// damping k q + k_qq q^2 balances it, and the acceleration from rest, F / m.
+struct VehicleCapability {
+  std::array<double, 4> force{};
+  std::array<double, 4> terminal{};
+  std::array<double, 4> accel{};
+};
+
+VehicleCapability vehicle_capability(const control::VehicleParams& v, const AllocationConfig& a) {
+  VehicleCapability c;
+  for (std::size_t j = 0; j < a.count; ++j) {
+    const ThrusterSpec& t = a.thrusters[j];
+    const std::array<double, 4> column{t.direction[0], t.direction[1], t.direction[2],
+                                       t.x_m * t.direction[1] - t.y_m * t.direction[0]};
+    for (std::size_t i = 0; i < 4; ++i) {
+      c.force[i] += std::abs(column[i]) * t.max_thrust_n;
+    }
+  }
+  const std::array<double, 4> k{v.k_u, v.k_v, v.k_w, v.k_r};
+  const std::array<double, 4> kk{v.k_uu, v.k_vv, v.k_ww, v.k_rr};
+  const std::array<double, 4> m{v.m_u_kg, v.m_v_kg, v.m_w_kg, v.i_r_kgm2};
+  for (std::size_t i = 0; i < 4; ++i) {
+    const double f = c.force[i];
+    c.terminal[i] = kk[i] > 0.0 ? (-k[i] + std::sqrt(k[i] * k[i] + 4.0 * kk[i] * f)) / (2.0 * kk[i])
+                    : k[i] > 0.0 ? f / k[i]
+                                 : std::numeric_limits<double>::infinity();
+    c.accel[i] = f / m[i];
+  }
+  return c;
+}
+
+/// The envelope must hold everything the vehicle can do: a limit below it would refuse real
+/// motion exactly when the vehicle is moving hardest. First offending key, with the figure.
+void check_plausibility_against_vehicle(Reader& root, const FirmwareConfig& cfg) {
+  const VehicleCapability c = vehicle_capability(cfg.controller.model, cfg.allocation);
+  const PlausibilityConfig& p = cfg.sensors.plausibility;
+  const auto refuse = [&](const char* key, double value, double can, const char* what) {
+    root.fail("plausibility." + std::string(key),
+              "= " + fmt_number(value) + " is below what the vehicle can do with its thrusters (" +
+                  what + " " + fmt_number(can) + "): real motion would be refused");
+  };
+  // Beyond a sensor's signal range a reading is clipped (and refused as such), so the envelope
+  // needs to reach only as far as the sensor can report.
+  namespace tables = hal::proto::tables;
+  const double speed = std::min(std::max({c.terminal[0], c.terminal[1], c.terminal[2]}),
+                                tables::kDvlVelocity[2].max);
+  const double accel =
+      std::min(std::max({c.accel[0], c.accel[1], c.accel[2]}), tables::kAhrsMotion[2].max);
+  const double yaw_rate = std::min(c.terminal[3], tables::kAhrs[3].max);
+  if (p.speed_max_m_s < speed) {
+    refuse("speed_max_m_s", p.speed_max_m_s, speed, "terminal speed within the DVL's range, m/s");
+  } else if (p.accel_max_m_s2 < accel) {
+    refuse("accel_max_m_s2", p.accel_max_m_s2, accel,
+           "acceleration within the AHRS's range, m/s^2");
+  } else if (p.depth_rate_max_m_s < c.terminal[2]) {
+    refuse("depth_rate_max_m_s", p.depth_rate_max_m_s, c.terminal[2], "heave terminal speed, m/s");
+  } else if (p.yaw_rate_max_rad_s < yaw_rate) {
+    refuse("yaw_rate_max_rad_s", p.yaw_rate_max_rad_s, yaw_rate,
+           "terminal yaw rate within the AHRS's range, rad/s");
+  }
+}
+
 }  // namespace
 
 bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& error) {
@@ -715,6 +779,9 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   read_allocation(r.sub("allocation"), cfg.allocation, cfg.thruster_model);
   read_thrusters(r, cfg);
   read_authority(r.sub("authority"), cfg.authority);
+  if (r.ok()) {
+    check_plausibility_against_vehicle(r, cfg);
+  }
   if (!r.ok()) {
     return false;
   }

@@ -202,8 +202,17 @@ void FirmwareLoop::apply_message(const Queued& q, TimeNs now_ns) {
   } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
     front_end_.on_depth({stamp(SensorId::kDepth, d->sample_time_ms), d->depth_m, d->valid});
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {
-    front_end_.on_dvl(
-        {stamp(SensorId::kDvl, v->sample_time_ms), v->u_m_s, v->v_m_s, v->w_m_s, v->bottom_lock});
+    // A component at the signal's range limit (-4.096 or +4.094 m/s) was clipped by its sender.
+    constexpr double kLowM_s =
+        proto::tables::kDvlVelocity[2].min + 0.5 * proto::tables::kDvlVelocity[2].factor;
+    constexpr double kHighM_s =
+        proto::tables::kDvlVelocity[2].max - 0.5 * proto::tables::kDvlVelocity[2].factor;
+    bool clipped = false;
+    for (const double c : {v->u_m_s, v->v_m_s, v->w_m_s}) {
+      clipped = clipped || c <= kLowM_s || c >= kHighM_s;
+    }
+    front_end_.on_dvl({stamp(SensorId::kDvl, v->sample_time_ms), v->u_m_s, v->v_m_s, v->w_m_s,
+                       v->bottom_lock, clipped});
   } else if (const auto* p = std::get_if<proto::PositionFix>(&msg)) {
     front_end_.on_position(
         {stamp(SensorId::kPosition, p->sample_time_ms), p->x_m, p->y_m, p->valid});

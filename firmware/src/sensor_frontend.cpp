@@ -188,7 +188,7 @@ void SensorFrontEnd::mark_valid(SensorId id, TimeNs t_ns) {
 bool SensorFrontEnd::on_dvl(const DvlSample& s) {
   const PlausibilityConfig& p = cfg_.plausibility;
   const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
-  const bool in_envelope = std::abs(s.u_m_s) <= p.speed_max_m_s &&
+  const bool in_envelope = !s.clipped && std::abs(s.u_m_s) <= p.speed_max_m_s &&
                            std::abs(s.v_m_s) <= p.speed_max_m_s &&
                            std::abs(s.w_m_s) <= p.speed_max_m_s;
   if (!admit(SensorId::kDvl, s.time_ns, finite, s.bottom_lock, in_envelope,

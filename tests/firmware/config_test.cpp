@@ -391,4 +391,16 @@ TEST(FirmwareConfig, AuthoritySectionIsChecked) {
                 .find("authority.freshness_window_ms must be in [1, 2000]"),
             std::string::npos);
 }
+// The plausibility envelope must hold what the vehicle can do with its thrusters (terminal speed,
+// acceleration, heave and yaw rate, within each sensor's range): a tighter limit would refuse
+// real motion exactly when the vehicle moves hardest.
+TEST(FirmwareConfig, PlausibilityBelowTheVehiclesCapabilityIsRefused) {
+  const std::string speed = error_for(with("speed_max_m_s = 6.0", "speed_max_m_s = 3.0"));
+  EXPECT_NE(speed.find("config: plausibility.speed_max_m_s = 3 is below what the vehicle can do"),
+            std::string::npos)
+      << speed;
+  const std::string yaw = error_for(with("yaw_rate_max_rad_s = 16.0", "yaw_rate_max_rad_s = 2.0"));
+  EXPECT_NE(yaw.find("plausibility.yaw_rate_max_rad_s = 2 is below"), std::string::npos) << yaw;
+}
+
 }  // namespace

@@ -119,6 +119,14 @@ class SensorFeeder {
       hal::RxFrame rx{};
       while (port_.receive(rx)) {
         frames_received_.fetch_add(1, std::memory_order_relaxed);
+        if (const proto::AnyDecoded r = proto::decode_any(rx.frame);
+            std::holds_alternative<proto::CommandReply>(r.msg)) {
+          // The arm handshake: answer a challenge with its nonce (docs/protocol.md).
+          const auto& reply = std::get<proto::CommandReply>(r.msg);
+          if (reply.outcome == proto::CommandOutcome::kChallenge) {
+            send(proto::Command{proto::CommandCode::kArmConfirm, 0, 0, reply.nonce, 0});
+          }
+        }
         if (rx.frame.id >= 0x100U && rx.frame.id <= 0x102U) {
           setpoint_frames_.fetch_add(1, std::memory_order_relaxed);
           const proto::AnyDecoded d = proto::decode_any(rx.frame);

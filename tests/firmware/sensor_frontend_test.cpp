@@ -277,10 +277,11 @@ TEST(SensorAdmission, ImplausibleValuesAreRefusedAndDegrade) {
   ASSERT_TRUE(fe.on_dvl({1000 * kNsPerMs, 0.2, 0.0, 0.0, true}));
   fe.begin_step(1050 * kNsPerMs);
   EXPECT_FALSE(fe.on_depth({1050 * kNsPerMs, 5999.0}));
-  EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, -4.096, 0.0, 0.0, true}));
+  EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, -4.096, 0.0, 0.0, true, /*clipped=*/true}));
   EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, 1e300, 0.0, 0.0, true}));
+  EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, 0.2, 6.5, 0.0, true}));  // beyond speed_max_m_s
   EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_implausible, 1U);
-  EXPECT_EQ(fe.counters(SensorId::kDvl).rejected_implausible, 2U);
+  EXPECT_EQ(fe.counters(SensorId::kDvl).rejected_implausible, 3U);
   const auto h = fe.health(1050 * kNsPerMs);
   EXPECT_EQ(h.status[idx(SensorId::kDepth)], SensorStatus::kDegraded);
   EXPECT_EQ(h.status[idx(SensorId::kDvl)], SensorStatus::kDegraded);

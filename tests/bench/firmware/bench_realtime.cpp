@@ -89,10 +89,10 @@ int run_sleeping_harness(const auv::firmware::FirmwareConfig& cfg, double second
                          const auv::firmware::RealtimeSetup& rt) {
   namespace proto = auv::hal::proto;
   auto b = std::make_unique<auv::firmware::test::LoopBench>(cfg);
-  for (int i = 0; i < 6; ++i) {
+  for (int i = 0; i < 10; ++i) {
     b->healthy_step();
   }
-  b->send_command(proto::CommandCode::kArm);
+  b->arm();  // the handshake: request, challenge, confirm on the next step
   b->healthy_step();
   b->send_command(proto::CommandCode::kStartTrajectory);
   b->healthy_step();

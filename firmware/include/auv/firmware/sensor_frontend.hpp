@@ -81,6 +81,7 @@ struct DvlSample {
   double v_m_s = 0.0;
   double w_m_s = 0.0;
   bool bottom_lock = false;
+  bool clipped = false;  ///< a component at the signal's range limit: not a measurement
 };
 
 struct PositionFix {
@@ -130,10 +131,10 @@ struct PlausibilityConfig {
   double depth_max_m = 300.0;         ///< deepest believable depth (the hull's rating)
   double depth_rate_max_m_s = 2.0;    ///< fastest believable vertical speed
   double depth_margin_m = 0.5;        ///< noise allowance of the depth rate limit
-  double speed_max_m_s = 3.0;         ///< largest believable |u|, |v|, |w| and horizontal speed
-  double accel_max_m_s2 = 15.0;       ///< largest believable |acceleration| per axis
+  double speed_max_m_s = 6.0;         ///< largest believable |u|, |v|, |w| and horizontal speed
+  double accel_max_m_s2 = 20.0;       ///< largest believable |acceleration| per axis
   double velocity_margin_m_s = 0.3;   ///< noise allowance of the DVL's acceleration limit
-  double yaw_rate_max_rad_s = 2.0;    ///< largest believable |r|
+  double yaw_rate_max_rad_s = 16.0;   ///< largest believable |r|
   double heading_margin_rad = 0.3;    ///< noise allowance of the heading's rate limit
   double position_max_m = 20000.0;    ///< largest believable |x|, |y| from the origin
   double position_margin_m = 5.0;     ///< noise allowance of the position's speed limit
