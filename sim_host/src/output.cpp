@@ -51,21 +51,27 @@ void put_csv(std::FILE* f, const double v) {
 }
 
 /// JSON number or null for non-finite values.
-std::string json_num(const double v) {
-  if (!std::isfinite(v)) {
-    return "null";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
 std::string md_num(const double v) {
   if (!std::isfinite(v)) {
     return "n/a";
   }
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+std::string name_of(const control::ControllerKind k) {
+  return std::string(control::to_string(k));
+}
+
+}  // namespace
+
+std::string json_num(const double v) {
+  if (!std::isfinite(v)) {
+    return "null";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
   return buf;
 }
 
@@ -97,12 +103,6 @@ std::string json_escape(const std::string& s) {
   }
   return out;
 }
-
-std::string name_of(const control::ControllerKind k) {
-  return std::string(control::to_string(k));
-}
-
-}  // namespace
 
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run) {

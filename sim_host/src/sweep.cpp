@@ -23,6 +23,7 @@
 
 #include "auv/hal/text_file.hpp"
 #include "auv/sim/measurement.hpp"
+#include "auv/sim/output.hpp"
 #include "auv/sim/runner.hpp"
 #include "auv/sim/scenario.hpp"
 
@@ -140,34 +141,6 @@ bool read_axes(const toml::table& t, const std::string& prefix, const bool rando
     out.push_back(a);
   }
   return true;
-}
-
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (c == '\n') {
-      out += "\\n";
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-std::string json_num(const double v) {
-  if (!std::isfinite(v)) {
-    return "null";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
 }
 
 std::string csv_num(const double v) {
