@@ -115,8 +115,8 @@ int run(const RunOptions& opt) {
   const FeasibilityReport feasibility =
       analyse_feasibility(cfg, thruster_set(fw, opt.fw_config), 0.0);
 
-  IdealMeasurement measurement;
-  const ScenarioRun result = run_scenario(cfg, measurement);
+  const std::unique_ptr<MeasurementModel> measurement = make_measurement(cfg.measurement);
+  const ScenarioRun result = run_scenario(cfg, *measurement);
   const std::vector<ControllerMetrics> metrics = compute_metrics(cfg, result);
   if (const std::string err = write_results(dir, cfg, result, metrics, &feasibility);
       !err.empty()) {

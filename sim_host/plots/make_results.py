@@ -8,9 +8,12 @@ writes DOC. Every scenario then also runs through the firmware over CAN (`auv-si
 firmware loop and the simulator CAN node in one process) with generated firmware and node configs
 in WORK/can/configs/: with ideal sensors, and with the default sensor set for each estimator
 (hold, model, filter) over DVL rates and latencies (run --jobs at a time), and draws the
-estimate-vs-truth figures of one filter run with plot_estimate.py. Every number in DOC comes from
-the runs' metrics.json or the `auv-sim can` summary; the hand-written commentary is read from
-results_commentary.md beside this script and marked as such in DOC.
+estimate-vs-truth figures of one filter run with plot_estimate.py. Then it runs the sweeps of
+SWEEP_MAPS and MONTE_CARLO (`auv-sim sweep`, sim_host/sweeps/), copies their results.csv to
+SWEEP_DATA (default: docs/sweeps/ beside DOC), draws the heat maps into FIGURES with
+sweep_maps.py and writes the Monte Carlo table. Every number in DOC comes from the runs'
+metrics.json, the `auv-sim can` summary or a sweep's results.csv; the hand-written commentary is
+read from results_commentary.md beside this script and marked as such in DOC.
 """
 import argparse
 import concurrent.futures
@@ -21,7 +24,12 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 import tomllib
+
+import numpy as np
+
+import sweep_maps
 
 CONTROLLERS = ["full_model", "gsta_known_inertia", "nominal_gsta", "gsta_tde", "tdc", "pid"]
 # "nominal GSTA" is the paper's (no hydrodynamic knowledge: Mhat = Mbar); the law given the
@@ -125,6 +133,22 @@ ABLATIONS = [
     for scen in ("spiral_undisturbed_ts50", "spiral_disturbed_ts100_h400", "depth_yaw_ts100_h400")
     for m1, m2 in ((1.0, 2.0), (1.5, 3.0), (2.0, 2.5), (2.0, 3.0), (2.0, 3.5), (2.5, 3.0))
 ]
+
+
+# Issue 10 item 4: the sweeps of sim_host/sweeps/ drawn as heat maps (spec stem, x key, y key,
+# x label, y label, title) and summarised as Monte Carlo tables (spec stem, what it draws), for
+# the laws of SWEEP_CONTROLLERS (every spec runs exactly these).
+SWEEP_DIR = os.path.join(REPO, "sim_host", "sweeps")
+SWEEP_CONTROLLERS = ["gsta_tde", "nominal_gsta", "gsta_known_inertia", "tdc"]
+SWEEP_MAPS = [
+    ("map_h_delta", "gains.tde_delay_s", "gains.delta", "h = gains.tde_delay_s (s)",
+     "Delta = gains.delta (all axes)", "(h, Delta), disturbed spiral, Ts = 50 ms, sensor noise"),
+    ("map_ts_model_error", "sim.sample_period_s", "model_error.mass", "Ts (s), h = Ts",
+     "model error (mass = damping factor)",
+     "(Ts, model error), disturbed spiral, Delta = 0.5, sensor noise"),
+]
+MONTE_CARLO = [("monte_carlo", "300 cases: sensor noise seed and 13 parameter factors in "
+                "[0.7, 1.3], shipped gains")]
 
 
 def fmt(v, digits=4):
@@ -908,10 +932,170 @@ def bounds_table(results):
     return "\n".join(lines)
 
 
-def write_doc(args, results, ablations, can, can_results):
+def run_sweep(args, stem):
+    """`auv-sim sweep sim_host/sweeps/STEM.toml` into WORK/sweeps/STEM (emptied first: a resumed
+    sweep would keep the cases of an older binary); copies results.csv to SWEEP_DATA/STEM.csv
+    and returns (that path, its rows, wall time in s)."""
+    spec = os.path.join(SWEEP_DIR, f"{stem}.toml")
+    out = os.path.join(args.work, "sweeps", stem)
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [args.auv_sim, "sweep", spec, "--out", out, "--quiet", "--jobs", str(args.jobs)]
+    t0 = time.monotonic()
+    rc = subprocess.run(cmd, check=False).returncode
+    wall = time.monotonic() - t0
+    if rc != 0:
+        sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {rc}")
+    os.makedirs(args.sweep_data, exist_ok=True)
+    dst = os.path.join(args.sweep_data, f"{stem}.csv")
+    shutil.copyfile(os.path.join(out, "results.csv"), dst)
+    _, rows = sweep_maps.read_results(dst)
+    got = sorted({r["controller"] for r in rows})
+    if got != sorted(SWEEP_CONTROLLERS):
+        sys.exit(f"make_results: {spec} runs {got}, not SWEEP_CONTROLLERS {SWEEP_CONTROLLERS}")
+    print(f"make_results: sweep {stem}: {len(rows)} rows in {wall:.1f} s", flush=True)
+    return dst, rows, wall
+
+
+def run_sweeps(args):
+    """The heat maps and Monte Carlo summaries: {"maps": [...], "mc": [...]}."""
+    maps = []
+    for stem, x, y, x_label, y_label, title in SWEEP_MAPS:
+        path, rows, wall = run_sweep(args, stem)
+        grid = sweep_maps.Grid(rows, x, y)
+        files = []
+        for metric, suffix in ((sweep_maps.RMS, "rms"), (sweep_maps.TV, "tv")):
+            name = f"{stem}_{suffix}.png"
+            sweep_maps.draw_map(grid, metric, os.path.join(args.figures, name), title, LABEL,
+                                SWEEP_CONTROLLERS, x_label, y_label)
+            files.append(name)
+        maps.append({"stem": stem, "csv": path, "grid": grid, "files": files, "wall": wall,
+                     "x_label": x_label, "y_label": y_label, "title": title})
+    mc = []
+    for stem, what in MONTE_CARLO:
+        path, rows, wall = run_sweep(args, stem)
+        mc.append({"stem": stem, "csv": path, "what": what, "wall": wall,
+                   "summary": sweep_maps.monte_carlo(rows, SWEEP_CONTROLLERS)})
+    return {"maps": maps, "mc": mc}
+
+
+def short_key(key):
+    return key.split(".")[-1]
+
+
+def region_text(m):
+    """The measured region of one map as Markdown bullets, each citing its results.csv cases."""
+    grid = m["grid"]
+    cells = len(grid.xs) * len(grid.ys)
+    reg = sweep_maps.region(grid)
+    wins = sum(len(c) for _, runs in reg for _, _, c in runs)
+    gain = grid.gain()
+    csv_name = os.path.basename(m["csv"])
+    out = [f"- **{m['stem']}** ({m['title']}; `{csv_name}`): GSTA+TDE's position RMS is at "
+           f"least {sweep_maps.WIN_GAIN * 100:.0f} % below nominal GSTA's in {wins} of {cells} "
+           "cells" + (":" if reg else ".")]
+    for y, runs in reg:
+        parts = []
+        for a, b, cases in runs:
+            xs = f"{a:g}" if a == b else f"{a:g}-{b:g}"
+            parts.append(f"{short_key(grid.x_key)} {xs} (cases {sweep_maps.case_ranges(cases)})")
+        out.append(f"  - {short_key(grid.y_key)} = {y:g}: " + "; ".join(parts))
+    if np.isfinite(gain).any():
+        iy, ix = np.unravel_index(np.nanargmax(gain), gain.shape)
+        cell = grid.cells[(iy, ix)]
+        out.append(f"  - largest gain {gain[iy, ix] * 100:.0f} % at {short_key(grid.x_key)} = "
+                   f"{grid.xs[ix]:g}, {short_key(grid.y_key)} = {grid.ys[iy]:g} (case "
+                   f"{grid.case(iy, ix)}: GSTA+TDE {fmt(sweep_maps.value(cell['gsta_tde'], sweep_maps.RMS))} m, "
+                   f"nominal GSTA {fmt(sweep_maps.value(cell['nominal_gsta'], sweep_maps.RMS))} m); "
+                   f"smallest {np.nanmin(gain) * 100:.0f} %.")
+    diverged = sorted({(c, int(r['case'])) for cell in grid.cells.values()
+                       for c, r in cell.items() if sweep_maps.value(r, sweep_maps.RMS) is None})
+    if diverged:
+        by_law = {}
+        for c, k in diverged:
+            by_law.setdefault(c, []).append(k)
+        out.append("  - diverged (hatched): " + "; ".join(
+            f"{LABEL[c]} in {len(ks)} cells (cases {sweep_maps.case_ranges(sorted(ks))})"
+            for c, ks in sorted(by_law.items())))
+    return "\n".join(out)
+
+
+def mc_gain_text(mc):
+    g = mc["summary"].get("gain")
+    csv_name = os.path.basename(mc["csv"])
+    if g is None:
+        return f"- **{mc['stem']}** (`{csv_name}`): no case where both laws stayed bounded."
+    return (f"- **{mc['stem']}** ({mc['what']}; `{csv_name}`): GSTA+TDE's position RMS is at "
+            f"least {sweep_maps.WIN_GAIN * 100:.0f} % below nominal GSTA's in {g['wins']} of "
+            f"{g['cases']} cases; the gain 1 - RMS(GSTA+TDE) / RMS(nominal) has median "
+            f"{g['median'] * 100:.1f} %, 5th percentile {g['p05'] * 100:.1f} %, smallest "
+            f"{g['worst'] * 100:.1f} % (case {g['worst_case']}).")
+
+
+def mc_table(mc):
+    """The Monte Carlo table: per law the cases, the diverged ones and the statistics."""
+    lines = ["| controller | cases | diverged | pos RMS median (m) | p95 (m) | worst (m) [case] | "
+             "TV median (N/s) | p95 (N/s) | worst (N/s) [case] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for c in SWEEP_CONTROLLERS:
+        s = mc["summary"][c]
+        r, t = s["rms"], s["tv"]
+        div = str(len(s["diverged"])) + (f" (cases {sweep_maps.case_ranges(s['diverged'])})"
+                                         if s["diverged"] else "")
+        lines.append(f"| {LABEL[c]} | {s['cases']} | {div} | {fmt(r[0])} | {fmt(r[1])} | "
+                     f"{fmt(r[2])} [{r[3]}] | {fmt(t[0])} | {fmt(t[1])} | {fmt(t[2])} [{t[3]}] |")
+    return "\n".join(lines)
+
+
+def sweep_section(sweeps, rel_fig, rel_data):
+    lines = [
+        "Sweeps of `sim_host/sweeps/` run by `auv-sim sweep` (docs/simulator.md, \"Sweeps\"), "
+        "with the direct loop's Gaussian sensor noise on (docs/simulator.md, \"Measurement "
+        "noise\": the shipped CAN node's sensor figures, applied once per Ts). Their tables are "
+        f"copied to `{rel_data}/` (one row per case and law; a case is `auv-sim run "
+        "<the spec's scenario> --set <the spec's [set] and [tie]> --set <the row's keys>`); every figure and number below is computed from them by "
+        "`sim_host/plots/sweep_maps.py` (definitions in its header). Reproduce one table with "
+        "`auv-sim sweep sim_host/sweeps/SPEC.toml --out DIR` and draw its maps with "
+        "`sim_host/plots/sweep_maps.py map DIR/results.csv X_KEY Y_KEY PREFIX`.",
+        "",
+    ]
+    for m in sweeps["maps"]:
+        grid = m["grid"]
+        lines += [
+            f"### Map {m['stem']} [generated]",
+            "",
+            f"`sim_host/sweeps/{m['stem']}.toml`: {len(grid.xs)} x {len(grid.ys)} cells, "
+            f"x = `{grid.x_key}`, y = `{grid.y_key}`. Panels: position RMS after the "
+            "disturbance starts (first figure) and the total variation of F_u + F_v + F_w "
+            "(second figure) per law; the last panel compares GSTA+TDE with nominal GSTA per "
+            "cell. Red outline: the cells where GSTA+TDE's RMS is at least "
+            f"{sweep_maps.WIN_GAIN * 100:.0f} % below nominal GSTA's.",
+            "",
+        ] + [f"![{m['stem']} {f}]({rel_fig}/{f})" for f in m["files"]] + [
+            "",
+            region_text(m),
+            "",
+        ]
+    for mc in sweeps["mc"]:
+        lines += [
+            f"### Monte Carlo {mc['stem']} [generated]",
+            "",
+            f"`sim_host/sweeps/{mc['stem']}.toml`: {mc['what']}. Median and p95 over the cases "
+            "where the law stayed bounded (numpy.percentile, linear interpolation), worst = "
+            "their largest value with its case; diverged runs counted apart.",
+            "",
+            mc_table(mc),
+            "",
+            mc_gain_text(mc),
+            "",
+        ]
+    return lines
+
+
+def write_doc(args, results, ablations, can, can_results, sweeps):
     with open(os.path.join(HERE, "results_commentary.md"), encoding="utf-8") as f:
         commentary = f.read().strip()
     rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
+    rel_data = os.path.relpath(args.sweep_data, REPO)
     parts = [
         "# Results: GSTA+TDE against nominal GSTA, TDC, the known-inertia GSTA, the oracle and PID",
         "",
@@ -941,7 +1125,15 @@ def write_doc(args, results, ablations, can, can_results):
         "",
         "## Where TDE helps [generated]",
         "",
-        "GSTA+TDE against the paper's nominal GSTA (the same mass knowledge, Mbar) in every run "
+        "The measured region, from the heat maps and the Monte Carlo sample of section \"Maps "
+        "and Monte Carlo\" (GSTA+TDE against the paper's nominal GSTA, the same mass knowledge "
+        "Mbar; sensor noise on):",
+        "",
+        *[region_text(m) for m in sweeps["maps"]],
+        *[mc_gain_text(mc) for mc in sweeps["mc"]],
+        "",
+        "The individual runs (ideal measurement): GSTA+TDE against the paper's nominal GSTA in "
+        "every run "
         "that has both: the shipped scenarios (Table 2 gains, the paper's configuration, and "
         "the +-30 % model-error cases `*_mass130` / `*_mass070`: the vehicle's masses and drag "
         "1.3 / 0.7 times what the controllers are given) and the one-factor rows below. Gains "
@@ -966,6 +1158,9 @@ def write_doc(args, results, ablations, can, can_results):
         "",
         ablation_table(ablations),
         "",
+        "## Maps and Monte Carlo [generated]",
+        "",
+        *sweep_section(sweeps, rel_fig, rel_data),
         "## Through the firmware over CAN [generated]",
         "",
         *can_section(can, can_results, rel_fig),
@@ -1002,6 +1197,8 @@ def main():
     p.add_argument("--figures", required=True)
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                    help="auv-sim can runs at a time (default: 2, or 1 on one CPU)")
+    p.add_argument("--sweep-data", dest="sweep_data", default=None,
+                   help="where the sweeps' results.csv go (default: sweeps/ beside --doc)")
     p.add_argument("scenarios", nargs="+")
     args = p.parse_args()
     if args.jobs < 1:
@@ -1011,13 +1208,16 @@ def main():
     args.work, args.doc, args.figures = (os.path.abspath(x)
                                          for x in (args.work, args.doc, args.figures))
     args.scenarios = [os.path.abspath(x) for x in args.scenarios]
+    args.sweep_data = os.path.abspath(args.sweep_data or os.path.join(
+        os.path.dirname(args.doc), "sweeps"))
     results = run_all(args)
     ablations = run_ablations(args)
     # The firmware runs cover the paper's scenarios; the model-error cases (*_mass*) are
     # direct-loop only (the firmware's own model is its config's, not the scenario's [plant]).
     can_results = {k: v for k, v in results.items() if "_mass" not in k}
     can = run_can_all(args, can_results)
-    write_doc(args, results, ablations, can, can_results)
+    sweeps = run_sweeps(args)
+    write_doc(args, results, ablations, can, can_results, sweeps)
     return 0
 
 

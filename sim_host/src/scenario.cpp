@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
@@ -391,6 +392,31 @@ void read_model_error(Reader& r, ModelError& e) {
   }
 }
 
+// [measurement] (issue 10 item 4): the direct loop's sensor noise. Kept in its own block.
+constexpr Range kPositionStd{0.0, 100.0, false, false};
+constexpr Range kVelocityStd{0.0, 10.0, false, false};
+constexpr Range kAngleStd{0.0, 3.141592653589793, false, false};
+
+void read_measurement(Reader& r, MeasurementConfig& m) {
+  r.table("measurement");
+  r.boolean("measurement.noise", m.noise);
+  // An integer; read as a number (exact up to kMaxNoiseSeed), then checked to be whole.
+  double seed = static_cast<double>(m.noise_seed);
+  r.number("measurement.noise_seed", seed,
+           Range{0.0, static_cast<double>(kMaxNoiseSeed), false, false});
+  if (r.ok() && seed != std::floor(seed)) {
+    r.fail("measurement.noise_seed", "value " + Reader::format(seed) + " is not a whole number");
+  }
+  if (r.ok()) {
+    m.noise_seed = static_cast<std::uint64_t>(seed);
+  }
+  r.number("measurement.position_std_m", m.position_std_m, kPositionStd);
+  r.number("measurement.depth_std_m", m.depth_std_m, kPositionStd);
+  r.number("measurement.heading_std_rad", m.heading_std_rad, kAngleStd);
+  r.number("measurement.velocity_std_m_s", m.velocity_std_m_s, kVelocityStd);
+  r.number("measurement.yaw_rate_std_rad_s", m.yaw_rate_std_rad_s, kVelocityStd);
+}
+
 void read_all(Reader& r, ScenarioConfig& c) {
   r.string("description", c.description);
 
@@ -436,6 +462,7 @@ void read_all(Reader& r, ScenarioConfig& c) {
 
   read_model_error(r, c.model_error);
   c.plant = apply_model_error(c.model, c.model_error);
+  read_measurement(r, c.measurement);
 
   r.table("disturbance");
   DisturbanceConfig& d = c.disturbance;
@@ -674,7 +701,13 @@ std::string to_toml(const ScenarioConfig& c) {
     << "\nk_u = " << num(me.k_u) << "\nk_uu = " << num(me.k_uu) << "\nk_v = " << num(me.k_v)
     << "\nk_vv = " << num(me.k_vv) << "\nk_w = " << num(me.k_w) << "\nk_ww = " << num(me.k_ww)
     << "\nk_r = " << num(me.k_r) << "\nk_rr = " << num(me.k_rr)
-    << "\nbuoyancy_w = " << num(me.buoyancy_w) << "\n\n[disturbance]\n";
+    << "\nbuoyancy_w = " << num(me.buoyancy_w) << "\n\n[measurement]\n";
+  const MeasurementConfig& mc = c.measurement;
+  o << "noise = " << (mc.noise ? "true" : "false") << "\nnoise_seed = " << mc.noise_seed
+    << "\nposition_std_m = " << num(mc.position_std_m) << "\ndepth_std_m = " << num(mc.depth_std_m)
+    << "\nheading_std_rad = " << num(mc.heading_std_rad)
+    << "\nvelocity_std_m_s = " << num(mc.velocity_std_m_s)
+    << "\nyaw_rate_std_rad_s = " << num(mc.yaw_rate_std_rad_s) << "\n\n[disturbance]\n";
   const DisturbanceConfig& d = c.disturbance;
   o << "enabled = " << (d.enabled ? "true" : "false") << "\nstart_s = " << num(d.start_s)
     << "\nsurge_n = " << num(d.surge_n) << "\nsway_amplitude_n = " << num(d.sway_amplitude_n)

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -105,15 +106,27 @@ bool read_axes(const toml::table& t, const std::string& prefix, const bool rando
         }
         continue;
       }
+      SweepAxis a;
+      a.key = key;
+      a.is_range = true;
+      if ((*sub)["min"].is_integer() && (*sub)["max"].is_integer()) {
+        // Both integers: a whole number per case (a seed). The span fits an unsigned 64-bit.
+        a.is_integer = true;
+        a.int_min = *(*sub)["min"].value<std::int64_t>();
+        a.int_max = *(*sub)["max"].value<std::int64_t>();
+        if (a.int_min > a.int_max) {
+          err = where + " key '" + key + "': a range needs min <= max";
+          return false;
+        }
+        out.push_back(a);
+        continue;
+      }
       const auto lo = (*sub)["min"].value<double>();
       const auto hi = (*sub)["max"].value<double>();
       if (!lo || !hi || !std::isfinite(*lo) || !std::isfinite(*hi) || *lo > *hi) {
         err = where + " key '" + key + "': a range needs finite numbers min <= max";
         return false;
       }
-      SweepAxis a;
-      a.key = key;
-      a.is_range = true;
       a.min = *lo;
       a.max = *hi;
       out.push_back(a);
@@ -235,6 +248,9 @@ std::vector<std::string> axis_assignments(const SweepSpec& spec, const SweepCase
   std::vector<std::string> out;
   for (std::size_t i = 0; i < spec.axes.size(); ++i) {
     out.push_back(spec.axes[i].key + "=" + c.values[i]);
+  }
+  for (const auto& [key, axis] : spec.ties) {
+    out.push_back(key + "=" + c.values[axis]);
   }
   return out;
 }
@@ -405,11 +421,11 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
   }
   const std::string where = path + ":";
   for (const auto& [k, v] : root) {
-    static const std::set<std::string> kKnown = {"description", "scenario", "controllers",
-                                                 "set",         "grid",     "random"};
+    static const std::set<std::string> kKnown = {"description", "scenario", "controllers", "set",
+                                                 "grid",        "random",   "tie"};
     if (kKnown.count(std::string(k.str())) == 0) {
       error = where + " unknown key '" + std::string(k.str()) +
-              "' (known: description, scenario, controllers, [set], [grid], [random])";
+              "' (known: description, scenario, controllers, [set], [grid], [random], [tie])";
       return false;
     }
   }
@@ -534,6 +550,38 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     error = where + " no swept key: give at least one key in [grid] or [random.keys]";
     return false;
   }
+  if (const toml::node* tie = root.get("tie"); tie != nullptr) {
+    // [tie] "key" = "swept key": `key` takes the swept key's value in every case.
+    const toml::table* t = tie->as_table();
+    if (t == nullptr) {
+      error = where + " key 'tie': expected a table of \"key\" = \"swept key\"";
+      return false;
+    }
+    for (const auto& [k, v] : *t) {
+      const std::string key(k.str());
+      const std::optional<std::string> source = v.value<std::string>();
+      std::size_t axis = spec.axes.size();
+      for (std::size_t i = 0; source && i < spec.axes.size(); ++i) {
+        if (spec.axes[i].key == *source) {
+          axis = i;
+        }
+      }
+      const bool swept = std::any_of(spec.axes.begin(), spec.axes.end(),
+                                     [&key](const SweepAxis& a) { return a.key == key; });
+      if (!v.is_string() || axis == spec.axes.size()) {
+        error = where + " [tie] key '" + key +
+                "': expected the name of a swept key (a string naming a key of [grid] or "
+                "[random.keys])";
+        return false;
+      }
+      if (swept || key == "sim.controllers") {
+        error = where + " [tie] key '" + key +
+                "': " + (swept ? "is swept itself" : "name the controllers with 'controllers'");
+        return false;
+      }
+      spec.ties.emplace_back(key, axis);
+    }
+  }
   if (spec.mode == SweepMode::kGrid) {
     double product = 1.0;
     for (const SweepAxis& a : spec.axes) {
@@ -582,7 +630,13 @@ SweepCase sweep_case(const SweepSpec& spec, const std::size_t index) {
   for (std::size_t i = 0; i < spec.axes.size(); ++i) {
     const SweepAxis& a = spec.axes[i];
     const std::uint64_t draw = rng();
-    if (a.is_range) {
+    if (a.is_integer) {
+      const std::uint64_t span =
+          static_cast<std::uint64_t>(a.int_max) - static_cast<std::uint64_t>(a.int_min);
+      const std::uint64_t offset = span == UINT64_MAX ? draw : draw % (span + 1U);
+      c.values[i] =
+          std::to_string(static_cast<std::int64_t>(static_cast<std::uint64_t>(a.int_min) + offset));
+    } else if (a.is_range) {
       const double u = static_cast<double>(draw >> 11U) * 0x1.0p-53;
       c.values[i] = toml_float(a.min + (a.max - a.min) * u);
     } else {
@@ -697,7 +751,6 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
       std::max(1U, std::min<unsigned>(opt.jobs, static_cast<unsigned>(pending.size())));
 
   const auto worker = [&](const unsigned id) {
-    IdealMeasurement measurement;
     for (;;) {
       const std::size_t slot = next.fetch_add(1);
       if (slot >= pending.size() || stop.load()) {
@@ -714,7 +767,9 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
         if (!load.config) {
           e = "case " + std::to_string(c.index) + ": " + load.error;
         } else {
-          const ScenarioRun run = run_scenario(*load.config, measurement);
+          const std::unique_ptr<MeasurementModel> measurement =
+              make_measurement(load.config->measurement);
+          const ScenarioRun run = run_scenario(*load.config, *measurement);
           metrics = compute_metrics(*load.config, run);
           const double wall =
               std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();

@@ -5,7 +5,7 @@ if(NOT AUV_BUILD_SIM)
 endif()
 
 auv_add_gtest(NAME test_sim_plant
-  SOURCES test_plant.cpp test_disturbance.cpp
+  SOURCES test_plant.cpp test_disturbance.cpp test_measurement.cpp
   LIBS auv_sim)
 
 auv_add_gtest(NAME test_sim_scenario

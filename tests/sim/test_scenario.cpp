@@ -412,4 +412,69 @@ TEST(Scenario, ShippedModelErrorCases) {
   }
 }
 
+// [measurement]: ideal by default (every shipped scenario), the sensor noise keys read, written
+// and bounded, errors naming the key.
+TEST(Scenario, MeasurementNoiseKeys) {
+  const ScenarioLoad d = load_text(kMinimal);
+  ASSERT_TRUE(d.config.has_value()) << d.error;
+  const auv::sim::MeasurementConfig& m0 = d.config->measurement;
+  EXPECT_FALSE(m0.noise);
+  EXPECT_EQ(m0.noise_seed, 1U);
+  EXPECT_DOUBLE_EQ(m0.position_std_m, 0.02);  // sensors_default.toml's figures
+  EXPECT_DOUBLE_EQ(m0.depth_std_m, 0.005);
+  EXPECT_DOUBLE_EQ(m0.heading_std_rad, 0.003);
+  EXPECT_DOUBLE_EQ(m0.velocity_std_m_s, 0.003);
+  EXPECT_DOUBLE_EQ(m0.yaw_rate_std_rad_s, 0.002);
+  for (const char* name : {"spiral_disturbed_ts50", "spiral_undisturbed_ts50",
+                           "depth_yaw_ts100_h400", "spiral_disturbed_ts100_h400_mass130"}) {
+    const ScenarioLoad r = load_scenario_file(scenario_path(name), {});
+    ASSERT_TRUE(r.config.has_value()) << r.error;
+    EXPECT_FALSE(r.config->measurement.noise) << name;
+  }
+  const ScenarioLoad n =
+      load_text(kMinimal +
+                "[measurement]\nnoise = true\nnoise_seed = 9007199254740992\n"
+                "position_std_m = 0.1\ndepth_std_m = 0.0\nheading_std_rad = 0.01\n"
+                "velocity_std_m_s = 0.02\nyaw_rate_std_rad_s = 0.004\n");
+  ASSERT_TRUE(n.config.has_value()) << n.error;
+  const auv::sim::MeasurementConfig& m = n.config->measurement;
+  EXPECT_TRUE(m.noise);
+  EXPECT_EQ(m.noise_seed, auv::sim::kMaxNoiseSeed);
+  EXPECT_DOUBLE_EQ(m.position_std_m, 0.1);
+  EXPECT_DOUBLE_EQ(m.depth_std_m, 0.0);
+  EXPECT_DOUBLE_EQ(m.yaw_rate_std_rad_s, 0.004);
+  const std::string text = auv::sim::to_toml(*n.config);
+  EXPECT_NE(text.find("[measurement]\nnoise = true\nnoise_seed = 9007199254740992\n"),
+            std::string::npos)
+      << text;
+  const ScenarioLoad back = load_text(text);
+  ASSERT_TRUE(back.config.has_value()) << back.error;
+  EXPECT_EQ(auv::sim::to_toml(*back.config), text);
+  EXPECT_EQ(back.config->measurement.noise_seed, m.noise_seed);
+  EXPECT_EQ(back.config->measurement.velocity_std_m_s, 0.02);
+  const ScenarioLoad s =
+      load_text(kMinimal, {"measurement.noise=true", "measurement.noise_seed=42"});
+  ASSERT_TRUE(s.config.has_value()) << s.error;
+  EXPECT_EQ(s.config->measurement.noise_seed, 42U);
+
+  expect_error(load_text(kMinimal + "[measurement]\nnoise = 1\n"), "measurement.noise");
+  expect_error(load_text(kMinimal + "[measurement]\nnoise_seed = -1\n"), "measurement.noise_seed");
+  expect_error(load_text(kMinimal + "[measurement]\nnoise_seed = 2.5\n"), "measurement.noise_seed");
+  expect_error(load_text(kMinimal + "[measurement]\nnoise_seed = 9007199254740994\n"),
+               "measurement.noise_seed");
+  expect_error(load_text(kMinimal + "[measurement]\nnoise_seed = \"7\"\n"),
+               "measurement.noise_seed");
+  expect_error(load_text(kMinimal + "[measurement]\nposition_std_m = -0.01\n"),
+               "measurement.position_std_m");
+  expect_error(load_text(kMinimal + "[measurement]\ndepth_std_m = 101.0\n"),
+               "measurement.depth_std_m");
+  expect_error(load_text(kMinimal + "[measurement]\nheading_std_rad = 4.0\n"),
+               "measurement.heading_std_rad");
+  expect_error(load_text(kMinimal, {"measurement.velocity_std_m_s=nan"}),
+               "measurement.velocity_std_m_s");
+  expect_error(load_text(kMinimal, {"measurement.yaw_rate_std_rad_s=inf"}),
+               "measurement.yaw_rate_std_rad_s");
+  expect_error(load_text(kMinimal + "[measurement]\nseed = 1\n"), "measurement.seed");
+}
+
 }  // namespace

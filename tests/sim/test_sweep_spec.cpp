@@ -115,6 +115,74 @@ TEST(SweepSpec, RandomSampleIsDeterministicInRangeAndIndependentOfN) {
   EXPECT_EQ(auv::sim::validate_sweep_cases(a, std::nullopt), "");
 }
 
+// A range of two TOML integers draws whole numbers in [min, max] (a noise seed per case), and
+// every case loads: measurement.noise_seed takes them.
+TEST(SweepSpec, IntegerRangeDrawsWholeNumbersForTheNoiseSeed) {
+  SweepSpec spec;
+  std::string err;
+  ASSERT_TRUE(auv::sim::load_sweep_spec(
+      spec_file("controllers = [\"gsta_tde\"]\n[set]\n\"measurement.noise\" = true\n"
+                "[random]\nseed = 3\ncases = 300\n[random.keys]\n"
+                "\"measurement.noise_seed\" = {min = 5, max = 9}\n"
+                "\"model_error.mass\" = {min = 0.7, max = 1.3}\n"),
+      spec, err))
+      << err;
+  ASSERT_EQ(spec.axes.size(), 2U);
+  EXPECT_TRUE(spec.axes[0].is_integer);  // "measurement.noise_seed" sorts first
+  EXPECT_FALSE(spec.axes[1].is_integer);
+  std::set<std::string> seeds;
+  for (std::size_t k = 0; k < 300; ++k) {
+    seeds.insert(auv::sim::sweep_case(spec, k).values[0]);
+  }
+  EXPECT_EQ(seeds, (std::set<std::string>{"5", "6", "7", "8", "9"}));
+  EXPECT_EQ(auv::sim::validate_sweep_cases(spec, std::nullopt), "");
+  // One value when min = max; min > max refused.
+  ASSERT_TRUE(auv::sim::load_sweep_spec(
+      spec_file("controllers = [\"gsta_tde\"]\n[random]\nseed = 1\ncases = 3\n[random.keys]\n"
+                "\"measurement.noise_seed\" = {min = -2, max = -2}\n"),
+      spec, err));
+  EXPECT_EQ(auv::sim::sweep_case(spec, 2).values[0], "-2");
+  // (-2 is refused by the scenario loader, naming the key.)
+  EXPECT_NE(auv::sim::validate_sweep_cases(spec, std::nullopt).find("measurement.noise_seed"),
+            std::string::npos);
+  EXPECT_NE(load_error("controllers = [\"gsta_tde\"]\n[random]\nseed = 1\ncases = 3\n"
+                       "[random.keys]\n\"measurement.noise_seed\" = {min = 9, max = 5}\n")
+                .find("min <= max"),
+            std::string::npos);
+}
+
+// [tie]: a key that takes a swept key's value in every case (h = Ts; damping error = mass
+// error), after the axes in the overrides and in the case's recorded assignments; not a CSV
+// column. A tie to an unswept key, of a swept key, or not a string is refused.
+TEST(SweepSpec, TieSetsAKeyToASweptValue) {
+  SweepSpec spec;
+  std::string err;
+  ASSERT_TRUE(auv::sim::load_sweep_spec(
+      spec_file("controllers = [\"gsta_tde\"]\n[grid]\n\"sim.sample_period_s\" = [0.05, 0.1]\n"
+                "\"model_error.mass\" = [0.7, 1.3]\n[tie]\n"
+                "\"gains.tde_delay_s\" = \"sim.sample_period_s\"\n"
+                "\"model_error.damping\" = \"model_error.mass\"\n"),
+      spec, err))
+      << err;
+  ASSERT_EQ(spec.ties.size(), 2U);
+  const SweepCase c1 = auv::sim::sweep_case(spec, 2);  // mass = 1.3, Ts = 0.05
+  EXPECT_EQ(auv::sim::sweep_case_overrides(spec, c1),
+            (std::vector<std::string>{"model_error.mass=1.3", "sim.sample_period_s=0.05",
+                                      "gains.tde_delay_s=0.05", "model_error.damping=1.3",
+                                      "sim.controllers=[\"gsta_tde\"]"}));
+  EXPECT_EQ(auv::sim::sweep_csv_header(spec).find("damping"), std::string::npos);
+  EXPECT_EQ(auv::sim::validate_sweep_cases(spec, std::nullopt), "");
+  const std::string grid =
+      "controllers = [\"gsta_tde\"]\n[grid]\n\"model_error.mass\" = [0.7, 1.3]\n[tie]\n";
+  EXPECT_NE(load_error(grid + "\"model_error.damping\" = \"model_error.k_u\"\n")
+                .find("[tie] key 'model_error.damping'"),
+            std::string::npos);
+  EXPECT_NE(load_error(grid + "\"model_error.mass\" = \"model_error.mass\"\n").find("swept itself"),
+            std::string::npos);
+  EXPECT_NE(load_error(grid + "\"model_error.damping\" = 1.0\n").find("model_error.damping"),
+            std::string::npos);
+}
+
 TEST(SweepSpec, BadSpecsAreRefusedNamingTheProblem) {
   const struct {
     std::string body;

@@ -15,6 +15,7 @@
 #include "auv/control/reference.hpp"
 #include "auv/control/types.hpp"
 #include "auv/sim/disturbance.hpp"
+#include "auv/sim/measurement.hpp"
 #include "auv/sim/plant.hpp"
 
 namespace auv::sim {
@@ -76,6 +77,8 @@ struct ScenarioConfig {
   control::VehicleParams plant{};
   PlantState initial{};
   DisturbanceConfig disturbance{};
+  /// [measurement]: ideal (the default) or with sensor noise; make_measurement() builds it.
+  MeasurementConfig measurement{};
   control::TrajectoryConfig trajectory{};
   /// Gains shared by all controllers; kind, dt_s and model are set per run by
   /// controller_config().

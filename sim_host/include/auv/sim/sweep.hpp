@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "auv/control/controller.hpp"
@@ -21,13 +22,17 @@ namespace auv::sim {
 inline constexpr std::size_t kMaxSweepCases = 1'000'000;
 
 /// One swept key. Grid: `values` (TOML value text, as for --set). Random: either `values` (one
-/// drawn uniformly per case) or the uniform range [min, max].
+/// drawn uniformly per case) or the uniform range [min, max]; a range whose min and max are both
+/// TOML integers is an integer range (e.g. a noise seed): a whole number in [min, max].
 struct SweepAxis {
   std::string key;
   std::vector<std::string> values;
   bool is_range = false;
+  bool is_integer = false;  ///< an integer range: int_min..int_max, both included
   double min = 0.0;
   double max = 0.0;
+  std::int64_t int_min = 0;
+  std::int64_t int_max = 0;
 };
 
 enum class SweepMode { kGrid, kRandom };
@@ -39,7 +44,10 @@ struct SweepSpec {
   std::vector<control::ControllerKind> controllers;
   std::vector<std::string> fixed_overrides;  ///< [set]: "key=value" applied to every case first
   SweepMode mode = SweepMode::kGrid;
-  std::vector<SweepAxis> axes;   ///< in the spec's (sorted) key order
+  std::vector<SweepAxis> axes;  ///< in the spec's (sorted) key order
+  /// [tie]: {key, axis index}: `key` is set to that axis's value in every case (e.g. h = Ts, or
+  /// damping error = mass error), in the spec's (sorted) key order.
+  std::vector<std::pair<std::string, std::size_t>> ties;
   std::size_t random_cases = 0;  ///< random: N
   std::uint64_t seed = 0;        ///< random: the seed
 };
@@ -60,11 +68,12 @@ std::size_t sweep_case_count(const SweepSpec& spec);
 /// Case `index` (< sweep_case_count). Grid: mixed-radix over the axes, the last axis fastest.
 /// Random: drawn from a std::mt19937_64 seeded by std::seed_seq{seed_lo, seed_hi, index}, so a
 /// case depends only on (seed, index), never on N or on the thread that runs it; a range gives
-/// min + (max - min) * u with u = the top 53 bits / 2^53, a list a uniform choice.
+/// min + (max - min) * u with u = the top 53 bits / 2^53, an integer range min + draw mod
+/// (max - min + 1), a list a uniform choice.
 SweepCase sweep_case(const SweepSpec& spec, std::size_t index);
 
-/// The overrides of a case, in the order the loader applies them: [set], the axes, then
-/// sim.controllers = the spec's controllers.
+/// The overrides of a case, in the order the loader applies them: [set], the axes, the [tie]
+/// keys, then sim.controllers = the spec's controllers.
 std::vector<std::string> sweep_case_overrides(const SweepSpec& spec, const SweepCase& c);
 
 /// Loads the base scenario with each case's overrides (every case when `only` is empty, else only
