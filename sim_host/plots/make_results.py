@@ -147,8 +147,12 @@ SWEEP_MAPS = [
      "model error (mass = damping factor)",
      "(Ts, model error), disturbed spiral, Delta = 0.5, sensor noise"),
 ]
-MONTE_CARLO = [("monte_carlo", "300 cases: sensor noise seed and 13 parameter factors in "
-                "[0.7, 1.3], shipped gains")]
+MONTE_CARLO = [
+    ("monte_carlo", "300 cases: a sensor noise seed and 13 parameter factors, each uniform in "
+     "[0.7, 1.3], per case; shipped gains (h = 200 ms, Delta = [0.2, 0.1, 0.1, 0.1])"),
+    ("monte_carlo_tde_region", "the same 300 cases with h = 100 ms and Delta = 0.4, a cell "
+     "inside map_h_delta's >= 30 % region"),
+]
 
 
 def fmt(v, digits=4):
@@ -956,25 +960,35 @@ def run_sweep(args, stem):
     return dst, rows, wall
 
 
+def map_entry(stem, path):
+    """One SWEEP_MAPS entry read from its results.csv `path`: the grid and the names of its
+    figures (drawn by run_sweeps)."""
+    _, x, y, x_label, y_label, title = next(m for m in SWEEP_MAPS if m[0] == stem)
+    _, rows = sweep_maps.read_results(path)
+    return {"stem": stem, "csv": path, "grid": sweep_maps.Grid(rows, x, y),
+            "files": [f"{stem}_rms.png", f"{stem}_tv.png"], "x_label": x_label,
+            "y_label": y_label, "title": title}
+
+
+def mc_entry(stem, path):
+    """One MONTE_CARLO entry read from its results.csv `path`, with its statistics."""
+    what = next(w for s, w in MONTE_CARLO if s == stem)
+    _, rows = sweep_maps.read_results(path)
+    return {"stem": stem, "csv": path, "what": what,
+            "summary": sweep_maps.monte_carlo(rows, SWEEP_CONTROLLERS)}
+
+
 def run_sweeps(args):
-    """The heat maps and Monte Carlo summaries: {"maps": [...], "mc": [...]}."""
+    """Runs every sweep, draws the heat maps: {"maps": [...], "mc": [...]}."""
     maps = []
-    for stem, x, y, x_label, y_label, title in SWEEP_MAPS:
-        path, rows, wall = run_sweep(args, stem)
-        grid = sweep_maps.Grid(rows, x, y)
-        files = []
-        for metric, suffix in ((sweep_maps.RMS, "rms"), (sweep_maps.TV, "tv")):
-            name = f"{stem}_{suffix}.png"
-            sweep_maps.draw_map(grid, metric, os.path.join(args.figures, name), title, LABEL,
-                                SWEEP_CONTROLLERS, x_label, y_label)
-            files.append(name)
-        maps.append({"stem": stem, "csv": path, "grid": grid, "files": files, "wall": wall,
-                     "x_label": x_label, "y_label": y_label, "title": title})
-    mc = []
-    for stem, what in MONTE_CARLO:
-        path, rows, wall = run_sweep(args, stem)
-        mc.append({"stem": stem, "csv": path, "what": what, "wall": wall,
-                   "summary": sweep_maps.monte_carlo(rows, SWEEP_CONTROLLERS)})
+    for stem, *_ in SWEEP_MAPS:
+        path, _, _ = run_sweep(args, stem)
+        m = map_entry(stem, path)
+        for metric, name in zip((sweep_maps.RMS, sweep_maps.TV), m["files"]):
+            sweep_maps.draw_map(m["grid"], metric, os.path.join(args.figures, name), m["title"],
+                                LABEL, SWEEP_CONTROLLERS, m["x_label"], m["y_label"])
+        maps.append(m)
+    mc = [mc_entry(stem, run_sweep(args, stem)[0]) for stem, _ in MONTE_CARLO]
     return {"maps": maps, "mc": mc}
 
 
@@ -989,7 +1003,7 @@ def region_text(m):
     reg = sweep_maps.region(grid)
     wins = sum(len(c) for _, runs in reg for _, _, c in runs)
     gain = grid.gain()
-    csv_name = os.path.basename(m["csv"])
+    csv_name = os.path.relpath(m["csv"], REPO)
     out = [f"- **{m['stem']}** ({m['title']}; `{csv_name}`): GSTA+TDE's position RMS is at "
            f"least {sweep_maps.WIN_GAIN * 100:.0f} % below nominal GSTA's in {wins} of {cells} "
            "cells" + (":" if reg else ".")]
@@ -999,6 +1013,13 @@ def region_text(m):
             xs = f"{a:g}" if a == b else f"{a:g}-{b:g}"
             parts.append(f"{short_key(grid.x_key)} {xs} (cases {sweep_maps.case_ranges(cases)})")
         out.append(f"  - {short_key(grid.y_key)} = {y:g}: " + "; ".join(parts))
+    mask = grid.win_mask()
+    if mask.any():
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = (grid.matrix("gsta_tde", sweep_maps.TV) /
+                     grid.matrix("nominal_gsta", sweep_maps.TV))[mask]
+        out.append(f"  - in these cells GSTA+TDE's force TV is {np.min(ratio):.3g} to "
+                   f"{np.max(ratio):.3g} times nominal GSTA's.")
     if np.isfinite(gain).any():
         iy, ix = np.unravel_index(np.nanargmax(gain), gain.shape)
         cell = grid.cells[(iy, ix)]
@@ -1019,9 +1040,34 @@ def region_text(m):
     return "\n".join(out)
 
 
+def map_range_text(m):
+    """Per law the smallest and largest RMS and TV over the map's cells, with their cases."""
+    grid = m["grid"]
+    out = []
+    for c in SWEEP_CONTROLLERS:
+        parts = []
+        for metric, unit, what in ((sweep_maps.RMS, "m", "position RMS"),
+                                   (sweep_maps.TV, "N/s", "force TV")):
+            vals = [(sweep_maps.value(cell[c], metric), int(cell[c]["case"]))
+                    for cell in grid.cells.values()]
+            vals = sorted(v for v in vals if v[0] is not None)
+            if vals and fmt(vals[0][0]) == fmt(vals[-1][0]):
+                parts.append(f"{what} {fmt(vals[0][0])} {unit} in every cell (e.g. case "
+                             f"{vals[0][1]}: the law has no swept key)")
+            elif vals:
+                (lo, klo), (hi, khi) = vals[0], vals[-1]
+                parts.append(f"{what} {fmt(lo)} {unit} (case {klo}) to {fmt(hi)} {unit} "
+                             f"(case {khi})")
+        n_div = sum(1 for cell in grid.cells.values()
+                    if sweep_maps.value(cell[c], sweep_maps.RMS) is None)
+        parts.append(f"diverged in {n_div} cells")
+        out.append(f"- {LABEL[c]}: " + ", ".join(parts) + ".")
+    return "\n".join(out)
+
+
 def mc_gain_text(mc):
     g = mc["summary"].get("gain")
-    csv_name = os.path.basename(mc["csv"])
+    csv_name = os.path.relpath(mc["csv"], REPO)
     if g is None:
         return f"- **{mc['stem']}** (`{csv_name}`): no case where both laws stayed bounded."
     return (f"- **{mc['stem']}** ({mc['what']}; `{csv_name}`): GSTA+TDE's position RMS is at "
@@ -1072,7 +1118,10 @@ def sweep_section(sweeps, rel_fig, rel_data):
             "",
         ] + [f"![{m['stem']} {f}]({rel_fig}/{f})" for f in m["files"]] + [
             "",
-            region_text(m),
+            f"Over the {len(grid.xs) * len(grid.ys)} cells (`{os.path.relpath(m['csv'], REPO)}`; "
+            "the region itself is listed in \"Where TDE helps\"):",
+            "",
+            map_range_text(m),
             "",
         ]
     for mc in sweeps["mc"]:

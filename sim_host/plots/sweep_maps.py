@@ -194,24 +194,25 @@ def draw_map(grid, metric, path, title, labels, controllers, x_label, y_label):
     if image is not None:
         fig.colorbar(image, ax=list(axes[:-1]), shrink=0.85,
                      label=("position RMS after disturbance" if metric == RMS
-                            else "TV of F_u+F_v+F_w") + f" ({unit}), log scale")
+                            else "TV of F_u+F_v+F_w") + f" ({unit}), log")
     last = axes[-1]
     if metric == RMS:
+        # Colours clipped to +-100 % (a loss can be -1000 %); the numbers are not.
         comp = 100.0 * grid.gain()
-        cnorm, cmap, sub, fmt = TwoSlopeNorm(vcenter=0.0, vmin=min(-1.0, np.nanmin(comp)),
-                                             vmax=max(1.0, np.nanmax(comp))), "RdBu", \
-            "TDE gain over nominal (%)", "{:.0f}"
+        cnorm = TwoSlopeNorm(vcenter=0.0, vmin=-100.0, vmax=100.0)
+        cmap, sub, fmt = "RdBu", "TDE gain over nominal (%)", "{:.0f}"
     else:
         with np.errstate(invalid="ignore", divide="ignore"):
             comp = grid.matrix(TDE, TV) / grid.matrix(NOMINAL, TV)
-        lo, hi = np.nanmin(comp), np.nanmax(comp)
-        cnorm = TwoSlopeNorm(vcenter=1.0, vmin=min(lo, 0.99), vmax=max(hi, 1.01))
+        cnorm = TwoSlopeNorm(vcenter=1.0, vmin=0.0, vmax=3.0)  # clipped above 3x
         cmap, sub, fmt = "RdBu_r", "TV GSTA+TDE / nominal", "{:.2g}"
     last.pcolormesh(xe, ye, np.ma.masked_invalid(comp), norm=cnorm, cmap=cmap)
     for iy in range(ny):
         for ix in range(nx):
             if np.isfinite(comp[iy, ix]):
-                last.text(ix, iy, fmt.format(comp[iy, ix]), ha="center", va="center", fontsize=5)
+                shade = float(np.clip(cnorm(comp[iy, ix]), 0.0, 1.0))
+                last.text(ix, iy, fmt.format(comp[iy, ix]), ha="center", va="center", fontsize=5,
+                          color="white" if abs(shade - 0.5) > 0.3 else "black")
     frame(last, sub, comp)
     fig.suptitle(title + f"; red outline: GSTA+TDE RMS >= {WIN_GAIN * 100:.0f} % below "
                  "nominal GSTA; hatched: diverged", fontsize=9)

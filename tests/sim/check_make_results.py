@@ -9,7 +9,13 @@ Usage: check_make_results.py WORK_DIR
 - the overview's issue 8 acceptance marks (2x, absolute, 2x not applied under the estimate error);
 - the byte-identical can_steps.csv comparison;
 - plot_estimate.py: rows without an estimate skipped, psi error wrapped, the 2-sigma share, a
-  file of another shape refused with exit code 2, and the two PNGs written byte-identically twice.
+  file of another shape refused with exit code 2, and the two PNGs written byte-identically twice;
+- sweep_maps.py (issue 10 item 4) on a fixture grid and sample: the TDE gain, the >= 30 % region
+  and its cases, the outline, diverged runs, the Monte Carlo statistics against hand-computed
+  values, an incomplete grid refused, the maps written byte-identically twice;
+- the committed page: every heat map of SWEEP_MAPS is in docs/figures and docs/results.md, its
+  region and Monte Carlo table are the ones docs/sweeps/*.csv give, recomputed here without
+  sweep_maps (own percentile, own gain), and each Monte Carlo has 200+ cases and noise seeds.
 Prints 'N passed, N failed' and exits non-zero on any failure.
 """
 import os
@@ -23,6 +29,9 @@ PLOTS = os.path.normpath(os.path.join(HERE, "..", "..", "sim_host", "plots"))
 sys.path.insert(0, PLOTS)
 import make_results as mr  # noqa: E402
 import plot_estimate as pe  # noqa: E402
+import sweep_maps as sm  # noqa: E402
+
+REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 
 PASSED, FAILED = [], []
 
@@ -231,6 +240,163 @@ def test_where_tde_helps():
           and "known inertia" in mr.LABEL["gsta_known_inertia"] and "tdc" in mr.CONTROLLERS)
 
 
+SWEEP_HEADER = ("case,gains.delta,gains.tde_delay_s,controller,diverged,"
+                "position_rms_after_transient_m,position_rms_after_disturbance_m,"
+                "position_max_after_transient_m,force_tv_xyz_n_per_s")
+
+
+def write_sweep_csv(path, cells, header=SWEEP_HEADER):
+    """cells: [(delta, h, {controller: rms or None (diverged)})], case = index; TV = 1000 * rms."""
+    with open(path, "w", encoding="ascii") as f:
+        f.write(header + "\n")
+        for k, (d, h, laws) in enumerate(cells):
+            for c, rms in laws.items():
+                div = "1" if rms is None else "0"
+                v = "nan" if rms is None else repr(rms)
+                tv = "nan" if rms is None else repr(1000.0 * rms)
+                f.write(f"{k},{d},{h},{c},{div},{v},{v},{v},{tv}\n")
+
+
+def laws(tde, nom, ki=0.01, tdc=0.02):
+    return {"gsta_tde": tde, "nominal_gsta": nom, "gsta_known_inertia": ki, "tdc": tdc}
+
+
+def test_sweep_maps(work):
+    """Issue 10 item 4: the map and Monte Carlo pieces on a 3 x 2 fixture grid."""
+    # y = Delta (0.1, 0.5), x = h (0.05, 0.1, 0.2); gains: 50 %, 30 %, 29 % / -100 %, 40 %, div.
+    cells = [(0.1, 0.05, laws(0.01, 0.02)), (0.1, 0.1, laws(0.014, 0.02)),
+             (0.1, 0.2, laws(0.0142, 0.02)), (0.5, 0.05, laws(0.04, 0.02)),
+             (0.5, 0.1, laws(0.012, 0.02, tdc=None)), (0.5, 0.2, laws(None, 0.02))]
+    path = os.path.join(work, "grid.csv")
+    write_sweep_csv(path, cells)
+    keys, rows = sm.read_results(path)
+    check("maps.keys", keys == ["gains.delta", "gains.tde_delay_s"], keys)
+    g = sm.Grid(rows, "gains.tde_delay_s", "gains.delta")
+    check("maps.axes", g.xs == [0.05, 0.1, 0.2] and g.ys == [0.1, 0.5], (g.xs, g.ys))
+    gain = g.gain()
+    check("maps.gain", abs(gain[0, 0] - 0.5) < 1e-12 and abs(gain[1, 0] + 1.0) < 1e-12
+          and abs(gain[1, 1] - 0.4) < 1e-12, gain)
+    check("maps.diverged_nan", str(gain[1, 2]) == "nan" and str(g.matrix("tdc", sm.RMS)[1, 1])
+          == "nan", gain)
+    mask = g.win_mask().tolist()
+    check("maps.mask", mask == [[True, True, False], [False, True, False]], mask)
+    reg = sm.region(g)
+    check("maps.region", reg == [(0.1, [(0.05, 0.1, [0, 1])]), (0.5, [(0.1, 0.1, [4])])], reg)
+    check("maps.case_ranges", sm.case_ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8")
+    segments = []
+
+    class Ax:
+        def plot(self, xs, ys, **_):
+            segments.append((tuple(xs), tuple(ys)))
+    sm.outline(Ax(), g.win_mask())
+    # Cells (0,0), (0,1), (1,1): an L of 3 unit cells has a perimeter of 8 unit edges.
+    check("maps.outline_edges", len(segments) == 8, segments)
+    outs = []
+    for i in range(2):
+        files = [os.path.join(work, f"map{i}_{n}.png") for n in ("rms", "tv")]
+        for metric, f in zip((sm.RMS, sm.TV), files):
+            sm.draw_map(g, metric, f, "fixture", mr.LABEL, mr.SWEEP_CONTROLLERS, "h", "Delta")
+        check(f"maps.files{i}", all(os.path.getsize(f) > 1000 for f in files))
+        outs.append([open(f, "rb").read() for f in files])
+    check("maps.byte_identical", outs[0] == outs[1])
+    write_sweep_csv(os.path.join(work, "holes.csv"), cells[:5])
+    try:
+        sm.Grid(sm.read_results(os.path.join(work, "holes.csv"))[1], "gains.tde_delay_s",
+                "gains.delta")
+        check("maps.incomplete_refused", False, "a grid with a missing cell was accepted")
+    except ValueError as e:
+        check("maps.incomplete_refused", "not a full grid" in str(e), str(e))
+    # Monte Carlo over the same rows (cases 0-5): GSTA+TDE finite in 0-4.
+    mc = sm.monte_carlo(rows, mr.SWEEP_CONTROLLERS)
+    tde = mc["gsta_tde"]
+    check("mc.diverged", tde["diverged"] == [5] and mc["tdc"]["diverged"] == [4], tde)
+    # sorted 0.01, 0.012, 0.014, 0.0142, 0.04: median 0.014; p95 at 3.8 -> 0.0142 + 0.8 * 0.0258.
+    check("mc.median", abs(tde["rms"][0] - 0.014) < 1e-15, tde["rms"])
+    check("mc.p95", abs(tde["rms"][1] - (0.0142 + 0.8 * 0.0258)) < 1e-12, tde["rms"])
+    check("mc.worst", tde["rms"][2] == 0.04 and tde["rms"][3] == 3, tde["rms"])
+    check("mc.tv", abs(tde["tv"][2] - 40.0) < 1e-9 and tde["tv"][3] == 3, tde["tv"])
+    check("mc.gain", mc["gain"]["cases"] == 5 and mc["gain"]["wins"] == 3 and
+          mc["gain"]["worst_case"] == 3 and abs(mc["gain"]["worst"] + 1.0) < 1e-12, mc["gain"])
+    table = mr.mc_table({"summary": mc})
+    check("mc.table_row", f"| {mr.LABEL['gsta_tde']} | 6 | 1 (cases 5) | 0.014 |" in table, table)
+
+
+def percentile(values, q):
+    """Linear interpolation between closest ranks (numpy's default), written out."""
+    v = sorted(values)
+    pos = (len(v) - 1) * q / 100.0
+    lo = int(pos)
+    hi = min(lo + 1, len(v) - 1)
+    return v[lo] + (v[hi] - v[lo]) * (pos - lo)
+
+
+def raw_rows(path):
+    """{case: {controller: (rms or None, tv or None)}} read with the csv module only."""
+    import csv
+    out = {}
+    with open(path, newline="", encoding="utf-8") as f:
+        for r in csv.DictReader(f):
+            ok = r["diverged"] == "0" and r[sm.RMS] != "nan" and r[sm.TV] != "nan"
+            out.setdefault(int(r["case"]), {})[r["controller"]] = (
+                (float(r[sm.RMS]), float(r[sm.TV])) if ok else (None, None))
+    return out
+
+
+def test_committed_page():
+    """docs/results.md against docs/sweeps/*.csv: the maps and Monte Carlo tables are there and
+    are what the tables give."""
+    doc_path = os.path.join(REPO, "docs", "results.md")
+    with open(doc_path, encoding="utf-8") as f:
+        doc = f.read()
+    data = os.path.join(REPO, "docs", "sweeps")
+    for stem, x, y, *_ in mr.SWEEP_MAPS:
+        path = os.path.join(data, f"{stem}.csv")
+        check(f"page.{stem}.csv", os.path.exists(path), path)
+        if not os.path.exists(path):
+            continue
+        for suffix in ("rms", "tv"):
+            fig = os.path.join(REPO, "docs", "figures", f"{stem}_{suffix}.png")
+            check(f"page.{stem}.{suffix}.png", os.path.getsize(fig) > 10000
+                  if os.path.exists(fig) else False, fig)
+            check(f"page.{stem}.{suffix}.linked", f"(figures/{stem}_{suffix}.png)" in doc)
+        m = mr.map_entry(stem, path)
+        check(f"page.{stem}.region_text", mr.region_text(m) in doc, mr.region_text(m))
+        check(f"page.{stem}.range_text", mr.map_range_text(m) in doc)
+        # Independently: the winning cases are those with 1 - tde / nominal >= 0.3.
+        raw = raw_rows(path)
+        wins = sorted(k for k, c in raw.items() if c["gsta_tde"][0] is not None and
+                      c["nominal_gsta"][0] is not None and
+                      1.0 - c["gsta_tde"][0] / c["nominal_gsta"][0] >= 0.3)
+        cited = sorted(cs for _, runs in sm.region(m["grid"]) for _, _, cc in runs for cs in cc)
+        check(f"page.{stem}.wins", wins == cited and len(wins) > 0, (wins, cited))
+        check(f"page.{stem}.win_count", f"in {len(wins)} of {len(raw)} cells" in doc)
+    for stem, _ in mr.MONTE_CARLO:
+        path = os.path.join(data, f"{stem}.csv")
+        check(f"page.{stem}.csv", os.path.exists(path), path)
+        if not os.path.exists(path):
+            continue
+        keys, rows = sm.read_results(path)
+        seeds = {r["measurement.noise_seed"] for r in rows} if "measurement.noise_seed" in keys \
+            else set()
+        raw = raw_rows(path)
+        check(f"page.{stem}.200_cases", len(raw) >= 200 and len(seeds) >= 200,
+              (len(raw), len(seeds)))
+        m = mr.mc_entry(stem, path)
+        check(f"page.{stem}.table", mr.mc_table(m) in doc)
+        check(f"page.{stem}.gain_text", mr.mc_gain_text(m) in doc)
+        table = mr.mc_table(m).split("\n")[2:]
+        for c in mr.SWEEP_CONTROLLERS:
+            fin = [(v[c][0], v[c][1], k) for k, v in sorted(raw.items()) if v[c][0] is not None]
+            rms, tv = [a for a, _, _ in fin], [b for _, b, _ in fin]
+            worst = max(fin)
+            expect = [mr.fmt(percentile(rms, 50)), mr.fmt(percentile(rms, 95)),
+                      f"{mr.fmt(worst[0])} [{worst[2]}]", mr.fmt(percentile(tv, 50)),
+                      mr.fmt(percentile(tv, 95))]
+            row = next((r for r in table if r.startswith(f"| {mr.LABEL[c]} |")), "")
+            cells = [x.strip() for x in row.strip().strip("|").split("|")]
+            check(f"page.{stem}.{c}.stats", cells[3:8] == expect and row in doc, (cells, expect))
+
+
 def main(argv):
     if len(argv) != 2:
         sys.stderr.write("usage: check_make_results.py WORK_DIR\n")
@@ -243,6 +409,8 @@ def main(argv):
     test_same_steps(work)
     test_plot_estimate(work)
     test_where_tde_helps()
+    test_sweep_maps(work)
+    test_committed_page()
     print(f"{len(PASSED)} passed, {len(FAILED)} failed")
     return 0 if not FAILED else 1
 

@@ -176,6 +176,53 @@ TEST(AuvSimSweep, CaseRowsEqualAuvSimRunWithTheSameSet) {
   fs::remove_all(dir);
 }
 
+// Issue 10 item 4: a case with the direct loop's sensor noise, an integer seed drawn per case and
+// a [tie] (h = Ts) equals `auv-sim run` with the same --set, ties included, and the noise is
+// really on (the ideal run differs).
+TEST(AuvSimSweep, NoisyTiedCaseEqualsAuvSimRun) {
+  const fs::path dir = fresh_dir("noise");
+  const std::string spec = write_spec(
+      dir,
+      "controllers = [\"gsta_tde\", \"nominal_gsta\"]\n[set]\n\"sim.duration_s\" = 8.0\n"
+      "\"disturbance.start_s\" = 4.0\n\"measurement.noise\" = true\n[random]\ncases = 3\n"
+      "seed = 2\n[random.keys]\n\"measurement.noise_seed\" = {min = 1, max = 1000000}\n"
+      "\"sim.sample_period_s\" = [0.05, 0.1]\n[tie]\n\"gains.tde_delay_s\" = "
+      "\"sim.sample_period_s\"\n");
+  const Result r = sweep("'" + spec + "' --out '" + (dir / "out").string() + "' --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<std::string> rows = lines(slurp(dir / "out/results.csv"));
+  ASSERT_EQ(rows.size(), 1U + 3U * 2U);
+  EXPECT_EQ(rows[0].rfind("case,measurement.noise_seed,sim.sample_period_s,controller,", 0), 0U)
+      << rows[0];
+  const std::vector<std::string> f = split(rows[3]);  // case 1, gsta_tde
+  ASSERT_EQ(f[0], "1");
+  EXPECT_EQ(f[1].find_first_not_of("0123456789"), std::string::npos) << f[1];
+  const std::string json = slurp(dir / "out/cases/1.json");
+  EXPECT_NE(json.find("\"gains.tde_delay_s=" + f[2] + "\""), std::string::npos) << json;
+  const std::string sets =
+      " --set sim.duration_s=8.0 --set disturbance.start_s=4.0"
+      " --set sim.sample_period_s=" +
+      f[2] + " --set gains.tde_delay_s=" + f[2];
+  for (const bool noise : {true, false}) {
+    const fs::path run_dir = dir / (noise ? "noisy" : "ideal");
+    const std::string noise_sets =
+        noise ? " --set measurement.noise=true --set measurement.noise_seed=" + f[1] : "";
+    const Result rr =
+        sh("'" + kExe + "' run '" + kBase + "' --no-plots --controllers gsta_tde,nominal_gsta" +
+           " --out '" + run_dir.string() + "'" + sets + noise_sets);
+    ASSERT_EQ(rr.exit_code, 0) << rr.output;
+    const std::vector<std::string> rms =
+        json_values(slurp(run_dir / "metrics.json"), "rms_after_transient");
+    ASSERT_EQ(rms.size(), 2U);
+    if (noise) {
+      EXPECT_EQ(f[5], rms[0]);
+    } else {
+      EXPECT_NE(f[5], rms[0]);
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(AuvSimSweep, BadSpecKeyOrCaseExitsTwo) {
   const fs::path dir = fresh_dir("bad");
   const std::string bad_key =
@@ -352,6 +399,16 @@ TEST(AuvSimSweep, ShippedSpecsAreValid) {
             "' --emit-jobs '" + (dir / "jobs_r.txt").string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(lines(slurp(dir / "jobs_r.txt")).size(), 20U);
+  // The issue 10 item 4 maps and Monte Carlo samples (docs/results.md, "Maps and Monte Carlo").
+  for (const auto& [name, n] : {std::pair{"map_h_delta", 100U},
+                                {"map_ts_model_error", 81U},
+                                {"monte_carlo", 300U},
+                                {"monte_carlo_tde_region", 300U}}) {
+    r = sweep("'" + sweeps + "/" + name + ".toml' --out '" + (dir / name).string() +
+              "' --emit-jobs '" + (dir / (std::string(name) + ".txt")).string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.output;
+    EXPECT_EQ(lines(slurp(dir / (std::string(name) + ".txt"))).size(), n) << name;
+  }
   r = sweep("'" + sweeps + "/example_grid.toml' --out '" + (dir / "g").string() + "' --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(lines(slurp(dir / "g/results.csv")).size(), 1U + 9U * 2U);
