@@ -1158,8 +1158,10 @@ def write_doc(args, results, ablations, can, can_results, sweeps):
         "CAN with `auv-sim can`, with ideal sensors and with realistic sensors for each "
         "estimator over DVL rates and latencies (section \"Through the firmware over CAN\"), "
         "copies the plots and the estimate-vs-truth figures of one firmware run to "
-        "`docs/figures/` and writes this file. Sections marked **[generated]** are produced "
-        "from the runs' `metrics.json` and `auv-sim can` summaries only; "
+        "`docs/figures/`, runs the sweeps of section \"Maps and Monte Carlo\" with `auv-sim "
+        "sweep` (their tables go to `docs/sweeps/`, their heat maps to `docs/figures/`) and "
+        "writes this file. Sections marked **[generated]** are produced "
+        "from the runs' `metrics.json`, `auv-sim can` summaries and sweep tables only; "
         "the section marked **[commentary]** was written by hand after reading these numbers "
         "(source: `sim_host/plots/results_commentary.md`) and must be re-read when gains or "
         "the model change. Metric definitions: docs/simulator.md, \"Metrics\".",
