@@ -32,6 +32,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(control)
 add_subdirectory(hal)
+add_subdirectory(vehicle)
 add_subdirectory(firmware)
 if(AUV_BUILD_SIM)
   add_subdirectory(sim_host)

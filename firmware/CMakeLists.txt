@@ -16,7 +16,7 @@ add_library(auv_firmware STATIC
   src/time_base.cpp
   src/loop_events.cpp)
 target_include_directories(auv_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_firmware PUBLIC auv_control auv_hal Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(auv_firmware PUBLIC auv_control auv_hal Eigen3::Eigen PRIVATE auv_vehicle_schema auv_hal_config tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_firmware PUBLIC
   AUV_FW_DEFAULT_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/auv-fw.toml")
 auv_warnings(auv_firmware)

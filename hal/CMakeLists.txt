@@ -18,6 +18,13 @@ target_link_libraries(auv_hal PUBLIC Threads::Threads)
 target_compile_options(auv_hal PRIVATE -fno-exceptions)
 auv_warnings(auv_hal)
 
+# The schema-driven TOML layer of every config reader (config_schema.hpp). A library of its own:
+# toml++ is built with exceptions wherever it is used, and auv_hal is -fno-exceptions.
+find_package(tomlplusplus 3 REQUIRED)
+add_library(auv_hal_config STATIC src/config_schema.cpp)
+target_link_libraries(auv_hal_config PUBLIC auv_hal tomlplusplus::tomlplusplus)
+auv_warnings(auv_hal_config)
+
 # Host tools (CLI11 for argument parsing).
 find_package(CLI11 CONFIG REQUIRED)
 # GCC 12 reports a false -Wnull-dereference inside libstdc++'s std::string when CLI11 is inlined

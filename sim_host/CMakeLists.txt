@@ -15,7 +15,7 @@ add_library(auv_sim STATIC
   src/sweep.cpp)
 target_include_directories(auv_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(Threads REQUIRED)
-target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE auv_hal tomlplusplus::tomlplusplus
+target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE auv_hal auv_hal_config auv_vehicle_schema tomlplusplus::tomlplusplus
                       Threads::Threads)
 auv_warnings(auv_sim)
 

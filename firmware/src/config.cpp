@@ -2,18 +2,27 @@
 
 #include <toml++/toml.h>
 
+#include <array>
 #include <cmath>
-#include <initializer_list>
 #include <limits>
 #include <optional>
 #include <sstream>
 
+#include "auv/hal/config_schema.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/text_file.hpp"
+#include "auv/vehicle/controller_schema.hpp"
 
 namespace auv::firmware {
 namespace {
 
+namespace cfg = hal::config;
+using cfg::closed;
+using cfg::Need;
+using cfg::one;
+using cfg::open_lo;
+
+/// A computed figure for a message (a length, a capability): ostream's 6 digits.
 std::string fmt_number(double v) {
   std::ostringstream os;
   os << v;
@@ -25,655 +34,329 @@ constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
 
 // Bounds of the keys (docs/firmware.md, "Configuration bounds"): what the code can represent
 // (every ms -> ns conversion stays far inside int64, every square of a sigma stays finite) and
-// what a hovering AUV can do, with a wide margin.
+// what a hovering AUV can do, with a wide margin. The controller's, the vehicle's and the
+// trajectory's are shared with scenario files (auv/vehicle/controller_schema.hpp).
 constexpr double kMaxTimeoutMs = 600000.0;  ///< 10 min, as [sensors] and [heartbeat]
-constexpr double kMaxMassKg = 1.0e6;        ///< masses, added masses, inertia (kg, kg m^2)
-constexpr double kMaxDamping = 1.0e6;       ///< linear and quadratic damping coefficients
-constexpr double kMaxForceN = 1.0e5;        ///< forces: limits, buoyancy, windup tolerance
-constexpr double kMaxGain = 1.0e6;          ///< GSTA gains, failsafe PD gains
-constexpr double kMaxPidGain = 1.0e7;       ///< PID gains (defaults are up to 8.3e3)
-constexpr double kMaxNoise = 1.0e3;         ///< filter sigmas and thresholds (SI units)
-constexpr double kMaxDepthM = 11000.0;      ///< deepest ocean
-constexpr double kMaxMissionS = 86400.0;    ///< reference times: one day
-constexpr double kMaxLeverArmM = 100.0;     ///< thruster position from the CG
-constexpr double kTwoPi = 6.283185307179586;
+constexpr double kMaxForceN = vehicle::kMaxForceN;
+constexpr double kMaxGain = 1.0e6;       ///< failsafe PD gains
+constexpr double kMaxNoise = 1.0e3;      ///< filter sigmas and thresholds (SI units)
+constexpr double kMaxLeverArmM = 100.0;  ///< thruster position from the CG
+constexpr cfg::Range kTimeout = closed(1.0, kMaxTimeoutMs);
+constexpr cfg::Range kNoise = closed(0.0, kMaxNoise);
+constexpr cfg::Range kSigma = open_lo(0.0, kMaxNoise);
 
-enum class Bound : std::uint8_t {
-  kAny,       ///< finite
-  kPositive,  ///< > 0
-  kNonNeg,    ///< >= 0
+// Every key of every section is required (Presence::kAll): the file is the whole configuration.
+
+using LF = cfg::Field<LoopConfig>;
+const std::array<LF, 1> kLoop{
+    LF::number("period_ms", "", closed(1.0, 1000.0), [](auto& c) { return one(c.period_ms); })};
+
+using CanF = cfg::Field<CanConfig>;
+const std::array<CanF, 1> kCan{CanF::custom(
+    "interface", "\"virtual\" or a SocketCAN interface name",
+    [](const toml::node& n, CanConfig& c) -> std::string {
+      const std::optional<std::string> s = n.value_exact<std::string>();
+      if (!s) {
+        return "must be a string";
+      }
+      if (s->empty() || s->size() >= 16) {
+        return "must be \"virtual\" or an interface name of 1-15 characters, got " +
+               cfg::toml_string(cfg::printable(*s));
+      }
+      c.interface = *s;
+      return {};
+    },
+    nullptr)};
+
+using RtF = cfg::Field<RealtimeConfig>;
+const std::array<RtF, 3> kRealtime{
+    RtF::flag("lock_memory", [](RealtimeConfig& c) -> bool& { return c.lock_memory; }),
+    RtF::integer(
+        "sched_fifo_priority", 0, 99,
+        [](const RealtimeConfig& c) -> std::int64_t { return c.sched_fifo_priority; },
+        [](RealtimeConfig& c, std::int64_t v) { c.sched_fifo_priority = static_cast<int>(v); }),
+    RtF::integer(
+        "cpu", -1, 1023, [](const RealtimeConfig& c) -> std::int64_t { return c.cpu; },
+        [](RealtimeConfig& c, std::int64_t v) { c.cpu = static_cast<int>(v); }),
 };
 
-/// Whether the lower end of a number_in() interval is included.
-enum class Lower : std::uint8_t { kClosed, kOpen };
-
-/// Reads fields from one table, naming each by its full dotted path in error messages. The first
-/// error wins; later calls are no-ops, so a parse function can read everything and check once.
-class Reader {
- public:
-  Reader(const toml::table* table, std::string path, std::string& error)
-      : table_(table), path_(std::move(path)), error_(error) {}
-
-  bool ok() const { return error_.empty(); }
-  std::string field(std::string_view key) const {
-    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
-  }
-  void fail(const std::string& field_name, const std::string& what) {
-    if (ok()) {
-      error_ = "config: " + field_name + " " + what;
-    }
-  }
-
-  /// Refuses any key not in `allowed`.
-  void only(std::initializer_list<std::string_view> allowed) {
-    if (!ok() || table_ == nullptr) {
-      return;
-    }
-    for (const auto& [key, node] : *table_) {
-      bool known = false;
-      for (const std::string_view a : allowed) {
-        known = known || key.str() == a;
-      }
-      if (!known) {
-        fail(field(key.str()), "is not a known field");
-        return;
-      }
-    }
-  }
-
-  const toml::node* node(std::string_view key) {
-    if (!ok()) {
-      return nullptr;
-    }
-    const toml::node* n = table_ == nullptr ? nullptr : table_->get(key);
-    if (n == nullptr) {
-      fail(field(key), "is missing");
-    }
-    return n;
-  }
-
-  Reader sub(std::string_view key) {
-    const toml::node* n = node(key);
-    const toml::table* t = n == nullptr ? nullptr : n->as_table();
-    if (n != nullptr && t == nullptr) {
-      fail(field(key), "must be a table");
-    }
-    return Reader(t, field(key), error_);
-  }
-
-  static bool check_bound(double v, Bound b) {
-    if (!std::isfinite(v))
-      return false;
-    switch (b) {
-      case Bound::kAny:
-        return true;
-      case Bound::kPositive:
-        return v > 0.0;
-      case Bound::kNonNeg:
-        return v >= 0.0;
-    }
-    return false;
-  }
-  static const char* bound_text(Bound b) {
-    switch (b) {
-      case Bound::kAny:
-        return "must be a finite number";
-      case Bound::kPositive:
-        return "must be > 0";
-      case Bound::kNonNeg:
-        return "must be >= 0";
-    }
-    return "";
-  }
-
-  static bool as_number(const toml::node& n, double& out) {
-    if (const std::optional<double> f = n.value_exact<double>()) {
-      out = *f;
-      return true;
-    }
-    if (const std::optional<std::int64_t> i = n.value_exact<std::int64_t>()) {
-      out = static_cast<double>(*i);
-      return true;
-    }
-    return false;
-  }
-
-  void number(std::string_view key, double& out, Bound b = Bound::kAny) {
-    const toml::node* n = node(key);
-    if (n == nullptr)
-      return;
-    double v = 0.0;
-    if (!as_number(*n, v)) {
-      fail(field(key), "must be a number");
-      return;
-    }
-    if (!check_bound(v, b)) {
-      fail(field(key), std::string(bound_text(b)) + ", got " + fmt_number(v));
-      return;
-    }
-    out = v;
-  }
-
-  /// A number in [lo, hi] (in (lo, hi] with Lower::kOpen): what the code can represent and the
-  /// vehicle can do. Every bound is documented next to its key in docs/firmware.md.
-  void number_in(std::string_view key, double& out, double lo, double hi,
-                 Lower lower = Lower::kClosed) {
-    double v = out;
-    number(key, v, Bound::kAny);
-    if (!ok()) {
-      return;
-    }
-    if (!in_bounds(v, lo, hi, lower)) {
-      fail(field(key), "must be in " + interval_text(lo, hi, lower) + ", got " + fmt_number(v));
-      return;
-    }
-    out = v;
-  }
-
-  static bool in_bounds(double v, double lo, double hi, Lower lower) {
-    return (lower == Lower::kOpen ? v > lo : v >= lo) && v <= hi;
-  }
-  static std::string interval_text(double lo, double hi, Lower lower) {
-    return (lower == Lower::kOpen ? "(" : "[") + fmt_number(lo) + ", " + fmt_number(hi) + "]";
-  }
-
-  /// A fixed-length array of numbers, each in [lo, hi] (or (lo, hi]).
-  template <std::size_t N>
-  void numbers_in(std::string_view key, std::array<double, N>& out, double lo, double hi,
-                  Lower lower = Lower::kClosed) {
-    std::array<double, N> a{};
-    numbers(key, a, Bound::kAny);
-    if (!ok()) {
-      return;
-    }
-    for (std::size_t i = 0; i < N; ++i) {
-      if (!in_bounds(a[i], lo, hi, lower)) {
-        fail(field(key) + "[" + std::to_string(i) + "]",
-             "must be in " + interval_text(lo, hi, lower) + ", got " + fmt_number(a[i]));
-        return;
-      }
-    }
-    out = a;
-  }
-
-  void vec4_in(std::string_view key, control::Vec4& out, double lo, double hi,
-               Lower lower = Lower::kClosed) {
-    std::array<double, 4> a{};
-    numbers_in(key, a, lo, hi, lower);
-    if (ok()) {
-      out << a[0], a[1], a[2], a[3];
-    }
-  }
-
-  void integer(std::string_view key, int& out, std::int64_t lo, std::int64_t hi) {
-    const toml::node* n = node(key);
-    if (n == nullptr)
-      return;
-    const auto* i = n->as_integer();
-    if (i == nullptr) {
-      fail(field(key), "must be an integer");
-      return;
-    }
-    const std::int64_t v = i->get();
-    if (v < lo || v > hi) {
-      fail(field(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                           std::to_string(v));
-      return;
-    }
-    out = static_cast<int>(v);
-  }
-
-  void boolean(std::string_view key, bool& out) {
-    const toml::node* n = node(key);
-    if (n == nullptr)
-      return;
-    const auto* b = n->as_boolean();
-    if (b == nullptr) {
-      fail(field(key), "must be true or false");
-      return;
-    }
-    out = b->get();
-  }
-
-  void string(std::string_view key, std::string& out) {
-    const toml::node* n = node(key);
-    if (n == nullptr)
-      return;
-    const auto* s = n->as_string();
-    if (s == nullptr) {
-      fail(field(key), "must be a string");
-      return;
-    }
-    out = s->get();
-  }
-
-  /// A fixed-length array of numbers, each checked against `b`.
-  template <std::size_t N>
-  void numbers(std::string_view key, std::array<double, N>& out, Bound b) {
-    const toml::node* n = node(key);
-    if (n == nullptr)
-      return;
-    const auto* arr = n->as_array();
-    if (arr == nullptr || arr->size() != N) {
-      fail(field(key), "must be an array of " + std::to_string(N) + " numbers");
-      return;
-    }
-    for (std::size_t i = 0; i < N; ++i) {
-      double v = 0.0;
-      const std::string item = field(key) + "[" + std::to_string(i) + "]";
-      if (!as_number((*arr)[i], v)) {
-        fail(item, "must be a number");
-        return;
-      }
-      if (!check_bound(v, b)) {
-        fail(item, std::string(bound_text(b)) + ", got " + fmt_number(v));
-        return;
-      }
-      out[i] = v;
-    }
-  }
-
-  void vec4(std::string_view key, control::Vec4& out, Bound b) {
-    std::array<double, 4> a{};
-    numbers(key, a, b);
-    if (ok()) {
-      out << a[0], a[1], a[2], a[3];
-    }
-  }
-
-  const toml::table* table() const { return table_; }
-  const std::string& path() const { return path_; }
-  std::string& error() { return error_; }
-
- private:
-  const toml::table* table_;
-  std::string path_;
-  std::string& error_;
+using HbF = cfg::Field<HeartbeatConfig>;
+const std::array<HbF, 5> kHeartbeat{
+    HbF::number("period_ms", "", closed(10.0, 60000.0), [](auto& c) { return one(c.period_ms); }),
+    HbF::number("topside_timeout_ms", "", kTimeout,
+                [](auto& c) { return one(c.topside_timeout_ms); }),
+    HbF::flag("require_topside", [](HeartbeatConfig& c) -> bool& { return c.require_topside; }),
+    HbF::number("simulator_timeout_ms", "", kTimeout,
+                [](auto& c) { return one(c.simulator_timeout_ms); }),
+    HbF::flag("require_simulator", [](HeartbeatConfig& c) -> bool& { return c.require_simulator; }),
 };
 
-void read_loop(Reader r, LoopConfig& c) {
-  r.only({"period_ms"});
-  r.number_in("period_ms", c.period_ms, 1.0, 1000.0);
-}
+using PlF = cfg::Field<PlausibilityConfig>;
+const std::array<PlF, 12> kPlausibility{
+    PlF::number("depth_min_m", "", closed(-100.0, 100.0),
+                [](auto& c) { return one(c.depth_min_m); }),
+    PlF::number("depth_max_m", "", closed(0.0, 11000.0),
+                [](auto& c) { return one(c.depth_max_m); }),
+    PlF::number("depth_rate_max_m_s", "", closed(1e-3, 100.0),
+                [](auto& c) { return one(c.depth_rate_max_m_s); }),
+    PlF::number("depth_margin_m", "", closed(0.0, 100.0),
+                [](auto& c) { return one(c.depth_margin_m); }),
+    PlF::number("speed_max_m_s", "", closed(1e-3, 50.0),
+                [](auto& c) { return one(c.speed_max_m_s); }),
+    PlF::number("accel_max_m_s2", "", closed(1e-3, 200.0),
+                [](auto& c) { return one(c.accel_max_m_s2); }),
+    PlF::number("velocity_margin_m_s", "", closed(0.0, 50.0),
+                [](auto& c) { return one(c.velocity_margin_m_s); }),
+    PlF::number("yaw_rate_max_rad_s", "", closed(1e-3, 20.0),
+                [](auto& c) { return one(c.yaw_rate_max_rad_s); }),
+    PlF::number("heading_margin_rad", "", closed(0.0, 7.0),
+                [](auto& c) { return one(c.heading_margin_rad); }),
+    PlF::number("position_max_m", "", closed(1.0, 1e7),
+                [](auto& c) { return one(c.position_max_m); }),
+    PlF::number("position_margin_m", "", closed(0.0, 1e4),
+                [](auto& c) { return one(c.position_margin_m); }),
+    PlF::integer(
+        "confirm_samples", 1, 10,
+        [](const PlausibilityConfig& c) -> std::int64_t { return c.confirm_samples; },
+        [](PlausibilityConfig& c, std::int64_t v) {
+          c.confirm_samples = static_cast<std::uint32_t>(v);
+        }),
+};
 
-void read_can(Reader r, CanConfig& c) {
-  r.only({"interface"});
-  r.string("interface", c.interface);
-  if (r.ok() && (c.interface.empty() || c.interface.size() >= 16)) {
-    r.fail(
-        r.field("interface"),
-        "must be \"virtual\" or an interface name of 1-15 characters, got \"" + c.interface + "\"");
-  }
-}
+constexpr std::array<std::string_view, kSensorCount> kSensorNames{"dvl", "position", "depth",
+                                                                  "ahrs"};
+constexpr std::array<std::string_view, 3> kPolicyNames{"filter", "hold", "model"};
+using SeF = cfg::Field<FrontEndConfig>;
+const std::array<SeF, 6> kSensors{
+    SeF::name(
+        "velocity_policy", kPolicyNames,
+        [](const FrontEndConfig& c) { return to_string(c.velocity_policy); },
+        [](FrontEndConfig& c, std::string_view s) {
+          return parse_velocity_policy(s, c.velocity_policy);
+        }),
+    SeF::number("dvl_timeout_ms", "", kTimeout, [](auto& c) { return one(c.timeout_ms[0]); }),
+    SeF::number("position_timeout_ms", "", kTimeout, [](auto& c) { return one(c.timeout_ms[1]); }),
+    SeF::number("depth_timeout_ms", "", kTimeout, [](auto& c) { return one(c.timeout_ms[2]); }),
+    SeF::number("ahrs_timeout_ms", "", kTimeout, [](auto& c) { return one(c.timeout_ms[3]); }),
+    SeF::name_set("required", kSensorNames,
+                  [](FrontEndConfig& c) { return std::span<bool>(c.required); }),
+};
 
-void read_realtime(Reader r, RealtimeConfig& c) {
-  r.only({"lock_memory", "sched_fifo_priority", "cpu"});
-  r.boolean("lock_memory", c.lock_memory);
-  r.integer("sched_fifo_priority", c.sched_fifo_priority, 0, 99);
-  r.integer("cpu", c.cpu, -1, 1023);
-}
+constexpr std::array<std::string_view, 2> kActionNames{"zero_thrust", "hold_depth"};
+using FsF = cfg::Field<FailsafeConfig>;
+const std::array<FsF, 4> kFailsafe{
+    FsF::name(
+        "action", kActionNames, [](const FailsafeConfig& c) { return to_string(c.action); },
+        [](FailsafeConfig& c, std::string_view s) { return parse_failsafe_action(s, c.action); }),
+    FsF::number("hold_depth_kp_n_per_m", "", closed(0.0, kMaxGain),
+                [](auto& c) { return one(c.hold_depth_kp_n_per_m); }),
+    FsF::number("hold_depth_kd_n_s_per_m", "", closed(0.0, kMaxGain),
+                [](auto& c) { return one(c.hold_depth_kd_n_s_per_m); }),
+    FsF::number("hold_depth_max_force_n", "", open_lo(0.0, kMaxForceN),
+                [](auto& c) { return one(c.hold_depth_max_force_n); }),
+};
 
-void read_heartbeat(Reader r, HeartbeatConfig& c) {
-  r.only({"period_ms", "topside_timeout_ms", "require_topside", "simulator_timeout_ms",
-          "require_simulator"});
-  r.number_in("period_ms", c.period_ms, 10.0, 60000.0);
-  r.number_in("topside_timeout_ms", c.topside_timeout_ms, 1.0, 600000.0);
-  r.boolean("require_topside", c.require_topside);
-  r.number_in("simulator_timeout_ms", c.simulator_timeout_ms, 1.0, 600000.0);
-  r.boolean("require_simulator", c.require_simulator);
-}
+using TiF = cfg::Field<TimeConfig>;
+// At most 100 TimeSyncs per second; followers pair TimeSyncs at most 1.5 s apart.
+const std::array<TiF, 1> kTime{TiF::number("sync_period_ms", "", closed(10.0, kMaxSyncPeriodMs),
+                                           [](auto& c) { return one(c.sync_period_ms); })};
+constexpr std::array<std::string_view, 2> kStampNames{"sensor", "receive"};
+using StF = cfg::Field<SensorStampConfig>;
+const std::array<StF, 2> kStamp{
+    StF::name(
+        "stamp", kStampNames, [](const SensorStampConfig& c) { return to_string(c.source); },
+        [](SensorStampConfig& c, std::string_view s) { return parse_stamp_source(s, c.source); }),
+    StF::number("receive_latency_ms", "", closed(0.0, 10000.0),
+                [](auto& c) { return one(c.receive_latency_ms); }),
+};
 
-void read_plausibility(Reader r, PlausibilityConfig& c) {
-  r.only({"depth_min_m", "depth_max_m", "depth_rate_max_m_s", "depth_margin_m", "speed_max_m_s",
-          "accel_max_m_s2", "velocity_margin_m_s", "yaw_rate_max_rad_s", "heading_margin_rad",
-          "position_max_m", "position_margin_m", "confirm_samples"});
-  r.number_in("depth_min_m", c.depth_min_m, -100.0, 100.0);
-  r.number_in("depth_max_m", c.depth_max_m, 0.0, 11000.0);
-  r.number_in("depth_rate_max_m_s", c.depth_rate_max_m_s, 1e-3, 100.0);
-  r.number_in("depth_margin_m", c.depth_margin_m, 0.0, 100.0);
-  r.number_in("speed_max_m_s", c.speed_max_m_s, 1e-3, 50.0);
-  r.number_in("accel_max_m_s2", c.accel_max_m_s2, 1e-3, 200.0);
-  r.number_in("velocity_margin_m_s", c.velocity_margin_m_s, 0.0, 50.0);
-  r.number_in("yaw_rate_max_rad_s", c.yaw_rate_max_rad_s, 1e-3, 20.0);
-  r.number_in("heading_margin_rad", c.heading_margin_rad, 0.0, 7.0);
-  r.number_in("position_max_m", c.position_max_m, 1.0, 1e7);
-  r.number_in("position_margin_m", c.position_margin_m, 0.0, 1e4);
-  int confirm = static_cast<int>(c.confirm_samples);
-  r.integer("confirm_samples", confirm, 1, 10);
-  c.confirm_samples = static_cast<std::uint32_t>(confirm);
-  if (r.ok() && !(c.depth_max_m > c.depth_min_m)) {
-    r.fail(r.field("depth_max_m"), "must be > depth_min_m");
-  }
-}
+using NvF = cfg::Field<NavFilterConfig>;
+const std::array<NvF, 24> kNavigation{
+    NvF::number("fusion_delay_ms", "", closed(1.0, 2000.0),
+                [](auto& c) { return one(c.fusion_delay_ms); }),
+    NvF::number("imu_max_rate_hz", "", closed(1.0, 2000.0),
+                [](auto& c) { return one(c.imu_max_rate_hz); }),
+    NvF::number("imu_timeout_ms", "", kTimeout, [](auto& c) { return one(c.imu_timeout_ms); }),
+    NvF::number("heading_fusion_period_ms", "", closed(0.0, kMaxTimeoutMs),
+                [](auto& c) { return one(c.heading_fusion_period_ms); }),
+    NvF::number("accel_noise_m_s2_rt_hz", "", kNoise,
+                [](auto& c) { return one(c.accel_noise_m_s2_rt_hz); }),
+    NvF::number("accel_missing_noise_m_s2_rt_hz", "", kNoise,
+                [](auto& c) { return one(c.accel_missing_noise_m_s2_rt_hz); }),
+    NvF::number("accel_bias_noise_m_s3_rt_hz", "", kNoise,
+                [](auto& c) { return one(c.accel_bias_noise_m_s3_rt_hz); }),
+    NvF::number("gyro_noise_rad_s_rt_hz", "", kNoise,
+                [](auto& c) { return one(c.gyro_noise_rad_s_rt_hz); }),
+    NvF::number("gyro_bias_noise_rad_s2_rt_hz", "", kNoise,
+                [](auto& c) { return one(c.gyro_bias_noise_rad_s2_rt_hz); }),
+    NvF::number("position_noise_m_rt_s", "", kNoise,
+                [](auto& c) { return one(c.position_noise_m_rt_s); }),
+    NvF::number("dvl_noise_m_s", "", kSigma, [](auto& c) { return one(c.dvl_noise_m_s); }),
+    NvF::number("position_noise_m", "", kSigma, [](auto& c) { return one(c.position_noise_m); }),
+    NvF::number("depth_noise_m", "", kSigma, [](auto& c) { return one(c.depth_noise_m); }),
+    NvF::number("heading_noise_rad", "", kSigma, [](auto& c) { return one(c.heading_noise_rad); }),
+    NvF::array(
+        "gate_nis", "", open_lo(0.0, 1e6), [](auto& c) { return std::span<double>(c.gate_nis); },
+        false),
+    NvF::number("gate_reset_ms", "", kTimeout, [](auto& c) { return one(c.gate_reset_ms); }),
+    NvF::number("init_velocity_m_s", "", kSigma, [](auto& c) { return one(c.init_velocity_m_s); }),
+    NvF::number("init_accel_bias_m_s2", "", kSigma,
+                [](auto& c) { return one(c.init_accel_bias_m_s2); }),
+    NvF::number("init_gyro_bias_rad_s", "", kSigma,
+                [](auto& c) { return one(c.init_gyro_bias_rad_s); }),
+    NvF::number("position_degraded_m", "", kSigma,
+                [](auto& c) { return one(c.position_degraded_m); }),
+    NvF::number("position_stale_m", "", kSigma, [](auto& c) { return one(c.position_stale_m); }),
+    NvF::number("velocity_degraded_m_s", "", kSigma,
+                [](auto& c) { return one(c.velocity_degraded_m_s); }),
+    NvF::number("velocity_stale_m_s", "", kSigma,
+                [](auto& c) { return one(c.velocity_stale_m_s); }),
+    NvF::number("dvl_aid_timeout_ms", "", kTimeout,
+                [](auto& c) { return one(c.dvl_aid_timeout_ms); }),
+};
 
-void read_sensors(Reader r, FrontEndConfig& c) {
-  r.only({"dvl_timeout_ms", "position_timeout_ms", "depth_timeout_ms", "ahrs_timeout_ms",
-          "required", "velocity_policy"});
-  std::string policy;
-  r.string("velocity_policy", policy);
-  if (r.ok() && !parse_velocity_policy(policy, c.velocity_policy)) {
-    r.fail(r.field("velocity_policy"),
-           "must be \"filter\", \"hold\" or \"model\", got \"" + policy + "\"");
-  }
-  r.number_in("dvl_timeout_ms", c.timeout_ms[0], 1.0, 600000.0);
-  r.number_in("position_timeout_ms", c.timeout_ms[1], 1.0, 600000.0);
-  r.number_in("depth_timeout_ms", c.timeout_ms[2], 1.0, 600000.0);
-  r.number_in("ahrs_timeout_ms", c.timeout_ms[3], 1.0, 600000.0);
-  const toml::node* n = r.node("required");
-  if (n == nullptr)
-    return;
-  const auto* arr = n->as_array();
-  if (arr == nullptr) {
-    r.fail(r.field("required"), "must be an array of sensor names");
-    return;
-  }
-  c.required.fill(false);
-  for (std::size_t i = 0; i < arr->size(); ++i) {
-    const auto* s = (*arr)[i].as_string();
-    const std::string item = r.field("required") + "[" + std::to_string(i) + "]";
-    bool found = false;
-    for (std::size_t k = 0; k < kSensorCount && s != nullptr; ++k) {
-      if (s->get() == to_string(static_cast<SensorId>(k))) {
-        c.required[k] = true;
-        found = true;
-      }
-    }
-    if (!found) {
-      r.fail(item, "must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");
-      return;
-    }
-  }
-}
-
-void read_failsafe(Reader r, FailsafeConfig& c) {
-  r.only({"action", "hold_depth_kp_n_per_m", "hold_depth_kd_n_s_per_m", "hold_depth_max_force_n"});
-  std::string action;
-  r.string("action", action);
-  if (r.ok() && !parse_failsafe_action(action, c.action)) {
-    r.fail(r.field("action"), "must be \"zero_thrust\" or \"hold_depth\", got \"" + action + "\"");
-  }
-  r.number_in("hold_depth_kp_n_per_m", c.hold_depth_kp_n_per_m, 0.0, kMaxGain);
-  r.number_in("hold_depth_kd_n_s_per_m", c.hold_depth_kd_n_s_per_m, 0.0, kMaxGain);
-  r.number_in("hold_depth_max_force_n", c.hold_depth_max_force_n, 0.0, kMaxForceN, Lower::kOpen);
-}
-
-void read_time(Reader r, TimeConfig& c) {
-  std::initializer_list<std::string_view> keys = {"sync_period_ms", "dvl", "position", "depth",
-                                                  "ahrs"};
-  r.only(keys);
-  // At most 100 TimeSyncs per second; followers pair TimeSyncs at most 1.5 s apart.
-  r.number_in("sync_period_ms", c.sync_period_ms, 10.0, kMaxSyncPeriodMs);
-  for (std::size_t i = 0; i < kSensorCount; ++i) {
-    Reader s = r.sub(to_string(static_cast<SensorId>(i)));
-    s.only({"stamp", "receive_latency_ms"});
-    SensorStampConfig& st = c.stamp[i];
-    std::string source;
-    s.string("stamp", source);
-    if (s.ok() && !parse_stamp_source(source, st.source)) {
-      s.fail(s.field("stamp"), "must be \"sensor\" or \"receive\", got \"" + source + "\"");
-    }
-    s.number_in("receive_latency_ms", st.receive_latency_ms, 0.0, 10000.0);
-  }
-}
-
-void read_vehicle(Reader r, control::VehicleParams& p) {
-  r.only({"m_u_kg", "m_v_kg", "m_w_kg", "i_r_kgm2", "k_u", "k_uu", "k_v", "k_vv", "k_w", "k_ww",
-          "k_r", "k_rr", "buoyancy_w_n"});
-  r.number_in("m_u_kg", p.m_u_kg, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("m_v_kg", p.m_v_kg, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("m_w_kg", p.m_w_kg, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("i_r_kgm2", p.i_r_kgm2, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("k_u", p.k_u, 0.0, kMaxDamping);
-  r.number_in("k_uu", p.k_uu, 0.0, kMaxDamping);
-  r.number_in("k_v", p.k_v, 0.0, kMaxDamping);
-  r.number_in("k_vv", p.k_vv, 0.0, kMaxDamping);
-  r.number_in("k_w", p.k_w, 0.0, kMaxDamping);
-  r.number_in("k_ww", p.k_ww, 0.0, kMaxDamping);
-  r.number_in("k_r", p.k_r, 0.0, kMaxDamping);
-  r.number_in("k_rr", p.k_rr, 0.0, kMaxDamping);
-  r.number_in("buoyancy_w_n", p.buoyancy_w_n, -kMaxForceN, kMaxForceN);
-}
-
-void read_controller(Reader r, control::ControllerConfig& c) {
-  r.only({"kind", "gamma", "k1", "k2", "mu1", "mu2", "mbar", "delta", "tde_delay_ms", "mhat",
-          "force_limit", "windup_tolerance_n", "pid"});
-  std::string kind;
-  r.string("kind", kind);
-  if (r.ok() && !control::parse_controller_kind(kind, c.kind)) {
-    r.fail(r.field("kind"),
-           "must be \"full_model\", \"nominal_gsta\", \"gsta_tde\", \"pid\", "
-           "\"gsta_known_inertia\" or \"tdc\", got \"" +
-               kind + "\"");
-  }
-  r.vec4_in("gamma", c.gamma, 0.0, kMaxGain, Lower::kOpen);
-  r.vec4_in("k1", c.gsta.k1, 0.0, kMaxGain, Lower::kOpen);
-  r.vec4_in("k2", c.gsta.k2, 0.0, kMaxGain, Lower::kOpen);
-  r.vec4_in("mu1", c.gsta.mu1, 0.0, kMaxGain);
-  r.vec4_in("mu2", c.gsta.mu2, 0.0, kMaxGain);
-  r.vec4_in("mbar", c.mbar, 0.0, kMaxMassKg, Lower::kOpen);
-  r.vec4_in("delta", c.delta, 0.0, 1.0);
-  double delay_ms = 0.0;
-  r.number_in("tde_delay_ms", delay_ms, 0.0, 10000.0, Lower::kOpen);
-  c.tde_delay_s = delay_ms * 1e-3;
-  r.vec4_in("mhat", c.mhat, 0.0, kMaxMassKg);
-  r.vec4_in("force_limit", c.force_limit, 0.0, kMaxForceN);
-  r.number_in("windup_tolerance_n", c.windup_tolerance_n, 0.0, kMaxForceN);
-  Reader pid = r.sub("pid");
-  pid.only({"kp", "ki", "kd", "integral_limit"});
-  pid.vec4_in("kp", c.pid.kp, 0.0, kMaxPidGain);
-  pid.vec4_in("ki", c.pid.ki, 0.0, kMaxPidGain);
-  pid.vec4_in("kd", c.pid.kd, 0.0, kMaxPidGain);
-  pid.vec4_in("integral_limit", c.pid.integral_limit, 0.0, 1e6, Lower::kOpen);
-}
-
-void read_heading_mode(Reader& r, control::HeadingMode& m) {
-  std::string s;
-  r.string("heading_mode", s);
-  if (!r.ok())
-    return;
-  if (s == "constant") {
-    m = control::HeadingMode::kConstant;
-  } else if (s == "tangent") {
-    m = control::HeadingMode::kTangent;
-  } else {
-    r.fail(r.field("heading_mode"), "must be \"constant\" or \"tangent\", got \"" + s + "\"");
-  }
-}
-
-void read_trajectory(Reader r, control::TrajectoryConfig& c) {
-  r.only({"kind", "spiral", "depth_yaw"});
-  std::string kind;
-  r.string("kind", kind);
-  if (r.ok()) {
-    if (kind == "spiral") {
-      c.kind = control::TrajectoryKind::kSpiral;
-    } else if (kind == "depth_yaw") {
-      c.kind = control::TrajectoryKind::kDepthYaw;
-    } else {
-      r.fail(r.field("kind"), "must be \"spiral\" or \"depth_yaw\", got \"" + kind + "\"");
-    }
-  }
-  Reader s = r.sub("spiral");
-  s.only({"radius_m", "omega_rad_s", "descent_m_s", "heading_mode", "heading_rad"});
-  s.number_in("radius_m", c.spiral.radius_m, 0.0, 1000.0);
-  s.number_in("omega_rad_s", c.spiral.omega_rad_s, -10.0, 10.0);
-  s.number_in("descent_m_s", c.spiral.descent_m_s, -10.0, 10.0);
-  read_heading_mode(s, c.spiral.heading_mode);
-  s.number_in("heading_rad", c.spiral.heading_rad, -kTwoPi, kTwoPi);
-  Reader d = r.sub("depth_yaw");
-  d.only({"depth_start_m", "depth_end_m", "ramp_start_s", "ramp_end_s", "yaw_amplitude_rad",
-          "yaw_frequency_hz"});
-  d.number_in("depth_start_m", c.depth_yaw.depth_start_m, -kMaxDepthM, kMaxDepthM);
-  d.number_in("depth_end_m", c.depth_yaw.depth_end_m, -kMaxDepthM, kMaxDepthM);
-  d.number_in("ramp_start_s", c.depth_yaw.ramp_start_s, 0.0, kMaxMissionS);
-  d.number_in("ramp_end_s", c.depth_yaw.ramp_end_s, 0.0, kMaxMissionS);
-  d.number_in("yaw_amplitude_rad", c.depth_yaw.yaw_amplitude_rad, -kTwoPi, kTwoPi);
-  d.number_in("yaw_frequency_hz", c.depth_yaw.yaw_frequency_hz, 0.0, 10.0);
-  if (d.ok() && c.depth_yaw.ramp_end_s <= c.depth_yaw.ramp_start_s) {
-    d.fail(d.field("ramp_end_s"), "must be > ramp_start_s (" +
-                                      fmt_number(c.depth_yaw.ramp_start_s) + "), got " +
-                                      fmt_number(c.depth_yaw.ramp_end_s));
-  }
-}
-
-void read_navigation(Reader r, NavFilterConfig& c) {
-  r.only({"fusion_delay_ms",
-          "imu_max_rate_hz",
-          "imu_timeout_ms",
-          "heading_fusion_period_ms",
-          "accel_noise_m_s2_rt_hz",
-          "accel_missing_noise_m_s2_rt_hz",
-          "accel_bias_noise_m_s3_rt_hz",
-          "gyro_noise_rad_s_rt_hz",
-          "gyro_bias_noise_rad_s2_rt_hz",
-          "position_noise_m_rt_s",
-          "dvl_noise_m_s",
-          "position_noise_m",
-          "depth_noise_m",
-          "heading_noise_rad",
-          "gate_nis",
-          "gate_reset_ms",
-          "init_velocity_m_s",
-          "init_accel_bias_m_s2",
-          "init_gyro_bias_rad_s",
-          "position_degraded_m",
-          "position_stale_m",
-          "velocity_degraded_m_s",
-          "velocity_stale_m_s",
-          "dvl_aid_timeout_ms"});
-  r.number_in("fusion_delay_ms", c.fusion_delay_ms, 1.0, 2000.0);
-  r.number_in("imu_max_rate_hz", c.imu_max_rate_hz, 1.0, 2000.0);
-  r.number_in("imu_timeout_ms", c.imu_timeout_ms, 1.0, kMaxTimeoutMs);
-  r.number_in("heading_fusion_period_ms", c.heading_fusion_period_ms, 0.0, kMaxTimeoutMs);
-  r.number_in("accel_noise_m_s2_rt_hz", c.accel_noise_m_s2_rt_hz, 0.0, kMaxNoise);
-  r.number_in("accel_missing_noise_m_s2_rt_hz", c.accel_missing_noise_m_s2_rt_hz, 0.0, kMaxNoise);
-  r.number_in("accel_bias_noise_m_s3_rt_hz", c.accel_bias_noise_m_s3_rt_hz, 0.0, kMaxNoise);
-  r.number_in("gyro_noise_rad_s_rt_hz", c.gyro_noise_rad_s_rt_hz, 0.0, kMaxNoise);
-  r.number_in("gyro_bias_noise_rad_s2_rt_hz", c.gyro_bias_noise_rad_s2_rt_hz, 0.0, kMaxNoise);
-  r.number_in("position_noise_m_rt_s", c.position_noise_m_rt_s, 0.0, kMaxNoise);
-  r.number_in("dvl_noise_m_s", c.dvl_noise_m_s, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("position_noise_m", c.position_noise_m, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("depth_noise_m", c.depth_noise_m, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("heading_noise_rad", c.heading_noise_rad, 0.0, kMaxNoise, Lower::kOpen);
-  r.numbers_in("gate_nis", c.gate_nis, 0.0, 1e6, Lower::kOpen);
-  r.number_in("gate_reset_ms", c.gate_reset_ms, 1.0, kMaxTimeoutMs);
-  r.number_in("init_velocity_m_s", c.init_velocity_m_s, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("init_accel_bias_m_s2", c.init_accel_bias_m_s2, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("init_gyro_bias_rad_s", c.init_gyro_bias_rad_s, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("position_degraded_m", c.position_degraded_m, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("position_stale_m", c.position_stale_m, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("velocity_degraded_m_s", c.velocity_degraded_m_s, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("velocity_stale_m_s", c.velocity_stale_m_s, 0.0, kMaxNoise, Lower::kOpen);
-  r.number_in("dvl_aid_timeout_ms", c.dvl_aid_timeout_ms, 1.0, kMaxTimeoutMs);
-}
-
-void read_allocation(Reader r, AllocationConfig& c, ThrusterModelConfig& m) {
-  r.only({"saturation", "thruster_time_constant_s", "telemetry_timeout_ms", "use_telemetry",
-          "lag_compensation"});
-  r.boolean("lag_compensation", m.lag_compensation);
-  r.number_in("thruster_time_constant_s", m.time_constant_s, 0.0, 10.0);
-  r.number_in("telemetry_timeout_ms", m.telemetry_timeout_ms, 1.0, 60000.0);
-  r.boolean("use_telemetry", m.use_telemetry);
-  std::string s;
-  r.string("saturation", s);
-  if (!r.ok())
-    return;
-  if (s == "scale") {
-    c.saturation = SaturationStrategy::kScale;
-  } else if (s == "clip") {
-    c.saturation = SaturationStrategy::kClip;
-  } else {
-    r.fail(r.field("saturation"), "must be \"scale\" or \"clip\", got \"" + s + "\"");
-  }
-}
+// [allocation]: the saturation strategy (AllocationConfig) and the thruster model.
+constexpr std::array<std::string_view, 2> kSaturationNames{"scale", "clip"};
+using AlF = cfg::Field<FirmwareConfig>;
+const std::array<AlF, 5> kAllocation{
+    AlF::flag("lag_compensation",
+              [](FirmwareConfig& c) -> bool& { return c.thruster_model.lag_compensation; }),
+    AlF::number("thruster_time_constant_s", "", closed(0.0, 10.0),
+                [](auto& c) { return one(c.thruster_model.time_constant_s); }),
+    AlF::number("telemetry_timeout_ms", "", closed(1.0, 60000.0),
+                [](auto& c) { return one(c.thruster_model.telemetry_timeout_ms); }),
+    AlF::flag("use_telemetry",
+              [](FirmwareConfig& c) -> bool& { return c.thruster_model.use_telemetry; }),
+    AlF::name(
+        "saturation", kSaturationNames,
+        [](const FirmwareConfig& c) {
+          return kSaturationNames[c.allocation.saturation == SaturationStrategy::kClip ? 1 : 0];
+        },
+        [](FirmwareConfig& c, std::string_view s) {
+          if (s != kSaturationNames[0] && s != kSaturationNames[1]) {
+            return false;
+          }
+          c.allocation.saturation =
+              s == kSaturationNames[0] ? SaturationStrategy::kScale : SaturationStrategy::kClip;
+          return true;
+        }),
+};
 
 // [authority] (command_authority.hpp; docs/protocol.md, "Command authority").
-void read_authority(Reader r, AuthorityConfig& c) {
-  r.only({"nonce_seed", "challenge_validity_ms", "mac_key", "freshness_window_ms"});
-  const toml::node* n = r.node("nonce_seed");
-  if (n != nullptr) {
-    const auto* i = n->as_integer();
-    if (i == nullptr || i->get() < 0) {
-      r.fail(r.field("nonce_seed"),
-             "must be an integer >= 0 (0 = seed from the OS), got " +
-                 (i == nullptr ? std::string("a non-integer") : std::to_string(i->get())));
-    } else {
-      c.nonce_seed = static_cast<std::uint64_t>(i->get());
-    }
-  }
-  // The confirm's deadline travels in CommandReply.validity (16 bits of ms).
-  r.number_in("challenge_validity_ms", c.challenge_validity_ms, 50.0, 60000.0);
-  // The freshness signal carries 12 bits of ms: the receiver rebuilds it within +-2048 ms.
-  r.number_in("freshness_window_ms", c.freshness_window_ms, 1.0, 2000.0);
-  std::string key;
-  r.string("mac_key", key);
+using AuF = cfg::Field<AuthorityConfig>;
+const std::array<AuF, 4> kAuthority{
+    // 0 = seed from the OS.
+    AuF::integer(
+        "nonce_seed", 0, std::numeric_limits<std::int64_t>::max(),
+        [](const AuthorityConfig& c) { return static_cast<std::int64_t>(c.nonce_seed); },
+        [](AuthorityConfig& c, std::int64_t v) { c.nonce_seed = static_cast<std::uint64_t>(v); }),
+    // The confirm's deadline travels in CommandReply.validity (16 bits of ms).
+    AuF::number("challenge_validity_ms", "", closed(50.0, 60000.0),
+                [](auto& c) { return one(c.challenge_validity_ms); }),
+    // The freshness signal carries 12 bits of ms: the receiver rebuilds it within +-2048 ms.
+    AuF::number("freshness_window_ms", "", closed(1.0, 2000.0),
+                [](auto& c) { return one(c.freshness_window_ms); }),
+    // The key is never echoed: the message gives its length only.
+    AuF::custom(
+        "mac_key", "\"\" (plain mode) or 32 hex digits (a 128-bit key)",
+        [](const toml::node& n, AuthorityConfig& c) -> std::string {
+          const std::optional<std::string> key = n.value_exact<std::string>();
+          if (!key) {
+            return "must be a string";
+          }
+          c.authenticated = !key->empty();
+          if (c.authenticated) {
+            const std::optional<hal::auth::Key> k = hal::auth::parse_key_hex(*key);
+            if (!k) {
+              return "must be \"\" (plain mode) or 32 hex digits (a 128-bit key), got " +
+                     std::to_string(key->size()) + " characters";
+            }
+            c.key = *k;
+          }
+          return {};
+        },
+        nullptr),
+};
+
+// [vehicle]: the controllers' model (control::VehicleParams), the rows scenario files read as
+// [plant].
+void read_vehicle(cfg::Reader& r, control::VehicleParams& p) {
+  r.read("vehicle", p, {vehicle::vehicle_params_fields()});
+}
+
+using ThF = cfg::Field<ThrusterSpec>;
+const std::array<ThF, 4> kThruster{
+    ThF::number("x_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
+                [](auto& t) { return one(t.x_m); }),
+    ThF::number("y_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
+                [](auto& t) { return one(t.y_m); }),
+    ThF::array(
+        "direction", "", closed(-1.0, 1.0), [](auto& t) { return std::span<double>(t.direction); },
+        false),
+    ThF::number("max_thrust_n", "", open_lo(0.0, cfg::kNoBound),
+                [](auto& t) { return one(t.max_thrust_n); }),
+};
+using NameF = cfg::Field<std::string>;
+const std::array<NameF, 1> kThrusterName{
+    NameF::text("name", [](std::string& s) -> std::string& { return s; })};
+
+// [[thrusters]]: one table per thruster, then the geometry as a whole.
+void read_thrusters(cfg::Reader& r, FirmwareConfig& fw) {
   if (!r.ok()) {
     return;
   }
-  c.authenticated = !key.empty();
-  if (c.authenticated) {
-    const std::optional<hal::auth::Key> k = hal::auth::parse_key_hex(key);
-    if (!k) {
-      r.fail(r.field("mac_key"),
-             "must be \"\" (plain mode) or 32 hex digits (a 128-bit key), got " +
-                 std::to_string(key.size()) + " characters");
-      return;
-    }
-    c.key = *k;
-  }
-}
-
-void read_thrusters(Reader& root, FirmwareConfig& cfg) {
-  const toml::node* n = root.node("thrusters");
-  if (n == nullptr)
+  const toml::node* n = r.node("thrusters");
+  if (n == nullptr) {
+    r.fail("thrusters", cfg::Problem::kMissing, "is missing");
     return;
+  }
   const auto* arr = n->as_array();
   if (arr == nullptr || !arr->is_array_of_tables()) {
-    root.fail("thrusters", "must be an array of tables ([[thrusters]])");
+    r.fail("thrusters", cfg::Problem::kWrongType, "must be an array of tables ([[thrusters]])");
     return;
   }
   if (arr->empty() || arr->size() > kMaxThrusters) {
-    root.fail("thrusters", "must list 1 to " + std::to_string(kMaxThrusters) + " thrusters, got " +
-                               std::to_string(arr->size()));
+    r.fail("thrusters", cfg::Problem::kOutOfRange,
+           "must list 1 to " + std::to_string(kMaxThrusters) + " thrusters, got " +
+               std::to_string(arr->size()));
     return;
   }
-  cfg.allocation.count = arr->size();
+  fw.allocation.count = arr->size();
   for (std::size_t i = 0; i < arr->size(); ++i) {
-    Reader t((*arr)[i].as_table(), "thrusters[" + std::to_string(i) + "]", root.error());
-    t.only({"name", "x_m", "y_m", "direction", "max_thrust_n"});
-    ThrusterSpec& spec = cfg.allocation.thrusters[i];
-    t.string("name", cfg.thruster_names[i]);
-    t.number_in("x_m", spec.x_m, -kMaxLeverArmM, kMaxLeverArmM);
-    t.number_in("y_m", spec.y_m, -kMaxLeverArmM, kMaxLeverArmM);
-    t.numbers_in("direction", spec.direction, -1.0, 1.0);
-    t.number("max_thrust_n", spec.max_thrust_n, Bound::kPositive);
-    if (!t.ok())
+    const toml::table* t = (*arr)[i].as_table();
+    const std::string path = "thrusters[" + std::to_string(i) + "]";
+    ThrusterSpec& spec = fw.allocation.thrusters[i];
+    r.read_table(t, path, fw.thruster_names[i], {kThrusterName},
+                 {"x_m", "y_m", "direction", "max_thrust_n"});
+    r.read_table(t, path, spec, {kThruster}, {"name"});
+    if (!r.ok()) {
       return;
+    }
     if (spec.max_thrust_n > kSetpointRangeN) {
-      t.fail(t.field("max_thrust_n"), "must be <= " + fmt_number(kSetpointRangeN) +
-                                          " (the setpoint frame's range), got " +
-                                          fmt_number(spec.max_thrust_n));
+      r.fail(path + ".max_thrust_n", cfg::Problem::kOutOfRange,
+             "must be <= " + fmt_number(kSetpointRangeN) + " (the setpoint frame's range), got " +
+                 cfg::format_number(spec.max_thrust_n));
       return;
     }
     const double norm =
         std::sqrt(spec.direction[0] * spec.direction[0] + spec.direction[1] * spec.direction[1] +
                   spec.direction[2] * spec.direction[2]);
     if (std::abs(norm - 1.0) > 1e-6) {
-      t.fail(t.field("direction"), "must be a unit vector, got length " + fmt_number(norm));
+      r.fail(path + ".direction", "must be a unit vector, got length " + fmt_number(norm));
       return;
     }
   }
-  switch (validate(cfg.allocation)) {
+  switch (validate(fw.allocation)) {
     case AllocationError::kOk:
       break;
     case AllocationError::kRankDeficient:
-      root.fail("thrusters",
-                "cannot produce every generalized force F_u, F_v, F_w, T_r (allocation matrix "
-                "has rank < 4)");
+      r.fail("thrusters",
+             "cannot produce every generalized force F_u, F_v, F_w, T_r (allocation matrix "
+             "has rank < 4)");
       break;
     case AllocationError::kBadCount:
     case AllocationError::kBadThruster:
-      root.fail("thrusters", "geometry refused");
+      r.fail("thrusters", "geometry refused");
       break;
   }
 }
@@ -712,9 +395,9 @@ VehicleCapability vehicle_capability(const control::VehicleParams& v, const Allo
 
 /// The envelope must hold everything the vehicle can do: a limit below it would refuse real
 /// motion exactly when the vehicle is moving hardest. First offending key, with the figure.
-void check_plausibility_against_vehicle(Reader& root, const FirmwareConfig& cfg) {
-  const VehicleCapability c = vehicle_capability(cfg.controller.model, cfg.allocation);
-  const PlausibilityConfig& p = cfg.sensors.plausibility;
+void check_plausibility_against_vehicle(cfg::Reader& root, const FirmwareConfig& fw) {
+  const VehicleCapability c = vehicle_capability(fw.controller.model, fw.allocation);
+  const PlausibilityConfig& p = fw.sensors.plausibility;
   const auto refuse = [&](const char* key, double value, double can, const char* what) {
     root.fail("plausibility." + std::string(key),
               "= " + fmt_number(value) + " is below what the vehicle can do with its thrusters (" +
@@ -759,36 +442,45 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
             std::to_string(where.column) + ": " + std::string(e.description());
     return false;
   }
-  FirmwareConfig cfg;
-  Reader r(&root, "", error);
-  r.only({"loop", "can", "realtime", "heartbeat", "sensors", "plausibility", "navigation",
-          "failsafe", "time", "vehicle", "controller", "trajectory", "allocation", "thrusters",
-          "authority"});
-  read_loop(r.sub("loop"), cfg.loop);
-  read_can(r.sub("can"), cfg.can);
-  read_realtime(r.sub("realtime"), cfg.realtime);
-  read_heartbeat(r.sub("heartbeat"), cfg.heartbeat);
-  read_sensors(r.sub("sensors"), cfg.sensors);
-  read_plausibility(r.sub("plausibility"), cfg.sensors.plausibility);
-  read_navigation(r.sub("navigation"), cfg.sensors.nav);
-  read_failsafe(r.sub("failsafe"), cfg.failsafe);
-  read_time(r.sub("time"), cfg.time);
-  read_vehicle(r.sub("vehicle"), cfg.controller.model);
-  read_controller(r.sub("controller"), cfg.controller);
-  read_trajectory(r.sub("trajectory"), cfg.trajectory);
-  read_allocation(r.sub("allocation"), cfg.allocation, cfg.thruster_model);
-  read_thrusters(r, cfg);
-  read_authority(r.sub("authority"), cfg.authority);
+  FirmwareConfig c;
+  cfg::Reader r(root, cfg::Presence::kAll,
+                [](const cfg::Issue& i) { return "config: " + i.key + " " + i.what; });
+  r.only("", {"loop", "can", "realtime", "heartbeat", "sensors", "plausibility", "navigation",
+              "failsafe", "time", "vehicle", "controller", "trajectory", "allocation", "thrusters",
+              "authority"});
+  r.read("loop", c.loop, {kLoop});
+  r.read("can", c.can, {kCan});
+  r.read("realtime", c.realtime, {kRealtime});
+  r.read("heartbeat", c.heartbeat, {kHeartbeat});
+  r.read("sensors", c.sensors, {kSensors});
+  PlausibilityConfig& p = c.sensors.plausibility;
+  r.read("plausibility", p, {kPlausibility});
+  if (r.ok() && !(p.depth_max_m > p.depth_min_m)) {
+    r.fail("plausibility.depth_max_m", "must be > depth_min_m");
+  }
+  r.read("navigation", c.sensors.nav, {kNavigation});
+  r.read("failsafe", c.failsafe, {kFailsafe});
+  r.read("time", c.time, {kTime}, {"dvl", "position", "depth", "ahrs"});
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    r.read("time." + std::string(kSensorNames[i]), c.time.stamp[i], {kStamp});
+  }
+  read_vehicle(r, c.controller.model);
+  vehicle::read_controller(r, "controller", c.controller, true);
+  vehicle::read_trajectory(r, "trajectory", c.trajectory);
+  r.read("allocation", c, {kAllocation});
+  read_thrusters(r, c);
+  r.read("authority", c.authority, {kAuthority});
   if (r.ok()) {
-    check_plausibility_against_vehicle(r, cfg);
+    check_plausibility_against_vehicle(r, c);
   }
   if (!r.ok()) {
+    error = r.error();
     return false;
   }
-  cfg.controller.dt_s = cfg.loop.period_ms * 1e-3;
-  cfg.sensors.model = cfg.controller.model;
-  cfg.sensors.period_s = cfg.loop.period_ms * 1e-3;
-  if (const std::string_view bad = nav_config_error(cfg.sensors.nav, cfg.sensors.period_s);
+  c.controller.dt_s = c.loop.period_ms * 1e-3;
+  c.sensors.model = c.controller.model;
+  c.sensors.period_s = c.loop.period_ms * 1e-3;
+  if (const std::string_view bad = nav_config_error(c.sensors.nav, c.sensors.period_s);
       !bad.empty()) {
     error = "config: navigation." + std::string(bad) +
             " refused (out of range, or fusion_delay_ms and imu_max_rate_hz need more than the "
@@ -796,15 +488,15 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
             std::to_string(kNavMeasCapacity) + "-sample buffers)";
     return false;
   }
-  const control::ConfigError ce = control::validate(cfg.controller);
+  const control::ConfigError ce = control::validate(c.controller);
   if (ce != control::ConfigError::kOk) {
     error =
         "config: controller refused by control::validate: " + std::string(control::to_string(ce)) +
-        " (loop.period_ms = " + fmt_number(cfg.loop.period_ms) +
-        ", controller.tde_delay_ms = " + fmt_number(cfg.controller.tde_delay_s * 1e3) + ")";
+        " (loop.period_ms = " + cfg::format_number(c.loop.period_ms) +
+        ", controller.tde_delay_s = " + cfg::format_number(c.controller.tde_delay_s) + ")";
     return false;
   }
-  out = std::move(cfg);
+  out = std::move(c);
   return true;
 }
 

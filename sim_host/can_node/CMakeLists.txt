@@ -8,7 +8,7 @@ add_library(auv_sim_can STATIC
 target_include_directories(auv_sim_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(auv_sim_can
   PUBLIC auv_sim auv_sim_firmware auv_firmware auv_hal CLI11::CLI11
-  PRIVATE tomlplusplus::tomlplusplus)
+  PRIVATE auv_hal_config tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_sim_can PUBLIC
   AUV_SIM_CAN_DEFAULT_NODE_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/sensors_default.toml")
 auv_warnings(auv_sim_can)

@@ -266,7 +266,7 @@ def fw_config(args, base, period_s, tde_delay_s, kind, policy, thruster_tc_s=Non
     with open(base, encoding="utf-8") as f:
         text = f.read()
     text = set_toml_key(text, "loop", "period_ms", f"{period_s * 1e3:.1f}", base)
-    text = set_toml_key(text, "controller", "tde_delay_ms", f"{tde_delay_s * 1e3:.1f}", base)
+    text = set_toml_key(text, "controller", "tde_delay_s", repr(float(tde_delay_s)), base)
     text = set_toml_key(text, "controller", "kind", f'"{kind}"', base)
     text = set_toml_key(text, "sensors", "velocity_policy", f'"{policy}"', base)
     lag = ""
@@ -662,11 +662,11 @@ def can_section(can, results, rel_fig):
         "",
         "How scenario and firmware config combine: the plant, the disturbance, the duration, "
         "the transient and the trajectory come from the scenario (`auv-sim can` overwrites the "
-        "firmware's `[trajectory]` with the scenario's); controller kind, gains and `tde_delay_ms` "
+        "firmware's `[trajectory]` with the scenario's); controller kind, gains and `tde_delay_s` "
         "come from the firmware config, and `loop.period_ms` must equal the scenario's Ts "
         "(auv-sim can refuses a mismatch). The scenario's `[gains]` are not read over CAN. So "
         "this page generates one firmware config per (controller, estimator, Ts, h) from the "
-        "shipped file, changing only `[loop] period_ms`, `[controller] tde_delay_ms`, "
+        "shipped file, changing only `[loop] period_ms`, `[controller] tde_delay_s`, "
         "`[controller] kind`, `[sensors] velocity_policy` and, for the ideal-sensor runs, "
         "`[allocation] thruster_time_constant_s` (its gains equal the scenarios' `[gains]`). "
         "The topside script arms at 0.5 s and starts the trajectory at 1 s, so over CAN the "

@@ -21,6 +21,7 @@
 #include <sstream>
 #include <thread>
 
+#include "auv/hal/config_schema.hpp"
 #include "auv/hal/text_file.hpp"
 #include "auv/sim/measurement.hpp"
 #include "auv/sim/output.hpp"
@@ -33,32 +34,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// Shortest of 15, 16, 17 significant digits that reads back as the same double (TOML float).
-std::string toml_float(const double v) {
-  if (std::isinf(v)) {
-    return v > 0.0 ? "inf" : "-inf";
-  }
-  if (std::isnan(v)) {
-    return "nan";
-  }
-  char buf[40];
-  for (const int digits : {15, 16, 17}) {
-    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-    if (std::strtod(buf, nullptr) == v) {
-      break;
-    }
-  }
-  std::string s = buf;
-  if (s.find_first_of(".eEn") == std::string::npos) {
-    s += ".0";
-  }
-  return s;
-}
-
 /// A TOML value as the text a --set takes.
 std::string value_text(const toml::node& n) {
   if (const auto* f = n.as_floating_point(); f != nullptr) {
-    return toml_float(f->get());
+    return hal::config::format_toml_float(f->get());
   }
   if (const auto* i = n.as_integer(); i != nullptr) {
     return std::to_string(i->get());
@@ -584,7 +563,7 @@ SweepCase sweep_case(const SweepSpec& spec, const std::size_t index) {
     const std::uint64_t draw = rng();
     if (a.is_range) {
       const double u = static_cast<double>(draw >> 11U) * 0x1.0p-53;
-      c.values[i] = toml_float(a.min + (a.max - a.min) * u);
+      c.values[i] = hal::config::format_toml_float(a.min + (a.max - a.min) * u);
     } else {
       c.values[i] = a.values[static_cast<std::size_t>(draw % a.values.size())];
     }

@@ -109,8 +109,12 @@ TEST(FirmwareConfig, EveryKeyIsBounded) {
             "config: navigation.dvl_noise_m_s must be in (0, 1000], got 1e+300");
   EXPECT_EQ(error_for(with("gate_nis = [15.13, 18.42, 21.11]", "gate_nis = [15.13, 1e300, 21.11]")),
             "config: navigation.gate_nis[1] must be in (0, 1e+06], got 1e+300");
-  EXPECT_EQ(error_for(with("tde_delay_ms = 200.0", "tde_delay_ms = 1e300")),
-            "config: controller.tde_delay_ms must be in (0, 10000], got 1e+300");
+  EXPECT_EQ(error_for(with("tde_delay_s = 0.2 ", "tde_delay_s = 1e300 ")),
+            "config: controller.tde_delay_s must be in (0, 10], got 1e+300");
+  // The old key in ms is refused with its new name (scenario files and auv-fw share the key).
+  EXPECT_EQ(error_for(with("tde_delay_s = 0.2 ", "tde_delay_ms = 200.0 ")),
+            "config: controller.tde_delay_ms is no longer read: renamed to tde_delay_s, in "
+            "seconds (200 ms = 0.2)");
   EXPECT_EQ(error_for(with("m_u_kg = 391.5", "m_u_kg = 1e300")),
             "config: vehicle.m_u_kg must be in (0, 1e+06], got 1e+300");
   EXPECT_EQ(error_for(with("buoyancy_w_n = -5.0", "buoyancy_w_n = -1e300")),
@@ -120,7 +124,7 @@ TEST(FirmwareConfig, EveryKeyIsBounded) {
   EXPECT_EQ(error_for(with("delta = [0.2, 0.1, 0.1, 0.1]", "delta = [0.2, 0.1, 1.5, 0.1]")),
             "config: controller.delta[2] must be in [0, 1], got 1.5");
   EXPECT_EQ(error_for(with("kp = [4698.0,", "kp = [1e300,")),
-            "config: controller.pid.kp[0] must be in [0, 1e+07], got 1e+300");
+            "config: controller.pid.kp[0] must be in [0, 1e+07] N/m (yaw N m/rad), got 1e+300");
   EXPECT_EQ(error_for(with("hold_depth_max_force_n = 200.0", "hold_depth_max_force_n = 1e300")),
             "config: failsafe.hold_depth_max_force_n must be in (0, 100000], got 1e+300");
   EXPECT_EQ(error_for(with("radius_m = 1.0", "radius_m = 1e300")),
@@ -257,7 +261,7 @@ TEST(FirmwareConfig, OutOfRangeAndNonFiniteNumbersAreRefused) {
 // Vector gains need exactly four elements, each checked.
 TEST(FirmwareConfig, GainVectorsAreCheckedElementwise) {
   EXPECT_EQ(error_for(with("k1 = [3.0, 3.0, 3.0, 3.0]", "k1 = [3.0, 3.0, 3.0]")),
-            "config: controller.k1 must be an array of 4 numbers");
+            "config: controller.k1 must be an array of 4 numbers or one number for all 4");
   EXPECT_EQ(error_for(with("k2 = [5.0, 5.0, 5.0, 5.0]", "k2 = [5.0, 5.0, -1.0, 5.0]")),
             "config: controller.k2[2] must be in (0, 1e+06], got -1");
 }
@@ -316,7 +320,7 @@ TEST(FirmwareConfig, RankDeficientGeometryIsRefused) {
 
 // A controller setting the control library refuses is reported too (h shorter than Ts).
 TEST(FirmwareConfig, ControllerRefusedByControlValidate) {
-  const std::string err = error_for(with("tde_delay_ms = 200.0", "tde_delay_ms = 10.0"));
+  const std::string err = error_for(with("tde_delay_s = 0.2 ", "tde_delay_s = 0.01 "));
   EXPECT_EQ(err.rfind("config: controller refused by control::validate: ", 0), 0U) << err;
 }
 

@@ -70,3 +70,8 @@ add_test(NAME hal_tool_exit_codes
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_exit_codes.sh ${_auv_can_decode} ${_auv_can_traffic}
           ${_auv_protocol_dump} ${CMAKE_CURRENT_BINARY_DIR}/exit_codes)
 set_tests_properties(hal_tool_exit_codes PROPERTIES LABELS "unit")
+
+# The schema-driven config layer and the shared controller/vehicle/trajectory tables.
+auv_add_gtest(NAME test_config_schema
+  SOURCES test_config_schema.cpp
+  LIBS auv_hal_config auv_vehicle_schema)

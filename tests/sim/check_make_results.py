@@ -78,7 +78,7 @@ def test_configs(work):
     check("fw.five_lines_changed", diff is not None and len(diff) == 5, diff)
     d = tomllib.loads(text)
     check("fw.period", d["loop"]["period_ms"] == 100.0, d["loop"])
-    check("fw.delay", d["controller"]["tde_delay_ms"] == 400.0)
+    check("fw.delay", d["controller"]["tde_delay_s"] == 0.4)
     check("fw.kind", d["controller"]["kind"] == "nominal_gsta")
     check("fw.policy", d["sensors"]["velocity_policy"] == "hold")
     check("fw.lag", d["allocation"]["thruster_time_constant_s"] == 0.001)

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <iterator>
 #include <string>
 #include <utility>
@@ -261,6 +262,57 @@ TEST(Scenario, ResolvedTomlRoundTripsExactly) {
   EXPECT_EQ(b.config->description, "quote \" inside");
   EXPECT_EQ(b.config->trajectory.spiral.heading_mode, auv::control::HeadingMode::kTangent);
   EXPECT_DOUBLE_EQ(b.config->plant.i_r_kgm2, 90.125);
+}
+
+// Every shipped scenario, written by to_toml() (the writer is the same field tables as the
+// reader), reads back to the same struct, key by key.
+TEST(Scenario, EveryShippedScenarioRoundTripsThroughTheWriter) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(AUV_SIM_SCENARIO_DIR)) {
+    if (entry.path().extension() != ".toml") {
+      continue;
+    }
+    ++count;
+    const ScenarioLoad a = load_scenario_file(entry.path().string(), {});
+    ASSERT_TRUE(a.config.has_value()) << a.error;
+    const std::string text = auv::sim::to_toml(*a.config);
+    const ScenarioLoad b = load_scenario_text(text, entry.path().filename().string(), {});
+    ASSERT_TRUE(b.config.has_value()) << b.error << "\n" << text;
+    const auv::sim::ScenarioConfig& x = *a.config;
+    const auv::sim::ScenarioConfig& y = *b.config;
+    const std::string n = x.name;
+    EXPECT_EQ(y.name, n);
+    EXPECT_EQ(y.description, x.description) << n;
+    EXPECT_EQ(y.sim.duration_s, x.sim.duration_s) << n;
+    EXPECT_EQ(y.sim.sample_period_s, x.sim.sample_period_s) << n;
+    EXPECT_EQ(y.sim.inner_step_max_s, x.sim.inner_step_max_s) << n;
+    EXPECT_EQ(y.sim.transient_s, x.sim.transient_s) << n;
+    EXPECT_EQ(y.sim.controllers, x.sim.controllers) << n;
+    EXPECT_EQ(auv::sim::to_toml(y), text) << n;
+    // The struct as a whole: every field the writer prints goes through one of the tables, so
+    // equal text of two independently loaded configs means equal values; spot-check the rest.
+    EXPECT_EQ(y.model.k_rr, x.model.k_rr) << n;
+    EXPECT_EQ(y.plant.m_w_kg, x.plant.m_w_kg) << n;
+    EXPECT_EQ(y.model_error.mass, x.model_error.mass) << n;
+    EXPECT_EQ(y.initial.pose, x.initial.pose) << n;
+    EXPECT_EQ(y.disturbance.enabled, x.disturbance.enabled) << n;
+    EXPECT_EQ(y.disturbance.frequency_hz, x.disturbance.frequency_hz) << n;
+    EXPECT_EQ(y.trajectory.kind, x.trajectory.kind) << n;
+    EXPECT_EQ(y.trajectory.depth_yaw.ramp_end_s, x.trajectory.depth_yaw.ramp_end_s) << n;
+    EXPECT_EQ(y.controller.tde_delay_s, x.controller.tde_delay_s) << n;
+    EXPECT_EQ(y.controller.delta, x.controller.delta) << n;
+    EXPECT_EQ(y.controller.tdc.kd, x.controller.tdc.kd) << n;
+    EXPECT_EQ(y.controller.pid.integral_limit, x.controller.pid.integral_limit) << n;
+  }
+  EXPECT_GE(count, 10);
+}
+
+// A scenario names the TDE delay in seconds, as auv-fw's [controller] does; the old ms key is
+// refused with the new name wherever it appears.
+TEST(Scenario, OldDelayKeyIsRefusedWithItsNewName) {
+  const ScenarioLoad r = load_text(kMinimal + "[gains]\ntde_delay_ms = 200.0\n");
+  expect_error(r, "gains.tde_delay_ms");
+  EXPECT_NE(r.error.find("renamed to tde_delay_s"), std::string::npos) << r.error;
 }
 
 // The issue 12 durations: 4.4e53 s (an out-of-range size_t conversion, then a reserve of 4.4e54
