@@ -302,6 +302,18 @@ void Reader::fail(const std::string& key, const Problem problem, const std::stri
   }
 }
 
+void Reader::defer_missing(const std::string& key) {
+  if (missing_key_.empty()) {
+    missing_key_ = key;
+  }
+}
+
+void Reader::finish() {
+  if (ok() && !missing_key_.empty()) {
+    fail(missing_key_, Problem::kMissing, "is missing");
+  }
+}
+
 const toml::node* Reader::node(const std::string_view path) const {
   if (path.empty()) {
     return &root_;

@@ -449,6 +449,7 @@ ScenarioLoad load_scenario_text(const std::string_view text, const std::string& 
                   return scenario_message(source_name, override_keys, i);
                 });
   read_all(r, c);
+  r.finish();
   check_consistency(r, c);
   if (!r.ok()) {
     result.error = r.error();

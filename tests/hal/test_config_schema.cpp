@@ -89,6 +89,7 @@ std::string read(const std::string& text, Sample& s,
   r.only("", {"s"});
   r.read("s", s, {kFields}, {"inner"});
   r.read("s.inner", s.inner, {kInner});
+  r.finish();
   return r.error();
 }
 
@@ -138,6 +139,8 @@ TEST(ConfigSchema, RequiredAndPresence) {
   Sample s;
   EXPECT_EQ(read("[s]\nlimit = 2.0\n", s), "s.period_ms is missing");
   EXPECT_EQ(read("", s), "s.period_ms is missing");  // a missing table holds required keys too
+  // A bad value is named before a missing required key.
+  EXPECT_EQ(read("[s]\nlimit = -2.0\n", s), "s.limit must be in [0, 100] N or inf, got -2");
   // kAll: every key of every table is required.
   EXPECT_EQ(read("[s]\nperiod_ms = 20.0\n", s, cfg::Presence::kAll), "s.limit is missing");
 }
@@ -192,7 +195,7 @@ TEST(ConfigSchema, TheFormatterWordsTheMessage) {
 // write() prints every row so that reading the text gives the struct back, bit for bit.
 TEST(ConfigSchema, WrittenTextReadsBackToTheSameStruct) {
   Sample a;
-  a.period_ms = 0.1 + 0.2;  // 17 significant digits
+  a.period_ms = 10.0 / 3.0;  // 17 significant digits
   a.limit_n = cfg::kInf;
   a.v = {1e-9, 9.999999999, 3.0};
   a.count = 7;

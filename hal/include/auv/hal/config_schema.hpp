@@ -260,6 +260,11 @@ class Reader {
   void fail(const std::string& key, Problem problem, const std::string& what);
   void fail(const std::string& key, const std::string& what) { fail(key, Problem::kInvalid, what); }
 
+  /// kDeclared: a missing Need::kRequired key is reported only once everything else was read
+  /// without error (a file with a bad value and a missing key names the bad value); finish()
+  /// reports it. Call it after the last read.
+  void finish();
+
   /// The table at dotted `path` ("" = the root). nullptr when absent (an error in kAll) or not a
   /// table (an error) or after an error.
   const toml::table* table(std::string_view path);
@@ -337,8 +342,10 @@ class Reader {
     const std::string key = join(path, f.key);
     const toml::node* n = t == nullptr ? nullptr : t->get(f.key);
     if (n == nullptr) {
-      if (f.kind != Kind::kRenamed && (f.need == Need::kRequired || presence_ == Presence::kAll)) {
+      if (f.kind != Kind::kRenamed && presence_ == Presence::kAll) {
         fail(key, Problem::kMissing, "is missing");
+      } else if (f.kind != Kind::kRenamed && f.need == Need::kRequired) {
+        defer_missing(key);
       }
       return;
     }
@@ -402,8 +409,11 @@ class Reader {
     }
   }
 
+  void defer_missing(const std::string& key);
+
   const toml::table& root_;
   Presence presence_;
+  std::string missing_key_;  ///< the first Need::kRequired key found missing (kDeclared)
   Formatter format_;
   std::string error_;
 };
