@@ -1,5 +1,6 @@
 #include "auv/hal/config_schema.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
