@@ -1,50 +1,6 @@
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace auv::hal::proto {
-
-std::string_view to_string(MessageKind kind) {
-  switch (kind) {
-    case MessageKind::kSync:
-      return "Sync";
-    case MessageKind::kTimeSync:
-      return "TimeSync";
-    case MessageKind::kCommand:
-      return "Command";
-    case MessageKind::kThrusterSetpoints:
-      return "ThrusterSetpoints";
-    case MessageKind::kAhrs:
-      return "Ahrs";
-    case MessageKind::kAhrsMotion:
-      return "AhrsMotion";
-    case MessageKind::kPressureDepth:
-      return "PressureDepth";
-    case MessageKind::kDvlVelocity:
-      return "DvlVelocity";
-    case MessageKind::kPositionFix:
-      return "PositionFix";
-    case MessageKind::kThrusterTelemetry:
-      return "ThrusterTelemetry";
-    case MessageKind::kControllerStatus:
-      return "ControllerStatus";
-    case MessageKind::kControllerSigma:
-      return "ControllerSigma";
-    case MessageKind::kControllerError:
-      return "ControllerError";
-    case MessageKind::kControllerFaults:
-      return "ControllerFaults";
-    case MessageKind::kLoopTiming:
-      return "LoopTiming";
-    case MessageKind::kHeartbeat:
-      return "Heartbeat";
-    case MessageKind::kSyncAuth:
-      return "SyncAuth";
-    case MessageKind::kCommandReply:
-      return "CommandReply";
-    case MessageKind::kCount:
-      break;
-  }
-  return "invalid";
-}
 
 std::string_view to_string(RejectReason reason) {
   switch (reason) {
@@ -66,16 +22,6 @@ std::string_view to_string(RejectReason reason) {
       return "out_of_range";
     case RejectReason::kCount:
       break;
-  }
-  return "invalid";
-}
-
-std::string_view to_string(CommandOutcome outcome) {
-  const auto raw = static_cast<std::int64_t>(outcome);
-  for (const ValueName& n : tables::kOutcomeNames) {
-    if (n.raw == raw) {
-      return n.name;
-    }
   }
   return "invalid";
 }
