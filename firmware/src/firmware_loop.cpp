@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <type_traits>
 #include <variant>
 
@@ -280,7 +281,8 @@ void FirmwareLoop::handle_command(const proto::Command& cmd, TimeNs now_ns) {
       break;
     case proto::CommandCode::kSelectController:
       c.kind = CommandKind::kSelectController;
-      if (cmd.controller > static_cast<std::uint8_t>(control::ControllerKind::kPid)) {
+      // Every control::ControllerKind (ids 0..5, contiguous) can be selected over CAN.
+      if (cmd.controller >= std::size(control::kAllControllerKinds)) {
         ++counters_.bad_controller_id;
         finish(proto::CommandOutcome::kBadArgument);
         return;

@@ -215,6 +215,20 @@ TEST(FirmwareLoop, SelectControllerAndHoldCommands) {
   EXPECT_EQ(b.loop().counters().bad_trajectory_id, 1U);
 }
 
+// Every controller kind can be selected over CAN, by the ids docs/auv.dbc names (0..5). (An id
+// past them cannot reach the loop: the codec refuses it as out of range, tests/hal.)
+TEST(FirmwareLoop, SelectControllerAcceptsEveryControllerKind) {
+  LoopBench b(default_config());
+  ASSERT_TRUE(b.healthy_step());
+  for (const auv::control::ControllerKind kind : auv::control::kAllControllerKinds) {
+    b.send(
+        proto::Command{proto::CommandCode::kSelectController, static_cast<std::uint8_t>(kind), 0});
+    ASSERT_TRUE(b.healthy_step());
+    EXPECT_EQ(b.loop().controller_kind(), kind) << auv::control::to_string(kind);
+  }
+  EXPECT_EQ(b.loop().counters().bad_controller_id, 0U);
+}
+
 // Sample times wrap every 16.384 s on the wire; unwrapping picks the latest instant <= now.
 TEST(FirmwareLoop, SampleTimesUnwrapAcrossTheWrap) {
   using auv::firmware::unwrap_sample_time;

@@ -2,8 +2,9 @@
 auv_add_gtest(NAME test_hal
   SOURCES test_protocol.cpp test_authority.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
           test_clock.cpp test_socketcan_host.cpp test_realtime.cpp test_time_sync.cpp test_spsc_ring.cpp
-          test_candump_parse.cpp test_text_file.cpp test_log_thread.cpp
-  LIBS auv_hal)
+          test_candump_parse.cpp test_text_file.cpp test_log_thread.cpp test_protocol_golden.cpp
+          test_protocol_controller_ids.cpp
+  LIBS auv_hal auv_control)
 target_compile_definitions(test_hal PRIVATE AUV_DOCS_LOGS_DIR="${PROJECT_SOURCE_DIR}/docs/logs")
 
 # Debian's python3 (with python3-canmatrix and python3-can), not a pyenv or venv shim.
@@ -17,7 +18,23 @@ auv_host_runnable(_auv_protocol_dump auv-protocol-dump)
 auv_host_runnable(_auv_can_traffic auv-can-traffic)
 auv_host_runnable(_auv_can_decode auv-can-decode)
 
-# The DBC is the reference: message by message and signal by signal it must equal the codec.
+# docs/auv.dbc is the single source of the wire protocol: the checked-in generated header must be
+# what hal/gen/generate_protocol.py makes of it (run it after editing the DBC; docs/protocol.md).
+add_test(NAME hal_protocol_generated_is_current
+  COMMAND ${AUV_SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/hal/gen/generate_protocol.py
+          ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+          ${PROJECT_SOURCE_DIR}/hal/include/auv/hal/protocol_messages.hpp --check)
+set_tests_properties(hal_protocol_generated_is_current PROPERTIES LABELS "unit")
+
+# The golden frames test_hal compares against are what tests/hal/make_golden_frames.py computes
+# from the DBC alone (canmatrix, python-can): regenerate them after a deliberate wire change.
+add_test(NAME hal_protocol_golden_frames_current
+  COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/make_golden_frames.py
+          ${PROJECT_SOURCE_DIR}/docs/auv.dbc ${CMAKE_CURRENT_SOURCE_DIR}/golden_frames.inc --check)
+set_tests_properties(hal_protocol_golden_frames_current PROPERTIES LABELS "unit")
+
+# The DBC documents every message, signal and enumerated value, and the running codec's sample
+# frames decode through canmatrix to the same values (tests/hal/check_dbc.py).
 add_test(NAME hal_dbc_matches_codec
   COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc.py
           ${PROJECT_SOURCE_DIR}/docs/auv.dbc ${_auv_protocol_dump})

@@ -1,16 +1,18 @@
 #!/usr/bin/python3
-"""Check that docs/auv.dbc and the C++ codec agree, message by message and signal by signal.
+"""Check docs/auv.dbc for what the C++ generator does not need, and the running codec against it.
 
 Usage: check_dbc.py DBC_FILE PROTOCOL_DUMP_EXECUTABLE
 
-The C++ side (auv-protocol-dump) prints its constexpr tables and sample frames encoded from typed
-messages. This script loads the DBC with canmatrix (python3-canmatrix) and checks:
-  1. the same messages (name, ID, DLC, sender, cycle time, E2E data ID), protocol version;
-  2. the same signals in each (start bit, length, byte order, sign, factor, offset, min, max, unit,
-     value names);
-  3. every sample frame decodes, through canmatrix, to the physical values the C++ codec decoded,
-     the DBC's layout packs those values back to the same bytes, and byte 0 is the CRC-8 SAE J1850
-     (computed here independently) over the DBC's DataId and bytes 1..7.
+The C++ tables are generated from the DBC (hal/gen/generate_protocol.py; ctest
+hal_protocol_generated_is_current keeps them current), so message and signal layouts agree by
+construction and are not compared here. This script checks, with canmatrix (python3-canmatrix):
+  1. documentation: the DBC has a comment on every message and on every signal, and every
+     enumerated signal (one with VAL_ names) names each raw value of its [min, max], no more
+     and no less, so a CAN tool shows a name for every value the codec accepts;
+  2. the sample frames auv-protocol-dump encodes from typed messages decode, through canmatrix,
+     to the physical values the C++ codec decoded, the DBC's layout packs those values back to
+     the same bytes, and byte 0 is the CRC-8 SAE J1850 (computed here independently) over the
+     DBC's DataId and bytes 1..7.
 Exit status 0 when everything agrees, 1 with one line per disagreement otherwise.
 """
 import json
@@ -64,67 +66,29 @@ def main():
     if crc8_j1850(b"123456789") != 0x4B:
         err("self-test: CRC-8 SAE J1850 check value wrong")
 
-    version = db.attributes.get("ProtocolVersion")
-    if version is None or int(version) != cpp["protocol_version"]:
-        err(f"ProtocolVersion: DBC {version}, C++ {cpp['protocol_version']}")
-
     dbc_frames = {f.arbitration_id.id: f for f in db.frames}
-    cpp_msgs = {m["id"]: m for m in cpp["messages"]}
-    for missing in sorted(set(cpp_msgs) - set(dbc_frames)):
-        err(f"0x{missing:03X} {cpp_msgs[missing]['name']}: in C++, missing from DBC")
-    for extra in sorted(set(dbc_frames) - set(cpp_msgs)):
-        err(f"0x{extra:03X} {dbc_frames[extra].name}: in DBC, missing from C++")
-
     n_signals = 0
-    for can_id in sorted(set(cpp_msgs) & set(dbc_frames)):
-        m, f = cpp_msgs[can_id], dbc_frames[can_id]
-        where = f"0x{can_id:03X} {m['name']}"
-        if f.arbitration_id.extended:
-            err(f"{where}: DBC frame is extended, protocol uses 11-bit IDs")
-        checks = [
-            ("name", f.name, m["name"]),
-            ("dlc", f.size, m["dlc"]),
-            ("sender", ",".join(f.transmitters), m["sender"]),
-            ("GenMsgCycleTime", int(f.attributes.get("GenMsgCycleTime", 0)), m["cycle_time_ms"]),
-            ("DataId", int(f.attributes.get("DataId", -1)), m["data_id"]),
-        ]
-        for field, dbc_value, cpp_value in checks:
-            if dbc_value != cpp_value:
-                err(f"{where}: {field}: DBC {dbc_value!r}, C++ {cpp_value!r}")
-        cpp_signals = {s["name"]: s for s in cpp["header_signals"] + m["signals"]}
-        dbc_signals = {s.name: s for s in f.signals}
-        for name in sorted(set(cpp_signals) - set(dbc_signals)):
-            err(f"{where}: signal {name} in C++, missing from DBC")
-        for name in sorted(set(dbc_signals) - set(cpp_signals)):
-            err(f"{where}: signal {name} in DBC, missing from C++")
-        for name in sorted(set(cpp_signals) & set(dbc_signals)):
-            c, d = cpp_signals[name], dbc_signals[name]
+    for can_id, f in sorted(dbc_frames.items()):
+        where = f"0x{can_id:03X} {f.name}"
+        if not (f.comment or "").strip():
+            err(f"{where}: no comment (CM_ BO_)")
+        for s in f.signals:
             n_signals += 1
-            pairs = [
-                ("start_bit", d.start_bit, c["start_bit"], False),
-                ("length", d.size, c["length"], False),
-                ("byte_order", "little_endian" if d.is_little_endian else "big_endian",
-                 c["byte_order"], False),
-                ("is_signed", bool(d.is_signed), c["is_signed"], False),
-                ("factor", d.factor, c["factor"], True),
-                ("offset", d.offset, c["offset"], True),
-                ("min", d.min, c["min"], True),
-                ("max", d.max, c["max"], True),
-                ("unit", d.unit or "", c["unit"], False),
-            ]
-            dbc_values = {int(k): str(v) for k, v in (d.values or {}).items()}
-            cpp_values = {int(k): v for k, v in c.get("values", {}).items()}
-            pairs.append(("value names", dbc_values, cpp_values, False))
-            for field, dbc_value, cpp_value, numeric in pairs:
-                same = close(dbc_value, cpp_value) if numeric else dbc_value == cpp_value
-                if not same:
-                    err(f"{where}.{name}: {field}: DBC {dbc_value}, C++ {cpp_value}")
+            if not (s.comment or "").strip():
+                err(f"{where}.{s.name}: no comment (CM_ SG_)")
+            if s.values:
+                named = sorted(int(k) for k in s.values)
+                lo = int(round((s.min - s.offset) / s.factor))
+                hi = int(round((s.max - s.offset) / s.factor))
+                if named != list(range(lo, hi + 1)):
+                    err(f"{where}.{s.name}: VAL_ names {named} do not cover the range [{lo}|{hi}]")
 
     for sample in cpp["samples"]:
         f = dbc_frames.get(sample["id"])
         where = f"sample {sample['message']} {sample['data']}"
         if f is None:
-            continue  # already reported above
+            err(f"{where}: no DBC message has ID 0x{sample['id']:03X}")
+            continue
         data = bytes.fromhex(sample["data"])
         decoded = f.decode(data)
         for name, expected in sample["values"].items():
@@ -144,7 +108,7 @@ def main():
 
     for e in errors:
         print("MISMATCH " + e)
-    print(f"checked {len(cpp_msgs)} messages, {n_signals} signals, {len(cpp['samples'])} sample "
+    print(f"checked {len(dbc_frames)} messages, {n_signals} signals, {len(cpp['samples'])} sample "
           f"frames: {'OK' if not errors else str(len(errors)) + ' mismatches'}")
     return 1 if errors else 0
 
