@@ -223,7 +223,7 @@ def type_name(cpp_type):
     return "std::" + cpp_type if cpp_type in INT_TYPES else cpp_type
 
 
-def to_value_expr(m, fname, index, cpp_type, wrap, s):
+def to_value_expr(fname, index, cpp_type, wrap, s):
     ref = f"m.{fname}" + (f"[{index}]" if index is not None else "")
     if cpp_type == "bool":
         return f"{ref} ? 1.0 : 0.0"
@@ -249,7 +249,7 @@ def from_value_expr(cpp_type, i):
 
 
 def encode_body(msg):
-    return [f"v[{i}] = {to_value_expr(msg, fname, index, t, w, s)};"
+    return [f"v[{i}] = {to_value_expr(fname, index, t, w, s)};"
             for i, fname, index, t, w, s in msg["mapping"]]
 
 
@@ -346,7 +346,7 @@ def emit(model, dbc_name):
             w(f"/// {struct}, one CAN ID per {kind['inst_field']} ({ids}).")
         w(f"struct {struct} {{")
         if kind["inst_field"]:
-            w(f"  /// selects the CAN ID: " + ", ".join(
+            w("  /// selects the CAN ID: " + ", ".join(
                 f"{m['instance']} {m['frame'].name}" for m in frames))
             w(f"  std::uint8_t {kind['inst_field']} = 0;")
         for fname, field in kind["fields"].items():
@@ -378,7 +378,7 @@ def emit(model, dbc_name):
     w("")
     w("/// The E2E header every message starts with (listed in the DBC in every message).")
     first = model.frames[0]
-    w(f"inline constexpr std::array<SignalSpec, 2> kHeaderSignals{{{{")
+    w("inline constexpr std::array<SignalSpec, 2> kHeaderSignals{{")
     for s in first.signals[:2]:
         spec = signal_spec(s.name, s.start_bit, s.size, bool(s.is_signed), s.factor, s.offset,
                            s.min, s.max, s.unit or "", (s.comment or "").strip())

@@ -23,7 +23,7 @@ import math
 import os
 import re
 import sys
-from decimal import ROUND_HALF_UP, Decimal
+from decimal import ROUND_HALF_UP
 
 import can
 import canmatrix.formats
