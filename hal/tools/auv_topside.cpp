@@ -955,8 +955,10 @@ int main(int argc, char** argv) {
   CLI::App* arm = app.add_subcommand("arm", "arm: wait for mode armed_hold");
   CLI::App* disarm = app.add_subcommand("disarm", "disarm: wait for mode disarmed");
   CLI::App* select = app.add_subcommand(
-      "select", "select a controller (while disarmed): full_model, nominal_gsta, gsta_tde, pid");
-  select->add_option("controller", controller_text, "controller name or id 0..3")->required();
+      "select",
+      "select a controller (while disarmed): full_model, nominal_gsta, gsta_tde, pid, "
+      "gsta_known_inertia, tdc");
+  select->add_option("controller", controller_text, "controller name or id 0..5")->required();
   CLI::App* start = app.add_subcommand("start", "start the trajectory (armed): wait for tracking");
   start->add_option("--trajectory", trajectory, "trajectory id (auv-fw knows 0)")
       ->check(CLI::Range(0, 255))
@@ -1007,8 +1009,8 @@ int main(int argc, char** argv) {
   ControllerId controller = 0;
   if (select->parsed() && parse_controller(controller_text, controller) != 0) {
     std::fprintf(stderr,
-                 "auv-topside: unknown controller '%s' (full_model, nominal_gsta, gsta_tde, pid "
-                 "or 0..3)\n",
+                 "auv-topside: unknown controller '%s' (full_model, nominal_gsta, gsta_tde, pid, "
+                 "gsta_known_inertia, tdc or 0..5)\n",
                  controller_text.c_str());
     return static_cast<int>(Exit::kUsage);
   }

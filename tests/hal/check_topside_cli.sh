@@ -19,7 +19,9 @@ expect 2 arm extra-argument
 expect 2 --bogus status
 expect 2 select
 expect 2 select warp_drive
-expect 2 select 4
+expect 2 select 6
+expect 1 --interface auvnosuch0 select tdc
+expect 1 --interface auvnosuch0 select 4
 expect 2 --timeout-s 0 arm
 expect 2 --timeout-s abc arm
 expect 2 start --trajectory 300
