@@ -274,9 +274,11 @@ def per_instance(kind, body, selector):
     if all(b == bodies[0] for b in bodies):
         return bodies[0]
     out = [f"switch ({selector}) {{"]
-    for m, b in zip(kind["frames"], bodies):
+    frames = kind["frames"]
+    for k, (m, b) in enumerate(zip(frames, bodies)):
         out.append(f"case {m['instance']}:")
-        out += b + ["break;"]
+        if k + 1 == len(frames) or bodies[k + 1] != b:  # IDs that map alike share one body
+            out += b + ["break;"]
     out += ["default:", "break;", "}"]
     return out
 

@@ -26,6 +26,13 @@ add_test(NAME hal_protocol_generated_is_current
           ${PROJECT_SOURCE_DIR}/hal/include/auv/hal/protocol_messages.hpp --check)
 set_tests_properties(hal_protocol_generated_is_current PROPERTIES LABELS "unit")
 
+# The generator refuses a DBC it cannot map (swapped CppField, missing CppType, wrong DataId,
+# IDs of one table with different signals, differing enum names), naming the problem.
+add_test(NAME hal_protocol_generator_refuses_unmappable_dbc
+  COMMAND ${AUV_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_generator_refuses.py
+          ${PROJECT_SOURCE_DIR}/hal/gen/generate_protocol.py ${PROJECT_SOURCE_DIR}/docs/auv.dbc)
+set_tests_properties(hal_protocol_generator_refuses_unmappable_dbc PROPERTIES LABELS "unit")
+
 # The golden frames test_hal compares against are what tests/hal/make_golden_frames.py computes
 # from the DBC alone (canmatrix, python-can): regenerate them after a deliberate wire change.
 add_test(NAME hal_protocol_golden_frames_current

@@ -915,11 +915,6 @@ struct MessageTraits<ThrusterSetpoints> {
   static constexpr void to_values(const ThrusterSetpoints& m, SignalValues& v) {
     switch (m.group) {
       case 0:
-        v[0] = m.armed ? 1.0 : 0.0;
-        v[1] = m.thrust_n[0];
-        v[2] = m.thrust_n[1];
-        v[3] = m.thrust_n[2];
-        break;
       case 1:
         v[0] = m.armed ? 1.0 : 0.0;
         v[1] = m.thrust_n[0];
@@ -940,11 +935,6 @@ struct MessageTraits<ThrusterSetpoints> {
     m.group = instance;
     switch (instance) {
       case 0:
-        m.armed = v[0] != 0.0;
-        m.thrust_n[0] = v[1];
-        m.thrust_n[1] = v[2];
-        m.thrust_n[2] = v[3];
-        break;
       case 1:
         m.armed = v[0] != 0.0;
         m.thrust_n[0] = v[1];
