@@ -10,7 +10,9 @@ add_library(auv_firmware STATIC
   src/mode_manager.cpp
   src/command_authority.cpp
   src/config.cpp
+  src/vehicle_core.cpp
   src/firmware_loop.cpp
+  src/lockstep.cpp
   src/realtime.cpp
   src/summary.cpp
   src/time_base.cpp

@@ -10,6 +10,7 @@
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/lockstep.hpp"
 #include "auv/firmware/realtime.hpp"
 #include "auv/firmware/summary.hpp"
 #include "auv/hal/candump_log.hpp"
@@ -115,17 +116,14 @@ int main(int argc, char** argv) {
   if (lockstep) {
     std::printf("auv-fw: lock-step on %s, one step per Sync\n", iface.c_str());
     std::fflush(stdout);
+    // One step per Sync (lockstep.hpp), its compute time into the statistics and telemetry.
+    auv::firmware::LockstepDriver driver(loop, &acc);
     auv::firmware::TimeNs last_sync = auv::hal::monotonic_ns();
     auv::firmware::TimeNs last_announce = last_sync;
     while (!g_stop.load()) {
-      const auv::firmware::PollResult r = loop.poll(true);
-      if (r.sync) {
-        const auv::firmware::TimeNs t0 = auv::hal::monotonic_ns();
-        loop.step(r.sync_time_ns, r.sync_step_index);
-        const auv::firmware::TimeNs t1 = auv::hal::monotonic_ns();
-        acc.add_period(0, t1 - t0);
-        loop.set_timing(acc.stats());
-        last_sync = t1;
+      const auv::firmware::LockstepResult r = driver.poll_and_step();
+      if (r.stepped) {
+        last_sync = auv::hal::monotonic_ns();
         continue;
       }
       if (r.frames == 0) {

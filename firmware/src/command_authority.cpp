@@ -10,8 +10,7 @@ namespace {
 namespace proto = hal::proto;
 using proto::CommandCode;
 using proto::CommandOutcome;
-
-constexpr TimeNs kNsPerMs = 1'000'000;
+using hal::kNsPerMs;
 
 std::uint64_t initial_seed(const AuthorityConfig& cfg, SeedSource& source) {
   if (cfg.nonce_seed != 0) {

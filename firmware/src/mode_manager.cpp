@@ -106,6 +106,14 @@ Mode ModeManager::update(const StepVerdict& verdict) {
     active |= kCauseSensor;
   if (!verdict.finite_ok)
     active |= kCauseNonFinite;
+  return latch(active);
+}
+
+Mode ModeManager::output_fault() {
+  return latch(static_cast<std::uint8_t>(active_ | kCauseNonFinite));
+}
+
+Mode ModeManager::latch(std::uint8_t active) {
   active_ = active;
   if (mode_ == Mode::kArmed && active != 0) {
     mode_ = Mode::kFailsafe;

@@ -14,9 +14,7 @@ double to_s(TimeNs ns) {
   return static_cast<double>(ns) * kNsToS;
 }
 
-TimeNs ms_to_ns(double ms) {
-  return static_cast<TimeNs>(std::llround(ms * 1e6));
-}
+using hal::ms_to_ns;
 
 double wrap_pi(double a) {
   constexpr double kTwoPi = 2.0 * std::numbers::pi;

@@ -8,9 +8,7 @@
 namespace auv::firmware {
 namespace {
 
-TimeNs ms_to_ns(double ms) {
-  return static_cast<TimeNs>(std::llround(ms * 1e6));
-}
+using hal::ms_to_ns;
 
 }  // namespace
 

@@ -3,10 +3,11 @@
 #include <cerrno>
 #include <ctime>
 
+#include "auv/hal/time.hpp"
+
 namespace auv::hal {
 
 namespace {
-constexpr std::int64_t kNsPerS = 1'000'000'000;
 
 std::int64_t read_clock(clockid_t id) {
   timespec ts{};

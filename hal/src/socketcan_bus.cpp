@@ -14,12 +14,11 @@
 #include <ctime>
 
 #include "auv/hal/clock.hpp"
+#include "auv/hal/time.hpp"
 
 namespace auv::hal {
 
 namespace {
-constexpr std::int64_t kNsPerS = 1'000'000'000;
-constexpr std::int64_t kNsPerMs = 1'000'000;
 // Bounded work per receive() call: error frames are consumed in the loop, never unboundedly.
 constexpr int kMaxFramesPerReceive = 32;
 

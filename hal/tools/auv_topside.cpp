@@ -56,13 +56,12 @@
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/socketcan_bus.hpp"
+#include "auv/hal/time.hpp"
 
 namespace {
 using namespace auv::hal;
 using namespace auv::hal::proto;
 
-constexpr std::int64_t kNsPerMs = 1'000'000;
-constexpr std::int64_t kNsPerS = 1'000'000'000;
 /// Topside heartbeat period (the protocol's cycle time for 0x702).
 constexpr std::int64_t kHeartbeatPeriod_ns = 1000 * kNsPerMs;
 /// Another topside's heartbeat seen within this long keeps ours silent (1.5 periods).

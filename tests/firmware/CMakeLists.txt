@@ -4,6 +4,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     allocation_test.cpp
     sensor_frontend_test.cpp
     mode_manager_test.cpp
+    vehicle_core_test.cpp
     config_test.cpp
     fault_matrix_test.cpp
     firmware_loop_test.cpp

@@ -19,6 +19,7 @@
 #include "auv/control/kinematics.hpp"
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/lockstep.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/firmware_thrusters.hpp"
@@ -408,11 +409,10 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
   }
   SendRecorder bus(replay);
   auv::firmware::FirmwareLoop loop(s.fw, bus);
+  auv::firmware::LockstepDriver driver(loop);
   for (;;) {
-    const auv::firmware::PollResult p = loop.poll(true);
-    if (p.sync) {
-      loop.step(p.sync_time_ns, p.sync_step_index);
-    } else if (p.frames == 0) {
+    const auv::firmware::LockstepResult r = driver.poll_and_step();
+    if (!r.stepped && r.frames == 0) {
       break;
     }
   }

@@ -8,9 +8,11 @@
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/lockstep.hpp"
 #include "auv/hal/authority.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "frame_encoder.hpp"
 
 namespace auv::firmware::test {
 
@@ -96,15 +98,10 @@ class LoopBench {
   }
   FaultBus& faults() { return fault_bus_; }
 
-  /// Encodes and sends one message from the vehicle side with its own rolling counter.
+  /// Encodes and sends one message from the vehicle side (FrameEncoder: the codec's counters).
   template <typename M>
   void send(const M& msg) {
-    const proto::MessageSpec* spec =
-        proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
-    std::uint8_t& c = counters_[spec == nullptr ? 0 : spec->id];
-    const proto::Encoded e = proto::encode(msg, c);
-    c = static_cast<std::uint8_t>((c + 1U) % proto::kCounterModulo);
-    vehicle_->send(e.frame);
+    (void)encoder_.send(*vehicle_, msg);
   }
   void send_raw(const hal::CanFrame& f) { vehicle_->send(f); }
   /// Authenticated mode: every Sync the bench sends is followed by its SyncAuth under `key`.
@@ -163,31 +160,23 @@ class LoopBench {
     realtime_ = false;
     bus_.set_time_ns(now_ns_);
     send_sync(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
-    PollResult r = loop_.poll(true);
-    // A flood ahead of the Sync takes several bounded polls, as in auv-fw's lock-step driver.
-    for (int i = 0; i < 1000 && !r.sync && r.frames > 0; ++i) {
-      r = loop_.poll(true);
-    }
-    if (r.sync) {
-      loop_.step(r.sync_time_ns, r.sync_step_index);
-    }
+    // The firmware's lock-step driver (lockstep.hpp): a flood ahead of the Sync takes several
+    // bounded polls, as in auv-fw.
+    const bool stepped = driver_.poll_and_step().stepped;
     drain_vehicle();
     ++index_;
     now_ns_ += period_ns_;
-    return r.sync;
+    return stepped;
   }
   /// Sync, then only the firmware's poll() + step() (no draining, no time advance beyond the
   /// period): the span the loop benchmark measures. Returns whether the Sync was seen.
   bool step_firmware_only() {
     bus_.set_time_ns(now_ns_);
     send_sync(proto::Sync{index_, static_cast<std::uint32_t>(now_ns_ / 1'000'000)});
-    const PollResult r = loop_.poll(true);
-    if (r.sync) {
-      loop_.step(r.sync_time_ns, r.sync_step_index);
-    }
+    const bool stepped = driver_.poll_and_step().stepped;
     ++index_;
     now_ns_ += period_ns_;
-    return r.sync;
+    return stepped;
   }
   /// Reads vehicle-side frames until the first setpoint frame; false if none is waiting.
   bool receive_first_setpoint() {
@@ -281,10 +270,11 @@ class LoopBench {
   hal::VirtualBusNode* fw_port_;
   FaultBus fault_bus_;
   FirmwareLoop loop_;
+  LockstepDriver driver_{loop_};
   TimeNs period_ns_;
   TimeNs now_ns_ = 0;
   std::uint32_t index_ = 0;
-  std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
+  FrameEncoder encoder_;
   std::array<proto::ThrusterSetpoints, kSetpointFrames> setpoints_{};
   std::uint64_t setpoint_frames_ = 0;
   proto::LoopTiming loop_timing_{};

@@ -109,4 +109,23 @@ TEST(ModeManager, CommandsAreAcceptedOnlyInTheirModes) {
   EXPECT_FALSE(m.take_trajectory_start());
 }
 
+// A non-finite output of the step (the controller's force) after update() and the commands:
+// armed enters the failsafe with cause non-finite, counted like a trigger; disarmed stays
+// disarmed, but the cause is active for the rest of the step (an arm is refused).
+TEST(ModeManager, OutputFaultLatchesTheFailsafeWhenArmed) {
+  ModeManager m = armed_manager();
+  EXPECT_EQ(m.output_fault(), Mode::kFailsafe);
+  EXPECT_EQ(m.failsafe_causes(), auv::firmware::kCauseNonFinite);
+  EXPECT_EQ(m.counters().failsafe_entries, 1U);
+  EXPECT_EQ(m.counters().non_finite, 1U);
+  EXPECT_EQ(m.update(kClean), Mode::kFailsafe);  // latched
+
+  ModeManager d;
+  d.update(kClean);
+  EXPECT_EQ(d.output_fault(), Mode::kDisarmed);
+  EXPECT_EQ(d.active_causes(), auv::firmware::kCauseNonFinite);
+  EXPECT_EQ(d.command({CommandKind::kArm, {}}), CommandResult::kRejectedUnhealthy);
+  EXPECT_EQ(d.counters().failsafe_entries, 0U);
+}
+
 }  // namespace

@@ -19,6 +19,7 @@
 #include "auv/hal/clock.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/spsc_ring.hpp"
+#include "frame_encoder.hpp"
 
 namespace auv::firmware::test {
 
@@ -101,12 +102,7 @@ class SensorFeeder {
  private:
   template <typename M>
   void send(const M& msg) {
-    const proto::MessageSpec* spec =
-        proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
-    std::uint8_t& c = counters_[spec == nullptr ? 0 : spec->id];
-    const proto::Encoded e = proto::encode(msg, c);
-    c = static_cast<std::uint8_t>((c + 1U) % proto::kCounterModulo);
-    if (port_.send(e.frame) != hal::SendResult::kSent) {
+    if (encoder_.send(port_, msg) != hal::SendResult::kSent) {
       send_failures_.fetch_add(1);
     }
   }
@@ -162,7 +158,7 @@ class SensorFeeder {
   TimeNs period_ns_;
   TimeNs phase_ns_;
   int arm_after_;
-  std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
+  FrameEncoder encoder_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> periods_{0};

@@ -11,7 +11,7 @@ namespace {
 
 namespace proto = hal::proto;
 
-constexpr TimeNs kNsPerMs = 1'000'000;
+using hal::kNsPerMs;
 /// Scripted topside: a command without a CommandReply after this long is sent again, at most
 /// kCommandSends times in all.
 constexpr TimeNs kCommandRetryNs = 300 * kNsPerMs;
@@ -20,12 +20,8 @@ constexpr int kCommandSends = 4;
 /// requests in all: 5 s of retries.
 constexpr int kArmAttempts = 17;
 
-TimeNs ms_to_ns(double ms) {
-  return static_cast<TimeNs>(std::llround(ms * 1e6));
-}
-double ns_to_s(TimeNs ns) {
-  return static_cast<double>(ns) * 1e-9;
-}
+using hal::ms_to_ns;
+using hal::ns_to_s;
 
 /// Ideal instant of sample k of a sensor at rate_hz: round(k * 1e9 / rate_hz) ns. Computed from k,
 /// not accumulated, so a period that is not a whole number of ns or ticks never drifts.

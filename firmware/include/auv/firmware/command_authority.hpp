@@ -28,10 +28,11 @@
 
 #include "auv/hal/authority.hpp"
 #include "auv/hal/protocol.hpp"
+#include "auv/hal/time.hpp"
 
 namespace auv::firmware {
 
-using TimeNs = std::int64_t;
+using hal::TimeNs;
 
 struct AuthorityConfig {
   /// 0: seed the nonce generator from the OS at start-up; else this fixed seed (bench replay).

@@ -1,14 +1,18 @@
-// FirmwareLoop: one control step of auv-fw, independent of how steps are scheduled.
+// FirmwareLoop: auv-fw's CAN adapter around the vehicle core (vehicle_core.hpp), independent of
+// how steps are scheduled.
 //
 //   poll()  drains the bus: every frame goes through the protocol codec (CRC, rolling counter,
-//           ranges; rejections counted by reason), decoded messages are queued for the next step.
+//           ranges; rejections counted by reason), Syncs through the time rules (and, in
+//           authenticated mode, their SyncAuth), decoded messages are queued for the next step.
 //           In lock-step use poll() stops right after a Sync frame and reports its bus time.
-//   step(now)  applies the queued messages (sensor samples to the front-end, heartbeats,
-//           commands), evaluates freshness and heartbeats, updates the mode, runs the controller
-//           and the thrust allocation, sends the thruster setpoints, then the telemetry.
+//   step(now)  turns the queued messages into CoreInputs (sample times unwrapped on the
+//           firmware's clock, clipped signals marked, heartbeats by node), runs
+//           VehicleCore::step() once, and encodes its CoreOutputs: the CommandReplies, the
+//           thruster setpoints, then the telemetry. Every frame goes out through one
+//           hal::proto::TxCounters (a refused encoding leaves no counter gap).
 //
-// The two schedulers (lock-step: one step per Sync, at the Sync's bus time; real time: one step
-// per period at absolute deadlines) call exactly these two functions; see realtime.hpp.
+// The schedulers (lock-step: one step per Sync, at the Sync's bus time, lockstep.hpp; real time:
+// one step per period at absolute deadlines, realtime.hpp) call exactly these two functions.
 //
 // Time base (time_base.hpp): the step's `now` is the firmware's time, the bus's time (lock-step:
 // the Sync's sim_time; real time: CLOCK_MONOTONIC). The firmware is the bus's time master and
@@ -24,15 +28,9 @@
 #include <cstdint>
 #include <limits>
 
-#include "auv/control/tracking_controller.hpp"
-#include "auv/firmware/allocation.hpp"
-#include "auv/firmware/command_authority.hpp"
 #include "auv/firmware/config.hpp"
-#include "auv/firmware/loop_events.hpp"
-#include "auv/firmware/mode_manager.hpp"
-#include "auv/firmware/sensor_frontend.hpp"
-#include "auv/firmware/thruster_model.hpp"
 #include "auv/firmware/time_base.hpp"
+#include "auv/firmware/vehicle_core.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/nonblocking.hpp"
@@ -41,10 +39,10 @@
 namespace auv::firmware {
 
 /// Decoded sensor and heartbeat messages held between poll() and step(); more in one period are
-/// dropped and counted (a 50 ms period carries about 16; 128 covers a 0.4 s stall).
-inline constexpr std::size_t kMaxQueuedMessages = 128;
+/// dropped and counted (the core's capacity, kMaxCoreSamples).
+inline constexpr std::size_t kMaxQueuedMessages = kMaxCoreSamples;
 /// Commands held between poll() and step(), in slots of their own.
-inline constexpr std::size_t kMaxQueuedCommands = 16;
+inline constexpr std::size_t kMaxQueuedCommands = kMaxCoreCommands;
 /// Frames read by one poll() at most, so a flood cannot starve the step (the rest stay queued
 /// in the bus and are read next period).
 inline constexpr std::size_t kMaxFramesPerPoll = 256;
@@ -83,6 +81,7 @@ struct TimingStats {
   std::int64_t last_compute_ns = 0;
 };
 
+/// The adapter's counters (frames, Syncs, sends) and the core's (CoreCounters), together.
 struct LoopCounters {
   std::uint64_t steps = 0;
   std::uint64_t frames_read = 0;
@@ -99,35 +98,10 @@ struct LoopCounters {
   std::uint64_t sync_reanchors = 0;  ///< new time bases taken (kSyncReanchorCount rule)
 };
 
-/// What the loop did in its latest step (for tests, logs and the one-process runner).
-/// Estimated state in the order [x, y, z, psi, u, v, w, r] (units of control::StateEstimate).
-using NavVector = Eigen::Matrix<double, 8, 1>;
-using NavCovariance = Eigen::Matrix<double, 8, 8>;
-
-struct StepReport {
-  Mode mode = Mode::kDisarmed;
-  bool tracking = false;  ///< armed and following the trajectory (else holding a pose)
-  control::StateEstimate estimate{};
-  /// Covariance of `estimate` at now, in NavVector order; meaningful only when
-  /// estimate_has_covariance (the navigation filter; the hold and model policies have none).
-  NavCovariance estimate_covariance = NavCovariance::Zero();
-  bool estimate_has_covariance = false;
-  control::ReferenceSample reference{};
-  control::ControlOutput control{};
-  control::Vec4 requested = control::Vec4::Zero();  ///< force handed to the allocation
-  AllocationResult allocation{};
-  /// Mean generalized force the thrusters deliver over the coming period (ThrusterModel): what
-  /// the controller is told was applied.
-  control::Vec4 delivered = control::Vec4::Zero();
-  Health health{};
-  bool setpoints_armed = false;
-};
-
 class FirmwareLoop {
  public:
-  /// Start-up: copies the configuration, builds the controller and the allocation (which
-  /// computes the pseudo-inverse). Precondition: `cfg` came from parse_config()/load_config().
-  /// `bus` must outlive the loop.
+  /// Start-up: builds the core (vehicle_core.hpp). Precondition: `cfg` came from
+  /// parse_config()/load_config(). `bus` must outlive the loop.
   FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus);
 
   /// Reads frames until the bus is empty, kMaxFramesPerPoll were read, or (stop_at_sync) a
@@ -143,9 +117,9 @@ class FirmwareLoop {
   void shutdown(StopReason reason);
 
   /// Events for the logger thread (the consumer side of the ring; loop_events.hpp).
-  LoopEventRing& events() { return events_; }
+  LoopEventRing& events() { return core_.events(); }
   /// Events lost to a full ring (the logger fell behind).
-  std::uint64_t events_dropped() const { return events_.dropped(); }
+  std::uint64_t events_dropped() const { return core_.events_dropped(); }
 
   /// Start-up: sends one heartbeat in state kBooting, so a lock-step simulator on another
   /// process knows the firmware is listening before it sends the first Sync.
@@ -159,19 +133,22 @@ class FirmwareLoop {
   /// The scheduler's statistics, sent with the next telemetry.
   void set_timing(const TimingStats& timing) { timing_ = timing; }
 
-  const StepReport& last() const { return last_; }
-  const LoopCounters& counters() const { return counters_; }
+  /// The vehicle core this adapter drives.
+  const VehicleCore& core() const { return core_; }
+  const StepReport& last() const { return core_.last(); }
+  /// The adapter's and the core's counters (by value: assembled from both).
+  LoopCounters counters() const;
   const TimingStats& timing() const { return timing_; }
-  const ModeManager& modes() const { return modes_; }
+  const ModeManager& modes() const { return core_.modes(); }
   /// The arm handshake and the optional MACs (command_authority.hpp).
-  const CommandAuthority& authority() const { return authority_; }
-  const SensorFrontEnd& front_end() const { return front_end_; }
+  const CommandAuthority& authority() const { return core_.authority(); }
+  const SensorFrontEnd& front_end() const { return core_.front_end(); }
   const TimeBase& time_base() const { return time_base_; }
   const hal::proto::LinkReceiver& receiver() const { return receiver_; }
-  const ThrustAllocator& allocator() const { return allocator_; }
-  const ThrusterModel& thruster_model() const { return thruster_model_; }
+  const ThrustAllocator& allocator() const { return core_.allocator(); }
+  const ThrusterModel& thruster_model() const { return core_.thruster_model(); }
   /// The controller law in use (changed by select-controller while disarmed).
-  control::ControllerKind controller_kind() const { return controller_.kind(); }
+  control::ControllerKind controller_kind() const { return core_.controller_kind(); }
   /// Frames rejected by the codec plus unknown or unsupported IDs.
   std::uint64_t rx_rejected() const { return receiver_.rejected_total(); }
 
@@ -183,60 +160,48 @@ class FirmwareLoop {
   };
   static constexpr TimeNs kStepTimeNs = std::numeric_limits<TimeNs>::min();
 
-  void apply_message(const Queued& q, TimeNs now_ns);
+  /// The adapter's own counters (LoopCounters without the core's).
+  struct LinkCounters {
+    std::uint64_t frames_read = 0;
+    std::uint64_t frames_ignored = 0;
+    std::uint64_t queue_overflows = 0;
+    std::uint64_t tx_failures = 0;
+    std::uint64_t encode_clamped = 0;
+    std::uint64_t sync_rejected = 0;
+    std::uint64_t sync_reanchors = 0;
+  };
+
   /// The Sync time rules; counts what it refuses.
   bool accept_sync(TimeNs t_ns);
-  /// A new time base was taken (accept_sync's re-anchor): forget what was stamped in the old.
-  void restart_time_base(TimeNs now_ns);
-  void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
+  /// One queued message as a core sample (stamped at now_ns); false when the core has no use
+  /// for it (another node's heartbeat).
+  bool to_sample(const Queued& q, TimeNs now_ns, CoreSample& out);
+  /// The adapter's refusals as RejectCount totals (CoreInputs::link_rejects).
+  std::array<std::uint64_t, kRejectCountKinds> link_rejects() const;
   void send(const hal::proto::Encoded& e);
   template <typename M>
   void send_message(const M& msg);
-  void send_setpoints(const AllocationResult& alloc, bool armed);
-  void send_telemetry(TimeNs now_ns);
-  /// Mode-change and rate-limited reject-summary events of this step.
-  void report_events(TimeNs now_ns, Mode mode);
-  std::array<std::uint64_t, kRejectCountKinds> reject_totals() const;
-  void push_event(const LoopEvent& e) { (void)events_.try_push(e); }
-  control::Vec4 hold_depth_force() const;
+  void send_setpoints(const ThrustVec& thrust_n, bool armed);
+  void send_telemetry(TimeNs now_ns, const CoreOutputs& out);
 
   FirmwareConfig cfg_;
   hal::CanBus& bus_;
   hal::proto::LinkReceiver receiver_;
-  SensorFrontEnd front_end_;
+  /// The one set of transmit rolling counters: every frame the firmware sends.
+  hal::proto::TxCounters tx_;
   TimeBase time_base_;
+  VehicleCore core_;
   /// Lock-step frames keep the bus's stamps instead of kStepTimeNs (set_lockstep_bus_stamps).
   bool lockstep_bus_stamps_ = false;
-  ModeManager modes_;
-  CommandAuthority authority_;
-  control::TrackingController controller_;
-  ThrustAllocator allocator_;
-  ThrusterModel thruster_model_;
 
   std::array<Queued, kMaxQueuedMessages> queue_{};
   std::size_t queued_ = 0;
   std::array<hal::proto::Command, kMaxQueuedCommands> commands_{};
   std::size_t commands_queued_ = 0;
-  std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
+  CoreInputs inputs_{};
 
-  TimeNs topside_heartbeat_ns_ = 0;
-  TimeNs simulator_heartbeat_ns_ = 0;
-  bool topside_seen_ = false;
-  bool simulator_seen_ = false;
   TimeNs last_heartbeat_sent_ns_ = 0;
   bool heartbeat_sent_ = false;
-  TimeNs start_ns_ = 0;
-  bool started_ = false;
-
-  bool tracking_ = false;
-  TimeNs trajectory_start_ns_ = 0;
-  control::Vec4 hold_pose_ = control::Vec4::Zero();
-  double failsafe_depth_m_ = 0.0;
-  Mode previous_mode_ = Mode::kDisarmed;
-  std::uint8_t previous_failed_mask_ = 0;
-  std::uint8_t axis_saturated_mask_ = 0;
-  control::ControllerKind pending_controller_ = control::ControllerKind::kGstaTde;
-  bool controller_change_ = false;
   std::uint32_t step_index_ = 0;
   TimeNs last_sync_ns_ = 0;
   bool sync_seen_ = false;
@@ -244,17 +209,9 @@ class FirmwareLoop {
   std::uint32_t sync_candidates_ = 0;
   bool time_base_restart_ = false;
 
-  LoopEventRing events_{};
-  std::array<std::uint64_t, kRejectCountKinds> reported_rejects_{};
-  TimeNs last_reject_report_ns_ = 0;
-  bool reject_reported_ = false;
-  TimeNs last_step_ns_ = 0;
-
-  StepReport last_{};
-  LoopCounters counters_{};
+  LinkCounters link_{};
   TimingStats timing_{};
 };
-
 /// Full sample time from its low 14 bits of bus time in ms: the latest instant <= now_ns whose
 /// ms count has those low bits. Pure.
 TimeNs unwrap_sample_time(std::uint16_t sample_time_ms, TimeNs now_ns);

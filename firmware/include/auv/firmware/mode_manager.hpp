@@ -90,6 +90,10 @@ class ModeManager {
   /// Evaluates the triggers of this step; returns the resulting mode. Counts trigger events once
   /// per entry into failsafe (per cause) while armed.
   Mode update(const StepVerdict& verdict);
+  /// The step's own output (the controller's force) was not finite after update() and the
+  /// commands: the causes of this step gain kCauseNonFinite, which latches the failsafe when
+  /// armed (counted as update() counts a trigger). Returns the resulting mode.
+  Mode output_fault();
 
   Mode mode() const { return mode_; }
   /// Causes that latched the current failsafe (0 outside failsafe).
@@ -111,6 +115,9 @@ class ModeManager {
   bool controller_select_ = false;
   control::ControllerKind selected_ = control::ControllerKind::kGstaTde;
   ModeCounters counters_{};
+
+  /// The transition rule shared by update() and output_fault(): `active` are this step's causes.
+  Mode latch(std::uint8_t active);
 };
 
 }  // namespace auv::firmware

@@ -42,10 +42,11 @@
 #include <string_view>
 
 #include "auv/control/types.hpp"
+#include "auv/hal/time.hpp"
 
 namespace auv::firmware {
 
-using TimeNs = std::int64_t;
+using hal::TimeNs;
 
 inline constexpr Eigen::Index kNavStates = 11;
 using NavStateVec = Eigen::Matrix<double, kNavStates, 1>;

@@ -55,9 +55,9 @@
 
 namespace auv::firmware {
 
-/// Monotonic time in nanoseconds (the firmware's one time base; zero is arbitrary).
-inline constexpr TimeNs kNsPerMs = 1'000'000;
-inline constexpr TimeNs kNsPerS = 1'000'000'000;
+/// Monotonic time in nanoseconds (the firmware's one time base; zero is arbitrary): hal/time.hpp.
+using hal::kNsPerMs;
+using hal::kNsPerS;
 
 enum class SensorId : std::uint8_t { kDvl = 0, kPosition = 1, kDepth = 2, kAhrs = 3 };
 inline constexpr std::size_t kSensorCount = 4;

@@ -19,10 +19,11 @@
 
 #include "auv/control/types.hpp"
 #include "auv/firmware/allocation.hpp"
+#include "auv/hal/time.hpp"
 
 namespace auv::firmware {
 
-using TimeNs = std::int64_t;
+using hal::TimeNs;
 
 struct ThrusterModelConfig {
   double time_constant_s = 0.05;        ///< first-order lag; 0 = none

@@ -31,6 +31,7 @@
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
+#include "auv/hal/time.hpp"
 #include "auv/hal/time_sync.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/plant.hpp"
@@ -38,7 +39,7 @@
 
 namespace auv::sim::can_node {
 
-using TimeNs = std::int64_t;
+using hal::TimeNs;
 
 struct NodeCounters {
   std::uint64_t ticks = 0;

@@ -1,0 +1,271 @@
+// VehicleCore: the vehicle's control step without CAN. Inputs and outputs are plain structs
+// (typed sensor samples already stamped on the firmware's clock, commands, thruster telemetry,
+// heartbeats seen), so the step can be driven and tested without frames or a bus; FirmwareLoop
+// (firmware_loop.hpp) is the CAN adapter around it.
+//
+// step(inputs, now) reads top to bottom, each stage once:
+//   1. ingest    a new time base first (CoreInputs::time_base_restart), then every sample in
+//                arrival order: sensor samples through SensorFrontEnd's admission rules, ESC
+//                telemetry into the ThrusterModel, heartbeats of the simulator and the topside.
+//   2. estimate  the state estimate and the sensor health at now (SensorFrontEnd: the navigation
+//                filter or the configured policy).
+//   3. decide    the mode: ModeManager::update() with the step's verdict (sensors, heartbeat
+//                ages, a finite estimate), then the commands in arrival order (CommandAuthority's
+//                checks, the arm handshake, ModeManager's rules); a controller selected while
+//                disarmed is installed here.
+//   4. force     ONE generalized force: armed tracking (the trajectory's reference) or armed
+//                holding a pose (both the controller's output); failsafe: the hold-depth action or
+//                zero; disarmed: zero. A controller output that is not finite is the one way the
+//                mode still changes after stage 3 (ModeManager::output_fault(): failsafe, cause
+//                non-finite), and the force is then the failsafe's.
+//   5. allocate  that force, once (ThrustAllocator); the per-axis saturation mask of what the
+//                allocation could not deliver; the lag lead and the delivered force
+//                (ThrusterModel), which the controller and the front-end learn from.
+//   6. publish   CoreOutputs: the thruster setpoints and their armed flag, the CommandReplies,
+//                the status and telemetry values; mode-change and refused-input events into the
+//                event ring (loop_events.hpp).
+//
+// Time: `now` is the firmware's time (time_base.hpp), non-decreasing between steps except across
+// a time_base_restart. Sample times are absolute on the same clock (the adapter unwraps them).
+//
+// Real-time safety: after construction step() and shutdown() do not allocate, throw, block or do
+// I/O; every capacity is fixed (kMaxCoreSamples, kMaxCoreCommands, the reply limit).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <variant>
+
+#include "auv/control/tracking_controller.hpp"
+#include "auv/firmware/allocation.hpp"
+#include "auv/firmware/command_authority.hpp"
+#include "auv/firmware/config.hpp"
+#include "auv/firmware/loop_events.hpp"
+#include "auv/firmware/mode_manager.hpp"
+#include "auv/firmware/sensor_frontend.hpp"
+#include "auv/firmware/thruster_model.hpp"
+#include "auv/hal/nonblocking.hpp"
+#include "auv/hal/protocol.hpp"
+#include "auv/hal/time.hpp"
+
+namespace auv::firmware {
+
+/// Samples (sensor, telemetry, heartbeat) one step takes at most; the adapter counts what it
+/// cannot hand over (a 50 ms period carries about 16; 128 covers a 0.4 s stall).
+inline constexpr std::size_t kMaxCoreSamples = 128;
+/// Commands one step takes at most, in slots of their own.
+inline constexpr std::size_t kMaxCoreCommands = 16;
+
+/// One ESC's thrust report, received at rx_ns on the step's clock (a value after the step's time
+/// is taken as the step's time).
+struct ThrusterTelemetrySample {
+  std::size_t thruster = 0;
+  double thrust_n = 0.0;
+  bool armed = false;
+  TimeNs rx_ns = 0;
+};
+
+/// Another node whose heartbeat the firmware watches (HeartbeatConfig).
+enum class PeerNode : std::uint8_t { kSimulator = 0, kTopside = 1 };
+
+/// A heartbeat of `node` arrived for this step (its age is counted from the step's time).
+struct HeartbeatSeen {
+  PeerNode node = PeerNode::kSimulator;
+};
+
+/// One input sample, in the order it arrived.
+using CoreSample = std::variant<AhrsSample, AhrsMotionSample, DepthSample, DvlSample, PositionFix,
+                                ThrusterTelemetrySample, HeartbeatSeen>;
+
+/// Everything one step takes in. Fixed capacity; push_* refuse (false) when full.
+struct CoreInputs {
+  std::array<CoreSample, kMaxCoreSamples> samples{};
+  std::size_t sample_count = 0;
+  /// Commands as decoded (hal/protocol.hpp: plain structs, with their MAC and freshness fields
+  /// for CommandAuthority).
+  std::array<hal::proto::Command, kMaxCoreCommands> commands{};
+  std::size_t command_count = 0;
+  /// A new time base starts with this step (the adapter's Sync re-anchor rule): everything the
+  /// core remembers with a time of the old one is forgotten before the samples are taken.
+  bool time_base_restart = false;
+  /// Refused input the adapter counted, as running totals by RejectCount (frame checks, Syncs,
+  /// queue overflow); the core adds its own (samples, commands) to the kRejectSummary event.
+  std::array<std::uint64_t, kRejectCountKinds> link_rejects{};
+
+  bool push_sample(const CoreSample& s) {
+    if (sample_count == samples.size()) {
+      return false;
+    }
+    samples[sample_count++] = s;
+    return true;
+  }
+  bool push_command(const hal::proto::Command& c) {
+    if (command_count == commands.size()) {
+      return false;
+    }
+    commands[command_count++] = c;
+    return true;
+  }
+  /// Empties the samples and commands (keeps link_rejects, clears time_base_restart).
+  void clear() {
+    sample_count = 0;
+    command_count = 0;
+    time_base_restart = false;
+  }
+};
+
+/// Where the step's one force came from (stage 4).
+enum class ForceSource : std::uint8_t {
+  kTrack = 0,      ///< armed, following the trajectory: the controller's force
+  kHoldPose = 1,   ///< armed, holding a pose: the controller's force
+  kHoldDepth = 2,  ///< failsafe action hold_depth: heave only
+  kZero = 3,       ///< disarmed, failsafe zero_thrust, or a non-finite controller output
+};
+
+/// What one step publishes (stage 6). The adapter encodes these and nothing else of the core.
+struct CoreOutputs {
+  /// Setpoints, one per configured thruster (size = allocation count); zero unless armed.
+  ThrustVec thrust_n;
+  bool armed = false;  ///< the setpoints' armed flag
+  /// Replies to this step's commands, in order (at most CommandAuthority::kMaxRepliesPerStep).
+  std::array<hal::proto::CommandReply, CommandAuthority::kMaxRepliesPerStep> replies{};
+  std::size_t reply_count = 0;
+  // Status and telemetry values.
+  Mode mode = Mode::kDisarmed;
+  bool tracking = false;  ///< armed and following the trajectory
+  control::ControllerKind controller = control::ControllerKind::kGstaTde;
+  ForceSource force = ForceSource::kZero;
+  std::uint8_t failsafe_causes = 0;  ///< ModeManager::failsafe_causes()
+  std::uint8_t saturated_mask = 0;   ///< bit i: axis i delivered less than requested (armed only)
+  bool healthy = false;              ///< every required sensor usable
+  control::Vec4 sigma = control::Vec4::Zero();  ///< the controller's sliding variables
+  control::Vec4 error = control::Vec4::Zero();  ///< the controller's tracking errors
+  std::uint64_t sensor_failures = 0;            ///< running count (CoreCounters)
+  std::uint64_t non_finite = 0;                 ///< running count (CoreCounters)
+  TimeNs uptime_ns = 0;  ///< step time since the first step of this time base
+};
+
+struct CoreCounters {
+  std::uint64_t steps = 0;
+  std::uint64_t sensor_failures = 0;    ///< transitions of a required sensor to unusable
+  std::uint64_t non_finite = 0;         ///< steps with a non-finite estimate or output
+  std::uint64_t bad_trajectory_id = 0;  ///< start-trajectory for an id other than 0
+  std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
+  std::uint64_t failsafe_steps = 0;
+};
+
+/// Estimated state in the order [x, y, z, psi, u, v, w, r] (units of control::StateEstimate).
+using NavVector = Eigen::Matrix<double, 8, 1>;
+using NavCovariance = Eigen::Matrix<double, 8, 8>;
+
+/// What the core did in its latest step (for tests, logs and the one-process runner).
+struct StepReport {
+  Mode mode = Mode::kDisarmed;
+  bool tracking = false;  ///< armed and following the trajectory (else holding a pose)
+  control::StateEstimate estimate{};
+  /// Covariance of `estimate` at now, in NavVector order; meaningful only when
+  /// estimate_has_covariance (the navigation filter; the hold and model policies have none).
+  NavCovariance estimate_covariance = NavCovariance::Zero();
+  bool estimate_has_covariance = false;
+  /// The reference of the latest armed step (kept while not armed).
+  control::ReferenceSample reference{};
+  control::ControlOutput control{};
+  ForceSource force = ForceSource::kZero;
+  control::Vec4 requested = control::Vec4::Zero();  ///< force handed to the allocation
+  AllocationResult allocation{};
+  /// Mean generalized force the thrusters deliver over the coming period (ThrusterModel): what
+  /// the controller is told was applied.
+  control::Vec4 delivered = control::Vec4::Zero();
+  Health health{};
+  bool setpoints_armed = false;
+};
+
+class VehicleCore {
+ public:
+  /// Start-up: copies the configuration, builds the controller and the allocation (which
+  /// computes the pseudo-inverse). Precondition: `cfg` came from parse_config()/load_config().
+  explicit VehicleCore(const FirmwareConfig& cfg);
+  VehicleCore(const VehicleCore&) = delete;
+  VehicleCore& operator=(const VehicleCore&) = delete;
+
+  /// One control step at firmware time now_ns (stages 1-6 above). The reference stays valid
+  /// until the next step() or shutdown().
+  const CoreOutputs& step(const CoreInputs& in, TimeNs now_ns) AUV_NONBLOCKING;
+
+  /// The last act before the program exits: disarms and returns disarmed zero setpoints (no
+  /// replies), and queues a kStop event at the latest step's time.
+  const CoreOutputs& shutdown(StopReason reason) AUV_NONBLOCKING;
+
+  /// Events for the logger thread (the consumer side of the ring; loop_events.hpp).
+  LoopEventRing& events() { return events_; }
+  std::uint64_t events_dropped() const { return events_.dropped(); }
+
+  const StepReport& last() const { return last_; }
+  const CoreOutputs& outputs() const { return out_; }
+  const CoreCounters& counters() const { return counters_; }
+  const ModeManager& modes() const { return modes_; }
+  const CommandAuthority& authority() const { return authority_; }
+  /// The adapter's access to the frame-level part of the authority (Sync authentication,
+  /// duplicate Command frames), which it applies while reading the bus.
+  CommandAuthority& link_authority() { return authority_; }
+  const SensorFrontEnd& front_end() const { return front_end_; }
+  const ThrustAllocator& allocator() const { return allocator_; }
+  const ThrusterModel& thruster_model() const { return thruster_model_; }
+  control::ControllerKind controller_kind() const { return controller_.kind(); }
+  const FirmwareConfig& config() const { return cfg_; }
+
+ private:
+  void restart_time_base(TimeNs now_ns);
+  void ingest(const CoreSample& s, TimeNs now_ns);
+  StepVerdict verdict(TimeNs now_ns);
+  void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
+  void reply(const hal::proto::CommandReply& r, TimeNs now_ns);
+  /// Stage 4: sets last_.reference (armed), control, requested and force; returns the source.
+  ForceSource choose_force(TimeNs now_ns);
+  control::Vec4 hold_depth_force() const;
+  void publish(TimeNs now_ns, const CoreInputs& in);
+  void report_events(TimeNs now_ns, Mode mode, const CoreInputs& in);
+  std::array<std::uint64_t, kRejectCountKinds> reject_totals(const CoreInputs& in) const;
+  void push_event(const LoopEvent& e) { (void)events_.try_push(e); }
+
+  FirmwareConfig cfg_;
+  SensorFrontEnd front_end_;
+  ModeManager modes_;
+  CommandAuthority authority_;
+  control::TrackingController controller_;
+  ThrustAllocator allocator_;
+  ThrusterModel thruster_model_;
+
+  TimeNs topside_heartbeat_ns_ = 0;
+  TimeNs simulator_heartbeat_ns_ = 0;
+  bool topside_seen_ = false;
+  bool simulator_seen_ = false;
+  TimeNs start_ns_ = 0;
+  bool started_ = false;
+  TimeNs last_step_ns_ = 0;
+
+  bool tracking_ = false;
+  TimeNs trajectory_start_ns_ = 0;
+  control::Vec4 hold_pose_ = control::Vec4::Zero();
+  double failsafe_depth_m_ = 0.0;
+  Mode previous_mode_ = Mode::kDisarmed;
+  std::uint8_t previous_failed_mask_ = 0;
+  control::ControllerKind pending_controller_ = control::ControllerKind::kGstaTde;
+  bool controller_change_ = false;
+
+  LoopEventRing events_{};
+  std::array<std::uint64_t, kRejectCountKinds> reported_rejects_{};
+  TimeNs last_reject_report_ns_ = 0;
+  bool reject_reported_ = false;
+
+  StepReport last_{};
+  CoreOutputs out_{};
+  CoreCounters counters_{};
+};
+
+/// Bit i set when axis i of `achieved` differs from `requested` by more than tolerance_n. Pure.
+std::uint8_t axis_saturation_mask(const control::Vec4& requested, const control::Vec4& achieved,
+                                  double tolerance_n);
+
+}  // namespace auv::firmware

@@ -1,0 +1,445 @@
+#include "auv/firmware/vehicle_core.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
+#include "auv/control/reference.hpp"
+
+namespace auv::firmware {
+namespace {
+
+namespace proto = hal::proto;
+using hal::ms_to_ns;
+
+proto::CommandOutcome refused_outcome(CommandResult r) {
+  switch (r) {
+    case CommandResult::kRejectedUnhealthy:
+      return proto::CommandOutcome::kRefusedUnhealthy;
+    case CommandResult::kRejectedFailsafe:
+      return proto::CommandOutcome::kRefusedFailsafe;
+    case CommandResult::kRejectedWrongMode:
+    case CommandResult::kAccepted:
+      break;
+  }
+  return proto::CommandOutcome::kRefusedWrongMode;
+}
+
+}  // namespace
+
+std::uint8_t axis_saturation_mask(const control::Vec4& requested, const control::Vec4& achieved,
+                                  double tolerance_n) {
+  std::uint8_t mask = 0;
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    if (std::abs(achieved(i) - requested(i)) > tolerance_n) {
+      mask = static_cast<std::uint8_t>(mask | (1U << i));
+    }
+  }
+  return mask;
+}
+
+VehicleCore::VehicleCore(const FirmwareConfig& cfg)
+    : cfg_(cfg),
+      front_end_(cfg.sensors),
+      authority_(cfg.authority),
+      controller_(cfg.controller),
+      allocator_(cfg.allocation),
+      thruster_model_(cfg.thruster_model, allocator_, cfg.loop.period_ms * 1e-3),
+      pending_controller_(cfg.controller.kind) {
+  out_.thrust_n.setZero(static_cast<Eigen::Index>(allocator_.count()));
+}
+
+const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
+  if (!started_) {
+    started_ = true;
+    start_ns_ = now_ns;
+  }
+  // 1. Ingest: a new time base first, then the samples in arrival order.
+  if (in.time_base_restart) {
+    restart_time_base(now_ns);
+    LoopEvent e;
+    e.kind = LoopEventKind::kTimeBaseRestart;
+    e.time_ns = 0;
+    push_event(e);
+  }
+  ++counters_.steps;
+  last_step_ns_ = now_ns;
+  out_.reply_count = 0;
+  front_end_.begin_step(now_ns);
+  for (std::size_t i = 0; i < in.sample_count; ++i) {
+    ingest(in.samples[i], now_ns);
+  }
+
+  // 2. Estimate.
+  StepReport& r = last_;
+  r.estimate = front_end_.estimate(now_ns);
+  r.health = front_end_.health(now_ns);
+  r.estimate_has_covariance = cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
+                              front_end_.nav_filter().initialised();
+  if (r.estimate_has_covariance) {
+    r.estimate_covariance = front_end_.nav_output().covariance;
+  }
+  const auto newly_failed =
+      static_cast<std::uint8_t>(r.health.failed_required_mask & ~previous_failed_mask_);
+  for (std::uint8_t bits = newly_failed; bits != 0;
+       bits = static_cast<std::uint8_t>(bits & (bits - 1))) {
+    ++counters_.sensor_failures;
+  }
+  previous_failed_mask_ = r.health.failed_required_mask;
+
+  // 3. Decide the mode: the step's triggers, then the commands (which see this step's verdict).
+  modes_.update(verdict(now_ns));
+  for (std::size_t i = 0; i < in.command_count; ++i) {
+    handle_command(in.commands[i], now_ns);
+  }
+  if (controller_change_ && modes_.mode() == Mode::kDisarmed) {
+    control::ControllerConfig c = cfg_.controller;
+    c.kind = pending_controller_;
+    controller_ = control::TrackingController(c);
+    controller_change_ = false;
+  }
+
+  // 4. One force.
+  r.force = choose_force(now_ns);
+  const Mode mode = modes_.mode();
+
+  // 5. Allocate it, once. Only the controller's force and the hold-depth action drive thrusters.
+  r.allocation = allocator_.allocate(r.requested);
+  const bool controller_force = r.force == ForceSource::kTrack || r.force == ForceSource::kHoldPose;
+  if (controller_force) {
+    controller_.report_applied(r.allocation.achieved);
+  }
+  const bool armed_out =
+      controller_force || (r.force == ForceSource::kHoldDepth && r.allocation.valid);
+  if (!armed_out) {
+    r.allocation.thrust_n.setZero();
+    r.allocation.achieved.setZero();
+  }
+  out_.saturated_mask = armed_out ? axis_saturation_mask(r.requested, r.allocation.achieved,
+                                                         cfg_.controller.windup_tolerance_n)
+                                  : std::uint8_t{0};
+  // What the thrusters will deliver over the coming period (lag model, ESC telemetry): the force
+  // the controller's TDE learns from and the model policy integrates. The failsafe action's
+  // plain setpoints are not led.
+  if (controller_force) {
+    r.allocation.thrust_n = thruster_model_.compensate(r.allocation.thrust_n, now_ns);
+  }
+  r.delivered = thruster_model_.apply(r.allocation.thrust_n, now_ns);
+  if (controller_force) {
+    controller_.report_delivered(r.delivered);
+  }
+  front_end_.record_applied_force(now_ns, r.delivered);
+  r.mode = mode;
+  r.tracking = mode == Mode::kArmed && tracking_;
+  r.setpoints_armed = armed_out;
+
+  // 6. Publish.
+  publish(now_ns, in);
+  return out_;
+}
+
+void VehicleCore::ingest(const CoreSample& s, TimeNs now_ns) {
+  std::visit(
+      [&](const auto& v) {
+        using T = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, AhrsSample>) {
+          front_end_.on_ahrs(v);
+        } else if constexpr (std::is_same_v<T, AhrsMotionSample>) {
+          front_end_.on_ahrs_motion(v);
+        } else if constexpr (std::is_same_v<T, DepthSample>) {
+          front_end_.on_depth(v);
+        } else if constexpr (std::is_same_v<T, DvlSample>) {
+          front_end_.on_dvl(v);
+        } else if constexpr (std::is_same_v<T, PositionFix>) {
+          front_end_.on_position(v);
+        } else if constexpr (std::is_same_v<T, ThrusterTelemetrySample>) {
+          thruster_model_.on_telemetry(v.thruster, v.thrust_n, v.armed, std::min(v.rx_ns, now_ns));
+        } else {
+          static_assert(std::is_same_v<T, HeartbeatSeen>);
+          if (v.node == PeerNode::kSimulator) {
+            simulator_heartbeat_ns_ = now_ns;
+            simulator_seen_ = true;
+          } else {
+            topside_heartbeat_ns_ = now_ns;
+            topside_seen_ = true;
+          }
+        }
+      },
+      s);
+}
+
+StepVerdict VehicleCore::verdict(TimeNs now_ns) {
+  const StepReport& r = last_;
+  const HeartbeatConfig& hb = cfg_.heartbeat;
+  StepVerdict v;
+  v.sensors_ok = r.health.healthy();
+  v.finite_ok = r.estimate.pose.allFinite() && r.estimate.body_vel.allFinite();
+  if (!v.finite_ok) {
+    ++counters_.non_finite;
+  }
+  v.simulator_heartbeat_ok =
+      !hb.require_simulator ||
+      (simulator_seen_ && now_ns - simulator_heartbeat_ns_ <= ms_to_ns(hb.simulator_timeout_ms));
+  v.topside_heartbeat_ok =
+      !hb.require_topside ||
+      (topside_seen_ && now_ns - topside_heartbeat_ns_ <= ms_to_ns(hb.topside_timeout_ms));
+  return v;
+}
+
+ForceSource VehicleCore::choose_force(TimeNs now_ns) {
+  StepReport& r = last_;
+  if (modes_.mode() == Mode::kArmed) {
+    if (tracking_) {
+      const double t_s = hal::ns_to_s(now_ns - trajectory_start_ns_);
+      r.reference = control::sample_trajectory(cfg_.trajectory, t_s);
+    } else {
+      r.reference = control::ReferenceSample{};
+      r.reference.pos = hold_pose_;
+    }
+    r.control = controller_.update(r.reference, r.estimate);
+    r.requested = r.control.force;
+    if (r.control.valid && r.control.force.allFinite()) {
+      return tracking_ ? ForceSource::kTrack : ForceSource::kHoldPose;
+    }
+    ++counters_.non_finite;
+    (void)modes_.output_fault();  // armed -> failsafe (non-finite); the failsafe's force below
+  }
+  const Mode mode = modes_.mode();
+  r.control = control::ControlOutput{};
+  r.requested.setZero();
+  if (mode == Mode::kFailsafe) {
+    if (previous_mode_ != Mode::kFailsafe) {
+      failsafe_depth_m_ = r.estimate.pose(control::kDofZ);
+    }
+    ++counters_.failsafe_steps;
+    const bool depth_usable = usable(r.health.status[static_cast<std::size_t>(SensorId::kDepth)]) &&
+                              (modes_.failsafe_causes() & kCauseNonFinite) == 0;
+    if (cfg_.failsafe.action == FailsafeAction::kHoldDepth && depth_usable) {
+      r.requested = hold_depth_force();
+      return ForceSource::kHoldDepth;
+    }
+    return ForceSource::kZero;
+  }
+  tracking_ = false;  // disarmed
+  return ForceSource::kZero;
+}
+
+control::Vec4 VehicleCore::hold_depth_force() const {
+  const FailsafeConfig& f = cfg_.failsafe;
+  const double error_m = failsafe_depth_m_ - last_.estimate.pose(control::kDofZ);
+  const double f_w =
+      f.hold_depth_kp_n_per_m * error_m - f.hold_depth_kd_n_s_per_m * front_end_.depth_rate_m_s();
+  return control::Vec4(0.0, 0.0,
+                       std::clamp(f_w, -f.hold_depth_max_force_n, f.hold_depth_max_force_n), 0.0);
+}
+
+void VehicleCore::reply(const proto::CommandReply& r, TimeNs now_ns) {
+  authority_.record(r.outcome);
+  if (authority_.reply_allowed(now_ns) && out_.reply_count < out_.replies.size()) {
+    out_.replies[out_.reply_count++] = r;
+  }
+}
+
+void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
+  // Authority first (MAC, freshness, the arm handshake), then the mode manager; every Command
+  // gets a CommandReply with its outcome (at most CommandAuthority::kMaxRepliesPerStep a step).
+  proto::CommandReply rep;
+  rep.command = cmd.command;
+  rep.causes = static_cast<std::uint8_t>(modes_.active_causes() & 0x0FU);
+  const auto finish = [&](proto::CommandOutcome outcome) {
+    rep.outcome = outcome;
+    reply(rep, now_ns);
+  };
+  const AdmitResult admitted = authority_.admit(cmd, now_ns);
+  if (admitted.action == Admission::kRefuse) {
+    finish(admitted.outcome);
+    return;
+  }
+  if (admitted.action == Admission::kArmRequest) {
+    const CommandResult res = modes_.request_arm();
+    if (res != CommandResult::kAccepted) {
+      finish(refused_outcome(res));
+      return;
+    }
+    rep.nonce = authority_.open_challenge(now_ns);
+    rep.validity_ms = authority_.validity_ms();
+    finish(proto::CommandOutcome::kChallenge);
+    return;
+  }
+  Command c;
+  switch (cmd.command) {
+    case proto::CommandCode::kArm:  // a request: handled above
+    case proto::CommandCode::kArmConfirm:
+      c.kind = CommandKind::kArm;
+      break;
+    case proto::CommandCode::kDisarm:
+      c.kind = CommandKind::kDisarm;
+      authority_.count_disarm();
+      break;
+    case proto::CommandCode::kSelectController:
+      c.kind = CommandKind::kSelectController;
+      if (cmd.controller > static_cast<std::uint8_t>(control::ControllerKind::kPid)) {
+        ++counters_.bad_controller_id;
+        finish(proto::CommandOutcome::kBadArgument);
+        return;
+      }
+      c.controller = static_cast<control::ControllerKind>(cmd.controller);
+      break;
+    case proto::CommandCode::kStartTrajectory:
+      if (cmd.trajectory_id != 0) {
+        ++counters_.bad_trajectory_id;
+        finish(proto::CommandOutcome::kBadArgument);
+        return;
+      }
+      c.kind = CommandKind::kStartTrajectory;
+      break;
+    case proto::CommandCode::kHold:
+      c.kind = CommandKind::kHold;
+      authority_.count_hold();
+      break;
+  }
+  const Mode before = modes_.mode();
+  const CommandResult result = modes_.command(c);
+  if (result != CommandResult::kAccepted) {
+    finish(refused_outcome(result));
+    return;
+  }
+  finish(proto::CommandOutcome::kAccepted);
+  switch (c.kind) {
+    case CommandKind::kArm:
+      if (before != Mode::kArmed) {
+        controller_.reset();
+        tracking_ = false;
+        hold_pose_ = last_.estimate.pose;
+      }
+      break;
+    case CommandKind::kDisarm:
+      tracking_ = false;
+      break;
+    case CommandKind::kSelectController:
+      (void)modes_.take_controller_select(pending_controller_);
+      controller_change_ = true;
+      break;
+    case CommandKind::kStartTrajectory:
+      (void)modes_.take_trajectory_start();
+      controller_.reset();
+      tracking_ = true;
+      trajectory_start_ns_ = now_ns;
+      break;
+    case CommandKind::kHold:
+      tracking_ = false;
+      hold_pose_ = last_.estimate.pose;
+      break;
+  }
+}
+
+void VehicleCore::restart_time_base(TimeNs now_ns) {
+  // Everything the core remembers belongs to the old time base: samples (their ages would be
+  // negative or huge), heartbeats, the applied forces. The sensors are missing again, so an armed
+  // vehicle enters the failsafe this step and cannot be re-armed until fresh samples of the new
+  // time base are trusted.
+  front_end_.reset();
+  thruster_model_.reset();
+  topside_seen_ = false;
+  simulator_seen_ = false;
+  start_ns_ = now_ns;
+  tracking_ = false;
+  previous_failed_mask_ = 0;
+}
+
+void VehicleCore::publish(TimeNs now_ns, const CoreInputs& in) {
+  const StepReport& r = last_;
+  out_.thrust_n = r.allocation.thrust_n;
+  out_.armed = r.setpoints_armed;
+  out_.mode = r.mode;
+  out_.tracking = r.tracking;
+  out_.controller = controller_.kind();
+  out_.force = r.force;
+  out_.failsafe_causes = modes_.failsafe_causes();
+  out_.healthy = r.health.healthy();
+  out_.sigma = r.control.sigma;
+  out_.error = r.control.error;
+  out_.sensor_failures = counters_.sensor_failures;
+  out_.non_finite = counters_.non_finite;
+  out_.uptime_ns = std::max<TimeNs>(now_ns - start_ns_, 0);
+  report_events(now_ns, r.mode, in);
+  previous_mode_ = r.mode;
+}
+
+std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
+    const CoreInputs& in) const {
+  std::array<std::uint64_t, kRejectCountKinds> t = in.link_rejects;
+  const auto at = [&](RejectCount c) -> std::uint64_t& { return t[static_cast<std::size_t>(c)]; };
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    const SensorCounters& c = front_end_.counters(static_cast<SensorId>(i));
+    at(RejectCount::kSampleFuture) += c.rejected_future;
+    at(RejectCount::kSampleTooOld) += c.rejected_too_old;
+    at(RejectCount::kSampleOutOfOrder) += c.rejected_out_of_order;
+    at(RejectCount::kSampleImplausible) += c.rejected_implausible;
+  }
+  const SensorCounters& m = front_end_.motion_counters();
+  at(RejectCount::kSampleFuture) += m.rejected_future;
+  at(RejectCount::kSampleTooOld) += m.rejected_too_old;
+  at(RejectCount::kSampleOutOfOrder) += m.rejected_out_of_order;
+  at(RejectCount::kSampleImplausible) += m.rejected_implausible;
+  at(RejectCount::kCommand) += modes_.counters().commands_rejected + counters_.bad_trajectory_id +
+                               counters_.bad_controller_id;
+  return t;
+}
+
+void VehicleCore::report_events(TimeNs now_ns, Mode mode, const CoreInputs& in) {
+  const TimeNs t_ns = now_ns - start_ns_;
+  if (mode != previous_mode_) {
+    LoopEvent e;
+    e.kind = LoopEventKind::kModeChange;
+    e.time_ns = t_ns;
+    e.from = previous_mode_;
+    e.to = mode;
+    e.causes = modes_.failsafe_causes();
+    e.failed_sensors = last_.health.failed_required_mask;
+    push_event(e);
+  }
+  // Refused input: at most one summary per kRejectSummaryPeriodNs, only when something new.
+  if (reject_reported_ && now_ns >= last_reject_report_ns_ &&
+      now_ns - last_reject_report_ns_ < kRejectSummaryPeriodNs) {
+    return;
+  }
+  const std::array<std::uint64_t, kRejectCountKinds> totals = reject_totals(in);
+  LoopEvent e;
+  e.kind = LoopEventKind::kRejectSummary;
+  e.time_ns = t_ns;
+  bool any = false;
+  for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
+    const std::uint64_t d = totals[i] - reported_rejects_[i];
+    e.counts[i] = static_cast<std::uint32_t>(std::min<std::uint64_t>(d, 0xFFFFFFFFU));
+    any = any || d != 0;
+  }
+  if (!any) {
+    return;
+  }
+  reported_rejects_ = totals;
+  reject_reported_ = true;
+  last_reject_report_ns_ = now_ns;
+  push_event(e);
+}
+
+const CoreOutputs& VehicleCore::shutdown(StopReason reason) {
+  modes_.command(Command{CommandKind::kDisarm});
+  tracking_ = false;
+  out_.thrust_n.setZero(static_cast<Eigen::Index>(allocator_.count()));
+  out_.armed = false;
+  out_.reply_count = 0;
+  out_.mode = modes_.mode();
+  out_.tracking = false;
+  out_.force = ForceSource::kZero;
+  out_.saturated_mask = 0;
+  out_.uptime_ns = std::max<TimeNs>(last_step_ns_ - start_ns_, 0);
+  LoopEvent e;
+  e.kind = LoopEventKind::kStop;
+  e.time_ns = last_step_ns_ - start_ns_;
+  e.stop = reason;
+  push_event(e);
+  return out_;
+}
+
+}  // namespace auv::firmware

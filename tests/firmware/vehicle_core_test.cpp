@@ -1,0 +1,344 @@
+// VehicleCore without CAN: typed samples and commands in, setpoints, replies and status values
+// out (vehicle_core.hpp). No frame, codec or bus is involved; the CAN adapter's behaviour is
+// tested through LoopBench (firmware_loop_test.cpp, fault_matrix_test.cpp).
+#include "auv/firmware/vehicle_core.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <string>
+
+#include "auv/firmware/config.hpp"
+
+namespace {
+
+using auv::firmware::AhrsMotionSample;
+using auv::firmware::AhrsSample;
+using auv::firmware::CoreInputs;
+using auv::firmware::CoreOutputs;
+using auv::firmware::DepthSample;
+using auv::firmware::DvlSample;
+using auv::firmware::FailsafeAction;
+using auv::firmware::FirmwareConfig;
+using auv::firmware::ForceSource;
+using auv::firmware::HeartbeatSeen;
+using auv::firmware::LoopEvent;
+using auv::firmware::LoopEventKind;
+using auv::firmware::Mode;
+using auv::firmware::PeerNode;
+using auv::firmware::PositionFix;
+using auv::firmware::RejectCount;
+using auv::firmware::StopReason;
+using auv::firmware::TimeNs;
+using auv::firmware::VehicleCore;
+namespace proto = auv::hal::proto;
+
+/// The shipped config with the hold estimator, every sensor required and one sample trusting a
+/// sensor (as LoopBench's default_config(): the core's rules, not the estimator, are tested).
+FirmwareConfig core_config() {
+  FirmwareConfig cfg;
+  std::string err;
+  if (!auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, cfg, err)) {
+    std::abort();
+  }
+  cfg.sensors.velocity_policy = auv::firmware::VelocityPolicy::kHold;
+  cfg.sensors.required.fill(true);
+  cfg.sensors.plausibility.confirm_samples = 1;
+  return cfg;
+}
+
+/// The core and its inputs; step() runs one step at now and advances one period.
+struct CoreBench {
+  explicit CoreBench(const FirmwareConfig& cfg)
+      : core(cfg), period_ns(auv::hal::ms_to_ns(cfg.loop.period_ms)) {}
+
+  /// Fresh samples of the sensors at now (a vehicle at rest at depth_m), and, unless
+  /// `heartbeat` is false, the simulator's heartbeat.
+  void sensors(double depth_m = 1.0, bool dvl = true, bool depth = true, bool heartbeat = true) {
+    in.push_sample(AhrsSample{now, 0.1, 0.0, true});
+    in.push_sample(AhrsMotionSample{now, 0.0, 0.0, 0.0, true});
+    if (depth) {
+      in.push_sample(DepthSample{now, depth_m, true});
+    }
+    if (dvl) {
+      in.push_sample(DvlSample{now, 0.0, 0.0, 0.0, true, false});
+    }
+    in.push_sample(PositionFix{now, 0.0, 0.0, true});
+    if (heartbeat) {
+      in.push_sample(HeartbeatSeen{PeerNode::kSimulator});
+    }
+  }
+  void command(proto::CommandCode code, std::uint32_t nonce = 0) {
+    in.push_command(proto::Command{code, 0, 0, nonce, 0});
+  }
+  const CoreOutputs& step() {
+    const CoreOutputs& out = core.step(in, now);
+    in.clear();
+    now += period_ns;
+    return out;
+  }
+  const CoreOutputs& healthy_step(double depth_m = 1.0) {
+    sensors(depth_m);
+    return step();
+  }
+  /// The arm handshake: request, challenge, confirm with its nonce. True when armed.
+  bool arm() {
+    command(proto::CommandCode::kArm);
+    const CoreOutputs& challenge = healthy_step();
+    if (challenge.reply_count != 1 ||
+        challenge.replies[0].outcome != proto::CommandOutcome::kChallenge) {
+      return false;
+    }
+    command(proto::CommandCode::kArmConfirm, challenge.replies[0].nonce);
+    return healthy_step().mode == Mode::kArmed;
+  }
+  /// Events waiting in the ring, oldest first, of one kind.
+  int count_events(LoopEventKind kind, LoopEvent* last = nullptr) {
+    int n = 0;
+    LoopEvent e;
+    while (core.events().try_pop(e)) {
+      if (e.kind == kind) {
+        ++n;
+        if (last != nullptr) {
+          *last = e;
+        }
+      }
+    }
+    return n;
+  }
+
+  VehicleCore core;
+  TimeNs period_ns;
+  TimeNs now = 0;
+  CoreInputs in{};
+};
+
+bool all_zero(const CoreOutputs& out) {
+  return out.thrust_n.size() > 0 && out.thrust_n.isZero(0.0);
+}
+
+TEST(VehicleCore, DisarmedPublishesZeroDisarmedSetpoints) {
+  CoreBench b(core_config());
+  for (int i = 0; i < 3; ++i) {
+    const CoreOutputs& out = b.healthy_step();
+    EXPECT_EQ(out.mode, Mode::kDisarmed);
+    EXPECT_EQ(out.force, ForceSource::kZero);
+    EXPECT_FALSE(out.armed);
+    EXPECT_TRUE(all_zero(out));
+    EXPECT_EQ(out.saturated_mask, 0U);
+    EXPECT_TRUE(out.healthy);
+    EXPECT_EQ(out.reply_count, 0U);
+  }
+  EXPECT_EQ(b.core.counters().steps, 3U);
+  EXPECT_EQ(static_cast<std::size_t>(b.core.outputs().thrust_n.size()), b.core.allocator().count());
+}
+
+TEST(VehicleCore, ArmHandshakeChallengesThenArmsOnlyWithTheNonce) {
+  CoreBench b(core_config());
+  (void)b.healthy_step();
+  b.command(proto::CommandCode::kArm);
+  const CoreOutputs& challenge = b.healthy_step();
+  ASSERT_EQ(challenge.reply_count, 1U);
+  EXPECT_EQ(challenge.replies[0].outcome, proto::CommandOutcome::kChallenge);
+  EXPECT_EQ(challenge.mode, Mode::kDisarmed);  // a request arms nothing
+  const std::uint32_t nonce = challenge.replies[0].nonce;
+
+  b.command(proto::CommandCode::kArmConfirm, (nonce + 1U) & 0xFFFFFFU);  // wrong nonce
+  const CoreOutputs& wrong = b.healthy_step();
+  ASSERT_EQ(wrong.reply_count, 1U);
+  EXPECT_NE(wrong.replies[0].outcome, proto::CommandOutcome::kAccepted);
+  EXPECT_EQ(wrong.mode, Mode::kDisarmed);
+
+  b.command(proto::CommandCode::kArmConfirm, nonce);  // the challenge was cancelled
+  EXPECT_EQ(b.healthy_step().mode, Mode::kDisarmed);
+
+  ASSERT_TRUE(b.arm());
+  const CoreOutputs& armed = b.core.outputs();
+  EXPECT_EQ(armed.replies[0].outcome, proto::CommandOutcome::kAccepted);
+  EXPECT_TRUE(armed.armed);
+  EXPECT_EQ(armed.force, ForceSource::kHoldPose);
+  EXPECT_FALSE(armed.tracking);
+  LoopEvent e;
+  EXPECT_EQ(b.count_events(LoopEventKind::kModeChange, &e), 1);
+  EXPECT_EQ(e.from, Mode::kDisarmed);
+  EXPECT_EQ(e.to, Mode::kArmed);
+}
+
+TEST(VehicleCore, ArmRequestWithoutSensorsIsRefusedUnhealthy) {
+  CoreBench b(core_config());
+  (void)b.step();  // no samples: every required sensor missing
+  b.command(proto::CommandCode::kArm);
+  const CoreOutputs& out = b.step();
+  ASSERT_EQ(out.reply_count, 1U);
+  EXPECT_EQ(out.replies[0].outcome, proto::CommandOutcome::kRefusedUnhealthy);
+  EXPECT_NE(out.replies[0].causes & auv::firmware::kCauseSensor, 0U);
+  EXPECT_EQ(out.mode, Mode::kDisarmed);
+  EXPECT_FALSE(out.healthy);
+}
+
+TEST(VehicleCore, StartTrajectoryTracksAndDisarmZeroes) {
+  CoreBench b(core_config());
+  (void)b.healthy_step();
+  ASSERT_TRUE(b.arm());
+  b.command(proto::CommandCode::kStartTrajectory);
+  const CoreOutputs& track = b.healthy_step();
+  EXPECT_EQ(track.mode, Mode::kArmed);
+  EXPECT_TRUE(track.tracking);
+  EXPECT_EQ(track.force, ForceSource::kTrack);
+  EXPECT_TRUE(track.armed);
+  b.command(proto::CommandCode::kHold);
+  EXPECT_EQ(b.healthy_step().force, ForceSource::kHoldPose);
+  b.command(proto::CommandCode::kDisarm);
+  const CoreOutputs& off = b.healthy_step();
+  EXPECT_EQ(off.mode, Mode::kDisarmed);
+  EXPECT_EQ(off.force, ForceSource::kZero);
+  EXPECT_FALSE(off.armed);
+  EXPECT_TRUE(all_zero(off));
+}
+
+// The allocation runs once, on the chosen force: the report's achieved force is exactly the
+// allocation of the requested one, and the saturation mask names the axes it fell short on.
+TEST(VehicleCore, ChosenForceIsAllocatedOnceAndItsSaturationReported) {
+  FirmwareConfig cfg = core_config();
+  for (std::size_t i = 0; i < cfg.allocation.count; ++i) {
+    cfg.allocation.thrusters[i].max_thrust_n = 0.5;  // any real correction saturates
+  }
+  CoreBench b(cfg);
+  (void)b.healthy_step(1.0);
+  ASSERT_TRUE(b.arm());                          // holds the pose at 1.0 m
+  const CoreOutputs& out = b.healthy_step(1.3);  // 0.3 m too deep: heave correction
+  const auto& r = b.core.last();
+  ASSERT_EQ(out.force, ForceSource::kHoldPose);
+  EXPECT_EQ(r.requested, r.control.force);
+  const auv::firmware::AllocationResult again = b.core.allocator().allocate(r.requested);
+  EXPECT_EQ(r.allocation.achieved, again.achieved);
+  EXPECT_EQ(r.allocation.saturated_mask, again.saturated_mask);
+  EXPECT_NE(again.saturated_mask, 0U);
+  const std::uint8_t mask = auv::firmware::axis_saturation_mask(r.requested, r.allocation.achieved,
+                                                                cfg.controller.windup_tolerance_n);
+  EXPECT_EQ(out.saturated_mask, mask);
+  EXPECT_NE(out.saturated_mask & (1U << auv::control::kDofZ), 0U);
+  EXPECT_TRUE(out.armed);
+
+  b.command(proto::CommandCode::kDisarm);
+  EXPECT_EQ(b.healthy_step(1.3).saturated_mask, 0U);  // nothing is driven, nothing saturates
+}
+
+TEST(VehicleCore, StaleRequiredSensorEntersFailsafeWithZeroThrust) {
+  FirmwareConfig cfg = core_config();
+  cfg.failsafe.action = FailsafeAction::kZeroThrust;
+  CoreBench b(cfg);
+  (void)b.healthy_step();
+  ASSERT_TRUE(b.arm());
+  (void)b.count_events(LoopEventKind::kModeChange);
+  // Depth stops (timeout 250 ms): armed until the timeout, then the failsafe.
+  int steps = 0;
+  while (b.core.outputs().mode == Mode::kArmed && steps < 20) {
+    b.sensors(1.0, true, /*depth=*/false);
+    (void)b.step();
+    ++steps;
+  }
+  const CoreOutputs& out = b.core.outputs();
+  EXPECT_EQ(out.mode, Mode::kFailsafe);
+  EXPECT_GE(steps, 5);
+  EXPECT_LE(steps, 7);
+  EXPECT_NE(out.failsafe_causes & auv::firmware::kCauseSensor, 0U);
+  EXPECT_EQ(out.force, ForceSource::kZero);
+  EXPECT_FALSE(out.armed);
+  EXPECT_TRUE(all_zero(out));
+  EXPECT_EQ(out.sensor_failures, 1U);
+  LoopEvent e;
+  ASSERT_EQ(b.count_events(LoopEventKind::kModeChange, &e), 1);
+  EXPECT_EQ(e.to, Mode::kFailsafe);
+  EXPECT_NE(e.failed_sensors, 0U);
+
+  // Latched: fresh samples do not re-arm; a disarm clears it.
+  EXPECT_EQ(b.healthy_step().mode, Mode::kFailsafe);
+  b.command(proto::CommandCode::kDisarm);
+  EXPECT_EQ(b.healthy_step().mode, Mode::kDisarmed);
+}
+
+TEST(VehicleCore, FailsafeWithDepthHoldsTheEntryDepthWithHeaveOnly) {
+  FirmwareConfig cfg = core_config();
+  cfg.failsafe.action = FailsafeAction::kHoldDepth;
+  CoreBench b(cfg);
+  (void)b.healthy_step();
+  ASSERT_TRUE(b.arm());
+  // The DVL stops (timeout 1000 ms); depth stays fresh.
+  int steps = 0;
+  while (b.core.outputs().mode == Mode::kArmed && steps < 40) {
+    b.sensors(1.0, /*dvl=*/false);
+    (void)b.step();
+    ++steps;
+  }
+  ASSERT_EQ(b.core.outputs().mode, Mode::kFailsafe);
+  b.sensors(1.4, false);  // sinking 0.4 m below the entry depth
+  const CoreOutputs& out = b.step();
+  const auto& r = b.core.last();
+  EXPECT_EQ(out.force, ForceSource::kHoldDepth);
+  EXPECT_TRUE(out.armed);
+  EXPECT_EQ(r.requested(auv::control::kDofX), 0.0);
+  EXPECT_EQ(r.requested(auv::control::kDofY), 0.0);
+  EXPECT_EQ(r.requested(auv::control::kDofPsi), 0.0);
+  EXPECT_LT(r.requested(auv::control::kDofZ), 0.0);  // z down: push up
+  EXPECT_FALSE(all_zero(out));
+}
+
+TEST(VehicleCore, SimulatorHeartbeatLossEntersFailsafe) {
+  const FirmwareConfig cfg = core_config();
+  ASSERT_TRUE(cfg.heartbeat.require_simulator);
+  CoreBench b(cfg);
+  (void)b.healthy_step();
+  ASSERT_TRUE(b.arm());
+  const TimeNs timeout_ns = auv::hal::ms_to_ns(cfg.heartbeat.simulator_timeout_ms);
+  const TimeNs last_heartbeat_ns = b.now - b.period_ns;
+  while (b.now - last_heartbeat_ns <= timeout_ns) {
+    b.sensors(1.0, true, true, /*heartbeat=*/false);
+    ASSERT_EQ(b.step().mode, Mode::kArmed);
+  }
+  b.sensors(1.0, true, true, false);
+  const CoreOutputs& out = b.step();
+  EXPECT_EQ(out.mode, Mode::kFailsafe);
+  EXPECT_EQ(out.failsafe_causes, auv::firmware::kCauseSimulatorHeartbeat);
+}
+
+TEST(VehicleCore, NewTimeBaseForgetsTheSamplesAndFailsSafe) {
+  CoreBench b(core_config());
+  (void)b.healthy_step();
+  ASSERT_TRUE(b.arm());
+  (void)b.count_events(LoopEventKind::kTimeBaseRestart);
+  b.in.time_base_restart = true;
+  const CoreOutputs& out = b.step();  // no samples of the new time base yet
+  EXPECT_EQ(out.mode, Mode::kFailsafe);
+  EXPECT_FALSE(out.healthy);
+  EXPECT_EQ(out.uptime_ns, 0);
+  EXPECT_EQ(b.count_events(LoopEventKind::kTimeBaseRestart), 1);
+}
+
+TEST(VehicleCore, RejectSummaryAddsTheAdaptersCountsToTheCores) {
+  CoreBench b(core_config());
+  b.in.link_rejects[static_cast<std::size_t>(RejectCount::kBadCrc)] = 3;
+  b.command(proto::CommandCode::kStartTrajectory);  // disarmed: refused by the mode rules
+  b.sensors();
+  (void)b.step();
+  LoopEvent e;
+  ASSERT_EQ(b.count_events(LoopEventKind::kRejectSummary, &e), 1);
+  EXPECT_EQ(e.counts[static_cast<std::size_t>(RejectCount::kBadCrc)], 3U);
+  EXPECT_EQ(e.counts[static_cast<std::size_t>(RejectCount::kCommand)], 1U);
+}
+
+TEST(VehicleCore, ShutdownDisarmsWithZeroSetpointsAndAStopEvent) {
+  CoreBench b(core_config());
+  (void)b.healthy_step();
+  ASSERT_TRUE(b.arm());
+  (void)b.count_events(LoopEventKind::kStop);
+  const CoreOutputs& out = b.core.shutdown(StopReason::kSignal);
+  EXPECT_FALSE(out.armed);
+  EXPECT_TRUE(all_zero(out));
+  EXPECT_EQ(b.core.modes().mode(), Mode::kDisarmed);
+  LoopEvent e;
+  ASSERT_EQ(b.count_events(LoopEventKind::kStop, &e), 1);
+  EXPECT_EQ(e.stop, StopReason::kSignal);
+}
+
+}  // namespace
