@@ -279,7 +279,7 @@ TEST(VehicleCore, FailsafeWithDepthHoldsTheEntryDepthWithHeaveOnly) {
   EXPECT_TRUE(out.armed);
   EXPECT_EQ(r.requested(auv::control::kDofX), 0.0);
   EXPECT_EQ(r.requested(auv::control::kDofY), 0.0);
-  EXPECT_EQ(r.requested(auv::control::kDofPsi), 0.0);
+  EXPECT_EQ(r.requested(auv::control::kDofYaw), 0.0);
   EXPECT_LT(r.requested(auv::control::kDofZ), 0.0);  // z down: push up
   EXPECT_FALSE(all_zero(out));
 }
