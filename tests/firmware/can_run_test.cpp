@@ -411,8 +411,8 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
   auv::firmware::FirmwareLoop loop(s.fw, bus);
   auv::firmware::LockstepDriver driver(loop);
   for (;;) {
-    const auv::firmware::LockstepResult r = driver.poll_and_step();
-    if (!r.stepped && r.frames == 0) {
+    const auv::firmware::LockstepResult attempt = driver.poll_and_step();
+    if (!attempt.stepped && attempt.frames == 0) {
       break;
     }
   }

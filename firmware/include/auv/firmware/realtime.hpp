@@ -1,4 +1,5 @@
-// Scheduling of FirmwareLoop: real-time set-up and the two drivers (real time, lock-step).
+// Scheduling of FirmwareLoop: real-time set-up and the real-time driver (the lock-step one is
+// lockstep.hpp).
 //
 // Real time: absolute deadlines t0 + k * period on CLOCK_MONOTONIC (hal::sleep_until_ns, which is
 // clock_nanosleep TIMER_ABSTIME with EINTR resumed). Each period: wake, poll(), step(now). A step
@@ -8,7 +9,8 @@
 // handed to the loop, which sends them in telemetry; compute time also goes into a fixed-bin
 // histogram (ComputeHistogram) for its p50/p99 in auv-fw's summary.
 //
-// Lock-step: one step per Sync frame at the Sync's bus time; same poll()/step() otherwise.
+// Lock-step: one step per Sync frame at the Sync's bus time; same poll()/step() otherwise
+// (LockstepDriver, lockstep.hpp).
 #pragma once
 
 #include <array>
