@@ -8,9 +8,9 @@ namespace auv::firmware {
 namespace {
 
 namespace proto = hal::proto;
+using hal::kNsPerMs;
 using proto::CommandCode;
 using proto::CommandOutcome;
-using hal::kNsPerMs;
 
 std::uint64_t initial_seed(const AuthorityConfig& cfg, SeedSource& source) {
   if (cfg.nonce_seed != 0) {
