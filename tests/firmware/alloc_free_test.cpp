@@ -13,6 +13,7 @@
 
 #include "alloc_counter.hpp"
 #include "auv/firmware/realtime.hpp"
+#include "auv/firmware/vehicle_core.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/log_thread.hpp"
 #include "loop_harness.hpp"
@@ -97,6 +98,48 @@ std::size_t count_lines(const std::string& path) {
   }
   std::fclose(f);
   return n;
+}
+
+// The vehicle core alone (typed samples and commands in, no frames): 10,000 armed, tracking
+// steps with the shipped navigation filter allocate nothing.
+TEST(FirmwareAllocFree, VehicleCoreStepsAllocateNothing) {
+  const auv::firmware::FirmwareConfig cfg = shipped_config();
+  auv::firmware::VehicleCore core(cfg);
+  auv::firmware::CoreInputs in;
+  const auv::firmware::TimeNs period_ns = auv::hal::ms_to_ns(cfg.loop.period_ms);
+  auv::firmware::TimeNs now = 0;
+  const auto step = [&]() -> const auv::firmware::CoreOutputs& {
+    in.push_sample(auv::firmware::AhrsSample{now, 0.1, 0.0, true});
+    in.push_sample(auv::firmware::AhrsMotionSample{now, 0.0, 0.0, 0.0, true});
+    in.push_sample(auv::firmware::DepthSample{now, 1.0, true});
+    in.push_sample(auv::firmware::DvlSample{now, 0.0, 0.0, 0.0, true, false});
+    in.push_sample(auv::firmware::PositionFix{now, 0.0, 0.0, true});
+    in.push_sample(auv::firmware::HeartbeatSeen{auv::firmware::PeerNode::kSimulator});
+    const auv::firmware::CoreOutputs& out = core.step(in, now);
+    in.clear();
+    now += period_ns;
+    return out;
+  };
+  for (int i = 0; i < 20; ++i) {
+    (void)step();
+  }
+  in.push_command(proto::Command{proto::CommandCode::kArm, 0, 0, 0, 0});
+  const auv::firmware::CoreOutputs& challenge = step();
+  ASSERT_EQ(challenge.reply_count, 1U);
+  ASSERT_EQ(challenge.replies[0].outcome, proto::CommandOutcome::kChallenge);
+  in.push_command(
+      proto::Command{proto::CommandCode::kArmConfirm, 0, 0, challenge.replies[0].nonce, 0});
+  ASSERT_EQ(step().mode, auv::firmware::Mode::kArmed);
+  in.push_command(proto::Command{proto::CommandCode::kStartTrajectory, 0, 0, 0, 0});
+  ASSERT_TRUE(step().tracking);
+
+  auv::test::AllocationScope scope;
+  int tracking = 0;
+  for (int i = 0; i < 10'000; ++i) {
+    tracking += step().tracking ? 1 : 0;
+  }
+  EXPECT_EQ(scope.allocations(), 0U);
+  EXPECT_EQ(tracking, 10'000);
 }
 
 // LoggingCanBus in its real-time form: 10,000 sends and receives through the FrameLog ring, and
