@@ -1,5 +1,6 @@
 # AUV GSTA+TDE trajectory-tracking controller and its host plant simulator.
-# Layout: control/ (pure laws, Eigen only) <- hal/ (OS, CAN) <- firmware/, sim_host/ (applications).
+# Layout: control/ (pure laws, Eigen only) <- hal/ (OS, CAN) <- vehicle/ (the vehicle description)
+# <- firmware/, sim_host/ (the applications) <- sitl/ (both in one process); docs/architecture.md.
 cmake_minimum_required(VERSION 3.25)
 project(auv_gsta_tde VERSION 0.1.0 LANGUAGES CXX)
 
@@ -8,15 +9,15 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-# Host-only parts (simulator, plots, results) are off in cross builds by default; the control,
-# hal and firmware libraries and their unit tests build everywhere.
+# Host-only parts (simulator, SITL, plots, results) are off in cross builds by default; the control,
+# hal, vehicle and firmware libraries and their unit tests build everywhere.
 if(CMAKE_CROSSCOMPILING)
   set(_auv_host_default OFF)
 else()
   set(_auv_host_default ON)
 endif()
 option(AUV_BUILD_TESTS "Build the GoogleTest suites" ON)
-option(AUV_BUILD_SIM "Build the host plant simulator (sim_host/)" ${_auv_host_default})
+option(AUV_BUILD_SIM "Build the host plant simulator (sim_host/) and the SITL target (sitl/)" ${_auv_host_default})
 option(AUV_BUILD_BENCH "Build the Google Benchmark targets" ${_auv_host_default})
 option(AUV_VCAN_TESTS "Register the vcan test label (runs in a QEMU guest where the host has no CAN)" ${_auv_host_default})
 option(AUV_FUZZ "Build the libFuzzer harnesses in tests/fuzz/ (clang only; preset fuzz)" OFF)
@@ -32,9 +33,11 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(control)
 add_subdirectory(hal)
+add_subdirectory(vehicle)
 add_subdirectory(firmware)
 if(AUV_BUILD_SIM)
   add_subdirectory(sim_host)
+  add_subdirectory(sitl)
 endif()
 if(AUV_BUILD_TESTS)
   enable_testing()

@@ -1,9 +1,9 @@
 # firmware/: the vehicle application (auv-fw). auv_firmware holds everything but main() so the
-# tests, the benchmarks and the simulator's one-process run drive the very same loop code.
+# tests, the benchmarks and the one-process SITL run (sitl/) drive the very same loop code. The
+# thrust allocation and the [vehicle]/[[thrusters]] reader come from vehicle/.
 find_package(tomlplusplus 3 REQUIRED)
 
 add_library(auv_firmware STATIC
-  src/allocation.cpp
   src/nav_filter.cpp
   src/thruster_model.cpp
   src/sensor_frontend.cpp
@@ -16,7 +16,7 @@ add_library(auv_firmware STATIC
   src/time_base.cpp
   src/loop_events.cpp)
 target_include_directories(auv_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_firmware PUBLIC auv_control auv_hal Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(auv_firmware PUBLIC auv_vehicle auv_control auv_hal Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_firmware PUBLIC
   AUV_FW_DEFAULT_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/auv-fw.toml")
 auv_warnings(auv_firmware)

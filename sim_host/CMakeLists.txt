@@ -1,6 +1,9 @@
 # sim_host/: the host plant simulator. Library auv_sim (plant, disturbances, measurement model,
-# scenario files, lock-step runner, metrics, output writers) and the executable auv-sim.
-# Host-only (AUV_BUILD_SIM); links the same auv_control the firmware uses.
+# scenario files, lock-step runner, metrics, output writers, the vehicle's thrusters for the
+# reference feasibility), auv_sim_cli (the run and sweep subcommands) and, in can_node/, the CAN
+# node. Host-only (AUV_BUILD_SIM); links the same auv_control and auv_vehicle the firmware uses and
+# never the firmware itself: the auv-sim executable, whose `can` subcommand hosts the firmware, is
+# assembled in sitl/.
 find_package(tomlplusplus 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
 
@@ -12,11 +15,12 @@ add_library(auv_sim STATIC
   src/plant.cpp
   src/runner.cpp
   src/scenario.cpp
-  src/sweep.cpp)
+  src/sweep.cpp
+  src/vehicle_thrusters.cpp)
 target_include_directories(auv_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(Threads REQUIRED)
-target_link_libraries(auv_sim PUBLIC auv_control Eigen3::Eigen PRIVATE auv_hal tomlplusplus::tomlplusplus
-                      Threads::Threads)
+target_link_libraries(auv_sim PUBLIC auv_control auv_vehicle Eigen3::Eigen
+                      PRIVATE auv_hal tomlplusplus::tomlplusplus Threads::Threads)
 auv_warnings(auv_sim)
 
 # The plots need a python3 that can import matplotlib. A pyenv or venv python3 first on PATH may
@@ -43,27 +47,22 @@ if(NOT AUV_SIM_PYTHON)
 endif()
 set(AUV_SIM_PLOT_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/plots/plot_run.py)
 
-# The bridge to the firmware's allocation and controller config (firmware_thrusters.hpp): the
-# reference feasibility through firmware::ThrustAllocator and the direct loop with an auv-fw
-# config's controller. Kept apart so auv_sim itself never depends on firmware/.
-add_library(auv_sim_firmware STATIC src/firmware_thrusters.cpp)
-target_link_libraries(auv_sim_firmware PUBLIC auv_sim auv_firmware)
-auv_warnings(auv_sim_firmware)
-
-add_executable(auv-sim app/main.cpp app/run_command.cpp app/sweep_command.cpp)
-target_link_libraries(auv-sim PRIVATE auv_sim auv_sim_firmware CLI11::CLI11)
-target_compile_definitions(auv-sim PRIVATE
+# The run and sweep subcommands (app/*_command.hpp), for the auv-sim executable (sitl/).
+add_library(auv_sim_cli STATIC app/run_command.cpp app/sweep_command.cpp)
+target_include_directories(auv_sim_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
+target_link_libraries(auv_sim_cli PUBLIC auv_sim CLI11::CLI11 PRIVATE auv_hal)
+target_compile_definitions(auv_sim_cli PRIVATE
   AUV_SIM_PYTHON="${AUV_SIM_PYTHON}"
   AUV_SIM_PLOT_SCRIPT="${AUV_SIM_PLOT_SCRIPT}")
-auv_warnings(auv-sim)
+auv_warnings(auv_sim_cli)
 # GCC 12 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
 # header-only parser (a false positive in third-party code); only the CLI translation units
 # that include CLI11 drop that one warning.
-set_source_files_properties(app/main.cpp app/run_command.cpp app/sweep_command.cpp PROPERTIES
+set_source_files_properties(app/run_command.cpp app/sweep_command.cpp PROPERTIES
   COMPILE_OPTIONS -Wno-null-dereference)
 
 # `cmake --build <dir> --target results`: runs every scenario and regenerates docs/results.md
-# and docs/figures/ from the measured metrics.
+# and docs/figures/ from the measured metrics (auv-sim is the executable sitl/ assembles).
 file(GLOB _auv_scenarios CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.toml)
 add_custom_target(results
   COMMAND ${AUV_SIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plots/make_results.py
@@ -77,8 +76,8 @@ add_custom_target(results
   COMMENT "Running every scenario and writing docs/results.md"
   VERBATIM)
 
-# The CAN side of the simulator (sim_host/can_node/, needs hal/ and firmware/) plugs in here and
-# adds `auv-sim can`. AUV_SIM_CAN_NODE=OFF builds the lock-step simulator alone.
+# The CAN side of the simulator (sim_host/can_node/, needs hal/ and vehicle/); sitl/ builds
+# `auv-sim can` on it. AUV_SIM_CAN_NODE=OFF builds the lock-step simulator alone.
 option(AUV_SIM_CAN_NODE "Build sim_host/can_node (the auv-sim can subcommand)" ON)
 if(AUV_SIM_CAN_NODE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/can_node/CMakeLists.txt)
   add_subdirectory(can_node)

@@ -10,6 +10,7 @@
 
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/text_file.hpp"
+#include "auv/vehicle/description_toml.hpp"
 
 namespace auv::firmware {
 namespace {
@@ -20,22 +21,17 @@ std::string fmt_number(double v) {
   return os.str();
 }
 
-/// Largest thrust a ThrusterSetpoints frame carries.
-constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
-
 // Bounds of the keys (docs/firmware.md, "Configuration bounds"): what the code can represent
 // (every ms -> ns conversion stays far inside int64, every square of a sigma stays finite) and
 // what a hovering AUV can do, with a wide margin.
 constexpr double kMaxTimeoutMs = 600000.0;  ///< 10 min, as [sensors] and [heartbeat]
 constexpr double kMaxMassKg = 1.0e6;        ///< masses, added masses, inertia (kg, kg m^2)
-constexpr double kMaxDamping = 1.0e6;       ///< linear and quadratic damping coefficients
 constexpr double kMaxForceN = 1.0e5;        ///< forces: limits, buoyancy, windup tolerance
 constexpr double kMaxGain = 1.0e6;          ///< GSTA gains, failsafe PD gains
 constexpr double kMaxPidGain = 1.0e7;       ///< PID gains (defaults are up to 8.3e3)
 constexpr double kMaxNoise = 1.0e3;         ///< filter sigmas and thresholds (SI units)
 constexpr double kMaxDepthM = 11000.0;      ///< deepest ocean
 constexpr double kMaxMissionS = 86400.0;    ///< reference times: one day
-constexpr double kMaxLeverArmM = 100.0;     ///< thruster position from the CG
 constexpr double kTwoPi = 6.283185307179586;
 
 enum class Bound : std::uint8_t {
@@ -416,24 +412,6 @@ void read_time(Reader r, TimeConfig& c) {
   }
 }
 
-void read_vehicle(Reader r, control::VehicleParams& p) {
-  r.only({"m_u_kg", "m_v_kg", "m_w_kg", "i_r_kgm2", "k_u", "k_uu", "k_v", "k_vv", "k_w", "k_ww",
-          "k_r", "k_rr", "buoyancy_w_n"});
-  r.number_in("m_u_kg", p.m_u_kg, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("m_v_kg", p.m_v_kg, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("m_w_kg", p.m_w_kg, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("i_r_kgm2", p.i_r_kgm2, 0.0, kMaxMassKg, Lower::kOpen);
-  r.number_in("k_u", p.k_u, 0.0, kMaxDamping);
-  r.number_in("k_uu", p.k_uu, 0.0, kMaxDamping);
-  r.number_in("k_v", p.k_v, 0.0, kMaxDamping);
-  r.number_in("k_vv", p.k_vv, 0.0, kMaxDamping);
-  r.number_in("k_w", p.k_w, 0.0, kMaxDamping);
-  r.number_in("k_ww", p.k_ww, 0.0, kMaxDamping);
-  r.number_in("k_r", p.k_r, 0.0, kMaxDamping);
-  r.number_in("k_rr", p.k_rr, 0.0, kMaxDamping);
-  r.number_in("buoyancy_w_n", p.buoyancy_w_n, -kMaxForceN, kMaxForceN);
-}
-
 void read_controller(Reader r, control::ControllerConfig& c) {
   r.only({"kind", "gamma", "k1", "k2", "mu1", "mu2", "mbar", "delta", "tde_delay_ms", "mhat",
           "force_limit", "windup_tolerance_n", "pid"});
@@ -623,61 +601,6 @@ void read_authority(Reader r, AuthorityConfig& c) {
   }
 }
 
-void read_thrusters(Reader& root, FirmwareConfig& cfg) {
-  const toml::node* n = root.node("thrusters");
-  if (n == nullptr)
-    return;
-  const auto* arr = n->as_array();
-  if (arr == nullptr || !arr->is_array_of_tables()) {
-    root.fail("thrusters", "must be an array of tables ([[thrusters]])");
-    return;
-  }
-  if (arr->empty() || arr->size() > kMaxThrusters) {
-    root.fail("thrusters", "must list 1 to " + std::to_string(kMaxThrusters) + " thrusters, got " +
-                               std::to_string(arr->size()));
-    return;
-  }
-  cfg.allocation.count = arr->size();
-  for (std::size_t i = 0; i < arr->size(); ++i) {
-    Reader t((*arr)[i].as_table(), "thrusters[" + std::to_string(i) + "]", root.error());
-    t.only({"name", "x_m", "y_m", "direction", "max_thrust_n"});
-    ThrusterSpec& spec = cfg.allocation.thrusters[i];
-    t.string("name", cfg.thruster_names[i]);
-    t.number_in("x_m", spec.x_m, -kMaxLeverArmM, kMaxLeverArmM);
-    t.number_in("y_m", spec.y_m, -kMaxLeverArmM, kMaxLeverArmM);
-    t.numbers_in("direction", spec.direction, -1.0, 1.0);
-    t.number("max_thrust_n", spec.max_thrust_n, Bound::kPositive);
-    if (!t.ok())
-      return;
-    if (spec.max_thrust_n > kSetpointRangeN) {
-      t.fail(t.field("max_thrust_n"), "must be <= " + fmt_number(kSetpointRangeN) +
-                                          " (the setpoint frame's range), got " +
-                                          fmt_number(spec.max_thrust_n));
-      return;
-    }
-    const double norm =
-        std::sqrt(spec.direction[0] * spec.direction[0] + spec.direction[1] * spec.direction[1] +
-                  spec.direction[2] * spec.direction[2]);
-    if (std::abs(norm - 1.0) > 1e-6) {
-      t.fail(t.field("direction"), "must be a unit vector, got length " + fmt_number(norm));
-      return;
-    }
-  }
-  switch (validate(cfg.allocation)) {
-    case AllocationError::kOk:
-      break;
-    case AllocationError::kRankDeficient:
-      root.fail("thrusters",
-                "cannot produce every generalized force F_u, F_v, F_w, T_r (allocation matrix "
-                "has rank < 4)");
-      break;
-    case AllocationError::kBadCount:
-    case AllocationError::kBadThruster:
-      root.fail("thrusters", "geometry refused");
-      break;
-  }
-}
-
 /// What the vehicle can physically do with its thrusters, per axis u, v, w, r: the largest
 /// generalized force (every thruster at its limit, signed to help), the terminal speed where the
 /// damping k q + k_qq q^2 balances it, and the acceleration from rest, F / m.
@@ -773,11 +696,16 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   read_navigation(r.sub("navigation"), cfg.sensors.nav);
   read_failsafe(r.sub("failsafe"), cfg.failsafe);
   read_time(r.sub("time"), cfg.time);
-  read_vehicle(r.sub("vehicle"), cfg.controller.model);
+  // [vehicle] and [[thrusters]]: the vehicle description, read as every program reads it.
+  if (r.ok()) {
+    (void)vehicle::read_vehicle(root, cfg.controller.model, error);
+  }
   read_controller(r.sub("controller"), cfg.controller);
   read_trajectory(r.sub("trajectory"), cfg.trajectory);
   read_allocation(r.sub("allocation"), cfg.allocation, cfg.thruster_model);
-  read_thrusters(r, cfg);
+  if (r.ok()) {
+    (void)vehicle::read_thrusters(root, cfg.allocation, cfg.thruster_names, error);
+  }
   read_authority(r.sub("authority"), cfg.authority);
   if (r.ok()) {
     check_plausibility_against_vehicle(r, cfg);

@@ -11,13 +11,13 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
 #include "auv/sim/feasibility.hpp"
-#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/measurement.hpp"
 #include "auv/sim/output.hpp"
 #include "auv/sim/runner.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/sim/vehicle_thrusters.hpp"
+#include "auv/vehicle/description.hpp"
 
 extern char** environ;
 
@@ -31,7 +31,7 @@ struct RunOptions {
   std::vector<std::string> set_files;
   std::vector<std::string> sets;
   std::string controllers;
-  std::string fw_config = AUV_FW_DEFAULT_CONFIG;
+  std::string fw_config = AUV_VEHICLE_DEFAULT_CONFIG;
   bool no_plots = false;
   std::string python;
 };
@@ -103,17 +103,17 @@ int run(const RunOptions& opt) {
   }
   const ScenarioConfig& cfg = *load.config;
   const std::string dir = opt.out_dir.empty() ? "results/" + cfg.name : opt.out_dir;
-  firmware::FirmwareConfig fw;
+  vehicle::VehicleDescription description;
   std::string fw_error;
-  if (!firmware::load_config(opt.fw_config, fw, fw_error)) {
+  if (!vehicle::load_vehicle_description(opt.fw_config, description, fw_error)) {
     std::fprintf(stderr, "auv-sim run: --fw-config %s: %s\n", opt.fw_config.c_str(),
                  fw_error.c_str());
     return 2;
   }
   // The direct loop has no thrusters; the feasibility says what tracking this reference exactly
-  // would ask of the vehicle's (the firmware config's) thrusters.
+  // would ask of the vehicle's thrusters (the [[thrusters]] of the vehicle description).
   const FeasibilityReport feasibility =
-      analyse_feasibility(cfg, thruster_set(fw, opt.fw_config), 0.0);
+      analyse_feasibility(cfg, thruster_set(description, opt.fw_config), 0.0);
 
   IdealMeasurement measurement;
   const ScenarioRun result = run_scenario(cfg, measurement);
@@ -195,8 +195,8 @@ void add_run_command(CLI::App& app, int* exit_code) {
       "Comma-separated controllers: full_model, nominal_gsta (eq 35 with Mbar, the paper's), "
       "gsta_tde, pid, gsta_known_inertia (eq 35 with the model's M)");
   cmd->add_option("--fw-config", opt->fw_config,
-                  "auv-fw config whose [allocation] and [[thrusters]] the reference feasibility "
-                  "uses (the direct loop itself has no thrusters)")
+                  "auv-fw config whose vehicle description ([vehicle], [[thrusters]]) the "
+                  "reference feasibility uses (the direct loop itself has no thrusters)")
       ->capture_default_str();
   cmd->add_flag("--no-plots", opt->no_plots, "Skip the PNG plots (no python3 needed)");
   cmd->add_option("--python", opt->python,

@@ -1,7 +1,6 @@
 # Firmware unit and integration tests.
 auv_add_gtest(NAME auv_firmware_unit_tests
   SOURCES
-    allocation_test.cpp
     sensor_frontend_test.cpp
     mode_manager_test.cpp
     config_test.cpp
@@ -13,11 +12,12 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     time_base_test.cpp
   LIBS auv_firmware)
 
-# The navigation filter's acceptance bounds through the firmware and the simulator's CAN node.
-if(TARGET auv_sim_can)
+# The navigation filter's acceptance bounds through the firmware and the simulator's CAN node
+# (the one-process SITL run, sitl/).
+if(TARGET auv_sitl)
   auv_add_gtest(NAME auv_nav_closed_loop_tests
     SOURCES nav_closed_loop_test.cpp
-    LIBS auv_sim_can
+    LIBS auv_sitl
     LABELS integration)
   target_compile_definitions(auv_nav_closed_loop_tests PRIVATE
     AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
@@ -74,21 +74,21 @@ if(TARGET auv-sim AND TARGET auv_sim_can)
     TIMEOUT 400)
 endif()
 
-# The simulator's CAN node (host only).
-if(TARGET auv_sim_can)
+# The simulator's CAN node (host only), alone and in the one-process SITL run.
+if(TARGET auv_sitl)
   auv_add_gtest(NAME auv_sim_can_node_tests
     SOURCES sim_can_node_test.cpp
-    LIBS auv_sim_can)
+    LIBS auv_sitl)
   target_compile_definitions(auv_sim_can_node_tests PRIVATE
     AUV_TEST_SCENARIO="${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml")
 endif()
 
 # The one-process `auv-sim can` run: truth and estimate in can_steps.csv, estimation and NEES
 # metrics, the direct-loop comparison and the feasibility in the summary (runs auv-sim too).
-if(TARGET auv_sim_can AND TARGET auv-sim)
+if(TARGET auv_sitl AND TARGET auv-sim)
   auv_add_gtest(NAME auv_sim_can_run_tests
     SOURCES can_run_test.cpp
-    LIBS auv_sim_can
+    LIBS auv_sitl
     LABELS integration)
   add_dependencies(auv_sim_can_run_tests auv-sim)
   target_compile_definitions(auv_sim_can_run_tests PRIVATE

@@ -21,10 +21,11 @@
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/sim/can_node/node_config.hpp"
-#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/measurement.hpp"
 #include "auv/sim/runner.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/sim/vehicle_thrusters.hpp"
+#include "auv/sitl/one_process_run.hpp"
 
 namespace {
 
@@ -80,7 +81,7 @@ std::vector<std::string> split(const std::string& line) {
 TEST(CanRun, StepsCsvHasTruthAndEstimateAndTheMetricsFollowFromIt) {
   const RunSetup s = make_setup(9.0);
   auv::sim::can_node::CanRunOptions opt;
-  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, opt);
+  const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, opt);
   ASSERT_TRUE(r.ok) << r.error;
   const fs::path dir = temp_dir("csv");
   const std::string csv = (dir / "can_steps.csv").string();
@@ -223,7 +224,7 @@ TEST(CanRun, DirectLoopUsesTheFirmwareControllerSettings) {
   for (const auv::control::ControllerKind kind :
        {auv::control::ControllerKind::kGstaTde, auv::control::ControllerKind::kPid}) {
     s.fw.controller.kind = kind;
-    const auv::sim::DirectLoopResult d = auv::sim::run_direct_loop(s.scenario, s.fw);
+    const auv::sim::DirectLoopResult d = auv::sim::run_direct_loop(s.scenario, s.fw.controller);
     ASSERT_TRUE(d.ok) << d.error;
     auv::sim::ScenarioConfig sc = s.scenario;
     sc.sim.controllers = {kind};
@@ -235,10 +236,11 @@ TEST(CanRun, DirectLoopUsesTheFirmwareControllerSettings) {
   }
   s.fw.controller.kind = auv::control::ControllerKind::kGstaTde;
   const double base =
-      auv::sim::run_direct_loop(s.scenario, s.fw).metrics.position_rms_after_transient_m;
+      auv::sim::run_direct_loop(s.scenario, s.fw.controller).metrics.position_rms_after_transient_m;
   s.fw.controller.delta.setZero();  // the firmware's Delta, not the scenario's, is used
-  EXPECT_NE(auv::sim::run_direct_loop(s.scenario, s.fw).metrics.position_rms_after_transient_m,
-            base);
+  EXPECT_NE(
+      auv::sim::run_direct_loop(s.scenario, s.fw.controller).metrics.position_rms_after_transient_m,
+      base);
 }
 
 // The realistic mission flies over CAN with realistic thrusters: the survey spiral with the
@@ -253,13 +255,14 @@ TEST(CanRun, SurveyMissionFliesWithRealisticThrusters) {
   ASSERT_TRUE(auv::firmware::load_config(std::string(AUV_FW_CONFIG_DIR) + "/auv-fw-realistic.toml",
                                          s.fw, err))
       << err;
-  const CanRunResult r = auv::sim::can_node::run_one_process(*l.config, s.node, s.fw, {});
+  const CanRunResult r = auv::sitl::run_one_process(*l.config, s.node, s.fw, {});
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_EQ(r.missed_steps, 0U);
   EXPECT_LT(r.position_rms_m, 0.15);
   EXPECT_EQ(r.steps.back().firmware_mode, 3U);  // still tracking at the end
   const auv::sim::FeasibilityReport f = auv::sim::analyse_feasibility(
-      *l.config, auv::sim::thruster_set(s.fw, "realistic"), s.node.start_trajectory_at_s);
+      *l.config, auv::sim::thruster_set(s.fw.allocation, s.fw.thruster_names, "realistic"),
+      s.node.start_trajectory_at_s);
   ASSERT_TRUE(f.valid);
   EXPECT_LT(f.peak_share, 0.5);
 }
@@ -390,7 +393,7 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
   const fs::path dir = temp_dir("replay");
   auv::sim::can_node::CanRunOptions opt;
   opt.log_path = (dir / "traffic.log").string();
-  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, opt);
+  const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, opt);
   ASSERT_TRUE(r.ok) << r.error;
 
   auv::hal::CandumpReplayBus replay;

@@ -13,8 +13,9 @@
 #include "auv/firmware/config.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
-#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/sim/vehicle_thrusters.hpp"
+#include "auv/sitl/one_process_run.hpp"
 
 namespace {
 
@@ -43,7 +44,7 @@ RunSetup load(const std::string& scenario, const std::vector<std::string>& overr
 }
 
 double direct_rms(const RunSetup& s) {
-  const auv::sim::DirectLoopResult d = auv::sim::run_direct_loop(s.scenario, s.fw);
+  const auv::sim::DirectLoopResult d = auv::sim::run_direct_loop(s.scenario, s.fw.controller);
   EXPECT_TRUE(d.ok) << d.error;
   return d.metrics.position_rms_after_transient_m;
 }
@@ -58,7 +59,7 @@ TEST(NavClosedLoop, SpiralTs50WithThreeHertzDvl) {
   for (int seed = 1; seed <= kSeeds; ++seed) {
     RunSetup s = load("spiral_disturbed_ts50.toml");
     s.node.noise_seed = static_cast<std::uint64_t>(seed);
-    const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+    const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {});
     ASSERT_TRUE(r.ok) << r.error;
     EXPECT_EQ(r.missed_steps, 0U);
     const double ideal = direct_rms(s);
@@ -77,7 +78,7 @@ TEST(NavClosedLoop, OtherGstaLawsWithinFiveCentimetres) {
        {auv::control::ControllerKind::kNominalGsta, auv::control::ControllerKind::kFullModelGsta}) {
     RunSetup s = load("spiral_disturbed_ts50.toml");
     s.fw.controller.kind = kind;
-    const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+    const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {});
     ASSERT_TRUE(r.ok) << r.error;
     EXPECT_LT(r.position_rms_m, 0.05) << static_cast<int>(kind);
   }
@@ -89,7 +90,7 @@ TEST(NavClosedLoop, TenSecondDvlDropoutKeepsTracking) {
   RunSetup s = load("spiral_disturbed_ts50.toml");
   s.node.dvl_dropout_start_s = 15.0;
   s.node.dvl_dropout_end_s = 25.0;
-  const CanRunResult r = auv::sim::can_node::run_one_process(s.scenario, s.node, s.fw, {});
+  const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {});
   ASSERT_TRUE(r.ok) << r.error;
   for (const auto& step : r.steps) {
     EXPECT_NE(step.firmware_mode, 4U) << "failsafe at t = " << step.t_s;

@@ -13,6 +13,7 @@
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/sitl/one_process_run.hpp"
 
 namespace {
 
@@ -391,14 +392,14 @@ TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
   ASSERT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, node, error))
       << error;
   const auv::sim::can_node::CanRunOptions options;
-  const auto reference = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  const auto reference = auv::sitl::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(reference.ok) << reference.error;
 
   node.free_running[0] = true;
   node.free_running_offset_ms = 5'000.0;
   const double validity_to_frame_ms = (node.dvl_ping_ms - node.tick_ms) / 2.0 + node.dvl.latency_ms;
   fw.time.stamp[0] = {auv::firmware::StampSource::kReceive, validity_to_frame_ms};
-  const auto stamped = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  const auto stamped = auv::sitl::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(stamped.ok) << stamped.error;
   EXPECT_GT(stamped.free_running_samples, 0U);
   EXPECT_EQ(stamped.steps.back().firmware_mode, 3U);  // tracking
@@ -407,7 +408,7 @@ TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
   EXPECT_LT(stamped.estimation.velocity_rms_m_s, 1.5 * reference.estimation.velocity_rms_m_s);
 
   fw.time.stamp[0].receive_latency_ms = node.dvl.latency_ms;
-  const auto late = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  const auto late = auv::sitl::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(late.ok) << late.error;
   EXPECT_GT(late.estimation.velocity_rms_m_s, 10.0 * reference.estimation.velocity_rms_m_s);
 }
@@ -427,7 +428,7 @@ TEST(SimCanNodeAuthority, HandshakeAndMacsEndToEnd) {
   ASSERT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, node, error))
       << error;
   const auv::sim::can_node::CanRunOptions options;
-  const auto plain = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  const auto plain = auv::sitl::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(plain.ok) << plain.error;
   EXPECT_EQ(plain.steps.back().firmware_mode, 3U);  // tracking
 
@@ -436,7 +437,7 @@ TEST(SimCanNodeAuthority, HandshakeAndMacsEndToEnd) {
   fw.authority.key = key;
   node.authenticated = true;
   node.mac_key = key;
-  const auto sealed = auv::sim::can_node::run_one_process(*sl.config, node, fw, options);
+  const auto sealed = auv::sitl::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(sealed.ok) << sealed.error;
   EXPECT_EQ(sealed.steps.back().firmware_mode, 3U);
   EXPECT_EQ(sealed.missed_steps, 0U);
@@ -444,7 +445,7 @@ TEST(SimCanNodeAuthority, HandshakeAndMacsEndToEnd) {
 
   NodeConfig wrong = node;
   wrong.mac_key[3] ^= 0x10U;
-  const auto refused = auv::sim::can_node::run_one_process(*sl.config, wrong, fw, options);
+  const auto refused = auv::sitl::run_one_process(*sl.config, wrong, fw, options);
   EXPECT_GT(refused.steps.size(), 100U);
   for (const auto& st : refused.steps) {
     EXPECT_NE(st.firmware_mode, 2U);

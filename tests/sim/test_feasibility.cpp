@@ -8,13 +8,13 @@
 
 #include "auv/control/kinematics.hpp"
 #include "auv/control/reference.hpp"
-#include "auv/firmware/allocation.hpp"
-#include "auv/firmware/config.hpp"
 #include "auv/sim/disturbance.hpp"
 #include "auv/sim/feasibility.hpp"
-#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/plant.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/sim/vehicle_thrusters.hpp"
+#include "auv/vehicle/allocation.hpp"
+#include "auv/vehicle/description.hpp"
 
 namespace {
 
@@ -34,11 +34,12 @@ ScenarioConfig scenario(const std::string& name, const std::vector<std::string>&
   return *l.config;
 }
 
-auv::firmware::FirmwareConfig fw_config(const std::string& file) {
-  auv::firmware::FirmwareConfig fw;
+/// The vehicle description of a shipped auv-fw config (what the firmware allocates with).
+auv::vehicle::VehicleDescription fw_config(const std::string& file) {
+  auv::vehicle::VehicleDescription v;
   std::string err;
-  EXPECT_TRUE(auv::firmware::load_config(kFwDir + "/" + file, fw, err)) << err;
-  return fw;
+  EXPECT_TRUE(auv::vehicle::load_vehicle_description(kFwDir + "/" + file, v, err)) << err;
+  return v;
 }
 
 // Feeding the exact-tracking force (evaluated at every RK4 stage time) into the plant's own
@@ -89,7 +90,7 @@ TEST(Feasibility, PureDescentLoadsTheHeaveThrustersEqually) {
   const ScenarioConfig sc =
       scenario("spiral_undisturbed_ts50",
                {"trajectory.spiral.radius_m=0.0", "trajectory.spiral.descent_m_s=0.5"});
-  const auv::firmware::FirmwareConfig fw = fw_config("auv-fw.toml");
+  const auv::vehicle::VehicleDescription fw = fw_config("auv-fw.toml");
   const FeasibilityReport r = analyse_feasibility(sc, auv::sim::thruster_set(fw, "fw"), 0.0);
   ASSERT_TRUE(r.valid);
   const double f_w = 65.6 * 0.5 + 296.8 * 0.25 + 5.0;
@@ -108,15 +109,15 @@ TEST(Feasibility, PureDescentLoadsTheHeaveThrustersEqually) {
   EXPECT_TRUE(auv::sim::feasibility_warning(r).empty());
 }
 
-// The thruster set is the firmware allocator's: the same pseudo-inverse, and P F equals the
-// firmware's allocation wherever it does not saturate.
+// The thruster set is the allocator's the firmware runs (vehicle::ThrustAllocator): the same
+// pseudo-inverse, and P F equals the allocation wherever it does not saturate.
 TEST(Feasibility, ThrusterSetIsTheFirmwareAllocation) {
-  const auv::firmware::FirmwareConfig fw = fw_config("auv-fw.toml");
+  const auv::vehicle::VehicleDescription fw = fw_config("auv-fw.toml");
   const auv::sim::ThrusterSet set = auv::sim::thruster_set(fw, "fw");
-  const auv::firmware::ThrustAllocator alloc(fw.allocation);
+  const auv::vehicle::ThrustAllocator alloc(fw.allocation);
   ASSERT_EQ(set.pseudo_inverse.rows(), 8);
   const Vec4 f(300.0, -450.0, 120.0, 80.0);
-  const auv::firmware::AllocationResult a = alloc.allocate(f);
+  const auv::vehicle::AllocationResult a = alloc.allocate(f);
   ASSERT_EQ(a.saturated_mask, 0);
   const Eigen::VectorXd t = set.pseudo_inverse * f;
   for (Eigen::Index i = 0; i < 8; ++i) {

@@ -9,11 +9,9 @@
 
 #include "auv/control/kinematics.hpp"
 #include "auv/control/reference.hpp"
-#include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/socketcan_bus.hpp"
-#include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/runner.hpp"
 
@@ -24,10 +22,19 @@ TimeNs s_to_ns(double s) {
   return static_cast<TimeNs>(std::llround(s * 1e9));
 }
 
-/// Reference the firmware follows, as the simulator knows it: the scenario trajectory started at
-/// the scripted start-trajectory instant (zero before).
-CanRunStep make_row(const ScenarioConfig& sc, const NodeConfig& node, const SimCanNode& sim,
-                    TimeNs t_ns) {
+/// e' P^-1 e for a symmetric positive definite P; +inf when P is not (never inside a bound).
+template <int N>
+double nees(const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, N>& p) {
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(p);
+  if (llt.info() != Eigen::Success || !p.allFinite())
+    return std::numeric_limits<double>::infinity();
+  return e.dot(llt.solve(e));
+}
+
+}  // namespace
+
+CanRunStep make_step_row(const ScenarioConfig& sc, const NodeConfig& node, const SimCanNode& sim,
+                         TimeNs t_ns) {
   CanRunStep row;
   row.t_s = static_cast<double>(t_ns) * 1e-9;
   row.truth = sim.truth().pose;
@@ -45,7 +52,7 @@ CanRunStep make_row(const ScenarioConfig& sc, const NodeConfig& node, const SimC
   return row;
 }
 
-void compute_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
+void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
   double sum = 0.0, sum_d = 0.0, sum_yaw = 0.0;
   std::size_t n = 0, n_d = 0;
   r.position_max_m = 0.0;
@@ -73,31 +80,8 @@ void compute_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunRes
   r.estimation = compute_estimation_metrics(sc, node, r.steps);
 }
 
-/// e' P^-1 e for a symmetric positive definite P; +inf when P is not (never inside a bound).
-template <int N>
-double nees(const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N, N>& p) {
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(p);
-  if (llt.info() != Eigen::Success || !p.allFinite())
-    return std::numeric_limits<double>::infinity();
-  return e.dot(llt.solve(e));
-}
-
-/// The firmware's estimate of one step, recorded beside the truth.
-void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
-  row.has_estimate = true;
-  row.estimate << report.estimate.pose, report.estimate.body_vel;
-  row.has_covariance = report.estimate_has_covariance;
-  if (row.has_covariance)
-    row.covariance = report.estimate_covariance;
-}
-
-struct LogSetup {
-  hal::CandumpWriter writer;
-  std::unique_ptr<hal::LoggingCanBus> bus;
-};
-
-bool open_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
-              TimeNs epoch_ns, LogSetup& log, std::string& error) {
+bool open_traffic_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
+                      TimeNs epoch_ns, TrafficLog& log, std::string& error) {
   if (path.empty())
     return true;
   if (!log.writer.open(path, error)) {
@@ -108,21 +92,19 @@ bool open_log(const std::string& path, hal::CanBus& inner, const std::string& if
   return true;
 }
 
-}  // namespace
-
 EstimationMetrics compute_estimation_metrics(const ScenarioConfig& scenario, const NodeConfig& node,
                                              const std::vector<CanRunStep>& steps) {
   EstimationMetrics m;
-  firmware::NavVector sum_sq = firmware::NavVector::Zero();
+  StateVector sum_sq = StateVector::Zero();
   double nees_sum = 0.0;
   std::size_t in_full = 0, in_pos = 0, in_vel = 0;
   for (const CanRunStep& s : steps) {
     if (!s.tracking || !s.has_estimate ||
         s.t_s - node.start_trajectory_at_s < scenario.sim.transient_s)
       continue;
-    firmware::NavVector truth;
+    StateVector truth;
     truth << s.truth, s.truth_body_vel;
-    firmware::NavVector e = s.estimate - truth;
+    StateVector e = s.estimate - truth;
     e(3) = control::wrap_pi(e(3));
     sum_sq += e.cwiseAbs2();
     ++m.samples;
@@ -154,77 +136,8 @@ EstimationMetrics compute_estimation_metrics(const ScenarioConfig& scenario, con
   return m;
 }
 
-CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
-                             firmware::FirmwareConfig fw, const CanRunOptions& options) {
-  CanRunResult result;
-  const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
-  if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
-    result.error = "firmware loop.period_ms (" + std::to_string(fw.loop.period_ms) +
-                   ") differs from the scenario's sample period (" +
-                   std::to_string(scenario.sim.sample_period_s * 1e3) + " ms)";
-    return result;
-  }
-  if (period_ns % s_to_ns(node.tick_ms * 1e-3) != 0) {
-    result.error = "the scenario's sample period is not a whole number of clock.tick_ms";
-    return result;
-  }
-  fw.trajectory = scenario.trajectory;
-
-  hal::VirtualBusConfig vcfg;
-  vcfg.max_nodes = 2;
-  hal::VirtualBus vbus(vcfg);
-  hal::VirtualBusNode* sim_port = vbus.attach();
-  hal::VirtualBusNode* fw_port = vbus.attach();
-  LogSetup log;
-  if (!open_log(options.log_path, *sim_port, "vcan0", 0, log, result.error))
-    return result;
-  hal::CanBus& sim_bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : *sim_port;
-
-  SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
-  firmware::FirmwareLoop loop(fw, *fw_port);
-  // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
-  // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
-  sim.set_release_clock([&vbus, &log](TimeNs release_ns) {
-    vbus.set_time_ns(release_ns);
-    if (log.bus)
-      log.bus->set_time_ns(release_ns);
-  });
-  loop.set_lockstep_bus_stamps(true);
-
-  const std::size_t n = sample_count(scenario.sim);
-  result.steps.reserve(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const TimeNs t = static_cast<TimeNs>(k) * period_ns;
-    vbus.set_time_ns(t);
-    if (log.bus)
-      log.bus->set_time_ns(t);
-    const auto idx = static_cast<std::uint32_t>(k);
-    sim.emit(t, true, idx);
-    const firmware::PollResult pr = loop.poll(true);
-    if (pr.sync) {
-      loop.step(pr.sync_time_ns, pr.sync_step_index);
-    } else {
-      ++result.missed_steps;
-    }
-    if (!sim.receive(t, idx))
-      ++result.missed_steps;
-    result.steps.push_back(make_row(scenario, node, sim, t));
-    add_estimate(loop.last(), result.steps.back());
-    if (!sim.truth().pose.allFinite())
-      break;
-    sim.advance_to(t + period_ns);
-  }
-  log.writer.flush();
-  result.frames_sent = sim.counters().frames_sent;
-  result.setpoint_frames = sim.counters().setpoint_frames;
-  result.free_running_samples = sim.counters().free_running_samples;
-  compute_metrics(scenario, node, result);
-  result.ok = true;
-  return result;
-}
-
 CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& node,
-                           const firmware::AllocationConfig& geometry,
+                           const vehicle::AllocationConfig& geometry,
                            const CanRunOptions& options) {
   CanRunResult result;
   hal::SocketCanBus sock;
@@ -236,9 +149,9 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   }
   const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
   const TimeNs epoch = options.realtime ? hal::monotonic_ns() : 0;
-  LogSetup log;
-  if (!open_log(options.log_path, sock, options.interface, hal::realtime_ns() - hal::monotonic_ns(),
-                log, result.error)) {
+  TrafficLog log;
+  if (!open_traffic_log(options.log_path, sock, options.interface,
+                        hal::realtime_ns() - hal::monotonic_ns(), log, result.error)) {
     return result;
   }
   hal::CanBus& bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : sock;
@@ -263,7 +176,7 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
       sim.receive(t, 0xFFFFFFFFU);
       sim.emit(t, false, 0);
       if (t >= next_row) {
-        result.steps.push_back(make_row(scenario, node, sim, t));
+        result.steps.push_back(make_step_row(scenario, node, sim, t));
         next_row += period_ns;
       }
       sim.advance_to(t + tick);
@@ -300,7 +213,7 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
       }
       if (!answered)
         ++result.missed_steps;
-      result.steps.push_back(make_row(scenario, node, sim, t));
+      result.steps.push_back(make_step_row(scenario, node, sim, t));
       if (!sim.truth().pose.allFinite())
         break;
       sim.advance_to(t + period_ns);
@@ -313,7 +226,7 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   result.time_sync_counters = sim.time_sync().counters();
   result.unsynchronized_samples = sim.counters().unsynchronized_samples;
   result.free_running_samples = sim.counters().free_running_samples;
-  compute_metrics(scenario, node, result);
+  compute_run_metrics(scenario, node, result);
   result.ok = true;
   return result;
 }

@@ -44,7 +44,7 @@ double wrap_two_pi(double a) {
 }  // namespace
 
 SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
-                       const firmware::AllocationConfig& geometry, hal::CanBus& bus,
+                       const vehicle::AllocationConfig& geometry, hal::CanBus& bus,
                        TimeNs bus_epoch_ns, const NodeClock& clock)
     : scenario_(scenario),
       cfg_(node),
@@ -406,7 +406,7 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       continue;
     }
     if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
-      if (sp->group < firmware::kSetpointFrames) {
+      if (sp->group < vehicle::kSetpointFrames) {
         ++counters_.setpoint_frames;
         for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
           const std::size_t t = sp->group * proto::kThrustersPerSetpointFrame + i;

@@ -15,7 +15,7 @@
 // acceleration) are not part of it.
 //
 // The thrusters come in as the allocation's unconstrained map t = P F and the limits max_i
-// (firmware_thrusters.hpp builds them from an auv-fw config through firmware::ThrustAllocator,
+// (vehicle_thrusters.hpp builds them from the vehicle description through vehicle::ThrustAllocator,
 // the allocation the firmware runs). Host code (allocates); pure otherwise.
 #pragma once
 

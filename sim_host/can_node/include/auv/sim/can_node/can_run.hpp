@@ -1,20 +1,28 @@
-// Runs of the simulator over CAN: the one-process run (simulator node and FirmwareLoop on the
-// in-process virtual bus, lock-step) and the simulator side of two-process runs over SocketCAN
-// (lock-step Sync master, or its own real-time clock). Host code.
+// Runs of the simulator over CAN: the simulator side of two-process runs over SocketCAN
+// (lock-step Sync master, or its own real-time clock) against auv-fw in another process, and the
+// pieces every CAN run shares (its options, per-step rows and metrics, traffic log, CSV). The
+// one-process run, which also hosts the firmware, is sitl/'s (auv/sitl/one_process_run.hpp): this
+// library never links the firmware. Host code.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/candump_log.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/scenario.hpp"
 
 namespace auv::sim::can_node {
+
+/// A state estimate [x y z psi u v w r] and its covariance, in that order (the firmware's
+/// StepReport::estimate layout).
+using StateVector = Eigen::Matrix<double, 8, 1>;
+using StateCovariance = Eigen::Matrix<double, 8, 8>;
 
 struct CanRunOptions {
   std::string interface = "virtual";  ///< "virtual" = one process; else SocketCAN name
@@ -41,10 +49,10 @@ struct CanRunStep {
   /// The firmware's state estimate after its step at t_s, [x y z psi u v w r] (FirmwareLoop
   /// StepReport::estimate): known in the one-process run only (not on the wire).
   bool has_estimate = false;
-  firmware::NavVector estimate = firmware::NavVector::Zero();
+  StateVector estimate = StateVector::Zero();
   /// Its covariance (StepReport::estimate_covariance) when the estimator gives one.
   bool has_covariance = false;
-  firmware::NavCovariance covariance = firmware::NavCovariance::Zero();
+  StateCovariance covariance = StateCovariance::Zero();
 };
 
 /// Two-sided 95 % bounds of a chi-square variable: P(X < lower) = P(X > upper) = 0.025.
@@ -93,15 +101,32 @@ struct CanRunResult {
   std::uint64_t free_running_samples = 0;
 };
 
-/// The firmware runs inside this process on the virtual bus, in lock-step. The firmware's
-/// period must equal the scenario's Ts; its trajectory is replaced by the scenario's.
-CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
-                             firmware::FirmwareConfig fw, const CanRunOptions& options);
-
 /// The simulator side only, over SocketCAN; auv-fw runs as another process on the same bus.
+/// `geometry` is the thruster layout of the plant (the vehicle description auv-fw reads too).
 CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& node,
-                           const firmware::AllocationConfig& geometry,
-                           const CanRunOptions& options);
+                           const vehicle::AllocationConfig& geometry, const CanRunOptions& options);
+
+/// One row at sim time t_ns: the node's truth, setpoints and last seen firmware mode, and the
+/// reference the firmware follows as the simulator knows it (the scenario trajectory started at
+/// the scripted start-trajectory instant, zero before) with the error to it.
+CanRunStep make_step_row(const ScenarioConfig& scenario, const NodeConfig& node,
+                         const SimCanNode& sim, TimeNs t_ns);
+
+/// Fills r's position, yaw and estimation metrics from r.steps (the window as described at
+/// CanRunResult).
+void compute_run_metrics(const ScenarioConfig& scenario, const NodeConfig& node, CanRunResult& r);
+
+/// The candump log of a run's traffic: after open_traffic_log(), `bus` (when set) is the run's
+/// bus, logging everything sent and received through it; without a path nothing is logged and
+/// the run uses its bus directly.
+struct TrafficLog {
+  hal::CandumpWriter writer;
+  std::unique_ptr<hal::LoggingCanBus> bus;
+};
+/// Opens `path` (nothing when empty) and wraps `inner`, naming the interface `iface` in the log
+/// with time stamps offset by `epoch_ns`. false with a message naming the path on failure.
+bool open_traffic_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
+                      TimeNs epoch_ns, TrafficLog& log, std::string& error);
 
 /// Writes the steps as CSV (columns in docs/firmware.md, "can_steps.csv"); estimate and standard
 /// deviation fields are empty where unknown. false with a message on an I/O error.

@@ -26,8 +26,6 @@
 #include <functional>
 #include <random>
 
-#include "auv/firmware/allocation.hpp"
-#include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/protocol.hpp"
@@ -35,6 +33,7 @@
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/plant.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/vehicle/allocation.hpp"
 
 namespace auv::sim::can_node {
 
@@ -79,7 +78,7 @@ class SimCanNode {
  public:
   /// `geometry` is the thruster layout the plant has (normally the firmware config's).
   SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
-             const firmware::AllocationConfig& geometry, hal::CanBus& bus, TimeNs bus_epoch_ns,
+             const vehicle::AllocationConfig& geometry, hal::CanBus& bus, TimeNs bus_epoch_ns,
              const NodeClock& clock = {});
 
   /// Sends every frame due at or before sim time `t_ns`: released sensor frames, heartbeats,
@@ -100,9 +99,9 @@ class SimCanNode {
   TimeNs time_ns() const { return t_ns_; }
   TimeNs tick_ns() const { return tick_ns_; }
   const PlantState& truth() const { return plant_.state(); }
-  const firmware::ThrustVec& thrust_n() const { return thrust_n_; }
+  const vehicle::ThrustVec& thrust_n() const { return thrust_n_; }
   /// Setpoints as last received (before the ESC timeout), N.
-  const std::array<double, firmware::kMaxThrusters>& setpoints_n() const { return setpoint_n_; }
+  const std::array<double, vehicle::kMaxThrusters>& setpoints_n() const { return setpoint_n_; }
   const NodeCounters& counters() const { return counters_; }
   /// Last ControllerStatus seen (for logs): wire mode value.
   std::uint8_t firmware_mode() const { return fw_mode_; }
@@ -137,7 +136,7 @@ class SimCanNode {
 
   ScenarioConfig scenario_;
   NodeConfig cfg_;
-  firmware::ThrustAllocator geometry_;
+  vehicle::ThrustAllocator geometry_;
   hal::CanBus& bus_;
   TimeNs bus_epoch_ns_;
   TimeNs tick_ns_;
@@ -162,11 +161,11 @@ class SimCanNode {
   std::size_t pending_count_ = 0;
   std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
 
-  std::array<double, firmware::kMaxThrusters> setpoint_n_{};
-  std::array<bool, firmware::kSetpointFrames> group_armed_{};
-  std::array<TimeNs, firmware::kSetpointFrames> group_rx_ns_{};
-  std::array<bool, firmware::kSetpointFrames> group_seen_{};
-  firmware::ThrustVec thrust_n_;
+  std::array<double, vehicle::kMaxThrusters> setpoint_n_{};
+  std::array<bool, vehicle::kSetpointFrames> group_armed_{};
+  std::array<TimeNs, vehicle::kSetpointFrames> group_rx_ns_{};
+  std::array<bool, vehicle::kSetpointFrames> group_seen_{};
+  vehicle::ThrustVec thrust_n_;
 
   TimeNs next_heartbeat_ns_ = 0;
   TimeNs next_telemetry_ns_ = 0;

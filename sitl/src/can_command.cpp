@@ -1,4 +1,4 @@
-#include "auv/sim/can_node/can_command.hpp"
+#include "auv/sitl/can_command.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -12,11 +12,17 @@
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/feasibility.hpp"
-#include "auv/sim/firmware_thrusters.hpp"
 #include "auv/sim/scenario.hpp"
+#include "auv/sim/vehicle_thrusters.hpp"
+#include "auv/sitl/one_process_run.hpp"
 
-namespace auv::sim::app {
+namespace auv::sitl {
 namespace {
+
+namespace can_node = sim::can_node;
+using sim::DirectLoopResult;
+using sim::FeasibilityReport;
+using sim::ScenarioLoad;
 
 struct CanOptions {
   std::string scenario;
@@ -70,7 +76,7 @@ void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
 }
 
 int run_can(CanOptions o) {
-  const ScenarioLoad sl = load_scenario_file(o.scenario, o.overrides);
+  const ScenarioLoad sl = sim::load_scenario_file(o.scenario, o.overrides);
   if (!sl.config) {
     std::fprintf(stderr, "auv-sim can: %s\n", sl.error.c_str());
     return 2;
@@ -112,7 +118,7 @@ int run_can(CanOptions o) {
   ro.clock_offset_s = o.clock_offset_s;
   ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
   const can_node::CanRunResult r =
-      o.interface == "virtual" ? can_node::run_one_process(*sl.config, node, fw, ro)
+      o.interface == "virtual" ? run_one_process(*sl.config, node, fw, ro)
                                : can_node::run_socketcan(*sl.config, node, fw.allocation, ro);
   if (!r.ok) {
     std::fprintf(stderr, "auv-sim can: %s\n", r.error.c_str());
@@ -139,7 +145,7 @@ int run_can(CanOptions o) {
 
   // What the sensors and the CAN path cost: the same scenario and the firmware's controller
   // (kind, gains, Ts, h, Delta, model) in the direct lock-step loop, full true state every period.
-  const DirectLoopResult direct = run_direct_loop(*sl.config, fw);
+  const DirectLoopResult direct = sim::run_direct_loop(*sl.config, fw.controller);
   const std::string law(control::to_string(fw.controller.kind));
   if (direct.ok) {
     const double d = direct.metrics.position_rms_after_transient_m;
@@ -162,9 +168,10 @@ int run_can(CanOptions o) {
 
   print_estimation(r.estimation, o.interface == "virtual");
 
-  const FeasibilityReport feasibility =
-      analyse_feasibility(*sl.config, thruster_set(fw, o.fw_config), node.start_trajectory_at_s);
-  std::printf("%s", feasibility_summary_lines(feasibility).c_str());
+  const FeasibilityReport feasibility = sim::analyse_feasibility(
+      *sl.config, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),
+      node.start_trajectory_at_s);
+  std::printf("%s", sim::feasibility_summary_lines(feasibility).c_str());
 
   const can_node::TimeSyncReport& ts = r.time_sync;
   if (ts.following) {
@@ -193,7 +200,7 @@ int run_can(CanOptions o) {
               static_cast<unsigned long long>(r.free_running_samples));
   std::printf("log: %s\n", ro.log_path.c_str());
   std::printf("csv: %s\n", csv.c_str());
-  if (const std::string w = feasibility_warning(feasibility); !w.empty())
+  if (const std::string w = sim::feasibility_warning(feasibility); !w.empty())
     std::printf("%s\n", w.c_str());
   // A run whose scripted topside started the trajectory but whose firmware never tracked it
   // measured nothing: a failure, not a result (auv-fw's refusals say why).
@@ -248,4 +255,4 @@ void add_can_command(CLI::App& app, int* exit_code) {
   cmd->callback([opts, exit_code]() { *exit_code = run_can(*opts); });
 }
 
-}  // namespace auv::sim::app
+}  // namespace auv::sitl

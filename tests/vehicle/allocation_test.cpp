@@ -1,4 +1,4 @@
-#include "auv/firmware/allocation.hpp"
+#include "auv/vehicle/allocation.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,11 +8,11 @@
 namespace {
 
 using auv::control::Vec4;
-using auv::firmware::AllocationConfig;
-using auv::firmware::AllocationError;
-using auv::firmware::cyclops_default_allocation;
-using auv::firmware::SaturationStrategy;
-using auv::firmware::ThrustAllocator;
+using auv::vehicle::AllocationConfig;
+using auv::vehicle::AllocationError;
+using auv::vehicle::cyclops_default_allocation;
+using auv::vehicle::SaturationStrategy;
+using auv::vehicle::ThrustAllocator;
 
 constexpr double kBigThrust = 1e6;
 

@@ -1,14 +1,14 @@
-#include "auv/sim/firmware_thrusters.hpp"
+#include "auv/sim/vehicle_thrusters.hpp"
 
 #include <vector>
 
-#include "auv/firmware/allocation.hpp"
 #include "auv/sim/measurement.hpp"
 
 namespace auv::sim {
 
-ThrusterSet thruster_set(const firmware::FirmwareConfig& fw, const std::string& source) {
-  const firmware::ThrustAllocator allocator(fw.allocation);
+ThrusterSet thruster_set(const vehicle::AllocationConfig& geometry,
+                         const vehicle::ThrusterNames& names, const std::string& source) {
+  const vehicle::ThrustAllocator allocator(geometry);
   ThrusterSet set;
   set.source = source;
   const auto n = static_cast<Eigen::Index>(allocator.count());
@@ -16,21 +16,20 @@ ThrusterSet thruster_set(const firmware::FirmwareConfig& fw, const std::string& 
   set.max_thrust_n.resize(n);
   for (Eigen::Index i = 0; i < n; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    set.max_thrust_n(i) = fw.allocation.thrusters[u].max_thrust_n;
-    set.names.push_back(fw.thruster_names[u].empty() ? "thruster" + std::to_string(u)
-                                                     : fw.thruster_names[u]);
+    set.max_thrust_n(i) = geometry.thrusters[u].max_thrust_n;
+    set.names.push_back(names[u].empty() ? "thruster" + std::to_string(u) : names[u]);
   }
   return set;
 }
 
 DirectLoopResult run_direct_loop(const ScenarioConfig& scenario,
-                                 const firmware::FirmwareConfig& fw) {
+                                 const control::ControllerConfig& controller) {
   DirectLoopResult out;
-  control::ControllerConfig cfg = fw.controller;
+  control::ControllerConfig cfg = controller;
   cfg.dt_s = scenario.sim.sample_period_s;
   const control::ConfigError err = control::validate(cfg);
   if (err != control::ConfigError::kOk) {
-    out.error = "the firmware's controller at the scenario's Ts is refused by control::validate: " +
+    out.error = "the controller at the scenario's Ts is refused by control::validate: " +
                 std::string(control::to_string(err));
     return out;
   }

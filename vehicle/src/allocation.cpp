@@ -1,11 +1,11 @@
-#include "auv/firmware/allocation.hpp"
+#include "auv/vehicle/allocation.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 
-namespace auv::firmware {
+namespace auv::vehicle {
 namespace {
 
 constexpr double kUnitTolerance = 1e-6;
@@ -126,4 +126,4 @@ AllocationResult ThrustAllocator::allocate(const control::Vec4& force) const {
   return out;
 }
 
-}  // namespace auv::firmware
+}  // namespace auv::vehicle

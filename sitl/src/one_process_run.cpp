@@ -1,0 +1,107 @@
+#include "auv/sitl/one_process_run.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "auv/firmware/firmware_loop.hpp"
+#include "auv/hal/virtual_bus.hpp"
+#include "auv/sim/can_node/sim_can_node.hpp"
+#include "auv/sim/runner.hpp"
+
+namespace auv::sitl {
+namespace {
+
+using sim::ScenarioConfig;
+using sim::can_node::CanRunOptions;
+using sim::can_node::CanRunResult;
+using sim::can_node::CanRunStep;
+using sim::can_node::NodeConfig;
+using sim::can_node::SimCanNode;
+using sim::can_node::TimeNs;
+using sim::can_node::TrafficLog;
+
+TimeNs s_to_ns(double s) {
+  return static_cast<TimeNs>(std::llround(s * 1e9));
+}
+
+/// The firmware's estimate of one step, recorded beside the truth.
+void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
+  row.has_estimate = true;
+  row.estimate << report.estimate.pose, report.estimate.body_vel;
+  row.has_covariance = report.estimate_has_covariance;
+  if (row.has_covariance)
+    row.covariance = report.estimate_covariance;
+}
+
+}  // namespace
+
+CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
+                             firmware::FirmwareConfig fw, const CanRunOptions& options) {
+  CanRunResult result;
+  const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
+  if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
+    result.error = "firmware loop.period_ms (" + std::to_string(fw.loop.period_ms) +
+                   ") differs from the scenario's sample period (" +
+                   std::to_string(scenario.sim.sample_period_s * 1e3) + " ms)";
+    return result;
+  }
+  if (period_ns % s_to_ns(node.tick_ms * 1e-3) != 0) {
+    result.error = "the scenario's sample period is not a whole number of clock.tick_ms";
+    return result;
+  }
+  fw.trajectory = scenario.trajectory;
+
+  hal::VirtualBusConfig vcfg;
+  vcfg.max_nodes = 2;
+  hal::VirtualBus vbus(vcfg);
+  hal::VirtualBusNode* sim_port = vbus.attach();
+  hal::VirtualBusNode* fw_port = vbus.attach();
+  TrafficLog log;
+  if (!sim::can_node::open_traffic_log(options.log_path, *sim_port, "vcan0", 0, log, result.error))
+    return result;
+  hal::CanBus& sim_bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : *sim_port;
+
+  SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
+  firmware::FirmwareLoop loop(fw, *fw_port);
+  // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
+  // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
+  sim.set_release_clock([&vbus, &log](TimeNs release_ns) {
+    vbus.set_time_ns(release_ns);
+    if (log.bus)
+      log.bus->set_time_ns(release_ns);
+  });
+  loop.set_lockstep_bus_stamps(true);
+
+  const std::size_t n = sim::sample_count(scenario.sim);
+  result.steps.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const TimeNs t = static_cast<TimeNs>(k) * period_ns;
+    vbus.set_time_ns(t);
+    if (log.bus)
+      log.bus->set_time_ns(t);
+    const auto idx = static_cast<std::uint32_t>(k);
+    sim.emit(t, true, idx);
+    const firmware::PollResult pr = loop.poll(true);
+    if (pr.sync) {
+      loop.step(pr.sync_time_ns, pr.sync_step_index);
+    } else {
+      ++result.missed_steps;
+    }
+    if (!sim.receive(t, idx))
+      ++result.missed_steps;
+    result.steps.push_back(sim::can_node::make_step_row(scenario, node, sim, t));
+    add_estimate(loop.last(), result.steps.back());
+    if (!sim.truth().pose.allFinite())
+      break;
+    sim.advance_to(t + period_ns);
+  }
+  log.writer.flush();
+  result.frames_sent = sim.counters().frames_sent;
+  result.setpoint_frames = sim.counters().setpoint_frames;
+  result.free_running_samples = sim.counters().free_running_samples;
+  sim::can_node::compute_run_metrics(scenario, node, result);
+  result.ok = true;
+  return result;
+}
+
+}  // namespace auv::sitl

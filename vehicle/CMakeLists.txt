@@ -1,0 +1,18 @@
+# vehicle/: the vehicle described once for every program: the thruster geometry and its
+# allocation, the physical model parameters, and the reader of both from an auv-fw config's
+# [vehicle] and [[thrusters]]. Linked by the firmware and by the simulator; builds for the vehicle
+# computer. Depends on control/ (VehicleParams, Vec4) and hal/ (text files, the setpoint frame's
+# range), never on firmware/ or sim_host/.
+find_package(tomlplusplus 3 REQUIRED)
+
+add_library(auv_vehicle STATIC
+  src/allocation.cpp
+  src/description.cpp)
+target_include_directories(auv_vehicle PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(auv_vehicle PUBLIC auv_control auv_hal Eigen3::Eigen
+                      PRIVATE tomlplusplus::tomlplusplus)
+# The file that describes the vehicle when a program is given none: the shipped auv-fw config,
+# whose [vehicle] and [[thrusters]] every program reads through this library.
+target_compile_definitions(auv_vehicle PUBLIC
+  AUV_VEHICLE_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml")
+auv_warnings(auv_vehicle)
