@@ -39,10 +39,10 @@ struct NodeBench {
     node.arm_at_s = -1.0;
     node.start_trajectory_at_s = -1.0;
     sim = std::make_unique<SimCanNode>(
-        scenario, node, auv::firmware::cyclops_default_allocation(300.0), *sim_port, 0);
+        scenario, node, auv::vehicle::cyclops_default_allocation(300.0), *sim_port, 0);
   }
   void send_setpoints(bool armed, double thrust_n) {
-    for (std::uint8_t g = 0; g < auv::firmware::kSetpointFrames; ++g) {
+    for (std::uint8_t g = 0; g < auv::vehicle::kSetpointFrames; ++g) {
       proto::ThrusterSetpoints sp;
       sp.group = g;
       sp.armed = armed;
@@ -255,7 +255,7 @@ struct FollowBench {
   /// own: the node's clock is its own, `offset_ms` from the bus's (real time); else bus time.
   FollowBench(const NodeConfig& cfg, bool own, TimeNs offset_ms) : b(zero_latency(cfg)) {
     b.sim = std::make_unique<SimCanNode>(
-        b.scenario, b.node, auv::firmware::cyclops_default_allocation(300.0), *b.sim_port, 0,
+        b.scenario, b.node, auv::vehicle::cyclops_default_allocation(300.0), *b.sim_port, 0,
         auv::sim::can_node::NodeClock{own, offset_ms * kMs});
   }
 

@@ -96,15 +96,20 @@ TEST(VehicleDescription, RefusalsNameTheKey) {
             "config: vehicle.k_rr must be a number");
   EXPECT_EQ(refusal(replaced(text, "buoyancy_w_n = -5.0", "buoyancy_w_n = -5.0\nbuoyancy = 1")),
             "config: vehicle.buoyancy is not a known field");
-  EXPECT_EQ(refusal(replaced(text, "[vehicle]", "[vehicle_typo]")), "config: vehicle is missing");
+  EXPECT_EQ(refusal(replaced(text, "\n[vehicle]", "\n[vehicle_typo]")),
+            "config: vehicle is missing");
   EXPECT_EQ(refusal(replaced(text, "max_thrust_n = 400.0", "max_thrust_n = -5")),
             "config: thrusters[0].max_thrust_n must be > 0, got -5");
   EXPECT_EQ(refusal(replaced(text, "direction = [0.0, 0.0, 1.0]", "direction = [0.0, 0.6, 0.6]")),
             "config: thrusters[0].direction must be a unit vector, got length 0.848528");
   EXPECT_EQ(refusal(replaced(text, "name = \"heave_port\"", "name = \"heave_port\"\nrpm = 3")),
             "config: thrusters[0].rpm is not a known field");
-  EXPECT_NE(refusal(replaced(text, "[[thrusters]]", "[[thruster]]")).find("thrusters"),
-            std::string::npos);
+  std::string no_thrusters = text;
+  for (std::size_t at = no_thrusters.find("\n[[thrusters]]"); at != std::string::npos;
+       at = no_thrusters.find("\n[[thrusters]]")) {
+    no_thrusters.replace(at, 14, "\n[[thruster]]");
+  }
+  EXPECT_EQ(refusal(no_thrusters), "config: thrusters is missing");
   EXPECT_EQ(refusal("[vehicle\n").rfind("config: TOML syntax error at line 1", 0), 0U);
 }
 
@@ -125,7 +130,7 @@ TEST(VehicleDescription, RefusesAGeometryThatCannotProduceEveryForce) {
 // vehicle description.
 TEST(VehicleDescription, IgnoresTheFirmwaresTables) {
   const std::string text =
-      replaced(shipped_text("auv-fw.toml"), "[vehicle]", "[made_up]\nx = 1\n\n[vehicle]");
+      replaced(shipped_text("auv-fw.toml"), "\n[vehicle]", "\n[made_up]\nx = 1\n\n[vehicle]");
   VehicleDescription d;
   std::string error;
   EXPECT_TRUE(auv::vehicle::parse_vehicle_description(text, d, error)) << error;
