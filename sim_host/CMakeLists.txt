@@ -1,9 +1,9 @@
 # sim_host/: the host plant simulator. Library auv_sim (plant, disturbances, measurement model,
 # scenario files, lock-step runner, metrics, output writers, the vehicle's thrusters for the
 # reference feasibility), auv_sim_cli (the run and sweep subcommands) and, in can_node/, the CAN
-# node. Host-only (AUV_BUILD_SIM); links the same auv_control and auv_vehicle the firmware uses and
-# never the firmware itself: the auv-sim executable, whose `can` subcommand hosts the firmware, is
-# assembled in sitl/.
+# node. Host-only (AUV_BUILD_SIM); links the same auv_control and auv_vehicle as auv-fw and nothing
+# of auv-fw's own: the auv-sim executable, whose `can` subcommand runs auv-fw's loop in the same
+# process, is assembled in sitl/ (docs/architecture.md).
 find_package(tomlplusplus 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
 

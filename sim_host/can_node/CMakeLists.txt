@@ -1,6 +1,6 @@
 # sim_host/can_node/: the simulator's CAN side (sensor models, thruster ESCs, heartbeats,
 # scripted topside, lock-step Sync master) and its run against auv-fw over SocketCAN. The plant's
-# thrusters are the vehicle description's (vehicle/); the one-process run with the firmware and
+# thrusters are the vehicle description's (vehicle/); the one-process run with auv-fw's loop and
 # the `auv-sim can` subcommand are sitl/'s.
 find_package(tomlplusplus 3 REQUIRED)
 
