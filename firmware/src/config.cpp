@@ -12,6 +12,7 @@
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/text_file.hpp"
 #include "auv/vehicle/controller_schema.hpp"
+#include "auv/vehicle/description_toml.hpp"
 
 namespace auv::firmware {
 namespace {
@@ -29,8 +30,6 @@ std::string fmt_number(double v) {
   return os.str();
 }
 
-/// Largest thrust a ThrusterSetpoints frame carries.
-constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
 
 // Bounds of the keys (docs/firmware.md, "Configuration bounds"): what the code can represent
 // (every ms -> ns conversion stays far inside int64, every square of a sigma stays finite) and
@@ -40,7 +39,6 @@ constexpr double kMaxTimeoutMs = 600000.0;  ///< 10 min, as [sensors] and [heart
 constexpr double kMaxForceN = vehicle::kMaxForceN;
 constexpr double kMaxGain = 1.0e6;       ///< failsafe PD gains
 constexpr double kMaxNoise = 1.0e3;      ///< filter sigmas and thresholds (SI units)
-constexpr double kMaxLeverArmM = 100.0;  ///< thruster position from the CG
 constexpr cfg::Range kTimeout = closed(1.0, kMaxTimeoutMs);
 constexpr cfg::Range kNoise = closed(0.0, kMaxNoise);
 constexpr cfg::Range kSigma = open_lo(0.0, kMaxNoise);
@@ -278,89 +276,6 @@ const std::array<AuF, 4> kAuthority{
         nullptr),
 };
 
-// [vehicle]: the controllers' model (control::VehicleParams), the rows scenario files read as
-// [plant].
-void read_vehicle(cfg::Reader& r, control::VehicleParams& p) {
-  r.read("vehicle", p, {vehicle::vehicle_params_fields()});
-}
-
-using ThF = cfg::Field<ThrusterSpec>;
-const std::array<ThF, 4> kThruster{
-    ThF::number("x_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
-                [](auto& t) { return one(t.x_m); }),
-    ThF::number("y_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
-                [](auto& t) { return one(t.y_m); }),
-    ThF::array(
-        "direction", "", closed(-1.0, 1.0), [](auto& t) { return std::span<double>(t.direction); },
-        false),
-    ThF::number("max_thrust_n", "", open_lo(0.0, cfg::kNoBound),
-                [](auto& t) { return one(t.max_thrust_n); }),
-};
-using NameF = cfg::Field<std::string>;
-const std::array<NameF, 1> kThrusterName{
-    NameF::text("name", [](std::string& s) -> std::string& { return s; })};
-
-// [[thrusters]]: one table per thruster, then the geometry as a whole.
-void read_thrusters(cfg::Reader& r, FirmwareConfig& fw) {
-  if (!r.ok()) {
-    return;
-  }
-  const toml::node* n = r.node("thrusters");
-  if (n == nullptr) {
-    r.fail("thrusters", cfg::Problem::kMissing, "is missing");
-    return;
-  }
-  const auto* arr = n->as_array();
-  if (arr == nullptr || !arr->is_array_of_tables()) {
-    r.fail("thrusters", cfg::Problem::kWrongType, "must be an array of tables ([[thrusters]])");
-    return;
-  }
-  if (arr->empty() || arr->size() > kMaxThrusters) {
-    r.fail("thrusters", cfg::Problem::kOutOfRange,
-           "must list 1 to " + std::to_string(kMaxThrusters) + " thrusters, got " +
-               std::to_string(arr->size()));
-    return;
-  }
-  fw.allocation.count = arr->size();
-  for (std::size_t i = 0; i < arr->size(); ++i) {
-    const toml::table* t = (*arr)[i].as_table();
-    const std::string path = "thrusters[" + std::to_string(i) + "]";
-    ThrusterSpec& spec = fw.allocation.thrusters[i];
-    r.read_table(t, path, fw.thruster_names[i], {kThrusterName},
-                 {"x_m", "y_m", "direction", "max_thrust_n"});
-    r.read_table(t, path, spec, {kThruster}, {"name"});
-    if (!r.ok()) {
-      return;
-    }
-    if (spec.max_thrust_n > kSetpointRangeN) {
-      r.fail(path + ".max_thrust_n", cfg::Problem::kOutOfRange,
-             "must be <= " + fmt_number(kSetpointRangeN) + " (the setpoint frame's range), got " +
-                 cfg::format_number(spec.max_thrust_n));
-      return;
-    }
-    const double norm =
-        std::sqrt(spec.direction[0] * spec.direction[0] + spec.direction[1] * spec.direction[1] +
-                  spec.direction[2] * spec.direction[2]);
-    if (std::abs(norm - 1.0) > 1e-6) {
-      r.fail(path + ".direction", "must be a unit vector, got length " + fmt_number(norm));
-      return;
-    }
-  }
-  switch (validate(fw.allocation)) {
-    case AllocationError::kOk:
-      break;
-    case AllocationError::kRankDeficient:
-      r.fail("thrusters",
-             "cannot produce every generalized force F_u, F_v, F_w, T_r (allocation matrix "
-             "has rank < 4)");
-      break;
-    case AllocationError::kBadCount:
-    case AllocationError::kBadThruster:
-      r.fail("thrusters", "geometry refused");
-      break;
-  }
-}
-
 /// What the vehicle can physically do with its thrusters, per axis u, v, w, r: the largest
 /// generalized force (every thruster at its limit, signed to help), the terminal speed where the
 /// damping k q + k_qq q^2 balances it, and the acceleration from rest, F / m.
@@ -464,11 +379,11 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     r.read("time." + std::string(kSensorNames[i]), c.time.stamp[i], {kStamp});
   }
-  read_vehicle(r, c.controller.model);
+  vehicle::read_vehicle(r, c.controller.model);
   vehicle::read_controller(r, "controller", c.controller, true);
   vehicle::read_trajectory(r, "trajectory", c.trajectory);
   r.read("allocation", c, {kAllocation});
-  read_thrusters(r, c);
+  vehicle::read_thrusters(r, c.allocation, c.thruster_names);
   r.read("authority", c.authority, {kAuthority});
   if (r.ok()) {
     check_plausibility_against_vehicle(r, c);

@@ -98,4 +98,4 @@ set_tests_properties(hal_tool_exit_codes PROPERTIES LABELS "unit")
 # The schema-driven config layer and the shared controller/vehicle/trajectory tables.
 auv_add_gtest(NAME test_config_schema
   SOURCES test_config_schema.cpp
-  LIBS auv_hal_config auv_vehicle_schema)
+  LIBS auv_hal_config auv_vehicle)
