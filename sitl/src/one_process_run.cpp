@@ -4,6 +4,7 @@
 #include <string>
 
 #include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/lockstep.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/runner.hpp"
@@ -71,6 +72,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
       log.bus->set_time_ns(release_ns);
   });
   loop.set_lockstep_bus_stamps(true);
+  firmware::LockstepDriver driver(loop);  // the one lock-step driver (firmware/lockstep.hpp)
 
   const std::size_t n = sim::sample_count(scenario.sim);
   result.steps.reserve(n);
@@ -81,10 +83,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
       log.bus->set_time_ns(t);
     const auto idx = static_cast<std::uint32_t>(k);
     sim.emit(t, true, idx);
-    const firmware::PollResult pr = loop.poll(true);
-    if (pr.sync) {
-      loop.step(pr.sync_time_ns, pr.sync_step_index);
-    } else {
+    if (!driver.poll_and_step().stepped) {
       ++result.missed_steps;
     }
     if (!sim.receive(t, idx))

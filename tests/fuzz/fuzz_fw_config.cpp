@@ -10,6 +10,7 @@
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/lockstep.hpp"
 #include "auv/hal/protocol.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "fuzz_common.hpp"
@@ -25,6 +26,7 @@ void run_loop(const fw::FirmwareConfig& cfg) {
   hal::VirtualBusNode* vehicle = bus.attach();
   hal::VirtualBusNode* port = bus.attach();
   fw::FirmwareLoop loop(cfg, *port);
+  fw::LockstepDriver driver(loop);
   proto::TxCounters tx;
   // Whole ms periods as the simulator sends them (at least 1 ms).
   const double period_ms = std::round(cfg.loop.period_ms);
@@ -39,9 +41,7 @@ void run_loop(const fw::FirmwareConfig& cfg) {
     hb.state = proto::NodeState::kOperational;
     vehicle->send(tx.encode(hb).frame);
     vehicle->send(tx.encode(proto::Sync{k, t_ms}).frame);
-    const fw::PollResult r = loop.poll(true);
-    if (r.sync) {
-      loop.step(r.sync_time_ns, r.sync_step_index);
+    if (driver.poll_and_step().stepped) {
       ++steps;
     }
     AUV_FUZZ_CHECK(loop.counters().steps == steps);

@@ -1,7 +1,7 @@
 // The lock-step driver: one FirmwareLoop step per Sync frame, at the Sync's bus time (the
 // real-time driver beside it is run_realtime(), realtime.hpp). Every lock-step user goes through
-// it: auv-fw --lockstep (firmware/app/main.cpp), the tests' LoopBench and replay test, and (once
-// switched) the one-process `auv-sim can` run.
+// it: auv-fw --lockstep (firmware/app/main.cpp), the tests' LoopBench and replay test, and the
+// one-process `auv-sim can` run (sitl/src/one_process_run.cpp).
 //
 // poll_and_step() is one attempt:
 //   1. poll(stop_at_sync = true) until a Sync was read, the bus is empty, or kMaxPollsPerAttempt
@@ -13,7 +13,7 @@
 //      stays untouched, so the frames of a run are deterministic.
 // Frames read before the Sync belong to its step (docs/firmware.md, "Lock-step time").
 //
-// Use from a one-process run (can_run.cpp), per simulation step k at time t:
+// Use from a one-process run (sitl/src/one_process_run.cpp), per simulation step k at time t:
 //   firmware::LockstepDriver driver(loop);           // once, after the loop
 //   sim.emit(t, true, k);                            // sensors, then Sync(t)
 //   if (!driver.poll_and_step().stepped) ++missed;   // the firmware's step for t
