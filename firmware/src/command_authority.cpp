@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "auv/hal/clock.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace auv::firmware {
 namespace {

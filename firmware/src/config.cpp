@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "auv/hal/config_schema.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/text_file.hpp"
 #include "auv/vehicle/controller_schema.hpp"
 #include "auv/vehicle/description_toml.hpp"
@@ -30,15 +30,14 @@ std::string fmt_number(double v) {
   return os.str();
 }
 
-
 // Bounds of the keys (docs/firmware.md, "Configuration bounds"): what the code can represent
 // (every ms -> ns conversion stays far inside int64, every square of a sigma stays finite) and
 // what a hovering AUV can do, with a wide margin. The controller's, the vehicle's and the
 // trajectory's are shared with scenario files (auv/vehicle/controller_schema.hpp).
 constexpr double kMaxTimeoutMs = 600000.0;  ///< 10 min, as [sensors] and [heartbeat]
 constexpr double kMaxForceN = vehicle::kMaxForceN;
-constexpr double kMaxGain = 1.0e6;       ///< failsafe PD gains
-constexpr double kMaxNoise = 1.0e3;      ///< filter sigmas and thresholds (SI units)
+constexpr double kMaxGain = 1.0e6;   ///< failsafe PD gains
+constexpr double kMaxNoise = 1.0e3;  ///< filter sigmas and thresholds (SI units)
 constexpr cfg::Range kTimeout = closed(1.0, kMaxTimeoutMs);
 constexpr cfg::Range kNoise = closed(0.0, kMaxNoise);
 constexpr cfg::Range kSigma = open_lo(0.0, kMaxNoise);

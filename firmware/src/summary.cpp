@@ -2,7 +2,7 @@
 
 #include <cinttypes>
 
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/realtime.hpp"
 
 namespace auv::firmware {

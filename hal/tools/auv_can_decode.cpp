@@ -39,7 +39,7 @@
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 
 namespace {

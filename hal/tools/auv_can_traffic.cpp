@@ -18,7 +18,7 @@
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 #include "auv/hal/virtual_bus.hpp"
 

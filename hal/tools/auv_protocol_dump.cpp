@@ -4,7 +4,7 @@
 #include <cstdio>
 
 #include "auv/hal/cli.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace {
 using namespace auv::hal;

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "auv/firmware/config.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/feasibility.hpp"

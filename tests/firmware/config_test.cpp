@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string>
 
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 
 namespace {
 

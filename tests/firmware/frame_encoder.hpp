@@ -5,7 +5,7 @@
 #pragma once
 
 #include "auv/hal/can_bus.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace auv::firmware::test {
 

@@ -10,7 +10,7 @@
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/lockstep.hpp"
 #include "auv/hal/authority.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "frame_encoder.hpp"
 

@@ -17,7 +17,7 @@
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/clock.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/spsc_ring.hpp"
 #include "frame_encoder.hpp"
 

@@ -13,7 +13,7 @@
 #include <cstdint>
 
 #include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "fuzz_common.hpp"
 
 namespace hal = auv::hal;

@@ -11,7 +11,7 @@
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/lockstep.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "fuzz_common.hpp"
 

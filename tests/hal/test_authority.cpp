@@ -6,7 +6,7 @@
 
 #include "auv/hal/authority.hpp"
 #include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace {
 

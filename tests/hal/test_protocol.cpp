@@ -7,7 +7,7 @@
 #include <random>
 
 #include "auv/hal/crc8.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace {
 using namespace auv::hal;

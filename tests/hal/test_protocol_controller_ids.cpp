@@ -7,7 +7,7 @@
 #include <iterator>
 
 #include "auv/control/controller.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace {
 using namespace auv::hal;

@@ -12,7 +12,7 @@
 #include <string>
 #include <variant>
 
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace {
 using namespace auv::hal;

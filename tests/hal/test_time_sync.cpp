@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <random>
 
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/time_sync.hpp"
 
 namespace {

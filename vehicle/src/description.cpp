@@ -5,7 +5,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/text_file.hpp"
 #include "auv/vehicle/controller_schema.hpp"
 #include "auv/vehicle/description_toml.hpp"
@@ -69,8 +69,7 @@ void read_thruster_tables(cfg::Reader& r, AllocationConfig& allocation, Thruster
     const toml::table* t = (*arr)[i].as_table();
     const std::string path = "thrusters[" + std::to_string(i) + "]";
     ThrusterSpec& spec = allocation.thrusters[i];
-    r.read_table(t, path, names[i], {kThrusterName},
-                 {"x_m", "y_m", "direction", "max_thrust_n"});
+    r.read_table(t, path, names[i], {kThrusterName}, {"x_m", "y_m", "direction", "max_thrust_n"});
     r.read_table(t, path, spec, {kThruster}, {"name"});
     if (!r.ok()) {
       return;

@@ -4,7 +4,7 @@
 
 #include "auv/hal/crc8.hpp"
 #include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/virtual_bus.hpp"
 
 namespace {

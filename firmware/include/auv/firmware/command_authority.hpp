@@ -27,7 +27,7 @@
 #include <string_view>
 
 #include "auv/hal/authority.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/time.hpp"
 
 namespace auv::firmware {

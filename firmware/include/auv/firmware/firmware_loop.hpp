@@ -34,7 +34,7 @@
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
 #include "auv/hal/nonblocking.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace auv::firmware {
 

@@ -20,7 +20,7 @@
 #include <string_view>
 
 #include "auv/firmware/sensor_frontend.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 
 namespace auv::firmware {
 

@@ -46,7 +46,7 @@
 #include "auv/firmware/sensor_frontend.hpp"
 #include "auv/firmware/thruster_model.hpp"
 #include "auv/hal/nonblocking.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/time.hpp"
 
 namespace auv::firmware {

@@ -19,7 +19,7 @@
 #include <cstdint>
 
 #include "auv/hal/can_frame.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_codec.hpp"
 
 namespace auv::hal::proto {
 

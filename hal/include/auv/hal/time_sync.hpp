@@ -23,7 +23,7 @@
 
 #include <cstdint>
 
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 
 namespace auv::hal {
 

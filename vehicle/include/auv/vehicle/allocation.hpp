@@ -28,7 +28,7 @@
 #include <cstdint>
 
 #include "auv/control/types.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 
 namespace auv::vehicle {
 

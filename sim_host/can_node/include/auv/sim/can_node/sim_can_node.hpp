@@ -28,7 +28,7 @@
 
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/time.hpp"
 #include "auv/hal/time_sync.hpp"
 #include "auv/sim/can_node/node_config.hpp"
