@@ -30,7 +30,7 @@ struct NodeBench {
   auv::hal::VirtualBusNode* fw_port = bus.attach();
   auv::sim::ScenarioConfig scenario{};
   NodeConfig node{};
-  std::uint8_t counter = 0;
+  proto::TxCounters tx;
   std::unique_ptr<SimCanNode> sim;
   std::vector<std::uint16_t> dvl_sample_ms;
 
@@ -47,9 +47,8 @@ struct NodeBench {
       sp.group = g;
       sp.armed = armed;
       sp.thrust_n.fill(thrust_n);
-      fw_port->send(proto::encode(sp, counter).frame);
+      fw_port->send(tx.encode(sp).frame);
     }
-    counter = static_cast<std::uint8_t>((counter + 1U) % 16U);
   }
   /// Runs the node for `ms` milliseconds in 5 ms periods; counts frames by ID on the fw side and
   /// keeps the sample_time_ms of every DVL frame in arrival order.
@@ -245,7 +244,7 @@ struct FollowBench {
   std::vector<std::pair<TimeNs, std::uint16_t>> dvl;   ///< (arrival ms, sample_time)
   std::vector<std::pair<TimeNs, std::uint16_t>> ahrs;  ///< (arrival ms, sample_time)
   std::uint8_t seq = 0;
-  std::uint8_t ts_counter = 0;
+  proto::TxCounters tx;
 
   static NodeConfig zero_latency(NodeConfig c) {
     c.dvl.latency_ms = 0.0;
@@ -264,9 +263,8 @@ struct FollowBench {
       b.bus.set_time_ns(t);
       if (t % (500 * kMs) == 0) {
         const proto::TimeSync m{t > 0, seq, static_cast<std::uint64_t>((t - 500 * kMs) / 1000)};
-        b.fw_port->send(proto::encode(m, ts_counter).frame);
+        b.fw_port->send(tx.encode(m).frame);
         seq = static_cast<std::uint8_t>((seq + 1U) % 128U);
-        ts_counter = static_cast<std::uint8_t>((ts_counter + 1U) % 16U);
       }
       b.sim->receive(t, 0);
       b.sim->emit(t, false, 0);

@@ -114,11 +114,7 @@ void SimCanNode::send_frame(const hal::CanFrame& f) {
 
 template <typename M>
 void SimCanNode::send_now(const M& msg) {
-  const proto::MessageSpec* spec =
-      proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
-  std::uint8_t& counter = tx_counter_[spec == nullptr ? 0 : spec->id];
-  const proto::Encoded e = proto::encode(msg, counter);
-  counter = static_cast<std::uint8_t>((counter + 1U) % proto::kCounterModulo);
+  const proto::Encoded e = tx_.encode(msg);
   if (e.frame.len == 0) {
     ++counters_.tx_failures;
     return;
@@ -154,11 +150,7 @@ void SimCanNode::queue_sensor(const M& sampled, TimeNs sample_ns, double latency
   } else if (following_ && !time_synchronized(sample_ns)) {
     ++counters_.unsynchronized_samples;
   }
-  const proto::MessageSpec* spec =
-      proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
-  std::uint8_t& counter = tx_counter_[spec == nullptr ? 0 : spec->id];
-  const proto::Encoded e = proto::encode(msg, counter);
-  counter = static_cast<std::uint8_t>((counter + 1U) % proto::kCounterModulo);
+  const proto::Encoded e = tx_.encode(msg);
   if (e.frame.len == 0) {
     ++counters_.tx_failures;
     return;

@@ -28,7 +28,7 @@
 
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/time.hpp"
 #include "auv/hal/time_sync.hpp"
 #include "auv/sim/can_node/node_config.hpp"
@@ -160,7 +160,7 @@ class SimCanNode {
   std::array<double, 4> rate_hz_{};
   std::array<Pending, 128> pending_{};
   std::size_t pending_count_ = 0;
-  std::array<std::uint8_t, hal::kMaxStandardId + 1> tx_counter_{};
+  proto::TxCounters tx_;  ///< rolling counter per ID, advanced only by frames that came out
 
   std::array<double, vehicle::kMaxThrusters> setpoint_n_{};
   std::array<bool, vehicle::kSetpointFrames> group_armed_{};
