@@ -8,6 +8,7 @@
 #include "auv/control/kinematics.hpp"
 #include "auv/control/reference.hpp"
 #include "auv/control/tracking_controller.hpp"
+#include "auv/sim/error_window.hpp"
 
 namespace auv::sim {
 
@@ -84,40 +85,7 @@ ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerC
   return out;
 }
 
-double rms(const double sum_sq, const std::size_t n) {
-  return n == 0 ? kNaN : std::sqrt(sum_sq / static_cast<double>(n));
-}
-
-/// Accumulates error statistics over one time window.
-struct Window {
-  double start_s = 0.0;
-  std::size_t n = 0;
-  Vec4 sum_sq = Vec4::Zero();
-  Vec4 max_abs = Vec4::Zero();
-  double pos_sum_sq = 0.0;
-  double pos_max = 0.0;
-  bool nonfinite = false;
-
-  void add(const double t_s, const Vec4& e) {
-    if (t_s < start_s) {
-      return;
-    }
-    if (!e.allFinite()) {
-      nonfinite = true;
-      return;
-    }
-    ++n;
-    sum_sq += e.cwiseAbs2();
-    max_abs = max_abs.cwiseMax(e.cwiseAbs());
-    const double p2 = e.head<3>().squaredNorm();
-    pos_sum_sq += p2;
-    pos_max = std::max(pos_max, std::sqrt(p2));
-  }
-  double axis_rms(const Eigen::Index i) const { return nonfinite ? kNaN : rms(sum_sq[i], n); }
-  double axis_max(const Eigen::Index i) const { return nonfinite || n == 0 ? kNaN : max_abs[i]; }
-  double pos_rms() const { return nonfinite ? kNaN : rms(pos_sum_sq, n); }
-  double pos_maximum() const { return nonfinite || n == 0 ? kNaN : pos_max; }
-};
+using Window = ErrorWindow;
 
 }  // namespace
 
@@ -215,7 +183,7 @@ std::vector<ControllerMetrics> compute_metrics(const ScenarioConfig& scenario,
       a.rms_error_after_disturbance = disturbed ? after_disturbance.axis_rms(i) : kNaN;
       a.max_error_after_disturbance = disturbed ? after_disturbance.axis_max(i) : kNaN;
       a.control_tv_per_s = f_nonfinite || !(window_s > 0.0) ? kNaN : tv[i] / window_s;
-      a.control_rms = f_nonfinite ? kNaN : rms(f_sum_sq[i], f_n);
+      a.control_rms = f_nonfinite ? kNaN : ErrorWindow::rms(f_sum_sq[i], f_n);
     }
     all.push_back(m);
   }

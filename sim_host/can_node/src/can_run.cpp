@@ -13,6 +13,7 @@
 #include "auv/hal/clock.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
+#include "auv/sim/error_window.hpp"
 #include "auv/sim/runner.hpp"
 
 namespace auv::sim::can_node {
@@ -53,30 +54,24 @@ CanRunStep make_step_row(const ScenarioConfig& sc, const NodeConfig& node, const
 }
 
 void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
-  double sum = 0.0, sum_d = 0.0, sum_yaw = 0.0;
-  std::size_t n = 0, n_d = 0;
-  r.position_max_m = 0.0;
-  r.position_max_disturbed_m = 0.0;
+  // The direct loop's statistics (ErrorWindow) over the steps with the trajectory running and
+  // trajectory time >= transient_s; the disturbed window also from the disturbance's start.
+  ErrorWindow tracked;
+  tracked.start_s = -std::numeric_limits<double>::infinity();  // the step filter below decides
+  ErrorWindow disturbed;
+  disturbed.start_s = sc.disturbance.start_s;
   for (const CanRunStep& s : r.steps) {
     if (!s.tracking || s.t_s - node.start_trajectory_at_s < sc.sim.transient_s)
       continue;
-    const double e2 = s.error.head<3>().squaredNorm();
-    sum += e2;
-    sum_yaw += s.error(3) * s.error(3);
-    ++n;
-    r.position_max_m = std::max(r.position_max_m, std::sqrt(e2));
-    if (sc.disturbance.enabled && s.t_s >= sc.disturbance.start_s) {
-      sum_d += e2;
-      ++n_d;
-      r.position_max_disturbed_m = std::max(r.position_max_disturbed_m, std::sqrt(e2));
-    }
+    tracked.add(s.t_s, s.error);
+    if (sc.disturbance.enabled)
+      disturbed.add(s.t_s, s.error);
   }
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  r.position_rms_m = n > 0 ? std::sqrt(sum / static_cast<double>(n)) : nan;
-  r.yaw_rms_rad = n > 0 ? std::sqrt(sum_yaw / static_cast<double>(n)) : nan;
-  r.position_rms_disturbed_m = n_d > 0 ? std::sqrt(sum_d / static_cast<double>(n_d)) : nan;
-  if (n_d == 0)
-    r.position_max_disturbed_m = nan;
+  r.position_rms_m = tracked.pos_rms();
+  r.yaw_rms_rad = tracked.axis_rms(control::kDofYaw);
+  r.position_max_m = tracked.n > 0 ? tracked.pos_maximum() : 0.0;
+  r.position_rms_disturbed_m = disturbed.pos_rms();
+  r.position_max_disturbed_m = disturbed.pos_maximum();
   r.estimation = compute_estimation_metrics(sc, node, r.steps);
 }
 

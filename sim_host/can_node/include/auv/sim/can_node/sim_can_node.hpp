@@ -160,7 +160,7 @@ class SimCanNode {
   std::array<double, 4> rate_hz_{};
   std::array<Pending, 128> pending_{};
   std::size_t pending_count_ = 0;
-  proto::TxCounters tx_;  ///< rolling counter per ID, advanced only by frames that came out
+  hal::proto::TxCounters tx_;  ///< rolling counter per ID, advanced only by frames that came out
 
   std::array<double, vehicle::kMaxThrusters> setpoint_n_{};
   std::array<bool, vehicle::kSetpointFrames> group_armed_{};
