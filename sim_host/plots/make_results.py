@@ -137,6 +137,9 @@ ABLATIONS = [
 
 # Issue 10 item 4: the sweeps of sim_host/sweeps/ drawn as heat maps (spec stem, x key, y key,
 # x label, y label, title) and summarised as Monte Carlo tables (spec stem, what it draws), for
+# A map cell whose position RMS exceeds this tracked nothing (the spiral has a 1 m scale): named
+# apart from the runs whose state left the finite numbers, so "did not diverge" never hides it.
+LOST_RMS_M = 0.5
 # the laws of SWEEP_CONTROLLERS (every spec runs exactly these).
 SWEEP_DIR = os.path.join(REPO, "sim_host", "sweeps")
 SWEEP_CONTROLLERS = ["gsta_tde", "nominal_gsta", "gsta_known_inertia", "tdc"]
@@ -1060,7 +1063,13 @@ def map_range_text(m):
                              f"(case {khi})")
         n_div = sum(1 for cell in grid.cells.values()
                     if sweep_maps.value(cell[c], sweep_maps.RMS) is None)
-        parts.append(f"diverged in {n_div} cells")
+        parts.append(f"diverged (state not finite) in {n_div} cells")
+        lost = sorted(int(cell[c]["case"]) for cell in grid.cells.values()
+                      if (v := sweep_maps.value(cell[c], sweep_maps.RMS)) is not None
+                      and v > LOST_RMS_M)
+        parts.append(f"lost the trajectory (finite, but position RMS above {LOST_RMS_M:g} m) in "
+                     f"{len(lost)} cells" +
+                     (f" (cases {sweep_maps.case_ranges(lost)})" if lost else ""))
         out.append(f"- {LABEL[c]}: " + ", ".join(parts) + ".")
     return "\n".join(out)
 
