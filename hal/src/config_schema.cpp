@@ -358,4 +358,20 @@ void Reader::only(const std::string_view path, const std::initializer_list<std::
   }
 }
 
+bool parse_document(std::string_view text, toml::table& root, std::string& what) {
+  if (std::string bad = utf8_error(text); !bad.empty()) {
+    what = std::move(bad);
+    return false;
+  }
+  try {
+    root = toml::parse(text);
+  } catch (const toml::parse_error& e) {
+    const auto& where = e.source().begin;
+    what = "TOML syntax error at line " + std::to_string(where.line) + ", column " +
+           std::to_string(where.column) + ": " + std::string(e.description());
+    return false;
+  }
+  return true;
+}
+
 }  // namespace auv::hal::config

@@ -362,15 +362,17 @@ void flatten(const toml::table& t, const std::string& prefix, std::vector<std::s
 
 bool overrides_from_file(const std::string& path, std::vector<std::string>& out,
                          std::string& error) {
-  try {
-    const toml::table root = toml::parse_file(path);
-    flatten(root, "", out);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << path << ":" << e.source().begin.line << ": " << e.description();
-    error = os.str();
+  // Through hal's text file (UTF-8 checked) and cfg::parse_document, like every other TOML file.
+  std::string text;
+  if (!hal::read_text_file(path, text, error)) {
     return false;
   }
+  toml::table root;
+  if (!cfg::parse_document(text, root, error)) {
+    error = path + ": " + error;
+    return false;
+  }
+  flatten(root, "", out);
   return true;
 }
 

@@ -94,8 +94,8 @@ TEST(AuvSimCli, BadControllersAndFlagsExitTwo) {
 // Bad input from issue 12, each exit 2 with a message naming the problem, nothing run: an empty
 // scenario (it used to run the defaults and exit 0), durations of 4.4e53 s (undefined size_t
 // conversion), 1e300 s (exit 0 with a NaN RMS) and 1e7 s (std::bad_alloc, exit 134), a
-// directory, a binary file, invalid UTF-8 in a --set, and a firmware or node config that is a
-// directory; --help is 0.
+// directory, a binary file, invalid UTF-8 in a --set or a --set-file (toml++ never sees it), a
+// --set-file, a firmware or a node config that is a directory; --help is 0.
 TEST(AuvSimCli, BadInputExitsTwoWithTheReason) {
   const fs::path dir = fresh_dir("badinput");
   const fs::path empty = dir / "empty.toml";
@@ -116,6 +116,9 @@ TEST(AuvSimCli, BadInputExitsTwoWithTheReason) {
       {"run '" + binary.string() + "'" + out, "invalid UTF-8 at byte offset 6"},
       {"run '" + kScenario + "' --set \"$(printf 'description=\\377')\"" + out,
        "--set: invalid UTF-8"},
+      {"run '" + kScenario + "' --set-file '" + binary.string() + "'" + out,
+       "--set-file " + binary.string() + ": invalid UTF-8 at byte offset 6"},
+      {"run '" + kScenario + "' --set-file '" + dir.string() + "'" + out, "is a directory"},
       {"run '" + kScenario + "' --fw-config '" + dir.string() + "'" + out, "is a directory"},
       {"can '" + kScenario + "' --node-config '" + dir.string() + "'" + out_dir, "is a directory"},
       {"can '" + kScenario + "' --set sim.duration_s=1e7" + out_dir, "must be in (0, 3600]"},

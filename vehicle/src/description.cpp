@@ -116,18 +116,9 @@ void read_thrusters(cfg::Reader& r, AllocationConfig& allocation, ThrusterNames&
 bool parse_vehicle_description(std::string_view toml_text, VehicleDescription& out,
                                std::string& error) {
   error.clear();
-  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp).
-  if (const std::string bad = hal::utf8_error(toml_text); !bad.empty()) {
-    error = "config: " + bad;
-    return false;
-  }
   toml::table root;
-  try {
-    root = toml::parse(toml_text);
-  } catch (const toml::parse_error& e) {
-    const auto& where = e.source().begin;
-    error = "config: TOML syntax error at line " + std::to_string(where.line) + ", column " +
-            std::to_string(where.column) + ": " + std::string(e.description());
+  if (!cfg::parse_document(toml_text, root, error)) {
+    error = "config: " + error;
     return false;
   }
   VehicleDescription d;

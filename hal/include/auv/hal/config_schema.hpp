@@ -63,6 +63,12 @@ std::string toml_string(std::string_view s);
 /// `s` for an error message: bytes outside printable ASCII as \xHH.
 std::string printable(std::string_view s);
 
+/// Parses a whole TOML document: refuses invalid UTF-8 first (toml++ 3.3.0 must never see it,
+/// auv/hal/text_file.hpp), then parses. On failure returns false and sets `what` to
+/// "invalid UTF-8 at byte offset N" or "TOML syntax error at line L, column C: <description>";
+/// the caller prefixes its file's name or "config:".
+bool parse_document(std::string_view text, toml::table& root, std::string& what);
+
 enum class Kind : std::uint8_t {
   kNumber,   ///< one double
   kNumbers,  ///< a fixed-length array of doubles (span size), each in the range
