@@ -62,6 +62,11 @@ std::string_view stop_text(StopReason r) {
   return "unknown";
 }
 
+/// A string_view's length as printf's "%.*s" precision (names here are a few dozen characters).
+int width(std::string_view s) {
+  return static_cast<int>(s.size());
+}
+
 /// Appends to buf at len (snprintf semantics, never past size).
 __attribute__((format(printf, 4, 5))) void append(char* buf, std::size_t size, std::size_t& len,
                                                   const char* fmt, ...) {
@@ -88,7 +93,8 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
   append(buf, size, len, "auv-fw: t=%.3f s ", static_cast<double>(e.time_ns) * 1e-9);
   switch (e.kind) {
     case LoopEventKind::kModeChange:
-      append(buf, size, len, "mode %s -> %s", to_string(e.from).data(), to_string(e.to).data());
+      append(buf, size, len, "mode %.*s -> %.*s", width(to_string(e.from)),
+             to_string(e.from).data(), width(to_string(e.to)), to_string(e.to).data());
       if (e.to == Mode::kFailsafe) {
         append(buf, size, len, " (causes:");
         constexpr std::array<std::pair<std::uint8_t, const char*>, 4> kCauses{{
@@ -104,7 +110,8 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
         }
         for (std::size_t i = 0; i < kSensorCount; ++i) {
           if ((e.failed_sensors & (1U << i)) != 0) {
-            append(buf, size, len, " %s", to_string(static_cast<SensorId>(i)).data());
+            const std::string_view sensor = to_string(static_cast<SensorId>(i));
+            append(buf, size, len, " %.*s", width(sensor), sensor.data());
           }
         }
         if ((e.failed_sensors & kNavFailedBit) != 0) {
@@ -117,8 +124,8 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
       append(buf, size, len, "refused since the last report:");
       for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
         if (e.counts[i] != 0) {
-          append(buf, size, len, " %s %" PRIu32, to_string(static_cast<RejectCount>(i)).data(),
-                 e.counts[i]);
+          const std::string_view what = to_string(static_cast<RejectCount>(i));
+          append(buf, size, len, " %.*s %" PRIu32, width(what), what.data(), e.counts[i]);
         }
       }
       break;
@@ -129,8 +136,8 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              "telemetry of the old one forgotten");
       break;
     case LoopEventKind::kStop:
-      append(buf, size, len, "stop (%s): disarmed zero-thrust setpoints sent",
-             stop_text(e.stop).data());
+      append(buf, size, len, "stop (%.*s): disarmed zero-thrust setpoints sent",
+             width(stop_text(e.stop)), stop_text(e.stop).data());
       break;
   }
   return len;

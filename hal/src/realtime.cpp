@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 namespace auv::hal {
@@ -32,10 +33,20 @@ long locked_kib() {
   }
   char line[256];
   long kib = -1;
+  constexpr char kKey[] = "VmLck:";
   while (std::fgets(line, sizeof(line), f) != nullptr) {
-    if (std::sscanf(line, "VmLck: %ld kB", &kib) == 1) {
-      break;
+    if (std::strncmp(line, kKey, sizeof(kKey) - 1U) != 0) {
+      continue;
     }
+    // "VmLck:   <n> kB": a number that parses whole and fits, else unknown.
+    const char* digits = line + sizeof(kKey) - 1U;
+    char* end = nullptr;
+    errno = 0;
+    const long value = std::strtol(digits, &end, 10);
+    if (end != digits && errno == 0 && value >= 0) {
+      kib = value;
+    }
+    break;
   }
   std::fclose(f);
   return kib;

@@ -74,7 +74,7 @@ bool VirtualBusNode::receive(RxFrame& out) {
   return true;
 }
 
-VirtualBus::VirtualBus(VirtualBusConfig config) : config_(config) {
+VirtualBus::VirtualBus(const VirtualBusConfig& config) : config_(config) {
   nodes_.reserve(config_.max_nodes);
 }
 

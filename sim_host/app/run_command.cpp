@@ -46,6 +46,7 @@ std::string run_plots(const std::string& python, const std::string& dir) {
   const std::string script = env_or("AUV_SIM_PLOT_SCRIPT", AUV_SIM_PLOT_SCRIPT);
   std::vector<std::string> args = {python, script, dir};
   std::vector<char*> argv;
+  argv.reserve(args.size() + 1U);
   for (std::string& a : args) {
     argv.push_back(a.data());
   }

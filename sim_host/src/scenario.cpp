@@ -205,7 +205,7 @@ std::string stem_of(const std::string& path) {
   std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
   const std::size_t dot = base.find_last_of('.');
   if (dot != std::string::npos && dot != 0) {
-    base = base.substr(0, dot);
+    base.resize(dot);
   }
   return base;
 }

@@ -65,7 +65,7 @@ std::string stem_of(const std::string& path) {
   std::string base = fs::path(path).filename().string();
   const std::size_t dot = base.find_last_of('.');
   if (dot != std::string::npos && dot != 0) {
-    base = base.substr(0, dot);
+    base.resize(dot);
   }
   return base;
 }

@@ -60,7 +60,10 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   TrafficLog log;
   if (!sim::can_node::open_traffic_log(options.log_path, *sim_port, "vcan0", 0, log, result.error))
     return result;
-  hal::CanBus& sim_bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : *sim_port;
+  // The plant's bus: the logging wrapper when a log is open, else its port itself.
+  hal::CanBus* const sim_bus_ptr =
+      log.bus ? static_cast<hal::CanBus*>(log.bus.get()) : static_cast<hal::CanBus*>(sim_port);
+  hal::CanBus& sim_bus = *sim_bus_ptr;
 
   SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
   firmware::FirmwareLoop loop(fw, *fw_port);

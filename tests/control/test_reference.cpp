@@ -41,7 +41,8 @@ TEST(Reference, SpiralDerivativesMatchFiniteDifferences) {
   for (const HeadingMode mode : {HeadingMode::kConstant, HeadingMode::kTangent}) {
     cfg.spiral.heading_mode = mode;
     cfg.spiral.heading_rad = 0.3;
-    for (double t = 0.05; t < 8.0; t += 0.61) {
+    for (int k = 0; k < 14; ++k) {  // t = 0.05 s ... 7.98 s
+      const double t = 0.05 + 0.61 * k;
       expect_consistent_derivatives(cfg, t);
     }
   }
@@ -51,7 +52,8 @@ TEST(Reference, SpiralDerivativesMatchFiniteDifferences) {
 TEST(Reference, TangentHeadingFollowsHorizontalVelocity) {
   TrajectoryConfig cfg;
   cfg.spiral.heading_mode = HeadingMode::kTangent;
-  for (double t = 0.0; t < 6.0; t += 0.7) {
+  for (int k = 0; k < 9; ++k) {  // t = 0 s ... 5.6 s
+    const double t = 0.7 * k;
     const ReferenceSample r = sample_trajectory(cfg, t);
     EXPECT_NEAR(std::cos(r.pos(kDofYaw)) * r.vel(kDofY) - std::sin(r.pos(kDofYaw)) * r.vel(kDofX),
                 0.0, 1e-12);
@@ -86,6 +88,7 @@ TEST(Reference, DepthYawProfileHasKinksAndExactDerivatives) {
 // An unknown trajectory kind gives a non-finite sample, never a silently plausible one.
 TEST(Reference, UnknownKindGivesNonFiniteSample) {
   TrajectoryConfig cfg;
+  // NOLINTNEXTLINE(clang-analyzer-optin.core.EnumCastOutOfRange): the out-of-range kind is the test
   cfg.kind = static_cast<TrajectoryKind>(7);
   const ReferenceSample r = sample_trajectory(cfg, 1.0);
   EXPECT_FALSE(r.pos.allFinite());

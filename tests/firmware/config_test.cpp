@@ -185,7 +185,9 @@ std::string keys_without_max_thrust(const std::string& path) {
   std::ifstream in(path);
   std::string line, out;
   while (std::getline(in, line)) {
-    line = line.substr(0, line.find('#'));
+    if (const std::size_t hash = line.find('#'); hash != std::string::npos) {
+      line.resize(hash);
+    }
     while (!line.empty() && (line.back() == ' ' || line.back() == '\r')) {
       line.pop_back();
     }

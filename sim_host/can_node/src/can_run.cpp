@@ -154,7 +154,9 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
                         hal::realtime_ns() - hal::monotonic_ns(), log, result.error)) {
     return result;
   }
-  hal::CanBus& bus = log.bus ? static_cast<hal::CanBus&>(*log.bus) : sock;
+  // The bus the node talks on: the logging wrapper when a log is open, else the socket itself.
+  hal::CanBus* const bus_ptr = log.bus ? static_cast<hal::CanBus*>(log.bus.get()) : &sock;
+  hal::CanBus& bus = *bus_ptr;
   const auto stamp = [&]() {
     if (log.bus)
       log.bus->set_time_ns(hal::monotonic_ns());

@@ -51,9 +51,9 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s, scenario.initial),
       receiver_(proto::LinkReceiverConfig{8, true}),
       rng_(node.noise_seed),
+      rate_hz_{node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz},
       own_clock_offset_ns_(clock.own ? clock.offset_ns : 0),
       following_(clock.own && node.follow_time_sync) {
-  rate_hz_ = {node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz};
   thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
   // Turn-on biases: drawn once per run, from the same seeded generator as the noise.
   for (Eigen::Index i = 0; i < 3; ++i) {

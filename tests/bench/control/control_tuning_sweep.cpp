@@ -123,8 +123,9 @@ void sweep_mu() {
           cfg.gsta.mu1 = Vec4::Constant(mu1);
           cfg.gsta.mu2 = Vec4::Constant(mu2);
           char label[96];
-          std::snprintf(label, sizeof label, "%s Ts=%.2f h=%.1f mu1=%.1f mu2=%.1f",
-                        auv::control::to_string(kind).data(), ts, cfg.tde_delay_s, mu1, mu2);
+          const std::string_view name = auv::control::to_string(kind);
+          std::snprintf(label, sizeof label, "%.*s Ts=%.2f h=%.1f mu1=%.1f mu2=%.1f",
+                        static_cast<int>(name.size()), name.data(), ts, cfg.tde_delay_s, mu1, mu2);
           print(label, run(cfg, traj));
         }
       }
@@ -222,8 +223,10 @@ void print_gsta_laws(const char* tag, const Vec4& mu1, const Vec4& mu2) {
       cfg.gsta.mu1 = mu1;
       cfg.gsta.mu2 = mu2;
       const RunMetrics m = run(cfg, traj, sc.run);
-      std::printf(" | %s pos=%.4f yaw=%.4f tv=%6.0f%s", auv::control::to_string(kind).data(),
-                  m.rms_pos_m, m.rms_yaw_rad, m.force_tv_n_s, m.valid ? "" : " INVALID");
+      const std::string_view name = auv::control::to_string(kind);
+      std::printf(" | %.*s pos=%.4f yaw=%.4f tv=%6.0f%s", static_cast<int>(name.size()),
+                  name.data(), m.rms_pos_m, m.rms_yaw_rad, m.force_tv_n_s,
+                  m.valid ? "" : " INVALID");
     }
     std::printf("\n");
   }

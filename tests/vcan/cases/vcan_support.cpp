@@ -66,8 +66,7 @@ std::vector<hal::CandumpRecord> read_log(const std::string& path) {
 }
 
 Candump::Candump(const std::string& interface, const std::string& path)
-    : interface_(interface), path_(path) {
-  pid_ = fork();
+    : interface_(interface), path_(path), pid_(fork()) {
   if (pid_ == 0) {
     const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0) {

@@ -117,8 +117,8 @@ struct Field {
   WriteCustom write_custom = nullptr;
   std::string_view doc;  ///< kCustom: what the value is; kRenamed: the new key and its unit
 
-  static constexpr Field number(std::string_view key, std::string_view unit, Range r, Numbers get,
-                                Need need = Need::kDefault) {
+  static constexpr Field number(std::string_view key, std::string_view unit, const Range& r,
+                                Numbers get, Need need = Need::kDefault) {
     Field f;
     f.key = key;
     f.unit = unit;
@@ -128,8 +128,8 @@ struct Field {
     f.numbers = get;
     return f;
   }
-  static constexpr Field array(std::string_view key, std::string_view unit, Range r, Numbers get,
-                               bool broadcast, Need need = Need::kDefault) {
+  static constexpr Field array(std::string_view key, std::string_view unit, const Range& r,
+                               Numbers get, bool broadcast, Need need = Need::kDefault) {
     Field f = number(key, unit, r, get, need);
     f.kind = Kind::kNumbers;
     f.broadcast = broadcast;

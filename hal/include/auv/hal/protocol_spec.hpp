@@ -89,9 +89,22 @@ struct ValueTable {
 using SignalValues = std::array<double, kMaxSignals>;
 
 namespace detail {
+/// Nearest integer to `x`, halves away from zero (std::lround's rule, usable in constant
+/// expressions). Exact: truncation gives t, and x - t is the fractional part of x, which a double
+/// holds exactly, so no `x + 0.5` sum rounds 0.49999999999999994 up. Precondition: |x| < 2^63.
 constexpr std::int64_t round_half_away(double x) {
-  return x >= 0.0 ? static_cast<std::int64_t>(x + 0.5) : -static_cast<std::int64_t>(-x + 0.5);
+  const auto truncated = static_cast<std::int64_t>(x);
+  const double fraction = x - static_cast<double>(truncated);
+  if (fraction >= 0.5) {
+    return truncated + 1;
+  }
+  if (fraction <= -0.5) {
+    return truncated - 1;
+  }
+  return truncated;
 }
+static_assert(round_half_away(2.5) == 3 && round_half_away(-2.5) == -3);
+static_assert(round_half_away(0.49999999999999994) == 0 && round_half_away(-1.4) == -1);
 constexpr std::int64_t raw_bits_min(const SignalSpec& s) {
   return s.is_signed ? -(std::int64_t{1} << (s.length - 1U)) : 0;
 }

@@ -68,7 +68,7 @@ class VirtualBusNode final : public CanBus {
 
 class VirtualBus {
  public:
-  explicit VirtualBus(VirtualBusConfig config = {});
+  explicit VirtualBus(const VirtualBusConfig& config = {});
   VirtualBus(const VirtualBus&) = delete;
   VirtualBus& operator=(const VirtualBus&) = delete;
 
