@@ -29,7 +29,9 @@ extern "C" void on_signal(int) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
   CLI::App app{"auv-fw: GSTA+TDE trajectory-tracking firmware for a hovering AUV"};
   std::string config_path = AUV_FW_DEFAULT_CONFIG;
   std::string can_override;
@@ -169,4 +171,10 @@ int main(int argc, char** argv) {
     }
   }
   return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "auv-fw: internal error: %s\n", e.what());
+  return auv::hal::kExitFailure;
+} catch (...) {
+  std::fputs("auv-fw: internal error: unknown exception\n", stderr);
+  return auv::hal::kExitFailure;
 }

@@ -317,7 +317,9 @@ class SignalTable {
 };
 }  // namespace
 
-int main(int argc, char** argv) {
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
   CLI::App app{"Decode AUV CAN protocol frames (candump log or live SocketCAN) into named signals"};
   std::string log_path;
   std::string interface;
@@ -448,4 +450,10 @@ int main(int argc, char** argv) {
     return input_status;
   }
   return opt.fail_on_reject && decoder.total_rejected() != 0 ? kExitFailure : kExitOk;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "auv-can-decode: internal error: %s\n", e.what());
+  return auv::hal::kExitFailure;
+} catch (...) {
+  std::fputs("auv-can-decode: internal error: unknown exception\n", stderr);
+  return auv::hal::kExitFailure;
 }

@@ -177,7 +177,9 @@ class Generator {
 };
 }  // namespace
 
-int main(int argc, char** argv) {
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
   CLI::App app{"Generate AUV protocol traffic into a candump log or onto a SocketCAN interface"};
   std::string output;
   std::string live;
@@ -257,4 +259,10 @@ int main(int argc, char** argv) {
   std::printf("wrote %llu frames (%.2f s) to %s\n",
               static_cast<unsigned long long>(writer.written()), duration_s, output.c_str());
   return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "auv-can-traffic: internal error: %s\n", e.what());
+  return auv::hal::kExitFailure;
+} catch (...) {
+  std::fputs("auv-can-traffic: internal error: unknown exception\n", stderr);
+  return auv::hal::kExitFailure;
 }

@@ -69,7 +69,9 @@ Encoded encode_typed(const MessageSpec& spec, const SignalValues& values, std::u
 }
 }  // namespace
 
-int main(int argc, char** argv) {
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
   CLI::App app{"Print the AUV CAN protocol tables and sample frames as JSON"};
   bool no_samples = false;
   app.add_flag("--no-samples", no_samples, "tables only");
@@ -137,4 +139,10 @@ int main(int argc, char** argv) {
   }
   std::fputs("\n  ]\n}\n", stdout);
   return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "auv-protocol-dump: internal error: %s\n", e.what());
+  return auv::hal::kExitFailure;
+} catch (...) {
+  std::fputs("auv-protocol-dump: internal error: unknown exception\n", stderr);
+  return auv::hal::kExitFailure;
 }

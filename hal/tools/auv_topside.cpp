@@ -926,7 +926,9 @@ int parse_controller(const std::string& text, ControllerId& out) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
   CLI::App app{
       "auv-topside: operator console for auv-fw on a SocketCAN bus (arm, disarm, select, "
       "start, hold, status, watch). Exit: 0 ok, 1 refused / no acknowledgement / bus "
@@ -1128,4 +1130,10 @@ int main(int argc, char** argv) {
         cmd, [](const Telemetry& t) { return in_mode(t, {VehicleMode::kArmedHold}); }, deadline);
   }
   return report_command(opt, console, run, static_cast<double>(monotonic_ns() - t0) * 1e-9);
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "auv-topside: internal error: %s\n", e.what());
+  return auv::hal::kExitFailure;
+} catch (...) {
+  std::fputs("auv-topside: internal error: unknown exception\n", stderr);
+  return auv::hal::kExitFailure;
 }

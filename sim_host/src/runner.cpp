@@ -136,6 +136,7 @@ std::size_t sample_count(const SimSettings& sim) {
 
 ScenarioRun run_scenario(const ScenarioConfig& scenario, MeasurementModel& measurement) {
   std::vector<control::ControllerConfig> configs;
+  configs.reserve(scenario.sim.controllers.size());
   for (const control::ControllerKind kind : scenario.sim.controllers) {
     configs.push_back(controller_config(scenario, kind));
   }

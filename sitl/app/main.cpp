@@ -11,7 +11,9 @@
 #include "auv/sitl/can_command.hpp"
 #endif
 
-int main(int argc, char** argv) {
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
   CLI::App app{"auv-sim: host plant simulator for the AUV GSTA+TDE controller"};
   app.require_subcommand(1);
   int exit_code = 0;
@@ -25,4 +27,10 @@ int main(int argc, char** argv) {
     return rc;
   }
   return exit_code;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "auv-sim: internal error: %s\n", e.what());
+  return auv::hal::kExitFailure;
+} catch (...) {
+  std::fputs("auv-sim: internal error: unknown exception\n", stderr);
+  return auv::hal::kExitFailure;
 }
