@@ -16,7 +16,7 @@ constexpr std::size_t kMaxPrefault = 8U << 20U;  // 8 MiB: the default main-thre
 
 // Writes every page of a stack buffer so the kernel maps it now, not inside the loop.
 __attribute__((noinline)) void prefault(std::size_t bytes) {
-  constexpr std::size_t kChunk = 64U * 1024U;
+  constexpr std::size_t kChunk = std::size_t{64} * 1024U;
   unsigned char buffer[kChunk];
   std::memset(buffer, 0, sizeof(buffer));
   // Keep the writes: the compiler must assume the buffer is read here.

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "loop_harness.hpp"
 
 namespace {
@@ -251,7 +253,7 @@ TEST(FirmwareLoop, LoopTimingCarriesTheHeldStatisticsOncePerHeartbeat) {
   t.compute_max_ns = 4'800'300;
   b.loop().set_timing(t);
   const auto steps_per_heartbeat =
-      static_cast<int>(cfg.heartbeat.period_ms / cfg.loop.period_ms + 0.5);
+      static_cast<int>(std::lround(cfg.heartbeat.period_ms / cfg.loop.period_ms));
   ASSERT_GT(steps_per_heartbeat, 1);
   for (int i = 0; i < 2 * steps_per_heartbeat; ++i)
     ASSERT_TRUE(b.healthy_step());

@@ -5,7 +5,6 @@
 namespace {
 
 using auv::control::ControllerKind;
-using auv::firmware::Command;
 using auv::firmware::CommandKind;
 using auv::firmware::CommandResult;
 using auv::firmware::Mode;

@@ -196,7 +196,7 @@ class FirmwareLoop {
 
   std::array<Queued, kMaxQueuedMessages> queue_{};
   std::size_t queued_ = 0;
-  std::array<hal::proto::Command, kMaxQueuedCommands> commands_{};
+  std::array<hal::proto::Command, kMaxQueuedCommands> commands_;  ///< members' defaults (kHold)
   std::size_t commands_queued_ = 0;
   CoreInputs inputs_{};
 

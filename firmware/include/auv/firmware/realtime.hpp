@@ -38,7 +38,7 @@ RealtimeSetup setup_realtime(const RealtimeConfig& cfg, std::FILE* warn);
 
 /// Stack auv-fw's real-time set-up writes once (hal::RealtimeConfig::prefault_stack_bytes) so
 /// that the loop's deepest call never faults a stack page in: 512 KiB, far above the loop's use.
-inline constexpr std::size_t kPrefaultStackBytes = 512U * 1024U;
+inline constexpr std::size_t kPrefaultStackBytes = std::size_t{512} * 1024U;
 
 /// Fixed-bin histogram of durations: kBins bins of kBinNs (0.5 us) from 0 to 1 ms, and one
 /// overflow bin for everything longer. add() is O(1) and allocation-free (16 KiB, inline).

@@ -83,8 +83,9 @@ struct CoreInputs {
   std::array<CoreSample, kMaxCoreSamples> samples{};
   std::size_t sample_count = 0;
   /// Commands as decoded (hal/protocol.hpp: plain structs, with their MAC and freshness fields
-  /// for CommandAuthority).
-  std::array<hal::proto::Command, kMaxCoreCommands> commands{};
+  /// for CommandAuthority). No `{}`: each element takes its members' defaults; `{}` reads to
+  /// clang-tidy as a zero CommandCode (bugprone-invalid-enum-default-initialization).
+  std::array<hal::proto::Command, kMaxCoreCommands> commands;
   std::size_t command_count = 0;
   /// A new time base starts with this step (the adapter's Sync re-anchor rule): everything the
   /// core remembers with a time of the old one is forgotten before the samples are taken.
@@ -129,7 +130,7 @@ struct CoreOutputs {
   ThrustVec thrust_n;
   bool armed = false;  ///< the setpoints' armed flag
   /// Replies to this step's commands, in order (at most CommandAuthority::kMaxRepliesPerStep).
-  std::array<hal::proto::CommandReply, CommandAuthority::kMaxRepliesPerStep> replies{};
+  std::array<hal::proto::CommandReply, CommandAuthority::kMaxRepliesPerStep> replies;
   std::size_t reply_count = 0;
   // Status and telemetry values.
   Mode mode = Mode::kDisarmed;

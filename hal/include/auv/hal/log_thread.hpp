@@ -36,7 +36,7 @@ class LogThread {
  public:
   using Drain = std::function<void()>;
   static constexpr std::int64_t kDefaultPeriodNs = 10'000'000;
-  static constexpr std::size_t kStackBytes = 256U * 1024U;
+  static constexpr std::size_t kStackBytes = std::size_t{256} * 1024U;
 
   explicit LogThread(std::int64_t period_ns = kDefaultPeriodNs);
   ~LogThread();
