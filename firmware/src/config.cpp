@@ -30,15 +30,14 @@ std::string fmt_number(double v) {
   return os.str();
 }
 
-
 // Bounds of the keys (docs/firmware.md, "Configuration bounds"): what the code can represent
 // (every ms -> ns conversion stays far inside int64, every square of a sigma stays finite) and
 // what a hovering AUV can do, with a wide margin. The controller's, the vehicle's and the
 // trajectory's are shared with scenario files (auv/vehicle/controller_schema.hpp).
 constexpr double kMaxTimeoutMs = 600000.0;  ///< 10 min, as [sensors] and [heartbeat]
 constexpr double kMaxForceN = vehicle::kMaxForceN;
-constexpr double kMaxGain = 1.0e6;       ///< failsafe PD gains
-constexpr double kMaxNoise = 1.0e3;      ///< filter sigmas and thresholds (SI units)
+constexpr double kMaxGain = 1.0e6;   ///< failsafe PD gains
+constexpr double kMaxNoise = 1.0e3;  ///< filter sigmas and thresholds (SI units)
 constexpr cfg::Range kTimeout = closed(1.0, kMaxTimeoutMs);
 constexpr cfg::Range kNoise = closed(0.0, kMaxNoise);
 constexpr cfg::Range kSigma = open_lo(0.0, kMaxNoise);
@@ -46,11 +45,11 @@ constexpr cfg::Range kSigma = open_lo(0.0, kMaxNoise);
 // Every key of every section is required (Presence::kAll): the file is the whole configuration.
 
 using LF = cfg::Field<LoopConfig>;
-const std::array<LF, 1> kLoop{
+constexpr std::array<LF, 1> kLoop{
     LF::number("period_ms", "", closed(1.0, 1000.0), [](auto& c) { return one(c.period_ms); })};
 
 using CanF = cfg::Field<CanConfig>;
-const std::array<CanF, 1> kCan{CanF::custom(
+constexpr std::array<CanF, 1> kCan{CanF::custom(
     "interface", "\"virtual\" or a SocketCAN interface name",
     [](const toml::node& n, CanConfig& c) -> std::string {
       const std::optional<std::string> s = n.value_exact<std::string>();
@@ -67,7 +66,7 @@ const std::array<CanF, 1> kCan{CanF::custom(
     nullptr)};
 
 using RtF = cfg::Field<RealtimeConfig>;
-const std::array<RtF, 3> kRealtime{
+constexpr std::array<RtF, 3> kRealtime{
     RtF::flag("lock_memory", [](RealtimeConfig& c) -> bool& { return c.lock_memory; }),
     RtF::integer(
         "sched_fifo_priority", 0, 99,
@@ -79,7 +78,7 @@ const std::array<RtF, 3> kRealtime{
 };
 
 using HbF = cfg::Field<HeartbeatConfig>;
-const std::array<HbF, 5> kHeartbeat{
+constexpr std::array<HbF, 5> kHeartbeat{
     HbF::number("period_ms", "", closed(10.0, 60000.0), [](auto& c) { return one(c.period_ms); }),
     HbF::number("topside_timeout_ms", "", kTimeout,
                 [](auto& c) { return one(c.topside_timeout_ms); }),
@@ -90,7 +89,7 @@ const std::array<HbF, 5> kHeartbeat{
 };
 
 using PlF = cfg::Field<PlausibilityConfig>;
-const std::array<PlF, 12> kPlausibility{
+constexpr std::array<PlF, 12> kPlausibility{
     PlF::number("depth_min_m", "", closed(-100.0, 100.0),
                 [](auto& c) { return one(c.depth_min_m); }),
     PlF::number("depth_max_m", "", closed(0.0, 11000.0),
@@ -125,7 +124,7 @@ constexpr std::array<std::string_view, kSensorCount> kSensorNames{"dvl", "positi
                                                                   "ahrs"};
 constexpr std::array<std::string_view, 3> kPolicyNames{"filter", "hold", "model"};
 using SeF = cfg::Field<FrontEndConfig>;
-const std::array<SeF, 6> kSensors{
+constexpr std::array<SeF, 6> kSensors{
     SeF::name(
         "velocity_policy", kPolicyNames,
         [](const FrontEndConfig& c) { return to_string(c.velocity_policy); },
@@ -142,7 +141,7 @@ const std::array<SeF, 6> kSensors{
 
 constexpr std::array<std::string_view, 2> kActionNames{"zero_thrust", "hold_depth"};
 using FsF = cfg::Field<FailsafeConfig>;
-const std::array<FsF, 4> kFailsafe{
+constexpr std::array<FsF, 4> kFailsafe{
     FsF::name(
         "action", kActionNames, [](const FailsafeConfig& c) { return to_string(c.action); },
         [](FailsafeConfig& c, std::string_view s) { return parse_failsafe_action(s, c.action); }),
@@ -156,11 +155,11 @@ const std::array<FsF, 4> kFailsafe{
 
 using TiF = cfg::Field<TimeConfig>;
 // At most 100 TimeSyncs per second; followers pair TimeSyncs at most 1.5 s apart.
-const std::array<TiF, 1> kTime{TiF::number("sync_period_ms", "", closed(10.0, kMaxSyncPeriodMs),
-                                           [](auto& c) { return one(c.sync_period_ms); })};
+constexpr std::array<TiF, 1> kTime{TiF::number("sync_period_ms", "", closed(10.0, kMaxSyncPeriodMs),
+                                               [](auto& c) { return one(c.sync_period_ms); })};
 constexpr std::array<std::string_view, 2> kStampNames{"sensor", "receive"};
 using StF = cfg::Field<SensorStampConfig>;
-const std::array<StF, 2> kStamp{
+constexpr std::array<StF, 2> kStamp{
     StF::name(
         "stamp", kStampNames, [](const SensorStampConfig& c) { return to_string(c.source); },
         [](SensorStampConfig& c, std::string_view s) { return parse_stamp_source(s, c.source); }),
@@ -169,7 +168,7 @@ const std::array<StF, 2> kStamp{
 };
 
 using NvF = cfg::Field<NavFilterConfig>;
-const std::array<NvF, 24> kNavigation{
+constexpr std::array<NvF, 24> kNavigation{
     NvF::number("fusion_delay_ms", "", closed(1.0, 2000.0),
                 [](auto& c) { return one(c.fusion_delay_ms); }),
     NvF::number("imu_max_rate_hz", "", closed(1.0, 2000.0),
@@ -216,7 +215,7 @@ const std::array<NvF, 24> kNavigation{
 // [allocation]: the saturation strategy (AllocationConfig) and the thruster model.
 constexpr std::array<std::string_view, 2> kSaturationNames{"scale", "clip"};
 using AlF = cfg::Field<FirmwareConfig>;
-const std::array<AlF, 5> kAllocation{
+constexpr std::array<AlF, 5> kAllocation{
     AlF::flag("lag_compensation",
               [](FirmwareConfig& c) -> bool& { return c.thruster_model.lag_compensation; }),
     AlF::number("thruster_time_constant_s", "", closed(0.0, 10.0),
@@ -242,7 +241,7 @@ const std::array<AlF, 5> kAllocation{
 
 // [authority] (command_authority.hpp; docs/protocol.md, "Command authority").
 using AuF = cfg::Field<AuthorityConfig>;
-const std::array<AuF, 4> kAuthority{
+constexpr std::array<AuF, 4> kAuthority{
     // 0 = seed from the OS.
     AuF::integer(
         "nonce_seed", 0, std::numeric_limits<std::int64_t>::max(),

@@ -31,7 +31,7 @@ constexpr cfg::Range kForce = closed(-vehicle::kMaxForceN, vehicle::kMaxForceN);
 constexpr cfg::Range kMissionTime = closed(0.0, vehicle::kMaxMissionS);
 
 using RootF = cfg::Field<ScenarioConfig>;
-const std::array<RootF, 1> kRoot{
+constexpr std::array<RootF, 1> kRoot{
     RootF::text("description", [](ScenarioConfig& c) -> std::string& { return c.description; })};
 
 std::string controllers_text(const SimSettings& s) {
@@ -70,7 +70,7 @@ std::string read_controllers(const toml::node& n, SimSettings& s) {
 // What defines the experiment has no default: sim.duration_s, sim.sample_period_s and
 // trajectory.kind are required (an empty or truncated file is refused).
 using SimF = cfg::Field<SimSettings>;
-const std::array<SimF, 5> kSim{
+constexpr std::array<SimF, 5> kSim{
     SimF::number(
         "duration_s", "", open_lo(0.0, kMaxDurationS), [](auto& s) { return one(s.duration_s); },
         Need::kRequired),
@@ -87,7 +87,7 @@ const std::array<SimF, 5> kSim{
 
 // [plant]: the vehicle parameters (shared with auv-fw's [vehicle]) and the initial state.
 using StateF = cfg::Field<PlantState>;
-const std::array<StateF, 2> kInitial{
+constexpr std::array<StateF, 2> kInitial{
     StateF::array(
         "initial_pose", "m (yaw rad)", closed(-vehicle::kMaxDepthM, vehicle::kMaxDepthM),
         [](auto& p) { return four(p.pose); }, true),
@@ -101,7 +101,7 @@ const std::array<StateF, 2> kInitial{
 constexpr cfg::Range kMassFactor = open_lo(0.0, 10.0);
 constexpr cfg::Range kDampingFactor = closed(0.0, 10.0);
 using MeF = cfg::Field<ModelError>;
-const std::array<MeF, 15> kModelError{
+constexpr std::array<MeF, 15> kModelError{
     MeF::number("mass", "", kMassFactor, [](auto& e) { return one(e.mass); }),
     MeF::number("damping", "", kDampingFactor, [](auto& e) { return one(e.damping); }),
     MeF::number("m_u", "", kMassFactor, [](auto& e) { return one(e.m_u); }),
@@ -125,7 +125,7 @@ constexpr cfg::Range kPositionStd = closed(0.0, 100.0);
 constexpr cfg::Range kVelocityStd = closed(0.0, 10.0);
 constexpr cfg::Range kAngleStd = closed(0.0, 3.141592653589793);
 using MsF = cfg::Field<MeasurementConfig>;
-const std::array<MsF, 7> kMeasurement{
+constexpr std::array<MsF, 7> kMeasurement{
     MsF::flag("noise", [](MeasurementConfig& m) -> bool& { return m.noise; }),
     MsF::integer(
         "noise_seed", 0, static_cast<std::int64_t>(kMaxNoiseSeed),
@@ -141,7 +141,7 @@ const std::array<MsF, 7> kMeasurement{
 };
 
 using DiF = cfg::Field<DisturbanceConfig>;
-const std::array<DiF, 7> kDisturbance{
+constexpr std::array<DiF, 7> kDisturbance{
     DiF::flag("enabled", [](DisturbanceConfig& d) -> bool& { return d.enabled; }),
     DiF::number("start_s", "", kMissionTime, [](auto& d) { return one(d.start_s); }),
     DiF::number("surge_n", "", kForce, [](auto& d) { return one(d.surge_n); }),

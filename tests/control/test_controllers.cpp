@@ -371,7 +371,7 @@ struct WindupRun {
 };
 
 template <class Report>
-WindupRun run_heave_step(ControllerConfig cfg, double heave_limit_n, Report report) {
+WindupRun run_heave_step(const ControllerConfig& cfg, double heave_limit_n, Report report) {
   TrackingController c(cfg);
   Plant4Dof plant(cfg.model);
   WindupRun r;

@@ -277,6 +277,7 @@ CliResult run_cli(const std::string& args) {
   const fs::path dir = temp_dir("cli");
   const std::string log = (dir / "out.txt").string();
   const std::string cmd = std::string("'") + AUV_SIM_EXE + "' " + args + " > '" + log + "' 2>&1";
+  // NOLINTNEXTLINE(bugprone-command-processor): the test runs the tool as a user's shell would
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

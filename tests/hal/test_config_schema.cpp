@@ -41,7 +41,7 @@ struct Sample {
 constexpr std::array<std::string_view, 2> kColours{"red", "blue"};
 constexpr std::array<std::string_view, 3> kPicks{"a", "b", "c"};
 using F = cfg::Field<Sample>;
-const std::array<F, 10> kFields{
+constexpr std::array<F, 10> kFields{
     F::number(
         "period_ms", "", closed(1.0, 1000.0), [](auto& s) { return one(s.period_ms); },
         Need::kRequired),
@@ -78,7 +78,7 @@ const std::array<F, 10> kFields{
     F::renamed("period_s", "period_ms, in ms"),
 };
 using IF = cfg::Field<Inner>;
-const std::array<IF, 1> kInner{
+constexpr std::array<IF, 1> kInner{
     IF::number("gain", "", open_lo(0.0, 5.0), [](auto& i) { return one(i.gain); })};
 
 /// Reads `text` as [s] with [s.inner]; the error ("" when accepted) with the default wording.

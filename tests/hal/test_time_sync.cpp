@@ -67,7 +67,6 @@ TEST(TimeSyncFollower, LocksOnTwoAgreeingMeasurementsAndFiltersJitter) {
   TimeSyncFollower f;
   Master m;
   m.offset_ns = -7'300 * kMs - 123'456;
-  // NOLINTNEXTLINE(bugprone-random-generator-seed): a fixed seed keeps the test reproducible
   std::mt19937_64 rng(7);
   std::uniform_int_distribution<std::int64_t> jitter(0, 50 * kUs);
   EXPECT_EQ(m.send(f, 30 * kUs), TimeSyncVerdict::kNoPair);

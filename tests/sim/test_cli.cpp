@@ -57,6 +57,7 @@ std::string slurp(const fs::path& p) {
 Result run(const std::string& args) {
   const fs::path log = fresh_dir("log") / "out.txt";
   const std::string cmd = "'" + kExe + "' " + args + " > '" + log.string() + "' 2>&1";
+  // NOLINTNEXTLINE(bugprone-command-processor): the test runs the tool as a user's shell would
   const int status = std::system(cmd.c_str());
   Result r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -101,7 +102,11 @@ TEST(AuvSimCli, BadInputExitsTwoWithTheReason) {
   const fs::path empty = dir / "empty.toml";
   { std::ofstream(empty.string()) << ""; }
   const fs::path binary = dir / "binary.toml";
-  { std::ofstream(binary.string(), std::ios::binary) << "[sim]\n\xFF\xFE\x00\x01"; }
+  {
+    // All ten bytes, the NUL too (operator<< of the literal stopped at the NUL).
+    constexpr char kBytes[] = "[sim]\n\xFF\xFE\x00\x01";
+    std::ofstream(binary.string(), std::ios::binary).write(kBytes, sizeof(kBytes) - 1U);
+  }
   const std::string out_dir = " --out '" + (dir / "out").string() + "'";
   const std::string out = " --no-plots" + out_dir;
   const struct {

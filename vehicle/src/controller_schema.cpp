@@ -16,7 +16,7 @@ using control::ControllerConfig;
 using CF = cfg::Field<ControllerConfig>;
 // Delta weights the delayed estimate Hhat (eq 46): 1 = full TDE, 0 = none; above 1 would
 // over-compensate (docs/control.md, "Delta must lie in [0, 1]").
-const std::array<CF, 12> kController{
+constexpr std::array<CF, 12> kController{
     CF::array(
         "gamma", "1/s", open_lo(0.0, kMaxGain), [](auto& c) { return four(c.gamma); }, true),
     CF::array(
@@ -50,14 +50,14 @@ const std::array<CF, 12> kController{
 // control::to_string(ControllerKind) of every kind, in id order (kAllControllerKinds).
 constexpr std::array<std::string_view, 6> kKindNames{"full_model", "nominal_gsta",       "gsta_tde",
                                                      "pid",        "gsta_known_inertia", "tdc"};
-const std::array<CF, 1> kKind{CF::name(
+constexpr std::array<CF, 1> kKind{CF::name(
     "kind", kKindNames, [](const ControllerConfig& c) { return control::to_string(c.kind); },
     [](ControllerConfig& c, std::string_view s) {
       return control::parse_controller_kind(s, c.kind);
     })};
 
 using PF = cfg::Field<control::PidGains>;
-const std::array<PF, 4> kPid{
+constexpr std::array<PF, 4> kPid{
     PF::array(
         "kp", "N/m (yaw N m/rad)", closed(0.0, kMaxPidGain), [](auto& p) { return four(p.kp); },
         true),
@@ -73,7 +73,7 @@ const std::array<PF, 4> kPid{
 };
 
 using TF = cfg::Field<control::TdcGains>;
-const std::array<TF, 2> kTdc{
+constexpr std::array<TF, 2> kTdc{
     TF::array(
         "kp", "1/s^2", open_lo(0.0, kMaxGain), [](auto& t) { return four(t.kp); }, true),
     TF::array(
@@ -83,7 +83,7 @@ const std::array<TF, 2> kTdc{
 using VF = cfg::Field<control::VehicleParams>;
 constexpr cfg::Range kMass = open_lo(0.0, kMaxMassKg);
 constexpr cfg::Range kDamping = closed(0.0, kMaxDamping);
-const std::array<VF, 13> kVehicle{
+constexpr std::array<VF, 13> kVehicle{
     VF::number("m_u_kg", "", kMass, [](auto& p) { return one(p.m_u_kg); }),
     VF::number("m_v_kg", "", kMass, [](auto& p) { return one(p.m_v_kg); }),
     VF::number("m_w_kg", "", kMass, [](auto& p) { return one(p.m_w_kg); }),
@@ -102,7 +102,7 @@ const std::array<VF, 13> kVehicle{
 
 constexpr std::array<std::string_view, 2> kTrajectoryNames{"spiral", "depth_yaw"};
 using RF = cfg::Field<control::TrajectoryConfig>;
-const std::array<RF, 1> kTrajectory{RF::name(
+constexpr std::array<RF, 1> kTrajectory{RF::name(
     "kind", kTrajectoryNames,
     [](const control::TrajectoryConfig& c) {
       return kTrajectoryNames[c.kind == control::TrajectoryKind::kDepthYaw ? 1 : 0];
@@ -120,7 +120,7 @@ const std::array<RF, 1> kTrajectory{RF::name(
 constexpr std::array<std::string_view, 2> kHeadingNames{"constant", "tangent"};
 constexpr cfg::Range kAngle = closed(-kTwoPi, kTwoPi);
 using SF = cfg::Field<control::SpiralParams>;
-const std::array<SF, 5> kSpiral{
+constexpr std::array<SF, 5> kSpiral{
     SF::number("radius_m", "", closed(0.0, 1000.0), [](auto& s) { return one(s.radius_m); }),
     SF::number("omega_rad_s", "", closed(-10.0, 10.0), [](auto& s) { return one(s.omega_rad_s); }),
     SF::number("descent_m_s", "", closed(-10.0, 10.0), [](auto& s) { return one(s.descent_m_s); }),
@@ -143,7 +143,7 @@ const std::array<SF, 5> kSpiral{
 using DF = cfg::Field<control::DepthYawParams>;
 constexpr cfg::Range kDepth = closed(-kMaxDepthM, kMaxDepthM);
 constexpr cfg::Range kMissionTime = closed(0.0, kMaxMissionS);
-const std::array<DF, 6> kDepthYaw{
+constexpr std::array<DF, 6> kDepthYaw{
     DF::number("depth_start_m", "", kDepth, [](auto& d) { return one(d.depth_start_m); }),
     DF::number("depth_end_m", "", kDepth, [](auto& d) { return one(d.depth_end_m); }),
     DF::number("ramp_start_s", "", kMissionTime, [](auto& d) { return one(d.ramp_start_s); }),

@@ -29,7 +29,7 @@ constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
 constexpr double kMaxLeverArmM = 100.0;  ///< thruster position from the CG
 
 using ThF = cfg::Field<ThrusterSpec>;
-const std::array<ThF, 4> kThruster{
+constexpr std::array<ThF, 4> kThruster{
     ThF::number("x_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
                 [](auto& t) { return one(t.x_m); }),
     ThF::number("y_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
@@ -41,7 +41,7 @@ const std::array<ThF, 4> kThruster{
                 [](auto& t) { return one(t.max_thrust_n); }),
 };
 using NameF = cfg::Field<std::string>;
-const std::array<NameF, 1> kThrusterName{
+constexpr std::array<NameF, 1> kThrusterName{
     NameF::text("name", [](std::string& s) -> std::string& { return s; })};
 
 void read_thruster_tables(cfg::Reader& r, AllocationConfig& allocation, ThrusterNames& names) {
@@ -69,8 +69,7 @@ void read_thruster_tables(cfg::Reader& r, AllocationConfig& allocation, Thruster
     const toml::table* t = (*arr)[i].as_table();
     const std::string path = "thrusters[" + std::to_string(i) + "]";
     ThrusterSpec& spec = allocation.thrusters[i];
-    r.read_table(t, path, names[i], {kThrusterName},
-                 {"x_m", "y_m", "direction", "max_thrust_n"});
+    r.read_table(t, path, names[i], {kThrusterName}, {"x_m", "y_m", "direction", "max_thrust_n"});
     r.read_table(t, path, spec, {kThruster}, {"name"});
     if (!r.ok()) {
       return;

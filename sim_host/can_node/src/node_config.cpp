@@ -45,9 +45,9 @@ constexpr cfg::Range kScript = closed(-kMaxScriptS, kMaxScriptS);
 constexpr std::array<std::string_view, 4> kSensorNames{"dvl", "position", "depth", "ahrs"};
 
 // One table per section; every key is required (Presence::kAll).
-const std::array<F, 1> kClock{F::number("tick_ms", "", closed(kMinTickMs, kMaxTickMs),
-                                        [](auto& c) { return one(c.tick_ms); })};
-const std::array<F, 6> kDvl{
+constexpr std::array<F, 1> kClock{F::number("tick_ms", "", closed(kMinTickMs, kMaxTickMs),
+                                            [](auto& c) { return one(c.tick_ms); })};
+constexpr std::array<F, 6> kDvl{
     F::number("rate_hz", "", kRate, [](auto& c) { return one(c.dvl.rate_hz); }),
     F::number("latency_ms", "", kLatency, [](auto& c) { return one(c.dvl.latency_ms); }),
     F::number("noise_m_s", "", kNoise, [](auto& c) { return one(c.dvl_noise_m_s); }),
@@ -55,18 +55,18 @@ const std::array<F, 6> kDvl{
     F::number("dropout_start_s", "", kScript, [](auto& c) { return one(c.dvl_dropout_start_s); }),
     F::number("dropout_end_s", "", kScript, [](auto& c) { return one(c.dvl_dropout_end_s); }),
 };
-const std::array<F, 4> kPosition{
+constexpr std::array<F, 4> kPosition{
     F::number("rate_hz", "", kRate, [](auto& c) { return one(c.position.rate_hz); }),
     F::number("latency_ms", "", kLatency, [](auto& c) { return one(c.position.latency_ms); }),
     F::number("noise_m", "", kNoise, [](auto& c) { return one(c.position_noise_m); }),
     F::flag("drops_with_dvl", [](NodeConfig& c) -> bool& { return c.position_drops_with_dvl; }),
 };
-const std::array<F, 3> kDepth{
+constexpr std::array<F, 3> kDepth{
     F::number("rate_hz", "", kRate, [](auto& c) { return one(c.depth.rate_hz); }),
     F::number("latency_ms", "", kLatency, [](auto& c) { return one(c.depth.latency_ms); }),
     F::number("noise_m", "", kNoise, [](auto& c) { return one(c.depth_noise_m); }),
 };
-const std::array<F, 10> kAhrs{
+constexpr std::array<F, 10> kAhrs{
     F::number("rate_hz", "", kRate, [](auto& c) { return one(c.ahrs.rate_hz); }),
     F::number("latency_ms", "", kLatency, [](auto& c) { return one(c.ahrs.latency_ms); }),
     F::number("heading_noise_rad", "", kNoise, [](auto& c) { return one(c.heading_noise_rad); }),
@@ -82,7 +82,7 @@ const std::array<F, 10> kAhrs{
     F::number("accel_bias_walk_m_s2_rt_s", "", kNoise,
               [](auto& c) { return one(c.accel_bias_walk_m_s2_rt_s); }),
 };
-const std::array<F, 3> kThrusters{
+constexpr std::array<F, 3> kThrusters{
     F::number("time_constant_s", "", open_lo(0.0, 10.0),
               [](auto& c) { return one(c.thruster_time_constant_s); }),
     F::number("esc_setpoint_timeout_ms", "", closed(1.0, kMaxTimeoutMs),
@@ -90,13 +90,13 @@ const std::array<F, 3> kThrusters{
     F::number("telemetry_period_ms", "", closed(1.0, kMaxTimeoutMs),
               [](auto& c) { return one(c.thruster_telemetry_period_ms); }),
 };
-const std::array<F, 3> kHeartbeat{
+constexpr std::array<F, 3> kHeartbeat{
     F::number("period_ms", "", closed(10.0, 60000.0),
               [](auto& c) { return one(c.heartbeat_period_ms); }),
     F::number("stop_at_s", "", kScript, [](auto& c) { return one(c.heartbeat_stop_s); }),
     F::flag("topside", [](NodeConfig& c) -> bool& { return c.topside_heartbeat; }),
 };
-const std::array<F, 3> kTopside{
+constexpr std::array<F, 3> kTopside{
     F::number("arm_at_s", "", kScript, [](auto& c) { return one(c.arm_at_s); }),
     F::number("start_trajectory_at_s", "", kScript,
               [](auto& c) { return one(c.start_trajectory_at_s); }),
@@ -121,11 +121,11 @@ const std::array<F, 3> kTopside{
         },
         nullptr),
 };
-const std::array<F, 1> kNoiseSeed{F::integer(
+constexpr std::array<F, 1> kNoiseSeed{F::integer(
     "seed", 0, std::numeric_limits<std::int64_t>::max(),
     [](const NodeConfig& c) { return static_cast<std::int64_t>(c.noise_seed); },
     [](NodeConfig& c, std::int64_t v) { c.noise_seed = static_cast<std::uint64_t>(v); })};
-const std::array<F, 3> kTime{
+constexpr std::array<F, 3> kTime{
     F::flag("follow_time_sync", [](NodeConfig& c) -> bool& { return c.follow_time_sync; }),
     F::name_set("free_running", kSensorNames,
                 [](NodeConfig& c) { return std::span<bool>(c.free_running); }),
