@@ -512,13 +512,14 @@ std::string node_name(std::size_t node) {
 std::vector<double> thrusts(const Telemetry& t) {
   std::vector<double> out(kThrusterCount, std::nan(""));
   for (std::size_t g = 0; g < t.setpoints.size(); ++g) {
-    if (!t.setpoints[g].msg) {
+    const auto& msg = t.setpoints[g].msg;
+    if (!msg) {
       continue;
     }
     for (std::size_t i = 0; i < kThrustersPerSetpointFrame; ++i) {
       const std::size_t k = g * kThrustersPerSetpointFrame + i;
       if (k < out.size()) {
-        out[k] = t.setpoints[g].msg->thrust_n[i];
+        out[k] = msg->thrust_n[i];
       }
     }
   }
@@ -594,18 +595,17 @@ std::string status_json(const Console& c) {
   std::vector<double> esc_current(kThrusterCount, std::nan(""));
   std::vector<double> esc_faults(kThrusterCount, std::nan(""));
   for (std::size_t i = 0; i < t.thrusters.size(); ++i) {
-    if (t.thrusters[i].msg) {
-      esc_thrust[i] = t.thrusters[i].msg->thrust_n;
-      esc_current[i] = t.thrusters[i].msg->current_a;
-      esc_faults[i] = t.thrusters[i].msg->fault_flags;
+    if (const auto& msg = t.thrusters[i].msg; msg) {
+      esc_thrust[i] = msg->thrust_n;
+      esc_current[i] = msg->current_a;
+      esc_faults[i] = msg->fault_flags;
     }
   }
   j += ",\"esc_thrust_n\":" + json_array(esc_thrust) +
        ",\"esc_current_a\":" + json_array(esc_current) +
        ",\"esc_faults\":" + json_array(esc_faults);
-  j += ",\"armed\":" + std::string(!t.setpoints[0].msg         ? "null"
-                                   : t.setpoints[0].msg->armed ? "true"
-                                                               : "false");
+  const auto& setpoints0 = t.setpoints[0].msg;
+  j += ",\"armed\":" + std::string(!setpoints0 ? "null" : (setpoints0->armed ? "true" : "false"));
   if (t.timing.msg) {
     const LoopTiming& l = *t.timing.msg;
     j += ",\"loop_timing\":{\"jitter_mean_us\":" + std::to_string(l.jitter_mean_us) +
@@ -734,8 +734,8 @@ std::vector<std::string> status_screen(const Console& c) {
   l.push_back(row4("sigma (m/s,rad/s)", t.sigma, [](const ControllerSigma& m) { return m.sigma; }));
   l.push_back(row4("error (m,rad)", t.error, [](const ControllerError& m) { return m.error; }));
   const std::vector<double> th = thrusts(t);
-  std::string thr = fmt("thrust N (%s)",
-                        !t.setpoints[0].msg ? "-" : (t.setpoints[0].msg->armed ? "armed" : "off"));
+  const auto& setpoints0 = t.setpoints[0].msg;
+  std::string thr = fmt("thrust N (%s)", !setpoints0 ? "-" : (setpoints0->armed ? "armed" : "off"));
   for (const double v : th) {
     thr += std::isfinite(v) ? fmt(" %7.1f", v) : std::string("       -");
   }
@@ -884,7 +884,7 @@ int report_command(const Options& opt, const Console& c, const CommandRun& run, 
                 " s: ControllerStatus shows " + seen + ", expected " + run.expected;
       const std::string reason = run.outcome.reply ? reply_reason(*run.outcome.reply) : "";
       const std::string hint = refusal_hint(run.name, t);
-      if (!reason.empty()) {
+      if (run.outcome.reply && !reason.empty()) {  // (a reason implies the reply)
         message += "; auv-fw refused it: " + std::string(to_string(run.outcome.reply->outcome)) +
                    ", " + reason;
         if (run.outcome.reply->outcome == CommandOutcome::kRefusedWrongMode && !hint.empty()) {

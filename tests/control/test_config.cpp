@@ -38,7 +38,11 @@ struct BadCase {
 // Each bad field is refused with the matching ConfigError (one mutation at a time).
 TEST(Config, EachBadFieldIsRefused) {
   const std::vector<BadCase> cases = {
-      {"kind", [](ControllerConfig& c) { c.kind = static_cast<ControllerKind>(9); },
+      {"kind",
+       [](ControllerConfig& c) {
+         // NOLINTNEXTLINE(clang-analyzer-optin.core.EnumCastOutOfRange): the bad kind is the case
+         c.kind = static_cast<ControllerKind>(9);
+       },
        ConfigError::kBadKind},
       {"dt zero", [](ControllerConfig& c) { c.dt_s = 0.0; }, ConfigError::kBadPeriod},
       {"dt negative", [](ControllerConfig& c) { c.dt_s = -0.05; }, ConfigError::kBadPeriod},

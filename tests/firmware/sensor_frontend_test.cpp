@@ -8,12 +8,8 @@
 
 namespace {
 
-using auv::firmware::AhrsSample;
-using auv::firmware::DepthSample;
-using auv::firmware::DvlSample;
 using auv::firmware::FrontEndConfig;
 using auv::firmware::kNsPerMs;
-using auv::firmware::PositionFix;
 using auv::firmware::SensorFrontEnd;
 using auv::firmware::SensorId;
 using auv::firmware::SensorStatus;

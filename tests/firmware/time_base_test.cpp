@@ -88,7 +88,7 @@ TEST(TimeBase, TimeSyncScheduleCarriesThePreviousTransmissionTime) {
   TimeNs previous = t0;
   // 50 ms steps with up to 0.3 ms of late wake-up: one TimeSync every 10 steps.
   for (int k = 1; k <= 40; ++k) {
-    const TimeNs now = t0 + k * 50 * kMs + (k % 3) * 100'000;
+    const TimeNs now = t0 + TimeNs{k} * 50 * kMs + TimeNs{k % 3} * 100'000;
     if (tb.time_sync_due(now, m)) {
       EXPECT_EQ(k % 10, 0) << k;
       EXPECT_TRUE(m.previous_valid);

@@ -30,12 +30,15 @@ inline void count_one() {
 
 #if defined(AUV_TEST_HOOK_MALLOC)
 extern "C" {
-// glibc's own allocator entry points (exported since GLIBC_2.2.5).
+// glibc's own allocator entry points (exported since GLIBC_2.2.5): their reserved names are
+// glibc's, so bugprone-reserved-identifier is suppressed on each.
+// NOLINTBEGIN(bugprone-reserved-identifier)
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t count, std::size_t size);
 void* __libc_realloc(void* ptr, std::size_t size);
 void* __libc_memalign(std::size_t alignment, std::size_t size);
 void __libc_free(void* ptr);
+// NOLINTEND(bugprone-reserved-identifier)
 }
 inline void* raw_alloc(std::size_t size) {
   return __libc_malloc(size);
