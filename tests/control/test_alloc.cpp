@@ -27,7 +27,7 @@ TEST(AllocationFree, CounterSeesDeliberateAllocations) {
   }
   {
     test::AllocationScope scope;
-    double* volatile a = new double[16]{};
+    double* volatile a = new double[16]();
     delete[] a;
     struct alignas(64) Wide {
       double v[8];
