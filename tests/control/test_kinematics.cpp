@@ -62,7 +62,8 @@ TEST(Kinematics, WrapPiEdgeCases) {
 
 // Any finite angle lands in (-pi, pi] on the same point of the circle.
 TEST(Kinematics, WrapPiKeepsTheAngleOnTheCircle) {
-  for (double a = -50.0; a < 50.0; a += 0.37) {
+  for (int k = 0; k <= 270; ++k) {  // a = -50 rad ... 49.9 rad
+    const double a = -50.0 + 0.37 * k;
     const double w = wrap_pi(a);
     EXPECT_GT(w, -kPi);
     EXPECT_LE(w, kPi);
