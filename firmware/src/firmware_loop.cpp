@@ -321,7 +321,8 @@ void FirmwareLoop::send_setpoints(const ThrustVec& thrust_n, bool armed) {
     sp.group = group;
     sp.armed = armed;
     for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
-      const auto t = static_cast<Eigen::Index>(group * proto::kThrustersPerSetpointFrame + i);
+      const auto t =
+          static_cast<Eigen::Index>(std::size_t{group} * proto::kThrustersPerSetpointFrame + i);
       sp.thrust_n[i] = t < thrust_n.size() ? thrust_n(t) : 0.0;
     }
     send_message(sp);

@@ -165,7 +165,7 @@ TEST(FirmwareAllocFree, LoggingBusAndFrameLogDrainAllocateNothing) {
     auv::test::AllocationScope scope;
     for (int i = 0; i < 10'000; ++i) {
       f.data[0] = static_cast<std::uint8_t>(i);
-      bus.set_time_ns(i * 1000);
+      bus.set_time_ns(std::int64_t{i} * 1000);
       (void)logged.send(f);  // logged: sent
       (void)b->send(f);
       (void)logged.receive(rx);  // logged: received
