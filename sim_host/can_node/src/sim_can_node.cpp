@@ -405,7 +405,7 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       if (sp->group < vehicle::kSetpointFrames) {
         ++counters_.setpoint_frames;
         for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
-          const std::size_t t = sp->group * proto::kThrustersPerSetpointFrame + i;
+          const std::size_t t = std::size_t{sp->group} * proto::kThrustersPerSetpointFrame + i;
           if (t < setpoint_n_.size()) {
             setpoint_n_[t] = sp->thrust_n[i];
           }
