@@ -7,6 +7,13 @@
 
 namespace auv::firmware {
 
+namespace {
+/// A name's length as printf's "%.*s" precision: the names are string_views, not C strings.
+int width(std::string_view s) {
+  return static_cast<int>(s.size());
+}
+}  // namespace
+
 std::vector<std::uint32_t> firmware_rx_ids() {
   namespace proto = hal::proto;
   std::vector<std::uint32_t> ids;
@@ -34,7 +41,8 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   const LoopCounters& c = loop.counters();
   const ModeCounters& m = loop.modes().counters();
   std::fprintf(out, "steps: %" PRIu64 "\n", c.steps);
-  std::fprintf(out, "mode: %s\n", to_string(loop.last().mode).data());
+  const std::string_view mode = to_string(loop.last().mode);
+  std::fprintf(out, "mode: %.*s\n", width(mode), mode.data());
   std::fprintf(out, "failsafe_causes: 0x%x\n", loop.modes().failsafe_causes());
   std::fprintf(out, "failsafe_entries: %u\n", m.failsafe_entries);
   std::fprintf(out, "commands: accepted %u rejected %u\n", m.commands_accepted,
@@ -43,12 +51,13 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   // and the MACs' own counters.
   const CommandAuthority& au = loop.authority();
   const AuthorityCounters& ac = au.counters();
-  std::fprintf(out, "command_authority: %s nonce_seed %s\n",
-               au.authenticated() ? "authenticated" : "plain", to_string(au.seed_source()).data());
+  const std::string_view seed = to_string(au.seed_source());
+  std::fprintf(out, "command_authority: %s nonce_seed %.*s\n",
+               au.authenticated() ? "authenticated" : "plain", width(seed), seed.data());
   std::fprintf(out, "command_outcomes:");
   for (std::size_t i = 0; i < proto::kCommandOutcomeCount; ++i) {
-    std::fprintf(out, " %s %" PRIu64,
-                 proto::to_string(static_cast<proto::CommandOutcome>(i)).data(), ac.outcomes[i]);
+    const std::string_view outcome = proto::to_string(static_cast<proto::CommandOutcome>(i));
+    std::fprintf(out, " %.*s %" PRIu64, width(outcome), outcome.data(), ac.outcomes[i]);
   }
   std::fprintf(out, "\n");
   std::fprintf(out,
@@ -67,7 +76,8 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
   for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
     const auto reason = static_cast<proto::RejectReason>(i);
-    std::fprintf(out, "rx_rejected_%s: %" PRIu64 "\n", proto::to_string(reason).data(),
+    const std::string_view name = proto::to_string(reason);
+    std::fprintf(out, "rx_rejected_%.*s: %" PRIu64 "\n", width(name), name.data(),
                  loop.receiver().rejected(reason));
   }
   std::fprintf(out, "rx_lost_frames: %" PRIu64 "\n", loop.receiver().lost_frames());
@@ -78,11 +88,12 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     const auto id = static_cast<SensorId>(i);
     const SensorCounters& s = loop.front_end().counters(id);
+    const std::string_view name = to_string(id);
     std::fprintf(out,
-                 "sensor_%s: accepted %u invalid %u rejected_non_finite %u rejected_out_of_order "
+                 "sensor_%.*s: accepted %u invalid %u rejected_non_finite %u rejected_out_of_order "
                  "%u rejected_future %u rejected_too_old %u rejected_implausible %u unconfirmed "
                  "%u\n",
-                 to_string(id).data(), s.accepted, s.invalid, s.rejected_non_finite,
+                 width(name), name.data(), s.accepted, s.invalid, s.rejected_non_finite,
                  s.rejected_out_of_order, s.rejected_future, s.rejected_too_old,
                  s.rejected_implausible, s.unconfirmed);
   }
@@ -104,10 +115,12 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     const auto id = static_cast<SensorId>(i);
     const SampleAgeStats& a = tb.ages(id);
+    const std::string_view name = to_string(id);
+    const std::string_view source = to_string(tb.stamp(id).source);
     std::fprintf(out,
-                 "time_%s: stamp %s samples %" PRIu64 " stale_on_arrival %" PRIu64
+                 "time_%.*s: stamp %.*s samples %" PRIu64 " stale_on_arrival %" PRIu64
                  " age_ms last %.1f mean %.1f max %.1f\n",
-                 to_string(id).data(), to_string(tb.stamp(id).source).data(), a.samples,
+                 width(name), name.data(), width(source), source.data(), a.samples,
                  a.stale_on_arrival, static_cast<double>(a.last_age_ns) * 1e-6,
                  a.mean_age_ns * 1e-6, static_cast<double>(a.max_age_ns) * 1e-6);
   }

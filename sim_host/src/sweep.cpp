@@ -91,8 +91,9 @@ bool read_axes(const toml::table& t, const std::string& prefix, const bool rando
       if ((*sub)["min"].is_integer() && (*sub)["max"].is_integer()) {
         // Both integers: a whole number per case (a seed). The span fits an unsigned 64-bit.
         a.is_integer = true;
-        a.int_min = *(*sub)["min"].value<std::int64_t>();
-        a.int_max = *(*sub)["max"].value<std::int64_t>();
+        // is_integer() above: both values are there (value_or's 0 is never taken).
+        a.int_min = (*sub)["min"].value_or(std::int64_t{0});
+        a.int_max = (*sub)["max"].value_or(std::int64_t{0});
         if (a.int_min > a.int_max) {
           err = where + " key '" + key + "': a range needs min <= max";
           return false;
@@ -225,6 +226,7 @@ bool json_string_array(const std::string& text, const std::string& name,
 
 std::vector<std::string> axis_assignments(const SweepSpec& spec, const SweepCase& c) {
   std::vector<std::string> out;
+  out.reserve(spec.axes.size() + spec.ties.size());
   for (std::size_t i = 0; i < spec.axes.size(); ++i) {
     out.push_back(spec.axes[i].key + "=" + c.values[i]);
   }

@@ -108,7 +108,7 @@ void BM_NavFilterPeriod(benchmark::State& state) {
   // A 2 m/s circle (omega 2 rad/s, heading 0), as in the paper's spiral.
   const auto feed = [&](TimeNs t_now) {
     for (int i = 0; i < 5; ++i) {
-      const TimeNs t = t_now - 5 * kMs - (4 - i) * 10 * kMs;
+      const TimeNs t = t_now - 5 * kMs - TimeNs{4 - i} * 10 * kMs;
       const double ts = static_cast<double>(t) * 1e-9;
       f.on_gyro(t, 0.0, t_now);
       f.on_accel(t, Eigen::Vector3d(-4.0 * std::sin(2.0 * ts), -4.0 * std::cos(2.0 * ts), 0.0),
