@@ -278,7 +278,7 @@ bool CandumpWriter::open(const std::string& path, std::string& error) {
     return false;
   }
   // Our own buffer, so that no write allocates one (glibc mallocs the stdio buffer lazily).
-  constexpr std::size_t kBufferBytes = 64U * 1024U;
+  constexpr std::size_t kBufferBytes = std::size_t{64} * 1024U;
   buffer_ = std::make_unique<char[]>(kBufferBytes);
   std::setvbuf(file_, buffer_.get(), _IOFBF, kBufferBytes);
   owned_ = true;

@@ -38,6 +38,7 @@ MeasurementConfig noisy(const std::uint64_t seed) {
 /// The eight errors (x, y, z, yaw, u, v, w, r) of one sample against the truth.
 std::vector<double> errors(const StateEstimate& e, const PlantState& t) {
   std::vector<double> out;
+  out.reserve(8);
   for (Eigen::Index i = 0; i < 4; ++i) {
     out.push_back(e.pose[i] - t.pose[i]);
   }

@@ -275,6 +275,7 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   std::vector<std::string> args = {kExe,         "sweep",  spec, "--out",
                                    out.string(), "--jobs", "1",  "--quiet"};
   std::vector<char*> argv;
+  argv.reserve(args.size() + 1U);
   for (std::string& a : args) {
     argv.push_back(a.data());
   }

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -352,6 +353,7 @@ TEST_F(Vcan, RecordedCandumpLogReplayedWithCanplayerDecodesToTheSameMessages) {
     replayed.push_back(d.msg);
   }
   std::vector<AnyMessage> expected;
+  expected.reserve(sent.size());
   for (const CanFrame& f : sent) {
     expected.push_back(decode_any(f).msg);
   }
@@ -377,8 +379,12 @@ TEST_F(Vcan, LiveDecodeToolSeesEveryFrameOfTheLiveTrafficTool) {
   ASSERT_EQ(sh(cmd), 0);
   const std::string traffic = slurp("/tmp/traffic.txt");
   const std::string live = slurp("/tmp/live.txt");
-  unsigned long sent = 0;
-  ASSERT_EQ(std::sscanf(traffic.c_str(), "sent %lu frames", &sent), 1) << traffic;
+  // "sent <n> frames ...": the count parses whole (strtoul reports what it consumed).
+  const std::string prefix = "sent ";
+  ASSERT_EQ(traffic.compare(0, prefix.size(), prefix), 0) << traffic;
+  char* end = nullptr;
+  const unsigned long sent = std::strtoul(traffic.c_str() + prefix.size(), &end, 10);
+  ASSERT_EQ(std::string(end).compare(0, 7, " frames"), 0) << traffic;
   EXPECT_GT(sent, 300UL);
   const std::string expected =
       "frames: " + std::to_string(sent) + "  accepted: " + std::to_string(sent) + "  rejected: 0";
