@@ -70,10 +70,10 @@ struct Feeder {
       const TimeNs now = static_cast<TimeNs>(std::llround(now_s * 1e9));
       // IMU and heading: every sample in (prev - 5 ms, now - 5 ms] (5 ms latency).
       const double dt = 1.0 / imu_hz;
-      // Sample k is at k / rate (an integer counter: no drift of a summed float step).
-      for (auto k = static_cast<std::int64_t>(std::ceil((prev_s - 0.005) * imu_hz + 1e-9));
-           static_cast<double>(k) / imu_hz <= now_s - 0.005 + 1e-9; ++k) {
-        const double t = static_cast<double>(k) / imu_hz;
+      // Sample n is at n / rate (an integer counter: no drift of a summed float step).
+      for (auto n = static_cast<std::int64_t>(std::ceil((prev_s - 0.005) * imu_hz + 1e-9));
+           static_cast<double>(n) / imu_hz <= now_s - 0.005 + 1e-9; ++n) {
+        const double t = static_cast<double>(n) / imu_hz;
         const TimeNs ts = static_cast<TimeNs>(std::llround(t * 1e9));
         f.on_gyro(ts, 0.002 * noise * g(rng), now);
         if (send_accel) {
@@ -84,15 +84,15 @@ struct Feeder {
         }
         f.on_heading(ts, 0.003 * noise * g(rng), now);
       }
-      for (auto k = static_cast<std::int64_t>(std::ceil((prev_s - 0.01) * 20.0 + 1e-9));
-           static_cast<double>(k) / 20.0 <= now_s - 0.01 + 1e-9; ++k) {
-        const double t = static_cast<double>(k) / 20.0;
+      for (auto n = static_cast<std::int64_t>(std::ceil((prev_s - 0.01) * 20.0 + 1e-9));
+           static_cast<double>(n) / 20.0 <= now_s - 0.01 + 1e-9; ++n) {
+        const double t = static_cast<double>(n) / 20.0;
         f.on_depth(static_cast<TimeNs>(std::llround(t * 1e9)), c.z(t) + 0.005 * noise * g(rng),
                    now);
       }
-      for (auto k = static_cast<std::int64_t>(std::ceil((prev_s - dvl_latency_s) * dvl_hz + 1e-9));
-           static_cast<double>(k) / dvl_hz <= now_s - dvl_latency_s + 1e-9; ++k) {
-        const double t = static_cast<double>(k) / dvl_hz;
+      for (auto n = static_cast<std::int64_t>(std::ceil((prev_s - dvl_latency_s) * dvl_hz + 1e-9));
+           static_cast<double>(n) / dvl_hz <= now_s - dvl_latency_s + 1e-9; ++n) {
+        const double t = static_cast<double>(n) / dvl_hz;
         if (t < 0.0 || (t >= dvl_off_start_s && t < dvl_off_end_s)) {
           continue;
         }

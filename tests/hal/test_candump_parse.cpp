@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -129,6 +130,10 @@ TEST(CandumpReaderHostile, DirectoryIsRefusedAtOpen) {
   EXPECT_NE(error.find("is a directory"), std::string::npos) << error;
 }
 
+struct FileCloser {
+  void operator()(std::FILE* f) const { (void)std::fclose(f); }
+};
+
 // A read error is reported, not taken for the end of the log.
 TEST(CandumpReaderHostile, ReadErrorIsReported) {
   CandumpReader r;
@@ -139,13 +144,13 @@ TEST(CandumpReaderHostile, ReadErrorIsReported) {
   EXPECT_FALSE(r.next(rec));
   EXPECT_EQ(r.read_error(), "Input/output error");
   CandumpReader dir;
-  std::FILE* f = std::fopen("/", "r");
+  // Owned here, so that the early return of a failing ASSERT closes it too.
+  const std::unique_ptr<std::FILE, FileCloser> f(std::fopen("/", "r"));
   ASSERT_NE(f, nullptr);
-  dir.attach(f);
+  dir.attach(f.get());
   EXPECT_FALSE(dir.next(rec));
   EXPECT_EQ(dir.read_error(), "Is a directory");
   dir.close();
-  std::fclose(f);
 }
 
 // A line longer than kMaxCandumpLineLength (a binary file without newlines) is one malformed

@@ -137,6 +137,7 @@ void BM_VirtualBusSendReceive(benchmark::State& state) {
   const auto nodes = static_cast<std::size_t>(state.range(0));
   VirtualBus bus(VirtualBusConfig{nodes, 64, 256, true});
   std::vector<VirtualBusNode*> n;
+  n.reserve(nodes);
   for (std::size_t i = 0; i < nodes; ++i) {
     n.push_back(bus.attach());
   }
