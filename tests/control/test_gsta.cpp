@@ -83,9 +83,9 @@ Eigen::Matrix2d solve_lyapunov(const Eigen::Matrix2d& a, const Eigen::Matrix2d& 
   // Column-major vec: vec(A'P) = (I (x) A') vec(P), vec(PA) = (A' (x) I) vec(P).
   const Eigen::Matrix2d at = a.transpose();
   Eigen::Matrix4d k = Eigen::Matrix4d::Zero();
-  for (int i = 0; i < 2; ++i) {
+  for (Eigen::Index i = 0; i < 2; ++i) {
     k.block<2, 2>(2 * i, 2 * i) += at;
-    for (int j = 0; j < 2; ++j) {
+    for (Eigen::Index j = 0; j < 2; ++j) {
       k.block<2, 2>(2 * i, 2 * j) += at(i, j) * Eigen::Matrix2d::Identity();
     }
   }
@@ -111,8 +111,11 @@ LyapunovCertificate find_certificate(double k1, double k2, double l) {
   Eigen::Matrix2d a;
   a << -k1, 1.0, -k2, 0.0;
   LyapunovCertificate best;
-  for (double q1 = 1e-3; q1 < 1e3; q1 *= 1.5) {
-    for (double q2 = 1e-3; q2 < 1e3; q2 *= 1.5) {
+  // q = 1e-3 * 1.5^n below 1e3: n = 0 ... 34 (integer counters, no float induction).
+  for (int n1 = 0; n1 <= 34; ++n1) {
+    const double q1 = 1e-3 * std::pow(1.5, n1);
+    for (int n2 = 0; n2 <= 34; ++n2) {
+      const double q2 = 1e-3 * std::pow(1.5, n2);
       const Eigen::Matrix2d q = Eigen::Vector2d(q1, q2).asDiagonal();
       const Eigen::Matrix2d p = solve_lyapunov(a, q);
       if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(p).eigenvalues().minCoeff() <= 0.0 ||
@@ -138,8 +141,11 @@ double max_certified_l(double k1, double k2) {
   Eigen::Matrix2d a;
   a << -k1, 1.0, -k2, 0.0;
   const auto feasible = [&](double l) {
-    for (double q1 = 1e-3; q1 < 1e3; q1 *= 2.0) {
-      for (double q2 = 1e-3; q2 < 1e3; q2 *= 2.0) {
+    // q = 1e-3 * 2^n below 1e3: n = 0 ... 19.
+    for (int n1 = 0; n1 <= 19; ++n1) {
+      const double q1 = 1e-3 * std::ldexp(1.0, n1);
+      for (int n2 = 0; n2 <= 19; ++n2) {
+        const double q2 = 1e-3 * std::ldexp(1.0, n2);
         const Eigen::Matrix2d p = solve_lyapunov(a, Eigen::Vector2d(q1, q2).asDiagonal());
         if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(p).eigenvalues().minCoeff() > 0.0 &&
             lmi_holds(a, p, 1e-9, l)) {
@@ -224,7 +230,8 @@ void expect_reaches_zero_within_eq70_bound(double k1, double k2, double mu1, dou
   double t_reach = -1.0;
   double max_after_bound = 0.0;
   double x_at_bound = std::numeric_limits<double>::quiet_NaN();
-  for (double t = 0.0; t < t_end; t += dt) {
+  for (long n = 0; static_cast<double>(n) * dt < t_end; ++n) {
+    const double t = static_cast<double>(n) * dt;
     const double sigma = v + gamma * x;
     if (std::abs(sigma) <= tol && t_reach < 0.0) {
       t_reach = t;

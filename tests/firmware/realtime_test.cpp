@@ -3,8 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <memory>
 
 namespace {
+
+struct FileCloser {
+  void operator()(std::FILE* f) const { (void)std::fclose(f); }
+};
+/// A temporary file, closed however the test ends (a failing ASSERT returns early).
+using TempFile = std::unique_ptr<std::FILE, FileCloser>;
 
 using auv::firmware::next_deadline;
 using auv::firmware::TimeNs;
@@ -99,12 +106,11 @@ TEST(RealtimeSchedule, SetupWithNothingRequestedIsSilent) {
   cfg.lock_memory = false;
   cfg.sched_fifo_priority = 0;
   cfg.cpu = -1;
-  std::FILE* warn = std::tmpfile();
+  const TempFile warn(std::tmpfile());
   ASSERT_NE(warn, nullptr);
-  const auto r = auv::firmware::setup_realtime(cfg, warn);
+  const auto r = auv::firmware::setup_realtime(cfg, warn.get());
   EXPECT_FALSE(r.memory_locked || r.sched_fifo || r.affinity);
-  EXPECT_EQ(std::ftell(warn), 0L);
-  std::fclose(warn);
+  EXPECT_EQ(std::ftell(warn.get()), 0L);
 }
 
 // A refused request (a CPU beyond any cpu set) prints exactly its one documented warning line and
@@ -114,17 +120,16 @@ TEST(RealtimeSchedule, RefusedAffinityPrintsOneWarningLine) {
   cfg.lock_memory = false;
   cfg.sched_fifo_priority = 0;
   cfg.cpu = 100000;
-  std::FILE* warn = std::tmpfile();
+  const TempFile warn(std::tmpfile());
   ASSERT_NE(warn, nullptr);
-  const auto r = auv::firmware::setup_realtime(cfg, warn);
+  const auto r = auv::firmware::setup_realtime(cfg, warn.get());
   EXPECT_FALSE(r.affinity);
-  std::rewind(warn);
+  ASSERT_EQ(std::fseek(warn.get(), 0, SEEK_SET), 0);
   char line[256] = {};
-  ASSERT_NE(std::fgets(line, sizeof(line), warn), nullptr);
+  ASSERT_NE(std::fgets(line, sizeof(line), warn.get()), nullptr);
   EXPECT_STREQ(line,
                "auv-fw: warning: affinity to CPU 100000 refused (Invalid argument); not pinned\n");
-  EXPECT_EQ(std::fgets(line, sizeof(line), warn), nullptr);
-  std::fclose(warn);
+  EXPECT_EQ(std::fgets(line, sizeof(line), warn.get()), nullptr);
 }
 
 }  // namespace
