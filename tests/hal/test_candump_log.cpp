@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <fstream>
 #include <string>
 
 #include "auv/hal/candump_log.hpp"
@@ -107,7 +108,7 @@ TEST(CandumpFile, WriterAndReaderRoundTripAndCountBadLines) {
   std::string error;
   ASSERT_TRUE(w.open(path, error)) << error;
   for (std::uint8_t i = 0; i < 10; ++i) {
-    ASSERT_TRUE(w.write(1'000'000'000LL + i * 1000, "vcan0", make(0x100U + i, {i, 0xAA})));
+    ASSERT_TRUE(w.write(1'000'000'000LL + i * 1000LL, "vcan0", make(0x100U + i, {i, 0xAA})));
   }
   w.close();
   EXPECT_EQ(w.written(), 10U);
@@ -123,7 +124,7 @@ TEST(CandumpFile, WriterAndReaderRoundTripAndCountBadLines) {
   for (std::uint8_t i = 0; i < 10; ++i) {
     ASSERT_TRUE(r.next(rec));
     EXPECT_EQ(rec.frame, make(0x100U + i, {i, 0xAA}));
-    EXPECT_EQ(rec.wall_time_ns, 1'000'000'000LL + i * 1000);
+    EXPECT_EQ(rec.wall_time_ns, 1'000'000'000LL + i * 1000LL);
   }
   ASSERT_TRUE(r.next(rec));
   EXPECT_EQ(rec.frame, make(0x7FF, {0x01}));
@@ -175,13 +176,10 @@ TEST(CandumpReplayBus, PlaysALogBackInOrderWithRelativeTimes) {
   // Frames come back as logged, timed from the first frame; error frames only reach the stats.
   const std::string path = ::testing::TempDir() + "replay.log";
   {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    ASSERT_NE(f, nullptr);
-    std::fputs(
-        "(100.000000) vcan0 010#01\n(100.050000) vcan1 011#02\n"
-        "(100.100000) vcan0 20000040#0000000000000000\n(100.150000) vcan0 012#03\n",
-        f);
-    std::fclose(f);
+    std::ofstream f(path);  // closed at the end of the block, also on a failing ASSERT
+    ASSERT_TRUE(f) << path;
+    f << "(100.000000) vcan0 010#01\n(100.050000) vcan1 011#02\n"
+         "(100.100000) vcan0 20000040#0000000000000000\n(100.150000) vcan0 012#03\n";
   }
   CandumpReplayBus bus;
   std::string error;
@@ -219,10 +217,9 @@ TEST(CandumpReplayBus, RefusesLogsWithMalformedLines) {
   // A damaged log is an error with the line, not a silently shorter replay.
   const std::string path = ::testing::TempDir() + "replay_bad.log";
   {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    ASSERT_NE(f, nullptr);
-    std::fputs("(1.0) vcan0 010#01\n(1.1) vcan0 010#0\n", f);
-    std::fclose(f);
+    std::ofstream f(path);
+    ASSERT_TRUE(f) << path;
+    f << "(1.0) vcan0 010#01\n(1.1) vcan0 010#0\n";
   }
   CandumpReplayBus bus;
   std::string error;

@@ -54,7 +54,7 @@ TEST(Realtime, MemoryLockEitherLocksOrSaysWhy) {
   // is a no-op, as under AddressSanitizer) carries its errno.
   RealtimeConfig cfg;
   cfg.lock_memory = true;
-  cfg.prefault_stack_bytes = 256 * 1024;
+  cfg.prefault_stack_bytes = std::size_t{256} * 1024U;
   const RealtimeReport r = apply_realtime(cfg);
   EXPECT_TRUE(r.steps[1].ok);
   if (r.steps[0].ok) {
