@@ -15,6 +15,7 @@
 namespace auv::vcan_test {
 
 int sh(const std::string& command) {
+  // NOLINTNEXTLINE(bugprone-command-processor): the test drives the guest's tools through sh
   const int rc = std::system(command.c_str());
   if (rc == -1 || !WIFEXITED(rc)) {
     return -1;

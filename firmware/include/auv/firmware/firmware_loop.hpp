@@ -198,6 +198,8 @@ class FirmwareLoop {
   std::size_t queued_ = 0;
   std::array<hal::proto::Command, kMaxQueuedCommands> commands_;  ///< members' defaults (kHold)
   std::size_t commands_queued_ = 0;
+  // NOLINTNEXTLINE(bugprone-invalid-enum-default-initialization): false positive, the Commands'
+  // CommandCode takes its member default (kHold), not 0
   CoreInputs inputs_{};
 
   TimeNs last_heartbeat_sent_ns_ = 0;

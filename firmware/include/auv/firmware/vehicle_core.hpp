@@ -261,6 +261,8 @@ class VehicleCore {
   bool reject_reported_ = false;
 
   StepReport last_{};
+  // NOLINTNEXTLINE(bugprone-invalid-enum-default-initialization): false positive, the Commands'
+  // CommandCode takes its member default (kHold), not 0
   CoreOutputs out_{};
   CoreCounters counters_{};
 };
