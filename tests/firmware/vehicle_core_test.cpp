@@ -110,6 +110,8 @@ struct CoreBench {
   VehicleCore core;
   TimeNs period_ns;
   TimeNs now = 0;
+  // NOLINTNEXTLINE(bugprone-invalid-enum-default-initialization): false positive, the Commands'
+  // CommandCode takes its member default (kHold), not 0
   CoreInputs in{};
 };
 

@@ -50,6 +50,7 @@ struct Result {
 
 Result sh(const std::string& cmd) {
   const fs::path log = fresh_dir("log") / "out.txt";
+  // NOLINTNEXTLINE(bugprone-command-processor): the test runs the tool as a user's shell would
   const int status = std::system((cmd + " > '" + log.string() + "' 2>&1").c_str());
   Result r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
