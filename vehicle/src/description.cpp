@@ -29,7 +29,7 @@ constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
 constexpr double kMaxLeverArmM = 100.0;  ///< thruster position from the CG
 
 using ThF = cfg::Field<ThrusterSpec>;
-const std::array<ThF, 4> kThruster{
+constexpr std::array<ThF, 4> kThruster{
     ThF::number("x_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
                 [](auto& t) { return one(t.x_m); }),
     ThF::number("y_m", "", closed(-kMaxLeverArmM, kMaxLeverArmM),
@@ -41,7 +41,7 @@ const std::array<ThF, 4> kThruster{
                 [](auto& t) { return one(t.max_thrust_n); }),
 };
 using NameF = cfg::Field<std::string>;
-const std::array<NameF, 1> kThrusterName{
+constexpr std::array<NameF, 1> kThrusterName{
     NameF::text("name", [](std::string& s) -> std::string& { return s; })};
 
 void read_thruster_tables(cfg::Reader& r, AllocationConfig& allocation, ThrusterNames& names) {

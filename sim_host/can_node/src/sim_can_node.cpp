@@ -51,9 +51,9 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       plant_(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s, scenario.initial),
       receiver_(proto::LinkReceiverConfig{8, true}),
       rng_(node.noise_seed),
+      rate_hz_{node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz},
       own_clock_offset_ns_(clock.own ? clock.offset_ns : 0),
       following_(clock.own && node.follow_time_sync) {
-  rate_hz_ = {node.dvl.rate_hz, node.position.rate_hz, node.depth.rate_hz, node.ahrs.rate_hz};
   thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
   // Turn-on biases: drawn once per run, from the same seeded generator as the noise.
   for (Eigen::Index i = 0; i < 3; ++i) {
@@ -397,7 +397,7 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       if (sp->group < vehicle::kSetpointFrames) {
         ++counters_.setpoint_frames;
         for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
-          const std::size_t t = sp->group * proto::kThrustersPerSetpointFrame + i;
+          const std::size_t t = std::size_t{sp->group} * proto::kThrustersPerSetpointFrame + i;
           if (t < setpoint_n_.size()) {
             setpoint_n_[t] = sp->thrust_n[i];
           }

@@ -15,6 +15,7 @@
 namespace auv::vcan_test {
 
 int sh(const std::string& command) {
+  // NOLINTNEXTLINE(bugprone-command-processor): the test drives the guest's tools through sh
   const int rc = std::system(command.c_str());
   if (rc == -1 || !WIFEXITED(rc)) {
     return -1;
@@ -66,8 +67,7 @@ std::vector<hal::CandumpRecord> read_log(const std::string& path) {
 }
 
 Candump::Candump(const std::string& interface, const std::string& path)
-    : interface_(interface), path_(path) {
-  pid_ = fork();
+    : interface_(interface), path_(path), pid_(fork()) {
   if (pid_ == 0) {
     const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0) {
