@@ -110,9 +110,9 @@ struct CoreBench {
   VehicleCore core;
   TimeNs period_ns;
   TimeNs now = 0;
-  // NOLINTNEXTLINE(bugprone-invalid-enum-default-initialization): false positive, the Commands'
-  // CommandCode takes its member default (kHold), not 0
-  CoreInputs in{};
+  // Value-initialized; the Commands inside take their CommandCode member default (kHold), not 0,
+  // which clang-tidy 22's check does not see (a false positive):
+  CoreInputs in{};  // NOLINT(bugprone-invalid-enum-default-initialization)
 };
 
 bool all_zero(const CoreOutputs& out) {

@@ -198,9 +198,9 @@ class FirmwareLoop {
   std::size_t queued_ = 0;
   std::array<hal::proto::Command, kMaxQueuedCommands> commands_;  ///< members' defaults (kHold)
   std::size_t commands_queued_ = 0;
-  // NOLINTNEXTLINE(bugprone-invalid-enum-default-initialization): false positive, the Commands'
-  // CommandCode takes its member default (kHold), not 0
-  CoreInputs inputs_{};
+  // Value-initialized; the Commands inside take their CommandCode member default (kHold), not 0,
+  // which clang-tidy 22's check does not see (a false positive):
+  CoreInputs inputs_{};  // NOLINT(bugprone-invalid-enum-default-initialization)
 
   TimeNs last_heartbeat_sent_ns_ = 0;
   bool heartbeat_sent_ = false;

@@ -261,9 +261,9 @@ class VehicleCore {
   bool reject_reported_ = false;
 
   StepReport last_{};
-  // NOLINTNEXTLINE(bugprone-invalid-enum-default-initialization): false positive, the Commands'
-  // CommandCode takes its member default (kHold), not 0
-  CoreOutputs out_{};
+  // Value-initialized; the Commands inside take their CommandCode member default (kHold), not 0,
+  // which clang-tidy 22's check does not see (a false positive):
+  CoreOutputs out_{};  // NOLINT(bugprone-invalid-enum-default-initialization)
   CoreCounters counters_{};
 };
 
