@@ -25,6 +25,9 @@ control::StateEstimate IdealMeasurement::measure(const double /*t_s*/, const Pla
   return x;
 }
 
+// rng_ is default-constructed only to be seeded by reset() from noise_seed before any draw; the
+// sequence is predictable on purpose (one per seed).
+// NOLINTNEXTLINE(bugprone-random-generator-seed)
 GaussianNoiseMeasurement::GaussianNoiseMeasurement(const MeasurementConfig& config)
     : config_(config) {
   reset();
