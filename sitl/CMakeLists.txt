@@ -14,9 +14,11 @@ auv_warnings(auv-sim)
 if(TARGET auv_sim_can)
   add_library(auv_sitl STATIC
     src/one_process_run.cpp
+    src/can_case.cpp
     src/can_command.cpp)
   target_include_directories(auv_sitl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(auv_sitl PUBLIC auv_sim_can auv_sim auv_firmware auv_hal CLI11::CLI11)
+  target_link_libraries(auv_sitl PUBLIC auv_sim_can auv_sim auv_firmware auv_hal CLI11::CLI11
+                        PRIVATE auv_hal_config)
   auv_warnings(auv_sitl)
   target_link_libraries(auv-sim PRIVATE auv_sitl)
   target_compile_definitions(auv-sim PRIVATE AUV_SIM_HAVE_CAN_NODE=1)

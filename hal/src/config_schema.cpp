@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "auv/hal/text_file.hpp"
 
@@ -371,6 +373,78 @@ bool parse_document(std::string_view text, toml::table& root, std::string& what)
            std::to_string(where.column) + ": " + std::string(e.description());
     return false;
   }
+  return true;
+}
+
+std::string apply_assignment(toml::table& root, const std::string& assignment,
+                             std::string& key_out) {
+  const std::size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    return "--set '" + assignment + "': expected key=value, e.g. gains.mu1=1.5";
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string value_text = assignment.substr(eq + 1);
+  key_out = key;
+
+  toml::table value_holder;
+  try {
+    value_holder = toml::parse("v = " + value_text);
+  } catch (const toml::parse_error&) {
+    // Not a TOML value: a bare word is a string (e.g. trajectory.kind=spiral).
+    value_holder = toml::table{};
+    value_holder.insert("v", value_text);
+  }
+  toml::node* value = value_holder.get("v");
+  if (value == nullptr || value_text.empty()) {
+    return "--set '" + assignment + "': empty value";
+  }
+
+  toml::table* t = &root;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part =
+        key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) {
+      return "--set '" + assignment + "': empty component in key '" + key + "'";
+    }
+    if (dot == std::string::npos) {
+      t->insert_or_assign(part, std::move(*value));
+      return {};
+    }
+    toml::node* next = t->get(part);
+    if (next == nullptr) {
+      t->insert(part, toml::table{});
+      next = t->get(part);
+    }
+    if (!next->is_table()) {
+      return "--set '" + assignment + "': '" + key.substr(0, dot) + "' is not a table";
+    }
+    t = next->as_table();
+    start = dot + 1;
+  }
+}
+
+bool override_document(std::string_view text, const std::vector<std::string>& assignments,
+                       std::string& out, std::string& what) {
+  toml::table root;
+  if (!parse_document(text, root, what)) {
+    return false;
+  }
+  for (const std::string& a : assignments) {
+    if (std::string bad = utf8_error(a); !bad.empty()) {
+      what = "--set: " + bad + " of '" + printable(a) + "'";
+      return false;
+    }
+    std::string key;
+    if (std::string err = apply_assignment(root, a, key); !err.empty()) {
+      what = std::move(err);
+      return false;
+    }
+  }
+  std::ostringstream os;
+  os << toml::toml_formatter(root, toml::format_flags::none);
+  out = os.str();
   return true;
 }
 

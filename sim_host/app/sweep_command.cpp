@@ -15,6 +15,7 @@ namespace auv::sim::app {
 namespace {
 
 struct SweepCliOptions {
+  const CanCaseRunner* can = nullptr;
   std::string spec;
   std::string out_dir;
   unsigned jobs = 0;
@@ -97,7 +98,7 @@ int run(const SweepCliOptions& opt) {
     return 2;
   }
   // Every case is loaded once up front: a bad key or value exits 2 before anything runs.
-  if (const std::string e = validate_sweep_cases(spec, only); !e.empty()) {
+  if (const std::string e = validate_sweep_cases(spec, only, opt.can); !e.empty()) {
     std::fprintf(stderr, "auv-sim sweep: %s: %s\n", opt.spec.c_str(), e.c_str());
     return 2;
   }
@@ -109,6 +110,7 @@ int run(const SweepCliOptions& opt) {
   so.jobs = opt.jobs > 0 ? opt.jobs : std::max(1U, std::thread::hardware_concurrency());
   so.only_case = only;
   so.progress = !opt.quiet;
+  so.can = opt.can;
   if (!only && !opt.quiet) {
     std::fprintf(stderr, "auv-sim sweep: %s: %zu cases x %zu controllers, %u threads, into %s/\n",
                  spec.name.c_str(), n, spec.controllers.size(), so.jobs, dir.c_str());
@@ -138,12 +140,14 @@ int run(const SweepCliOptions& opt) {
 
 }  // namespace
 
-void add_sweep_command(CLI::App& app, int* exit_code) {
+void add_sweep_command(CLI::App& app, int* exit_code, const CanCaseRunner* can) {
   auto opt = std::make_shared<SweepCliOptions>();
+  opt->can = can;
   CLI::App* cmd = app.add_subcommand(
       "sweep",
       "Run a grid or random sample of scenario cases (sweep spec TOML, docs/simulator.md "
-      "\"Sweeps\"): DIR/cases/K.json per case and DIR/results.csv; resumable");
+      "\"Sweeps\"), in the direct loop or (runner = \"can\") through the firmware over CAN: "
+      "DIR/cases/K.json per case and DIR/results.csv; resumable");
   cmd->add_option("spec", opt->spec, "Sweep spec (TOML), e.g. sim_host/sweeps/example_grid.toml")
       ->required();
   cmd->add_option("--out", opt->out_dir, "Results folder (default results/sweep-<spec-name>)");

@@ -5,10 +5,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "auv/sim/sweep.hpp"
+
 namespace auv::sim::app {
 
 /// Adds the `sweep` subcommand; its exit code goes to *exit_code (0 ok, 1 run-time failure,
-/// 2 bad input: a bad spec, a case the scenario loader refuses, a bad option).
-void add_sweep_command(CLI::App& app, int* exit_code);
+/// 2 bad input: a bad spec, a case the scenario loader refuses, a bad option). `can` runs the
+/// cases of runner = "can" specs (sitl/'s runner; not owned, must outlive the parse); nullptr:
+/// such specs are refused.
+void add_sweep_command(CLI::App& app, int* exit_code, const CanCaseRunner* can = nullptr);
 
 }  // namespace auv::sim::app

@@ -151,55 +151,6 @@ constexpr std::array<DiF, 7> kDisturbance{
     DiF::number("frequency_hz", "", closed(0.0, 10.0), [](auto& d) { return one(d.frequency_hz); }),
 };
 
-/// Applies one "--set key=value" to the table. Returns an empty string or the error.
-std::string apply_override(toml::table& root, const std::string& assignment, std::string& key_out) {
-  const std::size_t eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0) {
-    return "--set '" + assignment + "': expected key=value, e.g. gains.mu1=1.5";
-  }
-  const std::string key = assignment.substr(0, eq);
-  const std::string value_text = assignment.substr(eq + 1);
-  key_out = key;
-
-  toml::table value_holder;
-  try {
-    value_holder = toml::parse("v = " + value_text);
-  } catch (const toml::parse_error&) {
-    // Not a TOML value: a bare word is a string (e.g. trajectory.kind=spiral).
-    value_holder = toml::table{};
-    value_holder.insert("v", value_text);
-  }
-  toml::node* value = value_holder.get("v");
-  if (value == nullptr || value_text.empty()) {
-    return "--set '" + assignment + "': empty value";
-  }
-
-  toml::table* t = &root;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part =
-        key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (part.empty()) {
-      return "--set '" + assignment + "': empty component in key '" + key + "'";
-    }
-    if (dot == std::string::npos) {
-      t->insert_or_assign(part, std::move(*value));
-      return {};
-    }
-    toml::node* next = t->get(part);
-    if (next == nullptr) {
-      t->insert(part, toml::table{});
-      next = t->get(part);
-    }
-    if (!next->is_table()) {
-      return "--set '" + assignment + "': '" + key.substr(0, dot) + "' is not a table";
-    }
-    t = next->as_table();
-    start = dot + 1;
-  }
-}
-
 std::string stem_of(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
   std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
@@ -462,7 +413,7 @@ ScenarioLoad load_scenario_text(const std::string_view text, const std::string& 
   std::set<std::string> override_keys;
   for (const std::string& o : overrides) {
     std::string key;
-    std::string err = apply_override(root, o, key);
+    std::string err = cfg::apply_assignment(root, o, key);
     if (!err.empty()) {
       result.error = source_name + ": " + err;
       return result;

@@ -255,6 +255,63 @@ std::vector<std::string> csv_rows(const SweepCase& c, const std::vector<Controll
   return rows;
 }
 
+/// One row per law for results.csv (runner = "can").
+std::vector<std::string> can_csv_rows(const SweepSpec& spec, const SweepCase& c,
+                                      const std::vector<CanCaseMetrics>& ms) {
+  std::vector<std::string> rows;
+  for (std::size_t i = 0; i < ms.size(); ++i) {
+    const CanCaseMetrics& m = ms[i];
+    std::string row = std::to_string(c.index);
+    for (const std::string& v : c.values) {
+      row += "," + csv_field(v);
+    }
+    row += "," + std::string(control::to_string(spec.controllers[i])) + "," +
+           std::to_string(m.tracking_steps) + "," + csv_num(m.firmware_start_s) + "," +
+           csv_num(m.position_rms_m) + "," + csv_num(m.position_rms_scripted_m) + "," +
+           csv_num(m.direct_position_rms_m) + "," + csv_num(m.ratio) + "," +
+           csv_num(m.position_max_m) + "," + csv_num(m.estimate_position_rms_m) + "," +
+           csv_num(m.nees_in_95_share) + "," + (m.failsafe ? "1" : "0") + "," +
+           csv_field(m.failsafe_cause) + "," + std::to_string(m.refusals) + "," +
+           std::to_string(m.late_drops) + "," + std::to_string(m.missed_steps);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+std::string can_case_json(const SweepSpec& spec, const SweepCase& c,
+                          const std::vector<CanCaseMetrics>& ms, const double wall_s) {
+  std::ostringstream o;
+  o << "{\n  \"sweep\": \"" << json_escape(spec.name)
+    << "\",\n  \"runner\": \"can\",\n  \"case\": " << c.index << ",\n  \"scenario\": \""
+    << json_escape(spec.scenario_path) << "\",\n  \"fw_config\": \""
+    << json_escape(spec.fw_config_path) << "\",\n  \"node_config\": \""
+    << json_escape(spec.node_config_path) << "\",\n  \"overrides\": [";
+  const std::vector<std::string> a = axis_assignments(spec, c);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    o << (i == 0 ? "\"" : ", \"") << json_escape(a[i]) << "\"";
+  }
+  o << "],\n  \"controllers\": [\n";
+  for (std::size_t i = 0; i < ms.size(); ++i) {
+    const CanCaseMetrics& m = ms[i];
+    o << "    {\"name\": \"" << control::to_string(spec.controllers[i])
+      << "\", \"tracking_steps\": " << m.tracking_steps
+      << ", \"firmware_start_s\": " << json_num(m.firmware_start_s)
+      << ", \"position_rms_m\": " << json_num(m.position_rms_m)
+      << ", \"position_rms_scripted_m\": " << json_num(m.position_rms_scripted_m)
+      << ", \"direct_position_rms_m\": " << json_num(m.direct_position_rms_m)
+      << ", \"ratio\": " << json_num(m.ratio)
+      << ", \"failsafe\": " << (m.failsafe ? "true" : "false") << ", \"failsafe_cause\": \""
+      << json_escape(m.failsafe_cause) << "\"}" << (i + 1 < ms.size() ? "," : "") << "\n";
+  }
+  o << "  ],\n  \"wall_time_s\": " << json_num(wall_s) << ",\n  \"csv_rows\": [\n";
+  const std::vector<std::string> rows = can_csv_rows(spec, c, ms);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    o << "    \"" << json_escape(rows[i]) << "\"" << (i + 1 < rows.size() ? "," : "") << "\n";
+  }
+  o << "  ]\n}\n";
+  return o.str();
+}
+
 std::string case_json(const SweepSpec& spec, const SweepCase& c,
                       const std::vector<ControllerMetrics>& ms, const double wall_s) {
   std::ostringstream o;
@@ -340,10 +397,13 @@ std::string read_done(const SweepSpec& spec, const std::string& dir,
         !json_string_array(text, "csv_rows", case_rows)) {
       return e.path().string() + ": not a case file of auv-sim sweep";
     }
+    const bool can_file = text.find("\"runner\": \"can\"") != std::string::npos;
     if (index >= n || overrides != axis_assignments(spec, sweep_case(spec, index)) ||
-        case_rows.size() != spec.controllers.size()) {
+        case_rows.size() != spec.controllers.size() ||
+        can_file != (spec.runner == SweepRunner::kCan)) {
       return e.path().string() +
-             ": written by another sweep spec (its case, overrides or controllers differ from " +
+             ": written by another sweep spec (its case, overrides, controllers or runner differ "
+             "from " +
              spec.path + "); use another --out or remove " + dir;
     }
     rows[index] = std::move(case_rows);
@@ -402,11 +462,13 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
   }
   const std::string where = path + ":";
   for (const auto& [k, v] : root) {
-    static const std::set<std::string> kKnown = {"description", "scenario", "controllers", "set",
-                                                 "grid",        "random",   "tie"};
+    static const std::set<std::string> kKnown = {
+        "description", "scenario", "controllers", "set",       "grid",
+        "random",      "tie",      "runner",      "fw_config", "node_config"};
     if (kKnown.count(std::string(k.str())) == 0) {
       error = where + " unknown key '" + std::string(k.str()) +
-              "' (known: description, scenario, controllers, [set], [grid], [random], [tie])";
+              "' (known: description, scenario, controllers, runner, fw_config, node_config, "
+              "[set], [grid], [random], [tie])";
       return false;
     }
   }
@@ -421,6 +483,40 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
                             ? fs::path(*scenario)
                             : fs::path(path).parent_path() / *scenario;
   spec.scenario_path = base.lexically_normal().string();
+  const auto resolve = [&path](const std::string& p) {
+    const fs::path f = fs::path(p).is_absolute() ? fs::path(p) : fs::path(path).parent_path() / p;
+    return f.lexically_normal().string();
+  };
+  if (const toml::node* runner = root.get("runner"); runner != nullptr) {
+    const std::optional<std::string> r = runner->value<std::string>();
+    if (!runner->is_string() || (*r != "direct" && *r != "can")) {
+      error = where +
+              " key 'runner': expected \"direct\" (the direct lock-step loop, the "
+              "default) or \"can\" (the firmware over CAN, one process)";
+      return false;
+    }
+    spec.runner = *r == "can" ? SweepRunner::kCan : SweepRunner::kDirect;
+  }
+  for (const char* file_key : {"fw_config", "node_config"}) {
+    const toml::node* n = root.get(file_key);
+    if (spec.runner != SweepRunner::kCan) {
+      if (n != nullptr) {
+        error = where + " key '" + file_key + "': only with runner = \"can\"";
+        return false;
+      }
+      continue;
+    }
+    if (n == nullptr || !n->is_string()) {
+      error = where + " key '" + file_key + "': missing or not a string (runner = \"can\" needs " +
+              (std::string(file_key) == "fw_config"
+                   ? "the auv-fw config, e.g. \"../../firmware/config/auv-fw.toml\""
+                   : "the node config, e.g. \"../can_node/config/sensors_default.toml\"") +
+              ", relative to the spec's folder)";
+      return false;
+    }
+    (std::string(file_key) == "fw_config" ? spec.fw_config_path : spec.node_config_path) =
+        resolve(n->as_string()->get());
+  }
 
   const toml::array* ctl = root["controllers"].as_array();
   if (ctl == nullptr || ctl->empty()) {
@@ -563,6 +659,28 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
       spec.ties.emplace_back(key, axis);
     }
   }
+  // node.* and fw.* name the CAN run's two config files; the law is the spec's `controllers`.
+  std::vector<std::string> all_keys;
+  for (const SweepAxis& a : spec.axes) {
+    all_keys.push_back(a.key);
+  }
+  for (const auto& [key, axis] : spec.ties) {
+    all_keys.push_back(key);
+  }
+  for (const std::string& o : spec.fixed_overrides) {
+    all_keys.push_back(o.substr(0, o.find('=')));
+  }
+  for (const std::string& key : all_keys) {
+    const bool config_key = key.rfind("node.", 0) == 0 || key.rfind("fw.", 0) == 0;
+    if (config_key && spec.runner != SweepRunner::kCan) {
+      error = where + " key '" + key + "': node.* and fw.* keys need runner = \"can\"";
+      return false;
+    }
+    if (key == "fw.controller.kind") {
+      error = where + " key 'fw.controller.kind': name the laws with the top-level 'controllers'";
+      return false;
+    }
+  }
   if (spec.mode == SweepMode::kGrid) {
     double product = 1.0;
     for (const SweepAxis& a : spec.axes) {
@@ -631,6 +749,9 @@ std::vector<std::string> sweep_case_overrides(const SweepSpec& spec, const Sweep
   std::vector<std::string> out = spec.fixed_overrides;
   const std::vector<std::string> a = axis_assignments(spec, c);
   out.insert(out.end(), a.begin(), a.end());
+  if (spec.runner == SweepRunner::kCan) {
+    return out;  // the law goes to the firmware config (can_case_input)
+  }
   std::string list = "[";
   for (std::size_t i = 0; i < spec.controllers.size(); ++i) {
     list += (i == 0 ? "\"" : ", \"") + std::string(control::to_string(spec.controllers[i])) + "\"";
@@ -639,7 +760,41 @@ std::vector<std::string> sweep_case_overrides(const SweepSpec& spec, const Sweep
   return out;
 }
 
-std::string validate_sweep_cases(const SweepSpec& spec, const std::optional<std::size_t> only) {
+CanCaseInput can_case_input(const SweepSpec& spec, const SweepCase& c,
+                            const control::ControllerKind law) {
+  CanCaseInput in;
+  in.scenario_path = spec.scenario_path;
+  in.fw_config_path = spec.fw_config_path;
+  in.node_config_path = spec.node_config_path;
+  in.overrides = sweep_case_overrides(spec, c);
+  in.overrides.push_back("fw.controller.kind=" + std::string(control::to_string(law)));
+  return in;
+}
+
+std::string validate_sweep_cases(const SweepSpec& spec, const std::optional<std::size_t> only,
+                                 const CanCaseRunner* can) {
+  if (spec.runner == SweepRunner::kCan) {
+    if (can == nullptr) {
+      return spec.path +
+             ": runner = \"can\": this auv-sim has no CAN runner (built without "
+             "sim_host/can_node)";
+    }
+    const std::size_t n = sweep_case_count(spec);
+    for (std::size_t k = only ? *only : 0; k < (only ? *only + 1 : n); ++k) {
+      const SweepCase c = sweep_case(spec, k);
+      // Each law's input differs only in fw.controller.kind, which the firmware schema checks:
+      // the first law stands for all.
+      if (const std::string e = can->validate(can_case_input(spec, c, spec.controllers.front()));
+          !e.empty()) {
+        std::string a;
+        for (const std::string& s : axis_assignments(spec, c)) {
+          a += (a.empty() ? "" : ", ") + s;
+        }
+        return "case " + std::to_string(k) + " (" + a + "): " + e;
+      }
+    }
+    return {};
+  }
   std::string text;
   std::string err;
   if (!hal::read_text_file(spec.scenario_path, text, err)) {
@@ -668,6 +823,12 @@ std::string sweep_csv_header(const SweepSpec& spec) {
   for (const SweepAxis& a : spec.axes) {
     h += "," + csv_field(a.key);
   }
+  if (spec.runner == SweepRunner::kCan) {
+    return h +
+           ",controller,tracking_steps,firmware_start_s,position_rms_m,position_rms_scripted_m,"
+           "direct_position_rms_m,ratio,position_max_m,estimate_position_rms_m,"
+           "estimate_nees_in_95_share,failsafe,failsafe_cause,refusals,late_drops,missed_steps";
+  }
   return h +
          ",controller,diverged,position_rms_after_transient_m,position_rms_after_disturbance_m,"
          "position_max_after_transient_m,force_tv_xyz_n_per_s";
@@ -678,6 +839,9 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
   summary = SweepSummary{};
   const std::size_t n = sweep_case_count(spec);
   summary.total = n;
+  if (spec.runner == SweepRunner::kCan && opt.can == nullptr) {
+    return spec.path + ": runner = \"can\" needs the CAN runner (SweepOptions::can)";
+  }
   std::error_code ec;
   fs::create_directories(opt.out_dir + "/cases", ec);
   if (ec) {
@@ -741,21 +905,41 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
       std::string e;
       std::string json;
       std::vector<ControllerMetrics> metrics;
+      std::vector<std::string> rows;
       try {
         const auto c0 = std::chrono::steady_clock::now();
-        const ScenarioLoad load =
-            load_scenario_text(base_text, spec.scenario_path, sweep_case_overrides(spec, c));
-        if (!load.config) {
-          e = "case " + std::to_string(c.index) + ": " + load.error;
+        if (spec.runner == SweepRunner::kCan) {
+          std::vector<CanCaseMetrics> can_metrics(spec.controllers.size());
+          for (std::size_t i = 0; i < spec.controllers.size() && e.empty(); ++i) {
+            e = opt.can->run(can_case_input(spec, c, spec.controllers[i]), can_metrics[i]);
+            if (!e.empty()) {
+              e = "case " + std::to_string(c.index) + " (" +
+                  std::string(control::to_string(spec.controllers[i])) + "): " + e;
+            }
+          }
+          if (e.empty()) {
+            const double wall =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+            rows = can_csv_rows(spec, c, can_metrics);
+            e = write_atomically(case_path(opt.out_dir, c.index),
+                                 can_case_json(spec, c, can_metrics, wall), id);
+          }
         } else {
-          const std::unique_ptr<MeasurementModel> measurement =
-              make_measurement(load.config->measurement);
-          const ScenarioRun run = run_scenario(*load.config, *measurement);
-          metrics = compute_metrics(*load.config, run);
-          const double wall =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
-          json = case_json(spec, c, metrics, wall);
-          e = write_atomically(case_path(opt.out_dir, c.index), json, id);
+          const ScenarioLoad load =
+              load_scenario_text(base_text, spec.scenario_path, sweep_case_overrides(spec, c));
+          if (!load.config) {
+            e = "case " + std::to_string(c.index) + ": " + load.error;
+          } else {
+            const std::unique_ptr<MeasurementModel> measurement =
+                make_measurement(load.config->measurement);
+            const ScenarioRun run = run_scenario(*load.config, *measurement);
+            metrics = compute_metrics(*load.config, run);
+            const double wall =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+            json = case_json(spec, c, metrics, wall);
+            e = write_atomically(case_path(opt.out_dir, c.index), json, id);
+            rows = csv_rows(c, metrics);
+          }
         }
       } catch (const std::exception& ex) {
         e = "case " + std::to_string(c.index) + ": " + ex.what();
@@ -768,13 +952,13 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
         stop.store(true);
       } else {
         if (csv != nullptr) {
-          for (const std::string& r : csv_rows(c, metrics)) {
+          for (const std::string& r : rows) {
             std::fputs(r.c_str(), csv);
             std::fputc('\n', csv);
           }
           std::fflush(csv);
         }
-        done[c.index] = csv_rows(c, metrics);
+        done[c.index] = rows;
         ++finished;
       }
       cv.notify_one();

@@ -1,5 +1,6 @@
 #include "auv/sim/vehicle_thrusters.hpp"
 
+#include <algorithm>
 #include <vector>
 
 #include "auv/sim/measurement.hpp"
@@ -38,6 +39,16 @@ DirectLoopResult run_direct_loop(const ScenarioConfig& scenario,
   out.metrics = compute_metrics(scenario, run).front();
   out.ok = true;
   return out;
+}
+
+ScenarioConfig direct_loop_window(const ScenarioConfig& scenario, const double trajectory_start_s) {
+  ScenarioConfig c = scenario;
+  if (!(trajectory_start_s > 0.0)) {
+    return c;
+  }
+  c.sim.duration_s = std::max(0.0, scenario.sim.duration_s - trajectory_start_s);
+  c.disturbance.start_s = std::max(0.0, scenario.disturbance.start_s - trajectory_start_s);
+  return c;
 }
 
 }  // namespace auv::sim

@@ -14,6 +14,7 @@
 #include "auv/sim/feasibility.hpp"
 #include "auv/sim/scenario.hpp"
 #include "auv/sim/vehicle_thrusters.hpp"
+#include "auv/sitl/can_case.hpp"
 #include "auv/sitl/one_process_run.hpp"
 
 namespace auv::sitl {
@@ -22,7 +23,6 @@ namespace {
 namespace can_node = sim::can_node;
 using sim::DirectLoopResult;
 using sim::FeasibilityReport;
-using sim::ScenarioLoad;
 
 struct CanOptions {
   std::string scenario;
@@ -76,24 +76,19 @@ void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
 }
 
 int run_can(CanOptions o) {
-  const ScenarioLoad sl = sim::load_scenario_file(o.scenario, o.overrides);
-  if (!sl.config) {
-    std::fprintf(stderr, "auv-sim can: %s\n", sl.error.c_str());
+  // --set node.* and fw.* go to the node and auv-fw configs, the rest to the scenario; each
+  // through its own schema-checked reader (can_case.hpp).
+  CanCaseSetup setup;
+  std::string error;
+  if (!load_can_case(o.scenario, o.fw_config, o.node_config, o.overrides, setup, error)) {
+    std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
     return 2;
   }
+  const sim::ScenarioConfig* const scenario = &setup.scenario;
+  const firmware::FirmwareConfig& fw = setup.fw;
+  const can_node::NodeConfig& node = setup.node;
   if (o.out_dir.empty()) {
     o.out_dir = "results/" + std::filesystem::path(o.scenario).stem().string() + "_can";
-  }
-  firmware::FirmwareConfig fw;
-  std::string error;
-  if (!firmware::load_config(o.fw_config, fw, error)) {
-    std::fprintf(stderr, "auv-sim can: %s: %s\n", o.fw_config.c_str(), error.c_str());
-    return 2;
-  }
-  can_node::NodeConfig node;
-  if (!can_node::load_node_config(o.node_config, node, error)) {
-    std::fprintf(stderr, "auv-sim can: %s: %s\n", o.node_config.c_str(), error.c_str());
-    return 2;
   }
   if (o.realtime && o.interface == "virtual") {
     std::fprintf(stderr, "auv-sim can: --realtime needs a SocketCAN interface (--can vcan0)\n");
@@ -117,9 +112,11 @@ int run_can(CanOptions o) {
   ro.realtime = o.realtime;
   ro.clock_offset_s = o.clock_offset_s;
   ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
-  const can_node::CanRunResult r =
-      o.interface == "virtual" ? run_one_process(*sl.config, node, fw, ro)
-                               : can_node::run_socketcan(*sl.config, node, fw.allocation, ro);
+  const CanEvaluation ev =
+      o.interface == "virtual"
+          ? run_can_case(setup, ro)
+          : evaluate_can_run(setup, can_node::run_socketcan(*scenario, node, fw.allocation, ro));
+  const can_node::CanRunResult& r = ev.run;
   if (!r.ok) {
     std::fprintf(stderr, "auv-sim can: %s\n", r.error.c_str());
     return 1;
@@ -129,7 +126,7 @@ int run_can(CanOptions o) {
     std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
     return 1;
   }
-  std::printf("scenario: %s\n", sl.config->name.c_str());
+  std::printf("scenario: %s\n", scenario->name.c_str());
   std::printf("mode: %s, %s\n",
               o.interface == "virtual" ? "one process (virtual bus)" : o.interface.c_str(),
               o.realtime ? "real time" : "lock-step");
@@ -137,7 +134,11 @@ int run_can(CanOptions o) {
   std::printf("missed_steps: %llu\n", static_cast<unsigned long long>(r.missed_steps));
   std::printf("frames_sent: %llu\n", static_cast<unsigned long long>(r.frames_sent));
   std::printf("setpoint_frames: %llu\n", static_cast<unsigned long long>(r.setpoint_frames));
+  // The scores are measured against the reference the firmware tracked, from its own start.
+  std::printf("trajectory_start_s: %s (firmware; scripted %s)\n",
+              fixed(r.firmware_start_s, 3).c_str(), fixed(r.scripted_start_s, 3).c_str());
   std::printf("position_rms_m: %.4f\n", r.position_rms_m);
+  std::printf("position_rms_scripted_start_m: %.4f\n", r.position_rms_scripted_m);
   std::printf("position_max_m: %.4f\n", r.position_max_m);
   std::printf("position_rms_disturbed_m: %.4f\n", r.position_rms_disturbed_m);
   std::printf("position_max_disturbed_m: %.4f\n", r.position_max_disturbed_m);
@@ -145,11 +146,12 @@ int run_can(CanOptions o) {
 
   // What the sensors and the CAN path cost: the same scenario and the firmware's controller
   // (kind, gains, Ts, h, Delta, model) in the direct lock-step loop, full true state every period.
-  const DirectLoopResult direct = sim::run_direct_loop(*sl.config, fw.controller);
+  // Over the same trajectory-time window as the CAN run's score (sim::direct_loop_window).
+  const DirectLoopResult& direct = ev.direct;
   const std::string law(control::to_string(fw.controller.kind));
   if (direct.ok) {
     const double d = direct.metrics.position_rms_after_transient_m;
-    const double ratio = r.position_rms_m / d;
+    const double ratio = ev.ratio;
     std::printf("direct_loop_controller: %s\n", law.c_str());
     std::printf("direct_loop_position_rms_m: %s\n", f4(d).c_str());
     std::printf("direct_loop_position_rms_disturbed_m: %s\n",
@@ -169,7 +171,7 @@ int run_can(CanOptions o) {
   print_estimation(r.estimation, o.interface == "virtual");
 
   const FeasibilityReport feasibility = sim::analyse_feasibility(
-      *sl.config, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),
+      *scenario, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),
       node.start_trajectory_at_s);
   std::printf("%s", sim::feasibility_summary_lines(feasibility).c_str());
 
@@ -202,16 +204,20 @@ int run_can(CanOptions o) {
   std::printf("csv: %s\n", csv.c_str());
   if (const std::string w = sim::feasibility_warning(feasibility); !w.empty())
     std::printf("%s\n", w.c_str());
+  if (ev.scores_differ) {
+    std::printf(
+        "WARNING: the firmware started the trajectory at %s s, not at the scripted %s s: "
+        "scored against the reference it tracked the position RMS is %.4f m (ratio %s to the "
+        "direct loop); against a reference started at the scripted instant it would be %.4f m\n",
+        fixed(r.firmware_start_s, 3).c_str(), fixed(r.scripted_start_s, 3).c_str(),
+        r.position_rms_m, fixed(ev.ratio, 2).c_str(), r.position_rms_scripted_m);
+  }
   // A run whose scripted topside started the trajectory but whose firmware never tracked it
   // measured nothing: a failure, not a result (auv-fw's refusals say why).
-  std::size_t tracking_steps = 0;
-  for (const can_node::CanRunStep& st : r.steps) {
-    tracking_steps +=
-        st.firmware_mode == static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking) ? 1 : 0;
-  }
+  const std::size_t tracking_steps = ev.tracking_steps;
   std::printf("tracking_steps: %zu\n", tracking_steps);
   const bool start_commanded = node.arm_at_s >= 0.0 && node.start_trajectory_at_s >= 0.0 &&
-                               node.start_trajectory_at_s < sl.config->sim.duration_s;
+                               node.start_trajectory_at_s < scenario->sim.duration_s;
   if (start_commanded && tracking_steps == 0) {
     std::fprintf(stderr,
                  "auv-sim can: the firmware never tracked the trajectory (armed at %.2f s and "
@@ -234,7 +240,9 @@ void add_can_command(CLI::App& app, int* exit_code) {
   cmd->add_option("scenario", opts->scenario, "scenario file (sim_host/scenarios/*.toml)")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--set", opts->overrides, "override a scenario key: dotted.key=value");
+  cmd->add_option("--set", opts->overrides,
+                  "override a key: scenario dotted.key=value, node.<table>.<key>=value (the "
+                  "node config) or fw.<table>.<key>=value (the auv-fw config)");
   cmd->add_option("--fw-config", opts->fw_config,
                   "auv-fw config: firmware (one process) and thruster geometry")
       ->capture_default_str();

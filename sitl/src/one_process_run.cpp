@@ -1,7 +1,9 @@
 #include "auv/sitl/one_process_run.hpp"
 
+#include <array>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/lockstep.hpp"
@@ -29,6 +31,9 @@ TimeNs s_to_ns(double s) {
 void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
   row.has_estimate = true;
   row.estimate << report.estimate.pose, report.estimate.body_vel;
+  row.has_firmware_reference = report.tracking;
+  if (report.tracking)
+    row.firmware_reference = report.reference.pos;
   row.has_covariance = report.estimate_has_covariance;
   if (row.has_covariance)
     row.covariance = report.estimate_covariance;
@@ -36,8 +41,24 @@ void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
 
 }  // namespace
 
+std::string failsafe_cause_text(std::uint8_t causes) {
+  static constexpr std::array<std::pair<std::uint8_t, const char*>, 4> kNames{{
+      {firmware::kCauseTopsideHeartbeat, "topside_heartbeat"},
+      {firmware::kCauseSimulatorHeartbeat, "simulator_heartbeat"},
+      {firmware::kCauseSensor, "sensor"},
+      {firmware::kCauseNonFinite, "non_finite"},
+  }};
+  std::string out;
+  for (const auto& [bit, name] : kNames) {
+    if ((causes & bit) != 0)
+      out += (out.empty() ? "" : "+") + std::string(name);
+  }
+  return out;
+}
+
 CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
-                             firmware::FirmwareConfig fw, const CanRunOptions& options) {
+                             firmware::FirmwareConfig fw, const CanRunOptions& options,
+                             FirmwareOutcome* outcome) {
   CanRunResult result;
   const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
   if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
@@ -93,6 +114,12 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
       ++result.missed_steps;
     result.steps.push_back(sim::can_node::make_step_row(scenario, node, sim, t));
     add_estimate(loop.last(), result.steps.back());
+    if (outcome != nullptr && !outcome->failsafe &&
+        loop.modes().mode() == firmware::Mode::kFailsafe) {
+      outcome->failsafe = true;
+      outcome->failsafe_at_s = static_cast<double>(t) * 1e-9;
+      outcome->failsafe_causes = loop.modes().failsafe_causes();
+    }
     if (!sim.truth().pose.allFinite())
       break;
     sim.advance_to(t + period_ns);
@@ -101,6 +128,15 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
   result.free_running_samples = sim.counters().free_running_samples;
+  if (outcome != nullptr) {
+    outcome->failsafe_entries = loop.modes().counters().failsafe_entries;
+    outcome->commands_rejected = loop.modes().counters().commands_rejected;
+    const firmware::NavCounters& nav = loop.front_end().nav_filter().counters();
+    for (std::size_t i = 0; i < firmware::kNavAidCount; ++i) {
+      outcome->late_drops += nav.rejected_late[i];
+      outcome->gate_rejects += nav.rejected_gate[i];
+    }
+  }
   sim::can_node::compute_run_metrics(scenario, node, result);
   result.ok = true;
   return result;

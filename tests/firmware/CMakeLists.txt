@@ -98,6 +98,17 @@ if(TARGET auv_sitl AND TARGET auv-sim)
     AUV_FW_CONFIG_DIR="${PROJECT_SOURCE_DIR}/firmware/config")
 endif()
 
+# `auv-sim can --set node.* / fw.*`, the honest scores (from the firmware's own start) and the
+# sweep's CAN runner (runner = "can": sitl's runner in sim_host's sweep).
+if(TARGET auv_sitl)
+  auv_add_gtest(NAME auv_can_sweep_tests
+    SOURCES can_sweep_test.cpp
+    LIBS auv_sitl
+    LABELS integration)
+  target_compile_definitions(auv_can_sweep_tests PRIVATE
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
+endif()
+
 # The operator console on a real vcan0 (label vcan): auv-fw and auv-sim in real time, the
 # simulator's scripted topside off; auv-topside alone arms, starts, holds and disarms, and its
 # refusals exit 1 with a message (docs/hal.md, "auv-topside").

@@ -254,4 +254,61 @@ TEST(SweepSpec, CasesTheScenarioLoaderRefusesNameTheCaseAndKey) {
       "key 'plant.nope' (from --set)");
 }
 
+// runner = "can": the two config files resolved against the spec's folder, node.* and fw.* keys
+// kept for the CAN runner, one input per law with the law last as fw.controller.kind, no
+// sim.controllers, and the CAN columns in the header.
+TEST(SweepSpec, CanRunnerSpecGivesOneInputPerLawWithNodeAndFwKeys) {
+  SweepSpec spec;
+  std::string err;
+  const std::string path = spec_file(
+      "runner = \"can\"\nfw_config = \"fw.toml\"\nnode_config = \"sub/node.toml\"\n"
+      "controllers = [\"gsta_tde\", \"nominal_gsta\"]\n[set]\n\"sim.duration_s\" = 8.0\n"
+      "[grid]\n\"node.dvl.rate_hz\" = [1.0, 3.0]\n\"fw.navigation.fusion_delay_ms\" = [150.0]\n"
+      "[tie]\n\"node.position.rate_hz\" = \"node.dvl.rate_hz\"\n");
+  ASSERT_TRUE(auv::sim::load_sweep_spec(path, spec, err)) << err;
+  EXPECT_EQ(spec.runner, auv::sim::SweepRunner::kCan);
+  const fs::path dir = fs::path(path).parent_path();
+  EXPECT_EQ(spec.fw_config_path, (dir / "fw.toml").lexically_normal().string());
+  EXPECT_EQ(spec.node_config_path, (dir / "sub/node.toml").lexically_normal().string());
+  const auv::sim::CanCaseInput in = auv::sim::can_case_input(
+      spec, auv::sim::sweep_case(spec, 1), auv::control::ControllerKind::kNominalGsta);
+  EXPECT_EQ(in.scenario_path, fs::path(kBase).lexically_normal().string());
+  EXPECT_EQ(in.overrides,
+            (std::vector<std::string>{"sim.duration_s=8.0", "fw.navigation.fusion_delay_ms=150.0",
+                                      "node.dvl.rate_hz=3.0", "node.position.rate_hz=3.0",
+                                      "fw.controller.kind=nominal_gsta"}));
+  EXPECT_EQ(auv::sim::sweep_csv_header(spec),
+            "case,fw.navigation.fusion_delay_ms,node.dvl.rate_hz,controller,tracking_steps,"
+            "firmware_start_s,position_rms_m,position_rms_scripted_m,direct_position_rms_m,ratio,"
+            "position_max_m,estimate_position_rms_m,estimate_nees_in_95_share,failsafe,"
+            "failsafe_cause,refusals,late_drops,missed_steps");
+  // Without sitl's runner (sim_host alone) a CAN spec is refused, not run in the direct loop.
+  EXPECT_NE(auv::sim::validate_sweep_cases(spec, std::nullopt, nullptr).find("no CAN runner"),
+            std::string::npos);
+}
+
+// node.* and fw.* keys need the CAN runner, the law is `controllers`, and a CAN spec names both
+// config files.
+TEST(SweepSpec, CanRunnerKeysAreRefusedWhereTheyCannotApply) {
+  EXPECT_NE(load_error("controllers = [\"gsta_tde\"]\n[grid]\n\"node.dvl.rate_hz\" = [1.0]\n")
+                .find("key 'node.dvl.rate_hz': node.* and fw.* keys need runner = \"can\""),
+            std::string::npos);
+  EXPECT_NE(load_error("runner = \"can\"\nfw_config = \"a\"\nnode_config = \"b\"\n"
+                       "controllers = [\"gsta_tde\"]\n[grid]\n\"fw.controller.kind\" = [\"tdc\"]\n")
+                .find("name the laws with the top-level 'controllers'"),
+            std::string::npos);
+  EXPECT_NE(load_error("runner = \"can\"\nnode_config = \"b\"\ncontrollers = [\"gsta_tde\"]\n"
+                       "[grid]\n\"node.dvl.rate_hz\" = [1.0]\n")
+                .find("key 'fw_config': missing"),
+            std::string::npos);
+  EXPECT_NE(load_error("runner = \"fast\"\ncontrollers = [\"gsta_tde\"]\n[grid]\n"
+                       "\"gains.delta\" = [0.1]\n")
+                .find("key 'runner'"),
+            std::string::npos);
+  EXPECT_NE(load_error("node_config = \"b\"\ncontrollers = [\"gsta_tde\"]\n[grid]\n"
+                       "\"gains.delta\" = [0.1]\n")
+                .find("key 'node_config': only with runner = \"can\""),
+            std::string::npos);
+}
+
 }  // namespace

@@ -11,6 +11,7 @@
 #include "auv/control/reference.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/clock.hpp"
+#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/error_window.hpp"
@@ -53,26 +54,84 @@ CanRunStep make_step_row(const ScenarioConfig& sc, const NodeConfig& node, const
   return row;
 }
 
-void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
-  // The direct loop's statistics (ErrorWindow) over the steps with the trajectory running and
-  // trajectory time >= transient_s; the disturbed window also from the disturbance's start.
+double firmware_trajectory_start_s(const std::vector<CanRunStep>& steps) {
+  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  for (const CanRunStep& s : steps) {
+    if (s.firmware_mode == tracking)
+      return s.t_s;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+void retime_to_firmware_start(const ScenarioConfig& sc, double start_s,
+                              std::vector<CanRunStep>& steps) {
+  for (CanRunStep& s : steps) {
+    s.tracking = std::isfinite(start_s) && s.t_s >= start_s;
+    s.reference = control::Vec4::Zero();
+    s.error = control::Vec4::Zero();
+    if (!s.tracking)
+      continue;
+    s.reference = control::sample_trajectory(sc.trajectory, s.t_s - start_s).pos;
+    s.error = s.reference - s.truth;
+    s.error(3) = control::wrap_pi(s.error(3));
+  }
+}
+
+bool scores_differ(const CanRunResult& r, double period_s) {
+  if (!std::isfinite(r.firmware_start_s))
+    return false;  // nothing tracked: no score to compare (the caller reports that failure)
+  if (r.firmware_start_s - r.scripted_start_s > period_s * (1.0 + 1e-9))
+    return true;
+  const double a = r.position_rms_m;
+  const double b = r.position_rms_scripted_m;
+  if (std::isnan(a) != std::isnan(b))
+    return true;
+  return std::isfinite(a) && std::isfinite(b) &&
+         std::abs(a - b) > kScoreRelativeTolerance * std::max(std::abs(a), std::abs(b));
+}
+
+namespace {
+
+/// Position and yaw statistics of the tracked rows whose trajectory time (t_s - start_s) is
+/// >= transient_s.
+void window_scores(const ScenarioConfig& sc, double start_s, const std::vector<CanRunStep>& steps,
+                   double& rms_m, double& max_m, double& rms_disturbed_m, double& max_disturbed_m,
+                   double& yaw_rms_rad) {
+  // The direct loop's statistics (ErrorWindow); the disturbed window also from the
+  // disturbance's start (simulation time: the plant's disturbance clock).
   ErrorWindow tracked;
   tracked.start_s = -std::numeric_limits<double>::infinity();  // the step filter below decides
   ErrorWindow disturbed;
   disturbed.start_s = sc.disturbance.start_s;
-  for (const CanRunStep& s : r.steps) {
-    if (!s.tracking || s.t_s - node.start_trajectory_at_s < sc.sim.transient_s)
+  for (const CanRunStep& s : steps) {
+    if (!s.tracking || s.t_s - start_s < sc.sim.transient_s)
       continue;
     tracked.add(s.t_s, s.error);
     if (sc.disturbance.enabled)
       disturbed.add(s.t_s, s.error);
   }
-  r.position_rms_m = tracked.pos_rms();
-  r.yaw_rms_rad = tracked.axis_rms(control::kDofYaw);
-  r.position_max_m = tracked.n > 0 ? tracked.pos_maximum() : 0.0;
-  r.position_rms_disturbed_m = disturbed.pos_rms();
-  r.position_max_disturbed_m = disturbed.pos_maximum();
-  r.estimation = compute_estimation_metrics(sc, node, r.steps);
+  rms_m = tracked.pos_rms();
+  yaw_rms_rad = tracked.axis_rms(control::kDofYaw);
+  max_m = tracked.n > 0 ? tracked.pos_maximum() : 0.0;
+  rms_disturbed_m = disturbed.pos_rms();
+  max_disturbed_m = disturbed.pos_maximum();
+}
+
+}  // namespace
+
+void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
+  // First the score the old way: against the trajectory started at the scripted instant (the
+  // rows as make_step_row() made them).
+  r.scripted_start_s = node.start_trajectory_at_s;
+  double unused_max = 0.0, unused_rms_d = 0.0, unused_max_d = 0.0, unused_yaw = 0.0;
+  window_scores(sc, r.scripted_start_s, r.steps, r.position_rms_scripted_m, unused_max,
+                unused_rms_d, unused_max_d, unused_yaw);
+  // Then the honest one: against the reference the firmware tracked, from its own start.
+  r.firmware_start_s = firmware_trajectory_start_s(r.steps);
+  retime_to_firmware_start(sc, r.firmware_start_s, r.steps);
+  window_scores(sc, r.firmware_start_s, r.steps, r.position_rms_m, r.position_max_m,
+                r.position_rms_disturbed_m, r.position_max_disturbed_m, r.yaw_rms_rad);
+  r.estimation = compute_estimation_metrics_from(sc, r.firmware_start_s, r.steps);
 }
 
 bool open_traffic_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
@@ -89,13 +148,18 @@ bool open_traffic_log(const std::string& path, hal::CanBus& inner, const std::st
 
 EstimationMetrics compute_estimation_metrics(const ScenarioConfig& scenario, const NodeConfig& node,
                                              const std::vector<CanRunStep>& steps) {
+  return compute_estimation_metrics_from(scenario, node.start_trajectory_at_s, steps);
+}
+
+EstimationMetrics compute_estimation_metrics_from(const ScenarioConfig& scenario,
+                                                  double trajectory_start_s,
+                                                  const std::vector<CanRunStep>& steps) {
   EstimationMetrics m;
   StateVector sum_sq = StateVector::Zero();
   double nees_sum = 0.0;
   std::size_t in_full = 0, in_pos = 0, in_vel = 0;
   for (const CanRunStep& s : steps) {
-    if (!s.tracking || !s.has_estimate ||
-        s.t_s - node.start_trajectory_at_s < scenario.sim.transient_s)
+    if (!s.tracking || !s.has_estimate || s.t_s - trajectory_start_s < scenario.sim.transient_s)
       continue;
     StateVector truth;
     truth << s.truth, s.truth_body_vel;

@@ -20,6 +20,7 @@
 #include <string_view>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 namespace auv::hal::config {
 
@@ -68,6 +69,20 @@ std::string printable(std::string_view s);
 /// "invalid UTF-8 at byte offset N" or "TOML syntax error at line L, column C: <description>";
 /// the caller prefixes its file's name or "config:".
 bool parse_document(std::string_view text, toml::table& root, std::string& what);
+
+/// Applies one "key=value" assignment (a --set) to `root`: the dotted key names the table path
+/// (missing tables are created, so the reader then names an unknown key or section), the value is
+/// TOML value text or else a bare word taken as a string (trajectory.kind=spiral). Returns an
+/// empty string or the error ("--set 'x': expected key=value, ...", "'a.b' is not a table");
+/// `key_out` is the dotted key. Checks nothing about the key itself: the schema reader does.
+std::string apply_assignment(toml::table& root, const std::string& assignment,
+                             std::string& key_out);
+
+/// `text` with the assignments applied in order, printed back as a TOML document (for readers
+/// that take text, e.g. a config parser whose schema must then check the overridden keys).
+/// false with `what` (parse_document's wording, or apply_assignment's) on any problem.
+bool override_document(std::string_view text, const std::vector<std::string>& assignments,
+                       std::string& out, std::string& what);
 
 enum class Kind : std::uint8_t {
   kNumber,   ///< one double

@@ -37,4 +37,11 @@ struct DirectLoopResult {
 DirectLoopResult run_direct_loop(const ScenarioConfig& scenario,
                                  const control::ControllerConfig& controller);
 
+/// The scenario the direct loop must run to be compared with a CAN run whose firmware started
+/// the trajectory at simulation time trajectory_start_s: the same trajectory-time window (the
+/// CAN run tracks for duration_s - trajectory_start_s, so that is the duration) and the
+/// disturbance at the same trajectory time (start_s - trajectory_start_s, at least 0; its
+/// sinusoids keep their own phase). trajectory_start_s <= 0 or NaN: the scenario unchanged.
+ScenarioConfig direct_loop_window(const ScenarioConfig& scenario, double trajectory_start_s);
+
 }  // namespace auv::sim

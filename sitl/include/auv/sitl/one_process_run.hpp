@@ -4,12 +4,31 @@
 // (it is not on the wire). Host code.
 #pragma once
 
+#include <cstdint>
+#include <string>
+
 #include "auv/firmware/config.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/scenario.hpp"
 
 namespace auv::sitl {
+
+/// What the firmware itself reports about a one-process run (not on the wire): whether and why
+/// it entered the failsafe, the commands it refused and the measurements its navigation filter
+/// dropped.
+struct FirmwareOutcome {
+  bool failsafe = false;             ///< entered the failsafe at least once
+  double failsafe_at_s = -1.0;       ///< simulation time of the first step in failsafe (< 0: never)
+  std::uint8_t failsafe_causes = 0;  ///< ModeManager::failsafe_causes() at that step (bits)
+  std::uint32_t failsafe_entries = 0;
+  std::uint32_t commands_rejected = 0;  ///< ModeManager: refused commands (arm while unhealthy...)
+  std::uint64_t late_drops = 0;         ///< NavCounters::rejected_late, every aid
+  std::uint64_t gate_rejects = 0;       ///< NavCounters::rejected_gate, every aid
+};
+
+/// "sensor", "topside_heartbeat+sensor", "" for no cause (FailsafeCause bits, in bit order).
+std::string failsafe_cause_text(std::uint8_t causes);
 
 /// Runs `scenario` with the firmware inside this process on the virtual bus, in lock-step; the
 /// plant's thrusters are fw.allocation (the vehicle description the firmware read). The
@@ -18,6 +37,7 @@ namespace auv::sitl {
 sim::can_node::CanRunResult run_one_process(const sim::ScenarioConfig& scenario,
                                             const sim::can_node::NodeConfig& node,
                                             firmware::FirmwareConfig fw,
-                                            const sim::can_node::CanRunOptions& options);
+                                            const sim::can_node::CanRunOptions& options,
+                                            FirmwareOutcome* outcome = nullptr);
 
 }  // namespace auv::sitl

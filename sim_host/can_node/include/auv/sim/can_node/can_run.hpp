@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -45,11 +46,18 @@ struct CanRunStep {
   control::Vec4 error = control::Vec4::Zero();           ///< reference - truth, yaw wrapped
   std::array<double, 8> setpoints_n{};
   std::uint8_t firmware_mode = 0;  ///< ControllerStatus mode on the wire
-  bool tracking = false;           ///< trajectory running (t >= start)
+  /// Trajectory running (t >= start): make_step_row() uses the scripted start-trajectory
+  /// instant, compute_run_metrics() then re-times every row to the firmware's own start
+  /// (firmware_trajectory_start_s), so a finished run's rows hold the reference it tracked.
+  bool tracking = false;
   /// The firmware's state estimate after its step at t_s, [x y z psi u v w r] (FirmwareLoop
   /// StepReport::estimate): known in the one-process run only (not on the wire).
   bool has_estimate = false;
   StateVector estimate = StateVector::Zero();
+  /// The reference the firmware itself sampled in this step (StepReport::reference.pos while it
+  /// tracked): known in the one-process run only, to check `reference` against.
+  bool has_firmware_reference = false;
+  control::Vec4 firmware_reference = control::Vec4::Zero();
   /// Its covariance (StepReport::estimate_covariance) when the estimator gives one.
   bool has_covariance = false;
   StateCovariance covariance = StateCovariance::Zero();
@@ -61,8 +69,8 @@ inline constexpr double kChi2Dof8Upper95 = 17.534546;
 inline constexpr double kChi2Dof3Lower95 = 0.215795;
 inline constexpr double kChi2Dof3Upper95 = 9.348404;
 
-/// Estimation error (estimate - truth, yaw wrapped) over the tracking window (trajectory running,
-/// trajectory time >= the scenario's transient_s), and its consistency with the estimator's
+/// Estimation error (estimate - truth, yaw wrapped) over the tracking window (rows with tracking
+/// set and trajectory time >= the scenario's transient_s), and its consistency with the estimator's
 /// covariance P: NEES = e' P^-1 e (8 dof, full P), and the same on the position (x y z) and body
 /// velocity (u v w) blocks of P (3 dof each); a step counts as inside when its NEES lies within
 /// the two-sided 95 % chi-square bounds. NaN where there is nothing to measure.
@@ -78,16 +86,31 @@ struct EstimationMetrics {
   double velocity_nees_in_bounds_share = 0.0;  ///< 3 dof
 };
 
-/// Computes EstimationMetrics from recorded steps (the window as compute_metrics' position RMS).
+/// Computes EstimationMetrics from recorded steps (the window as compute_metrics' position RMS),
+/// trajectory time counted from the node's scripted start_trajectory_at_s.
 EstimationMetrics compute_estimation_metrics(const ScenarioConfig& scenario, const NodeConfig& node,
                                              const std::vector<CanRunStep>& steps);
+/// The same with trajectory time counted from trajectory_start_s (compute_run_metrics passes the
+/// firmware's own start).
+EstimationMetrics compute_estimation_metrics_from(const ScenarioConfig& scenario,
+                                                  double trajectory_start_s,
+                                                  const std::vector<CanRunStep>& steps);
 
 struct CanRunResult {
   bool ok = false;
   std::string error;
   std::vector<CanRunStep> steps;
   std::uint64_t missed_steps = 0;  ///< two-process lock-step: no answer within step_timeout_s
-  double position_rms_m = 0.0;     ///< 3-D position error RMS, trajectory time >= transient_s
+  /// The scores are measured against the reference the firmware tracked: the trajectory started
+  /// at firmware_start_s, the first step whose ControllerStatus mode is kTracking (on the wire,
+  /// so one-process and two-process runs measure alike), over trajectory time >= transient_s.
+  /// NaN when the firmware never tracked.
+  double firmware_start_s = std::numeric_limits<double>::quiet_NaN();
+  double scripted_start_s = 0.0;  ///< the node's start_trajectory_at_s
+  /// The old score: the same window against a reference started at scripted_start_s (wrong by
+  /// the delay when arming or the start was late; kept to show the difference).
+  double position_rms_scripted_m = 0.0;
+  double position_rms_m = 0.0;  ///< 3-D position error RMS, trajectory time >= transient_s
   double position_max_m = 0.0;
   double position_rms_disturbed_m = 0.0;  ///< same after the disturbance starts (NaN if none)
   double position_max_disturbed_m = 0.0;
@@ -113,8 +136,28 @@ CanRunStep make_step_row(const ScenarioConfig& scenario, const NodeConfig& node,
                          const SimCanNode& sim, TimeNs t_ns);
 
 /// Fills r's position, yaw and estimation metrics from r.steps (the window as described at
-/// CanRunResult).
+/// CanRunResult): the scripted score first, then re-times the rows to the firmware's start
+/// (retime_to_firmware_start) and measures the honest scores on them.
 void compute_run_metrics(const ScenarioConfig& scenario, const NodeConfig& node, CanRunResult& r);
+
+/// Simulation time of the first row whose firmware mode (ControllerStatus) is kTracking: the
+/// step at which the firmware accepted the start-trajectory command and sampled its reference at
+/// trajectory time 0 (VehicleCore restarts its trajectory clock there). NaN when none is.
+double firmware_trajectory_start_s(const std::vector<CanRunStep>& steps);
+
+/// Rewrites tracking, trajectory_t_s, reference and error of every row for a trajectory started
+/// at start_s (NaN: nothing tracked, every row not tracking).
+void retime_to_firmware_start(const ScenarioConfig& scenario, double start_s,
+                              std::vector<CanRunStep>& steps);
+
+/// Relative difference between the two scores above which they "differ".
+inline constexpr double kScoreRelativeTolerance = 0.05;
+
+/// True when the honest and the scripted score differ enough to warn: the firmware started more
+/// than one control period after the scripted instant, or the two RMS differ by more than
+/// kScoreRelativeTolerance (relative), or one is NaN and the other not. False when the firmware
+/// never tracked (that is a failure of its own).
+bool scores_differ(const CanRunResult& r, double period_s);
 
 /// The candump log of a run's traffic: after open_traffic_log(), `bus` (when set) is the run's
 /// bus, logging everything sent and received through it; without a path nothing is logged and
