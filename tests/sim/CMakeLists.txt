@@ -62,4 +62,9 @@ add_dependencies(test_sim_sweep_cli auv-sim)
 target_compile_definitions(test_sim_sweep_cli PRIVATE
   AUV_SIM_EXE="$<TARGET_FILE:auv-sim>"
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
-  AUV_SIM_SWEEP_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/sweeps")
+  AUV_SIM_SWEEP_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/sweeps"
+  AUV_FW_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config/auv-fw.toml"
+  AUV_NODE_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/can_node/config/sensors_default.toml")
+if(TARGET auv_sim_can)  # auv-sim has the CAN runner of runner = "can" sweeps
+  target_compile_definitions(test_sim_sweep_cli PRIVATE AUV_SIM_HAVE_CAN_NODE=1)
+endif()

@@ -388,6 +388,53 @@ TEST(AuvSimSweep, JobListRunsUnderGnuParallelWithTheSameResults) {
   fs::remove_all(dir);
 }
 
+// runner = "can" through the command line: the job list runs each case through the firmware
+// (one `--case K` per line), the final run builds the same results.csv as the in-process sweep
+// on two threads, and a CAN key the node config does not know exits 2 naming the case and key.
+TEST(AuvSimSweep, CanRunnerJobListGivesTheSameTableAsTwoThreads) {
+#ifndef AUV_SIM_HAVE_CAN_NODE
+  GTEST_SKIP() << "built without sim_host/can_node: auv-sim has no CAN runner";
+#endif
+  const fs::path dir = fresh_dir("can");
+  const std::string head = std::string("runner = \"can\"\nfw_config = \"") + AUV_FW_CONFIG +
+                           "\"\nnode_config = \"" + AUV_NODE_CONFIG +
+                           "\"\ncontrollers = [\"gsta_tde\"]\n[set]\n\"sim.duration_s\" = 8.0\n";
+  const std::string spec =
+      write_spec(dir, head + "[grid]\n\"node.dvl.rate_hz\" = [1.0, 5.0]\n"
+                             "\"fw.navigation.fusion_delay_ms\" = [150.0]\n");
+  const fs::path jobs = dir / "jobs.txt";
+  const fs::path out = dir / "out";
+  Result r =
+      sweep("'" + spec + "' --out '" + out.string() + "' --emit-jobs '" + jobs.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<std::string> job_lines = lines(slurp(jobs));
+  ASSERT_EQ(job_lines.size(), 2U);
+  for (const std::string& j : job_lines) {
+    r = sh(j);
+    ASSERT_EQ(r.exit_code, 0) << j << ": " << r.output;
+  }
+  r = sweep("'" + spec + "' --out '" + out.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 cases (0 run now, 2 already complete)"), std::string::npos)
+      << r.output;
+  r = sweep("'" + spec + "' --out '" + (dir / "inproc").string() + "' --quiet --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(slurp(out / "results.csv"), slurp(dir / "inproc/results.csv"));
+  const std::vector<std::string> rows = lines(slurp(out / "results.csv"));
+  ASSERT_EQ(rows.size(), 3U);
+  EXPECT_EQ(rows[0].rfind("case,fw.navigation.fusion_delay_ms,node.dvl.rate_hz,controller,"
+                          "tracking_steps,firmware_start_s,position_rms_m,",
+                          0),
+            0U)
+      << rows[0];
+  r = sweep("'" + write_spec(dir, head + "[grid]\n\"node.dvl.bogus_hz\" = [1.0]\n") +
+            "' --out '" + (dir / "bad").string() + "'");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("case 0 (node.dvl.bogus_hz=1.0)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("dvl.bogus_hz is not a known field"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
 // The shipped specs load and expand: the example grid runs; the 1,000-case spec has 1,000 cases
 // that all pass the scenario loader (emitting its job list checks every case).
 TEST(AuvSimSweep, ShippedSpecsAreValid) {
