@@ -76,6 +76,20 @@ add_custom_target(results
   COMMENT "Running every scenario and writing docs/results.md"
   VERBATIM)
 
+# `cmake --build <dir> --target results-envelope`: only the envelope sweeps over CAN (issue 17,
+# sim_host/sweeps/envelope_can*.toml), their tables, maps and section of docs/results.md.
+add_custom_target(results-envelope
+  COMMAND ${AUV_SIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plots/make_results.py --only-envelope
+          --auv-sim $<TARGET_FILE:auv-sim>
+          --work ${CMAKE_BINARY_DIR}/results
+          --doc ${CMAKE_CURRENT_SOURCE_DIR}/../docs/results.md
+          --figures ${CMAKE_CURRENT_SOURCE_DIR}/../docs/figures
+          ${_auv_scenarios}
+  DEPENDS auv-sim
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/..
+  COMMENT "Running the envelope sweeps over CAN and rewriting their section of docs/results.md"
+  VERBATIM)
+
 # The CAN side of the simulator (sim_host/can_node/, needs hal/ and vehicle/); sitl/ builds
 # `auv-sim can` on it. AUV_SIM_CAN_NODE=OFF builds the lock-step simulator alone.
 option(AUV_SIM_CAN_NODE "Build sim_host/can_node (the auv-sim can subcommand)" ON)

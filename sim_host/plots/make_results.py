@@ -11,7 +11,10 @@ in WORK/can/configs/: with ideal sensors, and with the default sensor set for ea
 estimate-vs-truth figures of one filter run with plot_estimate.py. Then it runs the sweeps of
 SWEEP_MAPS and MONTE_CARLO (`auv-sim sweep`, sim_host/sweeps/), copies their results.csv to
 SWEEP_DATA (default: docs/sweeps/ beside DOC), draws the heat maps into FIGURES with
-sweep_maps.py and writes the Monte Carlo table. Every number in DOC comes from the runs'
+sweep_maps.py and writes the Monte Carlo table. Last, the ENVELOPE sweeps run every case through
+the firmware over CAN (runner = "can" specs); their tables go to SWEEP_DATA too, their heat maps
+(envelope_maps.py) to FIGURES. `--only-envelope` runs those alone and rewrites only their section
+of an existing DOC. Every number in DOC comes from the runs'
 metrics.json, the `auv-sim can` summary or a sweep's results.csv; the hand-written commentary is
 read from results_commentary.md beside this script and marked as such in DOC.
 """
@@ -29,6 +32,7 @@ import tomllib
 
 import numpy as np
 
+import envelope_maps
 import sweep_maps
 
 CONTROLLERS = ["full_model", "gsta_known_inertia", "nominal_gsta", "gsta_tde", "tdc", "pid"]
@@ -155,6 +159,19 @@ MONTE_CARLO = [
      "[0.7, 1.3], per case; shipped gains (h = 200 ms, Delta = [0.2, 0.1, 0.1, 0.1])"),
     ("monte_carlo_tde_region", "the same 300 cases with h = 100 ms and Delta = 0.4, a cell "
      "inside map_h_delta's >= 30 % region"),
+]
+
+
+# Issue 17 item 7: the envelope through the firmware over CAN (runner = "can" specs): the grid
+# over thruster lag, DVL rate, DVL/fix latency, fix on/off and 10 seeds (table and heat maps), and
+# the dropout x AHRS x every-law set (table). (spec stem, kind, what it sweeps.)
+ENVELOPE = [
+    ("envelope_can", "grid", "plant thruster time constant 25-200 ms (the firmware's model stays "
+     "at 50 ms) x DVL rate 1, 3, 5 Hz x DVL and fix latency 60, 150, 300 ms x fix on (3 Hz) / off "
+     "x 10 node noise seeds, GSTA+TDE and nominal GSTA"),
+    ("envelope_can_laws", "laws", "a DVL dropout from t = 8 s to `node.dvl.dropout_end_s` (8 s: "
+     "none; 18 s: 10 s; 38 s: 30 s, the fix lost with it) x AHRS at 50 / 100 Hz x 5 node noise "
+     "seeds, every law"),
 ]
 
 
@@ -995,6 +1012,100 @@ def run_sweeps(args):
     return {"maps": maps, "mc": mc}
 
 
+def run_can_sweep(args, stem):
+    """A runner = "can" spec into WORK/sweeps/STEM (emptied first), its results.csv copied to
+    SWEEP_DATA/STEM.csv: (that path, wall time in s, the load average before and after)."""
+    spec = os.path.join(SWEEP_DIR, f"{stem}.toml")
+    out = os.path.join(args.work, "sweeps", stem)
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [args.auv_sim, "sweep", spec, "--out", out, "--quiet", "--jobs", str(args.jobs)]
+    load0 = os.getloadavg()[0]
+    t0 = time.monotonic()
+    rc = subprocess.run(cmd, check=False).returncode
+    wall = time.monotonic() - t0
+    load1 = os.getloadavg()[0]
+    if rc != 0:
+        sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {rc}")
+    os.makedirs(args.sweep_data, exist_ok=True)
+    dst = os.path.join(args.sweep_data, f"{stem}.csv")
+    shutil.copyfile(os.path.join(out, "results.csv"), dst)
+    print(f"make_results: CAN sweep {stem} in {wall:.1f} s", flush=True)
+    return dst, wall, (load0, load1)
+
+
+def envelope_entry(stem, path, wall=None, load=None):
+    """One ENVELOPE entry read from its results.csv `path` (wall time and load of the run that
+    wrote it, None when only read)."""
+    _, kind, what = next(e for e in ENVELOPE if e[0] == stem)
+    keys, rows = envelope_maps.read_results(path)
+    laws = [c for c in CONTROLLERS if c in {r["controller"] for r in rows}]
+    return {"stem": stem, "kind": kind, "what": what, "csv": path, "keys": keys, "rows": rows,
+            "laws": laws, "wall": wall, "load": load,
+            "files": [f for _, _, f in envelope_maps.map_files(stem)] if kind == "grid" else []}
+
+
+def run_envelope(args):
+    """Runs the ENVELOPE sweeps and draws the grid's heat maps: [envelope_entry]."""
+    out = []
+    for stem, kind, _ in ENVELOPE:
+        path, wall, load = run_can_sweep(args, stem)
+        e = envelope_entry(stem, path, wall, load)
+        if kind == "grid":
+            for metric, fix, name in envelope_maps.map_files(stem):
+                envelope_maps.draw_maps(e["rows"], metric, fix, os.path.join(args.figures, name),
+                                        e["laws"], LABEL, f"{stem}: worst seed per cell")
+        out.append(e)
+    return out
+
+
+def envelope_text(e):
+    """The generated text of one ENVELOPE entry (tables and summary; no figures, no timing)."""
+    if e["kind"] == "grid":
+        return "\n\n".join([envelope_maps.summary_text(e["keys"], e["rows"], e["laws"], LABEL),
+                             envelope_maps.envelope_table(e["keys"], e["rows"], e["laws"],
+                                                          LABEL)])
+    return envelope_maps.laws_table(e["keys"], e["rows"], e["laws"], LABEL)
+
+
+def envelope_section(envelope, rel_fig):
+    lines = [
+        "Every case of these sweeps runs through the firmware over CAN (`auv-sim sweep` with "
+        "`runner = \"can\"`, docs/simulator.md \"Sweeps\": the one-process lock-step run of "
+        "`auv-sim can` with the shipped `auv-fw.toml` and `sensors_default.toml`, the case's keys "
+        "as `--set node.*` / `--set fw.*`), on the 40 s disturbed spiral at Ts = 50 ms. Scores "
+        "are measured against the reference the firmware tracked, from its own trajectory start "
+        "(docs/firmware.md, \"What auv-sim can prints\"), and compared with the direct loop of "
+        "the same law over the same trajectory-time window. A run passes when the firmware "
+        f"tracked, stayed out of the failsafe, and is <= {envelope_maps.PASS_RMS_M * 100:g} cm "
+        f"and <= {envelope_maps.PASS_RATIO:g}x its direct loop (issue 17's bar); a cell (one "
+        "point without the seed) passes when every seed does and shows its worst seed: `RMS m "
+        "ratio x`, `F` = failsafe entered, `(k/n)` = seeds that pass, `no track` = the firmware "
+        "never tracked (nothing measured), `[K]` = the cell's first case in the table. "
+        "Definitions: `sim_host/plots/envelope_maps.py`.",
+        "",
+    ]
+    for e in envelope:
+        n_cases = len({r["case"] for r in e["rows"]})
+        timing = ""
+        if e["wall"] is not None:
+            timing = (f" This run: {len(e['rows'])} CAN runs in {e['wall']:.0f} s wall on this "
+                      f"machine (load average {e['load'][0]:.1f} -> {e['load'][1]:.1f}).")
+        lines += [
+            f"### Envelope {e['stem']} [generated]",
+            "",
+            f"`sim_host/sweeps/{e['stem']}.toml` ({n_cases} cases x {len(e['laws'])} laws; table "
+            f"`{os.path.relpath(e['csv'], REPO)}`): {e['what']}. Reproduce with `auv-sim sweep "
+            f"sim_host/sweeps/{e['stem']}.toml --out DIR`." + timing,
+            "",
+        ]
+        if e["files"]:
+            lines += ["Heat maps (thruster time constant x DVL rate, a row per law, a column per "
+                      "latency; ratio to the direct loop, then absolute RMS; fix on, then off):",
+                      ""] + [f"![{e['stem']} {f}]({rel_fig}/{f})" for f in e["files"]] + [""]
+        lines += [envelope_text(e), ""]
+    return lines
+
+
 def short_key(key):
     return key.split(".")[-1]
 
@@ -1149,7 +1260,25 @@ def sweep_section(sweeps, rel_fig, rel_data):
     return lines
 
 
-def write_doc(args, results, ablations, can, can_results, sweeps):
+def replace_envelope_section(args, envelope):
+    """--only-envelope: rewrites the "The envelope over CAN" section of the existing DOC (added
+    before "Tracking bounds the tests enforce" when it is not there yet), the rest unchanged."""
+    rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
+    with open(args.doc, encoding="utf-8") as f:
+        doc = f.read()
+    head = "## The envelope over CAN [generated]\n"
+    section = head + "\n" + "\n".join(envelope_section(envelope, rel_fig)) + "\n"
+    if head in doc:
+        start = doc.index(head)
+        end = doc.index("\n## ", start + len(head)) + 1
+    else:
+        start = end = doc.index("## Tracking bounds the tests enforce")
+    with open(args.doc, "w", encoding="utf-8") as f:
+        f.write(doc[:start] + section + doc[end:])
+    print(f"make_results: rewrote the envelope section of {args.doc}")
+
+
+def write_doc(args, results, ablations, can, can_results, sweeps, envelope):
     with open(os.path.join(HERE, "results_commentary.md"), encoding="utf-8") as f:
         commentary = f.read().strip()
     rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
@@ -1168,7 +1297,8 @@ def write_doc(args, results, ablations, can, can_results, sweeps):
         "estimator over DVL rates and latencies (section \"Through the firmware over CAN\"), "
         "copies the plots and the estimate-vs-truth figures of one firmware run to "
         "`docs/figures/`, runs the sweeps of section \"Maps and Monte Carlo\" with `auv-sim "
-        "sweep` (their tables go to `docs/sweeps/`, their heat maps to `docs/figures/`) and "
+        "sweep` (their tables go to `docs/sweeps/`, their heat maps to `docs/figures/`), the "
+        "sweeps of section \"The envelope over CAN\" through the firmware, and "
         "writes this file. Sections marked **[generated]** are produced "
         "from the runs' `metrics.json`, `auv-sim can` summaries and sweep tables only; "
         "the section marked **[commentary]** was written by hand after reading these numbers "
@@ -1224,6 +1354,9 @@ def write_doc(args, results, ablations, can, can_results, sweeps):
         "## Through the firmware over CAN [generated]",
         "",
         *can_section(can, can_results, rel_fig),
+        "## The envelope over CAN [generated]",
+        "",
+        *envelope_section(envelope, rel_fig),
         "## Tracking bounds the tests enforce [generated status]",
         "",
         "tests/sim/test_closed_loop.cpp checks these bounds (reasons in the commentary). "
@@ -1259,6 +1392,9 @@ def main():
                    help="auv-sim can runs at a time (default: 2, or 1 on one CPU)")
     p.add_argument("--sweep-data", dest="sweep_data", default=None,
                    help="where the sweeps' results.csv go (default: sweeps/ beside --doc)")
+    p.add_argument("--only-envelope", dest="only_envelope", action="store_true",
+                   help="run only the ENVELOPE sweeps (over CAN) and rewrite only their section "
+                        "of DOC")
     p.add_argument("scenarios", nargs="+")
     args = p.parse_args()
     if args.jobs < 1:
@@ -1270,6 +1406,9 @@ def main():
     args.scenarios = [os.path.abspath(x) for x in args.scenarios]
     args.sweep_data = os.path.abspath(args.sweep_data or os.path.join(
         os.path.dirname(args.doc), "sweeps"))
+    if args.only_envelope:
+        replace_envelope_section(args, run_envelope(args))
+        return 0
     results = run_all(args)
     ablations = run_ablations(args)
     # The firmware runs cover the paper's scenarios; the model-error cases (*_mass*) are
@@ -1277,7 +1416,8 @@ def main():
     can_results = {k: v for k, v in results.items() if "_mass" not in k}
     can = run_can_all(args, can_results)
     sweeps = run_sweeps(args)
-    write_doc(args, results, ablations, can, can_results, sweeps)
+    envelope = run_envelope(args)
+    write_doc(args, results, ablations, can, can_results, sweeps, envelope)
     return 0
 
 

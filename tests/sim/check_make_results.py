@@ -15,7 +15,12 @@ Usage: check_make_results.py WORK_DIR
   values, an incomplete grid refused, the maps written byte-identically twice;
 - the committed page: every heat map of SWEEP_MAPS is in docs/figures and docs/results.md, its
   region and Monte Carlo table are the ones docs/sweeps/*.csv give, recomputed here without
-  sweep_maps (own percentile, own gain), and each Monte Carlo has 200+ cases and noise seeds.
+  sweep_maps (own percentile, own gain), and each Monte Carlo has 200+ cases and noise seeds;
+- envelope_maps.py (issue 17 item 7) on a fixture: a run's pass/fail/no track/failsafe, a cell
+  passing only when every seed does, its worst seed (NaN worst); the committed envelope: the
+  tables of docs/sweeps/envelope_can*.csv are in docs/results.md as the module gives them, the
+  grid has 200+ cases and 10 seeds, its pass counts recomputed here with the csv module only, and
+  its four heat maps are in docs/figures and linked.
 Prints 'N passed, N failed' and exits non-zero on any failure.
 """
 import os
@@ -29,6 +34,7 @@ PLOTS = os.path.normpath(os.path.join(HERE, "..", "..", "sim_host", "plots"))
 sys.path.insert(0, PLOTS)
 import make_results as mr  # noqa: E402
 import plot_estimate as pe  # noqa: E402
+import envelope_maps as em  # noqa: E402
 import sweep_maps as sm  # noqa: E402
 
 REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
@@ -397,6 +403,94 @@ def test_committed_page():
             check(f"page.{stem}.{c}.stats", cells[3:8] == expect and row in doc, (cells, expect))
 
 
+CAN_HEADER = ("case,node.dvl.latency_ms,node.dvl.rate_hz,node.noise.seed,node.position.rate_hz,"
+              "node.thrusters.time_constant_s,controller,tracking_steps,firmware_start_s,"
+              "position_rms_m,position_rms_scripted_m,direct_position_rms_m,ratio,position_max_m,"
+              "estimate_position_rms_m,estimate_nees_in_95_share,failsafe,failsafe_cause,"
+              "refusals,late_drops,missed_steps")
+
+
+def can_row(case, seed, tau, tracking, rms, ratio, failsafe="0", law="gsta_tde"):
+    return (f"{case},60.0,3.0,{seed},3.0,{tau},{law},{tracking},1,{rms},{rms},0.02,{ratio},"
+            f"{rms},0.005,0.9,{failsafe},{'sensor' if failsafe == '1' else ''},0,0,0")
+
+
+def test_envelope_maps(work):
+    path = os.path.join(work, "envelope_fixture.csv")
+    rows = [
+        can_row(0, 1, 0.05, 700, 0.02, 1.0), can_row(1, 2, 0.05, 700, 0.03, 1.5),  # pass
+        can_row(2, 1, 0.1, 700, 0.02, 1.0), can_row(3, 2, 0.1, 700, 0.06, 3.0),    # one fails
+        can_row(4, 1, 0.2, 0, "nan", "nan"), can_row(5, 2, 0.2, 0, "nan", "nan"),  # no track
+        can_row(6, 1, 0.3, 50, 22.0, 900, "1"), can_row(7, 2, 0.3, 700, "nan", "nan"),
+    ]
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(CAN_HEADER + "\n" + "\n".join(rows) + "\n")
+    keys, got = em.read_results(path)
+    check("envelope.keys", em.grid_keys(keys) == ["node.dvl.latency_ms", "node.dvl.rate_hz",
+                                                  "node.position.rate_hz",
+                                                  "node.thrusters.time_constant_s"], keys)
+    check("envelope.run_status", [em.status(r) for r in got] ==
+          ["pass", "pass", "pass", "fail", "no track", "no track", "failsafe", "fail"])
+    cells = em.cells(got, [em.TAU])
+    check("envelope.cell_pass", cells[("gsta_tde", 0.05)].status == "pass" and
+          cells[("gsta_tde", 0.05)].rms == 0.03 and cells[("gsta_tde", 0.05)].ratio == 1.5)
+    c = cells[("gsta_tde", 0.1)]
+    check("envelope.cell_one_seed_fails", c.status == "fail" and c.passes == 1 and
+          c.rms == 0.06 and c.text() == "0.06 m 3x (1/2)", c.text())
+    check("envelope.cell_no_track", cells[("gsta_tde", 0.2)].text() == "no track")
+    c = cells[("gsta_tde", 0.3)]
+    check("envelope.cell_failsafe_nan_worst", c.status == "failsafe" and c.rms is None and
+          c.text() == "nan m nanx F (0/2)", c.text())
+    check("envelope.bold_pass", cells[("gsta_tde", 0.05)].text() == "**0.03 m 1.5x**")
+    try:
+        em.read_results(os.path.join(REPO, "docs", "sweeps", "map_h_delta.csv"))
+        check("envelope.refuses_direct_table", False)
+    except ValueError:
+        check("envelope.refuses_direct_table", True)
+
+
+def test_committed_envelope():
+    import csv
+    with open(os.path.join(REPO, "docs", "results.md"), encoding="utf-8") as f:
+        doc = f.read()
+    for stem, kind, _ in mr.ENVELOPE:
+        path = os.path.join(REPO, "docs", "sweeps", f"{stem}.csv")
+        check(f"envelope.{stem}.csv", os.path.exists(path), path)
+        if not os.path.exists(path):
+            continue
+        e = mr.envelope_entry(stem, path)
+        check(f"envelope.{stem}.text", mr.envelope_text(e) in doc)
+        for name in e["files"]:
+            fig = os.path.join(REPO, "docs", "figures", name)
+            check(f"envelope.{stem}.{name}", os.path.exists(fig) and os.path.getsize(fig) > 10000,
+                  fig)
+            check(f"envelope.{stem}.{name}.linked", f"(figures/{name})" in doc)
+        if kind != "grid":
+            continue
+        # Independently of envelope_maps: the cells (all keys but the seed) and their passes.
+        with open(path, newline="", encoding="utf-8") as f:
+            raw = list(csv.DictReader(f))
+        cases = {r["case"] for r in raw}
+        seeds = {r["node.noise.seed"] for r in raw}
+        check(f"envelope.{stem}.200_cases_10_seeds", len(cases) >= 200 and len(seeds) >= 10,
+              (len(cases), len(seeds)))
+        by_cell = {}
+        for r in raw:
+            ok = (int(r["tracking_steps"]) > 0 and r["failsafe"] == "0" and
+                  r["position_rms_m"] != "nan" and r["ratio"] != "nan" and
+                  float(r["position_rms_m"]) <= 0.05 and float(r["ratio"]) <= 2.0)
+            key = (r["controller"], r["node.thrusters.time_constant_s"], r["node.dvl.rate_hz"],
+                   r["node.dvl.latency_ms"], r["node.position.rate_hz"])
+            by_cell.setdefault(key, []).append(ok)
+        for law in e["laws"]:
+            mine = [v for k, v in by_cell.items() if k[0] == law]
+            n_pass = sum(all(v) for v in mine)
+            runs_pass = sum(sum(v) for v in mine)
+            text = (f"{n_pass} of {len(mine)} cells pass on every seed ({runs_pass} of "
+                    f"{sum(len(v) for v in mine)} runs pass")
+            check(f"envelope.{stem}.{law}.pass_count", text in doc, text)
+
+
 def main(argv):
     if len(argv) != 2:
         sys.stderr.write("usage: check_make_results.py WORK_DIR\n")
@@ -411,6 +505,8 @@ def main(argv):
     test_where_tde_helps()
     test_sweep_maps(work)
     test_committed_page()
+    test_envelope_maps(work)
+    test_committed_envelope()
     print(f"{len(PASSED)} passed, {len(FAILED)} failed")
     return 0 if not FAILED else 1
 
