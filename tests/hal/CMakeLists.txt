@@ -99,3 +99,7 @@ set_tests_properties(hal_tool_exit_codes PROPERTIES LABELS "unit")
 auv_add_gtest(NAME test_config_schema
   SOURCES test_config_schema.cpp
   LIBS auv_hal_config auv_vehicle)
+target_compile_definitions(test_config_schema PRIVATE
+  AUV_TEST_FW_TOML="${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml"
+  AUV_TEST_NODE_TOML="${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml"
+  AUV_TEST_SCENARIO_TOML="${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml")

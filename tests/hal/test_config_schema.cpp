@@ -6,8 +6,10 @@
 
 #include <array>
 #include <string>
+#include <vector>
 
 #include "auv/hal/config_schema.hpp"
+#include "auv/hal/text_file.hpp"
 #include "auv/vehicle/controller_schema.hpp"
 
 namespace {
@@ -268,6 +270,42 @@ TEST(ControllerSchema, OneRuleSetForBothFiles) {
   EXPECT_EQ(read_gains(with("tde_delay_s = 0.2", "tde_delay_ms = 200.0"), back),
             "gains.tde_delay_ms is no longer read: renamed to tde_delay_s, in seconds (200 ms = "
             "0.2)");
+}
+
+// override_document() (auv-sim can --set node.* / fw.*): the shipped files printed back after
+// an assignment parse to exactly the table the assignment gives (every other value, float bits
+// included, unchanged), a missing table is created for the schema reader to refuse, and a value
+// under a key that is not a table is refused.
+TEST(ConfigOverride, ShippedFilesRoundTripWithOnlyTheAssignedKeyChanged) {
+  int files = 0;
+  for (const std::string path : {AUV_TEST_FW_TOML, AUV_TEST_NODE_TOML, AUV_TEST_SCENARIO_TOML}) {
+    std::string text;
+    std::string err;
+    ASSERT_TRUE(auv::hal::read_text_file(path, text, err)) << err;
+    toml::table expect;
+    ASSERT_TRUE(cfg::parse_document(text, expect, err)) << err;
+    std::string key;
+    ASSERT_EQ(cfg::apply_assignment(expect, "extra.value_s=0.1", key), "");
+    EXPECT_EQ(key, "extra.value_s");
+    std::string out;
+    ASSERT_TRUE(cfg::override_document(text, {"extra.value_s=0.1"}, out, err)) << err;
+    toml::table got;
+    ASSERT_TRUE(cfg::parse_document(out, got, err)) << path << ": " << err;
+    EXPECT_TRUE(got == expect) << path;
+    ++files;
+  }
+  EXPECT_EQ(files, 3);
+  std::string out;
+  std::string err;
+  EXPECT_TRUE(cfg::override_document("[a]\nb = 1.0\n", {"a.b=2", "c.d=word"}, out, err));
+  toml::table t;
+  ASSERT_TRUE(cfg::parse_document(out, t, err)) << err;
+  EXPECT_EQ(t["a"]["b"].value<std::int64_t>(), 2);
+  EXPECT_EQ(t["c"]["d"].value<std::string>(), "word");
+  EXPECT_FALSE(cfg::override_document("[a]\nb = 1.0\n", {"a.b.c=2"}, out, err));
+  EXPECT_NE(err.find("'a.b' is not a table"), std::string::npos) << err;
+  EXPECT_FALSE(cfg::override_document("[a]\nb = 1.0\n", {"a.b"}, out, err));
+  EXPECT_NE(err.find("expected key=value"), std::string::npos) << err;
 }
 
 }  // namespace

@@ -399,9 +399,9 @@ TEST(AuvSimSweep, CanRunnerJobListGivesTheSameTableAsTwoThreads) {
   const std::string head = std::string("runner = \"can\"\nfw_config = \"") + AUV_FW_CONFIG +
                            "\"\nnode_config = \"" + AUV_NODE_CONFIG +
                            "\"\ncontrollers = [\"gsta_tde\"]\n[set]\n\"sim.duration_s\" = 8.0\n";
-  const std::string spec =
-      write_spec(dir, head + "[grid]\n\"node.dvl.rate_hz\" = [1.0, 5.0]\n"
-                             "\"fw.navigation.fusion_delay_ms\" = [150.0]\n");
+  const std::string spec = write_spec(dir, head +
+                                               "[grid]\n\"node.dvl.rate_hz\" = [1.0, 5.0]\n"
+                                               "\"fw.navigation.fusion_delay_ms\" = [150.0]\n");
   const fs::path jobs = dir / "jobs.txt";
   const fs::path out = dir / "out";
   Result r =
@@ -427,8 +427,8 @@ TEST(AuvSimSweep, CanRunnerJobListGivesTheSameTableAsTwoThreads) {
                           0),
             0U)
       << rows[0];
-  r = sweep("'" + write_spec(dir, head + "[grid]\n\"node.dvl.bogus_hz\" = [1.0]\n") +
-            "' --out '" + (dir / "bad").string() + "'");
+  r = sweep("'" + write_spec(dir, head + "[grid]\n\"node.dvl.bogus_hz\" = [1.0]\n") + "' --out '" +
+            (dir / "bad").string() + "'");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("case 0 (node.dvl.bogus_hz=1.0)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("dvl.bogus_hz is not a known field"), std::string::npos) << r.output;
@@ -449,10 +449,17 @@ TEST(AuvSimSweep, ShippedSpecsAreValid) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(lines(slurp(dir / "jobs_r.txt")).size(), 20U);
   // The issue 10 item 4 maps and Monte Carlo samples (docs/results.md, "Maps and Monte Carlo").
-  for (const auto& [name, n] : {std::pair{"map_h_delta", 100U},
-                                {"map_ts_model_error", 81U},
-                                {"monte_carlo", 300U},
-                                {"monte_carlo_tde_region", 300U}}) {
+  for (const auto& [name, n] : {
+           std::pair{"map_h_delta", 100U},
+           {"map_ts_model_error", 81U},
+           {"monte_carlo", 300U},
+           {"monte_carlo_tde_region", 300U},
+#ifdef AUV_SIM_HAVE_CAN_NODE
+           // Issue 17 item 7: the envelope over CAN (runner = "can").
+           {"envelope_can", 1080U},
+           {"envelope_can_laws", 30U},
+#endif
+       }) {
     r = sweep("'" + sweeps + "/" + name + ".toml' --out '" + (dir / name).string() +
               "' --emit-jobs '" + (dir / (std::string(name) + ".txt")).string() + "'");
     ASSERT_EQ(r.exit_code, 0) << name << ": " << r.output;
