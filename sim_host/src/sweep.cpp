@@ -488,14 +488,14 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     return f.lexically_normal().string();
   };
   if (const toml::node* runner = root.get("runner"); runner != nullptr) {
-    const std::optional<std::string> r = runner->value<std::string>();
-    if (!runner->is_string() || (*r != "direct" && *r != "can")) {
+    const std::string r = runner->value_or(std::string());
+    if (r != "direct" && r != "can") {
       error = where +
               " key 'runner': expected \"direct\" (the direct lock-step loop, the "
               "default) or \"can\" (the firmware over CAN, one process)";
       return false;
     }
-    spec.runner = *r == "can" ? SweepRunner::kCan : SweepRunner::kDirect;
+    spec.runner = r == "can" ? SweepRunner::kCan : SweepRunner::kDirect;
   }
   for (const char* file_key : {"fw_config", "node_config"}) {
     const toml::node* n = root.get(file_key);
@@ -661,6 +661,7 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
   }
   // node.* and fw.* name the CAN run's two config files; the law is the spec's `controllers`.
   std::vector<std::string> all_keys;
+  all_keys.reserve(spec.axes.size() + spec.ties.size() + spec.fixed_overrides.size());
   for (const SweepAxis& a : spec.axes) {
     all_keys.push_back(a.key);
   }
