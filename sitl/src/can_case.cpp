@@ -51,10 +51,17 @@ class SitlCanCaseRunner final : public sim::CanCaseRunner {
   std::string validate(const sim::CanCaseInput& in) const override {
     CanCaseSetup setup;
     std::string error;
-    return load_can_case(in.scenario_path, in.fw_config_path, in.node_config_path, in.overrides,
-                         setup, error)
-               ? std::string()
-               : error;
+    if (!load_can_case(in.scenario_path, in.fw_config_path, in.node_config_path, in.overrides,
+                       setup, error))
+      return error;
+    // The one check run_one_process() makes that the readers cannot: one period for both.
+    if (std::llround(setup.fw.loop.period_ms * 1e6) !=
+        std::llround(setup.scenario.sim.sample_period_s * 1e9))
+      return "fw.loop.period_ms = " + std::to_string(setup.fw.loop.period_ms) +
+             " differs from the scenario's sim.sample_period_s = " +
+             std::to_string(setup.scenario.sim.sample_period_s) +
+             " (the firmware runs one step per scenario period: set both)";
+    return {};
   }
   std::string run(const sim::CanCaseInput& in, sim::CanCaseMetrics& out) const override {
     CanCaseSetup setup;

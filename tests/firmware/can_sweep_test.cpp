@@ -293,6 +293,13 @@ TEST(CanSweep, ValidationNamesTheCaseAndTheKey) {
   const std::string e = auv::sim::validate_sweep_cases(spec, std::nullopt, runner.get());
   EXPECT_NE(e.find("case 1 (node.dvl.rate_hz=0.0)"), std::string::npos) << e;
   EXPECT_NE(e.find("dvl.rate_hz"), std::string::npos) << e;
+  // A scenario period the firmware's loop does not run at is refused before anything runs.
+  auv::sim::CanCaseInput in = auv::sim::can_case_input(spec, auv::sim::sweep_case(spec, 0),
+                                                       auv::control::ControllerKind::kGstaTde);
+  in.overrides.insert(in.overrides.begin(), "sim.sample_period_s=0.1");
+  EXPECT_NE(runner->validate(in).find("fw.loop.period_ms"), std::string::npos);
+  in.overrides.insert(in.overrides.begin(), "fw.loop.period_ms=100.0");
+  EXPECT_EQ(runner->validate(in), "");
   fs::remove_all(dir);
 }
 
