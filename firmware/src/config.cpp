@@ -140,8 +140,9 @@ constexpr std::array<SeF, 6> kSensors{
 };
 
 constexpr std::array<std::string_view, 2> kActionNames{"zero_thrust", "hold_depth"};
+constexpr std::array<std::string_view, 4> kUncertaintyNames{"none", "hold", "slow", "surface"};
 using FsF = cfg::Field<FailsafeConfig>;
-constexpr std::array<FsF, 4> kFailsafe{
+constexpr std::array<FsF, 7> kFailsafe{
     FsF::name(
         "action", kActionNames, [](const FailsafeConfig& c) { return to_string(c.action); },
         [](FailsafeConfig& c, std::string_view s) { return parse_failsafe_action(s, c.action); }),
@@ -151,6 +152,15 @@ constexpr std::array<FsF, 4> kFailsafe{
                 [](auto& c) { return one(c.hold_depth_kd_n_s_per_m); }),
     FsF::number("hold_depth_max_force_n", "", open_lo(0.0, kMaxForceN),
                 [](auto& c) { return one(c.hold_depth_max_force_n); }),
+    FsF::name(
+        "uncertainty_policy", kUncertaintyNames,
+        [](const FailsafeConfig& c) { return to_string(c.uncertainty_policy); },
+        [](FailsafeConfig& c, std::string_view s) {
+          return parse_uncertainty_policy(s, c.uncertainty_policy);
+        }),
+    FsF::number("uncertainty_bound_m", "", open_lo(0.0, 1e4),
+                [](auto& c) { return one(c.uncertainty_bound_m); }),
+    FsF::number("slow_factor", "", open_lo(0.0, 1.0), [](auto& c) { return one(c.slow_factor); }),
 };
 
 using TiF = cfg::Field<TimeConfig>;
@@ -168,7 +178,7 @@ constexpr std::array<StF, 2> kStamp{
 };
 
 using NvF = cfg::Field<NavFilterConfig>;
-constexpr std::array<NvF, 24> kNavigation{
+constexpr std::array<NvF, 27> kNavigation{
     NvF::number("fusion_delay_ms", "", closed(1.0, 2000.0),
                 [](auto& c) { return one(c.fusion_delay_ms); }),
     NvF::number("imu_max_rate_hz", "", closed(1.0, 2000.0),
@@ -196,6 +206,7 @@ constexpr std::array<NvF, 24> kNavigation{
         "gate_nis", "", open_lo(0.0, 1e6), [](auto& c) { return std::span<double>(c.gate_nis); },
         false),
     NvF::number("gate_reset_ms", "", kTimeout, [](auto& c) { return one(c.gate_reset_ms); }),
+    NvF::number("init_position_m", "", kSigma, [](auto& c) { return one(c.init_position_m); }),
     NvF::number("init_velocity_m_s", "", kSigma, [](auto& c) { return one(c.init_velocity_m_s); }),
     NvF::number("init_accel_bias_m_s2", "", kSigma,
                 [](auto& c) { return one(c.init_accel_bias_m_s2); }),
@@ -210,6 +221,10 @@ constexpr std::array<NvF, 24> kNavigation{
                 [](auto& c) { return one(c.velocity_stale_m_s); }),
     NvF::number("dvl_aid_timeout_ms", "", kTimeout,
                 [](auto& c) { return one(c.dvl_aid_timeout_ms); }),
+    NvF::number("position_aid_timeout_ms", "", kTimeout,
+                [](auto& c) { return one(c.position_aid_timeout_ms); }),
+    NvF::number("fix_blend_time_s", "", closed(0.0, 600.0),
+                [](auto& c) { return one(c.fix_blend_time_s); }),
 };
 
 // [allocation]: the saturation strategy (AllocationConfig) and the thruster model.

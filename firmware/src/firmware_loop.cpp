@@ -355,7 +355,11 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
   send_message(error);
 
   proto::ControllerFaults faults;
-  faults.failsafe_reason = static_cast<std::uint8_t>(out.failsafe_causes & 0x0FU);
+  // Four bits on the wire: the navigation-uncertainty cause travels as the sensor cause.
+  faults.failsafe_reason = static_cast<std::uint8_t>(
+      (out.failsafe_causes & 0x0FU) |
+      ((out.failsafe_causes & kCauseNavUncertainty) != 0 ? std::uint8_t{kCauseSensor}
+                                                         : std::uint8_t{0}));
   faults.overrun_count = static_cast<std::uint16_t>(timing_.overruns & 0xFFFFU);
   faults.rx_reject_count = static_cast<std::uint16_t>(receiver_.rejected_total() & 0xFFFFU);
   faults.stale_sensor_count = static_cast<std::uint8_t>(out.sensor_failures & 0xFFU);

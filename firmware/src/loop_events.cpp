@@ -97,11 +97,12 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              to_string(e.from).data(), width(to_string(e.to)), to_string(e.to).data());
       if (e.to == Mode::kFailsafe) {
         append(buf, size, len, " (causes:");
-        constexpr std::array<std::pair<std::uint8_t, const char*>, 4> kCauses{{
+        constexpr std::array<std::pair<std::uint8_t, const char*>, 5> kCauses{{
             {kCauseTopsideHeartbeat, " topside_heartbeat"},
             {kCauseSimulatorHeartbeat, " simulator_heartbeat"},
             {kCauseSensor, " sensor"},
             {kCauseNonFinite, " non_finite"},
+            {kCauseNavUncertainty, " nav_uncertainty"},
         }};
         for (const auto& [bit, name] : kCauses) {
           if ((e.causes & bit) != 0) {
@@ -138,6 +139,12 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
     case LoopEventKind::kStop:
       append(buf, size, len, "stop (%.*s): disarmed zero-thrust setpoints sent",
              width(stop_text(e.stop)), stop_text(e.stop).data());
+      break;
+    case LoopEventKind::kUncertainty:
+      append(buf, size, len,
+             "navigation: horizontal position 1-sigma %.3f m above failsafe.uncertainty_bound_m: "
+             "policy %.*s",
+             e.value, width(to_string(e.policy)), to_string(e.policy).data());
       break;
   }
   return len;

@@ -1,5 +1,7 @@
 #include "auv/firmware/mode_manager.hpp"
 
+#include <array>
+
 namespace auv::firmware {
 
 std::string_view to_string(Mode mode) {
@@ -32,6 +34,33 @@ bool parse_failsafe_action(std::string_view name, FailsafeAction& out) {
   if (name == "hold_depth") {
     out = FailsafeAction::kHoldDepth;
     return true;
+  }
+  return false;
+}
+
+std::string_view to_string(UncertaintyPolicy policy) {
+  switch (policy) {
+    case UncertaintyPolicy::kNone:
+      return "none";
+    case UncertaintyPolicy::kHold:
+      return "hold";
+    case UncertaintyPolicy::kSlow:
+      return "slow";
+    case UncertaintyPolicy::kSurface:
+      return "surface";
+  }
+  return "unknown";
+}
+
+bool parse_uncertainty_policy(std::string_view name, UncertaintyPolicy& out) {
+  constexpr std::array<UncertaintyPolicy, 4> kAll{
+      UncertaintyPolicy::kNone, UncertaintyPolicy::kHold, UncertaintyPolicy::kSlow,
+      UncertaintyPolicy::kSurface};
+  for (const UncertaintyPolicy p : kAll) {
+    if (name == to_string(p)) {
+      out = p;
+      return true;
+    }
   }
   return false;
 }
@@ -106,6 +135,8 @@ Mode ModeManager::update(const StepVerdict& verdict) {
     active |= kCauseSensor;
   if (!verdict.finite_ok)
     active |= kCauseNonFinite;
+  if (!verdict.nav_uncertainty_ok)
+    active |= kCauseNavUncertainty;
   return latch(active);
 }
 
@@ -127,6 +158,8 @@ Mode ModeManager::latch(std::uint8_t active) {
       ++counters_.sensor_failures;
     if ((active & kCauseNonFinite) != 0)
       ++counters_.non_finite;
+    if ((active & kCauseNavUncertainty) != 0)
+      ++counters_.nav_uncertainty;
   } else if (mode_ == Mode::kFailsafe) {
     causes_ = static_cast<std::uint8_t>(causes_ | active);
   }

@@ -78,6 +78,8 @@ std::string_view to_string(NavHealth h) {
       return "degraded";
     case NavHealth::kStale:
       return "stale";
+    case NavHealth::kDeadReckoning:
+      return "dead_reckoning";
   }
   return "unknown";
 }
@@ -123,8 +125,8 @@ std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
   if (!positive(c.gate_reset_ms)) {
     return "gate_reset_ms";
   }
-  if (!positive(c.init_velocity_m_s) || !positive(c.init_accel_bias_m_s2) ||
-      !positive(c.init_gyro_bias_rad_s)) {
+  if (!positive(c.init_position_m) || !positive(c.init_velocity_m_s) ||
+      !positive(c.init_accel_bias_m_s2) || !positive(c.init_gyro_bias_rad_s)) {
     return "initial sigma";
   }
   if (!positive(c.position_degraded_m) || !(c.position_stale_m > c.position_degraded_m) ||
@@ -137,6 +139,12 @@ std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
   }
   if (!positive(c.dvl_aid_timeout_ms)) {
     return "dvl_aid_timeout_ms";
+  }
+  if (!positive(c.position_aid_timeout_ms)) {
+    return "position_aid_timeout_ms";
+  }
+  if (!non_negative(c.fix_blend_time_s) || c.fix_blend_time_s > 600.0) {
+    return "fix_blend_time_s";
   }
   return {};
 }
@@ -475,10 +483,15 @@ void NavFilter::reset_to(NavAid aid, const Meas& m) {
       set(kNavV, m.z.y(), cfg_.dvl_noise_m_s);
       set(kNavW, m.z.z(), cfg_.dvl_noise_m_s);
       break;
-    case NavAid::kPosition:
+    case NavAid::kPosition: {
+      const NavStateVec before = s_;
       set(kNavX, m.z.x(), cfg_.position_noise_m);
       set(kNavY, m.z.y(), cfg_.position_noise_m);
+      blend_fix(before);
+      last_fix_fused_ns_ = m.t_ns;
+      fix_fused_ = true;
       break;
+    }
     case NavAid::kDepth:
       set(kNavZ, m.z.x(), cfg_.depth_noise_m);
       break;
@@ -487,6 +500,37 @@ void NavFilter::reset_to(NavAid aid, const Meas& m) {
       break;
   }
   ++counters_.resets[idx(aid)];
+}
+
+void NavFilter::blend_fix(const NavStateVec& before) {
+  if (cfg_.fix_blend_time_s > 0.0) {
+    blend_m_.x() += s_(kNavX) - before(kNavX);
+    blend_m_.y() += s_(kNavY) - before(kNavY);
+  }
+}
+
+void NavFilter::advance_blend(TimeNs now_ns) {
+  if (now_ns <= blend_ns_) {
+    return;
+  }
+  const double dt_s = to_s(now_ns - blend_ns_);
+  blend_ns_ = now_ns;
+  if (!(cfg_.fix_blend_time_s > 0.0)) {
+    blend_m_.setZero();
+    blend_rate_m_s_.setZero();
+    return;
+  }
+  // Exact critically damped decay, w = 1 / fix_blend_time_s: from (c0, c0') after t,
+  //   c = (c0 + (c0' + w c0) t) e^-wt,   c' = (c0' - w (c0' + w c0) t) e^-wt.
+  const double w = 1.0 / cfg_.fix_blend_time_s;
+  const double e = std::exp(-w * dt_s);
+  const Eigen::Vector2d a = blend_rate_m_s_ + w * blend_m_;
+  blend_m_ = (blend_m_ + a * dt_s) * e;
+  blend_rate_m_s_ = (blend_rate_m_s_ - w * a * dt_s) * e;
+  if (blend_m_.norm() < 1e-9 && blend_rate_m_s_.norm() < 1e-9) {
+    blend_m_.setZero();
+    blend_rate_m_s_.setZero();
+  }
 }
 
 void NavFilter::fuse(NavAid aid, const Meas& m) {
@@ -510,7 +554,13 @@ void NavFilter::fuse(NavAid aid, const Meas& m) {
       h(0, kNavX) = h(1, kNavY) = 1.0;
       const Eigen::Vector2d y(m.z.x() - s_(kNavX), m.z.y() - s_(kNavY));
       const double var = cfg_.position_noise_m * cfg_.position_noise_m;
+      const NavStateVec before = s_;
       accepted = update<2>(y, h, Eigen::Matrix2d::Identity() * var, aid);
+      if (accepted) {
+        blend_fix(before);
+        last_fix_fused_ns_ = m.t_ns;
+        fix_fused_ = true;
+      }
       break;
     }
     case NavAid::kDepth: {
@@ -595,7 +645,11 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   const Meas* depth = latest[idx(NavAid::kDepth)];
   const Meas* heading = latest[idx(NavAid::kHeading)];
   const Meas* dvl = latest[idx(NavAid::kDvl)];
-  if (pos == nullptr || depth == nullptr || heading == nullptr || imu_count_ == 0) {
+  // Without a fix the filter starts at x, y = 0 once it knows its velocity (a DVL sample):
+  // dead reckoning from the start position, the nav frame's horizontal origin.
+  const bool start_without_fix = pos == nullptr && dvl != nullptr;
+  if ((pos == nullptr && !start_without_fix) || depth == nullptr || heading == nullptr ||
+      imu_count_ == 0) {
     // Keep only the newest sample at or before the target of each aid, and the IMU window.
     for (std::size_t a = 0; a < kNavAidCount; ++a) {
       if (latest[a] != nullptr) {
@@ -612,10 +666,17 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   }
   s_.setZero();
   p_.setZero();
-  const double age_pos = to_s(target_ns - pos->t_ns);
-  s_(kNavX) = pos->z.x();
-  s_(kNavY) = pos->z.y();
-  const double sp = std::hypot(cfg_.position_noise_m, cfg_.init_velocity_m_s * age_pos);
+  double sp = cfg_.init_position_m;
+  if (pos != nullptr) {
+    const double age_pos = to_s(target_ns - pos->t_ns);
+    s_(kNavX) = pos->z.x();
+    s_(kNavY) = pos->z.y();
+    sp = std::hypot(cfg_.position_noise_m, cfg_.init_velocity_m_s * age_pos);
+    last_fix_fused_ns_ = pos->t_ns;
+    fix_fused_ = true;
+  } else {
+    ++counters_.started_without_fix;
+  }
   p_(kNavX, kNavX) = p_(kNavY, kNavY) = sp * sp;
   s_(kNavZ) = depth->z.x();
   const double sz =
@@ -637,6 +698,7 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   }
   p_(kNavBr, kNavBr) = cfg_.init_gyro_bias_rad_s * cfg_.init_gyro_bias_rad_s;
   t_h_ns_ = target_ns;
+  blend_ns_ = target_ns;
   initialised_ = true;
   drop_older_than(target_ns + 1);
   last_accept_ns_.fill(target_ns);
@@ -667,7 +729,7 @@ NavHealth NavFilter::health(TimeNs now_ns, const NavOutput& out) const {
       out.velocity_sigma_m_s > cfg_.velocity_degraded_m_s) {
     return NavHealth::kDegraded;
   }
-  return NavHealth::kOk;
+  return out.absolute_position ? NavHealth::kOk : NavHealth::kDeadReckoning;
 }
 
 NavOutput NavFilter::step(TimeNs now_ns) {
@@ -754,7 +816,16 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
   }
   out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;
-  out.position_sigma_m = std::sqrt(p_now(kNavX, kNavX) + p_now(kNavY, kNavY));
+  // The fix corrections not yet blended in: the output is the state minus the blend offset, so
+  // its error covariance gains the offset's outer product (honest about the deliberate lag).
+  advance_blend(now_ns);
+  e.pose(control::kDofX) -= blend_m_.x();
+  e.pose(control::kDofY) -= blend_m_.y();
+  out.covariance.topLeftCorner<2, 2>() += blend_m_ * blend_m_.transpose();
+  out.fix_blend_m = blend_m_;
+  out.absolute_position = fix_fused_ && now_ns - last_fix_fused_ns_ <=
+                                            ms_to_ns(cfg_.position_aid_timeout_ms) + delay_ns_;
+  out.position_sigma_m = std::sqrt(out.covariance(0, 0) + out.covariance(1, 1));
   out.velocity_sigma_m_s =
       std::sqrt(p_now(kNavU, kNavU) + p_now(kNavV, kNavV) + p_now(kNavW, kNavW));
   out.health = health(now_ns, out);

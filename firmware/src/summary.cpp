@@ -1,6 +1,8 @@
 #include "auv/firmware/summary.hpp"
 
+#include <array>
 #include <cinttypes>
+#include <utility>
 
 #include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/realtime.hpp"
@@ -137,10 +139,72 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                  static_cast<double>(compute->quantile_ns(0.99)) * 1e-3,
                  static_cast<double>(compute->max_ns()) * 1e-3, compute->overflow());
   }
+  std::fputs(navigation_summary(loop.core()).c_str(), out);
   const long rss_kib = hal::peak_rss_kib();
   if (rss_kib >= 0) {
     std::fprintf(out, "max_rss_kib: %ld\n", rss_kib);
   }
+}
+
+std::string navigation_summary(const VehicleCore& core) {
+  std::string s;
+  char line[256];
+  const std::uint8_t causes = core.modes().failsafe_causes();
+  std::string names;
+  constexpr std::array<std::pair<std::uint8_t, const char*>, 5> kCauses{{
+      {kCauseTopsideHeartbeat, " topside_heartbeat"},
+      {kCauseSimulatorHeartbeat, " simulator_heartbeat"},
+      {kCauseSensor, " sensor"},
+      {kCauseNonFinite, " non_finite"},
+      {kCauseNavUncertainty, " nav_uncertainty"},
+  }};
+  for (const auto& [bit, name] : kCauses) {
+    if ((causes & bit) != 0) {
+      names += name;
+    }
+  }
+  const std::string_view mode = to_string(core.last().mode);
+  std::snprintf(line, sizeof line, "firmware_mode: %.*s (failsafe causes:%s)\n", width(mode),
+                mode.data(), names.empty() ? " none" : names.c_str());
+  s += line;
+  const CoreCounters& c = core.counters();
+  if (core.config().sensors.velocity_policy != VelocityPolicy::kFilter) {
+    return s;
+  }
+  s += "nav_health_steps:";
+  for (std::size_t i = 0; i < c.nav_health_steps.size(); ++i) {
+    const std::string_view h = to_string(static_cast<NavHealth>(i));
+    std::snprintf(line, sizeof line, " %.*s %" PRIu64, width(h), h.data(), c.nav_health_steps[i]);
+    s += line;
+  }
+  s += "\n";
+  const NavFilter& f = core.front_end().nav_filter();
+  const NavCounters& n = f.counters();
+  const auto pos = static_cast<std::size_t>(NavAid::kPosition);
+  s += !f.initialised()            ? "nav_start: not initialised\n"
+       : n.started_without_fix > 0 ? "nav_start: without a fix (x, y = 0 at the filter's start: "
+                                     "the nav frame's horizontal origin)\n"
+                                   : "nav_start: at a position fix\n";
+  std::snprintf(line, sizeof line, "nav_fixes: fused %u rejected_gate %u resets %u\n", n.fused[pos],
+                n.rejected_gate[pos], n.resets[pos]);
+  s += line;
+  std::snprintf(line, sizeof line, "nav_position_sigma_m: now %.4f max_armed %.4f\n",
+                core.front_end().nav_output().position_sigma_m, c.position_sigma_max_m);
+  s += line;
+  const FailsafeConfig& fs = core.config().failsafe;
+  const std::string_view policy = to_string(fs.uncertainty_policy);
+  std::snprintf(line, sizeof line,
+                "uncertainty_policy: %.*s bound_m %.3f triggers %" PRIu64 " steps_above %" PRIu64,
+                width(policy), policy.data(), fs.uncertainty_bound_m, c.uncertainty_triggers,
+                c.uncertainty_steps);
+  s += line;
+  if (c.uncertainty_first_s >= 0.0) {
+    std::snprintf(line, sizeof line, " first_s %.2f\n", c.uncertainty_first_s);
+    s += line;
+  } else {
+    s += " first_s none\n";
+  }
+  return s;
 }
 
 void print_log_summary(std::FILE* out, const hal::FrameLog& log, const hal::CandumpWriter& writer) {

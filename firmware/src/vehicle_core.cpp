@@ -64,6 +64,7 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
     push_event(e);
   }
   ++counters_.steps;
+  const TimeNs step_ns = counters_.steps > 1 ? std::max<TimeNs>(now_ns - last_step_ns_, 0) : 0;
   last_step_ns_ = now_ns;
   out_.reply_count = 0;
   front_end_.begin_step(now_ns);
@@ -99,6 +100,7 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
     controller_ = control::TrackingController(c);
     controller_change_ = false;
   }
+  apply_uncertainty_policy(now_ns, step_ns);
 
   // 4. One force.
   r.force = choose_force(now_ns);
@@ -184,15 +186,77 @@ StepVerdict VehicleCore::verdict(TimeNs now_ns) {
   v.topside_heartbeat_ok =
       !hb.require_topside ||
       (topside_seen_ && now_ns - topside_heartbeat_ns_ <= ms_to_ns(hb.topside_timeout_ms));
+  v.nav_uncertainty_ok =
+      !(cfg_.failsafe.uncertainty_policy == UncertaintyPolicy::kSurface &&
+        cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
+        front_end_.nav_filter().initialised() &&
+        front_end_.nav_output().position_sigma_m > cfg_.failsafe.uncertainty_bound_m);
   return v;
+}
+
+double VehicleCore::trajectory_time_s(TimeNs now_ns) const {
+  return hal::ns_to_s(now_ns - trajectory_start_ns_ - trajectory_lag_ns_);
+}
+
+void VehicleCore::apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns) {
+  if (cfg_.sensors.velocity_policy != VelocityPolicy::kFilter) {
+    return;
+  }
+  const NavOutput& nav = front_end_.nav_output();
+  ++counters_.nav_health_steps[std::min<std::size_t>(static_cast<std::size_t>(nav.health), 4)];
+  if (!front_end_.nav_filter().initialised()) {
+    return;
+  }
+  const FailsafeConfig& f = cfg_.failsafe;
+  const bool armed = modes_.mode() == Mode::kArmed;
+  if (armed) {
+    counters_.position_sigma_max_m = std::max(counters_.position_sigma_max_m, nav.position_sigma_m);
+  }
+  // Hysteresis: above at the bound, below again under 90 % of it (a sigma hovering at the bound
+  // is one crossing, not one per step).
+  const bool above = uncertainty_above_ ? nav.position_sigma_m > 0.9 * f.uncertainty_bound_m
+                                        : nav.position_sigma_m > f.uncertainty_bound_m;
+  if (above && !uncertainty_above_ && armed) {
+    ++counters_.uncertainty_triggers;
+    if (counters_.uncertainty_first_s < 0.0) {
+      counters_.uncertainty_first_s = hal::ns_to_s(now_ns - start_ns_);
+    }
+    LoopEvent e;
+    e.kind = LoopEventKind::kUncertainty;
+    e.time_ns = now_ns - start_ns_;
+    e.policy = f.uncertainty_policy;
+    e.value = nav.position_sigma_m;
+    push_event(e);
+  }
+  uncertainty_above_ = above && armed;
+  if (!uncertainty_above_) {
+    return;
+  }
+  ++counters_.uncertainty_steps;
+  switch (f.uncertainty_policy) {
+    case UncertaintyPolicy::kHold:
+      if (tracking_) {
+        tracking_ = false;
+        hold_pose_ = last_.estimate.pose;
+      }
+      break;
+    case UncertaintyPolicy::kSlow:
+      if (tracking_) {
+        trajectory_lag_ns_ +=
+            static_cast<TimeNs>(std::llround((1.0 - f.slow_factor) * static_cast<double>(step_ns)));
+      }
+      break;
+    case UncertaintyPolicy::kNone:
+    case UncertaintyPolicy::kSurface:  // the failsafe (verdict), with its ascent in choose_force
+      break;
+  }
 }
 
 ForceSource VehicleCore::choose_force(TimeNs now_ns) {
   StepReport& r = last_;
   if (modes_.mode() == Mode::kArmed) {
     if (tracking_) {
-      const double t_s = hal::ns_to_s(now_ns - trajectory_start_ns_);
-      r.reference = control::sample_trajectory(cfg_.trajectory, t_s);
+      r.reference = control::sample_trajectory(cfg_.trajectory, trajectory_time_s(now_ns));
     } else {
       r.reference = control::ReferenceSample{};
       r.reference.pos = hold_pose_;
@@ -210,12 +274,16 @@ ForceSource VehicleCore::choose_force(TimeNs now_ns) {
   r.requested.setZero();
   if (mode == Mode::kFailsafe) {
     if (previous_mode_ != Mode::kFailsafe) {
-      failsafe_depth_m_ = r.estimate.pose(control::kDofZ);
+      // The surface policy ascends to depth 0; every other cause holds the depth of entry.
+      failsafe_depth_m_ = (modes_.failsafe_causes() & kCauseNavUncertainty) != 0
+                              ? 0.0
+                              : r.estimate.pose(control::kDofZ);
     }
     ++counters_.failsafe_steps;
     const bool depth_usable = usable(r.health.status[static_cast<std::size_t>(SensorId::kDepth)]) &&
                               (modes_.failsafe_causes() & kCauseNonFinite) == 0;
-    if (cfg_.failsafe.action == FailsafeAction::kHoldDepth && depth_usable) {
+    const bool surface = (modes_.failsafe_causes() & kCauseNavUncertainty) != 0;
+    if ((cfg_.failsafe.action == FailsafeAction::kHoldDepth || surface) && depth_usable) {
       r.requested = hold_depth_force();
       return ForceSource::kHoldDepth;
     }
@@ -246,7 +314,10 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
   // gets a CommandReply with its outcome (at most CommandAuthority::kMaxRepliesPerStep a step).
   proto::CommandReply rep;
   rep.command = cmd.command;
-  rep.causes = static_cast<std::uint8_t>(modes_.active_causes() & 0x0FU);
+  const std::uint8_t active = modes_.active_causes();
+  rep.causes = static_cast<std::uint8_t>(
+      (active & 0x0FU) |
+      ((active & kCauseNavUncertainty) != 0 ? std::uint8_t{kCauseSensor} : std::uint8_t{0}));
   const auto finish = [&](proto::CommandOutcome outcome) {
     rep.outcome = outcome;
     reply(rep, now_ns);
@@ -327,6 +398,7 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
       controller_.reset();
       tracking_ = true;
       trajectory_start_ns_ = now_ns;
+      trajectory_lag_ns_ = 0;
       break;
     case CommandKind::kHold:
       tracking_ = false;

@@ -56,7 +56,9 @@ constexpr std::array<F, 6> kDvl{
     F::number("dropout_end_s", "", kScript, [](auto& c) { return one(c.dvl_dropout_end_s); }),
 };
 constexpr std::array<F, 4> kPosition{
-    F::number("rate_hz", "", kRate, [](auto& c) { return one(c.position.rate_hz); }),
+    // 0: the vehicle has no position system (dead reckoning only); else as every sensor's.
+    F::number("rate_hz", "", closed(0.0, kMaxRateHz),
+              [](auto& c) { return one(c.position.rate_hz); }),
     F::number("latency_ms", "", kLatency, [](auto& c) { return one(c.position.latency_ms); }),
     F::number("noise_m", "", kNoise, [](auto& c) { return one(c.position_noise_m); }),
     F::flag("drops_with_dvl", [](NodeConfig& c) -> bool& { return c.position_drops_with_dvl; }),
@@ -191,8 +193,14 @@ bool parse_node_config(std::string_view text, NodeConfig& out, std::string& erro
   r.read("noise", c, {kNoiseSeed});
   r.read("time", c, {kTime});
   error = r.error();
+  if (error.empty() && c.position.rate_hz > 0.0 && c.position.rate_hz < kMinRateHz) {
+    error = "node config: position.rate_hz must be 0 (no position fix) or in [" + fmt(kMinRateHz) +
+            ", " + fmt(kMaxRateHz) + "], got " + fmt(c.position.rate_hz);
+  }
   check_period(c.dvl, c.tick_ms, "dvl", error);
-  check_period(c.position, c.tick_ms, "position", error);
+  if (c.position.rate_hz > 0.0) {
+    check_period(c.position, c.tick_ms, "position", error);
+  }
   check_period(c.depth, c.tick_ms, "depth", error);
   check_period(c.ahrs, c.tick_ms, "ahrs", error);
   if (error.empty() && c.dvl_ping_ms > 64.0 * c.tick_ms) {

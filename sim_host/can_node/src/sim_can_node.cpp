@@ -171,6 +171,9 @@ void SimCanNode::queue_sensor(const M& sampled, TimeNs sample_ns, double latency
 }
 
 bool SimCanNode::sample_due(std::size_t sensor, TimeNs t_ns) {
+  if (!(rate_hz_[sensor] > 0.0)) {
+    return false;  // an absent sensor (position.rate_hz = 0)
+  }
   if (sample_instant_ns(sample_index_[sensor], rate_hz_[sensor]) > t_ns) {
     return false;
   }

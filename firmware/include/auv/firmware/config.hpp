@@ -50,6 +50,11 @@ struct FailsafeConfig {
   double hold_depth_kp_n_per_m = 200.0;    ///< >= 0
   double hold_depth_kd_n_s_per_m = 300.0;  ///< >= 0
   double hold_depth_max_force_n = 200.0;   ///< > 0, |F_w| limit while holding depth
+  /// What to do while the filter's 1-sigma horizontal position uncertainty exceeds
+  /// uncertainty_bound_m (mode_manager.hpp, UncertaintyPolicy).
+  UncertaintyPolicy uncertainty_policy = UncertaintyPolicy::kHold;
+  double uncertainty_bound_m = 0.1;  ///< > 0
+  double slow_factor = 0.5;          ///< (0, 1]: trajectory time rate under kSlow
 };
 
 struct FirmwareConfig {

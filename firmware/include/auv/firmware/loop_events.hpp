@@ -21,6 +21,7 @@ enum class LoopEventKind : std::uint8_t {
   kRejectSummary = 1,    ///< refused input since the previous summary, by RejectCount
   kTimeBaseRestart = 2,  ///< a new time base (kSyncReanchorCount consistent Syncs)
   kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
+  kUncertainty = 4,      ///< horizontal 1-sigma (value, m) crossed the bound: policy acts
 };
 
 /// Why the loop stopped (kStop).
@@ -58,6 +59,8 @@ struct LoopEvent {
   std::uint8_t causes = 0;          ///< failsafe causes (kCause* bits)
   std::uint8_t failed_sensors = 0;  ///< Health::failed_required_mask
   StopReason stop = StopReason::kSignal;
+  UncertaintyPolicy policy = UncertaintyPolicy::kNone;    ///< kUncertainty
+  double value = 0.0;                                     ///< kUncertainty: the 1-sigma, m
   std::array<std::uint32_t, kRejectCountKinds> counts{};  ///< kRejectSummary deltas
 };
 

@@ -9,7 +9,8 @@
 // Triggers (each counted and remembered in the latched cause mask):
 //   - a required heartbeat (topside, simulator) older than its timeout,
 //   - a required sensor stale, missing or invalid (SensorFrontEnd::health()),
-//   - a non-finite state estimate or controller / allocation output.
+//   - a non-finite state estimate or controller / allocation output,
+//   - the navigation uncertainty above its bound when the policy is "surface".
 // The failsafe action is configured (FailsafeAction) and carried out by the firmware loop.
 // Real-time safety: allocation-free, exception-free, O(1).
 #pragma once
@@ -31,12 +32,27 @@ enum class FailsafeAction : std::uint8_t {
 std::string_view to_string(FailsafeAction action);
 bool parse_failsafe_action(std::string_view name, FailsafeAction& out);
 
+/// What the vehicle does while the navigation filter's 1-sigma horizontal position uncertainty
+/// is above [failsafe] uncertainty_bound_m (dead reckoning without a fix, a DVL dropout).
+/// Every crossing of the bound is counted and logged whatever the policy.
+enum class UncertaintyPolicy : std::uint8_t {
+  kNone = 0,     ///< report only
+  kHold = 1,     ///< stop following the trajectory, hold the pose of that instant (armed hold)
+  kSlow = 2,     ///< the trajectory's time runs at slow_factor while above the bound
+  kSurface = 3,  ///< failsafe (cause nav_uncertainty): heave-only ascent to depth 0
+};
+std::string_view to_string(UncertaintyPolicy policy);
+bool parse_uncertainty_policy(std::string_view name, UncertaintyPolicy& out);
+
 /// Causes, as bits of FailsafeCause masks.
 enum FailsafeCause : std::uint8_t {
   kCauseTopsideHeartbeat = 1U << 0,
   kCauseSimulatorHeartbeat = 1U << 1,
   kCauseSensor = 1U << 2,
   kCauseNonFinite = 1U << 3,
+  /// Navigation uncertainty above the bound with UncertaintyPolicy::kSurface. Not a wire bit:
+  /// ControllerFaults carries it as kCauseSensor.
+  kCauseNavUncertainty = 1U << 4,
 };
 
 /// Commands as received over CAN (decoded by the firmware loop).
@@ -67,6 +83,7 @@ struct StepVerdict {
   bool simulator_heartbeat_ok = true;
   bool sensors_ok = true;
   bool finite_ok = true;
+  bool nav_uncertainty_ok = true;  ///< false: above the bound with UncertaintyPolicy::kSurface
 };
 
 struct ModeCounters {
@@ -75,6 +92,7 @@ struct ModeCounters {
   std::uint32_t simulator_heartbeat_losses = 0;
   std::uint32_t sensor_failures = 0;
   std::uint32_t non_finite = 0;
+  std::uint32_t nav_uncertainty = 0;
   std::uint32_t commands_accepted = 0;
   std::uint32_t commands_rejected = 0;
 };

@@ -77,10 +77,14 @@ inline constexpr std::size_t kNavAidCount = 4;
 std::string_view to_string(NavAid aid);
 
 enum class NavHealth : std::uint8_t {
-  kMissing = 0,   ///< not initialised (waiting for heading, depth and a position fix)
-  kOk = 1,        ///< uncertainties below the degraded limits, inputs and velocity aiding fresh
+  kMissing = 0,   ///< not initialised (waiting for heading, depth, IMU and a DVL or a fix)
+  kOk = 1,        ///< uncertainties below the degraded limits, inputs and every aid fresh
   kDegraded = 2,  ///< usable: an aid is missing or uncertainty above the degraded limit
   kStale = 3,     ///< not usable: uncertainty above the stale limit or no IMU input
+  /// Usable, the normal case without an absolute fix: like kOk, but no position fix fused for
+  /// position_aid_timeout_ms (or none yet): x, y are dead-reckoned from the filter's start
+  /// (x, y = 0 there) or the last fix, and their uncertainty grows.
+  kDeadReckoning = 4,
 };
 std::string_view to_string(NavHealth h);
 
@@ -117,6 +121,10 @@ struct NavFilterConfig {
   double gate_reset_ms = 2000.0;
 
   // Initial standard deviations (the state starts at the first measurements).
+  /// Without a fix at the start the filter starts at x, y = 0 (the nav frame's horizontal origin
+  /// is the vehicle's start position) with this 1-sigma: how well the start is known in the
+  /// frame of the position fixes that may come later.
+  double init_position_m = 0.02;
   double init_velocity_m_s = 0.3;
   double init_accel_bias_m_s2 = 0.05;
   double init_gyro_bias_rad_s = 0.005;
@@ -128,6 +136,12 @@ struct NavFilterConfig {
   double velocity_stale_m_s = 0.25;
   /// Velocity aiding (DVL) older than this makes the health degraded.
   double dvl_aid_timeout_ms = 1000.0;
+  /// No position fix fused for this long: kDeadReckoning (usable; not a fault).
+  double position_aid_timeout_ms = 5000.0;
+  /// A position fix's correction of x, y reaches the output through a critically damped blend
+  /// with this time constant (0: at once), so a jump in the fix never steps the controller's
+  /// input; the blend's remaining offset is added to the output covariance.
+  double fix_blend_time_s = 0.3;
 };
 
 /// Empty when the config is usable with the control period `period_s`; else the offending key.
@@ -146,6 +160,7 @@ struct NavCounters {
   std::uint32_t imu_samples = 0;
   std::uint32_t imu_rejected = 0;  ///< late, future, out of order or non-finite
   std::uint32_t imu_overflow = 0;
+  std::uint32_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
 };
 
 /// The filter's answer at the step time.
@@ -156,6 +171,10 @@ struct NavOutput {
   NavHealth health = NavHealth::kMissing;
   double position_sigma_m = 0.0;    ///< sqrt(var x + var y)
   double velocity_sigma_m_s = 0.0;  ///< sqrt(var u + var v + var w)
+  /// A position fix fused within position_aid_timeout_ms (else x, y are dead-reckoned).
+  bool absolute_position = false;
+  /// Part of the fix corrections not yet blended into the output (x, y, m; fix_blend_time_s).
+  Eigen::Vector2d fix_blend_m = Eigen::Vector2d::Zero();
 };
 
 class NavFilter {
@@ -240,6 +259,10 @@ class NavFilter {
               const Eigen::Matrix<double, N, kNavStates>& h, const Eigen::Matrix<double, N, N>& r,
               NavAid aid);
   void reset_to(NavAid aid, const Meas& m);
+  /// Records a fix's correction of the horizon x, y (from `before`) in the output blend.
+  void blend_fix(const NavStateVec& before);
+  /// Advances the output blend to now_ns.
+  void advance_blend(TimeNs now_ns);
   bool try_initialise(TimeNs target_ns);
   void drop_older_than(TimeNs t_ns);
   void trim_imu(TimeNs keep_from_ns);
@@ -264,6 +287,13 @@ class NavFilter {
   bool heading_fused_ = false;
   TimeNs last_dvl_fused_ns_ = 0;
   bool dvl_fused_ = false;
+  TimeNs last_fix_fused_ns_ = 0;
+  bool fix_fused_ = false;
+  /// Output blend of the fix corrections (world x, y): the output is the state minus blend_m_;
+  /// blend_m_ decays as a critically damped system (rate blend_rate_m_s_).
+  Eigen::Vector2d blend_m_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d blend_rate_m_s_ = Eigen::Vector2d::Zero();
+  TimeNs blend_ns_ = 0;
 
   bool initialised_ = false;
   TimeNs t_h_ns_ = 0;

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "auv/firmware/firmware_loop.hpp"
@@ -22,6 +23,16 @@ std::vector<std::uint32_t> firmware_rx_ids();
 /// (p50/p99: upper edge of their 0.5 us bin; DurationHistogram).
 void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
                    const DurationHistogram* compute = nullptr);
+
+/// The navigation and uncertainty-policy lines of the summary (also printed by `auv-sim can`'s
+/// one-process run), e.g.
+///   firmware_mode: armed (failsafe causes: none)
+///   nav_health_steps: missing 3 ok 0 degraded 2 stale 0 dead_reckoning 795
+///   nav_start: without a fix (x, y = 0 at the filter's start: the nav frame's horizontal origin)
+///   nav_fixes: fused 0 rejected_gate 0 resets 0
+///   nav_position_sigma_m: now 0.0123 max_armed 0.0123
+///   uncertainty_policy: hold bound_m 0.100 triggers 0 steps_above 0 first_s none
+std::string navigation_summary(const VehicleCore& core);
 
 /// The frame log's line: frames written, dropped by a full ring, write errors, e.g.
 ///   log_frames: written 20512 dropped 0 write_errors 0

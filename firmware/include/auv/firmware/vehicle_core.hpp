@@ -154,6 +154,15 @@ struct CoreCounters {
   std::uint64_t bad_trajectory_id = 0;  ///< start-trajectory for an id other than 0
   std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
   std::uint64_t failsafe_steps = 0;
+  /// Steps by the navigation filter's health (NavHealth order: missing, ok, degraded, stale,
+  /// dead_reckoning); kFilter only.
+  std::array<std::uint64_t, 5> nav_health_steps{};
+  /// Crossings of [failsafe] uncertainty_bound_m (rising edges), and steps above it.
+  std::uint64_t uncertainty_triggers = 0;
+  std::uint64_t uncertainty_steps = 0;
+  /// Step time (since the first step) of the first crossing; negative: none.
+  double uncertainty_first_s = -1.0;
+  double position_sigma_max_m = 0.0;  ///< largest horizontal 1-sigma while armed
 };
 
 /// Estimated state in the order [x, y, z, psi, u, v, w, r] (units of control::StateEstimate).
@@ -218,6 +227,10 @@ class VehicleCore {
 
  private:
   void restart_time_base(TimeNs now_ns);
+  /// The uncertainty policy of this step (after the mode and the commands, before the force).
+  void apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns);
+  /// Trajectory time of the step at now_ns (slowed by UncertaintyPolicy::kSlow).
+  double trajectory_time_s(TimeNs now_ns) const;
   void ingest(const CoreSample& s, TimeNs now_ns);
   StepVerdict verdict(TimeNs now_ns);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
@@ -248,6 +261,9 @@ class VehicleCore {
 
   bool tracking_ = false;
   TimeNs trajectory_start_ns_ = 0;
+  /// Trajectory time lost to UncertaintyPolicy::kSlow since the start (0 when never slowed).
+  TimeNs trajectory_lag_ns_ = 0;
+  bool uncertainty_above_ = false;
   control::Vec4 hold_pose_ = control::Vec4::Zero();
   double failsafe_depth_m_ = 0.0;
   Mode previous_mode_ = Mode::kDisarmed;

@@ -99,6 +99,9 @@ struct CanRunResult {
   hal::TimeSyncFollowerCounters time_sync_counters{};
   std::uint64_t unsynchronized_samples = 0;
   std::uint64_t free_running_samples = 0;
+  /// One-process run: the firmware's own "key: value" lines at the end (mode, failsafe causes,
+  /// navigation health, uncertainty policy); empty over SocketCAN (auv-fw prints them).
+  std::string firmware_report;
 };
 
 /// The simulator side only, over SocketCAN; auv-fw runs as another process on the same bus.

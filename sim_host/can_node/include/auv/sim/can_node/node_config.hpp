@@ -15,7 +15,8 @@
 namespace auv::sim::can_node {
 
 struct SensorTiming {
-  double rate_hz = 0.0;     ///< sampling rate, finite, > 0 and at most the tick rate
+  double rate_hz = 0.0;     ///< sampling rate, finite, > 0 and at most the tick rate (position:
+                            ///< 0 = no position system, never sampled)
   double latency_ms = 0.0;  ///< sample instant -> frame on the bus (>= 0)
 };
 
