@@ -449,23 +449,33 @@ void NavFilter::predict_horizon_to(TimeNs t_ns) {
 template <int N>
 bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
                        const Eigen::Matrix<double, N, kNavStates>& h,
-                       const Eigen::Matrix<double, N, N>& r, NavAid aid) {
+                       const Eigen::Matrix<double, N, N>& r, NavAid aid, bool soft) {
   const Eigen::Matrix<double, kNavStates, N> pht = p_ * h.transpose();
   const Eigen::Matrix<double, N, N> s = h * pht + r;
   const Eigen::Matrix<double, N, N> s_inv = s.inverse();
   const double nis = y.dot(s_inv * y);
-  if (!std::isfinite(nis) || nis > cfg_.gate_nis[N - 1]) {
+  const double gate = cfg_.gate_nis[N - 1];
+  const bool inside = std::isfinite(nis) && nis <= gate;
+  if (!inside) {
     ++counters_.rejected_gate[idx(aid)];
-    return false;
+    if (!soft || !std::isfinite(nis)) {
+      return false;
+    }
+    ++counters_.soft_gated;
   }
+  // Soft gate: S scaled by nis / gate, i.e. K and the covariance reduction scaled by gate / nis.
+  const double scale = inside ? 1.0 : gate / nis;
   const Eigen::Matrix<double, kNavStates, N> k = pht * s_inv;
-  s_ += k * y;
-  p_ -= k * s * k.transpose();
+  s_ += scale * (k * y);
+  p_ -= scale * (k * s * k.transpose());
   p_ = 0.5 * (p_ + p_.transpose()).eval();
   for (Eigen::Index i = 0; i < kNavStates; ++i) {
     p_(i, i) = std::max(p_(i, i), 1e-12);
   }
   s_(kNavPsi) = wrap_pi(s_(kNavPsi));
+  if (!inside) {
+    return false;
+  }
   ++counters_.fused[idx(aid)];
   return true;
 }
@@ -542,7 +552,10 @@ void NavFilter::fuse(NavAid aid, const Meas& m) {
       h(0, kNavU) = h(1, kNavV) = h(2, kNavW) = 1.0;
       const Eigen::Vector3d y = m.z - s_.segment<3>(kNavU);
       const double var = cfg_.dvl_noise_m_s * cfg_.dvl_noise_m_s;
-      accepted = update<3>(y, h, Eigen::Matrix3d::Identity() * var, aid);
+      // The DVL is the only velocity aid (and without a fix the only horizontal one): a sample
+      // above the gate, e.g. a ping-averaged velocity during a thrust transient, is fused
+      // softly instead of being dropped until gate_reset_ms (docs/firmware.md).
+      accepted = update<3>(y, h, Eigen::Matrix3d::Identity() * var, aid, true);
       if (accepted) {
         last_dvl_fused_ns_ = m.t_ns;
         dvl_fused_ = true;

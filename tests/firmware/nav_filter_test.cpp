@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -53,9 +54,14 @@ struct Feeder {
   double dvl_off_start_s = -1.0;
   double dvl_off_end_s = -1.0;
   bool send_accel = true;
+  bool send_position = true;         ///< false: no position system (dead reckoning from the start)
+  double position_offset_x_m = 0.0;  ///< added to every fix (a jump of the position system)
+  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  ///< constant accelerometer bias
   double noise = 0.0;  ///< scale of white noise on every sensor (1 = realistic)
   std::mt19937_64 rng{7};
   std::normal_distribution<double> g{0.0, 1.0};
+  /// Called after every step with its time and output (tests' own statistics).
+  std::function<void(double, const NavOutput&)> on_step;
   double max_pos_err = 0.0;
   double max_vel_err = 0.0;
   double sum_pos_err2 = 0.0;
@@ -79,7 +85,8 @@ struct Feeder {
         if (send_accel) {
           f.on_accel(ts,
                      Eigen::Vector3d(c.ax_mean(t, dt) + 0.006 * noise * g(rng),
-                                     c.ay_mean(t, dt) + 0.006 * noise * g(rng), 0.0),
+                                     c.ay_mean(t, dt) + 0.006 * noise * g(rng), 0.0) +
+                         accel_bias,
                      now);
         }
         f.on_heading(ts, 0.003 * noise * g(rng), now);
@@ -101,9 +108,15 @@ struct Feeder {
                  Eigen::Vector3d(c.u(t) + 0.003 * noise * g(rng), c.v(t) + 0.003 * noise * g(rng),
                                  c.descent + 0.003 * noise * g(rng)),
                  now);
-        f.on_position(ts, c.x(t) + 0.02 * noise * g(rng), c.y(t) + 0.02 * noise * g(rng), now);
+        if (send_position) {
+          f.on_position(ts, c.x(t) + position_offset_x_m + 0.02 * noise * g(rng),
+                        c.y(t) + 0.02 * noise * g(rng), now);
+        }
       }
       out = f.step(now);
+      if (on_step) {
+        on_step(now_s, out);
+      }
       if (f.initialised() && now_s > 1.0) {
         const double ep =
             std::hypot(out.estimate.pose(0) - c.x(now_s), out.estimate.pose(1) - c.y(now_s));
@@ -283,3 +296,116 @@ TEST(NavFilter, ConfigBoundsTheBuffers) {
 }
 
 }  // namespace
+
+namespace nav_without_fix {
+
+using auv::firmware::kNavX;
+
+// No position system: the filter starts at x, y = 0 (the nav frame's origin is the start
+// position; the circle starts there), its health is dead_reckoning (usable), and it tracks the
+// circle from the DVL and the accelerometer.
+TEST(NavFilterWithoutFix, StartsAtTheOriginAndDeadReckons) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.send_position = false;
+  feed.noise = 1.0;
+  const NavOutput early = feed.run(f, 0.0, 2.0);
+  ASSERT_TRUE(f.initialised());
+  EXPECT_EQ(f.counters().started_without_fix, 1U);
+  EXPECT_EQ(early.health, NavHealth::kDeadReckoning);
+  EXPECT_FALSE(early.absolute_position);
+  const NavOutput late = feed.run(f, 2.0, 30.0);
+  EXPECT_EQ(late.health, NavHealth::kDeadReckoning);
+  EXPECT_LT(feed.max_pos_err, 0.05);
+  EXPECT_GT(late.position_sigma_m, early.position_sigma_m);  // grows without a fix
+}
+
+// A fix that jumps 10 cm (after 10 s of dead reckoning, the position system is 10 cm off the
+// start): the horizon takes it at once, but the output moves to it smoothly, never by more than
+// 1 cm in a period, and is there within a few blend time constants.
+TEST(NavFilterWithoutFix, FixJumpReachesTheOutputWithoutAStep) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.send_position = false;
+  feed.run(f, 0.0, 10.0);
+  feed.send_position = true;
+  feed.position_offset_x_m = 0.10;
+  double prev_err = 0.0;
+  double max_step = 0.0;
+  bool first = true;
+  feed.on_step = [&](double t, const NavOutput& out) {
+    const double err = out.estimate.pose(0) - feed.c.x(t);
+    if (!first) {
+      max_step = std::max(max_step, std::abs(err - prev_err));
+    }
+    first = false;
+    prev_err = err;
+  };
+  const NavOutput out = feed.run(f, 10.0, 13.0);
+  EXPECT_NEAR(f.horizon_state()(kNavX) - feed.c.x(static_cast<double>(f.horizon_time_ns()) * 1e-9),
+              0.10, 0.01);
+  EXPECT_LT(max_step, 0.01);
+  EXPECT_NEAR(prev_err, 0.10, 0.01);
+  EXPECT_TRUE(out.absolute_position);
+  EXPECT_EQ(out.health, NavHealth::kOk);
+  // The same jump without the blend is one step of about 10 cm.
+  NavFilterConfig raw;
+  raw.fix_blend_time_s = 0.0;
+  NavFilter g(raw, kPeriodS);
+  Feeder feed2;
+  feed2.send_position = false;
+  feed2.run(g, 0.0, 10.0);
+  feed2.send_position = true;
+  feed2.position_offset_x_m = 0.10;
+  first = true;
+  max_step = 0.0;
+  feed2.on_step = [&](double t, const NavOutput& o) {
+    const double err = o.estimate.pose(0) - feed2.c.x(t);
+    if (!first) {
+      max_step = std::max(max_step, std::abs(err - prev_err));
+    }
+    first = false;
+    prev_err = err;
+  };
+  feed2.run(g, 10.0, 13.0);
+  EXPECT_GT(max_step, 0.05);
+}
+
+// Covariance consistency over a dead-reckoning interval: no fix, realistic noise and a turn-on
+// accelerometer bias, the DVL lost for 20 s. Over 8 noise seeds, the mean horizontal NEES
+// (2 dof) stays near 2 and the error stays inside 3 sigma on most steps.
+TEST(NavFilterWithoutFix, DeadReckoningCovarianceIsConsistent) {
+  double nees_sum = 0.0;
+  int n = 0;
+  int inside = 0;
+  for (int seed = 1; seed <= 8; ++seed) {
+    NavFilter f(NavFilterConfig{}, kPeriodS);
+    Feeder feed;
+    feed.rng.seed(static_cast<std::uint64_t>(seed));
+    feed.send_position = false;
+    feed.noise = 1.0;
+    feed.accel_bias = Eigen::Vector3d(0.003 * feed.g(feed.rng), 0.003 * feed.g(feed.rng), 0.0);
+    feed.dvl_off_start_s = 10.0;
+    feed.dvl_off_end_s = 30.0;
+    feed.on_step = [&](double t, const NavOutput& out) {
+      if (t < 10.5 || t > 30.0) {
+        return;
+      }
+      const Eigen::Vector2d e(out.estimate.pose(0) - feed.c.x(t),
+                              out.estimate.pose(1) - feed.c.y(t));
+      const Eigen::Matrix2d p = out.covariance.topLeftCorner<2, 2>();
+      const double nees = e.dot(p.inverse() * e);
+      nees_sum += nees;
+      ++n;
+      inside += nees <= 11.83 ? 1 : 0;  // chi-square, 2 dof, p = 0.9973 (3 sigma)
+    };
+    feed.run(f, 0.0, 30.0);
+  }
+  ASSERT_GT(n, 0);
+  const double mean = nees_sum / static_cast<double>(n);
+  EXPECT_GT(mean, 0.5);
+  EXPECT_LT(mean, 4.0);
+  EXPECT_GE(static_cast<double>(inside) / static_cast<double>(n), 0.9);
+}
+
+}  // namespace nav_without_fix

@@ -344,3 +344,129 @@ TEST(VehicleCore, ShutdownDisarmsWithZeroSetpointsAndAStopEvent) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Navigation without a position fix, and the uncertainty policy ([failsafe] uncertainty_*)
+// ---------------------------------------------------------------------------------------------
+
+/// The shipped config with the navigation filter (its default estimator) and the shipped
+/// required sensors (depth, AHRS): a vehicle at rest that has no position system.
+FirmwareConfig filter_config() {
+  FirmwareConfig cfg;
+  std::string err;
+  if (!auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, cfg, err)) {
+    std::abort();
+  }
+  return cfg;
+}
+
+/// One period of a vehicle at rest at 1 m depth: AHRS and AhrsMotion every 10 ms, depth, and
+/// the DVL unless `dvl` is false; never a position fix.
+void rest_samples(CoreBench& b, bool dvl) {
+  for (TimeNs t = b.now - 4 * 10'000'000; t <= b.now; t += 10'000'000) {
+    b.in.push_sample(AhrsSample{t, 0.1, 0.0, true});
+    b.in.push_sample(AhrsMotionSample{t, 0.0, 0.0, 0.0, true});
+  }
+  b.in.push_sample(DepthSample{b.now, 1.0, true});
+  if (dvl) {
+    b.in.push_sample(DvlSample{b.now, 0.0, 0.0, 0.0, true, false});
+  }
+  b.in.push_sample(HeartbeatSeen{PeerNode::kSimulator});
+}
+
+/// Steps at rest for `steps` periods; then arms (the handshake) and starts the trajectory.
+bool arm_and_start_without_fix(CoreBench& b, int steps) {
+  b.now = 1'000'000'000;
+  for (int i = 0; i < steps; ++i) {
+    rest_samples(b, true);
+    b.step();
+  }
+  b.command(proto::CommandCode::kArm);
+  rest_samples(b, true);
+  const CoreOutputs& challenge = b.step();
+  if (challenge.reply_count != 1 ||
+      challenge.replies[0].outcome != proto::CommandOutcome::kChallenge) {
+    return false;
+  }
+  b.command(proto::CommandCode::kArmConfirm, challenge.replies[0].nonce);
+  rest_samples(b, true);
+  if (b.step().mode != Mode::kArmed) {
+    return false;
+  }
+  b.command(proto::CommandCode::kStartTrajectory);
+  rest_samples(b, true);
+  return b.step().tracking;
+}
+
+// DVL, AHRS and depth alone arm: the filter starts at x, y = 0 (the nav frame's origin) and its
+// health is dead_reckoning, which is usable (no failsafe, no refusal).
+TEST(VehicleCoreNavigation, ArmsAndTracksWithoutAPositionFix) {
+  CoreBench b(filter_config());
+  ASSERT_TRUE(arm_and_start_without_fix(b, 20));
+  const auto& nav = b.core.front_end().nav_output();
+  EXPECT_EQ(nav.health, auv::firmware::NavHealth::kDeadReckoning);
+  EXPECT_FALSE(nav.absolute_position);
+  EXPECT_EQ(b.core.front_end().nav_filter().counters().started_without_fix, 1U);
+  EXPECT_NEAR(b.core.last().estimate.pose(0), 0.0, 1e-3);
+  EXPECT_NEAR(b.core.last().estimate.pose(1), 0.0, 1e-3);
+  EXPECT_TRUE(b.core.last().health.healthy());
+}
+
+/// Runs the DVL-less dead reckoning after the start until the policy has acted (or 60 s).
+void lose_the_dvl(CoreBench& b) {
+  for (int i = 0; i < 1200 && b.core.counters().uncertainty_triggers == 0; ++i) {
+    rest_samples(b, false);
+    b.step();
+  }
+  rest_samples(b, false);
+  b.step();
+}
+
+// Policy "hold": once the horizontal 1-sigma passes the bound the vehicle stops following the
+// trajectory and holds a pose, still armed; the crossing is counted and logged once.
+TEST(VehicleCoreNavigation, UncertaintyPolicyHoldStopsTheTrajectory) {
+  FirmwareConfig cfg = filter_config();
+  cfg.failsafe.uncertainty_policy = auv::firmware::UncertaintyPolicy::kHold;
+  cfg.failsafe.uncertainty_bound_m = 0.03;
+  CoreBench b(cfg);
+  ASSERT_TRUE(arm_and_start_without_fix(b, 20));
+  (void)b.count_events(LoopEventKind::kUncertainty);
+  lose_the_dvl(b);
+  EXPECT_EQ(b.core.counters().uncertainty_triggers, 1U);
+  EXPECT_GT(b.core.front_end().nav_output().position_sigma_m, 0.027);
+  EXPECT_EQ(b.core.outputs().mode, Mode::kArmed);
+  EXPECT_FALSE(b.core.outputs().tracking);
+  EXPECT_EQ(b.core.outputs().force, ForceSource::kHoldPose);
+  LoopEvent e;
+  EXPECT_EQ(b.count_events(LoopEventKind::kUncertainty, &e), 1);
+  EXPECT_EQ(e.policy, auv::firmware::UncertaintyPolicy::kHold);
+  EXPECT_GT(e.value, 0.03);
+}
+
+// Policy "surface": the failsafe with cause nav_uncertainty, ascending with the heave-only PD
+// (an upward force at 1 m depth), whatever failsafe.action says.
+TEST(VehicleCoreNavigation, UncertaintyPolicySurfaceEntersFailsafeAndAscends) {
+  FirmwareConfig cfg = filter_config();
+  cfg.failsafe.uncertainty_policy = auv::firmware::UncertaintyPolicy::kSurface;
+  cfg.failsafe.uncertainty_bound_m = 0.03;
+  cfg.failsafe.action = FailsafeAction::kZeroThrust;
+  CoreBench b(cfg);
+  ASSERT_TRUE(arm_and_start_without_fix(b, 20));
+  lose_the_dvl(b);
+  EXPECT_EQ(b.core.outputs().mode, Mode::kFailsafe);
+  EXPECT_NE(b.core.modes().failsafe_causes() & auv::firmware::kCauseNavUncertainty, 0U);
+  EXPECT_EQ(b.core.outputs().force, ForceSource::kHoldDepth);
+  EXPECT_LT(b.core.last().requested(2), 0.0);  // z down: negative F_w ascends
+}
+
+// Policy "none" only reports: the crossing is counted, the trajectory goes on.
+TEST(VehicleCoreNavigation, UncertaintyPolicyNoneOnlyReports) {
+  FirmwareConfig cfg = filter_config();
+  cfg.failsafe.uncertainty_policy = auv::firmware::UncertaintyPolicy::kNone;
+  cfg.failsafe.uncertainty_bound_m = 0.03;
+  CoreBench b(cfg);
+  ASSERT_TRUE(arm_and_start_without_fix(b, 20));
+  lose_the_dvl(b);
+  EXPECT_EQ(b.core.counters().uncertainty_triggers, 1U);
+  EXPECT_TRUE(b.core.outputs().tracking);
+}

@@ -156,7 +156,9 @@ struct NavCounters {
   std::array<std::uint32_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
   std::array<std::uint32_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
   std::array<std::uint32_t, kNavAidCount> resets{};            ///< gate_reset_ms reached
-  std::uint32_t heading_skipped = 0;                           ///< heading_fusion_period_ms
+  /// DVL samples above the gate fused with a scaled covariance (also in rejected_gate).
+  std::uint32_t soft_gated = 0;
+  std::uint32_t heading_skipped = 0;  ///< heading_fusion_period_ms
   std::uint32_t imu_samples = 0;
   std::uint32_t imu_rejected = 0;  ///< late, future, out of order or non-finite
   std::uint32_t imu_overflow = 0;
@@ -255,9 +257,12 @@ class NavFilter {
   void predict_horizon_to(TimeNs t_ns);
   void fuse(NavAid aid, const Meas& m);
   template <int N>
+  /// soft: above the gate the measurement is still fused, with its innovation covariance
+  /// scaled by NIS / gate (the update shrinks as the innovation grows: a gross outlier moves
+  /// nothing), counted in soft_gated; it still returns false (the reset timer runs).
   bool update(const Eigen::Matrix<double, N, 1>& innovation,
               const Eigen::Matrix<double, N, kNavStates>& h, const Eigen::Matrix<double, N, N>& r,
-              NavAid aid);
+              NavAid aid, bool soft = false);
   void reset_to(NavAid aid, const Meas& m);
   /// Records a fix's correction of the horizon x, y (from `before`) in the output blend.
   void blend_fix(const NavStateVec& before);
