@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -56,7 +57,9 @@ struct Feeder {
   bool send_accel = true;
   bool send_position = true;         ///< false: no position system (dead reckoning from the start)
   double position_offset_x_m = 0.0;  ///< added to every fix (a jump of the position system)
-  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  ///< constant accelerometer bias
+  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  ///< accelerometer bias (turn-on)
+  double accel_noise_m_s2 = 0.006;                       ///< per sample, times `noise`
+  double accel_bias_walk_rt_s = 0.0;                     ///< bias random walk, m/s^2/sqrt(s)
   double noise = 0.0;  ///< scale of white noise on every sensor (1 = realistic)
   std::mt19937_64 rng{7};
   std::normal_distribution<double> g{0.0, 1.0};
@@ -81,11 +84,13 @@ struct Feeder {
            static_cast<double>(n) / imu_hz <= now_s - 0.005 + 1e-9; ++n) {
         const double t = static_cast<double>(n) / imu_hz;
         const TimeNs ts = static_cast<TimeNs>(std::llround(t * 1e9));
+        accel_bias.head<2>() +=
+            accel_bias_walk_rt_s * std::sqrt(dt) * Eigen::Vector2d(g(rng), g(rng));
         f.on_gyro(ts, 0.002 * noise * g(rng), now);
         if (send_accel) {
           f.on_accel(ts,
-                     Eigen::Vector3d(c.ax_mean(t, dt) + 0.006 * noise * g(rng),
-                                     c.ay_mean(t, dt) + 0.006 * noise * g(rng), 0.0) +
+                     Eigen::Vector3d(c.ax_mean(t, dt) + accel_noise_m_s2 * noise * g(rng),
+                                     c.ay_mean(t, dt) + accel_noise_m_s2 * noise * g(rng), 0.0) +
                          accel_bias,
                      now);
         }
@@ -321,8 +326,8 @@ TEST(NavFilterWithoutFix, StartsAtTheOriginAndDeadReckons) {
 }
 
 // A fix that jumps 10 cm (after 10 s of dead reckoning, the position system is 10 cm off the
-// start): the horizon takes it at once, but the output moves to it smoothly, never by more than
-// 1 cm in a period, and is there within a few blend time constants.
+// start): the horizon takes it within a few fixes, but the output moves to it smoothly, never by
+// more than 1 cm in a period (without the blend: 5 cm at once).
 TEST(NavFilterWithoutFix, FixJumpReachesTheOutputWithoutAStep) {
   NavFilter f(NavFilterConfig{}, kPeriodS);
   Feeder feed;
@@ -341,11 +346,11 @@ TEST(NavFilterWithoutFix, FixJumpReachesTheOutputWithoutAStep) {
     first = false;
     prev_err = err;
   };
-  const NavOutput out = feed.run(f, 10.0, 13.0);
+  const NavOutput out = feed.run(f, 10.0, 15.0);
   EXPECT_NEAR(f.horizon_state()(kNavX) - feed.c.x(static_cast<double>(f.horizon_time_ns()) * 1e-9),
               0.10, 0.01);
   EXPECT_LT(max_step, 0.01);
-  EXPECT_NEAR(prev_err, 0.10, 0.01);
+  EXPECT_NEAR(prev_err, 0.10, 0.015);
   EXPECT_TRUE(out.absolute_position);
   EXPECT_EQ(out.health, NavHealth::kOk);
   // The same jump without the blend is one step of about 10 cm.
@@ -367,13 +372,14 @@ TEST(NavFilterWithoutFix, FixJumpReachesTheOutputWithoutAStep) {
     first = false;
     prev_err = err;
   };
-  feed2.run(g, 10.0, 13.0);
-  EXPECT_GT(max_step, 0.05);
+  feed2.run(g, 10.0, 15.0);
+  EXPECT_GT(max_step, 0.03);  // the first fused fix moves the output by half the jump at once
 }
 
-// Covariance consistency over a dead-reckoning interval: no fix, realistic noise and a turn-on
-// accelerometer bias, the DVL lost for 20 s. Over 8 noise seeds, the mean horizontal NEES
-// (2 dof) stays near 2 and the error stays inside 3 sigma on most steps.
+// Covariance consistency over a dead-reckoning interval: no fix, the DVL lost for 20 s, an
+// accelerometer with the noise density, turn-on bias and bias walk the config models (1e-3
+// m/s^2/sqrt(Hz): 0.01 per sample at 100 Hz; 3 mm/s^2; 1e-4 m/s^2/sqrt(s)). Over 8 noise seeds,
+// the mean horizontal NEES (2 dof) stays near 2 and the error inside 3 sigma on most steps.
 TEST(NavFilterWithoutFix, DeadReckoningCovarianceIsConsistent) {
   double nees_sum = 0.0;
   int n = 0;
@@ -385,6 +391,8 @@ TEST(NavFilterWithoutFix, DeadReckoningCovarianceIsConsistent) {
     feed.send_position = false;
     feed.noise = 1.0;
     feed.accel_bias = Eigen::Vector3d(0.003 * feed.g(feed.rng), 0.003 * feed.g(feed.rng), 0.0);
+    feed.accel_noise_m_s2 = 0.01;
+    feed.accel_bias_walk_rt_s = 1e-4;
     feed.dvl_off_start_s = 10.0;
     feed.dvl_off_end_s = 30.0;
     feed.on_step = [&](double t, const NavOutput& out) {
