@@ -806,15 +806,25 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     e.body_acc(3) = (u_now.r_rad_s - u_prev.r_rad_s) / span_s;
     e.has_body_acc = e.body_acc.allFinite();
   }
-  // The newest yaw-rate sample is up to one AHRS period plus its latency old: carry it to now
-  // with the period's mean yaw acceleration, and count a third of that step as uncertainty.
+  // The newest AHRS sample is up to one AHRS period plus its latency old. The yaw rate is
+  // carried to now with the period's mean yaw acceleration; the acceleration is held from the
+  // newest sample. Both extrapolations are uncertain by about the change they could miss: a
+  // third of the yaw-rate step's square, and for u, v, w the newest sample-to-sample change of
+  // the acceleration times the age, squared, over three (a slower AHRS extrapolates further:
+  // measured NEES in bounds on 65 % of steps at 50 Hz without this term).
   double r_extrapolation_var = 0.0;
+  Eigen::Vector3d v_extrapolation_var = Eigen::Vector3d::Zero();
   if (imu_count_ > 0 && e.has_body_acc) {
-    const TimeNs newest_ns = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns;
-    const double age_s = std::clamp(to_s(now_ns - newest_ns), 0.0, to_s(imu_timeout_ns_));
+    const ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
+    const double age_s = std::clamp(to_s(now_ns - newest.t_ns), 0.0, to_s(imu_timeout_ns_));
     const double step = e.body_acc(3) * age_s;
     e.body_vel(3) += step;
-    r_extrapolation_var = 0.1 * step * step;
+    r_extrapolation_var = step * step / 3.0;
+    if (imu_count_ >= 2) {
+      const ImuSample& before = imu_[(imu_head_ + imu_count_ - 2) % kNavImuCapacity];
+      const Eigen::Vector3d dv = (newest.accel - before.accel) * age_s;
+      v_extrapolation_var = dv.cwiseAbs2() / 3.0;
+    }
   }
 
   // Covariance of [x y z psi u v w r], with r = r_m - b_r.
@@ -829,6 +839,9 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
   }
   out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;
+  for (Eigen::Index i = 0; i < 3; ++i) {
+    out.covariance(4 + i, 4 + i) += v_extrapolation_var(i);
+  }
   // The fix corrections not yet blended in: the output is the state minus the blend offset, so
   // its error covariance gains the offset's outer product (honest about the deliberate lag).
   advance_blend(now_ns);
