@@ -98,4 +98,44 @@ TEST(NavClosedLoop, TenSecondDvlDropoutKeepsTracking) {
   EXPECT_LT(r.position_rms_m, 0.10);
 }
 
+// No position system (node position.rate_hz = 0): DVL, AHRS and depth alone arm; the filter
+// dead-reckons from its start at x, y = 0, which is where the plant starts (the world origin,
+// so the frames agree), and both laws track within 5 cm and 2x their direct loop with an
+// estimate within 2 cm.
+TEST(NavClosedLoop, ArmsAndTracksWithoutAPositionFix) {
+  for (const auto kind :
+       {auv::control::ControllerKind::kGstaTde, auv::control::ControllerKind::kNominalGsta}) {
+    RunSetup s = load("spiral_disturbed_ts50.toml");
+    s.node.position.rate_hz = 0.0;
+    s.fw.controller.kind = kind;
+    const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {});
+    ASSERT_TRUE(r.ok) << r.error;
+    std::size_t tracking = 0;
+    for (const auto& step : r.steps) {
+      tracking += step.firmware_mode == 3U ? 1U : 0U;
+      EXPECT_NE(step.firmware_mode, 4U) << "failsafe at t = " << step.t_s;
+    }
+    EXPECT_GT(tracking, 700U);
+    EXPECT_LT(r.position_rms_m, 0.05) << static_cast<int>(kind);
+    EXPECT_LT(r.position_rms_m, 2.0 * direct_rms(s)) << static_cast<int>(kind);
+    EXPECT_LT(r.estimation.position_rms_m, 0.02) << static_cast<int>(kind);
+    EXPECT_NE(r.firmware_report.find("nav_start: without a fix"), std::string::npos);
+  }
+}
+
+// A 30 s DVL dropout without any fix: the accelerometer alone cannot hold 5 cm, so the
+// uncertainty policy (shipped: hold at 0.1 m 1-sigma) triggers, and the summary says so.
+TEST(NavClosedLoop, LongDropoutWithoutAFixTriggersThePolicy) {
+  RunSetup s = load("spiral_disturbed_ts50.toml");
+  s.node.position.rate_hz = 0.0;
+  s.node.dvl_dropout_start_s = 5.0;
+  s.node.dvl_dropout_end_s = 35.0;
+  const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {});
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_NE(r.firmware_report.find("uncertainty_policy: hold bound_m 0.100 triggers 1"),
+            std::string::npos)
+      << r.firmware_report;
+  EXPECT_GT(r.estimation.position_nees_in_bounds_share, 0.8);
+}
+
 }  // namespace

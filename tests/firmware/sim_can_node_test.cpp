@@ -183,6 +183,26 @@ TEST(SimCanNodeConfig, RejectsBadRates) {
   }
 }
 
+// position.rate_hz = 0 is the node without a position system: accepted, and no PositionFix
+// frame is ever sent; a rate between 0 and the minimum is refused with the key named.
+TEST(SimCanNodeConfig, PositionRateZeroMeansNoPositionSystem) {
+  std::string t = node_toml("4.0");
+  const std::string from = "[position]\nrate_hz = 4.0";
+  t.replace(t.find(from), from.size(), "[position]\nrate_hz = 0.0");
+  NodeConfig c;
+  std::string error;
+  ASSERT_TRUE(auv::sim::can_node::parse_node_config(t, c, error)) << error;
+  EXPECT_EQ(c.position.rate_hz, 0.0);
+  NodeBench b(c);
+  const auto seen = b.run(0, 2000);
+  EXPECT_EQ(seen.count(0x230), 0U);
+  EXPECT_GT(seen.at(0x220), 0);  // the DVL still sends
+  std::string slow = node_toml("4.0");
+  slow.replace(slow.find(from), from.size(), "[position]\nrate_hz = 0.001");
+  EXPECT_FALSE(auv::sim::can_node::parse_node_config(slow, c, error));
+  EXPECT_NE(error.find("position.rate_hz must be 0 (no position fix)"), std::string::npos) << error;
+}
+
 // Every time and physical value is bounded where it is parsed, with the key named: a tick
 // rounding to 0 ns (a division by zero in the one-process run), a rate whose period overflows
 // llround, offsets and scripted times that overflow the ns conversion, absurd sigmas.
