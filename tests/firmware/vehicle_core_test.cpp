@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "auv/control/reference.hpp"
 #include "auv/firmware/config.hpp"
 
 namespace {
@@ -469,4 +470,29 @@ TEST(VehicleCoreNavigation, UncertaintyPolicyNoneOnlyReports) {
   lose_the_dvl(b);
   EXPECT_EQ(b.core.counters().uncertainty_triggers, 1U);
   EXPECT_TRUE(b.core.outputs().tracking);
+}
+
+// Policy "slow": above the bound the trajectory's time runs at slow_factor, so the reference
+// falls behind the full-rate one while the vehicle keeps tracking.
+TEST(VehicleCoreNavigation, UncertaintyPolicySlowDelaysTheReference) {
+  FirmwareConfig cfg = filter_config();
+  cfg.failsafe.uncertainty_policy = auv::firmware::UncertaintyPolicy::kSlow;
+  cfg.failsafe.uncertainty_bound_m = 0.03;
+  cfg.failsafe.slow_factor = 0.5;
+  CoreBench b(cfg);
+  ASSERT_TRUE(arm_and_start_without_fix(b, 20));
+  const TimeNs start_ns = b.now - b.period_ns;  // the start-trajectory step
+  lose_the_dvl(b);
+  for (int i = 0; i < 20; ++i) {
+    rest_samples(b, false);
+    b.step();
+  }
+  EXPECT_TRUE(b.core.outputs().tracking);
+  const double elapsed_s = auv::hal::ns_to_s(b.now - b.period_ns - start_ns);
+  const auto full = auv::control::sample_trajectory(cfg.trajectory, elapsed_s);
+  const auto& ref = b.core.last().reference;
+  EXPECT_GT((ref.pos - full.pos).norm(), 0.01);
+  // 20 slowed periods at half rate: the reference is 0.5 s behind, within one period.
+  const auto behind = auv::control::sample_trajectory(cfg.trajectory, elapsed_s - 0.5);
+  EXPECT_LT((ref.pos - behind.pos).norm(), (full.pos - behind.pos).norm());
 }
