@@ -384,8 +384,10 @@ TEST(NavFilterWithoutFix, DeadReckoningCovarianceIsConsistent) {
   double nees_sum = 0.0;
   int n = 0;
   int inside = 0;
+  NavFilterConfig cfg;
+  cfg.init_position_m = 0.001;  // the feed starts exactly at the origin
   for (int seed = 1; seed <= 8; ++seed) {
-    NavFilter f(NavFilterConfig{}, kPeriodS);
+    NavFilter f(cfg, kPeriodS);
     Feeder feed;
     feed.rng.seed(static_cast<std::uint64_t>(seed));
     feed.send_position = false;
