@@ -23,9 +23,18 @@
 // controller gets. A measurement older than the horizon when it arrives is rejected and counted
 // (its latency exceeds the configured delay); one stamped after `now` is rejected and counted.
 //
+// Without a position fix at initialisation the filter starts at x, y = 0 (the nav frame's
+// horizontal origin is the vehicle's start position, 1-sigma init_position_m) once it has a DVL
+// sample, and dead-reckons (NavHealth::kDeadReckoning: usable). A fix fused later corrects the
+// horizon state at once, but its x, y correction reaches the output through a critically damped
+// blend (fix_blend_time_s), so a jump in the fix never steps the controller's input; the blend's
+// remaining offset c adds c c' to the output covariance.
+//
 // Robustness: every fusion is gated on the chi-square value of its normalized innovation (NIS)
 // with per-dimension thresholds; a sensor rejected continuously for gate_reset_ms is reset to its
-// measurement (counted). Without a measurement the covariance grows with the process noise; the
+// measurement (counted); a DVL sample above its gate is fused softly instead (its innovation
+// covariance scaled by NIS / gate), the DVL being the only velocity aid. Without a measurement
+// the covariance grows with the process noise; the
 // health verdict (ok, degraded, stale) follows the position and velocity standard deviations and
 // the age of the inputs, and feeds the firmware's failsafe through SensorFrontEnd::health().
 // Without AhrsMotion frames the prediction falls back to zero acceleration with
