@@ -12,7 +12,9 @@
 //   3. decide    the mode: ModeManager::update() with the step's verdict (sensors, heartbeat
 //                ages, a finite estimate), then the commands in arrival order (CommandAuthority's
 //                checks, the arm handshake, ModeManager's rules); a controller selected while
-//                disarmed is installed here.
+//                disarmed is installed here; then the uncertainty policy (the filter's horizontal
+//                1-sigma above [failsafe] uncertainty_bound_m: hold, slow the trajectory, or
+//                none; "surface" acts through the verdict as a failsafe cause).
 //   4. force     ONE generalized force: armed tracking (the trajectory's reference) or armed
 //                holding a pose (both the controller's output); failsafe: the hold-depth action or
 //                zero; disarmed: zero. A controller output that is not finite is the one way the
