@@ -289,6 +289,24 @@ TEST(FirmwareConfig, UnknownVelocityPolicyIsRefused) {
       "config: sensors.velocity_policy must be \"filter\", \"hold\" or \"model\", got \"kalman\"");
 }
 
+// The navigation-uncertainty keys: the policy's names, the bound and the slow factor's range,
+// and the new [navigation] keys' bounds.
+TEST(FirmwareConfig, UncertaintyPolicyAndDeadReckoningKeysAreChecked) {
+  EXPECT_EQ(error_for(with("uncertainty_policy = \"hold\"", "uncertainty_policy = \"stop\"")),
+            "config: failsafe.uncertainty_policy must be \"none\", \"hold\", \"slow\" or "
+            "\"surface\", got \"stop\"");
+  EXPECT_EQ(error_for(with("uncertainty_bound_m = 0.1", "uncertainty_bound_m = 0.0")),
+            "config: failsafe.uncertainty_bound_m must be in (0, 10000], got 0");
+  EXPECT_EQ(error_for(with("slow_factor = 0.5", "slow_factor = 1.5")),
+            "config: failsafe.slow_factor must be in (0, 1], got 1.5");
+  EXPECT_EQ(error_for(with("fix_blend_time_s = 0.3", "fix_blend_time_s = -1.0")),
+            "config: navigation.fix_blend_time_s must be in [0, 600], got -1");
+  EXPECT_EQ(error_for(with("position_aid_timeout_ms = 5000.0", "position_aid_timeout_ms = 0.0")),
+            "config: navigation.position_aid_timeout_ms must be in [1, 600000], got 0");
+  EXPECT_EQ(error_for(with("init_position_m = 0.02", "init_position_m = 0.0")),
+            "config: navigation.init_position_m must be in (0, 1000], got 0");
+}
+
 // A thruster stronger than the setpoint frame can carry is refused.
 TEST(FirmwareConfig, MaxThrustAboveWireRangeIsRefused) {
   const double range_n = auv::hal::proto::tables::kSetpoints0[1].max;
