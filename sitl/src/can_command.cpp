@@ -169,6 +169,7 @@ int run_can(CanOptions o) {
   }
 
   print_estimation(r.estimation, o.interface == "virtual");
+  std::printf("%s", r.firmware_report.c_str());
 
   const FeasibilityReport feasibility = sim::analyse_feasibility(
       *scenario, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),

@@ -7,6 +7,7 @@
 
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/lockstep.hpp"
+#include "auv/firmware/summary.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/runner.hpp"
@@ -138,6 +139,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     }
   }
   sim::can_node::compute_run_metrics(scenario, node, result);
+  result.firmware_report = firmware::navigation_summary(loop.core());
   result.ok = true;
   return result;
 }
