@@ -5,6 +5,7 @@ find_package(tomlplusplus 3 REQUIRED)
 
 add_library(auv_firmware STATIC
   src/nav_filter.cpp
+  src/fusion_horizon.cpp
   src/thruster_model.cpp
   src/sensor_frontend.cpp
   src/mode_manager.cpp

@@ -6,8 +6,10 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <span>
 #include <sstream>
 
+#include "auv/firmware/fusion_horizon.hpp"
 #include "auv/hal/config_schema.hpp"
 #include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/text_file.hpp"
@@ -159,18 +161,50 @@ constexpr std::array<TiF, 1> kTime{TiF::number("sync_period_ms", "", closed(10.0
                                                [](auto& c) { return one(c.sync_period_ms); })};
 constexpr std::array<std::string_view, 2> kStampNames{"sensor", "receive"};
 using StF = cfg::Field<SensorStampConfig>;
-constexpr std::array<StF, 2> kStamp{
+constexpr std::array<StF, 4> kStamp{
     StF::name(
         "stamp", kStampNames, [](const SensorStampConfig& c) { return to_string(c.source); },
         [](SensorStampConfig& c, std::string_view s) { return parse_stamp_source(s, c.source); }),
     StF::number("receive_latency_ms", "", closed(0.0, 10000.0),
                 [](auto& c) { return one(c.receive_latency_ms); }),
+    // The sample's worst age on arrival (fusion_horizon.hpp).
+    StF::number("max_latency_ms", "", closed(0.0, 10000.0),
+                [](auto& c) { return one(c.max_latency_ms); }),
+    StF::number("window_ms", "", closed(0.0, 10000.0), [](auto& c) { return one(c.window_ms); }),
 };
 
 using NvF = cfg::Field<NavFilterConfig>;
 constexpr std::array<NvF, 24> kNavigation{
-    NvF::number("fusion_delay_ms", "", closed(1.0, 2000.0),
-                [](auto& c) { return one(c.fusion_delay_ms); }),
+    // A number of ms, or "auto": derived from [time.<sensor>] (fusion_horizon.hpp).
+    NvF::custom(
+        "fusion_delay_ms", "a number of ms in [1, 2000] or \"auto\"",
+        [](const toml::node& n, NavFilterConfig& c) -> std::string {
+          if (const std::optional<std::string> s = n.value_exact<std::string>()) {
+            if (*s != "auto") {
+              return "must be a number in [1, " + cfg::format_number(kMaxFusionDelayMs) +
+                     "] or \"auto\", got " + cfg::toml_string(cfg::printable(*s));
+            }
+            c.fusion_delay_auto = true;
+            return {};
+          }
+          double v = 0.0;
+          std::string index;
+          std::string what;
+          bool type_error = false;
+          if (!cfg::detail::read_numbers(n, std::span<double>(&v, 1), true, false,
+                                         closed(1.0, kMaxFusionDelayMs), "", index, what,
+                                         type_error)) {
+            return type_error ? "must be a number in [1, " + cfg::format_number(kMaxFusionDelayMs) +
+                                    "] or \"auto\""
+                              : what;
+          }
+          c.fusion_delay_ms = v;
+          c.fusion_delay_auto = false;
+          return {};
+        },
+        [](const NavFilterConfig& c) -> std::string {
+          return c.fusion_delay_auto ? "\"auto\"" : cfg::format_toml_float(c.fusion_delay_ms);
+        }),
     NvF::number("imu_max_rate_hz", "", closed(1.0, 2000.0),
                 [](auto& c) { return one(c.imu_max_rate_hz); }),
     NvF::number("imu_timeout_ms", "", kTimeout, [](auto& c) { return one(c.imu_timeout_ms); }),
@@ -385,12 +419,15 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   c.controller.dt_s = c.loop.period_ms * 1e-3;
   c.sensors.model = c.controller.model;
   c.sensors.period_s = c.loop.period_ms * 1e-3;
+  // The fusion horizon: "auto" resolved, checked against the sensors' ages and the rings.
+  if (const std::string bad = resolve_fusion_horizon(c.time, c.loop.period_ms, c.sensors);
+      !bad.empty()) {
+    error = "config: " + bad;
+    return false;
+  }
   if (const std::string_view bad = nav_config_error(c.sensors.nav, c.sensors.period_s);
       !bad.empty()) {
-    error = "config: navigation." + std::string(bad) +
-            " refused (out of range, or fusion_delay_ms and imu_max_rate_hz need more than the "
-            "filter's fixed " +
-            std::to_string(kNavMeasCapacity) + "-sample buffers)";
+    error = "config: navigation." + std::string(bad) + " refused (out of range)";
     return false;
   }
   const control::ConfigError ce = control::validate(c.controller);

@@ -40,6 +40,16 @@ std::string_view to_string(RejectCount c) {
       return "queue_overflow";
     case RejectCount::kCommand:
       return "command";
+    case RejectCount::kFusionTooOldDvl:
+      return "fusion_too_old_dvl";
+    case RejectCount::kFusionTooOldPosition:
+      return "fusion_too_old_position";
+    case RejectCount::kFusionTooOldDepth:
+      return "fusion_too_old_depth";
+    case RejectCount::kFusionTooOldAhrs:
+      return "fusion_too_old_ahrs";
+    case RejectCount::kFusionRingFull:
+      return "fusion_ring_full";
     case RejectCount::kCount:
       break;
   }

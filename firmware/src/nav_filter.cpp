@@ -94,11 +94,12 @@ std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
   if (!positive(c.imu_max_rate_hz) || c.imu_max_rate_hz > 2000.0) {
     return "imu_max_rate_hz";
   }
-  // The IMU ring must hold the fusion window plus one period at the highest rate, with a margin
-  // of four samples; the same bound covers the heading ring (heading comes with every sample).
-  const double window_samples = (c.fusion_delay_ms * 1e-3 + period_s) * c.imu_max_rate_hz + 4.0;
-  if (window_samples > static_cast<double>(kNavMeasCapacity)) {
-    return "imu_max_rate_hz";  // with fusion_delay_ms: too many samples for the fixed buffers
+  // Every ring holds the fusion window plus one period at the highest rate (nav_ring_samples).
+  // The rate is the limit when it would not fit even without a horizon, else the horizon is.
+  constexpr auto kRing = static_cast<double>(kNavRingCapacity);
+  if (nav_ring_samples(c.fusion_delay_ms, c.imu_max_rate_hz, period_s) > kRing) {
+    return nav_ring_samples(0.0, c.imu_max_rate_hz, period_s) > kRing ? "imu_max_rate_hz"
+                                                                      : "fusion_delay_ms";
   }
   if (!positive(c.imu_timeout_ms) || !non_negative(c.heading_fusion_period_ms)) {
     return !positive(c.imu_timeout_ms) ? "imu_timeout_ms" : "heading_fusion_period_ms";
@@ -158,6 +159,9 @@ void NavFilter::reset() {
 bool NavFilter::admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite) {
   if (!finite || t_ns > now_ns || (initialised_ && t_ns < t_h_ns_)) {
     ++counters_.imu_rejected;
+    if (finite && t_ns <= now_ns) {
+      ++counters_.imu_rejected_late;
+    }
     return false;
   }
   return true;

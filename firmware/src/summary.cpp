@@ -1,7 +1,10 @@
 #include "auv/firmware/summary.hpp"
 
+#include <array>
 #include <cinttypes>
+#include <string>
 
+#include "auv/firmware/fusion_horizon.hpp"
 #include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/realtime.hpp"
 
@@ -124,6 +127,7 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                  a.stale_on_arrival, static_cast<double>(a.last_age_ns) * 1e-6,
                  a.mean_age_ns * 1e-6, static_cast<double>(a.max_age_ns) * 1e-6);
   }
+  std::fprintf(out, "%s", fusion_summary_lines(loop).c_str());
   std::fprintf(out, "periods: %" PRIu64 "\n", timing.periods);
   std::fprintf(out, "overruns: %" PRIu64 "\n", timing.overruns);
   std::fprintf(out, "skipped_periods: %" PRIu64 "\n", timing.skipped_periods);
@@ -141,6 +145,91 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   if (rss_kib >= 0) {
     std::fprintf(out, "max_rss_kib: %ld\n", rss_kib);
   }
+  std::fprintf(out, "%s", fusion_warning_lines(loop).c_str());
+}
+
+namespace {
+
+/// Samples of each sensor the filter dropped for age (SensorId order), and on full rings.
+struct FusionDrops {
+  std::array<std::uint64_t, kSensorCount> too_old{};
+  std::uint64_t ring_full = 0;
+};
+
+FusionDrops fusion_drops(const NavCounters& n) {
+  FusionDrops d;
+  const auto late = [&](NavAid a) { return n.rejected_late[static_cast<std::size_t>(a)]; };
+  d.too_old[static_cast<std::size_t>(SensorId::kDvl)] = late(NavAid::kDvl);
+  d.too_old[static_cast<std::size_t>(SensorId::kPosition)] = late(NavAid::kPosition);
+  d.too_old[static_cast<std::size_t>(SensorId::kDepth)] = late(NavAid::kDepth);
+  d.too_old[static_cast<std::size_t>(SensorId::kAhrs)] =
+      std::uint64_t{late(NavAid::kHeading)} + n.imu_rejected_late;
+  d.ring_full = n.imu_overflow;
+  for (const std::uint32_t o : n.overflow) {
+    d.ring_full += o;
+  }
+  return d;
+}
+
+/// ostream's 6 significant digits, as the config messages.
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+TimeConfig stamps_of(const TimeBase& tb) {
+  TimeConfig t;
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    t.stamp[i] = tb.stamp(static_cast<SensorId>(i));
+  }
+  return t;
+}
+
+}  // namespace
+
+std::string fusion_summary_lines(const FirmwareLoop& loop) {
+  const FirmwareConfig& cfg = loop.core().config();
+  const NavFilterConfig& nav = loop.front_end().nav_filter().config();
+  std::string s = "nav_fusion_horizon: " +
+                  describe_fusion_horizon(stamps_of(loop.time_base()), cfg.loop.period_ms, nav) +
+                  "\n";
+  const FusionDrops d = fusion_drops(loop.front_end().nav_filter().counters());
+  s += "nav_dropped_too_old:";
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    s +=
+        " " + std::string(to_string(static_cast<SensorId>(i))) + " " + std::to_string(d.too_old[i]);
+  }
+  return s + " ring_full " + std::to_string(d.ring_full) + "\n";
+}
+
+std::string fusion_warning_lines(const FirmwareLoop& loop) {
+  const NavFilterConfig& nav = loop.front_end().nav_filter().config();
+  const FusionDrops d = fusion_drops(loop.front_end().nav_filter().counters());
+  const std::string horizon = number_text(nav.fusion_delay_ms);
+  std::string s;
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    if (d.too_old[i] == 0) {
+      continue;
+    }
+    const auto id = static_cast<SensorId>(i);
+    const std::string name(to_string(id));
+    char oldest[64];
+    std::snprintf(oldest, sizeof oldest, "%.1f",
+                  static_cast<double>(loop.time_base().ages(id).max_age_ns) * 1e-6);
+    s += "WARNING: navigation dropped " + std::to_string(d.too_old[i]) + " " + name +
+         " samples older than its " + horizon + " ms fusion horizon on arrival (oldest seen " +
+         oldest + " ms at the step): they were never fused; set [time." + name +
+         "] max_latency_ms and window_ms to the sensor's (fusion_delay_ms = \"auto\" follows "
+         "them)\n";
+  }
+  if (d.ring_full > 0) {
+    s += "WARNING: navigation dropped " + std::to_string(d.ring_full) + " samples on full rings (" +
+         std::to_string(kNavRingCapacity) +
+         " per sensor): a sensor is faster than [navigation] imu_max_rate_hz = " +
+         number_text(nav.imu_max_rate_hz) + " at the " + horizon + " ms horizon\n";
+  }
+  return s;
 }
 
 void print_log_summary(std::FILE* out, const hal::FrameLog& log, const hal::CandumpWriter& writer) {

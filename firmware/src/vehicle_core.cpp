@@ -386,6 +386,16 @@ std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
   at(RejectCount::kSampleImplausible) += m.rejected_implausible;
   at(RejectCount::kCommand) += modes_.counters().commands_rejected + counters_.bad_trajectory_id +
                                counters_.bad_controller_id;
+  const NavCounters& n = front_end_.nav_filter().counters();
+  const auto late = [&](NavAid a) { return n.rejected_late[static_cast<std::size_t>(a)]; };
+  at(RejectCount::kFusionTooOldDvl) += late(NavAid::kDvl);
+  at(RejectCount::kFusionTooOldPosition) += late(NavAid::kPosition);
+  at(RejectCount::kFusionTooOldDepth) += late(NavAid::kDepth);
+  at(RejectCount::kFusionTooOldAhrs) += late(NavAid::kHeading) + n.imu_rejected_late;
+  for (const std::uint32_t o : n.overflow) {
+    at(RejectCount::kFusionRingFull) += o;
+  }
+  at(RejectCount::kFusionRingFull) += n.imu_overflow;
   return t;
 }
 

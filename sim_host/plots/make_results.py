@@ -727,7 +727,13 @@ def can_section(can, results, rel_fig):
         "Each with the three estimators of `[sensors] velocity_policy`: `hold` (hold the "
         "latest DVL velocity, dead-reckon x, y), `model` (propagate it with the nominal model "
         "and the applied force) and `filter` (the navigation filter, the default; fusion "
-        f"horizon {nav['fusion_delay_ms']:g} ms).",
+        "horizon "
+        + (
+            '"auto", from the sensors\' configured latencies'
+            if nav["fusion_delay_ms"] == "auto"
+            else f"{nav['fusion_delay_ms']:g} ms"
+        )
+        + ").",
         "",
         "Every position figure over CAN is `position_rms_m`, the RMS of |e_xyz| after the "
         "scenario's transient in trajectory time, and \"/ ideal sampling\" (or the x-factor in "

@@ -198,10 +198,12 @@ int run_can(CanOptions o) {
   }
   std::printf("free_running_samples: %llu\n",
               static_cast<unsigned long long>(r.free_running_samples));
+  std::printf("%s", r.firmware_lines.c_str());
   std::printf("log: %s\n", ro.log_path.c_str());
   std::printf("csv: %s\n", csv.c_str());
   if (const std::string w = sim::feasibility_warning(feasibility); !w.empty())
     std::printf("%s\n", w.c_str());
+  std::printf("%s", r.firmware_warnings.c_str());
   // A run whose scripted topside started the trajectory but whose firmware never tracked it
   // measured nothing: a failure, not a result (auv-fw's refusals say why).
   std::size_t tracking_steps = 0;

@@ -5,6 +5,7 @@
 
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/lockstep.hpp"
+#include "auv/firmware/summary.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/runner.hpp"
@@ -102,6 +103,8 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   result.setpoint_frames = sim.counters().setpoint_frames;
   result.free_running_samples = sim.counters().free_running_samples;
   sim::can_node::compute_run_metrics(scenario, node, result);
+  result.firmware_lines = firmware::fusion_summary_lines(loop);
+  result.firmware_warnings = firmware::fusion_warning_lines(loop);
   result.ok = true;
   return result;
 }

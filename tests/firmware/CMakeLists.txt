@@ -9,6 +9,8 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     firmware_loop_test.cpp
     command_authority_test.cpp
     nav_filter_test.cpp
+    nav_horizon_test.cpp
+    fusion_horizon_test.cpp
     realtime_test.cpp
     time_base_test.cpp
   LIBS auv_firmware)

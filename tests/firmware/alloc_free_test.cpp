@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <memory>
@@ -12,6 +13,8 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "auv/firmware/fusion_horizon.hpp"
+#include "auv/firmware/nav_filter.hpp"
 #include "auv/firmware/realtime.hpp"
 #include "auv/firmware/vehicle_core.hpp"
 #include "auv/hal/candump_log.hpp"
@@ -85,6 +88,51 @@ TEST(FirmwareAllocFree, NavigationFilterTicksAllocateNothing) {
   EXPECT_EQ(r.synced, 10'000);
   EXPECT_EQ(b.loop().last().mode, auv::firmware::Mode::kArmed);
   EXPECT_GE(b.loop().front_end().nav_filter().counters().fused[0], fused_before + 9'000U);
+}
+
+// The navigation filter at the worst case the loader admits (the longest horizon at 200 Hz,
+// Ts = 50 ms: 1210 ms, every sensor at 200 Hz without latency, so every ring holds a whole
+// horizon): 2,000 periods of fusion and output prediction allocate nothing and overflow nothing.
+TEST(FirmwareAllocFree, NavigationFilterAtTheLongestHorizonAllocatesNothing) {
+  auv::firmware::NavFilterConfig cfg;
+  cfg.imu_max_rate_hz = 200.0;
+  cfg.fusion_delay_ms = auv::firmware::max_fusion_delay_ms(cfg.imu_max_rate_hz, 50.0);
+  ASSERT_TRUE(auv::firmware::nav_config_error(cfg, 0.05).empty());
+  auv::firmware::NavFilter f(cfg, 0.05);
+  constexpr auv::firmware::TimeNs kSampleNs = 5'000'000;  // 200 Hz
+  auv::firmware::TimeNs t = 0;
+  const auto period = [&](auv::firmware::TimeNs now) {
+    for (; t <= now; t += kSampleNs) {
+      const double ts = static_cast<double>(t) * 1e-9;
+      f.on_gyro(t, 0.0, now);
+      f.on_accel(t, Eigen::Vector3d(-4.0 * std::sin(2.0 * ts), -4.0 * std::cos(2.0 * ts), 0.0),
+                 now);
+      f.on_heading(t, 0.0, now);
+      f.on_depth(t, 0.5 * ts, now);
+      f.on_dvl(t, Eigen::Vector3d(2.0 * std::cos(2.0 * ts), -2.0 * std::sin(2.0 * ts), 0.5), now);
+      f.on_position(t, std::sin(2.0 * ts), std::cos(2.0 * ts) - 1.0, now);
+    }
+    return f.step(now);
+  };
+  auv::firmware::TimeNs now = 0;
+  for (int k = 0; k < 100; ++k) {  // initialise and fill the rings outside the scope
+    now += 50'000'000;
+    (void)period(now);
+  }
+  ASSERT_TRUE(f.initialised());
+  auv::test::AllocationScope scope;
+  for (int k = 0; k < 2'000; ++k) {
+    now += 50'000'000;
+    (void)period(now);
+  }
+  EXPECT_EQ(scope.allocations(), 0U);
+  const auv::firmware::NavCounters& c = f.counters();
+  EXPECT_EQ(c.imu_overflow, 0U);
+  for (std::size_t a = 0; a < auv::firmware::kNavAidCount; ++a) {
+    EXPECT_EQ(c.overflow[a], 0U) << a;
+    EXPECT_EQ(c.rejected_late[a], 0U) << a;
+  }
+  EXPECT_GT(c.fused[0], 20'000U);
 }
 
 std::size_t count_lines(const std::string& path) {

@@ -64,7 +64,8 @@ TEST(FirmwareConfig, DefaultFileLoads) {
   // With the filter the DVL and the position fix are judged by the filter's health.
   EXPECT_FALSE(cfg.sensors.required[0]);
   EXPECT_TRUE(cfg.sensors.required[2]);
-  EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 150.0);
+  EXPECT_TRUE(cfg.sensors.nav.fusion_delay_auto);
+  EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 160.0);  // "auto" (fusion_horizon_test.cpp)
   EXPECT_DOUBLE_EQ(cfg.sensors.period_s, 0.05);
   EXPECT_DOUBLE_EQ(cfg.thruster_model.time_constant_s, 0.05);
   EXPECT_TRUE(cfg.thruster_model.lag_compensation);
@@ -95,7 +96,7 @@ TEST(FirmwareConfig, EveryKeyIsBounded) {
             "config: time.sync_period_ms must be in [10, 1000], got 1e-300");
   EXPECT_EQ(error_for(with("receive_latency_ms = 0.0", "receive_latency_ms = 1e300")),
             "config: time.dvl.receive_latency_ms must be in [0, 10000], got 1e+300");
-  EXPECT_EQ(error_for(with("fusion_delay_ms = 150.0", "fusion_delay_ms = 1e-300")),
+  EXPECT_EQ(error_for(with("fusion_delay_ms = \"auto\"", "fusion_delay_ms = 1e-300")),
             "config: navigation.fusion_delay_ms must be in [1, 2000], got 1e-300");
   EXPECT_EQ(error_for(with("imu_timeout_ms = 50.0", "imu_timeout_ms = 1e300")),
             "config: navigation.imu_timeout_ms must be in [1, 600000], got 1e+300");
@@ -168,12 +169,14 @@ TEST(FirmwareConfig, DirectoryAndBinaryFilesAreRefusedWithTheReason) {
   std::remove(path.c_str());
 }
 
-// Navigation keys are checked like every other, and the buffer bound names its key.
+// Navigation keys are checked like every other, and the buffer bound names its keys (every
+// refusal of the horizon: fusion_horizon_test.cpp).
 TEST(FirmwareConfig, NavigationValuesAreChecked) {
-  EXPECT_EQ(error_for(with("fusion_delay_ms = 150.0", "fusion_delay_ms = -1.0")),
+  EXPECT_EQ(error_for(with("fusion_delay_ms = \"auto\"", "fusion_delay_ms = -1.0")),
             "config: navigation.fusion_delay_ms must be in [1, 2000], got -1");
   const std::string big = error_for(with("imu_max_rate_hz = 200.0", "imu_max_rate_hz = 2000.0"));
-  EXPECT_NE(big.find("navigation.imu_max_rate_hz"), std::string::npos) << big;
+  EXPECT_NE(big.find("navigation.fusion_delay_ms"), std::string::npos) << big;
+  EXPECT_NE(big.find("imu_max_rate_hz"), std::string::npos) << big;
   EXPECT_EQ(error_for(with("dvl_noise_m_s = 0.0032", "dvl_noise = 0.0032")),
             "config: navigation.dvl_noise is not a known field");
   EXPECT_EQ(error_for(with("thruster_time_constant_s = 0.05", "thruster_time_constant_s = 11.0")),
@@ -364,8 +367,10 @@ TEST(FirmwareConfig, TimeSectionIsReadAndChecked) {
             "config: time.sync_period_ms must be in [10, 1000], got 0");
   EXPECT_EQ(error_for(with("sync_period_ms = 500.0", "sync_period_s = 0.5")),
             "config: time.sync_period_s is not a known field");
-  EXPECT_EQ(error_for(with("[time.position]\nstamp = \"sensor\"\nreceive_latency_ms = 0.0\n", "")),
-            "config: time.position is missing");
+  const std::string position_table = default_text().substr(
+      default_text().find("[time.position]"),
+      default_text().find("[time.depth]") - default_text().find("[time.position]"));
+  EXPECT_EQ(error_for(with(position_table, "")), "config: time.position is missing");
 }
 
 }  // namespace

@@ -271,12 +271,20 @@ TEST(NavFilter, ImuOverflowIsCounted) {
 }
 
 // The buffer bound: a fusion delay and IMU rate that need more samples than the fixed rings
-// hold are refused with the key.
+// hold are refused with the key that limits: the rate only when it would not fit without a
+// horizon, else the horizon.
 TEST(NavFilter, ConfigBoundsTheBuffers) {
   NavFilterConfig c;
   EXPECT_TRUE(auv::firmware::nav_config_error(c, kPeriodS).empty());
-  c.imu_max_rate_hz = 1000.0;
-  EXPECT_EQ(auv::firmware::nav_config_error(c, kPeriodS), "imu_max_rate_hz");
+  c.fusion_delay_ms = 450.0;  // a 300 ms DVL with its ping and a period, at 200 Hz
+  EXPECT_TRUE(auv::firmware::nav_config_error(c, kPeriodS).empty());
+  c.fusion_delay_ms = 1300.0;
+  EXPECT_EQ(auv::firmware::nav_config_error(c, kPeriodS), "fusion_delay_ms");
+  c = NavFilterConfig{};
+  c.imu_max_rate_hz = 2000.0;
+  EXPECT_EQ(auv::firmware::nav_config_error(c, kPeriodS), "fusion_delay_ms");
+  c.imu_max_rate_hz = 2000.0;
+  EXPECT_EQ(auv::firmware::nav_config_error(c, 0.2), "imu_max_rate_hz");
   c = NavFilterConfig{};
   c.position_stale_m = c.position_degraded_m;
   EXPECT_EQ(auv::firmware::nav_config_error(c, kPeriodS), "position_stale_m");

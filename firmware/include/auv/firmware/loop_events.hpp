@@ -42,6 +42,13 @@ enum class RejectCount : std::uint8_t {
   kSampleImplausible,  ///< outside the envelope or over a rate limit
   kQueueOverflow,      ///< decoded messages dropped (kMaxQueuedMessages)
   kCommand,            ///< commands refused (mode rules, bad trajectory or controller id)
+  // The navigation filter: samples older than its fusion horizon on arrival, per sensor (the
+  // AHRS's heading, yaw rate and acceleration together), and samples its full rings dropped.
+  kFusionTooOldDvl,
+  kFusionTooOldPosition,
+  kFusionTooOldDepth,
+  kFusionTooOldAhrs,
+  kFusionRingFull,
   kCount,
 };
 inline constexpr std::size_t kRejectCountKinds = static_cast<std::size_t>(RejectCount::kCount);

@@ -36,6 +36,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -69,8 +70,18 @@ enum NavIndex : Eigen::Index {
 /// IMU samples (Ahrs + AhrsMotion) the filter can hold: covers fusion_delay_ms + one period at
 /// imu_max_rate_hz (checked by nav_config_error()).
 inline constexpr std::size_t kNavImuCapacity = 256;
-/// Pending measurements per aiding sensor (DVL, position, depth, heading).
-inline constexpr std::size_t kNavMeasCapacity = 64;
+/// Pending measurements per aiding sensor (DVL, position, depth, heading). The heading comes
+/// with every AHRS sample, so each aid's ring is sized like the IMU's: imu_max_rate_hz bounds
+/// every sensor's rate.
+inline constexpr std::size_t kNavMeasCapacity = 256;
+/// The samples every ring holds (the smaller of the two).
+inline constexpr std::size_t kNavRingCapacity = std::min(kNavImuCapacity, kNavMeasCapacity);
+/// Samples a ring must hold for a horizon: the fusion window plus one period at the highest
+/// rate, with a margin of four samples (jitter, the sample kept at the horizon). The loader
+/// refuses a configuration above kNavRingCapacity (fusion_horizon.hpp names the key).
+constexpr double nav_ring_samples(double fusion_delay_ms, double imu_max_rate_hz, double period_s) {
+  return (fusion_delay_ms * 1e-3 + period_s) * imu_max_rate_hz + 4.0;
+}
 
 enum class NavAid : std::uint8_t { kDvl = 0, kPosition = 1, kDepth = 2, kHeading = 3 };
 inline constexpr std::size_t kNavAidCount = 4;
@@ -85,10 +96,14 @@ enum class NavHealth : std::uint8_t {
 std::string_view to_string(NavHealth h);
 
 struct NavFilterConfig {
-  /// Fusion horizon behind the step time: at least the largest sensor latency (DVL: ping to
-  /// frame, plus half its averaging window). Also the oldest sample accepted.
+  /// Fusion horizon behind the step time: at least every sensor's worst age on arrival (its
+  /// latency plus half its averaging window; fusion_horizon.hpp). Also the oldest sample
+  /// accepted.
   double fusion_delay_ms = 150.0;
-  /// Highest AHRS rate expected; sizes the check against kNavImuCapacity.
+  /// Config only: fusion_delay_ms = "auto", derived by the loader from the sensors' ages
+  /// (fusion_horizon.hpp); the filter reads fusion_delay_ms.
+  bool fusion_delay_auto = false;
+  /// Highest sample rate of any sensor (the AHRS's); sizes the check against kNavRingCapacity.
   double imu_max_rate_hz = 200.0;
   /// Acceleration input older than this (no AhrsMotion): predict with zero acceleration.
   double imu_timeout_ms = 50.0;
@@ -136,7 +151,7 @@ std::string_view nav_config_error(const NavFilterConfig& cfg, double period_s);
 struct NavCounters {
   std::array<std::uint32_t, kNavAidCount> fused{};
   std::array<std::uint32_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
-  std::array<std::uint32_t, kNavAidCount> rejected_late{};  ///< older than the horizon
+  std::array<std::uint32_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
   std::array<std::uint32_t, kNavAidCount> rejected_future{};
   std::array<std::uint32_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
   std::array<std::uint32_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
@@ -144,7 +159,8 @@ struct NavCounters {
   std::array<std::uint32_t, kNavAidCount> resets{};            ///< gate_reset_ms reached
   std::uint32_t heading_skipped = 0;                           ///< heading_fusion_period_ms
   std::uint32_t imu_samples = 0;
-  std::uint32_t imu_rejected = 0;  ///< late, future, out of order or non-finite
+  std::uint32_t imu_rejected = 0;       ///< late, future, out of order or non-finite
+  std::uint32_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
   std::uint32_t imu_overflow = 0;
 };
 
@@ -180,6 +196,7 @@ class NavFilter {
   NavOutput step(TimeNs now_ns);
 
   bool initialised() const { return initialised_; }
+  const NavFilterConfig& config() const { return cfg_; }
   const NavCounters& counters() const { return counters_; }
   /// The horizon state and covariance (tests, logs).
   const NavStateVec& horizon_state() const { return s_; }

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "auv/firmware/firmware_loop.hpp"
@@ -22,6 +23,17 @@ std::vector<std::uint32_t> firmware_rx_ids();
 /// (p50/p99: upper edge of their 0.5 us bin; DurationHistogram).
 void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
                    const DurationHistogram* compute = nullptr);
+
+/// The navigation filter's fusion horizon and what it dropped for age, per sensor, e.g.
+///   nav_fusion_horizon: 160 ms (auto: dvl worst age 110 ms + one 50 ms period)
+///   nav_dropped_too_old: dvl 0 position 0 depth 0 ahrs 0 ring_full 0
+/// (ahrs: heading, yaw-rate and acceleration samples; ring_full: samples the full rings dropped).
+std::string fusion_summary_lines(const FirmwareLoop& loop);
+/// One WARNING line per sensor whose samples the filter dropped for age, and one for full rings
+/// (empty when nothing was dropped), e.g.
+///   WARNING: navigation dropped 57 dvl samples older than its 150 ms fusion horizon on arrival
+///   (oldest seen 262.5 ms at the step): ...
+std::string fusion_warning_lines(const FirmwareLoop& loop);
 
 /// The frame log's line: frames written, dropped by a full ring, write errors, e.g.
 ///   log_frames: written 20512 dropped 0 write_errors 0

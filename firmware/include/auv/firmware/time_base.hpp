@@ -35,6 +35,13 @@ bool parse_stamp_source(std::string_view name, StampSource& out);
 struct SensorStampConfig {
   StampSource source = StampSource::kSensor;
   double receive_latency_ms = 0.0;  ///< >= 0; used by kReceive only
+  /// The sensor's worst latency: from the end of a sample's window (the sample instant of a
+  /// point sample) to its frame on the bus. With window_ms it bounds the sample's age on arrival,
+  /// which the navigation filter's fusion horizon must cover (fusion_horizon.hpp).
+  double max_latency_ms = 0.0;
+  /// A sample averaged over a window and stamped at its middle (a DVL's ping): that window; 0
+  /// for a point sample.
+  double window_ms = 0.0;
 };
 
 struct TimeConfig {

@@ -99,6 +99,10 @@ struct CanRunResult {
   hal::TimeSyncFollowerCounters time_sync_counters{};
   std::uint64_t unsynchronized_samples = 0;
   std::uint64_t free_running_samples = 0;
+  /// One-process run: the firmware's own summary lines (its fusion horizon and the samples it
+  /// dropped for age) and WARNING lines; empty over SocketCAN (auv-fw prints its own).
+  std::string firmware_lines;
+  std::string firmware_warnings;
 };
 
 /// The simulator side only, over SocketCAN; auv-fw runs as another process on the same bus.
