@@ -1,5 +1,6 @@
 #include "auv/sitl/can_command.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "auv/firmware/config.hpp"
+#include "auv/firmware/fusion_horizon.hpp"
 #include "auv/hal/protocol_messages.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
@@ -73,6 +75,33 @@ void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
               f4(m.position_nees_in_bounds_share).c_str());
   std::printf("estimate_velocity_nees_in_95_share: %s\n",
               f4(m.velocity_nees_in_bounds_share).c_str());
+}
+
+/// WARNING lines for each simulated sensor older on arrival than the firmware config declares
+/// ([time.<sensor>] max_latency_ms + window_ms / 2): the fusion horizon follows the declared
+/// ages, so the navigation filter drops what is older than its horizon (and says so after the
+/// run). Empty when the firmware's declarations cover the node's sensors.
+std::string sensor_age_warnings(const can_node::NodeConfig& node,
+                                const firmware::FirmwareConfig& fw) {
+  const std::array<double, firmware::kSensorCount> node_age_ms{
+      node.dvl.latency_ms + 0.5 * node.dvl_ping_ms, node.position.latency_ms, node.depth.latency_ms,
+      node.ahrs.latency_ms};
+  std::string out;
+  for (std::size_t i = 0; i < firmware::kSensorCount; ++i) {
+    const double declared = firmware::worst_age_ms(fw.time.stamp[i]);
+    if (node_age_ms[i] > declared) {
+      const std::string name(firmware::to_string(static_cast<firmware::SensorId>(i)));
+      char line[320];
+      std::snprintf(line, sizeof line,
+                    "WARNING: the node config's %s samples are %g ms old on arrival, the "
+                    "firmware config declares at most %g ms ([time.%s] max_latency_ms + "
+                    "window_ms / 2; fusion horizon %g ms)\n",
+                    name.c_str(), node_age_ms[i], declared, name.c_str(),
+                    fw.sensors.nav.fusion_delay_ms);
+      out += line;
+    }
+  }
+  return out;
 }
 
 int run_can(CanOptions o) {
@@ -203,7 +232,7 @@ int run_can(CanOptions o) {
   std::printf("csv: %s\n", csv.c_str());
   if (const std::string w = sim::feasibility_warning(feasibility); !w.empty())
     std::printf("%s\n", w.c_str());
-  std::printf("%s", r.firmware_warnings.c_str());
+  std::printf("%s%s", sensor_age_warnings(node, fw).c_str(), r.firmware_warnings.c_str());
   // A run whose scripted topside started the trajectory but whose firmware never tracked it
   // measured nothing: a failure, not a result (auv-fw's refusals say why).
   std::size_t tracking_steps = 0;
