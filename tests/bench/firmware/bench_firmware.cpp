@@ -9,7 +9,11 @@
 //   BM_NavFilterPeriod      the navigation filter's work in one 50 ms period of the default
 //                           sensor set: 5 AHRS samples (yaw rate, acceleration, heading), one
 //                           depth sample, a DVL velocity and a position fix every 6.67 periods
-//                           (3 Hz), then step() (target <= 5 us).
+//                           (3 Hz), then step() (target <= 5 us); its argument is the fusion
+//                           horizon in ms (150 the former fixed one, 160 the shipped "auto",
+//                           250 / 300 / 400 the "auto" horizons of a DVL 150 / 200 / 300 ms late,
+//                           450 the longest the tests check): the output predictor re-integrates
+//                           the IMU samples of the whole horizon every period.
 // Manual timing around exactly the measured span; frame generation outside it.
 #include <benchmark/benchmark.h>
 
@@ -101,7 +105,9 @@ BENCHMARK(BM_LoopTickComputeNavFilter)->UseManualTime()->Unit(benchmark::kMicros
 
 void BM_NavFilterPeriod(benchmark::State& state) {
   using auv::firmware::TimeNs;
-  auv::firmware::NavFilter f(auv::firmware::NavFilterConfig{}, 0.05);
+  auv::firmware::NavFilterConfig cfg;
+  cfg.fusion_delay_ms = static_cast<double>(state.range(0));
+  auv::firmware::NavFilter f(cfg, 0.05);
   constexpr TimeNs kMs = 1'000'000;
   TimeNs now = 0;
   std::int64_t period = 0;
@@ -111,7 +117,12 @@ void BM_NavFilterPeriod(benchmark::State& state) {
       const TimeNs t = t_now - 5 * kMs - TimeNs{4 - i} * 10 * kMs;
       const double ts = static_cast<double>(t) * 1e-9;
       f.on_gyro(t, 0.0, t_now);
-      f.on_accel(t, Eigen::Vector3d(-4.0 * std::sin(2.0 * ts), -4.0 * std::cos(2.0 * ts), 0.0),
+      // The mean acceleration over the 10 ms since the previous sample (an IMU's delta
+      // velocity), so that the DVL's samples agree with the integrated motion and pass the gate.
+      const double tp = ts - 0.01;
+      f.on_accel(t,
+                 Eigen::Vector3d(2.0 * (std::cos(2.0 * ts) - std::cos(2.0 * tp)) / 0.01,
+                                 -2.0 * (std::sin(2.0 * ts) - std::sin(2.0 * tp)) / 0.01, 0.0),
                  t_now);
       f.on_heading(t, 0.0, t_now);
     }
@@ -142,8 +153,18 @@ void BM_NavFilterPeriod(benchmark::State& state) {
   }
   state.counters["nav_ok"] = f.initialised() ? 1 : 0;
   state.counters["dvl_fused"] = f.counters().fused[0];
+  state.counters["dvl_gated"] = f.counters().rejected_gate[0];
 }
-BENCHMARK(BM_NavFilterPeriod)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NavFilterPeriod)
+    ->ArgName("horizon_ms")
+    ->Arg(150)
+    ->Arg(160)
+    ->Arg(250)
+    ->Arg(300)
+    ->Arg(400)
+    ->Arg(450)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
