@@ -125,6 +125,10 @@ struct CanRunResult {
   /// One-process run: the firmware's own "key: value" lines at the end (mode, failsafe causes,
   /// navigation health, uncertainty policy); empty over SocketCAN (auv-fw prints them).
   std::string firmware_report;
+  /// One-process run: the firmware's own summary lines (its fusion horizon and the samples it
+  /// dropped for age) and WARNING lines; empty over SocketCAN (auv-fw prints its own).
+  std::string firmware_lines;
+  std::string firmware_warnings;
 };
 
 /// The simulator side only, over SocketCAN; auv-fw runs as another process on the same bus.
