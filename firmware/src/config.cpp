@@ -213,7 +213,9 @@ constexpr std::array<NvF, 24> kNavigation{
 };
 
 // [allocation]: the saturation strategy (AllocationConfig) and the thruster model.
-constexpr std::array<std::string_view, 2> kSaturationNames{"scale", "clip"};
+constexpr std::array<std::string_view, 3> kSaturationNames{"scale", "clip", "group_scale"};
+constexpr std::array<SaturationStrategy, 3> kSaturationValues{
+    SaturationStrategy::kScale, SaturationStrategy::kClip, SaturationStrategy::kGroupScale};
 using AlF = cfg::Field<FirmwareConfig>;
 constexpr std::array<AlF, 5> kAllocation{
     AlF::flag("lag_compensation",
@@ -227,15 +229,21 @@ constexpr std::array<AlF, 5> kAllocation{
     AlF::name(
         "saturation", kSaturationNames,
         [](const FirmwareConfig& c) {
-          return kSaturationNames[c.allocation.saturation == SaturationStrategy::kClip ? 1 : 0];
+          for (std::size_t i = 0; i < kSaturationValues.size(); ++i) {
+            if (c.allocation.saturation == kSaturationValues[i]) {
+              return kSaturationNames[i];
+            }
+          }
+          return kSaturationNames[0];
         },
         [](FirmwareConfig& c, std::string_view s) {
-          if (s != kSaturationNames[0] && s != kSaturationNames[1]) {
-            return false;
+          for (std::size_t i = 0; i < kSaturationNames.size(); ++i) {
+            if (s == kSaturationNames[i]) {
+              c.allocation.saturation = kSaturationValues[i];
+              return true;
+            }
           }
-          c.allocation.saturation =
-              s == kSaturationNames[0] ? SaturationStrategy::kScale : SaturationStrategy::kClip;
-          return true;
+          return false;
         }),
 };
 

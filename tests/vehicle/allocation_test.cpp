@@ -96,6 +96,77 @@ TEST(ThrustAllocation, ClipSaturationKeepsUnsaturatedAxes) {
   EXPECT_LE(r.thrust_n.cwiseAbs().maxCoeff(), 100.0);
 }
 
+// The Cyclops thrusters form two independent axis groups: heave (thrusters 0-1) and the
+// horizontal F_u, F_v, T_r (2-7, coupled through yaw).
+TEST(ThrustAllocation, CyclopsLayoutHasAHeaveAndAHorizontalGroup) {
+  const ThrustAllocator alloc(cyclops_default_allocation(100.0));
+  ASSERT_EQ(alloc.group_count(), 2U);
+  EXPECT_EQ(alloc.group_of_axis(0), 0U);
+  EXPECT_EQ(alloc.group_of_axis(1), 0U);
+  EXPECT_EQ(alloc.group_of_axis(3), 0U);
+  EXPECT_EQ(alloc.group_of_axis(2), 1U);
+  EXPECT_EQ(alloc.group_of_thruster(0), 1U);
+  EXPECT_EQ(alloc.group_of_thruster(1), 1U);
+  for (std::size_t i = 2; i < 8; ++i) {
+    EXPECT_EQ(alloc.group_of_thruster(i), 0U) << "thruster " << i;
+  }
+}
+
+// Group scale: saturated heave thrusters shorten the heave force only; the horizontal force,
+// served by unsaturated thrusters, is met exactly (kScale would shorten it by the heave factor).
+TEST(ThrustAllocation, GroupScaleKeepsTheUnsaturatedGroupWhole) {
+  AllocationConfig cfg = cyclops_default_allocation(1000.0);
+  cfg.thrusters[0].max_thrust_n = 100.0;
+  cfg.thrusters[1].max_thrust_n = 100.0;
+  cfg.saturation = SaturationStrategy::kGroupScale;
+  const ThrustAllocator alloc(cfg);
+  const Vec4 req(300.0, -200.0, 400.0, 50.0);  // heave needs 200 N per 100 N thruster
+  const auto r = alloc.allocate(req);
+  ASSERT_TRUE(r.valid);
+  EXPECT_EQ(r.saturated_mask, (1U << 0) | (1U << 1));
+  EXPECT_NEAR(r.scale, 0.5, 1e-12);
+  EXPECT_TRUE(r.achieved.isApprox(Vec4(300.0, -200.0, 200.0, 50.0), 1e-12));
+
+  cfg.saturation = SaturationStrategy::kScale;
+  const auto whole = ThrustAllocator(cfg).allocate(req);
+  EXPECT_TRUE(whole.achieved.isApprox(0.5 * req, 1e-12));  // the behaviour group scale avoids
+}
+
+// Group scale within a saturated group keeps that group's direction: horizontal over the limit
+// is shortened by one factor, heave is met exactly.
+TEST(ThrustAllocation, GroupScaleKeepsTheSaturatedGroupsDirection) {
+  AllocationConfig cfg = cyclops_default_allocation(100.0);
+  cfg.saturation = SaturationStrategy::kGroupScale;
+  const ThrustAllocator alloc(cfg);
+  const Vec4 req(400.0, 100.0, 50.0, 20.0);
+  const auto r = alloc.allocate(req);
+  ASSERT_TRUE(r.valid);
+  EXPECT_LT(r.scale, 1.0);
+  EXPECT_NEAR(r.thrust_n.segment(2, 6).cwiseAbs().maxCoeff(), 100.0, 1e-9);
+  const Vec4 horizontal(req(0), req(1), 0.0, req(3));
+  EXPECT_TRUE(
+      Vec4(r.achieved(0), r.achieved(1), 0.0, r.achieved(3)).isApprox(r.scale * horizontal, 1e-12));
+  EXPECT_NEAR(r.achieved(2), 50.0, 1e-9);
+}
+
+// A layout whose thrusters couple every axis (one tilted heave thruster) has one group, and
+// group scale is then exactly kScale.
+TEST(ThrustAllocation, GroupScaleOfACoupledLayoutIsScale) {
+  AllocationConfig cfg = cyclops_default_allocation(100.0);
+  cfg.thrusters[0].direction = {0.0, 0.6, 0.8};
+  cfg.saturation = SaturationStrategy::kGroupScale;
+  const ThrustAllocator grouped(cfg);
+  EXPECT_EQ(grouped.group_count(), 1U);
+  cfg.saturation = SaturationStrategy::kScale;
+  const ThrustAllocator whole(cfg);
+  const Vec4 req(400.0, 100.0, 300.0, 20.0);
+  const auto a = grouped.allocate(req);
+  const auto b = whole.allocate(req);
+  EXPECT_LT(b.scale, 1.0);
+  EXPECT_EQ(a.thrust_n, b.thrust_n);
+  EXPECT_DOUBLE_EQ(a.scale, b.scale);
+}
+
 // Below every limit nothing is reported saturated and the request is met exactly.
 TEST(ThrustAllocation, UnsaturatedRequestIsMetExactly) {
   const ThrustAllocator alloc(cyclops_default_allocation(300.0));

@@ -38,6 +38,10 @@ control::Mat4 weighted_gram(const AllocMatrix& b, const ThrustVec& max_n) {
   return b * max_n.asDiagonal() * b.transpose();
 }
 
+/// |B(a, i)| at or below this is "thruster i does not act on axis a" (B's entries are direction
+/// components and lever arms in m: exact zeros in a layout, rounding noise at most).
+constexpr double kCouplingTolerance = 1e-9;
+
 }  // namespace
 
 AllocationError validate(const AllocationConfig& cfg) {
@@ -89,6 +93,50 @@ ThrustAllocator::ThrustAllocator(const AllocationConfig& cfg)
   const Eigen::LDLT<control::Mat4> ldlt(gram);
   const control::Mat4 gram_inv = ldlt.solve(control::Mat4::Identity());
   p_ = max_n_.asDiagonal() * b_.transpose() * gram_inv;
+  // Axis groups: union of the axes each thruster acts on, to a fixed point (4 axes: at most 3
+  // merges), then numbered by their lowest axis.
+  std::array<std::uint8_t, 4> root{0, 1, 2, 3};
+  const auto find = [&root](std::uint8_t a) {
+    while (root[a] != a) {
+      a = root[a];
+    }
+    return a;
+  };
+  for (Eigen::Index i = 0; i < b_.cols(); ++i) {
+    int first = -1;
+    for (std::uint8_t a = 0; a < 4; ++a) {
+      if (std::abs(b_(a, i)) <= kCouplingTolerance) {
+        continue;
+      }
+      if (first < 0) {
+        first = a;
+        continue;
+      }
+      const std::uint8_t ra = find(a);
+      const std::uint8_t rf = find(static_cast<std::uint8_t>(first));
+      root[std::max(ra, rf)] = std::min(ra, rf);
+    }
+  }
+  std::array<std::uint8_t, 4> number{};
+  number.fill(0xFF);
+  group_count_ = 0;
+  for (std::uint8_t a = 0; a < 4; ++a) {
+    const std::uint8_t r = find(a);
+    if (number[r] == 0xFF) {
+      number[r] = static_cast<std::uint8_t>(group_count_++);
+    }
+    axis_group_[a] = number[r];
+  }
+  for (Eigen::Index i = 0; i < b_.cols(); ++i) {
+    std::uint8_t g = 0;
+    for (std::uint8_t a = 0; a < 4; ++a) {
+      if (std::abs(b_(a, i)) > kCouplingTolerance) {
+        g = axis_group_[a];
+        break;
+      }
+    }
+    thruster_group_[static_cast<std::size_t>(i)] = g;
+  }
 }
 
 AllocationResult ThrustAllocator::allocate(const control::Vec4& force) const {
@@ -116,6 +164,19 @@ AllocationResult ThrustAllocator::allocate(const control::Vec4& force) const {
       }
       out.thrust_n *= scale;
       out.scale = scale;
+    } else if (cfg_.saturation == SaturationStrategy::kGroupScale) {
+      std::array<double, 4> group_scale{1.0, 1.0, 1.0, 1.0};
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const double mag = std::abs(out.thrust_n(i));
+        double& s = group_scale[thruster_group_[static_cast<std::size_t>(i)]];
+        if (mag > max_n_(i)) {
+          s = std::min(s, max_n_(i) / mag);
+        }
+      }
+      for (Eigen::Index i = 0; i < n; ++i) {
+        out.thrust_n(i) *= group_scale[thruster_group_[static_cast<std::size_t>(i)]];
+      }
+      out.scale = *std::min_element(group_scale.begin(), group_scale.end());
     } else {
       for (Eigen::Index i = 0; i < n; ++i) {
         out.thrust_n(i) = std::clamp(out.thrust_n(i), -max_n_(i), max_n_(i));

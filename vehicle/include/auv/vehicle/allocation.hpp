@@ -17,6 +17,12 @@
 //           force keeps the commanded direction, with every axis shortened by the same factor.
 //   kClip:  each t_i is clipped to [-max_i, max_i] independently. Axes served by unsaturated
 //           thrusters keep their full value; the achieved force may change direction.
+//   kGroupScale: kScale within each independent axis group, by the group's own factor. Axes a and
+//           b share a group when some thruster acts on both (B's sparsity, closed transitively).
+//           Thrusters then serve one group only and P is block-diagonal by group, so scaling a
+//           group's thrusters scales that group's generalized forces and no others. Cyclops: heave
+//           {F_w} (thrusters 0-1) and horizontal {F_u, F_v, T_r} (2-7): saturating the 400 N heave
+//           thrusters no longer shortens the horizontal force. With one group it is kScale.
 // In both cases allocate() returns the achieved force B t_sat, which the firmware hands to
 // TrackingController::report_applied() so the controller's anti-windup and TDE history see what the
 // thrusters were really asked to produce.
@@ -52,7 +58,7 @@ struct ThrusterSpec {
   double max_thrust_n = 0.0;                 ///< |t| limit, same both ways, > 0
 };
 
-enum class SaturationStrategy : std::uint8_t { kScale = 0, kClip = 1 };
+enum class SaturationStrategy : std::uint8_t { kScale = 0, kClip = 1, kGroupScale = 2 };
 
 struct AllocationConfig {
   std::array<ThrusterSpec, kMaxThrusters> thrusters{};
@@ -78,7 +84,8 @@ struct AllocationResult {
   ThrustVec thrust_n;                              ///< saturated per-thruster thrust, size = count
   control::Vec4 achieved = control::Vec4::Zero();  ///< B * thrust_n: what is really applied
   std::uint8_t saturated_mask = 0;                 ///< bit i: thruster i was limited this step
-  double scale = 1.0;                              ///< kScale: factor applied (1 = none); kClip: 1
+  double scale =
+      1.0;  ///< kScale: factor applied (1 = none); kGroupScale: the smallest group's; kClip: 1
   bool valid = true;  ///< false when the requested force was non-finite; thrust is then zero
 };
 
@@ -95,12 +102,20 @@ class ThrustAllocator {
   const PinvMatrix& pseudo_inverse() const { return p_; }
   std::size_t count() const { return cfg_.count; }
   const AllocationConfig& config() const { return cfg_; }
+  /// Independent axis groups (kGroupScale), 1..4; group_of_axis(a) and group_of_thruster(i) are
+  /// in [0, group_count()), groups numbered by their lowest axis.
+  std::size_t group_count() const { return group_count_; }
+  std::uint8_t group_of_axis(std::size_t axis) const { return axis_group_[axis]; }
+  std::uint8_t group_of_thruster(std::size_t i) const { return thruster_group_[i]; }
 
  private:
   AllocationConfig cfg_;
   AllocMatrix b_;
   PinvMatrix p_;
   ThrustVec max_n_;
+  std::array<std::uint8_t, 4> axis_group_{};
+  std::array<std::uint8_t, kMaxThrusters> thruster_group_{};
+  std::size_t group_count_ = 1;
 };
 
 }  // namespace auv::vehicle
