@@ -275,8 +275,9 @@ TEST(FirmwareConfig, UnknownEnumNamesAreRefused) {
             "\"pid\", \"gsta_known_inertia\" or \"tdc\", got \"gsta-tde\"");
   EXPECT_EQ(error_for(with("action = \"hold_depth\"", "action = \"surface\"")),
             "config: failsafe.action must be \"zero_thrust\" or \"hold_depth\", got \"surface\"");
-  EXPECT_EQ(error_for(with("saturation = \"scale\"", "saturation = \"none\"")),
-            "config: allocation.saturation must be \"scale\" or \"clip\", got \"none\"");
+  EXPECT_EQ(error_for(with("saturation = \"group_scale\"", "saturation = \"none\"")),
+            "config: allocation.saturation must be \"scale\", \"clip\" or \"group_scale\", got "
+            "\"none\"");
   EXPECT_EQ(
       error_for(with("required = [\"depth\",", "required = [\"gps\",")),
       "config: sensors.required[0] must be one of \"dvl\", \"position\", \"depth\", \"ahrs\"");

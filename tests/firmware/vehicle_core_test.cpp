@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "auv/firmware/config.hpp"
 
@@ -224,6 +226,55 @@ TEST(VehicleCore, ChosenForceIsAllocatedOnceAndItsSaturationReported) {
 
   b.command(proto::CommandCode::kDisarm);
   EXPECT_EQ(b.healthy_step(1.3).saturated_mask, 0U);  // nothing is driven, nothing saturates
+}
+
+// The time-delay estimate of TDC and GSTA+TDE pairs each period's acceleration with the force the
+// thrusters delivered over it (ThrusterModel's mean of the saturated, lagged thrust), per axis,
+// never with the controller's request: with saturated heave thrusters the two differ, and the
+// estimate Hhat_k = Delta (F_{k-d-1} - Mbar dxi2_{k-d}) must match the delivered force.
+TEST(VehicleCore, TimeDelayEstimateLearnsTheDeliveredNotTheRequestedForce) {
+  for (const auv::control::ControllerKind kind :
+       {auv::control::ControllerKind::kTdc, auv::control::ControllerKind::kGstaTde}) {
+    FirmwareConfig cfg = core_config();
+    cfg.controller.kind = kind;
+    cfg.allocation.thrusters[0].max_thrust_n = 20.0;  // heave saturates on any real correction
+    cfg.allocation.thrusters[1].max_thrust_n = 20.0;
+    CoreBench b(cfg);
+    (void)b.healthy_step(1.0);
+    ASSERT_TRUE(b.arm());  // the arming step resets the controller: history slot 0
+    std::vector<auv::firmware::StepReport> steps{b.core.last()};
+    for (int i = 0; i < 12; ++i) {
+      (void)b.healthy_step(1.3);  // 0.3 m too deep: a heave request far above 40 N
+      steps.push_back(b.core.last());
+    }
+    const auto d = static_cast<std::size_t>(
+        std::lround(cfg.controller.tde_delay_s / (cfg.loop.period_ms * 1e-3)));
+    const auv::control::Vec4 delta = kind == auv::control::ControllerKind::kTdc
+                                         ? auv::control::Vec4::Ones()
+                                         : cfg.controller.delta;
+    const double dt_s = cfg.loop.period_ms * 1e-3;
+    int saturated = 0;
+    for (std::size_t k = d + 2; k < steps.size(); ++k) {
+      const auv::firmware::StepReport& acc_step = steps[k - d];
+      const auv::control::Vec4 dxi2 =
+          acc_step.estimate.has_body_acc
+              ? acc_step.estimate.body_acc
+              : auv::control::Vec4(
+                    (acc_step.estimate.body_vel - steps[k - d - 1].estimate.body_vel) / dt_s);
+      const auv::control::Vec4 mbar_a = cfg.controller.mbar.cwiseProduct(dxi2);
+      const auv::firmware::StepReport& f_step = steps[k - d - 1];
+      const auv::control::Vec4 from_delivered = delta.cwiseProduct(f_step.delivered - mbar_a);
+      const auv::control::Vec4 from_requested = delta.cwiseProduct(f_step.requested - mbar_a);
+      EXPECT_TRUE(steps[k].control.tde_estimate.isApprox(from_delivered, 1e-9))
+          << "kind " << static_cast<int>(kind) << " step " << k;
+      if (std::abs(f_step.requested(auv::control::kDofZ) - f_step.delivered(auv::control::kDofZ)) >
+          1.0) {
+        ++saturated;
+        EXPECT_FALSE(steps[k].control.tde_estimate.isApprox(from_requested, 1e-3));
+      }
+    }
+    EXPECT_GT(saturated, 3) << "the test needs saturated periods";
+  }
 }
 
 TEST(VehicleCore, StaleRequiredSensorEntersFailsafeWithZeroThrust) {
