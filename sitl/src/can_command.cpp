@@ -160,6 +160,17 @@ int run_can(CanOptions o) {
         "direct loop (same scenario and controller settings, true state every period): the "
         "difference is what the sensors, the CAN path and the thrusters cost.\n",
         law.c_str(), r.position_rms_m, ratio, d);
+    // A law that tracks below what the navigation resolves cannot be within 2x of a loop that
+    // has the true state (docs/firmware.md, "Every law over CAN"): say so, with this run's numbers.
+    const double est_m = r.estimation.position_rms_m;
+    if (ratio > 2.0 && est_m > 2.0 * d && r.position_rms_m >= est_m) {
+      std::printf(
+          "note: %s follows its navigation estimate (truth error %.4f m >= estimate error %.4f m "
+          "RMS), whose error alone is over twice the direct loop's %.4f m (true state): with "
+          "these sensors it cannot be within 2x of it (docs/firmware.md, \"Every law over "
+          "CAN\")\n",
+          law.c_str(), r.position_rms_m, est_m, d);
+    }
   } else {
     std::printf("direct_loop_position_rms_m: nan\n");
     std::printf("can_over_direct_ratio: nan\n");
