@@ -687,7 +687,7 @@ def can_section(can, results, rel_fig):
         "controller, thruster lag model, thrust allocation) and the simulator CAN node in one "
         "process over the virtual bus, lock-step (docs/firmware.md). The firmware only sees "
         "sensor frames and commands thrusters through the 8-thruster allocation "
-        f"(`firmware/config/auv-fw.toml`: {thr_text(FW_CONFIG)}, `scale` saturation"
+        f"(`firmware/config/auv-fw.toml`: {thr_text(FW_CONFIG)}, `group_scale` saturation"
         + (f"; {special}" if special else "") + "); the plant integrates the thrust the "
         "thrusters deliver.",
         "",
