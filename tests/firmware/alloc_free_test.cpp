@@ -16,6 +16,7 @@
 #include "auv/firmware/vehicle_core.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/log_thread.hpp"
+#include "auv/vehicle/allocation.hpp"
 #include "loop_harness.hpp"
 #include "realtime_feed.hpp"
 
@@ -32,6 +33,26 @@ TEST(FirmwareAllocFree, CounterSeesADeliberateAllocation) {
   auto p = std::make_unique<std::vector<int>>(100);
   EXPECT_GE(scope.allocations(), 2U);
   EXPECT_EQ(p->size(), 100U);
+}
+
+// Every saturation strategy allocates nothing per call, saturated or not (group_scale's group
+// factors live in a fixed array).
+TEST(FirmwareAllocFree, EverySaturationStrategyIsAllocationFree) {
+  for (const auv::vehicle::SaturationStrategy strategy :
+       {auv::vehicle::SaturationStrategy::kScale, auv::vehicle::SaturationStrategy::kClip,
+        auv::vehicle::SaturationStrategy::kGroupScale}) {
+    auv::vehicle::AllocationConfig cfg = auv::vehicle::cyclops_default_allocation(100.0);
+    cfg.saturation = strategy;
+    const auv::vehicle::ThrustAllocator alloc(cfg);
+    double sum_n = 0.0;
+    auv::test::AllocationScope scope;
+    for (int i = 0; i < 1000; ++i) {
+      const auto r = alloc.allocate(auv::control::Vec4(400.0 + i, 100.0, 300.0, 20.0));
+      sum_n += r.achieved.sum();
+    }
+    EXPECT_EQ(scope.allocations(), 0U) << "strategy " << static_cast<int>(strategy);
+    EXPECT_GT(sum_n, 0.0);
+  }
 }
 
 /// Warm-up steps, then arm and start the trajectory; false when a step missed its Sync.
