@@ -94,6 +94,21 @@ void BM_AllocationOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_AllocationOnly);
 
+/// Saturated requests (heave over its limit) under each strategy: arg 0 scale, 1 clip, 2
+/// group_scale.
+void BM_AllocationSaturated(benchmark::State& state) {
+  auv::firmware::AllocationConfig cfg = auv::firmware::cyclops_default_allocation(300.0);
+  cfg.saturation = static_cast<auv::firmware::SaturationStrategy>(state.range(0));
+  const auv::firmware::ThrustAllocator alloc(cfg);
+  auv::control::Vec4 f(120.0, -80.0, 900.0, 15.0);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(f);
+    const auto r = alloc.allocate(f);
+    benchmark::DoNotOptimize(r.achieved);
+  }
+}
+BENCHMARK(BM_AllocationSaturated)->Arg(0)->Arg(1)->Arg(2);
+
 void BM_LoopTickComputeNavFilter(benchmark::State& state) {
   run_loop_ticks(state, shipped_config());
 }
