@@ -190,7 +190,9 @@ StepVerdict VehicleCore::verdict(TimeNs now_ns) {
       !(cfg_.failsafe.uncertainty_policy == UncertaintyPolicy::kSurface &&
         cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
         front_end_.nav_filter().initialised() &&
-        front_end_.nav_output().position_sigma_m > cfg_.failsafe.uncertainty_bound_m);
+        (modes_.mode() == Mode::kArmed
+             ? uncertainty_acting_
+             : front_end_.nav_output().position_sigma_m > cfg_.failsafe.uncertainty_bound_m));
   return v;
 }
 
@@ -213,10 +215,18 @@ void VehicleCore::apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns) {
     counters_.position_sigma_max_m = std::max(counters_.position_sigma_max_m, nav.position_sigma_m);
   }
   // Hysteresis: above at the bound, below again under 90 % of it (a sigma hovering at the bound
-  // is one crossing, not one per step).
+  // is one crossing, not one per step). The policy acts once the sigma has stayed above for
+  // uncertainty_persist_ms: a transient (the first seconds after arming on a 1 Hz DVL) is not a
+  // navigation loss.
   const bool above = uncertainty_above_ ? nav.position_sigma_m > 0.9 * f.uncertainty_bound_m
                                         : nav.position_sigma_m > f.uncertainty_bound_m;
-  if (above && !uncertainty_above_ && armed) {
+  if (above && armed && !uncertainty_above_) {
+    uncertainty_above_since_ns_ = now_ns;
+  }
+  uncertainty_above_ = above && armed;
+  const bool acting = uncertainty_above_ &&
+                      now_ns - uncertainty_above_since_ns_ >= ms_to_ns(f.uncertainty_persist_ms);
+  if (acting && !uncertainty_acting_) {
     ++counters_.uncertainty_triggers;
     if (counters_.uncertainty_first_s < 0.0) {
       counters_.uncertainty_first_s = hal::ns_to_s(now_ns - start_ns_);
@@ -228,8 +238,8 @@ void VehicleCore::apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns) {
     e.value = nav.position_sigma_m;
     push_event(e);
   }
-  uncertainty_above_ = above && armed;
-  if (!uncertainty_above_) {
+  uncertainty_acting_ = acting;
+  if (!acting) {
     return;
   }
   ++counters_.uncertainty_steps;

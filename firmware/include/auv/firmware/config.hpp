@@ -54,7 +54,9 @@ struct FailsafeConfig {
   /// uncertainty_bound_m (mode_manager.hpp, UncertaintyPolicy).
   UncertaintyPolicy uncertainty_policy = UncertaintyPolicy::kHold;
   double uncertainty_bound_m = 0.1;  ///< > 0
-  double slow_factor = 0.5;          ///< (0, 1]: trajectory time rate under kSlow
+  /// [0, 60000]: the sigma stays above the bound this long before the policy acts
+  double uncertainty_persist_ms = 1000.0;
+  double slow_factor = 0.5;  ///< (0, 1]: trajectory time rate under kSlow
 };
 
 struct FirmwareConfig {

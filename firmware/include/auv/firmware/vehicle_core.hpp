@@ -266,6 +266,8 @@ class VehicleCore {
   /// Trajectory time lost to UncertaintyPolicy::kSlow since the start (0 when never slowed).
   TimeNs trajectory_lag_ns_ = 0;
   bool uncertainty_above_ = false;
+  bool uncertainty_acting_ = false;        ///< above for uncertainty_persist_ms: the policy acts
+  TimeNs uncertainty_above_since_ns_ = 0;  ///< when the sigma last rose above the bound
   control::Vec4 hold_pose_ = control::Vec4::Zero();
   double failsafe_depth_m_ = 0.0;
   Mode previous_mode_ = Mode::kDisarmed;
