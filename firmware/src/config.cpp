@@ -215,11 +215,29 @@ constexpr std::array<NvF, 24> kNavigation{
 // [allocation]: the saturation strategy (AllocationConfig) and the thruster model.
 constexpr std::array<std::string_view, 2> kSaturationNames{"scale", "clip"};
 using AlF = cfg::Field<FirmwareConfig>;
-constexpr std::array<AlF, 5> kAllocation{
+constexpr std::array<AlF, 14> kAllocation{
     AlF::flag("lag_compensation",
               [](FirmwareConfig& c) -> bool& { return c.thruster_model.lag_compensation; }),
     AlF::number("thruster_time_constant_s", "", closed(0.0, 10.0),
                 [](auto& c) { return one(c.thruster_model.time_constant_s); }),
+    AlF::number("thruster_time_constant_min_s", "", closed(0.002, 10.0),
+                [](auto& c) { return one(c.thruster_model.time_constant_min_s); }),
+    AlF::number("thruster_time_constant_max_s", "", closed(0.002, 10.0),
+                [](auto& c) { return one(c.thruster_model.time_constant_max_s); }),
+    AlF::flag("lag_identification",
+              [](FirmwareConfig& c) -> bool& { return c.thruster_model.identify; }),
+    AlF::number("lag_id_memory_s", "", closed(0.5, 3600.0),
+                [](auto& c) { return one(c.thruster_model.id_memory_s); }),
+    AlF::number("lag_id_noise_n", "", closed(0.01, 1000.0),
+                [](auto& c) { return one(c.thruster_model.id_noise_n); }),
+    AlF::number("lag_id_min_samples", "", closed(1.0, 1e6),
+                [](auto& c) { return one(c.thruster_model.id_min_samples); }),
+    AlF::number("lag_id_max_spread", "", closed(1.01, 1000.0),
+                [](auto& c) { return one(c.thruster_model.id_max_spread); }),
+    AlF::number("lead_pole_bound", "", closed(0.05, 0.99),
+                [](auto& c) { return one(c.thruster_model.lead_pole_bound); }),
+    AlF::number("telemetry_gate_fraction", "", closed(0.01, 10.0),
+                [](auto& c) { return one(c.thruster_model.telemetry_gate_fraction); }),
     AlF::number("telemetry_timeout_ms", "", closed(1.0, 60000.0),
                 [](auto& c) { return one(c.thruster_model.telemetry_timeout_ms); }),
     AlF::flag("use_telemetry",
@@ -373,6 +391,15 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   vehicle::read_controller(r, "controller", c.controller, true);
   vehicle::read_trajectory(r, "trajectory", c.trajectory);
   r.read("allocation", c, {kAllocation});
+  if (const ThrusterModelConfig& tm = c.thruster_model;
+      r.ok() && !(tm.time_constant_max_s > tm.time_constant_min_s)) {
+    r.fail("allocation.thruster_time_constant_max_s", "must be > thruster_time_constant_min_s");
+  } else if (r.ok() && tm.time_constant_s > 0.0 &&
+             (tm.time_constant_s < tm.time_constant_min_s ||
+              tm.time_constant_s > tm.time_constant_max_s)) {
+    r.fail("allocation.thruster_time_constant_s",
+           "must be 0 or within [thruster_time_constant_min_s, thruster_time_constant_max_s]");
+  }
   vehicle::read_thrusters(r, c.allocation, c.thruster_names);
   r.read("authority", c.authority, {kAuthority});
   if (r.ok()) {

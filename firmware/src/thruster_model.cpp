@@ -5,78 +5,283 @@
 
 namespace auv::firmware {
 
+namespace {
+
+double ns_to_s(TimeNs ns) {
+  return static_cast<double>(ns) * 1e-9;
+}
+
+/// w = (tau / Ts)(1 - e^{-Ts/tau}): the weight of the starting thrust in the period's mean.
+double mean_weight(double tau_s, double period_s) {
+  return tau_s > 0.0 ? tau_s / period_s * (1.0 - std::exp(-period_s / tau_s)) : 0.0;
+}
+
+/// The full lead's gain c = w / (1 - w) (mean thrust over the period = the allocated thrust).
+double full_lead_gain(double tau_s, double period_s) {
+  const double w = mean_weight(tau_s, period_s);
+  return w / (1.0 - w);
+}
+
+/// The largest lead gain whose telemetry loop pole d - (1 - d) c stays within -rho for every
+/// thruster at least as slow as safe_s.
+double capped_lead_gain(double safe_s, double rho, double period_s) {
+  const double d = safe_s > 0.0 ? std::exp(-period_s / safe_s) : 0.0;
+  return (rho + d) / (1.0 - d);
+}
+
+}  // namespace
+
+std::string_view to_string(LagGroup g) {
+  return g == LagGroup::kHeave ? "heave" : "horizontal";
+}
+
 ThrusterModel::ThrusterModel(const ThrusterModelConfig& cfg, const ThrustAllocator& allocator,
                              double period_s)
-    : cfg_(cfg), allocator_(allocator), period_s_(period_s) {
+    : cfg_(cfg),
+      allocator_(allocator),
+      period_s_(period_s),
+      period_ns_(static_cast<TimeNs>(std::llround(period_s * 1e9))) {
+  // The grid: log-spaced over [min / 2, 2 max] of the uncertainty range.
+  const double lo = std::max(1e-3, 0.5 * cfg_.time_constant_min_s);
+  const double hi = std::max(lo * 1.01, 2.0 * cfg_.time_constant_max_s);
+  for (std::size_t i = 0; i < kLagGridSize; ++i) {
+    const double f = static_cast<double>(i) / static_cast<double>(kLagGridSize - 1);
+    grid_s_[i] = lo * std::pow(hi / lo, f);
+    grid_decay_[i] = std::exp(-period_s_ / grid_s_[i]);
+  }
+  for (std::size_t k = 0; k < allocator_.count(); ++k) {
+    const auto& d = allocator_.config().thrusters[k].direction;
+    group_[k] = std::abs(d[2]) >= 0.5 ? LagGroup::kHeave : LagGroup::kHorizontal;
+  }
   reset();
 }
 
 void ThrusterModel::reset() {
   const auto n = static_cast<Eigen::Index>(allocator_.count());
-  thrust_n_.setZero(n);
-  last_cmd_n_.setZero(n);
+  thrust_end_n_.setZero(n);
+  for (auto& b : bank_n_)
+    b.fill(0.0);
+  model_n_.fill(0.0);
+  held_n_.fill(0.0);
+  state_ns_.fill(0);
+  refused_in_row_.fill(0);
+  for (auto& s : score_)
+    s.fill(0.0);
+  weight_.fill(0.0);
   telemetry_new_.fill(false);
+  telemetry_armed_.fill(false);
   applied_ = false;
+  for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+    est_[g] = LagEstimate{};
+    for (std::size_t k = 0; k < allocator_.count(); ++k)
+      est_[g].has_thrusters = est_[g].has_thrusters || static_cast<std::size_t>(group_[k]) == g;
+    update_estimate(g);
+  }
 }
 
 void ThrusterModel::on_telemetry(std::size_t thruster, double thrust_n, bool armed, TimeNs rx_ns) {
   if (thruster >= allocator_.count() || !std::isfinite(thrust_n) ||
-      (applied_ && rx_ns > last_apply_ns_ + static_cast<TimeNs>(period_s_ * 2e9))) {
+      (applied_ && rx_ns > last_apply_ns_ + 2 * period_ns_)) {
     ++counters_.telemetry_rejected;
     return;
   }
   telemetry_n_[thruster] = armed ? thrust_n : 0.0;
+  telemetry_armed_[thruster] = armed;
   telemetry_rx_ns_[thruster] = rx_ns;
   telemetry_new_[thruster] = true;
 }
 
+double ThrusterModel::bank_decay(std::size_t i, TimeNs dt_ns) const {
+  if (dt_ns <= 0)
+    return 1.0;
+  if (dt_ns == period_ns_)
+    return grid_decay_[i];
+  return std::exp(-ns_to_s(dt_ns) / grid_s_[i]);
+}
+
+double ThrusterModel::model_at(std::size_t k, TimeNs t_ns) const {
+  const TimeNs dt_ns = t_ns - state_ns_[k];
+  if (dt_ns <= 0)
+    return model_n_[k];
+  const double tau = est_[static_cast<std::size_t>(group_[k])].tau_s;
+  const double carry = tau > 0.0 ? std::exp(-ns_to_s(dt_ns) / tau) : 0.0;
+  return held_n_[k] + (model_n_[k] - held_n_[k]) * carry;
+}
+
+void ThrusterModel::absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns) {
+  const double z = telemetry_n_[k];
+  const TimeNs rx_ns = telemetry_rx_ns_[k];
+  const TimeNs age_ns = now_ns - rx_ns;
+  if (age_ns < 0 || age_ns > timeout_ns || rx_ns < state_ns_[k]) {
+    ++counters_.telemetry_late;
+    return;
+  }
+  const double max_n = allocator_.config().thrusters[k].max_thrust_n;
+  const double gate_n = cfg_.telemetry_gate_fraction * max_n;
+  if (std::abs(z) > max_n + gate_n) {
+    ++counters_.telemetry_implausible;
+    ++refused_in_row_[k];
+    return;
+  }
+  // Every model's prediction of this sample from the last correction, under the held setpoint.
+  const TimeNs dt_ns = rx_ns - state_ns_[k];
+  const double u = held_n_[k];
+  Bank pred{};
+  double lo = std::min(u, model_at(k, rx_ns));
+  double hi = std::max(u, model_at(k, rx_ns));
+  for (std::size_t i = 0; i < kLagGridSize; ++i) {
+    pred[i] = u + (bank_n_[k][i] - u) * bank_decay(i, dt_ns);
+    lo = std::min(lo, pred[i]);
+    hi = std::max(hi, pred[i]);
+  }
+  bool reinit = false;
+  if (z < lo - gate_n || z > hi + gate_n) {
+    if (++refused_in_row_[k] < kLagGateResetCount) {
+      ++counters_.telemetry_inconsistent;
+      return;
+    }
+    ++counters_.telemetry_resets;
+    reinit = true;
+  }
+  const auto g = static_cast<std::size_t>(group_[k]);
+  if (cfg_.identify && applied_ && !reinit && telemetry_armed_[k]) {
+    for (std::size_t i = 0; i < kLagGridSize; ++i) {
+      const double e = z - pred[i];
+      score_[g][i] += e * e;
+    }
+    weight_[g] += 1.0;
+    ++counters_.telemetry_scored;
+  }
+  bank_n_[k].fill(z);
+  model_n_[k] = z;
+  state_ns_[k] = rx_ns;
+  refused_in_row_[k] = 0;
+  ++counters_.telemetry_used;
+}
+
 void ThrusterModel::absorb_telemetry(TimeNs now_ns) {
-  const double tau = cfg_.time_constant_s;
   const auto timeout_ns = static_cast<TimeNs>(std::llround(cfg_.telemetry_timeout_ms * 1e6));
-  for (Eigen::Index i = 0; i < thrust_n_.size(); ++i) {
-    const auto k = static_cast<std::size_t>(i);
+  for (std::size_t k = 0; k < allocator_.count(); ++k) {
     if (!cfg_.use_telemetry || !telemetry_new_[k]) {
       continue;
     }
     telemetry_new_[k] = false;
-    const TimeNs age_ns = now_ns - telemetry_rx_ns_[k];
-    if (age_ns >= 0 && age_ns <= timeout_ns) {
-      // Carry the ESC's value from its reception to now under the setpoint held meanwhile.
-      const double carry = tau > 0.0 ? std::exp(-static_cast<double>(age_ns) * 1e-9 / tau) : 0.0;
-      thrust_n_(i) = last_cmd_n_(i) + (telemetry_n_[k] - last_cmd_n_(i)) * carry;
-      ++counters_.telemetry_used;
-    }
+    absorb_one(k, now_ns, timeout_ns);
   }
+  for (std::size_t g = 0; g < kLagGroupCount; ++g)
+    update_estimate(g);
+}
+
+void ThrusterModel::update_estimate(std::size_t g) {
+  LagEstimate& e = est_[g];
+  const double prior = cfg_.time_constant_s;
+  const double n = weight_[g];
+  e.samples = n;
+  // The best model and the plausible interval (every model when nothing was scored yet).
+  const double floor = n * cfg_.id_noise_n * cfg_.id_noise_n;
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < kLagGridSize; ++i)
+    best = score_[g][i] < score_[g][best] ? i : best;
+  const double base = score_[g][best] + floor;
+  std::size_t lo = 0;
+  std::size_t hi = kLagGridSize - 1;
+  if (base > 0.0) {
+    lo = best;
+    hi = best;
+    const auto plausible = [&](std::size_t i) {
+      return 0.5 * n * std::log((score_[g][i] + floor) / base) <= kLagPlausibleLogLik;
+    };
+    while (lo > 0 && plausible(lo - 1))
+      --lo;
+    while (hi + 1 < kLagGridSize && plausible(hi + 1))
+      ++hi;
+  }
+  // Refine the best between its neighbours: a parabola through the log scores in log tau.
+  const double step = std::log(grid_s_[1] / grid_s_[0]);
+  double best_log = std::log(grid_s_[best]);
+  if (base > 0.0 && best > 0 && best + 1 < kLagGridSize) {
+    const double ym = std::log(score_[g][best - 1] + floor);
+    const double y0 = std::log(base);
+    const double yp = std::log(score_[g][best + 1] + floor);
+    const double curv = ym - 2.0 * y0 + yp;
+    if (curv > 0.0)
+      best_log += std::clamp(0.5 * (ym - yp) / curv, -0.5, 0.5) * step;
+  }
+  e.best_s = std::exp(best_log);
+  e.lower_s = grid_s_[lo];
+  e.upper_s = grid_s_[hi];
+  const double spread = grid_s_[hi] / grid_s_[lo];
+  const double span = std::log(grid_s_[kLagGridSize - 1] / grid_s_[0]);
+  e.confidence =
+      std::min(1.0, n / cfg_.id_min_samples) * std::clamp(1.0 - std::log(spread) / span, 0.0, 1.0);
+  e.identified = prior > 0.0 && cfg_.identify && cfg_.use_telemetry && n >= cfg_.id_min_samples &&
+                 spread <= cfg_.id_max_spread;
+  if (!(prior > 0.0)) {
+    e.tau_s = 0.0;
+    e.safe_s = 0.0;
+    e.lead_gain = 0.0;
+    return;
+  }
+  e.tau_s = e.identified ? e.best_s : prior;
+  e.safe_s = e.identified ? e.lower_s * std::exp(-step) : cfg_.time_constant_min_s;
+  e.safe_s = std::min(e.safe_s, e.tau_s);
+  e.lead_gain = cfg_.lag_compensation
+                    ? std::min(full_lead_gain(e.tau_s, period_s_),
+                               capped_lead_gain(e.safe_s, cfg_.lead_pole_bound, period_s_))
+                    : 0.0;
 }
 
 ThrustVec ThrusterModel::compensate(const ThrustVec& allocated_n, TimeNs now_ns) {
   absorb_telemetry(now_ns);
-  const double tau = cfg_.time_constant_s;
-  if (!cfg_.lag_compensation || !(tau > 0.0)) {
+  if (!cfg_.lag_compensation || !(cfg_.time_constant_s > 0.0)) {
     return allocated_n;
   }
-  const double w = tau / period_s_ * (1.0 - std::exp(-period_s_ / tau));
   ThrustVec cmd = allocated_n;
-  for (Eigen::Index i = 0; i < cmd.size() && i < thrust_n_.size(); ++i) {
-    const double max_n = allocator_.config().thrusters[static_cast<std::size_t>(i)].max_thrust_n;
-    cmd(i) = std::clamp((allocated_n(i) - w * thrust_n_(i)) / (1.0 - w), -max_n, max_n);
+  for (Eigen::Index i = 0; i < cmd.size() && i < thrust_end_n_.size(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double max_n = allocator_.config().thrusters[k].max_thrust_n;
+    const double c = est_[static_cast<std::size_t>(group_[k])].lead_gain;
+    const double t0 = model_at(k, now_ns);
+    cmd(i) = std::clamp(allocated_n(i) + c * (allocated_n(i) - t0), -max_n, max_n);
   }
   return cmd;
 }
 
 control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
-  absorb_telemetry(now_ns);
-  const double tau = cfg_.time_constant_s;
-  const double decay = tau > 0.0 ? std::exp(-period_s_ / tau) : 0.0;
-  const double mean_weight = tau > 0.0 ? tau / period_s_ * (1.0 - decay) : 0.0;
-  ThrustVec mean_n = setpoint_n;
-  for (Eigen::Index i = 0; i < setpoint_n.size() && i < thrust_n_.size(); ++i) {
-    const double t0 = thrust_n_(i);
-    const double cmd = setpoint_n(i);
-    mean_n(i) = cmd + (t0 - cmd) * mean_weight;
-    thrust_n_(i) = cmd + (t0 - cmd) * decay;
+  // Forget in time, then take this step's telemetry.
+  if (applied_ && now_ns > last_apply_ns_) {
+    const double keep = std::exp(-ns_to_s(now_ns - last_apply_ns_) / cfg_.id_memory_s);
+    for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+      for (double& s : score_[g])
+        s *= keep;
+      weight_[g] *= keep;
+    }
   }
-  last_cmd_n_ = setpoint_n;
+  absorb_telemetry(now_ns);
+  std::array<double, kLagGroupCount> decay{};
+  std::array<double, kLagGroupCount> weight{};
+  for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+    const double tau = est_[g].tau_s;
+    decay[g] = tau > 0.0 ? std::exp(-period_s_ / tau) : 0.0;
+    weight[g] = mean_weight(tau, period_s_);
+  }
+  ThrustVec mean_n = setpoint_n;
+  for (Eigen::Index i = 0; i < setpoint_n.size() && i < thrust_end_n_.size(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const auto g = static_cast<std::size_t>(group_[k]);
+    // Advance every model to now under the setpoint held so far, then hold the new one.
+    const TimeNs dt_ns = now_ns - state_ns_[k];
+    const double u = held_n_[k];
+    for (std::size_t j = 0; j < kLagGridSize; ++j)
+      bank_n_[k][j] = u + (bank_n_[k][j] - u) * bank_decay(j, dt_ns);
+    const double t0 = model_at(k, now_ns);
+    model_n_[k] = t0;
+    state_ns_[k] = now_ns;
+    const double cmd = setpoint_n(i);
+    held_n_[k] = cmd;
+    mean_n(i) = cmd + (t0 - cmd) * weight[g];
+    thrust_end_n_(i) = cmd + (t0 - cmd) * decay[g];
+  }
   last_apply_ns_ = now_ns;
   applied_ = true;
   return allocator_.matrix() * mean_n;

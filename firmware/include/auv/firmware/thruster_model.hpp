@@ -1,21 +1,50 @@
 // ThrusterModel: the firmware's estimate of the thrust the thrusters really deliver, so that the
 // TDE learns from the force that acted on the vehicle, not from the setpoint (issue: a 50 ms
-// thruster lag made GSTA+TDE worse than Delta = 0).
+// thruster lag made GSTA+TDE worse than Delta = 0), a bounded lead of the setpoints, and the
+// online identification of the thrusters' time constant from ESC telemetry (issue 17: a real
+// thruster's lag is known to +-50 % at best).
 //
 // Each thruster is a first-order lag  tau dT/dt = T_cmd - T  driven by the setpoint held over
 // the control period. apply() returns the MEAN generalized force B * T over the period that
 // starts now (what the TDE pairs with the mean acceleration over that period, tde.hpp):
-//   mean T = T_cmd + (T0 - T_cmd) (tau / Ts) (1 - e^{-Ts/tau}),   T(Ts) = T_cmd + (T0 - T_cmd)
-//   e^{-Ts/tau}
+//   mean T = T_cmd + (T0 - T_cmd) w,  w = (tau / Ts) (1 - e^{-Ts/tau}),
+//   T(Ts)  = T_cmd + (T0 - T_cmd) e^{-Ts/tau}
 // A fresh ThrusterTelemetry value (the ESC's own thrust estimate, at most telemetry_timeout_ms
-// old) replaces the model's state for that thruster, carried from its reception time to now with
-// the same lag. tau = 0 means no lag (the delivered force is the setpoint's).
+// old) replaces the model's state for that thruster at its reception time.
 //
-// Real-time safety: allocation-free, exception-free, O(thrusters).
+// Identification (docs/firmware.md, "Thruster lag model"): a bank of kLagGridSize first-order
+// models per thruster, time constants log-spaced over [min/2, 2 max] of the configured
+// uncertainty range, all driven by the setpoints actually sent and all reset to every telemetry
+// sample. Each telemetry sample scores every model of its thruster's group (heave: |d_z| >= 0.5,
+// else horizontal) by the squared error of its prediction from the previous sample (one-step
+// prediction error), with exponential forgetting in time (memory_s). The group's estimate is the
+// best model (refined by a parabola in log tau); its plausible interval is the set of models whose
+// Gaussian log-likelihood ratio to the best, with a per-sample noise floor noise_n, is within
+// kLagPlausibleLogLik. The estimate is used once the group has min_samples effective samples and
+// an interval no wider than max_spread (upper / lower); before that, and when telemetry stops (the
+// scores forget), the prior time constant is used.
+//
+// Lead: setpoint = T_alloc + c (T_alloc - T0), clamped to each thruster's limit. The full lead
+// (mean thrust over the period = T_alloc) has c = w / (1 - w). Over-leading is the destructive
+// direction: with telemetry resetting T0 to the measured thrust, one period maps the thrust error
+// by p = d_p - (1 - d_p) c (d_p = e^{-Ts/tau_plant}), which leaves the unit circle (the setpoints
+// flip sign every period) when c > (1 + d_p) / (1 - d_p), i.e. when the model is too slow for the
+// plant (50 ms model, plant below 38 ms). So c is capped at (rho + d_s) / (1 - d_s) with
+// rho = lead_pole_bound and d_s for the fastest plausible thruster (one grid step below the
+// plausible interval, or the uncertainty range's minimum before identification): |p| <= rho for
+// every plant at least that slow.
+//
+// Plausibility: a telemetry value that is non-finite, beyond the thruster's limit by more than
+// the gate, or outside every model's prediction (and the setpoint) by more than the gate
+// (telemetry_gate_fraction of the thruster's limit) is refused and counted; after
+// kLagGateResetCount refusals in a row the next value re-initializes the thruster (counted).
+//
+// Real-time safety: allocation-free, exception-free, O(thrusters * kLagGridSize) per step.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <string_view>
 
 #include "auv/control/types.hpp"
 #include "auv/firmware/allocation.hpp"
@@ -25,19 +54,53 @@ namespace auv::firmware {
 
 using hal::TimeNs;
 
+inline constexpr std::size_t kLagGridSize = 20;
+inline constexpr std::size_t kLagGroupCount = 2;
+inline constexpr double kLagPlausibleLogLik = 2.0;  ///< ~95 % for one parameter (chi2(1)/2)
+inline constexpr int kLagGateResetCount = 5;
+
+enum class LagGroup : std::uint8_t { kHeave = 0, kHorizontal = 1 };
+std::string_view to_string(LagGroup g);
+
 struct ThrusterModelConfig {
-  double time_constant_s = 0.05;        ///< first-order lag; 0 = none
+  double time_constant_s = 0.05;        ///< prior first-order lag; 0 = none (no model, no lead)
+  double time_constant_min_s = 0.025;   ///< uncertainty range of the real lag: the lead is safe
+  double time_constant_max_s = 0.2;     ///<   down to min before identification; grid min/2..2 max
   double telemetry_timeout_ms = 300.0;  ///< older ESC telemetry is ignored
   bool use_telemetry = true;
-  /// Lead the setpoints so that the MEAN thrust over the coming period is the allocated one:
-  /// setpoint = (T_alloc - w T0) / (1 - w), w = (tau / Ts)(1 - e^{-Ts/tau}), clamped to each
-  /// thruster's limit. Off: the setpoint is the allocated thrust and the lag acts on it.
+  /// Lead the setpoints (capped: see above). Off: the setpoint is the allocated thrust.
   bool lag_compensation = false;
+  bool identify = true;           ///< identify the lag from telemetry (needs use_telemetry)
+  double id_memory_s = 10.0;      ///< exponential memory of the identification scores
+  double id_noise_n = 2.0;        ///< telemetry noise floor per sample (N, 1 sigma)
+  double id_min_samples = 20.0;   ///< effective scored samples before an estimate is used
+  double id_max_spread = 2.0;     ///< plausible interval upper / lower at most this to be used
+  double lead_pole_bound = 0.85;  ///< rho in (0, 1): the lead's worst-case loop pole
+  double telemetry_gate_fraction = 0.1;  ///< plausibility margin, fraction of max_thrust_n
 };
 
 struct ThrusterModelCounters {
-  std::uint64_t telemetry_used = 0;      ///< telemetry samples that corrected the model
-  std::uint64_t telemetry_rejected = 0;  ///< bad index, non-finite, or from the future
+  std::uint64_t telemetry_used = 0;          ///< telemetry samples that corrected the model
+  std::uint64_t telemetry_rejected = 0;      ///< bad index, non-finite, or from the future
+  std::uint64_t telemetry_implausible = 0;   ///< beyond the thruster's limit
+  std::uint64_t telemetry_inconsistent = 0;  ///< outside every model's prediction
+  std::uint64_t telemetry_late = 0;          ///< received before the model's last update
+  std::uint64_t telemetry_resets = 0;        ///< accepted after kLagGateResetCount refusals
+  std::uint64_t telemetry_scored = 0;        ///< samples that scored the identification bank
+};
+
+/// One group's lag as the firmware uses it now.
+struct LagEstimate {
+  double tau_s = 0.05;   ///< time constant of the model in use (delivered force, lead)
+  double best_s = 0.05;  ///< the bank's best time constant (whether used or not)
+  double lower_s = 0.0;  ///< plausible interval of the bank (grid points)
+  double upper_s = 0.0;
+  double safe_s = 0.025;       ///< the fastest thruster the lead is made safe for
+  double lead_gain = 0.0;      ///< c in setpoint = T + c (T - T0)
+  double confidence = 0.0;     ///< 0: nothing known .. 1: one grid point, enough samples
+  double samples = 0.0;        ///< effective (forgotten) scored samples
+  bool identified = false;     ///< tau_s is the identified value (else the prior)
+  bool has_thrusters = false;  ///< the group has at least one thruster
 };
 
 class ThrusterModel {
@@ -50,27 +113,51 @@ class ThrusterModel {
   /// now (call before apply(), with the same now_ns, after this step's on_telemetry()).
   ThrustVec compensate(const ThrustVec& allocated_n, TimeNs now_ns);
   /// Setpoints sent now (zero when not armed); returns the mean generalized force over the
-  /// coming period and advances the model to its end.
+  /// coming period and advances the model to now under the previous setpoints.
   control::Vec4 apply(const ThrustVec& setpoint_n, TimeNs now_ns);
-  /// The modelled thrust of every thruster now.
-  const ThrustVec& thrust_n() const { return thrust_n_; }
+  /// The modelled thrust of every thruster at the end of the coming period.
+  const ThrustVec& thrust_n() const { return thrust_end_n_; }
   const ThrusterModelCounters& counters() const { return counters_; }
+  const LagEstimate& estimate(LagGroup g) const { return est_[static_cast<std::size_t>(g)]; }
+  LagGroup group_of(std::size_t thruster) const { return group_[thruster]; }
+  /// The identification grid's time constants (ascending).
+  const std::array<double, kLagGridSize>& grid_s() const { return grid_s_; }
   void reset();
 
  private:
+  using Bank = std::array<double, kLagGridSize>;
   ThrusterModelConfig cfg_;
   const ThrustAllocator& allocator_;
   double period_s_;
-  ThrustVec thrust_n_;    ///< modelled thrust at the start of the next period
-  ThrustVec last_cmd_n_;  ///< the setpoint held since the last apply()
+  TimeNs period_ns_;
+  std::array<double, kLagGridSize> grid_s_{};
+  std::array<double, kLagGridSize> grid_decay_{};  ///< e^{-Ts/tau_i}
+  std::array<LagGroup, kMaxThrusters> group_{};
+  // Per thruster: every model's thrust at state_ns_ under the setpoint held since then.
+  std::array<Bank, kMaxThrusters> bank_n_{};
+  std::array<double, kMaxThrusters> model_n_{};  ///< the model in use (tau_s of its group)
+  std::array<double, kMaxThrusters> held_n_{};   ///< the setpoint held since the last apply()
+  std::array<TimeNs, kMaxThrusters> state_ns_{};
+  std::array<int, kMaxThrusters> refused_in_row_{};
+  ThrustVec thrust_end_n_;
+  // Per group: the forgotten squared prediction errors and the forgotten sample count.
+  std::array<Bank, kLagGroupCount> score_{};
+  std::array<double, kLagGroupCount> weight_{};
+  std::array<LagEstimate, kLagGroupCount> est_{};
   std::array<double, kMaxThrusters> telemetry_n_{};
   std::array<TimeNs, kMaxThrusters> telemetry_rx_ns_{};
   std::array<bool, kMaxThrusters> telemetry_new_{};
+  std::array<bool, kMaxThrusters> telemetry_armed_{};
   TimeNs last_apply_ns_ = 0;
   bool applied_ = false;
   ThrusterModelCounters counters_{};
 
   void absorb_telemetry(TimeNs now_ns);
+  void absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns);
+  void update_estimate(std::size_t g);
+  double bank_decay(std::size_t i, TimeNs dt_ns) const;
+  /// The in-use model's thrust of thruster k at t_ns (>= state_ns_[k]).
+  double model_at(std::size_t k, TimeNs t_ns) const;
 };
 
 }  // namespace auv::firmware
