@@ -215,7 +215,7 @@ constexpr std::array<NvF, 24> kNavigation{
 // [allocation]: the saturation strategy (AllocationConfig) and the thruster model.
 constexpr std::array<std::string_view, 2> kSaturationNames{"scale", "clip"};
 using AlF = cfg::Field<FirmwareConfig>;
-constexpr std::array<AlF, 14> kAllocation{
+constexpr std::array<AlF, 15> kAllocation{
     AlF::flag("lag_compensation",
               [](FirmwareConfig& c) -> bool& { return c.thruster_model.lag_compensation; }),
     AlF::number("thruster_time_constant_s", "", closed(0.0, 10.0),
@@ -226,6 +226,9 @@ constexpr std::array<AlF, 14> kAllocation{
                 [](auto& c) { return one(c.thruster_model.time_constant_max_s); }),
     AlF::flag("lag_identification",
               [](FirmwareConfig& c) -> bool& { return c.thruster_model.identify; }),
+    AlF::flag(
+        "lag_id_from_acceleration",
+        [](FirmwareConfig& c) -> bool& { return c.thruster_model.identify_from_acceleration; }),
     AlF::number("lag_id_memory_s", "", closed(0.5, 3600.0),
                 [](auto& c) { return one(c.thruster_model.id_memory_s); }),
     AlF::number("lag_id_noise_n", "", closed(0.01, 1000.0),

@@ -35,6 +35,43 @@ std::vector<std::uint32_t> firmware_rx_ids() {
   return ids;
 }
 
+std::string thruster_lag_summary(const ThrusterModel& m) {
+  std::string text;
+  char line[320];
+  for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+    const auto group = static_cast<LagGroup>(g);
+    const LagEstimate& e = m.estimate(group);
+    if (!e.has_thrusters)
+      continue;
+    const std::string_view name = to_string(group);
+    const char* source = !e.identified         ? "prior"
+                         : e.from_acceleration ? "acceleration"
+                                               : "telemetry";
+    std::snprintf(line, sizeof line,
+                  "thruster_lag_%.*s: tau_ms %.1f source %s best_ms %.1f plausible_ms %.1f-%.1f "
+                  "confidence %.2f samples %.0f lead_gain %.2f safe_down_to_ms %.1f\n",
+                  width(name), name.data(), e.tau_s * 1e3, source, e.best_s * 1e3, e.lower_s * 1e3,
+                  e.upper_s * 1e3, e.confidence, e.samples, e.lead_gain, e.safe_s * 1e3);
+    text += line;
+    if (!e.identified && e.tau_s > 0.0) {
+      std::snprintf(line, sizeof line,
+                    "WARNING: thruster lag (%.*s) not identified: the prior %.1f ms is in use "
+                    "with a lead safe down to %.1f ms\n",
+                    width(name), name.data(), e.tau_s * 1e3, e.safe_s * 1e3);
+      text += line;
+    }
+  }
+  const ThrusterModelCounters& c = m.counters();
+  std::snprintf(line, sizeof line,
+                "thruster_telemetry: used %" PRIu64 " scored %" PRIu64 " rejected %" PRIu64
+                " implausible %" PRIu64 " inconsistent %" PRIu64 " late %" PRIu64 " resets %" PRIu64
+                "\n",
+                c.telemetry_used, c.telemetry_scored, c.telemetry_rejected, c.telemetry_implausible,
+                c.telemetry_inconsistent, c.telemetry_late, c.telemetry_resets);
+  text += line;
+  return text;
+}
+
 void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
                    const DurationHistogram* compute) {
   namespace proto = hal::proto;
@@ -105,6 +142,7 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                motion.accepted, motion.invalid, motion.rejected_non_finite,
                motion.rejected_out_of_order, motion.rejected_future, motion.rejected_too_old,
                motion.rejected_implausible);
+  std::fputs(thruster_lag_summary(loop.thruster_model()).c_str(), out);
   std::fprintf(out, "bad_trajectory_id: %" PRIu64 "\n", c.bad_trajectory_id);
   std::fprintf(out, "bad_controller_id: %" PRIu64 "\n", c.bad_controller_id);
   std::fprintf(out, "events_dropped: %" PRIu64 "\n", loop.events_dropped());

@@ -71,6 +71,14 @@ void ThrusterModel::reset() {
   telemetry_new_.fill(false);
   telemetry_armed_.fill(false);
   applied_ = false;
+  pending_valid_ = false;
+  prev_valid_ = false;
+  acc_saa_.fill(0.0);
+  for (auto& b : acc_saf_)
+    b.fill(0.0);
+  for (auto& b : acc_sff_)
+    b.fill(0.0);
+  acc_weight_ = 0.0;
   for (std::size_t g = 0; g < kLagGroupCount; ++g) {
     est_[g] = LagEstimate{};
     for (std::size_t k = 0; k < allocator_.count(); ++k)
@@ -216,6 +224,24 @@ void ThrusterModel::update_estimate(std::size_t g) {
       std::min(1.0, n / cfg_.id_min_samples) * std::clamp(1.0 - std::log(spread) / span, 0.0, 1.0);
   e.identified = prior > 0.0 && cfg_.identify && cfg_.use_telemetry && n >= cfg_.id_min_samples &&
                  spread <= cfg_.id_max_spread;
+  e.from_acceleration = false;
+  if (!e.identified && prior > 0.0 && cfg_.identify_from_acceleration &&
+      acc_weight_ >= cfg_.id_min_samples) {
+    double acc_best_s = prior;
+    std::size_t alo = 0;
+    std::size_t ahi = kLagGridSize - 1;
+    if (acceleration_estimate(g, acc_best_s, alo, ahi) &&
+        grid_s_[ahi] / grid_s_[alo] <= cfg_.id_max_spread) {
+      e.identified = true;
+      e.from_acceleration = true;
+      e.best_s = acc_best_s;
+      e.lower_s = grid_s_[alo];
+      e.upper_s = grid_s_[ahi];
+      e.samples = acc_weight_;
+      e.confidence = std::min(1.0, acc_weight_ / cfg_.id_min_samples) *
+                     std::clamp(1.0 - std::log(grid_s_[ahi] / grid_s_[alo]) / span, 0.0, 1.0);
+    }
+  }
   if (!(prior > 0.0)) {
     e.tau_s = 0.0;
     e.safe_s = 0.0;
@@ -256,6 +282,14 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
         s *= keep;
       weight_[g] *= keep;
     }
+    for (std::size_t a = 0; a < 4; ++a) {
+      acc_saa_[a] *= keep;
+      for (std::size_t i = 0; i < kLagGridSize; ++i) {
+        acc_saf_[a][i] *= keep;
+        acc_sff_[a][i] *= keep;
+      }
+    }
+    acc_weight_ *= keep;
   }
   absorb_telemetry(now_ns);
   std::array<double, kLagGroupCount> decay{};
@@ -282,9 +316,101 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
     mean_n(i) = cmd + (t0 - cmd) * weight[g];
     thrust_end_n_(i) = cmd + (t0 - cmd) * decay[g];
   }
+  // Every model's mean generalized force over the coming period (the acceleration bank).
+  if (cfg_.identify_from_acceleration) {
+    for (std::size_t j = 0; j < kLagGridSize; ++j) {
+      const double w = mean_weight(grid_s_[j], period_s_);
+      control::Vec4 f = control::Vec4::Zero();
+      for (Eigen::Index i = 0; i < setpoint_n.size() && i < thrust_end_n_.size(); ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        const double cmd = setpoint_n(i);
+        f += allocator_.matrix().col(i) * (cmd + (bank_n_[k][j] - cmd) * w);
+      }
+      pending_force_[j] = f;
+    }
+    pending_valid_ = true;
+  }
   last_apply_ns_ = now_ns;
   applied_ = true;
   return allocator_.matrix() * mean_n;
+}
+
+void ThrusterModel::observe_acceleration(const control::Vec4& body_acc, bool valid, TimeNs now_ns) {
+  const TimeNs dt_ns = now_ns - last_apply_ns_;
+  const bool ok = cfg_.identify_from_acceleration && valid && body_acc.allFinite() &&
+                  pending_valid_ && applied_ && 2 * dt_ns > period_ns_ && dt_ns < 2 * period_ns_;
+  pending_valid_ = false;
+  if (!ok) {
+    prev_valid_ = false;
+    return;
+  }
+  if (prev_valid_) {
+    const control::Vec4 da = body_acc - prev_acc_;
+    for (std::size_t a = 0; a < 4; ++a) {
+      const auto ax = static_cast<Eigen::Index>(a);
+      acc_saa_[a] += da(ax) * da(ax);
+      for (std::size_t i = 0; i < kLagGridSize; ++i) {
+        const double df = pending_force_[i](ax) - prev_force_[i](ax);
+        acc_saf_[a][i] += da(ax) * df;
+        acc_sff_[a][i] += df * df;
+      }
+    }
+    acc_weight_ += 1.0;
+  }
+  prev_acc_ = body_acc;
+  prev_force_ = pending_force_;
+  prev_valid_ = true;
+}
+
+bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo,
+                                          std::size_t& hi) const {
+  // The group's axes: heave w; horizontal u, v, r.
+  const std::array<std::size_t, 3> horizontal{0, 1, 3};
+  const std::size_t axes = g == static_cast<std::size_t>(LagGroup::kHeave) ? 1 : 3;
+  Bank resid{};
+  for (std::size_t i = 0; i < kLagGridSize; ++i) {
+    double rho = 0.0;
+    std::size_t used = 0;
+    for (std::size_t m = 0; m < axes; ++m) {
+      const std::size_t a = axes == 1 ? 2 : horizontal[m];
+      const double den = acc_saa_[a] * acc_sff_[a][i];
+      if (den > 0.0) {
+        rho += acc_saf_[a][i] / std::sqrt(den);
+        ++used;
+      }
+    }
+    if (used == 0)
+      return false;
+    rho /= static_cast<double>(used);
+    resid[i] = std::max(1e-9, 1.0 - std::max(0.0, rho) * std::max(0.0, rho));
+  }
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < kLagGridSize; ++i)
+    best = resid[i] < resid[best] ? i : best;
+  if (!(resid[best] < 1.0))
+    return false;
+  const double n = acc_weight_;
+  const auto plausible = [&](std::size_t i) {
+    return 0.5 * n * std::log(resid[i] / resid[best]) <= kLagPlausibleLogLik;
+  };
+  lo = best;
+  hi = best;
+  while (lo > 0 && plausible(lo - 1))
+    --lo;
+  while (hi + 1 < kLagGridSize && plausible(hi + 1))
+    ++hi;
+  const double step = std::log(grid_s_[1] / grid_s_[0]);
+  double best_log = std::log(grid_s_[best]);
+  if (best > 0 && best + 1 < kLagGridSize) {
+    const double ym = std::log(resid[best - 1]);
+    const double y0 = std::log(resid[best]);
+    const double yp = std::log(resid[best + 1]);
+    const double curv = ym - 2.0 * y0 + yp;
+    if (curv > 0.0)
+      best_log += std::clamp(0.5 * (ym - yp) / curv, -0.5, 0.5) * step;
+  }
+  best_s = std::exp(best_log);
+  return true;
 }
 
 }  // namespace auv::firmware

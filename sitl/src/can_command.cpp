@@ -167,6 +167,7 @@ int run_can(CanOptions o) {
   }
 
   print_estimation(r.estimation, o.interface == "virtual");
+  std::printf("%s", r.firmware_lines.c_str());
 
   const FeasibilityReport feasibility = sim::analyse_feasibility(
       *sl.config, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),

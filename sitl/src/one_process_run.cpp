@@ -5,6 +5,7 @@
 
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/lockstep.hpp"
+#include "auv/firmware/summary.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/runner.hpp"
@@ -101,6 +102,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
   result.free_running_samples = sim.counters().free_running_samples;
+  result.firmware_lines = firmware::thruster_lag_summary(loop.thruster_model());
   sim::can_node::compute_run_metrics(scenario, node, result);
   result.ok = true;
   return result;

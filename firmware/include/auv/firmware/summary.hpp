@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "auv/firmware/firmware_loop.hpp"
@@ -20,6 +21,12 @@ std::vector<std::uint32_t> firmware_rx_ids();
 /// compute time's percentiles from its histogram, e.g.
 ///   compute_percentiles_us: p50 2.5 p99 6.0 max 31.2 over_1ms 0
 /// (p50/p99: upper edge of their 0.5 us bin; DurationHistogram).
+/// The thruster lag in use per group (time constant, plausible interval, confidence, source, lead
+/// gain) and the telemetry counters, one line each ("thruster_lag_heave: ...",
+/// "thruster_telemetry: ..."), with a WARNING line when a group runs on its prior. Start-up/end
+/// only (allocates).
+std::string thruster_lag_summary(const ThrusterModel& m);
+
 void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
                    const DurationHistogram* compute = nullptr);
 

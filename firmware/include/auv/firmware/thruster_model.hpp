@@ -70,7 +70,9 @@ struct ThrusterModelConfig {
   bool use_telemetry = true;
   /// Lead the setpoints (capped: see above). Off: the setpoint is the allocated thrust.
   bool lag_compensation = false;
-  bool identify = true;           ///< identify the lag from telemetry (needs use_telemetry)
+  bool identify = true;  ///< identify the lag from telemetry (needs use_telemetry)
+  /// Without telemetry: identify it from the measured acceleration (observe_acceleration()).
+  bool identify_from_acceleration = true;
   double id_memory_s = 10.0;      ///< exponential memory of the identification scores
   double id_noise_n = 2.0;        ///< telemetry noise floor per sample (N, 1 sigma)
   double id_min_samples = 20.0;   ///< effective scored samples before an estimate is used
@@ -95,12 +97,13 @@ struct LagEstimate {
   double best_s = 0.05;  ///< the bank's best time constant (whether used or not)
   double lower_s = 0.0;  ///< plausible interval of the bank (grid points)
   double upper_s = 0.0;
-  double safe_s = 0.025;       ///< the fastest thruster the lead is made safe for
-  double lead_gain = 0.0;      ///< c in setpoint = T + c (T - T0)
-  double confidence = 0.0;     ///< 0: nothing known .. 1: one grid point, enough samples
-  double samples = 0.0;        ///< effective (forgotten) scored samples
-  bool identified = false;     ///< tau_s is the identified value (else the prior)
-  bool has_thrusters = false;  ///< the group has at least one thruster
+  double safe_s = 0.025;           ///< the fastest thruster the lead is made safe for
+  double lead_gain = 0.0;          ///< c in setpoint = T + c (T - T0)
+  double confidence = 0.0;         ///< 0: nothing known .. 1: one grid point, enough samples
+  double samples = 0.0;            ///< effective (forgotten) scored samples
+  bool identified = false;         ///< tau_s is the identified value (else the prior)
+  bool from_acceleration = false;  ///< identified from the acceleration, not telemetry
+  bool has_thrusters = false;      ///< the group has at least one thruster
 };
 
 class ThrusterModel {
@@ -115,6 +118,11 @@ class ThrusterModel {
   /// Setpoints sent now (zero when not armed); returns the mean generalized force over the
   /// coming period and advances the model to now under the previous setpoints.
   control::Vec4 apply(const ThrustVec& setpoint_n, TimeNs now_ns);
+  /// The measured mean body acceleration d xi2/dt over the period that ends now (the filter's
+  /// estimate): scores the bank's mean forces over that period by their correlation with it
+  /// (changes from period to period, per axis: the unknown inertia and drag drop out). Call once
+  /// per step before apply(); used when telemetry gives no estimate.
+  void observe_acceleration(const control::Vec4& body_acc, bool valid, TimeNs now_ns);
   /// The modelled thrust of every thruster at the end of the coming period.
   const ThrustVec& thrust_n() const { return thrust_end_n_; }
   const ThrusterModelCounters& counters() const { return counters_; }
@@ -144,6 +152,18 @@ class ThrusterModel {
   std::array<Bank, kLagGroupCount> score_{};
   std::array<double, kLagGroupCount> weight_{};
   std::array<LagEstimate, kLagGroupCount> est_{};
+  // Acceleration identification: every model's mean generalized force over the period that
+  // started at the last apply(), the previous (acceleration, force) pair, and per axis the
+  // forgotten sums of products of their changes.
+  std::array<control::Vec4, kLagGridSize> pending_force_{};
+  std::array<control::Vec4, kLagGridSize> prev_force_{};
+  control::Vec4 prev_acc_ = control::Vec4::Zero();
+  bool pending_valid_ = false;
+  bool prev_valid_ = false;
+  std::array<double, 4> acc_saa_{};
+  std::array<Bank, 4> acc_saf_{};
+  std::array<Bank, 4> acc_sff_{};
+  double acc_weight_ = 0.0;
   std::array<double, kMaxThrusters> telemetry_n_{};
   std::array<TimeNs, kMaxThrusters> telemetry_rx_ns_{};
   std::array<bool, kMaxThrusters> telemetry_new_{};
@@ -155,6 +175,8 @@ class ThrusterModel {
   void absorb_telemetry(TimeNs now_ns);
   void absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns);
   void update_estimate(std::size_t g);
+  /// The acceleration bank's best time constant and interval for group g; false if none.
+  bool acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo, std::size_t& hi) const;
   double bank_decay(std::size_t i, TimeNs dt_ns) const;
   /// The in-use model's thrust of thruster k at t_ns (>= state_ns_[k]).
   double model_at(std::size_t k, TimeNs t_ns) const;

@@ -99,6 +99,9 @@ struct CanRunResult {
   hal::TimeSyncFollowerCounters time_sync_counters{};
   std::uint64_t unsynchronized_samples = 0;
   std::uint64_t free_running_samples = 0;
+  /// One-process runs: the firmware's own summary lines worth printing (its thruster lag in use),
+  /// empty when the firmware is in another process.
+  std::string firmware_lines;
 };
 
 /// The simulator side only, over SocketCAN; auv-fw runs as another process on the same bus.
