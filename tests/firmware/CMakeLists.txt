@@ -11,6 +11,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     nav_filter_test.cpp
     realtime_test.cpp
     time_base_test.cpp
+    thruster_model_test.cpp
   LIBS auv_firmware)
 
 # The navigation filter's acceptance bounds through the firmware and the simulator's CAN node

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <memory>
@@ -13,6 +14,7 @@
 
 #include "alloc_counter.hpp"
 #include "auv/firmware/realtime.hpp"
+#include "auv/firmware/thruster_model.hpp"
 #include "auv/firmware/vehicle_core.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/log_thread.hpp"
@@ -71,6 +73,33 @@ TEST(FirmwareAllocFree, TenThousandLoopTicksAllocateNothing) {
   EXPECT_EQ(r.synced, 10'000);
   EXPECT_EQ(b.loop().last().mode, auv::firmware::Mode::kArmed);
   EXPECT_GE(b.loop().counters().steps, 10'000U);
+}
+
+// The thruster lag identification (both banks: telemetry and acceleration) and the capped lead,
+// 10,000 periods with telemetry every other one: zero allocations.
+TEST(FirmwareAllocFree, ThrusterLagIdentificationAllocatesNothing) {
+  auv::firmware::ThrustAllocator alloc(auv::vehicle::cyclops_default_allocation(1500.0));
+  auv::firmware::ThrusterModelConfig cfg;
+  cfg.lag_compensation = true;
+  auv::firmware::ThrusterModel model(cfg, alloc, 0.05);
+  auv::firmware::ThrustVec plant = auv::firmware::ThrustVec::Zero(8);
+  auv::firmware::ThrustVec a = plant;
+  auv::test::AllocationScope scope;
+  for (int step = 0; step < 10'000; ++step) {
+    const auv::firmware::TimeNs now = static_cast<auv::firmware::TimeNs>(step) * 50'000'000;
+    if (step % 2 == 0) {
+      for (std::size_t k = 0; k < 8; ++k)
+        model.on_telemetry(k, plant(static_cast<Eigen::Index>(k)), true, now);
+    }
+    model.observe_acceleration(alloc.matrix() * plant, step > 0, now);
+    for (Eigen::Index k = 0; k < 8; ++k)
+      a(k) = 200.0 * std::sin(0.1 * step + static_cast<double>(k));
+    const auv::firmware::ThrustVec sp = model.compensate(a, now);
+    (void)model.apply(sp, now);
+    plant = sp + (plant - sp) * 0.5;
+  }
+  EXPECT_EQ(scope.allocations(), 0U);
+  EXPECT_TRUE(model.estimate(auv::firmware::LagGroup::kHorizontal).identified);
 }
 
 // The same with the shipped config: the navigation filter (its rings, fusion and output

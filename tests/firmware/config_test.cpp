@@ -180,6 +180,22 @@ TEST(FirmwareConfig, NavigationValuesAreChecked) {
             "config: allocation.thruster_time_constant_s must be in [0, 10], got 11");
 }
 
+// The thruster lag's uncertainty range and identification keys are checked, and the prior must
+// lie inside the range (issue 17).
+TEST(FirmwareConfig, ThrusterLagKeysAreChecked) {
+  EXPECT_EQ(error_for(with("lead_pole_bound = 0.85", "lead_pole_bound = 1.0")),
+            "config: allocation.lead_pole_bound must be in [0.05, 0.99], got 1");
+  EXPECT_EQ(error_for(with("lag_id_memory_s = 10.0", "lag_id_memory_s = 0.1")),
+            "config: allocation.lag_id_memory_s must be in [0.5, 3600], got 0.1");
+  EXPECT_EQ(error_for(with("thruster_time_constant_min_s = 0.025",
+                           "thruster_time_constant_min_s = 0.06")),
+            "config: allocation.thruster_time_constant_s must be 0 or within "
+            "[thruster_time_constant_min_s, thruster_time_constant_max_s]");
+  EXPECT_EQ(
+      error_for(with("thruster_time_constant_max_s = 0.2", "thruster_time_constant_max_s = 0.02")),
+      "config: allocation.thruster_time_constant_max_s must be > thruster_time_constant_min_s");
+}
+
 /// The TOML text without comments, blank lines and max_thrust_n lines, one line per key.
 std::string keys_without_max_thrust(const std::string& path) {
   std::ifstream in(path);
