@@ -73,10 +73,15 @@ void ThrusterModel::reset() {
   applied_ = false;
   pending_valid_ = false;
   prev_valid_ = false;
+  vel_steps_ = 0;
   acc_saa_.fill(0.0);
+  acc_sav_.fill(0.0);
+  acc_svv_.fill(0.0);
   for (auto& b : acc_saf_)
     b.fill(0.0);
   for (auto& b : acc_sff_)
+    b.fill(0.0);
+  for (auto& b : acc_sfv_)
     b.fill(0.0);
   acc_weight_ = 0.0;
   for (std::size_t g = 0; g < kLagGroupCount; ++g) {
@@ -284,9 +289,12 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
     }
     for (std::size_t a = 0; a < 4; ++a) {
       acc_saa_[a] *= keep;
+      acc_sav_[a] *= keep;
+      acc_svv_[a] *= keep;
       for (std::size_t i = 0; i < kLagGridSize; ++i) {
         acc_saf_[a][i] *= keep;
         acc_sff_[a][i] *= keep;
+        acc_sfv_[a][i] *= keep;
       }
     }
     acc_weight_ *= keep;
@@ -335,24 +343,34 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
   return allocator_.matrix() * mean_n;
 }
 
-void ThrusterModel::observe_acceleration(const control::Vec4& body_acc, bool valid, TimeNs now_ns) {
+void ThrusterModel::observe_acceleration(const control::Vec4& body_acc,
+                                         const control::Vec4& body_vel, bool valid, TimeNs now_ns) {
   const TimeNs dt_ns = now_ns - last_apply_ns_;
   const bool ok = cfg_.identify_from_acceleration && valid && body_acc.allFinite() &&
-                  pending_valid_ && applied_ && 2 * dt_ns > period_ns_ && dt_ns < 2 * period_ns_;
+                  body_vel.allFinite() && pending_valid_ && applied_ && 2 * dt_ns > period_ns_ &&
+                  dt_ns < 2 * period_ns_;
   pending_valid_ = false;
   if (!ok) {
     prev_valid_ = false;
+    vel_steps_ = 0;
     return;
   }
-  if (prev_valid_) {
+  // The mean velocity over the period that ends now (drag acts on it).
+  const control::Vec4 mean_vel =
+      vel_steps_ > 0 ? control::Vec4(0.5 * (body_vel + prev_vel_)) : body_vel;
+  if (prev_valid_ && vel_steps_ > 1) {
     const control::Vec4 da = body_acc - prev_acc_;
+    const control::Vec4 dv = mean_vel - prev_mean_vel_;
     for (std::size_t a = 0; a < 4; ++a) {
       const auto ax = static_cast<Eigen::Index>(a);
       acc_saa_[a] += da(ax) * da(ax);
+      acc_sav_[a] += da(ax) * dv(ax);
+      acc_svv_[a] += dv(ax) * dv(ax);
       for (std::size_t i = 0; i < kLagGridSize; ++i) {
         const double df = pending_force_[i](ax) - prev_force_[i](ax);
         acc_saf_[a][i] += da(ax) * df;
         acc_sff_[a][i] += df * df;
+        acc_sfv_[a][i] += df * dv(ax);
       }
     }
     acc_weight_ += 1.0;
@@ -360,6 +378,9 @@ void ThrusterModel::observe_acceleration(const control::Vec4& body_acc, bool val
   prev_acc_ = body_acc;
   prev_force_ = pending_force_;
   prev_valid_ = true;
+  prev_mean_vel_ = mean_vel;
+  prev_vel_ = body_vel;
+  vel_steps_ = std::min(vel_steps_ + 1, 2);
 }
 
 bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo,
@@ -373,9 +394,21 @@ bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::si
     std::size_t used = 0;
     for (std::size_t m = 0; m < axes; ++m) {
       const std::size_t a = axes == 1 ? 2 : horizontal[m];
-      const double den = acc_saa_[a] * acc_sff_[a][i];
-      if (den > 0.0) {
-        rho += acc_saf_[a][i] / std::sqrt(den);
+      // R^2 of the changes of the acceleration fitted by the model's force and the velocity.
+      const double syy = acc_saa_[a];
+      const double s11 = acc_sff_[a][i];
+      const double s22 = acc_svv_[a];
+      const double s12 = acc_sfv_[a][i];
+      const double sy1 = acc_saf_[a][i];
+      const double sy2 = acc_sav_[a];
+      const double det = s11 * s22 - s12 * s12;
+      if (syy > 0.0 && s11 > 0.0 && sy1 > 0.0) {
+        // Without velocity changes (s22 = 0) the fit is the force alone.
+        const bool two = s22 > 0.0 && det > 1e-9 * s11 * s22;
+        const double r2 =
+            two ? (sy1 * sy1 * s22 - 2.0 * sy1 * sy2 * s12 + sy2 * sy2 * s11) / (syy * det)
+                : sy1 * sy1 / (syy * s11);
+        rho += std::sqrt(std::clamp(r2, 0.0, 1.0));
         ++used;
       }
     }

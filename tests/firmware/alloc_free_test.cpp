@@ -91,7 +91,7 @@ TEST(FirmwareAllocFree, ThrusterLagIdentificationAllocatesNothing) {
       for (std::size_t k = 0; k < 8; ++k)
         model.on_telemetry(k, plant(static_cast<Eigen::Index>(k)), true, now);
     }
-    model.observe_acceleration(alloc.matrix() * plant, step > 0, now);
+    model.observe_acceleration(alloc.matrix() * plant, auv::control::Vec4::Zero(), step > 0, now);
     for (Eigen::Index k = 0; k < 8; ++k)
       a(k) = 200.0 * std::sin(0.1 * step + static_cast<double>(k));
     const auv::firmware::ThrustVec sp = model.compensate(a, now);

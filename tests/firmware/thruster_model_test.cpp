@@ -199,7 +199,7 @@ TEST(ThrusterLagId, IdentifiesTheLagFromTheAccelerationWithoutTelemetry) {
     auv::control::Vec4 mean_force = auv::control::Vec4::Zero();
     TimeNs now = 0;
     for (int step = 0; step < 800; ++step, now += kPeriodNs) {
-      model.observe_acceleration(mean_force, step > 0, now);
+      model.observe_acceleration(mean_force, auv::control::Vec4::Zero(), step > 0, now);
       ThrustVec a = plant_n;
       for (Eigen::Index k = 0; k < a.size(); ++k)
         a(k) = 100.0 * std::sin(1.3 * step * kPeriodS + static_cast<double>(k)) + 50.0 * gauss(rng);

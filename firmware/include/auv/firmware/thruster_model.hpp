@@ -122,7 +122,9 @@ class ThrusterModel {
   /// estimate): scores the bank's mean forces over that period by their correlation with it
   /// (changes from period to period, per axis: the unknown inertia and drag drop out). Call once
   /// per step before apply(); used when telemetry gives no estimate.
-  void observe_acceleration(const control::Vec4& body_acc, bool valid, TimeNs now_ns);
+  /// body_vel (now) lets the fit take out the drag's share of the acceleration's changes.
+  void observe_acceleration(const control::Vec4& body_acc, const control::Vec4& body_vel,
+                            bool valid, TimeNs now_ns);
   /// The modelled thrust of every thruster at the end of the coming period.
   const ThrustVec& thrust_n() const { return thrust_end_n_; }
   const ThrusterModelCounters& counters() const { return counters_; }
@@ -160,9 +162,15 @@ class ThrusterModel {
   control::Vec4 prev_acc_ = control::Vec4::Zero();
   bool pending_valid_ = false;
   bool prev_valid_ = false;
+  control::Vec4 prev_vel_ = control::Vec4::Zero();       ///< body velocity at the last step
+  control::Vec4 prev_mean_vel_ = control::Vec4::Zero();  ///< mean over the previous period
+  int vel_steps_ = 0;
   std::array<double, 4> acc_saa_{};
+  std::array<double, 4> acc_sav_{};
+  std::array<double, 4> acc_svv_{};
   std::array<Bank, 4> acc_saf_{};
   std::array<Bank, 4> acc_sff_{};
+  std::array<Bank, 4> acc_sfv_{};
   double acc_weight_ = 0.0;
   std::array<double, kMaxThrusters> telemetry_n_{};
   std::array<TimeNs, kMaxThrusters> telemetry_rx_ns_{};
