@@ -36,6 +36,8 @@ std::string_view to_string(RejectCount c) {
       return "sample_out_of_order";
     case RejectCount::kSampleImplausible:
       return "sample_implausible";
+    case RejectCount::kThrusterTelemetry:
+      return "thruster_telemetry";
     case RejectCount::kQueueOverflow:
       return "queue_overflow";
     case RejectCount::kCommand:
@@ -139,6 +141,16 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
       append(buf, size, len, "stop (%.*s): disarmed zero-thrust setpoints sent",
              width(stop_text(e.stop)), stop_text(e.stop).data());
       break;
+    case LoopEventKind::kThrusterLag: {
+      constexpr std::array<const char*, 3> kSources{"prior", "telemetry", "acceleration"};
+      append(buf, size, len,
+             "thruster lag %s: %.1f ms from %s (plausible %.1f-%.1f ms, confidence %.2f, lead "
+             "gain %.2f)",
+             e.lag_group == 0 ? "heave" : "horizontal", e.lag_tau_ms,
+             kSources[std::min<std::size_t>(e.lag_source, 2)], e.lag_lower_ms, e.lag_upper_ms,
+             e.lag_confidence, e.lag_lead_gain);
+      break;
+    }
   }
   return len;
 }

@@ -388,6 +388,9 @@ std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
   at(RejectCount::kSampleImplausible) += m.rejected_implausible;
   at(RejectCount::kCommand) += modes_.counters().commands_rejected + counters_.bad_trajectory_id +
                                counters_.bad_controller_id;
+  const ThrusterModelCounters& tc = thruster_model_.counters();
+  at(RejectCount::kThrusterTelemetry) += tc.telemetry_rejected + tc.telemetry_implausible +
+                                         tc.telemetry_inconsistent + tc.telemetry_late;
   return t;
 }
 
@@ -402,6 +405,33 @@ void VehicleCore::report_events(TimeNs now_ns, Mode mode, const CoreInputs& in) 
     e.causes = modes_.failsafe_causes();
     e.failed_sensors = last_.health.failed_required_mask;
     push_event(e);
+  }
+  // The thruster lag's source (prior, telemetry, acceleration): each change, at most one event
+  // per group and second (the latest state is reported once the second has passed).
+  for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+    const LagEstimate& le = thruster_model_.estimate(static_cast<LagGroup>(g));
+    const std::uint8_t source = !le.identified
+                                    ? std::uint8_t{0}
+                                    : (le.from_acceleration ? std::uint8_t{2} : std::uint8_t{1});
+    const bool changed = !lag_reported_[g] || source != reported_lag_source_[g];
+    if (!le.has_thrusters || !changed || !(le.tau_s > 0.0) ||
+        (lag_reported_[g] && now_ns - lag_event_ns_[g] < kRejectSummaryPeriodNs)) {
+      continue;
+    }
+    LoopEvent le_event;
+    le_event.kind = LoopEventKind::kThrusterLag;
+    le_event.time_ns = t_ns;
+    le_event.lag_group = static_cast<std::uint8_t>(g);
+    le_event.lag_source = source;
+    le_event.lag_tau_ms = le.tau_s * 1e3;
+    le_event.lag_lower_ms = le.lower_s * 1e3;
+    le_event.lag_upper_ms = le.upper_s * 1e3;
+    le_event.lag_confidence = le.confidence;
+    le_event.lag_lead_gain = le.lead_gain;
+    push_event(le_event);
+    reported_lag_source_[g] = source;
+    lag_event_ns_[g] = now_ns;
+    lag_reported_[g] = true;
   }
   // Refused input: at most one summary per kRejectSummaryPeriodNs, only when something new.
   if (reject_reported_ && now_ns >= last_reject_report_ns_ &&

@@ -8,6 +8,8 @@
 #include <limits>
 #include <random>
 
+#include "auv/firmware/loop_events.hpp"
+
 namespace {
 
 using auv::firmware::LagEstimate;
@@ -217,6 +219,30 @@ TEST(ThrusterLagId, IdentifiesTheLagFromTheAccelerationWithoutTelemetry) {
     EXPECT_TRUE(e.from_acceleration);
     EXPECT_NEAR(e.tau_s, tau, 0.15 * tau) << tau;
   }
+}
+
+}  // namespace
+
+namespace {
+
+// auv-fw's log line when a group's lag source changes names the group, the time constant in use,
+// its source, the plausible interval, the confidence and the lead gain.
+TEST(ThrusterLagId, SourceChangeLogLineSaysWhatIsInUse) {
+  auv::firmware::LoopEvent e;
+  e.kind = auv::firmware::LoopEventKind::kThrusterLag;
+  e.time_ns = 2'500'000'000;
+  e.lag_group = static_cast<std::uint8_t>(LagGroup::kHorizontal);
+  e.lag_source = 1;
+  e.lag_tau_ms = 31.2;
+  e.lag_lower_ms = 25.9;
+  e.lag_upper_ms = 37.3;
+  e.lag_confidence = 0.8;
+  e.lag_lead_gain = 0.91;
+  char line[256];
+  (void)auv::firmware::format_event(e, line, sizeof line);
+  EXPECT_STREQ(line,
+               "auv-fw: t=2.500 s thruster lag horizontal: 31.2 ms from telemetry (plausible "
+               "25.9-37.3 ms, confidence 0.80, lead gain 0.91)");
 }
 
 }  // namespace

@@ -21,6 +21,7 @@ enum class LoopEventKind : std::uint8_t {
   kRejectSummary = 1,    ///< refused input since the previous summary, by RejectCount
   kTimeBaseRestart = 2,  ///< a new time base (kSyncReanchorCount consistent Syncs)
   kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
+  kThrusterLag = 4,      ///< a thruster group's lag source changed (prior, telemetry, acceleration)
 };
 
 /// Why the loop stopped (kStop).
@@ -42,6 +43,7 @@ enum class RejectCount : std::uint8_t {
   kSampleImplausible,  ///< outside the envelope or over a rate limit
   kQueueOverflow,      ///< decoded messages dropped (kMaxQueuedMessages)
   kCommand,            ///< commands refused (mode rules, bad trajectory or controller id)
+  kThrusterTelemetry,  ///< ESC telemetry refused (non-finite, absurd, inconsistent, late)
   kCount,
 };
 inline constexpr std::size_t kRejectCountKinds = static_cast<std::size_t>(RejectCount::kCount);
@@ -59,6 +61,15 @@ struct LoopEvent {
   std::uint8_t failed_sensors = 0;  ///< Health::failed_required_mask
   StopReason stop = StopReason::kSignal;
   std::array<std::uint32_t, kRejectCountKinds> counts{};  ///< kRejectSummary deltas
+  // kThrusterLag: the group (LagGroup), its source (0 prior, 1 telemetry, 2 acceleration), the
+  // time constant in use with the plausible interval, the confidence and the lead gain.
+  std::uint8_t lag_group = 0;
+  std::uint8_t lag_source = 0;
+  double lag_tau_ms = 0.0;
+  double lag_lower_ms = 0.0;
+  double lag_upper_ms = 0.0;
+  double lag_confidence = 0.0;
+  double lag_lead_gain = 0.0;
 };
 
 /// Events waiting for the logger; a full ring drops the newest (counted by the ring).

@@ -259,6 +259,9 @@ class VehicleCore {
   std::array<std::uint64_t, kRejectCountKinds> reported_rejects_{};
   TimeNs last_reject_report_ns_ = 0;
   bool reject_reported_ = false;
+  std::array<std::uint8_t, kLagGroupCount> reported_lag_source_{};  ///< kThrusterLag events
+  std::array<TimeNs, kLagGroupCount> lag_event_ns_{};
+  std::array<bool, kLagGroupCount> lag_reported_{};
 
   StepReport last_{};
   // Value-initialized; the Commands inside take their CommandCode member default (kHold), not 0,
