@@ -9,7 +9,10 @@
 //   BM_NavFilterPeriod      the navigation filter's work in one 50 ms period of the default
 //                           sensor set: 5 AHRS samples (yaw rate, acceleration, heading), one
 //                           depth sample, a DVL velocity and a position fix every 6.67 periods
-//                           (3 Hz), then step() (target <= 5 us).
+//                           (3 Hz), then step() (target <= 5 us);
+//   BM_ThrusterModelPeriod/N  the thruster model's work in one period for 8 thrusters
+//                           (acceleration observed, telemetry every other period, the lead and
+//                           apply()): N = 1 with both lag identifications, N = 0 without.
 // Manual timing around exactly the measured span; frame generation outside it.
 #include <benchmark/benchmark.h>
 
@@ -18,6 +21,7 @@
 
 #include "auv/firmware/allocation.hpp"
 #include "auv/firmware/nav_filter.hpp"
+#include "auv/firmware/thruster_model.hpp"
 #include "loop_harness.hpp"
 
 namespace {
@@ -146,5 +150,37 @@ void BM_NavFilterPeriod(benchmark::State& state) {
 BENCHMARK(BM_NavFilterPeriod)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace
+
+void BM_ThrusterModelPeriod(benchmark::State& state) {
+  const auv::firmware::ThrustAllocator alloc(auv::firmware::cyclops_default_allocation(1500.0));
+  auv::firmware::ThrusterModelConfig cfg;
+  cfg.lag_compensation = true;
+  cfg.identify = state.range(0) != 0;
+  cfg.identify_from_acceleration = state.range(0) != 0;
+  auv::firmware::ThrusterModel model(cfg, alloc, 0.05);
+  auv::firmware::ThrustVec plant = auv::firmware::ThrustVec::Zero(8);
+  auv::firmware::ThrustVec a = plant;
+  const auv::control::Vec4 vel(1.0, 0.5, 0.2, 0.0);
+  std::int64_t step = 0;
+  for (auto _ : state) {
+    const auv::firmware::TimeNs now = step * 50'000'000;
+    for (Eigen::Index k = 0; k < 8; ++k)
+      a(k) = 200.0 * std::sin(0.1 * static_cast<double>(step) + static_cast<double>(k));
+    const auto t0 = Clock::now();
+    if (step % 2 == 0) {
+      for (std::size_t k = 0; k < 8; ++k)
+        model.on_telemetry(k, plant(static_cast<Eigen::Index>(k)), true, now);
+    }
+    model.observe_acceleration(alloc.matrix() * plant, vel, step > 0, now);
+    const auv::firmware::ThrustVec sp = model.compensate(a, now);
+    const auv::control::Vec4 f = model.apply(sp, now);
+    const auto t1 = Clock::now();
+    benchmark::DoNotOptimize(f);
+    state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+    plant = sp + (plant - sp) * 0.5;
+    ++step;
+  }
+}
+BENCHMARK(BM_ThrusterModelPeriod)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();
