@@ -391,6 +391,28 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
     timing.jitter_max_us = ns_to_us_saturated(static_cast<double>(timing_.jitter_max_ns));
     timing.compute_max_us = ns_to_us_saturated(static_cast<double>(timing_.compute_max_ns));
     send_message(timing);
+
+    // The thruster lag in use per group (docs/firmware.md, "Thruster lag model").
+    const ThrusterModel& tm = core_.thruster_model();
+    const auto source = [](const LagEstimate& e) {
+      return !e.identified ? std::uint8_t{0}
+                           : (e.from_acceleration ? std::uint8_t{2} : std::uint8_t{1});
+    };
+    const LagEstimate& heave = tm.estimate(LagGroup::kHeave);
+    const LagEstimate& horizontal = tm.estimate(LagGroup::kHorizontal);
+    const ThrusterModelCounters& tc = tm.counters();
+    proto::ThrusterLag lag;
+    lag.heave_tau_ms = heave.tau_s * 1e3;
+    lag.horizontal_tau_ms = horizontal.tau_s * 1e3;
+    lag.heave_source = source(heave);
+    lag.horizontal_source = source(horizontal);
+    lag.heave_confidence = heave.confidence;
+    lag.horizontal_confidence = horizontal.confidence;
+    lag.telemetry_refused = static_cast<std::uint8_t>(
+        std::min<std::uint64_t>(tc.telemetry_rejected + tc.telemetry_implausible +
+                                    tc.telemetry_inconsistent + tc.telemetry_late,
+                                255U));
+    send_message(lag);
   }
 
   // Last: the lock-step simulator takes ControllerStatus as "this step is complete".

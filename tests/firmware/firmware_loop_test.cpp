@@ -265,6 +265,23 @@ TEST(FirmwareLoop, LoopTimingCarriesTheHeldStatisticsOncePerHeartbeat) {
   EXPECT_EQ(b.loop().counters().encode_clamped, 0U);
 }
 
+// The thruster lag in use reaches the wire once per heartbeat: without ESC telemetry the
+// prior (50 ms, source 0) for both groups (issue 17).
+TEST(FirmwareLoop, ThrusterLagGoesOutOncePerHeartbeat) {
+  FirmwareConfig cfg = default_config();
+  LoopBench b(cfg);
+  const auto steps_per_heartbeat =
+      static_cast<int>(std::lround(cfg.heartbeat.period_ms / cfg.loop.period_ms));
+  for (int i = 0; i < 2 * steps_per_heartbeat; ++i)
+    ASSERT_TRUE(b.healthy_step());
+  EXPECT_EQ(b.thruster_lag_frames(), 2U);
+  EXPECT_NEAR(b.thruster_lag().heave_tau_ms, cfg.thruster_model.time_constant_s * 1e3, 0.05);
+  EXPECT_NEAR(b.thruster_lag().horizontal_tau_ms, cfg.thruster_model.time_constant_s * 1e3, 0.05);
+  EXPECT_EQ(b.thruster_lag().heave_source, 0U);
+  EXPECT_EQ(b.thruster_lag().horizontal_source, 0U);
+  EXPECT_EQ(b.thruster_lag().telemetry_refused, 0U);
+}
+
 // Statistics beyond a signal's range go out saturated, and the saturation is counted.
 TEST(FirmwareLoop, LoopTimingSaturatesAndCountsOversizedStatistics) {
   LoopBench b(default_config());

@@ -205,6 +205,9 @@ class LoopBench {
       } else if (const auto* lt = std::get_if<proto::LoopTiming>(&d.msg)) {
         loop_timing_ = *lt;
         ++loop_timing_frames_;
+      } else if (const auto* tl = std::get_if<proto::ThrusterLag>(&d.msg)) {
+        thruster_lag_ = *tl;
+        ++thruster_lag_frames_;
       } else if (const auto* hb = std::get_if<proto::Heartbeat>(&d.msg)) {
         if (hb->node_id == static_cast<std::uint8_t>(proto::NodeId::kFirmware)) {
           firmware_heartbeat_ = *hb;
@@ -240,6 +243,9 @@ class LoopBench {
   /// The latest LoopTiming frame received and how many arrived.
   const proto::LoopTiming& loop_timing() const { return loop_timing_; }
   std::uint64_t loop_timing_frames() const { return loop_timing_frames_; }
+  /// The latest ThrusterLag frame received and how many arrived.
+  const proto::ThrusterLag& thruster_lag() const { return thruster_lag_; }
+  std::uint64_t thruster_lag_frames() const { return thruster_lag_frames_; }
   /// The latest TimeSync received, the loop's step count when it was, and how many arrived.
   const proto::TimeSync& time_sync() const { return time_sync_; }
   std::uint64_t time_sync_step() const { return time_sync_step_; }
@@ -279,6 +285,8 @@ class LoopBench {
   std::uint64_t setpoint_frames_ = 0;
   proto::LoopTiming loop_timing_{};
   std::uint64_t loop_timing_frames_ = 0;
+  proto::ThrusterLag thruster_lag_{};
+  std::uint64_t thruster_lag_frames_ = 0;
   proto::TimeSync time_sync_{};
   proto::Heartbeat firmware_heartbeat_{};
   std::uint64_t firmware_heartbeats_ = 0;

@@ -392,6 +392,21 @@
                [] { LoopTiming m{}; m.jitter_mean_us = std::uint16_t{1013U}; m.compute_mean_us = std::uint16_t{270U}; m.jitter_max_us = std::uint16_t{39463U}; m.compute_max_us = std::uint16_t{13120U}; return m; }(),
                {0xA6, 0x5E, 0xBF, 0x43, 0x27, 0x9A, 0x40, 0x33},
                [] { LoopTiming m{}; m.jitter_mean_us = std::uint16_t{1013U}; m.compute_mean_us = std::uint16_t{270U}; m.jitter_max_us = std::uint16_t{39463U}; m.compute_max_us = std::uint16_t{13120U}; return m; }());
+  // ThrusterLag min: 405#0705000000000000
+  check_golden("ThrusterLag", 0x405, 5,
+               [] { ThrusterLag m{}; m.heave_tau_ms = 0.0; m.horizontal_tau_ms = 0.0; m.heave_source = std::uint8_t{0U}; m.horizontal_source = std::uint8_t{0U}; m.heave_confidence = 0.0; m.horizontal_confidence = 0.0; m.telemetry_refused = std::uint8_t{0U}; return m; }(),
+               {0x07, 0x05, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00},
+               [] { ThrusterLag m{}; m.heave_tau_ms = 0.0; m.horizontal_tau_ms = 0.0; m.heave_source = std::uint8_t{0U}; m.horizontal_source = std::uint8_t{0U}; m.heave_confidence = 0.0; m.horizontal_confidence = 0.0; m.telemetry_refused = std::uint8_t{0U}; return m; }());
+  // ThrusterLag max: 405#22FAFFFFBFFEFFFF
+  check_golden("ThrusterLag", 0x405, 10,
+               [] { ThrusterLag m{}; m.heave_tau_ms = 819.1; m.horizontal_tau_ms = 819.1; m.heave_source = std::uint8_t{2U}; m.horizontal_source = std::uint8_t{2U}; m.heave_confidence = 1.27; m.horizontal_confidence = 1.27; m.telemetry_refused = std::uint8_t{255U}; return m; }(),
+               {0x22, 0xFA, 0xFF, 0xFF, 0xBF, 0xFE, 0xFF, 0xFF},
+               [] { ThrusterLag m{}; m.heave_tau_ms = 819.1; m.horizontal_tau_ms = 819.1; m.heave_source = std::uint8_t{2U}; m.horizontal_source = std::uint8_t{2U}; m.heave_confidence = 1.27; m.horizontal_confidence = 1.27; m.telemetry_refused = std::uint8_t{255U}; return m; }());
+  // ThrusterLag mixed: 405#A54F6EFA7F20C37A
+  check_golden("ThrusterLag", 0x405, 15,
+               [] { ThrusterLag m{}; m.heave_tau_ms = 176.4; m.horizontal_tau_ms = 818.9000000000001; m.heave_source = std::uint8_t{1U}; m.horizontal_source = std::uint8_t{0U}; m.heave_confidence = 0.72; m.horizontal_confidence = 0.97; m.telemetry_refused = std::uint8_t{122U}; return m; }(),
+               {0xA5, 0x4F, 0x6E, 0xFA, 0x7F, 0x20, 0xC3, 0x7A},
+               [] { ThrusterLag m{}; m.heave_tau_ms = 176.4; m.horizontal_tau_ms = 818.9000000000001; m.heave_source = std::uint8_t{1U}; m.horizontal_source = std::uint8_t{0U}; m.heave_confidence = 0.72; m.horizontal_confidence = 0.97; m.telemetry_refused = std::uint8_t{122U}; return m; }());
   // HeartbeatFirmware min: 700#3E00000000000000
   check_golden("HeartbeatFirmware", 0x700, 0,
                [] { Heartbeat m{}; m.node_id = 0; m.state = static_cast<NodeState>(0); m.uptime_s = std::uint32_t{0U}; m.health = static_cast<Health>(0); m.rx_error_count = std::uint8_t{0U}; m.tx_error_count = std::uint8_t{0U}; return m; }(),

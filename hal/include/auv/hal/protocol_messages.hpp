@@ -38,7 +38,8 @@ enum class MessageKind : std::uint8_t {
   kControllerError = 14,
   kControllerFaults = 15,
   kLoopTiming = 16,
-  kHeartbeat = 17,
+  kThrusterLag = 17,
+  kHeartbeat = 18,
   kCount,
 };
 
@@ -344,6 +345,26 @@ struct LoopTiming {
   friend constexpr bool operator==(const LoopTiming&, const LoopTiming&) = default;
 };
 
+/// ThrusterLag (0x405): thruster lag in use per group (ThrusterModel: identified or the prior), 1
+/// Hz
+struct ThrusterLag {
+  /// heave_tau (ms): time constant in use for the heave thrusters
+  double heave_tau_ms = 0.0;
+  /// horizontal_tau (ms): time constant in use for the horizontal thrusters
+  double horizontal_tau_ms = 0.0;
+  /// heave_source: 0 prior, 1 identified from telemetry, 2 from the acceleration
+  std::uint8_t heave_source = 0;
+  /// horizontal_source: 0 prior, 1 identified from telemetry, 2 from the acceleration
+  std::uint8_t horizontal_source = 0;
+  /// heave_confidence: 0 nothing known .. 1 one grid point with enough samples
+  double heave_confidence = 0.0;
+  /// horizontal_confidence: 0 nothing known .. 1 one grid point with enough samples
+  double horizontal_confidence = 0.0;
+  /// telemetry_refused: ESC telemetry refused since start (any reason), saturated
+  std::uint8_t telemetry_refused = 0;
+  friend constexpr bool operator==(const ThrusterLag&, const ThrusterLag&) = default;
+};
+
 /// Heartbeat, one CAN ID per node_id (0: 0x700, 1: 0x701, 2: 0x702, 3: 0x703, 4: 0x704, 5: 0x705,
 /// 6: 0x706).
 struct Heartbeat {
@@ -363,10 +384,11 @@ struct Heartbeat {
   friend constexpr bool operator==(const Heartbeat&, const Heartbeat&) = default;
 };
 
-using AnyMessage = std::variant<std::monostate, Sync, TimeSync, SyncAuth, Command, CommandReply,
-                                ThrusterSetpoints, Ahrs, AhrsMotion, PressureDepth, DvlVelocity,
-                                PositionFix, ThrusterTelemetry, ControllerStatus, ControllerSigma,
-                                ControllerError, ControllerFaults, LoopTiming, Heartbeat>;
+using AnyMessage =
+    std::variant<std::monostate, Sync, TimeSync, SyncAuth, Command, CommandReply, ThrusterSetpoints,
+                 Ahrs, AhrsMotion, PressureDepth, DvlVelocity, PositionFix, ThrusterTelemetry,
+                 ControllerStatus, ControllerSigma, ControllerError, ControllerFaults, LoopTiming,
+                 ThrusterLag, Heartbeat>;
 
 // ---------------------------------------------------------------------------------------
 // Tables
@@ -526,6 +548,22 @@ inline constexpr std::array<SignalSpec, 4> kLoopTiming{{
     {"compute_max", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "us",
      "max step compute time since start, saturated"},
 }};
+inline constexpr std::array<SignalSpec, 7> kThrusterLag{{
+    {"heave_tau", 12, 13, false, 0.1, 0.0, 0.0, 819.1, "ms",
+     "time constant in use for the heave thrusters"},
+    {"horizontal_tau", 25, 13, false, 0.1, 0.0, 0.0, 819.1, "ms",
+     "time constant in use for the horizontal thrusters"},
+    {"heave_source", 38, 2, false, 1.0, 0.0, 0.0, 2.0, "",
+     "0 prior, 1 identified from telemetry, 2 from the acceleration"},
+    {"horizontal_source", 40, 2, false, 1.0, 0.0, 0.0, 2.0, "",
+     "0 prior, 1 identified from telemetry, 2 from the acceleration"},
+    {"heave_confidence", 42, 7, false, 0.01, 0.0, 0.0, 1.27, "",
+     "0 nothing known .. 1 one grid point with enough samples"},
+    {"horizontal_confidence", 49, 7, false, 0.01, 0.0, 0.0, 1.27, "",
+     "0 nothing known .. 1 one grid point with enough samples"},
+    {"telemetry_refused", 56, 8, false, 1.0, 0.0, 0.0, 255.0, "",
+     "ESC telemetry refused since start (any reason), saturated"},
+}};
 inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
     {"state", 12, 4, false, 1.0, 0.0, 0.0, 4.0, "",
      "0 booting, 1 operational, 2 degraded, 3 fault, 4 stopping"},
@@ -537,7 +575,7 @@ inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
 }  // namespace tables
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 33> kMessages{{
+inline constexpr std::array<MessageSpec, 34> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
     {"TimeSync", MessageKind::kTimeSync, 0x011, 0, 500, "Firmware", tables::kTimeSync,
@@ -589,6 +627,8 @@ inline constexpr std::array<MessageSpec, 33> kMessages{{
      tables::kControllerFaults, "fault counters"},
     {"LoopTiming", MessageKind::kLoopTiming, 0x404, 0, 1000, "Firmware", tables::kLoopTiming,
      "real-time loop wake-up jitter and compute time"},
+    {"ThrusterLag", MessageKind::kThrusterLag, 0x405, 0, 1000, "Firmware", tables::kThrusterLag,
+     "thruster lag in use per group (ThrusterModel: identified or the prior), 1 Hz"},
     {"HeartbeatFirmware", MessageKind::kHeartbeat, 0x700, 0, 1000, "Firmware", tables::kHeartbeat,
      "node 0"},
     {"HeartbeatSimulator", MessageKind::kHeartbeat, 0x701, 1, 1000, "Simulator", tables::kHeartbeat,
@@ -703,6 +743,8 @@ constexpr std::string_view to_string(MessageKind kind) {
       return "ControllerFaults";
     case MessageKind::kLoopTiming:
       return "LoopTiming";
+    case MessageKind::kThrusterLag:
+      return "ThrusterLag";
     case MessageKind::kHeartbeat:
       return "Heartbeat";
     case MessageKind::kCount:
@@ -1171,6 +1213,31 @@ struct MessageTraits<LoopTiming> {
   }
 };
 template <>
+struct MessageTraits<ThrusterLag> {
+  static constexpr MessageKind kKind = MessageKind::kThrusterLag;
+  static constexpr std::uint8_t instance(const ThrusterLag&) { return 0; }
+  static constexpr void to_values(const ThrusterLag& m, SignalValues& v) {
+    v[0] = m.heave_tau_ms;
+    v[1] = m.horizontal_tau_ms;
+    v[2] = static_cast<double>(m.heave_source);
+    v[3] = static_cast<double>(m.horizontal_source);
+    v[4] = m.heave_confidence;
+    v[5] = m.horizontal_confidence;
+    v[6] = static_cast<double>(m.telemetry_refused);
+  }
+  static constexpr ThrusterLag from_values(const SignalValues& v, std::uint8_t) {
+    ThrusterLag m{};
+    m.heave_tau_ms = v[0];
+    m.horizontal_tau_ms = v[1];
+    m.heave_source = detail::to_uint<std::uint8_t>(v[2]);
+    m.horizontal_source = detail::to_uint<std::uint8_t>(v[3]);
+    m.heave_confidence = v[4];
+    m.horizontal_confidence = v[5];
+    m.telemetry_refused = detail::to_uint<std::uint8_t>(v[6]);
+    return m;
+  }
+};
+template <>
 struct MessageTraits<Heartbeat> {
   static constexpr MessageKind kKind = MessageKind::kHeartbeat;
   static constexpr std::uint8_t instance(const Heartbeat& m) { return m.node_id; }
@@ -1230,6 +1297,8 @@ constexpr AnyMessage make_message(const MessageSpec& spec, const SignalValues& v
       return MessageTraits<ControllerFaults>::from_values(v, spec.instance);
     case MessageKind::kLoopTiming:
       return MessageTraits<LoopTiming>::from_values(v, spec.instance);
+    case MessageKind::kThrusterLag:
+      return MessageTraits<ThrusterLag>::from_values(v, spec.instance);
     case MessageKind::kHeartbeat:
       return MessageTraits<Heartbeat>::from_values(v, spec.instance);
     case MessageKind::kCount:
