@@ -21,8 +21,12 @@
 // best model (refined by a parabola in log tau); its plausible interval is the set of models whose
 // Gaussian log-likelihood ratio to the best, with a per-sample noise floor noise_n, is within
 // kLagPlausibleLogLik. The estimate is used once the group has min_samples effective samples and
-// an interval no wider than max_spread (upper / lower); before that, and when telemetry stops (the
-// scores forget), the prior time constant is used.
+// an interval no wider than max_spread (upper / lower). Without such a telemetry estimate (no
+// telemetry, or not yet), the same bank is scored from the measured acceleration
+// (observe_acceleration(): each model's mean force over a period fitted, in its changes and per
+// axis, to the filter's mean acceleration with the velocity change as a second regressor for the
+// drag; score 1 - R^2). Before either is usable, and when the scores have forgotten (telemetry
+// stopped), the prior time constant is used.
 //
 // Lead: setpoint = T_alloc + c (T_alloc - T0), clamped to each thruster's limit. The full lead
 // (mean thrust over the period = T_alloc) has c = w / (1 - w). Over-leading is the destructive
