@@ -22,6 +22,7 @@ enum class LoopEventKind : std::uint8_t {
   kTimeBaseRestart = 2,  ///< a new time base (kSyncReanchorCount consistent Syncs)
   kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
   kUncertainty = 4,      ///< horizontal 1-sigma (value, m) crossed the bound: policy acts
+  kThrusterLag = 5,      ///< a thruster group's lag source changed (prior, telemetry, acceleration)
 };
 
 /// Why the loop stopped (kStop).
@@ -50,6 +51,7 @@ enum class RejectCount : std::uint8_t {
   kFusionTooOldDepth,
   kFusionTooOldAhrs,
   kFusionRingFull,
+  kThrusterTelemetry,  ///< ESC telemetry refused (non-finite, absurd, inconsistent, late)
   kCount,
 };
 inline constexpr std::size_t kRejectCountKinds = static_cast<std::size_t>(RejectCount::kCount);
@@ -69,6 +71,15 @@ struct LoopEvent {
   UncertaintyPolicy policy = UncertaintyPolicy::kNone;    ///< kUncertainty
   double value = 0.0;                                     ///< kUncertainty: the 1-sigma, m
   std::array<std::uint32_t, kRejectCountKinds> counts{};  ///< kRejectSummary deltas
+  // kThrusterLag: the group (LagGroup), its source (0 prior, 1 telemetry, 2 acceleration), the
+  // time constant in use with the plausible interval, the confidence and the lead gain.
+  std::uint8_t lag_group = 0;
+  std::uint8_t lag_source = 0;
+  double lag_tau_ms = 0.0;
+  double lag_lower_ms = 0.0;
+  double lag_upper_ms = 0.0;
+  double lag_confidence = 0.0;
+  double lag_lead_gain = 0.0;
 };
 
 /// Events waiting for the logger; a full ring drops the newest (counted by the ring).
