@@ -126,7 +126,8 @@ struct CanRunResult {
   /// navigation health, uncertainty policy); empty over SocketCAN (auv-fw prints them).
   std::string firmware_report;
   /// One-process run: the firmware's own summary lines (its fusion horizon and the samples it
-  /// dropped for age, the thruster lag in use) and WARNING lines; empty over SocketCAN (auv-fw prints its own).
+  /// dropped for age, the thruster lag in use) and WARNING lines; empty over SocketCAN (auv-fw
+  /// prints its own).
   std::string firmware_lines;
   std::string firmware_warnings;
 };
