@@ -474,6 +474,8 @@ bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& 
   c.controller.dt_s = c.loop.period_ms * 1e-3;
   c.sensors.model = c.controller.model;
   c.sensors.period_s = c.loop.period_ms * 1e-3;
+  // The DVL's ping: its samples are window means (NavFilterConfig::dvl_window_ms).
+  c.sensors.nav.dvl_window_ms = c.time.stamp[static_cast<std::size_t>(SensorId::kDvl)].window_ms;
   // The fusion horizon: "auto" resolved, checked against the sensors' ages and the rings.
   if (const std::string bad = resolve_fusion_horizon(c.time, c.loop.period_ms, c.sensors);
       !bad.empty()) {

@@ -62,13 +62,14 @@ double auto_fusion_delay_ms(const TimeConfig& t, double period_ms) {
   return oldest_sensor(t).age_ms + kAutoHorizonMarginPeriods * period_ms;
 }
 
-double max_fusion_delay_ms(double imu_max_rate_hz, double period_ms) {
+double max_fusion_delay_ms(double imu_max_rate_hz, double period_ms, double before_horizon_ms) {
   const double ring_ms = (static_cast<double>(kNavRingCapacity) - 4.0) / imu_max_rate_hz * 1e3;
-  return std::min(ring_ms - period_ms, kMaxFusionDelayMs);
+  return std::min(ring_ms - period_ms - before_horizon_ms, kMaxFusionDelayMs);
 }
 
-double max_imu_rate_hz(double fusion_delay_ms, double period_ms) {
-  return (static_cast<double>(kNavRingCapacity) - 4.0) / ((fusion_delay_ms + period_ms) * 1e-3);
+double max_imu_rate_hz(double fusion_delay_ms, double period_ms, double before_horizon_ms) {
+  return (static_cast<double>(kNavRingCapacity) - 4.0) /
+         ((fusion_delay_ms + period_ms + before_horizon_ms) * 1e-3);
 }
 
 std::string resolve_fusion_horizon(const TimeConfig& time, double period_ms,
@@ -82,17 +83,20 @@ std::string resolve_fusion_horizon(const TimeConfig& time, double period_ms,
   }
   const double delay_ms = nav.fusion_delay_ms;
   const double rate_hz = nav.imu_max_rate_hz;
+  // The IMU ring also keeps half the DVL's window before the horizon (its samples are window
+  // means, NavFilterConfig::dvl_window_ms).
+  const double before_ms = 0.5 * time.stamp[static_cast<std::size_t>(SensorId::kDvl)].window_ms;
   const std::string ring = "the filter's " + std::to_string(kNavRingCapacity) + "-sample rings";
 
   // The rings (and the horizon's own bound).
   const double period_s = period_ms * 1e-3;
   const auto capacity = static_cast<double>(kNavRingCapacity);
-  if (nav_ring_samples(0.0, rate_hz, period_s) > capacity) {
+  if (nav_ring_samples(before_ms, rate_hz, period_s) > capacity) {
     return "navigation.imu_max_rate_hz = " + format_number(rate_hz) + " is more than " + ring +
            " hold even without a fusion horizon at the " + format_number(period_ms) +
-           " ms period (at most " + floor_text(max_imu_rate_hz(0.0, period_ms)) + " Hz)";
+           " ms period (at most " + floor_text(max_imu_rate_hz(0.0, period_ms, before_ms)) + " Hz)";
   }
-  const double delay_max_ms = max_fusion_delay_ms(rate_hz, period_ms);
+  const double delay_max_ms = max_fusion_delay_ms(rate_hz, period_ms, before_ms);
   if (delay_ms > delay_max_ms) {
     const bool ring_limited = delay_max_ms < kMaxFusionDelayMs;
     const std::string limit =
@@ -108,8 +112,8 @@ std::string resolve_fusion_horizon(const TimeConfig& time, double period_ms,
           age_terms(oldest.sensor, oldest_stamp) + " + " + periods_text(period_ms) +
           ": too long, " + limit + "; lower time." + oldest_name + ".max_latency_ms or window_ms";
       if (ring_limited) {
-        m += ", or imu_max_rate_hz to at most " + floor_text(max_imu_rate_hz(delay_ms, period_ms)) +
-             " Hz";
+        m += ", or imu_max_rate_hz to at most " +
+             floor_text(max_imu_rate_hz(delay_ms, period_ms, before_ms)) + " Hz";
       }
       return m;
     }
@@ -117,8 +121,9 @@ std::string resolve_fusion_horizon(const TimeConfig& time, double period_ms,
                     " is too long: " + limit +
                     " (set fusion_delay_ms <= " + floor_text(delay_max_ms) + " ms";
     if (ring_limited) {
-      m += ", or imu_max_rate_hz <= " + floor_text(max_imu_rate_hz(delay_ms, period_ms)) +
-           " Hz at this horizon";
+      m +=
+          ", or imu_max_rate_hz <= " + floor_text(max_imu_rate_hz(delay_ms, period_ms, before_ms)) +
+          " Hz at this horizon";
     }
     return m + ")";
   }

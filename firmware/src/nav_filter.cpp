@@ -99,7 +99,12 @@ std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
   // Every ring holds the fusion window plus one period at the highest rate (nav_ring_samples).
   // The rate is the limit when it would not fit even without a horizon, else the horizon is.
   constexpr auto kRing = static_cast<double>(kNavRingCapacity);
-  if (nav_ring_samples(c.fusion_delay_ms, c.imu_max_rate_hz, period_s) > kRing) {
+  if (!non_negative(c.dvl_window_ms) || c.dvl_window_ms > 1000.0) {
+    return "dvl_window_ms";
+  }
+  // The IMU ring also keeps half the DVL's window before the horizon (dvl_window_offset).
+  if (nav_ring_samples(c.fusion_delay_ms + 0.5 * c.dvl_window_ms, c.imu_max_rate_hz, period_s) >
+      kRing) {
     return nav_ring_samples(0.0, c.imu_max_rate_hz, period_s) > kRing ? "imu_max_rate_hz"
                                                                       : "fusion_delay_ms";
   }
@@ -547,6 +552,36 @@ void NavFilter::advance_blend(TimeNs now_ns) {
   }
 }
 
+Eigen::Vector3d NavFilter::dvl_window_offset(TimeNs t_ns) const {
+  const double window_s = cfg_.dvl_window_ms * 1e-3;
+  if (!(window_s > 0.0)) {
+    return Eigen::Vector3d::Zero();
+  }
+  constexpr int kDvlWindowSteps = 5;
+  const double dt = 0.5 * window_s / kDvlWindowSteps;
+  const Eigen::Vector3d v0 = s_.segment<3>(kNavU);
+  const auto vdot = [&](const Eigen::Vector3d& v, TimeNs t) {
+    const Input u = input_at(t);
+    const double r = u.r_rad_s - s_(kNavBr);
+    const Eigen::Vector3d acc =
+        u.accel_fresh ? Eigen::Vector3d(u.accel - s_.segment<3>(kNavBax)) : Eigen::Vector3d::Zero();
+    return Eigen::Vector3d(acc.x() + r * v.y(), acc.y() - r * v.x(), acc.z());
+  };
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const double dir : {-1.0, 1.0}) {
+    Eigen::Vector3d v = v0;
+    Eigen::Vector3d prev = Eigen::Vector3d::Zero();
+    for (int j = 0; j < kDvlWindowSteps; ++j) {
+      const TimeNs t_mid = t_ns + static_cast<TimeNs>(std::llround(dir * (j + 0.5) * dt * 1e9));
+      v += dir * dt * vdot(v, t_mid);
+      const Eigen::Vector3d d = v - v0;
+      sum += 0.5 * (prev + d) * dt;
+      prev = d;
+    }
+  }
+  return sum / window_s;
+}
+
 void NavFilter::fuse(NavAid aid, const Meas& m) {
   const std::size_t a = idx(aid);
   bool accepted = false;
@@ -554,7 +589,7 @@ void NavFilter::fuse(NavAid aid, const Meas& m) {
     case NavAid::kDvl: {
       Eigen::Matrix<double, 3, kNavStates> h = Eigen::Matrix<double, 3, kNavStates>::Zero();
       h(0, kNavU) = h(1, kNavV) = h(2, kNavW) = 1.0;
-      const Eigen::Vector3d y = m.z - s_.segment<3>(kNavU);
+      const Eigen::Vector3d y = m.z - (s_.segment<3>(kNavU) + dvl_window_offset(m.t_ns));
       const double var = cfg_.dvl_noise_m_s * cfg_.dvl_noise_m_s;
       // The DVL is the only velocity aid (and without a fix the only horizontal one): a sample
       // above the gate, e.g. a ping-averaged velocity during a thrust transient, is fused
@@ -784,7 +819,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     }
     predict_horizon_to(target);
   }
-  trim_imu(t_h_ns_);
+  trim_imu(t_h_ns_ - ms_to_ns(0.5 * cfg_.dvl_window_ms));  // the DVL window's first half
 
   // Output predictor: the horizon state carried to now through the newer inputs.
   // The mean d xi2/dt over the period ending now comes from the same propagation (no fusion

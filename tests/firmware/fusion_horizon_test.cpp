@@ -83,15 +83,19 @@ TEST(FusionHorizon, AutoFollowsTheOldestSensor) {
 }
 
 // The user raised fusion_delay_ms to 300 ms and was refused naming imu_max_rate_hz:
-// the rings now hold it (and up to 1210 ms at 200 Hz, Ts = 50 ms).
+// the rings now hold it (and up to 1160 ms at 200 Hz, Ts = 50 ms: 1210 ms less the half of the
+// DVL's 100 ms ping the IMU ring keeps before the horizon).
 TEST(FusionHorizon, AConfiguredLongHorizonLoads) {
   const FirmwareConfig cfg =
       loaded(set(with_latency(300.0, 300.0), "navigation", "fusion_delay_ms", "350.0"));
   EXPECT_FALSE(cfg.sensors.nav.fusion_delay_auto);
   EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 350.0);
-  EXPECT_DOUBLE_EQ(loaded(set(default_text(), "navigation", "fusion_delay_ms", "1210.0"))
+  EXPECT_DOUBLE_EQ(loaded(set(default_text(), "navigation", "fusion_delay_ms", "1160.0"))
                        .sensors.nav.fusion_delay_ms,
-                   1210.0);
+                   1160.0);
+  EXPECT_NE(error_for(set(default_text(), "navigation", "fusion_delay_ms", "1161.0"))
+                .find("fusion_delay_ms = 1161 is too long"),
+            std::string::npos);
 }
 
 // Refusal: a configured horizon shorter than a sensor's worst age, the DVL (150 ms
@@ -134,8 +138,8 @@ TEST(FusionHorizon, AutoHorizonBeyondTheRingsNamesTheSensor) {
             "config: navigation.fusion_delay_ms = \"auto\" gives 1600 ms, the dvl's worst age on "
             "arrival 1550 ms (time.dvl max_latency_ms 1500 + window_ms 100 / 2) + one 50 ms "
             "period: too long, the filter's 256-sample rings at imu_max_rate_hz = 200 with the "
-            "50 ms period hold at most 1210 ms; lower time.dvl.max_latency_ms or window_ms, or "
-            "imu_max_rate_hz to at most 152.7 Hz");
+            "50 ms period hold at most 1160 ms; lower time.dvl.max_latency_ms or window_ms, or "
+            "imu_max_rate_hz to at most 148.2 Hz");
 }
 
 // Refusal: a configured horizon beyond the rings names fusion_delay_ms, not imu_max_rate_hz
@@ -143,8 +147,8 @@ TEST(FusionHorizon, AutoHorizonBeyondTheRingsNamesTheSensor) {
 TEST(FusionHorizon, ConfiguredHorizonBeyondTheRingsNamesTheHorizon) {
   EXPECT_EQ(error_for(set(default_text(), "navigation", "fusion_delay_ms", "1500.0")),
             "config: navigation.fusion_delay_ms = 1500 is too long: the filter's 256-sample "
-            "rings at imu_max_rate_hz = 200 with the 50 ms period hold at most 1210 ms (set "
-            "fusion_delay_ms <= 1210 ms, or imu_max_rate_hz <= 162.5 Hz at this horizon)");
+            "rings at imu_max_rate_hz = 200 with the 50 ms period hold at most 1160 ms (set "
+            "fusion_delay_ms <= 1160 ms, or imu_max_rate_hz <= 157.5 Hz at this horizon)");
 }
 
 // Refusal: a rate the rings cannot hold even without a horizon names imu_max_rate_hz.
@@ -153,21 +157,21 @@ TEST(FusionHorizon, RateBeyondTheRingsNamesTheRate) {
   text = set(text, "loop", "period_ms", "200.0");
   EXPECT_EQ(error_for(text),
             "config: navigation.imu_max_rate_hz = 2000 is more than the filter's 256-sample "
-            "rings hold even without a fusion horizon at the 200 ms period (at most 1260 Hz)");
+            "rings hold even without a fusion horizon at the 200 ms period (at most 1008 Hz)");
   // At Ts = 50 ms the same rate fits without a horizon: the horizon is named, with the rate.
   const std::string fast =
       error_for(set(default_text(), "navigation", "imu_max_rate_hz", "2000.0"));
   EXPECT_EQ(fast.rfind("config: navigation.fusion_delay_ms = \"auto\" gives 160 ms", 0), 0U)
       << fast;
-  EXPECT_NE(fast.find("imu_max_rate_hz to at most 1200 Hz"), std::string::npos) << fast;
+  EXPECT_NE(fast.find("imu_max_rate_hz to at most 969.2 Hz"), std::string::npos) << fast;
 }
 
 // Refusal: a sensor timeout shorter than the sensor's worst age (the front end would refuse
 // every sample as too old before the filter saw it).
 TEST(FusionHorizon, TimeoutShorterThanTheAgeIsRefused) {
-  EXPECT_EQ(error_for(with_latency(1100.0, 60.0)),
+  EXPECT_EQ(error_for(with_latency(1050.0, 60.0)),
             "config: sensors.dvl_timeout_ms = 1000 is shorter than the dvl's worst age on "
-            "arrival, 1150 ms (time.dvl max_latency_ms 1100 + window_ms 100 / 2): every sample "
+            "arrival, 1100 ms (time.dvl max_latency_ms 1050 + window_ms 100 / 2): every sample "
             "would be refused as too old");
 }
 

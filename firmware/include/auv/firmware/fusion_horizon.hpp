@@ -44,8 +44,10 @@ double auto_fusion_delay_ms(const TimeConfig& t, double period_ms);
 
 /// The longest fusion_delay_ms the rings hold at this rate and period (<= 0: none fits), and the
 /// highest imu_max_rate_hz they hold at this horizon (nav_ring_samples, kNavRingCapacity).
-double max_fusion_delay_ms(double imu_max_rate_hz, double period_ms);
-double max_imu_rate_hz(double fusion_delay_ms, double period_ms);
+/// before_horizon_ms: what the IMU ring keeps before the horizon besides (half the DVL's window).
+double max_fusion_delay_ms(double imu_max_rate_hz, double period_ms,
+                           double before_horizon_ms = 0.0);
+double max_imu_rate_hz(double fusion_delay_ms, double period_ms, double before_horizon_ms = 0.0);
 
 /// Loader step: resolves sensors.nav.fusion_delay_ms when fusion_delay_auto, then checks, in
 /// order, that the horizon fits the rings (naming imu_max_rate_hz only when no horizon would

@@ -134,6 +134,11 @@ struct NavFilterConfig {
 
   // Measurement noise, 1 sigma (include the wire's quantisation).
   double dvl_noise_m_s = 0.0032;
+  /// The DVL's averaging window (its ping), ms, set by the loader from [time.dvl] window_ms: a
+  /// sample stamped at t is the MEAN body velocity over [t - w/2, t + w/2], and the filter
+  /// predicts it as such (v(t) plus the mean change over the window from the buffered AHRS
+  /// inputs), not as the point velocity at t. 0: a point sample. [0, 1000].
+  double dvl_window_ms = 0.0;
   double position_noise_m = 0.021;
   double depth_noise_m = 0.005;
   double heading_noise_rad = 0.003;
@@ -282,6 +287,10 @@ class NavFilter {
   void propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u, double dt_s) const;
   void predict_horizon_to(TimeNs t_ns);
   void fuse(NavAid aid, const Meas& m);
+  /// The mean of v(t + tau) - v(t) over tau in [-w/2, w/2] (w = dvl_window_ms) from the state at
+  /// t = t_ns and the buffered inputs: what a window-averaged DVL sample differs from the point
+  /// velocity by (the Coriolis term taken at v(t); trapezoids on kDvlWindowSteps per half).
+  Eigen::Vector3d dvl_window_offset(TimeNs t_ns) const;
   template <int N>
   /// soft: above the gate the measurement is still fused, with its innovation covariance
   /// scaled by NIS / gate (the update shrinks as the innovation grows: a gross outlier moves
