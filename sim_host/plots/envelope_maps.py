@@ -12,11 +12,13 @@ Definitions (used by the page and by tests/sim/check_make_results.py):
 - a run PASSES when the firmware tracked (tracking_steps > 0), did not enter the failsafe, and
   its RMS is <= PASS_RMS_M (5 cm) and its ratio <= PASS_RATIO (2x): issue 17's "done when";
 - otherwise it fails as "no track" (never tracked: nothing measured), "failsafe" (entered it),
-  or "fail" (tracked, over a bound);
+  "policy" (the navigation uncertainty policy acted, policy_triggers > 0: the configured
+  response to a navigation loss, e.g. a long DVL dropout; its RMS scores the hold), or "fail"
+  (tracked, over a bound);
 - a CELL is one point of the swept keys other than the noise seed (SEED) and one law: it passes
   when every seed passes; it is "no track" when no seed tracked, "failsafe" when a seed entered
-  the failsafe, else "fail"; its scores are the worst (largest) over its seeds (NaN counts as
-  worst). The maps show the cells (hatched: no track; F: failsafe; white box: pass).
+  the failsafe, "policy" when a seed's policy acted, else "fail"; its scores are the worst (largest) over its seeds (NaN counts as
+  worst). The maps show the cells (hatched: no track; F: failsafe; P: policy; white box: pass).
 The PNGs carry no software/date metadata, so equal tables give byte-identical files.
 """
 import csv
@@ -33,7 +35,7 @@ DVL_RATE = "node.dvl.rate_hz"
 LATENCY = "node.dvl.latency_ms"
 FIX = "node.position.rate_hz"
 SEED = "node.noise.seed"
-FIX_ON, FIX_OFF = 3.0, 0.01
+FIX_ON, FIX_OFF = 3.0, 0.0
 CAN_COLUMNS = ("tracking_steps", "position_rms_m", "direct_position_rms_m", "ratio", "failsafe")
 
 
@@ -61,6 +63,8 @@ def status(row):
         return "no track"
     if row["failsafe"] != "0":
         return "failsafe"
+    if int(row.get("policy_triggers", "0") or "0") > 0:
+        return "policy"
     rms, ratio = num(row, "position_rms_m"), num(row, "ratio")
     if rms is not None and ratio is not None and rms <= PASS_RMS_M and ratio <= PASS_RATIO:
         return "pass"
@@ -86,6 +90,8 @@ class Cell:
             self.status = "no track"
         elif "failsafe" in sts:
             self.status = "failsafe"
+        elif "policy" in sts:
+            self.status = "policy"
         else:
             self.status = "fail"
         tracked = [r for r, s in zip(self.runs, sts) if s != "no track"]
@@ -101,6 +107,8 @@ class Cell:
         t = f"{fmt(self.rms)} m {fmt(self.ratio, 2)}x"
         if self.status == "failsafe":
             t += " F"
+        elif self.status == "policy":
+            t += " P"
         if self.seeds > 1 and self.status != "pass":
             t += f" ({self.passes}/{self.seeds})"
         return f"**{t}**" if self.status == "pass" else t
@@ -175,7 +183,7 @@ def summary(keys, rows, laws):
         mine = {k: c for k, c in cs.items() if k[0] == law}
         counts = {"cells": len(mine), "runs": sum(c.seeds for c in mine.values()),
                   "runs_pass": sum(c.passes for c in mine.values()),
-                  "pass": 0, "fail": 0, "no track": 0, "failsafe": 0}
+                  "pass": 0, "fail": 0, "no track": 0, "failsafe": 0, "policy": 0}
         failing = {}
         for (_, tau, rate, lat, fix), c in mine.items():
             counts[c.status] += 1
@@ -194,7 +202,8 @@ def summary_text(keys, rows, laws, labels):
                    f"every seed ({s['runs_pass']} of {s['runs']} runs pass: <= "
                    f"{PASS_RMS_M * 100:g} cm and <= {PASS_RATIO:g}x the direct loop); of the "
                    f"other cells {s['fail']} are over a bound, {s['failsafe']} entered the "
-                   f"failsafe, {s['no track']} never tracked.")
+                   f"failsafe, {s['policy']} were held by the uncertainty policy, "
+                   f"{s['no track']} never tracked.")
         for (fix, lat), fails in s["failing"].items():
             kinds = {}
             for tau, rate, st in fails:
@@ -255,6 +264,8 @@ def draw_maps(rows, metric, fix, path, laws, labels, title):
                          f"{shown:.0f}" if shown >= 100.0 else f"{shown:.2g}")
                 if s == "failsafe":
                     label += " F"
+                elif s == "policy":
+                    label += " P"
                 shade = float(np.clip(norm(v), 0.0, 1.0)) if np.isfinite(v) else 0.0
                 ax.text(ix, iy, label, ha="center", va="center",
                         fontsize=6 if len(label) <= 4 else 5,
@@ -274,7 +285,7 @@ def draw_maps(rows, metric, fix, path, laws, labels, title):
                 else "worst-seed position RMS (m; cells in cm), log")
         fig.colorbar(image, ax=[a for row in axes for a in row], shrink=0.85, label=what)
     fig.suptitle(title + f"; fix {fix_text(fix)}; white box: every seed passes (<= 5 cm and "
-                 "<= 2x); hatched: never tracked; F: failsafe", fontsize=8)
+                 "<= 2x); hatched: never tracked; F: failsafe; P: policy", fontsize=8)
     fig.savefig(path, dpi=DPI, metadata={"Software": None})
     plt.close(fig)
 

@@ -272,7 +272,8 @@ std::vector<std::string> can_csv_rows(const SweepSpec& spec, const SweepCase& c,
            csv_num(m.position_max_m) + "," + csv_num(m.estimate_position_rms_m) + "," +
            csv_num(m.nees_in_95_share) + "," + (m.failsafe ? "1" : "0") + "," +
            csv_field(m.failsafe_cause) + "," + std::to_string(m.refusals) + "," +
-           std::to_string(m.late_drops) + "," + std::to_string(m.missed_steps);
+           std::to_string(m.late_drops) + "," + std::to_string(m.missed_steps) + "," +
+           std::to_string(m.policy_triggers) + "," + csv_num(m.policy_first_s);
     rows.push_back(row);
   }
   return rows;
@@ -828,7 +829,8 @@ std::string sweep_csv_header(const SweepSpec& spec) {
     return h +
            ",controller,tracking_steps,firmware_start_s,position_rms_m,position_rms_scripted_m,"
            "direct_position_rms_m,ratio,position_max_m,estimate_position_rms_m,"
-           "estimate_nees_in_95_share,failsafe,failsafe_cause,refusals,late_drops,missed_steps";
+           "estimate_nees_in_95_share,failsafe,failsafe_cause,refusals,late_drops,missed_steps,"
+           "policy_triggers,policy_first_s";
   }
   return h +
          ",controller,diverged,position_rms_after_transient_m,position_rms_after_disturbance_m,"

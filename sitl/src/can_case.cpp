@@ -183,6 +183,8 @@ sim::CanCaseMetrics case_metrics(const CanEvaluation& e) {
   m.refusals = e.firmware.commands_rejected;
   m.late_drops = e.firmware.late_drops;
   m.missed_steps = e.run.missed_steps;
+  m.policy_triggers = e.firmware.policy_triggers;
+  m.policy_first_s = e.firmware.policy_first_s >= 0.0 ? e.firmware.policy_first_s : nan;
   return m;
 }
 

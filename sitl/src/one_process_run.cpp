@@ -131,6 +131,8 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   result.free_running_samples = sim.counters().free_running_samples;
   if (outcome != nullptr) {
     outcome->failsafe_entries = loop.modes().counters().failsafe_entries;
+    outcome->policy_triggers = loop.core().counters().uncertainty_triggers;
+    outcome->policy_first_s = loop.core().counters().uncertainty_first_s;
     outcome->commands_rejected = loop.modes().counters().commands_rejected;
     const firmware::NavCounters& nav = loop.front_end().nav_filter().counters();
     for (std::size_t i = 0; i < firmware::kNavAidCount; ++i) {

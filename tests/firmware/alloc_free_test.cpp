@@ -129,7 +129,7 @@ TEST(FirmwareAllocFree, ThrusterLagIdentificationAllocatesNothing) {
 // predictor) and the thruster lag model run every tick, and still nothing is allocated.
 TEST(FirmwareAllocFree, NavigationFilterTicksAllocateNothing) {
   LoopBench b(shipped_config());
-  ASSERT_TRUE(arm_and_start(b, 6));
+  ASSERT_TRUE(arm_and_start(b, 12));  // the shipped 400 ms horizon: initialised after ~8 steps
   ASSERT_TRUE(b.loop().front_end().nav_filter().initialised());
   const auto fused_before = b.loop().front_end().nav_filter().counters().fused[0];
   const TickRun r = run_ticks(b);

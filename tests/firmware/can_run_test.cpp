@@ -372,48 +372,52 @@ std::string file_with(const std::string& path, const std::string& from, const st
   return s;
 }
 
-// A node DVL 300 ms late with the firmware config left as shipped (it declares 60 ms): the
-// summary names the mismatch, counts the DVL samples the filter dropped for age and says so in a
-// WARNING naming the sensor, the count and the horizon. Declared in the firmware config, the
-// "auto" horizon follows (400 ms) and nothing is dropped or warned about.
+// A node DVL 450 ms late with the firmware config left as shipped (it declares at most 300 ms):
+// the summary names the mismatch, counts the DVL samples the filter dropped for age and says so
+// in a WARNING naming the sensor, the count and the horizon. Declared in the firmware config, the
+// "auto" horizon follows (550 ms) and nothing is dropped or warned about.
 TEST(CanRun, SamplesDroppedForAgeAreWarnedAbout) {
   const fs::path out = temp_dir("fusion_age");
   const std::string node_text = file_with(kScenarios + "/../can_node/config/sensors_default.toml",
-                                          "latency_ms = 60.0 ", "latency_ms = 300.0 ");
+                                          "latency_ms = 60.0 ", "latency_ms = 450.0 ");
   const fs::path node = out / "node.toml";
   std::ofstream(node) << node_text;
   const std::string scen = kScenarios + "/spiral_disturbed_ts50.toml";
   const CliResult r = run_cli("can '" + scen + "' --set sim.duration_s=8 --node-config '" +
                               node.string() + "' --out '" + out.string() + "'");
   EXPECT_EQ(value_of(r.out, "nav_fusion_horizon"),
-            "160 ms (auto: dvl worst age 110 ms + one 50 ms period)")
+            "400 ms (auto: dvl worst age 350 ms + one 50 ms period)")
       << r.out;
   const std::string drops = value_of(r.out, "nav_dropped_too_old");
   ASSERT_EQ(drops.rfind("dvl ", 0), 0U) << r.out;
   const std::string dvl_count = drops.substr(4, drops.find(' ', 4) - 4);
   EXPECT_GT(std::stoi(dvl_count), 10) << drops;
   EXPECT_NE(drops.find(" position 0 depth 0 ahrs 0 ring_full 0"), std::string::npos) << drops;
-  EXPECT_NE(r.out.find("\nWARNING: the node config's dvl samples are 350 ms old on arrival, the "
-                       "firmware config declares at most 110 ms"),
+  EXPECT_NE(r.out.find("\nWARNING: the node config's dvl samples are 500 ms old on arrival, the "
+                       "firmware config declares at most 350 ms"),
             std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("\nWARNING: navigation dropped " + dvl_count +
-                       " dvl samples older than its 160 ms fusion horizon on arrival"),
+                       " dvl samples older than its 400 ms fusion horizon on arrival"),
             std::string::npos)
       << r.out;
 
   const fs::path fw = out / "fw.toml";
   std::ofstream(fw) << file_with(std::string(AUV_FW_CONFIG_DIR) + "/auv-fw.toml",
-                                 "max_latency_ms = 60.0 ", "max_latency_ms = 300.0 ");
+                                 "max_latency_ms = 300.0           # the worst DVL",
+                                 "max_latency_ms = 450.0           # the worst DVL");
   const CliResult ok =
       run_cli("can '" + scen + "' --set sim.duration_s=8 --node-config '" + node.string() +
               "' --fw-config '" + fw.string() + "' --out '" + out.string() + "'");
   EXPECT_EQ(ok.exit_code, 0) << ok.out;
   EXPECT_EQ(value_of(ok.out, "nav_fusion_horizon"),
-            "400 ms (auto: dvl worst age 350 ms + one 50 ms period)")
+            "550 ms (auto: dvl worst age 500 ms + one 50 ms period)")
       << ok.out;
   EXPECT_EQ(value_of(ok.out, "nav_dropped_too_old"), "dvl 0 position 0 depth 0 ahrs 0 ring_full 0");
-  EXPECT_EQ(ok.out.find("WARNING"), std::string::npos) << ok.out;
+  // (The 550 ms horizon initialises the filter after the scripted arm: the start is late, and
+  // that WARNING is right; none about the sensors' ages.)
+  EXPECT_EQ(ok.out.find("WARNING: navigation dropped"), std::string::npos) << ok.out;
+  EXPECT_EQ(ok.out.find("WARNING: the node config's"), std::string::npos) << ok.out;
   EXPECT_LT(std::stod(value_of(ok.out, "position_rms_m")), 0.05) << ok.out;
   fs::remove_all(out);
 }

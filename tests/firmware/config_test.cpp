@@ -65,7 +65,7 @@ TEST(FirmwareConfig, DefaultFileLoads) {
   EXPECT_FALSE(cfg.sensors.required[0]);
   EXPECT_TRUE(cfg.sensors.required[2]);
   EXPECT_TRUE(cfg.sensors.nav.fusion_delay_auto);
-  EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 160.0);  // "auto" (fusion_horizon_test.cpp)
+  EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 400.0);  // "auto" (fusion_horizon_test.cpp)
   EXPECT_DOUBLE_EQ(cfg.sensors.period_s, 0.05);
   EXPECT_DOUBLE_EQ(cfg.thruster_model.time_constant_s, 0.05);
   EXPECT_TRUE(cfg.thruster_model.lag_compensation);

@@ -16,7 +16,8 @@ namespace {
 using auv::firmware::FirmwareConfig;
 using auv::firmware::parse_config;
 
-std::string default_text() {
+/// The shipped auv-fw.toml.
+std::string shipped_text() {
   std::ifstream in(AUV_FW_DEFAULT_CONFIG);
   std::ostringstream os;
   os << in.rdbuf();
@@ -36,6 +37,13 @@ std::string set(std::string text, const std::string& table, const std::string& k
   const std::size_t end = text.find('\n', k + 1);
   text.replace(k + 1, end - k - 1, key + " = " + value);
   return text;
+}
+
+/// The shipped config with the DVL and the fix declared as the simulated sensors (60 ms latency;
+/// the shipped file declares the 300 ms worst case): the figures below are for a 160 ms horizon.
+std::string default_text() {
+  return set(set(shipped_text(), "time.dvl", "max_latency_ms", "60.0"), "time.position",
+             "max_latency_ms", "60.0");
 }
 
 /// The shipped config with the DVL's and the fix's max_latency_ms set.
@@ -59,9 +67,14 @@ FirmwareConfig loaded(const std::string& text) {
   return cfg;
 }
 
-// The shipped file says "auto": the DVL's 60 ms latency and 100 ms ping (worst age 110 ms) plus
-// one 50 ms period.
+// The shipped file says "auto" and declares a DVL up to 300 ms late with its 100 ms ping (worst
+// age 350 ms): 400 ms with the 50 ms period. With the simulated 60 ms declared: 110 + 50 ms.
 TEST(FusionHorizon, ShippedAutoFollowsTheDvl) {
+  const FirmwareConfig shipped = loaded(shipped_text());
+  EXPECT_TRUE(shipped.sensors.nav.fusion_delay_auto);
+  EXPECT_DOUBLE_EQ(shipped.sensors.nav.fusion_delay_ms, 400.0);
+  EXPECT_EQ(auv::firmware::describe_fusion_horizon(shipped.time, 50.0, shipped.sensors.nav),
+            "400 ms (auto: dvl worst age 350 ms + one 50 ms period)");
   const FirmwareConfig cfg = loaded(default_text());
   EXPECT_TRUE(cfg.sensors.nav.fusion_delay_auto);
   EXPECT_DOUBLE_EQ(cfg.sensors.nav.fusion_delay_ms, 160.0);

@@ -263,8 +263,8 @@ TEST(NavHorizon, RingsHoldTheAdmittedWorstCase) {
   EXPECT_LT(feed.max_pos_err, 0.01);
 }
 
-// Through the whole firmware loop: a DVL whose frames are 250 ms old on arrival with the shipped
-// 160 ms "auto" horizon (its config still says 60 ms). The drops reach auv-fw's refusal summary
+// Through the whole firmware loop: a DVL whose frames are 490 ms old on arrival with the shipped
+// 400 ms "auto" horizon (its config says at most 300 ms). The drops reach auv-fw's refusal summary
 // per sensor, the end-of-run summary counts them, and a WARNING names the sensor, the count and
 // the horizon. Nothing else is counted.
 TEST(FusionDrops, ReachTheRefusalSummaryAndAWarning) {
@@ -275,14 +275,14 @@ TEST(FusionDrops, ReachTheRefusalSummaryAndAWarning) {
     return static_cast<std::uint16_t>((t / 1'000'000) % proto::kSampleTimeModulo_ms);
   };
   std::uint64_t in_summaries = 0;
-  for (int k = 0; k < 100; ++k) {
+  for (int k = 0; k < 110; ++k) {
     const TimeNs now = b.now_ns();
     b.send(proto::Ahrs{true, stamp(now), 0.1, 0.0});
     b.send(proto::AhrsMotion{true, stamp(now), {0.0, 0.0, 0.0}});
     b.send(proto::PressureDepth{true, stamp(now), 1.0});
     b.send(proto::PositionFix{true, stamp(now), 0.0, 0.0});
-    if (now >= ns(0.3)) {
-      b.send(proto::DvlVelocity{true, stamp(now - ns(0.25)), 0.0, 0.0, 0.0});
+    if (now >= ns(0.5)) {
+      b.send(proto::DvlVelocity{true, stamp(now - ns(0.49)), 0.0, 0.0, 0.0});
     }
     b.send_heartbeat();
     ASSERT_TRUE(b.step());
@@ -313,7 +313,7 @@ TEST(FusionDrops, ReachTheRefusalSummaryAndAWarning) {
       << auv::firmware::fusion_summary_lines(b.loop());
   const std::string w = auv::firmware::fusion_warning_lines(b.loop());
   EXPECT_EQ(w.rfind("WARNING: navigation dropped " + std::to_string(dropped) +
-                        " dvl samples older than its 160 ms fusion horizon on arrival",
+                        " dvl samples older than its 400 ms fusion horizon on arrival",
                     0),
             0U)
       << w;

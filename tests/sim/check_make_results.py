@@ -407,12 +407,12 @@ CAN_HEADER = ("case,node.dvl.latency_ms,node.dvl.rate_hz,node.noise.seed,node.po
               "node.thrusters.time_constant_s,controller,tracking_steps,firmware_start_s,"
               "position_rms_m,position_rms_scripted_m,direct_position_rms_m,ratio,position_max_m,"
               "estimate_position_rms_m,estimate_nees_in_95_share,failsafe,failsafe_cause,"
-              "refusals,late_drops,missed_steps")
+              "refusals,late_drops,missed_steps,policy_triggers,policy_first_s")
 
 
 def can_row(case, seed, tau, tracking, rms, ratio, failsafe="0", law="gsta_tde"):
     return (f"{case},60.0,3.0,{seed},3.0,{tau},{law},{tracking},1,{rms},{rms},0.02,{ratio},"
-            f"{rms},0.005,0.9,{failsafe},{'sensor' if failsafe == '1' else ''},0,0,0")
+            f"{rms},0.005,0.9,{failsafe},{'sensor' if failsafe == '1' else ''},0,0,0,0,nan")
 
 
 def test_envelope_maps(work):

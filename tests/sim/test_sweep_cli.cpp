@@ -401,7 +401,7 @@ TEST(AuvSimSweep, CanRunnerJobListGivesTheSameTableAsTwoThreads) {
                            "\"\ncontrollers = [\"gsta_tde\"]\n[set]\n\"sim.duration_s\" = 8.0\n";
   const std::string spec = write_spec(dir, head +
                                                "[grid]\n\"node.dvl.rate_hz\" = [1.0, 5.0]\n"
-                                               "\"fw.navigation.fusion_delay_ms\" = [150.0]\n");
+                                               "\"fw.navigation.fusion_delay_ms\" = [400.0]\n");
   const fs::path jobs = dir / "jobs.txt";
   const fs::path out = dir / "out";
   Result r =

@@ -281,7 +281,7 @@ TEST(SweepSpec, CanRunnerSpecGivesOneInputPerLawWithNodeAndFwKeys) {
             "case,fw.navigation.fusion_delay_ms,node.dvl.rate_hz,controller,tracking_steps,"
             "firmware_start_s,position_rms_m,position_rms_scripted_m,direct_position_rms_m,ratio,"
             "position_max_m,estimate_position_rms_m,estimate_nees_in_95_share,failsafe,"
-            "failsafe_cause,refusals,late_drops,missed_steps");
+            "failsafe_cause,refusals,late_drops,missed_steps,policy_triggers,policy_first_s");
   // Without sitl's runner (sim_host alone) a CAN spec is refused, not run in the direct loop.
   EXPECT_NE(auv::sim::validate_sweep_cases(spec, std::nullopt, nullptr).find("no CAN runner"),
             std::string::npos);

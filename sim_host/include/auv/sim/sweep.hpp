@@ -74,6 +74,10 @@ struct CanCaseMetrics {
   std::uint64_t refusals = 0;    ///< commands the firmware refused
   std::uint64_t late_drops = 0;  ///< measurements the navigation filter dropped for age
   std::uint64_t missed_steps = 0;
+  /// The navigation uncertainty policy ([failsafe] uncertainty_policy): times it acted, and the
+  /// simulation time it first did (NaN: never). A held or slowed run's RMS scores the policy.
+  std::uint64_t policy_triggers = 0;
+  double policy_first_s = 0.0;
 };
 
 /// Runs CAN cases for the sweep; sitl/ implements it (it links the firmware) and the auv-sim

@@ -25,6 +25,8 @@ struct FirmwareOutcome {
   std::uint32_t commands_rejected = 0;  ///< ModeManager: refused commands (arm while unhealthy...)
   std::uint64_t late_drops = 0;         ///< NavCounters::rejected_late, every aid
   std::uint64_t gate_rejects = 0;       ///< NavCounters::rejected_gate, every aid
+  std::uint64_t policy_triggers = 0;    ///< CoreCounters::uncertainty_triggers
+  double policy_first_s = -1.0;         ///< CoreCounters::uncertainty_first_s (< 0: never)
 };
 
 /// "sensor", "topside_heartbeat+sensor", "" for no cause (FailsafeCause bits, in bit order).
