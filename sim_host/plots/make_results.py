@@ -319,8 +319,10 @@ def fw_config(args, base, period_s, tde_delay_s, kind, policy, thruster_tc_s=Non
     text = set_toml_key(text, "sensors", "velocity_policy", f'"{policy}"', base)
     lag = ""
     if thruster_tc_s is not None:
+        # A lag known to the firmware: set, and not identified online (a 0 means none).
         text = set_toml_key(text, "allocation", "thruster_time_constant_s", repr(thruster_tc_s),
                             base)
+        text = set_toml_key(text, "allocation", "lag_identification", "false", base)
         lag = f"_lag{thruster_tc_s * 1e3:g}ms"
     stem = os.path.splitext(os.path.basename(base))[0]
     name = f"{stem}_{kind}_{policy}_ts{period_s * 1e3:g}_h{tde_delay_s * 1e3:g}{lag}.toml"
@@ -437,7 +439,9 @@ def run_can_all(args, results):
         ts, h = m["sample_period_s"], m["tde_delay_s"]
         root = os.path.join(args.work, "can", name)
         for kind in CAN_CONTROLLERS:
-            fw = fw_config(args, base, ts, h, kind, "filter", ideal_tc_s)
+            # The ideal plant's 1 ms lag is below what the firmware's lag model admits ([25, 200]
+            # ms identified): modelled as none (0), negligible against Ts >= 50 ms.
+            fw = fw_config(args, base, ts, h, kind, "filter", 0.0)
             jobs.append(((name, kind, "ideal"), by_name[name], fw, NODE_IDEAL,
                          os.path.join(root, kind, "ideal")))
             for est in ESTIMATORS:
@@ -727,8 +731,9 @@ def can_section(can, results, rel_fig):
         "- *CAN + ideal sensors*: `sim_host/can_node/config/sensors_ideal.toml` (every sensor "
         "at 20 Hz and the AHRS at 200 Hz, no latency, no noise, "
         f"{ideal_tc_s * 1e3:g} ms thruster lag) with the navigation filter, and the firmware's "
-        f"modelled thruster time constant set to the same {ideal_tc_s * 1e3:g} ms (the shipped "
-        f"{fw_tc_s * 1e3:g} ms would over-compensate a {ideal_tc_s * 1e3:g} ms plant, "
+        f"thruster lag model set to none (`thruster_time_constant_s = 0`, `lag_identification = "
+        f"false`: a {ideal_tc_s * 1e3:g} ms lag is below the [25, 200] ms the identification "
+        f"admits and negligible at these periods; the shipped prior is {fw_tc_s * 1e3:g} ms, "
         "docs/firmware.md \"Thruster lag model\"); it isolates the CAN path, the allocation and "
         "saturation.",
         "- *CAN + realistic sensors*: `sim_host/can_node/config/sensors_default.toml` with the "
