@@ -64,15 +64,52 @@ struct Stream {
   }
 };
 
+/// Surge with the thrust reversing every 50 ms control period (the high-gain laws' chatter):
+/// d u/dt = +amp_m_s2 on [0.1 k, 0.1 k + 0.05), -amp_m_s2 on [0.1 k + 0.05, 0.1 k + 0.1), so u
+/// is a triangle wave between mean_m_s and mean_m_s + 0.05 amp_m_s2 (troughs at 0.1 k), over a
+/// descent; exact kinematics, heading 0, body frame = NED frame.
+struct AlternatingSurge {
+  double amp_m_s2 = 0.5;
+  double mean_m_s = 0.3;
+  static constexpr double kPeriodS = 0.1;
+  static constexpr double kHalfS = 0.05;
+  /// The triangle's integral from the start of its period, s in [0, kPeriodS).
+  double ramp_area(double s) const {
+    if (s < kHalfS) {
+      return 0.5 * s * s;
+    }
+    const double d = kPeriodS - s;
+    return 0.5 * kHalfS * kHalfS + (0.5 * kHalfS * kHalfS - 0.5 * d * d);
+  }
+  double x(double t) const {
+    const double n = std::floor(t / kPeriodS);
+    const double s = t - n * kPeriodS;
+    return mean_m_s * t + amp_m_s2 * (n * kHalfS * kHalfS + ramp_area(s));
+  }
+  double y(double /*t*/) const { return 0.0; }
+  double z(double t) const { return 0.5 * t; }
+  double u(double t) const {
+    const double s = t - std::floor(t / kPeriodS) * kPeriodS;
+    return mean_m_s + amp_m_s2 * (s < kHalfS ? s : kPeriodS - s);
+  }
+  double v(double /*t*/) const { return 0.0; }
+};
+
 /// Feeds every sensor of `c` to the filter, one step per period, and records the current-time
 /// estimate's errors after 2 s.
-struct Feeder {
-  Circle c{};
+template <class Motion>
+struct BasicFeeder {
+  Motion c{};
   Stream imu{100.0, 0.005};
   Stream depth{20.0, 0.01};
   Stream dvl{3.0, 0.06};
   Stream fix{3.0, 0.06};
   double noise = 0.0;  ///< 1 = the simulator's default sensor noise
+  /// > 0: a DVL sample stamped at t is the true mean body velocity over [t - w/2, t + w/2] (a
+  /// ping; heading 0 so it is the displacement over the window / w), else the velocity at t.
+  double dvl_window_s = 0.0;
+  bool fix_on = true;         ///< false: no position fixes (the velocity aid carries x, y)
+  double score_from_s = 2.0;  ///< errors are recorded from here on
   std::mt19937_64 rng{11};
   std::normal_distribution<double> g{0.0, 1.0};
   double max_pos_err = 0.0;
@@ -98,16 +135,21 @@ struct Feeder {
       depth.due(prev_s, now_s,
                 [&](double t) { f.on_depth(ns(t), c.z(t) + 0.005 * noise * g(rng), now); });
       dvl.due(prev_s, now_s, [&](double t) {
-        f.on_dvl(ns(t),
-                 Eigen::Vector3d(c.u(t), c.v(t), 0.5) +
-                     Eigen::Vector3d(g(rng), g(rng), g(rng)) * 0.003 * noise,
-                 now);
+        const double h = 0.5 * dvl_window_s;
+        const Eigen::Vector3d truth =
+            h > 0.0 ? Eigen::Vector3d((c.x(t + h) - c.x(t - h)) / dvl_window_s,
+                                      (c.y(t + h) - c.y(t - h)) / dvl_window_s, 0.5)
+                    : Eigen::Vector3d(c.u(t), c.v(t), 0.5);
+        f.on_dvl(ns(t), truth + Eigen::Vector3d(g(rng), g(rng), g(rng)) * 0.003 * noise, now);
       });
       fix.due(prev_s, now_s, [&](double t) {
+        if (!fix_on) {
+          return;
+        }
         f.on_position(ns(t), c.x(t) + 0.02 * noise * g(rng), c.y(t) + 0.02 * noise * g(rng), now);
       });
       out = f.step(now);
-      if (f.initialised() && now_s > 2.0) {
+      if (f.initialised() && now_s > score_from_s) {
         const double ep =
             std::hypot(out.estimate.pose(0) - c.x(now_s), out.estimate.pose(1) - c.y(now_s));
         const double ev = std::hypot(out.estimate.body_vel(0) - c.u(now_s),
@@ -125,6 +167,8 @@ struct Feeder {
                        : std::numeric_limits<double>::quiet_NaN();
   }
 };
+
+using Feeder = BasicFeeder<Circle>;
 
 NavFilterConfig with_horizon(double delay_ms) {
   NavFilterConfig c;
@@ -261,6 +305,119 @@ TEST(NavHorizon, RingsHoldTheAdmittedWorstCase) {
   EXPECT_GT(f.counters().fused[aid(NavAid::kDvl)], 1000U);
   EXPECT_GT(f.counters().fused[aid(NavAid::kDepth)], 1000U);
   EXPECT_LT(feed.max_pos_err, 0.01);
+}
+
+// The DVL's ping window (NavFilterConfig::dvl_window_ms): a sample is the mean velocity over
+// [t - w/2, t + w/2], predicted as v(t) plus the mean change over the window.
+
+NavFilterConfig with_dvl_window(double window_ms) {
+  NavFilterConfig c = with_horizon(160.0);  // the shipped "auto" horizon: 60 + 100 / 2 + 50 ms
+  c.dvl_window_ms = window_ms;
+  return c;
+}
+
+// A known case: no rotation, no bias, the acceleration stepping from 0 to a at t. The velocity
+// change is 0 before t and a tau after, so its mean over [t - w/2, t + w/2] is a w / 8 (the
+// trapezoids are exact on it); a point sample (window 0) has none.
+TEST(NavDvlWindow, OffsetOfAnAccelerationStepAtTheStampIsAWOver8) {
+  NavFilter f(with_dvl_window(100.0), kPeriodS);
+  NavFilter point(with_dvl_window(0.0), kPeriodS);
+  const Eigen::Vector3d a(0.8, -0.4, 0.2);
+  for (int k = 90; k <= 110; ++k) {  // 100 Hz, each sample the mean over the 10 ms before it
+    const TimeNs t = ns(0.01 * k);
+    const Eigen::Vector3d acc = k > 100 ? a : Eigen::Vector3d::Zero();
+    for (NavFilter* g : {&f, &point}) {
+      ASSERT_TRUE(g->on_gyro(t, 0.0, t));
+      ASSERT_TRUE(g->on_accel(t, acc, t));
+    }
+  }
+  const Eigen::Vector3d expected = a * (0.1 / 8.0);
+  EXPECT_LT((f.dvl_window_offset(ns(1.0)) - expected).norm(), 1e-9)
+      << f.dvl_window_offset(ns(1.0)).transpose() << " vs " << expected.transpose();
+  // Half a window later the acceleration is a over all of [1.0, 1.1]: the velocity is a ramp
+  // there, and a ramp's mean change about its centre is 0.
+  EXPECT_LT(f.dvl_window_offset(ns(1.05)).norm(), 1e-9);
+  EXPECT_EQ(point.dvl_window_offset(ns(1.0)), Eigen::Vector3d::Zero());
+}
+
+// The IMU ring keeps half a window before the horizon (trim_imu): a sample stamped just after
+// the horizon needs the inputs up to w/2 before it. Alternating thrust, noise-free, a 165 ms
+// horizon (at 4.835 s after the step at 5 s, off the 10 ms AHRS grid): the offset for a ping
+// stamped at 4.84 s, whose window [4.79, 4.89] holds the reversal at 4.80 s, is the true mean
+// over the window minus the velocity at 4.84 s (the trapezoids are exact on this grid).
+TEST(NavDvlWindow, OffsetUsesTheInputsHalfAWindowBeforeTheHorizon) {
+  NavFilterConfig cfg = with_dvl_window(100.0);
+  cfg.fusion_delay_ms = 165.0;
+  NavFilter f(cfg, kPeriodS);
+  BasicFeeder<AlternatingSurge> feed;
+  feed.dvl_window_s = 0.1;
+  feed.run(f, 0.0, 5.0);
+  ASSERT_TRUE(f.initialised());
+  ASSERT_EQ(f.horizon_time_ns(), ns(4.835));
+  const AlternatingSurge& m = feed.c;
+  const double t = 4.84;
+  const double expected = (m.x(t + 0.05) - m.x(t - 0.05)) / 0.1 - m.u(t);
+  const Eigen::Vector3d off = f.dvl_window_offset(ns(t));
+  EXPECT_NEAR(off.x(), expected, 1e-5);
+  EXPECT_NEAR(off.y(), 0.0, 1e-5);
+  EXPECT_NEAR(off.z(), 0.0, 1e-5);
+}
+
+/// A 20 s run of `Motion` without sensor noise: the DVL's samples as `dvl` delivers them, each
+/// the true mean over a 100 ms ping (ping = true) or the point velocity (false), fused by a
+/// filter with dvl_window_ms = window_ms.
+template <class Motion>
+BasicFeeder<Motion> ping_run(double window_ms, bool ping, Stream dvl, bool fix_on,
+                             double score_from_s) {
+  NavFilter f(with_dvl_window(window_ms), kPeriodS);
+  BasicFeeder<Motion> feed;
+  feed.dvl = dvl;
+  feed.dvl_window_s = ping ? 0.1 : 0.0;
+  feed.fix_on = fix_on;
+  feed.score_from_s = score_from_s;
+  feed.run(f, 0.0, 20.0);
+  EXPECT_TRUE(f.initialised());
+  EXPECT_GE(f.counters().fused[aid(NavAid::kDvl)], static_cast<std::uint32_t>(dvl.rate_hz * 18.0));
+  return feed;
+}
+
+// Thrust reversing every 50 ms period (the high-gain laws' chatter) with the DVL's 100 ms pings
+// in step with it (stamped at the reversals, 5 Hz, 100 ms late, noise-free, no fix): every
+// ping's mean is amp w / 4 = 12.5 mm/s above the mid-ping velocity. Predicted as a window mean
+// the filter follows the velocity to 0.1 mm/s and dead-reckons x as well as from point samples
+// (the 12 mm both share is the start: x = 0 at the filter's start); taken as a point sample
+// (dvl_window_ms = 0) the velocity is off by the offset and x drifts away.
+TEST(NavDvlWindow, PingAveragedVelocityUnderAlternatingThrustIsPredicted) {
+  const Stream dvl{5.0, 0.1};
+  const auto ideal = ping_run<AlternatingSurge>(0.0, false, dvl, false, 2.0);  // point samples
+  const auto windowed = ping_run<AlternatingSurge>(100.0, true, dvl, false, 2.0);
+  const auto point = ping_run<AlternatingSurge>(0.0, true, dvl, false, 2.0);
+  EXPECT_LT(windowed.max_vel_err, 0.0005);
+  EXPECT_LT(windowed.max_pos_err, ideal.max_pos_err + 0.001)
+      << "windowed " << windowed.max_pos_err << " m, point samples " << ideal.max_pos_err << " m";
+  EXPECT_GT(point.max_vel_err, 0.01) << "point " << point.max_vel_err << " m/s";
+  EXPECT_GT(point.max_pos_err, ideal.max_pos_err + 0.1)
+      << "point " << point.max_pos_err << " m, point samples " << ideal.max_pos_err << " m";
+}
+
+// The 2 rad/s, 2 m/s circle (the paper's spiral; 3 Hz DVL and fix, 100 ms late, noise-free)
+// with the pings as true 100 ms means: the mean lags the point velocity by 2 (1 - sinc(0.1)) =
+// 3.3 mm/s, turning with it. With the window model the filter does as well as on point samples
+// (after 10 s, past the start transient); taking the means as point samples doubles the velocity
+// error and more than doubles the position error.
+TEST(NavDvlWindow, PingAveragedVelocityOnTheCircleIsPredicted) {
+  const Stream dvl{3.0, 0.1};
+  const auto ideal = ping_run<Circle>(0.0, false, dvl, true, 10.0);
+  const auto windowed = ping_run<Circle>(100.0, true, dvl, true, 10.0);
+  const auto point = ping_run<Circle>(0.0, true, dvl, true, 10.0);
+  EXPECT_LT(windowed.max_vel_err, 1.05 * ideal.max_vel_err + 1e-5)
+      << "windowed " << windowed.max_vel_err << " m/s, point samples " << ideal.max_vel_err;
+  EXPECT_LT(windowed.pos_rms(), 1.05 * ideal.pos_rms() + 1e-5)
+      << "windowed " << windowed.pos_rms() << " m, point samples " << ideal.pos_rms();
+  EXPECT_GT(point.max_vel_err, 1.6 * windowed.max_vel_err)
+      << "point " << point.max_vel_err << " m/s, windowed " << windowed.max_vel_err;
+  EXPECT_GT(point.pos_rms(), 2.0 * windowed.pos_rms())
+      << "point " << point.pos_rms() << " m, windowed " << windowed.pos_rms();
 }
 
 // Through the whole firmware loop: a DVL whose frames are 250 ms old on arrival with the shipped

@@ -237,6 +237,11 @@ class NavFilter {
   const NavStateVec& horizon_state() const { return s_; }
   const NavStateMat& horizon_covariance() const { return p_; }
   TimeNs horizon_time_ns() const { return t_h_ns_; }
+  /// The mean of v(t + tau) - v(t) over tau in [-w/2, w/2] (w = dvl_window_ms) from the horizon
+  /// state (taken as the state at t = t_ns) and the buffered inputs: what a window-averaged DVL
+  /// sample differs from the point velocity by (the Coriolis term taken at v(t); trapezoids on
+  /// kDvlWindowSteps per half). Zero when dvl_window_ms = 0. Public for the tests.
+  Eigen::Vector3d dvl_window_offset(TimeNs t_ns) const;
   void reset();
 
  private:
@@ -287,10 +292,6 @@ class NavFilter {
   void propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u, double dt_s) const;
   void predict_horizon_to(TimeNs t_ns);
   void fuse(NavAid aid, const Meas& m);
-  /// The mean of v(t + tau) - v(t) over tau in [-w/2, w/2] (w = dvl_window_ms) from the state at
-  /// t = t_ns and the buffered inputs: what a window-averaged DVL sample differs from the point
-  /// velocity by (the Coriolis term taken at v(t); trapezoids on kDvlWindowSteps per half).
-  Eigen::Vector3d dvl_window_offset(TimeNs t_ns) const;
   template <int N>
   /// soft: above the gate the measurement is still fused, with its innovation covariance
   /// scaled by NIS / gate (the update shrinks as the innovation grows: a gross outlier moves
