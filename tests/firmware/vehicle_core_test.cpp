@@ -415,7 +415,7 @@ FirmwareConfig filter_config() {
 /// One period of a vehicle at rest at 1 m depth: AHRS and AhrsMotion every 10 ms, depth, and
 /// the DVL unless `dvl` is false; never a position fix.
 void rest_samples(CoreBench& b, bool dvl) {
-  for (TimeNs t = b.now - 4 * 10'000'000; t <= b.now; t += 10'000'000) {
+  for (TimeNs t = b.now - TimeNs{40'000'000}; t <= b.now; t += 10'000'000) {
     b.in.push_sample(AhrsSample{t, 0.1, 0.0, true});
     b.in.push_sample(AhrsMotionSample{t, 0.0, 0.0, 0.0, true});
   }

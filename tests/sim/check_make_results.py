@@ -90,7 +90,7 @@ def test_configs(work):
         text = f.read()
     diff = changed_lines(shipped, text)
     check("fw.same_line_count", diff is not None)
-    check("fw.five_lines_changed", diff is not None and len(diff) == 5, diff)
+    check("fw.six_lines_changed", diff is not None and len(diff) == 6, diff)  # + lag_identification
     d = tomllib.loads(text)
     check("fw.period", d["loop"]["period_ms"] == 100.0, d["loop"])
     check("fw.delay", d["controller"]["tde_delay_s"] == 0.4)
