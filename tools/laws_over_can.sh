@@ -2,7 +2,7 @@
 # Every selectable law through the firmware over CAN against its direct loop (docs/firmware.md,
 # "Every law over CAN"). For each law, Ts (spiral_disturbed_ts50, spiral_disturbed_ts100_h200)
 # and sensor set (the shipped sensors_default.toml; sensors_ideal.toml with the firmware's
-# modelled thruster lag set to its 1 ms plant), it writes a copy of firmware/config/auv-fw.toml
+# thruster lag model off for its 1 ms plant), it writes a copy of firmware/config/auv-fw.toml
 # with [controller] kind, [loop] period_ms, tde_delay_s and, at Ts = 100 ms, the TDC gains of the
 # ts100 scenarios (w = 0.75 / Ts), runs `auv-sim can` and prints one markdown table row.
 #
@@ -29,8 +29,10 @@ for ts in 50 100; do
   fi
   for sensors in default ideal; do
     node=$root/sim_host/can_node/config/sensors_$sensors.toml
-    tau=0.05
-    [ "$sensors" = ideal ] && tau=0.001
+    # Ideal sensors: the 1 ms plant lag is below the identification's [25, 200] ms, so the
+    # firmware models none (0, identification off); default sensors: the shipped prior, identified.
+    tau=0.05 ident=true
+    [ "$sensors" = ideal ] && tau=0.0 ident=false
     for law in full_model nominal_gsta gsta_tde pid gsta_known_inertia tdc; do
       fw=$tmp/fw.toml
       sed -e "s/^kind = \"gsta_tde\"/kind = \"$law\"/" \
@@ -39,6 +41,7 @@ for ts in 50 100; do
         -e "s/^kp = \[225.0, 225.0, 225.0, 225.0\]/kp = [$kp, $kp, $kp, $kp]/" \
         -e "s/^kd = \[30.0, 30.0, 30.0, 30.0\]/kd = [$kd, $kd, $kd, $kd]/" \
         -e "s/^thruster_time_constant_s = 0.05 /thruster_time_constant_s = $tau /" \
+        -e "s/^lag_identification = true /lag_identification = $ident /" \
         -e "s/^saturation = \"group_scale\"/saturation = \"$saturation\"/" \
         "$root/firmware/config/auv-fw.toml" >"$fw"
       out=$("$sim" can "$scenario" --fw-config "$fw" --node-config "$node" --out "$tmp/out" 2>&1 || true)

@@ -495,6 +495,40 @@ TEST(VehicleCoreNavigation, UncertaintyPolicyHoldStopsTheTrajectory) {
   EXPECT_GT(e.value, 0.03);
 }
 
+// The policy acts only once the sigma has stayed above the bound for uncertainty_persist_ms
+// (a transient, e.g. the start on a 1 Hz DVL, is not a navigation loss): with 1000 ms the
+// vehicle keeps tracking for a second after the crossing; with 0 it holds at the crossing.
+TEST(VehicleCoreNavigation, UncertaintyPolicyWaitsForThePersistence) {
+  for (const double persist_ms : {0.0, 1000.0}) {
+    FirmwareConfig cfg = filter_config();
+    cfg.failsafe.uncertainty_policy = auv::firmware::UncertaintyPolicy::kHold;
+    cfg.failsafe.uncertainty_bound_m = 0.03;
+    cfg.failsafe.uncertainty_persist_ms = persist_ms;
+    CoreBench b(cfg);
+    ASSERT_TRUE(arm_and_start_without_fix(b, 20));
+    TimeNs above_ns = -1;
+    TimeNs acted_ns = -1;
+    for (int i = 0; i < 1500 && acted_ns < 0; ++i) {
+      rest_samples(b, false);
+      b.step();
+      if (above_ns < 0 && b.core.front_end().nav_output().position_sigma_m > 0.03) {
+        above_ns = b.now;
+      }
+      if (b.core.counters().uncertainty_triggers > 0) {
+        acted_ns = b.now;
+      } else {
+        EXPECT_TRUE(b.core.outputs().tracking) << "persist " << persist_ms << " step " << i;
+      }
+    }
+    ASSERT_GE(above_ns, 0) << persist_ms;
+    ASSERT_GE(acted_ns, 0) << persist_ms;
+    EXPECT_GE(acted_ns - above_ns, static_cast<TimeNs>(persist_ms * 1e6)) << persist_ms;
+    EXPECT_LE(acted_ns - above_ns, static_cast<TimeNs>(persist_ms * 1e6) + 50'000'000)
+        << persist_ms;
+    EXPECT_FALSE(b.core.outputs().tracking);
+  }
+}
+
 // Policy "surface": the failsafe with cause nav_uncertainty, ascending with the heave-only PD
 // (an upward force at 1 m depth), whatever failsafe.action says.
 TEST(VehicleCoreNavigation, UncertaintyPolicySurfaceEntersFailsafeAndAscends) {
