@@ -109,16 +109,9 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              to_string(e.from).data(), width(to_string(e.to)), to_string(e.to).data());
       if (e.to == Mode::kFailsafe) {
         append(buf, size, len, " (causes:");
-        constexpr std::array<std::pair<std::uint8_t, const char*>, 5> kCauses{{
-            {kCauseTopsideHeartbeat, " topside_heartbeat"},
-            {kCauseSimulatorHeartbeat, " simulator_heartbeat"},
-            {kCauseSensor, " sensor"},
-            {kCauseNonFinite, " non_finite"},
-            {kCauseNavUncertainty, " nav_uncertainty"},
-        }};
-        for (const auto& [bit, name] : kCauses) {
+        for (const auto& [bit, name] : kFailsafeCauseNames) {
           if ((e.causes & bit) != 0) {
-            append(buf, size, len, "%s", name);
+            append(buf, size, len, " %.*s", width(name), name.data());
           }
         }
         for (std::size_t i = 0; i < kSensorCount; ++i) {

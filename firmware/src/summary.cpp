@@ -277,15 +277,9 @@ std::string navigation_summary(const VehicleCore& core) {
   char line[256];
   const std::uint8_t causes = core.modes().failsafe_causes();
   std::string names;
-  constexpr std::array<std::pair<std::uint8_t, const char*>, 5> kCauses{{
-      {kCauseTopsideHeartbeat, " topside_heartbeat"},
-      {kCauseSimulatorHeartbeat, " simulator_heartbeat"},
-      {kCauseSensor, " sensor"},
-      {kCauseNonFinite, " non_finite"},
-      {kCauseNavUncertainty, " nav_uncertainty"},
-  }};
-  for (const auto& [bit, name] : kCauses) {
+  for (const auto& [bit, name] : kFailsafeCauseNames) {
     if ((causes & bit) != 0) {
+      names += ' ';
       names += name;
     }
   }

@@ -43,14 +43,8 @@ void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
 }  // namespace
 
 std::string failsafe_cause_text(std::uint8_t causes) {
-  static constexpr std::array<std::pair<std::uint8_t, const char*>, 4> kNames{{
-      {firmware::kCauseTopsideHeartbeat, "topside_heartbeat"},
-      {firmware::kCauseSimulatorHeartbeat, "simulator_heartbeat"},
-      {firmware::kCauseSensor, "sensor"},
-      {firmware::kCauseNonFinite, "non_finite"},
-  }};
   std::string out;
-  for (const auto& [bit, name] : kNames) {
+  for (const auto& [bit, name] : firmware::kFailsafeCauseNames) {
     if ((causes & bit) != 0)
       out += (out.empty() ? "" : "+") + std::string(name);
   }

@@ -15,8 +15,10 @@
 // Real-time safety: allocation-free, exception-free, O(1).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string_view>
+#include <utility>
 
 #include "auv/control/controller.hpp"
 
@@ -54,6 +56,16 @@ enum FailsafeCause : std::uint8_t {
   /// ControllerFaults carries it as kCauseSensor.
   kCauseNavUncertainty = 1U << 4,
 };
+
+/// Every cause bit with its name, in bit order: the one table the log lines, the summaries and
+/// the sweep tables print causes from.
+inline constexpr std::array<std::pair<FailsafeCause, std::string_view>, 5> kFailsafeCauseNames{{
+    {kCauseTopsideHeartbeat, "topside_heartbeat"},
+    {kCauseSimulatorHeartbeat, "simulator_heartbeat"},
+    {kCauseSensor, "sensor"},
+    {kCauseNonFinite, "non_finite"},
+    {kCauseNavUncertainty, "nav_uncertainty"},
+}};
 
 /// Commands as received over CAN (decoded by the firmware loop).
 enum class CommandKind : std::uint8_t {

@@ -29,7 +29,8 @@ struct FirmwareOutcome {
   double policy_first_s = -1.0;         ///< CoreCounters::uncertainty_first_s (< 0: never)
 };
 
-/// "sensor", "topside_heartbeat+sensor", "" for no cause (FailsafeCause bits, in bit order).
+/// "sensor", "topside_heartbeat+sensor", "" for no cause (firmware::kFailsafeCauseNames, in bit
+/// order).
 std::string failsafe_cause_text(std::uint8_t causes);
 
 /// Runs `scenario` with the firmware inside this process on the virtual bus, in lock-step; the
