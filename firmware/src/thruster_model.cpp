@@ -192,41 +192,15 @@ void ThrusterModel::update_estimate(std::size_t g) {
   e.samples = n;
   // The best model and the plausible interval (every model when nothing was scored yet).
   const double floor = n * cfg_.id_noise_n * cfg_.id_noise_n;
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < kLagGridSize; ++i)
-    best = score_[g][i] < score_[g][best] ? i : best;
-  const double base = score_[g][best] + floor;
-  std::size_t lo = 0;
-  std::size_t hi = kLagGridSize - 1;
-  if (base > 0.0) {
-    lo = best;
-    hi = best;
-    const auto plausible = [&](std::size_t i) {
-      return 0.5 * n * std::log((score_[g][i] + floor) / base) <= kLagPlausibleLogLik;
-    };
-    while (lo > 0 && plausible(lo - 1))
-      --lo;
-    while (hi + 1 < kLagGridSize && plausible(hi + 1))
-      ++hi;
-  }
-  // Refine the best between its neighbours: a parabola through the log scores in log tau.
-  const double step = std::log(grid_s_[1] / grid_s_[0]);
-  double best_log = std::log(grid_s_[best]);
-  if (base > 0.0 && best > 0 && best + 1 < kLagGridSize) {
-    const double ym = std::log(score_[g][best - 1] + floor);
-    const double y0 = std::log(base);
-    const double yp = std::log(score_[g][best + 1] + floor);
-    const double curv = ym - 2.0 * y0 + yp;
-    if (curv > 0.0)
-      best_log += std::clamp(0.5 * (ym - yp) / curv, -0.5, 0.5) * step;
-  }
-  e.best_s = std::exp(best_log);
-  e.lower_s = grid_s_[lo];
-  e.upper_s = grid_s_[hi];
-  const double spread = grid_s_[hi] / grid_s_[lo];
-  const double span = std::log(grid_s_[kLagGridSize - 1] / grid_s_[0]);
-  e.confidence =
-      std::min(1.0, n / cfg_.id_min_samples) * std::clamp(1.0 - std::log(spread) / span, 0.0, 1.0);
+  Bank resid{};
+  for (std::size_t i = 0; i < kLagGridSize; ++i)
+    resid[i] = score_[g][i] + floor;
+  const GridFit fit = fit_grid(resid, n);
+  e.best_s = fit.best_s;
+  e.lower_s = grid_s_[fit.lo];
+  e.upper_s = grid_s_[fit.hi];
+  const double spread = grid_s_[fit.hi] / grid_s_[fit.lo];
+  e.confidence = fit_confidence(n, fit.lo, fit.hi);
   e.identified = prior > 0.0 && cfg_.identify && cfg_.use_telemetry && n >= cfg_.id_min_samples &&
                  spread <= cfg_.id_max_spread;
   e.from_acceleration = false;
@@ -243,8 +217,7 @@ void ThrusterModel::update_estimate(std::size_t g) {
       e.lower_s = grid_s_[alo];
       e.upper_s = grid_s_[ahi];
       e.samples = acc_weight_;
-      e.confidence = std::min(1.0, acc_weight_ / cfg_.id_min_samples) *
-                     std::clamp(1.0 - std::log(grid_s_[ahi] / grid_s_[alo]) / span, 0.0, 1.0);
+      e.confidence = fit_confidence(acc_weight_, alo, ahi);
     }
   }
   if (!(prior > 0.0)) {
@@ -254,6 +227,8 @@ void ThrusterModel::update_estimate(std::size_t g) {
     return;
   }
   e.tau_s = e.identified ? e.best_s : prior;
+  // One grid step below the plausible interval (it can be overconfident by one step).
+  const double step = std::log(grid_s_[1] / grid_s_[0]);
   e.safe_s = e.identified ? e.lower_s * std::exp(-step) : cfg_.time_constant_min_s;
   e.safe_s = std::min(e.safe_s, e.tau_s);
   e.lead_gain = cfg_.lag_compensation
@@ -417,33 +392,50 @@ bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::si
     rho /= static_cast<double>(used);
     resid[i] = std::max(1e-9, 1.0 - std::max(0.0, rho) * std::max(0.0, rho));
   }
+  if (!(*std::min_element(resid.begin(), resid.end()) < 1.0))
+    return false;
+  const GridFit fit = fit_grid(resid, acc_weight_);
+  lo = fit.lo;
+  hi = fit.hi;
+  best_s = fit.best_s;
+  return true;
+}
+
+ThrusterModel::GridFit ThrusterModel::fit_grid(const Bank& resid, double n) const {
   std::size_t best = 0;
   for (std::size_t i = 1; i < kLagGridSize; ++i)
     best = resid[i] < resid[best] ? i : best;
-  if (!(resid[best] < 1.0))
-    return false;
-  const double n = acc_weight_;
+  GridFit f{0, kLagGridSize - 1, grid_s_[best]};
+  if (!(resid[best] > 0.0)) {
+    return f;
+  }
   const auto plausible = [&](std::size_t i) {
     return 0.5 * n * std::log(resid[i] / resid[best]) <= kLagPlausibleLogLik;
   };
-  lo = best;
-  hi = best;
-  while (lo > 0 && plausible(lo - 1))
-    --lo;
-  while (hi + 1 < kLagGridSize && plausible(hi + 1))
-    ++hi;
-  const double step = std::log(grid_s_[1] / grid_s_[0]);
-  double best_log = std::log(grid_s_[best]);
+  f.lo = best;
+  f.hi = best;
+  while (f.lo > 0 && plausible(f.lo - 1))
+    --f.lo;
+  while (f.hi + 1 < kLagGridSize && plausible(f.hi + 1))
+    ++f.hi;
   if (best > 0 && best + 1 < kLagGridSize) {
     const double ym = std::log(resid[best - 1]);
     const double y0 = std::log(resid[best]);
     const double yp = std::log(resid[best + 1]);
     const double curv = ym - 2.0 * y0 + yp;
-    if (curv > 0.0)
-      best_log += std::clamp(0.5 * (ym - yp) / curv, -0.5, 0.5) * step;
+    if (curv > 0.0) {
+      const double step = std::log(grid_s_[1] / grid_s_[0]);
+      f.best_s =
+          std::exp(std::log(grid_s_[best]) + std::clamp(0.5 * (ym - yp) / curv, -0.5, 0.5) * step);
+    }
   }
-  best_s = std::exp(best_log);
-  return true;
+  return f;
+}
+
+double ThrusterModel::fit_confidence(double n, std::size_t lo, std::size_t hi) const {
+  const double span = std::log(grid_s_[kLagGridSize - 1] / grid_s_[0]);
+  return std::min(1.0, n / cfg_.id_min_samples) *
+         std::clamp(1.0 - std::log(grid_s_[hi] / grid_s_[lo]) / span, 0.0, 1.0);
 }
 
 }  // namespace auv::firmware

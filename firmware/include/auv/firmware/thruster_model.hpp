@@ -189,6 +189,19 @@ class ThrusterModel {
   void update_estimate(std::size_t g);
   /// The acceleration bank's best time constant and interval for group g; false if none.
   bool acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo, std::size_t& hi) const;
+  /// The best of a residual per grid model (all >= 0) with n effective samples: its index, the
+  /// plausible interval [lo, hi] (within kLagPlausibleLogLik of the best) and the best refined
+  /// by a parabola through the log residuals in log tau. All-zero residuals (nothing scored):
+  /// the whole grid, unrefined.
+  struct GridFit {
+    std::size_t lo = 0;
+    std::size_t hi = 0;
+    double best_s = 0.0;
+  };
+  GridFit fit_grid(const Bank& resid, double n) const;
+  /// Confidence of a fit over [lo, hi] from n samples: the sample count against min_samples
+  /// times how much of the grid's log span the interval excludes.
+  double fit_confidence(double n, std::size_t lo, std::size_t hi) const;
   double bank_decay(std::size_t i, TimeNs dt_ns) const;
   /// The in-use model's thrust of thruster k at t_ns (>= state_ns_[k]).
   double model_at(std::size_t k, TimeNs t_ns) const;
