@@ -828,6 +828,23 @@ NavOutput NavFilter::step(TimeNs now_ns) {
       std::max(now_ns - static_cast<TimeNs>(std::llround(period_s_ * 1e9)), t_h_ns_);
   NavStateVec s_prev = s_;
   propagate_mean(s_prev, t_h_ns_, t_prev);
+  const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
+  const TimeNs t_settled = now_ns - 2 * period_ns;
+  if (imu_count_ > 0 && t_settled >= t_h_ns_ && t_prev == now_ns - period_ns &&
+      imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns >= t_prev) {
+    // The period before last, fully measured: its start, then on to its end (= t_prev).
+    NavStateVec s_start = s_;
+    propagate_mean(s_start, t_h_ns_, t_settled);
+    NavStateVec s_end = s_start;
+    propagate_mean(s_end, t_settled, t_prev);
+    const Input u_start = input_at(t_settled);
+    const Input u_end = input_at(t_prev);
+    const double span_s = to_s(t_prev - t_settled);
+    out.settled_body_acc.head<3>() = (s_end.segment<3>(kNavU) - s_start.segment<3>(kNavU)) / span_s;
+    out.settled_body_acc(3) = (u_end.r_rad_s - u_start.r_rad_s) / span_s;
+    out.settled_body_vel << s_end.segment<3>(kNavU), u_end.r_rad_s - s_end(kNavBr);
+    out.has_settled_acc = out.settled_body_acc.allFinite() && out.settled_body_vel.allFinite();
+  }
   NavStateVec s_now = s_prev;
   propagate_mean(s_now, t_prev, now_ns);
   NavStateMat p_now = p_;

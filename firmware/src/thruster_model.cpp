@@ -1,5 +1,6 @@
 #include "auv/firmware/thruster_model.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 
@@ -72,16 +73,20 @@ void ThrusterModel::reset() {
   telemetry_armed_.fill(false);
   applied_ = false;
   pending_valid_ = false;
+  settled_valid_ = false;
   prev_valid_ = false;
   vel_steps_ = 0;
   acc_saa_.fill(0.0);
-  acc_sav_.fill(0.0);
-  acc_svv_.fill(0.0);
+  for (std::size_t a = 0; a < 4; ++a) {
+    prev_other_[a].setZero();
+    acc_saz_[a].setZero();
+    acc_szz_[a].setZero();
+    for (auto& z : acc_sfz_[a])
+      z.setZero();
+  }
   for (auto& b : acc_saf_)
     b.fill(0.0);
   for (auto& b : acc_sff_)
-    b.fill(0.0);
-  for (auto& b : acc_sfv_)
     b.fill(0.0);
   acc_weight_ = 0.0;
   for (std::size_t g = 0; g < kLagGroupCount; ++g) {
@@ -264,12 +269,12 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
     }
     for (std::size_t a = 0; a < 4; ++a) {
       acc_saa_[a] *= keep;
-      acc_sav_[a] *= keep;
-      acc_svv_[a] *= keep;
+      acc_saz_[a] *= keep;
+      acc_szz_[a] *= keep;
       for (std::size_t i = 0; i < kLagGridSize; ++i) {
         acc_saf_[a][i] *= keep;
         acc_sff_[a][i] *= keep;
-        acc_sfv_[a][i] *= keep;
+        acc_sfz_[a][i] *= keep;
       }
     }
     acc_weight_ *= keep;
@@ -299,7 +304,13 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
     mean_n(i) = cmd + (t0 - cmd) * weight[g];
     thrust_end_n_(i) = cmd + (t0 - cmd) * decay[g];
   }
-  // Every model's mean generalized force over the coming period (the acceleration bank).
+  // Every model's mean generalized force over the coming period (the acceleration bank); the
+  // period that ends now becomes the one observe_acceleration() waits for (if it was a period).
+  const TimeNs since_ns = now_ns - last_apply_ns_;
+  settled_valid_ =
+      pending_valid_ && applied_ && 2 * since_ns > period_ns_ && since_ns < 2 * period_ns_;
+  settled_force_ = pending_force_;
+  pending_valid_ = false;
   if (cfg_.identify_from_acceleration) {
     for (std::size_t j = 0; j < kLagGridSize; ++j) {
       const double w = mean_weight(grid_s_[j], period_s_);
@@ -322,40 +333,95 @@ void ThrusterModel::observe_acceleration(const control::Vec4& body_acc,
                                          const control::Vec4& body_vel, bool valid, TimeNs now_ns) {
   const TimeNs dt_ns = now_ns - last_apply_ns_;
   const bool ok = cfg_.identify_from_acceleration && valid && body_acc.allFinite() &&
-                  body_vel.allFinite() && pending_valid_ && applied_ && 2 * dt_ns > period_ns_ &&
+                  body_vel.allFinite() && settled_valid_ && applied_ && 2 * dt_ns > period_ns_ &&
                   dt_ns < 2 * period_ns_;
-  pending_valid_ = false;
+  settled_valid_ = false;
   if (!ok) {
     prev_valid_ = false;
     vel_steps_ = 0;
     return;
   }
-  // The mean velocity over the period that ends now (drag acts on it).
+  // The mean velocity over the period that ends now (drag acts on it), and per axis the
+  // regressors that are not thrust: linear drag, quadratic drag and the axis coupling of a
+  // turning vehicle (surge v r, sway u r, yaw u v; none for heave in this 4-DOF model).
   const control::Vec4 mean_vel =
       vel_steps_ > 0 ? control::Vec4(0.5 * (body_vel + prev_vel_)) : body_vel;
+  const double u = mean_vel(0);
+  const double v = mean_vel(1);
+  const double r = mean_vel(3);
+  const std::array<double, 4> coupling{v * r, u * r, 0.0, u * v};
+  std::array<OtherVec, 4> other{};
+  for (std::size_t a = 0; a < 4; ++a) {
+    const double va = mean_vel(static_cast<Eigen::Index>(a));
+    other[a] << va, va * std::abs(va), coupling[a];
+  }
   if (prev_valid_ && vel_steps_ > 1) {
     const control::Vec4 da = body_acc - prev_acc_;
-    const control::Vec4 dv = mean_vel - prev_mean_vel_;
     for (std::size_t a = 0; a < 4; ++a) {
       const auto ax = static_cast<Eigen::Index>(a);
+      const OtherVec dz = other[a] - prev_other_[a];
       acc_saa_[a] += da(ax) * da(ax);
-      acc_sav_[a] += da(ax) * dv(ax);
-      acc_svv_[a] += dv(ax) * dv(ax);
+      acc_saz_[a] += da(ax) * dz;
+      acc_szz_[a] += dz * dz.transpose();
       for (std::size_t i = 0; i < kLagGridSize; ++i) {
-        const double df = pending_force_[i](ax) - prev_force_[i](ax);
+        const double df = settled_force_[i](ax) - prev_force_[i](ax);
         acc_saf_[a][i] += da(ax) * df;
         acc_sff_[a][i] += df * df;
-        acc_sfv_[a][i] += df * dv(ax);
+        acc_sfz_[a][i] += df * dz;
       }
     }
     acc_weight_ += 1.0;
   }
+  prev_other_ = other;
   prev_acc_ = body_acc;
-  prev_force_ = pending_force_;
+  prev_force_ = settled_force_;
   prev_valid_ = true;
-  prev_mean_vel_ = mean_vel;
   prev_vel_ = body_vel;
   vel_steps_ = std::min(vel_steps_ + 1, 2);
+}
+
+double ThrusterModel::axis_fit_r2(std::size_t a, std::size_t i) const {
+  // Regressors: 0 the model's force, 1 linear drag, 2 quadratic drag, 3 the axis coupling.
+  const double syy = acc_saa_[a];
+  if (!(syy > 0.0) || !(acc_sff_[a][i] > 0.0))
+    return -1.0;
+  Eigen::Matrix4d s;
+  Eigen::Vector4d b;
+  s(0, 0) = acc_sff_[a][i];
+  s.block<1, 3>(0, 1) = acc_sfz_[a][i].transpose();
+  s.block<3, 1>(1, 0) = acc_sfz_[a][i];
+  s.block<3, 3>(1, 1) = acc_szz_[a];
+  b(0) = acc_saf_[a][i];
+  b.tail<3>() = acc_saz_[a];
+  // Scaled to a unit diagonal; a regressor that never changed (heave's coupling) drops out.
+  Eigen::Vector4d scale = Eigen::Vector4d::Zero();
+  for (Eigen::Index j = 0; j < 4; ++j)
+    scale(j) = s(j, j) > 1e-12 * s(0, 0) ? 1.0 / std::sqrt(s(j, j)) : 0.0;
+  // Drag decelerates: its coefficients must be <= 0, or a drag term of the wrong sign acts like
+  // one more lag (the velocity holds the past accelerations) and the fit picks a faster thruster.
+  // The least-squares fit with every regressor explains the most; if it breaks a sign, the best
+  // of the fits with the offending drag terms left out (an active set over two terms).
+  double best = -1.0;
+  for (const unsigned drop : {0U, 1U, 2U, 3U}) {
+    Eigen::Matrix4d m = scale.asDiagonal() * s * scale.asDiagonal();
+    Eigen::Vector4d rhs = scale.cwiseProduct(b);
+    for (Eigen::Index j = 1; j < 4; ++j) {
+      const bool dropped = (j == 1 && (drop & 1U) != 0) || (j == 2 && (drop & 2U) != 0);
+      if (dropped || scale(j) == 0.0) {
+        m.row(j).setZero();
+        m.col(j).setZero();
+        m(j, j) = 1.0;
+        rhs(j) = 0.0;
+      }
+    }
+    const Eigen::Vector4d c = m.ldlt().solve(rhs);
+    if (!c.allFinite() || !(c(0) > 0.0) || c(1) > 0.0 || c(2) > 0.0)
+      continue;
+    best = std::max(best, std::max(0.0, c.dot(rhs)) / syy);
+    if (drop == 0U)
+      break;  // every regressor in, signs physical: no subset explains more
+  }
+  return best;
 }
 
 bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo,
@@ -368,29 +434,16 @@ bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::si
     double rho = 0.0;
     std::size_t used = 0;
     for (std::size_t m = 0; m < axes; ++m) {
-      const std::size_t a = axes == 1 ? 2 : horizontal[m];
-      // R^2 of the changes of the acceleration fitted by the model's force and the velocity.
-      const double syy = acc_saa_[a];
-      const double s11 = acc_sff_[a][i];
-      const double s22 = acc_svv_[a];
-      const double s12 = acc_sfv_[a][i];
-      const double sy1 = acc_saf_[a][i];
-      const double sy2 = acc_sav_[a];
-      const double det = s11 * s22 - s12 * s12;
-      if (syy > 0.0 && s11 > 0.0 && sy1 > 0.0) {
-        // Without velocity changes (s22 = 0) the fit is the force alone.
-        const bool two = s22 > 0.0 && det > 1e-9 * s11 * s22;
-        const double r2 =
-            two ? (sy1 * sy1 * s22 - 2.0 * sy1 * sy2 * s12 + sy2 * sy2 * s11) / (syy * det)
-                : sy1 * sy1 / (syy * s11);
-        rho += std::sqrt(std::clamp(r2, 0.0, 1.0));
+      const double r2 = axis_fit_r2(axes == 1 ? 2 : horizontal[m], i);
+      if (r2 >= 0.0) {
+        rho += std::sqrt(std::min(r2, 1.0));
         ++used;
       }
     }
     if (used == 0)
       return false;
     rho /= static_cast<double>(used);
-    resid[i] = std::max(1e-9, 1.0 - std::max(0.0, rho) * std::max(0.0, rho));
+    resid[i] = std::max(1e-9, 1.0 - rho * rho);
   }
   if (!(*std::min_element(resid.begin(), resid.end()) < 1.0))
     return false;

@@ -75,8 +75,12 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
   // 2. Estimate.
   StepReport& r = last_;
   r.estimate = front_end_.estimate(now_ns);
-  thruster_model_.observe_acceleration(r.estimate.body_acc, r.estimate.body_vel,
-                                       r.estimate.has_body_acc, now_ns);
+  {
+    const NavOutput& nav = front_end_.nav_output();
+    thruster_model_.observe_acceleration(
+        nav.settled_body_acc, nav.settled_body_vel,
+        cfg_.sensors.velocity_policy == VelocityPolicy::kFilter && nav.has_settled_acc, now_ns);
+  }
   r.health = front_end_.health(now_ns);
   r.estimate_has_covariance = cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
                               front_end_.nav_filter().initialised();

@@ -198,10 +198,13 @@ TEST(ThrusterLagId, IdentifiesTheLagFromTheAccelerationWithoutTelemetry) {
     ThrustVec plant_n = ThrustVec::Zero(static_cast<Eigen::Index>(alloc.count()));
     std::mt19937 rng{3};
     std::normal_distribution<double> gauss{0.0, 1.0};
+    // The filter hands over the period before last (fully measured).
     auv::control::Vec4 mean_force = auv::control::Vec4::Zero();
+    auv::control::Vec4 settled_force = auv::control::Vec4::Zero();
     TimeNs now = 0;
     for (int step = 0; step < 800; ++step, now += kPeriodNs) {
-      model.observe_acceleration(mean_force, auv::control::Vec4::Zero(), step > 0, now);
+      model.observe_acceleration(settled_force, auv::control::Vec4::Zero(), step > 1, now);
+      settled_force = mean_force;
       ThrustVec a = plant_n;
       for (Eigen::Index k = 0; k < a.size(); ++k)
         a(k) = 100.0 * std::sin(1.3 * step * kPeriodS + static_cast<double>(k)) + 50.0 * gauss(rng);
@@ -243,6 +246,88 @@ TEST(ThrusterLagId, SourceChangeLogLineSaysWhatIsInUse) {
   EXPECT_STREQ(line,
                "auv-fw: t=2.500 s thruster lag horizontal: 31.2 ms from telemetry (plausible "
                "25.9-37.3 ms, confidence 0.80, lead gain 0.91)");
+}
+
+}  // namespace
+
+namespace {
+
+/// A turning vehicle (the Cyclops's masses with added mass and its drag, 4-DOF with the Coriolis
+/// and added-mass coupling of surge, sway and yaw) driven by first-order thrusters at 1 ms: the
+/// mean acceleration over each period and the velocity at its end, as the filter measures them.
+struct TurningVehicle {
+  static constexpr double kMu = 391.5, kMv = 693.6, kMw = 639.6, kIr = 135.7;
+  ThrustAllocator alloc{layout()};
+  double tau_s;
+  ThrustVec thrust_n;
+  auv::control::Vec4 nu = auv::control::Vec4::Zero();  // u, v, w, r
+
+  explicit TurningVehicle(double tau) : tau_s(tau) {
+    thrust_n.setZero(static_cast<Eigen::Index>(alloc.count()));
+  }
+
+  /// Advances one control period under the setpoints; returns the mean acceleration.
+  auv::control::Vec4 advance(const ThrustVec& sp) {
+    constexpr int kTicks = 50;
+    const double dt = kPeriodS / kTicks;
+    const auv::control::Vec4 start = nu;
+    const double decay = std::exp(-dt / tau_s);
+    const double weight = tau_s / dt * (1.0 - decay);  // of the tick's start in its mean
+    for (int i = 0; i < kTicks; ++i) {
+      // The tick's mean thrust (an exact first-order lag), then its end.
+      const auv::control::Vec4 f = alloc.matrix() * (sp + (thrust_n - sp) * weight);
+      thrust_n = sp + (thrust_n - sp) * decay;
+      const double u = nu(0), v = nu(1), w = nu(2), r = nu(3);
+      auv::control::Vec4 acc;
+      acc(0) = (f(0) + kMv * v * r - (16.0 + 229.4 * std::abs(u)) * u) / kMu;
+      acc(1) = (f(1) - kMu * u * r - (131.8 + 328.3 * std::abs(v)) * v) / kMv;
+      acc(2) = (f(2) - (65.6 + 296.8 * std::abs(w)) * w) / kMw;
+      acc(3) = (f(3) + (kMu - kMv) * u * v - (13.07 + 16.53 * std::abs(r)) * r) / kIr;
+      nu += acc * dt;
+    }
+    return (nu - start) / kPeriodS;
+  }
+};
+
+// Without telemetry, a vehicle on a spiral (steady surge and yaw rate, so the axes are coupled)
+// still identifies the horizontal lag from its acceleration: the fit takes out the coupling
+// (before it did, a 200 ms plant came out at 102 ms and the run was 13.6 times the direct loop).
+TEST(ThrusterLagId, IdentifiesTheLagOfATurningVehicleFromItsAcceleration) {
+  ThrusterModelConfig cfg = config();
+  cfg.identify_from_acceleration = true;
+  cfg.use_telemetry = false;
+  for (const double tau : {0.05, 0.2}) {
+    TurningVehicle plant(tau);
+    ThrusterModel model(cfg, plant.alloc, kPeriodS);
+    std::mt19937 rng{5};
+    std::normal_distribution<double> gauss{0.0, 1.0};
+    // The filter hands over the period before last (fully measured) and the velocity at its end.
+    auv::control::Vec4 mean_acc = auv::control::Vec4::Zero();
+    auv::control::Vec4 settled_acc = auv::control::Vec4::Zero();
+    auv::control::Vec4 settled_vel = auv::control::Vec4::Zero();
+    TimeNs now = 0;
+    for (int step = 0; step < 800; ++step, now += kPeriodNs) {
+      model.observe_acceleration(settled_acc, settled_vel, step > 1, now);
+      settled_acc = mean_acc;
+      settled_vel = plant.nu;
+      const double t = step * kPeriodS;
+      // The spiral's steady force (surge and yaw) and a varying part, as a tracking loop makes.
+      auv::control::Vec4 force;
+      force << 150.0 + 80.0 * std::sin(0.9 * t) + 30.0 * gauss(rng),
+          60.0 * std::sin(1.7 * t + 1.0) + 30.0 * gauss(rng),
+          40.0 * std::sin(1.1 * t) + 20.0 * gauss(rng),
+          40.0 + 25.0 * std::sin(1.3 * t + 2.0) + 10.0 * gauss(rng);
+      const ThrustVec sp = model.compensate(plant.alloc.allocate(force).thrust_n, now);
+      (void)model.apply(sp, now);
+      mean_acc = plant.advance(sp);
+    }
+    ASSERT_GT(std::abs(plant.nu(3)), 0.1) << "the vehicle turns";
+    const LagEstimate& e = model.estimate(LagGroup::kHorizontal);
+    EXPECT_TRUE(e.identified) << tau;
+    EXPECT_TRUE(e.from_acceleration);
+    EXPECT_NEAR(e.tau_s, tau, 0.15 * tau) << tau;
+    EXPECT_NEAR(model.estimate(LagGroup::kHeave).tau_s, tau, 0.15 * tau) << tau;
+  }
 }
 
 }  // namespace

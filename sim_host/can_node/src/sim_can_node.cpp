@@ -55,6 +55,7 @@ SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
       own_clock_offset_ns_(clock.own ? clock.offset_ns : 0),
       following_(clock.own && node.follow_time_sync) {
   thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
+  mean_thrust_n_.setZero(static_cast<Eigen::Index>(geometry.count));
   // Turn-on biases: drawn once per run, from the same seeded generator as the noise.
   for (Eigen::Index i = 0; i < 3; ++i) {
     accel_bias_m_s2_(i) = cfg_.accel_bias_m_s2 * gauss_(rng_);
@@ -440,7 +441,13 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
 }
 
 void SimCanNode::advance_to(TimeNs t_end_ns) {
-  const double alpha = 1.0 - std::exp(-ns_to_s(tick_ns_) / cfg_.thruster_time_constant_s);
+  // Each thruster is an exact first-order lag under the setpoint held over the tick: the plant
+  // is driven by the tick's mean thrust, the ESC reports the thrust at the tick's end. (Driving
+  // it by the end value led the true lag by half a tick, which a large setpoint lead turns into
+  // a 15-20 % error in the identified time constant.)
+  const double tau_s = cfg_.thruster_time_constant_s;
+  const double decay = std::exp(-ns_to_s(tick_ns_) / tau_s);
+  const double start_weight = tau_s / ns_to_s(tick_ns_) * (1.0 - decay);
   const TimeNs timeout_ns = ms_to_ns(cfg_.esc_setpoint_timeout_ms);
   while (t_ns_ + tick_ns_ <= t_end_ns) {
     bool timed_out = false;
@@ -452,12 +459,13 @@ void SimCanNode::advance_to(TimeNs t_end_ns) {
       const double cmd = fresh && group_armed_[g]
                              ? std::clamp(setpoint_n_[static_cast<std::size_t>(i)], -max_n, max_n)
                              : 0.0;
-      thrust_n_(i) += (cmd - thrust_n_(i)) * alpha;
+      mean_thrust_n_(i) = cmd + (thrust_n_(i) - cmd) * start_weight;
+      thrust_n_(i) = cmd + (thrust_n_(i) - cmd) * decay;
     }
     esc_timed_out_ = timed_out;
     if (timed_out)
       ++counters_.esc_timeouts;
-    const Vec4 force = geometry_.matrix() * thrust_n_;
+    const Vec4 force = geometry_.matrix() * mean_thrust_n_;
     last_force_ = force;
     const Eigen::Vector3d a_start = free_acceleration();
     plant_.advance(force, ns_to_s(t_ns_), ns_to_s(tick_ns_));

@@ -207,6 +207,14 @@ struct NavOutput {
   bool absolute_position = false;
   /// Part of the fix corrections not yet blended into the output (x, y, m; fix_blend_time_s).
   Eigen::Vector2d fix_blend_m = Eigen::Vector2d::Zero();
+  /// The mean d xi2/dt over the period before the last one, [now - 2 Ts, now - Ts], and the body
+  /// velocity at its end: measured by AHRS samples over the whole interval (the last period's
+  /// mean is partly extrapolated from the newest sample, a delay that biases what is fitted to
+  /// it). Valid when the AHRS has a sample at or after now - Ts and the horizon is behind
+  /// now - 2 Ts.
+  bool has_settled_acc = false;
+  control::Vec4 settled_body_acc = control::Vec4::Zero();
+  control::Vec4 settled_body_vel = control::Vec4::Zero();
 };
 
 class NavFilter {

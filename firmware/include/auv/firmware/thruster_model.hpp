@@ -24,9 +24,12 @@
 // an interval no wider than max_spread (upper / lower). Without such a telemetry estimate (no
 // telemetry, or not yet), the same bank is scored from the measured acceleration
 // (observe_acceleration(): each model's mean force over a period fitted, in its changes and per
-// axis, to the filter's mean acceleration with the velocity change as a second regressor for the
-// drag; score 1 - R^2). Before either is usable, and when the scores have forgotten (telemetry
-// stopped), the prior time constant is used.
+// axis, to the filter's mean acceleration, with three more regressors that take out what is not
+// thrust: the change of the velocity and of v |v| (linear and quadratic drag) and of the
+// velocity product that couples the axis to the others (surge v r, sway u r, yaw u v: the
+// Coriolis and added-mass terms of a turning vehicle); score 1 - R^2. Without the coupling term
+// the horizontal fit of a spiral came out 49 % low for a 200 ms plant). Before either is usable,
+// and when the scores have forgotten (telemetry stopped), the prior time constant is used.
 //
 // Lead: setpoint = T_alloc + c (T_alloc - T0), clamped to each thruster's limit. The full lead
 // (mean thrust over the period = T_alloc) has c = w / (1 - w). Over-leading is the destructive
@@ -122,11 +125,13 @@ class ThrusterModel {
   /// Setpoints sent now (zero when not armed); returns the mean generalized force over the
   /// coming period and advances the model to now under the previous setpoints.
   control::Vec4 apply(const ThrustVec& setpoint_n, TimeNs now_ns);
-  /// The measured mean body acceleration d xi2/dt over the period that ends now (the filter's
-  /// estimate): scores the bank's mean forces over that period by their correlation with it
-  /// (changes from period to period, per axis: the unknown inertia and drag drop out). Call once
-  /// per step before apply(); used when telemetry gives no estimate.
-  /// body_vel (now) lets the fit take out the drag's share of the acceleration's changes.
+  /// The measured mean body acceleration d xi2/dt over the period before the last one,
+  /// [now - 2 Ts, now - Ts] (the filter's NavOutput::settled_body_acc: fully measured, where the
+  /// last period's mean is partly extrapolated): scores the bank's mean forces over that period
+  /// by their correlation with it (changes from period to period, per axis: the unknown inertia
+  /// drops out). Call once per step before apply(); used when telemetry gives no estimate.
+  /// body_vel (at now - Ts, the period's end) lets the fit take out the drag's and the axis
+  /// coupling's share of the acceleration's changes.
   void observe_acceleration(const control::Vec4& body_acc, const control::Vec4& body_vel,
                             bool valid, TimeNs now_ns);
   /// The modelled thrust of every thruster at the end of the coming period.
@@ -159,22 +164,28 @@ class ThrusterModel {
   std::array<double, kLagGroupCount> weight_{};
   std::array<LagEstimate, kLagGroupCount> est_{};
   // Acceleration identification: every model's mean generalized force over the period that
-  // started at the last apply(), the previous (acceleration, force) pair, and per axis the
-  // forgotten sums of products of their changes.
-  std::array<control::Vec4, kLagGridSize> pending_force_{};
+  // started at the last apply(), the previous (acceleration, force, other regressors) values,
+  // and per axis the forgotten sums of products of their changes (a = the acceleration, f = a
+  // model's force, z = the kAccOtherRegressors regressors that are not thrust).
+  std::array<control::Vec4, kLagGridSize> pending_force_{};  ///< from the last apply()
+  std::array<control::Vec4, kLagGridSize> settled_force_{};  ///< from the apply() before it
+  bool settled_valid_ = false;
   std::array<control::Vec4, kLagGridSize> prev_force_{};
   control::Vec4 prev_acc_ = control::Vec4::Zero();
   bool pending_valid_ = false;
   bool prev_valid_ = false;
-  control::Vec4 prev_vel_ = control::Vec4::Zero();       ///< body velocity at the last step
-  control::Vec4 prev_mean_vel_ = control::Vec4::Zero();  ///< mean over the previous period
+  control::Vec4 prev_vel_ = control::Vec4::Zero();  ///< body velocity at the last step
   int vel_steps_ = 0;
+  static constexpr std::size_t kAccOtherRegressors = 3;  ///< drag v, drag v|v|, axis coupling
+  using OtherVec = Eigen::Matrix<double, kAccOtherRegressors, 1>;
+  using OtherMat = Eigen::Matrix<double, kAccOtherRegressors, kAccOtherRegressors>;
+  std::array<OtherVec, 4> prev_other_{};
   std::array<double, 4> acc_saa_{};
-  std::array<double, 4> acc_sav_{};
-  std::array<double, 4> acc_svv_{};
+  std::array<OtherVec, 4> acc_saz_{};
+  std::array<OtherMat, 4> acc_szz_{};
   std::array<Bank, 4> acc_saf_{};
   std::array<Bank, 4> acc_sff_{};
-  std::array<Bank, 4> acc_sfv_{};
+  std::array<std::array<OtherVec, kLagGridSize>, 4> acc_sfz_{};
   double acc_weight_ = 0.0;
   std::array<double, kMaxThrusters> telemetry_n_{};
   std::array<TimeNs, kMaxThrusters> telemetry_rx_ns_{};
@@ -189,6 +200,9 @@ class ThrusterModel {
   void update_estimate(std::size_t g);
   /// The acceleration bank's best time constant and interval for group g; false if none.
   bool acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo, std::size_t& hi) const;
+  /// R^2 of axis a's acceleration changes fitted by model i's force and the other regressors,
+  /// with the force's coefficient > 0 and the drag's <= 0; negative if no such fit exists.
+  double axis_fit_r2(std::size_t a, std::size_t i) const;
   /// The best of a residual per grid model (all >= 0) with n effective samples: its index, the
   /// plausible interval [lo, hi] (within kLagPlausibleLogLik of the best) and the best refined
   /// by a parabola through the log residuals in log tau. All-zero residuals (nothing scored):

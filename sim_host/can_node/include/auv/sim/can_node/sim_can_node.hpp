@@ -166,7 +166,9 @@ class SimCanNode {
   std::array<bool, vehicle::kSetpointFrames> group_armed_{};
   std::array<TimeNs, vehicle::kSetpointFrames> group_rx_ns_{};
   std::array<bool, vehicle::kSetpointFrames> group_seen_{};
-  vehicle::ThrustVec thrust_n_;
+  vehicle::ThrustVec thrust_n_;  ///< each thruster at the end of the last tick
+  vehicle::ThrustVec
+      mean_thrust_n_;  ///< each thruster's mean over the last tick (drives the plant)
 
   TimeNs next_heartbeat_ns_ = 0;
   TimeNs next_telemetry_ns_ = 0;
