@@ -169,6 +169,8 @@ ENVELOPE = [
     ("envelope_can", "grid", "plant thruster time constant 25-200 ms (the firmware's model stays "
      "at 50 ms) x DVL rate 1, 3, 5 Hz x DVL and fix latency 60, 150, 300 ms x fix on (3 Hz) / off "
      "x 10 node noise seeds, GSTA+TDE and nominal GSTA"),
+    ("envelope_can_notelemetry", "grid", "the same grid without ESC telemetry (`[allocation] "
+     "use_telemetry = false`: the thruster lag identified from the measured acceleration)"),
     ("envelope_can_laws", "laws", "a DVL dropout from t = 8 s to `node.dvl.dropout_end_s` (8 s: "
      "none; 18 s: 10 s; 38 s: 30 s, the fix lost with it) x AHRS at 50 / 100 Hz x 5 node noise "
      "seeds, every law"),

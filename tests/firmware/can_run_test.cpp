@@ -337,6 +337,30 @@ TEST(CanRun, SummaryShowsDirectLoopEstimateAndFeasibility) {
   fs::remove_all(out);
 }
 
+// Without ESC telemetry the firmware finds a slow thruster's lag from the vehicle's acceleration
+// on the disturbed spiral (a closed loop in a turn: the axis coupling, drag and the last period's
+// extrapolation all bias that fit) and tracks as it does with telemetry. Before the fit took them
+// out, this 200 ms plant came out at 171 / 102 ms and the run was 13.6 times the direct loop.
+TEST(CanRun, SlowThrusterLagIsFoundWithoutTelemetry) {
+  const fs::path out = temp_dir("lag");
+  const CliResult r =
+      run_cli("can '" + kScenarios + "/spiral_disturbed_ts50.toml' " +
+              "--set node.thrusters.time_constant_s=0.2 " +
+              "--set fw.allocation.use_telemetry=false --out '" + out.string() + "'");
+  fs::remove_all(out);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  for (const char* group : {"thruster_lag_heave", "thruster_lag_horizontal"}) {
+    std::istringstream line(value_of(r.out, group));
+    std::string key;
+    std::string source;
+    double tau_ms = 0.0;
+    line >> key >> tau_ms >> key >> source;
+    EXPECT_EQ(source, "acceleration") << group << ": " << r.out;
+    EXPECT_NEAR(tau_ms, 200.0, 20.0) << group;
+  }
+  EXPECT_LT(std::stod(value_of(r.out, "can_over_direct_ratio")), 1.3) << r.out;
+}
+
 // A run in which the firmware never tracks (here it requires a topside heartbeat the simulator
 // does not send, so every arm is refused) measured nothing: exit 1 with the reason, not 0.
 TEST(CanRun, NeverTrackingRunIsAFailure) {
