@@ -12,6 +12,11 @@ using hal::ms_to_ns;
 
 constexpr TimeNs kWrapMs = proto::kSampleTimeModulo_ms;
 
+std::uint32_t sync_can_id() {
+  const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kSync, 0);
+  return spec != nullptr ? spec->id : 0U;
+}
+
 proto::VehicleMode wire_mode(Mode mode, bool tracking) {
   switch (mode) {
     case Mode::kDisarmed:
@@ -73,6 +78,14 @@ LoopCounters FirmwareLoop::counters() const {
   out.failsafe_steps = c.failsafe_steps;
   out.sync_rejected = link_.sync_rejected;
   out.sync_reanchors = link_.sync_reanchors;
+  out.sync_irregular = link_.sync_irregular;
+  out.sync_conflicts = link_.sync_conflicts;
+  out.sync_unexpected = link_.sync_unexpected;
+  out.time_faults = link_.time_faults;
+  out.own_id_frames = link_.own_id_frames;
+  out.foreign_firmware = link_.foreign_firmware;
+  out.counter_breaks = link_.counter_breaks;
+  out.duplicate_senders = link_.duplicate_senders;
   return out;
 }
 
@@ -89,6 +102,34 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
           d.spec->kind == proto::MessageKind::kCommand) {
         authority.count_duplicate();
       }
+      if ((d.reason == proto::RejectReason::kRepeatedCounter ||
+           d.reason == proto::RejectReason::kSkippedCounter) &&
+          d.spec != nullptr) {
+        note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
+        // A Sync refused for its counter is still a Sync someone sent: with two Sync masters on
+        // the bus one of them loses the counter race, and its time line must not go unseen.
+        // (Authenticated: only verified Syncs count, so a keyless node cannot raise this.)
+        if (d.spec->kind == proto::MessageKind::kSync && stop_at_sync &&
+            !authority.authenticated() && sync_seen_) {
+          const proto::AnyDecoded raw = proto::decode_any(rx.frame);
+          const auto* rs = std::get_if<proto::Sync>(&raw.msg);
+          const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
+          const TimeNs t_ns = rs != nullptr ? static_cast<TimeNs>(rs->sim_time_ms) * kNsPerMs : 0;
+          // One period after the accepted line: that line's own next Sync, lost to a stray
+          // frame that broke its counter sequence; anything else is checked as a second line.
+          const TimeNs ahead_ns = t_ns - last_sync_ns_;
+          const bool own_next = ahead_ns - period_ns <= kSyncIntervalToleranceNs &&
+                                period_ns - ahead_ns <= kSyncIntervalToleranceNs;
+          if (rs != nullptr && !own_next) {
+            (void)second_line(t_ns);
+          }
+        }
+      }
+      continue;
+    }
+    if (d.spec != nullptr && d.spec->sender == "Firmware") {
+      note_own_id_frame(rx.frame.id);  // never our own send: another firmware
+      ++link_.frames_ignored;
       continue;
     }
     // Authenticated mode: a Sync counts only once the SyncAuth after it verified it.
@@ -105,6 +146,12 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       sync = &verified_sync;
     }
     if (sync != nullptr) {
+      if (!stop_at_sync) {
+        // Real time: the firmware's clock is the time; a Sync is a lock-step simulator or a
+        // forger on the bus and never moves the time base.
+        ++link_.sync_unexpected;
+        continue;
+      }
       const TimeNs t_ns = static_cast<TimeNs>(sync->sim_time_ms) * kNsPerMs;
       if (!accept_sync(t_ns)) {
         continue;  // counted; a stray or replayed Sync never starts a step
@@ -160,10 +207,42 @@ bool FirmwareLoop::accept_sync(TimeNs t_ns) {
     return d >= period_ns / 2 && d <= kMaxSyncGapPeriods * period_ns + period_ns / 2;
   };
   if (!sync_seen_ || plausible_after(last_sync_ns_)) {
+    if (sync_seen_) {
+      const TimeNs d = t_ns - last_sync_ns_;
+      if (d - period_ns > kSyncIntervalToleranceNs || period_ns - d > kSyncIntervalToleranceNs) {
+        // Off the period: a lost Sync, or a jump. Its step holds (CoreInputs::time_hold); the
+        // line it left is remembered, so that line's next Sync is recognised as a second one.
+        ++link_.sync_irregular;
+        sync_hold_ = true;
+        left_line_ns_ = last_sync_ns_;
+        left_line_valid_ = true;
+        irregular_steps_[irregular_head_] = poll_step_;
+        irregular_head_ = (irregular_head_ + 1) % irregular_steps_.size();
+        ++irregular_seen_;
+        const std::uint64_t oldest = irregular_steps_[irregular_head_];
+        if (irregular_seen_ >= kTimeFaultIrregularCount &&
+            poll_step_ - oldest <= kTimeFaultWindowSteps) {
+          if (!time_evidence_ || poll_step_ - time_evidence_step_ > kTimeFaultHoldSteps) {
+            ++link_.time_faults;
+            report_link_fault(LinkFaultKind::kIrregularSyncs, sync_can_id(),
+                              kTimeFaultIrregularCount);
+          }
+          time_evidence_ = true;
+          time_evidence_step_ = poll_step_;
+        }
+      }
+    }
     sync_seen_ = true;
     last_sync_ns_ = t_ns;
     sync_candidates_ = 0;
+    other_line_interleaved_ = other_line_valid_;
     return true;
+  }
+  // Refused: a second time line, or a candidate for a new time base.
+  ++link_.sync_rejected;
+  if (second_line(t_ns)) {
+    sync_candidates_ = 0;
+    return false;
   }
   // A new time base (a restarted simulator) is taken after kSyncReanchorCount consecutive
   // rejected Syncs that advance from one another by a step each; one stray frame never is.
@@ -174,14 +253,93 @@ bool FirmwareLoop::accept_sync(TimeNs t_ns) {
   }
   sync_candidate_ns_ = t_ns;
   if (sync_candidates_ >= kSyncReanchorCount) {
+    --link_.sync_rejected;  // this one re-anchors instead
     ++link_.sync_reanchors;
     last_sync_ns_ = t_ns;
     sync_candidates_ = 0;
+    left_line_valid_ = false;
+    other_line_valid_ = false;
     time_base_restart_ = true;  // the next step forgets everything stamped in the old time base
     return true;
   }
-  ++link_.sync_rejected;
   return false;
+}
+
+bool FirmwareLoop::second_line(TimeNs t_ns) {
+  const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
+  const auto plausible_after = [&](TimeNs from_ns) {
+    const TimeNs d = t_ns - from_ns;
+    return d >= period_ns / 2 && d <= kMaxSyncGapPeriods * period_ns + period_ns / 2;
+  };
+  // Behind the accepted line and one step after the line an irregular Sync left, or one step
+  // after the previous refused Sync with an accepted one between them.
+  const bool behind = t_ns < last_sync_ns_ + period_ns / 2 &&
+                      t_ns >= last_sync_ns_ - kMaxSyncGapPeriods * period_ns - period_ns / 2;
+  const bool conflict =
+      (behind && left_line_valid_ && plausible_after(left_line_ns_)) ||
+      (other_line_valid_ && other_line_interleaved_ && plausible_after(other_line_ns_));
+  other_line_ns_ = t_ns;
+  other_line_valid_ = true;
+  other_line_interleaved_ = false;
+  if (!conflict) {
+    return false;
+  }
+  ++link_.sync_conflicts;
+  if (!time_evidence_ || poll_step_ - time_evidence_step_ > kTimeFaultHoldSteps) {
+    time_lines_reported_ = false;
+  }
+  time_evidence_ = true;
+  time_evidence_step_ = poll_step_;
+  if (!time_lines_reported_) {
+    time_lines_reported_ = true;
+    ++link_.time_faults;
+    report_link_fault(LinkFaultKind::kTimeLines, sync_can_id(), link_.sync_conflicts);
+  }
+  return true;
+}
+
+void FirmwareLoop::report_link_fault(LinkFaultKind kind, std::uint32_t can_id,
+                                     std::uint64_t count) {
+  if (inputs_.link_fault_count < inputs_.link_faults.size()) {
+    inputs_.link_faults[inputs_.link_fault_count++] = LinkFault{kind, can_id, count};
+  }
+}
+
+void FirmwareLoop::note_counter_break(std::size_t spec_index, std::uint32_t can_id) {
+  ++link_.counter_breaks;
+  if (spec_index >= id_breaks_.size()) {
+    return;
+  }
+  IdBreaks& b = id_breaks_[spec_index];
+  const bool in_row = b.streak > 0 && poll_step_ - b.last_step <= kDuplicateSenderWindowSteps;
+  if (!in_row) {
+    b.streak = 0;
+    b.flagged = false;
+  }
+  b.streak = std::min<std::uint32_t>(b.streak + 1, 0xFFFFFFFFU - 1);
+  b.last_step = poll_step_;
+  if (b.streak >= kDuplicateSenderBreaks && !b.flagged) {
+    b.flagged = true;
+    ++link_.duplicate_senders;
+    report_link_fault(LinkFaultKind::kDuplicateSender, can_id, b.streak);
+  }
+}
+
+void FirmwareLoop::note_own_id_frame(std::uint32_t can_id) {
+  ++link_.own_id_frames;
+  const bool in_row =
+      own_id_streak_ > 0 && poll_step_ - own_id_last_step_ <= kForeignFirmwareWindowSteps;
+  own_id_streak_ = in_row ? std::min<std::uint32_t>(own_id_streak_ + 1, 0xFFFFFFFFU - 1) : 1;
+  own_id_last_step_ = poll_step_;
+  if (own_id_streak_ < kForeignFirmwareFrames) {
+    return;
+  }
+  if (!foreign_evidence_ || poll_step_ - foreign_evidence_step_ > kTimeFaultHoldSteps) {
+    ++link_.foreign_firmware;
+    report_link_fault(LinkFaultKind::kForeignFirmware, can_id, own_id_streak_);
+  }
+  foreign_evidence_ = true;
+  foreign_evidence_step_ = poll_step_;
 }
 
 bool FirmwareLoop::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
@@ -254,8 +412,8 @@ std::array<std::uint64_t, kRejectCountKinds> FirmwareLoop::link_rejects() const 
 
 void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   step_index_ = step_index;
-  // Decode: the queued frames as CoreInputs, stamped on the (possibly new) time base.
-  inputs_.clear();
+  // Decode: the queued frames as CoreInputs, stamped on the (possibly new) time base. The link
+  // faults poll() reported are already in inputs_ (cleared after the core's step).
   if (time_base_restart_) {
     time_base_restart_ = false;
     time_base_ = TimeBase(cfg_.time, cfg_.sensors.timeout_ms);
@@ -274,8 +432,15 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
   queued_ = 0;
   commands_queued_ = 0;
   inputs_.link_rejects = link_rejects();
+  inputs_.time_hold = sync_hold_;
+  sync_hold_ = false;
+  inputs_.time_fault = time_evidence_ && poll_step_ - time_evidence_step_ <= kTimeFaultHoldSteps;
+  inputs_.bus_conflict =
+      foreign_evidence_ && poll_step_ - foreign_evidence_step_ <= kTimeFaultHoldSteps;
 
   const CoreOutputs& out = core_.step(inputs_, now_ns);
+  inputs_.clear();
+  ++poll_step_;
 
   // Encode: the replies (answers to this step's commands), the setpoints (the latency-critical
   // frames), then the telemetry.
@@ -355,11 +520,8 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
   send_message(error);
 
   proto::ControllerFaults faults;
-  // Four bits on the wire: the navigation-uncertainty cause travels as the sensor cause.
-  faults.failsafe_reason = static_cast<std::uint8_t>(
-      (out.failsafe_causes & 0x0FU) |
-      ((out.failsafe_causes & kCauseNavUncertainty) != 0 ? std::uint8_t{kCauseSensor}
-                                                         : std::uint8_t{0}));
+  // Four bits on the wire (wire_causes()).
+  faults.failsafe_reason = wire_causes(out.failsafe_causes);
   faults.overrun_count = static_cast<std::uint16_t>(timing_.overruns & 0xFFFFU);
   faults.rx_reject_count = static_cast<std::uint16_t>(receiver_.rejected_total() & 0xFFFFU);
   faults.stale_sensor_count = static_cast<std::uint8_t>(out.sensor_failures & 0xFFU);
@@ -412,10 +574,10 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
     lag.horizontal_source = source(horizontal);
     lag.heave_confidence = heave.confidence;
     lag.horizontal_confidence = horizontal.confidence;
-    lag.telemetry_refused = static_cast<std::uint8_t>(
-        std::min<std::uint64_t>(tc.telemetry_rejected + tc.telemetry_implausible +
-                                    tc.telemetry_inconsistent + tc.telemetry_late,
-                                255U));
+    lag.telemetry_refused = static_cast<std::uint8_t>(std::min<std::uint64_t>(
+        tc.telemetry_rejected + tc.telemetry_implausible + tc.telemetry_inconsistent +
+            tc.telemetry_late + tc.telemetry_ignored,
+        255U));
     send_message(lag);
   }
 

@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <utility>
 
+#include "auv/firmware/firmware_loop.hpp"
 #include "auv/firmware/sensor_frontend.hpp"
+#include "auv/firmware/thruster_model.hpp"
 
 namespace auv::firmware {
 
@@ -54,6 +56,20 @@ std::string_view to_string(RejectCount c) {
       return "fusion_ring_full";
     case RejectCount::kCount:
       break;
+  }
+  return "unknown";
+}
+
+std::string_view to_string(LinkFaultKind k) {
+  switch (k) {
+    case LinkFaultKind::kTimeLines:
+      return "time_lines";
+    case LinkFaultKind::kIrregularSyncs:
+      return "irregular_syncs";
+    case LinkFaultKind::kForeignFirmware:
+      return "foreign_firmware";
+    case LinkFaultKind::kDuplicateSender:
+      return "duplicate_sender";
   }
   return "unknown";
 }
@@ -161,6 +177,41 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              e.lag_confidence, e.lag_lead_gain);
       break;
     }
+    case LoopEventKind::kLinkFault:
+      switch (e.link.kind) {
+        case LinkFaultKind::kTimeLines:
+          append(buf, size, len,
+                 "time fault: two Sync time lines on the bus (%" PRIu64
+                 " Syncs of a second line refused): failsafe cause time",
+                 e.link.count);
+          break;
+        case LinkFaultKind::kIrregularSyncs:
+          append(buf, size, len,
+                 "time fault: %" PRIu64 " Syncs off the period within %" PRIu64
+                 " steps (lost or forged): failsafe cause time",
+                 e.link.count, kTimeFaultWindowSteps);
+          break;
+        case LinkFaultKind::kForeignFirmware:
+          append(buf, size, len,
+                 "bus conflict: another firmware on the bus (%" PRIu64
+                 " frames on this firmware's own IDs, last 0x%03" PRIX32
+                 "): failsafe cause bus_conflict, zero thrust",
+                 e.link.count, e.link.can_id);
+          break;
+        case LinkFaultKind::kDuplicateSender:
+          append(buf, size, len,
+                 "bus conflict: two senders on 0x%03" PRIX32 " (%" PRIu64
+                 " counter breaks in a row): duplicate node",
+                 e.link.can_id, e.link.count);
+          break;
+      }
+      break;
+    case LoopEventKind::kThrusterFailed:
+      append(buf, size, len,
+             "thruster %u telemetry failed (refused %d times in a row): ignored, the thrust "
+             "modelled from the setpoints",
+             static_cast<unsigned>(e.thruster), kLagTelemetryFailCount);
+      break;
   }
   return len;
 }

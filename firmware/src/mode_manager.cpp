@@ -124,6 +124,15 @@ CommandResult ModeManager::request_arm() {
   return result;
 }
 
+std::uint8_t wire_causes(std::uint8_t causes) {
+  unsigned wire = causes & 0x0FU;
+  if ((causes & kCauseNavUncertainty) != 0)
+    wire |= kCauseSensor;
+  if ((causes & (kCauseTime | kCauseBusConflict)) != 0)
+    wire |= kCauseSimulatorHeartbeat;
+  return static_cast<std::uint8_t>(wire);
+}
+
 Mode ModeManager::update(const StepVerdict& verdict) {
   verdict_seen_ = true;
   std::uint8_t active = 0;
@@ -137,6 +146,10 @@ Mode ModeManager::update(const StepVerdict& verdict) {
     active |= kCauseNonFinite;
   if (!verdict.nav_uncertainty_ok)
     active |= kCauseNavUncertainty;
+  if (!verdict.time_ok)
+    active |= kCauseTime;
+  if (!verdict.bus_ok)
+    active |= kCauseBusConflict;
   return latch(active);
 }
 
@@ -160,6 +173,10 @@ Mode ModeManager::latch(std::uint8_t active) {
       ++counters_.non_finite;
     if ((active & kCauseNavUncertainty) != 0)
       ++counters_.nav_uncertainty;
+    if ((active & kCauseTime) != 0)
+      ++counters_.time_faults;
+    if ((active & kCauseBusConflict) != 0)
+      ++counters_.bus_conflicts;
   } else if (mode_ == Mode::kFailsafe) {
     causes_ = static_cast<std::uint8_t>(causes_ | active);
   }

@@ -68,10 +68,25 @@ std::string thruster_lag_summary(const ThrusterModel& m) {
   const ThrusterModelCounters& c = m.counters();
   std::snprintf(line, sizeof line,
                 "thruster_telemetry: used %" PRIu64 " scored %" PRIu64 " rejected %" PRIu64
-                " implausible %" PRIu64 " inconsistent %" PRIu64 " late %" PRIu64 " resets %" PRIu64
-                "\n",
+                " implausible %" PRIu64 " inconsistent %" PRIu64 " late %" PRIu64 " failed %" PRIu64
+                " ignored %" PRIu64 " recovered %" PRIu64 "\n",
                 c.telemetry_used, c.telemetry_scored, c.telemetry_rejected, c.telemetry_implausible,
-                c.telemetry_inconsistent, c.telemetry_late, c.telemetry_resets);
+                c.telemetry_inconsistent, c.telemetry_late, c.telemetry_failed, c.telemetry_ignored,
+                c.telemetry_recovered);
+  text += line;
+  std::string failed;
+  for (std::size_t k = 0; k < kMaxThrusters; ++k) {
+    if (m.telemetry_failed(k)) {
+      failed += " " + std::to_string(k);
+    }
+  }
+  if (!failed.empty()) {
+    std::snprintf(line, sizeof line,
+                  "WARNING: thruster telemetry failed (refused %d times in a row), ignored:%s\n",
+                  kLagTelemetryFailCount, failed.c_str());
+  } else {
+    line[0] = '\0';
+  }
   text += line;
   return text;
 }

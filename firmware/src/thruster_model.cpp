@@ -131,11 +131,6 @@ void ThrusterModel::absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns) 
   }
   const double max_n = allocator_.config().thrusters[k].max_thrust_n;
   const double gate_n = cfg_.telemetry_gate_fraction * max_n;
-  if (std::abs(z) > max_n + gate_n) {
-    ++counters_.telemetry_implausible;
-    ++refused_in_row_[k];
-    return;
-  }
   // Every model's prediction of this sample from the last correction, under the held setpoint.
   const TimeNs dt_ns = rx_ns - state_ns_[k];
   const double u = held_n_[k];
@@ -147,17 +142,36 @@ void ThrusterModel::absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns) 
     lo = std::min(lo, pred[i]);
     hi = std::max(hi, pred[i]);
   }
-  bool reinit = false;
-  if (z < lo - gate_n || z > hi + gate_n) {
-    if (++refused_in_row_[k] < kLagGateResetCount) {
-      ++counters_.telemetry_inconsistent;
+  const bool beyond_limit = std::abs(z) > max_n + gate_n;
+  const bool consistent = !beyond_limit && z >= lo - gate_n && z <= hi + gate_n;
+  if (failed_[k]) {
+    // Failed: never used; consistent values in a row with the open-loop model trust it again.
+    ++counters_.telemetry_ignored;
+    consistent_in_row_[k] = consistent ? consistent_in_row_[k] + 1 : 0;
+    if (consistent_in_row_[k] < kLagTelemetryRecoverCount) {
       return;
     }
-    ++counters_.telemetry_resets;
-    reinit = true;
+    failed_[k] = false;
+    consistent_in_row_[k] = 0;
+    refused_in_row_[k] = 0;
+    ++counters_.telemetry_recovered;
+    return;  // the next consistent value corrects the model
+  }
+  if (!consistent) {
+    if (beyond_limit) {
+      ++counters_.telemetry_implausible;
+    } else {
+      ++counters_.telemetry_inconsistent;
+    }
+    if (++refused_in_row_[k] >= kLagTelemetryFailCount) {
+      failed_[k] = true;
+      consistent_in_row_[k] = 0;
+      ++counters_.telemetry_failed;
+    }
+    return;
   }
   const auto g = static_cast<std::size_t>(group_[k]);
-  if (cfg_.identify && applied_ && !reinit && telemetry_armed_[k]) {
+  if (cfg_.identify && applied_ && telemetry_armed_[k]) {
     for (std::size_t i = 0; i < kLagGridSize; ++i) {
       const double e = z - pred[i];
       score_[g][i] += e * e;

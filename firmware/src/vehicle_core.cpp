@@ -92,7 +92,7 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
   previous_failed_mask_ = r.health.failed_required_mask;
 
   // 3. Decide the mode: the step's triggers, then the commands (which see this step's verdict).
-  modes_.update(verdict(now_ns));
+  modes_.update(verdict(now_ns, in));
   for (std::size_t i = 0; i < in.command_count; ++i) {
     handle_command(in.commands[i], now_ns);
   }
@@ -105,17 +105,20 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
   apply_uncertainty_policy(now_ns, step_ns);
 
   // 4. One force.
-  r.force = choose_force(now_ns);
+  r.force = choose_force(now_ns, in.time_hold);
   const Mode mode = modes_.mode();
 
-  // 5. Allocate it, once. Only the controller's force and the hold-depth action drive thrusters.
-  r.allocation = allocator_.allocate(r.requested);
+  // 5. Allocate it, once. Only the controller's force and the hold-depth action drive thrusters;
+  // a held step keeps the previous step's allocation and setpoints as they were sent.
+  if (r.force != ForceSource::kHeld) {
+    r.allocation = allocator_.allocate(r.requested);
+  }
   const bool controller_force = r.force == ForceSource::kTrack || r.force == ForceSource::kHoldPose;
   if (controller_force) {
     controller_.report_applied(r.allocation.achieved);
   }
-  const bool armed_out =
-      controller_force || (r.force == ForceSource::kHoldDepth && r.allocation.valid);
+  const bool armed_out = controller_force || r.force == ForceSource::kHeld ||
+                         (r.force == ForceSource::kHoldDepth && r.allocation.valid);
   if (!armed_out) {
     r.allocation.thrust_n.setZero();
     r.allocation.achieved.setZero();
@@ -135,7 +138,7 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
   }
   front_end_.record_applied_force(now_ns, r.delivered);
   r.mode = mode;
-  r.tracking = mode == Mode::kArmed && tracking_;
+  r.tracking = mode == Mode::kArmed && tracking_ && r.force != ForceSource::kHeld;
   r.setpoints_armed = armed_out;
 
   // 6. Publish.
@@ -173,7 +176,7 @@ void VehicleCore::ingest(const CoreSample& s, TimeNs now_ns) {
       s);
 }
 
-StepVerdict VehicleCore::verdict(TimeNs now_ns) {
+StepVerdict VehicleCore::verdict(TimeNs now_ns, const CoreInputs& in) {
   const StepReport& r = last_;
   const HeartbeatConfig& hb = cfg_.heartbeat;
   StepVerdict v;
@@ -188,6 +191,8 @@ StepVerdict VehicleCore::verdict(TimeNs now_ns) {
   v.topside_heartbeat_ok =
       !hb.require_topside ||
       (topside_seen_ && now_ns - topside_heartbeat_ns_ <= ms_to_ns(hb.topside_timeout_ms));
+  v.time_ok = !in.time_fault;
+  v.bus_ok = !in.bus_conflict;
   v.nav_uncertainty_ok =
       !(cfg_.failsafe.uncertainty_policy == UncertaintyPolicy::kSurface &&
         cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
@@ -264,8 +269,14 @@ void VehicleCore::apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns) {
   }
 }
 
-ForceSource VehicleCore::choose_force(TimeNs now_ns) {
+ForceSource VehicleCore::choose_force(TimeNs now_ns, bool time_hold) {
   StepReport& r = last_;
+  if (modes_.mode() == Mode::kArmed && time_hold && r.requested.allFinite()) {
+    // A Sync off the period: the previous step's force (r.requested still holds it) again, the
+    // controller not stepped, so nothing is integrated or tracked on this step's time.
+    ++counters_.held_steps;
+    return ForceSource::kHeld;
+  }
   if (modes_.mode() == Mode::kArmed) {
     if (tracking_) {
       r.reference = control::sample_trajectory(cfg_.trajectory, trajectory_time_s(now_ns));
@@ -292,8 +303,11 @@ ForceSource VehicleCore::choose_force(TimeNs now_ns) {
                               : r.estimate.pose(control::kDofZ);
     }
     ++counters_.failsafe_steps;
-    const bool depth_usable = usable(r.health.status[static_cast<std::size_t>(SensorId::kDepth)]) &&
-                              (modes_.failsafe_causes() & kCauseNonFinite) == 0;
+    // Zero on a non-finite value, and with another firmware on the bus (the ESCs would see two
+    // firmwares' setpoints: only disarmed zeros from both are consistent).
+    const bool depth_usable =
+        usable(r.health.status[static_cast<std::size_t>(SensorId::kDepth)]) &&
+        (modes_.failsafe_causes() & (kCauseNonFinite | kCauseBusConflict)) == 0;
     const bool surface = (modes_.failsafe_causes() & kCauseNavUncertainty) != 0;
     if ((cfg_.failsafe.action == FailsafeAction::kHoldDepth || surface) && depth_usable) {
       r.requested = hold_depth_force();
@@ -327,9 +341,7 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
   proto::CommandReply rep;
   rep.command = cmd.command;
   const std::uint8_t active = modes_.active_causes();
-  rep.causes = static_cast<std::uint8_t>(
-      (active & 0x0FU) |
-      ((active & kCauseNavUncertainty) != 0 ? std::uint8_t{kCauseSensor} : std::uint8_t{0}));
+  rep.causes = wire_causes(active);
   const auto finish = [&](proto::CommandOutcome outcome) {
     rep.outcome = outcome;
     reply(rep, now_ns);
@@ -482,7 +494,8 @@ std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
   at(RejectCount::kFusionRingFull) += n.imu_overflow;
   const ThrusterModelCounters& tc = thruster_model_.counters();
   at(RejectCount::kThrusterTelemetry) += tc.telemetry_rejected + tc.telemetry_implausible +
-                                         tc.telemetry_inconsistent + tc.telemetry_late;
+                                         tc.telemetry_inconsistent + tc.telemetry_late +
+                                         tc.telemetry_ignored;
   return t;
 }
 
@@ -524,6 +537,26 @@ void VehicleCore::report_events(TimeNs now_ns, Mode mode, const CoreInputs& in) 
     reported_lag_source_[g] = source;
     lag_event_ns_[g] = now_ns;
     lag_reported_[g] = true;
+  }
+  // Link faults the adapter detected (time rules, bus checks), and thrusters whose telemetry
+  // failed (once each).
+  for (std::size_t i = 0; i < in.link_fault_count && i < in.link_faults.size(); ++i) {
+    LoopEvent lf;
+    lf.kind = LoopEventKind::kLinkFault;
+    lf.time_ns = t_ns;
+    lf.link = in.link_faults[i];
+    push_event(lf);
+  }
+  for (std::size_t k = 0; k < allocator_.count() && k < 8; ++k) {
+    const auto bit = static_cast<std::uint8_t>(1U << k);
+    if (thruster_model_.telemetry_failed(k) && (reported_failed_thrusters_ & bit) == 0) {
+      reported_failed_thrusters_ = static_cast<std::uint8_t>(reported_failed_thrusters_ | bit);
+      LoopEvent tf;
+      tf.kind = LoopEventKind::kThrusterFailed;
+      tf.time_ns = t_ns;
+      tf.thruster = static_cast<std::uint8_t>(k);
+      push_event(tf);
+    }
   }
   // Refused input: at most one summary per kRejectSummaryPeriodNs, only when something new.
   if (reject_reported_ && now_ns >= last_reject_report_ns_ &&

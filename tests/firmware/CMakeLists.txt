@@ -14,6 +14,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     realtime_test.cpp
     time_base_test.cpp
     thruster_model_test.cpp
+    bus_trust_test.cpp
   LIBS auv_firmware)
 
 # The navigation filter's acceptance bounds through the firmware and the simulator's CAN node

@@ -137,23 +137,36 @@ TEST(ThrusterLagId, RefusesAbsurdTelemetryAndCountsIt) {
   b.run(400);
   EXPECT_TRUE(b.model.estimate(LagGroup::kHorizontal).identified);
   EXPECT_NEAR(b.model.estimate(LagGroup::kHorizontal).tau_s, 0.1, 0.008);
-  EXPECT_EQ(b.model.counters().telemetry_resets, 0U);
+  EXPECT_EQ(b.model.counters().telemetry_failed, 0U);
 }
 
-// A thruster whose telemetry stays inconsistent (a model that lost it) is re-initialized after
-// kLagGateResetCount refusals in a row, counted, instead of being refused for ever.
-TEST(ThrusterLagId, PersistentlyInconsistentTelemetryReinitializesTheThruster) {
+// A thruster whose telemetry stays outside what a first-order lag of its setpoints can give is
+// not reporting its thrust: after kLagTelemetryFailCount refusals in a row its telemetry is
+// marked failed, counted, and ignored (the model runs from the setpoints); it is trusted again
+// after kLagTelemetryRecoverCount values consistent with that model.
+TEST(ThrusterLagId, PersistentlyInconsistentTelemetryMarksTheThrusterFailed) {
   Bench b(config(), 0.05);
   b.run(10);
   b.send_telemetry = false;
-  for (int i = 0; i < auv::firmware::kLagGateResetCount; ++i) {
+  const std::uint64_t used = b.model.counters().telemetry_used;
+  for (int i = 0; i < 3 * auv::firmware::kLagTelemetryFailCount; ++i) {
     const double m = b.model.thrust_n()(0);
     b.model.on_telemetry(0, m > 0.0 ? -1400.0 : 1400.0, true, b.now_ns);
     b.run(1);
   }
-  EXPECT_EQ(b.model.counters().telemetry_resets, 1U);
+  EXPECT_TRUE(b.model.telemetry_failed(0));
+  EXPECT_FALSE(b.model.telemetry_failed(1));
+  EXPECT_EQ(b.model.counters().telemetry_failed, 1U);
   EXPECT_EQ(b.model.counters().telemetry_inconsistent,
-            static_cast<std::uint64_t>(auv::firmware::kLagGateResetCount - 1));
+            static_cast<std::uint64_t>(auv::firmware::kLagTelemetryFailCount));
+  EXPECT_EQ(b.model.counters().telemetry_ignored,
+            static_cast<std::uint64_t>(2 * auv::firmware::kLagTelemetryFailCount));
+  EXPECT_EQ(b.model.counters().telemetry_used, used);  // not one absurd value obeyed
+  // Good telemetry again: trusted after kLagTelemetryRecoverCount consistent values.
+  b.send_telemetry = true;
+  b.run(4 * auv::firmware::kLagTelemetryRecoverCount);
+  EXPECT_FALSE(b.model.telemetry_failed(0));
+  EXPECT_EQ(b.model.counters().telemetry_recovered, 1U);
 }
 
 // Without telemetry (and without the acceleration path) the prior is used with the lead capped

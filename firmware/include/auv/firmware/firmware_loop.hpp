@@ -57,6 +57,38 @@ inline constexpr std::uint8_t kMaxCounterDelta = 8;
 inline constexpr TimeNs kMaxSyncGapPeriods = 10;
 inline constexpr std::uint32_t kSyncReanchorCount = 3;
 
+/// Time that cannot be stolen (docs/firmware.md, "Time base"). A lock-step Sync's sim_time is
+/// the simulator's step time in whole ms, so consecutive Syncs of one master are exactly one
+/// period apart up to the ms truncation (measured: every interval of a run is the period); one
+/// further apart is a lost Sync or a jump, one closer a second master. An accepted Sync whose
+/// interval differs from the period by more than kSyncIntervalToleranceNs is irregular: its
+/// step holds the previous step's force and does not step the controller (CoreInputs::time_hold),
+/// counted in sync_irregular. kTimeFaultIrregularCount irregular Syncs within
+/// kTimeFaultWindowSteps steps are a time fault. So are two time lines on one bus: a refused Sync
+/// one step (kMaxSyncGapPeriods at most) after the line an irregular Sync left, or one step after
+/// the previous refused Sync with an accepted one between them (the real master's Syncs keep
+/// coming while a forger's are followed, or the other way round); counted in sync_conflicts, and
+/// such Syncs never re-anchor. A time fault is the failsafe cause kCauseTime while its evidence is
+/// at most kTimeFaultHoldSteps steps old.
+inline constexpr TimeNs kSyncIntervalToleranceNs = 1'500'000;
+inline constexpr std::uint32_t kTimeFaultIrregularCount = 3;
+inline constexpr std::uint64_t kTimeFaultWindowSteps = 20;
+inline constexpr std::uint64_t kTimeFaultHoldSteps = 20;
+
+/// One of each node on the bus (docs/firmware.md, "Fault matrix"). Another firmware: frames on
+/// this firmware's own IDs (it never receives its own sends: SocketCAN without
+/// CAN_RAW_RECV_OWN_MSGS, the virtual bus) that passed the codec, kForeignFirmwareFrames of
+/// them with at most kForeignFirmwareWindowSteps steps between consecutive ones: the failsafe
+/// cause kCauseBusConflict while the last is at most kTimeFaultHoldSteps steps old. A duplicate
+/// sender on any other ID: kDuplicateSenderBreaks counter breaks (repeated or skipped counters)
+/// on that ID, each within kDuplicateSenderWindowSteps steps of the previous one (two senders
+/// interleave two counter sequences); reported, not a failsafe (the sample rules and the time
+/// rules act on what such a sender's frames do).
+inline constexpr std::uint32_t kForeignFirmwareFrames = 5;
+inline constexpr std::uint64_t kForeignFirmwareWindowSteps = 20;
+inline constexpr std::uint32_t kDuplicateSenderBreaks = 6;
+inline constexpr std::uint64_t kDuplicateSenderWindowSteps = 60;
+
 /// ThrusterSetpoints frames per step: enough groups for kMaxThrusters.
 inline constexpr std::uint8_t kSetpointFrames =
     static_cast<std::uint8_t>((kMaxThrusters + hal::proto::kThrustersPerSetpointFrame - 1) /
@@ -94,8 +126,17 @@ struct LoopCounters {
   std::uint64_t bad_trajectory_id = 0;  ///< start-trajectory for an id other than 0
   std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
   std::uint64_t failsafe_steps = 0;
-  std::uint64_t sync_rejected = 0;   ///< Syncs refused: time not one step after the previous
-  std::uint64_t sync_reanchors = 0;  ///< new time bases taken (kSyncReanchorCount rule)
+  std::uint64_t sync_rejected = 0;    ///< Syncs refused: time not one step after the previous
+  std::uint64_t sync_reanchors = 0;   ///< new time bases taken (kSyncReanchorCount rule)
+  std::uint64_t sync_irregular = 0;   ///< accepted Syncs off the period: held steps
+  std::uint64_t sync_conflicts = 0;   ///< refused Syncs of a second time line
+  std::uint64_t sync_unexpected = 0;  ///< Syncs read by a real-time loop (poll(false)): ignored
+  std::uint64_t time_faults =
+      0;  ///< time-fault detections (LinkFaultKind kTimeLines, kIrregularSyncs)
+  std::uint64_t own_id_frames = 0;      ///< frames on the firmware's own IDs (another firmware)
+  std::uint64_t foreign_firmware = 0;   ///< another-firmware detections
+  std::uint64_t counter_breaks = 0;     ///< repeated or skipped counters, every ID
+  std::uint64_t duplicate_senders = 0;  ///< duplicate-sender detections (one per ID and episode)
 };
 
 class FirmwareLoop {
@@ -169,10 +210,33 @@ class FirmwareLoop {
     std::uint64_t encode_clamped = 0;
     std::uint64_t sync_rejected = 0;
     std::uint64_t sync_reanchors = 0;
+    std::uint64_t sync_irregular = 0;
+    std::uint64_t sync_conflicts = 0;
+    std::uint64_t sync_unexpected = 0;
+    std::uint64_t time_faults = 0;
+    std::uint64_t own_id_frames = 0;
+    std::uint64_t foreign_firmware = 0;
+    std::uint64_t counter_breaks = 0;
+    std::uint64_t duplicate_senders = 0;
+  };
+  /// Counter breaks of one message ID (duplicate-sender rule).
+  struct IdBreaks {
+    std::uint64_t last_step = 0;
+    std::uint32_t streak = 0;
+    bool flagged = false;  ///< reported in this episode
   };
 
-  /// The Sync time rules; counts what it refuses.
+  /// The Sync time rules; counts what it refuses, marks irregular and conflicting Syncs.
   bool accept_sync(TimeNs t_ns);
+  /// The second-time-line rule for a Sync at t_ns that was not accepted (refused by the time
+  /// rules, or by its counter); true when it is one (counted, the time fault raised).
+  bool second_line(TimeNs t_ns);
+  /// A link fault for the event log of the next step (at most kMaxLinkFaults per step).
+  void report_link_fault(LinkFaultKind kind, std::uint32_t can_id, std::uint64_t count);
+  /// The duplicate-sender rule for one counter break on the ID of messages_[spec_index].
+  void note_counter_break(std::size_t spec_index, std::uint32_t can_id);
+  /// The another-firmware rule for one valid frame on an own ID.
+  void note_own_id_frame(std::uint32_t can_id);
   /// One queued message as a core sample (stamped at now_ns); false when the core has no use
   /// for it (another node's heartbeat).
   bool to_sample(const Queued& q, TimeNs now_ns, CoreSample& out);
@@ -210,6 +274,27 @@ class FirmwareLoop {
   TimeNs sync_candidate_ns_ = 0;
   std::uint32_t sync_candidates_ = 0;
   bool time_base_restart_ = false;
+  // Time rules (kSyncIntervalToleranceNs): the line an irregular Sync left, the previous refused
+  // Sync (a second line), and the step count when the evidence was last seen.
+  TimeNs left_line_ns_ = 0;
+  bool left_line_valid_ = false;
+  TimeNs other_line_ns_ = 0;
+  bool other_line_valid_ = false;
+  bool other_line_interleaved_ = false;  ///< an accepted Sync since the previous refused one
+  bool sync_hold_ = false;               ///< the next step's Sync was irregular
+  std::array<std::uint64_t, kTimeFaultIrregularCount> irregular_steps_{};  ///< ring of step counts
+  std::size_t irregular_head_ = 0;
+  std::uint64_t irregular_seen_ = 0;
+  std::uint64_t time_evidence_step_ = 0;
+  bool time_evidence_ = false;
+  bool time_lines_reported_ = false;  ///< this episode's kTimeLines event was sent
+  // Another firmware and duplicate senders (kForeignFirmwareFrames, kDuplicateSenderBreaks).
+  std::uint64_t poll_step_ = 0;  ///< steps run, as seen by poll()
+  std::uint32_t own_id_streak_ = 0;
+  std::uint64_t own_id_last_step_ = 0;
+  std::uint64_t foreign_evidence_step_ = 0;
+  bool foreign_evidence_ = false;
+  std::array<IdBreaks, hal::proto::kMessages.size()> id_breaks_{};
 
   LinkCounters link_{};
   TimingStats timing_{};

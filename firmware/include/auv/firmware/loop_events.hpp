@@ -23,6 +23,24 @@ enum class LoopEventKind : std::uint8_t {
   kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
   kUncertainty = 4,      ///< horizontal 1-sigma (value, m) crossed the bound: policy acts
   kThrusterLag = 5,      ///< a thruster group's lag source changed (prior, telemetry, acceleration)
+  kLinkFault = 6,        ///< a fault of the bus itself (link_fault, link_id, link_count)
+  kThrusterFailed = 7,   ///< `thruster`'s telemetry refused persistently: ignored from now on
+};
+
+/// What kLinkFault reports (FirmwareLoop's time rules and bus checks, firmware_loop.hpp).
+enum class LinkFaultKind : std::uint8_t {
+  kTimeLines = 0,        ///< two Sync time lines on the bus: failsafe cause time
+  kIrregularSyncs = 1,   ///< kTimeFaultIrregularCount irregular Sync intervals: cause time
+  kForeignFirmware = 2,  ///< frames on the firmware's own IDs: cause bus_conflict
+  kDuplicateSender = 3,  ///< interleaved counters on one ID (link_id): reported
+};
+std::string_view to_string(LinkFaultKind k);
+
+/// One link fault the adapter detected, handed to the core's event log (CoreInputs).
+struct LinkFault {
+  LinkFaultKind kind = LinkFaultKind::kTimeLines;
+  std::uint32_t can_id = 0;  ///< the ID concerned (the Sync's, an own ID, the duplicated one)
+  std::uint64_t count = 0;   ///< the evidence: Syncs, frames or counter breaks
 };
 
 /// Why the loop stopped (kStop).
@@ -80,6 +98,8 @@ struct LoopEvent {
   double lag_upper_ms = 0.0;
   double lag_confidence = 0.0;
   double lag_lead_gain = 0.0;
+  LinkFault link{};           ///< kLinkFault
+  std::uint8_t thruster = 0;  ///< kThrusterFailed
 };
 
 /// Events waiting for the logger; a full ring drops the newest (counted by the ring).

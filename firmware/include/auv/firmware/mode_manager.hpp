@@ -10,7 +10,10 @@
 //   - a required heartbeat (topside, simulator) older than its timeout,
 //   - a required sensor stale, missing or invalid (SensorFrontEnd::health()),
 //   - a non-finite state estimate or controller / allocation output,
-//   - the navigation uncertainty above its bound when the policy is "surface".
+//   - the navigation uncertainty above its bound when the policy is "surface",
+//   - a time fault: two Sync time lines on the bus or repeated irregular Sync intervals
+//     (FirmwareLoop's time rules),
+//   - another firmware on the bus (frames on the firmware's own IDs that it did not send).
 // The failsafe action is configured (FailsafeAction) and carried out by the firmware loop.
 // Real-time safety: allocation-free, exception-free, O(1).
 #pragma once
@@ -55,16 +58,31 @@ enum FailsafeCause : std::uint8_t {
   /// Navigation uncertainty above the bound with UncertaintyPolicy::kSurface. Not a wire bit:
   /// ControllerFaults carries it as kCauseSensor.
   kCauseNavUncertainty = 1U << 4,
+  /// Two Sync time lines on one bus, or irregular Sync intervals (docs/firmware.md, "Time
+  /// base"). Not a wire bit: ControllerFaults carries it as kCauseSimulatorHeartbeat (the Sync
+  /// master's link).
+  kCauseTime = 1U << 5,
+  /// Another firmware shares the bus (frames on this firmware's own IDs). Not a wire bit:
+  /// ControllerFaults carries it as kCauseSimulatorHeartbeat too. The failsafe action is zero
+  /// thrust whatever failsafe.action says: the ESCs would see two firmwares' setpoints.
+  kCauseBusConflict = 1U << 6,
 };
+
+/// The failsafe causes as the wire's four bits (ControllerFaults failsafe_reason, CommandReply
+/// causes): the navigation-uncertainty cause travels as the sensor cause, the time and
+/// bus-conflict causes as the simulator-heartbeat cause. Pure.
+std::uint8_t wire_causes(std::uint8_t causes);
 
 /// Every cause bit with its name, in bit order: the one table the log lines, the summaries and
 /// the sweep tables print causes from.
-inline constexpr std::array<std::pair<FailsafeCause, std::string_view>, 5> kFailsafeCauseNames{{
+inline constexpr std::array<std::pair<FailsafeCause, std::string_view>, 7> kFailsafeCauseNames{{
     {kCauseTopsideHeartbeat, "topside_heartbeat"},
     {kCauseSimulatorHeartbeat, "simulator_heartbeat"},
     {kCauseSensor, "sensor"},
     {kCauseNonFinite, "non_finite"},
     {kCauseNavUncertainty, "nav_uncertainty"},
+    {kCauseTime, "time"},
+    {kCauseBusConflict, "bus_conflict"},
 }};
 
 /// Commands as received over CAN (decoded by the firmware loop).
@@ -96,6 +114,8 @@ struct StepVerdict {
   bool sensors_ok = true;
   bool finite_ok = true;
   bool nav_uncertainty_ok = true;  ///< false: above the bound with UncertaintyPolicy::kSurface
+  bool time_ok = true;             ///< false: a time fault (kCauseTime)
+  bool bus_ok = true;              ///< false: another firmware on the bus (kCauseBusConflict)
 };
 
 struct ModeCounters {
@@ -105,6 +125,8 @@ struct ModeCounters {
   std::uint32_t sensor_failures = 0;
   std::uint32_t non_finite = 0;
   std::uint32_t nav_uncertainty = 0;
+  std::uint32_t time_faults = 0;
+  std::uint32_t bus_conflicts = 0;
   std::uint32_t commands_accepted = 0;
   std::uint32_t commands_rejected = 0;
 };

@@ -40,8 +40,13 @@
 //
 // Plausibility: a telemetry value that is non-finite, beyond the thruster's limit by more than
 // the gate, or outside every model's prediction (and the setpoint) by more than the gate
-// (telemetry_gate_fraction of the thruster's limit) is refused and counted; after
-// kLagGateResetCount refusals in a row the next value re-initializes the thruster (counted).
+// (telemetry_gate_fraction of the thruster's limit) is refused and counted. A first-order lag's
+// output never leaves the hull of its past state and inputs, which those predictions span, so a
+// thruster whose telemetry is refused kLagTelemetryFailCount times in a row does not report its
+// thrust: its telemetry is marked failed (counted, telemetry_failed()), ignored from then on (the
+// thrust is modelled from the setpoints, as without telemetry), and trusted again only after
+// kLagTelemetryRecoverCount consecutive values consistent with that open-loop model (counted).
+// The allocation keeps using the thruster: the telemetry failed, not necessarily the thruster.
 //
 // Real-time safety: allocation-free, exception-free, O(thrusters * kLagGridSize) per step.
 #pragma once
@@ -61,7 +66,8 @@ using hal::TimeNs;
 inline constexpr std::size_t kLagGridSize = 20;
 inline constexpr std::size_t kLagGroupCount = 2;
 inline constexpr double kLagPlausibleLogLik = 2.0;  ///< ~95 % for one parameter (chi2(1)/2)
-inline constexpr int kLagGateResetCount = 5;
+inline constexpr int kLagTelemetryFailCount = 5;
+inline constexpr int kLagTelemetryRecoverCount = 20;
 
 enum class LagGroup : std::uint8_t { kHeave = 0, kHorizontal = 1 };
 std::string_view to_string(LagGroup g);
@@ -91,7 +97,9 @@ struct ThrusterModelCounters {
   std::uint64_t telemetry_implausible = 0;   ///< beyond the thruster's limit
   std::uint64_t telemetry_inconsistent = 0;  ///< outside every model's prediction
   std::uint64_t telemetry_late = 0;          ///< received before the model's last update
-  std::uint64_t telemetry_resets = 0;        ///< accepted after kLagGateResetCount refusals
+  std::uint64_t telemetry_failed = 0;        ///< thrusters marked failed (kLagTelemetryFailCount)
+  std::uint64_t telemetry_ignored = 0;       ///< values of a failed thruster, not used
+  std::uint64_t telemetry_recovered = 0;     ///< failed thrusters trusted again
   std::uint64_t telemetry_scored = 0;        ///< samples that scored the identification bank
 };
 
@@ -134,6 +142,10 @@ class ThrusterModel {
   const ThrusterModelCounters& counters() const { return counters_; }
   const LagEstimate& estimate(LagGroup g) const { return est_[static_cast<std::size_t>(g)]; }
   LagGroup group_of(std::size_t thruster) const { return group_[thruster]; }
+  /// Thruster i's telemetry is marked failed (refused kLagTelemetryFailCount times in a row).
+  bool telemetry_failed(std::size_t thruster) const {
+    return thruster < kMaxThrusters && failed_[thruster];
+  }
   /// The identification grid's time constants (ascending).
   const std::array<double, kLagGridSize>& grid_s() const { return grid_s_; }
   void reset();
@@ -153,6 +165,10 @@ class ThrusterModel {
   std::array<double, kMaxThrusters> held_n_{};   ///< the setpoint held since the last apply()
   std::array<TimeNs, kMaxThrusters> state_ns_{};
   std::array<int, kMaxThrusters> refused_in_row_{};
+  /// Telemetry failed, and the consistent values in a row since (recovery). Kept by reset(): a
+  /// new time base does not make an ESC's reports true.
+  std::array<bool, kMaxThrusters> failed_{};
+  std::array<int, kMaxThrusters> consistent_in_row_{};
   ThrustVec thrust_end_n_;
   // Per group: the forgotten squared prediction errors and the forgotten sample count.
   std::array<Bank, kLagGroupCount> score_{};

@@ -92,6 +92,17 @@ struct CoreInputs {
   /// A new time base starts with this step (the adapter's Sync re-anchor rule): everything the
   /// core remembers with a time of the old one is forgotten before the samples are taken.
   bool time_base_restart = false;
+  /// This step's Sync came off the period (FirmwareLoop's time rules): armed, the step holds
+  /// the previous step's force and does not step the controller (ForceSource::kHeld), so no
+  /// tracking step runs on data that only a jump in time made fresh.
+  bool time_hold = false;
+  /// A time fault is active (failsafe cause kCauseTime).
+  bool time_fault = false;
+  /// Another firmware is on the bus (failsafe cause kCauseBusConflict: zero thrust).
+  bool bus_conflict = false;
+  /// Link faults detected since the previous step, for the event log.
+  std::array<LinkFault, 4> link_faults{};
+  std::size_t link_fault_count = 0;
   /// Refused input the adapter counted, as running totals by RejectCount (frame checks, Syncs,
   /// queue overflow); the core adds its own (samples, commands) to the kRejectSummary event.
   std::array<std::uint64_t, kRejectCountKinds> link_rejects{};
@@ -110,11 +121,15 @@ struct CoreInputs {
     commands[command_count++] = c;
     return true;
   }
-  /// Empties the samples and commands (keeps link_rejects, clears time_base_restart).
+  /// Empties the samples, commands and link faults (keeps link_rejects, clears the flags).
   void clear() {
     sample_count = 0;
     command_count = 0;
     time_base_restart = false;
+    time_hold = false;
+    time_fault = false;
+    bus_conflict = false;
+    link_fault_count = 0;
   }
 };
 
@@ -124,6 +139,9 @@ enum class ForceSource : std::uint8_t {
   kHoldPose = 1,   ///< armed, holding a pose: the controller's force
   kHoldDepth = 2,  ///< failsafe action hold_depth: heave only
   kZero = 3,       ///< disarmed, failsafe zero_thrust, or a non-finite controller output
+  /// Armed, a Sync off the period (CoreInputs::time_hold): the previous step's force again, the
+  /// controller not stepped.
+  kHeld = 4,
 };
 
 /// What one step publishes (stage 6). The adapter encodes these and nothing else of the core.
@@ -165,6 +183,7 @@ struct CoreCounters {
   /// Step time (since the first step) of the first crossing; negative: none.
   double uncertainty_first_s = -1.0;
   double position_sigma_max_m = 0.0;  ///< largest horizontal 1-sigma while armed
+  std::uint64_t held_steps = 0;       ///< armed steps held for a Sync off the period
 };
 
 /// Estimated state in the order [x, y, z, psi, u, v, w, r] (units of control::StateEstimate).
@@ -234,11 +253,12 @@ class VehicleCore {
   /// Trajectory time of the step at now_ns (slowed by UncertaintyPolicy::kSlow).
   double trajectory_time_s(TimeNs now_ns) const;
   void ingest(const CoreSample& s, TimeNs now_ns);
-  StepVerdict verdict(TimeNs now_ns);
+  StepVerdict verdict(TimeNs now_ns, const CoreInputs& in);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
   void reply(const hal::proto::CommandReply& r, TimeNs now_ns);
   /// Stage 4: sets last_.reference (armed), control, requested and force; returns the source.
-  ForceSource choose_force(TimeNs now_ns);
+  /// time_hold: CoreInputs::time_hold.
+  ForceSource choose_force(TimeNs now_ns, bool time_hold);
   control::Vec4 hold_depth_force() const;
   void publish(TimeNs now_ns, const CoreInputs& in);
   void report_events(TimeNs now_ns, Mode mode, const CoreInputs& in);
@@ -282,6 +302,7 @@ class VehicleCore {
   std::array<std::uint8_t, kLagGroupCount> reported_lag_source_{};  ///< kThrusterLag events
   std::array<TimeNs, kLagGroupCount> lag_event_ns_{};
   std::array<bool, kLagGroupCount> lag_reported_{};
+  std::uint8_t reported_failed_thrusters_ = 0;  ///< kThrusterFailed events sent (bit per thruster)
 
   StepReport last_{};
   // Value-initialized; the Commands inside take their CommandCode member default (kHold), not 0,
