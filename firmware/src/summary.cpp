@@ -31,7 +31,10 @@ std::vector<std::uint32_t> firmware_rx_ids() {
         m.kind == proto::MessageKind::kDvlVelocity || m.kind == proto::MessageKind::kPositionFix ||
         (m.kind == proto::MessageKind::kHeartbeat &&
          (m.instance == static_cast<std::uint8_t>(proto::NodeId::kSimulator) ||
-          m.instance == static_cast<std::uint8_t>(proto::NodeId::kTopside)));
+          m.instance == static_cast<std::uint8_t>(proto::NodeId::kTopside))) ||
+        // The firmware's own IDs: its socket never receives its own sends, so a frame on one of
+        // them is another firmware's (FirmwareLoop: kForeignFirmwareFrames).
+        m.sender == "Firmware";
     if (wanted) {
       ids.push_back(m.id);
     }
@@ -91,6 +94,32 @@ std::string thruster_lag_summary(const ThrusterModel& m) {
   return text;
 }
 
+std::string bus_trust_summary(const FirmwareLoop& loop) {
+  const LoopCounters c = loop.counters();
+  std::string text;
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "time_rules: irregular %" PRIu64 " conflicts %" PRIu64 " unexpected %" PRIu64
+                " time_faults %" PRIu64 " held_steps %" PRIu64 "\n",
+                c.sync_irregular, c.sync_conflicts, c.sync_unexpected, c.time_faults,
+                loop.core().counters().held_steps);
+  text += line;
+  std::snprintf(line, sizeof line,
+                "bus_nodes: own_id_frames %" PRIu64 " foreign_firmware %" PRIu64
+                " counter_breaks %" PRIu64 " duplicate_senders %" PRIu64 "\n",
+                c.own_id_frames, c.foreign_firmware, c.counter_breaks, c.duplicate_senders);
+  text += line;
+  if (c.time_faults > 0 || c.foreign_firmware > 0 || c.duplicate_senders > 0) {
+    std::snprintf(line, sizeof line,
+                  "WARNING: the bus has %s%s%s (docs/firmware.md, \"Fault matrix\")\n",
+                  c.time_faults > 0 ? "two Sync time lines or irregular Syncs; " : "",
+                  c.foreign_firmware > 0 ? "another firmware; " : "",
+                  c.duplicate_senders > 0 ? "two senders on one ID" : "");
+    text += line;
+  }
+  return text;
+}
+
 void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
                    const DurationHistogram* compute) {
   namespace proto = hal::proto;
@@ -129,6 +158,7 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
   std::fprintf(out, "sync_rejected: %" PRIu64 "\n", c.sync_rejected);
   std::fprintf(out, "sync_reanchors: %" PRIu64 "\n", c.sync_reanchors);
+  std::fputs(bus_trust_summary(loop).c_str(), out);
   std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
   for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
     const auto reason = static_cast<proto::RejectReason>(i);

@@ -136,8 +136,9 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   }
   sim::can_node::compute_run_metrics(scenario, node, result);
   result.firmware_report = firmware::navigation_summary(loop.core());
-  result.firmware_lines =
-      firmware::fusion_summary_lines(loop) + firmware::thruster_lag_summary(loop.thruster_model());
+  result.firmware_lines = firmware::fusion_summary_lines(loop) +
+                          firmware::thruster_lag_summary(loop.thruster_model()) +
+                          firmware::bus_trust_summary(loop);
   result.firmware_warnings = firmware::fusion_warning_lines(loop);
   result.ok = true;
   return result;

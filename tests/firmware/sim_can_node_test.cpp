@@ -70,6 +70,49 @@ struct NodeBench {
   }
 };
 
+/// Arm confirms (Command 0x020, command 6) the node sent during `ms` milliseconds from from_ms.
+int confirms_sent(NodeBench& b, TimeNs from_ms, TimeNs ms) {
+  int n = 0;
+  for (TimeNs t = from_ms * kMs; t < (from_ms + ms) * kMs; t += 5 * kMs) {
+    b.sim->receive(t, 0);
+    b.sim->emit(t, false, 0);
+    auv::hal::RxFrame rx;
+    while (b.fw_port->receive(rx)) {
+      const auto c = proto::decode<proto::Command>(rx.frame);
+      n += c.ok() && c.msg.command == proto::CommandCode::kArmConfirm ? 1 : 0;
+    }
+    b.sim->advance_to(t + 5 * kMs);
+  }
+  return n;
+}
+
+// The scripted topside never confirms an arm challenge it did not request (another console's,
+// or a stray frame's on the bus): counted; its own request's challenge it confirms once.
+TEST(SimCanNode, ScriptedTopsideConfirmsOnlyTheChallengeItRequested) {
+  NodeConfig cfg;
+  NodeBench b(cfg);
+  proto::CommandReply challenge;
+  challenge.command = proto::CommandCode::kArm;
+  challenge.outcome = proto::CommandOutcome::kChallenge;
+  challenge.nonce = 0x123456;
+  challenge.validity_ms = 1000;
+  b.fw_port->send(b.tx.encode(challenge).frame);
+  EXPECT_EQ(confirms_sent(b, 0, 100), 0);
+  EXPECT_EQ(b.sim->counters().challenges_ignored, 1U);
+  EXPECT_EQ(b.sim->counters().arm_confirms_sent, 0U);
+
+  cfg.arm_at_s = 0.2;  // its own request at 0.2 s, answered by the challenge below
+  NodeBench own(cfg);
+  own.sim = std::make_unique<SimCanNode>(
+      own.scenario, cfg, auv::vehicle::cyclops_default_allocation(300.0), *own.sim_port, 0);
+  EXPECT_EQ(confirms_sent(own, 0, 300), 0);
+  own.fw_port->send(own.tx.encode(challenge).frame);
+  own.fw_port->send(own.tx.encode(challenge).frame);  // a second one (a replay): not confirmed
+  EXPECT_EQ(confirms_sent(own, 300, 100), 1);
+  EXPECT_EQ(own.sim->counters().arm_confirms_sent, 1U);
+  EXPECT_EQ(own.sim->counters().challenges_ignored, 1U);
+}
+
 // Over one second each sensor sends at its configured rate.
 TEST(SimCanNode, SensorsSendAtTheirRates) {
   NodeBench b;

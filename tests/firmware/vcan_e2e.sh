@@ -61,10 +61,14 @@ if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_two.txt"; then
   >"$work/fw_replay.out" 2>&1 &
 fw_pid=$!
 sleep 1
-canplayer -I "$work/one/traffic.log" "$iface=vcan0" || fail "canplayer exited $?"
+# Only the plant's side of the log: the recorded firmware's own frames (0x011, 0x021, 0x100-0x102,
+# 0x400-0x405, 0x700) on the bus would be a second firmware, which auv-fw now detects and
+# failsafes on (docs/firmware.md, "Fault matrix").
+grep -Ev ' (011|021|10[0-2]|40[0-5]|700)#' "$work/one/traffic.log" >"$work/plant_side.log"
+canplayer -I "$work/plant_side.log" "$iface=vcan0" || fail "canplayer exited $?"
 wait "$fw_pid" || fail "replayed auv-fw exited $?"
-# The replayed firmware's own sends: setpoint frames in its log (its kernel filter drops the
-# recorded ones canplayer also puts on the bus), then its clean stop's three disarmed, zero
+# The replayed firmware's own sends: setpoint frames in its log (the recorded ones were stripped
+# from the replay above), then its clean stop's three disarmed, zero
 # frames (ThrusterSetpoints0..2: byte 1's armed bit clear, thrust bytes zero).
 setpoints "$work/fw_replay.log" >"$work/sp_replay_all.txt"
 head -n -3 "$work/sp_replay_all.txt" >"$work/sp_replay.txt"
@@ -123,5 +127,16 @@ rt_bound="${E2E_RT_RMS_BOUND_M:-0.5}"
 if awk -v r="$rt_rms" -v b="$rt_bound" 'BEGIN { exit !(r != "" && r + 0 < b + 0) }'; then
   pass "real time tracking: position RMS $rt_rms m < $rt_bound m"; else
   fail "real time tracking: position RMS '$rt_rms' m, bound $rt_bound m"; fi
+
+# No false alarm: none of the time or bus-node faults in the clean lock-step, replay and real-time
+# runs (docs/firmware.md, "Time base" and "Fault matrix").
+for run in fw_lockstep fw_replay fw_rt; do
+  tr="$(value time_rules "$work/$run.out")"; bn="$(value bus_nodes "$work/$run.out")"
+  irr="$(echo "$tr" | awk '{print $2}')"; tf="$(echo "$tr" | awk '{print $8}')"
+  ff="$(echo "$bn" | awk '{print $4}')"; ds="$(echo "$bn" | awk '{print $8}')"
+  if [ -n "$tr" ] && [ "$irr$tf$ff$ds" = "0000" ]; then
+    pass "$run: no time or bus-node fault (time_rules: $tr; bus_nodes: $bn)"; else
+    fail "$run: time_rules '$tr' bus_nodes '$bn'"; fi
+done
 
 finish

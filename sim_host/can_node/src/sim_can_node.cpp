@@ -366,6 +366,9 @@ std::uint32_t SimCanNode::firmware_time_ms(TimeNs t_ns) const {
 }
 
 void SimCanNode::send_command(TimeNs t_ns, proto::CommandCode code, std::uint32_t nonce) {
+  if (code == proto::CommandCode::kArm) {
+    arm_requested_ = true;  // its challenge, and only its, is confirmed
+  }
   proto::Command c{code, 0, 0, 0, 0};
   if (!cfg_.authenticated) {
     c.auth = code == proto::CommandCode::kArmConfirm ? nonce : 0U;
@@ -418,14 +421,25 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       // An arm request refused while a trigger is active (real time: the sensors not yet
       // trusted) is asked again, as an operator would, kArmAttempts times at most.
       if (cr->command == proto::CommandCode::kArm &&
+          cr->outcome != proto::CommandOutcome::kChallenge) {
+        arm_requested_ = false;  // answered: a refusal closes the request
+      }
+      if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kRefusedUnhealthy &&
           ++arm_refusals_ < kArmAttempts) {
         in_flight_ = InFlight{true, proto::CommandCode::kArm, 0, t_ns, 1};
       }
       if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {
-        confirm_due_ = true;
-        challenge_nonce_ = cr->nonce;
+        // A challenge answers an arm request; one this topside did not send (another console's,
+        // or a stray frame's) is never confirmed.
+        if (arm_requested_) {
+          arm_requested_ = false;
+          confirm_due_ = true;
+          challenge_nonce_ = cr->nonce;
+        } else {
+          ++counters_.challenges_ignored;
+        }
       } else if (cr->outcome != proto::CommandOutcome::kAccepted) {
         ++counters_.commands_refused;
       }

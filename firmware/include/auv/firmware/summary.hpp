@@ -13,8 +13,8 @@
 
 namespace auv::firmware {
 
-/// CAN IDs the firmware consumes (kernel receive filter): Sync, Command, the four sensor
-/// messages, and the simulator and topside heartbeats.
+/// CAN IDs the firmware receives (kernel receive filter): Sync, Command, the sensor messages,
+/// the simulator and topside heartbeats, and its own IDs (only another firmware sends on them).
 std::vector<std::uint32_t> firmware_rx_ids();
 
 /// Prints counters, modes and timing, one "key: value" per line. With `compute`, also the
@@ -26,6 +26,12 @@ std::vector<std::uint32_t> firmware_rx_ids();
 /// "thruster_telemetry: ..."), with a WARNING line when a group runs on its prior. Start-up/end
 /// only (allocates).
 std::string thruster_lag_summary(const ThrusterModel& m);
+
+/// The time rules' and the bus-node checks' counters (firmware_loop.hpp), one line each, with a
+/// WARNING line when a time fault, another firmware or a duplicate sender was detected, e.g.
+///   time_rules: irregular 0 conflicts 0 unexpected 0 time_faults 0 held_steps 0
+///   bus_nodes: own_id_frames 0 foreign_firmware 0 counter_breaks 0 duplicate_senders 0
+std::string bus_trust_summary(const FirmwareLoop& loop);
 
 void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
                    const DurationHistogram* compute = nullptr);

@@ -54,6 +54,7 @@ struct NodeCounters {
   std::uint64_t arm_confirms_sent = 0;     ///< scripted topside: answers to an arm challenge
   std::uint64_t commands_refused = 0;      ///< CommandReply outcomes other than accepted/challenge
   std::uint64_t commands_resent = 0;       ///< scripted commands sent again for want of a reply
+  std::uint64_t challenges_ignored = 0;    ///< arm challenges seen without an own arm request
 };
 
 /// How well the node followed auv-fw's time (real time on SocketCAN).
@@ -173,6 +174,9 @@ class SimCanNode {
   bool armed_sent_ = false;
   bool start_sent_ = false;
   bool confirm_due_ = false;  ///< an arm challenge arrived: confirm it at the next emit()
+  /// This topside sent an arm request that no CommandReply answered yet: only then is a
+  /// challenge confirmed (never one it did not request).
+  bool arm_requested_ = false;
   /// The scripted topside's command awaiting its CommandReply: resent every kCommandRetryNs up
   /// to kCommandSends times (a frame lost on the way, e.g. a real-time firmware's full queue).
   struct InFlight {
