@@ -6,8 +6,10 @@
 // Each test replays one of the attacks; a clean run raises none of these faults.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "loop_harness.hpp"
@@ -457,6 +459,35 @@ TEST(TelemetryTrust, AbsurdThrusterTelemetryIsNeverObeyed) {
   EXPECT_EQ(failed_events, n);
   EXPECT_EQ(faulty.loop().last().mode, Mode::kArmed);
   EXPECT_TRUE(faulty.loop().last().tracking);
+}
+
+// Each new event is one log line naming what was detected and what the firmware does.
+TEST(BusTrustEvents, LinkFaultsAndFailedTelemetryAreOneLineEach) {
+  const auto line = [](const LoopEvent& e) {
+    std::array<char, 512> buf{};
+    auv::firmware::format_event(e, buf.data(), buf.size());
+    return std::string(buf.data());
+  };
+  LoopEvent e;
+  e.kind = LoopEventKind::kLinkFault;
+  e.time_ns = 3'550 * kNsPerMs;
+  e.link = auv::firmware::LinkFault{LinkFaultKind::kTimeLines, 0x010, 1};
+  EXPECT_EQ(line(e),
+            "auv-fw: t=3.550 s time fault: two Sync time lines on the bus (1 Syncs of a second "
+            "line refused): failsafe cause time");
+  e.link = auv::firmware::LinkFault{LinkFaultKind::kForeignFirmware, 0x100, 5};
+  EXPECT_NE(line(e).find("another firmware on the bus (5 frames on this firmware's own IDs, last "
+                         "0x100): failsafe cause bus_conflict, zero thrust"),
+            std::string::npos);
+  e.link = auv::firmware::LinkFault{LinkFaultKind::kDuplicateSender, 0x210, 6};
+  EXPECT_NE(line(e).find("two senders on 0x210 (6 counter breaks in a row)"), std::string::npos);
+  e.link = auv::firmware::LinkFault{LinkFaultKind::kIrregularSyncs, 0x010, 3};
+  EXPECT_NE(line(e).find("3 Syncs off the period within 20 steps"), std::string::npos);
+  LoopEvent t;
+  t.kind = LoopEventKind::kThrusterFailed;
+  t.thruster = 3;
+  EXPECT_NE(line(t).find("thruster 3 telemetry failed (refused 5 times in a row): ignored"),
+            std::string::npos);
 }
 
 }  // namespace
