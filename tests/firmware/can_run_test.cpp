@@ -430,7 +430,18 @@ class SendRecorder final : public auv::hal::CanBus {
     sent.push_back(f);
     return inner_.send(f);
   }
-  bool receive(auv::hal::RxFrame& out) override { return inner_.receive(out); }
+  /// Receives the plant's side only: the recorded firmware's own frames would be a second
+  /// firmware on the bus (the loop detects it and failsafes; docs/firmware.md, "Fault matrix"),
+  /// so a replay leaves them out, as vcan_e2e.sh does before canplayer.
+  bool receive(auv::hal::RxFrame& out) override {
+    while (inner_.receive(out)) {
+      const auv::hal::proto::MessageSpec* spec = auv::hal::proto::find_spec(out.frame.id);
+      if (spec == nullptr || spec->sender != "Firmware") {
+        return true;
+      }
+    }
+    return false;
+  }
   auv::hal::BusStats stats() const override { return inner_.stats(); }
   std::vector<auv::hal::CanFrame> sent;
 
@@ -504,6 +515,9 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
       << (first_diff < recorded.size() ? recorded[first_diff] : "") << " replayed "
       << (first_diff < recorded.size() ? replayed[first_diff] : "");
   EXPECT_EQ(loop.modes().counters().failsafe_entries, 0U);
+  EXPECT_EQ(loop.counters().own_id_frames, 0U);
+  EXPECT_EQ(loop.counters().time_faults, 0U);
+  EXPECT_EQ(loop.counters().sync_irregular, 0U);
 }
 
 }  // namespace
