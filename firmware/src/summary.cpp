@@ -31,7 +31,10 @@ std::vector<std::uint32_t> firmware_rx_ids() {
         m.kind == proto::MessageKind::kDvlVelocity || m.kind == proto::MessageKind::kPositionFix ||
         (m.kind == proto::MessageKind::kHeartbeat &&
          (m.instance == static_cast<std::uint8_t>(proto::NodeId::kSimulator) ||
-          m.instance == static_cast<std::uint8_t>(proto::NodeId::kTopside)));
+          m.instance == static_cast<std::uint8_t>(proto::NodeId::kTopside))) ||
+        // The firmware's own IDs: its socket never receives its own sends, so a frame on one of
+        // them is another firmware's (FirmwareLoop: kForeignFirmwareFrames).
+        m.sender == "Firmware";
     if (wanted) {
       ids.push_back(m.id);
     }
@@ -68,11 +71,52 @@ std::string thruster_lag_summary(const ThrusterModel& m) {
   const ThrusterModelCounters& c = m.counters();
   std::snprintf(line, sizeof line,
                 "thruster_telemetry: used %" PRIu64 " scored %" PRIu64 " rejected %" PRIu64
-                " implausible %" PRIu64 " inconsistent %" PRIu64 " late %" PRIu64 " resets %" PRIu64
-                "\n",
+                " implausible %" PRIu64 " inconsistent %" PRIu64 " late %" PRIu64 " failed %" PRIu64
+                " ignored %" PRIu64 " recovered %" PRIu64 "\n",
                 c.telemetry_used, c.telemetry_scored, c.telemetry_rejected, c.telemetry_implausible,
-                c.telemetry_inconsistent, c.telemetry_late, c.telemetry_resets);
+                c.telemetry_inconsistent, c.telemetry_late, c.telemetry_failed, c.telemetry_ignored,
+                c.telemetry_recovered);
   text += line;
+  std::string failed;
+  for (std::size_t k = 0; k < kMaxThrusters; ++k) {
+    if (m.telemetry_failed(k)) {
+      failed += " " + std::to_string(k);
+    }
+  }
+  if (!failed.empty()) {
+    std::snprintf(line, sizeof line,
+                  "WARNING: thruster telemetry failed (refused %d times in a row), ignored:%s\n",
+                  kLagTelemetryFailCount, failed.c_str());
+  } else {
+    line[0] = '\0';
+  }
+  text += line;
+  return text;
+}
+
+std::string bus_trust_summary(const FirmwareLoop& loop) {
+  const LoopCounters c = loop.counters();
+  std::string text;
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "time_rules: irregular %" PRIu64 " conflicts %" PRIu64 " unexpected %" PRIu64
+                " time_faults %" PRIu64 " held_steps %" PRIu64 "\n",
+                c.sync_irregular, c.sync_conflicts, c.sync_unexpected, c.time_faults,
+                loop.core().counters().held_steps);
+  text += line;
+  std::snprintf(line, sizeof line,
+                "bus_nodes: own_id_frames %" PRIu64 " foreign_firmware %" PRIu64
+                " counter_breaks %" PRIu64 " duplicate_senders %" PRIu64 "\n",
+                c.own_id_frames, c.foreign_firmware, c.counter_breaks, c.duplicate_senders);
+  text += line;
+  if (c.time_faults > 0 || c.foreign_firmware > 0 || c.duplicate_senders > 0) {
+    std::snprintf(line, sizeof line,
+                  "WARNING: the bus has %s%s%s (docs/firmware.md, \"Fault matrix\")\n",
+                  c.time_faults > 0 ? "two Sync time lines or irregular Syncs; " : "",
+                  c.foreign_firmware > 0 ? "another firmware; " : "",
+                  c.duplicate_senders > 0 ? "two senders on one ID" : "");
+    text += line;
+  }
   return text;
 }
 
@@ -114,6 +158,7 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
   std::fprintf(out, "sync_rejected: %" PRIu64 "\n", c.sync_rejected);
   std::fprintf(out, "sync_reanchors: %" PRIu64 "\n", c.sync_reanchors);
+  std::fputs(bus_trust_summary(loop).c_str(), out);
   std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
   for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
     const auto reason = static_cast<proto::RejectReason>(i);
