@@ -457,6 +457,7 @@ TEST(AuvSimSweep, ShippedSpecsAreValid) {
 #ifdef AUV_SIM_HAVE_CAN_NODE
            // Issue 17 item 7: the envelope over CAN (runner = "can").
            {"envelope_can", 1080U},
+           {"envelope_can_notelemetry", 1080U},
            {"envelope_can_laws", 30U},
 #endif
        }) {
