@@ -89,6 +89,7 @@ void ThrusterModel::reset() {
   for (auto& b : acc_sff_)
     b.fill(0.0);
   acc_weight_ = 0.0;
+  acc_resid_ok_.fill(false);
   for (std::size_t g = 0; g < kLagGroupCount; ++g) {
     est_[g] = LagEstimate{};
     for (std::size_t k = 0; k < allocator_.count(); ++k)
@@ -385,6 +386,7 @@ void ThrusterModel::observe_acceleration(const control::Vec4& body_acc,
       }
     }
     acc_weight_ += 1.0;
+    refresh_acceleration_fit();
   }
   prev_other_ = other;
   prev_acc_ = body_acc;
@@ -438,30 +440,40 @@ double ThrusterModel::axis_fit_r2(std::size_t a, std::size_t i) const {
   return best;
 }
 
+void ThrusterModel::refresh_acceleration_fit() {
+  // The group's axes: heave w; horizontal u, v, r. Only for a group that will use it: enough
+  // samples and no estimate from telemetry.
+  const std::array<std::size_t, 3> horizontal{0, 1, 3};
+  for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+    acc_resid_ok_[g] = false;
+    const LagEstimate& e = est_[g];
+    if (acc_weight_ < cfg_.id_min_samples || (e.identified && !e.from_acceleration))
+      continue;
+    const std::size_t axes = g == static_cast<std::size_t>(LagGroup::kHeave) ? 1 : 3;
+    bool ok = true;
+    for (std::size_t i = 0; i < kLagGridSize && ok; ++i) {
+      double rho = 0.0;
+      std::size_t used = 0;
+      for (std::size_t m = 0; m < axes; ++m) {
+        const double r2 = axis_fit_r2(axes == 1 ? 2 : horizontal[m], i);
+        if (r2 >= 0.0) {
+          rho += std::sqrt(std::min(r2, 1.0));
+          ++used;
+        }
+      }
+      ok = used > 0;
+      rho /= static_cast<double>(std::max<std::size_t>(used, 1));
+      acc_resid_[g][i] = std::max(1e-9, 1.0 - rho * rho);
+    }
+    acc_resid_ok_[g] = ok && *std::min_element(acc_resid_[g].begin(), acc_resid_[g].end()) < 1.0;
+  }
+}
+
 bool ThrusterModel::acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo,
                                           std::size_t& hi) const {
-  // The group's axes: heave w; horizontal u, v, r.
-  const std::array<std::size_t, 3> horizontal{0, 1, 3};
-  const std::size_t axes = g == static_cast<std::size_t>(LagGroup::kHeave) ? 1 : 3;
-  Bank resid{};
-  for (std::size_t i = 0; i < kLagGridSize; ++i) {
-    double rho = 0.0;
-    std::size_t used = 0;
-    for (std::size_t m = 0; m < axes; ++m) {
-      const double r2 = axis_fit_r2(axes == 1 ? 2 : horizontal[m], i);
-      if (r2 >= 0.0) {
-        rho += std::sqrt(std::min(r2, 1.0));
-        ++used;
-      }
-    }
-    if (used == 0)
-      return false;
-    rho /= static_cast<double>(used);
-    resid[i] = std::max(1e-9, 1.0 - rho * rho);
-  }
-  if (!(*std::min_element(resid.begin(), resid.end()) < 1.0))
+  if (!acc_resid_ok_[g])
     return false;
-  const GridFit fit = fit_grid(resid, acc_weight_);
+  const GridFit fit = fit_grid(acc_resid_[g], acc_weight_);
   lo = fit.lo;
   hi = fit.hi;
   best_s = fit.best_s;

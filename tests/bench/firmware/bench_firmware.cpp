@@ -16,7 +16,9 @@
 //                           the IMU samples of the whole horizon every period.
 //   BM_ThrusterModelPeriod/N  the thruster model's work in one period for 8 thrusters
 //                           (acceleration observed, telemetry every other period, the lead and
-//                           apply()): N = 1 with both lag identifications, N = 0 without.
+//                           apply()): N = 1 with both lag identifications, N = 0 without, N = 2
+//                           without telemetry (the lag fitted to the acceleration every period:
+//                           20 models x 4 axes of small constrained least squares).
 // Manual timing around exactly the measured span; frame generation outside it.
 #include <benchmark/benchmark.h>
 
@@ -193,17 +195,20 @@ void BM_ThrusterModelPeriod(benchmark::State& state) {
   cfg.lag_compensation = true;
   cfg.identify = state.range(0) != 0;
   cfg.identify_from_acceleration = state.range(0) != 0;
+  cfg.use_telemetry = state.range(0) != 2;
   auv::firmware::ThrusterModel model(cfg, alloc, 0.05);
   auv::firmware::ThrustVec plant = auv::firmware::ThrustVec::Zero(8);
   auv::firmware::ThrustVec a = plant;
-  const auv::control::Vec4 vel(1.0, 0.5, 0.2, 0.0);
   std::int64_t step = 0;
   for (auto _ : state) {
     const auv::firmware::TimeNs now = step * 50'000'000;
+    const double t = 0.05 * static_cast<double>(step);
+    const auv::control::Vec4 vel(1.0 + 0.3 * std::sin(0.7 * t), 0.5 * std::cos(0.9 * t),
+                                 0.2 * std::sin(1.1 * t), 0.3 + 0.1 * std::cos(0.5 * t));
     for (Eigen::Index k = 0; k < 8; ++k)
       a(k) = 200.0 * std::sin(0.1 * static_cast<double>(step) + static_cast<double>(k));
     const auto t0 = Clock::now();
-    if (step % 2 == 0) {
+    if (cfg.use_telemetry && step % 2 == 0) {
       for (std::size_t k = 0; k < 8; ++k)
         model.on_telemetry(k, plant(static_cast<Eigen::Index>(k)), true, now);
     }
@@ -217,6 +222,11 @@ void BM_ThrusterModelPeriod(benchmark::State& state) {
     ++step;
   }
 }
-BENCHMARK(BM_ThrusterModelPeriod)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ThrusterModelPeriod)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

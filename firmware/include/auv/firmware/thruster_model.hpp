@@ -203,6 +203,10 @@ class ThrusterModel {
   std::array<Bank, 4> acc_sff_{};
   std::array<std::array<OtherVec, kLagGridSize>, 4> acc_sfz_{};
   double acc_weight_ = 0.0;
+  // Per group: 1 - R^2 of every model, refreshed once per observed period (the fits are the
+  // costly part: kLagGridSize x axes small least-squares solves), and whether it is usable.
+  std::array<Bank, kLagGroupCount> acc_resid_{};
+  std::array<bool, kLagGroupCount> acc_resid_ok_{};
   std::array<double, kMaxThrusters> telemetry_n_{};
   std::array<TimeNs, kMaxThrusters> telemetry_rx_ns_{};
   std::array<bool, kMaxThrusters> telemetry_new_{};
@@ -214,6 +218,8 @@ class ThrusterModel {
   void absorb_telemetry(TimeNs now_ns);
   void absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns);
   void update_estimate(std::size_t g);
+  /// Refits every model of the acceleration bank for the groups that need it (after new sums).
+  void refresh_acceleration_fit();
   /// The acceleration bank's best time constant and interval for group g; false if none.
   bool acceleration_estimate(std::size_t g, double& best_s, std::size_t& lo, std::size_t& hi) const;
   /// R^2 of axis a's acceleration changes fitted by model i's force and the other regressors,
