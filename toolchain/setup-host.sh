@@ -31,6 +31,8 @@ packages=(
   can-utils iproute2
   qemu-system-x86 busybox-static cpio gzip xz-utils
   valgrind clang-format parallel
+  # a single-node Slurm cluster for the sweep-array test (ctest -L cluster, tests/sim/slurm_sweep.sh)
+  slurm-wlm munge
   # clang 22 (Debian 12 ships it in bookworm-security, part of a default install's sources):
   # libFuzzer, ASan/UBSan and RealtimeSanitizer runtimes for the fuzz and rtsan presets;
   # llvm-22 for llvm-symbolizer (sanitizer reports with file:line)

@@ -49,7 +49,27 @@ std::string absolute(const std::string& p) {
   return ec ? p : a.lexically_normal().string();
 }
 
+/// Creates `path` and its parents (nothing for ""). false with a message on stderr naming the
+/// option and the folder.
+bool make_folder(const char* option, const std::filesystem::path& path) {
+  if (path.empty())
+    return true;
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec) {
+    std::fprintf(stderr, "auv-sim sweep: %s: cannot create the folder %s: %s\n", option,
+                 path.string().c_str(), ec.message().c_str());
+    return false;
+  }
+  return true;
+}
+
 int emit_jobs(const SweepSpec& spec, const SweepCliOptions& opt, const std::string& dir) {
+  // The list's folder and the results folder are created here: on a cluster both are on the
+  // shared file system, and the jobs must find DIR before the first of them runs.
+  if (!make_folder("--emit-jobs", std::filesystem::path(opt.emit_jobs).parent_path()) ||
+      !make_folder("--out", dir))
+    return 1;
   std::FILE* f = std::fopen(opt.emit_jobs.c_str(), "wb");
   if (f == nullptr) {
     std::fprintf(stderr, "auv-sim sweep: --emit-jobs %s: cannot open for writing\n",
@@ -68,10 +88,11 @@ int emit_jobs(const SweepSpec& spec, const SweepCliOptions& opt, const std::stri
   }
   std::printf(
       "wrote %zu jobs to %s (line K+1 runs case K)\n"
-      "  run them: parallel -j2 < %s   (or --sshlogin ..., or a Slurm array: "
-      "sim_host/sweeps/sweep_array.sbatch)\n"
+      "  run them: parallel -j2 < %s   (or --sshlogin ...)\n"
+      "       or:  sbatch --wait --array=0-%zu sim_host/sweeps/sweep_array.sbatch %s\n"
       "  then:     auv-sim sweep %s --out %s   (builds results.csv)\n",
-      n, opt.emit_jobs.c_str(), opt.emit_jobs.c_str(), opt.spec.c_str(), dir.c_str());
+      n, opt.emit_jobs.c_str(), opt.emit_jobs.c_str(), n == 0 ? 0 : n - 1,
+      absolute(opt.emit_jobs).c_str(), opt.spec.c_str(), dir.c_str());
   return 0;
 }
 

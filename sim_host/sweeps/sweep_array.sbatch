@@ -2,9 +2,9 @@
 # Slurm job array over an `auv-sim sweep --emit-jobs` list: task i runs line i+1 (case i).
 # Make the list on a node that sees the same shared folder, then submit one task per line:
 #   auv-sim sweep SPEC.toml --out /shared/sweep --emit-jobs /shared/sweep/jobs.txt
-#   sbatch --array=0-$(( $(wc -l < /shared/sweep/jobs.txt) - 1 ))%64 \
+#   sbatch --wait --array=0-$(( $(wc -l < /shared/sweep/jobs.txt) - 1 ))%64 \
 #          sim_host/sweeps/sweep_array.sbatch /shared/sweep/jobs.txt
-#   # when every task is done (e.g. sbatch --dependency=afterok:JOBID), build results.csv:
+#   # --wait returns when every task is done (or use --dependency=afterok:JOBID); then:
 #   auv-sim sweep SPEC.toml --out /shared/sweep
 # A task whose case is already complete (DIR/cases/K.json) exits 0 at once, so resubmitting the
 # whole array after a failure reruns only the missing cases.

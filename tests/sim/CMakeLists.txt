@@ -68,3 +68,16 @@ target_compile_definitions(test_sim_sweep_cli PRIVATE
 if(TARGET auv_sim_can)  # auv-sim has the CAN runner of runner = "can" sweeps
   target_compile_definitions(test_sim_sweep_cli PRIVATE AUV_SIM_HAVE_CAN_NODE=1)
 endif()
+
+# Sweeps on a real cluster (issue 19 item 5): a single-node Slurm (munged, slurmctld, slurmd as
+# root in a temporary folder, loopback ports of its own) runs a small `--emit-jobs` array with
+# `sbatch --wait`, and GNU parallel the same list; both assembled results.csv must equal the
+# in-process sweep. Label `cluster`; skipped (exit 77, the reason printed) when not root or the
+# packages are missing (toolchain/setup-host.sh installs slurm-wlm and munge).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME sim_sweep_slurm_array
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep.sh $<TARGET_FILE:auv-sim>
+            ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+  set_tests_properties(sim_sweep_slurm_array PROPERTIES LABELS "cluster" TIMEOUT 180
+    SKIP_RETURN_CODE 77 RESOURCE_LOCK auv_slurm)
+endif()

@@ -350,19 +350,23 @@ TEST(AuvSimSweep, ResumesAfterSigkillWithoutRerunningFinishedCases) {
   fs::remove_all(dir);
 }
 
-// --emit-jobs writes one `auv-sim sweep SPEC --out DIR --case K` per case; GNU parallel runs it
-// unchanged, and a final sweep over the same folder runs nothing and writes the same results.csv
-// as the in-process run.
+// --emit-jobs writes one `auv-sim sweep SPEC --out DIR --case K` per case, into a folder it
+// creates (as the documented `--out /shared/sw --emit-jobs /shared/sw/jobs.txt` on a fresh
+// share); GNU parallel runs it unchanged, and a final sweep over the same folder runs nothing and
+// writes the same results.csv as the in-process run.
 TEST(AuvSimSweep, JobListRunsUnderGnuParallelWithTheSameResults) {
   ASSERT_EQ(sh("command -v parallel").exit_code, 0)
       << "GNU parallel is missing: run toolchain/setup-host.sh (Debian package 'parallel')";
   const fs::path dir = fresh_dir("parallel");
   const std::string spec = write_spec(dir, kSmallGrid);
-  const fs::path jobs = dir / "jobs.txt";
-  const fs::path out = dir / "out";
+  const fs::path out = dir / "shared/sw";
+  const fs::path jobs = out / "jobs.txt";
+  ASSERT_FALSE(fs::exists(dir / "shared"));
   Result r =
       sweep("'" + spec + "' --out '" + out.string() + "' --emit-jobs '" + jobs.string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::is_directory(out));
+  EXPECT_NE(r.output.find("sbatch --wait --array=0-7 "), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "cases"));  // emitting runs nothing
   const std::vector<std::string> job_lines = lines(slurp(jobs));
   ASSERT_EQ(job_lines.size(), 8U);
