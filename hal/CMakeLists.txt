@@ -11,7 +11,8 @@ add_library(auv_hal STATIC
   src/log_thread.cpp
   src/realtime.cpp
   src/time_sync.cpp
-  src/authority.cpp)
+  src/authority.cpp
+  src/stop_signal.cpp)
 target_include_directories(auv_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(Threads REQUIRED)
 target_link_libraries(auv_hal PUBLIC Threads::Threads)

@@ -91,6 +91,8 @@ FeasibilityReport analyse_feasibility(const ScenarioConfig& scenario, const Thru
   const auto count =
       static_cast<std::size_t>(std::floor((rep.end_s - rep.start_s) / rep.step_s + 1e-9)) + 1;
   std::vector<double> sum_sq(n_thr, 0.0);
+  // Sized once: the loop below runs once per reference sample (1 ms over the whole run).
+  Eigen::VectorXd thrust(static_cast<Eigen::Index>(n_thr));
   std::size_t over = 0;
   bool finite = true;
   for (std::size_t k = 0; k < count; ++k) {
@@ -100,7 +102,7 @@ FeasibilityReport analyse_feasibility(const ScenarioConfig& scenario, const Thru
     if (disturbance_active(scenario.disturbance, t)) {
       rep.disturbance_included = true;
     }
-    const Eigen::VectorXd thrust = thrusters.pseudo_inverse * ex.force;
+    thrust.noalias() = thrusters.pseudo_inverse * ex.force;
     if (!ex.force.allFinite() || !thrust.allFinite()) {
       finite = false;
       break;

@@ -44,8 +44,8 @@ ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerC
   measurement.reset();
   // The controller holds its TDE history by value; keep it off the stack.
   const auto controller = std::make_unique<control::TrackingController>(config);
-  Plant plant(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s,
-              scenario.initial);
+  Plant plant(scenario.plant, scenario.disturbance, scenario.sim.inner_step_max_s, scenario.initial,
+              scenario.surface);
   const double ts = scenario.sim.sample_period_s;
   for (std::size_t k = 0; k < shared.time_s.size(); ++k) {
     const double t_s = shared.time_s[k];

@@ -151,6 +151,16 @@ constexpr std::array<DiF, 7> kDisturbance{
     DiF::number("frequency_hz", "", closed(0.0, 10.0), [](auto& d) { return one(d.frequency_hz); }),
 };
 
+// [surface] (issue 19): the free surface of the plant (FreeSurface, plant.hpp).
+using SuF = cfg::Field<FreeSurface>;
+constexpr std::array<SuF, 4> kSurface{
+    SuF::flag("enabled", [](FreeSurface& f) -> bool& { return f.enabled; }),
+    SuF::number("z_m", "", closed(-100.0, 100.0), [](auto& f) { return one(f.z_m); }),
+    SuF::number("hull_height_m", "", open_lo(0.0, 10.0),
+                [](auto& f) { return one(f.hull_height_m); }),
+    SuF::number("dry_mass_kg", "", open_lo(0.0, 1.0e4), [](auto& f) { return one(f.dry_mass_kg); }),
+};
+
 std::string stem_of(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
   std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
@@ -197,11 +207,13 @@ void read_model_error(cfg::Reader& r, ModelError& e) {
 
 void read_all(cfg::Reader& r, ScenarioConfig& c) {
   r.read("", c, {kRoot},
-         {"sim", "plant", "model_error", "measurement", "disturbance", "trajectory", "gains"});
+         {"sim", "plant", "surface", "model_error", "measurement", "disturbance", "trajectory",
+          "gains"});
   r.read("sim", c.sim, {kSim});
   r.read("plant", c.model, {vehicle::vehicle_params_fields()},
          {"initial_pose", "initial_body_vel"});
   r.read_rows("plant", c.initial, {kInitial});
+  r.read("surface", c.surface, {kSurface});
   read_model_error(r, c.model_error);
   c.plant = apply_model_error(c.model, c.model_error);
   r.read("measurement", c.measurement, {kMeasurement});
@@ -278,6 +290,8 @@ std::string to_toml(const ScenarioConfig& c) {
   o += "\n[plant]\n";
   cfg::write(o, vehicle::vehicle_params_fields(), c.model);
   cfg::write(o, std::span<const StateF>(kInitial), c.initial);
+  o += "\n[surface]\n";
+  cfg::write(o, std::span<const SuF>(kSurface), c.surface);
   o += "\n[model_error]\n";
   cfg::write(o, std::span<const MeF>(kModelError), c.model_error);
   o += "\n[measurement]\n";

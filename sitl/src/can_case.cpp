@@ -1,6 +1,7 @@
 #include "auv/sitl/can_case.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <utility>
@@ -142,6 +143,8 @@ CanEvaluation evaluate_can_run(const CanCaseSetup& setup, can_node::CanRunResult
   const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
   for (const can_node::CanRunStep& st : e.run.steps)
     e.tracking_steps += st.firmware_mode == tracking ? 1 : 0;
+  if (e.run.steps.empty())
+    e.tracking_steps = e.run.tracking_mode_rows;  // streamed rows (RowRecorder): none kept
   const double start_s = std::isfinite(e.run.firmware_start_s) ? e.run.firmware_start_s
                                                                : setup.node.start_trajectory_at_s;
   e.direct =
@@ -164,6 +167,24 @@ CanEvaluation run_can_case(const CanCaseSetup& setup, const can_node::CanRunOpti
   CanEvaluation e = evaluate_can_run(setup, std::move(r));
   e.firmware = outcome;
   return e;
+}
+
+std::string score_text(const double rms_m, const std::size_t scored_rows,
+                       const std::size_t tracking_rows, const double transient_s) {
+  char buf[160];
+  if (std::isfinite(rms_m)) {
+    std::snprintf(buf, sizeof buf, "%.4f", rms_m);
+    return buf;
+  }
+  if (tracking_rows == 0)
+    return "n/a (the firmware never tracked)";
+  if (scored_rows == 0) {
+    std::snprintf(buf, sizeof buf,
+                  "n/a (tracked %zu steps, none past the %.1f s transient the score skips)",
+                  tracking_rows, transient_s);
+    return buf;
+  }
+  return "n/a (a non-finite error)";
 }
 
 sim::CanCaseMetrics case_metrics(const CanEvaluation& e) {

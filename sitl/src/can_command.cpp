@@ -1,7 +1,9 @@
 #include "auv/sitl/can_command.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -11,6 +13,7 @@
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/fusion_horizon.hpp"
 #include "auv/hal/protocol_messages.hpp"
+#include "auv/hal/stop_signal.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/feasibility.hpp"
@@ -33,8 +36,11 @@ struct CanOptions {
   std::string node_config = AUV_SIM_CAN_DEFAULT_NODE_CONFIG;
   std::string interface = "virtual";
   bool realtime = false;
+  bool bench = false;  ///< run until SIGINT/SIGTERM (two-process only)
   double clock_offset_s = 0.0;
-  std::string out_dir;  ///< empty: results/<scenario-name>_can
+  /// empty: results/<scenario-name>_can (one process), results/<scenario-name>_<interface>
+  /// (two processes), so a bench run never overwrites the quick start's results
+  std::string out_dir;
   std::string log_path;
 };
 
@@ -113,11 +119,19 @@ int run_can(CanOptions o) {
     std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
     return 2;
   }
-  const sim::ScenarioConfig* const scenario = &setup.scenario;
+  const sim::ScenarioConfig* scenario = &setup.scenario;
   const firmware::FirmwareConfig& fw = setup.fw;
   const can_node::NodeConfig& node = setup.node;
+  const bool two_process = o.interface != "virtual";
   if (o.out_dir.empty()) {
-    o.out_dir = "results/" + std::filesystem::path(o.scenario).stem().string() + "_can";
+    o.out_dir = "results/" + std::filesystem::path(o.scenario).stem().string() + "_" +
+                (two_process ? o.interface : std::string("can"));
+  }
+  if (o.bench && !two_process) {
+    std::fprintf(stderr,
+                 "auv-sim can: --bench needs a SocketCAN interface (--can vcan0): the "
+                 "one-process run is lock-step and ends with its scenario\n");
+    return 2;
   }
   if (o.realtime && o.interface == "virtual") {
     std::fprintf(stderr, "auv-sim can: --realtime needs a SocketCAN interface (--can vcan0)\n");
@@ -141,44 +155,72 @@ int run_can(CanOptions o) {
   ro.realtime = o.realtime;
   ro.clock_offset_s = o.clock_offset_s;
   ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
+  const std::string csv = o.out_dir + "/can_steps.csv";
+  // Two processes: the rows are streamed to the CSV as they come (none kept: memory stays flat
+  // on a bench run of hours); Ctrl-C or SIGTERM ends a --bench run at a step boundary, and the
+  // summary and the CSV are written as at a scenario's end.
+  if (two_process) {
+    ro.csv_path = csv;
+    ro.until_stopped = o.bench;
+    hal::install_stop_handler();
+    if (o.bench)
+      std::fprintf(stderr, "auv-sim can: bench plant on %s until Ctrl-C or SIGTERM; writing %s\n",
+                   o.interface.c_str(), o.out_dir.c_str());
+  }
+  CanCaseSetup run_setup = setup;
+  can_node::CanRunResult raw = two_process
+                                   ? can_node::run_socketcan(*scenario, node, fw.allocation, ro)
+                                   : can_node::CanRunResult{};
+  if (two_process && raw.ok) {
+    // What ran, not what the scenario file said: the comparisons below (direct loop, reference
+    // feasibility) cover the run's own length, at most kMaxDurationS.
+    const double ran_s = std::max(raw.last_row_s, scenario->sim.sample_period_s);
+    run_setup.scenario.sim.duration_s = std::min(ran_s, sim::kMaxDurationS);
+    run_setup.scenario.sim.transient_s =
+        std::min(run_setup.scenario.sim.transient_s, 0.5 * run_setup.scenario.sim.duration_s);
+  }
   const CanEvaluation ev =
-      o.interface == "virtual"
-          ? run_can_case(setup, ro)
-          : evaluate_can_run(setup, can_node::run_socketcan(*scenario, node, fw.allocation, ro));
+      two_process ? evaluate_can_run(run_setup, std::move(raw)) : run_can_case(setup, ro);
   const can_node::CanRunResult& r = ev.run;
   if (!r.ok) {
     std::fprintf(stderr, "auv-sim can: %s\n", r.error.c_str());
     return 1;
   }
-  const std::string csv = o.out_dir + "/can_steps.csv";
-  if (!can_node::write_steps_csv(csv, r.steps, error)) {
+  if (!two_process && !can_node::write_steps_csv(csv, r.steps, error)) {
     std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
     return 1;
   }
+  scenario = &run_setup.scenario;
+  const double transient_s = setup.scenario.sim.transient_s;
   std::printf("scenario: %s\n", scenario->name.c_str());
-  std::printf("mode: %s, %s\n",
+  std::printf("mode: %s, %s%s\n",
               o.interface == "virtual" ? "one process (virtual bus)" : o.interface.c_str(),
-              o.realtime ? "real time" : "lock-step");
-  std::printf("steps: %zu\n", r.steps.size());
+              o.realtime ? "real time" : "lock-step", o.bench ? ", bench (until stopped)" : "");
+  if (r.stopped_by_signal)
+    std::printf("stopped: by %s after %.3f s simulated\n",
+                hal::stop_signal() == SIGTERM ? "SIGTERM" : "SIGINT", r.last_row_s);
+  std::printf("steps: %zu\n", r.rows);
   std::printf("missed_steps: %llu\n", static_cast<unsigned long long>(r.missed_steps));
   std::printf("frames_sent: %llu\n", static_cast<unsigned long long>(r.frames_sent));
   std::printf("setpoint_frames: %llu\n", static_cast<unsigned long long>(r.setpoint_frames));
   // The scores are measured against the reference the firmware tracked, from its own start.
   std::printf("trajectory_start_s: %s (firmware; scripted %s)\n",
               fixed(r.firmware_start_s, 3).c_str(), fixed(r.scripted_start_s, 3).c_str());
-  std::printf("position_rms_m: %.4f\n", r.position_rms_m);
-  std::printf("position_rms_scripted_start_m: %.4f\n", r.position_rms_scripted_m);
-  std::printf("position_max_m: %.4f\n", r.position_max_m);
-  std::printf("position_rms_disturbed_m: %.4f\n", r.position_rms_disturbed_m);
-  std::printf("position_max_disturbed_m: %.4f\n", r.position_max_disturbed_m);
-  std::printf("yaw_rms_rad: %.4f\n", r.yaw_rms_rad);
+  const std::string rms =
+      score_text(r.position_rms_m, r.scored_rows, ev.tracking_steps, transient_s);
+  std::printf("position_rms_m: %s\n", rms.c_str());
+  std::printf("position_rms_scripted_start_m: %s\n", f4(r.position_rms_scripted_m).c_str());
+  std::printf("position_max_m: %s\n", f4(r.position_max_m).c_str());
+  std::printf("position_rms_disturbed_m: %s\n", f4(r.position_rms_disturbed_m).c_str());
+  std::printf("position_max_disturbed_m: %s\n", f4(r.position_max_disturbed_m).c_str());
+  std::printf("yaw_rms_rad: %s\n", f4(r.yaw_rms_rad).c_str());
 
   // What the sensors and the CAN path cost: the same scenario and the firmware's controller
   // (kind, gains, Ts, h, Delta, model) in the direct lock-step loop, full true state every period.
   // Over the same trajectory-time window as the CAN run's score (sim::direct_loop_window).
   const DirectLoopResult& direct = ev.direct;
   const std::string law(control::to_string(fw.controller.kind));
-  if (direct.ok) {
+  if (direct.ok && std::isfinite(r.position_rms_m)) {
     const double d = direct.metrics.position_rms_after_transient_m;
     const double ratio = ev.ratio;
     std::printf("direct_loop_controller: %s\n", law.c_str());
@@ -202,6 +244,12 @@ int run_can(CanOptions o) {
           "CAN\")\n",
           law.c_str(), r.position_rms_m, est_m, d);
     }
+  } else if (direct.ok) {
+    std::printf("direct_loop_controller: %s\n", law.c_str());
+    std::printf("direct_loop_position_rms_m: %s\n",
+                f4(direct.metrics.position_rms_after_transient_m).c_str());
+    std::printf("can_over_direct_ratio: n/a\n");
+    std::printf("Through the firmware over CAN %s has no score: %s.\n", law.c_str(), rms.c_str());
   } else {
     std::printf("direct_loop_position_rms_m: nan\n");
     std::printf("can_over_direct_ratio: nan\n");
@@ -295,13 +343,17 @@ void add_can_command(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_flag("--realtime", opts->realtime,
                 "SocketCAN only: run on the simulator's own real-time clock (no Sync)");
+  cmd->add_flag("--bench", opts->bench,
+                "SocketCAN only: a bench plant, run until Ctrl-C or SIGTERM (the scenario's "
+                "duration is not an end), then write the summary and can_steps.csv");
   cmd->add_option("--clock-offset-s", opts->clock_offset_s,
                   "with --realtime: offset the simulator's own clock from CLOCK_MONOTONIC by this "
                   "many seconds (a clock error that TimeSync following must absorb), at most "
                   "one day either way")
       ->check(CLI::Range(-86400.0, 86400.0));
   cmd->add_option("--out", opts->out_dir,
-                  "output folder (traffic.log, can_steps.csv); default results/<scenario>_can");
+                  "output folder (traffic.log, can_steps.csv); default results/<scenario>_can "
+                  "in one process, results/<scenario>_<interface> over SocketCAN");
   cmd->add_option("--log", opts->log_path, "candump log path (default: OUT/traffic.log)");
   cmd->callback([opts, exit_code]() { *exit_code = run_can(*opts); });
 }

@@ -125,3 +125,15 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
     TIMEOUT 600)
 endif()
+
+# The simulator as a bench plant (issue 19): the free surface, arming after ten minutes, the
+# streamed rows' scores, and an hour of the real-time plant loop with no allocation per tick and
+# flat resident memory (auv_test_support counts the allocations).
+if(TARGET auv_sitl)
+  auv_add_gtest(NAME auv_bench_plant_tests
+    SOURCES bench_plant_test.cpp
+    LIBS auv_sitl auv_test_support
+    LABELS integration)
+  target_compile_definitions(auv_bench_plant_tests PRIVATE
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
+endif()

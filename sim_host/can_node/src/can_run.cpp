@@ -13,6 +13,7 @@
 #include "auv/hal/clock.hpp"
 #include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/socketcan_bus.hpp"
+#include "auv/hal/stop_signal.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/error_window.hpp"
 #include "auv/sim/runner.hpp"
@@ -31,6 +32,18 @@ double nees(const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N,
   if (llt.info() != Eigen::Success || !p.allFinite())
     return std::numeric_limits<double>::infinity();
   return e.dot(llt.solve(e));
+}
+
+/// The re-timing of retime_to_firmware_start() for one row.
+void retime_row(const ScenarioConfig& sc, double start_s, CanRunStep& s) {
+  s.tracking = std::isfinite(start_s) && s.t_s >= start_s;
+  s.reference = control::Vec4::Zero();
+  s.error = control::Vec4::Zero();
+  if (!s.tracking)
+    return;
+  s.reference = control::sample_trajectory(sc.trajectory, s.t_s - start_s).pos;
+  s.error = s.reference - s.truth;
+  s.error(3) = control::wrap_pi(s.error(3));
 }
 
 }  // namespace
@@ -65,16 +78,8 @@ double firmware_trajectory_start_s(const std::vector<CanRunStep>& steps) {
 
 void retime_to_firmware_start(const ScenarioConfig& sc, double start_s,
                               std::vector<CanRunStep>& steps) {
-  for (CanRunStep& s : steps) {
-    s.tracking = std::isfinite(start_s) && s.t_s >= start_s;
-    s.reference = control::Vec4::Zero();
-    s.error = control::Vec4::Zero();
-    if (!s.tracking)
-      continue;
-    s.reference = control::sample_trajectory(sc.trajectory, s.t_s - start_s).pos;
-    s.error = s.reference - s.truth;
-    s.error(3) = control::wrap_pi(s.error(3));
-  }
+  for (CanRunStep& s : steps)
+    retime_row(sc, start_s, s);
 }
 
 bool scores_differ(const CanRunResult& r, double period_s) {
@@ -90,31 +95,44 @@ bool scores_differ(const CanRunResult& r, double period_s) {
          std::abs(a - b) > kScoreRelativeTolerance * std::max(std::abs(a), std::abs(b));
 }
 
-namespace {
-
 /// Position and yaw statistics of the tracked rows whose trajectory time (t_s - start_s) is
-/// >= transient_s.
-void window_scores(const ScenarioConfig& sc, double start_s, const std::vector<CanRunStep>& steps,
-                   double& rms_m, double& max_m, double& rms_disturbed_m, double& max_disturbed_m,
-                   double& yaw_rms_rad) {
-  // The direct loop's statistics (ErrorWindow); the disturbed window also from the
-  // disturbance's start (simulation time: the plant's disturbance clock).
+/// >= transient_s: the direct loop's statistics (ErrorWindow); the disturbed window also from
+/// the disturbance's start (simulation time: the plant's disturbance clock).
+struct ScoreWindow {
   ErrorWindow tracked;
-  tracked.start_s = -std::numeric_limits<double>::infinity();  // the step filter below decides
   ErrorWindow disturbed;
-  disturbed.start_s = sc.disturbance.start_s;
-  for (const CanRunStep& s : steps) {
+  explicit ScoreWindow(const ScenarioConfig& sc) {
+    tracked.start_s = -std::numeric_limits<double>::infinity();  // add() decides
+    disturbed.start_s = sc.disturbance.start_s;
+  }
+  void add(const ScenarioConfig& sc, double start_s, const CanRunStep& s) {
     if (!s.tracking || s.t_s - start_s < sc.sim.transient_s)
-      continue;
+      return;
     tracked.add(s.t_s, s.error);
     if (sc.disturbance.enabled)
       disturbed.add(s.t_s, s.error);
   }
-  rms_m = tracked.pos_rms();
-  yaw_rms_rad = tracked.axis_rms(control::kDofYaw);
-  max_m = tracked.n > 0 ? tracked.pos_maximum() : 0.0;
-  rms_disturbed_m = disturbed.pos_rms();
-  max_disturbed_m = disturbed.pos_maximum();
+  void scores(double& rms_m, double& max_m, double& rms_disturbed_m, double& max_disturbed_m,
+              double& yaw_rms_rad) const {
+    rms_m = tracked.pos_rms();
+    yaw_rms_rad = tracked.axis_rms(control::kDofYaw);
+    max_m = tracked.n > 0 ? tracked.pos_maximum() : 0.0;
+    rms_disturbed_m = disturbed.pos_rms();
+    max_disturbed_m = disturbed.pos_maximum();
+  }
+};
+
+namespace {
+
+void window_scores(const ScenarioConfig& sc, double start_s, const std::vector<CanRunStep>& steps,
+                   double& rms_m, double& max_m, double& rms_disturbed_m, double& max_disturbed_m,
+                   double& yaw_rms_rad, std::size_t* scored = nullptr) {
+  ScoreWindow w(sc);
+  for (const CanRunStep& s : steps)
+    w.add(sc, start_s, s);
+  w.scores(rms_m, max_m, rms_disturbed_m, max_disturbed_m, yaw_rms_rad);
+  if (scored != nullptr)
+    *scored = w.tracked.n;
 }
 
 }  // namespace
@@ -130,8 +148,59 @@ void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRu
   r.firmware_start_s = firmware_trajectory_start_s(r.steps);
   retime_to_firmware_start(sc, r.firmware_start_s, r.steps);
   window_scores(sc, r.firmware_start_s, r.steps, r.position_rms_m, r.position_max_m,
-                r.position_rms_disturbed_m, r.position_max_disturbed_m, r.yaw_rms_rad);
+                r.position_rms_disturbed_m, r.position_max_disturbed_m, r.yaw_rms_rad,
+                &r.scored_rows);
   r.estimation = compute_estimation_metrics_from(sc, r.firmware_start_s, r.steps);
+  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  r.rows = r.steps.size();
+  r.tracking_mode_rows = 0;
+  for (const CanRunStep& st : r.steps)
+    r.tracking_mode_rows += st.firmware_mode == tracking ? 1U : 0U;
+  r.last_row_s = r.steps.empty() ? 0.0 : r.steps.back().t_s;
+}
+
+RowRecorder::RowRecorder(const ScenarioConfig& scenario, const NodeConfig& node)
+    : scenario_(scenario),
+      scripted_start_s_(node.start_trajectory_at_s),
+      firmware_start_s_(std::numeric_limits<double>::quiet_NaN()),
+      scripted_(std::make_unique<ScoreWindow>(scenario)),
+      honest_(std::make_unique<ScoreWindow>(scenario)) {}
+
+RowRecorder::~RowRecorder() = default;
+
+bool RowRecorder::open_csv(const std::string& path, std::string& error) {
+  return path.empty() || csv_.open(path, error);
+}
+
+void RowRecorder::add(CanRunStep& row) {
+  scripted_->add(scenario_, scripted_start_s_, row);
+  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  if (row.firmware_mode == tracking) {
+    ++tracking_mode_rows_;
+    if (!std::isfinite(firmware_start_s_))
+      firmware_start_s_ = row.t_s;
+  }
+  retime_row(scenario_, firmware_start_s_, row);
+  honest_->add(scenario_, firmware_start_s_, row);
+  ++rows_;
+  last_row_s_ = row.t_s;
+  if (csv_.is_open())
+    csv_.write(row);
+}
+
+bool RowRecorder::finish(CanRunResult& r, std::string& error) {
+  r.scripted_start_s = scripted_start_s_;
+  double unused_max = 0.0, unused_rms_d = 0.0, unused_max_d = 0.0, unused_yaw = 0.0;
+  scripted_->scores(r.position_rms_scripted_m, unused_max, unused_rms_d, unused_max_d, unused_yaw);
+  r.firmware_start_s = firmware_start_s_;
+  honest_->scores(r.position_rms_m, r.position_max_m, r.position_rms_disturbed_m,
+                  r.position_max_disturbed_m, r.yaw_rms_rad);
+  r.scored_rows = honest_->tracked.n;
+  r.estimation = compute_estimation_metrics_from(scenario_, firmware_start_s_, {});
+  r.rows = rows_;
+  r.tracking_mode_rows = tracking_mode_rows_;
+  r.last_row_s = last_row_s_;
+  return !csv_.is_open() || csv_.close(error);
 }
 
 bool open_traffic_log(const std::string& path, hal::CanBus& inner, const std::string& iface,
@@ -195,6 +264,25 @@ EstimationMetrics compute_estimation_metrics_from(const ScenarioConfig& scenario
   return m;
 }
 
+void realtime_tick(const ScenarioConfig& scenario, const NodeConfig& node, SimCanNode& sim,
+                   const TimeNs t, const TimeNs period_ns, TimeNs& next_row_ns, RowSink& sink) {
+  sim.receive(t, 0xFFFFFFFFU);
+  sim.emit(t, false, 0);
+  if (t >= next_row_ns) {
+    CanRunStep row = make_step_row(scenario, node, sim, t);
+    sink.add(row);
+    next_row_ns += period_ns;
+  }
+  sim.advance_to(t + sim.tick_ns());
+}
+
+void RowSink::add(CanRunStep& row) {
+  if (recorder != nullptr)
+    recorder->add(row);
+  else
+    steps.push_back(row);
+}
+
 CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& node,
                            const vehicle::AllocationConfig& geometry,
                            const CanRunOptions& options) {
@@ -213,6 +301,15 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
                         hal::realtime_ns() - hal::monotonic_ns(), log, result.error)) {
     return result;
   }
+  // Rows streamed (scored and written as they come, none kept) when a CSV path is given.
+  std::unique_ptr<RowRecorder> recorder;
+  if (!options.csv_path.empty()) {
+    recorder = std::make_unique<RowRecorder>(scenario, node);
+    if (!recorder->open_csv(options.csv_path, result.error))
+      return result;
+  }
+  RowSink sink;
+  sink.recorder = recorder.get();
   // The bus the node talks on: the logging wrapper when a log is open, else the socket itself.
   hal::CanBus* const bus_ptr = log.bus ? static_cast<hal::CanBus*>(log.bus.get()) : &sock;
   hal::CanBus& bus = *bus_ptr;
@@ -225,28 +322,34 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   clock.offset_ns = options.realtime ? s_to_ns(options.clock_offset_s) : 0;
   SimCanNode sim(scenario, node, geometry, bus, epoch, clock);
   const std::size_t n = sample_count(scenario.sim);
-  result.steps.reserve(n);
+  if (!recorder)
+    sink.steps.reserve(n);
+  // The bench plant runs until the operator stops it; a scenario run to its last sample.
+  const bool forever = options.until_stopped;
+  const auto stop = [&]() {
+    if (forever && hal::stop_requested()) {
+      result.stopped_by_signal = true;
+      return true;
+    }
+    return false;
+  };
 
   if (options.realtime) {
     const TimeNs tick = sim.tick_ns();
     const TimeNs end = static_cast<TimeNs>(n - 1) * period_ns;
     TimeNs next_row = 0;
-    for (TimeNs t = 0; t <= end; t += tick) {
+    for (TimeNs t = 0; forever || t <= end; t += tick) {
+      if (stop())
+        break;
       (void)hal::sleep_until_ns(epoch + t);
       stamp();
-      sim.receive(t, 0xFFFFFFFFU);
-      sim.emit(t, false, 0);
-      if (t >= next_row) {
-        result.steps.push_back(make_step_row(scenario, node, sim, t));
-        next_row += period_ns;
-      }
-      sim.advance_to(t + tick);
+      realtime_tick(scenario, node, sim, t, period_ns, next_row, sink);
     }
   } else {
     // Wait for the firmware's boot heartbeat so the first Sync is not lost.
     const TimeNs give_up = hal::monotonic_ns() + s_to_ns(options.wait_firmware_s);
     bool firmware_up = false;
-    while (!firmware_up && hal::monotonic_ns() < give_up) {
+    while (!firmware_up && hal::monotonic_ns() < give_up && !stop()) {
       hal::RxFrame rx;
       while (bus.receive(rx)) {
         firmware_up = firmware_up || rx.frame.id == 0x700U;
@@ -254,12 +357,14 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
       if (!firmware_up)
         (void)sock.wait_readable(100);
     }
-    if (!firmware_up) {
+    if (!firmware_up && !result.stopped_by_signal) {
       result.error = "no heartbeat from auv-fw on " + options.interface + " within " +
                      std::to_string(options.wait_firmware_s) + " s (start auv-fw --lockstep first)";
       return result;
     }
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = 0; firmware_up && (forever || k < n); ++k) {
+      if (stop())
+        break;
       const TimeNs t = static_cast<TimeNs>(k) * period_ns;
       const auto idx = static_cast<std::uint32_t>(k);
       stamp();
@@ -274,7 +379,8 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
       }
       if (!answered)
         ++result.missed_steps;
-      result.steps.push_back(make_step_row(scenario, node, sim, t));
+      CanRunStep row = make_step_row(scenario, node, sim, t);
+      sink.add(row);
       if (!sim.truth().pose.allFinite())
         break;
       sim.advance_to(t + period_ns);
@@ -287,10 +393,57 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   result.time_sync_counters = sim.time_sync().counters();
   result.unsynchronized_samples = sim.counters().unsynchronized_samples;
   result.free_running_samples = sim.counters().free_running_samples;
-  compute_run_metrics(scenario, node, result);
+  if (recorder) {
+    if (!recorder->finish(result, result.error))
+      return result;
+  } else {
+    result.steps = std::move(sink.steps);
+    compute_run_metrics(scenario, node, result);
+  }
   result.ok = true;
   return result;
 }
+
+namespace {
+
+void write_header(std::FILE* f) {
+  std::fprintf(f,
+               "t_s,x_m,y_m,z_m,psi_rad,xd_m,yd_m,zd_m,psid_rad,ex_m,ey_m,ez_m,epsi_rad,"
+               "sp0_n,sp1_n,sp2_n,sp3_n,sp4_n,sp5_n,sp6_n,sp7_n,fw_mode,"
+               "u_m_s,v_m_s,w_m_s,r_rad_s,"
+               "est_x_m,est_y_m,est_z_m,est_psi_rad,est_u_m_s,est_v_m_s,est_w_m_s,est_r_rad_s,"
+               "std_x_m,std_y_m,std_z_m,std_psi_rad,std_u_m_s,std_v_m_s,std_w_m_s,std_r_rad_s\n");
+}
+
+void write_row(std::FILE* f, const CanRunStep& s) {
+  std::fprintf(f, "%.3f", s.t_s);
+  for (int i = 0; i < 4; ++i)
+    std::fprintf(f, ",%.6f", s.truth(i));
+  for (int i = 0; i < 4; ++i)
+    std::fprintf(f, ",%.6f", s.reference(i));
+  for (int i = 0; i < 4; ++i)
+    std::fprintf(f, ",%.6f", s.error(i));
+  for (double sp : s.setpoints_n)
+    std::fprintf(f, ",%.1f", sp);
+  std::fprintf(f, ",%u", static_cast<unsigned>(s.firmware_mode));
+  for (int i = 0; i < 4; ++i)
+    std::fprintf(f, ",%.9g", s.truth_body_vel(i));
+  for (int i = 0; i < 8; ++i) {
+    if (s.has_estimate)
+      std::fprintf(f, ",%.9g", s.estimate(i));
+    else
+      std::fputc(',', f);
+  }
+  for (int i = 0; i < 8; ++i) {
+    if (s.has_covariance)
+      std::fprintf(f, ",%.9g", std::sqrt(std::max(0.0, s.covariance(i, i))));
+    else
+      std::fputc(',', f);
+  }
+  std::fputc('\n', f);
+}
+
+}  // namespace
 
 bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& steps,
                      std::string& error) {
@@ -299,42 +452,49 @@ bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& ste
     error = "cannot write " + path;
     return false;
   }
-  std::fprintf(f,
-               "t_s,x_m,y_m,z_m,psi_rad,xd_m,yd_m,zd_m,psid_rad,ex_m,ey_m,ez_m,epsi_rad,"
-               "sp0_n,sp1_n,sp2_n,sp3_n,sp4_n,sp5_n,sp6_n,sp7_n,fw_mode,"
-               "u_m_s,v_m_s,w_m_s,r_rad_s,"
-               "est_x_m,est_y_m,est_z_m,est_psi_rad,est_u_m_s,est_v_m_s,est_w_m_s,est_r_rad_s,"
-               "std_x_m,std_y_m,std_z_m,std_psi_rad,std_u_m_s,std_v_m_s,std_w_m_s,std_r_rad_s\n");
-  for (const CanRunStep& s : steps) {
-    std::fprintf(f, "%.3f", s.t_s);
-    for (int i = 0; i < 4; ++i)
-      std::fprintf(f, ",%.6f", s.truth(i));
-    for (int i = 0; i < 4; ++i)
-      std::fprintf(f, ",%.6f", s.reference(i));
-    for (int i = 0; i < 4; ++i)
-      std::fprintf(f, ",%.6f", s.error(i));
-    for (double sp : s.setpoints_n)
-      std::fprintf(f, ",%.1f", sp);
-    std::fprintf(f, ",%u", static_cast<unsigned>(s.firmware_mode));
-    for (int i = 0; i < 4; ++i)
-      std::fprintf(f, ",%.9g", s.truth_body_vel(i));
-    for (int i = 0; i < 8; ++i) {
-      if (s.has_estimate)
-        std::fprintf(f, ",%.9g", s.estimate(i));
-      else
-        std::fputc(',', f);
-    }
-    for (int i = 0; i < 8; ++i) {
-      if (s.has_covariance)
-        std::fprintf(f, ",%.9g", std::sqrt(std::max(0.0, s.covariance(i, i))));
-      else
-        std::fputc(',', f);
-    }
-    std::fputc('\n', f);
-  }
+  write_header(f);
+  for (const CanRunStep& s : steps)
+    write_row(f, s);
   const bool ok = std::fclose(f) == 0;
   if (!ok)
     error = "write error on " + path;
+  return ok;
+}
+
+StepsCsvWriter::~StepsCsvWriter() {
+  std::string unused;
+  (void)close(unused);
+}
+
+bool StepsCsvWriter::open(const std::string& path, std::string& error) {
+  std::string unused;
+  (void)close(unused);
+  file_ = std::fopen(path.c_str(), "w");
+  if (file_ == nullptr) {
+    error = "cannot write " + path;
+    return false;
+  }
+  constexpr std::size_t kBufferBytes = std::size_t{64} * 1024U;
+  buffer_ = std::make_unique<char[]>(kBufferBytes);
+  std::setvbuf(file_, buffer_.get(), _IOFBF, kBufferBytes);
+  path_ = path;
+  write_header(file_);
+  return true;
+}
+
+void StepsCsvWriter::write(const CanRunStep& s) {
+  if (file_ != nullptr)
+    write_row(file_, s);
+}
+
+bool StepsCsvWriter::close(std::string& error) {
+  if (file_ == nullptr)
+    return true;
+  const bool ok = std::ferror(file_) == 0 && std::fclose(file_) == 0;
+  file_ = nullptr;
+  buffer_.reset();
+  if (!ok)
+    error = "write error on " + path_;
   return ok;
 }
 

@@ -76,6 +76,9 @@ struct ScenarioConfig {
   /// Equal to `model` when every factor is 1.
   control::VehicleParams plant{};
   PlantState initial{};
+  /// [surface]: where the water ends (on by default: a disarmed, positively buoyant vehicle
+  /// floats instead of rising for ever). The shipped scenarios start 1.2 m or more below it.
+  FreeSurface surface{.enabled = true};
   DisturbanceConfig disturbance{};
   /// [measurement]: ideal (the default) or with sensor noise; make_measurement() builds it.
   MeasurementConfig measurement{};

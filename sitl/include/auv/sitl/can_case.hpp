@@ -68,6 +68,11 @@ CanEvaluation evaluate_can_run(const CanCaseSetup& setup, sim::can_node::CanRunR
 /// One process, lock-step, no traffic log unless options.log_path is set.
 CanEvaluation run_can_case(const CanCaseSetup& setup, const sim::can_node::CanRunOptions& options);
 
+/// A position RMS for the summary: "%.4f" of it, or why there is none ("n/a (...)": the firmware
+/// never tracked, or tracked only within the transient the score skips), never "nan".
+std::string score_text(double rms_m, std::size_t scored_rows, std::size_t tracking_rows,
+                       double transient_s);
+
 /// The sweep's row of an evaluation.
 sim::CanCaseMetrics case_metrics(const CanEvaluation& e);
 

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <string>
@@ -29,9 +30,15 @@ struct CanRunOptions {
   std::string interface = "virtual";  ///< "virtual" = one process; else SocketCAN name
   bool realtime = false;              ///< SocketCAN only: own real-time clock, no Sync
   std::string log_path;               ///< candump log of all traffic ("" = none)
-  std::string csv_path;               ///< per-step truth, reference, error, setpoints ("" = none)
-  double wait_firmware_s = 10.0;      ///< two-process lock-step: wait for auv-fw's heartbeat
-  double step_timeout_s = 2.0;        ///< two-process lock-step: wait for each step's answer
+  /// Two-process runs: stream the per-step rows (truth, reference, error, setpoints) to this CSV
+  /// as they come and keep none in CanRunResult::steps (RowRecorder: memory flat over hours);
+  /// "" keeps them in steps instead.
+  std::string csv_path;
+  /// Two-process runs: run until hal::stop_requested() (SIGINT/SIGTERM after
+  /// hal::install_stop_handler()) instead of to the scenario's duration (the bench plant).
+  bool until_stopped = false;
+  double wait_firmware_s = 10.0;  ///< two-process lock-step: wait for auv-fw's heartbeat
+  double step_timeout_s = 2.0;    ///< two-process lock-step: wait for each step's answer
   /// Real time only: the simulator's own clock is CLOCK_MONOTONIC + this (a clock error between
   /// the two computers, simulated on one host); TimeSync following has to absorb it.
   double clock_offset_s = 0.0;
@@ -116,6 +123,14 @@ struct CanRunResult {
   double position_max_disturbed_m = 0.0;
   double yaw_rms_rad = 0.0;
   EstimationMetrics estimation{};  ///< one-process run; NaN (samples = 0) over SocketCAN
+  /// Rows recorded (steps.size(), or the rows streamed to options.csv_path) and those whose
+  /// firmware mode was kTracking; the simulated time of the last row.
+  std::size_t rows = 0;
+  std::size_t tracking_mode_rows = 0;
+  double last_row_s = 0.0;
+  /// Rows scored in the position window (tracked, trajectory time >= transient_s).
+  std::size_t scored_rows = 0;
+  bool stopped_by_signal = false;  ///< until_stopped: ended by SIGINT/SIGTERM
   std::uint64_t frames_sent = 0;
   std::uint64_t setpoint_frames = 0;
   TimeSyncReport time_sync{};  ///< real time: how the node followed auv-fw's TimeSync
@@ -131,6 +146,21 @@ struct CanRunResult {
   std::string firmware_lines;
   std::string firmware_warnings;
 };
+
+class RowRecorder;
+
+/// Where a run's rows go: into the recorder when set (streamed, none kept), else into steps.
+struct RowSink {
+  RowRecorder* recorder = nullptr;
+  std::vector<CanRunStep> steps;
+  void add(CanRunStep& row);
+};
+
+/// The real-time plant's work at node time t, one tick of sim.tick_ns(): frames in, due frames
+/// out, a row into `sink` when t reaches next_row_ns (then next_row_ns += period_ns), the plant
+/// advanced one tick. Does not sleep: run_socketcan() paces it to the monotonic clock.
+void realtime_tick(const ScenarioConfig& scenario, const NodeConfig& node, SimCanNode& sim,
+                   TimeNs t, TimeNs period_ns, TimeNs& next_row_ns, RowSink& sink);
 
 /// The simulator side only, over SocketCAN; auv-fw runs as another process on the same bus.
 /// `geometry` is the thruster layout of the plant (the vehicle description auv-fw reads too).
@@ -183,5 +213,58 @@ bool open_traffic_log(const std::string& path, hal::CanBus& inner, const std::st
 /// deviation fields are empty where unknown. false with a message on an I/O error.
 bool write_steps_csv(const std::string& path, const std::vector<CanRunStep>& steps,
                      std::string& error);
+
+/// can_steps.csv written row by row (the format of write_steps_csv), for runs that keep no rows.
+/// Its 64 KiB stdio buffer is allocated by open(); write() allocates nothing.
+class StepsCsvWriter {
+ public:
+  StepsCsvWriter() = default;
+  ~StepsCsvWriter();
+  StepsCsvWriter(const StepsCsvWriter&) = delete;
+  StepsCsvWriter& operator=(const StepsCsvWriter&) = delete;
+  /// Creates/truncates `path` and writes the header. false with a message naming the path.
+  bool open(const std::string& path, std::string& error);
+  bool is_open() const { return file_ != nullptr; }
+  void write(const CanRunStep& s);
+  /// Flushes and closes; false with a message when any write failed.
+  bool close(std::string& error);
+
+ private:
+  std::FILE* file_ = nullptr;
+  std::unique_ptr<char[]> buffer_;
+  std::string path_;
+};
+
+struct ScoreWindow;  ///< can_run.cpp: the position window of compute_run_metrics()
+
+/// The two-process runs' rows, scored as they come and streamed to can_steps.csv, none kept:
+/// the same scores as compute_run_metrics() over the same rows (the firmware's start is the first
+/// row in mode kTracking, so every later row is re-timed to it as it arrives; the scripted score
+/// from make_step_row()'s own reference). Memory does not grow with the run's length.
+class RowRecorder {
+ public:
+  RowRecorder(const ScenarioConfig& scenario, const NodeConfig& node);
+  ~RowRecorder();
+  RowRecorder(const RowRecorder&) = delete;
+  RowRecorder& operator=(const RowRecorder&) = delete;
+  /// Streams the rows to `path` ("" = score only). false with a message naming the path.
+  bool open_csv(const std::string& path, std::string& error);
+  /// `row` as make_step_row() made it; re-timed in place to the firmware's start.
+  void add(CanRunStep& row);
+  /// Fills r's scores, rows, tracking_mode_rows and last_row_s and closes the CSV; false with a
+  /// message on a CSV write error (the scores are filled anyway).
+  bool finish(CanRunResult& r, std::string& error);
+
+ private:
+  const ScenarioConfig& scenario_;
+  double scripted_start_s_;
+  double firmware_start_s_;
+  std::size_t rows_ = 0;
+  std::size_t tracking_mode_rows_ = 0;
+  double last_row_s_ = 0.0;
+  std::unique_ptr<ScoreWindow> scripted_;
+  std::unique_ptr<ScoreWindow> honest_;
+  StepsCsvWriter csv_;
+};
 
 }  // namespace auv::sim::can_node
