@@ -3,7 +3,7 @@ auv_add_gtest(NAME test_hal
   SOURCES test_protocol.cpp test_authority.cpp test_link_receiver.cpp test_virtual_bus.cpp test_candump_log.cpp
           test_clock.cpp test_socketcan_host.cpp test_realtime.cpp test_time_sync.cpp test_spsc_ring.cpp
           test_candump_parse.cpp test_text_file.cpp test_log_thread.cpp test_protocol_golden.cpp
-          test_protocol_controller_ids.cpp
+          test_protocol_controller_ids.cpp test_stop_signal.cpp
   LIBS auv_hal auv_control)
 target_compile_definitions(test_hal PRIVATE AUV_DOCS_LOGS_DIR="${PROJECT_SOURCE_DIR}/docs/logs")
 
