@@ -835,6 +835,9 @@ std::string reply_reason(const CommandReply& r) {
       return "the freshness value was too old or not newer than the last accepted command";
     case CommandOutcome::kBadArgument:
       return "unknown controller or trajectory id";
+    case CommandOutcome::kRefusedTooFar:
+      return "the trajectory's first reference is farther from the vehicle's estimate than "
+             "auv-fw's [failsafe] start_max_distance_m";
     case CommandOutcome::kAccepted:
     case CommandOutcome::kChallenge:
       break;

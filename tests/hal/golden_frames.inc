@@ -67,16 +67,16 @@
                [] { CommandReply m{}; m.command = static_cast<CommandCode>(1); m.outcome = static_cast<CommandOutcome>(0); m.validity_ms = std::uint16_t{0U}; m.causes = std::uint8_t{16U}; m.nonce = std::uint32_t{16777216U}; return m; }(),
                {0x03, 0x11, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00},
                [] { CommandReply m{}; m.command = static_cast<CommandCode>(1); m.outcome = static_cast<CommandOutcome>(0); m.validity_ms = std::uint16_t{0U}; m.causes = std::uint8_t{0U}; m.nonce = std::uint32_t{0U}; return m; }());
-  // CommandReply max: 021#0D66FAFFFFFFFFFF
+  // CommandReply max: 021#4B66FBFFFFFFFFFF
   check_golden("CommandReply", 0x021, 6,
-               [] { CommandReply m{}; m.command = static_cast<CommandCode>(6); m.outcome = static_cast<CommandOutcome>(10); m.validity_ms = std::uint16_t{65535U}; m.causes = std::uint8_t{31U}; m.nonce = std::uint32_t{33554431U}; return m; }(),
-               {0x0D, 0x66, 0xFA, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF},
-               [] { CommandReply m{}; m.command = static_cast<CommandCode>(6); m.outcome = static_cast<CommandOutcome>(10); m.validity_ms = std::uint16_t{65535U}; m.causes = std::uint8_t{15U}; m.nonce = std::uint32_t{16777215U}; return m; }());
-  // CommandReply mixed: 021#E01BA253F8086C91
+               [] { CommandReply m{}; m.command = static_cast<CommandCode>(6); m.outcome = static_cast<CommandOutcome>(11); m.validity_ms = std::uint16_t{65535U}; m.causes = std::uint8_t{31U}; m.nonce = std::uint32_t{33554431U}; return m; }(),
+               {0x4B, 0x66, 0xFB, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF},
+               [] { CommandReply m{}; m.command = static_cast<CommandCode>(6); m.outcome = static_cast<CommandOutcome>(11); m.validity_ms = std::uint16_t{65535U}; m.causes = std::uint8_t{15U}; m.nonce = std::uint32_t{16777215U}; return m; }());
+  // CommandReply mixed: 021#2F1BA553F8086C91
   check_golden("CommandReply", 0x021, 11,
-               [] { CommandReply m{}; m.command = static_cast<CommandCode>(1); m.outcome = static_cast<CommandOutcome>(2); m.validity_ms = std::uint16_t{37228U}; m.causes = std::uint8_t{26U}; m.nonce = std::uint32_t{17365075U}; return m; }(),
-               {0xE0, 0x1B, 0xA2, 0x53, 0xF8, 0x08, 0x6C, 0x91},
-               [] { CommandReply m{}; m.command = static_cast<CommandCode>(1); m.outcome = static_cast<CommandOutcome>(2); m.validity_ms = std::uint16_t{37228U}; m.causes = std::uint8_t{10U}; m.nonce = std::uint32_t{587859U}; return m; }());
+               [] { CommandReply m{}; m.command = static_cast<CommandCode>(1); m.outcome = static_cast<CommandOutcome>(5); m.validity_ms = std::uint16_t{37228U}; m.causes = std::uint8_t{26U}; m.nonce = std::uint32_t{17365075U}; return m; }(),
+               {0x2F, 0x1B, 0xA5, 0x53, 0xF8, 0x08, 0x6C, 0x91},
+               [] { CommandReply m{}; m.command = static_cast<CommandCode>(1); m.outcome = static_cast<CommandOutcome>(5); m.validity_ms = std::uint16_t{37228U}; m.causes = std::uint8_t{10U}; m.nonce = std::uint32_t{587859U}; return m; }());
   // ThrusterSetpoints0 min: 100#AD00D08AD08AD08A
   check_golden("ThrusterSetpoints0", 0x100, 0,
                [] { ThrusterSetpoints m{}; m.group = 0; m.armed = false; m.thrust_n[0] = -3000.0; m.thrust_n[1] = -3000.0; m.thrust_n[2] = -3000.0; return m; }(),

@@ -79,8 +79,9 @@ enum class CommandOutcome : std::uint8_t {
   kBadMac = 8,
   kStaleFreshness = 9,
   kBadArgument = 10,
+  kRefusedTooFar = 11,
 };
-inline constexpr std::size_t kCommandOutcomeCount = 11;
+inline constexpr std::size_t kCommandOutcomeCount = 12;
 
 /// DBC VAL_ names of the signals of type VehicleMode.
 enum class VehicleMode : std::uint8_t {
@@ -168,7 +169,8 @@ struct CommandReply {
   /// command: the command answered (Command.command)
   CommandCode command = CommandCode::kHold;
   /// outcome: 0 accepted, 1 challenge, 2 refused unhealthy, 3 wrong mode, 4 failsafe latched, 5 no
-  /// challenge, 6 wrong nonce, 7 expired, 8 bad MAC, 9 stale freshness, 10 bad argument
+  /// challenge, 6 wrong nonce, 7 expired, 8 bad MAC, 9 stale freshness, 10 bad argument, 11 start
+  /// refused: the first reference is farther from the estimate than failsafe.start_max_distance_m
   CommandOutcome outcome = CommandOutcome::kAccepted;
   /// causes: active failsafe trigger causes (ControllerFaults.failsafe_reason bits)
   std::uint8_t causes = 0;
@@ -307,10 +309,14 @@ struct ControllerSigma {
 
 /// ControllerError (0x402): tracking error e = zeta1_d - zeta1
 struct ControllerError {
-  /// [0] error_x (m): tracking error, x
-  /// [1] error_y (m): tracking error, y
-  /// [2] error_z (m): tracking error, z
-  /// [3] error_yaw (rad): tracking error, yaw
+  /// [0] error_x (m): tracking error, x; -4.096 and 4.095 are range markers: the error was at or
+  /// past that end (clipped), an in-range error is sent within [-4.095, 4.094] m [1] error_y (m):
+  /// tracking error, y; -4.096 and 4.095 are range markers: the error was at or past that end
+  /// (clipped), an in-range error is sent within [-4.095, 4.094] m [2] error_z (m): tracking error,
+  /// z; -4.096 and 4.095 are range markers: the error was at or past that end (clipped), an
+  /// in-range error is sent within [-4.095, 4.094] m [3] error_yaw (rad): tracking error, yaw;
+  /// -4.096 and 4.095 are range markers: the error was at or past that end (clipped), an in-range
+  /// error is sent within [-4.095, 4.094] rad
   std::array<double, 4> error{};
   friend constexpr bool operator==(const ControllerError&, const ControllerError&) = default;
 };
@@ -433,9 +439,11 @@ inline constexpr std::array<SignalSpec, 5> kCommand{{
 }};
 inline constexpr std::array<SignalSpec, 5> kCommandReply{{
     {"command", 12, 4, false, 1.0, 0.0, 1.0, 6.0, "", "the command answered (Command.command)"},
-    {"outcome", 16, 4, false, 1.0, 0.0, 0.0, 10.0, "",
+    {"outcome", 16, 4, false, 1.0, 0.0, 0.0, 11.0, "",
      "0 accepted, 1 challenge, 2 refused unhealthy, 3 wrong mode, 4 failsafe latched, 5 no "
-     "challenge, 6 wrong nonce, 7 expired, 8 bad MAC, 9 stale freshness, 10 bad argument"},
+     "challenge, 6 wrong nonce, 7 expired, 8 bad MAC, 9 stale freshness, 10 bad argument, 11 start "
+     "refused: the first reference is farther from the estimate than "
+     "failsafe.start_max_distance_m"},
     {"causes", 20, 4, false, 1.0, 0.0, 0.0, 15.0, "",
      "active failsafe trigger causes (ControllerFaults.failsafe_reason bits)"},
     {"nonce", 24, 24, false, 1.0, 0.0, 0.0, 16777215.0, "",
@@ -522,10 +530,18 @@ inline constexpr std::array<SignalSpec, 4> kControllerSigma{{
     {"sigma_yaw", 51, 13, true, 0.001, 0.0, -4.096, 4.095, "rad/s", "sliding variable, yaw"},
 }};
 inline constexpr std::array<SignalSpec, 4> kControllerError{{
-    {"error_x", 12, 13, true, 0.001, 0.0, -4.096, 4.095, "m", "tracking error, x"},
-    {"error_y", 25, 13, true, 0.001, 0.0, -4.096, 4.095, "m", "tracking error, y"},
-    {"error_z", 38, 13, true, 0.001, 0.0, -4.096, 4.095, "m", "tracking error, z"},
-    {"error_yaw", 51, 13, true, 0.001, 0.0, -4.096, 4.095, "rad", "tracking error, yaw"},
+    {"error_x", 12, 13, true, 0.001, 0.0, -4.096, 4.095, "m",
+     "tracking error, x; -4.096 and 4.095 are range markers: the error was at or past that end "
+     "(clipped), an in-range error is sent within [-4.095, 4.094] m"},
+    {"error_y", 25, 13, true, 0.001, 0.0, -4.096, 4.095, "m",
+     "tracking error, y; -4.096 and 4.095 are range markers: the error was at or past that end "
+     "(clipped), an in-range error is sent within [-4.095, 4.094] m"},
+    {"error_z", 38, 13, true, 0.001, 0.0, -4.096, 4.095, "m",
+     "tracking error, z; -4.096 and 4.095 are range markers: the error was at or past that end "
+     "(clipped), an in-range error is sent within [-4.095, 4.094] m"},
+    {"error_yaw", 51, 13, true, 0.001, 0.0, -4.096, 4.095, "rad",
+     "tracking error, yaw; -4.096 and 4.095 are range markers: the error was at or past that end "
+     "(clipped), an in-range error is sent within [-4.095, 4.094] rad"},
 }};
 inline constexpr std::array<SignalSpec, 6> kControllerFaults{{
     {"failsafe_reason", 12, 4, false, 1.0, 0.0, 0.0, 15.0, "", "0 none; firmware-defined codes"},
@@ -660,7 +676,7 @@ inline constexpr std::array<ValueName, 6> kControllerNames{{
     {4, "gsta_known_inertia"},
     {5, "tdc"},
 }};
-inline constexpr std::array<ValueName, 11> kCommandOutcomeNames{{
+inline constexpr std::array<ValueName, 12> kCommandOutcomeNames{{
     {0, "accepted"},
     {1, "challenge"},
     {2, "refused_unhealthy"},
@@ -672,6 +688,7 @@ inline constexpr std::array<ValueName, 11> kCommandOutcomeNames{{
     {8, "bad_mac"},
     {9, "stale_freshness"},
     {10, "bad_argument"},
+    {11, "refused_too_far"},
 }};
 inline constexpr std::array<ValueName, 5> kVehicleModeNames{{
     {0, "init"},
@@ -797,6 +814,8 @@ constexpr std::string_view to_string(CommandOutcome value) {
       return "stale_freshness";
     case CommandOutcome::kBadArgument:
       return "bad_argument";
+    case CommandOutcome::kRefusedTooFar:
+      return "refused_too_far";
   }
   return "invalid";
 }
