@@ -144,7 +144,7 @@ constexpr std::array<SeF, 6> kSensors{
 constexpr std::array<std::string_view, 2> kActionNames{"zero_thrust", "hold_depth"};
 constexpr std::array<std::string_view, 4> kUncertaintyNames{"none", "hold", "slow", "surface"};
 using FsF = cfg::Field<FailsafeConfig>;
-constexpr std::array<FsF, 8> kFailsafe{
+constexpr std::array<FsF, 9> kFailsafe{
     FsF::name(
         "action", kActionNames, [](const FailsafeConfig& c) { return to_string(c.action); },
         [](FailsafeConfig& c, std::string_view s) { return parse_failsafe_action(s, c.action); }),
@@ -165,6 +165,8 @@ constexpr std::array<FsF, 8> kFailsafe{
     FsF::number("uncertainty_persist_ms", "", closed(0.0, 60000.0),
                 [](auto& c) { return one(c.uncertainty_persist_ms); }),
     FsF::number("slow_factor", "", open_lo(0.0, 1.0), [](auto& c) { return one(c.slow_factor); }),
+    FsF::number("start_max_distance_m", "", open_lo(0.0, 1e4),
+                [](auto& c) { return one(c.start_max_distance_m); }),
 };
 
 using TiF = cfg::Field<TimeConfig>;

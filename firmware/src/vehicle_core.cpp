@@ -269,6 +269,7 @@ ForceSource VehicleCore::choose_force(TimeNs now_ns) {
   if (modes_.mode() == Mode::kArmed) {
     if (tracking_) {
       r.reference = control::sample_trajectory(cfg_.trajectory, trajectory_time_s(now_ns));
+      r.reference.pos.head<3>() += trajectory_anchor_m_;
     } else {
       r.reference = control::ReferenceSample{};
       r.reference.pos = hold_pose_;
@@ -377,6 +378,16 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
         return;
       }
       c.kind = CommandKind::kStartTrajectory;
+      // Relative to the pose at start: the first reference is the estimate plus the trajectory's
+      // own start, refused when that is farther than the limit (only while it could be accepted:
+      // a disarmed vehicle keeps its wrong-mode refusal).
+      if (modes_.mode() == Mode::kArmed &&
+          control::sample_trajectory(cfg_.trajectory, 0.0).pos.head<3>().norm() >
+              cfg_.failsafe.start_max_distance_m) {
+        ++counters_.start_too_far;
+        finish(proto::CommandOutcome::kRefusedTooFar);
+        return;
+      }
       break;
     case proto::CommandCode::kHold:
       c.kind = CommandKind::kHold;
@@ -409,6 +420,7 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
       (void)modes_.take_trajectory_start();
       controller_.reset();
       tracking_ = true;
+      trajectory_anchor_m_ = last_.estimate.pose.head<3>();
       trajectory_start_ns_ = now_ns;
       trajectory_lag_ns_ = 0;
       break;
@@ -469,7 +481,7 @@ std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
   at(RejectCount::kSampleOutOfOrder) += m.rejected_out_of_order;
   at(RejectCount::kSampleImplausible) += m.rejected_implausible;
   at(RejectCount::kCommand) += modes_.counters().commands_rejected + counters_.bad_trajectory_id +
-                               counters_.bad_controller_id;
+                               counters_.start_too_far + counters_.bad_controller_id;
   const NavCounters& n = front_end_.nav_filter().counters();
   const auto late = [&](NavAid a) { return n.rejected_late[static_cast<std::size_t>(a)]; };
   at(RejectCount::kFusionTooOldDvl) += late(NavAid::kDvl);

@@ -319,6 +319,8 @@ TEST(FirmwareConfig, UncertaintyPolicyAndDeadReckoningKeysAreChecked) {
             "config: failsafe.uncertainty_bound_m must be in (0, 10000], got 0");
   EXPECT_EQ(error_for(with("slow_factor = 0.5", "slow_factor = 1.5")),
             "config: failsafe.slow_factor must be in (0, 1], got 1.5");
+  EXPECT_EQ(error_for(with("start_max_distance_m = 1.0", "start_max_distance_m = 0.0")),
+            "config: failsafe.start_max_distance_m must be in (0, 10000], got 0");
   EXPECT_EQ(error_for(with("fix_blend_time_s = 0.3", "fix_blend_time_s = -1.0")),
             "config: navigation.fix_blend_time_s must be in [0, 600], got -1");
   EXPECT_EQ(error_for(with("position_aid_timeout_ms = 5000.0", "position_aid_timeout_ms = 0.0")),

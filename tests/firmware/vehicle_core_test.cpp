@@ -201,6 +201,60 @@ TEST(VehicleCore, StartTrajectoryTracksAndDisarmZeroes) {
   EXPECT_TRUE(all_zero(off));
 }
 
+// The trajectory is relative to the pose at start (as missions are relative to home): its first
+// reference is the estimated position at the start plus the trajectory's own start, not the
+// absolute origin (a vehicle at 1 m depth starting the spiral gets no 1 m jump).
+TEST(VehicleCore, StartAnchorsTheTrajectoryAtTheEstimatedPosition) {
+  CoreBench b(core_config());
+  for (int i = 0; i < 5; ++i)
+    (void)b.healthy_step(1.0);
+  ASSERT_TRUE(b.arm());
+  b.command(proto::CommandCode::kStartTrajectory);
+  const CoreOutputs& out = b.healthy_step(1.0);
+  ASSERT_TRUE(out.tracking);
+  ASSERT_EQ(out.reply_count, 1U);
+  EXPECT_EQ(out.replies[0].outcome, proto::CommandOutcome::kAccepted);
+  const auto& r = b.core.last();
+  EXPECT_NEAR(r.estimate.pose(2), 1.0, 0.05);
+  EXPECT_NEAR(r.reference.pos(2), r.estimate.pose(2), 0.05);  // spiral: starts at its origin
+  EXPECT_NEAR(r.reference.pos(0), r.estimate.pose(0), 0.05);
+  EXPECT_NEAR(r.reference.pos(1), r.estimate.pose(1), 0.05);
+}
+
+// A trajectory whose first reference lies farther from the estimate than
+// failsafe.start_max_distance_m is refused with its own reason and not started; within the
+// limit it starts, offset from the estimate by the trajectory's own start.
+TEST(VehicleCore, StartFartherThanTheLimitIsRefusedTooFar) {
+  FirmwareConfig cfg = core_config();
+  cfg.trajectory.kind = auv::control::TrajectoryKind::kDepthYaw;
+  cfg.trajectory.depth_yaw.depth_start_m = 3.0;  // 3 m below the pose at start
+  cfg.failsafe.start_max_distance_m = 1.0;
+  {
+    CoreBench b(cfg);
+    for (int i = 0; i < 5; ++i)
+      (void)b.healthy_step(1.0);
+    ASSERT_TRUE(b.arm());
+    b.command(proto::CommandCode::kStartTrajectory);
+    const CoreOutputs& out = b.healthy_step(1.0);
+    ASSERT_EQ(out.reply_count, 1U);
+    EXPECT_EQ(out.replies[0].outcome, proto::CommandOutcome::kRefusedTooFar);
+    EXPECT_FALSE(out.tracking);
+    EXPECT_EQ(out.force, ForceSource::kHoldPose);
+    EXPECT_EQ(b.core.counters().start_too_far, 1U);
+  }
+  cfg.failsafe.start_max_distance_m = 5.0;
+  CoreBench b(cfg);
+  for (int i = 0; i < 5; ++i)
+    (void)b.healthy_step(1.0);
+  ASSERT_TRUE(b.arm());
+  b.command(proto::CommandCode::kStartTrajectory);
+  const CoreOutputs& out = b.healthy_step(1.0);
+  ASSERT_EQ(out.reply_count, 1U);
+  EXPECT_EQ(out.replies[0].outcome, proto::CommandOutcome::kAccepted);
+  EXPECT_TRUE(out.tracking);
+  EXPECT_NEAR(b.core.last().reference.pos(2), b.core.last().estimate.pose(2) + 3.0, 0.05);
+}
+
 // The allocation runs once, on the chosen force: the report's achieved force is exactly the
 // allocation of the requested one, and the saturation mask names the axes it fell short on.
 TEST(VehicleCore, ChosenForceIsAllocatedOnceAndItsSaturationReported) {

@@ -34,14 +34,26 @@ double nees(const Eigen::Matrix<double, N, 1>& e, const Eigen::Matrix<double, N,
   return e.dot(llt.solve(e));
 }
 
+/// Where the trajectory started at row `start` is anchored (the firmware adds its estimated
+/// position at the start to the trajectory's positions): the firmware's own first reference
+/// minus the trajectory's start where the row has it (one process), else the true position.
+Eigen::Vector3d anchor_at(const ScenarioConfig& sc, const CanRunStep& start) {
+  if (start.has_firmware_reference)
+    return start.firmware_reference.head<3>() -
+           control::sample_trajectory(sc.trajectory, 0.0).pos.head<3>();
+  return start.truth.head<3>();
+}
+
 /// The re-timing of retime_to_firmware_start() for one row.
-void retime_row(const ScenarioConfig& sc, double start_s, CanRunStep& s) {
+void retime_row(const ScenarioConfig& sc, double start_s, const Eigen::Vector3d& anchor_m,
+                CanRunStep& s) {
   s.tracking = std::isfinite(start_s) && s.t_s >= start_s;
   s.reference = control::Vec4::Zero();
   s.error = control::Vec4::Zero();
   if (!s.tracking)
     return;
   s.reference = control::sample_trajectory(sc.trajectory, s.t_s - start_s).pos;
+  s.reference.head<3>() += anchor_m;
   s.error = s.reference - s.truth;
   s.error(3) = control::wrap_pi(s.error(3));
 }
@@ -78,8 +90,15 @@ double firmware_trajectory_start_s(const std::vector<CanRunStep>& steps) {
 
 void retime_to_firmware_start(const ScenarioConfig& sc, double start_s,
                               std::vector<CanRunStep>& steps) {
+  Eigen::Vector3d anchor = Eigen::Vector3d::Zero();
+  for (const CanRunStep& s : steps) {
+    if (std::isfinite(start_s) && s.t_s >= start_s) {
+      anchor = anchor_at(sc, s);
+      break;
+    }
+  }
   for (CanRunStep& s : steps)
-    retime_row(sc, start_s, s);
+    retime_row(sc, start_s, anchor, s);
 }
 
 bool scores_differ(const CanRunResult& r, double period_s) {
@@ -138,9 +157,12 @@ void window_scores(const ScenarioConfig& sc, double start_s, const std::vector<C
 }  // namespace
 
 void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRunResult& r) {
-  // First the score the old way: against the trajectory started at the scripted instant (the
-  // rows as make_step_row() made them).
+  // First the score the old way: against the trajectory started at the scripted instant (and
+  // anchored at the true position there).
   r.scripted_start_s = node.start_trajectory_at_s;
+  retime_to_firmware_start(
+      sc, r.scripted_start_s >= 0.0 ? r.scripted_start_s : std::numeric_limits<double>::quiet_NaN(),
+      r.steps);
   double unused_max = 0.0, unused_rms_d = 0.0, unused_max_d = 0.0, unused_yaw = 0.0;
   window_scores(sc, r.scripted_start_s, r.steps, r.position_rms_scripted_m, unused_max,
                 unused_rms_d, unused_max_d, unused_yaw);
@@ -173,14 +195,24 @@ bool RowRecorder::open_csv(const std::string& path, std::string& error) {
 }
 
 void RowRecorder::add(CanRunStep& row) {
-  scripted_->add(scenario_, scripted_start_s_, row);
+  if (scripted_start_s_ >= 0.0 && row.t_s >= scripted_start_s_) {
+    if (!scripted_anchored_) {
+      scripted_anchor_m_ = anchor_at(scenario_, row);
+      scripted_anchored_ = true;
+    }
+    CanRunStep scripted = row;
+    retime_row(scenario_, scripted_start_s_, scripted_anchor_m_, scripted);
+    scripted_->add(scenario_, scripted_start_s_, scripted);
+  }
   const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
   if (row.firmware_mode == tracking) {
     ++tracking_mode_rows_;
-    if (!std::isfinite(firmware_start_s_))
+    if (!std::isfinite(firmware_start_s_)) {
       firmware_start_s_ = row.t_s;
+      anchor_m_ = anchor_at(scenario_, row);
+    }
   }
-  retime_row(scenario_, firmware_start_s_, row);
+  retime_row(scenario_, firmware_start_s_, anchor_m_, row);
   honest_->add(scenario_, firmware_start_s_, row);
   ++rows_;
   last_row_s_ = row.t_s;

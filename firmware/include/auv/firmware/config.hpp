@@ -57,6 +57,10 @@ struct FailsafeConfig {
   /// [0, 60000]: the sigma stays above the bound this long before the policy acts
   double uncertainty_persist_ms = 1000.0;
   double slow_factor = 0.5;  ///< (0, 1]: trajectory time rate under kSlow
+  /// (0, 1e4] m: a start-trajectory command is refused (CommandReply refused_too_far) when the
+  /// trajectory's first reference, anchored at the estimated position at start, is farther than
+  /// this from that estimate (VehicleCore: the trajectory is relative to the pose at start).
+  double start_max_distance_m = 1.0;
 };
 
 struct FirmwareConfig {

@@ -154,6 +154,7 @@ struct CoreCounters {
   std::uint64_t sensor_failures = 0;    ///< transitions of a required sensor to unusable
   std::uint64_t non_finite = 0;         ///< steps with a non-finite estimate or output
   std::uint64_t bad_trajectory_id = 0;  ///< start-trajectory for an id other than 0
+  std::uint64_t start_too_far = 0;      ///< start refused: first reference beyond the limit
   std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
   std::uint64_t failsafe_steps = 0;
   /// Steps by the navigation filter's health (NavHealth order: missing, ok, degraded, stale,
@@ -269,6 +270,9 @@ class VehicleCore {
   bool uncertainty_acting_ = false;        ///< above for uncertainty_persist_ms: the policy acts
   TimeNs uncertainty_above_since_ns_ = 0;  ///< when the sigma last rose above the bound
   control::Vec4 hold_pose_ = control::Vec4::Zero();
+  /// The estimated position [x y z] at the accepted start: the trajectory is relative to it (its
+  /// positions are added to it; yaw stays absolute), as missions are relative to home.
+  Eigen::Vector3d trajectory_anchor_m_ = Eigen::Vector3d::Zero();
   double failsafe_depth_m_ = 0.0;
   Mode previous_mode_ = Mode::kDisarmed;
   std::uint8_t previous_failed_mask_ = 0;

@@ -184,7 +184,9 @@ void compute_run_metrics(const ScenarioConfig& scenario, const NodeConfig& node,
 double firmware_trajectory_start_s(const std::vector<CanRunStep>& steps);
 
 /// Rewrites tracking, trajectory_t_s, reference and error of every row for a trajectory started
-/// at start_s (NaN: nothing tracked, every row not tracking).
+/// at start_s (NaN: nothing tracked, every row not tracking) and anchored where the firmware
+/// anchors it, at the vehicle's position at the start: the firmware's own first reference minus
+/// the trajectory's start when the row has it (one process), else the true position there.
 void retime_to_firmware_start(const ScenarioConfig& scenario, double start_s,
                               std::vector<CanRunStep>& steps);
 
@@ -262,6 +264,9 @@ class RowRecorder {
   std::size_t rows_ = 0;
   std::size_t tracking_mode_rows_ = 0;
   double last_row_s_ = 0.0;
+  Eigen::Vector3d anchor_m_ = Eigen::Vector3d::Zero();  ///< at the firmware's start
+  Eigen::Vector3d scripted_anchor_m_ = Eigen::Vector3d::Zero();
+  bool scripted_anchored_ = false;
   std::unique_ptr<ScoreWindow> scripted_;
   std::unique_ptr<ScoreWindow> honest_;
   StepsCsvWriter csv_;
