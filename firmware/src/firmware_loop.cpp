@@ -349,7 +349,10 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
   proto::ControllerError error;
   for (std::size_t i = 0; i < 4; ++i) {
     sigma.sigma[i] = out.sigma(static_cast<Eigen::Index>(i));
-    error.error[i] = out.error(static_cast<Eigen::Index>(i));
+    // Past the signal's range the error is sent as the range marker (the signal's end), an
+    // in-range error never reaches it: a clipped error is flagged, not silently wrong.
+    error.error[i] = proto::with_range_marker(proto::tables::kControllerError[i],
+                                              out.error(static_cast<Eigen::Index>(i)));
   }
   send_message(sigma);
   send_message(error);

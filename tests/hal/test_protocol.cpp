@@ -350,3 +350,25 @@ TEST(Decode, RandomFramesAreRefusedOrDecodeToTheirCanonicalEncoding) {
 }
 
 }  // namespace
+
+// ControllerError's ends are range markers: an error past the range is sent as the end itself
+// and read back as a marker; an in-range error never reaches an end, so it is never mistaken
+// for a clipped one (the bench's 8 m jump read -4.096 m, unmarked).
+TEST(Codec, TrackingErrorsPastTheRangeAreSentAsRangeMarkers) {
+  namespace proto = auv::hal::proto;
+  const proto::SignalSpec& s = proto::tables::kControllerError[0];
+  EXPECT_EQ(proto::with_range_marker(s, 8.0), s.max);
+  EXPECT_EQ(proto::with_range_marker(s, -23.0), s.min);
+  EXPECT_EQ(proto::with_range_marker(s, 1.234), 1.234);
+  EXPECT_DOUBLE_EQ(proto::with_range_marker(s, 4.0946), s.max - s.factor);
+  EXPECT_DOUBLE_EQ(proto::with_range_marker(s, -4.0957), s.min + s.factor);
+  for (const double e : {-23.0, -4.2, -4.0957, -1.0, 0.0, 2.5, 4.0946, 4.2, 8.0}) {
+    proto::ControllerError m;
+    m.error.fill(proto::with_range_marker(s, e));
+    const proto::Encoded enc = proto::encode(m, 0);
+    ASSERT_EQ(enc.status, proto::EncodeStatus::kOk) << e;
+    const auto dec = proto::decode<proto::ControllerError>(enc.frame);
+    ASSERT_TRUE(dec.ok());
+    EXPECT_EQ(proto::is_range_marker(s, dec.msg.error[0]), e <= s.min || e >= s.max) << e;
+  }
+}

@@ -187,6 +187,29 @@ constexpr std::int64_t extract_raw(std::uint64_t bits, const SignalSpec& s) {
 }
 }  // namespace detail
 
+/// Range markers (docs/protocol.md, "Range markers"): a signal whose two extreme raw values are
+/// reserved, so that a value past its range is flagged, never clipped silently. A value inside
+/// the range is sent at most one raw step inside it; a value at or past an end is sent as that
+/// end itself. A receiver decoding an end (is_range_marker) knows the true value was at or
+/// beyond it (ControllerError's errors: -4.096 m means "-4.096 m or less"). NaN passes through
+/// (the encoder refuses it).
+constexpr double with_range_marker(const SignalSpec& s, double v) {
+  if (!(v == v))
+    return v;
+  if (v <= s.min)
+    return s.min;
+  if (v >= s.max)
+    return s.max;
+  const double inner_lo = s.min + s.factor;
+  const double inner_hi = s.max - s.factor;
+  return v < inner_lo ? inner_lo : (v > inner_hi ? inner_hi : v);
+}
+
+/// True when a decoded value of a marked signal is one of its range markers.
+constexpr bool is_range_marker(const SignalSpec& s, double decoded) {
+  return decoded <= s.min + 0.5 * s.factor || decoded >= s.max - 0.5 * s.factor;
+}
+
 /// The CRC byte 0 must hold for `frame` sent as `spec` (data ID of spec, bytes 1..7 of frame).
 constexpr std::uint8_t compute_crc(const MessageSpec& spec, const CanFrame& frame) {
   return detail::frame_crc(data_id(spec), frame);
