@@ -137,3 +137,16 @@ if(TARGET auv_sitl)
   target_compile_definitions(auv_bench_plant_tests PRIVATE
     AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
 endif()
+
+# The bench plant on a real vcan0 (label vcan): `auv-sim can --realtime --bench` against auv-fw
+# runs past its scenario's end and, stopped by SIGINT, writes a finite-RMS summary, one CSV row
+# per step and its traffic log into --out (tests/firmware/vcan_bench.sh).
+if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can)
+  auv_add_vcan_test(NAME vcan.bench_plant
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_bench.sh $<TARGET_FILE:auv-fw>
+            $<TARGET_FILE:auv-sim>
+            ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
+            ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+            ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
+    TIMEOUT 300)
+endif()
