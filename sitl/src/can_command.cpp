@@ -64,11 +64,13 @@ void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
     std::printf(
         "estimate: not on the wire in a two-process run (can_steps.csv has the truth only)\n");
   }
+  // Two processes: no estimate to score, so "n/a" rather than a NaN RMS.
+  const auto rms = [one_process](double v) { return one_process ? f4(v) : std::string("n/a"); };
   std::printf("estimate_samples: %zu\n", m.samples);
   for (std::size_t i = 0; i < 8; ++i)
-    std::printf("estimate_rms_%s: %s\n", kNames[i], f4(m.rms[i]).c_str());
-  std::printf("estimate_position_rms_m: %s\n", f4(m.position_rms_m).c_str());
-  std::printf("estimate_velocity_rms_m_s: %s\n", f4(m.velocity_rms_m_s).c_str());
+    std::printf("estimate_rms_%s: %s\n", kNames[i], rms(m.rms[i]).c_str());
+  std::printf("estimate_position_rms_m: %s\n", rms(m.position_rms_m).c_str());
+  std::printf("estimate_velocity_rms_m_s: %s\n", rms(m.velocity_rms_m_s).c_str());
   const char* covariance = "n/a";
   if (m.nees_samples > 0)
     covariance = "yes";
@@ -176,8 +178,6 @@ int run_can(CanOptions o) {
     // feasibility) cover the run's own length, at most kMaxDurationS.
     const double ran_s = std::max(raw.last_row_s, scenario->sim.sample_period_s);
     run_setup.scenario.sim.duration_s = std::min(ran_s, sim::kMaxDurationS);
-    run_setup.scenario.sim.transient_s =
-        std::min(run_setup.scenario.sim.transient_s, 0.5 * run_setup.scenario.sim.duration_s);
   }
   const CanEvaluation ev =
       two_process ? evaluate_can_run(run_setup, std::move(raw)) : run_can_case(setup, ro);
@@ -209,7 +209,10 @@ int run_can(CanOptions o) {
   const std::string rms =
       score_text(r.position_rms_m, r.scored_rows, ev.tracking_steps, transient_s);
   std::printf("position_rms_m: %s\n", rms.c_str());
-  std::printf("position_rms_scripted_start_m: %s\n", f4(r.position_rms_scripted_m).c_str());
+  std::printf("position_rms_scripted_start_m: %s\n",
+              node.start_trajectory_at_s < 0.0
+                  ? "n/a (no scripted start: node config topside.start_trajectory_at_s < 0)"
+                  : score_text(r.position_rms_scripted_m, 1, 1, transient_s).c_str());
   std::printf("position_max_m: %s\n", f4(r.position_max_m).c_str());
   std::printf("position_rms_disturbed_m: %s\n", f4(r.position_rms_disturbed_m).c_str());
   std::printf("position_max_disturbed_m: %s\n", f4(r.position_max_disturbed_m).c_str());
