@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The simulator as a bench plant on a real vcan0 (run by tests/vcan/run-vcan-tests.sh, inside the
 # QEMU guest where this host has no CAN): auv-fw and `auv-sim can --realtime --bench` with the
-# scripted topside (arm 0.5 s, start 1 s) run past the scenario's own end (here set to 5 s), then
+# scripted topside (arm 0.5 s, start 1 s) run past the scenario's own end (here set to 6 s), then
 # SIGINT stops the plant and it must still write its summary and can_steps.csv: "stopped: by
 # SIGINT", a finite position RMS (never "nan"), one CSV row per 50 ms period it ran, and the
 # folder given by --out.
@@ -30,8 +30,8 @@ sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
 "$fw" --config "$work/fw.toml" --can "$iface" --duration-s $((run_s + 60)) >"$work/fw.out" 2>&1 &
 pids+=($!)
 sleep 1
-# The scenario's own end is 5 s: --bench must run past it.
-"$sim" can "$scenario" --set sim.duration_s=5 --fw-config "$work/fw.toml" --node-config "$nodecfg" \
+# The scenario's own end is 6 s: --bench must run past it.
+"$sim" can "$scenario" --set sim.duration_s=6 --set sim.transient_s=2 --fw-config "$work/fw.toml" --node-config "$nodecfg" \
   --can "$iface" --realtime --bench --out "$work/out" >"$work/sim.out" 2>"$work/sim.err" &
 sim_pid=$!
 sleep "$run_s"
@@ -53,7 +53,7 @@ steps=$(value steps "$work/sim.out")
 [ -s "$work/out/can_steps.csv" ] && [ "$rows" -eq "${steps:-0}" ] &&
   pass "can_steps.csv: $rows rows, one per step of the summary" ||
   fail "can_steps.csv: $rows rows, summary steps '${steps:-}'"
-ok 'a > 6.0' "${ran:-0}" && pass "ran ${ran} s, past the scenario's 5 s" ||
-  fail "ran '${ran:-}' s, not past the scenario's 5 s"
+ok 'a > 7.0' "${ran:-0}" && pass "ran ${ran} s, past the scenario's 6 s" ||
+  fail "ran '${ran:-}' s, not past the scenario's 6 s"
 [ -s "$work/out/traffic.log" ] && pass "traffic.log in --out" || fail "no traffic.log in --out"
 finish

@@ -356,10 +356,12 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   const std::size_t n = sample_count(scenario.sim);
   if (!recorder)
     sink.steps.reserve(n);
-  // The bench plant runs until the operator stops it; a scenario run to its last sample.
+  // The bench plant runs until the operator stops it; a scenario run to its last sample or a
+  // stop request, whichever comes first (after hal::install_stop_handler(), Ctrl-C ends either
+  // at a step boundary and the caller still writes its summary and CSV).
   const bool forever = options.until_stopped;
   const auto stop = [&]() {
-    if (forever && hal::stop_requested()) {
+    if (hal::stop_requested()) {
       result.stopped_by_signal = true;
       return true;
     }

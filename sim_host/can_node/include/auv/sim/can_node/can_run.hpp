@@ -35,7 +35,8 @@ struct CanRunOptions {
   /// "" keeps them in steps instead.
   std::string csv_path;
   /// Two-process runs: run until hal::stop_requested() (SIGINT/SIGTERM after
-  /// hal::install_stop_handler()) instead of to the scenario's duration (the bench plant).
+  /// hal::install_stop_handler()) instead of to the scenario's duration (the bench plant). A
+  /// stop request also ends a run of the scenario's duration early.
   bool until_stopped = false;
   double wait_firmware_s = 10.0;  ///< two-process lock-step: wait for auv-fw's heartbeat
   double step_timeout_s = 2.0;    ///< two-process lock-step: wait for each step's answer
@@ -130,7 +131,7 @@ struct CanRunResult {
   double last_row_s = 0.0;
   /// Rows scored in the position window (tracked, trajectory time >= transient_s).
   std::size_t scored_rows = 0;
-  bool stopped_by_signal = false;  ///< until_stopped: ended by SIGINT/SIGTERM
+  bool stopped_by_signal = false;  ///< ended early by SIGINT/SIGTERM (hal::stop_requested)
   std::uint64_t frames_sent = 0;
   std::uint64_t setpoint_frames = 0;
   TimeSyncReport time_sync{};  ///< real time: how the node followed auv-fw's TimeSync
