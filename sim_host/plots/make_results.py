@@ -399,6 +399,8 @@ def run_can(args, scenario, fw, node, out):
 
 
 def num(summary, key):
+    if summary[key].startswith("n/a"):  # auv-sim can: nothing to measure (never "nan")
+        return None
     v = float(summary[key])
     return None if math.isnan(v) else v
 

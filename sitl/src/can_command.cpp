@@ -57,6 +57,11 @@ std::string f4(double v) {
   return fixed(v, 4);
 }
 
+/// An RMS or maximum with 4 decimals, "n/a" when there was nothing to measure (never "nan").
+std::string rms4(double v) {
+  return std::isnan(v) ? std::string("n/a") : fixed(v, 4);
+}
+
 void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
   static constexpr const char* kNames[8] = {"x_m",   "y_m",   "z_m",   "psi_rad",
                                             "u_m_s", "v_m_s", "w_m_s", "r_rad_s"};
@@ -65,7 +70,7 @@ void print_estimation(const can_node::EstimationMetrics& m, bool one_process) {
         "estimate: not on the wire in a two-process run (can_steps.csv has the truth only)\n");
   }
   // Two processes: no estimate to score, so "n/a" rather than a NaN RMS.
-  const auto rms = [one_process](double v) { return one_process ? f4(v) : std::string("n/a"); };
+  const auto rms = [one_process](double v) { return one_process ? rms4(v) : std::string("n/a"); };
   std::printf("estimate_samples: %zu\n", m.samples);
   for (std::size_t i = 0; i < 8; ++i)
     std::printf("estimate_rms_%s: %s\n", kNames[i], rms(m.rms[i]).c_str());
@@ -213,10 +218,10 @@ int run_can(CanOptions o) {
               node.start_trajectory_at_s < 0.0
                   ? "n/a (no scripted start: node config topside.start_trajectory_at_s < 0)"
                   : score_text(r.position_rms_scripted_m, 1, 1, transient_s).c_str());
-  std::printf("position_max_m: %s\n", f4(r.position_max_m).c_str());
-  std::printf("position_rms_disturbed_m: %s\n", f4(r.position_rms_disturbed_m).c_str());
-  std::printf("position_max_disturbed_m: %s\n", f4(r.position_max_disturbed_m).c_str());
-  std::printf("yaw_rms_rad: %s\n", f4(r.yaw_rms_rad).c_str());
+  std::printf("position_max_m: %s\n", rms4(r.position_max_m).c_str());
+  std::printf("position_rms_disturbed_m: %s\n", rms4(r.position_rms_disturbed_m).c_str());
+  std::printf("position_max_disturbed_m: %s\n", rms4(r.position_max_disturbed_m).c_str());
+  std::printf("yaw_rms_rad: %s\n", rms4(r.yaw_rms_rad).c_str());
 
   // What the sensors and the CAN path cost: the same scenario and the firmware's controller
   // (kind, gains, Ts, h, Delta, model) in the direct lock-step loop, full true state every period.

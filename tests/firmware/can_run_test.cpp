@@ -358,6 +358,26 @@ TEST(CanRun, NeverTrackingRunIsAFailure) {
   EXPECT_NE(r.out.find("the firmware never tracked the trajectory"), std::string::npos) << r.out;
 }
 
+// The bench plant is a two-process mode: with the virtual bus (lock-step, ends with its
+// scenario) --bench is bad input, exit 2 with the reason, and nothing runs. A run that never
+// tracked says why in its score instead of printing "nan".
+TEST(CanRun, BenchNeedsASocketCanInterfaceAndNoScoreIsNan) {
+  const std::string scen = kScenarios + "/spiral_disturbed_ts50.toml";
+  const CliResult bench = run_cli("can '" + scen + "' --bench");
+  EXPECT_EQ(bench.exit_code, 2) << bench.out;
+  EXPECT_NE(bench.out.find("--bench needs a SocketCAN interface"), std::string::npos) << bench.out;
+  const fs::path out = temp_dir("never_started");
+  const CliResult idle =
+      run_cli("can '" + scen + "' --set sim.duration_s=8 --set node.topside.arm_at_s=-1 " +
+              "--set node.topside.start_trajectory_at_s=-1 --out '" + out.string() + "'");
+  EXPECT_EQ(idle.exit_code, 0) << idle.out;
+  EXPECT_EQ(value_of(idle.out, "position_rms_m"), "n/a (the firmware never tracked)") << idle.out;
+  EXPECT_EQ(idle.out.find("nan m RMS"), std::string::npos) << idle.out;
+  for (const char* key : {"\nposition_rms_m: nan", "_rms_disturbed_m: nan", "yaw_rms_rad: nan",
+                          "estimate_position_rms_m: nan"})
+    EXPECT_EQ(idle.out.find(key), std::string::npos) << key << "\n" << idle.out;
+}
+
 /// `path`'s text with the first `from` replaced by `to` (which must exist).
 std::string file_with(const std::string& path, const std::string& from, const std::string& to) {
   std::ifstream in(path);
