@@ -34,7 +34,7 @@ target_compile_definitions(test_sim_cli PRIVATE
 # Reference feasibility through the vehicle description's allocation (vehicle/, as the firmware).
 auv_add_gtest(NAME test_sim_feasibility
   SOURCES test_feasibility.cpp
-  LIBS auv_sim)
+  LIBS auv_sim auv_test_support)
 target_compile_definitions(test_sim_feasibility PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
   AUV_FW_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config")

@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
+#include "alloc_counter.hpp"
 #include "auv/control/kinematics.hpp"
 #include "auv/control/reference.hpp"
 #include "auv/sim/disturbance.hpp"
@@ -179,6 +181,29 @@ TEST(Feasibility, WindowStartsWithTheTrajectory) {
   EXPECT_FALSE(analyse_feasibility(sc, set, 40.0).valid);
   EXPECT_EQ(auv::sim::feasibility_summary_lines(analyse_feasibility(sc, set, -1.0)),
             "reference_feasibility: n/a (no trajectory in this run)\n");
+}
+
+}  // namespace
+
+namespace {
+
+// The analysis allocates its per-thruster sums once, not per reference sample (it runs once per
+// 1 ms over the whole run: an hour of bench plant is 3.6 million samples): twice the duration
+// costs no more allocations.
+TEST(Feasibility, AllocationsDoNotGrowWithTheRunLength) {
+  const auv::sim::ThrusterSet set = auv::sim::thruster_set(fw_config("auv-fw.toml"), "fw");
+  const ScenarioConfig short_run = scenario("spiral_disturbed_ts50", {"sim.duration_s=10.0"});
+  const ScenarioConfig long_run = scenario("spiral_disturbed_ts50", {"sim.duration_s=40.0"});
+  (void)analyse_feasibility(short_run, set, 0.0);  // warm-up (first-use allocations)
+  const auv::test::AllocationScope a;
+  const FeasibilityReport r_short = analyse_feasibility(short_run, set, 0.0);
+  const std::uint64_t n_short = a.allocations();
+  const auv::test::AllocationScope b;
+  const FeasibilityReport r_long = analyse_feasibility(long_run, set, 0.0);
+  const std::uint64_t n_long = b.allocations();
+  ASSERT_TRUE(r_short.valid && r_long.valid);
+  EXPECT_GT(r_long.samples, 3 * r_short.samples);
+  EXPECT_EQ(n_long, n_short) << "short " << n_short << ", long " << n_long;
 }
 
 }  // namespace
