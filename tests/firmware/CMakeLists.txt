@@ -126,3 +126,28 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
     TIMEOUT 600)
 endif()
+
+# The simulator as a bench plant (issue 19): the free surface, arming after ten minutes, the
+# streamed rows' scores, and an hour of the real-time plant loop with no allocation per tick and
+# flat resident memory (auv_test_support counts the allocations).
+if(TARGET auv_sitl)
+  auv_add_gtest(NAME auv_bench_plant_tests
+    SOURCES bench_plant_test.cpp
+    LIBS auv_sitl auv_test_support
+    LABELS integration)
+  target_compile_definitions(auv_bench_plant_tests PRIVATE
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
+endif()
+
+# The bench plant on a real vcan0 (label vcan): `auv-sim can --realtime --bench` against auv-fw
+# runs past its scenario's end and, stopped by SIGINT, writes a finite-RMS summary, one CSV row
+# per step and its traffic log into --out (tests/firmware/vcan_bench.sh).
+if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can)
+  auv_add_vcan_test(NAME vcan.bench_plant
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_bench.sh $<TARGET_FILE:auv-fw>
+            $<TARGET_FILE:auv-sim>
+            ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
+            ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+            ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
+    TIMEOUT 300)
+endif()

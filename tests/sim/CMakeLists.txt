@@ -34,7 +34,7 @@ target_compile_definitions(test_sim_cli PRIVATE
 # Reference feasibility through the vehicle description's allocation (vehicle/, as the firmware).
 auv_add_gtest(NAME test_sim_feasibility
   SOURCES test_feasibility.cpp
-  LIBS auv_sim)
+  LIBS auv_sim auv_test_support)
 target_compile_definitions(test_sim_feasibility PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
   AUV_FW_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config")
@@ -67,4 +67,17 @@ target_compile_definitions(test_sim_sweep_cli PRIVATE
   AUV_NODE_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/can_node/config/sensors_default.toml")
 if(TARGET auv_sim_can)  # auv-sim has the CAN runner of runner = "can" sweeps
   target_compile_definitions(test_sim_sweep_cli PRIVATE AUV_SIM_HAVE_CAN_NODE=1)
+endif()
+
+# Sweeps on a real cluster (issue 19 item 5): a single-node Slurm (munged, slurmctld, slurmd as
+# root in a temporary folder, loopback ports of its own) runs a small `--emit-jobs` array with
+# `sbatch --wait`, and GNU parallel the same list; both assembled results.csv must equal the
+# in-process sweep. Label `cluster`; skipped (exit 77, the reason printed) when not root or the
+# packages are missing (toolchain/setup-host.sh installs slurm-wlm and munge).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME sim_sweep_slurm_array
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep.sh $<TARGET_FILE:auv-sim>
+            ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+  set_tests_properties(sim_sweep_slurm_array PROPERTIES LABELS "cluster" TIMEOUT 180
+    SKIP_RETURN_CODE 77 RESOURCE_LOCK auv_slurm)
 endif()
