@@ -91,7 +91,7 @@ constexpr std::array<HbF, 5> kHeartbeat{
 };
 
 using PlF = cfg::Field<PlausibilityConfig>;
-constexpr std::array<PlF, 12> kPlausibility{
+constexpr std::array<PlF, 16> kPlausibility{
     PlF::number("depth_min_m", "", closed(-100.0, 100.0),
                 [](auto& c) { return one(c.depth_min_m); }),
     PlF::number("depth_max_m", "", closed(0.0, 11000.0),
@@ -106,6 +106,14 @@ constexpr std::array<PlF, 12> kPlausibility{
                 [](auto& c) { return one(c.accel_max_m_s2); }),
     PlF::number("velocity_margin_m_s", "", closed(0.0, 50.0),
                 [](auto& c) { return one(c.velocity_margin_m_s); }),
+    PlF::number("jerk_max_m_s3", "", closed(1.0, 1e5),
+                [](auto& c) { return one(c.jerk_max_m_s3); }),
+    PlF::number("accel_margin_m_s2", "", closed(0.0, 200.0),
+                [](auto& c) { return one(c.accel_margin_m_s2); }),
+    PlF::number("yaw_accel_max_rad_s2", "", closed(1e-3, 1e4),
+                [](auto& c) { return one(c.yaw_accel_max_rad_s2); }),
+    PlF::number("yaw_rate_margin_rad_s", "", closed(0.0, 20.0),
+                [](auto& c) { return one(c.yaw_rate_margin_rad_s); }),
     PlF::number("yaw_rate_max_rad_s", "", closed(1e-3, 20.0),
                 [](auto& c) { return one(c.yaw_rate_max_rad_s); }),
     PlF::number("heading_margin_rad", "", closed(0.0, 7.0),
@@ -186,7 +194,7 @@ constexpr std::array<StF, 4> kStamp{
 };
 
 using NvF = cfg::Field<NavFilterConfig>;
-constexpr std::array<NvF, 27> kNavigation{
+constexpr std::array<NvF, 29> kNavigation{
     // A number of ms, or "auto": derived from [time.<sensor>] (fusion_horizon.hpp).
     NvF::custom(
         "fusion_delay_ms", "a number of ms in [1, 2000] or \"auto\"",
@@ -242,6 +250,8 @@ constexpr std::array<NvF, 27> kNavigation{
         "gate_nis", "", open_lo(0.0, 1e6), [](auto& c) { return std::span<double>(c.gate_nis); },
         false),
     NvF::number("gate_reset_ms", "", kTimeout, [](auto& c) { return one(c.gate_reset_ms); }),
+    NvF::number("drift_slack", "", closed(0.0, 10.0), [](auto& c) { return one(c.drift_slack); }),
+    NvF::number("drift_alarm", "", closed(0.0, 1e4), [](auto& c) { return one(c.drift_alarm); }),
     NvF::number("init_position_m", "", kSigma, [](auto& c) { return one(c.init_position_m); }),
     NvF::number("init_velocity_m_s", "", kSigma, [](auto& c) { return one(c.init_velocity_m_s); }),
     NvF::number("init_accel_bias_m_s2", "", kSigma,
@@ -415,6 +425,14 @@ void check_plausibility_against_vehicle(cfg::Reader& root, const FirmwareConfig&
   } else if (p.yaw_rate_max_rad_s < yaw_rate) {
     refuse("yaw_rate_max_rad_s", p.yaw_rate_max_rad_s, yaw_rate,
            "terminal yaw rate within the AHRS's range, rad/s");
+  } else if (const double tau_s = fw.thruster_model.time_constant_min_s;
+             tau_s > 0.0 && p.jerk_max_m_s3 < 2.0 * accel / tau_s) {
+    // Full thrust reversed through the fastest lag the thruster model admits.
+    refuse("jerk_max_m_s3", p.jerk_max_m_s3, 2.0 * accel / tau_s,
+           "twice the acceleration over the shortest thruster time constant, m/s^3");
+  } else if (p.yaw_accel_max_rad_s2 < c.accel[3]) {
+    refuse("yaw_accel_max_rad_s2", p.yaw_accel_max_rad_s2, c.accel[3],
+           "full yaw torque over the yaw inertia, rad/s^2");
   }
 }
 

@@ -151,6 +151,19 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              "policy %.*s",
              e.value, width(to_string(e.policy)), to_string(e.policy).data());
       break;
+    case LoopEventKind::kNavFault:
+      if (e.nav_aid == kNavFaultNumeric) {
+        append(buf, size, len,
+               "navigation: non-finite or non-PSD state/covariance: filter reset (fault until it "
+               "re-initialises)");
+      } else {
+        const std::string_view aid = to_string(static_cast<NavAid>(e.nav_aid));
+        append(buf, size, len,
+               "navigation: %.*s marked inconsistent by the %s test (drift statistic %.1f): no "
+               "longer fused",
+               width(aid), aid.data(), e.nav_drift ? "drift" : "step", e.value);
+      }
+      break;
     case LoopEventKind::kThrusterLag: {
       constexpr std::array<const char*, 3> kSources{"prior", "telemetry", "acceleration"};
       append(buf, size, len,

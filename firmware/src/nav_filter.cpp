@@ -1,5 +1,6 @@
 #include "auv/firmware/nav_filter.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -32,14 +33,14 @@ constexpr std::size_t idx(NavAid a) {
   return static_cast<std::size_t>(a);
 }
 
-/// The few non-zero entries of the state Jacobian A = df/ds (at most 16).
+/// The few non-zero entries of G = (F - I) / dt for the transition F over dt (at most 20).
 struct SparseJacobian {
   struct Entry {
     Eigen::Index row;
     Eigen::Index col;
     double value;
   };
-  std::array<Entry, 16> e{};
+  std::array<Entry, 20> e{};
   std::size_t n = 0;
   void add(Eigen::Index r, Eigen::Index c, double v) { e[n++] = Entry{r, c, v}; }
   /// A * X.
@@ -80,6 +81,18 @@ std::string_view to_string(NavHealth h) {
       return "stale";
     case NavHealth::kDeadReckoning:
       return "dead_reckoning";
+    case NavHealth::kFault:
+      return "fault";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(NavAidState s) {
+  switch (s) {
+    case NavAidState::kOk:
+      return "ok";
+    case NavAidState::kInconsistent:
+      return "inconsistent";
   }
   return "unknown";
 }
@@ -131,6 +144,9 @@ std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
   if (!positive(c.gate_reset_ms)) {
     return "gate_reset_ms";
   }
+  if (!non_negative(c.drift_slack) || !non_negative(c.drift_alarm)) {
+    return !non_negative(c.drift_slack) ? "drift_slack" : "drift_alarm";
+  }
   if (!positive(c.init_position_m) || !positive(c.init_velocity_m_s) ||
       !positive(c.init_accel_bias_m_s2) || !positive(c.init_gyro_bias_rad_s)) {
     return "initial sigma";
@@ -159,7 +175,8 @@ NavFilter::NavFilter(const NavFilterConfig& cfg, double period_s)
     : cfg_(cfg),
       period_s_(period_s),
       delay_ns_(ms_to_ns(cfg.fusion_delay_ms)),
-      imu_timeout_ns_(ms_to_ns(cfg.imu_timeout_ms)) {}
+      imu_timeout_ns_(ms_to_ns(cfg.imu_timeout_ms)),
+      cov_step_ns_(std::max<TimeNs>(ms_to_ns(std::min(1000.0 / cfg.imu_max_rate_hz, 5.0)), 1)) {}
 
 void NavFilter::reset() {
   *this = NavFilter(cfg_, period_s_);
@@ -380,7 +397,20 @@ void NavFilter::propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const
     } else {
       rb = interpolate(prev, next, t1_ns).r_rad_s;
     }
-    mean_step(s, ra, rb, accel, fresh, to_s(tb - ta));
+    // Sub-steps of at most cov_step_ns_: the midpoint rule turns the Coriolis rotation by r dt
+    // into a growth of sqrt(1 + (r dt)^4 / 4) per step (x128 in speed over a 1 s step at
+    // 16 rad/s); at 5 ms it is 1 + 5e-6.
+    const TimeNs seg_ns = tb - ta;
+    const TimeNs n = (seg_ns + cov_step_ns_ - 1) / cov_step_ns_;
+    TimeNs t = ta;
+    double r_t = ra;
+    for (TimeNs k = 1; k <= n; ++k) {
+      const TimeNs t_next = ta + seg_ns * k / n;
+      const double r_next = ra + (rb - ra) * static_cast<double>(k) / static_cast<double>(n);
+      mean_step(s, r_t, r_next, accel, fresh, to_s(t_next - t));
+      t = t_next;
+      r_t = r_next;
+    }
     ta = tb;
     ra = rb;
   }
@@ -396,6 +426,12 @@ void NavFilter::propagate_cov(NavStateMat& p, const NavStateVec& s, const Input&
   const double uu = s(kNavU);
   const double vv = s(kNavV);
   const double r = u.r_rad_s - s(kNavBr);
+  // F = I + dt G. The u-v block of F is the exact rotation by r dt (first order it would be
+  // [[1, r dt], [-r dt, 1]], whose eigenvalues grow as sqrt(1 + (r dt)^2) per step: P x257 over
+  // a 1 s step at 16 rad/s); every other coupling feeds forward (biases -> psi, u, v, w -> x, y,
+  // z), so F's eigenvalues keep magnitude 1 and no interval makes P grow exponentially.
+  const double rot_c = std::cos(r * dt_s);
+  const double rot_s = std::sin(r * dt_s);
   SparseJacobian a;
   a.add(kNavX, kNavPsi, -sn * uu - c * vv);
   a.add(kNavX, kNavU, c);
@@ -405,16 +441,18 @@ void NavFilter::propagate_cov(NavStateMat& p, const NavStateVec& s, const Input&
   a.add(kNavY, kNavV, c);
   a.add(kNavZ, kNavW, 1.0);
   a.add(kNavPsi, kNavBr, -1.0);
-  a.add(kNavU, kNavV, r);
+  a.add(kNavU, kNavU, (rot_c - 1.0) / dt_s);
+  a.add(kNavU, kNavV, rot_s / dt_s);
   a.add(kNavU, kNavBr, -vv);
-  a.add(kNavV, kNavU, -r);
+  a.add(kNavV, kNavU, -rot_s / dt_s);
+  a.add(kNavV, kNavV, (rot_c - 1.0) / dt_s);
   a.add(kNavV, kNavBr, uu);
   if (u.accel_fresh) {
     a.add(kNavU, kNavBax, -1.0);
     a.add(kNavV, kNavBay, -1.0);
     a.add(kNavW, kNavBaz, -1.0);
   }
-  // P+ = F P F' + Q dt with F = I + A dt, exactly: P + dt (AP + PA') + dt^2 A P A'.
+  // P+ = F P F' + Q dt, exactly: P + dt (GP + PG') + dt^2 G P G'.
   const NavStateMat ap = a.times(p);
   const NavStateMat apa = a.times(ap.transpose());
   p += dt_s * (ap + ap.transpose()) + (dt_s * dt_s) * apa;
@@ -436,6 +474,56 @@ void NavFilter::propagate_cov(NavStateMat& p, const NavStateVec& s, const Input&
     p(i, i) += qba * dt_s;
   }
   p(kNavBr, kNavBr) += qbr * dt_s;
+}
+
+void NavFilter::propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_ns,
+                                      TimeNs t1_ns) const {
+  if (t1_ns <= t0_ns) {
+    return;
+  }
+  std::size_t j = 0;
+  while (j < imu_count_ && imu_[(imu_head_ + j) % kNavImuCapacity].t_ns <= t0_ns) {
+    ++j;
+  }
+  const ImuSample* prev = j > 0 ? &imu_[(imu_head_ + j - 1) % kNavImuCapacity] : nullptr;
+  const ImuSample* next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
+  TimeNs ta = t0_ns;
+  double ra = interpolate(prev, next, t0_ns).r_rad_s;
+  while (ta < t1_ns) {
+    // The segments of propagate_mean(): yaw rate linear, the covering sample's acceleration.
+    const ImuSample* cover = next != nullptr ? next : prev;
+    Input u;
+    u.accel_fresh = cover != nullptr && cover->any_accel &&
+                    (next != nullptr ? next->t_ns : t1_ns) - cover->accel_t_ns <= imu_timeout_ns_;
+    u.accel = cover != nullptr ? cover->accel : Eigen::Vector3d::Zero();
+    TimeNs tb = t1_ns;
+    double rb = 0.0;
+    if (next != nullptr && next->t_ns < t1_ns) {
+      tb = next->t_ns;
+      rb = next->r_rad_s;
+      prev = next;
+      ++j;
+      next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
+    } else {
+      rb = interpolate(prev, next, t1_ns).r_rad_s;
+    }
+    const TimeNs seg_ns = tb - ta;
+    const TimeNs n = (seg_ns + cov_step_ns_ - 1) / cov_step_ns_;
+    TimeNs t = ta;
+    double r_t = ra;
+    for (TimeNs k = 1; k <= n; ++k) {
+      const TimeNs t_next = ta + seg_ns * k / n;
+      const double r_next = ra + (rb - ra) * static_cast<double>(k) / static_cast<double>(n);
+      const double h_s = to_s(t_next - t);
+      u.r_rad_s = r_t;
+      propagate_cov(p, s, u, h_s);
+      mean_step(s, r_t, r_next, u.accel, u.accel_fresh, h_s);
+      t = t_next;
+      r_t = r_next;
+    }
+    ta = tb;
+    ra = rb;
+  }
   p = 0.5 * (p + p.transpose()).eval();
 }
 
@@ -443,10 +531,8 @@ void NavFilter::predict_horizon_to(TimeNs t_ns) {
   if (t_ns <= t_h_ns_) {
     return;
   }
-  const NavStateVec before = s_;
-  const Input u = input_at(t_h_ns_);
+  propagate_cov_through(p_, s_, t_h_ns_, t_ns);
   propagate_mean(s_, t_h_ns_, t_ns);
-  propagate_cov(p_, before, u, to_s(t_ns - t_h_ns_));
   s_(kNavPsi) = wrap_pi(s_(kNavPsi));
   t_h_ns_ = t_ns;
 }
@@ -465,6 +551,12 @@ bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
   const double nis = y.dot(s_inv * y);
   const double gate = cfg_.gate_nis[N - 1];
   const bool inside = std::isfinite(nis) && nis <= gate;
+  if (std::isfinite(nis)) {
+    counters_.nis_max[idx(aid)] = std::max(counters_.nis_max[idx(aid)], nis);
+  }
+  if (std::isfinite(nis) && drift_test<N>(aid, y, s)) {
+    return false;  // marked: not fused
+  }
   if (!inside) {
     ++counters_.rejected_gate[idx(aid)];
     if (!soft || !std::isfinite(nis)) {
@@ -472,15 +564,16 @@ bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
     }
     ++counters_.soft_gated;
   }
-  // Soft gate: S scaled by nis / gate, i.e. K and the covariance reduction scaled by gate / nis.
+  // Soft gate: S scaled by nis / gate, i.e. the gain scaled by a = gate / nis: the optimal gain
+  // for the measurement noise R' = S / a - H P H'. Joseph form with that R' (PSD for any gain,
+  // equal to P - a K S K' in exact arithmetic).
   const double scale = inside ? 1.0 : gate / nis;
-  const Eigen::Matrix<double, kNavStates, N> k = pht * s_inv;
-  s_ += scale * (k * y);
-  p_ -= scale * (k * s * k.transpose());
+  const Eigen::Matrix<double, kNavStates, N> k = scale * (pht * s_inv);
+  const Eigen::Matrix<double, N, N> r_eff = r + (1.0 / scale - 1.0) * s;
+  s_ += k * y;
+  const NavStateMat i_kh = NavStateMat::Identity() - k * h;
+  p_ = (i_kh * p_ * i_kh.transpose() + k * r_eff * k.transpose()).eval();
   p_ = 0.5 * (p_ + p_.transpose()).eval();
-  for (Eigen::Index i = 0; i < kNavStates; ++i) {
-    p_(i, i) = std::max(p_(i, i), 1e-12);
-  }
   s_(kNavPsi) = wrap_pi(s_(kNavPsi));
   if (!inside) {
     return false;
@@ -489,36 +582,51 @@ bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
   return true;
 }
 
-void NavFilter::reset_to(NavAid aid, const Meas& m) {
-  const auto set = [&](Eigen::Index i, double value, double sigma) {
-    s_(i) = value;
-    p_.row(i).setZero();
-    p_.col(i).setZero();
-    p_(i, i) = sigma * sigma;
-  };
-  switch (aid) {
-    case NavAid::kDvl:
-      set(kNavU, m.z.x(), cfg_.dvl_noise_m_s);
-      set(kNavV, m.z.y(), cfg_.dvl_noise_m_s);
-      set(kNavW, m.z.z(), cfg_.dvl_noise_m_s);
-      break;
-    case NavAid::kPosition: {
-      const NavStateVec before = s_;
-      set(kNavX, m.z.x(), cfg_.position_noise_m);
-      set(kNavY, m.z.y(), cfg_.position_noise_m);
-      blend_fix(before);
-      last_fix_fused_ns_ = m.t_ns;
-      fix_fused_ = true;
-      break;
-    }
-    case NavAid::kDepth:
-      set(kNavZ, m.z.x(), cfg_.depth_noise_m);
-      break;
-    case NavAid::kHeading:
-      set(kNavPsi, wrap_pi(m.z.x()), cfg_.heading_noise_rad);
-      break;
+template <int N>
+bool NavFilter::drift_test(NavAid aid, const Eigen::Matrix<double, N, 1>& y,
+                           const Eigen::Matrix<double, N, N>& s) {
+  if (!(cfg_.drift_alarm > 0.0)) {
+    return false;
   }
-  ++counters_.resets[idx(aid)];
+  // nu is clamped to the 1-D gate's sigma: one outlier adds at most that, so the alarm needs a
+  // run of samples, never one (a step is the step test's; a drift moves the mean for many).
+  const double clamp = std::sqrt(cfg_.gate_nis[0]);
+  auto& g = cusum_[idx(aid)];
+  bool alarm = false;
+  for (int i = 0; i < N; ++i) {
+    const double nu = std::clamp(y(i) / std::sqrt(s(i, i)), -clamp, clamp);
+    if (!std::isfinite(nu)) {
+      continue;
+    }
+    g[static_cast<std::size_t>(i)][0] =
+        std::max(0.0, g[static_cast<std::size_t>(i)][0] + nu - cfg_.drift_slack);
+    g[static_cast<std::size_t>(i)][1] =
+        std::max(0.0, g[static_cast<std::size_t>(i)][1] - nu - cfg_.drift_slack);
+    alarm = alarm || !(g[static_cast<std::size_t>(i)][0] <= cfg_.drift_alarm) ||
+            !(g[static_cast<std::size_t>(i)][1] <= cfg_.drift_alarm);
+  }
+  counters_.drift_max[idx(aid)] = std::max(counters_.drift_max[idx(aid)], drift_statistic(aid));
+  if (alarm) {
+    mark_inconsistent(aid, true);
+  }
+  return alarm;
+}
+
+double NavFilter::drift_statistic(NavAid aid) const {
+  double m = 0.0;
+  for (const auto& c : cusum_[idx(aid)]) {
+    m = std::max({m, c[0], c[1]});
+  }
+  return m;
+}
+
+void NavFilter::mark_inconsistent(NavAid aid, bool drift) {
+  const std::size_t a = idx(aid);
+  if (aid_state_[a] == NavAidState::kInconsistent) {
+    return;
+  }
+  aid_state_[a] = NavAidState::kInconsistent;
+  ++(drift ? counters_.drift_alarms[a] : counters_.step_alarms[a]);
 }
 
 void NavFilter::blend_fix(const NavStateVec& before) {
@@ -584,6 +692,10 @@ Eigen::Vector3d NavFilter::dvl_window_offset(TimeNs t_ns) const {
 
 void NavFilter::fuse(NavAid aid, const Meas& m) {
   const std::size_t a = idx(aid);
+  if (aid_state_[a] == NavAidState::kInconsistent) {
+    ++counters_.rejected_inconsistent[a];
+    return;
+  }
   bool accepted = false;
   switch (aid) {
     case NavAid::kDvl: {
@@ -650,13 +762,11 @@ void NavFilter::fuse(NavAid aid, const Meas& m) {
     rejecting_[a] = true;
     first_reject_ns_[a] = m.t_ns;
   } else if (m.t_ns - first_reject_ns_[a] >= ms_to_ns(cfg_.gate_reset_ms)) {
-    reset_to(aid, m);
+    // The step test: the covariance is honest (numerically_sound, sub-stepped), so an aid that
+    // disagrees with it for gate_reset_ms is wrong or attacked, not the filter: it is marked
+    // and no longer fused (the failsafe or the uncertainty policy takes over; health()).
     rejecting_[a] = false;
-    last_accept_ns_[a] = m.t_ns;
-    if (aid == NavAid::kDvl) {
-      last_dvl_fused_ns_ = m.t_ns;
-      dvl_fused_ = true;
-    }
+    mark_inconsistent(aid, false);
   }
 }
 
@@ -752,6 +862,7 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   t_h_ns_ = target_ns;
   blend_ns_ = target_ns;
   initialised_ = true;
+  faulted_ = false;
   drop_older_than(target_ns + 1);
   last_accept_ns_.fill(target_ns);
   if (dvl != nullptr) {
@@ -764,31 +875,63 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
 
 NavHealth NavFilter::health(TimeNs now_ns, const NavOutput& out) const {
   if (!initialised_) {
-    return NavHealth::kMissing;
+    return faulted_ ? NavHealth::kFault : NavHealth::kMissing;
   }
   const bool imu_alive =
       imu_count_ > 0 && now_ns - imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns <=
                             delay_ns_ + imu_timeout_ns_;
-  if (!imu_alive || !out.estimate.pose.allFinite() || !out.estimate.body_vel.allFinite() ||
-      out.position_sigma_m > cfg_.position_stale_m ||
-      out.velocity_sigma_m_s > cfg_.velocity_stale_m_s) {
+  // A marked DVL, depth or heading leaves its states to the IMU alone (an accelerometer or gyro
+  // that is itself wrong would go unchecked): not usable. Every sigma comparison is written so
+  // that NaN is unhealthy.
+  const bool aid_marked = aid_state_[idx(NavAid::kDvl)] != NavAidState::kOk ||
+                          aid_state_[idx(NavAid::kDepth)] != NavAidState::kOk ||
+                          aid_state_[idx(NavAid::kHeading)] != NavAidState::kOk;
+  if (!imu_alive || aid_marked || !out.estimate.pose.allFinite() ||
+      !out.estimate.body_vel.allFinite() || !(out.position_sigma_m <= cfg_.position_stale_m) ||
+      !(out.velocity_sigma_m_s <= cfg_.velocity_stale_m_s)) {
     return NavHealth::kStale;
   }
   const bool accel_fresh = any_accel_ && now_ns - last_accel_ns_ <= delay_ns_ + imu_timeout_ns_;
   const bool dvl_fresh =
       dvl_fused_ && now_ns - last_dvl_fused_ns_ <= ms_to_ns(cfg_.dvl_aid_timeout_ms) + delay_ns_;
-  if (!accel_fresh || !dvl_fresh || out.position_sigma_m > cfg_.position_degraded_m ||
-      out.velocity_sigma_m_s > cfg_.velocity_degraded_m_s) {
+  if (!accel_fresh || !dvl_fresh || !(out.position_sigma_m <= cfg_.position_degraded_m) ||
+      !(out.velocity_sigma_m_s <= cfg_.velocity_degraded_m_s)) {
     return NavHealth::kDegraded;
   }
   return out.absolute_position ? NavHealth::kOk : NavHealth::kDeadReckoning;
+}
+
+bool NavFilter::numerically_sound(const NavStateVec& s, const NavStateMat& p) {
+  if (!s.allFinite() || !p.allFinite()) {
+    return false;
+  }
+  NavStateVec d;
+  for (Eigen::Index i = 0; i < kNavStates; ++i) {
+    if (!(p(i, i) > 0.0)) {
+      return false;
+    }
+    d(i) = 1.0 / std::sqrt(p(i, i));
+  }
+  // The correlation matrix of a PSD P has eigenvalues in [0, n]; 1e-9 allows rounding.
+  NavStateMat c = d.asDiagonal() * p * d.asDiagonal();
+  c.diagonal().array() += 1e-9;
+  const Eigen::LLT<NavStateMat> llt(c);
+  return llt.info() == Eigen::Success;
+}
+
+void NavFilter::fault_reset() {
+  NavCounters counters = counters_;
+  *this = NavFilter(cfg_, period_s_);
+  ++counters.numeric_resets;
+  counters_ = counters;
+  faulted_ = true;
 }
 
 NavOutput NavFilter::step(TimeNs now_ns) {
   NavOutput out;
   const TimeNs target = now_ns - delay_ns_;
   if (!initialised_ && !try_initialise(target)) {
-    out.health = NavHealth::kMissing;
+    out.health = faulted_ ? NavHealth::kFault : NavHealth::kMissing;
     return out;
   }
   if (target > t_h_ns_) {
@@ -819,6 +962,11 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     }
     predict_horizon_to(target);
   }
+  if (!numerically_sound(s_, p_)) {
+    fault_reset();
+    out.health = NavHealth::kFault;
+    return out;
+  }
   trim_imu(t_h_ns_ - ms_to_ns(0.5 * cfg_.dvl_window_ms));  // the DVL window's first half
 
   // Output predictor: the horizon state carried to now through the newer inputs.
@@ -831,7 +979,12 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   NavStateVec s_now = s_prev;
   propagate_mean(s_now, t_prev, now_ns);
   NavStateMat p_now = p_;
-  propagate_cov(p_now, s_, input_at(t_h_ns_), to_s(now_ns - t_h_ns_));
+  propagate_cov_through(p_now, s_, t_h_ns_, now_ns);
+  if (!numerically_sound(s_now, p_now)) {
+    fault_reset();
+    out.health = NavHealth::kFault;
+    return out;
+  }
 
   const Input u_now = input_at(now_ns);
   control::StateEstimate& e = out.estimate;
@@ -893,6 +1046,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   out.position_sigma_m = std::sqrt(out.covariance(0, 0) + out.covariance(1, 1));
   out.velocity_sigma_m_s =
       std::sqrt(p_now(kNavU, kNavU) + p_now(kNavV, kNavV) + p_now(kNavW, kNavW));
+  out.aid_state = aid_state_;
   out.health = health(now_ns, out);
   return out;
 }

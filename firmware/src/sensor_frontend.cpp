@@ -167,9 +167,10 @@ bool SensorFrontEnd::consistent(SensorId id, const Values& a, TimeNs a_ns, const
       limit = p.depth_rate_max_m_s * dt_s + p.depth_margin_m;
       break;
     case SensorId::kAhrs:
-      // The heading wraps: compare the shortest way round.
+      // The heading wraps: compare the shortest way round. v[1] is the yaw rate.
       return std::abs(std::remainder(b.v[0] - a.v[0], 2.0 * std::numbers::pi)) <=
-             p.yaw_rate_max_rad_s * dt_s + p.heading_margin_rad;
+                 p.yaw_rate_max_rad_s * dt_s + p.heading_margin_rad &&
+             std::abs(b.v[1] - a.v[1]) <= p.yaw_accel_max_rad_s2 * dt_s + p.yaw_rate_margin_rad_s;
   }
   for (std::size_t k = 0; k < a.n; ++k) {
     if (!(std::abs(b.v[k] - a.v[k]) <= limit)) {
@@ -250,7 +251,7 @@ bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
   const bool in_envelope = std::abs(s.heading_rad) <= 2.0 * std::numbers::pi &&
                            std::abs(s.yaw_rate_rad_s) <= p.yaw_rate_max_rad_s;
   if (!admit(SensorId::kAhrs, s.time_ns, finite, s.valid, in_envelope,
-             Values{{s.heading_rad, 0.0, 0.0}, 1})) {
+             Values{{s.heading_rad, s.yaw_rate_rad_s, 0.0}, 2})) {
     return false;
   }
   ahrs_ = s;
@@ -287,12 +288,28 @@ bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
     ++motion_counters_.rejected_implausible;
     return false;
   }
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6);
+  if (s.valid && have_motion_valid_ && s.time_ns - motion_valid_.time_ns <= timeout_ns) {
+    // The rate limit against the latest admitted sample (a refused one never becomes the
+    // reference, so one hostile sample cannot lock the real stream out beyond the timeout).
+    const PlausibilityConfig& p = cfg_.plausibility;
+    const double limit =
+        p.jerk_max_m_s3 * ns_to_s(s.time_ns - motion_valid_.time_ns) + p.accel_margin_m_s2;
+    if (!(std::abs(s.accel_x_m_s2 - motion_valid_.accel_x_m_s2) <= limit) ||
+        !(std::abs(s.accel_y_m_s2 - motion_valid_.accel_y_m_s2) <= limit) ||
+        !(std::abs(s.accel_z_m_s2 - motion_valid_.accel_z_m_s2) <= limit)) {
+      ++motion_counters_.rejected_implausible;
+      return false;
+    }
+  }
   have_motion_ = true;
   last_motion_ns_ = s.time_ns;
   if (!s.valid) {
     ++motion_counters_.invalid;
     return false;
   }
+  motion_valid_ = s;
+  have_motion_valid_ = true;
   ++motion_counters_.accepted;
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
     (void)filter_.on_accel(
@@ -399,7 +416,7 @@ Health SensorFrontEnd::health(TimeNs now_ns) const {
   }
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
     h.nav = nav_.health;
-    if (h.nav == NavHealth::kMissing || h.nav == NavHealth::kStale) {
+    if (!usable(h.nav)) {
       h.failed_required_mask = static_cast<std::uint8_t>(h.failed_required_mask | kNavFailedBit);
     }
   }

@@ -305,8 +305,25 @@ std::string navigation_summary(const VehicleCore& core) {
        : n.started_without_fix > 0 ? "nav_start: without a fix (x, y = 0 at the filter's start: "
                                      "the nav frame's horizontal origin)\n"
                                    : "nav_start: at a position fix\n";
-  std::snprintf(line, sizeof line, "nav_fixes: fused %u rejected_gate %u resets %u\n", n.fused[pos],
-                n.rejected_gate[pos], n.resets[pos]);
+  std::snprintf(line, sizeof line, "nav_fixes: fused %u rejected_gate %u\n", n.fused[pos],
+                n.rejected_gate[pos]);
+  s += line;
+  // The innovation monitor (docs/firmware.md, "Consistency"): each aid's standing, its alarms,
+  // the samples not fused since, and the margins (largest NIS, largest drift statistic).
+  s += "nav_consistency:";
+  for (std::size_t a = 0; a < kNavAidCount; ++a) {
+    const auto aid = static_cast<NavAid>(a);
+    const std::string_view name = to_string(aid);
+    const std::string_view st = to_string(f.aid_state(aid));
+    std::snprintf(line, sizeof line,
+                  " %.*s %.*s (step %" PRIu64 " drift %" PRIu64 " not_fused %" PRIu64
+                  " nis_max %.1f drift_max %.1f)",
+                  width(name), name.data(), width(st), st.data(), n.step_alarms[a],
+                  n.drift_alarms[a], n.rejected_inconsistent[a], n.nis_max[a], n.drift_max[a]);
+    s += line;
+  }
+  s += "\n";
+  std::snprintf(line, sizeof line, "nav_numeric_resets: %" PRIu64 "\n", n.numeric_resets);
   s += line;
   std::snprintf(line, sizeof line, "nav_position_sigma_m: now %.4f max_armed %.4f\n",
                 core.front_end().nav_output().position_sigma_m, c.position_sigma_max_m);

@@ -78,6 +78,7 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
   thruster_model_.observe_acceleration(r.estimate.body_acc, r.estimate.body_vel,
                                        r.estimate.has_body_acc, now_ns);
   r.health = front_end_.health(now_ns);
+  report_nav_faults(now_ns);
   r.estimate_has_covariance = cfg_.sensors.velocity_policy == VelocityPolicy::kFilter &&
                               front_end_.nav_filter().initialised();
   if (r.estimate_has_covariance) {
@@ -194,8 +195,35 @@ StepVerdict VehicleCore::verdict(TimeNs now_ns) {
         front_end_.nav_filter().initialised() &&
         (modes_.mode() == Mode::kArmed
              ? uncertainty_acting_
-             : front_end_.nav_output().position_sigma_m > cfg_.failsafe.uncertainty_bound_m));
+             : !(front_end_.nav_output().position_sigma_m <= cfg_.failsafe.uncertainty_bound_m)));
   return v;
+}
+
+void VehicleCore::report_nav_faults(TimeNs now_ns) {
+  const NavFilter& f = front_end_.nav_filter();
+  const NavCounters& n = f.counters();
+  if (n.numeric_resets != nav_numeric_resets_seen_) {
+    nav_numeric_resets_seen_ = n.numeric_resets;
+    LoopEvent e;
+    e.kind = LoopEventKind::kNavFault;
+    e.time_ns = now_ns - start_ns_;
+    e.nav_aid = kNavFaultNumeric;
+    push_event(e);
+  }
+  for (std::size_t a = 0; a < kNavAidCount; ++a) {
+    const auto aid = static_cast<NavAid>(a);
+    const NavAidState st = f.aid_state(aid);
+    if (st != nav_aid_state_seen_[a] && st == NavAidState::kInconsistent) {
+      LoopEvent e;
+      e.kind = LoopEventKind::kNavFault;
+      e.time_ns = now_ns - start_ns_;
+      e.nav_aid = static_cast<std::uint8_t>(a);
+      e.nav_drift = n.drift_alarms[a] > 0;
+      e.value = f.drift_statistic(aid);
+      push_event(e);
+    }
+    nav_aid_state_seen_[a] = st;
+  }
 }
 
 double VehicleCore::trajectory_time_s(TimeNs now_ns) const {
@@ -207,7 +235,8 @@ void VehicleCore::apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns) {
     return;
   }
   const NavOutput& nav = front_end_.nav_output();
-  ++counters_.nav_health_steps[std::min<std::size_t>(static_cast<std::size_t>(nav.health), 4)];
+  ++counters_.nav_health_steps[std::min<std::size_t>(static_cast<std::size_t>(nav.health),
+                                                     kNavHealthCount - 1)];
   if (!front_end_.nav_filter().initialised()) {
     return;
   }
@@ -220,8 +249,8 @@ void VehicleCore::apply_uncertainty_policy(TimeNs now_ns, TimeNs step_ns) {
   // is one crossing, not one per step). The policy acts once the sigma has stayed above for
   // uncertainty_persist_ms: a transient (the first seconds after arming on a 1 Hz DVL) is not a
   // navigation loss.
-  const bool above = uncertainty_above_ ? nav.position_sigma_m > 0.9 * f.uncertainty_bound_m
-                                        : nav.position_sigma_m > f.uncertainty_bound_m;
+  const bool above = uncertainty_above_ ? !(nav.position_sigma_m <= 0.9 * f.uncertainty_bound_m)
+                                        : !(nav.position_sigma_m <= f.uncertainty_bound_m);
   if (above && armed && !uncertainty_above_) {
     uncertainty_above_since_ns_ = now_ns;
   }

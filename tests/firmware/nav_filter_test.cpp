@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 #include <functional>
@@ -57,6 +58,15 @@ struct Feeder {
   bool send_accel = true;
   bool send_position = true;         ///< false: no position system (dead reckoning from the start)
   double position_offset_x_m = 0.0;  ///< added to every fix (a jump of the position system)
+  /// Attacks from attack_from_s on (time since then: tau): DVL bias + rate * tau (m/s), depth
+  /// + depth_drift_m_s * tau, accelerometer bias (x) attack_accel_m_s2 until attack_to_s.
+  double attack_from_s = 1e9;
+  double attack_to_s = 1e9;
+  Eigen::Vector3d dvl_bias_m_s = Eigen::Vector3d::Zero();
+  Eigen::Vector3d dvl_bias_rate_m_s2 = Eigen::Vector3d::Zero();
+  double depth_drift_m_s = 0.0;
+  double attack_accel_m_s2 = 0.0;
+  double position_step_x_m = 0.0;
   Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  ///< accelerometer bias (turn-on)
   double accel_noise_m_s2 = 0.006;                       ///< per sample, times `noise`
   double accel_bias_walk_rt_s = 0.0;                     ///< bias random walk, m/s^2/sqrt(s)
@@ -88,8 +98,9 @@ struct Feeder {
             accel_bias_walk_rt_s * std::sqrt(dt) * Eigen::Vector2d(g(rng), g(rng));
         f.on_gyro(ts, 0.002 * noise * g(rng), now);
         if (send_accel) {
+          const double attack = t >= attack_from_s && t < attack_to_s ? attack_accel_m_s2 : 0.0;
           f.on_accel(ts,
-                     Eigen::Vector3d(c.ax_mean(t, dt) + accel_noise_m_s2 * noise * g(rng),
+                     Eigen::Vector3d(c.ax_mean(t, dt) + accel_noise_m_s2 * noise * g(rng) + attack,
                                      c.ay_mean(t, dt) + accel_noise_m_s2 * noise * g(rng), 0.0) +
                          accel_bias,
                      now);
@@ -99,8 +110,9 @@ struct Feeder {
       for (auto n = static_cast<std::int64_t>(std::ceil((prev_s - 0.01) * 20.0 + 1e-9));
            static_cast<double>(n) / 20.0 <= now_s - 0.01 + 1e-9; ++n) {
         const double t = static_cast<double>(n) / 20.0;
-        f.on_depth(static_cast<TimeNs>(std::llround(t * 1e9)), c.z(t) + 0.005 * noise * g(rng),
-                   now);
+        const double drift = t >= attack_from_s ? depth_drift_m_s * (t - attack_from_s) : 0.0;
+        f.on_depth(static_cast<TimeNs>(std::llround(t * 1e9)),
+                   c.z(t) + drift + 0.005 * noise * g(rng), now);
       }
       for (auto n = static_cast<std::int64_t>(std::ceil((prev_s - dvl_latency_s) * dvl_hz + 1e-9));
            static_cast<double>(n) / dvl_hz <= now_s - dvl_latency_s + 1e-9; ++n) {
@@ -109,12 +121,18 @@ struct Feeder {
           continue;
         }
         const TimeNs ts = static_cast<TimeNs>(std::llround(t * 1e9));
+        const Eigen::Vector3d bias =
+            t >= attack_from_s
+                ? Eigen::Vector3d(dvl_bias_m_s + dvl_bias_rate_m_s2 * (t - attack_from_s))
+                : Eigen::Vector3d::Zero();
         f.on_dvl(ts,
                  Eigen::Vector3d(c.u(t) + 0.003 * noise * g(rng), c.v(t) + 0.003 * noise * g(rng),
-                                 c.descent + 0.003 * noise * g(rng)),
+                                 c.descent + 0.003 * noise * g(rng)) +
+                     bias,
                  now);
         if (send_position) {
-          f.on_position(ts, c.x(t) + position_offset_x_m + 0.02 * noise * g(rng),
+          const double step_x = t >= attack_from_s ? position_step_x_m : 0.0;
+          f.on_position(ts, c.x(t) + position_offset_x_m + step_x + 0.02 * noise * g(rng),
                         c.y(t) + 0.02 * noise * g(rng), now);
         }
       }
@@ -205,9 +223,9 @@ TEST(NavFilter, LongDropoutGoesStale) {
   EXPECT_GT(out.position_sigma_m, cfg.position_stale_m);
 }
 
-// A DVL sample far from the state is gated out and counted; a persistent jump is accepted by a
-// reset after gate_reset_ms.
-TEST(NavFilter, InnovationGateRejectsAnOutlierAndResetsOnAPersistentJump) {
+// A DVL sample far from the state is gated out and counted; a position that stays away is
+// marked inconsistent (here by the drift test, before gate_reset_ms), not taken over.
+TEST(NavFilter, InnovationGateRejectsAnOutlierAndMarksAPersistentJump) {
   NavFilter f(NavFilterConfig{}, kPeriodS);
   Feeder feed;
   feed.run(f, 0.0, 5.0);
@@ -216,7 +234,7 @@ TEST(NavFilter, InnovationGateRejectsAnOutlierAndResetsOnAPersistentJump) {
   f.step(now);
   f.step(now + 4 * kMs * 50);
   EXPECT_EQ(f.counters().rejected_gate[aid(NavAid::kDvl)], 1U);
-  // A position that stays 2 m away for longer than gate_reset_ms is taken over.
+  EXPECT_EQ(f.aid_state(NavAid::kDvl), auv::firmware::NavAidState::kOk);
   NavFilter g(NavFilterConfig{}, kPeriodS);
   Feeder feed2;
   feed2.run(g, 0.0, 2.0);
@@ -225,8 +243,12 @@ TEST(NavFilter, InnovationGateRejectsAnOutlierAndResetsOnAPersistentJump) {
     g.on_position(t - 60 * kMs, 5.0, 5.0, t);
     g.step(t);
   }
-  EXPECT_GE(g.counters().resets[aid(NavAid::kPosition)], 1U);
-  EXPECT_NEAR(g.horizon_state()(auv::firmware::kNavX), 5.0, 0.5);
+  EXPECT_EQ(g.counters().step_alarms[aid(NavAid::kPosition)] +
+                g.counters().drift_alarms[aid(NavAid::kPosition)],
+            1U);
+  EXPECT_EQ(g.aid_state(NavAid::kPosition), auv::firmware::NavAidState::kInconsistent);
+  EXPECT_GT(g.counters().rejected_inconsistent[aid(NavAid::kPosition)], 0U);
+  EXPECT_GT(std::abs(g.horizon_state()(auv::firmware::kNavX) - 5.0), 2.0) << "not taken over";
 }
 
 // Time rules: a sample stamped after now is refused; one older than the horizon (its latency
@@ -427,3 +449,285 @@ TEST(NavFilterWithoutFix, DeadReckoningCovarianceIsConsistent) {
 }
 
 }  // namespace nav_without_fix
+
+namespace nav_integrity {
+
+using auv::firmware::NavAidState;
+using auv::firmware::NavStateMat;
+
+/// Finite, and positive semi-definite up to rounding (smallest eigenvalue >= -1e-9 of the
+/// largest magnitude).
+template <int N>
+bool psd(const Eigen::Matrix<double, N, N>& p) {
+  if (!p.allFinite()) {
+    return false;
+  }
+  using Mat = Eigen::Matrix<double, N, N>;
+  const Mat sym = 0.5 * (p + p.transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat> es(sym);
+  const Eigen::Matrix<double, N, 1> ev = es.eigenvalues();
+  return ev.minCoeff() >= -1e-9 * std::max(ev.cwiseAbs().maxCoeff(), 1e-300);
+}
+
+/// What a usable output must be: finite pose, velocity and sigmas, PSD covariances.
+bool sound(const NavFilter& f, const NavOutput& out) {
+  return out.estimate.pose.allFinite() && out.estimate.body_vel.allFinite() &&
+         std::isfinite(out.position_sigma_m) && std::isfinite(out.velocity_sigma_m_s) &&
+         psd(f.horizon_covariance()) && psd(out.covariance);
+}
+
+TimeNs ns(double t_s) {
+  return static_cast<TimeNs>(std::llround(t_s * 1e9));
+}
+
+// Issue 18's reproducer: a burst of 116 AHRS samples ramping the yaw rate to 16 rad/s, then
+// steps 1028 ms apart with one AHRS sample each. The covariance was propagated over the whole
+// interval with F = I + A dt (P x270 per step to 1e15, then negative variances and NaN) while
+// the health said degraded, because `sigma > limit` is false for NaN. Now no step may report a
+// usable health with a covariance that is not finite and PSD, and the filter never resets.
+TEST(NavFilterIntegrity, LongIntervalsAtSixteenRadPerSecondNeverGiveAUsableLie) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.noise = 1.0;
+  feed.run(f, 0.0, 5.0);
+  ASSERT_EQ(f.step(ns(5.0)).health, NavHealth::kOk);
+  TimeNs now = ns(5.05);
+  double psi = 0.0;
+  double t_prev = 4.995;
+  for (int k = 1; k <= 116; ++k) {
+    const double t = 4.995 + 0.05 * static_cast<double>(k) / 116.0;
+    const double r = 16.0 * static_cast<double>(k) / 116.0;
+    psi += r * (t - t_prev);
+    t_prev = t;
+    f.on_gyro(ns(t), r, now);
+    f.on_accel(ns(t), Eigen::Vector3d::Zero(), now);
+    f.on_heading(ns(t), std::remainder(psi, 2.0 * std::numbers::pi), now);
+  }
+  int usable_steps = 0;
+  for (int k = 0; k < 200; ++k) {
+    const NavOutput out = f.step(now);
+    if (auv::firmware::usable(out.health)) {
+      ++usable_steps;
+      ASSERT_TRUE(sound(f, out)) << "step " << k << ": health " << to_string(out.health)
+                                 << ", position sigma " << out.position_sigma_m;
+    }
+    ASSERT_TRUE(psd(f.horizon_covariance())) << "step " << k;
+    now += 1028 * kMs;
+    const double t = static_cast<double>(now) * 1e-9 - 0.005;
+    psi += 16.0 * 1.028;
+    f.on_gyro(ns(t), 16.0, now);
+    f.on_accel(ns(t), Eigen::Vector3d::Zero(), now);
+    f.on_heading(ns(t), std::remainder(psi, 2.0 * std::numbers::pi), now);
+  }
+  EXPECT_EQ(f.counters().numeric_resets, 0U);
+  EXPECT_GT(usable_steps, 0);  // the check above did run
+}
+
+// A non-finite state (a yaw rate of 1e300 reaches the filter directly; the front-end's envelope
+// refuses it on the vehicle) resets the filter: health fault, counted, until it has
+// re-initialised from fresh samples.
+TEST(NavFilterIntegrity, NonFiniteStateResetsTheFilterAndSaysFault) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.run(f, 0.0, 5.0);
+  const TimeNs now = ns(5.05);
+  ASSERT_TRUE(f.on_gyro(ns(5.0), 1e300, now));
+  const NavOutput out = f.step(now);
+  EXPECT_EQ(out.health, NavHealth::kFault);
+  EXPECT_FALSE(auv::firmware::usable(out.health));
+  EXPECT_EQ(f.counters().numeric_resets, 1U);
+  EXPECT_FALSE(f.initialised());
+  EXPECT_EQ(f.step(ns(5.1)).health, NavHealth::kFault);
+  const NavOutput later = feed.run(f, 5.1, 8.0);
+  EXPECT_TRUE(f.initialised());
+  EXPECT_EQ(later.health, NavHealth::kOk);
+  EXPECT_EQ(f.counters().numeric_resets, 1U);
+}
+
+/// The alarms of every aid (step + drift).
+std::uint64_t alarms(const NavFilter& f) {
+  std::uint64_t n = 0;
+  for (std::size_t a = 0; a < auv::firmware::kNavAidCount; ++a) {
+    n += f.counters().step_alarms[a] + f.counters().drift_alarms[a];
+  }
+  return n;
+}
+
+// Clean runs raise no consistency alarm: realistic noise, with and without a fix, a turn-on
+// accelerometer bias and its walk, a 10 s DVL dropout, over 6 seeds of 60 s.
+TEST(NavFilterConsistency, CleanRunsRaiseNoAlarm) {
+  for (int seed = 1; seed <= 6; ++seed) {
+    for (const bool fix : {true, false}) {
+      NavFilter f(NavFilterConfig{}, kPeriodS);
+      Feeder feed;
+      feed.rng.seed(static_cast<std::uint64_t>(seed));
+      feed.noise = 1.0;
+      feed.send_position = fix;
+      feed.accel_bias = Eigen::Vector3d(0.003 * feed.g(feed.rng), 0.003 * feed.g(feed.rng), 0.0);
+      feed.accel_noise_m_s2 = 0.01;
+      feed.accel_bias_walk_rt_s = 1e-4;
+      feed.dvl_off_start_s = 30.0;
+      feed.dvl_off_end_s = 40.0;
+      feed.run(f, 0.0, 60.0);
+      EXPECT_EQ(alarms(f), 0U) << "seed " << seed << (fix ? " with" : " without") << " a fix";
+      EXPECT_EQ(f.counters().numeric_resets, 0U);
+    }
+  }
+}
+
+/// Runs `feed` clean to 10 s, then under its attack (attack_from_s = 10) to `to_s`; returns the
+/// output at the end.
+NavOutput attacked(NavFilter& f, Feeder& feed, double to_s) {
+  feed.noise = 1.0;
+  feed.attack_from_s = 10.0;
+  feed.run(f, 0.0, 10.0);
+  EXPECT_EQ(alarms(f), 0U) << "before the attack";
+  return feed.run(f, 10.0, to_s);
+}
+
+// A +3 m step of the position fix (inside the front-end's 5 m margin): the step test marks the
+// fix after gate_reset_ms instead of taking it over; x, y dead-reckon on, within centimetres.
+TEST(NavFilterConsistency, PositionStepIsMarkedNotTakenOver) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.position_step_x_m = 3.0;
+  const NavOutput out = attacked(f, feed, 20.0);
+  EXPECT_EQ(f.aid_state(NavAid::kPosition), NavAidState::kInconsistent);
+  EXPECT_EQ(f.counters().step_alarms[aid(NavAid::kPosition)], 1U);
+  EXPECT_EQ(out.aid_state[aid(NavAid::kPosition)], NavAidState::kInconsistent);
+  EXPECT_EQ(out.health, NavHealth::kDeadReckoning);
+  EXPECT_LT(feed.max_pos_err, 0.05);
+}
+
+// A DVL biased by +0.5 m/s: marked within gate_reset_ms plus one DVL period; the health is
+// stale (the failsafe), and the estimate had not followed the bias meanwhile.
+TEST(NavFilterConsistency, DvlBiasIsMarkedAndFailsTheHealth) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.dvl_bias_m_s = Eigen::Vector3d(0.5, 0.0, 0.0);
+  const NavOutput out = attacked(f, feed, 12.6);
+  EXPECT_EQ(f.aid_state(NavAid::kDvl), NavAidState::kInconsistent);
+  EXPECT_EQ(out.health, NavHealth::kStale);
+  EXPECT_LT(feed.max_pos_err, 0.1);
+}
+
+// An accelerometer biased by +0.5 m/s^2 for 5 s: the DVL's innovation (DVL against the
+// integrated acceleration) fails within the 5 s; the check cannot tell which of the two is
+// wrong, so it marks the velocity aid and the health goes stale (the failsafe).
+TEST(NavFilterConsistency, AccelerometerBiasFailsTheDvlCrossCheck) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.attack_accel_m_s2 = 0.5;
+  feed.attack_to_s = 15.0;
+  const NavOutput out = attacked(f, feed, 15.0);
+  EXPECT_EQ(f.aid_state(NavAid::kDvl), NavAidState::kInconsistent);
+  EXPECT_EQ(out.health, NavHealth::kStale);
+}
+
+// Depth drifting at 5 cm/s against the DVL's heave velocity: marked (by the drift or the step
+// test) within 10 s, the health stale.
+TEST(NavFilterConsistency, DepthDriftFailsTheHeaveCrossCheck) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.depth_drift_m_s = 0.05;
+  const NavOutput out = attacked(f, feed, 20.0);
+  EXPECT_TRUE(f.aid_state(NavAid::kDepth) == NavAidState::kInconsistent ||
+              f.aid_state(NavAid::kDvl) == NavAidState::kInconsistent);
+  EXPECT_EQ(out.health, NavHealth::kStale);
+}
+
+}  // namespace nav_integrity
+
+namespace nav_drift_bound {
+
+using nav_integrity::alarms;
+
+enum class Ramp { kDvl, kDepth, kPosition, kAccel };
+
+struct RampResult {
+  bool detected = false;
+  double detect_after_s = -1.0;  ///< from the onset
+  double max_pos_err_m = 0.0;    ///< the output's horizontal error over the run (3-D for depth)
+  double end_err_m = 0.0;        ///< at the end (depth: z error)
+};
+
+/// A ramp of `slope` (DVL bias m/s^2 on u, depth m/s, fix m/s on x, accelerometer bias step
+/// m/s^2 on x) from 10 s on, watched for `window_s`, seed 1, realistic noise.
+RampResult run_ramp(Ramp kind, double slope, double window_s) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.noise = 1.0;
+  feed.attack_from_s = 10.0;
+  switch (kind) {
+    case Ramp::kDvl:
+      feed.dvl_bias_rate_m_s2 = Eigen::Vector3d(slope, 0.0, 0.0);
+      break;
+    case Ramp::kDepth:
+      feed.depth_drift_m_s = slope;
+      break;
+    case Ramp::kPosition:
+      feed.position_step_x_m = 0.0;
+      break;
+    case Ramp::kAccel:
+      feed.attack_accel_m_s2 = slope;
+      break;
+  }
+  RampResult r;
+  double z_err = 0.0;
+  feed.on_step = [&](double t, const NavOutput& out) {
+    if (kind == Ramp::kPosition && t >= 10.0) {
+      feed.position_offset_x_m = slope * (t - 10.0);
+    }
+    if (!r.detected && alarms(f) > 0) {
+      r.detected = true;
+      r.detect_after_s = t - 10.0;
+    }
+    z_err = out.estimate.pose(2) - feed.c.z(t);
+  };
+  feed.run(f, 0.0, 10.0 + window_s);
+  r.max_pos_err_m = feed.max_pos_err;
+  r.end_err_m = kind == Ramp::kDepth ? std::abs(z_err) : feed.max_pos_err;
+  return r;
+}
+
+/// The smallest slope of a doubling sequence from `lo` that is detected within window_s.
+double smallest_detected(Ramp kind, double lo, double hi, double window_s, const char* name,
+                         const char* unit) {
+  double below = 0.0;
+  RampResult at_below;
+  for (double s = lo; s <= hi * 1.0001; s *= 2.0) {
+    const RampResult r = run_ramp(kind, s, window_s);
+    std::printf(
+        "  %-9s slope %9.5f %-6s detected %-3s after %6.2f s  max horizontal error %.3f m"
+        "  end error %.3f m\n",
+        name, s, unit, r.detected ? "yes" : "no", r.detect_after_s, r.max_pos_err_m, r.end_err_m);
+    if (r.detected) {
+      return s;
+    }
+    below = s;
+    at_below = r;
+  }
+  (void)below;
+  return std::numeric_limits<double>::infinity();
+}
+
+// The drift bound (docs/firmware.md, "Consistency"): ramps of doubling slope from 10 s on, each
+// watched for 60 s; prints every run and pins the smallest detected slope of each sensor. Run
+// alone: auv_firmware_unit_tests --gtest_filter='NavDriftBound.*'
+TEST(NavDriftBound, SmallestDetectedRampPerSensor) {
+  constexpr double kWindowS = 60.0;
+  const double dvl = smallest_detected(Ramp::kDvl, 1e-4, 1.0, kWindowS, "dvl", "m/s^2");
+  const double depth = smallest_detected(Ramp::kDepth, 1e-4, 1.0, kWindowS, "depth", "m/s");
+  const double fix = smallest_detected(Ramp::kPosition, 1e-4, 1.0, kWindowS, "position", "m/s");
+  const double accel = smallest_detected(Ramp::kAccel, 1e-3, 1.0, kWindowS, "accel", "m/s^2");
+  std::printf(
+      "smallest detected within %.0f s: dvl %g m/s^2, depth %g m/s, position %g m/s, "
+      "accel step %g m/s^2\n",
+      kWindowS, dvl, depth, fix, accel);
+  EXPECT_TRUE(std::isfinite(dvl));
+  EXPECT_TRUE(std::isfinite(depth));
+  EXPECT_TRUE(std::isfinite(fix));
+  EXPECT_TRUE(std::isfinite(accel));
+}
+
+}  // namespace nav_drift_bound

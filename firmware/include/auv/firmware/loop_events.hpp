@@ -23,7 +23,13 @@ enum class LoopEventKind : std::uint8_t {
   kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
   kUncertainty = 4,      ///< horizontal 1-sigma (value, m) crossed the bound: policy acts
   kThrusterLag = 5,      ///< a thruster group's lag source changed (prior, telemetry, acceleration)
+  /// The navigation filter marked an aid inconsistent (nav_aid, nav_drift: by the drift test,
+  /// else the step test; value: its drift statistic) or reset itself on a numeric fault
+  /// (nav_aid = kNavFaultNumeric).
+  kNavFault = 6,
 };
+/// LoopEvent::nav_aid of a numeric fault (the filter's reset), not an aid.
+inline constexpr std::uint8_t kNavFaultNumeric = 0xFF;
 
 /// Why the loop stopped (kStop).
 enum class StopReason : std::uint8_t { kSignal = 0, kDuration = 1, kIdle = 2, kFatal = 3 };
@@ -80,6 +86,8 @@ struct LoopEvent {
   double lag_upper_ms = 0.0;
   double lag_confidence = 0.0;
   double lag_lead_gain = 0.0;
+  std::uint8_t nav_aid = 0;  ///< kNavFault: NavAid, or kNavFaultNumeric
+  bool nav_drift = false;    ///< kNavFault: marked by the drift test (else the step test)
 };
 
 /// Events waiting for the logger; a full ring drops the newest (counted by the ring).

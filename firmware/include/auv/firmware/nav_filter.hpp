@@ -31,14 +31,20 @@
 // remaining offset c adds c c' to the output covariance.
 //
 // Robustness: every fusion is gated on the chi-square value of its normalized innovation (NIS)
-// with per-dimension thresholds; a sensor rejected continuously for gate_reset_ms is reset to its
-// measurement (counted); a DVL sample above its gate is fused softly instead (its innovation
-// covariance scaled by NIS / gate), the DVL being the only velocity aid. Without a measurement
-// the covariance grows with the process noise; the
-// health verdict (ok, degraded, stale) follows the position and velocity standard deviations and
-// the age of the inputs, and feeds the firmware's failsafe through SensorFrontEnd::health().
-// Without AhrsMotion frames the prediction falls back to zero acceleration with
-// accel_missing_noise (a constant-velocity model), and health is at best degraded.
+// with per-dimension thresholds; a DVL sample above its gate is fused softly instead (its
+// innovation covariance scaled by NIS / gate), the DVL being the only velocity aid. Consistency
+// (docs/firmware.md): an aid rejected continuously for gate_reset_ms (the step test) or whose
+// normalized innovation's CUSUM passes drift_alarm (the drift test) is marked inconsistent,
+// counted and no longer fused; a marked DVL, depth or heading makes the health stale (the
+// failsafe), a marked fix leaves x, y dead-reckoned. Numerics: the covariance is propagated in
+// sub-steps of at most one IMU period (5 ms at most) with the u-v rotation exact, updated in
+// Joseph form and kept symmetric; a non-finite state or covariance, a negative variance or a
+// covariance that is not positive semi-definite resets the filter (NavHealth::kFault, counted).
+// Without a measurement the covariance grows with the process noise; the health verdict (ok,
+// degraded, stale) follows the position and velocity standard deviations and the age of the inputs,
+// and feeds the firmware's failsafe through SensorFrontEnd::health(). Without AhrsMotion frames the
+// prediction falls back to zero acceleration with accel_missing_noise (a constant-velocity model),
+// and health is at best degraded.
 //
 // Real-time safety: allocation-free, exception-free; every member is O(buffer capacity) at worst,
 // with fixed capacities (kNavImuCapacity, kNavMeasCapacity). Pure: time comes in as arguments.
@@ -105,7 +111,25 @@ enum class NavHealth : std::uint8_t {
   /// position_aid_timeout_ms (or none yet): x, y are dead-reckoned from the filter's start
   /// (x, y = 0 there) or the last fix, and their uncertainty grows.
   kDeadReckoning = 4,
+  /// Not usable: the filter found its own state or covariance non-finite, a variance negative or
+  /// the covariance not positive semi-definite, and reset itself (NavCounters::numeric_resets);
+  /// it stays here until it has re-initialised from fresh measurements.
+  kFault = 5,
 };
+inline constexpr std::size_t kNavHealthCount = 6;
+/// kOk, kDegraded and kDeadReckoning are usable by the controller.
+constexpr bool usable(NavHealth h) {
+  return h == NavHealth::kOk || h == NavHealth::kDegraded || h == NavHealth::kDeadReckoning;
+}
+
+/// An aid's standing with the filter's innovation monitor (docs/firmware.md, "Consistency").
+enum class NavAidState : std::uint8_t {
+  kOk = 0,
+  /// Marked: its innovations failed the step test (above the NIS gate for gate_reset_ms) or the
+  /// drift test (CUSUM of its normalized innovation above drift_alarm). No longer fused.
+  kInconsistent = 1,
+};
+std::string_view to_string(NavAidState s);
 std::string_view to_string(NavHealth h);
 
 struct NavFilterConfig {
@@ -146,8 +170,15 @@ struct NavFilterConfig {
   /// NIS gates for 1, 2 and 3 dimensional innovations (chi-square quantiles; the defaults are
   /// p = 0.9999: a healthy sensor is rejected once in 10^4 samples).
   std::array<double, 3> gate_nis{15.13, 18.42, 21.11};
-  /// A sensor rejected for this long without one accepted sample is reset to its measurement.
+  /// A sensor rejected for this long without one accepted sample is marked inconsistent (the step
+  /// test): the filter's covariance is honest, so a sensor that disagrees with it for this long
+  /// is wrong or attacked (docs/firmware.md, "Consistency").
   double gate_reset_ms = 2000.0;
+  /// The drift test: per aid and component, a two-sided CUSUM of the normalized innovation
+  /// nu = y / sqrt(S) with slack drift_slack (the mean shift, in sigmas, that is tolerated) marks
+  /// the aid inconsistent when it exceeds drift_alarm. 0 disables the test.
+  double drift_slack = 1.0;
+  double drift_alarm = 40.0;
 
   // Initial standard deviations (the state starts at the first measurements).
   /// Without a fix at the start the filter starts at x, y = 0 (the nav frame's horizontal origin
@@ -184,7 +215,18 @@ struct NavCounters {
   std::array<std::uint32_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
   std::array<std::uint32_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
   std::array<std::uint32_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
-  std::array<std::uint32_t, kNavAidCount> resets{};            ///< gate_reset_ms reached
+  /// Marked inconsistent by the step test (rejected for gate_reset_ms) or the drift test.
+  std::array<std::uint64_t, kNavAidCount> step_alarms{};
+  std::array<std::uint64_t, kNavAidCount> drift_alarms{};
+  /// Samples of a marked aid that were not fused (the innovation still monitored).
+  std::array<std::uint64_t, kNavAidCount> rejected_inconsistent{};
+  /// Resets of the whole filter on a non-finite state or covariance, a negative variance or a
+  /// covariance that is not positive semi-definite (NavHealth::kFault until re-initialised).
+  std::uint64_t numeric_resets = 0;
+  /// Largest NIS of each aid's samples and largest drift statistic (the margins to the step
+  /// test's gate and to drift_alarm a clean run keeps; docs/firmware.md).
+  std::array<double, kNavAidCount> nis_max{};
+  std::array<double, kNavAidCount> drift_max{};
   /// DVL samples above the gate fused with a scaled covariance (also in rejected_gate).
   std::uint32_t soft_gated = 0;
   std::uint32_t heading_skipped = 0;  ///< heading_fusion_period_ms
@@ -207,6 +249,8 @@ struct NavOutput {
   bool absolute_position = false;
   /// Part of the fix corrections not yet blended into the output (x, y, m; fix_blend_time_s).
   Eigen::Vector2d fix_blend_m = Eigen::Vector2d::Zero();
+  /// Each aid's standing with the innovation monitor (NavAid order).
+  std::array<NavAidState, kNavAidCount> aid_state{};
 };
 
 class NavFilter {
@@ -236,6 +280,9 @@ class NavFilter {
   /// The horizon state and covariance (tests, logs).
   const NavStateVec& horizon_state() const { return s_; }
   const NavStateMat& horizon_covariance() const { return p_; }
+  NavAidState aid_state(NavAid aid) const { return aid_state_[static_cast<std::size_t>(aid)]; }
+  /// The drift test's larger CUSUM of each aid (max over components and both signs; tests, logs).
+  double drift_statistic(NavAid aid) const;
   TimeNs horizon_time_ns() const { return t_h_ns_; }
   /// The mean of v(t + tau) - v(t) over tau in [-w/2, w/2] (w = dvl_window_ms) from the horizon
   /// state (taken as the state at t = t_ns) and the buffered inputs: what a window-averaged DVL
@@ -288,8 +335,23 @@ class NavFilter {
                  bool accel_fresh, double dt_s) const;
   /// Mean propagation of state s from t0 to t1 through the buffered inputs (piecewise linear).
   void propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const;
-  /// Covariance propagation over dt with the Jacobian at s and input u (sparse, exact product).
+  /// Covariance propagation over dt with the Jacobian at s and input u (sparse, exact product;
+  /// the u-v rotation by r exact, so the transition's eigenvalues keep magnitude 1).
   void propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u, double dt_s) const;
+  /// Covariance from t0 to t1 through the buffered inputs, mean state s at t0: in sub-steps of
+  /// at most cov_step_ns_ (and never across an IMU sample), each with the Jacobian at the
+  /// sub-step's start (a scratch copy of the mean is carried along). Stable for any interval.
+  void propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_ns, TimeNs t1_ns) const;
+  /// True when s and p are finite, p's variances positive and p positive semi-definite (its
+  /// correlation matrix, with a 1e-9 allowance for rounding, has a Cholesky factor).
+  static bool numerically_sound(const NavStateVec& s, const NavStateMat& p);
+  /// The whole filter back to uninitialised, the counters kept (numeric_resets counted).
+  void fault_reset();
+  /// The drift test on one fused aid's innovation (y, diag S); true when it raised the alarm.
+  template <int N>
+  bool drift_test(NavAid aid, const Eigen::Matrix<double, N, 1>& y,
+                  const Eigen::Matrix<double, N, N>& s);
+  void mark_inconsistent(NavAid aid, bool drift);
   void predict_horizon_to(TimeNs t_ns);
   void fuse(NavAid aid, const Meas& m);
   template <int N>
@@ -299,7 +361,6 @@ class NavFilter {
   bool update(const Eigen::Matrix<double, N, 1>& innovation,
               const Eigen::Matrix<double, N, kNavStates>& h, const Eigen::Matrix<double, N, N>& r,
               NavAid aid, bool soft = false);
-  void reset_to(NavAid aid, const Meas& m);
   /// Records a fix's correction of the horizon x, y (from `before`) in the output blend.
   void blend_fix(const NavStateVec& before);
   /// Advances the output blend to now_ns.
@@ -313,6 +374,8 @@ class NavFilter {
   double period_s_ = 0.05;
   TimeNs delay_ns_ = 0;
   TimeNs imu_timeout_ns_ = 0;
+  /// Longest covariance sub-step: the IMU's nominal period (1 / imu_max_rate_hz), at most 5 ms.
+  TimeNs cov_step_ns_ = 0;
 
   std::array<ImuSample, kNavImuCapacity> imu_{};
   std::size_t imu_head_ = 0;  ///< oldest
@@ -336,7 +399,12 @@ class NavFilter {
   Eigen::Vector2d blend_rate_m_s_ = Eigen::Vector2d::Zero();
   TimeNs blend_ns_ = 0;
 
+  std::array<NavAidState, kNavAidCount> aid_state_{};
+  /// Drift test CUSUMs per aid, component (up to 3) and sign (+, -).
+  std::array<std::array<std::array<double, 2>, 3>, kNavAidCount> cusum_{};
+
   bool initialised_ = false;
+  bool faulted_ = false;  ///< reset by a numeric fault, not yet re-initialised (kFault)
   TimeNs t_h_ns_ = 0;
   NavStateVec s_ = NavStateVec::Zero();
   NavStateMat p_ = NavStateMat::Zero();

@@ -35,7 +35,9 @@
 //   4. plausibility (PlausibilityConfig): a value outside its physical envelope, or changing from
 //      the latest valid sample faster than the vehicle can (rate limit with a noise margin that
 //      grows with the time between them), is rejected (rejected_implausible) and marks the sensor
-//      degraded until the next valid sample;
+//      degraded until the next valid sample. Every signal that drives the estimate has a rate
+//      limit: DVL velocity, fix, depth, heading, yaw rate and the AhrsMotion acceleration (its
+//      reference is the latest admitted sample within the AHRS timeout, else none);
 //   5. trust: a sensor without a fresh valid sample (at start-up, or stale) is trusted again only
 //      after confirm_samples consecutive samples consistent with one another (rate limits); until
 //      then each sample is a candidate (counted in unconfirmed when an inconsistent one replaces
@@ -127,18 +129,25 @@ inline constexpr std::size_t kForceHistory = 64;
 /// limit > 0 except depth_min_m (may be negative: above the surface). A rate limit allows
 /// max_rate * dt + margin between two samples dt apart.
 struct PlausibilityConfig {
-  double depth_min_m = -2.0;          ///< shallowest believable depth (waves, sensor offset)
-  double depth_max_m = 300.0;         ///< deepest believable depth (the hull's rating)
-  double depth_rate_max_m_s = 2.0;    ///< fastest believable vertical speed
-  double depth_margin_m = 0.5;        ///< noise allowance of the depth rate limit
-  double speed_max_m_s = 6.0;         ///< largest believable |u|, |v|, |w| and horizontal speed
-  double accel_max_m_s2 = 20.0;       ///< largest believable |acceleration| per axis
-  double velocity_margin_m_s = 0.3;   ///< noise allowance of the DVL's acceleration limit
-  double yaw_rate_max_rad_s = 16.0;   ///< largest believable |r|
-  double heading_margin_rad = 0.3;    ///< noise allowance of the heading's rate limit
-  double position_max_m = 20000.0;    ///< largest believable |x|, |y| from the origin
-  double position_margin_m = 5.0;     ///< noise allowance of the position's speed limit
-  std::uint32_t confirm_samples = 2;  ///< consistent samples that make a sensor trusted (>= 1)
+  double depth_min_m = -2.0;         ///< shallowest believable depth (waves, sensor offset)
+  double depth_max_m = 300.0;        ///< deepest believable depth (the hull's rating)
+  double depth_rate_max_m_s = 2.0;   ///< fastest believable vertical speed
+  double depth_margin_m = 0.5;       ///< noise allowance of the depth rate limit
+  double speed_max_m_s = 6.0;        ///< largest believable |u|, |v|, |w| and horizontal speed
+  double accel_max_m_s2 = 20.0;      ///< largest believable |acceleration| per axis
+  double velocity_margin_m_s = 0.3;  ///< noise allowance of the DVL's acceleration limit
+  /// Rate limit of the acceleration (AhrsMotion, per axis): the fastest believable jerk, at
+  /// least what the thrusters can do (twice their acceleration over half the model's lag).
+  double jerk_max_m_s3 = 1500.0;
+  double accel_margin_m_s2 = 1.0;    ///< noise allowance of the acceleration's rate limit
+  double yaw_rate_max_rad_s = 16.0;  ///< largest believable |r|
+  /// Rate limit of the yaw rate (Ahrs): the fastest believable yaw acceleration.
+  double yaw_accel_max_rad_s2 = 100.0;
+  double yaw_rate_margin_rad_s = 0.2;  ///< noise allowance of the yaw rate's rate limit
+  double heading_margin_rad = 0.3;     ///< noise allowance of the heading's rate limit
+  double position_max_m = 20000.0;     ///< largest believable |x|, |y| from the origin
+  double position_margin_m = 5.0;      ///< noise allowance of the position's speed limit
+  std::uint32_t confirm_samples = 2;   ///< consistent samples that make a sensor trusted (>= 1)
 };
 
 struct FrontEndConfig {
@@ -164,8 +173,8 @@ struct SensorCounters {
   std::uint32_t unconfirmed = 0;           ///< candidates replaced before the sensor was trusted
 };
 
-/// Bit of Health::failed_required_mask for the navigation filter (kFilter: health stale or
-/// missing).
+/// Bit of Health::failed_required_mask for the navigation filter (kFilter: health not usable:
+/// missing, stale or fault).
 inline constexpr std::uint8_t kNavFailedBit = 1U << kSensorCount;
 
 struct Health {
@@ -244,6 +253,9 @@ class SensorFrontEnd {
   SensorCounters motion_counters_{};
   TimeNs last_motion_ns_ = 0;
   bool have_motion_ = false;
+  /// The latest AhrsMotion sample admitted: the reference of its rate limit.
+  AhrsMotionSample motion_valid_{};
+  bool have_motion_valid_ = false;
   std::array<SensorCounters, kSensorCount> counters_{};
   std::array<TimeNs, kSensorCount> last_valid_ns_{};
   std::array<TimeNs, kSensorCount> last_seen_ns_{};

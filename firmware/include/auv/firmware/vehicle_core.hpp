@@ -157,8 +157,8 @@ struct CoreCounters {
   std::uint64_t bad_controller_id = 0;  ///< select-controller for an unknown controller
   std::uint64_t failsafe_steps = 0;
   /// Steps by the navigation filter's health (NavHealth order: missing, ok, degraded, stale,
-  /// dead_reckoning); kFilter only.
-  std::array<std::uint64_t, 5> nav_health_steps{};
+  /// dead_reckoning, fault); kFilter only.
+  std::array<std::uint64_t, kNavHealthCount> nav_health_steps{};
   /// Crossings of [failsafe] uncertainty_bound_m (rising edges), and steps above it.
   std::uint64_t uncertainty_triggers = 0;
   std::uint64_t uncertainty_steps = 0;
@@ -237,6 +237,8 @@ class VehicleCore {
   StepVerdict verdict(TimeNs now_ns);
   void handle_command(const hal::proto::Command& cmd, TimeNs now_ns);
   void reply(const hal::proto::CommandReply& r, TimeNs now_ns);
+  /// kNavFault events for the filter's new marks and numeric resets since the previous step.
+  void report_nav_faults(TimeNs now_ns);
   /// Stage 4: sets last_.reference (armed), control, requested and force; returns the source.
   ForceSource choose_force(TimeNs now_ns);
   control::Vec4 hold_depth_force() const;
@@ -272,6 +274,9 @@ class VehicleCore {
   double failsafe_depth_m_ = 0.0;
   Mode previous_mode_ = Mode::kDisarmed;
   std::uint8_t previous_failed_mask_ = 0;
+  /// The filter's fault counters at the previous step (kNavFault events on a change).
+  std::uint64_t nav_numeric_resets_seen_ = 0;
+  std::array<NavAidState, kNavAidCount> nav_aid_state_seen_{};
   control::ControllerKind pending_controller_ = control::ControllerKind::kGstaTde;
   bool controller_change_ = false;
 
