@@ -397,11 +397,13 @@ void NavFilter::propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const
     } else {
       rb = interpolate(prev, next, t1_ns).r_rad_s;
     }
-    // Sub-steps of at most cov_step_ns_: the midpoint rule turns the Coriolis rotation by r dt
-    // into a growth of sqrt(1 + (r dt)^4 / 4) per step (x128 in speed over a 1 s step at
-    // 16 rad/s); at 5 ms it is 1 + 5e-6.
+    // Sub-steps of at most kMeanStepNs: the midpoint rule turns the Coriolis rotation by r dt
+    // into a growth of sqrt(1 + (r dt)^4 / 4) per step (x128 in speed over one 1 s step at
+    // 16 rad/s); at 20 ms it is at most 1 + 1.3e-3 (16 rad/s), and an AHRS at 50 Hz or faster
+    // is never cut.
+    constexpr TimeNs kMeanStepNs = 20'000'000;
     const TimeNs seg_ns = tb - ta;
-    const TimeNs n = (seg_ns + cov_step_ns_ - 1) / cov_step_ns_;
+    const TimeNs n = (seg_ns + kMeanStepNs - 1) / kMeanStepNs;
     TimeNs t = ta;
     double r_t = ra;
     for (TimeNs k = 1; k <= n; ++k) {
