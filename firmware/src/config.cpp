@@ -194,7 +194,7 @@ constexpr std::array<StF, 4> kStamp{
 };
 
 using NvF = cfg::Field<NavFilterConfig>;
-constexpr std::array<NvF, 29> kNavigation{
+constexpr std::array<NvF, 30> kNavigation{
     // A number of ms, or "auto": derived from [time.<sensor>] (fusion_horizon.hpp).
     NvF::custom(
         "fusion_delay_ms", "a number of ms in [1, 2000] or \"auto\"",
@@ -250,6 +250,8 @@ constexpr std::array<NvF, 29> kNavigation{
         "gate_nis", "", open_lo(0.0, 1e6), [](auto& c) { return std::span<double>(c.gate_nis); },
         false),
     NvF::number("gate_reset_ms", "", kTimeout, [](auto& c) { return one(c.gate_reset_ms); }),
+    NvF::number("gate_gross_factor", "", closed(0.0, 1e6),
+                [](auto& c) { return one(c.gate_gross_factor); }),
     NvF::number("drift_slack", "", closed(0.0, 10.0), [](auto& c) { return one(c.drift_slack); }),
     NvF::number("drift_alarm", "", closed(0.0, 1e4), [](auto& c) { return one(c.drift_alarm); }),
     NvF::number("init_position_m", "", kSigma, [](auto& c) { return one(c.init_position_m); }),

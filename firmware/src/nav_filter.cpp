@@ -144,6 +144,9 @@ std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
   if (!positive(c.gate_reset_ms)) {
     return "gate_reset_ms";
   }
+  if (!non_negative(c.gate_gross_factor)) {
+    return "gate_gross_factor";
+  }
   if (!non_negative(c.drift_slack) || !non_negative(c.drift_alarm)) {
     return !non_negative(c.drift_slack) ? "drift_slack" : "drift_alarm";
   }
@@ -176,7 +179,7 @@ NavFilter::NavFilter(const NavFilterConfig& cfg, double period_s)
       period_s_(period_s),
       delay_ns_(ms_to_ns(cfg.fusion_delay_ms)),
       imu_timeout_ns_(ms_to_ns(cfg.imu_timeout_ms)),
-      cov_step_ns_(std::max<TimeNs>(ms_to_ns(std::min(1000.0 / cfg.imu_max_rate_hz, 5.0)), 1)) {}
+      cov_step_ns_(ms_to_ns(kCovStepMaxMs)) {}
 
 void NavFilter::reset() {
   *this = NavFilter(cfg_, period_s_);
@@ -483,48 +486,18 @@ void NavFilter::propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_n
   if (t1_ns <= t0_ns) {
     return;
   }
-  std::size_t j = 0;
-  while (j < imu_count_ && imu_[(imu_head_ + j) % kNavImuCapacity].t_ns <= t0_ns) {
-    ++j;
-  }
-  const ImuSample* prev = j > 0 ? &imu_[(imu_head_ + j - 1) % kNavImuCapacity] : nullptr;
-  const ImuSample* next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
-  TimeNs ta = t0_ns;
-  double ra = interpolate(prev, next, t0_ns).r_rad_s;
-  while (ta < t1_ns) {
-    // The segments of propagate_mean(): yaw rate linear, the covering sample's acceleration.
-    const ImuSample* cover = next != nullptr ? next : prev;
-    Input u;
-    u.accel_fresh = cover != nullptr && cover->any_accel &&
-                    (next != nullptr ? next->t_ns : t1_ns) - cover->accel_t_ns <= imu_timeout_ns_;
-    u.accel = cover != nullptr ? cover->accel : Eigen::Vector3d::Zero();
-    TimeNs tb = t1_ns;
-    double rb = 0.0;
-    if (next != nullptr && next->t_ns < t1_ns) {
-      tb = next->t_ns;
-      rb = next->r_rad_s;
-      prev = next;
-      ++j;
-      next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
-    } else {
-      rb = interpolate(prev, next, t1_ns).r_rad_s;
+  // Equal sub-steps of at most cov_step_ns_, each with the Jacobian at its start (the scratch
+  // mean s carried along) and the input there.
+  const TimeNs span_ns = t1_ns - t0_ns;
+  const TimeNs n = (span_ns + cov_step_ns_ - 1) / cov_step_ns_;
+  TimeNs t = t0_ns;
+  for (TimeNs k = 1; k <= n; ++k) {
+    const TimeNs t_next = t0_ns + span_ns * k / n;
+    propagate_cov(p, s, input_at(t), to_s(t_next - t));
+    if (k < n) {
+      propagate_mean(s, t, t_next);
     }
-    const TimeNs seg_ns = tb - ta;
-    const TimeNs n = (seg_ns + cov_step_ns_ - 1) / cov_step_ns_;
-    TimeNs t = ta;
-    double r_t = ra;
-    for (TimeNs k = 1; k <= n; ++k) {
-      const TimeNs t_next = ta + seg_ns * k / n;
-      const double r_next = ra + (rb - ra) * static_cast<double>(k) / static_cast<double>(n);
-      const double h_s = to_s(t_next - t);
-      u.r_rad_s = r_t;
-      propagate_cov(p, s, u, h_s);
-      mean_step(s, r_t, r_next, u.accel, u.accel_fresh, h_s);
-      t = t_next;
-      r_t = r_next;
-    }
-    ta = tb;
-    ra = rb;
+    t = t_next;
   }
   p = 0.5 * (p + p.transpose()).eval();
 }
@@ -555,6 +528,16 @@ bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
   const bool inside = std::isfinite(nis) && nis <= gate;
   if (std::isfinite(nis)) {
     counters_.nis_max[idx(aid)] = std::max(counters_.nis_max[idx(aid)], nis);
+  }
+  if (cfg_.gate_gross_factor > 0.0) {
+    // NaN counts as gross.
+    std::uint32_t& run = gross_run_[idx(aid)];
+    run = !(nis <= gate * cfg_.gate_gross_factor) ? run + 1 : 0;
+    if (run >= kGrossSamples) {
+      ++counters_.rejected_gate[idx(aid)];
+      mark_inconsistent(aid, false);
+      return false;
+    }
   }
   if (std::isfinite(nis) && drift_test<N>(aid, y, s)) {
     return false;  // marked: not fused

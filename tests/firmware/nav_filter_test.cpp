@@ -624,6 +624,33 @@ TEST(NavFilterConsistency, AccelerometerBiasFailsTheDvlCrossCheck) {
   EXPECT_EQ(out.health, NavHealth::kStale);
 }
 
+// AhrsMotion at 19.9 m/s^2 (inside the 20 m/s^2 envelope) for 10 samples: the velocity is 2 m/s
+// off, every DVL sample after it is a gross error, and the second marks the DVL (the step
+// test's fast path, gate_gross_factor) within a second, not after gate_reset_ms.
+TEST(NavFilterConsistency, ForgedAccelerationBurstIsCaughtByTheNextDvlSamples) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.attack_accel_m_s2 = 19.9;
+  feed.attack_to_s = 10.1;
+  const NavOutput out = attacked(f, feed, 11.0);
+  EXPECT_EQ(f.aid_state(NavAid::kDvl), NavAidState::kInconsistent);
+  EXPECT_EQ(f.counters().step_alarms[aid(NavAid::kDvl)], 1U);
+  EXPECT_EQ(out.health, NavHealth::kStale);
+}
+
+// A single gross DVL outlier is not an alarm (two in a row are).
+TEST(NavFilterConsistency, OneGrossOutlierIsNotAnAlarm) {
+  NavFilter f(NavFilterConfig{}, kPeriodS);
+  Feeder feed;
+  feed.noise = 1.0;
+  feed.run(f, 0.0, 10.0);
+  const TimeNs now = ns(10.0) + 10 * kMs;
+  ASSERT_TRUE(f.on_dvl(ns(10.0) - 50 * kMs, Eigen::Vector3d(3.0, 0.0, 0.0), now));
+  feed.run(f, 10.0, 20.0);
+  EXPECT_EQ(alarms(f), 0U);
+  EXPECT_EQ(f.step(ns(20.0)).health, NavHealth::kOk);
+}
+
 // Depth drifting at 5 cm/s against the DVL's heave velocity: marked (by the drift or the step
 // test) within 10 s, the health stale.
 TEST(NavFilterConsistency, DepthDriftFailsTheHeaveCrossCheck) {

@@ -32,6 +32,8 @@ FrontEndConfig hold_config() {
   cfg.plausibility.position_margin_m = 1e4;
   cfg.plausibility.depth_margin_m = 100.0;
   cfg.plausibility.velocity_margin_m_s = 50.0;
+  cfg.plausibility.yaw_rate_margin_rad_s = 20.0;
+  cfg.plausibility.accel_margin_m_s2 = 100.0;
   return cfg;
 }
 
@@ -302,6 +304,31 @@ TEST(SensorAdmission, RateLimitsRefuseJumpsButNotWraps) {
   ASSERT_TRUE(fe.on_ahrs({1045 * kNsPerMs, 3.12, 0.0}));
   EXPECT_TRUE(fe.on_ahrs({1050 * kNsPerMs, -3.13, 0.0}));  // 0.03 rad across the wrap
   EXPECT_FALSE(fe.on_ahrs({1050 * kNsPerMs, 0.0, 0.0}));   // pi rad in no time
+}
+
+// Every signal that drives the estimate is rate-limited, the acceleration and the yaw rate
+// included: AhrsMotion cannot go from 0 to 19.9 m/s^2 (inside the 20 m/s^2 envelope) in 10 ms
+// (1500 m/s^3 x 10 ms + 1 m/s^2 = 16 m/s^2), a change the thrusters can make is admitted, and a
+// refused sample never becomes the reference; the yaw rate cannot jump 0 -> 16 rad/s.
+TEST(SensorAdmission, AccelerationAndYawRateAreRateLimited) {
+  SensorFrontEnd fe{admission_config()};
+  fe.begin_step(1000 * kNsPerMs);
+  ASSERT_TRUE(fe.on_ahrs_motion({970 * kNsPerMs, 0.0, 0.0, 0.0, true}));
+  EXPECT_FALSE(fe.on_ahrs_motion({980 * kNsPerMs, 19.9, 0.0, 0.0, true}));
+  EXPECT_FALSE(fe.on_ahrs_motion({975 * kNsPerMs, 0.0, 0.0, -19.9, true}));  // 8.5 m/s^2 in 5 ms
+  EXPECT_EQ(fe.motion_counters().rejected_implausible, 2U);
+  EXPECT_TRUE(fe.on_ahrs_motion({990 * kNsPerMs, 12.0, -3.0, 0.5, true}));  // from 0, 20 ms
+  EXPECT_TRUE(fe.on_ahrs_motion({1000 * kNsPerMs, 19.9, -3.0, 0.5, true}));
+  EXPECT_EQ(fe.motion_counters().accepted, 3U);
+  // No admitted sample within the AHRS timeout: the next one is the new reference.
+  fe.begin_step(2000 * kNsPerMs);
+  EXPECT_TRUE(fe.on_ahrs_motion({2000 * kNsPerMs, -19.9, 0.0, 0.0, true}));
+
+  fe.on_ahrs({1980 * kNsPerMs, 0.1, 0.0});
+  ASSERT_TRUE(fe.on_ahrs({1990 * kNsPerMs, 0.1, 0.0}));
+  EXPECT_FALSE(fe.on_ahrs({2000 * kNsPerMs, 0.1, 16.0}));
+  EXPECT_TRUE(fe.on_ahrs({2000 * kNsPerMs, 0.1, 1.0}));  // 100 rad/s^2 x 10 ms + 0.2 rad/s
+  EXPECT_EQ(fe.counters(SensorId::kAhrs).rejected_implausible, 1U);
 }
 
 // After the clock runs backwards (without the loop's reset), an old sample's age would be

@@ -37,14 +37,14 @@
 // normalized innovation's CUSUM passes drift_alarm (the drift test) is marked inconsistent,
 // counted and no longer fused; a marked DVL, depth or heading makes the health stale (the
 // failsafe), a marked fix leaves x, y dead-reckoned. Numerics: the covariance is propagated in
-// sub-steps of at most one IMU period (5 ms at most) with the u-v rotation exact, updated in
-// Joseph form and kept symmetric; a non-finite state or covariance, a negative variance or a
-// covariance that is not positive semi-definite resets the filter (NavHealth::kFault, counted).
-// Without a measurement the covariance grows with the process noise; the health verdict (ok,
-// degraded, stale) follows the position and velocity standard deviations and the age of the inputs,
-// and feeds the firmware's failsafe through SensorFrontEnd::health(). Without AhrsMotion frames the
-// prediction falls back to zero acceleration with accel_missing_noise (a constant-velocity model),
-// and health is at best degraded.
+// sub-steps of at most kCovStepMaxMs with the u-v rotation exact (the mean in steps of at most
+// 20 ms), updated in Joseph form and kept symmetric; a non-finite state or covariance, a negative
+// variance or a covariance that is not positive semi-definite resets the filter (NavHealth::kFault,
+// counted). Without a measurement the covariance grows with the process noise; the health verdict
+// (ok, degraded, stale) follows the position and velocity standard deviations and the age of the
+// inputs, and feeds the firmware's failsafe through SensorFrontEnd::health(). Without AhrsMotion
+// frames the prediction falls back to zero acceleration with accel_missing_noise (a
+// constant-velocity model), and health is at best degraded.
 //
 // Real-time safety: allocation-free, exception-free; every member is O(buffer capacity) at worst,
 // with fixed capacities (kNavImuCapacity, kNavMeasCapacity). Pure: time comes in as arguments.
@@ -100,6 +100,11 @@ constexpr double nav_ring_samples(double fusion_delay_ms, double imu_max_rate_hz
 
 enum class NavAid : std::uint8_t { kDvl = 0, kPosition = 1, kDepth = 2, kHeading = 3 };
 inline constexpr std::size_t kNavAidCount = 4;
+/// Longest covariance propagation step, ms: one control period of the shipped 50 ms loop (the
+/// horizon's steps between fusions are shorter; the output predictor's 400 ms take 8).
+inline constexpr double kCovStepMaxMs = 50.0;
+/// Consecutive gross samples (NavFilterConfig::gate_gross_factor) that mark an aid.
+inline constexpr std::uint32_t kGrossSamples = 2;
 std::string_view to_string(NavAid aid);
 
 enum class NavHealth : std::uint8_t {
@@ -174,6 +179,10 @@ struct NavFilterConfig {
   /// test): the filter's covariance is honest, so a sensor that disagrees with it for this long
   /// is wrong or attacked (docs/firmware.md, "Consistency").
   double gate_reset_ms = 2000.0;
+  /// The step test's fast path: kGrossSamples samples in a row with a NIS above gate_nis times
+  /// this mark the aid at once (a gross error: the DVL 2 m/s off after 0.1 s of forged
+  /// acceleration must not drive the vehicle for gate_reset_ms). 0 disables it.
+  double gate_gross_factor = 100.0;
   /// The drift test: per aid and component, a two-sided CUSUM of the normalized innovation
   /// nu = y / sqrt(S) with slack drift_slack (the mean shift, in sigmas, that is tolerated) marks
   /// the aid inconsistent when it exceeds drift_alarm. 0 disables the test.
@@ -338,9 +347,11 @@ class NavFilter {
   /// Covariance propagation over dt with the Jacobian at s and input u (sparse, exact product;
   /// the u-v rotation by r exact, so the transition's eigenvalues keep magnitude 1).
   void propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u, double dt_s) const;
-  /// Covariance from t0 to t1 through the buffered inputs, mean state s at t0: in sub-steps of
-  /// at most cov_step_ns_ (and never across an IMU sample), each with the Jacobian at the
-  /// sub-step's start (a scratch copy of the mean is carried along). Stable for any interval.
+  /// Covariance from t0 to t1 through the buffered inputs, mean state s at t0: in equal
+  /// sub-steps of at most kCovStepMaxMs, each with the Jacobian and the input at the sub-step's
+  /// start (a scratch copy of the mean is carried along). Stable for any interval (the
+  /// transition's eigenvalues have magnitude 1, propagate_cov); the sub-steps keep the
+  /// linearisation along the path when psi and r change over a long one.
   void propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_ns, TimeNs t1_ns) const;
   /// True when s and p are finite, p's variances positive and p positive semi-definite (its
   /// correlation matrix, with a 1e-9 allowance for rounding, has a Cholesky factor).
@@ -374,8 +385,7 @@ class NavFilter {
   double period_s_ = 0.05;
   TimeNs delay_ns_ = 0;
   TimeNs imu_timeout_ns_ = 0;
-  /// Longest covariance sub-step: the IMU's nominal period (1 / imu_max_rate_hz), at most 5 ms.
-  TimeNs cov_step_ns_ = 0;
+  TimeNs cov_step_ns_ = 0;  ///< kCovStepMaxMs
 
   std::array<ImuSample, kNavImuCapacity> imu_{};
   std::size_t imu_head_ = 0;  ///< oldest
@@ -400,6 +410,7 @@ class NavFilter {
   TimeNs blend_ns_ = 0;
 
   std::array<NavAidState, kNavAidCount> aid_state_{};
+  std::array<std::uint32_t, kNavAidCount> gross_run_{};  ///< consecutive gross samples
   /// Drift test CUSUMs per aid, component (up to 3) and sign (+, -).
   std::array<std::array<std::array<double, 2>, 3>, kNavAidCount> cusum_{};
 
