@@ -325,6 +325,18 @@ std::string navigation_summary(const VehicleCore& core) {
   s += "\n";
   std::snprintf(line, sizeof line, "nav_numeric_resets: %" PRIu64 "\n", n.numeric_resets);
   s += line;
+  // The admission's envelope and rate-limit refusals of every signal that drives the estimate
+  // (a clean run has none: the limits hold what the vehicle can do).
+  const SensorFrontEnd& fe = core.front_end();
+  s += "sensor_rejected_implausible:";
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    const std::string_view name = to_string(static_cast<SensorId>(i));
+    std::snprintf(line, sizeof line, " %.*s %u", width(name), name.data(),
+                  fe.counters(static_cast<SensorId>(i)).rejected_implausible);
+    s += line;
+  }
+  std::snprintf(line, sizeof line, " ahrs_motion %u\n", fe.motion_counters().rejected_implausible);
+  s += line;
   std::snprintf(line, sizeof line, "nav_position_sigma_m: now %.4f max_armed %.4f\n",
                 core.front_end().nav_output().position_sigma_m, c.position_sigma_max_m);
   s += line;

@@ -6,7 +6,10 @@
 // the figures docs/firmware.md reports.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -139,3 +142,62 @@ TEST(NavClosedLoop, LongDropoutWithoutAFixTriggersThePolicy) {
 }
 
 }  // namespace
+
+namespace {
+
+/// The largest "<key> <number>" value in `report` (0 when absent).
+double largest_after(const std::string& report, const std::string& key) {
+  double m = 0.0;
+  for (std::size_t at = report.find(key); at != std::string::npos;
+       at = report.find(key, at + key.size())) {
+    m = std::max(m, std::strtod(report.c_str() + at + key.size(), nullptr));
+  }
+  return m;
+}
+
+}  // namespace
+
+// Issue 18's false-alarm requirement: clean runs at the envelope's corners (thruster lag 25 and
+// 200 ms, DVL at 1, 3 and 5 Hz, DVL and fix 60 and 300 ms late, fix on and off, both laws) raise
+// none of the consistency alarms, numeric resets or rate-limit refusals, and keep a margin to
+// the alarms (docs/firmware.md, "Consistency": the whole envelope measured the same way).
+TEST(NavClosedLoop, EnvelopeCornersRaiseNoConsistencyAlarm) {
+  double drift_max = 0.0;
+  double nis_max = 0.0;
+  for (const double tau_s : {0.025, 0.2}) {
+    for (const double dvl_hz : {1.0, 3.0, 5.0}) {
+      for (const double latency_ms : {60.0, 300.0}) {
+        for (const double fix_hz : {3.0, 0.0}) {
+          for (const auto kind : {auv::control::ControllerKind::kGstaTde,
+                                  auv::control::ControllerKind::kNominalGsta}) {
+            RunSetup s = load("spiral_disturbed_ts50.toml");
+            s.node.thruster_time_constant_s = tau_s;
+            s.node.dvl.rate_hz = dvl_hz;
+            s.node.dvl.latency_ms = latency_ms;
+            s.node.position.latency_ms = latency_ms;
+            s.node.position.rate_hz = fix_hz;
+            s.fw.controller.kind = kind;
+            const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {});
+            ASSERT_TRUE(r.ok) << r.error;
+            const std::string& rep = r.firmware_report;
+            const std::string where =
+                "tau " + std::to_string(tau_s) + " dvl " + std::to_string(dvl_hz) + " Hz latency " +
+                std::to_string(latency_ms) + " fix " + std::to_string(fix_hz) + "\n" + rep;
+            EXPECT_EQ(rep.find("inconsistent"), std::string::npos) << where;
+            EXPECT_NE(rep.find("nav_numeric_resets: 0\n"), std::string::npos) << where;
+            EXPECT_NE(rep.find("sensor_rejected_implausible: dvl 0 position 0 depth 0 ahrs 0 "
+                               "ahrs_motion 0\n"),
+                      std::string::npos)
+                << where;
+            EXPECT_NE(rep.find("firmware_mode: armed (failsafe causes: none)"), std::string::npos)
+                << where;
+            drift_max = std::max(drift_max, largest_after(rep, "drift_max "));
+            nis_max = std::max(nis_max, largest_after(rep, "nis_max "));
+          }
+        }
+      }
+    }
+  }
+  std::printf("largest drift statistic %.1f (alarm 40), largest NIS %.1f\n", drift_max, nis_max);
+  EXPECT_LT(drift_max, 20.0);  // a factor 2 below the alarm
+}

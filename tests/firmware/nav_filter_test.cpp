@@ -674,8 +674,9 @@ enum class Ramp { kDvl, kDepth, kPosition, kAccel };
 struct RampResult {
   bool detected = false;
   double detect_after_s = -1.0;  ///< from the onset
-  double max_pos_err_m = 0.0;    ///< the output's horizontal error over the run (3-D for depth)
-  double end_err_m = 0.0;        ///< at the end (depth: z error)
+  /// The output's error in the drifting quantity (horizontal position; z for the depth) when
+  /// the alarm came, or at the end of the window when none came: what the drift cost.
+  double err_m = 0.0;
 };
 
 /// A ramp of `slope` (DVL bias m/s^2 on u, depth m/s, fix m/s on x, accelerometer bias step
@@ -693,48 +694,42 @@ RampResult run_ramp(Ramp kind, double slope, double window_s) {
       feed.depth_drift_m_s = slope;
       break;
     case Ramp::kPosition:
-      feed.position_step_x_m = 0.0;
       break;
     case Ramp::kAccel:
       feed.attack_accel_m_s2 = slope;
       break;
   }
   RampResult r;
-  double z_err = 0.0;
   feed.on_step = [&](double t, const NavOutput& out) {
     if (kind == Ramp::kPosition && t >= 10.0) {
       feed.position_offset_x_m = slope * (t - 10.0);
     }
-    if (!r.detected && alarms(f) > 0) {
+    if (r.detected) {
+      return;
+    }
+    r.err_m = kind == Ramp::kDepth ? std::abs(out.estimate.pose(2) - feed.c.z(t))
+                                   : std::hypot(out.estimate.pose(0) - feed.c.x(t),
+                                                out.estimate.pose(1) - feed.c.y(t));
+    if (alarms(f) > 0) {
       r.detected = true;
       r.detect_after_s = t - 10.0;
     }
-    z_err = out.estimate.pose(2) - feed.c.z(t);
   };
   feed.run(f, 0.0, 10.0 + window_s);
-  r.max_pos_err_m = feed.max_pos_err;
-  r.end_err_m = kind == Ramp::kDepth ? std::abs(z_err) : feed.max_pos_err;
   return r;
 }
 
 /// The smallest slope of a doubling sequence from `lo` that is detected within window_s.
 double smallest_detected(Ramp kind, double lo, double hi, double window_s, const char* name,
                          const char* unit) {
-  double below = 0.0;
-  RampResult at_below;
   for (double s = lo; s <= hi * 1.0001; s *= 2.0) {
     const RampResult r = run_ramp(kind, s, window_s);
-    std::printf(
-        "  %-9s slope %9.5f %-6s detected %-3s after %6.2f s  max horizontal error %.3f m"
-        "  end error %.3f m\n",
-        name, s, unit, r.detected ? "yes" : "no", r.detect_after_s, r.max_pos_err_m, r.end_err_m);
+    std::printf("  %-9s slope %9.5f %-6s detected %-3s after %6.2f s  error then %.3f m\n", name, s,
+                unit, r.detected ? "yes" : "no", r.detect_after_s, r.err_m);
     if (r.detected) {
       return s;
     }
-    below = s;
-    at_below = r;
   }
-  (void)below;
   return std::numeric_limits<double>::infinity();
 }
 
@@ -751,10 +746,11 @@ TEST(NavDriftBound, SmallestDetectedRampPerSensor) {
       "smallest detected within %.0f s: dvl %g m/s^2, depth %g m/s, position %g m/s, "
       "accel step %g m/s^2\n",
       kWindowS, dvl, depth, fix, accel);
-  EXPECT_TRUE(std::isfinite(dvl));
-  EXPECT_TRUE(std::isfinite(depth));
-  EXPECT_TRUE(std::isfinite(fix));
-  EXPECT_TRUE(std::isfinite(accel));
+  // The documented bounds (docs/firmware.md), pinned: detection must not get worse.
+  EXPECT_LE(dvl, 2e-4 * 1.0001);
+  EXPECT_LE(depth, 0.0064 * 1.0001);
+  EXPECT_LE(fix, 0.0064 * 1.0001);
+  EXPECT_LE(accel, 0.008 * 1.0001);
 }
 
 }  // namespace nav_drift_bound
