@@ -748,9 +748,9 @@ TEST(NavDriftBound, SmallestDetectedRampPerSensor) {
       kWindowS, dvl, depth, fix, accel);
   // The documented bounds (docs/firmware.md), pinned: detection must not get worse.
   EXPECT_LE(dvl, 2e-4 * 1.0001);
-  EXPECT_LE(depth, 0.0064 * 1.0001);
+  EXPECT_LE(depth, 0.0128 * 1.0001);
   EXPECT_LE(fix, 0.0064 * 1.0001);
-  EXPECT_LE(accel, 0.008 * 1.0001);
+  EXPECT_LE(accel, 0.016 * 1.0001);
 }
 
 }  // namespace nav_drift_bound

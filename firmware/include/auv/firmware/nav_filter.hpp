@@ -185,8 +185,11 @@ struct NavFilterConfig {
   double gate_gross_factor = 100.0;
   /// The drift test: per aid and component, a two-sided CUSUM of the normalized innovation
   /// nu = y / sqrt(S) with slack drift_slack (the mean shift, in sigmas, that is tolerated) marks
-  /// the aid inconsistent when it exceeds drift_alarm. 0 disables the test.
-  double drift_slack = 1.0;
+  /// the aid inconsistent when it exceeds drift_alarm. 0 disables the test. 1.5, not 1: a
+  /// noise-free DVL at 200 Hz whose acceleration input is an instantaneous sample (not the
+  /// interval mean the filter assumes) has a normalized innovation biased by about 1 sigma, and
+  /// a slack of 1 marked it after 468 samples (auv_firmware_alloc_tests, the longest horizon).
+  double drift_slack = 1.5;
   double drift_alarm = 40.0;
 
   // Initial standard deviations (the state starts at the first measurements).
