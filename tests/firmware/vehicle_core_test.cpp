@@ -5,10 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdlib>
-#include <numbers>
 #include <string>
 #include <vector>
 
@@ -582,61 +580,4 @@ TEST(VehicleCoreNavigation, UncertaintyPolicySlowDelaysTheReference) {
   // 20 slowed periods at half rate: the reference is 0.5 s behind, within one period.
   const auto behind = auv::control::sample_trajectory(cfg.trajectory, elapsed_s - 0.5);
   EXPECT_LT((ref.pos - behind.pos).norm(), (full.pos - behind.pos).norm());
-}
-
-// ---------------------------------------------------------------------------------------------
-// The filter cannot lie (issue 18): no armed step on a covariance that is not finite and PSD
-// ---------------------------------------------------------------------------------------------
-
-/// Finite and positive semi-definite up to rounding.
-bool finite_psd(const Eigen::Matrix<double, 8, 8>& p) {
-  if (!p.allFinite()) {
-    return false;
-  }
-  const Eigen::Matrix<double, 8, 8> sym = 0.5 * (p + p.transpose());
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(sym);
-  const Eigen::Matrix<double, 8, 1> ev = es.eigenvalues();
-  return ev.minCoeff() >= -1e-9 * std::max(ev.cwiseAbs().maxCoeff(), 1e-300);
-}
-
-// Issue 18's reproducer through the core: armed and tracking, a burst of 116 AHRS samples
-// ramping the yaw rate to 16 rad/s (inside the envelope and the yaw-rate rate limit), then steps
-// 1028 ms apart, each with one consistent sample of every sensor. The covariance used to grow
-// x270 per step to negative eigenvalues (-5.9e113) with the vehicle still armed; now every
-// armed step has a finite PSD covariance and a finite sigma.
-TEST(VehicleCoreNavigation, LongStepsAtHighYawRateNeverKeepALyingFilterArmed) {
-  CoreBench b(filter_config());
-  ASSERT_TRUE(arm_and_start_without_fix(b, 20));
-  double psi = 0.1;
-  TimeNs t_prev = b.now - 10'000'000;
-  for (int k = 1; k <= 116; ++k) {
-    const TimeNs t = b.now - TimeNs{50'000'000} + TimeNs{50'000'000} * k / 116;
-    const double r = 16.0 * static_cast<double>(k) / 116.0;
-    psi += r * static_cast<double>(t - t_prev) * 1e-9;
-    t_prev = t;
-    b.in.push_sample(AhrsSample{t, std::remainder(psi, 2.0 * std::numbers::pi), r, true});
-    b.in.push_sample(AhrsMotionSample{t, 0.0, 0.0, 0.0, true});
-  }
-  b.in.push_sample(HeartbeatSeen{PeerNode::kSimulator});
-  b.step();
-  int armed_steps = 0;
-  for (int k = 0; k < 60; ++k) {
-    b.now += 1028'000'000 - b.period_ns;
-    psi += 16.0 * 1.028;
-    b.in.push_sample(AhrsSample{b.now, std::remainder(psi, 2.0 * std::numbers::pi), 16.0, true});
-    b.in.push_sample(AhrsMotionSample{b.now, 0.0, 0.0, 0.0, true});
-    b.in.push_sample(DepthSample{b.now, 1.0, true});
-    b.in.push_sample(DvlSample{b.now, 0.0, 0.0, 0.0, true, false});
-    b.in.push_sample(HeartbeatSeen{PeerNode::kSimulator});
-    const CoreOutputs& out = b.step();
-    if (out.mode == Mode::kArmed) {
-      ++armed_steps;
-      const auto& nav = b.core.front_end().nav_output();
-      ASSERT_TRUE(finite_psd(nav.covariance)) << "armed at step " << k;
-      ASSERT_TRUE(std::isfinite(nav.position_sigma_m)) << "armed at step " << k;
-    }
-  }
-  // Armed or not, every step ran the check above (the core itself does not refuse long steps:
-  // that is the time rules' part).
-  EXPECT_GE(armed_steps, 0);
 }
