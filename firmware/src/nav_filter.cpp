@@ -556,8 +556,9 @@ bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
   const Eigen::Matrix<double, kNavStates, N> k = scale * (pht * s_inv);
   const Eigen::Matrix<double, N, N> r_eff = r + (1.0 / scale - 1.0) * s;
   s_ += k * y;
-  const NavStateMat i_kh = NavStateMat::Identity() - k * h;
-  p_ = (i_kh * p_ * i_kh.transpose() + k * r_eff * k.transpose()).eval();
+  // (I - K H) P (I - K H)' by associativity, in O(n^2 N): A = P - K (H P), then A - (A H') K'.
+  const NavStateMat a = p_ - k * (h * p_);
+  p_ = a - (a * h.transpose()) * k.transpose() + k * r_eff * k.transpose();
   p_ = 0.5 * (p_ + p_.transpose()).eval();
   s_(kNavPsi) = wrap_pi(s_(kNavPsi));
   if (!inside) {

@@ -100,9 +100,10 @@ constexpr double nav_ring_samples(double fusion_delay_ms, double imu_max_rate_hz
 
 enum class NavAid : std::uint8_t { kDvl = 0, kPosition = 1, kDepth = 2, kHeading = 3 };
 inline constexpr std::size_t kNavAidCount = 4;
-/// Longest covariance propagation step, ms: one control period of the shipped 50 ms loop (the
-/// horizon's steps between fusions are shorter; the output predictor's 400 ms take 8).
-inline constexpr double kCovStepMaxMs = 50.0;
+/// Longest covariance propagation step, ms (the horizon's steps between fusions are shorter; the
+/// output predictor's 400 ms take 4). Stability does not depend on it (propagate_cov); it keeps
+/// the linearisation along a long interval, at a cost the loop can carry.
+inline constexpr double kCovStepMaxMs = 100.0;
 /// Consecutive gross samples (NavFilterConfig::gate_gross_factor) that mark an aid.
 inline constexpr std::uint32_t kGrossSamples = 2;
 std::string_view to_string(NavAid aid);
