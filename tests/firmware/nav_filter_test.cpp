@@ -10,6 +10,8 @@
 #include <numbers>
 #include <random>
 
+#include "auv/firmware/loop_events.hpp"
+
 namespace {
 
 using auv::firmware::kNavImuCapacity;
@@ -649,6 +651,26 @@ TEST(NavFilterConsistency, OneGrossOutlierIsNotAnAlarm) {
   feed.run(f, 10.0, 20.0);
   EXPECT_EQ(alarms(f), 0U);
   EXPECT_EQ(f.step(ns(20.0)).health, NavHealth::kOk);
+}
+
+// The loop's log lines for a marked aid and a numeric reset (VehicleCore emits them on the step
+// the filter's state changes).
+TEST(NavFilterConsistency, FaultEventsHaveTheirLogLines) {
+  auv::firmware::LoopEvent e;
+  e.kind = auv::firmware::LoopEventKind::kNavFault;
+  e.time_ns = 12'500'000'000;
+  e.nav_aid = static_cast<std::uint8_t>(NavAid::kDvl);
+  e.value = 2.25;
+  char line[256];
+  (void)auv::firmware::format_event(e, line, sizeof line);
+  EXPECT_STREQ(line,
+               "auv-fw: t=12.500 s navigation: dvl marked inconsistent by the step test (drift "
+               "statistic 2.2): no longer fused");
+  e.nav_aid = auv::firmware::kNavFaultNumeric;
+  (void)auv::firmware::format_event(e, line, sizeof line);
+  EXPECT_STREQ(line,
+               "auv-fw: t=12.500 s navigation: non-finite or non-PSD state/covariance: filter "
+               "reset (fault until it re-initialises)");
 }
 
 // Depth drifting at 5 cm/s against the DVL's heave velocity: marked (by the drift or the step
