@@ -25,6 +25,10 @@ enum class LoopEventKind : std::uint8_t {
   kThrusterLag = 5,      ///< a thruster group's lag source changed (prior, telemetry, acceleration)
   kLinkFault = 6,        ///< a fault of the bus itself (link_fault, link_id, link_count)
   kThrusterFailed = 7,   ///< `thruster`'s telemetry refused persistently: ignored from now on
+  /// The navigation filter marked an aid inconsistent (nav_aid, nav_drift: by the drift test,
+  /// else the step test; value: its drift statistic) or reset itself on a numeric fault
+  /// (nav_aid = kNavFaultNumeric).
+  kNavFault = 8,
 };
 
 /// What kLinkFault reports (FirmwareLoop's time rules and bus checks, firmware_loop.hpp).
@@ -42,6 +46,8 @@ struct LinkFault {
   std::uint32_t can_id = 0;  ///< the ID concerned (the Sync's, an own ID, the duplicated one)
   std::uint64_t count = 0;   ///< the evidence: Syncs, frames or counter breaks
 };
+/// LoopEvent::nav_aid of a numeric fault (the filter's reset), not an aid.
+inline constexpr std::uint8_t kNavFaultNumeric = 0xFF;
 
 /// Why the loop stopped (kStop).
 enum class StopReason : std::uint8_t { kSignal = 0, kDuration = 1, kIdle = 2, kFatal = 3 };
@@ -100,6 +106,8 @@ struct LoopEvent {
   double lag_lead_gain = 0.0;
   LinkFault link{};           ///< kLinkFault
   std::uint8_t thruster = 0;  ///< kThrusterFailed
+  std::uint8_t nav_aid = 0;  ///< kNavFault: NavAid, or kNavFaultNumeric
+  bool nav_drift = false;    ///< kNavFault: marked by the drift test (else the step test)
 };
 
 /// Events waiting for the logger; a full ring drops the newest (counted by the ring).
