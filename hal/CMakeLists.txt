@@ -39,7 +39,13 @@ endfunction()
 auv_hal_tool(auv-protocol-dump tools/auv_protocol_dump.cpp)
 auv_hal_tool(auv-can-decode tools/auv_can_decode.cpp)
 auv_hal_tool(auv-can-traffic tools/auv_can_traffic.cpp)
+# The operator console's logic (topside_console.hpp): a host library over any CanBus, so the
+# unit tests drive it on a VirtualBus; auv-topside is its command line on SocketCAN.
+add_library(auv_topside STATIC src/topside_console.cpp)
+target_link_libraries(auv_topside PUBLIC auv_hal)
+auv_warnings(auv_topside)
 auv_hal_tool(auv-topside tools/auv_topside.cpp)
+target_link_libraries(auv-topside PRIVATE auv_topside)
 
 # auv-plot (hal/tools/auv_plot.py: Debian's python3 with python3-can, python3-canmatrix and
 # python3-matplotlib) next to the C++ tools: build/<preset>/hal/auv-plot runs the source script.

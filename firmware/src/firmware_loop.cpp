@@ -53,7 +53,7 @@ TimeNs unwrap_sample_time(std::uint16_t sample_time_ms, TimeNs now_ns) {
 FirmwareLoop::FirmwareLoop(const FirmwareConfig& cfg, hal::CanBus& bus)
     : cfg_(cfg),
       bus_(bus),
-      receiver_(proto::LinkReceiverConfig{kMaxCounterDelta, true}),
+      receiver_(proto::LinkReceiverConfig{kMaxCounterDelta, true, true}),
       time_base_(cfg.time, cfg.sensors.timeout_ms),
       core_(cfg) {}
 
@@ -83,7 +83,7 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
   while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
     ++result.frames;
     ++link_.frames_read;
-    const proto::AnyDecoded d = receiver_.accept(rx.frame);
+    const proto::AnyDecoded d = receiver_.accept(rx.frame, rx.timestamp_ns);
     if (!d.ok()) {
       if (d.reason == proto::RejectReason::kRepeatedCounter &&
           d.spec->kind == proto::MessageKind::kCommand) {

@@ -23,6 +23,14 @@ std::uint64_t LinkReceiver::rejected_total() const {
 }
 
 AnyDecoded LinkReceiver::accept(const CanFrame& frame) {
+  return accept_at(frame, nullptr);
+}
+
+AnyDecoded LinkReceiver::accept(const CanFrame& frame, std::int64_t rx_time_ns) {
+  return accept_at(frame, &rx_time_ns);
+}
+
+AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx_time_ns) {
   const ValuesDecoded d = decode_values(frame);
   AnyDecoded out{};
   out.spec = d.spec;
@@ -31,6 +39,25 @@ AnyDecoded LinkReceiver::accept(const CanFrame& frame) {
   const bool authentic = d.reason == RejectReason::kNone || d.reason == RejectReason::kOutOfRange;
   if (authentic && config_.check_counters) {
     std::uint8_t& last = last_counter_[d.spec->id];
+    if (config_.topside_session_start && rx_time_ns != nullptr && is_topside_message(*d.spec)) {
+      TopsideLink* link = nullptr;
+      for (TopsideLink& l : topside_) {
+        if (l.id == d.spec->id || l.id == 0) {
+          link = &l;
+          break;
+        }
+      }
+      if (link != nullptr) {
+        const bool seen = link->id != 0;
+        if (seen && last != kNoCounter &&
+            *rx_time_ns - link->last_rx_ns > topside_session_gap_ns(*d.spec)) {
+          last = kNoCounter;
+          ++topside_sessions_;
+        }
+        link->id = d.spec->id;
+        link->last_rx_ns = *rx_time_ns;
+      }
+    }
     if (last != kNoCounter) {
       const auto delta =
           static_cast<std::uint8_t>((d.counter + kCounterModulo - last) % kCounterModulo);

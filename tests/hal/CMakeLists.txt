@@ -80,6 +80,12 @@ foreach(_log sample vcan0-capture)
   set_tests_properties(hal_plot_and_csv_${_log} PROPERTIES LABELS "unit" ENVIRONMENT "MPLBACKEND=Agg")
 endforeach()
 
+# The operator console's library on a virtual bus against a scripted firmware (counters, command
+# results from CommandReply, heartbeat coexistence, restart notice, stale and clipped marks).
+auv_add_gtest(NAME test_topside_console
+  SOURCES test_topside_console.cpp
+  LIBS auv_topside)
+
 # auv-topside's usage errors exit 2 and an interface that cannot be opened exits 1 with a
 # message (on this host without CAN too); its bus behaviour is tested in the vcan guest
 # (vcan.topside_bench, tests/firmware/vcan_topside.sh).

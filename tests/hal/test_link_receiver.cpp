@@ -48,6 +48,36 @@ TEST(LinkReceiver, ToleratesGapsUpToMaxDeltaAndCountsLostFrames) {
   EXPECT_EQ(rx.accept(sync_frame(6)).reason, RejectReason::kSkippedCounter);
 }
 
+// The topside session start: a topside frame after its ID's session gap of silence starts a
+// new sequence (a new console process), inside the gap the usual rules hold; other senders'
+// IDs keep theirs however long the silence.
+TEST(LinkReceiver, TopsideFramesAfterTheirSessionGapStartANewSequence) {
+  constexpr std::int64_t kMs = 1'000'000;
+  LinkReceiver rx(LinkReceiverConfig{8, true, true});
+  Heartbeat hb;
+  hb.node_id = static_cast<std::uint8_t>(NodeId::kTopside);
+  EXPECT_TRUE(rx.accept(encode(hb, 3).frame, 0).ok());
+  EXPECT_TRUE(rx.accept(encode(hb, 4).frame, 1000 * kMs).ok());
+  // A new console 1.2 s + 1 ms later with its counter 0 (delta 12: refused inside the gap).
+  EXPECT_TRUE(rx.accept(encode(hb, 0).frame, 2201 * kMs).ok());
+  // Within the gap a jump is still refused.
+  EXPECT_EQ(rx.accept(encode(hb, 12).frame, 3000 * kMs).reason, RejectReason::kSkippedCounter);
+  Command cmd;
+  EXPECT_TRUE(rx.accept(encode(cmd, 5).frame, 0).ok());
+  EXPECT_EQ(rx.accept(encode(cmd, 5).frame, 200 * kMs).reason, RejectReason::kRepeatedCounter);
+  EXPECT_TRUE(rx.accept(encode(cmd, 5).frame, 451 * kMs).ok());  // 251 ms later: a new session
+  EXPECT_EQ(rx.topside_sessions(), 2U);
+  // Not a topside message: a sensor silent for 10 s still continues its sequence.
+  EXPECT_TRUE(rx.accept(encode(PressureDepth{true, 0, 1.0}, 2).frame, 0).ok());
+  EXPECT_EQ(rx.accept(encode(PressureDepth{true, 0, 1.0}, 12).frame, 10'000 * kMs).reason,
+            RejectReason::kSkippedCounter);
+  // Without the option (or without a reception time) the plain rule holds.
+  LinkReceiver plain(LinkReceiverConfig{8, true, false});
+  EXPECT_TRUE(plain.accept(encode(cmd, 5).frame, 0).ok());
+  EXPECT_EQ(plain.accept(encode(cmd, 5).frame, 10'000 * kMs).reason,
+            RejectReason::kRepeatedCounter);
+}
+
 TEST(LinkReceiver, TracksCountersPerId) {
   // Interleaved IDs each keep their own sequence.
   LinkReceiver rx;

@@ -12,6 +12,12 @@
 // counted as lost. A stray frame on 0x020 then never makes the legitimate topside's next command
 // look like a jump, and a restarted topside's first command is accepted unless it repeats the last
 // counter. Replay protection there comes from the arm nonce and the optional MAC, not the counter.
+// Topside session start (accept(frame, rx_time_ns) with topside_session_gap): a frame of the
+// topside (DBC sender "Topside": Command, HeartbeatTopside) that comes longer than
+// topside_session_gap(spec) after the previous one on its ID starts a new sequence, as the first
+// frame after start-up does: the topside is a console process that comes and goes, and a new one
+// cannot know the previous one's counters. A console that listened that long before its first
+// frame (auv-topside does) is never refused for its counter (docs/protocol.md, "Counter").
 // Real-time safety: accept() is allocation-free, O(signals + messages); no I/O.
 #pragma once
 
@@ -33,11 +39,25 @@ constexpr CounterRule counter_rule(const MessageSpec& spec) {
   return spec.kind == MessageKind::kCommand ? CounterRule::kDuplicateOnly : CounterRule::kWindow;
 }
 
+/// Silence after which a topside frame starts a new sequence on its ID: 1.2 cycle times for the
+/// periodic heartbeat (a live sender's next frame always comes sooner), 250 ms for the event-driven
+/// Command (a duplicate arrives within milliseconds of its original).
+inline constexpr std::int64_t kTopsideCommandSessionGap_ns = 250'000'000;
+constexpr std::int64_t topside_session_gap_ns(const MessageSpec& spec) {
+  return spec.cycle_time_ms > 0 ? static_cast<std::int64_t>(spec.cycle_time_ms) * 1'200'000
+                                : kTopsideCommandSessionGap_ns;
+}
+constexpr bool is_topside_message(const MessageSpec& spec) {
+  return spec.sender == "Topside";
+}
+
 struct LinkReceiverConfig {
   /// Largest accepted counter step: 1 refuses a frame after any loss; up to 15.
   std::uint8_t max_counter_delta = 1;
   /// Check counters at all (off for tools reading logs that interleave several runs).
   bool check_counters = true;
+  /// Apply the topside session start (needs accept(frame, rx_time_ns)); off keeps the plain rule.
+  bool topside_session_start = false;
 };
 
 class LinkReceiver {
@@ -46,6 +66,12 @@ class LinkReceiver {
 
   /// Decode one frame and account for it. The result's msg is set only when reason is kNone.
   AnyDecoded accept(const CanFrame& frame);
+  /// The same with the frame's reception time (any monotonic clock, ns): with
+  /// topside_session_start, a topside frame after topside_session_gap_ns() of silence on its ID
+  /// starts a new sequence (accepted whatever its counter; counted in topside_sessions()).
+  AnyDecoded accept(const CanFrame& frame, std::int64_t rx_time_ns);
+  /// Topside frames that started a new sequence after a silence (a new console session).
+  std::uint64_t topside_sessions() const { return topside_sessions_; }
 
   std::uint64_t accepted() const { return accepted_; }
   std::uint64_t rejected(RejectReason reason) const {
@@ -62,7 +88,15 @@ class LinkReceiver {
  private:
   static constexpr std::uint8_t kNoCounter = 0xFF;
   LinkReceiverConfig config_;
+  AnyDecoded accept_at(const CanFrame& frame, const std::int64_t* rx_time_ns);
   std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};
+  /// Reception time of the last authentic frame on each topside ID (Command, HeartbeatTopside).
+  struct TopsideLink {
+    std::uint16_t id = 0;
+    std::int64_t last_rx_ns = 0;
+  };
+  std::array<TopsideLink, 4> topside_{};
+  std::uint64_t topside_sessions_ = 0;
   std::array<std::uint64_t, kRejectReasonCount> rejected_{};
   std::uint64_t accepted_ = 0;
   std::uint64_t lost_frames_ = 0;

@@ -336,6 +336,12 @@ class TxCounters {
   constexpr std::uint8_t next(std::uint32_t id) const {
     return id <= kMaxStandardId ? counters_[id] : 0;
   }
+  /// Make `counter` (mod 16) the next one sent on `id`: a sender joining a sequence it heard.
+  constexpr void set_next(std::uint32_t id, std::uint8_t counter) {
+    if (id <= kMaxStandardId) {
+      counters_[id] = static_cast<std::uint8_t>(counter % kCounterModulo);
+    }
+  }
 
  private:
   std::array<std::uint8_t, kMaxStandardId + 1> counters_{};

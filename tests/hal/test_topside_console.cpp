@@ -1,0 +1,409 @@
+// The operator console's library (topside_console.hpp) on a VirtualBus against a scripted
+// firmware that judges counters with the firmware's own LinkReceiver rules (window of 8, the
+// duplicate-only Command link, the topside session start). Each console "process" is a new
+// Console on its own bus node, as each auv-topside invocation is a new process.
+#include <gtest/gtest.h>
+
+#include <deque>
+#include <memory>
+#include <set>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "auv/hal/link_receiver.hpp"
+#include "auv/hal/protocol_codec.hpp"
+#include "auv/hal/topside_console.hpp"
+#include "auv/hal/virtual_bus.hpp"
+
+namespace {
+
+using namespace auv::hal;
+using namespace auv::hal::proto;
+using namespace auv::hal::topside;
+
+constexpr std::int64_t kMs = 1'000'000;
+
+/// A firmware that speaks the protocol's command and telemetry rules, stepping every 50 ms.
+class ScriptedFirmware {
+ public:
+  explicit ScriptedFirmware(VirtualBusNode& node) : node_(node) { restart(0); }
+
+  /// Commands of these codes are dropped without a reply (a lost frame).
+  std::set<CommandCode> ignore;
+  /// The next command of this code is applied but its reply is not sent (a lost reply).
+  std::optional<CommandCode> lose_reply_once;
+  /// ControllerError.error_x sent each step (the codec clamps it to the wire's range).
+  double error_x_m = 0.0;
+  /// Also send a simulator heartbeat and depth samples while true.
+  bool simulator_alive = true;
+
+  void restart(std::int64_t now) {
+    rx_ = std::make_unique<LinkReceiver>(LinkReceiverConfig{8, true, true});
+    tx_ = TxCounters{};
+    mode_ = VehicleMode::kDisarmed;
+    controller_ = 1;  // the configured default: nominal_gsta
+    boot_ns_ = now;
+    next_step_ns_ = now;
+    next_hb_ns_ = now;
+    step_ = 0;
+    challenge_ = 0;
+  }
+
+  void tick(std::int64_t now) {
+    RxFrame f;
+    while (node_.receive(f)) {
+      const AnyDecoded d = rx_->accept(f.frame, f.timestamp_ns);
+      if (!d.ok()) {
+        rejected_ids.push_back(f.frame.id);
+        continue;
+      }
+      if (const auto* c = std::get_if<Command>(&d.msg)) {
+        queued_.push_back(*c);
+      }
+    }
+    if (now < next_step_ns_) {
+      return;
+    }
+    next_step_ns_ += 50 * kMs;
+    while (!queued_.empty()) {
+      process(queued_.front());
+      queued_.pop_front();
+    }
+    ControllerError err;
+    err.error[0] = error_x_m;
+    send(err);
+    ControllerFaults faults;
+    faults.rx_reject_count = static_cast<std::uint16_t>(rx_->rejected_total());
+    send(faults);
+    ControllerStatus st;
+    st.mode = mode_;
+    st.controller = controller_;
+    st.step_index = step_++;
+    send(st);
+    if (simulator_alive) {
+      PressureDepth p;
+      p.valid = true;
+      p.depth_m = 1.0;
+      send(p);
+    }
+    if (now >= next_hb_ns_) {
+      next_hb_ns_ += 1000 * kMs;
+      Heartbeat hb;
+      hb.node_id = static_cast<std::uint8_t>(NodeId::kFirmware);
+      hb.state = NodeState::kOperational;
+      hb.uptime_s = static_cast<std::uint32_t>((now - boot_ns_) / (1000 * kMs));
+      send(hb);
+      if (simulator_alive) {
+        hb.node_id = static_cast<std::uint8_t>(NodeId::kSimulator);
+        send(hb);
+      }
+    }
+  }
+
+  std::uint64_t rejected_total() const { return rx_->rejected_total(); }
+  VehicleMode mode() const { return mode_; }
+  std::uint8_t controller() const { return controller_; }
+  std::vector<std::uint32_t> rejected_ids;
+
+ private:
+  template <typename M>
+  void send(const M& m) {
+    const Encoded e = tx_.encode(m);
+    ASSERT_TRUE(e.status == EncodeStatus::kOk || e.status == EncodeStatus::kClamped);
+    ASSERT_EQ(node_.send(e.frame), SendResult::kSent);
+  }
+
+  void process(const Command& c) {
+    if (ignore.count(c.command) != 0) {
+      return;
+    }
+    CommandReply r;
+    r.command = c.command;
+    const bool armed = mode_ == VehicleMode::kArmedHold || mode_ == VehicleMode::kTracking;
+    switch (c.command) {
+      case CommandCode::kArm:
+        challenge_ = 0x123456;
+        r.outcome = CommandOutcome::kChallenge;
+        r.nonce = challenge_;
+        r.validity_ms = 1000;
+        break;
+      case CommandCode::kArmConfirm:
+        if (challenge_ == 0) {
+          r.outcome = CommandOutcome::kNoChallenge;
+        } else if (c.auth != challenge_) {
+          r.outcome = CommandOutcome::kWrongNonce;
+        } else {
+          mode_ = VehicleMode::kArmedHold;
+        }
+        challenge_ = 0;
+        break;
+      case CommandCode::kDisarm:
+        mode_ = VehicleMode::kDisarmed;
+        challenge_ = 0;
+        break;
+      case CommandCode::kSelectController:
+        if (mode_ != VehicleMode::kDisarmed) {
+          r.outcome = CommandOutcome::kRefusedWrongMode;
+        } else {
+          controller_ = c.controller;
+        }
+        break;
+      case CommandCode::kStartTrajectory:
+        if (!armed) {
+          r.outcome = CommandOutcome::kRefusedWrongMode;
+        } else {
+          mode_ = VehicleMode::kTracking;
+        }
+        break;
+      case CommandCode::kHold:
+        if (!armed) {
+          r.outcome = CommandOutcome::kRefusedWrongMode;
+        } else {
+          mode_ = VehicleMode::kArmedHold;
+        }
+        break;
+    }
+    if (lose_reply_once == c.command) {
+      lose_reply_once.reset();
+      return;
+    }
+    send(r);
+  }
+
+  VirtualBusNode& node_;
+  std::unique_ptr<LinkReceiver> rx_;
+  TxCounters tx_;
+  std::deque<Command> queued_;
+  VehicleMode mode_ = VehicleMode::kDisarmed;
+  std::uint8_t controller_ = 1;
+  std::int64_t boot_ns_ = 0;
+  std::int64_t next_step_ns_ = 0;
+  std::int64_t next_hb_ns_ = 0;
+  std::uint32_t step_ = 0;
+  std::uint32_t challenge_ = 0;
+};
+
+/// A bus with the scripted firmware, simulated time, and consoles on their own nodes. A
+/// console's wait() advances time 1 ms at a time; background consoles (a `watch` kept open)
+/// are pumped every millisecond.
+class Bench {
+ public:
+  Bench() : bus_(VirtualBusConfig{16, 256, 4096, true}), fw_(*bus_.attach()) {}
+
+  ConsoleIo io() {
+    ConsoleIo io;
+    io.bus = bus_.attach();
+    io.now_ns = [this] { return now_; };
+    io.wait = [this](int timeout_ms) { advance(std::min(timeout_ms, 2)); };
+    io.interface = "vbus";
+    return io;
+  }
+  /// A console pumped in the background (its wait() never advances time itself).
+  Console& background() {
+    ConsoleIo bg = io();
+    bg.wait = [](int) {};
+    background_.push_back(std::make_unique<Console>(bg, ConsoleOptions{}));
+    return *background_.back();
+  }
+  void advance(int ms) {
+    for (int i = 0; i < std::max(ms, 1); ++i) {
+      now_ += kMs;
+      bus_.set_time_ns(now_);
+      fw_.tick(now_);
+      for (auto& c : background_) {
+        (void)c->pump(0);
+      }
+    }
+  }
+  /// One auv-topside process: a new Console that runs one command to its end.
+  CommandRun run(const CommandRequest& req, double timeout_s = 2.0) {
+    Console c(io(), ConsoleOptions{timeout_s, std::nullopt});
+    std::string error;
+    EXPECT_TRUE(c.wait_first_status(now_ + 2000 * kMs, error)) << error;
+    last_heartbeats_sent = 0;
+    CommandRun r = run_command(c, req, now_);
+    last_heartbeats_sent = c.heartbeats_sent();
+    last_report = report_command(c, r, false);
+    return r;
+  }
+  ScriptedFirmware& fw() { return fw_; }
+  std::int64_t now() const { return now_; }
+  std::uint64_t last_heartbeats_sent = 0;
+  CommandReport last_report;
+
+ private:
+  VirtualBus bus_;
+  ScriptedFirmware fw_;
+  std::int64_t now_ = 0;
+  std::vector<std::unique_ptr<Console>> background_;
+};
+
+CommandRequest req(CommandName n, ControllerId controller = 0) {
+  CommandRequest r;
+  r.name = n;
+  r.controller = controller;
+  return r;
+}
+
+void run_session(Bench& b) {
+  for (const CommandRequest& r :
+       {req(CommandName::kSelect, 2), req(CommandName::kArm), req(CommandName::kStart),
+        req(CommandName::kHold), req(CommandName::kStart), req(CommandName::kHold),
+        req(CommandName::kDisarm), req(CommandName::kSelect, 1), req(CommandName::kArm),
+        req(CommandName::kDisarm)}) {
+    const CommandRun run = b.run(r);
+    EXPECT_TRUE(run.outcome.ok) << run.name << ": " << b.last_report.stderr_text;
+    EXPECT_FALSE(run.outcome.resent) << run.name << " needed a resend";
+    b.advance(100);
+  }
+}
+
+// The bench procedure with a `watch` console kept open: every command of every new console
+// process succeeds first time and the firmware refuses no frame, heartbeats included.
+TEST(TopsideConsole, CleanSessionWithWatchConsoleHasNoRefusedFrame) {
+  Bench b;
+  Console& watch = b.background();
+  b.advance(3000);
+  ASSERT_TRUE(watch.sending_heartbeat());
+  run_session(b);
+  b.advance(3000);
+  EXPECT_EQ(b.fw().rejected_total(), 0U);
+  EXPECT_TRUE(b.fw().rejected_ids.empty())
+      << "first refused id 0x" << std::hex << b.fw().rejected_ids.front();
+  EXPECT_EQ(b.fw().mode(), VehicleMode::kDisarmed);
+  EXPECT_EQ(b.fw().controller(), 1U);
+}
+
+// The same with no watch console: each command console is the topside node while it runs
+// (an arm console sends the heartbeat after its listen), still nothing refused.
+TEST(TopsideConsole, CleanSessionOfCommandConsolesAloneHasNoRefusedFrame) {
+  Bench b;
+  b.advance(500);
+  run_session(b);
+  EXPECT_EQ(b.fw().rejected_total(), 0U);
+}
+
+// A command console started while a watch console sends the heartbeat listens first, hears it
+// and sends none of its own: the watch console's heartbeat sequence is never broken.
+TEST(TopsideConsole, CommandConsoleLeavesTheWatchConsolesHeartbeatAlone) {
+  Bench b;
+  Console& watch = b.background();
+  b.advance(2500);
+  const std::uint64_t before = watch.heartbeats_sent();
+  const CommandRun arm = b.run(req(CommandName::kArm));
+  EXPECT_TRUE(arm.outcome.ok) << b.last_report.stderr_text;
+  EXPECT_EQ(b.last_heartbeats_sent, 0U);
+  b.advance(2000);
+  EXPECT_GT(watch.heartbeats_sent(), before);
+  EXPECT_TRUE(watch.sending_heartbeat());
+  EXPECT_EQ(b.fw().rejected_total(), 0U);
+}
+
+// A command the firmware never answers is not reported done because ControllerStatus already
+// shows the state it asks for (select of the controller already selected).
+TEST(TopsideConsole, ResultIsTheCommandReplyNeverTheStatus) {
+  Bench b;
+  b.advance(500);
+  b.fw().ignore.insert(CommandCode::kSelectController);
+  const CommandRun run = b.run(req(CommandName::kSelect, 1));  // already nominal_gsta
+  EXPECT_FALSE(run.outcome.ok);
+  EXPECT_TRUE(run.outcome.resent);
+  EXPECT_FALSE(run.outcome.reply.has_value());
+  EXPECT_NE(b.last_report.stderr_text.find("not answered: no CommandReply"), std::string::npos)
+      << b.last_report.stderr_text;
+  EXPECT_EQ(b.last_report.exit_code, 1);
+}
+
+// A refusal is reported with the firmware's outcome and the reason.
+TEST(TopsideConsole, RefusalCarriesTheFirmwaresOutcome) {
+  Bench b;
+  b.advance(500);
+  const CommandRun run = b.run(req(CommandName::kStart));
+  EXPECT_FALSE(run.outcome.ok);
+  ASSERT_TRUE(run.outcome.reply.has_value());
+  EXPECT_EQ(run.outcome.reply->outcome, CommandOutcome::kRefusedWrongMode);
+  EXPECT_FALSE(run.outcome.resent);
+  EXPECT_NE(b.last_report.stderr_text.find("start refused by auv-fw: refused_wrong_mode"),
+            std::string::npos)
+      << b.last_report.stderr_text;
+  EXPECT_NE(b.last_report.stderr_text.find("only while armed"), std::string::npos);
+}
+
+// The arm confirm was applied but its reply lost: the resend's no_challenge, with the vehicle
+// armed, is the first confirm's success, not a failure.
+TEST(TopsideConsole, ArmConfirmResendAnsweredNoChallengeWhileArmedIsAccepted) {
+  Bench b;
+  b.advance(500);
+  b.fw().lose_reply_once = CommandCode::kArmConfirm;
+  const CommandRun run = b.run(req(CommandName::kArm));
+  EXPECT_TRUE(run.outcome.ok) << b.last_report.stderr_text;
+  EXPECT_TRUE(run.outcome.resent);
+  EXPECT_TRUE(run.outcome.applied_before_resend);
+  ASSERT_TRUE(run.outcome.reply.has_value());
+  EXPECT_EQ(run.outcome.reply->outcome, CommandOutcome::kNoChallenge);
+  EXPECT_EQ(b.fw().mode(), VehicleMode::kArmedHold);
+  EXPECT_NE(b.last_report.stdout_text.find("applied by the first frame"), std::string::npos);
+}
+
+// A watch console notices a firmware restart and says the earlier selection is lost.
+TEST(TopsideConsole, FirmwareRestartIsNoticedWithTheLostSelection) {
+  Bench b;
+  Console& watch = b.background();
+  b.advance(2000);
+  ASSERT_TRUE(b.run(req(CommandName::kSelect, 2)).outcome.ok);
+  b.advance(3000);
+  EXPECT_TRUE(watch.firmware_restarts().empty());
+  b.fw().restart(b.now());
+  b.advance(3000);
+  ASSERT_EQ(watch.firmware_restarts().size(), 1U);
+  std::string screen;
+  for (const std::string& line : status_screen(watch, "00:00:00")) {
+    screen += line + "\n";
+  }
+  EXPECT_NE(screen.find("NOTICE      auv-fw restarted"), std::string::npos) << screen;
+  EXPECT_NE(screen.find("the selection gsta_tde made before is lost: select it again"),
+            std::string::npos)
+      << screen;
+  EXPECT_NE(status_json(watch).find("\"firmware_restarts\":1"), std::string::npos);
+}
+
+// A node and a sensor that fell silent show STALE with their age, not "ok (80 s)".
+TEST(TopsideConsole, SilentNodeAndSensorAreShownStaleWithTheirAge) {
+  Bench b;
+  Console& watch = b.background();
+  b.advance(2000);
+  b.fw().simulator_alive = false;
+  b.advance(80'000);
+  std::string screen;
+  for (const std::string& line : status_screen(watch, "00:00:00")) {
+    screen += line + "\n";
+  }
+  EXPECT_NE(screen.find("simulator STALE 80 s (last operational/ok)"), std::string::npos) << screen;
+  EXPECT_NE(screen.find("depth STALE 80 s"), std::string::npos) << screen;
+  EXPECT_NE(screen.find("firmware operational/ok"), std::string::npos) << screen;
+  const std::string j = status_json(watch);
+  EXPECT_NE(j.find("\"simulator\":{\"state\":\"operational\",\"health\":\"ok\""),
+            std::string::npos);
+  EXPECT_NE(j.find("\"stale\":true"), std::string::npos);
+}
+
+// An error past the wire's range (int13 at 1 mm: -4.096 m) is marked as clipped.
+TEST(TopsideConsole, ValuesAtTheWireLimitAreMarkedClipped) {
+  Bench b;
+  Console& watch = b.background();
+  b.fw().error_x_m = -8.0;
+  b.advance(2000);
+  std::string screen;
+  for (const std::string& line : status_screen(watch, "00:00:00")) {
+    screen += line + "\n";
+  }
+  EXPECT_NE(screen.find("-4.096*"), std::string::npos) << screen;
+  EXPECT_NE(screen.find("* at the wire's range limit"), std::string::npos);
+  EXPECT_NE(status_json(watch).find("\"clipped\":[\"error_x\"]"), std::string::npos);
+  b.fw().error_x_m = 1.0;
+  b.advance(200);
+  EXPECT_NE(status_json(watch).find("\"clipped\":[]"), std::string::npos);
+}
+
+}  // namespace
