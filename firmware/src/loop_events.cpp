@@ -141,6 +141,11 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              "new time base (consistent Syncs from another clock): samples, heartbeats and "
              "telemetry of the old one forgotten");
       break;
+    case LoopEventKind::kTracking:
+      append(buf, size, len,
+             e.tracking ? "tracking: the trajectory started (ControllerStatus mode tracking)"
+                        : "hold: holding the pose (ControllerStatus mode armed_hold)");
+      break;
     case LoopEventKind::kStop:
       append(buf, size, len, "stop (%.*s): disarmed zero-thrust setpoints sent",
              width(stop_text(e.stop)), stop_text(e.stop).data());

@@ -448,8 +448,9 @@ void VehicleCore::publish(TimeNs now_ns, const CoreInputs& in) {
   out_.sensor_failures = counters_.sensor_failures;
   out_.non_finite = counters_.non_finite;
   out_.uptime_ns = std::max<TimeNs>(now_ns - start_ns_, 0);
-  report_events(now_ns, r.mode, in);
+  report_events(now_ns, r.mode, r.tracking, in);
   previous_mode_ = r.mode;
+  previous_tracking_ = r.tracking;
 }
 
 std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
@@ -486,7 +487,7 @@ std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
   return t;
 }
 
-void VehicleCore::report_events(TimeNs now_ns, Mode mode, const CoreInputs& in) {
+void VehicleCore::report_events(TimeNs now_ns, Mode mode, bool tracking, const CoreInputs& in) {
   const TimeNs t_ns = now_ns - start_ns_;
   if (mode != previous_mode_) {
     LoopEvent e;
@@ -496,6 +497,15 @@ void VehicleCore::report_events(TimeNs now_ns, Mode mode, const CoreInputs& in) 
     e.to = mode;
     e.causes = modes_.failsafe_causes();
     e.failed_sensors = last_.health.failed_required_mask;
+    push_event(e);
+  }
+  // Within armed: tracking started, or back to holding the pose (hold, or a restart of the
+  // trajectory is not a change); leaving armed is the mode change above.
+  if (mode == Mode::kArmed && tracking != (previous_mode_ == Mode::kArmed && previous_tracking_)) {
+    LoopEvent e;
+    e.kind = LoopEventKind::kTracking;
+    e.time_ns = t_ns;
+    e.tracking = tracking;
     push_event(e);
   }
   // The thruster lag's source (prior, telemetry, acceleration): each change, at most one event

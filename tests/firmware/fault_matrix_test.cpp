@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "loop_harness.hpp"
 
@@ -140,6 +142,26 @@ void twin_run(const FirmwareConfig& cfg, int steps, int at, Inject inject, Check
   EXPECT_EQ(faulty.loop().last().mode, Mode::kArmed);
   EXPECT_EQ(clean.loop().counters().steps, faulty.loop().counters().steps);
   check(faulty);
+}
+
+// The operator's mode changes are log lines: armed, tracking started, back to hold, disarmed,
+// in that order (tracking and hold are not Mode changes, so they have their own events).
+TEST(FaultMatrix, ArmStartHoldDisarmAreEachOneEvent) {
+  LoopBench b(default_config());
+  arm_and_track(b);
+  b.send_command(proto::CommandCode::kHold);
+  checked_step(b);
+  b.send_command(proto::CommandCode::kDisarm);
+  checked_step(b);
+  std::vector<std::string> seen;
+  for (const LoopEvent& e : events(b)) {
+    if (e.kind == LoopEventKind::kModeChange) {
+      seen.push_back(std::string(auv::firmware::to_string(e.to)));
+    } else if (e.kind == LoopEventKind::kTracking) {
+      seen.push_back(e.tracking ? "tracking" : "hold");
+    }
+  }
+  EXPECT_EQ(seen, (std::vector<std::string>{"armed", "tracking", "hold", "disarmed"}));
 }
 
 // Heartbeat loss: the simulator's heartbeat stops -> failsafe (cause simulator_heartbeat) after
@@ -570,6 +592,18 @@ TEST(FaultMatrix, EventLinesNameModesCausesAndReasons) {
   std::array<char, 256> line{};
   auv::firmware::format_event(e, line.data(), line.size());
   EXPECT_STREQ(line.data(), "auv-fw: t=12.345 s mode armed -> failsafe (causes: sensor depth)");
+  LoopEvent tr;
+  tr.kind = LoopEventKind::kTracking;
+  tr.time_ns = 2'000 * kNsPerMs;
+  tr.tracking = true;
+  auv::firmware::format_event(tr, line.data(), line.size());
+  EXPECT_STREQ(
+      line.data(),
+      "auv-fw: t=2.000 s tracking: the trajectory started (ControllerStatus mode tracking)");
+  tr.tracking = false;
+  auv::firmware::format_event(tr, line.data(), line.size());
+  EXPECT_STREQ(line.data(),
+               "auv-fw: t=2.000 s hold: holding the pose (ControllerStatus mode armed_hold)");
   LoopEvent r;
   r.kind = LoopEventKind::kRejectSummary;
   r.counts[static_cast<std::size_t>(RejectCount::kBadCrc)] = 3;

@@ -23,6 +23,7 @@ enum class LoopEventKind : std::uint8_t {
   kStop = 3,             ///< the final disarmed, zero-thrust setpoints were sent
   kUncertainty = 4,      ///< horizontal 1-sigma (value, m) crossed the bound: policy acts
   kThrusterLag = 5,      ///< a thruster group's lag source changed (prior, telemetry, acceleration)
+  kTracking = 6,         ///< armed: tracking started (`tracking` true) or back to holding the pose
 };
 
 /// Why the loop stopped (kStop).
@@ -67,6 +68,7 @@ struct LoopEvent {
   Mode to = Mode::kDisarmed;
   std::uint8_t causes = 0;          ///< failsafe causes (kCause* bits)
   std::uint8_t failed_sensors = 0;  ///< Health::failed_required_mask
+  bool tracking = false;            ///< kTracking: true = tracking started, false = hold
   StopReason stop = StopReason::kSignal;
   UncertaintyPolicy policy = UncertaintyPolicy::kNone;    ///< kUncertainty
   double value = 0.0;                                     ///< kUncertainty: the 1-sigma, m

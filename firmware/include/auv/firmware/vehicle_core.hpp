@@ -241,7 +241,7 @@ class VehicleCore {
   ForceSource choose_force(TimeNs now_ns);
   control::Vec4 hold_depth_force() const;
   void publish(TimeNs now_ns, const CoreInputs& in);
-  void report_events(TimeNs now_ns, Mode mode, const CoreInputs& in);
+  void report_events(TimeNs now_ns, Mode mode, bool tracking, const CoreInputs& in);
   std::array<std::uint64_t, kRejectCountKinds> reject_totals(const CoreInputs& in) const;
   void push_event(const LoopEvent& e) { (void)events_.try_push(e); }
 
@@ -271,6 +271,7 @@ class VehicleCore {
   control::Vec4 hold_pose_ = control::Vec4::Zero();
   double failsafe_depth_m_ = 0.0;
   Mode previous_mode_ = Mode::kDisarmed;
+  bool previous_tracking_ = false;  ///< ControllerStatus tracking (armed) at the previous step
   std::uint8_t previous_failed_mask_ = 0;
   control::ControllerKind pending_controller_ = control::ControllerKind::kGstaTde;
   bool controller_change_ = false;
