@@ -58,3 +58,15 @@ fi
 if [ "$want_vcan_kernel" -eq 1 ]; then
   "$(dirname "$0")/fetch-vcan-kernel.sh"
 fi
+
+# matplotlib builds its font list on first use, which took 150-209 s for the first live auv-plot
+# in the emulated vcan guest. Build it now in a shared cache (auv-plot copies it into a user's
+# empty matplotlib cache: hal/tools/auv_plot.py, seed_font_cache) and for the invoking user.
+mpl_shared=/var/cache/auv/matplotlib
+install -d -m 0755 "$mpl_shared"
+MPLCONFIGDIR="$mpl_shared" MPLBACKEND=Agg /usr/bin/python3 -c 'import matplotlib.font_manager' &&
+  chmod -R a+rX "$mpl_shared" && echo "setup-host.sh: matplotlib font cache in $mpl_shared"
+if [ -n "${SUDO_USER:-}" ] && [ "$SUDO_USER" != root ]; then
+  sudo -u "$SUDO_USER" -H env MPLBACKEND=Agg /usr/bin/python3 -c 'import matplotlib.font_manager' ||
+    echo "setup-host.sh: could not build $SUDO_USER's matplotlib font cache (auv-plot will)" >&2
+fi

@@ -42,7 +42,9 @@ int main(int argc, char** argv) try {
   app.add_option("--config", config_path, "configuration file (TOML)")->capture_default_str();
   app.add_option("--can", can_override, "SocketCAN interface, overrides can.interface");
   app.add_flag("--lockstep", lockstep, "run one step per Sync frame instead of real time");
-  app.add_option("--log", log_path, "write every frame sent and received to a candump log");
+  app.add_option("--log", log_path,
+                 "write every frame sent and received to a candump log, in time order (name it "
+                 "*.log: python-can reads candump files by that suffix)");
   app.add_option("--duration-s", duration_s, "real time: stop after this many seconds (0 = run)")
       ->check(CLI::Range(0.0, 1.0e7));
   app.add_option("--idle-timeout-s", idle_timeout_s,
@@ -87,6 +89,8 @@ int main(int argc, char** argv) try {
       return 1;
     }
     frame_log = std::make_unique<auv::hal::FrameLog>(log_writer, iface);
+    // Two periods: a received frame is handed over at most one period after its kernel time.
+    frame_log->set_reorder_window_ns(static_cast<std::int64_t>(2.0 * cfg.loop.period_ms * 1e6));
     logging_bus = std::make_unique<auv::hal::LoggingCanBus>(
         socket_bus, *frame_log, auv::hal::realtime_ns() - auv::hal::monotonic_ns(),
         auv::hal::TxStamp::kClock);
@@ -160,6 +164,9 @@ int main(int argc, char** argv) try {
   loop.shutdown(stop_reason);
   // After the last frame and event: the log thread's final pass writes everything, then it exits.
   log_thread.stop();
+  if (frame_log) {
+    frame_log->finish();  // the records held for time order
+  }
   auv::firmware::print_summary(stdout, loop, acc.stats(), &acc.compute_histogram());
   if (frame_log) {
     auv::firmware::print_log_summary(stdout, *frame_log, log_writer);

@@ -329,8 +329,9 @@ std::string navigation_summary(const VehicleCore& core) {
 
 void print_log_summary(std::FILE* out, const hal::FrameLog& log, const hal::CandumpWriter& writer) {
   std::fprintf(out,
-               "log_frames: written %" PRIu64 " dropped %" PRIu64 " write_errors %" PRIu64 "\n",
-               writer.written(), log.dropped(), writer.write_errors());
+               "log_frames: written %" PRIu64 " dropped %" PRIu64 " write_errors %" PRIu64
+               " out_of_order %" PRIu64 "\n",
+               writer.written(), log.dropped(), writer.write_errors(), log.late_records());
 }
 
 }  // namespace auv::firmware

@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -483,12 +484,54 @@ bool CandumpReplayBus::receive(RxFrame& out) {
 FrameLog::FrameLog(CandumpWriter& writer, std::string interface)
     : writer_(writer), interface_(std::move(interface)) {}
 
+void FrameLog::set_reorder_window_ns(std::int64_t window_ns) {
+  reorder_window_ns_ = std::max<std::int64_t>(window_ns, 0);
+  if (reorder_window_ns_ > 0) {
+    held_.reserve(2 * kFrameLogCapacity);
+  }
+}
+
+void FrameLog::write_held(std::size_t count) {
+  for (std::size_t i = 0; i < count; ++i) {
+    const FrameLogRecord& h = held_[i];
+    (void)writer_.write(h.wall_time_ns, interface_, h.frame);  // failures: write_errors()
+    last_written_ns_ = h.wall_time_ns;
+  }
+  held_.erase(held_.begin(), held_.begin() + static_cast<std::ptrdiff_t>(count));
+}
+
 std::size_t FrameLog::drain(bool flush) {
   std::size_t n = 0;
   FrameLogRecord r;
-  while (ring_.try_pop(r)) {
-    (void)writer_.write(r.wall_time_ns, interface_, r.frame);  // failures: writer.write_errors()
-    ++n;
+  if (reorder_window_ns_ == 0) {
+    while (ring_.try_pop(r)) {
+      (void)writer_.write(r.wall_time_ns, interface_, r.frame);  // failures: writer.write_errors()
+      ++n;
+    }
+  } else {
+    // Hold records for the window, then write them in time order: a frame received while the
+    // loop computed is handed over after the frames the loop then sent, with an earlier time.
+    while (ring_.try_pop(r)) {
+      if (held_.size() == held_.capacity()) {
+        write_held(held_.size() / 2);
+      }
+      newest_ns_ = std::max(newest_ns_, r.wall_time_ns);
+      if (r.wall_time_ns < last_written_ns_) {
+        ++late_records_;  // later than the window: written out of order
+      }
+      // Insert after every held record with a time <= its own: time order, push order among
+      // equal times; no allocation (the capacity was reserved at start-up).
+      const auto at = std::upper_bound(
+          held_.begin(), held_.end(), r.wall_time_ns,
+          [](std::int64_t t, const FrameLogRecord& h) { return t < h.wall_time_ns; });
+      held_.insert(at, r);
+      ++n;
+    }
+    std::size_t due = 0;
+    while (due < held_.size() && held_[due].wall_time_ns <= newest_ns_ - reorder_window_ns_) {
+      ++due;
+    }
+    write_held(due);
   }
   if (n > 0) {
     if (flush) {
@@ -497,6 +540,12 @@ std::size_t FrameLog::drain(bool flush) {
     drained_.fetch_add(n, std::memory_order_relaxed);
   }
   return n;
+}
+
+void FrameLog::finish() {
+  (void)drain(false);
+  write_held(held_.size());
+  (void)writer_.flush();
 }
 
 LoggingCanBus::LoggingCanBus(CanBus& inner, FrameLog& log, std::int64_t epoch_ns, TxStamp tx_stamp)
@@ -536,7 +585,12 @@ bool LoggingCanBus::receive(RxFrame& out) {
   if (!inner_.receive(out)) {
     return false;
   }
-  const std::int64_t wall = out.wall_time_ns != 0 ? out.wall_time_ns : epoch_ns_ + out.timestamp_ns;
+  // With TxStamp::kClock the sent frames are stamped epoch + CLOCK_MONOTONIC: the received ones
+  // go on the same clock (timestamp_ns is the kernel time converted to CLOCK_MONOTONIC), not on
+  // CLOCK_REALTIME, which NTP slews away from it during a run.
+  const std::int64_t wall = tx_stamp_ == TxStamp::kClock || out.wall_time_ns == 0
+                                ? epoch_ns_ + out.timestamp_ns
+                                : out.wall_time_ns;
   record(out.frame, wall, FrameDirection::kReceived);
   return true;
 }

@@ -15,11 +15,20 @@ the signal's [min, max]; the refused frames are counted on stderr. Live, only th
 messages are decoded (the others are counted as skipped), so a slow machine keeps up.
 
 Patterns are Message.signal with shell wildcards (fnmatch); the header signals crc and counter
-match only when named explicitly. One subplot per message, its signals share the axis (units in
-the label, value names on the ticks of enumerated signals). Live, the figure keeps the last
---window-s seconds and redraws every --refresh-s; with --png it records for --duration-s and
-writes the picture instead (no display needed). A log is drawn whole, or written with --png
-(matplotlib's Agg backend: no display).
+match only when named explicitly. One subplot per message and unit: signals of one message share
+an axis only when they have the same unit (x, y, z in m; yaw in rad on its own axis), and an
+enumerated signal (value names on the ticks: armed, mode) always has its own. Lines on one axis
+differ in line style and marker as well as colour, so equal values (two thrusters with the same
+setpoint) stay visible. The spans where ControllerStatus.mode is failsafe are shaded red on every
+axis (ControllerStatus is read for this even when not plotted), and ControllerError and
+ControllerSigma are not drawn there (the firmware sends 0, which would look like perfect
+tracking); the spans where a plotted sensor message says its sample is invalid (valid = 0,
+bottom_lock = 0) are shaded grey on that message's axes. --from-s / --to-s keep a time window
+(seconds since the first frame). The title gives the real duration shown. Live, the figure keeps
+the last --window-s seconds and redraws every --refresh-s; with --png it records for
+--duration-s and writes the picture instead (no display needed). A log is drawn whole, or
+written with --png (matplotlib's Agg backend: no display). matplotlib builds its font cache on
+first use (minutes in an emulated guest): toolchain/setup-host.sh builds it at set-up.
 
 Exit status: 0 done, 1 bus error or nothing to plot, 2 bad usage or input.
 Dependencies (Debian 12): python3-can, python3-canmatrix, python3-matplotlib.
@@ -30,6 +39,31 @@ import logging
 import os
 import sys
 import time
+
+# matplotlib's font list, built once by toolchain/setup-host.sh (building it takes minutes in the
+# emulated vcan guest): copied into this user's matplotlib cache when that has none.
+SHARED_MPL_CACHE = os.environ.get("AUV_MPL_SHARED_CACHE", "/var/cache/auv/matplotlib")
+
+
+def seed_font_cache():
+    """Before matplotlib is imported: give an empty matplotlib cache (MPLCONFIGDIR, else
+    $XDG_CACHE_HOME/matplotlib or ~/.cache/matplotlib) the shared font list, if there is one."""
+    import glob
+    import shutil
+    shared = sorted(glob.glob(os.path.join(SHARED_MPL_CACHE, "fontlist-v*.json")))
+    if not shared:
+        return
+    target = os.environ.get("MPLCONFIGDIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "matplotlib")
+    try:
+        if not glob.glob(os.path.join(target, "fontlist-v*.json")):
+            os.makedirs(target, exist_ok=True)
+            for f in shared:
+                shutil.copy(f, target)
+    except OSError:
+        pass  # a read-only home: matplotlib then builds its own (slowly), nothing else changes
+
 
 DEFAULT_DBC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs",
                            "auv.dbc")
@@ -156,8 +190,16 @@ class FrameDecoder:
         return frame.name, values
 
 
+STATUS_MESSAGE = "ControllerStatus"
+FAILSAFE_MODE = 4  # ControllerStatus.mode raw value "failsafe" (docs/auv.dbc)
+VALIDITY_SIGNALS = ("valid", "bottom_lock")
+# Tracking telemetry that is not meaningful in failsafe (not drawn there).
+MASKED_IN_FAILSAFE = ("ControllerError", "ControllerSigma")
+
+
 class Series:
-    """Time series of the chosen signals: {Message.signal: ([t_s], [value])}."""
+    """Time series of the chosen signals: {Message.signal: ([t_s], [value])}, plus the
+    ControllerStatus mode and each chosen message's validity over time (for shading)."""
 
     def __init__(self, names):
         self.names = names
@@ -166,29 +208,78 @@ class Series:
             m, s = n.split(".", 1)
             self.by_message.setdefault(m, []).append(s)
         self.data = {n: ([], []) for n in names}
+        self.mode = ([], [])      # ControllerStatus.mode samples
+        self.validity = {}        # message: ([t_s], [0/1])
         self.t0 = None
+        self.t_last = None
 
     def add(self, timestamp, decoded):
         """One frame (decoded None when refused); times count from the first frame of all."""
         if self.t0 is None:
             self.t0 = timestamp
+        self.t_last = timestamp - self.t0
         if decoded is None:
             return
         name, values = decoded
+        t_s = timestamp - self.t0
+        if name == STATUS_MESSAGE and "mode" in values:
+            self.mode[0].append(t_s)
+            self.mode[1].append(values["mode"])
+        if name in self.by_message:
+            for key in VALIDITY_SIGNALS:
+                if key in values:
+                    vt, vv = self.validity.setdefault(name, ([], []))
+                    vt.append(t_s)
+                    vv.append(values[key])
         for s in self.by_message.get(name, ()):
             t, v = self.data[f"{name}.{s}"]
-            t.append(timestamp - self.t0)
+            t.append(t_s)
             v.append(values[s])
 
+    def _cut(self, keep):
+        for t, v in list(self.data.values()) + [self.mode] + list(self.validity.values()):
+            pairs = [(a, b) for a, b in zip(t, v) if keep(a)]
+            t[:] = [a for a, _ in pairs]
+            v[:] = [b for _, b in pairs]
+
     def trim(self, window_s):
-        for t, v in self.data.values():
-            if t:
-                cut = t[-1] - window_s
-                i = 0
-                while i < len(t) and t[i] < cut:
-                    i += 1
-                del t[:i]
-                del v[:i]
+        """Keep the last window_s seconds (live)."""
+        if self.t_last is not None:
+            cut = self.t_last - window_s
+            self._cut(lambda t: t >= cut)
+
+    def window(self, from_s=None, to_s=None):
+        """Keep from_s <= t <= to_s (seconds since the first frame)."""
+        self._cut(lambda t: (from_s is None or t >= from_s) and (to_s is None or t <= to_s))
+
+    def span(self):
+        """(first, last) time of any kept sample, or None."""
+        ts = [t for t, _ in list(self.data.values()) + [self.mode] if t]
+        if not ts:
+            return None
+        return min(t[0] for t in ts), max(t[-1] for t in ts)
+
+    def spans(self, times, values, predicate):
+        """[(start, end)] where predicate(value) holds, each sample valid until the next: the span
+        is start <= t < end (a span still open at the last sample ends just after it)."""
+        out = []
+        start = None
+        for i, (t, v) in enumerate(zip(times, values)):
+            if predicate(v) and start is None:
+                start = t
+            elif not predicate(v) and start is not None:
+                out.append((start, t))
+                start = None
+        if start is not None:
+            out.append((start, times[-1] + 1e-9))
+        return out
+
+    def failsafe_spans(self):
+        return self.spans(*self.mode, lambda v: round(v) == FAILSAFE_MODE)
+
+    def invalid_spans(self, message):
+        t, v = self.validity.get(message, ([], []))
+        return self.spans(t, v, lambda x: x < 0.5)
 
 
 def read_log(path, decoder, series):
@@ -202,40 +293,91 @@ def read_log(path, decoder, series):
         raise UsageError(f"{path}: not a candump log ({e})") from e
 
 
-def figure_size(series):
-    return (10, max(2.2 * len(series.by_message), 3.0))
+def axis_groups(frames, series):
+    """[(message, [signals], unit)]: one axis per message and unit; an enumerated signal alone."""
+    by_name = {f.name: f for f in frames.values()}
+    groups = []
+    for m in series.by_message:
+        frame = by_name[m]
+        per_unit = {}
+        for s in series.by_message[m]:
+            sig = frame.signal_by_name(s)
+            if sig.values:
+                groups.append((m, [s], ""))
+            else:
+                per_unit.setdefault(sig.unit or "", []).append(s)
+        for unit, signals in per_unit.items():
+            groups.append((m, signals, unit))
+    return groups
+
+
+def figure_size(series, frames=None):
+    n = len(axis_groups(frames, series)) if frames is not None else len(series.by_message)
+    return (10, max(1.9 * n, 3.0))
+
+
+LINE_STYLES = ("-", "--", "-.", ":")
+MARKERS = ("", "o", "s", "^", "v", "D", "x", "+")
+
+
+def plotted_values(series, name):
+    """(t, v) of one signal as drawn: NaN inside failsafe for the tracking telemetry."""
+    t, v = series.data[name]
+    if name.split(".", 1)[0] not in MASKED_IN_FAILSAFE:
+        return t, v
+    spans = series.failsafe_spans()
+    if not spans:
+        return t, v
+    nan = float("nan")
+    return t, [nan if any(a <= x < b for a, b in spans) else y for x, y in zip(t, v)]
+
+
+def duration_title(prefix, series):
+    span = series.span()
+    if span is None:
+        return f"{prefix}: no data"
+    return f"{prefix}: {span[1] - span[0]:.1f} s shown ({span[0]:.1f} to {span[1]:.1f} s)"
 
 
 def build_figure(frames, series, title, fig=None):
-    """One subplot per message, drawn on `fig` (default: a new Figure without a display).
-    Returns (figure, {Message.signal: Line2D})."""
+    """One subplot per message and unit (axis_groups), drawn on `fig` (default: a new Figure
+    without a display). Returns (figure, {Message.signal: Line2D})."""
     if fig is None:
         from matplotlib.figure import Figure
-        fig = Figure(figsize=figure_size(series), dpi=100)
-    messages = list(series.by_message)
-    axes = fig.subplots(len(messages), 1, sharex=True, squeeze=False)[:, 0]
+        fig = Figure(figsize=figure_size(series, frames), dpi=100)
+    groups = axis_groups(frames, series)
+    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
     lines = {}
     by_name = {f.name: f for f in frames.values()}
-    for ax, m in zip(axes, messages):
+    failsafe = series.failsafe_spans()
+    for ax, (m, signals, unit) in zip(axes, groups):
         frame = by_name[m]
-        units = []
         value_ticks = {}
-        for s in series.by_message[m]:
+        for k, s in enumerate(signals):
             sig = frame.signal_by_name(s)
-            t, v = series.data[f"{m}.{s}"]
-            (lines[f"{m}.{s}"],) = ax.plot(t, v, label=s, linewidth=1.0,
-                                           drawstyle="steps-post" if sig.values else "default")
-            if sig.unit and sig.unit not in units:
-                units.append(sig.unit)
+            t, v = plotted_values(series, f"{m}.{s}")
+            marker = MARKERS[k % len(MARKERS)] or None
+            (lines[f"{m}.{s}"],) = ax.plot(
+                t, v, label=s, linewidth=1.0, linestyle=LINE_STYLES[k % len(LINE_STYLES)],
+                marker=marker, markevery=max(1, len(t) // 15) if t else 1, markersize=4,
+                markerfacecolor="none", drawstyle="steps-post" if sig.values else "default")
             for raw, text in (sig.values or {}).items():
                 value_ticks[float(raw) * float(sig.factor) + float(sig.offset)] = str(text)
+        for a, b in failsafe:
+            ax.axvspan(a, b, color="red", alpha=0.15, linewidth=0)
+        for a, b in series.invalid_spans(m):
+            ax.axvspan(a, b, color="grey", alpha=0.25, linewidth=0)
         if value_ticks:
             ax.set_yticks(sorted(value_ticks))
             ax.set_yticklabels([value_ticks[k] for k in sorted(value_ticks)], fontsize=7)
-        ax.set_ylabel(m + (f" [{', '.join(units)}]" if units else ""), fontsize=8)
+        label = m if len(signals) > 1 or not value_ticks else f"{m}.{signals[0]}"
+        ax.set_ylabel(label + (f" [{unit}]" if unit else ""), fontsize=8)
         ax.grid(True, linewidth=0.3)
-        ax.legend(loc="upper right", fontsize=7, ncol=min(4, len(series.by_message[m])))
-    axes[-1].set_xlabel("time since the first frame [s]")
+        ax.legend(loc="upper right", fontsize=7, ncol=min(4, len(signals)))
+    axes[-1].set_xlabel("time since the first frame [s]"
+                        + ("; red: failsafe" if failsafe else "")
+                        + ("; grey: sample invalid"
+                           if any(series.invalid_spans(m) for m in series.by_message) else ""))
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig, lines
@@ -271,11 +413,13 @@ def live(args, frames, decoder, series):
                 if msg is not None:
                     series.add(msg.timestamp, decoder.decode(msg))
             series.trim(args.window_s)
+            series.window(args.from_s, args.to_s)
             if report(decoder, series) == 0:
                 print(f"auv-plot: nothing to plot from {args.interface}", file=sys.stderr)
                 return 1
             save_png(build_figure(frames, series,
-                                  f"{args.interface} (last {args.window_s:g} s)")[0], args.png)
+                                  duration_title(f"{args.interface}, recorded live", series))[0],
+                     args.png)
             return 0
         import matplotlib.pyplot as plt
         from matplotlib.animation import FuncAnimation
@@ -283,8 +427,8 @@ def live(args, frames, decoder, series):
             print("auv-plot: no display (matplotlib backend Agg): use --png FILE", file=sys.stderr)
             return 2
         fig, lines = build_figure(frames, series,
-                                  f"{args.interface} (last {args.window_s:g} s)",
-                                  plt.figure(figsize=figure_size(series)))
+                                  f"{args.interface}: live, the last {args.window_s:g} s",
+                                  plt.figure(figsize=figure_size(series, frames)))
 
         def update(_frame):
             while True:
@@ -294,7 +438,7 @@ def live(args, frames, decoder, series):
                 series.add(msg.timestamp, decoder.decode(msg))
             series.trim(args.window_s)
             for name, line in lines.items():
-                line.set_data(*series.data[name])
+                line.set_data(*plotted_values(series, name))
             for ax in fig.axes:
                 ax.relim()
                 ax.autoscale_view()
@@ -310,6 +454,7 @@ def live(args, frames, decoder, series):
 
 
 def main(argv=None):
+    seed_font_cache()
     ap = argparse.ArgumentParser(
         prog="auv-plot", description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -320,6 +465,8 @@ def main(argv=None):
     ap.add_argument("--png", help="write the figure to this PNG file (no display needed)")
     ap.add_argument("--window-s", type=float, default=30.0, help="live: rolling window")
     ap.add_argument("--refresh-s", type=float, default=0.2, help="live: redraw period")
+    ap.add_argument("--from-s", type=float, help="time window: from this time (s since the first frame)")
+    ap.add_argument("--to-s", type=float, help="time window: up to this time (s since the first frame)")
     ap.add_argument("--duration-s", type=float, default=10.0,
                     help="live with --png: record this long, then write the picture")
     ap.add_argument("--max-counter-delta", type=int, default=1,
@@ -353,11 +500,15 @@ def main(argv=None):
         if not patterns:
             raise UsageError("name at least one signal, e.g. 'ControllerError.*'")
         series = Series(select_signals(frames, patterns))
+        if args.from_s is not None and args.to_s is not None and args.to_s <= args.from_s:
+            raise UsageError("--to-s must be after --from-s")
         decoder = FrameDecoder(frames, args.max_counter_delta, not args.no_counter_check,
-                               set(series.by_message) if args.interface else None)
+                               set(series.by_message) | {STATUS_MESSAGE}
+                               if args.interface else None)
         if args.interface:
             return live(args, frames, decoder, series)
         read_log(args.source, decoder, series)
+        series.window(args.from_s, args.to_s)
     except UsageError as e:
         print(f"auv-plot: {e}", file=sys.stderr)
         return 2
@@ -365,15 +516,16 @@ def main(argv=None):
         print(f"auv-plot: none of the chosen signals in {args.source}", file=sys.stderr)
         return 1
     if args.png:
-        save_png(build_figure(frames, series, os.path.basename(args.source))[0], args.png)
+        save_png(build_figure(frames, series,
+                              duration_title(os.path.basename(args.source), series))[0], args.png)
         print(f"auv-plot: wrote {args.png}", file=sys.stderr)
         return 0
     import matplotlib.pyplot as plt
     if plt.get_backend().lower() == "agg":
         print("auv-plot: no display (matplotlib backend Agg): use --png FILE", file=sys.stderr)
         return 2
-    build_figure(frames, series, os.path.basename(args.source),
-                 plt.figure(figsize=figure_size(series)))
+    build_figure(frames, series, duration_title(os.path.basename(args.source), series),
+                 plt.figure(figsize=figure_size(series, frames)))
     plt.show()
     return 0
 

@@ -124,4 +124,14 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
     TIMEOUT 600)
+  # docs/deploy.md, "Operating the bench, step by step", as written: every auv-topside command
+  # accepted first time, firmware rx_reject 0 through the session and a firmware restart.
+  auv_add_vcan_test(NAME vcan.bench_procedure
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_bench_procedure.sh $<TARGET_FILE:auv-fw>
+            $<TARGET_FILE:auv-sim> $<TARGET_FILE:auv-topside> $<TARGET_FILE:auv-can-decode>
+            ${PROJECT_SOURCE_DIR}/hal/tools/auv_plot.py ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+            ${CMAKE_CURRENT_SOURCE_DIR}/bench_procedure_scenario.toml
+            ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
+            ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
+    TIMEOUT 900)
 endif()

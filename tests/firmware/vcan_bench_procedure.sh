@@ -33,14 +33,17 @@ sed -e 's/^depth_timeout_ms = .*/depth_timeout_ms = 1000.0/' \
     -e 's/^imu_timeout_ms = .*/imu_timeout_ms = 500.0/' \
     -e 's/^simulator_timeout_ms = .*/simulator_timeout_ms = 5000.0/' \
     -e 's/^topside_timeout_ms = .*/topside_timeout_ms = 5000.0/' \
-    -e 's/^require_topside = .*/require_topside = true/' "$fwcfg" >"$work/fw.toml"
+    -e 's/^require_topside = .*/require_topside = true/' \
+    -e 's/^kind = "gsta_tde" .*/kind = "nominal_gsta"/' "$fwcfg" >"$work/fw.toml"
 sed -e 's/^arm_at_s = .*/arm_at_s = -1.0/' \
     -e 's/^start_trajectory_at_s = .*/start_trajectory_at_s = -1.0/' \
     -e 's/^topside = .*/topside = false/' "$nodecfg" >"$work/bench_node.toml"
 grep -q '^require_topside = true' "$work/fw.toml" && grep -q '^arm_at_s = -1.0' "$work/bench_node.toml" ||
   fail "could not edit the configs"
-default_controller="$(sed -n 's/^controller = "\([a-z_]*\)".*/\1/p' "$work/fw.toml" | head -n1)"
-echo "bench: auv-fw's configured controller: $default_controller"
+# This bench's configured controller is nominal_gsta, so the procedure's `select gsta_tde`
+# changes it and the restart visibly loses the selection.
+default_controller=nominal_gsta
+grep -q '^kind = "nominal_gsta"' "$work/fw.toml" || fail "could not set the configured controller"
 
 # rejects FILE: the firmware's rx_reject_count in every status object of FILE (one per line).
 rejects() { sed -n 's/.*"rx_reject_count":\([0-9]*\).*/\1/p' "$1" | sort -u | tr '\n' ' '; }
@@ -156,6 +159,12 @@ for run in fw1 fw2; do
   else fail "$run summary: $bad"; grep '^rx_rejected_' "$work/$run.out"; fi
 done
 
+# Mode changes are log lines (auv-fw's stderr): armed, tracking, hold, disarmed.
+for line in 'mode disarmed -> armed' 'tracking: the trajectory started' 'hold: holding the pose' 'mode armed -> disarmed'; do
+  grep -q "$line" "$work/fw1.out" && pass "auv-fw logged: $(grep -m1 "$line" "$work/fw1.out")" ||
+    fail "auv-fw did not log '$line'"
+done
+
 # 5. After the run, from the firmware's log: the frames and the signals as CSV, a plot.
 "$decode" --csv "$work/fw1.log" >"$work/frames.csv" 2>"$work/frames.err" &&
   "$decode" --signals "$work/fw1.log" >"$work/signals.csv" 2>>"$work/frames.err" &&
@@ -165,6 +174,20 @@ done
 /usr/bin/python3 "$plot" --dbc "$dbc" "$work/fw1.log" 'ControllerError.*' 'ControllerStatus.mode' \
   --png "$work/run.png" >"$work/plot_log.out" 2>&1 && [ -s "$work/run.png" ] &&
   pass "auv-plot of the log: $(cat "$work/plot_log.out")" || { fail "auv-plot of the log"; cat "$work/plot_log.out"; }
+# The firmware's log by its .log name with python-can's LogReader, in time order.
+if /usr/bin/python3 - "$work/fw1.log" >"$work/pycan.out" 2>&1 <<'PY'
+import sys
+import can
+ts = [m.timestamp for m in can.LogReader(sys.argv[1])]
+back = [b - a for a, b in zip(ts, ts[1:]) if b < a]
+print(f"{len(ts)} frames, {len(back)} steps back in time"
+      + (f", largest {-min(back) * 1e3:.1f} ms" if back else ""))
+sys.exit(1 if len(ts) < 1000 or back else 0)
+PY
+then pass "python-can LogReader reads fw1.log in time order: $(cat "$work/pycan.out")"
+else fail "python-can LogReader on fw1.log: $(cat "$work/pycan.out")"; fi
+grep -q '^log_frames: .* out_of_order 0$' "$work/fw1.out" && pass "auv-fw: $(grep '^log_frames:' "$work/fw1.out")" ||
+  fail "auv-fw log order: $(grep '^log_frames:' "$work/fw1.out")"
 # The modes the firmware reported, in order, never failsafe.
 "$decode" --no-counter-check "$work/fw1.log" | sed -n 's/.*ControllerStatus .* mode=[0-9]* (\([a-z_]*\)).*/\1/p' |
   uniq | tr '\n' ' ' | sed 's/ $//' >"$work/modes.txt"

@@ -79,7 +79,7 @@ run() {
 }
 # 1. Refused: start while disarmed.
 if run start_disarmed 1 start; then
-  if grep -q 'refused or not acknowledged' "$work/start_disarmed.err" &&
+  if grep -q 'start refused by auv-fw: refused_wrong_mode' "$work/start_disarmed.err" &&
      grep -q 'mode disarmed' "$work/start_disarmed.err" && grep -q '"ok":false' "$work/start_disarmed.json"; then
     pass "start while disarmed refused: $(cat "$work/start_disarmed.err")"
   else fail "start while disarmed: no clear message"; cat "$work/start_disarmed.err"; fi

@@ -150,8 +150,19 @@ def main():
     # 4. The figure's lines are the accepted frames' values.
     series = auv_plot.Series(auv_plot.select_signals(frames, PLOT_PATTERNS))
     auv_plot.read_log(log, auv_plot.FrameDecoder(frames), series)
+    frames_by_name = {f.name: f for f in frames.values()}
     fig, plotted = auv_plot.build_figure(frames, series, "check")
-    check(len(fig.axes) == len(series.by_message), "one subplot per message")
+    groups = auv_plot.axis_groups(frames, series)
+    check(len(fig.axes) == len(groups), "one subplot per message and unit")
+    for m, signals, unit in groups:
+        units = {frames_by_name[m].signal_by_name(s).unit or "" for s in signals}
+        check(len(units) == 1, f"{m}: one axis mixes the units {units}")
+        styles = [(plotted[f"{m}.{s}"].get_linestyle(), plotted[f"{m}.{s}"].get_marker())
+                  for s in signals]
+        check(len(set(styles)) == len(styles), f"{m} [{unit}]: two lines drawn alike {styles}")
+    check(("ControllerError", ["error_yaw"], "rad") in groups and
+          ("ThrusterSetpoints0", ["armed"], "") in groups,
+          f"yaw and armed on their own axes: {groups}")
     t0 = float(rows[0]["time_s"])  # auv-plot's time origin: the first frame of the log
     points = 0
     for name, line in plotted.items():
@@ -161,12 +172,35 @@ def main():
         if not check(len(xs) == len(mine) and len(mine) > 0,
                      f"figure {name}: {len(xs)} points, auv-can-decode accepted {len(mine)}"):
             continue
+        failsafe = series.failsafe_spans()
         for x, y, r in zip(xs, ys, mine):
+            if y != y:  # NaN: only the tracking telemetry, only inside a failsafe span
+                if message not in auv_plot.MASKED_IN_FAILSAFE or not any(
+                        a <= x < b for a, b in failsafe):
+                    errors.append(f"figure {name} at {x:.6f} s: not drawn outside failsafe")
+                    break
+                continue
             if abs(x - (float(r["time_s"]) - t0)) > 2e-6 or abs(y - float(r[name])) > tolerance(r[name]):
                 errors.append(f"figure {name} at {x:.6f} s: {y}, auv-can-decode {r[name]}")
                 break
         points += len(xs)
     print(f"figure: {len(plotted)} lines, {points} points, all equal to auv-can-decode --csv")
+
+    # 4b. Failsafe spans: shaded, and the tracking error not drawn there (not a flat 0).
+    fs = auv_plot.Series(auv_plot.select_signals(frames, ["ControllerError.error_x"]))
+    for k in range(40):
+        mode = 4 if 10 <= k < 20 else 3
+        fs.add(100.0 + 0.05 * k, ("ControllerStatus", {"mode": mode}))
+        fs.add(100.0 + 0.05 * k, ("ControllerError", {"error_x": 0.0 if mode == 4 else 0.1}))
+    fs.window(0.2, None)
+    fig_fs, lines_fs = auv_plot.build_figure(frames, fs, auv_plot.duration_title("fs", fs))
+    ys = list(lines_fs["ControllerError.error_x"].get_ydata())
+    check([(round(a, 6), round(b, 6)) for a, b in fs.failsafe_spans()] == [(0.5, 1.0)], f"failsafe spans {fs.failsafe_spans()}")
+    check(sum(1 for y in ys if y != y) == 10 and all(y == 0.1 for y in ys if y == y),
+          f"error_x in failsafe drawn as {ys}")
+    check(len(fig_fs.axes[0].patches) == 1, "the failsafe span is shaded")
+    check(fig_fs._suptitle.get_text() == "fs: 1.8 s shown (0.2 to 2.0 s)",
+          f"title {fig_fs._suptitle.get_text()!r}")
 
     # 5. A message the script has never heard of, added to a copy of the DBC.
     extra_dbc = os.path.join(work, "extra.dbc")

@@ -119,6 +119,46 @@ TEST(FrameLog, LoggingBusStampsEachFrameWithItsOwnTime) {
   std::remove(path.c_str());
 }
 
+TEST(FrameLog, ReorderWindowWritesTheLogInTimeOrder) {
+  // auv-fw's case: a frame received during the step (kernel time t) is handed over after the
+  // frames the step then sent (t + 1 ms). With a window the file is in time order; a record later
+  // than the window is still written, and counted out of order.
+  const std::string path = ::testing::TempDir() + "frame_log_reorder.log";
+  CandumpWriter w;
+  std::string error;
+  ASSERT_TRUE(w.open(path, error)) << error;
+  FrameLog log(w, "can0");
+  log.set_reorder_window_ns(100'000'000);
+  constexpr std::int64_t kMs = 1'000'000;
+  constexpr std::int64_t kT0 = 1'000'000'000'000'000'000LL;
+  const auto push = [&](std::int64_t t_ms, std::uint32_t id) {
+    ASSERT_TRUE(log.push(FrameLogRecord{kT0 + t_ms * kMs, make(id, {}), FrameDirection::kSent}));
+  };
+  for (int step = 0; step < 10; ++step) {
+    push(50 * step + 1, 0x100);  // sent by step k
+    push(50 * step, 0x200);      // received at step k's start, handed over after
+    (void)log.drain();
+  }
+  EXPECT_LT(read_lines(path).size(), 20U);  // the newest 100 ms are still held
+  push(0, 0x300);                           // far too late: written out of order
+  log.finish();
+  const std::vector<std::string> lines = read_lines(path);
+  ASSERT_EQ(lines.size(), 21U);
+  std::int64_t previous = 0;
+  int backwards = 0;
+  for (const std::string& line : lines) {
+    CandumpRecord r;
+    ASSERT_TRUE(parse_candump_line(line, r, error)) << error;
+    backwards += r.wall_time_ns < previous ? 1 : 0;
+    previous = r.wall_time_ns;
+  }
+  EXPECT_EQ(backwards, 1);  // only the late record
+  EXPECT_EQ(log.late_records(), 1U);
+  EXPECT_EQ(lines[0], "(1000000000.000000) can0 200#");
+  EXPECT_EQ(lines[1], "(1000000000.001000) can0 100#");
+  std::remove(path.c_str());
+}
+
 TEST(FrameLog, FullRingDropsAndCountsWithoutHoldingFramesBack) {
   // The loop never waits for the logger: past the ring's capacity records are dropped and
   // counted, the frames themselves still cross the bus, and the ones kept are written in order.

@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -185,6 +186,15 @@ class FrameLog {
   /// was written. Returns the records taken from the ring. Allocation-free once the writer's
   /// buffer exists.
   std::size_t drain(bool flush = true);
+  /// Start-up only (allocates the hold buffer). With a window > 0, drain() holds each record
+  /// until one `window_ns` newer has arrived and writes the held ones in time order, so the log
+  /// is in time order (auv-fw: 100 ms, two periods); call finish() at the end. 0 (default):
+  /// records are written in push order at once.
+  void set_reorder_window_ns(std::int64_t window_ns);
+  /// Writes every record still held or waiting, in time order, and flushes (after the last push).
+  void finish();
+  /// Records that came later than the window (written before an earlier one: out of order).
+  std::uint64_t late_records() const { return late_records_; }
 
   /// Pushes refused because the ring was full (frames missing from the log).
   std::uint64_t dropped() const noexcept { return ring_.dropped(); }
@@ -195,10 +205,17 @@ class FrameLog {
   const std::string& interface() const { return interface_; }
 
  private:
+  void write_held(std::size_t count);
   SpscRing<FrameLogRecord, kFrameLogCapacity> ring_;
   CandumpWriter& writer_;
   std::string interface_;
   std::atomic<std::uint64_t> drained_{0};
+  // Consumer side only (drain, finish).
+  std::int64_t reorder_window_ns_ = 0;
+  std::vector<FrameLogRecord> held_;
+  std::int64_t newest_ns_ = std::numeric_limits<std::int64_t>::min();
+  std::int64_t last_written_ns_ = std::numeric_limits<std::int64_t>::min();
+  std::uint64_t late_records_ = 0;
 };
 
 /// How LoggingCanBus stamps the frames it sends.
