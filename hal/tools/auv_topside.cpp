@@ -75,7 +75,7 @@ int main(int argc, char** argv) try {
   app.add_option("-i,--interface", interface, "SocketCAN interface")->capture_default_str();
   app.add_option("-t,--timeout-s", opt.timeout_s,
                  "how long a command waits for auv-fw's CommandReply (after the console's "
-                 "listen: 0.3 s, arm 1.5 s)")
+                 "listen: 0.3 s, arm up to 2 s)")
       ->check(CLI::Range(0.01, 3600.0))
       ->capture_default_str();
   app.add_flag("--json", json, "machine-readable output: one JSON object per line");

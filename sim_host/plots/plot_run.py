@@ -28,6 +28,9 @@ LABELS = {"full_model": "full model (oracle, eq 31)", "nominal_gsta": "nominal G
           "gsta_tde": "GSTA + TDE (eq 46)", "pid": "PID baseline"}
 AXES = ["x", "y", "z", "yaw"]
 BODY = ["u", "v", "w", "r"]
+# timeseries.csv column suffixes (each name ends in its unit: sim_host/src/output.cpp)
+POSE_COLS = ["x_m", "y_m", "z_m", "yaw_rad"]
+FORCE_COLS = ["u_n", "v_n", "w_n", "r_nm"]
 ERR_UNITS = ["m", "m", "m", "rad"]
 FORCE_UNITS = ["N", "N", "N", "N m"]
 
@@ -73,12 +76,13 @@ def save(fig, path):
 def plot_path(cols, metrics, out):
     fig = plt.figure(figsize=(6.4, 5.6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(cols["ref_x"], cols["ref_y"], cols["ref_z"], color="black", lw=1.5, label="reference")
+    ax.plot(cols["ref_x_m"], cols["ref_y_m"], cols["ref_z_m"], color="black", lw=1.5,
+            label="reference")
     for m in metrics["controllers"]:
         n = m["name"]
         if m["diverged"]:
             continue
-        ax.plot(cols[f"{n}_x"], cols[f"{n}_y"], cols[f"{n}_z"], color=COLORS.get(n), lw=1.0,
+        ax.plot(cols[f"{n}_x_m"], cols[f"{n}_y_m"], cols[f"{n}_z_m"], color=COLORS.get(n), lw=1.0,
                 label=label(m))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -96,7 +100,7 @@ def plot_per_axis(cols, metrics, out, kind):
         series = []
         for m in metrics["controllers"]:
             n = m["name"]
-            key = f"{n}_e_{AXES[i]}" if kind == "error" else f"{n}_f_{BODY[i]}"
+            key = f"{n}_e_{POSE_COLS[i]}" if kind == "error" else f"{n}_f_{FORCE_COLS[i]}"
             y = cols[key]
             ax.plot(t, y, color=COLORS.get(n), lw=0.8, label=label(m))
             if not m["diverged"]:

@@ -15,6 +15,11 @@ using control::Vec4;
 
 constexpr const char* kAxis[4] = {"x", "y", "z", "yaw"};
 constexpr const char* kBodyAxis[4] = {"u", "v", "w", "r"};
+// timeseries.csv column suffixes: axis and unit.
+constexpr const char* kPoseUnits[4] = {"x_m", "y_m", "z_m", "yaw_rad"};
+constexpr const char* kBodyVelUnits[4] = {"u_m_s", "v_m_s", "w_m_s", "r_rad_s"};
+constexpr const char* kSigmaUnits[4] = {"x_m_s", "y_m_s", "z_m_s", "yaw_rad_s"};
+constexpr const char* kForceUnits[4] = {"u_n", "v_n", "w_n", "r_nm"};
 constexpr const char* kErrUnit[4] = {"m", "m", "m", "rad"};
 constexpr const char* kForceUnit[4] = {"N", "N", "N", "N m"};
 
@@ -112,28 +117,29 @@ std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& 
     return open_error(path);
   }
   std::FILE* out = f.get();
+  // Every column name ends in its unit (docs/simulator.md, "Outputs").
   std::fputs("t_s", out);
-  for (const char* a : kAxis) {
+  for (const char* a : kPoseUnits) {
     std::fprintf(out, ",ref_%s", a);
   }
   for (const ControllerRun& cr : run.runs) {
     const std::string n = name_of(cr.kind);
-    for (const char* a : kAxis) {
+    for (const char* a : kPoseUnits) {
       std::fprintf(out, ",%s_%s", n.c_str(), a);
     }
-    for (const char* a : kBodyAxis) {
+    for (const char* a : kBodyVelUnits) {
       std::fprintf(out, ",%s_%s", n.c_str(), a);
     }
-    for (const char* a : kAxis) {
+    for (const char* a : kPoseUnits) {
       std::fprintf(out, ",%s_e_%s", n.c_str(), a);
     }
-    for (const char* a : kAxis) {
+    for (const char* a : kSigmaUnits) {
       std::fprintf(out, ",%s_sigma_%s", n.c_str(), a);
     }
-    for (const char* a : kBodyAxis) {
+    for (const char* a : kForceUnits) {
       std::fprintf(out, ",%s_f_%s", n.c_str(), a);
     }
-    for (const char* a : kBodyAxis) {
+    for (const char* a : kForceUnits) {
       std::fprintf(out, ",%s_tde_%s", n.c_str(), a);
     }
   }

@@ -206,10 +206,21 @@ class Bench {
     background_.push_back(std::make_unique<Console>(bg, ConsoleOptions{}));
     return *background_.back();
   }
+  /// Another console on its own node whose heartbeat comes every `period_ms` (a late one).
+  void late_topside(int period_ms) {
+    late_node_ = bus_.attach();
+    late_period_ms_ = period_ms;
+  }
   void advance(int ms) {
     for (int i = 0; i < std::max(ms, 1); ++i) {
       now_ += kMs;
       bus_.set_time_ns(now_);
+      if (late_node_ != nullptr && now_ % (late_period_ms_ * kMs) == 0) {
+        Heartbeat hb;
+        hb.node_id = static_cast<std::uint8_t>(NodeId::kTopside);
+        hb.state = NodeState::kOperational;
+        ASSERT_EQ(late_node_->send(late_tx_.encode(hb).frame), SendResult::kSent);
+      }
       fw_.tick(now_);
       for (auto& c : background_) {
         (void)c->pump(0);
@@ -237,6 +248,9 @@ class Bench {
   ScriptedFirmware fw_;
   std::int64_t now_ = 0;
   std::vector<std::unique_ptr<Console>> background_;
+  VirtualBusNode* late_node_ = nullptr;
+  int late_period_ms_ = 1000;
+  TxCounters late_tx_;
 };
 
 CommandRequest req(CommandName n, ControllerId controller = 0) {
@@ -297,6 +311,22 @@ TEST(TopsideConsole, CommandConsoleLeavesTheWatchConsolesHeartbeatAlone) {
   b.advance(2000);
   EXPECT_GT(watch.heartbeats_sent(), before);
   EXPECT_TRUE(watch.sending_heartbeat());
+  EXPECT_EQ(b.fw().rejected_total(), 0U);
+}
+
+// A console that is only late (heartbeats 1.8 s apart, as a loaded guest delivers them) is not
+// joined by a second sender: a console running 6 s beside it sends no heartbeat, and the
+// firmware refuses nothing (a second sender would repeat the late console's next counter).
+TEST(TopsideConsole, LateWatchConsoleIsNotJoinedByASecondHeartbeat) {
+  Bench b;
+  b.late_topside(1800);
+  b.advance(4000);
+  Console c(b.io(), ConsoleOptions{});
+  while (b.now() < c.start_ns() + 6000 * kMs) {
+    ASSERT_TRUE(c.pump(20));
+  }
+  EXPECT_EQ(c.heartbeats_sent(), 0U);
+  EXPECT_TRUE(c.foreign_heartbeat());
   EXPECT_EQ(b.fw().rejected_total(), 0U);
 }
 

@@ -151,9 +151,12 @@ TEST(AuvSimCli, RunWritesResultsFolderForSelectedControllers) {
   EXPECT_FALSE(fs::exists(out / "errors.png"));
   const std::string csv = slurp(out / "timeseries.csv");
   const std::string header = csv.substr(0, csv.find('\n'));
-  EXPECT_NE(header.find("gsta_tde_e_x"), std::string::npos);
-  EXPECT_NE(header.find("pid_f_r"), std::string::npos);
-  EXPECT_NE(header.find("gsta_tde_tde_u"), std::string::npos);
+  // Every column name ends in its unit.
+  EXPECT_EQ(header.rfind("t_s,ref_x_m,ref_y_m,ref_z_m,ref_yaw_rad,gsta_tde_x_m,", 0), 0U) << header;
+  EXPECT_NE(header.find(",gsta_tde_e_x_m,"), std::string::npos);
+  EXPECT_NE(header.find(",gsta_tde_sigma_yaw_rad_s,"), std::string::npos);
+  EXPECT_NE(header.find(",pid_f_r_nm,"), std::string::npos);
+  EXPECT_NE(header.find(",gsta_tde_tde_u_n,"), std::string::npos);
   EXPECT_EQ(header.find("nominal_gsta"), std::string::npos);
   std::size_t lines = 0;
   for (const char c : csv) {

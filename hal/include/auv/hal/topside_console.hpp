@@ -6,7 +6,8 @@
 //
 // Contracts (docs/hal.md, "auv-topside"):
 //   - Listen first. A console sends no frame before it has listened: no Command during the first
-//     kCommandListen_ns, no topside heartbeat during the first kHeartbeatListen_ns. The firmware
+//     kCommandListen_ns (0.3 s), no topside heartbeat during the first kHeartbeatListen_ns (2 s).
+//     The firmware
 //     starts a new sequence on a topside ID after a silence (hal/link_receiver.hpp,
 //     topside_session_gap_ns: 250 ms on Command, 1.2 s on the heartbeat), so a console that
 //     listened longer than that is never refused for its counter; one that heard another
@@ -42,11 +43,15 @@ namespace auv::hal::topside {
 
 /// The topside heartbeat period (the protocol's cycle time for 0x702).
 inline constexpr std::int64_t kHeartbeatPeriod_ns = 1000 * kNsPerMs;
-/// Another topside's heartbeat heard within this long keeps ours silent (1.5 periods).
-inline constexpr std::int64_t kForeignHeartbeatHold_ns = 1500 * kNsPerMs;
-/// Listening before the first heartbeat: longer than the firmware's session gap on 0x702 (1.2 s)
-/// and than one heartbeat period, so a running console is heard before we would interleave.
-inline constexpr std::int64_t kHeartbeatListen_ns = kForeignHeartbeatHold_ns;
+/// Another topside's heartbeat heard within this long keeps ours silent: 2.2 periods, so a
+/// console that is only late (a loaded, emulated host: a second sender joined a late `watch` in
+/// the vcan guest with the former 1.5 s and repeated its counter) is not joined by a second
+/// sender, and still under the shipped topside_timeout_ms (2.5 s), so a console that takes over
+/// from a closed `watch` does it before the firmware's heartbeat failsafe.
+inline constexpr std::int64_t kForeignHeartbeatHold_ns = 2200 * kNsPerMs;
+/// Listening before the first heartbeat: two periods, longer than the firmware's session gap on
+/// 0x702 (1.2 s), so a running console (even a late one) is heard before we would interleave.
+inline constexpr std::int64_t kHeartbeatListen_ns = 2000 * kNsPerMs;
 /// Listening before the first Command: longer than the firmware's session gap on 0x020 (250 ms).
 inline constexpr std::int64_t kCommandListen_ns = 300 * kNsPerMs;
 /// ControllerStatus frames after a send without a CommandReply before the one resend.
