@@ -73,7 +73,7 @@ class Decoder {
   void frame(std::int64_t wall_time_ns, const std::string& interface, const CanFrame& f) {
     ++frames_;
     LinkReceiver& rx = receivers_.try_emplace(interface, cfg_).first->second;
-    const AnyDecoded d = rx.accept(f);
+    const AnyDecoded d = rx.accept(f, wall_time_ns);
     const ValuesDecoded v = decode_values(f);
     const std::string name = d.spec != nullptr ? std::string(d.spec->name) : std::string("?");
     if (d.ok()) {
@@ -215,7 +215,7 @@ class FrameCsv {
   }
   void frame(std::int64_t wall_time_ns, const std::string& interface, const CanFrame& f) {
     LinkReceiver& rx = receivers_.try_emplace(interface, cfg_).first->second;
-    const AnyDecoded d = rx.accept(f);
+    const AnyDecoded d = rx.accept(f, wall_time_ns);
     const ValuesDecoded v = decode_values(f);
     char id[16];
     std::snprintf(id, sizeof(id), "%03X", static_cast<unsigned>(f.id));
@@ -273,7 +273,7 @@ class SignalTable {
       emit();
     }
     LinkReceiver& rx = receivers_.try_emplace(interface, cfg_).first->second;
-    const AnyDecoded d = rx.accept(f);
+    const AnyDecoded d = rx.accept(f, wall_time_ns);
     if (!d.ok()) {
       ++rejected_;
       return;
@@ -358,7 +358,9 @@ int main(int argc, char** argv) try {
     return kExitBadInput;
   }
 
-  const LinkReceiverConfig rx_cfg{static_cast<std::uint8_t>(max_delta), !no_counter_check};
+  // The firmware's rules, the topside session start included (a new console's first frame after a
+  // silence starts a new sequence: docs/protocol.md, "End-to-end protection").
+  const LinkReceiverConfig rx_cfg{static_cast<std::uint8_t>(max_delta), !no_counter_check, true};
   Decoder decoder(
       opt.summary_only || csv || signals ? Options{true, false, opt.fail_on_reject} : opt, rx_cfg);
   std::optional<FrameCsv> frame_csv;

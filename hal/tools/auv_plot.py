@@ -124,6 +124,11 @@ def raw_limits(sig):
 # The event-driven Command link refuses only a repeated counter (hal/link_receiver.hpp,
 # counter_rule; docs/protocol.md, "End-to-end protection").
 DUPLICATE_ONLY = {"Command"}
+# The topside session start (hal/link_receiver.hpp, topside_session_gap_ns): a topside frame
+# after this much silence on its ID starts a new sequence (a new console process).
+TOPSIDE_SENDER = "Topside"
+COMMAND_SESSION_GAP_S = 0.25
+PERIODIC_SESSION_GAP_CYCLES = 1.2
 
 
 class FrameDecoder:
@@ -139,6 +144,7 @@ class FrameDecoder:
         self.max_delta = max_counter_delta
         self.check_counters = check_counters
         self.last_counter = {}
+        self.last_topside_time = {}
         self.rejected = {}
         self.accepted = 0
 
@@ -171,6 +177,14 @@ class FrameDecoder:
             key = (msg.channel, msg.arbitration_id)
             counter = int(decoded["counter"].raw_value)
             last = self.last_counter.get(key)
+            if TOPSIDE_SENDER in getattr(frame, "transmitters", []):
+                cycle_ms = float(frame.attributes.get("GenMsgCycleTime", 0) or 0)
+                gap_s = (PERIODIC_SESSION_GAP_CYCLES * cycle_ms * 1e-3 if cycle_ms > 0
+                         else COMMAND_SESSION_GAP_S)
+                previous = self.last_topside_time.get(key)
+                self.last_topside_time[key] = msg.timestamp
+                if previous is not None and msg.timestamp - previous > gap_s:
+                    last = None  # a new console session
             self.last_counter[key] = counter
             if last is not None:
                 delta = (counter - last) % 16

@@ -156,7 +156,12 @@ for run in fw1 fw2; do
   bad="$(grep -E '^rx_rejected_[a-z_]+: [1-9]' "$work/$run.out" | tr '\n' ' ')"
   if grep -q '^rx_rejected_' "$work/$run.out" && [ -z "$bad" ]; then
     pass "$run summary: every rx_rejected_* 0"
-  else fail "$run summary: $bad"; grep '^rx_rejected_' "$work/$run.out"; fi
+  else
+    fail "$run summary: $bad"
+    # Which frames: the decode of the firmware's log, refused frames with the lines around them.
+    "$decode" --max-counter-delta 8 "$work/$run.log" | grep -n -B4 -A2 REJECTED | head -n 60
+    grep -n 'refused since' "$work/$run.out" | head -n 5
+  fi
 done
 
 # Mode changes are log lines (auv-fw's stderr): armed, tracking, hold, disarmed.
