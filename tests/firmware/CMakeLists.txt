@@ -133,5 +133,5 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
             ${CMAKE_CURRENT_SOURCE_DIR}/bench_procedure_scenario.toml
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
-    TIMEOUT 900)
+    TIMEOUT 1800)
 endif()

@@ -422,7 +422,10 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
           ++arm_refusals_ < kArmAttempts) {
         in_flight_ = InFlight{true, proto::CommandCode::kArm, 0, t_ns, 1};
       }
-      if (cr->command == proto::CommandCode::kArm &&
+      // Only a challenge to this node's own scripted arm request is confirmed: with the scripted
+      // topside off (a bench commanded by auv-topside) the operator's console confirms its own,
+      // and a second confirm would be refused as a repeated Command counter (issue 19).
+      if (armed_sent_ && cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {
         confirm_due_ = true;
         challenge_nonce_ = cr->nonce;
