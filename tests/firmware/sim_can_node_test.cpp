@@ -99,6 +99,21 @@ TEST(SimCanNode, EscZeroesStaleSetpoints) {
   EXPECT_GT(b.sim->counters().esc_timeouts, 0U);
 }
 
+// With the scripted topside off (a bench commanded by auv-topside) the node never answers the
+// operator's challenge: no Command frame at all, so nothing collides with the console's confirm.
+TEST(SimCanNode, ScriptedTopsideOffConfirmsNoChallenge) {
+  NodeBench b;  // arm_at_s = -1
+  proto::CommandReply challenge;
+  challenge.command = proto::CommandCode::kArm;
+  challenge.outcome = proto::CommandOutcome::kChallenge;
+  challenge.nonce = 0x123456;
+  challenge.validity_ms = 1000;
+  b.fw_port->send(b.tx.encode(challenge).frame);
+  const std::map<std::uint32_t, int> seen = b.run(0, 1000);
+  EXPECT_EQ(seen.count(0x020), 0U);
+  EXPECT_EQ(b.sim->counters().arm_confirms_sent, 0U);
+}
+
 // Disarmed setpoints give zero thrust whatever their values.
 TEST(SimCanNode, DisarmedSetpointsGiveZeroThrust) {
   NodeBench b;
