@@ -29,6 +29,7 @@ enum class LoopEventKind : std::uint8_t {
   /// else the step test; value: its drift statistic) or reset itself on a numeric fault
   /// (nav_aid = kNavFaultNumeric).
   kNavFault = 8,
+  kTracking = 9,  ///< armed: tracking started (`tracking` true) or back to holding the pose
 };
 
 /// What kLinkFault reports (FirmwareLoop's time rules and bus checks, firmware_loop.hpp).
@@ -91,6 +92,7 @@ struct LoopEvent {
   Mode to = Mode::kDisarmed;
   std::uint8_t causes = 0;          ///< failsafe causes (kCause* bits)
   std::uint8_t failed_sensors = 0;  ///< Health::failed_required_mask
+  bool tracking = false;            ///< kTracking: true = tracking started, false = hold
   StopReason stop = StopReason::kSignal;
   UncertaintyPolicy policy = UncertaintyPolicy::kNone;    ///< kUncertainty
   double value = 0.0;                                     ///< kUncertainty: the 1-sigma, m
@@ -106,8 +108,8 @@ struct LoopEvent {
   double lag_lead_gain = 0.0;
   LinkFault link{};           ///< kLinkFault
   std::uint8_t thruster = 0;  ///< kThrusterFailed
-  std::uint8_t nav_aid = 0;  ///< kNavFault: NavAid, or kNavFaultNumeric
-  bool nav_drift = false;    ///< kNavFault: marked by the drift test (else the step test)
+  std::uint8_t nav_aid = 0;   ///< kNavFault: NavAid, or kNavFaultNumeric
+  bool nav_drift = false;     ///< kNavFault: marked by the drift test (else the step test)
 };
 
 /// Events waiting for the logger; a full ring drops the newest (counted by the ring).

@@ -264,7 +264,7 @@ class VehicleCore {
   ForceSource choose_force(TimeNs now_ns, bool time_hold);
   control::Vec4 hold_depth_force() const;
   void publish(TimeNs now_ns, const CoreInputs& in);
-  void report_events(TimeNs now_ns, Mode mode, const CoreInputs& in);
+  void report_events(TimeNs now_ns, Mode mode, bool tracking, const CoreInputs& in);
   std::array<std::uint64_t, kRejectCountKinds> reject_totals(const CoreInputs& in) const;
   void push_event(const LoopEvent& e) { (void)events_.try_push(e); }
 
@@ -297,6 +297,7 @@ class VehicleCore {
   Eigen::Vector3d trajectory_anchor_m_ = Eigen::Vector3d::Zero();
   double failsafe_depth_m_ = 0.0;
   Mode previous_mode_ = Mode::kDisarmed;
+  bool previous_tracking_ = false;  ///< ControllerStatus tracking (armed) at the previous step
   std::uint8_t previous_failed_mask_ = 0;
   /// The filter's fault counters at the previous step (kNavFault events on a change).
   std::uint64_t nav_numeric_resets_seen_ = 0;
