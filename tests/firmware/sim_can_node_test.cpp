@@ -456,8 +456,8 @@ TEST(SimCanNodeConfig, TimeSectionIsChecked) {
 // stamped on reception by auv-fw with its validity-to-frame latency (the simulated DVL stamps
 // the middle of its 100 ms ping and sends 60 ms after its end: 47.5 + 60 ms), is estimated and
 // tracked as well as the default run's DVL; the in-process bus stamps each frame at its release
-// time, as a real bus would. With the latency wrong by the 47.5 ms (60 ms configured) the
-// velocity estimate is an order of magnitude worse: the time base matters.
+// time, as a real bus would. With the latency wrong by the 47.5 ms (60 ms configured) the DVL is
+// inconsistent with the acceleration: the time base matters, and the filter says so.
 TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
   const auv::sim::ScenarioLoad sl = auv::sim::load_scenario_file(AUV_TEST_SCENARIO, {});
   ASSERT_TRUE(sl.config) << sl.error;
@@ -486,7 +486,10 @@ TEST(SimCanNodeTimeSync, ReceiveStampingRescuesAFreeRunningDvlEndToEnd) {
   fw.time.stamp[0].receive_latency_ms = node.dvl.latency_ms;
   const auto late = auv::sitl::run_one_process(*sl.config, node, fw, options);
   ASSERT_TRUE(late.ok) << late.error;
-  EXPECT_GT(late.estimation.velocity_rms_m_s, 10.0 * reference.estimation.velocity_rms_m_s);
+  // Stamped with the wrong latency, the DVL disagrees with the integrated acceleration: the
+  // filter's consistency test marks it (it used to be fused, the velocity error 10 times the
+  // reference's, while the firmware kept tracking) and the firmware fails safe.
+  EXPECT_EQ(late.steps.back().firmware_mode, 4U);  // failsafe
 }
 
 // Command authority end to end (one process, lock-step): the simulator's scripted topside

@@ -185,10 +185,11 @@ bool SimCanNode::sample_due(std::size_t sensor, TimeNs t_ns) {
 
 Eigen::Vector3d SimCanNode::free_acceleration() const {
   // R^T d2p/dt2 = (du - r v, dv + r u, dw), from the plant's dynamics at the current state with
-  // the force of the latest tick.
+  // the force of the latest tick (the free surface's heave force included: the AHRS feels it).
   const PlantState& x = plant_.state();
   const Vec4 rho = disturbance_force(scenario_.disturbance, ns_to_s(t_ns_));
-  const PlantDerivative d = plant_derivative(scenario_.plant, x, last_force_, rho);
+  const PlantDerivative d =
+      plant_derivative(scenario_.plant, scenario_.surface, x, last_force_, rho);
   const double r = x.body_vel(3);
   return {d.body_acc(0) - r * x.body_vel(1), d.body_acc(1) + r * x.body_vel(0), d.body_acc(2)};
 }
@@ -431,13 +432,12 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
           ++arm_refusals_ < kArmAttempts) {
         in_flight_ = InFlight{true, proto::CommandCode::kArm, 0, t_ns, 1};
       }
-      // Only a challenge to this node's own scripted arm request is confirmed: with the scripted
-      // topside off (a bench commanded by auv-topside) the operator's console confirms its own,
-      // and a second confirm would be refused as a repeated Command counter (issue 19).
-      if (armed_sent_ && cr->command == proto::CommandCode::kArm &&
+      // Only a challenge to this node's own scripted arm request is confirmed: one this topside
+      // did not send (another console's, or a stray frame's; with the scripted topside off, the
+      // operator's console confirms its own) is counted and never confirmed, else the second
+      // confirm would be refused as a repeated Command counter (issue 19).
+      if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {
-        // A challenge answers an arm request; one this topside did not send (another console's,
-        // or a stray frame's) is never confirmed.
         if (arm_requested_) {
           arm_requested_ = false;
           confirm_due_ = true;
