@@ -10,6 +10,7 @@ add_library(auv_firmware STATIC
   src/sensor_frontend.cpp
   src/mode_manager.cpp
   src/command_authority.cpp
+  src/command_queue.cpp
   src/config.cpp
   src/vehicle_core.cpp
   src/firmware_loop.cpp

@@ -93,10 +93,13 @@ AdmitResult CommandAuthority::admit(const proto::Command& cmd, TimeNs now_ns) {
     } else if (safe_command(cmd.command)) {
       ++counters_.safe_unauthenticated;  // the safe direction is honoured regardless
     } else if (!mac && confirm) {
-      challenge_open_ = false;  // a wrong confirm (wrong nonce or key) cancels the challenge
+      cancel_challenge();  // a wrong confirm (wrong nonce or key) cancels the challenge
       r.outcome = CommandOutcome::kWrongNonce;
       return r;
     } else {
+      if (confirm) {
+        cancel_challenge();  // single use: a stale confirm spends the challenge too
+      }
       r.outcome = mac ? CommandOutcome::kStaleFreshness : CommandOutcome::kBadMac;
       return r;
     }
@@ -107,7 +110,8 @@ AdmitResult CommandAuthority::admit(const proto::Command& cmd, TimeNs now_ns) {
       return r;
     case CommandCode::kArmConfirm:
       challenge_open_ = false;  // single use, whatever the outcome
-      if (now_ns > expires_ns_) {
+      // Expired, or issued "after" now: a time line that ran backwards is not the challenge's.
+      if (now_ns > expires_ns_ || now_ns < issued_ns_) {
         r.outcome = CommandOutcome::kExpired;
         return r;
       }
@@ -137,9 +141,17 @@ std::uint32_t CommandAuthority::open_challenge(TimeNs now_ns) {
   }
   challenge_open_ = true;
   nonce_ = rng_.next_nonce();
+  issued_ns_ = now_ns;
   expires_ns_ = now_ns + validity_ns_;
   ++counters_.challenges_issued;
   return nonce_;
+}
+
+void CommandAuthority::cancel_challenge() {
+  if (challenge_open_) {
+    challenge_open_ = false;
+    ++counters_.challenges_cancelled;
+  }
 }
 
 void CommandAuthority::record(proto::CommandOutcome outcome) {

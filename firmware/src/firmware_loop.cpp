@@ -88,6 +88,13 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       if (d.reason == proto::RejectReason::kRepeatedCounter &&
           d.spec->kind == proto::MessageKind::kCommand) {
         authority.count_duplicate();
+        // The safe direction never depends on the rolling counter (a forged frame can make the
+        // operator's next counter look repeated); the queue collapses a true repeat.
+        const auto safe = proto::decode<proto::Command>(rx.frame);
+        if (safe.ok() && safety_rank(safe.msg.command) > 0) {
+          ++link_.safe_counter_bypass;
+          queue_command(safe.msg);
+        }
       }
       continue;
     }
@@ -130,12 +137,9 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       continue;
     }
     if (const auto* cmd = std::get_if<proto::Command>(&d.msg)) {
-      // Commands have their own slots: a burst of sensor frames never drops an arm or a disarm.
-      if (commands_queued_ == commands_.size()) {
-        ++link_.queue_overflows;
-      } else {
-        commands_[commands_queued_++] = *cmd;
-      }
+      // Commands have their own slots: a burst of sensor frames never drops an arm or a disarm,
+      // and a burst of commands never drops a disarm or a hold (command_queue.hpp).
+      queue_command(*cmd);
       continue;
     }
     if (queued_ == queue_.size()) {
@@ -149,6 +153,12 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
         Queued{d.msg, stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns};
   }
   return result;
+}
+
+void FirmwareLoop::queue_command(const proto::Command& cmd) {
+  if (commands_.push(cmd) == QueuePush::kOverflow) {
+    ++link_.queue_overflows;
+  }
 }
 
 bool FirmwareLoop::accept_sync(TimeNs t_ns) {
@@ -268,11 +278,11 @@ void FirmwareLoop::step(TimeNs now_ns, std::uint32_t step_index) {
       (void)inputs_.push_sample(s);  // same capacity as queue_: never refused
     }
   }
-  for (std::size_t i = 0; i < commands_queued_; ++i) {
+  for (std::size_t i = 0; i < commands_.size(); ++i) {
     (void)inputs_.push_command(commands_[i]);  // same capacity as commands_
   }
   queued_ = 0;
-  commands_queued_ = 0;
+  commands_.clear();
   inputs_.link_rejects = link_rejects();
 
   const CoreOutputs& out = core_.step(inputs_, now_ns);

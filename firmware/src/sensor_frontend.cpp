@@ -81,7 +81,11 @@ SensorFrontEnd::SensorFrontEnd(const FrontEndConfig& cfg)
 
 void SensorFrontEnd::reset() {
   const FrontEndConfig cfg = cfg_;
+  const std::array<SensorCounters, kSensorCount> counters = counters_;
+  const SensorCounters motion = motion_counters_;
   *this = SensorFrontEnd(cfg);
+  counters_ = counters;  // running totals of the whole run, across time bases
+  motion_counters_ = motion;
 }
 
 bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_valid, bool in_envelope,

@@ -102,11 +102,17 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
   }
   std::fprintf(out, "\n");
   std::fprintf(out,
-               "command_handshake: challenges %" PRIu64 " superseded %" PRIu64
+               "command_handshake: challenges %" PRIu64 " superseded %" PRIu64 " cancelled %" PRIu64
                " duplicates %" PRIu64 " disarms %" PRIu64 " holds %" PRIu64
                " safe_unauthenticated %" PRIu64 " replies_suppressed %" PRIu64 "\n",
-               ac.challenges_issued, ac.challenges_superseded, ac.duplicates, ac.disarms_honoured,
-               ac.holds_honoured, ac.safe_unauthenticated, ac.replies_suppressed);
+               ac.challenges_issued, ac.challenges_superseded, ac.challenges_cancelled,
+               ac.duplicates, ac.disarms_honoured, ac.holds_honoured, ac.safe_unauthenticated,
+               ac.replies_suppressed);
+  const CommandQueueCounters& cq = loop.command_queue();
+  std::fprintf(out,
+               "command_queue: queued %" PRIu64 " collapsed %" PRIu64 " superseded %" PRIu64
+               " dropped %" PRIu64 " safe_counter_bypass %" PRIu64 "\n",
+               cq.queued, cq.collapsed, cq.superseded, cq.overflow, loop.safe_counter_bypass());
   std::fprintf(out,
                "sync_auth: authenticated %" PRIu64 " bad_mac %" PRIu64 " stale %" PRIu64
                " unauthenticated %" PRIu64 "\n",

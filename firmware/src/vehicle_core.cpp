@@ -342,6 +342,7 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
   if (admitted.action == Admission::kArmRequest) {
     const CommandResult res = modes_.request_arm();
     if (res != CommandResult::kAccepted) {
+      authority_.cancel_challenge();  // an earlier challenge does not outlive a refusal
       finish(refused_outcome(res));
       return;
     }
@@ -424,8 +425,11 @@ void VehicleCore::restart_time_base(TimeNs now_ns) {
   // negative or huge), heartbeats, the applied forces. The sensors are missing again, so an armed
   // vehicle enters the failsafe this step and cannot be re-armed until fresh samples of the new
   // time base are trusted.
+  const std::array<std::uint64_t, kRejectCountKinds> rejects_before = core_rejects();
   front_end_.reset();
   thruster_model_.reset();
+  carry_rejects(rejects_before);  // the refusal totals run on across time bases
+  authority_.cancel_challenge();  // a challenge's validity belongs to the old time line
   topside_seen_ = false;
   simulator_seen_ = false;
   start_ns_ = now_ns;
@@ -454,7 +458,23 @@ void VehicleCore::publish(TimeNs now_ns, const CoreInputs& in) {
 
 std::array<std::uint64_t, kRejectCountKinds> VehicleCore::reject_totals(
     const CoreInputs& in) const {
-  std::array<std::uint64_t, kRejectCountKinds> t = in.link_rejects;
+  std::array<std::uint64_t, kRejectCountKinds> t = core_rejects();
+  for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
+    t[i] += in.link_rejects[i] + carried_rejects_[i];
+  }
+  return t;
+}
+
+void VehicleCore::carry_rejects(const std::array<std::uint64_t, kRejectCountKinds>& before) {
+  // What the resets took away (the parts that restart their counters with the time base).
+  const std::array<std::uint64_t, kRejectCountKinds> after = core_rejects();
+  for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
+    carried_rejects_[i] += before[i] > after[i] ? before[i] - after[i] : 0;
+  }
+}
+
+std::array<std::uint64_t, kRejectCountKinds> VehicleCore::core_rejects() const {
+  std::array<std::uint64_t, kRejectCountKinds> t{};
   const auto at = [&](RejectCount c) -> std::uint64_t& { return t[static_cast<std::size_t>(c)]; };
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     const SensorCounters& c = front_end_.counters(static_cast<SensorId>(i));
@@ -536,7 +556,9 @@ void VehicleCore::report_events(TimeNs now_ns, Mode mode, const CoreInputs& in) 
   e.time_ns = t_ns;
   bool any = false;
   for (std::size_t i = 0; i < kRejectCountKinds; ++i) {
-    const std::uint64_t d = totals[i] - reported_rejects_[i];
+    // Never negative: a total that went down (it must not) re-bases without a bogus count.
+    const std::uint64_t d =
+        totals[i] >= reported_rejects_[i] ? totals[i] - reported_rejects_[i] : 0;
     e.counts[i] = static_cast<std::uint32_t>(std::min<std::uint64_t>(d, 0xFFFFFFFFU));
     any = any || d != 0;
   }

@@ -8,6 +8,8 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     fault_matrix_test.cpp
     firmware_loop_test.cpp
     command_authority_test.cpp
+    command_flood_test.cpp
+    link_check_rate_test.cpp
     nav_filter_test.cpp
     nav_horizon_test.cpp
     fusion_horizon_test.cpp

@@ -191,22 +191,30 @@ TEST(CommandAuthority, LegitimateCommandAfterAStrayFrameIsAccepted) {
   EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kSkippedCounter), 0U);
 }
 
-// A repeat of the last Command counter is a duplicate: refused and counted, nothing applied.
+// A repeat of the last Command counter is a duplicate: refused and counted, nothing applied
+// (a safe command is the exception: command_flood_test.cpp).
 TEST(CommandAuthority, DuplicateCounterIsRefused) {
   LoopBench b(default_config());
   warm_up(b);
   ASSERT_TRUE(b.arm());
   ASSERT_TRUE(b.healthy_step());
-  const auv::hal::CanFrame disarm =
-      proto::encode(proto::Command{CommandCode::kDisarm, 0, 0, 0, 0}, 9).frame;
-  b.send_raw(disarm);
+  const auv::hal::CanFrame start =
+      proto::encode(proto::Command{CommandCode::kStartTrajectory, 0, 0, 0, 0}, 9).frame;
+  const auv::hal::CanFrame hold =
+      proto::encode(proto::Command{CommandCode::kHold, 0, 0, 0, 0}, 10).frame;
+  b.send_raw(start);
   ASSERT_TRUE(b.healthy_step());
+  ASSERT_TRUE(b.loop().last().tracking);
+  b.send_raw(hold);
+  ASSERT_TRUE(b.healthy_step());
+  ASSERT_FALSE(b.loop().last().tracking);
   const std::uint64_t replies = b.reply_frames();
-  b.send_raw(disarm);
+  b.send_raw(start);  // counter 9 after 10: not a repeat, accepted
+  b.send_raw(start);  // repeat of 9
   ASSERT_TRUE(b.healthy_step());
-  EXPECT_EQ(b.reply_frames(), replies);  // no reply to a duplicate
+  EXPECT_EQ(b.reply_frames(), replies + 1);  // no reply to the duplicate
   EXPECT_EQ(b.loop().authority().counters().duplicates, 1U);
-  EXPECT_EQ(b.loop().authority().counters().disarms_honoured, 1U);
+  EXPECT_EQ(b.loop().safe_counter_bypass(), 0U);
 }
 
 // A Command flood gets at most kMaxRepliesPerStep replies per step (counted beyond).
@@ -215,7 +223,7 @@ TEST(CommandAuthority, RepliesAreBoundedPerStep) {
   warm_up(b);
   const std::uint64_t before = b.reply_frames();
   for (int i = 0; i < 10; ++i) {
-    b.send_command(CommandCode::kHold);
+    b.send_command(CommandCode::kStartTrajectory);  // not a safe command: none collapses
   }
   ASSERT_TRUE(b.healthy_step());
   EXPECT_EQ(b.reply_frames() - before, CommandAuthority::kMaxRepliesPerStep);

@@ -4,8 +4,9 @@
 //   - Arming is a two-frame handshake: Command arm (a request) is answered by a CommandReply with
 //     outcome "challenge", a fresh 24-bit nonce and its validity; only a Command arm_confirm that
 //     carries that nonce (plain mode) or a MAC over it (authenticated mode) within the validity
-//     arms. The nonce is single-use; a confirm with another nonce cancels the challenge; a confirm
-//     after the validity, or without an open challenge, is refused. Each case is counted.
+//     arms. The nonce is single-use: any confirm spends it, a refused one too (another nonce,
+//     stale freshness, after the validity); a refused arm request and a new time base close an
+//     open challenge; a confirm without an open challenge is refused. Each case is counted.
 //   - Disarm and hold are the safe direction: always honoured (also when their MAC or freshness
 //     fails in authenticated mode; counted as safe_unauthenticated). A disarm cancels an open
 //     challenge.
@@ -59,10 +60,13 @@ struct AuthorityCounters {
   std::uint64_t safe_unauthenticated = 0;  ///< disarm/hold honoured despite a bad MAC/freshness
   std::uint64_t challenges_issued = 0;
   std::uint64_t challenges_superseded = 0;  ///< an open challenge replaced by a new arm request
-  std::uint64_t replies_suppressed = 0;     ///< CommandReply frames over the per-step limit
-  std::uint64_t sync_authenticated = 0;     ///< Syncs released by a valid SyncAuth
-  std::uint64_t sync_bad_mac = 0;           ///< SyncAuth not matching the Sync before it
-  std::uint64_t sync_stale = 0;             ///< authenticated Sync whose sim_time did not increase
+  /// Open challenges closed without arming: a refused confirm (wrong nonce, stale freshness),
+  /// a refused arm request, a new time base.
+  std::uint64_t challenges_cancelled = 0;
+  std::uint64_t replies_suppressed = 0;  ///< CommandReply frames over the per-step limit
+  std::uint64_t sync_authenticated = 0;  ///< Syncs released by a valid SyncAuth
+  std::uint64_t sync_bad_mac = 0;        ///< SyncAuth not matching the Sync before it
+  std::uint64_t sync_stale = 0;          ///< authenticated Sync whose sim_time did not increase
   std::uint64_t sync_unauthenticated =
       0;  ///< Sync not followed by its SyncAuth (or SyncAuth alone)
 };
@@ -92,6 +96,9 @@ class CommandAuthority {
   /// Opens a new challenge (replacing an open one) and returns its nonce.
   std::uint32_t open_challenge(TimeNs now_ns);
   bool challenge_open() const { return challenge_open_; }
+  /// Closes an open challenge (counted in challenges_cancelled): a refused arm request, a new
+  /// time base (a challenge's validity is a span of the time line it was issued on).
+  void cancel_challenge();
   std::uint16_t validity_ms() const;
 
   /// Accounting of one processed Command (every Command the loop answered).
@@ -125,6 +132,7 @@ class CommandAuthority {
 
   bool challenge_open_ = false;
   std::uint32_t nonce_ = 0;
+  TimeNs issued_ns_ = 0;
   TimeNs expires_ns_ = 0;
 
   bool freshness_seen_ = false;

@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "auv/firmware/command_queue.hpp"
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/time_base.hpp"
 #include "auv/firmware/vehicle_core.hpp"
@@ -41,8 +42,6 @@ namespace auv::firmware {
 /// Decoded sensor and heartbeat messages held between poll() and step(); more in one period are
 /// dropped and counted (the core's capacity, kMaxCoreSamples).
 inline constexpr std::size_t kMaxQueuedMessages = kMaxCoreSamples;
-/// Commands held between poll() and step(), in slots of their own.
-inline constexpr std::size_t kMaxQueuedCommands = kMaxCoreCommands;
 /// Frames read by one poll() at most, so a flood cannot starve the step (the rest stay queued
 /// in the bus and are read next period).
 inline constexpr std::size_t kMaxFramesPerPoll = 256;
@@ -144,6 +143,12 @@ class FirmwareLoop {
   const CommandAuthority& authority() const { return core_.authority(); }
   const SensorFrontEnd& front_end() const { return core_.front_end(); }
   const TimeBase& time_base() const { return time_base_; }
+  /// The Command queue's accounting (collapsed, superseded, dropped commands).
+  const CommandQueueCounters& command_queue() const { return commands_.counters(); }
+  /// Safe commands (disarm, hold) taken although the Command link's counter rule refused their
+  /// frame as a repeat: a forged frame on the Command ID can make the operator's next counter
+  /// look repeated, and the safe direction must not depend on it.
+  std::uint64_t safe_counter_bypass() const { return link_.safe_counter_bypass; }
   const hal::proto::LinkReceiver& receiver() const { return receiver_; }
   const ThrustAllocator& allocator() const { return core_.allocator(); }
   const ThrusterModel& thruster_model() const { return core_.thruster_model(); }
@@ -169,8 +174,11 @@ class FirmwareLoop {
     std::uint64_t encode_clamped = 0;
     std::uint64_t sync_rejected = 0;
     std::uint64_t sync_reanchors = 0;
+    std::uint64_t safe_counter_bypass = 0;
   };
 
+  /// One Command into the step's queue (an overflow counts in queue_overflows).
+  void queue_command(const hal::proto::Command& cmd);
   /// The Sync time rules; counts what it refuses.
   bool accept_sync(TimeNs t_ns);
   /// One queued message as a core sample (stamped at now_ns); false when the core has no use
@@ -196,8 +204,8 @@ class FirmwareLoop {
 
   std::array<Queued, kMaxQueuedMessages> queue_{};
   std::size_t queued_ = 0;
-  std::array<hal::proto::Command, kMaxQueuedCommands> commands_;  ///< members' defaults (kHold)
-  std::size_t commands_queued_ = 0;
+  /// The step's Commands, safe commands first (command_queue.hpp).
+  CommandQueue commands_;
   // Value-initialized; the Commands inside take their CommandCode member default (kHold), not 0,
   // which clang-tidy 22's check does not see (a false positive):
   CoreInputs inputs_{};  // NOLINT(bugprone-invalid-enum-default-initialization)

@@ -216,7 +216,7 @@ class SensorFrontEnd {
   const SensorCounters& counters(SensorId id) const {
     return counters_[static_cast<std::size_t>(id)];
   }
-  /// Forgets every sample and counter (start-up).
+  /// Forgets every sample (a new time base); the sensor counters run on (the filter's restart).
   void reset();
 
  private:

@@ -243,6 +243,11 @@ class VehicleCore {
   void publish(TimeNs now_ns, const CoreInputs& in);
   void report_events(TimeNs now_ns, Mode mode, const CoreInputs& in);
   std::array<std::uint64_t, kRejectCountKinds> reject_totals(const CoreInputs& in) const;
+  /// The core's own refusal counters as RejectCount totals (some restart with a time base).
+  std::array<std::uint64_t, kRejectCountKinds> core_rejects() const;
+  /// After a time base's resets: keeps what they took from core_rejects() (`before`) in
+  /// carried_rejects_, so reject_totals() never goes down.
+  void carry_rejects(const std::array<std::uint64_t, kRejectCountKinds>& before);
   void push_event(const LoopEvent& e) { (void)events_.try_push(e); }
 
   FirmwareConfig cfg_;
@@ -277,6 +282,8 @@ class VehicleCore {
 
   LoopEventRing events_{};
   std::array<std::uint64_t, kRejectCountKinds> reported_rejects_{};
+  /// Refusals counted in earlier time bases by counters the restart reset (carry_rejects()).
+  std::array<std::uint64_t, kRejectCountKinds> carried_rejects_{};
   TimeNs last_reject_report_ns_ = 0;
   bool reject_reported_ = false;
   std::array<std::uint8_t, kLagGroupCount> reported_lag_source_{};  ///< kThrusterLag events
