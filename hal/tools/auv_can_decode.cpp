@@ -15,8 +15,11 @@
 // id, message, counter, verdict ("ok" or the rejection reason), then the signals; a row fills only
 // its own message's cells (and none for frames refused before their CRC checked out). --signals:
 // one row every --period-s from the first frame, each cell the latest accepted value at or before
-// the row's time (zero-order hold; empty until the message was first seen). The counters go to
-// stderr in both modes.
+// the row's time (zero-order hold; empty until the message was first seen); a silence longer than
+// --max-gap-s (default 60 s) is not filled: one row holds the values at its start and the rows
+// go on from the next frame (a new segment; the segments and the time skipped go to stderr), so
+// the rows are at most (the log's busy time) / period + 2 per segment. The counters go to stderr
+// in both modes. SIGINT and SIGTERM stop the decode (the counters are still printed).
 //
 // Exit status (docs/hal.md, "Exit codes"), the first that applies:
 //   2  bad input: a command-line error; a log that is missing, unreadable or a directory; a log
@@ -27,9 +30,11 @@
 //      --fail-on-reject, a frame the codec rejected (CRC, counter, ID, length, range).
 //   0  the whole log (or the live capture) was read and, with --fail-on-reject, nothing rejected.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -252,9 +257,10 @@ class FrameCsv {
 /// --signals: time-aligned rows every period, latest accepted value held.
 class SignalTable {
  public:
-  SignalTable(LinkReceiverConfig cfg, std::int64_t period_ns)
+  SignalTable(LinkReceiverConfig cfg, std::int64_t period_ns, std::int64_t max_gap_ns)
       : cfg_(cfg),
         period_ns_(period_ns),
+        max_gap_ns_(max_gap_ns),
         cols_(all_columns()),
         latest_(cols_.size()),
         first_col_(kMessages.size(), 0) {
@@ -268,8 +274,21 @@ class SignalTable {
       started_ = true;
       next_row_ns_ = wall_time_ns;
     }
-    // Rows strictly before this frame's time hold the values seen so far.
-    while (next_row_ns_ < wall_time_ns) {
+    last_frame_ns_ = std::max(last_frame_ns_, wall_time_ns);
+    // A silence longer than --max-gap-s is not filled: one row at its start holds the values,
+    // and the next segment starts at this frame (counted, reported on stderr).
+    if (wall_time_ns > next_row_ns_ &&
+        static_cast<std::uint64_t>(wall_time_ns) - static_cast<std::uint64_t>(next_row_ns_) >
+            static_cast<std::uint64_t>(max_gap_ns_)) {
+      emit();
+      ++gaps_;
+      gap_ns_ += static_cast<double>(static_cast<std::uint64_t>(wall_time_ns) -
+                                     static_cast<std::uint64_t>(next_row_ns_));
+      next_row_ns_ = wall_time_ns;
+    }
+    // Rows strictly before this frame's time hold the values seen so far (at most
+    // max_gap / period of them; the loop also ends on SIGINT/SIGTERM and at the end of time).
+    while (next_row_ns_ < wall_time_ns && g_stop == 0 && !ended_) {
       emit();
     }
     LinkReceiver& rx = receivers_.try_emplace(interface, cfg_).first->second;
@@ -286,11 +305,18 @@ class SignalTable {
   }
   /// The row at the last frame's time (so the table ends with every value seen).
   void finish() {
+    if (started_ && ended_) {
+      next_row_ns_ = last_frame_ns_;  // the time scale ended: the last row at the last frame
+      ended_ = false;
+    }
     if (started_) {
       emit();
     }
   }
   std::uint64_t rows() const { return rows_; }
+  /// Silences longer than the gap limit (each starts a new segment), and their total length.
+  std::uint64_t gaps() const { return gaps_; }
+  double gap_s() const { return gap_ns_ * 1e-9; }
   std::uint64_t rejected() const { return rejected_; }
 
  private:
@@ -302,10 +328,19 @@ class SignalTable {
     }
     std::puts(row.c_str());
     ++rows_;
+    if (next_row_ns_ > std::numeric_limits<std::int64_t>::max() - period_ns_) {
+      ended_ = true;  // the next row's time is past the end of the time scale: no more rows
+      return;
+    }
     next_row_ns_ += period_ns_;
   }
   LinkReceiverConfig cfg_;
   std::int64_t period_ns_;
+  std::int64_t max_gap_ns_;
+  bool ended_ = false;
+  std::int64_t last_frame_ns_ = std::numeric_limits<std::int64_t>::min();
+  std::uint64_t gaps_ = 0;
+  double gap_ns_ = 0.0;
   std::vector<Column> cols_;
   std::vector<std::string> latest_;
   std::vector<std::size_t> first_col_;
@@ -350,6 +385,12 @@ int main(int argc, char** argv) try {
   app.add_option("--period-s", period_s, "--signals: row period, 0.001 to 3600 s")
       ->check(CLI::Range(1e-3, 3600.0))
       ->capture_default_str();
+  double max_gap_s = 60.0;
+  app.add_option("--max-gap-s", max_gap_s,
+                 "--signals: a silence longer than this starts a new segment instead of being "
+                 "filled with rows (0.001 to 86400 s; at least --period-s)")
+      ->check(CLI::Range(1e-3, 86400.0))
+      ->capture_default_str();
   if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
     return rc;
   }
@@ -366,7 +407,8 @@ int main(int argc, char** argv) try {
   if (csv) {
     frame_csv.emplace(rx_cfg);
   } else if (signals) {
-    signal_table.emplace(rx_cfg, static_cast<std::int64_t>(period_s * 1e9));
+    signal_table.emplace(rx_cfg, static_cast<std::int64_t>(period_s * 1e9),
+                         static_cast<std::int64_t>(std::max(max_gap_s, period_s) * 1e9));
   }
   const auto sink = [&](std::int64_t wall_time_ns, const std::string& iface, const CanFrame& f) {
     decoder.frame(wall_time_ns, iface, f);
@@ -443,8 +485,15 @@ int main(int argc, char** argv) try {
   }
   if (signal_table) {
     signal_table->finish();
+    std::fprintf(
+        stderr, "signals: rows %llu segments %llu (silences over --max-gap-s not filled: %.3f s)\n",
+        static_cast<unsigned long long>(signal_table->rows()),
+        static_cast<unsigned long long>(signal_table->gaps() + 1), signal_table->gap_s());
   }
   std::fflush(stdout);
+  if (g_stop != 0) {
+    std::fputs("auv-can-decode: stopped by a signal; counters so far:\n", stderr);
+  }
   decoder.summary(csv || signals ? stderr : stdout);
   if (input_status != kExitOk) {
     return input_status;

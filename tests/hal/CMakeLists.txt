@@ -53,6 +53,13 @@ add_test(NAME hal_decode_tool_flags_each_fault
           ${_auv_can_decode} ${CMAKE_CURRENT_BINARY_DIR}/decode_tool)
 set_tests_properties(hal_decode_tool_flags_each_fault PROPERTIES LABELS "unit")
 
+# auv-can-decode --signals: rows bounded across a long silence, no overflow at the end of the
+# time scale, SIGTERM honoured.
+add_test(NAME hal_decode_signals_bounded
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_decode_signals.sh ${_auv_can_decode}
+          ${CMAKE_CURRENT_BINARY_DIR}/decode_signals)
+set_tests_properties(hal_decode_signals_bounded PROPERTIES LABELS "unit" TIMEOUT 120)
+
 # python-can reads the recorded sample log, canmatrix decodes it with the DBC, and both agree
 # with auv-can-decode frame by frame.
 add_test(NAME hal_python_can_decodes_sample_log
