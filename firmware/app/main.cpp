@@ -76,6 +76,16 @@ int main(int argc, char** argv) try {
     std::fprintf(stderr, "auv-fw: CAN interface %s: %s\n", iface.c_str(), error.c_str());
     return 1;
   }
+  if (!cfg.authority.authenticated && iface.rfind("vcan", 0) != 0) {
+    // A real bus (a bench or the vehicle) runs with the MAC on (docs/protocol.md, "Residual
+    // rate of the link check"): say so when it does not.
+    std::fprintf(stderr,
+                 "auv-fw: WARNING: plain mode on %s (no [authority] mac_key): a random frame that "
+                 "passes the CRC-8 starts, holds or stops the trajectory about 450 times an hour "
+                 "per flooded Command ID at this bus's real load; set the bench key "
+                 "(docs/deploy.md, section 3)\n",
+                 iface.c_str());
+  }
   // --log: the loop's LoggingCanBus only pushes records into the FrameLog's ring (each frame
   // stamped with its own time); the log thread writes them.
   auv::hal::CandumpWriter log_writer;

@@ -15,7 +15,7 @@ DICT = HERE / "dict"
 
 # fuzz_firmware_rx opcodes
 HEALTHY, TYPED, RAW, CRC_VALID, STEP, STEP_DELTA, STEP_ABS, REPEAT = range(8)
-MSG_COMMAND = 2  # index of Command in proto::kMessages
+MSG_COMMAND = 3  # index of Command in proto::kMessages (after Sync, TimeSync, SyncAuth)
 ARM, DISARM, SELECT, START, HOLD = range(5)  # command raw value - 1 (its range starts at 1)
 
 
@@ -66,6 +66,43 @@ def firmware_rx_seeds():
     raw = b"".join(bytes([RAW]) + u16(i * 0x41) + bytes([8 | (0x10 if i % 5 == 0 else 0)]) +
                    u16(i) + bytes(8) + bytes([STEP]) for i in range(32))
     seeds["raw_frames"] = bytes([2]) + repeat(5) + raw
+    return seeds
+
+
+# fuzz_rx_invariants opcodes and message indices (proto::kMessages order)
+(RX_HEALTHY, RX_STEP, RX_SYNC_DELTA, RX_SYNC_ABS, RX_TYPED, RX_PAYLOAD, RX_COMMAND, RX_HANDSHAKE,
+ RX_TRACK, RX_SENSOR, RX_FLOOD) = range(11)
+M_SYNC, M_COMMAND, M_AHRS, M_MOTION, M_DEPTH, M_DVL, M_POSITION = 0, 3, 8, 9, 10, 11, 12
+
+
+def rx_invariants_seeds():
+    """Armed tracking in each configuration, then one attack of issue 18 each: command floods
+    (holds with a disarm, random Commands), Sync jumps inside and beyond the lost-Sync tolerance,
+    sensor steps inside the envelope, random CRC-valid floods on the firmware's IDs."""
+    seeds = {}
+    steady = (bytes([RX_HEALTHY, RX_STEP])) * 2
+    for cfg in range(4):
+        track = bytes([cfg, RX_TRACK, 2])
+        seeds[f"track_cfg{cfg}"] = track + steady
+        seeds[f"hold_flood_cfg{cfg}"] = (track + (bytes([RX_COMMAND, 4]) + bytes(8)) * 20 +
+                                         bytes([RX_COMMAND, 1]) + bytes(8) +
+                                         (bytes([RX_COMMAND, 4]) + bytes(8)) * 19 +
+                                         bytes([RX_HEALTHY, RX_STEP]) + steady)
+        seeds[f"sync_ahead_cfg{cfg}"] = (track + bytes([RX_HEALTHY, RX_SYNC_DELTA]) + u16(500) +
+                                         bytes([RX_HEALTHY, RX_SYNC_DELTA]) + u16(100) + steady +
+                                         bytes([RX_SYNC_ABS]) + u32(0x7FFFFFFF) + steady)
+        seeds[f"flood_cfg{cfg}"] = (track + b"".join(
+            bytes([RX_FLOOD, 64, m]) + bytes(range(m, m + 7)) * 64 + bytes([RX_HEALTHY, RX_STEP])
+            for m in (M_SYNC, M_COMMAND, M_AHRS, M_DEPTH, M_DVL)) + steady)
+        seeds[f"sensor_steps_cfg{cfg}"] = (track + b"".join(
+            bytes([RX_SENSOR, k]) + u16(0) + u32(0x00030000 * (k + 1)) + bytes([RX_HEALTHY,
+                                                                                  RX_STEP])
+            for k in range(5)) + steady)
+    seeds["reanchor_challenge"] = (bytes([0]) + bytes([RX_HEALTHY, RX_STEP]) + bytes([RX_COMMAND, 0]) + bytes(8) +
+                                   bytes([RX_HEALTHY, RX_STEP]) + b"".join(
+                                       bytes([RX_HEALTHY, RX_SYNC_ABS]) + u32(900 + 50 * k)
+                                       for k in range(3)) + bytes([RX_COMMAND, 5]) + bytes(8) +
+                                   steady)
     return seeds
 
 
@@ -145,6 +182,7 @@ def write(corpus, seeds):
 
 def main():
     write("fuzz_firmware_rx", firmware_rx_seeds())
+    write("fuzz_rx_invariants", rx_invariants_seeds())
     write("fuzz_codec", codec_seeds())
     write("fuzz_candump", candump_seeds())
     fw = sorted((ROOT / "firmware" / "config").glob("*.toml"))

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# A random flood on the firmware's receive IDs during armed tracking on a real vcan0 (issue 18,
+# "Done when"; docs/protocol.md, "Residual rate of the link check"), run inside the QEMU guest,
+# with the bench's link check: the MAC on (auv-fw [authority] mac_key, the simulator's
+# [topside] mac_key).
+#   1. the clean reference: the same scenario and configs in one process (its setpoints equal the
+#      two-process run's, vcan.firmware_e2e);
+#   2. auv-fw --lockstep and auv-sim can as two processes; once the vehicle tracks, FLOOD_FRAMES
+#      frames of 8 random bytes on the firmware's IDs (Sync, SyncAuth, Command, every sensor,
+#      ESC telemetry, the simulator's and the topside's heartbeats) in random order;
+#   3. step by step (ControllerStatus step index), every armed setpoint of the attacked run equals
+#      the clean run's within FLOOD_TOLERANCE_N and none is armed where the clean one was not, up
+#      to the first step whose mode differs from the clean run's; that departure must have a
+#      reason auv-fw names: a failsafe with its causes in its log, or a disarm or hold Command
+#      counted in its summary (the safe commands are honoured without a MAC, by design).
+# Each check prints "random_flood: PASS/FAIL <what>"; exit 1 on any FAIL.
+# Usage: vcan_random_flood.sh AUV_FW AUV_SIM SCENARIO FW_CONFIG NODE_CONFIG
+set -uo pipefail
+fw="$1"; sim="$2"; scenario="$3"; fwcfg0="$4"; nodecfg0="$5"
+here="$(cd "$(dirname "$0")" && pwd)"
+iface="${AUV_E2E_IFACE:-vcan0}"
+dur="${FLOOD_DURATION_S:-8}"
+frames="${FLOOD_FRAMES:-100000}"
+tol="${FLOOD_TOLERANCE_N:-25}"
+work="$(mktemp -d /tmp/auv-random-flood.XXXXXX)"
+CHECK_TAG=random_flood
+. "$here/../../firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
+ids=010,012,020,200,201,210,220,230,300,301,302,303,304,305,306,307,701,702
+key=00112233445566778899aabbccddeeff
+fwcfg="$work/fw_keyed.toml"; nodecfg="$work/node_keyed.toml"
+sed -e "s/^mac_key = \"\"/mac_key = \"$key\"/" "$fwcfg0" >"$fwcfg"
+sed -e "s/^mac_key = \"\"/mac_key = \"$key\"/" "$nodecfg0" >"$nodecfg"
+grep -q "^mac_key = \"$key\"" "$fwcfg" && grep -q "^mac_key = \"$key\"" "$nodecfg" ||
+  fail "could not key the configs"
+
+echo "random_flood: work dir $work, interface $iface, ${dur} s, $frames frames on $ids"
+"$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --node-config "$nodecfg" --out "$work/one" \
+  >"$work/one.out" 2>&1 || fail "clean one-process run exited $?"
+
+candump -L "$iface" >"$work/bus.log" 2>/dev/null &
+dump_pid=$!
+"$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 4 >"$work/fw.out" 2>"$work/fw.err" &
+fw_pid=$!
+sleep 1
+"$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --node-config "$nodecfg" \
+  --can "$iface" --out "$work/two" >"$work/sim.out" 2>&1 &
+sim_pid=$!
+i=0
+while [ "$(awk '$3 ~ /^100#/ && index("13579BDF", substr($3, 7, 1)) { n++ } END { print n + 0 }' "$work/bus.log")" -lt 20 ]; do
+  i=$((i + 1)); [ "$i" -le 600 ] || break; sleep 0.1
+done
+/usr/bin/python3 "$here/can_inject.py" "$iface" random "$ids" "$frames" 18 >"$work/flood.txt" &
+flood_pid=$!
+wait "$sim_pid"; sim_rc=$?
+wait "$fw_pid"; fw_rc=$?
+kill "$flood_pid" 2>/dev/null; wait "$flood_pid" 2>/dev/null
+sleep 0.3
+kill "$dump_pid" 2>/dev/null; wait "$dump_pid" 2>/dev/null
+sent="$(grep -c . "$work/bus.log")"
+echo "---- auv-fw's summary (refusals and commands)"
+grep -E '^(rx_rejected|queue_overflows|command_|sync_rejected|sync_reanchors|sensor_|frames_)' "$work/fw.out"
+grep -E ' mode |refused since' "$work/fw.err" | head -20
+
+[ "$fw_rc" -eq 0 ] && pass "auv-fw ran under the flood and stopped cleanly (sim exit $sim_rc)" ||
+  fail "auv-fw exit $fw_rc (sim exit $sim_rc)"
+crc="$(value rx_rejected_bad_crc "$work/fw.out")"
+ok 'a + 0 >= 1000' "${crc:-0}" && pass "the flood reached auv-fw: bad_crc $crc" ||
+  fail "the flood did not reach auv-fw (bad_crc '$crc')"
+/usr/bin/python3 "$here/compare_setpoints.py" "$work/one/traffic.log" "$work/bus.log" "$tol" \
+  >"$work/compare.txt"; cmp_rc=$?
+cat "$work/compare.txt"
+[ "$cmp_rc" -eq 0 ] && pass "no armed setpoint beyond $tol N of the clean run's: $(tail -1 "$work/compare.txt")" ||
+  fail "setpoints the clean run would not have made: $(tail -1 "$work/compare.txt")"
+read -r _ div_step clean_mode attacked_mode <<<"$(grep '^mode_divergence' "$work/compare.txt")"
+disarms="$(field command_handshake 10 "$work/fw.out")"
+holds="$(field command_handshake 12 "$work/fw.out")"
+case "${div_step:-none}:${attacked_mode:-}" in
+  none:*) pass "the attacked run kept the clean run's mode at every step" ;;
+  *:failsafe)
+    grep -q 'failsafe (causes' "$work/fw.err" &&
+      pass "left $clean_mode at step $div_step by a failsafe auv-fw names: $(grep -m1 'failsafe (causes' "$work/fw.err")" ||
+      fail "failsafe at step $div_step without its causes in auv-fw's log" ;;
+  *:disarmed)
+    ok 'a + 0 >= 1' "$disarms" &&
+      pass "left $clean_mode at step $div_step by a disarm Command its summary counts (disarms $disarms)" ||
+      fail "disarmed at step $div_step, but the summary counts no disarm" ;;
+  *:armed_hold)
+    ok 'a + 0 >= 1' "$holds" &&
+      pass "left $clean_mode at step $div_step by a hold Command its summary counts (holds $holds)" ||
+      fail "holding at step $div_step, but the summary counts no hold" ;;
+  *) fail "mode $attacked_mode instead of $clean_mode at step $div_step, reason not named" ;;
+esac
+echo "random_flood: $sent frames on the bus in the attacked run"
+rm -rf "$work"
+finish
