@@ -11,9 +11,10 @@
 //      estimate is not finite, never takes the controller's force (only the failsafe's
 //      hold-depth or zero);
 //   3. a finite, symmetric, positive semi-definite covariance whenever the filter reports one;
-//   4. no step over 1 ms: steps are timed and counted over 1 ms (reported at exit); the harness
-//      aborts only above kAbortStepNs, a bound far above the 1 ms budget even under ASan, so a
-//      slow machine never makes a finding (an unbounded loop does).
+//   4. no step over 1 ms: each poll + step is timed in the thread's CPU time (a loaded machine's
+//      preemption does not count) and counted over 1 ms (reported at exit, with the longest);
+//      the harness aborts only above kAbortStepNs, far above the budget even under ASan, so an
+//      unbounded loop is a finding and a slow machine is not.
 //
 // Input format: byte 0 picks the configuration (configs()), then operations (opcode byte mod
 // kOpCount, operands little-endian; reads past the end are 0), at most kMaxStepsPerInput steps.
@@ -24,6 +25,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <new>
 #include <string>
 #include <variant>
@@ -31,7 +33,6 @@
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
 #include "auv/hal/authority.hpp"
-#include "auv/hal/clock.hpp"
 #include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "fuzz_common.hpp"
@@ -47,7 +48,7 @@ using auv::fuzz::Reader;
 /// Steps per input at most: armed tracking takes 4 (kOpTrack 2), leaving 3 for an attack, and an
 /// execution stays near 200 us under ASan (>= 1e6 of them in CI).
 constexpr std::uint32_t kMaxStepsPerInput = 7;
-constexpr std::int64_t kAbortStepNs = 200'000'000;  // 200 ms: a hang, not a slow machine
+constexpr std::int64_t kAbortStepNs = 200'000'000;  // 200 ms of CPU: a hang, not ASan
 constexpr std::int64_t kBudgetStepNs = 1'000'000;
 
 std::uint64_t g_steps = 0;
@@ -55,10 +56,16 @@ std::uint64_t g_steps_over_budget = 0;
 std::int64_t g_step_max_ns = 0;
 
 void report() {
-  std::fprintf(stderr, "fuzz_rx_invariants: %llu steps, %llu over 1 ms, longest %.3f ms\n",
+  std::fprintf(stderr, "fuzz_rx_invariants: %llu steps, %llu over 1 ms CPU, longest %.3f ms\n",
                static_cast<unsigned long long>(g_steps),
                static_cast<unsigned long long>(g_steps_over_budget),
                static_cast<double>(g_step_max_ns) * 1e-6);
+}
+
+std::int64_t thread_cpu_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 auth::Key key() {
@@ -391,7 +398,7 @@ class Session {
       send(proto::SyncAuth{auth::sync_mac(key(), id, sync.step_index, sync.sim_time_ms),
                            static_cast<std::uint16_t>(sync.sim_time_ms & 0xFFFFU)});
     }
-    const std::int64_t t0 = hal::monotonic_ns();
+    const std::int64_t t0 = thread_cpu_ns();
     fw::PollResult r = loop_.poll(true);
     for (int i = 0; i < 16 && !r.sync && r.frames > 0; ++i) {
       r = loop_.poll(true);
@@ -400,7 +407,7 @@ class Session {
     if (r.sync) {
       loop_.step(r.sync_time_ns, r.sync_step_index);
     }
-    const std::int64_t dt = hal::monotonic_ns() - t0;
+    const std::int64_t dt = thread_cpu_ns() - t0;
     ++g_steps;
     g_steps_over_budget += dt > kBudgetStepNs ? 1U : 0U;
     g_step_max_ns = dt > g_step_max_ns ? dt : g_step_max_ns;

@@ -10,6 +10,7 @@
 #     --work DIR   working corpora and crash artifacts (default: a fresh temporary directory);
 #                  the checked-in seeds are copied there, never modified
 #   AUV_FUZZ_MIN_TOTAL: minimum total executions (default 10000000 x scale)
+#   AUV_FUZZ_MIN_RX: minimum executions of fuzz_rx_invariants (default 1000000 x scale)
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -30,15 +31,20 @@ done
 [ -n "$work" ] || work="$(mktemp -d /tmp/auv-fuzz.XXXXXX)"
 mkdir -p "$work"
 
-# name  runs  max_len  dictionary. Budgets from the measured cost per execution (docs/testing.md,
-# "Fuzzing"): together >= 1e7 executions in about 3 to 4 minutes on 2 cores; longest first.
+# name[:instance]  runs  max_len  dictionary. Budgets from the measured cost per execution
+# (docs/testing.md, "Fuzzing"): together >= 1e7 executions, >= 1e6 of them through the structure-
+# aware receive harness (two instances with their own corpora and seeds, so the two cores share
+# it), in about 6 to 7 minutes on 2 cores; longest first.
 harnesses=(
-  "fuzz_codec        8400000   128 -"
-  "fuzz_candump      1500000   256 candump.dict"
-  "fuzz_fw_config     120000 10240 toml_fw_config.dict"
-  "fuzz_scenario       60000  8192 toml_scenario.dict"
-  "fuzz_firmware_rx     6000  1024 -"
+  "fuzz_rx_invariants:1  500000   256 -"
+  "fuzz_rx_invariants:2  500000   256 -"
+  "fuzz_codec           7400000   128 -"
+  "fuzz_candump         1500000   256 candump.dict"
+  "fuzz_fw_config        120000 10240 toml_fw_config.dict"
+  "fuzz_scenario          60000  8192 toml_scenario.dict"
+  "fuzz_firmware_rx        3000  1024 -"
 )
+min_rx="${AUV_FUZZ_MIN_RX:-$(awk -v s="$scale" 'BEGIN{printf "%d", 1e6*s}')}"
 min_total="${AUV_FUZZ_MIN_TOTAL:-$(awk -v s="$scale" 'BEGIN{printf "%d", 1e7*s}')}"
 # A sanitizer report is symbolized when llvm-symbolizer is found (Debian: llvm-22).
 for d in /usr/lib/llvm-22/bin /usr/lib/llvm-19/bin; do
@@ -47,25 +53,28 @@ done
 export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=0:detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 
-run_one() {  # name runs max_len dict
-  local name="$1" runs="$2" max_len="$3" dict="$4"
+run_one() {  # name[:instance] runs max_len dict
+  local name="${1%%:*}" label="${1/:/-}" runs="$2" max_len="$3" dict="$4"
+  local instance=0
+  [ "$1" = "$name" ] || instance="${1#*:}"
   local exe="$build/tests/fuzz/$name"
-  local corpus="$work/corpus/$name"
+  local corpus="$work/corpus/$label"
   mkdir -p "$corpus" "$work/artifacts"
   cp -n "$here/corpus/$name"/* "$corpus"/ 2>/dev/null || true
   local args=(-runs="$runs" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048
-              -max_total_time=900 -print_final_stats=1 -artifact_prefix="$work/artifacts/$name-")
+              -max_total_time=900 -print_final_stats=1 -artifact_prefix="$work/artifacts/$label-")
+  [ "$instance" -eq 0 ] || args+=(-seed="$instance")
   [ "$dict" = "-" ] || args+=(-dict="$here/dict/$dict")
   local extra=()
   [ -d "$here/regressions/$name" ] && extra+=("$here/regressions/$name")
   local start end rc=0
   start=$(date +%s.%N)
-  "$exe" "${args[@]}" "$corpus" "${extra[@]}" >"$work/$name.log" 2>&1 || rc=$?
+  "$exe" "${args[@]}" "$corpus" "${extra[@]}" >"$work/$label.log" 2>&1 || rc=$?
   end=$(date +%s.%N)
   local execs
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$name.log" | tail -1)
-  printf '%s %s %s %s\n' "$name" "$rc" "${execs:-0}" "$(awk -v a="$start" -v b="$end" 'BEGIN{printf "%.1f", b-a}')" \
-    >"$work/$name.result"
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$label.log" | tail -1)
+  printf '%s %s %s %s\n' "$label" "$rc" "${execs:-0}" "$(awk -v a="$start" -v b="$end" 'BEGIN{printf "%.1f", b-a}')" \
+    >"$work/$label.result"
 }
 
 if [ ! -d "$build/tests/fuzz" ]; then
@@ -84,29 +93,38 @@ done
 wait "${pids[@]}" || true
 
 total=0
+rx_total=0
 failed=0
-printf '%-18s %5s %12s %8s %10s\n' harness rc executions wall_s exec_per_s
+printf '%-21s %5s %12s %8s %10s\n' harness rc executions wall_s exec_per_s
 for h in "${harnesses[@]}"; do
-  read -r name _ <<<"$h"
-  read -r _ rc execs secs <"$work/$name.result"
-  printf '%-18s %5s %12s %8s %10.0f\n' "$name" "$rc" "$execs" "$secs" \
+  read -r entry _ <<<"$h"
+  name="${entry%%:*}"
+  label="${entry/:/-}"
+  read -r _ rc execs secs <"$work/$label.result"
+  printf '%-21s %5s %12s %8s %10.0f\n' "$label" "$rc" "$execs" "$secs" \
     "$(awk -v e="$execs" -v s="$secs" 'BEGIN{print (s > 0 ? e/s : 0)}')"
   total=$((total + execs))
+  [ "$name" != fuzz_rx_invariants ] || rx_total=$((rx_total + execs))
   if [ "$rc" -ne 0 ]; then
     failed=1
-    echo "---- $name: finding (exit $rc); last lines of $work/$name.log:"
-    tail -n 60 "$work/$name.log"
-    ls "$work/artifacts/$name-"* 2>/dev/null | sed 's/^/     reproducer: /'
+    echo "---- $label: finding (exit $rc); last lines of $work/$label.log:"
+    tail -n 60 "$work/$label.log"
+    ls "$work/artifacts/$label-"* 2>/dev/null | sed 's/^/     reproducer: /'
     echo "     reproduce: $build/tests/fuzz/$name <reproducer>"
   fi
+  sed -n 's/^fuzz_rx_invariants: /     /p' "$work/$label.log" | tail -1
 done
-echo "run-fuzzers.sh: $total executions in total (minimum $min_total)"
+echo "run-fuzzers.sh: $total executions in total (minimum $min_total), $rx_total through the structure-aware receive harness (minimum $min_rx)"
 if [ "$failed" -ne 0 ]; then
   echo "run-fuzzers.sh: FAILED: a harness reported a finding (see above)" >&2
   exit 1
 fi
 if [ "$total" -lt "$min_total" ]; then
   echo "run-fuzzers.sh: FAILED: only $total executions, fewer than $min_total" >&2
+  exit 1
+fi
+if [ "$rx_total" -lt "$min_rx" ]; then
+  echo "run-fuzzers.sh: FAILED: only $rx_total receive-path executions, fewer than $min_rx" >&2
   exit 1
 fi
 echo "run-fuzzers.sh: clean"
