@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
 """Frames for the vcan attack cases (tests/vcan/cases/vcan_*_flood.sh), sent on a raw CAN socket.
 
-  can_inject.py IFACE burst-hold-disarm [N] [K]   N valid hold Commands (CRC and counters right),
-                                                   the K-th of them a disarm (default 40, 21)
-  can_inject.py IFACE random IDS N [SEED]          N frames of 8 random bytes on the comma-separated
-                                                   hex IDs, in random order (most fail the CRC)
-Prints the frames sent as candump ID#DATA lines on stdout (random: only the count)."""
+  can_inject.py IFACE ARMED burst-hold-disarm [N] [K]   N valid hold Commands (CRC and counters
+                                                          right), the K-th a disarm (40, 21)
+  can_inject.py IFACE ARMED random IDS N RATE [SEED]     N frames of 8 random bytes on the comma-
+                                                          separated hex IDs, in random order (most
+                                                          fail the CRC), RATE frames/s at most
+Both first wait until ARMED armed ThrusterSetpoints0 frames (0x100, armed bit 12) were on the bus
+(the vehicle is tracking), reading the bus themselves, so a slow guest or a buffered log cannot
+make them late. Prints the frames sent as candump ID#DATA lines (random: only the count)."""
 import random
 import socket
 import struct
@@ -39,22 +42,44 @@ def send(sock, can_id, data):
             time.sleep(0.0005)
 
 
+def wait_armed(sock, count, timeout_s=300.0):
+    seen, end = 0, time.monotonic() + timeout_s
+    sock.settimeout(1.0)
+    while seen < count and time.monotonic() < end:
+        try:
+            frame = sock.recv(16)
+        except socket.timeout:
+            continue
+        can_id, _, data = struct.unpack("=IB3x8s", frame)
+        if can_id == 0x100 and data[1] & 0x10:
+            seen += 1
+    sock.settimeout(None)
+    if seen < count:
+        sys.exit(f"can_inject.py: only {seen} armed setpoint frames in {timeout_s} s")
+
+
 def main():
-    iface, mode = sys.argv[1], sys.argv[2]
+    iface, armed, mode = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+    args = sys.argv[4:]
     sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
     sock.bind((iface,))
+    wait_armed(sock, armed)
     if mode == "burst-hold-disarm":
-        n = int(sys.argv[3]) if len(sys.argv) > 3 else 40
-        k = int(sys.argv[4]) if len(sys.argv) > 4 else 21
+        n = int(args[0]) if len(args) > 0 else 40
+        k = int(args[1]) if len(args) > 1 else 21
         for i in range(1, n + 1):
             data = command(2 if i == k else 5, 7 + i)  # 2 disarm, 5 hold; counters never repeat
             send(sock, 0x020, data)
             print("020#" + data.hex().upper())
     elif mode == "random":
-        ids = [int(x, 16) for x in sys.argv[3].split(",")]
-        n = int(sys.argv[4])
-        rng = random.Random(int(sys.argv[5]) if len(sys.argv) > 5 else 1)
-        for _ in range(n):
+        ids = [int(x, 16) for x in args[0].split(",")]
+        n, rate = int(args[1]), float(args[2])
+        rng = random.Random(int(args[3]) if len(args) > 3 else 1)
+        start = time.monotonic()
+        for i in range(n):
+            ahead = i / rate - (time.monotonic() - start)
+            if ahead > 0.001:
+                time.sleep(ahead)
             send(sock, rng.choice(ids), rng.randbytes(8))
         print(n)
     else:

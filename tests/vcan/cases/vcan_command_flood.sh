@@ -23,21 +23,19 @@ key=00112233445566778899aabbccddeeff
 run_case() {  # NAME FW_CONFIG NODE_CONFIG
   local name="$1" cfg="$2" node="$3" d="$work/$1"
   mkdir -p "$d"
-  candump -L "$iface" >"$d/bus.log" 2>/dev/null &
+  stdbuf -oL candump -L "$iface" >"$d/bus.log" 2>/dev/null &
   local dump_pid=$!
   "$fw" --config "$cfg" --can "$iface" --lockstep --idle-timeout-s 4 >"$d/fw.out" 2>"$d/fw.err" &
   local fw_pid=$!
+  # Once tracking (20 armed setpoint frames, 1 s), the burst; the injector reads the bus itself.
+  /usr/bin/python3 "$here/can_inject.py" "$iface" 20 burst-hold-disarm 40 21 >"$d/burst.txt" &
+  local inject_pid=$!
   sleep 1
   "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$cfg" --node-config "$node" \
     --can "$iface" --out "$d/sim" >"$d/sim.out" 2>&1 &
   local sim_pid=$!
-  # Tracking: armed setpoint frames (bit 12: byte 1's high nibble odd) for a while after the scripted start at 1 s.
-  local i=0
-  while [ "$(awk '$3 ~ /^100#/ && index("13579BDF", substr($3, 7, 1)) { n++ } END { print n + 0 }' "$d/bus.log")" -lt 40 ]; do
-    i=$((i + 1)); [ "$i" -le 600 ] || break; sleep 0.1
-  done
-  /usr/bin/python3 "$here/can_inject.py" "$iface" burst-hold-disarm 40 21 >"$d/burst.txt"
   wait "$sim_pid"; local sim_rc=$?
+  wait "$inject_pid" || fail "$name: the injector failed (exit $?)"
   wait "$fw_pid"; local fw_rc=$?
   sleep 0.3
   kill "$dump_pid" 2>/dev/null; wait "$dump_pid" 2>/dev/null

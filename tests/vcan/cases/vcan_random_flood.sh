@@ -7,7 +7,8 @@
 #      two-process run's, vcan.firmware_e2e);
 #   2. auv-fw --lockstep and auv-sim can as two processes; once the vehicle tracks, FLOOD_FRAMES
 #      frames of 8 random bytes on the firmware's IDs (Sync, SyncAuth, Command, every sensor,
-#      ESC telemetry, the simulator's and the topside's heartbeats) in random order;
+#      ESC telemetry, the simulator's and the topside's heartbeats) in random order, FLOOD_RATE
+#      a second (the flood goes on until the run ends or all are sent);
 #   3. step by step (ControllerStatus step index), every armed setpoint of the attacked run equals
 #      the clean run's within FLOOD_TOLERANCE_N and none is armed where the clean one was not, up
 #      to the first step whose mode differs from the clean run's; that departure must have a
@@ -21,6 +22,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 iface="${AUV_E2E_IFACE:-vcan0}"
 dur="${FLOOD_DURATION_S:-8}"
 frames="${FLOOD_FRAMES:-100000}"
+rate="${FLOOD_RATE:-2000}"
 tol="${FLOOD_TOLERANCE_N:-25}"
 work="$(mktemp -d /tmp/auv-random-flood.XXXXXX)"
 CHECK_TAG=random_flood
@@ -37,26 +39,23 @@ echo "random_flood: work dir $work, interface $iface, ${dur} s, $frames frames o
 "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --node-config "$nodecfg" --out "$work/one" \
   >"$work/one.out" 2>&1 || fail "clean one-process run exited $?"
 
-candump -L "$iface" >"$work/bus.log" 2>/dev/null &
+stdbuf -oL candump -L "$iface" >"$work/bus.log" 2>/dev/null &
 dump_pid=$!
 "$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 4 >"$work/fw.out" 2>"$work/fw.err" &
 fw_pid=$!
+/usr/bin/python3 "$here/can_inject.py" "$iface" 20 random "$ids" "$frames" "$rate" 18 >"$work/flood.txt" &
+flood_pid=$!
 sleep 1
 "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --node-config "$nodecfg" \
   --can "$iface" --out "$work/two" >"$work/sim.out" 2>&1 &
 sim_pid=$!
-i=0
-while [ "$(awk '$3 ~ /^100#/ && index("13579BDF", substr($3, 7, 1)) { n++ } END { print n + 0 }' "$work/bus.log")" -lt 20 ]; do
-  i=$((i + 1)); [ "$i" -le 600 ] || break; sleep 0.1
-done
-/usr/bin/python3 "$here/can_inject.py" "$iface" random "$ids" "$frames" 18 >"$work/flood.txt" &
-flood_pid=$!
 wait "$sim_pid"; sim_rc=$?
 wait "$fw_pid"; fw_rc=$?
 kill "$flood_pid" 2>/dev/null; wait "$flood_pid" 2>/dev/null
 sleep 0.3
 kill "$dump_pid" 2>/dev/null; wait "$dump_pid" 2>/dev/null
 sent="$(grep -c . "$work/bus.log")"
+flood_sent="$(awk -v ids=",$ids," 'index(ids, "," substr($3, 1, 3) ",") { n++ } END { print n + 0 }' "$work/bus.log")"
 echo "---- auv-fw's summary (refusals and commands)"
 grep -E '^(rx_rejected|queue_overflows|command_|sync_rejected|sync_reanchors|sensor_|frames_)' "$work/fw.out"
 grep -E ' mode |refused since' "$work/fw.err" | head -20
@@ -90,6 +89,6 @@ case "${div_step:-none}:${attacked_mode:-}" in
       fail "holding at step $div_step, but the summary counts no hold" ;;
   *) fail "mode $attacked_mode instead of $clean_mode at step $div_step, reason not named" ;;
 esac
-echo "random_flood: $sent frames on the bus in the attacked run"
+echo "random_flood: $sent frames on the bus in the attacked run, $flood_sent of them on the flooded IDs (the genuine ones included)"
 rm -rf "$work"
 finish
