@@ -488,7 +488,7 @@ int main(int argc, char** argv) try {
     std::fprintf(
         stderr, "signals: rows %llu segments %llu (silences over --max-gap-s not filled: %.3f s)\n",
         static_cast<unsigned long long>(signal_table->rows()),
-        static_cast<unsigned long long>(signal_table->gaps() + 1), signal_table->gap_s());
+        static_cast<unsigned long long>(signal_table->gaps()) + 1ULL, signal_table->gap_s());
   }
   std::fflush(stdout);
   if (g_stop != 0) {

@@ -8,7 +8,9 @@
                                                           fail the CRC), RATE frames/s at most
 Both first wait until ARMED armed ThrusterSetpoints0 frames (0x100, armed bit 12) were on the bus
 (the vehicle is tracking), reading the bus themselves, so a slow guest or a buffered log cannot
-make them late. Prints the frames sent as candump ID#DATA lines (random: only the count)."""
+make them late. "ready" on stderr once the socket is bound (Python starts slowly in an emulated
+guest: start the run after it). Prints the frames sent as candump ID#DATA lines (random: only the
+count)."""
 import random
 import socket
 import struct
@@ -63,6 +65,7 @@ def main():
     args = sys.argv[4:]
     sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
     sock.bind((iface,))
+    print("ready", file=sys.stderr, flush=True)  # the caller starts the run after this line
     wait_armed(sock, armed)
     if mode == "burst-hold-disarm":
         n = int(args[0]) if len(args) > 0 else 40

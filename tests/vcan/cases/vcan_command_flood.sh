@@ -18,6 +18,13 @@ dur="${FLOOD_DURATION_S:-6}"
 work="$(mktemp -d /tmp/auv-cmd-flood.XXXXXX)"
 CHECK_TAG=command_flood
 . "$here/../../firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
+wait_ready() {  # FILE: until the injector wrote "ready" (at most 120 s)
+  local i=0
+  until grep -q ready "$1" 2>/dev/null; do
+    i=$((i + 1)); [ "$i" -le 1200 ] || { fail "the injector never got ready: $(cat "$1")"; return; }
+    sleep 0.1
+  done
+}
 key=00112233445566778899aabbccddeeff
 
 run_case() {  # NAME FW_CONFIG NODE_CONFIG
@@ -25,11 +32,14 @@ run_case() {  # NAME FW_CONFIG NODE_CONFIG
   mkdir -p "$d"
   stdbuf -oL candump -L "$iface" >"$d/bus.log" 2>/dev/null &
   local dump_pid=$!
+  # Once tracking (20 armed setpoint frames, 1 s), the burst; the injector reads the bus itself
+  # and is started first (Python takes seconds to start in the emulated guest).
+  /usr/bin/python3 "$here/can_inject.py" "$iface" 20 burst-hold-disarm 40 21 >"$d/burst.txt" \
+    2>"$d/inject.err" &
+  local inject_pid=$!
+  wait_ready "$d/inject.err"
   "$fw" --config "$cfg" --can "$iface" --lockstep --idle-timeout-s 4 >"$d/fw.out" 2>"$d/fw.err" &
   local fw_pid=$!
-  # Once tracking (20 armed setpoint frames, 1 s), the burst; the injector reads the bus itself.
-  /usr/bin/python3 "$here/can_inject.py" "$iface" 20 burst-hold-disarm 40 21 >"$d/burst.txt" &
-  local inject_pid=$!
   sleep 1
   "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$cfg" --node-config "$node" \
     --can "$iface" --out "$d/sim" >"$d/sim.out" 2>&1 &

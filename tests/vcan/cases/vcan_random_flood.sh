@@ -27,6 +27,13 @@ tol="${FLOOD_TOLERANCE_N:-25}"
 work="$(mktemp -d /tmp/auv-random-flood.XXXXXX)"
 CHECK_TAG=random_flood
 . "$here/../../firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
+wait_ready() {  # FILE: until the injector wrote "ready" (at most 120 s)
+  local i=0
+  until grep -q ready "$1" 2>/dev/null; do
+    i=$((i + 1)); [ "$i" -le 1200 ] || { fail "the injector never got ready: $(cat "$1")"; return; }
+    sleep 0.1
+  done
+}
 ids=010,012,020,200,201,210,220,230,300,301,302,303,304,305,306,307,701,702
 key=00112233445566778899aabbccddeeff
 fwcfg="$work/fw_keyed.toml"; nodecfg="$work/node_keyed.toml"
@@ -41,10 +48,13 @@ echo "random_flood: work dir $work, interface $iface, ${dur} s, $frames frames o
 
 stdbuf -oL candump -L "$iface" >"$work/bus.log" 2>/dev/null &
 dump_pid=$!
+# The injector first: it waits for armed setpoints on the bus (Python starts slowly in the guest).
+/usr/bin/python3 "$here/can_inject.py" "$iface" 20 random "$ids" "$frames" "$rate" 18 \
+  >"$work/flood.txt" 2>"$work/inject.err" &
+flood_pid=$!
+wait_ready "$work/inject.err"
 "$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 4 >"$work/fw.out" 2>"$work/fw.err" &
 fw_pid=$!
-/usr/bin/python3 "$here/can_inject.py" "$iface" 20 random "$ids" "$frames" "$rate" 18 >"$work/flood.txt" &
-flood_pid=$!
 sleep 1
 "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --node-config "$nodecfg" \
   --can "$iface" --out "$work/two" >"$work/sim.out" 2>&1 &
