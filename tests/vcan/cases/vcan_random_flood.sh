@@ -9,7 +9,8 @@
 #      frames of 8 random bytes on the firmware's IDs (Sync, SyncAuth, Command, every sensor,
 #      ESC telemetry, the simulator's and the topside's heartbeats) in random order, FLOOD_RATE
 #      a second (the flood goes on until the run ends or all are sent);
-#   3. step by step (ControllerStatus step index), every armed setpoint of the attacked run equals
+#   3. the simulator's lock-step run completes, at most 8 steps go missing (lost Syncs);
+#      step by step (ControllerStatus step index), every armed setpoint of the attacked run equals
 #      the clean run's within FLOOD_TOLERANCE_N and none is armed where the clean one was not, up
 #      to the first step whose mode differs from the clean run's; that departure must have a
 #      reason auv-fw names: a failsafe with its causes in its log, or a disarm or hold Command
@@ -70,8 +71,12 @@ echo "---- auv-fw's summary (refusals and commands)"
 grep -E '^(rx_rejected|queue_overflows|command_|sync_rejected|sync_reanchors|sensor_|frames_)' "$work/fw.out"
 grep -E ' mode |refused since' "$work/fw.err" | head -20
 
-[ "$fw_rc" -eq 0 ] && pass "auv-fw ran under the flood and stopped cleanly (sim exit $sim_rc)" ||
-  fail "auv-fw exit $fw_rc (sim exit $sim_rc)"
+grep -E '^sync_auth' "$work/fw.out"
+[ "$fw_rc" -eq 0 ] && pass "auv-fw ran under the flood and stopped cleanly" || fail "auv-fw exit $fw_rc"
+# The lock-step run must survive the flood (a lost Sync or SyncAuth costs a step, not the run).
+if [ "$sim_rc" -eq 0 ]; then pass "the simulator's run completed under the flood"; else
+  fail "the simulator's run ended with exit $sim_rc under the flood; its last lines:"
+  tail -n 8 "$work/sim.out"; fi
 crc="$(value rx_rejected_bad_crc "$work/fw.out")"
 ok 'a + 0 >= 1000' "${crc:-0}" && pass "the flood reached auv-fw: bad_crc $crc" ||
   fail "the flood did not reach auv-fw (bad_crc '$crc')"
@@ -80,6 +85,9 @@ ok 'a + 0 >= 1000' "${crc:-0}" && pass "the flood reached auv-fw: bad_crc $crc" 
 cat "$work/compare.txt"
 [ "$cmp_rc" -eq 0 ] && pass "no armed setpoint beyond $tol N of the clean run's: $(tail -1 "$work/compare.txt")" ||
   fail "setpoints the clean run would not have made: $(tail -1 "$work/compare.txt")"
+missing="$(sed -n 's/.* \([0-9]*\) missing under attack.*/\1/p' "$work/compare.txt")"
+ok 'a + 0 <= 8' "${missing:-999}" && pass "steps missing under the flood: $missing (at most 8)" ||
+  fail "steps missing under the flood: '$missing' (at most 8)"
 read -r _ div_step clean_mode attacked_mode <<<"$(grep '^mode_divergence' "$work/compare.txt")"
 disarms="$(field command_handshake 10 "$work/fw.out")"
 holds="$(field command_handshake 12 "$work/fw.out")"
