@@ -30,9 +30,12 @@ for ts in 50 100; do
   for sensors in default ideal; do
     node=$root/sim_host/can_node/config/sensors_$sensors.toml
     # Ideal sensors: the 1 ms plant lag is below the identification's [25, 200] ms, so the
-    # firmware models none (0, identification off); default sensors: the shipped prior, identified.
-    tau=0.05 ident=true
-    [ "$sensors" = ideal ] && tau=0.0 ident=false
+    # firmware models none (0, identification off) and declares the fastest thruster the loader
+    # admits (2 ms) with the AhrsMotion rate limit that follows (2 x 17.3 m/s^2 / 2 ms: the
+    # shipped 1500 m/s^3 is for 25 ms thrusters and refuses the 1 ms plant's real jerks);
+    # default sensors: the shipped prior, identified.
+    tau=0.05 ident=true taumin=0.025 jerk=1500.0
+    [ "$sensors" = ideal ] && tau=0.0 ident=false taumin=0.002 jerk=20000.0
     for law in full_model nominal_gsta gsta_tde pid gsta_known_inertia tdc; do
       fw=$tmp/fw.toml
       sed -e "s/^kind = \"gsta_tde\"/kind = \"$law\"/" \
@@ -42,6 +45,8 @@ for ts in 50 100; do
         -e "s/^kd = \[30.0, 30.0, 30.0, 30.0\]/kd = [$kd, $kd, $kd, $kd]/" \
         -e "s/^thruster_time_constant_s = 0.05 /thruster_time_constant_s = $tau /" \
         -e "s/^lag_identification = true /lag_identification = $ident /" \
+        -e "s/^thruster_time_constant_min_s = 0.025 /thruster_time_constant_min_s = $taumin /" \
+        -e "s/^jerk_max_m_s3 = 1500.0 /jerk_max_m_s3 = $jerk /" \
         -e "s/^saturation = \"group_scale\"/saturation = \"$saturation\"/" \
         "$root/firmware/config/auv-fw.toml" >"$fw"
       out=$("$sim" can "$scenario" --fw-config "$fw" --node-config "$node" --out "$tmp/out" 2>&1 || true)

@@ -325,6 +325,12 @@ def fw_config(args, base, period_s, tde_delay_s, kind, policy, thruster_tc_s=Non
         text = set_toml_key(text, "allocation", "thruster_time_constant_s", repr(thruster_tc_s),
                             base)
         text = set_toml_key(text, "allocation", "lag_identification", "false", base)
+        if thruster_tc_s == 0.0:
+            # The ideal plant's 1 ms thrusters are faster than the shipped declaration (25 ms):
+            # declare the fastest the loader admits and the AhrsMotion rate limit that follows
+            # (2 x 17.3 m/s^2 / 2 ms), else that limit refuses the plant's real jerks.
+            text = set_toml_key(text, "allocation", "thruster_time_constant_min_s", "0.002", base)
+            text = set_toml_key(text, "plausibility", "jerk_max_m_s3", "20000.0", base)
         lag = f"_lag{thruster_tc_s * 1e3:g}ms"
     stem = os.path.splitext(os.path.basename(base))[0]
     name = f"{stem}_{kind}_{policy}_ts{period_s * 1e3:g}_h{tde_delay_s * 1e3:g}{lag}.toml"
