@@ -79,7 +79,7 @@ grep -q 'refused since the last report:.*bad_crc' "$work/fw.err" && pass "refusa
 # The replayed arm: the vehicle is already armed and tracking; the replay must change nothing
 # (commands refused by the link or the mode rules are counted; the run's tracking is checked above).
 if [ -n "$arm" ]; then
-  mode_changes="$(grep -c ' mode ' "$work/fw.err" || true)"
+  mode_changes="$(grep -cE ' mode [a-z_]+ -> ' "$work/fw.err" || true)"
   ok 'a + 0 == 1' "$mode_changes" && pass "replayed arm $arm changed no mode (1 mode change: disarmed -> armed)" ||
     fail "replayed arm $arm: $mode_changes mode changes"
 else
