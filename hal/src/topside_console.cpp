@@ -106,7 +106,7 @@ bool parse_controller(const std::string& text, ControllerId& out) {
 
 Console::Console(ConsoleIo io, ConsoleOptions options)
     : io_(std::move(io)),
-      opt_(std::move(options)),
+      opt_(options),
       rx_(LinkReceiverConfig{15, true, true}),
       start_ns_(io_.now_ns()) {}
 

@@ -14,7 +14,6 @@ namespace {
 using control::Vec4;
 
 constexpr const char* kAxis[4] = {"x", "y", "z", "yaw"};
-constexpr const char* kBodyAxis[4] = {"u", "v", "w", "r"};
 // timeseries.csv column suffixes: axis and unit.
 constexpr const char* kPoseUnits[4] = {"x_m", "y_m", "z_m", "yaw_rad"};
 constexpr const char* kBodyVelUnits[4] = {"u_m_s", "v_m_s", "w_m_s", "r_rad_s"};

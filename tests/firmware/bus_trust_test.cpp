@@ -76,6 +76,7 @@ std::size_t link_faults(const std::vector<LoopEvent>& ev, LinkFaultKind kind) {
 
 std::vector<double> wire_thrust(const LoopBench& b) {
   std::vector<double> t;
+  t.reserve(kMaxThrusters);
   for (std::size_t i = 0; i < kMaxThrusters; ++i) {
     t.push_back(b.thrust(i));
   }

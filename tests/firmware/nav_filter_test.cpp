@@ -467,7 +467,7 @@ bool psd(const Eigen::Matrix<double, N, N>& p) {
   using Mat = Eigen::Matrix<double, N, N>;
   const Mat sym = 0.5 * (p + p.transpose());
   const Eigen::SelfAdjointEigenSolver<Mat> es(sym);
-  const Eigen::Matrix<double, N, 1> ev = es.eigenvalues();
+  const Eigen::Matrix<double, N, 1>& ev = es.eigenvalues();
   return ev.minCoeff() >= -1e-9 * std::max(ev.cwiseAbs().maxCoeff(), 1e-300);
 }
 
@@ -744,7 +744,11 @@ RampResult run_ramp(Ramp kind, double slope, double window_s) {
 /// The smallest slope of a doubling sequence from `lo` that is detected within window_s.
 double smallest_detected(Ramp kind, double lo, double hi, double window_s, const char* name,
                          const char* unit) {
-  for (double s = lo; s <= hi * 1.0001; s *= 2.0) {
+  for (int k = 0;; ++k) {
+    const double s = std::ldexp(lo, k);  // lo * 2^k, exactly as repeated doubling
+    if (!(s <= hi * 1.0001)) {
+      break;
+    }
     const RampResult r = run_ramp(kind, s, window_s);
     std::printf("  %-9s slope %9.5f %-6s detected %-3s after %6.2f s  error then %.3f m\n", name, s,
                 unit, r.detected ? "yes" : "no", r.detect_after_s, r.err_m);

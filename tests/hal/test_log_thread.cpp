@@ -135,8 +135,9 @@ TEST(FrameLog, ReorderWindowWritesTheLogInTimeOrder) {
     ASSERT_TRUE(log.push(FrameLogRecord{kT0 + t_ms * kMs, make(id, {}), FrameDirection::kSent}));
   };
   for (int step = 0; step < 10; ++step) {
-    push(50 * step + 1, 0x100);  // sent by step k
-    push(50 * step, 0x200);      // received at step k's start, handed over after
+    push(50 * static_cast<std::int64_t>(step) + 1, 0x100);  // sent by step k
+    push(50 * static_cast<std::int64_t>(step),
+         0x200);  // received at step k's start, handed over after
     (void)log.drain();
   }
   EXPECT_LT(read_lines(path).size(), 20U);  // the newest 100 ms are still held
