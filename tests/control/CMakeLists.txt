@@ -35,6 +35,6 @@ if(TARGET auv-sim)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_gains_certificate.py
             ${PROJECT_SOURCE_DIR}/tools/auv-gains $<TARGET_FILE:auv-sim>
             ${PROJECT_SOURCE_DIR}/sim_host/scenarios ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
-            ${CMAKE_CURRENT_BINARY_DIR}/gains_check)
+            ${CMAKE_CURRENT_BINARY_DIR}/gains_check ${PROJECT_SOURCE_DIR}/tools/certificates)
   set_tests_properties(gains_design_certificate PROPERTIES LABELS "integration")
 endif()

@@ -1,32 +1,42 @@
 #!/usr/bin/python3
-"""auv-gains design, checked from outside (ctest gains_design_certificate, label integration).
+"""auv-gains, checked from outside (ctest gains_design_certificate, label integration).
 
-Usage: check_gains_certificate.py AUV_GAINS AUV_SIM SCENARIO_DIR FW_CONFIG WORK_DIR
+Usage: check_gains_certificate.py AUV_GAINS AUV_SIM SCENARIO_DIR FW_CONFIG WORK_DIR CERT_DIR
 
-1. For Ts = 50 ms and 100 ms the tool designs gains and a certificate; this script re-derives
-   every claim of the certificate with numpy alone (not importing the tool): P symmetric with
-   the stated positive eigenvalues, W(K0, P | alpha, L) of Remark 8 (eq 72, Y = P K0) negative
-   semi-definite with the stated largest eigenvalue, the Euler-sampled linear part contracting
-   (discrete Lyapunov inequality, spectral radius < 1), K0 = P^-1 Y.
-2. An infeasible request (perturbation bound far above what Ts allows) exits 2 naming the
-   axis; bad input exits 2 naming the option.
-3. The designed gains load in every spiral scenario (--set-file) and in firmware/config/
-   auv-fw.toml ([controller]), and keep every GSTA law's closed loop stable in every shipped
-   spiral scenario: no divergence, no invalid output, a finite RMS below the spiral's 1 m
-   radius; the full-model law, whose only perturbation (J M^-1 rho) lies in the certified class
-   when its model is exact (no *_mass* scenario), within 2 cm. The RMS per case is printed (docs/control.md, section 15, reads them).
+1. The shipped gains: every scenario of SCENARIO_DIR and FW_CONFIG hold, read from the TOML
+   itself, exactly the gains of the shipped certificate for their Ts (CERT_DIR/table2_ts50.json,
+   table2_ts100.json), and that certificate's P certifies those TOML values with the stated
+   margin: P = P' with MARGIN I <= P <= PMAX I, max eig W(K0, P | alpha, L) <= -MARGIN (Remark 8,
+   eq 72), min eig [[rho^2 P, M'], [M, P]] >= MARGIN (the sampled loop), and the sampled loop
+   contracting at the four corners of the slope box of |sigma| >= band (the real phi1, phi2,
+   docs/control.md section 15). Everything is re-derived with numpy alone, not importing the tool.
+2. For Ts = 50 ms and 100 ms the tool designs gains; the same checks run on the gains read back
+   from the TOML file it wrote (not from its JSON).
+3. Feasibility: the requests the earlier tool refused falsely are designed (exit 0, the output
+   certified as in 2); over a grid of (Ts, beta, alpha) feasibility is monotone (designed at a
+   harder request implies designed at every easier one); a request far outside what Ts allows is
+   refused (exit 2) with the solver's dual bound; bad input exits 2 naming the option.
+4. The designed gains load in every spiral scenario (--set-file) and in auv-fw.toml
+   ([controller]), and keep every GSTA law's closed loop stable in every shipped spiral scenario:
+   no divergence, no invalid output, a finite RMS below the spiral's 1 m radius; the full-model
+   law, whose only perturbation (J M^-1 rho) lies in the certified class when its model is exact
+   (no *_mass* scenario), within 2 cm. The RMS per case is printed.
 """
 import json
+import math
 import os
 import re
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 
 A0 = np.array([[0.0, 1.0], [0.0, 0.0]])
 B = np.array([[0.0], [1.0]])
 C = np.array([[1.0, 0.0]])
+MARGIN = 1e-3
+PMAX = 1e6
 
 failures = []
 
@@ -37,52 +47,91 @@ def expect(cond, msg):
         print("FAIL:", msg)
 
 
-def recheck(cert, ts):
-    for a in cert["axes"]:
+def toml_gains(path, ts=None):
+    """k1, k2, mu1, mu2 as a TOML file holds them, and its Ts (or the given one)."""
+    with open(path, "rb") as f:
+        doc = tomllib.load(f)
+    table = doc["gains"] if "gains" in doc else doc["controller"]
+    if ts is None:
+        ts = doc["sim"]["sample_period_s"] if "sim" in doc else doc["loop"]["period_ms"] / 1000.0
+    return {k: [float(v) for v in table[k]] for k in ("k1", "k2", "mu1", "mu2")}, ts
+
+
+def recheck(cert, gains, ts, label):
+    """The certificate's P certifies the gains read from a TOML (not the JSON's own gains)."""
+    expect(cert["ts_s"] == ts, f"{label}: certificate Ts {cert['ts_s']} != {ts}")
+    expect(cert["margin"] >= MARGIN, f"{label}: stated margin {cert['margin']} < {MARGIN}")
+    for i, a in enumerate(cert["axes"]):
+        k1, k2, mu1, mu2 = (gains[k][i] for k in ("k1", "k2", "mu1", "mu2"))
+        expect((a["k1"], a["k2"], a["mu1"], a["mu2"]) == (k1, k2, mu1, mu2),
+               f"{label} {a['axis']}: TOML gains {(k1, k2, mu1, mu2)} are not the certified "
+               f"{(a['k1'], a['k2'], a['mu1'], a['mu2'])}")
         p = np.array(a["P"], dtype=float)
-        k0 = np.array([[a["k1"]], [a["k2"]]])
-        alpha, lip, mu2, rho = a["alpha"], a["L"], a["mu2"], a["rho"]
-        expect(np.allclose(p, p.T, atol=0.0), f"{a['axis']}: P not symmetric")
+        alpha, lip, rho = a["alpha"], a["L"], a["rho"]
+        expect(np.array_equal(p, p.T), f"{label} {a['axis']}: P not symmetric")
         lam = np.linalg.eigvalsh(p)
-        expect(lam[0] > 0.0, f"{a['axis']}: P not positive definite {lam}")
-        expect(np.allclose(lam, a["P_eigenvalues"], rtol=1e-9, atol=1e-12),
-               f"{a['axis']}: stated P eigenvalues {a['P_eigenvalues']} != {lam}")
-        y = p @ k0
+        expect(MARGIN <= lam[0] and lam[-1] <= PMAX, f"{label} {a['axis']}: eig P {lam}")
+        k0 = np.array([[k1], [k2]])
         a_cl = A0 - k0 @ C
         top = a_cl.T @ p + p @ a_cl + alpha * p + lip**2 * C.T @ C
         w = np.block([[top, p @ B], [B.T @ p, -np.ones((1, 1))]])
-        top_y = A0.T @ p + p @ A0 - C.T @ y.T - y @ C + alpha * p + lip**2 * C.T @ C
-        expect(np.allclose(top, top_y, atol=1e-9), f"{a['axis']}: Y = P K0 form differs")
         lw = np.linalg.eigvalsh(w)[-1]
-        expect(lw <= 0.0, f"{a['axis']}: W has a positive eigenvalue {lw}")
-        expect(abs(lw - a["W_max_eigenvalue"]) <= 1e-9 * (1 + abs(lw)),
-               f"{a['axis']}: stated max eig W {a['W_max_eigenvalue']} != {lw}")
+        expect(lw <= -MARGIN, f"{label} {a['axis']}: max eig W {lw} > -{MARGIN}")
         ad = np.eye(2) + mu2 * ts * a_cl
-        ld = np.linalg.eigvalsh(ad.T @ p @ ad - rho**2 * p)[-1]
-        expect(ld <= 0.0, f"{a['axis']}: sampled Lyapunov inequality fails ({ld})")
-        radius = max(abs(np.linalg.eigvals(ad)))
-        expect(radius < 1.0, f"{a['axis']}: sampled linear part not contracting ({radius})")
-        expect(alpha > 0 and a["k1"] > 0 and a["k2"] > 0, f"{a['axis']}: alpha, k1, k2 > 0")
-        print(f"  Ts {ts}: {a['axis']}: k1 {a['k1']:.4f} k2 {a['k2']:.4f} eig P {lam} "
-              f"max eig W {lw:.3g} radius {radius:.4f}")
+        s = np.block([[rho**2 * p, (p @ ad).T], [p @ ad, p]])
+        ls = np.linalg.eigvalsh(s)[0]
+        expect(ls >= MARGIN, f"{label} {a['axis']}: sampled block min eig {ls} < {MARGIN}")
+        band = a.get("band_sigma")
+        if band is not None:
+            worst = -math.inf
+            for g1 in (mu2, mu2 + (1 + math.sqrt(2)) / 2 * mu1 / math.sqrt(band)):
+                for g2 in (mu2, mu2 + mu1 / (2 * math.sqrt(band))):
+                    adv = np.eye(2) + ts * np.array([[-k1 * g1, g1], [-k2 * g2, 0.0]])
+                    worst = max(worst, np.linalg.eigvalsh(adv.T @ p @ adv - rho**2 * p)[-1])
+            expect(worst <= 0.0, f"{label} {a['axis']}: band {band} corner fails ({worst})")
+        print(f"  {label}: {a['axis']}: k1 {k1:g} k2 {k2:g} eig P {lam} max eig W {lw:.3g} "
+              f"min eig S {ls:.3g} band {band}")
+
+
+def design(gains_tool, ts, beta, alpha, work, tag):
+    out = os.path.join(work, f"gains_{tag}.toml")
+    cert = os.path.join(work, f"cert_{tag}.json")
+    r = subprocess.run([gains_tool, "design", "--ts", str(ts), "--beta", str(beta), "--alpha",
+                        str(alpha), "--out", out, "--certificate", cert],
+                       capture_output=True, text=True)
+    return r, out, cert
 
 
 def main():
-    gains_tool, sim, scen_dir, fw_config, work = sys.argv[1:6]
+    gains_tool, sim, scen_dir, fw_config, work, cert_dir = sys.argv[1:7]
     os.makedirs(work, exist_ok=True)
+
+    # 1. The shipped gains, read from the files that run.
+    shipped = {}
+    for ts, name in ((0.05, "table2_ts50.json"), (0.1, "table2_ts100.json")):
+        with open(os.path.join(cert_dir, name), encoding="utf-8") as f:
+            shipped[ts] = json.load(f)
+    files = [os.path.join(scen_dir, f) for f in sorted(os.listdir(scen_dir)) if f.endswith(".toml")]
+    for path in files + [fw_config]:
+        gains, ts = toml_gains(path)
+        expect(ts in shipped, f"{path}: no shipped certificate for Ts = {ts}")
+        if ts in shipped:
+            recheck(shipped[ts], gains, ts, os.path.basename(path))
+    r = subprocess.run([gains_tool, "check", os.path.join(cert_dir, "table2_ts50.json"),
+                        "--gains", fw_config], capture_output=True, text=True)
+    expect(r.returncode == 0, f"auv-gains check of the shipped certificate: {r.stdout}{r.stderr}")
+
+    # 2. Designs, checked from the TOML written.
     designed = {}
     for ts in (0.05, 0.1):
-        out = os.path.join(work, f"gains_ts{ts}.toml")
-        cert_path = os.path.join(work, f"cert_ts{ts}.json")
-        r = subprocess.run([gains_tool, "design", "--ts", str(ts), "--out", out,
-                            "--certificate", cert_path], capture_output=True, text=True)
+        r, out, cert_path = design(gains_tool, ts, 1.5, 0.5, work, f"ts{ts}")
         expect(r.returncode == 0, f"design Ts={ts} exit {r.returncode}: {r.stderr}")
         if r.returncode != 0:
             continue
         with open(cert_path, encoding="utf-8") as f:
             cert = json.load(f)
-        expect(cert["ts_s"] == ts, "certificate Ts")
-        recheck(cert, ts)
+        written, _ = toml_gains(out, ts)
+        recheck(cert, written, ts, f"designed Ts {ts}")
         designed[ts] = out
         fw = subprocess.run([gains_tool, "design", "--ts", str(ts), "--target", "firmware"],
                             capture_output=True, text=True)
@@ -103,9 +152,38 @@ def main():
                              capture_output=True, text=True)
         expect(chk.returncode == 0, f"auv-fw.toml with designed gains refused: {chk.stderr}")
 
+    # 3. Feasibility: the earlier false refusals, monotonicity over a grid, a true refusal.
+    for ts, beta, alpha in ((0.1, 20, 0.5), (0.05, 10, 3), (0.05, 15, 0.5), (0.1, 8, 1),
+                            (0.1, 15, 2), (0.1, 20, 2)):
+        r, out, cert_path = design(gains_tool, ts, beta, alpha, work, "fr")
+        expect(r.returncode == 0, f"(Ts {ts}, beta {beta}, alpha {alpha}) refused: {r.stderr}")
+        if r.returncode == 0:
+            with open(cert_path, encoding="utf-8") as f:
+                cert = json.load(f)
+            written, _ = toml_gains(out, ts)
+            recheck(cert, written, ts, f"Ts {ts} beta {beta} alpha {alpha}")
+    betas, alphas = (1.5, 20, 40, 100, 150), (0.5, 2, 3)
+    for ts in (0.05, 0.1):
+        ok = {}
+        for beta in betas:
+            for alpha in alphas:
+                r, _, _ = design(gains_tool, ts, beta, alpha, work, "grid")
+                expect(r.returncode in (0, 2), f"grid (Ts {ts}, beta {beta}, alpha {alpha}): "
+                       f"undecided (exit {r.returncode}): {r.stderr}")
+                ok[(beta, alpha)] = r.returncode == 0
+                if r.returncode == 2:
+                    expect("dual bounds" in r.stderr, f"refusal without a dual bound: {r.stderr}")
+        print(f"  grid Ts {ts}: designed " + " ".join(
+            f"({b},{a})" for (b, a), v in sorted(ok.items()) if v))
+        for (b, a), v in ok.items():
+            for (b2, a2), v2 in ok.items():
+                if v and b2 <= b and a2 <= a:
+                    expect(v2, f"not monotone at Ts {ts}: (beta {b}, alpha {a}) designed, "
+                               f"(beta {b2}, alpha {a2}) refused")
+        expect(not all(ok.values()) and any(ok.values()), f"grid Ts {ts}: no boundary crossed")
     r = subprocess.run([gains_tool, "design", "--ts", "0.1", "--beta", "200"],
                        capture_output=True, text=True)
-    expect(r.returncode == 2 and "infeasible on axis" in r.stderr,
+    expect(r.returncode == 2 and "infeasible on axis" in r.stderr and "dual bounds" in r.stderr,
            f"infeasible case: exit {r.returncode}, {r.stderr}")
     r = subprocess.run([gains_tool, "design", "--ts", "-1"], capture_output=True, text=True)
     expect(r.returncode == 2 and "--ts" in r.stderr, f"bad --ts: exit {r.returncode} {r.stderr}")
