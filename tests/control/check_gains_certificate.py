@@ -5,7 +5,8 @@ Usage: check_gains_certificate.py AUV_GAINS AUV_SIM SCENARIO_DIR FW_CONFIG WORK_
 
 1. The shipped gains: every scenario of SCENARIO_DIR and FW_CONFIG hold, read from the TOML
    itself, exactly the gains of the shipped certificate for their Ts (CERT_DIR/table2_ts50.json,
-   table2_ts100.json), and that certificate's P certifies those TOML values with the stated
+   table2_ts100.json), and CERT_DIR/certified_gains.toml those of certified_ts50.json and
+   certified_ts100.json; each certificate's P certifies those TOML values with the stated
    margin: P = P' with MARGIN I <= P <= PMAX I, max eig W(K0, P | alpha, L) <= -MARGIN (Remark 8,
    eq 72), min eig [[rho^2 P, M'], [M, P]] >= MARGIN (the sampled loop), and the sampled loop
    contracting at the four corners of the slope box of |sigma| >= band (the real phi1, phi2,
@@ -15,7 +16,9 @@ Usage: check_gains_certificate.py AUV_GAINS AUV_SIM SCENARIO_DIR FW_CONFIG WORK_
 3. Feasibility: the requests the earlier tool refused falsely are designed (exit 0, the output
    certified as in 2); over a grid of (Ts, beta, alpha) feasibility is monotone (designed at a
    harder request implies designed at every easier one); a request far outside what Ts allows is
-   refused (exit 2) with the solver's dual bound; bad input exits 2 naming the option.
+   refused (exit 2) with the solver's dual bound; bad input exits 2 naming the option; certify
+   refuses gains the sampled loop cannot carry; tune skips an uncertified candidate and picks
+   the certified one from a short Monte Carlo sweep.
 4. The designed gains load in every spiral scenario (--set-file) and in auv-fw.toml
    ([controller]), and keep every GSTA law's closed loop stable in every shipped spiral scenario:
    no divergence, no invalid output, a finite RMS below the spiral's 1 m radius; the full-model
@@ -117,6 +120,12 @@ def main():
         expect(ts in shipped, f"{path}: no shipped certificate for Ts = {ts}")
         if ts in shipped:
             recheck(shipped[ts], gains, ts, os.path.basename(path))
+    # The tuned certified gains (one --set-file away), certified for both periods.
+    for ts, name in ((0.05, "certified_ts50.json"), (0.1, "certified_ts100.json")):
+        with open(os.path.join(cert_dir, name), encoding="utf-8") as f:
+            cert = json.load(f)
+        gains, _ = toml_gains(os.path.join(cert_dir, "certified_gains.toml"), ts)
+        recheck(cert, gains, ts, f"certified_gains.toml at Ts {ts}")
     r = subprocess.run([gains_tool, "check", os.path.join(cert_dir, "table2_ts50.json"),
                         "--gains", fw_config], capture_output=True, text=True)
     expect(r.returncode == 0, f"auv-gains check of the shipped certificate: {r.stdout}{r.stderr}")
@@ -185,6 +194,29 @@ def main():
                        capture_output=True, text=True)
     expect(r.returncode == 2 and "infeasible on axis" in r.stderr and "dual bounds" in r.stderr,
            f"infeasible case: exit {r.returncode}, {r.stderr}")
+    # certify refuses gains the sampled loop cannot carry (k1 mu2 Ts = 7.5 at 50 ms).
+    wild = os.path.join(work, "wild_gains.toml")
+    with open(wild, "w", encoding="utf-8") as f:
+        f.write("[gains]\nk1 = [50.0, 50.0, 3.0, 50.0]\nk2 = [5.0, 5.0, 5.0, 5.0]\n"
+                "mu1 = [2.0, 2.0, 1.0, 2.0]\nmu2 = [3.0, 3.0, 2.0, 3.0]\n")
+    r = subprocess.run([gains_tool, "certify", wild, "--ts", "0.05"], capture_output=True,
+                       text=True)
+    expect(r.returncode == 2 and "axis x" in r.stderr, f"certify wild gains: {r.returncode} "
+           f"{r.stderr}")
+    # tune: the uncertified candidate is skipped, the certified one scored by the Monte Carlo
+    # sweep and picked when it beats the base within the TV budget (4 cases keep it short).
+    spec = os.path.join(os.path.dirname(scen_dir), "sweeps", "tune_ts50.toml")
+    picked = os.path.join(work, "tuned.toml")
+    r = subprocess.run([gains_tool, "tune", "--spec", spec, "--sim", sim, "--cases", "4",
+                        "--candidates", wild, os.path.join(cert_dir, "certified_gains.toml"),
+                        "--work", os.path.join(work, "tune"), "--out", picked],
+                       capture_output=True, text=True)
+    expect(r.returncode == 0 and "not certified" in r.stdout and os.path.exists(picked),
+           f"tune: exit {r.returncode}: {r.stdout}{r.stderr}")
+    if r.returncode == 0:
+        got, _ = toml_gains(picked, 0.05)
+        want, _ = toml_gains(os.path.join(cert_dir, "certified_gains.toml"), 0.05)
+        expect(got == want, f"tune picked {got}, not the certified candidate {want}")
     r = subprocess.run([gains_tool, "design", "--ts", "-1"], capture_output=True, text=True)
     expect(r.returncode == 2 and "--ts" in r.stderr, f"bad --ts: exit {r.returncode} {r.stderr}")
     r = subprocess.run([gains_tool, "design", "--ts", "0.05", "--mu1", "1,2"],
