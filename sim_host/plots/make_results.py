@@ -261,10 +261,29 @@ def designed_ablations(args):
     return rows
 
 
+CERTIFIED_GAINS = os.path.join(os.path.dirname(AUV_GAINS), "certificates", "certified_gains.toml")
+
+
+def certified_ablations(args):
+    """Every spiral scenario with the certified tuned gains (tools/certificates, one --set-file
+    away from Table 2; docs/control.md section 15, "Tuning"), GSTA+TDE and nominal GSTA."""
+    with open(CERTIFIED_GAINS, "rb") as f:
+        g = tomllib.load(f)["gains"]
+    sets = [f"gains.{k}=[{', '.join(f'{v:.6g}' for v in g[k])}]"
+            for k in ("k1", "k2", "mu1", "mu2")]
+    rows = []
+    for path in sorted(args.scenarios, key=order_key):
+        name = os.path.splitext(os.path.basename(path))[0]
+        if "spiral" in name:
+            rows.append(("certified gains", name, sets, "gsta_tde,nominal_gsta"))
+    return rows
+
+
 def run_ablations(args):
     by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
     rows = []
-    for i, (group, scen, sets, controllers) in enumerate(ABLATIONS + designed_ablations(args)):
+    groups = ABLATIONS + designed_ablations(args) + certified_ablations(args)
+    for i, (group, scen, sets, controllers) in enumerate(groups):
         if scen not in by_name:
             continue
         out = os.path.join(args.work, "ablations", f"{i:02d}_{scen}")
@@ -924,7 +943,8 @@ def where_tde_helps(results, ablations):
              "|---|---|---|---|---|---|---|"]
     rows = [(name, [], m) for name, (m, _) in results.items()]
     rows += [(scen, sets, m) for group, scen, sets, m in ablations
-             if group != "auv-gains design" and not group.startswith("mu sweep")]
+             if group not in ("auv-gains design", "certified gains")
+             and not group.startswith("mu sweep")]
     for name, sets, m in rows:
         tde, nom, tdc = ctrl(m, "gsta_tde"), ctrl(m, "nominal_gsta"), ctrl(m, "tdc")
         if tde is None or nom is None:
@@ -1365,7 +1385,12 @@ def write_doc(args, results, ablations, can, can_results, sweeps, envelope):
         "GSTA+TDE has), so against it the only difference is the TDE term. The "
         "\"auv-gains design\" rows run every spiral scenario with the gains that "
         "`tools/auv-gains design --ts TS` designs for its Ts (Remark 8's LMI with the sampled-loop "
-        "contraction, docs/control.md): the closed loop stays stable with them.",
+        "contraction, docs/control.md): the closed loop stays stable with them. The "
+        "\"certified gains\" rows run every spiral scenario with "
+        "`tools/certificates/certified_gains.toml` (certified for 50 and 100 ms and picked by "
+        "`tools/auv-gains tune`, docs/control.md section 15), the set that beats Table 2 on "
+        "every spiral scenario; RMS columns: after the transient (t >= 5 s) and from the "
+        "disturbance onset (t >= 15 s).",
         "",
         ablation_table(ablations),
         "",
