@@ -194,6 +194,32 @@ def main():
                        capture_output=True, text=True)
     expect(r.returncode == 2 and "infeasible on axis" in r.stderr and "dual bounds" in r.stderr,
            f"infeasible case: exit {r.returncode}, {r.stderr}")
+    # --objective rate: the fastest certified alpha within a force-step budget; a larger budget
+    # never gives a slower design, and the written gains keep Mbar Ts k2 mu1^2 / 2 in budget.
+    rates = {}
+    for budget in (50.0, 100.0):
+        out = os.path.join(work, f"rate_{budget:g}.toml")
+        cert_path = out.replace(".toml", ".json")
+        r = subprocess.run([gains_tool, "design", "--ts", "0.05", "--objective", "rate",
+                            "--force-step-budget", f"{budget},{budget},{budget / 4},{budget / 4}",
+                            "--out", out, "--certificate", cert_path],
+                           capture_output=True, text=True)
+        expect(r.returncode == 0, f"rate design, budget {budget}: {r.stderr}")
+        if r.returncode != 0:
+            continue
+        with open(cert_path, encoding="utf-8") as f:
+            cert = json.load(f)
+        gains, _ = toml_gains(out, 0.05)
+        recheck(cert, gains, 0.05, f"rate budget {budget}")
+        for i, (mbar, b) in enumerate(zip((200, 200, 200, 50), (1, 1, 0.25, 0.25))):
+            step = mbar * 0.05 * gains["k2"][i] * gains["mu1"][i] ** 2 / 2
+            expect(step <= budget * b * (1 + 1e-9), f"rate budget {budget}: axis {i} force "
+                   f"step {step} N over {budget * b}")
+        rates[budget] = [a["alpha"] for a in cert["axes"]]
+    if len(rates) == 2:
+        expect(all(a <= b for a, b in zip(rates[50.0], rates[100.0])),
+               f"rate design not monotone in the budget: {rates}")
+        print(f"  rate designs: alpha {rates}")
     # certify refuses gains the sampled loop cannot carry (k1 mu2 Ts = 7.5 at 50 ms).
     wild = os.path.join(work, "wild_gains.toml")
     with open(wild, "w", encoding="utf-8") as f:
