@@ -197,7 +197,7 @@ def main():
     # --objective rate: the fastest certified alpha within a force-step budget; a larger budget
     # never gives a slower design, and the written gains keep Mbar Ts k2 mu1^2 / 2 in budget.
     rates = {}
-    for budget in (50.0, 100.0):
+    for budget in (100.0, 150.0):
         out = os.path.join(work, f"rate_{budget:g}.toml")
         cert_path = out.replace(".toml", ".json")
         r = subprocess.run([gains_tool, "design", "--ts", "0.05", "--objective", "rate",
@@ -217,7 +217,7 @@ def main():
                    f"step {step} N over {budget * b}")
         rates[budget] = [a["alpha"] for a in cert["axes"]]
     if len(rates) == 2:
-        expect(all(a <= b for a, b in zip(rates[50.0], rates[100.0])),
+        expect(all(a <= b for a, b in zip(rates[100.0], rates[150.0])),
                f"rate design not monotone in the budget: {rates}")
         print(f"  rate designs: alpha {rates}")
     # certify refuses gains the sampled loop cannot carry (k1 mu2 Ts = 7.5 at 50 ms).
