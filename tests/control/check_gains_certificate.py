@@ -11,6 +11,8 @@ Usage: check_gains_certificate.py AUV_GAINS AUV_SIM SCENARIO_DIR FW_CONFIG WORK_
    eq 72), min eig [[rho^2 P, M'], [M, P]] >= MARGIN (the sampled loop), and the sampled loop
    contracting at the four corners of the slope box of |sigma| >= band (the real phi1, phi2,
    docs/control.md section 15). Everything is re-derived with numpy alone, not importing the tool.
+   With those gains the simulated |sigma| (full-model law and GSTA+TDE, disturbed spirals at 50
+   and 100 ms, t >= 15 s) stays inside each axis's band, itself inside the ultimate bound.
 2. For Ts = 50 ms and 100 ms the tool designs gains; the same checks run on the gains read back
    from the TOML file it wrote (not from its JSON).
 3. Feasibility: the requests the earlier tool refused falsely are designed (exit 0, the output
@@ -129,6 +131,30 @@ def main():
     r = subprocess.run([gains_tool, "check", os.path.join(cert_dir, "table2_ts50.json"),
                         "--gains", fw_config], capture_output=True, text=True)
     expect(r.returncode == 0, f"auv-gains check of the shipped certificate: {r.stdout}{r.stderr}")
+
+    # The sampled loop in simulation: with the shipped gains every law's |sigma| from the
+    # disturbance onset (t >= 15 s) stays inside the certificate's band and ultimate bound
+    # (docs/control.md, section 15, "Near the surface").
+    for ts, name in ((0.05, "spiral_disturbed_ts50"), (0.1, "spiral_disturbed_ts100_h400")):
+        out_dir = os.path.join(work, "sigma_" + name)
+        r = subprocess.run([sim, "run", os.path.join(scen_dir, name + ".toml"), "--no-plots",
+                            "--controllers", "full_model,gsta_tde", "--out", out_dir],
+                           capture_output=True, text=True)
+        expect(r.returncode == 0, f"{name}: auv-sim exit {r.returncode}: {r.stderr}")
+        if r.returncode != 0:
+            continue
+        d = np.genfromtxt(os.path.join(out_dir, "timeseries.csv"), delimiter=",", names=True)
+        late = d["t_s"] >= 15.0
+        for law in ("full_model", "gsta_tde"):
+            for i, ax in enumerate(("x", "y", "z")):
+                col = [n for n in d.dtype.names if n.startswith(f"{law}_sigma_{ax}")][0]
+                peak = float(np.nanmax(np.abs(d[col][late])))
+                a = shipped[ts]["axes"][i]
+                expect(peak < a["band_sigma"] < a["ultimate_sigma_bound"],
+                       f"{name} {law} {ax}: max |sigma| {peak} vs band {a['band_sigma']}, "
+                       f"ultimate {a['ultimate_sigma_bound']}")
+                print(f"  {name} {law} {ax}: max |sigma| {peak:.4f} < band "
+                      f"{a['band_sigma']:.4f} < ultimate {a['ultimate_sigma_bound']:.3g}")
 
     # 2. Designs, checked from the TOML written.
     designed = {}
