@@ -458,6 +458,9 @@ TEST(AuvSimSweep, ShippedSpecsAreValid) {
            {"map_ts_model_error", 81U},
            {"monte_carlo", 300U},
            {"monte_carlo_tde_region", 300U},
+           // The Monte Carlo samples `auv-gains tune` scores candidates on (docs/control.md).
+           {"tune_ts50", 60U},
+           {"tune_ts100", 60U},
 #ifdef AUV_SIM_HAVE_CAN_NODE
            // Issue 17 item 7: the envelope over CAN (runner = "can").
            {"envelope_can", 1080U},
