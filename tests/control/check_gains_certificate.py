@@ -12,7 +12,9 @@ Usage: check_gains_certificate.py AUV_GAINS AUV_SIM SCENARIO_DIR FW_CONFIG WORK_
    contracting at the four corners of the slope box of |sigma| >= band (the real phi1, phi2,
    docs/control.md section 15). Everything is re-derived with numpy alone, not importing the tool.
    With those gains the simulated |sigma| (full-model law and GSTA+TDE, disturbed spirals at 50
-   and 100 ms, t >= 15 s) stays inside each axis's band, itself inside the ultimate bound.
+   and 100 ms, t >= 15 s) stays inside each axis's band, and the full-model law's within the
+   sampled-loop bound (cell mapping; GSTA+TDE's residual is outside its class);
+   `auv-gains check` recomputes that bound from the certificate.
 2. For Ts = 50 ms and 100 ms the tool designs gains; the same checks run on the gains read back
    from the TOML file it wrote (not from its JSON).
 3. Feasibility: the requests the earlier tool refused falsely are designed (exit 0, the output
@@ -133,8 +135,8 @@ def main():
     expect(r.returncode == 0, f"auv-gains check of the shipped certificate: {r.stdout}{r.stderr}")
 
     # The sampled loop in simulation: with the shipped gains every law's |sigma| from the
-    # disturbance onset (t >= 15 s) stays inside the certificate's band and ultimate bound
-    # (docs/control.md, section 15, "Near the surface").
+    # disturbance onset (t >= 15 s) stays within the certificate's cell-mapping bound, inside
+    # its band and ultimate bound (docs/control.md, section 15, "Near the surface").
     for ts, name in ((0.05, "spiral_disturbed_ts50"), (0.1, "spiral_disturbed_ts100_h400")):
         out_dir = os.path.join(work, "sigma_" + name)
         r = subprocess.run([sim, "run", os.path.join(scen_dir, name + ".toml"), "--no-plots",
@@ -150,11 +152,18 @@ def main():
                 col = [n for n in d.dtype.names if n.startswith(f"{law}_sigma_{ax}")][0]
                 peak = float(np.nanmax(np.abs(d[col][late])))
                 a = shipped[ts]["axes"][i]
-                expect(peak < a["band_sigma"] < a["ultimate_sigma_bound"],
-                       f"{name} {law} {ax}: max |sigma| {peak} vs band {a['band_sigma']}, "
-                       f"ultimate {a['ultimate_sigma_bound']}")
-                print(f"  {name} {law} {ax}: max |sigma| {peak:.4f} < band "
-                      f"{a['band_sigma']:.4f} < ultimate {a['ultimate_sigma_bound']:.3g}")
+                # The bound is for a perturbation with |d/dt| <= sampled_beta: the full-model
+                # law's (the disturbance and the feedforward's drift within a period); the TDE
+                # residual of GSTA+TDE is outside that class, so that law is held to the band.
+                in_class = law == "full_model"
+                expect((peak <= a["sampled_sigma_bound"] or not in_class)
+                       and peak < a["band_sigma"] < a["ultimate_sigma_bound"],
+                       f"{name} {law} {ax}: max |sigma| {peak} vs sampled-loop bound "
+                       f"{a['sampled_sigma_bound']}, band {a['band_sigma']}, ultimate "
+                       f"{a['ultimate_sigma_bound']}")
+                print(f"  {name} {law} {ax}: max |sigma| {peak:.4f}, sampled-loop bound "
+                      f"{a['sampled_sigma_bound']:.4f} (beta {a['sampled_beta']:g}), band "
+                      f"{a['band_sigma']:.4f}, ultimate {a['ultimate_sigma_bound']:.3g}")
 
     # 2. Designs, checked from the TOML written.
     designed = {}
