@@ -15,11 +15,21 @@
 #                    variables of the caller are passed through as well
 #   --verbose        also stream the boot log (BIOS, kernel, init) instead of only the command's
 #   --smp N          guest CPUs (default 1; the build machines have 2 cores shared by all jobs)
+#   --arch A         x86_64 (default: the host's own binaries, its root file system as the guest's),
+#                    aarch64 or armhf: a guest of that architecture (qemu-system-aarch64 / -arm,
+#                    TCG) for the processor-in-the-loop runs of the cross-built binaries
+#                    (docs/deploy.md, "Processor in the loop"). Its userland is the initramfs
+#                    (the target's busybox sh and tools, candump, canplayer, cansend, cangen); the
+#                    host's root is read-only at /host and its top-level directories (/work,
+#                    /home, ...) at their own paths, so COMMAND is a busybox sh command line
+#                    running the target's binaries by their host paths.
 # Exit status: the command's own status; 124 when the guest timed out; 125 when the guest could
 # not run it (missing kernel cache, module load or mount failure, kernel panic). Each failure of
 # the harness prints one "run-in-guest: ..." line naming the cause.
 # The guest kernel comes from toolchain/fetch-vcan-kernel.sh (run by toolchain/setup-host.sh),
-# cached in $AUV_VCAN_GUEST_CACHE (default /var/cache/auv-vcan-guest).
+# cached in $AUV_VCAN_GUEST_CACHE (default /var/cache/auv-vcan-guest); the aarch64 and armhf
+# guests' kernels and userlands from toolchain/fetch-pil-guest.sh (setup-host.sh --cross), in
+# its pil-arm64/ and pil-armhf/.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -30,6 +40,7 @@ vcan_ifs="vcan0"
 mode=run
 verbose=0
 smp=1
+arch=x86_64
 rw_dirs=()
 extra_env=()
 
@@ -44,8 +55,9 @@ while [ $# -gt 0 ]; do
            extra_env+=("$2"); shift 2 ;;
     --verbose) verbose=1; shift ;;
     --smp) smp="${2:?--smp needs a CPU count}"; shift 2 ;;
+    --arch) arch="${2:?--arch needs x86_64, aarch64 or armhf}"; shift 2 ;;
     --shell) mode=shell; shift ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
     --) shift; break ;;
     -*) die "unknown option '$1' (try --help)" ;;
     *) break ;;
@@ -58,14 +70,37 @@ for ifname in $vcan_ifs; do
   [[ "$ifname" =~ ^[A-Za-z0-9_.-]{1,15}$ ]] || die "bad interface name '$ifname'"
 done
 
-kernel_dir="$cache_dir/current"
-setup_hint="run 'sudo $repo/toolchain/setup-host.sh' (or '$repo/toolchain/fetch-vcan-kernel.sh')"
+case "$arch" in
+  x86_64)
+    kernel_dir="$cache_dir/current"
+    setup_hint="run 'sudo $repo/toolchain/setup-host.sh' (or '$repo/toolchain/fetch-vcan-kernel.sh')"
+    qemu=qemu-system-x86_64
+    qemu_machine=(-machine q35 -accel tcg -cpu max)
+    console=ttyS0 ;;
+  aarch64|armhf)
+    if [ "$arch" = aarch64 ]; then debarch=arm64; else debarch=armhf; fi
+    kernel_dir="$cache_dir/pil-$debarch/current"
+    setup_hint="run 'sudo $repo/toolchain/setup-host.sh --cross' (or '$repo/toolchain/fetch-pil-guest.sh $arch')"
+    # The CPUs of the vehicle computers docs/deploy.md names (Raspberry Pi 4: Cortex-A72; an
+    # ARMv7-A board: Cortex-A15). -cpu max would add pointer authentication, slow under TCG.
+    if [ "$arch" = aarch64 ]; then
+      qemu=qemu-system-aarch64
+      qemu_machine=(-machine virt -accel tcg -cpu cortex-a72)
+    else
+      qemu=qemu-system-arm
+      qemu_machine=(-machine virt,highmem=off -accel tcg -cpu cortex-a15)
+    fi
+    console=ttyAMA0
+    [ -x "$kernel_dir/userland/bin/busybox" ] ||
+      die "no $arch guest userland in $kernel_dir/userland; $setup_hint" ;;
+  *) die "--arch must be x86_64, aarch64 or armhf, got '$arch'" ;;
+esac
 [ -s "$kernel_dir/vmlinuz" ] && [ -s "$kernel_dir/modules/load-order" ] ||
   die "no guest kernel in $kernel_dir; $setup_hint"
 while read -r m; do
   [ -s "$kernel_dir/modules/$m.ko" ] || die "guest kernel cache incomplete ($m.ko missing in $kernel_dir/modules); $setup_hint"
 done < "$kernel_dir/modules/load-order"
-command -v qemu-system-x86_64 >/dev/null || die "qemu-system-x86_64 not found; $setup_hint"
+command -v "$qemu" >/dev/null || die "$qemu not found; $setup_hint"
 busybox="$(command -v busybox)" || die "busybox not found; $setup_hint"
 ! ldd "$busybox" >/dev/null 2>&1 ||
   die "$busybox is not statically linked (install busybox-static); $setup_hint"
@@ -102,10 +137,16 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo "run-in-guest: interrupted, stopping the guest" >&2; exit 130' INT TERM
 
-# initramfs: static busybox, the init script and the modules, nothing else.
+# initramfs: static busybox, the init script and the modules, nothing else; for a target
+# architecture, its userland (busybox, can-utils, loader, libc) in place of the host's busybox.
 mkdir -p "$work/initrd/bin" "$work/initrd/modules" "$work/job"
-cp "$busybox" "$work/initrd/bin/busybox"
-cp "$here/init" "$work/initrd/init"
+if [ "$arch" = x86_64 ]; then
+  cp "$busybox" "$work/initrd/bin/busybox"
+  cp "$here/init" "$work/initrd/init"
+else
+  cp -a "$kernel_dir/userland/." "$work/initrd/"
+  cp "$here/init-target" "$work/initrd/init"
+fi
 chmod 755 "$work/initrd/init"
 cp "$kernel_dir/modules/"*.ko "$kernel_dir/modules/load-order" "$work/initrd/modules/"
 (cd "$work/initrd" && find . | "$busybox" cpio -o -H newc 2>/dev/null | gzip -1 > "$work/initrd.gz")
@@ -120,7 +161,7 @@ nonce="$(od -An -N8 -tx1 /dev/urandom | tr -d ' \n')"
   for i in "${!rw_dirs[@]}"; do printf 'AUV_GUEST_RW_%d=%q\n' "$((i + 1))" "${rw_dirs[$i]}"; done
 } > "$work/job/config"
 {
-  echo "# Generated by run-in-guest.sh; runs inside the guest's chroot under /bin/bash."
+  echo "# Generated by run-in-guest.sh; runs in the guest under /bin/bash (x86_64, in the chroot) or busybox sh."
   echo "export AUV_IN_VCAN_GUEST=1"
   while IFS='=' read -r name _; do
     case "$name" in GTEST_*|AUV_*) printf 'export %s=%q\n' "$name" "${!name}" ;; esac
@@ -129,15 +170,15 @@ nonce="$(od -An -N8 -tx1 /dev/urandom | tr -d ' \n')"
   printf 'cd %q || { echo "run-in-guest: cannot enter %q in the guest" >&2; exit 125; }\n' "$PWD" "$PWD"
   if [ "$mode" = shell ]; then
     echo 'echo "vcan guest: $(uname -r), interfaces: $(ls /sys/class/net | tr "\n" " ")(Ctrl-A X powers off)"'
-    echo 'exec /bin/bash -i'
+    if [ "$arch" = x86_64 ]; then echo 'exec /bin/bash -i'; else echo 'exec /bin/sh -i'; fi
   else
     printf 'exec'; printf ' %q' "$@"; printf '\n'
   fi
 } > "$work/job/cmd.sh"
 
-qemu_args=(-machine q35 -accel tcg -cpu max -smp "$smp" -m 1024 -nographic -no-reboot
+qemu_args=("${qemu_machine[@]}" -smp "$smp" -m 1024 -nographic -no-reboot
            -nic none -kernel "$kernel_dir/vmlinuz" -initrd "$work/initrd.gz"
-           -append "console=ttyS0 quiet panic=-1"
+           -append "console=$console quiet panic=-1"
            -virtfs "local,path=/,mount_tag=host,security_model=none,readonly=on,multidevs=remap"
            -virtfs "local,path=$work/job,mount_tag=job,security_model=none,multidevs=remap")
 for i in "${!rw_dirs[@]}"; do
@@ -146,7 +187,7 @@ done
 
 if [ "$mode" = shell ]; then
   [ -t 0 ] || die "--shell needs a terminal on stdin"
-  qemu-system-x86_64 "${qemu_args[@]}" || true
+  "$qemu" "${qemu_args[@]}" || true
   [ -s "$work/job/rc" ] || die "guest ended without an exit status (see the console output above)"
   exit "$(cat "$work/job/rc")"
 fi
@@ -162,7 +203,7 @@ awk -v verbose="$verbose" -v begin="AUV-GUEST-BEGIN-$nonce" -v end="AUV-GUEST-EN
   index($0, end)   { inside = 0; next }
   inside || verbose { print; fflush() }' < "$work/console" &
 awk_pid=$!
-timeout -k 5 "$timeout_s" qemu-system-x86_64 "${qemu_args[@]}" </dev/null 2>"$work/qemu.stderr" \
+timeout -k 5 "$timeout_s" "$qemu" "${qemu_args[@]}" </dev/null 2>"$work/qemu.stderr" \
   > "$work/console" &
 qemu_pid=$!
 set +e
