@@ -10,7 +10,7 @@
 #   <cache>/pil-<debarch>/current -> <kernel-version>
 # The host's apt configuration is not changed: the target architecture's package lists are read
 # into a private, temporary apt state directory (Debian's own mirror, the host's sources).
-# Idempotent: a complete cache entry is kept as is. Root only if the cache directory needs it.
+# Idempotent: a complete cache entry is kept as is (without reading any package list). Root only if the cache directory needs it.
 # Usage: fetch-pil-guest.sh [--cache-dir DIR] [--force] ARCH...     ARCH: aarch64 | armhf
 #   DIR defaults to $AUV_VCAN_GUEST_CACHE or /var/cache/auv-vcan-guest.
 set -euo pipefail
@@ -44,6 +44,15 @@ fetch_one() {
     armhf) debarch=armhf; kflavour=armmp; loader=ld-linux-armhf.so.3 ;;
   esac
   local base="$cache_dir/pil-$debarch"
+  complete() {  # ENTRY
+    [ -s "$1/vmlinuz" ] && [ -s "$1/modules/load-order" ] && [ -x "$1/userland/bin/busybox" ] &&
+      [ -x "$1/userland/bin/canplayer" ]
+  }
+  # A complete entry is kept without reading the package lists (--force fetches the newest).
+  if [ "$force" -eq 0 ] && complete "$base/current"; then
+    echo "fetch-pil-guest.sh: $arch guest $(readlink "$base/current") already complete in $base"
+    return 0
+  fi
   mkdir -p "$base" || die "cannot create $base (run as root, or pass --cache-dir)"
   local work
   work="$(mktemp -d "$base/.fetch.XXXXXX")"
@@ -66,8 +75,7 @@ fetch_one() {
   [ -n "$package" ] || die "cannot resolve linux-image-$kflavour ($debarch) to a versioned kernel package"
   local version="${package#linux-image-}"
   local entry="$base/$version"
-  if [ "$force" -eq 0 ] && [ -s "$entry/vmlinuz" ] && [ -s "$entry/modules/load-order" ] &&
-     [ -x "$entry/userland/bin/busybox" ] && [ -x "$entry/userland/bin/canplayer" ]; then
+  if [ "$force" -eq 0 ] && complete "$entry"; then
     ln -sfn "$version" "$base/current"
     echo "fetch-pil-guest.sh: $entry already complete"
     return 0

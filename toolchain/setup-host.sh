@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package the host build, the main job and the test suite need.
 # Idempotent; run as root (or through sudo). Options:
-#   --cross           also install the aarch64 and armhf cross compilers and qemu-user (cross builds,
-#                     toolchain/cross-check.sh)
+#   --cross           also install the aarch64 and armhf cross compilers, qemu-user (cross builds,
+#                     toolchain/cross-check.sh) and qemu-system-arm, and fetch the aarch64 and armhf
+#                     guests' kernels and userlands (toolchain/fetch-pil-guest.sh, ~110 MB download,
+#                     20 MB kept) that the processor-in-the-loop tests boot (docs/deploy.md)
 #   --no-vcan-kernel  skip fetching the vcan guest kernel (toolchain/fetch-vcan-kernel.sh, ~70 MB
 #                     download, 9 MB kept in /var/cache/auv-vcan-guest) that the vcan tests boot
 set -euo pipefail
@@ -13,7 +15,7 @@ for arg in "$@"; do
   case "$arg" in
     --cross) want_cross=1 ;;
     --no-vcan-kernel) want_vcan_kernel=0 ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) echo "setup-host.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -41,7 +43,7 @@ packages=(
   clang-tidy-22 cppcheck
 )
 if [ "$want_cross" -eq 1 ]; then
-  packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user)
+  packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user qemu-system-arm)
 fi
 
 missing=()
@@ -59,6 +61,9 @@ fi
 
 if [ "$want_vcan_kernel" -eq 1 ]; then
   "$(dirname "$0")/fetch-vcan-kernel.sh"
+  if [ "$want_cross" -eq 1 ]; then
+    "$(dirname "$0")/fetch-pil-guest.sh" aarch64 armhf
+  fi
 fi
 
 # matplotlib builds its font list on first use, which took 150-209 s for the first live auv-plot

@@ -1,0 +1,122 @@
+#!/usr/bin/env bash
+# Processor in the loop (docs/deploy.md, "Processor in the loop"): the cross-built auv-fw and
+# auv-sim of a target architecture run their CAN path on vcan0 in an emulated guest of that
+# architecture (tests/vcan/guest/run-in-guest.sh --arch, QEMU TCG), and what the target's auv-fw
+# sends is compared frame for frame with the host (x86-64) build's one-process run of the same
+# scenario. Checks, each printed as "pil: PASS|FAIL <what>" (exit 1 on any FAIL):
+#   1. closed loop: the target's auv-fw --lockstep and auv-sim can on vcan0, two processes: the
+#      run completes, and its setpoint frames (ThrusterSetpoints0..2) are those of the x86 run,
+#      byte for byte (on a difference: how many, the first, and the largest thrust difference);
+#   2. replay: canplayer replays the x86 run's plant side into the target's auv-fw, which sends
+#      the x86 run's setpoints again, byte for byte (its firmware on the x86 firmware's inputs);
+#   3. stale sensor: the same replay without the depth frames from FAULT_S on puts the target's
+#      auv-fw in the failsafe with cause "sensor depth" (log line and ControllerStatus mode);
+#   4. lost heartbeat: without the simulator's heartbeat from FAULT_S on: failsafe with cause
+#      "simulator_heartbeat".
+# The wall times of the x86 run, the guest (boot and each case) are printed. TCG timing is
+# emulated: these are functions, never real-time figures.
+# Usage: pil_check.sh ARCH HOST_AUV_SIM TARGET_AUV_FW TARGET_AUV_SIM SCENARIO FW_CONFIG
+#   ARCH aarch64 or armhf. PIL_DURATION_S (default 40, the quick start's whole scenario),
+#   PIL_FAULT_S (default 10), PIL_CASES (default "loop replay stale hb") set the run.
+set -uo pipefail
+arch="$1"; host_sim="$2"; fw="$3"; sim="$4"; scenario="$5"; fwcfg_in="$6"
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+repo="$(cd "$here/../.." && pwd)"
+dur="${PIL_DURATION_S:-40}"
+fault_s="${PIL_FAULT_S:-10}"
+cases="${PIL_CASES:-loop replay stale hb}"
+CHECK_TAG=pil
+. "$repo/tests/firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
+now() { date +%s.%N; }
+since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
+setpoints() { grep -E ' 10[0-2]#' "$1" | awk '{print $3}'; }
+
+for f in "$host_sim" "$fw" "$sim"; do
+  [ -x "$f" ] || { echo "pil: FAIL $f is not an executable (the host build: cmake --workflow --preset default;" \
+                        "the target's: cmake --build --preset $arch)"; exit 1; }
+done
+work="$(mktemp -d /tmp/auv-pil.XXXXXX)"
+echo "pil: $arch, work dir $work, ${dur} s of $(basename "$scenario") in lock-step, faults from t = ${fault_s} s"
+
+# A fixed nonce seed ([authority] nonce_seed): the replays re-run the recorded arm handshake
+# against a fresh auv-fw, which must draw the same challenge (as tests/firmware/vcan_e2e.sh).
+sed -e 's/^nonce_seed = .*/nonce_seed = 20261215/' "$fwcfg_in" >"$work/fw.toml"
+grep -q '^nonce_seed = 20261215' "$work/fw.toml" || fail "could not fix the nonce seed"
+
+# The x86 reference: the host build's one-process run (the identity tests show it equals the
+# two-process run on vcan0 and a replay).
+t0="$(now)"
+"$host_sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$work/fw.toml" --out "$work/x86" \
+  >"$work/x86.out" 2>&1 || fail "x86 one-process run exited $?"
+echo "pil: x86 one-process run took $(since "$t0") s (wall)"
+setpoints "$work/x86/traffic.log" >"$work/sp_x86.txt"
+n_x86=$(wc -l <"$work/sp_x86.txt")
+# The plant's side of the x86 log (without the firmware's own frames: 0x011, 0x021, 0x100-0x102,
+# 0x400-0x405, 0x700), and the two faulty copies.
+grep -Ev ' (011|021|10[0-2]|40[0-5]|700)#' "$work/x86/traffic.log" >"$work/replay.in.log"
+drop_after() {  # ID_REGEX: the plant side without that ID's frames from fault_s on
+  awk -v t="$fault_s" -v re="$1" '{ ts = substr($1, 2, length($1) - 2) + 0 }
+    !(ts >= t + 0 && $3 ~ ("^(" re ")#")) { print }' "$work/replay.in.log"
+}
+drop_after 210 >"$work/stale.in.log"
+drop_after 701 >"$work/hb.in.log"
+
+t0="$(now)"
+AUV_VCAN_GUEST_CACHE="${AUV_VCAN_GUEST_CACHE:-/var/cache/auv-vcan-guest}" \
+  "$repo/tests/vcan/guest/run-in-guest.sh" --arch "$arch" -- \
+  /bin/sh "$here/pil_guest.sh" "$fw" "$sim" "$scenario" "$work/fw.toml" "$work" "$dur" $cases |
+  tee "$work/guest.out"
+guest_rc=${PIPESTATUS[0]}
+echo "pil: guest ran $(since "$t0") s (wall, boot included); guest exit $guest_rc"
+[ "$guest_rc" -eq 0 ] || fail "the $arch guest exited $guest_rc"
+boot="$(sed -n 's/.*commands start at uptime \([0-9.]*\) s/\1/p' "$work/guest.out")"
+[ -n "$boot" ] && echo "pil: guest kernel up and vcan0 ready at uptime $boot s"
+
+rc_ok() { [ "$(cat "$work/$1.rc" 2>/dev/null)" = "0 0" ]; }
+# The x86 frames compared with the target's: identical, or how they differ.
+compare() {  # WHAT TARGET_SETPOINTS_FILE
+  local what="$1" got="$2" n
+  n=$(wc -l <"$got")
+  if [ "$n_x86" -gt 0 ] && cmp -s "$work/sp_x86.txt" "$got"; then
+    pass "$what: $arch setpoints identical to x86, byte for byte ($n_x86 frames)"
+  else
+    local ndiff
+    ndiff=$(diff "$work/sp_x86.txt" "$got" | grep -c '^>' || true)
+    fail "$what: $arch setpoints differ from x86 ($n vs $n_x86 frames, $ndiff lines differ)"
+    diff "$work/sp_x86.txt" "$got" | head -n 6
+  fi
+}
+
+for c in $cases; do
+  case "$c" in
+    loop)
+      rc_ok loop && pass "closed loop on vcan0 ($arch auv-fw and auv-sim) completed" ||
+        { fail "closed loop (exit codes fw sim: $(cat "$work/loop.rc" 2>/dev/null))"; tail -n 20 "$work/loop.sim.out" "$work/loop.fw.out"; }
+      echo "pil: position_rms_m x86 $(value position_rms_m "$work/x86.out"), $arch $(value position_rms_m "$work/loop.sim.out")"
+      setpoints "$work/loop/traffic.log" >"$work/sp_loop.txt"
+      compare "closed loop" "$work/sp_loop.txt" ;;
+    replay)
+      rc_ok replay && pass "replay into the $arch auv-fw completed" ||
+        { fail "replay (exit codes fw canplayer: $(cat "$work/replay.rc" 2>/dev/null))"; tail -n 20 "$work/replay.fw.out"; }
+      # Its own sends, less the clean stop's three disarmed zero frames.
+      setpoints "$work/replay.fw.log" | head -n -3 >"$work/sp_replay.txt"
+      compare "replay" "$work/sp_replay.txt" ;;
+    stale|hb)
+      if [ "$c" = stale ]; then what="stale depth sensor"; cause="sensor depth"; else
+        what="lost simulator heartbeat"; cause="simulator_heartbeat"; fi
+      rc_ok "$c" || { fail "$what: exit codes fw canplayer: $(cat "$work/$c.rc" 2>/dev/null)"; tail -n 20 "$work/$c.fw.out"; }
+      line="$(grep -m1 -E ' mode [a-z_]+ -> failsafe \(causes:' "$work/$c.fw.out")"
+      t_fs="$(echo "$line" | sed -n 's/^auv-fw: t=\([0-9.]*\) s .*/\1/p')"
+      # ControllerStatus (0x400): mode in bits 12..15, 4 = failsafe.
+      n_fs="$(awk '$3 ~ /^400#/ { d = substr($3, 5); if (substr(d, 3, 1) == "4") n++ } END { print n + 0 }' "$work/$c.fw.log")"
+      if [[ "$line" == *"$cause"* ]] && [ "$n_fs" -gt 0 ] && ok 'a + 0 >= b + 0' "$t_fs" "$fault_s"; then
+        pass "$what: the $arch auv-fw enters the failsafe at t = $t_fs s ($line; $n_fs ControllerStatus frames in failsafe)"
+      else
+        fail "$what: no failsafe with cause '$cause' after t = $fault_s s (line '$line', $n_fs failsafe statuses)"
+      fi ;;
+  esac
+done
+finish
+rc=$?
+[ "$rc" -ne 0 ] || rm -rf "$work"
+exit "$rc"
