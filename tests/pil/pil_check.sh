@@ -29,7 +29,14 @@ CHECK_TAG=pil
 . "$repo/tests/firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
 now() { date +%s.%N; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
-setpoints() { grep -E ' 10[0-2]#' "$1" | awk '{print $3}'; }
+# The frames auv-fw computes, in its send order: ThrusterSetpoints0..2 (0x100-0x102),
+# ControllerSigma, ControllerError, ControllerFaults, ThrusterLag (0x401-0x403, 0x405) whole, and
+# ControllerStatus (0x400) without its CRC byte and its measured loop_time (bytes 6..7). The other
+# firmware frames carry measured times (LoopTiming, the heartbeat's), not computed values.
+computed() {
+  awk '$3 ~ /^(10[0-2]|40[1-35])#/ { print $3 }
+       $3 ~ /^400#/ { print "400#.." substr($3, 7, 10) }' "$1"
+}
 
 for f in "$host_sim" "$fw" "$sim"; do
   [ -x "$f" ] || { echo "pil: FAIL $f is not an executable (the host build: cmake --workflow --preset default;" \
@@ -49,14 +56,14 @@ t0="$(now)"
 "$host_sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$work/fw.toml" --out "$work/x86" \
   >"$work/x86.out" 2>&1 || fail "x86 one-process run exited $?"
 echo "pil: x86 one-process run took $(since "$t0") s (wall)"
-setpoints "$work/x86/traffic.log" >"$work/sp_x86.txt"
-n_x86=$(wc -l <"$work/sp_x86.txt")
+computed "$work/x86/traffic.log" >"$work/fw_x86.txt"
+n_x86=$(wc -l <"$work/fw_x86.txt")
 # The plant's side of the x86 log (without the firmware's own frames: 0x011, 0x021, 0x100-0x102,
 # 0x400-0x405, 0x700), and the two faulty copies.
 grep -Ev ' (011|021|10[0-2]|40[0-5]|700)#' "$work/x86/traffic.log" >"$work/replay.in.log"
-drop_after() {  # ID_REGEX: the plant side without that ID's frames from fault_s on
+drop_after() {  # ID_REGEX: the plant side without that ID's frames from fault_s on, to fault_s + 5 s
   awk -v t="$fault_s" -v re="$1" '{ ts = substr($1, 2, length($1) - 2) + 0 }
-    !(ts >= t + 0 && $3 ~ ("^(" re ")#")) { print }' "$work/replay.in.log"
+    ts < t + 5 && !(ts >= t + 0 && $3 ~ ("^(" re ")#")) { print }' "$work/replay.in.log"
 }
 drop_after 210 >"$work/stale.in.log"
 drop_after 701 >"$work/hb.in.log"
@@ -73,17 +80,22 @@ boot="$(sed -n 's/.*commands start at uptime \([0-9.]*\) s/\1/p' "$work/guest.ou
 [ -n "$boot" ] && echo "pil: guest kernel up and vcan0 ready at uptime $boot s"
 
 rc_ok() { [ "$(cat "$work/$1.rc" 2>/dev/null)" = "0 0" ]; }
-# The x86 frames compared with the target's: identical, or how they differ.
-compare() {  # WHAT TARGET_SETPOINTS_FILE
-  local what="$1" got="$2" n
-  n=$(wc -l <"$got")
-  if [ "$n_x86" -gt 0 ] && cmp -s "$work/sp_x86.txt" "$got"; then
-    pass "$what: $arch setpoints identical to x86, byte for byte ($n_x86 frames)"
+# The target's computed frames against the x86 run's: identical, or where and how they differ.
+compare() {  # WHAT TARGET_LOG PREFIX_OK(1: the target may send more after them: its clean stop)
+  local what="$1" n
+  computed "$2" >"$work/fw_$what.txt"
+  n=$(wc -l <"$work/fw_$what.txt")
+  if [ "$3" -eq 1 ]; then
+    head -n "$n_x86" "$work/fw_$what.txt" >"$work/fw_$what.head"
+    mv "$work/fw_$what.head" "$work/fw_$what.txt"
+  fi
+  if [ "$n_x86" -gt 0 ] && cmp -s "$work/fw_x86.txt" "$work/fw_$what.txt"; then
+    pass "$what: the $arch auv-fw's frames are the x86 run's, byte for byte ($n_x86 frames:" \
+         "$(grep -c '^10' "$work/fw_x86.txt") setpoints, $(grep -c '^40' "$work/fw_x86.txt") status, sigma, error, faults and lag frames)"
   else
-    local ndiff
-    ndiff=$(diff "$work/sp_x86.txt" "$got" | grep -c '^>' || true)
-    fail "$what: $arch setpoints differ from x86 ($n vs $n_x86 frames, $ndiff lines differ)"
-    diff "$work/sp_x86.txt" "$got" | head -n 6
+    fail "$what: $arch frames differ from x86 ($n vs $n_x86 frames, $(diff "$work/fw_x86.txt" "$work/fw_$what.txt" | grep -c '^>') lines differ)"
+    /usr/bin/python3 "$repo/tests/vcan/cases/compare_setpoints.py" "$work/x86/traffic.log" "$2" 0 | tail -n 3
+    diff "$work/fw_x86.txt" "$work/fw_$what.txt" | head -n 6
   fi
 }
 
@@ -93,14 +105,12 @@ for c in $cases; do
       rc_ok loop && pass "closed loop on vcan0 ($arch auv-fw and auv-sim) completed" ||
         { fail "closed loop (exit codes fw sim: $(cat "$work/loop.rc" 2>/dev/null))"; tail -n 20 "$work/loop.sim.out" "$work/loop.fw.out"; }
       echo "pil: position_rms_m x86 $(value position_rms_m "$work/x86.out"), $arch $(value position_rms_m "$work/loop.sim.out")"
-      setpoints "$work/loop/traffic.log" >"$work/sp_loop.txt"
-      compare "closed loop" "$work/sp_loop.txt" ;;
+      compare loop "$work/loop/traffic.log" 0 ;;
     replay)
       rc_ok replay && pass "replay into the $arch auv-fw completed" ||
         { fail "replay (exit codes fw canplayer: $(cat "$work/replay.rc" 2>/dev/null))"; tail -n 20 "$work/replay.fw.out"; }
-      # Its own sends, less the clean stop's three disarmed zero frames.
-      setpoints "$work/replay.fw.log" | head -n -3 >"$work/sp_replay.txt"
-      compare "replay" "$work/sp_replay.txt" ;;
+      # Its own sends (the recorded firmware's were stripped from the replay), then its stop's.
+      compare replay "$work/replay.fw.log" 1 ;;
     stale|hb)
       if [ "$c" = stale ]; then what="stale depth sensor"; cause="sensor depth"; else
         what="lost simulator heartbeat"; cause="simulator_heartbeat"; fi

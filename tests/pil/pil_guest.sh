@@ -22,7 +22,12 @@ for c in $cases; do
   "$fw" --config "$fwcfg" --can "$iface" --lockstep --idle-timeout-s 4 --log "$work/$c.fw.log" \
     >"$work/$c.fw.out" 2>&1 &
   fw_pid=$!
-  sleep 1
+  # Started when it says so: loading a static binary over 9p under TCG takes a while, and a
+  # replay begun before auv-fw listens would lose the first sensor samples.
+  n=0
+  until grep -q 'lock-step on' "$work/$c.fw.out" 2>/dev/null || [ "$n" -ge 600 ]; do
+    sleep 0.1; n=$((n + 1))
+  done
   case "$c" in
     loop)
       "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$fwcfg" --can "$iface" \

@@ -1,6 +1,13 @@
 # Project-wide compile settings and the one test helper every library uses.
 include_guard(GLOBAL)
 
+# No contraction of a*b+c into a fused multiply-add anywhere (docs/deploy.md, "Processor in the
+# loop"): GCC contracts by default (-ffp-contract=fast) wherever the target has FMA, which aarch64
+# and armhf (VFPv4) have and the x86-64 baseline has not, so the vehicle computer's build would
+# round differently from the host's. Off, every target computes the same IEEE operations and the
+# processor-in-the-loop test can ask for the host's setpoints byte for byte.
+add_compile_options(-ffp-contract=off)
+
 # auv_warnings(TARGET): the project's warning set, as errors, on first-party code only.
 # Third-party headers (Eigen, GoogleTest) come in through imported targets and are SYSTEM includes.
 function(auv_warnings target)
