@@ -105,7 +105,34 @@ for c in $cases; do
       rc_ok loop && pass "closed loop on vcan0 ($arch auv-fw and auv-sim) completed" ||
         { fail "closed loop (exit codes fw sim: $(cat "$work/loop.rc" 2>/dev/null))"; tail -n 20 "$work/loop.sim.out" "$work/loop.fw.out"; }
       echo "pil: position_rms_m x86 $(value position_rms_m "$work/x86.out"), $arch $(value position_rms_m "$work/loop.sim.out")"
-      compare loop "$work/loop/traffic.log" 0 ;;
+      compare loop "$work/loop/traffic.log" 0
+      # The plant's truth (can_steps.csv: time, pose, the setpoints it applied, the firmware's
+      # mode, body velocities; not the reference columns, which a two-process run anchors
+      # differently): the target's plant must integrate exactly as the host's does.
+      truth() { cut -d, -f1-5,14-26 "$1"; }
+      if cmp -s <(truth "$work/x86/can_steps.csv") <(truth "$work/loop/can_steps.csv"); then
+        pass "closed loop: the $arch plant's truth is the x86 run's, digit for digit ($(($(wc -l <"$work/x86/can_steps.csv") - 1)) steps)"
+      else
+        fail "closed loop: the $arch plant's truth differs from the x86 run's"
+        /usr/bin/python3 - "$work/x86/can_steps.csv" "$work/loop/can_steps.csv" <<'PY'
+import sys
+a = [l.rstrip("\n").split(",") for l in open(sys.argv[1])][1:]
+b = [l.rstrip("\n").split(",") for l in open(sys.argv[2])][1:]
+cols = list(range(0, 5)) + list(range(13, 26))
+first, worst = None, (0.0, "", "")
+for ra, rb in zip(a, b):
+    for c in cols:
+        if ra[c] != rb[c]:
+            first = first or (ra[0], c + 1)
+            try:
+                d = abs(float(ra[c]) - float(rb[c]))
+            except ValueError:
+                d = float("inf")
+            if d > worst[0]:
+                worst = (d, ra[0], c + 1)
+print(f"pil: first difference at t = {first[0]} s (column {first[1]}); largest {worst[0]:.3g} at t = {worst[1]} s (column {worst[2]}); {len(a)} vs {len(b)} rows" if first else f"pil: {len(a)} vs {len(b)} rows")
+PY
+      fi ;;
     replay)
       rc_ok replay && pass "replay into the $arch auv-fw completed" ||
         { fail "replay (exit codes fw canplayer: $(cat "$work/replay.rc" 2>/dev/null))"; tail -n 20 "$work/replay.fw.out"; }

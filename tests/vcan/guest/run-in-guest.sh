@@ -57,7 +57,7 @@ while [ $# -gt 0 ]; do
     --smp) smp="${2:?--smp needs a CPU count}"; shift 2 ;;
     --arch) arch="${2:?--arch needs x86_64, aarch64 or armhf}"; shift 2 ;;
     --shell) mode=shell; shift ;;
-    -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
     --) shift; break ;;
     -*) die "unknown option '$1' (try --help)" ;;
     *) break ;;
