@@ -5,8 +5,10 @@
 # sends is compared frame for frame with the host (x86-64) build's one-process run of the same
 # scenario. Checks, each printed as "pil: PASS|FAIL <what>" (exit 1 on any FAIL):
 #   1. closed loop: the target's auv-fw --lockstep and auv-sim can on vcan0, two processes: the
-#      run completes, and its setpoint frames (ThrusterSetpoints0..2) are those of the x86 run,
-#      byte for byte (on a difference: how many, the first, and the largest thrust difference);
+#      run completes, every frame auv-fw computes (setpoints, status, sigma, error, faults, lag;
+#      computed() below) is the x86 run's,
+#      byte for byte (on a difference: how many, the first, and the largest thrust difference),
+#      and the plant's truth (can_steps.csv) is the x86 run's within PIL_TRUTH_TOL;
 #   2. replay: canplayer replays the x86 run's plant side into the target's auv-fw, which sends
 #      the x86 run's setpoints again, byte for byte (its firmware on the x86 firmware's inputs);
 #   3. stale sensor: the same replay without the depth frames from FAULT_S on puts the target's
@@ -17,13 +19,15 @@
 # emulated: these are functions, never real-time figures.
 # Usage: pil_check.sh ARCH HOST_AUV_SIM TARGET_AUV_FW TARGET_AUV_SIM SCENARIO FW_CONFIG
 #   ARCH aarch64 or armhf. PIL_DURATION_S (default 40, the quick start's whole scenario),
-#   PIL_FAULT_S (default 10), PIL_CASES (default "loop replay stale hb") set the run.
+#   PIL_FAULT_S (default 10), PIL_CASES (default "loop replay stale hb") set the run;
+#   PIL_TRUTH_TOL (default 1e-7) bounds the plant's truth difference in check 1.
 set -uo pipefail
 arch="$1"; host_sim="$2"; fw="$3"; sim="$4"; scenario="$5"; fwcfg_in="$6"
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"
 dur="${PIL_DURATION_S:-40}"
 fault_s="${PIL_FAULT_S:-10}"
+truth_tol="${PIL_TRUTH_TOL:-1e-7}"
 cases="${PIL_CASES:-loop replay stale hb}"
 CHECK_TAG=pil
 . "$repo/tests/firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
@@ -108,30 +112,35 @@ for c in $cases; do
       compare loop "$work/loop/traffic.log" 0
       # The plant's truth (can_steps.csv: time, pose, the setpoints it applied, the firmware's
       # mode, body velocities; not the reference columns, which a two-process run anchors
-      # differently): the target's plant must integrate exactly as the host's does.
-      truth() { cut -d, -f1-5,14-26 "$1"; }
-      if cmp -s <(truth "$work/x86/can_steps.csv") <(truth "$work/loop/can_steps.csv"); then
-        pass "closed loop: the $arch plant's truth is the x86 run's, digit for digit ($(($(wc -l <"$work/x86/can_steps.csv") - 1)) steps)"
-      else
-        fail "closed loop: the $arch plant's truth differs from the x86 run's"
-        /usr/bin/python3 - "$work/x86/can_steps.csv" "$work/loop/can_steps.csv" <<'PY'
+      # differently), against the x86 run's, to a tolerance (docs/deploy.md, "Processor in the
+      # loop": without contraction the two differ in the CSV's last digit, 1e-9, late in the run;
+      # with GCC's default FMA contraction on the target by 1e-6 m).
+      if truth="$(/usr/bin/python3 - "$work/x86/can_steps.csv" "$work/loop/can_steps.csv" "$truth_tol" <<'PY'
 import sys
 a = [l.rstrip("\n").split(",") for l in open(sys.argv[1])][1:]
 b = [l.rstrip("\n").split(",") for l in open(sys.argv[2])][1:]
+tol = float(sys.argv[3])
 cols = list(range(0, 5)) + list(range(13, 26))
-first, worst = None, (0.0, "", "")
+first, worst, n = None, (0.0, "-", 0), 0
 for ra, rb in zip(a, b):
     for c in cols:
         if ra[c] != rb[c]:
-            first = first or (ra[0], c + 1)
+            n += 1
+            first = first or ra[0]
             try:
                 d = abs(float(ra[c]) - float(rb[c]))
             except ValueError:
                 d = float("inf")
             if d > worst[0]:
                 worst = (d, ra[0], c + 1)
-print(f"pil: first difference at t = {first[0]} s (column {first[1]}); largest {worst[0]:.3g} at t = {worst[1]} s (column {worst[2]}); {len(a)} vs {len(b)} rows" if first else f"pil: {len(a)} vs {len(b)} rows")
+print(f"{len(b)} of {len(a)} steps, {n} values differ (first at t = {first or '-'} s),"
+      f" largest difference {worst[0]:.3g} at t = {worst[1]} s (column {worst[2]}), tolerance {tol:g}")
+sys.exit(0 if len(a) == len(b) and len(a) > 0 and worst[0] <= tol else 1)
 PY
+)"; then
+        pass "closed loop: the $arch plant's truth is the x86 run's within the tolerance: $truth"
+      else
+        fail "closed loop: the $arch plant's truth against the x86 run's: $truth"
       fi ;;
     replay)
       rc_ok replay && pass "replay into the $arch auv-fw completed" ||
