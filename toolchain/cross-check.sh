@@ -5,6 +5,10 @@
 #   armhf    configure + build everything (preset armhf), run the unit tests under qemu-arm
 #            (all of them, which includes the control and codec tests the issue asks for at
 #            least; AUV_ARMHF_TESTS, a ctest -R regex, restricts them), report sizes
+#            Both suites include the processor-in-the-loop test (pil.aarch64, pil.armhf; label
+#            pil): the target's auv-fw and auv-sim on vcan0 in a QEMU guest of the target's
+#            architecture, compared frame for frame with the host build's run, which must exist
+#            (build/default: cmake --workflow --preset default; docs/deploy.md).
 # Usage: toolchain/cross-check.sh [aarch64] [armhf]      (no argument: both)
 # Needs: sudo toolchain/setup-host.sh --cross. Build trees: build/aarch64, build/armhf.
 set -euo pipefail
