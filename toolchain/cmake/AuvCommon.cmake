@@ -3,8 +3,8 @@ include_guard(GLOBAL)
 
 # No contraction of a*b+c into a fused multiply-add anywhere (docs/deploy.md, "Processor in the
 # loop"): GCC contracts by default (-ffp-contract=fast) wherever the target has FMA, which aarch64
-# and armhf (VFPv4) have and the x86-64 baseline has not, so the vehicle computer's build would
-# round differently from the host's. Off, every target computes the same IEEE operations and the
+# has (and an armhf build for VFPv4) and the x86-64 and Debian armhf (VFPv3-D16) baselines have
+# not, so the vehicle computer's build would round differently from the host's. Off, every target computes the same IEEE operations and the
 # processor-in-the-loop test can ask for the host's setpoints byte for byte.
 add_compile_options(-ffp-contract=off)
 
