@@ -58,7 +58,7 @@ fetch_one() {
   work="$(mktemp -d "$base/.fetch.XXXXXX")"
   chmod 755 "$work"  # apt-get download drops to the _apt user when it can
   # shellcheck disable=SC2064
-  trap "rm -rf '$work'" RETURN
+  trap "rm -rf '$work'" RETURN EXIT
 
   # A private apt state for the target architecture: its package lists only, in $work.
   mkdir -p "$work/apt/lists/partial" "$work/apt/cache/archives/partial" "$work/deb"
