@@ -386,7 +386,11 @@ std::string read_done(const SweepSpec& spec, const std::string& dir,
         fname.find_first_not_of("0123456789") != fname.size() - 5) {
       continue;  // temp files of a killed run, anything else
     }
-    const std::size_t index = std::stoull(fname.substr(0, fname.size() - 5));
+    const unsigned long long parsed = std::stoull(fname.substr(0, fname.size() - 5));
+    if (parsed > std::numeric_limits<std::size_t>::max()) {
+      continue;  // no case index of this build (32-bit targets)
+    }
+    const auto index = static_cast<std::size_t>(parsed);
     std::string text;
     std::string err;
     if (!hal::read_text_file(e.path().string(), text, err)) {
