@@ -74,7 +74,7 @@ case "$arch" in
   x86_64)
     kernel_dir="$cache_dir/current"
     setup_hint="run 'sudo $repo/toolchain/setup-host.sh' (or '$repo/toolchain/fetch-vcan-kernel.sh')"
-    qemu=qemu-system-x86_64
+    qemu="qemu-system-x86_64"
     qemu_machine=(-machine q35 -accel tcg -cpu max)
     console=ttyS0 ;;
   aarch64|armhf)
@@ -84,11 +84,11 @@ case "$arch" in
     # The CPUs of the vehicle computers docs/deploy.md names (Raspberry Pi 4: Cortex-A72; an
     # ARMv7-A board: Cortex-A15). -cpu max would add pointer authentication, slow under TCG.
     if [ "$arch" = aarch64 ]; then
-      qemu=qemu-system-aarch64
+      qemu="qemu-system-aarch64"
       qemu_machine=(-machine virt -accel tcg -cpu cortex-a72)
     else
-      qemu=qemu-system-arm
-      qemu_machine=(-machine virt,highmem=off -accel tcg -cpu cortex-a15)
+      qemu="qemu-system-arm"
+      qemu_machine=(-machine "virt,highmem=off" -accel tcg -cpu cortex-a15)
     fi
     console=ttyAMA0
     [ -x "$kernel_dir/userland/bin/busybox" ] ||
