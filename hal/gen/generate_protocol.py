@@ -22,6 +22,9 @@ The C++ side is named by DBC attributes (docs/protocol.md, "Adding a message or 
   SG_ CppWrap           saturate (default: the codec clamps), modulo (unsigned field taken modulo
                         factor * 2^length, minus the part below factor), angle (wrapped to [0, 2 pi))
   SG_ GenSigStartValue  raw value of the struct field's default (else 0)
+  SG_ CppBits           an unsigned mask signal whose bit i is the value i of the named enum type
+                        (an enum generated from another signal's VAL_ names): the generator emits
+                        bit(value) for the enum and lists the signal in kBitTables
 
 --check: do not write; exit 1 (with a diff) when OUTPUT_HPP differs from what would be generated.
 The output is piped through clang-format (the repository's .clang-format), so it passes the format
@@ -113,6 +116,7 @@ class Model:
         self.enums = OrderedDict()  # type -> [(raw, name)]
         self.value_tables = OrderedDict()  # table name -> [(raw, name)]
         self.value_refs = []  # (struct, signal, table name), deduplicated
+        self.bit_refs = []  # (struct, signal, enum type, signal length, where), deduplicated
         self.messages = []
         self._build()
 
@@ -171,6 +175,13 @@ class Model:
                         raise DbcError(f"{swhere}: value table {vt} differs between signals")
                     if (struct, s.name, vt) not in self.value_refs:
                         self.value_refs.append((struct, s.name, vt))
+                bits = attr(s, "CppBits", sd)
+                if bits:
+                    if cpp_type not in INT_TYPES or values or s.offset != 0 or s.factor != 1:
+                        raise DbcError(f"{swhere}: CppBits needs an unsigned integer field "
+                                       "of factor 1 without VAL_ names")
+                    if not any(r[:2] == (struct, s.name) for r in self.bit_refs):
+                        self.bit_refs.append((struct, s.name, bits, s.size, swhere))
                 if wrap == "modulo":
                     if cpp_type not in INT_TYPES or s.offset != 0 or s.factor != int(s.factor):
                         raise DbcError(f"{swhere}: modulo needs an unsigned field, integer factor")
@@ -209,6 +220,12 @@ class Model:
                    "sender": ",".join(f.transmitters), "comment": (f.comment or "").strip()}
             kind["frames"].append(msg)
             self.messages.append(msg)
+        for struct, sname, bits, length, swhere in self.bit_refs:
+            if bits not in self.enums:
+                raise DbcError(f"{swhere}: CppBits {bits} is no enum type of a signal")
+            named = {raw for raw, _ in self.enums[bits]}
+            if any(i not in named for i in range(length)):
+                raise DbcError(f"{swhere}: CppBits {bits} does not name each of its {length} bits")
         for struct, kind in self.kinds.items():
             if len(kind["frames"]) > 1 and not kind["inst_field"]:
                 raise DbcError(f"{struct}: several IDs need CppInstance and CppInstanceField")
@@ -332,6 +349,11 @@ def emit(model, dbc_name):
             w(f"  {enum_value(name)} = {raw},")
         w("};")
         w(f"inline constexpr std::size_t k{etype}Count = {len(values)};")
+        if any(r[2] == etype for r in model.bit_refs):
+            w(f"/// The bit of a {etype} in a mask signal (CppBits {etype}): bit i is value i.")
+            w(f"constexpr std::uint8_t bit({etype} value) {{")
+            w("  return static_cast<std::uint8_t>(1U << static_cast<unsigned>(value));")
+            w("}")
         w("")
     w("// ---------------------------------------------------------------------------------------")
     w("// Typed messages. Field units are in the names; ranges are those of the signal tables.")
@@ -416,6 +438,12 @@ def emit(model, dbc_name):
     w(f"inline constexpr std::array<ValueTable, {len(model.value_refs)}> kValueTables{{{{")
     for struct, sname, vt in model.value_refs:
         w(f"    {{MessageKind::k{struct}, {cpp_string(sname)}, tables::{vt}}},")
+    w("}};")
+    w("")
+    w("/// The bit names of every mask signal (DBC CppBits): `raw` is the bit index.")
+    w(f"inline constexpr std::array<ValueTable, {len(model.bit_refs)}> kBitTables{{{{")
+    for struct, sname, bits, _, _ in model.bit_refs:
+        w(f"    {{MessageKind::k{struct}, {cpp_string(sname)}, tables::k{bits}Names}},")
     w("}};")
     w("")
     w("constexpr std::string_view to_string(MessageKind kind) {")

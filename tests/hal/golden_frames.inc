@@ -407,6 +407,21 @@
                [] { ThrusterLag m{}; m.heave_tau_ms = 176.4; m.horizontal_tau_ms = 818.9000000000001; m.heave_source = std::uint8_t{1U}; m.horizontal_source = std::uint8_t{0U}; m.heave_confidence = 0.72; m.horizontal_confidence = 0.97; m.telemetry_refused = std::uint8_t{122U}; return m; }(),
                {0xA5, 0x4F, 0x6E, 0xFA, 0x7F, 0x20, 0xC3, 0x7A},
                [] { ThrusterLag m{}; m.heave_tau_ms = 176.4; m.horizontal_tau_ms = 818.9000000000001; m.heave_source = std::uint8_t{1U}; m.horizontal_source = std::uint8_t{0U}; m.heave_confidence = 0.72; m.horizontal_confidence = 0.97; m.telemetry_refused = std::uint8_t{122U}; return m; }());
+  // FailsafeStatus min: 406#4F06000000000000
+  check_golden("FailsafeStatus", 0x406, 6,
+               [] { FailsafeStatus m{}; m.active_causes = std::uint8_t{0U}; m.latched_causes = std::uint8_t{0U}; m.age_cause = static_cast<FailsafeCause>(0); m.age_s = 0.0; return m; }(),
+               {0x4F, 0x06, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00},
+               [] { FailsafeStatus m{}; m.active_causes = std::uint8_t{0U}; m.latched_causes = std::uint8_t{0U}; m.age_cause = static_cast<FailsafeCause>(0); m.age_s = 0.0; return m; }());
+  // FailsafeStatus max: 406#02FBFFFFFFFF0100
+  check_golden("FailsafeStatus", 0x406, 11,
+               [] { FailsafeStatus m{}; m.active_causes = std::uint8_t{127U}; m.latched_causes = std::uint8_t{127U}; m.age_cause = static_cast<FailsafeCause>(7); m.age_s = 10485.75; return m; }(),
+               {0x02, 0xFB, 0xFF, 0xFF, 0xFF, 0xFF, 0x01, 0x00},
+               [] { FailsafeStatus m{}; m.active_causes = std::uint8_t{127U}; m.latched_causes = std::uint8_t{127U}; m.age_cause = static_cast<FailsafeCause>(7); m.age_s = 10485.75; return m; }());
+  // FailsafeStatus mixed: 406#E13065D7232E0000
+  check_golden("FailsafeStatus", 0x406, 0,
+               [] { FailsafeStatus m{}; m.active_causes = std::uint8_t{83U}; m.latched_causes = std::uint8_t{108U}; m.age_cause = static_cast<FailsafeCause>(5); m.age_s = 944.94; return m; }(),
+               {0xE1, 0x30, 0x65, 0xD7, 0x23, 0x2E, 0x00, 0x00},
+               [] { FailsafeStatus m{}; m.active_causes = std::uint8_t{83U}; m.latched_causes = std::uint8_t{108U}; m.age_cause = static_cast<FailsafeCause>(5); m.age_s = 944.94; return m; }());
   // HeartbeatFirmware min: 700#3E00000000000000
   check_golden("HeartbeatFirmware", 0x700, 0,
                [] { Heartbeat m{}; m.node_id = 0; m.state = static_cast<NodeState>(0); m.uptime_s = std::uint32_t{0U}; m.health = static_cast<Health>(0); m.rx_error_count = std::uint8_t{0U}; m.tx_error_count = std::uint8_t{0U}; return m; }(),

@@ -39,7 +39,8 @@ enum class MessageKind : std::uint8_t {
   kControllerFaults = 15,
   kLoopTiming = 16,
   kThrusterLag = 17,
-  kHeartbeat = 18,
+  kFailsafeStatus = 18,
+  kHeartbeat = 19,
   kCount,
 };
 
@@ -92,6 +93,23 @@ enum class VehicleMode : std::uint8_t {
   kFailsafe = 4,
 };
 inline constexpr std::size_t kVehicleModeCount = 5;
+
+/// DBC VAL_ names of the signals of type FailsafeCause.
+enum class FailsafeCause : std::uint8_t {
+  kTopsideHeartbeat = 0,
+  kSimulatorHeartbeat = 1,
+  kSensor = 2,
+  kNonFinite = 3,
+  kNavUncertainty = 4,
+  kTime = 5,
+  kBusConflict = 6,
+  kNone = 7,
+};
+inline constexpr std::size_t kFailsafeCauseCount = 8;
+/// The bit of a FailsafeCause in a mask signal (CppBits FailsafeCause): bit i is value i.
+constexpr std::uint8_t bit(FailsafeCause value) {
+  return static_cast<std::uint8_t>(1U << static_cast<unsigned>(value));
+}
 
 /// DBC VAL_ names of the signals of type NodeState.
 enum class NodeState : std::uint8_t {
@@ -172,7 +190,8 @@ struct CommandReply {
   /// challenge, 6 wrong nonce, 7 expired, 8 bad MAC, 9 stale freshness, 10 bad argument, 11 start
   /// refused: the first reference is farther from the estimate than failsafe.start_max_distance_m
   CommandOutcome outcome = CommandOutcome::kAccepted;
-  /// causes: active failsafe trigger causes (ControllerFaults.failsafe_reason bits)
+  /// causes: the failsafe causes active at the command, bit i the FailsafeCause of value i; only
+  /// causes 0..3 fit here (every cause: FailsafeStatus.active)
   std::uint8_t causes = 0;
   /// nonce: outcome challenge: the nonce the arm confirm must carry; else 0
   std::uint32_t nonce = 0;
@@ -323,7 +342,8 @@ struct ControllerError {
 
 /// ControllerFaults (0x403): fault counters
 struct ControllerFaults {
-  /// failsafe_reason: 0 none; firmware-defined codes
+  /// failsafe_reason: the causes that latched the failsafe, bit i the FailsafeCause of value i, 0
+  /// none; only causes 0..3 fit here (every cause: FailsafeStatus.latched)
   std::uint8_t failsafe_reason = 0;
   /// overrun_count: loop overruns, modulo 2^16
   std::uint16_t overrun_count = 0;
@@ -371,6 +391,23 @@ struct ThrusterLag {
   friend constexpr bool operator==(const ThrusterLag&, const ThrusterLag&) = default;
 };
 
+/// FailsafeStatus (0x406): failsafe causes: active ones with their ages, latched ones; one age per
+/// frame, in turn over the active causes
+struct FailsafeStatus {
+  /// active: the failsafe triggers active at this step, whatever the mode (arm is refused while any
+  /// is); bit i: the FailsafeCause of value i
+  std::uint8_t active_causes = 0;
+  /// latched: the causes that latched the current failsafe (0 outside failsafe); bit i: the
+  /// FailsafeCause of value i
+  std::uint8_t latched_causes = 0;
+  /// age_cause: the active cause whose age this frame carries, the next active one after the
+  /// previous frame's in value order; none when no cause is active
+  FailsafeCause age_cause = FailsafeCause::kNone;
+  /// age (s): how long age_cause has been active without a break, saturated
+  double age_s = 0.0;
+  friend constexpr bool operator==(const FailsafeStatus&, const FailsafeStatus&) = default;
+};
+
 /// Heartbeat, one CAN ID per node_id (0: 0x700, 1: 0x701, 2: 0x702, 3: 0x703, 4: 0x704, 5: 0x705,
 /// 6: 0x706).
 struct Heartbeat {
@@ -394,7 +431,7 @@ using AnyMessage =
     std::variant<std::monostate, Sync, TimeSync, SyncAuth, Command, CommandReply, ThrusterSetpoints,
                  Ahrs, AhrsMotion, PressureDepth, DvlVelocity, PositionFix, ThrusterTelemetry,
                  ControllerStatus, ControllerSigma, ControllerError, ControllerFaults, LoopTiming,
-                 ThrusterLag, Heartbeat>;
+                 ThrusterLag, FailsafeStatus, Heartbeat>;
 
 // ---------------------------------------------------------------------------------------
 // Tables
@@ -445,7 +482,8 @@ inline constexpr std::array<SignalSpec, 5> kCommandReply{{
      "refused: the first reference is farther from the estimate than "
      "failsafe.start_max_distance_m"},
     {"causes", 20, 4, false, 1.0, 0.0, 0.0, 15.0, "",
-     "active failsafe trigger causes (ControllerFaults.failsafe_reason bits)"},
+     "the failsafe causes active at the command, bit i the FailsafeCause of value i; only causes "
+     "0..3 fit here (every cause: FailsafeStatus.active)"},
     {"nonce", 24, 24, false, 1.0, 0.0, 0.0, 16777215.0, "",
      "outcome challenge: the nonce the arm confirm must carry; else 0"},
     {"validity", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "ms",
@@ -544,7 +582,9 @@ inline constexpr std::array<SignalSpec, 4> kControllerError{{
      "(clipped), an in-range error is sent within [-4.095, 4.094] rad"},
 }};
 inline constexpr std::array<SignalSpec, 6> kControllerFaults{{
-    {"failsafe_reason", 12, 4, false, 1.0, 0.0, 0.0, 15.0, "", "0 none; firmware-defined codes"},
+    {"failsafe_reason", 12, 4, false, 1.0, 0.0, 0.0, 15.0, "",
+     "the causes that latched the failsafe, bit i the FailsafeCause of value i, 0 none; only "
+     "causes 0..3 fit here (every cause: FailsafeStatus.latched)"},
     {"overrun_count", 16, 16, false, 1.0, 0.0, 0.0, 65535.0, "", "loop overruns, modulo 2^16"},
     {"rx_reject_count", 32, 16, false, 1.0, 0.0, 0.0, 65535.0, "",
      "frames rejected by the codec, modulo 2^16"},
@@ -580,6 +620,19 @@ inline constexpr std::array<SignalSpec, 7> kThrusterLag{{
     {"telemetry_refused", 56, 8, false, 1.0, 0.0, 0.0, 255.0, "",
      "ESC telemetry refused since start (any reason), saturated"},
 }};
+inline constexpr std::array<SignalSpec, 4> kFailsafeStatus{{
+    {"active", 12, 7, false, 1.0, 0.0, 0.0, 127.0, "",
+     "the failsafe triggers active at this step, whatever the mode (arm is refused while any is); "
+     "bit i: the FailsafeCause of value i"},
+    {"latched", 19, 7, false, 1.0, 0.0, 0.0, 127.0, "",
+     "the causes that latched the current failsafe (0 outside failsafe); bit i: the FailsafeCause "
+     "of value i"},
+    {"age_cause", 26, 3, false, 1.0, 0.0, 0.0, 7.0, "",
+     "the active cause whose age this frame carries, the next active one after the previous "
+     "frame's in value order; none when no cause is active"},
+    {"age", 29, 20, false, 0.01, 0.0, 0.0, 10485.75, "s",
+     "how long age_cause has been active without a break, saturated"},
+}};
 inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
     {"state", 12, 4, false, 1.0, 0.0, 0.0, 4.0, "",
      "0 booting, 1 operational, 2 degraded, 3 fault, 4 stopping"},
@@ -591,7 +644,7 @@ inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
 }  // namespace tables
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).
-inline constexpr std::array<MessageSpec, 34> kMessages{{
+inline constexpr std::array<MessageSpec, 35> kMessages{{
     {"Sync", MessageKind::kSync, 0x010, 0, 0, "Simulator", tables::kSync,
      "lock-step tick: the firmware runs one step per Sync"},
     {"TimeSync", MessageKind::kTimeSync, 0x011, 0, 500, "Firmware", tables::kTimeSync,
@@ -645,6 +698,10 @@ inline constexpr std::array<MessageSpec, 34> kMessages{{
      "real-time loop wake-up jitter and compute time"},
     {"ThrusterLag", MessageKind::kThrusterLag, 0x405, 0, 1000, "Firmware", tables::kThrusterLag,
      "thruster lag in use per group (ThrusterModel: identified or the prior), 1 Hz"},
+    {"FailsafeStatus", MessageKind::kFailsafeStatus, 0x406, 0, 50, "Firmware",
+     tables::kFailsafeStatus,
+     "failsafe causes: active ones with their ages, latched ones; one age per frame, in turn over "
+     "the active causes"},
     {"HeartbeatFirmware", MessageKind::kHeartbeat, 0x700, 0, 1000, "Firmware", tables::kHeartbeat,
      "node 0"},
     {"HeartbeatSimulator", MessageKind::kHeartbeat, 0x701, 1, 1000, "Simulator", tables::kHeartbeat,
@@ -697,6 +754,16 @@ inline constexpr std::array<ValueName, 5> kVehicleModeNames{{
     {3, "tracking"},
     {4, "failsafe"},
 }};
+inline constexpr std::array<ValueName, 8> kFailsafeCauseNames{{
+    {0, "topside_heartbeat"},
+    {1, "simulator_heartbeat"},
+    {2, "sensor"},
+    {3, "non_finite"},
+    {4, "nav_uncertainty"},
+    {5, "time"},
+    {6, "bus_conflict"},
+    {7, "none"},
+}};
 inline constexpr std::array<ValueName, 5> kNodeStateNames{{
     {0, "booting"},
     {1, "operational"},
@@ -713,15 +780,24 @@ inline constexpr std::array<ValueName, 4> kHealthNames{{
 }  // namespace tables
 
 /// The value names (DBC VAL_) of every enumerated signal, per message kind.
-inline constexpr std::array<ValueTable, 8> kValueTables{{
+inline constexpr std::array<ValueTable, 9> kValueTables{{
     {MessageKind::kCommand, "command", tables::kCommandCodeNames},
     {MessageKind::kCommand, "controller", tables::kControllerNames},
     {MessageKind::kCommandReply, "command", tables::kCommandCodeNames},
     {MessageKind::kCommandReply, "outcome", tables::kCommandOutcomeNames},
     {MessageKind::kControllerStatus, "mode", tables::kVehicleModeNames},
     {MessageKind::kControllerStatus, "controller", tables::kControllerNames},
+    {MessageKind::kFailsafeStatus, "age_cause", tables::kFailsafeCauseNames},
     {MessageKind::kHeartbeat, "state", tables::kNodeStateNames},
     {MessageKind::kHeartbeat, "health", tables::kHealthNames},
+}};
+
+/// The bit names of every mask signal (DBC CppBits): `raw` is the bit index.
+inline constexpr std::array<ValueTable, 4> kBitTables{{
+    {MessageKind::kCommandReply, "causes", tables::kFailsafeCauseNames},
+    {MessageKind::kControllerFaults, "failsafe_reason", tables::kFailsafeCauseNames},
+    {MessageKind::kFailsafeStatus, "active", tables::kFailsafeCauseNames},
+    {MessageKind::kFailsafeStatus, "latched", tables::kFailsafeCauseNames},
 }};
 
 constexpr std::string_view to_string(MessageKind kind) {
@@ -762,6 +838,8 @@ constexpr std::string_view to_string(MessageKind kind) {
       return "LoopTiming";
     case MessageKind::kThrusterLag:
       return "ThrusterLag";
+    case MessageKind::kFailsafeStatus:
+      return "FailsafeStatus";
     case MessageKind::kHeartbeat:
       return "Heartbeat";
     case MessageKind::kCount:
@@ -833,6 +911,29 @@ constexpr std::string_view to_string(VehicleMode value) {
       return "tracking";
     case VehicleMode::kFailsafe:
       return "failsafe";
+  }
+  return "invalid";
+}
+
+/// The DBC VAL_ name of a FailsafeCause, or "invalid".
+constexpr std::string_view to_string(FailsafeCause value) {
+  switch (value) {
+    case FailsafeCause::kTopsideHeartbeat:
+      return "topside_heartbeat";
+    case FailsafeCause::kSimulatorHeartbeat:
+      return "simulator_heartbeat";
+    case FailsafeCause::kSensor:
+      return "sensor";
+    case FailsafeCause::kNonFinite:
+      return "non_finite";
+    case FailsafeCause::kNavUncertainty:
+      return "nav_uncertainty";
+    case FailsafeCause::kTime:
+      return "time";
+    case FailsafeCause::kBusConflict:
+      return "bus_conflict";
+    case FailsafeCause::kNone:
+      return "none";
   }
   return "invalid";
 }
@@ -1257,6 +1358,25 @@ struct MessageTraits<ThrusterLag> {
   }
 };
 template <>
+struct MessageTraits<FailsafeStatus> {
+  static constexpr MessageKind kKind = MessageKind::kFailsafeStatus;
+  static constexpr std::uint8_t instance(const FailsafeStatus&) { return 0; }
+  static constexpr void to_values(const FailsafeStatus& m, SignalValues& v) {
+    v[0] = static_cast<double>(m.active_causes);
+    v[1] = static_cast<double>(m.latched_causes);
+    v[2] = static_cast<double>(m.age_cause);
+    v[3] = m.age_s;
+  }
+  static constexpr FailsafeStatus from_values(const SignalValues& v, std::uint8_t) {
+    FailsafeStatus m{};
+    m.active_causes = detail::to_uint<std::uint8_t>(v[0]);
+    m.latched_causes = detail::to_uint<std::uint8_t>(v[1]);
+    m.age_cause = static_cast<FailsafeCause>(detail::to_uint<std::uint8_t>(v[2]));
+    m.age_s = v[3];
+    return m;
+  }
+};
+template <>
 struct MessageTraits<Heartbeat> {
   static constexpr MessageKind kKind = MessageKind::kHeartbeat;
   static constexpr std::uint8_t instance(const Heartbeat& m) { return m.node_id; }
@@ -1318,6 +1438,8 @@ constexpr AnyMessage make_message(const MessageSpec& spec, const SignalValues& v
       return MessageTraits<LoopTiming>::from_values(v, spec.instance);
     case MessageKind::kThrusterLag:
       return MessageTraits<ThrusterLag>::from_values(v, spec.instance);
+    case MessageKind::kFailsafeStatus:
+      return MessageTraits<FailsafeStatus>::from_values(v, spec.instance);
     case MessageKind::kHeartbeat:
       return MessageTraits<Heartbeat>::from_values(v, spec.instance);
     case MessageKind::kCount:
