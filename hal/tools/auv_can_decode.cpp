@@ -124,6 +124,16 @@ class Decoder {
           line += ")";
         }
       }
+      if (const auto bits = bit_names(d.spec->kind, s.name); !bits.empty()) {
+        std::string set;
+        for (const ValueName& n : bits) {
+          if (n.raw < s.length && ((v.raw[i] >> n.raw) & 1) != 0) {
+            set += set.empty() ? "" : ",";
+            set += n.name;
+          }
+        }
+        line += " (" + (set.empty() ? std::string("none") : set) + ")";
+      }
       if (v.raw[i] < raw_min(s) || v.raw[i] > raw_max(s)) {
         line += " [outside ";
         std::snprintf(buf, sizeof(buf), "%g..%g", s.min, s.max);

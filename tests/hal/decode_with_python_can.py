@@ -44,6 +44,25 @@ def python_decode(msg, frames):
 
 
 TOKEN = re.compile(r"(\w+)=(-?[0-9.]+)")
+BITS = re.compile(r"(\w+)=-?[0-9.]+ \(([\w,]+)\)")
+
+
+def bit_tables(db):
+    """{(frame id, signal): {bit: name}} for the mask signals (DBC CppBits: bit i is the value i
+    of the enum named, whose names are the VAL_ of the signals of that CppType)."""
+    enums = {}
+    for f in db.frames:
+        for sig in f.signals:
+            if sig.values and sig.attributes.get("CppType"):
+                enums[sig.attributes["CppType"]] = {int(k): v for k, v in sig.values.items()}
+    return {(f.arbitration_id.id, sig.name): enums[sig.attributes["CppBits"]]
+            for f in db.frames for sig in f.signals if sig.attributes.get("CppBits")}
+
+
+def bits_text(names, size, value):
+    """The names of the set bits of a mask value ("none" for 0), as auv-can-decode prints them."""
+    raw = int(round(value))
+    return ",".join(names[b] for b in sorted(names) if b < size and raw >> b & 1) or "none"
 
 
 def main():
@@ -56,14 +75,18 @@ def main():
 
     db = canmatrix.formats.loadp_flat(args.dbc)
     frames = {f.arbitration_id.id: f for f in db.frames}
+    bits = bit_tables(db)
     decoded = []
     for msg in can.LogReader(args.log):
         name, values, problem = python_decode(msg, frames)
         decoded.append((msg, name, values, problem))
         if not args.quiet:
+            frame = frames.get(msg.arbitration_id)
             text = " ".join(
-                f"{k}={v:g}" + (f" {frames[msg.arbitration_id].signal_by_name(k).unit}"
-                                if frames[msg.arbitration_id].signal_by_name(k).unit else "")
+                f"{k}={v:g}" + (f" {frame.signal_by_name(k).unit}"
+                                if frame.signal_by_name(k).unit else "")
+                + (f" ({bits_text(bits[msg.arbitration_id, k], frame.signal_by_name(k).size, v)})"
+                   if (msg.arbitration_id, k) in bits else "")
                 for k, v in values.items()) if values else f"NOT DECODED ({problem})"
             print(f"{msg.timestamp:.6f} {msg.channel} {msg.arbitration_id:03X} {name or '?'} {text}")
 
@@ -88,6 +111,12 @@ def main():
         if cpp_name != name:
             errors.append(f"{where}: C++ says {cpp_name}, DBC says {name}")
         cpp_values = dict(TOKEN.findall(line[52:]))
+        cpp_bits = dict(BITS.findall(line[52:]))
+        for (fid, sig), table in bits.items():
+            if fid == msg.arbitration_id and sig in values:
+                want = bits_text(table, frames[fid].signal_by_name(sig).size, values[sig])
+                if cpp_bits.get(sig) != want:
+                    errors.append(f"{where}: {sig}: C++ names {cpp_bits.get(sig)}, DBC {want}")
         for sig, value in values.items():
             if sig == "crc":  # checked above; auv-can-decode does not print it
                 continue

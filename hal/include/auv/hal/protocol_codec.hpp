@@ -35,6 +35,27 @@ constexpr std::span<const ValueName> value_names(MessageKind kind, std::string_v
   return {};
 }
 
+/// The bit names of a mask signal (DBC CppBits; ValueName::raw is the bit index), or an empty
+/// span.
+constexpr std::span<const ValueName> bit_names(MessageKind kind, std::string_view signal) {
+  for (const ValueTable& t : kBitTables) {
+    if (t.kind == kind && t.signal == signal) {
+      return t.names;
+    }
+  }
+  return {};
+}
+
+/// Index of a signal in a signal table by its DBC name, or table.size() when absent.
+constexpr std::size_t signal_index(std::span<const SignalSpec> table, std::string_view name) {
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    if (table[i].name == name) {
+      return i;
+    }
+  }
+  return table.size();
+}
+
 /// E2E data ID of a message.
 constexpr std::uint16_t data_id(const MessageSpec& spec) {
   return static_cast<std::uint16_t>((static_cast<unsigned>(kProtocolVersion) << 11U) | spec.id);
