@@ -504,6 +504,20 @@ void FirmwareLoop::send_setpoints(const ThrustVec& thrust_n, bool armed) {
   }
 }
 
+void FirmwareLoop::send_failsafe_status(TimeNs now_ns, const CoreOutputs& out) {
+  cause_ages_.update(out.active_causes, now_ns);
+  proto::FailsafeStatus status;
+  status.active_causes = out.active_causes;
+  status.latched_causes = out.failsafe_causes;
+  status.age_cause = cause_ages_.next();
+  constexpr std::size_t kAge = proto::signal_index(proto::tables::kFailsafeStatus, "age");
+  static_assert(kAge < proto::tables::kFailsafeStatus.size());
+  constexpr double kAgeMax_s = proto::tables::kFailsafeStatus[kAge].max;
+  status.age_s = std::min(
+      static_cast<double>(cause_ages_.age_ns(status.age_cause, now_ns)) / kNsPerS, kAgeMax_s);
+  send_message(status);
+}
+
 void FirmwareLoop::announce() {
   proto::Heartbeat hb;
   hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
@@ -533,7 +547,6 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
   send_message(error);
 
   proto::ControllerFaults faults;
-  // Four bits on the wire (wire_causes()).
   faults.failsafe_reason = wire_causes(out.failsafe_causes);
   faults.overrun_count = static_cast<std::uint16_t>(timing_.overruns & 0xFFFFU);
   faults.rx_reject_count = static_cast<std::uint16_t>(receiver_.rejected_total() & 0xFFFFU);
@@ -541,6 +554,7 @@ void FirmwareLoop::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
   faults.nonfinite_count = static_cast<std::uint8_t>(out.non_finite & 0x0FU);
   faults.saturated_mask = out.saturated_mask;
   send_message(faults);
+  send_failsafe_status(now_ns, out);
 
   // Due after a period, and also when time ran backwards: the heartbeat never stops.
   if (!heartbeat_sent_ || now_ns < last_heartbeat_sent_ns_ ||

@@ -1,5 +1,6 @@
 #include "auv/firmware/mode_manager.hpp"
 
+#include <algorithm>
 #include <array>
 
 namespace auv::firmware {
@@ -125,12 +126,42 @@ CommandResult ModeManager::request_arm() {
 }
 
 std::uint8_t wire_causes(std::uint8_t causes) {
-  unsigned wire = causes & 0x0FU;
-  if ((causes & kCauseNavUncertainty) != 0)
-    wire |= kCauseSensor;
-  if ((causes & (kCauseTime | kCauseBusConflict)) != 0)
-    wire |= kCauseSimulatorHeartbeat;
-  return static_cast<std::uint8_t>(wire);
+  constexpr unsigned kFirstFour =
+      kCauseTopsideHeartbeat | kCauseSimulatorHeartbeat | kCauseSensor | kCauseNonFinite;
+  return static_cast<std::uint8_t>(causes & kFirstFour);
+}
+
+void CauseAges::update(std::uint8_t active, std::int64_t now_ns) {
+  for (std::size_t i = 0; i < kCauses; ++i) {
+    const unsigned bit = kFailsafeCauseNames[i].first;
+    if ((active & bit) != 0 && (active_ & bit) == 0) {
+      since_ns_[i] = now_ns;
+    }
+  }
+  active_ = active;
+}
+
+static_assert(kFailsafeCauseNames[static_cast<std::size_t>(wire::FailsafeCause::kBusConflict)]
+                      .first == kCauseBusConflict,
+              "kFailsafeCauseNames is indexed by the DBC's FailsafeCause value");
+
+std::int64_t CauseAges::age_ns(wire::FailsafeCause cause, std::int64_t now_ns) const {
+  const auto i = static_cast<std::size_t>(cause);
+  if (i >= kCauses || (active_ & kFailsafeCauseNames[i].first) == 0) {
+    return 0;
+  }
+  return std::max<std::int64_t>(0, now_ns - since_ns_[i]);
+}
+
+wire::FailsafeCause CauseAges::next() {
+  for (std::size_t k = 1; k <= kCauses; ++k) {
+    const std::size_t i = (last_ + k) % kCauses;
+    if ((active_ & kFailsafeCauseNames[i].first) != 0) {
+      last_ = i;
+      return static_cast<wire::FailsafeCause>(i);
+    }
+  }
+  return wire::FailsafeCause::kNone;
 }
 
 Mode ModeManager::update(const StepVerdict& verdict) {

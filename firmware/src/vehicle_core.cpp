@@ -503,6 +503,7 @@ void VehicleCore::publish(TimeNs now_ns, const CoreInputs& in) {
   out_.controller = controller_.kind();
   out_.force = r.force;
   out_.failsafe_causes = modes_.failsafe_causes();
+  out_.active_causes = modes_.active_causes();
   out_.healthy = r.health.healthy();
   out_.sigma = r.control.sigma;
   out_.error = r.control.error;

@@ -350,8 +350,10 @@ TEST(BusConflict, AnotherFirmwareOnTheBusIsAFailsafeWithZeroThrust) {
   EXPECT_EQ(b.loop().counters().foreign_firmware, 1U);
   EXPECT_EQ(b.loop().counters().own_id_frames, 30U);
   EXPECT_EQ(link_faults(events(b), LinkFaultKind::kForeignFirmware), 1U);
-  // Wire: the cause travels as the simulator-heartbeat bit (four bits on the wire).
-  EXPECT_EQ(auv::firmware::wire_causes(kCauseBusConflict), auv::firmware::kCauseSimulatorHeartbeat);
+  // Wire: the cause is its own bit of FailsafeStatus, not folded into the 4-bit fields.
+  ASSERT_FALSE(b.failsafe_status().empty());
+  EXPECT_EQ(b.failsafe_status().back().latched_causes & kCauseBusConflict, kCauseBusConflict);
+  EXPECT_EQ(auv::firmware::wire_causes(kCauseBusConflict), 0U);
 }
 
 // A disarmed firmware that sees another one refuses to arm while it is there.

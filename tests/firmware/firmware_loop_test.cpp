@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "loop_harness.hpp"
 
@@ -84,6 +85,53 @@ TEST(FirmwareLoop, HeartbeatLossEntersFailsafeAndHoldsDepth) {
   b.send_command(proto::CommandCode::kDisarm);
   ASSERT_TRUE(b.healthy_step());
   EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
+}
+
+// FailsafeStatus lists the active causes with their ages whatever the mode: disarmed, the lost
+// simulator heartbeat is active (not latched) and its age grows 50 ms a step from the step it
+// became active; armed, two active causes take turns and the latched ones are listed.
+TEST(FirmwareLoop, FailsafeStatusListsActiveCausesWithTheirAges) {
+  using auv::firmware::kCauseSensor;
+  using auv::firmware::kCauseSimulatorHeartbeat;
+  using Wire = proto::FailsafeCause;
+  LoopBench b(default_config());
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(b.healthy_step());
+  for (int i = 0; i < 80; ++i) {
+    b.send_sensors(1.0);
+    ASSERT_TRUE(b.step());
+  }
+  const std::vector<proto::FailsafeStatus>& st = b.failsafe_status();
+  ASSERT_EQ(st.size(), b.loop().counters().steps);
+  std::size_t first = st.size();
+  for (std::size_t i = 0; i < st.size() && first == st.size(); ++i) {
+    if (st[i].active_causes != 0)
+      first = i;
+  }
+  ASSERT_LT(first, st.size() - 10);
+  for (std::size_t i = first; i < st.size(); ++i) {
+    EXPECT_EQ(st[i].active_causes, kCauseSimulatorHeartbeat) << i;
+    EXPECT_EQ(st[i].latched_causes, 0U) << i;
+    EXPECT_EQ(st[i].age_cause, Wire::kSimulatorHeartbeat) << i;
+    EXPECT_NEAR(st[i].age_s, 0.05 * static_cast<double>(i - first), 1e-9) << i;
+  }
+  EXPECT_EQ(st[first - 1].age_cause, Wire::kNone);
+  EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
+
+  LoopBench a(default_config());
+  arm_and_track(a);
+  for (int i = 0; i < 70; ++i) {
+    a.send_sensors(1.0, /*dvl_lock=*/false);
+    ASSERT_TRUE(a.step());
+  }
+  ASSERT_EQ(a.loop().last().mode, Mode::kFailsafe);
+  const proto::FailsafeStatus& x = a.failsafe_status()[a.failsafe_status().size() - 2];
+  const proto::FailsafeStatus& y = a.failsafe_status().back();
+  EXPECT_EQ(y.active_causes, kCauseSensor | kCauseSimulatorHeartbeat);
+  EXPECT_EQ(y.latched_causes & kCauseSensor, kCauseSensor);
+  EXPECT_NE(x.age_cause, y.age_cause);
+  EXPECT_TRUE(y.age_cause == Wire::kSensor || y.age_cause == Wire::kSimulatorHeartbeat);
+  EXPECT_GT(y.age_s, 0.0);
 }
 
 // With action zero_thrust, failsafe sends disarmed, all-zero setpoints.

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "auv/firmware/config.hpp"
 #include "auv/firmware/firmware_loop.hpp"
@@ -208,6 +209,8 @@ class LoopBench {
       } else if (const auto* tl = std::get_if<proto::ThrusterLag>(&d.msg)) {
         thruster_lag_ = *tl;
         ++thruster_lag_frames_;
+      } else if (const auto* fs = std::get_if<proto::FailsafeStatus>(&d.msg)) {
+        failsafe_status_.push_back(*fs);
       } else if (const auto* hb = std::get_if<proto::Heartbeat>(&d.msg)) {
         if (hb->node_id == static_cast<std::uint8_t>(proto::NodeId::kFirmware)) {
           firmware_heartbeat_ = *hb;
@@ -245,6 +248,8 @@ class LoopBench {
   std::uint64_t loop_timing_frames() const { return loop_timing_frames_; }
   /// The latest ThrusterLag frame received and how many arrived.
   const proto::ThrusterLag& thruster_lag() const { return thruster_lag_; }
+  /// Every FailsafeStatus the firmware sent, in order (drain_vehicle()).
+  const std::vector<proto::FailsafeStatus>& failsafe_status() const { return failsafe_status_; }
   std::uint64_t thruster_lag_frames() const { return thruster_lag_frames_; }
   /// The latest TimeSync received, the loop's step count when it was, and how many arrived.
   const proto::TimeSync& time_sync() const { return time_sync_; }
@@ -286,6 +291,7 @@ class LoopBench {
   proto::LoopTiming loop_timing_{};
   std::uint64_t loop_timing_frames_ = 0;
   proto::ThrusterLag thruster_lag_{};
+  std::vector<proto::FailsafeStatus> failsafe_status_;
   std::uint64_t thruster_lag_frames_ = 0;
   proto::TimeSync time_sync_{};
   proto::Heartbeat firmware_heartbeat_{};

@@ -127,4 +127,45 @@ TEST(ModeManager, OutputFaultLatchesTheFailsafeWhenArmed) {
   EXPECT_EQ(d.counters().failsafe_entries, 0U);
 }
 
+// CauseAges: an age starts when its cause becomes active, grows while it stays active, restarts
+// after a break; next() takes the active causes in turn (value order, cyclic), kNone when none.
+TEST(CauseAges, AgesRunFromActivationAndTakeTurns) {
+  using auv::firmware::CauseAges;
+  using auv::firmware::kCauseSensor;
+  using auv::firmware::kCauseTime;
+  using Wire = auv::hal::proto::FailsafeCause;
+  constexpr std::int64_t kS = 1'000'000'000;
+  CauseAges a;
+  EXPECT_EQ(a.next(), Wire::kNone);
+  a.update(kCauseSensor, 10 * kS);
+  a.update(kCauseSensor | kCauseTime, 12 * kS);
+  EXPECT_EQ(a.age_ns(Wire::kSensor, 15 * kS), 5 * kS);
+  EXPECT_EQ(a.age_ns(Wire::kTime, 15 * kS), 3 * kS);
+  EXPECT_EQ(a.age_ns(Wire::kTopsideHeartbeat, 15 * kS), 0);
+  EXPECT_EQ(a.next(), Wire::kSensor);
+  EXPECT_EQ(a.next(), Wire::kTime);
+  EXPECT_EQ(a.next(), Wire::kSensor);
+  a.update(kCauseTime, 16 * kS);  // the sensor recovers ...
+  EXPECT_EQ(a.age_ns(Wire::kSensor, 16 * kS), 0);
+  EXPECT_EQ(a.next(), Wire::kTime);
+  EXPECT_EQ(a.next(), Wire::kTime);
+  a.update(kCauseTime | kCauseSensor, 17 * kS);  // ... and fails again: a new age
+  EXPECT_EQ(a.age_ns(Wire::kSensor, 18 * kS), 1 * kS);
+  EXPECT_EQ(a.age_ns(Wire::kTime, 18 * kS), 6 * kS);
+  EXPECT_EQ(a.age_ns(Wire::kTime, 11 * kS), 0);  // time before the activation: never negative
+  a.update(0, 19 * kS);
+  EXPECT_EQ(a.next(), Wire::kNone);
+}
+
+// The 4-bit wire fields carry the first four causes, each its own bit, and nothing else.
+TEST(ModeManager, WireCausesKeepTheFirstFourCausesUnfolded) {
+  using namespace auv::firmware;
+  EXPECT_EQ(wire_causes(kCauseSimulatorHeartbeat | kCauseTime | kCauseBusConflict),
+            kCauseSimulatorHeartbeat);
+  EXPECT_EQ(wire_causes(kCauseTime), 0U);
+  EXPECT_EQ(wire_causes(kCauseNavUncertainty), 0U);
+  EXPECT_EQ(wire_causes(kCauseTopsideHeartbeat | kCauseSensor | kCauseNonFinite),
+            kCauseTopsideHeartbeat | kCauseSensor | kCauseNonFinite);
+}
+
 }  // namespace

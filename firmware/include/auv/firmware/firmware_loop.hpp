@@ -255,6 +255,8 @@ class FirmwareLoop {
   void send_message(const M& msg);
   void send_setpoints(const ThrustVec& thrust_n, bool armed);
   void send_telemetry(TimeNs now_ns, const CoreOutputs& out);
+  /// FailsafeStatus: the active and latched causes, one active cause's age (CauseAges).
+  void send_failsafe_status(TimeNs now_ns, const CoreOutputs& out);
 
   FirmwareConfig cfg_;
   hal::CanBus& bus_;
@@ -262,6 +264,7 @@ class FirmwareLoop {
   /// The one set of transmit rolling counters: every frame the firmware sends.
   hal::proto::TxCounters tx_;
   TimeBase time_base_;
+  CauseAges cause_ages_;
   VehicleCore core_;
   /// Lock-step frames keep the bus's stamps instead of kStepTimeNs (set_lockstep_bus_stamps).
   bool lockstep_bus_stamps_ = false;

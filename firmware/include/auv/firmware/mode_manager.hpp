@@ -24,6 +24,7 @@
 #include <utility>
 
 #include "auv/control/controller.hpp"
+#include "auv/hal/protocol_messages.hpp"
 
 namespace auv::firmware {
 
@@ -49,41 +50,61 @@ enum class UncertaintyPolicy : std::uint8_t {
 std::string_view to_string(UncertaintyPolicy policy);
 bool parse_uncertainty_policy(std::string_view name, UncertaintyPolicy& out);
 
-/// Causes, as bits of FailsafeCause masks.
+/// Causes, as bits of FailsafeCause masks: the bits of the DBC's FailsafeCause (the VAL_ names
+/// of FailsafeStatus.age_cause; FailsafeStatus carries every one, ControllerFaults and
+/// CommandReply the first four).
+namespace wire = hal::proto;
 enum FailsafeCause : std::uint8_t {
-  kCauseTopsideHeartbeat = 1U << 0,
-  kCauseSimulatorHeartbeat = 1U << 1,
-  kCauseSensor = 1U << 2,
-  kCauseNonFinite = 1U << 3,
-  /// Navigation uncertainty above the bound with UncertaintyPolicy::kSurface. Not a wire bit:
-  /// ControllerFaults carries it as kCauseSensor.
-  kCauseNavUncertainty = 1U << 4,
+  kCauseTopsideHeartbeat = wire::bit(wire::FailsafeCause::kTopsideHeartbeat),
+  kCauseSimulatorHeartbeat = wire::bit(wire::FailsafeCause::kSimulatorHeartbeat),
+  kCauseSensor = wire::bit(wire::FailsafeCause::kSensor),
+  kCauseNonFinite = wire::bit(wire::FailsafeCause::kNonFinite),
+  /// Navigation uncertainty above the bound with UncertaintyPolicy::kSurface.
+  kCauseNavUncertainty = wire::bit(wire::FailsafeCause::kNavUncertainty),
   /// Two Sync time lines on one bus, or irregular Sync intervals (docs/firmware.md, "Time
-  /// base"). Not a wire bit: ControllerFaults carries it as kCauseSimulatorHeartbeat (the Sync
-  /// master's link).
-  kCauseTime = 1U << 5,
-  /// Another firmware shares the bus (frames on this firmware's own IDs). Not a wire bit:
-  /// ControllerFaults carries it as kCauseSimulatorHeartbeat too. The failsafe action is zero
-  /// thrust whatever failsafe.action says: the ESCs would see two firmwares' setpoints.
-  kCauseBusConflict = 1U << 6,
+  /// base").
+  kCauseTime = wire::bit(wire::FailsafeCause::kTime),
+  /// Another firmware shares the bus (frames on this firmware's own IDs). The failsafe action is
+  /// zero thrust whatever failsafe.action says: the ESCs would see two firmwares' setpoints.
+  kCauseBusConflict = wire::bit(wire::FailsafeCause::kBusConflict),
 };
 
-/// The failsafe causes as the wire's four bits (ControllerFaults failsafe_reason, CommandReply
-/// causes): the navigation-uncertainty cause travels as the sensor cause, the time and
-/// bus-conflict causes as the simulator-heartbeat cause. Pure.
+/// The causes as the 4-bit fields ControllerFaults failsafe_reason and CommandReply causes carry
+/// them: the first four causes, each its own bit; the others are only in FailsafeStatus. Pure.
 std::uint8_t wire_causes(std::uint8_t causes);
 
-/// Every cause bit with its name, in bit order: the one table the log lines, the summaries and
-/// the sweep tables print causes from.
+/// Every cause bit with its name (the DBC's), in bit order: the one table the log lines, the
+/// summaries and the sweep tables print causes from.
 inline constexpr std::array<std::pair<FailsafeCause, std::string_view>, 7> kFailsafeCauseNames{{
-    {kCauseTopsideHeartbeat, "topside_heartbeat"},
-    {kCauseSimulatorHeartbeat, "simulator_heartbeat"},
-    {kCauseSensor, "sensor"},
-    {kCauseNonFinite, "non_finite"},
-    {kCauseNavUncertainty, "nav_uncertainty"},
-    {kCauseTime, "time"},
-    {kCauseBusConflict, "bus_conflict"},
+    {kCauseTopsideHeartbeat, to_string(wire::FailsafeCause::kTopsideHeartbeat)},
+    {kCauseSimulatorHeartbeat, to_string(wire::FailsafeCause::kSimulatorHeartbeat)},
+    {kCauseSensor, to_string(wire::FailsafeCause::kSensor)},
+    {kCauseNonFinite, to_string(wire::FailsafeCause::kNonFinite)},
+    {kCauseNavUncertainty, to_string(wire::FailsafeCause::kNavUncertainty)},
+    {kCauseTime, to_string(wire::FailsafeCause::kTime)},
+    {kCauseBusConflict, to_string(wire::FailsafeCause::kBusConflict)},
 }};
+
+/// How long each active cause has been active without a break, and whose age FailsafeStatus
+/// carries next (one per frame, in turn over the active causes). Feed it the active mask once a
+/// step. Real-time safe: fixed arrays, O(causes).
+class CauseAges {
+ public:
+  /// `active`: this step's active causes (ModeManager::active_causes()); `now_ns`: step time.
+  /// A cause that was not active at the previous update starts its age at now_ns.
+  void update(std::uint8_t active, std::int64_t now_ns);
+  /// Age of an active cause at now_ns (0 when inactive; never negative).
+  std::int64_t age_ns(wire::FailsafeCause cause, std::int64_t now_ns) const;
+  /// The next active cause after the one returned last, in value order, cyclic; kNone when no
+  /// cause is active.
+  wire::FailsafeCause next();
+
+ private:
+  static constexpr std::size_t kCauses = kFailsafeCauseNames.size();
+  std::uint8_t active_ = 0;
+  std::array<std::int64_t, kCauses> since_ns_{};
+  std::size_t last_ = kCauses - 1;
+};
 
 /// Commands as received over CAN (decoded by the firmware loop).
 enum class CommandKind : std::uint8_t {

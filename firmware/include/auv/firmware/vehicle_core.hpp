@@ -158,6 +158,7 @@ struct CoreOutputs {
   control::ControllerKind controller = control::ControllerKind::kGstaTde;
   ForceSource force = ForceSource::kZero;
   std::uint8_t failsafe_causes = 0;  ///< ModeManager::failsafe_causes()
+  std::uint8_t active_causes = 0;    ///< ModeManager::active_causes()
   std::uint8_t saturated_mask = 0;   ///< bit i: axis i delivered less than requested (armed only)
   bool healthy = false;              ///< every required sensor usable
   control::Vec4 sigma = control::Vec4::Zero();  ///< the controller's sliding variables
