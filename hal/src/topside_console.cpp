@@ -15,12 +15,6 @@ using namespace auv::hal::proto;
 
 namespace {
 
-// Failsafe cause bits of ControllerFaults.failsafe_reason and CommandReply.causes, as defined by
-// the firmware (firmware/include/auv/firmware/mode_manager.hpp, FailsafeCause); hal/ does not
-// depend on it.
-constexpr std::array<std::string_view, 4> kFailsafeCauseNames{
-    "topside_heartbeat", "simulator_heartbeat", "sensor", "non_finite"};
-
 std::string value_name(MessageKind kind, std::string_view signal, std::int64_t raw) {
   for (const ValueName& n : value_names(kind, signal)) {
     if (n.raw == raw) {
@@ -82,11 +76,37 @@ std::string controller_name(ControllerId c) {
 }
 std::string causes_text(std::uint8_t mask) {
   std::string out;
-  for (std::size_t i = 0; i < kFailsafeCauseNames.size(); ++i) {
-    if ((mask & (1U << i)) != 0) {
+  for (const ValueName& n : bit_names(MessageKind::kFailsafeStatus, "active")) {
+    if (n.raw < 8 && (mask & (1U << n.raw)) != 0) {
       out += out.empty() ? "" : ",";
-      out += kFailsafeCauseNames[i];
+      out += n.name;
     }
+  }
+  return out.empty() ? "none" : out;
+}
+
+std::vector<ActiveCause> active_causes(const Telemetry& t, std::int64_t now_ns) {
+  std::vector<ActiveCause> out;
+  if (!t.failsafe.msg) {
+    return out;
+  }
+  for (std::size_t i = 0; i < kFailsafeCauseCount; ++i) {
+    const auto cause = static_cast<FailsafeCause>(i);
+    if (cause == FailsafeCause::kNone || (t.failsafe.msg->active_causes & bit(cause)) == 0) {
+      continue;
+    }
+    const Latest<double>& a = t.cause_age_s[i];
+    out.push_back({std::string(to_string(cause)),
+                   a.msg ? *a.msg + static_cast<double>(now_ns - a.time_ns) * 1e-9 : std::nan("")});
+  }
+  return out;
+}
+
+std::string active_causes_text(const std::vector<ActiveCause>& causes) {
+  std::string out;
+  for (const ActiveCause& a : causes) {
+    out += (out.empty() ? "" : ", ") + a.name + " " +
+           (std::isfinite(a.age_s) ? fmt("%.1f s", a.age_s) : std::string("?"));
   }
   return out.empty() ? "none" : out;
 }
@@ -376,6 +396,16 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
     tel_.dvl.set(*v, t);
   } else if (const auto* pf = std::get_if<PositionFix>(&m)) {
     tel_.position.set(*pf, t);
+  } else if (const auto* fs = std::get_if<FailsafeStatus>(&m)) {
+    tel_.failsafe.set(*fs, t);
+    for (std::size_t i = 0; i < tel_.cause_age_s.size(); ++i) {
+      if ((fs->active_causes & bit(static_cast<FailsafeCause>(i))) == 0) {
+        tel_.cause_age_s[i] = {};
+      }
+    }
+    if (fs->age_cause != FailsafeCause::kNone) {
+      tel_.cause_age_s[static_cast<std::size_t>(fs->age_cause)].set(fs->age_s, t);
+    }
   } else if (const auto* cr = std::get_if<CommandReply>(&m)) {
     tel_.reply.set(*cr, t);
     reply_log_.emplace_back(*cr, t);
@@ -432,7 +462,9 @@ Console::Outcome arm_sequence(Console& c, std::int64_t timeout_ns) {
 std::string refusal_hint(const std::string& name, const Telemetry& t) {
   if (t.status.msg && t.status.msg->mode == VehicleMode::kFailsafe) {
     return "the vehicle is in failsafe (causes: " +
-           (t.faults.msg ? causes_text(t.faults.msg->failsafe_reason) : std::string("?")) +
+           (t.failsafe.msg ? causes_text(t.failsafe.msg->latched_causes)
+            : t.faults.msg ? causes_text(t.faults.msg->failsafe_reason)
+                           : std::string("?")) +
            "); disarm first, then clear the cause";
   }
   if (name == "select") {
@@ -493,14 +525,15 @@ CommandRun run_command(Console& c, const CommandRequest& req, std::int64_t deadl
   return run;
 }
 
-std::string reply_reason(const CommandReply& r) {
+std::string reply_reason(const CommandReply& r, std::optional<std::uint8_t> every_cause) {
+  const std::string causes = causes_text(every_cause.value_or(r.causes));
   switch (r.outcome) {
     case CommandOutcome::kRefusedUnhealthy:
-      return "a failsafe trigger is active (causes: " + causes_text(r.causes) +
+      return "a failsafe trigger is active (causes: " + causes +
              "): arming needs fresh sensors, a live simulator heartbeat and, with "
              "heartbeat.require_topside, the topside heartbeat";
     case CommandOutcome::kRefusedFailsafe:
-      return "failsafe is latched (causes: " + causes_text(r.causes) + "); disarm first";
+      return "failsafe is latched (causes: " + causes + "); disarm first";
     case CommandOutcome::kRefusedWrongMode:
       return "not in this mode";
     case CommandOutcome::kNoChallenge:
@@ -546,7 +579,13 @@ CommandReport report_command(const Console& c, const CommandRun& run, bool json)
           run.name + ": interrupted before the firmware's reply; ControllerStatus shows " + seen;
     } else if (o.reply) {
       message = run.name + " refused by auv-fw: " + std::string(to_string(o.reply->outcome));
-      const std::string reason = reply_reason(*o.reply);
+      std::optional<std::uint8_t> every_cause;
+      if (t.failsafe.msg) {
+        every_cause = o.reply->outcome == CommandOutcome::kRefusedFailsafe
+                          ? t.failsafe.msg->latched_causes
+                          : t.failsafe.msg->active_causes;
+      }
+      const std::string reason = reply_reason(*o.reply, every_cause);
       if (!reason.empty()) {
         message += ", " + reason;
       }
@@ -753,6 +792,16 @@ std::string status_json(const Console& c) {
   } else {
     j += ",\"mode\":null,\"controller\":null";
   }
+  j += ",\"active_causes\":[";
+  bool first_cause = true;
+  for (const ActiveCause& a : active_causes(t, now)) {
+    j += std::string(first_cause ? "" : ",") + "{\"cause\":" + json_string(a.name) +
+         ",\"age_s\":" + json_number(a.age_s) + "}";
+    first_cause = false;
+  }
+  j += "],\"latched_causes\":" + (t.failsafe.msg
+                                      ? json_string(causes_text(t.failsafe.msg->latched_causes))
+                                      : std::string("null"));
   if (t.faults.msg) {
     const ControllerFaults& f = *t.faults.msg;
     j += ",\"failsafe_causes\":\"" + causes_text(f.failsafe_reason) + "\"";
@@ -871,9 +920,12 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
                      "with its causes)"
                    : "";
     }
-    l.push_back(fmt("failsafe    latched causes %s   saturated axes mask 0x%X%s",
-                    causes_text(f.failsafe_reason).c_str(), static_cast<unsigned>(f.saturated_mask),
-                    health.c_str()));
+    l.push_back(fmt("failsafe    active causes %s   latched %s   saturated axes mask 0x%X%s",
+                    active_causes_text(active_causes(t, now)).c_str(),
+                    (t.failsafe.msg ? causes_text(t.failsafe.msg->latched_causes)
+                                    : causes_text(f.failsafe_reason))
+                        .c_str(),
+                    static_cast<unsigned>(f.saturated_mask), health.c_str()));
     l.push_back(
         fmt("rejects     firmware: rx_reject %u  overrun %u  stale_sensor %u  nonfinite %u",
             static_cast<unsigned>(f.rx_reject_count), static_cast<unsigned>(f.overrun_count),

@@ -4,6 +4,7 @@
 // Console on its own bus node, as each auv-topside invocation is a new process.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <deque>
 #include <memory>
 #include <set>
@@ -37,6 +38,18 @@ class ScriptedFirmware {
   double error_x_m = 0.0;
   /// Also send a simulator heartbeat and depth samples while true.
   bool simulator_alive = true;
+
+  /// Make the failsafe causes of `mask` (FailsafeCause bits) active from `now` on (an arm is
+  /// refused while any is); FailsafeStatus carries them with their ages, one age a step.
+  void set_active_causes(std::uint8_t mask, std::int64_t now) {
+    for (std::size_t i = 0; i < since_ns_.size(); ++i) {
+      const std::uint8_t b = bit(static_cast<FailsafeCause>(i));
+      if ((mask & b) != 0 && (active_ & b) == 0) {
+        since_ns_[i] = now;
+      }
+    }
+    active_ = mask;
+  }
 
   void restart(std::int64_t now) {
     rx_ = std::make_unique<LinkReceiver>(LinkReceiverConfig{8, true, true});
@@ -76,6 +89,18 @@ class ScriptedFirmware {
     ControllerFaults faults;
     faults.rx_reject_count = static_cast<std::uint16_t>(rx_->rejected_total());
     send(faults);
+    FailsafeStatus fs;
+    fs.active_causes = active_;
+    for (std::size_t k = 1; k <= since_ns_.size() && active_ != 0; ++k) {
+      const std::size_t i = (age_turn_ + k) % since_ns_.size();
+      if ((active_ & bit(static_cast<FailsafeCause>(i))) != 0) {
+        age_turn_ = i;
+        fs.age_cause = static_cast<FailsafeCause>(i);
+        fs.age_s = static_cast<double>(now - since_ns_[i]) * 1e-9;
+        break;
+      }
+    }
+    send(fs);
     ControllerStatus st;
     st.mode = mode_;
     st.controller = controller_;
@@ -123,6 +148,11 @@ class ScriptedFirmware {
     const bool armed = mode_ == VehicleMode::kArmedHold || mode_ == VehicleMode::kTracking;
     switch (c.command) {
       case CommandCode::kArm:
+        if (active_ != 0) {
+          r.outcome = CommandOutcome::kRefusedUnhealthy;
+          r.causes = active_ & 0x0FU;  // the reply's 4-bit field holds the first four causes
+          break;
+        }
         challenge_ = 0x123456;
         r.outcome = CommandOutcome::kChallenge;
         r.nonce = challenge_;
@@ -182,6 +212,9 @@ class ScriptedFirmware {
   std::int64_t next_hb_ns_ = 0;
   std::uint32_t step_ = 0;
   std::uint32_t challenge_ = 0;
+  std::uint8_t active_ = 0;
+  std::array<std::int64_t, kFailsafeCauseCount - 1> since_ns_{};  // every cause but none
+  std::size_t age_turn_ = kFailsafeCauseCount - 2;
 };
 
 /// A bus with the scripted firmware, simulated time, and consoles on their own nodes. A
@@ -434,6 +467,51 @@ TEST(TopsideConsole, ValuesAtTheWireLimitAreMarkedClipped) {
   b.fw().error_x_m = 1.0;
   b.advance(200);
   EXPECT_NE(status_json(watch).find("\"clipped\":[]"), std::string::npos);
+}
+
+// watch lists the ACTIVE failsafe causes with their ages while disarmed (nothing latched), each
+// cause by its own name, also those beyond the 4-bit fields (time); a refused arm names them all.
+TEST(TopsideConsole, WatchListsTheActiveCausesWithTheirAges) {
+  Bench b;
+  Console& watch = b.background();
+  b.advance(1000);
+  b.fw().set_active_causes(bit(FailsafeCause::kSensor), b.now());
+  b.advance(3000);
+  b.fw().set_active_causes(bit(FailsafeCause::kSensor) | bit(FailsafeCause::kTime), b.now());
+  b.advance(2000);
+  const std::vector<ActiveCause> a = active_causes(watch.telemetry(), watch.now());
+  ASSERT_EQ(a.size(), 2U);
+  EXPECT_EQ(a[0].name, "sensor");
+  EXPECT_NEAR(a[0].age_s, 5.0, 0.06);
+  EXPECT_EQ(a[1].name, "time");
+  EXPECT_NEAR(a[1].age_s, 2.0, 0.06);
+  std::string screen;
+  for (const std::string& line : status_screen(watch, "00:00:00")) {
+    screen += line + "\n";
+  }
+  EXPECT_NE(screen.find("failsafe    active causes sensor 5.0 s, time 2.0 s   latched none"),
+            std::string::npos)
+      << screen;
+  const std::string j = status_json(watch);
+  EXPECT_NE(j.find("\"active_causes\":[{\"cause\":\"sensor\",\"age_s\":5"), std::string::npos) << j;
+  EXPECT_NE(j.find("{\"cause\":\"time\",\"age_s\":2"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"latched_causes\":\"none\""), std::string::npos) << j;
+
+  const CommandRun arm = b.run(req(CommandName::kArm));
+  EXPECT_FALSE(arm.outcome.ok);
+  EXPECT_NE(b.last_report.stderr_text.find("a failsafe trigger is active (causes: sensor,time)"),
+            std::string::npos)
+      << b.last_report.stderr_text;
+
+  // Cleared, then active again: a new age, not the old one continued.
+  b.fw().set_active_causes(0, b.now());
+  b.advance(200);
+  EXPECT_TRUE(active_causes(watch.telemetry(), watch.now()).empty());
+  b.fw().set_active_causes(bit(FailsafeCause::kSensor), b.now());
+  b.advance(1000);
+  const std::vector<ActiveCause> again = active_causes(watch.telemetry(), watch.now());
+  ASSERT_EQ(again.size(), 1U);
+  EXPECT_NEAR(again[0].age_s, 1.0, 0.06);
 }
 
 }  // namespace

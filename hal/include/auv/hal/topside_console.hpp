@@ -110,7 +110,23 @@ struct Telemetry {
   Latest<proto::DvlVelocity> dvl;
   Latest<proto::PositionFix> position;
   Latest<proto::CommandReply> reply;  ///< the firmware's answer to the latest Command it processed
+  Latest<proto::FailsafeStatus> failsafe;
+  /// Per FailsafeCause value: the age the latest FailsafeStatus carried for it and when; reset
+  /// by a FailsafeStatus in which the cause is not active (a new activation has a new age).
+  std::array<Latest<double>, proto::kFailsafeCauseCount> cause_age_s;
 };
+
+/// One active failsafe cause as the console shows it.
+struct ActiveCause {
+  std::string name;  ///< the DBC's FailsafeCause name
+  /// How long it has been active: the firmware's age plus the time since that frame; NaN until
+  /// a FailsafeStatus carried this cause's age (one age per frame, in turn).
+  double age_s = 0.0;
+};
+/// The active failsafe causes (FailsafeStatus.active) in value order, with their ages at now_ns.
+std::vector<ActiveCause> active_causes(const Telemetry& t, std::int64_t now_ns);
+/// "sensor 12.3 s, time 0.4 s" ("none"; "?" for an age not received yet).
+std::string active_causes_text(const std::vector<ActiveCause>& causes);
 
 /// A firmware restart seen by this console (the firmware heartbeat's uptime dropped).
 struct FirmwareRestart {
@@ -243,9 +259,13 @@ struct CommandReport {
 };
 CommandReport report_command(const Console& c, const CommandRun& run, bool json);
 
-/// Why the firmware refused a command, from its CommandReply.
-std::string reply_reason(const proto::CommandReply& r);
-/// "topside_heartbeat,sensor" for a cause mask; "none" for 0.
+/// Why the firmware refused a command, from its CommandReply. `every_cause`: the full cause mask
+/// (FailsafeStatus: active for refused_unhealthy, latched for refused_failsafe) when known;
+/// otherwise the reply's four cause bits are shown.
+std::string reply_reason(const proto::CommandReply& r,
+                         std::optional<std::uint8_t> every_cause = std::nullopt);
+/// "topside_heartbeat,sensor" for a FailsafeCause mask (bit i: the cause of value i, the DBC's
+/// names); "none" for 0.
 std::string causes_text(std::uint8_t mask);
 std::string mode_name(proto::VehicleMode m);
 std::string controller_name(proto::ControllerId c);
