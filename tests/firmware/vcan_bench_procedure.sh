@@ -83,6 +83,11 @@ for _ in $(seq 1 40); do
 done
 [ "$ready" -eq 1 ] && pass "status: firmware and simulator up, disarmed, every sensor heard" ||
   { fail "status: not ready"; cat "$work/status0.json" "$work/status0.err" "$work/fw1.out" "$work/sim.out"; }
+# The active failsafe causes with their ages: no console has sent the topside heartbeat yet
+# (require_topside), so topside_heartbeat is active, and not latched (disarmed).
+if grep -q '"active_causes":\[{"cause":"topside_heartbeat","age_s":[0-9.e+]*}\],"latched_causes":"none"' "$work/status0.json"; then
+  pass "status before the watch console: $(grep -o '"active_causes":[^]]*],"latched_causes":"[a-z_,]*"' "$work/status0.json")"
+else fail "status before the watch console: topside_heartbeat not listed active with its age"; cat "$work/status0.json"; fi
 "${T[@]}" --json watch --period-s 0.5 >"$work/watch.jsonl" 2>"$work/watch.err" &
 watch_pid=$!
 pids+=("$watch_pid")
@@ -91,8 +96,9 @@ sleep 3
 if grep -q '"mode":"disarmed"' "$work/status1.json" && ! grep -q '"stale":true' "$work/status1.json" &&
    grep -q '"firmware":{"state":"operational","health":"ok"' "$work/status1.json" &&
    grep -q '"topside":{"state":"operational","health":"ok"' "$work/status1.json" &&
-   ! grep -q '"valid":false' "$work/status1.json" && [ "$(rejects "$work/status1.json")" = "0 " ]; then
-  pass "watch check: disarmed, nodes operational/ok, sensors ok, none stale, rx_reject 0"
+   ! grep -q '"valid":false' "$work/status1.json" && [ "$(rejects "$work/status1.json")" = "0 " ] &&
+   grep -q '"active_causes":\[\],"latched_causes":"none"' "$work/status1.json"; then
+  pass "watch check: disarmed, nodes operational/ok, sensors ok, none stale, no active failsafe cause, rx_reject 0"
 else fail "watch check"; cat "$work/status1.json"; fi
 
 # 3. select gsta_tde (disarmed), arm, start, hold, disarm; and a refused command says why.
