@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -333,8 +334,7 @@ bool Console::send_frame(const CanFrame& frame) {
   return false;
 }
 
-void Console::handle(const CanFrame& frame, std::int64_t t) {
-  const AnyDecoded d = rx_.accept(frame, t);
+void Console::follow_counters(const AnyDecoded& d, std::int64_t t) {
   // Another console's frames set the counters this one continues with (also when this console's
   // own receiver refuses them for their counter: two consoles interleaving).
   if (d.spec != nullptr && (d.ok() || d.reason == RejectReason::kRepeatedCounter ||
@@ -349,6 +349,53 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
       foreign_hb_ns_ = t;
     }
   }
+}
+
+void Console::on_heartbeat(const Heartbeat& hb, std::int64_t t) {
+  if (hb.node_id >= tel_.heartbeats.size()) {
+    return;
+  }
+  auto& latest = tel_.heartbeats[hb.node_id];
+  if (hb.node_id == static_cast<std::uint8_t>(NodeId::kFirmware)) {
+    if (latest.msg && hb.uptime_s < latest.msg->uptime_s) {
+      restarts_.push_back(FirmwareRestart{t, latest.msg->uptime_s, hb.uptime_s, fw_controller_});
+    }
+    fw_controller_.reset();
+    if (tel_.status.msg) {
+      fw_controller_ = tel_.status.msg->controller;
+    }
+  }
+  latest.set(hb, t);
+}
+
+void Console::on_failsafe_status(const FailsafeStatus& fs, std::int64_t t) {
+  tel_.failsafe.set(fs, t);
+  for (std::size_t i = 0; i < tel_.cause_age_s.size(); ++i) {
+    if ((fs.active_causes & bit(static_cast<FailsafeCause>(i))) == 0) {
+      tel_.cause_age_s[i] = {};
+    }
+  }
+  if (fs.age_cause != FailsafeCause::kNone) {
+    tel_.cause_age_s[static_cast<std::size_t>(fs.age_cause)].set(fs.age_s, t);
+  }
+}
+
+void Console::on_time_sync(const TimeSync& ts, std::int64_t t) {
+  // Two-step: this frame carries the firmware time of the previous one, received at ts_rx_ns_ on
+  // this console's clock.
+  if (ts.previous_valid && ts_seen_ &&
+      ts.sequence == (ts_sequence_ + 1U) % kTimeSyncSequenceModulo) {
+    fw_offset_ns_ = static_cast<std::int64_t>(ts.previous_time_us) * 1000 - ts_rx_ns_;
+    fw_offset_known_ = true;
+  }
+  ts_seen_ = true;
+  ts_sequence_ = ts.sequence;
+  ts_rx_ns_ = t;
+}
+
+void Console::handle(const CanFrame& frame, std::int64_t t) {
+  const AnyDecoded d = rx_.accept(frame, t);
+  follow_counters(d, t);
   if (!d.ok()) {
     return;
   }
@@ -372,20 +419,7 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
       tel_.thrusters[d.spec->instance].set(*tt, t);
     }
   } else if (const auto* hb = std::get_if<Heartbeat>(&m)) {
-    if (hb->node_id < tel_.heartbeats.size()) {
-      auto& latest = tel_.heartbeats[hb->node_id];
-      if (hb->node_id == static_cast<std::uint8_t>(NodeId::kFirmware)) {
-        if (latest.msg && hb->uptime_s < latest.msg->uptime_s) {
-          restarts_.push_back(
-              FirmwareRestart{t, latest.msg->uptime_s, hb->uptime_s, fw_controller_});
-        }
-        fw_controller_.reset();
-        if (tel_.status.msg) {
-          fw_controller_ = tel_.status.msg->controller;
-        }
-      }
-      latest.set(*hb, t);
-    }
+    on_heartbeat(*hb, t);
   } else if (const auto* a = std::get_if<Ahrs>(&m)) {
     tel_.ahrs.set(*a, t);
   } else if (const auto* am = std::get_if<AhrsMotion>(&m)) {
@@ -397,15 +431,7 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
   } else if (const auto* pf = std::get_if<PositionFix>(&m)) {
     tel_.position.set(*pf, t);
   } else if (const auto* fs = std::get_if<FailsafeStatus>(&m)) {
-    tel_.failsafe.set(*fs, t);
-    for (std::size_t i = 0; i < tel_.cause_age_s.size(); ++i) {
-      if ((fs->active_causes & bit(static_cast<FailsafeCause>(i))) == 0) {
-        tel_.cause_age_s[i] = {};
-      }
-    }
-    if (fs->age_cause != FailsafeCause::kNone) {
-      tel_.cause_age_s[static_cast<std::size_t>(fs->age_cause)].set(fs->age_s, t);
-    }
+    on_failsafe_status(*fs, t);
   } else if (const auto* cr = std::get_if<CommandReply>(&m)) {
     tel_.reply.set(*cr, t);
     reply_log_.emplace_back(*cr, t);
@@ -413,16 +439,7 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
       reply_log_.erase(reply_log_.begin(), reply_log_.begin() + 32);
     }
   } else if (const auto* ts = std::get_if<TimeSync>(&m)) {
-    // Two-step: this frame carries the firmware time of the previous one, received at
-    // ts_rx_ns_ on this console's clock.
-    if (ts->previous_valid && ts_seen_ &&
-        ts->sequence == (ts_sequence_ + 1U) % kTimeSyncSequenceModulo) {
-      fw_offset_ns_ = static_cast<std::int64_t>(ts->previous_time_us) * 1000 - ts_rx_ns_;
-      fw_offset_known_ = true;
-    }
-    ts_seen_ = true;
-    ts_sequence_ = ts->sequence;
-    ts_rx_ns_ = t;
+    on_time_sync(*ts, t);
   }
 }
 
@@ -776,11 +793,11 @@ std::string restart_notice(const Console& c) {
 
 }  // namespace
 
-std::string status_json(const Console& c) {
-  const Telemetry& t = c.telemetry();
-  const std::int64_t now = c.now();
-  std::string j = "{\"interface\":" + json_string(c.interface());
-  j += ",\"time_s\":" + json_number(static_cast<double>(now - c.start_ns()) * 1e-9);
+namespace {
+
+/// status_json's mode, controller and failsafe members (each starting with a comma).
+std::string json_mode_and_faults(const Telemetry& t, std::int64_t now) {
+  std::string j;
   if (t.status.msg) {
     const ControllerStatus& s = *t.status.msg;
     j += ",\"mode\":\"" + mode_name(s.mode) + "\",\"controller\":\"" +
@@ -814,6 +831,12 @@ std::string status_json(const Console& c) {
   } else {
     j += ",\"failsafe_causes\":null,\"faults\":null";
   }
+  return j;
+}
+
+/// status_json's controller, thruster and loop-timing members.
+std::string json_telemetry(const Telemetry& t) {
+  std::string j;
   j += ",\"sigma\":" + (t.sigma.msg ? json_array(t.sigma.msg->sigma) : std::string("null"));
   j += ",\"error\":" + (t.error.msg ? json_array(t.error.msg->error) : std::string("null"));
   j += ",\"thrust_n\":" + json_array(thrusts(t));
@@ -846,6 +869,14 @@ std::string status_json(const Console& c) {
   } else {
     j += ",\"loop_timing\":null";
   }
+  return j;
+}
+
+/// status_json's sensors, nodes, restarts and console members; the object is left open.
+std::string json_links(const Console& c) {
+  const Telemetry& t = c.telemetry();
+  const std::int64_t now = c.now();
+  std::string j;
   j += ",\"sensors\":{";
   bool first = true;
   for (const SensorView& s : sensors(t)) {
@@ -887,18 +918,28 @@ std::string status_json(const Console& c) {
     j += std::string(r > 1 ? "," : "") + "\"" + std::string(to_string(reason)) +
          "\":" + std::to_string(c.receiver().rejected(reason));
   }
-  j += "}}}";
+  j += "}}";
   return j;
 }
 
-std::vector<std::string> status_screen(const Console& c, const std::string& clock) {
+}  // namespace
+
+std::string status_json(const Console& c) {
   const Telemetry& t = c.telemetry();
   const std::int64_t now = c.now();
-  std::vector<std::string> l;
-  l.push_back(fmt("auv-topside  %s  %s", c.interface().c_str(), clock.c_str()));
-  if (const std::string notice = restart_notice(c); !notice.empty()) {
-    l.push_back("NOTICE      " + notice);
-  }
+  std::string j = "{\"interface\":" + json_string(c.interface());
+  j += ",\"time_s\":" + json_number(static_cast<double>(now - c.start_ns()) * 1e-9);
+  j += json_mode_and_faults(t, now);
+  j += json_telemetry(t);
+  j += json_links(c);
+  j += "}";
+  return j;
+}
+
+namespace {
+
+/// The watch screen's mode, failsafe and firmware-rejects lines.
+void screen_mode_and_faults(const Telemetry& t, std::int64_t now, std::vector<std::string>& l) {
   if (t.status.msg) {
     const ControllerStatus& s = *t.status.msg;
     const double age = age_ms(now, t.status.time_ns);
@@ -934,6 +975,12 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
     l.push_back("failsafe    (no ControllerFaults yet)");
     l.push_back("rejects     firmware: -");
   }
+}
+
+/// The watch screen's console-rejects, nodes and sensors lines.
+void screen_links(const Console& c, std::vector<std::string>& l) {
+  const Telemetry& t = c.telemetry();
+  const std::int64_t now = c.now();
   std::string rej = "            console:";
   for (std::size_t r = 1; r < kRejectReasonCount; ++r) {
     const auto reason = static_cast<RejectReason>(r);
@@ -972,6 +1019,10 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
     }
   }
   l.push_back(sens);
+}
+
+/// The watch screen's controller, thruster, ESC and loop-timing lines.
+void screen_telemetry(const Telemetry& t, std::vector<std::string>& l) {
   const std::vector<std::string> clip = clipped(t);
   const auto is_clipped = [&clip](const std::string& name) {
     return std::find(clip.begin(), clip.end(), name) != clip.end();
@@ -1030,7 +1081,125 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
   if (!clip.empty()) {
     l.push_back("* at the wire's range limit: the true value is at least this large");
   }
+}
+
+}  // namespace
+
+std::vector<std::string> status_screen(const Console& c, const std::string& clock) {
+  std::vector<std::string> l;
+  l.push_back(fmt("auv-topside  %s  %s", c.interface().c_str(), clock.c_str()));
+  if (const std::string notice = restart_notice(c); !notice.empty()) {
+    l.push_back("NOTICE      " + notice);
+  }
+  screen_mode_and_faults(c.telemetry(), c.now(), l);
+  screen_links(c, l);
+  screen_telemetry(c.telemetry(), l);
   return l;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The command line's actions
+// ---------------------------------------------------------------------------------------------
+
+std::optional<auth::Key> read_key_file(const std::string& path, std::string& error) {
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  if (f == nullptr) {
+    error = "--key-file " + path + ": " + std::strerror(errno);
+    return std::nullopt;
+  }
+  char buf[128];
+  const std::size_t n = std::fread(buf, 1, sizeof(buf), f);
+  std::fclose(f);
+  std::string text(buf, n);
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())) != 0) {
+    text.pop_back();
+  }
+  std::optional<auth::Key> key = auth::parse_key_hex(text);
+  if (!key) {
+    error = "--key-file " + path + ": must hold 32 hex digits (a 128-bit key) and nothing else";
+  }
+  return key;
+}
+
+namespace {
+
+void print_snapshot(const Console& c, const ViewOptions& view, const std::string& clock,
+                    std::uint64_t shown, std::FILE* out) {
+  if (view.json) {
+    std::fprintf(out, "%s\n", status_json(c).c_str());
+  } else if (view.ansi) {
+    std::fputs("\x1b[H", out);
+    for (const std::string& line : status_screen(c, clock)) {
+      std::fprintf(out, "%s\x1b[K\n", line.c_str());
+    }
+    std::fputs("\x1b[J", out);
+  } else {
+    if (shown > 1) {
+      std::fputs("\n", out);
+    }
+    for (const std::string& line : status_screen(c, clock)) {
+      std::fprintf(out, "%s\n", line.c_str());
+    }
+  }
+  std::fflush(out);
+}
+
+}  // namespace
+
+int run_view(Console& c, const ViewOptions& view, const std::function<std::string()>& clock,
+             std::FILE* out, std::FILE* err) {
+  const std::int64_t t0 = c.start_ns();
+  const auto to_ns = [](double s) { return static_cast<std::int64_t>(s * 1e9); };
+  const std::int64_t end_ns = view.duration_s > 0.0 ? t0 + to_ns(view.duration_s) : 0;
+  std::string error;
+  if (!c.wait_first_status(t0 + to_ns(c.options().timeout_s), error)) {
+    std::fprintf(err, "auv-topside: %s\n", error.c_str());
+    return 1;
+  }
+  std::uint64_t shown = 0;
+  std::int64_t next_ns = c.now() + to_ns(std::max(view.period_s, kFirstSnapshot_s));
+  if (view.ansi) {
+    std::fputs("\x1b[2J", out);
+  }
+  while (!c.stop_requested() && (view.count == 0 || shown < view.count) &&
+         (end_ns == 0 || c.now() < end_ns)) {
+    if (!c.pump(20)) {
+      std::fprintf(err, "auv-topside: %s\n", c.send_error().c_str());
+      return 1;
+    }
+    if (c.now() < next_ns) {
+      continue;
+    }
+    next_ns += to_ns(view.period_s);
+    ++shown;
+    print_snapshot(c, view, clock(), shown, out);
+  }
+  return 0;
+}
+
+int run_operator_command(Console& c, const CommandRequest& req, bool json, std::FILE* out,
+                         std::FILE* err) {
+  const std::int64_t deadline =
+      c.start_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
+  std::string error;
+  if (!c.wait_first_status(deadline, error)) {
+    std::fprintf(err, "auv-topside: %s\n", error.c_str());
+    return 1;
+  }
+  if (c.options().key && !c.wait_firmware_time(deadline)) {
+    std::fprintf(err,
+                 "auv-topside: no two consecutive TimeSync frames (0x011) from auv-fw on %s "
+                 "within %g s: an authenticated command needs the firmware's time for its "
+                 "freshness\n",
+                 c.interface().c_str(), c.options().timeout_s);
+    return 1;
+  }
+  const CommandRun run = run_command(c, req, deadline);
+  const CommandReport report = report_command(c, run, json);
+  std::fputs(report.stderr_text.c_str(), err);
+  std::fputs(report.stdout_text.c_str(), out);
+  std::fflush(out);
+  return report.exit_code;
 }
 
 }  // namespace auv::hal::topside

@@ -15,40 +15,122 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <algorithm>
-#include <cctype>
-#include <cerrno>
 #include <csignal>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <ctime>
 #include <string>
-#include <vector>
 
-#include "auv/hal/authority.hpp"
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/socketcan_bus.hpp"
-#include "auv/hal/time.hpp"
 #include "auv/hal/topside_console.hpp"
 
 namespace {
 using namespace auv::hal;
 using namespace auv::hal::topside;
 
+constexpr int kExitUsage = 2;  // bad usage or input (CLI parse errors exit 2 as well)
+
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) {
   g_stop = 1;
 }
-
-enum class Exit : int { kOk = 0, kFailed = 1, kUsage = 2 };
 
 std::string wall_clock() {
   const std::time_t wall = std::time(nullptr);
   char clock[16];
   std::strftime(clock, sizeof(clock), "%H:%M:%S", std::localtime(&wall));
   return clock;
+}
+
+/// Everything the command line sets, and which subcommand it named.
+struct Args {
+  ConsoleOptions console;
+  std::string interface = "can0";
+  std::string key_file;
+  bool json = false;
+  std::string controller_text;
+  int trajectory = 0;
+  ViewOptions watch;
+  double status_listen_s = 1.2;
+  bool watch_once = false;
+  bool no_ansi = false;
+  CLI::App* arm = nullptr;
+  CLI::App* disarm = nullptr;
+  CLI::App* select = nullptr;
+  CLI::App* start = nullptr;
+  CLI::App* hold = nullptr;
+  CLI::App* status = nullptr;
+  CLI::App* watch_cmd = nullptr;
+};
+
+void add_views(CLI::App& app, Args& a) {
+  a.status = app.add_subcommand("status", "print one status snapshot and exit");
+  a.status
+      ->add_option("--listen-s", a.status_listen_s,
+                   "listen this long before printing (heartbeats and LoopTiming are 1 Hz)")
+      ->check(CLI::Range(0.05, 60.0))
+      ->capture_default_str();
+  a.watch_cmd = app.add_subcommand("watch", "live status, refreshed in place (^C quits)");
+  a.watch_cmd->add_option("--period-s", a.watch.period_s, "refresh period")
+      ->check(CLI::Range(0.05, 60.0))
+      ->capture_default_str();
+  a.watch_cmd
+      ->add_option("-n,--count", a.watch.count, "stop after this many refreshes (0 = until ^C)")
+      ->check(CLI::NonNegativeNumber);
+  a.watch_cmd->add_option("--duration-s", a.watch.duration_s, "stop after this long (0 = until ^C)")
+      ->check(CLI::Range(0.0, 1e6));
+  a.watch_cmd->add_flag("--once", a.watch_once, "one refresh, then exit (same as --count 1)");
+  a.watch_cmd->add_flag("--no-ansi", a.no_ansi,
+                        "never redraw in place (default when not a terminal)");
+}
+
+void add_commands(CLI::App& app, Args& a) {
+  app.add_option("-i,--interface", a.interface, "SocketCAN interface")->capture_default_str();
+  app.add_option("-t,--timeout-s", a.console.timeout_s,
+                 "how long a command waits for auv-fw's CommandReply (after the console's "
+                 "listen: 0.3 s, arm up to 2 s)")
+      ->check(CLI::Range(0.01, 3600.0))
+      ->capture_default_str();
+  app.add_flag("--json", a.json, "machine-readable output: one JSON object per line");
+  app.add_option("--key-file", a.key_file,
+                 "authenticated mode: file holding auv-fw's [authority] mac_key (32 hex digits)");
+  app.fallthrough();
+  a.arm = app.add_subcommand("arm", "arm: wait for mode armed_hold");
+  a.disarm = app.add_subcommand("disarm", "disarm: wait for mode disarmed");
+  a.select = app.add_subcommand(
+      "select",
+      "select a controller (while disarmed): full_model, nominal_gsta, gsta_tde, pid, "
+      "gsta_known_inertia, tdc");
+  a.select->add_option("controller", a.controller_text, "controller name or id 0..5")->required();
+  a.start = app.add_subcommand("start", "start the trajectory (armed): wait for tracking");
+  a.start->add_option("--trajectory", a.trajectory, "trajectory id (auv-fw knows 0)")
+      ->check(CLI::Range(0, 255))
+      ->capture_default_str();
+  a.hold = app.add_subcommand("hold", "hold the current pose (armed): wait for armed_hold");
+  add_views(app, a);
+  for (CLI::App* sub : {a.arm, a.disarm, a.select, a.start, a.hold, a.status, a.watch_cmd}) {
+    sub->fallthrough();
+  }
+}
+
+/// The command the parsed subcommand names; false (with a message) for an unknown controller.
+bool command_request(const Args& a, CommandRequest& req) {
+  req.name = a.arm->parsed()      ? CommandName::kArm
+             : a.disarm->parsed() ? CommandName::kDisarm
+             : a.select->parsed() ? CommandName::kSelect
+             : a.start->parsed()  ? CommandName::kStart
+                                  : CommandName::kHold;
+  req.trajectory = static_cast<std::uint8_t>(a.trajectory);
+  if (a.select->parsed() && !parse_controller(a.controller_text, req.controller)) {
+    std::fprintf(stderr,
+                 "auv-topside: unknown controller '%s' (full_model, nominal_gsta, gsta_tde, pid, "
+                 "gsta_known_inertia, tdc or 0..5)\n",
+                 a.controller_text.c_str());
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -61,200 +143,50 @@ int main(int argc, char** argv) try {
       "start, hold, status, watch). Exit: 0 ok, 1 refused / no acknowledgement / bus "
       "error, 2 bad usage."};
   app.require_subcommand(1);
-  ConsoleOptions opt;
-  std::string interface = "can0";
-  bool json = false;
-  std::string controller_text;
-  int trajectory = 0;
-  double watch_period_s = 0.5;
-  std::uint64_t watch_count = 0;
-  double watch_duration_s = 0.0;
-  double status_listen_s = 1.2;
-  bool watch_once = false;
-  bool no_ansi = false;
-  app.add_option("-i,--interface", interface, "SocketCAN interface")->capture_default_str();
-  app.add_option("-t,--timeout-s", opt.timeout_s,
-                 "how long a command waits for auv-fw's CommandReply (after the console's "
-                 "listen: 0.3 s, arm up to 2 s)")
-      ->check(CLI::Range(0.01, 3600.0))
-      ->capture_default_str();
-  app.add_flag("--json", json, "machine-readable output: one JSON object per line");
-  std::string key_file;
-  app.add_option("--key-file", key_file,
-                 "authenticated mode: file holding auv-fw's [authority] mac_key (32 hex digits)");
-  app.fallthrough();
-  CLI::App* arm = app.add_subcommand("arm", "arm: wait for mode armed_hold");
-  CLI::App* disarm = app.add_subcommand("disarm", "disarm: wait for mode disarmed");
-  CLI::App* select = app.add_subcommand(
-      "select",
-      "select a controller (while disarmed): full_model, nominal_gsta, gsta_tde, pid, "
-      "gsta_known_inertia, tdc");
-  select->add_option("controller", controller_text, "controller name or id 0..5")->required();
-  CLI::App* start = app.add_subcommand("start", "start the trajectory (armed): wait for tracking");
-  start->add_option("--trajectory", trajectory, "trajectory id (auv-fw knows 0)")
-      ->check(CLI::Range(0, 255))
-      ->capture_default_str();
-  CLI::App* hold = app.add_subcommand("hold", "hold the current pose (armed): wait for armed_hold");
-  CLI::App* status = app.add_subcommand("status", "print one status snapshot and exit");
-  status
-      ->add_option("--listen-s", status_listen_s,
-                   "listen this long before printing (heartbeats and LoopTiming are 1 Hz)")
-      ->check(CLI::Range(0.05, 60.0))
-      ->capture_default_str();
-  CLI::App* watch = app.add_subcommand("watch", "live status, refreshed in place (^C quits)");
-  watch->add_option("--period-s", watch_period_s, "refresh period")
-      ->check(CLI::Range(0.05, 60.0))
-      ->capture_default_str();
-  watch->add_option("-n,--count", watch_count, "stop after this many refreshes (0 = until ^C)")
-      ->check(CLI::NonNegativeNumber);
-  watch->add_option("--duration-s", watch_duration_s, "stop after this long (0 = until ^C)")
-      ->check(CLI::Range(0.0, 1e6));
-  watch->add_flag("--once", watch_once, "one refresh, then exit (same as --count 1)");
-  watch->add_flag("--no-ansi", no_ansi, "never redraw in place (default when not a terminal)");
-  for (CLI::App* sub : {arm, disarm, select, start, hold, status, watch}) {
-    sub->fallthrough();
-  }
-  if (const int rc = auv::hal::parse_command_line(app, argc, argv); rc != auv::hal::kContinue) {
+  Args a;
+  add_commands(app, a);
+  if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
     return rc;
   }
-  if (!key_file.empty()) {
-    std::FILE* f = std::fopen(key_file.c_str(), "r");
-    std::string text;
-    if (f != nullptr) {
-      char buf[128];
-      const std::size_t n = std::fread(buf, 1, sizeof(buf), f);
-      std::fclose(f);
-      text.assign(buf, n);
-    }
-    while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())) != 0) {
-      text.pop_back();
-    }
-    opt.key = auth::parse_key_hex(text);
-    if (f == nullptr || !opt.key) {
-      std::fprintf(stderr, "auv-topside: --key-file %s: %s\n", key_file.c_str(),
-                   f == nullptr ? std::strerror(errno)
-                                : "must hold 32 hex digits (a 128-bit key) and nothing else");
-      return static_cast<int>(Exit::kUsage);
-    }
+  std::string error;
+  if (!a.key_file.empty() && !(a.console.key = read_key_file(a.key_file, error))) {
+    std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
+    return kExitUsage;
   }
-  proto::ControllerId controller = 0;
-  if (select->parsed() && !parse_controller(controller_text, controller)) {
-    std::fprintf(stderr,
-                 "auv-topside: unknown controller '%s' (full_model, nominal_gsta, gsta_tde, pid, "
-                 "gsta_known_inertia, tdc or 0..5)\n",
-                 controller_text.c_str());
-    return static_cast<int>(Exit::kUsage);
+  CommandRequest req;
+  const bool view = a.status->parsed() || a.watch_cmd->parsed();
+  if (!view && !command_request(a, req)) {
+    return kExitUsage;
   }
-
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   SocketCanBus bus;
   SocketCanConfig cfg;
-  cfg.interface = interface;
-  std::string error;
+  cfg.interface = a.interface;
   if (!bus.open(cfg, error)) {
-    std::fprintf(stderr, "auv-topside: CAN interface %s: %s\n", interface.c_str(), error.c_str());
-    return static_cast<int>(Exit::kFailed);
+    std::fprintf(stderr, "auv-topside: CAN interface %s: %s\n", a.interface.c_str(), error.c_str());
+    return kExitFailure;
   }
-  ConsoleIo io;
-  io.bus = &bus;
-  io.now_ns = [] { return monotonic_ns(); };
-  io.wait = [&bus](int timeout_ms) { (void)bus.wait_readable(timeout_ms); };
-  io.stop_requested = [] { return g_stop != 0; };
-  io.interface = interface;
-  Console console(io, opt);
-  const std::int64_t t0 = console.start_ns();
-  const std::int64_t deadline = t0 + static_cast<std::int64_t>(opt.timeout_s * 1e9);
-
-  if (status->parsed() || watch->parsed()) {
-    const bool ansi = watch->parsed() && !no_ansi && !json && ::isatty(STDOUT_FILENO) != 0;
-    const std::uint64_t count = status->parsed() ? 1 : (watch_once ? 1 : watch_count);
-    const double period_s = status->parsed() ? status_listen_s : watch_period_s;
-    const std::int64_t end_ns = watch->parsed() && watch_duration_s > 0.0
-                                    ? t0 + static_cast<std::int64_t>(watch_duration_s * 1e9)
-                                    : 0;
-    if (!console.wait_first_status(deadline, error)) {
-      std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
-      return static_cast<int>(Exit::kFailed);
-    }
-    std::uint64_t shown = 0;
-    // The first snapshot waits for the 1 Hz messages (heartbeats, LoopTiming) too.
-    constexpr double kFirstSnapshot_s = 1.1;
-    std::int64_t next_ns =
-        monotonic_ns() + static_cast<std::int64_t>(std::max(period_s, kFirstSnapshot_s) * 1e9);
-    if (ansi) {
-      std::fputs("\x1b[2J", stdout);
-    }
-    while (g_stop == 0 && (count == 0 || shown < count) &&
-           (end_ns == 0 || monotonic_ns() < end_ns)) {
-      if (!console.pump(20)) {
-        std::fprintf(stderr, "auv-topside: %s\n", console.send_error().c_str());
-        return static_cast<int>(Exit::kFailed);
-      }
-      if (monotonic_ns() < next_ns) {
-        continue;
-      }
-      next_ns += static_cast<std::int64_t>(period_s * 1e9);
-      ++shown;
-      if (json) {
-        std::printf("%s\n", status_json(console).c_str());
-      } else {
-        const std::vector<std::string> lines = status_screen(console, wall_clock());
-        if (ansi) {
-          std::fputs("\x1b[H", stdout);
-          for (const std::string& line : lines) {
-            std::printf("%s\x1b[K\n", line.c_str());
-          }
-          std::fputs("\x1b[J", stdout);
-        } else {
-          if (shown > 1) {
-            std::puts("");
-          }
-          for (const std::string& line : lines) {
-            std::puts(line.c_str());
-          }
-        }
-      }
-      std::fflush(stdout);
-    }
-    return static_cast<int>(Exit::kOk);
+  ConsoleIo io{&bus, [] { return monotonic_ns(); },
+               [&bus](int timeout_ms) { (void)bus.wait_readable(timeout_ms); },
+               [] { return g_stop != 0; }, a.interface};
+  Console console(io, a.console);
+  if (!view) {
+    return run_operator_command(console, req, a.json, stdout, stderr);
   }
-
-  if (!console.wait_first_status(deadline, error)) {
-    std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
-    return static_cast<int>(Exit::kFailed);
+  ViewOptions v = a.watch;
+  v.json = a.json;
+  v.ansi = a.watch_cmd->parsed() && !a.no_ansi && !a.json && ::isatty(STDOUT_FILENO) != 0;
+  if (a.status->parsed()) {
+    v = ViewOptions{a.json, false, 1, a.status_listen_s, 0.0};
+  } else if (a.watch_once) {
+    v.count = 1;
   }
-  if (opt.key && !console.wait_firmware_time(deadline)) {
-    std::fprintf(stderr,
-                 "auv-topside: no two consecutive TimeSync frames (0x011) from auv-fw on %s within "
-                 "%g s: an authenticated command needs the firmware's time for its freshness\n",
-                 interface.c_str(), opt.timeout_s);
-    return static_cast<int>(Exit::kFailed);
-  }
-  CommandRequest req;
-  if (arm->parsed()) {
-    req.name = CommandName::kArm;
-  } else if (disarm->parsed()) {
-    req.name = CommandName::kDisarm;
-  } else if (select->parsed()) {
-    req.name = CommandName::kSelect;
-    req.controller = controller;
-  } else if (start->parsed()) {
-    req.name = CommandName::kStart;
-    req.trajectory = static_cast<std::uint8_t>(trajectory);
-  } else {
-    req.name = CommandName::kHold;
-  }
-  const CommandRun run = run_command(console, req, deadline);
-  const CommandReport report = report_command(console, run, json);
-  std::fputs(report.stderr_text.c_str(), stderr);
-  std::fputs(report.stdout_text.c_str(), stdout);
-  std::fflush(stdout);
-  return report.exit_code;
+  return run_view(console, v, wall_clock, stdout, stderr);
 } catch (const std::exception& e) {
   std::fprintf(stderr, "auv-topside: internal error: %s\n", e.what());
-  return auv::hal::kExitFailure;
+  return kExitFailure;
 } catch (...) {
   std::fputs("auv-topside: internal error: unknown exception\n", stderr);
-  return auv::hal::kExitFailure;
+  return kExitFailure;
 }

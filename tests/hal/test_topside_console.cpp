@@ -3,8 +3,11 @@
 // duplicate-only Command link, the topside session start). Each console "process" is a new
 // Console on its own bus node, as each auv-topside invocation is a new process.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <cstdio>
 #include <deque>
 #include <memory>
 #include <set>
@@ -38,6 +41,8 @@ class ScriptedFirmware {
   double error_x_m = 0.0;
   /// Also send a simulator heartbeat and depth samples while true.
   bool simulator_alive = true;
+  /// Send nothing at all while true (no firmware on the bus).
+  bool silent = false;
 
   /// Make the failsafe causes of `mask` (FailsafeCause bits) active from `now` on (an arm is
   /// refused while any is); FailsafeStatus carries them with their ages, one age a step.
@@ -75,7 +80,7 @@ class ScriptedFirmware {
         queued_.push_back(*c);
       }
     }
-    if (now < next_step_ns_) {
+    if (now < next_step_ns_ || silent) {
       return;
     }
     next_step_ns_ += 50 * kMs;
@@ -512,6 +517,115 @@ TEST(TopsideConsole, WatchListsTheActiveCausesWithTheirAges) {
   const std::vector<ActiveCause> again = active_causes(watch.telemetry(), watch.now());
   ASSERT_EQ(again.size(), 1U);
   EXPECT_NEAR(again[0].age_s, 1.0, 0.06);
+}
+
+/// Everything written to a temporary FILE*.
+std::string contents(std::FILE* f) {
+  std::fflush(f);
+  std::rewind(f);
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof(buf), f)) > 0;) {
+    out.append(buf, n);
+  }
+  return out;
+}
+
+// `watch --json --count 3`: three JSON snapshots, the first after the 1 Hz messages (1.1 s),
+// then one a period; `status`: one screen, with the clock given.
+TEST(TopsideConsole, RunViewPrintsCountSnapshotsAPeriodApart) {
+  Bench b;
+  b.advance(500);
+  Console c(b.io(), ConsoleOptions{});
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  ViewOptions v;
+  v.json = true;
+  v.count = 3;
+  v.period_s = 0.5;
+  const std::int64_t t0 = b.now();
+  EXPECT_EQ(run_view(
+                c, v, [] { return "12:00:00"; }, out, err),
+            0);
+  const std::string text = contents(out);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 3) << text;
+  EXPECT_NE(text.find("\"mode\":\"disarmed\""), std::string::npos);
+  // After the first ControllerStatus (up to one 50 ms firmware step): 1.1 s, then two periods.
+  const double elapsed_s = static_cast<double>(b.now() - t0) * 1e-9;
+  EXPECT_GE(elapsed_s, 1.1 + 2 * 0.5);
+  EXPECT_LE(elapsed_s, 1.1 + 2 * 0.5 + 0.06);
+  EXPECT_TRUE(contents(err).empty());
+
+  Console s(b.io(), ConsoleOptions{});
+  std::FILE* screen = std::tmpfile();
+  EXPECT_EQ(run_view(
+                s, ViewOptions{false, false, 1, 0.2, 0.0}, [] { return "12:00:00"; }, screen, err),
+            0);
+  EXPECT_EQ(contents(screen).rfind("auv-topside  vbus  12:00:00\nmode        disarmed", 0), 0U)
+      << contents(screen);
+  std::fclose(out);
+  std::fclose(err);
+  std::fclose(screen);
+}
+
+// No ControllerStatus within the timeout: exit 1 with the reason on stderr, nothing on stdout.
+TEST(TopsideConsole, RunViewWithoutFirmwareFailsWithAMessage) {
+  Bench b;
+  b.fw().silent = true;
+  Console c(b.io(), ConsoleOptions{0.5, std::nullopt});
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  EXPECT_EQ(run_view(
+                c, ViewOptions{}, [] { return ""; }, out, err),
+            1);
+  EXPECT_TRUE(contents(out).empty());
+  EXPECT_NE(contents(err).find("auv-topside: "), std::string::npos);
+  std::fclose(out);
+  std::fclose(err);
+}
+
+// A command through run_operator_command: the report's line on stdout and exit 0; a refusal on
+// stderr and exit 1.
+TEST(TopsideConsole, RunOperatorCommandReportsAndExits) {
+  Bench b;
+  b.advance(500);
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  Console c(b.io(), ConsoleOptions{});
+  EXPECT_EQ(run_operator_command(c, req(CommandName::kSelect, 2), false, out, err), 0);
+  EXPECT_EQ(
+      contents(out).rfind("select: accepted by auv-fw, mode disarmed, controller gsta_tde", 0), 0U)
+      << contents(out);
+  Console d(b.io(), ConsoleOptions{});
+  EXPECT_EQ(run_operator_command(d, req(CommandName::kStart), true, out, err), 1);
+  EXPECT_NE(contents(err).find("start refused by auv-fw: refused_wrong_mode"), std::string::npos);
+  EXPECT_NE(contents(out).find("{\"command\":\"start\",\"ok\":false"), std::string::npos);
+  EXPECT_EQ(b.fw().rejected_total(), 0U);
+  std::fclose(out);
+  std::fclose(err);
+}
+
+// --key-file: 32 hex digits and a newline are a key; a short key and a missing file are refused
+// with the file's name.
+TEST(TopsideConsole, KeyFileHoldsExactly32HexDigits) {
+  const std::string path = ::testing::TempDir() + "topside_key_" + std::to_string(::getpid());
+  std::string error;
+  for (const auto& [text, ok] :
+       {std::pair<std::string, bool>{"00112233445566778899aabbccddeeff\n", true},
+        {"0011223344556677", false},
+        {"00112233445566778899aabbccddeeff extra", false}}) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+    error.clear();
+    EXPECT_EQ(read_key_file(path, error).has_value(), ok) << text;
+    EXPECT_EQ(error.empty(), ok) << error;
+  }
+  EXPECT_NE(error.find(path), std::string::npos);
+  std::remove(path.c_str());
+  EXPECT_FALSE(read_key_file(path, error).has_value());
+  EXPECT_NE(error.find("No such file"), std::string::npos) << error;
 }
 
 }  // namespace

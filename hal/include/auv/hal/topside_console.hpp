@@ -27,6 +27,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <optional>
 #include <string>
@@ -197,6 +198,11 @@ class Console {
   void maybe_heartbeat();
   bool send_frame(const CanFrame& frame);
   void handle(const CanFrame& frame, std::int64_t now);
+  /// Continue another console's counters on the topside IDs (Command, 0x702).
+  void follow_counters(const proto::AnyDecoded& d, std::int64_t now);
+  void on_heartbeat(const proto::Heartbeat& hb, std::int64_t now);
+  void on_failsafe_status(const proto::FailsafeStatus& fs, std::int64_t now);
+  void on_time_sync(const proto::TimeSync& ts, std::int64_t now);
 
   ConsoleIo io_;
   ConsoleOptions opt_;
@@ -280,5 +286,37 @@ bool parse_controller(const std::string& text, proto::ControllerId& out);
 std::string status_json(const Console& c);
 /// The watch screen, one string per line; `clock` is the wall-clock text of its first line.
 std::vector<std::string> status_screen(const Console& c, const std::string& clock);
+
+// ---------------------------------------------------------------------------------------------
+// The command line's actions (auv-topside's main() parses the options and calls these)
+// ---------------------------------------------------------------------------------------------
+
+/// auv-fw's [authority] mac_key from a file: 32 hex digits, trailing whitespace allowed.
+/// nullopt with a message naming the file when it cannot be read or holds anything else.
+std::optional<auth::Key> read_key_file(const std::string& path, std::string& error);
+
+/// How `status` (one snapshot) and `watch` (a snapshot every period) show the vehicle.
+struct ViewOptions {
+  bool json = false;        ///< one JSON object per snapshot and line (status_json)
+  bool ansi = false;        ///< redraw the screen in place (a terminal)
+  std::uint64_t count = 0;  ///< stop after this many snapshots; 0: until stopped or duration_s
+  double period_s = 0.5;    ///< between snapshots; the first waits at least kFirstSnapshot_s
+  double duration_s = 0.0;  ///< stop after this long since the console started; 0: no limit
+};
+/// The first snapshot waits for the 1 Hz messages (heartbeats, LoopTiming) too.
+inline constexpr double kFirstSnapshot_s = 1.1;
+
+/// Waits for the first ControllerStatus (options().timeout_s), then prints snapshots on `out`
+/// (status_json or status_screen with `clock()` as its time) until count, duration or a stop
+/// request. Returns the exit code: 0; 1 with a message on `err` when no ControllerStatus came or
+/// the bus failed.
+int run_view(Console& c, const ViewOptions& view, const std::function<std::string()>& clock,
+             std::FILE* out, std::FILE* err);
+
+/// One operator command to its end: waits for the first ControllerStatus (and, authenticated,
+/// for the firmware's time), runs it (run_command) and prints its report (report_command) on
+/// `out` and `err`. Returns the exit code (0 accepted, 1 refused / no reply / bus error).
+int run_operator_command(Console& c, const CommandRequest& req, bool json, std::FILE* out,
+                         std::FILE* err);
 
 }  // namespace auv::hal::topside
