@@ -8,9 +8,12 @@
 # Each check prints "bench: PASS/FAIL <what>"; exit 1 on any FAIL.
 # Usage: vcan_bench_procedure.sh AUV_FW AUV_SIM AUV_TOPSIDE AUV_CAN_DECODE AUV_PLOT_PY DBC
 #                                SCENARIO FW_CONFIG NODE_CONFIG
+# AUV_BENCH_FLOAT_S (default 0): the plant floats disarmed this long before step 3's arm (a
+# measured run of the ten-minute float: AUV_BENCH_FLOAT_S=600, docs/deploy.md).
 set -uo pipefail
 fw="$1"; sim="$2"; top="$3"; decode="$4"; plot="$5"; dbc="$6"; scenario="$7"; fwcfg="$8"; nodecfg="$9"
 iface="${AUV_TOPSIDE_IFACE:-vcan0}"
+float_s="${AUV_BENCH_FLOAT_S:-0}"
 work="$(mktemp -d /tmp/auv-bench.XXXXXX)"
 CHECK_TAG=bench
 . "$(dirname "$0")/vcan_checks.sh"  # pass, fail, value, field, ok, finish
@@ -59,7 +62,7 @@ step() {
   fail "$name: exit $rc, not accepted first time"; cat "$work/$name.json" "$work/$name.err"; return 1
 }
 start_fw() {
-  "$fw" --config "$work/fw.toml" --can "$iface" --duration-s 600 --log "$work/$1.log" \
+  "$fw" --config "$work/fw.toml" --can "$iface" --duration-s $((600 + float_s)) --log "$work/$1.log" \
     >"$work/$1.out" 2>&1 &
   fw_pid=$!
 }
@@ -68,7 +71,8 @@ start_fw() {
 start_fw fw1
 "$sim" can "$scenario" --fw-config "$work/fw.toml" --node-config "$work/bench_node.toml" \
   --can "$iface" --realtime --bench --out "$work/sim" >"$work/sim.out" 2>&1 &
-pids+=($!)
+sim_pid=$!
+pids+=("$sim_pid")
 
 # 2. The console kept open: `auv-topside -i vcan0 watch` (here --json, recorded). Check: mode
 # disarmed, every node operational/ok and not stale, every sensor ok and not stale, no rejects.
@@ -100,6 +104,18 @@ if grep -q '"mode":"disarmed"' "$work/status1.json" && ! grep -q '"stale":true' 
    grep -q '"active_causes":\[\],"latched_causes":"none"' "$work/status1.json"; then
   pass "watch check: disarmed, nodes operational/ok, sensors ok, none stale, no active failsafe cause, rx_reject 0"
 else fail "watch check"; cat "$work/status1.json"; fi
+
+# The plant as long as wanted: after a long disarmed float the vehicle is still at the surface,
+# every sensor valid and fresh, no failsafe cause active, so step 3 arms it.
+if [ "$float_s" -gt 0 ]; then
+  sleep "$float_s"
+  "${T[@]}" --json status --listen-s 1.5 >"$work/status_float.json" 2>&1
+  if grep -q '"mode":"disarmed"' "$work/status_float.json" && ! grep -q '"stale":true' "$work/status_float.json" &&
+     ! grep -q '"valid":false' "$work/status_float.json" &&
+     grep -q '"active_causes":\[\]' "$work/status_float.json"; then
+    pass "after ${float_s} s disarmed: every sensor valid and fresh, no active failsafe cause"
+  else fail "after ${float_s} s disarmed"; cat "$work/status_float.json"; fi
+fi
 
 # 3. select gsta_tde (disarmed), arm, start, hold, disarm; and a refused command says why.
 "${T[@]}" --json start >"$work/start_disarmed.json" 2>"$work/start_disarmed.err"; rc=$?
@@ -154,6 +170,14 @@ sleep 1
 kill "$watch_pid" 2>/dev/null
 sleep 1
 kill -TERM "$fw_pid"; wait "$fw_pid" 2>/dev/null; fw_pid=""
+
+# Step 1's end: Ctrl-C (SIGINT) stops the bench plant, which writes its summary, scored from the
+# trajectory the firmware started, and its can_steps.csv.
+kill -INT "$sim_pid"; wait "$sim_pid" 2>/dev/null
+rms="$(sed -n 's/^position_rms_m: \([0-9.]*\)$/\1/p' "$work/sim.out")"
+if [ -n "$rms" ] && [ "$(wc -l <"$work/sim/can_steps.csv" 2>/dev/null || echo 0)" -gt 100 ]; then
+  pass "bench plant stopped by SIGINT: position_rms_m $rms, $(wc -l <"$work/sim/can_steps.csv") rows in can_steps.csv"
+else fail "bench plant summary after SIGINT: position_rms_m '$rms'"; tail -n 30 "$work/sim.out"; fi
 
 # No rejects anywhere: every status the watch console recorded, and both auv-fw summaries.
 [ "$(rejects "$work/watch.jsonl")" = "0 " ] && pass "watch: rx_reject 0 in every snapshot" ||
