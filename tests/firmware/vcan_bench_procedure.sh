@@ -87,11 +87,6 @@ for _ in $(seq 1 40); do
 done
 [ "$ready" -eq 1 ] && pass "status: firmware and simulator up, disarmed, every sensor heard" ||
   { fail "status: not ready"; cat "$work/status0.json" "$work/status0.err" "$work/fw1.out" "$work/sim.out"; }
-# The active failsafe causes with their ages: no console has sent the topside heartbeat yet
-# (require_topside), so topside_heartbeat is active, and not latched (disarmed).
-if grep -q '"active_causes":\[{"cause":"topside_heartbeat","age_s":[0-9.e+]*}\],"latched_causes":"none"' "$work/status0.json"; then
-  pass "status before the watch console: $(grep -o '"active_causes":[^]]*],"latched_causes":"[a-z_,]*"' "$work/status0.json")"
-else fail "status before the watch console: topside_heartbeat not listed active with its age"; cat "$work/status0.json"; fi
 "${T[@]}" --json watch --period-s 0.5 >"$work/watch.jsonl" 2>"$work/watch.err" &
 watch_pid=$!
 pids+=("$watch_pid")
@@ -167,10 +162,6 @@ sleep 1
 "${T[@]}" --json status --listen-s 1.5 >"$work/status3.json" 2>&1
 [ "$(rejects "$work/status3.json")" = "0 " ] && pass "after the restart: rx_reject 0" ||
   { fail "after the restart: rx_reject $(rejects "$work/status3.json")"; cat "$work/status3.json"; }
-kill "$watch_pid" 2>/dev/null
-sleep 1
-kill -TERM "$fw_pid"; wait "$fw_pid" 2>/dev/null; fw_pid=""
-
 # Step 1's end: Ctrl-C (SIGINT) stops the bench plant, which writes its summary, scored from the
 # trajectory the firmware started, and its can_steps.csv.
 kill -INT "$sim_pid"; wait "$sim_pid" 2>/dev/null
@@ -178,6 +169,20 @@ rms="$(sed -n 's/^position_rms_m: \([0-9.]*\)$/\1/p' "$work/sim.out")"
 if [ -n "$rms" ] && [ "$(wc -l <"$work/sim/can_steps.csv" 2>/dev/null || echo 0)" -gt 100 ]; then
   pass "bench plant stopped by SIGINT: position_rms_m $rms, $(wc -l <"$work/sim/can_steps.csv") rows in can_steps.csv"
 else fail "bench plant summary after SIGINT: position_rms_m '$rms'"; tail -n 30 "$work/sim.out"; fi
+
+# With the plant gone the disarmed firmware's failsafe triggers are active, not latched: the
+# status lists them with their ages (simulator_heartbeat after its 5 s timeout, sensor sooner).
+sleep 8
+"${T[@]}" --json status --listen-s 1.5 >"$work/status4.json" 2>&1
+causes="$(grep -o '"active_causes":\[[^]]*\],"latched_causes":"[a-z_,]*"' "$work/status4.json")"
+age="$(echo "$causes" | sed -n 's/.*{"cause":"simulator_heartbeat","age_s":\([0-9.e+]*\)}.*/\1/p')"
+if echo "$causes" | grep -q '"latched_causes":"none"' && echo "$causes" | grep -q '"cause":"sensor"' &&
+   [ -n "$age" ] && awk -v a="$age" 'BEGIN { exit !(a > 0 && a < 60) }'; then
+  pass "plant stopped: status lists $causes"
+else fail "plant stopped: active causes '$causes'"; cat "$work/status4.json"; fi
+kill "$watch_pid" 2>/dev/null
+sleep 1
+kill -TERM "$fw_pid"; wait "$fw_pid" 2>/dev/null; fw_pid=""
 
 # No rejects anywhere: every status the watch console recorded, and both auv-fw summaries.
 [ "$(rejects "$work/watch.jsonl")" = "0 " ] && pass "watch: rx_reject 0 in every snapshot" ||
