@@ -62,9 +62,9 @@ if [ "$n_one" -gt 0 ] && cmp -s "$work/sp_one.txt" "$work/sp_two.txt"; then
 fw_pid=$!
 sleep 1
 # Only the plant's side of the log: the recorded firmware's own frames (0x011, 0x021, 0x100-0x102,
-# 0x400-0x405, 0x700) on the bus would be a second firmware, which auv-fw now detects and
+# 0x400-0x406, 0x700) on the bus would be a second firmware, which auv-fw now detects and
 # failsafes on (docs/firmware.md, "Fault matrix").
-grep -Ev ' (011|021|10[0-2]|40[0-5]|700)#' "$work/one/traffic.log" >"$work/plant_side.log"
+grep -Ev ' (011|021|10[0-2]|40[0-6]|700)#' "$work/one/traffic.log" >"$work/plant_side.log"
 canplayer -I "$work/plant_side.log" "$iface=vcan0" || fail "canplayer exited $?"
 wait "$fw_pid" || fail "replayed auv-fw exited $?"
 # The replayed firmware's own sends: setpoint frames in its log (the recorded ones were stripped
