@@ -160,6 +160,44 @@ TEST(BenchPlant, StreamedRowsScoreAsStoredRows) {
   std::filesystem::remove(csv);
 }
 
+// The bench plant scores the loop, not the operator: after a hold (armed_hold) the vehicle is
+// not meant to follow the reference, so those rows are not scored there (here it is held 2 m
+// off for the last 5 s); a recorder that scores every row (the default) counts them.
+TEST(BenchPlant, OperatorHoldSpansAreNotScored) {
+  const auv::sitl::CanCaseSetup s = load({"sim.duration_s=20.0", "node.topside.arm_at_s=0.5",
+                                          "node.topside.start_trajectory_at_s=1.0"});
+  const auv::sitl::CanEvaluation e = auv::sitl::run_can_case(s, can_node::CanRunOptions{});
+  ASSERT_TRUE(e.run.ok) << e.run.error;
+  const auto hold = static_cast<std::uint8_t>(auv::hal::proto::VehicleMode::kArmedHold);
+  can_node::RowRecorder all(s.scenario, s.node);
+  can_node::RowRecorder loop(s.scenario, s.node);
+  can_node::RowRecorder before_hold(s.scenario, s.node);
+  loop.score_operator_spans(false);
+  for (can_node::CanRunStep row : e.run.steps) {
+    row.has_estimate = false;
+    row.has_covariance = false;
+    if (row.t_s >= 15.0) {
+      row.firmware_mode = hold;
+      row.truth(0) += 2.0;
+    } else {
+      can_node::CanRunStep copy = row;
+      before_hold.add(copy);
+    }
+    can_node::CanRunStep a = row;
+    all.add(a);
+    loop.add(row);
+  }
+  can_node::CanRunResult r_all, r_loop, r_before;
+  std::string err;
+  ASSERT_TRUE(all.finish(r_all, err) && loop.finish(r_loop, err) &&
+              before_hold.finish(r_before, err));
+  ASSERT_TRUE(std::isfinite(r_loop.position_rms_m));
+  EXPECT_EQ(r_loop.position_rms_m, r_before.position_rms_m);
+  EXPECT_EQ(r_loop.scored_rows, r_before.scored_rows);
+  EXPECT_LT(r_loop.position_rms_m, 0.1);
+  EXPECT_GT(r_all.position_rms_m, 0.5);
+}
+
 // A run that tracked only inside the transient has no score: the summary says why instead of
 // printing "nan" (the bench session's "tracks to nan m RMS" with 446 tracking steps).
 TEST(BenchPlant, AScoreWithoutScoredRowsSaysWhy) {

@@ -124,8 +124,16 @@ struct ScoreWindow {
     tracked.start_s = -std::numeric_limits<double>::infinity();  // add() decides
     disturbed.start_s = sc.disturbance.start_s;
   }
+  /// Bench plant (RowRecorder::score_operator_spans(false)): rows in which the operator took the
+  /// vehicle off the trajectory (hold: armed_hold; disarm: disarmed) are not scored; a failsafe
+  /// is, it is the loop's own failure.
+  bool operator_spans = true;
   void add(const ScenarioConfig& sc, double start_s, const CanRunStep& s) {
     if (!s.tracking || s.t_s - start_s < sc.sim.transient_s)
+      return;
+    using hal::proto::VehicleMode;
+    if (!operator_spans && s.firmware_mode != static_cast<std::uint8_t>(VehicleMode::kTracking) &&
+        s.firmware_mode != static_cast<std::uint8_t>(VehicleMode::kFailsafe))
       return;
     tracked.add(s.t_s, s.error);
     if (sc.disturbance.enabled)
@@ -218,6 +226,11 @@ void RowRecorder::add(CanRunStep& row) {
   last_row_s_ = row.t_s;
   if (csv_.is_open())
     csv_.write(row);
+}
+
+void RowRecorder::score_operator_spans(bool on) {
+  scripted_->operator_spans = on;
+  honest_->operator_spans = on;
 }
 
 bool RowRecorder::finish(CanRunResult& r, std::string& error) {
@@ -337,6 +350,8 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   std::unique_ptr<RowRecorder> recorder;
   if (!options.csv_path.empty()) {
     recorder = std::make_unique<RowRecorder>(scenario, node);
+    // A bench session has the operator's holds and disarms in it: score the loop's tracking.
+    recorder->score_operator_spans(!options.until_stopped);
     if (!recorder->open_csv(options.csv_path, result.error))
       return result;
   }

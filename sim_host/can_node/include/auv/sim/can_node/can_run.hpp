@@ -254,6 +254,11 @@ class RowRecorder {
   bool open_csv(const std::string& path, std::string& error);
   /// `row` as make_step_row() made it; re-timed in place to the firmware's start.
   void add(CanRunStep& row);
+  /// false (the bench plant, run until stopped): rows whose firmware mode is neither tracking
+  /// nor failsafe are not scored, so the operator's hold and disarm spans after the start do
+  /// not count as tracking errors (a held vehicle is not meant to follow the reference). true
+  /// (default): every row from the firmware's start, as compute_run_metrics() scores.
+  void score_operator_spans(bool on);
   /// Fills r's scores, rows, tracking_mode_rows and last_row_s and closes the CSV; false with a
   /// message on a CSV write error (the scores are filled anyway).
   bool finish(CanRunResult& r, std::string& error);
