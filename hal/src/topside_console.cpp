@@ -7,6 +7,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <string_view>
 #include <variant>
 
@@ -78,7 +79,7 @@ std::string controller_name(ControllerId c) {
 std::string causes_text(std::uint8_t mask) {
   std::string out;
   for (const ValueName& n : bit_names(MessageKind::kFailsafeStatus, "active")) {
-    if (n.raw < 8 && (mask & (1U << n.raw)) != 0) {
+    if (n.raw < std::numeric_limits<std::uint8_t>::digits && (mask & (1U << n.raw)) != 0) {
       out += out.empty() ? "" : ",";
       out += n.name;
     }
