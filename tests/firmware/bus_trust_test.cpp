@@ -351,8 +351,8 @@ TEST(BusConflict, AnotherFirmwareOnTheBusIsAFailsafeWithZeroThrust) {
   EXPECT_EQ(b.loop().counters().own_id_frames, 30U);
   EXPECT_EQ(link_faults(events(b), LinkFaultKind::kForeignFirmware), 1U);
   // Wire: the cause is its own bit of FailsafeStatus, not folded into the 4-bit fields.
-  ASSERT_FALSE(b.failsafe_status().empty());
-  EXPECT_EQ(b.failsafe_status().back().latched_causes & kCauseBusConflict, kCauseBusConflict);
+  ASSERT_GT(b.failsafe_status_frames(), 0U);
+  EXPECT_EQ(b.last_failsafe_status().latched_causes & kCauseBusConflict, kCauseBusConflict);
   EXPECT_EQ(auv::firmware::wire_causes(kCauseBusConflict), 0U);
 }
 

@@ -95,6 +95,7 @@ TEST(FirmwareLoop, FailsafeStatusListsActiveCausesWithTheirAges) {
   using auv::firmware::kCauseSimulatorHeartbeat;
   using Wire = proto::FailsafeCause;
   LoopBench b(default_config());
+  b.record_failsafe_status();
   for (int i = 0; i < 3; ++i)
     ASSERT_TRUE(b.healthy_step());
   for (int i = 0; i < 80; ++i) {
@@ -119,6 +120,7 @@ TEST(FirmwareLoop, FailsafeStatusListsActiveCausesWithTheirAges) {
   EXPECT_EQ(b.loop().last().mode, Mode::kDisarmed);
 
   LoopBench a(default_config());
+  a.record_failsafe_status();
   arm_and_track(a);
   for (int i = 0; i < 70; ++i) {
     a.send_sensors(1.0, /*dvl_lock=*/false);

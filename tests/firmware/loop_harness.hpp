@@ -210,7 +210,11 @@ class LoopBench {
         thruster_lag_ = *tl;
         ++thruster_lag_frames_;
       } else if (const auto* fs = std::get_if<proto::FailsafeStatus>(&d.msg)) {
-        failsafe_status_.push_back(*fs);
+        last_failsafe_status_ = *fs;
+        ++failsafe_status_frames_;
+        if (record_failsafe_status_) {
+          failsafe_status_.push_back(*fs);
+        }
       } else if (const auto* hb = std::get_if<proto::Heartbeat>(&d.msg)) {
         if (hb->node_id == static_cast<std::uint8_t>(proto::NodeId::kFirmware)) {
           firmware_heartbeat_ = *hb;
@@ -248,8 +252,13 @@ class LoopBench {
   std::uint64_t loop_timing_frames() const { return loop_timing_frames_; }
   /// The latest ThrusterLag frame received and how many arrived.
   const proto::ThrusterLag& thruster_lag() const { return thruster_lag_; }
-  /// Every FailsafeStatus the firmware sent, in order (drain_vehicle()).
+  /// Keep every FailsafeStatus from now on (a growing vector: off by default, so the allocation
+  /// tests count none of it).
+  void record_failsafe_status() { record_failsafe_status_ = true; }
+  /// Every FailsafeStatus the firmware sent since record_failsafe_status(), in order.
   const std::vector<proto::FailsafeStatus>& failsafe_status() const { return failsafe_status_; }
+  const proto::FailsafeStatus& last_failsafe_status() const { return last_failsafe_status_; }
+  std::uint64_t failsafe_status_frames() const { return failsafe_status_frames_; }
   std::uint64_t thruster_lag_frames() const { return thruster_lag_frames_; }
   /// The latest TimeSync received, the loop's step count when it was, and how many arrived.
   const proto::TimeSync& time_sync() const { return time_sync_; }
@@ -292,6 +301,9 @@ class LoopBench {
   std::uint64_t loop_timing_frames_ = 0;
   proto::ThrusterLag thruster_lag_{};
   std::vector<proto::FailsafeStatus> failsafe_status_;
+  proto::FailsafeStatus last_failsafe_status_{};
+  std::uint64_t failsafe_status_frames_ = 0;
+  bool record_failsafe_status_ = false;
   std::uint64_t thruster_lag_frames_ = 0;
   proto::TimeSync time_sync_{};
   proto::Heartbeat firmware_heartbeat_{};
