@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <string_view>
 #include <variant>
 
@@ -14,12 +16,6 @@ namespace auv::hal::topside {
 using namespace auv::hal::proto;
 
 namespace {
-
-// Failsafe cause bits of ControllerFaults.failsafe_reason and CommandReply.causes, as defined by
-// the firmware (firmware/include/auv/firmware/mode_manager.hpp, FailsafeCause); hal/ does not
-// depend on it.
-constexpr std::array<std::string_view, 4> kFailsafeCauseNames{
-    "topside_heartbeat", "simulator_heartbeat", "sensor", "non_finite"};
 
 std::string value_name(MessageKind kind, std::string_view signal, std::int64_t raw) {
   for (const ValueName& n : value_names(kind, signal)) {
@@ -82,11 +78,37 @@ std::string controller_name(ControllerId c) {
 }
 std::string causes_text(std::uint8_t mask) {
   std::string out;
-  for (std::size_t i = 0; i < kFailsafeCauseNames.size(); ++i) {
-    if ((mask & (1U << i)) != 0) {
+  for (const ValueName& n : bit_names(MessageKind::kFailsafeStatus, "active")) {
+    if (n.raw < std::numeric_limits<std::uint8_t>::digits && (mask & (1U << n.raw)) != 0) {
       out += out.empty() ? "" : ",";
-      out += kFailsafeCauseNames[i];
+      out += n.name;
     }
+  }
+  return out.empty() ? "none" : out;
+}
+
+std::vector<ActiveCause> active_causes(const Telemetry& t, std::int64_t now_ns) {
+  std::vector<ActiveCause> out;
+  if (!t.failsafe.msg) {
+    return out;
+  }
+  for (std::size_t i = 0; i < kFailsafeCauseCount; ++i) {
+    const auto cause = static_cast<FailsafeCause>(i);
+    if (cause == FailsafeCause::kNone || (t.failsafe.msg->active_causes & bit(cause)) == 0) {
+      continue;
+    }
+    const Latest<double>& a = t.cause_age_s[i];
+    out.push_back({std::string(to_string(cause)),
+                   a.msg ? *a.msg + static_cast<double>(now_ns - a.time_ns) * 1e-9 : std::nan("")});
+  }
+  return out;
+}
+
+std::string active_causes_text(const std::vector<ActiveCause>& causes) {
+  std::string out;
+  for (const ActiveCause& a : causes) {
+    out += (out.empty() ? "" : ", ") + a.name + " " +
+           (std::isfinite(a.age_s) ? fmt("%.1f s", a.age_s) : std::string("?"));
   }
   return out.empty() ? "none" : out;
 }
@@ -313,8 +335,7 @@ bool Console::send_frame(const CanFrame& frame) {
   return false;
 }
 
-void Console::handle(const CanFrame& frame, std::int64_t t) {
-  const AnyDecoded d = rx_.accept(frame, t);
+void Console::follow_counters(const AnyDecoded& d, std::int64_t t) {
   // Another console's frames set the counters this one continues with (also when this console's
   // own receiver refuses them for their counter: two consoles interleaving).
   if (d.spec != nullptr && (d.ok() || d.reason == RejectReason::kRepeatedCounter ||
@@ -329,6 +350,53 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
       foreign_hb_ns_ = t;
     }
   }
+}
+
+void Console::on_heartbeat(const Heartbeat& hb, std::int64_t t) {
+  if (hb.node_id >= tel_.heartbeats.size()) {
+    return;
+  }
+  auto& latest = tel_.heartbeats[hb.node_id];
+  if (hb.node_id == static_cast<std::uint8_t>(NodeId::kFirmware)) {
+    if (latest.msg && hb.uptime_s < latest.msg->uptime_s) {
+      restarts_.push_back(FirmwareRestart{t, latest.msg->uptime_s, hb.uptime_s, fw_controller_});
+    }
+    fw_controller_.reset();
+    if (tel_.status.msg) {
+      fw_controller_ = tel_.status.msg->controller;
+    }
+  }
+  latest.set(hb, t);
+}
+
+void Console::on_failsafe_status(const FailsafeStatus& fs, std::int64_t t) {
+  tel_.failsafe.set(fs, t);
+  for (std::size_t i = 0; i < tel_.cause_age_s.size(); ++i) {
+    if ((fs.active_causes & bit(static_cast<FailsafeCause>(i))) == 0) {
+      tel_.cause_age_s[i] = {};
+    }
+  }
+  if (fs.age_cause != FailsafeCause::kNone) {
+    tel_.cause_age_s[static_cast<std::size_t>(fs.age_cause)].set(fs.age_s, t);
+  }
+}
+
+void Console::on_time_sync(const TimeSync& ts, std::int64_t t) {
+  // Two-step: this frame carries the firmware time of the previous one, received at ts_rx_ns_ on
+  // this console's clock.
+  if (ts.previous_valid && ts_seen_ &&
+      ts.sequence == (ts_sequence_ + 1U) % kTimeSyncSequenceModulo) {
+    fw_offset_ns_ = static_cast<std::int64_t>(ts.previous_time_us) * 1000 - ts_rx_ns_;
+    fw_offset_known_ = true;
+  }
+  ts_seen_ = true;
+  ts_sequence_ = ts.sequence;
+  ts_rx_ns_ = t;
+}
+
+void Console::handle(const CanFrame& frame, std::int64_t t) {
+  const AnyDecoded d = rx_.accept(frame, t);
+  follow_counters(d, t);
   if (!d.ok()) {
     return;
   }
@@ -352,20 +420,7 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
       tel_.thrusters[d.spec->instance].set(*tt, t);
     }
   } else if (const auto* hb = std::get_if<Heartbeat>(&m)) {
-    if (hb->node_id < tel_.heartbeats.size()) {
-      auto& latest = tel_.heartbeats[hb->node_id];
-      if (hb->node_id == static_cast<std::uint8_t>(NodeId::kFirmware)) {
-        if (latest.msg && hb->uptime_s < latest.msg->uptime_s) {
-          restarts_.push_back(
-              FirmwareRestart{t, latest.msg->uptime_s, hb->uptime_s, fw_controller_});
-        }
-        fw_controller_.reset();
-        if (tel_.status.msg) {
-          fw_controller_ = tel_.status.msg->controller;
-        }
-      }
-      latest.set(*hb, t);
-    }
+    on_heartbeat(*hb, t);
   } else if (const auto* a = std::get_if<Ahrs>(&m)) {
     tel_.ahrs.set(*a, t);
   } else if (const auto* am = std::get_if<AhrsMotion>(&m)) {
@@ -376,6 +431,8 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
     tel_.dvl.set(*v, t);
   } else if (const auto* pf = std::get_if<PositionFix>(&m)) {
     tel_.position.set(*pf, t);
+  } else if (const auto* fs = std::get_if<FailsafeStatus>(&m)) {
+    on_failsafe_status(*fs, t);
   } else if (const auto* cr = std::get_if<CommandReply>(&m)) {
     tel_.reply.set(*cr, t);
     reply_log_.emplace_back(*cr, t);
@@ -383,16 +440,7 @@ void Console::handle(const CanFrame& frame, std::int64_t t) {
       reply_log_.erase(reply_log_.begin(), reply_log_.begin() + 32);
     }
   } else if (const auto* ts = std::get_if<TimeSync>(&m)) {
-    // Two-step: this frame carries the firmware time of the previous one, received at
-    // ts_rx_ns_ on this console's clock.
-    if (ts->previous_valid && ts_seen_ &&
-        ts->sequence == (ts_sequence_ + 1U) % kTimeSyncSequenceModulo) {
-      fw_offset_ns_ = static_cast<std::int64_t>(ts->previous_time_us) * 1000 - ts_rx_ns_;
-      fw_offset_known_ = true;
-    }
-    ts_seen_ = true;
-    ts_sequence_ = ts->sequence;
-    ts_rx_ns_ = t;
+    on_time_sync(*ts, t);
   }
 }
 
@@ -432,7 +480,9 @@ Console::Outcome arm_sequence(Console& c, std::int64_t timeout_ns) {
 std::string refusal_hint(const std::string& name, const Telemetry& t) {
   if (t.status.msg && t.status.msg->mode == VehicleMode::kFailsafe) {
     return "the vehicle is in failsafe (causes: " +
-           (t.faults.msg ? causes_text(t.faults.msg->failsafe_reason) : std::string("?")) +
+           (t.failsafe.msg ? causes_text(t.failsafe.msg->latched_causes)
+            : t.faults.msg ? causes_text(t.faults.msg->failsafe_reason)
+                           : std::string("?")) +
            "); disarm first, then clear the cause";
   }
   if (name == "select") {
@@ -493,14 +543,15 @@ CommandRun run_command(Console& c, const CommandRequest& req, std::int64_t deadl
   return run;
 }
 
-std::string reply_reason(const CommandReply& r) {
+std::string reply_reason(const CommandReply& r, std::optional<std::uint8_t> every_cause) {
+  const std::string causes = causes_text(every_cause.value_or(r.causes));
   switch (r.outcome) {
     case CommandOutcome::kRefusedUnhealthy:
-      return "a failsafe trigger is active (causes: " + causes_text(r.causes) +
+      return "a failsafe trigger is active (causes: " + causes +
              "): arming needs fresh sensors, a live simulator heartbeat and, with "
              "heartbeat.require_topside, the topside heartbeat";
     case CommandOutcome::kRefusedFailsafe:
-      return "failsafe is latched (causes: " + causes_text(r.causes) + "); disarm first";
+      return "failsafe is latched (causes: " + causes + "); disarm first";
     case CommandOutcome::kRefusedWrongMode:
       return "not in this mode";
     case CommandOutcome::kNoChallenge:
@@ -546,7 +597,13 @@ CommandReport report_command(const Console& c, const CommandRun& run, bool json)
           run.name + ": interrupted before the firmware's reply; ControllerStatus shows " + seen;
     } else if (o.reply) {
       message = run.name + " refused by auv-fw: " + std::string(to_string(o.reply->outcome));
-      const std::string reason = reply_reason(*o.reply);
+      std::optional<std::uint8_t> every_cause;
+      if (t.failsafe.msg) {
+        every_cause = o.reply->outcome == CommandOutcome::kRefusedFailsafe
+                          ? t.failsafe.msg->latched_causes
+                          : t.failsafe.msg->active_causes;
+      }
+      const std::string reason = reply_reason(*o.reply, every_cause);
       if (!reason.empty()) {
         message += ", " + reason;
       }
@@ -737,11 +794,11 @@ std::string restart_notice(const Console& c) {
 
 }  // namespace
 
-std::string status_json(const Console& c) {
-  const Telemetry& t = c.telemetry();
-  const std::int64_t now = c.now();
-  std::string j = "{\"interface\":" + json_string(c.interface());
-  j += ",\"time_s\":" + json_number(static_cast<double>(now - c.start_ns()) * 1e-9);
+namespace {
+
+/// status_json's mode, controller and failsafe members (each starting with a comma).
+std::string json_mode_and_faults(const Telemetry& t, std::int64_t now) {
+  std::string j;
   if (t.status.msg) {
     const ControllerStatus& s = *t.status.msg;
     j += ",\"mode\":\"" + mode_name(s.mode) + "\",\"controller\":\"" +
@@ -753,6 +810,16 @@ std::string status_json(const Console& c) {
   } else {
     j += ",\"mode\":null,\"controller\":null";
   }
+  j += ",\"active_causes\":[";
+  bool first_cause = true;
+  for (const ActiveCause& a : active_causes(t, now)) {
+    j += std::string(first_cause ? "" : ",") + "{\"cause\":" + json_string(a.name) +
+         ",\"age_s\":" + json_number(a.age_s) + "}";
+    first_cause = false;
+  }
+  j += "],\"latched_causes\":" + (t.failsafe.msg
+                                      ? json_string(causes_text(t.failsafe.msg->latched_causes))
+                                      : std::string("null"));
   if (t.faults.msg) {
     const ControllerFaults& f = *t.faults.msg;
     j += ",\"failsafe_causes\":\"" + causes_text(f.failsafe_reason) + "\"";
@@ -765,6 +832,12 @@ std::string status_json(const Console& c) {
   } else {
     j += ",\"failsafe_causes\":null,\"faults\":null";
   }
+  return j;
+}
+
+/// status_json's controller, thruster and loop-timing members.
+std::string json_telemetry(const Telemetry& t) {
+  std::string j;
   j += ",\"sigma\":" + (t.sigma.msg ? json_array(t.sigma.msg->sigma) : std::string("null"));
   j += ",\"error\":" + (t.error.msg ? json_array(t.error.msg->error) : std::string("null"));
   j += ",\"thrust_n\":" + json_array(thrusts(t));
@@ -797,6 +870,14 @@ std::string status_json(const Console& c) {
   } else {
     j += ",\"loop_timing\":null";
   }
+  return j;
+}
+
+/// status_json's sensors, nodes, restarts and console members; the object is left open.
+std::string json_links(const Console& c) {
+  const Telemetry& t = c.telemetry();
+  const std::int64_t now = c.now();
+  std::string j;
   j += ",\"sensors\":{";
   bool first = true;
   for (const SensorView& s : sensors(t)) {
@@ -838,18 +919,28 @@ std::string status_json(const Console& c) {
     j += std::string(r > 1 ? "," : "") + "\"" + std::string(to_string(reason)) +
          "\":" + std::to_string(c.receiver().rejected(reason));
   }
-  j += "}}}";
+  j += "}}";
   return j;
 }
 
-std::vector<std::string> status_screen(const Console& c, const std::string& clock) {
+}  // namespace
+
+std::string status_json(const Console& c) {
   const Telemetry& t = c.telemetry();
   const std::int64_t now = c.now();
-  std::vector<std::string> l;
-  l.push_back(fmt("auv-topside  %s  %s", c.interface().c_str(), clock.c_str()));
-  if (const std::string notice = restart_notice(c); !notice.empty()) {
-    l.push_back("NOTICE      " + notice);
-  }
+  std::string j = "{\"interface\":" + json_string(c.interface());
+  j += ",\"time_s\":" + json_number(static_cast<double>(now - c.start_ns()) * 1e-9);
+  j += json_mode_and_faults(t, now);
+  j += json_telemetry(t);
+  j += json_links(c);
+  j += "}";
+  return j;
+}
+
+namespace {
+
+/// The watch screen's mode, failsafe and firmware-rejects lines.
+void screen_mode_and_faults(const Telemetry& t, std::int64_t now, std::vector<std::string>& l) {
   if (t.status.msg) {
     const ControllerStatus& s = *t.status.msg;
     const double age = age_ms(now, t.status.time_ns);
@@ -871,9 +962,12 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
                      "with its causes)"
                    : "";
     }
-    l.push_back(fmt("failsafe    latched causes %s   saturated axes mask 0x%X%s",
-                    causes_text(f.failsafe_reason).c_str(), static_cast<unsigned>(f.saturated_mask),
-                    health.c_str()));
+    l.push_back(fmt("failsafe    active causes %s   latched %s   saturated axes mask 0x%X%s",
+                    active_causes_text(active_causes(t, now)).c_str(),
+                    (t.failsafe.msg ? causes_text(t.failsafe.msg->latched_causes)
+                                    : causes_text(f.failsafe_reason))
+                        .c_str(),
+                    static_cast<unsigned>(f.saturated_mask), health.c_str()));
     l.push_back(
         fmt("rejects     firmware: rx_reject %u  overrun %u  stale_sensor %u  nonfinite %u",
             static_cast<unsigned>(f.rx_reject_count), static_cast<unsigned>(f.overrun_count),
@@ -882,6 +976,12 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
     l.push_back("failsafe    (no ControllerFaults yet)");
     l.push_back("rejects     firmware: -");
   }
+}
+
+/// The watch screen's console-rejects, nodes and sensors lines.
+void screen_links(const Console& c, std::vector<std::string>& l) {
+  const Telemetry& t = c.telemetry();
+  const std::int64_t now = c.now();
   std::string rej = "            console:";
   for (std::size_t r = 1; r < kRejectReasonCount; ++r) {
     const auto reason = static_cast<RejectReason>(r);
@@ -920,6 +1020,10 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
     }
   }
   l.push_back(sens);
+}
+
+/// The watch screen's controller, thruster, ESC and loop-timing lines.
+void screen_telemetry(const Telemetry& t, std::vector<std::string>& l) {
   const std::vector<std::string> clip = clipped(t);
   const auto is_clipped = [&clip](const std::string& name) {
     return std::find(clip.begin(), clip.end(), name) != clip.end();
@@ -978,7 +1082,125 @@ std::vector<std::string> status_screen(const Console& c, const std::string& cloc
   if (!clip.empty()) {
     l.push_back("* at the wire's range limit: the true value is at least this large");
   }
+}
+
+}  // namespace
+
+std::vector<std::string> status_screen(const Console& c, const std::string& clock) {
+  std::vector<std::string> l;
+  l.push_back(fmt("auv-topside  %s  %s", c.interface().c_str(), clock.c_str()));
+  if (const std::string notice = restart_notice(c); !notice.empty()) {
+    l.push_back("NOTICE      " + notice);
+  }
+  screen_mode_and_faults(c.telemetry(), c.now(), l);
+  screen_links(c, l);
+  screen_telemetry(c.telemetry(), l);
   return l;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The command line's actions
+// ---------------------------------------------------------------------------------------------
+
+std::optional<auth::Key> read_key_file(const std::string& path, std::string& error) {
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  if (f == nullptr) {
+    error = "--key-file " + path + ": " + std::strerror(errno);
+    return std::nullopt;
+  }
+  char buf[128];
+  const std::size_t n = std::fread(buf, 1, sizeof(buf), f);
+  std::fclose(f);
+  std::string text(buf, n);
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())) != 0) {
+    text.pop_back();
+  }
+  std::optional<auth::Key> key = auth::parse_key_hex(text);
+  if (!key) {
+    error = "--key-file " + path + ": must hold 32 hex digits (a 128-bit key) and nothing else";
+  }
+  return key;
+}
+
+namespace {
+
+void print_snapshot(const Console& c, const ViewOptions& view, const std::string& clock,
+                    std::uint64_t shown, std::FILE* out) {
+  if (view.json) {
+    std::fprintf(out, "%s\n", status_json(c).c_str());
+  } else if (view.ansi) {
+    std::fputs("\x1b[H", out);
+    for (const std::string& line : status_screen(c, clock)) {
+      std::fprintf(out, "%s\x1b[K\n", line.c_str());
+    }
+    std::fputs("\x1b[J", out);
+  } else {
+    if (shown > 1) {
+      std::fputs("\n", out);
+    }
+    for (const std::string& line : status_screen(c, clock)) {
+      std::fprintf(out, "%s\n", line.c_str());
+    }
+  }
+  std::fflush(out);
+}
+
+}  // namespace
+
+int run_view(Console& c, const ViewOptions& view, const std::function<std::string()>& clock,
+             std::FILE* out, std::FILE* err) {
+  const std::int64_t t0 = c.start_ns();
+  const auto to_ns = [](double s) { return static_cast<std::int64_t>(s * 1e9); };
+  const std::int64_t end_ns = view.duration_s > 0.0 ? t0 + to_ns(view.duration_s) : 0;
+  std::string error;
+  if (!c.wait_first_status(t0 + to_ns(c.options().timeout_s), error)) {
+    std::fprintf(err, "auv-topside: %s\n", error.c_str());
+    return 1;
+  }
+  std::uint64_t shown = 0;
+  std::int64_t next_ns = c.now() + to_ns(std::max(view.period_s, kFirstSnapshot_s));
+  if (view.ansi) {
+    std::fputs("\x1b[2J", out);
+  }
+  while (!c.stop_requested() && (view.count == 0 || shown < view.count) &&
+         (end_ns == 0 || c.now() < end_ns)) {
+    if (!c.pump(20)) {
+      std::fprintf(err, "auv-topside: %s\n", c.send_error().c_str());
+      return 1;
+    }
+    if (c.now() < next_ns) {
+      continue;
+    }
+    next_ns += to_ns(view.period_s);
+    ++shown;
+    print_snapshot(c, view, clock(), shown, out);
+  }
+  return 0;
+}
+
+int run_operator_command(Console& c, const CommandRequest& req, bool json, std::FILE* out,
+                         std::FILE* err) {
+  const std::int64_t deadline =
+      c.start_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
+  std::string error;
+  if (!c.wait_first_status(deadline, error)) {
+    std::fprintf(err, "auv-topside: %s\n", error.c_str());
+    return 1;
+  }
+  if (c.options().key && !c.wait_firmware_time(deadline)) {
+    std::fprintf(err,
+                 "auv-topside: no two consecutive TimeSync frames (0x011) from auv-fw on %s "
+                 "within %g s: an authenticated command needs the firmware's time for its "
+                 "freshness\n",
+                 c.interface().c_str(), c.options().timeout_s);
+    return 1;
+  }
+  const CommandRun run = run_command(c, req, deadline);
+  const CommandReport report = report_command(c, run, json);
+  std::fputs(report.stderr_text.c_str(), err);
+  std::fputs(report.stdout_text.c_str(), out);
+  std::fflush(out);
+  return report.exit_code;
 }
 
 }  // namespace auv::hal::topside

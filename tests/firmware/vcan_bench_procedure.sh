@@ -8,9 +8,12 @@
 # Each check prints "bench: PASS/FAIL <what>"; exit 1 on any FAIL.
 # Usage: vcan_bench_procedure.sh AUV_FW AUV_SIM AUV_TOPSIDE AUV_CAN_DECODE AUV_PLOT_PY DBC
 #                                SCENARIO FW_CONFIG NODE_CONFIG
+# AUV_BENCH_FLOAT_S (default 0): the plant floats disarmed this long before step 3's arm (a
+# measured run of the ten-minute float: AUV_BENCH_FLOAT_S=600, docs/deploy.md).
 set -uo pipefail
 fw="$1"; sim="$2"; top="$3"; decode="$4"; plot="$5"; dbc="$6"; scenario="$7"; fwcfg="$8"; nodecfg="$9"
 iface="${AUV_TOPSIDE_IFACE:-vcan0}"
+float_s="${AUV_BENCH_FLOAT_S:-0}"
 work="$(mktemp -d /tmp/auv-bench.XXXXXX)"
 CHECK_TAG=bench
 . "$(dirname "$0")/vcan_checks.sh"  # pass, fail, value, field, ok, finish
@@ -59,7 +62,7 @@ step() {
   fail "$name: exit $rc, not accepted first time"; cat "$work/$name.json" "$work/$name.err"; return 1
 }
 start_fw() {
-  "$fw" --config "$work/fw.toml" --can "$iface" --duration-s 600 --log "$work/$1.log" \
+  "$fw" --config "$work/fw.toml" --can "$iface" --duration-s $((600 + float_s)) --log "$work/$1.log" \
     >"$work/$1.out" 2>&1 &
   fw_pid=$!
 }
@@ -68,7 +71,8 @@ start_fw() {
 start_fw fw1
 "$sim" can "$scenario" --fw-config "$work/fw.toml" --node-config "$work/bench_node.toml" \
   --can "$iface" --realtime --bench --out "$work/sim" >"$work/sim.out" 2>&1 &
-pids+=($!)
+sim_pid=$!
+pids+=("$sim_pid")
 
 # 2. The console kept open: `auv-topside -i vcan0 watch` (here --json, recorded). Check: mode
 # disarmed, every node operational/ok and not stale, every sensor ok and not stale, no rejects.
@@ -91,9 +95,22 @@ sleep 3
 if grep -q '"mode":"disarmed"' "$work/status1.json" && ! grep -q '"stale":true' "$work/status1.json" &&
    grep -q '"firmware":{"state":"operational","health":"ok"' "$work/status1.json" &&
    grep -q '"topside":{"state":"operational","health":"ok"' "$work/status1.json" &&
-   ! grep -q '"valid":false' "$work/status1.json" && [ "$(rejects "$work/status1.json")" = "0 " ]; then
-  pass "watch check: disarmed, nodes operational/ok, sensors ok, none stale, rx_reject 0"
+   ! grep -q '"valid":false' "$work/status1.json" && [ "$(rejects "$work/status1.json")" = "0 " ] &&
+   grep -q '"active_causes":\[\],"latched_causes":"none"' "$work/status1.json"; then
+  pass "watch check: disarmed, nodes operational/ok, sensors ok, none stale, no active failsafe cause, rx_reject 0"
 else fail "watch check"; cat "$work/status1.json"; fi
+
+# The plant as long as wanted: after a long disarmed float the vehicle is still at the surface,
+# every sensor valid and fresh, no failsafe cause active, so step 3 arms it.
+if [ "$float_s" -gt 0 ]; then
+  sleep "$float_s"
+  "${T[@]}" --json status --listen-s 1.5 >"$work/status_float.json" 2>&1
+  if grep -q '"mode":"disarmed"' "$work/status_float.json" && ! grep -q '"stale":true' "$work/status_float.json" &&
+     ! grep -q '"valid":false' "$work/status_float.json" &&
+     grep -q '"active_causes":\[\]' "$work/status_float.json"; then
+    pass "after ${float_s} s disarmed: every sensor valid and fresh, no active failsafe cause"
+  else fail "after ${float_s} s disarmed"; cat "$work/status_float.json"; fi
+fi
 
 # 3. select gsta_tde (disarmed), arm, start, hold, disarm; and a refused command says why.
 "${T[@]}" --json start >"$work/start_disarmed.json" 2>"$work/start_disarmed.err"; rc=$?
@@ -145,6 +162,24 @@ sleep 1
 "${T[@]}" --json status --listen-s 1.5 >"$work/status3.json" 2>&1
 [ "$(rejects "$work/status3.json")" = "0 " ] && pass "after the restart: rx_reject 0" ||
   { fail "after the restart: rx_reject $(rejects "$work/status3.json")"; cat "$work/status3.json"; }
+# Step 1's end: Ctrl-C (SIGINT) stops the bench plant, which writes its summary, scored from the
+# trajectory the firmware started, and its can_steps.csv.
+kill -INT "$sim_pid"; wait "$sim_pid" 2>/dev/null
+rms="$(sed -n 's/^position_rms_m: \([0-9.]*\)$/\1/p' "$work/sim.out")"
+if [ -n "$rms" ] && [ "$(wc -l <"$work/sim/can_steps.csv" 2>/dev/null || echo 0)" -gt 100 ]; then
+  pass "bench plant stopped by SIGINT: position_rms_m $rms, $(wc -l <"$work/sim/can_steps.csv") rows in can_steps.csv"
+else fail "bench plant summary after SIGINT: position_rms_m '$rms'"; tail -n 30 "$work/sim.out"; fi
+
+# With the plant gone the disarmed firmware's failsafe triggers are active, not latched: the
+# status lists them with their ages (simulator_heartbeat after its 5 s timeout, sensor sooner).
+sleep 8
+"${T[@]}" --json status --listen-s 1.5 >"$work/status4.json" 2>&1
+causes="$(grep -o '"active_causes":\[[^]]*\],"latched_causes":"[a-z_,]*"' "$work/status4.json")"
+age="$(echo "$causes" | sed -n 's/.*{"cause":"simulator_heartbeat","age_s":\([0-9.e+]*\)}.*/\1/p')"
+if echo "$causes" | grep -q '"latched_causes":"none"' && echo "$causes" | grep -q '"cause":"sensor"' &&
+   [ -n "$age" ] && awk -v a="$age" 'BEGIN { exit !(a > 0 && a < 60) }'; then
+  pass "plant stopped: status lists $causes"
+else fail "plant stopped: active causes '$causes'"; cat "$work/status4.json"; fi
 kill "$watch_pid" 2>/dev/null
 sleep 1
 kill -TERM "$fw_pid"; wait "$fw_pid" 2>/dev/null; fw_pid=""

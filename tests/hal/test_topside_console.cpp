@@ -3,7 +3,11 @@
 // duplicate-only Command link, the topside session start). Each console "process" is a new
 // Console on its own bus node, as each auv-topside invocation is a new process.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <array>
+#include <cstdio>
 #include <deque>
 #include <memory>
 #include <set>
@@ -37,6 +41,20 @@ class ScriptedFirmware {
   double error_x_m = 0.0;
   /// Also send a simulator heartbeat and depth samples while true.
   bool simulator_alive = true;
+  /// Send nothing at all while true (no firmware on the bus).
+  bool silent = false;
+
+  /// Make the failsafe causes of `mask` (FailsafeCause bits) active from `now` on (an arm is
+  /// refused while any is); FailsafeStatus carries them with their ages, one age a step.
+  void set_active_causes(std::uint8_t mask, std::int64_t now) {
+    for (std::size_t i = 0; i < since_ns_.size(); ++i) {
+      const std::uint8_t b = bit(static_cast<FailsafeCause>(i));
+      if ((mask & b) != 0 && (active_ & b) == 0) {
+        since_ns_[i] = now;
+      }
+    }
+    active_ = mask;
+  }
 
   void restart(std::int64_t now) {
     rx_ = std::make_unique<LinkReceiver>(LinkReceiverConfig{8, true, true});
@@ -62,7 +80,7 @@ class ScriptedFirmware {
         queued_.push_back(*c);
       }
     }
-    if (now < next_step_ns_) {
+    if (now < next_step_ns_ || silent) {
       return;
     }
     next_step_ns_ += 50 * kMs;
@@ -76,6 +94,18 @@ class ScriptedFirmware {
     ControllerFaults faults;
     faults.rx_reject_count = static_cast<std::uint16_t>(rx_->rejected_total());
     send(faults);
+    FailsafeStatus fs;
+    fs.active_causes = active_;
+    for (std::size_t k = 1; k <= since_ns_.size() && active_ != 0; ++k) {
+      const std::size_t i = (age_turn_ + k) % since_ns_.size();
+      if ((active_ & bit(static_cast<FailsafeCause>(i))) != 0) {
+        age_turn_ = i;
+        fs.age_cause = static_cast<FailsafeCause>(i);
+        fs.age_s = static_cast<double>(now - since_ns_[i]) * 1e-9;
+        break;
+      }
+    }
+    send(fs);
     ControllerStatus st;
     st.mode = mode_;
     st.controller = controller_;
@@ -123,6 +153,11 @@ class ScriptedFirmware {
     const bool armed = mode_ == VehicleMode::kArmedHold || mode_ == VehicleMode::kTracking;
     switch (c.command) {
       case CommandCode::kArm:
+        if (active_ != 0) {
+          r.outcome = CommandOutcome::kRefusedUnhealthy;
+          r.causes = active_ & 0x0FU;  // the reply's 4-bit field holds the first four causes
+          break;
+        }
         challenge_ = 0x123456;
         r.outcome = CommandOutcome::kChallenge;
         r.nonce = challenge_;
@@ -182,6 +217,9 @@ class ScriptedFirmware {
   std::int64_t next_hb_ns_ = 0;
   std::uint32_t step_ = 0;
   std::uint32_t challenge_ = 0;
+  std::uint8_t active_ = 0;
+  std::array<std::int64_t, kFailsafeCauseCount - 1> since_ns_{};  // every cause but none
+  std::size_t age_turn_ = kFailsafeCauseCount - 2;
 };
 
 /// A bus with the scripted firmware, simulated time, and consoles on their own nodes. A
@@ -434,6 +472,160 @@ TEST(TopsideConsole, ValuesAtTheWireLimitAreMarkedClipped) {
   b.fw().error_x_m = 1.0;
   b.advance(200);
   EXPECT_NE(status_json(watch).find("\"clipped\":[]"), std::string::npos);
+}
+
+// watch lists the ACTIVE failsafe causes with their ages while disarmed (nothing latched), each
+// cause by its own name, also those beyond the 4-bit fields (time); a refused arm names them all.
+TEST(TopsideConsole, WatchListsTheActiveCausesWithTheirAges) {
+  Bench b;
+  Console& watch = b.background();
+  b.advance(1000);
+  b.fw().set_active_causes(bit(FailsafeCause::kSensor), b.now());
+  b.advance(3000);
+  b.fw().set_active_causes(bit(FailsafeCause::kSensor) | bit(FailsafeCause::kTime), b.now());
+  b.advance(2000);
+  const std::vector<ActiveCause> a = active_causes(watch.telemetry(), watch.now());
+  ASSERT_EQ(a.size(), 2U);
+  EXPECT_EQ(a[0].name, "sensor");
+  EXPECT_NEAR(a[0].age_s, 5.0, 0.06);
+  EXPECT_EQ(a[1].name, "time");
+  EXPECT_NEAR(a[1].age_s, 2.0, 0.06);
+  std::string screen;
+  for (const std::string& line : status_screen(watch, "00:00:00")) {
+    screen += line + "\n";
+  }
+  EXPECT_NE(screen.find("failsafe    active causes sensor 5.0 s, time 2.0 s   latched none"),
+            std::string::npos)
+      << screen;
+  const std::string j = status_json(watch);
+  EXPECT_NE(j.find("\"active_causes\":[{\"cause\":\"sensor\",\"age_s\":5"), std::string::npos) << j;
+  EXPECT_NE(j.find("{\"cause\":\"time\",\"age_s\":2"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"latched_causes\":\"none\""), std::string::npos) << j;
+
+  const CommandRun arm = b.run(req(CommandName::kArm));
+  EXPECT_FALSE(arm.outcome.ok);
+  EXPECT_NE(b.last_report.stderr_text.find("a failsafe trigger is active (causes: sensor,time)"),
+            std::string::npos)
+      << b.last_report.stderr_text;
+
+  // Cleared, then active again: a new age, not the old one continued.
+  b.fw().set_active_causes(0, b.now());
+  b.advance(200);
+  EXPECT_TRUE(active_causes(watch.telemetry(), watch.now()).empty());
+  b.fw().set_active_causes(bit(FailsafeCause::kSensor), b.now());
+  b.advance(1000);
+  const std::vector<ActiveCause> again = active_causes(watch.telemetry(), watch.now());
+  ASSERT_EQ(again.size(), 1U);
+  EXPECT_NEAR(again[0].age_s, 1.0, 0.06);
+}
+
+/// Everything written to a temporary FILE*.
+std::string contents(std::FILE* f) {
+  std::fflush(f);
+  std::rewind(f);
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof(buf), f)) > 0;) {
+    out.append(buf, n);
+  }
+  return out;
+}
+
+// `watch --json --count 3`: three JSON snapshots, the first after the 1 Hz messages (1.1 s),
+// then one a period; `status`: one screen, with the clock given.
+TEST(TopsideConsole, RunViewPrintsCountSnapshotsAPeriodApart) {
+  Bench b;
+  b.advance(500);
+  Console c(b.io(), ConsoleOptions{});
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  ViewOptions v;
+  v.json = true;
+  v.count = 3;
+  v.period_s = 0.5;
+  const std::int64_t t0 = b.now();
+  EXPECT_EQ(run_view(
+                c, v, [] { return "12:00:00"; }, out, err),
+            0);
+  const std::string text = contents(out);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 3) << text;
+  EXPECT_NE(text.find("\"mode\":\"disarmed\""), std::string::npos);
+  // After the first ControllerStatus (up to one 50 ms firmware step): 1.1 s, then two periods.
+  const double elapsed_s = static_cast<double>(b.now() - t0) * 1e-9;
+  EXPECT_GE(elapsed_s, 1.1 + 2 * 0.5);
+  EXPECT_LE(elapsed_s, 1.1 + 2 * 0.5 + 0.06);
+  EXPECT_TRUE(contents(err).empty());
+
+  Console s(b.io(), ConsoleOptions{});
+  std::FILE* screen = std::tmpfile();
+  EXPECT_EQ(run_view(
+                s, ViewOptions{false, false, 1, 0.2, 0.0}, [] { return "12:00:00"; }, screen, err),
+            0);
+  EXPECT_EQ(contents(screen).rfind("auv-topside  vbus  12:00:00\nmode        disarmed", 0), 0U)
+      << contents(screen);
+  std::fclose(out);
+  std::fclose(err);
+  std::fclose(screen);
+}
+
+// No ControllerStatus within the timeout: exit 1 with the reason on stderr, nothing on stdout.
+TEST(TopsideConsole, RunViewWithoutFirmwareFailsWithAMessage) {
+  Bench b;
+  b.fw().silent = true;
+  Console c(b.io(), ConsoleOptions{0.5, std::nullopt});
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  EXPECT_EQ(run_view(
+                c, ViewOptions{}, [] { return ""; }, out, err),
+            1);
+  EXPECT_TRUE(contents(out).empty());
+  EXPECT_NE(contents(err).find("auv-topside: "), std::string::npos);
+  std::fclose(out);
+  std::fclose(err);
+}
+
+// A command through run_operator_command: the report's line on stdout and exit 0; a refusal on
+// stderr and exit 1.
+TEST(TopsideConsole, RunOperatorCommandReportsAndExits) {
+  Bench b;
+  b.advance(500);
+  std::FILE* out = std::tmpfile();
+  std::FILE* err = std::tmpfile();
+  Console c(b.io(), ConsoleOptions{});
+  EXPECT_EQ(run_operator_command(c, req(CommandName::kSelect, 2), false, out, err), 0);
+  EXPECT_EQ(
+      contents(out).rfind("select: accepted by auv-fw, mode disarmed, controller gsta_tde", 0), 0U)
+      << contents(out);
+  Console d(b.io(), ConsoleOptions{});
+  EXPECT_EQ(run_operator_command(d, req(CommandName::kStart), true, out, err), 1);
+  EXPECT_NE(contents(err).find("start refused by auv-fw: refused_wrong_mode"), std::string::npos);
+  EXPECT_NE(contents(out).find("{\"command\":\"start\",\"ok\":false"), std::string::npos);
+  EXPECT_EQ(b.fw().rejected_total(), 0U);
+  std::fclose(out);
+  std::fclose(err);
+}
+
+// --key-file: 32 hex digits and a newline are a key; a short key and a missing file are refused
+// with the file's name.
+TEST(TopsideConsole, KeyFileHoldsExactly32HexDigits) {
+  const std::string path = ::testing::TempDir() + "topside_key_" + std::to_string(::getpid());
+  std::string error;
+  for (const auto& [text, ok] :
+       {std::pair<std::string, bool>{"00112233445566778899aabbccddeeff\n", true},
+        {"0011223344556677", false},
+        {"00112233445566778899aabbccddeeff extra", false}}) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+    error.clear();
+    EXPECT_EQ(read_key_file(path, error).has_value(), ok) << text;
+    EXPECT_EQ(error.empty(), ok) << error;
+  }
+  EXPECT_NE(error.find(path), std::string::npos);
+  std::remove(path.c_str());
+  EXPECT_FALSE(read_key_file(path, error).has_value());
+  EXPECT_NE(error.find("No such file"), std::string::npos) << error;
 }
 
 }  // namespace

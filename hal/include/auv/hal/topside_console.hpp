@@ -27,6 +27,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <optional>
 #include <string>
@@ -110,7 +111,23 @@ struct Telemetry {
   Latest<proto::DvlVelocity> dvl;
   Latest<proto::PositionFix> position;
   Latest<proto::CommandReply> reply;  ///< the firmware's answer to the latest Command it processed
+  Latest<proto::FailsafeStatus> failsafe;
+  /// Per FailsafeCause value: the age the latest FailsafeStatus carried for it and when; reset
+  /// by a FailsafeStatus in which the cause is not active (a new activation has a new age).
+  std::array<Latest<double>, proto::kFailsafeCauseCount> cause_age_s;
 };
+
+/// One active failsafe cause as the console shows it.
+struct ActiveCause {
+  std::string name;  ///< the DBC's FailsafeCause name
+  /// How long it has been active: the firmware's age plus the time since that frame; NaN until
+  /// a FailsafeStatus carried this cause's age (one age per frame, in turn).
+  double age_s = 0.0;
+};
+/// The active failsafe causes (FailsafeStatus.active) in value order, with their ages at now_ns.
+std::vector<ActiveCause> active_causes(const Telemetry& t, std::int64_t now_ns);
+/// "sensor 12.3 s, time 0.4 s" ("none"; "?" for an age not received yet).
+std::string active_causes_text(const std::vector<ActiveCause>& causes);
 
 /// A firmware restart seen by this console (the firmware heartbeat's uptime dropped).
 struct FirmwareRestart {
@@ -181,6 +198,11 @@ class Console {
   void maybe_heartbeat();
   bool send_frame(const CanFrame& frame);
   void handle(const CanFrame& frame, std::int64_t now);
+  /// Continue another console's counters on the topside IDs (Command, 0x702).
+  void follow_counters(const proto::AnyDecoded& d, std::int64_t now);
+  void on_heartbeat(const proto::Heartbeat& hb, std::int64_t now);
+  void on_failsafe_status(const proto::FailsafeStatus& fs, std::int64_t now);
+  void on_time_sync(const proto::TimeSync& ts, std::int64_t now);
 
   ConsoleIo io_;
   ConsoleOptions opt_;
@@ -243,9 +265,13 @@ struct CommandReport {
 };
 CommandReport report_command(const Console& c, const CommandRun& run, bool json);
 
-/// Why the firmware refused a command, from its CommandReply.
-std::string reply_reason(const proto::CommandReply& r);
-/// "topside_heartbeat,sensor" for a cause mask; "none" for 0.
+/// Why the firmware refused a command, from its CommandReply. `every_cause`: the full cause mask
+/// (FailsafeStatus: active for refused_unhealthy, latched for refused_failsafe) when known;
+/// otherwise the reply's four cause bits are shown.
+std::string reply_reason(const proto::CommandReply& r,
+                         std::optional<std::uint8_t> every_cause = std::nullopt);
+/// "topside_heartbeat,sensor" for a FailsafeCause mask (bit i: the cause of value i, the DBC's
+/// names); "none" for 0.
 std::string causes_text(std::uint8_t mask);
 std::string mode_name(proto::VehicleMode m);
 std::string controller_name(proto::ControllerId c);
@@ -260,5 +286,37 @@ bool parse_controller(const std::string& text, proto::ControllerId& out);
 std::string status_json(const Console& c);
 /// The watch screen, one string per line; `clock` is the wall-clock text of its first line.
 std::vector<std::string> status_screen(const Console& c, const std::string& clock);
+
+// ---------------------------------------------------------------------------------------------
+// The command line's actions (auv-topside's main() parses the options and calls these)
+// ---------------------------------------------------------------------------------------------
+
+/// auv-fw's [authority] mac_key from a file: 32 hex digits, trailing whitespace allowed.
+/// nullopt with a message naming the file when it cannot be read or holds anything else.
+std::optional<auth::Key> read_key_file(const std::string& path, std::string& error);
+
+/// How `status` (one snapshot) and `watch` (a snapshot every period) show the vehicle.
+struct ViewOptions {
+  bool json = false;        ///< one JSON object per snapshot and line (status_json)
+  bool ansi = false;        ///< redraw the screen in place (a terminal)
+  std::uint64_t count = 0;  ///< stop after this many snapshots; 0: until stopped or duration_s
+  double period_s = 0.5;    ///< between snapshots; the first waits at least kFirstSnapshot_s
+  double duration_s = 0.0;  ///< stop after this long since the console started; 0: no limit
+};
+/// The first snapshot waits for the 1 Hz messages (heartbeats, LoopTiming) too.
+inline constexpr double kFirstSnapshot_s = 1.1;
+
+/// Waits for the first ControllerStatus (options().timeout_s), then prints snapshots on `out`
+/// (status_json or status_screen with `clock()` as its time) until count, duration or a stop
+/// request. Returns the exit code: 0; 1 with a message on `err` when no ControllerStatus came or
+/// the bus failed.
+int run_view(Console& c, const ViewOptions& view, const std::function<std::string()>& clock,
+             std::FILE* out, std::FILE* err);
+
+/// One operator command to its end: waits for the first ControllerStatus (and, authenticated,
+/// for the firmware's time), runs it (run_command) and prints its report (report_command) on
+/// `out` and `err`. Returns the exit code (0 accepted, 1 refused / no reply / bus error).
+int run_operator_command(Console& c, const CommandRequest& req, bool json, std::FILE* out,
+                         std::FILE* err);
 
 }  // namespace auv::hal::topside
