@@ -37,8 +37,11 @@ packages=(
   # libFuzzer, ASan/UBSan and RealtimeSanitizer runtimes for the fuzz and rtsan presets;
   # llvm-22 for llvm-symbolizer (sanitizer reports with file:line)
   clang-22 libclang-rt-22-dev llvm-22
-  # static analysis in CI (toolchain/lint.sh): clang-tidy 22 with the checked-in .clang-tidy, cppcheck
-  clang-tidy-22 cppcheck
+  # static analysis in CI (toolchain/lint.sh): clang-tidy 22 with the checked-in .clang-tidy,
+  # cppcheck, pyflakes for the Python
+  clang-tidy-22 cppcheck pyflakes3
+  # CI's compile cache (.ci/run; docs/testing.md, "How long CI takes")
+  ccache
 )
 if [ "$want_cross" -eq 1 ]; then
   packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user)

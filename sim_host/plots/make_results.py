@@ -442,7 +442,6 @@ def run_can_all(args, results):
         sys.exit(f"make_results: {NODE_DEFAULT}: DVL rate {rate0:g} Hz is not in DVL_RATES_HZ "
                  f"{DVL_RATES_HZ}; add it (the overview table reads the default sensor set)")
     by_name = {os.path.splitext(os.path.basename(p))[0]: p for p in args.scenarios}
-    ideal_tc_s = float(read_toml(NODE_IDEAL)["thrusters"]["time_constant_s"])
     jobs = []  # (key, scenario file, fw config, node config, out dir)
     for name, (m, _) in results.items():
         base = FW_CONFIG_FOR.get(name, FW_CONFIG)

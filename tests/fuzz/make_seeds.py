@@ -164,7 +164,7 @@ def toml_dict(paths):
 def write_dict(name, words):
     DICT.mkdir(exist_ok=True)
     with open(DICT / name, "w") as f:
-        f.write(f"# libFuzzer dictionary written by tests/fuzz/make_seeds.py\n")
+        f.write("# libFuzzer dictionary written by tests/fuzz/make_seeds.py\n")
         for w in words:
             esc = "".join(c if c.isprintable() and c not in '\\"' else f"\\x{ord(c):02X}"
                           for c in w)
