@@ -38,6 +38,7 @@ auv_add_gtest(NAME auv_firmware_alloc_tests
 # auv-fw's exit codes before it opens a bus: --help 0, bad command lines and configs 2 (with the
 # reason), an interface that cannot be opened 1 (tests/firmware/check_fw_exit_codes.sh).
 auv_host_runnable(_auv_fw auv-fw)
+auv_unit_test_uses(auv-fw)
 add_test(NAME firmware_exit_codes
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_fw_exit_codes.sh ${_auv_fw}
           ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml ${CMAKE_CURRENT_BINARY_DIR}/fw_exit_codes)

@@ -17,6 +17,7 @@ endif()
 auv_host_runnable(_auv_protocol_dump auv-protocol-dump)
 auv_host_runnable(_auv_can_traffic auv-can-traffic)
 auv_host_runnable(_auv_can_decode auv-can-decode)
+auv_unit_test_uses(auv-protocol-dump auv-can-traffic auv-can-decode)
 
 # docs/auv.dbc is the single source of the wire protocol: the checked-in generated header must be
 # what hal/gen/generate_protocol.py makes of it (run it after editing the DBC; docs/protocol.md).
@@ -97,6 +98,7 @@ auv_add_gtest(NAME test_topside_console
 # message (on this host without CAN too); its bus behaviour is tested in the vcan guest
 # (vcan.topside_bench, tests/firmware/vcan_topside.sh).
 auv_host_runnable(_auv_topside auv-topside)
+auv_unit_test_uses(auv-topside)
 add_test(NAME hal_topside_exit_codes
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_topside_cli.sh ${_auv_topside})
 set_tests_properties(hal_topside_exit_codes PROPERTIES LABELS "unit")

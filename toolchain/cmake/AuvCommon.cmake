@@ -28,11 +28,45 @@ function(auv_add_gtest)
   if(ARG_LABELS)
     set(_labels ${ARG_LABELS})
   endif()
+  if("unit" IN_LIST _labels)
+    set_property(GLOBAL APPEND PROPERTY AUV_UNIT_TEST_TARGETS ${ARG_NAME})
+  endif()
+  # An executable missing at test time fails loudly, under its suite's labels (so `ctest -L unit`
+  # counts it): this placeholder comes before GoogleTest's unlabelled <name>_NOT_BUILT, which
+  # ctest then ignores as a second test of the same name.
+  set(_not_built ${CMAKE_CURRENT_BINARY_DIR}/${ARG_NAME}_not_built.cmake)
+  file(GENERATE OUTPUT ${_not_built} CONTENT
+"if(NOT EXISTS [==[$<TARGET_FILE:${ARG_NAME}>]==])
+  add_test(${ARG_NAME}_NOT_BUILT /bin/sh -c [==[echo '${ARG_NAME}: the test executable was not built in this tree, so its suite did not run (build the target auv-unit-tests, or ${ARG_NAME} itself)' >&2; exit 1]==])
+  set_tests_properties(${ARG_NAME}_NOT_BUILT PROPERTIES LABELS [==[${_labels}]==])
+endif()
+")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_not_built})
   gtest_discover_tests(${ARG_NAME}
     DISCOVERY_MODE PRE_TEST
     DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS "${_labels}" ENVIRONMENT "${ARG_ENV}")
 endfunction()
+
+# auv_unit_test_uses(TARGET...): executables a `unit` test's script runs (auv_host_runnable), so
+# the target auv-unit-tests builds them with the unit-test executables.
+function(auv_unit_test_uses)
+  set_property(GLOBAL APPEND PROPERTY AUV_UNIT_TEST_TARGETS ${ARGN})
+endfunction()
+
+# auv-unit-tests: every executable `ctest -L unit` runs (the unit GoogleTest suites and the tools
+# of auv_unit_test_uses), made when the top-level directory is done. The debug-asan build preset
+# builds only this target.
+function(_auv_make_unit_tests_target)
+  get_property(_targets GLOBAL PROPERTY AUV_UNIT_TEST_TARGETS)
+  if(_targets)
+    list(REMOVE_DUPLICATES _targets)
+    add_custom_target(auv-unit-tests DEPENDS ${_targets})
+  else()
+    add_custom_target(auv-unit-tests)
+  endif()
+endfunction()
+cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL _auv_make_unit_tests_target)
 
 # Cross builds: the host's libgtest is x86-64, so GoogleTest is compiled for the target from the
 # sources Debian's libgtest-dev ships, under the same target names FindGTest gives on the host
