@@ -415,10 +415,10 @@ void check_plausibility_against_vehicle(cfg::Reader& root, const FirmwareConfig&
   // needs to reach only as far as the sensor can report.
   namespace tables = hal::proto::tables;
   const double speed = std::min(std::max({c.terminal[0], c.terminal[1], c.terminal[2]}),
-                                tables::kDvlVelocity[2].max);
-  const double accel =
-      std::min(std::max({c.accel[0], c.accel[1], c.accel[2]}), tables::kAhrsMotion[2].max);
-  const double yaw_rate = std::min(c.terminal[3], tables::kAhrs[3].max);
+                                tables::kDvlVelocity[tables::DvlVelocitySignal::kU].max);
+  const double accel = std::min(std::max({c.accel[0], c.accel[1], c.accel[2]}),
+                                tables::kAhrsMotion[tables::AhrsMotionSignal::kAccelX].max);
+  const double yaw_rate = std::min(c.terminal[3], tables::kAhrs[tables::AhrsSignal::kYawRate].max);
   if (p.speed_max_m_s < speed) {
     refuse("speed_max_m_s", p.speed_max_m_s, speed, "terminal speed within the DVL's range, m/s");
   } else if (p.accel_max_m_s2 < accel) {

@@ -364,8 +364,9 @@ bool FirmwareLoop::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
                      m->valid};
   } else if (const auto* am = std::get_if<proto::AhrsMotion>(&msg)) {
     // A value at the signal's range limit was clipped by its sender: not a measurement.
-    constexpr double kClipM_s2 =
-        proto::tables::kAhrsMotion[2].max - 0.5 * proto::tables::kAhrsMotion[2].factor;
+    constexpr const auto& kAccelSpec =
+        proto::tables::kAhrsMotion[proto::tables::AhrsMotionSignal::kAccelX];  // x, y, z alike
+    constexpr double kClipM_s2 = kAccelSpec.max - 0.5 * kAccelSpec.factor;
     bool clipped = false;
     for (const double a : am->accel_m_s2) {
       clipped = clipped || std::abs(a) >= kClipM_s2;
@@ -380,10 +381,10 @@ bool FirmwareLoop::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
     out = DepthSample{stamp(SensorId::kDepth, d->sample_time_ms), d->depth_m, d->valid};
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {
     // A component at the signal's range limit (-4.096 or +4.094 m/s) was clipped by its sender.
-    constexpr double kLowM_s =
-        proto::tables::kDvlVelocity[2].min + 0.5 * proto::tables::kDvlVelocity[2].factor;
-    constexpr double kHighM_s =
-        proto::tables::kDvlVelocity[2].max - 0.5 * proto::tables::kDvlVelocity[2].factor;
+    constexpr const auto& kSpec =
+        proto::tables::kDvlVelocity[proto::tables::DvlVelocitySignal::kU];  // u, v, w alike
+    constexpr double kLowM_s = kSpec.min + 0.5 * kSpec.factor;
+    constexpr double kHighM_s = kSpec.max - 0.5 * kSpec.factor;
     bool clipped = false;
     for (const double c : {v->u_m_s, v->v_m_s, v->w_m_s}) {
       clipped = clipped || c <= kLowM_s || c >= kHighM_s;

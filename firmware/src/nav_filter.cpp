@@ -6,28 +6,15 @@
 #include <cmath>
 #include <numbers>
 
+#include "auv/control/kinematics.hpp"
+
 namespace auv::firmware {
 namespace {
 
-constexpr double kNsToS = 1e-9;
-
-double to_s(TimeNs ns) {
-  return static_cast<double>(ns) * kNsToS;
-}
-
 using hal::ms_to_ns;
+using hal::ns_to_s;
 
-double wrap_pi(double a) {
-  constexpr double kTwoPi = 2.0 * std::numbers::pi;
-  if (!std::isfinite(a)) {
-    return a;
-  }
-  a = std::fmod(a + std::numbers::pi, kTwoPi);
-  if (a < 0.0) {
-    a += kTwoPi;
-  }
-  return a - std::numbers::pi;
-}
+using control::wrap_pi;  // (-pi, pi], the project's one convention
 
 constexpr std::size_t idx(NavAid a) {
   return static_cast<std::size_t>(a);
@@ -327,7 +314,7 @@ NavFilter::Input NavFilter::interpolate(const ImuSample* a, const ImuSample* b, 
   if (b == nullptr || b->t_ns <= a->t_ns) {
     return input_of(*a, t_ns);
   }
-  const double w = std::clamp(to_s(t_ns - a->t_ns) / to_s(b->t_ns - a->t_ns), 0.0, 1.0);
+  const double w = std::clamp(ns_to_s(t_ns - a->t_ns) / ns_to_s(b->t_ns - a->t_ns), 0.0, 1.0);
   Input u = input_of(*b, b->t_ns);  // b's acceleration covers (a, b]
   u.r_rad_s = a->r_rad_s + w * (b->r_rad_s - a->r_rad_s);
   return u;
@@ -412,7 +399,7 @@ void NavFilter::propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const
     for (TimeNs k = 1; k <= n; ++k) {
       const TimeNs t_next = ta + seg_ns * k / n;
       const double r_next = ra + (rb - ra) * static_cast<double>(k) / static_cast<double>(n);
-      mean_step(s, r_t, r_next, accel, fresh, to_s(t_next - t));
+      mean_step(s, r_t, r_next, accel, fresh, ns_to_s(t_next - t));
       t = t_next;
       r_t = r_next;
     }
@@ -493,7 +480,7 @@ void NavFilter::propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_n
   TimeNs t = t0_ns;
   for (TimeNs k = 1; k <= n; ++k) {
     const TimeNs t_next = t0_ns + span_ns * k / n;
-    propagate_cov(p, s, input_at(t), to_s(t_next - t));
+    propagate_cov(p, s, input_at(t), ns_to_s(t_next - t));
     if (k < n) {
       propagate_mean(s, t, t_next);
     }
@@ -626,7 +613,7 @@ void NavFilter::advance_blend(TimeNs now_ns) {
   if (now_ns <= blend_ns_) {
     return;
   }
-  const double dt_s = to_s(now_ns - blend_ns_);
+  const double dt_s = ns_to_s(now_ns - blend_ns_);
   blend_ns_ = now_ns;
   if (!(cfg_.fix_blend_time_s > 0.0)) {
     blend_m_.setZero();
@@ -816,7 +803,7 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   p_.setZero();
   double sp = cfg_.init_position_m;
   if (pos != nullptr) {
-    const double age_pos = to_s(target_ns - pos->t_ns);
+    const double age_pos = ns_to_s(target_ns - pos->t_ns);
     s_(kNavX) = pos->z.x();
     s_(kNavY) = pos->z.y();
     sp = std::hypot(cfg_.position_noise_m, cfg_.init_velocity_m_s * age_pos);
@@ -828,12 +815,12 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   p_(kNavX, kNavX) = p_(kNavY, kNavY) = sp * sp;
   s_(kNavZ) = depth->z.x();
   const double sz =
-      std::hypot(cfg_.depth_noise_m, cfg_.init_velocity_m_s * to_s(target_ns - depth->t_ns));
+      std::hypot(cfg_.depth_noise_m, cfg_.init_velocity_m_s * ns_to_s(target_ns - depth->t_ns));
   p_(kNavZ, kNavZ) = sz * sz;
   s_(kNavPsi) = wrap_pi(heading->z.x());
   p_(kNavPsi, kNavPsi) = cfg_.heading_noise_rad * cfg_.heading_noise_rad + 1e-4;
   const double sv = dvl != nullptr
-                        ? std::hypot(cfg_.dvl_noise_m_s, 0.5 * to_s(target_ns - dvl->t_ns))
+                        ? std::hypot(cfg_.dvl_noise_m_s, 0.5 * ns_to_s(target_ns - dvl->t_ns))
                         : cfg_.init_velocity_m_s;
   if (dvl != nullptr) {
     s_.segment<3>(kNavU) = dvl->z;
@@ -973,7 +960,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     propagate_mean(s_end, t_settled, t_prev);
     const Input u_start = input_at(t_settled);
     const Input u_end = input_at(t_prev);
-    const double span_s = to_s(t_prev - t_settled);
+    const double span_s = ns_to_s(t_prev - t_settled);
     out.settled_body_acc.head<3>() = (s_end.segment<3>(kNavU) - s_start.segment<3>(kNavU)) / span_s;
     out.settled_body_acc(3) = (u_end.r_rad_s - u_start.r_rad_s) / span_s;
     out.settled_body_vel << s_end.segment<3>(kNavU), u_end.r_rad_s - s_end(kNavBr);
@@ -995,7 +982,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   e.body_vel << s_now(kNavU), s_now(kNavV), s_now(kNavW), u_now.r_rad_s - s_now(kNavBr);
 
   if (now_ns > t_prev) {
-    const double span_s = to_s(now_ns - t_prev);
+    const double span_s = ns_to_s(now_ns - t_prev);
     const Input u_prev = input_at(t_prev);
     e.body_acc.head<3>() = (s_now.segment<3>(kNavU) - s_prev.segment<3>(kNavU)) / span_s;
     e.body_acc(3) = (u_now.r_rad_s - u_prev.r_rad_s) / span_s;
@@ -1011,7 +998,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   Eigen::Vector3d v_extrapolation_var = Eigen::Vector3d::Zero();
   if (imu_count_ > 0 && e.has_body_acc) {
     const ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
-    const double age_s = std::clamp(to_s(now_ns - newest.t_ns), 0.0, to_s(imu_timeout_ns_));
+    const double age_s = std::clamp(ns_to_s(now_ns - newest.t_ns), 0.0, ns_to_s(imu_timeout_ns_));
     const double step = e.body_acc(3) * age_s;
     e.body_vel(3) += step;
     r_extrapolation_var = step * step / 3.0;
@@ -1030,7 +1017,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   if (imu_count_ >= 2) {
     const TimeNs span =
         imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns - imu_[imu_head_].t_ns;
-    const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(to_s(span), 1e-6);
+    const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(ns_to_s(span), 1e-6);
     gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
   }
   out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;

@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "auv/control/model.hpp"
+#include "auv/hal/time.hpp"
 
 namespace auv::firmware {
 namespace {
@@ -14,9 +15,7 @@ constexpr std::size_t idx(SensorId id) {
   return static_cast<std::size_t>(id);
 }
 
-double ns_to_s(TimeNs ns) {
-  return static_cast<double>(ns) * 1e-9;
-}
+using hal::ns_to_s;
 
 }  // namespace
 

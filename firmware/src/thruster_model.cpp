@@ -4,13 +4,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "auv/hal/time.hpp"
+
 namespace auv::firmware {
 
 namespace {
 
-double ns_to_s(TimeNs ns) {
-  return static_cast<double>(ns) * 1e-9;
-}
+using hal::ns_to_s;
 
 /// w = (tau / Ts)(1 - e^{-Ts/tau}): the weight of the starting thrust in the period's mean.
 double mean_weight(double tau_s, double period_s) {

@@ -393,6 +393,7 @@ def emit(model, dbc_name):
         for row in layout:
             w(f"    {signal_spec(*row)},")
         w("}};")
+        emit_signal_indices(w, table, layout)
     w("}  // namespace tables")
     w("")
     w("/// Every message of the protocol, in priority order (lowest ID = highest priority).")
@@ -487,6 +488,15 @@ def emit(model, dbc_name):
     w("")
     w("}  // namespace auv::hal::proto")
     return "\n".join(o) + "\n"
+
+
+def emit_signal_indices(w, table, layout):
+    """The index of each signal of `table` by name (tables::kDvlVelocity[DvlVelocitySignal::kU])."""
+    w(f"/// The index of each signal in {table}, by name.")
+    w(f"struct {table[1:]}Signal {{")
+    for i, row in enumerate(layout):
+        w(f"  static constexpr std::size_t k{camel(row[0])} = {i};")
+    w("};")
 
 
 def signal_spec(name, start, length, signed, factor, offset, lo, hi, unit, comment):

@@ -4,6 +4,8 @@
 
 #include <cerrno>
 
+#include "auv/hal/text_codec.hpp"
+
 namespace auv::hal::auth {
 namespace {
 
@@ -49,19 +51,6 @@ void put_le(std::uint8_t* out, std::uint32_t v, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
     out[i] = static_cast<std::uint8_t>((v >> (8U * i)) & 0xFFU);
   }
-}
-
-int hex_digit(char c) {
-  if (c >= '0' && c <= '9') {
-    return c - '0';
-  }
-  if (c >= 'a' && c <= 'f') {
-    return c - 'a' + 10;
-  }
-  if (c >= 'A' && c <= 'F') {
-    return c - 'A' + 10;
-  }
-  return -1;
 }
 
 }  // namespace
@@ -131,8 +120,8 @@ std::optional<Key> parse_key_hex(std::string_view hex) {
   }
   Key k{};
   for (std::size_t i = 0; i < 16; ++i) {
-    const int hi = hex_digit(hex[2 * i]);
-    const int lo = hex_digit(hex[2 * i + 1]);
+    const int hi = hex_digit_value(hex[2 * i]);
+    const int lo = hex_digit_value(hex[2 * i + 1]);
     if (hi < 0 || lo < 0) {
       return std::nullopt;
     }

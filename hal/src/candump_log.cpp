@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "auv/hal/clock.hpp"
+#include "auv/hal/text_codec.hpp"
 
 namespace auv::hal {
 
@@ -16,26 +17,13 @@ namespace {
 constexpr std::uint32_t kCanErrFlag = 0x20000000U;
 constexpr char kHex[] = "0123456789ABCDEF";
 
-int hex_value(char c) {
-  if (c >= '0' && c <= '9') {
-    return c - '0';
-  }
-  if (c >= 'a' && c <= 'f') {
-    return c - 'a' + 10;
-  }
-  if (c >= 'A' && c <= 'F') {
-    return c - 'A' + 10;
-  }
-  return -1;
-}
-
 bool parse_hex(std::string_view s, std::uint32_t& out) {
   if (s.empty() || s.size() > 8) {
     return false;
   }
   std::uint32_t v = 0;
   for (const char c : s) {
-    const int h = hex_value(c);
+    const int h = hex_digit_value(c);
     if (h < 0) {
       return false;
     }
@@ -233,7 +221,7 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
     f.rtr = true;
     data_text.remove_prefix(1);
     if (!data_text.empty()) {
-      const int dlc = hex_value(data_text.front());
+      const int dlc = hex_digit_value(data_text.front());
       if (data_text.size() != 1 || dlc < 0 || dlc > kMaxDataLength) {
         error = "bad remote frame length";
         return false;
@@ -253,8 +241,8 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
       error = len >= kMaxDataLength ? "more than 8 data bytes" : "odd number of hex digits";
       return false;
     }
-    const int hi = hex_value(data_text[0]);
-    const int lo = hex_value(data_text[1]);
+    const int hi = hex_digit_value(data_text[0]);
+    const int lo = hex_digit_value(data_text[1]);
     if (hi < 0 || lo < 0) {
       error = "data is not hex";
       return false;

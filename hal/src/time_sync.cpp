@@ -30,7 +30,6 @@ TimeSyncVerdict TimeSyncFollower::on_time_sync(const proto::TimeSync& msg,
   ++counters_.measurements;
   const std::int64_t measurement =
       static_cast<std::int64_t>(msg.previous_time_us) * 1000 - previous_rx_ns;
-  last_measurement_ns_ = measurement;
   if (!locked_) {
     if (have_candidate_ && magnitude(measurement - candidate_ns_) <= cfg_.outlier_ns) {
       locked_ = true;

@@ -9,6 +9,8 @@
 #include <string_view>
 #include <variant>
 
+#include "auv/hal/text_codec.hpp"
+
 namespace auv::hal::topside {
 
 using namespace auv::hal::proto;
@@ -30,22 +32,6 @@ std::string value_name(MessageKind kind, std::string_view signal, std::int64_t r
   return std::to_string(raw);
 }
 
-std::string json_escape(std::string_view s) {
-  std::string out;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(c));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
 std::string json_number(double v) {
   if (!std::isfinite(v)) {
     return "null";

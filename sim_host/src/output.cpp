@@ -7,11 +7,14 @@
 #include <filesystem>
 #include <memory>
 
+#include "auv/hal/text_codec.hpp"
+
 namespace auv::sim {
 
 namespace {
 
 using control::Vec4;
+using hal::json_escape;
 
 constexpr const char* kAxis[4] = {"x", "y", "z", "yaw"};
 // timeseries.csv column suffixes: axis and unit.
@@ -77,35 +80,6 @@ std::string json_num(const double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.9g", v);
   return buf;
-}
-
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out;
 }
 
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,

@@ -1,6 +1,5 @@
 #include "auv/sim/runner.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -8,6 +7,8 @@
 #include "auv/control/kinematics.hpp"
 #include "auv/control/reference.hpp"
 #include "auv/control/tracking_controller.hpp"
+#include "auv/hal/clock.hpp"
+#include "auv/hal/time.hpp"
 #include "auv/sim/error_window.hpp"
 
 namespace auv::sim {
@@ -37,7 +38,7 @@ StepRecord nan_record() {
 
 ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerConfig& config,
                       MeasurementModel& measurement, const ScenarioRun& shared) {
-  const auto wall_start = std::chrono::steady_clock::now();
+  const std::int64_t wall_start_ns = hal::monotonic_ns();
   ControllerRun out;
   out.kind = config.kind;
   out.steps.reserve(shared.time_s.size());
@@ -80,8 +81,7 @@ ControllerRun run_one(const ScenarioConfig& scenario, const control::ControllerC
     }
   }
   out.inner_steps = plant.inner_steps();
-  out.wall_time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  out.wall_time_s = hal::ns_to_s(hal::monotonic_ns() - wall_start_ns);
   return out;
 }
 

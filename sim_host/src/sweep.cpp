@@ -22,8 +22,11 @@
 #include <sstream>
 #include <thread>
 
+#include "auv/hal/clock.hpp"
 #include "auv/hal/config_schema.hpp"
+#include "auv/hal/text_codec.hpp"
 #include "auv/hal/text_file.hpp"
+#include "auv/hal/time.hpp"
 #include "auv/sim/measurement.hpp"
 #include "auv/sim/output.hpp"
 #include "auv/sim/runner.hpp"
@@ -34,6 +37,7 @@ namespace auv::sim {
 namespace {
 
 namespace fs = std::filesystem;
+using hal::json_escape;
 
 /// A TOML value as the text a --set takes.
 std::string value_text(const toml::node& n) {
@@ -438,10 +442,10 @@ std::string format_duration(const double s) {
 
 }  // namespace
 
-bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& error) {
-  spec = SweepSpec{};
-  spec.path = path;
-  spec.name = stem_of(path);
+namespace {
+
+/// The spec's text as TOML, or false with the error (unreadable, not UTF-8, a syntax error).
+bool parse_spec_file(const std::string& path, toml::table& root, std::string& error) {
   std::string text;
   if (!hal::read_text_file(path, text, error)) {
     error += " (sweep spec)";
@@ -451,7 +455,6 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     error = path + ": " + bad;
     return false;
   }
-  toml::table root;
   try {
     root = toml::parse(text, path);
   } catch (const toml::parse_error& e) {
@@ -461,7 +464,10 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     error = os.str();
     return false;
   }
-  const std::string where = path + ":";
+  return true;
+}
+
+bool check_spec_keys(const toml::table& root, const std::string& where, std::string& error) {
   for (const auto& [k, v] : root) {
     static const std::set<std::string> kKnown = {
         "description", "scenario", "controllers", "set",       "grid",
@@ -473,6 +479,13 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
       return false;
     }
   }
+  return true;
+}
+
+/// scenario, runner, and with runner = "can" fw_config and node_config (paths resolved
+/// against the spec's folder).
+bool read_spec_files(const toml::table& root, const std::string& path, const std::string& where,
+                     SweepSpec& spec, std::string& error) {
   const auto scenario = root["scenario"].value<std::string>();
   if (!scenario) {
     error = where +
@@ -518,7 +531,11 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     (std::string(file_key) == "fw_config" ? spec.fw_config_path : spec.node_config_path) =
         resolve(n->as_string()->get());
   }
+  return true;
+}
 
+bool read_spec_controllers(const toml::table& root, const std::string& where, SweepSpec& spec,
+                           std::string& error) {
   const toml::array* ctl = root["controllers"].as_array();
   if (ctl == nullptr || ctl->empty()) {
     error = where + " key 'controllers': missing or empty (a list, e.g. [\"gsta_tde\", \"tdc\"])";
@@ -539,37 +556,84 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     return false;
   }
   spec.controllers = *kinds;
+  return true;
+}
 
-  if (const toml::node* set = root.get("set"); set != nullptr) {
-    if (!set->is_table()) {
-      error = where + " key 'set': expected a table of scenario keys";
-      return false;
-    }
-    // [set] leaves are single values applied to every case.
-    const std::function<bool(const toml::table&, const std::string&)> walk =
-        [&](const toml::table& t, const std::string& prefix) {
-          for (const auto& [k, v] : t) {
-            const std::string key =
-                prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-            if (const toml::table* sub = v.as_table(); sub != nullptr) {
-              if (!walk(*sub, key)) {
-                return false;
-              }
-            } else {
-              if (key == "sim.controllers") {
-                error = where + " [set] key 'sim.controllers': use the top-level 'controllers'";
-                return false;
-              }
-              spec.fixed_overrides.push_back(key + "=" + value_text(v));
+/// [set]: leaves are single values applied to every case.
+bool read_spec_set(const toml::table& root, const std::string& where, SweepSpec& spec,
+                   std::string& error) {
+  const toml::node* set = root.get("set");
+  if (set == nullptr) {
+    return true;
+  }
+  if (!set->is_table()) {
+    error = where + " key 'set': expected a table of scenario keys";
+    return false;
+  }
+  const std::function<bool(const toml::table&, const std::string&)> walk =
+      [&](const toml::table& t, const std::string& prefix) {
+        for (const auto& [k, v] : t) {
+          const std::string key =
+              prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+          if (const toml::table* sub = v.as_table(); sub != nullptr) {
+            if (!walk(*sub, key)) {
+              return false;
             }
+          } else {
+            if (key == "sim.controllers") {
+              error = where + " [set] key 'sim.controllers': use the top-level 'controllers'";
+              return false;
+            }
+            spec.fixed_overrides.push_back(key + "=" + value_text(v));
           }
-          return true;
-        };
-    if (!walk(*set->as_table(), "")) {
+        }
+        return true;
+      };
+  return walk(*set->as_table(), "");
+}
+
+/// [random]: cases, seed and the swept keys of [random.keys].
+bool read_spec_random(const toml::node* random, const std::string& where, SweepSpec& spec,
+                      std::string& error) {
+  const toml::table* r = random->as_table();
+  if (r == nullptr) {
+    error = where + " key 'random': expected a table";
+    return false;
+  }
+  for (const auto& [k, v] : *r) {
+    const std::string key(k.str());
+    if (key != "cases" && key != "seed" && key != "keys") {
+      error = where + " [random] unknown key '" + key + "' (known: cases, seed, keys)";
       return false;
     }
   }
+  const auto cases = (*r)["cases"].value<std::int64_t>();
+  if (!(*r)["cases"].is_integer() || !cases || *cases < 1 ||
+      static_cast<std::uint64_t>(*cases) > kMaxSweepCases) {
+    error = where + " [random] key 'cases': expected an integer in [1, " +
+            std::to_string(kMaxSweepCases) + "]";
+    return false;
+  }
+  spec.random_cases = static_cast<std::size_t>(*cases);
+  const auto seed = (*r)["seed"].value<std::int64_t>();
+  if (!(*r)["seed"].is_integer() || !seed || *seed < 0) {
+    error = where + " [random] key 'seed': expected an integer >= 0";
+    return false;
+  }
+  spec.seed = static_cast<std::uint64_t>(*seed);
+  const toml::table* keys = (*r)["keys"].as_table();
+  if (keys == nullptr || !read_axes(*keys, "", true, where + " [random.keys]", spec.axes, error)) {
+    if (error.empty()) {
+      error = where + " [random] needs a table [random.keys] of swept keys";
+    }
+    return false;
+  }
+  return true;
+}
 
+/// Exactly one of [grid] and [random]; at least one swept key.
+bool read_spec_axes(const toml::table& root, const std::string& where, SweepSpec& spec,
+                    std::string& error) {
   const toml::node* grid = root.get("grid");
   const toml::node* random = root.get("random");
   if ((grid == nullptr) == (random == nullptr)) {
@@ -589,38 +653,7 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     }
   } else {
     spec.mode = SweepMode::kRandom;
-    const toml::table* r = random->as_table();
-    if (r == nullptr) {
-      error = where + " key 'random': expected a table";
-      return false;
-    }
-    for (const auto& [k, v] : *r) {
-      const std::string key(k.str());
-      if (key != "cases" && key != "seed" && key != "keys") {
-        error = where + " [random] unknown key '" + key + "' (known: cases, seed, keys)";
-        return false;
-      }
-    }
-    const auto cases = (*r)["cases"].value<std::int64_t>();
-    if (!(*r)["cases"].is_integer() || !cases || *cases < 1 ||
-        static_cast<std::uint64_t>(*cases) > kMaxSweepCases) {
-      error = where + " [random] key 'cases': expected an integer in [1, " +
-              std::to_string(kMaxSweepCases) + "]";
-      return false;
-    }
-    spec.random_cases = static_cast<std::size_t>(*cases);
-    const auto seed = (*r)["seed"].value<std::int64_t>();
-    if (!(*r)["seed"].is_integer() || !seed || *seed < 0) {
-      error = where + " [random] key 'seed': expected an integer >= 0";
-      return false;
-    }
-    spec.seed = static_cast<std::uint64_t>(*seed);
-    const toml::table* keys = (*r)["keys"].as_table();
-    if (keys == nullptr ||
-        !read_axes(*keys, "", true, where + " [random.keys]", spec.axes, error)) {
-      if (error.empty()) {
-        error = where + " [random] needs a table [random.keys] of swept keys";
-      }
+    if (!read_spec_random(random, where, spec, error)) {
       return false;
     }
   }
@@ -628,39 +661,51 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     error = where + " no swept key: give at least one key in [grid] or [random.keys]";
     return false;
   }
-  if (const toml::node* tie = root.get("tie"); tie != nullptr) {
-    // [tie] "key" = "swept key": `key` takes the swept key's value in every case.
-    const toml::table* t = tie->as_table();
-    if (t == nullptr) {
-      error = where + " key 'tie': expected a table of \"key\" = \"swept key\"";
+  return true;
+}
+
+/// [tie] "key" = "swept key": `key` takes the swept key's value in every case.
+bool read_spec_ties(const toml::table& root, const std::string& where, SweepSpec& spec,
+                    std::string& error) {
+  const toml::node* tie = root.get("tie");
+  if (tie == nullptr) {
+    return true;
+  }
+  const toml::table* t = tie->as_table();
+  if (t == nullptr) {
+    error = where + " key 'tie': expected a table of \"key\" = \"swept key\"";
+    return false;
+  }
+  for (const auto& [k, v] : *t) {
+    const std::string key(k.str());
+    const std::optional<std::string> source = v.value<std::string>();
+    std::size_t axis = spec.axes.size();
+    for (std::size_t i = 0; source && i < spec.axes.size(); ++i) {
+      if (spec.axes[i].key == *source) {
+        axis = i;
+      }
+    }
+    const bool swept = std::any_of(spec.axes.begin(), spec.axes.end(),
+                                   [&key](const SweepAxis& a) { return a.key == key; });
+    if (!v.is_string() || axis == spec.axes.size()) {
+      error = where + " [tie] key '" + key +
+              "': expected the name of a swept key (a string naming a key of [grid] or "
+              "[random.keys])";
       return false;
     }
-    for (const auto& [k, v] : *t) {
-      const std::string key(k.str());
-      const std::optional<std::string> source = v.value<std::string>();
-      std::size_t axis = spec.axes.size();
-      for (std::size_t i = 0; source && i < spec.axes.size(); ++i) {
-        if (spec.axes[i].key == *source) {
-          axis = i;
-        }
-      }
-      const bool swept = std::any_of(spec.axes.begin(), spec.axes.end(),
-                                     [&key](const SweepAxis& a) { return a.key == key; });
-      if (!v.is_string() || axis == spec.axes.size()) {
-        error = where + " [tie] key '" + key +
-                "': expected the name of a swept key (a string naming a key of [grid] or "
-                "[random.keys])";
-        return false;
-      }
-      if (swept || key == "sim.controllers") {
-        error = where + " [tie] key '" + key +
-                "': " + (swept ? "is swept itself" : "name the controllers with 'controllers'");
-        return false;
-      }
-      spec.ties.emplace_back(key, axis);
+    if (swept || key == "sim.controllers") {
+      error = where + " [tie] key '" + key +
+              "': " + (swept ? "is swept itself" : "name the controllers with 'controllers'");
+      return false;
     }
+    spec.ties.emplace_back(key, axis);
   }
-  // node.* and fw.* name the CAN run's two config files; the law is the spec's `controllers`.
+  return true;
+}
+
+/// node.* and fw.* name the CAN run's two config files; the law is the spec's `controllers`;
+/// a grid expands to at most kMaxSweepCases cases.
+bool check_swept_keys(const std::string& where, const SweepSpec& spec, std::string& error) {
   std::vector<std::string> all_keys;
   all_keys.reserve(spec.axes.size() + spec.ties.size() + spec.fixed_overrides.size());
   for (const SweepAxis& a : spec.axes) {
@@ -697,6 +742,23 @@ bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& erro
     }
   }
   return true;
+}
+
+}  // namespace
+
+bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& error) {
+  spec = SweepSpec{};
+  spec.path = path;
+  spec.name = stem_of(path);
+  toml::table root;
+  if (!parse_spec_file(path, root, error)) {
+    return false;
+  }
+  const std::string where = path + ":";
+  return check_spec_keys(root, where, error) && read_spec_files(root, path, where, spec, error) &&
+         read_spec_controllers(root, where, spec, error) &&
+         read_spec_set(root, where, spec, error) && read_spec_axes(root, where, spec, error) &&
+         read_spec_ties(root, where, spec, error) && check_swept_keys(where, spec, error);
 }
 
 std::size_t sweep_case_count(const SweepSpec& spec) {
@@ -837,8 +899,198 @@ std::string sweep_csv_header(const SweepSpec& spec) {
          "position_max_after_transient_m,force_tv_xyz_n_per_s";
 }
 
+namespace {
+
+/// The cases still to run (every case not in `done`, or only --case), and the resumed count.
+std::vector<std::size_t> pending_cases(std::size_t n, const SweepOptions& opt,
+                                       const std::map<std::size_t, std::vector<std::string>>& done,
+                                       SweepSummary& summary) {
+  std::vector<std::size_t> pending;
+  if (opt.only_case) {
+    if (done.count(*opt.only_case) == 0) {
+      pending.push_back(*opt.only_case);
+    }
+    summary.skipped = pending.empty() ? 1 : 0;
+  } else {
+    for (std::size_t k = 0; k < n; ++k) {
+      if (done.count(k) == 0) {
+        pending.push_back(k);
+      }
+    }
+    summary.skipped = done.size();
+  }
+  return pending;
+}
+
+/// Runs case `c` (every law), writes its JSON into place and returns its results.csv rows in
+/// `rows`; an error names the case. `worker` names the temporary file.
+std::string run_case(const SweepSpec& spec, const SweepOptions& opt, const std::string& base_text,
+                     const SweepCase& c, unsigned worker, std::vector<std::string>& rows) {
+  const std::int64_t c0_ns = hal::monotonic_ns();
+  const auto wall_s = [c0_ns]() { return hal::ns_to_s(hal::monotonic_ns() - c0_ns); };
+  std::string e;
+  if (spec.runner == SweepRunner::kCan) {
+    std::vector<CanCaseMetrics> can_metrics(spec.controllers.size());
+    for (std::size_t i = 0; i < spec.controllers.size() && e.empty(); ++i) {
+      e = opt.can->run(can_case_input(spec, c, spec.controllers[i]), can_metrics[i]);
+      if (!e.empty()) {
+        e = "case " + std::to_string(c.index) + " (" +
+            std::string(control::to_string(spec.controllers[i])) + "): " + e;
+      }
+    }
+    if (e.empty()) {
+      const double wall = wall_s();
+      rows = can_csv_rows(spec, c, can_metrics);
+      e = write_atomically(case_path(opt.out_dir, c.index),
+                           can_case_json(spec, c, can_metrics, wall), worker);
+    }
+    return e;
+  }
+  const ScenarioLoad load =
+      load_scenario_text(base_text, spec.scenario_path, sweep_case_overrides(spec, c));
+  if (!load.config) {
+    return "case " + std::to_string(c.index) + ": " + load.error;
+  }
+  const std::unique_ptr<MeasurementModel> measurement = make_measurement(load.config->measurement);
+  const ScenarioRun run = run_scenario(*load.config, *measurement);
+  const std::vector<ControllerMetrics> metrics = compute_metrics(*load.config, run);
+  const double wall = wall_s();
+  const std::string json = case_json(spec, c, metrics, wall);
+  e = write_atomically(case_path(opt.out_dir, c.index), json, worker);
+  rows = csv_rows(c, metrics);
+  return e;
+}
+
+/// results.csv rebuilt from the complete case files (no duplicate, no lost row) and opened for
+/// the rows of the cases still to run; null with --case (the table is not touched).
+std::string open_results_csv(const SweepSpec& spec, const SweepOptions& opt,
+                             const std::map<std::size_t, std::vector<std::string>>& done,
+                             std::FILE*& csv) {
+  csv = nullptr;
+  if (opt.only_case) {
+    return {};
+  }
+  if (std::string e = write_csv(spec, opt.out_dir, done); !e.empty()) {
+    return e;
+  }
+  const std::string csv_path = opt.out_dir + "/results.csv";
+  csv = std::fopen(csv_path.c_str(), "ab");
+  if (csv == nullptr) {
+    return csv_path + ": cannot open for appending: " + std::strerror(errno);
+  }
+  return {};
+}
+
+/// The cases of one run_sweep on `opt.jobs` threads: each finished case's rows go to the open
+/// results.csv (if any) and into `done`; the first error stops the others.
+class CasePool {
+ public:
+  CasePool(const SweepSpec& spec, const SweepOptions& opt, const std::string& base_text,
+           const std::vector<std::size_t>& pending,
+           std::map<std::size_t, std::vector<std::string>>& done, std::FILE* csv)
+      : spec_(spec), opt_(opt), base_text_(base_text), pending_(pending), done_(done), csv_(csv) {}
+
+  /// Runs every pending case and returns when all are done or one failed; progress lines on
+  /// stderr (opt.progress) count from t0_ns.
+  void run(const SweepSummary& summary, std::int64_t t0_ns) {
+    const unsigned jobs =
+        std::max(1U, std::min<unsigned>(opt_.jobs, static_cast<unsigned>(pending_.size())));
+    std::vector<std::thread> threads;
+    for (unsigned i = 0; i < jobs && !pending_.empty(); ++i) {
+      threads.emplace_back([this, i]() { work(i); });
+    }
+    wait_with_progress(summary, t0_ns);
+    for (std::thread& t : threads) {
+      t.join();
+    }
+  }
+  std::size_t finished() const { return finished_; }
+  const std::string& first_error() const { return first_error_; }
+
+ private:
+  void work(unsigned id) {
+    for (;;) {
+      const std::size_t slot = next_.fetch_add(1);
+      if (slot >= pending_.size() || stop_.load()) {
+        return;
+      }
+      const SweepCase c = sweep_case(spec_, pending_[slot]);
+      std::string e;
+      std::vector<std::string> rows;
+      try {
+        e = run_case(spec_, opt_, base_text_, c, id, rows);
+      } catch (const std::exception& ex) {
+        e = "case " + std::to_string(c.index) + ": " + ex.what();
+      }
+      record(c.index, e, rows);
+    }
+  }
+
+  void record(std::size_t index, const std::string& e, const std::vector<std::string>& rows) {
+    const std::lock_guard<std::mutex> lock(mu_);
+    if (!e.empty()) {
+      if (first_error_.empty()) {
+        first_error_ = e;
+      }
+      stop_.store(true);
+    } else {
+      if (csv_ != nullptr) {
+        for (const std::string& r : rows) {
+          std::fputs(r.c_str(), csv_);
+          std::fputc('\n', csv_);
+        }
+        std::fflush(csv_);
+      }
+      done_[index] = rows;
+      ++finished_;
+    }
+    cv_.notify_one();
+  }
+
+  void wait_with_progress(const SweepSummary& summary, std::int64_t t0_ns) {
+    std::unique_lock<std::mutex> lock(mu_);
+    const std::size_t n = opt_.only_case ? std::size_t{1} : summary.total;
+    const auto print = [&]() {
+      const double el = hal::ns_to_s(hal::monotonic_ns() - t0_ns);
+      const double rate = el > 0.0 ? static_cast<double>(finished_) / el : 0.0;
+      const double eta = rate > 0.0 ? static_cast<double>(pending_.size() - finished_) / rate
+                                    : std::numeric_limits<double>::infinity();
+      std::fprintf(
+          stderr, "auv-sim sweep: %zu/%zu cases done (%zu resumed), %.1f cases/s, ETA %s\n",
+          summary.skipped + finished_, n, summary.skipped, rate, format_duration(eta).c_str());
+    };
+    std::int64_t last_print_ns = hal::monotonic_ns();
+    while (finished_ < pending_.size() && !stop_.load()) {
+      cv_.wait_for(lock, std::chrono::milliseconds(500));
+      const std::int64_t now_ns = hal::monotonic_ns();
+      if (opt_.progress && now_ns - last_print_ns >= hal::kNsPerS) {
+        print();
+        last_print_ns = now_ns;
+      }
+    }
+    if (opt_.progress && !pending_.empty() && !opt_.only_case) {
+      print();
+    }
+  }
+
+  const SweepSpec& spec_;
+  const SweepOptions& opt_;
+  const std::string& base_text_;
+  const std::vector<std::size_t>& pending_;
+  std::map<std::size_t, std::vector<std::string>>& done_;
+  std::FILE* csv_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::atomic<std::size_t> next_{0};
+  std::atomic<bool> stop_{false};
+  std::size_t finished_ = 0;
+  std::string first_error_;
+};
+
+}  // namespace
+
 std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSummary& summary) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const std::int64_t t0_ns = hal::monotonic_ns();
   summary = SweepSummary{};
   const std::size_t n = sweep_case_count(spec);
   summary.total = n;
@@ -859,158 +1111,28 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
   if (std::string e = read_done(spec, opt.out_dir, done); !e.empty()) {
     return e;
   }
-  std::vector<std::size_t> pending;
-  if (opt.only_case) {
-    if (done.count(*opt.only_case) == 0) {
-      pending.push_back(*opt.only_case);
-    }
-    summary.skipped = pending.empty() ? 1 : 0;
-  } else {
-    for (std::size_t k = 0; k < n; ++k) {
-      if (done.count(k) == 0) {
-        pending.push_back(k);
-      }
-    }
-    summary.skipped = done.size();
-  }
+  const std::vector<std::size_t> pending = pending_cases(n, opt, done, summary);
 
-  // results.csv: rebuilt from the complete case files (no duplicate, no lost row), then rows are
-  // appended as cases finish. A case's JSON is renamed into place before its rows are appended,
-  // so a kill in between loses nothing: the next start rebuilds from the JSON.
+  // Rows are appended as cases finish. A case's JSON is renamed into place before its rows are
+  // appended, so a kill in between loses nothing: the next start rebuilds from the JSON.
   std::FILE* csv = nullptr;
-  const std::string csv_path = opt.out_dir + "/results.csv";
-  if (!opt.only_case) {
-    if (std::string e = write_csv(spec, opt.out_dir, done); !e.empty()) {
-      return e;
-    }
-    csv = std::fopen(csv_path.c_str(), "ab");
-    if (csv == nullptr) {
-      return csv_path + ": cannot open for appending: " + std::strerror(errno);
-    }
+  if (std::string e = open_results_csv(spec, opt, done, csv); !e.empty()) {
+    return e;
   }
 
-  std::mutex mu;
-  std::condition_variable cv;
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> stop{false};
-  std::size_t finished = 0;
-  std::string first_error;
-  const unsigned jobs =
-      std::max(1U, std::min<unsigned>(opt.jobs, static_cast<unsigned>(pending.size())));
-
-  const auto worker = [&](const unsigned id) {
-    for (;;) {
-      const std::size_t slot = next.fetch_add(1);
-      if (slot >= pending.size() || stop.load()) {
-        return;
-      }
-      const SweepCase c = sweep_case(spec, pending[slot]);
-      std::string e;
-      std::string json;
-      std::vector<ControllerMetrics> metrics;
-      std::vector<std::string> rows;
-      try {
-        const auto c0 = std::chrono::steady_clock::now();
-        if (spec.runner == SweepRunner::kCan) {
-          std::vector<CanCaseMetrics> can_metrics(spec.controllers.size());
-          for (std::size_t i = 0; i < spec.controllers.size() && e.empty(); ++i) {
-            e = opt.can->run(can_case_input(spec, c, spec.controllers[i]), can_metrics[i]);
-            if (!e.empty()) {
-              e = "case " + std::to_string(c.index) + " (" +
-                  std::string(control::to_string(spec.controllers[i])) + "): " + e;
-            }
-          }
-          if (e.empty()) {
-            const double wall =
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
-            rows = can_csv_rows(spec, c, can_metrics);
-            e = write_atomically(case_path(opt.out_dir, c.index),
-                                 can_case_json(spec, c, can_metrics, wall), id);
-          }
-        } else {
-          const ScenarioLoad load =
-              load_scenario_text(base_text, spec.scenario_path, sweep_case_overrides(spec, c));
-          if (!load.config) {
-            e = "case " + std::to_string(c.index) + ": " + load.error;
-          } else {
-            const std::unique_ptr<MeasurementModel> measurement =
-                make_measurement(load.config->measurement);
-            const ScenarioRun run = run_scenario(*load.config, *measurement);
-            metrics = compute_metrics(*load.config, run);
-            const double wall =
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
-            json = case_json(spec, c, metrics, wall);
-            e = write_atomically(case_path(opt.out_dir, c.index), json, id);
-            rows = csv_rows(c, metrics);
-          }
-        }
-      } catch (const std::exception& ex) {
-        e = "case " + std::to_string(c.index) + ": " + ex.what();
-      }
-      const std::lock_guard<std::mutex> lock(mu);
-      if (!e.empty()) {
-        if (first_error.empty()) {
-          first_error = e;
-        }
-        stop.store(true);
-      } else {
-        if (csv != nullptr) {
-          for (const std::string& r : rows) {
-            std::fputs(r.c_str(), csv);
-            std::fputc('\n', csv);
-          }
-          std::fflush(csv);
-        }
-        done[c.index] = rows;
-        ++finished;
-      }
-      cv.notify_one();
-    }
-  };
-
-  std::vector<std::thread> threads;
-  for (unsigned i = 0; i < jobs && !pending.empty(); ++i) {
-    threads.emplace_back(worker, i);
-  }
-  {
-    std::unique_lock<std::mutex> lock(mu);
-    auto last_print = std::chrono::steady_clock::now();
-    const auto print = [&]() {
-      const double el =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const double rate = el > 0.0 ? static_cast<double>(finished) / el : 0.0;
-      const double eta = rate > 0.0 ? static_cast<double>(pending.size() - finished) / rate
-                                    : std::numeric_limits<double>::infinity();
-      std::fprintf(stderr,
-                   "auv-sim sweep: %zu/%zu cases done (%zu resumed), %.1f cases/s, ETA %s\n",
-                   summary.skipped + finished, opt.only_case ? std::size_t{1} : n, summary.skipped,
-                   rate, format_duration(eta).c_str());
-    };
-    while (finished < pending.size() && !stop.load()) {
-      cv.wait_for(lock, std::chrono::milliseconds(500));
-      const auto now = std::chrono::steady_clock::now();
-      if (opt.progress && now - last_print >= std::chrono::seconds(1)) {
-        print();
-        last_print = now;
-      }
-    }
-    if (opt.progress && !pending.empty() && !opt.only_case) {
-      print();
-    }
-  }
-  for (std::thread& t : threads) {
-    t.join();
-  }
-  summary.ran = finished;
+  CasePool pool(spec, opt, base_text, pending, done, csv);
+  pool.run(summary, t0_ns);
+  summary.ran = pool.finished();
+  std::string first_error = pool.first_error();
   if (csv != nullptr && std::fclose(csv) != 0 && first_error.empty()) {
-    first_error = csv_path + ": write error";
+    first_error = opt.out_dir + "/results.csv: write error";
   }
   // Every case complete: rewrite the table in case order, so it is the same bytes however the
   // cases were run (threads, --case jobs on many machines, resumed).
   if (first_error.empty() && !opt.only_case) {
     first_error = write_csv(spec, opt.out_dir, done);
   }
-  summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  summary.wall_s = hal::ns_to_s(hal::monotonic_ns() - t0_ns);
   return first_error;
 }
 

@@ -24,9 +24,7 @@ using sim::can_node::SimCanNode;
 using sim::can_node::TimeNs;
 using sim::can_node::TrafficLog;
 
-TimeNs s_to_ns(double s) {
-  return static_cast<TimeNs>(std::llround(s * 1e9));
-}
+using hal::s_to_ns;
 
 /// The firmware's estimate of one step, recorded beside the truth.
 void add_estimate(const firmware::StepReport& report, CanRunStep& row) {

@@ -21,9 +21,7 @@
 namespace auv::sim::can_node {
 namespace {
 
-TimeNs s_to_ns(double s) {
-  return static_cast<TimeNs>(std::llround(s * 1e9));
-}
+using hal::s_to_ns;
 
 /// e' P^-1 e for a symmetric positive definite P; +inf when P is not (never inside a bound).
 template <int N>

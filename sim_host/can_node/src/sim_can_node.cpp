@@ -29,14 +29,6 @@ TimeNs sample_instant_ns(std::uint64_t k, double rate_hz) {
   return static_cast<TimeNs>(std::llround(static_cast<double>(k) * 1e9 / rate_hz));
 }
 
-double wrap_two_pi(double a) {
-  const double two_pi = 2.0 * std::numbers::pi;
-  double w = std::fmod(a, two_pi);
-  if (w < 0.0)
-    w += two_pi;
-  return w;
-}
-
 }  // namespace
 
 SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
@@ -172,14 +164,15 @@ void SimCanNode::queue_sensor(const M& sampled, TimeNs sample_ns, double latency
   ++pending_count_;
 }
 
-bool SimCanNode::sample_due(std::size_t sensor, TimeNs t_ns) {
-  if (!(rate_hz_[sensor] > 0.0)) {
+bool SimCanNode::sample_due(Sensor sensor, TimeNs t_ns) {
+  const auto i = static_cast<std::size_t>(sensor);
+  if (!(rate_hz_[i] > 0.0)) {
     return false;  // an absent sensor (position.rate_hz = 0)
   }
-  if (sample_instant_ns(sample_index_[sensor], rate_hz_[sensor]) > t_ns) {
+  if (sample_instant_ns(sample_index_[i], rate_hz_[i]) > t_ns) {
     return false;
   }
-  ++sample_index_[sensor];
+  ++sample_index_[i];
   return true;
 }
 
@@ -203,7 +196,7 @@ void SimCanNode::record_velocity() {
 void SimCanNode::sample_sensors(TimeNs t_ns) {
   const PlantState& x = plant_.state();
   const double t_s = ns_to_s(t_ns);
-  if (sample_due(0, t_ns)) {
+  if (sample_due(Sensor::kDvl, t_ns)) {
     // Mean over the ping's ticks (the velocity at the end of each), stamped at its middle.
     const auto ticks = static_cast<std::size_t>(std::llround(cfg_.dvl_ping_ms / cfg_.tick_ms));
     const std::size_t n = std::clamp<std::size_t>(ticks, 1, vel_count_);
@@ -222,7 +215,7 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.w_m_s = mean(2) + cfg_.dvl_noise_m_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.dvl.latency_ms);
   }
-  if (sample_due(1, t_ns)) {
+  if (sample_due(Sensor::kPosition, t_ns)) {
     proto::PositionFix m;
     const bool dvl_lost = cfg_.dvl_dropout_start_s >= 0.0 && t_s >= cfg_.dvl_dropout_start_s &&
                           t_s < cfg_.dvl_dropout_end_s;
@@ -232,18 +225,18 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.y_m = x.pose(1) + cfg_.position_noise_m * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.position.latency_ms);
   }
-  if (sample_due(2, t_ns)) {
+  if (sample_due(Sensor::kDepth, t_ns)) {
     proto::PressureDepth m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
     m.depth_m = x.pose(2) + cfg_.depth_noise_m * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.depth.latency_ms);
   }
-  if (sample_due(3, t_ns)) {
+  if (sample_due(Sensor::kAhrs, t_ns)) {
     proto::Ahrs m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
-    m.heading_rad = wrap_two_pi(x.pose(3) + cfg_.heading_noise_rad * gauss_(rng_));
+    m.heading_rad = proto::wrap_0_2pi(x.pose(3) + cfg_.heading_noise_rad * gauss_(rng_));
     m.yaw_rate_rad_s =
         x.body_vel(3) + yaw_rate_bias_rad_s_ + cfg_.yaw_rate_noise_rad_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.ahrs.latency_ms);
@@ -308,7 +301,7 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
       tm.armed = group_armed_[i / proto::kThrustersPerSetpointFrame] && !esc_timed_out_;
       tm.thrust_n = thrust_n_(static_cast<Eigen::Index>(i));
       tm.current_a = std::min(40.95, 0.01 * std::abs(tm.thrust_n));
-      tm.fault_flags = esc_timed_out_ ? std::uint8_t{1U << 3U} : std::uint8_t{0};
+      tm.fault_flags = esc_timed_out_ ? proto::kEscFaultSetpointTimeout : std::uint8_t{0};
       send_now(tm);
     }
   }

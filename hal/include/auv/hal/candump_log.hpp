@@ -143,8 +143,6 @@ class CandumpReplayBus final : public CanBus {
   /// Replay time, ns since the first logged frame (used with pacing).
   void set_time_ns(std::int64_t t_ns) { now_ns_ = t_ns; }
   std::size_t size() const { return frames_.size(); }
-  std::size_t remaining() const { return frames_.size() - next_; }
-  void rewind() { next_ = 0; }
 
  private:
   std::vector<RxFrame> frames_;

@@ -80,7 +80,6 @@ class LinkReceiver {
   std::uint64_t rejected_total() const;
   /// Frames missing inside tolerated counter gaps (1 < delta <= max_counter_delta).
   std::uint64_t lost_frames() const { return lost_frames_; }
-  const std::array<std::uint64_t, kRejectReasonCount>& reject_counters() const { return rejected_; }
 
   /// Forget the sequence on every ID (e.g. after a sender restart); counters are kept.
   void reset_sequences();

@@ -121,9 +121,11 @@ static_assert(instance_count(MessageKind::kThrusterSetpoints) == kSetpointGroups
 static_assert(std::tuple_size_v<decltype(ThrusterSetpoints::thrust_n)> ==
               kThrustersPerSetpointFrame);
 static_assert(instance_count(MessageKind::kHeartbeat) == kNodeCount);
-static_assert(tables::kAhrs[1].max + 1.0 == kSampleTimeModulo_ms);
-static_assert(tables::kTimeSync[1].max + 1.0 == kTimeSyncSequenceModulo);
-static_assert(tables::kTimeSync[3].max + tables::kTimeSync[3].factor ==
+static_assert(tables::kAhrs[tables::AhrsSignal::kSampleTime].max + 1.0 == kSampleTimeModulo_ms);
+static_assert(tables::kTimeSync[tables::TimeSyncSignal::kSequence].max + 1.0 ==
+              kTimeSyncSequenceModulo);
+static_assert(tables::kTimeSync[tables::TimeSyncSignal::kPreviousTimeHigh].max +
+                  tables::kTimeSync[tables::TimeSyncSignal::kPreviousTimeHigh].factor ==
               static_cast<double>(kTimeSyncTimeModulo_us));
 
 // ---------------------------------------------------------------------------------------------

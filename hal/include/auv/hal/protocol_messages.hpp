@@ -411,6 +411,11 @@ inline constexpr std::array<SignalSpec, 2> kSync{{
     {"step_index", 12, 20, false, 1.0, 0.0, 0.0, 1048575.0, "", "lock-step index, modulo 2^20"},
     {"sim_time", 32, 32, false, 1.0, 0.0, 0.0, 4294967295.0, "ms", "bus time of this step"},
 }};
+/// The index of each signal in kSync, by name.
+struct SyncSignal {
+  static constexpr std::size_t kStepIndex = 0;
+  static constexpr std::size_t kSimTime = 1;
+};
 inline constexpr std::array<SignalSpec, 4> kTimeSync{{
     {"previous_valid", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "",
      "1 = previous_time is the firmware time of the previous TimeSync (sequence - 1)"},
@@ -420,12 +425,24 @@ inline constexpr std::array<SignalSpec, 4> kTimeSync{{
     {"previous_time_high", 52, 12, false, 4294967296.0, 0.0, 0.0, 17587891077120.0, "us",
      "firmware time of the previous TimeSync, multiples of 2^32 us"},
 }};
+/// The index of each signal in kTimeSync, by name.
+struct TimeSyncSignal {
+  static constexpr std::size_t kPreviousValid = 0;
+  static constexpr std::size_t kSequence = 1;
+  static constexpr std::size_t kPreviousTimeLow = 2;
+  static constexpr std::size_t kPreviousTimeHigh = 3;
+};
 inline constexpr std::array<SignalSpec, 2> kSyncAuth{{
     {"mac", 12, 24, false, 1.0, 0.0, 0.0, 16777215.0, "",
      "24-bit MAC over the preceding Sync (hal/authority.hpp sync_mac)"},
     {"sim_time_low", 36, 16, false, 1.0, 0.0, 0.0, 65535.0, "ms",
      "low 16 bits of that Sync's sim_time"},
 }};
+/// The index of each signal in kSyncAuth, by name.
+struct SyncAuthSignal {
+  static constexpr std::size_t kMac = 0;
+  static constexpr std::size_t kSimTimeLow = 1;
+};
 inline constexpr std::array<SignalSpec, 5> kCommand{{
     {"command", 12, 4, false, 1.0, 0.0, 1.0, 6.0, "",
      "1 arm (request), 2 disarm, 3 select controller, 4 start trajectory, 5 hold, 6 arm confirm"},
@@ -437,6 +454,14 @@ inline constexpr std::array<SignalSpec, 5> kCommand{{
     {"freshness", 52, 12, false, 1.0, 0.0, 0.0, 4095.0, "ms",
      "authenticated mode: low 12 bits of the freshness value (firmware time, ms); plain: 0"},
 }};
+/// The index of each signal in kCommand, by name.
+struct CommandSignal {
+  static constexpr std::size_t kCommand = 0;
+  static constexpr std::size_t kController = 1;
+  static constexpr std::size_t kTrajectory = 2;
+  static constexpr std::size_t kAuth = 3;
+  static constexpr std::size_t kFreshness = 4;
+};
 inline constexpr std::array<SignalSpec, 5> kCommandReply{{
     {"command", 12, 4, false, 1.0, 0.0, 1.0, 6.0, "", "the command answered (Command.command)"},
     {"outcome", 16, 4, false, 1.0, 0.0, 0.0, 11.0, "",
@@ -451,23 +476,51 @@ inline constexpr std::array<SignalSpec, 5> kCommandReply{{
     {"validity", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "ms",
      "outcome challenge: the confirm must arrive within this long; else 0"},
 }};
+/// The index of each signal in kCommandReply, by name.
+struct CommandReplySignal {
+  static constexpr std::size_t kCommand = 0;
+  static constexpr std::size_t kOutcome = 1;
+  static constexpr std::size_t kCauses = 2;
+  static constexpr std::size_t kNonce = 3;
+  static constexpr std::size_t kValidity = 4;
+};
 inline constexpr std::array<SignalSpec, 4> kSetpoints0{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
     {"thrust_0", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 0 thrust setpoint"},
     {"thrust_1", 32, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 1 thrust setpoint"},
     {"thrust_2", 48, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 2 thrust setpoint"},
 }};
+/// The index of each signal in kSetpoints0, by name.
+struct Setpoints0Signal {
+  static constexpr std::size_t kArmed = 0;
+  static constexpr std::size_t kThrust0 = 1;
+  static constexpr std::size_t kThrust1 = 2;
+  static constexpr std::size_t kThrust2 = 3;
+};
 inline constexpr std::array<SignalSpec, 4> kSetpoints1{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
     {"thrust_3", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 3 thrust setpoint"},
     {"thrust_4", 32, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 4 thrust setpoint"},
     {"thrust_5", 48, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 5 thrust setpoint"},
 }};
+/// The index of each signal in kSetpoints1, by name.
+struct Setpoints1Signal {
+  static constexpr std::size_t kArmed = 0;
+  static constexpr std::size_t kThrust3 = 1;
+  static constexpr std::size_t kThrust4 = 2;
+  static constexpr std::size_t kThrust5 = 3;
+};
 inline constexpr std::array<SignalSpec, 3> kSetpoints2{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = thrusters may run"},
     {"thrust_6", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 6 thrust setpoint"},
     {"thrust_7", 32, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "thruster 7 thrust setpoint"},
 }};
+/// The index of each signal in kSetpoints2, by name.
+struct Setpoints2Signal {
+  static constexpr std::size_t kArmed = 0;
+  static constexpr std::size_t kThrust6 = 1;
+  static constexpr std::size_t kThrust7 = 2;
+};
 inline constexpr std::array<SignalSpec, 4> kAhrs{{
     {"valid", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = measurement valid"},
     {"sample_time", 13, 14, false, 1.0, 0.0, 0.0, 16383.0, "ms",
@@ -475,6 +528,13 @@ inline constexpr std::array<SignalSpec, 4> kAhrs{{
     {"heading", 27, 16, false, 0.0001, 0.0, 0.0, 6.2831, "rad", "yaw psi, NED, [0, 2 pi)"},
     {"yaw_rate", 43, 16, true, 0.0005, 0.0, -16.0, 16.0, "rad/s", "body yaw rate r"},
 }};
+/// The index of each signal in kAhrs, by name.
+struct AhrsSignal {
+  static constexpr std::size_t kValid = 0;
+  static constexpr std::size_t kSampleTime = 1;
+  static constexpr std::size_t kHeading = 2;
+  static constexpr std::size_t kYawRate = 3;
+};
 inline constexpr std::array<SignalSpec, 5> kAhrsMotion{{
     {"valid", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = measurement valid"},
     {"sample_time", 13, 14, false, 1.0, 0.0, 0.0, 16383.0, "ms",
@@ -486,12 +546,26 @@ inline constexpr std::array<SignalSpec, 5> kAhrsMotion{{
     {"accel_z", 51, 12, true, 0.01, 0.0, -20.48, 20.47, "m/s^2",
      "body z acceleration (down), gravity removed"},
 }};
+/// The index of each signal in kAhrsMotion, by name.
+struct AhrsMotionSignal {
+  static constexpr std::size_t kValid = 0;
+  static constexpr std::size_t kSampleTime = 1;
+  static constexpr std::size_t kAccelX = 2;
+  static constexpr std::size_t kAccelY = 3;
+  static constexpr std::size_t kAccelZ = 4;
+};
 inline constexpr std::array<SignalSpec, 3> kPressureDepth{{
     {"valid", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = measurement valid"},
     {"sample_time", 13, 14, false, 1.0, 0.0, 0.0, 16383.0, "ms",
      "low 14 bits of bus time at sampling"},
     {"depth", 27, 24, true, 0.001, 0.0, -10.0, 6000.0, "m", "depth z, positive down"},
 }};
+/// The index of each signal in kPressureDepth, by name.
+struct PressureDepthSignal {
+  static constexpr std::size_t kValid = 0;
+  static constexpr std::size_t kSampleTime = 1;
+  static constexpr std::size_t kDepth = 2;
+};
 inline constexpr std::array<SignalSpec, 5> kDvlVelocity{{
     {"bottom_lock", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = bottom lock, velocity valid"},
     {"sample_time", 13, 14, false, 1.0, 0.0, 0.0, 16383.0, "ms",
@@ -500,6 +574,14 @@ inline constexpr std::array<SignalSpec, 5> kDvlVelocity{{
     {"v", 39, 12, true, 0.002, 0.0, -4.096, 4.094, "m/s", "body sway velocity"},
     {"w", 51, 12, true, 0.002, 0.0, -4.096, 4.094, "m/s", "body heave velocity, down positive"},
 }};
+/// The index of each signal in kDvlVelocity, by name.
+struct DvlVelocitySignal {
+  static constexpr std::size_t kBottomLock = 0;
+  static constexpr std::size_t kSampleTime = 1;
+  static constexpr std::size_t kU = 2;
+  static constexpr std::size_t kV = 3;
+  static constexpr std::size_t kW = 4;
+};
 inline constexpr std::array<SignalSpec, 4> kPositionFix{{
     {"valid", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = measurement valid"},
     {"sample_time", 13, 14, false, 1.0, 0.0, 0.0, 16383.0, "ms",
@@ -507,6 +589,13 @@ inline constexpr std::array<SignalSpec, 4> kPositionFix{{
     {"x", 27, 18, true, 0.01, 0.0, -1310.72, 1310.71, "m", "north of the mission origin"},
     {"y", 45, 18, true, 0.01, 0.0, -1310.72, 1310.71, "m", "east of the mission origin"},
 }};
+/// The index of each signal in kPositionFix, by name.
+struct PositionFixSignal {
+  static constexpr std::size_t kValid = 0;
+  static constexpr std::size_t kSampleTime = 1;
+  static constexpr std::size_t kX = 2;
+  static constexpr std::size_t kY = 3;
+};
 inline constexpr std::array<SignalSpec, 4> kThrusterTelemetry{{
     {"armed", 12, 1, false, 1.0, 0.0, 0.0, 1.0, "", "1 = the ESC is armed"},
     {"thrust", 16, 16, true, 0.1, 0.0, -3000.0, 3000.0, "N", "estimated thrust"},
@@ -514,6 +603,13 @@ inline constexpr std::array<SignalSpec, 4> kThrusterTelemetry{{
     {"faults", 44, 8, false, 1.0, 0.0, 0.0, 255.0, "",
      "bit 0 overcurrent, 1 overtemperature, 2 stall, 3 setpoint timeout"},
 }};
+/// The index of each signal in kThrusterTelemetry, by name.
+struct ThrusterTelemetrySignal {
+  static constexpr std::size_t kArmed = 0;
+  static constexpr std::size_t kThrust = 1;
+  static constexpr std::size_t kCurrent = 2;
+  static constexpr std::size_t kFaults = 3;
+};
 inline constexpr std::array<SignalSpec, 5> kControllerStatus{{
     {"mode", 12, 4, false, 1.0, 0.0, 0.0, 4.0, "",
      "0 init, 1 disarmed, 2 armed hold, 3 tracking, 4 failsafe"},
@@ -523,12 +619,27 @@ inline constexpr std::array<SignalSpec, 5> kControllerStatus{{
     {"step_index", 28, 20, false, 1.0, 0.0, 0.0, 1048575.0, "", "control step, modulo 2^20"},
     {"loop_time", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "us", "execution time of the step"},
 }};
+/// The index of each signal in kControllerStatus, by name.
+struct ControllerStatusSignal {
+  static constexpr std::size_t kMode = 0;
+  static constexpr std::size_t kController = 1;
+  static constexpr std::size_t kTrajectory = 2;
+  static constexpr std::size_t kStepIndex = 3;
+  static constexpr std::size_t kLoopTime = 4;
+};
 inline constexpr std::array<SignalSpec, 4> kControllerSigma{{
     {"sigma_x", 12, 13, true, 0.001, 0.0, -4.096, 4.095, "m/s", "sliding variable, x"},
     {"sigma_y", 25, 13, true, 0.001, 0.0, -4.096, 4.095, "m/s", "sliding variable, y"},
     {"sigma_z", 38, 13, true, 0.001, 0.0, -4.096, 4.095, "m/s", "sliding variable, z"},
     {"sigma_yaw", 51, 13, true, 0.001, 0.0, -4.096, 4.095, "rad/s", "sliding variable, yaw"},
 }};
+/// The index of each signal in kControllerSigma, by name.
+struct ControllerSigmaSignal {
+  static constexpr std::size_t kSigmaX = 0;
+  static constexpr std::size_t kSigmaY = 1;
+  static constexpr std::size_t kSigmaZ = 2;
+  static constexpr std::size_t kSigmaYaw = 3;
+};
 inline constexpr std::array<SignalSpec, 4> kControllerError{{
     {"error_x", 12, 13, true, 0.001, 0.0, -4.096, 4.095, "m",
      "tracking error, x; -4.096 and 4.095 are range markers: the error was at or past that end "
@@ -543,6 +654,13 @@ inline constexpr std::array<SignalSpec, 4> kControllerError{{
      "tracking error, yaw; -4.096 and 4.095 are range markers: the error was at or past that end "
      "(clipped), an in-range error is sent within [-4.095, 4.094] rad"},
 }};
+/// The index of each signal in kControllerError, by name.
+struct ControllerErrorSignal {
+  static constexpr std::size_t kErrorX = 0;
+  static constexpr std::size_t kErrorY = 1;
+  static constexpr std::size_t kErrorZ = 2;
+  static constexpr std::size_t kErrorYaw = 3;
+};
 inline constexpr std::array<SignalSpec, 6> kControllerFaults{{
     {"failsafe_reason", 12, 4, false, 1.0, 0.0, 0.0, 15.0, "", "0 none; firmware-defined codes"},
     {"overrun_count", 16, 16, false, 1.0, 0.0, 0.0, 65535.0, "", "loop overruns, modulo 2^16"},
@@ -554,6 +672,15 @@ inline constexpr std::array<SignalSpec, 6> kControllerFaults{{
      "non-finite controller outputs, modulo 2^4"},
     {"saturated_mask", 60, 4, false, 1.0, 0.0, 0.0, 15.0, "", "bit i: axis i force saturated"},
 }};
+/// The index of each signal in kControllerFaults, by name.
+struct ControllerFaultsSignal {
+  static constexpr std::size_t kFailsafeReason = 0;
+  static constexpr std::size_t kOverrunCount = 1;
+  static constexpr std::size_t kRxRejectCount = 2;
+  static constexpr std::size_t kStaleSensorCount = 3;
+  static constexpr std::size_t kNonfiniteCount = 4;
+  static constexpr std::size_t kSaturatedMask = 5;
+};
 inline constexpr std::array<SignalSpec, 4> kLoopTiming{{
     {"jitter_mean", 12, 10, false, 1.0, 0.0, 0.0, 1023.0, "us",
      "mean |wake-up - deadline| since start, saturated"},
@@ -564,6 +691,13 @@ inline constexpr std::array<SignalSpec, 4> kLoopTiming{{
     {"compute_max", 48, 16, false, 1.0, 0.0, 0.0, 65535.0, "us",
      "max step compute time since start, saturated"},
 }};
+/// The index of each signal in kLoopTiming, by name.
+struct LoopTimingSignal {
+  static constexpr std::size_t kJitterMean = 0;
+  static constexpr std::size_t kComputeMean = 1;
+  static constexpr std::size_t kJitterMax = 2;
+  static constexpr std::size_t kComputeMax = 3;
+};
 inline constexpr std::array<SignalSpec, 7> kThrusterLag{{
     {"heave_tau", 12, 13, false, 0.1, 0.0, 0.0, 819.1, "ms",
      "time constant in use for the heave thrusters"},
@@ -580,6 +714,16 @@ inline constexpr std::array<SignalSpec, 7> kThrusterLag{{
     {"telemetry_refused", 56, 8, false, 1.0, 0.0, 0.0, 255.0, "",
      "ESC telemetry refused since start (any reason), saturated"},
 }};
+/// The index of each signal in kThrusterLag, by name.
+struct ThrusterLagSignal {
+  static constexpr std::size_t kHeaveTau = 0;
+  static constexpr std::size_t kHorizontalTau = 1;
+  static constexpr std::size_t kHeaveSource = 2;
+  static constexpr std::size_t kHorizontalSource = 3;
+  static constexpr std::size_t kHeaveConfidence = 4;
+  static constexpr std::size_t kHorizontalConfidence = 5;
+  static constexpr std::size_t kTelemetryRefused = 6;
+};
 inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
     {"state", 12, 4, false, 1.0, 0.0, 0.0, 4.0, "",
      "0 booting, 1 operational, 2 degraded, 3 fault, 4 stopping"},
@@ -588,6 +732,14 @@ inline constexpr std::array<SignalSpec, 5> kHeartbeat{{
     {"rx_error_count", 48, 8, false, 1.0, 0.0, 0.0, 255.0, "", "receive errors, saturating"},
     {"tx_error_count", 56, 8, false, 1.0, 0.0, 0.0, 255.0, "", "transmit errors, saturating"},
 }};
+/// The index of each signal in kHeartbeat, by name.
+struct HeartbeatSignal {
+  static constexpr std::size_t kState = 0;
+  static constexpr std::size_t kUptime = 1;
+  static constexpr std::size_t kHealth = 2;
+  static constexpr std::size_t kRxErrorCount = 3;
+  static constexpr std::size_t kTxErrorCount = 4;
+};
 }  // namespace tables
 
 /// Every message of the protocol, in priority order (lowest ID = highest priority).

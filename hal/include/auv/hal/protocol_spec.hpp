@@ -32,6 +32,11 @@ inline constexpr std::uint8_t kTimeSyncSequenceModulo = 128;
 inline constexpr std::uint8_t kThrusterCount = 8;
 inline constexpr std::uint8_t kThrustersPerSetpointFrame = 3;
 inline constexpr std::uint8_t kSetpointGroups = 3;  ///< 3 + 3 + 2 thrusters
+/// ThrusterTelemetry.faults bits (the DBC's signal comment; docs/protocol.md, ThrusterTelemetry).
+inline constexpr std::uint8_t kEscFaultOvercurrent = 1U << 0U;
+inline constexpr std::uint8_t kEscFaultOvertemperature = 1U << 1U;
+inline constexpr std::uint8_t kEscFaultStall = 1U << 2U;
+inline constexpr std::uint8_t kEscFaultSetpointTimeout = 1U << 3U;
 // protocol_codec.hpp checks these against the generated tables (static_assert).
 
 /// Controller ids on the wire equal auv::control::ControllerKind values (0 full_model,
@@ -144,6 +149,10 @@ constexpr T to_uint(double v) {
   return static_cast<T>(static_cast<std::int64_t>(v));
 }
 }  // namespace detail
+
+/// An angle wrapped into [0, 2 pi), the heading's range on the wire; the project's one such wrap
+/// (the signed one is control::wrap_pi, (-pi, pi]).
+using detail::wrap_0_2pi;
 
 /// Raw limits of a signal's physical [min, max].
 constexpr std::int64_t raw_min(const SignalSpec& s) {

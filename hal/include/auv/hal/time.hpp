@@ -30,9 +30,5 @@ inline TimeNs s_to_ns(double s) {
 constexpr double ns_to_s(TimeNs ns) {
   return static_cast<double>(ns) * 1e-9;
 }
-/// ns to milliseconds.
-constexpr double ns_to_ms(TimeNs ns) {
-  return static_cast<double>(ns) * 1e-6;
-}
 
 }  // namespace auv::hal

@@ -66,8 +66,6 @@ class TimeSyncFollower {
   /// master time = local time + offset_ns(); meaningful once locked.
   std::int64_t offset_ns() const { return offset_ns_; }
   std::int64_t to_master_ns(std::int64_t local_ns) const { return local_ns + offset_ns_; }
-  /// The latest measurement (paired frame), for tests and logs.
-  std::int64_t last_measurement_ns() const { return last_measurement_ns_; }
   const TimeSyncFollowerCounters& counters() const { return counters_; }
 
  private:
@@ -80,7 +78,6 @@ class TimeSyncFollower {
   std::int64_t candidate_ns_ = 0;
   std::int64_t offset_ns_ = 0;
   std::int64_t last_update_ns_ = 0;
-  std::int64_t last_measurement_ns_ = 0;
   std::uint32_t consecutive_outliers_ = 0;
   TimeSyncFollowerCounters counters_{};
 };

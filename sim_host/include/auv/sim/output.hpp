@@ -17,8 +17,6 @@ namespace auv::sim {
 /// "%.9g"; NaN as "nan".
 /// A JSON number: %.9g, "null" for NaN and inf.
 std::string json_num(double v);
-/// A JSON string's body: quotes, backslashes and control characters escaped.
-std::string json_escape(const std::string& s);
 
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run);

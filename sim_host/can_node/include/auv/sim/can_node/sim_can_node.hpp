@@ -120,8 +120,10 @@ class SimCanNode {
   void sample_sensors(TimeNs t_ns);
   void record_velocity();
   Eigen::Vector3d free_acceleration() const;
+  /// The sampled sensors, the index of their rates and sample counts.
+  enum class Sensor : std::size_t { kDvl, kPosition, kDepth, kAhrs, kCount };
   /// True (and counts the sample) when the sensor's next ideal instant is at or before t_ns.
-  bool sample_due(std::size_t sensor, TimeNs t_ns);
+  bool sample_due(Sensor sensor, TimeNs t_ns);
   /// Low 14 bits of the node's idea of bus time at sim time t_ns, ms: firmware time once
   /// synchronized, else the node's own clock.
   std::uint16_t sample_time_ms(TimeNs t_ns) const;
@@ -157,8 +159,9 @@ class SimCanNode {
   std::array<Eigen::Vector3d, 64> vel_history_{};
   std::size_t vel_head_ = 0;
   std::size_t vel_count_ = 0;
-  std::array<std::uint64_t, 4> sample_index_{};  ///< next sample k: dvl, position, depth, ahrs
-  std::array<double, 4> rate_hz_{};
+  static constexpr auto kSensorCount = static_cast<std::size_t>(Sensor::kCount);
+  std::array<std::uint64_t, kSensorCount> sample_index_{};  ///< next sample k, by Sensor
+  std::array<double, kSensorCount> rate_hz_{};              ///< by Sensor
   std::array<Pending, 128> pending_{};
   std::size_t pending_count_ = 0;
   hal::proto::TxCounters tx_;  ///< rolling counter per ID, advanced only by frames that came out
