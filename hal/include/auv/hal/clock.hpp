@@ -1,5 +1,5 @@
-// Monotonic time and absolute sleeps. The only clock the project reads; everything else takes
-// time as an argument.
+// Monotonic time and absolute sleeps. The only clock the project reads (the firmware's loop, the
+// tools, and the simulator's wall-time figures); everything else takes time as an argument.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
-// LogThread: the one non-real-time thread that empties the loop's hand-over rings (frame log,
-// and later the loop's event log) to files, so that the loop itself never formats, writes or
-// blocks.
+// LogThread: the one non-real-time thread that empties the loop's hand-over rings (the frame
+// log, FrameLog in candump_log.hpp, and the loop's event log, firmware/loop_events.hpp) to files,
+// so that the loop itself never formats, writes or blocks.
 //
 // Contract:
 //   - start-up: register every drain with add_drain() (e.g. [&] { frame_log.drain(); }), then
