@@ -31,21 +31,21 @@ function(auv_add_gtest)
   if("unit" IN_LIST _labels)
     set_property(GLOBAL APPEND PROPERTY AUV_UNIT_TEST_TARGETS ${ARG_NAME})
   endif()
-  # An executable missing at test time fails loudly, under its suite's labels (so `ctest -L unit`
-  # counts it): this placeholder comes before GoogleTest's unlabelled <name>_NOT_BUILT, which
-  # ctest then ignores as a second test of the same name.
-  set(_not_built ${CMAKE_CURRENT_BINARY_DIR}/${ARG_NAME}_not_built.cmake)
-  file(GENERATE OUTPUT ${_not_built} CONTENT
-"if(NOT EXISTS [==[$<TARGET_FILE:${ARG_NAME}>]==])
-  add_test(${ARG_NAME}_NOT_BUILT /bin/sh -c [==[echo '${ARG_NAME}: the test executable was not built in this tree, so its suite did not run (build the target auv-unit-tests, or ${ARG_NAME} itself)' >&2; exit 1]==])
-  set_tests_properties(${ARG_NAME}_NOT_BUILT PROPERTIES LABELS [==[${_labels}]==])
-endif()
-")
-  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_not_built})
   gtest_discover_tests(${ARG_NAME}
     DISCOVERY_MODE PRE_TEST
     DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS "${_labels}" ENVIRONMENT "${ARG_ENV}")
+  # An executable missing at test time: GoogleTest's placeholder <name>_NOT_BUILT gets the suite's
+  # labels (so `ctest -L unit` runs it) and the executable as a required file (so it fails as
+  # "Not Run", naming the missing file), instead of being dropped by a label filter unseen.
+  set(_not_built ${CMAKE_CURRENT_BINARY_DIR}/${ARG_NAME}_not_built.cmake)
+  file(GENERATE OUTPUT ${_not_built} CONTENT
+"if(NOT EXISTS [==[$<TARGET_FILE:${ARG_NAME}>]==])
+  set_tests_properties(${ARG_NAME}_NOT_BUILT PROPERTIES LABELS [==[${_labels}]==]
+    REQUIRED_FILES [==[$<TARGET_FILE:${ARG_NAME}>]==])
+endif()
+")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_not_built})
 endfunction()
 
 # auv_unit_test_uses(TARGET...): executables a `unit` test's script runs (auv_host_runnable), so
