@@ -350,12 +350,8 @@ class SignalTable {
   std::uint64_t rows_ = 0;
   std::uint64_t rejected_ = 0;
 };
-}  // namespace
 
-// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
-// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
-int main(int argc, char** argv) try {
-  CLI::App app{"Decode AUV CAN protocol frames (candump log or live SocketCAN) into named signals"};
+struct DecodeArgs {
   std::string log_path;
   std::string interface;
   std::uint64_t max_frames = 0;
@@ -363,30 +359,36 @@ int main(int argc, char** argv) try {
   int max_delta = 1;
   bool no_counter_check = false;
   Options opt;
-  app.add_option("log", log_path, "candump log file (candump -l/-L format); '-' for stdin");
-  app.add_option("-i,--interface", interface, "decode live from this SocketCAN interface");
-  app.add_option("-n,--count", max_frames, "stop after this many frames (0 = no limit)");
-  app.add_option("-t,--duration-s", duration_s, "live: stop after this many seconds (0 = until ^C)")
-      ->check(CLI::Range(0.0, 1e7));
-  app.add_option("--max-counter-delta", max_delta, "largest accepted counter step (1..15)")
-      ->check(CLI::Range(1, 15));
-  app.add_flag("--no-counter-check", no_counter_check, "do not check rolling counters");
-  app.add_flag("-s,--summary-only", opt.summary_only, "print only the counters at the end");
-  app.add_flag("--raw", opt.show_raw, "also print raw signal values");
-  app.add_flag("--fail-on-reject", opt.fail_on_reject, "exit 1 if any frame was rejected");
   bool csv = false;
   bool signals = false;
   double period_s = 0.05;
+  double max_gap_s = 60.0;
+};
+
+/// The command line into `a`; kContinue, or the exit code (--help 0, a usage error 2).
+int parse_args(int argc, char** argv, DecodeArgs& a) {
+  CLI::App app{"Decode AUV CAN protocol frames (candump log or live SocketCAN) into named signals"};
+  app.add_option("log", a.log_path, "candump log file (candump -l/-L format); '-' for stdin");
+  app.add_option("-i,--interface", a.interface, "decode live from this SocketCAN interface");
+  app.add_option("-n,--count", a.max_frames, "stop after this many frames (0 = no limit)");
+  app.add_option("-t,--duration-s", a.duration_s,
+                 "live: stop after this many seconds (0 = until ^C)")
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--max-counter-delta", a.max_delta, "largest accepted counter step (1..15)")
+      ->check(CLI::Range(1, 15));
+  app.add_flag("--no-counter-check", a.no_counter_check, "do not check rolling counters");
+  app.add_flag("-s,--summary-only", a.opt.summary_only, "print only the counters at the end");
+  app.add_flag("--raw", a.opt.show_raw, "also print raw signal values");
+  app.add_flag("--fail-on-reject", a.opt.fail_on_reject, "exit 1 if any frame was rejected");
   CLI::Option* csv_opt = app.add_flag(
-      "--csv", csv, "CSV, one row per frame: time, message, counter, verdict, every signal");
-  app.add_flag("--signals", signals,
+      "--csv", a.csv, "CSV, one row per frame: time, message, counter, verdict, every signal");
+  app.add_flag("--signals", a.signals,
                "CSV, time-aligned: one row every --period-s, latest value of every signal")
       ->excludes(csv_opt);
-  app.add_option("--period-s", period_s, "--signals: row period, 0.001 to 3600 s")
+  app.add_option("--period-s", a.period_s, "--signals: row period, 0.001 to 3600 s")
       ->check(CLI::Range(1e-3, 3600.0))
       ->capture_default_str();
-  double max_gap_s = 60.0;
-  app.add_option("--max-gap-s", max_gap_s,
+  app.add_option("--max-gap-s", a.max_gap_s,
                  "--signals: a silence longer than this starts a new segment instead of being "
                  "filled with rows (0.001 to 86400 s; at least --period-s)")
       ->check(CLI::Range(1e-3, 86400.0))
@@ -394,23 +396,116 @@ int main(int argc, char** argv) try {
   if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
     return rc;
   }
-  if (log_path.empty() == interface.empty()) {
+  if (a.log_path.empty() == a.interface.empty()) {
     std::fputs("auv-can-decode: give either a log file or --interface (see --help)\n", stderr);
     return kExitBadInput;
   }
+  return kContinue;
+}
 
+/// How an input ended: `opened` false when it could not be opened (exit `status` at once), else
+/// kExitOk, kExitBadInput for a malformed log or kExitFailure for a read error.
+struct InputEnd {
+  bool opened = true;
+  int status = kExitOk;
+};
+
+/// Every record of the log (or stdin) into `sink`, counted in `n`.
+template <typename Sink>
+InputEnd decode_log(const DecodeArgs& a, const Sink& sink, std::uint64_t& n) {
+  CandumpReader reader;
+  std::string error;
+  if (a.log_path == "-") {
+    reader.attach(stdin);
+  } else if (!reader.open(a.log_path, error)) {
+    std::fprintf(stderr, "auv-can-decode: %s\n", error.c_str());
+    return {false, kExitBadInput};
+  }
+  CandumpRecord rec;
+  while (g_stop == 0 && (a.max_frames == 0 || n < a.max_frames) && reader.next(rec)) {
+    sink(rec.wall_time_ns, rec.interface, rec.frame);
+    ++n;
+  }
+  int status = kExitOk;
+  const char* name = a.log_path == "-" ? "stdin" : a.log_path.c_str();
+  if (!reader.read_error().empty()) {
+    std::fprintf(stderr, "auv-can-decode: %s: read error after line %llu: %s\n", name,
+                 static_cast<unsigned long long>(reader.line_number()),
+                 reader.read_error().c_str());
+    status = reader.line_number() == 0 ? kExitBadInput : kExitFailure;
+  }
+  if (reader.bad_lines() != 0) {
+    std::fprintf(stderr,
+                 "auv-can-decode: %s: %llu of %llu lines are not candump log lines, skipped "
+                 "(last: %s): exit 2\n",
+                 name, static_cast<unsigned long long>(reader.bad_lines()),
+                 static_cast<unsigned long long>(reader.line_number()),
+                 reader.last_error().c_str());
+    status = kExitBadInput;
+  }
+  return {true, status};
+}
+
+/// Live frames of the interface into `sink` until a signal, -n or -t; the bus's counters at the
+/// end.
+template <typename Sink>
+InputEnd decode_live(const DecodeArgs& a, const Sink& sink, std::uint64_t& n) {
+  SocketCanBus bus;
+  SocketCanConfig cfg;
+  cfg.interface = a.interface;
+  std::string error;
+  if (!bus.open(cfg, error)) {
+    std::fprintf(stderr, "auv-can-decode: interface %s: %s\n", a.interface.c_str(), error.c_str());
+    return {false, kExitFailure};
+  }
+  const std::int64_t end_ns =
+      a.duration_s > 0.0 ? monotonic_ns() + static_cast<std::int64_t>(a.duration_s * 1e9) : 0;
+  while (g_stop == 0 && (a.max_frames == 0 || n < a.max_frames) &&
+         (end_ns == 0 || monotonic_ns() < end_ns)) {
+    RxFrame rx;
+    if (!bus.receive(rx)) {
+      bus.wait_readable(100);
+      continue;
+    }
+    sink(rx.wall_time_ns, a.interface, rx.frame);
+    ++n;
+  }
+  const BusStats st = bus.stats();
+  std::fprintf(a.csv || a.signals ? stderr : stdout,
+               "bus %s: rx_frames=%llu rx_drops=%llu rx_errors=%llu error_frames=%llu "
+               "bus_off_events=%llu\n",
+               a.interface.c_str(), static_cast<unsigned long long>(st.rx_frames),
+               static_cast<unsigned long long>(st.rx_drops),
+               static_cast<unsigned long long>(st.rx_errors),
+               static_cast<unsigned long long>(st.error_frames),
+               static_cast<unsigned long long>(st.bus_off_events));
+  return {};
+}
+
+}  // namespace
+
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
+  DecodeArgs a;
+  if (const int rc = parse_args(argc, argv, a); rc != kContinue) {
+    return rc;
+  }
+  const Options& opt = a.opt;
   // The firmware's rules, the topside session start included (a new console's first frame after a
   // silence starts a new sequence: docs/protocol.md, "End-to-end protection").
-  const LinkReceiverConfig rx_cfg{static_cast<std::uint8_t>(max_delta), !no_counter_check, true};
+  const LinkReceiverConfig rx_cfg{static_cast<std::uint8_t>(a.max_delta), !a.no_counter_check,
+                                  true};
   Decoder decoder(
-      opt.summary_only || csv || signals ? Options{true, false, opt.fail_on_reject} : opt, rx_cfg);
+      opt.summary_only || a.csv || a.signals ? Options{true, false, opt.fail_on_reject} : opt,
+      rx_cfg);
   std::optional<FrameCsv> frame_csv;
   std::optional<SignalTable> signal_table;
-  if (csv) {
+  if (a.csv) {
     frame_csv.emplace(rx_cfg);
-  } else if (signals) {
-    signal_table.emplace(rx_cfg, static_cast<std::int64_t>(period_s * 1e9),
-                         static_cast<std::int64_t>(std::max(max_gap_s, period_s) * 1e9));
+  } else if (a.signals) {
+    signal_table.emplace(rx_cfg, static_cast<std::int64_t>(a.period_s * 1e9),
+                         static_cast<std::int64_t>(std::max(a.max_gap_s, a.period_s) * 1e9));
   }
   const auto sink = [&](std::int64_t wall_time_ns, const std::string& iface, const CanFrame& f) {
     decoder.frame(wall_time_ns, iface, f);
@@ -423,67 +518,9 @@ int main(int argc, char** argv) try {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::uint64_t n = 0;
-  int input_status = kExitOk;  // kExitBadInput for a malformed log, kExitFailure for a read error
-  if (!log_path.empty()) {
-    CandumpReader reader;
-    std::string error;
-    if (log_path == "-") {
-      reader.attach(stdin);
-    } else if (!reader.open(log_path, error)) {
-      std::fprintf(stderr, "auv-can-decode: %s\n", error.c_str());
-      return kExitBadInput;
-    }
-    CandumpRecord rec;
-    while (g_stop == 0 && (max_frames == 0 || n < max_frames) && reader.next(rec)) {
-      sink(rec.wall_time_ns, rec.interface, rec.frame);
-      ++n;
-    }
-    const char* name = log_path == "-" ? "stdin" : log_path.c_str();
-    if (!reader.read_error().empty()) {
-      std::fprintf(stderr, "auv-can-decode: %s: read error after line %llu: %s\n", name,
-                   static_cast<unsigned long long>(reader.line_number()),
-                   reader.read_error().c_str());
-      input_status = reader.line_number() == 0 ? kExitBadInput : kExitFailure;
-    }
-    if (reader.bad_lines() != 0) {
-      std::fprintf(stderr,
-                   "auv-can-decode: %s: %llu of %llu lines are not candump log lines, skipped "
-                   "(last: %s): exit 2\n",
-                   name, static_cast<unsigned long long>(reader.bad_lines()),
-                   static_cast<unsigned long long>(reader.line_number()),
-                   reader.last_error().c_str());
-      input_status = kExitBadInput;
-    }
-  } else {
-    SocketCanBus bus;
-    SocketCanConfig cfg;
-    cfg.interface = interface;
-    std::string error;
-    if (!bus.open(cfg, error)) {
-      std::fprintf(stderr, "auv-can-decode: interface %s: %s\n", interface.c_str(), error.c_str());
-      return kExitFailure;
-    }
-    const std::int64_t end_ns =
-        duration_s > 0.0 ? monotonic_ns() + static_cast<std::int64_t>(duration_s * 1e9) : 0;
-    while (g_stop == 0 && (max_frames == 0 || n < max_frames) &&
-           (end_ns == 0 || monotonic_ns() < end_ns)) {
-      RxFrame rx;
-      if (!bus.receive(rx)) {
-        bus.wait_readable(100);
-        continue;
-      }
-      sink(rx.wall_time_ns, interface, rx.frame);
-      ++n;
-    }
-    const BusStats st = bus.stats();
-    std::fprintf(csv || signals ? stderr : stdout,
-                 "bus %s: rx_frames=%llu rx_drops=%llu rx_errors=%llu error_frames=%llu "
-                 "bus_off_events=%llu\n",
-                 interface.c_str(), static_cast<unsigned long long>(st.rx_frames),
-                 static_cast<unsigned long long>(st.rx_drops),
-                 static_cast<unsigned long long>(st.rx_errors),
-                 static_cast<unsigned long long>(st.error_frames),
-                 static_cast<unsigned long long>(st.bus_off_events));
+  const InputEnd input = !a.log_path.empty() ? decode_log(a, sink, n) : decode_live(a, sink, n);
+  if (!input.opened) {
+    return input.status;
   }
   if (signal_table) {
     signal_table->finish();
@@ -496,9 +533,9 @@ int main(int argc, char** argv) try {
   if (g_stop != 0) {
     std::fputs("auv-can-decode: stopped by a signal; counters so far:\n", stderr);
   }
-  decoder.summary(csv || signals ? stderr : stdout);
-  if (input_status != kExitOk) {
-    return input_status;
+  decoder.summary(a.csv || a.signals ? stderr : stdout);
+  if (input.status != kExitOk) {
+    return input.status;
   }
   return opt.fail_on_reject && decoder.total_rejected() != 0 ? kExitFailure : kExitOk;
 } catch (const std::exception& e) {
