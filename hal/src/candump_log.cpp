@@ -122,18 +122,10 @@ std::string format_candump_line(std::int64_t wall_time_ns, std::string_view inte
   return s;
 }
 
-bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& error) {
-  line = trim(line);
-  if (line.size() < 3 || line.front() != '(') {
-    error = "expected '(' timestamp";
-    return false;
-  }
-  const std::size_t close = line.find(')');
-  if (close == std::string_view::npos) {
-    error = "unterminated timestamp";
-    return false;
-  }
-  const std::string_view stamp = line.substr(1, close - 1);
+namespace {
+
+/// "seconds.fraction" (digits only, at most 9 fraction digits, at most kMaxCandumpSeconds) to ns.
+bool parse_candump_stamp(std::string_view stamp, std::int64_t& wall_time_ns, std::string& error) {
   const std::size_t dot = stamp.find('.');
   if (dot == std::string_view::npos || dot == 0 || dot + 1 >= stamp.size() ||
       stamp.size() - dot - 1 > 9) {
@@ -166,24 +158,12 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
   for (std::size_t i = frac_text.size(); i < 9; ++i) {
     frac *= 10;
   }
-  out.wall_time_ns = sec * 1'000'000'000 + frac;
+  wall_time_ns = sec * 1'000'000'000 + frac;
+  return true;
+}
 
-  std::string_view rest = trim(line.substr(close + 1));
-  const std::size_t space = rest.find_first_of(" \t");
-  if (space == std::string_view::npos) {
-    error = "expected interface and frame";
-    return false;
-  }
-  out.interface.assign(rest.substr(0, space));
-  const std::string_view frame_text = trim(rest.substr(space));
-  const std::size_t hash = frame_text.find('#');
-  if (hash == std::string_view::npos) {
-    error = "expected ID#DATA";
-    return false;
-  }
-  const std::string_view id_text = frame_text.substr(0, hash);
-  std::string_view data_text = frame_text.substr(hash + 1);
-  CanFrame f{};
+/// A 3-digit standard or 8-digit extended (or error-flagged) identifier into `f`.
+bool parse_candump_id(std::string_view id_text, CanFrame& f, std::string& error) {
   std::uint32_t id = 0;
   if (!parse_hex(id_text, id) || (id_text.size() != 3 && id_text.size() != 8)) {
     error = "identifier must be 3 (standard) or 8 (extended) hex digits";
@@ -208,6 +188,11 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
     }
     f.id = id;
   }
+  return true;
+}
+
+/// What follows '#': FD refused, R[len] a remote frame, else up to 8 hex bytes ('.' allowed).
+bool parse_candump_data(std::string_view data_text, CanFrame& f, std::string& error) {
   if (!data_text.empty() && data_text.front() == '#') {
     error = "CAN FD frames (##) are not supported";
     return false;
@@ -228,7 +213,6 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
       }
       f.len = static_cast<std::uint8_t>(dlc);
     }
-    out.frame = f;
     return true;
   }
   std::uint8_t len = 0;
@@ -251,6 +235,43 @@ bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& 
     data_text.remove_prefix(2);
   }
   f.len = len;
+  return true;
+}
+
+}  // namespace
+
+bool parse_candump_line(std::string_view line, CandumpRecord& out, std::string& error) {
+  line = trim(line);
+  if (line.size() < 3 || line.front() != '(') {
+    error = "expected '(' timestamp";
+    return false;
+  }
+  const std::size_t close = line.find(')');
+  if (close == std::string_view::npos) {
+    error = "unterminated timestamp";
+    return false;
+  }
+  if (!parse_candump_stamp(line.substr(1, close - 1), out.wall_time_ns, error)) {
+    return false;
+  }
+  std::string_view rest = trim(line.substr(close + 1));
+  const std::size_t space = rest.find_first_of(" \t");
+  if (space == std::string_view::npos) {
+    error = "expected interface and frame";
+    return false;
+  }
+  out.interface.assign(rest.substr(0, space));
+  const std::string_view frame_text = trim(rest.substr(space));
+  const std::size_t hash = frame_text.find('#');
+  if (hash == std::string_view::npos) {
+    error = "expected ID#DATA";
+    return false;
+  }
+  CanFrame f{};
+  if (!parse_candump_id(frame_text.substr(0, hash), f, error) ||
+      !parse_candump_data(frame_text.substr(hash + 1), f, error)) {
+    return false;
+  }
   out.frame = f;
   return true;
 }
