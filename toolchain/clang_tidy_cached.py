@@ -13,6 +13,9 @@ or a system header's update changes the key). A unit whose key is recorded is no
 again; a unit with findings is never recorded. Paths under ROOT are written relative in the key,
 so two clones of the same tree share the cache. Without --cache every unit is analysed.
 
+A unit is clean when clang-tidy exits 0 (the checks of WarningsAsErrors make it fail). Warnings
+of the other checks (the function size and complexity bounds) do not fail it: they are kept with
+the unit's key, printed once each at the end (with --notes FILE, written there) and counted.
 Exit 0 when every unit is clean, 1 on any finding or clang-tidy error (the output of every
 failing unit goes to the log and its warning lines to stderr), 2 on a bad database.
 """
@@ -42,6 +45,7 @@ def parse_args():
     p.add_argument("--config-file", action="append", default=[])
     p.add_argument("--extra-arg", action="append", default=[])
     p.add_argument("--log", help="where the failing units' output goes (default stderr)")
+    p.add_argument("--notes", help="where the warnings that do not fail a unit go (default stdout)")
     return p.parse_args()
 
 
@@ -139,32 +143,47 @@ def main():
         key = unit_key(entry, args, common_digest, root, hasher) if a.cache else None
         marker = os.path.join(a.cache, key) if key else None
         if marker and os.path.exists(marker):
-            return "cached", entry["file"], ""
+            with open(marker, encoding="utf-8") as f:
+                return "cached", entry["file"], f.read().split("\n", 1)[1]
         cmd = [TIDY, "-p", a.build_dir, "--quiet", f"--header-filter={a.header_filter}"]
         cmd += [f"--extra-arg={x}" for x in a.extra_arg] + [entry["file"]]
         r = subprocess.run(cmd, capture_output=True, text=True, check=False)
         output = r.stdout + r.stderr
-        clean = r.returncode == 0 and not re.search(r"(warning|error):", r.stdout)
+        clean = r.returncode == 0 and not re.search(r"error:", r.stdout)
+        if clean:
+            output = r.stdout  # the warnings that do not fail a unit (no progress lines)
         if clean and marker:
             tmp = f"{marker}.{os.getpid()}.tmp"
             with open(tmp, "w", encoding="utf-8") as f:
-                f.write(entry["file"].replace(root + "/", "") + "\n")
+                f.write(entry["file"].replace(root + "/", "") + "\n" + output)
             os.replace(tmp, marker)
         return ("clean" if clean else "findings"), entry["file"], output
 
     counts = {"cached": 0, "clean": 0, "findings": 0}
+    notes = set()
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         for status, path, output in pool.map(run, units):
             counts[status] += 1
-            if status == "findings":
+            if status != "findings":
+                notes.update(re.findall(r"^\S+: warning:.*$", output, re.M))
+            else:
                 with log_lock:
                     log.write(f"=== {path}\n{output}\n")
                 for line in sorted(set(re.findall(r"^.*(?:warning|error):.*$", output, re.M))):
                     print(line, file=sys.stderr)
     if log is not sys.stderr:
         log.close()
+    note_lines = sorted(n.replace(root + "/", "") for n in notes)
+    if a.notes:
+        with open(a.notes, "w", encoding="utf-8") as f:
+            f.write("".join(n + "\n" for n in note_lines))
+    else:
+        for n in note_lines:
+            print(n)
     print(f"clang-tidy: {len(units)} units: {counts['clean']} analysed clean, "
-          f"{counts['cached']} clean in the cache, {counts['findings']} with findings")
+          f"{counts['cached']} clean in the cache, {counts['findings']} with findings; "
+          f"{len(note_lines)} warnings that do not fail (function size, complexity)"
+          + (f" in {a.notes}" if a.notes else ""))
     return 1 if counts["findings"] else 0
 
 

@@ -49,7 +49,7 @@ if ! /usr/bin/python3 toolchain/clang_tidy_cached.py -p "$build_dir" --root "$ro
     --extra-arg=-Wno-unknown-warning-option \
     --header-filter="^$root/(control|hal|firmware|sim_host|vehicle|sitl|tests)/" \
     --files="^$root/(control|hal|firmware|sim_host|vehicle|sitl|tests)/" \
-    --log "$build_dir/clang-tidy.log"; then
+    --log "$build_dir/clang-tidy.log" --notes "$build_dir/clang-tidy-notes.txt"; then
   echo "lint.sh: clang-tidy reported findings (full log: $build_dir/clang-tidy.log)" >&2; status=1
 fi
 [ "$status" -eq 0 ] && echo "lint.sh: clean"
