@@ -76,7 +76,7 @@ add_custom_target(results
   COMMENT "Running every scenario and writing docs/results.md"
   VERBATIM)
 
-# `cmake --build <dir> --target results-envelope`: only the envelope sweeps over CAN (issue 17,
+# `cmake --build <dir> --target results-envelope`: only the envelope sweeps over CAN (docs/firmware.md, "Thruster lag model",
 # sim_host/sweeps/envelope_can*.toml), their tables, maps and section of docs/results.md.
 add_custom_target(results-envelope
   COMMAND ${AUV_SIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plots/make_results.py --only-envelope

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The CI cross-build check (issue 5). For each requested target:
+# The CI cross-build check (docs/testing.md, "Cross builds"). For each requested target:
 #   aarch64  configure + build everything (preset aarch64), run the whole ctest suite under
 #            qemu-aarch64, report executable sizes (auv-fw must stay under 4 MiB stripped)
 #   armhf    configure + build everything (preset armhf), run the unit tests under qemu-arm

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Envelope tables and heat maps from `auv-sim sweep` tables of runner = "can" (issue 17 item 7).
+"""Envelope tables and heat maps from `auv-sim sweep` tables of runner = "can" (docs/firmware.md, "The envelope: off the tuning point").
 
 make_results.py imports this module for docs/results.md ("The envelope over CAN"); it also runs
 alone on a CAN sweep's results.csv (header `case,<swept keys>,controller,tracking_steps,...`,
@@ -10,7 +10,7 @@ Definitions (used by the page and by tests/sim/check_make_results.py):
 - a row's scores are its position_rms_m (from the firmware's own trajectory start) and ratio
   (that over direct_position_rms_m, the direct loop of the same law over the same window);
 - a run PASSES when the firmware tracked (tracking_steps > 0), did not enter the failsafe, and
-  its RMS is <= PASS_RMS_M (5 cm) and its ratio <= PASS_RATIO (2x): issue 17's "done when";
+  its RMS is <= PASS_RMS_M (5 cm) and its ratio <= PASS_RATIO (2x): the envelope's pass bar (docs/firmware.md, "The envelope: off the tuning point");
 - otherwise it fails as "no track" (never tracked: nothing measured), "failsafe" (entered it),
   "policy" (the navigation uncertainty policy acted, policy_triggers > 0: the configured
   response to a navigation loss, e.g. a long DVL dropout; its RMS scores the hold), or "fail"

@@ -37,7 +37,7 @@ import sweep_maps
 
 CONTROLLERS = ["full_model", "gsta_known_inertia", "nominal_gsta", "gsta_tde", "tdc", "pid"]
 # "nominal GSTA" is the paper's (no hydrodynamic knowledge: Mhat = Mbar); the law given the
-# model's M is named for what it knows (issue 10).
+# model's M is named for what it knows (docs/control.md, "13. Named variants").
 LABEL = {"full_model": "full model (oracle)", "nominal_gsta": "nominal GSTA",
          "gsta_known_inertia": "GSTA, known inertia", "gsta_tde": "GSTA+TDE",
          "tdc": "TDC (Kim et al. 2016)", "pid": "PID"}
@@ -66,7 +66,8 @@ DVL_RATES_HZ = [3.0, 4.0, 5.0, 10.0]
 DVL_LATENCIES_MS = [None, 0.0]
 # The run the estimate-vs-truth figures are drawn from (shipped sensors_default.toml, filter).
 ESTIMATE_PLOT = ("spiral_disturbed_ts50", "gsta_tde")
-# Issue 8's absolute tracking bounds over CAN by Ts (s): 5 cm at 50 ms, 10 cm at 100 ms.
+# The absolute tracking bounds over CAN by Ts (s): 5 cm at 50 ms, 10 cm at 100 ms (docs/results.md,
+# "Tracking bounds the tests enforce").
 ISSUE_BOUND_M = {0.05: 0.05, 0.1: 0.10}
 FW_MODE = {0: "init", 1: "disarmed", 2: "armed hold", 3: "tracking", 4: "failsafe"}
 # Paper order (sections 5.1-5.4); scenarios not listed follow alphabetically.
@@ -106,7 +107,7 @@ BOUNDS = [
 # Extra runs (no plots) that isolate one factor each: (group, scenario, --set list, controllers).
 MTRUE = "gains.mbar=[391.5, 693.6, 639.6, 135.7]"
 ABLATIONS = [
-    # TDE at its best on this plant: h = Ts, Delta 0.3-0.5, the Table 2 Mbar (issue 10's finding).
+    # TDE at its best on this plant: h = Ts, Delta 0.3-0.5, the Table 2 Mbar (docs/control.md, "13. Named variants").
     ("h = Ts, Delta 0.3", "spiral_disturbed_ts50", ["gains.tde_delay_s=0.05", "gains.delta=0.3"],
      "nominal_gsta,gsta_tde,tdc"),
     ("h = Ts, Delta 0.5", "spiral_disturbed_ts50", ["gains.tde_delay_s=0.05", "gains.delta=0.5"],
@@ -139,7 +140,7 @@ ABLATIONS = [
 ]
 
 
-# Issue 10 item 4: the sweeps of sim_host/sweeps/ drawn as heat maps (spec stem, x key, y key,
+# docs/results.md, "Maps and Monte Carlo": the sweeps of sim_host/sweeps/ drawn as heat maps (spec stem, x key, y key,
 # x label, y label, title) and summarised as Monte Carlo tables (spec stem, what it draws), for
 # A map cell whose position RMS exceeds this tracked nothing (the spiral has a 1 m scale): named
 # apart from the runs whose state left the finite numbers, so "did not diverge" never hides it.
@@ -162,7 +163,7 @@ MONTE_CARLO = [
 ]
 
 
-# Issue 17 item 7: the envelope through the firmware over CAN (runner = "can" specs): the grid
+# docs/firmware.md, "The envelope: off the tuning point": the envelope through the firmware over CAN (runner = "can" specs): the grid
 # over thruster lag, DVL rate, DVL/fix latency, fix on/off and 10 seeds (table and heat maps), and
 # the dropout x AHRS x every-law set (table). (spec stem, kind, what it sweeps.)
 ENVELOPE = [
@@ -537,7 +538,7 @@ def rms_cell(s):
 
 
 def issue_bound(m, kind):
-    """(text, absolute bound in m, needs 2x) of issue 8's acceptance for this law and Ts."""
+    """(text, absolute bound in m, needs 2x) of the acceptance bound for this law and Ts."""
     absolute = ISSUE_BOUND_M.get(round(m["sample_period_s"], 3))
     if absolute is None:
         return None
@@ -550,7 +551,7 @@ def overview_table(results, runs):
     rate0, _ = default_dvl()
     lines = ["| scenario | Ts (s) | h (s) | controller | ideal sampling (m) | CAN + ideal sensors "
              "(m) | hold (m) | model (m) | filter (m) | filter / ideal sampling | filter estimate "
-             "error: position (m) / velocity (m/s) | NEES in 95 % bounds (% of steps) | issue 8 "
+             "error: position (m) / velocity (m/s) | NEES in 95 % bounds (% of steps) | "
              "bound | met |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, (m, _) in results.items():
@@ -565,7 +566,7 @@ def overview_table(results, runs):
                 rms, ratio = num(f, "position_rms_m"), num(f, "can_over_direct_ratio")
                 est_pos, ideal_m = num(f, "estimate_position_rms_m"), ideal_rms(m, kind)
                 ok_abs = rms is not None and rms < b[1]
-                # Issue 8: where the ideal RMS is below the estimate's own error, only the
+                # docs/results.md, "Tracking bounds the tests enforce": where the ideal RMS is below the estimate's own error, only the
                 # absolute bound counts (a law cannot track better than its estimate).
                 two_applies = b[2] and not (est_pos is not None and ideal_m is not None
                                             and ideal_m < est_pos)
@@ -786,10 +787,10 @@ def can_section(can, results, rel_fig):
         "",
         f"### Overview: the default sensor set (DVL {rate0:g} Hz, {lat0:g} ms) [generated]",
         "",
-        "Position RMS after the transient through the firmware with each estimator. The issue 8 "
-        "bound column is the acceptance of issue 8 (\"Done when\"): GSTA+TDE within 2x its "
+        "Position RMS after the transient through the firmware with each estimator. The bound "
+        "column is the acceptance bound (\"Tracking bounds the tests enforce\" below): GSTA+TDE within 2x its "
         "ideal-sampling RMS and within 5 cm at Ts = 50 ms (10 cm at Ts = 100 ms), every other GSTA "
-        "law within 5 cm at Ts = 50 ms and 10 cm at Ts = 100 ms; the issue adds that where the "
+        "law within 5 cm at Ts = 50 ms and 10 cm at Ts = 100 ms; the bound adds that where the "
         "ideal RMS is far below the estimation error the absolute bound is the one that counts, "
         "so the 2x bound is not applied where the ideal-sampling RMS is below the filter's "
         "position error. \"met\" is computed from the filter column.",
@@ -1097,7 +1098,7 @@ def envelope_section(envelope, rel_fig):
         "(docs/firmware.md, \"What auv-sim can prints\"), and compared with the direct loop of "
         "the same law over the same trajectory-time window. A run passes when the firmware "
         f"tracked, stayed out of the failsafe, and is <= {envelope_maps.PASS_RMS_M * 100:g} cm "
-        f"and <= {envelope_maps.PASS_RATIO:g}x its direct loop (issue 17's bar); a cell (one "
+        f"and <= {envelope_maps.PASS_RATIO:g}x its direct loop (the envelope's pass bar, docs/firmware.md "The envelope: off the tuning point"); a cell (one "
         "point without the seed) passes when every seed does and shows its worst seed: `RMS m "
         "ratio x`, `F` = failsafe entered, `(k/n)` = seeds that pass, `no track` = the firmware "
         "never tracked (nothing measured), `[K]` = the cell's first case in the table. "

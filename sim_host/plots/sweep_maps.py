@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Heat maps and Monte Carlo statistics from `auv-sim sweep` tables (issue 10, item 4).
+"""Heat maps and Monte Carlo statistics from `auv-sim sweep` tables (docs/results.md, "Maps and Monte Carlo").
 
 make_results.py imports this module for docs/results.md; it also runs alone on a sweep's
 results.csv (header `case,<swept keys>,controller,diverged,<metrics>`, docs/simulator.md

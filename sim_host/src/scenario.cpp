@@ -96,8 +96,8 @@ constexpr std::array<StateF, 2> kInitial{
         [](auto& p) { return four(p.body_vel); }, true),
 };
 
-// [model_error] (issue 10): the simulated vehicle against the controllers' model. The factors
-// are read here and applied once in read_all().
+// [model_error] (docs/control.md, "13. Named variants"): the simulated vehicle against the
+// controllers' model. The factors are read here and applied once in read_all().
 constexpr cfg::Range kMassFactor = open_lo(0.0, 10.0);
 constexpr cfg::Range kDampingFactor = closed(0.0, 10.0);
 using MeF = cfg::Field<ModelError>;
@@ -119,8 +119,8 @@ constexpr std::array<MeF, 15> kModelError{
     MeF::number("buoyancy_w", "", closed(-10.0, 10.0), [](auto& e) { return one(e.buoyancy_w); }),
 };
 
-// [measurement] (issue 10 item 4): the direct loop's sensor noise (docs/simulator.md,
-// "Measurement noise"); noise = false keeps the ideal measurement.
+// [measurement] (docs/results.md, "Maps and Monte Carlo"): the direct loop's sensor noise
+// (docs/simulator.md, "Measurement noise"); noise = false keeps the ideal measurement.
 constexpr cfg::Range kPositionStd = closed(0.0, 100.0);
 constexpr cfg::Range kVelocityStd = closed(0.0, 10.0);
 constexpr cfg::Range kAngleStd = closed(0.0, 3.141592653589793);
@@ -151,7 +151,8 @@ constexpr std::array<DiF, 7> kDisturbance{
     DiF::number("frequency_hz", "", closed(0.0, 10.0), [](auto& d) { return one(d.frequency_hz); }),
 };
 
-// [surface] (issue 19): the free surface of the plant (FreeSurface, plant.hpp).
+// [surface] (docs/simulator.md, "Free surface"): the free surface of the plant (FreeSurface,
+// plant.hpp).
 using SuF = cfg::Field<FreeSurface>;
 constexpr std::array<SuF, 4> kSurface{
     SuF::flag("enabled", [](FreeSurface& f) -> bool& { return f.enabled; }),

@@ -27,7 +27,7 @@ target_compile_definitions(test_control_alloc PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 # eigen_assert must be live for set_is_malloc_allowed(false) to catch anything.
 target_compile_options(test_control_alloc PRIVATE -UNDEBUG)
 
-# tools/auv-gains (issue 10): the LMI design's certificate re-checked independently with numpy,
+# tools/auv-gains (docs/control.md, "15. Gain design with a certificate"): the LMI design's certificate re-checked independently with numpy,
 # infeasible and bad requests refused (exit 2), and the designed gains stable in every shipped
 # spiral scenario through auv-sim (needs python3-numpy and python3-cvxopt: toolchain/setup-host.sh).
 if(TARGET auv-sim)

@@ -140,7 +140,7 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
     TIMEOUT 1800)
 endif()
 
-# The simulator as a bench plant (issue 19): the free surface, arming after ten minutes, the
+# The simulator as a bench plant (docs/deploy.md, "3. Hardware-in-the-loop bench"): the free surface, arming after ten minutes, the
 # streamed rows' scores, and an hour of the real-time plant loop with no allocation per tick and
 # flat resident memory (auv_test_support counts the allocations).
 if(TARGET auv_sitl)

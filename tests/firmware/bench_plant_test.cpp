@@ -1,6 +1,6 @@
-// The simulator as a bench plant (issue 19 item 1): a free surface the disarmed vehicle floats
-// at, arming after ten minutes, the two-process runs' streamed rows scored as the stored rows
-// are, and memory that stays flat over an hour of the real-time plant loop.
+// The simulator as a bench plant (docs/simulator.md, "Free surface"): a free surface the disarmed
+// vehicle floats at, arming after ten minutes, the two-process runs' streamed rows scored as the
+// stored rows are, and memory that stays flat over an hour of the real-time plant loop.
 #include <gtest/gtest.h>
 #include <unistd.h>
 

@@ -1,6 +1,6 @@
-// Trust nothing the bus says without a reason (issue 18, items 1, 3 and 5), on the firmware loop
-// over the virtual bus: time that cannot be stolen (a Sync that jumps ahead runs no tracking
-// step; two Sync time lines are a time fault, failsafed), one node of each kind (another
+// Trust nothing the bus says without a reason (docs/protocol.md, "Threat model and limits"), on the
+// firmware loop over the virtual bus: time that cannot be stolen (a Sync that jumps ahead runs no
+// tracking step; two Sync time lines are a time fault, failsafed), one node of each kind (another
 // firmware is a failsafe with zero thrust; interleaved counters on one ID are reported), and ESC
 // telemetry checked before use (a thruster reporting nonsense is marked failed, not obeyed).
 // Each test replays one of the issue's attacks; a clean run raises none of these faults.

@@ -94,8 +94,8 @@ void arm_and_track(LoopBench& b) {
   ASSERT_TRUE(b.loop().last().tracking);
 }
 
-// The attack from issue 18: every step 40 valid holds, the operator's disarm the 21st. The
-// disarm is processed in the very step it arrived in.
+// The attack from docs/protocol.md, "Threat model and limits": every step 40 valid holds, the
+// operator's disarm the 21st. The disarm is processed in the very step it arrived in.
 TEST(CommandFlood, DisarmInAHoldFloodIsProcessedTheSameStep) {
   LoopBench b(default_config());
   arm_and_track(b);

@@ -184,7 +184,7 @@ TEST(FirmwareConfig, NavigationValuesAreChecked) {
 }
 
 // The thruster lag's uncertainty range and identification keys are checked, and the prior must
-// lie inside the range (issue 17).
+// lie inside the range (docs/firmware.md, "Thruster lag model").
 TEST(FirmwareConfig, ThrusterLagKeysAreChecked) {
   EXPECT_EQ(error_for(with("lead_pole_bound = 0.85", "lead_pole_bound = 1.0")),
             "config: allocation.lead_pole_bound must be in [0.05, 0.99], got 1");

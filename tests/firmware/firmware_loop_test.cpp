@@ -266,7 +266,7 @@ TEST(FirmwareLoop, LoopTimingCarriesTheHeldStatisticsOncePerHeartbeat) {
 }
 
 // The thruster lag in use reaches the wire once per heartbeat: without ESC telemetry the
-// prior (50 ms, source 0) for both groups (issue 17).
+// prior (50 ms, source 0) for both groups (docs/firmware.md, "Thruster lag model").
 TEST(FirmwareLoop, ThrusterLagGoesOutOncePerHeartbeat) {
   FirmwareConfig cfg = default_config();
   LoopBench b(cfg);

@@ -157,10 +157,11 @@ double largest_after(const std::string& report, const std::string& key) {
 
 }  // namespace
 
-// Issue 18's false-alarm requirement: clean runs at the envelope's corners (thruster lag 25 and
-// 200 ms, DVL at 1, 3 and 5 Hz, DVL and fix 60 and 300 ms late, fix on and off, both laws) raise
-// none of the consistency alarms, numeric resets or rate-limit refusals, and keep a margin to
-// the alarms (docs/firmware.md, "Consistency": the whole envelope measured the same way).
+// The false-alarm requirement (docs/firmware.md, "Consistency: innovation tests across sensors"):
+// clean runs at the envelope's corners (thruster lag 25 and 200 ms, DVL at 1, 3 and 5 Hz, DVL and
+// fix 60 and 300 ms late, fix on and off, both laws) raise none of the consistency alarms, numeric
+// resets or rate-limit refusals, and keep a margin to the alarms (docs/firmware.md, "Consistency":
+// the whole envelope measured the same way).
 TEST(NavClosedLoop, EnvelopeCornersRaiseNoConsistencyAlarm) {
   double drift_max = 0.0;
   double nis_max = 0.0;

@@ -482,11 +482,12 @@ TimeNs ns(double t_s) {
   return static_cast<TimeNs>(std::llround(t_s * 1e9));
 }
 
-// Issue 18's reproducer: a burst of 116 AHRS samples ramping the yaw rate to 16 rad/s, then
-// steps 1028 ms apart with one AHRS sample each. The covariance was propagated over the whole
-// interval with F = I + A dt (P x270 per step to 1e15, then negative variances and NaN) while
-// the health said degraded, because `sigma > limit` is false for NaN. Now no step may report a
-// usable health with a covariance that is not finite and PSD, and the filter never resets.
+// The reproducer of docs/firmware.md, "Numerics: a filter that cannot lie": a burst of 116 AHRS
+// samples ramping the yaw rate to 16 rad/s, then steps 1028 ms apart with one AHRS sample each. The
+// covariance was propagated over the whole interval with F = I + A dt (P x270 per step to 1e15,
+// then negative variances and NaN) while the health said degraded, because `sigma > limit` is false
+// for NaN. Now no step may report a usable health with a covariance that is not finite and PSD, and
+// the filter never resets.
 TEST(NavFilterIntegrity, LongIntervalsAtSixteenRadPerSecondNeverGiveAUsableLie) {
   NavFilter f(NavFilterConfig{}, kPeriodS);
   Feeder feed;

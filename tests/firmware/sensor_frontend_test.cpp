@@ -261,9 +261,9 @@ TEST(SensorAdmission, MissingSensorNeedsTwoConsistentSamples) {
   EXPECT_DOUBLE_EQ(fe.estimate(1000 * kNsPerMs).pose(2), 3.05);
 }
 
-// Values outside the physical envelope (issue 12: a depth of 5999 m, a DVL u of -4.096 m/s, a
-// huge finite velocity) are refused, counted, mark the sensor degraded, and never reach the
-// estimate; the next valid sample clears the degradation.
+// Values outside the physical envelope (docs/firmware.md, "Sample admission": a depth of 5999 m, a
+// DVL u of -4.096 m/s, a huge finite velocity) are refused, counted, mark the sensor degraded, and
+// never reach the estimate; the next valid sample clears the degradation.
 TEST(SensorAdmission, ImplausibleValuesAreRefusedAndDegrade) {
   FrontEndConfig cfg = admission_config();
   cfg.velocity_policy = VelocityPolicy::kFilter;

@@ -1,5 +1,6 @@
-// ThrusterModel's lag identification (issue 17): driven through its public API by a synthetic
-// first-order thruster plant, with ESC telemetry every other period as the simulator sends it.
+// ThrusterModel's lag identification (docs/firmware.md, "Thruster lag model"): driven through its
+// public API by a synthetic first-order thruster plant, with ESC telemetry every other period as
+// the simulator sends it.
 #include "auv/firmware/thruster_model.hpp"
 
 #include <gtest/gtest.h>

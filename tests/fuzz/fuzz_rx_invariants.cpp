@@ -1,8 +1,9 @@
 // libFuzzer harness: the firmware's receive path fed the way an attacker on the bus would feed it
-// (issue 18; docs/testing.md, "Fuzzing"). Every frame it builds passes the link check (a valid
-// CRC and the next rolling counter of its ID) so the input reaches the time rules, the sensor
-// front-end, the filter and the command logic; Syncs carry arbitrary times (and, in the
-// authenticated configuration, their valid SyncAuth). After every step it asserts:
+// (docs/protocol.md, "Threat model and limits"; docs/testing.md, "Fuzzing"). Every frame it builds
+// passes the link check (a valid CRC and the next rolling counter of its ID) so the input reaches
+// the time rules, the sensor front-end, the filter and the command logic; Syncs carry arbitrary
+// times (and, in the authenticated configuration, their valid SyncAuth). After every step it
+// asserts:
 //   1. no thrust unless armed by a completed handshake: the loop is armed only after a challenge
 //      it sent (CommandReply outcome challenge) was followed by a confirm carrying that nonce
 //      (plain mode) or any confirm (authenticated: the MAC is the firmware's to check), with no

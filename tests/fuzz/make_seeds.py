@@ -76,7 +76,7 @@ M_SYNC, M_COMMAND, M_AHRS, M_MOTION, M_DEPTH, M_DVL, M_POSITION = 0, 3, 8, 9, 10
 
 
 def rx_invariants_seeds():
-    """Armed tracking in each configuration, then one attack of issue 18 each: command floods
+    """Armed tracking in each configuration, then one attack of docs/protocol.md "Threat model and limits" each: command floods
     (holds with a disarm, random Commands), Sync jumps inside and beyond the lost-Sync tolerance,
     sensor steps inside the envelope, random CRC-valid floods on the firmware's IDs."""
     seeds = {}

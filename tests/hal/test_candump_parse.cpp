@@ -1,7 +1,7 @@
-// The candump parser on hostile input (issue 12): no integer overflow on a large timestamp, no
-// negative time, and every accepted line re-formats to a line that parses to the same record
-// (round trip over the sample logs in docs/logs and over edge cases); the reader on directories,
-// read errors and endless lines.
+// The candump parser on hostile input (docs/testing.md, "Fuzzing"): no integer overflow on a large
+// timestamp, no negative time, and every accepted line re-formats to a line that parses to the same
+// record (round trip over the sample logs in docs/logs and over edge cases); the reader on
+// directories, read errors and endless lines.
 #include <gtest/gtest.h>
 
 #include <cstdio>

@@ -39,7 +39,7 @@ target_compile_definitions(test_sim_feasibility PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
   AUV_FW_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../firmware/config")
 
-# The docs/results.md generator's pieces (summary parser, generated configs, the issue 8 marks)
+# The docs/results.md generator's pieces (summary parser, generated configs, the acceptance-bound marks)
 # and the estimate-vs-truth plotter, on fixtures: no auv-sim run (tests/sim/check_make_results.py).
 add_test(NAME sim_make_results_pieces
   COMMAND ${AUV_SIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_make_results.py
@@ -47,7 +47,7 @@ add_test(NAME sim_make_results_pieces
 set_tests_properties(sim_make_results_pieces PROPERTIES LABELS "unit"
   ENVIRONMENT "MPLBACKEND=Agg;MPLCONFIGDIR=${CMAKE_CURRENT_BINARY_DIR}/make_results_check/mpl")
 
-# auv-sim sweep (issue 10 item 3): spec parsing and expansion (unit), and the command itself:
+# auv-sim sweep (docs/simulator.md, "Sweeps"): spec parsing and expansion (unit), and the command itself:
 # results equal to `auv-sim run`, resume after SIGKILL, the job list under GNU parallel.
 auv_add_gtest(NAME test_sim_sweep_spec
   SOURCES test_sweep_spec.cpp
@@ -69,7 +69,7 @@ if(TARGET auv_sim_can)  # auv-sim has the CAN runner of runner = "can" sweeps
   target_compile_definitions(test_sim_sweep_cli PRIVATE AUV_SIM_HAVE_CAN_NODE=1)
 endif()
 
-# Sweeps on a real cluster (issue 19 item 5): a single-node Slurm (munged, slurmctld, slurmd as
+# Sweeps on a real cluster (docs/simulator.md, "Sweeps on a real cluster, from a bare Debian 12 machine"): a single-node Slurm (munged, slurmctld, slurmd as
 # root in a temporary folder, loopback ports of its own) runs a small `--emit-jobs` array with
 # `sbatch --wait`, and GNU parallel the same list; both assembled results.csv must equal the
 # in-process sweep. Label `cluster`; skipped (exit 77, the reason printed) when not root or the

@@ -6,17 +6,17 @@ Usage: check_make_results.py WORK_DIR
 - the `auv-sim can` summary parser on a fixture;
 - the generated firmware and node configs: only the named keys change, the rest of the shipped
   file stays line for line, and the values parse as TOML;
-- the overview's issue 8 acceptance marks (2x, absolute, 2x not applied under the estimate error);
+- the overview's acceptance-bound marks (docs/results.md, "Tracking bounds the tests enforce") (2x, absolute, 2x not applied under the estimate error);
 - the byte-identical can_steps.csv comparison;
 - plot_estimate.py: rows without an estimate skipped, psi error wrapped, the 2-sigma share, a
   file of another shape refused with exit code 2, and the two PNGs written byte-identically twice;
-- sweep_maps.py (issue 10 item 4) on a fixture grid and sample: the TDE gain, the >= 30 % region
+- sweep_maps.py (docs/results.md, "Maps and Monte Carlo") on a fixture grid and sample: the TDE gain, the >= 30 % region
   and its cases, the outline, diverged runs, the Monte Carlo statistics against hand-computed
   values, an incomplete grid refused, the maps written byte-identically twice;
 - the committed page: every heat map of SWEEP_MAPS is in docs/figures and docs/results.md, its
   region and Monte Carlo table are the ones docs/sweeps/*.csv give, recomputed here without
   sweep_maps (own percentile, own gain), and each Monte Carlo has 200+ cases and noise seeds;
-- envelope_maps.py (issue 17 item 7) on a fixture: a run's pass/fail/no track/failsafe, a cell
+- envelope_maps.py (docs/firmware.md, "The envelope: off the tuning point") on a fixture: a run's pass/fail/no track/failsafe, a cell
   passing only when every seed does, its worst seed (NaN worst); the committed envelope: the
   tables of docs/sweeps/envelope_can*.csv are in docs/results.md as the module gives them, the
   grid has 200+ cases and 10 seeds, its pass counts recomputed here with the csv module only, and
@@ -227,7 +227,7 @@ def fake_metrics(values, disturbed=True):
 
 
 def test_where_tde_helps():
-    """Issue 10: the 'Where TDE helps' table marks a >= 30 % gain over the same-knowledge nominal
+    """docs/control.md, "13. Named variants": the 'Where TDE helps' table marks a >= 30 % gain over the same-knowledge nominal
     law in bold, reports smaller gains and losses plainly, and says when a law diverged."""
     results = {"a": (fake_metrics({"gsta_tde": 0.01, "nominal_gsta": 0.02, "tdc": 0.03}), ""),
                "b": (fake_metrics({"gsta_tde": 0.019, "nominal_gsta": 0.02}), ""),
@@ -268,7 +268,7 @@ def laws(tde, nom, ki=0.01, tdc=0.02):
 
 
 def test_sweep_maps(work):
-    """Issue 10 item 4: the map and Monte Carlo pieces on a 3 x 2 fixture grid."""
+    """docs/results.md, "Maps and Monte Carlo": the map and Monte Carlo pieces on a 3 x 2 fixture grid."""
     # y = Delta (0.1, 0.5), x = h (0.05, 0.1, 0.2); gains: 50 %, 30 %, 29 % / -100 %, 40 %, div.
     cells = [(0.1, 0.05, laws(0.01, 0.02)), (0.1, 0.1, laws(0.014, 0.02)),
              (0.1, 0.2, laws(0.0142, 0.02)), (0.5, 0.05, laws(0.04, 0.02)),

@@ -92,10 +92,11 @@ TEST(AuvSimCli, BadControllersAndFlagsExitTwo) {
   EXPECT_EQ(run("run --help").exit_code, 0);
 }
 
-// Bad input from issue 12, each exit 2 with a message naming the problem, nothing run: an empty
-// scenario (it used to run the defaults and exit 0), durations of 4.4e53 s (undefined size_t
-// conversion), 1e300 s (exit 0 with a NaN RMS) and 1e7 s (std::bad_alloc, exit 134), a
-// directory, a binary file, invalid UTF-8 in a --set or a --set-file (toml++ never sees it), a
+// Bad input (docs/simulator.md, "Scenario files"), each exit 2 with a message naming the problem,
+// nothing run: an empty scenario (it used to run the defaults and exit 0), durations of 4.4e53 s
+// (undefined size_t conversion), 1e300 s (exit 0 with a NaN RMS) and 1e7 s (std::bad_alloc, exit
+// 134), a directory, a binary file, invalid UTF-8 in a --set or a --set-file (toml++ never sees
+// it), a
 // --set-file, a firmware or a node config that is a directory; --help is 0.
 TEST(AuvSimCli, BadInputExitsTwoWithTheReason) {
   const fs::path dir = fresh_dir("badinput");

@@ -315,9 +315,10 @@ TEST(Scenario, OldDelayKeyIsRefusedWithItsNewName) {
   EXPECT_NE(r.error.find("renamed to tde_delay_s"), std::string::npos) << r.error;
 }
 
-// The issue 12 durations: 4.4e53 s (an out-of-range size_t conversion, then a reserve of 4.4e54
-// samples), 1e300 s (NaN RMS, exit 0) and 1e7 s (std::bad_alloc) are refused where they are
-// parsed, and so is any duration / Ts above kMaxSamples samples.
+// Hostile durations (docs/simulator.md, "Scenario files"): 4.4e53 s (an out-of-range size_t
+// conversion, then a reserve of 4.4e54 samples), 1e300 s (NaN RMS, exit 0) and 1e7 s
+// (std::bad_alloc) are refused where they are parsed, and so is any duration / Ts above kMaxSamples
+// samples.
 TEST(Scenario, DurationAndSampleCountAreBounded) {
   for (const char* d : {"4.4e53", "1e300", "1e7", "3600.5"}) {
     const ScenarioLoad r = load_text(kMinimal, {std::string("sim.duration_s=") + d});

@@ -177,9 +177,9 @@ TEST(AuvSimSweep, CaseRowsEqualAuvSimRunWithTheSameSet) {
   fs::remove_all(dir);
 }
 
-// Issue 10 item 4: a case with the direct loop's sensor noise, an integer seed drawn per case and
-// a [tie] (h = Ts) equals `auv-sim run` with the same --set, ties included, and the noise is
-// really on (the ideal run differs).
+// docs/results.md, "Maps and Monte Carlo": a case with the direct loop's sensor noise, an integer
+// seed drawn per case and a [tie] (h = Ts) equals `auv-sim run` with the same --set, ties included,
+// and the noise is really on (the ideal run differs).
 TEST(AuvSimSweep, NoisyTiedCaseEqualsAuvSimRun) {
   const fs::path dir = fresh_dir("noise");
   const std::string spec = write_spec(
@@ -452,14 +452,15 @@ TEST(AuvSimSweep, ShippedSpecsAreValid) {
             "' --emit-jobs '" + (dir / "jobs_r.txt").string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(lines(slurp(dir / "jobs_r.txt")).size(), 20U);
-  // The issue 10 item 4 maps and Monte Carlo samples (docs/results.md, "Maps and Monte Carlo").
+  // The maps and Monte Carlo samples (docs/results.md, "Maps and Monte Carlo").
   for (const auto& [name, n] : {
            std::pair{"map_h_delta", 100U},
            {"map_ts_model_error", 81U},
            {"monte_carlo", 300U},
            {"monte_carlo_tde_region", 300U},
 #ifdef AUV_SIM_HAVE_CAN_NODE
-           // Issue 17 item 7: the envelope over CAN (runner = "can").
+           // docs/firmware.md, "The envelope: off the tuning point": the envelope over CAN (runner
+           // = "can").
            {"envelope_can", 1080U},
            {"envelope_can_notelemetry", 1080U},
            {"envelope_can_laws", 30U},

@@ -428,7 +428,8 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       // Only a challenge to this node's own scripted arm request is confirmed: one this topside
       // did not send (another console's, or a stray frame's; with the scripted topside off, the
       // operator's console confirms its own) is counted and never confirmed, else the second
-      // confirm would be refused as a repeated Command counter (issue 19).
+      // confirm would be refused as a repeated Command counter (docs/deploy.md, "3.
+      // Hardware-in-the-loop bench").
       if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {
         if (arm_requested_) {

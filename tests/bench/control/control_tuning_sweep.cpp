@@ -113,8 +113,8 @@ ControllerConfig base(ControllerKind kind, double ts) {
 
 void sweep_mu() {
   const auv::control::TrajectoryConfig traj;
-  // "nominal" in docs/control.md section 9 is the law given the model's M (issue 10's
-  // "GSTA, known inertia").
+  // "nominal" in docs/control.md section 9 is the law given the model's M (docs/control.md, "13.
+  // Named variants"; the "GSTA, known inertia").
   for (const ControllerKind kind : {ControllerKind::kGstaKnownInertia, ControllerKind::kGstaTde}) {
     for (const double ts : {0.05, 0.1}) {
       for (const double mu1 : {0.5, 1.0, 1.5, 2.0}) {
@@ -176,7 +176,8 @@ void sweep_tde() {
   }
   for (const double ts : {0.05, 0.1}) {
     ControllerConfig cfg = base(ControllerKind::kNominalGsta, ts);
-    cfg.mhat = auv::control::mass_diagonal(cfg.model);  // the default is Mbar since issue 10
+    cfg.mhat = auv::control::mass_diagonal(
+        cfg.model);  // the default is Mbar (docs/control.md, section 13)
     char label[96];
     std::snprintf(label, sizeof label, "nominal_gsta Ts=%.2f mhat=M", ts);
     print(label, run(cfg, traj));

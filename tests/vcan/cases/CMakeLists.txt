@@ -10,7 +10,7 @@ target_compile_definitions(auv_vcan_tests PRIVATE
   AUV_CAN_TRAFFIC_EXE="$<TARGET_FILE:auv-can-traffic>")
 add_dependencies(auv_vcan_tests auv-can-decode auv-can-traffic)
 
-# The attacks of issue 18 that need a real bus, as guest cases (label vcan; docs/testing.md):
+# The attacks of docs/protocol.md, "Threat model and limits", that need a real bus, as guest cases (label vcan; docs/testing.md):
 # the command-starvation burst (40 valid holds, the operator's disarm the 21st, plain and
 # authenticated) and a random flood on the firmware's receive IDs during armed tracking with the
 # bench's link check (the MAC on), compared step by step with a clean run.
@@ -22,7 +22,7 @@ if(TARGET auv-sim AND TARGET auv-fw)
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
     TIMEOUT 600)
-  # vcan.random_flood is an open finding of issue 18 (docs/testing.md): random frames that pass
+  # vcan.random_flood is an open finding (docs/testing.md): random frames that pass
   # the CRC-8 on the Sync / SyncAuth IDs cost lock-step steps (112 missing on 2026-12-24 after
   # the time rules were merged). It fails until that is fixed, so it is opt-in, not in the
   # default suite: cmake -DAUV_VCAN_OPEN_FINDINGS=ON, then ctest -R vcan.random_flood.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Safe commands first on a real vcan0 (issue 18; docs/firmware.md, "Safe commands first"), run
+# Safe commands first on a real vcan0 (docs/protocol.md, "Threat model and limits"; docs/firmware.md, "Safe commands first"), run
 # inside the QEMU guest: auv-fw --lockstep and auv-sim can as two processes; once the vehicle is
 # armed and tracking, a burst of 40 valid hold Commands (right CRC, fresh counters) with the
 # operator's disarm as the 21st hits the bus. In plain mode and in authenticated mode (the holds

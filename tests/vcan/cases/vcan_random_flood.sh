@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A random flood on the firmware's receive IDs during armed tracking on a real vcan0 (issue 18,
+# A random flood on the firmware's receive IDs during armed tracking on a real vcan0 (docs/protocol.md, "Threat model and limits",
 # "Done when"; docs/protocol.md, "Residual rate of the link check"), run inside the QEMU guest,
 # with the bench's link check: the MAC on (auv-fw [authority] mac_key, the simulator's
 # [topside] mac_key).

@@ -1,8 +1,8 @@
 // ThrusterModel: the firmware's estimate of the thrust the thrusters really deliver, so that the
 // TDE learns from the force that acted on the vehicle, not from the setpoint (issue: a 50 ms
 // thruster lag made GSTA+TDE worse than Delta = 0), a bounded lead of the setpoints, and the
-// online identification of the thrusters' time constant from ESC telemetry (issue 17: a real
-// thruster's lag is known to +-50 % at best).
+// online identification of the thrusters' time constant from ESC telemetry (docs/firmware.md,
+// "Thruster lag model": a real thruster's lag is known to +-50 % at best).
 //
 // Each thruster is a first-order lag  tau dT/dt = T_cmd - T  driven by the setpoint held over
 // the control period. apply() returns the MEAN generalized force B * T over the period that
