@@ -120,20 +120,12 @@ std::string bus_trust_summary(const FirmwareLoop& loop) {
   return text;
 }
 
-void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
-                   const DurationHistogram* compute) {
+namespace {
+
+/// Command authority (command_authority.hpp): every Command by outcome, then the handshake's,
+/// the queue's and the MACs' own counters.
+void print_command_counters(std::FILE* out, const FirmwareLoop& loop) {
   namespace proto = hal::proto;
-  const LoopCounters& c = loop.counters();
-  const ModeCounters& m = loop.modes().counters();
-  std::fprintf(out, "steps: %" PRIu64 "\n", c.steps);
-  const std::string_view mode = to_string(loop.last().mode);
-  std::fprintf(out, "mode: %.*s\n", width(mode), mode.data());
-  std::fprintf(out, "failsafe_causes: 0x%x\n", loop.modes().failsafe_causes());
-  std::fprintf(out, "failsafe_entries: %u\n", m.failsafe_entries);
-  std::fprintf(out, "commands: accepted %u rejected %u\n", m.commands_accepted,
-               m.commands_rejected);
-  // Command authority (command_authority.hpp): every Command by outcome, then the handshake's
-  // and the MACs' own counters.
   const CommandAuthority& au = loop.authority();
   const AuthorityCounters& ac = au.counters();
   const std::string_view seed = to_string(au.seed_source());
@@ -161,22 +153,10 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                "sync_auth: authenticated %" PRIu64 " bad_mac %" PRIu64 " stale %" PRIu64
                " unauthenticated %" PRIu64 "\n",
                ac.sync_authenticated, ac.sync_bad_mac, ac.sync_stale, ac.sync_unauthenticated);
-  std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
-  std::fprintf(out, "sync_rejected: %" PRIu64 "\n", c.sync_rejected);
-  std::fprintf(out, "sync_reanchors: %" PRIu64 "\n", c.sync_reanchors);
-  std::fputs(bus_trust_summary(loop).c_str(), out);
-  std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
-  for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
-    const auto reason = static_cast<proto::RejectReason>(i);
-    const std::string_view name = proto::to_string(reason);
-    std::fprintf(out, "rx_rejected_%.*s: %" PRIu64 "\n", width(name), name.data(),
-                 loop.receiver().rejected(reason));
-  }
-  std::fprintf(out, "rx_lost_frames: %" PRIu64 "\n", loop.receiver().lost_frames());
-  std::fprintf(out, "queue_overflows: %" PRIu64 "\n", c.queue_overflows);
-  std::fprintf(out, "tx_failures: %" PRIu64 "\n", c.tx_failures);
-  std::fprintf(out, "sensor_failures: %" PRIu64 "\n", c.sensor_failures);
-  std::fprintf(out, "non_finite: %" PRIu64 "\n", c.non_finite);
+}
+
+/// Each sensor's admission counters (sensor_frontend.hpp), the AHRS motion's after them.
+void print_sensor_counters(std::FILE* out, const FirmwareLoop& loop) {
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     const auto id = static_cast<SensorId>(i);
     const SensorCounters& s = loop.front_end().counters(id);
@@ -197,13 +177,11 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                motion.accepted, motion.invalid, motion.rejected_non_finite,
                motion.rejected_out_of_order, motion.rejected_future, motion.rejected_too_old,
                motion.rejected_implausible);
-  std::fputs(thruster_lag_summary(loop.thruster_model()).c_str(), out);
-  std::fprintf(out, "bad_trajectory_id: %" PRIu64 "\n", c.bad_trajectory_id);
-  std::fprintf(out, "bad_controller_id: %" PRIu64 "\n", c.bad_controller_id);
-  std::fprintf(out, "events_dropped: %" PRIu64 "\n", loop.events_dropped());
-  // The time base: TimeSyncs sent as master, and each sensor's sample age when applied (now -
-  // sample time on the firmware's clock): a sensor stamped in another clock shows here.
-  const TimeBase& tb = loop.time_base();
+}
+
+/// The time base: TimeSyncs sent as master, and each sensor's sample age when applied (now -
+/// sample time on the firmware's clock): a sensor stamped in another clock shows here.
+void print_time_base(std::FILE* out, const TimeBase& tb) {
   std::fprintf(out, "time_syncs_sent: %" PRIu64 "\n", tb.time_syncs_sent());
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     const auto id = static_cast<SensorId>(i);
@@ -217,7 +195,10 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                  a.stale_on_arrival, static_cast<double>(a.last_age_ns) * 1e-6,
                  a.mean_age_ns * 1e-6, static_cast<double>(a.max_age_ns) * 1e-6);
   }
-  std::fprintf(out, "%s", fusion_summary_lines(loop).c_str());
+}
+
+/// The loop's periods, overruns, jitter and compute time (realtime.hpp).
+void print_timing(std::FILE* out, const TimingStats& timing, const DurationHistogram* compute) {
   std::fprintf(out, "periods: %" PRIu64 "\n", timing.periods);
   std::fprintf(out, "overruns: %" PRIu64 "\n", timing.overruns);
   std::fprintf(out, "skipped_periods: %" PRIu64 "\n", timing.skipped_periods);
@@ -231,6 +212,47 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
                  static_cast<double>(compute->quantile_ns(0.99)) * 1e-3,
                  static_cast<double>(compute->max_ns()) * 1e-3, compute->overflow());
   }
+}
+
+}  // namespace
+
+void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& timing,
+                   const DurationHistogram* compute) {
+  namespace proto = hal::proto;
+  const LoopCounters& c = loop.counters();
+  const ModeCounters& m = loop.modes().counters();
+  std::fprintf(out, "steps: %" PRIu64 "\n", c.steps);
+  const std::string_view mode = to_string(loop.last().mode);
+  std::fprintf(out, "mode: %.*s\n", width(mode), mode.data());
+  std::fprintf(out, "failsafe_causes: 0x%x\n", loop.modes().failsafe_causes());
+  std::fprintf(out, "failsafe_entries: %u\n", m.failsafe_entries);
+  std::fprintf(out, "commands: accepted %u rejected %u\n", m.commands_accepted,
+               m.commands_rejected);
+  print_command_counters(out, loop);
+  std::fprintf(out, "frames_read: %" PRIu64 "\n", c.frames_read);
+  std::fprintf(out, "sync_rejected: %" PRIu64 "\n", c.sync_rejected);
+  std::fprintf(out, "sync_reanchors: %" PRIu64 "\n", c.sync_reanchors);
+  std::fputs(bus_trust_summary(loop).c_str(), out);
+  std::fprintf(out, "frames_accepted: %" PRIu64 "\n", loop.receiver().accepted());
+  for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
+    const auto reason = static_cast<proto::RejectReason>(i);
+    const std::string_view name = proto::to_string(reason);
+    std::fprintf(out, "rx_rejected_%.*s: %" PRIu64 "\n", width(name), name.data(),
+                 loop.receiver().rejected(reason));
+  }
+  std::fprintf(out, "rx_lost_frames: %" PRIu64 "\n", loop.receiver().lost_frames());
+  std::fprintf(out, "queue_overflows: %" PRIu64 "\n", c.queue_overflows);
+  std::fprintf(out, "tx_failures: %" PRIu64 "\n", c.tx_failures);
+  std::fprintf(out, "sensor_failures: %" PRIu64 "\n", c.sensor_failures);
+  std::fprintf(out, "non_finite: %" PRIu64 "\n", c.non_finite);
+  print_sensor_counters(out, loop);
+  std::fputs(thruster_lag_summary(loop.thruster_model()).c_str(), out);
+  std::fprintf(out, "bad_trajectory_id: %" PRIu64 "\n", c.bad_trajectory_id);
+  std::fprintf(out, "bad_controller_id: %" PRIu64 "\n", c.bad_controller_id);
+  std::fprintf(out, "events_dropped: %" PRIu64 "\n", loop.events_dropped());
+  print_time_base(out, loop.time_base());
+  std::fprintf(out, "%s", fusion_summary_lines(loop).c_str());
+  print_timing(out, timing, compute);
   std::fputs(navigation_summary(loop.core()).c_str(), out);
   const long rss_kib = hal::peak_rss_kib();
   if (rss_kib >= 0) {
