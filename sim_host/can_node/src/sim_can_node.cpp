@@ -261,6 +261,16 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
 }
 
 void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
+  release_pending(t_ns);
+  emit_heartbeats(t_ns);
+  emit_telemetry(t_ns);
+  script_topside(t_ns);
+  if (sync) {
+    emit_sync(t_ns, step_index);
+  }
+}
+
+void SimCanNode::release_pending(TimeNs t_ns) {
   std::size_t sent = 0;
   while (sent < pending_count_ && pending_[sent].release_ns <= t_ns) {
     if (release_clock_)
@@ -275,6 +285,9 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
               pending_.begin() + static_cast<std::ptrdiff_t>(pending_count_), pending_.begin());
     pending_count_ -= sent;
   }
+}
+
+void SimCanNode::emit_heartbeats(TimeNs t_ns) {
   const double t_s = ns_to_s(t_ns);
   while (next_heartbeat_ns_ <= t_ns) {
     next_heartbeat_ns_ += ms_to_ns(cfg_.heartbeat_period_ms);
@@ -293,6 +306,9 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
       send_now(hb);
     }
   }
+}
+
+void SimCanNode::emit_telemetry(TimeNs t_ns) {
   while (next_telemetry_ns_ <= t_ns) {
     next_telemetry_ns_ += ms_to_ns(cfg_.thruster_telemetry_period_ms);
     for (std::size_t i = 0; i < geometry_.count(); ++i) {
@@ -305,6 +321,10 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
       send_now(tm);
     }
   }
+}
+
+void SimCanNode::script_topside(TimeNs t_ns) {
+  const double t_s = ns_to_s(t_ns);
   // The scripted topside: arm (a request; the firmware's challenge is confirmed at the next
   // emit), then start. Authenticated and following TimeSync: only once synchronized, so the
   // freshness is firmware time.
@@ -339,18 +359,19 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
     start_sent_ = true;
     launch(proto::CommandCode::kStartTrajectory, 0);
   }
-  if (sync) {
-    proto::Sync s;
-    s.step_index = step_index & 0xFFFFFU;
-    s.sim_time_ms = static_cast<std::uint32_t>((t_ns + bus_epoch_ns_) / kNsPerMs);
-    send_now(s);
-    if (cfg_.authenticated) {  // its MAC right behind it (docs/protocol.md, "SyncAuth")
-      const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
-      proto::SyncAuth a;
-      a.mac = hal::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
-      a.sim_time_low_ms = static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU);
-      send_now(a);
-    }
+}
+
+void SimCanNode::emit_sync(TimeNs t_ns, std::uint32_t step_index) {
+  proto::Sync s;
+  s.step_index = step_index & 0xFFFFFU;
+  s.sim_time_ms = static_cast<std::uint32_t>((t_ns + bus_epoch_ns_) / kNsPerMs);
+  send_now(s);
+  if (cfg_.authenticated) {  // its MAC right behind it (docs/protocol.md, "SyncAuth")
+    const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
+    proto::SyncAuth a;
+    a.mac = hal::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
+    a.sim_time_low_ms = static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU);
+    send_now(a);
   }
 }
 

@@ -118,6 +118,13 @@ class SimCanNode {
   template <typename M>
   void send_now(const M& msg);
   void sample_sensors(TimeNs t_ns);
+  // The parts of emit(), in its order: frames whose latency has passed, heartbeats, ESC
+  // telemetry, the scripted topside's commands, and on a step the Sync (and its SyncAuth).
+  void release_pending(TimeNs t_ns);
+  void emit_heartbeats(TimeNs t_ns);
+  void emit_telemetry(TimeNs t_ns);
+  void script_topside(TimeNs t_ns);
+  void emit_sync(TimeNs t_ns, std::uint32_t step_index);
   void record_velocity();
   Eigen::Vector3d free_acceleration() const;
   /// The sampled sensors, the index of their rates and sample counts.
