@@ -29,14 +29,6 @@ TimeNs sample_instant_ns(std::uint64_t k, double rate_hz) {
   return static_cast<TimeNs>(std::llround(static_cast<double>(k) * 1e9 / rate_hz));
 }
 
-double wrap_two_pi(double a) {
-  const double two_pi = 2.0 * std::numbers::pi;
-  double w = std::fmod(a, two_pi);
-  if (w < 0.0)
-    w += two_pi;
-  return w;
-}
-
 }  // namespace
 
 SimCanNode::SimCanNode(const ScenarioConfig& scenario, const NodeConfig& node,
@@ -172,14 +164,15 @@ void SimCanNode::queue_sensor(const M& sampled, TimeNs sample_ns, double latency
   ++pending_count_;
 }
 
-bool SimCanNode::sample_due(std::size_t sensor, TimeNs t_ns) {
-  if (!(rate_hz_[sensor] > 0.0)) {
+bool SimCanNode::sample_due(Sensor sensor, TimeNs t_ns) {
+  const auto i = static_cast<std::size_t>(sensor);
+  if (!(rate_hz_[i] > 0.0)) {
     return false;  // an absent sensor (position.rate_hz = 0)
   }
-  if (sample_instant_ns(sample_index_[sensor], rate_hz_[sensor]) > t_ns) {
+  if (sample_instant_ns(sample_index_[i], rate_hz_[i]) > t_ns) {
     return false;
   }
-  ++sample_index_[sensor];
+  ++sample_index_[i];
   return true;
 }
 
@@ -203,7 +196,7 @@ void SimCanNode::record_velocity() {
 void SimCanNode::sample_sensors(TimeNs t_ns) {
   const PlantState& x = plant_.state();
   const double t_s = ns_to_s(t_ns);
-  if (sample_due(0, t_ns)) {
+  if (sample_due(Sensor::kDvl, t_ns)) {
     // Mean over the ping's ticks (the velocity at the end of each), stamped at its middle.
     const auto ticks = static_cast<std::size_t>(std::llround(cfg_.dvl_ping_ms / cfg_.tick_ms));
     const std::size_t n = std::clamp<std::size_t>(ticks, 1, vel_count_);
@@ -222,7 +215,7 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.w_m_s = mean(2) + cfg_.dvl_noise_m_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.dvl.latency_ms);
   }
-  if (sample_due(1, t_ns)) {
+  if (sample_due(Sensor::kPosition, t_ns)) {
     proto::PositionFix m;
     const bool dvl_lost = cfg_.dvl_dropout_start_s >= 0.0 && t_s >= cfg_.dvl_dropout_start_s &&
                           t_s < cfg_.dvl_dropout_end_s;
@@ -232,18 +225,18 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
     m.y_m = x.pose(1) + cfg_.position_noise_m * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.position.latency_ms);
   }
-  if (sample_due(2, t_ns)) {
+  if (sample_due(Sensor::kDepth, t_ns)) {
     proto::PressureDepth m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
     m.depth_m = x.pose(2) + cfg_.depth_noise_m * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.depth.latency_ms);
   }
-  if (sample_due(3, t_ns)) {
+  if (sample_due(Sensor::kAhrs, t_ns)) {
     proto::Ahrs m;
     m.valid = true;
     m.sample_time_ms = sample_time_ms(t_ns);
-    m.heading_rad = wrap_two_pi(x.pose(3) + cfg_.heading_noise_rad * gauss_(rng_));
+    m.heading_rad = proto::wrap_0_2pi(x.pose(3) + cfg_.heading_noise_rad * gauss_(rng_));
     m.yaw_rate_rad_s =
         x.body_vel(3) + yaw_rate_bias_rad_s_ + cfg_.yaw_rate_noise_rad_s * gauss_(rng_);
     queue_sensor(m, t_ns, cfg_.ahrs.latency_ms);
@@ -268,6 +261,16 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
 }
 
 void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
+  release_pending(t_ns);
+  emit_heartbeats(t_ns);
+  emit_telemetry(t_ns);
+  script_topside(t_ns);
+  if (sync) {
+    emit_sync(t_ns, step_index);
+  }
+}
+
+void SimCanNode::release_pending(TimeNs t_ns) {
   std::size_t sent = 0;
   while (sent < pending_count_ && pending_[sent].release_ns <= t_ns) {
     if (release_clock_)
@@ -282,6 +285,9 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
               pending_.begin() + static_cast<std::ptrdiff_t>(pending_count_), pending_.begin());
     pending_count_ -= sent;
   }
+}
+
+void SimCanNode::emit_heartbeats(TimeNs t_ns) {
   const double t_s = ns_to_s(t_ns);
   while (next_heartbeat_ns_ <= t_ns) {
     next_heartbeat_ns_ += ms_to_ns(cfg_.heartbeat_period_ms);
@@ -300,6 +306,9 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
       send_now(hb);
     }
   }
+}
+
+void SimCanNode::emit_telemetry(TimeNs t_ns) {
   while (next_telemetry_ns_ <= t_ns) {
     next_telemetry_ns_ += ms_to_ns(cfg_.thruster_telemetry_period_ms);
     for (std::size_t i = 0; i < geometry_.count(); ++i) {
@@ -308,10 +317,14 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
       tm.armed = group_armed_[i / proto::kThrustersPerSetpointFrame] && !esc_timed_out_;
       tm.thrust_n = thrust_n_(static_cast<Eigen::Index>(i));
       tm.current_a = std::min(40.95, 0.01 * std::abs(tm.thrust_n));
-      tm.fault_flags = esc_timed_out_ ? std::uint8_t{1U << 3U} : std::uint8_t{0};
+      tm.fault_flags = esc_timed_out_ ? proto::kEscFaultSetpointTimeout : std::uint8_t{0};
       send_now(tm);
     }
   }
+}
+
+void SimCanNode::script_topside(TimeNs t_ns) {
+  const double t_s = ns_to_s(t_ns);
   // The scripted topside: arm (a request; the firmware's challenge is confirmed at the next
   // emit), then start. Authenticated and following TimeSync: only once synchronized, so the
   // freshness is firmware time.
@@ -346,18 +359,19 @@ void SimCanNode::emit(TimeNs t_ns, bool sync, std::uint32_t step_index) {
     start_sent_ = true;
     launch(proto::CommandCode::kStartTrajectory, 0);
   }
-  if (sync) {
-    proto::Sync s;
-    s.step_index = step_index & 0xFFFFFU;
-    s.sim_time_ms = static_cast<std::uint32_t>((t_ns + bus_epoch_ns_) / kNsPerMs);
-    send_now(s);
-    if (cfg_.authenticated) {  // its MAC right behind it (docs/protocol.md, "SyncAuth")
-      const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
-      proto::SyncAuth a;
-      a.mac = hal::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
-      a.sim_time_low_ms = static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU);
-      send_now(a);
-    }
+}
+
+void SimCanNode::emit_sync(TimeNs t_ns, std::uint32_t step_index) {
+  proto::Sync s;
+  s.step_index = step_index & 0xFFFFFU;
+  s.sim_time_ms = static_cast<std::uint32_t>((t_ns + bus_epoch_ns_) / kNsPerMs);
+  send_now(s);
+  if (cfg_.authenticated) {  // its MAC right behind it (docs/protocol.md, "SyncAuth")
+    const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
+    proto::SyncAuth a;
+    a.mac = hal::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
+    a.sim_time_low_ms = static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU);
+    send_now(a);
   }
 }
 
@@ -435,7 +449,8 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       // Only a challenge to this node's own scripted arm request is confirmed: one this topside
       // did not send (another console's, or a stray frame's; with the scripted topside off, the
       // operator's console confirms its own) is counted and never confirmed, else the second
-      // confirm would be refused as a repeated Command counter (issue 19).
+      // confirm would be refused as a repeated Command counter (docs/deploy.md, "3.
+      // Hardware-in-the-loop bench").
       if (cr->command == proto::CommandCode::kArm &&
           cr->outcome == proto::CommandOutcome::kChallenge) {
         if (arm_requested_) {
