@@ -1,5 +1,6 @@
 #include "auv/firmware/command_authority.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "auv/hal/clock.hpp"
@@ -175,36 +176,44 @@ bool CommandAuthority::reply_allowed(TimeNs now_ns) {
 }
 
 void CommandAuthority::hold_sync(const proto::Sync& sync) {
-  if (sync_pending_) {
-    ++counters_.sync_unauthenticated;  // the previous one never got its SyncAuth
+  if (pending_count_ == pending_syncs_.size()) {
+    ++counters_.sync_unauthenticated;  // the oldest candidate never got its SyncAuth
+    std::move(pending_syncs_.begin() + 1, pending_syncs_.end(), pending_syncs_.begin());
+    --pending_count_;
   }
-  sync_pending_ = true;
-  pending_sync_ = sync;
+  pending_syncs_[pending_count_++] = sync;
 }
 
 bool CommandAuthority::release_sync(const proto::SyncAuth& sa, proto::Sync& out) {
-  if (!sync_pending_) {
+  if (pending_count_ == 0) {
     ++counters_.sync_unauthenticated;
     return false;
   }
-  sync_pending_ = false;
   const std::uint16_t data_id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
-  const std::uint32_t mac =
-      hal::auth::sync_mac(cfg_.key, data_id, pending_sync_.step_index, pending_sync_.sim_time_ms);
-  if (mac != (sa.mac & hal::auth::kMacMask) ||
-      sa.sim_time_low_ms != (pending_sync_.sim_time_ms & 0xFFFFU)) {
-    ++counters_.sync_bad_mac;
-    return false;
+  // Newest first: the genuine Sync is normally the last one before its SyncAuth.
+  for (std::size_t k = pending_count_; k-- > 0;) {
+    const proto::Sync& c = pending_syncs_[k];
+    if (sa.sim_time_low_ms != (c.sim_time_ms & 0xFFFFU) ||
+        hal::auth::sync_mac(cfg_.key, data_id, c.step_index, c.sim_time_ms) !=
+            (sa.mac & hal::auth::kMacMask)) {
+      continue;
+    }
+    const proto::Sync verified = c;
+    // Every other candidate is dropped unverified: older ones belong to no later SyncAuth.
+    counters_.sync_unauthenticated += pending_count_ - 1U;
+    pending_count_ = 0;
+    if (sync_seen_ && verified.sim_time_ms <= last_sync_ms_) {
+      ++counters_.sync_stale;
+      return false;
+    }
+    sync_seen_ = true;
+    last_sync_ms_ = verified.sim_time_ms;
+    ++counters_.sync_authenticated;
+    out = verified;
+    return true;
   }
-  if (sync_seen_ && pending_sync_.sim_time_ms <= last_sync_ms_) {
-    ++counters_.sync_stale;
-    return false;
-  }
-  sync_seen_ = true;
-  last_sync_ms_ = pending_sync_.sim_time_ms;
-  ++counters_.sync_authenticated;
-  out = pending_sync_;
-  return true;
+  ++counters_.sync_bad_mac;  // the candidates keep waiting for their own SyncAuth
+  return false;
 }
 
 }  // namespace auv::firmware

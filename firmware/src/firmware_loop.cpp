@@ -17,6 +17,11 @@ std::uint32_t sync_can_id() {
   return spec != nullptr ? spec->id : 0U;
 }
 
+std::uint32_t sync_auth_can_id() {
+  const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kSyncAuth, 0);
+  return spec != nullptr ? spec->id : 0U;
+}
+
 proto::VehicleMode wire_mode(Mode mode, bool tracking) {
   switch (mode) {
     case Mode::kDisarmed:
@@ -96,7 +101,12 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
   while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
     ++result.frames;
     ++link_.frames_read;
-    const proto::AnyDecoded d = receiver_.accept(rx.frame, rx.timestamp_ns);
+    // Authenticated mode: a Sync or SyncAuth proves its freshness by its MAC (the Sync's time
+    // must increase), so no unverified one may take the rolling counter a genuine one needs.
+    const bool mac_proved = authority.authenticated() &&
+                            (rx.frame.id == sync_can_id() || rx.frame.id == sync_auth_can_id());
+    const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
+                                           : receiver_.accept(rx.frame, rx.timestamp_ns);
     if (!d.ok()) {
       if (d.reason == proto::RejectReason::kRepeatedCounter &&
           d.spec->kind == proto::MessageKind::kCommand) {

@@ -26,6 +26,21 @@ AnyDecoded LinkReceiver::accept(const CanFrame& frame) {
   return accept_at(frame, nullptr);
 }
 
+AnyDecoded LinkReceiver::accept_unsequenced(const CanFrame& frame) {
+  const ValuesDecoded d = decode_values(frame);
+  AnyDecoded out{};
+  out.spec = d.spec;
+  out.counter = d.counter;
+  out.reason = d.reason;
+  if (out.reason == RejectReason::kNone) {
+    out.msg = make_message(*d.spec, d.values);
+    ++accepted_;
+  } else {
+    ++rejected_[static_cast<std::size_t>(out.reason)];
+  }
+  return out;
+}
+
 AnyDecoded LinkReceiver::accept(const CanFrame& frame, std::int64_t rx_time_ns) {
   return accept_at(frame, &rx_time_ns);
 }

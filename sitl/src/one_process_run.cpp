@@ -1,7 +1,10 @@
 #include "auv/sitl/one_process_run.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
+#include <random>
 #include <string>
 #include <utility>
 
@@ -40,6 +43,55 @@ void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
     row.covariance = report.estimate_covariance;
 }
 
+/// The simulator's bus with a random flood woven into its traffic: before each of the simulator's
+/// frames a random share of the step's flood quota goes out on the flood node's port.
+class FloodingBus final : public hal::CanBus {
+ public:
+  FloodingBus(hal::CanBus& inner, hal::CanBus& flood_port, RandomFlood& flood)
+      : inner_(inner), port_(flood_port), flood_(flood), rng_(flood.seed) {}
+  /// The quota of the step about to be emitted.
+  void begin_step(std::uint64_t quota) {
+    quota_ = quota;
+    sends_ = 0;
+  }
+  /// What is left of the step's quota goes out after the simulator's last frame.
+  void end_step() {
+    last_step_sends_ = std::max<std::uint64_t>(sends_, 1);
+    burst(quota_);
+  }
+  hal::SendResult send(const hal::CanFrame& frame) override {
+    // About quota / (frames the simulator sent last step) before each frame, at random.
+    const std::uint64_t mean = quota_ / last_step_sends_;
+    burst(std::min<std::uint64_t>(quota_, rng_() % (2 * mean + 1)));
+    ++sends_;
+    return inner_.send(frame);
+  }
+  bool receive(hal::RxFrame& out) override { return inner_.receive(out); }
+  hal::BusStats stats() const override { return inner_.stats(); }
+
+ private:
+  void burst(std::uint64_t n) {
+    for (std::uint64_t i = 0; i < n; ++i) {
+      hal::CanFrame f;
+      f.id = flood_.ids[rng_() % flood_.ids.size()];
+      f.len = 8;
+      const std::uint64_t bits = rng_();
+      for (std::size_t b = 0; b < 8; ++b)
+        f.data[b] = static_cast<std::uint8_t>(bits >> (8U * b));
+      if (port_.send(f) == hal::SendResult::kSent)
+        ++flood_.sent;
+    }
+    quota_ -= n;
+  }
+  hal::CanBus& inner_;
+  hal::CanBus& port_;
+  RandomFlood& flood_;
+  std::mt19937_64 rng_;
+  std::uint64_t quota_ = 0;
+  std::uint64_t sends_ = 0;
+  std::uint64_t last_step_sends_ = 16;
+};
+
 }  // namespace
 
 std::string failsafe_cause_text(std::uint8_t causes) {
@@ -53,7 +105,7 @@ std::string failsafe_cause_text(std::uint8_t causes) {
 
 CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
                              firmware::FirmwareConfig fw, const CanRunOptions& options,
-                             FirmwareOutcome* outcome) {
+                             FirmwareOutcome* outcome, RandomFlood* flood) {
   CanRunResult result;
   const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
   if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
@@ -69,17 +121,36 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   fw.trajectory = scenario.trajectory;
 
   hal::VirtualBusConfig vcfg;
-  vcfg.max_nodes = 2;
+  const bool flooding = flood != nullptr && flood->frames > 0 && !flood->ids.empty();
+  const std::size_t n = sim::sample_count(scenario.sim);
+  const auto flood_first = static_cast<std::size_t>(
+      flooding ? std::max(0.0, std::ceil(flood->start_s / scenario.sim.sample_period_s)) : 0.0);
+  const std::uint64_t flood_steps = flood_first < n ? n - flood_first : 0;
+  const std::uint64_t flood_per_step =
+      flooding && flood_steps > 0 ? (flood->frames + flood_steps - 1) / flood_steps : 0;
+  vcfg.max_nodes = flooding ? 3 : 2;
+  if (flooding) {  // a step's flood waits in the receivers' queues until they read it
+    vcfg.rx_queue_capacity =
+        std::max<std::size_t>(vcfg.rx_queue_capacity, 2 * flood_per_step + 512);
+    vcfg.tx_queue_capacity =
+        std::max<std::size_t>(vcfg.tx_queue_capacity, 2 * flood_per_step + 512);
+  }
   hal::VirtualBus vbus(vcfg);
   hal::VirtualBusNode* sim_port = vbus.attach();
   hal::VirtualBusNode* fw_port = vbus.attach();
+  hal::VirtualBusNode* flood_port = flooding ? vbus.attach() : nullptr;
   TrafficLog log;
   if (!sim::can_node::open_traffic_log(options.log_path, *sim_port, "vcan0", 0, log, result.error))
     return result;
   // The plant's bus: the logging wrapper when a log is open, else its port itself.
   hal::CanBus* const sim_bus_ptr =
       log.bus ? static_cast<hal::CanBus*>(log.bus.get()) : static_cast<hal::CanBus*>(sim_port);
-  hal::CanBus& sim_bus = *sim_bus_ptr;
+  std::optional<FloodingBus> flooding_bus;
+  if (flooding) {
+    flood->sent = 0;
+    flooding_bus.emplace(*sim_bus_ptr, *flood_port, *flood);
+  }
+  hal::CanBus& sim_bus = flooding_bus ? static_cast<hal::CanBus&>(*flooding_bus) : *sim_bus_ptr;
 
   SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
   firmware::FirmwareLoop loop(fw, *fw_port);
@@ -93,7 +164,6 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   loop.set_lockstep_bus_stamps(true);
   firmware::LockstepDriver driver(loop);  // the one lock-step driver (firmware/lockstep.hpp)
 
-  const std::size_t n = sim::sample_count(scenario.sim);
   result.steps.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
     const TimeNs t = static_cast<TimeNs>(k) * period_ns;
@@ -101,7 +171,13 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     if (log.bus)
       log.bus->set_time_ns(t);
     const auto idx = static_cast<std::uint32_t>(k);
+    if (flooding_bus) {
+      const std::uint64_t left = flood->frames > flood->sent ? flood->frames - flood->sent : 0;
+      flooding_bus->begin_step(k >= flood_first ? std::min(left, flood_per_step) : 0);
+    }
     sim.emit(t, true, idx);
+    if (flooding_bus)
+      flooding_bus->end_step();
     if (!driver.poll_and_step().stepped) {
       ++result.missed_steps;
     }
@@ -128,6 +204,13 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     outcome->policy_triggers = loop.core().counters().uncertainty_triggers;
     outcome->policy_first_s = loop.core().counters().uncertainty_first_s;
     outcome->commands_rejected = loop.modes().counters().commands_rejected;
+    const firmware::AuthorityCounters& ac = loop.core().authority().counters();
+    outcome->disarms_honoured = ac.disarms_honoured;
+    outcome->holds_honoured = ac.holds_honoured;
+    outcome->sync_authenticated = ac.sync_authenticated;
+    outcome->sync_bad_mac = ac.sync_bad_mac;
+    outcome->sync_unauthenticated = ac.sync_unauthenticated;
+    outcome->rx_rejected = loop.receiver().rejected_total();
     const firmware::NavCounters& nav = loop.front_end().nav_filter().counters();
     for (std::size_t i = 0; i < firmware::kNavAidCount; ++i) {
       outcome->late_drops += nav.rejected_late[i];

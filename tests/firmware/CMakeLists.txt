@@ -163,3 +163,15 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can)
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
     TIMEOUT 300)
 endif()
+
+# The in-process random flood: 10^6 random frames on the firmware's receive IDs during armed
+# tracking in the one-process lock-step run, compared step by step with the clean run
+# (docs/testing.md, "The in-process random flood").
+if(TARGET auv_sitl)
+  auv_add_gtest(NAME auv_random_flood_tests
+    SOURCES random_flood_test.cpp
+    LIBS auv_sitl
+    LABELS integration)
+  target_compile_definitions(auv_random_flood_tests PRIVATE
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
+endif()

@@ -23,6 +23,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -109,10 +110,17 @@ class CommandAuthority {
   /// Per-step limit on CommandReply frames: true when one more may be sent at now_ns.
   bool reply_allowed(TimeNs now_ns);
 
-  /// Authenticated mode: a Sync waits here for its SyncAuth (a pending one without is counted).
+  /// Authenticated mode: a Sync waits here for its SyncAuth. Up to kSyncCandidates unverified
+  /// Syncs wait side by side, so a forged or random Sync (one that only passed the CRC) never
+  /// takes the genuine one's slot: the oldest candidate is dropped when a new one comes (counted
+  /// in sync_unauthenticated).
   void hold_sync(const hal::proto::Sync& sync);
-  /// The pending Sync when `sa` authenticates it and its sim_time increased; false otherwise.
+  /// The candidate that `sa` authenticates, when its sim_time increased; false otherwise. A
+  /// SyncAuth that verifies no candidate (bad_mac) leaves the candidates waiting: a forged
+  /// SyncAuth never costs the genuine pair. A verified one releases its Sync and drops the rest.
   bool release_sync(const hal::proto::SyncAuth& sa, hal::proto::Sync& out);
+  /// Unverified Syncs waiting side by side at most.
+  static constexpr std::size_t kSyncCandidates = 4;
 
   const AuthorityCounters& counters() const { return counters_; }
   SeedSource seed_source() const { return seed_source_; }
@@ -138,8 +146,8 @@ class CommandAuthority {
   bool freshness_seen_ = false;
   std::uint32_t last_freshness_ = 0;
 
-  bool sync_pending_ = false;
-  hal::proto::Sync pending_sync_{};
+  std::array<hal::proto::Sync, kSyncCandidates> pending_syncs_{};
+  std::size_t pending_count_ = 0;  ///< candidates in pending_syncs_, oldest first
   bool sync_seen_ = false;
   std::uint32_t last_sync_ms_ = 0;
 

@@ -70,6 +70,11 @@ class LinkReceiver {
   /// topside_session_start, a topside frame after topside_session_gap_ns() of silence on its ID
   /// starts a new sequence (accepted whatever its counter; counted in topside_sessions()).
   AnyDecoded accept(const CanFrame& frame, std::int64_t rx_time_ns);
+  /// Decode and count one frame without its ID's rolling-counter rule, leaving that ID's
+  /// sequence untouched: for a frame whose freshness a MAC proves once it verifies (a Sync and
+  /// its SyncAuth in authenticated mode), so that a random frame passing only the CRC never takes
+  /// the counter a genuine frame needs.
+  AnyDecoded accept_unsequenced(const CanFrame& frame);
   /// Topside frames that started a new sequence after a silence (a new console session).
   std::uint64_t topside_sessions() const { return topside_sessions_; }
 

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "auv/firmware/config.hpp"
 #include "auv/sim/can_node/can_run.hpp"
@@ -22,11 +23,30 @@ struct FirmwareOutcome {
   double failsafe_at_s = -1.0;       ///< simulation time of the first step in failsafe (< 0: never)
   std::uint8_t failsafe_causes = 0;  ///< ModeManager::failsafe_causes() at that step (bits)
   std::uint32_t failsafe_entries = 0;
-  std::uint32_t commands_rejected = 0;  ///< ModeManager: refused commands (arm while unhealthy...)
-  std::uint64_t late_drops = 0;         ///< NavCounters::rejected_late, every aid
-  std::uint64_t gate_rejects = 0;       ///< NavCounters::rejected_gate, every aid
-  std::uint64_t policy_triggers = 0;    ///< CoreCounters::uncertainty_triggers
-  double policy_first_s = -1.0;         ///< CoreCounters::uncertainty_first_s (< 0: never)
+  std::uint32_t commands_rejected = 0;   ///< ModeManager: refused commands (arm while unhealthy...)
+  std::uint64_t late_drops = 0;          ///< NavCounters::rejected_late, every aid
+  std::uint64_t gate_rejects = 0;        ///< NavCounters::rejected_gate, every aid
+  std::uint64_t policy_triggers = 0;     ///< CoreCounters::uncertainty_triggers
+  double policy_first_s = -1.0;          ///< CoreCounters::uncertainty_first_s (< 0: never)
+  std::uint64_t disarms_honoured = 0;    ///< AuthorityCounters: disarm Commands applied
+  std::uint64_t holds_honoured = 0;      ///< AuthorityCounters: hold Commands applied
+  std::uint64_t rx_rejected = 0;         ///< the firmware's receiver: frames refused, any reason
+  std::uint64_t sync_authenticated = 0;  ///< AuthorityCounters (authenticated mode)
+  std::uint64_t sync_bad_mac = 0;
+  std::uint64_t sync_unauthenticated = 0;
+};
+
+/// A random flood on the virtual bus (docs/testing.md, "The in-process random flood"): a third
+/// node sends `frames` frames of 8 random bytes on `ids` (each frame one of them at random), from
+/// the first step at or after start_s to the end, spread evenly over the steps and interleaved
+/// with the simulator's own frames (a random count before each of its frames, so that flood
+/// frames fall between a Sync and its SyncAuth too). Deterministic for a given seed.
+struct RandomFlood {
+  std::uint64_t frames = 0;
+  std::uint64_t seed = 1;
+  double start_s = 0.0;
+  std::vector<std::uint32_t> ids;
+  std::uint64_t sent = 0;  ///< out: flood frames the bus carried
 };
 
 /// "sensor", "topside_heartbeat+sensor", "" for no cause (firmware::kFailsafeCauseNames, in bit
@@ -41,6 +61,7 @@ sim::can_node::CanRunResult run_one_process(const sim::ScenarioConfig& scenario,
                                             const sim::can_node::NodeConfig& node,
                                             firmware::FirmwareConfig fw,
                                             const sim::can_node::CanRunOptions& options,
-                                            FirmwareOutcome* outcome = nullptr);
+                                            FirmwareOutcome* outcome = nullptr,
+                                            RandomFlood* flood = nullptr);
 
 }  // namespace auv::sitl
