@@ -182,7 +182,9 @@ NavFilter::NavFilter(const NavFilterConfig& cfg, double period_s)
       cov_step_ns_(ms_to_ns(kCovStepMaxMs)) {}
 
 void NavFilter::reset() {
+  const NavCounters counters = counters_;  // the run's totals, across time bases
   *this = NavFilter(cfg_, period_s_);
+  counters_ = counters;
 }
 
 // ---------------------------------------------------------------------------------------------

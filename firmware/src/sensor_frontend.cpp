@@ -83,9 +83,11 @@ void SensorFrontEnd::reset() {
   const FrontEndConfig cfg = cfg_;
   const std::array<SensorCounters, kSensorCount> counters = counters_;
   const SensorCounters motion = motion_counters_;
+  const NavCounters nav = filter_.counters();
   *this = SensorFrontEnd(cfg);
   counters_ = counters;  // running totals of the whole run, across time bases
   motion_counters_ = motion;
+  filter_.carry_counters(nav);
 }
 
 bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_valid, bool in_envelope,
@@ -109,24 +111,31 @@ bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_vali
     ++c.rejected_out_of_order;
     return false;
   }
-  if (!flag_valid) {
-    have_seen_[i] = true;
-    last_seen_ns_[i] = t_ns;
-    latest_invalid_[i] = true;
-    ++c.invalid;
+  // A refused or invalid-flagged sample moves neither the ordering nor the health on its own: a
+  // random frame that only passed the CRC must cost a counted rejection, not the genuine stream.
+  // The sensor is degraded after confirm_samples such samples in a row (a sensor that lost its
+  // lock or sends nonsense sends them every sample).
+  const auto refuse_bad = [&]() {
+    bad_run_[i] =
+        bad_run_[i] < 0xFFFFU ? static_cast<std::uint16_t>(bad_run_[i] + 1U) : bad_run_[i];
+    if (bad_run_[i] >= cfg_.plausibility.confirm_samples) {
+      latest_invalid_[i] = true;
+    }
     return false;
+  };
+  if (!flag_valid) {
+    ++c.invalid;
+    return refuse_bad();
   }
   if (!in_envelope) {
-    latest_invalid_[i] = true;
     ++c.rejected_implausible;
-    return false;
+    return refuse_bad();
   }
   const bool trusted = have_valid_[i] && t_ns - last_valid_ns_[i] <= timeout_ns;
   if (trusted) {
     if (!consistent(id, valid_values_[i], last_valid_ns_[i], values, t_ns)) {
-      latest_invalid_[i] = true;
       ++c.rejected_implausible;
-      return false;
+      return refuse_bad();
     }
   } else {
     // Untrusted (start-up or stale): confirm_samples mutually consistent samples in a row.
@@ -150,6 +159,7 @@ bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_vali
   have_seen_[i] = true;
   last_seen_ns_[i] = t_ns;
   latest_invalid_[i] = false;
+  bad_run_[i] = 0;
   valid_values_[i] = values;
   mark_valid(id, t_ns);
   return true;
@@ -306,12 +316,12 @@ bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
       return false;
     }
   }
-  have_motion_ = true;
-  last_motion_ns_ = s.time_ns;
-  if (!s.valid) {
+  if (!s.valid) {  // counted; moves no ordering (a stray must not lock the stream out)
     ++motion_counters_.invalid;
     return false;
   }
+  have_motion_ = true;
+  last_motion_ns_ = s.time_ns;
   motion_valid_ = s;
   have_motion_valid_ = true;
   ++motion_counters_.accepted;

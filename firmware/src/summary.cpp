@@ -182,18 +182,20 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
     const SensorCounters& s = loop.front_end().counters(id);
     const std::string_view name = to_string(id);
     std::fprintf(out,
-                 "sensor_%.*s: accepted %u invalid %u rejected_non_finite %u rejected_out_of_order "
-                 "%u rejected_future %u rejected_too_old %u rejected_implausible %u unconfirmed "
-                 "%u\n",
+                 "sensor_%.*s: accepted %" PRIu64 " invalid %" PRIu64 " rejected_non_finite %" PRIu64
+                 " rejected_out_of_order %" PRIu64 " rejected_future %" PRIu64
+                 " rejected_too_old %" PRIu64 " rejected_implausible %" PRIu64
+                 " unconfirmed %" PRIu64 "\n",
                  width(name), name.data(), s.accepted, s.invalid, s.rejected_non_finite,
                  s.rejected_out_of_order, s.rejected_future, s.rejected_too_old,
                  s.rejected_implausible, s.unconfirmed);
   }
   const SensorCounters& motion = loop.front_end().motion_counters();
   std::fprintf(out,
-               "sensor_ahrs_motion: accepted %u invalid %u rejected_non_finite %u "
-               "rejected_out_of_order %u rejected_future %u rejected_too_old %u "
-               "rejected_implausible %u\n",
+               "sensor_ahrs_motion: accepted %" PRIu64 " invalid %" PRIu64
+               " rejected_non_finite %" PRIu64 " rejected_out_of_order %" PRIu64
+               " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
+               " rejected_implausible %" PRIu64 "\n",
                motion.accepted, motion.invalid, motion.rejected_non_finite,
                motion.rejected_out_of_order, motion.rejected_future, motion.rejected_too_old,
                motion.rejected_implausible);
@@ -256,7 +258,7 @@ FusionDrops fusion_drops(const NavCounters& n) {
   d.too_old[static_cast<std::size_t>(SensorId::kAhrs)] =
       std::uint64_t{late(NavAid::kHeading)} + n.imu_rejected_late;
   d.ring_full = n.imu_overflow;
-  for (const std::uint32_t o : n.overflow) {
+  for (const std::uint64_t o : n.overflow) {
     d.ring_full += o;
   }
   return d;
@@ -356,7 +358,7 @@ std::string navigation_summary(const VehicleCore& core) {
        : n.started_without_fix > 0 ? "nav_start: without a fix (x, y = 0 at the filter's start: "
                                      "the nav frame's horizontal origin)\n"
                                    : "nav_start: at a position fix\n";
-  std::snprintf(line, sizeof line, "nav_fixes: fused %u rejected_gate %u\n", n.fused[pos],
+  std::snprintf(line, sizeof line, "nav_fixes: fused %" PRIu64 " rejected_gate %" PRIu64 "\n", n.fused[pos],
                 n.rejected_gate[pos]);
   s += line;
   // The innovation monitor (docs/firmware.md, "Consistency"): each aid's standing, its alarms,
@@ -382,11 +384,11 @@ std::string navigation_summary(const VehicleCore& core) {
   s += "sensor_rejected_implausible:";
   for (std::size_t i = 0; i < kSensorCount; ++i) {
     const std::string_view name = to_string(static_cast<SensorId>(i));
-    std::snprintf(line, sizeof line, " %.*s %u", width(name), name.data(),
+    std::snprintf(line, sizeof line, " %.*s %" PRIu64, width(name), name.data(),
                   fe.counters(static_cast<SensorId>(i)).rejected_implausible);
     s += line;
   }
-  std::snprintf(line, sizeof line, " ahrs_motion %u\n", fe.motion_counters().rejected_implausible);
+  std::snprintf(line, sizeof line, " ahrs_motion %" PRIu64 "\n", fe.motion_counters().rejected_implausible);
   s += line;
   std::snprintf(line, sizeof line, "nav_position_sigma_m: now %.4f max_armed %.4f\n",
                 core.front_end().nav_output().position_sigma_m, c.position_sigma_max_m);

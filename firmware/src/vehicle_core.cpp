@@ -554,7 +554,7 @@ std::array<std::uint64_t, kRejectCountKinds> VehicleCore::core_rejects() const {
   at(RejectCount::kFusionTooOldPosition) += late(NavAid::kPosition);
   at(RejectCount::kFusionTooOldDepth) += late(NavAid::kDepth);
   at(RejectCount::kFusionTooOldAhrs) += late(NavAid::kHeading) + n.imu_rejected_late;
-  for (const std::uint32_t o : n.overflow) {
+  for (const std::uint64_t o : n.overflow) {
     at(RejectCount::kFusionRingFull) += o;
   }
   at(RejectCount::kFusionRingFull) += n.imu_overflow;

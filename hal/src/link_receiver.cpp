@@ -1,5 +1,6 @@
 #include "auv/hal/link_receiver.hpp"
 
+#include <algorithm>
 #include <numeric>
 
 namespace auv::hal::proto {
@@ -12,10 +13,14 @@ LinkReceiver::LinkReceiver(LinkReceiverConfig config) : config_(config) {
     config_.max_counter_delta = kCounterModulo - 1;
   }
   last_counter_.fill(kNoCounter);
+  before_counter_.fill(kNoCounter);
+  candidate_counter_.fill(kNoCounter);
 }
 
 void LinkReceiver::reset_sequences() {
   last_counter_.fill(kNoCounter);
+  before_counter_.fill(kNoCounter);
+  candidate_counter_.fill(kNoCounter);
 }
 
 std::uint64_t LinkReceiver::rejected_total() const {
@@ -73,20 +78,57 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
         link->last_rx_ns = *rx_time_ns;
       }
     }
-    if (last != kNoCounter) {
-      const auto delta =
-          static_cast<std::uint8_t>((d.counter + kCounterModulo - last) % kCounterModulo);
-      if (delta == 0) {
-        out.reason = RejectReason::kRepeatedCounter;
-      } else if (counter_rule(*d.spec) == CounterRule::kDuplicateOnly) {
-        // any other counter is accepted; nothing is known about frames in between
-      } else if (delta > config_.max_counter_delta) {
-        out.reason = RejectReason::kSkippedCounter;
-      } else if (out.reason == RejectReason::kNone) {
-        lost_frames_ += static_cast<std::uint64_t>(delta - 1U);
+    std::uint8_t& before = before_counter_[d.spec->id];
+    std::uint8_t& candidate = candidate_counter_[d.spec->id];
+    std::array<std::uint8_t, 8>& last_data = last_data_[d.spec->id];
+    const auto delta_from = [&](std::uint8_t from) {
+      return static_cast<std::uint8_t>((d.counter + kCounterModulo - from) % kCounterModulo);
+    };
+    const auto in_window = [&](std::uint8_t from) {
+      const std::uint8_t delta = delta_from(from);
+      return from != kNoCounter && delta >= 1 && delta <= config_.max_counter_delta;
+    };
+    std::array<std::uint8_t, 8> data{};
+    std::copy_n(frame.data.begin(), std::min<std::size_t>(frame.len, data.size()), data.begin());
+    const bool in_range = out.reason == RejectReason::kNone;
+    if (last == kNoCounter) {
+      if (in_range) {  // the first frame on the ID starts the sequence
+        last = d.counter;
+        before = kNoCounter;
+        last_data = data;
+      } else {
+        candidate = d.counter;
       }
+    } else if (counter_rule(*d.spec) == CounterRule::kDuplicateOnly) {
+      // any other counter than the last is accepted; nothing is known about frames in between
+      if (delta_from(last) == 0) {
+        out.reason = RejectReason::kRepeatedCounter;
+      }
+      last = d.counter;
+    } else if (in_range && in_window(last)) {
+      lost_frames_ += static_cast<std::uint64_t>(delta_from(last) - 1U);
+      before = last;
+      last = d.counter;
+      last_data = data;
+    } else if (in_range && in_window(before) && !(delta_from(last) == 0 && data == last_data)) {
+      // The frame continues the one before the last: the last was a stray that only passed the
+      // CRC (it took this frame's counter or jumped ahead of it); the sequence goes on from here.
+      lost_frames_ += static_cast<std::uint64_t>(delta_from(before) - 1U);
+      ++strays_bypassed_;
+      last = d.counter;
+      last_data = data;
+    } else if (in_range && in_window(candidate)) {
+      // Two frames in a row agree on a new sequence (a restarted sender): it restarts here.
+      before = kNoCounter;
+      last = d.counter;
+      last_data = data;
+    } else {
+      if (in_range) {
+        out.reason =
+            delta_from(last) == 0 ? RejectReason::kRepeatedCounter : RejectReason::kSkippedCounter;
+      }
+      candidate = d.counter;  // never the sequence itself: a stray must not move it
     }
-    last = d.counter;
   }
   if (out.reason == RejectReason::kNone) {
     out.msg = make_message(*d.spec, d.values);

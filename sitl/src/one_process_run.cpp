@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <optional>
 #include <random>
 #include <string>
@@ -47,8 +48,8 @@ void add_estimate(const firmware::StepReport& report, CanRunStep& row) {
 /// frames a random share of the step's flood quota goes out on the flood node's port.
 class FloodingBus final : public hal::CanBus {
  public:
-  FloodingBus(hal::CanBus& inner, hal::CanBus& flood_port, RandomFlood& flood)
-      : inner_(inner), port_(flood_port), flood_(flood), rng_(flood.seed) {}
+  FloodingBus(hal::CanBus& inner, hal::CanBus& flood_port, hal::CanBus& mirror, RandomFlood& flood)
+      : inner_(inner), port_(flood_port), mirror_(mirror), flood_(flood), rng_(flood.seed) {}
   /// The quota of the step about to be emitted.
   void begin_step(std::uint64_t quota) {
     quota_ = quota;
@@ -64,6 +65,7 @@ class FloodingBus final : public hal::CanBus {
     const std::uint64_t mean = quota_ / last_step_sends_;
     burst(std::min<std::uint64_t>(quota_, rng_() % (2 * mean + 1)));
     ++sends_;
+    (void)mirror_.send(frame);  // the shadow's bus: the simulator's frames only
     return inner_.send(frame);
   }
   bool receive(hal::RxFrame& out) override { return inner_.receive(out); }
@@ -85,6 +87,7 @@ class FloodingBus final : public hal::CanBus {
   }
   hal::CanBus& inner_;
   hal::CanBus& port_;
+  hal::CanBus& mirror_;
   RandomFlood& flood_;
   std::mt19937_64 rng_;
   std::uint64_t quota_ = 0;
@@ -145,10 +148,26 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   // The plant's bus: the logging wrapper when a log is open, else its port itself.
   hal::CanBus* const sim_bus_ptr =
       log.bus ? static_cast<hal::CanBus*>(log.bus.get()) : static_cast<hal::CanBus*>(sim_port);
+  // The shadow firmware (RandomFlood): the same configuration on a bus that carries the
+  // simulator's frames only.
+  hal::VirtualBusConfig shadow_cfg;
+  shadow_cfg.max_nodes = 2;
+  shadow_cfg.rx_queue_capacity = vcfg.rx_queue_capacity;
+  shadow_cfg.tx_queue_capacity = vcfg.tx_queue_capacity;
+  hal::VirtualBus shadow_bus(shadow_cfg);
+  hal::VirtualBusNode* mirror_port = flooding ? shadow_bus.attach() : nullptr;
+  hal::VirtualBusNode* shadow_port = flooding ? shadow_bus.attach() : nullptr;
+  std::optional<firmware::FirmwareLoop> shadow;
+  std::optional<firmware::LockstepDriver> shadow_driver;
   std::optional<FloodingBus> flooding_bus;
   if (flooding) {
     flood->sent = 0;
-    flooding_bus.emplace(*sim_bus_ptr, *flood_port, *flood);
+    flood->steps.clear();
+    flood->steps.reserve(n);
+    flooding_bus.emplace(*sim_bus_ptr, *flood_port, *mirror_port, *flood);
+    shadow.emplace(fw, *shadow_port);
+    shadow->set_lockstep_bus_stamps(true);
+    shadow_driver.emplace(*shadow);
   }
   hal::CanBus& sim_bus = flooding_bus ? static_cast<hal::CanBus&>(*flooding_bus) : *sim_bus_ptr;
 
@@ -156,8 +175,9 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   firmware::FirmwareLoop loop(fw, *fw_port);
   // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
   // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
-  sim.set_release_clock([&vbus, &log](TimeNs release_ns) {
+  sim.set_release_clock([&vbus, &log, &shadow_bus](TimeNs release_ns) {
     vbus.set_time_ns(release_ns);
+    shadow_bus.set_time_ns(release_ns);
     if (log.bus)
       log.bus->set_time_ns(release_ns);
   });
@@ -168,6 +188,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   for (std::size_t k = 0; k < n; ++k) {
     const TimeNs t = static_cast<TimeNs>(k) * period_ns;
     vbus.set_time_ns(t);
+    shadow_bus.set_time_ns(t);
     if (log.bus)
       log.bus->set_time_ns(t);
     const auto idx = static_cast<std::uint32_t>(k);
@@ -178,8 +199,32 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     sim.emit(t, true, idx);
     if (flooding_bus)
       flooding_bus->end_step();
-    if (!driver.poll_and_step().stepped) {
+    const bool stepped = driver.poll_and_step().stepped;
+    if (!stepped) {
       ++result.missed_steps;
+    }
+    if (shadow) {
+      RandomFlood::Step fs;
+      fs.stepped = stepped;
+      fs.shadow_stepped = shadow_driver->poll_and_step().stepped;
+      hal::RxFrame discard;
+      while (mirror_port->receive(discard)) {
+      }
+      const firmware::StepReport& a = loop.last();
+      const firmware::StepReport& b = shadow->last();
+      fs.mode = static_cast<std::uint8_t>(a.mode);
+      fs.shadow_mode = static_cast<std::uint8_t>(b.mode);
+      fs.tracking = a.tracking;
+      fs.shadow_tracking = b.tracking;
+      fs.armed = a.setpoints_armed;
+      fs.shadow_armed = b.setpoints_armed;
+      const Eigen::Index nt = std::min(a.allocation.thrust_n.size(), b.allocation.thrust_n.size());
+      for (Eigen::Index i = 0; i < nt; ++i) {
+        const double ta = a.setpoints_armed ? a.allocation.thrust_n[i] : 0.0;
+        const double tb = b.setpoints_armed ? b.allocation.thrust_n[i] : 0.0;
+        fs.setpoint_diff_n = std::max(fs.setpoint_diff_n, std::abs(ta - tb));
+      }
+      flood->steps.push_back(fs);
     }
     if (!sim.receive(t, idx))
       ++result.missed_steps;
@@ -196,6 +241,8 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     sim.advance_to(t + period_ns);
   }
   log.writer.flush();
+  if (std::getenv("AUV_FLOOD_DEBUG") != nullptr && flooding)
+    firmware::print_summary(stderr, loop, firmware::TimingStats{});
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
   result.free_running_samples = sim.counters().free_running_samples;

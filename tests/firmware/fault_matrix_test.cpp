@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -539,6 +541,75 @@ TEST(FaultMatrix, BusTimeGoingBackwardsForgetsTheOldTimeBase) {
   b.step();
   EXPECT_EQ(b.loop().last().mode, Mode::kArmed);
   EXPECT_DOUBLE_EQ(b.loop().last().estimate.pose(2), 5.0);
+}
+
+// The run's totals survive a new time base (a restarted simulator): the navigation filter is
+// built anew, its counters (fused, gated, late, ...) and the sensors' run on, 64-bit.
+TEST(FaultMatrix, CountersRunOnAcrossANewTimeBase) {
+  static_assert(sizeof(auv::firmware::NavCounters{}.fused[0]) == 8);
+  static_assert(sizeof(auv::firmware::SensorCounters{}.accepted) == 8);
+  LoopBench b(shipped_config());
+  b.set_now_ns(100'000 * kNsPerMs);
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_TRUE(b.healthy_step());
+  }
+  const auto nav_fused = [&b]() {
+    std::uint64_t n = 0;
+    for (const std::uint64_t f : b.loop().front_end().nav_filter().counters().fused) {
+      n += f;
+    }
+    return n;
+  };
+  const std::uint64_t fused_before = nav_fused();
+  const std::uint64_t imu_before = b.loop().front_end().nav_filter().counters().imu_samples;
+  const std::uint64_t depth_before = b.loop().front_end().counters(SensorId::kDepth).accepted;
+  ASSERT_GT(fused_before, 0U);
+  b.set_now_ns(1'000 * kNsPerMs);  // the simulator restarted
+  for (int i = 0; i < 3; ++i) {
+    b.send_heartbeat();
+    b.step();
+  }
+  ASSERT_EQ(b.loop().counters().sync_reanchors, 1U);
+  EXPECT_GE(nav_fused(), fused_before);
+  EXPECT_GE(b.loop().front_end().nav_filter().counters().imu_samples, imu_before);
+  EXPECT_GE(b.loop().front_end().counters(SensorId::kDepth).accepted, depth_before);
+  for (int i = 0; i < 5; ++i) {
+    b.healthy_step();
+  }
+  EXPECT_GT(nav_fused(), fused_before);  // and go on counting on the new time base
+}
+
+// The NaN attack's armed variant through the whole loop: armed and tracking, a burst of 116
+// AHRS frames ramping the yaw rate to 16 rad/s within one period, then Syncs 1028 ms apart with
+// one AHRS frame (16 rad/s) each. It once ended with the vehicle armed while the filter's
+// covariance had an eigenvalue of -5.9e113; now the vehicle never stays armed on it: it ends
+// out of the armed mode with zero thrust and an unusable navigation health.
+TEST(FaultMatrix, YawRateBurstThenLongSyncGapsNeverLeaveTheVehicleArmed) {
+  LoopBench b(shipped_config());
+  arm_and_track(b);
+  const auto ahrs = [&b](TimeNs t_ns, double rate) {
+    b.send(proto::Ahrs{true, static_cast<std::uint16_t>((t_ns / kNsPerMs) % 16384),
+                       std::remainder(rate * 0.05, 2.0 * std::numbers::pi) + std::numbers::pi,
+                       rate});
+  };
+  for (int k = 1; k <= 116; ++k) {
+    ahrs(b.now_ns() - 50 * kNsPerMs + (50 * kNsPerMs * k) / 116, 16.0 * k / 116.0);
+  }
+  b.send_heartbeat();
+  b.step();
+  int armed_steps = 0;
+  for (int k = 0; k < 200; ++k) {
+    b.set_now_ns(b.now_ns() + (1028 - 50) * kNsPerMs);
+    ahrs(b.now_ns() - 5 * kNsPerMs, 16.0);
+    b.send_heartbeat();
+    b.step();
+    armed_steps += b.loop().last().mode == Mode::kArmed ? 1 : 0;
+  }
+  EXPECT_LE(armed_steps, 3) << "armed on the attack's time line";
+  EXPECT_NE(b.loop().last().mode, Mode::kArmed);
+  EXPECT_FALSE(b.any_thrust());
+  EXPECT_FALSE(auv::firmware::usable(b.loop().front_end().nav_output().health))
+      << to_string(b.loop().front_end().nav_output().health);
 }
 
 // A 2^32 ms jump: three consistent Syncs near the top of the 32-bit ms range (the model

@@ -5,6 +5,11 @@ setpoints are the ThrusterSetpoints0..2 frames (0x100..0x102) before its Control
 which carries the step index and the vehicle mode).
 
   compare_setpoints.py CLEAN.log ATTACKED.log TOLERANCE_N
+  compare_setpoints.py CLEAN.csv ATTACKED.csv TOLERANCE_N
+
+A .csv is a run's can_steps.csv (`auv-sim can --out`): the setpoints and mode the simulator itself
+received each step (fw_mode, sp0_n..sp7_n), matched by row, so frames a candump under load did
+not record do not count as missing.
 
 Steps are matched by ControllerStatus.step_index. The comparison runs up to the first step whose
 mode (ControllerStatus.mode) differs from the clean run's; that step and both modes are printed
@@ -39,12 +44,33 @@ def steps(path):
     return out
 
 
+def csv_steps(path):
+    """The same structure from a can_steps.csv: one row per step, armed when fw_mode is
+    armed_hold or tracking."""
+    out = {}
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+        mode_col = header.index("fw_mode")
+        sp_cols = [header.index(f"sp{i}_n") for i in range(8)]
+        for k, line in enumerate(f):
+            cells = line.strip().split(",")
+            mode = int(cells[mode_col])
+            sp = [float(cells[c]) for c in sp_cols]
+            armed = mode in (2, 3)
+            out[k] = (mode, {g: (armed, sp[3 * g:3 * g + 3]) for g in range(3)})
+    return out
+
+
+def load(path):
+    return csv_steps(path) if path.endswith(".csv") else steps(path)
+
+
 def name(mode):
     return MODES[mode] if mode < len(MODES) else str(mode)
 
 
 def main():
-    clean, attacked = steps(sys.argv[1]), steps(sys.argv[2])
+    clean, attacked = load(sys.argv[1]), load(sys.argv[2])
     tol = float(sys.argv[3])
     common = sorted(k for k in attacked if k in clean)
     divergence = None

@@ -18,40 +18,15 @@ dur="${FLOOD_DURATION_S:-6}"
 work="$(mktemp -d /tmp/auv-cmd-flood.XXXXXX)"
 CHECK_TAG=command_flood
 . "$here/../../firmware/vcan_checks.sh"  # pass, fail, value, field, ok, finish
-wait_ready() {  # FILE: until the injector wrote "ready" (at most 120 s)
-  local i=0
-  until grep -q ready "$1" 2>/dev/null; do
-    i=$((i + 1)); [ "$i" -le 1200 ] || { fail "the injector never got ready: $(cat "$1")"; return; }
-    sleep 0.1
-  done
-}
-key=00112233445566778899aabbccddeeff
+. "$here/lockstep_attack.sh"      # attack_key, key_configs, wait_ready, attack_run
 
 run_case() {  # NAME FW_CONFIG NODE_CONFIG
   local name="$1" cfg="$2" node="$3" d="$work/$1"
-  mkdir -p "$d"
-  stdbuf -oL candump -L "$iface" >"$d/bus.log" 2>/dev/null &
-  local dump_pid=$!
-  # Once tracking (20 armed setpoint frames, 1 s), the burst; the injector reads the bus itself
-  # and is started first (Python takes seconds to start in the emulated guest).
-  /usr/bin/python3 "$here/can_inject.py" "$iface" 20 burst-hold-disarm 40 21 >"$d/burst.txt" \
-    2>"$d/inject.err" &
-  local inject_pid=$!
-  wait_ready "$d/inject.err"
-  "$fw" --config "$cfg" --can "$iface" --lockstep --idle-timeout-s 4 >"$d/fw.out" 2>"$d/fw.err" &
-  local fw_pid=$!
-  sleep 1
-  "$sim" can "$scenario" --set "sim.duration_s=$dur" --fw-config "$cfg" --node-config "$node" \
-    --can "$iface" --out "$d/sim" >"$d/sim.out" 2>&1 &
-  local sim_pid=$!
-  wait "$sim_pid"; local sim_rc=$?
-  wait "$inject_pid" || fail "$name: the injector failed (exit $?)"
-  wait "$fw_pid"; local fw_rc=$?
-  sleep 0.3
-  kill "$dump_pid" 2>/dev/null; wait "$dump_pid" 2>/dev/null
+  # Once tracking (20 armed setpoint frames, 1 s), the burst.
+  attack_run "$d" "$cfg" "$node" wait 20 burst-hold-disarm 40 21
   echo "---- $name: auv-fw summary (command lines)"; grep -E '^command_|queue_overflows' "$d/fw.out"
   [ "$fw_rc" -eq 0 ] && pass "$name: auv-fw ran and stopped cleanly" || fail "$name: auv-fw exit $fw_rc (sim exit $sim_rc)"
-  local disarm; disarm="$(sed -n 21p "$d/burst.txt")"
+  local disarm; disarm="$(sed -n 21p "$d/inject.txt")"
   [ "$(field command_handshake 10 "$d/fw.out")" = 1 ] && pass "$name: the disarm was honoured (disarms 1)" ||
     fail "$name: disarms honoured '$(field command_handshake 10 "$d/fw.out")', expected 1"
   [ "$(field command_queue 8 "$d/fw.out")" = 0 ] && pass "$name: no command dropped" ||
@@ -69,10 +44,7 @@ run_case() {  # NAME FW_CONFIG NODE_CONFIG
 
 echo "command_flood: work dir $work, interface $iface, ${dur} s lock-step runs"
 run_case plain "$fwcfg" "$nodecfg"
-sed -e "s/^mac_key = \"\"/mac_key = \"$key\"/" "$fwcfg" >"$work/fw_keyed.toml"
-sed -e "s/^mac_key = \"\"/mac_key = \"$key\"/" "$nodecfg" >"$work/node_keyed.toml"
-grep -q "^mac_key = \"$key\"" "$work/fw_keyed.toml" && grep -q "^mac_key = \"$key\"" "$work/node_keyed.toml" ||
-  fail "could not key the configs"
+key_configs "$fwcfg" "$nodecfg" "$work/fw_keyed.toml" "$work/node_keyed.toml"
 run_case keyed "$work/fw_keyed.toml" "$work/node_keyed.toml"
 rm -rf "$work"
 finish

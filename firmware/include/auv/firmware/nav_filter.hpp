@@ -220,8 +220,10 @@ struct NavFilterConfig {
 /// Empty when the config is usable with the control period `period_s`; else the offending key.
 std::string_view nav_config_error(const NavFilterConfig& cfg, double period_s);
 
+/// The filter's counters: 64-bit, kept across reset() and across a new time base (the totals of
+/// the whole run, as the refusal totals).
 struct NavCounters {
-  std::array<std::uint32_t, kNavAidCount> fused{};
+  std::array<std::uint64_t, kNavAidCount> fused{};
   std::array<std::uint32_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
   std::array<std::uint32_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
   std::array<std::uint32_t, kNavAidCount> rejected_future{};
@@ -310,7 +312,10 @@ class NavFilter {
   /// sample differs from the point velocity by (the Coriolis term taken at v(t); trapezoids on
   /// kDvlWindowSteps per half). Zero when dvl_window_ms = 0. Public for the tests.
   Eigen::Vector3d dvl_window_offset(TimeNs t_ns) const;
+  /// Back to the state before the first sample; the counters are kept.
   void reset();
+  /// A filter built anew (a new time base) takes over the previous one's counters.
+  void carry_counters(const NavCounters& c) { counters_ = c; }
 
  private:
   /// One AHRS instant. A field the sample did not bring holds the previous sample's value.

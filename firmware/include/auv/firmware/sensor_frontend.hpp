@@ -163,14 +163,14 @@ struct FrontEndConfig {
 };
 
 struct SensorCounters {
-  std::uint32_t accepted = 0;
-  std::uint32_t rejected_non_finite = 0;
-  std::uint32_t rejected_out_of_order = 0;
-  std::uint32_t invalid = 0;  ///< samples flagged invalid by the sensor (DVL: no bottom lock)
-  std::uint32_t rejected_future = 0;       ///< stamped after the step time
-  std::uint32_t rejected_too_old = 0;      ///< older than the sensor's timeout on arrival
-  std::uint32_t rejected_implausible = 0;  ///< outside the envelope or over a rate limit
-  std::uint32_t unconfirmed = 0;           ///< candidates replaced before the sensor was trusted
+  std::uint64_t accepted = 0;
+  std::uint64_t rejected_non_finite = 0;
+  std::uint64_t rejected_out_of_order = 0;
+  std::uint64_t invalid = 0;  ///< samples flagged invalid by the sensor (DVL: no bottom lock)
+  std::uint64_t rejected_future = 0;       ///< stamped after the step time
+  std::uint64_t rejected_too_old = 0;      ///< older than the sensor's timeout on arrival
+  std::uint64_t rejected_implausible = 0;  ///< outside the envelope or over a rate limit
+  std::uint64_t unconfirmed = 0;           ///< candidates replaced before the sensor was trusted
 };
 
 /// Bit of Health::failed_required_mask for the navigation filter (kFilter: health not usable:
@@ -262,6 +262,8 @@ class SensorFrontEnd {
   std::array<bool, kSensorCount> have_valid_{};
   std::array<bool, kSensorCount> have_seen_{};
   std::array<bool, kSensorCount> latest_invalid_{};
+  /// Invalid-flagged or refused samples in a row since the last admitted one.
+  std::array<std::uint16_t, kSensorCount> bad_run_{};
   std::array<Values, kSensorCount> valid_values_{};  ///< the latest valid sample's values
   std::array<Values, kSensorCount> candidate_{};     ///< untrusted sensor: the latest candidate
   std::array<TimeNs, kSensorCount> candidate_ns_{};

@@ -5,8 +5,15 @@
 //   - the first valid frame on an ID is accepted and starts the sequence;
 //   - delta = (counter - previous) mod 16; delta 0 -> kRepeatedCounter (frame refused);
 //   - 1 <= delta <= max_counter_delta -> accepted; delta - 1 frames are counted as lost;
-//   - delta > max_counter_delta -> kSkippedCounter (frame refused) and the sequence restarts at
-//     this frame, so one jump costs one frame, not the link.
+//   - delta > max_counter_delta -> kSkippedCounter (frame refused); the refused frame never moves
+//     the sequence (a random frame that passes the CRC must not cost the genuine next one), it
+//     only becomes a candidate: the next frame that continues it restarts the sequence there, so
+//     a sender's jump (a restart) costs one frame, not the link;
+//   - a frame that continues the frame before the last one (delta 1..max_counter_delta from it,
+//     and not a byte-identical repeat of the last one) is accepted too: the last accepted frame
+//     was a stray that took or jumped over this frame's counter (strays_bypassed());
+//   - an out-of-range frame (authentic CRC, bad value) is refused and, like a jump, only becomes
+//     the candidate.
 // The event-driven Command link (kDuplicateOnly, counter_rule()) differs: a repeat of the last
 // counter is a duplicate (kRepeatedCounter, refused), any other value is accepted and nothing is
 // counted as lost. A stray frame on 0x020 then never makes the legitimate topside's next command
@@ -85,6 +92,8 @@ class LinkReceiver {
   std::uint64_t rejected_total() const;
   /// Frames missing inside tolerated counter gaps (1 < delta <= max_counter_delta).
   std::uint64_t lost_frames() const { return lost_frames_; }
+  /// Frames accepted because they continued the frame before the last one (the last a stray).
+  std::uint64_t strays_bypassed() const { return strays_bypassed_; }
   const std::array<std::uint64_t, kRejectReasonCount>& reject_counters() const { return rejected_; }
 
   /// Forget the sequence on every ID (e.g. after a sender restart); counters are kept.
@@ -94,7 +103,10 @@ class LinkReceiver {
   static constexpr std::uint8_t kNoCounter = 0xFF;
   LinkReceiverConfig config_;
   AnyDecoded accept_at(const CanFrame& frame, const std::int64_t* rx_time_ns);
-  std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};
+  std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};       ///< the sequence's last frame
+  std::array<std::uint8_t, kMaxStandardId + 1> before_counter_{};     ///< the one before it
+  std::array<std::uint8_t, kMaxStandardId + 1> candidate_counter_{};  ///< last refused frame
+  std::array<std::array<std::uint8_t, 8>, kMaxStandardId + 1> last_data_{};  ///< last's bytes
   /// Reception time of the last authentic frame on each topside ID (Command, HeartbeatTopside).
   struct TopsideLink {
     std::uint16_t id = 0;
@@ -105,6 +117,7 @@ class LinkReceiver {
   std::array<std::uint64_t, kRejectReasonCount> rejected_{};
   std::uint64_t accepted_ = 0;
   std::uint64_t lost_frames_ = 0;
+  std::uint64_t strays_bypassed_ = 0;
 };
 
 }  // namespace auv::hal::proto

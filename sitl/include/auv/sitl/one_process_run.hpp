@@ -41,12 +41,33 @@ struct FirmwareOutcome {
 /// the first step at or after start_s to the end, spread evenly over the steps and interleaved
 /// with the simulator's own frames (a random count before each of its frames, so that flood
 /// frames fall between a Sync and its SyncAuth too). Deterministic for a given seed.
+///
+/// Beside the flooded firmware runs a shadow: a second FirmwareLoop with the same configuration
+/// that receives the simulator's frames only (on a bus of its own, its transmissions go nowhere).
+/// Both see the same plant, so the step-by-step difference between their outputs is exactly what
+/// the flood did (forged frames accepted, genuine ones lost), free of the closed loop's own
+/// sensitivity (a run that lost one genuine sample differs from the clean run by hundreds of N
+/// at some steps later on, the vehicle a few mm off). Needs a fixed authority.nonce_seed (both
+/// must issue the same arm challenge).
 struct RandomFlood {
   std::uint64_t frames = 0;
   std::uint64_t seed = 1;
   double start_s = 0.0;
   std::vector<std::uint32_t> ids;
   std::uint64_t sent = 0;  ///< out: flood frames the bus carried
+  /// out, per simulation step: the flooded firmware's and the shadow's latest step.
+  struct Step {
+    bool stepped = false;         ///< the flooded firmware stepped (on its Sync)
+    bool shadow_stepped = false;  ///< the shadow stepped
+    std::uint8_t mode = 0;        ///< firmware::Mode of the flooded firmware
+    std::uint8_t shadow_mode = 0;
+    bool tracking = false;
+    bool shadow_tracking = false;
+    bool armed = false;  ///< setpoints_armed
+    bool shadow_armed = false;
+    double setpoint_diff_n = 0.0;  ///< largest |thrust - shadow thrust| over the thrusters
+  };
+  std::vector<Step> steps;
 };
 
 /// "sensor", "topside_heartbeat+sensor", "" for no cause (firmware::kFailsafeCauseNames, in bit
