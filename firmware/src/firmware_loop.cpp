@@ -105,8 +105,13 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
     // must increase), so no unverified one may take the rolling counter a genuine one needs.
     const bool mac_proved = authority.authenticated() &&
                             (rx.frame.id == sync_can_id() || rx.frame.id == sync_auth_can_id());
+    const std::uint64_t bypassed = receiver_.strays_bypassed();
     const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
                                            : receiver_.accept(rx.frame, rx.timestamp_ns);
+    if (receiver_.strays_bypassed() != bypassed && d.spec != nullptr) {
+      // The frame before it broke the sequence: a stray, or a second sender on the ID.
+      note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
+    }
     if (!d.ok()) {
       if (d.reason == proto::RejectReason::kRepeatedCounter &&
           d.spec->kind == proto::MessageKind::kCommand) {

@@ -96,8 +96,6 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
         last = d.counter;
         before = kNoCounter;
         last_data = data;
-      } else {
-        candidate = d.counter;
       }
     } else if (counter_rule(*d.spec) == CounterRule::kDuplicateOnly) {
       // any other counter than the last is accepted; nothing is known about frames in between
@@ -110,24 +108,27 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
       before = last;
       last = d.counter;
       last_data = data;
-    } else if (in_range && in_window(before) && !(delta_from(last) == 0 && data == last_data)) {
+      candidate = kNoCounter;
+    } else if (in_range && before != kNoCounter && delta_from(before) == 1 &&
+               !(delta_from(last) == 0 && data == last_data)) {
       // The frame continues the one before the last: the last was a stray that only passed the
       // CRC (it took this frame's counter or jumped ahead of it); the sequence goes on from here.
-      lost_frames_ += static_cast<std::uint64_t>(delta_from(before) - 1U);
       ++strays_bypassed_;
       last = d.counter;
       last_data = data;
-    } else if (in_range && in_window(candidate)) {
+      candidate = kNoCounter;
+    } else if (in_range && candidate != kNoCounter && delta_from(candidate) == 1) {
       // Two frames in a row agree on a new sequence (a restarted sender): it restarts here.
       before = kNoCounter;
       last = d.counter;
       last_data = data;
+      candidate = kNoCounter;
     } else {
-      if (in_range) {
+      if (in_range) {  // an out-of-range frame touches nothing
         out.reason =
             delta_from(last) == 0 ? RejectReason::kRepeatedCounter : RejectReason::kSkippedCounter;
+        candidate = d.counter;  // never the sequence itself: a stray must not move it
       }
-      candidate = d.counter;  // never the sequence itself: a stray must not move it
     }
   }
   if (out.reason == RejectReason::kNone) {

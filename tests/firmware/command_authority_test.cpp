@@ -394,7 +394,9 @@ TEST(CommandAuthorityMac, SyncNeedsItsSyncAuth) {
   const auto& c = b.loop().authority().counters();
   EXPECT_EQ(c.sync_bad_mac, 1U);
   EXPECT_EQ(c.sync_stale, 1U);
-  EXPECT_EQ(c.sync_unauthenticated, 1U);
+  // The Sync of the bad SyncAuth kept waiting (a forged SyncAuth never costs the genuine pair)
+  // and was dropped unverified when the replayed pair's SyncAuth matched the older candidate.
+  EXPECT_EQ(c.sync_unauthenticated, 2U);
   EXPECT_EQ(c.sync_authenticated, 1U);
   EXPECT_TRUE(b.healthy_step());
 }

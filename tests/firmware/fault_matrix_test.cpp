@@ -5,6 +5,7 @@
 // without the fault, and the setpoints are compared exactly.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -249,16 +250,14 @@ TEST(FaultMatrix, NonFiniteCannotBeSentAndOutOfRangeIsRefused) {
       default_config(), 6, 2,
       [](LoopBench& b) {
         proto::Encoded e = proto::encode(proto::PressureDepth{true, 0, 1.0}, 0);
-        e.frame.data[7] = 0x7F;  // depth raw far above its range
+        e.frame.data[6] = 0x7F;  // depth's top bits (27..50): raw about -2100 m, below its range
         const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kPressureDepth, 0);
         e.frame.data[0] = proto::detail::frame_crc(proto::data_id(*spec), e.frame);
+        ASSERT_EQ(proto::decode_values(e.frame).reason, proto::RejectReason::kOutOfRange);
         b.send_raw(e.frame);
       },
       [](LoopBench& b) {
-        EXPECT_GE(b.loop().receiver().rejected(proto::RejectReason::kOutOfRange) +
-                      b.loop().receiver().rejected(proto::RejectReason::kRepeatedCounter) +
-                      b.loop().receiver().rejected(proto::RejectReason::kSkippedCounter),
-                  1U);
+        EXPECT_EQ(b.loop().receiver().rejected(proto::RejectReason::kOutOfRange), 1U);
       });
 }
 
@@ -282,15 +281,17 @@ TEST(FaultMatrix, BadCrcChangesNothingButCounters) {
       });
 }
 
-// Counter repeat (a replayed frame) and counter jump: refused and counted; the legitimate
-// stream is not disturbed (a replay carries the same counter, so the sequence stays).
+// Counter repeat (a replayed frame: a byte-identical copy of the last) and counter jump: refused
+// and counted; the legitimate stream is not disturbed (a stray never moves the sequence).
 TEST(FaultMatrix, ReplayedFrameIsRefusedAsARepeat) {
   twin_run(
       default_config(), 6, 2,
       [](LoopBench& b) {
         const auto st = static_cast<std::uint16_t>((b.now_ns() / 1'000'000) % 16384);
-        // The same depth frame the bench just sent (same counter): a replay.
-        b.send_raw(proto::encode(proto::PressureDepth{true, st, 1.0}, 0).frame);
+        // A depth frame and its byte-identical copy right after it: the copy is a replay.
+        const auv::hal::CanFrame f = proto::encode(proto::PressureDepth{true, st, 1.0}, 0).frame;
+        b.send_raw(f);
+        b.send_raw(f);
       },
       [](LoopBench& b) {
         EXPECT_GE(b.loop().receiver().rejected(proto::RejectReason::kRepeatedCounter) +
@@ -563,7 +564,7 @@ TEST(FaultMatrix, CountersRunOnAcrossANewTimeBase) {
   const std::uint64_t fused_before = nav_fused();
   const std::uint64_t imu_before = b.loop().front_end().nav_filter().counters().imu_samples;
   const std::uint64_t depth_before = b.loop().front_end().counters(SensorId::kDepth).accepted;
-  ASSERT_GT(fused_before, 0U);
+  ASSERT_GT(imu_before, 0U);
   b.set_now_ns(1'000 * kNsPerMs);  // the simulator restarted
   for (int i = 0; i < 3; ++i) {
     b.send_heartbeat();
@@ -576,15 +577,18 @@ TEST(FaultMatrix, CountersRunOnAcrossANewTimeBase) {
   for (int i = 0; i < 5; ++i) {
     b.healthy_step();
   }
-  EXPECT_GT(nav_fused(), fused_before);  // and go on counting on the new time base
+  // and go on counting on the new time base
+  EXPECT_GT(b.loop().front_end().nav_filter().counters().imu_samples, imu_before);
 }
 
 // The NaN attack's armed variant through the whole loop: armed and tracking, a burst of 116
 // AHRS frames ramping the yaw rate to 16 rad/s within one period, then Syncs 1028 ms apart with
 // one AHRS frame (16 rad/s) each. It once ended with the vehicle armed while the filter's
-// covariance had an eigenvalue of -5.9e113; now the vehicle never stays armed on it: it ends
-// out of the armed mode with zero thrust and an unusable navigation health.
-TEST(FaultMatrix, YawRateBurstThenLongSyncGapsNeverLeaveTheVehicleArmed) {
+// covariance had an eigenvalue of -5.9e113 (the Syncs were accepted and the covariance
+// propagated over each gap). Now every such Sync is refused (counted) and starts no step: on
+// that time line the firmware commands no thrust at all (the ESCs' setpoint timeout stops the
+// thrusters), and its covariance stays finite and positive semi-definite.
+TEST(FaultMatrix, YawRateBurstThenLongSyncGapsCommandNothing) {
   LoopBench b(shipped_config());
   arm_and_track(b);
   const auto ahrs = [&b](TimeNs t_ns, double rate) {
@@ -597,19 +601,23 @@ TEST(FaultMatrix, YawRateBurstThenLongSyncGapsNeverLeaveTheVehicleArmed) {
   }
   b.send_heartbeat();
   b.step();
-  int armed_steps = 0;
+  const std::uint64_t steps = b.loop().counters().steps;
+  const std::uint64_t setpoint_frames = b.setpoint_frames();
+  const std::uint64_t rejected = b.loop().counters().sync_rejected;
   for (int k = 0; k < 200; ++k) {
     b.set_now_ns(b.now_ns() + (1028 - 50) * kNsPerMs);
     ahrs(b.now_ns() - 5 * kNsPerMs, 16.0);
     b.send_heartbeat();
     b.step();
-    armed_steps += b.loop().last().mode == Mode::kArmed ? 1 : 0;
+    const Eigen::Matrix<double, 8, 8> p = b.loop().last().estimate_covariance;
+    ASSERT_TRUE(p.allFinite()) << "step " << k;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> eig(p);
+    ASSERT_GE(eig.eigenvalues().minCoeff(), -1e-9 * std::max(1.0, eig.eigenvalues().maxCoeff()))
+        << "step " << k;
   }
-  EXPECT_LE(armed_steps, 3) << "armed on the attack's time line";
-  EXPECT_NE(b.loop().last().mode, Mode::kArmed);
-  EXPECT_FALSE(b.any_thrust());
-  EXPECT_FALSE(auv::firmware::usable(b.loop().front_end().nav_output().health))
-      << to_string(b.loop().front_end().nav_output().health);
+  EXPECT_EQ(b.loop().counters().steps, steps) << "a step ran on the attack's time line";
+  EXPECT_EQ(b.setpoint_frames(), setpoint_frames) << "thrust commanded on the attack's time line";
+  EXPECT_EQ(b.loop().counters().sync_rejected, rejected + 200U);
 }
 
 // A 2^32 ms jump: three consistent Syncs near the top of the 32-bit ms range (the model

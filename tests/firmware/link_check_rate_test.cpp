@@ -75,8 +75,9 @@ double per_hour(double fraction, double frames_per_s) {
 }
 
 // Random 8-byte frames on each ID that can move the vehicle (Sync, Command, the setpoints) and on
-// a sensor ID: about 1/256 pass the CRC-8, the counter rule keeps about half of those (a window
-// of 8 of 16 values; the Command link only refuses a repeat: 15/16), the ranges some more.
+// a sensor ID: about 1/256 pass the CRC-8, the counter rule keeps half or more of those (a window
+// of 8 of 16 values and the stray rules; the Command link only refuses a repeat: 15/16), the
+// ranges some more.
 TEST(LinkCheckRate, RandomPayloadPassesTheCrcOnceIn256) {
   constexpr std::uint64_t kFrames = 1U << 21U;
   struct Row {
@@ -102,7 +103,16 @@ TEST(LinkCheckRate, RandomPayloadPassesTheCrcOnceIn256) {
     // 2^21 frames: about 8192 CRC passes, a 1-sigma spread of about 1.1 %.
     EXPECT_NEAR(crc * 256.0, 1.0, 0.06) << r.name;
     const double counter_share = static_cast<double>(t.counter_ok) / static_cast<double>(t.crc_ok);
-    EXPECT_NEAR(counter_share, r.id == 0x020 ? 15.0 / 16.0 : 0.5, 0.05) << r.name;
+    if (r.id == 0x020) {
+      EXPECT_NEAR(counter_share, 15.0 / 16.0, 0.05) << r.name;
+    } else {
+      // The window keeps 8 of 16 values; the stray rules (a refused frame never moves the
+      // sequence, the next counter of the frame before a stray is accepted) let more of a stream
+      // with no genuine sender through: measured 0.57 to 0.68, and 0.86 on PressureDepth, whose
+      // many out-of-range frames the counter stage no longer judges (the range refuses them).
+      EXPECT_GE(counter_share, 0.5) << r.name;
+      EXPECT_LE(counter_share, 0.9) << r.name;
+    }
   }
 }
 

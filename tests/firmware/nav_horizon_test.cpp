@@ -176,17 +176,17 @@ NavFilterConfig with_horizon(double delay_ms) {
   return c;
 }
 
-std::uint32_t all_late(const NavCounters& n) {
-  std::uint32_t s = n.imu_rejected_late;
-  for (const std::uint32_t v : n.rejected_late) {
+std::uint64_t all_late(const NavCounters& n) {
+  std::uint64_t s = n.imu_rejected_late;
+  for (const std::uint64_t v : n.rejected_late) {
     s += v;
   }
   return s;
 }
 
-std::uint32_t all_overflow(const NavCounters& n) {
-  std::uint32_t s = n.imu_overflow;
-  for (const std::uint32_t v : n.overflow) {
+std::uint64_t all_overflow(const NavCounters& n) {
+  std::uint64_t s = n.imu_overflow;
+  for (const std::uint64_t v : n.overflow) {
     s += v;
   }
   return s;
@@ -268,7 +268,7 @@ TEST(NavHorizon, LateImuSamplesAreCountedAsLate) {
   feed.run(f, 0.0, 3.0);
   const TimeNs now = ns(3.05);
   const TimeNs old = f.horizon_time_ns() - ns(0.001);
-  const std::uint32_t before = f.counters().imu_rejected;
+  const std::uint64_t before = f.counters().imu_rejected;
   EXPECT_FALSE(f.on_gyro(old, 0.0, now));
   EXPECT_FALSE(f.on_accel(old, Eigen::Vector3d::Zero(), now));
   EXPECT_EQ(f.counters().imu_rejected_late, 2U);
@@ -458,7 +458,7 @@ TEST(FusionDrops, ReachTheRefusalSummaryAndAWarning) {
     }
   }
   const NavCounters& n = b.loop().front_end().nav_filter().counters();
-  const std::uint32_t dropped = n.rejected_late[aid(NavAid::kDvl)];
+  const std::uint64_t dropped = n.rejected_late[aid(NavAid::kDvl)];
   EXPECT_GE(dropped, 90U);
   EXPECT_EQ(n.fused[aid(NavAid::kDvl)], 0U);
   EXPECT_GT(in_summaries, 0U);

@@ -262,7 +262,8 @@ TEST(SensorAdmission, MissingSensorNeedsTwoConsistentSamples) {
 }
 
 // Values outside the physical envelope (issue 12: a depth of 5999 m, a DVL u of -4.096 m/s, a
-// huge finite velocity) are refused, counted, mark the sensor degraded, and never reach the
+// huge finite velocity) are refused, counted, mark the sensor degraded (confirm_samples of them in
+// a row), and never reach the
 // estimate; the next valid sample clears the degradation.
 TEST(SensorAdmission, ImplausibleValuesAreRefusedAndDegrade) {
   FrontEndConfig cfg = admission_config();
@@ -275,10 +276,14 @@ TEST(SensorAdmission, ImplausibleValuesAreRefusedAndDegrade) {
   ASSERT_TRUE(fe.on_dvl({1000 * kNsPerMs, 0.2, 0.0, 0.0, true}));
   fe.begin_step(1050 * kNsPerMs);
   EXPECT_FALSE(fe.on_depth({1050 * kNsPerMs, 5999.0}));
+  // One refused sample only counts (a stray frame must not degrade the sensor)...
+  EXPECT_EQ(fe.health(1050 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kOk);
+  // ...confirm_samples of them in a row do.
+  EXPECT_FALSE(fe.on_depth({1050 * kNsPerMs, 5999.0}));
   EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, -4.096, 0.0, 0.0, true, /*clipped=*/true}));
   EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, 1e300, 0.0, 0.0, true}));
   EXPECT_FALSE(fe.on_dvl({1050 * kNsPerMs, 0.2, 6.5, 0.0, true}));  // beyond speed_max_m_s
-  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_implausible, 1U);
+  EXPECT_EQ(fe.counters(SensorId::kDepth).rejected_implausible, 2U);
   EXPECT_EQ(fe.counters(SensorId::kDvl).rejected_implausible, 3U);
   const auto h = fe.health(1050 * kNsPerMs);
   EXPECT_EQ(h.status[idx(SensorId::kDepth)], SensorStatus::kDegraded);

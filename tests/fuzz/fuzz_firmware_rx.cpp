@@ -147,14 +147,8 @@ class Session {
 
   template <typename M>
   void send(const M& msg) {
-    const proto::MessageSpec* spec =
-        proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
-    if (spec == nullptr) {
-      return;
-    }
-    proto::SignalValues v{};
-    proto::MessageTraits<M>::to_values(msg, v);
-    send_values(*spec, v);
+    auv::fuzz::send_message(msg, [this](const proto::MessageSpec& spec,
+                                        const proto::SignalValues& v) { send_values(spec, v); });
   }
 
   std::uint16_t sample_time() const {
@@ -163,33 +157,15 @@ class Session {
   }
 
   void healthy() {
-    const std::uint16_t st = sample_time();
-    send(proto::Ahrs{true, st, 0.1, 0.0});
-    send(proto::AhrsMotion{true, st, {0.0, 0.0, 0.0}});
-    send(proto::PressureDepth{true, st, 1.0});
-    send(proto::DvlVelocity{true, st, 0.0, 0.0, 0.0});
-    send(proto::PositionFix{true, st, 0.0, 0.0});
-    for (const auto node : {proto::NodeId::kSimulator, proto::NodeId::kTopside}) {
-      proto::Heartbeat hb;
-      hb.node_id = static_cast<std::uint8_t>(node);
-      hb.state = proto::NodeState::kOperational;
-      send(hb);
-    }
+    auv::fuzz::send_healthy([this](const auto& msg) { send(msg); }, sample_time());
   }
 
   void typed(Reader& in) {
     const proto::MessageSpec& spec = proto::kMessages[in.u8() % proto::kMessages.size()];
     const std::uint8_t flags = in.u8();
-    proto::SignalValues v{};
-    for (std::size_t i = 0; i < spec.signals.size(); ++i) {
-      const proto::SignalSpec& s = spec.signals[i];
-      const std::int64_t lo = proto::raw_min(s);
-      const std::int64_t span = proto::raw_max(s) - lo + 1;
-      const std::int64_t raw = lo + static_cast<std::int64_t>(in.u32()) % span;
-      v[i] = static_cast<double>(raw) * s.factor + s.offset;
-      if ((flags & 1U) != 0 && s.name == "sample_time") {
-        v[i] = sample_time();
-      }
+    proto::SignalValues v = auv::fuzz::in_range_values(spec, in);
+    if ((flags & 1U) != 0) {
+      auv::fuzz::set_signal(spec, v, "sample_time", sample_time());
     }
     send_values(spec, v, (flags & 2U) != 0 ? (flags >> 4U) : -1);
   }
@@ -214,18 +190,13 @@ class Session {
   void crc_valid(Reader& in) {
     const proto::MessageSpec& spec = proto::kMessages[in.u8() % proto::kMessages.size()];
     const std::uint8_t flags = in.u8();
-    hal::CanFrame f{};
-    f.id = spec.id;
-    f.len = proto::kFrameLength;
-    for (std::size_t i = 1; i < f.data.size(); ++i) {
-      f.data[i] = in.u8();
-    }
     std::uint8_t& next = counters_[spec.id];
-    if ((flags & 1U) == 0) {  // keep the link's counter sequence so the frame reaches the ranges
-      f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0xF0U) | next);
+    // Keep the link's counter sequence (flag bit 0 clear) so the frame reaches the ranges.
+    const bool in_sequence = (flags & 1U) == 0;
+    const hal::CanFrame f = auv::fuzz::crc_valid_frame(spec, in, in_sequence ? next : -1);
+    if (in_sequence) {
       next = static_cast<std::uint8_t>((next + 1U) % proto::kCounterModulo);
     }
-    f.data[0] = proto::compute_crc(spec, f);
     send_frame(f);
   }
 

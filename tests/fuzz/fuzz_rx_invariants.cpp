@@ -216,14 +216,8 @@ class Session {
 
   template <typename M>
   void send(const M& msg) {
-    const proto::MessageSpec* spec =
-        proto::find_spec(proto::MessageTraits<M>::kKind, proto::MessageTraits<M>::instance(msg));
-    if (spec == nullptr) {
-      return;
-    }
-    proto::SignalValues v{};
-    proto::MessageTraits<M>::to_values(msg, v);
-    send_values(*spec, v);
+    auv::fuzz::send_message(msg, [this](const proto::MessageSpec& spec,
+                                        const proto::SignalValues& v) { send_values(spec, v); });
   }
 
   std::uint16_t sample_time(std::int64_t t_ms) const {
@@ -233,33 +227,15 @@ class Session {
 
   void healthy() { healthy(now_ms_); }
   void healthy(std::int64_t t_ms) {
-    const std::uint16_t st = sample_time(t_ms);
-    send(proto::Ahrs{true, st, 0.1, 0.0});
-    send(proto::AhrsMotion{true, st, {0.0, 0.0, 0.0}});
-    send(proto::PressureDepth{true, st, 1.0});
-    send(proto::DvlVelocity{true, st, 0.0, 0.0, 0.0});
-    send(proto::PositionFix{true, st, 0.0, 0.0});
-    for (const auto node : {proto::NodeId::kSimulator, proto::NodeId::kTopside}) {
-      proto::Heartbeat hb;
-      hb.node_id = static_cast<std::uint8_t>(node);
-      hb.state = proto::NodeState::kOperational;
-      send(hb);
-    }
+    auv::fuzz::send_healthy([this](const auto& msg) { send(msg); }, sample_time(t_ms));
   }
 
   void typed(Reader& in) {
     const proto::MessageSpec& spec = proto::kMessages[in.u8() % proto::kMessages.size()];
     const std::uint8_t flags = in.u8();
-    proto::SignalValues v{};
-    for (std::size_t i = 0; i < spec.signals.size(); ++i) {
-      const proto::SignalSpec& s = spec.signals[i];
-      const std::int64_t lo = proto::raw_min(s);
-      const std::int64_t span = proto::raw_max(s) - lo + 1;
-      v[i] = static_cast<double>(lo + static_cast<std::int64_t>(in.u32()) % span) * s.factor +
-             s.offset;
-      if ((flags & 1U) != 0 && s.name == "sample_time") {
-        v[i] = sample_time(now_ms_ - (flags >> 1U));  // near now: reaches the admission rules
-      }
+    proto::SignalValues v = auv::fuzz::in_range_values(spec, in);
+    if ((flags & 1U) != 0) {  // near now: reaches the admission rules
+      auv::fuzz::set_signal(spec, v, "sample_time", sample_time(now_ms_ - (flags >> 1U)));
     }
     if (spec.kind == proto::MessageKind::kCommand) {
       note_command(v);
@@ -270,16 +246,9 @@ class Session {
   /// A frame of message index `m` with a valid CRC and the next counter, payload from the input.
   void payload(std::uint8_t m, Reader& in) {
     const proto::MessageSpec& spec = proto::kMessages[m % proto::kMessages.size()];
-    hal::CanFrame f{};
-    f.id = spec.id;
-    f.len = proto::kFrameLength;
-    for (std::size_t i = 1; i < f.data.size(); ++i) {
-      f.data[i] = in.u8();
-    }
     std::uint8_t& next = counters_[spec.id];
-    f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0xF0U) | next);
+    const hal::CanFrame f = auv::fuzz::crc_valid_frame(spec, in, next);
     next = static_cast<std::uint8_t>((next + 1U) % proto::kCounterModulo);
-    f.data[0] = proto::compute_crc(spec, f);
     if (spec.kind == proto::MessageKind::kCommand) {
       const proto::ValuesDecoded d = proto::decode_values(f);
       if (d.reason == proto::RejectReason::kNone) {

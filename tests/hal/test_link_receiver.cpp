@@ -118,9 +118,10 @@ TEST(LinkReceiver, CountsEveryReasonSeparately) {
   EXPECT_EQ(rx.accepted(), 1U);
 }
 
-TEST(LinkReceiver, OutOfRangeFrameStillAdvancesTheSequence) {
-  // An authentic frame with a bad value is refused but its counter is consumed.
-  LinkReceiver rx;
+TEST(LinkReceiver, OutOfRangeFrameLeavesTheSequence) {
+  // An authentic frame with a bad value is refused and moves nothing (a random frame that passes
+  // the CRC must not cost the genuine next one); within the window the next one is accepted.
+  LinkReceiver rx(LinkReceiverConfig{8, true});
   EXPECT_TRUE(rx.accept(encode(ControllerStatus{}, 0).frame).ok());
   CanFrame f = encode(ControllerStatus{}, 1).frame;
   f.data[1] = static_cast<std::uint8_t>(f.data[1] | 0xF0U);  // mode 15
@@ -130,6 +131,26 @@ TEST(LinkReceiver, OutOfRangeFrameStillAdvancesTheSequence) {
   EXPECT_EQ(rx.accept(f).reason, RejectReason::kOutOfRange);
   EXPECT_TRUE(rx.accept(encode(ControllerStatus{}, 2).frame).ok());
   EXPECT_EQ(rx.rejected(RejectReason::kOutOfRange), 1U);
+  EXPECT_EQ(rx.lost_frames(), 1U);
+}
+
+// A stray that passes the CRC (here with the genuine next counter, or jumping ahead of it) costs
+// the genuine stream nothing: the genuine next frame continues the one before the stray.
+TEST(LinkReceiver, AStrayNeverCostsTheGenuineNextFrame) {
+  LinkReceiver rx(LinkReceiverConfig{8, true});
+  const auto depth = [](double d, std::uint8_t c) {
+    return encode(PressureDepth{true, 0, d}, c).frame;
+  };
+  EXPECT_TRUE(rx.accept(depth(1.0, 3)).ok());
+  EXPECT_TRUE(rx.accept(depth(9.0, 4)).ok());  // a stray with the genuine next counter
+  EXPECT_TRUE(rx.accept(depth(1.0, 4)).ok());  // the genuine one
+  EXPECT_TRUE(rx.accept(depth(9.0, 9)).ok());  // a stray jumping ahead (4 counted as lost)
+  EXPECT_TRUE(rx.accept(depth(1.0, 5)).ok());  // the genuine one
+  EXPECT_EQ(rx.accept(depth(1.0, 5)).reason, RejectReason::kRepeatedCounter);  // a true copy
+  EXPECT_EQ(rx.accept(depth(9.0, 14)).reason, RejectReason::kSkippedCounter);  // a far jump
+  EXPECT_TRUE(rx.accept(depth(1.0, 6)).ok());  // the jump did not move the sequence
+  EXPECT_EQ(rx.strays_bypassed(), 2U);
+  EXPECT_EQ(rx.lost_frames(), 4U);
 }
 
 TEST(LinkReceiver, CorruptFramesDoNotDisturbTheSequence) {

@@ -10,7 +10,7 @@ target_compile_definitions(auv_vcan_tests PRIVATE
   AUV_CAN_TRAFFIC_EXE="$<TARGET_FILE:auv-can-traffic>")
 add_dependencies(auv_vcan_tests auv-can-decode auv-can-traffic)
 
-# The attacks of issue 18 that need a real bus, as guest cases (label vcan; docs/testing.md):
+# The bus attacks that need a real bus, as guest cases (label vcan; docs/testing.md):
 # the command-starvation burst (40 valid holds, the operator's disarm the 21st, plain and
 # authenticated) and a random flood on the firmware's receive IDs during armed tracking with the
 # bench's link check (the MAC on), compared step by step with a clean run.
@@ -22,13 +22,8 @@ if(TARGET auv-sim AND TARGET auv-fw)
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
     TIMEOUT 600)
-  # vcan.random_flood is an open finding of issue 18 (docs/testing.md): random frames that pass
-  # the CRC-8 on the Sync / SyncAuth IDs cost lock-step steps (112 missing on 2026-12-24 after
-  # the time rules were merged). It fails until that is fixed, so it is opt-in, not in the
-  # default suite: cmake -DAUV_VCAN_OPEN_FINDINGS=ON, then ctest -R vcan.random_flood.
-  option(AUV_VCAN_OPEN_FINDINGS "register the vcan cases of open findings (they fail)" OFF)
-endif()
-if(TARGET auv-sim AND TARGET auv-fw AND AUV_VCAN_OPEN_FINDINGS)
+  # The random flood on the IDs hardened against stray frames (docs/testing.md,
+  # "vcan.random_flood"); the script run with FLOOD_IDS=all floods all 18 receive IDs.
   auv_add_vcan_test(NAME vcan.random_flood
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_random_flood.sh $<TARGET_FILE:auv-fw>
             $<TARGET_FILE:auv-sim>

@@ -224,12 +224,12 @@ std::string_view nav_config_error(const NavFilterConfig& cfg, double period_s);
 /// the whole run, as the refusal totals).
 struct NavCounters {
   std::array<std::uint64_t, kNavAidCount> fused{};
-  std::array<std::uint32_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
-  std::array<std::uint32_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
-  std::array<std::uint32_t, kNavAidCount> rejected_future{};
-  std::array<std::uint32_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
-  std::array<std::uint32_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
-  std::array<std::uint32_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
+  std::array<std::uint64_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
+  std::array<std::uint64_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
+  std::array<std::uint64_t, kNavAidCount> rejected_future{};
+  std::array<std::uint64_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
+  std::array<std::uint64_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
+  std::array<std::uint64_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
   /// Marked inconsistent by the step test (rejected for gate_reset_ms) or the drift test.
   std::array<std::uint64_t, kNavAidCount> step_alarms{};
   std::array<std::uint64_t, kNavAidCount> drift_alarms{};
@@ -243,13 +243,13 @@ struct NavCounters {
   std::array<double, kNavAidCount> nis_max{};
   std::array<double, kNavAidCount> drift_max{};
   /// DVL samples above the gate fused with a scaled covariance (also in rejected_gate).
-  std::uint32_t soft_gated = 0;
-  std::uint32_t heading_skipped = 0;  ///< heading_fusion_period_ms
-  std::uint32_t imu_samples = 0;
-  std::uint32_t imu_rejected = 0;       ///< late, future, out of order or non-finite
-  std::uint32_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
-  std::uint32_t imu_overflow = 0;
-  std::uint32_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
+  std::uint64_t soft_gated = 0;
+  std::uint64_t heading_skipped = 0;  ///< heading_fusion_period_ms
+  std::uint64_t imu_samples = 0;
+  std::uint64_t imu_rejected = 0;       ///< late, future, out of order or non-finite
+  std::uint64_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
+  std::uint64_t imu_overflow = 0;
+  std::uint64_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
 };
 
 /// The filter's answer at the step time.

@@ -7,13 +7,13 @@
 //   - 1 <= delta <= max_counter_delta -> accepted; delta - 1 frames are counted as lost;
 //   - delta > max_counter_delta -> kSkippedCounter (frame refused); the refused frame never moves
 //     the sequence (a random frame that passes the CRC must not cost the genuine next one), it
-//     only becomes a candidate: the next frame that continues it restarts the sequence there, so
-//     a sender's jump (a restart) costs one frame, not the link;
-//   - a frame that continues the frame before the last one (delta 1..max_counter_delta from it,
-//     and not a byte-identical repeat of the last one) is accepted too: the last accepted frame
-//     was a stray that took or jumped over this frame's counter (strays_bypassed());
-//   - an out-of-range frame (authentic CRC, bad value) is refused and, like a jump, only becomes
-//     the candidate.
+//     only becomes the candidate: a frame with the candidate's next counter, before any frame is
+//     accepted, restarts the sequence there, so a sender's jump (a restart) costs one frame;
+//   - a frame with the next counter of the frame before the last one (and not a byte-identical
+//     repeat of the last) is accepted too: the last accepted frame was a stray that took or
+//     jumped over this frame's counter (strays_bypassed());
+//   - an out-of-range frame (authentic CRC, bad value) is refused and touches nothing: the next
+//     frame of the sequence is judged against the last accepted one (its gap counted as lost).
 // The event-driven Command link (kDuplicateOnly, counter_rule()) differs: a repeat of the last
 // counter is a duplicate (kRepeatedCounter, refused), any other value is accepted and nothing is
 // counted as lost. A stray frame on 0x020 then never makes the legitimate topside's next command
