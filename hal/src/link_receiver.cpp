@@ -118,8 +118,10 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
       last_data = data;
       candidate = kNoCounter;
     } else if (in_range && candidate != kNoCounter && delta_from(candidate) == 1) {
-      // Two frames in a row agree on a new sequence (a restarted sender): it restarts here.
-      before = kNoCounter;
+      // Two frames in a row agree on a new sequence (a restarted sender): it restarts here. The
+      // old sequence's last frame stays the one before, so should the two have been strays, the
+      // genuine next frame still continues it.
+      before = last;
       last = d.counter;
       last_data = data;
       candidate = kNoCounter;

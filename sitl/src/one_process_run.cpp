@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdlib>
 #include <optional>
 #include <random>
 #include <string>
@@ -241,8 +240,6 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     sim.advance_to(t + period_ns);
   }
   log.writer.flush();
-  if (std::getenv("AUV_FLOOD_DEBUG") != nullptr && flooding)
-    firmware::print_summary(stderr, loop, firmware::TimingStats{});
   result.frames_sent = sim.counters().frames_sent;
   result.setpoint_frames = sim.counters().setpoint_frames;
   result.free_running_samples = sim.counters().free_running_samples;

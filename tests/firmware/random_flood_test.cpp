@@ -35,9 +35,10 @@ constexpr double kDurationS = 300.0;
 /// Open finding: steps with an armed setpoint beyond kToleranceN of the shadow's under the
 /// 18-ID flood (seed 18), before the first departure (measured 2026-12-24).
 constexpr std::size_t kOpenBeyondSteps = 8;
-/// The link, time and sensor IDs whose random frames cost at most a counted rejection today:
-/// Sync, SyncAuth, Ahrs, PressureDepth, the topside's heartbeat.
-const std::vector<std::uint32_t> kHardenedIds = {0x010, 0x012, 0x200, 0x210, 0x702};
+/// The IDs whose random frames cost at most a counted rejection today: Sync and SyncAuth (the
+/// MAC) and the topside's heartbeat. (Sensor IDs are CRC-only: a forged sample that passes the
+/// CRC-8, the counter, the time window and the rate limits still reaches the estimator.)
+const std::vector<std::uint32_t> kHardenedIds = {0x010, 0x012, 0x702};
 
 struct Setup {
   auv::sim::ScenarioConfig scenario;
@@ -184,8 +185,8 @@ void expect_named_departure(const FloodRun& r) {
 }
 
 // The bench's link check (the MAC on), 10^6 random frames on the IDs hardened against strays
-// (Sync, SyncAuth, Ahrs, depth, topside heartbeat): no step lost and every setpoint, step by
-// step, exactly the shadow's (the firmware that never saw the flood).
+// (Sync, SyncAuth, topside heartbeat): no step lost and every setpoint, step by step, exactly the
+// shadow's (the firmware that never saw the flood).
 TEST(RandomFlood, MillionFramesOnTheHardenedIdsChangeNoSetpointWithTheMac) {
   const FloodRun r = run(true, kHardenedIds, 1'000'000, 18);
   EXPECT_EQ(r.flood.sent, 1'000'000U);

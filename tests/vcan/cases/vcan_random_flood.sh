@@ -8,8 +8,8 @@
 #   2. auv-fw --lockstep and auv-sim can as two processes; once the vehicle tracks, FLOOD_FRAMES
 #      frames of 8 random bytes on FLOOD_IDS in random order, FLOOD_RATE a second (until the run
 #      ends or all are sent). The default IDs are those hardened against stray frames (Sync,
-#      SyncAuth, Ahrs, PressureDepth, the topside's heartbeat); FLOOD_IDS=all floods the
-#      firmware's 18 receive IDs (an open finding there: forged sensor values, docs/testing.md);
+#      SyncAuth, the topside's heartbeat); FLOOD_IDS=all floods the firmware's 18 receive IDs
+#      (an open finding there: forged sensor values, docs/testing.md);
 #   3. the simulator's lock-step run completes with missed_steps 0 (no step lost to the flood);
 #      step by step (the simulator's own can_steps.csv, so frames candump dropped under load do
 #      not count), every armed setpoint of the attacked run equals the clean run's within
@@ -27,7 +27,7 @@ dur="${FLOOD_DURATION_S:-8}"
 frames="${FLOOD_FRAMES:-100000}"
 rate="${FLOOD_RATE:-2000}"
 tol="${FLOOD_TOLERANCE_N:-25}"
-ids="${FLOOD_IDS:-010,012,200,210,702}"
+ids="${FLOOD_IDS:-010,012,702}"
 [ "$ids" != all ] || ids=010,012,020,200,201,210,220,230,300,301,302,303,304,305,306,307,701,702
 work="$(mktemp -d /tmp/auv-random-flood.XXXXXX)"
 CHECK_TAG=random_flood
