@@ -182,23 +182,22 @@ void print_summary(std::FILE* out, const FirmwareLoop& loop, const TimingStats& 
     const SensorCounters& s = loop.front_end().counters(id);
     const std::string_view name = to_string(id);
     std::fprintf(out,
-                 "sensor_%.*s: accepted %" PRIu64 " invalid %" PRIu64 " rejected_non_finite %" PRIu64
-                 " rejected_out_of_order %" PRIu64 " rejected_future %" PRIu64
-                 " rejected_too_old %" PRIu64 " rejected_implausible %" PRIu64
-                 " unconfirmed %" PRIu64 "\n",
+                 "sensor_%.*s: accepted %" PRIu64 " invalid %" PRIu64
+                 " rejected_non_finite %" PRIu64 " rejected_out_of_order %" PRIu64
+                 " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
+                 " rejected_implausible %" PRIu64 " unconfirmed %" PRIu64 "\n",
                  width(name), name.data(), s.accepted, s.invalid, s.rejected_non_finite,
                  s.rejected_out_of_order, s.rejected_future, s.rejected_too_old,
                  s.rejected_implausible, s.unconfirmed);
   }
   const SensorCounters& motion = loop.front_end().motion_counters();
-  std::fprintf(out,
-               "sensor_ahrs_motion: accepted %" PRIu64 " invalid %" PRIu64
-               " rejected_non_finite %" PRIu64 " rejected_out_of_order %" PRIu64
-               " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
-               " rejected_implausible %" PRIu64 "\n",
-               motion.accepted, motion.invalid, motion.rejected_non_finite,
-               motion.rejected_out_of_order, motion.rejected_future, motion.rejected_too_old,
-               motion.rejected_implausible);
+  std::fprintf(
+      out,
+      "sensor_ahrs_motion: accepted %" PRIu64 " invalid %" PRIu64 " rejected_non_finite %" PRIu64
+      " rejected_out_of_order %" PRIu64 " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
+      " rejected_implausible %" PRIu64 "\n",
+      motion.accepted, motion.invalid, motion.rejected_non_finite, motion.rejected_out_of_order,
+      motion.rejected_future, motion.rejected_too_old, motion.rejected_implausible);
   std::fputs(thruster_lag_summary(loop.thruster_model()).c_str(), out);
   std::fprintf(out, "bad_trajectory_id: %" PRIu64 "\n", c.bad_trajectory_id);
   std::fprintf(out, "bad_controller_id: %" PRIu64 "\n", c.bad_controller_id);
@@ -358,8 +357,8 @@ std::string navigation_summary(const VehicleCore& core) {
        : n.started_without_fix > 0 ? "nav_start: without a fix (x, y = 0 at the filter's start: "
                                      "the nav frame's horizontal origin)\n"
                                    : "nav_start: at a position fix\n";
-  std::snprintf(line, sizeof line, "nav_fixes: fused %" PRIu64 " rejected_gate %" PRIu64 "\n", n.fused[pos],
-                n.rejected_gate[pos]);
+  std::snprintf(line, sizeof line, "nav_fixes: fused %" PRIu64 " rejected_gate %" PRIu64 "\n",
+                n.fused[pos], n.rejected_gate[pos]);
   s += line;
   // The innovation monitor (docs/firmware.md, "Consistency"): each aid's standing, its alarms,
   // the samples not fused since, and the margins (largest NIS, largest drift statistic).
@@ -388,7 +387,8 @@ std::string navigation_summary(const VehicleCore& core) {
                   fe.counters(static_cast<SensorId>(i)).rejected_implausible);
     s += line;
   }
-  std::snprintf(line, sizeof line, " ahrs_motion %" PRIu64 "\n", fe.motion_counters().rejected_implausible);
+  std::snprintf(line, sizeof line, " ahrs_motion %" PRIu64 "\n",
+                fe.motion_counters().rejected_implausible);
   s += line;
   std::snprintf(line, sizeof line, "nav_position_sigma_m: now %.4f max_armed %.4f\n",
                 core.front_end().nav_output().position_sigma_m, c.position_sigma_max_m);
