@@ -1,4 +1,4 @@
-# shellcheck shell=bash disable=SC2154  # fw, sim, scenario, dur, iface, here: set by the sourcing case
+# shellcheck shell=bash disable=SC2154,SC2034  # fw, sim, scenario, dur, iface, here set by the sourcing case; fw_rc, sim_rc read by it
 # Shared by the guest cases that attack a two-process lock-step run on a real vcan0
 # (vcan_command_flood.sh, vcan_random_flood.sh). Source it after tests/firmware/vcan_checks.sh
 # (it uses pass/fail) with these set: fw, sim, scenario, dur, iface, here (tests/vcan/cases).
