@@ -220,14 +220,16 @@ struct NavFilterConfig {
 /// Empty when the config is usable with the control period `period_s`; else the offending key.
 std::string_view nav_config_error(const NavFilterConfig& cfg, double period_s);
 
+/// The filter's counters: 64-bit, kept across reset() and across a new time base (the totals of
+/// the whole run, as the refusal totals).
 struct NavCounters {
-  std::array<std::uint32_t, kNavAidCount> fused{};
-  std::array<std::uint32_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
-  std::array<std::uint32_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
-  std::array<std::uint32_t, kNavAidCount> rejected_future{};
-  std::array<std::uint32_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
-  std::array<std::uint32_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
-  std::array<std::uint32_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
+  std::array<std::uint64_t, kNavAidCount> fused{};
+  std::array<std::uint64_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
+  std::array<std::uint64_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
+  std::array<std::uint64_t, kNavAidCount> rejected_future{};
+  std::array<std::uint64_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
+  std::array<std::uint64_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
+  std::array<std::uint64_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
   /// Marked inconsistent by the step test (rejected for gate_reset_ms) or the drift test.
   std::array<std::uint64_t, kNavAidCount> step_alarms{};
   std::array<std::uint64_t, kNavAidCount> drift_alarms{};
@@ -241,13 +243,13 @@ struct NavCounters {
   std::array<double, kNavAidCount> nis_max{};
   std::array<double, kNavAidCount> drift_max{};
   /// DVL samples above the gate fused with a scaled covariance (also in rejected_gate).
-  std::uint32_t soft_gated = 0;
-  std::uint32_t heading_skipped = 0;  ///< heading_fusion_period_ms
-  std::uint32_t imu_samples = 0;
-  std::uint32_t imu_rejected = 0;       ///< late, future, out of order or non-finite
-  std::uint32_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
-  std::uint32_t imu_overflow = 0;
-  std::uint32_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
+  std::uint64_t soft_gated = 0;
+  std::uint64_t heading_skipped = 0;  ///< heading_fusion_period_ms
+  std::uint64_t imu_samples = 0;
+  std::uint64_t imu_rejected = 0;       ///< late, future, out of order or non-finite
+  std::uint64_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
+  std::uint64_t imu_overflow = 0;
+  std::uint64_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
 };
 
 /// The filter's answer at the step time.
@@ -310,7 +312,10 @@ class NavFilter {
   /// sample differs from the point velocity by (the Coriolis term taken at v(t); trapezoids on
   /// kDvlWindowSteps per half). Zero when dvl_window_ms = 0. Public for the tests.
   Eigen::Vector3d dvl_window_offset(TimeNs t_ns) const;
+  /// Back to the state before the first sample; the counters are kept.
   void reset();
+  /// A filter built anew (a new time base) takes over the previous one's counters.
+  void carry_counters(const NavCounters& c) { counters_ = c; }
 
  private:
   /// One AHRS instant. A field the sample did not bring holds the previous sample's value.
