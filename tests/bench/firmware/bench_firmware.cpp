@@ -173,8 +173,8 @@ void BM_NavFilterPeriod(benchmark::State& state) {
     state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
   }
   state.counters["nav_ok"] = f.initialised() ? 1 : 0;
-  state.counters["dvl_fused"] = f.counters().fused[0];
-  state.counters["dvl_gated"] = f.counters().rejected_gate[0];
+  state.counters["dvl_fused"] = static_cast<double>(f.counters().fused[0]);
+  state.counters["dvl_gated"] = static_cast<double>(f.counters().rejected_gate[0]);
 }
 BENCHMARK(BM_NavFilterPeriod)
     ->ArgName("horizon_ms")
