@@ -159,9 +159,11 @@ class Generator {
       f.len = 6;
       raw(f);
     }
-    if (k == 400) {  // out of range: controller status with mode 9 and a valid CRC
+    if (k == 400) {  // out of range: a stray controller status with mode 9, a valid CRC and the
+                     // sender's next counter (a refused frame moves no sequence: the genuine
+                     // next frame is accepted)
       CanFrame f =
-          encode(ControllerStatus{VehicleMode::kTracking, 2, 1, 80, 200}, counters_[0x400]++).frame;
+          encode(ControllerStatus{VehicleMode::kTracking, 2, 1, 80, 200}, counters_[0x400]).frame;
       f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0x0FU) | (9U << 4U));
       f.data[0] = compute_crc(*find_spec(0x400), f);
       raw(f);

@@ -143,7 +143,7 @@ class FrameDecoder:
         self.skipped = 0
         self.max_delta = max_counter_delta
         self.check_counters = check_counters
-        self.last_counter = {}
+        self.link = {}
         self.last_topside_time = {}
         self.rejected = {}
         self.accepted = 0
@@ -151,6 +151,50 @@ class FrameDecoder:
     def _reject(self, reason):
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
         return None
+
+    def _counter_rule(self, msg, frame, counter, data, reason):
+        """The rolling-counter rule of hal/src/link_receiver.cpp (docs/protocol.md, "End-to-end
+        protection"): a refused frame never moves the sequence; a frame that continues the one
+        before the last is accepted (the last was a stray); two frames in a row agreeing on a new
+        sequence restart it. Returns the frame's reason (None: accepted)."""
+        key = (msg.channel, msg.arbitration_id)
+        in_range = reason is None
+        st = self.link.get(key)
+        if st is None:
+            st = self.link[key] = {"last": None, "before": None, "candidate": None, "data": None}
+        if TOPSIDE_SENDER in getattr(frame, "transmitters", []):
+            cycle_ms = float(frame.attributes.get("GenMsgCycleTime", 0) or 0)
+            gap_s = (PERIODIC_SESSION_GAP_CYCLES * cycle_ms * 1e-3 if cycle_ms > 0
+                     else COMMAND_SESSION_GAP_S)
+            previous = self.last_topside_time.get(key)
+            self.last_topside_time[key] = msg.timestamp
+            if (previous is not None and st["last"] is not None
+                    and msg.timestamp - previous > gap_s):
+                st["last"] = None  # a new console session
+
+        def delta(start):
+            return (counter - start) % 16
+
+        last, before, candidate = st["last"], st["before"], st["candidate"]
+        if last is None:
+            if in_range:  # the first frame on the ID starts the sequence
+                st.update(last=counter, before=None, data=data)
+        elif frame.name in DUPLICATE_ONLY:
+            # any other counter than the last is accepted
+            if delta(last) == 0:
+                reason = "repeated_counter"
+            st["last"] = counter
+        elif in_range and 1 <= delta(last) <= self.max_delta:
+            st.update(before=last, last=counter, data=data, candidate=None)
+        elif (in_range and before is not None and delta(before) == 1
+              and not (delta(last) == 0 and data == st["data"])):
+            st.update(last=counter, data=data, candidate=None)  # the last was a stray
+        elif in_range and candidate is not None and delta(candidate) == 1:
+            st.update(before=last, last=counter, data=data, candidate=None)  # a restart
+        elif in_range:  # an out-of-range frame touches nothing
+            reason = "repeated_counter" if delta(last) == 0 else "skipped_counter"
+            st["candidate"] = counter
+        return reason
 
     def decode(self, msg):
         """(frame name, {signal: physical value}) of an accepted python-can message, else None."""
@@ -173,31 +217,14 @@ class FrameDecoder:
         decoded = frame.decode(data)
         values = {name: float(s.phys_value) for name, s in decoded.items()}
         reason = None
+        for name, s in decoded.items():
+            lo, hi = raw_limits(s.signal)
+            if not lo <= int(s.raw_value) <= hi:
+                reason = "out_of_range"
+                break
         if self.check_counters and "counter" in decoded:
-            key = (msg.channel, msg.arbitration_id)
-            counter = int(decoded["counter"].raw_value)
-            last = self.last_counter.get(key)
-            if TOPSIDE_SENDER in getattr(frame, "transmitters", []):
-                cycle_ms = float(frame.attributes.get("GenMsgCycleTime", 0) or 0)
-                gap_s = (PERIODIC_SESSION_GAP_CYCLES * cycle_ms * 1e-3 if cycle_ms > 0
-                         else COMMAND_SESSION_GAP_S)
-                previous = self.last_topside_time.get(key)
-                self.last_topside_time[key] = msg.timestamp
-                if previous is not None and msg.timestamp - previous > gap_s:
-                    last = None  # a new console session
-            self.last_counter[key] = counter
-            if last is not None:
-                delta = (counter - last) % 16
-                if delta == 0:
-                    reason = "repeated_counter"
-                elif delta > self.max_delta and frame.name not in DUPLICATE_ONLY:
-                    reason = "skipped_counter"
-        if reason is None:
-            for name, s in decoded.items():
-                lo, hi = raw_limits(s.signal)
-                if not lo <= int(s.raw_value) <= hi:
-                    reason = "out_of_range"
-                    break
+            reason = self._counter_rule(msg, frame, int(decoded["counter"].raw_value), data,
+                                        reason)
         if reason is not None:
             return self._reject(reason)
         self.accepted += 1
