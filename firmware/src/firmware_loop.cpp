@@ -113,7 +113,7 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
       note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
     }
     if (!d.ok()) {
-      if (d.reason == proto::RejectReason::kRepeatedCounter &&
+      if (d.reason == proto::RejectReason::kRepeatedCounter && d.spec != nullptr &&
           d.spec->kind == proto::MessageKind::kCommand) {
         authority.count_duplicate();
         // The safe direction never depends on the rolling counter (a forged frame can make the

@@ -149,9 +149,12 @@ int main(int argc, char** argv) try {
     return rc;
   }
   std::string error;
-  if (!a.key_file.empty() && !(a.console.key = read_key_file(a.key_file, error))) {
-    std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
-    return kExitUsage;
+  if (!a.key_file.empty()) {
+    a.console.key = read_key_file(a.key_file, error);
+    if (!a.console.key) {
+      std::fprintf(stderr, "auv-topside: %s\n", error.c_str());
+      return kExitUsage;
+    }
   }
   CommandRequest req;
   const bool view = a.status->parsed() || a.watch_cmd->parsed();

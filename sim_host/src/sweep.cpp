@@ -16,6 +16,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <random>
 #include <set>
@@ -1119,16 +1120,18 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
 
   // Rows are appended as cases finish. A case's JSON is renamed into place before its rows are
   // appended, so a kill in between loses nothing: the next start rebuilds from the JSON.
-  std::FILE* csv = nullptr;
-  if (std::string e = open_results_csv(spec, opt, done, csv); !e.empty()) {
+  std::FILE* csv_raw = nullptr;
+  if (std::string e = open_results_csv(spec, opt, done, csv_raw); !e.empty()) {
     return e;
   }
+  // Closed on every path; the normal path closes it below to see a write error.
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> csv(csv_raw, &std::fclose);
 
-  CasePool pool(spec, opt, base_text, pending, done, csv);
+  CasePool pool(spec, opt, base_text, pending, done, csv.get());
   pool.run(summary, t0_ns);
   summary.ran = pool.finished();
   std::string first_error = pool.first_error();
-  if (csv != nullptr && std::fclose(csv) != 0 && first_error.empty()) {
+  if (csv != nullptr && std::fclose(csv.release()) != 0 && first_error.empty()) {
     first_error = opt.out_dir + "/results.csv: write error";
   }
   // Every case complete: rewrite the table in case order, so it is the same bytes however the

@@ -200,7 +200,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     if (!stepped) {
       ++result.missed_steps;
     }
-    if (shadow) {
+    if (shadow && shadow_driver && mirror_port != nullptr) {
       RandomFlood::Step fs;
       fs.stepped = stepped;
       fs.shadow_stepped = shadow_driver->poll_and_step().stepped;
