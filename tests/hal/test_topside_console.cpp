@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdio>
 #include <deque>
+#include <fstream>
 #include <memory>
 #include <set>
 #include <string>
@@ -522,7 +523,9 @@ TEST(TopsideConsole, WatchListsTheActiveCausesWithTheirAges) {
 /// Everything written to a temporary FILE*.
 std::string contents(std::FILE* f) {
   std::fflush(f);
-  std::rewind(f);
+  if (std::fseek(f, 0, SEEK_SET) != 0) {
+    return {};
+  }
   std::string out;
   char buf[4096];
   for (std::size_t n; (n = std::fread(buf, 1, sizeof(buf), f)) > 0;) {
@@ -614,10 +617,11 @@ TEST(TopsideConsole, KeyFileHoldsExactly32HexDigits) {
        {std::pair<std::string, bool>{"00112233445566778899aabbccddeeff\n", true},
         {"0011223344556677", false},
         {"00112233445566778899aabbccddeeff extra", false}}) {
-    std::FILE* f = std::fopen(path.c_str(), "w");
-    ASSERT_NE(f, nullptr);
-    std::fputs(text.c_str(), f);
-    std::fclose(f);
+    {
+      std::ofstream key(path, std::ios::trunc);
+      ASSERT_TRUE(key.good()) << path;
+      key << text;
+    }
     error.clear();
     EXPECT_EQ(read_key_file(path, error).has_value(), ok) << text;
     EXPECT_EQ(error.empty(), ok) << error;
