@@ -22,7 +22,6 @@
 
 namespace {
 
-using auv::hal::proto::VehicleMode;
 using auv::sim::can_node::CanRunResult;
 
 /// The firmware's receive IDs (tests/vcan/cases/vcan_random_flood.sh floods the same 18).
