@@ -1121,11 +1121,12 @@ std::string run_sweep(const SweepSpec& spec, const SweepOptions& opt, SweepSumma
   // Rows are appended as cases finish. A case's JSON is renamed into place before its rows are
   // appended, so a kill in between loses nothing: the next start rebuilds from the JSON.
   std::FILE* csv_raw = nullptr;
-  if (std::string e = open_results_csv(spec, opt, done, csv_raw); !e.empty()) {
-    return e;
-  }
+  std::string open_error = open_results_csv(spec, opt, done, csv_raw);
   // Closed on every path; the normal path closes it below to see a write error.
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> csv(csv_raw, &std::fclose);
+  if (!open_error.empty()) {
+    return open_error;
+  }
 
   CasePool pool(spec, opt, base_text, pending, done, csv.get());
   pool.run(summary, t0_ns);
