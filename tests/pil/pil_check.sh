@@ -34,11 +34,12 @@ CHECK_TAG=pil
 now() { date +%s.%N; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
 # The frames auv-fw computes, in its send order: ThrusterSetpoints0..2 (0x100-0x102),
-# ControllerSigma, ControllerError, ControllerFaults, ThrusterLag (0x401-0x403, 0x405) whole, and
-# ControllerStatus (0x400) without its CRC byte and its measured loop_time (bytes 6..7). The other
+# ControllerSigma, ControllerError, ControllerFaults, ThrusterLag, FailsafeStatus (0x401-0x403,
+# 0x405, 0x406) whole, and ControllerStatus (0x400) without its CRC byte and its measured
+# loop_time (bytes 6..7). The other
 # firmware frames carry measured times (LoopTiming, the heartbeat's), not computed values.
 computed() {
-  awk '$3 ~ /^(10[0-2]|40[1-35])#/ { print $3 }
+  awk '$3 ~ /^(10[0-2]|40[1-356])#/ { print $3 }
        $3 ~ /^400#/ { print "400#.." substr($3, 7, 10) }' "$1"
 }
 
@@ -63,8 +64,8 @@ echo "pil: x86 one-process run took $(since "$t0") s (wall)"
 computed "$work/x86/traffic.log" >"$work/fw_x86.txt"
 n_x86=$(wc -l <"$work/fw_x86.txt")
 # The plant's side of the x86 log (without the firmware's own frames: 0x011, 0x021, 0x100-0x102,
-# 0x400-0x405, 0x700), and the two faulty copies.
-grep -Ev ' (011|021|10[0-2]|40[0-5]|700)#' "$work/x86/traffic.log" >"$work/replay.in.log"
+# 0x400-0x406, 0x700), and the two faulty copies.
+grep -Ev ' (011|021|10[0-2]|40[0-6]|700)#' "$work/x86/traffic.log" >"$work/replay.in.log"
 drop_after() {  # ID_REGEX: the plant side without that ID's frames from fault_s on, to fault_s + 5 s
   awk -v t="$fault_s" -v re="$1" '{ ts = substr($1, 2, length($1) - 2) + 0 }
     ts < t + 5 && !(ts >= t + 0 && $3 ~ ("^(" re ")#")) { print }' "$work/replay.in.log"
