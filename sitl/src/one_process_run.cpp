@@ -72,7 +72,7 @@ class FloodingBus final : public hal::CanBus {
   void burst(std::uint64_t n) {
     for (std::uint64_t i = 0; i < n; ++i) {
       hal::CanFrame f;
-      f.id = flood_.ids[rng_() % flood_.ids.size()];
+      f.id = flood_.ids[static_cast<std::size_t>(rng_() % flood_.ids.size())];
       f.len = 8;
       const std::uint64_t bits = rng_();
       for (std::size_t b = 0; b < 8; ++b)
@@ -130,10 +130,9 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
       flooding && flood_steps > 0 ? (flood->frames + flood_steps - 1) / flood_steps : 0;
   vcfg.max_nodes = flooding ? 3 : 2;
   if (flooding) {  // a step's flood waits in the receivers' queues until they read it
-    vcfg.rx_queue_capacity =
-        std::max<std::size_t>(vcfg.rx_queue_capacity, 2 * flood_per_step + 512);
-    vcfg.tx_queue_capacity =
-        std::max<std::size_t>(vcfg.tx_queue_capacity, 2 * flood_per_step + 512);
+    const auto flood_queue = static_cast<std::size_t>(2 * flood_per_step + 512);
+    vcfg.rx_queue_capacity = std::max(vcfg.rx_queue_capacity, flood_queue);
+    vcfg.tx_queue_capacity = std::max(vcfg.tx_queue_capacity, flood_queue);
   }
   hal::VirtualBus vbus(vcfg);
   hal::VirtualBusNode* sim_port = vbus.attach();
