@@ -31,12 +31,7 @@ AnyDecoded LinkReceiver::accept(const CanFrame& frame) {
   return accept_at(frame, nullptr);
 }
 
-AnyDecoded LinkReceiver::accept_unsequenced(const CanFrame& frame) {
-  const ValuesDecoded d = decode_values(frame);
-  AnyDecoded out{};
-  out.spec = d.spec;
-  out.counter = d.counter;
-  out.reason = d.reason;
+AnyDecoded LinkReceiver::finish(AnyDecoded& out, const ValuesDecoded& d) {
   if (out.reason == RejectReason::kNone) {
     out.msg = make_message(*d.spec, d.values);
     ++accepted_;
@@ -44,6 +39,15 @@ AnyDecoded LinkReceiver::accept_unsequenced(const CanFrame& frame) {
     ++rejected_[static_cast<std::size_t>(out.reason)];
   }
   return out;
+}
+
+AnyDecoded LinkReceiver::accept_unsequenced(const CanFrame& frame) {
+  const ValuesDecoded d = decode_values(frame);
+  AnyDecoded out{};
+  out.spec = d.spec;
+  out.counter = d.counter;
+  out.reason = d.reason;
+  return finish(out, d);
 }
 
 AnyDecoded LinkReceiver::accept(const CanFrame& frame, std::int64_t rx_time_ns) {
@@ -133,13 +137,7 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
       }
     }
   }
-  if (out.reason == RejectReason::kNone) {
-    out.msg = make_message(*d.spec, d.values);
-    ++accepted_;
-  } else {
-    ++rejected_[static_cast<std::size_t>(out.reason)];
-  }
-  return out;
+  return finish(out, d);
 }
 
 }  // namespace auv::hal::proto

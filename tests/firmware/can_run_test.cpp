@@ -27,6 +27,7 @@
 #include "auv/sim/scenario.hpp"
 #include "auv/sim/vehicle_thrusters.hpp"
 #include "auv/sitl/one_process_run.hpp"
+#include "run_setup.hpp"
 
 namespace {
 
@@ -38,23 +39,11 @@ using auv::sim::can_node::NodeConfig;
 
 const std::string kScenarios = AUV_SIM_SCENARIO_DIR;
 
-struct RunSetup {
-  auv::sim::ScenarioConfig scenario;
-  NodeConfig node;
-  auv::firmware::FirmwareConfig fw;
-};
+using auv::test::RunSetup;
 
 RunSetup make_setup(double duration_s) {
-  RunSetup s;
-  const auv::sim::ScenarioLoad l = auv::sim::load_scenario_file(
-      kScenarios + "/spiral_disturbed_ts50.toml", {"sim.duration_s=" + std::to_string(duration_s)});
-  EXPECT_TRUE(l.config.has_value()) << l.error;
-  s.scenario = *l.config;
-  std::string err;
-  EXPECT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, s.node, err))
-      << err;
-  EXPECT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, s.fw, err)) << err;
-  return s;
+  return auv::test::load_run_setup("spiral_disturbed_ts50.toml",
+                                   {"sim.duration_s=" + std::to_string(duration_s)});
 }
 
 fs::path temp_dir(const std::string& tag) {

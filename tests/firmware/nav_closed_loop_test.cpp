@@ -19,27 +19,16 @@
 #include "auv/sim/scenario.hpp"
 #include "auv/sim/vehicle_thrusters.hpp"
 #include "auv/sitl/one_process_run.hpp"
+#include "run_setup.hpp"
 
 namespace {
 
 using auv::sim::can_node::CanRunResult;
 
-struct RunSetup {
-  auv::sim::ScenarioConfig scenario;
-  auv::sim::can_node::NodeConfig node;
-  auv::firmware::FirmwareConfig fw;
-};
+using auv::test::RunSetup;
 
 RunSetup load(const std::string& scenario, const std::vector<std::string>& overrides = {}) {
-  RunSetup s;
-  const auv::sim::ScenarioLoad l =
-      auv::sim::load_scenario_file(std::string(AUV_SIM_SCENARIO_DIR) + "/" + scenario, overrides);
-  EXPECT_TRUE(l.config.has_value()) << l.error;
-  s.scenario = *l.config;
-  std::string err;
-  EXPECT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, s.node, err))
-      << err;
-  EXPECT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, s.fw, err)) << err;
+  RunSetup s = auv::test::load_run_setup(scenario, overrides);
   s.fw.loop.period_ms = s.scenario.sim.sample_period_s * 1e3;
   s.fw.controller.dt_s = s.scenario.sim.sample_period_s;
   s.fw.sensors.period_s = s.scenario.sim.sample_period_s;

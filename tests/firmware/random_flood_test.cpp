@@ -19,6 +19,7 @@
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/scenario.hpp"
 #include "auv/sitl/one_process_run.hpp"
+#include "run_setup.hpp"
 
 namespace {
 
@@ -39,23 +40,11 @@ constexpr std::size_t kOpenBeyondSteps = 8;
 /// CRC-8, the counter, the time window and the rate limits still reaches the estimator.)
 const std::vector<std::uint32_t> kHardenedIds = {0x010, 0x012, 0x702};
 
-struct Setup {
-  auv::sim::ScenarioConfig scenario;
-  auv::sim::can_node::NodeConfig node;
-  auv::firmware::FirmwareConfig fw;
-};
+using Setup = auv::test::RunSetup;
 
 Setup make_setup(bool mac) {
-  Setup s;
-  const auv::sim::ScenarioLoad l =
-      auv::sim::load_scenario_file(AUV_SIM_SCENARIO_DIR "/spiral_disturbed_ts50.toml",
-                                   {"sim.duration_s=" + std::to_string(kDurationS)});
-  EXPECT_TRUE(l.config.has_value()) << l.error;
-  s.scenario = *l.config;
-  std::string err;
-  EXPECT_TRUE(auv::sim::can_node::load_node_config(AUV_SIM_CAN_DEFAULT_NODE_CONFIG, s.node, err))
-      << err;
-  EXPECT_TRUE(auv::firmware::load_config(AUV_FW_DEFAULT_CONFIG, s.fw, err)) << err;
+  Setup s = auv::test::load_run_setup("spiral_disturbed_ts50.toml",
+                                      {"sim.duration_s=" + std::to_string(kDurationS)});
   if (mac) {
     auv::hal::auth::Key key{};
     for (std::size_t i = 0; i < key.size(); ++i) {

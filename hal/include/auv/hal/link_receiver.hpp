@@ -102,6 +102,8 @@ class LinkReceiver {
   static constexpr std::uint8_t kNoCounter = 0xFF;
   LinkReceiverConfig config_;
   AnyDecoded accept_at(const CanFrame& frame, const std::int64_t* rx_time_ns);
+  /// The message of an accepted frame (`out.reason` none) and the accept/reject counters.
+  AnyDecoded finish(AnyDecoded& out, const ValuesDecoded& d);
   std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};       ///< the sequence's last frame
   std::array<std::uint8_t, kMaxStandardId + 1> before_counter_{};     ///< the one before it
   std::array<std::uint8_t, kMaxStandardId + 1> candidate_counter_{};  ///< last refused frame
