@@ -12,15 +12,14 @@ using hal::ms_to_ns;
 
 constexpr TimeNs kWrapMs = proto::kSampleTimeModulo_ms;
 
-std::uint32_t sync_can_id() {
-  const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kSync, 0);
+// The Sync's and SyncAuth's IDs, from the DBC at compile time (no lookup per received frame).
+constexpr std::uint32_t can_id_of(proto::MessageKind kind) {
+  const proto::MessageSpec* spec = proto::find_spec(kind, 0);
   return spec != nullptr ? spec->id : 0U;
 }
-
-std::uint32_t sync_auth_can_id() {
-  const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kSyncAuth, 0);
-  return spec != nullptr ? spec->id : 0U;
-}
+constexpr std::uint32_t kSyncCanId = can_id_of(proto::MessageKind::kSync);
+constexpr std::uint32_t kSyncAuthCanId = can_id_of(proto::MessageKind::kSyncAuth);
+static_assert(kSyncCanId != 0U && kSyncAuthCanId != 0U, "the DBC defines Sync and SyncAuth");
 
 proto::VehicleMode wire_mode(Mode mode, bool tracking) {
   switch (mode) {
@@ -103,8 +102,8 @@ PollResult FirmwareLoop::poll(bool stop_at_sync) {
     ++link_.frames_read;
     // Authenticated mode: a Sync or SyncAuth proves its freshness by its MAC (the Sync's time
     // must increase), so no unverified one may take the rolling counter a genuine one needs.
-    const bool mac_proved = authority.authenticated() &&
-                            (rx.frame.id == sync_can_id() || rx.frame.id == sync_auth_can_id());
+    const bool mac_proved =
+        authority.authenticated() && (rx.frame.id == kSyncCanId || rx.frame.id == kSyncAuthCanId);
     const std::uint64_t bypassed = receiver_.strays_bypassed();
     const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
                                            : receiver_.accept(rx.frame, rx.timestamp_ns);
@@ -249,8 +248,7 @@ bool FirmwareLoop::accept_sync(TimeNs t_ns) {
             poll_step_ - oldest <= kTimeFaultWindowSteps) {
           if (!time_evidence_ || poll_step_ - time_evidence_step_ > kTimeFaultHoldSteps) {
             ++link_.time_faults;
-            report_link_fault(LinkFaultKind::kIrregularSyncs, sync_can_id(),
-                              kTimeFaultIrregularCount);
+            report_link_fault(LinkFaultKind::kIrregularSyncs, kSyncCanId, kTimeFaultIrregularCount);
           }
           time_evidence_ = true;
           time_evidence_step_ = poll_step_;
@@ -318,7 +316,7 @@ bool FirmwareLoop::second_line(TimeNs t_ns) {
   if (!time_lines_reported_) {
     time_lines_reported_ = true;
     ++link_.time_faults;
-    report_link_fault(LinkFaultKind::kTimeLines, sync_can_id(), link_.sync_conflicts);
+    report_link_fault(LinkFaultKind::kTimeLines, kSyncCanId, link_.sync_conflicts);
   }
   return true;
 }
