@@ -35,7 +35,6 @@ namespace fs = std::filesystem;
 using auv::sim::can_node::CanRunResult;
 using auv::sim::can_node::CanRunStep;
 using auv::sim::can_node::EstimationMetrics;
-using auv::sim::can_node::NodeConfig;
 
 const std::string kScenarios = AUV_SIM_SCENARIO_DIR;
 
