@@ -1,6 +1,8 @@
 # AUV GSTA+TDE trajectory-tracking controller and its host plant simulator.
-# Layout: control/ (pure laws, Eigen only) <- hal/ (OS, CAN) <- vehicle/ (the vehicle description)
-# <- firmware/, sim_host/ (the applications) <- sitl/ (both in one process); docs/architecture.md.
+# Layout (docs/architecture.md): control/ (pure laws, Eigen only) and protocol/ (the wire protocol,
+# pure) <- hal/ (the OS: CAN, clock, files) <- config/ (TOML schema) <- vehicle/ (the vehicle
+# description) <- firmware/, sim_host/ (the applications), tools/ (operator and log tools)
+# <- sitl/ (firmware and simulator in one process).
 cmake_minimum_required(VERSION 3.25)
 project(auv_gsta_tde VERSION 0.1.0 LANGUAGES CXX)
 
@@ -33,20 +35,31 @@ include(AuvCommon)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(control)
+add_subdirectory(protocol)
 add_subdirectory(hal)
+add_subdirectory(config)
 add_subdirectory(vehicle)
 add_subdirectory(firmware)
+add_subdirectory(tools)
 if(AUV_BUILD_SIM)
   add_subdirectory(sim_host)
   add_subdirectory(sitl)
 endif()
-# The arrows point one way (docs/architecture.md): the vehicle description reaches neither
-# application, and no simulator library reaches the firmware; only sitl/ links both.
-auv_forbid_link(auv_control auv_hal auv_vehicle auv_firmware auv_sim)
-auv_forbid_link(auv_vehicle auv_firmware auv_sim auv_sim_can auv_sitl)
-auv_forbid_link(auv_firmware auv_sim auv_sim_cli auv_sim_can auv_sitl)
+# The arrows point one way (docs/architecture.md): protocol/ and control/ depend on nothing
+# first-party; hal/ (the OS layer) only on protocol/; config/ on hal/; the vehicle description
+# reaches neither application; the operator tools reach neither application; no simulator library
+# reaches the firmware; only sitl/ links both.
+set(_auv_apps auv_firmware auv_sim auv_sim_cli auv_sim_can auv_sitl auv_topside)
+auv_forbid_link(auv_protocol auv_control auv_hal auv_config auv_vehicle ${_auv_apps})
+auv_forbid_link(auv_control auv_protocol auv_hal auv_config auv_vehicle ${_auv_apps})
+auv_forbid_link(auv_hal auv_control auv_config auv_vehicle ${_auv_apps})
+auv_forbid_link(auv_config auv_control auv_vehicle ${_auv_apps})
+auv_forbid_link(auv_vehicle ${_auv_apps})
+auv_forbid_link(auv_topside auv_control auv_config auv_vehicle auv_firmware auv_sim auv_sim_cli
+                auv_sim_can auv_sitl)
+auv_forbid_link(auv_firmware auv_sim auv_sim_cli auv_sim_can auv_sitl auv_topside)
 foreach(_auv_sim_target auv_sim auv_sim_cli auv_sim_can)
-  auv_forbid_link(${_auv_sim_target} auv_firmware auv_sitl)
+  auv_forbid_link(${_auv_sim_target} auv_firmware auv_sitl auv_topside)
 endforeach()
 if(AUV_BUILD_TESTS)
   enable_testing()

@@ -4,24 +4,24 @@
 find_package(tomlplusplus 3 REQUIRED)
 
 add_library(auv_firmware STATIC
-  src/nav_filter.cpp
-  src/fusion_horizon.cpp
-  src/thruster_model.cpp
-  src/sensor_frontend.cpp
-  src/mode_manager.cpp
-  src/command_authority.cpp
-  src/command_queue.cpp
-  src/config.cpp
-  src/vehicle_core.cpp
-  src/firmware_loop.cpp
-  src/lockstep.cpp
-  src/realtime.cpp
-  src/summary.cpp
-  src/time_base.cpp
-  src/loop_events.cpp)
+  src/estimation/nav_filter.cpp
+  src/estimation/fusion_horizon.cpp
+  src/estimation/sensor_frontend.cpp
+  src/estimation/thruster_model.cpp
+  src/core/vehicle_core.cpp
+  src/core/mode_manager.cpp
+  src/core/command_authority.cpp
+  src/core/command_queue.cpp
+  src/core/config.cpp
+  src/can/can_adapter.cpp
+  src/can/time_base.cpp
+  src/drivers/lockstep.cpp
+  src/drivers/realtime.cpp
+  src/report/summary.cpp
+  src/report/loop_events.cpp)
 target_include_directories(auv_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_firmware PUBLIC auv_vehicle auv_control auv_hal Eigen3::Eigen
-                      PRIVATE auv_hal_config tomlplusplus::tomlplusplus)
+target_link_libraries(auv_firmware PUBLIC auv_vehicle auv_control auv_protocol auv_hal Eigen3::Eigen
+                      PRIVATE auv_config tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_firmware PUBLIC
   AUV_FW_DEFAULT_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/auv-fw.toml")
 auv_warnings(auv_firmware)

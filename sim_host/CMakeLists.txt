@@ -20,7 +20,7 @@ add_library(auv_sim STATIC
 target_include_directories(auv_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(Threads REQUIRED)
 target_link_libraries(auv_sim PUBLIC auv_control auv_vehicle Eigen3::Eigen
-                      PRIVATE auv_hal auv_hal_config tomlplusplus::tomlplusplus Threads::Threads)
+                      PRIVATE auv_hal auv_config tomlplusplus::tomlplusplus Threads::Threads)
 auv_warnings(auv_sim)
 
 # The plots need a python3 that can import matplotlib. A pyenv or venv python3 first on PATH may

@@ -1,5 +1,5 @@
 # sitl/: software in the loop, the one place that links the firmware and the simulator together:
-# the one-process run (the simulator's CAN node and FirmwareLoop on one virtual bus, lock-step),
+# the one-process run (the simulator's CAN node and CanAdapter on one virtual bus, lock-step),
 # the `auv-sim can` subcommand and the auv-sim executable itself. Host only (AUV_BUILD_SIM).
 # auv-sim keeps its path, <build>/sim_host/auv-sim, so scripts and docs need not know where it
 # is assembled.
@@ -18,7 +18,7 @@ if(TARGET auv_sim_can)
     src/can_command.cpp)
   target_include_directories(auv_sitl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(auv_sitl PUBLIC auv_sim_can auv_sim auv_firmware auv_hal CLI11::CLI11
-                        PRIVATE auv_hal_config)
+                        PRIVATE auv_config)
   auv_warnings(auv_sitl)
   target_link_libraries(auv-sim PRIVATE auv_sitl)
   target_compile_definitions(auv-sim PRIVATE AUV_SIM_HAVE_CAN_NODE=1)

@@ -47,8 +47,8 @@ for c in "${tidy_configs[@]}"; do cfg_args+=(--config-file "$c"); done
 if ! /usr/bin/python3 toolchain/clang_tidy_cached.py -p "$build_dir" --root "$root" -j "$jobs" \
     ${cache:+--cache "$cache"} "${cfg_args[@]}" \
     --extra-arg=-Wno-unknown-warning-option \
-    --header-filter="^$root/(control|hal|firmware|sim_host|vehicle|sitl|tests)/" \
-    --files="^$root/(control|hal|firmware|sim_host|vehicle|sitl|tests)/" \
+    --header-filter="^$root/(control|protocol|hal|config|firmware|sim_host|vehicle|sitl|tools|tests)/" \
+    --files="^$root/(control|protocol|hal|config|firmware|sim_host|vehicle|sitl|tools|tests)/" \
     --log "$build_dir/clang-tidy.log" --notes "$build_dir/clang-tidy-notes.txt"; then
   echo "lint.sh: clang-tidy reported findings (full log: $build_dir/clang-tidy.log)" >&2; status=1
 fi

@@ -71,7 +71,7 @@ fi
 
 # matplotlib builds its font list on first use, which took 150-209 s for the first live auv-plot
 # in the emulated vcan guest. Build it now in a shared cache (auv-plot copies it into a user's
-# empty matplotlib cache: hal/tools/auv_plot.py, seed_font_cache) and for the invoking user.
+# empty matplotlib cache: tools/can/auv_plot.py, seed_font_cache) and for the invoking user.
 mpl_shared=/var/cache/auv/matplotlib
 install -d -m 0755 "$mpl_shared"
 MPLCONFIGDIR="$mpl_shared" MPLBACKEND=Agg /usr/bin/python3 -c 'import matplotlib.font_manager' &&

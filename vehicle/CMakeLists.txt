@@ -12,7 +12,7 @@ add_library(auv_vehicle STATIC
   src/controller_schema.cpp
   src/description.cpp)
 target_include_directories(auv_vehicle PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(auv_vehicle PUBLIC auv_control auv_hal auv_hal_config Eigen3::Eigen
+target_link_libraries(auv_vehicle PUBLIC auv_control auv_protocol auv_config Eigen3::Eigen
                       PRIVATE tomlplusplus::tomlplusplus)
 # The file that describes the vehicle when a program is given none: the shipped auv-fw config,
 # whose [vehicle] and [[thrusters]] every program reads through this library.

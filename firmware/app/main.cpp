@@ -1,5 +1,5 @@
 // auv-fw: the vehicle firmware. Loads and checks the config, opens the CAN interface and runs
-// FirmwareLoop in real time (default) or lock-step (--lockstep: one step per Sync frame).
+// CanAdapter in real time (default) or lock-step (--lockstep: one step per Sync frame).
 // Exit codes: 0 normal stop (signal, --duration-s, lock-step idle), 1 run-time failure (CAN
 // interface, log file), 2 bad command line or config.
 #include <CLI/CLI.hpp>
@@ -8,11 +8,11 @@
 #include <memory>
 #include <string>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/firmware/lockstep.hpp"
-#include "auv/firmware/realtime.hpp"
-#include "auv/firmware/summary.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/drivers/lockstep.hpp"
+#include "auv/firmware/drivers/realtime.hpp"
+#include "auv/firmware/report/summary.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/cli.hpp"
 #include "auv/hal/clock.hpp"
@@ -92,7 +92,7 @@ struct FrameLogging {
 
 /// One step per Sync (lockstep.hpp), its compute time into the statistics and telemetry, until
 /// a signal or no Sync for idle_timeout_s.
-auv::firmware::StopReason run_lockstep(auv::firmware::FirmwareLoop& loop,
+auv::firmware::StopReason run_lockstep(auv::firmware::CanAdapter& loop,
                                        auv::hal::SocketCanBus& socket_bus, double idle_timeout_s,
                                        auv::firmware::TimingAccumulator& acc) {
   auv::firmware::LockstepDriver driver(loop, &acc);
@@ -121,7 +121,7 @@ auv::firmware::StopReason run_lockstep(auv::firmware::FirmwareLoop& loop,
 }
 
 /// The real-time loop after the real-time set-up, until a signal or --duration-s.
-auv::firmware::StopReason run_real_time(auv::firmware::FirmwareLoop& loop,
+auv::firmware::StopReason run_real_time(auv::firmware::CanAdapter& loop,
                                         const auv::firmware::FirmwareConfig& cfg,
                                         const std::string& iface, double duration_s,
                                         auv::firmware::TimingAccumulator& acc) {
@@ -138,7 +138,7 @@ auv::firmware::StopReason run_real_time(auv::firmware::FirmwareLoop& loop,
 }
 
 /// The run's summary, and with --log the log's; 1 when the log had write errors.
-int print_summaries(const auv::firmware::FirmwareLoop& loop,
+int print_summaries(const auv::firmware::CanAdapter& loop,
                     const auv::firmware::TimingAccumulator& acc, FrameLogging& logging,
                     const std::string& log_path) {
   auv::firmware::print_summary(stdout, loop, acc.stats(), &acc.compute_histogram());
@@ -197,7 +197,7 @@ int main(int argc, char** argv) try {
   auv::hal::CanBus& bus = logging.bus ? static_cast<auv::hal::CanBus&>(*logging.bus)
                                       : static_cast<auv::hal::CanBus&>(socket_bus);
 
-  auv::firmware::FirmwareLoop loop(cfg, bus);
+  auv::firmware::CanAdapter loop(cfg, bus);
   // One log thread (hal/log_thread.hpp) drains every ring the loop fills: mode changes, failsafe
   // causes and refused-input summaries to stderr (loop_events.hpp), and with --log the frame log.
   // Started before the real-time set-up, so it stays SCHED_OTHER on any CPU.

@@ -11,7 +11,7 @@ add_library(auv_sim_can STATIC
 target_include_directories(auv_sim_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(auv_sim_can
   PUBLIC auv_sim auv_vehicle auv_hal
-  PRIVATE auv_hal_config tomlplusplus::tomlplusplus)
+  PRIVATE auv_config tomlplusplus::tomlplusplus)
 target_compile_definitions(auv_sim_can PUBLIC
   AUV_SIM_CAN_DEFAULT_NODE_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/sensors_default.toml")
 auv_warnings(auv_sim_can)

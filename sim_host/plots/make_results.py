@@ -79,7 +79,7 @@ def order_key(path):
     name = os.path.splitext(os.path.basename(path))[0]
     return (ORDER.index(name) if name in ORDER else len(ORDER), name)
 
-# The bounds tests/sim/test_closed_loop.cpp enforces: (scenario, controller, metric, bound, unit).
+# The bounds tests/sim/closed_loop_test.cpp enforces: (scenario, controller, metric, bound, unit).
 BOUNDS = [
     ("spiral_undisturbed_ts50", "gsta_tde", "position_rms_after_transient", 0.05, "m"),
     ("spiral_undisturbed_ts50", "nominal_gsta", "position_rms_after_transient", 0.05, "m"),
@@ -733,7 +733,7 @@ def can_section(can, results, rel_fig):
     n_runs = len([k for k in runs if k != ("plot",)])
     lines = [
         "Every scenario again, now through the firmware: `auv-sim can` runs auv-fw's loop "
-        "(`FirmwareLoop`: CAN codec, sensor front-end and navigation filter, mode manager, "
+        "(`CanAdapter`: CAN codec, sensor front-end and navigation filter, mode manager, "
         "controller, thruster lag model, thrust allocation) and the simulator CAN node in one "
         "process over the virtual bus, lock-step (docs/firmware.md). The firmware only sees "
         "sensor frames and commands thrusters through the 8-thruster allocation "
@@ -1406,7 +1406,7 @@ def write_doc(args, results, ablations, can, can_results, sweeps, envelope):
         *envelope_section(envelope, rel_fig),
         "## Tracking bounds the tests enforce [generated status]",
         "",
-        "tests/sim/test_closed_loop.cpp checks these bounds (reasons in the commentary). "
+        "tests/sim/closed_loop_test.cpp checks these bounds (reasons in the commentary). "
         "The \"met\" column is computed from this run.",
         "",
         bounds_table(results),

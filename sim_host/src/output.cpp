@@ -7,14 +7,14 @@
 #include <filesystem>
 #include <memory>
 
-#include "auv/hal/text_codec.hpp"
+#include "auv/protocol/text_codec.hpp"
 
 namespace auv::sim {
 
 namespace {
 
 using control::Vec4;
-using hal::json_escape;
+using proto::json_escape;
 
 constexpr const char* kAxis[4] = {"x", "y", "z", "yaw"};
 // timeseries.csv column suffixes: axis and unit.

@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "auv/hal/config_schema.hpp"
+#include "auv/config/config_schema.hpp"
 #include "auv/hal/text_file.hpp"
 #include "auv/vehicle/controller_schema.hpp"
 
@@ -16,7 +16,7 @@ namespace auv::sim {
 
 namespace {
 
-namespace cfg = hal::config;
+namespace cfg = auv::config;
 using cfg::closed;
 using cfg::Need;
 using cfg::one;

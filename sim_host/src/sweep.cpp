@@ -23,11 +23,11 @@
 #include <sstream>
 #include <thread>
 
+#include "auv/config/config_schema.hpp"
 #include "auv/hal/clock.hpp"
-#include "auv/hal/config_schema.hpp"
-#include "auv/hal/text_codec.hpp"
 #include "auv/hal/text_file.hpp"
 #include "auv/hal/time.hpp"
+#include "auv/protocol/text_codec.hpp"
 #include "auv/sim/measurement.hpp"
 #include "auv/sim/output.hpp"
 #include "auv/sim/runner.hpp"
@@ -38,12 +38,12 @@ namespace auv::sim {
 namespace {
 
 namespace fs = std::filesystem;
-using hal::json_escape;
+using proto::json_escape;
 
 /// A TOML value as the text a --set takes.
 std::string value_text(const toml::node& n) {
   if (const auto* f = n.as_floating_point(); f != nullptr) {
-    return hal::config::format_toml_float(f->get());
+    return auv::config::format_toml_float(f->get());
   }
   if (const auto* i = n.as_integer(); i != nullptr) {
     return std::to_string(i->get());
@@ -806,7 +806,7 @@ SweepCase sweep_case(const SweepSpec& spec, const std::size_t index) {
           std::to_string(static_cast<std::int64_t>(static_cast<std::uint64_t>(a.int_min) + offset));
     } else if (a.is_range) {
       const double u = static_cast<double>(draw >> 11U) * 0x1.0p-53;
-      c.values[i] = hal::config::format_toml_float(a.min + (a.max - a.min) * u);
+      c.values[i] = auv::config::format_toml_float(a.min + (a.max - a.min) * u);
     } else {
       c.values[i] = a.values[static_cast<std::size_t>(draw % a.values.size())];
     }

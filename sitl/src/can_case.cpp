@@ -7,9 +7,9 @@
 #include <utility>
 #include <vector>
 
-#include "auv/hal/config_schema.hpp"
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/config/config_schema.hpp"
 #include "auv/hal/text_file.hpp"
+#include "auv/protocol/messages.hpp"
 
 namespace auv::sitl {
 namespace {
@@ -25,7 +25,7 @@ std::string with_sets(std::string_view prefix, const std::vector<std::string>& o
     return {};
   std::string out = " (with --set ";
   for (std::size_t i = 0; i < overrides.size(); ++i)
-    out += (i == 0 ? "" : ", ") + std::string(prefix) + hal::config::printable(overrides[i]);
+    out += (i == 0 ? "" : ", ") + std::string(prefix) + auv::config::printable(overrides[i]);
   return out + ")";
 }
 
@@ -39,7 +39,7 @@ bool overridden_text(const std::string& path, std::string_view prefix,
     return true;
   std::string out;
   std::string what;
-  if (!hal::config::override_document(text, overrides, out, what)) {
+  if (!auv::config::override_document(text, overrides, out, what)) {
     error = path + with_sets(prefix, overrides) + ": " + what;
     return false;
   }
@@ -140,7 +140,7 @@ bool load_can_case(const std::string& scenario_path, const std::string& fw_confi
 CanEvaluation evaluate_can_run(const CanCaseSetup& setup, can_node::CanRunResult run) {
   CanEvaluation e;
   e.run = std::move(run);
-  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  const auto tracking = static_cast<std::uint8_t>(proto::VehicleMode::kTracking);
   for (const can_node::CanRunStep& st : e.run.steps)
     e.tracking_steps += st.firmware_mode == tracking ? 1 : 0;
   if (e.run.steps.empty())

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/fusion_horizon.hpp"
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/estimation/fusion_horizon.hpp"
 #include "auv/hal/stop_signal.hpp"
+#include "auv/protocol/messages.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/feasibility.hpp"
@@ -274,7 +274,7 @@ int run_can(CanOptions o) {
 
   const can_node::TimeSyncReport& ts = r.time_sync;
   if (ts.following) {
-    const hal::TimeSyncFollowerCounters& c = r.time_sync_counters;
+    const proto::TimeSyncFollowerCounters& c = r.time_sync_counters;
     std::printf(
         "time_sync: received %llu measurements %llu accepted %llu outliers %llu relocks %llu\n",
         static_cast<unsigned long long>(c.received),

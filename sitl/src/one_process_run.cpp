@@ -8,9 +8,9 @@
 #include <string>
 #include <utility>
 
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/firmware/lockstep.hpp"
-#include "auv/firmware/summary.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/drivers/lockstep.hpp"
+#include "auv/firmware/report/summary.hpp"
 #include "auv/hal/virtual_bus.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/runner.hpp"
@@ -57,7 +57,7 @@ class FloodingBus final : public hal::CanBus {
     last_step_sends_ = std::max<std::uint64_t>(sends_, 1);
     burst(quota_);
   }
-  hal::SendResult send(const hal::CanFrame& frame) override {
+  hal::SendResult send(const proto::CanFrame& frame) override {
     // About quota / (frames the simulator sent last step) before each frame, at random.
     const std::uint64_t mean = quota_ / last_step_sends_;
     burst(std::min<std::uint64_t>(quota_, rng_() % (2 * mean + 1)));
@@ -71,7 +71,7 @@ class FloodingBus final : public hal::CanBus {
  private:
   void burst(std::uint64_t n) {
     for (std::uint64_t i = 0; i < n; ++i) {
-      hal::CanFrame f;
+      proto::CanFrame f;
       f.id = flood_.ids[static_cast<std::size_t>(rng_() % flood_.ids.size())];
       f.len = 8;
       const std::uint64_t bits = rng_();
@@ -153,7 +153,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   hal::VirtualBus shadow_bus(shadow_cfg);
   hal::VirtualBusNode* mirror_port = flooding ? shadow_bus.attach() : nullptr;
   hal::VirtualBusNode* shadow_port = flooding ? shadow_bus.attach() : nullptr;
-  std::optional<firmware::FirmwareLoop> shadow;
+  std::optional<firmware::CanAdapter> shadow;
   std::optional<firmware::LockstepDriver> shadow_driver;
   std::optional<FloodingBus> flooding_bus;
   if (flooding) {
@@ -168,7 +168,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   hal::CanBus& sim_bus = flooding_bus ? static_cast<hal::CanBus&>(*flooding_bus) : *sim_bus_ptr;
 
   SimCanNode sim(scenario, node, fw.allocation, sim_bus, 0);
-  firmware::FirmwareLoop loop(fw, *fw_port);
+  firmware::CanAdapter loop(fw, *fw_port);
   // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
   // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
   sim.set_release_clock([&vbus, &log, &shadow_bus](TimeNs release_ns) {

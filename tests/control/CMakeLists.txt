@@ -8,18 +8,18 @@ endif()
 
 auv_add_gtest(NAME test_control
   SOURCES
-    test_kinematics.cpp
-    test_reference.cpp
-    test_gsta.cpp
-    test_tde.cpp
-    test_controllers.cpp
-    test_config.cpp
+    kinematics_test.cpp
+    reference_test.cpp
+    gsta_test.cpp
+    tde_test.cpp
+    controllers_test.cpp
+    config_test.cpp
   LIBS auv_control auv_test_support
   LABELS unit)
 
 get_target_property(_auv_control_sources auv_control SOURCES)
 auv_add_gtest(NAME test_control_alloc
-  SOURCES test_alloc.cpp ${_auv_control_sources}
+  SOURCES alloc_test.cpp ${_auv_control_sources}
   LIBS auv_test_support
   LABELS unit)
 target_include_directories(test_control_alloc PRIVATE ${PROJECT_SOURCE_DIR}/control/include)

@@ -6,7 +6,7 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     vehicle_core_test.cpp
     config_test.cpp
     fault_matrix_test.cpp
-    firmware_loop_test.cpp
+    can_adapter_test.cpp
     command_authority_test.cpp
     command_flood_test.cpp
     link_check_rate_test.cpp
@@ -123,7 +123,7 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
   auv_add_vcan_test(NAME vcan.topside_bench
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_topside.sh $<TARGET_FILE:auv-fw>
             $<TARGET_FILE:auv-sim> $<TARGET_FILE:auv-topside> $<TARGET_FILE:auv-can-decode>
-            ${PROJECT_SOURCE_DIR}/hal/tools/auv_plot.py ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+            ${PROJECT_SOURCE_DIR}/tools/can/auv_plot.py ${PROJECT_SOURCE_DIR}/protocol/auv.dbc
             ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml
@@ -133,7 +133,7 @@ if(AUV_VCAN_TESTS AND TARGET auv-sim AND TARGET auv_sim_can AND TARGET auv-topsi
   auv_add_vcan_test(NAME vcan.bench_procedure
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_bench_procedure.sh $<TARGET_FILE:auv-fw>
             $<TARGET_FILE:auv-sim> $<TARGET_FILE:auv-topside> $<TARGET_FILE:auv-can-decode>
-            ${PROJECT_SOURCE_DIR}/hal/tools/auv_plot.py ${PROJECT_SOURCE_DIR}/docs/auv.dbc
+            ${PROJECT_SOURCE_DIR}/tools/can/auv_plot.py ${PROJECT_SOURCE_DIR}/protocol/auv.dbc
             ${PROJECT_SOURCE_DIR}/sim_host/scenarios/spiral_disturbed_ts50.toml
             ${PROJECT_SOURCE_DIR}/firmware/config/auv-fw.toml
             ${PROJECT_SOURCE_DIR}/sim_host/can_node/config/sensors_default.toml

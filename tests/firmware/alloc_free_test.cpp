@@ -13,11 +13,11 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "auv/firmware/fusion_horizon.hpp"
-#include "auv/firmware/nav_filter.hpp"
-#include "auv/firmware/realtime.hpp"
-#include "auv/firmware/thruster_model.hpp"
-#include "auv/firmware/vehicle_core.hpp"
+#include "auv/firmware/core/vehicle_core.hpp"
+#include "auv/firmware/drivers/realtime.hpp"
+#include "auv/firmware/estimation/fusion_horizon.hpp"
+#include "auv/firmware/estimation/nav_filter.hpp"
+#include "auv/firmware/estimation/thruster_model.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/log_thread.hpp"
 #include "auv/vehicle/allocation.hpp"
@@ -29,7 +29,7 @@ namespace {
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
 using auv::firmware::test::shipped_config;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 // The counter itself works: a deliberate allocation is seen (so a zero below means something).
 TEST(FirmwareAllocFree, CounterSeesADeliberateAllocation) {
@@ -253,7 +253,7 @@ TEST(FirmwareAllocFree, LoggingBusAndFrameLogDrainAllocateNothing) {
   ASSERT_TRUE(writer.open(path, error)) << error;
   auto log = std::make_unique<auv::hal::FrameLog>(writer, "vcan0");
   auv::hal::LoggingCanBus logged(*a, *log, 1'700'000'000'000'000'000LL, auv::hal::TxStamp::kClock);
-  auv::hal::CanFrame f{};
+  auv::proto::CanFrame f{};
   f.id = 0x123;
   f.len = 8;
   auv::hal::RxFrame rx{};
@@ -303,7 +303,7 @@ TEST(FirmwareAllocFree, RealtimeLoopWithFrameLogAllocatesNothing) {
   auv::hal::LogThread log_thread;
   ASSERT_TRUE(log_thread.add_drain([&log] { (void)log->drain(); }));
   ASSERT_TRUE(log_thread.start(error)) << error;
-  auto loop = std::make_unique<auv::firmware::FirmwareLoop>(cfg, logged);
+  auto loop = std::make_unique<auv::firmware::CanAdapter>(cfg, logged);
   auv::firmware::test::SensorFeeder feeder(link->vehicle, period_ns, 8);
   feeder.start();
   std::atomic<bool> stop{false};

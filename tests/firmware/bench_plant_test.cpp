@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/messages.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/plant.hpp"
@@ -168,7 +168,7 @@ TEST(BenchPlant, OperatorHoldSpansAreNotScored) {
                                           "node.topside.start_trajectory_at_s=1.0"});
   const auv::sitl::CanEvaluation e = auv::sitl::run_can_case(s, can_node::CanRunOptions{});
   ASSERT_TRUE(e.run.ok) << e.run.error;
-  const auto hold = static_cast<std::uint8_t>(auv::hal::proto::VehicleMode::kArmedHold);
+  const auto hold = static_cast<std::uint8_t>(auv::proto::VehicleMode::kArmedHold);
   can_node::RowRecorder all(s.scenario, s.node);
   can_node::RowRecorder loop(s.scenario, s.node);
   can_node::RowRecorder before_hold(s.scenario, s.node);

@@ -31,7 +31,7 @@ using auv::firmware::Mode;
 using auv::firmware::TimeNs;
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 constexpr TimeNs kPeriodNs = 50 * kNsPerMs;
 

@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "auv/control/kinematics.hpp"
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/firmware/lockstep.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/drivers/lockstep.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/measurement.hpp"
@@ -458,7 +458,7 @@ TEST(CanRun, SamplesDroppedForAgeAreWarnedAbout) {
 class SendRecorder final : public auv::hal::CanBus {
  public:
   explicit SendRecorder(auv::hal::CanBus& inner) : inner_(inner) {}
-  auv::hal::SendResult send(const auv::hal::CanFrame& f) override {
+  auv::hal::SendResult send(const auv::proto::CanFrame& f) override {
     sent.push_back(f);
     return inner_.send(f);
   }
@@ -467,7 +467,7 @@ class SendRecorder final : public auv::hal::CanBus {
   /// so a replay leaves them out, as vcan_e2e.sh does before canplayer.
   bool receive(auv::hal::RxFrame& out) override {
     while (inner_.receive(out)) {
-      const auv::hal::proto::MessageSpec* spec = auv::hal::proto::find_spec(out.frame.id);
+      const auv::proto::MessageSpec* spec = auv::proto::find_spec(out.frame.id);
       if (spec == nullptr || spec->sender != "Firmware") {
         return true;
       }
@@ -475,13 +475,13 @@ class SendRecorder final : public auv::hal::CanBus {
     return false;
   }
   auv::hal::BusStats stats() const override { return inner_.stats(); }
-  std::vector<auv::hal::CanFrame> sent;
+  std::vector<auv::proto::CanFrame> sent;
 
  private:
   auv::hal::CanBus& inner_;
 };
 
-std::string setpoint_text(const auv::hal::CanFrame& f) {
+std::string setpoint_text(const auv::proto::CanFrame& f) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%03X#", static_cast<unsigned>(f.id));
   std::string out = buf;
@@ -519,7 +519,7 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
     }
   }
   SendRecorder bus(replay);
-  auv::firmware::FirmwareLoop loop(s.fw, bus);
+  auv::firmware::CanAdapter loop(s.fw, bus);
   auv::firmware::LockstepDriver driver(loop);
   for (;;) {
     const auv::firmware::LockstepResult attempt = driver.poll_and_step();
@@ -529,7 +529,7 @@ TEST(CanRun, ReplayOfTheLogGivesTheSameSetpoints) {
   }
   loop.shutdown(auv::firmware::StopReason::kIdle);
   std::vector<std::string> replayed;
-  for (const auv::hal::CanFrame& f : bus.sent) {
+  for (const auv::proto::CanFrame& f : bus.sent) {
     if (f.id >= 0x100 && f.id <= 0x102)
       replayed.push_back(setpoint_text(f));
   }

@@ -14,7 +14,7 @@
 
 #include "auv/control/kinematics.hpp"
 #include "auv/control/reference.hpp"
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/protocol/messages.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/sweep.hpp"
 #include "auv/sitl/can_case.hpp"
@@ -115,9 +115,9 @@ std::vector<can_node::CanRunStep> synthetic_steps(const auv::sim::ScenarioConfig
       s.error = s.reference - s.truth;
       s.error(3) = auv::control::wrap_pi(s.error(3));
     }
-    s.firmware_mode = static_cast<std::uint8_t>(s.t_s >= fw_start_s - 1e-9
-                                                    ? auv::hal::proto::VehicleMode::kTracking
-                                                    : auv::hal::proto::VehicleMode::kArmedHold);
+    s.firmware_mode =
+        static_cast<std::uint8_t>(s.t_s >= fw_start_s - 1e-9 ? auv::proto::VehicleMode::kTracking
+                                                             : auv::proto::VehicleMode::kArmedHold);
     steps.push_back(s);
   }
   return steps;

@@ -4,7 +4,7 @@
 // commands" and "replayed arm".
 #include <gtest/gtest.h>
 
-#include "auv/hal/authority.hpp"
+#include "auv/protocol/authority.hpp"
 #include "loop_harness.hpp"
 
 namespace {
@@ -14,8 +14,8 @@ using auv::firmware::FirmwareConfig;
 using auv::firmware::Mode;
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
-namespace proto = auv::hal::proto;
-namespace auth = auv::hal::auth;
+namespace proto = auv::proto;
+namespace auth = auv::proto::auth;
 using proto::CommandCode;
 using proto::CommandOutcome;
 
@@ -198,9 +198,9 @@ TEST(CommandAuthority, DuplicateCounterIsRefused) {
   warm_up(b);
   ASSERT_TRUE(b.arm());
   ASSERT_TRUE(b.healthy_step());
-  const auv::hal::CanFrame start =
+  const auv::proto::CanFrame start =
       proto::encode(proto::Command{CommandCode::kStartTrajectory, 0, 0, 0, 0}, 9).frame;
-  const auv::hal::CanFrame hold =
+  const auv::proto::CanFrame hold =
       proto::encode(proto::Command{CommandCode::kHold, 0, 0, 0, 0}, 10).frame;
   b.send_raw(start);
   ASSERT_TRUE(b.healthy_step());

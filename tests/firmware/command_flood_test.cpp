@@ -6,9 +6,9 @@
 
 #include <cstdint>
 
-#include "auv/firmware/command_queue.hpp"
-#include "auv/firmware/loop_events.hpp"
-#include "auv/hal/authority.hpp"
+#include "auv/firmware/core/command_queue.hpp"
+#include "auv/firmware/report/loop_events.hpp"
+#include "auv/protocol/authority.hpp"
 #include "loop_harness.hpp"
 
 namespace {
@@ -20,8 +20,8 @@ using auv::firmware::Mode;
 using auv::firmware::QueuePush;
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
-namespace proto = auv::hal::proto;
-namespace auth = auv::hal::auth;
+namespace proto = auv::proto;
+namespace auth = auv::proto::auth;
 using proto::CommandCode;
 using proto::CommandOutcome;
 

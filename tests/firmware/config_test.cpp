@@ -1,4 +1,4 @@
-#include "auv/firmware/config.hpp"
+#include "auv/firmware/core/config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string>
 
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/protocol/messages.hpp"
 
 namespace {
 
@@ -331,7 +331,7 @@ TEST(FirmwareConfig, UncertaintyPolicyAndDeadReckoningKeysAreChecked) {
 
 // A thruster stronger than the setpoint frame can carry is refused.
 TEST(FirmwareConfig, MaxThrustAboveWireRangeIsRefused) {
-  const double range_n = auv::hal::proto::tables::kSetpoints0[1].max;
+  const double range_n = auv::proto::tables::kSetpoints0[1].max;
   std::ostringstream expected;
   expected << "config: thrusters[0].max_thrust_n must be <= " << range_n
            << " (the setpoint frame's range), got 1e+06";

@@ -36,7 +36,7 @@ using auv::firmware::usable;
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
 using auv::firmware::test::shipped_config;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 constexpr std::size_t idx(SensorId id) {
   return static_cast<std::size_t>(id);
@@ -289,7 +289,7 @@ TEST(FaultMatrix, ReplayedFrameIsRefusedAsARepeat) {
       [](LoopBench& b) {
         const auto st = static_cast<std::uint16_t>((b.now_ns() / 1'000'000) % 16384);
         // A depth frame and its byte-identical copy right after it: the copy is a replay.
-        const auv::hal::CanFrame f = proto::encode(proto::PressureDepth{true, st, 1.0}, 0).frame;
+        const auv::proto::CanFrame f = proto::encode(proto::PressureDepth{true, st, 1.0}, 0).frame;
         b.send_raw(f);
         b.send_raw(f);
       },
@@ -357,7 +357,7 @@ TEST(FaultMatrix, UnknownIdFloodKeepsTheSchedule) {
       default_config(), 12, 1,
       [](LoopBench& b) {
         for (int i = 0; i < 4000; ++i) {
-          auv::hal::CanFrame junk;
+          auv::proto::CanFrame junk;
           junk.id = 0x555;
           junk.len = 8;
           b.send_raw(junk);
@@ -378,7 +378,7 @@ bool random_flood(LoopBench& b, bool with_sensors, std::uint64_t seed) {
   constexpr int kPerBurst = 4000;
   for (int burst = 0; burst < kBursts; ++burst) {
     for (int i = 0; i < kPerBurst; ++i) {
-      auv::hal::CanFrame f;
+      auv::proto::CanFrame f;
       f.id = static_cast<std::uint32_t>(rng() & 0x7FFU);
       f.len = 8;
       const std::uint64_t bits = rng();

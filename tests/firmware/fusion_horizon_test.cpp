@@ -1,7 +1,7 @@
 // The fusion horizon at load (fusion_horizon.hpp): "auto" derived from [time.<sensor>], a
 // configured horizon checked against every sensor's worst age on arrival, and the rings' bound,
 // each refusal naming the sensor or the key that limits, with the figures.
-#include "auv/firmware/fusion_horizon.hpp"
+#include "auv/firmware/estimation/fusion_horizon.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <string>
 
-#include "auv/firmware/config.hpp"
+#include "auv/firmware/core/config.hpp"
 
 namespace {
 

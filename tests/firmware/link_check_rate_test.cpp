@@ -13,18 +13,18 @@
 #include <cstdio>
 #include <random>
 
-#include "auv/firmware/command_authority.hpp"
-#include "auv/firmware/command_queue.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/hal/authority.hpp"
-#include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/command_authority.hpp"
+#include "auv/firmware/core/command_queue.hpp"
+#include "auv/protocol/authority.hpp"
+#include "auv/protocol/codec.hpp"
+#include "auv/protocol/link_receiver.hpp"
 
 namespace {
 
-namespace proto = auv::hal::proto;
-namespace auth = auv::hal::auth;
-using auv::hal::CanFrame;
+namespace proto = auv::proto;
+namespace auth = auv::proto::auth;
+using auv::proto::CanFrame;
 
 /// The bus's real load: the sample log's 373 frames/s plus TimeSync (2/s) and LoopTiming (1/s)
 /// (docs/protocol.md, "Bus load"); and a full 500 kbit/s bus of 135-bit frames.
@@ -51,7 +51,7 @@ struct Tally {
 
 Tally flood_id(std::uint32_t id, std::uint64_t n, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
-  // The firmware's receiver configuration (FirmwareLoop: counter gaps up to kMaxCounterDelta).
+  // The firmware's receiver configuration (CanAdapter: counter gaps up to kMaxCounterDelta).
   proto::LinkReceiver rx(proto::LinkReceiverConfig{auv::firmware::kMaxCounterDelta, true});
   Tally t;
   for (std::uint64_t i = 0; i < n; ++i) {

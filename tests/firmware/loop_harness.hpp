@@ -1,4 +1,4 @@
-// Test bench for FirmwareLoop: an in-process virtual bus with the loop on one node and a scripted
+// Test bench for CanAdapter: an in-process virtual bus with the loop on one node and a scripted
 // "vehicle" on the other, which sends protocol frames exactly as the simulator would.
 #pragma once
 
@@ -7,17 +7,17 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/firmware/lockstep.hpp"
-#include "auv/hal/authority.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/drivers/lockstep.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/authority.hpp"
+#include "auv/protocol/codec.hpp"
 #include "frame_encoder.hpp"
 
 namespace auv::firmware::test {
 
-namespace proto = hal::proto;
+namespace proto = auv::proto;
 
 /// The shipped config (navigation filter).
 inline FirmwareConfig shipped_config() {
@@ -47,7 +47,7 @@ inline FirmwareConfig default_config() {
 class FaultBus final : public hal::CanBus {
  public:
   explicit FaultBus(hal::CanBus& inner) : inner_(inner) {}
-  hal::SendResult send(const hal::CanFrame& frame) override {
+  hal::SendResult send(const proto::CanFrame& frame) override {
     if (down) {
       ++refused;
       return hal::SendResult::kError;
@@ -104,9 +104,9 @@ class LoopBench {
   void send(const M& msg) {
     (void)encoder_.send(*vehicle_, msg);
   }
-  void send_raw(const hal::CanFrame& f) { vehicle_->send(f); }
+  void send_raw(const proto::CanFrame& f) { vehicle_->send(f); }
   /// Authenticated mode: every Sync the bench sends is followed by its SyncAuth under `key`.
-  void set_sync_key(const hal::auth::Key& key) {
+  void set_sync_key(const proto::auth::Key& key) {
     sync_key_ = key;
     sync_keyed_ = true;
   }
@@ -114,7 +114,7 @@ class LoopBench {
     send(s);
     if (sync_keyed_) {
       const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
-      send(proto::SyncAuth{hal::auth::sync_mac(sync_key_, id, s.step_index, s.sim_time_ms),
+      send(proto::SyncAuth{proto::auth::sync_mac(sync_key_, id, s.step_index, s.sim_time_ms),
                            static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU)});
     }
   }
@@ -232,7 +232,7 @@ class LoopBench {
     }
   }
 
-  FirmwareLoop& loop() { return loop_; }
+  CanAdapter& loop() { return loop_; }
   const proto::ThrusterSetpoints& setpoints(std::uint8_t group) const { return setpoints_[group]; }
   /// Thrust of thruster i as last received on the wire, N.
   double thrust(std::size_t i) const {
@@ -289,7 +289,7 @@ class LoopBench {
   hal::VirtualBusNode* vehicle_;
   hal::VirtualBusNode* fw_port_;
   FaultBus fault_bus_;
-  FirmwareLoop loop_;
+  CanAdapter loop_;
   LockstepDriver driver_{loop_};
   TimeNs period_ns_;
   TimeNs now_ns_ = 0;
@@ -310,7 +310,7 @@ class LoopBench {
   std::uint64_t firmware_heartbeats_ = 0;
   std::uint64_t time_sync_step_ = 0;
   std::uint64_t time_sync_frames_ = 0;
-  hal::auth::Key sync_key_{};
+  proto::auth::Key sync_key_{};
   bool sync_keyed_ = false;
   bool realtime_ = false;  ///< the last step was rt_step() (arm() steps the same way)
   proto::CommandReply last_reply_{};

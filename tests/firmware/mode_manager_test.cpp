@@ -1,4 +1,4 @@
-#include "auv/firmware/mode_manager.hpp"
+#include "auv/firmware/core/mode_manager.hpp"
 
 #include <gtest/gtest.h>
 
@@ -133,7 +133,7 @@ TEST(CauseAges, AgesRunFromActivationAndTakeTurns) {
   using auv::firmware::CauseAges;
   using auv::firmware::kCauseSensor;
   using auv::firmware::kCauseTime;
-  using Wire = auv::hal::proto::FailsafeCause;
+  using Wire = auv::proto::FailsafeCause;
   constexpr std::int64_t kS = 1'000'000'000;
   CauseAges a;
   EXPECT_EQ(a.next(), Wire::kNone);

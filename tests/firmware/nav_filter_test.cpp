@@ -1,4 +1,4 @@
-#include "auv/firmware/nav_filter.hpp"
+#include "auv/firmware/estimation/nav_filter.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <numbers>
 #include <random>
 
-#include "auv/firmware/loop_events.hpp"
+#include "auv/firmware/report/loop_events.hpp"
 
 namespace {
 

@@ -9,10 +9,10 @@
 #include <limits>
 #include <random>
 
-#include "auv/firmware/fusion_horizon.hpp"
-#include "auv/firmware/loop_events.hpp"
-#include "auv/firmware/nav_filter.hpp"
-#include "auv/firmware/summary.hpp"
+#include "auv/firmware/estimation/fusion_horizon.hpp"
+#include "auv/firmware/estimation/nav_filter.hpp"
+#include "auv/firmware/report/loop_events.hpp"
+#include "auv/firmware/report/summary.hpp"
 #include "loop_harness.hpp"
 
 namespace {
@@ -425,7 +425,7 @@ TEST(NavDvlWindow, PingAveragedVelocityOnTheCircleIsPredicted) {
 // per sensor, the end-of-run summary counts them, and a WARNING names the sensor, the count and
 // the horizon. Nothing else is counted.
 TEST(FusionDrops, ReachTheRefusalSummaryAndAWarning) {
-  namespace proto = auv::hal::proto;
+  namespace proto = auv::proto;
   using auv::firmware::RejectCount;
   auv::firmware::test::LoopBench b(auv::firmware::test::shipped_config());
   const auto stamp = [](TimeNs t) {

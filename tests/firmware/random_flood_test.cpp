@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/mode_manager.hpp"
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/core/mode_manager.hpp"
+#include "auv/protocol/messages.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/scenario.hpp"
@@ -46,7 +46,7 @@ Setup make_setup(bool mac) {
   Setup s = auv::test::load_run_setup("spiral_disturbed_ts50.toml",
                                       {"sim.duration_s=" + std::to_string(kDurationS)});
   if (mac) {
-    auv::hal::auth::Key key{};
+    auv::proto::auth::Key key{};
     for (std::size_t i = 0; i < key.size(); ++i) {
       key[i] = static_cast<std::uint8_t>(0x11U * i);
     }

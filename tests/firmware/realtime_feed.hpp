@@ -1,4 +1,4 @@
-// Running FirmwareLoop in real time (run_realtime) on a host without CAN: a two-node in-process
+// Running CanAdapter in real time (run_realtime) on a host without CAN: a two-node in-process
 // link made of two hal::SpscRing (one per direction), and a sensor feeder thread on the other
 // node that sends, once per period and on the real clock, the frames LoopBench sends in
 // lock-step (AHRS, AHRS motion, depth, DVL, position fix, simulator heartbeat; a vehicle at rest
@@ -14,16 +14,16 @@
 #include <thread>
 #include <variant>
 
-#include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/clock.hpp"
-#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/spsc_ring.hpp"
+#include "auv/protocol/codec.hpp"
 #include "frame_encoder.hpp"
 
 namespace auv::firmware::test {
 
-namespace proto = hal::proto;
+namespace proto = auv::proto;
 
 /// One direction of the link: 1024 frames (about 20 periods of the feeder's traffic).
 using FrameRing = hal::SpscRing<hal::RxFrame, 1024>;
@@ -33,7 +33,7 @@ using FrameRing = hal::SpscRing<hal::RxFrame, 1024>;
 class RingBusPort final : public hal::CanBus {
  public:
   RingBusPort(FrameRing& tx, FrameRing& rx) : tx_(tx), rx_(rx) {}
-  hal::SendResult send(const hal::CanFrame& frame) override {
+  hal::SendResult send(const proto::CanFrame& frame) override {
     hal::RxFrame r{};
     r.frame = frame;
     r.timestamp_ns = hal::monotonic_ns();

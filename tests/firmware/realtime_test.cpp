@@ -1,4 +1,4 @@
-#include "auv/firmware/realtime.hpp"
+#include "auv/firmware/drivers/realtime.hpp"
 
 #include <gtest/gtest.h>
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
+#include "auv/firmware/core/config.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/scenario.hpp"
 

@@ -1,4 +1,4 @@
-#include "auv/firmware/sensor_frontend.hpp"
+#include "auv/firmware/estimation/sensor_frontend.hpp"
 
 #include <gtest/gtest.h>
 

@@ -8,16 +8,16 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
-#include "auv/hal/authority.hpp"
+#include "auv/firmware/core/config.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/authority.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/scenario.hpp"
 #include "auv/sitl/one_process_run.hpp"
 
 namespace {
 
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 using auv::sim::can_node::NodeConfig;
 using auv::sim::can_node::SimCanNode;
 using auv::sim::can_node::TimeNs;
@@ -511,7 +511,7 @@ TEST(SimCanNodeAuthority, HandshakeAndMacsEndToEnd) {
   ASSERT_TRUE(plain.ok) << plain.error;
   EXPECT_EQ(plain.steps.back().firmware_mode, 3U);  // tracking
 
-  const auto key = *auv::hal::auth::parse_key_hex("0f0e0d0c0b0a09080706050403020100");
+  const auto key = *auv::proto::auth::parse_key_hex("0f0e0d0c0b0a09080706050403020100");
   fw.authority.authenticated = true;
   fw.authority.key = key;
   node.authenticated = true;

@@ -1,7 +1,7 @@
 // ThrusterModel's lag identification (docs/firmware.md, "Thruster lag model"): driven through its
 // public API by a synthetic first-order thruster plant, with ESC telemetry every other period as
 // the simulator sends it.
-#include "auv/firmware/thruster_model.hpp"
+#include "auv/firmware/estimation/thruster_model.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <limits>
 #include <random>
 
-#include "auv/firmware/loop_events.hpp"
+#include "auv/firmware/report/loop_events.hpp"
 
 namespace {
 

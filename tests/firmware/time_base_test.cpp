@@ -1,12 +1,12 @@
 // The firmware's time base with plain values: per-sensor sample-time resolution (sensor stamp,
 // receive stamp minus latency), sample-age statistics, and the TimeSync master's schedule.
-#include "auv/firmware/time_base.hpp"
+#include "auv/firmware/can/time_base.hpp"
 
 #include <gtest/gtest.h>
 
 #include <array>
 
-#include "auv/firmware/firmware_loop.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
 
 namespace {
 
@@ -17,7 +17,7 @@ using auv::firmware::StampSource;
 using auv::firmware::TimeBase;
 using auv::firmware::TimeConfig;
 using auv::firmware::TimeNs;
-using auv::hal::proto::TimeSync;
+using auv::proto::TimeSync;
 
 constexpr TimeNs kMs = 1'000'000;
 constexpr std::array<double, 4> kTimeouts{1000.0, 5000.0, 250.0, 100.0};

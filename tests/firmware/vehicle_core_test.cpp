@@ -1,7 +1,7 @@
 // VehicleCore without CAN: typed samples and commands in, setpoints, replies and status values
 // out (vehicle_core.hpp). No frame, codec or bus is involved; the CAN adapter's behaviour is
-// tested through LoopBench (firmware_loop_test.cpp, fault_matrix_test.cpp).
-#include "auv/firmware/vehicle_core.hpp"
+// tested through LoopBench (can_adapter_test.cpp, fault_matrix_test.cpp).
+#include "auv/firmware/core/vehicle_core.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "auv/control/reference.hpp"
-#include "auv/firmware/config.hpp"
+#include "auv/firmware/core/config.hpp"
 
 namespace {
 
@@ -34,7 +34,7 @@ using auv::firmware::RejectCount;
 using auv::firmware::StopReason;
 using auv::firmware::TimeNs;
 using auv::firmware::VehicleCore;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 /// The shipped config with the hold estimator, every sensor required and one sample trusting a
 /// sensor (as LoopBench's default_config(): the core's rules, not the estimator, are tested).

@@ -29,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::uint64_t records = 0;
   while (reader.next(rec)) {
     ++records;
-    const hal::CanFrame& f = rec.frame;
+    const proto::CanFrame& f = rec.frame;
     AUV_FUZZ_CHECK(rec.wall_time_ns >= 0);
     AUV_FUZZ_CHECK(f.len <= hal::kMaxDataLength);
     AUV_FUZZ_CHECK(f.id <= (f.extended || f.error ? hal::kMaxExtendedId : hal::kMaxStandardId));

@@ -1,8 +1,8 @@
-// libFuzzer harness: the wire codec and the link receiver (hal/include/auv/hal/protocol.hpp,
-// link_receiver.hpp), the first stage of the firmware's receive path, on its own so it runs at
-// full speed. The input is a sequence of 11-byte frames: u16 (bits 0-10 id, 11 extended,
-// 12 remote, 13 error, 14 "make the CRC valid", 15 "extended id high bits follow"), u8 len
-// (mod 9), 8 data bytes. For every frame:
+// libFuzzer harness: the wire codec and the link receiver
+// (protocol/include/auv/protocol/protocol.hpp, link_receiver.hpp), the first stage of the
+// firmware's receive path, on its own so it runs at full speed. The input is a sequence of 11-byte
+// frames: u16 (bits 0-10 id, 11 extended, 12 remote, 13 error, 14 "make the CRC valid", 15
+// "extended id high bits follow"), u8 len (mod 9), 8 data bytes. For every frame:
 //   - a frame the stateless decoder accepts has every value finite and inside its signal's
 //     [min, max]; encoding those values again gives a frame that decodes to the same values and
 //     counter (the encoder and the decoder agree);
@@ -12,12 +12,12 @@
 #include <cmath>
 #include <cstdint>
 
-#include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/protocol/codec.hpp"
+#include "auv/protocol/link_receiver.hpp"
 #include "fuzz_common.hpp"
 
 namespace hal = auv::hal;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   auv::fuzz::Reader in(data, size);
@@ -25,7 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::uint64_t frames = 0;
   while (!in.empty()) {
     const std::uint16_t head = in.u16();
-    hal::CanFrame f{};
+    proto::CanFrame f{};
     f.id = head & hal::kMaxStandardId;
     f.extended = (head & 0x0800U) != 0;
     f.rtr = (head & 0x1000U) != 0;

@@ -7,8 +7,8 @@
 #include <cstdlib>
 #include <string_view>
 
-#include "auv/hal/can_frame.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/protocol/can_frame.hpp"
+#include "auv/protocol/codec.hpp"
 
 namespace auv::fuzz {
 
@@ -42,7 +42,7 @@ class Reader {
   std::abort();
 }
 
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 /// Every signal of `spec` in its raw range, one u32 of the input each (a typed message: it passes
 /// the codec's range check by construction).
@@ -70,8 +70,8 @@ inline void set_signal(const proto::MessageSpec& spec, proto::SignalValues& v,
 
 /// A frame of `spec` with the payload bytes 1..7 from the input, then sealed: the counter nibble
 /// set to `counter` (when counter >= 0) and a valid CRC.
-inline hal::CanFrame crc_valid_frame(const proto::MessageSpec& spec, Reader& in, int counter) {
-  hal::CanFrame f{};
+inline proto::CanFrame crc_valid_frame(const proto::MessageSpec& spec, Reader& in, int counter) {
+  proto::CanFrame f{};
   f.id = spec.id;
   f.len = proto::kFrameLength;
   for (std::size_t i = 1; i < f.data.size(); ++i) {

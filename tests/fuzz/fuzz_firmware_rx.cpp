@@ -1,4 +1,4 @@
-// libFuzzer harness: frames through the firmware's receive path. A FirmwareLoop on a
+// libFuzzer harness: frames through the firmware's receive path. A CanAdapter on a
 // hal::VirtualBus node is fed a sequence of frames built from the input (typed in-range messages,
 // frames with a valid CRC and arbitrary payload, raw frames) interleaved with lock-step steps
 // (Sync, poll, step). After every step it checks the loop's invariants:
@@ -18,17 +18,17 @@
 #include <string>
 #include <variant>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/codec.hpp"
 #include "fuzz_common.hpp"
 
 namespace {
 
 namespace fw = auv::firmware;
 namespace hal = auv::hal;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 using auv::fuzz::Reader;
 
 /// The configurations byte 0 selects from: 0 the shipped config (navigation filter), 1 the hold
@@ -126,7 +126,7 @@ class Session {
   }
 
  private:
-  void send_frame(const hal::CanFrame& f) {
+  void send_frame(const proto::CanFrame& f) {
     if (!f.extended && f.id == 0x010U) {
       ++sync_frames_sent_;
     }
@@ -171,7 +171,7 @@ class Session {
   }
 
   void raw(Reader& in) {
-    hal::CanFrame f{};
+    proto::CanFrame f{};
     f.id = in.u16() & hal::kMaxStandardId;
     const std::uint8_t flags = in.u8();
     f.len = static_cast<std::uint8_t>(flags % (hal::kMaxDataLength + 1U));
@@ -193,7 +193,7 @@ class Session {
     std::uint8_t& next = counters_[spec.id];
     // Keep the link's counter sequence (flag bit 0 clear) so the frame reaches the ranges.
     const bool in_sequence = (flags & 1U) == 0;
-    const hal::CanFrame f = auv::fuzz::crc_valid_frame(spec, in, in_sequence ? next : -1);
+    const proto::CanFrame f = auv::fuzz::crc_valid_frame(spec, in, in_sequence ? next : -1);
     if (in_sequence) {
       next = static_cast<std::uint8_t>((next + 1U) % proto::kCounterModulo);
     }
@@ -275,7 +275,7 @@ class Session {
   hal::VirtualBus bus_;
   hal::VirtualBusNode* vehicle_;
   hal::VirtualBusNode* fw_port_;
-  fw::FirmwareLoop loop_;
+  fw::CanAdapter loop_;
   std::int64_t period_ms_;
   std::int64_t now_ms_ = 0;
   std::uint32_t sync_index_ = 0;

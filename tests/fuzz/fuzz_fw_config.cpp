@@ -1,6 +1,6 @@
-// libFuzzer harness: the firmware config loader (firmware/include/auv/firmware/config.hpp
+// libFuzzer harness: the firmware config loader (firmware/include/auv/firmware/core/config.hpp
 // parse_config). The input is the TOML text. parse_config must never crash, and a config it
-// accepts must be one the firmware can run: a FirmwareLoop is built from it on a virtual bus and
+// accepts must be one the firmware can run: a CanAdapter is built from it on a virtual bus and
 // runs 20 lock-step periods (Sync + heartbeat each) with its invariants checked: finite,
 // disarmed-zero setpoints and one step per Sync.
 #include <cmath>
@@ -8,16 +8,16 @@
 #include <string>
 #include <string_view>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/firmware/lockstep.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/drivers/lockstep.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/codec.hpp"
 #include "fuzz_common.hpp"
 
 namespace fw = auv::firmware;
 namespace hal = auv::hal;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 
 namespace {
 
@@ -25,7 +25,7 @@ void run_loop(const fw::FirmwareConfig& cfg) {
   hal::VirtualBus bus(hal::VirtualBusConfig{4, 64, 256, true});
   hal::VirtualBusNode* vehicle = bus.attach();
   hal::VirtualBusNode* port = bus.attach();
-  fw::FirmwareLoop loop(cfg, *port);
+  fw::CanAdapter loop(cfg, *port);
   fw::LockstepDriver driver(loop);
   proto::TxCounters tx;
   // Whole ms periods as the simulator sends them (at least 1 ms).

@@ -31,19 +31,19 @@
 #include <string>
 #include <variant>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/hal/authority.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/authority.hpp"
+#include "auv/protocol/codec.hpp"
 #include "fuzz_common.hpp"
 
 namespace {
 
 namespace fw = auv::firmware;
 namespace hal = auv::hal;
-namespace proto = auv::hal::proto;
-namespace auth = auv::hal::auth;
+namespace proto = auv::proto;
+namespace auth = auv::proto::auth;
 using auv::fuzz::Reader;
 
 /// Steps per input at most: armed tracking takes 4 (kOpTrack 2), leaving 3 for an attack, and an
@@ -204,7 +204,7 @@ class Session {
   }
 
  private:
-  void send_frame(const hal::CanFrame& f) { (void)vehicle_->send(f); }
+  void send_frame(const proto::CanFrame& f) { (void)vehicle_->send(f); }
 
   void send_values(const proto::MessageSpec& spec, const proto::SignalValues& v) {
     std::uint8_t& next = counters_[spec.id];
@@ -248,7 +248,7 @@ class Session {
   void payload(std::uint8_t m, Reader& in) {
     const proto::MessageSpec& spec = proto::kMessages[m % proto::kMessages.size()];
     std::uint8_t& next = counters_[spec.id];
-    const hal::CanFrame f = auv::fuzz::crc_valid_frame(spec, in, next);
+    const proto::CanFrame f = auv::fuzz::crc_valid_frame(spec, in, next);
     next = static_cast<std::uint8_t>((next + 1U) % proto::kCounterModulo);
     if (spec.kind == proto::MessageKind::kCommand) {
       const proto::ValuesDecoded d = proto::decode_values(f);
@@ -461,7 +461,7 @@ class Session {
   hal::VirtualBus& bus_;
   hal::VirtualBusNode* vehicle_;
   hal::VirtualBusNode* fw_port_;
-  fw::FirmwareLoop loop_;
+  fw::CanAdapter loop_;
   bool keyed_;
   bool zero_failsafe_;
   std::int64_t period_ms_;

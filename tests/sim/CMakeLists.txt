@@ -5,24 +5,24 @@ if(NOT AUV_BUILD_SIM)
 endif()
 
 auv_add_gtest(NAME test_sim_plant
-  SOURCES test_plant.cpp test_disturbance.cpp test_measurement.cpp
+  SOURCES plant_test.cpp disturbance_test.cpp measurement_test.cpp
   LIBS auv_sim)
 
 auv_add_gtest(NAME test_sim_scenario
-  SOURCES test_scenario.cpp
+  SOURCES scenario_test.cpp
   LIBS auv_sim)
 target_compile_definitions(test_sim_scenario PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
 
 auv_add_gtest(NAME test_sim_closed_loop
-  SOURCES test_closed_loop.cpp
+  SOURCES closed_loop_test.cpp
   LIBS auv_sim
   LABELS integration)
 target_compile_definitions(test_sim_closed_loop PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
 
 auv_add_gtest(NAME test_sim_cli
-  SOURCES test_cli.cpp
+  SOURCES cli_test.cpp
   LIBS auv_sim
   LABELS integration)
 add_dependencies(test_sim_cli auv-sim)
@@ -33,7 +33,7 @@ target_compile_definitions(test_sim_cli PRIVATE
 
 # Reference feasibility through the vehicle description's allocation (vehicle/, as the firmware).
 auv_add_gtest(NAME test_sim_feasibility
-  SOURCES test_feasibility.cpp
+  SOURCES feasibility_test.cpp
   LIBS auv_sim auv_test_support)
 target_compile_definitions(test_sim_feasibility PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios"
@@ -50,13 +50,13 @@ set_tests_properties(sim_make_results_pieces PROPERTIES LABELS "unit"
 # auv-sim sweep (docs/simulator.md, "Sweeps"): spec parsing and expansion (unit), and the command itself:
 # results equal to `auv-sim run`, resume after SIGKILL, the job list under GNU parallel.
 auv_add_gtest(NAME test_sim_sweep_spec
-  SOURCES test_sweep_spec.cpp
+  SOURCES sweep_spec_test.cpp
   LIBS auv_sim)
 target_compile_definitions(test_sim_sweep_spec PRIVATE
   AUV_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../sim_host/scenarios")
 
 auv_add_gtest(NAME test_sim_sweep_cli
-  SOURCES test_sweep_cli.cpp
+  SOURCES sweep_cli_test.cpp
   LABELS integration)
 add_dependencies(test_sim_sweep_cli auv-sim)
 target_compile_definitions(test_sim_sweep_cli PRIVATE

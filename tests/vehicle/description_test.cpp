@@ -7,7 +7,7 @@
 
 #include <string>
 
-#include "auv/firmware/config.hpp"
+#include "auv/firmware/core/config.hpp"
 #include "auv/hal/text_file.hpp"
 
 namespace {

@@ -5,7 +5,7 @@
 namespace auv::vehicle {
 namespace {
 
-namespace cfg = hal::config;
+namespace cfg = auv::config;
 using cfg::closed;
 using cfg::Need;
 using cfg::one;

@@ -5,13 +5,13 @@
 #include <cmath>
 #include <sstream>
 
-#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/text_file.hpp"
+#include "auv/protocol/messages.hpp"
 #include "auv/vehicle/controller_schema.hpp"
 #include "auv/vehicle/description_toml.hpp"
 
 namespace auv::vehicle {
-namespace cfg = hal::config;
+namespace cfg = auv::config;
 namespace {
 
 using cfg::closed;
@@ -25,7 +25,7 @@ std::string fmt_number(double v) {
 }
 
 /// Largest thrust a ThrusterSetpoints frame carries.
-constexpr double kSetpointRangeN = hal::proto::tables::kSetpoints0[1].max;
+constexpr double kSetpointRangeN = proto::tables::kSetpoints0[1].max;
 constexpr double kMaxLeverArmM = 100.0;  ///< thruster position from the CG
 
 using ThF = cfg::Field<ThrusterSpec>;

@@ -11,9 +11,9 @@
 #include "auv/control/reference.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/clock.hpp"
-#include "auv/hal/protocol_messages.hpp"
 #include "auv/hal/socketcan_bus.hpp"
 #include "auv/hal/stop_signal.hpp"
+#include "auv/protocol/messages.hpp"
 #include "auv/sim/can_node/sim_can_node.hpp"
 #include "auv/sim/error_window.hpp"
 #include "auv/sim/runner.hpp"
@@ -78,7 +78,7 @@ CanRunStep make_step_row(const ScenarioConfig& sc, const NodeConfig& node, const
 }
 
 double firmware_trajectory_start_s(const std::vector<CanRunStep>& steps) {
-  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  const auto tracking = static_cast<std::uint8_t>(proto::VehicleMode::kTracking);
   for (const CanRunStep& s : steps) {
     if (s.firmware_mode == tracking)
       return s.t_s;
@@ -129,7 +129,7 @@ struct ScoreWindow {
   void add(const ScenarioConfig& sc, double start_s, const CanRunStep& s) {
     if (!s.tracking || s.t_s - start_s < sc.sim.transient_s)
       return;
-    using hal::proto::VehicleMode;
+    using proto::VehicleMode;
     if (!operator_spans && s.firmware_mode != static_cast<std::uint8_t>(VehicleMode::kTracking) &&
         s.firmware_mode != static_cast<std::uint8_t>(VehicleMode::kFailsafe))
       return;
@@ -179,7 +179,7 @@ void compute_run_metrics(const ScenarioConfig& sc, const NodeConfig& node, CanRu
                 r.position_rms_disturbed_m, r.position_max_disturbed_m, r.yaw_rms_rad,
                 &r.scored_rows);
   r.estimation = compute_estimation_metrics_from(sc, r.firmware_start_s, r.steps);
-  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  const auto tracking = static_cast<std::uint8_t>(proto::VehicleMode::kTracking);
   r.rows = r.steps.size();
   r.tracking_mode_rows = 0;
   for (const CanRunStep& st : r.steps)
@@ -210,7 +210,7 @@ void RowRecorder::add(CanRunStep& row) {
     retime_row(scenario_, scripted_start_s_, scripted_anchor_m_, scripted);
     scripted_->add(scenario_, scripted_start_s_, scripted);
   }
-  const auto tracking = static_cast<std::uint8_t>(hal::proto::VehicleMode::kTracking);
+  const auto tracking = static_cast<std::uint8_t>(proto::VehicleMode::kTracking);
   if (row.firmware_mode == tracking) {
     ++tracking_mode_rows_;
     if (!std::isfinite(firmware_start_s_)) {

@@ -8,7 +8,7 @@
 #include <optional>
 #include <sstream>
 
-#include "auv/hal/config_schema.hpp"
+#include "auv/config/config_schema.hpp"
 #include "auv/hal/text_file.hpp"
 
 namespace auv::sim::can_node {
@@ -32,7 +32,7 @@ constexpr double kMaxTimeoutMs = 600000.0;
 constexpr double kMaxScriptS = 86400.0;  ///< scripted times; negative = never
 constexpr double kMaxOffsetMs = 86400000.0;
 
-namespace cfg = hal::config;
+namespace cfg = auv::config;
 using cfg::closed;
 using cfg::one;
 using cfg::open_lo;
@@ -112,7 +112,7 @@ constexpr std::array<F, 3> kTopside{
           }
           c.authenticated = !s->empty();
           if (c.authenticated) {
-            const std::optional<hal::auth::Key> k = hal::auth::parse_key_hex(*s);
+            const std::optional<proto::auth::Key> k = proto::auth::parse_key_hex(*s);
             if (!k) {
               return "must be \"\" or 32 hex digits (a 128-bit key), got " +
                      std::to_string(s->size()) + " characters";

@@ -9,7 +9,7 @@
 namespace auv::sim::can_node {
 namespace {
 
-namespace proto = hal::proto;
+namespace proto = auv::proto;
 
 using hal::kNsPerMs;
 /// Scripted topside: a command without a CommandReply after this long is sent again, at most
@@ -98,7 +98,7 @@ TimeSyncReport SimCanNode::time_sync_report() const {
   return r;
 }
 
-void SimCanNode::send_frame(const hal::CanFrame& f) {
+void SimCanNode::send_frame(const proto::CanFrame& f) {
   if (bus_.send(f) == hal::SendResult::kSent) {
     ++counters_.frames_sent;
   } else {
@@ -369,7 +369,7 @@ void SimCanNode::emit_sync(TimeNs t_ns, std::uint32_t step_index) {
   if (cfg_.authenticated) {  // its MAC right behind it (docs/protocol.md, "SyncAuth")
     const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kSync, 0));
     proto::SyncAuth a;
-    a.mac = hal::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
+    a.mac = proto::auth::sync_mac(cfg_.mac_key, id, s.step_index, s.sim_time_ms);
     a.sim_time_low_ms = static_cast<std::uint16_t>(s.sim_time_ms & 0xFFFFU);
     send_now(a);
   }
@@ -400,10 +400,10 @@ void SimCanNode::send_command(TimeNs t_ns, proto::CommandCode code, std::uint32_
   freshness_used_ = true;
   last_freshness_ms_ = fv;
   const std::uint16_t id = proto::data_id(*proto::find_spec(proto::MessageKind::kCommand, 0));
-  c.freshness = static_cast<std::uint16_t>(fv % hal::auth::kFreshnessModulo);
-  c.auth = hal::auth::command_mac(cfg_.mac_key, id, static_cast<std::uint8_t>(code), c.controller,
-                                  c.trajectory_id, fv,
-                                  code == proto::CommandCode::kArmConfirm ? nonce : 0U);
+  c.freshness = static_cast<std::uint16_t>(fv % proto::auth::kFreshnessModulo);
+  c.auth = proto::auth::command_mac(cfg_.mac_key, id, static_cast<std::uint8_t>(code), c.controller,
+                                    c.trajectory_id, fv,
+                                    code == proto::CommandCode::kArmConfirm ? nonce : 0U);
   send_now(c);
 }
 

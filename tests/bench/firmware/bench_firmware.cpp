@@ -25,9 +25,9 @@
 #include <chrono>
 #include <cmath>
 
-#include "auv/firmware/allocation.hpp"
-#include "auv/firmware/nav_filter.hpp"
-#include "auv/firmware/thruster_model.hpp"
+#include "auv/firmware/core/allocation.hpp"
+#include "auv/firmware/estimation/nav_filter.hpp"
+#include "auv/firmware/estimation/thruster_model.hpp"
 #include "loop_harness.hpp"
 
 namespace {
@@ -35,7 +35,7 @@ namespace {
 using auv::firmware::test::default_config;
 using auv::firmware::test::LoopBench;
 using auv::firmware::test::shipped_config;
-namespace proto = auv::hal::proto;
+namespace proto = auv::proto;
 using Clock = std::chrono::steady_clock;
 
 /// A bench armed and tracking the default spiral (ten healthy periods first: the shipped trust

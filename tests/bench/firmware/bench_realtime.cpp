@@ -1,4 +1,4 @@
-// bench_realtime: FirmwareLoop in real time (run_realtime, absolute deadlines) on this host,
+// bench_realtime: CanAdapter in real time (run_realtime, absolute deadlines) on this host,
 // where the kernel has no CAN: the loop's bus is an in-process two-ring link
 // (tests/firmware/realtime_feed.hpp) whose other end is a sensor thread sending every sensor and
 // the simulator heartbeat each period, then arming and starting the trajectory; --log adds
@@ -24,10 +24,10 @@
 #include <memory>
 #include <string>
 
-#include "auv/firmware/config.hpp"
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/firmware/realtime.hpp"
-#include "auv/firmware/summary.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/firmware/core/config.hpp"
+#include "auv/firmware/drivers/realtime.hpp"
+#include "auv/firmware/report/summary.hpp"
 #include "auv/hal/candump_log.hpp"
 #include "auv/hal/clock.hpp"
 #include "auv/hal/log_thread.hpp"
@@ -87,7 +87,7 @@ int usage(const char* why) {
 /// LoopBench's armed tick (lock-step), timed around step_firmware_only(), one period apart.
 int run_sleeping_harness(const auv::firmware::FirmwareConfig& cfg, double seconds,
                          const auv::firmware::RealtimeSetup& rt) {
-  namespace proto = auv::hal::proto;
+  namespace proto = auv::proto;
   auto b = std::make_unique<auv::firmware::test::LoopBench>(cfg);
   for (int i = 0; i < 10; ++i) {
     b->healthy_step();
@@ -207,7 +207,7 @@ int main(int argc, char** argv) {
   }
   auv::hal::CanBus& bus = logging_bus ? static_cast<auv::hal::CanBus&>(*logging_bus)
                                       : static_cast<auv::hal::CanBus&>(link->firmware);
-  auto loop = std::make_unique<auv::firmware::FirmwareLoop>(cfg, bus);
+  auto loop = std::make_unique<auv::firmware::CanAdapter>(cfg, bus);
   loop->announce();
   // The feeder and logger threads start before the real-time set-up: they stay SCHED_OTHER.
   // Started about now, as the loop's first deadline is one period from now: the feeder sends

@@ -2,14 +2,14 @@
 // virtual-bus send/receive. Figures and the command are in docs/hal.md.
 #include <benchmark/benchmark.h>
 
-#include "auv/hal/crc8.hpp"
-#include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/virtual_bus.hpp"
+#include "auv/protocol/codec.hpp"
+#include "auv/protocol/crc8.hpp"
+#include "auv/protocol/link_receiver.hpp"
 
 namespace {
 using namespace auv::hal;
-using namespace auv::hal::proto;
+using namespace auv::proto;
 
 template <typename M>
 M sample();

@@ -3,7 +3,7 @@
 # auv-can-traffic sends 4.5 s of traffic (with one injected fault per rejection reason).
 # Run inside the guest, sharing the output directory read-write, e.g. from the repository root:
 #   tests/vcan/guest/run-in-guest.sh --rw docs/logs -- \
-#     tests/vcan/cases/record-capture.sh docs/logs/vcan0-capture.log build/default/hal/auv-can-traffic
+#     tests/vcan/cases/record-capture.sh docs/logs/vcan0-capture.log build/default/tools/auv-can-traffic
 set -euo pipefail
 out=${1:?usage: record-capture.sh OUTPUT_LOG AUV_CAN_TRAFFIC}
 traffic=${2:?usage: record-capture.sh OUTPUT_LOG AUV_CAN_TRAFFIC}

@@ -30,7 +30,7 @@ enum class ControllerKind : std::uint8_t {
 
 /// Stable lower-case names used in config files, CSV columns and CAN telemetry docs:
 /// "full_model", "nominal_gsta", "gsta_tde", "pid", "gsta_known_inertia", "tdc". The CAN select
-/// command and ControllerStatus carry these ids 0-5 (docs/auv.dbc, Command.controller).
+/// command and ControllerStatus carry these ids 0-5 (protocol/auv.dbc, Command.controller).
 std::string_view to_string(ControllerKind kind);
 /// Every kind, in id order.
 inline constexpr ControllerKind kAllControllerKinds[] = {

@@ -5,9 +5,26 @@
 
 #include <cstdint>
 
-#include "auv/hal/can_frame.hpp"
+#include "auv/protocol/can_frame.hpp"
 
 namespace auv::hal {
+
+// The frame type is the protocol's; hal's buses carry it unchanged.
+using proto::CanFrame;
+using proto::kMaxDataLength;
+using proto::kMaxExtendedId;
+using proto::kMaxStandardId;
+
+/// A frame as it came off a bus.
+struct RxFrame {
+  CanFrame frame{};
+  /// Reception time on CLOCK_MONOTONIC, ns (see clock.hpp). Backends convert kernel timestamps to
+  /// this clock; the virtual bus uses its own simulated time.
+  std::int64_t timestamp_ns = 0;
+  /// Reception time on CLOCK_REALTIME, ns, when the backend knows it (SocketCAN kernel
+  /// timestamp, candump log); 0 otherwise. Used for candump logs, never for control.
+  std::int64_t wall_time_ns = 0;
+};
 
 enum class SendResult : std::uint8_t {
   kSent = 0,     ///< the frame was queued for transmission

@@ -1,5 +1,5 @@
 // The one-process software-in-the-loop run: the simulator's CAN node (sim_host/can_node) and the
-// firmware's FirmwareLoop on one in-process virtual bus, in lock-step. Only frames cross between
+// firmware's CanAdapter on one in-process virtual bus, in lock-step. Only frames cross between
 // them, as on the vehicle; the firmware's state estimate of each step is recorded beside the truth
 // (it is not on the wire). Host code.
 #pragma once
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/config.hpp"
+#include "auv/firmware/core/config.hpp"
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/scenario.hpp"
@@ -42,7 +42,7 @@ struct FirmwareOutcome {
 /// with the simulator's own frames (a random count before each of its frames, so that flood
 /// frames fall between a Sync and its SyncAuth too). Deterministic for a given seed.
 ///
-/// Beside the flooded firmware runs a shadow: a second FirmwareLoop with the same configuration
+/// Beside the flooded firmware runs a shadow: a second CanAdapter with the same configuration
 /// that receives the simulator's frames only (on a bus of its own, its transmissions go nowhere).
 /// Both see the same plant, so the step-by-step difference between their outputs is exactly what
 /// the flood did (forged frames accepted, genuine ones lost), free of the closed loop's own

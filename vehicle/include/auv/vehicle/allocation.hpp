@@ -34,7 +34,7 @@
 #include <cstdint>
 
 #include "auv/control/types.hpp"
-#include "auv/hal/protocol_messages.hpp"
+#include "auv/protocol/messages.hpp"
 
 namespace auv::vehicle {
 
@@ -43,9 +43,8 @@ inline constexpr std::size_t kMaxThrusters = 8;
 
 /// ThrusterSetpoints frames per control step: enough groups of the wire's
 /// kThrustersPerSetpointFrame for kMaxThrusters.
-inline constexpr std::uint8_t kSetpointFrames =
-    static_cast<std::uint8_t>((kMaxThrusters + hal::proto::kThrustersPerSetpointFrame - 1) /
-                              hal::proto::kThrustersPerSetpointFrame);
+inline constexpr std::uint8_t kSetpointFrames = static_cast<std::uint8_t>(
+    (kMaxThrusters + proto::kThrustersPerSetpointFrame - 1) / proto::kThrustersPerSetpointFrame);
 
 using ThrustVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, static_cast<int>(kMaxThrusters), 1>;
 using AllocMatrix = Eigen::Matrix<double, 4, Eigen::Dynamic, 0, 4, static_cast<int>(kMaxThrusters)>;

@@ -12,10 +12,10 @@
 #include <string>
 #include <string_view>
 
+#include "auv/config/config_schema.hpp"
 #include "auv/control/controller.hpp"
 #include "auv/control/reference.hpp"
 #include "auv/control/types.hpp"
-#include "auv/hal/config_schema.hpp"
 
 namespace auv::vehicle {
 
@@ -35,7 +35,7 @@ inline std::span<double> four(control::Vec4& v) {
 }
 
 template <class T>
-using Fields = std::span<const hal::config::Field<T>>;
+using Fields = std::span<const auv::config::Field<T>>;
 
 /// The gains every controller shares (gamma, k1, k2, mu1, mu2, mbar, delta, tde_delay_s, mhat,
 /// force_limit, windup_tolerance_n) and the old key tde_delay_ms, refused with its new name.
@@ -53,14 +53,14 @@ Fields<control::DepthYawParams> depth_yaw_fields();
 
 /// Reads the controller table at `path` and its "pid" and "tdc" sub-tables; with_kind adds the
 /// kind row (auv-fw).
-void read_controller(hal::config::Reader& r, std::string_view path, control::ControllerConfig& c,
+void read_controller(auv::config::Reader& r, std::string_view path, control::ControllerConfig& c,
                      bool with_kind);
 /// "[path]", its rows, "[path.pid]", "[path.tdc]": what read_controller() reads back.
 void write_controller(std::string& out, std::string_view path, const control::ControllerConfig& c,
                       bool with_kind);
 
 /// Reads [path] (kind), [path.spiral] and [path.depth_yaw]; ramp_end_s must be > ramp_start_s.
-void read_trajectory(hal::config::Reader& r, std::string_view path, control::TrajectoryConfig& c);
+void read_trajectory(auv::config::Reader& r, std::string_view path, control::TrajectoryConfig& c);
 void write_trajectory(std::string& out, std::string_view path, const control::TrajectoryConfig& c);
 
 }  // namespace auv::vehicle

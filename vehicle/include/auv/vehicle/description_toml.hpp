@@ -5,8 +5,8 @@
 // ("Configuration bounds").
 #pragma once
 
+#include "auv/config/config_schema.hpp"
 #include "auv/control/types.hpp"
-#include "auv/hal/config_schema.hpp"
 #include "auv/vehicle/allocation.hpp"
 #include "auv/vehicle/description.hpp"
 
@@ -14,13 +14,13 @@ namespace auv::vehicle {
 
 /// root's [vehicle] table: every VehicleParams field (vehicle_params_fields(), shared with
 /// scenario files' [plant]).
-void read_vehicle(hal::config::Reader& r, control::VehicleParams& out);
+void read_vehicle(auv::config::Reader& r, control::VehicleParams& out);
 
 /// root's [[thrusters]] array: 1 to kMaxThrusters tables {name, x_m, y_m, direction, max_thrust_n},
 /// each position within 100 m of the CG, each direction a unit vector, each limit in
 /// (0, the ThrusterSetpoints frame's range], and a geometry that can produce every generalized
 /// force (validate() == kOk). Sets out.count and out.thrusters and names[0, count);
 /// out.saturation is left as it is.
-void read_thrusters(hal::config::Reader& r, AllocationConfig& out, ThrusterNames& names);
+void read_thrusters(auv::config::Reader& r, AllocationConfig& out, ThrusterNames& names);
 
 }  // namespace auv::vehicle

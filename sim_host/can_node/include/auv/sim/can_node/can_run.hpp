@@ -58,7 +58,7 @@ struct CanRunStep {
   /// instant, compute_run_metrics() then re-times every row to the firmware's own start
   /// (firmware_trajectory_start_s), so a finished run's rows hold the reference it tracked.
   bool tracking = false;
-  /// The firmware's state estimate after its step at t_s, [x y z psi u v w r] (FirmwareLoop
+  /// The firmware's state estimate after its step at t_s, [x y z psi u v w r] (CanAdapter
   /// StepReport::estimate): known in the one-process run only (not on the wire).
   bool has_estimate = false;
   StateVector estimate = StateVector::Zero();
@@ -135,7 +135,7 @@ struct CanRunResult {
   std::uint64_t frames_sent = 0;
   std::uint64_t setpoint_frames = 0;
   TimeSyncReport time_sync{};  ///< real time: how the node followed auv-fw's TimeSync
-  hal::TimeSyncFollowerCounters time_sync_counters{};
+  proto::TimeSyncFollowerCounters time_sync_counters{};
   std::uint64_t unsynchronized_samples = 0;
   std::uint64_t free_running_samples = 0;
   /// One-process run: the firmware's own "key: value" lines at the end (mode, failsafe causes,

@@ -10,7 +10,7 @@
 #include <string>
 #include <string_view>
 
-#include "auv/hal/authority.hpp"
+#include "auv/protocol/authority.hpp"
 
 namespace auv::sim::can_node {
 
@@ -63,7 +63,7 @@ struct NodeConfig {
   /// Authenticated mode ([topside] mac_key, the key of auv-fw's [authority] mac_key): Commands
   /// carry a MAC and a freshness value, every Sync is followed by its SyncAuth. Off by default.
   bool authenticated = false;
-  hal::auth::Key mac_key{};
+  proto::auth::Key mac_key{};
 
   std::uint64_t noise_seed = 1;  ///< same seed, same noise: runs are reproducible
 

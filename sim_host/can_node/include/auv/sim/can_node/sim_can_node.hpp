@@ -15,7 +15,7 @@
 // Sample times (docs/firmware.md, "Time base"): lock-step, sample_time is bus time (the node owns
 // time; Sync is the reference, TimeSync is ignored). Real time on SocketCAN (NodeClock), the
 // node has its own clock, CLOCK_MONOTONIC + a configurable offset, and follows auv-fw's TimeSync
-// (hal::TimeSyncFollower): once synchronized it stamps sample_time in firmware time, before that
+// (proto::TimeSyncFollower): once synchronized it stamps sample_time in firmware time, before that
 // in its own time (counted in NodeCounters::unsynchronized_samples). A sensor listed in
 // NodeConfig::free_running cannot follow: its sample_time is the node's own clock plus
 // free_running_offset_ms, in both modes, and auv-fw has to stamp it on reception.
@@ -27,10 +27,10 @@
 #include <random>
 
 #include "auv/hal/can_bus.hpp"
-#include "auv/hal/link_receiver.hpp"
-#include "auv/hal/protocol_codec.hpp"
 #include "auv/hal/time.hpp"
-#include "auv/hal/time_sync.hpp"
+#include "auv/protocol/codec.hpp"
+#include "auv/protocol/link_receiver.hpp"
+#include "auv/protocol/time_sync.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/plant.hpp"
 #include "auv/sim/scenario.hpp"
@@ -95,7 +95,7 @@ class SimCanNode {
   bool receive(TimeNs t_ns, std::uint32_t expect_step);
   /// Advances thrusters, plant and sensor sampling by whole ticks up to sim time t_end_ns.
   void advance_to(TimeNs t_end_ns);
-  const hal::TimeSyncFollower& time_sync() const { return follower_; }
+  const proto::TimeSyncFollower& time_sync() const { return follower_; }
   TimeSyncReport time_sync_report() const;
 
   TimeNs time_ns() const { return t_ns_; }
@@ -111,7 +111,7 @@ class SimCanNode {
  private:
   struct Pending {
     TimeNs release_ns = 0;
-    hal::CanFrame frame{};
+    proto::CanFrame frame{};
   };
   template <typename M>
   void queue_sensor(const M& msg, TimeNs sample_ns, double latency_ms);
@@ -138,12 +138,12 @@ class SimCanNode {
   bool time_synchronized(TimeNs t_ns) const {
     return following_ && follower_.synchronized(own_clock_ns(t_ns));
   }
-  void on_time_sync(const hal::proto::TimeSync& m, TimeNs rx_ns);
+  void on_time_sync(const proto::TimeSync& m, TimeNs rx_ns);
   /// The scripted topside's Command: MAC and freshness in authenticated mode, a confirm's nonce.
-  void send_command(TimeNs t_ns, hal::proto::CommandCode code, std::uint32_t nonce = 0);
+  void send_command(TimeNs t_ns, proto::CommandCode code, std::uint32_t nonce = 0);
   /// Firmware time in ms at sim time t_ns, as the node knows it (authenticated freshness).
   std::uint32_t firmware_time_ms(TimeNs t_ns) const;
-  void send_frame(const hal::CanFrame& f);
+  void send_frame(const proto::CanFrame& f);
 
   ScenarioConfig scenario_;
   NodeConfig cfg_;
@@ -152,7 +152,7 @@ class SimCanNode {
   TimeNs bus_epoch_ns_;
   TimeNs tick_ns_;
   Plant plant_;
-  hal::proto::LinkReceiver receiver_;
+  proto::LinkReceiver receiver_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
 
@@ -171,7 +171,7 @@ class SimCanNode {
   std::array<double, kSensorCount> rate_hz_{};              ///< by Sensor
   std::array<Pending, 128> pending_{};
   std::size_t pending_count_ = 0;
-  hal::proto::TxCounters tx_;  ///< rolling counter per ID, advanced only by frames that came out
+  proto::TxCounters tx_;  ///< rolling counter per ID, advanced only by frames that came out
 
   std::array<double, vehicle::kMaxThrusters> setpoint_n_{};
   std::array<bool, vehicle::kSetpointFrames> group_armed_{};
@@ -193,7 +193,7 @@ class SimCanNode {
   /// to kCommandSends times (a frame lost on the way, e.g. a real-time firmware's full queue).
   struct InFlight {
     bool active = false;
-    hal::proto::CommandCode code = hal::proto::CommandCode::kHold;
+    proto::CommandCode code = proto::CommandCode::kHold;
     std::uint32_t nonce = 0;
     TimeNs sent_ns = 0;
     int sends = 0;
@@ -207,7 +207,7 @@ class SimCanNode {
   bool esc_timed_out_ = false;
   TimeNs own_clock_offset_ns_ = 0;
   bool following_ = false;
-  hal::TimeSyncFollower follower_{};
+  proto::TimeSyncFollower follower_{};
   std::function<void(TimeNs)> release_clock_;
   std::int64_t max_abs_sync_error_ns_ = 0;
   std::uint64_t locked_time_syncs_ = 0;

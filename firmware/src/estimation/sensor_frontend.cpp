@@ -1,0 +1,439 @@
+#include "auv/firmware/estimation/sensor_frontend.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "auv/control/model.hpp"
+#include "auv/hal/time.hpp"
+
+namespace auv::firmware {
+namespace {
+
+constexpr std::size_t idx(SensorId id) {
+  return static_cast<std::size_t>(id);
+}
+
+using hal::ns_to_s;
+
+}  // namespace
+
+std::string_view to_string(SensorId id) {
+  switch (id) {
+    case SensorId::kDvl:
+      return "dvl";
+    case SensorId::kPosition:
+      return "position";
+    case SensorId::kDepth:
+      return "depth";
+    case SensorId::kAhrs:
+      return "ahrs";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(SensorStatus status) {
+  switch (status) {
+    case SensorStatus::kMissing:
+      return "missing";
+    case SensorStatus::kOk:
+      return "ok";
+    case SensorStatus::kDegraded:
+      return "degraded";
+    case SensorStatus::kStale:
+      return "stale";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(VelocityPolicy policy) {
+  switch (policy) {
+    case VelocityPolicy::kHold:
+      return "hold";
+    case VelocityPolicy::kModel:
+      return "model";
+    case VelocityPolicy::kFilter:
+      return "filter";
+  }
+  return "unknown";
+}
+
+bool parse_velocity_policy(std::string_view name, VelocityPolicy& out) {
+  if (name == "hold") {
+    out = VelocityPolicy::kHold;
+    return true;
+  }
+  if (name == "model") {
+    out = VelocityPolicy::kModel;
+    return true;
+  }
+  if (name == "filter") {
+    out = VelocityPolicy::kFilter;
+    return true;
+  }
+  return false;
+}
+
+SensorFrontEnd::SensorFrontEnd(const FrontEndConfig& cfg)
+    : cfg_(cfg), filter_(cfg.nav, cfg.period_s) {}
+
+void SensorFrontEnd::reset() {
+  const FrontEndConfig cfg = cfg_;
+  const std::array<SensorCounters, kSensorCount> counters = counters_;
+  const SensorCounters motion = motion_counters_;
+  const NavCounters nav = filter_.counters();
+  *this = SensorFrontEnd(cfg);
+  counters_ = counters;  // running totals of the whole run, across time bases
+  motion_counters_ = motion;
+  filter_.carry_counters(nav);
+}
+
+bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_valid, bool in_envelope,
+                           const Values& values) {
+  const std::size_t i = idx(id);
+  SensorCounters& c = counters_[i];
+  if (!finite) {
+    ++c.rejected_non_finite;
+    return false;
+  }
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[i] * 1e6);
+  if (clock_set_ && t_ns > now_ns_) {
+    ++c.rejected_future;
+    return false;
+  }
+  if (clock_set_ && t_ns < now_ns_ - timeout_ns) {
+    ++c.rejected_too_old;
+    return false;
+  }
+  if (have_seen_[i] && t_ns < last_seen_ns_[i]) {
+    ++c.rejected_out_of_order;
+    return false;
+  }
+  // A refused or invalid-flagged sample moves neither the ordering nor the health on its own: a
+  // random frame that only passed the CRC must cost a counted rejection, not the genuine stream.
+  // The sensor is degraded after confirm_samples such samples in a row (a sensor that lost its
+  // lock or sends nonsense sends them every sample).
+  const auto refuse_bad = [&]() {
+    bad_run_[i] =
+        bad_run_[i] < 0xFFFFU ? static_cast<std::uint16_t>(bad_run_[i] + 1U) : bad_run_[i];
+    if (bad_run_[i] >= cfg_.plausibility.confirm_samples) {
+      latest_invalid_[i] = true;
+    }
+    return false;
+  };
+  if (!flag_valid) {
+    ++c.invalid;
+    return refuse_bad();
+  }
+  if (!in_envelope) {
+    ++c.rejected_implausible;
+    return refuse_bad();
+  }
+  const bool trusted = have_valid_[i] && t_ns - last_valid_ns_[i] <= timeout_ns;
+  if (trusted) {
+    if (!consistent(id, valid_values_[i], last_valid_ns_[i], values, t_ns)) {
+      ++c.rejected_implausible;
+      return refuse_bad();
+    }
+  } else {
+    // Untrusted (start-up or stale): confirm_samples mutually consistent samples in a row.
+    if (candidate_count_[i] > 0 && consistent(id, candidate_[i], candidate_ns_[i], values, t_ns)) {
+      ++candidate_count_[i];
+    } else {
+      if (candidate_count_[i] > 0) {
+        ++c.unconfirmed;
+      }
+      candidate_count_[i] = 1;
+    }
+    candidate_[i] = values;
+    candidate_ns_[i] = t_ns;
+    have_seen_[i] = true;
+    last_seen_ns_[i] = t_ns;
+    if (candidate_count_[i] < cfg_.plausibility.confirm_samples) {
+      return false;
+    }
+  }
+  candidate_count_[i] = 0;
+  have_seen_[i] = true;
+  last_seen_ns_[i] = t_ns;
+  latest_invalid_[i] = false;
+  bad_run_[i] = 0;
+  valid_values_[i] = values;
+  mark_valid(id, t_ns);
+  return true;
+}
+
+bool SensorFrontEnd::consistent(SensorId id, const Values& a, TimeNs a_ns, const Values& b,
+                                TimeNs b_ns) const {
+  const PlausibilityConfig& p = cfg_.plausibility;
+  const double dt_s = ns_to_s(std::max<TimeNs>(b_ns - a_ns, 0));
+  double limit = 0.0;
+  switch (id) {
+    case SensorId::kDvl:
+      limit = p.accel_max_m_s2 * dt_s + p.velocity_margin_m_s;
+      break;
+    case SensorId::kPosition:
+      limit = p.speed_max_m_s * dt_s + p.position_margin_m;
+      break;
+    case SensorId::kDepth:
+      limit = p.depth_rate_max_m_s * dt_s + p.depth_margin_m;
+      break;
+    case SensorId::kAhrs:
+      // The heading wraps: compare the shortest way round. v[1] is the yaw rate.
+      return std::abs(std::remainder(b.v[0] - a.v[0], 2.0 * std::numbers::pi)) <=
+                 p.yaw_rate_max_rad_s * dt_s + p.heading_margin_rad &&
+             std::abs(b.v[1] - a.v[1]) <= p.yaw_accel_max_rad_s2 * dt_s + p.yaw_rate_margin_rad_s;
+  }
+  for (std::size_t k = 0; k < a.n; ++k) {
+    if (!(std::abs(b.v[k] - a.v[k]) <= limit)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void SensorFrontEnd::mark_valid(SensorId id, TimeNs t_ns) {
+  ++counters_[idx(id)].accepted;
+  have_valid_[idx(id)] = true;
+  last_valid_ns_[idx(id)] = t_ns;
+}
+
+bool SensorFrontEnd::on_dvl(const DvlSample& s) {
+  const PlausibilityConfig& p = cfg_.plausibility;
+  const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
+  const bool in_envelope = !s.clipped && std::abs(s.u_m_s) <= p.speed_max_m_s &&
+                           std::abs(s.v_m_s) <= p.speed_max_m_s &&
+                           std::abs(s.w_m_s) <= p.speed_max_m_s;
+  if (!admit(SensorId::kDvl, s.time_ns, finite, s.bottom_lock, in_envelope,
+             Values{{s.u_m_s, s.v_m_s, s.w_m_s}, 3})) {
+    return false;
+  }
+  // Integrate up to this sample with the old velocity before the new one takes over.
+  if (dr_started_ && s.time_ns > dr_time_ns_) {
+    advance_dead_reckoning(s.time_ns, predicted_velocity(s.time_ns));
+  }
+  dvl_ = s;
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_dvl(s.time_ns, Eigen::Vector3d(s.u_m_s, s.v_m_s, s.w_m_s), now_ns_);
+  }
+  return true;
+}
+
+bool SensorFrontEnd::on_position(const PositionFix& s) {
+  const double limit = cfg_.plausibility.position_max_m;
+  const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
+  const bool in_envelope = std::abs(s.x_m) <= limit && std::abs(s.y_m) <= limit;
+  if (!admit(SensorId::kPosition, s.time_ns, finite, s.valid, in_envelope,
+             Values{{s.x_m, s.y_m, 0.0}, 2})) {
+    return false;
+  }
+  x_m_ = s.x_m;
+  y_m_ = s.y_m;
+  dr_time_ns_ = s.time_ns;
+  dr_started_ = true;
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_position(s.time_ns, s.x_m, s.y_m, now_ns_);
+  }
+  return true;
+}
+
+bool SensorFrontEnd::on_depth(const DepthSample& s) {
+  const PlausibilityConfig& p = cfg_.plausibility;
+  constexpr std::size_t kId = idx(SensorId::kDepth);
+  const bool had_valid = have_valid_[kId];
+  const DepthSample previous = depth_;
+  const bool in_envelope = s.depth_m >= p.depth_min_m && s.depth_m <= p.depth_max_m;
+  if (!admit(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m), s.valid, in_envelope,
+             Values{{s.depth_m, 0.0, 0.0}, 1})) {
+    return false;
+  }
+  if (had_valid && s.time_ns > previous.time_ns) {
+    depth_rate_m_s_ = (s.depth_m - previous.depth_m) / ns_to_s(s.time_ns - previous.time_ns);
+  }
+  depth_ = s;
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_depth(s.time_ns, s.depth_m, now_ns_);
+  }
+  return true;
+}
+
+bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
+  const PlausibilityConfig& p = cfg_.plausibility;
+  const bool finite = std::isfinite(s.heading_rad) && std::isfinite(s.yaw_rate_rad_s);
+  const bool in_envelope = std::abs(s.heading_rad) <= 2.0 * std::numbers::pi &&
+                           std::abs(s.yaw_rate_rad_s) <= p.yaw_rate_max_rad_s;
+  if (!admit(SensorId::kAhrs, s.time_ns, finite, s.valid, in_envelope,
+             Values{{s.heading_rad, s.yaw_rate_rad_s, 0.0}, 2})) {
+    return false;
+  }
+  ahrs_ = s;
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_gyro(s.time_ns, s.yaw_rate_rad_s, now_ns_);
+    (void)filter_.on_heading(s.time_ns, s.heading_rad, now_ns_);
+  }
+  return true;
+}
+
+bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
+  const bool finite = std::isfinite(s.accel_x_m_s2) && std::isfinite(s.accel_y_m_s2) &&
+                      std::isfinite(s.accel_z_m_s2);
+  if (!finite) {
+    ++motion_counters_.rejected_non_finite;
+    return false;
+  }
+  if (clock_set_ && s.time_ns > now_ns_) {
+    ++motion_counters_.rejected_future;
+    return false;
+  }
+  if (clock_set_ &&
+      s.time_ns < now_ns_ - static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6)) {
+    ++motion_counters_.rejected_too_old;
+    return false;
+  }
+  if (have_motion_ && s.time_ns <= last_motion_ns_) {
+    ++motion_counters_.rejected_out_of_order;
+    return false;
+  }
+  if (s.valid && (std::abs(s.accel_x_m_s2) > cfg_.plausibility.accel_max_m_s2 ||
+                  std::abs(s.accel_y_m_s2) > cfg_.plausibility.accel_max_m_s2 ||
+                  std::abs(s.accel_z_m_s2) > cfg_.plausibility.accel_max_m_s2)) {
+    ++motion_counters_.rejected_implausible;
+    return false;
+  }
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6);
+  if (s.valid && have_motion_valid_ && s.time_ns - motion_valid_.time_ns <= timeout_ns) {
+    // The rate limit against the latest admitted sample (a refused one never becomes the
+    // reference, so one hostile sample cannot lock the real stream out beyond the timeout).
+    const PlausibilityConfig& p = cfg_.plausibility;
+    const double limit =
+        p.jerk_max_m_s3 * ns_to_s(s.time_ns - motion_valid_.time_ns) + p.accel_margin_m_s2;
+    if (!(std::abs(s.accel_x_m_s2 - motion_valid_.accel_x_m_s2) <= limit) ||
+        !(std::abs(s.accel_y_m_s2 - motion_valid_.accel_y_m_s2) <= limit) ||
+        !(std::abs(s.accel_z_m_s2 - motion_valid_.accel_z_m_s2) <= limit)) {
+      ++motion_counters_.rejected_implausible;
+      return false;
+    }
+  }
+  if (!s.valid) {  // counted; moves no ordering (a stray must not lock the stream out)
+    ++motion_counters_.invalid;
+    return false;
+  }
+  have_motion_ = true;
+  last_motion_ns_ = s.time_ns;
+  motion_valid_ = s;
+  have_motion_valid_ = true;
+  ++motion_counters_.accepted;
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    (void)filter_.on_accel(
+        s.time_ns, Eigen::Vector3d(s.accel_x_m_s2, s.accel_y_m_s2, s.accel_z_m_s2), now_ns_);
+  }
+  return true;
+}
+
+bool SensorFrontEnd::dvl_fresh(TimeNs now_ns) const {
+  constexpr std::size_t kDvl = idx(SensorId::kDvl);
+  return have_valid_[kDvl] && now_ns >= last_valid_ns_[kDvl] &&
+         ns_to_s(now_ns - last_valid_ns_[kDvl]) <= cfg_.timeout_ms[kDvl] * 1e-3;
+}
+
+void SensorFrontEnd::record_applied_force(TimeNs t_ns, const control::Vec4& force) {
+  if (!force.allFinite()) {
+    return;
+  }
+  force_head_ = force_count_ == 0 ? 0 : (force_head_ + 1) % kForceHistory;
+  forces_[force_head_] = AppliedForce{t_ns, force};
+  force_count_ = std::min(force_count_ + 1, kForceHistory);
+}
+
+control::Vec4 SensorFrontEnd::predicted_velocity(TimeNs now_ns) const {
+  control::Vec4 v(dvl_.u_m_s, dvl_.v_m_s, dvl_.w_m_s, ahrs_.yaw_rate_rad_s);
+  if (cfg_.velocity_policy != VelocityPolicy::kModel || !have_valid_[idx(SensorId::kDvl)] ||
+      now_ns <= dvl_.time_ns) {
+    return v;
+  }
+  // Euler steps of at most kStepNs from the DVL sample time to now; r is held from the AHRS.
+  // At most kMaxModelSteps steps (the last 320 ms): an older sample is held until then, so the
+  // cost is bounded whatever the sample's age (a bottom lock regained after an hour, a Sync far
+  // ahead).
+  constexpr TimeNs kStepNs = 5 * kNsPerMs;
+  constexpr TimeNs kMaxModelSteps = 64;
+  const control::Vec4 m = control::mass_diagonal(cfg_.model);
+  TimeNs t = std::max(dvl_.time_ns, now_ns - kMaxModelSteps * kStepNs);
+  while (t < now_ns) {
+    const TimeNs h = std::min(kStepNs, now_ns - t);
+    control::Vec4 f = control::Vec4::Zero();
+    for (std::size_t k = 0; k < force_count_; ++k) {
+      const AppliedForce& a = forces_[(force_head_ + kForceHistory - k) % kForceHistory];
+      if (a.time_ns <= t) {
+        f = a.force;
+        break;
+      }
+    }
+    const control::Vec4 acc = (control::hydrodynamics_g(cfg_.model, v) + f).cwiseQuotient(m);
+    v.head<3>() += acc.head<3>() * ns_to_s(h);
+    t += h;
+  }
+  return v;
+}
+
+void SensorFrontEnd::advance_dead_reckoning(TimeNs now_ns, const control::Vec4& body_vel) {
+  if (!dr_started_ || now_ns <= dr_time_ns_) {
+    return;
+  }
+  if (dvl_fresh(now_ns)) {
+    const double dt_s = ns_to_s(now_ns - dr_time_ns_);
+    const double c = std::cos(ahrs_.heading_rad);
+    const double s = std::sin(ahrs_.heading_rad);
+    x_m_ += (c * body_vel(0) - s * body_vel(1)) * dt_s;
+    y_m_ += (s * body_vel(0) + c * body_vel(1)) * dt_s;
+  }
+  dr_time_ns_ = now_ns;
+}
+
+control::StateEstimate SensorFrontEnd::estimate(TimeNs now_ns) {
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    nav_ = filter_.step(now_ns);
+    return nav_.estimate;
+  }
+  control::StateEstimate x;
+  x.body_vel = dvl_fresh(now_ns)
+                   ? predicted_velocity(now_ns)
+                   : control::Vec4(dvl_.u_m_s, dvl_.v_m_s, dvl_.w_m_s, ahrs_.yaw_rate_rad_s);
+  advance_dead_reckoning(now_ns, x.body_vel);
+  x.pose << x_m_, y_m_, depth_.depth_m, ahrs_.heading_rad;
+  return x;
+}
+
+Health SensorFrontEnd::health(TimeNs now_ns) const {
+  Health h;
+  for (std::size_t i = 0; i < kSensorCount; ++i) {
+    SensorStatus st = SensorStatus::kMissing;
+    h.age_s[i] = std::numeric_limits<double>::infinity();
+    if (have_valid_[i]) {
+      h.age_s[i] = ns_to_s(now_ns - last_valid_ns_[i]);
+      // A sample time after now cannot be fresh (the time rules refuse one; this is the guard
+      // should the clock ever run backwards without a reset).
+      if (h.age_s[i] < 0.0 || h.age_s[i] > cfg_.timeout_ms[i] * 1e-3) {
+        st = SensorStatus::kStale;
+      } else if (latest_invalid_[i]) {
+        st = SensorStatus::kDegraded;
+      } else {
+        st = SensorStatus::kOk;
+      }
+    }
+    h.status[i] = st;
+    if (cfg_.required[i] && !usable(st)) {
+      h.failed_required_mask = static_cast<std::uint8_t>(h.failed_required_mask | (1U << i));
+    }
+  }
+  if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
+    h.nav = nav_.health;
+    if (!usable(h.nav)) {
+      h.failed_required_mask = static_cast<std::uint8_t>(h.failed_required_mask | kNavFailedBit);
+    }
+  }
+  return h;
+}
+
+}  // namespace auv::firmware
