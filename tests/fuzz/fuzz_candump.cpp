@@ -13,6 +13,7 @@
 #include "fuzz_common.hpp"
 
 namespace hal = auv::hal;
+namespace proto = auv::proto;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) {
@@ -31,8 +32,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     ++records;
     const proto::CanFrame& f = rec.frame;
     AUV_FUZZ_CHECK(rec.wall_time_ns >= 0);
-    AUV_FUZZ_CHECK(f.len <= hal::kMaxDataLength);
-    AUV_FUZZ_CHECK(f.id <= (f.extended || f.error ? hal::kMaxExtendedId : hal::kMaxStandardId));
+    AUV_FUZZ_CHECK(f.len <= proto::kMaxDataLength);
+    AUV_FUZZ_CHECK(f.id <= (f.extended || f.error ? proto::kMaxExtendedId : proto::kMaxStandardId));
     AUV_FUZZ_CHECK(!(f.extended && f.error));
 
     const std::string line = hal::format_candump_line(rec.wall_time_ns, rec.interface, f);

@@ -16,7 +16,6 @@
 #include "auv/protocol/link_receiver.hpp"
 #include "fuzz_common.hpp"
 
-namespace hal = auv::hal;
 namespace proto = auv::proto;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -26,14 +25,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   while (!in.empty()) {
     const std::uint16_t head = in.u16();
     proto::CanFrame f{};
-    f.id = head & hal::kMaxStandardId;
+    f.id = head & proto::kMaxStandardId;
     f.extended = (head & 0x0800U) != 0;
     f.rtr = (head & 0x1000U) != 0;
     f.error = (head & 0x2000U) != 0;
     if ((head & 0x8000U) != 0) {
-      f.id |= (static_cast<std::uint32_t>(in.u16()) << 11U) & hal::kMaxExtendedId;
+      f.id |= (static_cast<std::uint32_t>(in.u16()) << 11U) & proto::kMaxExtendedId;
     }
-    f.len = static_cast<std::uint8_t>(in.u8() % (hal::kMaxDataLength + 1U));
+    f.len = static_cast<std::uint8_t>(in.u8() % (proto::kMaxDataLength + 1U));
     for (auto& b : f.data) {
       b = in.u8();
     }

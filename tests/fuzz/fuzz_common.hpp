@@ -12,8 +12,6 @@
 
 namespace auv::fuzz {
 
-namespace hal = auv::hal;
-
 /// Reads the fuzz input front to back; past the end every value is 0, so any input is a valid
 /// program and a hand-written seed reads exactly as it is written (little-endian integers).
 class Reader {

@@ -172,9 +172,9 @@ class Session {
 
   void raw(Reader& in) {
     proto::CanFrame f{};
-    f.id = in.u16() & hal::kMaxStandardId;
+    f.id = in.u16() & proto::kMaxStandardId;
     const std::uint8_t flags = in.u8();
-    f.len = static_cast<std::uint8_t>(flags % (hal::kMaxDataLength + 1U));
+    f.len = static_cast<std::uint8_t>(flags % (proto::kMaxDataLength + 1U));
     f.extended = (flags & 0x10U) != 0;
     f.rtr = (flags & 0x20U) != 0;
     f.error = (flags & 0x40U) != 0;
@@ -283,7 +283,7 @@ class Session {
   std::uint64_t syncs_reported_ = 0;
   std::uint64_t steps_run_ = 0;
   std::uint32_t steps_tried_ = 0;
-  std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
+  std::array<std::uint8_t, proto::kMaxStandardId + 1> counters_{};
 };
 
 }  // namespace

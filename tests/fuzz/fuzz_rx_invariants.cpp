@@ -473,7 +473,7 @@ class Session {
   std::uint32_t challenge_nonce_ = 0;
   bool confirm_sent_ = false;
   std::uint64_t challenge_reanchors_ = 0;
-  std::array<std::uint8_t, hal::kMaxStandardId + 1> counters_{};
+  std::array<std::uint8_t, proto::kMaxStandardId + 1> counters_{};
 };
 
 }  // namespace
