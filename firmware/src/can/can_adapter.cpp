@@ -185,22 +185,15 @@ PollResult CanAdapter::poll(bool stop_at_sync) {
       }
       continue;
     }
-    const bool wanted = std::holds_alternative<proto::Command>(d.msg) ||
-                        std::holds_alternative<proto::Ahrs>(d.msg) ||
-                        std::holds_alternative<proto::AhrsMotion>(d.msg) ||
-                        std::holds_alternative<proto::ThrusterTelemetry>(d.msg) ||
-                        std::holds_alternative<proto::PressureDepth>(d.msg) ||
-                        std::holds_alternative<proto::DvlVelocity>(d.msg) ||
-                        std::holds_alternative<proto::PositionFix>(d.msg) ||
-                        std::holds_alternative<proto::Heartbeat>(d.msg);
-    if (!wanted) {
-      ++link_.frames_ignored;
-      continue;
-    }
     if (const auto* cmd = std::get_if<proto::Command>(&d.msg)) {
       // Commands have their own slots: a burst of sensor frames never drops an arm or a disarm,
       // and a burst of commands never drops a disarm or a hold (command_queue.hpp).
       queue_command(*cmd);
+      continue;
+    }
+    Queued q;
+    if (!to_input(d.msg, q)) {
+      ++link_.frames_ignored;
       continue;
     }
     if (queued_ == queue_.size()) {
@@ -210,8 +203,8 @@ PollResult CanAdapter::poll(bool stop_at_sync) {
     // Lock-step: frames belong to the step of the Sync that closes the batch, whatever clock the
     // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's), unless the
     // bus stamps simulated time (the one-process run's in-process bus: set_lockstep_bus_stamps).
-    queue_[queued_++] =
-        Queued{d.msg, stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns};
+    q.rx_time_ns = stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns;
+    queue_[queued_++] = q;
   }
   return result;
 }
@@ -364,16 +357,14 @@ void CanAdapter::note_own_id_frame(std::uint32_t can_id) {
   foreign_evidence_step_ = poll_step_;
 }
 
-bool CanAdapter::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
-  const proto::AnyMessage& msg = q.msg;
-  // Sample time on the firmware's clock, per the sensor's [time] stamp source (time_base.hpp).
-  const TimeNs rx_ns = q.rx_time_ns == kStepTimeNs ? now_ns : q.rx_time_ns;
-  const auto stamp = [&](SensorId sensor, std::uint16_t sample_time_ms) {
-    return time_base_.sample_time(sensor, sample_time_ms, rx_ns, now_ns);
+bool CanAdapter::to_input(const proto::AnyMessage& msg, Queued& out) {
+  const auto sensor_stamped = [&](SensorId sensor, std::uint16_t sample_time_ms) {
+    out.stamp_sensor = sensor;
+    out.sample_time_ms = sample_time_ms;
   };
   if (const auto* m = std::get_if<proto::Ahrs>(&msg)) {
-    out = AhrsSample{stamp(SensorId::kAhrs, m->sample_time_ms), m->heading_rad, m->yaw_rate_rad_s,
-                     m->valid};
+    out.sample = AhrsSample{0, m->heading_rad, m->yaw_rate_rad_s, m->valid};
+    sensor_stamped(SensorId::kAhrs, m->sample_time_ms);
   } else if (const auto* am = std::get_if<proto::AhrsMotion>(&msg)) {
     // A value at the signal's range limit was clipped by its sender: not a measurement.
     constexpr const auto& kAccelSpec =
@@ -383,14 +374,14 @@ bool CanAdapter::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
     for (const double a : am->accel_m_s2) {
       clipped = clipped || std::abs(a) >= kClipM_s2;
     }
-    out = AhrsMotionSample{stamp(SensorId::kAhrs, am->sample_time_ms), am->accel_m_s2[0],
-                           am->accel_m_s2[1], am->accel_m_s2[2], am->valid && !clipped};
+    out.sample = AhrsMotionSample{0, am->accel_m_s2[0], am->accel_m_s2[1], am->accel_m_s2[2],
+                                  am->valid && !clipped};
+    sensor_stamped(SensorId::kAhrs, am->sample_time_ms);
   } else if (const auto* tt = std::get_if<proto::ThrusterTelemetry>(&msg)) {
-    // Reception time on the step's clock (rx_ns above: lock-step over SocketCAN the step's time;
-    // the one-process bus's stamps are bus time; real time both are CLOCK_MONOTONIC).
-    out = ThrusterTelemetrySample{tt->thruster, tt->thrust_n, tt->armed, rx_ns};
+    out.sample = ThrusterTelemetrySample{tt->thruster, tt->thrust_n, tt->armed, 0};
   } else if (const auto* d = std::get_if<proto::PressureDepth>(&msg)) {
-    out = DepthSample{stamp(SensorId::kDepth, d->sample_time_ms), d->depth_m, d->valid};
+    out.sample = DepthSample{0, d->depth_m, d->valid};
+    sensor_stamped(SensorId::kDepth, d->sample_time_ms);
   } else if (const auto* v = std::get_if<proto::DvlVelocity>(&msg)) {
     // A component at the signal's range limit (-4.096 or +4.094 m/s) was clipped by its sender.
     constexpr const auto& kSpec =
@@ -401,19 +392,16 @@ bool CanAdapter::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
     for (const double c : {v->u_m_s, v->v_m_s, v->w_m_s}) {
       clipped = clipped || c <= kLowM_s || c >= kHighM_s;
     }
-    out = DvlSample{stamp(SensorId::kDvl, v->sample_time_ms),
-                    v->u_m_s,
-                    v->v_m_s,
-                    v->w_m_s,
-                    v->bottom_lock,
-                    clipped};
+    out.sample = DvlSample{0, v->u_m_s, v->v_m_s, v->w_m_s, v->bottom_lock, clipped};
+    sensor_stamped(SensorId::kDvl, v->sample_time_ms);
   } else if (const auto* p = std::get_if<proto::PositionFix>(&msg)) {
-    out = PositionFix{stamp(SensorId::kPosition, p->sample_time_ms), p->x_m, p->y_m, p->valid};
+    out.sample = PositionFix{0, p->x_m, p->y_m, p->valid};
+    sensor_stamped(SensorId::kPosition, p->sample_time_ms);
   } else if (const auto* h = std::get_if<proto::Heartbeat>(&msg)) {
     if (h->node_id == static_cast<std::uint8_t>(proto::NodeId::kSimulator)) {
-      out = HeartbeatSeen{PeerNode::kSimulator};
+      out.sample = HeartbeatSeen{PeerNode::kSimulator};
     } else if (h->node_id == static_cast<std::uint8_t>(proto::NodeId::kTopside)) {
-      out = HeartbeatSeen{PeerNode::kTopside};
+      out.sample = HeartbeatSeen{PeerNode::kTopside};
     } else {
       return false;  // another node's heartbeat: nothing the core watches
     }
@@ -421,6 +409,26 @@ bool CanAdapter::to_sample(const Queued& q, TimeNs now_ns, CoreSample& out) {
     return false;
   }
   return true;
+}
+
+CoreSample CanAdapter::stamped(const Queued& q, TimeNs now_ns) {
+  // Sample time on the firmware's clock, per the sensor's [time] stamp source (time_base.hpp).
+  // Reception time on the step's clock: lock-step over SocketCAN the step's time; the
+  // one-process bus's stamps are bus time; real time both are CLOCK_MONOTONIC.
+  const TimeNs rx_ns = q.rx_time_ns == kStepTimeNs ? now_ns : q.rx_time_ns;
+  CoreSample s = q.sample;
+  std::visit(
+      [&](auto& v) {
+        if constexpr (requires { v.time_ns; }) {
+          if (q.stamp_sensor) {  // to_input() names the sensor of every sample with a time
+            v.time_ns = time_base_.sample_time(*q.stamp_sensor, q.sample_time_ms, rx_ns, now_ns);
+          }
+        } else if constexpr (requires { v.rx_ns; }) {
+          v.rx_ns = rx_ns;
+        }
+      },
+      s);
+  return s;
 }
 
 std::array<std::uint64_t, kRejectCountKinds> CanAdapter::link_rejects() const {
@@ -444,10 +452,7 @@ void CanAdapter::step(TimeNs now_ns, std::uint32_t step_index) {
     inputs_.time_base_restart = true;
   }
   for (std::size_t i = 0; i < queued_; ++i) {
-    CoreSample s;
-    if (to_sample(queue_[i], now_ns, s)) {
-      (void)inputs_.push_sample(s);  // same capacity as queue_: never refused
-    }
+    (void)inputs_.push_sample(stamped(queue_[i], now_ns));  // same capacity as queue_
   }
   for (std::size_t i = 0; i < commands_.size(); ++i) {
     (void)inputs_.push_command(commands_[i]);  // same capacity as commands_

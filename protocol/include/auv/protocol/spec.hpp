@@ -40,8 +40,8 @@ inline constexpr std::uint8_t kEscFaultSetpointTimeout = 1U << 3U;
 // protocol_codec.hpp checks these against the generated tables (static_assert).
 
 /// Controller ids on the wire equal auv::control::ControllerKind values (0 full_model,
-/// 1 nominal_gsta, 2 gsta_tde, 3 pid, 4 gsta_known_inertia, 5 tdc); hal/ does not depend on
-/// control/.
+/// 1 nominal_gsta, 2 gsta_tde, 3 pid, 4 gsta_known_inertia, 5 tdc); protocol/ does not
+/// depend on control/ (tests/protocol/controller_ids_test.cpp checks that the two agree).
 using ControllerId = std::uint8_t;
 
 /// The message kinds; the enumerators are generated (protocol_messages.hpp).

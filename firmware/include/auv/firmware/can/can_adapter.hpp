@@ -27,6 +27,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 #include "auv/firmware/can/time_base.hpp"
 #include "auv/firmware/core/command_queue.hpp"
@@ -198,10 +199,15 @@ class CanAdapter {
   std::uint64_t rx_rejected() const { return receiver_.rejected_total(); }
 
  private:
-  /// A decoded message and the bus's reception time of its frame (RxFrame::timestamp_ns).
+  /// A received message as the core's typed input, waiting for its step: the sample with its
+  /// time left open (stamped at the step, on the step's time base), and what stamps it.
   struct Queued {
-    proto::AnyMessage msg{};
+    CoreSample sample{};
     TimeNs rx_time_ns = 0;  ///< kStepTimeNs: received in lock-step, stamped with the step's time
+    /// The sensor whose [time] stamp source turns sample_time_ms into the sample's time; none
+    /// for inputs stamped by their reception (ESC telemetry) or not stamped (heartbeats).
+    std::optional<SensorId> stamp_sensor{};
+    std::uint16_t sample_time_ms = 0;  ///< the frame's 14-bit sample time
   };
   static constexpr TimeNs kStepTimeNs = std::numeric_limits<TimeNs>::min();
 
@@ -244,9 +250,13 @@ class CanAdapter {
   void note_counter_break(std::size_t spec_index, std::uint32_t can_id);
   /// The another-firmware rule for one valid frame on an own ID.
   void note_own_id_frame(std::uint32_t can_id);
-  /// One queued message as a core sample (stamped at now_ns); false when the core has no use
-  /// for it (another node's heartbeat).
-  bool to_sample(const Queued& q, TimeNs now_ns, CoreSample& out);
+  /// The one dispatch of a received message into the core's typed input (everything but the
+  /// sample's time); false when the core has no use for it (Sync and Command are handled before;
+  /// another node's heartbeat, messages the firmware does not consume).
+  static bool to_input(const proto::AnyMessage& msg, Queued& out);
+  /// The queued input with its time: the sensor's stamp on the current time base, or the
+  /// reception time on the step's clock. Called at the step, in arrival order.
+  CoreSample stamped(const Queued& q, TimeNs now_ns);
   /// The adapter's refusals as RejectCount totals (CoreInputs::link_rejects).
   std::array<std::uint64_t, kRejectCountKinds> link_rejects() const;
   void send(const proto::Encoded& e);
