@@ -27,6 +27,7 @@ import csv
 import glob
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tomllib
@@ -86,11 +87,43 @@ def body_force_rows(fw_path):
         return [t["direction"] for t in tomllib.load(f)["thrusters"]]
 
 
-def can(args, scen, info, name, gains):
+def can_window_metrics(csv_path, dirs, t0, info):
+    """(position RMS, force TV per second) of an `auv-sim can` can_steps.csv. dirs: per thruster its
+    direction (x, y, z), so the body force is sum(setpoint * direction); t0: the firmware's
+    trajectory start (s). TV over trajectory time >= transient_s, summed over x, y, z, per second
+    of that window; RMS of |(ex, ey, ez)| from the disturbance onset (simulation time), or over
+    the TV's window without a disturbance."""
+    tv = [0.0, 0.0, 0.0]
+    prev = None
+    t_first = t_last = None
+    sq, n = 0.0, 0
+    rms_from = info["disturbance_s"] if info["disturbed"] else t0 + info["transient_s"]
+    with open(csv_path, encoding="utf-8") as f:
+        for row in csv.DictReader(f):
+            t = float(row["t_s"])
+            if t - t0 < info["transient_s"]:
+                continue
+            if t >= rms_from:
+                sq += sum(float(row[c]) ** 2 for c in ("ex_m", "ey_m", "ez_m"))
+                n += 1
+            sp = [float(row[f"sp{i}_n"]) for i in range(len(dirs))]
+            force = [sum(v * d[a] for v, d in zip(sp, dirs)) for a in range(3)]
+            if prev is not None:
+                tv = [acc + abs(fa - pa) for acc, fa, pa in zip(tv, force, prev)]
+            else:
+                t_first = t
+            prev, t_last = force, t
+    window = (t_last - t_first) if t_first is not None else 0.0
+    return ((sq / n) ** 0.5 if n else float("nan"),
+            sum(tv) / window if window > 0 else float("nan"))
+
+
+def can(args, scen, info, name, gains, seed=1):
     stem = os.path.basename(scen)[:-5]
     fw = FW_CONFIG_FOR.get(stem, FW_CONFIG)
-    out = os.path.join(args.work, "can", stem, name)
+    out = os.path.join(args.work, "can", stem, name, f"seed{seed}")
     cmd = [args.auv_sim, "can", scen, "--fw-config", fw, "--out", out,
+           "--set", f"node.noise.seed={seed}",
            "--set", f"fw.loop.period_ms={info['ts_s'] * 1e3:.1f}",
            "--set", f"fw.controller.tde_delay_s={info['h_s']!r}"]
     for k in GAIN_KEYS:
@@ -106,64 +139,144 @@ def can(args, scen, info, name, gains):
     # firmware's own start) >= transient, or simulation time >= the disturbance onset; the RMS is
     # recomputed from can_steps.csv for more digits than the summary prints, and checked against it.
     t0 = float(summary["trajectory_start_s"].split()[0])
-    dirs = body_force_rows(fw)
-    tv = [0.0, 0.0, 0.0]
-    prev = None
-    t_first = t_last = None
-    sq, n = 0.0, 0
-    with open(os.path.join(out, "can_steps.csv"), encoding="utf-8") as f:
-        for row in csv.DictReader(f):
-            t = float(row["t_s"])
-            if t - t0 < info["transient_s"]:
-                continue
-            if t >= (info["disturbance_s"] if info["disturbed"] else t0 + info["transient_s"]):
-                sq += sum(float(row[c]) ** 2 for c in ("ex_m", "ey_m", "ez_m"))
-                n += 1
-            sp = [float(row[f"sp{i}_n"]) for i in range(len(dirs))]
-            force = [sum(s * d[a] for s, d in zip(sp, dirs)) for a in range(3)]
-            if prev is not None:
-                tv = [acc + abs(fa - pa) for acc, fa, pa in zip(tv, force, prev)]
-            else:
-                t_first = t
-            prev, t_last = force, t
-    rms = (sq / n) ** 0.5 if n else float("nan")
+    rms, tv = can_window_metrics(os.path.join(out, "can_steps.csv"), body_force_rows(fw), t0, info)
     if abs(rms - float(summary[key])) > 6e-5:
         sys.exit(f"gains_compare: {scen} {name}: RMS {rms:.6f} from can_steps.csv is not the "
                  f"summary's {key} {summary[key]}")
-    window = (t_last - t_first) if t_first is not None else 0.0
-    return {"rms_m": rms, "tv_n_s": sum(tv) / window if window > 0 else float("nan"),
+    return {"rms_m": rms, "tv_n_s": tv,
             "direct_rms_m": float(summary.get("direct_loop_position_rms_disturbed_m"
                                               if info["disturbed"] else
                                               "direct_loop_position_rms_m", "nan")),
             "ratio": summary.get("can_over_direct_ratio", "n/a"),
-            "mode": summary.get("firmware_mode", "?")}
+            "mode": summary.get("firmware_mode", "?"),
+            # a run whose firmware left `armed` (a failsafe) is not a comparison: it fails the bar
+            "diverged": not summary.get("firmware_mode", "").startswith("armed")}
+
+
+def evaluate(args, pool, scenarios, name, gains):
+    """Futures of one gain set: per (scenario stem, loop) the direct run, or the CAN runs at
+    node noise seeds 1..args.seeds."""
+    futs = {}
+    for s in scenarios:
+        stem = os.path.basename(s)[:-5]
+        info = scenario_info(s)
+        futs[(stem, "direct")] = [pool.submit(direct, args, s, info, name, gains)]
+        futs[(stem, "can")] = [pool.submit(can, args, s, info, name, gains, seed)
+                               for seed in range(1, args.seeds + 1)]
+    return futs
+
+
+def collect(futs):
+    """Mean RMS and TV over the seeds (one run for the direct loop), and the per-seed RMS."""
+    res = {}
+    for key, fs in futs.items():
+        runs = [f.result() for f in fs]
+        res[key] = {"rms_m": statistics.fmean(r["rms_m"] for r in runs),
+                    "tv_n_s": statistics.fmean(r["tv_n_s"] for r in runs),
+                    "each_rms_m": [r["rms_m"] for r in runs],
+                    "diverged": any(r.get("diverged", False) for r in runs)}
+    return res
+
+
+def compare(ra, rb):
+    """Ratios b / a per (scenario, loop), whether b passes (lower RMS at <= TV_BUDGET x TV, no
+    divergence), and on how many seeds b's RMS is the lower one."""
+    out = {}
+    for key in ra:
+        rr = rb[key]["rms_m"] / ra[key]["rms_m"]
+        tr = rb[key]["tv_n_s"] / ra[key]["tv_n_s"]
+        wins = sum(x < y for x, y in zip(rb[key]["each_rms_m"], ra[key]["each_rms_m"]))
+        out[key] = {"rms_ratio": rr, "tv_ratio": tr, "wins": wins,
+                    "runs": len(ra[key]["each_rms_m"]),
+                    "pass": rr < 1.0 and tr <= TV_BUDGET and not rb[key]["diverged"]}
+    return out
 
 
 def fmt(v, digits=4):
     return f"{v:.{digits}g}"
 
 
-def table(scenarios, names, res):
-    a, b = names[0], names[1]
+def table(stems, names, ra, rb, cmp):
+    a, b = names
     lines = [
         f"| scenario | loop | {a}: RMS (m) / TV (N/s) | {b}: RMS (m) / TV (N/s) | "
-        f"RMS {b} / {a} | TV {b} / {a} | {b} better at <= {TV_BUDGET} x TV |",
-        "|---|---|---|---|---|---|---|"]
-    verdict = {}
-    for scen in scenarios:
-        stem = os.path.basename(scen)[:-5]
-        ok_all = True
+        f"RMS {b} / {a} | TV {b} / {a} | {b} lower RMS (seeds) | {b} better at <= {TV_BUDGET} x TV |",
+        "|---|---|---|---|---|---|---|---|"]
+    for stem in stems:
         for loop in ("direct", "can"):
-            ra, rb = res[(stem, loop, a)], res[(stem, loop, b)]
-            rr, tr = rb["rms_m"] / ra["rms_m"], rb["tv_n_s"] / ra["tv_n_s"]
-            ok = rr < 1.0 and tr <= TV_BUDGET
-            ok_all = ok_all and ok
+            key = (stem, loop)
+            c = cmp[key]
             label = "direct" if loop == "direct" else "over CAN"
-            lines.append(f"| {stem} | {label} | {fmt(ra['rms_m'])} / {ra['tv_n_s']:.0f} | "
-                         f"{fmt(rb['rms_m'])} / {rb['tv_n_s']:.0f} | {rr:.3f} | {tr:.3f} | "
-                         f"{'yes' if ok else '**no**'} |")
-        verdict[stem] = ok_all
-    return lines, verdict
+            seeds = "" if loop == "direct" else f"{c['wins']} of {c['runs']}"
+            lines.append(f"| {stem} | {label} | {fmt(ra[key]['rms_m'])} / {ra[key]['tv_n_s']:.0f} | "
+                         f"{fmt(rb[key]['rms_m'])} / {rb[key]['tv_n_s']:.0f} | "
+                         f"{c['rms_ratio']:.3f} | {c['tv_ratio']:.3f} | {seeds} | "
+                         f"{'yes' if c['pass'] else '**no**'} |")
+    return lines
+
+
+def verdict_line(stems, names, cmp):
+    failed = [s for s in stems if not (cmp[(s, "direct")]["pass"] and cmp[(s, "can")]["pass"])]
+    text = (f"{names[1]} beats {names[0]} at <= {TV_BUDGET} x its force TV, direct and over CAN, on "
+            f"{len(stems) - len(failed)} of {len(stems)} spiral scenarios")
+    return text + ("." if not failed else f" (not on: {', '.join(failed)}).")
+
+
+def grid_line(cand, cmp, ts_of):
+    """One candidate: per sampling period whether it beats the reference on every scenario of that
+    period, and its failing (scenario, loop) cells with their RMS / TV ratios."""
+    cells = []
+    for ts in sorted(set(ts_of.values())):
+        fails = [f"{k[0]} {'CAN' if k[1] == 'can' else 'direct'} {c['rms_ratio']:.3f} / "
+                 f"{c['tv_ratio']:.3f}" for k, c in sorted(cmp.items())
+                 if ts_of[k[0]] == ts and not c["pass"]]
+        cells.append("yes" if not fails else "no: " + "; ".join(fails))
+    return f"| {cand[0]:g} / {cand[1]:g} | " + " | ".join(cells) + " |"
+
+
+def floats(text):
+    return [float(v) for v in text.split(",")] if text else []
+
+
+def run_comparison(auv_sim, work, sets, scenarios, seeds=8, jobs=2, grid=()):
+    """sets: [(name, gains)] (reference first), scenarios: paths, grid: [(k1, k2)] candidates (x, y,
+    yaw of the second set changed). Returns (markdown lines, {(stem, loop): compare entry}, the
+    two sets' results)."""
+    class Args:
+        pass
+    args = Args()
+    args.auv_sim, args.work, args.seeds = os.path.abspath(auv_sim), work, seeds
+    stems = [os.path.basename(s)[:-5] for s in scenarios]
+    ts_of = {os.path.basename(s)[:-5]: scenario_info(s)["ts_s"] for s in scenarios}
+    names = [n for n, _ in sets]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        fa = evaluate(args, pool, scenarios, "a", sets[0][1])
+        fb = evaluate(args, pool, scenarios, "b", sets[1][1])
+        fg = []
+        for k1, k2 in grid:
+            g = {k: list(v) for k, v in sets[1][1].items()}
+            for i in (0, 1, 3):
+                g["k1"][i], g["k2"][i] = k1, k2
+            fg.append(((k1, k2), evaluate(args, pool, scenarios, f"grid_{k1:g}_{k2:g}", g)))
+        ra, rb = collect(fa), collect(fb)
+        rg = [(cand, collect(f)) for cand, f in fg]
+    cmp = compare(ra, rb)
+    lines = table(stems, names, ra, rb, cmp)
+    lines += ["", verdict_line(stems, names, cmp)]
+    if rg:
+        periods = sorted(set(ts_of.values()))
+        lines += ["", f"| x, y, yaw k1 / k2 (heave, mu: {names[1]}'s) | "
+                  + " | ".join(f"Ts = {ts * 1e3:g} ms: better than {names[0]} on every scenario "
+                               f"(else the failing cells, RMS / TV ratio)" for ts in periods) + " |",
+                  "|---|" + "---|" * len(periods)]
+        lines += [grid_line(cand, compare(ra, r), ts_of) for cand, r in rg]
+    os.makedirs(work, exist_ok=True)
+    with open(os.path.join(work, "gains_compare.json"), "w", encoding="utf-8") as f:
+        json.dump({"names": names, "seeds": seeds,
+                   "results": {n: {"|".join(k): v for k, v in r.items()}
+                               for n, r in ((names[0], ra), (names[1], rb))},
+                   "pass": {"|".join(k): c["pass"] for k, c in cmp.items()}}, f, indent=1)
+    return lines, cmp, (ra, rb)
 
 
 def main():
@@ -172,56 +285,51 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--gains", action="append", default=[],
                     help="NAME=FILE, a TOML file with [gains] k1, k2, mu1, mu2 (twice: reference "
-                    "first)")
+                    "first; default Table 2 and tools/certificates/certified_gains.toml)")
+    ap.add_argument("--seeds", type=int, default=8,
+                    help="CAN runs per scenario and gain set at node noise seeds 1..N (mean RMS, "
+                    "mean TV; default 8)")
+    ap.add_argument("--grid-k1", default="", help="also score x, y, yaw k1 values (heave and "
+                    "mu kept from the second --gains) against the reference")
+    ap.add_argument("--grid-k2", default="", help="with --grid-k1: the k2 values")
     ap.add_argument("--out", help="write the markdown table here (default: stdout)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("scenarios", nargs="*")
     args = ap.parse_args()
     if not args.gains:
-        args.gains = ["Table 2=" + os.path.join(REPO, "tools", "certificates", "table2_gains.toml"),
-                      "certified=" + os.path.join(REPO, "tools", "certificates",
-                                                  "certified_gains.toml")]
+        args.gains = DEFAULT_GAINS
     if len(args.gains) != 2:
         sys.exit("gains_compare: give two --gains NAME=FILE (reference first)")
+    if args.seeds < 1:
+        sys.exit("gains_compare: --seeds must be >= 1")
+    if bool(args.grid_k1) != bool(args.grid_k2):
+        sys.exit("gains_compare: --grid-k1 and --grid-k2 go together")
     sets = []
     for spec in args.gains:
         name, _, path = spec.partition("=")
         if not path:
             sys.exit(f"gains_compare: --gains {spec}: expected NAME=FILE")
         sets.append((name, load_gains(path)))
-    scenarios = args.scenarios or sorted(
-        glob.glob(os.path.join(REPO, "sim_host", "scenarios", "*spiral*.toml")))
-    scenarios = [os.path.abspath(s) for s in scenarios]
-    args.auv_sim = os.path.abspath(args.auv_sim)
-    infos = {s: scenario_info(s) for s in scenarios}
-    res = {}
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futs = {}
-        for s in scenarios:
-            stem = os.path.basename(s)[:-5]
-            for name, g in sets:
-                futs[(stem, "direct", name)] = pool.submit(direct, args, s, infos[s], name, g)
-                futs[(stem, "can", name)] = pool.submit(can, args, s, infos[s], name, g)
-        for key, fut in futs.items():
-            res[key] = fut.result()
-    names = [n for n, _ in sets]
-    lines, verdict = table(scenarios, names, res)
-    passed = sum(verdict.values())
-    lines.append("")
-    lines.append(f"{names[1]} beats {names[0]} at <= {TV_BUDGET} x its force TV, direct and over "
-                 f"CAN, on {passed} of {len(verdict)} spiral scenarios"
-                 + ("." if passed == len(verdict) else
-                    f" (not on: {', '.join(s for s, ok in verdict.items() if not ok)})."))
+    grid = [(k1, k2) for k1 in floats(args.grid_k1) for k2 in floats(args.grid_k2)]
+    scenarios = [os.path.abspath(s) for s in (args.scenarios or spiral_scenarios())]
+    lines, cmp, _ = run_comparison(args.auv_sim, args.work, sets, scenarios, args.seeds,
+                                   args.jobs, grid)
     text = "\n".join(lines) + "\n"
-    os.makedirs(args.work, exist_ok=True)
-    with open(os.path.join(args.work, "gains_compare.json"), "w", encoding="utf-8") as f:
-        json.dump({"|".join(k): v for k, v in res.items()}, f, indent=1)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as f:
             f.write(text)
     else:
         sys.stdout.write(text)
-    return 0 if passed == len(verdict) else 3
+    return 0 if all(c["pass"] for c in cmp.values()) else 3
+
+
+def spiral_scenarios():
+    return sorted(glob.glob(os.path.join(REPO, "sim_host", "scenarios", "*spiral*.toml")))
+
+
+CERT_DIR = os.path.join(REPO, "tools", "certificates")
+DEFAULT_GAINS = ["Table 2=" + os.path.join(CERT_DIR, "table2_gains.toml"),
+                 "certified=" + os.path.join(CERT_DIR, "certified_gains.toml")]
 
 
 if __name__ == "__main__":

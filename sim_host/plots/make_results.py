@@ -33,6 +33,7 @@ import tomllib
 import numpy as np
 
 import envelope_maps
+import gains_compare
 import sweep_maps
 
 CONTROLLERS = ["full_model", "gsta_known_inertia", "nominal_gsta", "gsta_tde", "tdc", "pid"]
@@ -263,6 +264,15 @@ def designed_ablations(args):
 
 
 CERTIFIED_GAINS = os.path.join(os.path.dirname(AUV_GAINS), "certificates", "certified_gains.toml")
+# The nominal law tuned by the same procedure (docs/control.md section 15, "Tuning"), and the paper's
+# Table 2 as a gains file: the fair comparison of "Where TDE helps" and the gains section.
+NOMINAL_TUNED = os.path.join(os.path.dirname(AUV_GAINS), "certificates", "nominal_tuned_gains.toml")
+TABLE2_GAINS = os.path.join(os.path.dirname(AUV_GAINS), "certificates", "table2_gains.toml")
+# docs/results.md, "Certified gains against Table 2": sim_host/plots/gains_compare.py with these
+# node noise seeds per CAN run and this grid of x, y, yaw k1 x k2 candidates.
+GAINS_SEEDS = 16
+GAINS_GRID_K1 = [3.25, 3.5, 3.75, 4.0]
+GAINS_GRID_K2 = [4.5, 5.0, 5.5, 6.0]
 
 
 def certified_ablations(args):
@@ -272,12 +282,21 @@ def certified_ablations(args):
         g = tomllib.load(f)["gains"]
     sets = [f"gains.{k}=[{', '.join(f'{v:.6g}' for v in g[k])}]"
             for k in ("k1", "k2", "mu1", "mu2")]
+    nominal = gain_sets(NOMINAL_TUNED)
     rows = []
     for path in sorted(args.scenarios, key=order_key):
         name = os.path.splitext(os.path.basename(path))[0]
         if "spiral" in name:
             rows.append(("certified gains", name, sets, "gsta_tde,nominal_gsta"))
+            rows.append(("nominal tuned gains", name, nominal, "nominal_gsta"))
     return rows
+
+
+def gain_sets(path):
+    """The --set overrides of a gains file's k1, k2, mu1, mu2."""
+    with open(path, "rb") as f:
+        g = tomllib.load(f)["gains"]
+    return [f"gains.{k}=[{', '.join(f'{v:.6g}' for v in g[k])}]" for k in ("k1", "k2", "mu1", "mu2")]
 
 
 def run_ablations(args):
@@ -943,7 +962,7 @@ def where_tde_helps(results, ablations):
              "|---|---|---|---|---|---|---|"]
     rows = [(name, [], m) for name, (m, _) in results.items()]
     rows += [(scen, sets, m) for group, scen, sets, m in ablations
-             if group not in ("auv-gains design", "certified gains")
+             if group not in ("auv-gains design", "certified gains", "nominal tuned gains")
              and not group.startswith("mu sweep")]
     for name, sets, m in rows:
         tde, nom, tdc = ctrl(m, "gsta_tde"), ctrl(m, "nominal_gsta"), ctrl(m, "tdc")
@@ -963,6 +982,144 @@ def where_tde_helps(results, ablations):
         lines.append(f"| {name} | `{' '.join(sets)}` | {fmt(a)} | {fmt(b)} | {fmt(c)} | {gain} | "
                      f"{tv} |")
     return "\n".join(lines)
+
+
+def tuned_vs_tuned(results, ablations):
+    """Every spiral scenario: GSTA+TDE and nominal GSTA each with Table 2, and each with its own
+    tuned certified gains (the same tune procedure, docs/control.md section 15, "Tuning")."""
+    tde_tuned = {scen: ctrl(m, "gsta_tde") for g, scen, _, m in ablations if g == "certified gains"}
+    nom_tuned = {scen: ctrl(m, "nominal_gsta") for g, scen, _, m in ablations
+                 if g == "nominal tuned gains"}
+    lines = ["| scenario | GSTA+TDE, Table 2: RMS (m) / TV (N/s) | nominal GSTA, Table 2 | "
+             "GSTA+TDE, its tuned gains | nominal GSTA, its tuned gains | GSTA+TDE better by, "
+             "tuned vs tuned | TV GSTA+TDE / nominal, tuned |", "|---|---|---|---|---|---|---|"]
+    for name, (m, _) in results.items():
+        if name not in tde_tuned or name not in nom_tuned:
+            continue
+        key = ("position_rms_after_disturbance" if m["disturbance_start_s"] is not None
+               else "position_rms_after_transient")
+        cells = [ctrl(m, "gsta_tde"), ctrl(m, "nominal_gsta"), tde_tuned[name], nom_tuned[name]]
+        if any(c is None for c in cells):
+            continue
+        rms = [metric(c, key) for c in cells]
+        tv = [tv_sum(c) for c in cells]
+        text = [f"{fmt(r)} / {fmt(t, 5)}" for r, t in zip(rms, tv)]
+        gain = ("n/a" if rms[2] is None or not rms[3] else
+                f"{(1.0 - rms[2] / rms[3]) * 100:.0f} %")
+        ratio = f"{tv[2] / tv[3]:.3g}" if tv[2] is not None and tv[3] else "n/a"
+        lines.append(f"| {name} | " + " | ".join(text) + f" | {gain} | {ratio} |")
+    return "\n".join(lines)
+
+
+def run_tuned_maps(args):
+    """The two heat-map specs once per law with its own tuned gains (controllers = that law, its
+    gains file's keys added to [set]): per map the cells where GSTA+TDE's RMS is at least
+    WIN_GAIN below nominal GSTA's, and their TV ratio range."""
+    out = []
+    for stem, x, y, *_ in SWEEP_MAPS:
+        spec_path = os.path.join(SWEEP_DIR, f"{stem}.toml")
+        with open(spec_path, encoding="utf-8") as f:
+            text = f.read()
+        rows = []
+        for law, gains in (("gsta_tde", CERTIFIED_GAINS), ("nominal_gsta", NOMINAL_TUNED)):
+            spec = re.sub(r'^scenario = "([^"]+)"',
+                          lambda mt: f'scenario = "{os.path.normpath(os.path.join(SWEEP_DIR, mt.group(1)))}"',
+                          text, count=1, flags=re.M)
+            spec = re.sub(r"^controllers = .*$", f'controllers = ["{law}"]', spec, count=1, flags=re.M)
+            extra = "".join(f'"{kv.split("=", 1)[0]}" = {kv.split("=", 1)[1]}\n'
+                            for kv in gain_sets(gains))
+            spec = spec.replace("[set]\n", "[set]\n" + extra, 1)
+            work = os.path.join(args.work, "sweeps_tuned", f"{stem}_{law}")
+            shutil.rmtree(work, ignore_errors=True)
+            os.makedirs(work)
+            spec_file = os.path.join(work, "spec.toml")
+            with open(spec_file, "w", encoding="utf-8") as f:
+                f.write(spec)
+            cmd = [args.auv_sim, "sweep", spec_file, "--out", os.path.join(work, "out"), "--quiet",
+                   "--jobs", str(args.jobs)]
+            rc = subprocess.run(cmd, check=False).returncode
+            if rc != 0:
+                sys.exit(f"make_results: {' '.join(cmd)} failed with exit code {rc}")
+            rows += sweep_maps.read_results(os.path.join(work, "out", "results.csv"))[1]
+        grid = sweep_maps.Grid(rows, x, y)
+        mask = grid.win_mask()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = (grid.matrix("gsta_tde", sweep_maps.TV) /
+                     grid.matrix("nominal_gsta", sweep_maps.TV))[mask]
+        out.append({"stem": stem, "wins": int(mask.sum()), "cells": int(mask.size),
+                    "tv": (float(np.min(ratio)), float(np.max(ratio))) if mask.any() else None})
+    return out
+
+
+def tuned_maps_text(tuned, sweeps):
+    table2 = {m["stem"]: m["grid"] for m in sweeps["maps"]}
+    lines = []
+    for t in tuned:
+        g = table2.get(t["stem"])
+        base = ""
+        if g is not None:
+            mask = g.win_mask()
+            base = f" (with Table 2 for both: {int(mask.sum())} of {int(mask.size)})"
+        tv = ("" if t["tv"] is None else
+              f", TV GSTA+TDE / nominal {t['tv'][0]:.3g} to {t['tv'][1]:.3g} in those cells")
+        lines.append(f"- **{t['stem']}**, each law with its own tuned gains: GSTA+TDE's RMS is at "
+                     f"least {sweep_maps.WIN_GAIN * 100:.0f} % below nominal GSTA's in {t['wins']} "
+                     f"of {t['cells']} cells{tv}{base}.")
+    return "\n".join(lines)
+
+
+def run_gains_compare(args):
+    """sim_host/plots/gains_compare.py on every spiral scenario: Table 2 against the certified
+    gains, direct and over CAN (GAINS_SEEDS seeds), and the GAINS_GRID candidates."""
+    spirals = [s for s in args.scenarios if "spiral" in os.path.basename(s)]
+    sets = [("Table 2", gains_compare.load_gains(TABLE2_GAINS)),
+            ("certified", gains_compare.load_gains(CERTIFIED_GAINS))]
+    grid = [(a, b) for a in GAINS_GRID_K1 for b in GAINS_GRID_K2]
+    t0 = time.monotonic()
+    lines, cmp, _ = gains_compare.run_comparison(
+        args.auv_sim, os.path.join(args.work, "gains_compare"), sets,
+        sorted(spirals, key=order_key), GAINS_SEEDS, args.jobs, grid)
+    print(f"make_results: gains_compare in {time.monotonic() - t0:.0f} s", flush=True)
+    return {"lines": lines, "all_pass": all(c["pass"] for c in cmp.values())}
+
+
+def gains_section(gains):
+    k1 = ",".join(f"{v:g}" for v in GAINS_GRID_K1)
+    k2 = ",".join(f"{v:g}" for v in GAINS_GRID_K2)
+    verdict = (
+        "The certified set meets the bar for replacing Table 2 everywhere."
+        if gains["all_pass"] else
+        "The certified set does not meet the bar on every spiral scenario, and no candidate of the "
+        "grid does at both periods: the shipped scenarios and `firmware/config/auv-fw*.toml` keep "
+        "Table 2 (docs/control.md section 15, \"Shipped default\", says why, per scenario); the "
+        "certified set is one `--set-file tools/certificates/certified_gains.toml` away.")
+    return [
+        "GSTA+TDE with the paper's Table 2 gains (`tools/certificates/table2_gains.toml`, the "
+        "shipped configuration) and with the certified tuned gains "
+        "(`tools/certificates/certified_gains.toml`: x, y, yaw k1 = 3.75, k2 = 5.5; certified for "
+        "50 and 100 ms, docs/control.md section 15) on every spiral scenario, in the direct loop "
+        "(`auv-sim run`, ideal measurement) and through the firmware over CAN (`auv-sim can` with "
+        "the shipped `auv-fw.toml`, `auv-fw-realistic.toml` for survey_spiral_realistic_ts50, its "
+        "loop period and TDE delay set to the scenario's, realistic sensors of "
+        "`sensors_default.toml`, the same gains for the firmware and the direct loop), "
+        f"over CAN the mean of {GAINS_SEEDS} node noise seeds. RMS: position error from the "
+        "disturbance onset (t >= 15 s; after the 5 s transient without a disturbance); TV: force "
+        "total variation per second, x + y + z, after the transient (over CAN the body force the "
+        "thruster setpoints command). The bar: a lower RMS at <= 1.2 times Table 2's TV, in both "
+        "loops, on every scenario. Regenerate this section alone with",
+        "",
+        f"    /usr/bin/python3 sim_host/plots/gains_compare.py --auv-sim build/default/sim_host/auv-sim "
+        f"--work /tmp/gains --seeds {GAINS_SEEDS} --grid-k1 {k1} --grid-k2 {k2}",
+        "",
+        *gains["lines"],
+        "",
+        "The grid rows replace x, y and yaw k1 / k2 of the certified set (heave 3 / 5) and are "
+        "scored the same way; a row that passes would still need its certificate "
+        "(`tools/auv-gains certify`) before it could ship.",
+        "",
+        verdict,
+        "",
+    ]
 
 
 def delay_sweep(results):
@@ -1320,7 +1477,7 @@ def replace_envelope_section(args, envelope):
     print(f"make_results: rewrote the envelope section of {args.doc}")
 
 
-def write_doc(args, results, ablations, can, can_results, sweeps, envelope):
+def write_doc(args, results, ablations, can, can_results, sweeps, envelope, gains, tuned):
     with open(os.path.join(HERE, "results_commentary.md"), encoding="utf-8") as f:
         commentary = f.read().strip()
     rel_fig = os.path.relpath(args.figures, os.path.dirname(os.path.abspath(args.doc)))
@@ -1374,6 +1531,26 @@ def write_doc(args, results, ablations, can, can_results, sweeps, envelope):
         "",
         where_tde_helps(results, ablations),
         "",
+        "Each law tuned by the same procedure: the runs above give both laws Table 2's gains; "
+        "here each has its own tuned, certified gains, picked by the same `tools/auv-gains tune` "
+        "search (grid of x, y, yaw k1 x k2, model-error Monte Carlo p95 RMS within 1.2 times "
+        "Table 2's p95 force TV; docs/control.md section 15, \"Tuning\"): GSTA+TDE "
+        "`tools/certificates/certified_gains.toml` (k1 = 3.75, k2 = 5.5), nominal GSTA "
+        "`tools/certificates/nominal_tuned_gains.toml` (k1 = 4, k2 = 5.5). The heat-map specs run "
+        "once per law with its gains added to their `[set]`:",
+        "",
+        tuned_maps_text(tuned, sweeps),
+        "",
+        "and every spiral scenario (ideal measurement; RMS from the disturbance onset, t >= 15 s, "
+        "after the 5 s transient without a disturbance; TV after the transient; reproduce a cell "
+        "with `auv-sim run sim_host/scenarios/SCENARIO.toml --no-plots --controllers LAW "
+        "--set-file GAINS.toml`):",
+        "",
+        tuned_vs_tuned(results, ablations),
+        "",
+        "## Certified gains against Table 2, direct and over CAN [generated]",
+        "",
+        *gains_section(gains),
         "## TDE delay sweep, Ts = 100 ms, disturbed spiral [generated]",
         "",
         delay_sweep(results),
@@ -1464,7 +1641,9 @@ def main():
     can = run_can_all(args, can_results)
     sweeps = run_sweeps(args)
     envelope = run_envelope(args)
-    write_doc(args, results, ablations, can, can_results, sweeps, envelope)
+    gains = run_gains_compare(args)
+    tuned = run_tuned_maps(args)
+    write_doc(args, results, ablations, can, can_results, sweeps, envelope, gains, tuned)
     return 0
 
 

@@ -20,7 +20,12 @@ Usage: check_make_results.py WORK_DIR
   passing only when every seed does, its worst seed (NaN worst); the committed envelope: the
   tables of docs/sweeps/envelope_can*.csv are in docs/results.md as the module gives them, the
   grid has 200+ cases and 10 seeds, its pass counts recomputed here with the csv module only, and
-  its four heat maps are in docs/figures and linked.
+  its four heat maps are in docs/figures and linked;
+- gains_compare.py (docs/results.md, "Certified gains against Table 2"): the RMS and force TV of a
+  fixture can_steps.csv against hand-computed values (windows, thruster directions), the bar
+  (lower RMS at <= 1.2 x TV, no failsafe) at its edges, the per-period grid verdict; and the
+  committed page's verdict agrees with the shipped files (Table 2 in every scenario and
+  firmware/config/auv-fw*.toml unless the page says the certified set meets the bar).
 Prints 'N passed, N failed' and exits non-zero on any failure.
 """
 import os
@@ -33,6 +38,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 PLOTS = os.path.normpath(os.path.join(HERE, "..", "..", "sim_host", "plots"))
 sys.path.insert(0, PLOTS)
 import make_results as mr  # noqa: E402
+import gains_compare as gc  # noqa: E402
 import plot_estimate as pe  # noqa: E402
 import envelope_maps as em  # noqa: E402
 import sweep_maps as sm  # noqa: E402
@@ -491,6 +497,66 @@ def test_committed_envelope():
             check(f"envelope.{stem}.{law}.pass_count", text in doc, text)
 
 
+def test_gains_compare(work):
+    path = os.path.join(work, "gains_can_steps.csv")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("t_s,ex_m,ey_m,ez_m,sp0_n,sp1_n\n")
+        for t in range(31):  # 1 s rows; before 15 s |e| = 1, from 15 s |e| = 0.5
+            ex, ey = (0.3, 0.4) if t >= 15 else (1.0, 0.0)
+            f.write(f"{t}.000,{ex},{ey},0.0,{10.0 if t % 2 else 0.0},{7.0 * t}\n")
+    dirs = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]  # sp0 surge: |dF| 10 per row; sp1 heave: 7 per row
+    info = {"transient_s": 5.0, "disturbed": True, "disturbance_s": 15.0}
+    rms, tv = gc.can_window_metrics(path, dirs, 1.0, info)  # window from trajectory time 5: t >= 6
+    check("gains.can.rms_disturbed", abs(rms - 0.5) < 1e-12, rms)
+    check("gains.can.tv", abs(tv - (24 * 10.0 + 24 * 7.0) / 24.0) < 1e-9, tv)
+    rms, _ = gc.can_window_metrics(path, dirs, 1.0, dict(info, disturbed=False))
+    check("gains.can.rms_after_transient", abs(rms - ((9 * 1.0 + 16 * 0.25) / 25) ** 0.5) < 1e-12,
+          rms)
+    rms, tv = gc.can_window_metrics(path, [[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]], 1.0, info)
+    # both on sway: dF = +-10 + 7 per row, |dF| 17 and 3 in turn: the sum, not the sum of |dF_i|
+    check("gains.can.tv_by_direction", abs(tv - 10.0) < 1e-9, tv)
+
+    def res(rms, tv, diverged=False, each=None):
+        return {"rms_m": rms, "tv_n_s": tv, "diverged": diverged,
+                "each_rms_m": each if each is not None else [rms]}
+    key = ("s", "can")
+    ref = {key: res(1.0, 100.0, each=[1.0, 1.0, 1.0])}
+    for name, b, want in (("lower_within_budget", res(0.99, 120.0), True),
+                          ("tv_over_budget", res(0.5, 120.5), False),
+                          ("equal_rms", res(1.0, 100.0), False),
+                          ("failsafe", res(0.5, 100.0, diverged=True), False)):
+        c = gc.compare(ref, {key: b})[key]
+        check(f"gains.bar.{name}", c["pass"] == want, c)
+    c = gc.compare(ref, {key: res(0.9, 90.0, each=[0.9, 1.1, 0.8])})[key]
+    check("gains.bar.wins", c["wins"] == 2 and c["runs"] == 3, c)
+    cmp = {("a50", "direct"): {"rms_ratio": 0.9, "tv_ratio": 1.3, "pass": False},
+           ("a50", "can"): {"rms_ratio": 0.8, "tv_ratio": 1.0, "pass": True},
+           ("b100", "can"): {"rms_ratio": 0.7, "tv_ratio": 1.1, "pass": True}}
+    line = gc.grid_line((3.5, 5.0), cmp, {"a50": 0.05, "b100": 0.1})
+    check("gains.grid_line", line == "| 3.5 / 5 | no: a50 direct 0.900 / 1.300 | yes |", line)
+
+
+def test_committed_gains_verdict():
+    with open(os.path.join(REPO, "docs", "results.md"), encoding="utf-8") as f:
+        doc = f.read()
+    meets = "The certified set meets the bar for replacing Table 2 everywhere." in doc
+    refuses = "The certified set does not meet the bar on every spiral scenario" in doc
+    check("gains.verdict.present", meets != refuses, (meets, refuses))
+    shipped = gc.load_gains(mr.CERTIFIED_GAINS if meets else mr.TABLE2_GAINS)
+    scen_dir = os.path.join(REPO, "sim_host", "scenarios")
+    for name in sorted(os.listdir(scen_dir)):
+        if "spiral" in name and name.endswith(".toml"):
+            got = gc.load_gains(os.path.join(scen_dir, name))
+            check(f"gains.verdict.{name}", got == shipped, got)
+    fw_dir = os.path.join(REPO, "firmware", "config")
+    for name in sorted(os.listdir(fw_dir)):
+        if name.startswith("auv-fw") and name.endswith(".toml") and "table2" not in name:
+            with open(os.path.join(fw_dir, name), "rb") as f:
+                c = tomllib.load(f)["controller"]
+            got = {k: c[k] for k in gc.GAIN_KEYS}
+            check(f"gains.verdict.{name}", got == shipped, got)
+
+
 def main(argv):
     if len(argv) != 2:
         sys.stderr.write("usage: check_make_results.py WORK_DIR\n")
@@ -507,6 +573,8 @@ def main(argv):
     test_committed_page()
     test_envelope_maps(work)
     test_committed_envelope()
+    test_gains_compare(work)
+    test_committed_gains_verdict()
     print(f"{len(PASSED)} passed, {len(FAILED)} failed")
     return 0 if not FAILED else 1
 
