@@ -119,17 +119,25 @@ def main():
         with open(os.path.join(cert_dir, name), encoding="utf-8") as f:
             shipped[ts] = json.load(f)
     files = [os.path.join(scen_dir, f) for f in sorted(os.listdir(scen_dir)) if f.endswith(".toml")]
-    for path in files + [fw_config]:
+    # The shipped firmware configs and the paper's gains as a --set-file (table2_gains.toml).
+    fw_files = [os.path.join(os.path.dirname(fw_config), f)
+                for f in sorted(os.listdir(os.path.dirname(fw_config)))
+                if f.startswith("auv-fw") and f.endswith(".toml")]
+    for path in files + fw_files:
         gains, ts = toml_gains(path)
         expect(ts in shipped, f"{path}: no shipped certificate for Ts = {ts}")
         if ts in shipped:
             recheck(shipped[ts], gains, ts, os.path.basename(path))
-    # The tuned certified gains (one --set-file away), certified for both periods.
-    for ts, name in ((0.05, "certified_ts50.json"), (0.1, "certified_ts100.json")):
-        with open(os.path.join(cert_dir, name), encoding="utf-8") as f:
-            cert = json.load(f)
-        gains, _ = toml_gains(os.path.join(cert_dir, "certified_gains.toml"), ts)
-        recheck(cert, gains, ts, f"certified_gains.toml at Ts {ts}")
+    # The tuned certified gains of each law and Table 2's gains file (one --set-file away),
+    # certified for both periods.
+    for stem, toml_name in (("certified", "certified_gains.toml"),
+                            ("nominal_tuned", "nominal_tuned_gains.toml"),
+                            ("table2", "table2_gains.toml")):
+        for ts, name in ((0.05, f"{stem}_ts50.json"), (0.1, f"{stem}_ts100.json")):
+            with open(os.path.join(cert_dir, name), encoding="utf-8") as f:
+                cert = json.load(f)
+            gains, _ = toml_gains(os.path.join(cert_dir, toml_name), ts)
+            recheck(cert, gains, ts, f"{toml_name} at Ts {ts}")
     r = subprocess.run([gains_tool, "check", os.path.join(cert_dir, "table2_ts50.json"),
                         "--gains", fw_config], capture_output=True, text=True)
     expect(r.returncode == 0, f"auv-gains check of the shipped certificate: {r.stdout}{r.stderr}")
