@@ -1567,7 +1567,9 @@ def write_doc(args, results, ablations, can, can_results, sweeps, envelope, gain
         "\"certified gains\" rows run every spiral scenario with "
         "`tools/certificates/certified_gains.toml` (certified for 50 and 100 ms and picked by "
         "`tools/auv-gains tune`, docs/control.md section 15), the set that beats Table 2 on "
-        "every spiral scenario; RMS columns: after the transient (t >= 5 s) and from the "
+        "every spiral scenario in the direct loop (over CAN: section \"Certified gains against "
+        "Table 2, direct and over CAN\"); the \"nominal tuned gains\" rows run nominal GSTA with "
+        "its own tuned set, `tools/certificates/nominal_tuned_gains.toml`; RMS columns: after the transient (t >= 5 s) and from the "
         "disturbance onset (t >= 15 s).",
         "",
         ablation_table(ablations),
