@@ -1,25 +1,32 @@
 #!/usr/bin/env python3
 """Two GSTA gain sets side by side on every spiral scenario, direct loop and over CAN.
 
-    gains_compare.py --auv-sim BIN --work DIR [--gains NAME=FILE ...] [--out TABLE.md]
-                     [--jobs 2] [S.toml ...]
+    gains_compare.py --auv-sim BIN --work DIR [--gains NAME=FILE --gains NAME=FILE] [--seeds 8]
+                     [--grid-k1 a,b,.. --grid-k2 c,d,..] [--out TABLE.md] [--jobs 2] [S.toml ...]
 
 Each --gains FILE is a TOML file with a [gains] table holding k1, k2, mu1, mu2 (as
-tools/certificates/table2_gains.toml and certified_gains.toml do; the first --gains is the
-reference the ratios are taken against). Every scenario (default: sim_host/scenarios/*spiral*.toml)
-runs GSTA+TDE with each gain set twice:
-- direct loop: `auv-sim run S --no-plots --controllers gsta_tde --set gains.k1=.. (k2, mu1, mu2)`,
-  position RMS from the disturbance onset (after the transient where there is none) and the force
-  total variation per second, x + y + z, from t >= transient (metrics.json, docs/simulator.md);
-- over CAN: `auv-sim can S --fw-config FW` with FW the shipped auv-fw.toml (auv-fw-realistic.toml for
-  survey_spiral_realistic_ts50, as make_results.py), its loop period and TDE delay set to the
-  scenario's, the default node config (realistic sensors) and the same gains for the firmware
-  (`--set fw.controller.k1=..`) and for the direct loop it reports against. RMS: the summary's
-  position_rms_disturbed_m (position_rms_m without a disturbance); TV: the body force x + y + z
-  that the thruster setpoints of can_steps.csv command (the config's thruster directions), from
-  t >= transient, per second.
-Writes a markdown table (stdout, or --out) and WORK/gains_compare.json. A scenario passes when the
-second set's RMS is below the first's at <= 1.2 times its TV, in both loops.
+tools/certificates/table2_gains.toml and certified_gains.toml do, the default pair; the first is
+the reference the ratios are taken against). Every scenario (default:
+sim_host/scenarios/*spiral*.toml) runs GSTA+TDE with each gain set:
+- direct loop, once: `auv-sim run S --no-plots --controllers gsta_tde --set gains.k1=.. (k2, mu1,
+  mu2)`, position RMS from the disturbance onset (after the transient where there is none) and the
+  force total variation per second, x + y + z, from t >= transient (metrics.json,
+  docs/simulator.md);
+- over CAN, at node noise seeds 1..--seeds (mean RMS and TV, and on how many seeds the second set's
+  RMS is the lower): `auv-sim can S --fw-config FW --set node.noise.seed=K` with FW the shipped
+  auv-fw.toml (auv-fw-realistic.toml for survey_spiral_realistic_ts50, as make_results.py
+  FW_CONFIG_FOR), its loop period and TDE delay set to the scenario's, the default node config
+  (realistic sensors) and the same gains for the firmware (`--set fw.controller.k1=..`) and for the
+  direct loop it reports against. RMS: the summary's windows (position_rms_disturbed_m, or
+  position_rms_m without a disturbance), recomputed from can_steps.csv for more digits and checked
+  against the summary; TV: the body force x + y + z that the thruster setpoints of can_steps.csv
+  command (the config's thruster directions), trajectory time >= transient, per second. A run
+  whose firmware left `armed` fails.
+A scenario passes when the second set's RMS is below the first's at <= 1.2 times its TV, in both
+loops. --grid-k1 x --grid-k2 also scores candidates: the second set with x, y, yaw k1 / k2
+replaced, one row each with its verdict per sampling period. Writes a markdown table (stdout, or
+--out) and WORK/gains_compare.json; exits 3 when the second set does not pass everywhere.
+docs/results.md, "Certified gains against Table 2, direct and over CAN", is this table.
 """
 import argparse
 import concurrent.futures
