@@ -95,11 +95,13 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
     std::array<std::uint8_t, 8> data{};
     std::copy_n(frame.data.begin(), std::min<std::size_t>(frame.len, data.size()), data.begin());
     const bool in_range = out.reason == RejectReason::kNone;
+    bool& chained = last_chained_[d.spec->id];
     if (last == kNoCounter) {
       if (in_range) {  // the first frame on the ID starts the sequence
         last = d.counter;
         before = kNoCounter;
         last_data = data;
+        chained = true;
       }
     } else if (counter_rule(*d.spec) == CounterRule::kDuplicateOnly) {
       // any other counter than the last is accepted; nothing is known about frames in between
@@ -109,7 +111,11 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
       last = d.counter;
     } else if (in_range && in_window(last)) {
       lost_frames_ += static_cast<std::uint64_t>(delta_from(last) - 1U);
-      before = last;
+      const bool continues = delta_from(last) == 1;
+      if (continues || chained || before == kNoCounter) {
+        before = last;
+      }
+      chained = continues;
       last = d.counter;
       last_data = data;
       candidate = kNoCounter;
@@ -119,6 +125,7 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
       // CRC (it took this frame's counter or jumped ahead of it); the sequence goes on from here.
       ++strays_bypassed_;
       last = d.counter;
+      chained = true;
       last_data = data;
       candidate = kNoCounter;
     } else if (in_range && candidate != kNoCounter && delta_from(candidate) == 1) {
@@ -129,6 +136,7 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
       last = d.counter;
       last_data = data;
       candidate = kNoCounter;
+      chained = true;
     } else {
       if (in_range) {  // an out-of-range frame touches nothing
         out.reason =

@@ -48,8 +48,9 @@ class FloodingBus final : public hal::CanBus {
   FloodingBus(hal::CanBus& inner, hal::CanBus& flood_port, hal::CanBus& mirror, RandomFlood& flood)
       : inner_(inner), port_(flood_port), mirror_(mirror), flood_(flood), rng_(flood.seed) {}
   /// The quota of the step about to be emitted.
-  void begin_step(std::uint64_t quota) {
+  void begin_step(std::uint64_t quota, std::size_t step) {
     quota_ = quota;
+    step_ = step;
     sends_ = 0;
   }
   /// What is left of the step's quota goes out after the simulator's last frame.
@@ -62,6 +63,8 @@ class FloodingBus final : public hal::CanBus {
     const std::uint64_t mean = quota_ / last_step_sends_;
     burst(std::min<std::uint64_t>(quota_, rng_() % (2 * mean + 1)));
     ++sends_;
+    if (flood_.on_sim_frame)
+      flood_.on_sim_frame(step_, frame);
     (void)mirror_.send(frame);  // the shadow's bus: the simulator's frames only
     return inner_.send(frame);
   }
@@ -77,8 +80,11 @@ class FloodingBus final : public hal::CanBus {
       const std::uint64_t bits = rng_();
       for (std::size_t b = 0; b < 8; ++b)
         f.data[b] = static_cast<std::uint8_t>(bits >> (8U * b));
-      if (port_.send(f) == hal::SendResult::kSent)
+      if (port_.send(f) == hal::SendResult::kSent) {
         ++flood_.sent;
+        if (flood_.on_frame)
+          flood_.on_frame(step_, f);
+      }
     }
     quota_ -= n;
   }
@@ -90,6 +96,7 @@ class FloodingBus final : public hal::CanBus {
   std::uint64_t quota_ = 0;
   std::uint64_t sends_ = 0;
   std::uint64_t last_step_sends_ = 16;
+  std::size_t step_ = 0;
 };
 
 }  // namespace
@@ -190,7 +197,7 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
     const auto idx = static_cast<std::uint32_t>(k);
     if (flooding_bus) {
       const std::uint64_t left = flood->frames > flood->sent ? flood->frames - flood->sent : 0;
-      flooding_bus->begin_step(k >= flood_first ? std::min(left, flood_per_step) : 0);
+      flooding_bus->begin_step(k >= flood_first ? std::min(left, flood_per_step) : 0, k);
     }
     sim.emit(t, true, idx);
     if (flooding_bus)
@@ -221,6 +228,8 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
         fs.setpoint_diff_n = std::max(fs.setpoint_diff_n, std::abs(ta - tb));
       }
       flood->steps.push_back(fs);
+      if (flood->observe)
+        flood->observe(k, loop, *shadow);
     }
     if (!sim.receive(t, idx))
       ++result.missed_steps;

@@ -176,3 +176,11 @@ if(TARGET auv_sitl)
   target_compile_definitions(auv_random_flood_tests PRIVATE
     AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
 endif()
+
+# Diagnostics of the in-process random flood (not a test): tests/firmware/flood_trace.cpp.
+if(TARGET auv_sitl)
+  add_executable(auv_flood_trace flood_trace.cpp)
+  target_link_libraries(auv_flood_trace PRIVATE auv_sitl GTest::gtest)
+  target_compile_definitions(auv_flood_trace PRIVATE
+    AUV_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim_host/scenarios")
+endif()

@@ -161,7 +161,8 @@ class FrameDecoder:
         in_range = reason is None
         st = self.link.get(key)
         if st is None:
-            st = self.link[key] = {"last": None, "before": None, "candidate": None, "data": None}
+            st = self.link[key] = {"last": None, "before": None, "candidate": None, "data": None,
+                                   "chained": True}
         if TOPSIDE_SENDER in getattr(frame, "transmitters", []):
             cycle_ms = float(frame.attributes.get("GenMsgCycleTime", 0) or 0)
             gap_s = (PERIODIC_SESSION_GAP_CYCLES * cycle_ms * 1e-3 if cycle_ms > 0
@@ -178,19 +179,24 @@ class FrameDecoder:
         last, before, candidate = st["last"], st["before"], st["candidate"]
         if last is None:
             if in_range:  # the first frame on the ID starts the sequence
-                st.update(last=counter, before=None, data=data)
+                st.update(last=counter, before=None, data=data, chained=True)
         elif frame.name in DUPLICATE_ONLY:
             # any other counter than the last is accepted
             if delta(last) == 0:
                 reason = "repeated_counter"
             st["last"] = counter
         elif in_range and 1 <= delta(last) <= self.max_delta:
-            st.update(before=last, last=counter, data=data, candidate=None)
+            # a jump after a jump keeps the frame before the last (strays in a row)
+            if delta(last) == 1 or st["chained"] or before is None:
+                st["before"] = last
+            st.update(last=counter, data=data, candidate=None, chained=delta(last) == 1)
         elif (in_range and before is not None and delta(before) == 1
               and not (delta(last) == 0 and data == st["data"])):
-            st.update(last=counter, data=data, candidate=None)  # the last was a stray
+            # the last was a stray
+            st.update(last=counter, data=data, candidate=None, chained=True)
         elif in_range and candidate is not None and delta(candidate) == 1:
-            st.update(before=last, last=counter, data=data, candidate=None)  # a restart
+            st.update(before=last, last=counter, data=data, candidate=None,
+                      chained=True)  # a restart
         elif in_range:  # an out-of-range frame touches nothing
             reason = "repeated_counter" if delta(last) == 0 else "skipped_counter"
             st["candidate"] = counter

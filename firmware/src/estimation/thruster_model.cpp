@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "auv/hal/time.hpp"
 
@@ -104,7 +105,26 @@ void ThrusterModel::on_telemetry(std::size_t thruster, double thrust_n, bool arm
     ++counters_.telemetry_rejected;
     return;
   }
-  telemetry_n_[thruster] = armed ? thrust_n : 0.0;
+  const double z = armed ? thrust_n : 0.0;
+  if (telemetry_new_[thruster]) {
+    // A second value for this thruster in one step: an ESC sends one a cycle, so one of them is
+    // not its report. Keep the one the model predicts better (a stray that is closer moves the
+    // model less than the genuine value would have).
+    ++counters_.telemetry_duplicates;
+    Bank pred{};
+    const double old_excess =
+        excess_n(thruster, telemetry_n_[thruster], telemetry_rx_ns_[thruster], pred);
+    const double new_excess = excess_n(thruster, z, rx_ns, pred);
+    const double old_error =
+        std::abs(telemetry_n_[thruster] - model_at(thruster, telemetry_rx_ns_[thruster]));
+    const bool better =
+        new_excess < old_excess ||
+        (new_excess == old_excess && std::abs(z - model_at(thruster, rx_ns)) < old_error);
+    if (!better) {
+      return;
+    }
+  }
+  telemetry_n_[thruster] = z;
   telemetry_armed_[thruster] = armed;
   telemetry_rx_ns_[thruster] = rx_ns;
   telemetry_new_[thruster] = true;
@@ -127,6 +147,40 @@ double ThrusterModel::model_at(std::size_t k, TimeNs t_ns) const {
   return held_n_[k] + (model_n_[k] - held_n_[k]) * carry;
 }
 
+double ThrusterModel::excess_n(std::size_t k, double z, TimeNs rx_ns, Bank& pred) const {
+  const double max_n = allocator_.config().thrusters[k].max_thrust_n;
+  const auto g = static_cast<std::size_t>(group_[k]);
+  // Every model's prediction of this sample from the last correction, under the held setpoint.
+  const TimeNs dt_ns = rx_ns - state_ns_[k];
+  const double u = held_n_[k];
+  for (std::size_t i = 0; i < kLagGridSize; ++i) {
+    pred[i] = u + (bank_n_[k][i] - u) * bank_decay(i, dt_ns);
+  }
+  if (!std::isfinite(z) || std::abs(z) > (1.0 + cfg_.telemetry_gate_fraction) * max_n) {
+    return std::numeric_limits<double>::infinity();
+  }
+  // Before the lag is identified from telemetry, any model of the grid (and the setpoint) may
+  // explain the value, within telemetry_gate_fraction of the limit; once it is, only the
+  // plausible models (one grid step wider) and the one in use, within kLagTelemetryGateSigmas
+  // of the noise floor: a value the identified lag cannot produce is not this thruster's thrust.
+  const bool tight = telemetry_identified_[g];
+  const double gate_n =
+      tight ? kLagTelemetryGateSigmas * cfg_.id_noise_n : cfg_.telemetry_gate_fraction * max_n;
+  double lo = model_at(k, rx_ns);
+  double hi = lo;
+  if (!tight) {
+    lo = std::min(lo, u);
+    hi = std::max(hi, u);
+  }
+  const std::size_t first = tight ? plausible_lo_[g] : 0;
+  const std::size_t last = tight ? plausible_hi_[g] : kLagGridSize - 1;
+  for (std::size_t i = first; i <= last; ++i) {
+    lo = std::min(lo, pred[i]);
+    hi = std::max(hi, pred[i]);
+  }
+  return std::max({lo - gate_n - z, z - hi - gate_n, 0.0});
+}
+
 void ThrusterModel::absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns) {
   const double z = telemetry_n_[k];
   const TimeNs rx_ns = telemetry_rx_ns_[k];
@@ -135,21 +189,10 @@ void ThrusterModel::absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns) 
     ++counters_.telemetry_late;
     return;
   }
-  const double max_n = allocator_.config().thrusters[k].max_thrust_n;
-  const double gate_n = cfg_.telemetry_gate_fraction * max_n;
-  // Every model's prediction of this sample from the last correction, under the held setpoint.
-  const TimeNs dt_ns = rx_ns - state_ns_[k];
-  const double u = held_n_[k];
   Bank pred{};
-  double lo = std::min(u, model_at(k, rx_ns));
-  double hi = std::max(u, model_at(k, rx_ns));
-  for (std::size_t i = 0; i < kLagGridSize; ++i) {
-    pred[i] = u + (bank_n_[k][i] - u) * bank_decay(i, dt_ns);
-    lo = std::min(lo, pred[i]);
-    hi = std::max(hi, pred[i]);
-  }
-  const bool beyond_limit = std::abs(z) > max_n + gate_n;
-  const bool consistent = !beyond_limit && z >= lo - gate_n && z <= hi + gate_n;
+  const double excess = excess_n(k, z, rx_ns, pred);
+  const bool consistent = !(excess > 0.0);
+  const bool beyond_limit = std::isinf(excess);
   if (failed_[k]) {
     // Failed: never used; consistent values in a row with the open-loop model trust it again.
     ++counters_.telemetry_ignored;
@@ -223,6 +266,10 @@ void ThrusterModel::update_estimate(std::size_t g) {
   e.confidence = fit_confidence(n, fit.lo, fit.hi);
   e.identified = prior > 0.0 && cfg_.identify && cfg_.use_telemetry && n >= cfg_.id_min_samples &&
                  spread <= cfg_.id_max_spread;
+  telemetry_identified_[g] = e.identified;
+  // The interval can be overconfident by one grid step (as the lead's safe_s below).
+  plausible_lo_[g] = fit.lo > 0 ? fit.lo - 1 : 0;
+  plausible_hi_[g] = std::min(fit.hi + 1, kLagGridSize - 1);
   e.from_acceleration = false;
   if (!e.identified && prior > 0.0 && cfg_.identify_from_acceleration &&
       acc_weight_ >= cfg_.id_min_samples) {

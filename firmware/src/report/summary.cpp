@@ -72,10 +72,10 @@ std::string thruster_lag_summary(const ThrusterModel& m) {
   std::snprintf(line, sizeof line,
                 "thruster_telemetry: used %" PRIu64 " scored %" PRIu64 " rejected %" PRIu64
                 " implausible %" PRIu64 " inconsistent %" PRIu64 " late %" PRIu64 " failed %" PRIu64
-                " ignored %" PRIu64 " recovered %" PRIu64 "\n",
+                " ignored %" PRIu64 " recovered %" PRIu64 " duplicates %" PRIu64 "\n",
                 c.telemetry_used, c.telemetry_scored, c.telemetry_rejected, c.telemetry_implausible,
                 c.telemetry_inconsistent, c.telemetry_late, c.telemetry_failed, c.telemetry_ignored,
-                c.telemetry_recovered);
+                c.telemetry_recovered, c.telemetry_duplicates);
   text += line;
   std::string failed;
   for (std::size_t k = 0; k < kMaxThrusters; ++k) {

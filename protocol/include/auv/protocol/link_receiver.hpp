@@ -11,7 +11,11 @@
 //     accepted, restarts the sequence there, so a sender's jump (a restart) costs one frame;
 //   - a frame with the next counter of the frame before the last one (and not a byte-identical
 //     repeat of the last) is accepted too: the last accepted frame was a stray that took or
-//     jumped over this frame's counter (strays_bypassed());
+//     jumped over this frame's counter (strays_bypassed()). "The frame before the last" is the
+//     last frame that continued its predecessor: a frame that jumped (delta > 1) after another
+//     jump does not replace it, so two or more strays between two frames of a sender (a slow
+//     sensor on a flooded ID) cost the sender's next frame nothing either (unless the first
+//     stray took the sender's next counter: docs/protocol.md, "Counter");
 //   - an out-of-range frame (authentic CRC, bad value) is refused and touches nothing: the next
 //     frame of the sequence is judged against the last accepted one (its gap counted as lost).
 // The event-driven Command link (kDuplicateOnly, counter_rule()) differs: a repeat of the last
@@ -104,9 +108,12 @@ class LinkReceiver {
   AnyDecoded accept_at(const CanFrame& frame, const std::int64_t* rx_time_ns);
   /// The message of an accepted frame (`out.reason` none) and the accept/reject counters.
   AnyDecoded finish(AnyDecoded& out, const ValuesDecoded& d);
-  std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};       ///< the sequence's last frame
-  std::array<std::uint8_t, kMaxStandardId + 1> before_counter_{};     ///< the one before it
-  std::array<std::uint8_t, kMaxStandardId + 1> candidate_counter_{};  ///< last refused frame
+  std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};    ///< the sequence's last frame
+  std::array<std::uint8_t, kMaxStandardId + 1> before_counter_{};  ///< the one before it
+  /// The last frame continued its predecessor (delta 1, a bypass or a start): a jump after it
+  /// makes it the frame before the last; a jump after a jump leaves that one.
+  std::array<bool, kMaxStandardId + 1> last_chained_{};
+  std::array<std::uint8_t, kMaxStandardId + 1> candidate_counter_{};         ///< last refused frame
   std::array<std::array<std::uint8_t, 8>, kMaxStandardId + 1> last_data_{};  ///< last's bytes
   /// Reception time of the last authentic frame on each topside ID (Command, HeartbeatTopside).
   struct TopsideLink {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,13 @@
 #include "auv/sim/can_node/can_run.hpp"
 #include "auv/sim/can_node/node_config.hpp"
 #include "auv/sim/scenario.hpp"
+
+namespace auv::firmware {
+class FirmwareLoop;
+}
+namespace auv::hal {
+struct CanFrame;
+}
 
 namespace auv::sitl {
 
@@ -68,6 +76,14 @@ struct RandomFlood {
     double setpoint_diff_n = 0.0;  ///< largest |thrust - shadow thrust| over the thrusters
   };
   std::vector<Step> steps;
+  /// Optional diagnostics: after every step, the flooded firmware and its shadow.
+  std::function<void(std::size_t step, const firmware::FirmwareLoop& flooded,
+                     const firmware::FirmwareLoop& shadow)>
+      observe;
+  /// Optional diagnostics: every flood frame the bus carried, with the step it went out in.
+  std::function<void(std::size_t step, const hal::CanFrame& frame)> on_frame;
+  /// Optional diagnostics: every frame of the simulator's, with the step it went out in.
+  std::function<void(std::size_t step, const hal::CanFrame& frame)> on_sim_frame;
 };
 
 /// "sensor", "topside_heartbeat+sensor", "" for no cause (firmware::kFailsafeCauseNames, in bit

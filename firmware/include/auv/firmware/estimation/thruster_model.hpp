@@ -71,6 +71,9 @@ inline constexpr std::size_t kLagGroupCount = 2;
 inline constexpr double kLagPlausibleLogLik = 2.0;  ///< ~95 % for one parameter (chi2(1)/2)
 inline constexpr int kLagTelemetryFailCount = 5;
 inline constexpr int kLagTelemetryRecoverCount = 20;
+/// Once the lag is identified from telemetry, a value must lie within this many noise sigmas
+/// (ThrusterModelConfig::id_noise_n) of what the plausible models predict.
+inline constexpr double kLagTelemetryGateSigmas = 4.0;
 
 enum class LagGroup : std::uint8_t { kHeave = 0, kHorizontal = 1 };
 std::string_view to_string(LagGroup g);
@@ -104,6 +107,9 @@ struct ThrusterModelCounters {
   std::uint64_t telemetry_ignored = 0;       ///< values of a failed thruster, not used
   std::uint64_t telemetry_recovered = 0;     ///< failed thrusters trusted again
   std::uint64_t telemetry_scored = 0;        ///< samples that scored the identification bank
+  /// Values beyond the first for one thruster within one step (a second sender, a stray that
+  /// passed the link check): the one closest to the model's prediction is kept.
+  std::uint64_t telemetry_duplicates = 0;
 };
 
 /// One group's lag as the firmware uses it now.
@@ -179,6 +185,11 @@ class ThrusterModel {
   std::array<Bank, kLagGroupCount> score_{};
   std::array<double, kLagGroupCount> weight_{};
   std::array<LagEstimate, kLagGroupCount> est_{};
+  /// Per group: the plausible interval's grid indices when identified from telemetry (the
+  /// models a value is checked against; absorb_one()).
+  std::array<std::size_t, kLagGroupCount> plausible_lo_{};
+  std::array<std::size_t, kLagGroupCount> plausible_hi_{};
+  std::array<bool, kLagGroupCount> telemetry_identified_{};
   // Acceleration identification: every model's mean generalized force over the period that
   // started at the last apply(), the previous (acceleration, force, other regressors) values,
   // and per axis the forgotten sums of products of their changes (a = the acceleration, f = a
@@ -217,6 +228,9 @@ class ThrusterModel {
 
   void absorb_telemetry(TimeNs now_ns);
   void absorb_one(std::size_t k, TimeNs now_ns, TimeNs timeout_ns);
+  /// How far a value z of thruster k received at rx_ns lies outside what its lag models allow
+  /// (0: consistent; infinite: non-finite or beyond the limit); fills every model's prediction.
+  double excess_n(std::size_t k, double z, TimeNs rx_ns, Bank& pred) const;
   void update_estimate(std::size_t g);
   /// Refits every model of the acceleration bank for the groups that need it (after new sums).
   void refresh_acceleration_fit();
