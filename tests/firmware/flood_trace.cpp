@@ -14,14 +14,14 @@
 #include <string>
 #include <vector>
 
-#include "auv/firmware/firmware_loop.hpp"
-#include "auv/hal/protocol_codec.hpp"
+#include "auv/firmware/can/can_adapter.hpp"
+#include "auv/protocol/codec.hpp"
 #include "auv/sitl/one_process_run.hpp"
 #include "run_setup.hpp"
 
 namespace {
 
-using auv::firmware::FirmwareLoop;
+using auv::firmware::CanAdapter;
 using Snapshot = std::map<std::string, double>;
 
 void put_sensor(Snapshot& s, const std::string& n, const auv::firmware::SensorCounters& c) {
@@ -35,7 +35,7 @@ void put_sensor(Snapshot& s, const std::string& n, const auv::firmware::SensorCo
   s[n + ".unconfirmed"] = static_cast<double>(c.unconfirmed);
 }
 
-Snapshot snap(const FirmwareLoop& l) {
+Snapshot snap(const CanAdapter& l) {
   Snapshot s;
   const auto& fe = l.front_end();
   for (std::size_t i = 0; i < auv::firmware::kSensorCount; ++i) {
@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
   auv::test::RunSetup s = auv::test::load_run_setup(
       "spiral_disturbed_ts50.toml", {"sim.duration_s=" + std::to_string(duration_s)});
   if (mac) {
-    auv::hal::auth::Key key{};
+    auv::proto::auth::Key key{};
     for (std::size_t i = 0; i < key.size(); ++i)
       key[i] = static_cast<std::uint8_t>(0x11U * i);
     s.fw.authority.authenticated = true;
@@ -128,31 +128,31 @@ int main(int argc, char** argv) {
   flood.seed = seed;
   flood.start_s = s.node.start_trajectory_at_s + 0.5;
   flood.ids = ids;
-  std::map<std::size_t, std::vector<auv::hal::CanFrame>> valid_frames;  // CRC-valid, per step
-  flood.on_frame = [&](std::size_t k, const auv::hal::CanFrame& f) {
-    const auto d = auv::hal::proto::decode_values(f);
-    if (d.reason == auv::hal::proto::RejectReason::kNone ||
-        d.reason == auv::hal::proto::RejectReason::kOutOfRange) {
+  std::map<std::size_t, std::vector<auv::proto::CanFrame>> valid_frames;  // CRC-valid, per step
+  flood.on_frame = [&](std::size_t k, const auv::proto::CanFrame& f) {
+    const auto d = auv::proto::decode_values(f);
+    if (d.reason == auv::proto::RejectReason::kNone ||
+        d.reason == auv::proto::RejectReason::kOutOfRange) {
       valid_frames[k].push_back(f);
     }
   };
   const char* watch = std::getenv("TRACE_ID");
   const std::uint32_t watch_id =
       watch != nullptr ? static_cast<std::uint32_t>(std::strtoul(watch, nullptr, 0)) : 0;
-  auto print_watch = [&](const char* who, std::size_t k, const auv::hal::CanFrame& f) {
+  auto print_watch = [&](const char* who, std::size_t k, const auv::proto::CanFrame& f) {
     if (watch_id == 0 || f.id != watch_id)
       return;
-    const auto d = auv::hal::proto::decode_values(f);
-    if (d.reason == auv::hal::proto::RejectReason::kBadCrc)
+    const auto d = auv::proto::decode_values(f);
+    if (d.reason == auv::proto::RejectReason::kBadCrc)
       return;
     std::printf("  [%s step %zu] 0x%03x ctr %u reason %d\n", who, k, f.id, d.counter,
                 static_cast<int>(d.reason));
   };
-  flood.on_sim_frame = [&](std::size_t k, const auv::hal::CanFrame& f) {
+  flood.on_sim_frame = [&](std::size_t k, const auv::proto::CanFrame& f) {
     print_watch("sim", k, f);
   };
   const auto flood_frame = flood.on_frame;
-  flood.on_frame = [&, flood_frame](std::size_t k, const auv::hal::CanFrame& f) {
+  flood.on_frame = [&, flood_frame](std::size_t k, const auv::proto::CanFrame& f) {
     print_watch("flood", k, f);
     flood_frame(k, f);
   };
@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
   double max_state_prev = 0.0;
   bool departed = false;
   std::size_t depart_step = 0;
-  flood.observe = [&](std::size_t k, const FirmwareLoop& a, const FirmwareLoop& b) {
+  flood.observe = [&](std::size_t k, const CanAdapter& a, const CanAdapter& b) {
     if (departed)
       return;
     if (a.last().mode != b.last().mode || a.last().tracking != b.last().tracking) {
@@ -202,18 +202,17 @@ int main(int argc, char** argv) {
       std::printf("step %zu:%s\n", k, what.c_str());
       if (verbose || state > 0.0) {
         for (const auto& f : valid_frames[k]) {
-          const auto d = auv::hal::proto::decode_values(f);
+          const auto d = auv::proto::decode_values(f);
           std::printf("    crc-valid 0x%03x %s ctr %u:", f.id, d.spec->name.data(), d.counter);
           for (std::size_t i = 0; i < d.spec->signals.size(); ++i)
             std::printf(" %s=%g", d.spec->signals[i].name.data(), d.values[i]);
-          std::printf("%s\n",
-                      d.reason == auv::hal::proto::RejectReason::kOutOfRange ? " (range)" : "");
+          std::printf("%s\n", d.reason == auv::proto::RejectReason::kOutOfRange ? " (range)" : "");
         }
       }
     }
     if (verbose && what.empty()) {
       for (const auto& f : valid_frames[k]) {
-        const auto d = auv::hal::proto::decode_values(f);
+        const auto d = auv::proto::decode_values(f);
         std::printf("  (step %zu) crc-valid 0x%03x %s ctr %u\n", k, f.id, d.spec->name.data(),
                     d.counter);
       }

@@ -32,9 +32,10 @@ const std::vector<std::uint32_t> kFirmwareRxIds = {0x010, 0x012, 0x020, 0x200, 0
 constexpr double kToleranceN = 25.0;
 /// The flood's 10^6 frames over 270 s of tracking: 3700 frames a second, a full 500 kbit/s bus.
 constexpr double kDurationS = 300.0;
-/// Open finding: steps with an armed setpoint beyond kToleranceN of the shadow's under the
-/// 18-ID flood (seed 18), before the first departure (measured 2026-12-24).
-constexpr std::size_t kOpenBeyondSteps = 8;
+/// Steps with an armed setpoint beyond kToleranceN of the shadow's under the 18-ID flood (seed
+/// 18), before the first departure: 8 (up to 546 N, forged ThrusterTelemetry) until telemetry was
+/// checked against the identified lag (docs/testing.md, "The in-process random flood").
+constexpr std::size_t kOpenBeyondSteps = 0;
 /// The IDs whose random frames cost at most a counted rejection today: Sync and SyncAuth (the
 /// MAC) and the topside's heartbeat. (Sensor IDs are CRC-only: a forged sample that passes the
 /// CRC-8, the counter, the time window and the rate limits still reaches the estimator.)
@@ -188,11 +189,10 @@ TEST(RandomFlood, MillionFramesOnTheHardenedIdsChangeNoSetpointWithTheMac) {
   EXPECT_GT(r.outcome.sync_bad_mac, 0U) << "no random SyncAuth passed the CRC: the test is weak";
 }
 
-// Every one of the firmware's 18 receive IDs, the MAC on: no step is lost and a departure from
-// the shadow's mode is a disarm, hold or failsafe the firmware counts. Open finding
-// (docs/testing.md, "The in-process random flood"): forged DVL, position, AhrsMotion and
-// ThrusterTelemetry values that pass the CRC-8, the counter, the time window and the rate limits
-// still reach the estimator; the bound is today's figure, so that it cannot grow unseen.
+// Every one of the firmware's 18 receive IDs, the MAC on: no step is lost, a departure from the
+// shadow's mode is a disarm, hold or failsafe the firmware counts, and before it no armed
+// setpoint is more than kToleranceN off the shadow's. What remains on other seeds (a genuine DVL
+// or fix lost to strays on its ID): docs/testing.md, "The in-process random flood".
 TEST(RandomFlood, MillionFramesOnEveryFirmwareIdLoseNoStepWithTheMac) {
   const FloodRun r = run(true, kFirmwareRxIds, 1'000'000, 18);
   EXPECT_EQ(r.flood.sent, 1'000'000U);

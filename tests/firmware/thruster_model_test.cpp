@@ -141,6 +141,48 @@ TEST(ThrusterLagId, RefusesAbsurdTelemetryAndCountsIt) {
   EXPECT_EQ(b.model.counters().telemetry_failed, 0U);
 }
 
+// Once the lag is identified from telemetry, a value the identified lag cannot produce is refused
+// (counted) even when some model of the whole grid, or the setpoint, could explain it: a stray
+// frame that passed the link check never resets the model (docs/firmware.md, "Thruster lag
+// model"). Before this rule a value anywhere between the grid's predictions, plus 10 % of the
+// limit, was obeyed.
+TEST(ThrusterLagId, OnceIdentifiedAValueOffTheIdentifiedLagIsRefused) {
+  Bench b(config(), 0.05);
+  b.run(400);
+  ASSERT_TRUE(b.model.estimate(LagGroup::kHorizontal).identified);
+  b.send_telemetry = false;
+  const std::uint64_t used = b.model.counters().telemetry_used;
+  // 100 N off the thruster's true thrust: inside the old window (the grid's hull and 150 N).
+  b.model.on_telemetry(2, b.plant_n(2) + 100.0, true, b.now_ns);
+  b.run(1);
+  EXPECT_EQ(b.model.counters().telemetry_inconsistent, 1U);
+  EXPECT_EQ(b.model.counters().telemetry_used, used);
+  // The genuine value is used.
+  b.model.on_telemetry(2, b.plant_n(2), true, b.now_ns);
+  b.run(1);
+  EXPECT_EQ(b.model.counters().telemetry_used, used + 1);
+  EXPECT_EQ(b.model.counters().telemetry_inconsistent, 1U);
+}
+
+// Two values for one thruster in one step (an ESC sends one a cycle): the one the identified lag
+// explains is kept whatever the order, the other counted as a duplicate.
+TEST(ThrusterLagId, OfTwoValuesInOneStepTheConsistentOneIsKept) {
+  for (const bool stray_last : {false, true}) {
+    Bench b(config(), 0.05);
+    b.run(400);
+    b.send_telemetry = false;
+    const std::uint64_t used = b.model.counters().telemetry_used;
+    const double genuine = b.plant_n(3);
+    const double stray = genuine + 400.0;
+    b.model.on_telemetry(3, stray_last ? genuine : stray, true, b.now_ns);
+    b.model.on_telemetry(3, stray_last ? stray : genuine, true, b.now_ns);
+    b.run(1);
+    EXPECT_EQ(b.model.counters().telemetry_duplicates, 1U) << stray_last;
+    EXPECT_EQ(b.model.counters().telemetry_used, used + 1) << stray_last;
+    EXPECT_EQ(b.model.counters().telemetry_inconsistent, 0U) << stray_last;
+  }
+}
+
 // A thruster whose telemetry stays outside what a first-order lag of its setpoints can give is
 // not reporting its thrust: after kLagTelemetryFailCount refusals in a row its telemetry is
 // marked failed, counted, and ignored (the model runs from the setpoints); it is trusted again

@@ -153,6 +153,24 @@ TEST(LinkReceiver, AStrayNeverCostsTheGenuineNextFrame) {
   EXPECT_EQ(rx.lost_frames(), 4U);
 }
 
+// Two strays in a row that jump ahead (a slow sensor's ID flooded between two of its frames):
+// the second jump does not replace the genuine frame as the one before the last, so the sender's
+// next frame still continues it (before this rule it was refused: a genuine DVL or fix lost).
+TEST(LinkReceiver, TwoStraysInARowNeverCostTheGenuineNextFrame) {
+  LinkReceiver rx(LinkReceiverConfig{8, true});
+  const auto depth = [](double d, std::uint8_t c) {
+    return encode(PressureDepth{true, 0, d}, c).frame;
+  };
+  EXPECT_TRUE(rx.accept(depth(1.0, 3)).ok());
+  EXPECT_TRUE(rx.accept(depth(1.0, 4)).ok());
+  EXPECT_TRUE(rx.accept(depth(9.0, 9)).ok());   // a stray jumping ahead
+  EXPECT_TRUE(rx.accept(depth(8.0, 12)).ok());  // another one, from the first
+  EXPECT_TRUE(rx.accept(depth(1.0, 5)).ok());   // the genuine next frame
+  EXPECT_TRUE(rx.accept(depth(1.0, 6)).ok());   // and the sequence goes on from it
+  EXPECT_EQ(rx.strays_bypassed(), 1U);
+  EXPECT_EQ(rx.rejected_total(), 0U);
+}
+
 TEST(LinkReceiver, CorruptFramesDoNotDisturbTheSequence) {
   // A frame with a bad CRC carries no trustworthy counter, so the sequence is unchanged.
   LinkReceiver rx;

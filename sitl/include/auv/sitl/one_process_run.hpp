@@ -15,9 +15,9 @@
 #include "auv/sim/scenario.hpp"
 
 namespace auv::firmware {
-class FirmwareLoop;
+class CanAdapter;
 }
-namespace auv::hal {
+namespace auv::proto {
 struct CanFrame;
 }
 
@@ -77,13 +77,13 @@ struct RandomFlood {
   };
   std::vector<Step> steps;
   /// Optional diagnostics: after every step, the flooded firmware and its shadow.
-  std::function<void(std::size_t step, const firmware::FirmwareLoop& flooded,
-                     const firmware::FirmwareLoop& shadow)>
+  std::function<void(std::size_t step, const firmware::CanAdapter& flooded,
+                     const firmware::CanAdapter& shadow)>
       observe;
   /// Optional diagnostics: every flood frame the bus carried, with the step it went out in.
-  std::function<void(std::size_t step, const hal::CanFrame& frame)> on_frame;
+  std::function<void(std::size_t step, const proto::CanFrame& frame)> on_frame;
   /// Optional diagnostics: every frame of the simulator's, with the step it went out in.
-  std::function<void(std::size_t step, const hal::CanFrame& frame)> on_sim_frame;
+  std::function<void(std::size_t step, const proto::CanFrame& frame)> on_sim_frame;
 };
 
 /// "sensor", "topside_heartbeat+sensor", "" for no cause (firmware::kFailsafeCauseNames, in bit
