@@ -96,117 +96,144 @@ LoopCounters CanAdapter::counters() const {
 PollResult CanAdapter::poll(bool stop_at_sync) {
   PollResult result;
   hal::RxFrame rx;
-  CommandAuthority& authority = core_.link_authority();
   while (result.frames < kMaxFramesPerPoll && bus_.receive(rx)) {
     ++result.frames;
     ++link_.frames_read;
-    // Authenticated mode: a Sync or SyncAuth proves its freshness by its MAC (the Sync's time
-    // must increase), so no unverified one may take the rolling counter a genuine one needs.
-    const bool mac_proved =
-        authority.authenticated() && (rx.frame.id == kSyncCanId || rx.frame.id == kSyncAuthCanId);
-    const std::uint64_t bypassed = receiver_.strays_bypassed();
-    const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
-                                           : receiver_.accept(rx.frame, rx.timestamp_ns);
-    if (receiver_.strays_bypassed() != bypassed && d.spec != nullptr) {
-      // The frame before it broke the sequence: a stray, or a second sender on the ID.
-      note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
-    }
+    const proto::AnyDecoded d = link_check(rx);
     if (!d.ok()) {
-      if (d.reason == proto::RejectReason::kRepeatedCounter && d.spec != nullptr &&
-          d.spec->kind == proto::MessageKind::kCommand) {
-        authority.count_duplicate();
-        // The safe direction never depends on the rolling counter (a forged frame can make the
-        // operator's next counter look repeated); the queue collapses a true repeat.
-        const auto safe = proto::decode<proto::Command>(rx.frame);
-        if (safe.ok() && safety_rank(safe.msg.command) > 0) {
-          ++link_.safe_counter_bypass;
-          queue_command(safe.msg);
-        }
-      }
-      if ((d.reason == proto::RejectReason::kRepeatedCounter ||
-           d.reason == proto::RejectReason::kSkippedCounter) &&
-          d.spec != nullptr) {
-        note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
-        // A Sync refused for its counter is still a Sync someone sent: with two Sync masters on
-        // the bus one of them loses the counter race, and its time line must not go unseen.
-        // (Authenticated: only verified Syncs count, so a keyless node cannot raise this.)
-        if (d.spec->kind == proto::MessageKind::kSync && stop_at_sync &&
-            !authority.authenticated() && sync_seen_) {
-          const proto::AnyDecoded raw = proto::decode_any(rx.frame);
-          const auto* rs = std::get_if<proto::Sync>(&raw.msg);
-          const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
-          const TimeNs t_ns = rs != nullptr ? static_cast<TimeNs>(rs->sim_time_ms) * kNsPerMs : 0;
-          // One period after the accepted line: that line's own next Sync, lost to a stray
-          // frame that broke its counter sequence; anything else is checked as a second line.
-          const TimeNs ahead_ns = t_ns - last_sync_ns_;
-          const bool own_next = ahead_ns - period_ns <= kSyncIntervalToleranceNs &&
-                                period_ns - ahead_ns <= kSyncIntervalToleranceNs;
-          if (rs != nullptr && !own_next) {
-            (void)second_line(t_ns);
-          }
-        }
-      }
+      on_refused(rx.frame, d, stop_at_sync);
       continue;
     }
-    if (d.spec != nullptr && d.spec->sender == "Firmware") {
-      note_own_id_frame(rx.frame.id);  // never our own send: another firmware
-      ++link_.frames_ignored;
-      continue;
+    if (on_decoded(rx, d, stop_at_sync, result)) {
+      break;  // lock-step: the Sync that closes the batch
     }
-    // Authenticated mode: a Sync counts only once the SyncAuth after it verified it.
-    const proto::Sync* sync = std::get_if<proto::Sync>(&d.msg);
-    proto::Sync verified_sync;
-    if (authority.authenticated() && sync != nullptr) {
-      authority.hold_sync(*sync);
-      continue;
-    }
-    if (const auto* sa = std::get_if<proto::SyncAuth>(&d.msg); sa && authority.authenticated()) {
-      if (!authority.release_sync(*sa, verified_sync)) {
-        continue;  // counted
-      }
-      sync = &verified_sync;
-    }
-    if (sync != nullptr) {
-      if (!stop_at_sync) {
-        // Real time: the firmware's clock is the time; a Sync is a lock-step simulator or a
-        // forger on the bus and never moves the time base.
-        ++link_.sync_unexpected;
-        continue;
-      }
-      const TimeNs t_ns = static_cast<TimeNs>(sync->sim_time_ms) * kNsPerMs;
-      if (!accept_sync(t_ns)) {
-        continue;  // counted; a stray or replayed Sync never starts a step
-      }
-      result.sync = true;
-      result.sync_time_ns = t_ns;
-      result.sync_step_index = sync->step_index;
-      if (stop_at_sync) {
-        break;
-      }
-      continue;
-    }
-    if (const auto* cmd = std::get_if<proto::Command>(&d.msg)) {
-      // Commands have their own slots: a burst of sensor frames never drops an arm or a disarm,
-      // and a burst of commands never drops a disarm or a hold (command_queue.hpp).
-      queue_command(*cmd);
-      continue;
-    }
-    Queued q;
-    if (!to_input(d.msg, q)) {
-      ++link_.frames_ignored;
-      continue;
-    }
-    if (queued_ == queue_.size()) {
-      ++link_.queue_overflows;
-      continue;
-    }
-    // Lock-step: frames belong to the step of the Sync that closes the batch, whatever clock the
-    // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's), unless the
-    // bus stamps simulated time (the one-process run's in-process bus: set_lockstep_bus_stamps).
-    q.rx_time_ns = stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns;
-    queue_[queued_++] = q;
   }
   return result;
+}
+
+proto::AnyDecoded CanAdapter::link_check(const hal::RxFrame& rx) {
+  // Authenticated mode: a Sync or SyncAuth proves its freshness by its MAC (the Sync's time
+  // must increase), so no unverified one may take the rolling counter a genuine one needs.
+  const bool mac_proved = core_.link_authority().authenticated() &&
+                          (rx.frame.id == kSyncCanId || rx.frame.id == kSyncAuthCanId);
+  const std::uint64_t bypassed = receiver_.strays_bypassed();
+  const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
+                                         : receiver_.accept(rx.frame, rx.timestamp_ns);
+  if (receiver_.strays_bypassed() != bypassed && d.spec != nullptr) {
+    // The frame before it broke the sequence: a stray, or a second sender on the ID.
+    note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
+  }
+  return d;
+}
+
+void CanAdapter::on_refused(const proto::CanFrame& frame, const proto::AnyDecoded& d,
+                            bool stop_at_sync) {
+  CommandAuthority& authority = core_.link_authority();
+  if (d.reason == proto::RejectReason::kRepeatedCounter && d.spec != nullptr &&
+      d.spec->kind == proto::MessageKind::kCommand) {
+    authority.count_duplicate();
+    // The safe direction never depends on the rolling counter (a forged frame can make the
+    // operator's next counter look repeated); the queue collapses a true repeat.
+    const auto safe = proto::decode<proto::Command>(frame);
+    if (safe.ok() && safety_rank(safe.msg.command) > 0) {
+      ++link_.safe_counter_bypass;
+      queue_command(safe.msg);
+    }
+  }
+  if ((d.reason == proto::RejectReason::kRepeatedCounter ||
+       d.reason == proto::RejectReason::kSkippedCounter) &&
+      d.spec != nullptr) {
+    note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), frame.id);
+    // A Sync refused for its counter is still a Sync someone sent: with two Sync masters on
+    // the bus one of them loses the counter race, and its time line must not go unseen.
+    // (Authenticated: only verified Syncs count, so a keyless node cannot raise this.)
+    if (d.spec->kind == proto::MessageKind::kSync && stop_at_sync && !authority.authenticated() &&
+        sync_seen_) {
+      check_refused_sync(frame);
+    }
+  }
+}
+
+void CanAdapter::check_refused_sync(const proto::CanFrame& frame) {
+  const proto::AnyDecoded raw = proto::decode_any(frame);
+  const auto* rs = std::get_if<proto::Sync>(&raw.msg);
+  if (rs == nullptr) {
+    return;
+  }
+  const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
+  const TimeNs t_ns = static_cast<TimeNs>(rs->sim_time_ms) * kNsPerMs;
+  // One period after the accepted line: that line's own next Sync, lost to a stray frame that
+  // broke its counter sequence; anything else is checked as a second line.
+  const TimeNs ahead_ns = t_ns - last_sync_ns_;
+  const bool own_next = ahead_ns - period_ns <= kSyncIntervalToleranceNs &&
+                        period_ns - ahead_ns <= kSyncIntervalToleranceNs;
+  if (!own_next) {
+    (void)second_line(t_ns);
+  }
+}
+
+bool CanAdapter::on_decoded(const hal::RxFrame& rx, const proto::AnyDecoded& d, bool stop_at_sync,
+                            PollResult& result) {
+  if (d.spec != nullptr && d.spec->sender == "Firmware") {
+    note_own_id_frame(rx.frame.id);  // never our own send: another firmware
+    ++link_.frames_ignored;
+    return false;
+  }
+  // Authenticated mode: a Sync counts only once the SyncAuth after it verified it.
+  CommandAuthority& authority = core_.link_authority();
+  const proto::Sync* sync = std::get_if<proto::Sync>(&d.msg);
+  proto::Sync verified_sync;
+  if (authority.authenticated() && sync != nullptr) {
+    authority.hold_sync(*sync);
+    return false;
+  }
+  if (const auto* sa = std::get_if<proto::SyncAuth>(&d.msg); sa && authority.authenticated()) {
+    if (!authority.release_sync(*sa, verified_sync)) {
+      return false;  // counted
+    }
+    sync = &verified_sync;
+  }
+  if (sync != nullptr) {
+    return on_sync(*sync, stop_at_sync, result);
+  }
+  if (const auto* cmd = std::get_if<proto::Command>(&d.msg)) {
+    // Commands have their own slots: a burst of sensor frames never drops an arm or a disarm,
+    // and a burst of commands never drops a disarm or a hold (command_queue.hpp).
+    queue_command(*cmd);
+    return false;
+  }
+  Queued q;
+  if (!to_input(d.msg, q)) {
+    ++link_.frames_ignored;
+    return false;
+  }
+  if (queued_ == queue_.size()) {
+    ++link_.queue_overflows;
+    return false;
+  }
+  // Lock-step: frames belong to the step of the Sync that closes the batch, whatever clock the
+  // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's), unless the
+  // bus stamps simulated time (the one-process run's in-process bus: set_lockstep_bus_stamps).
+  q.rx_time_ns = stop_at_sync && !lockstep_bus_stamps_ ? kStepTimeNs : rx.timestamp_ns;
+  queue_[queued_++] = q;
+  return false;
+}
+
+bool CanAdapter::on_sync(const proto::Sync& sync, bool stop_at_sync, PollResult& result) {
+  if (!stop_at_sync) {
+    // Real time: the firmware's clock is the time; a Sync is a lock-step simulator or a forger
+    // on the bus and never moves the time base.
+    ++link_.sync_unexpected;
+    return false;
+  }
+  const TimeNs t_ns = static_cast<TimeNs>(sync.sim_time_ms) * kNsPerMs;
+  if (!accept_sync(t_ns)) {
+    return false;  // counted; a stray or replayed Sync never starts a step
+  }
+  result.sync = true;
+  result.sync_time_ns = t_ns;
+  result.sync_step_index = sync.step_index;
+  return true;
 }
 
 void CanAdapter::queue_command(const proto::Command& cmd) {
@@ -543,6 +570,58 @@ void CanAdapter::announce() {
   send_message(hb);
 }
 
+void CanAdapter::send_heartbeat(const CoreOutputs& out) {
+  proto::Heartbeat hb;
+  hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
+  hb.state =
+      out.mode == Mode::kFailsafe ? proto::NodeState::kDegraded : proto::NodeState::kOperational;
+  hb.uptime_s = static_cast<std::uint32_t>(out.uptime_ns / kNsPerS);
+  hb.health = out.mode == Mode::kFailsafe ? proto::Health::kError
+              : out.healthy               ? proto::Health::kOk
+                                          : proto::Health::kWarning;
+  const hal::BusStats bs = bus_.stats();
+  hb.rx_error_count = static_cast<std::uint8_t>(
+      std::min<std::uint64_t>(bs.rx_errors + bs.rx_drops + receiver_.rejected_total(), 255U));
+  hb.tx_error_count = static_cast<std::uint8_t>(
+      std::min<std::uint64_t>(bs.tx_errors + bs.tx_no_space + link_.tx_failures, 255U));
+  send_message(hb);
+}
+
+void CanAdapter::send_loop_timing() {
+  // The scheduler's statistics as last handed over by set_timing() (jitter is 0 in
+  // lock-step, which has no deadlines).
+  proto::LoopTiming timing;
+  timing.jitter_mean_us = ns_to_us_saturated(timing_.jitter_mean_ns);
+  timing.compute_mean_us = ns_to_us_saturated(timing_.compute_mean_ns);
+  timing.jitter_max_us = ns_to_us_saturated(static_cast<double>(timing_.jitter_max_ns));
+  timing.compute_max_us = ns_to_us_saturated(static_cast<double>(timing_.compute_max_ns));
+  send_message(timing);
+}
+
+void CanAdapter::send_thruster_lag() {
+  // The thruster lag in use per group (docs/firmware.md, "Thruster lag model").
+  const ThrusterModel& tm = core_.thruster_model();
+  const auto source = [](const LagEstimate& e) {
+    return !e.identified ? std::uint8_t{0}
+                         : (e.from_acceleration ? std::uint8_t{2} : std::uint8_t{1});
+  };
+  const LagEstimate& heave = tm.estimate(LagGroup::kHeave);
+  const LagEstimate& horizontal = tm.estimate(LagGroup::kHorizontal);
+  const ThrusterModelCounters& tc = tm.counters();
+  proto::ThrusterLag lag;
+  lag.heave_tau_ms = heave.tau_s * 1e3;
+  lag.horizontal_tau_ms = horizontal.tau_s * 1e3;
+  lag.heave_source = source(heave);
+  lag.horizontal_source = source(horizontal);
+  lag.heave_confidence = heave.confidence;
+  lag.horizontal_confidence = horizontal.confidence;
+  lag.telemetry_refused = static_cast<std::uint8_t>(std::min<std::uint64_t>(
+      tc.telemetry_rejected + tc.telemetry_implausible + tc.telemetry_inconsistent +
+          tc.telemetry_late + tc.telemetry_ignored,
+      255U));
+  send_message(lag);
+}
+
 void CanAdapter::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
   // First after the setpoints: the TimeSync's time is now_ns, so send it as close to it as we can.
   proto::TimeSync time_sync;
@@ -579,51 +658,9 @@ void CanAdapter::send_telemetry(TimeNs now_ns, const CoreOutputs& out) {
       now_ns - last_heartbeat_sent_ns_ >= ms_to_ns(cfg_.heartbeat.period_ms)) {
     heartbeat_sent_ = true;
     last_heartbeat_sent_ns_ = now_ns;
-    proto::Heartbeat hb;
-    hb.node_id = static_cast<std::uint8_t>(proto::NodeId::kFirmware);
-    hb.state =
-        out.mode == Mode::kFailsafe ? proto::NodeState::kDegraded : proto::NodeState::kOperational;
-    hb.uptime_s = static_cast<std::uint32_t>(out.uptime_ns / kNsPerS);
-    hb.health = out.mode == Mode::kFailsafe ? proto::Health::kError
-                : out.healthy               ? proto::Health::kOk
-                                            : proto::Health::kWarning;
-    const hal::BusStats bs = bus_.stats();
-    hb.rx_error_count = static_cast<std::uint8_t>(
-        std::min<std::uint64_t>(bs.rx_errors + bs.rx_drops + receiver_.rejected_total(), 255U));
-    hb.tx_error_count = static_cast<std::uint8_t>(
-        std::min<std::uint64_t>(bs.tx_errors + bs.tx_no_space + link_.tx_failures, 255U));
-    send_message(hb);
-
-    // The scheduler's statistics as last handed over by set_timing() (jitter is 0 in
-    // lock-step, which has no deadlines).
-    proto::LoopTiming timing;
-    timing.jitter_mean_us = ns_to_us_saturated(timing_.jitter_mean_ns);
-    timing.compute_mean_us = ns_to_us_saturated(timing_.compute_mean_ns);
-    timing.jitter_max_us = ns_to_us_saturated(static_cast<double>(timing_.jitter_max_ns));
-    timing.compute_max_us = ns_to_us_saturated(static_cast<double>(timing_.compute_max_ns));
-    send_message(timing);
-
-    // The thruster lag in use per group (docs/firmware.md, "Thruster lag model").
-    const ThrusterModel& tm = core_.thruster_model();
-    const auto source = [](const LagEstimate& e) {
-      return !e.identified ? std::uint8_t{0}
-                           : (e.from_acceleration ? std::uint8_t{2} : std::uint8_t{1});
-    };
-    const LagEstimate& heave = tm.estimate(LagGroup::kHeave);
-    const LagEstimate& horizontal = tm.estimate(LagGroup::kHorizontal);
-    const ThrusterModelCounters& tc = tm.counters();
-    proto::ThrusterLag lag;
-    lag.heave_tau_ms = heave.tau_s * 1e3;
-    lag.horizontal_tau_ms = horizontal.tau_s * 1e3;
-    lag.heave_source = source(heave);
-    lag.horizontal_source = source(horizontal);
-    lag.heave_confidence = heave.confidence;
-    lag.horizontal_confidence = horizontal.confidence;
-    lag.telemetry_refused = static_cast<std::uint8_t>(std::min<std::uint64_t>(
-        tc.telemetry_rejected + tc.telemetry_implausible + tc.telemetry_inconsistent +
-            tc.telemetry_late + tc.telemetry_ignored,
-        255U));
-    send_message(lag);
+    send_heartbeat(out);
+    send_loop_timing();
+    send_thruster_lag();
   }
 
   // Last: the lock-step simulator takes ControllerStatus as "this step is complete".

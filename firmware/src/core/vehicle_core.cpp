@@ -73,6 +73,38 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
   }
 
   // 2. Estimate.
+  estimate(now_ns);
+
+  // 3. Decide the mode: the step's triggers, then the commands (which see this step's verdict).
+  modes_.update(verdict(now_ns, in));
+  for (std::size_t i = 0; i < in.command_count; ++i) {
+    handle_command(in.commands[i], now_ns);
+  }
+  if (controller_change_ && modes_.mode() == Mode::kDisarmed) {
+    control::ControllerConfig c = cfg_.controller;
+    c.kind = pending_controller_;
+    controller_ = control::TrackingController(c);
+    controller_change_ = false;
+  }
+  apply_uncertainty_policy(now_ns, step_ns);
+
+  // 4. One force.
+  StepReport& r = last_;
+  r.force = choose_force(now_ns, in.time_hold);
+  const Mode mode = modes_.mode();
+
+  // 5. Allocate it, once, and model what the thrusters deliver.
+  const bool armed_out = allocate_and_deliver(now_ns);
+  r.mode = mode;
+  r.tracking = mode == Mode::kArmed && tracking_ && r.force != ForceSource::kHeld;
+  r.setpoints_armed = armed_out;
+
+  // 6. Publish.
+  publish(now_ns, in);
+  return out_;
+}
+
+void VehicleCore::estimate(TimeNs now_ns) {
   StepReport& r = last_;
   r.estimate = front_end_.estimate(now_ns);
   {
@@ -95,26 +127,12 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
     ++counters_.sensor_failures;
   }
   previous_failed_mask_ = r.health.failed_required_mask;
+}
 
-  // 3. Decide the mode: the step's triggers, then the commands (which see this step's verdict).
-  modes_.update(verdict(now_ns, in));
-  for (std::size_t i = 0; i < in.command_count; ++i) {
-    handle_command(in.commands[i], now_ns);
-  }
-  if (controller_change_ && modes_.mode() == Mode::kDisarmed) {
-    control::ControllerConfig c = cfg_.controller;
-    c.kind = pending_controller_;
-    controller_ = control::TrackingController(c);
-    controller_change_ = false;
-  }
-  apply_uncertainty_policy(now_ns, step_ns);
-
-  // 4. One force.
-  r.force = choose_force(now_ns, in.time_hold);
-  const Mode mode = modes_.mode();
-
-  // 5. Allocate it, once. Only the controller's force and the hold-depth action drive thrusters;
-  // a held step keeps the previous step's allocation and setpoints as they were sent.
+bool VehicleCore::allocate_and_deliver(TimeNs now_ns) {
+  StepReport& r = last_;
+  // Only the controller's force and the hold-depth action drive thrusters; a held step keeps the
+  // previous step's allocation and setpoints as they were sent.
   if (r.force != ForceSource::kHeld) {
     r.allocation = allocator_.allocate(r.requested);
   }
@@ -142,13 +160,7 @@ const CoreOutputs& VehicleCore::step(const CoreInputs& in, TimeNs now_ns) {
     controller_.report_delivered(r.delivered);
   }
   front_end_.record_applied_force(now_ns, r.delivered);
-  r.mode = mode;
-  r.tracking = mode == Mode::kArmed && tracking_ && r.force != ForceSource::kHeld;
-  r.setpoints_armed = armed_out;
-
-  // 6. Publish.
-  publish(now_ns, in);
-  return out_;
+  return armed_out;
 }
 
 void VehicleCore::ingest(const CoreSample& s, TimeNs now_ns) {
@@ -398,6 +410,22 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
     return;
   }
   Command c;
+  if (const auto refused = to_core_command(cmd, c)) {
+    finish(*refused);
+    return;
+  }
+  const Mode before = modes_.mode();
+  const CommandResult result = modes_.command(c);
+  if (result != CommandResult::kAccepted) {
+    finish(refused_outcome(result));
+    return;
+  }
+  finish(proto::CommandOutcome::kAccepted);
+  on_accepted(c, before, now_ns);
+}
+
+std::optional<proto::CommandOutcome> VehicleCore::to_core_command(const proto::Command& cmd,
+                                                                  Command& c) {
   switch (cmd.command) {
     case proto::CommandCode::kArm:  // a request: handled above
     case proto::CommandCode::kArmConfirm:
@@ -412,16 +440,14 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
       // Every control::ControllerKind (ids 0..5, contiguous) can be selected over CAN.
       if (cmd.controller >= std::size(control::kAllControllerKinds)) {
         ++counters_.bad_controller_id;
-        finish(proto::CommandOutcome::kBadArgument);
-        return;
+        return proto::CommandOutcome::kBadArgument;
       }
       c.controller = static_cast<control::ControllerKind>(cmd.controller);
       break;
     case proto::CommandCode::kStartTrajectory:
       if (cmd.trajectory_id != 0) {
         ++counters_.bad_trajectory_id;
-        finish(proto::CommandOutcome::kBadArgument);
-        return;
+        return proto::CommandOutcome::kBadArgument;
       }
       c.kind = CommandKind::kStartTrajectory;
       // Relative to the pose at start: the first reference is the estimate plus the trajectory's
@@ -431,8 +457,7 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
           control::sample_trajectory(cfg_.trajectory, 0.0).pos.head<3>().norm() >
               cfg_.failsafe.start_max_distance_m) {
         ++counters_.start_too_far;
-        finish(proto::CommandOutcome::kRefusedTooFar);
-        return;
+        return proto::CommandOutcome::kRefusedTooFar;
       }
       break;
     case proto::CommandCode::kHold:
@@ -440,13 +465,10 @@ void VehicleCore::handle_command(const proto::Command& cmd, TimeNs now_ns) {
       authority_.count_hold();
       break;
   }
-  const Mode before = modes_.mode();
-  const CommandResult result = modes_.command(c);
-  if (result != CommandResult::kAccepted) {
-    finish(refused_outcome(result));
-    return;
-  }
-  finish(proto::CommandOutcome::kAccepted);
+  return std::nullopt;
+}
+
+void VehicleCore::on_accepted(const Command& c, Mode before, TimeNs now_ns) {
   switch (c.kind) {
     case CommandKind::kArm:
       if (before != Mode::kArmed) {
@@ -587,6 +609,31 @@ void VehicleCore::report_events(TimeNs now_ns, Mode mode, bool tracking, const C
     e.tracking = tracking;
     push_event(e);
   }
+  report_lag_sources(now_ns, t_ns);
+  // Link faults the adapter detected (time rules, bus checks), and thrusters whose telemetry
+  // failed (once each).
+  for (std::size_t i = 0; i < in.link_fault_count && i < in.link_faults.size(); ++i) {
+    LoopEvent lf;
+    lf.kind = LoopEventKind::kLinkFault;
+    lf.time_ns = t_ns;
+    lf.link = in.link_faults[i];
+    push_event(lf);
+  }
+  for (std::size_t k = 0; k < allocator_.count() && k < 8; ++k) {
+    const auto bit = static_cast<std::uint8_t>(1U << k);
+    if (thruster_model_.telemetry_failed(k) && (reported_failed_thrusters_ & bit) == 0) {
+      reported_failed_thrusters_ = static_cast<std::uint8_t>(reported_failed_thrusters_ | bit);
+      LoopEvent tf;
+      tf.kind = LoopEventKind::kThrusterFailed;
+      tf.time_ns = t_ns;
+      tf.thruster = static_cast<std::uint8_t>(k);
+      push_event(tf);
+    }
+  }
+  report_rejects(now_ns, t_ns, in);
+}
+
+void VehicleCore::report_lag_sources(TimeNs now_ns, TimeNs t_ns) {
   // The thruster lag's source (prior, telemetry, acceleration): each change, at most one event
   // per group and second (the latest state is reported once the second has passed).
   for (std::size_t g = 0; g < kLagGroupCount; ++g) {
@@ -614,26 +661,9 @@ void VehicleCore::report_events(TimeNs now_ns, Mode mode, bool tracking, const C
     lag_event_ns_[g] = now_ns;
     lag_reported_[g] = true;
   }
-  // Link faults the adapter detected (time rules, bus checks), and thrusters whose telemetry
-  // failed (once each).
-  for (std::size_t i = 0; i < in.link_fault_count && i < in.link_faults.size(); ++i) {
-    LoopEvent lf;
-    lf.kind = LoopEventKind::kLinkFault;
-    lf.time_ns = t_ns;
-    lf.link = in.link_faults[i];
-    push_event(lf);
-  }
-  for (std::size_t k = 0; k < allocator_.count() && k < 8; ++k) {
-    const auto bit = static_cast<std::uint8_t>(1U << k);
-    if (thruster_model_.telemetry_failed(k) && (reported_failed_thrusters_ & bit) == 0) {
-      reported_failed_thrusters_ = static_cast<std::uint8_t>(reported_failed_thrusters_ | bit);
-      LoopEvent tf;
-      tf.kind = LoopEventKind::kThrusterFailed;
-      tf.time_ns = t_ns;
-      tf.thruster = static_cast<std::uint8_t>(k);
-      push_event(tf);
-    }
-  }
+}
+
+void VehicleCore::report_rejects(TimeNs now_ns, TimeNs t_ns, const CoreInputs& in) {
   // Refused input: at most one summary per kRejectSummaryPeriodNs, only when something new.
   if (reject_reported_ && now_ns >= last_reject_report_ns_ &&
       now_ns - last_reject_report_ns_ < kRejectSummaryPeriodNs) {

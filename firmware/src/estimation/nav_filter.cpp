@@ -902,6 +902,91 @@ void NavFilter::fault_reset() {
   faulted_ = true;
 }
 
+void NavFilter::fuse_to(TimeNs target) {
+  for (;;) {
+    std::size_t best = kNavAidCount;
+    TimeNs best_t = target;
+    for (std::size_t a = 0; a < kNavAidCount; ++a) {
+      const MeasRing& ring = meas_[a];
+      if (ring.count > 0 && ring.items[ring.head].t_ns <= best_t) {
+        best = a;
+        best_t = ring.items[ring.head].t_ns;
+      }
+    }
+    if (best == kNavAidCount) {
+      break;
+    }
+    MeasRing& ring = meas_[best];
+    const Meas m = ring.items[ring.head];
+    ring.head = (ring.head + 1) % kNavMeasCapacity;
+    --ring.count;
+    if (best == idx(NavAid::kHeading) && heading_fused_ &&
+        m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
+      ++counters_.heading_skipped;  // decimated before any prediction work
+      continue;
+    }
+    predict_horizon_to(m.t_ns);
+    fuse(static_cast<NavAid>(best), m);
+  }
+  predict_horizon_to(target);
+}
+
+void NavFilter::settle(TimeNs now_ns, TimeNs t_prev, TimeNs t_settled, NavOutput& out) const {
+  const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
+  if (imu_count_ > 0 && t_settled >= t_h_ns_ && t_prev == now_ns - period_ns &&
+      imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns >= t_prev) {
+    // The period before last, fully measured: its start, then on to its end (= t_prev).
+    NavStateVec s_start = s_;
+    propagate_mean(s_start, t_h_ns_, t_settled);
+    NavStateVec s_end = s_start;
+    propagate_mean(s_end, t_settled, t_prev);
+    const Input u_start = input_at(t_settled);
+    const Input u_end = input_at(t_prev);
+    const double span_s = ns_to_s(t_prev - t_settled);
+    out.settled_body_acc.head<3>() = (s_end.segment<3>(kNavU) - s_start.segment<3>(kNavU)) / span_s;
+    out.settled_body_acc(3) = (u_end.r_rad_s - u_start.r_rad_s) / span_s;
+    out.settled_body_vel << s_end.segment<3>(kNavU), u_end.r_rad_s - s_end(kNavBr);
+    out.has_settled_acc = out.settled_body_acc.allFinite() && out.settled_body_vel.allFinite();
+  }
+}
+
+void NavFilter::extrapolate_ahrs(TimeNs now_ns, control::StateEstimate& e,
+                                 double& r_extrapolation_var,
+                                 Eigen::Vector3d& v_extrapolation_var) const {
+  if (imu_count_ > 0 && e.has_body_acc) {
+    const ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
+    const double age_s = std::clamp(ns_to_s(now_ns - newest.t_ns), 0.0, ns_to_s(imu_timeout_ns_));
+    const double step = e.body_acc(3) * age_s;
+    e.body_vel(3) += step;
+    r_extrapolation_var = step * step / 3.0;
+    if (imu_count_ >= 2) {
+      const ImuSample& before = imu_[(imu_head_ + imu_count_ - 2) % kNavImuCapacity];
+      const Eigen::Vector3d dv = (newest.accel - before.accel) * age_s;
+      v_extrapolation_var = dv.cwiseAbs2() / 3.0;
+    }
+  }
+}
+
+void NavFilter::output_covariance(const NavStateMat& p_now, double r_extrapolation_var,
+                                  const Eigen::Vector3d& v_extrapolation_var,
+                                  NavOutput& out) const {
+  // Covariance of [x y z psi u v w r], with r = r_m - b_r.
+  out.covariance.topLeftCorner<7, 7>() = p_now.topLeftCorner<7, 7>();
+  out.covariance.block<7, 1>(0, 7) = -p_now.block<7, 1>(0, kNavBr);
+  out.covariance.block<1, 7>(7, 0) = -p_now.block<1, 7>(kNavBr, 0);
+  double gyro_var = 0.0;
+  if (imu_count_ >= 2) {
+    const TimeNs span =
+        imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns - imu_[imu_head_].t_ns;
+    const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(ns_to_s(span), 1e-6);
+    gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
+  }
+  out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;
+  for (Eigen::Index i = 0; i < 3; ++i) {
+    out.covariance(4 + i, 4 + i) += v_extrapolation_var(i);
+  }
+}
+
 NavOutput NavFilter::step(TimeNs now_ns) {
   NavOutput out;
   const TimeNs target = now_ns - delay_ns_;
@@ -910,32 +995,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
     return out;
   }
   if (target > t_h_ns_) {
-    for (;;) {
-      std::size_t best = kNavAidCount;
-      TimeNs best_t = target;
-      for (std::size_t a = 0; a < kNavAidCount; ++a) {
-        const MeasRing& ring = meas_[a];
-        if (ring.count > 0 && ring.items[ring.head].t_ns <= best_t) {
-          best = a;
-          best_t = ring.items[ring.head].t_ns;
-        }
-      }
-      if (best == kNavAidCount) {
-        break;
-      }
-      MeasRing& ring = meas_[best];
-      const Meas m = ring.items[ring.head];
-      ring.head = (ring.head + 1) % kNavMeasCapacity;
-      --ring.count;
-      if (best == idx(NavAid::kHeading) && heading_fused_ &&
-          m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
-        ++counters_.heading_skipped;  // decimated before any prediction work
-        continue;
-      }
-      predict_horizon_to(m.t_ns);
-      fuse(static_cast<NavAid>(best), m);
-    }
-    predict_horizon_to(target);
+    fuse_to(target);
   }
   if (!numerically_sound(s_, p_)) {
     fault_reset();
@@ -953,21 +1013,7 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   propagate_mean(s_prev, t_h_ns_, t_prev);
   const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
   const TimeNs t_settled = now_ns - 2 * period_ns;
-  if (imu_count_ > 0 && t_settled >= t_h_ns_ && t_prev == now_ns - period_ns &&
-      imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns >= t_prev) {
-    // The period before last, fully measured: its start, then on to its end (= t_prev).
-    NavStateVec s_start = s_;
-    propagate_mean(s_start, t_h_ns_, t_settled);
-    NavStateVec s_end = s_start;
-    propagate_mean(s_end, t_settled, t_prev);
-    const Input u_start = input_at(t_settled);
-    const Input u_end = input_at(t_prev);
-    const double span_s = ns_to_s(t_prev - t_settled);
-    out.settled_body_acc.head<3>() = (s_end.segment<3>(kNavU) - s_start.segment<3>(kNavU)) / span_s;
-    out.settled_body_acc(3) = (u_end.r_rad_s - u_start.r_rad_s) / span_s;
-    out.settled_body_vel << s_end.segment<3>(kNavU), u_end.r_rad_s - s_end(kNavBr);
-    out.has_settled_acc = out.settled_body_acc.allFinite() && out.settled_body_vel.allFinite();
-  }
+  settle(now_ns, t_prev, t_settled, out);
   NavStateVec s_now = s_prev;
   propagate_mean(s_now, t_prev, now_ns);
   NavStateMat p_now = p_;
@@ -998,34 +1044,9 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   // measured NEES in bounds on 65 % of steps at 50 Hz without this term).
   double r_extrapolation_var = 0.0;
   Eigen::Vector3d v_extrapolation_var = Eigen::Vector3d::Zero();
-  if (imu_count_ > 0 && e.has_body_acc) {
-    const ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
-    const double age_s = std::clamp(ns_to_s(now_ns - newest.t_ns), 0.0, ns_to_s(imu_timeout_ns_));
-    const double step = e.body_acc(3) * age_s;
-    e.body_vel(3) += step;
-    r_extrapolation_var = step * step / 3.0;
-    if (imu_count_ >= 2) {
-      const ImuSample& before = imu_[(imu_head_ + imu_count_ - 2) % kNavImuCapacity];
-      const Eigen::Vector3d dv = (newest.accel - before.accel) * age_s;
-      v_extrapolation_var = dv.cwiseAbs2() / 3.0;
-    }
-  }
+  extrapolate_ahrs(now_ns, e, r_extrapolation_var, v_extrapolation_var);
 
-  // Covariance of [x y z psi u v w r], with r = r_m - b_r.
-  out.covariance.topLeftCorner<7, 7>() = p_now.topLeftCorner<7, 7>();
-  out.covariance.block<7, 1>(0, 7) = -p_now.block<7, 1>(0, kNavBr);
-  out.covariance.block<1, 7>(7, 0) = -p_now.block<1, 7>(kNavBr, 0);
-  double gyro_var = 0.0;
-  if (imu_count_ >= 2) {
-    const TimeNs span =
-        imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns - imu_[imu_head_].t_ns;
-    const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(ns_to_s(span), 1e-6);
-    gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
-  }
-  out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;
-  for (Eigen::Index i = 0; i < 3; ++i) {
-    out.covariance(4 + i, 4 + i) += v_extrapolation_var(i);
-  }
+  output_covariance(p_now, r_extrapolation_var, v_extrapolation_var, out);
   // The fix corrections not yet blended in: the output is the state minus the blend offset, so
   // its error covariance gains the offset's outer product (honest about the deliberate lag).
   advance_blend(now_ns);

@@ -110,6 +110,76 @@ __attribute__((format(printf, 4, 5))) void append(char* buf, std::size_t size, s
   }
 }
 
+// The mode change's text, with the failsafe's causes and failed sensors.
+void append_mode_change(const LoopEvent& e, char* buf, std::size_t size, std::size_t& len) {
+  append(buf, size, len, "mode %.*s -> %.*s", width(to_string(e.from)), to_string(e.from).data(),
+         width(to_string(e.to)), to_string(e.to).data());
+  if (e.to == Mode::kFailsafe) {
+    append(buf, size, len, " (causes:");
+    for (const auto& [bit, name] : kFailsafeCauseNames) {
+      if ((e.causes & bit) != 0) {
+        append(buf, size, len, " %.*s", width(name), name.data());
+      }
+    }
+    for (std::size_t i = 0; i < kSensorCount; ++i) {
+      if ((e.failed_sensors & (1U << i)) != 0) {
+        const std::string_view sensor = to_string(static_cast<SensorId>(i));
+        append(buf, size, len, " %.*s", width(sensor), sensor.data());
+      }
+    }
+    if ((e.failed_sensors & kNavFailedBit) != 0) {
+      append(buf, size, len, " navigation");
+    }
+    append(buf, size, len, ")");
+  }
+}
+
+// A navigation fault: a numeric reset, or an aid marked inconsistent.
+void append_nav_fault(const LoopEvent& e, char* buf, std::size_t size, std::size_t& len) {
+  if (e.nav_aid == kNavFaultNumeric) {
+    append(buf, size, len,
+           "navigation: non-finite or non-PSD state/covariance: filter reset (fault until it "
+           "re-initialises)");
+  } else {
+    const std::string_view aid = to_string(static_cast<NavAid>(e.nav_aid));
+    append(buf, size, len,
+           "navigation: %.*s marked inconsistent by the %s test (drift statistic %.1f): no "
+           "longer fused",
+           width(aid), aid.data(), e.nav_drift ? "drift" : "step", e.value);
+  }
+}
+
+// A link fault the CAN adapter detected (time lines, irregular Syncs, bus conflicts).
+void append_link_fault(const LoopEvent& e, char* buf, std::size_t size, std::size_t& len) {
+  switch (e.link.kind) {
+    case LinkFaultKind::kTimeLines:
+      append(buf, size, len,
+             "time fault: two Sync time lines on the bus (%" PRIu64
+             " Syncs of a second line refused): failsafe cause time",
+             e.link.count);
+      break;
+    case LinkFaultKind::kIrregularSyncs:
+      append(buf, size, len,
+             "time fault: %" PRIu64 " Syncs off the period within %" PRIu64
+             " steps (lost or forged): failsafe cause time",
+             e.link.count, kTimeFaultWindowSteps);
+      break;
+    case LinkFaultKind::kForeignFirmware:
+      append(buf, size, len,
+             "bus conflict: another firmware on the bus (%" PRIu64
+             " frames on this firmware's own IDs, last 0x%03" PRIX32
+             "): failsafe cause bus_conflict, zero thrust",
+             e.link.count, e.link.can_id);
+      break;
+    case LinkFaultKind::kDuplicateSender:
+      append(buf, size, len,
+             "bus conflict: two senders on 0x%03" PRIX32 " (%" PRIu64
+             " counter breaks in a row): duplicate node",
+             e.link.can_id, e.link.count);
+      break;
+  }
+}
+
 }  // namespace
 
 std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
@@ -121,26 +191,7 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
   append(buf, size, len, "auv-fw: t=%.3f s ", static_cast<double>(e.time_ns) * 1e-9);
   switch (e.kind) {
     case LoopEventKind::kModeChange:
-      append(buf, size, len, "mode %.*s -> %.*s", width(to_string(e.from)),
-             to_string(e.from).data(), width(to_string(e.to)), to_string(e.to).data());
-      if (e.to == Mode::kFailsafe) {
-        append(buf, size, len, " (causes:");
-        for (const auto& [bit, name] : kFailsafeCauseNames) {
-          if ((e.causes & bit) != 0) {
-            append(buf, size, len, " %.*s", width(name), name.data());
-          }
-        }
-        for (std::size_t i = 0; i < kSensorCount; ++i) {
-          if ((e.failed_sensors & (1U << i)) != 0) {
-            const std::string_view sensor = to_string(static_cast<SensorId>(i));
-            append(buf, size, len, " %.*s", width(sensor), sensor.data());
-          }
-        }
-        if ((e.failed_sensors & kNavFailedBit) != 0) {
-          append(buf, size, len, " navigation");
-        }
-        append(buf, size, len, ")");
-      }
+      append_mode_change(e, buf, size, len);
       break;
     case LoopEventKind::kRejectSummary: {
       append(buf, size, len, "refused since the last report:");
@@ -173,17 +224,7 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
              e.value, width(to_string(e.policy)), to_string(e.policy).data());
       break;
     case LoopEventKind::kNavFault:
-      if (e.nav_aid == kNavFaultNumeric) {
-        append(buf, size, len,
-               "navigation: non-finite or non-PSD state/covariance: filter reset (fault until it "
-               "re-initialises)");
-      } else {
-        const std::string_view aid = to_string(static_cast<NavAid>(e.nav_aid));
-        append(buf, size, len,
-               "navigation: %.*s marked inconsistent by the %s test (drift statistic %.1f): no "
-               "longer fused",
-               width(aid), aid.data(), e.nav_drift ? "drift" : "step", e.value);
-      }
+      append_nav_fault(e, buf, size, len);
       break;
     case LoopEventKind::kThrusterLag: {
       constexpr std::array<const char*, 3> kSources{"prior", "telemetry", "acceleration"};
@@ -196,33 +237,7 @@ std::size_t format_event(const LoopEvent& e, char* buf, std::size_t size) {
       break;
     }
     case LoopEventKind::kLinkFault:
-      switch (e.link.kind) {
-        case LinkFaultKind::kTimeLines:
-          append(buf, size, len,
-                 "time fault: two Sync time lines on the bus (%" PRIu64
-                 " Syncs of a second line refused): failsafe cause time",
-                 e.link.count);
-          break;
-        case LinkFaultKind::kIrregularSyncs:
-          append(buf, size, len,
-                 "time fault: %" PRIu64 " Syncs off the period within %" PRIu64
-                 " steps (lost or forged): failsafe cause time",
-                 e.link.count, kTimeFaultWindowSteps);
-          break;
-        case LinkFaultKind::kForeignFirmware:
-          append(buf, size, len,
-                 "bus conflict: another firmware on the bus (%" PRIu64
-                 " frames on this firmware's own IDs, last 0x%03" PRIX32
-                 "): failsafe cause bus_conflict, zero thrust",
-                 e.link.count, e.link.can_id);
-          break;
-        case LinkFaultKind::kDuplicateSender:
-          append(buf, size, len,
-                 "bus conflict: two senders on 0x%03" PRIX32 " (%" PRIu64
-                 " counter breaks in a row): duplicate node",
-                 e.link.can_id, e.link.count);
-          break;
-      }
+      append_link_fault(e, buf, size, len);
       break;
     case LoopEventKind::kThrusterFailed:
       append(buf, size, len,

@@ -346,6 +346,32 @@ std::string fusion_warning_lines(const CanAdapter& loop) {
   return s;
 }
 
+namespace {
+
+// The innovation monitor (docs/firmware.md, "Consistency"): each aid's standing, its alarms, the
+// samples not fused since, and the margins (largest NIS, largest drift statistic). One line.
+std::string consistency_line(const NavFilter& f) {
+  std::string s;
+  char line[256];
+  const NavCounters& n = f.counters();
+  s += "nav_consistency:";
+  for (std::size_t a = 0; a < kNavAidCount; ++a) {
+    const auto aid = static_cast<NavAid>(a);
+    const std::string_view name = to_string(aid);
+    const std::string_view st = to_string(f.aid_state(aid));
+    std::snprintf(line, sizeof line,
+                  " %.*s %.*s (step %" PRIu64 " drift %" PRIu64 " not_fused %" PRIu64
+                  " nis_max %.1f drift_max %.1f)",
+                  width(name), name.data(), width(st), st.data(), n.step_alarms[a],
+                  n.drift_alarms[a], n.rejected_inconsistent[a], n.nis_max[a], n.drift_max[a]);
+    s += line;
+  }
+  s += "\n";
+  return s;
+}
+
+}  // namespace
+
 std::string navigation_summary(const VehicleCore& core) {
   std::string s;
   char line[256];
@@ -382,21 +408,7 @@ std::string navigation_summary(const VehicleCore& core) {
   std::snprintf(line, sizeof line, "nav_fixes: fused %" PRIu64 " rejected_gate %" PRIu64 "\n",
                 n.fused[pos], n.rejected_gate[pos]);
   s += line;
-  // The innovation monitor (docs/firmware.md, "Consistency"): each aid's standing, its alarms,
-  // the samples not fused since, and the margins (largest NIS, largest drift statistic).
-  s += "nav_consistency:";
-  for (std::size_t a = 0; a < kNavAidCount; ++a) {
-    const auto aid = static_cast<NavAid>(a);
-    const std::string_view name = to_string(aid);
-    const std::string_view st = to_string(f.aid_state(aid));
-    std::snprintf(line, sizeof line,
-                  " %.*s %.*s (step %" PRIu64 " drift %" PRIu64 " not_fused %" PRIu64
-                  " nis_max %.1f drift_max %.1f)",
-                  width(name), name.data(), width(st), st.data(), n.step_alarms[a],
-                  n.drift_alarms[a], n.rejected_inconsistent[a], n.nis_max[a], n.drift_max[a]);
-    s += line;
-  }
-  s += "\n";
+  s += consistency_line(f);
   std::snprintf(line, sizeof line, "nav_numeric_resets: %" PRIu64 "\n", n.numeric_resets);
   s += line;
   // The admission's envelope and rate-limit refusals of every signal that drives the estimate

@@ -250,6 +250,24 @@ class CanAdapter {
   void note_counter_break(std::size_t spec_index, std::uint32_t can_id);
   /// The another-firmware rule for one valid frame on an own ID.
   void note_own_id_frame(std::uint32_t can_id);
+  /// The link check of one frame (codec, counter rules; MAC-proved IDs unsequenced).
+  proto::AnyDecoded link_check(const hal::RxFrame& rx);
+  /// What a refused frame still tells: a counter-refused safe command is honoured, a counter
+  /// break is noted, a counter-refused Sync may be a second time line.
+  void on_refused(const proto::CanFrame& frame, const proto::AnyDecoded& d, bool stop_at_sync);
+  /// The second-time-line rule for a Sync refused by its counter.
+  void check_refused_sync(const proto::CanFrame& frame);
+  /// One accepted frame: another firmware's, a Sync (verified in authenticated mode), a command
+  /// or a typed input for the step. true when it is the Sync that closes a lock-step batch.
+  bool on_decoded(const hal::RxFrame& rx, const proto::AnyDecoded& d, bool stop_at_sync,
+                  PollResult& result);
+  /// A (verified) Sync: in lock-step the time rules, and the batch's end when it passes them.
+  bool on_sync(const proto::Sync& sync, bool stop_at_sync, PollResult& result);
+  /// The 1 Hz frames: the firmware's Heartbeat, then LoopTiming (the scheduler's statistics as
+  /// last handed over by set_timing()) and ThrusterLag (the lag in use per group).
+  void send_heartbeat(const CoreOutputs& out);
+  void send_loop_timing();
+  void send_thruster_lag();
   /// The one dispatch of a received message into the core's typed input (everything but the
   /// sample's time); false when the core has no use for it (Sync and Command are handled before;
   /// another node's heartbeat, messages the firmware does not consume).

@@ -37,6 +37,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <variant>
 
 #include "auv/control/tracking_controller.hpp"
@@ -255,8 +256,20 @@ class VehicleCore {
   /// Trajectory time of the step at now_ns (slowed by UncertaintyPolicy::kSlow).
   double trajectory_time_s(TimeNs now_ns) const;
   void ingest(const CoreSample& s, TimeNs now_ns);
+  /// Step 2: the estimate, the thruster model's acceleration check, sensor health and its
+  /// newly failed sensors (counted).
+  void estimate(TimeNs now_ns);
+  /// Step 5: the chosen force allocated once (a held step keeps the last allocation), the lag
+  /// model's lead and delivered force; true when the setpoints go out armed.
+  bool allocate_and_deliver(TimeNs now_ns);
   StepVerdict verdict(TimeNs now_ns, const CoreInputs& in);
   void handle_command(const proto::Command& cmd, TimeNs now_ns);
+  /// An admitted wire command as the mode manager's Command; the refusal's outcome (counted)
+  /// when an argument is bad or a start is too far from the trajectory's first point.
+  std::optional<proto::CommandOutcome> to_core_command(const proto::Command& cmd, Command& c);
+  /// What an accepted command changes beyond the mode: the controller reset and hold pose on
+  /// arm, the pending controller, the trajectory's anchor and start, the hold pose.
+  void on_accepted(const Command& c, Mode before, TimeNs now_ns);
   void reply(const proto::CommandReply& r, TimeNs now_ns);
   /// kNavFault events for the filter's new marks and numeric resets since the previous step.
   void report_nav_faults(TimeNs now_ns);
@@ -265,6 +278,10 @@ class VehicleCore {
   ForceSource choose_force(TimeNs now_ns, bool time_hold);
   control::Vec4 hold_depth_force() const;
   void publish(TimeNs now_ns, const CoreInputs& in);
+  /// A LoopEvent per thruster-lag source change, at most one per group and second.
+  void report_lag_sources(TimeNs now_ns, TimeNs t_ns);
+  /// A reject summary when something new was refused, at most one per kRejectSummaryPeriodNs.
+  void report_rejects(TimeNs now_ns, TimeNs t_ns, const CoreInputs& in);
   void report_events(TimeNs now_ns, Mode mode, bool tracking, const CoreInputs& in);
   std::array<std::uint64_t, kRejectCountKinds> reject_totals(const CoreInputs& in) const;
   /// The core's own refusal counters as RejectCount totals (some restart with a time base).

@@ -381,6 +381,22 @@ class NavFilter {
                   const Eigen::Matrix<double, N, N>& s);
   void mark_inconsistent(NavAid aid, bool drift);
   void predict_horizon_to(TimeNs t_ns);
+  /// The fusion horizon up to `target`: every queued measurement at or before it, oldest first
+  /// over all aids (heading decimated), each after the prediction to its time; then the
+  /// prediction to `target`.
+  void fuse_to(TimeNs target);
+  /// Output predictor pieces, all on copies of the horizon state (the filter is not changed):
+  /// the settled body acceleration and velocity over the period before last, when it is fully
+  /// measured (out.settled_*);
+  void settle(TimeNs now_ns, TimeNs t_prev, TimeNs t_settled, NavOutput& out) const;
+  /// the yaw rate carried from the newest AHRS sample to now and the variances of both
+  /// extrapolations (yaw rate, u/v/w);
+  void extrapolate_ahrs(TimeNs now_ns, control::StateEstimate& e, double& r_extrapolation_var,
+                        Eigen::Vector3d& v_extrapolation_var) const;
+  /// the output covariance of [x y z psi u v w r] (r = r_m - b_r) with the gyro noise and the
+  /// extrapolation variances.
+  void output_covariance(const NavStateMat& p_now, double r_extrapolation_var,
+                         const Eigen::Vector3d& v_extrapolation_var, NavOutput& out) const;
   void fuse(NavAid aid, const Meas& m);
   template <int N>
   /// soft: above the gate the measurement is still fused, with its innovation covariance
