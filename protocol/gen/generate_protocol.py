@@ -121,105 +121,133 @@ class Model:
         self._build()
 
     def _build(self):
-        fd, sd = self.db.frame_defines, self.db.signal_defines
         for f in self.frames:
-            where = f"BO_ {f.arbitration_id.id} {f.name}"
-            if f.arbitration_id.extended or f.size != 8:
-                raise DbcError(f"{where}: the protocol uses 11-bit IDs and DLC 8")
-            struct = attr(f, "CppStruct", fd)
-            if not struct:
-                raise DbcError(f"{where}: no CppStruct attribute")
-            table = attr(f, "CppTable", fd) or "k" + struct
-            instance = int(attr(f, "CppInstance", fd) or 0)
-            inst_field = attr(f, "CppInstanceField", fd) or ""
-            data_id = int(attr(f, "DataId", fd) or -1)
-            if data_id != (self.version << 11 | f.arbitration_id.id):
-                raise DbcError(f"{where}: DataId {data_id} is not ProtocolVersion << 11 | ID")
-            header = [(s.name, s.start_bit, s.size) for s in f.signals[:2]]
-            if header != HEADER_SIGNALS:
-                raise DbcError(f"{where}: the first signals must be crc 0|8 and counter 8|4")
-            payload = f.signals[2:]
-            if len(payload) > MAX_SIGNALS:
-                raise DbcError(f"{where}: more than {MAX_SIGNALS} payload signals")
-            kind = self.kinds.setdefault(
-                struct, {"frames": [], "fields": OrderedDict(), "inst_field": inst_field})
-            if kind["inst_field"] != inst_field:
-                raise DbcError(f"{where}: CppInstanceField differs between IDs of {struct}")
-            if any(m["instance"] == instance for m in kind["frames"]):
-                raise DbcError(f"{where}: instance {instance} of {struct} twice")
-            if struct == "Heartbeat" and self.nodes.index(f.transmitters[0]) != instance:
-                raise DbcError(f"{where}: heartbeat instance must be the sender's node id")
-            signals = []
-            mapping = []
-            for i, s in enumerate(payload):
-                swhere = f"{where}.{s.name}"
-                if not s.is_little_endian:
-                    raise DbcError(f"{swhere}: Motorola byte order")
-                field_text = attr(s, "CppField", sd)
-                cpp_type = attr(s, "CppType", sd)
-                wrap = attr(s, "CppWrap", sd) or "saturate"
-                if not field_text or not cpp_type:
-                    raise DbcError(f"{swhere}: CppField and CppType are required")
-                fname, index = parse_field(field_text)
-                if not stem_matches(s.name, fname):
-                    raise DbcError(f"{swhere}: field {fname} does not carry signal {s.name}")
-                values = sorted((int(k), str(v)) for k, v in (s.values or {}).items())
-                if cpp_type not in INT_TYPES and cpp_type not in ("bool", "double"):
-                    if not values:
-                        raise DbcError(f"{swhere}: enum type {cpp_type} needs VAL_ names")
-                    if self.enums.setdefault(cpp_type, values) != values:
-                        raise DbcError(f"{swhere}: VAL_ of {cpp_type} differ between signals")
-                if values:
-                    vt = f"k{cpp_type}Names" if cpp_type in self.enums else f"k{camel(s.name)}Names"
-                    if self.value_tables.setdefault(vt, values) != values:
-                        raise DbcError(f"{swhere}: value table {vt} differs between signals")
-                    if (struct, s.name, vt) not in self.value_refs:
-                        self.value_refs.append((struct, s.name, vt))
-                bits = attr(s, "CppBits", sd)
-                if bits:
-                    if cpp_type not in INT_TYPES or values or s.offset != 0 or s.factor != 1:
-                        raise DbcError(f"{swhere}: CppBits needs an unsigned integer field "
-                                       "of factor 1 without VAL_ names")
-                    if not any(r[:2] == (struct, s.name) for r in self.bit_refs):
-                        self.bit_refs.append((struct, s.name, bits, s.size, swhere))
-                if wrap == "modulo":
-                    if cpp_type not in INT_TYPES or s.offset != 0 or s.factor != int(s.factor):
-                        raise DbcError(f"{swhere}: modulo needs an unsigned field, integer factor")
-                    if int(s.factor) << s.size > 1 << 63:
-                        raise DbcError(f"{swhere}: modulo range exceeds 2^63")
-                if wrap == "angle" and (cpp_type != "double" or s.min != 0):
-                    raise DbcError(f"{swhere}: angle needs a double field and min 0")
-                field = kind["fields"].get(fname)
-                if field is None:
-                    field = kind["fields"][fname] = Field(fname, cpp_type)
-                if field.cpp_type != cpp_type:
-                    raise DbcError(f"{swhere}: field {fname} has two types")
-                if field.is_array is None:
-                    field.is_array = index is not None
-                if field.is_array != (index is not None):
-                    raise DbcError(f"{swhere}: field {fname} is both scalar and array")
-                if index is not None:
-                    field.array_len = max(field.array_len, index + 1)
-                comment = (s.comment or "").strip()
-                doc = (f"[{index}] " if index is not None else "") + s.name
-                doc += f" ({s.unit})" if s.unit else ""
-                doc += f": {comment}" if comment else ""
-                if doc not in field.docs and (index is not None or not kind["frames"]):
-                    field.docs.append(doc)
-                start = attr(s, "GenSigStartValue", sd)
-                if start is not None and int(start) != 0:
-                    field.default_raw = int(start)
-                signals.append(s)
-                mapping.append((i, fname, index, cpp_type, wrap, s))
-            layout = [(s.name, s.start_bit, s.size, bool(s.is_signed), s.factor, s.offset, s.min,
-                       s.max, s.unit or "", (s.comment or "").strip()) for s in signals]
-            if self.tables.setdefault(table, layout) != layout:
-                raise DbcError(f"{where}: table {table} differs between the IDs that share it")
-            msg = {"frame": f, "struct": struct, "table": table, "instance": instance,
-                   "mapping": mapping, "cycle": int(attr(f, "GenMsgCycleTime", fd) or 0),
-                   "sender": ",".join(f.transmitters), "comment": (f.comment or "").strip()}
-            kind["frames"].append(msg)
-            self.messages.append(msg)
+            self._add_frame(f)
+        self._check_bits_and_instances()
+
+    def _add_frame(self, f):
+        """Checks one BO_ (11-bit ID, DLC 8, CppStruct, DataId, the crc/counter header) and adds
+        its message, its kind's frame and fields, and its signal table."""
+        fd = self.db.frame_defines
+        where = f"BO_ {f.arbitration_id.id} {f.name}"
+        if f.arbitration_id.extended or f.size != 8:
+            raise DbcError(f"{where}: the protocol uses 11-bit IDs and DLC 8")
+        struct = attr(f, "CppStruct", fd)
+        if not struct:
+            raise DbcError(f"{where}: no CppStruct attribute")
+        table = attr(f, "CppTable", fd) or "k" + struct
+        instance = int(attr(f, "CppInstance", fd) or 0)
+        inst_field = attr(f, "CppInstanceField", fd) or ""
+        data_id = int(attr(f, "DataId", fd) or -1)
+        if data_id != (self.version << 11 | f.arbitration_id.id):
+            raise DbcError(f"{where}: DataId {data_id} is not ProtocolVersion << 11 | ID")
+        header = [(s.name, s.start_bit, s.size) for s in f.signals[:2]]
+        if header != HEADER_SIGNALS:
+            raise DbcError(f"{where}: the first signals must be crc 0|8 and counter 8|4")
+        payload = f.signals[2:]
+        if len(payload) > MAX_SIGNALS:
+            raise DbcError(f"{where}: more than {MAX_SIGNALS} payload signals")
+        kind = self.kinds.setdefault(
+            struct, {"frames": [], "fields": OrderedDict(), "inst_field": inst_field})
+        if kind["inst_field"] != inst_field:
+            raise DbcError(f"{where}: CppInstanceField differs between IDs of {struct}")
+        if any(m["instance"] == instance for m in kind["frames"]):
+            raise DbcError(f"{where}: instance {instance} of {struct} twice")
+        if struct == "Heartbeat" and self.nodes.index(f.transmitters[0]) != instance:
+            raise DbcError(f"{where}: heartbeat instance must be the sender's node id")
+        mapping = [self._add_signal(where, struct, kind, i, s) for i, s in enumerate(payload)]
+        layout = [(s.name, s.start_bit, s.size, bool(s.is_signed), s.factor, s.offset, s.min,
+                   s.max, s.unit or "", (s.comment or "").strip()) for s in payload]
+        if self.tables.setdefault(table, layout) != layout:
+            raise DbcError(f"{where}: table {table} differs between the IDs that share it")
+        msg = {"frame": f, "struct": struct, "table": table, "instance": instance,
+               "mapping": mapping, "cycle": int(attr(f, "GenMsgCycleTime", fd) or 0),
+               "sender": ",".join(f.transmitters), "comment": (f.comment or "").strip()}
+        kind["frames"].append(msg)
+        self.messages.append(msg)
+
+    def _add_signal(self, where, struct, kind, i, s):
+        """Checks one payload signal (byte order, CppField/CppType, its names and encoding) and
+        adds it to its field; returns its mapping (index, field, array index, type, wrap, signal)."""
+        sd = self.db.signal_defines
+        swhere = f"{where}.{s.name}"
+        if not s.is_little_endian:
+            raise DbcError(f"{swhere}: Motorola byte order")
+        field_text = attr(s, "CppField", sd)
+        cpp_type = attr(s, "CppType", sd)
+        wrap = attr(s, "CppWrap", sd) or "saturate"
+        if not field_text or not cpp_type:
+            raise DbcError(f"{swhere}: CppField and CppType are required")
+        fname, index = parse_field(field_text)
+        if not stem_matches(s.name, fname):
+            raise DbcError(f"{swhere}: field {fname} does not carry signal {s.name}")
+        values = self._add_value_names(swhere, struct, s, cpp_type)
+        self._check_encoding(swhere, struct, s, cpp_type, values, wrap)
+        self._add_to_field(swhere, kind, s, fname, index, cpp_type)
+        return (i, fname, index, cpp_type, wrap, s)
+
+    def _add_value_names(self, swhere, struct, s, cpp_type):
+        """The signal's VAL_ names (sorted (raw, name)), recorded as its enum type's values and as
+        a value table; an enum type needs them and must have the same ones everywhere."""
+        values = sorted((int(k), str(v)) for k, v in (s.values or {}).items())
+        if cpp_type not in INT_TYPES and cpp_type not in ("bool", "double"):
+            if not values:
+                raise DbcError(f"{swhere}: enum type {cpp_type} needs VAL_ names")
+            if self.enums.setdefault(cpp_type, values) != values:
+                raise DbcError(f"{swhere}: VAL_ of {cpp_type} differ between signals")
+        if values:
+            vt = f"k{cpp_type}Names" if cpp_type in self.enums else f"k{camel(s.name)}Names"
+            if self.value_tables.setdefault(vt, values) != values:
+                raise DbcError(f"{swhere}: value table {vt} differs between signals")
+            if (struct, s.name, vt) not in self.value_refs:
+                self.value_refs.append((struct, s.name, vt))
+        return values
+
+    def _check_encoding(self, swhere, struct, s, cpp_type, values, wrap):
+        """CppBits (recorded for the bit constants), CppWrap modulo and angle: each only on the
+        field types and scalings it is defined for."""
+        bits = attr(s, "CppBits", self.db.signal_defines)
+        if bits:
+            if cpp_type not in INT_TYPES or values or s.offset != 0 or s.factor != 1:
+                raise DbcError(f"{swhere}: CppBits needs an unsigned integer field "
+                               "of factor 1 without VAL_ names")
+            if not any(r[:2] == (struct, s.name) for r in self.bit_refs):
+                self.bit_refs.append((struct, s.name, bits, s.size, swhere))
+        if wrap == "modulo":
+            if cpp_type not in INT_TYPES or s.offset != 0 or s.factor != int(s.factor):
+                raise DbcError(f"{swhere}: modulo needs an unsigned field, integer factor")
+            if int(s.factor) << s.size > 1 << 63:
+                raise DbcError(f"{swhere}: modulo range exceeds 2^63")
+        if wrap == "angle" and (cpp_type != "double" or s.min != 0):
+            raise DbcError(f"{swhere}: angle needs a double field and min 0")
+
+    def _add_to_field(self, swhere, kind, s, fname, index, cpp_type):
+        """The struct field the signal fills (created on first use): one type, scalar or array
+        throughout, its length, doc lines and default raw value (GenSigStartValue)."""
+        field = kind["fields"].get(fname)
+        if field is None:
+            field = kind["fields"][fname] = Field(fname, cpp_type)
+        if field.cpp_type != cpp_type:
+            raise DbcError(f"{swhere}: field {fname} has two types")
+        if field.is_array is None:
+            field.is_array = index is not None
+        if field.is_array != (index is not None):
+            raise DbcError(f"{swhere}: field {fname} is both scalar and array")
+        if index is not None:
+            field.array_len = max(field.array_len, index + 1)
+        comment = (s.comment or "").strip()
+        doc = (f"[{index}] " if index is not None else "") + s.name
+        doc += f" ({s.unit})" if s.unit else ""
+        doc += f": {comment}" if comment else ""
+        if doc not in field.docs and (index is not None or not kind["frames"]):
+            field.docs.append(doc)
+        start = attr(s, "GenSigStartValue", self.db.signal_defines)
+        if start is not None and int(start) != 0:
+            field.default_raw = int(start)
+
+    def _check_bits_and_instances(self):
+        """Every CppBits names an enum type naming each of its bits; a struct on several IDs has
+        CppInstance and CppInstanceField."""
         for struct, sname, bits, length, swhere in self.bit_refs:
             if bits not in self.enums:
                 raise DbcError(f"{swhere}: CppBits {bits} is no enum type of a signal")
