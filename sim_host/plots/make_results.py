@@ -731,16 +731,17 @@ def can_comparison_text(results, runs):
     return "\n".join(out)
 
 
-def can_section(can, results, rel_fig):
-    if can is None:
-        return ["This auv-sim was built without the CAN node (`AUV_SIM_CAN_NODE=OFF`), so the "
-                "firmware runs were not made; rebuild with it to regenerate this section.", ""]
+def can_intro_lines(can, results):
+    """The CAN section's text before the per-scenario tables: how the runs are made, what is
+    compared, the overview of the default sensor set and the statements computed from the runs."""
     runs = can["runs"]
-    d = read_toml(NODE_DEFAULT)
-    ideal_tc_s = float(read_toml(NODE_IDEAL)["thrusters"]["time_constant_s"])
-    fw_tc_s = float(read_toml(FW_CONFIG)["allocation"]["thruster_time_constant_s"])
-    nav = read_toml(FW_CONFIG)["navigation"]
     rate0, lat0 = default_dvl()
+    return (can_setup_lines(results) + can_compared_lines(runs, lat0)
+            + can_overview_lines(results, runs, rate0, lat0))
+
+
+def can_setup_lines(results):
+    """How the firmware runs are made and how a scenario and a firmware config combine."""
 
     def thr_text(path):
         thr = {t["name"]: t["max_thrust_n"] for t in read_toml(path)["thrusters"]}
@@ -749,8 +750,7 @@ def can_section(can, results, rel_fig):
 
     special = "; ".join(f"{n} with `{os.path.relpath(p, REPO)}` ({thr_text(p)})"
                         for n, p in FW_CONFIG_FOR.items() if n in results)
-    n_runs = len([k for k in runs if k != ("plot",)])
-    lines = [
+    return [
         "Every scenario again, now through the firmware: `auv-sim can` runs auv-fw's loop "
         "(`CanAdapter`: CAN codec, sensor front-end and navigation filter, mode manager, "
         "controller, thruster lag model, thrust allocation) and the simulator CAN node in one "
@@ -772,6 +772,18 @@ def can_section(can, results, rel_fig):
         "The topside script arms at 0.5 s and starts the trajectory at 1 s, so over CAN the "
         "trajectory runs 1 s shorter and its time is bus time minus 1 s.",
         "",
+    ]
+
+
+def can_compared_lines(runs, lat0):
+    """What each CAN run is compared with (ideal sampling, ideal and realistic sensors, the three
+    estimators) and what each figure means."""
+    d = read_toml(NODE_DEFAULT)
+    ideal_tc_s = float(read_toml(NODE_IDEAL)["thrusters"]["time_constant_s"])
+    fw_tc_s = float(read_toml(FW_CONFIG)["allocation"]["thruster_time_constant_s"])
+    nav = read_toml(FW_CONFIG)["navigation"]
+    n_runs = len([k for k in runs if k != ("plot",)])
+    return [
         "What is compared, per scenario and law:",
         "",
         "- *ideal sampling*: the `auv-sim run` result above (the direct loop: true state every "
@@ -823,6 +835,12 @@ def can_section(can, results, rel_fig):
         "--node-config NODE.toml --out DIR`. "
         f"{n_runs} runs.",
         "",
+    ]
+
+
+def can_overview_lines(results, runs, rate0, lat0):
+    """The overview table of the default sensor set and the statements computed from the runs."""
+    return [
         f"### Overview: the default sensor set (DVL {rate0:g} Hz, {lat0:g} ms) [generated]",
         "",
         "Position RMS after the transient through the firmware with each estimator. The bound "
@@ -840,54 +858,73 @@ def can_section(can, results, rel_fig):
         can_comparison_text(results, runs),
         "",
     ]
+
+
+def can_scenario_lines(name, m, runs):
+    """One scenario's CAN tables: ideal sampling and CAN + ideal sensors, then the realistic
+    sensors' position and estimate errors, and the navigation filter in detail."""
+    base = os.path.relpath(FW_CONFIG_FOR.get(name, FW_CONFIG), REPO)
+    return [
+        f"### {name} through the firmware [generated]",
+        "",
+        f"Ts = {m['sample_period_s'] * 1e3:g} ms, h = {m['tde_delay_s'] * 1e3:g} ms, "
+        f"firmware config from `{base}`.",
+        "",
+        "Ideal sampling and CAN + ideal sensors:",
+        "",
+        baseline_table(name, m, runs),
+        "",
+        "CAN + realistic sensors, position RMS after the transient in m (and / ideal "
+        "sampling):",
+        "",
+        matrix_table(name, runs, rms_cell),
+        "",
+        "CAN + realistic sensors, estimate error RMS against the truth, position (m) / "
+        "velocity (m/s):",
+        "",
+        matrix_table(name, runs, estimate_cell),
+        "",
+        "The navigation filter in detail:",
+        "",
+        filter_table(name, runs),
+        "",
+    ]
+
+
+def can_plot_lines(plot, rel_fig, rate0, lat0):
+    """The estimate-against-truth figures of one CAN run with the navigation filter; none when the
+    run was not made."""
+    if plot is None:
+        return []
+    s = plot["run"]
+    share = ", ".join(f"{k} {100.0 * v:.0f} %" for k, v in plot["share"].items())
+    return [
+        "### Estimate against truth [generated]",
+        "",
+        f"{plot['scenario']} with {LABEL[plot['kind']]} through the firmware, the navigation "
+        "filter and the shipped `sensors_default.toml` (DVL "
+        f"{rate0:g} Hz, {lat0:g} ms): the firmware's estimate (`est_*` columns of "
+        "`can_steps.csv`) against the plant's truth, and the estimate error with the "
+        "+-2 sigma band from the filter's covariance (`std_*` columns), drawn by "
+        "`sim_host/plots/plot_estimate.py OUT/can_steps.csv PREFIX`. This run: position RMS "
+        f"{fmt(num(s, 'position_rms_m'))} m ({ratio_txt(s)} ideal sampling), estimate error "
+        f"{fmt(num(s, 'estimate_position_rms_m'))} m / "
+        f"{fmt(num(s, 'estimate_velocity_rms_m_s'))} m/s, NEES in 95 % bounds on "
+        f"{pct(num(s, 'estimate_nees_in_95_share'))} % of steps. Share of steps with an "
+        f"estimate whose error lies inside +-2 sigma (from t = 0, start-up included): {share}.",
+        "",
+    ] + [f"![{plot['scenario']} {f}]({rel_fig}/{f})" for f in plot["files"]] + [""]
+
+
+def can_section(can, results, rel_fig):
+    if can is None:
+        return ["This auv-sim was built without the CAN node (`AUV_SIM_CAN_NODE=OFF`), so the "
+                "firmware runs were not made; rebuild with it to regenerate this section.", ""]
+    lines = can_intro_lines(can, results)
     for name, (m, _) in results.items():
-        base = os.path.relpath(FW_CONFIG_FOR.get(name, FW_CONFIG), REPO)
-        lines += [
-            f"### {name} through the firmware [generated]",
-            "",
-            f"Ts = {m['sample_period_s'] * 1e3:g} ms, h = {m['tde_delay_s'] * 1e3:g} ms, "
-            f"firmware config from `{base}`.",
-            "",
-            "Ideal sampling and CAN + ideal sensors:",
-            "",
-            baseline_table(name, m, runs),
-            "",
-            "CAN + realistic sensors, position RMS after the transient in m (and / ideal "
-            "sampling):",
-            "",
-            matrix_table(name, runs, rms_cell),
-            "",
-            "CAN + realistic sensors, estimate error RMS against the truth, position (m) / "
-            "velocity (m/s):",
-            "",
-            matrix_table(name, runs, estimate_cell),
-            "",
-            "The navigation filter in detail:",
-            "",
-            filter_table(name, runs),
-            "",
-        ]
-    plot = can["plot"]
-    if plot is not None:
-        s = plot["run"]
-        share = ", ".join(f"{k} {100.0 * v:.0f} %" for k, v in plot["share"].items())
-        lines += [
-            "### Estimate against truth [generated]",
-            "",
-            f"{plot['scenario']} with {LABEL[plot['kind']]} through the firmware, the navigation "
-            "filter and the shipped `sensors_default.toml` (DVL "
-            f"{rate0:g} Hz, {lat0:g} ms): the firmware's estimate (`est_*` columns of "
-            "`can_steps.csv`) against the plant's truth, and the estimate error with the "
-            "+-2 sigma band from the filter's covariance (`std_*` columns), drawn by "
-            "`sim_host/plots/plot_estimate.py OUT/can_steps.csv PREFIX`. This run: position RMS "
-            f"{fmt(num(s, 'position_rms_m'))} m ({ratio_txt(s)} ideal sampling), estimate error "
-            f"{fmt(num(s, 'estimate_position_rms_m'))} m / "
-            f"{fmt(num(s, 'estimate_velocity_rms_m_s'))} m/s, NEES in 95 % bounds on "
-            f"{pct(num(s, 'estimate_nees_in_95_share'))} % of steps. Share of steps with an "
-            f"estimate whose error lies inside +-2 sigma (from t = 0, start-up included): {share}.",
-            "",
-        ] + [f"![{plot['scenario']} {f}]({rel_fig}/{f})" for f in plot["files"]] + [""]
-    return lines
+        lines += can_scenario_lines(name, m, can["runs"])
+    rate0, lat0 = default_dvl()
+    return lines + can_plot_lines(can["plot"], rel_fig, rate0, lat0)
 
 
 def ablation_table(rows):
