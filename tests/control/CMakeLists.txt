@@ -12,6 +12,7 @@ auv_add_gtest(NAME test_control
     reference_test.cpp
     gsta_test.cpp
     tde_test.cpp
+    timestamped_ring_test.cpp
     controllers_test.cpp
     config_test.cpp
   LIBS auv_control auv_test_support

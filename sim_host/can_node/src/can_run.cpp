@@ -326,6 +326,93 @@ void RowSink::add(CanRunStep& row) {
     steps.push_back(row);
 }
 
+namespace {
+/// The real-time plant: one node tick every tick_ns on absolute deadlines from epoch, a row
+/// every period, until the scenario's last sample (or, when forever, until stop() is true).
+void run_realtime_ticks(const ScenarioConfig& scenario, const NodeConfig& node, SimCanNode& sim,
+                        TimeNs epoch, TimeNs period_ns, std::size_t n, bool forever,
+                        const auto& stamp, const auto& stop, RowSink& sink) {
+  const TimeNs tick = sim.tick_ns();
+  const TimeNs end = static_cast<TimeNs>(n - 1) * period_ns;
+  TimeNs next_row = 0;
+  for (TimeNs t = 0; forever || t <= end; t += tick) {
+    if (stop())
+      break;
+    (void)hal::sleep_until_ns(epoch + t);
+    stamp();
+    realtime_tick(scenario, node, sim, t, period_ns, next_row, sink);
+  }
+}
+
+/// Waits up to wait_s for auv-fw's boot heartbeat (ID 0x700) on bus, so the first Sync is not
+/// lost; true when it came, false on the timeout or when stop() became true.
+bool wait_for_firmware(hal::CanBus& bus, const hal::SocketCanBus& sock, double wait_s,
+                       const auto& stop) {
+  const TimeNs give_up = hal::monotonic_ns() + s_to_ns(wait_s);
+  bool firmware_up = false;
+  while (!firmware_up && hal::monotonic_ns() < give_up && !stop()) {
+    hal::RxFrame rx;
+    while (bus.receive(rx)) {
+      firmware_up = firmware_up || rx.frame.id == 0x700U;
+    }
+    if (!firmware_up)
+      (void)sock.wait_readable(100);
+  }
+  return firmware_up;
+}
+
+/// The lock-step plant: per sample a Sync, then the firmware's setpoints awaited up to the
+/// step timeout (a step without them counted in result.missed_steps), a row, one period of
+/// plant; until the last sample (forever: until stop()), or the plant's pose is not finite.
+void run_lockstep_steps(const ScenarioConfig& scenario, const NodeConfig& node, SimCanNode& sim,
+                        const hal::SocketCanBus& sock, const CanRunOptions& options,
+                        TimeNs period_ns, std::size_t n, const auto& stamp, const auto& stop,
+                        RowSink& sink, CanRunResult& result) {
+  const bool forever = options.until_stopped;
+  for (std::size_t k = 0; forever || k < n; ++k) {
+    if (stop())
+      break;
+    const TimeNs t = static_cast<TimeNs>(k) * period_ns;
+    const auto idx = static_cast<std::uint32_t>(k);
+    stamp();
+    sim.emit(t, true, idx);
+    const TimeNs deadline = hal::monotonic_ns() + s_to_ns(options.step_timeout_s);
+    bool answered = false;
+    while (!answered && hal::monotonic_ns() < deadline) {
+      stamp();
+      answered = sim.receive(t, idx);
+      if (!answered)
+        (void)sock.wait_readable(20);
+    }
+    if (!answered)
+      ++result.missed_steps;
+    CanRunStep row = make_step_row(scenario, node, sim, t);
+    sink.add(row);
+    if (!sim.truth().pose.allFinite())
+      break;
+    sim.advance_to(t + period_ns);
+  }
+}
+
+/// The node's counters and time-sync report into result, then the rows scored (by the
+/// streaming recorder, or here from the kept rows); false with result.error set on a failure.
+bool finish_run(const ScenarioConfig& scenario, const NodeConfig& node, const SimCanNode& sim,
+                RowRecorder* recorder, RowSink& sink, CanRunResult& result) {
+  result.frames_sent = sim.counters().frames_sent;
+  result.setpoint_frames = sim.counters().setpoint_frames;
+  result.time_sync = sim.time_sync_report();
+  result.time_sync_counters = sim.time_sync().counters();
+  result.unsynchronized_samples = sim.counters().unsynchronized_samples;
+  result.free_running_samples = sim.counters().free_running_samples;
+  if (recorder != nullptr) {
+    return recorder->finish(result, result.error);
+  }
+  result.steps = std::move(sink.steps);
+  compute_run_metrics(scenario, node, result);
+  return true;
+}
+}  // namespace
+
 CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& node,
                            const vehicle::AllocationConfig& geometry,
                            const CanRunOptions& options) {
@@ -382,71 +469,22 @@ CanRunResult run_socketcan(const ScenarioConfig& scenario, const NodeConfig& nod
   };
 
   if (options.realtime) {
-    const TimeNs tick = sim.tick_ns();
-    const TimeNs end = static_cast<TimeNs>(n - 1) * period_ns;
-    TimeNs next_row = 0;
-    for (TimeNs t = 0; forever || t <= end; t += tick) {
-      if (stop())
-        break;
-      (void)hal::sleep_until_ns(epoch + t);
-      stamp();
-      realtime_tick(scenario, node, sim, t, period_ns, next_row, sink);
-    }
+    run_realtime_ticks(scenario, node, sim, epoch, period_ns, n, forever, stamp, stop, sink);
   } else {
-    // Wait for the firmware's boot heartbeat so the first Sync is not lost.
-    const TimeNs give_up = hal::monotonic_ns() + s_to_ns(options.wait_firmware_s);
-    bool firmware_up = false;
-    while (!firmware_up && hal::monotonic_ns() < give_up && !stop()) {
-      hal::RxFrame rx;
-      while (bus.receive(rx)) {
-        firmware_up = firmware_up || rx.frame.id == 0x700U;
-      }
-      if (!firmware_up)
-        (void)sock.wait_readable(100);
-    }
+    const bool firmware_up = wait_for_firmware(bus, sock, options.wait_firmware_s, stop);
     if (!firmware_up && !result.stopped_by_signal) {
       result.error = "no heartbeat from auv-fw on " + options.interface + " within " +
                      std::to_string(options.wait_firmware_s) + " s (start auv-fw --lockstep first)";
       return result;
     }
-    for (std::size_t k = 0; firmware_up && (forever || k < n); ++k) {
-      if (stop())
-        break;
-      const TimeNs t = static_cast<TimeNs>(k) * period_ns;
-      const auto idx = static_cast<std::uint32_t>(k);
-      stamp();
-      sim.emit(t, true, idx);
-      const TimeNs deadline = hal::monotonic_ns() + s_to_ns(options.step_timeout_s);
-      bool answered = false;
-      while (!answered && hal::monotonic_ns() < deadline) {
-        stamp();
-        answered = sim.receive(t, idx);
-        if (!answered)
-          (void)sock.wait_readable(20);
-      }
-      if (!answered)
-        ++result.missed_steps;
-      CanRunStep row = make_step_row(scenario, node, sim, t);
-      sink.add(row);
-      if (!sim.truth().pose.allFinite())
-        break;
-      sim.advance_to(t + period_ns);
+    if (firmware_up) {
+      run_lockstep_steps(scenario, node, sim, sock, options, period_ns, n, stamp, stop, sink,
+                         result);
     }
   }
   log.writer.flush();
-  result.frames_sent = sim.counters().frames_sent;
-  result.setpoint_frames = sim.counters().setpoint_frames;
-  result.time_sync = sim.time_sync_report();
-  result.time_sync_counters = sim.time_sync().counters();
-  result.unsynchronized_samples = sim.counters().unsynchronized_samples;
-  result.free_running_samples = sim.counters().free_running_samples;
-  if (recorder) {
-    if (!recorder->finish(result, result.error))
-      return result;
-  } else {
-    result.steps = std::move(sink.steps);
-    compute_run_metrics(scenario, node, result);
-  }
+  if (!finish_run(scenario, node, sim, recorder.get(), sink, result))
+    return result;
   result.ok = true;
   return result;
 }

@@ -188,9 +188,7 @@ Eigen::Vector3d SimCanNode::free_acceleration() const {
 }
 
 void SimCanNode::record_velocity() {
-  vel_head_ = (vel_head_ + 1) % vel_history_.size();
-  vel_history_[vel_head_] = plant_.state().body_vel.head<3>();
-  vel_count_ = std::min(vel_count_ + 1, vel_history_.size());
+  vel_history_.push(t_ns_, plant_.state().body_vel.head<3>());
 }
 
 void SimCanNode::sample_sensors(TimeNs t_ns) {
@@ -199,10 +197,10 @@ void SimCanNode::sample_sensors(TimeNs t_ns) {
   if (sample_due(Sensor::kDvl, t_ns)) {
     // Mean over the ping's ticks (the velocity at the end of each), stamped at its middle.
     const auto ticks = static_cast<std::size_t>(std::llround(cfg_.dvl_ping_ms / cfg_.tick_ms));
-    const std::size_t n = std::clamp<std::size_t>(ticks, 1, vel_count_);
+    const std::size_t n = std::clamp<std::size_t>(ticks, 1, vel_history_.size());
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (std::size_t k = 0; k < n; ++k) {
-      mean += vel_history_[(vel_head_ + vel_history_.size() - k) % vel_history_.size()];
+      mean += vel_history_.from_newest(k).value;
     }
     mean /= static_cast<double>(n);
     const TimeNs valid_ns = t_ns - static_cast<TimeNs>(n - 1) * tick_ns_ / 2;
@@ -407,6 +405,52 @@ void SimCanNode::send_command(TimeNs t_ns, proto::CommandCode code, std::uint32_
   send_now(c);
 }
 
+void SimCanNode::on_setpoints(const proto::ThrusterSetpoints& sp, TimeNs t_ns) {
+  if (sp.group < vehicle::kSetpointFrames) {
+    ++counters_.setpoint_frames;
+    for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
+      const std::size_t t = std::size_t{sp.group} * proto::kThrustersPerSetpointFrame + i;
+      if (t < setpoint_n_.size()) {
+        setpoint_n_[t] = sp.thrust_n[i];
+      }
+    }
+    group_armed_[sp.group] = sp.armed;
+    group_rx_ns_[sp.group] = t_ns;
+    group_seen_[sp.group] = true;
+  }
+}
+
+void SimCanNode::on_command_reply(const proto::CommandReply& cr, TimeNs t_ns) {
+  if (in_flight_.active && cr.command == in_flight_.code) {
+    in_flight_.active = false;
+  }
+  // An arm request refused while a trigger is active (real time: the sensors not yet
+  // trusted) is asked again, as an operator would, kArmAttempts times at most.
+  if (cr.command == proto::CommandCode::kArm && cr.outcome != proto::CommandOutcome::kChallenge) {
+    arm_requested_ = false;  // answered: a refusal closes the request
+  }
+  if (cr.command == proto::CommandCode::kArm &&
+      cr.outcome == proto::CommandOutcome::kRefusedUnhealthy && ++arm_refusals_ < kArmAttempts) {
+    in_flight_ = InFlight{true, proto::CommandCode::kArm, 0, t_ns, 1};
+  }
+  // Only a challenge to this node's own scripted arm request is confirmed: one this topside
+  // did not send (another console's, or a stray frame's; with the scripted topside off, the
+  // operator's console confirms its own) is counted and never confirmed, else the second
+  // confirm would be refused as a repeated Command counter (docs/deploy.md, "3.
+  // Hardware-in-the-loop bench").
+  if (cr.command == proto::CommandCode::kArm && cr.outcome == proto::CommandOutcome::kChallenge) {
+    if (arm_requested_) {
+      arm_requested_ = false;
+      confirm_due_ = true;
+      challenge_nonce_ = cr.nonce;
+    } else {
+      ++counters_.challenges_ignored;
+    }
+  } else if (cr.outcome != proto::CommandOutcome::kAccepted) {
+    ++counters_.commands_refused;
+  }
+}
+
 bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
   bool done = false;
   hal::RxFrame rx;
@@ -417,52 +461,11 @@ bool SimCanNode::receive(TimeNs t_ns, std::uint32_t expect_step) {
       continue;
     }
     if (const auto* sp = std::get_if<proto::ThrusterSetpoints>(&d.msg)) {
-      if (sp->group < vehicle::kSetpointFrames) {
-        ++counters_.setpoint_frames;
-        for (std::size_t i = 0; i < proto::kThrustersPerSetpointFrame; ++i) {
-          const std::size_t t = std::size_t{sp->group} * proto::kThrustersPerSetpointFrame + i;
-          if (t < setpoint_n_.size()) {
-            setpoint_n_[t] = sp->thrust_n[i];
-          }
-        }
-        group_armed_[sp->group] = sp->armed;
-        group_rx_ns_[sp->group] = t_ns;
-        group_seen_[sp->group] = true;
-      }
+      on_setpoints(*sp, t_ns);
     } else if (const auto* ts = std::get_if<proto::TimeSync>(&d.msg)) {
       on_time_sync(*ts, rx.timestamp_ns);
     } else if (const auto* cr = std::get_if<proto::CommandReply>(&d.msg)) {
-      if (in_flight_.active && cr->command == in_flight_.code) {
-        in_flight_.active = false;
-      }
-      // An arm request refused while a trigger is active (real time: the sensors not yet
-      // trusted) is asked again, as an operator would, kArmAttempts times at most.
-      if (cr->command == proto::CommandCode::kArm &&
-          cr->outcome != proto::CommandOutcome::kChallenge) {
-        arm_requested_ = false;  // answered: a refusal closes the request
-      }
-      if (cr->command == proto::CommandCode::kArm &&
-          cr->outcome == proto::CommandOutcome::kRefusedUnhealthy &&
-          ++arm_refusals_ < kArmAttempts) {
-        in_flight_ = InFlight{true, proto::CommandCode::kArm, 0, t_ns, 1};
-      }
-      // Only a challenge to this node's own scripted arm request is confirmed: one this topside
-      // did not send (another console's, or a stray frame's; with the scripted topside off, the
-      // operator's console confirms its own) is counted and never confirmed, else the second
-      // confirm would be refused as a repeated Command counter (docs/deploy.md, "3.
-      // Hardware-in-the-loop bench").
-      if (cr->command == proto::CommandCode::kArm &&
-          cr->outcome == proto::CommandOutcome::kChallenge) {
-        if (arm_requested_) {
-          arm_requested_ = false;
-          confirm_due_ = true;
-          challenge_nonce_ = cr->nonce;
-        } else {
-          ++counters_.challenges_ignored;
-        }
-      } else if (cr->outcome != proto::CommandOutcome::kAccepted) {
-        ++counters_.commands_refused;
-      }
+      on_command_reply(*cr, t_ns);
     } else if (const auto* st = std::get_if<proto::ControllerStatus>(&d.msg)) {
       fw_mode_ = static_cast<std::uint8_t>(st->mode);
       if (st->step_index == (expect_step & 0xFFFFFU)) {

@@ -26,6 +26,7 @@
 #include <functional>
 #include <random>
 
+#include "auv/control/timestamped_ring.hpp"
 #include "auv/hal/can_bus.hpp"
 #include "auv/hal/time.hpp"
 #include "auv/protocol/codec.hpp"
@@ -139,6 +140,12 @@ class SimCanNode {
     return following_ && follower_.synchronized(own_clock_ns(t_ns));
   }
   void on_time_sync(const proto::TimeSync& m, TimeNs rx_ns);
+  /// A received setpoint frame: its group's thrusts, arming and reception time (a group
+  /// outside the vehicle's is ignored).
+  void on_setpoints(const proto::ThrusterSetpoints& sp, TimeNs t_ns);
+  /// A CommandReply to the scripted topside: ends the command in flight, retries a refused arm,
+  /// confirms a challenge to this node's own arm request (others counted, never confirmed).
+  void on_command_reply(const proto::CommandReply& cr, TimeNs t_ns);
   /// The scripted topside's Command: MAC and freshness in authenticated mode, a confirm's nonce.
   void send_command(TimeNs t_ns, proto::CommandCode code, std::uint32_t nonce = 0);
   /// Firmware time in ms at sim time t_ns, as the node knows it (authenticated freshness).
@@ -162,10 +169,9 @@ class SimCanNode {
   Eigen::Vector3d accel_sum_ = Eigen::Vector3d::Zero();  ///< tick means since the last AHRS sample
   std::size_t accel_ticks_ = 0;
   double yaw_rate_bias_rad_s_ = 0.0;
-  /// Body velocity of the latest 64 ticks (DVL ping averaging), newest at vel_head_.
-  std::array<Eigen::Vector3d, 64> vel_history_{};
-  std::size_t vel_head_ = 0;
-  std::size_t vel_count_ = 0;
+  /// Body velocity at the end of each of the latest 64 ticks, stamped with the tick's sim time
+  /// (DVL ping averaging).
+  control::TimestampedRing<Eigen::Vector3d, 64> vel_history_;
   static constexpr auto kSensorCount = static_cast<std::size_t>(Sensor::kCount);
   std::array<std::uint64_t, kSensorCount> sample_index_{};  ///< next sample k, by Sensor
   std::array<double, kSensorCount> rate_hz_{};              ///< by Sensor

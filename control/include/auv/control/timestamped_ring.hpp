@@ -1,0 +1,134 @@
+// One fixed-capacity ring of timestamped samples for every history the vehicle and the plant keep
+// (the simulator's DVL ping window, the time-delay estimator's periods). Header-only, no
+// allocation, no exceptions: a ring is a std::array of N entries and three integers.
+//
+// A push into a full ring overwrites the oldest entry and counts it (overwrites(), saturating
+// 64-bit), so a caller that must not lose samples can check full() first and a caller that keeps
+// a window (the latest N) reads how much history has rolled out. Entries are read by age
+// (from_newest(0) is the newest), by position (from_oldest(0) is the oldest), by time
+// (newest_at_or_before(t_ns)) or iterated oldest -> newest.
+#pragma once
+
+#include <array>
+#include <cassert>
+#include <cstddef>
+#include <cstdint>
+#include <iterator>
+#include <limits>
+
+namespace auv::control {
+
+template <typename T, std::size_t N>
+class TimestampedRing {
+  static_assert(N >= 1, "a ring holds at least one entry");
+
+ public:
+  /// One sample: its time (the caller's clock, ns) and its value.
+  struct Entry {
+    std::int64_t t_ns = 0;
+    T value{};
+  };
+
+  /// Iterates the stored entries oldest -> newest. Invalidated by push() and clear().
+  class ConstIterator {
+   public:
+    using iterator_category = std::forward_iterator_tag;
+    using value_type = Entry;
+    using difference_type = std::ptrdiff_t;
+    using pointer = const Entry*;
+    using reference = const Entry&;
+
+    ConstIterator() = default;
+    ConstIterator(const TimestampedRing* ring, std::size_t pos) : ring_(ring), pos_(pos) {}
+    reference operator*() const { return ring_->from_oldest(pos_); }
+    pointer operator->() const { return &ring_->from_oldest(pos_); }
+    ConstIterator& operator++() {
+      ++pos_;
+      return *this;
+    }
+    ConstIterator operator++(int) {
+      ConstIterator before = *this;
+      ++pos_;
+      return before;
+    }
+    bool operator==(const ConstIterator& other) const {
+      return ring_ == other.ring_ && pos_ == other.pos_;
+    }
+
+   private:
+    const TimestampedRing* ring_ = nullptr;
+    std::size_t pos_ = 0;
+  };
+
+  static constexpr std::size_t capacity() { return N; }
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  bool full() const { return size_ == N; }
+  /// Entries overwritten by a push into a full ring since construction (clear() keeps it).
+  std::uint64_t overwrites() const { return overwrites_; }
+
+  /// Appends a sample as the newest; when full, it replaces the oldest (counted in overwrites()).
+  void push(std::int64_t t_ns, const T& value) {
+    if (size_ < N) {
+      slots_[index(size_)] = Entry{t_ns, value};
+      ++size_;
+      return;
+    }
+    slots_[oldest_] = Entry{t_ns, value};
+    oldest_ = (oldest_ + 1) % N;
+    if (overwrites_ < std::numeric_limits<std::uint64_t>::max()) {
+      ++overwrites_;
+    }
+  }
+
+  /// Empties the ring (the overwrite count is kept: it counts over the ring's life).
+  void clear() {
+    oldest_ = 0;
+    size_ = 0;
+  }
+
+  /// The entry i places after the oldest (0 = oldest). Precondition: i < size().
+  const Entry& from_oldest(std::size_t i) const {
+    assert(i < size_);
+    return slots_[index(i)];
+  }
+  Entry& from_oldest(std::size_t i) {
+    assert(i < size_);
+    return slots_[index(i)];
+  }
+  /// The entry k places before the newest (0 = newest). Precondition: k < size().
+  const Entry& from_newest(std::size_t k) const { return from_oldest(size_ - 1 - k); }
+  Entry& from_newest(std::size_t k) { return from_oldest(size_ - 1 - k); }
+  /// Precondition for both: !empty().
+  const Entry& newest() const { return from_newest(0); }
+  Entry& newest() { return from_newest(0); }
+  const Entry& oldest() const { return from_oldest(0); }
+  Entry& oldest() { return from_oldest(0); }
+
+  /// The most recently pushed entry whose time is at or before t_ns, or nullptr when every
+  /// stored entry is later (or the ring is empty). With times pushed in non-decreasing order
+  /// (every user's case) this is the newest sample at or before t_ns.
+  const Entry* newest_at_or_before(std::int64_t t_ns) const {
+    for (std::size_t k = 0; k < size_; ++k) {
+      const Entry& e = from_newest(k);
+      if (e.t_ns <= t_ns) {
+        return &e;
+      }
+    }
+    return nullptr;
+  }
+
+  ConstIterator begin() const { return ConstIterator(this, 0); }
+  ConstIterator end() const { return ConstIterator(this, size_); }
+
+ private:
+  /// Slot of the entry i places after the oldest.
+  std::size_t index(std::size_t i) const { return (oldest_ + i) % N; }
+
+  std::array<Entry, N> slots_{};
+  std::size_t oldest_ = 0;  ///< slot of the oldest entry
+  std::size_t size_ = 0;
+  std::uint64_t overwrites_ = 0;
+};
+
+}  // namespace auv::control
