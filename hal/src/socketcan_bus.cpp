@@ -28,6 +28,54 @@ std::string errno_text(const char* step, int err) {
   s += std::strerror(err);
   return s;
 }
+
+/// What a received frame's control messages carried: the kernel's receive stamp
+/// (SO_TIMESTAMPNS, CLOCK_REALTIME) and its cumulative drop counter (SO_RXQ_OVFL), each if sent.
+struct ControlData {
+  bool have_ts = false;
+  timespec ts{};
+  bool have_drops = false;
+  std::uint32_t drops = 0;
+};
+
+ControlData read_control(msghdr& msg) {
+  ControlData out;
+  for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET) {
+      continue;
+    }
+    if (c->cmsg_type == SO_TIMESTAMPNS) {
+      std::memcpy(&out.ts, CMSG_DATA(c), sizeof(out.ts));
+      out.have_ts = true;
+    } else if (c->cmsg_type == SO_RXQ_OVFL) {
+      std::memcpy(&out.drops, CMSG_DATA(c), sizeof(out.drops));
+      out.have_drops = true;
+    }
+  }
+  return out;
+}
+
+/// The frame of a data or remote can_frame (dlc checked by the caller), stamped in
+/// CLOCK_MONOTONIC: the kernel's stamp mapped through the current realtime offset when there
+/// is one, else the time of reading.
+void unpack_frame(const can_frame& cf, const ControlData& ctl, RxFrame& out) {
+  out.frame = CanFrame{};
+  out.frame.extended = (cf.can_id & CAN_EFF_FLAG) != 0;
+  out.frame.rtr = (cf.can_id & CAN_RTR_FLAG) != 0;
+  out.frame.id = cf.can_id & (out.frame.extended ? CAN_EFF_MASK : CAN_SFF_MASK);
+  out.frame.len = cf.can_dlc;
+  std::memcpy(out.frame.data.data(), cf.data, cf.can_dlc);
+  const std::int64_t mono_now = monotonic_ns();
+  if (ctl.have_ts) {
+    const std::int64_t wall = static_cast<std::int64_t>(ctl.ts.tv_sec) * kNsPerS + ctl.ts.tv_nsec;
+    // Kernel stamps are CLOCK_REALTIME; map to CLOCK_MONOTONIC through the current offset.
+    out.wall_time_ns = wall;
+    out.timestamp_ns = wall - (realtime_ns() - mono_now);
+  } else {
+    out.wall_time_ns = realtime_ns();
+    out.timestamp_ns = mono_now;
+  }
+}
 }  // namespace
 
 SocketCanBus::~SocketCanBus() {
@@ -225,18 +273,8 @@ bool SocketCanBus::receive(RxFrame& out) {
     msg.msg_flags = 0;
     const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
     if (n < 0) {
-      const int err = errno;
-      if (err == EAGAIN || err == EWOULDBLOCK) {
-        return false;
-      }
-      if (err == EINTR) {
+      if (retry_after_receive_error(errno)) {
         continue;
-      }
-      // ENETDOWN (interface down) is reported once per event; the socket stays usable.
-      stats_.last_errno = err;
-      ++stats_.rx_errors;
-      if (err == ENODEV || err == ENXIO) {
-        need_reopen_ = true;
       }
       return false;
     }
@@ -244,27 +282,9 @@ bool SocketCanBus::receive(RxFrame& out) {
       ++stats_.rx_errors;
       continue;
     }
-    timespec ts{};
-    bool have_ts = false;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level != SOL_SOCKET) {
-        continue;
-      }
-      if (c->cmsg_type == SO_TIMESTAMPNS) {
-        std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
-        have_ts = true;
-      } else if (c->cmsg_type == SO_RXQ_OVFL) {
-        std::uint32_t drops = 0;
-        std::memcpy(&drops, CMSG_DATA(c), sizeof(drops));
-        // The kernel counter is per socket and cumulative; take the difference (it wraps).
-        if (have_kernel_drops_) {
-          stats_.rx_drops += static_cast<std::uint32_t>(drops - kernel_drops_);
-        } else {
-          stats_.rx_drops += drops;
-        }
-        kernel_drops_ = drops;
-        have_kernel_drops_ = true;
-      }
+    const ControlData ctl = read_control(msg);
+    if (ctl.have_drops) {
+      count_kernel_drops(ctl.drops);
     }
     if ((cf.can_id & CAN_ERR_FLAG) != 0) {
       handle_error_frame(cf.can_id, std::span<const std::uint8_t>(cf.data, CAN_MAX_DLEN));
@@ -274,27 +294,39 @@ bool SocketCanBus::receive(RxFrame& out) {
       ++stats_.rx_errors;
       continue;
     }
-    out.frame = CanFrame{};
-    out.frame.extended = (cf.can_id & CAN_EFF_FLAG) != 0;
-    out.frame.rtr = (cf.can_id & CAN_RTR_FLAG) != 0;
-    out.frame.id = cf.can_id & (out.frame.extended ? CAN_EFF_MASK : CAN_SFF_MASK);
-    out.frame.len = cf.can_dlc;
-    std::memcpy(out.frame.data.data(), cf.data, cf.can_dlc);
-    const std::int64_t mono_now = monotonic_ns();
-    if (have_ts) {
-      const std::int64_t wall = static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
-      // Kernel stamps are CLOCK_REALTIME; map to CLOCK_MONOTONIC through the current offset.
-      out.wall_time_ns = wall;
-      out.timestamp_ns = wall - (realtime_ns() - mono_now);
-    } else {
-      out.wall_time_ns = realtime_ns();
-      out.timestamp_ns = mono_now;
-    }
+    unpack_frame(cf, ctl, out);
     stats_.bus_off = false;
     ++stats_.rx_frames;
     return true;
   }
   return false;
+}
+
+bool SocketCanBus::retry_after_receive_error(int err) {
+  if (err == EAGAIN || err == EWOULDBLOCK) {
+    return false;
+  }
+  if (err == EINTR) {
+    return true;
+  }
+  // ENETDOWN (interface down) is reported once per event; the socket stays usable.
+  stats_.last_errno = err;
+  ++stats_.rx_errors;
+  if (err == ENODEV || err == ENXIO) {
+    need_reopen_ = true;
+  }
+  return false;
+}
+
+void SocketCanBus::count_kernel_drops(std::uint32_t drops) {
+  // The kernel counter is per socket and cumulative; take the difference (it wraps).
+  if (have_kernel_drops_) {
+    stats_.rx_drops += static_cast<std::uint32_t>(drops - kernel_drops_);
+  } else {
+    stats_.rx_drops += drops;
+  }
+  kernel_drops_ = drops;
+  have_kernel_drops_ = true;
 }
 
 bool SocketCanBus::wait_readable(int timeout_ms) const {

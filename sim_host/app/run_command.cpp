@@ -74,13 +74,14 @@ std::string run_plots(const std::string& python, const std::string& dir) {
          "); see its message above, or use --no-plots";
 }
 
-int run(const RunOptions& opt) {
-  std::vector<std::string> overrides;
+/// The scenario overrides of --set-file (in order), --set and --controllers; false, with the
+/// error printed, when a file or the controller list is bad.
+bool collect_overrides(const RunOptions& opt, std::vector<std::string>& overrides) {
   for (const std::string& file : opt.set_files) {
     std::string err;
     if (!overrides_from_file(file, overrides, err)) {
       std::fprintf(stderr, "auv-sim run: --set-file %s\n", err.c_str());
-      return 2;
+      return false;
     }
   }
   overrides.insert(overrides.end(), opt.sets.begin(), opt.sets.end());
@@ -89,7 +90,7 @@ int run(const RunOptions& opt) {
     const auto kinds = parse_controller_list(opt.controllers, err);
     if (!kinds) {
       std::fprintf(stderr, "auv-sim run: --controllers: %s\n", err.c_str());
-      return 2;
+      return false;
     }
     std::string list = "[";
     for (std::size_t i = 0; i < kinds->size(); ++i) {
@@ -97,34 +98,16 @@ int run(const RunOptions& opt) {
     }
     overrides.push_back("sim.controllers=" + list + "]");
   }
-  const ScenarioLoad load = load_scenario_file(opt.scenario, overrides);
-  if (!load.config) {
-    std::fprintf(stderr, "auv-sim run: %s\n", load.error.c_str());
-    return 2;
-  }
-  const ScenarioConfig& cfg = *load.config;
-  const std::string dir = opt.out_dir.empty() ? "results/" + cfg.name : opt.out_dir;
-  vehicle::VehicleDescription description;
-  std::string fw_error;
-  if (!vehicle::load_vehicle_description(opt.fw_config, description, fw_error)) {
-    std::fprintf(stderr, "auv-sim run: --fw-config %s: %s\n", opt.fw_config.c_str(),
-                 fw_error.c_str());
-    return 2;
-  }
-  // The direct loop has no thrusters; the feasibility says what tracking this reference exactly
-  // would ask of the vehicle's thrusters (the [[thrusters]] of the vehicle description).
-  const FeasibilityReport feasibility =
-      analyse_feasibility(cfg, thruster_set(description, opt.fw_config), 0.0);
+  return true;
+}
 
-  const std::unique_ptr<MeasurementModel> measurement = make_measurement(cfg.measurement);
-  const ScenarioRun result = run_scenario(cfg, *measurement);
-  const std::vector<ControllerMetrics> metrics = compute_metrics(cfg, result);
-  if (const std::string err = write_results(dir, cfg, result, metrics, &feasibility);
-      !err.empty()) {
-    std::fprintf(stderr, "auv-sim run: %s\n", err.c_str());
-    return 1;
-  }
-
+/// Writes dir/timing.json (host wall-clock time per controller run, kept apart from the
+/// deterministic files) and prints the run's summary lines; 1 with the error printed when the
+/// file cannot be written, else 0.
+int write_timing_and_summary(const std::string& dir, const ScenarioConfig& cfg,
+                             const ScenarioRun& result,
+                             const std::vector<ControllerMetrics>& metrics,
+                             const FeasibilityReport& feasibility) {
   // Wall-clock figures vary run to run, so they live apart from the deterministic files.
   const std::string timing_path = dir + "/timing.json";
   std::FILE* tf = std::fopen(timing_path.c_str(), "wb");
@@ -162,7 +145,45 @@ int run(const RunOptions& opt) {
     std::fprintf(stderr, "auv-sim run: %s: write error\n", timing_path.c_str());
     return 1;
   }
+  return 0;
+}
 
+int run(const RunOptions& opt) {
+  std::vector<std::string> overrides;
+  if (!collect_overrides(opt, overrides)) {
+    return 2;
+  }
+  const ScenarioLoad load = load_scenario_file(opt.scenario, overrides);
+  if (!load.config) {
+    std::fprintf(stderr, "auv-sim run: %s\n", load.error.c_str());
+    return 2;
+  }
+  const ScenarioConfig& cfg = *load.config;
+  const std::string dir = opt.out_dir.empty() ? "results/" + cfg.name : opt.out_dir;
+  vehicle::VehicleDescription description;
+  std::string fw_error;
+  if (!vehicle::load_vehicle_description(opt.fw_config, description, fw_error)) {
+    std::fprintf(stderr, "auv-sim run: --fw-config %s: %s\n", opt.fw_config.c_str(),
+                 fw_error.c_str());
+    return 2;
+  }
+  // The direct loop has no thrusters; the feasibility says what tracking this reference exactly
+  // would ask of the vehicle's thrusters (the [[thrusters]] of the vehicle description).
+  const FeasibilityReport feasibility =
+      analyse_feasibility(cfg, thruster_set(description, opt.fw_config), 0.0);
+
+  const std::unique_ptr<MeasurementModel> measurement = make_measurement(cfg.measurement);
+  const ScenarioRun result = run_scenario(cfg, *measurement);
+  const std::vector<ControllerMetrics> metrics = compute_metrics(cfg, result);
+  if (const std::string err = write_results(dir, cfg, result, metrics, &feasibility);
+      !err.empty()) {
+    std::fprintf(stderr, "auv-sim run: %s\n", err.c_str());
+    return 1;
+  }
+
+  if (write_timing_and_summary(dir, cfg, result, metrics, feasibility) != 0) {
+    return 1;
+  }
   if (!opt.no_plots) {
     if (const std::string err = run_plots(opt.python, dir); !err.empty()) {
       std::fprintf(stderr, "auv-sim run: plots: %s\n", err.c_str());

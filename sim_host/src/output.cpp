@@ -195,28 +195,11 @@ std::string write_metrics_json(const std::string& path, const ScenarioConfig& sc
   return finish(f, path);
 }
 
-std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
-                             const std::vector<ControllerMetrics>& metrics,
-                             const FeasibilityReport* feasibility) {
-  File f(std::fopen(path.c_str(), "wb"));
-  if (!f) {
-    return open_error(path);
-  }
-  std::FILE* out = f.get();
-  const ScenarioConfig& s = scenario;
-  const bool disturbed = s.disturbance.enabled;
-  std::fprintf(out, "### %s\n\n", s.name.c_str());
-  if (!s.description.empty()) {
-    std::fprintf(out, "%s\n\n", s.description.c_str());
-  }
-  std::fprintf(out,
-               "Ts = %s s, TDE delay h = %s s, duration %s s, RK4 inner step <= %s s, "
-               "transient %s s, disturbance %s.\n\n",
-               md_num(s.sim.sample_period_s).c_str(), md_num(s.controller.tde_delay_s).c_str(),
-               md_num(s.sim.duration_s).c_str(), md_num(s.sim.inner_step_max_s).c_str(),
-               md_num(s.sim.transient_s).c_str(),
-               disturbed ? ("from t = " + md_num(s.disturbance.start_s) + " s").c_str() : "off");
-
+namespace {
+/// The metrics file's position-error table: one row per controller, the after-disturbance
+/// columns only for a disturbed scenario, and each controller's status.
+void write_position_table(std::FILE* out, const std::vector<ControllerMetrics>& metrics,
+                          bool disturbed) {
   std::fputs("Position error |e_xyz| (m):\n\n", out);
   std::fputs("| controller | RMS after transient | max after transient |", out);
   if (disturbed) {
@@ -243,7 +226,11 @@ std::string write_metrics_md(const std::string& path, const ScenarioConfig& scen
     }
     std::fprintf(out, " %s |\n", status.c_str());
   }
+}
 
+/// The metrics file's per-axis table: error, control total variation and RMS force per axis.
+void write_axis_table(std::FILE* out, const std::vector<ControllerMetrics>& metrics,
+                      bool disturbed) {
   std::fputs(
       "\nPer axis (error in m or rad; force in N or N m; TV = control total variation per "
       "second):\n\n",
@@ -271,22 +258,53 @@ std::string write_metrics_md(const std::string& path, const ScenarioConfig& scen
                    md_num(a.control_rms).c_str());
     }
   }
+}
+
+/// The metrics file's reference-feasibility table (thrust shares) and its warning, if any.
+void write_feasibility_table(std::FILE* out, const FeasibilityReport& fr) {
+  std::fprintf(out,
+               "\nReference feasibility: thrust share |t_i| / max_i that exact tracking needs "
+               "(unconstrained allocation of %s%s):\n\n",
+               fr.source.c_str(), fr.disturbance_included ? ", disturbance included" : "");
+  std::fputs("| thruster | max (N) | peak share | at t (s) | RMS share |\n|---|---|---|---|---|\n",
+             out);
+  for (const ThrusterShare& t : fr.thrusters) {
+    std::fprintf(out, "| %s | %s | %s | %s | %s |\n", t.name.c_str(),
+                 md_num(t.max_thrust_n).c_str(), md_num(t.peak_share).c_str(),
+                 md_num(t.peak_time_s).c_str(), md_num(t.rms_share).c_str());
+  }
+  if (const std::string w = feasibility_warning(fr); !w.empty()) {
+    std::fprintf(out, "\n**%s**\n", w.c_str());
+  }
+}
+}  // namespace
+
+std::string write_metrics_md(const std::string& path, const ScenarioConfig& scenario,
+                             const std::vector<ControllerMetrics>& metrics,
+                             const FeasibilityReport* feasibility) {
+  File f(std::fopen(path.c_str(), "wb"));
+  if (!f) {
+    return open_error(path);
+  }
+  std::FILE* out = f.get();
+  const ScenarioConfig& s = scenario;
+  const bool disturbed = s.disturbance.enabled;
+  std::fprintf(out, "### %s\n\n", s.name.c_str());
+  if (!s.description.empty()) {
+    std::fprintf(out, "%s\n\n", s.description.c_str());
+  }
+  std::fprintf(out,
+               "Ts = %s s, TDE delay h = %s s, duration %s s, RK4 inner step <= %s s, "
+               "transient %s s, disturbance %s.\n\n",
+               md_num(s.sim.sample_period_s).c_str(), md_num(s.controller.tde_delay_s).c_str(),
+               md_num(s.sim.duration_s).c_str(), md_num(s.sim.inner_step_max_s).c_str(),
+               md_num(s.sim.transient_s).c_str(),
+               disturbed ? ("from t = " + md_num(s.disturbance.start_s) + " s").c_str() : "off");
+
+  write_position_table(out, metrics, disturbed);
+  write_axis_table(out, metrics, disturbed);
   if (feasibility != nullptr && feasibility->valid) {
-    const FeasibilityReport& fr = *feasibility;
-    std::fprintf(out,
-                 "\nReference feasibility: thrust share |t_i| / max_i that exact tracking needs "
-                 "(unconstrained allocation of %s%s):\n\n",
-                 fr.source.c_str(), fr.disturbance_included ? ", disturbance included" : "");
-    std::fputs(
-        "| thruster | max (N) | peak share | at t (s) | RMS share |\n|---|---|---|---|---|\n", out);
-    for (const ThrusterShare& t : fr.thrusters) {
-      std::fprintf(out, "| %s | %s | %s | %s | %s |\n", t.name.c_str(),
-                   md_num(t.max_thrust_n).c_str(), md_num(t.peak_share).c_str(),
-                   md_num(t.peak_time_s).c_str(), md_num(t.rms_share).c_str());
-    }
-    if (const std::string w = feasibility_warning(fr); !w.empty()) {
-      std::fprintf(out, "\n**%s**\n", w.c_str());
-    }
+    write_feasibility_table(out, *feasibility);
   }
   return finish(f, path);
 }

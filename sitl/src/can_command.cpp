@@ -117,23 +117,9 @@ std::string sensor_age_warnings(const can_node::NodeConfig& node,
   return out;
 }
 
-int run_can(CanOptions o) {
-  // --set node.* and fw.* go to the node and auv-fw configs, the rest to the scenario; each
-  // through its own schema-checked reader (can_case.hpp).
-  CanCaseSetup setup;
-  std::string error;
-  if (!load_can_case(o.scenario, o.fw_config, o.node_config, o.overrides, setup, error)) {
-    std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
-    return 2;
-  }
-  const sim::ScenarioConfig* scenario = &setup.scenario;
-  const firmware::FirmwareConfig& fw = setup.fw;
-  const can_node::NodeConfig& node = setup.node;
-  const bool two_process = o.interface != "virtual";
-  if (o.out_dir.empty()) {
-    o.out_dir = "results/" + std::filesystem::path(o.scenario).stem().string() + "_" +
-                (two_process ? o.interface : std::string("can"));
-  }
+/// 2 with the error printed when the options contradict each other (a bench, real time or a
+/// clock offset on the one-process virtual bus), else 0.
+int refuse_contradicting_options(const CanOptions& o, bool two_process) {
   if (o.bench && !two_process) {
     std::fprintf(stderr,
                  "auv-sim can: --bench needs a SocketCAN interface (--can vcan0): the "
@@ -150,54 +136,16 @@ int run_can(CanOptions o) {
                  "owns time)\n");
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "auv-sim can: cannot create %s: %s\n", o.out_dir.c_str(),
-                 ec.message().c_str());
-    return 1;
-  }
-  can_node::CanRunOptions ro;
-  ro.interface = o.interface;
-  ro.realtime = o.realtime;
-  ro.clock_offset_s = o.clock_offset_s;
-  ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
-  const std::string csv = o.out_dir + "/can_steps.csv";
-  // Two processes: the rows are streamed to the CSV as they come (none kept: memory stays flat
-  // on a bench run of hours); Ctrl-C or SIGTERM ends a --bench run at a step boundary, and the
-  // summary and the CSV are written as at a scenario's end.
-  if (two_process) {
-    ro.csv_path = csv;
-    ro.until_stopped = o.bench;
-    hal::install_stop_handler();
-    if (o.bench)
-      std::fprintf(stderr, "auv-sim can: bench plant on %s until Ctrl-C or SIGTERM; writing %s\n",
-                   o.interface.c_str(), o.out_dir.c_str());
-  }
-  CanCaseSetup run_setup = setup;
-  can_node::CanRunResult raw = two_process
-                                   ? can_node::run_socketcan(*scenario, node, fw.allocation, ro)
-                                   : can_node::CanRunResult{};
-  if (two_process && raw.ok) {
-    // What ran, not what the scenario file said: the comparisons below (direct loop, reference
-    // feasibility) cover the run's own length, at most kMaxDurationS.
-    const double ran_s = std::max(raw.last_row_s, scenario->sim.sample_period_s);
-    run_setup.scenario.sim.duration_s = std::min(ran_s, sim::kMaxDurationS);
-  }
-  const CanEvaluation ev =
-      two_process ? evaluate_can_run(run_setup, std::move(raw)) : run_can_case(setup, ro);
+  return 0;
+}
+
+/// The run's first summary lines (mode, steps, frames, trajectory start, the tracking scores);
+/// returns the position RMS text (a score, or why there is none).
+std::string print_run_scores(const CanOptions& o, const CanEvaluation& ev,
+                             const sim::ScenarioConfig& scenario, const can_node::NodeConfig& node,
+                             double transient_s) {
   const can_node::CanRunResult& r = ev.run;
-  if (!r.ok) {
-    std::fprintf(stderr, "auv-sim can: %s\n", r.error.c_str());
-    return 1;
-  }
-  if (!two_process && !can_node::write_steps_csv(csv, r.steps, error)) {
-    std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
-    return 1;
-  }
-  scenario = &run_setup.scenario;
-  const double transient_s = setup.scenario.sim.transient_s;
-  std::printf("scenario: %s\n", scenario->name.c_str());
+  std::printf("scenario: %s\n", scenario.name.c_str());
   std::printf("mode: %s, %s%s\n",
               o.interface == "virtual" ? "one process (virtual bus)" : o.interface.c_str(),
               o.realtime ? "real time" : "lock-step", o.bench ? ", bench (until stopped)" : "");
@@ -222,7 +170,14 @@ int run_can(CanOptions o) {
   std::printf("position_rms_disturbed_m: %s\n", rms4(r.position_rms_disturbed_m).c_str());
   std::printf("position_max_disturbed_m: %s\n", rms4(r.position_max_disturbed_m).c_str());
   std::printf("yaw_rms_rad: %s\n", rms4(r.yaw_rms_rad).c_str());
+  return rms;
+}
 
+/// The direct-loop comparison lines: the firmware's law in the direct lock-step loop on the true
+/// state, and the CAN run's ratio to it (or why there is none).
+void print_direct_comparison(const CanEvaluation& ev, const firmware::FirmwareConfig& fw,
+                             const std::string& rms) {
+  const can_node::CanRunResult& r = ev.run;
   // What the sensors and the CAN path cost: the same scenario and the firmware's controller
   // (kind, gains, Ts, h, Delta, model) in the direct lock-step loop, full true state every period.
   // Over the same trajectory-time window as the CAN run's score (sim::direct_loop_window).
@@ -263,15 +218,10 @@ int run_can(CanOptions o) {
     std::printf("can_over_direct_ratio: nan\n");
     std::printf("direct loop not run: %s\n", direct.error.c_str());
   }
+}
 
-  print_estimation(r.estimation, o.interface == "virtual");
-  std::printf("%s", r.firmware_report.c_str());
-
-  const FeasibilityReport feasibility = sim::analyse_feasibility(
-      *scenario, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),
-      node.start_trajectory_at_s);
-  std::printf("%s", sim::feasibility_summary_lines(feasibility).c_str());
-
+/// The time-sync lines: the follower's counters and offset error, or why it was not followed.
+void print_time_sync(const can_node::CanRunResult& r, bool realtime) {
   const can_node::TimeSyncReport& ts = r.time_sync;
   if (ts.following) {
     const proto::TimeSyncFollowerCounters& c = r.time_sync_counters;
@@ -291,10 +241,132 @@ int run_can(CanOptions o) {
     std::printf("unsynchronized_samples: %llu\n",
                 static_cast<unsigned long long>(r.unsynchronized_samples));
   } else {
-    std::printf("time_sync: not followed (%s)\n", o.realtime
+    std::printf("time_sync: not followed (%s)\n", realtime
                                                       ? "node config time.follow_time_sync = false"
                                                       : "lock-step: Sync is the time reference");
   }
+}
+
+/// The CAN run's options from the command line's; two processes: rows streamed to csv_path, the
+/// stop handler installed (a --bench run ends at a step boundary on Ctrl-C or SIGTERM).
+can_node::CanRunOptions run_options(const CanOptions& o, bool two_process, const std::string& csv) {
+  can_node::CanRunOptions ro;
+  ro.interface = o.interface;
+  ro.realtime = o.realtime;
+  ro.clock_offset_s = o.clock_offset_s;
+  ro.log_path = o.log_path.empty() ? o.out_dir + "/traffic.log" : o.log_path;
+  // Two processes: the rows are streamed to the CSV as they come (none kept: memory stays flat
+  // on a bench run of hours); Ctrl-C or SIGTERM ends a --bench run at a step boundary, and the
+  // summary and the CSV are written as at a scenario's end.
+  if (two_process) {
+    ro.csv_path = csv;
+    ro.until_stopped = o.bench;
+    hal::install_stop_handler();
+    if (o.bench)
+      std::fprintf(stderr, "auv-sim can: bench plant on %s until Ctrl-C or SIGTERM; writing %s\n",
+                   o.interface.c_str(), o.out_dir.c_str());
+  }
+  return ro;
+}
+
+/// Runs the case (two processes: against auv-fw on the interface, then evaluated over what ran;
+/// one process: auv-fw and the node on the virtual bus). run_setup is the setup the comparisons
+/// use: the scenario's duration cut to the run's own length for a two-process run.
+CanEvaluation run_case(const CanCaseSetup& setup, const can_node::CanRunOptions& ro,
+                       bool two_process, CanCaseSetup& run_setup) {
+  const sim::ScenarioConfig* scenario = &setup.scenario;
+  const can_node::NodeConfig& node = setup.node;
+  const firmware::FirmwareConfig& fw = setup.fw;
+  run_setup = setup;
+  can_node::CanRunResult raw = two_process
+                                   ? can_node::run_socketcan(*scenario, node, fw.allocation, ro)
+                                   : can_node::CanRunResult{};
+  if (two_process && raw.ok) {
+    // What ran, not what the scenario file said: the comparisons below (direct loop, reference
+    // feasibility) cover the run's own length, at most kMaxDurationS.
+    const double ran_s = std::max(raw.last_row_s, scenario->sim.sample_period_s);
+    run_setup.scenario.sim.duration_s = std::min(ran_s, sim::kMaxDurationS);
+  }
+  return two_process ? evaluate_can_run(run_setup, std::move(raw)) : run_can_case(setup, ro);
+}
+
+/// Prints tracking_steps; 1 (with the error printed) when the scripted topside started the
+/// trajectory but the firmware never tracked it (the run measured nothing), else 1 on missed
+/// steps and 0.
+int tracking_verdict(const CanEvaluation& ev, const can_node::NodeConfig& node, double duration_s) {
+  const can_node::CanRunResult& r = ev.run;
+  // A run whose scripted topside started the trajectory but whose firmware never tracked it
+  // measured nothing: a failure, not a result (auv-fw's refusals say why).
+  const std::size_t tracking_steps = ev.tracking_steps;
+  std::printf("tracking_steps: %zu\n", tracking_steps);
+  const bool start_commanded = node.arm_at_s >= 0.0 && node.start_trajectory_at_s >= 0.0 &&
+                               node.start_trajectory_at_s < duration_s;
+  if (start_commanded && tracking_steps == 0) {
+    std::fprintf(stderr,
+                 "auv-sim can: the firmware never tracked the trajectory (armed at %.2f s and "
+                 "started at %.2f s by the scripted topside): its RMS measures nothing; see "
+                 "auv-fw's refusals and failsafe causes\n",
+                 node.arm_at_s, node.start_trajectory_at_s);
+    return 1;
+  }
+  return r.missed_steps == 0 ? 0 : 1;
+}
+
+int run_can(CanOptions o) {
+  // --set node.* and fw.* go to the node and auv-fw configs, the rest to the scenario; each
+  // through its own schema-checked reader (can_case.hpp).
+  CanCaseSetup setup;
+  std::string error;
+  if (!load_can_case(o.scenario, o.fw_config, o.node_config, o.overrides, setup, error)) {
+    std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
+    return 2;
+  }
+  const sim::ScenarioConfig* scenario = &setup.scenario;
+  const firmware::FirmwareConfig& fw = setup.fw;
+  const can_node::NodeConfig& node = setup.node;
+  const bool two_process = o.interface != "virtual";
+  if (o.out_dir.empty()) {
+    o.out_dir = "results/" + std::filesystem::path(o.scenario).stem().string() + "_" +
+                (two_process ? o.interface : std::string("can"));
+  }
+  if (const int rc = refuse_contradicting_options(o, two_process); rc != 0) {
+    return rc;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "auv-sim can: cannot create %s: %s\n", o.out_dir.c_str(),
+                 ec.message().c_str());
+    return 1;
+  }
+  const std::string csv = o.out_dir + "/can_steps.csv";
+  const can_node::CanRunOptions ro = run_options(o, two_process, csv);
+  CanCaseSetup run_setup;
+  const CanEvaluation ev = run_case(setup, ro, two_process, run_setup);
+  const can_node::CanRunResult& r = ev.run;
+  if (!r.ok) {
+    std::fprintf(stderr, "auv-sim can: %s\n", r.error.c_str());
+    return 1;
+  }
+  if (!two_process && !can_node::write_steps_csv(csv, r.steps, error)) {
+    std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
+    return 1;
+  }
+  scenario = &run_setup.scenario;
+  const double transient_s = setup.scenario.sim.transient_s;
+  const std::string rms = print_run_scores(o, ev, *scenario, node, transient_s);
+
+  print_direct_comparison(ev, fw, rms);
+
+  print_estimation(r.estimation, o.interface == "virtual");
+  std::printf("%s", r.firmware_report.c_str());
+
+  const FeasibilityReport feasibility = sim::analyse_feasibility(
+      *scenario, sim::thruster_set(fw.allocation, fw.thruster_names, o.fw_config),
+      node.start_trajectory_at_s);
+  std::printf("%s", sim::feasibility_summary_lines(feasibility).c_str());
+
+  print_time_sync(r, o.realtime);
   std::printf("free_running_samples: %llu\n",
               static_cast<unsigned long long>(r.free_running_samples));
   std::printf("%s", r.firmware_lines.c_str());
@@ -311,21 +383,7 @@ int run_can(CanOptions o) {
         fixed(r.firmware_start_s, 3).c_str(), fixed(r.scripted_start_s, 3).c_str(),
         r.position_rms_m, fixed(ev.ratio, 2).c_str(), r.position_rms_scripted_m);
   }
-  // A run whose scripted topside started the trajectory but whose firmware never tracked it
-  // measured nothing: a failure, not a result (auv-fw's refusals say why).
-  const std::size_t tracking_steps = ev.tracking_steps;
-  std::printf("tracking_steps: %zu\n", tracking_steps);
-  const bool start_commanded = node.arm_at_s >= 0.0 && node.start_trajectory_at_s >= 0.0 &&
-                               node.start_trajectory_at_s < scenario->sim.duration_s;
-  if (start_commanded && tracking_steps == 0) {
-    std::fprintf(stderr,
-                 "auv-sim can: the firmware never tracked the trajectory (armed at %.2f s and "
-                 "started at %.2f s by the scripted topside): its RMS measures nothing; see "
-                 "auv-fw's refusals and failsafe causes\n",
-                 node.arm_at_s, node.start_trajectory_at_s);
-    return 1;
-  }
-  return r.missed_steps == 0 ? 0 : 1;
+  return tracking_verdict(ev, node, scenario->sim.duration_s);
 }
 
 }  // namespace

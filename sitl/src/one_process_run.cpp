@@ -110,37 +110,208 @@ std::string failsafe_cause_text(std::uint8_t causes) {
   return out;
 }
 
+namespace {
+/// Empty when the scenario's sample period equals the firmware's loop period and is a whole
+/// number of node ticks; else the error.
+std::string period_mismatch(const ScenarioConfig& scenario, const NodeConfig& node,
+                            const firmware::FirmwareConfig& fw, TimeNs period_ns) {
+  if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
+    return "firmware loop.period_ms (" + std::to_string(fw.loop.period_ms) +
+           ") differs from the scenario's sample period (" +
+           std::to_string(scenario.sim.sample_period_s * 1e3) + " ms)";
+  }
+  if (period_ns % s_to_ns(node.tick_ms * 1e-3) != 0) {
+    return "the scenario's sample period is not a whole number of clock.tick_ms";
+  }
+  return {};
+}
+
+/// One step of the random flood's comparison: the shadow firmware (the simulator's frames only)
+/// steps, its mirror queue is drained, and its mode, tracking, arming and setpoints are set beside
+/// the flooded firmware's.
+RandomFlood::Step compare_with_shadow(bool stepped, firmware::LockstepDriver& shadow_driver,
+                                      hal::VirtualBusNode& mirror_port,
+                                      const firmware::CanAdapter& loop,
+                                      const firmware::CanAdapter& shadow) {
+  RandomFlood::Step fs;
+  fs.stepped = stepped;
+  fs.shadow_stepped = shadow_driver.poll_and_step().stepped;
+  hal::RxFrame discard;
+  while (mirror_port.receive(discard)) {
+  }
+  const firmware::StepReport& a = loop.last();
+  const firmware::StepReport& b = shadow.last();
+  fs.mode = static_cast<std::uint8_t>(a.mode);
+  fs.shadow_mode = static_cast<std::uint8_t>(b.mode);
+  fs.tracking = a.tracking;
+  fs.shadow_tracking = b.tracking;
+  fs.armed = a.setpoints_armed;
+  fs.shadow_armed = b.setpoints_armed;
+  const Eigen::Index nt = std::min(a.allocation.thrust_n.size(), b.allocation.thrust_n.size());
+  for (Eigen::Index i = 0; i < nt; ++i) {
+    const double ta = a.setpoints_armed ? a.allocation.thrust_n[i] : 0.0;
+    const double tb = b.setpoints_armed ? b.allocation.thrust_n[i] : 0.0;
+    fs.setpoint_diff_n = std::max(fs.setpoint_diff_n, std::abs(ta - tb));
+  }
+  return fs;
+}
+
+/// The firmware's first failsafe entry (time and causes) into outcome, once.
+void note_first_failsafe(const firmware::CanAdapter& loop, TimeNs t, FirmwareOutcome* outcome) {
+  if (outcome != nullptr && !outcome->failsafe &&
+      loop.modes().mode() == firmware::Mode::kFailsafe) {
+    outcome->failsafe = true;
+    outcome->failsafe_at_s = static_cast<double>(t) * 1e-9;
+    outcome->failsafe_causes = loop.modes().failsafe_causes();
+  }
+}
+
+/// The firmware's end-of-run counters into outcome: failsafes, policy triggers, refusals, the
+/// authority's honoured commands and Sync checks, receive rejections, late and gated samples.
+void fill_outcome(const firmware::CanAdapter& loop, FirmwareOutcome& outcome) {
+  outcome.failsafe_entries = loop.modes().counters().failsafe_entries;
+  outcome.policy_triggers = loop.core().counters().uncertainty_triggers;
+  outcome.policy_first_s = loop.core().counters().uncertainty_first_s;
+  outcome.commands_rejected = loop.modes().counters().commands_rejected;
+  const firmware::AuthorityCounters& ac = loop.core().authority().counters();
+  outcome.disarms_honoured = ac.disarms_honoured;
+  outcome.holds_honoured = ac.holds_honoured;
+  outcome.sync_authenticated = ac.sync_authenticated;
+  outcome.sync_bad_mac = ac.sync_bad_mac;
+  outcome.sync_unauthenticated = ac.sync_unauthenticated;
+  outcome.rx_rejected = loop.receiver().rejected_total();
+  const firmware::NavCounters& nav = loop.front_end().nav_filter().counters();
+  for (std::size_t i = 0; i < firmware::kNavAidCount; ++i) {
+    outcome.late_drops += nav.rejected_late[i];
+    outcome.gate_rejects += nav.rejected_gate[i];
+  }
+}
+}  // namespace
+
+namespace {
+/// The random flood's share per step and the virtual bus it needs: a step's flood waits in the
+/// receivers' queues until they read it, so the queues hold two steps' share and the usual 512.
+struct FloodPlan {
+  bool flooding = false;
+  std::size_t first_step = 0;  ///< the first step that carries flood frames
+  std::uint64_t per_step = 0;  ///< flood frames per step (the total spread over the steps left)
+  hal::VirtualBusConfig bus;
+};
+
+FloodPlan plan_flood(const ScenarioConfig& scenario, std::size_t n, const RandomFlood* flood) {
+  FloodPlan p;
+  p.flooding = flood != nullptr && flood->frames > 0 && !flood->ids.empty();
+  p.first_step = static_cast<std::size_t>(
+      p.flooding ? std::max(0.0, std::ceil(flood->start_s / scenario.sim.sample_period_s)) : 0.0);
+  const std::uint64_t flood_steps = p.first_step < n ? n - p.first_step : 0;
+  p.per_step = p.flooding && flood_steps > 0 ? (flood->frames + flood_steps - 1) / flood_steps : 0;
+  p.bus.max_nodes = p.flooding ? 3 : 2;
+  if (p.flooding) {
+    const auto flood_queue = static_cast<std::size_t>(2 * p.per_step + 512);
+    p.bus.rx_queue_capacity = std::max(p.bus.rx_queue_capacity, flood_queue);
+    p.bus.tx_queue_capacity = std::max(p.bus.tx_queue_capacity, flood_queue);
+  }
+  return p;
+}
+
+/// Sets the lock-step time on both virtual buses and the traffic log.
+void set_bus_time(hal::VirtualBus& vbus, hal::VirtualBus& shadow_bus, TrafficLog& log, TimeNs t) {
+  vbus.set_time_ns(t);
+  shadow_bus.set_time_ns(t);
+  if (log.bus)
+    log.bus->set_time_ns(t);
+}
+
+/// What the lock-step loop drives: the buses and the log (their time), the plant node, the
+/// firmware and its driver; with a flood, the flooding bus and the shadow firmware (else null).
+struct StepRig {
+  hal::VirtualBus& vbus;
+  hal::VirtualBus& shadow_bus;
+  TrafficLog& log;
+  SimCanNode& sim;
+  firmware::CanAdapter& loop;
+  firmware::LockstepDriver& driver;
+  FloodingBus* flooding_bus = nullptr;
+  firmware::CanAdapter* shadow = nullptr;
+  firmware::LockstepDriver* shadow_driver = nullptr;
+  hal::VirtualBusNode* mirror_port = nullptr;
+};
+
+/// The n lock-step steps: per step the node's frames and Sync (with the step's flood share),
+/// the firmware's step (a missed one counted), the shadow's comparison, the node's receive of the
+/// setpoints, a row with the firmware's estimate; ends early when the plant's pose is not finite.
+void run_steps(const ScenarioConfig& scenario, const NodeConfig& node, TimeNs period_ns,
+               std::size_t n, const FloodPlan& plan, StepRig& rig, RandomFlood* flood,
+               FirmwareOutcome* outcome, CanRunResult& result) {
+  SimCanNode& sim = rig.sim;
+  firmware::CanAdapter& loop = rig.loop;
+  for (std::size_t k = 0; k < n; ++k) {
+    const TimeNs t = static_cast<TimeNs>(k) * period_ns;
+    set_bus_time(rig.vbus, rig.shadow_bus, rig.log, t);
+    const auto idx = static_cast<std::uint32_t>(k);
+    if (rig.flooding_bus != nullptr) {
+      const std::uint64_t left = flood->frames > flood->sent ? flood->frames - flood->sent : 0;
+      rig.flooding_bus->begin_step(k >= plan.first_step ? std::min(left, plan.per_step) : 0, k);
+    }
+    sim.emit(t, true, idx);
+    if (rig.flooding_bus != nullptr)
+      rig.flooding_bus->end_step();
+    const bool stepped = rig.driver.poll_and_step().stepped;
+    if (!stepped) {
+      ++result.missed_steps;
+    }
+    if (rig.shadow != nullptr && rig.shadow_driver != nullptr && rig.mirror_port != nullptr) {
+      flood->steps.push_back(
+          compare_with_shadow(stepped, *rig.shadow_driver, *rig.mirror_port, loop, *rig.shadow));
+      if (flood->observe)
+        flood->observe(k, loop, *rig.shadow);
+    }
+    if (!sim.receive(t, idx))
+      ++result.missed_steps;
+    result.steps.push_back(sim::can_node::make_step_row(scenario, node, sim, t));
+    add_estimate(loop.last(), result.steps.back());
+    note_first_failsafe(loop, t, outcome);
+    if (!sim.truth().pose.allFinite())
+      break;
+    sim.advance_to(t + period_ns);
+  }
+}
+
+/// The run's end: the node's frame counters, the firmware's outcome counters, the run's metrics
+/// and the firmware's summary, fusion, lag and bus-trust lines into result.
+void finish_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
+                        const SimCanNode& sim, const firmware::CanAdapter& loop,
+                        FirmwareOutcome* outcome, CanRunResult& result) {
+  result.frames_sent = sim.counters().frames_sent;
+  result.setpoint_frames = sim.counters().setpoint_frames;
+  result.free_running_samples = sim.counters().free_running_samples;
+  if (outcome != nullptr) {
+    fill_outcome(loop, *outcome);
+  }
+  sim::can_node::compute_run_metrics(scenario, node, result);
+  result.firmware_report = firmware::navigation_summary(loop.core());
+  result.firmware_lines = firmware::fusion_summary_lines(loop) +
+                          firmware::thruster_lag_summary(loop.thruster_model()) +
+                          firmware::bus_trust_summary(loop);
+  result.firmware_warnings = firmware::fusion_warning_lines(loop);
+}
+}  // namespace
+
 CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& node,
                              firmware::FirmwareConfig fw, const CanRunOptions& options,
                              FirmwareOutcome* outcome, RandomFlood* flood) {
   CanRunResult result;
   const TimeNs period_ns = s_to_ns(scenario.sim.sample_period_s);
-  if (std::llround(fw.loop.period_ms * 1e6) != period_ns) {
-    result.error = "firmware loop.period_ms (" + std::to_string(fw.loop.period_ms) +
-                   ") differs from the scenario's sample period (" +
-                   std::to_string(scenario.sim.sample_period_s * 1e3) + " ms)";
-    return result;
-  }
-  if (period_ns % s_to_ns(node.tick_ms * 1e-3) != 0) {
-    result.error = "the scenario's sample period is not a whole number of clock.tick_ms";
+  if (std::string error = period_mismatch(scenario, node, fw, period_ns); !error.empty()) {
+    result.error = std::move(error);
     return result;
   }
   fw.trajectory = scenario.trajectory;
 
-  hal::VirtualBusConfig vcfg;
-  const bool flooding = flood != nullptr && flood->frames > 0 && !flood->ids.empty();
   const std::size_t n = sim::sample_count(scenario.sim);
-  const auto flood_first = static_cast<std::size_t>(
-      flooding ? std::max(0.0, std::ceil(flood->start_s / scenario.sim.sample_period_s)) : 0.0);
-  const std::uint64_t flood_steps = flood_first < n ? n - flood_first : 0;
-  const std::uint64_t flood_per_step =
-      flooding && flood_steps > 0 ? (flood->frames + flood_steps - 1) / flood_steps : 0;
-  vcfg.max_nodes = flooding ? 3 : 2;
-  if (flooding) {  // a step's flood waits in the receivers' queues until they read it
-    const auto flood_queue = static_cast<std::size_t>(2 * flood_per_step + 512);
-    vcfg.rx_queue_capacity = std::max(vcfg.rx_queue_capacity, flood_queue);
-    vcfg.tx_queue_capacity = std::max(vcfg.tx_queue_capacity, flood_queue);
-  }
+  const FloodPlan plan = plan_flood(scenario, n, flood);
+  const bool flooding = plan.flooding;
+  const hal::VirtualBusConfig& vcfg = plan.bus;
   hal::VirtualBus vbus(vcfg);
   hal::VirtualBusNode* sim_port = vbus.attach();
   hal::VirtualBusNode* fw_port = vbus.attach();
@@ -179,100 +350,25 @@ CanRunResult run_one_process(const ScenarioConfig& scenario, const NodeConfig& n
   // Each sensor frame reaches the bus at its release time, as it would on a real bus, so a
   // receive-stamped sensor sees its true reception time (docs/firmware.md, "Time base").
   sim.set_release_clock([&vbus, &log, &shadow_bus](TimeNs release_ns) {
-    vbus.set_time_ns(release_ns);
-    shadow_bus.set_time_ns(release_ns);
-    if (log.bus)
-      log.bus->set_time_ns(release_ns);
+    set_bus_time(vbus, shadow_bus, log, release_ns);
   });
   loop.set_lockstep_bus_stamps(true);
   firmware::LockstepDriver driver(loop);  // the one lock-step driver (firmware/lockstep.hpp)
 
   result.steps.reserve(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const TimeNs t = static_cast<TimeNs>(k) * period_ns;
-    vbus.set_time_ns(t);
-    shadow_bus.set_time_ns(t);
-    if (log.bus)
-      log.bus->set_time_ns(t);
-    const auto idx = static_cast<std::uint32_t>(k);
-    if (flooding_bus) {
-      const std::uint64_t left = flood->frames > flood->sent ? flood->frames - flood->sent : 0;
-      flooding_bus->begin_step(k >= flood_first ? std::min(left, flood_per_step) : 0, k);
-    }
-    sim.emit(t, true, idx);
-    if (flooding_bus)
-      flooding_bus->end_step();
-    const bool stepped = driver.poll_and_step().stepped;
-    if (!stepped) {
-      ++result.missed_steps;
-    }
-    if (shadow && shadow_driver && mirror_port != nullptr) {
-      RandomFlood::Step fs;
-      fs.stepped = stepped;
-      fs.shadow_stepped = shadow_driver->poll_and_step().stepped;
-      hal::RxFrame discard;
-      while (mirror_port->receive(discard)) {
-      }
-      const firmware::StepReport& a = loop.last();
-      const firmware::StepReport& b = shadow->last();
-      fs.mode = static_cast<std::uint8_t>(a.mode);
-      fs.shadow_mode = static_cast<std::uint8_t>(b.mode);
-      fs.tracking = a.tracking;
-      fs.shadow_tracking = b.tracking;
-      fs.armed = a.setpoints_armed;
-      fs.shadow_armed = b.setpoints_armed;
-      const Eigen::Index nt = std::min(a.allocation.thrust_n.size(), b.allocation.thrust_n.size());
-      for (Eigen::Index i = 0; i < nt; ++i) {
-        const double ta = a.setpoints_armed ? a.allocation.thrust_n[i] : 0.0;
-        const double tb = b.setpoints_armed ? b.allocation.thrust_n[i] : 0.0;
-        fs.setpoint_diff_n = std::max(fs.setpoint_diff_n, std::abs(ta - tb));
-      }
-      flood->steps.push_back(fs);
-      if (flood->observe)
-        flood->observe(k, loop, *shadow);
-    }
-    if (!sim.receive(t, idx))
-      ++result.missed_steps;
-    result.steps.push_back(sim::can_node::make_step_row(scenario, node, sim, t));
-    add_estimate(loop.last(), result.steps.back());
-    if (outcome != nullptr && !outcome->failsafe &&
-        loop.modes().mode() == firmware::Mode::kFailsafe) {
-      outcome->failsafe = true;
-      outcome->failsafe_at_s = static_cast<double>(t) * 1e-9;
-      outcome->failsafe_causes = loop.modes().failsafe_causes();
-    }
-    if (!sim.truth().pose.allFinite())
-      break;
-    sim.advance_to(t + period_ns);
-  }
+  StepRig rig{vbus,
+              shadow_bus,
+              log,
+              sim,
+              loop,
+              driver,
+              flooding_bus ? &*flooding_bus : nullptr,
+              shadow ? &*shadow : nullptr,
+              shadow_driver ? &*shadow_driver : nullptr,
+              mirror_port};
+  run_steps(scenario, node, period_ns, n, plan, rig, flood, outcome, result);
   log.writer.flush();
-  result.frames_sent = sim.counters().frames_sent;
-  result.setpoint_frames = sim.counters().setpoint_frames;
-  result.free_running_samples = sim.counters().free_running_samples;
-  if (outcome != nullptr) {
-    outcome->failsafe_entries = loop.modes().counters().failsafe_entries;
-    outcome->policy_triggers = loop.core().counters().uncertainty_triggers;
-    outcome->policy_first_s = loop.core().counters().uncertainty_first_s;
-    outcome->commands_rejected = loop.modes().counters().commands_rejected;
-    const firmware::AuthorityCounters& ac = loop.core().authority().counters();
-    outcome->disarms_honoured = ac.disarms_honoured;
-    outcome->holds_honoured = ac.holds_honoured;
-    outcome->sync_authenticated = ac.sync_authenticated;
-    outcome->sync_bad_mac = ac.sync_bad_mac;
-    outcome->sync_unauthenticated = ac.sync_unauthenticated;
-    outcome->rx_rejected = loop.receiver().rejected_total();
-    const firmware::NavCounters& nav = loop.front_end().nav_filter().counters();
-    for (std::size_t i = 0; i < firmware::kNavAidCount; ++i) {
-      outcome->late_drops += nav.rejected_late[i];
-      outcome->gate_rejects += nav.rejected_gate[i];
-    }
-  }
-  sim::can_node::compute_run_metrics(scenario, node, result);
-  result.firmware_report = firmware::navigation_summary(loop.core());
-  result.firmware_lines = firmware::fusion_summary_lines(loop) +
-                          firmware::thruster_lag_summary(loop.thruster_model()) +
-                          firmware::bus_trust_summary(loop);
-  result.firmware_warnings = firmware::fusion_warning_lines(loop);
+  finish_one_process(scenario, node, sim, loop, outcome, result);
   result.ok = true;
   return result;
 }

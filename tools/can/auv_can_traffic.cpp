@@ -177,59 +177,36 @@ class Generator {
   std::uint64_t sent_ = 0;
   std::uint64_t not_sent_ = 0;
 };
-}  // namespace
 
-// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
-// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
-int main(int argc, char** argv) try {
-  CLI::App app{"Generate AUV protocol traffic into a candump log or onto a SocketCAN interface"};
-  std::string output;
-  std::string live;
-  std::string log_interface = "vcan0";
-  double duration_s = 5.0;
-  double epoch_s = 1765500000.0;
-  bool inject_faults = false;
-  app.add_option("-o,--output", output, "write a candump log to this file");
-  app.add_option("--live", live, "send in real time on this SocketCAN interface");
-  app.add_option("--log-interface", log_interface, "interface name written into the log");
-  app.add_option("-d,--duration-s", duration_s, "seconds of traffic")
-      ->check(CLI::Range(0.01, 3600.0));
-  app.add_option("--epoch-s", epoch_s, "wall time of the first frame in the log, s")
-      ->check(CLI::Range(0.0, 9.0e9));
-  app.add_flag("--inject-faults", inject_faults, "add one frame of each rejection reason");
-  if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
-    return rc;
+/// --live: ticks of traffic in real time on a SocketCAN interface; 0 when every frame went out.
+int send_live(const std::string& live, std::int64_t ticks, bool inject_faults) {
+  SocketCanBus bus;
+  SocketCanConfig cfg;
+  cfg.interface = live;
+  std::string error;
+  if (!bus.open(cfg, error)) {
+    std::fprintf(stderr, "auv-can-traffic: interface %s: %s\n", live.c_str(), error.c_str());
+    return kExitFailure;
   }
-  if (output.empty() == live.empty()) {
-    std::fputs("auv-can-traffic: give exactly one of --output or --live\n", stderr);
-    return 2;
+  Generator gen(bus, inject_faults);
+  const std::int64_t start = monotonic_ns();
+  for (std::int64_t k = 0; k < ticks; ++k) {
+    sleep_until_ns(start + k * kTickNs);
+    gen.tick(k);
   }
-  const auto ticks = static_cast<std::int64_t>(std::llround(duration_s * 100.0));
+  const BusStats st = bus.stats();
+  std::printf("sent %llu frames on %s (%llu not sent: no_space=%llu errors=%llu)\n",
+              static_cast<unsigned long long>(gen.sent()), live.c_str(),
+              static_cast<unsigned long long>(gen.not_sent()),
+              static_cast<unsigned long long>(st.tx_no_space),
+              static_cast<unsigned long long>(st.tx_errors));
+  return gen.not_sent() == 0 ? 0 : 1;
+}
 
-  if (!live.empty()) {
-    SocketCanBus bus;
-    SocketCanConfig cfg;
-    cfg.interface = live;
-    std::string error;
-    if (!bus.open(cfg, error)) {
-      std::fprintf(stderr, "auv-can-traffic: interface %s: %s\n", live.c_str(), error.c_str());
-      return kExitFailure;
-    }
-    Generator gen(bus, inject_faults);
-    const std::int64_t start = monotonic_ns();
-    for (std::int64_t k = 0; k < ticks; ++k) {
-      sleep_until_ns(start + k * kTickNs);
-      gen.tick(k);
-    }
-    const BusStats st = bus.stats();
-    std::printf("sent %llu frames on %s (%llu not sent: no_space=%llu errors=%llu)\n",
-                static_cast<unsigned long long>(gen.sent()), live.c_str(),
-                static_cast<unsigned long long>(gen.not_sent()),
-                static_cast<unsigned long long>(st.tx_no_space),
-                static_cast<unsigned long long>(st.tx_errors));
-    return gen.not_sent() == 0 ? 0 : 1;
-  }
-
+/// --output: ticks of traffic written as a candump log, frames serialised in arbitration order
+/// one frame time apart from epoch_s on; 0 when the whole log was written.
+int write_log(const std::string& output, const std::string& log_interface, double duration_s,
+              double epoch_s, std::int64_t ticks, bool inject_faults) {
   VirtualBus bus(VirtualBusConfig{2, 256, 256, false});
   VirtualBusNode* tx = bus.attach();
   VirtualBusNode* recorder = bus.attach();
@@ -261,6 +238,40 @@ int main(int argc, char** argv) try {
   std::printf("wrote %llu frames (%.2f s) to %s\n",
               static_cast<unsigned long long>(writer.written()), duration_s, output.c_str());
   return 0;
+}
+}  // namespace
+
+// A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
+// message, as auv::hal::parse_command_line() does for one escaping a subcommand (hal/cli.hpp).
+int main(int argc, char** argv) try {
+  CLI::App app{"Generate AUV protocol traffic into a candump log or onto a SocketCAN interface"};
+  std::string output;
+  std::string live;
+  std::string log_interface = "vcan0";
+  double duration_s = 5.0;
+  double epoch_s = 1765500000.0;
+  bool inject_faults = false;
+  app.add_option("-o,--output", output, "write a candump log to this file");
+  app.add_option("--live", live, "send in real time on this SocketCAN interface");
+  app.add_option("--log-interface", log_interface, "interface name written into the log");
+  app.add_option("-d,--duration-s", duration_s, "seconds of traffic")
+      ->check(CLI::Range(0.01, 3600.0));
+  app.add_option("--epoch-s", epoch_s, "wall time of the first frame in the log, s")
+      ->check(CLI::Range(0.0, 9.0e9));
+  app.add_flag("--inject-faults", inject_faults, "add one frame of each rejection reason");
+  if (const int rc = parse_command_line(app, argc, argv); rc != kContinue) {
+    return rc;
+  }
+  if (output.empty() == live.empty()) {
+    std::fputs("auv-can-traffic: give exactly one of --output or --live\n", stderr);
+    return 2;
+  }
+  const auto ticks = static_cast<std::int64_t>(std::llround(duration_s * 100.0));
+
+  if (!live.empty()) {
+    return send_live(live, ticks, inject_faults);
+  }
+  return write_log(output, log_interface, duration_s, epoch_s, ticks, inject_faults);
 } catch (const std::exception& e) {
   std::fprintf(stderr, "auv-can-traffic: internal error: %s\n", e.what());
   return auv::hal::kExitFailure;

@@ -565,6 +565,48 @@ std::string reply_reason(const CommandReply& r, std::optional<std::uint8_t> ever
   return "";
 }
 
+namespace {
+/// The message of a command auv-fw refused: the outcome, its causes (FailsafeStatus's full mask
+/// when known: latched for refused_failsafe, else active), a hint for a wrong mode, and the
+/// ControllerStatus seen.
+std::string refusal_message(const CommandRun& run, const CommandReply& reply, const Telemetry& t,
+                            const std::string& seen) {
+  std::string message = run.name + " refused by auv-fw: " + std::string(to_string(reply.outcome));
+  std::optional<std::uint8_t> every_cause;
+  if (t.failsafe.msg) {
+    every_cause = reply.outcome == CommandOutcome::kRefusedFailsafe ? t.failsafe.msg->latched_causes
+                                                                    : t.failsafe.msg->active_causes;
+  }
+  const std::string reason = reply_reason(reply, every_cause);
+  if (!reason.empty()) {
+    message += ", " + reason;
+  }
+  const std::string hint = refusal_hint(run.name, t);
+  if (reply.outcome == CommandOutcome::kRefusedWrongMode && !hint.empty()) {
+    message += " (" + hint + ")";
+  }
+  message += "; ControllerStatus shows " + seen;
+  return message;
+}
+
+/// The --json report line of a command: its outcome, the mode and controller seen, a note and
+/// the error message (null when accepted).
+std::string command_json(const CommandRun& run, const Telemetry& t, const std::string& note,
+                         const std::string& message) {
+  const Console::Outcome& o = run.outcome;
+  return "{\"command\":\"" + run.name + "\",\"ok\":" + (o.ok ? "true" : "false") +
+         ",\"resent\":" + (o.resent ? "true" : "false") +
+         ",\"outcome\":" + (o.reply ? json_string(to_string(o.reply->outcome)) : "null") +
+         ",\"elapsed_s\":" + json_number(run.elapsed_s) +
+         ",\"mode\":" + (t.status.msg ? json_string(mode_name(t.status.msg->mode)) : "null") +
+         ",\"controller\":" +
+         (t.status.msg ? json_string(controller_name(t.status.msg->controller)) : "null") +
+         ",\"expected\":" + json_string(run.expected) +
+         ",\"note\":" + (note.empty() ? "null" : json_string(note)) +
+         ",\"error\":" + (o.ok ? "null" : json_string(message)) + "}\n";
+}
+}  // namespace
+
 CommandReport report_command(const Console& c, const CommandRun& run, bool json) {
   const Telemetry& t = c.telemetry();
   std::string seen = "no ControllerStatus";
@@ -582,22 +624,7 @@ CommandReport report_command(const Console& c, const CommandRun& run, bool json)
       message =
           run.name + ": interrupted before the firmware's reply; ControllerStatus shows " + seen;
     } else if (o.reply) {
-      message = run.name + " refused by auv-fw: " + std::string(to_string(o.reply->outcome));
-      std::optional<std::uint8_t> every_cause;
-      if (t.failsafe.msg) {
-        every_cause = o.reply->outcome == CommandOutcome::kRefusedFailsafe
-                          ? t.failsafe.msg->latched_causes
-                          : t.failsafe.msg->active_causes;
-      }
-      const std::string reason = reply_reason(*o.reply, every_cause);
-      if (!reason.empty()) {
-        message += ", " + reason;
-      }
-      const std::string hint = refusal_hint(run.name, t);
-      if (o.reply->outcome == CommandOutcome::kRefusedWrongMode && !hint.empty()) {
-        message += " (" + hint + ")";
-      }
-      message += "; ControllerStatus shows " + seen;
+      message = refusal_message(run, *o.reply, t, seen);
     } else {
       message = run.name + " not answered: no CommandReply from auv-fw within " +
                 json_number(c.options().timeout_s) + " s (sent " + (o.resent ? "twice" : "once") +
@@ -610,17 +637,7 @@ CommandReport report_command(const Console& c, const CommandRun& run, bool json)
           ? "kept until auv-fw restarts: it then starts with its configured controller"
           : "";
   if (json) {
-    rep.stdout_text =
-        "{\"command\":\"" + run.name + "\",\"ok\":" + (o.ok ? "true" : "false") +
-        ",\"resent\":" + (o.resent ? "true" : "false") +
-        ",\"outcome\":" + (o.reply ? json_string(to_string(o.reply->outcome)) : "null") +
-        ",\"elapsed_s\":" + json_number(run.elapsed_s) +
-        ",\"mode\":" + (t.status.msg ? json_string(mode_name(t.status.msg->mode)) : "null") +
-        ",\"controller\":" +
-        (t.status.msg ? json_string(controller_name(t.status.msg->controller)) : "null") +
-        ",\"expected\":" + json_string(run.expected) +
-        ",\"note\":" + (note.empty() ? "null" : json_string(note)) +
-        ",\"error\":" + (o.ok ? "null" : json_string(message)) + "}\n";
+    rep.stdout_text = command_json(run, t, note, message);
   } else if (o.ok) {
     rep.stdout_text = fmt(
         "%s: accepted by auv-fw, %s (%.2f s%s)%s\n", run.name.c_str(), seen.c_str(), run.elapsed_s,

@@ -59,6 +59,11 @@ class SocketCanBus final : public CanBus {
   bool open_socket(std::string& error);
   void maybe_reopen();
   void handle_error_frame(std::uint32_t can_id, std::span<const std::uint8_t> data);
+  /// After recvmsg failed with err: true to read again (EINTR); false to end this receive(),
+  /// counting a real error (not EAGAIN) and marking a vanished interface for reopening.
+  bool retry_after_receive_error(int err);
+  /// Adds the kernel's cumulative SO_RXQ_OVFL count's growth since the last one to rx_drops.
+  void count_kernel_drops(std::uint32_t drops);
 
   SocketCanConfig config_{};
   int fd_ = -1;

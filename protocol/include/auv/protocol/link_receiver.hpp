@@ -106,6 +106,13 @@ class LinkReceiver {
   static constexpr std::uint8_t kNoCounter = 0xFF;
   LinkReceiverConfig config_;
   AnyDecoded accept_at(const CanFrame& frame, const std::int64_t* rx_time_ns);
+  /// Topside session start: a topside message after more than the session gap on its link
+  /// forgets the ID's sequence (counted in topside_sessions_); tracks up to four topside IDs.
+  void follow_topside_session(const MessageSpec& spec, std::int64_t rx_time_ns);
+  /// The counter rules of the header comment for an authentic frame (reason none or out of
+  /// range): updates the ID's sequence state and returns the frame's reason (a refused counter
+  /// turns kNone into kRepeatedCounter or kSkippedCounter; an out-of-range frame moves nothing).
+  RejectReason judge_counter(const CanFrame& frame, const ValuesDecoded& d, RejectReason reason);
   /// The message of an accepted frame (`out.reason` none) and the accept/reject counters.
   AnyDecoded finish(AnyDecoded& out, const ValuesDecoded& d);
   std::array<std::uint8_t, kMaxStandardId + 1> last_counter_{};    ///< the sequence's last frame
