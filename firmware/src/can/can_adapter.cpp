@@ -13,9 +13,11 @@ using hal::ms_to_ns;
 constexpr TimeNs kWrapMs = proto::kSampleTimeModulo_ms;
 
 // The Sync's and SyncAuth's IDs, from the DBC at compile time (no lookup per received frame).
+// By index, not pointer: a pointer compared with nullptr is not a constant expression under
+// every instrumentation (GCC with AddressSanitizer refuses it).
 constexpr std::uint32_t can_id_of(proto::MessageKind kind) {
-  const proto::MessageSpec* spec = proto::find_spec(kind, 0);
-  return spec != nullptr ? spec->id : 0U;
+  const std::size_t i = proto::find_index(kind, 0);
+  return i == proto::kNoMessage ? 0U : proto::kMessages[i].id;
 }
 constexpr std::uint32_t kSyncCanId = can_id_of(proto::MessageKind::kSync);
 constexpr std::uint32_t kSyncAuthCanId = can_id_of(proto::MessageKind::kSyncAuth);
