@@ -321,7 +321,6 @@ int run_can(CanOptions o) {
     std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
     return 2;
   }
-  const sim::ScenarioConfig* scenario = &setup.scenario;
   const firmware::FirmwareConfig& fw = setup.fw;
   const can_node::NodeConfig& node = setup.node;
   const bool two_process = o.interface != "virtual";
@@ -352,7 +351,8 @@ int run_can(CanOptions o) {
     std::fprintf(stderr, "auv-sim can: %s\n", error.c_str());
     return 1;
   }
-  scenario = &run_setup.scenario;
+  // The scenario as the run used it (its overrides applied).
+  const sim::ScenarioConfig* scenario = &run_setup.scenario;
   const double transient_s = setup.scenario.sim.transient_s;
   const std::string rms = print_run_scores(o, ev, *scenario, node, transient_s);
 

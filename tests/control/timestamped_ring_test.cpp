@@ -51,7 +51,7 @@ TEST(TimestampedRing, FillsInOrderWithoutOverwriting) {
 TEST(TimestampedRing, PushIntoFullRingOverwritesOldestAndCountsIt) {
   TimestampedRing<int, 3> ring;
   for (int i = 1; i <= 8; ++i) {
-    ring.push(i * 10, i);
+    ring.push(std::int64_t{10} * i, i);
   }
   // Wrapped twice: the latest three remain, five were overwritten.
   EXPECT_EQ(ring.size(), 3U);
@@ -65,7 +65,7 @@ TEST(TimestampedRing, PushIntoFullRingOverwritesOldestAndCountsIt) {
 TEST(TimestampedRing, LookupFindsNewestAtOrBeforeTime) {
   TimestampedRing<int, 4> ring;
   for (int i = 1; i <= 6; ++i) {
-    ring.push(i * 10, i);  // holds 30, 40, 50, 60
+    ring.push(std::int64_t{10} * i, i);  // holds 30, 40, 50, 60
   }
   // Before the oldest: nothing (older samples were overwritten).
   EXPECT_EQ(ring.newest_at_or_before(29), nullptr);
