@@ -931,8 +931,8 @@ void NavFilter::fuse_to(TimeNs target) {
   predict_horizon_to(target);
 }
 
-void NavFilter::settle(TimeNs now_ns, TimeNs t_prev, TimeNs t_settled, NavOutput& out) const {
-  const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
+void NavFilter::settle(TimeNs now_ns, TimeNs period_ns, TimeNs t_prev, TimeNs t_settled,
+                       NavOutput& out) const {
   if (imu_count_ > 0 && t_settled >= t_h_ns_ && t_prev == now_ns - period_ns &&
       imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns >= t_prev) {
     // The period before last, fully measured: its start, then on to its end (= t_prev).
@@ -1007,13 +1007,12 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   // Output predictor: the horizon state carried to now through the newer inputs.
   // The mean d xi2/dt over the period ending now comes from the same propagation (no fusion
   // jump inside it): the state at the period's start, then on to now.
-  const TimeNs t_prev =
-      std::max(now_ns - static_cast<TimeNs>(std::llround(period_s_ * 1e9)), t_h_ns_);
+  const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
+  const TimeNs t_prev = std::max(now_ns - period_ns, t_h_ns_);
   NavStateVec s_prev = s_;
   propagate_mean(s_prev, t_h_ns_, t_prev);
-  const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
   const TimeNs t_settled = now_ns - 2 * period_ns;
-  settle(now_ns, t_prev, t_settled, out);
+  settle(now_ns, period_ns, t_prev, t_settled, out);
   NavStateVec s_now = s_prev;
   propagate_mean(s_now, t_prev, now_ns);
   NavStateMat p_now = p_;

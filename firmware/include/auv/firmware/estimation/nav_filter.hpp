@@ -388,7 +388,8 @@ class NavFilter {
   /// Output predictor pieces, all on copies of the horizon state (the filter is not changed):
   /// the settled body acceleration and velocity over the period before last, when it is fully
   /// measured (out.settled_*);
-  void settle(TimeNs now_ns, TimeNs t_prev, TimeNs t_settled, NavOutput& out) const;
+  void settle(TimeNs now_ns, TimeNs period_ns, TimeNs t_prev, TimeNs t_settled,
+              NavOutput& out) const;
   /// the yaw rate carried from the newest AHRS sample to now and the variances of both
   /// extrapolations (yaw rate, u/v/w);
   void extrapolate_ahrs(TimeNs now_ns, control::StateEstimate& e, double& r_extrapolation_var,
