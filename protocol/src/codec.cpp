@@ -20,6 +20,8 @@ std::string_view to_string(RejectReason reason) {
       return "skipped_counter";
     case RejectReason::kOutOfRange:
       return "out_of_range";
+    case RejectReason::kReservedBits:
+      return "reserved_bits";
     case RejectReason::kCount:
       break;
   }

@@ -18,6 +18,7 @@ LinkReceiver::LinkReceiver(LinkReceiverConfig config) : config_(config) {
 }
 
 void LinkReceiver::reset_sequences() {
+  undo_.armed = false;
   last_counter_.fill(kNoCounter);
   before_counter_.fill(kNoCounter);
   candidate_counter_.fill(kNoCounter);
@@ -61,13 +62,42 @@ AnyDecoded LinkReceiver::accept_at(const CanFrame& frame, const std::int64_t* rx
   out.counter = d.counter;
   out.reason = d.reason;
   const bool authentic = d.reason == RejectReason::kNone || d.reason == RejectReason::kOutOfRange;
+  undo_.armed = false;
   if (authentic && config_.check_counters) {
+    const std::uint16_t id = d.spec->id;
+    const Undo before{true,
+                      id,
+                      last_counter_[id],
+                      before_counter_[id],
+                      candidate_counter_[id],
+                      last_chained_[id],
+                      last_data_[id],
+                      lost_frames_};
     if (config_.topside_session_start && rx_time_ns != nullptr && is_topside_message(*d.spec)) {
       follow_topside_session(*d.spec, *rx_time_ns);
     }
     out.reason = judge_counter(frame, d, out.reason);
+    if (out.reason == RejectReason::kNone) {
+      undo_ = before;
+    }
   }
   return finish(out, d);
+}
+
+bool LinkReceiver::retract(const CanFrame& frame) {
+  if (!undo_.armed || undo_.id != frame.id) {
+    return false;
+  }
+  const std::uint16_t id = undo_.id;
+  last_counter_[id] = undo_.last;
+  before_counter_[id] = undo_.before;
+  candidate_counter_[id] = undo_.candidate;
+  last_chained_[id] = undo_.chained;
+  last_data_[id] = undo_.last_data;
+  lost_frames_ = undo_.lost_frames;
+  undo_.armed = false;
+  ++retracted_;
+  return true;
 }
 
 void LinkReceiver::follow_topside_session(const MessageSpec& spec, std::int64_t rx_time_ns) {

@@ -180,6 +180,8 @@ void fill_outcome(const firmware::CanAdapter& loop, FirmwareOutcome& outcome) {
   outcome.sync_bad_mac = ac.sync_bad_mac;
   outcome.sync_unauthenticated = ac.sync_unauthenticated;
   outcome.rx_rejected = loop.receiver().rejected_total();
+  outcome.rx_reserved_bits = loop.receiver().rejected(proto::RejectReason::kReservedBits);
+  outcome.rx_counter_retracted = loop.receiver().retracted();
   const firmware::NavCounters& nav = loop.front_end().nav_filter().counters();
   for (std::size_t i = 0; i < firmware::kNavAidCount; ++i) {
     outcome.late_drops += nav.rejected_late[i];

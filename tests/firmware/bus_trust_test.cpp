@@ -399,6 +399,55 @@ TEST(BusConflict, TwoSendersOnOneIdAreReported) {
   EXPECT_EQ(b.loop().counters().foreign_firmware, 0U);
 }
 
+// Two strays on a slow sensor's ID between two of its frames, the first with the sender's next
+// counter, the second jumping from it (the random flood's last cause of a lost DVL or fix): their
+// sample times are refused by the time rules at any next step time (too old, or behind the last
+// sample seen), so the link withdraws their counters and the sender's next frame is accepted,
+// as in a twin that never saw them; the strays are counted as refused samples.
+TEST(SampleTrust, StraysWithRefusedSampleTimesNeverCostTheSendersNextFrame) {
+  using auv::firmware::SensorId;
+  LoopBench clean(trust_config());
+  LoopBench flooded(trust_config());
+  arm_and_track(clean);
+  arm_and_track(flooded);
+  const auto stamp = [](TimeNs t_ns) {
+    return static_cast<std::uint16_t>((t_ns / kNsPerMs) % proto::kSampleTimeModulo_ms);
+  };
+  constexpr std::uint32_t kDvlId = 0x220;
+  constexpr std::uint32_t kFixId = 0x230;
+  for (int i = 0; i < 6; ++i) {
+    if (i == 2 || i == 4) {
+      const TimeNs now_ns = flooded.now_ns();
+      // i == 2: 6 s old (too old); i == 4: 60 ms old, behind the last sample seen.
+      const std::uint16_t st = stamp(now_ns - (i == 2 ? 6000 : 60) * kNsPerMs);
+      const std::uint8_t dvl = flooded.next_counter(kDvlId);
+      const std::uint8_t fix = flooded.next_counter(kFixId);
+      const auto jump = [](std::uint8_t c) { return static_cast<std::uint8_t>((c + 3U) % 16U); };
+      flooded.send_raw(proto::encode(proto::DvlVelocity{true, st, 1.5, 0.0, 0.0}, dvl).frame);
+      flooded.send_raw(proto::encode(proto::DvlVelocity{true, st, 2.5, 0.0, 0.0}, jump(dvl)).frame);
+      flooded.send_raw(proto::encode(proto::PositionFix{true, st, 5.0, 5.0}, fix).frame);
+      flooded.send_raw(proto::encode(proto::PositionFix{true, st, 6.0, 6.0}, jump(fix)).frame);
+    }
+    ASSERT_TRUE(clean.healthy_step());
+    ASSERT_TRUE(flooded.healthy_step());
+    EXPECT_EQ(wire_thrust(clean), wire_thrust(flooded)) << i;
+  }
+  for (const SensorId id : {SensorId::kDvl, SensorId::kPosition}) {
+    const auto& c = clean.loop().front_end().counters(id);
+    const auto& f = flooded.loop().front_end().counters(id);
+    EXPECT_EQ(f.accepted, c.accepted);  // every genuine frame
+    EXPECT_EQ(f.rejected_too_old, c.rejected_too_old + 2U);
+    EXPECT_EQ(f.rejected_out_of_order, c.rejected_out_of_order + 2U);
+  }
+  const auto& rx = flooded.loop().receiver();
+  EXPECT_EQ(rx.retracted(), 8U);
+  EXPECT_EQ(rx.rejected(proto::RejectReason::kRepeatedCounter) +
+                rx.rejected(proto::RejectReason::kSkippedCounter),
+            0U);
+  EXPECT_EQ(rx.lost_frames(), 0U);
+  EXPECT_EQ(clean.loop().receiver().retracted(), 0U);
+}
+
 // Two consoles: two topside heartbeats (0x702) with their own sequences, 1 Hz each: reported.
 TEST(BusConflict, TwoTopsideHeartbeatsAreReported) {
   LoopBench b(trust_config());

@@ -250,7 +250,8 @@ TEST(FaultMatrix, NonFiniteCannotBeSentAndOutOfRangeIsRefused) {
       default_config(), 6, 2,
       [](LoopBench& b) {
         proto::Encoded e = proto::encode(proto::PressureDepth{true, 0, 1.0}, 0);
-        e.frame.data[6] = 0x7F;  // depth's top bits (27..50): raw about -2100 m, below its range
+        // depth's top bits (48..50 of 27..50; 51..63 are reserved): raw about -2100 m, below range
+        e.frame.data[6] = static_cast<std::uint8_t>(e.frame.data[6] | 0x07U);
         const proto::MessageSpec* spec = proto::find_spec(proto::MessageKind::kPressureDepth, 0);
         e.frame.data[0] = proto::detail::frame_crc(proto::data_id(*spec), e.frame);
         ASSERT_EQ(proto::decode_values(e.frame).reason, proto::RejectReason::kOutOfRange);

@@ -44,9 +44,10 @@ CanFrame random_frame(std::mt19937_64& rng, std::uint32_t id) {
 
 struct Tally {
   std::uint64_t frames = 0;
-  std::uint64_t crc_ok = 0;      ///< passed the CRC (and the ID and length)
-  std::uint64_t counter_ok = 0;  ///< and the rolling-counter rule
-  std::uint64_t accepted = 0;    ///< and every signal's range: the message reaches the firmware
+  std::uint64_t crc_ok = 0;       ///< passed the CRC (and the ID and length)
+  std::uint64_t reserved_ok = 0;  ///< and every reserved bit is 0
+  std::uint64_t counter_ok = 0;   ///< and the rolling-counter rule
+  std::uint64_t accepted = 0;     ///< and every signal's range: the message reaches the firmware
 };
 
 Tally flood_id(std::uint32_t id, std::uint64_t n, std::uint64_t seed) {
@@ -60,8 +61,10 @@ Tally flood_id(std::uint32_t id, std::uint64_t n, std::uint64_t seed) {
     const bool crc = d.reason == proto::RejectReason::kNone ||
                      d.reason == proto::RejectReason::kRepeatedCounter ||
                      d.reason == proto::RejectReason::kSkippedCounter ||
-                     d.reason == proto::RejectReason::kOutOfRange;
+                     d.reason == proto::RejectReason::kOutOfRange ||
+                     d.reason == proto::RejectReason::kReservedBits;
     t.crc_ok += crc ? 1U : 0U;
+    t.reserved_ok += crc && d.reason != proto::RejectReason::kReservedBits ? 1U : 0U;
     t.counter_ok +=
         d.reason == proto::RejectReason::kNone || d.reason == proto::RejectReason::kOutOfRange ? 1U
                                                                                                : 0U;
@@ -75,43 +78,61 @@ double per_hour(double fraction, double frames_per_s) {
 }
 
 // Random 8-byte frames on each ID that can move the vehicle (Sync, Command, the setpoints) and on
-// a sensor ID: about 1/256 pass the CRC-8, the counter rule keeps half or more of those (a window
-// of 8 of 16 values and the stray rules; the Command link only refuses a repeat: 15/16), the
-// ranges some more.
+// the sensor and ESC IDs: about 1/256 pass the CRC-8; the reserved bits keep 2^-k of those (k
+// reserved bits: docs/protocol.md, "Reserved bits"); the counter rule keeps half or more of what
+// is left (a window of 8 of 16 values and the stray rules; the Command link only refuses a
+// repeat: 15/16), the ranges some more.
 TEST(LinkCheckRate, RandomPayloadPassesTheCrcOnceIn256) {
   constexpr std::uint64_t kFrames = 1U << 21U;
   struct Row {
     const char* name;
     std::uint32_t id;
+    int reserved_bits;
   };
-  const std::array<Row, 5> rows{{{"Sync", 0x010},
-                                 {"Command", 0x020},
-                                 {"ThrusterSetpoints0", 0x100},
-                                 {"Ahrs", 0x200},
-                                 {"PressureDepth", 0x210}}};
-  std::printf("%-19s %10s %10s %10s %12s %14s %14s\n", "message", "crc_ok", "counter_ok",
-              "accepted", "1/accepted", "per_h@376/s", "per_h@3704/s");
+  const std::array<Row, 7> rows{{{"Sync", 0x010, 0},
+                                 {"Command", 0x020, 0},
+                                 {"ThrusterSetpoints0", 0x100, 3},
+                                 {"Ahrs", 0x200, 5},
+                                 {"PressureDepth", 0x210, 13},
+                                 {"DvlVelocity", 0x220, 1},
+                                 {"ThrusterTelemetry0", 0x300, 15}}};
+  std::printf("%-19s %10s %10s %10s %10s %12s %14s %14s\n", "message", "crc_ok", "reserved_ok",
+              "counter_ok", "accepted", "1/accepted", "per_h@376/s", "per_h@3704/s");
   std::uint64_t seed = 1;
   for (const Row& r : rows) {
     const Tally t = flood_id(r.id, kFrames, seed++);
-    const double crc = static_cast<double>(t.crc_ok) / static_cast<double>(t.frames);
-    const double acc = static_cast<double>(t.accepted) / static_cast<double>(t.frames);
-    std::printf("%-19s %10.3e %10.3e %10.3e %12.0f %14.0f %14.0f\n", r.name, crc,
-                static_cast<double>(t.counter_ok) / static_cast<double>(t.frames), acc,
-                acc > 0 ? 1.0 / acc : 0.0, per_hour(acc, kRealLoadFramesPerS),
-                per_hour(acc, kFullBusFramesPerS));
+    const auto frac = [&](std::uint64_t n) {
+      return static_cast<double>(n) / static_cast<double>(t.frames);
+    };
+    const double acc = frac(t.accepted);
+    std::printf("%-19s %10.3e %10.3e %10.3e %10.3e %12.0f %14.0f %14.0f\n", r.name, frac(t.crc_ok),
+                frac(t.reserved_ok), frac(t.counter_ok), acc, acc > 0 ? 1.0 / acc : 0.0,
+                per_hour(acc, kRealLoadFramesPerS), per_hour(acc, kFullBusFramesPerS));
     // 2^21 frames: about 8192 CRC passes, a 1-sigma spread of about 1.1 %.
-    EXPECT_NEAR(crc * 256.0, 1.0, 0.06) << r.name;
-    const double counter_share = static_cast<double>(t.counter_ok) / static_cast<double>(t.crc_ok);
+    EXPECT_NEAR(frac(t.crc_ok) * 256.0, 1.0, 0.06) << r.name;
+    const double reserved_share =
+        static_cast<double>(t.reserved_ok) / static_cast<double>(t.crc_ok);
+    const double expected_share = std::ldexp(1.0, -r.reserved_bits);
+    if (r.reserved_bits >= 10) {
+      // About 8192 / 2^k: at most a few frames.
+      EXPECT_LE(t.reserved_ok, 10U) << r.name;
+      continue;
+    }
+    // At least 256 frames left: within 5 sigma of the binomial share.
+    const double sigma =
+        std::sqrt(expected_share * (1.0 - expected_share) / static_cast<double>(t.crc_ok));
+    EXPECT_NEAR(reserved_share, expected_share, 5.0 * sigma + 1e-12) << r.name;
+    const double counter_share =
+        static_cast<double>(t.counter_ok) / static_cast<double>(t.reserved_ok);
     if (r.id == 0x020) {
       EXPECT_NEAR(counter_share, 15.0 / 16.0, 0.05) << r.name;
     } else {
       // The window keeps 8 of 16 values; the stray rules (a refused frame never moves the
       // sequence, the next counter of the frame before a stray is accepted) let more of a stream
-      // with no genuine sender through: measured 0.57 to 0.68, and 0.86 on PressureDepth, whose
-      // many out-of-range frames the counter stage no longer judges (the range refuses them).
+      // with no genuine sender through: measured 0.57 to 0.68, more on IDs whose many
+      // out-of-range frames the counter stage does not judge (the range refuses them).
       EXPECT_GE(counter_share, 0.5) << r.name;
-      EXPECT_LE(counter_share, 0.9) << r.name;
+      EXPECT_LE(counter_share, 0.95) << r.name;
     }
   }
 }

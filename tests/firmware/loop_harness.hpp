@@ -105,6 +105,8 @@ class LoopBench {
     (void)encoder_.send(*vehicle_, msg);
   }
   void send_raw(const proto::CanFrame& f) { vehicle_->send(f); }
+  /// The rolling counter the bench's next frame on `can_id` will carry.
+  std::uint8_t next_counter(std::uint32_t can_id) const { return encoder_.counters().next(can_id); }
   /// Authenticated mode: every Sync the bench sends is followed by its SyncAuth under `key`.
   void set_sync_key(const proto::auth::Key& key) {
     sync_key_ = key;

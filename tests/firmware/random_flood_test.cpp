@@ -32,10 +32,6 @@ const std::vector<std::uint32_t> kFirmwareRxIds = {0x010, 0x012, 0x020, 0x200, 0
 constexpr double kToleranceN = 25.0;
 /// The flood's 10^6 frames over 270 s of tracking: 3700 frames a second, a full 500 kbit/s bus.
 constexpr double kDurationS = 300.0;
-/// Steps with an armed setpoint beyond kToleranceN of the shadow's under the 18-ID flood (seed
-/// 18), before the first departure: 8 (up to 546 N, forged ThrusterTelemetry) until telemetry was
-/// checked against the identified lag (docs/testing.md, "The in-process random flood").
-constexpr std::size_t kOpenBeyondSteps = 0;
 /// The IDs whose random frames cost at most a counted rejection today: Sync and SyncAuth (the
 /// MAC) and the topside's heartbeat. (Sensor IDs are CRC-only: a forged sample that passes the
 /// CRC-8, the counter, the time window and the rate limits still reaches the estimator.)
@@ -173,6 +169,24 @@ void expect_named_departure(const FloodRun& r) {
   }
 }
 
+// A clean run never trips the flood's defences: no frame refused by the link (reserved bits
+// included) and no counter verdict withdrawn, with the DVL and fix 60 ms late (the default) and
+// 300 ms late (the latest of the envelope's grid).
+TEST(RandomFlood, ACleanRunRefusesNoFrameAndWithdrawsNoCounter) {
+  for (const char* latency : {"60.0", "300.0"}) {
+    SCOPED_TRACE(latency);
+    auv::test::RunSetup s = make_setup(true);
+    s.node.dvl.latency_ms = std::stod(latency);
+    s.node.position.latency_ms = s.node.dvl.latency_ms;
+    auv::sitl::FirmwareOutcome outcome;
+    const CanRunResult r = auv::sitl::run_one_process(s.scenario, s.node, s.fw, {}, &outcome);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_EQ(outcome.rx_rejected, 0U);
+    EXPECT_EQ(outcome.rx_counter_retracted, 0U);
+    EXPECT_GT(outcome.sync_authenticated, 5000U);
+  }
+}
+
 // The bench's link check (the MAC on), 10^6 random frames on the IDs hardened against strays
 // (Sync, SyncAuth, topside heartbeat): no step lost and every setpoint, step by step, exactly the
 // shadow's (the firmware that never saw the flood).
@@ -186,21 +200,28 @@ TEST(RandomFlood, MillionFramesOnTheHardenedIdsChangeNoSetpointWithTheMac) {
   EXPECT_EQ(r.cmp.max_diff_n, 0.0);
   EXPECT_EQ(r.cmp.steps, r.flood.steps.size());
   EXPECT_EQ(r.outcome.sync_authenticated, r.flood.steps.size());
-  EXPECT_GT(r.outcome.sync_bad_mac, 0U) << "no random SyncAuth passed the CRC: the test is weak";
+  // A random SyncAuth that passes the CRC-8 has 12 reserved bits to pass too (1 in 4096): the
+  // flood reached the MAC check or the reserved-bits rule before it.
+  EXPECT_GT(r.outcome.sync_bad_mac + r.outcome.rx_reserved_bits, 0U)
+      << "no random SyncAuth passed the CRC: the test is weak";
 }
 
-// Every one of the firmware's 18 receive IDs, the MAC on: no step is lost, a departure from the
-// shadow's mode is a disarm, hold or failsafe the firmware counts, and before it no armed
-// setpoint is more than kToleranceN off the shadow's. What remains on other seeds (a genuine DVL
-// or fix lost to strays on its ID): docs/testing.md, "The in-process random flood".
-TEST(RandomFlood, MillionFramesOnEveryFirmwareIdLoseNoStepWithTheMac) {
-  const FloodRun r = run(true, kFirmwareRxIds, 1'000'000, 18);
-  EXPECT_EQ(r.flood.sent, 1'000'000U);
-  EXPECT_GT(r.outcome.rx_rejected, 990'000U) << "the flood did not reach the firmware";
-  EXPECT_EQ(r.flooded.missed_steps, 0U) << "a random frame cost a lock-step step";
-  EXPECT_EQ(r.cmp.missed, 0U);
-  EXPECT_LE(r.cmp.beyond, kOpenBeyondSteps);
-  expect_named_departure(r);
+// Every one of the firmware's 18 receive IDs, the MAC on, on the test's seed and on the six seeds
+// of 1-20 where strays once cost a genuine DVL or fix (docs/testing.md, "The in-process random
+// flood"): no step is lost, a departure from the shadow's mode is a disarm, hold or failsafe the
+// firmware counts, and before it every armed setpoint is exactly the shadow's.
+TEST(RandomFlood, MillionFramesOnEveryFirmwareIdChangeNoSetpointBeforeANamedDeparture) {
+  for (const std::uint64_t seed : {18U, 2U, 9U, 12U, 13U, 14U, 16U}) {
+    SCOPED_TRACE(seed);
+    const FloodRun r = run(true, kFirmwareRxIds, 1'000'000, seed);
+    EXPECT_EQ(r.flood.sent, 1'000'000U);
+    EXPECT_GT(r.outcome.rx_rejected, 990'000U) << "the flood did not reach the firmware";
+    EXPECT_EQ(r.flooded.missed_steps, 0U) << "a random frame cost a lock-step step";
+    EXPECT_EQ(r.cmp.missed, 0U);
+    EXPECT_EQ(r.cmp.max_diff_n, 0.0);
+    EXPECT_GT(r.cmp.steps, 0U);
+    expect_named_departure(r);
+  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -291,13 +292,44 @@ TEST(Codec, HeadingJustBelowTwoPiIsSentAsZero) {
   EXPECT_DOUBLE_EQ(a.heading_rad, 0.0);
 }
 
-// Bits of a message that carry the header or a signal (the rest is reserved).
-std::uint64_t used_bits(const MessageSpec& spec) {
-  std::uint64_t used = 0xFFFU;
-  for (const SignalSpec& s : spec.signals) {
-    used |= ((std::uint64_t{1} << s.length) - 1U) << s.start_bit;
+// The reserved bits of the sensor and ESC frames, counted from the DBC by hand (docs/protocol.md,
+// "Messages": the bits no signal lists).
+TEST(Decode, ReservedBitsAreTheBitsNoSignalUses) {
+  const auto reserved = [](std::uint32_t id) {
+    const MessageSpec* spec = find_spec(id);
+    return spec == nullptr ? -1 : std::popcount(~used_bits(*spec));
+  };
+  EXPECT_EQ(reserved(0x200), 5);   // Ahrs
+  EXPECT_EQ(reserved(0x201), 1);   // AhrsMotion
+  EXPECT_EQ(reserved(0x210), 13);  // PressureDepth
+  EXPECT_EQ(reserved(0x220), 1);   // DvlVelocity
+  EXPECT_EQ(reserved(0x230), 1);   // PositionFix
+  for (std::uint32_t id = 0x300; id < 0x308; ++id) {
+    EXPECT_EQ(reserved(id), 15) << id;  // ThrusterTelemetry0..7
   }
-  return used;
+  EXPECT_EQ(reserved(0x010), 0);  // Sync: all 64 bits
+}
+
+// A sealed frame (correct CRC) with one reserved bit set is refused as kReservedBits, whichever
+// bit it is; the same frame with the bit clear decodes.
+TEST(Decode, ASealedFrameWithAReservedBitSetIsRefused) {
+  const CanFrame clean = encode(PressureDepth{true, 100, 1.25}, 3).frame;
+  ASSERT_TRUE(decode_any(clean).ok());
+  const MessageSpec* spec = find_spec(clean.id);
+  ASSERT_NE(spec, nullptr);
+  const std::uint64_t reserved = ~used_bits(*spec);
+  int refused = 0;
+  for (unsigned bit = 0; bit < 64; ++bit) {
+    if ((reserved >> bit & 1U) == 0) {
+      continue;
+    }
+    CanFrame f = clean;
+    f.data[bit / 8] = static_cast<std::uint8_t>(f.data[bit / 8] | (1U << (bit % 8)));
+    f.data[0] = compute_crc(*spec, f);
+    EXPECT_EQ(decode_any(f).reason, RejectReason::kReservedBits) << bit;
+    ++refused;
+  }
+  EXPECT_EQ(refused, 13);
 }
 
 TEST(Decode, RandomFramesAreRefusedOrDecodeToTheirCanonicalEncoding) {
@@ -311,19 +343,24 @@ TEST(Decode, RandomFramesAreRefusedOrDecodeToTheirCanonicalEncoding) {
     CanFrame f{};
     f.id = spec.id;
     f.len = 8;
-    const std::uint64_t bits = rng();
+    // Three in four with their reserved bits clear, as a sender of this protocol sends them.
+    const std::uint64_t bits = (n % 4) == 3 ? rng() : rng() & used_bits(spec);
     for (std::size_t i = 0; i < 8; ++i) {
       f.data[i] = static_cast<std::uint8_t>(bits >> (8 * i));
     }
     const bool sealed = (n % 2) == 0;
+    const bool reserved_set = (bits & ~used_bits(spec)) != 0;
     if (sealed) {
       f.data[0] = compute_crc(spec, f);
     }
     const AnyDecoded d = decode_any(f);
     if (!d.ok()) {
       // An unsealed frame fails its CRC, except for the 1 in 256 whose CRC matches by chance.
-      EXPECT_TRUE(d.reason == RejectReason::kOutOfRange ||
-                  (!sealed && d.reason == RejectReason::kBadCrc))
+      // A sealed frame with a reserved bit set is refused for it, before its values.
+      EXPECT_TRUE((sealed && reserved_set) ? d.reason == RejectReason::kReservedBits
+                                           : (d.reason == RejectReason::kOutOfRange ||
+                                              d.reason == RejectReason::kReservedBits ||
+                                              (!sealed && d.reason == RejectReason::kBadCrc)))
           << spec.name << " " << to_string(d.reason);
       continue;
     }
@@ -344,7 +381,7 @@ TEST(Decode, RandomFramesAreRefusedOrDecodeToTheirCanonicalEncoding) {
       orig |= static_cast<std::uint64_t>(f.data[i]) << (8 * i);
       re |= static_cast<std::uint64_t>(again.frame.data[i]) << (8 * i);
     }
-    ASSERT_EQ(orig & used_bits(spec), re) << spec.name;
+    ASSERT_EQ(orig, re) << spec.name;  // no reserved bit set: the whole payload
   }
   // Accidental CRC matches on unsealed frames are 1 in 256; most sealed frames are in range.
   EXPECT_GT(accepted, 10000U);

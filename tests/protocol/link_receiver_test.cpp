@@ -171,6 +171,62 @@ TEST(LinkReceiver, TwoStraysInARowNeverCostTheGenuineNextFrame) {
   EXPECT_EQ(rx.rejected_total(), 0U);
 }
 
+// The stray of the case above that the stray rules cannot cover: the first of two strays takes
+// the sender's next counter exactly, the second jumps from it. Withdrawn by the application (its
+// content refused), neither moves the sequence, and the sender's next frame is accepted.
+TEST(LinkReceiver, RetractedStraysNeverCostTheGenuineNextFrame) {
+  const auto depth = [](double d, std::uint8_t c) {
+    return encode(PressureDepth{true, 0, d}, c).frame;
+  };
+  // Without retract: the genuine next frame is refused.
+  LinkReceiver plain(LinkReceiverConfig{8, true});
+  EXPECT_TRUE(plain.accept(depth(1.0, 11)).ok());
+  EXPECT_TRUE(plain.accept(depth(9.0, 12)).ok());  // the stray takes the next counter
+  EXPECT_TRUE(plain.accept(depth(8.0, 15)).ok());  // a second jumps from it
+  EXPECT_FALSE(plain.accept(depth(1.0, 12)).ok());
+  // With retract: both strays withdrawn, the genuine next frame continues the sequence.
+  LinkReceiver rx(LinkReceiverConfig{8, true});
+  EXPECT_TRUE(rx.accept(depth(1.0, 11)).ok());
+  const CanFrame stray1 = depth(9.0, 12);
+  EXPECT_TRUE(rx.accept(stray1).ok());
+  EXPECT_TRUE(rx.retract(stray1));
+  const CanFrame stray2 = depth(8.0, 15);
+  EXPECT_TRUE(rx.accept(stray2).ok());
+  EXPECT_EQ(rx.lost_frames(), 3U);  // 12..14 behind the jump, while it stands
+  EXPECT_TRUE(rx.retract(stray2));
+  EXPECT_EQ(rx.lost_frames(), 0U);  // withdrawn with it
+  EXPECT_TRUE(rx.accept(depth(1.0, 12)).ok());
+  EXPECT_EQ(rx.accept(depth(1.0, 12)).reason, RejectReason::kRepeatedCounter);  // a true copy
+  EXPECT_TRUE(rx.accept(depth(1.0, 13)).ok());
+  EXPECT_EQ(rx.retracted(), 2U);
+  EXPECT_EQ(rx.accepted(), 5U);  // the strays passed the link; only their counters are withdrawn
+  EXPECT_EQ(rx.lost_frames(), 0U);
+}
+
+// retract() withdraws only the last accept(), and only once: another frame since (on any ID), a
+// refused frame, or a second call leave the sequence alone.
+TEST(LinkReceiver, RetractWithdrawsOnlyTheLastAcceptedFrame) {
+  const auto depth = [](double d, std::uint8_t c) {
+    return encode(PressureDepth{true, 0, d}, c).frame;
+  };
+  LinkReceiver rx(LinkReceiverConfig{8, true});
+  const CanFrame first = depth(1.0, 3);
+  EXPECT_TRUE(rx.accept(first).ok());
+  EXPECT_TRUE(rx.retract(first));  // the first frame on an ID: the ID has no sequence again
+  EXPECT_FALSE(rx.retract(first));
+  EXPECT_TRUE(rx.accept(depth(1.0, 9)).ok());  // any counter starts it
+  const CanFrame next = depth(1.0, 10);
+  EXPECT_TRUE(rx.accept(next).ok());
+  EXPECT_TRUE(rx.accept(sync_frame(0)).ok());  // another ID in between
+  EXPECT_FALSE(rx.retract(next));
+  EXPECT_EQ(rx.accept(depth(1.0, 10)).reason, RejectReason::kRepeatedCounter);
+  EXPECT_FALSE(rx.retract(depth(1.0, 10)));  // a refused frame has nothing to withdraw
+  EXPECT_TRUE(rx.accept(depth(1.0, 11)).ok());
+  rx.reset_sequences();
+  EXPECT_FALSE(rx.retract(depth(1.0, 11)));
+  EXPECT_EQ(rx.retracted(), 1U);
+}
+
 TEST(LinkReceiver, CorruptFramesDoNotDisturbTheSequence) {
   // A frame with a bad CRC carries no trustworthy counter, so the sequence is unchanged.
   LinkReceiver rx;

@@ -209,6 +209,7 @@ bool CanAdapter::on_decoded(const hal::RxFrame& rx, const proto::AnyDecoded& d, 
     ++link_.frames_ignored;
     return false;
   }
+  judge_sample_counter(rx.frame, q);
   if (queued_ == queue_.size()) {
     ++link_.queue_overflows;
     return false;
@@ -386,6 +387,23 @@ void CanAdapter::note_own_id_frame(std::uint32_t can_id) {
   foreign_evidence_step_ = poll_step_;
 }
 
+void CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued& q) {
+  if (!q.stamp_sensor || !stepped_ || time_base_restart_ ||
+      cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source != StampSource::kSensor) {
+    return;
+  }
+  const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
+  const TimeNs earliest_ns = last_step_ns_ + period_ns / 2;
+  // The latest step time is the unwrap's reference: a sample unwrapped against an earlier step
+  // time can only come out 2^14 ms older, which those rules refuse too.
+  const TimeNs latest_ns = last_step_ns_ + kMaxSyncGapPeriods * period_ns;
+  const TimeNs t_ns = unwrap_sample_time(q.sample_time_ms, latest_ns);
+  const bool motion = std::holds_alternative<AhrsMotionSample>(q.sample);
+  if (core_.front_end().refused_by_time_rules(*q.stamp_sensor, motion, t_ns, earliest_ns)) {
+    (void)receiver_.retract(frame);
+  }
+}
+
 bool CanAdapter::to_input(const proto::AnyMessage& msg, Queued& out) {
   const auto sensor_stamped = [&](SensorId sensor, std::uint16_t sample_time_ms) {
     out.stamp_sensor = sensor;
@@ -460,6 +478,11 @@ CoreSample CanAdapter::stamped(const Queued& q, TimeNs now_ns) {
   return s;
 }
 
+// link_rejects() copies the receiver's reasons in order: RejectCount starts with them.
+static_assert(static_cast<std::size_t>(RejectCount::kReservedBits) + 1U ==
+                  static_cast<std::size_t>(proto::RejectReason::kReservedBits) &&
+              static_cast<std::size_t>(RejectCount::kSync) + 1U == proto::kRejectReasonCount);
+
 std::array<std::uint64_t, kRejectCountKinds> CanAdapter::link_rejects() const {
   std::array<std::uint64_t, kRejectCountKinds> t{};
   for (std::size_t i = 1; i < proto::kRejectReasonCount; ++i) {
@@ -472,6 +495,8 @@ std::array<std::uint64_t, kRejectCountKinds> CanAdapter::link_rejects() const {
 
 void CanAdapter::step(TimeNs now_ns, std::uint32_t step_index) {
   step_index_ = step_index;
+  last_step_ns_ = now_ns;
+  stepped_ = true;
   // Decode: the queued frames as CoreInputs, stamped on the (possibly new) time base. The link
   // faults poll() reported are already in inputs_ (cleared after the core's step).
   if (time_base_restart_) {

@@ -164,6 +164,19 @@ bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_vali
   return true;
 }
 
+bool SensorFrontEnd::refused_by_time_rules(SensorId id, bool motion, TimeNs t_ns,
+                                           TimeNs earliest_now_ns) const {
+  const std::size_t i = idx(id);
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[i] * 1e6);
+  if (t_ns < earliest_now_ns - timeout_ns) {
+    return true;  // too old at the earliest step, and older at every later one
+  }
+  if (motion) {
+    return have_motion_ && t_ns <= last_motion_ns_;
+  }
+  return have_seen_[i] && t_ns < last_seen_ns_[i];
+}
+
 bool SensorFrontEnd::consistent(SensorId id, const Values& a, TimeNs a_ns, const Values& b,
                                 TimeNs b_ns) const {
   const PlausibilityConfig& p = cfg_.plausibility;

@@ -28,6 +28,8 @@ std::string_view to_string(RejectCount c) {
       return "skipped_counter";
     case RejectCount::kOutOfRange:
       return "out_of_range";
+    case RejectCount::kReservedBits:
+      return "reserved_bits";
     case RejectCount::kSync:
       return "sync_time";
     case RejectCount::kSampleFuture:

@@ -242,6 +242,7 @@ void print_summary(std::FILE* out, const CanAdapter& loop, const TimingStats& ti
                  loop.receiver().rejected(reason));
   }
   std::fprintf(out, "rx_lost_frames: %" PRIu64 "\n", loop.receiver().lost_frames());
+  std::fprintf(out, "rx_counter_retracted: %" PRIu64 "\n", loop.receiver().retracted());
   std::fprintf(out, "queue_overflows: %" PRIu64 "\n", c.queue_overflows);
   std::fprintf(out, "tx_failures: %" PRIu64 "\n", c.tx_failures);
   std::fprintf(out, "sensor_failures: %" PRIu64 "\n", c.sensor_failures);

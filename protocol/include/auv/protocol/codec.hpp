@@ -165,6 +165,17 @@ struct Encoded {
   EncodeStatus status = EncodeStatus::kOk;
 };
 
+/// The bits of a frame that carry something: the header (CRC and counter, bits 0..11) and every
+/// signal of `spec`. The rest are reserved: sent as 0, and a frame with one set is refused
+/// (RejectReason::kReservedBits).
+constexpr std::uint64_t used_bits(const MessageSpec& spec) {
+  std::uint64_t used = (std::uint64_t{1} << 12U) - 1U;
+  for (const SignalSpec& s : spec.signals) {
+    used |= ((std::uint64_t{1} << s.length) - 1U) << s.start_bit;
+  }
+  return used;
+}
+
 /// Why a received frame was refused. The order is the order of the checks.
 enum class RejectReason : std::uint8_t {
   kNone = 0,
@@ -175,6 +186,10 @@ enum class RejectReason : std::uint8_t {
   kRepeatedCounter,   ///< counter equal to the previous frame's on this ID (LinkReceiver)
   kSkippedCounter,    ///< counter jumped by more than the allowed delta (LinkReceiver)
   kOutOfRange,        ///< a signal's raw value lies outside its [min, max]
+  /// A bit no signal uses is set: the protocol sends reserved bits as 0 (docs/protocol.md,
+  /// "Reserved bits"), so a random frame that passed the CRC, or a frame of another protocol
+  /// version, is refused before its counter or values are judged.
+  kReservedBits,
   kCount,
 };
 inline constexpr std::size_t kRejectReasonCount = static_cast<std::size_t>(RejectReason::kCount);
@@ -323,6 +338,10 @@ constexpr ValuesDecoded decode_values(const CanFrame& frame) {
   }
   out.counter = static_cast<std::uint8_t>(frame.data[1] & 0x0FU);
   const std::uint64_t bits = detail::load_le(frame);
+  if ((bits & ~used_bits(*out.spec)) != 0) {
+    out.reason = RejectReason::kReservedBits;
+    return out;
+  }
   for (std::size_t i = 0; i < out.spec->signals.size(); ++i) {
     const SignalSpec& s = out.spec->signals[i];
     const std::int64_t raw = detail::extract_raw(bits, s);

@@ -17,7 +17,12 @@
 //     sensor on a flooded ID) cost the sender's next frame nothing either (unless the first
 //     stray took the sender's next counter: docs/protocol.md, "Counter");
 //   - an out-of-range frame (authentic CRC, bad value) is refused and touches nothing: the next
-//     frame of the sequence is judged against the last accepted one (its gap counted as lost).
+//     frame of the sequence is judged against the last accepted one (its gap counted as lost);
+//   - retract(): the application withdraws the counter verdict of the frame accept() just
+//     accepted, because its content is certainly refused (a sample time the application's time
+//     rules refuse whatever the step). The ID's sequence is put back as it was before that frame
+//     (its lost-frame count too), so a stray that passed the CRC and the counter window costs the
+//     sender's next frame nothing when the stray's content gives it away.
 // The event-driven Command link (kDuplicateOnly, counter_rule()) differs: a repeat of the last
 // counter is a duplicate (kRepeatedCounter, refused), any other value is accepted and nothing is
 // counted as lost. A stray frame on 0x020 then never makes the legitimate topside's next command
@@ -99,6 +104,17 @@ class LinkReceiver {
   /// Frames accepted because they continued the frame before the last one (the last a stray).
   std::uint64_t strays_bypassed() const { return strays_bypassed_; }
 
+  /// Withdraws the counter verdict of the last accept() (or accept(frame, rx_time_ns)), if that
+  /// call was for `frame`'s ID and accepted it: the ID's sequence state (last, before, candidate,
+  /// the last frame's bytes) and lost_frames() are restored as they were before it. The frame
+  /// stays counted in accepted() (it passed the link) and in strays_bypassed() (what it showed of
+  /// the sequence), and is counted in retracted(). Returns false (and changes nothing) when there
+  /// is nothing to withdraw: another frame was accepted since, the frame was refused, or it came
+  /// through accept_unsequenced().
+  bool retract(const CanFrame& frame);
+  /// Frames whose counter verdict was withdrawn by retract().
+  std::uint64_t retracted() const { return retracted_; }
+
   /// Forget the sequence on every ID (e.g. after a sender restart); counters are kept.
   void reset_sequences();
 
@@ -133,6 +149,19 @@ class LinkReceiver {
   std::uint64_t accepted_ = 0;
   std::uint64_t lost_frames_ = 0;
   std::uint64_t strays_bypassed_ = 0;
+  std::uint64_t retracted_ = 0;
+  /// The sequence state of one ID before the last accept() that accepted a frame (retract()).
+  struct Undo {
+    bool armed = false;
+    std::uint16_t id = 0;
+    std::uint8_t last = kNoCounter;
+    std::uint8_t before = kNoCounter;
+    std::uint8_t candidate = kNoCounter;
+    bool chained = false;
+    std::array<std::uint8_t, 8> last_data{};
+    std::uint64_t lost_frames = 0;
+  };
+  Undo undo_{};
 };
 
 }  // namespace auv::proto

@@ -31,15 +31,17 @@ struct FirmwareOutcome {
   double failsafe_at_s = -1.0;       ///< simulation time of the first step in failsafe (< 0: never)
   std::uint8_t failsafe_causes = 0;  ///< ModeManager::failsafe_causes() at that step (bits)
   std::uint32_t failsafe_entries = 0;
-  std::uint32_t commands_rejected = 0;   ///< ModeManager: refused commands (arm while unhealthy...)
-  std::uint64_t late_drops = 0;          ///< NavCounters::rejected_late, every aid
-  std::uint64_t gate_rejects = 0;        ///< NavCounters::rejected_gate, every aid
-  std::uint64_t policy_triggers = 0;     ///< CoreCounters::uncertainty_triggers
-  double policy_first_s = -1.0;          ///< CoreCounters::uncertainty_first_s (< 0: never)
-  std::uint64_t disarms_honoured = 0;    ///< AuthorityCounters: disarm Commands applied
-  std::uint64_t holds_honoured = 0;      ///< AuthorityCounters: hold Commands applied
-  std::uint64_t rx_rejected = 0;         ///< the firmware's receiver: frames refused, any reason
-  std::uint64_t sync_authenticated = 0;  ///< AuthorityCounters (authenticated mode)
+  std::uint32_t commands_rejected = 0;  ///< ModeManager: refused commands (arm while unhealthy...)
+  std::uint64_t late_drops = 0;         ///< NavCounters::rejected_late, every aid
+  std::uint64_t gate_rejects = 0;       ///< NavCounters::rejected_gate, every aid
+  std::uint64_t policy_triggers = 0;    ///< CoreCounters::uncertainty_triggers
+  double policy_first_s = -1.0;         ///< CoreCounters::uncertainty_first_s (< 0: never)
+  std::uint64_t disarms_honoured = 0;   ///< AuthorityCounters: disarm Commands applied
+  std::uint64_t holds_honoured = 0;     ///< AuthorityCounters: hold Commands applied
+  std::uint64_t rx_rejected = 0;        ///< the firmware's receiver: frames refused, any reason
+  std::uint64_t rx_reserved_bits = 0;   ///< of those, refused for a reserved bit set
+  std::uint64_t rx_counter_retracted = 0;  ///< counter verdicts withdrawn (LinkReceiver::retract)
+  std::uint64_t sync_authenticated = 0;    ///< AuthorityCounters (authenticated mode)
   std::uint64_t sync_bad_mac = 0;
   std::uint64_t sync_unauthenticated = 0;
 };

@@ -268,6 +268,14 @@ class CanAdapter {
   void send_heartbeat(const CoreOutputs& out);
   void send_loop_timing();
   void send_thruster_lag();
+  /// The counter verdict of a sensor sample (docs/protocol.md, "Counter"): when its sample time
+  /// is refused by the core's time rules at the next step whatever that step's time (between
+  /// half a period and kMaxSyncGapPeriods periods after the last step), the link's acceptance
+  /// of its rolling counter is withdrawn (LinkReceiver::retract), so that a stray frame that
+  /// passed the CRC and the counter window cannot take the counter of the sensor's next frame.
+  /// The sample still goes to the core, which counts its refusal. Nothing before the first step,
+  /// for receive-stamped sensors, or while a new time base is pending.
+  void judge_sample_counter(const proto::CanFrame& frame, const Queued& q);
   /// The one dispatch of a received message into the core's typed input (everything but the
   /// sample's time); false when the core has no use for it (Sync and Command are handled before;
   /// another node's heartbeat, messages the firmware does not consume).
@@ -304,6 +312,8 @@ class CanAdapter {
   // which clang-tidy 22's check does not see (a false positive):
   CoreInputs inputs_{};  // NOLINT(bugprone-invalid-enum-default-initialization)
 
+  TimeNs last_step_ns_ = 0;  ///< the last step's time (judge_sample_counter)
+  bool stepped_ = false;
   TimeNs last_heartbeat_sent_ns_ = 0;
   bool heartbeat_sent_ = false;
   std::uint32_t step_index_ = 0;

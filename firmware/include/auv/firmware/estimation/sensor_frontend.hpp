@@ -206,6 +206,13 @@ class SensorFrontEnd {
     clock_set_ = true;
   }
 
+  /// Whether a sample of `id` taken at t_ns (`motion`: an AhrsMotion sample, whose order is its
+  /// own) is refused by the time rules above at every step time from earliest_now_ns on, whatever
+  /// its values and whatever samples come before it: too old at earliest_now_ns, or behind a
+  /// sample already seen (the order only moves forward until reset()). False when either rule
+  /// could still admit it. For the receiver's counter verdict (docs/protocol.md, "Counter").
+  bool refused_by_time_rules(SensorId id, bool motion, TimeNs t_ns, TimeNs earliest_now_ns) const;
+
   /// Advances the dead reckoning to now_ns and returns the estimate. Call once per control step
   /// with non-decreasing times. Fields of sensors never received are zero.
   control::StateEstimate estimate(TimeNs now_ns);

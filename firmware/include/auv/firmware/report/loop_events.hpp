@@ -62,6 +62,7 @@ enum class RejectCount : std::uint8_t {
   kRepeatedCounter,
   kSkippedCounter,
   kOutOfRange,
+  kReservedBits,       ///< a reserved bit set (proto::RejectReason::kReservedBits)
   kSync,               ///< Syncs refused by the time rules
   kSampleFuture,       ///< sensor samples stamped after now
   kSampleTooOld,       ///< older than their sensor's timeout on arrival
