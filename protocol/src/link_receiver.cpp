@@ -166,6 +166,7 @@ RejectReason LinkReceiver::judge_counter(const CanFrame& frame, const ValuesDeco
     // The frame continues the one before the last: the last was a stray that only passed the
     // CRC (it took this frame's counter or jumped ahead of it); the sequence goes on from here.
     ++strays_bypassed_;
+    jumps_bypassed_ += delta_from(last) != 0 ? 1U : 0U;
     last = d.counter;
     chained = true;
     last_data = data;

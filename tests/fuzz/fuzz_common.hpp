@@ -66,14 +66,16 @@ inline void set_signal(const proto::MessageSpec& spec, proto::SignalValues& v,
   }
 }
 
-/// A frame of `spec` with the payload bytes 1..7 from the input, then sealed: the counter nibble
-/// set to `counter` (when counter >= 0) and a valid CRC.
+/// A frame of `spec` with the payload bytes 1..7 from the input, then sealed: the reserved bits
+/// cleared (a frame with one set is refused before anything a harness checks; fuzz_codec covers
+/// that rule), the counter nibble set to `counter` (when counter >= 0) and a valid CRC.
 inline proto::CanFrame crc_valid_frame(const proto::MessageSpec& spec, Reader& in, int counter) {
   proto::CanFrame f{};
   f.id = spec.id;
   f.len = proto::kFrameLength;
+  const std::uint64_t used = proto::used_bits(spec);
   for (std::size_t i = 1; i < f.data.size(); ++i) {
-    f.data[i] = in.u8();
+    f.data[i] = static_cast<std::uint8_t>(in.u8() & ((used >> (8U * i)) & 0xFFU));
   }
   if (counter >= 0) {
     f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0xF0U) | static_cast<std::uint8_t>(counter));

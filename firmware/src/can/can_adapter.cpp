@@ -119,8 +119,10 @@ proto::AnyDecoded CanAdapter::link_check(const hal::RxFrame& rx) {
   const bool mac_proved = core_.link_authority().authenticated() &&
                           (rx.frame.id == kSyncCanId || rx.frame.id == kSyncAuthCanId);
   const std::uint64_t bypassed = receiver_.strays_bypassed();
+  const std::uint64_t jumps = receiver_.jumps_bypassed();
   const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
                                          : receiver_.accept(rx.frame, rx.timestamp_ns);
+  frame_bypassed_ = receiver_.jumps_bypassed() != jumps;
   if (receiver_.strays_bypassed() != bypassed && d.spec != nullptr) {
     // The frame before it broke the sequence: a stray, or a second sender on the ID.
     note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
@@ -209,10 +211,19 @@ bool CanAdapter::on_decoded(const hal::RxFrame& rx, const proto::AnyDecoded& d, 
     ++link_.frames_ignored;
     return false;
   }
-  judge_sample_counter(rx.frame, q);
-  if (queued_ == queue_.size()) {
+  std::optional<Queued> withdrawal = stray_withdrawal(q);
+  const bool retracted = judge_sample_counter(rx.frame, q, !withdrawal.has_value());
+  if (retracted) {
+    withdrawal.reset();  // too old whatever came before it: the sequence stays with the stray
+  }
+  if (queued_ + (withdrawal ? 2U : 1U) > queue_.size()) {
     ++link_.queue_overflows;
+    track_sample(q, retracted, false);
     return false;
+  }
+  track_sample(q, retracted, true);
+  if (withdrawal) {
+    queue_[queued_++] = *withdrawal;
   }
   // Lock-step: frames belong to the step of the Sync that closes the batch, whatever clock the
   // bus stamped them with (a SocketCAN bus stamps host time, not the simulation's), unless the
@@ -387,10 +398,11 @@ void CanAdapter::note_own_id_frame(std::uint32_t can_id) {
   foreign_evidence_step_ = poll_step_;
 }
 
-void CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued& q) {
+bool CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued& q,
+                                      bool check_order) {
   if (!q.stamp_sensor || !stepped_ || time_base_restart_ ||
       cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source != StampSource::kSensor) {
-    return;
+    return false;
   }
   const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
   const TimeNs earliest_ns = last_step_ns_ + period_ns / 2;
@@ -399,8 +411,32 @@ void CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued
   const TimeNs latest_ns = last_step_ns_ + kMaxSyncGapPeriods * period_ns;
   const TimeNs t_ns = unwrap_sample_time(q.sample_time_ms, latest_ns);
   const bool motion = std::holds_alternative<AhrsMotionSample>(q.sample);
-  if (core_.front_end().refused_by_time_rules(*q.stamp_sensor, motion, t_ns, earliest_ns)) {
-    (void)receiver_.retract(frame);
+  return core_.front_end().refused_by_time_rules(*q.stamp_sensor, motion, t_ns, earliest_ns,
+                                                 check_order) &&
+         receiver_.retract(frame);
+}
+
+std::optional<CanAdapter::Queued> CanAdapter::stray_withdrawal(const Queued& q) const {
+  if (!frame_bypassed_ || !q.stamp_sensor || *q.stamp_sensor == SensorId::kAhrs ||
+      cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source != StampSource::kSensor) {
+    return std::nullopt;
+  }
+  const SampleTrack& last = sample_track_[static_cast<std::size_t>(*q.stamp_sensor)];
+  if (!last.queued) {
+    return std::nullopt;
+  }
+  Queued w;
+  w.sample = StrayWithdrawal{*q.stamp_sensor, 0};
+  w.stamp_sensor = q.stamp_sensor;
+  w.sample_time_ms = last.sample_time_ms;
+  w.rx_time_ns = kStepTimeNs;
+  return w;
+}
+
+void CanAdapter::track_sample(const Queued& q, bool retracted, bool queued) {
+  if (q.stamp_sensor && !retracted) {
+    sample_track_[static_cast<std::size_t>(*q.stamp_sensor)] =
+        SampleTrack{queued, q.sample_time_ms};
   }
 }
 
@@ -466,7 +502,11 @@ CoreSample CanAdapter::stamped(const Queued& q, TimeNs now_ns) {
   CoreSample s = q.sample;
   std::visit(
       [&](auto& v) {
-        if constexpr (requires { v.time_ns; }) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(v)>, StrayWithdrawal>) {
+          // The stray's stamp on this step's time base, as its sample got it (no age statistics).
+          v.time_ns = resolve_sample_time(cfg_.time.stamp[static_cast<std::size_t>(v.sensor)],
+                                          q.sample_time_ms, rx_ns, now_ns);
+        } else if constexpr (requires { v.time_ns; }) {
           if (q.stamp_sensor) {  // to_input() names the sensor of every sample with a time
             v.time_ns = time_base_.sample_time(*q.stamp_sensor, q.sample_time_ms, rx_ns, now_ns);
           }

@@ -270,8 +270,24 @@ bool NavFilter::push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, Tim
   }
   ring.items[(ring.head + ring.count) % kNavMeasCapacity] = Meas{t_ns, z};
   ++ring.count;
+  ring.before_any = ring.any;
+  ring.before_last_t_ns = ring.last_t_ns;
   ring.any = true;
   ring.last_t_ns = t_ns;
+  return true;
+}
+
+bool NavFilter::withdraw(NavAid aid, TimeNs t_ns) {
+  MeasRing& ring = meas_[idx(aid)];
+  if (ring.count == 0 || !ring.any || ring.last_t_ns != t_ns ||
+      ring.items[(ring.head + ring.count - 1) % kNavMeasCapacity].t_ns != t_ns) {
+    return false;  // fused already (or never taken)
+  }
+  --ring.count;
+  ring.any = ring.before_any;
+  ring.last_t_ns = ring.before_last_t_ns;
+  ring.before_any = false;  // one level: a second withdraw finds t_ns no longer the newest
+  ++counters_.withdrawn[idx(aid)];
   return true;
 }
 

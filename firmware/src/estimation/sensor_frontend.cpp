@@ -165,11 +165,14 @@ bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_vali
 }
 
 bool SensorFrontEnd::refused_by_time_rules(SensorId id, bool motion, TimeNs t_ns,
-                                           TimeNs earliest_now_ns) const {
+                                           TimeNs earliest_now_ns, bool check_order) const {
   const std::size_t i = idx(id);
   const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[i] * 1e6);
   if (t_ns < earliest_now_ns - timeout_ns) {
     return true;  // too old at the earliest step, and older at every later one
+  }
+  if (!check_order) {
+    return false;
   }
   if (motion) {
     return have_motion_ && t_ns <= last_motion_ns_;
@@ -212,7 +215,67 @@ void SensorFrontEnd::mark_valid(SensorId id, TimeNs t_ns) {
   last_valid_ns_[idx(id)] = t_ns;
 }
 
+void SensorFrontEnd::save_undo(SensorId id, TimeNs t_ns) {
+  const std::size_t i = idx(id);
+  undo_[i] = Undo{true,
+                  false,
+                  t_ns,
+                  last_valid_ns_[i],
+                  last_seen_ns_[i],
+                  have_valid_[i],
+                  have_seen_[i],
+                  latest_invalid_[i],
+                  bad_run_[i],
+                  valid_values_[i],
+                  candidate_[i],
+                  candidate_ns_[i],
+                  candidate_count_[i],
+                  dvl_,
+                  depth_,
+                  depth_rate_m_s_,
+                  x_m_,
+                  y_m_,
+                  dr_time_ns_,
+                  dr_started_};
+}
+
+bool SensorFrontEnd::withdraw_last(SensorId id, TimeNs t_ns) {
+  if (id == SensorId::kAhrs) {
+    return false;
+  }
+  const std::size_t i = idx(id);
+  Undo& u = undo_[i];
+  if (!u.armed || u.t_ns != t_ns) {
+    return false;
+  }
+  last_valid_ns_[i] = u.last_valid_ns;
+  last_seen_ns_[i] = u.last_seen_ns;
+  have_valid_[i] = u.have_valid;
+  have_seen_[i] = u.have_seen;
+  latest_invalid_[i] = u.latest_invalid;
+  bad_run_[i] = u.bad_run;
+  valid_values_[i] = u.valid_values;
+  candidate_[i] = u.candidate;
+  candidate_ns_[i] = u.candidate_ns;
+  candidate_count_[i] = u.candidate_count;
+  dvl_ = u.dvl;
+  depth_ = u.depth;
+  depth_rate_m_s_ = u.depth_rate_m_s;
+  x_m_ = u.x_m;
+  y_m_ = u.y_m;
+  dr_time_ns_ = u.dr_time_ns;
+  dr_started_ = u.dr_started;
+  if (u.in_filter) {
+    static constexpr std::array<NavAid, 3> kAid{NavAid::kDvl, NavAid::kPosition, NavAid::kDepth};
+    (void)filter_.withdraw(kAid[i], u.t_ns);
+  }
+  u.armed = false;
+  ++counters_[i].withdrawn;
+  return true;
+}
+
 bool SensorFrontEnd::on_dvl(const DvlSample& s) {
+  save_undo(SensorId::kDvl, s.time_ns);
   const PlausibilityConfig& p = cfg_.plausibility;
   const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
   const bool in_envelope = !s.clipped && std::abs(s.u_m_s) <= p.speed_max_m_s &&
@@ -228,12 +291,14 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
   }
   dvl_ = s;
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
-    (void)filter_.on_dvl(s.time_ns, Eigen::Vector3d(s.u_m_s, s.v_m_s, s.w_m_s), now_ns_);
+    undo_[idx(SensorId::kDvl)].in_filter =
+        filter_.on_dvl(s.time_ns, Eigen::Vector3d(s.u_m_s, s.v_m_s, s.w_m_s), now_ns_);
   }
   return true;
 }
 
 bool SensorFrontEnd::on_position(const PositionFix& s) {
+  save_undo(SensorId::kPosition, s.time_ns);
   const double limit = cfg_.plausibility.position_max_m;
   const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
   const bool in_envelope = std::abs(s.x_m) <= limit && std::abs(s.y_m) <= limit;
@@ -246,12 +311,14 @@ bool SensorFrontEnd::on_position(const PositionFix& s) {
   dr_time_ns_ = s.time_ns;
   dr_started_ = true;
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
-    (void)filter_.on_position(s.time_ns, s.x_m, s.y_m, now_ns_);
+    undo_[idx(SensorId::kPosition)].in_filter =
+        filter_.on_position(s.time_ns, s.x_m, s.y_m, now_ns_);
   }
   return true;
 }
 
 bool SensorFrontEnd::on_depth(const DepthSample& s) {
+  save_undo(SensorId::kDepth, s.time_ns);
   const PlausibilityConfig& p = cfg_.plausibility;
   constexpr std::size_t kId = idx(SensorId::kDepth);
   const bool had_valid = have_valid_[kId];
@@ -266,7 +333,7 @@ bool SensorFrontEnd::on_depth(const DepthSample& s) {
   }
   depth_ = s;
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
-    (void)filter_.on_depth(s.time_ns, s.depth_m, now_ns_);
+    undo_[idx(SensorId::kDepth)].in_filter = filter_.on_depth(s.time_ns, s.depth_m, now_ns_);
   }
   return true;
 }

@@ -103,6 +103,10 @@ class LinkReceiver {
   std::uint64_t lost_frames() const { return lost_frames_; }
   /// Frames accepted because they continued the frame before the last one (the last a stray).
   std::uint64_t strays_bypassed() const { return strays_bypassed_; }
+  /// Of those, the frames whose last frame had jumped ahead of them (its counter not theirs):
+  /// the last one then was the stray. (When the two share a counter the receiver cannot tell
+  /// which of them is the sender's.)
+  std::uint64_t jumps_bypassed() const { return jumps_bypassed_; }
 
   /// Withdraws the counter verdict of the last accept() (or accept(frame, rx_time_ns)), if that
   /// call was for `frame`'s ID and accepted it: the ID's sequence state (last, before, candidate,
@@ -149,6 +153,7 @@ class LinkReceiver {
   std::uint64_t accepted_ = 0;
   std::uint64_t lost_frames_ = 0;
   std::uint64_t strays_bypassed_ = 0;
+  std::uint64_t jumps_bypassed_ = 0;
   std::uint64_t retracted_ = 0;
   /// The sequence state of one ID before the last accept() that accepted a frame (retract()).
   struct Undo {

@@ -275,7 +275,17 @@ class CanAdapter {
   /// passed the CRC and the counter window cannot take the counter of the sensor's next frame.
   /// The sample still goes to the core, which counts its refusal. Nothing before the first step,
   /// for receive-stamped sensors, or while a new time base is pending.
-  void judge_sample_counter(const proto::CanFrame& frame, const Queued& q);
+  /// True when it withdrew the counter verdict. `check_order` false: the age rule only (a
+  /// StrayWithdrawal goes before q, so the order q will be judged against is not known yet).
+  bool judge_sample_counter(const proto::CanFrame& frame, const Queued& q, bool check_order);
+  /// The withdrawal to queue before `q` when the link accepted q's frame by the stray rule over
+  /// a frame that had jumped ahead of it (that frame was a stray) and the stray's DVL, position
+  /// or depth sample was queued: StrayWithdrawal with the stray's stamp (VehicleCore). None
+  /// otherwise, also when the two frames shared a counter (either may be the sender's).
+  std::optional<Queued> stray_withdrawal(const Queued& q) const;
+  /// Follows the last sequence-accepted frame of each sensor (stray_withdrawal): whether its
+  /// sample was queued, and its stamp.
+  void track_sample(const Queued& q, bool retracted, bool queued);
   /// The one dispatch of a received message into the core's typed input (everything but the
   /// sample's time); false when the core has no use for it (Sync and Command are handled before;
   /// another node's heartbeat, messages the firmware does not consume).
@@ -313,6 +323,15 @@ class CanAdapter {
   CoreInputs inputs_{};  // NOLINT(bugprone-invalid-enum-default-initialization)
 
   TimeNs last_step_ns_ = 0;  ///< the last step's time (judge_sample_counter)
+  /// The frame in hand was accepted by the link's stray rule over a frame that jumped ahead of
+  /// it (LinkReceiver::jumps_bypassed): that frame was the stray.
+  bool frame_bypassed_ = false;
+  /// The last sequence-accepted frame of each sensor (stray_withdrawal).
+  struct SampleTrack {
+    bool queued = false;
+    std::uint16_t sample_time_ms = 0;
+  };
+  std::array<SampleTrack, kSensorCount> sample_track_{};
   bool stepped_ = false;
   TimeNs last_heartbeat_sent_ns_ = 0;
   bool heartbeat_sent_ = false;

@@ -77,9 +77,18 @@ struct HeartbeatSeen {
   PeerNode node = PeerNode::kSimulator;
 };
 
+/// The link's evidence that the last sample of `sensor` (DVL, position or depth) came from a
+/// stray frame: the sender's next frame continued the frame before it (docs/protocol.md,
+/// "Counter"). Placed just before that next sample; the stray's sample is withdrawn
+/// (SensorFrontEnd::withdraw_last) if it was the sensor's last one and taken at time_ns.
+struct StrayWithdrawal {
+  SensorId sensor = SensorId::kDvl;
+  TimeNs time_ns = 0;  ///< the stray's sample time
+};
+
 /// One input sample, in the order it arrived.
 using CoreSample = std::variant<AhrsSample, AhrsMotionSample, DepthSample, DvlSample, PositionFix,
-                                ThrusterTelemetrySample, HeartbeatSeen>;
+                                ThrusterTelemetrySample, HeartbeatSeen, StrayWithdrawal>;
 
 /// Everything one step takes in. Fixed capacity; push_* refuse (false) when full.
 struct CoreInputs {

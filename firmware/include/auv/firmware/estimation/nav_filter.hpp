@@ -230,6 +230,7 @@ struct NavCounters {
   std::array<std::uint64_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
   std::array<std::uint64_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
   std::array<std::uint64_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
+  std::array<std::uint64_t, kNavAidCount> withdrawn{};  ///< taken back before fusion (withdraw)
   /// Marked inconsistent by the step test (rejected for gate_reset_ms) or the drift test.
   std::array<std::uint64_t, kNavAidCount> step_alarms{};
   std::array<std::uint64_t, kNavAidCount> drift_alarms{};
@@ -292,6 +293,10 @@ class NavFilter {
   bool on_position(TimeNs t_ns, double x_m, double y_m, TimeNs now_ns);
   bool on_depth(TimeNs t_ns, double depth_m, TimeNs now_ns);
   bool on_heading(TimeNs t_ns, double heading_rad, TimeNs now_ns);
+  /// Takes back the newest measurement of `aid` if it was taken at t_ns and is not fused yet (a
+  /// stray the link found out: SensorFrontEnd::withdraw_last); the aid's order rule then judges
+  /// the next one against the measurement before it. False when there is nothing to take back.
+  bool withdraw(NavAid aid, TimeNs t_ns);
 
   /// Moves the horizon to now_ns - fusion_delay, fusing what is due, and returns the output at
   /// now_ns. Call once per control step with non-decreasing times.
@@ -338,6 +343,8 @@ class NavFilter {
     std::size_t count = 0;
     TimeNs last_t_ns = 0;
     bool any = false;
+    TimeNs before_last_t_ns = 0;  ///< last_t_ns before the newest push (withdraw)
+    bool before_any = false;
   };
   /// Interpolated inputs at one instant.
   struct Input {

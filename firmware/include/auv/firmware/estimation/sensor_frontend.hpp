@@ -171,6 +171,7 @@ struct SensorCounters {
   std::uint64_t rejected_too_old = 0;      ///< older than the sensor's timeout on arrival
   std::uint64_t rejected_implausible = 0;  ///< outside the envelope or over a rate limit
   std::uint64_t unconfirmed = 0;           ///< candidates replaced before the sensor was trusted
+  std::uint64_t withdrawn = 0;  ///< samples withdrawn as strays (withdraw_last), any verdict
 };
 
 /// Bit of Health::failed_required_mask for the navigation filter (kFilter: health not usable:
@@ -210,8 +211,21 @@ class SensorFrontEnd {
   /// own) is refused by the time rules above at every step time from earliest_now_ns on, whatever
   /// its values and whatever samples come before it: too old at earliest_now_ns, or behind a
   /// sample already seen (the order only moves forward until reset()). False when either rule
-  /// could still admit it. For the receiver's counter verdict (docs/protocol.md, "Counter").
-  bool refused_by_time_rules(SensorId id, bool motion, TimeNs t_ns, TimeNs earliest_now_ns) const;
+  /// could still admit it. `check_order` false judges the age only (a withdrawal of the
+  /// sensor's last sample comes first). For the receiver's counter verdict (docs/protocol.md,
+  /// "Counter").
+  bool refused_by_time_rules(SensorId id, bool motion, TimeNs t_ns, TimeNs earliest_now_ns,
+                             bool check_order = true) const;
+
+  /// Withdraws the last DVL, position or depth sample handed to on_dvl/on_position/on_depth,
+  /// whose frame the link showed to be a stray (the sender's next frame continued the one before
+  /// it: docs/protocol.md, "Counter"): the sensor's admission state (order, reference value,
+  /// trust) and its output state are put back as they were before that call, and a measurement
+  /// it gave the navigation filter is taken back unless already fused. Only when that sample's
+  /// time is t_ns (the stray's) and it was the sensor's last call; counted in
+  /// SensorCounters::withdrawn. AHRS: not supported (false), its two messages share the
+  /// sensor's state.
+  bool withdraw_last(SensorId id, TimeNs t_ns);
 
   /// Advances the dead reckoning to now_ns and returns the estimate. Call once per control step
   /// with non-decreasing times. Fields of sensors never received are zero.
@@ -293,6 +307,32 @@ class SensorFrontEnd {
   double y_m_ = 0.0;
   TimeNs dr_time_ns_ = 0;
   bool dr_started_ = false;
+
+  /// The state one on_dvl/on_position/on_depth call may change, saved before it (withdraw_last).
+  struct Undo {
+    bool armed = false;
+    bool in_filter = false;  ///< the call handed a measurement to the filter
+    TimeNs t_ns = 0;         ///< the sample's time
+    TimeNs last_valid_ns = 0;
+    TimeNs last_seen_ns = 0;
+    bool have_valid = false;
+    bool have_seen = false;
+    bool latest_invalid = false;
+    std::uint16_t bad_run = 0;
+    Values valid_values{};
+    Values candidate{};
+    TimeNs candidate_ns = 0;
+    std::uint32_t candidate_count = 0;
+    DvlSample dvl{};
+    DepthSample depth{};
+    double depth_rate_m_s = 0.0;
+    double x_m = 0.0;
+    double y_m = 0.0;
+    TimeNs dr_time_ns = 0;
+    bool dr_started = false;
+  };
+  void save_undo(SensorId id, TimeNs t_ns);
+  std::array<Undo, kSensorCount> undo_{};
 };
 
 }  // namespace auv::firmware
