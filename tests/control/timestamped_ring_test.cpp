@@ -127,6 +127,60 @@ TEST(TimestampedRing, NewestIsWritableInPlace) {
   EXPECT_EQ(ring.from_newest(1).value, 2);
 }
 
+TEST(TimestampedRing, FirstAfterFindsTheOldestLaterEntry) {
+  TimestampedRing<int, 4> ring;
+  EXPECT_EQ(ring.first_after(0), 0U);
+  for (int i = 1; i <= 6; ++i) {
+    ring.push(10 * i, i);  // keeps t = 30, 40, 50, 60 (wrapped)
+  }
+  EXPECT_EQ(ring.first_after(29), 0U);
+  EXPECT_EQ(ring.first_after(30), 1U);  // at t is not after t
+  EXPECT_EQ(ring.first_after(45), 2U);
+  EXPECT_EQ(ring.from_oldest(ring.first_after(45)).value, 5);
+  EXPECT_EQ(ring.first_after(60), 4U);  // none later: size()
+}
+
+TEST(TimestampedRing, PopOldestRemovesOneAcrossTheWrapWithoutCountingAnOverwrite) {
+  TimestampedRing<int, 3> ring;
+  for (int i = 1; i <= 4; ++i) {
+    ring.push(i, i);  // 2, 3, 4 (one overwrite)
+  }
+  ring.pop_oldest();
+  EXPECT_EQ(ring.size(), 2U);
+  EXPECT_EQ(ring.oldest().value, 3);
+  EXPECT_EQ(ring.overwrites(), 1U);
+  ring.push(5, 5);
+  ring.push(6, 6);  // full again: 3 4 5, then 4 5 6
+  EXPECT_EQ(times_oldest_first(ring), (std::vector<std::int64_t>{4, 5, 6}));
+  EXPECT_EQ(ring.overwrites(), 2U);
+}
+
+TEST(TimestampedRing, DropBeforeRemovesOnlyEarlierEntries) {
+  TimestampedRing<int, 4> ring;
+  for (int i = 1; i <= 5; ++i) {
+    ring.push(10 * i, i);  // 20 30 40 50
+  }
+  EXPECT_EQ(ring.drop_before(20), 0U);  // at t is kept
+  EXPECT_EQ(ring.drop_before(35), 2U);
+  EXPECT_EQ(times_oldest_first(ring), (std::vector<std::int64_t>{40, 50}));
+  EXPECT_EQ(ring.drop_before(1000), 2U);
+  EXPECT_TRUE(ring.empty());
+  EXPECT_EQ(ring.drop_before(1000), 0U);
+}
+
+TEST(TimestampedRing, KeepFromKeepsTheNewestAtOrBeforeTimeAndNeverEmpties) {
+  TimestampedRing<int, 8> ring;
+  for (int i = 1; i <= 5; ++i) {
+    ring.push(10 * i, i);  // 10 .. 50
+  }
+  EXPECT_EQ(ring.keep_from(5), 0U);   // every entry later: nothing to interpolate from, kept
+  EXPECT_EQ(ring.keep_from(10), 0U);  // the oldest is already the newest at or before 10
+  EXPECT_EQ(ring.keep_from(35), 2U);  // 30 is the newest at or before 35
+  EXPECT_EQ(times_oldest_first(ring), (std::vector<std::int64_t>{30, 40, 50}));
+  EXPECT_EQ(ring.keep_from(1000), 2U);  // the newest stays
+  EXPECT_EQ(times_oldest_first(ring), (std::vector<std::int64_t>{50}));
+}
+
 /// The reference model: a deque trimmed to the capacity, overwrites counted by hand.
 struct Reference {
   std::deque<std::pair<std::int64_t, int>> entries;
@@ -161,6 +215,17 @@ void check_against_reference(std::uint64_t seed) {
     if (op == 0) {
       ring.clear();
       ref.entries.clear();
+    } else if (op == 1 && !ref.entries.empty()) {
+      ring.pop_oldest();
+      ref.entries.pop_front();
+    } else if (op == 2) {
+      const std::int64_t cut = t - static_cast<std::int64_t>(rng() % (N + 2));
+      std::size_t want = 0;
+      while (!ref.entries.empty() && ref.entries.front().first < cut) {
+        ref.entries.pop_front();
+        ++want;
+      }
+      ASSERT_EQ(ring.drop_before(cut), want);
     } else {
       t += static_cast<std::int64_t>(rng() % 3);  // non-decreasing, with repeats
       const int v = static_cast<int>(rng() % 1'000);
@@ -186,10 +251,15 @@ void check_against_reference(std::uint64_t seed) {
       ASSERT_EQ(got->t_ns, want->first);
       ASSERT_EQ(got->value, want->second);
     }
+    std::size_t after = 0;
+    while (after < ref.entries.size() && ref.entries[after].first <= query) {
+      ++after;
+    }
+    ASSERT_EQ(ring.first_after(query), after) << "query " << query;
   }
 }
 
-TEST(TimestampedRing, MatchesDequeReferenceOverRandomPushesClearsAndLookups) {
+TEST(TimestampedRing, MatchesDequeReferenceOverRandomPushesPopsClearsAndLookups) {
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     check_against_reference<1>(seed);
     check_against_reference<3>(seed);

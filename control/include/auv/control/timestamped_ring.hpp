@@ -6,7 +6,9 @@
 // 64-bit), so a caller that must not lose samples can check full() first and a caller that keeps
 // a window (the latest N) reads how much history has rolled out. Entries are read by age
 // (from_newest(0) is the newest), by position (from_oldest(0) is the oldest), by time
-// (newest_at_or_before(t_ns)) or iterated oldest -> newest.
+// (newest_at_or_before(t_ns), first_after(t_ns)) or iterated oldest -> newest, and consumed from
+// the oldest end (pop_oldest(), drop_before(t_ns), keep_from(t_ns)), as a queue of samples
+// waiting for their time is.
 #pragma once
 
 #include <array>
@@ -116,6 +118,45 @@ class TimestampedRing {
       }
     }
     return nullptr;
+  }
+
+  /// Position (from_oldest) of the oldest entry later than t_ns, or size() when none is. With
+  /// non-decreasing times every entry before it is at or before t_ns.
+  std::size_t first_after(std::int64_t t_ns) const {
+    std::size_t i = 0;
+    while (i < size_ && from_oldest(i).t_ns <= t_ns) {
+      ++i;
+    }
+    return i;
+  }
+
+  /// Removes the oldest entry (not an overwrite). Precondition: !empty().
+  void pop_oldest() {
+    assert(size_ > 0);
+    oldest_ = (oldest_ + 1) % N;
+    --size_;
+  }
+
+  /// Removes entries from the oldest end while they are earlier than t_ns; returns how many.
+  std::size_t drop_before(std::int64_t t_ns) {
+    std::size_t dropped = 0;
+    while (size_ > 0 && oldest().t_ns < t_ns) {
+      pop_oldest();
+      ++dropped;
+    }
+    return dropped;
+  }
+
+  /// Removes entries from the oldest end while the one after them is at or before t_ns, so the
+  /// oldest kept is the newest at or before t_ns when there is one (the left end an
+  /// interpolation at t_ns needs); never empties the ring. Returns how many it removed.
+  std::size_t keep_from(std::int64_t t_ns) {
+    std::size_t dropped = 0;
+    while (size_ >= 2 && from_oldest(1).t_ns <= t_ns) {
+      pop_oldest();
+      ++dropped;
+    }
+    return dropped;
   }
 
   ConstIterator begin() const { return ConstIterator(this, 0); }
