@@ -5,6 +5,9 @@ find_package(tomlplusplus 3 REQUIRED)
 
 add_library(auv_firmware STATIC
   src/estimation/nav_filter.cpp
+  src/estimation/nav_prediction.cpp
+  src/estimation/nav_fusion.cpp
+  src/estimation/nav_output_predictor.cpp
   src/estimation/fusion_horizon.cpp
   src/estimation/sensor_frontend.cpp
   src/estimation/thruster_model.cpp

@@ -1,10 +1,9 @@
 #include "auv/firmware/estimation/nav_filter.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <numbers>
+#include <initializer_list>
 
 #include "auv/control/kinematics.hpp"
 
@@ -20,25 +19,103 @@ constexpr std::size_t idx(NavAid a) {
   return static_cast<std::size_t>(a);
 }
 
-/// The few non-zero entries of G = (F - I) / dt for the transition F over dt (at most 20).
-struct SparseJacobian {
-  struct Entry {
-    Eigen::Index row;
-    Eigen::Index col;
-    double value;
-  };
-  std::array<Entry, 20> e{};
-  std::size_t n = 0;
-  void add(Eigen::Index r, Eigen::Index c, double v) { e[n++] = Entry{r, c, v}; }
-  /// A * X.
-  NavStateMat times(const NavStateMat& x) const {
-    NavStateMat y = NavStateMat::Zero();
-    for (std::size_t k = 0; k < n; ++k) {
-      y.row(e[k].row) += e[k].value * x.row(e[k].col);
-    }
-    return y;
+bool positive(double v) {
+  return std::isfinite(v) && v > 0.0;
+}
+bool non_negative(double v) {
+  return std::isfinite(v) && v >= 0.0;
+}
+
+/// The period, the horizon, the rates and the rings (nav_config_error's first checks).
+std::string_view horizon_error(const NavFilterConfig& c, double period_s) {
+  if (!positive(period_s)) {
+    return "loop.period_ms";
   }
-};
+  if (!positive(c.fusion_delay_ms) || c.fusion_delay_ms > 2000.0) {
+    return "fusion_delay_ms";  // (0, 2000]
+  }
+  if (!positive(c.imu_max_rate_hz) || c.imu_max_rate_hz > 2000.0) {
+    return "imu_max_rate_hz";
+  }
+  // Every ring holds the fusion window plus one period at the highest rate (nav_ring_samples).
+  // The rate is the limit when it would not fit even without a horizon, else the horizon is.
+  constexpr auto kRing = static_cast<double>(kNavRingCapacity);
+  if (!non_negative(c.dvl_window_ms) || c.dvl_window_ms > 1000.0) {
+    return "dvl_window_ms";
+  }
+  // The IMU ring also keeps half the DVL's window before the horizon (dvl_window_offset).
+  if (nav_ring_samples(c.fusion_delay_ms + 0.5 * c.dvl_window_ms, c.imu_max_rate_hz, period_s) >
+      kRing) {
+    return nav_ring_samples(0.0, c.imu_max_rate_hz, period_s) > kRing ? "imu_max_rate_hz"
+                                                                      : "fusion_delay_ms";
+  }
+  if (!positive(c.imu_timeout_ms) || !non_negative(c.heading_fusion_period_ms)) {
+    return !positive(c.imu_timeout_ms) ? "imu_timeout_ms" : "heading_fusion_period_ms";
+  }
+  return {};
+}
+
+/// The process and measurement noises.
+std::string_view noise_error(const NavFilterConfig& c) {
+  const double noises[] = {c.accel_noise_m_s2_rt_hz,       c.accel_missing_noise_m_s2_rt_hz,
+                           c.accel_bias_noise_m_s3_rt_hz,  c.gyro_noise_rad_s_rt_hz,
+                           c.gyro_bias_noise_rad_s2_rt_hz, c.position_noise_m_rt_s};
+  for (const double v : noises) {
+    if (!non_negative(v)) {
+      return "process noise";
+    }
+  }
+  if (!positive(c.dvl_noise_m_s) || !positive(c.position_noise_m) || !positive(c.depth_noise_m) ||
+      !positive(c.heading_noise_rad)) {
+    return "measurement noise";
+  }
+  return {};
+}
+
+/// The innovation gates and the consistency tests.
+std::string_view gate_error(const NavFilterConfig& c) {
+  for (const double g : c.gate_nis) {
+    if (!positive(g)) {
+      return "gate_nis";
+    }
+  }
+  if (!positive(c.gate_reset_ms)) {
+    return "gate_reset_ms";
+  }
+  if (!non_negative(c.gate_gross_factor)) {
+    return "gate_gross_factor";
+  }
+  if (!non_negative(c.drift_slack) || !non_negative(c.drift_alarm)) {
+    return !non_negative(c.drift_slack) ? "drift_slack" : "drift_alarm";
+  }
+  return {};
+}
+
+/// The initial sigmas, the health limits, the aid timeouts and the fix blend.
+std::string_view limit_error(const NavFilterConfig& c) {
+  if (!positive(c.init_position_m) || !positive(c.init_velocity_m_s) ||
+      !positive(c.init_accel_bias_m_s2) || !positive(c.init_gyro_bias_rad_s)) {
+    return "initial sigma";
+  }
+  if (!positive(c.position_degraded_m) || !(c.position_stale_m > c.position_degraded_m) ||
+      !std::isfinite(c.position_stale_m)) {
+    return "position_stale_m";
+  }
+  if (!positive(c.velocity_degraded_m_s) || !(c.velocity_stale_m_s > c.velocity_degraded_m_s) ||
+      !std::isfinite(c.velocity_stale_m_s)) {
+    return "velocity_stale_m_s";
+  }
+  if (!positive(c.dvl_aid_timeout_ms)) {
+    return "dvl_aid_timeout_ms";
+  }
+  if (!positive(c.position_aid_timeout_ms)) {
+    return "position_aid_timeout_ms";
+  }
+  if (!non_negative(c.fix_blend_time_s) || c.fix_blend_time_s > 600.0) {
+    return "fix_blend_time_s";
+  }
+  return {};
+}
 
 }  // namespace
 
@@ -85,78 +162,11 @@ std::string_view to_string(NavAidState s) {
 }
 
 std::string_view nav_config_error(const NavFilterConfig& c, double period_s) {
-  const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
-  const auto non_negative = [](double v) { return std::isfinite(v) && v >= 0.0; };
-  if (!positive(period_s)) {
-    return "loop.period_ms";
-  }
-  if (!positive(c.fusion_delay_ms) || c.fusion_delay_ms > 2000.0) {
-    return "fusion_delay_ms";  // (0, 2000]
-  }
-  if (!positive(c.imu_max_rate_hz) || c.imu_max_rate_hz > 2000.0) {
-    return "imu_max_rate_hz";
-  }
-  // Every ring holds the fusion window plus one period at the highest rate (nav_ring_samples).
-  // The rate is the limit when it would not fit even without a horizon, else the horizon is.
-  constexpr auto kRing = static_cast<double>(kNavRingCapacity);
-  if (!non_negative(c.dvl_window_ms) || c.dvl_window_ms > 1000.0) {
-    return "dvl_window_ms";
-  }
-  // The IMU ring also keeps half the DVL's window before the horizon (dvl_window_offset).
-  if (nav_ring_samples(c.fusion_delay_ms + 0.5 * c.dvl_window_ms, c.imu_max_rate_hz, period_s) >
-      kRing) {
-    return nav_ring_samples(0.0, c.imu_max_rate_hz, period_s) > kRing ? "imu_max_rate_hz"
-                                                                      : "fusion_delay_ms";
-  }
-  if (!positive(c.imu_timeout_ms) || !non_negative(c.heading_fusion_period_ms)) {
-    return !positive(c.imu_timeout_ms) ? "imu_timeout_ms" : "heading_fusion_period_ms";
-  }
-  const double noises[] = {c.accel_noise_m_s2_rt_hz,       c.accel_missing_noise_m_s2_rt_hz,
-                           c.accel_bias_noise_m_s3_rt_hz,  c.gyro_noise_rad_s_rt_hz,
-                           c.gyro_bias_noise_rad_s2_rt_hz, c.position_noise_m_rt_s};
-  for (const double v : noises) {
-    if (!non_negative(v)) {
-      return "process noise";
+  for (const std::string_view e :
+       {horizon_error(c, period_s), noise_error(c), gate_error(c), limit_error(c)}) {
+    if (!e.empty()) {
+      return e;
     }
-  }
-  if (!positive(c.dvl_noise_m_s) || !positive(c.position_noise_m) || !positive(c.depth_noise_m) ||
-      !positive(c.heading_noise_rad)) {
-    return "measurement noise";
-  }
-  for (const double g : c.gate_nis) {
-    if (!positive(g)) {
-      return "gate_nis";
-    }
-  }
-  if (!positive(c.gate_reset_ms)) {
-    return "gate_reset_ms";
-  }
-  if (!non_negative(c.gate_gross_factor)) {
-    return "gate_gross_factor";
-  }
-  if (!non_negative(c.drift_slack) || !non_negative(c.drift_alarm)) {
-    return !non_negative(c.drift_slack) ? "drift_slack" : "drift_alarm";
-  }
-  if (!positive(c.init_position_m) || !positive(c.init_velocity_m_s) ||
-      !positive(c.init_accel_bias_m_s2) || !positive(c.init_gyro_bias_rad_s)) {
-    return "initial sigma";
-  }
-  if (!positive(c.position_degraded_m) || !(c.position_stale_m > c.position_degraded_m) ||
-      !std::isfinite(c.position_stale_m)) {
-    return "position_stale_m";
-  }
-  if (!positive(c.velocity_degraded_m_s) || !(c.velocity_stale_m_s > c.velocity_degraded_m_s) ||
-      !std::isfinite(c.velocity_stale_m_s)) {
-    return "velocity_stale_m_s";
-  }
-  if (!positive(c.dvl_aid_timeout_ms)) {
-    return "dvl_aid_timeout_ms";
-  }
-  if (!positive(c.position_aid_timeout_ms)) {
-    return "position_aid_timeout_ms";
-  }
-  if (!non_negative(c.fix_blend_time_s) || c.fix_blend_time_s > 600.0) {
-    return "fix_blend_time_s";
   }
   return {};
 }
@@ -166,7 +176,9 @@ NavFilter::NavFilter(const NavFilterConfig& cfg, double period_s)
       period_s_(period_s),
       delay_ns_(ms_to_ns(cfg.fusion_delay_ms)),
       imu_timeout_ns_(ms_to_ns(cfg.imu_timeout_ms)),
-      cov_step_ns_(ms_to_ns(kCovStepMaxMs)) {}
+      prediction_(cfg),
+      output_(cfg, period_s),
+      blend_(cfg.fix_blend_time_s) {}
 
 void NavFilter::reset() {
   const NavCounters counters = counters_;  // the run's totals, across time bases
@@ -189,38 +201,35 @@ bool NavFilter::admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite) {
   return true;
 }
 
-NavFilter::ImuSample* NavFilter::imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro) {
+NavImuSample* NavFilter::imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro) {
   if (!admit_imu(t_ns, now_ns, finite)) {
     return nullptr;
   }
-  if (imu_count_ > 0) {
-    ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
-    const bool missing_half = gyro ? !newest.has_gyro : !newest.has_accel;
+  if (!imu_.empty()) {
+    NavImuRing::Entry& newest = imu_.newest();
+    const bool missing_half = gyro ? !newest.value.has_gyro : !newest.value.has_accel;
     if (t_ns == newest.t_ns && missing_half) {
-      return &newest;  // the other half of the same AHRS instant
+      return &newest.value;  // the other half of the same AHRS instant
     }
     if (t_ns <= newest.t_ns) {
       ++counters_.imu_rejected;
       return nullptr;
     }
   }
-  if (imu_count_ == kNavImuCapacity) {
+  if (imu_.full()) {
     ++counters_.imu_overflow;
     return nullptr;
   }
-  ImuSample& s = imu_[(imu_head_ + imu_count_) % kNavImuCapacity];
-  if (imu_count_ > 0) {
-    s = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];  // holds the other half
-  }
-  s.t_ns = t_ns;
+  // A new instant holds the newest one's values (the other half until it comes).
+  NavImuSample s = imu_.empty() ? NavImuSample{} : imu_.newest().value;
   s.has_gyro = false;
   s.has_accel = false;
-  ++imu_count_;
-  return &s;
+  imu_.push(t_ns, s);
+  return &imu_.newest().value;
 }
 
 bool NavFilter::on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns) {
-  ImuSample* s = imu_slot(t_ns, now_ns, std::isfinite(yaw_rate_rad_s), true);
+  NavImuSample* s = imu_slot(t_ns, now_ns, std::isfinite(yaw_rate_rad_s), true);
   if (s == nullptr) {
     return false;
   }
@@ -231,7 +240,7 @@ bool NavFilter::on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns) {
 }
 
 bool NavFilter::on_accel(TimeNs t_ns, const Eigen::Vector3d& accel_m_s2, TimeNs now_ns) {
-  ImuSample* s = imu_slot(t_ns, now_ns, accel_m_s2.allFinite(), false);
+  NavImuSample* s = imu_slot(t_ns, now_ns, accel_m_s2.allFinite(), false);
   if (s == nullptr) {
     return false;
   }
@@ -247,7 +256,7 @@ bool NavFilter::on_accel(TimeNs t_ns, const Eigen::Vector3d& accel_m_s2, TimeNs 
 bool NavFilter::push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, TimeNs now_ns,
                           bool finite) {
   const std::size_t a = idx(aid);
-  MeasRing& ring = meas_[a];
+  MeasQueue& q = meas_[a];
   if (!finite) {
     ++counters_.rejected_invalid[a];
     return false;
@@ -260,18 +269,17 @@ bool NavFilter::push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, Tim
     ++counters_.rejected_late[a];
     return false;
   }
-  if (ring.any && t_ns <= ring.last_t_ns) {
+  if (q.any && t_ns <= q.last_t_ns) {
     ++counters_.rejected_order[a];
     return false;
   }
-  if (ring.count == kNavMeasCapacity) {
+  if (q.ring.full()) {
     ++counters_.overflow[a];
     return false;
   }
-  ring.items[(ring.head + ring.count) % kNavMeasCapacity] = Meas{t_ns, z};
-  ++ring.count;
-  ring.any = true;
-  ring.last_t_ns = t_ns;
+  q.ring.push(t_ns, z);
+  q.any = true;
+  q.last_t_ns = t_ns;
   return true;
 }
 
@@ -295,240 +303,55 @@ bool NavFilter::on_heading(TimeNs t_ns, double heading_rad, TimeNs now_ns) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Prediction
+// Prediction (nav_prediction.hpp)
 // ---------------------------------------------------------------------------------------------
-
-NavFilter::Input NavFilter::input_of(const ImuSample& s, TimeNs t_ns) const {
-  Input u;
-  u.r_rad_s = s.r_rad_s;
-  u.accel = s.accel;
-  u.accel_fresh = s.any_accel && t_ns - s.accel_t_ns <= imu_timeout_ns_;
-  return u;
-}
-
-NavFilter::Input NavFilter::interpolate(const ImuSample* a, const ImuSample* b, TimeNs t_ns) const {
-  if (a == nullptr && b == nullptr) {
-    return Input{};
-  }
-  if (a == nullptr) {
-    return input_of(*b, b->t_ns);
-  }
-  if (b == nullptr || b->t_ns <= a->t_ns) {
-    return input_of(*a, t_ns);
-  }
-  const double w = std::clamp(ns_to_s(t_ns - a->t_ns) / ns_to_s(b->t_ns - a->t_ns), 0.0, 1.0);
-  Input u = input_of(*b, b->t_ns);  // b's acceleration covers (a, b]
-  u.r_rad_s = a->r_rad_s + w * (b->r_rad_s - a->r_rad_s);
-  return u;
-}
-
-NavFilter::Input NavFilter::input_at(TimeNs t_ns) const {
-  const ImuSample* prev = nullptr;
-  const ImuSample* next = nullptr;
-  for (std::size_t k = 0; k < imu_count_; ++k) {
-    const ImuSample& s = imu_[(imu_head_ + k) % kNavImuCapacity];
-    if (s.t_ns <= t_ns) {
-      prev = &s;
-    } else {
-      next = &s;
-      break;
-    }
-  }
-  return interpolate(prev, next, t_ns);
-}
-
-void NavFilter::mean_step(NavStateVec& s, double r0_rad_s, double r1_rad_s,
-                          const Eigen::Vector3d& accel, bool accel_fresh, double dt) const {
-  const double r = 0.5 * (r0_rad_s + r1_rad_s) - s(kNavBr);
-  const Eigen::Vector3d acc =
-      accel_fresh ? Eigen::Vector3d(accel - s.segment<3>(kNavBax)) : Eigen::Vector3d::Zero();
-  const Eigen::Vector3d v0 = s.segment<3>(kNavU);
-  const auto vdot = [&](const Eigen::Vector3d& v) {
-    return Eigen::Vector3d(acc.x() + r * v.y(), acc.y() - r * v.x(), acc.z());
-  };
-  const Eigen::Vector3d vmid = v0 + 0.5 * dt * vdot(v0);
-  const Eigen::Vector3d v1 = v0 + dt * vdot(vmid);
-  const double psi_mid = s(kNavPsi) + 0.5 * r * dt;
-  const double c = std::cos(psi_mid);
-  const double sn = std::sin(psi_mid);
-  s(kNavX) += dt * (c * vmid.x() - sn * vmid.y());
-  s(kNavY) += dt * (sn * vmid.x() + c * vmid.y());
-  s(kNavZ) += dt * vmid.z();
-  s(kNavPsi) += r * dt;
-  s.segment<3>(kNavU) = v1;
-}
-
-void NavFilter::propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const {
-  if (t1_ns <= t0_ns) {
-    return;
-  }
-  std::size_t j = 0;
-  while (j < imu_count_ && imu_[(imu_head_ + j) % kNavImuCapacity].t_ns <= t0_ns) {
-    ++j;
-  }
-  const ImuSample* prev = j > 0 ? &imu_[(imu_head_ + j - 1) % kNavImuCapacity] : nullptr;
-  const ImuSample* next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
-  TimeNs ta = t0_ns;
-  double ra = interpolate(prev, next, t0_ns).r_rad_s;
-  while (ta < t1_ns) {
-    // The acceleration of a sample is its mean over the interval that ends at its time: the
-    // segment [ta, tb] takes the first sample at or after tb (the newest one beyond the buffer).
-    const ImuSample* cover = next != nullptr ? next : prev;
-    const bool fresh =
-        cover != nullptr && cover->any_accel &&
-        (next != nullptr ? next->t_ns : t1_ns) - cover->accel_t_ns <= imu_timeout_ns_;
-    const Eigen::Vector3d accel = cover != nullptr ? cover->accel : Eigen::Vector3d::Zero();
-    TimeNs tb = t1_ns;
-    double rb = 0.0;
-    if (next != nullptr && next->t_ns < t1_ns) {
-      tb = next->t_ns;
-      rb = next->r_rad_s;
-      prev = next;
-      ++j;
-      next = j < imu_count_ ? &imu_[(imu_head_ + j) % kNavImuCapacity] : nullptr;
-    } else {
-      rb = interpolate(prev, next, t1_ns).r_rad_s;
-    }
-    // Sub-steps of at most kMeanStepNs: the midpoint rule turns the Coriolis rotation by r dt
-    // into a growth of sqrt(1 + (r dt)^4 / 4) per step (x128 in speed over one 1 s step at
-    // 16 rad/s); at 20 ms it is at most 1 + 1.3e-3 (16 rad/s), and an AHRS at 50 Hz or faster
-    // is never cut.
-    constexpr TimeNs kMeanStepNs = 20'000'000;
-    const TimeNs seg_ns = tb - ta;
-    const TimeNs n = (seg_ns + kMeanStepNs - 1) / kMeanStepNs;
-    TimeNs t = ta;
-    double r_t = ra;
-    for (TimeNs k = 1; k <= n; ++k) {
-      const TimeNs t_next = ta + seg_ns * k / n;
-      const double r_next = ra + (rb - ra) * static_cast<double>(k) / static_cast<double>(n);
-      mean_step(s, r_t, r_next, accel, fresh, ns_to_s(t_next - t));
-      t = t_next;
-      r_t = r_next;
-    }
-    ta = tb;
-    ra = rb;
-  }
-}
-
-void NavFilter::propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u,
-                              double dt_s) const {
-  if (!(dt_s > 0.0)) {
-    return;
-  }
-  const double c = std::cos(s(kNavPsi));
-  const double sn = std::sin(s(kNavPsi));
-  const double uu = s(kNavU);
-  const double vv = s(kNavV);
-  const double r = u.r_rad_s - s(kNavBr);
-  // F = I + dt G. The u-v block of F is the exact rotation by r dt (first order it would be
-  // [[1, r dt], [-r dt, 1]], whose eigenvalues grow as sqrt(1 + (r dt)^2) per step: P x257 over
-  // a 1 s step at 16 rad/s); every other coupling feeds forward (biases -> psi, u, v, w -> x, y,
-  // z), so F's eigenvalues keep magnitude 1 and no interval makes P grow exponentially.
-  const double rot_c = std::cos(r * dt_s);
-  const double rot_s = std::sin(r * dt_s);
-  SparseJacobian a;
-  a.add(kNavX, kNavPsi, -sn * uu - c * vv);
-  a.add(kNavX, kNavU, c);
-  a.add(kNavX, kNavV, -sn);
-  a.add(kNavY, kNavPsi, c * uu - sn * vv);
-  a.add(kNavY, kNavU, sn);
-  a.add(kNavY, kNavV, c);
-  a.add(kNavZ, kNavW, 1.0);
-  a.add(kNavPsi, kNavBr, -1.0);
-  a.add(kNavU, kNavU, (rot_c - 1.0) / dt_s);
-  a.add(kNavU, kNavV, rot_s / dt_s);
-  a.add(kNavU, kNavBr, -vv);
-  a.add(kNavV, kNavU, -rot_s / dt_s);
-  a.add(kNavV, kNavV, (rot_c - 1.0) / dt_s);
-  a.add(kNavV, kNavBr, uu);
-  if (u.accel_fresh) {
-    a.add(kNavU, kNavBax, -1.0);
-    a.add(kNavV, kNavBay, -1.0);
-    a.add(kNavW, kNavBaz, -1.0);
-  }
-  // P+ = F P F' + Q dt, exactly: P + dt (GP + PG') + dt^2 G P G'.
-  const NavStateMat ap = a.times(p);
-  const NavStateMat apa = a.times(ap.transpose());
-  p += dt_s * (ap + ap.transpose()) + (dt_s * dt_s) * apa;
-  const double qa = u.accel_fresh
-                        ? cfg_.accel_noise_m_s2_rt_hz * cfg_.accel_noise_m_s2_rt_hz
-                        : cfg_.accel_missing_noise_m_s2_rt_hz * cfg_.accel_missing_noise_m_s2_rt_hz;
-  const double qp = cfg_.position_noise_m_rt_s * cfg_.position_noise_m_rt_s;
-  const double qg = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz;
-  const double qba = cfg_.accel_bias_noise_m_s3_rt_hz * cfg_.accel_bias_noise_m_s3_rt_hz;
-  const double qbr = cfg_.gyro_bias_noise_rad_s2_rt_hz * cfg_.gyro_bias_noise_rad_s2_rt_hz;
-  p(kNavX, kNavX) += qp * dt_s;
-  p(kNavY, kNavY) += qp * dt_s;
-  p(kNavZ, kNavZ) += qp * dt_s;
-  p(kNavPsi, kNavPsi) += qg * dt_s;
-  p(kNavU, kNavU) += (qa + qg * vv * vv) * dt_s;
-  p(kNavV, kNavV) += (qa + qg * uu * uu) * dt_s;
-  p(kNavW, kNavW) += qa * dt_s;
-  for (Eigen::Index i = kNavBax; i <= kNavBaz; ++i) {
-    p(i, i) += qba * dt_s;
-  }
-  p(kNavBr, kNavBr) += qbr * dt_s;
-}
-
-void NavFilter::propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_ns,
-                                      TimeNs t1_ns) const {
-  if (t1_ns <= t0_ns) {
-    return;
-  }
-  // Equal sub-steps of at most cov_step_ns_, each with the Jacobian at its start (the scratch
-  // mean s carried along) and the input there.
-  const TimeNs span_ns = t1_ns - t0_ns;
-  const TimeNs n = (span_ns + cov_step_ns_ - 1) / cov_step_ns_;
-  TimeNs t = t0_ns;
-  for (TimeNs k = 1; k <= n; ++k) {
-    const TimeNs t_next = t0_ns + span_ns * k / n;
-    propagate_cov(p, s, input_at(t), ns_to_s(t_next - t));
-    if (k < n) {
-      propagate_mean(s, t, t_next);
-    }
-    t = t_next;
-  }
-  p = 0.5 * (p + p.transpose()).eval();
-}
 
 void NavFilter::predict_horizon_to(TimeNs t_ns) {
   if (t_ns <= t_h_ns_) {
     return;
   }
-  propagate_cov_through(p_, s_, t_h_ns_, t_ns);
-  propagate_mean(s_, t_h_ns_, t_ns);
+  prediction_.propagate_cov_through(imu_, p_, s_, t_h_ns_, t_ns);
+  prediction_.propagate_mean(imu_, s_, t_h_ns_, t_ns);
   s_(kNavPsi) = wrap_pi(s_(kNavPsi));
   t_h_ns_ = t_ns;
 }
 
+Eigen::Vector3d NavFilter::dvl_window_offset(TimeNs t_ns) const {
+  return nav_dvl_window_offset(prediction_, imu_, s_, t_ns, cfg_.dvl_window_ms);
+}
+
 // ---------------------------------------------------------------------------------------------
-// Fusion
+// Fusion (the models and the update: nav_fusion.hpp) and the innovation monitor
 // ---------------------------------------------------------------------------------------------
 
+bool NavFilter::gross_test(NavAid aid, double nis, double gate) {
+  if (!(cfg_.gate_gross_factor > 0.0)) {
+    return false;
+  }
+  // NaN counts as gross.
+  std::uint32_t& run = gross_run_[idx(aid)];
+  run = !(nis <= gate * cfg_.gate_gross_factor) ? run + 1 : 0;
+  if (run < kGrossSamples) {
+    return false;
+  }
+  ++counters_.rejected_gate[idx(aid)];
+  mark_inconsistent(aid, false);
+  return true;
+}
+
 template <int N>
-bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
-                       const Eigen::Matrix<double, N, kNavStates>& h,
-                       const Eigen::Matrix<double, N, N>& r, NavAid aid, bool soft) {
-  const Eigen::Matrix<double, kNavStates, N> pht = p_ * h.transpose();
-  const Eigen::Matrix<double, N, N> s = h * pht + r;
-  const Eigen::Matrix<double, N, N> s_inv = s.inverse();
-  const double nis = y.dot(s_inv * y);
+bool NavFilter::update(const NavMeasurement<N>& m, NavAid aid, bool soft) {
+  const NavInnovation<N> inn = nav_innovation<N>(p_, m);
+  const double nis = inn.nis;
   const double gate = cfg_.gate_nis[N - 1];
   const bool inside = std::isfinite(nis) && nis <= gate;
   if (std::isfinite(nis)) {
     counters_.nis_max[idx(aid)] = std::max(counters_.nis_max[idx(aid)], nis);
   }
-  if (cfg_.gate_gross_factor > 0.0) {
-    // NaN counts as gross.
-    std::uint32_t& run = gross_run_[idx(aid)];
-    run = !(nis <= gate * cfg_.gate_gross_factor) ? run + 1 : 0;
-    if (run >= kGrossSamples) {
-      ++counters_.rejected_gate[idx(aid)];
-      mark_inconsistent(aid, false);
-      return false;
-    }
+  if (gross_test(aid, nis, gate)) {
+    return false;
   }
-  if (std::isfinite(nis) && drift_test<N>(aid, y, s)) {
+  if (std::isfinite(nis) && drift_test<N>(aid, m.y, inn.s)) {
     return false;  // marked: not fused
   }
   if (!inside) {
@@ -539,17 +362,8 @@ bool NavFilter::update(const Eigen::Matrix<double, N, 1>& y,
     ++counters_.soft_gated;
   }
   // Soft gate: S scaled by nis / gate, i.e. the gain scaled by a = gate / nis: the optimal gain
-  // for the measurement noise R' = S / a - H P H'. Joseph form with that R' (PSD for any gain,
-  // equal to P - a K S K' in exact arithmetic).
-  const double scale = inside ? 1.0 : gate / nis;
-  const Eigen::Matrix<double, kNavStates, N> k = scale * (pht * s_inv);
-  const Eigen::Matrix<double, N, N> r_eff = r + (1.0 / scale - 1.0) * s;
-  s_ += k * y;
-  // (I - K H) P (I - K H)' by associativity, in O(n^2 N): A = P - K (H P), then A - (A H') K'.
-  const NavStateMat a = p_ - k * (h * p_);
-  p_ = a - (a * h.transpose()) * k.transpose() + k * r_eff * k.transpose();
-  p_ = 0.5 * (p_ + p_.transpose()).eval();
-  s_(kNavPsi) = wrap_pi(s_(kNavPsi));
+  // for the measurement noise R' = S / a - H P H' (nav_kalman_update).
+  nav_kalman_update<N>(s_, p_, m, inn, inside ? 1.0 : gate / nis);
   if (!inside) {
     return false;
   }
@@ -604,65 +418,64 @@ void NavFilter::mark_inconsistent(NavAid aid, bool drift) {
   ++(drift ? counters_.drift_alarms[a] : counters_.step_alarms[a]);
 }
 
-void NavFilter::blend_fix(const NavStateVec& before) {
-  if (cfg_.fix_blend_time_s > 0.0) {
-    blend_m_.x() += s_(kNavX) - before(kNavX);
-    blend_m_.y() += s_(kNavY) - before(kNavY);
-  }
-}
-
-void NavFilter::advance_blend(TimeNs now_ns) {
-  if (now_ns <= blend_ns_) {
-    return;
-  }
-  const double dt_s = ns_to_s(now_ns - blend_ns_);
-  blend_ns_ = now_ns;
-  if (!(cfg_.fix_blend_time_s > 0.0)) {
-    blend_m_.setZero();
-    blend_rate_m_s_.setZero();
-    return;
-  }
-  // Exact critically damped decay, w = 1 / fix_blend_time_s: from (c0, c0') after t,
-  //   c = (c0 + (c0' + w c0) t) e^-wt,   c' = (c0' - w (c0' + w c0) t) e^-wt.
-  const double w = 1.0 / cfg_.fix_blend_time_s;
-  const double e = std::exp(-w * dt_s);
-  const Eigen::Vector2d a = blend_rate_m_s_ + w * blend_m_;
-  blend_m_ = (blend_m_ + a * dt_s) * e;
-  blend_rate_m_s_ = (blend_rate_m_s_ - w * a * dt_s) * e;
-  if (blend_m_.norm() < 1e-9 && blend_rate_m_s_.norm() < 1e-9) {
-    blend_m_.setZero();
-    blend_rate_m_s_.setZero();
-  }
-}
-
-Eigen::Vector3d NavFilter::dvl_window_offset(TimeNs t_ns) const {
-  const double window_s = cfg_.dvl_window_ms * 1e-3;
-  if (!(window_s > 0.0)) {
-    return Eigen::Vector3d::Zero();
-  }
-  constexpr int kDvlWindowSteps = 5;
-  const double dt = 0.5 * window_s / kDvlWindowSteps;
-  const Eigen::Vector3d v0 = s_.segment<3>(kNavU);
-  const auto vdot = [&](const Eigen::Vector3d& v, TimeNs t) {
-    const Input u = input_at(t);
-    const double r = u.r_rad_s - s_(kNavBr);
-    const Eigen::Vector3d acc =
-        u.accel_fresh ? Eigen::Vector3d(u.accel - s_.segment<3>(kNavBax)) : Eigen::Vector3d::Zero();
-    return Eigen::Vector3d(acc.x() + r * v.y(), acc.y() - r * v.x(), acc.z());
-  };
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const double dir : {-1.0, 1.0}) {
-    Eigen::Vector3d v = v0;
-    Eigen::Vector3d prev = Eigen::Vector3d::Zero();
-    for (int j = 0; j < kDvlWindowSteps; ++j) {
-      const TimeNs t_mid = t_ns + static_cast<TimeNs>(std::llround(dir * (j + 0.5) * dt * 1e9));
-      v += dir * dt * vdot(v, t_mid);
-      const Eigen::Vector3d d = v - v0;
-      sum += 0.5 * (prev + d) * dt;
-      prev = d;
+bool NavFilter::fuse_model(NavAid aid, const Meas& m) {
+  switch (aid) {
+    case NavAid::kDvl: {
+      // The DVL is the only velocity aid (and without a fix the only horizontal one): a sample
+      // above the gate, e.g. a ping-averaged velocity during a thrust transient, is fused
+      // softly instead of being dropped until gate_reset_ms (docs/firmware.md).
+      const bool accepted =
+          update<3>(nav_dvl_measurement(s_, m.value, dvl_window_offset(m.t_ns), cfg_.dvl_noise_m_s),
+                    aid, true);
+      if (accepted) {
+        last_dvl_fused_ns_ = m.t_ns;
+        dvl_fused_ = true;
+      }
+      return accepted;
+    }
+    case NavAid::kPosition: {
+      const NavStateVec before = s_;
+      const bool accepted = update<2>(
+          nav_position_measurement(s_, m.value.x(), m.value.y(), cfg_.position_noise_m), aid);
+      if (accepted) {
+        blend_.add(Eigen::Vector2d(s_(kNavX) - before(kNavX), s_(kNavY) - before(kNavY)));
+        last_fix_fused_ns_ = m.t_ns;
+        fix_fused_ = true;
+      }
+      return accepted;
+    }
+    case NavAid::kDepth:
+      return update<1>(nav_depth_measurement(s_, m.value.x(), cfg_.depth_noise_m), aid);
+    case NavAid::kHeading: {
+      const bool accepted =
+          update<1>(nav_heading_measurement(s_, m.value.x(), cfg_.heading_noise_rad), aid);
+      if (accepted) {
+        last_heading_fused_ns_ = m.t_ns;
+        heading_fused_ = true;
+      }
+      return accepted;
     }
   }
-  return sum / window_s;
+  return false;
+}
+
+void NavFilter::track_rejections(NavAid aid, TimeNs t_ns, bool accepted) {
+  const std::size_t a = idx(aid);
+  if (accepted) {
+    rejecting_[a] = false;
+    last_accept_ns_[a] = t_ns;
+    return;
+  }
+  if (!rejecting_[a]) {
+    rejecting_[a] = true;
+    first_reject_ns_[a] = t_ns;
+  } else if (t_ns - first_reject_ns_[a] >= ms_to_ns(cfg_.gate_reset_ms)) {
+    // The step test: the covariance is honest (nav_numerically_sound, sub-stepped), so an aid
+    // that disagrees with it for gate_reset_ms is wrong or attacked, not the filter: it is marked
+    // and no longer fused (the failsafe or the uncertainty policy takes over; health()).
+    rejecting_[a] = false;
+    mark_inconsistent(aid, false);
+  }
 }
 
 void NavFilter::fuse(NavAid aid, const Meas& m) {
@@ -671,143 +484,64 @@ void NavFilter::fuse(NavAid aid, const Meas& m) {
     ++counters_.rejected_inconsistent[a];
     return;
   }
-  bool accepted = false;
-  switch (aid) {
-    case NavAid::kDvl: {
-      Eigen::Matrix<double, 3, kNavStates> h = Eigen::Matrix<double, 3, kNavStates>::Zero();
-      h(0, kNavU) = h(1, kNavV) = h(2, kNavW) = 1.0;
-      const Eigen::Vector3d y = m.z - (s_.segment<3>(kNavU) + dvl_window_offset(m.t_ns));
-      const double var = cfg_.dvl_noise_m_s * cfg_.dvl_noise_m_s;
-      // The DVL is the only velocity aid (and without a fix the only horizontal one): a sample
-      // above the gate, e.g. a ping-averaged velocity during a thrust transient, is fused
-      // softly instead of being dropped until gate_reset_ms (docs/firmware.md).
-      accepted = update<3>(y, h, Eigen::Matrix3d::Identity() * var, aid, true);
-      if (accepted) {
-        last_dvl_fused_ns_ = m.t_ns;
-        dvl_fused_ = true;
-      }
-      break;
-    }
-    case NavAid::kPosition: {
-      Eigen::Matrix<double, 2, kNavStates> h = Eigen::Matrix<double, 2, kNavStates>::Zero();
-      h(0, kNavX) = h(1, kNavY) = 1.0;
-      const Eigen::Vector2d y(m.z.x() - s_(kNavX), m.z.y() - s_(kNavY));
-      const double var = cfg_.position_noise_m * cfg_.position_noise_m;
-      const NavStateVec before = s_;
-      accepted = update<2>(y, h, Eigen::Matrix2d::Identity() * var, aid);
-      if (accepted) {
-        blend_fix(before);
-        last_fix_fused_ns_ = m.t_ns;
-        fix_fused_ = true;
-      }
-      break;
-    }
-    case NavAid::kDepth: {
-      Eigen::Matrix<double, 1, kNavStates> h = Eigen::Matrix<double, 1, kNavStates>::Zero();
-      h(0, kNavZ) = 1.0;
-      const Eigen::Matrix<double, 1, 1> y(m.z.x() - s_(kNavZ));
-      const Eigen::Matrix<double, 1, 1> r(cfg_.depth_noise_m * cfg_.depth_noise_m);
-      accepted = update<1>(y, h, r, aid);
-      break;
-    }
-    case NavAid::kHeading: {
-      if (heading_fused_ &&
-          m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
-        ++counters_.heading_skipped;
-        return;
-      }
-      Eigen::Matrix<double, 1, kNavStates> h = Eigen::Matrix<double, 1, kNavStates>::Zero();
-      h(0, kNavPsi) = 1.0;
-      const Eigen::Matrix<double, 1, 1> y(wrap_pi(m.z.x() - s_(kNavPsi)));
-      const Eigen::Matrix<double, 1, 1> r(cfg_.heading_noise_rad * cfg_.heading_noise_rad);
-      accepted = update<1>(y, h, r, aid);
-      if (accepted) {
-        last_heading_fused_ns_ = m.t_ns;
-        heading_fused_ = true;
-      }
-      break;
-    }
-  }
-  if (accepted) {
-    rejecting_[a] = false;
-    last_accept_ns_[a] = m.t_ns;
+  if (aid == NavAid::kHeading && heading_fused_ &&
+      m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
+    ++counters_.heading_skipped;
     return;
   }
-  if (!rejecting_[a]) {
-    rejecting_[a] = true;
-    first_reject_ns_[a] = m.t_ns;
-  } else if (m.t_ns - first_reject_ns_[a] >= ms_to_ns(cfg_.gate_reset_ms)) {
-    // The step test: the covariance is honest (numerically_sound, sub-stepped), so an aid that
-    // disagrees with it for gate_reset_ms is wrong or attacked, not the filter: it is marked
-    // and no longer fused (the failsafe or the uncertainty policy takes over; health()).
-    rejecting_[a] = false;
-    mark_inconsistent(aid, false);
-  }
+  track_rejections(aid, m.t_ns, fuse_model(aid, m));
 }
 
 // ---------------------------------------------------------------------------------------------
 // Step
 // ---------------------------------------------------------------------------------------------
 
-void NavFilter::trim_imu(TimeNs keep_from_ns) {
-  // Keep the newest sample at or before keep_from_ns: the input there is interpolated from it.
-  while (imu_count_ >= 2 && imu_[(imu_head_ + 1) % kNavImuCapacity].t_ns <= keep_from_ns) {
-    imu_head_ = (imu_head_ + 1) % kNavImuCapacity;
-    --imu_count_;
+void NavFilter::drop_older_than(TimeNs t_ns) {
+  for (MeasQueue& q : meas_) {
+    q.ring.drop_before(t_ns);
   }
 }
 
-void NavFilter::drop_older_than(TimeNs t_ns) {
-  for (MeasRing& ring : meas_) {
-    while (ring.count > 0 && ring.items[ring.head].t_ns < t_ns) {
-      ring.head = (ring.head + 1) % kNavMeasCapacity;
-      --ring.count;
-    }
+std::array<const NavFilter::Meas*, kNavAidCount> NavFilter::latest_at_or_before(
+    TimeNs target_ns) const {
+  std::array<const Meas*, kNavAidCount> latest{};
+  for (std::size_t a = 0; a < kNavAidCount; ++a) {
+    latest[a] = meas_[a].ring.newest_at_or_before(target_ns);
   }
+  return latest;
 }
 
 bool NavFilter::try_initialise(TimeNs target_ns) {
-  // The latest sample at or before the target of each aid.
-  std::array<const Meas*, kNavAidCount> latest{};
-  for (std::size_t a = 0; a < kNavAidCount; ++a) {
-    const MeasRing& ring = meas_[a];
-    for (std::size_t k = 0; k < ring.count; ++k) {
-      const Meas& m = ring.items[(ring.head + k) % kNavMeasCapacity];
-      if (m.t_ns <= target_ns) {
-        latest[a] = &m;
-      }
-    }
-  }
+  const std::array<const Meas*, kNavAidCount> latest = latest_at_or_before(target_ns);
   const Meas* pos = latest[idx(NavAid::kPosition)];
-  const Meas* depth = latest[idx(NavAid::kDepth)];
-  const Meas* heading = latest[idx(NavAid::kHeading)];
   const Meas* dvl = latest[idx(NavAid::kDvl)];
   // Without a fix the filter starts at x, y = 0 once it knows its velocity (a DVL sample):
   // dead reckoning from the start position, the nav frame's horizontal origin.
-  const bool start_without_fix = pos == nullptr && dvl != nullptr;
-  if ((pos == nullptr && !start_without_fix) || depth == nullptr || heading == nullptr ||
-      imu_count_ == 0) {
+  const bool can_start = pos != nullptr || dvl != nullptr;
+  if (!can_start || latest[idx(NavAid::kDepth)] == nullptr ||
+      latest[idx(NavAid::kHeading)] == nullptr || imu_.empty()) {
     // Keep only the newest sample at or before the target of each aid, and the IMU window.
     for (std::size_t a = 0; a < kNavAidCount; ++a) {
       if (latest[a] != nullptr) {
-        const TimeNs keep = latest[a]->t_ns;
-        MeasRing& ring = meas_[a];
-        while (ring.count > 0 && ring.items[ring.head].t_ns < keep) {
-          ring.head = (ring.head + 1) % kNavMeasCapacity;
-          --ring.count;
-        }
+        meas_[a].ring.drop_before(latest[a]->t_ns);
       }
     }
-    trim_imu(target_ns);
+    imu_.keep_from(target_ns);
     return false;
   }
+  initialise_from(target_ns, pos, latest[idx(NavAid::kDepth)], latest[idx(NavAid::kHeading)], dvl);
+  return true;
+}
+
+void NavFilter::initialise_from(TimeNs target_ns, const Meas* pos, const Meas* depth,
+                                const Meas* heading, const Meas* dvl) {
   s_.setZero();
   p_.setZero();
   double sp = cfg_.init_position_m;
   if (pos != nullptr) {
     const double age_pos = ns_to_s(target_ns - pos->t_ns);
-    s_(kNavX) = pos->z.x();
-    s_(kNavY) = pos->z.y();
+    s_(kNavX) = pos->value.x();
+    s_(kNavY) = pos->value.y();
     sp = std::hypot(cfg_.position_noise_m, cfg_.init_velocity_m_s * age_pos);
     last_fix_fused_ns_ = pos->t_ns;
     fix_fused_ = true;
@@ -815,17 +549,19 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
     ++counters_.started_without_fix;
   }
   p_(kNavX, kNavX) = p_(kNavY, kNavY) = sp * sp;
-  s_(kNavZ) = depth->z.x();
+  s_(kNavZ) = depth->value.x();
   const double sz =
       std::hypot(cfg_.depth_noise_m, cfg_.init_velocity_m_s * ns_to_s(target_ns - depth->t_ns));
   p_(kNavZ, kNavZ) = sz * sz;
-  s_(kNavPsi) = wrap_pi(heading->z.x());
+  s_(kNavPsi) = wrap_pi(heading->value.x());
   p_(kNavPsi, kNavPsi) = cfg_.heading_noise_rad * cfg_.heading_noise_rad + 1e-4;
   const double sv = dvl != nullptr
                         ? std::hypot(cfg_.dvl_noise_m_s, 0.5 * ns_to_s(target_ns - dvl->t_ns))
                         : cfg_.init_velocity_m_s;
   if (dvl != nullptr) {
-    s_.segment<3>(kNavU) = dvl->z;
+    s_.segment<3>(kNavU) = dvl->value;
+    last_dvl_fused_ns_ = dvl->t_ns;
+    dvl_fused_ = true;
   }
   for (Eigen::Index i = kNavU; i <= kNavW; ++i) {
     p_(i, i) = sv * sv;
@@ -835,17 +571,13 @@ bool NavFilter::try_initialise(TimeNs target_ns) {
   }
   p_(kNavBr, kNavBr) = cfg_.init_gyro_bias_rad_s * cfg_.init_gyro_bias_rad_s;
   t_h_ns_ = target_ns;
-  blend_ns_ = target_ns;
+  blend_.start(target_ns);
   initialised_ = true;
   faulted_ = false;
+  // The samples read above are consumed (their slots stay valid until the next push).
   drop_older_than(target_ns + 1);
   last_accept_ns_.fill(target_ns);
-  if (dvl != nullptr) {
-    last_dvl_fused_ns_ = dvl->t_ns;
-    dvl_fused_ = true;
-  }
-  trim_imu(target_ns);
-  return true;
+  imu_.keep_from(target_ns);
 }
 
 NavHealth NavFilter::health(TimeNs now_ns, const NavOutput& out) const {
@@ -853,8 +585,7 @@ NavHealth NavFilter::health(TimeNs now_ns, const NavOutput& out) const {
     return faulted_ ? NavHealth::kFault : NavHealth::kMissing;
   }
   const bool imu_alive =
-      imu_count_ > 0 && now_ns - imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns <=
-                            delay_ns_ + imu_timeout_ns_;
+      !imu_.empty() && now_ns - imu_.newest().t_ns <= delay_ns_ + imu_timeout_ns_;
   // A marked DVL, depth or heading leaves its states to the IMU alone (an accelerometer or gyro
   // that is itself wrong would go unchecked): not usable. Every sigma comparison is written so
   // that NaN is unhealthy.
@@ -876,24 +607,6 @@ NavHealth NavFilter::health(TimeNs now_ns, const NavOutput& out) const {
   return out.absolute_position ? NavHealth::kOk : NavHealth::kDeadReckoning;
 }
 
-bool NavFilter::numerically_sound(const NavStateVec& s, const NavStateMat& p) {
-  if (!s.allFinite() || !p.allFinite()) {
-    return false;
-  }
-  NavStateVec d;
-  for (Eigen::Index i = 0; i < kNavStates; ++i) {
-    if (!(p(i, i) > 0.0)) {
-      return false;
-    }
-    d(i) = 1.0 / std::sqrt(p(i, i));
-  }
-  // The correlation matrix of a PSD P has eigenvalues in [0, n]; 1e-9 allows rounding.
-  NavStateMat c = d.asDiagonal() * p * d.asDiagonal();
-  c.diagonal().array() += 1e-9;
-  const Eigen::LLT<NavStateMat> llt(c);
-  return llt.info() == Eigen::Success;
-}
-
 void NavFilter::fault_reset() {
   NavCounters counters = counters_;
   *this = NavFilter(cfg_, period_s_);
@@ -907,19 +620,18 @@ void NavFilter::fuse_to(TimeNs target) {
     std::size_t best = kNavAidCount;
     TimeNs best_t = target;
     for (std::size_t a = 0; a < kNavAidCount; ++a) {
-      const MeasRing& ring = meas_[a];
-      if (ring.count > 0 && ring.items[ring.head].t_ns <= best_t) {
+      const MeasRing& ring = meas_[a].ring;
+      if (!ring.empty() && ring.oldest().t_ns <= best_t) {
         best = a;
-        best_t = ring.items[ring.head].t_ns;
+        best_t = ring.oldest().t_ns;
       }
     }
     if (best == kNavAidCount) {
       break;
     }
-    MeasRing& ring = meas_[best];
-    const Meas m = ring.items[ring.head];
-    ring.head = (ring.head + 1) % kNavMeasCapacity;
-    --ring.count;
+    MeasRing& ring = meas_[best].ring;
+    const Meas m = ring.oldest();
+    ring.pop_oldest();
     if (best == idx(NavAid::kHeading) && heading_fused_ &&
         m.t_ns - last_heading_fused_ns_ < ms_to_ns(cfg_.heading_fusion_period_ms)) {
       ++counters_.heading_skipped;  // decimated before any prediction work
@@ -929,62 +641,6 @@ void NavFilter::fuse_to(TimeNs target) {
     fuse(static_cast<NavAid>(best), m);
   }
   predict_horizon_to(target);
-}
-
-void NavFilter::settle(TimeNs now_ns, TimeNs period_ns, TimeNs t_prev, TimeNs t_settled,
-                       NavOutput& out) const {
-  if (imu_count_ > 0 && t_settled >= t_h_ns_ && t_prev == now_ns - period_ns &&
-      imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns >= t_prev) {
-    // The period before last, fully measured: its start, then on to its end (= t_prev).
-    NavStateVec s_start = s_;
-    propagate_mean(s_start, t_h_ns_, t_settled);
-    NavStateVec s_end = s_start;
-    propagate_mean(s_end, t_settled, t_prev);
-    const Input u_start = input_at(t_settled);
-    const Input u_end = input_at(t_prev);
-    const double span_s = ns_to_s(t_prev - t_settled);
-    out.settled_body_acc.head<3>() = (s_end.segment<3>(kNavU) - s_start.segment<3>(kNavU)) / span_s;
-    out.settled_body_acc(3) = (u_end.r_rad_s - u_start.r_rad_s) / span_s;
-    out.settled_body_vel << s_end.segment<3>(kNavU), u_end.r_rad_s - s_end(kNavBr);
-    out.has_settled_acc = out.settled_body_acc.allFinite() && out.settled_body_vel.allFinite();
-  }
-}
-
-void NavFilter::extrapolate_ahrs(TimeNs now_ns, control::StateEstimate& e,
-                                 double& r_extrapolation_var,
-                                 Eigen::Vector3d& v_extrapolation_var) const {
-  if (imu_count_ > 0 && e.has_body_acc) {
-    const ImuSample& newest = imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity];
-    const double age_s = std::clamp(ns_to_s(now_ns - newest.t_ns), 0.0, ns_to_s(imu_timeout_ns_));
-    const double step = e.body_acc(3) * age_s;
-    e.body_vel(3) += step;
-    r_extrapolation_var = step * step / 3.0;
-    if (imu_count_ >= 2) {
-      const ImuSample& before = imu_[(imu_head_ + imu_count_ - 2) % kNavImuCapacity];
-      const Eigen::Vector3d dv = (newest.accel - before.accel) * age_s;
-      v_extrapolation_var = dv.cwiseAbs2() / 3.0;
-    }
-  }
-}
-
-void NavFilter::output_covariance(const NavStateMat& p_now, double r_extrapolation_var,
-                                  const Eigen::Vector3d& v_extrapolation_var,
-                                  NavOutput& out) const {
-  // Covariance of [x y z psi u v w r], with r = r_m - b_r.
-  out.covariance.topLeftCorner<7, 7>() = p_now.topLeftCorner<7, 7>();
-  out.covariance.block<7, 1>(0, 7) = -p_now.block<7, 1>(0, kNavBr);
-  out.covariance.block<1, 7>(7, 0) = -p_now.block<1, 7>(kNavBr, 0);
-  double gyro_var = 0.0;
-  if (imu_count_ >= 2) {
-    const TimeNs span =
-        imu_[(imu_head_ + imu_count_ - 1) % kNavImuCapacity].t_ns - imu_[imu_head_].t_ns;
-    const double rate_hz = static_cast<double>(imu_count_ - 1) / std::max(ns_to_s(span), 1e-6);
-    gyro_var = cfg_.gyro_noise_rad_s_rt_hz * cfg_.gyro_noise_rad_s_rt_hz * rate_hz;
-  }
-  out.covariance(7, 7) = p_now(kNavBr, kNavBr) + gyro_var + r_extrapolation_var;
-  for (Eigen::Index i = 0; i < 3; ++i) {
-    out.covariance(4 + i, 4 + i) += v_extrapolation_var(i);
-  }
 }
 
 NavOutput NavFilter::step(TimeNs now_ns) {
@@ -997,67 +653,26 @@ NavOutput NavFilter::step(TimeNs now_ns) {
   if (target > t_h_ns_) {
     fuse_to(target);
   }
-  if (!numerically_sound(s_, p_)) {
+  if (!nav_numerically_sound(s_, p_)) {
     fault_reset();
     out.health = NavHealth::kFault;
     return out;
   }
-  trim_imu(t_h_ns_ - ms_to_ns(0.5 * cfg_.dvl_window_ms));  // the DVL window's first half
+  imu_.keep_from(t_h_ns_ - ms_to_ns(0.5 * cfg_.dvl_window_ms));  // the DVL window's first half
 
   // Output predictor: the horizon state carried to now through the newer inputs.
-  // The mean d xi2/dt over the period ending now comes from the same propagation (no fusion
-  // jump inside it): the state at the period's start, then on to now.
-  const TimeNs period_ns = static_cast<TimeNs>(std::llround(period_s_ * 1e9));
-  const TimeNs t_prev = std::max(now_ns - period_ns, t_h_ns_);
-  NavStateVec s_prev = s_;
-  propagate_mean(s_prev, t_h_ns_, t_prev);
-  const TimeNs t_settled = now_ns - 2 * period_ns;
-  settle(now_ns, period_ns, t_prev, t_settled, out);
-  NavStateVec s_now = s_prev;
-  propagate_mean(s_now, t_prev, now_ns);
-  NavStateMat p_now = p_;
-  propagate_cov_through(p_now, s_, t_h_ns_, now_ns);
-  if (!numerically_sound(s_now, p_now)) {
+  if (!output_.predict(prediction_, imu_, s_, p_, t_h_ns_, now_ns, out)) {
     fault_reset();
     out.health = NavHealth::kFault;
     return out;
   }
-
-  const Input u_now = input_at(now_ns);
-  control::StateEstimate& e = out.estimate;
-  e.pose << s_now(kNavX), s_now(kNavY), s_now(kNavZ), wrap_pi(s_now(kNavPsi));
-  e.body_vel << s_now(kNavU), s_now(kNavV), s_now(kNavW), u_now.r_rad_s - s_now(kNavBr);
-
-  if (now_ns > t_prev) {
-    const double span_s = ns_to_s(now_ns - t_prev);
-    const Input u_prev = input_at(t_prev);
-    e.body_acc.head<3>() = (s_now.segment<3>(kNavU) - s_prev.segment<3>(kNavU)) / span_s;
-    e.body_acc(3) = (u_now.r_rad_s - u_prev.r_rad_s) / span_s;
-    e.has_body_acc = e.body_acc.allFinite();
-  }
-  // The newest AHRS sample is up to one AHRS period plus its latency old. The yaw rate is
-  // carried to now with the period's mean yaw acceleration; the acceleration is held from the
-  // newest sample. Both extrapolations are uncertain by about the change they could miss: a
-  // third of the yaw-rate step's square, and for u, v, w the newest sample-to-sample change of
-  // the acceleration times the age, squared, over three (a slower AHRS extrapolates further:
-  // measured NEES in bounds on 65 % of steps at 50 Hz without this term).
-  double r_extrapolation_var = 0.0;
-  Eigen::Vector3d v_extrapolation_var = Eigen::Vector3d::Zero();
-  extrapolate_ahrs(now_ns, e, r_extrapolation_var, v_extrapolation_var);
-
-  output_covariance(p_now, r_extrapolation_var, v_extrapolation_var, out);
   // The fix corrections not yet blended in: the output is the state minus the blend offset, so
   // its error covariance gains the offset's outer product (honest about the deliberate lag).
-  advance_blend(now_ns);
-  e.pose(control::kDofX) -= blend_m_.x();
-  e.pose(control::kDofY) -= blend_m_.y();
-  out.covariance.topLeftCorner<2, 2>() += blend_m_ * blend_m_.transpose();
-  out.fix_blend_m = blend_m_;
+  blend_.advance(now_ns);
+  blend_.apply(out);
   out.absolute_position = fix_fused_ && now_ns - last_fix_fused_ns_ <=
                                             ms_to_ns(cfg_.position_aid_timeout_ms) + delay_ns_;
   out.position_sigma_m = std::sqrt(out.covariance(0, 0) + out.covariance(1, 1));
-  out.velocity_sigma_m_s =
-      std::sqrt(p_now(kNavU, kNavU) + p_now(kNavV, kNavV) + p_now(kNavW, kNavW));
   out.aid_state = aid_state_;
   out.health = health(now_ns, out);
   return out;

@@ -51,230 +51,21 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
-#include "auv/control/types.hpp"
-#include "auv/hal/time.hpp"
+#include "auv/control/timestamped_ring.hpp"
+#include "auv/firmware/estimation/nav_fusion.hpp"
+#include "auv/firmware/estimation/nav_output_predictor.hpp"
+#include "auv/firmware/estimation/nav_prediction.hpp"
+#include "auv/firmware/estimation/nav_types.hpp"
 
 namespace auv::firmware {
 
-using hal::TimeNs;
-
-inline constexpr Eigen::Index kNavStates = 11;
-using NavStateVec = Eigen::Matrix<double, kNavStates, 1>;
-using NavStateMat = Eigen::Matrix<double, kNavStates, kNavStates>;
-
-enum NavIndex : Eigen::Index {
-  kNavX = 0,
-  kNavY,
-  kNavZ,
-  kNavPsi,
-  kNavU,
-  kNavV,
-  kNavW,
-  kNavBax,
-  kNavBay,
-  kNavBaz,
-  kNavBr,
-};
-
-/// IMU samples (Ahrs + AhrsMotion) the filter can hold: covers fusion_delay_ms + one period at
-/// imu_max_rate_hz (checked by nav_config_error()).
-inline constexpr std::size_t kNavImuCapacity = 256;
-/// Pending measurements per aiding sensor (DVL, position, depth, heading). The heading comes
-/// with every AHRS sample, so each aid's ring is sized like the IMU's: imu_max_rate_hz bounds
-/// every sensor's rate.
-inline constexpr std::size_t kNavMeasCapacity = 256;
-/// The samples every ring holds (the smaller of the two).
-inline constexpr std::size_t kNavRingCapacity = std::min(kNavImuCapacity, kNavMeasCapacity);
-/// Samples a ring must hold for a horizon: the fusion window plus one period at the highest
-/// rate, with a margin of four samples (jitter, the sample kept at the horizon). The loader
-/// refuses a configuration above kNavRingCapacity (fusion_horizon.hpp names the key).
-constexpr double nav_ring_samples(double fusion_delay_ms, double imu_max_rate_hz, double period_s) {
-  return (fusion_delay_ms * 1e-3 + period_s) * imu_max_rate_hz + 4.0;
-}
-
-enum class NavAid : std::uint8_t { kDvl = 0, kPosition = 1, kDepth = 2, kHeading = 3 };
-inline constexpr std::size_t kNavAidCount = 4;
-/// Longest covariance propagation step, ms (the horizon's steps between fusions are shorter; the
-/// output predictor's 400 ms take 4). Stability does not depend on it (propagate_cov); it keeps
-/// the linearisation along a long interval, at a cost the loop can carry.
-inline constexpr double kCovStepMaxMs = 100.0;
-/// Consecutive gross samples (NavFilterConfig::gate_gross_factor) that mark an aid.
-inline constexpr std::uint32_t kGrossSamples = 2;
-std::string_view to_string(NavAid aid);
-
-enum class NavHealth : std::uint8_t {
-  kMissing = 0,   ///< not initialised (waiting for heading, depth, IMU and a DVL or a fix)
-  kOk = 1,        ///< uncertainties below the degraded limits, inputs and every aid fresh
-  kDegraded = 2,  ///< usable: an aid is missing or uncertainty above the degraded limit
-  kStale = 3,     ///< not usable: uncertainty above the stale limit or no IMU input
-  /// Usable, the normal case without an absolute fix: like kOk, but no position fix fused for
-  /// position_aid_timeout_ms (or none yet): x, y are dead-reckoned from the filter's start
-  /// (x, y = 0 there) or the last fix, and their uncertainty grows.
-  kDeadReckoning = 4,
-  /// Not usable: the filter found its own state or covariance non-finite, a variance negative or
-  /// the covariance not positive semi-definite, and reset itself (NavCounters::numeric_resets);
-  /// it stays here until it has re-initialised from fresh measurements.
-  kFault = 5,
-};
-inline constexpr std::size_t kNavHealthCount = 6;
-/// kOk, kDegraded and kDeadReckoning are usable by the controller.
-constexpr bool usable(NavHealth h) {
-  return h == NavHealth::kOk || h == NavHealth::kDegraded || h == NavHealth::kDeadReckoning;
-}
-
-/// An aid's standing with the filter's innovation monitor (docs/firmware.md, "Consistency").
-enum class NavAidState : std::uint8_t {
-  kOk = 0,
-  /// Marked: its innovations failed the step test (above the NIS gate for gate_reset_ms) or the
-  /// drift test (CUSUM of its normalized innovation above drift_alarm). No longer fused.
-  kInconsistent = 1,
-};
-std::string_view to_string(NavAidState s);
-std::string_view to_string(NavHealth h);
-
-struct NavFilterConfig {
-  /// Fusion horizon behind the step time: at least every sensor's worst age on arrival (its
-  /// latency plus half its averaging window; fusion_horizon.hpp). Also the oldest sample
-  /// accepted.
-  double fusion_delay_ms = 150.0;
-  /// Config only: fusion_delay_ms = "auto", derived by the loader from the sensors' ages
-  /// (fusion_horizon.hpp); the filter reads fusion_delay_ms.
-  bool fusion_delay_auto = false;
-  /// Highest sample rate of any sensor (the AHRS's); sizes the check against kNavRingCapacity.
-  double imu_max_rate_hz = 200.0;
-  /// Acceleration input older than this (no AhrsMotion): predict with zero acceleration.
-  double imu_timeout_ms = 50.0;
-  /// Heading samples closer than this to the previously fused one are skipped (not an error).
-  double heading_fusion_period_ms = 50.0;
-
-  // Process noise (continuous white noise densities).
-  double accel_noise_m_s2_rt_hz = 1.0e-3;
-  double accel_missing_noise_m_s2_rt_hz = 0.5;  ///< constant-velocity fallback
-  double accel_bias_noise_m_s3_rt_hz = 1.0e-4;
-  double gyro_noise_rad_s_rt_hz = 2.5e-4;
-  double gyro_bias_noise_rad_s2_rt_hz = 1.0e-5;
-  /// Unmodelled kinematics (roll, pitch, lever arms): position random walk.
-  double position_noise_m_rt_s = 5.0e-4;
-
-  // Measurement noise, 1 sigma (include the wire's quantisation).
-  double dvl_noise_m_s = 0.0032;
-  /// The DVL's averaging window (its ping), ms, set by the loader from [time.dvl] window_ms: a
-  /// sample stamped at t is the MEAN body velocity over [t - w/2, t + w/2], and the filter
-  /// predicts it as such (v(t) plus the mean change over the window from the buffered AHRS
-  /// inputs), not as the point velocity at t. 0: a point sample. [0, 1000].
-  double dvl_window_ms = 0.0;
-  double position_noise_m = 0.021;
-  double depth_noise_m = 0.005;
-  double heading_noise_rad = 0.003;
-
-  /// NIS gates for 1, 2 and 3 dimensional innovations (chi-square quantiles; the defaults are
-  /// p = 0.9999: a healthy sensor is rejected once in 10^4 samples).
-  std::array<double, 3> gate_nis{15.13, 18.42, 21.11};
-  /// A sensor rejected for this long without one accepted sample is marked inconsistent (the step
-  /// test): the filter's covariance is honest, so a sensor that disagrees with it for this long
-  /// is wrong or attacked (docs/firmware.md, "Consistency").
-  double gate_reset_ms = 2000.0;
-  /// The step test's fast path: kGrossSamples samples in a row with a NIS above gate_nis times
-  /// this mark the aid at once (a gross error: the DVL 2 m/s off after 0.1 s of forged
-  /// acceleration must not drive the vehicle for gate_reset_ms). 0 disables it.
-  double gate_gross_factor = 100.0;
-  /// The drift test: per aid and component, a two-sided CUSUM of the normalized innovation
-  /// nu = y / sqrt(S) with slack drift_slack (the mean shift, in sigmas, that is tolerated) marks
-  /// the aid inconsistent when it exceeds drift_alarm. 0 disables the test. 1.5, not 1: a
-  /// noise-free DVL at 200 Hz whose acceleration input is an instantaneous sample (not the
-  /// interval mean the filter assumes) has a normalized innovation biased by about 1 sigma, and
-  /// a slack of 1 marked it after 468 samples (auv_firmware_alloc_tests, the longest horizon).
-  double drift_slack = 1.5;
-  double drift_alarm = 40.0;
-
-  // Initial standard deviations (the state starts at the first measurements).
-  /// Without a fix at the start the filter starts at x, y = 0 (the nav frame's horizontal origin
-  /// is the vehicle's start position) with this 1-sigma: how well the start is known in the
-  /// frame of the position fixes that may come later.
-  double init_position_m = 0.02;
-  double init_velocity_m_s = 0.3;
-  double init_accel_bias_m_s2 = 0.05;
-  double init_gyro_bias_rad_s = 0.005;
-
-  // Health limits on the 1-sigma horizontal position and speed uncertainty.
-  double position_degraded_m = 0.05;
-  double position_stale_m = 0.5;
-  double velocity_degraded_m_s = 0.03;
-  double velocity_stale_m_s = 0.25;
-  /// Velocity aiding (DVL) older than this makes the health degraded.
-  double dvl_aid_timeout_ms = 1000.0;
-  /// No position fix fused for this long: kDeadReckoning (usable; not a fault).
-  double position_aid_timeout_ms = 5000.0;
-  /// A position fix's correction of x, y reaches the output through a critically damped blend
-  /// with this time constant (0: at once), so a jump in the fix never steps the controller's
-  /// input; the blend's remaining offset is added to the output covariance.
-  double fix_blend_time_s = 0.3;
-};
-
 /// Empty when the config is usable with the control period `period_s`; else the offending key.
 std::string_view nav_config_error(const NavFilterConfig& cfg, double period_s);
-
-/// The filter's counters: 64-bit, kept across reset() and across a new time base (the totals of
-/// the whole run, as the refusal totals).
-struct NavCounters {
-  std::array<std::uint64_t, kNavAidCount> fused{};
-  std::array<std::uint64_t, kNavAidCount> rejected_gate{};  ///< NIS above the gate
-  std::array<std::uint64_t, kNavAidCount> rejected_late{};  ///< older than the horizon on arrival
-  std::array<std::uint64_t, kNavAidCount> rejected_future{};
-  std::array<std::uint64_t, kNavAidCount> rejected_order{};    ///< not after the previous sample
-  std::array<std::uint64_t, kNavAidCount> rejected_invalid{};  ///< non-finite or absurd value
-  std::array<std::uint64_t, kNavAidCount> overflow{};          ///< ring full: newest dropped
-  /// Marked inconsistent by the step test (rejected for gate_reset_ms) or the drift test.
-  std::array<std::uint64_t, kNavAidCount> step_alarms{};
-  std::array<std::uint64_t, kNavAidCount> drift_alarms{};
-  /// Samples of a marked aid that were not fused (the innovation still monitored).
-  std::array<std::uint64_t, kNavAidCount> rejected_inconsistent{};
-  /// Resets of the whole filter on a non-finite state or covariance, a negative variance or a
-  /// covariance that is not positive semi-definite (NavHealth::kFault until re-initialised).
-  std::uint64_t numeric_resets = 0;
-  /// Largest NIS of each aid's samples and largest drift statistic (the margins to the step
-  /// test's gate and to drift_alarm a clean run keeps; docs/firmware.md).
-  std::array<double, kNavAidCount> nis_max{};
-  std::array<double, kNavAidCount> drift_max{};
-  /// DVL samples above the gate fused with a scaled covariance (also in rejected_gate).
-  std::uint64_t soft_gated = 0;
-  std::uint64_t heading_skipped = 0;  ///< heading_fusion_period_ms
-  std::uint64_t imu_samples = 0;
-  std::uint64_t imu_rejected = 0;       ///< late, future, out of order or non-finite
-  std::uint64_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
-  std::uint64_t imu_overflow = 0;
-  std::uint64_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
-};
-
-/// The filter's answer at the step time.
-struct NavOutput {
-  control::StateEstimate estimate{};  ///< pose, body velocity and (when has_body_acc) d xi2/dt
-  /// Covariance of [x, y, z, psi, u, v, w, r] at now (r's variance from the gyro bias and noise).
-  Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
-  NavHealth health = NavHealth::kMissing;
-  double position_sigma_m = 0.0;    ///< sqrt(var x + var y)
-  double velocity_sigma_m_s = 0.0;  ///< sqrt(var u + var v + var w)
-  /// A position fix fused within position_aid_timeout_ms (else x, y are dead-reckoned).
-  bool absolute_position = false;
-  /// Part of the fix corrections not yet blended into the output (x, y, m; fix_blend_time_s).
-  Eigen::Vector2d fix_blend_m = Eigen::Vector2d::Zero();
-  /// The mean d xi2/dt over the period before the last one, [now - 2 Ts, now - Ts], and the body
-  /// velocity at its end: measured by AHRS samples over the whole interval (the last period's
-  /// mean is partly extrapolated from the newest sample, a delay that biases what is fitted to
-  /// it). Valid when the AHRS has a sample at or after now - Ts and the horizon is behind
-  /// now - 2 Ts.
-  bool has_settled_acc = false;
-  control::Vec4 settled_body_acc = control::Vec4::Zero();
-  control::Vec4 settled_body_vel = control::Vec4::Zero();
-  /// Each aid's standing with the innovation monitor (NavAid order).
-  std::array<NavAidState, kNavAidCount> aid_state{};
-};
 
 class NavFilter {
  public:
@@ -318,61 +109,22 @@ class NavFilter {
   void carry_counters(const NavCounters& c) { counters_ = c; }
 
  private:
-  /// One AHRS instant. A field the sample did not bring holds the previous sample's value.
-  struct ImuSample {
-    TimeNs t_ns = 0;
-    double r_rad_s = 0.0;
-    Eigen::Vector3d accel = Eigen::Vector3d::Zero();
-    TimeNs accel_t_ns = 0;   ///< when `accel` was measured
-    bool has_gyro = false;   ///< r_rad_s measured at t_ns
-    bool has_accel = false;  ///< accel measured at t_ns
-    bool any_accel = false;  ///< accel holds a measurement (this or an earlier sample's)
-  };
-  struct Meas {
-    TimeNs t_ns = 0;
-    Eigen::Vector3d z = Eigen::Vector3d::Zero();
-  };
-  struct MeasRing {
-    std::array<Meas, kNavMeasCapacity> items{};
-    std::size_t head = 0;  ///< oldest
-    std::size_t count = 0;
+  /// An aid's pending samples: a ring of (time, value) in increasing time, and the time of the
+  /// newest one ever admitted (the order check outlives the ring's entries).
+  using MeasRing = control::TimestampedRing<Eigen::Vector3d, kNavMeasCapacity>;
+  using Meas = MeasRing::Entry;
+  struct MeasQueue {
+    MeasRing ring;
     TimeNs last_t_ns = 0;
     bool any = false;
   };
-  /// Interpolated inputs at one instant.
-  struct Input {
-    double r_rad_s = 0.0;
-    Eigen::Vector3d accel = Eigen::Vector3d::Zero();
-    bool accel_fresh = false;
-  };
 
-  bool admit(NavAid aid, TimeNs t_ns, TimeNs now_ns, bool finite);
   bool push_meas(NavAid aid, TimeNs t_ns, const Eigen::Vector3d& z, TimeNs now_ns, bool finite);
   bool admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite);
-  /// The slot a gyro (gyro = true) or acceleration sample at t_ns goes into: the newest one when
-  /// it is the same instant and lacks that half, else a new one holding the newest's values;
+  /// The sample a gyro (gyro = true) or acceleration sample at t_ns goes into: the newest one
+  /// when it is the same instant and lacks that half, else a new one holding the newest's values;
   /// nullptr (counted) when refused.
-  ImuSample* imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro);
-  Input input_of(const ImuSample& s, TimeNs t_ns) const;
-  Input interpolate(const ImuSample* a, const ImuSample* b, TimeNs t_ns) const;
-  Input input_at(TimeNs t_ns) const;
-  /// One segment: yaw rate linear from r0 to r1, acceleration constant (the covering sample's).
-  void mean_step(NavStateVec& s, double r0_rad_s, double r1_rad_s, const Eigen::Vector3d& accel,
-                 bool accel_fresh, double dt_s) const;
-  /// Mean propagation of state s from t0 to t1 through the buffered inputs (piecewise linear).
-  void propagate_mean(NavStateVec& s, TimeNs t0_ns, TimeNs t1_ns) const;
-  /// Covariance propagation over dt with the Jacobian at s and input u (sparse, exact product;
-  /// the u-v rotation by r exact, so the transition's eigenvalues keep magnitude 1).
-  void propagate_cov(NavStateMat& p, const NavStateVec& s, const Input& u, double dt_s) const;
-  /// Covariance from t0 to t1 through the buffered inputs, mean state s at t0: in equal
-  /// sub-steps of at most kCovStepMaxMs, each with the Jacobian and the input at the sub-step's
-  /// start (a scratch copy of the mean is carried along). Stable for any interval (the
-  /// transition's eigenvalues have magnitude 1, propagate_cov); the sub-steps keep the
-  /// linearisation along the path when psi and r change over a long one.
-  void propagate_cov_through(NavStateMat& p, NavStateVec s, TimeNs t0_ns, TimeNs t1_ns) const;
-  /// True when s and p are finite, p's variances positive and p positive semi-definite (its
-  /// correlation matrix, with a 1e-9 allowance for rounding, has a Cholesky factor).
-  static bool numerically_sound(const NavStateVec& s, const NavStateMat& p);
+  NavImuSample* imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro);
   /// The whole filter back to uninitialised, the counters kept (numeric_resets counted).
   void fault_reset();
   /// The drift test on one fused aid's innovation (y, diag S); true when it raised the alarm.
@@ -380,54 +132,51 @@ class NavFilter {
   bool drift_test(NavAid aid, const Eigen::Matrix<double, N, 1>& y,
                   const Eigen::Matrix<double, N, N>& s);
   void mark_inconsistent(NavAid aid, bool drift);
+  /// The horizon state and covariance predicted to t_ns (nothing when it is not later).
   void predict_horizon_to(TimeNs t_ns);
   /// The fusion horizon up to `target`: every queued measurement at or before it, oldest first
   /// over all aids (heading decimated), each after the prediction to its time; then the
   /// prediction to `target`.
   void fuse_to(TimeNs target);
-  /// Output predictor pieces, all on copies of the horizon state (the filter is not changed):
-  /// the settled body acceleration and velocity over the period before last, when it is fully
-  /// measured (out.settled_*);
-  void settle(TimeNs now_ns, TimeNs period_ns, TimeNs t_prev, TimeNs t_settled,
-              NavOutput& out) const;
-  /// the yaw rate carried from the newest AHRS sample to now and the variances of both
-  /// extrapolations (yaw rate, u/v/w);
-  void extrapolate_ahrs(TimeNs now_ns, control::StateEstimate& e, double& r_extrapolation_var,
-                        Eigen::Vector3d& v_extrapolation_var) const;
-  /// the output covariance of [x y z psi u v w r] (r = r_m - b_r) with the gyro noise and the
-  /// extrapolation variances.
-  void output_covariance(const NavStateMat& p_now, double r_extrapolation_var,
-                         const Eigen::Vector3d& v_extrapolation_var, NavOutput& out) const;
+  /// One sample of an aid fused into the horizon state at its time (nav_fusion.hpp's model),
+  /// with the bookkeeping of the step test.
   void fuse(NavAid aid, const Meas& m);
+  /// The aid's model fused (nav_fusion.hpp), true when accepted.
+  bool fuse_model(NavAid aid, const Meas& m);
+  /// The step test's timer after one sample: reset by an accepted one, else marks the aid after
+  /// gate_reset_ms of rejections.
+  void track_rejections(NavAid aid, TimeNs t_ns, bool accepted);
+  /// The gate, the gross and drift tests and the update of one measurement (nav_innovation,
+  /// nav_kalman_update). soft: above the gate the measurement is still fused, with its
+  /// innovation covariance scaled by NIS / gate (the update shrinks as the innovation grows: a
+  /// gross outlier moves nothing), counted in soft_gated; it still returns false (the reset timer
+  /// runs).
   template <int N>
-  /// soft: above the gate the measurement is still fused, with its innovation covariance
-  /// scaled by NIS / gate (the update shrinks as the innovation grows: a gross outlier moves
-  /// nothing), counted in soft_gated; it still returns false (the reset timer runs).
-  bool update(const Eigen::Matrix<double, N, 1>& innovation,
-              const Eigen::Matrix<double, N, kNavStates>& h, const Eigen::Matrix<double, N, N>& r,
-              NavAid aid, bool soft = false);
-  /// Records a fix's correction of the horizon x, y (from `before`) in the output blend.
-  void blend_fix(const NavStateVec& before);
-  /// Advances the output blend to now_ns.
-  void advance_blend(TimeNs now_ns);
+  bool update(const NavMeasurement<N>& m, NavAid aid, bool soft = false);
+  /// The gross-error part of the step test on one sample's NIS; true when it marked the aid.
+  bool gross_test(NavAid aid, double nis, double gate);
   bool try_initialise(TimeNs target_ns);
+  /// Each aid's newest sample at or before target_ns (nullptr: none).
+  std::array<const Meas*, kNavAidCount> latest_at_or_before(TimeNs target_ns) const;
+  /// The state and covariance from the first samples (a fix or, without one, x, y = 0 with a
+  /// DVL sample; depth; heading) at the horizon target_ns.
+  void initialise_from(TimeNs target_ns, const Meas* pos, const Meas* depth, const Meas* heading,
+                       const Meas* dvl);
   void drop_older_than(TimeNs t_ns);
-  void trim_imu(TimeNs keep_from_ns);
   NavHealth health(TimeNs now_ns, const NavOutput& out) const;
 
   NavFilterConfig cfg_;
   double period_s_ = 0.05;
   TimeNs delay_ns_ = 0;
   TimeNs imu_timeout_ns_ = 0;
-  TimeNs cov_step_ns_ = 0;  ///< kCovStepMaxMs
+  NavPrediction prediction_;
+  NavOutputPredictor output_;
 
-  std::array<ImuSample, kNavImuCapacity> imu_{};
-  std::size_t imu_head_ = 0;  ///< oldest
-  std::size_t imu_count_ = 0;
+  NavImuRing imu_{};
   TimeNs last_accel_ns_ = 0;
   bool any_accel_ = false;
 
-  std::array<MeasRing, kNavAidCount> meas_{};
+  std::array<MeasQueue, kNavAidCount> meas_{};
   std::array<TimeNs, kNavAidCount> last_accept_ns_{};
   std::array<TimeNs, kNavAidCount> first_reject_ns_{};
   std::array<bool, kNavAidCount> rejecting_{};
@@ -437,11 +186,7 @@ class NavFilter {
   bool dvl_fused_ = false;
   TimeNs last_fix_fused_ns_ = 0;
   bool fix_fused_ = false;
-  /// Output blend of the fix corrections (world x, y): the output is the state minus blend_m_;
-  /// blend_m_ decays as a critically damped system (rate blend_rate_m_s_).
-  Eigen::Vector2d blend_m_ = Eigen::Vector2d::Zero();
-  Eigen::Vector2d blend_rate_m_s_ = Eigen::Vector2d::Zero();
-  TimeNs blend_ns_ = 0;
+  NavFixBlend blend_;
 
   std::array<NavAidState, kNavAidCount> aid_state_{};
   std::array<std::uint32_t, kNavAidCount> gross_run_{};  ///< consecutive gross samples
