@@ -175,7 +175,9 @@ TEST(TimestampedRing, KeepFromKeepsTheNewestAtOrBeforeTimeAndNeverEmpties) {
   }
   EXPECT_EQ(ring.keep_from(5), 0U);   // every entry later: nothing to interpolate from, kept
   EXPECT_EQ(ring.keep_from(10), 0U);  // the oldest is already the newest at or before 10
-  EXPECT_EQ(ring.keep_from(35), 2U);  // 30 is the newest at or before 35
+  EXPECT_EQ(ring.keep_from(20), 1U);  // an entry at t is the newest at or before t
+  EXPECT_EQ(ring.oldest().t_ns, 20);
+  EXPECT_EQ(ring.keep_from(35), 1U);  // 30 is the newest at or before 35
   EXPECT_EQ(times_oldest_first(ring), (std::vector<std::int64_t>{30, 40, 50}));
   EXPECT_EQ(ring.keep_from(1000), 2U);  // the newest stays
   EXPECT_EQ(times_oldest_first(ring), (std::vector<std::int64_t>{50}));

@@ -12,6 +12,9 @@ auv_add_gtest(NAME auv_firmware_unit_tests
     link_check_rate_test.cpp
     nav_filter_test.cpp
     nav_horizon_test.cpp
+    nav_prediction_test.cpp
+    nav_fusion_test.cpp
+    nav_output_predictor_test.cpp
     fusion_horizon_test.cpp
     realtime_test.cpp
     time_base_test.cpp
