@@ -131,7 +131,7 @@ TEST(TimestampedRing, FirstAfterFindsTheOldestLaterEntry) {
   TimestampedRing<int, 4> ring;
   EXPECT_EQ(ring.first_after(0), 0U);
   for (int i = 1; i <= 6; ++i) {
-    ring.push(10 * i, i);  // keeps t = 30, 40, 50, 60 (wrapped)
+    ring.push(std::int64_t{10} * i, i);  // keeps t = 30, 40, 50, 60 (wrapped)
   }
   EXPECT_EQ(ring.first_after(29), 0U);
   EXPECT_EQ(ring.first_after(30), 1U);  // at t is not after t
@@ -158,7 +158,7 @@ TEST(TimestampedRing, PopOldestRemovesOneAcrossTheWrapWithoutCountingAnOverwrite
 TEST(TimestampedRing, DropBeforeRemovesOnlyEarlierEntries) {
   TimestampedRing<int, 4> ring;
   for (int i = 1; i <= 5; ++i) {
-    ring.push(10 * i, i);  // 20 30 40 50
+    ring.push(std::int64_t{10} * i, i);  // 20 30 40 50
   }
   EXPECT_EQ(ring.drop_before(20), 0U);  // at t is kept
   EXPECT_EQ(ring.drop_before(35), 2U);
@@ -171,7 +171,7 @@ TEST(TimestampedRing, DropBeforeRemovesOnlyEarlierEntries) {
 TEST(TimestampedRing, KeepFromKeepsTheNewestAtOrBeforeTimeAndNeverEmpties) {
   TimestampedRing<int, 8> ring;
   for (int i = 1; i <= 5; ++i) {
-    ring.push(10 * i, i);  // 10 .. 50
+    ring.push(std::int64_t{10} * i, i);  // 10 .. 50
   }
   EXPECT_EQ(ring.keep_from(5), 0U);   // every entry later: nothing to interpolate from, kept
   EXPECT_EQ(ring.keep_from(10), 0U);  // the oldest is already the newest at or before 10

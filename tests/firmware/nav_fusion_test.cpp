@@ -107,7 +107,7 @@ TEST(NavDvlFusion, WindowOffsetOfAnAccelerationStepIsAnEighthOfItTimesTheWindow)
   NavFilterConfig cfg;
   const NavPrediction pred{cfg};
   NavImuRing imu;
-  for (int k = 0; k <= 200; ++k) {
+  for (TimeNs k = 0; k <= 200; ++k) {
     NavImuSample smp;
     smp.accel = Eigen::Vector3d(k > 100 ? 1.0 : 0.0, 0.0, 0.0);
     smp.accel_t_ns = k * 10 * kMs;

@@ -167,7 +167,7 @@ TEST(NavFixBlend, CorrectionDecaysCriticallyDampedWhateverTheStep) {
   coarse.add(Eigen::Vector2d(0.1, -0.05));
   fine.add(Eigen::Vector2d(0.1, -0.05));
   double previous = 0.1;
-  for (int k = 1; k <= 30; ++k) {
+  for (TimeNs k = 1; k <= 30; ++k) {
     fine.advance(k * 10 * kMs);
     EXPECT_LT(fine.offset_m().x(), previous);  // monotonic, no overshoot
     EXPECT_GT(fine.offset_m().x(), 0.0);
