@@ -48,6 +48,13 @@
 //
 // Real-time safety: allocation-free, exception-free; every member is O(buffer capacity) at worst,
 // with fixed capacities (kNavImuCapacity, kNavMeasCapacity). Pure: time comes in as arguments.
+//
+// NavFilter is the façade the vehicle core uses: it admits the samples into its rings
+// (control::TimestampedRing), runs the horizon, the innovation monitor (gates, step and drift
+// tests), initialisation and health. The arithmetic is in units tested on their own: the
+// prediction (nav_prediction.hpp), each aid's measurement model and the shared Kalman update
+// (nav_fusion.hpp) and the output predictor with the fix blend (nav_output_predictor.hpp); the
+// shared types are in nav_types.hpp (docs/firmware.md, "The navigation filter").
 #pragma once
 
 #include <Eigen/Core>
@@ -98,10 +105,9 @@ class NavFilter {
   /// The drift test's larger CUSUM of each aid (max over components and both signs; tests, logs).
   double drift_statistic(NavAid aid) const;
   TimeNs horizon_time_ns() const { return t_h_ns_; }
-  /// The mean of v(t + tau) - v(t) over tau in [-w/2, w/2] (w = dvl_window_ms) from the horizon
-  /// state (taken as the state at t = t_ns) and the buffered inputs: what a window-averaged DVL
-  /// sample differs from the point velocity by (the Coriolis term taken at v(t); trapezoids on
-  /// kDvlWindowSteps per half). Zero when dvl_window_ms = 0. Public for the tests.
+  /// nav_dvl_window_offset (nav_fusion.hpp) from the horizon state and the buffered inputs, with
+  /// w = dvl_window_ms: what a window-averaged DVL sample at t_ns differs from the point velocity
+  /// by. Zero when dvl_window_ms = 0. Public for the tests.
   Eigen::Vector3d dvl_window_offset(TimeNs t_ns) const;
   /// Back to the state before the first sample; the counters are kept.
   void reset();
