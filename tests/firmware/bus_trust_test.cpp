@@ -448,6 +448,54 @@ TEST(SampleTrust, StraysWithRefusedSampleTimesNeverCostTheSendersNextFrame) {
   EXPECT_EQ(clean.loop().receiver().retracted(), 0U);
 }
 
+// A stray that passes every check (a believable time and value) and jumps ahead of the sender's
+// counter: the sender's next frame continues the one before it, so the link knows the stray for
+// what it is, and its DVL sample and fix are withdrawn (front end and filter) before the sender's
+// are taken. The setpoints are a twin's that never saw it.
+TEST(SampleTrust, AStrayThatJumpedAheadIsWithdrawnWhenTheSendersNextFrameComes) {
+  using auv::firmware::SensorId;
+  using auv::firmware::VelocityPolicy;
+  for (const VelocityPolicy policy : {VelocityPolicy::kHold, VelocityPolicy::kFilter}) {
+    SCOPED_TRACE(static_cast<int>(policy));
+    FirmwareConfig cfg = trust_config();
+    cfg.sensors.velocity_policy = policy;
+    LoopBench clean(cfg);
+    LoopBench flooded(cfg);
+    arm_and_track(clean);
+    arm_and_track(flooded);
+    constexpr std::uint32_t kDvlId = 0x220;
+    constexpr std::uint32_t kFixId = 0x230;
+    for (int i = 0; i < 8; ++i) {
+      if (i == 2) {
+        const auto st = static_cast<std::uint16_t>(((flooded.now_ns() / kNsPerMs) - 20) %
+                                                   proto::kSampleTimeModulo_ms);
+        const auto jump = [](std::uint8_t c) { return static_cast<std::uint8_t>((c + 3U) % 16U); };
+        flooded.send_raw(proto::encode(proto::DvlVelocity{true, st, 0.25, 0.0, 0.0},
+                                       jump(flooded.next_counter(kDvlId)))
+                             .frame);
+        flooded.send_raw(proto::encode(proto::PositionFix{true, st, 0.3, 0.0},
+                                       jump(flooded.next_counter(kFixId)))
+                             .frame);
+      }
+      ASSERT_TRUE(clean.healthy_step());
+      ASSERT_TRUE(flooded.healthy_step());
+      EXPECT_EQ(wire_thrust(clean), wire_thrust(flooded)) << i;
+    }
+    for (const SensorId id : {SensorId::kDvl, SensorId::kPosition}) {
+      const auto& c = clean.loop().front_end().counters(id);
+      const auto& f = flooded.loop().front_end().counters(id);
+      EXPECT_EQ(f.withdrawn, 1U);
+      EXPECT_EQ(f.accepted, c.accepted + 1U);  // the stray was admitted, then withdrawn
+      EXPECT_EQ(f.rejected_out_of_order, 0U);
+    }
+    const auto& nav = flooded.loop().front_end().nav_filter().counters();
+    // The filter policy: the DVL sample and the fix taken back before their fusion.
+    EXPECT_EQ(nav.withdrawn[0] + nav.withdrawn[1], policy == VelocityPolicy::kFilter ? 2U : 0U);
+    EXPECT_EQ(flooded.loop().receiver().jumps_bypassed(), 2U);
+    EXPECT_EQ(clean.loop().front_end().counters(SensorId::kDvl).withdrawn, 0U);
+  }
+}
+
 // Two consoles: two topside heartbeats (0x702) with their own sequences, 1 Hz each: reported.
 TEST(BusConflict, TwoTopsideHeartbeatsAreReported) {
   LoopBench b(trust_config());

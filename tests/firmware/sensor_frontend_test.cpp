@@ -296,6 +296,39 @@ TEST(SensorAdmission, ImplausibleValuesAreRefusedAndDegrade) {
   EXPECT_EQ(fe.health(1060 * kNsPerMs).status[idx(SensorId::kDepth)], SensorStatus::kOk);
 }
 
+// A stray DVL sample that passed every check (believable time and value), withdrawn when the link
+// shows its frame was a stray: the front end's reference and order are as before it, the filter's
+// pending measurement is taken back, and the sender's next sample (behind the stray in time, and
+// inconsistent with it) is admitted and reaches the filter.
+TEST(SensorAdmission, AWithdrawnStrayLeavesNoTraceAndTheSendersNextSampleIsTaken) {
+  FrontEndConfig cfg = admission_config();
+  cfg.velocity_policy = VelocityPolicy::kFilter;
+  cfg.plausibility.velocity_margin_m_s = 0.3;
+  SensorFrontEnd fe{cfg};
+  fe.begin_step(1000 * kNsPerMs);
+  fe.on_dvl({700 * kNsPerMs, 0.2, 0.0, 0.0, true});
+  ASSERT_TRUE(fe.on_dvl({1000 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+  fe.begin_step(1050 * kNsPerMs);
+  ASSERT_TRUE(fe.on_dvl({1040 * kNsPerMs, 0.9, 0.0, 0.0, true}));  // the stray: admitted
+  const auto& nav = fe.nav_filter().counters();
+  const std::size_t dvl = static_cast<std::size_t>(auv::firmware::NavAid::kDvl);
+  // Against the stray, the sender's next one is out of order (and 0.7 m/s off).
+  {
+    SensorFrontEnd copy = fe;
+    copy.begin_step(1100 * kNsPerMs);
+    EXPECT_FALSE(copy.on_dvl({1030 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+  }
+  EXPECT_FALSE(fe.withdraw_last(SensorId::kDvl, 1041 * kNsPerMs));   // not the stray's time
+  EXPECT_FALSE(fe.withdraw_last(SensorId::kAhrs, 1040 * kNsPerMs));  // not supported
+  ASSERT_TRUE(fe.withdraw_last(SensorId::kDvl, 1040 * kNsPerMs));
+  EXPECT_FALSE(fe.withdraw_last(SensorId::kDvl, 1040 * kNsPerMs));  // once
+  EXPECT_EQ(fe.counters(SensorId::kDvl).withdrawn, 1U);
+  EXPECT_EQ(nav.withdrawn[dvl], 1U);
+  fe.begin_step(1100 * kNsPerMs);
+  EXPECT_TRUE(fe.on_dvl({1030 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+  EXPECT_EQ(nav.rejected_order[dvl], 0U);  // the filter took it too
+}
+
 // Rate limits: a trusted depth cannot jump 10 m in 50 ms; a heading may wrap through +-pi.
 TEST(SensorAdmission, RateLimitsRefuseJumpsButNotWraps) {
   SensorFrontEnd fe{admission_config()};

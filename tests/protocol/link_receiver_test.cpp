@@ -168,7 +168,22 @@ TEST(LinkReceiver, TwoStraysInARowNeverCostTheGenuineNextFrame) {
   EXPECT_TRUE(rx.accept(depth(1.0, 5)).ok());   // the genuine next frame
   EXPECT_TRUE(rx.accept(depth(1.0, 6)).ok());   // and the sequence goes on from it
   EXPECT_EQ(rx.strays_bypassed(), 1U);
+  EXPECT_EQ(rx.jumps_bypassed(), 1U);  // the last one had jumped ahead: it was the stray
   EXPECT_EQ(rx.rejected_total(), 0U);
+}
+
+// Two frames with one counter, the second bypassing the first: either may be the sender's, so
+// the bypass is not counted as one over a jump.
+TEST(LinkReceiver, ABypassOverTheSameCounterIsNotABypassOverAJump) {
+  LinkReceiver rx(LinkReceiverConfig{8, true});
+  const auto depth = [](double d, std::uint8_t c) {
+    return encode(PressureDepth{true, 0, d}, c).frame;
+  };
+  EXPECT_TRUE(rx.accept(depth(1.0, 3)).ok());
+  EXPECT_TRUE(rx.accept(depth(1.0, 4)).ok());
+  EXPECT_TRUE(rx.accept(depth(9.0, 4)).ok());  // the same counter, other bytes
+  EXPECT_EQ(rx.strays_bypassed(), 1U);
+  EXPECT_EQ(rx.jumps_bypassed(), 0U);
 }
 
 // The stray of the case above that the stray rules cannot cover: the first of two strays takes

@@ -258,13 +258,18 @@ bool SensorFrontEnd::withdraw_last(SensorId id, TimeNs t_ns) {
   candidate_[i] = u.candidate;
   candidate_ns_[i] = u.candidate_ns;
   candidate_count_[i] = u.candidate_count;
-  dvl_ = u.dvl;
-  depth_ = u.depth;
-  depth_rate_m_s_ = u.depth_rate_m_s;
-  x_m_ = u.x_m;
-  y_m_ = u.y_m;
-  dr_time_ns_ = u.dr_time_ns;
-  dr_started_ = u.dr_started;
+  // The sensor's own output state only: another sensor's samples since then stay.
+  if (id == SensorId::kDvl) {
+    dvl_ = u.dvl;
+  } else if (id == SensorId::kPosition) {
+    x_m_ = u.x_m;
+    y_m_ = u.y_m;
+    dr_time_ns_ = u.dr_time_ns;
+    dr_started_ = u.dr_started;
+  } else {
+    depth_ = u.depth;
+    depth_rate_m_s_ = u.depth_rate_m_s;
+  }
   if (u.in_filter) {
     static constexpr std::array<NavAid, 3> kAid{NavAid::kDvl, NavAid::kPosition, NavAid::kDepth};
     (void)filter_.withdraw(kAid[i], u.t_ns);
