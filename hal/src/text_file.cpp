@@ -10,42 +10,63 @@
 
 namespace auv::hal {
 
+namespace {
+
+/// What a lead byte `c` starts: the sequence's length (1 for ASCII; 0 for a byte that starts
+/// none: a continuation byte, C0/C1 (overlong) or F5..FF) and the allowed range of its second
+/// byte, which excludes overlong forms, the surrogates and code points above U+10FFFF.
+struct Lead {
+  std::size_t len = 0;
+  unsigned lo = 0x80U;
+  unsigned hi = 0xBFU;
+};
+
+Lead lead_byte(unsigned c) {
+  if (c < 0x80U) {
+    return {1, 0x80U, 0xBFU};
+  }
+  if (c >= 0xC2U && c <= 0xDFU) {
+    return {2, 0x80U, 0xBFU};
+  }
+  if (c >= 0xE0U && c <= 0xEFU) {
+    return {3, c == 0xE0U ? 0xA0U : 0x80U, c == 0xEDU ? 0x9FU : 0xBFU};
+  }
+  if (c >= 0xF0U && c <= 0xF4U) {
+    return {4, c == 0xF0U ? 0x90U : 0x80U, c == 0xF4U ? 0x8FU : 0xBFU};
+  }
+  return {};
+}
+
+/// Length of the well-formed UTF-8 sequence that starts `rest` (non-empty), or 0 when its
+/// first byte starts none, the sequence is truncated or a following byte is out of range.
+std::size_t sequence_length(std::string_view rest) {
+  const auto* s = reinterpret_cast<const unsigned char*>(rest.data());
+  const Lead lead = lead_byte(s[0]);
+  if (lead.len == 1) {
+    return 1;
+  }
+  if (lead.len == 0 || rest.size() < lead.len) {
+    return 0;
+  }
+  if (s[1] < lead.lo || s[1] > lead.hi) {
+    return 0;
+  }
+  for (std::size_t k = 2; k < lead.len; ++k) {
+    if (s[k] < 0x80U || s[k] > 0xBFU) {
+      return 0;
+    }
+  }
+  return lead.len;
+}
+
+}  // namespace
+
 std::size_t first_invalid_utf8(std::string_view text) {
-  const auto* s = reinterpret_cast<const unsigned char*>(text.data());
-  const std::size_t n = text.size();
   std::size_t i = 0;
-  while (i < n) {
-    const unsigned c = s[i];
-    if (c < 0x80U) {
-      ++i;
-      continue;
-    }
-    std::size_t len = 0;
-    unsigned lo = 0x80U;  // allowed range of the second byte (excludes overlongs, surrogates)
-    unsigned hi = 0xBFU;
-    if (c >= 0xC2U && c <= 0xDFU) {
-      len = 2;
-    } else if (c >= 0xE0U && c <= 0xEFU) {
-      len = 3;
-      lo = c == 0xE0U ? 0xA0U : 0x80U;
-      hi = c == 0xEDU ? 0x9FU : 0xBFU;
-    } else if (c >= 0xF0U && c <= 0xF4U) {
-      len = 4;
-      lo = c == 0xF0U ? 0x90U : 0x80U;
-      hi = c == 0xF4U ? 0x8FU : 0xBFU;
-    } else {
-      return i;  // a continuation byte, C0/C1 (overlong) or F5..FF
-    }
-    if (n - i < len) {
+  while (i < text.size()) {
+    const std::size_t len = sequence_length(text.substr(i));
+    if (len == 0) {
       return i;
-    }
-    if (s[i + 1] < lo || s[i + 1] > hi) {
-      return i;
-    }
-    for (std::size_t k = 2; k < len; ++k) {
-      if (s[i + k] < 0x80U || s[i + k] > 0xBFU) {
-        return i;
-      }
     }
     i += len;
   }

@@ -82,6 +82,51 @@ std::string json_num(const double v) {
   return buf;
 }
 
+namespace {
+
+/// The time series' header line: t_s, the reference pose, then per controller (in run order) its
+/// pose, body velocity, error, sliding variable, force and TDE estimate, every name with its unit.
+void put_timeseries_header(std::FILE* out, const ScenarioRun& run) {
+  std::fputs("t_s", out);
+  for (const char* a : kPoseUnits) {
+    std::fprintf(out, ",ref_%s", a);
+  }
+  for (const ControllerRun& cr : run.runs) {
+    const std::string n = name_of(cr.kind);
+    const auto put = [&](const char* infix, const auto& units) {
+      for (const char* a : units) {
+        std::fprintf(out, ",%s_%s%s", n.c_str(), infix, a);
+      }
+    };
+    put("", kPoseUnits);
+    put("", kBodyVelUnits);
+    put("e_", kPoseUnits);
+    put("sigma_", kSigmaUnits);
+    put("f_", kForceUnits);
+    put("tde_", kForceUnits);
+  }
+  std::fputc('\n', out);
+}
+
+/// Line k of the time series, the columns in put_timeseries_header()'s order.
+void put_timeseries_row(std::FILE* out, const ScenarioRun& run, std::size_t k) {
+  std::fprintf(out, "%.9g", run.time_s[k]);
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    put_csv(out, run.reference[k].pos[i]);
+  }
+  for (const ControllerRun& cr : run.runs) {
+    const StepRecord& r = cr.steps[k];
+    for (const Vec4* v : {&r.truth.pose, &r.truth.body_vel, &r.error, &r.sigma, &r.force, &r.tde}) {
+      for (Eigen::Index i = 0; i < 4; ++i) {
+        put_csv(out, (*v)[i]);
+      }
+    }
+  }
+  std::fputc('\n', out);
+}
+
+}  // namespace
+
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run) {
   (void)scenario;
@@ -89,49 +134,10 @@ std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& 
   if (!f) {
     return open_error(path);
   }
-  std::FILE* out = f.get();
   // Every column name ends in its unit (docs/simulator.md, "Outputs").
-  std::fputs("t_s", out);
-  for (const char* a : kPoseUnits) {
-    std::fprintf(out, ",ref_%s", a);
-  }
-  for (const ControllerRun& cr : run.runs) {
-    const std::string n = name_of(cr.kind);
-    for (const char* a : kPoseUnits) {
-      std::fprintf(out, ",%s_%s", n.c_str(), a);
-    }
-    for (const char* a : kBodyVelUnits) {
-      std::fprintf(out, ",%s_%s", n.c_str(), a);
-    }
-    for (const char* a : kPoseUnits) {
-      std::fprintf(out, ",%s_e_%s", n.c_str(), a);
-    }
-    for (const char* a : kSigmaUnits) {
-      std::fprintf(out, ",%s_sigma_%s", n.c_str(), a);
-    }
-    for (const char* a : kForceUnits) {
-      std::fprintf(out, ",%s_f_%s", n.c_str(), a);
-    }
-    for (const char* a : kForceUnits) {
-      std::fprintf(out, ",%s_tde_%s", n.c_str(), a);
-    }
-  }
-  std::fputc('\n', out);
+  put_timeseries_header(f.get(), run);
   for (std::size_t k = 0; k < run.time_s.size(); ++k) {
-    std::fprintf(out, "%.9g", run.time_s[k]);
-    for (Eigen::Index i = 0; i < 4; ++i) {
-      put_csv(out, run.reference[k].pos[i]);
-    }
-    for (const ControllerRun& cr : run.runs) {
-      const StepRecord& r = cr.steps[k];
-      for (const Vec4* v :
-           {&r.truth.pose, &r.truth.body_vel, &r.error, &r.sigma, &r.force, &r.tde}) {
-        for (Eigen::Index i = 0; i < 4; ++i) {
-          put_csv(out, (*v)[i]);
-        }
-      }
-    }
-    std::fputc('\n', out);
+    put_timeseries_row(f.get(), run, k);
   }
   return finish(f, path);
 }

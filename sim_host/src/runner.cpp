@@ -129,64 +129,95 @@ ScenarioRun run_scenario_with(const ScenarioConfig& scenario,
   return run;
 }
 
+namespace {
+
+/// The force of one controller's run from t_s >= transient_s on: its total variation and sum of
+/// squares per axis over the n finite samples, the span between the first and the last of them,
+/// and whether any sample was not finite (which makes both figures n/a).
+struct ControlEffort {
+  Vec4 tv = Vec4::Zero();
+  Vec4 sum_sq = Vec4::Zero();
+  std::size_t n = 0;
+  bool nonfinite = false;
+  double window_s = kNaN;
+
+  double tv_per_s(Eigen::Index i) const {
+    return nonfinite || !(window_s > 0.0) ? kNaN : tv[i] / window_s;
+  }
+  double rms(Eigen::Index i) const { return nonfinite ? kNaN : ErrorWindow::rms(sum_sq[i], n); }
+};
+
+ControlEffort control_effort(const ScenarioRun& run, const ControllerRun& cr, double transient_s) {
+  ControlEffort e;
+  double t_first = kNaN;
+  double t_last = kNaN;
+  for (std::size_t k = 0; k < run.time_s.size(); ++k) {
+    const double t_s = run.time_s[k];
+    const StepRecord& r = cr.steps[k];
+    if (t_s < transient_s) {
+      continue;
+    }
+    if (!r.force.allFinite()) {
+      e.nonfinite = true;
+      continue;
+    }
+    if (e.n > 0) {
+      e.tv += (r.force - cr.steps[k - 1].force).cwiseAbs();
+    } else {
+      t_first = t_s;
+    }
+    t_last = t_s;
+    e.sum_sq += r.force.cwiseAbs2();
+    ++e.n;
+  }
+  e.window_s = t_last - t_first;
+  return e;
+}
+
+/// One controller's metrics: the errors after the transient and (for a disturbed scenario,
+/// NaN otherwise) after the disturbance's start, and its control effort.
+ControllerMetrics metrics_of(const ScenarioConfig& scenario, const ScenarioRun& run,
+                             const ControllerRun& cr) {
+  const bool disturbed = scenario.disturbance.enabled;
+  ControllerMetrics m;
+  m.kind = cr.kind;
+  m.diverged = cr.diverged;
+  m.diverged_at_s = cr.diverged_at_s;
+  m.invalid_outputs = cr.invalid_outputs;
+  Window after_transient;
+  after_transient.start_s = scenario.sim.transient_s;
+  Window after_disturbance;
+  after_disturbance.start_s = scenario.disturbance.start_s;
+  for (std::size_t k = 0; k < run.time_s.size(); ++k) {
+    after_transient.add(run.time_s[k], cr.steps[k].error);
+    if (disturbed) {
+      after_disturbance.add(run.time_s[k], cr.steps[k].error);
+    }
+  }
+  const ControlEffort effort = control_effort(run, cr, scenario.sim.transient_s);
+  m.position_rms_after_transient_m = after_transient.pos_rms();
+  m.position_max_after_transient_m = after_transient.pos_maximum();
+  m.position_rms_after_disturbance_m = disturbed ? after_disturbance.pos_rms() : kNaN;
+  m.position_max_after_disturbance_m = disturbed ? after_disturbance.pos_maximum() : kNaN;
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    AxisMetrics& a = m.axes[static_cast<std::size_t>(i)];
+    a.rms_error_after_transient = after_transient.axis_rms(i);
+    a.max_error_after_transient = after_transient.axis_max(i);
+    a.rms_error_after_disturbance = disturbed ? after_disturbance.axis_rms(i) : kNaN;
+    a.max_error_after_disturbance = disturbed ? after_disturbance.axis_max(i) : kNaN;
+    a.control_tv_per_s = effort.tv_per_s(i);
+    a.control_rms = effort.rms(i);
+  }
+  return m;
+}
+
+}  // namespace
+
 std::vector<ControllerMetrics> compute_metrics(const ScenarioConfig& scenario,
                                                const ScenarioRun& run) {
   std::vector<ControllerMetrics> all;
-  const bool disturbed = scenario.disturbance.enabled;
   for (const ControllerRun& cr : run.runs) {
-    ControllerMetrics m;
-    m.kind = cr.kind;
-    m.diverged = cr.diverged;
-    m.diverged_at_s = cr.diverged_at_s;
-    m.invalid_outputs = cr.invalid_outputs;
-    Window after_transient;
-    after_transient.start_s = scenario.sim.transient_s;
-    Window after_disturbance;
-    after_disturbance.start_s = scenario.disturbance.start_s;
-    Vec4 tv = Vec4::Zero();
-    Vec4 f_sum_sq = Vec4::Zero();
-    std::size_t f_n = 0;
-    bool f_nonfinite = false;
-    double t_first = kNaN;
-    double t_last = kNaN;
-    for (std::size_t k = 0; k < run.time_s.size(); ++k) {
-      const double t_s = run.time_s[k];
-      const StepRecord& r = cr.steps[k];
-      after_transient.add(t_s, r.error);
-      if (disturbed) {
-        after_disturbance.add(t_s, r.error);
-      }
-      if (t_s < scenario.sim.transient_s) {
-        continue;
-      }
-      if (!r.force.allFinite()) {
-        f_nonfinite = true;
-        continue;
-      }
-      if (f_n > 0) {
-        tv += (r.force - cr.steps[k - 1].force).cwiseAbs();
-      } else {
-        t_first = t_s;
-      }
-      t_last = t_s;
-      f_sum_sq += r.force.cwiseAbs2();
-      ++f_n;
-    }
-    const double window_s = t_last - t_first;
-    m.position_rms_after_transient_m = after_transient.pos_rms();
-    m.position_max_after_transient_m = after_transient.pos_maximum();
-    m.position_rms_after_disturbance_m = disturbed ? after_disturbance.pos_rms() : kNaN;
-    m.position_max_after_disturbance_m = disturbed ? after_disturbance.pos_maximum() : kNaN;
-    for (Eigen::Index i = 0; i < 4; ++i) {
-      AxisMetrics& a = m.axes[static_cast<std::size_t>(i)];
-      a.rms_error_after_transient = after_transient.axis_rms(i);
-      a.max_error_after_transient = after_transient.axis_max(i);
-      a.rms_error_after_disturbance = disturbed ? after_disturbance.axis_rms(i) : kNaN;
-      a.max_error_after_disturbance = disturbed ? after_disturbance.axis_max(i) : kNaN;
-      a.control_tv_per_s = f_nonfinite || !(window_s > 0.0) ? kNaN : tv[i] / window_s;
-      a.control_rms = f_nonfinite ? kNaN : ErrorWindow::rms(f_sum_sq[i], f_n);
-    }
-    all.push_back(m);
+    all.push_back(metrics_of(scenario, run, cr));
   }
   return all;
 }

@@ -75,6 +75,68 @@ std::string stem_of(const std::string& path) {
   return base;
 }
 
+/// A [random.keys] range {min = ..., max = ...} at `key` into `out`: a whole number per case when
+/// both are integers, else a real number; false with `err` naming `key` (and `where`) unless
+/// both are finite and min <= max.
+bool read_range_axis(const toml::table& range, const std::string& key, const std::string& where,
+                     std::vector<SweepAxis>& out, std::string& err) {
+  SweepAxis a;
+  a.key = key;
+  a.is_range = true;
+  if (range["min"].is_integer() && range["max"].is_integer()) {
+    // Both integers: a whole number per case (a seed). The span fits an unsigned 64-bit.
+    a.is_integer = true;
+    // is_integer() above: both values are there (value_or's 0 is never taken).
+    a.int_min = range["min"].value_or(std::int64_t{0});
+    a.int_max = range["max"].value_or(std::int64_t{0});
+    if (a.int_min > a.int_max) {
+      err = where + " key '" + key + "': a range needs min <= max";
+      return false;
+    }
+    out.push_back(a);
+    return true;
+  }
+  const auto lo = range["min"].value<double>();
+  const auto hi = range["max"].value<double>();
+  if (!lo || !hi || !std::isfinite(*lo) || !std::isfinite(*hi) || *lo > *hi) {
+    err = where + " key '" + key + "': a range needs finite numbers min <= max";
+    return false;
+  }
+  a.min = *lo;
+  a.max = *hi;
+  out.push_back(a);
+  return true;
+}
+
+/// The list of values `v` at `key` into `out` (each as the text a --set takes); false with `err`
+/// naming `key` (and `where`) when `v` is no list, an empty one or one holding a table, and for
+/// sim.controllers (the top-level 'controllers' names them). `random`: a range is allowed too
+/// (said in the error).
+bool read_list_axis(const toml::node& v, const std::string& key, const bool random,
+                    const std::string& where, std::vector<SweepAxis>& out, std::string& err) {
+  const toml::array* arr = v.as_array();
+  if (arr == nullptr || arr->empty()) {
+    err = where + " key '" + key + "': expected a non-empty list of values" +
+          (random ? " or a range {min = ..., max = ...}" : "");
+    return false;
+  }
+  if (key == "sim.controllers") {
+    err = where + " key 'sim.controllers': name the controllers with the top-level 'controllers'";
+    return false;
+  }
+  SweepAxis a;
+  a.key = key;
+  for (const toml::node& e : *arr) {
+    if (e.is_table()) {
+      err = where + " key '" + key + "': a value may not be a table";
+      return false;
+    }
+    a.values.push_back(value_text(e));
+  }
+  out.push_back(a);
+  return true;
+}
+
 /// Reads the leaves of `t` (a [grid] or [random.keys] table) into axes; nested tables give
 /// dotted keys ([grid.gains] delta = [...] is "gains.delta").
 bool read_axes(const toml::table& t, const std::string& prefix, const bool random,
@@ -82,61 +144,20 @@ bool read_axes(const toml::table& t, const std::string& prefix, const bool rando
   for (const auto& [k, v] : t) {
     const std::string key =
         prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-    if (const toml::table* sub = v.as_table(); sub != nullptr) {
-      const bool is_range = sub->size() == 2 && sub->contains("min") && sub->contains("max");
-      if (!(random && is_range)) {
-        if (!read_axes(*sub, key, random, where, out, err)) {
-          return false;
-        }
-        continue;
-      }
-      SweepAxis a;
-      a.key = key;
-      a.is_range = true;
-      if ((*sub)["min"].is_integer() && (*sub)["max"].is_integer()) {
-        // Both integers: a whole number per case (a seed). The span fits an unsigned 64-bit.
-        a.is_integer = true;
-        // is_integer() above: both values are there (value_or's 0 is never taken).
-        a.int_min = (*sub)["min"].value_or(std::int64_t{0});
-        a.int_max = (*sub)["max"].value_or(std::int64_t{0});
-        if (a.int_min > a.int_max) {
-          err = where + " key '" + key + "': a range needs min <= max";
-          return false;
-        }
-        out.push_back(a);
-        continue;
-      }
-      const auto lo = (*sub)["min"].value<double>();
-      const auto hi = (*sub)["max"].value<double>();
-      if (!lo || !hi || !std::isfinite(*lo) || !std::isfinite(*hi) || *lo > *hi) {
-        err = where + " key '" + key + "': a range needs finite numbers min <= max";
-        return false;
-      }
-      a.min = *lo;
-      a.max = *hi;
-      out.push_back(a);
-      continue;
+    const toml::table* sub = v.as_table();
+    const bool is_range =
+        sub != nullptr && sub->size() == 2 && sub->contains("min") && sub->contains("max");
+    bool ok = false;
+    if (sub != nullptr && !(random && is_range)) {
+      ok = read_axes(*sub, key, random, where, out, err);
+    } else if (sub != nullptr) {
+      ok = read_range_axis(*sub, key, where, out, err);
+    } else {
+      ok = read_list_axis(v, key, random, where, out, err);
     }
-    const toml::array* arr = v.as_array();
-    if (arr == nullptr || arr->empty()) {
-      err = where + " key '" + key + "': expected a non-empty list of values" +
-            (random ? " or a range {min = ..., max = ...}" : "");
+    if (!ok) {
       return false;
     }
-    if (key == "sim.controllers") {
-      err = where + " key 'sim.controllers': name the controllers with the top-level 'controllers'";
-      return false;
-    }
-    SweepAxis a;
-    a.key = key;
-    for (const toml::node& e : *arr) {
-      if (e.is_table()) {
-        err = where + " key '" + key + "': a value may not be a table";
-        return false;
-      }
-      a.values.push_back(value_text(e));
-    }
-    out.push_back(a);
   }
   return true;
 }
@@ -840,6 +861,29 @@ CanCaseInput can_case_input(const SweepSpec& spec, const SweepCase& c,
   return in;
 }
 
+namespace {
+
+/// The first error `check` finds among the cases (only --case's when `only` is set), as
+/// "case K (key=value, ...): error"; empty when `check` passes every one.
+std::string first_case_error(const SweepSpec& spec, const std::optional<std::size_t> only,
+                             const std::function<std::string(const SweepCase&)>& check) {
+  const std::size_t first = only ? *only : 0;
+  const std::size_t last = only ? *only + 1 : sweep_case_count(spec);
+  for (std::size_t k = first; k < last; ++k) {
+    const SweepCase c = sweep_case(spec, k);
+    if (const std::string e = check(c); !e.empty()) {
+      std::string a;
+      for (const std::string& s : axis_assignments(spec, c)) {
+        a += (a.empty() ? "" : ", ") + s;
+      }
+      return "case " + std::to_string(k) + " (" + a + "): " + e;
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
 std::string validate_sweep_cases(const SweepSpec& spec, const std::optional<std::size_t> only,
                                  const CanCaseRunner* can) {
   if (spec.runner == SweepRunner::kCan) {
@@ -848,43 +892,22 @@ std::string validate_sweep_cases(const SweepSpec& spec, const std::optional<std:
              ": runner = \"can\": this auv-sim has no CAN runner (built without "
              "sim_host/can_node)";
     }
-    const std::size_t n = sweep_case_count(spec);
-    for (std::size_t k = only ? *only : 0; k < (only ? *only + 1 : n); ++k) {
-      const SweepCase c = sweep_case(spec, k);
-      // Each law's input differs only in fw.controller.kind, which the firmware schema checks:
-      // the first law stands for all.
-      if (const std::string e = can->validate(can_case_input(spec, c, spec.controllers.front()));
-          !e.empty()) {
-        std::string a;
-        for (const std::string& s : axis_assignments(spec, c)) {
-          a += (a.empty() ? "" : ", ") + s;
-        }
-        return "case " + std::to_string(k) + " (" + a + "): " + e;
-      }
-    }
-    return {};
+    // Each law's input differs only in fw.controller.kind, which the firmware schema checks:
+    // the first law stands for all.
+    return first_case_error(spec, only, [&](const SweepCase& c) {
+      return can->validate(can_case_input(spec, c, spec.controllers.front()));
+    });
   }
   std::string text;
   std::string err;
   if (!hal::read_text_file(spec.scenario_path, text, err)) {
     return spec.path + ": key 'scenario': " + err + " (scenario file)";
   }
-  const std::size_t n = sweep_case_count(spec);
-  const std::size_t first = only ? *only : 0;
-  const std::size_t last = only ? *only + 1 : n;
-  for (std::size_t k = first; k < last; ++k) {
-    const SweepCase c = sweep_case(spec, k);
+  return first_case_error(spec, only, [&](const SweepCase& c) {
     const ScenarioLoad load =
         load_scenario_text(text, spec.scenario_path, sweep_case_overrides(spec, c));
-    if (!load.config) {
-      std::string a;
-      for (const std::string& s : axis_assignments(spec, c)) {
-        a += (a.empty() ? "" : ", ") + s;
-      }
-      return "case " + std::to_string(k) + " (" + a + "): " + load.error;
-    }
-  }
-  return {};
+    return load.config ? std::string() : load.error;
+  });
 }
 
 std::string sweep_csv_header(const SweepSpec& spec) {

@@ -66,6 +66,48 @@ int decimals_for(double factor) {
   return d;
 }
 
+/// One decoded signal as the table shows it: " name=value unit", the value with its factor's
+/// decimals, then the value's name (a value table's entry), the set bits' names (a bit field:
+/// "(none)" when none is set), "[outside min..max]" when the raw value is out of the signal's
+/// range, and "(raw N)" when `show_raw`.
+std::string signal_text(MessageKind kind, const SignalSpec& s, double value, std::int64_t raw,
+                        bool show_raw) {
+  char buf[96];
+  std::snprintf(buf, sizeof(buf), " %.*s=%.*f", static_cast<int>(s.name.size()), s.name.data(),
+                decimals_for(s.factor), value);
+  std::string text = buf;
+  if (!s.unit.empty()) {
+    text += " ";
+    text += s.unit;
+  }
+  for (const ValueName& n : value_names(kind, s.name)) {
+    if (n.raw == raw) {
+      text += " (";
+      text += n.name;
+      text += ")";
+    }
+  }
+  if (const auto bits = bit_names(kind, s.name); !bits.empty()) {
+    std::string set;
+    for (const ValueName& n : bits) {
+      if (n.raw < s.length && ((raw >> n.raw) & 1) != 0) {
+        set += set.empty() ? "" : ",";
+        set += n.name;
+      }
+    }
+    text += " (" + (set.empty() ? std::string("none") : set) + ")";
+  }
+  if (raw < raw_min(s) || raw > raw_max(s)) {
+    std::snprintf(buf, sizeof(buf), " [outside %g..%g]", s.min, s.max);
+    text += buf;
+  }
+  if (show_raw) {
+    std::snprintf(buf, sizeof(buf), " (raw %lld)", static_cast<long long>(raw));
+    text += buf;
+  }
+  return text;
+}
+
 struct Options {
   bool summary_only = false;
   bool show_raw = false;
@@ -110,41 +152,7 @@ class Decoder {
     std::snprintf(buf, sizeof(buf), " counter=%u", static_cast<unsigned>(v.counter));
     line += buf;
     for (std::size_t i = 0; i < d.spec->signals.size(); ++i) {
-      const SignalSpec& s = d.spec->signals[i];
-      std::snprintf(buf, sizeof(buf), " %.*s=%.*f", static_cast<int>(s.name.size()), s.name.data(),
-                    decimals_for(s.factor), v.values[i]);
-      line += buf;
-      if (!s.unit.empty()) {
-        line += " ";
-        line += s.unit;
-      }
-      for (const ValueName& n : value_names(d.spec->kind, s.name)) {
-        if (n.raw == v.raw[i]) {
-          line += " (";
-          line += n.name;
-          line += ")";
-        }
-      }
-      if (const auto bits = bit_names(d.spec->kind, s.name); !bits.empty()) {
-        std::string set;
-        for (const ValueName& n : bits) {
-          if (n.raw < s.length && ((v.raw[i] >> n.raw) & 1) != 0) {
-            set += set.empty() ? "" : ",";
-            set += n.name;
-          }
-        }
-        line += " (" + (set.empty() ? std::string("none") : set) + ")";
-      }
-      if (v.raw[i] < raw_min(s) || v.raw[i] > raw_max(s)) {
-        line += " [outside ";
-        std::snprintf(buf, sizeof(buf), "%g..%g", s.min, s.max);
-        line += buf;
-        line += "]";
-      }
-      if (opt_.show_raw) {
-        std::snprintf(buf, sizeof(buf), " (raw %lld)", static_cast<long long>(v.raw[i]));
-        line += buf;
-      }
+      line += signal_text(d.spec->kind, d.spec->signals[i], v.values[i], v.raw[i], opt_.show_raw);
     }
     std::puts(line.c_str());
   }

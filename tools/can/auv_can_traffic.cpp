@@ -36,43 +36,60 @@ class Generator {
   std::uint64_t sent() const { return sent_; }
   std::uint64_t not_sent() const { return not_sent_; }
 
-  /// Emit everything due in tick k (t = k * 10 ms).
+  /// Emit everything due in tick k (t = k * 10 ms), in this order: the control period's frames,
+  /// TimeSync, the operator's commands, the sensors, the thruster telemetry, the heartbeats and
+  /// (--inject-faults) the faulty frames.
   void tick(std::int64_t k) {
     const double t = static_cast<double>(k) * 0.01;
     const auto t_ms = static_cast<std::uint32_t>(k * 10);
-    const auto sample_ms = static_cast<std::uint16_t>(t_ms % kSampleTimeModulo_ms);
-    // Vehicle on a slow spiral: radius 1 m, 0.5 rad/s, sinking 0.1 m/s, heading along the path.
-    const double w = 0.5;
-    const double psi = w * t;
-    const double vx = w * std::cos(w * t);
-    const double vy = -w * std::sin(w * t);
-    const double u = std::cos(psi) * vx + std::sin(psi) * vy;
-    const double v = -std::sin(psi) * vx + std::cos(psi) * vy;
     const bool armed = t >= 0.5;
-
-    if (k % 5 == 0) {  // 50 ms control period: SYNC, then the firmware's answer
-      const auto step = static_cast<std::uint32_t>(k / 5);
-      send(Sync{step, t_ms});
-      std::array<double, 8> thrust{};
-      for (std::size_t i = 0; i < thrust.size(); ++i) {
-        thrust[i] = armed ? 40.0 * std::sin(0.7 * t + static_cast<double>(i)) : 0.0;
-      }
-      send(ThrusterSetpoints{0, armed, {thrust[0], thrust[1], thrust[2]}});
-      send(ThrusterSetpoints{1, armed, {thrust[3], thrust[4], thrust[5]}});
-      send(ThrusterSetpoints{2, armed, {thrust[6], thrust[7], 0.0}});
-      const VehicleMode mode = !armed
-                                   ? VehicleMode::kDisarmed
-                                   : (t < 1.0 ? VehicleMode::kArmedHold : VehicleMode::kTracking);
-      send(ControllerStatus{mode, 2, 1, step, static_cast<std::uint16_t>(180 + (step * 37) % 60)});
-      const double e = 0.05 * std::exp(-t) + 0.002 * std::sin(3.0 * t);
-      send(ControllerSigma{{e * 2.0, -e, 0.5 * e, 0.1 * e}});
-      send(ControllerError{{e, -0.5 * e, 0.2 * e, 0.01 * std::sin(t)}});
-      send(ControllerFaults{0, 0, static_cast<std::uint16_t>(inject_ && t > 1.0 ? 1 : 0), 0, 0, 0});
+    if (k % 5 == 0) {
+      control_period(k, t, t_ms, armed);
     }
     if (k % 50 == 0) {  // TimeSync at 2 Hz: the firmware's time of the previous one, in us
       send(TimeSync{k > 0, static_cast<std::uint8_t>((k / 50) % kTimeSyncSequenceModulo),
                     k > 0 ? static_cast<std::uint64_t>((k - 50) * 10'000) : std::uint64_t{0}});
     }
+    operator_commands(k);
+    sensors(k, t, static_cast<std::uint16_t>(t_ms % kSampleTimeModulo_ms));
+    if (k % 10 == 0) {
+      for (std::uint8_t i = 0; i < kThrusterCount; ++i) {
+        const double thrust = armed ? 40.0 * std::sin(0.7 * t + i) : 0.0;
+        send(ThrusterTelemetry{i, armed, thrust, 0.5 + std::fabs(thrust) * 0.02, 0});
+      }
+    }
+    if (k % 100 == 0) {
+      heartbeats(k, t, armed);
+    }
+    if (inject_) {
+      inject(k);
+    }
+  }
+
+ private:
+  /// The 50 ms control period that starts at tick k (t s, t_ms ms): SYNC, then the firmware's
+  /// answer (setpoints, status, sliding variable, error, faults); thrust only once `armed`.
+  void control_period(std::int64_t k, double t, std::uint32_t t_ms, bool armed) {
+    const auto step = static_cast<std::uint32_t>(k / 5);
+    send(Sync{step, t_ms});
+    std::array<double, 8> thrust{};
+    for (std::size_t i = 0; i < thrust.size(); ++i) {
+      thrust[i] = armed ? 40.0 * std::sin(0.7 * t + static_cast<double>(i)) : 0.0;
+    }
+    send(ThrusterSetpoints{0, armed, {thrust[0], thrust[1], thrust[2]}});
+    send(ThrusterSetpoints{1, armed, {thrust[3], thrust[4], thrust[5]}});
+    send(ThrusterSetpoints{2, armed, {thrust[6], thrust[7], 0.0}});
+    const VehicleMode mode = !armed ? VehicleMode::kDisarmed
+                                    : (t < 1.0 ? VehicleMode::kArmedHold : VehicleMode::kTracking);
+    send(ControllerStatus{mode, 2, 1, step, static_cast<std::uint16_t>(180 + (step * 37) % 60)});
+    const double e = 0.05 * std::exp(-t) + 0.002 * std::sin(3.0 * t);
+    send(ControllerSigma{{e * 2.0, -e, 0.5 * e, 0.1 * e}});
+    send(ControllerError{{e, -0.5 * e, 0.2 * e, 0.01 * std::sin(t)}});
+    send(ControllerFaults{0, 0, static_cast<std::uint16_t>(inject_ && t > 1.0 ? 1 : 0), 0, 0, 0});
+  }
+
+  /// The operator's script: select controller 2 at tick 20, arm at 50, start trajectory 1 at 100.
+  void operator_commands(std::int64_t k) {
     if (k == 20) {
       send(Command{CommandCode::kSelectController, 2, 0});
     }
@@ -82,7 +99,19 @@ class Generator {
     if (k == 100) {
       send(Command{CommandCode::kStartTrajectory, 0, 1});
     }
-    send(Ahrs{true, sample_ms, psi, w});  // every tick: 100 Hz
+  }
+
+  /// The sensors due at tick k (t s; sample_ms their sample time): the AHRS every tick (100 Hz),
+  /// depth every 5th, DVL and position fix every 25th, of a vehicle on a slow spiral (radius 1 m,
+  /// 0.5 rad/s, sinking 0.1 m/s, heading along the path).
+  void sensors(std::int64_t k, double t, std::uint16_t sample_ms) {
+    const double w = 0.5;
+    const double psi = w * t;
+    const double vx = w * std::cos(w * t);
+    const double vy = -w * std::sin(w * t);
+    const double u = std::cos(psi) * vx + std::sin(psi) * vy;
+    const double v = -std::sin(psi) * vx + std::cos(psi) * vy;
+    send(Ahrs{true, sample_ms, psi, w});
     if (k % 5 == 0) {
       send(PressureDepth{true, sample_ms, 2.0 + 0.1 * t});
     }
@@ -90,29 +119,22 @@ class Generator {
       send(DvlVelocity{true, sample_ms, u, v, 0.1});
       send(PositionFix{true, sample_ms, std::sin(w * t), std::cos(w * t) - 1.0});
     }
-    if (k % 10 == 0) {
-      for (std::uint8_t i = 0; i < kThrusterCount; ++i) {
-        const double thrust = armed ? 40.0 * std::sin(0.7 * t + i) : 0.0;
-        send(ThrusterTelemetry{i, armed, thrust, 0.5 + std::fabs(thrust) * 0.02, 0});
-      }
-    }
-    if (k % 100 == 0) {
-      const auto up = static_cast<std::uint32_t>(t) + 120;
-      send(Heartbeat{static_cast<std::uint8_t>(NodeId::kSimulator), NodeState::kOperational, up,
-                     Health::kOk, 0, 0});
-      send(Heartbeat{static_cast<std::uint8_t>(NodeId::kFirmware),
-                     armed ? NodeState::kOperational : NodeState::kBooting,
-                     static_cast<std::uint32_t>(t), Health::kOk, 0, 0});
-      send(LoopTiming{42, 2, static_cast<std::uint16_t>(180 + k % 97), 240});
-      send(Heartbeat{static_cast<std::uint8_t>(NodeId::kTopside), NodeState::kOperational,
-                     up + 3000, Health::kOk, 0, 0});
-    }
-    if (inject_) {
-      inject(k);
-    }
   }
 
- private:
+  /// The 1 Hz frames at tick k (t s): the simulator's, the firmware's (booting until `armed`)
+  /// and the topside's heartbeats and the firmware's loop timing.
+  void heartbeats(std::int64_t k, double t, bool armed) {
+    const auto up = static_cast<std::uint32_t>(t) + 120;
+    send(Heartbeat{static_cast<std::uint8_t>(NodeId::kSimulator), NodeState::kOperational, up,
+                   Health::kOk, 0, 0});
+    send(Heartbeat{static_cast<std::uint8_t>(NodeId::kFirmware),
+                   armed ? NodeState::kOperational : NodeState::kBooting,
+                   static_cast<std::uint32_t>(t), Health::kOk, 0, 0});
+    send(LoopTiming{42, 2, static_cast<std::uint16_t>(180 + k % 97), 240});
+    send(Heartbeat{static_cast<std::uint8_t>(NodeId::kTopside), NodeState::kOperational, up + 3000,
+                   Health::kOk, 0, 0});
+  }
+
   template <typename M>
   void send(const M& msg) {
     const Encoded e = encode(msg, 0);

@@ -67,6 +67,60 @@ Encoded encode_typed(const MessageSpec& spec, const SignalValues& values, std::u
       },
       msg);
 }
+/// One entry of "messages": the message's name, ID, DLC, data ID, cycle time, sender, comment
+/// and its signals (put_signal()), one a line; no line end after its closing brace.
+void put_message(const MessageSpec& spec) {
+  std::fputs("    {\"name\": ", stdout);
+  put_string(spec.name);
+  std::printf(", \"id\": %u, \"dlc\": %u, \"data_id\": %u, \"cycle_time_ms\": %u, \"sender\": ",
+              static_cast<unsigned>(spec.id), static_cast<unsigned>(kFrameLength),
+              static_cast<unsigned>(data_id(spec)), static_cast<unsigned>(spec.cycle_time_ms));
+  put_string(spec.sender);
+  std::fputs(", \"comment\": ", stdout);
+  put_string(spec.comment);
+  std::fputs(", \"signals\": [\n", stdout);
+  for (std::size_t i = 0; i < spec.signals.size(); ++i) {
+    std::fputs("      ", stdout);
+    put_signal(spec.signals[i], spec.kind);
+    std::fputs(i + 1 < spec.signals.size() ? ",\n" : "\n", stdout);
+  }
+  std::fputs("    ]}", stdout);
+}
+
+/// The three entries of "samples" for `spec` (sample_values() 0, 1, 2, encoded with counters
+/// 0, 7, 14 plus the instance): the frame's bytes and its decoded values. `first`: no entry was
+/// printed yet (no comma before this one); cleared once one is. false, with the reason on
+/// stderr, when a sample does not encode or decode cleanly (nothing more is printed then).
+bool put_samples(const MessageSpec& spec, bool& first) {
+  for (int which = 0; which < 3; ++which) {
+    const auto counter = static_cast<std::uint8_t>(which * 7 + spec.instance);
+    const Encoded e = encode_typed(spec, sample_values(spec, which), counter);
+    const ValuesDecoded d = decode_values(e.frame);
+    if (e.status != EncodeStatus::kOk || d.reason != RejectReason::kNone) {
+      std::fprintf(stderr, "sample %.*s/%d does not round-trip (encode %d, decode %.*s)\n",
+                   static_cast<int>(spec.name.size()), spec.name.data(), which,
+                   static_cast<int>(e.status), static_cast<int>(to_string(d.reason).size()),
+                   to_string(d.reason).data());
+      return false;
+    }
+    std::fputs(first ? "\n    {\"message\": " : ",\n    {\"message\": ", stdout);
+    put_string(spec.name);
+    std::printf(", \"id\": %u, \"data\": \"", static_cast<unsigned>(e.frame.id));
+    for (std::size_t i = 0; i < e.frame.len; ++i) {
+      std::printf("%02X", static_cast<unsigned>(e.frame.data[i]));
+    }
+    std::printf("\", \"values\": {\"crc\": %u, \"counter\": %u",
+                static_cast<unsigned>(e.frame.data[0]), static_cast<unsigned>(d.counter));
+    for (std::size_t i = 0; i < spec.signals.size(); ++i) {
+      std::fputs(", ", stdout);
+      put_string(spec.signals[i].name);
+      std::printf(": %.17g", d.values[i]);
+    }
+    std::fputs("}}", stdout);
+    first = false;
+  }
+  return true;
+}
 }  // namespace
 
 // A function-try-block: an exception escaping the tool (std::bad_alloc, ...) exits 1 with a
@@ -87,53 +141,15 @@ int main(int argc, char** argv) try {
   }
   std::fputs("],\n  \"messages\": [\n", stdout);
   for (std::size_t m = 0; m < kMessages.size(); ++m) {
-    const MessageSpec& spec = kMessages[m];
-    std::fputs("    {\"name\": ", stdout);
-    put_string(spec.name);
-    std::printf(", \"id\": %u, \"dlc\": %u, \"data_id\": %u, \"cycle_time_ms\": %u, \"sender\": ",
-                static_cast<unsigned>(spec.id), static_cast<unsigned>(kFrameLength),
-                static_cast<unsigned>(data_id(spec)), static_cast<unsigned>(spec.cycle_time_ms));
-    put_string(spec.sender);
-    std::fputs(", \"comment\": ", stdout);
-    put_string(spec.comment);
-    std::fputs(", \"signals\": [\n", stdout);
-    for (std::size_t i = 0; i < spec.signals.size(); ++i) {
-      std::fputs("      ", stdout);
-      put_signal(spec.signals[i], spec.kind);
-      std::fputs(i + 1 < spec.signals.size() ? ",\n" : "\n", stdout);
-    }
-    std::fputs(m + 1 < kMessages.size() ? "    ]},\n" : "    ]}\n", stdout);
+    put_message(kMessages[m]);
+    std::fputs(m + 1 < kMessages.size() ? ",\n" : "\n", stdout);
   }
   std::fputs("  ],\n  \"samples\": [", stdout);
   bool first = true;
   if (!no_samples) {
     for (const MessageSpec& spec : kMessages) {
-      for (int which = 0; which < 3; ++which) {
-        const auto counter = static_cast<std::uint8_t>(which * 7 + spec.instance);
-        const Encoded e = encode_typed(spec, sample_values(spec, which), counter);
-        const ValuesDecoded d = decode_values(e.frame);
-        if (e.status != EncodeStatus::kOk || d.reason != RejectReason::kNone) {
-          std::fprintf(stderr, "sample %.*s/%d does not round-trip (encode %d, decode %.*s)\n",
-                       static_cast<int>(spec.name.size()), spec.name.data(), which,
-                       static_cast<int>(e.status), static_cast<int>(to_string(d.reason).size()),
-                       to_string(d.reason).data());
-          return 1;
-        }
-        std::fputs(first ? "\n    {\"message\": " : ",\n    {\"message\": ", stdout);
-        put_string(spec.name);
-        std::printf(", \"id\": %u, \"data\": \"", static_cast<unsigned>(e.frame.id));
-        for (std::size_t i = 0; i < e.frame.len; ++i) {
-          std::printf("%02X", static_cast<unsigned>(e.frame.data[i]));
-        }
-        std::printf("\", \"values\": {\"crc\": %u, \"counter\": %u",
-                    static_cast<unsigned>(e.frame.data[0]), static_cast<unsigned>(d.counter));
-        for (std::size_t i = 0; i < spec.signals.size(); ++i) {
-          std::fputs(", ", stdout);
-          put_string(spec.signals[i].name);
-          std::printf(": %.17g", d.values[i]);
-        }
-        std::fputs("}}", stdout);
-        first = false;
+      if (!put_samples(spec, first)) {
+        return 1;
       }
     }
   }

@@ -139,6 +139,38 @@ ThrustAllocator::ThrustAllocator(const AllocationConfig& cfg)
   }
 }
 
+void ThrustAllocator::desaturate(AllocationResult& out) const {
+  const auto n = static_cast<Eigen::Index>(cfg_.count);
+  if (cfg_.saturation == SaturationStrategy::kScale) {
+    double scale = 1.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double mag = std::abs(out.thrust_n(i));
+      if (mag > max_n_(i)) {
+        scale = std::min(scale, max_n_(i) / mag);
+      }
+    }
+    out.thrust_n *= scale;
+    out.scale = scale;
+  } else if (cfg_.saturation == SaturationStrategy::kGroupScale) {
+    std::array<double, 4> group_scale{1.0, 1.0, 1.0, 1.0};
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double mag = std::abs(out.thrust_n(i));
+      double& s = group_scale[thruster_group_[static_cast<std::size_t>(i)]];
+      if (mag > max_n_(i)) {
+        s = std::min(s, max_n_(i) / mag);
+      }
+    }
+    for (Eigen::Index i = 0; i < n; ++i) {
+      out.thrust_n(i) *= group_scale[thruster_group_[static_cast<std::size_t>(i)]];
+    }
+    out.scale = *std::min_element(group_scale.begin(), group_scale.end());
+  } else {
+    for (Eigen::Index i = 0; i < n; ++i) {
+      out.thrust_n(i) = std::clamp(out.thrust_n(i), -max_n_(i), max_n_(i));
+    }
+  }
+}
+
 AllocationResult ThrustAllocator::allocate(const control::Vec4& force) const {
   AllocationResult out;
   const auto n = static_cast<Eigen::Index>(cfg_.count);
@@ -154,34 +186,7 @@ AllocationResult ThrustAllocator::allocate(const control::Vec4& force) const {
     }
   }
   if (out.saturated_mask != 0) {
-    if (cfg_.saturation == SaturationStrategy::kScale) {
-      double scale = 1.0;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const double mag = std::abs(out.thrust_n(i));
-        if (mag > max_n_(i)) {
-          scale = std::min(scale, max_n_(i) / mag);
-        }
-      }
-      out.thrust_n *= scale;
-      out.scale = scale;
-    } else if (cfg_.saturation == SaturationStrategy::kGroupScale) {
-      std::array<double, 4> group_scale{1.0, 1.0, 1.0, 1.0};
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const double mag = std::abs(out.thrust_n(i));
-        double& s = group_scale[thruster_group_[static_cast<std::size_t>(i)]];
-        if (mag > max_n_(i)) {
-          s = std::min(s, max_n_(i) / mag);
-        }
-      }
-      for (Eigen::Index i = 0; i < n; ++i) {
-        out.thrust_n(i) *= group_scale[thruster_group_[static_cast<std::size_t>(i)]];
-      }
-      out.scale = *std::min_element(group_scale.begin(), group_scale.end());
-    } else {
-      for (Eigen::Index i = 0; i < n; ++i) {
-        out.thrust_n(i) = std::clamp(out.thrust_n(i), -max_n_(i), max_n_(i));
-      }
-    }
+    desaturate(out);
   }
   out.achieved.noalias() = b_ * out.thrust_n;
   return out;

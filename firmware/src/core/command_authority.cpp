@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "auv/hal/clock.hpp"
 #include "auv/hal/random.hpp"
@@ -77,6 +78,35 @@ bool CommandAuthority::fresh(std::uint32_t freshness, std::uint32_t now_ms) cons
   return in_window && newer;
 }
 
+std::optional<CommandOutcome> CommandAuthority::authentication_refusal(const proto::Command& cmd,
+                                                                       TimeNs now_ns) {
+  if (!cfg_.authenticated) {
+    return std::nullopt;
+  }
+  const bool confirm = cmd.command == CommandCode::kArmConfirm;
+  const auto now_ms = static_cast<std::uint32_t>(now_ns / kNsPerMs);
+  const std::uint32_t freshness = proto::auth::nearest_freshness(now_ms, cmd.freshness);
+  const bool mac = mac_ok(cmd, freshness, confirm ? nonce_ : 0U);
+  const bool is_fresh = mac && fresh(freshness, now_ms);
+  if (mac && is_fresh) {
+    freshness_seen_ = true;
+    last_freshness_ = freshness;
+    return std::nullopt;
+  }
+  if (safe_command(cmd.command)) {
+    ++counters_.safe_unauthenticated;  // the safe direction is honoured regardless
+    return std::nullopt;
+  }
+  if (!mac && confirm) {
+    cancel_challenge();  // a wrong confirm (wrong nonce or key) cancels the challenge
+    return CommandOutcome::kWrongNonce;
+  }
+  if (confirm) {
+    cancel_challenge();  // single use: a stale confirm spends the challenge too
+  }
+  return mac ? CommandOutcome::kStaleFreshness : CommandOutcome::kBadMac;
+}
+
 AdmitResult CommandAuthority::admit(const proto::Command& cmd, TimeNs now_ns) {
   AdmitResult r;
   const bool confirm = cmd.command == CommandCode::kArmConfirm;
@@ -84,27 +114,9 @@ AdmitResult CommandAuthority::admit(const proto::Command& cmd, TimeNs now_ns) {
     r.outcome = CommandOutcome::kNoChallenge;  // nothing to confirm (nor a nonce to check a MAC)
     return r;
   }
-  if (cfg_.authenticated) {
-    const auto now_ms = static_cast<std::uint32_t>(now_ns / kNsPerMs);
-    const std::uint32_t freshness = proto::auth::nearest_freshness(now_ms, cmd.freshness);
-    const bool mac = mac_ok(cmd, freshness, confirm ? nonce_ : 0U);
-    const bool is_fresh = mac && fresh(freshness, now_ms);
-    if (mac && is_fresh) {
-      freshness_seen_ = true;
-      last_freshness_ = freshness;
-    } else if (safe_command(cmd.command)) {
-      ++counters_.safe_unauthenticated;  // the safe direction is honoured regardless
-    } else if (!mac && confirm) {
-      cancel_challenge();  // a wrong confirm (wrong nonce or key) cancels the challenge
-      r.outcome = CommandOutcome::kWrongNonce;
-      return r;
-    } else {
-      if (confirm) {
-        cancel_challenge();  // single use: a stale confirm spends the challenge too
-      }
-      r.outcome = mac ? CommandOutcome::kStaleFreshness : CommandOutcome::kBadMac;
-      return r;
-    }
+  if (const std::optional<CommandOutcome> refused = authentication_refusal(cmd, now_ns)) {
+    r.outcome = *refused;
+    return r;
   }
   switch (cmd.command) {
     case CommandCode::kArm:

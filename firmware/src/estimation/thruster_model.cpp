@@ -320,27 +320,46 @@ ThrustVec ThrusterModel::compensate(const ThrustVec& allocated_n, TimeNs now_ns)
   return cmd;
 }
 
+void ThrusterModel::forget_until(TimeNs now_ns) {
+  if (!applied_ || now_ns <= last_apply_ns_) {
+    return;
+  }
+  const double keep = std::exp(-ns_to_s(now_ns - last_apply_ns_) / cfg_.id_memory_s);
+  for (std::size_t g = 0; g < kLagGroupCount; ++g) {
+    for (double& s : score_[g])
+      s *= keep;
+    weight_[g] *= keep;
+  }
+  for (std::size_t a = 0; a < 4; ++a) {
+    acc_saa_[a] *= keep;
+    acc_saz_[a] *= keep;
+    acc_szz_[a] *= keep;
+    for (std::size_t i = 0; i < kLagGridSize; ++i) {
+      acc_saf_[a][i] *= keep;
+      acc_sff_[a][i] *= keep;
+      acc_sfz_[a][i] *= keep;
+    }
+  }
+  acc_weight_ *= keep;
+}
+
+void ThrusterModel::pend_bank_forces(const ThrustVec& setpoint_n) {
+  for (std::size_t j = 0; j < kLagGridSize; ++j) {
+    const double w = mean_weight(grid_s_[j], period_s_);
+    control::Vec4 f = control::Vec4::Zero();
+    for (Eigen::Index i = 0; i < setpoint_n.size() && i < thrust_end_n_.size(); ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const double cmd = setpoint_n(i);
+      f += allocator_.matrix().col(i) * (cmd + (bank_n_[k][j] - cmd) * w);
+    }
+    pending_force_[j] = f;
+  }
+  pending_valid_ = true;
+}
+
 control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
   // Forget in time, then take this step's telemetry.
-  if (applied_ && now_ns > last_apply_ns_) {
-    const double keep = std::exp(-ns_to_s(now_ns - last_apply_ns_) / cfg_.id_memory_s);
-    for (std::size_t g = 0; g < kLagGroupCount; ++g) {
-      for (double& s : score_[g])
-        s *= keep;
-      weight_[g] *= keep;
-    }
-    for (std::size_t a = 0; a < 4; ++a) {
-      acc_saa_[a] *= keep;
-      acc_saz_[a] *= keep;
-      acc_szz_[a] *= keep;
-      for (std::size_t i = 0; i < kLagGridSize; ++i) {
-        acc_saf_[a][i] *= keep;
-        acc_sff_[a][i] *= keep;
-        acc_sfz_[a][i] *= keep;
-      }
-    }
-    acc_weight_ *= keep;
-  }
+  forget_until(now_ns);
   absorb_telemetry(now_ns);
   std::array<double, kLagGroupCount> decay{};
   std::array<double, kLagGroupCount> weight{};
@@ -374,17 +393,7 @@ control::Vec4 ThrusterModel::apply(const ThrustVec& setpoint_n, TimeNs now_ns) {
   settled_force_ = pending_force_;
   pending_valid_ = false;
   if (cfg_.identify_from_acceleration) {
-    for (std::size_t j = 0; j < kLagGridSize; ++j) {
-      const double w = mean_weight(grid_s_[j], period_s_);
-      control::Vec4 f = control::Vec4::Zero();
-      for (Eigen::Index i = 0; i < setpoint_n.size() && i < thrust_end_n_.size(); ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        const double cmd = setpoint_n(i);
-        f += allocator_.matrix().col(i) * (cmd + (bank_n_[k][j] - cmd) * w);
-      }
-      pending_force_[j] = f;
-    }
-    pending_valid_ = true;
+    pend_bank_forces(setpoint_n);
   }
   last_apply_ns_ = now_ns;
   applied_ = true;

@@ -176,21 +176,54 @@ bool Console::sending_heartbeat() const {
   return t - start_ns_ >= kHeartbeatListen_ns && !foreign_topside(t);
 }
 
-Console::Outcome Console::command(const Command& cmd, std::int64_t deadline_ns) {
-  Outcome out;
-  // Listen first: after kCommandListen_ns of silence on 0x020 the firmware takes our first
-  // counter as a new session; a Command heard meanwhile set the counter that continues it.
+bool Console::listen_before_commands(Outcome& out) {
+  // After kCommandListen_ns of silence on 0x020 the firmware takes our first counter as a new
+  // session; a Command heard meanwhile set the counter that continues it.
   while (now() - start_ns_ < kCommandListen_ns) {
     if (stop_requested()) {
-      return out;
+      return false;
     }
     const auto left_ms = static_cast<int>((start_ns_ + kCommandListen_ns - now()) / kNsPerMs);
     if (!pump(std::clamp(left_ms, 1, 50))) {
       out.error = send_error_;
-      return out;
+      return false;
     }
   }
-  if (!send(cmd, out.error)) {
+  return true;
+}
+
+bool Console::settled_by_reply(const Command& cmd, std::int64_t sent_ns,
+                               std::uint64_t& replies_seen, std::int64_t deadline_ns,
+                               Outcome& out) {
+  const std::size_t n_new = static_cast<std::size_t>(tel_.reply.count - replies_seen);
+  replies_seen = tel_.reply.count;
+  for (std::size_t i = reply_log_.size() - std::min(n_new, reply_log_.size());
+       i < reply_log_.size(); ++i) {
+    const auto& [r, t_ns] = reply_log_[i];
+    if (r.command != cmd.command || t_ns <= sent_ns) {
+      continue;
+    }
+    out.reply = r;
+    if (r.outcome == CommandOutcome::kAccepted || r.outcome == CommandOutcome::kChallenge) {
+      out.ok = true;
+      return true;
+    }
+    if (out.resent && cmd.command == CommandCode::kArmConfirm &&
+        r.outcome == CommandOutcome::kNoChallenge) {
+      // The first confirm was applied if the vehicle is armed now (its reply was lost).
+      const std::int64_t reply_ns = t_ns;
+      out.ok = wait_for(deadline_ns, reply_ns, [](const Telemetry&) { return true; }) &&
+               in_mode(tel_, {VehicleMode::kArmedHold, VehicleMode::kTracking});
+      out.applied_before_resend = out.ok;
+    }
+    return true;
+  }
+  return false;
+}
+
+Console::Outcome Console::command(const Command& cmd, std::int64_t deadline_ns) {
+  Outcome out;
+  if (!listen_before_commands(out) || !send(cmd, out.error)) {
     return out;
   }
   std::int64_t sent_ns = now();
@@ -205,28 +238,7 @@ Console::Outcome Console::command(const Command& cmd, std::int64_t deadline_ns) 
       out.error = send_error_;
       return out;
     }
-    // Every CommandReply that arrived since the last look, oldest first.
-    const std::size_t n_new = static_cast<std::size_t>(tel_.reply.count - replies_seen);
-    replies_seen = tel_.reply.count;
-    for (std::size_t i = reply_log_.size() - std::min(n_new, reply_log_.size());
-         i < reply_log_.size(); ++i) {
-      const auto& [r, t_ns] = reply_log_[i];
-      if (r.command != cmd.command || t_ns <= sent_ns) {
-        continue;
-      }
-      out.reply = r;
-      if (r.outcome == CommandOutcome::kAccepted || r.outcome == CommandOutcome::kChallenge) {
-        out.ok = true;
-        return out;
-      }
-      if (out.resent && cmd.command == CommandCode::kArmConfirm &&
-          r.outcome == CommandOutcome::kNoChallenge) {
-        // The first confirm was applied if the vehicle is armed now (its reply was lost).
-        const std::int64_t reply_ns = t_ns;
-        out.ok = wait_for(deadline_ns, reply_ns, [](const Telemetry&) { return true; }) &&
-                 in_mode(tel_, {VehicleMode::kArmedHold, VehicleMode::kTracking});
-        out.applied_before_resend = out.ok;
-      }
+    if (settled_by_reply(cmd, sent_ns, replies_seen, deadline_ns, out)) {
       return out;
     }
     if (tel_.status.count == seen) {

@@ -359,32 +359,52 @@ class Reader {
   }
 
  private:
+  /// Reads row `f` of table `t` (nullptr: the table is absent) at `path` into `obj`; an absent
+  /// key is reported by report_absent(), a present one read by read_value().
   template <class T>
   void read_field(const toml::table* t, const std::string& path, const Field<T>& f, T& obj) {
     const std::string key = join(path, f.key);
     const toml::node* n = t == nullptr ? nullptr : t->get(f.key);
     if (n == nullptr) {
-      if (f.kind != Kind::kRenamed && presence_ == Presence::kAll) {
-        fail(key, Problem::kMissing, "is missing");
-      } else if (f.kind != Kind::kRenamed && f.need == Need::kRequired) {
-        defer_missing(key);
-      }
+      report_absent(key, f);
+    } else {
+      read_value(*n, key, f, obj);
+    }
+  }
+
+  /// Row `f`'s key `key` is absent: an error at once under Presence::kAll, the first
+  /// Need::kRequired one kept for later under kDeclared; a kRenamed row is never missing.
+  template <class T>
+  void report_absent(const std::string& key, const Field<T>& f) {
+    if (f.kind == Kind::kRenamed) {
       return;
     }
+    if (presence_ == Presence::kAll) {
+      fail(key, Problem::kMissing, "is missing");
+    } else if (f.need == Need::kRequired) {
+      defer_missing(key);
+    }
+  }
+
+  /// Reads the value `n` of row `f` (its key `key`) into `obj` by the row's kind; a value of the
+  /// wrong type, out of range or refused by the row's reader fails naming `key` (and the element's
+  /// index for lists).
+  template <class T>
+  void read_value(const toml::node& n, const std::string& key, const Field<T>& f, T& obj) {
     std::string what;
     std::string index;
     bool type_error = false;
     switch (f.kind) {
       case Kind::kNumber:
       case Kind::kNumbers:
-        if (!detail::read_numbers(*n, f.numbers(obj), f.kind == Kind::kNumber, f.broadcast, f.range,
+        if (!detail::read_numbers(n, f.numbers(obj), f.kind == Kind::kNumber, f.broadcast, f.range,
                                   f.unit, index, what, type_error)) {
           fail(key + index, type_error ? Problem::kWrongType : Problem::kOutOfRange, what);
         }
         return;
       case Kind::kInteger: {
         std::int64_t v = 0;
-        if (!detail::read_integer(*n, f.int_lo, f.int_hi, v, what, type_error)) {
+        if (!detail::read_integer(n, f.int_lo, f.int_hi, v, what, type_error)) {
           fail(key, type_error ? Problem::kWrongType : Problem::kOutOfRange, what);
         } else {
           f.set_int(obj, v);
@@ -392,35 +412,27 @@ class Reader {
         return;
       }
       case Kind::kBool:
-        if (const std::optional<bool> b = n->value_exact<bool>()) {
+        if (const std::optional<bool> b = n.value_exact<bool>()) {
           f.boolean(obj) = *b;
         } else {
           fail(key, Problem::kWrongType, "must be true or false");
         }
         return;
       case Kind::kString:
-        if (!detail::read_string(*n, f.string(obj), what)) {
+        if (!detail::read_string(n, f.string(obj), what)) {
           fail(key, Problem::kWrongType, what);
         }
         return;
-      case Kind::kName: {
-        std::string s;
-        if (!detail::read_string(*n, s, what)) {
-          fail(key, Problem::kWrongType, what);
-        } else if (!f.set_name(obj, s)) {
-          fail(key, Problem::kOutOfRange,
-               "must be " + detail::names_text(f.names, " or ") + ", got " +
-                   toml_string(printable(s)));
-        }
+      case Kind::kName:
+        read_name(n, key, f, obj);
         return;
-      }
       case Kind::kNameSet:
-        if (!detail::read_name_set(*n, f.names, f.flags(obj), index, what)) {
+        if (!detail::read_name_set(n, f.names, f.flags(obj), index, what)) {
           fail(key + index, index.empty() ? Problem::kWrongType : Problem::kOutOfRange, what);
         }
         return;
       case Kind::kCustom:
-        what = f.read_custom(*n, obj);
+        what = f.read_custom(n, obj);
         if (!what.empty()) {
           fail(key, Problem::kInvalid, what);
         }
@@ -428,6 +440,20 @@ class Reader {
       case Kind::kRenamed:
         fail(key, Problem::kRenamed, "is no longer read: renamed to " + std::string(f.doc));
         return;
+    }
+  }
+
+  /// A Kind::kName row: `n` must be a string and one of the row's names (set_name() accepts it);
+  /// otherwise fails naming `key` and listing the names.
+  template <class T>
+  void read_name(const toml::node& n, const std::string& key, const Field<T>& f, T& obj) {
+    std::string s;
+    std::string what;
+    if (!detail::read_string(n, s, what)) {
+      fail(key, Problem::kWrongType, what);
+    } else if (!f.set_name(obj, s)) {
+      fail(key, Problem::kOutOfRange,
+           "must be " + detail::names_text(f.names, " or ") + ", got " + toml_string(printable(s)));
     }
   }
 

@@ -108,6 +108,11 @@ class ThrustAllocator {
   std::uint8_t group_of_thruster(std::size_t i) const { return thruster_group_[i]; }
 
  private:
+  /// Brings out.thrust_n (P force, some thruster beyond its max_thrust_n) within the limits by
+  /// cfg_.saturation: kScale scales all by the smallest limit ratio, kGroupScale each axis group
+  /// by its own (out.scale: the smallest), kClip clips each thruster.
+  void desaturate(AllocationResult& out) const;
+
   AllocationConfig cfg_;
   AllocMatrix b_;
   PinvMatrix p_;

@@ -25,6 +25,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -131,6 +132,12 @@ class CommandAuthority {
  private:
   bool mac_ok(const proto::Command& cmd, std::uint32_t freshness, std::uint32_t nonce) const;
   bool fresh(std::uint32_t freshness, std::uint32_t now_ms) const;
+  /// Authenticated mode's MAC and freshness rule for `cmd` at now_ns: nullopt when it goes on
+  /// (verified: its freshness becomes the last accepted one; or a safe command, counted in
+  /// safe_unauthenticated), else the refusal (a refused arm_confirm spends the challenge).
+  /// Always nullopt in plain mode.
+  std::optional<proto::CommandOutcome> authentication_refusal(const proto::Command& cmd,
+                                                              TimeNs now_ns);
 
   AuthorityConfig cfg_;
   SeedSource seed_source_;  ///< set while rng_ is seeded (declared first)

@@ -241,6 +241,11 @@ class SensorFrontEnd {
   /// The rate limits: can the vehicle go from `a` (at a_ns) to `b` (at b_ns)?
   bool consistent(SensorId id, const Values& a, TimeNs a_ns, const Values& b, TimeNs b_ns) const;
   void mark_valid(SensorId id, TimeNs t_ns);
+  /// An untrusted sensor's sample (values at t_ns, already past the order and envelope checks)
+  /// becomes the candidate: the run of mutually consistent candidates grows by one, or restarts
+  /// at one (counted in unconfirmed when it replaces one). Orders the sensor's later samples
+  /// after t_ns. true once the run reaches confirm_samples.
+  bool confirm_candidate(SensorId id, TimeNs t_ns, const Values& values);
   void advance_dead_reckoning(TimeNs now_ns, const control::Vec4& body_vel);
   control::Vec4 predicted_velocity(TimeNs now_ns) const;
   bool dvl_fresh(TimeNs now_ns) const;

@@ -232,6 +232,12 @@ class ThrusterModel {
   /// (0: consistent; infinite: non-finite or beyond the limit); fills every model's prediction.
   double excess_n(std::size_t k, double z, TimeNs rx_ns, Bank& pred) const;
   void update_estimate(std::size_t g);
+  /// Forgets the scores, weights and acceleration sums by e^{-(now - last apply) / id_memory_s}
+  /// (nothing before the first apply() or when time did not advance).
+  void forget_until(TimeNs now_ns);
+  /// Every grid model's mean generalized force over the coming period under `setpoint_n` (from
+  /// the bank advanced to now): the pending forces observe_acceleration() scores next period.
+  void pend_bank_forces(const ThrustVec& setpoint_n);
   /// Refits every model of the acceleration bank for the groups that need it (after new sums).
   void refresh_acceleration_fit();
   /// The acceleration bank's best time constant and interval for group g; false if none.

@@ -204,6 +204,15 @@ class Console {
 
  private:
   bool foreign_topside(std::int64_t now_ns) const;
+  /// command()'s wait before its first send: pumps until kCommandListen_ns since the start.
+  /// false on a stop request or a bus error (out.error set).
+  bool listen_before_commands(Outcome& out);
+  /// command()'s look at the CommandReplies that arrived since `replies_seen` (oldest first;
+  /// advanced to the current count): the first one to `cmd` received after `sent_ns` settles
+  /// the outcome (true; out.reply set, out.ok for accepted or challenge, and for a resent arm
+  /// confirm answered no_challenge whether the vehicle shows armed). false when none did.
+  bool settled_by_reply(const proto::Command& cmd, std::int64_t sent_ns,
+                        std::uint64_t& replies_seen, std::int64_t deadline_ns, Outcome& out);
   void maybe_heartbeat();
   bool send_frame(const CanFrame& frame);
   void handle(const CanFrame& frame, std::int64_t now);
