@@ -14,8 +14,9 @@ again; a unit with findings is never recorded. Paths under ROOT are written rela
 so two clones of the same tree share the cache. Without --cache every unit is analysed.
 
 A unit is clean when clang-tidy exits 0 (the checks of WarningsAsErrors make it fail). Warnings
-of the other checks (the function size and complexity bounds) do not fail it: they are kept with
-the unit's key, printed once each at the end (with --notes FILE, written there) and counted.
+of checks left out of WarningsAsErrors (none in the root .clang-tidy today) do not fail it: they
+are kept with the unit's key, printed once each at the end (with --notes FILE, written there)
+and counted.
 Exit 0 when every unit is clean, 1 on any finding or clang-tidy error (the output of every
 failing unit goes to the log and its warning lines to stderr), 2 on a bad database.
 """
@@ -182,7 +183,7 @@ def main():
             print(n)
     print(f"clang-tidy: {len(units)} units: {counts['clean']} analysed clean, "
           f"{counts['cached']} clean in the cache, {counts['findings']} with findings; "
-          f"{len(note_lines)} warnings that do not fail (function size, complexity)"
+          f"{len(note_lines)} warnings that do not fail (checks outside WarningsAsErrors)"
           + (f" in {a.notes}" if a.notes else ""))
     return 1 if counts["findings"] else 0
 

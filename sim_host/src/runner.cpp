@@ -216,6 +216,7 @@ ControllerMetrics metrics_of(const ScenarioConfig& scenario, const ScenarioRun& 
 std::vector<ControllerMetrics> compute_metrics(const ScenarioConfig& scenario,
                                                const ScenarioRun& run) {
   std::vector<ControllerMetrics> all;
+  all.reserve(run.runs.size());
   for (const ControllerRun& cr : run.runs) {
     all.push_back(metrics_of(scenario, run, cr));
   }
