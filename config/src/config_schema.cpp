@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -159,24 +160,34 @@ std::string join(const std::string_view path, const std::string_view key) {
 
 namespace detail {
 
+namespace {
+
+/// One number of a row: `v` (nullopt when the value is no number) into `out` when it is within
+/// `r`; false with `what` set otherwise (and type_error when it is no number).
+bool checked_number(const std::optional<double> v, const Range& r, const std::string_view unit,
+                    std::string& what, bool& type_error, double& out) {
+  if (!v) {
+    type_error = true;
+    what = "must be a number";
+    return false;
+  }
+  what = check(*v, r, unit);
+  if (!what.empty()) {
+    return false;
+  }
+  out = *v;
+  return true;
+}
+
+}  // namespace
+
 bool read_numbers(const toml::node& n, std::span<double> out, const bool scalar,
                   const bool broadcast, const Range& r, const std::string_view unit,
                   std::string& index, std::string& what, bool& type_error) {
   type_error = false;
   const std::size_t size = out.size();
   if (scalar) {
-    const std::optional<double> v = as_number(n);
-    if (!v) {
-      type_error = true;
-      what = "must be a number";
-      return false;
-    }
-    what = check(*v, r, unit);
-    if (!what.empty()) {
-      return false;
-    }
-    out[0] = *v;
-    return true;
+    return checked_number(as_number(n), r, unit, what, type_error, out[0]);
   }
   std::array<double, 16> got{};
   const toml::array* a = n.as_array();
@@ -192,16 +203,9 @@ bool read_numbers(const toml::node& n, std::span<double> out, const bool scalar,
     if (!single) {
       index = "[" + std::to_string(i) + "]";
     }
-    if (!v) {
-      type_error = true;
-      what = "must be a number";
+    if (!checked_number(v, r, unit, what, type_error, got[i])) {
       return false;
     }
-    what = check(*v, r, unit);
-    if (!what.empty()) {
-      return false;
-    }
-    got[i] = *v;
   }
   index.clear();
   for (std::size_t i = 0; i < size; ++i) {
@@ -363,17 +367,51 @@ void Reader::only(const std::string_view path, const std::initializer_list<std::
   }
 }
 
+namespace {
+
+/// Where and why toml++ refused a document.
+struct SyntaxError {
+  std::size_t line = 0;
+  std::size_t column = 0;
+  std::string description;
+};
+
+/// Parses `text` (valid UTF-8: toml++ 3.3.0 must never see any other) into `root`; the syntax
+/// error when it is no TOML document.
+std::optional<SyntaxError> parse_utf8(std::string_view text, toml::table& root) {
+  try {
+    root = toml::parse(text);
+  } catch (const toml::parse_error& e) {
+    const auto& where = e.source().begin;
+    return SyntaxError{where.line, where.column, std::string(e.description())};
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 bool parse_document(std::string_view text, toml::table& root, std::string& what) {
   if (std::string bad = utf8_error(text); !bad.empty()) {
     what = std::move(bad);
     return false;
   }
-  try {
-    root = toml::parse(text);
-  } catch (const toml::parse_error& e) {
-    const auto& where = e.source().begin;
-    what = "TOML syntax error at line " + std::to_string(where.line) + ", column " +
-           std::to_string(where.column) + ": " + std::string(e.description());
+  if (const std::optional<SyntaxError> e = parse_utf8(text, root)) {
+    what = "TOML syntax error at line " + std::to_string(e->line) + ", column " +
+           std::to_string(e->column) + ": " + e->description;
+    return false;
+  }
+  return true;
+}
+
+bool parse_named_document(std::string_view text, const std::string& source, toml::table& root,
+                          std::string& what) {
+  if (const std::string bad = utf8_error(text); !bad.empty()) {
+    what = source + ": " + bad;
+    return false;
+  }
+  if (const std::optional<SyntaxError> e = parse_utf8(text, root)) {
+    what = source + ":" + std::to_string(e->line) + ":" + std::to_string(e->column) +
+           ": TOML syntax error: " + e->description;
     return false;
   }
   return true;

@@ -6,46 +6,22 @@
 #include "auv/control/kinematics.hpp"
 #include "auv/control/model.hpp"
 #include "auv/control/reference.hpp"
+#include "auv/protocol/text_codec.hpp"
 #include "auv/sim/disturbance.hpp"
+#include "auv/sim/output.hpp"
 
 namespace auv::sim {
 
 namespace {
 
 using control::Vec4;
+using proto::json_string;
 
 /// v with `digits` decimals ("%.*f").
 std::string fixed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
-}
-
-std::string json_num(double v) {
-  if (!std::isfinite(v)) {
-    return "null";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string json_str(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x",
-                    static_cast<unsigned>(static_cast<unsigned char>(c)));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
 }
 
 std::string pct(double share) {
@@ -188,7 +164,7 @@ std::string feasibility_json(const FeasibilityReport& r, const int indent) {
   const std::string pad(static_cast<std::size_t>(indent), ' ');
   std::string s = "{\n";
   s += pad + "  \"valid\": " + (r.valid ? "true" : "false") + ",\n";
-  s += pad + "  \"thrusters_source\": " + json_str(r.source) + ",\n";
+  s += pad + "  \"thrusters_source\": " + json_string(r.source) + ",\n";
   s += pad + "  \"window_start_s\": " + json_num(r.start_s) + ",\n";
   s += pad + "  \"window_end_s\": " + json_num(r.end_s) + ",\n";
   s += pad + "  \"grid_step_s\": " + json_num(r.step_s) + ",\n";
@@ -197,7 +173,7 @@ std::string feasibility_json(const FeasibilityReport& r, const int indent) {
   const double nan = std::nan("");
   s += pad + "  \"peak_share\": " + json_num(v ? r.peak_share : nan) + ",\n";
   s += pad + "  \"peak_thruster\": " +
-       (v ? json_str(r.thrusters[r.peak_thruster].name) : std::string("null")) + ",\n";
+       (v ? json_string(r.thrusters[r.peak_thruster].name) : std::string("null")) + ",\n";
   s += pad + "  \"peak_time_s\": " + json_num(v ? r.peak_time_s : nan) + ",\n";
   s += pad + "  \"rms_share_max\": " + json_num(v ? r.rms_share_max : nan) + ",\n";
   s +=
@@ -210,7 +186,7 @@ std::string feasibility_json(const FeasibilityReport& r, const int indent) {
   s += "],\n" + pad + "  \"thrusters\": [\n";
   for (std::size_t i = 0; i < r.thrusters.size(); ++i) {
     const ThrusterShare& t = r.thrusters[i];
-    s += pad + "    {\"name\": " + json_str(t.name) +
+    s += pad + "    {\"name\": " + json_string(t.name) +
          ", \"max_thrust_n\": " + json_num(t.max_thrust_n) +
          ", \"peak_share\": " + json_num(v ? t.peak_share : nan) +
          ", \"peak_time_s\": " + json_num(v ? t.peak_time_s : nan) +

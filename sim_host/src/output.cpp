@@ -48,13 +48,10 @@ std::string finish(File& f, const std::string& path) {
   return {};
 }
 
-/// "%.9g", with non-finite values as "nan" (CSV) so every platform prints the same bytes.
+/// A comma, then csv_num(v).
 void put_csv(std::FILE* f, const double v) {
-  if (std::isfinite(v)) {
-    std::fprintf(f, ",%.9g", v);
-  } else {
-    std::fputs(",nan", f);
-  }
+  std::fputc(',', f);
+  std::fputs(csv_num(v).c_str(), f);
 }
 
 /// JSON number or null for non-finite values.
@@ -76,6 +73,15 @@ std::string name_of(const control::ControllerKind k) {
 std::string json_num(const double v) {
   if (!std::isfinite(v)) {
     return "null";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string csv_num(const double v) {
+  if (!std::isfinite(v)) {
+    return "nan";
   }
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.9g", v);

@@ -404,9 +404,10 @@ control::VehicleParams apply_model_error(const control::VehicleParams& model, co
 ScenarioLoad load_scenario_text(const std::string_view text, const std::string& source_name,
                                 const std::vector<std::string>& overrides) {
   ScenarioLoad result;
-  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp): the file, and each --set.
-  if (const std::string bad = hal::utf8_error(text); !bad.empty()) {
-    result.error = source_name + ": " + bad;
+  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp): the file (checked by
+  // parse_named_document), and each --set.
+  toml::table root;
+  if (!cfg::parse_named_document(text, source_name, root, result.error)) {
     return result;
   }
   for (const std::string& o : overrides) {
@@ -414,16 +415,6 @@ ScenarioLoad load_scenario_text(const std::string_view text, const std::string& 
       result.error = source_name + ": --set: " + bad + " of '" + cfg::printable(o) + "'";
       return result;
     }
-  }
-  toml::table root;
-  try {
-    root = toml::parse(text, source_name);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << source_name << ":" << e.source().begin.line << ":" << e.source().begin.column
-       << ": TOML syntax error: " << e.description();
-    result.error = os.str();
-    return result;
   }
   std::set<std::string> override_keys;
   for (const std::string& o : overrides) {

@@ -162,15 +162,6 @@ bool read_axes(const toml::table& t, const std::string& prefix, const bool rando
   return true;
 }
 
-std::string csv_num(const double v) {
-  if (!std::isfinite(v)) {
-    return "nan";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
 /// RFC 4180 field: quoted when it holds a comma, a quote or a newline.
 std::string csv_field(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) {
@@ -477,20 +468,7 @@ bool parse_spec_file(const std::string& path, toml::table& root, std::string& er
     error += " (sweep spec)";
     return false;
   }
-  if (const std::string bad = hal::utf8_error(text); !bad.empty()) {
-    error = path + ": " + bad;
-    return false;
-  }
-  try {
-    root = toml::parse(text, path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << path << ":" << e.source().begin.line << ":" << e.source().begin.column
-       << ": TOML syntax error: " << e.description();
-    error = os.str();
-    return false;
-  }
-  return true;
+  return auv::config::parse_named_document(text, path, root, error);
 }
 
 bool check_spec_keys(const toml::table& root, const std::string& where, std::string& error) {

@@ -47,6 +47,26 @@ bool overridden_text(const std::string& path, std::string_view prefix,
   return true;
 }
 
+/// Reads `path`, applies the --set `overrides` (given without `prefix`) and parses the text with
+/// `parse` into `out`. A parse error is prefixed with the path and the overrides; a read or
+/// override error that does not start with the path gets `label` ("config: ") in front.
+template <class Config, class Parse>
+bool load_config_with(const std::string& path, std::string_view prefix, std::string_view label,
+                      const std::vector<std::string>& overrides, Parse parse, Config& out,
+                      std::string& error) {
+  std::string text;
+  if (!overridden_text(path, prefix, overrides, text, error)) {
+    if (error.rfind(path, 0) != 0)
+      error = std::string(label) + error;
+    return false;
+  }
+  if (!parse(text, out, error)) {
+    error = path + with_sets(prefix, overrides) + ": " + error;
+    return false;
+  }
+  return true;
+}
+
 class SitlCanCaseRunner final : public sim::CanCaseRunner {
  public:
   std::string validate(const sim::CanCaseInput& in) const override {
@@ -95,32 +115,14 @@ SplitOverrides split_overrides(const std::vector<std::string>& all) {
 
 bool load_node_config_with(const std::string& path, const std::vector<std::string>& overrides,
                            can_node::NodeConfig& out, std::string& error) {
-  std::string text;
-  if (!overridden_text(path, kNodePrefix, overrides, text, error)) {
-    if (error.rfind(path, 0) != 0)
-      error = "node config: " + error;
-    return false;
-  }
-  if (!can_node::parse_node_config(text, out, error)) {
-    error = path + with_sets(kNodePrefix, overrides) + ": " + error;
-    return false;
-  }
-  return true;
+  return load_config_with(path, kNodePrefix, "node config: ", overrides,
+                          can_node::parse_node_config, out, error);
 }
 
 bool load_fw_config_with(const std::string& path, const std::vector<std::string>& overrides,
                          firmware::FirmwareConfig& out, std::string& error) {
-  std::string text;
-  if (!overridden_text(path, kFwPrefix, overrides, text, error)) {
-    if (error.rfind(path, 0) != 0)
-      error = "config: " + error;
-    return false;
-  }
-  if (!firmware::parse_config(text, out, error)) {
-    error = path + with_sets(kFwPrefix, overrides) + ": " + error;
-    return false;
-  }
-  return true;
+  return load_config_with(path, kFwPrefix, "config: ", overrides, firmware::parse_config, out,
+                          error);
 }
 
 bool load_can_case(const std::string& scenario_path, const std::string& fw_config_path,

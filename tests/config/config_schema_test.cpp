@@ -309,4 +309,34 @@ TEST(ConfigOverride, ShippedFilesRoundTripWithOnlyTheAssignedKeyChanged) {
   EXPECT_NE(err.find("expected key=value"), std::string::npos) << err;
 }
 
+// One parser, two wordings of its failure: the config files' "TOML syntax error at line L,
+// column C: ..." (the caller prefixes "config:") and a named source's "file:L:C: TOML syntax
+// error: ..." (scenario and sweep files), with the same place and description; invalid UTF-8 is
+// refused before toml++ sees it, with its byte offset.
+TEST(ParseDocument, BothWordingsNameTheSamePlace) {
+  toml::table t;
+  std::string plain;
+  std::string named;
+  const std::string text = "a = 1\nb = = 2\n";
+  EXPECT_FALSE(cfg::parse_document(text, t, plain));
+  EXPECT_FALSE(cfg::parse_named_document(text, "spec.toml", t, named));
+  const std::string head = "TOML syntax error at line 2, column ";
+  ASSERT_EQ(plain.rfind(head, 0), 0U) << plain;
+  const std::size_t colon = plain.find(": ", head.size());
+  ASSERT_NE(colon, std::string::npos) << plain;
+  const std::string column = plain.substr(head.size(), colon - head.size());
+  const std::string description = plain.substr(colon + 2);
+  EXPECT_FALSE(description.empty());
+  EXPECT_EQ(named, "spec.toml:2:" + column + ": TOML syntax error: " + description);
+
+  const std::string bad_utf8 = "a = \"\xFF\"\n";
+  EXPECT_FALSE(cfg::parse_document(bad_utf8, t, plain));
+  EXPECT_EQ(plain, "invalid UTF-8 at byte offset 5");
+  EXPECT_FALSE(cfg::parse_named_document(bad_utf8, "spec.toml", t, named));
+  EXPECT_EQ(named, "spec.toml: invalid UTF-8 at byte offset 5");
+
+  ASSERT_TRUE(cfg::parse_named_document("a = 1\n", "spec.toml", t, named)) << named;
+  EXPECT_EQ(t["a"].value<std::int64_t>(), 1);
+}
+
 }  // namespace

@@ -3,7 +3,7 @@
 # equal to protocol/auv.dbc.
 auv_add_gtest(NAME test_protocol
   SOURCES codec_test.cpp authority_test.cpp link_receiver_test.cpp time_sync_test.cpp
-          candump_format_test.cpp golden_frames_test.cpp controller_ids_test.cpp
+          candump_format_test.cpp golden_frames_test.cpp controller_ids_test.cpp text_codec_test.cpp
   LIBS auv_protocol auv_hal auv_control)
 target_compile_definitions(test_protocol PRIVATE AUV_DOCS_LOGS_DIR="${PROJECT_SOURCE_DIR}/docs/logs")
 

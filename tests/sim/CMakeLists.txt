@@ -5,7 +5,7 @@ if(NOT AUV_BUILD_SIM)
 endif()
 
 auv_add_gtest(NAME test_sim_plant
-  SOURCES plant_test.cpp disturbance_test.cpp measurement_test.cpp
+  SOURCES plant_test.cpp disturbance_test.cpp measurement_test.cpp metrics_test.cpp
   LIBS auv_sim)
 
 auv_add_gtest(NAME test_sim_scenario

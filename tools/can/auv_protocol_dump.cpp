@@ -5,20 +5,15 @@
 
 #include "auv/hal/cli.hpp"
 #include "auv/protocol/codec.hpp"
+#include "auv/protocol/text_codec.hpp"
 
 namespace {
 using namespace auv::hal;
 using namespace auv::proto;
 
+/// `s` as a JSON string on stdout.
 void put_string(std::string_view s) {
-  std::fputc('"', stdout);
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      std::fputc('\\', stdout);
-    }
-    std::fputc(c, stdout);
-  }
-  std::fputc('"', stdout);
+  std::fputs(json_string(s).c_str(), stdout);
 }
 
 void put_signal(const SignalSpec& s, MessageKind kind) {

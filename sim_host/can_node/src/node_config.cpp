@@ -165,17 +165,9 @@ void check_period(const SensorTiming& t, double tick_ms, std::string_view name,
 
 bool parse_node_config(std::string_view text, NodeConfig& out, std::string& error) {
   error.clear();
-  // toml++ 3.3.0 must never see invalid UTF-8 (auv/hal/text_file.hpp).
-  if (const std::string bad = hal::utf8_error(text); !bad.empty()) {
-    error = "node config: " + bad;
-    return false;
-  }
   toml::table root;
-  try {
-    root = toml::parse(text);
-  } catch (const toml::parse_error& e) {
-    error = "node config: TOML syntax error at line " + std::to_string(e.source().begin.line) +
-            ": " + std::string(e.description());
+  if (!cfg::parse_document(text, root, error)) {
+    error = "node config: " + error;
     return false;
   }
   NodeConfig c;

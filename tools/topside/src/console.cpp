@@ -36,9 +36,6 @@ std::string json_number(double v) {
   std::snprintf(buf, sizeof(buf), "%.6g", v);
   return buf;
 }
-std::string json_string(std::string_view s) {
-  return "\"" + json_escape(s) + "\"";
-}
 
 std::string fmt(const char* format, ...) __attribute__((format(printf, 1, 2)));
 std::string fmt(const char* format, ...) {

@@ -69,6 +69,11 @@ std::string printable(std::string_view s);
 /// "invalid UTF-8 at byte offset N" or "TOML syntax error at line L, column C: <description>";
 /// the caller prefixes its file's name or "config:".
 bool parse_document(std::string_view text, toml::table& root, std::string& what);
+/// parse_document() for a named source (a scenario or sweep file): on failure `what` is
+/// "<source>: invalid UTF-8 at byte offset N" or "<source>:L:C: TOML syntax error: <description>"
+/// (file:line:column, the place as a compiler names it).
+bool parse_named_document(std::string_view text, const std::string& source, toml::table& root,
+                          std::string& what);
 
 /// Applies one "key=value" assignment (a --set) to `root`: the dotted key names the table path
 /// (missing tables are created, so the reader then names an unknown key or section), the value is

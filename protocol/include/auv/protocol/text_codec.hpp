@@ -1,4 +1,5 @@
-// Small text helpers the tools and writers share: the body of a JSON string, and one hex digit.
+// Small text helpers the tools and writers share: a JSON string (its body, or quoted), and one
+// hex digit.
 // Pure functions, no OS; cold paths (reports, log readers, key files), so json_escape allocates.
 #pragma once
 
@@ -38,6 +39,11 @@ inline std::string json_escape(std::string_view s) {
     }
   }
   return out;
+}
+
+/// `s` as a JSON string: json_escape(s) between double quotes.
+inline std::string json_string(std::string_view s) {
+  return "\"" + json_escape(s) + "\"";
 }
 
 /// The value 0-15 of one hex digit (either case), or -1 for any other character.

@@ -12,12 +12,14 @@
 
 namespace auv::sim {
 
-/// Columns: t_s, ref_{x,y,z,yaw}, then per controller <name>_{x,y,z,yaw,u,v,w,r},
-/// <name>_e_{x,y,z,yaw}, <name>_sigma_{x,y,z,yaw}, <name>_f_{u,v,w,r}, <name>_tde_{u,v,w,r}.
-/// "%.9g"; NaN as "nan".
 /// A JSON number: %.9g, "null" for NaN and inf.
 std::string json_num(double v);
+/// A CSV number: %.9g, "nan" for NaN and inf (so every platform prints the same bytes).
+std::string csv_num(double v);
 
+/// Columns: t_s, ref_{x,y,z,yaw}, then per controller <name>_{x,y,z,yaw,u,v,w,r},
+/// <name>_e_{x,y,z,yaw}, <name>_sigma_{x,y,z,yaw}, <name>_f_{u,v,w,r}, <name>_tde_{u,v,w,r}.
+/// Numbers as csv_num().
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run);
 /// `feasibility` (may be null): the reference's thrust shares, written as the "feasibility"
