@@ -17,20 +17,16 @@ Exit status 0 when everything agrees, 1 with one line per disagreement otherwise
 """
 import json
 import math
+import os
 import subprocess
 import sys
 from decimal import ROUND_HALF_UP, Decimal
 
 import canmatrix.formats
 
-
-def crc8_j1850(data):
-    crc = 0xFF
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                "..", "..", "protocol", "gen"))
+from frame_crc import crc8_j1850, frame_crc  # noqa: E402 (protocol/gen/frame_crc.py, the one copy)
 
 
 def pack_from_dbc(frame, values):
@@ -102,7 +98,7 @@ def main():
         if reencoded != data:
             err(f"{where}: the DBC layout packs the same values as {reencoded.hex().upper()}")
         data_id = int(f.attributes.get("DataId", -1))
-        crc = crc8_j1850(bytes([data_id & 0xFF, data_id >> 8]) + data[1:8])
+        crc = frame_crc(data_id, data[1:8])
         if crc != data[0]:
             err(f"{where}: CRC over DataId {data_id} is 0x{crc:02X}, frame has 0x{data[0]:02X}")
 

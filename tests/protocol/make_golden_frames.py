@@ -28,16 +28,11 @@ from decimal import ROUND_HALF_UP
 import can
 import canmatrix.formats
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                "..", "..", "protocol", "gen"))
+from frame_crc import frame_crc  # noqa: E402 (protocol/gen/frame_crc.py, the one copy)
+
 INT_TYPES = ("uint8_t", "uint16_t", "uint32_t", "uint64_t")
-
-
-def crc8_j1850(data):
-    crc = 0xFF
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 
 def attr(obj, name, defines):
@@ -86,7 +81,7 @@ def pack(frame, raws, counter):
         bits |= (raws[sig.name] & ((1 << sig.size) - 1)) << sig.start_bit
     data = bytearray(bits.to_bytes(8, "little"))
     data_id = int(frame.attributes["DataId"])
-    data[0] = crc8_j1850(bytes([data_id & 0xFF, data_id >> 8]) + bytes(data[1:]))
+    data[0] = frame_crc(data_id, data[1:])
     return bytes(data)
 
 

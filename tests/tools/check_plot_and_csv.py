@@ -220,7 +220,7 @@ def main():
         for k in range(20):
             raw = (k * 150 - 1000) & 0xFFFF  # level = 1.5 k - 10 m
             data = bytearray([0, k % 16, raw & 0xFF, raw >> 8, 0, 0, 0, 0])
-            data[0] = auv_plot.crc8_j1850(bytes([4080 & 0xFF, 4080 >> 8]) + bytes(data[1:]))
+            data[0] = auv_plot.frame_crc(4080, data[1:])
             f.write(f"({1765500000 + 0.1 * k:.6f}) vcan0 7F0#{bytes(data).hex().upper()}\n")
     extra_frames = auv_plot.load_dbc(extra_dbc)
     extra = auv_plot.Series(auv_plot.select_signals(extra_frames, ["CheckExtra.*"]))

@@ -12,20 +12,16 @@ this script's own check. Exit status 1 on any difference.
 """
 import argparse
 import re
+import os
 import subprocess
 import sys
 
 import can
 import canmatrix.formats
 
-
-def crc8_j1850(data):
-    crc = 0xFF
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                "..", "..", "protocol", "gen"))
+from frame_crc import frame_crc  # noqa: E402 (protocol/gen/frame_crc.py, the one copy)
 
 
 def python_decode(msg, frames):
@@ -37,7 +33,7 @@ def python_decode(msg, frames):
         return frame.name, {}, "wrong_length"
     data = bytes(msg.data)
     data_id = int(frame.attributes.get("DataId"))
-    if crc8_j1850(bytes([data_id & 0xFF, data_id >> 8]) + data[1:]) != data[0]:
+    if frame_crc(data_id, data[1:]) != data[0]:
         return frame.name, {}, "bad_crc"
     values = {name: float(sig.phys_value) for name, sig in frame.decode(data).items()}
     return frame.name, values, None

@@ -40,6 +40,10 @@ import os
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                "..", "..", "protocol", "gen"))
+from frame_crc import frame_crc  # noqa: E402 (protocol/gen/frame_crc.py, the one copy)
+
 # matplotlib's font list, built once by toolchain/setup-host.sh (building it takes minutes in the
 # emulated vcan guest): copied into this user's matplotlib cache when that has none.
 SHARED_MPL_CACHE = os.environ.get("AUV_MPL_SHARED_CACHE", "/var/cache/auv/matplotlib")
@@ -72,15 +76,6 @@ HEADER_SIGNALS = ("crc", "counter")
 
 class UsageError(Exception):
     """Bad input: exit status 2."""
-
-
-def crc8_j1850(data):
-    crc = 0xFF
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 
 def load_dbc(path):
@@ -218,7 +213,7 @@ class FrameDecoder:
         data_id = frame.attributes.get("DataId")
         if data_id is not None:
             data_id = int(data_id)
-            if crc8_j1850(bytes([data_id & 0xFF, data_id >> 8]) + data[1:]) != data[0]:
+            if frame_crc(data_id, data[1:]) != data[0]:
                 return self._reject("bad_crc")
         decoded = frame.decode(data)
         values = {name: float(s.phys_value) for name, s in decoded.items()}
