@@ -54,14 +54,20 @@ void put_csv(std::FILE* f, const double v) {
   std::fputs(csv_num(v).c_str(), f);
 }
 
-/// JSON number or null for non-finite values.
-std::string md_num(const double v) {
+/// `v` with `digits` significant digits ("%.*g"), or `non_finite` for NaN and inf: json_num(),
+/// csv_num() and md_num() differ only in these two.
+std::string number_text(const double v, const int digits, const char* non_finite) {
   if (!std::isfinite(v)) {
-    return "n/a";
+    return non_finite;
   }
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
+}
+
+/// A Markdown table's number: 4 significant digits, "n/a" for NaN and inf.
+std::string md_num(const double v) {
+  return number_text(v, 4, "n/a");
 }
 
 std::string name_of(const control::ControllerKind k) {
@@ -71,21 +77,11 @@ std::string name_of(const control::ControllerKind k) {
 }  // namespace
 
 std::string json_num(const double v) {
-  if (!std::isfinite(v)) {
-    return "null";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
+  return number_text(v, 9, "null");
 }
 
 std::string csv_num(const double v) {
-  if (!std::isfinite(v)) {
-    return "nan";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
+  return number_text(v, 9, "nan");
 }
 
 namespace {
