@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <set>
 #include <sstream>
 
@@ -161,16 +162,6 @@ constexpr std::array<SuF, 4> kSurface{
                 [](auto& f) { return one(f.hull_height_m); }),
     SuF::number("dry_mass_kg", "", open_lo(0.0, 1.0e4), [](auto& f) { return one(f.dry_mass_kg); }),
 };
-
-std::string stem_of(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  const std::size_t dot = base.find_last_of('.');
-  if (dot != std::string::npos && dot != 0) {
-    base.resize(dot);
-  }
-  return base;
-}
 
 /// "<source>: key 'gains.k1' (from --set): <what>": the scenario files' wording of an issue.
 std::string scenario_message(const std::string& source, const std::set<std::string>& override_keys,
@@ -427,7 +418,7 @@ ScenarioLoad load_scenario_text(const std::string_view text, const std::string& 
     override_keys.insert(key);
   }
   ScenarioConfig c;
-  c.name = stem_of(source_name);
+  c.name = std::filesystem::path(source_name).stem().string();
   cfg::Reader r(root, cfg::Presence::kDeclared,
                 [&source_name, &override_keys](const cfg::Issue& i) {
                   return scenario_message(source_name, override_keys, i);

@@ -66,15 +66,6 @@ std::string value_text(const toml::node& n) {
   return os.str();
 }
 
-std::string stem_of(const std::string& path) {
-  std::string base = fs::path(path).filename().string();
-  const std::size_t dot = base.find_last_of('.');
-  if (dot != std::string::npos && dot != 0) {
-    base.resize(dot);
-  }
-  return base;
-}
-
 /// A [random.keys] range {min = ..., max = ...} at `key` into `out`: a whole number per case when
 /// both are integers, else a real number; false with `err` naming `key` (and `where`) unless
 /// both are finite and min <= max.
@@ -753,7 +744,7 @@ bool check_swept_keys(const std::string& where, const SweepSpec& spec, std::stri
 bool load_sweep_spec(const std::string& path, SweepSpec& spec, std::string& error) {
   spec = SweepSpec{};
   spec.path = path;
-  spec.name = stem_of(path);
+  spec.name = fs::path(path).stem().string();
   toml::table root;
   if (!parse_spec_file(path, root, error)) {
     return false;

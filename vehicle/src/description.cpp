@@ -113,19 +113,29 @@ void read_thrusters(cfg::Reader& r, AllocationConfig& allocation, ThrusterNames&
   read_thruster_tables(r, allocation, names);
 }
 
+bool parse_config_file_text(std::string_view text, toml::table& root, std::string& error) {
+  if (!cfg::parse_document(text, root, error)) {
+    error = "config: " + error;
+    return false;
+  }
+  return true;
+}
+
+std::string config_file_issue(const cfg::Issue& i) {
+  return "config: " + i.key + " " + i.what;
+}
+
 bool parse_vehicle_description(std::string_view toml_text, VehicleDescription& out,
                                std::string& error) {
   error.clear();
   toml::table root;
-  if (!cfg::parse_document(toml_text, root, error)) {
-    error = "config: " + error;
+  if (!parse_config_file_text(toml_text, root, error)) {
     return false;
   }
   VehicleDescription d;
   // The same Reader, messages and order as the firmware's parse_config(); the file's other
   // tables belong to the firmware and are not looked at.
-  cfg::Reader r(root, cfg::Presence::kAll,
-                [](const cfg::Issue& i) { return "config: " + i.key + " " + i.what; });
+  cfg::Reader r(root, cfg::Presence::kAll, config_file_issue);
   read_vehicle(r, d.model);
   read_thrusters(r, d.allocation, d.thruster_names);
   if (!r.ok()) {

@@ -445,13 +445,11 @@ void check_plausibility_against_vehicle(cfg::Reader& root, const FirmwareConfig&
 bool parse_config(std::string_view toml_text, FirmwareConfig& out, std::string& error) {
   error.clear();
   toml::table root;
-  if (!cfg::parse_document(toml_text, root, error)) {
-    error = "config: " + error;
+  if (!vehicle::parse_config_file_text(toml_text, root, error)) {
     return false;
   }
   FirmwareConfig c;
-  cfg::Reader r(root, cfg::Presence::kAll,
-                [](const cfg::Issue& i) { return "config: " + i.key + " " + i.what; });
+  cfg::Reader r(root, cfg::Presence::kAll, vehicle::config_file_issue);
   r.only("", {"loop", "can", "realtime", "heartbeat", "sensors", "plausibility", "navigation",
               "failsafe", "time", "vehicle", "controller", "trajectory", "allocation", "thrusters",
               "authority"});

@@ -5,12 +5,22 @@
 // ("Configuration bounds").
 #pragma once
 
+#include <string>
+#include <string_view>
+
 #include "auv/config/config_schema.hpp"
 #include "auv/control/types.hpp"
 #include "auv/vehicle/allocation.hpp"
 #include "auv/vehicle/description.hpp"
 
 namespace auv::vehicle {
+
+/// An auv-fw config file's text as TOML (config::parse_document()); false with its error after
+/// "config: ". Both readers of the file (the firmware's parse_config(),
+/// parse_vehicle_description()) parse through it and word issues with config_file_issue().
+bool parse_config_file_text(std::string_view text, toml::table& root, std::string& error);
+/// The Reader formatter of an auv-fw config file: an issue as "config: KEY WHAT".
+std::string config_file_issue(const auv::config::Issue& i);
 
 /// root's [vehicle] table: every VehicleParams field (vehicle_params_fields(), shared with
 /// scenario files' [plant]).
