@@ -89,6 +89,24 @@ void SensorFrontEnd::reset() {
   filter_.carry_counters(nav);
 }
 
+bool SensorFrontEnd::confirm_candidate(SensorId id, TimeNs t_ns, const Values& values) {
+  // Untrusted (start-up or stale): confirm_samples mutually consistent samples in a row.
+  const std::size_t i = idx(id);
+  if (candidate_count_[i] > 0 && consistent(id, candidate_[i], candidate_ns_[i], values, t_ns)) {
+    ++candidate_count_[i];
+  } else {
+    if (candidate_count_[i] > 0) {
+      ++counters_[i].unconfirmed;
+    }
+    candidate_count_[i] = 1;
+  }
+  candidate_[i] = values;
+  candidate_ns_[i] = t_ns;
+  have_seen_[i] = true;
+  last_seen_ns_[i] = t_ns;
+  return candidate_count_[i] >= cfg_.plausibility.confirm_samples;
+}
+
 bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_valid, bool in_envelope,
                            const Values& values) {
   const std::size_t i = idx(id);
@@ -147,24 +165,6 @@ bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_vali
   valid_values_[i] = values;
   mark_valid(id, t_ns);
   return true;
-}
-
-bool SensorFrontEnd::confirm_candidate(SensorId id, TimeNs t_ns, const Values& values) {
-  // Untrusted (start-up or stale): confirm_samples mutually consistent samples in a row.
-  const std::size_t i = idx(id);
-  if (candidate_count_[i] > 0 && consistent(id, candidate_[i], candidate_ns_[i], values, t_ns)) {
-    ++candidate_count_[i];
-  } else {
-    if (candidate_count_[i] > 0) {
-      ++counters_[i].unconfirmed;
-    }
-    candidate_count_[i] = 1;
-  }
-  candidate_[i] = values;
-  candidate_ns_[i] = t_ns;
-  have_seen_[i] = true;
-  last_seen_ns_[i] = t_ns;
-  return candidate_count_[i] >= cfg_.plausibility.confirm_samples;
 }
 
 bool SensorFrontEnd::consistent(SensorId id, const Values& a, TimeNs a_ns, const Values& b,
