@@ -67,12 +67,8 @@ ControlOutput GstaCore::reject_input() {
 }
 
 bool GstaCore::report_applied(const Vec4& applied_force) {
-  if (!has_step_ || !applied_force.allFinite()) {
-    ++stats_.rejected_applied;
+  if (!applied_force_usable(has_step_, last_step_valid_, applied_force, stats_)) {
     return false;
-  }
-  if (!last_step_valid_) {
-    return false;  // the refused step applied zero force and left no integration to guard
   }
   windup_.set_applied(applied_force);
   return true;

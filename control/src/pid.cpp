@@ -68,11 +68,7 @@ ControlOutput PidController::update(const ReferenceSample& ref, const StateEstim
 }
 
 bool PidController::report_applied(const Vec4& applied_force) {
-  if (!has_step_ || !applied_force.allFinite()) {
-    ++stats_.rejected_applied;
-    return false;
-  }
-  if (!last_step_valid_) {
+  if (!applied_force_usable(has_step_, last_step_valid_, applied_force, stats_)) {
     return false;
   }
   windup_.set_applied(applied_force);

@@ -124,4 +124,17 @@ struct ControllerStats {
   std::uint32_t invalid_config_steps = 0;  ///< update() calls refused because validate() failed
 };
 
+/// The check every law's report_applied() makes before it takes `applied_force` as the force of
+/// its last step: false, counted in stats.rejected_applied, when no step was taken yet or the
+/// force is not finite; false, uncounted, after a refused step (it applied zero force and left no
+/// integration to guard); true otherwise.
+inline bool applied_force_usable(bool has_step, bool last_step_valid, const Vec4& applied_force,
+                                 ControllerStats& stats) {
+  if (!has_step || !applied_force.allFinite()) {
+    ++stats.rejected_applied;
+    return false;
+  }
+  return last_step_valid;
+}
+
 }  // namespace auv::control
