@@ -48,23 +48,26 @@ std::string finish(File& f, const std::string& path) {
   return {};
 }
 
-/// "%.9g", with non-finite values as "nan" (CSV) so every platform prints the same bytes.
+/// A comma, then csv_num(v).
 void put_csv(std::FILE* f, const double v) {
-  if (std::isfinite(v)) {
-    std::fprintf(f, ",%.9g", v);
-  } else {
-    std::fputs(",nan", f);
-  }
+  std::fputc(',', f);
+  std::fputs(csv_num(v).c_str(), f);
 }
 
-/// JSON number or null for non-finite values.
-std::string md_num(const double v) {
+/// `v` with `digits` significant digits ("%.*g"), or `non_finite` for NaN and inf: json_num(),
+/// csv_num() and md_num() differ only in these two.
+std::string number_text(const double v, const int digits, const char* non_finite) {
   if (!std::isfinite(v)) {
-    return "n/a";
+    return non_finite;
   }
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
+}
+
+/// A Markdown table's number: 4 significant digits, "n/a" for NaN and inf.
+std::string md_num(const double v) {
+  return number_text(v, 4, "n/a");
 }
 
 std::string name_of(const control::ControllerKind k) {
@@ -74,13 +77,57 @@ std::string name_of(const control::ControllerKind k) {
 }  // namespace
 
 std::string json_num(const double v) {
-  if (!std::isfinite(v)) {
-    return "null";
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
+  return number_text(v, 9, "null");
 }
+
+std::string csv_num(const double v) {
+  return number_text(v, 9, "nan");
+}
+
+namespace {
+
+/// The time series' header line: t_s, the reference pose, then per controller (in run order) its
+/// pose, body velocity, error, sliding variable, force and TDE estimate, every name with its unit.
+void put_timeseries_header(std::FILE* out, const ScenarioRun& run) {
+  std::fputs("t_s", out);
+  for (const char* a : kPoseUnits) {
+    std::fprintf(out, ",ref_%s", a);
+  }
+  for (const ControllerRun& cr : run.runs) {
+    const std::string n = name_of(cr.kind);
+    const auto put = [&](const char* infix, const auto& units) {
+      for (const char* a : units) {
+        std::fprintf(out, ",%s_%s%s", n.c_str(), infix, a);
+      }
+    };
+    put("", kPoseUnits);
+    put("", kBodyVelUnits);
+    put("e_", kPoseUnits);
+    put("sigma_", kSigmaUnits);
+    put("f_", kForceUnits);
+    put("tde_", kForceUnits);
+  }
+  std::fputc('\n', out);
+}
+
+/// Line k of the time series, the columns in put_timeseries_header()'s order.
+void put_timeseries_row(std::FILE* out, const ScenarioRun& run, std::size_t k) {
+  std::fprintf(out, "%.9g", run.time_s[k]);
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    put_csv(out, run.reference[k].pos[i]);
+  }
+  for (const ControllerRun& cr : run.runs) {
+    const StepRecord& r = cr.steps[k];
+    for (const Vec4* v : {&r.truth.pose, &r.truth.body_vel, &r.error, &r.sigma, &r.force, &r.tde}) {
+      for (Eigen::Index i = 0; i < 4; ++i) {
+        put_csv(out, (*v)[i]);
+      }
+    }
+  }
+  std::fputc('\n', out);
+}
+
+}  // namespace
 
 std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& scenario,
                                  const ScenarioRun& run) {
@@ -89,49 +136,10 @@ std::string write_timeseries_csv(const std::string& path, const ScenarioConfig& 
   if (!f) {
     return open_error(path);
   }
-  std::FILE* out = f.get();
   // Every column name ends in its unit (docs/simulator.md, "Outputs").
-  std::fputs("t_s", out);
-  for (const char* a : kPoseUnits) {
-    std::fprintf(out, ",ref_%s", a);
-  }
-  for (const ControllerRun& cr : run.runs) {
-    const std::string n = name_of(cr.kind);
-    for (const char* a : kPoseUnits) {
-      std::fprintf(out, ",%s_%s", n.c_str(), a);
-    }
-    for (const char* a : kBodyVelUnits) {
-      std::fprintf(out, ",%s_%s", n.c_str(), a);
-    }
-    for (const char* a : kPoseUnits) {
-      std::fprintf(out, ",%s_e_%s", n.c_str(), a);
-    }
-    for (const char* a : kSigmaUnits) {
-      std::fprintf(out, ",%s_sigma_%s", n.c_str(), a);
-    }
-    for (const char* a : kForceUnits) {
-      std::fprintf(out, ",%s_f_%s", n.c_str(), a);
-    }
-    for (const char* a : kForceUnits) {
-      std::fprintf(out, ",%s_tde_%s", n.c_str(), a);
-    }
-  }
-  std::fputc('\n', out);
+  put_timeseries_header(f.get(), run);
   for (std::size_t k = 0; k < run.time_s.size(); ++k) {
-    std::fprintf(out, "%.9g", run.time_s[k]);
-    for (Eigen::Index i = 0; i < 4; ++i) {
-      put_csv(out, run.reference[k].pos[i]);
-    }
-    for (const ControllerRun& cr : run.runs) {
-      const StepRecord& r = cr.steps[k];
-      for (const Vec4* v :
-           {&r.truth.pose, &r.truth.body_vel, &r.error, &r.sigma, &r.force, &r.tde}) {
-        for (Eigen::Index i = 0; i < 4; ++i) {
-          put_csv(out, (*v)[i]);
-        }
-      }
-    }
-    std::fputc('\n', out);
+    put_timeseries_row(f.get(), run, k);
   }
   return finish(f, path);
 }
