@@ -32,6 +32,11 @@ const std::vector<std::uint32_t> kFirmwareRxIds = {0x010, 0x012, 0x020, 0x200, 0
 constexpr double kToleranceN = 25.0;
 /// The flood's 10^6 frames over 270 s of tracking: 3700 frames a second, a full 500 kbit/s bus.
 constexpr double kDurationS = 300.0;
+/// The firmware's receive IDs but Command: no random disarm or hold ends the comparison, so the
+/// whole run's setpoints are compared.
+const std::vector<std::uint32_t> kSensorAndTimeIds = {0x010, 0x012, 0x200, 0x201, 0x210, 0x220,
+                                                      0x230, 0x300, 0x301, 0x302, 0x303, 0x304,
+                                                      0x305, 0x306, 0x307, 0x701, 0x702};
 /// The IDs whose random frames cost at most a counted rejection today: Sync and SyncAuth (the
 /// MAC) and the topside's heartbeat. (Sensor IDs are CRC-only: a forged sample that passes the
 /// CRC-8, the counter, the time window and the rate limits still reaches the estimator.)
@@ -222,6 +227,24 @@ TEST(RandomFlood, MillionFramesOnEveryFirmwareIdChangeNoSetpointBeforeANamedDepa
     EXPECT_GT(r.cmp.steps, 0U);
     expect_named_departure(r);
   }
+}
+
+// The 17 IDs without Command, the MAC on, on seeds where a forged DVL sample once passed every
+// check (18, 2, 3: the link's stray rule found them out, their samples withdrawn) and on the seed
+// where one still does (10: it took the sender's next counter exactly, so the receiver cannot tell
+// which of the two is the sender's; docs/protocol.md, "Residual rate of the link check").
+TEST(RandomFlood, MillionFramesWithoutCommandsChangeNoSetpointOverTheWholeRun) {
+  for (const std::uint64_t seed : {18U, 2U, 3U}) {
+    SCOPED_TRACE(seed);
+    const FloodRun r = run(true, kSensorAndTimeIds, 1'000'000, seed);
+    EXPECT_EQ(r.flooded.missed_steps, 0U);
+    EXPECT_EQ(r.cmp.divergence, SIZE_MAX) << r.cmp.clean_mode << " -> " << r.cmp.flood_mode;
+    EXPECT_EQ(r.cmp.steps, r.flood.steps.size());
+    EXPECT_EQ(r.cmp.max_diff_n, 0.0);
+  }
+  const FloodRun left = run(true, kSensorAndTimeIds, 1'000'000, 10);
+  EXPECT_GT(left.cmp.max_diff_n, 0.0) << "seed 10's forged DVL sample no longer gets through: "
+                                         "update docs/protocol.md and this test";
 }
 
 }  // namespace
