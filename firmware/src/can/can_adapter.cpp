@@ -398,10 +398,14 @@ void CanAdapter::note_own_id_frame(std::uint32_t can_id) {
   foreign_evidence_step_ = poll_step_;
 }
 
+bool CanAdapter::stamped_by_sensor(const Queued& q) const {
+  return q.stamp_sensor &&
+         cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source == StampSource::kSensor;
+}
+
 bool CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued& q,
                                       bool check_order) {
-  if (!q.stamp_sensor || !stepped_ || time_base_restart_ ||
-      cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source != StampSource::kSensor) {
+  if (!stamped_by_sensor(q) || poll_step_ == 0 || time_base_restart_) {
     return false;
   }
   const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
@@ -417,8 +421,7 @@ bool CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued
 }
 
 std::optional<CanAdapter::Queued> CanAdapter::stray_withdrawal(const Queued& q) const {
-  if (!frame_bypassed_ || !q.stamp_sensor || *q.stamp_sensor == SensorId::kAhrs ||
-      cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source != StampSource::kSensor) {
+  if (!frame_bypassed_ || !stamped_by_sensor(q) || *q.stamp_sensor == SensorId::kAhrs) {
     return std::nullopt;
   }
   const SampleTrack& last = sample_track_[static_cast<std::size_t>(*q.stamp_sensor)];
@@ -536,7 +539,6 @@ std::array<std::uint64_t, kRejectCountKinds> CanAdapter::link_rejects() const {
 void CanAdapter::step(TimeNs now_ns, std::uint32_t step_index) {
   step_index_ = step_index;
   last_step_ns_ = now_ns;
-  stepped_ = true;
   // Decode: the queued frames as CoreInputs, stamped on the (possibly new) time base. The link
   // faults poll() reported are already in inputs_ (cleared after the core's step).
   if (time_base_restart_) {

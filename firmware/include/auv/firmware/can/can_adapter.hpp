@@ -275,6 +275,8 @@ class CanAdapter {
   /// passed the CRC and the counter window cannot take the counter of the sensor's next frame.
   /// The sample still goes to the core, which counts its refusal. Nothing before the first step,
   /// for receive-stamped sensors, or while a new time base is pending.
+  /// A sensor sample stamped by its own sample time ([time] stamp = "sensor").
+  bool stamped_by_sensor(const Queued& q) const;
   /// True when it withdrew the counter verdict. `check_order` false: the age rule only (a
   /// StrayWithdrawal goes before q, so the order q will be judged against is not known yet).
   bool judge_sample_counter(const proto::CanFrame& frame, const Queued& q, bool check_order);
@@ -332,7 +334,6 @@ class CanAdapter {
     std::uint16_t sample_time_ms = 0;
   };
   std::array<SampleTrack, kSensorCount> sample_track_{};
-  bool stepped_ = false;
   TimeNs last_heartbeat_sent_ns_ = 0;
   bool heartbeat_sent_ = false;
   std::uint32_t step_index_ = 0;
