@@ -398,14 +398,18 @@ void CanAdapter::note_own_id_frame(std::uint32_t can_id) {
   foreign_evidence_step_ = poll_step_;
 }
 
-bool CanAdapter::stamped_by_sensor(const Queued& q) const {
-  return q.stamp_sensor &&
-         cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source == StampSource::kSensor;
+std::optional<SensorId> CanAdapter::sensor_stamp(const Queued& q) const {
+  if (q.stamp_sensor &&
+      cfg_.time.stamp[static_cast<std::size_t>(*q.stamp_sensor)].source == StampSource::kSensor) {
+    return q.stamp_sensor;
+  }
+  return std::nullopt;
 }
 
 bool CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued& q,
                                       bool check_order) {
-  if (!stamped_by_sensor(q) || poll_step_ == 0 || time_base_restart_) {
+  const std::optional<SensorId> sensor = sensor_stamp(q);
+  if (!sensor || poll_step_ == 0 || time_base_restart_) {
     return false;
   }
   const TimeNs period_ns = ms_to_ns(cfg_.loop.period_ms);
@@ -415,22 +419,22 @@ bool CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued
   const TimeNs latest_ns = last_step_ns_ + kMaxSyncGapPeriods * period_ns;
   const TimeNs t_ns = unwrap_sample_time(q.sample_time_ms, latest_ns);
   const bool motion = std::holds_alternative<AhrsMotionSample>(q.sample);
-  return core_.front_end().refused_by_time_rules(*q.stamp_sensor, motion, t_ns, earliest_ns,
-                                                 check_order) &&
+  return core_.front_end().refused_by_time_rules(*sensor, motion, t_ns, earliest_ns, check_order) &&
          receiver_.retract(frame);
 }
 
 std::optional<CanAdapter::Queued> CanAdapter::stray_withdrawal(const Queued& q) const {
-  if (!frame_bypassed_ || !stamped_by_sensor(q) || *q.stamp_sensor == SensorId::kAhrs) {
+  const std::optional<SensorId> sensor = sensor_stamp(q);
+  if (!frame_bypassed_ || !sensor || *sensor == SensorId::kAhrs) {
     return std::nullopt;
   }
-  const SampleTrack& last = sample_track_[static_cast<std::size_t>(*q.stamp_sensor)];
+  const SampleTrack& last = sample_track_[static_cast<std::size_t>(*sensor)];
   if (!last.queued) {
     return std::nullopt;
   }
   Queued w;
-  w.sample = StrayWithdrawal{*q.stamp_sensor, 0};
-  w.stamp_sensor = q.stamp_sensor;
+  w.sample = StrayWithdrawal{*sensor, 0};
+  w.stamp_sensor = sensor;
   w.sample_time_ms = last.sample_time_ms;
   w.rx_time_ns = kStepTimeNs;
   return w;

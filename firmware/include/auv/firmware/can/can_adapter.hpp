@@ -268,6 +268,9 @@ class CanAdapter {
   void send_heartbeat(const CoreOutputs& out);
   void send_loop_timing();
   void send_thruster_lag();
+  /// The sensor of a sample stamped by its own sample time ([time] stamp = "sensor"); none for
+  /// a receive-stamped sensor or a sample without a time.
+  std::optional<SensorId> sensor_stamp(const Queued& q) const;
   /// The counter verdict of a sensor sample (docs/protocol.md, "Counter"): when its sample time
   /// is refused by the core's time rules at the next step whatever that step's time (between
   /// half a period and kMaxSyncGapPeriods periods after the last step), the link's acceptance
@@ -275,8 +278,6 @@ class CanAdapter {
   /// passed the CRC and the counter window cannot take the counter of the sensor's next frame.
   /// The sample still goes to the core, which counts its refusal. Nothing before the first step,
   /// for receive-stamped sensors, or while a new time base is pending.
-  /// A sensor sample stamped by its own sample time ([time] stamp = "sensor").
-  bool stamped_by_sensor(const Queued& q) const;
   /// True when it withdrew the counter verdict. `check_order` false: the age rule only (a
   /// StrayWithdrawal goes before q, so the order q will be judged against is not known yet).
   bool judge_sample_counter(const proto::CanFrame& frame, const Queued& q, bool check_order);
