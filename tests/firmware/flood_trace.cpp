@@ -33,6 +33,8 @@ void put_sensor(Snapshot& s, const std::string& n, const auv::firmware::SensorCo
   s[n + ".too_old"] = static_cast<double>(c.rejected_too_old);
   s[n + ".implausible"] = static_cast<double>(c.rejected_implausible);
   s[n + ".unconfirmed"] = static_cast<double>(c.unconfirmed);
+  s[n + ".withdrawn"] = static_cast<double>(c.withdrawn);
+  s[n + ".contested"] = static_cast<double>(c.contested);
 }
 
 Snapshot snap(const CanAdapter& l) {

@@ -229,12 +229,13 @@ TEST(RandomFlood, MillionFramesOnEveryFirmwareIdChangeNoSetpointBeforeANamedDepa
   }
 }
 
-// The 17 IDs without Command, the MAC on, on seeds where a forged DVL sample once passed every
-// check (18, 2, 3: the link's stray rule found them out, their samples withdrawn) and on the seed
-// where one still does (10: it took the sender's next counter exactly, so the receiver cannot tell
-// which of the two is the sender's; docs/protocol.md, "Residual rate of the link check").
+// The 17 IDs without Command, the MAC on, on seeds where a forged sample once passed every check:
+// a DVL sample (18, 2, 3: the link's stray rule found them out, their samples withdrawn; 10: it
+// took the sender's next counter exactly, and the contest kept the sender's), and an AhrsMotion
+// sample (44: it jumped ahead of the sender's counter and is withdrawn; 24: it repeated the
+// sender's counter and lost the contest). docs/protocol.md, "Counter".
 TEST(RandomFlood, MillionFramesWithoutCommandsChangeNoSetpointOverTheWholeRun) {
-  for (const std::uint64_t seed : {18U, 2U, 3U}) {
+  for (const std::uint64_t seed : {18U, 2U, 3U, 10U, 44U, 24U}) {
     SCOPED_TRACE(seed);
     const FloodRun r = run(true, kSensorAndTimeIds, 1'000'000, seed);
     EXPECT_EQ(r.flooded.missed_steps, 0U);
@@ -242,9 +243,6 @@ TEST(RandomFlood, MillionFramesWithoutCommandsChangeNoSetpointOverTheWholeRun) {
     EXPECT_EQ(r.cmp.steps, r.flood.steps.size());
     EXPECT_EQ(r.cmp.max_diff_n, 0.0);
   }
-  const FloodRun left = run(true, kSensorAndTimeIds, 1'000'000, 10);
-  EXPECT_GT(left.cmp.max_diff_n, 0.0) << "seed 10's forged DVL sample no longer gets through: "
-                                         "update docs/protocol.md and this test";
 }
 
 }  // namespace

@@ -329,6 +329,88 @@ TEST(SensorAdmission, AWithdrawnStrayLeavesNoTraceAndTheSendersNextSampleIsTaken
   EXPECT_EQ(nav.rejected_order[dvl], 0U);  // the filter took it too
 }
 
+// Two different DVL frames with one counter (docs/protocol.md, "Counter"): the link cannot tell
+// the stray, the front end keeps the sample nearer the reference before the first. A stray first
+// is withdrawn (with its filter measurement) and the sender's sample admitted; a stray second is
+// refused and counted. A contest on another sample's time decides nothing.
+TEST(SensorAdmission, AContestedCounterKeepsTheSampleNearerTheReference) {
+  FrontEndConfig cfg = admission_config();
+  cfg.velocity_policy = VelocityPolicy::kFilter;
+  cfg.plausibility.velocity_margin_m_s = 0.3;
+  const std::size_t dvl = static_cast<std::size_t>(auv::firmware::NavAid::kDvl);
+  const auto started = [&cfg]() {
+    SensorFrontEnd fe{cfg};
+    fe.begin_step(1000 * kNsPerMs);
+    fe.on_dvl({700 * kNsPerMs, 0.2, 0.0, 0.0, true});
+    EXPECT_TRUE(fe.on_dvl({1000 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+    fe.begin_step(1050 * kNsPerMs);
+    return fe;
+  };
+  {  // the stray first
+    SensorFrontEnd fe = started();
+    ASSERT_TRUE(fe.on_dvl({1040 * kNsPerMs, 0.9, 0.0, 0.0, true}));
+    fe.contest_last(SensorId::kDvl, 1040 * kNsPerMs);
+    EXPECT_TRUE(fe.on_dvl({1030 * kNsPerMs, 0.21, 0.0, 0.0, true}));  // behind the stray
+    EXPECT_EQ(fe.counters(SensorId::kDvl).withdrawn, 1U);
+    EXPECT_EQ(fe.counters(SensorId::kDvl).contested, 0U);
+    EXPECT_EQ(fe.nav_filter().counters().withdrawn[dvl], 1U);
+    EXPECT_EQ(fe.nav_filter().counters().rejected_order[dvl], 0U);
+  }
+  {  // the stray second
+    SensorFrontEnd fe = started();
+    ASSERT_TRUE(fe.on_dvl({1040 * kNsPerMs, 0.21, 0.0, 0.0, true}));
+    fe.contest_last(SensorId::kDvl, 1040 * kNsPerMs);
+    EXPECT_FALSE(fe.on_dvl({1045 * kNsPerMs, 0.6, 0.0, 0.0, true}));  // inside the rate limit
+    EXPECT_EQ(fe.counters(SensorId::kDvl).contested, 1U);
+    EXPECT_EQ(fe.counters(SensorId::kDvl).withdrawn, 0U);
+    EXPECT_EQ(fe.counters(SensorId::kDvl).rejected_implausible, 0U);
+    EXPECT_EQ(fe.counters(SensorId::kDvl).accepted, 2U);
+    // The contest was for that one sample: the next is judged by the rules alone.
+    EXPECT_TRUE(fe.on_dvl({1048 * kNsPerMs, 0.6, 0.0, 0.0, true}));
+  }
+  {  // not the contested sample's time: nothing decided
+    SensorFrontEnd fe = started();
+    ASSERT_TRUE(fe.on_dvl({1040 * kNsPerMs, 0.21, 0.0, 0.0, true}));
+    fe.contest_last(SensorId::kDvl, 1041 * kNsPerMs);
+    EXPECT_TRUE(fe.on_dvl({1045 * kNsPerMs, 0.6, 0.0, 0.0, true}));
+    EXPECT_EQ(fe.counters(SensorId::kDvl).contested + fe.counters(SensorId::kDvl).withdrawn, 0U);
+  }
+}
+
+// The AhrsMotion stream has its own order and rate-limit reference: a stray acceleration that
+// passed them is withdrawn (with its IMU instant in the filter), so the sender's samples behind it
+// in time are admitted; and of two frames with one counter the one nearer the reference is kept.
+TEST(SensorAdmission, AStrayAccelerationIsWithdrawnOrLosesItsContest) {
+  FrontEndConfig cfg = admission_config();
+  cfg.velocity_policy = VelocityPolicy::kFilter;
+  SensorFrontEnd fe{cfg};
+  fe.begin_step(1000 * kNsPerMs);
+  ASSERT_TRUE(fe.on_ahrs_motion({970 * kNsPerMs, 0.0, 0.0, 0.0, true}));
+  ASSERT_TRUE(fe.on_ahrs_motion({985 * kNsPerMs, 10.0, 0.0, 0.0, true}));  // the stray
+  {
+    SensorFrontEnd copy = fe;
+    EXPECT_FALSE(copy.on_ahrs_motion({980 * kNsPerMs, 0.1, 0.0, 0.0, true}));  // behind it
+  }
+  EXPECT_FALSE(fe.withdraw_last_motion(986 * kNsPerMs));
+  ASSERT_TRUE(fe.withdraw_last_motion(985 * kNsPerMs));
+  EXPECT_FALSE(fe.withdraw_last_motion(985 * kNsPerMs));  // once
+  EXPECT_EQ(fe.motion_counters().withdrawn, 1U);
+  EXPECT_EQ(fe.nav_filter().counters().accel_withdrawn, 1U);
+  const std::uint64_t imu_rejected = fe.nav_filter().counters().imu_rejected;
+  EXPECT_TRUE(fe.on_ahrs_motion({980 * kNsPerMs, 0.1, 0.0, 0.0, true}));
+  EXPECT_EQ(fe.nav_filter().counters().imu_rejected, imu_rejected);  // the filter took it too
+
+  ASSERT_TRUE(fe.on_ahrs_motion({990 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+  fe.contest_last_motion(990 * kNsPerMs);
+  EXPECT_FALSE(fe.on_ahrs_motion({995 * kNsPerMs, 8.0, 0.0, 0.0, true}));  // the stray second
+  EXPECT_EQ(fe.motion_counters().contested, 1U);
+  ASSERT_TRUE(fe.on_ahrs_motion({1000 * kNsPerMs, 8.0, 0.0, 0.0, true}));  // the stray first
+  fe.contest_last_motion(1000 * kNsPerMs);
+  EXPECT_TRUE(fe.on_ahrs_motion({998 * kNsPerMs, 0.3, 0.0, 0.0, true}));
+  EXPECT_EQ(fe.motion_counters().withdrawn, 2U);
+  EXPECT_EQ(fe.motion_counters().contested, 1U);
+}
+
 // Rate limits: a trusted depth cannot jump 10 m in 50 ms; a heading may wrap through +-pi.
 TEST(SensorAdmission, RateLimitsRefuseJumpsButNotWraps) {
   SensorFrontEnd fe{admission_config()};

@@ -123,6 +123,7 @@ proto::AnyDecoded CanAdapter::link_check(const hal::RxFrame& rx) {
   const proto::AnyDecoded d = mac_proved ? receiver_.accept_unsequenced(rx.frame)
                                          : receiver_.accept(rx.frame, rx.timestamp_ns);
   frame_bypassed_ = receiver_.jumps_bypassed() != jumps;
+  frame_contested_ = receiver_.strays_bypassed() != bypassed && !frame_bypassed_;
   if (receiver_.strays_bypassed() != bypassed && d.spec != nullptr) {
     // The frame before it broke the sequence: a stray, or a second sender on the ID.
     note_counter_break(static_cast<std::size_t>(d.spec - proto::kMessages.data()), rx.frame.id);
@@ -425,15 +426,19 @@ bool CanAdapter::judge_sample_counter(const proto::CanFrame& frame, const Queued
 
 std::optional<CanAdapter::Queued> CanAdapter::stray_withdrawal(const Queued& q) const {
   const std::optional<SensorId> sensor = sensor_stamp(q);
-  if (!frame_bypassed_ || !sensor || *sensor == SensorId::kAhrs) {
+  const bool motion = std::holds_alternative<AhrsMotionSample>(q.sample);
+  // The AHRS's Ahrs stream shares its state with the motion stream: not withdrawn.
+  const bool eligible =
+      (frame_bypassed_ || frame_contested_) && sensor && (motion || *sensor != SensorId::kAhrs);
+  if (!eligible || !sensor) {
     return std::nullopt;
   }
-  const SampleTrack& last = sample_track_[static_cast<std::size_t>(*sensor)];
+  const SampleTrack& last = sample_track_[track_index(q)];
   if (!last.queued) {
     return std::nullopt;
   }
   Queued w;
-  w.sample = StrayWithdrawal{*sensor, 0};
+  w.sample = StrayWithdrawal{*sensor, 0, frame_contested_, motion};
   w.stamp_sensor = sensor;
   w.sample_time_ms = last.sample_time_ms;
   w.rx_time_ns = kStepTimeNs;
@@ -442,9 +447,14 @@ std::optional<CanAdapter::Queued> CanAdapter::stray_withdrawal(const Queued& q) 
 
 void CanAdapter::track_sample(const Queued& q, bool retracted, bool queued) {
   if (q.stamp_sensor && !retracted) {
-    sample_track_[static_cast<std::size_t>(*q.stamp_sensor)] =
-        SampleTrack{queued, q.sample_time_ms};
+    sample_track_[track_index(q)] = SampleTrack{queued, q.sample_time_ms};
   }
+}
+
+std::size_t CanAdapter::track_index(const Queued& q) {
+  return std::holds_alternative<AhrsMotionSample>(q.sample)
+             ? kSensorCount
+             : static_cast<std::size_t>(q.stamp_sensor.value_or(SensorId::kAhrs));
 }
 
 bool CanAdapter::to_input(const proto::AnyMessage& msg, Queued& out) {

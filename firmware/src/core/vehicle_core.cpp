@@ -180,7 +180,15 @@ void VehicleCore::ingest(const CoreSample& s, TimeNs now_ns) {
         } else if constexpr (std::is_same_v<T, ThrusterTelemetrySample>) {
           thruster_model_.on_telemetry(v.thruster, v.thrust_n, v.armed, std::min(v.rx_ns, now_ns));
         } else if constexpr (std::is_same_v<T, StrayWithdrawal>) {
-          (void)front_end_.withdraw_last(v.sensor, v.time_ns);
+          if (v.motion && v.contested) {
+            front_end_.contest_last_motion(v.time_ns);
+          } else if (v.motion) {
+            (void)front_end_.withdraw_last_motion(v.time_ns);
+          } else if (v.contested) {
+            front_end_.contest_last(v.sensor, v.time_ns);
+          } else {
+            (void)front_end_.withdraw_last(v.sensor, v.time_ns);
+          }
         } else {
           static_assert(std::is_same_v<T, HeartbeatSeen>);
           if (v.node == PeerNode::kSimulator) {

@@ -201,6 +201,12 @@ bool NavFilter::admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite) {
   return true;
 }
 
+bool NavFilter::accel_only_newest() const {
+  const NavImuRing::Entry& newest = imu_.newest();
+  return newest.value.has_accel && !newest.value.has_gyro && accel_undo_.armed &&
+         accel_undo_.created && accel_undo_.t_ns == newest.t_ns;
+}
+
 NavImuSample* NavFilter::imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro) {
   if (!admit_imu(t_ns, now_ns, finite)) {
     return nullptr;
@@ -210,6 +216,20 @@ NavImuSample* NavFilter::imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool 
     const bool missing_half = gyro ? !newest.value.has_gyro : !newest.value.has_accel;
     if (t_ns == newest.t_ns && missing_half) {
       return &newest.value;  // the other half of the same AHRS instant
+    }
+    if (gyro && t_ns < newest.t_ns && accel_only_newest() && !imu_.full() &&
+        (imu_.size() < 2 || imu_.from_newest(1).t_ns < t_ns)) {
+      // The AHRS sends its halves as pairs: an accelerometer instant alone ahead of this gyro
+      // sample may be a stray the link has yet to find out (withdraw_accel). The gyro sample
+      // goes before it, so that its withdrawal costs the sender's sample nothing.
+      const NavImuRing::Entry ahead = newest;
+      imu_.pop_newest();
+      NavImuSample s = imu_.empty() ? NavImuSample{} : imu_.newest().value;
+      s.has_gyro = false;
+      s.has_accel = false;
+      imu_.push(t_ns, s);
+      imu_.push(ahead.t_ns, ahead.value);
+      return &imu_.from_oldest(imu_.size() - 2).value;
     }
     if (t_ns <= newest.t_ns) {
       ++counters_.imu_rejected;
@@ -240,10 +260,13 @@ bool NavFilter::on_gyro(TimeNs t_ns, double yaw_rate_rad_s, TimeNs now_ns) {
 }
 
 bool NavFilter::on_accel(TimeNs t_ns, const Eigen::Vector3d& accel_m_s2, TimeNs now_ns) {
+  const bool completes = !imu_.empty() && imu_.newest().t_ns == t_ns;
+  const NavImuSample before = completes ? imu_.newest().value : NavImuSample{};
   NavImuSample* s = imu_slot(t_ns, now_ns, accel_m_s2.allFinite(), false);
   if (s == nullptr) {
     return false;
   }
+  accel_undo_ = AccelUndo{true, !completes, t_ns, before, last_accel_ns_, any_accel_};
   s->accel = accel_m_s2;
   s->accel_t_ns = t_ns;
   s->has_accel = true;
@@ -295,6 +318,28 @@ bool NavFilter::withdraw(NavAid aid, TimeNs t_ns) {
   q.last_t_ns = q.before_last_t_ns;
   q.before_any = false;  // one level: a second withdraw finds t_ns no longer the newest
   ++counters_.withdrawn[idx(aid)];
+  return true;
+}
+
+bool NavFilter::withdraw_accel(TimeNs t_ns) {
+  AccelUndo& u = accel_undo_;
+  if (!u.armed || u.t_ns != t_ns || imu_.empty() || imu_.newest().t_ns != t_ns ||
+      !imu_.newest().value.has_accel) {
+    return false;  // integrated past, replaced, or never taken
+  }
+  if (u.created && !imu_.newest().value.has_gyro) {
+    imu_.pop_newest();
+  } else {
+    NavImuSample& s = imu_.newest().value;
+    s.accel = u.before.accel;
+    s.accel_t_ns = u.before.accel_t_ns;
+    s.has_accel = u.before.has_accel;
+    s.any_accel = u.before.any_accel;
+  }
+  last_accel_ns_ = u.last_accel_ns;
+  any_accel_ = u.any_accel;
+  u.armed = false;
+  ++counters_.accel_withdrawn;
   return true;
 }
 

@@ -128,6 +128,9 @@ bool SensorFrontEnd::admit(SensorId id, TimeNs t_ns, bool finite, bool flag_vali
     ++c.rejected_out_of_order;
     return false;
   }
+  // Refused so far without a trace; from here on the call may change the sensor's state, so the
+  // previous call's undo (withdraw_last) gives way to this one's.
+  save_undo(id, t_ns);
   // A refused or invalid-flagged sample moves neither the ordering nor the health on its own: a
   // random frame that only passed the CRC must cost a counted rejection, not the genuine stream.
   // The sensor is degraded after confirm_samples such samples in a row (a sensor that lost its
@@ -282,15 +285,49 @@ bool SensorFrontEnd::withdraw_last(SensorId id, TimeNs t_ns) {
   return true;
 }
 
+void SensorFrontEnd::contest_last(SensorId id, TimeNs t_ns) {
+  if (id != SensorId::kAhrs) {
+    contest_[idx(id)] = Contest{true, t_ns};
+  }
+}
+
+bool SensorFrontEnd::resolve_contest(SensorId id, bool usable, const Values& values) {
+  const std::size_t i = idx(id);
+  const Contest contest = contest_[i];
+  contest_[i] = Contest{};
+  const Undo& u = undo_[i];
+  // A decision needs the contested sample admitted as the sensor's valid value over a trusted
+  // reference; otherwise the sample is judged by the rules alone, as any other.
+  if (!contest.pending || !usable || !u.armed || u.t_ns != contest.t_ns || !u.have_valid ||
+      !have_valid_[i] || last_valid_ns_[i] != contest.t_ns) {
+    return true;
+  }
+  const auto distance = [](const Values& a, const Values& b) {
+    double d = 0.0;
+    for (std::size_t k = 0; k < a.n; ++k) {
+      d = std::max(d, std::abs(a.v[k] - b.v[k]));
+    }
+    return d;
+  };
+  if (distance(values, u.valid_values) < distance(valid_values_[i], u.valid_values)) {
+    (void)withdraw_last(id, contest.t_ns);
+    return true;
+  }
+  ++counters_[i].contested;
+  return false;
+}
+
 bool SensorFrontEnd::on_dvl(const DvlSample& s) {
-  save_undo(SensorId::kDvl, s.time_ns);
   const PlausibilityConfig& p = cfg_.plausibility;
   const bool finite = std::isfinite(s.u_m_s) && std::isfinite(s.v_m_s) && std::isfinite(s.w_m_s);
   const bool in_envelope = !s.clipped && std::abs(s.u_m_s) <= p.speed_max_m_s &&
                            std::abs(s.v_m_s) <= p.speed_max_m_s &&
                            std::abs(s.w_m_s) <= p.speed_max_m_s;
-  if (!admit(SensorId::kDvl, s.time_ns, finite, s.bottom_lock, in_envelope,
-             Values{{s.u_m_s, s.v_m_s, s.w_m_s}, 3})) {
+  const Values values{{s.u_m_s, s.v_m_s, s.w_m_s}, 3};
+  if (!resolve_contest(SensorId::kDvl, finite && s.bottom_lock && in_envelope, values)) {
+    return false;
+  }
+  if (!admit(SensorId::kDvl, s.time_ns, finite, s.bottom_lock, in_envelope, values)) {
     return false;
   }
   // Integrate up to this sample with the old velocity before the new one takes over.
@@ -306,12 +343,14 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
 }
 
 bool SensorFrontEnd::on_position(const PositionFix& s) {
-  save_undo(SensorId::kPosition, s.time_ns);
   const double limit = cfg_.plausibility.position_max_m;
   const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
   const bool in_envelope = std::abs(s.x_m) <= limit && std::abs(s.y_m) <= limit;
-  if (!admit(SensorId::kPosition, s.time_ns, finite, s.valid, in_envelope,
-             Values{{s.x_m, s.y_m, 0.0}, 2})) {
+  const Values values{{s.x_m, s.y_m, 0.0}, 2};
+  if (!resolve_contest(SensorId::kPosition, finite && s.valid && in_envelope, values)) {
+    return false;
+  }
+  if (!admit(SensorId::kPosition, s.time_ns, finite, s.valid, in_envelope, values)) {
     return false;
   }
   x_m_ = s.x_m;
@@ -326,14 +365,17 @@ bool SensorFrontEnd::on_position(const PositionFix& s) {
 }
 
 bool SensorFrontEnd::on_depth(const DepthSample& s) {
-  save_undo(SensorId::kDepth, s.time_ns);
   const PlausibilityConfig& p = cfg_.plausibility;
   constexpr std::size_t kId = idx(SensorId::kDepth);
+  const bool finite = std::isfinite(s.depth_m);
+  const bool in_envelope = s.depth_m >= p.depth_min_m && s.depth_m <= p.depth_max_m;
+  const Values values{{s.depth_m, 0.0, 0.0}, 1};
+  if (!resolve_contest(SensorId::kDepth, finite && s.valid && in_envelope, values)) {
+    return false;
+  }
   const bool had_valid = have_valid_[kId];
   const DepthSample previous = depth_;
-  const bool in_envelope = s.depth_m >= p.depth_min_m && s.depth_m <= p.depth_max_m;
-  if (!admit(SensorId::kDepth, s.time_ns, std::isfinite(s.depth_m), s.valid, in_envelope,
-             Values{{s.depth_m, 0.0, 0.0}, 1})) {
+  if (!admit(SensorId::kDepth, s.time_ns, finite, s.valid, in_envelope, values)) {
     return false;
   }
   if (had_valid && s.time_ns > previous.time_ns) {
@@ -363,7 +405,56 @@ bool SensorFrontEnd::on_ahrs(const AhrsSample& s) {
   return true;
 }
 
+bool SensorFrontEnd::withdraw_last_motion(TimeNs t_ns) {
+  MotionUndo& u = motion_undo_;
+  if (!u.armed || u.t_ns != t_ns) {
+    return false;
+  }
+  last_motion_ns_ = u.last_motion_ns;
+  have_motion_ = u.have_motion;
+  motion_valid_ = u.motion_valid;
+  have_motion_valid_ = u.have_motion_valid;
+  if (u.in_filter) {
+    (void)filter_.withdraw_accel(u.t_ns);
+  }
+  u.armed = false;
+  ++motion_counters_.withdrawn;
+  return true;
+}
+
+void SensorFrontEnd::contest_last_motion(TimeNs t_ns) {
+  motion_contest_ = Contest{true, t_ns};
+}
+
+bool SensorFrontEnd::resolve_motion_contest(const AhrsMotionSample& s, bool usable) {
+  const Contest contest = motion_contest_;
+  motion_contest_ = Contest{};
+  const MotionUndo& u = motion_undo_;
+  if (!contest.pending || !usable || !u.armed || u.t_ns != contest.t_ns || !u.have_motion_valid ||
+      !have_motion_valid_ || motion_valid_.time_ns != contest.t_ns) {
+    return true;
+  }
+  const auto distance = [&u](const AhrsMotionSample& m) {
+    return std::max({std::abs(m.accel_x_m_s2 - u.motion_valid.accel_x_m_s2),
+                     std::abs(m.accel_y_m_s2 - u.motion_valid.accel_y_m_s2),
+                     std::abs(m.accel_z_m_s2 - u.motion_valid.accel_z_m_s2)});
+  };
+  if (distance(s) < distance(motion_valid_)) {
+    (void)withdraw_last_motion(contest.t_ns);
+    return true;
+  }
+  ++motion_counters_.contested;
+  return false;
+}
+
 bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
+  if (!resolve_motion_contest(s, s.valid && std::isfinite(s.accel_x_m_s2) &&
+                                     std::isfinite(s.accel_y_m_s2) &&
+                                     std::isfinite(s.accel_z_m_s2))) {
+    return false;
+  }
+  motion_undo_ = MotionUndo{true,         false,         s.time_ns,         last_motion_ns_,
+                            have_motion_, motion_valid_, have_motion_valid_};
   const bool finite = std::isfinite(s.accel_x_m_s2) && std::isfinite(s.accel_y_m_s2) &&
                       std::isfinite(s.accel_z_m_s2);
   if (!finite) {
@@ -413,7 +504,7 @@ bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
   have_motion_valid_ = true;
   ++motion_counters_.accepted;
   if (cfg_.velocity_policy == VelocityPolicy::kFilter) {
-    (void)filter_.on_accel(
+    motion_undo_.in_filter = filter_.on_accel(
         s.time_ns, Eigen::Vector3d(s.accel_x_m_s2, s.accel_y_m_s2, s.accel_z_m_s2), now_ns_);
   }
   return true;

@@ -165,19 +165,21 @@ void print_sensor_counters(std::FILE* out, const CanAdapter& loop) {
                  "sensor_%.*s: accepted %" PRIu64 " invalid %" PRIu64
                  " rejected_non_finite %" PRIu64 " rejected_out_of_order %" PRIu64
                  " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
-                 " rejected_implausible %" PRIu64 " unconfirmed %" PRIu64 "\n",
+                 " rejected_implausible %" PRIu64 " unconfirmed %" PRIu64 " withdrawn %" PRIu64
+                 " contested %" PRIu64 "\n",
                  width(name), name.data(), s.accepted, s.invalid, s.rejected_non_finite,
                  s.rejected_out_of_order, s.rejected_future, s.rejected_too_old,
-                 s.rejected_implausible, s.unconfirmed);
+                 s.rejected_implausible, s.unconfirmed, s.withdrawn, s.contested);
   }
   const SensorCounters& motion = loop.front_end().motion_counters();
-  std::fprintf(
-      out,
-      "sensor_ahrs_motion: accepted %" PRIu64 " invalid %" PRIu64 " rejected_non_finite %" PRIu64
-      " rejected_out_of_order %" PRIu64 " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
-      " rejected_implausible %" PRIu64 "\n",
-      motion.accepted, motion.invalid, motion.rejected_non_finite, motion.rejected_out_of_order,
-      motion.rejected_future, motion.rejected_too_old, motion.rejected_implausible);
+  std::fprintf(out,
+               "sensor_ahrs_motion: accepted %" PRIu64 " invalid %" PRIu64
+               " rejected_non_finite %" PRIu64 " rejected_out_of_order %" PRIu64
+               " rejected_future %" PRIu64 " rejected_too_old %" PRIu64
+               " rejected_implausible %" PRIu64 " withdrawn %" PRIu64 " contested %" PRIu64 "\n",
+               motion.accepted, motion.invalid, motion.rejected_non_finite,
+               motion.rejected_out_of_order, motion.rejected_future, motion.rejected_too_old,
+               motion.rejected_implausible, motion.withdrawn, motion.contested);
 }
 
 /// The time base: TimeSyncs sent as master, and each sensor's sample age when applied (now -

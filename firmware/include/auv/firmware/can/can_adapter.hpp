@@ -283,8 +283,10 @@ class CanAdapter {
   bool judge_sample_counter(const proto::CanFrame& frame, const Queued& q, bool check_order);
   /// The withdrawal to queue before `q` when the link accepted q's frame by the stray rule over
   /// a frame that had jumped ahead of it (that frame was a stray) and the stray's DVL, position
-  /// or depth sample was queued: StrayWithdrawal with the stray's stamp (VehicleCore). None
-  /// otherwise, also when the two frames shared a counter (either may be the sender's).
+  /// or depth sample was queued: StrayWithdrawal with the stray's stamp (VehicleCore). When the
+  /// two frames shared a counter either may be the sender's: the withdrawal is `contested`, and
+  /// the front end keeps the more consistent sample (SensorFrontEnd::contest_last). None
+  /// otherwise.
   std::optional<Queued> stray_withdrawal(const Queued& q) const;
   /// Follows the last sequence-accepted frame of each sensor (stray_withdrawal): whether its
   /// sample was queued, and its stamp.
@@ -329,12 +331,17 @@ class CanAdapter {
   /// The frame in hand was accepted by the link's stray rule over a frame that jumped ahead of
   /// it (LinkReceiver::jumps_bypassed): that frame was the stray.
   bool frame_bypassed_ = false;
-  /// The last sequence-accepted frame of each sensor (stray_withdrawal).
+  /// The frame in hand was accepted by the stray rule over a frame with the same counter (not a
+  /// byte-identical repeat): one of the two is a stray, and the link cannot tell which.
+  bool frame_contested_ = false;
+  /// The last sequence-accepted frame of each sensor, and of the AHRS's AhrsMotion stream at
+  /// index kSensorCount (stray_withdrawal).
   struct SampleTrack {
     bool queued = false;
     std::uint16_t sample_time_ms = 0;
   };
-  std::array<SampleTrack, kSensorCount> sample_track_{};
+  static std::size_t track_index(const Queued& q);
+  std::array<SampleTrack, kSensorCount + 1> sample_track_{};
   TimeNs last_heartbeat_sent_ns_ = 0;
   bool heartbeat_sent_ = false;
   std::uint32_t step_index_ = 0;

@@ -77,13 +77,19 @@ struct HeartbeatSeen {
   PeerNode node = PeerNode::kSimulator;
 };
 
-/// The link's evidence that the last sample of `sensor` (DVL, position or depth) came from a
-/// stray frame: the sender's next frame continued the frame before it (docs/protocol.md,
+/// The link's evidence that the last sample of `sensor` (DVL, position, depth or AhrsMotion) came
+/// from a stray frame: the sender's next frame continued the frame before it (docs/protocol.md,
 /// "Counter"). Placed just before that next sample; the stray's sample is withdrawn
 /// (SensorFrontEnd::withdraw_last) if it was the sensor's last one and taken at time_ns.
+/// `motion`: the AHRS's AhrsMotion stream (SensorFrontEnd::withdraw_last_motion). `contested`
+/// (DVL, position, depth): the two frames shared a counter, so either may be the stray; the
+/// front end keeps the sample more consistent with the sensor's reference
+/// (SensorFrontEnd::contest_last).
 struct StrayWithdrawal {
   SensorId sensor = SensorId::kDvl;
   TimeNs time_ns = 0;  ///< the stray's sample time
+  bool contested = false;
+  bool motion = false;
 };
 
 /// One input sample, in the order it arrived.

@@ -94,6 +94,11 @@ class NavFilter {
   /// stray the link found out: SensorFrontEnd::withdraw_last); the aid's order rule then judges
   /// the next one against the measurement before it. False when there is nothing to take back.
   bool withdraw(NavAid aid, TimeNs t_ns);
+  /// Takes back the last on_accel sample if it was taken at t_ns and is still the newest IMU
+  /// instant (SensorFrontEnd::withdraw_last_motion): an instant it created is removed, one it
+  /// completed gets its accelerometer half back as it was. One level. False when there is
+  /// nothing to take back.
+  bool withdraw_accel(TimeNs t_ns);
 
   /// Moves the horizon to now_ns - fusion_delay, fusing what is due, and returns the output at
   /// now_ns. Call once per control step with non-decreasing times.
@@ -135,7 +140,8 @@ class NavFilter {
   bool admit_imu(TimeNs t_ns, TimeNs now_ns, bool finite);
   /// The sample a gyro (gyro = true) or acceleration sample at t_ns goes into: the newest one
   /// when it is the same instant and lacks that half, else a new one holding the newest's values;
-  /// nullptr (counted) when refused.
+  /// a gyro sample behind an accelerometer-only instant of the last on_accel goes in just before
+  /// it; nullptr (counted) when refused.
   NavImuSample* imu_slot(TimeNs t_ns, TimeNs now_ns, bool finite, bool gyro);
   /// The whole filter back to uninitialised, the counters kept (numeric_resets counted).
   void fault_reset();
@@ -187,6 +193,18 @@ class NavFilter {
   NavImuRing imu_{};
   TimeNs last_accel_ns_ = 0;
   bool any_accel_ = false;
+  /// What the last accepted on_accel changed (withdraw_accel).
+  struct AccelUndo {
+    bool armed = false;
+    bool created = false;  ///< it pushed a new instant
+    TimeNs t_ns = 0;
+    NavImuSample before{};  ///< the instant before it (when it completed one)
+    TimeNs last_accel_ns = 0;
+    bool any_accel = false;
+  };
+  AccelUndo accel_undo_{};
+  /// The newest IMU instant is the last on_accel's own, with no gyro half (imu_slot).
+  bool accel_only_newest() const;
 
   std::array<MeasQueue, kNavAidCount> meas_{};
   std::array<TimeNs, kNavAidCount> last_accept_ns_{};

@@ -201,6 +201,7 @@ struct NavCounters {
   std::uint64_t imu_rejected = 0;       ///< late, future, out of order or non-finite
   std::uint64_t imu_rejected_late = 0;  ///< of imu_rejected: older than the horizon on arrival
   std::uint64_t imu_overflow = 0;
+  std::uint64_t accel_withdrawn = 0;      ///< accelerometer samples taken back (withdraw_accel)
   std::uint64_t started_without_fix = 0;  ///< initialised at x, y = 0 (no fix at the start)
 };
 

@@ -172,6 +172,9 @@ struct SensorCounters {
   std::uint64_t rejected_implausible = 0;  ///< outside the envelope or over a rate limit
   std::uint64_t unconfirmed = 0;           ///< candidates replaced before the sensor was trusted
   std::uint64_t withdrawn = 0;  ///< samples withdrawn as strays (withdraw_last), any verdict
+  /// samples refused because another frame with their counter was the more consistent one
+  /// (contest_last)
+  std::uint64_t contested = 0;
 };
 
 /// Bit of Health::failed_required_mask for the navigation filter (kFilter: health not usable:
@@ -222,10 +225,30 @@ class SensorFrontEnd {
   /// it: docs/protocol.md, "Counter"): the sensor's admission state (order, reference value,
   /// trust) and its output state are put back as they were before that call, and a measurement
   /// it gave the navigation filter is taken back unless already fused. Only when that sample's
-  /// time is t_ns (the stray's) and it was the sensor's last call; counted in
+  /// time is t_ns (the stray's) and it was the sensor's last call that passed the time and order
+  /// rules; counted in
   /// SensorCounters::withdrawn. AHRS: not supported (false), its two messages share the
   /// sensor's state.
   bool withdraw_last(SensorId id, TimeNs t_ns);
+
+  /// The link accepted two different frames with one counter of the DVL, position or depth
+  /// (docs/protocol.md, "Counter"): one is a stray, and the link cannot tell which. The next
+  /// on_dvl/on_position/on_depth call of `id` is the second; the first was the sample taken at
+  /// t_ns. When the first was admitted as the sensor's valid value over a trusted reference and
+  /// the second is valid and inside the envelope, the one nearer the reference (the valid value
+  /// before the first; largest component difference) is kept: the first is withdrawn
+  /// (withdraw_last) or the second refused (SensorCounters::contested). Otherwise the second is
+  /// judged by the rules alone. Applies to that next call only. AHRS: ignored.
+  void contest_last(SensorId id, TimeNs t_ns);
+
+  /// withdraw_last for the AHRS's AhrsMotion stream (its order, rate-limit reference and
+  /// admitted value are its own): withdraws the last on_ahrs_motion sample if it was taken at
+  /// t_ns, and its accelerometer sample in the filter unless already integrated past
+  /// (NavFilter::withdraw_accel). Counted in motion_counters().withdrawn.
+  bool withdraw_last_motion(TimeNs t_ns);
+  /// contest_last for the AhrsMotion stream: the next on_ahrs_motion call is the second frame,
+  /// the first was the sample taken at t_ns; decided as contest_last does, on the acceleration.
+  void contest_last_motion(TimeNs t_ns);
 
   /// Advances the dead reckoning to now_ns and returns the estimate. Call once per control step
   /// with non-decreasing times. Fields of sensors never received are zero.
@@ -282,6 +305,26 @@ class SensorFrontEnd {
   /// The latest AhrsMotion sample admitted: the reference of its rate limit.
   AhrsMotionSample motion_valid_{};
   bool have_motion_valid_ = false;
+  /// A pending contest_last / contest_last_motion.
+  struct Contest {
+    bool pending = false;
+    TimeNs t_ns = 0;  ///< the contested (first) sample's time
+  };
+  /// The motion state one on_ahrs_motion call may change, saved before it.
+  struct MotionUndo {
+    bool armed = false;
+    bool in_filter = false;
+    TimeNs t_ns = 0;
+    TimeNs last_motion_ns = 0;
+    bool have_motion = false;
+    AhrsMotionSample motion_valid{};
+    bool have_motion_valid = false;
+  };
+  MotionUndo motion_undo_{};
+  Contest motion_contest_{};
+  /// Settles a pending contest_last_motion before the second sample is judged: false when that
+  /// sample is refused.
+  bool resolve_motion_contest(const AhrsMotionSample& s, bool usable);
   std::array<SensorCounters, kSensorCount> counters_{};
   std::array<TimeNs, kSensorCount> last_valid_ns_{};
   std::array<TimeNs, kSensorCount> last_seen_ns_{};
@@ -313,7 +356,9 @@ class SensorFrontEnd {
   TimeNs dr_time_ns_ = 0;
   bool dr_started_ = false;
 
-  /// The state one on_dvl/on_position/on_depth call may change, saved before it (withdraw_last).
+  /// The state one on_dvl/on_position/on_depth call may change, saved by admit() once the
+  /// sample passed the rules that change nothing (finite, future, age, order): a sample those
+  /// refuse leaves the previous sample withdrawable (withdraw_last).
   struct Undo {
     bool armed = false;
     bool in_filter = false;  ///< the call handed a measurement to the filter
@@ -338,6 +383,11 @@ class SensorFrontEnd {
   };
   void save_undo(SensorId id, TimeNs t_ns);
   std::array<Undo, kSensorCount> undo_{};
+
+  /// Settles a pending contest_last before the second sample is judged: false when that sample
+  /// is refused.
+  bool resolve_contest(SensorId id, bool usable, const Values& values);
+  std::array<Contest, kSensorCount> contest_{};
 };
 
 }  // namespace auv::firmware
