@@ -232,10 +232,13 @@ TEST(RandomFlood, MillionFramesOnEveryFirmwareIdChangeNoSetpointBeforeANamedDepa
 // The 17 IDs without Command, the MAC on, on seeds where a forged sample once passed every check:
 // a DVL sample (18, 2, 3: the link's stray rule found them out, their samples withdrawn; 10: it
 // took the sender's next counter exactly, and the contest kept the sender's), and an AhrsMotion
-// sample (44: it jumped ahead of the sender's counter and is withdrawn; 24: it repeated the
-// sender's counter and lost the contest). docs/protocol.md, "Counter".
+// sample (44: it jumped ahead of the sender's counter and is withdrawn, and the sender's gyro
+// sample behind it is kept; 24: it repeated the sender's counter and lost the contest). 115: a
+// DVL stray second with a value nearer the last DVL sample than the sender's, which the filter's
+// estimate shows for what it is; 121: a DVL stray second behind the sender's in time, which
+// cannot win a contest. docs/protocol.md, "Counter".
 TEST(RandomFlood, MillionFramesWithoutCommandsChangeNoSetpointOverTheWholeRun) {
-  for (const std::uint64_t seed : {18U, 2U, 3U, 10U, 44U, 24U}) {
+  for (const std::uint64_t seed : {18U, 2U, 3U, 10U, 44U, 24U, 115U, 121U}) {
     SCOPED_TRACE(seed);
     const FloodRun r = run(true, kSensorAndTimeIds, 1'000'000, seed);
     EXPECT_EQ(r.flooded.missed_steps, 0U);

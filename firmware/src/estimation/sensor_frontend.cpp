@@ -291,15 +291,44 @@ void SensorFrontEnd::contest_last(SensorId id, TimeNs t_ns) {
   }
 }
 
-bool SensorFrontEnd::resolve_contest(SensorId id, bool usable, const Values& values) {
+SensorFrontEnd::Values SensorFrontEnd::contest_reference(SensorId id, const Values& before) const {
+  const bool usable = nav_.health == NavHealth::kOk || nav_.health == NavHealth::kDegraded ||
+                      nav_.health == NavHealth::kDeadReckoning;
+  if (cfg_.velocity_policy != VelocityPolicy::kFilter || !usable) {
+    return before;
+  }
+  const control::StateEstimate& e = nav_.estimate;
+  switch (id) {
+    case SensorId::kDvl:
+      return Values{{e.body_vel(0), e.body_vel(1), e.body_vel(2)}, 3};
+    case SensorId::kPosition:
+      return Values{{e.pose(0), e.pose(1), 0.0}, 2};
+    case SensorId::kDepth:
+      return Values{{e.pose(2), 0.0, 0.0}, 1};
+    case SensorId::kAhrs:
+      break;
+  }
+  return before;
+}
+
+bool SensorFrontEnd::resolve_contest(SensorId id, TimeNs t_ns, bool usable, const Values& values) {
   const std::size_t i = idx(id);
   const Contest contest = contest_[i];
   contest_[i] = Contest{};
   const Undo& u = undo_[i];
   // A decision needs the contested sample admitted as the sensor's valid value over a trusted
-  // reference; otherwise the sample is judged by the rules alone, as any other.
+  // reference, and this one admissible in its place (time, order and rate limit against the
+  // state before it); otherwise this sample is judged by the rules alone, as any other.
   if (!contest.pending || !usable || !u.armed || u.t_ns != contest.t_ns || !u.have_valid ||
       !have_valid_[i] || last_valid_ns_[i] != contest.t_ns) {
+    return true;
+  }
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[i] * 1e6);
+  const bool in_time = !clock_set_ || (t_ns <= now_ns_ && t_ns >= now_ns_ - timeout_ns);
+  const bool in_order = !u.have_seen || t_ns >= u.last_seen_ns;
+  const bool trusted_before = t_ns - u.last_valid_ns <= timeout_ns;
+  if (!in_time || !in_order ||
+      (trusted_before && !consistent(id, u.valid_values, u.last_valid_ns, values, t_ns))) {
     return true;
   }
   const auto distance = [](const Values& a, const Values& b) {
@@ -309,7 +338,8 @@ bool SensorFrontEnd::resolve_contest(SensorId id, bool usable, const Values& val
     }
     return d;
   };
-  if (distance(values, u.valid_values) < distance(valid_values_[i], u.valid_values)) {
+  const Values reference = contest_reference(id, u.valid_values);
+  if (distance(values, reference) < distance(valid_values_[i], reference)) {
     (void)withdraw_last(id, contest.t_ns);
     return true;
   }
@@ -324,7 +354,7 @@ bool SensorFrontEnd::on_dvl(const DvlSample& s) {
                            std::abs(s.v_m_s) <= p.speed_max_m_s &&
                            std::abs(s.w_m_s) <= p.speed_max_m_s;
   const Values values{{s.u_m_s, s.v_m_s, s.w_m_s}, 3};
-  if (!resolve_contest(SensorId::kDvl, finite && s.bottom_lock && in_envelope, values)) {
+  if (!resolve_contest(SensorId::kDvl, s.time_ns, finite && s.bottom_lock && in_envelope, values)) {
     return false;
   }
   if (!admit(SensorId::kDvl, s.time_ns, finite, s.bottom_lock, in_envelope, values)) {
@@ -347,7 +377,7 @@ bool SensorFrontEnd::on_position(const PositionFix& s) {
   const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m);
   const bool in_envelope = std::abs(s.x_m) <= limit && std::abs(s.y_m) <= limit;
   const Values values{{s.x_m, s.y_m, 0.0}, 2};
-  if (!resolve_contest(SensorId::kPosition, finite && s.valid && in_envelope, values)) {
+  if (!resolve_contest(SensorId::kPosition, s.time_ns, finite && s.valid && in_envelope, values)) {
     return false;
   }
   if (!admit(SensorId::kPosition, s.time_ns, finite, s.valid, in_envelope, values)) {
@@ -370,7 +400,7 @@ bool SensorFrontEnd::on_depth(const DepthSample& s) {
   const bool finite = std::isfinite(s.depth_m);
   const bool in_envelope = s.depth_m >= p.depth_min_m && s.depth_m <= p.depth_max_m;
   const Values values{{s.depth_m, 0.0, 0.0}, 1};
-  if (!resolve_contest(SensorId::kDepth, finite && s.valid && in_envelope, values)) {
+  if (!resolve_contest(SensorId::kDepth, s.time_ns, finite && s.valid && in_envelope, values)) {
     return false;
   }
   const bool had_valid = have_valid_[kId];
@@ -422,6 +452,19 @@ bool SensorFrontEnd::withdraw_last_motion(TimeNs t_ns) {
   return true;
 }
 
+bool SensorFrontEnd::motion_consistent(const AhrsMotionSample& ref,
+                                       const AhrsMotionSample& s) const {
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6);
+  if (s.time_ns - ref.time_ns > timeout_ns) {
+    return true;  // too long ago to be a reference
+  }
+  const PlausibilityConfig& p = cfg_.plausibility;
+  const double limit = p.jerk_max_m_s3 * ns_to_s(s.time_ns - ref.time_ns) + p.accel_margin_m_s2;
+  return std::abs(s.accel_x_m_s2 - ref.accel_x_m_s2) <= limit &&
+         std::abs(s.accel_y_m_s2 - ref.accel_y_m_s2) <= limit &&
+         std::abs(s.accel_z_m_s2 - ref.accel_z_m_s2) <= limit;
+}
+
 void SensorFrontEnd::contest_last_motion(TimeNs t_ns) {
   motion_contest_ = Contest{true, t_ns};
 }
@@ -432,6 +475,12 @@ bool SensorFrontEnd::resolve_motion_contest(const AhrsMotionSample& s, bool usab
   const MotionUndo& u = motion_undo_;
   if (!contest.pending || !usable || !u.armed || u.t_ns != contest.t_ns || !u.have_motion_valid ||
       !have_motion_valid_ || motion_valid_.time_ns != contest.t_ns) {
+    return true;
+  }
+  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6);
+  const bool in_time = !clock_set_ || (s.time_ns <= now_ns_ && s.time_ns >= now_ns_ - timeout_ns);
+  const bool in_order = !u.have_motion || s.time_ns > u.last_motion_ns;
+  if (!in_time || !in_order || !motion_consistent(u.motion_valid, s)) {
     return true;
   }
   const auto distance = [&u](const AhrsMotionSample& m) {
@@ -480,19 +529,11 @@ bool SensorFrontEnd::on_ahrs_motion(const AhrsMotionSample& s) {
     ++motion_counters_.rejected_implausible;
     return false;
   }
-  const TimeNs timeout_ns = static_cast<TimeNs>(cfg_.timeout_ms[idx(SensorId::kAhrs)] * 1e6);
-  if (s.valid && have_motion_valid_ && s.time_ns - motion_valid_.time_ns <= timeout_ns) {
-    // The rate limit against the latest admitted sample (a refused one never becomes the
-    // reference, so one hostile sample cannot lock the real stream out beyond the timeout).
-    const PlausibilityConfig& p = cfg_.plausibility;
-    const double limit =
-        p.jerk_max_m_s3 * ns_to_s(s.time_ns - motion_valid_.time_ns) + p.accel_margin_m_s2;
-    if (!(std::abs(s.accel_x_m_s2 - motion_valid_.accel_x_m_s2) <= limit) ||
-        !(std::abs(s.accel_y_m_s2 - motion_valid_.accel_y_m_s2) <= limit) ||
-        !(std::abs(s.accel_z_m_s2 - motion_valid_.accel_z_m_s2) <= limit)) {
-      ++motion_counters_.rejected_implausible;
-      return false;
-    }
+  // The rate limit against the latest admitted sample (a refused one never becomes the
+  // reference, so one hostile sample cannot lock the real stream out beyond the timeout).
+  if (s.valid && have_motion_valid_ && !motion_consistent(motion_valid_, s)) {
+    ++motion_counters_.rejected_implausible;
+    return false;
   }
   if (!s.valid) {  // counted; moves no ordering (a stray must not lock the stream out)
     ++motion_counters_.invalid;

@@ -317,7 +317,13 @@ std::string fusion_summary_lines(const CanAdapter& loop) {
     s +=
         " " + std::string(to_string(static_cast<SensorId>(i))) + " " + std::to_string(d.too_old[i]);
   }
-  return s + " ring_full " + std::to_string(d.ring_full) + "\n";
+  s += " ring_full " + std::to_string(d.ring_full) + "\n";
+  // Measurements of strays the link found out, taken back before fusion (docs/protocol.md,
+  // "Counter").
+  const NavCounters& n = loop.front_end().nav_filter().counters();
+  return s + "nav_withdrawn: dvl " + std::to_string(n.withdrawn[0]) + " position " +
+         std::to_string(n.withdrawn[1]) + " depth " + std::to_string(n.withdrawn[2]) + " accel " +
+         std::to_string(n.accel_withdrawn) + "\n";
 }
 
 std::string fusion_warning_lines(const CanAdapter& loop) {

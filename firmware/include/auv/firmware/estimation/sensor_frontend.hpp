@@ -325,6 +325,8 @@ class SensorFrontEnd {
   /// Settles a pending contest_last_motion before the second sample is judged: false when that
   /// sample is refused.
   bool resolve_motion_contest(const AhrsMotionSample& s, bool usable);
+  /// The AhrsMotion rate limit of `s` against the admitted `ref` (none beyond the AHRS timeout).
+  bool motion_consistent(const AhrsMotionSample& ref, const AhrsMotionSample& s) const;
   std::array<SensorCounters, kSensorCount> counters_{};
   std::array<TimeNs, kSensorCount> last_valid_ns_{};
   std::array<TimeNs, kSensorCount> last_seen_ns_{};
@@ -386,7 +388,11 @@ class SensorFrontEnd {
 
   /// Settles a pending contest_last before the second sample is judged: false when that sample
   /// is refused.
-  bool resolve_contest(SensorId id, bool usable, const Values& values);
+  bool resolve_contest(SensorId id, TimeNs t_ns, bool usable, const Values& values);
+  /// What a contest compares with: the filter's estimate of the sensor's quantity (body velocity,
+  /// x and y, depth) while it is usable and the filter policy is on, else `before` (the valid
+  /// value before the contested sample).
+  Values contest_reference(SensorId id, const Values& before) const;
   std::array<Contest, kSensorCount> contest_{};
 };
 
