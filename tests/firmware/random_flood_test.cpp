@@ -236,9 +236,10 @@ TEST(RandomFlood, MillionFramesOnEveryFirmwareIdChangeNoSetpointBeforeANamedDepa
 // sample behind it is kept; 24: it repeated the sender's counter and lost the contest). 115: a
 // DVL stray second with a value nearer the last DVL sample than the sender's, which the filter's
 // estimate shows for what it is; 121: a DVL stray second behind the sender's in time, which
-// cannot win a contest. docs/protocol.md, "Counter".
+// cannot win a contest; 100: a DVL stray withdrawn after a second stray the time rules refused.
+// docs/protocol.md, "Counter".
 TEST(RandomFlood, MillionFramesWithoutCommandsChangeNoSetpointOverTheWholeRun) {
-  for (const std::uint64_t seed : {18U, 2U, 3U, 10U, 44U, 24U, 115U, 121U}) {
+  for (const std::uint64_t seed : {18U, 2U, 3U, 10U, 44U, 24U, 115U, 121U, 100U}) {
     SCOPED_TRACE(seed);
     const FloodRun r = run(true, kSensorAndTimeIds, 1'000'000, seed);
     EXPECT_EQ(r.flooded.missed_steps, 0U);

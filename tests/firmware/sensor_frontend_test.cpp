@@ -329,6 +329,25 @@ TEST(SensorAdmission, AWithdrawnStrayLeavesNoTraceAndTheSendersNextSampleIsTaken
   EXPECT_EQ(nav.rejected_order[dvl], 0U);  // the filter took it too
 }
 
+// A sample the time and order rules refuse changes nothing, so the sample before it stays the
+// one a withdrawal takes back (a stray's withdrawal once found its undo overwritten by another
+// stray that was refused as too old).
+TEST(SensorAdmission, ASampleTheTimeRulesRefuseLeavesTheLastOneWithdrawable) {
+  FrontEndConfig cfg = admission_config();
+  cfg.plausibility.velocity_margin_m_s = 0.3;
+  SensorFrontEnd fe{cfg};
+  fe.begin_step(1000 * kNsPerMs);
+  fe.on_dvl({700 * kNsPerMs, 0.2, 0.0, 0.0, true});
+  ASSERT_TRUE(fe.on_dvl({1000 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+  fe.begin_step(1050 * kNsPerMs);
+  ASSERT_TRUE(fe.on_dvl({1040 * kNsPerMs, 0.9, 0.0, 0.0, true}));   // the stray
+  EXPECT_FALSE(fe.on_dvl({1060 * kNsPerMs, 0.2, 0.0, 0.0, true}));  // future
+  EXPECT_FALSE(fe.on_dvl({10 * kNsPerMs, 0.2, 0.0, 0.0, true}));    // too old
+  EXPECT_FALSE(fe.on_dvl({1020 * kNsPerMs, 0.2, 0.0, 0.0, true}));  // behind the stray
+  EXPECT_TRUE(fe.withdraw_last(SensorId::kDvl, 1040 * kNsPerMs));
+  EXPECT_TRUE(fe.on_dvl({1030 * kNsPerMs, 0.2, 0.0, 0.0, true}));
+}
+
 // Two different DVL frames with one counter (docs/protocol.md, "Counter"): the link cannot tell
 // the stray, the front end keeps the sample nearer the reference before the first. A stray first
 // is withdrawn (with its filter measurement) and the sender's sample admitted; a stray second is
